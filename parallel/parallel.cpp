@@ -1,0 +1,2 @@
+// Placeholder translation unit; the parallel module grows here.
+namespace rve::parallel {}

@@ -1,0 +1,30 @@
+# One GoogleTest executable per tests/<folder>/<name>_test.cpp, linked against
+# the library of the folder it mirrors. Shared helpers live in tests/common/.
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+file(GLOB RVE_TEST_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cpp)
+add_library(rve_test_common STATIC ${RVE_TEST_COMMON_SOURCES})
+target_include_directories(rve_test_common PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_link_libraries(rve_test_common PUBLIC rve_core GTest::gtest PRIVATE CGAL::CGAL)
+target_compile_definitions(rve_test_common PUBLIC
+  RVE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+function(rve_add_tests folder)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
+  foreach(src ${sources})
+    get_filename_component(name ${src} NAME_WE)
+    set(target ${folder}_${name})
+    add_executable(${target} ${src})
+    target_link_libraries(${target} PRIVATE rve_test_common GTest::gtest_main ${ARGN})
+    target_compile_definitions(${target} PRIVATE
+      RVE_CLI="$<TARGET_FILE:rverepair>")
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60
+      PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+  endforeach()
+endfunction()
+
+rve_add_tests(core CGAL::CGAL)
+rve_add_tests(io rve_io)
+rve_add_tests(parallel rve_parallel CGAL::CGAL)
+rve_add_tests(drivers rve_parallel rve_io nlohmann_json::nlohmann_json)

@@ -1,0 +1,61 @@
+#include "test_common.h"
+
+#include <cmath>
+#include <numbers>
+
+namespace rve::test {
+
+std::string data_path(const std::string& relative) {
+  return std::string(RVE_TEST_DATA_DIR) + "/" + relative;
+}
+
+Tow make_box(const Vec3& lo, const Vec3& hi, const std::string& name) {
+  Tow t;
+  t.name = name;
+  for (int i = 0; i < 8; ++i) {
+    t.vertices.emplace_back((i & 1) ? hi.x() : lo.x(), (i & 2) ? hi.y() : lo.y(),
+                            (i & 4) ? hi.z() : lo.z());
+  }
+  // Outward CCW quads split into two triangles each.
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : quads) {
+    t.triangles.push_back({q[0], q[1], q[2]});
+    t.triangles.push_back({q[0], q[2], q[3]});
+  }
+  return t;
+}
+
+Tow make_cube(const Vec3& lo, double size, const std::string& name) {
+  return make_box(lo, lo + Vec3::Constant(size), name);
+}
+
+Tow make_sphere(const Vec3& c, double r, int rings, int segments, const std::string& name) {
+  Tow t;
+  t.name = name;
+  const double pi = std::numbers::pi;
+  t.vertices.push_back(c + Vec3(0, 0, r));
+  for (int i = 1; i < rings; ++i) {
+    double th = pi * i / rings;
+    for (int j = 0; j < segments; ++j) {
+      double ph = 2 * pi * j / segments;
+      t.vertices.push_back(c + r * Vec3(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph),
+                                        std::cos(th)));
+    }
+  }
+  t.vertices.push_back(c - Vec3(0, 0, r));
+  const int south = static_cast<int>(t.vertices.size()) - 1;
+  auto ring = [&](int i, int j) { return 1 + (i - 1) * segments + (j % segments); };
+  for (int j = 0; j < segments; ++j) t.triangles.push_back({0, ring(1, j), ring(1, j + 1)});
+  for (int i = 1; i + 1 < rings; ++i) {
+    for (int j = 0; j < segments; ++j) {
+      t.triangles.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
+      t.triangles.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
+    }
+  }
+  for (int j = 0; j < segments; ++j)
+    t.triangles.push_back({south, ring(rings - 1, j + 1), ring(rings - 1, j)});
+  return t;
+}
+
+}  // namespace rve::test
