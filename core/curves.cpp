@@ -1,0 +1,281 @@
+#include "core/curves.h"
+
+#include "core/predicates.h"
+
+#include <algorithm>
+#include <map>
+#include <tuple>
+
+namespace rve {
+
+double PairCurves::length() const {
+  double s = 0;
+  for (const Curve& c : curves) s += c.length;
+  return s;
+}
+
+int64_t PairCurves::closed_curves() const {
+  return std::count_if(curves.begin(), curves.end(), [](const Curve& c) { return c.closed; });
+}
+
+namespace {
+
+struct RawSegment {
+  SymPoint p, q;  // p < q after canonicalisation; `forward` keeps the d-order
+  bool forward;
+  int32_t tri_a, tri_b;
+  TriTriKind kind;
+  int8_t side;
+};
+
+std::string simplex_name(const Simplex& s) {
+  switch (s.dim) {
+    case 0: return "vertex " + std::to_string(s.a);
+    case 1: return "edge (" + std::to_string(s.a) + ", " + std::to_string(s.b) + ")";
+    case 2: return "triangle " + std::to_string(s.a);
+    default: return "?";
+  }
+}
+
+void sort_unique(std::vector<int32_t>& v) {
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+}
+
+}  // namespace
+
+PairCurves build_curves(int32_t tow_a, int32_t tow_b, const Tow& a, const Tow& b,
+                        std::vector<PairHit> hits, const CurveOptions& opt) {
+  PairCurves pc;
+  pc.tow_a = tow_a;
+  pc.tow_b = tow_b;
+
+  // 1. Segments with a canonical key; contacts counted.
+  std::vector<RawSegment> raw;
+  raw.reserve(hits.size());
+  for (const PairHit& h : hits) {
+    const TriTriResult& r = h.result;
+    switch (r.kind) {
+      case TriTriKind::kDisjoint: break;
+      case TriTriKind::kTouching:
+      case TriTriKind::kCoplanar: ++pc.contacts; break;
+      case TriTriKind::kDegenerate: ++pc.degenerate; break;
+      case TriTriKind::kCrossing:
+      case TriTriKind::kOnEdgeA:
+      case TriTriKind::kOnEdgeB: {
+        if (r.p == r.q) break;  // cannot happen for proper segments; guards the chaining
+        const bool fwd = r.p < r.q;
+        raw.push_back({fwd ? r.p : r.q, fwd ? r.q : r.p, fwd, h.tri_a, h.tri_b, r.kind, r.side});
+        break;
+      }
+    }
+  }
+  // Sorted for determinism: nothing below depends on the order of `hits`.
+  std::sort(raw.begin(), raw.end(), [](const RawSegment& x, const RawSegment& y) {
+    return std::tie(x.p, x.q, x.tri_a, x.tri_b) < std::tie(y.p, y.q, y.tri_a, y.tri_b);
+  });
+
+  // 2. Merge duplicates (the same piece found from two triangle pairs). A piece
+  // along an edge of one tow is a crossing only when that tow's two triangles
+  // at the edge lie on opposite sides of the other surface; otherwise the
+  // surfaces only touch there.
+  std::vector<RawSegment> kept;
+  for (size_t i = 0; i < raw.size();) {
+    size_t j = i;
+    bool crossing = false, pos = false, neg = false;
+    while (j < raw.size() && raw[j].p == raw[i].p && raw[j].q == raw[i].q) {
+      if (raw[j].kind == TriTriKind::kCrossing) crossing = true;
+      if (raw[j].side > 0) pos = true;
+      if (raw[j].side < 0) neg = true;
+      ++j;
+    }
+    if (crossing || (pos && neg)) {
+      kept.push_back(raw[i]);
+    } else {
+      ++pc.touching_edge_segments;
+    }
+    i = j;
+  }
+
+  // 3. Points: unique, sorted by key; canonical coordinates.
+  pc.points.reserve(kept.size() * 2);
+  for (const RawSegment& s : kept) {
+    pc.points.push_back(s.p);
+    pc.points.push_back(s.q);
+  }
+  std::sort(pc.points.begin(), pc.points.end());
+  pc.points.erase(std::unique(pc.points.begin(), pc.points.end()), pc.points.end());
+  auto index_of = [&](const SymPoint& p) {
+    return static_cast<int32_t>(std::lower_bound(pc.points.begin(), pc.points.end(), p) -
+                                pc.points.begin());
+  };
+  pc.positions.reserve(pc.points.size());
+  for (const SymPoint& p : pc.points) {
+    pc.positions.push_back(construct_point(p, a.vertices.data(), a.triangles.data(),
+                                           b.vertices.data(), b.triangles.data()));
+  }
+  pc.segments.reserve(kept.size());
+  for (const RawSegment& s : kept) {
+    int32_t ip = index_of(s.p), iq = index_of(s.q);
+    if (!s.forward) std::swap(ip, iq);
+    pc.segments.push_back({ip, iq, s.tri_a, s.tri_b});
+  }
+
+  // 4. Chain. Adjacency in CSR form; each segment used once. Walks follow the
+  // segments' orientation where they can, so curves come out consistently
+  // oriented; they start at odd-degree points (open curves) first, then at the
+  // smallest unused point (closed curves).
+  const int32_t np = static_cast<int32_t>(pc.points.size());
+  const int32_t ns = static_cast<int32_t>(pc.segments.size());
+  std::vector<int32_t> offset(np + 1, 0), incident(2 * ns);
+  for (const CurveSegment& s : pc.segments) ++offset[s.p + 1], ++offset[s.q + 1];
+  for (int32_t i = 0; i < np; ++i) offset[i + 1] += offset[i];
+  {
+    std::vector<int32_t> fill(offset.begin(), offset.end() - 1);
+    for (int32_t k = 0; k < ns; ++k) {
+      incident[fill[pc.segments[k].p]++] = k;
+      incident[fill[pc.segments[k].q]++] = k;
+    }
+  }
+  std::vector<char> used(ns, 0);
+  auto next_segment = [&](int32_t node) {
+    int32_t backward = -1;
+    for (int32_t i = offset[node]; i < offset[node + 1]; ++i) {
+      int32_t k = incident[i];
+      if (used[k]) continue;
+      if (pc.segments[k].p == node) return k;  // follows the orientation
+      if (backward < 0) backward = k;
+    }
+    return backward;
+  };
+  auto walk = [&](int32_t start) {
+    Curve c;
+    int32_t node = start;
+    c.points.push_back(node);
+    for (int32_t k = next_segment(node); k >= 0; k = next_segment(node)) {
+      used[k] = 1;
+      c.segments.push_back(k);
+      const CurveSegment& s = pc.segments[k];
+      node = s.p == node ? s.q : s.p;
+      if (node == start) {
+        c.closed = true;
+        break;
+      }
+      c.points.push_back(node);
+    }
+    return c;
+  };
+  auto degree = [&](int32_t n) { return offset[n + 1] - offset[n]; };
+  for (int32_t n = 0; n < np; ++n) {
+    while (degree(n) % 2 == 1 && next_segment(n) >= 0) pc.curves.push_back(walk(n));
+  }
+  for (int32_t n = 0; n < np; ++n) {
+    while (next_segment(n) >= 0) pc.curves.push_back(walk(n));
+  }
+
+  // 5. Per-curve figures.
+  for (Curve& c : pc.curves) {
+    for (int32_t p : c.points) c.box.extend(pc.positions[p]);
+    for (int32_t k : c.segments) {
+      const CurveSegment& s = pc.segments[k];
+      c.length += (pc.positions[s.q] - pc.positions[s.p]).norm();
+      c.crossed_a.push_back(s.tri_a);
+      c.crossed_b.push_back(s.tri_b);
+    }
+    sort_unique(c.crossed_a);
+    sort_unique(c.crossed_b);
+    pc.crossed_a.insert(pc.crossed_a.end(), c.crossed_a.begin(), c.crossed_a.end());
+    pc.crossed_b.insert(pc.crossed_b.end(), c.crossed_b.begin(), c.crossed_b.end());
+    if (!c.closed) {
+      const SymPoint& e = pc.points[c.points.back()];
+      std::string where = "point (" + simplex_name(e.on_a) + " of tow " + std::to_string(tow_a) +
+                          ", " + simplex_name(e.on_b) + " of tow " + std::to_string(tow_b) + ")";
+      if (!opt.tow_a_closed || !opt.tow_b_closed) {
+        c.open_reason = "runs into an open or non-manifold edge at " + where;
+      } else if (pc.contacts > 0 || pc.touching_edge_segments > 0) {
+        c.open_reason = "runs into a contact region (touching or coplanar faces) at " + where;
+      } else if (pc.degenerate > 0) {
+        c.open_reason = "ends at a zero-area triangle at " + where;
+      } else {
+        c.open_reason = "ends at " + where;
+      }
+    }
+  }
+  sort_unique(pc.crossed_a);
+  sort_unique(pc.crossed_b);
+  pc.status = !pc.curves.empty() ? PairStatus::kIntersecting
+              : (pc.contacts > 0 || pc.touching_edge_segments > 0) ? PairStatus::kContact
+                                                                    : PairStatus::kDisjoint;
+  return pc;
+}
+
+namespace {
+
+// Do segments (p0, p1) and (q0, q1), lying in one triangle's plane, meet?
+// Exact signs on the (rounded) coordinates, in the projection dropping `axis`.
+bool segments_meet(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec3& q1, int axis) {
+  int o1 = orient2d_drop(p0, p1, q0, axis), o2 = orient2d_drop(p0, p1, q1, axis);
+  int o3 = orient2d_drop(q0, q1, p0, axis), o4 = orient2d_drop(q0, q1, p1, axis);
+  if (o1 * o2 > 0 || o3 * o4 > 0) return false;
+  if (o1 == 0 && o2 == 0) {  // collinear in projection: overlap of ranges
+    auto lo = [](double a, double b) { return std::min(a, b); };
+    auto hi = [](double a, double b) { return std::max(a, b); };
+    int c = (axis + 1) % 3;
+    return !(hi(p0[c], p1[c]) < lo(q0[c], q1[c]) || hi(q0[c], q1[c]) < lo(p0[c], p1[c]));
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<Junction> find_junctions(const std::vector<PairCurves>& pairs) {
+  // Every segment, filed under the triangle of each of its two tows.
+  struct Entry {
+    int32_t tow, tri, pair, seg;
+  };
+  std::vector<Entry> entries;
+  for (int32_t i = 0; i < static_cast<int32_t>(pairs.size()); ++i) {
+    const PairCurves& pc = pairs[i];
+    for (int32_t k = 0; k < static_cast<int32_t>(pc.segments.size()); ++k) {
+      entries.push_back({pc.tow_a, pc.segments[k].tri_a, i, k});
+      entries.push_back({pc.tow_b, pc.segments[k].tri_b, i, k});
+    }
+  }
+  std::sort(entries.begin(), entries.end(), [](const Entry& x, const Entry& y) {
+    return std::tie(x.tow, x.tri, x.pair, x.seg) < std::tie(y.tow, y.tri, y.pair, y.seg);
+  });
+  std::vector<Junction> out;
+  for (size_t i = 0; i < entries.size();) {
+    size_t j = i;
+    while (j < entries.size() && entries[j].tow == entries[i].tow && entries[j].tri == entries[i].tri) ++j;
+    if (entries[i].pair != entries[j - 1].pair) {
+      // Segments of different pairs on one triangle: test them against each other.
+      std::map<std::pair<int32_t, int32_t>, Vec3> met;
+      for (size_t u = i; u < j; ++u) {
+        for (size_t w = u + 1; w < j; ++w) {
+          if (entries[u].pair == entries[w].pair) continue;
+          const PairCurves& pu = pairs[entries[u].pair];
+          const PairCurves& pw = pairs[entries[w].pair];
+          const CurveSegment& su = pu.segments[entries[u].seg];
+          const CurveSegment& sw = pw.segments[entries[w].seg];
+          const Vec3 &a0 = pu.positions[su.p], &a1 = pu.positions[su.q];
+          const Vec3 &b0 = pw.positions[sw.p], &b1 = pw.positions[sw.q];
+          Vec3 n = (a1 - a0).cross(b1 - b0);
+          if (n.squaredNorm() == 0) n = (a1 - a0).cross(b0 - a0);
+          int axis = 2;
+          n.cwiseAbs().maxCoeff(&axis);
+          if (!segments_meet(a0, a1, b0, b1, axis)) continue;
+          auto key = std::make_pair(entries[u].pair, entries[w].pair);
+          if (!met.count(key)) met[key] = 0.25 * (a0 + a1 + b0 + b1);
+        }
+      }
+      for (const auto& [key, pos] : met) {
+        out.push_back({entries[i].tow, entries[i].tri, key.first, key.second, pos});
+      }
+    }
+    i = j;
+  }
+  return out;
+}
+
+}  // namespace rve

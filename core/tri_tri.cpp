@@ -1,0 +1,275 @@
+#include "core/tri_tri.h"
+
+#include "core/predicates.h"
+
+#include <cmath>
+
+namespace rve {
+namespace {
+
+// A point of T ^ plane(other) on the line L: the simplex of T it lies on, and
+// an oriented edge (x, y) of T through it with (y - x) . n_other < 0, used to
+// order it along L against the other triangle's points.
+struct Feature {
+  Simplex simplex;
+  int8_t x, y;  // local corner indices of T
+};
+
+// T ^ plane(other) as an interval [lo, hi] along the direction n_T x n_other.
+struct Interval {
+  Feature lo, hi;
+  bool single = false;   // one point (T touches the plane at a vertex)
+  bool on_edge = false;  // T has an edge in the plane: the interval is that edge
+  int8_t alone_sign = 0;  // sign of the corner alone on its side of the plane
+  Simplex interior;      // simplex of T holding the interval's inner points
+};
+
+// s[i]: side of corner i w.r.t. the other plane; not all equal and nonzero,
+// not all zero.
+Interval plane_interval(const TriRef& t, const int s[3]) {
+  Interval iv;
+  auto edge_or_vertex = [&](int k, int i) {
+    return s[i] == 0 ? Simplex::vertex(t.v[i]) : Simplex::edge(t.v[k], t.v[i]);
+  };
+  // The corner alone on its side: nonzero and the other two zero or opposite.
+  int k = -1;
+  for (int c = 0; c < 3; ++c) {
+    if (s[c] != 0 && s[(c + 1) % 3] != s[c] && s[(c + 2) % 3] != s[c]) {
+      k = c;
+      break;
+    }
+  }
+  if (k < 0) {
+    // (sigma, sigma, 0): T touches the plane at one vertex z.
+    int z = s[0] == 0 ? 0 : (s[1] == 0 ? 1 : 2);
+    int o = (z + 1) % 3;
+    Feature f{Simplex::vertex(t.v[z]), 0, 0};
+    f.x = static_cast<int8_t>(s[o] > 0 ? o : z);
+    f.y = static_cast<int8_t>(s[o] > 0 ? z : o);
+    iv.lo = iv.hi = f;
+    iv.single = true;
+    iv.interior = f.simplex;
+    return iv;
+  }
+  const int i = (k + 1) % 3, j = (k + 2) % 3;
+  const int sigma = s[k];
+  auto oriented = [&](int other) {
+    Feature f{edge_or_vertex(k, other), 0, 0};
+    f.x = static_cast<int8_t>(sigma > 0 ? k : other);
+    f.y = static_cast<int8_t>(sigma > 0 ? other : k);
+    return f;
+  };
+  Feature fi = oriented(i), fj = oriented(j);
+  // With corner k alone on the positive side and (k, i, j) counter-clockwise
+  // about n_T, the point on edge (k, j) comes first along n_T x n_other.
+  iv.lo = sigma > 0 ? fj : fi;
+  iv.hi = sigma > 0 ? fi : fj;
+  iv.alone_sign = static_cast<int8_t>(sigma);
+  iv.on_edge = s[i] == 0 && s[j] == 0;
+  iv.interior = iv.on_edge ? Simplex::edge(t.v[i], t.v[j]) : Simplex::face(t.f);
+  return iv;
+}
+
+// Order along d = nA x nB of a point of A ^ L and a point of B ^ L:
+// negative when the A point comes first, 0 when they coincide.
+int compare(const TriRef& a, const Feature& fa, const TriRef& b, const Feature& fb) {
+  return -orient3d(*a.p[fa.x], *a.p[fa.y], *b.p[fb.x], *b.p[fb.y]);
+}
+
+// Coplanar triangles: do they share a point? 2D separating-axis test on the
+// projection that drops the dominant axis of the normal (exact signs).
+bool coplanar_overlap(const TriRef& a, const TriRef& b) {
+  Vec3 n = (*a.p[1] - *a.p[0]).cross(*a.p[2] - *a.p[0]);
+  if (n.squaredNorm() == 0) n = (*b.p[1] - *b.p[0]).cross(*b.p[2] - *b.p[0]);
+  int axis = 0;
+  n.cwiseAbs().maxCoeff(&axis);
+  auto separated_by = [axis](const TriRef& t, const TriRef& o) {
+    int orient = orient2d_drop(*t.p[0], *t.p[1], *t.p[2], axis);
+    if (orient == 0) return false;  // degenerate in projection: no separating edge here
+    for (int e = 0; e < 3; ++e) {
+      const Vec3& u = *t.p[e];
+      const Vec3& w = *t.p[(e + 1) % 3];
+      bool all_out = true;
+      for (int c = 0; c < 3 && all_out; ++c) {
+        all_out = orient2d_drop(u, w, *o.p[c], axis) * orient < 0;
+      }
+      if (all_out) return true;
+    }
+    return false;
+  };
+  return !separated_by(a, b) && !separated_by(b, a);
+}
+
+bool is_degenerate(const TriRef& t) { return collinear3d(*t.p[0], *t.p[1], *t.p[2]); }
+
+// A zero-area triangle `z` (a segment) against a proper triangle `t`: when the
+// segment pierces t's interior, the crossing is one point reached through two
+// of z's edges; it is returned as a zero-length connector between those two
+// edge points, so curves passing through z stay closed.
+TriTriResult degenerate_crossing(const TriRef& z, const TriRef& t, bool z_is_a) {
+  TriTriResult r;
+  r.kind = TriTriKind::kDegenerate;
+  int s[3];
+  for (int c = 0; c < 3; ++c) s[c] = orient3d(*t.p[0], *t.p[1], *t.p[2], *z.p[c]);
+  if (s[0] == s[1] && s[1] == s[2]) {
+    if (s[0] != 0) r.kind = TriTriKind::kDisjoint;
+    return r;  // all coplanar: contact-like, reported as degenerate
+  }
+  // The two extreme corners of z's segment (the pair farthest apart).
+  int e0 = 0, e1 = 1;
+  double best = -1;
+  for (int c = 0; c < 3; ++c) {
+    double d = (*z.p[c] - *z.p[(c + 1) % 3]).squaredNorm();
+    if (d > best) best = d, e0 = c, e1 = (c + 1) % 3;
+  }
+  const int mid = 3 - e0 - e1;
+  if (s[e0] == s[e1] && s[e0] != 0) {
+    if (s[mid] == s[e0] || s[mid] == 0) r.kind = TriTriKind::kDisjoint;
+    return r;
+  }
+  // Does the line of z pierce t's interior? Signs of z's line against t's edges.
+  int o[3];
+  for (int c = 0; c < 3; ++c) o[c] = orient3d(*z.p[e0], *z.p[e1], *t.p[c], *t.p[(c + 1) % 3]);
+  if (!((o[0] > 0 && o[1] > 0 && o[2] > 0) || (o[0] < 0 && o[1] < 0 && o[2] < 0))) {
+    bool any_pos = o[0] > 0 || o[1] > 0 || o[2] > 0, any_neg = o[0] < 0 || o[1] < 0 || o[2] < 0;
+    if (any_pos && any_neg) r.kind = TriTriKind::kDisjoint;
+    return r;  // through t's boundary: left to the proper neighbours
+  }
+  if (s[e0] == 0 || s[e1] == 0 || s[mid] == 0) return r;  // through a vertex of z
+  // The plane cuts the long edge (e0, e1) and exactly one short edge.
+  const int other = s[mid] != s[e0] ? e0 : e1;
+  SymPoint p, q;
+  Simplex long_edge = Simplex::edge(z.v[e0], z.v[e1]);
+  Simplex short_edge = Simplex::edge(z.v[mid], z.v[other]);
+  if (z_is_a) {
+    p = {long_edge, Simplex::face(t.f)};
+    q = {short_edge, Simplex::face(t.f)};
+  } else {
+    p = {Simplex::face(t.f), long_edge};
+    q = {Simplex::face(t.f), short_edge};
+  }
+  r.kind = TriTriKind::kCrossing;
+  r.p = p;
+  r.q = q;
+  return r;
+}
+
+}  // namespace
+
+TriTriResult intersect_triangles(const TriRef& a, const TriRef& b) {
+  TriTriResult r;
+  int sa[3], sb[3];
+  for (int c = 0; c < 3; ++c) sa[c] = orient3d(*b.p[0], *b.p[1], *b.p[2], *a.p[c]);
+  if (sa[0] == sa[1] && sa[1] == sa[2] && sa[0] != 0) return r;  // A on one side of plane(B)
+  for (int c = 0; c < 3; ++c) sb[c] = orient3d(*a.p[0], *a.p[1], *a.p[2], *b.p[c]);
+  if (sb[0] == sb[1] && sb[1] == sb[2] && sb[0] != 0) return r;  // B on one side of plane(A)
+
+  const bool deg_a = sb[0] == 0 && sb[1] == 0 && sb[2] == 0 && is_degenerate(a);
+  const bool deg_b = sa[0] == 0 && sa[1] == 0 && sa[2] == 0 && is_degenerate(b);
+  if (deg_a || deg_b) {
+    if (deg_a && deg_b) {
+      r.kind = TriTriKind::kDegenerate;
+      return r;
+    }
+    return deg_a ? degenerate_crossing(a, b, true) : degenerate_crossing(b, a, false);
+  }
+  if (sa[0] == 0 && sa[1] == 0 && sa[2] == 0) {
+    r.kind = coplanar_overlap(a, b) ? TriTriKind::kCoplanar : TriTriKind::kDisjoint;
+    return r;
+  }
+
+  const Interval ia = plane_interval(a, sa);
+  // B's interval is ordered along nB x nA = -d: reverse it to order along d.
+  Interval ib = plane_interval(b, sb);
+  std::swap(ib.lo, ib.hi);
+
+  // Disjoint or touching at one point?
+  const int c_hi_lo = compare(a, ia.hi, b, ib.lo);
+  if (c_hi_lo < 0) return r;
+  const int c_lo_hi = compare(a, ia.lo, b, ib.hi);
+  if (c_lo_hi > 0) return r;
+  if (c_hi_lo == 0 || c_lo_hi == 0 || ia.single || ib.single) {
+    r.kind = TriTriKind::kTouching;
+    return r;
+  }
+  // The segment: from the later of the two starts to the earlier of the two ends.
+  auto endpoint = [&](const Feature& fa, const Feature& fb, int c, bool start) {
+    // c = order of fa vs fb; at a start the later one wins, at an end the earlier.
+    if (c == 0) return SymPoint{fa.simplex, fb.simplex};
+    bool take_a = start ? c > 0 : c < 0;
+    return take_a ? SymPoint{fa.simplex, ib.interior} : SymPoint{ia.interior, fb.simplex};
+  };
+  r.p = endpoint(ia.lo, ib.lo, compare(a, ia.lo, b, ib.lo), true);
+  r.q = endpoint(ia.hi, ib.hi, compare(a, ia.hi, b, ib.hi), false);
+  if (ia.on_edge && ib.on_edge) {
+    r.kind = TriTriKind::kTouching;  // edges of both on one line
+  } else if (ia.on_edge) {
+    r.kind = TriTriKind::kOnEdgeA;
+    r.side = ia.alone_sign;
+  } else if (ib.on_edge) {
+    r.kind = TriTriKind::kOnEdgeB;
+    r.side = ib.alone_sign;
+  } else {
+    r.kind = TriTriKind::kCrossing;
+  }
+  return r;
+}
+
+void intersect_candidates(const Tow& a, const Tow& b, const int32_t* tri_a, const int32_t* tri_b,
+                          size_t n, std::vector<PairHit>& out) {
+  auto ref = [](const Tow& t, int32_t f) {
+    const Tri& tr = t.triangles[f];
+    return TriRef{{&t.vertices[tr[0]], &t.vertices[tr[1]], &t.vertices[tr[2]]},
+                  {tr[0], tr[1], tr[2]},
+                  f};
+  };
+  for (size_t i = 0; i < n; ++i) {
+    TriTriResult r = intersect_triangles(ref(a, tri_a[i]), ref(b, tri_b[i]));
+    if (r.kind != TriTriKind::kDisjoint) out.push_back({tri_a[i], tri_b[i], r});
+  }
+}
+
+namespace {
+
+// Intersection of line (u, v) with the plane of triangle (p0, p1, p2).
+Vec3 line_plane(const Vec3& u, const Vec3& v, const Vec3& p0, const Vec3& p1, const Vec3& p2) {
+  const Vec3 n = (p1 - p0).cross(p2 - p0);
+  const Vec3 e = v - u;
+  const double den = e.dot(n);
+  const double t = den != 0 ? (p0 - u).dot(n) / den : 0.5;
+  return u + t * e;
+}
+
+// Point of line (u, v) closest to line (p, q).
+Vec3 line_line(const Vec3& u, const Vec3& v, const Vec3& p, const Vec3& q) {
+  const Vec3 e = v - u, f = q - p, w = u - p;
+  const double a = e.dot(e), b = e.dot(f), c = f.dot(f), d = e.dot(w), g = f.dot(w);
+  const double den = a * c - b * b;
+  const double t = den != 0 ? (b * g - c * d) / den : 0.5;
+  return u + t * e;
+}
+
+}  // namespace
+
+Vec3 construct_point(const SymPoint& sp, const Vec3* va, const Tri* fa, const Vec3* vb,
+                     const Tri* fb) {
+  const Simplex& x = sp.on_a;
+  const Simplex& y = sp.on_b;
+  if (x.dim == 0) return va[x.a];
+  if (y.dim == 0) return vb[y.a];
+  if (x.dim == 1 && y.dim == 2) {
+    const Tri& t = fb[y.a];
+    return line_plane(va[x.a], va[x.b], vb[t[0]], vb[t[1]], vb[t[2]]);
+  }
+  if (x.dim == 2 && y.dim == 1) {
+    const Tri& t = fa[x.a];
+    return line_plane(vb[y.a], vb[y.b], va[t[0]], va[t[1]], va[t[2]]);
+  }
+  if (x.dim == 1 && y.dim == 1) return line_line(va[x.a], va[x.b], vb[y.a], vb[y.b]);
+  // (face, face) names no point; return the first face's centroid as a
+  // deterministic fallback (callers never ask for it).
+  const Tri& t = fa[x.a];
+  return (va[t[0]] + va[t[1]] + va[t[2]]) / 3.0;
+}
+
+}  // namespace rve
