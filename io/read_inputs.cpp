@@ -1,0 +1,76 @@
+#include "io/read_inputs.h"
+
+#include "core/error.h"
+#include "io/h5_store.h"
+#include "io/sha256.h"
+
+#include <algorithm>
+#include <filesystem>
+
+namespace rve::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+bool is_hdf5(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".h5" || ext == ".hdf5";
+}
+
+}  // namespace
+
+std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
+  std::vector<std::string> files;
+  for (const std::string& in : inputs) {
+    std::error_code ec;
+    if (fs::is_directory(in, ec)) {
+      std::vector<std::string> found;
+      for (const auto& entry : fs::directory_iterator(in, ec)) {
+        const std::string p = entry.path().string();
+        if (entry.is_regular_file() && format_from_extension(p)) found.push_back(p);
+      }
+      if (found.empty()) throw Error("folder holds no mesh file (.stl, .obj, .ply, .off)", {.file = in});
+      std::sort(found.begin(), found.end());
+      files.insert(files.end(), found.begin(), found.end());
+    } else if (fs::exists(in, ec)) {
+      if (!is_hdf5(in) && !format_from_extension(in)) {
+        throw Error("unknown input format (expected .stl, .obj, .ply, .off, .h5)", {.file = in});
+      }
+      files.push_back(in);
+    } else {
+      throw Error("no such file or folder", {.file = in});
+    }
+  }
+  return files;
+}
+
+Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt) {
+  Rve rve;
+  Box3 domain;  // union of the HDF5 domains and the mesh files' tow bounds
+  for (const std::string& file : expand_inputs(inputs)) {
+    InputFile record;
+    record.path = file;
+    record.bytes = fs::file_size(file);
+    record.sha256 = sha256_file(file);
+    if (is_hdf5(file)) {
+      Rve part = read_rve_hdf5(file);
+      domain.extend(part.domain);
+      rve.periodic = part.periodic;
+      rve.units = part.units;
+      for (Tow& t : part.tows) rve.tows.push_back(std::move(t));
+    } else {
+      for (Tow& t : read_mesh_file(file, opt.mesh)) {
+        domain.extend(t.bounds());
+        rve.tows.push_back(std::move(t));
+      }
+    }
+    rve.provenance.inputs.push_back(std::move(record));
+  }
+  if (rve.tows.empty()) throw Error("the inputs hold no tow");
+  rve.domain = domain;
+  return rve;
+}
+
+}  // namespace rve::io

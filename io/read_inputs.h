@@ -1,0 +1,31 @@
+// The command line's INPUT... forms, read into one RVE.
+//
+// Each input is one of: a mesh file (STL, OBJ, PLY, OFF: one tow, or one tow
+// per shell / group on request), a folder (its mesh files, sorted by name,
+// each as above), or an RVE in HDF5 (.h5/.hdf5: its tows, domain, periodicity
+// and units). Tows are numbered in the order the inputs are given. The
+// provenance records every file read with its SHA-256 and size.
+#pragma once
+
+#include "core/rve.h"
+#include "io/mesh_formats.h"
+
+#include <string>
+#include <vector>
+
+namespace rve::io {
+
+struct InputOptions {
+  ReadOptions mesh;  // split_shells / split_groups for mesh files
+};
+
+// Throws rve::Error naming the input when it does not exist, has an unknown
+// extension, a folder holds no mesh file, or a file is malformed. When several
+// HDF5 RVEs or a mix of HDF5 and mesh files are given, the domain is the union
+// of the HDF5 domains and the tows' bounds.
+Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt = {});
+
+// The files read_inputs would read for `inputs`, in order (folders expanded).
+std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs);
+
+}  // namespace rve::io

@@ -1,0 +1,140 @@
+#include "parallel/detect.h"
+
+#include "core/tri_tri.h"
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+
+namespace rve::parallel {
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Runs the narrow phase over one tow pair's candidates.
+std::vector<PairHit> narrow(const std::vector<Tow>& tows, const TowPairCandidates& c) {
+  std::vector<int32_t> ta(c.pairs.size()), tb(c.pairs.size());
+  for (size_t i = 0; i < c.pairs.size(); ++i) ta[i] = c.pairs[i].tri_a, tb[i] = c.pairs[i].tri_b;
+  std::vector<PairHit> hits;
+  intersect_candidates(tows[c.tow_a], tows[c.tow_b], ta.data(), tb.data(), ta.size(), hits);
+  return hits;
+}
+
+}  // namespace
+
+int64_t DetectResult::intersecting_pairs() const {
+  return std::count_if(pairs.begin(), pairs.end(),
+                       [](const PairCurves& p) { return p.status == PairStatus::kIntersecting; });
+}
+int64_t DetectResult::contact_pairs() const {
+  return std::count_if(pairs.begin(), pairs.end(),
+                       [](const PairCurves& p) { return p.status == PairStatus::kContact; });
+}
+int64_t DetectResult::curves() const {
+  int64_t n = 0;
+  for (const PairCurves& p : pairs) n += static_cast<int64_t>(p.curves.size());
+  return n;
+}
+int64_t DetectResult::closed_curves() const {
+  int64_t n = 0;
+  for (const PairCurves& p : pairs) n += p.closed_curves();
+  return n;
+}
+double DetectResult::curve_length() const {
+  double s = 0;  // fixed order: deterministic
+  for (const PairCurves& p : pairs) s += p.length();
+  return s;
+}
+
+DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
+                    const ProgressFn& progress) {
+  const auto t_start = std::chrono::steady_clock::now();
+  auto report = [&](const char* stage, int64_t done, int64_t total) {
+    if (progress) progress(stage, done, total);
+  };
+  DetectResult out;
+
+  // 1. Broad phase (self pairs too when checking for self-intersections).
+  BroadPhaseOptions bo = opt.broad;
+  bo.self_pairs = opt.check_self;
+  report("broad phase", 0, 1);
+  BroadPhaseResult bp = broad_phase(tows, bo);
+  out.timings.bvh = bp.bvh_seconds;
+  out.timings.broad = bp.collide_seconds;
+  out.candidate_tow_pairs = bp.candidate_tow_pairs;
+  report("broad phase", 1, 1);
+
+  std::vector<const TowPairCandidates*> self, cross;
+  for (const TowPairCandidates& c : bp.pairs) {
+    (c.tow_a == c.tow_b ? self : cross).push_back(&c);
+    if (c.tow_a != c.tow_b) out.candidate_triangle_pairs += static_cast<int64_t>(c.pairs.size());
+  }
+
+  // 2. Self-intersections: any non-adjacent pair of triangles of one tow that meet.
+  auto t0 = std::chrono::steady_clock::now();
+  std::vector<SelfIntersection> self_found(self.size());
+  tbb::parallel_for(size_t(0), self.size(), [&](size_t k) {
+    std::vector<PairHit> hits = narrow(tows, *self[k]);
+    SelfIntersection& s = self_found[k];
+    s.tow = self[k]->tow_a;
+    for (const PairHit& h : hits) {
+      if (h.result.kind == TriTriKind::kDisjoint) continue;
+      ++s.triangle_pairs;
+      if (s.examples.size() < 10) s.examples.emplace_back(h.tri_a, h.tri_b);
+    }
+  });
+  std::vector<bool> refused(tows.size(), false);
+  for (SelfIntersection& s : self_found) {
+    if (s.triangle_pairs == 0) continue;
+    refused[s.tow] = true;
+    out.self_intersections.push_back(std::move(s));
+  }
+  out.timings.self = seconds_since(t0);
+
+  // 3. Narrow phase per tow pair, then curves per tow pair: TBB tasks, one
+  // slot per pair, so results do not depend on scheduling.
+  const size_t np = cross.size();
+  out.pairs.resize(np);
+  std::vector<std::vector<PairHit>> hits(np);
+  std::atomic<int64_t> done{0};
+  const bool main_thread_reports = static_cast<bool>(progress);
+  t0 = std::chrono::steady_clock::now();
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k != r.end(); ++k) {
+      if (refused[cross[k]->tow_a] || refused[cross[k]->tow_b]) continue;
+      hits[k] = narrow(tows, *cross[k]);
+    }
+    done += static_cast<int64_t>(r.size());
+  });
+  out.timings.narrow = seconds_since(t0);
+  if (main_thread_reports) report("narrow phase", done.load(), static_cast<int64_t>(np));
+
+  t0 = std::chrono::steady_clock::now();
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k != r.end(); ++k) {
+      const int32_t a = cross[k]->tow_a, b = cross[k]->tow_b;
+      CurveOptions co;
+      if (!opt.tow_closed.empty())
+        co.tow_a_closed = opt.tow_closed[a], co.tow_b_closed = opt.tow_closed[b];
+      out.pairs[k] = build_curves(a, b, tows[a], tows[b], std::move(hits[k]), co);
+    }
+  });
+  for (size_t k = 0; k < np; ++k) {
+    if (refused[cross[k]->tow_a] || refused[cross[k]->tow_b]) {
+      out.skipped_pairs.push_back(static_cast<int32_t>(k));
+    }
+  }
+  out.junctions = find_junctions(out.pairs);
+  out.timings.curves = seconds_since(t0);
+  report("curves", static_cast<int64_t>(np), static_cast<int64_t>(np));
+  out.timings.total = seconds_since(t_start);
+  return out;
+}
+
+}  // namespace rve::parallel
