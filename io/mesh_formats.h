@@ -1,0 +1,109 @@
+// Tow mesh files: STL, OBJ, PLY and OFF readers and writers.
+//
+// Reading
+//   read_mesh_file(path) returns one tow per file (named after the file's
+//   stem), or, on request, one tow per connected shell or per named group.
+//   - STL, binary or ASCII (told apart by the binary size rule, then by the
+//     `solid ... facet` keywords). STL is a single-precision format: ASCII
+//     values are rounded to the nearest float, so both encodings of one mesh
+//     read equal. Corners are welded by exact coordinate equality (-0.0 and
+//     0.0 weld), vertices numbered in order of first appearance. Each `solid`
+//     of an ASCII file is a group.
+//   - OBJ: `v` (a fourth weight or colour values are ignored), `f` with the
+//     forms v, v/vt, v//vn, v/vt/vn and negative (relative) indices; polygons
+//     become fans (v0, vi, vi+1). `o` and `g` start a group named by the rest
+//     of the line. vt/vn indices are checked, their data ignored; `l`, `p`,
+//     `s`, `usemtl`, `mtllib` and unknown statements are ignored; free-form
+//     geometry (`curv`, `surf`, ...) and line continuations are refused.
+//   - PLY 1.0: ascii, binary_little_endian and binary_big_endian; x, y, z of
+//     any scalar type; a face list `vertex_indices` (or `vertex_index`) with
+//     any integer count and index type, polygons as fans; every other
+//     property and element is skipped by its declared type.
+//   - OFF (also COFF, NOFF, CNOFF, STOFF): extra values after a vertex's
+//     three coordinates and after a face's indices (colours) are ignored.
+//   Indexed formats (OBJ, PLY, OFF) keep the file's vertices and their order,
+//   unreferenced ones included; nothing is welded. Degenerate triangles
+//   (repeated or collinear vertices) are kept as they are: repair is not the
+//   reader's business.
+//
+//   Bad input throws rve::Error whose context names the file, the tow and the
+//   line (text) or byte offset (binary) and element: truncated data, counts
+//   that disagree with the file, indices out of range, NaN/Inf coordinates,
+//   unsupported PLY types or formats, meshes without triangles. Counts in a
+//   header are checked against the file size before anything is allocated.
+//   A reader never returns a partial mesh.
+//
+// Writing
+//   OBJ, OFF and ASCII PLY write doubles in the shortest form that parses back
+//   to the same bits; binary PLY writes double properties; so these read back
+//   bit for bit (vertex order and triangles included). STL writes float32
+//   (binary by default, ASCII on request) and reads back equal to the
+//   float-rounded mesh, welded. Files are written atomically (io/atomic_file.h)
+//   and an output that names one of `protected_inputs` is refused.
+//
+// Thread-safety: every function is reentrant; distinct files may be read and
+// written from many threads at once.
+#pragma once
+
+#include "core/rve.h"
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace rve::io {
+
+enum class MeshFormat { kStl, kObj, kPly, kOff };
+
+// Format named by the path's extension (case-insensitive: .stl .obj .ply
+// .off); nullopt for any other.
+std::optional<MeshFormat> format_from_extension(std::string_view path);
+
+// "STL", "OBJ", "PLY", "OFF".
+std::string_view format_name(MeshFormat format);
+
+struct ReadOptions {
+  bool split_shells = false;  // one tow per connected shell (see rve::compute_shells)
+  bool split_groups = false;  // one tow per OBJ o/g group or ASCII STL solid
+  std::optional<MeshFormat> format;  // overrides the extension when set
+};
+
+// Reads one mesh file into >= 1 tows.
+//   Default: one tow named after the file's stem ("dir/yarn_0.stl" -> "yarn_0"),
+//   holding every vertex and triangle of the file.
+//   split_groups: one tow per group, in order of first appearance, named after
+//   the group ("" or no group: the stem); files without groups give one tow.
+//   split_shells: one tow per shell, named "<name>.<k>" with k the shell
+//   number of compute_shells (so by smallest triangle index), even when there
+//   is a single shell. With both, groups are split first, then shells.
+//   Split tows hold only the vertices their triangles use, in the file's
+//   order, and their triangles in the file's order.
+// Throws rve::Error (see above); the error's tow is the file's stem.
+std::vector<Tow> read_mesh_file(const std::string& path, const ReadOptions& options = {});
+
+// The same from bytes in memory; `name` plays the stem's part and `source`
+// the file name in error messages.
+std::vector<Tow> read_mesh_bytes(std::string_view bytes, MeshFormat format,
+                                 const std::string& name, const ReadOptions& options = {},
+                                 const std::string& source = "");
+
+struct WriteOptions {
+  bool ascii = false;  // STL and PLY: ASCII instead of binary (OBJ and OFF are text)
+};
+
+// The bytes of `tow` in `format`. Throws rve::Error (with the tow's name and
+// the offending vertex or triangle) when the tow has no triangles, an index
+// out of range, a non-finite coordinate, or (STL) a coordinate beyond float
+// range or more than 2^32-1 triangles.
+std::string encode_mesh(const Tow& tow, MeshFormat format, const WriteOptions& options = {});
+
+// Writes encode_mesh(tow, format, options) to `path` atomically. Throws
+// rve::Error when `path` is one of `protected_inputs` (same file, by inode),
+// its directory does not exist, or the write fails; the old file is then left
+// as it was.
+void write_mesh_file(const std::string& path, const Tow& tow, MeshFormat format,
+                     const std::vector<std::string>& protected_inputs = {},
+                     const WriteOptions& options = {});
+
+}  // namespace rve::io
