@@ -1,0 +1,135 @@
+// Element quality of triangle meshes: per-triangle metrics and summaries per
+// tow or for a subset of its triangles (e.g. the ring around the curves), so
+// that meshes before and after a repair can be compared.
+//
+// Per triangle (a, b, c the side lengths, A the area, R and r the circum- and
+// inradius):
+//   aspect         R / (2 r) = a b c (a + b + c) / (16 A^2): 1 for an
+//                  equilateral triangle, growing without bound for needles
+//                  and caps, +inf when degenerate
+//   min_angle      smallest interior angle, degrees (opposite the shortest side)
+//   max_angle      largest interior angle, degrees (opposite the longest side)
+//   relative_area  A over the median A of the tow's triangles
+// A triangle whose floating-point cross product is zero (repeated or
+// collinear corners, or an area below the double range) is degenerate:
+// aspect +inf, min angle 0, max angle 180, area 0. (Validation decides
+// degeneracy exactly; quality is a floating-point measure.) When the tow's
+// median area is 0, relative areas are 0 for zero-area triangles and +inf for
+// the others.
+//
+// Angles are kept as cotangents (dot product over cross-product norm), which
+// decrease strictly with the angle; summaries select and bin on those and
+// convert only the reported values to degrees, so no per-triangle arctangent
+// is needed.
+//
+// Summaries:
+//   percentiles    nearest rank: of n values sorted ascending x_1 <= ... <= x_n,
+//                  the p-th percentile is x_k with k = max(1, ceil(p n / 100)),
+//                  computed in integers (p = 99.9 as 999 / 1000)
+//   histograms     fixed bin edges (the k*BinEdges constants below), so two
+//                  histograms of any two meshes are comparable; bin i counts
+//                  edges[i] <= x < edges[i + 1], except that the first bin also
+//                  takes everything below edges[1] and the last everything at or
+//                  above edges[n - 2] (open-ended)
+//   thresholds     aspect > 5, 10, 100; min angle < 5, 10 degrees
+//
+// Cost: compute() is one pass with no transcendental functions; summarize()
+// is about three passes over the selected triangles (an exact radix
+// selection for the percentiles). QualityMetrics keeps its buffers, so
+// re-using one object (one per thread) allocates once.
+//
+// Thread-safety: QualityMetrics is not shared between threads; distinct
+// objects are independent. triangle_quality is pure.
+#pragma once
+
+#include "core/rve.h"
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace rve {
+
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+
+inline constexpr std::array<double, 10> kAspectBinEdges = {1, 1.2, 1.5, 2, 3, 5, 10, 100, 1000, kInf};
+inline constexpr std::array<double, 10> kMinAngleBinEdges = {0, 1, 5, 10, 15, 20, 30, 40, 50, 60};
+inline constexpr std::array<double, 10> kMaxAngleBinEdges = {60, 70, 80, 90, 100, 120, 150, 170, 179, 180};
+inline constexpr std::array<double, 10> kRelativeAreaBinEdges = {0, 0.01, 0.1, 0.25, 0.5, 1, 2, 4, 10, kInf};
+inline constexpr int kNumBins = 9;
+
+// The metrics of one triangle (see above).
+struct TriangleQuality {
+  double aspect = 1;
+  double min_angle = 60;  // degrees
+  double max_angle = 60;  // degrees
+  double area = 0;
+};
+
+// Quality of triangle (a, b, c). Precondition: finite coordinates.
+TriangleQuality triangle_quality(const Vec3& a, const Vec3& b, const Vec3& c);
+
+// Nearest-rank position (1-based) of the num/den quantile among n >= 1 values:
+// max(1, ceil(n num / den)). Precondition: 0 <= num <= den, n num < 2^63.
+int64_t nearest_rank(int64_t n, int64_t num, int64_t den);
+
+// The nearest-rank num/den percentile of `values` (reordered; not empty).
+double percentile_nearest_rank(std::span<double> values, int64_t num, int64_t den);
+
+struct MetricSummary {
+  double min = 0, max = 0;
+  double p50 = 0, p99 = 0, p999 = 0;  // nearest rank, see above
+  std::array<int64_t, kNumBins> histogram{};  // over the metric's k*BinEdges
+};
+
+struct QualitySummary {
+  int64_t triangles = 0;     // in the selection
+  int64_t degenerate = 0;    // aspect = +inf
+  double median_area = 0;    // of the whole tow: the reference of relative_area
+  MetricSummary aspect, min_angle, max_angle, relative_area;
+  std::array<int64_t, 3> aspect_above{};     // aspect > 5, 10, 100
+  std::array<int64_t, 2> min_angle_below{};  // min angle < 5, 10 degrees
+};
+inline constexpr std::array<double, 3> kAspectThresholds = {5, 10, 100};
+inline constexpr std::array<double, 2> kMinAngleThresholds = {5, 10};
+
+// Per-triangle metrics of one tow (#F each), kept for summaries.
+class QualityMetrics {
+ public:
+  // Computes the metrics of every triangle of `tow`. Throws rve::Error naming
+  // the tow and triangle when an index is out of range or a coordinate is not
+  // finite. Reuses the buffers of an earlier call.
+  void compute(const Tow& tow);
+
+  int32_t size() const { return static_cast<int32_t>(aspect_.size()); }
+  double median_area() const { return median_area_; }
+  double aspect(int32_t f) const { return aspect_[f]; }
+  double min_angle(int32_t f) const;  // degrees
+  double max_angle(int32_t f) const;  // degrees
+  double area(int32_t f) const { return area_[f]; }
+  double relative_area(int32_t f) const;
+
+  // Summary over every triangle. Empty tow: all zero.
+  QualitySummary summarize();
+  // Summary over `triangles` (indices into the tow; repeats count twice).
+  // Throws rve::Error when an index is outside [0, size()).
+  QualitySummary summarize(std::span<const int32_t> triangles);
+
+ private:
+  std::string tow_;
+  std::vector<double> aspect_, cot_min_, cot_max_, area_;
+  double median_area_ = 0;
+  QualitySummary summarize_selection(int64_t n, const int32_t* subset);
+
+  // Scratch for the radix selection.
+  std::vector<uint32_t> top_, hist_;
+  std::vector<uint64_t> cand_, work_;
+};
+
+// compute(tow) then summarize() on a temporary QualityMetrics.
+QualitySummary tow_quality(const Tow& tow);
+
+}  // namespace rve
