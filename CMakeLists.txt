@@ -45,12 +45,12 @@ find_package(embree 3 CONFIG REQUIRED)
 set(HDF5_PREFER_PARALLEL OFF)
 find_package(HDF5 REQUIRED COMPONENTS C CXX HL)
 find_package(MPI REQUIRED COMPONENTS CXX)
-find_package(CLI11 CONFIG QUIET)
+find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(fmt CONFIG REQUIRED)
 find_package(spdlog CONFIG REQUIRED)
 
-set(RVE_WARNINGS -Wall -Wextra -Wno-unused-parameter)
+set(RVE_WARNINGS -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 
 # ---------------------------------------------------------------------------
 # Libraries: one target per folder. Only the folder's own dependencies are
@@ -84,9 +84,7 @@ add_executable(rverepair ${RVE_DRIVER_SOURCES})
 target_compile_options(rverepair PRIVATE ${RVE_WARNINGS})
 target_link_libraries(rverepair PRIVATE rve_parallel rve_io nlohmann_json::nlohmann_json
                       spdlog::spdlog fmt::fmt MPI::MPI_CXX)
-if(TARGET CLI11::CLI11)
-  target_link_libraries(rverepair PRIVATE CLI11::CLI11)
-endif()
+target_link_libraries(rverepair PRIVATE CLI11::CLI11)
 
 # ---------------------------------------------------------------------------
 # Tests and benchmarks

@@ -107,6 +107,18 @@ Handle untimed_plist(hid_t cls, const std::string& file) {
   return p;
 }
 
+// Dataset access with no chunk cache. Our datasets are written and read whole,
+// each chunk once: without a cache HDF5 moves unfiltered chunks straight
+// between the caller's buffer and the file (no copy), and filters each
+// deflated chunk once in a temporary buffer.
+Handle uncached_access(const std::string& file) {
+  Handle p = own(H5Pcreate(H5P_DATASET_ACCESS), Kind::kPropList, file,
+                 "cannot create a property list");
+  check(H5Pset_chunk_cache(p.get(), H5D_CHUNK_CACHE_NSLOTS_DEFAULT, 0, 1.0), file,
+        "cannot set the chunk cache");
+  return p;
+}
+
 // Shape, class and size of a dataset or attribute given its space and type.
 DataInfo describe(hid_t space, hid_t type, const std::string& file, const std::string& what) {
   DataInfo info;
@@ -296,8 +308,9 @@ void H5File::write_dataset(const std::string& path, const T* data, uint64_t rows
             "cannot set compression of " + what);
     }
   }
+  Handle dapl = uncached_access(path_);
   Handle ds = own(H5Dcreate2(id(), path.c_str(), file_type<T>(), space.get(), H5P_DEFAULT,
-                             dcpl.get(), H5P_DEFAULT),
+                             dcpl.get(), dapl.get()),
                   Kind::kDataset, path_, "cannot create " + what);
   if (rows > 0) {
     check(H5Dwrite(ds.get(), memory_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data), path_,
@@ -471,7 +484,8 @@ h5::DataInfo H5File::attribute_info(const std::string& object, const std::string
 template <h5::Scalar T>
 void H5File::read_dataset(const std::string& path, T* out, uint64_t count) const {
   const std::string what = "dataset " + quoted(path);
-  Handle ds = own(H5Dopen2(id(), path.c_str(), H5P_DEFAULT), Kind::kDataset, path_,
+  Handle dapl = uncached_access(path_);
+  Handle ds = own(H5Dopen2(id(), path.c_str(), dapl.get()), Kind::kDataset, path_,
                   "cannot open " + what);
   Handle space = own(H5Dget_space(ds.get()), Kind::kDataspace, path_, "cannot read " + what);
   Handle type = own(H5Dget_type(ds.get()), Kind::kDatatype, path_, "cannot read " + what);

@@ -3,6 +3,8 @@
 #include "core/error.h"
 #include "io/atomic_file.h"
 
+#include <Eigen/Core>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -193,14 +195,24 @@ void validate_tow(const Tow& tow, size_t index, const std::string& file) {
     throw Error(std::to_string(nv) + " vertices, more than int32 indices address",
                 {.file = file, .tow = label});
   }
-  for (size_t v = 0; v < nv; ++v) {
-    if (!tow.vertices[v].allFinite()) {
-      throw Error("coordinate is not finite",
-                  {.file = file, .tow = label, .element = int64_t(v), .element_kind = "vertex"});
+  // Vectorized whole-array checks first; the element loops run only to name
+  // the culprit.
+  using Coords = Eigen::Map<const Eigen::ArrayXd>;
+  using Indices = Eigen::Map<const Eigen::Array<int32_t, Eigen::Dynamic, 1>>;
+  if (nv > 0 && !Coords(tow.vertices.data()->data(), Eigen::Index(3 * nv)).allFinite()) {
+    for (size_t v = 0; v < nv; ++v) {
+      if (!tow.vertices[v].allFinite()) {
+        throw Error("coordinate is not finite",
+                    {.file = file, .tow = label, .element = int64_t(v), .element_kind = "vertex"});
+      }
     }
   }
+  const size_t nf = tow.triangles.size();
+  if (nf == 0) return;
   const int32_t n = static_cast<int32_t>(nv);
-  for (size_t f = 0; f < tow.triangles.size(); ++f) {
+  const Indices all(tow.triangles.data()->data(), Eigen::Index(3 * nf));
+  if (all.minCoeff() >= 0 && all.maxCoeff() < n) return;
+  for (size_t f = 0; f < nf; ++f) {
     for (int32_t k : tow.triangles[f]) {
       if (k < 0 || k >= n) {
         throw Error("vertex index " + std::to_string(k) + " out of range [0, " +

@@ -26,7 +26,36 @@ std::vector<PairHit> narrow(const std::vector<Tow>& tows, const TowPairCandidate
   return hits;
 }
 
+std::vector<SelfIntersection> self_intersections_from(
+    const std::vector<Tow>& tows, const std::vector<const TowPairCandidates*>& self) {
+  std::vector<SelfIntersection> found(self.size());
+  tbb::parallel_for(size_t(0), self.size(), [&](size_t k) {
+    std::vector<PairHit> hits = narrow(tows, *self[k]);
+    SelfIntersection& s = found[k];
+    s.tow = self[k]->tow_a;
+    for (const PairHit& h : hits) {
+      ++s.triangle_pairs;  // narrow() keeps only pairs that meet
+      if (s.examples.size() < 10) s.examples.emplace_back(h.tri_a, h.tri_b);
+    }
+  });
+  std::vector<SelfIntersection> out;
+  for (SelfIntersection& s : found) {
+    if (s.triangle_pairs > 0) out.push_back(std::move(s));
+  }
+  return out;
+}
+
 }  // namespace
+
+std::vector<SelfIntersection> find_self_intersections(const std::vector<Tow>& tows,
+                                                      const BroadPhaseOptions& opt) {
+  std::vector<TowPair> list;
+  for (int32_t i = 0; i < static_cast<int32_t>(tows.size()); ++i) list.push_back({i, i});
+  BroadPhaseResult bp = broad_phase_for_pairs(tows, list, opt);
+  std::vector<const TowPairCandidates*> self;
+  for (const TowPairCandidates& c : bp.pairs) self.push_back(&c);
+  return self_intersections_from(tows, self);
+}
 
 int64_t DetectResult::intersecting_pairs() const {
   return std::count_if(pairs.begin(), pairs.end(),
@@ -78,23 +107,9 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
 
   // 2. Self-intersections: any non-adjacent pair of triangles of one tow that meet.
   auto t0 = std::chrono::steady_clock::now();
-  std::vector<SelfIntersection> self_found(self.size());
-  tbb::parallel_for(size_t(0), self.size(), [&](size_t k) {
-    std::vector<PairHit> hits = narrow(tows, *self[k]);
-    SelfIntersection& s = self_found[k];
-    s.tow = self[k]->tow_a;
-    for (const PairHit& h : hits) {
-      if (h.result.kind == TriTriKind::kDisjoint) continue;
-      ++s.triangle_pairs;
-      if (s.examples.size() < 10) s.examples.emplace_back(h.tri_a, h.tri_b);
-    }
-  });
+  out.self_intersections = self_intersections_from(tows, self);
   std::vector<bool> refused(tows.size(), false);
-  for (SelfIntersection& s : self_found) {
-    if (s.triangle_pairs == 0) continue;
-    refused[s.tow] = true;
-    out.self_intersections.push_back(std::move(s));
-  }
+  for (const SelfIntersection& s : out.self_intersections) refused[s.tow] = true;
   out.timings.self = seconds_since(t0);
 
   // 3. Narrow phase per tow pair, then curves per tow pair: TBB tasks, one

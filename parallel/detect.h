@@ -31,7 +31,7 @@ struct SelfIntersection {
 };
 
 struct DetectTimings {
-  double bvh = 0, broad = 0, self = 0, narrow = 0, curves = 0, total = 0;
+  double bvh = 0, broad = 0, self = 0, narrow = 0, curves = 0, depth = 0, total = 0;
 };
 
 struct DetectResult {
@@ -49,6 +49,11 @@ struct DetectResult {
   int64_t closed_curves() const;
   double curve_length() const;
 };
+
+// Self-intersections of every tow (non-adjacent triangle pairs of one tow
+// that meet), sorted by tow; tows without any are left out.
+std::vector<SelfIntersection> find_self_intersections(const std::vector<Tow>& tows,
+                                                      const BroadPhaseOptions& opt = {});
 
 // Progress: called from the calling thread with (stage, done, total).
 using ProgressFn = std::function<void(const std::string& stage, int64_t done, int64_t total)>;

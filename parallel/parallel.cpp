@@ -1,2 +1,0 @@
-// Placeholder translation unit; the parallel module grows here.
-namespace rve::parallel {}

@@ -1,0 +1,141 @@
+// Per-tow Embree scenes and rtcCollide over tow pairs: the Embree half of the
+// broad phase (parallel/broad_phase.h is the public interface).
+//
+// Internal to the parallel module (includes Embree through embree_device.h).
+#pragma once
+
+#include "parallel/broad_phase.h"
+#include "parallel/embree_device.h"
+
+#include <algorithm>
+#include <atomic>
+#include <bit>
+#include <cstdint>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace rve::parallel::detail {
+
+// "name", or "#index" for an unnamed tow: the tow field of ErrorContext.
+std::string tow_label(const std::vector<Tow>& tows, size_t i);
+
+// An ErrorContext naming a tow and optionally one of its elements.
+ErrorContext tow_context(std::string tow, std::optional<int64_t> element = {},
+                         std::string element_kind = {});
+
+// --- Outward float rounding (inline: the bounds callback runs per triangle) --
+
+inline constexpr float kFloatMax = std::numeric_limits<float>::max();
+
+// The next float toward -inf of a finite float, by bit stepping (no libm call).
+inline float next_down(float f) noexcept {
+  if (f == 0.0f) return -std::numeric_limits<float>::denorm_min();
+  const auto u = std::bit_cast<uint32_t>(f);
+  return std::bit_cast<float>(f > 0.0f ? u - 1 : u + 1);
+}
+
+// The largest float <= x (x not NaN).
+inline float round_down(double x) noexcept {
+  if (x > kFloatMax) return kFloatMax;
+  if (x < -kFloatMax) return -std::numeric_limits<float>::infinity();
+  const float f = static_cast<float>(x);
+  return static_cast<double>(f) > x ? next_down(f) : f;
+}
+
+// The smallest float >= x (x not NaN).
+inline float round_up(double x) noexcept { return -round_down(-x); }
+
+// --- Triangle boxes in double -------------------------------------------------
+
+struct TriBox {
+  double lo[3];
+  double hi[3];
+};
+
+// v: the tow's vertices; t: a triangle with indices into v.
+inline TriBox tri_box(const Vec3* v, const Tri& t) {
+  const Vec3& p = v[t[0]];
+  const Vec3& q = v[t[1]];
+  const Vec3& r = v[t[2]];
+  TriBox b;
+  for (int k = 0; k < 3; ++k) {
+    b.lo[k] = std::min(std::min(p[k], q[k]), r[k]);
+    b.hi[k] = std::max(std::max(p[k], q[k]), r[k]);
+  }
+  return b;
+}
+
+// Inclusive: boxes that touch overlap.
+inline bool overlap(const TriBox& a, const TriBox& b) {
+  for (int k = 0; k < 3; ++k) {
+    if (a.lo[k] > b.hi[k] || b.lo[k] > a.hi[k]) return false;
+  }
+  return true;
+}
+
+inline bool share_vertex(const Tri& s, const Tri& t) {
+  for (int i = 0; i < 3; ++i) {
+    if (s[i] == t[0] || s[i] == t[1] || s[i] == t[2]) return true;
+  }
+  return false;
+}
+
+// --- Deterministic error reporting from parallel loops -----------------------
+
+// Keeps the error of the smallest index (tow or tow pair) among those raised
+// in parallel, so the error reported does not depend on the schedule.
+// Thread-safe.
+class FirstError {
+ public:
+  void record(int64_t index, std::exception_ptr e) {
+    std::lock_guard lock(mutex_);
+    if (index < index_) {
+      index_ = index;
+      error_ = std::move(e);
+    }
+    failed_.store(true, std::memory_order_relaxed);
+  }
+  bool failed() const { return failed_.load(std::memory_order_relaxed); }
+  // Call after the parallel loop has finished.
+  void rethrow_if_any() const {
+    if (error_) std::rethrow_exception(error_);
+  }
+
+ private:
+  std::mutex mutex_;
+  int64_t index_ = std::numeric_limits<int64_t>::max();
+  std::exception_ptr error_;
+  std::atomic<bool> failed_{false};
+};
+
+// --- Scenes and collide --------------------------------------------------------
+
+// What the bounds callback of one tow's geometry reads.
+struct TowGeometry {
+  const Vec3* vertices = nullptr;
+  const Tri* triangles = nullptr;
+};
+
+// One committed scene (a single user geometry, one primitive per triangle) for
+// every tow with build[i] set and >= 1 triangle; a null handle elsewhere.
+// Built in parallel over tows, each build itself parallel inside Embree.
+// Preconditions: the tows passed the broad phase's input checks. `geometry`
+// is resized to #tows and must outlive the returned scenes' use.
+// Throws rve::Error naming the first tow (by index) whose build failed.
+std::vector<embree::SceneHandle> build_tow_scenes(const std::vector<Tow>& tows,
+                                                  const std::vector<char>& build,
+                                                  std::vector<TowGeometry>& geometry,
+                                                  BvhQuality quality);
+
+// rtcCollide for every pair (sorted, unique; both tows with a scene; a self
+// pair's tow with >= 2 triangles), in parallel over pairs. Fills out.pairs,
+// out.triangle_pairs and out.embree_pairs.
+// Throws rve::Error naming the first tow pair (by index) that failed.
+void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out);
+
+}  // namespace rve::parallel::detail
