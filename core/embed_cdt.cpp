@@ -1,0 +1,444 @@
+// Re-triangulation of one crossed triangle (see core/embed_cdt.h for the local
+// vertex layout and core/embed.h for the method).
+//
+// Notation: t the LocalTriangle; nb = t.n_boundary, np = t.n_points; xy the 2D
+// place of each local vertex in the triangle's frame; (ix, iy) the kept
+// coordinates of the frame; n the parent's 3D normal.
+//
+// Robustness: every combinatorial decision (frame orientation, inside tests,
+// segment crossings, points on segments) is an exact sign of CGAL's filtered
+// Epick predicates on the 2D doubles. The only constructions are the crossing
+// points (and the small move of an interior point that rounds outside its
+// triangle); the triangulation built from them is verified before use.
+#include "core/embed_cdt.h"
+
+#include <CGAL/Constrained_Delaunay_triangulation_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_face_base_with_info_2.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+
+namespace rve::embed_detail {
+
+void LocalTriangle::clear() {
+  face = -1;
+  corner = {-1, -1, -1};
+  n_boundary = 0;
+  n_points = 0;
+  pos.clear();
+  lerp_from.clear();
+  lerp_to.clear();
+  lerp_t.clear();
+  point.clear();
+  segments.clear();
+  triangles.clear();
+  chain_offsets.clear();
+  chain.clear();
+}
+
+int32_t LocalTriangle::add_vertex(const Vec3& p, int32_t input_point) {
+  pos.push_back(p);
+  lerp_from.push_back(-1);
+  lerp_to.push_back(-1);
+  lerp_t.push_back(0.0);
+  point.push_back(input_point);
+  return size() - 1;
+}
+
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point2 = K::Point_2;
+
+struct VertexInfo {
+  int32_t local = -1;  // the local vertex (the first one inserted at this place)
+};
+struct FaceInfo {
+  bool outside = false;  // outside the triangle's boundary chain
+};
+
+using Vb = CGAL::Triangulation_vertex_base_with_info_2<VertexInfo, K>;
+using Fbb = CGAL::Constrained_triangulation_face_base_2<K>;
+using Fb = CGAL::Triangulation_face_base_with_info_2<FaceInfo, K, Fbb>;
+using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
+// Crossings are found with exact predicates and inserted as vertices before
+// the constraints, so the triangulation never has to construct an
+// intersection. If rounding of a crossing point still leaves two sub-segments
+// crossing, it throws and the triangle fails, rather than snapping a vertex
+// (what Exact_predicates_tag does with a double kernel).
+using Itag = CGAL::No_constraint_intersection_requiring_constructions_tag;
+using Cdt = CGAL::Constrained_Delaunay_triangulation_2<K, Tds, Itag>;
+using VertexHandle = Cdt::Vertex_handle;
+using FaceHandle = Cdt::Face_handle;
+
+int orient(const Point2& a, const Point2& b, const Point2& c) {
+  return static_cast<int>(CGAL::orientation(a, b, c));
+}
+
+double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
+
+// A vertex on an interior segment: the segment's crossings and the points
+// lying exactly on it, ordered by the parameter t along it.
+struct ChainItem {
+  int32_t seg;
+  double t;
+  int32_t v;
+};
+
+std::string point_name(const LocalTriangle& t, int32_t v) {
+  if (t.point[v] >= 0) return "point " + std::to_string(t.point[v]);
+  for (int k = 0; k < 3; ++k) {
+    if (t.corner[k] == v) return "corner " + std::to_string(k);
+  }
+  return "a crossing vertex";
+}
+
+}  // namespace
+
+struct TriangleMesher::Impl {
+  Cdt cdt;
+  std::vector<Point2> xy;
+  std::vector<VertexHandle> handle;
+  std::vector<int32_t> alias;  // local vertex -> the local vertex kept at its place
+  std::vector<ChainItem> items;
+  std::vector<FaceHandle> stack;
+  Vec3 normal;
+  int ix = 0, iy = 1;
+
+  bool choose_frame(const LocalTriangle& t);
+  bool place_points(LocalTriangle& t, std::string& error);
+  bool find_crossings(LocalTriangle& t, std::string& error);
+  bool insert_vertices(const LocalTriangle& t, std::string& error);
+  bool insert_constraints(LocalTriangle& t, std::string& error);
+  bool collect_faces(LocalTriangle& t, bool check_orientation, std::string& error);
+  bool fan(LocalTriangle& t, std::string& error);
+  void drop_merged(LocalTriangle& t);
+  bool run(LocalTriangle& t, bool check_orientation, std::string& error);
+};
+
+TriangleMesher::TriangleMesher() : impl_(std::make_unique<Impl>()) {}
+TriangleMesher::~TriangleMesher() = default;
+TriangleMesher::TriangleMesher(TriangleMesher&&) noexcept = default;
+TriangleMesher& TriangleMesher::operator=(TriangleMesher&&) noexcept = default;
+
+bool TriangleMesher::triangulate(LocalTriangle& t, bool check_orientation, std::string& error) {
+  try {
+    return impl_->run(t, check_orientation, error);
+  } catch (const std::exception& e) {
+    error = std::string("the constrained triangulation failed (") + e.what() + ")";
+  } catch (...) {
+    error = "the constrained triangulation failed (unknown exception)";
+  }
+  impl_->cdt.clear();
+  return false;
+}
+
+// Drops the dominant axis of the floating-point normal, and orders the two
+// kept axes so that the corners are counter-clockwise (an exact sign). When
+// that projection is exactly degenerate (a needle whose float normal points
+// the wrong way) the other two axes are tried; false only when the corners
+// are collinear in 3D.
+bool TriangleMesher::Impl::choose_frame(const LocalTriangle& t) {
+  const Vec3& a = t.pos[t.corner[0]];
+  const Vec3& b = t.pos[t.corner[1]];
+  const Vec3& c = t.pos[t.corner[2]];
+  normal = (b - a).cross(c - a);
+  int axis = 0;
+  normal.cwiseAbs().maxCoeff(&axis);
+  for (int r = 0; r < 3; ++r) {
+    const int ax = (axis + r) % 3;
+    const int x = (ax + 1) % 3, y = (ax + 2) % 3;
+    const int o = orient(Point2(a[x], a[y]), Point2(b[x], b[y]), Point2(c[x], c[y]));
+    if (o != 0) {
+      ix = o > 0 ? x : y;
+      iy = o > 0 ? y : x;
+      return true;
+    }
+  }
+  return false;
+}
+
+// 2D places: the kept coordinates for corners and interior points, the edge
+// parameter for edge points. An interior point that is not strictly inside
+// the corners (it rounded onto or just outside an edge) is moved towards the
+// centroid by the smallest of a few relative steps that brings it inside.
+bool TriangleMesher::Impl::place_points(LocalTriangle& t, std::string& error) {
+  xy.clear();
+  for (int32_t v = 0; v < t.n_points; ++v) xy.emplace_back(t.pos[v][ix], t.pos[v][iy]);
+  for (int32_t v = 0; v < t.n_boundary; ++v) {
+    if (t.lerp_from[v] < 0) continue;
+    const Point2& f = xy[t.lerp_from[v]];
+    const Point2& g = xy[t.lerp_to[v]];
+    const double s = t.lerp_t[v];
+    xy[v] = Point2(f.x() + s * (g.x() - f.x()), f.y() + s * (g.y() - f.y()));
+  }
+  const Point2& c0 = xy[t.corner[0]];
+  const Point2& c1 = xy[t.corner[1]];
+  const Point2& c2 = xy[t.corner[2]];
+  auto inside = [&](const Point2& p) {
+    return orient(c0, c1, p) > 0 && orient(c1, c2, p) > 0 && orient(c2, c0, p) > 0;
+  };
+  const double gx = (c0.x() + c1.x() + c2.x()) / 3, gy = (c0.y() + c1.y() + c2.y()) / 3;
+  for (int32_t v = t.n_boundary; v < t.n_points; ++v) {
+    if (inside(xy[v])) continue;
+    bool moved = false;
+    for (int k = 44; k >= 20 && !moved; k -= 4) {
+      const double lambda = std::ldexp(1.0, -k);
+      const Point2 q(xy[v].x() + lambda * (gx - xy[v].x()), xy[v].y() + lambda * (gy - xy[v].y()));
+      if (inside(q)) {
+        xy[v] = q;
+        moved = true;
+      }
+    }
+    if (!moved) {
+      error = point_name(t, v) + " lies outside its triangle in the triangle's plane";
+      return false;
+    }
+  }
+  return true;
+}
+
+// Proper crossings of interior segments (exact signs), each a new vertex at
+// the mean of the two segments' points at the crossing's parameters (in 2D
+// and in 3D, so it is deterministic and symmetric in the pair); and the
+// points lying exactly on a segment's interior (T-junctions, overlaps).
+bool TriangleMesher::Impl::find_crossings(LocalTriangle& t, std::string& error) {
+  items.clear();
+  const int32_t m = static_cast<int32_t>(t.segments.size());
+  for (int32_t i = 0; i < m; ++i) {
+    const int32_t a = t.segments[i].p, b = t.segments[i].q;
+    for (int32_t j = i + 1; j < m; ++j) {
+      const int32_t c = t.segments[j].p, d = t.segments[j].q;
+      if (a == c || a == d || b == c || b == d) continue;
+      const int o1 = orient(xy[a], xy[b], xy[c]), o2 = orient(xy[a], xy[b], xy[d]);
+      if (o1 == 0 || o2 == 0 || o1 == o2) continue;
+      const int o3 = orient(xy[c], xy[d], xy[a]), o4 = orient(xy[c], xy[d], xy[b]);
+      if (o3 == 0 || o4 == 0 || o3 == o4) continue;
+      const double ux = xy[b].x() - xy[a].x(), uy = xy[b].y() - xy[a].y();
+      const double wx = xy[d].x() - xy[c].x(), wy = xy[d].y() - xy[c].y();
+      const double ex = xy[c].x() - xy[a].x(), ey = xy[c].y() - xy[a].y();
+      const double den = cross2(ux, uy, wx, wy);
+      double ti = cross2(ex, ey, wx, wy) / den;
+      double tj = cross2(ex, ey, ux, uy) / den;
+      if (!std::isfinite(ti) || !std::isfinite(tj)) {
+        error = "segments " + std::to_string(t.segments[i].input) + " and " +
+                std::to_string(t.segments[j].input) + " cross at a grazing angle";
+        return false;
+      }
+      ti = std::clamp(ti, 0.0, 1.0);
+      tj = std::clamp(tj, 0.0, 1.0);
+      const Point2 x2(0.5 * ((xy[a].x() + ti * ux) + (xy[c].x() + tj * wx)),
+                      0.5 * ((xy[a].y() + ti * uy) + (xy[c].y() + tj * wy)));
+      const Vec3 pa = t.pos[a], pc = t.pos[c];
+      const Vec3 x3 = 0.5 * ((pa + ti * (t.pos[b] - pa)) + (pc + tj * (t.pos[d] - pc)));
+      const int32_t v = t.add_vertex(x3, -1);
+      xy.push_back(x2);
+      items.push_back({i, ti, v});
+      items.push_back({j, tj, v});
+    }
+  }
+  for (int32_t s = 0; s < m; ++s) {
+    const int32_t a = t.segments[s].p, b = t.segments[s].q;
+    const double ux = xy[b].x() - xy[a].x(), uy = xy[b].y() - xy[a].y();
+    for (int32_t w = 0; w < t.n_points; ++w) {
+      if (w == a || w == b || orient(xy[a], xy[b], xy[w]) != 0) continue;
+      if (!CGAL::collinear_are_strictly_ordered_along_line(xy[a], xy[w], xy[b])) continue;
+      const double ts = ((xy[w].x() - xy[a].x()) * ux + (xy[w].y() - xy[a].y()) * uy) /
+                        (ux * ux + uy * uy);
+      items.push_back({s, ts, w});
+    }
+  }
+  // Sorted for a deterministic chain order: by segment, then along it.
+  std::sort(items.begin(), items.end(), [](const ChainItem& x, const ChainItem& y) {
+    if (x.seg != y.seg) return x.seg < y.seg;
+    if (x.t != y.t) return x.t < y.t;
+    return x.v < y.v;
+  });
+  return true;
+}
+
+// Corners first (so the triangulation is 2D at once), then the other local
+// vertices in order. A crossing that rounds onto an existing place is merged
+// with it; two input points at one place are an error.
+bool TriangleMesher::Impl::insert_vertices(const LocalTriangle& t, std::string& error) {
+  cdt.clear();
+  const int32_t n = t.size();
+  handle.assign(n, VertexHandle());
+  alias.assign(n, -1);
+  FaceHandle hint;
+  auto insert = [&](int32_t v) {
+    const VertexHandle h = cdt.insert(xy[v], hint);
+    hint = h->face();
+    handle[v] = h;
+    if (h->info().local < 0) {
+      h->info().local = v;
+      alias[v] = v;
+      return true;
+    }
+    alias[v] = h->info().local;
+    if (v >= t.n_points) return true;
+    error = point_name(t, v) + " and " + point_name(t, h->info().local) +
+            " coincide in the triangle's plane";
+    return false;
+  };
+  for (int k = 0; k < 3; ++k) {
+    if (!insert(t.corner[k])) return false;
+  }
+  for (int32_t v = 0; v < n; ++v) {
+    if (alias[v] < 0 && !insert(v)) return false;
+  }
+  return true;
+}
+
+// The boundary chain, then each interior segment as the chain through its
+// items (with merged vertices resolved), each consecutive pair a constraint.
+bool TriangleMesher::Impl::insert_constraints(LocalTriangle& t, std::string& error) {
+  const int32_t nb = t.n_boundary;
+  for (int32_t k = 0; k < nb; ++k) cdt.insert_constraint(handle[k], handle[(k + 1) % nb]);
+  t.chain_offsets.assign(1, 0);
+  t.chain.clear();
+  size_t it = 0;
+  const int32_t m = static_cast<int32_t>(t.segments.size());
+  for (int32_t s = 0; s < m; ++s) {
+    const size_t begin = t.chain.size();
+    auto push = [&](int32_t v) {
+      v = alias[v];
+      if (t.chain.size() > begin && t.chain.back() == v) return;
+      t.chain.push_back(v);
+    };
+    push(t.segments[s].p);
+    for (; it < items.size() && items[it].seg == s; ++it) push(items[it].v);
+    push(t.segments[s].q);
+    for (size_t i = begin; i < t.chain.size(); ++i) {
+      for (size_t j = i + 1; j < t.chain.size(); ++j) {
+        if (t.chain[i] == t.chain[j]) {
+          error = "segment " + std::to_string(t.segments[s].input) +
+                  " folds back on itself after rounding of its crossings";
+          return false;
+        }
+      }
+    }
+    for (size_t i = begin + 1; i < t.chain.size(); ++i) {
+      cdt.insert_constraint(handle[t.chain[i - 1]], handle[t.chain[i]]);
+    }
+    t.chain_offsets.push_back(static_cast<int32_t>(t.chain.size()));
+  }
+  return true;
+}
+
+// Marks the faces outside the boundary chain (a flood from the infinite faces
+// that stops only at boundary edges), then keeps the others after checking
+// that they triangulate the disk exactly: nb - 2 + 2 (interior vertices)
+// faces, every chain link an edge, orientation as the parent's.
+bool TriangleMesher::Impl::collect_faces(LocalTriangle& t, bool check_orientation,
+                                         std::string& error) {
+  const int32_t nb = t.n_boundary;
+  auto is_boundary = [nb](int32_t u, int32_t w) {
+    if (u < 0 || w < 0 || u >= nb || w >= nb) return false;
+    return (u + 1) % nb == w || (w + 1) % nb == u;
+  };
+  stack.clear();
+  auto around = cdt.incident_faces(cdt.infinite_vertex()), done = around;
+  do {
+    around->info().outside = true;
+    stack.push_back(around);
+  } while (++around != done);
+  while (!stack.empty()) {
+    const FaceHandle f = stack.back();
+    stack.pop_back();
+    for (int i = 0; i < 3; ++i) {
+      const FaceHandle g = f->neighbor(i);
+      if (g->info().outside) continue;
+      if (is_boundary(f->vertex(Cdt::cw(i))->info().local, f->vertex(Cdt::ccw(i))->info().local))
+        continue;
+      g->info().outside = true;
+      stack.push_back(g);
+    }
+  }
+  t.triangles.clear();
+  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+    if (f->info().outside) continue;
+    t.triangles.push_back(
+        {f->vertex(0)->info().local, f->vertex(1)->info().local, f->vertex(2)->info().local});
+  }
+  const int64_t interior = static_cast<int64_t>(cdt.number_of_vertices()) - nb;
+  if (static_cast<int64_t>(t.triangles.size()) != nb - 2 + 2 * interior) {
+    error = "the sub-triangulation does not cover the triangle exactly (a point or segment "
+            "lies on or across its boundary after rounding)";
+    return false;
+  }
+  for (int32_t s = 0; s + 1 < static_cast<int32_t>(t.chain_offsets.size()); ++s) {
+    for (int32_t i = t.chain_offsets[s] + 1; i < t.chain_offsets[s + 1]; ++i) {
+      if (!cdt.is_edge(handle[t.chain[i - 1]], handle[t.chain[i]])) {
+        error = "segment " + std::to_string(t.segments[s].input) +
+                " is split by a vertex lying on it after rounding";
+        return false;
+      }
+    }
+  }
+  if (check_orientation) {
+    for (const auto& tri : t.triangles) {
+      const Vec3 ns = (t.pos[tri[1]] - t.pos[tri[0]]).cross(t.pos[tri[2]] - t.pos[tri[0]]);
+      if (!(ns.dot(normal) > 0)) {
+        error = "a sub-triangle's normal disagrees with its parent's (a sliver at rounding level)";
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+// A zero-area triangle (collinear corners) cannot be triangulated in a plane;
+// with points on its edges only, its boundary chain is fanned from corner 0,
+// which is combinatorially sound (and every sub-triangle has zero area too).
+bool TriangleMesher::Impl::fan(LocalTriangle& t, std::string& error) {
+  if (t.n_points > t.n_boundary || !t.segments.empty()) {
+    error = "the triangle has zero area (collinear corners) and carries interior points or "
+            "segments";
+    return false;
+  }
+  t.triangles.clear();
+  for (int32_t i = 1; i + 1 < t.n_boundary; ++i) t.triangles.push_back({0, i, i + 1});
+  t.chain_offsets.assign(1, 0);
+  t.chain.clear();
+  return true;
+}
+
+bool TriangleMesher::Impl::run(LocalTriangle& t, bool check_orientation, std::string& error) {
+  if (!choose_frame(t)) return fan(t, error);
+  if (!place_points(t, error) || !find_crossings(t, error) || !insert_vertices(t, error) ||
+      !insert_constraints(t, error) || !collect_faces(t, check_orientation, error)) {
+    cdt.clear();
+    return false;
+  }
+  drop_merged(t);
+  return true;
+}
+
+// Removes the crossing vertices that were merged with another vertex (none
+// of the outputs refers to them) and renumbers the rest, keeping their order.
+void TriangleMesher::Impl::drop_merged(LocalTriangle& t) {
+  const int32_t n = t.size();
+  int32_t next = t.n_points;
+  for (int32_t v = t.n_points; v < n; ++v) {
+    if (alias[v] != v) continue;  // merged: alias[v] < v, never in the outputs
+    alias[v] = next;
+    t.pos[next++] = t.pos[v];
+  }
+  if (next == n) return;
+  auto remap = [&](int32_t v) { return v < t.n_points ? v : alias[v]; };
+  for (auto& tri : t.triangles) {
+    for (int32_t& v : tri) v = remap(v);
+  }
+  for (int32_t& v : t.chain) v = remap(v);
+  t.pos.resize(next);
+  t.lerp_from.resize(next);
+  t.lerp_to.resize(next);
+  t.lerp_t.resize(next);
+  t.point.resize(next);
+}
+
+}  // namespace rve::embed_detail
