@@ -1,3 +1,67 @@
-// rverepair: command-line entry point (placeholder until the CLI lands).
+// rverepair: repairs the tow meshes of textile RVEs. The only place that
+// catches everything and turns it into an exit code.
+#include "core/error.h"
+#include "drivers/cli_common.h"
+#include "drivers/commands.h"
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
 #include <cstdio>
-int main() { std::puts("rverepair " RVE_VERSION); return 0; }
+#include <exception>
+#include <new>
+
+int main(int argc, char** argv) {
+  using namespace rve::cli;
+  GlobalOptions g;
+  CLI::App app{"rverepair " RVE_VERSION
+               ": makes the tow meshes of textile RVEs conforming along their intersection curves.\n"
+               "Exit codes: 0 ok, 1 usage, 2 input error, 3 findings (unusable tows, self-intersections,\n"
+               "open curves, failed repairs), 4 output error, 5 internal error."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", RVE_VERSION);
+  bool quiet = false, verbose = false;
+  app.add_flag("-q,--quiet", quiet, "Only warnings and errors");
+  app.add_flag("-v,--verbose", verbose, "Debug detail");
+  app.add_option("-t,--threads", g.threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_option("--progress-interval", g.progress_interval_s,
+                 "Seconds between progress lines when stderr is not a terminal")
+      ->check(CLI::PositiveNumber);
+
+  std::vector<std::pair<CLI::App*, Command>> commands;
+  auto add = [&](const char* name, Command c) { commands.emplace_back(app.get_subcommand(name), std::move(c)); };
+  add("detect", register_detect(app, g));
+  add("check", register_check(app, g));
+  // Global flags are accepted after the subcommand too.
+  for (auto& [sub, cmd] : commands) sub->fallthrough();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int rc = app.exit(e);
+    return rc == 0 ? kExitOk : kExitUsage;
+  }
+  g.verbosity = quiet ? Verbosity::kQuiet : verbose ? Verbosity::kVerbose : Verbosity::kNormal;
+  setup_logging(g);
+  try {
+    for (auto& [sub, cmd] : commands) {
+      if (sub->parsed()) return cmd();
+    }
+    return kExitUsage;
+  } catch (const CLI::Error& e) {
+    spdlog::error("{}", e.what());
+    return kExitUsage;
+  } catch (const OutputError& e) {
+    spdlog::error("{}", e.what());
+    return kExitOutput;
+  } catch (const rve::Error& e) {
+    spdlog::error("{}", e.what());
+    return kExitInput;
+  } catch (const std::bad_alloc&) {
+    spdlog::error("out of memory");
+    return kExitInternal;
+  } catch (const std::exception& e) {
+    spdlog::error("internal error: {}", e.what());
+    return kExitInternal;
+  }
+}

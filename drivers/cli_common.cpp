@@ -1,0 +1,101 @@
+#include "drivers/cli_common.h"
+
+#include "io/atomic_file.h"
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include <cstdio>
+#include <sstream>
+
+#include <unistd.h>
+
+namespace rve::cli {
+
+void setup_logging(const GlobalOptions& g) {
+  auto logger = spdlog::stderr_color_mt("rverepair");
+  logger->set_pattern("[%T] %^%l%$ %v");
+  logger->set_level(g.verbosity == Verbosity::kQuiet     ? spdlog::level::warn
+                    : g.verbosity == Verbosity::kVerbose ? spdlog::level::debug
+                                                         : spdlog::level::info);
+  spdlog::set_default_logger(logger);
+}
+
+ThreadLimit::ThreadLimit(int threads)
+    : threads_(threads > 0 ? threads : tbb::info::default_concurrency()) {
+  control_ = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                   static_cast<size_t>(threads_));
+}
+ThreadLimit::~ThreadLimit() = default;
+
+Progress::Progress(const GlobalOptions& g, std::string label, int64_t total)
+    : g_(g),
+      label_(std::move(label)),
+      total_(total),
+      tty_(::isatty(STDERR_FILENO) != 0),
+      start_(std::chrono::steady_clock::now()),
+      last_(start_) {}
+
+Progress::~Progress() { finish(); }
+
+void Progress::update(int64_t done) {
+  done_ = done;
+  draw(false);
+}
+
+void Progress::stage(const std::string& label, int64_t done, int64_t total) {
+  if (label != label_ && tty_ && !finished_ && g_.verbosity != Verbosity::kQuiet) {
+    draw(true);
+    std::fputc('\n', stderr);
+  }
+  label_ = label;
+  total_ = total;
+  done_ = done;
+  draw(false);
+}
+
+void Progress::draw(bool force) {
+  if (g_.verbosity == Verbosity::kQuiet || finished_) return;
+  auto now = std::chrono::steady_clock::now();
+  double since = std::chrono::duration<double>(now - last_).count();
+  double elapsed = std::chrono::duration<double>(now - start_).count();
+  double frac = total_ > 0 ? static_cast<double>(done_) / static_cast<double>(total_) : 1.0;
+  if (tty_) {
+    if (!force && since < 0.1 && done_ < total_) return;
+    const int width = 30;
+    int fill = static_cast<int>(frac * width + 0.5);
+    std::fprintf(stderr, "\r%-16s [%s%s] %5.1f%%  %.1fs", label_.c_str(), std::string(fill, '#').c_str(),
+                 std::string(width - fill, ' ').c_str(), 100 * frac, elapsed);
+    std::fflush(stderr);
+  } else {
+    if (!force && since < g_.progress_interval_s) return;
+    spdlog::info("{}: {}/{} ({:.1f}%), {:.1f} s", label_, done_, total_, 100 * frac, elapsed);
+  }
+  last_ = now;
+}
+
+void Progress::finish() {
+  if (finished_) return;
+  if (tty_ && g_.verbosity != Verbosity::kQuiet) {
+    done_ = total_;
+    draw(true);
+    std::fputc('\n', stderr);
+  }
+  finished_ = true;
+}
+
+void write_json(const std::string& path, const nlohmann::json& j,
+                const std::vector<std::string>& protected_inputs) {
+  as_output([&] { io::write_file_atomic(path, j.dump(2) + "\n", protected_inputs); });
+}
+
+std::string fmt_num(double v, int digits) {
+  std::ostringstream s;
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+}  // namespace rve::cli

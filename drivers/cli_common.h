@@ -1,0 +1,96 @@
+// Shared pieces of the command-line driver: exit codes, logging, progress,
+// thread control, and atomic report files.
+#pragma once
+
+#include "core/error.h"
+
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace rve::cli {
+
+// Exit codes (documented in the README and in `rverepair --help`).
+enum ExitCode : int {
+  kExitOk = 0,          // success; every tow usable
+  kExitUsage = 1,       // bad command line
+  kExitInput = 2,       // an input could not be read (malformed, missing)
+  kExitFindings = 3,    // ran to the end, but the data has problems (unusable tows,
+                        // self-intersections, open curves, failed repairs)
+  kExitOutput = 4,      // an output could not be written
+  kExitInternal = 5,    // unexpected internal error (a bug: please report)
+};
+
+enum class Verbosity { kQuiet, kNormal, kVerbose };
+
+struct GlobalOptions {
+  Verbosity verbosity = Verbosity::kNormal;
+  int threads = 0;                  // 0: all cores
+  double progress_interval_s = 10;  // batch (non-terminal) progress lines
+};
+
+// Configures spdlog (stderr) for the verbosity.
+void setup_logging(const GlobalOptions& g);
+
+// Limits TBB to g.threads (when > 0) for the object's lifetime.
+class ThreadLimit {
+ public:
+  explicit ThreadLimit(int threads);
+  ~ThreadLimit();
+  int threads() const { return threads_; }
+
+ private:
+  std::unique_ptr<tbb::global_control> control_;
+  int threads_;
+};
+
+// Progress of a long stage: a bar on a terminal, a log line every
+// `interval` seconds otherwise, nothing with --quiet. Call from one thread.
+class Progress {
+ public:
+  Progress(const GlobalOptions& g, std::string label, int64_t total);
+  ~Progress();
+  void update(int64_t done);
+  void stage(const std::string& label, int64_t done, int64_t total);
+  void finish();
+
+ private:
+  void draw(bool force);
+  const GlobalOptions& g_;
+  std::string label_;
+  int64_t total_, done_ = 0;
+  bool tty_, finished_ = false;
+  std::chrono::steady_clock::time_point start_, last_;
+};
+
+// An rve::Error raised while writing an output (exit code kExitOutput).
+class OutputError : public Error {
+ public:
+  explicit OutputError(const Error& e) : Error(e.message(), e.where()) {}
+};
+
+// Runs `write`, turning an rve::Error into an OutputError.
+template <class F>
+void as_output(F&& write) {
+  try {
+    write();
+  } catch (const OutputError&) {
+    throw;
+  } catch (const Error& e) {
+    throw OutputError(e);
+  }
+}
+
+// Writes a JSON document atomically (pretty-printed, trailing newline).
+void write_json(const std::string& path, const nlohmann::json& j,
+                const std::vector<std::string>& protected_inputs = {});
+
+// Round to `digits` significant figures for human tables.
+std::string fmt_num(double v, int digits = 4);
+
+}  // namespace rve::cli

@@ -1,0 +1,76 @@
+// rverepair detect INPUT... [--threads N] [--json FILE] [--curves FILE]
+#include "drivers/commands.h"
+#include "drivers/detect_report.h"
+
+#include "io/curves_store.h"
+#include "io/read_inputs.h"
+#include "parallel/detect.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+
+namespace rve::cli {
+
+namespace {
+
+struct DetectArgs {
+  std::vector<std::string> inputs;
+  std::string json;
+  std::string curves;
+  bool split_shells = false, split_groups = false;
+  bool all_pairs = false;
+  bool no_self_check = false;
+};
+
+int run_detect(const DetectArgs& a, const GlobalOptions& g) {
+  ThreadLimit threads(g.threads);
+  const auto t0 = std::chrono::steady_clock::now();
+  io::InputOptions in;
+  in.mesh.split_shells = a.split_shells;
+  in.mesh.split_groups = a.split_groups;
+  Rve rve = io::read_inputs(a.inputs, in);
+  const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
+               read_s, threads.threads());
+
+  parallel::DetectOptions opt;
+  opt.check_self = !a.no_self_check;
+  Progress progress(g, "detect", 1);
+  parallel::DetectResult r = parallel::detect(
+      rve.tows, opt, [&](const std::string& stage, int64_t done, int64_t total) {
+        progress.stage(stage, done, total);
+      });
+  std::vector<double> depth(r.pairs.size(), 0.0);  // filled by the depth stage (in progress)
+  progress.finish();
+
+  std::vector<std::string> protect = io::expand_inputs(a.inputs);
+  if (!a.json.empty()) write_json(a.json, detect_json(rve, r, depth, read_s), protect);
+  if (!a.curves.empty()) as_output([&] { io::write_curves_file(a.curves, r.pairs, protect); });
+  if (g.verbosity != Verbosity::kQuiet) std::fputs(detect_table(rve, r, depth, a.all_pairs).c_str(), stdout);
+
+  int64_t open = r.curves() - r.closed_curves();
+  if (!r.self_intersections.empty() || open > 0) {
+    spdlog::warn("{} self-intersecting tows, {} open curves (see the report)", r.self_intersections.size(), open);
+    return kExitFindings;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+Command register_detect(CLI::App& app, const GlobalOptions& g) {
+  auto args = std::make_shared<DetectArgs>();
+  CLI::App* sub = app.add_subcommand("detect", "Find the tow pairs whose surfaces cross, as closed curves");
+  sub->add_option("inputs", args->inputs, "Mesh files, folders of mesh files, or an RVE .h5")->required();
+  sub->add_option("--json", args->json, "Write the report as JSON to FILE");
+  sub->add_option("--curves", args->curves, "Write the curves to FILE (.h5, with a ParaView .xmf beside it)");
+  sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");
+  sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
+  sub->add_flag("--all-pairs", args->all_pairs, "List every pair in the table, not the first 20");
+  sub->add_flag("--no-self-check", args->no_self_check, "Skip the self-intersection check of each tow");
+  return [args, &g] { return run_detect(*args, g); };
+}
+
+}  // namespace rve::cli
