@@ -1,0 +1,349 @@
+#include "core/validate.h"
+
+#include "cgal_validate.h"
+#include "defect_meshes.h"
+#include "mesh_checks.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <string>
+
+namespace rve {
+namespace {
+
+bool has_reason(const TowValidation& v, const std::string& text) {
+  for (const std::string& r : v.reasons) {
+    if (r.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+TEST(Validate, CubeIsClosedManifoldOutward) {
+  const Tow cube = test::make_cube(Vec3(10, 20, 30), 1.0);
+  const TowValidation v = validate_tow(cube);
+  EXPECT_TRUE(v.usable);
+  EXPECT_TRUE(v.reasons.empty());
+  EXPECT_TRUE(v.topology_checked);
+  EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward);
+  EXPECT_EQ(v.vertices, 8);
+  EXPECT_EQ(v.triangles, 12);
+  EXPECT_EQ(v.edges, 18);
+  EXPECT_EQ(v.boundary_edges, 0);
+  EXPECT_EQ(v.nonmanifold_edges, 0);
+  EXPECT_EQ(v.nonmanifold_vertices, 0);
+  EXPECT_EQ(v.inconsistent_edges, 0);
+  EXPECT_EQ(v.shells, 1);
+  EXPECT_EQ(v.inward_shells, 0);
+  EXPECT_EQ(v.zero_area_triangles, 0);
+  EXPECT_EQ(v.duplicate_triangles, 0);
+  EXPECT_EQ(v.unreferenced_vertices, 0);
+  EXPECT_DOUBLE_EQ(v.volume, 1.0);
+  EXPECT_DOUBLE_EQ(v.area, 6.0);
+  ASSERT_EQ(v.shell_stats.size(), 1u);
+  EXPECT_EQ(v.shell_stats[0].triangles, 12);
+  EXPECT_EQ(v.shell_stats[0].first_triangle, 0);
+  EXPECT_DOUBLE_EQ(v.shell_stats[0].signed_volume, 1.0);
+  EXPECT_EQ(v.bounds.min, Vec3(10, 20, 30));
+  EXPECT_EQ(v.bounds.max, Vec3(11, 21, 31));
+}
+
+TEST(Validate, VolumeFarFromOriginKeepsItsDigits) {
+  // Relative to the box centre, a cube at 1e7 has the same volume bits.
+  const TowValidation v = validate_tow(test::make_cube(Vec3::Constant(1e7), 0.5));
+  EXPECT_EQ(v.volume, 0.125);
+  EXPECT_EQ(v.area, 1.5);
+}
+
+TEST(Validate, SphereMatchesCgal) {
+  const Tow s = test::make_sphere(Vec3(1, 2, 3), 2.0, 24, 48);
+  const TowValidation v = validate_tow(s);
+  EXPECT_TRUE(test::is_closed_manifold_outward(s));
+  const test::CgalSurfaceFacts c = test::cgal_surface_facts(s);
+  ASSERT_TRUE(c.error.empty()) << c.error;
+  ASSERT_EQ(c.component_volumes.size(), 1u);
+  EXPECT_NEAR(v.volume, c.component_volumes[0], 1e-12 * std::fabs(v.volume));
+  EXPECT_NEAR(v.area, c.area, 1e-12 * v.area);
+  EXPECT_EQ(v.edges, 3 * v.triangles / 2);
+}
+
+TEST(Validate, OpenCubeHasFourBoundaryEdges) {
+  const TowValidation v = validate_tow(test::make_open_cube());
+  EXPECT_EQ(v.triangles, 10);
+  EXPECT_EQ(v.edges, 17);
+  EXPECT_EQ(v.boundary_edges, 4);
+  EXPECT_EQ(v.nonmanifold_edges, 0);
+  EXPECT_EQ(v.nonmanifold_vertices, 0);
+  EXPECT_EQ(v.inconsistent_edges, 0);
+  EXPECT_FALSE(v.closed);
+  EXPECT_TRUE(v.manifold);
+  EXPECT_TRUE(v.consistently_oriented);
+  // The missing face's cone from the centre is 1/6 of the cube.
+  EXPECT_NEAR(v.volume, 5.0 / 6.0, 1e-15);
+  EXPECT_TRUE(v.outward);
+  EXPECT_FALSE(v.usable);
+  ASSERT_EQ(v.reasons.size(), 1u);
+  // Edges in order: (1, 3) is the first boundary edge, of triangle 0's cube face (0, 3, 1).
+  EXPECT_EQ(v.reasons[0], "4 boundary edges; first: edge (1, 3) is used by 1 triangle: 1");
+  EXPECT_FALSE(test::is_closed(test::make_open_cube()));
+}
+
+TEST(Validate, BoundaryEdgesCanBeTolerated) {
+  ValidationOptions opt;
+  opt.max_boundary_edges = 4;
+  EXPECT_TRUE(validate_tow(test::make_open_cube(), opt).usable);
+  opt.max_boundary_edges = 3;
+  EXPECT_FALSE(validate_tow(test::make_open_cube(), opt).usable);
+}
+
+TEST(Validate, BowTieHasOneNonManifoldVertex) {
+  const TowValidation v = validate_tow(test::make_tets_sharing_vertex());
+  EXPECT_EQ(v.edges, 12);
+  EXPECT_EQ(v.boundary_edges, 0);
+  EXPECT_EQ(v.nonmanifold_edges, 0);
+  EXPECT_EQ(v.nonmanifold_vertices, 1);
+  EXPECT_EQ(v.inconsistent_edges, 0);
+  EXPECT_EQ(v.shells, 1);  // joined through the shared vertex
+  EXPECT_NEAR(v.volume, 1.0 / 3.0, 1e-15);
+  EXPECT_TRUE(v.closed);
+  EXPECT_FALSE(v.manifold);
+  EXPECT_FALSE(v.usable);
+  ASSERT_EQ(v.reasons.size(), 1u);
+  EXPECT_EQ(v.reasons[0], "1 non-manifold vertex; first: vertex 0 has 2 separate triangle fans");
+}
+
+TEST(Validate, TetsSharingAnEdgeHaveOneNonManifoldEdge) {
+  const TowValidation v = validate_tow(test::make_tets_sharing_edge());
+  EXPECT_EQ(v.edges, 11);
+  EXPECT_EQ(v.nonmanifold_edges, 1);
+  EXPECT_EQ(v.nonmanifold_vertices, 0);
+  EXPECT_EQ(v.boundary_edges, 0);
+  EXPECT_EQ(v.inconsistent_edges, 0);
+  EXPECT_FALSE(v.manifold);
+  ASSERT_EQ(v.reasons.size(), 1u);
+  EXPECT_EQ(v.reasons[0], "1 non-manifold edge; first: edge (0, 1) is used by 4 triangles: 0, 1, 4, 5");
+}
+
+TEST(Validate, FlippedTriangleGivesThreeInconsistentEdges) {
+  for (int f = 0; f < 12; ++f) {
+    const TowValidation v = validate_tow(test::make_cube_with_flipped_triangle(f));
+    EXPECT_EQ(v.inconsistent_edges, 3) << "triangle " << f;
+    EXPECT_TRUE(v.closed);
+    EXPECT_TRUE(v.manifold);
+    EXPECT_FALSE(v.consistently_oriented);
+    EXPECT_FALSE(v.usable);
+  }
+  const TowValidation v = validate_tow(test::make_cube_with_flipped_triangle(5));
+  // Triangle 5 (0, 5, 4) reversed is (0, 4, 5); edge (0, 4) is shared with triangle 8 (0, 4, 6).
+  EXPECT_TRUE(has_reason(v, "3 inconsistently oriented edges; first: edge (0, 4) is used in the "
+                            "direction 0 -> 4 by triangles 5 and 8"));
+}
+
+TEST(Validate, InvertedCubeIsNotOutward) {
+  const TowValidation v = validate_tow(test::make_inverted_cube());
+  EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented);
+  EXPECT_FALSE(v.outward);
+  EXPECT_EQ(v.inward_shells, 1);
+  EXPECT_DOUBLE_EQ(v.volume, -1.0);
+  EXPECT_DOUBLE_EQ(v.area, 6.0);
+  ASSERT_EQ(v.reasons.size(), 1u);
+  EXPECT_EQ(v.reasons[0],
+            "1 shell with signed volume <= 0; first: shell 0 (from triangle 0, 12 triangles) has "
+            "signed volume -1.000000");
+}
+
+TEST(Validate, DuplicateTriangleEitherOrientation) {
+  for (const bool reversed : {false, true}) {
+    const TowValidation v = validate_tow(test::make_cube_with_duplicate(7, reversed));
+    EXPECT_EQ(v.duplicate_triangles, 1);
+    EXPECT_EQ(v.nonmanifold_edges, 3);
+    EXPECT_EQ(v.edges, 18);
+    EXPECT_FALSE(v.usable);
+    EXPECT_TRUE(has_reason(v, "1 duplicate triangle; first: triangle 12 has the vertices of triangle 7"));
+  }
+}
+
+TEST(Validate, DuplicatesAreFoundInAnyOrder) {
+  Tow t = test::make_cube(Vec3::Zero(), 1.0);
+  const Tri a = t.triangles[3];
+  t.triangles.insert(t.triangles.begin(), {a[1], a[2], a[0]});  // same as triangle 4 now
+  t.triangles.push_back({a[2], a[1], a[0]});
+  EdgeMap em(t.triangles, 8);
+  std::vector<std::array<int32_t, 2>> d;
+  find_duplicate_triangles(t.triangles, em, d);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0], (std::array<int32_t, 2>{4, 0}));
+  EXPECT_EQ(d[1], (std::array<int32_t, 2>{13, 0}));
+}
+
+TEST(Validate, CollinearSliverIsZeroArea) {
+  const Tow t = test::make_cube_with_collinear_sliver();
+  const TowValidation v = validate_tow(t);
+  EXPECT_EQ(v.triangles, 14);
+  EXPECT_EQ(v.edges, 21);
+  EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward);
+  EXPECT_EQ(v.zero_area_triangles, 1);
+  EXPECT_EQ(v.repeated_index_triangles, 0);
+  EXPECT_EQ(test::cgal_count_zero_area_exact(t), 1);
+  EXPECT_DOUBLE_EQ(v.volume, 1.0);
+  // Zero-area triangles are tolerated by default, refused on request.
+  EXPECT_TRUE(v.usable);
+  ValidationOptions strict;
+  strict.max_zero_area_triangles = 0;
+  const TowValidation s = validate_tow(t, strict);
+  EXPECT_FALSE(s.usable);
+  ASSERT_EQ(s.reasons.size(), 1u);
+  EXPECT_EQ(s.reasons[0], "1 zero-area triangle; first: triangle 13 (0, 1, 8) has collinear vertices");
+}
+
+TEST(Validate, RepeatedIndexTriangle) {
+  Tow t = test::make_cube(Vec3::Zero(), 1.0);
+  t.triangles.push_back({0, 0, 7});  // 0 and 7 are opposite corners: (0, 7) is a new edge
+  const TowValidation v = validate_tow(t);
+  EXPECT_EQ(v.zero_area_triangles, 1);
+  EXPECT_EQ(v.repeated_index_triangles, 1);
+  EXPECT_EQ(v.edges, 19);
+  EXPECT_EQ(v.nonmanifold_edges, 0);
+  EXPECT_EQ(v.inconsistent_edges, 0);  // the triangle uses (0, 7) both ways
+  EXPECT_EQ(v.nonmanifold_vertices, 2);  // 0 and 7 each get a second fan
+  EXPECT_EQ(v.shells, 1);
+  EXPECT_FALSE(v.usable);
+  EXPECT_TRUE(has_reason(v, "1 triangle with a repeated vertex index"));
+}
+
+TEST(Validate, ExactZeroAreaDisagreesWithNaiveFloatingPoint) {
+  const double e = std::ldexp(1.0, -52);
+  // Cross product (1 + e)(1 - e) - 1 = -e^2: rounds to 0 in doubles, is not 0.
+  const Vec3 a(0, 0, 0), b(1 + e, 1, 0), c(1, 1 - e, 0);
+  EXPECT_EQ((b - a).cross(c - a).norm(), 0.0);
+  EXPECT_FALSE(is_zero_area_exact(a, b, c));
+  EXPECT_FALSE(test::cgal_zero_area_exact(a, b, c));
+  EXPECT_TRUE(is_zero_area_exact(a, a, c));
+  EXPECT_TRUE(is_zero_area_exact(Vec3(0, 0, 0), Vec3(0.5, 0.5, 0.5), Vec3(3, 3, 3)));
+}
+
+TEST(Validate, ExactZeroAreaMatchesRationalArithmeticOnNearDegenerateTriples) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-10, 10);
+  int collinear = 0, naive_wrong = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Vec3 a(u(rng), u(rng), u(rng)), c(u(rng), u(rng), u(rng));
+    // Rounded points on the segment: some exactly collinear, most not.
+    const double t = (i % 4 == 0) ? 0.5 : std::ldexp(static_cast<double>(i % 7 + 1), -3);
+    Vec3 b = a + t * (c - a);
+    if (i % 3 == 0) b = Vec3(a.x(), b.y(), c.z()) * 0 + (a + c) * 0.5;
+    const bool exact = test::cgal_zero_area_exact(a, b, c);
+    ASSERT_EQ(is_zero_area_exact(a, b, c), exact) << i;
+    collinear += exact;
+    naive_wrong += exact != ((b - a).cross(c - a).squaredNorm() == 0);
+  }
+  // The set exercises both answers and cases where plain doubles are wrong.
+  EXPECT_GT(collinear, 100);
+  EXPECT_LT(collinear, 19900);
+  EXPECT_GT(naive_wrong, 0);
+}
+
+TEST(Validate, UnreferencedVerticesAreCountedNotRefused) {
+  Tow t = test::make_cube(Vec3::Zero(), 1.0);
+  t.vertices.insert(t.vertices.begin() + 3, Vec3(9, 9, 9));
+  for (Tri& f : t.triangles) {
+    for (int32_t& i : f) i += i >= 3;
+  }
+  t.vertices.emplace_back(5, 5, 5);
+  const TowValidation v = validate_tow(t);
+  EXPECT_EQ(v.unreferenced_vertices, 2);
+  EXPECT_TRUE(v.usable);
+  EXPECT_EQ(v.bounds.max, Vec3(9, 9, 9));  // the box covers every finite vertex
+  ValidationOptions opt;
+  opt.max_unreferenced_vertices = 1;
+  const TowValidation s = validate_tow(t, opt);
+  EXPECT_FALSE(s.usable);
+  EXPECT_TRUE(has_reason(s, "2 unreferenced vertices; first: vertex 3"));
+}
+
+TEST(Validate, InvalidIndicesSkipTopology) {
+  Tow t = test::make_cube(Vec3::Zero(), 1.0);
+  t.triangles[4][1] = 99;
+  t.triangles[6][0] = -1;
+  const TowValidation v = validate_tow(t);
+  EXPECT_EQ(v.invalid_index_triangles, 2);
+  EXPECT_FALSE(v.topology_checked);
+  EXPECT_FALSE(v.closed);
+  EXPECT_FALSE(v.usable);
+  EXPECT_EQ(v.edges, 0);
+  ASSERT_FALSE(v.reasons.empty());
+  EXPECT_EQ(v.reasons[0],
+            "2 triangles with an index out of range; first: triangle 4 has vertex index 99 outside [0, 8)");
+}
+
+TEST(Validate, NonFiniteCoordinates) {
+  Tow t = test::make_cube(Vec3::Zero(), 1.0);
+  t.vertices[6].y() = std::numeric_limits<double>::quiet_NaN();
+  t.vertices[2].x() = std::numeric_limits<double>::infinity();
+  const TowValidation v = validate_tow(t);
+  EXPECT_EQ(v.nonfinite_vertices, 2);
+  EXPECT_FALSE(v.usable);
+  EXPECT_TRUE(v.closed);  // topology does not need coordinates
+  EXPECT_TRUE(std::isfinite(v.volume));
+  EXPECT_TRUE(std::isfinite(v.area));
+  EXPECT_EQ(v.reasons[0], "2 vertices with a non-finite coordinate; first: vertex 2");
+}
+
+TEST(Validate, EmptyTowIsNotUsable) {
+  Tow t;
+  t.name = "empty";
+  const TowValidation v = validate_tow(t);
+  EXPECT_FALSE(v.usable);
+  EXPECT_FALSE(v.closed);
+  ASSERT_EQ(v.reasons.size(), 1u);
+  EXPECT_EQ(v.reasons[0], "tow has no triangles");
+}
+
+TEST(Validate, TwoCubesAreTwoShellsAndReportsAreDeterministic) {
+  Tow t = test::make_cube(Vec3::Zero(), 1.0);
+  const Tow b = test::make_cube(Vec3(3, 0, 0), 2.0);
+  for (const Vec3& p : b.vertices) t.vertices.push_back(p);
+  for (const Tri& f : b.triangles) t.triangles.push_back({f[0] + 8, f[2] + 8, f[1] + 8});
+  ValidationWorkspace ws;
+  const TowValidation v = validate_tow(t, {}, &ws);
+  EXPECT_EQ(v.shells, 2);
+  ASSERT_EQ(v.shell_stats.size(), 2u);
+  EXPECT_DOUBLE_EQ(v.shell_stats[0].signed_volume, 1.0);
+  EXPECT_DOUBLE_EQ(v.shell_stats[1].signed_volume, -8.0);
+  EXPECT_EQ(v.shell_stats[1].first_triangle, 12);
+  EXPECT_EQ(v.inward_shells, 1);
+  EXPECT_DOUBLE_EQ(v.volume, -7.0);
+  ValidationOptions opt;
+  opt.max_shells = 1;
+  opt.max_inward_shells = 1;
+  const TowValidation s = validate_tow(t, opt, &ws);
+  ASSERT_EQ(s.reasons.size(), 1u);
+  EXPECT_EQ(s.reasons[0], "2 shells, more than the 1 allowed");
+  // Same answer with a reused workspace and a fresh one.
+  const TowValidation again = validate_tow(t);
+  EXPECT_EQ(again.reasons, v.reasons);
+  EXPECT_EQ(again.volume, v.volume);
+  EXPECT_EQ(again.edges, v.edges);
+}
+
+TEST(Validate, ForEachFieldListsScalarsInFixedOrder) {
+  const TowValidation v = validate_tow(test::make_cube(Vec3::Zero(), 1.0, "c"));
+  std::vector<std::string> names;
+  int64_t triangles = -1;
+  for_each_field(v, [&](const char* name, const auto& value) {
+    names.push_back(name);
+    if constexpr (std::is_same_v<std::decay_t<decltype(value)>, int64_t>) {
+      if (std::string(name) == "triangles") triangles = value;
+    }
+  });
+  EXPECT_EQ(names.front(), "name");
+  EXPECT_EQ(names.back(), "bounds_max_z");
+  EXPECT_EQ(names.size(), 30u);
+  EXPECT_EQ(triangles, 12);
+}
+
+}  // namespace
+}  // namespace rve
