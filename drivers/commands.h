@@ -14,6 +14,7 @@ using Command = std::function<int()>;
 
 Command register_detect(CLI::App& app, const GlobalOptions& g);
 Command register_check(CLI::App& app, const GlobalOptions& g);
+Command register_repair(CLI::App& app, const GlobalOptions& g);
 Command register_generate(CLI::App& app, const GlobalOptions& g);
 
 }  // namespace rve::cli

@@ -386,6 +386,23 @@ void H5File::write_attribute(const std::string& object, const std::string& name,
                       values.size());
 }
 
+void H5File::write_string_dataset(const std::string& path, const std::string& text) {
+  const std::string what = "dataset " + quoted(path);
+  if (text.find('\0') != std::string::npos) {
+    throw Error("string for " + what + " contains a NUL byte", {.file = path_});
+  }
+  Handle type = string_type(text.size(), path_);
+  Handle space = own(H5Screate(H5S_SCALAR), Kind::kDataspace, path_,
+                     "cannot create the dataspace of " + what);
+  Handle dcpl = untimed_plist(H5P_DATASET_CREATE, path_);
+  Handle ds = own(H5Dcreate2(id(), path.c_str(), type.get(), space.get(), H5P_DEFAULT,
+                             dcpl.get(), H5P_DEFAULT),
+                  Kind::kDataset, path_, "cannot create " + what);
+  check(H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, text.c_str()), path_,
+        "cannot write " + what);
+  ds.close(path_);
+}
+
 void H5File::remove(const std::string& path) {
   check(H5Ldelete(id(), path.c_str(), H5P_DEFAULT), path_, "cannot remove " + quoted(path));
 }
@@ -535,6 +552,33 @@ std::string H5File::read_string_attribute(const std::string& object,
                 {.file = path_});
   }
   return std::move(v.front());
+}
+
+std::string H5File::read_string_dataset(const std::string& path) const {
+  const std::string what = "dataset " + quoted(path);
+  Handle ds = own(H5Dopen2(id(), path.c_str(), H5P_DEFAULT), Kind::kDataset, path_,
+                  "cannot open " + what);
+  Handle space = own(H5Dget_space(ds.get()), Kind::kDataspace, path_, "cannot read " + what);
+  Handle type = own(H5Dget_type(ds.get()), Kind::kDatatype, path_, "cannot read " + what);
+  const DataInfo info = describe(space.get(), type.get(), path_, what);
+  if (info.type != TypeClass::kString || info.num_elements() != 1) {
+    throw Error(what + " must hold one string", {.file = path_});
+  }
+  if (info.type_size == 0) {  // variable length
+    Handle mtype = own(H5Tcopy(H5T_C_S1), Kind::kDatatype, path_, "cannot create a string type");
+    check(H5Tset_size(mtype.get(), H5T_VARIABLE), path_, "cannot size a string type");
+    char* p = nullptr;
+    check(H5Dread(ds.get(), mtype.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &p), path_,
+          "cannot read " + what);
+    std::string out = p != nullptr ? std::string(p) : std::string();
+    check(H5Dvlen_reclaim(mtype.get(), space.get(), H5P_DEFAULT, &p), path_,
+          "cannot free " + what);
+    return out;
+  }
+  std::vector<char> buf(info.type_size, '\0');
+  check(H5Dread(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), path_,
+        "cannot read " + what);
+  return std::string(buf.begin(), std::find(buf.begin(), buf.end(), '\0'));
 }
 
 std::vector<std::string> H5File::read_string_array_attribute(const std::string& object,

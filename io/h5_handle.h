@@ -137,6 +137,11 @@ class H5File {
   void write_attribute(const std::string& object, const std::string& name,
                        const std::vector<std::string>& values);  // 1-D string array
 
+  // A scalar fixed-length string dataset (UTF-8, NUL-terminated, contiguous)
+  // for text too long for an attribute (HDF5 1.8 attributes hold < 64 KiB),
+  // e.g. a JSON report. `text` must not contain '\0'.
+  void write_string_dataset(const std::string& path, const std::string& text);
+
   // Removes a link (group or dataset) or an attribute; throws if absent.
   void remove(const std::string& path);
   void remove_attribute(const std::string& object, const std::string& name);
@@ -165,6 +170,9 @@ class H5File {
   std::vector<T> read_attribute(const std::string& object, const std::string& name) const;
   // A scalar (or one-element) string attribute, fixed or variable length.
   std::string read_string_attribute(const std::string& object, const std::string& name) const;
+  // A scalar string dataset (as write_string_dataset writes it; variable-length
+  // strings are accepted too).
+  std::string read_string_dataset(const std::string& path) const;
   // A 1-D string attribute, fixed or variable length.
   std::vector<std::string> read_string_array_attribute(const std::string& object,
                                                        const std::string& name) const;

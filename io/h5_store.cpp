@@ -225,9 +225,14 @@ void validate_tow(const Tow& tow, size_t index, const std::string& file) {
 }
 
 void write_rve_groups(H5File& f, const Rve& rve, const H5WriteOptions& options) {
+  write_rve_groups(f, rve, options, kRveFormatVersion);
+}
+
+void write_rve_groups(H5File& f, const Rve& rve, const H5WriteOptions& options,
+                      int32_t format_version) {
   const DatasetOptions ds{.chunk_rows = options.chunk_rows, .gzip_level = options.gzip_level};
   f.create_group(kRve);
-  f.write_attribute<int32_t>(kRve, "format_version", kRveFormatVersion);
+  f.write_attribute<int32_t>(kRve, "format_version", format_version);
   f.write_attribute(kRve, "units", rve.units);
   f.write_attribute(kRve, "domain_min", rve.domain.min.data(), 3);
   f.write_attribute(kRve, "domain_max", rve.domain.max.data(), 3);

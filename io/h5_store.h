@@ -99,6 +99,10 @@ void validate_tow(const Tow& tow, size_t index, const std::string& file);
 // Writes /rve and /tows into `file` (fresh, open for writing). Does not
 // validate; write_rve_hdf5 does.
 void write_rve_groups(H5File& file, const Rve& rve, const H5WriteOptions& options);
+// The same with another @format_version (later versions that extend /rve and
+// /tows, io/repair_store.h); the overload above writes kRveFormatVersion.
+void write_rve_groups(H5File& file, const Rve& rve, const H5WriteOptions& options,
+                      int32_t format_version);
 // Reads and validates /rve and /tows of `file`; accepts exactly
 // `format_version` (what @format_version must be).
 Rve read_rve_groups(const H5File& file, int32_t format_version = kRveFormatVersion);

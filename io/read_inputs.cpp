@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "io/h5_store.h"
+#include "io/repair_store.h"
 #include "io/sha256.h"
 
 #include <algorithm>
@@ -55,7 +56,7 @@ Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt)
     record.bytes = fs::file_size(file);
     record.sha256 = sha256_file(file);
     if (is_hdf5(file)) {
-      Rve part = read_rve_hdf5(file);
+      Rve part = read_rve_any_hdf5(file);  // format 1, or 2 (repaired)
       domain.extend(part.domain);
       rve.periodic = part.periodic;
       rve.units = part.units;

@@ -1,0 +1,143 @@
+// rverepair repair INPUT... -o OUT.h5 [--json FILE] [--export-dir DIR --export-format obj|ply|stl|off]
+//
+// Reads the inputs, detects the curves, repairs (parallel/repair.h), writes
+// the repaired RVE in HDF5 format version 2 (io/repair_store.h) with its .xmf,
+// and optionally the report as JSON and one mesh file per tow. Exit code 3
+// (findings) when a tow's repair failed, a tow intersects itself, a pair was
+// skipped for either reason, or a curve is open; every other tow is written.
+#include "drivers/commands.h"
+#include "drivers/repair_report.h"
+
+#include "io/mesh_formats.h"
+#include "io/read_inputs.h"
+#include "io/repair_store.h"
+#include "parallel/detect.h"
+#include "parallel/repair.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+namespace rve::cli {
+
+namespace {
+
+struct RepairArgs {
+  std::vector<std::string> inputs;
+  std::string output;
+  std::string json;
+  std::string export_dir;
+  std::string export_format = "obj";
+  bool split_shells = false, split_groups = false;
+  bool no_self_check = false;
+  int gzip = 0;
+};
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+int run_repair(const RepairArgs& a, const GlobalOptions& g) {
+  ThreadLimit threads(g.threads);
+  RepairStageSeconds io_s;
+  auto t0 = std::chrono::steady_clock::now();
+  io::InputOptions in;
+  in.mesh.split_shells = a.split_shells;
+  in.mesh.split_groups = a.split_groups;
+  Rve rve = io::read_inputs(a.inputs, in);
+  io_s.read = since(t0);
+  spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
+               io_s.read, threads.threads());
+
+  parallel::DetectOptions dopt;
+  dopt.check_self = !a.no_self_check;
+  Progress progress(g, "repair", 1);
+  auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
+  parallel::DetectResult det = parallel::detect(rve.tows, dopt, report);
+  parallel::RepairResult rep = parallel::repair(rve.tows, det, {}, report);
+  progress.finish();
+
+  const nlohmann::json untimed = repair_json_untimed(rve, det, rep);
+  const std::string table = repair_table(rve, det, rep);
+  const std::vector<std::string> protect = io::expand_inputs(a.inputs);
+
+  // The repaired RVE takes the output meshes (moved: the input is not needed any more).
+  t0 = std::chrono::steady_clock::now();
+  io::RepairedRve out;
+  out.rve.domain = rve.domain;
+  out.rve.periodic = rve.periodic;
+  out.rve.units = rve.units;
+  out.rve.provenance = rve.provenance;
+  out.rve.provenance.parameters.emplace_back("command", "repair");
+  for (size_t t = 0; t < rve.tows.size(); ++t) {
+    parallel::TowRepair& r = rep.tows[t];
+    out.input_triangles.push_back(static_cast<int64_t>(rve.tows[t].triangles.size()));
+    out.repair_status.emplace_back(parallel::tow_repair_status_name(r.status));
+    out.rve.tows.push_back(std::move(r.mesh));
+    out.parent_triangle.push_back(std::move(r.parent_triangle));
+  }
+  out.constraints = std::move(rep.constraints);
+  out.report_json = untimed.dump();
+  as_output([&] {
+    io::H5WriteOptions wo;
+    wo.gzip_level = a.gzip;
+    io::write_repaired_hdf5(a.output, out, det.pairs, wo, protect);
+  });
+  if (!a.export_dir.empty()) {
+    const auto format = io::format_from_extension("x." + a.export_format);
+    as_output([&] {
+      std::error_code ec;
+      std::filesystem::create_directories(a.export_dir, ec);
+      if (ec) throw Error("cannot create the export folder: " + ec.message(), {.file = a.export_dir});
+      for (size_t t = 0; t < out.rve.tows.size(); ++t) {
+        if (out.rve.tows[t].triangles.empty()) {
+          spdlog::warn("tow {} has no triangles: not exported", t);
+          continue;
+        }
+        const std::string path =
+            (std::filesystem::path(a.export_dir) / ("tow_" + std::to_string(t) + "." + a.export_format)).string();
+        io::write_mesh_file(path, out.rve.tows[t], *format, protect);
+      }
+    });
+  }
+  io_s.write = since(t0);
+
+  if (!a.json.empty()) write_json(a.json, with_timings(untimed, det, rep, io_s), protect);
+  if (g.verbosity != Verbosity::kQuiet) std::fputs(table.c_str(), stdout);
+
+  const int64_t failed = rep.failed_tows();
+  const int64_t open = det.curves() - det.closed_curves();
+  const int64_t skipped = static_cast<int64_t>(rep.skipped_pairs.size()) - rep.contact_pairs;
+  if (failed > 0 || !det.self_intersections.empty() || skipped > 0 || open > 0) {
+    spdlog::warn("{} tows failed to repair, {} self-intersecting tows, {} pairs skipped, {} open curves "
+                 "(see the report)",
+                 failed, det.self_intersections.size(), skipped, open);
+    return kExitFindings;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+Command register_repair(CLI::App& app, const GlobalOptions& g) {
+  auto args = std::make_shared<RepairArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "repair", "Make the tow meshes conforming along their intersection curves; write HDF5 (format 2)");
+  sub->add_option("inputs", args->inputs, "Mesh files, folders of mesh files, or an RVE .h5")->required();
+  sub->add_option("-o,--output", args->output, "The repaired RVE (.h5, with a ParaView .xmf beside it)")
+      ->required();
+  sub->add_option("--json", args->json, "Write the report as JSON to FILE");
+  sub->add_option("--export-dir", args->export_dir, "Also write each tow as DIR/tow_<index>.<ext>");
+  sub->add_option("--export-format", args->export_format, "Format of --export-dir files")
+      ->check(CLI::IsMember({"obj", "ply", "stl", "off"}));
+  sub->add_option("--gzip", args->gzip, "Deflate level of the HDF5 datasets (0: uncompressed)")
+      ->check(CLI::Range(0, 9));
+  sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");
+  sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
+  sub->add_flag("--no-self-check", args->no_self_check, "Skip the self-intersection check of each tow");
+  return [args, &g] { return run_repair(*args, g); };
+}
+
+}  // namespace rve::cli

@@ -1,0 +1,118 @@
+#include "drivers/repair_report.h"
+
+#include "drivers/cli_common.h"
+#include "drivers/detect_report.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+namespace rve::cli {
+
+namespace {
+
+nlohmann::json finite_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
+nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
+                                   const parallel::RepairResult& rep) {
+  using nlohmann::json;
+  json j = detect_json(input, det, std::vector<double>(det.pairs.size(), 0.0), 0.0);
+  j.erase("timings_s");
+  json tows = json::array();
+  int64_t crossing = 0;
+  for (size_t t = 0; t < rep.tows.size(); ++t) {
+    const parallel::TowRepair& r = rep.tows[t];
+    crossing += r.crossing_vertices;
+    tows.push_back({{"tow", t},
+                    {"name", input.tows[t].name},
+                    {"status", parallel::tow_repair_status_name(r.status)},
+                    {"message", r.message},
+                    {"points", r.points},
+                    {"segments", r.segments},
+                    {"vertices", r.mesh.vertices.size()},
+                    {"triangles", r.mesh.triangles.size()},
+                    {"inserted_vertices", r.inserted_vertices},
+                    {"crossing_vertices", r.crossing_vertices},
+                    {"retriangulated_triangles", r.retriangulated_triangles},
+                    {"min_angle_deg", finite_or_null(r.min_angle_deg)},
+                    {"max_aspect_ratio", finite_or_null(r.max_aspect_ratio)}});
+  }
+  json skipped = json::array();
+  for (const parallel::SkippedRepairPair& s : rep.skipped_pairs) {
+    const PairCurves& p = det.pairs[s.pair];
+    skipped.push_back({{"a", p.tow_a}, {"b", p.tow_b}, {"reason", s.reason}});
+  }
+  int64_t vertex_pairs = 0, unshared = 0;
+  for (const PairConstraints& c : rep.constraints) {
+    vertex_pairs += static_cast<int64_t>(c.vertex_pairs.size());
+    unshared += c.unshared_a + c.unshared_b;
+  }
+  j["inserted_vertices"] = rep.inserted_vertices();
+  j["crossing_vertices"] = crossing;
+  j["retriangulated_triangles"] = rep.retriangulated_triangles();
+  j["constraint_pairs"] = rep.constraints.size();
+  j["constraint_vertex_pairs"] = vertex_pairs;
+  j["unshared_chain_vertices"] = unshared;
+  j["failed_tows"] = rep.failed_tows();
+  j["min_angle_deg"] = finite_or_null(rep.min_angle_deg());
+  j["max_aspect_ratio"] = finite_or_null(rep.max_aspect_ratio());
+  j["output_triangles"] = [&] {
+    int64_t n = 0;
+    for (const auto& t : rep.tows) n += static_cast<int64_t>(t.mesh.triangles.size());
+    return n;
+  }();
+  j["tows_repair"] = tows;
+  j["skipped_repair_pairs"] = skipped;
+  return j;
+}
+
+nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
+                            const parallel::RepairResult& rep, const RepairStageSeconds& io) {
+  const auto& d = det.timings;
+  const auto& r = rep.timings;
+  j["timings_s"] = {{"read", io.read},
+                    {"bvh", d.bvh},
+                    {"broad", d.broad},
+                    {"self", d.self},
+                    {"narrow", d.narrow},
+                    {"curves", d.curves},
+                    {"detect", d.total},
+                    {"repair_gather", r.gather},
+                    {"repair_embed", r.embed},
+                    {"repair_constraints", r.constraints},
+                    {"repair_quality", r.quality},
+                    {"repair", r.total},
+                    {"write", io.write},
+                    {"total", io.read + d.total + r.total + io.write}};
+  return j;
+}
+
+std::string repair_table(const Rve& input, const parallel::DetectResult& det,
+                         const parallel::RepairResult& rep) {
+  std::string s;
+  int64_t repaired = 0;
+  for (size_t t = 0; t < rep.tows.size(); ++t) {
+    const parallel::TowRepair& r = rep.tows[t];
+    if (r.status == parallel::TowRepairStatus::kRepaired) ++repaired;
+    if (r.status == parallel::TowRepairStatus::kFailed || r.status == parallel::TowRepairStatus::kRefused) {
+      s += fmt::format("tow {} '{}': {}: {}\n", t, input.tows[t].name,
+                       parallel::tow_repair_status_name(r.status), r.message);
+    }
+  }
+  for (const parallel::SkippedRepairPair& p : rep.skipped_pairs) {
+    s += fmt::format("pair {} {}: skipped: {}\n", det.pairs[p.pair].tow_a, det.pairs[p.pair].tow_b, p.reason);
+  }
+  s += fmt::format(
+      "{} tows ({} repaired, {} failed), {} intersecting pairs, {} constrained; {} vertices inserted, "
+      "{} triangles re-triangulated; min angle {} deg, max aspect ratio {}\n",
+      input.tows.size(), repaired, rep.failed_tows(), det.intersecting_pairs(), rep.constraints.size(),
+      rep.inserted_vertices(), rep.retriangulated_triangles(), fmt_num(rep.min_angle_deg()),
+      fmt_num(rep.max_aspect_ratio()));
+  return s;
+}
+
+}  // namespace rve::cli

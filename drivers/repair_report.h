@@ -1,0 +1,40 @@
+// JSON and table forms of the repair result (`rverepair repair`).
+#pragma once
+
+#include "core/rve.h"
+#include "parallel/detect.h"
+#include "parallel/repair.h"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace rve::cli {
+
+struct RepairStageSeconds {
+  double read = 0;   // reading the inputs
+  double write = 0;  // HDF5 (and exports)
+};
+
+// The report written by --json: the detection keys (drivers/detect_report.h
+// detect_json) plus inserted_vertices, crossing_vertices,
+// retriangulated_triangles, constraint_pairs, constraint_vertex_pairs,
+// unshared_chain_vertices, failed_tows, min_angle_deg, max_aspect_ratio,
+// output_triangles, tows_repair[...] (per tow: status, message, counts,
+// quality) and skipped_repair_pairs[...]. Non-finite figures become null.
+// It holds no timings, so it depends neither on run time nor on the thread
+// count: the HDF5 file stores it as it is.
+nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
+                                   const parallel::RepairResult& rep);
+
+// `untimed` with timings_s added: read, the detection stages (bvh, broad,
+// self, narrow, curves, detect), repair_gather, repair_embed,
+// repair_constraints, repair_quality, repair, write, total.
+nlohmann::json with_timings(nlohmann::json untimed, const parallel::DetectResult& det,
+                            const parallel::RepairResult& rep, const RepairStageSeconds& io_seconds);
+
+// A short human summary.
+std::string repair_table(const Rve& input, const parallel::DetectResult& det,
+                         const parallel::RepairResult& rep);
+
+}  // namespace rve::cli

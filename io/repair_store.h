@@ -1,0 +1,95 @@
+// The repaired RVE in HDF5: format version 2 of the RVE layout (io/h5_store.h
+// describes version 1), written by `rverepair repair`.
+//
+// ===========================================================================
+// RVE HDF5 format, version 2 = version 1 plus
+// ===========================================================================
+// /rve @format_version        int32 scalar, 2
+// /tows/<i>                   as in version 1 (vertices, triangles, @name), the
+//                             repaired tow, plus
+//   parent_triangle           int32 [M]: the input triangle each output triangle
+//                             came from (original vertices keep their indices;
+//                             new vertices come after them)
+//   @input_triangles          int64 scalar: the input tow's triangle count, so
+//                             every parent is in [0, input_triangles)
+//   @repair_status            string scalar: "repaired", "untouched" (no usable
+//                             pair touches it), "refused" (self-intersecting)
+//                             or "failed" (the tow is the input, unchanged)
+// /curves                     the detection curves (io/curves_store.h)
+// /constraints                group
+//   @num_pairs                int64 scalar
+//   /constraints/<a>_<b>      one group per repaired tow pair a < b, named by
+//                             the two tow group names ("000003_000012"), so
+//                             name order is pair order
+//     @tow_a, @tow_b          int32 scalars
+//     @unshared_a, @unshared_b  int64 scalars (core/constraints.h)
+//     vertex_pairs            int32 K x 2: (vertex of a, vertex of b), the same
+//                             coordinates bit for bit; sorted
+//     chain_closed            int8 [C]: 1 for a closed curve
+//     chain_offsets_a         int64 [C+1]: curve c is chain_a[off[c] .. off[c+1])
+//     chain_a                 int32: vertex indices of tow a along the curves
+//     chain_offsets_b, chain_b  the same on tow b (the lengths may differ from
+//                             a's: crossings with curves of other pairs, see
+//                             core/constraints.h)
+// /report                     string dataset (scalar, fixed length, UTF-8): the
+//                             detection and repair report as JSON, without
+//                             timings (so the file does not depend on them)
+// XDMF beside it: the tows' Triangle grids and the curves' Polyline grid.
+// No time stamps, fixed library version bounds: the same data gives the same
+// bytes.
+// ===========================================================================
+//
+// Thread safety: see io/h5_handle.h (one thread at a time in the process).
+#pragma once
+
+#include "core/constraints.h"
+#include "core/curves.h"
+#include "core/rve.h"
+#include "io/h5_store.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace rve::io {
+
+inline constexpr int32_t kRepairedFormatVersion = 2;
+
+struct RepairedRve {
+  Rve rve;  // the output tows, domain, units, provenance
+  std::vector<std::vector<int32_t>> parent_triangle;  // #tows; each #triangles of its tow
+  std::vector<int64_t> input_triangles;               // #tows
+  std::vector<std::string> repair_status;             // #tows
+  std::vector<PairConstraints> constraints;           // sorted by (tow_a, tow_b)
+  std::string report_json;                            // may be empty
+};
+
+// The /curves group as stored (io/curves_store.h).
+struct StoredCurves {
+  std::vector<Vec3> points;
+  std::vector<int64_t> curve_offsets;  // #curves + 1
+  std::vector<std::array<int32_t, 2>> curve_tows;
+  std::vector<int8_t> curve_closed;
+};
+
+// Writes `r` and the curves of `pairs` to `path` in format version 2,
+// atomically, with its .xmf (options.write_xdmf). Throws rve::Error (nothing
+// written) when a tow is invalid (io/h5_store.h validate_tow), the per-tow
+// vectors do not match the tows, a parent index is out of range, a
+// constraint names a tow or vertex out of range, or the path is protected.
+void write_repaired_hdf5(const std::string& path, const RepairedRve& r,
+                         const std::vector<PairCurves>& pairs, const H5WriteOptions& options = {},
+                         const std::vector<std::string>& protected_inputs = {});
+
+// Reads a version 2 file back (every value bit for bit). Throws rve::Error
+// naming the file and object when anything of the format is missing,
+// misshaped or out of range.
+RepairedRve read_repaired_hdf5(const std::string& path);
+
+// Reads /curves of a file written by write_curves_group.
+StoredCurves read_curves_group(const H5File& file);
+
+// The RVE (tows, domain, units, provenance) of a version 1 or version 2 file.
+Rve read_rve_any_hdf5(const std::string& path);
+
+}  // namespace rve::io

@@ -1,0 +1,387 @@
+// repair(): gather -> embed -> constraints -> quality, each a TBB loop whose
+// tasks write their own slot (see parallel/repair.h).
+//
+// Notation: "side" 0 is a pair's tow_a, 1 its tow_b. For pair k and side s,
+// local[k].point[s][i] is the index of the pair's point i among the points
+// given to embed_curves for that side's tow, local[k].segment[s][j] that of
+// segment j (-1 when both its points became one point of that tow).
+#include "parallel/repair.h"
+
+#include "core/error.h"
+#include "core/quality.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cstring>
+#include <numeric>
+#include <span>
+#include <tuple>
+
+namespace rve::parallel {
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+struct PairLocal {
+  std::array<std::vector<int32_t>, 2> point, segment;
+};
+
+// One side of a usable pair, as seen from its tow.
+struct TowSide {
+  int32_t pair;
+  int32_t side;
+};
+
+// A pair's point on one tow, with the bits that identify it there.
+struct PointKey {
+  Simplex where;
+  std::array<uint64_t, 3> bits;
+  int32_t ref;  // index into the tow's flat list of (pair, side, point)
+};
+
+std::array<uint64_t, 3> bits_of(const Vec3& p) {
+  return {std::bit_cast<uint64_t>(p.x()), std::bit_cast<uint64_t>(p.y()),
+          std::bit_cast<uint64_t>(p.z())};
+}
+
+std::string tow_label(const std::vector<Tow>& tows, int32_t t) {
+  return tows[t].name.empty() ? "#" + std::to_string(t) : tows[t].name;
+}
+
+// The embed input of one tow from its pair sides (in pair order).
+EmbedInput gather_tow(const std::vector<PairCurves>& pairs, const std::vector<TowSide>& sides,
+                      std::vector<PairLocal>& local) {
+  EmbedInput in;
+  std::vector<PointKey> keys;
+  std::vector<std::pair<int32_t, int32_t>> refs;  // (side entry, point index)
+  for (int32_t e = 0; e < static_cast<int32_t>(sides.size()); ++e) {
+    const PairCurves& pc = pairs[sides[e].pair];
+    const bool on_b = sides[e].side == 1;
+    for (int32_t i = 0; i < static_cast<int32_t>(pc.points.size()); ++i) {
+      keys.push_back({on_b ? pc.points[i].on_b : pc.points[i].on_a, bits_of(pc.positions[i]),
+                      static_cast<int32_t>(refs.size())});
+      refs.emplace_back(e, i);
+    }
+  }
+  // Sorted by (simplex, bits) for determinism: the numbering of the tow's
+  // points must not depend on the pair order beyond what the key says.
+  std::sort(keys.begin(), keys.end(), [](const PointKey& x, const PointKey& y) {
+    return std::tie(x.where, x.bits, x.ref) < std::tie(y.where, y.bits, y.ref);
+  });
+  for (const TowSide& s : sides) {
+    local[s.pair].point[s.side].assign(pairs[s.pair].points.size(), -1);
+  }
+  for (size_t k = 0; k < keys.size(); ++k) {
+    if (k == 0 || keys[k].where != keys[k - 1].where || keys[k].bits != keys[k - 1].bits) {
+      const auto [e, i] = refs[keys[k].ref];
+      in.points.push_back({keys[k].where, pairs[sides[e].pair].positions[i]});
+    }
+    const auto [e, i] = refs[keys[k].ref];
+    local[sides[e].pair].point[sides[e].side][i] = static_cast<int32_t>(in.points.size()) - 1;
+  }
+  for (const TowSide& s : sides) {
+    const PairCurves& pc = pairs[s.pair];
+    const std::vector<int32_t>& pt = local[s.pair].point[s.side];
+    std::vector<int32_t>& seg = local[s.pair].segment[s.side];
+    seg.assign(pc.segments.size(), -1);
+    for (size_t j = 0; j < pc.segments.size(); ++j) {
+      const CurveSegment& cs = pc.segments[j];
+      const int32_t p = pt[cs.p], q = pt[cs.q];
+      if (p == q) continue;
+      seg[j] = static_cast<int32_t>(in.segments.size());
+      in.segments.push_back({p, q, s.side == 1 ? cs.tri_b : cs.tri_a});
+    }
+  }
+  return in;
+}
+
+// Appends the chain of curve `c` of `pc` on one side to `chain`.
+void append_curve_chain(const PairCurves& pc, const Curve& c, const std::vector<int32_t>& pt,
+                        const std::vector<int32_t>& seg, const EmbedResult& r,
+                        std::vector<int32_t>& chain, const std::string& where) {
+  const size_t n = c.points.size();
+  if (n == 0) return;
+  const size_t begin = chain.size();
+  chain.push_back(r.point_vertex[pt[c.points[0]]]);
+  for (size_t k = 0; k < c.segments.size(); ++k) {
+    const int32_t from = c.points[k], to = c.points[(k + 1) % n];
+    const CurveSegment& cs = pc.segments[c.segments[k]];
+    const bool forward = cs.p == from && cs.q == to;
+    if (!forward && !(cs.q == from && cs.p == to)) {
+      throw Error("curve segment " + std::to_string(c.segments[k]) +
+                  " does not join its curve's points " + std::to_string(from) + " and " +
+                  std::to_string(to) + " (" + where + ")");
+    }
+    const int32_t ls = seg[c.segments[k]];
+    if (ls < 0) continue;  // both points are one vertex of this tow
+    const int32_t* b = r.segment_chain_vertices.data() + r.segment_chain_offsets[ls];
+    const int32_t* e = r.segment_chain_vertices.data() + r.segment_chain_offsets[ls + 1];
+    std::span<const int32_t> sc(b, e);
+    const int32_t first = forward ? sc.front() : sc.back();
+    if (first != chain.back()) {
+      throw Error("segment chain " + std::to_string(ls) + " does not start at the end of the "
+                  "chain so far (" + where + ")");
+    }
+    if (forward) {
+      chain.insert(chain.end(), sc.begin() + 1, sc.end());
+    } else {
+      chain.insert(chain.end(), sc.rbegin() + 1, sc.rend());
+    }
+  }
+  if (c.closed && chain.size() - begin > 1) {
+    if (chain.back() != chain[begin]) {
+      throw Error("closed curve's chain does not return to its start (" + where + ")");
+    }
+    chain.pop_back();
+  }
+}
+
+PairConstraints build_constraints(const PairCurves& pc, const PairLocal& loc,
+                                  const EmbedResult& ra, const EmbedResult& rb, const Tow& ma,
+                                  const Tow& mb, const std::string& where) {
+  PairConstraints out;
+  out.tow_a = pc.tow_a;
+  out.tow_b = pc.tow_b;
+  out.vertex_pairs.reserve(pc.points.size());
+  for (size_t i = 0; i < pc.points.size(); ++i) {
+    const int32_t va = ra.point_vertex[loc.point[0][i]];
+    const int32_t vb = rb.point_vertex[loc.point[1][i]];
+    if (std::memcmp(ma.vertices[va].data(), mb.vertices[vb].data(), sizeof(Vec3)) != 0) {
+      throw Error("constraint vertices " + std::to_string(va) + " and " + std::to_string(vb) +
+                      " of curve point " + std::to_string(i) + " differ in their bits (" + where +
+                      ")",
+                  {.element = static_cast<int64_t>(i), .element_kind = "curve point"});
+    }
+    out.vertex_pairs.push_back({va, vb});
+  }
+  // Sorted for a canonical order (and duplicates removed: two points of the
+  // pair can meet in one vertex on both sides only if they are the same point).
+  std::sort(out.vertex_pairs.begin(), out.vertex_pairs.end());
+  out.vertex_pairs.erase(std::unique(out.vertex_pairs.begin(), out.vertex_pairs.end()),
+                         out.vertex_pairs.end());
+  for (const Curve& c : pc.curves) {
+    append_curve_chain(pc, c, loc.point[0], loc.segment[0], ra, out.chain_a, where + ", side a");
+    append_curve_chain(pc, c, loc.point[1], loc.segment[1], rb, out.chain_b, where + ", side b");
+    out.chain_offsets_a.push_back(static_cast<int64_t>(out.chain_a.size()));
+    out.chain_offsets_b.push_back(static_cast<int64_t>(out.chain_b.size()));
+    out.chain_closed.push_back(c.closed ? 1 : 0);
+  }
+  std::vector<int32_t> shared_a, shared_b;
+  for (const auto& [a, b] : out.vertex_pairs) shared_a.push_back(a), shared_b.push_back(b);
+  std::sort(shared_a.begin(), shared_a.end());
+  std::sort(shared_b.begin(), shared_b.end());
+  for (int32_t v : out.chain_a) out.unshared_a += !std::binary_search(shared_a.begin(), shared_a.end(), v);
+  for (int32_t v : out.chain_b) out.unshared_b += !std::binary_search(shared_b.begin(), shared_b.end(), v);
+  return out;
+}
+
+void copy_unchanged(const Tow& in, TowRepair& out) {
+  out.mesh = in;
+  out.parent_triangle.resize(in.triangles.size());
+  std::iota(out.parent_triangle.begin(), out.parent_triangle.end(), 0);
+}
+
+}  // namespace
+
+const char* tow_repair_status_name(TowRepairStatus s) {
+  switch (s) {
+    case TowRepairStatus::kUntouched: return "untouched";
+    case TowRepairStatus::kRepaired: return "repaired";
+    case TowRepairStatus::kRefused: return "refused";
+    case TowRepairStatus::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+int64_t RepairResult::inserted_vertices() const {
+  int64_t n = 0;
+  for (const TowRepair& t : tows) n += t.inserted_vertices;
+  return n;
+}
+int64_t RepairResult::retriangulated_triangles() const {
+  int64_t n = 0;
+  for (const TowRepair& t : tows) n += t.retriangulated_triangles;
+  return n;
+}
+int64_t RepairResult::failed_tows() const {
+  return std::count_if(tows.begin(), tows.end(),
+                       [](const TowRepair& t) { return t.status == TowRepairStatus::kFailed; });
+}
+double RepairResult::min_angle_deg() const {
+  double m = tows.empty() ? 0 : 180;
+  for (const TowRepair& t : tows) m = std::min(m, t.min_angle_deg);
+  return m;
+}
+double RepairResult::max_aspect_ratio() const {
+  double m = 0;
+  for (const TowRepair& t : tows) m = std::max(m, t.max_aspect_ratio);
+  return m;
+}
+
+RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
+                    const RepairOptions& opt, const ProgressFn& progress) {
+  const auto t_start = std::chrono::steady_clock::now();
+  auto report = [&](const char* stage, int64_t done, int64_t total) {
+    if (progress) progress(stage, done, total);
+  };
+  const int32_t nt = static_cast<int32_t>(tows.size());
+  const int32_t np = static_cast<int32_t>(det.pairs.size());
+  RepairResult out;
+  out.tows.resize(nt);
+
+  // Which pairs are usable, which tows are refused.
+  std::vector<bool> refused(nt, false);
+  for (const SelfIntersection& s : det.self_intersections) {
+    if (s.tow < 0 || s.tow >= nt) throw Error("self-intersection of tow " + std::to_string(s.tow) + " out of range");
+    refused[s.tow] = true;
+    out.tows[s.tow].status = TowRepairStatus::kRefused;
+    out.tows[s.tow].message = std::to_string(s.triangle_pairs) + " self-intersecting triangle pairs";
+  }
+  std::vector<std::vector<TowSide>> sides(nt);
+  std::vector<int32_t> usable;
+  for (int32_t k = 0; k < np; ++k) {
+    const PairCurves& pc = det.pairs[k];
+    if (pc.tow_a < 0 || pc.tow_b >= nt || pc.tow_a >= pc.tow_b) {
+      throw Error("detection pair " + std::to_string(k) + " names tows " + std::to_string(pc.tow_a) +
+                  ", " + std::to_string(pc.tow_b) + " (the RVE has " + std::to_string(nt) + ")");
+    }
+    if (refused[pc.tow_a] || refused[pc.tow_b]) {
+      const int32_t t = refused[pc.tow_a] ? pc.tow_a : pc.tow_b;
+      out.skipped_pairs.push_back({k, "tow " + tow_label(tows, t) + " intersects itself"});
+      continue;
+    }
+    if (pc.status == PairStatus::kContact) {
+      out.skipped_pairs.push_back({k, "contact only (no crossing curve)"});
+      ++out.contact_pairs;
+      continue;
+    }
+    if (pc.status != PairStatus::kIntersecting) continue;
+    usable.push_back(k);
+    sides[pc.tow_a].push_back({k, 0});
+    sides[pc.tow_b].push_back({k, 1});
+  }
+
+  // 1. Gather.
+  report("repair: gather", 0, nt);
+  auto t0 = std::chrono::steady_clock::now();
+  std::vector<PairLocal> local(np);
+  std::vector<EmbedInput> inputs(nt);
+  tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
+    for (int32_t t = r.begin(); t != r.end(); ++t) {
+      if (!sides[t].empty()) inputs[t] = gather_tow(det.pairs, sides[t], local);
+    }
+  });
+  out.timings.gather = seconds_since(t0);
+  report("repair: gather", nt, nt);
+
+  // 2. Embed, largest tows first (scheduling only: every tow has its slot).
+  report("repair: sub-meshing", 0, nt);
+  t0 = std::chrono::steady_clock::now();
+  std::vector<int32_t> order(nt);
+  std::iota(order.begin(), order.end(), 0);
+  auto cost = [&](int32_t t) {
+    return static_cast<int64_t>(tows[t].triangles.size() + inputs[t].points.size());
+  };
+  std::sort(order.begin(), order.end(), [&](int32_t x, int32_t y) {
+    const bool ex = !inputs[x].points.empty(), ey = !inputs[y].points.empty();
+    if (ex != ey) return ex;
+    if (cost(x) != cost(y)) return cost(x) > cost(y);
+    return x < y;
+  });
+  std::vector<EmbedResult> results(nt);
+  tbb::enumerable_thread_specific<EmbedWorkspace> workspaces;
+  tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
+    for (int32_t i = r.begin(); i != r.end(); ++i) {
+      const int32_t t = order[i];
+      TowRepair& tr = out.tows[t];
+      tr.points = static_cast<int64_t>(inputs[t].points.size());
+      tr.segments = static_cast<int64_t>(inputs[t].segments.size());
+      if (inputs[t].points.empty()) {
+        copy_unchanged(tows[t], tr);
+        continue;
+      }
+      EmbedResult& res = results[t];
+      embed_curves(tows[t], inputs[t], opt.embed, workspaces.local(), res);
+      if (res.status != EmbedStatus::kOk) {
+        tr.status = TowRepairStatus::kFailed;
+        tr.message = res.message.empty() ? std::string("embedding failed") : res.message;
+        copy_unchanged(tows[t], tr);
+        continue;
+      }
+      tr.status = TowRepairStatus::kRepaired;
+      tr.mesh = std::move(res.mesh);
+      tr.mesh.name = tows[t].name;
+      tr.parent_triangle = std::move(res.parent_triangle);
+      tr.inserted_vertices = res.inserted_vertices;
+      tr.crossing_vertices = res.crossing_vertices;
+      tr.retriangulated_triangles = res.retriangulated_triangles;
+    }
+  });
+  inputs.clear();
+  inputs.shrink_to_fit();
+  out.timings.embed = seconds_since(t0);
+  report("repair: sub-meshing", nt, nt);
+
+  // 3. Constraints of every usable pair whose two tows were repaired.
+  report("repair: constraints", 0, static_cast<int64_t>(usable.size()));
+  t0 = std::chrono::steady_clock::now();
+  std::vector<int32_t> done_pairs;
+  for (int32_t k : usable) {
+    const PairCurves& pc = det.pairs[k];
+    const TowRepair& a = out.tows[pc.tow_a];
+    const TowRepair& b = out.tows[pc.tow_b];
+    if (a.status == TowRepairStatus::kRepaired && b.status == TowRepairStatus::kRepaired) {
+      done_pairs.push_back(k);
+    } else {
+      const int32_t t = a.status != TowRepairStatus::kRepaired ? pc.tow_a : pc.tow_b;
+      out.skipped_pairs.push_back({k, "repair of tow " + tow_label(tows, t) + " failed"});
+    }
+  }
+  std::sort(out.skipped_pairs.begin(), out.skipped_pairs.end(),
+            [](const SkippedRepairPair& x, const SkippedRepairPair& y) { return x.pair < y.pair; });
+  out.constraints.resize(done_pairs.size());
+  out.constraint_pair = done_pairs;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, done_pairs.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      const PairCurves& pc = det.pairs[done_pairs[i]];
+      const std::string where = "tows " + tow_label(tows, pc.tow_a) + " and " + tow_label(tows, pc.tow_b);
+      out.constraints[i] = build_constraints(pc, local[done_pairs[i]], results[pc.tow_a], results[pc.tow_b],
+                                             out.tows[pc.tow_a].mesh, out.tows[pc.tow_b].mesh, where);
+    }
+  });
+  out.timings.constraints = seconds_since(t0);
+  report("repair: constraints", static_cast<int64_t>(usable.size()), static_cast<int64_t>(usable.size()));
+  results.clear();
+
+  // 4. Quality of the output.
+  if (opt.compute_quality) {
+    report("repair: quality", 0, nt);
+    t0 = std::chrono::steady_clock::now();
+    tbb::enumerable_thread_specific<QualityMetrics> metrics;
+    tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
+      for (int32_t t = r.begin(); t != r.end(); ++t) {
+        TowRepair& tr = out.tows[t];
+        if (tr.mesh.triangles.empty()) continue;
+        QualityMetrics& m = metrics.local();
+        m.compute(tr.mesh);
+        const QualitySummary q = m.summarize();
+        tr.min_angle_deg = q.min_angle.min;
+        tr.max_aspect_ratio = q.aspect.max;
+      }
+    });
+    out.timings.quality = seconds_since(t0);
+    report("repair: quality", nt, nt);
+  }
+  out.timings.total = seconds_since(t_start);
+  return out;
+}
+
+}  // namespace rve::parallel

@@ -1,0 +1,104 @@
+// Conforming repair (`rverepair repair`, issue 4): after detection, insert
+// every curve point into the tows it lies on, sub-mesh the crossed triangles
+// (core/embed.h) and derive the compatibility constraints of every
+// intersecting tow pair (core/constraints.h).
+//
+// Stages (RepairTimings):
+//   gather       per tow (TBB tasks): the curve points of every usable pair
+//                the tow belongs to, keyed by the tow's own Simplex. A point
+//                that two pairs put on the same simplex with the same
+//                coordinate bits is one point; different bits give distinct
+//                points. Points are sorted by (simplex, bits), segments
+//                follow pair order then segment order, so the input of
+//                embed_curves does not depend on scheduling.
+//   embed        per touched tow (TBB tasks, largest first, one EmbedWorkspace
+//                per thread): embed_curves. Untouched tows are copied.
+//   constraints  per usable pair (TBB tasks): vertex pairs and chains; every
+//                vertex pair's coordinates are compared bit for bit (a
+//                mismatch is a bug and throws rve::Error).
+//   quality      per output tow (TBB tasks): min angle, max aspect ratio.
+//
+// A pair is usable when its status is kIntersecting and neither tow is
+// refused by detection (self-intersecting). Disjoint pairs are left out
+// silently; contact pairs (touching only, no crossing curve), pairs of refused
+// tows and pairs of a tow whose embedding failed are listed in
+// `skipped_pairs` with the reason. A tow whose
+// embedding failed is output unchanged (status kFailed, with embed_curves'
+// message); the run goes on.
+//
+// Determinism: every task writes its own slot; the output is identical at any
+// thread count.
+#pragma once
+
+#include "core/constraints.h"
+#include "core/embed.h"
+#include "core/rve.h"
+#include "parallel/detect.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace rve::parallel {
+
+struct RepairOptions {
+  EmbedOptions embed;           // passed to embed_curves
+  bool compute_quality = true;  // fill TowRepair::min_angle_deg / max_aspect_ratio
+};
+
+enum class TowRepairStatus {
+  kUntouched,  // no usable pair touches it: copied unchanged
+  kRepaired,   // embed_curves succeeded
+  kRefused,    // self-intersecting (detection refused it): copied unchanged
+  kFailed,     // embed_curves failed: copied unchanged, `message` says why
+};
+
+// "untouched", "repaired", "refused", "failed".
+const char* tow_repair_status_name(TowRepairStatus s);
+
+struct TowRepair {
+  TowRepairStatus status = TowRepairStatus::kUntouched;
+  std::string message;                   // kFailed: embed_curves' message; kRefused: why
+  Tow mesh;                              // the output tow (name kept)
+  std::vector<int32_t> parent_triangle;  // #mesh.triangles: input triangle of each
+  int64_t points = 0;                    // curve points given to embed_curves
+  int64_t segments = 0;                  // curve segments given to embed_curves
+  int64_t inserted_vertices = 0;         // from EmbedResult (0 unless kRepaired)
+  int64_t crossing_vertices = 0;
+  int64_t retriangulated_triangles = 0;
+  double min_angle_deg = 0;              // of the output mesh (RepairOptions::compute_quality)
+  double max_aspect_ratio = 0;
+};
+
+struct SkippedRepairPair {
+  int32_t pair = -1;  // index into DetectResult::pairs
+  std::string reason;
+};
+
+struct RepairTimings {
+  double gather = 0, embed = 0, constraints = 0, quality = 0, total = 0;
+};
+
+struct RepairResult {
+  std::vector<TowRepair> tows;                // one per input tow, in input order
+  std::vector<PairConstraints> constraints;   // one per repaired pair, sorted by (tow_a, tow_b)
+  std::vector<int32_t> constraint_pair;       // #constraints: its index into DetectResult::pairs
+  std::vector<SkippedRepairPair> skipped_pairs;  // sorted by pair
+  int64_t contact_pairs = 0;                  // of skipped_pairs: contact only
+  RepairTimings timings;
+
+  int64_t inserted_vertices() const;
+  int64_t retriangulated_triangles() const;
+  int64_t failed_tows() const;
+  double min_angle_deg() const;     // over all output tows (0 when there are none)
+  double max_aspect_ratio() const;  // over all output tows
+};
+
+// Repairs `tows` along the curves of `det` (detect() on the same tows).
+// Runs on the current TBB arena; `progress` is called from the calling thread
+// between stages. Throws rve::Error when `det` does not match `tows` (a pair
+// or simplex out of range) or a constraint's coordinates differ (a bug).
+RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
+                    const RepairOptions& opt = {}, const ProgressFn& progress = {});
+
+}  // namespace rve::parallel
