@@ -35,4 +35,21 @@ struct Box3 {
   double diagonal() const { return extent().norm(); }
 };
 
+// x rounded to the nearest float32 and back (what STL stores). The empty asm
+// keeps the float opaque: GCC 12's SLP vectorizer at -O2 folds a pair of
+// (double)(float)x conversions into nothing (measured on
+// tests/io/mesh_formats_test.cpp), which would silently skip the rounding.
+inline double round_to_float(double x) {
+  float f = static_cast<float>(x);
+#if defined(__GNUC__)
+  asm("" : "+m"(f));
+#endif
+  return static_cast<double>(f);
+}
+
+// p with each coordinate rounded to float32.
+inline Vec3 round_to_float(const Vec3& p) {
+  return Vec3(round_to_float(p.x()), round_to_float(p.y()), round_to_float(p.z()));
+}
+
 }  // namespace rve

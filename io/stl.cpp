@@ -196,9 +196,9 @@ void append_vec(std::string& out, const char* keyword, float x, float y, float z
 
 // The unit normal of the float-rounded triangle, zero when degenerate.
 Eigen::Vector3f facet_normal(const Tow& tow, const Tri& t) {
-  Vec3 a = tow.vertices[t[0]].cast<float>().cast<double>();
-  Vec3 b = tow.vertices[t[1]].cast<float>().cast<double>();
-  Vec3 c = tow.vertices[t[2]].cast<float>().cast<double>();
+  Vec3 a = round_to_float(tow.vertices[t[0]]);
+  Vec3 b = round_to_float(tow.vertices[t[1]]);
+  Vec3 c = round_to_float(tow.vertices[t[2]]);
   Vec3 n = (b - a).cross(c - a);
   double len = n.norm();
   if (!(len > 0) || !std::isfinite(len)) return Eigen::Vector3f::Zero();

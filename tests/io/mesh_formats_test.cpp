@@ -89,7 +89,7 @@ INSTANTIATE_TEST_SUITE_P(Formats, BitwiseRoundTrip,
                            return std::string(info.param.ext) + (info.param.ascii ? "_ascii" : "");
                          });
 
-Vec3 float_rounded(const Vec3& p) { return p.cast<float>().cast<double>(); }
+Vec3 float_rounded(const Vec3& p) { return round_to_float(p); }
 
 // STL: every corner reads back as the float-rounded input, vertices welded.
 class StlRoundTrip : public ::testing::TestWithParam<bool> {};

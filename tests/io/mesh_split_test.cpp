@@ -135,8 +135,13 @@ TEST(SplitGroupsAndShells, ObjGroupsOfCubes) {
     base += 8;
     return s;
   };
-  obj += "o warp\n" + cube(Vec3(0, 0, 0)) + cube(Vec3(3, 0, 0)) + "g weft\n" + cube(Vec3(0, 3, 0)) +
-         cube(Vec3(3, 3, 0));
+  // One statement per cube: the operands of + are evaluated in no fixed order.
+  obj += "o warp\n";
+  obj += cube(Vec3(0, 0, 0));
+  obj += cube(Vec3(3, 0, 0));
+  obj += "g weft\n";
+  obj += cube(Vec3(0, 3, 0));
+  obj += cube(Vec3(3, 3, 0));
   const std::vector<Tow> all = read_mesh_bytes(obj, MeshFormat::kObj, "rve");
   ASSERT_EQ(all.size(), 1u);
   EXPECT_EQ(all[0].vertices.size(), 33u);  // the unused one too
