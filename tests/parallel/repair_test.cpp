@@ -1,0 +1,251 @@
+// repair() on constructed cases: offset cubes, a bar through a cube, a tow
+// crossed by three others with curves of two pairs crossing on one triangle,
+// a self-intersecting tow, a contact pair, and an embed failure. Every output
+// is checked against the invariants of tests/common/repair_checks.h, and the
+// result is the same, byte for byte, at 1 and 2 threads.
+//
+// The TexGen sets (which need the mesh reader) are in
+// tests/drivers/repair_cli_test.cpp.
+#include "parallel/repair.h"
+
+#include "repair_checks.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+namespace rve::parallel {
+namespace {
+
+struct Outcome {
+  DetectResult det;
+  RepairResult rep;
+};
+
+Outcome run(const std::vector<Tow>& tows, int threads = 2) {
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+  Outcome r;
+  r.det = detect(tows);
+  r.rep = repair(tows, r.det);
+  return r;
+}
+
+const PairConstraints* find_constraints(const RepairResult& rep, int32_t a, int32_t b) {
+  for (const PairConstraints& c : rep.constraints) {
+    if (c.tow_a == a && c.tow_b == b) return &c;
+  }
+  return nullptr;
+}
+
+// Every invariant on every output tow and every constraint pair.
+void expect_valid(const std::vector<Tow>& tows, const Outcome& r) {
+  ASSERT_EQ(r.rep.tows.size(), tows.size());
+  for (size_t t = 0; t < tows.size(); ++t) {
+    const TowRepair& tr = r.rep.tows[t];
+    EXPECT_NE(tr.status, TowRepairStatus::kFailed) << "tow " << t << ": " << tr.message;
+    EXPECT_TRUE(test::repaired_tow_valid(tows[t], tr.mesh, tr.parent_triangle)) << "tow " << t;
+    EXPECT_EQ(tr.mesh.name, tows[t].name);
+    if (tr.status != TowRepairStatus::kRepaired) {
+      EXPECT_EQ(tr.mesh.vertices.size(), tows[t].vertices.size());
+      EXPECT_EQ(tr.mesh.triangles, tows[t].triangles);
+    } else {
+      EXPECT_EQ(static_cast<int64_t>(tr.mesh.vertices.size() - tows[t].vertices.size()), tr.inserted_vertices);
+    }
+  }
+  ASSERT_EQ(r.rep.constraints.size(), r.rep.constraint_pair.size());
+  for (size_t k = 0; k < r.rep.constraints.size(); ++k) {
+    const PairCurves& pc = r.det.pairs[r.rep.constraint_pair[k]];
+    const PairConstraints& c = r.rep.constraints[k];
+    EXPECT_TRUE(test::constraints_valid(pc, r.rep.tows[pc.tow_a].mesh, r.rep.tows[pc.tow_b].mesh, c))
+        << "pair " << pc.tow_a << ", " << pc.tow_b;
+  }
+}
+
+// Every byte of a repair result that the output depends on.
+std::string bytes_of(const RepairResult& r) {
+  std::string s;
+  auto put = [&](const void* p, size_t n) { s.append(static_cast<const char*>(p), n); };
+  for (const TowRepair& t : r.tows) {
+    s += std::to_string(static_cast<int>(t.status)) + t.message + "|";
+    put(t.mesh.vertices.data(), t.mesh.vertices.size() * sizeof(Vec3));
+    put(t.mesh.triangles.data(), t.mesh.triangles.size() * sizeof(Tri));
+    put(t.parent_triangle.data(), t.parent_triangle.size() * 4);
+    put(&t.inserted_vertices, 8);
+    put(&t.min_angle_deg, 8);
+    put(&t.max_aspect_ratio, 8);
+  }
+  for (const PairConstraints& c : r.constraints) {
+    put(&c.tow_a, 4), put(&c.tow_b, 4);
+    put(c.vertex_pairs.data(), c.vertex_pairs.size() * 8);
+    put(c.chain_offsets_a.data(), c.chain_offsets_a.size() * 8);
+    put(c.chain_offsets_b.data(), c.chain_offsets_b.size() * 8);
+    put(c.chain_a.data(), c.chain_a.size() * 4);
+    put(c.chain_b.data(), c.chain_b.size() * 4);
+    put(c.chain_closed.data(), c.chain_closed.size());
+  }
+  for (const SkippedRepairPair& p : r.skipped_pairs) s += std::to_string(p.pair) + p.reason + "|";
+  return s;
+}
+
+TEST(Repair, OffsetCubes) {
+  const std::vector<Tow> tows = {test::make_cube(Vec3(0, 0, 0), 1.0, "a"),
+                                 test::make_cube(Vec3(0.31, 0.42, 0.55), 1.0, "b")};
+  const Outcome r = run(tows);
+  ASSERT_EQ(r.det.intersecting_pairs(), 1);
+  expect_valid(tows, r);
+  EXPECT_EQ(r.rep.tows[0].status, TowRepairStatus::kRepaired);
+  EXPECT_EQ(r.rep.tows[1].status, TowRepairStatus::kRepaired);
+  ASSERT_EQ(r.rep.constraints.size(), 1u);
+  const PairConstraints& c = r.rep.constraints[0];
+  EXPECT_EQ(c.num_curves(), 1u);
+  EXPECT_EQ(c.chain_closed[0], 1);
+  // No other pair crosses these curves: every chain vertex is shared, so the
+  // two chains are the same list of coordinates.
+  EXPECT_EQ(c.unshared_a, 0);
+  EXPECT_EQ(c.unshared_b, 0);
+  ASSERT_EQ(c.chain_a.size(), c.chain_b.size());
+  for (size_t i = 0; i < c.chain_a.size(); ++i) {
+    EXPECT_EQ(r.rep.tows[0].mesh.vertices[c.chain_a[i]], r.rep.tows[1].mesh.vertices[c.chain_b[i]]);
+  }
+  // Each input point not at a vertex becomes one new vertex on each side.
+  const PairCurves& pc = r.det.pairs[0];
+  int64_t new_a = 0, new_b = 0;
+  for (const SymPoint& p : pc.points) new_a += p.on_a.dim != 0, new_b += p.on_b.dim != 0;
+  EXPECT_EQ(r.rep.tows[0].inserted_vertices, new_a);
+  EXPECT_EQ(r.rep.tows[1].inserted_vertices, new_b);
+  EXPECT_GT(r.rep.min_angle_deg(), 0.0);
+}
+
+TEST(Repair, BarThroughCube) {
+  const std::vector<Tow> tows = {test::make_cube(Vec3(0, 0, 0), 1.0, "cube"),
+                                 test::make_box(Vec3(-0.5, 0.31, 0.27), Vec3(1.5, 0.62, 0.71), "bar")};
+  const Outcome r = run(tows);
+  ASSERT_EQ(r.det.intersecting_pairs(), 1);
+  expect_valid(tows, r);
+  ASSERT_EQ(r.rep.constraints.size(), 1u);
+  const PairConstraints& c = r.rep.constraints[0];
+  EXPECT_EQ(c.num_curves(), 2u);  // one loop around the bar at each face it passes
+  EXPECT_EQ(std::count(c.chain_closed.begin(), c.chain_closed.end(), 1), 2);
+  EXPECT_EQ(c.unshared_a + c.unshared_b, 0);
+}
+
+// Tow 0 (a cube) is crossed by tows 1, 2 (two boxes through its top face that
+// also cross each other) and 3 (a box through its side); tow 4 is far away.
+// On the top face the square curves of (0,1) and (0,2) cross twice, inside
+// triangles: two crossing vertices on tow 0, and likewise on tows 1 and 2
+// where the (0,1), (0,2) and (1,2) curves meet (the triple points).
+std::vector<Tow> three_crossing() {
+  return {test::make_cube(Vec3(0, 0, 0), 1.0, "a"),
+          test::make_box(Vec3(0.21, 0.17, 0.8), Vec3(0.63, 0.58, 1.3), "b"),
+          test::make_box(Vec3(0.41, 0.29, 0.85), Vec3(0.83, 0.71, 1.25), "c"),
+          test::make_box(Vec3(-0.3, 0.4, 0.27), Vec3(0.35, 0.6, 0.52), "d"),
+          test::make_cube(Vec3(5, 5, 5), 1.0, "far")};
+}
+
+TEST(Repair, TowCrossedByThreeCurvesCrossingOnOneTriangle) {
+  const std::vector<Tow> tows = three_crossing();
+  const Outcome r = run(tows);
+  ASSERT_EQ(r.det.intersecting_pairs(), 4);  // (0,1) (0,2) (0,3) (1,2)
+  expect_valid(tows, r);
+  EXPECT_EQ(r.rep.tows[4].status, TowRepairStatus::kUntouched);
+  EXPECT_EQ(r.rep.tows[0].crossing_vertices, 2);
+  EXPECT_EQ(r.rep.tows[1].crossing_vertices, 2);
+  EXPECT_EQ(r.rep.tows[2].crossing_vertices, 2);
+  EXPECT_EQ(r.rep.tows[3].crossing_vertices, 0);
+  ASSERT_EQ(r.rep.constraints.size(), 4u);
+  const PairConstraints* c01 = find_constraints(r.rep, 0, 1);
+  const PairConstraints* c02 = find_constraints(r.rep, 0, 2);
+  const PairConstraints* c03 = find_constraints(r.rep, 0, 3);
+  const PairConstraints* c12 = find_constraints(r.rep, 1, 2);
+  ASSERT_TRUE(c01 && c02 && c03 && c12);
+  // Both crossings on tow 0 lie on the (0,1) and on the (0,2) curve, both on
+  // tow 1 on (0,1) and (1,2), both on tow 2 on (0,2) and (1,2).
+  EXPECT_EQ(c01->unshared_a, 2);
+  EXPECT_EQ(c01->unshared_b, 2);
+  EXPECT_EQ(c02->unshared_a, 2);
+  EXPECT_EQ(c02->unshared_b, 2);
+  EXPECT_EQ(c12->unshared_a, 2);
+  EXPECT_EQ(c12->unshared_b, 2);
+  EXPECT_EQ(c03->unshared_a + c03->unshared_b, 0);
+}
+
+TEST(Repair, SameBytesAtOneAndTwoThreads) {
+  const std::vector<Tow> tows = three_crossing();
+  const Outcome r1 = run(tows, 1);
+  const Outcome r2 = run(tows, 2);
+  EXPECT_EQ(bytes_of(r1.rep), bytes_of(r2.rep));
+}
+
+// A tow that intersects itself (two overlapping cubes in one tow) is refused:
+// copied unchanged, its pairs skipped with the reason; the others repaired.
+TEST(Repair, SelfIntersectingTowRefused) {
+  Tow twin = test::make_cube(Vec3(0, 0, 0), 1.0, "twin");
+  const Tow second = test::make_cube(Vec3(0.37, 0.29, 0.43), 1.0);
+  const int32_t off = static_cast<int32_t>(twin.vertices.size());
+  twin.vertices.insert(twin.vertices.end(), second.vertices.begin(), second.vertices.end());
+  for (Tri f : second.triangles) twin.triangles.push_back({f[0] + off, f[1] + off, f[2] + off});
+  const std::vector<Tow> tows = {twin, test::make_box(Vec3(-0.5, 0.11, 0.13), Vec3(0.5, 0.23, 0.19), "bar"),
+                                 test::make_cube(Vec3(3, 0.1, 0.2), 1.0, "x"),
+                                 test::make_box(Vec3(3.5, 0.31, 0.27), Vec3(4.7, 0.62, 0.71), "y")};
+  const Outcome r = run(tows);
+  ASSERT_EQ(r.det.self_intersections.size(), 1u);
+  EXPECT_EQ(r.rep.tows[0].status, TowRepairStatus::kRefused);
+  EXPECT_EQ(r.rep.tows[1].status, TowRepairStatus::kUntouched);
+  EXPECT_EQ(r.rep.tows[2].status, TowRepairStatus::kRepaired);
+  EXPECT_EQ(r.rep.tows[3].status, TowRepairStatus::kRepaired);
+  ASSERT_EQ(r.rep.skipped_pairs.size(), 1u);
+  EXPECT_EQ(r.det.pairs[r.rep.skipped_pairs[0].pair].tow_a, 0);
+  EXPECT_NE(r.rep.skipped_pairs[0].reason.find("intersects itself"), std::string::npos);
+  EXPECT_EQ(r.rep.tows[0].mesh.triangles, twin.triangles);
+  ASSERT_EQ(r.rep.constraints.size(), 1u);
+  EXPECT_EQ(r.rep.constraints[0].tow_a, 2);
+  for (size_t t = 1; t < tows.size(); ++t) {
+    EXPECT_TRUE(test::repaired_tow_valid(tows[t], r.rep.tows[t].mesh, r.rep.tows[t].parent_triangle));
+  }
+}
+
+// Two cubes sharing part of a face touch only: the pair is skipped as contact.
+TEST(Repair, ContactPairSkipped) {
+  const std::vector<Tow> tows = {test::make_cube(Vec3(0, 0, 0), 1.0, "a"),
+                                 test::make_cube(Vec3(1, 0.3, 0.2), 1.0, "b")};
+  const Outcome r = run(tows);
+  ASSERT_EQ(r.det.contact_pairs(), 1);
+  EXPECT_EQ(r.rep.contact_pairs, 1);
+  ASSERT_EQ(r.rep.skipped_pairs.size(), 1u);
+  EXPECT_TRUE(r.rep.constraints.empty());
+  EXPECT_EQ(r.rep.tows[0].status, TowRepairStatus::kUntouched);
+  EXPECT_EQ(r.rep.tows[1].status, TowRepairStatus::kUntouched);
+}
+
+// An embedding that fails (here: a curve point on a triangle the tow does not
+// have) marks that tow failed with embed_curves' message, outputs it
+// unchanged, skips its pairs, and repairs the other tows.
+TEST(Repair, EmbedFailureReportedOthersRepaired) {
+  std::vector<Tow> tows = three_crossing();
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
+  DetectResult det = detect(tows);
+  int32_t k03 = -1;
+  for (size_t k = 0; k < det.pairs.size(); ++k) {
+    if (det.pairs[k].tow_a == 0 && det.pairs[k].tow_b == 3) k03 = static_cast<int32_t>(k);
+  }
+  ASSERT_GE(k03, 0);
+  // Break tow 3's side of one point of pair (0,3).
+  det.pairs[k03].points[0].on_b = Simplex::face(1000);
+  const RepairResult rep = repair(tows, det);
+  EXPECT_EQ(rep.tows[3].status, TowRepairStatus::kFailed);
+  EXPECT_FALSE(rep.tows[3].message.empty());
+  EXPECT_EQ(rep.tows[3].mesh.triangles, tows[3].triangles);
+  EXPECT_EQ(rep.failed_tows(), 1);
+  ASSERT_EQ(rep.skipped_pairs.size(), 1u);
+  EXPECT_EQ(rep.skipped_pairs[0].pair, k03);
+  EXPECT_EQ(rep.constraints.size(), 3u);
+  EXPECT_EQ(find_constraints(rep, 0, 3), nullptr);
+  EXPECT_EQ(rep.tows[0].status, TowRepairStatus::kRepaired);
+}
+
+}  // namespace
+}  // namespace rve::parallel
