@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   auto add = [&](const char* name, Command c) { commands.emplace_back(app.get_subcommand(name), std::move(c)); };
   add("detect", register_detect(app, g));
   add("check", register_check(app, g));
+  add("generate", register_generate(app, g));
   add("repair", register_repair(app, g));
   // Global flags are accepted after the subcommand too.
   for (auto& [sub, cmd] : commands) sub->fallthrough();
