@@ -45,6 +45,7 @@ struct PairCurves {
   int64_t touching_edge_segments = 0;  // segments along an edge where the surfaces only touch
   PairStatus status = PairStatus::kDisjoint;
   std::vector<int32_t> crossed_a, crossed_b;  // union over curves, sorted, unique
+  double max_depth = 0;  // penetration depth (parallel/depth.h); 0 until computed
   double length() const;
   int64_t closed_curves() const;
 };

@@ -42,7 +42,8 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
       rve.tows, opt, [&](const std::string& stage, int64_t done, int64_t total) {
         progress.stage(stage, done, total);
       });
-  std::vector<double> depth(r.pairs.size(), 0.0);  // filled by the depth stage (in progress)
+  std::vector<double> depth(r.pairs.size(), 0.0);  // per pair, from the depth stage
+  for (size_t k = 0; k < r.pairs.size(); ++k) depth[k] = r.pairs[k].max_depth;
   progress.finish();
 
   std::vector<std::string> protect = io::expand_inputs(a.inputs);

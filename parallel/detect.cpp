@@ -1,6 +1,7 @@
 #include "parallel/detect.h"
 
 #include "core/tri_tri.h"
+#include "parallel/depth.h"
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -148,6 +149,19 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   out.junctions = find_junctions(out.pairs);
   out.timings.curves = seconds_since(t0);
   report("curves", static_cast<int64_t>(np), static_cast<int64_t>(np));
+
+  // 4. Penetration depth of the crossing pairs (parallel/depth.h). Inside
+  // tests need closed tows: pairs with an open tow are left at 0.
+  t0 = std::chrono::steady_clock::now();
+  std::vector<char> want(np, 0);
+  for (size_t k = 0; k < np; ++k) {
+    const PairCurves& p = out.pairs[k];
+    const bool closed = opt.tow_closed.empty() || (opt.tow_closed[p.tow_a] && opt.tow_closed[p.tow_b]);
+    want[k] = p.status == PairStatus::kIntersecting && closed;
+  }
+  compute_depths(tows, out.pairs, want);
+  out.timings.depth = seconds_since(t0);
+  report("depth", static_cast<int64_t>(np), static_cast<int64_t>(np));
   out.timings.total = seconds_since(t_start);
   return out;
 }

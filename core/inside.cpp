@@ -1,0 +1,436 @@
+#include "core/inside.h"
+
+#include "core/predicates.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+// Why one test per region is enough (notation of inside.h). Take two
+// candidates u, w of A joined by an edge e that does not meet B's surface: e
+// is a connected set missing the surface, so u and w lie on the same side of
+// B; by induction a whole region does. An edge that does meet the surface
+// either crosses it (then a crossing segment of the pair ends on e, or on one
+// of its endpoints, and the curve point names e or that vertex: it is cut or
+// the vertex is left out) or only touches it (then both ends stay on one
+// side, and joining them is right). A vertex w of A outside box(B) is outside
+// B, so a region with an uncut edge to such a vertex is outside with no test.
+// Every other region gets one exact ray-parity test. A region of vertices
+// lying on B (coplanar contact) is retried vertex by vertex; such vertices have
+// depth 0 and are not counted as inside.
+
+namespace rve {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr float kFloatMax = std::numeric_limits<float>::max();
+
+float round_down(double x) {
+  if (x > kFloatMax) return kFloatMax;
+  if (x < -kFloatMax) return -std::numeric_limits<float>::infinity();
+  float f = static_cast<float>(x);
+  if (static_cast<double>(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+  return f;
+}
+float round_up(double x) { return -round_down(-x); }
+
+using FBox = TriangleTree::FBox;
+
+bool box_overlaps(const FBox& b, const double lo[3], const double hi[3]) {
+  for (int k = 0; k < 3; ++k) {
+    if (b.lo[k] > hi[k] || lo[k] > b.hi[k]) return false;
+  }
+  return true;
+}
+
+double box_sq_dist(const FBox& b, const Vec3& p) {
+  double s = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double d = std::max({static_cast<double>(b.lo[k]) - p[k], 0.0, p[k] - b.hi[k]});
+    s += d * d;
+  }
+  return s;
+}
+
+// Conservative: true whenever the segment p + t d, t in [0, 1], may meet the
+// box (the box is padded against rounding in the slab arithmetic).
+bool segment_meets_box(const FBox& b, const Vec3& p, const Vec3& d, double pad) {
+  double t0 = 0, t1 = 1;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = b.lo[k] - pad, hi = b.hi[k] + pad;
+    if (d[k] == 0) {
+      if (p[k] < lo || p[k] > hi) return false;
+      continue;
+    }
+    double ta = (lo - p[k]) / d[k], tb = (hi - p[k]) / d[k];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+// Node (level, index) packed for the traversal stacks.
+struct Node {
+  int32_t level, index;
+};
+
+int32_t level_size(const TriangleTree& t, int32_t l) { return t.level_begin[l + 1] - t.level_begin[l]; }
+const FBox& box_of(const TriangleTree& t, Node n) { return t.boxes[t.level_begin[n.level] + n.index]; }
+
+// Calls fn(leaf index) for every leaf whose box passes `keep`, depth first in
+// index order (deterministic).
+template <typename Keep, typename Fn>
+void for_each_leaf(const TriangleTree& t, Keep&& keep, Fn&& fn) {
+  if (t.empty()) return;
+  std::array<Node, 64> stack;
+  int top = 0;
+  stack[top++] = {t.levels() - 1, 0};
+  while (top > 0) {
+    const Node n = stack[--top];
+    if (!keep(box_of(t, n))) continue;
+    if (n.level == 0) {
+      fn(n.index);
+      continue;
+    }
+    const int32_t c0 = n.index * TriangleTree::kFan;
+    const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(t, n.level - 1));
+    for (int32_t c = c1 - 1; c >= c0; --c) stack[top++] = {n.level - 1, c};
+  }
+}
+
+std::pair<int32_t, int32_t> leaf_range(const TriangleTree& t, int32_t leaf) {
+  const int32_t f0 = leaf * TriangleTree::kLeaf;
+  return {f0, std::min(f0 + TriangleTree::kLeaf, t.num_triangles)};
+}
+
+double sq_dist_point_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double l2 = ab.squaredNorm();
+  double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).squaredNorm();
+}
+
+// Squared distance from p to the closed triangle (a, b, c): Ericson's
+// closest-point regions; a zero-area triangle is its three edges.
+double sq_dist_point_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a;
+  if (ab.cross(ac).squaredNorm() == 0) {
+    return std::min({sq_dist_point_segment(p, a, b), sq_dist_point_segment(p, b, c),
+                     sq_dist_point_segment(p, c, a)});
+  }
+  const Vec3 ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return ap.squaredNorm();
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return bp.squaredNorm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (p - (a + d1 / (d1 - d3) * ab)).squaredNorm();
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return cp.squaredNorm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + d2 / (d2 - d6) * ac)).squaredNorm();
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return (p - (b + w * (c - b))).squaredNorm();
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  return (p - (a + ab * (vb * denom) + ac * (vc * denom))).squaredNorm();
+}
+
+// Ray directions tried in turn: fixed, in no symmetry plane of a grid, so a
+// structured mesh rarely meets one degenerately.
+constexpr std::array<std::array<double, 3>, 8> kDirections = {{
+    {1.0, 0.3141592653589793, 0.2718281828459045},
+    {-0.2236067977499790, 1.0, 0.1414213562373095},
+    {0.1732050807568877, -0.3316624790355400, 1.0},
+    {-1.0, -0.2645751311064591, 0.4123105625617661},
+    {0.3605551275463989, -1.0, -0.2449489742783178},
+    {-0.3872983346207417, 0.1110720734539592, -1.0},
+    {0.7071067811865476, 0.5772156649015329, -0.6180339887498949},
+    {-0.5528, -0.8412, 0.3779},
+}};
+
+enum class RayResult { kCount, kOnSurface, kDegenerate };
+
+// Parity of the crossings of segment (p, f) with the tow's triangles, f
+// outside the tow's box.
+RayResult cast(const Tow& tow, const TriangleTree& tree, const Vec3& p, const Vec3& f, double pad,
+               int& crossings) {
+  const Vec3 d = f - p;
+  RayResult result = RayResult::kCount;
+  crossings = 0;
+  std::array<Node, 64> stack;
+  int top = 0;
+  stack[top++] = {tree.levels() - 1, 0};
+  while (top > 0 && result == RayResult::kCount) {
+    const Node n = stack[--top];
+    if (!segment_meets_box(box_of(tree, n), p, d, pad)) continue;
+    if (n.level > 0) {
+      const int32_t c0 = n.index * TriangleTree::kFan;
+      const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(tree, n.level - 1));
+      for (int32_t c = c1 - 1; c >= c0; --c) stack[top++] = {n.level - 1, c};
+      continue;
+    }
+    const auto [f0, f1] = leaf_range(tree, n.index);
+    for (int32_t k = f0; k < f1; ++k) {
+      const Tri& t = tow.triangles[k];
+      const Vec3& t0 = tow.vertices[t[0]];
+      const Vec3& t1 = tow.vertices[t[1]];
+      const Vec3& t2 = tow.vertices[t[2]];
+      const int sp = orient3d(t0, t1, t2, p);
+      const int sf = orient3d(t0, t1, t2, f);
+      if (sp == sf && sp != 0) continue;  // the segment stays on one side of the plane
+      if (sp == 0 && sf == 0) {
+        if (collinear3d(t0, t1, t2)) continue;  // zero area: not part of the surface's area
+        result = RayResult::kDegenerate;        // the segment lies in the triangle's plane
+        break;
+      }
+      const int e0 = orient3d(p, f, t0, t1), e1 = orient3d(p, f, t1, t2), e2 = orient3d(p, f, t2, t0);
+      const bool pos = e0 > 0 || e1 > 0 || e2 > 0, neg = e0 < 0 || e1 < 0 || e2 < 0;
+      if (pos && neg) continue;  // the line misses the triangle
+      if (sp == 0) {             // p in the plane, the line through the closed triangle: p is on it
+        result = RayResult::kOnSurface;
+        break;
+      }
+      const bool interior = (e0 != 0 && e1 != 0 && e2 != 0);
+      if (!interior || sf == 0) {  // through an edge or vertex (or f on the plane)
+        result = RayResult::kDegenerate;
+        break;
+      }
+      ++crossings;
+    }
+  }
+  return result;
+}
+
+}  // namespace
+
+TriangleTree build_triangle_tree(const Tow& tow) {
+  TriangleTree t;
+  const auto nf = static_cast<int32_t>(tow.triangles.size());
+  t.num_triangles = nf;
+  if (nf == 0) return t;
+  int32_t n = (nf + TriangleTree::kLeaf - 1) / TriangleTree::kLeaf;
+  size_t total = 0;
+  for (int32_t m = n;; m = (m + TriangleTree::kFan - 1) / TriangleTree::kFan) {
+    total += m;
+    if (m == 1) break;
+  }
+  t.boxes.reserve(total);
+  t.level_begin.push_back(0);
+  for (int32_t i = 0; i < n; ++i) {
+    double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+    const auto [f0, f1] = leaf_range(t, i);
+    for (int32_t f = f0; f < f1; ++f) {
+      for (int32_t v : tow.triangles[f]) {
+        const Vec3& p = tow.vertices[v];
+        for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
+      }
+    }
+    FBox b;
+    for (int k = 0; k < 3; ++k) b.lo[k] = round_down(lo[k]), b.hi[k] = round_up(hi[k]);
+    t.boxes.push_back(b);
+  }
+  while (n > 1) {
+    const int32_t begin = t.level_begin.back();
+    t.level_begin.push_back(static_cast<int32_t>(t.boxes.size()));
+    const int32_t m = (n + TriangleTree::kFan - 1) / TriangleTree::kFan;
+    for (int32_t j = 0; j < m; ++j) {
+      FBox b = t.boxes[begin + j * TriangleTree::kFan];
+      for (int32_t c = j * TriangleTree::kFan + 1; c < std::min(n, (j + 1) * TriangleTree::kFan); ++c) {
+        const FBox& o = t.boxes[begin + c];
+        for (int k = 0; k < 3; ++k) b.lo[k] = std::min(b.lo[k], o.lo[k]), b.hi[k] = std::max(b.hi[k], o.hi[k]);
+      }
+      t.boxes.push_back(b);
+    }
+    n = m;
+  }
+  t.level_begin.push_back(static_cast<int32_t>(t.boxes.size()));
+  return t;
+}
+
+PointSide classify_point(const Tow& tow, const TriangleTree& tree, const Vec3& p) {
+  if (tree.empty()) return PointSide::kOutside;
+  const FBox& r = tree.root();
+  Vec3 lo(r.lo[0], r.lo[1], r.lo[2]), hi(r.hi[0], r.hi[1], r.hi[2]);
+  for (int k = 0; k < 3; ++k) {
+    if (p[k] < lo[k] || p[k] > hi[k]) return PointSide::kOutside;
+  }
+  // f = p + s u with s larger than p's distance to any point of the box, so f
+  // is outside the box and the segment (p, f) is as good as the ray.
+  const double s = 2.0 * ((p - 0.5 * (lo + hi)).norm() + 0.5 * (hi - lo).norm()) + 1.0;
+  const double pad = 1e-9 * (1.0 + lo.cwiseAbs().maxCoeff() + hi.cwiseAbs().maxCoeff() + s);
+  for (const auto& dir : kDirections) {
+    const Vec3 u = Vec3(dir[0], dir[1], dir[2]).normalized();
+    const Vec3 f = p + s * u;
+    int crossings = 0;
+    switch (cast(tow, tree, p, f, pad, crossings)) {
+      case RayResult::kOnSurface: return PointSide::kOnSurface;
+      case RayResult::kCount: return crossings % 2 == 1 ? PointSide::kInside : PointSide::kOutside;
+      case RayResult::kDegenerate: break;
+    }
+  }
+  return PointSide::kUndecided;
+}
+
+double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t* hint) {
+  if (tree.empty()) return kInf;
+  auto tri_d2 = [&](int32_t k) {
+    const Tri& t = tow.triangles[k];
+    return sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
+  };
+  double best = kInf;
+  int32_t nearest = -1;
+  if (hint && *hint >= 0 && *hint < tree.num_triangles) best = tri_d2(*hint), nearest = *hint;
+  // Best-first by depth-first descent into the nearer children first, pruned
+  // by the best squared distance so far.
+  struct Entry {
+    Node node;
+    double d2;
+  };
+  std::array<Entry, 64> stack;
+  int top = 0;
+  stack[top++] = {{tree.levels() - 1, 0}, box_sq_dist(tree.root(), p)};
+  while (top > 0) {
+    const Entry e = stack[--top];
+    if (e.d2 >= best) continue;
+    if (e.node.level == 0) {
+      const auto [f0, f1] = leaf_range(tree, e.node.index);
+      for (int32_t k = f0; k < f1; ++k) {
+        const double d2 = tri_d2(k);
+        if (d2 < best) best = d2, nearest = k;
+      }
+      continue;
+    }
+    const int32_t c0 = e.node.index * TriangleTree::kFan;
+    const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(tree, e.node.level - 1));
+    std::array<Entry, TriangleTree::kFan> kids;
+    int nk = 0;
+    for (int32_t c = c0; c < c1; ++c) {
+      const Node child{e.node.level - 1, c};
+      const double d2 = box_sq_dist(box_of(tree, child), p);
+      if (d2 < best) kids[nk++] = {child, d2};
+    }
+    // Farthest pushed first so the nearest is taken next; ties by index.
+    std::sort(kids.begin(), kids.begin() + nk, [](const Entry& x, const Entry& y) {
+      return x.d2 != y.d2 ? x.d2 > y.d2 : x.node.index > y.node.index;
+    });
+    for (int i = 0; i < nk; ++i) stack[top++] = kids[i];
+  }
+  if (hint) *hint = nearest;
+  return std::sqrt(best);
+}
+
+InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow& b,
+                             const TriangleTree& tree_b,
+                             std::span<const std::pair<int32_t, int32_t>> cut_edges,
+                             std::span<const int32_t> surface_vertices, InsideScratch& s) {
+  InsideResult r;
+  if (tree_a.empty() || tree_b.empty()) return r;
+  double lo[3], hi[3];
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = std::max(tree_a.root().lo[k], tree_b.root().lo[k]);
+    hi[k] = std::min(tree_a.root().hi[k], tree_b.root().hi[k]);
+    if (lo[k] > hi[k]) return r;
+  }
+  auto in_box = [&](const Vec3& p) {
+    return p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1] && p[2] >= lo[2] &&
+           p[2] <= hi[2];
+  };
+  constexpr int32_t kFree = -1, kOnB = -2;
+  if (s.local.size() < a.vertices.size()) s.local.resize(a.vertices.size(), kFree);
+  s.touched.clear(), s.vertex.clear(), s.leaves.clear();
+  for (int32_t v : surface_vertices) s.local[v] = kOnB, s.touched.push_back(v);
+
+  // Candidates, numbered in order of first appearance in A's leaves met.
+  for_each_leaf(tree_a, [&](const FBox& bx) { return box_overlaps(bx, lo, hi); },
+                [&](int32_t leaf) { s.leaves.push_back(leaf); });
+  for (int32_t leaf : s.leaves) {
+    const auto [f0, f1] = leaf_range(tree_a, leaf);
+    for (int32_t f = f0; f < f1; ++f) {
+      for (int32_t v : a.triangles[f]) {
+        if (s.local[v] == kFree && in_box(a.vertices[v])) {
+          s.local[v] = static_cast<int32_t>(s.vertex.size());
+          s.vertex.push_back(v);
+          s.touched.push_back(v);
+        }
+      }
+    }
+  }
+  const auto n = static_cast<int32_t>(s.vertex.size());
+  r.candidates = n;
+  s.parent.resize(n);
+  std::iota(s.parent.begin(), s.parent.end(), 0);
+  constexpr uint8_t kOut = 1, kIn = 2, kTested = 4, kOnSurface = 8;
+  s.flags.assign(n, 0);
+  auto find = [&](int32_t x) {
+    while (s.parent[x] != x) x = s.parent[x] = s.parent[s.parent[x]];
+    return x;
+  };
+
+  // Regions: join candidates by uncut edges; an uncut edge to a vertex
+  // outside the box (left kFree: every vertex of a triangle met was looked at)
+  // marks its region outside.
+  for (int32_t leaf : s.leaves) {
+    const auto [f0, f1] = leaf_range(tree_a, leaf);
+    for (int32_t f = f0; f < f1; ++f) {
+      const Tri& t = a.triangles[f];
+      for (int e = 0; e < 3; ++e) {
+        const int32_t u = t[e], w = t[(e + 1) % 3];
+        const int32_t lu = s.local[u], lw = s.local[w];
+        if (lu < 0 && lw < 0) continue;
+        if (lu == kOnB || lw == kOnB) continue;
+        if (std::binary_search(cut_edges.begin(), cut_edges.end(),
+                               std::pair<int32_t, int32_t>(std::min(u, w), std::max(u, w)))) continue;
+        if (lu >= 0 && lw >= 0) {
+          const int32_t ru = find(lu), rw = find(lw);
+          if (ru != rw) s.parent[std::max(ru, rw)] = std::min(ru, rw);
+        } else {
+          s.flags[lu >= 0 ? lu : lw] |= kOut;
+        }
+      }
+    }
+  }
+  for (int32_t i = 0; i < n; ++i) {
+    const int32_t root = find(i);
+    if (root == i) ++r.regions;
+    s.flags[root] |= (s.flags[i] & kOut);
+  }
+
+  // One inside test per region (retried on vertices found on B's surface).
+  for (int32_t i = 0; i < n; ++i) {
+    const int32_t root = find(i);
+    if (s.flags[root] & (kOut | kTested)) continue;
+    ++r.ray_tests;
+    switch (classify_point(b, tree_b, a.vertices[s.vertex[i]])) {
+      case PointSide::kInside: s.flags[root] |= kIn | kTested; break;
+      case PointSide::kOutside: s.flags[root] |= kTested; break;
+      case PointSide::kOnSurface: s.flags[i] |= kOnSurface; break;
+      case PointSide::kUndecided: s.flags[root] |= kTested, ++r.undecided; break;
+    }
+  }
+
+  // Depth: the distance of every inside vertex to B's surface.
+  int32_t hint = -1;
+  for (int32_t i = 0; i < n; ++i) {
+    if (!(s.flags[find(i)] & kIn) || (s.flags[i] & kOnSurface)) continue;
+    const int32_t v = s.vertex[i];
+    const double d = distance_to_surface(b, tree_b, a.vertices[v], &hint);
+    if (d == 0) continue;  // on B's surface (a touching contact): not inside
+    ++r.inside;
+    if (d > r.max_depth || (d == r.max_depth && v < r.deepest)) r.max_depth = d, r.deepest = v;
+  }
+
+  for (int32_t v : s.touched) s.local[v] = kFree;
+  return r;
+}
+
+}  // namespace rve

@@ -1,0 +1,116 @@
+// Vertices of one tow inside another, and how deep they lie: the penetration
+// depth of a tow pair (issue 3).
+//
+// Notation: A, B two tows (closed, outward-oriented surfaces); V(A) the
+// vertices of A; dist(v, B) the distance from v to the surface of B. The depth
+// of A in B is max dist(v, B) over the v in V(A) strictly inside B (0 when
+// there is none); the pair's depth is the larger of A in B and B in A.
+//
+// Method (see inside.cpp for the argument):
+//   - candidates: the vertices of A in box(A) ^ box(B) (a vertex outside
+//     box(B) is outside B);
+//   - regions: the candidates joined by the edges of A that do not meet the
+//     surface of B. An edge that crosses B's surface carries a curve point
+//     (edge of A meets a triangle, edge or vertex of B), so the pair's curve
+//     points name every cut edge; a vertex of A lying on B is a curve point
+//     too and belongs to no region. Every region lies wholly inside or wholly
+//     outside B;
+//   - one inside test per region: a region with an uncut edge to a vertex
+//     outside box(B) is outside; any other gets one exact ray-parity test
+//     (classify_point) from its first vertex;
+//   - distances: for each vertex of an inside region, the distance to B's
+//     surface through a tree over B's triangles (closest point per triangle,
+//     best-first, warm-started from the previous vertex's nearest triangle).
+// The cost is proportional to the candidates and the few tested regions, not
+// to all of A and B.
+//
+// Thread-safety: reentrant; trees are read-only after building, so many
+// threads may query one tree. Scratch buffers belong to one thread.
+#pragma once
+
+#include "core/rve.h"
+#include "core/types.h"
+
+#include <cstdint>
+#include <span>
+#include <utility>
+#include <vector>
+
+namespace rve {
+
+// A bounding-box tree over a tow's triangles in their stored order: leaves of
+// kLeaf consecutive triangles, each level above grouping kFan consecutive
+// nodes. Building is one linear pass (no sorting); the tree is tight when the
+// stored order is spatially coherent (tow meshes are stored section by
+// section along the tow path) and merely slower, never wrong, when it is not.
+// Boxes are float, rounded outward from the double coordinates.
+struct TriangleTree {
+  static constexpr int32_t kLeaf = 32;
+  static constexpr int32_t kFan = 4;
+  struct FBox {
+    float lo[3], hi[3];
+  };
+  std::vector<FBox> boxes;           // every level, leaves first
+  std::vector<int32_t> level_begin;  // level l is boxes[level_begin[l], level_begin[l+1]); root last
+  int32_t num_triangles = 0;
+
+  bool empty() const { return num_triangles == 0; }
+  int32_t levels() const { return static_cast<int32_t>(level_begin.size()) - 1; }
+  const FBox& root() const { return boxes.back(); }
+};
+
+// Preconditions: triangle indices valid (as after the broad phase's checks).
+TriangleTree build_triangle_tree(const Tow& tow);
+
+enum class PointSide : uint8_t {
+  kOutside,
+  kInside,     // strictly inside the closed surface
+  kOnSurface,  // on a triangle of the surface
+  kUndecided,  // every ray direction tried met an edge or vertex of the surface
+};
+
+// Where p lies with respect to `tow` (closed; several disjoint shells allowed)
+// by the parity of a ray's crossings, every decision an exact orient3d sign.
+// A ray that meets an edge, a vertex or a triangle's plane degenerately is
+// dropped and the next of a fixed list of directions is tried.
+PointSide classify_point(const Tow& tow, const TriangleTree& tree, const Vec3& p);
+
+// The distance from p to the nearest triangle of `tow` (+inf for an empty
+// tow). `hint`, if >= 0, is a triangle tried first (the nearest for a nearby
+// point); on return it holds the nearest triangle.
+double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p,
+                           int32_t* hint = nullptr);
+
+// Buffers reused across calls on one thread (contents never affect results).
+struct InsideScratch {
+  std::vector<int32_t> local;     // per vertex of A: candidate index, or a mark
+  std::vector<int32_t> touched;   // vertices whose `local` entry was set
+  std::vector<int32_t> parent;    // union-find over candidates
+  std::vector<int32_t> vertex;    // candidate -> vertex of A
+  std::vector<uint8_t> flags;     // per candidate / per root
+  std::vector<int32_t> leaves;    // leaves of A's tree met
+  std::vector<int32_t> order;
+};
+
+struct InsideResult {
+  double max_depth = 0;      // max dist(v, B) over the vertices v of A inside B
+  int32_t deepest = -1;      // that vertex (smallest index among equals), -1 if none
+  int64_t inside = 0;        // vertices of A strictly inside B
+  int64_t candidates = 0;    // vertices of A in box(A) ^ box(B), not on B
+  int64_t regions = 0;       // regions of candidates
+  int64_t ray_tests = 0;     // classify_point calls
+  int64_t undecided = 0;     // regions no ray direction could classify (taken as outside)
+};
+
+// The vertices of A inside B and their largest distance to B's surface.
+// cut_edges: edges (u, v), u < v, of A that meet B's surface, sorted, unique;
+// surface_vertices: vertices of A lying on B's surface, sorted, unique (both
+// from the pair's curve points). Supersets are allowed (an extra cut only
+// splits a region), missing entries are not. B must be closed for "inside" to
+// mean anything.
+InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow& b,
+                             const TriangleTree& tree_b,
+                             std::span<const std::pair<int32_t, int32_t>> cut_edges,
+                             std::span<const int32_t> surface_vertices, InsideScratch& scratch);
+
+}  // namespace rve

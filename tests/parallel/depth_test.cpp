@@ -1,0 +1,343 @@
+// Penetration depth: exact answers on constructed cases, an independent CGAL
+// oracle (Side_of_triangle_mesh for inside, AABB_tree for the distance) on
+// spheres and on the TexGen sets, TexGen's own figures, and the same result at
+// 1 and 2 threads.
+#include "parallel/depth.h"
+
+#include "core/inside.h"
+#include "parallel/detect.h"
+#include "test_common.h"
+
+#include <CGAL/AABB_face_graph_triangle_primitive.h>
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Side_of_triangle_mesh.h>
+#include <CGAL/Surface_mesh.h>
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace rve::parallel {
+namespace {
+
+using test::make_cube;
+using test::make_sphere;
+
+// --- CGAL oracle -----------------------------------------------------------------
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Mesh = CGAL::Surface_mesh<K::Point_3>;
+using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, CGAL::AABB_face_graph_triangle_primitive<Mesh>>>;
+
+Mesh to_mesh(const Tow& t) {
+  Mesh m;
+  std::vector<Mesh::Vertex_index> v;
+  for (const Vec3& p : t.vertices) v.push_back(m.add_vertex(K::Point_3(p.x(), p.y(), p.z())));
+  for (const Tri& f : t.triangles) EXPECT_NE(m.add_face(v[f[0]], v[f[1]], v[f[2]]), Mesh::null_face());
+  return m;
+}
+
+struct Side {
+  int64_t inside = 0;      // vertices strictly inside (CGAL's exact side test)
+  int64_t near = 0;        // of those, within 1e-12 of the surface
+  double depth = 0;
+};
+
+// Every vertex of a classified against b by CGAL; depth over the inside ones.
+Side oracle_side(const Tow& a, const Tow& b) {
+  Mesh mb = to_mesh(b);
+  Tree tree(faces(mb).first, faces(mb).second, mb);
+  tree.accelerate_distance_queries();
+  CGAL::Side_of_triangle_mesh<Mesh, K> side(tree);
+  Side s;
+  for (const Vec3& p : a.vertices) {
+    const K::Point_3 q(p.x(), p.y(), p.z());
+    if (side(q) != CGAL::ON_BOUNDED_SIDE) continue;
+    const double d = std::sqrt(tree.squared_distance(q));
+    ++s.inside;
+    if (d < 1e-12) ++s.near;
+    s.depth = std::max(s.depth, d);
+  }
+  return s;
+}
+
+// Our count leaves out vertices whose computed distance is 0 (taken as on
+// the surface); the oracle's exact side test counts them. So ours lies in
+// [inside - near, inside].
+void expect_count(int64_t ours, const Side& o, const std::string& what) {
+  EXPECT_LE(ours, o.inside) << what;
+  EXPECT_GE(ours, o.inside - o.near) << what;
+}
+
+// --- Data ------------------------------------------------------------------------
+
+// Binary STL, corners welded by exact coordinate equality (the parallel tests
+// do not link the io library; this is io's welding rule).
+Tow read_stl(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  EXPECT_TRUE(in) << path;
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  Tow t;
+  t.name = path;
+  if (bytes.size() < 84) return t;
+  uint32_t n = 0;
+  std::memcpy(&n, bytes.data() + 80, 4);
+  EXPECT_EQ(bytes.size(), 84 + 50 * size_t{n}) << path;
+  std::map<std::array<float, 3>, int32_t> index;
+  for (uint32_t f = 0; f < n; ++f) {
+    Tri tri;
+    for (int k = 0; k < 3; ++k) {
+      std::array<float, 3> p;
+      std::memcpy(p.data(), bytes.data() + 84 + 50 * size_t{f} + 12 + 12 * k, 12);
+      auto [it, fresh] = index.emplace(p, static_cast<int32_t>(t.vertices.size()));
+      if (fresh) t.vertices.emplace_back(p[0], p[1], p[2]);
+      tri[k] = it->second;
+    }
+    t.triangles.push_back(tri);
+  }
+  return t;
+}
+
+std::vector<Tow> read_texgen(const std::string& set, int count) {
+  std::vector<Tow> tows;
+  for (int i = 0; i < count; ++i) {
+    tows.push_back(read_stl(test::data_path("texgen/" + set + "/yarn_" + std::to_string(i) + ".stl")));
+  }
+  return tows;
+}
+
+// The curves of a single pair (a, b) = tows 0 and 1, from detection.
+PairCurves curves_of(const Tow& a, const Tow& b) {
+  DetectResult r = detect({a, b});
+  return r.pairs.empty() ? PairCurves{} : r.pairs[0];
+}
+
+// --- Constructed cases -----------------------------------------------------------
+
+TEST(Depth, OffsetCubesHaveDepthHalf) {
+  const Tow a = make_cube(Vec3(0, 0, 0), 1.0), b = make_cube(Vec3(0.5, 0.5, 0.5), 1.0);
+  const PairCurves c = curves_of(a, b);
+  ASSERT_EQ(c.status, PairStatus::kIntersecting);
+  const PairDepth d = pair_depth(a, b, c);
+  // Corner (1,1,1) of a is the one vertex of a inside b, 0.5 from b's three
+  // faces through (0.5,0.5,0.5); corner (0.5,0.5,0.5) of b likewise.
+  EXPECT_EQ(d.inside_a, 1);
+  EXPECT_EQ(d.inside_b, 1);
+  EXPECT_EQ(a.vertices[d.deepest_a], Vec3(1, 1, 1));
+  EXPECT_EQ(b.vertices[d.deepest_b], Vec3(0.5, 0.5, 0.5));
+  EXPECT_DOUBLE_EQ(d.depth_a, 0.5);
+  EXPECT_DOUBLE_EQ(d.depth_b, 0.5);
+  EXPECT_DOUBLE_EQ(d.max_depth, 0.5);
+  EXPECT_EQ(d.undecided, 0);
+  // detect() writes the same value into the pair.
+  DetectResult r = detect({a, b});
+  ASSERT_EQ(r.pairs.size(), 1u);
+  EXPECT_DOUBLE_EQ(r.pairs[0].max_depth, 0.5);
+}
+
+TEST(Depth, OffsetBoxesAsymmetric) {
+  // a = [0,1]^3, b = [0.7,2] x [0.2,0.9] x [-1,2]: a's vertices (1,*,*) lie
+  // outside b in y; b's vertices (0.7, {0.2,0.9}, *) lie outside a in z. No
+  // vertex of either is inside the other: depth 0 although the pair crosses.
+  const Tow a = make_cube(Vec3(0, 0, 0), 1.0);
+  const Tow b = test::make_box(Vec3(0.7, 0.2, -1), Vec3(2, 0.9, 2));
+  const PairCurves c = curves_of(a, b);
+  ASSERT_EQ(c.status, PairStatus::kIntersecting);
+  const PairDepth d = pair_depth(a, b, c);
+  EXPECT_EQ(d.inside_a + d.inside_b, 0);
+  EXPECT_EQ(d.max_depth, 0);
+  // Shrink b in z into a: its 4 corners at x = 0.7 are inside a, nearest face
+  // of a is x = 1 (0.3 away) or y / z faces: (0.7, 0.2, 0.4) -> min(0.3, 0.2, 0.4) = 0.2.
+  const Tow b2 = test::make_box(Vec3(0.7, 0.2, 0.4), Vec3(2, 0.9, 0.8));
+  const PairDepth d2 = pair_depth(a, b2, curves_of(a, b2));
+  EXPECT_EQ(d2.inside_a, 0);
+  EXPECT_EQ(d2.inside_b, 4);
+  EXPECT_NEAR(d2.depth_b, 0.2, 1e-15);  // (0.7,0.2,0.4),(0.7,0.9,0.4): 0.2; z = 0.8: 0.1 / 0.2
+}
+
+TEST(Depth, DisjointIsZero) {
+  const Tow a = make_cube(Vec3(0, 0, 0), 1.0), b = make_cube(Vec3(2, 0.2, 0.1), 1.0);
+  const PairDepth d = pair_depth(a, b, PairCurves{});
+  EXPECT_EQ(d.max_depth, 0);
+  EXPECT_EQ(d.inside_a + d.inside_b, 0);
+  EXPECT_EQ(d.ray_tests, 0);  // boxes do not overlap: nothing to test
+  // Face-sharing cubes touch (contact): no vertex strictly inside.
+  const Tow c = make_cube(Vec3(1, 0, 0), 1.0);
+  const PairCurves cc = curves_of(a, c);
+  EXPECT_NE(cc.status, PairStatus::kIntersecting);
+  EXPECT_EQ(pair_depth(a, c, cc).max_depth, 0);
+}
+
+// A tow wholly inside another has no curve. pair_depth measures it (one
+// region, one ray test); detect() reports depth only for crossing pairs, and
+// here the pair is not even a candidate (no triangle boxes overlap).
+TEST(Depth, NestedTowMeasuredDirectlyNotByDetect) {
+  const Tow big = make_cube(Vec3(0, 0, 0), 1.0), small = make_cube(Vec3(0.25, 0.3, 0.35), 0.4);
+  const PairDepth d = pair_depth(small, big, PairCurves{});
+  EXPECT_EQ(d.inside_a, 8);
+  EXPECT_EQ(d.inside_b, 0);
+  EXPECT_EQ(d.ray_tests, 1);  // small's one region; no vertex of big lies in small's box
+  // Corners: x in {0.25, 0.65}, y in {0.3, 0.7}, z in {0.35, 0.75}; a
+  // corner's distance is min over axes of min(x, 1 - x): the deepest corner
+  // is (0.65, y, 0.35) at min(0.35, 0.3, 0.35) = 0.3.
+  EXPECT_NEAR(d.depth_a, 0.3, 1e-15);
+  DetectResult r = detect({small, big});
+  EXPECT_EQ(r.intersecting_pairs(), 0);
+  for (const PairCurves& p : r.pairs) EXPECT_EQ(p.max_depth, 0);
+}
+
+TEST(Depth, SphereIntoSphereMatchesAnalyticDepth) {
+  // Unit spheres 1.5 apart along x: A's vertex (1,0,0) lies 0.5 inside B's
+  // true sphere, the deepest; the meshes are inscribed, so the mesh answer is
+  // slightly less, within the sagitta of the discretisation.
+  const Tow a = make_sphere(Vec3(0, 0, 0), 1.0, 48, 96, "A");
+  const Tow b = make_sphere(Vec3(1.5, 0, 0), 1.0, 48, 96, "B");
+  const PairCurves c = curves_of(a, b);
+  ASSERT_EQ(c.status, PairStatus::kIntersecting);
+  const PairDepth d = pair_depth(a, b, c);
+  EXPECT_NEAR(d.depth_a, 0.5, 0.5e-2);
+  EXPECT_NEAR(d.depth_b, 0.5, 0.5e-2);
+  EXPECT_LE(d.max_depth, 0.5);
+  EXPECT_EQ(d.undecided, 0);
+  const Side oa = oracle_side(a, b), ob = oracle_side(b, a);
+  expect_count(d.inside_a, oa, "A in B");
+  expect_count(d.inside_b, ob, "B in A");
+  EXPECT_NEAR(d.depth_a, oa.depth, 1e-12);
+  EXPECT_NEAR(d.depth_b, ob.depth, 1e-12);
+}
+
+TEST(Depth, GenericSpheresMatchCgalOracle) {
+  const Tow a = make_sphere(Vec3(0, 0, 0), 1.0, 24, 40, "A");
+  const Tow b = make_sphere(Vec3(0.9, 0.37, -0.21), 0.8, 30, 36, "B");
+  const Tow c = make_sphere(Vec3(-0.3, -0.25, 0.4), 0.5, 16, 20, "C");  // partly inside A
+  for (auto [x, y] : {std::pair{&a, &b}, std::pair{&a, &c}, std::pair{&b, &c}}) {
+    const PairDepth d = pair_depth(*x, *y, curves_of(*x, *y));
+    const Side ox = oracle_side(*x, *y), oy = oracle_side(*y, *x);
+    expect_count(d.inside_a, ox, x->name + " in " + y->name);
+    expect_count(d.inside_b, oy, y->name + " in " + x->name);
+    EXPECT_NEAR(d.depth_a, ox.depth, 1e-12);
+    EXPECT_NEAR(d.depth_b, oy.depth, 1e-12);
+    EXPECT_EQ(d.undecided, 0);
+  }
+}
+
+TEST(Inside, ClassifyPointOnCubeIncludingDegenerateRays) {
+  const Tow cube = make_cube(Vec3(0, 0, 0), 1.0);
+  const TriangleTree tree = build_triangle_tree(cube);
+  EXPECT_EQ(classify_point(cube, tree, Vec3(0.5, 0.5, 0.5)), PointSide::kInside);
+  EXPECT_EQ(classify_point(cube, tree, Vec3(1.5, 0.5, 0.5)), PointSide::kOutside);
+  EXPECT_EQ(classify_point(cube, tree, Vec3(1.0, 0.5, 0.5)), PointSide::kOnSurface);
+  EXPECT_EQ(classify_point(cube, tree, Vec3(1.0, 1.0, 1.0)), PointSide::kOnSurface);  // a corner
+  EXPECT_EQ(classify_point(cube, tree, Vec3(0.5, 0.5, 1.0)), PointSide::kOnSurface);  // a diagonal
+  // Points in the planes of faces, outside the cube.
+  EXPECT_EQ(classify_point(cube, tree, Vec3(1.0, 2.0, 0.5)), PointSide::kOutside);
+  EXPECT_EQ(classify_point(cube, tree, Vec3(0.5, 0.5, 0.999999)), PointSide::kInside);
+  EXPECT_NEAR(distance_to_surface(cube, tree, Vec3(0.5, 0.5, 0.9)), 0.1, 1e-15);
+  EXPECT_DOUBLE_EQ(distance_to_surface(cube, tree, Vec3(2.0, 0.5, 0.5)), 1.0);
+}
+
+TEST(Inside, TreeOverManyTrianglesAgreesWithBruteForce) {
+  const Tow s = make_sphere(Vec3(0.1, 0.2, 0.3), 1.0, 40, 64);  // 5000 triangles: 4 levels
+  const TriangleTree tree = build_triangle_tree(s);
+  EXPECT_GT(tree.levels(), 2);
+  for (int i = 0; i < 200; ++i) {
+    const Vec3 p(std::sin(i * 1.3) * 1.5, std::cos(i * 0.7) * 1.5, std::sin(i * 0.31 + 1) * 1.5);
+    double brute = std::numeric_limits<double>::infinity();
+    for (const Tri& f : s.triangles) {
+      Tow one;
+      one.vertices = {s.vertices[f[0]], s.vertices[f[1]], s.vertices[f[2]]};
+      one.triangles = {{0, 1, 2}};
+      brute = std::min(brute, distance_to_surface(one, build_triangle_tree(one), p));
+    }
+    int32_t hint = i % 7 == 0 ? -1 : 17;
+    EXPECT_EQ(distance_to_surface(s, tree, p, &hint), brute) << i;
+  }
+}
+
+// --- TexGen sets ------------------------------------------------------------------
+
+struct SetFigures {
+  double max_depth = 0;
+  int64_t inside = 0;
+  std::vector<PairDepth> pairs;
+  std::vector<double> detect_depths;
+};
+
+SetFigures depths_of(const std::vector<Tow>& tows) {
+  DetectResult r = detect(tows);
+  SetFigures f;
+  for (const PairCurves& p : r.pairs) f.detect_depths.push_back(p.max_depth);
+  DepthSummary s = compute_depths(tows, r.pairs);
+  f.inside = s.inside_vertices;
+  f.pairs = s.pairs;
+  for (const PairCurves& p : r.pairs) f.max_depth = std::max(f.max_depth, p.max_depth);
+  EXPECT_EQ(s.undecided, 0);
+  // Every pair against the CGAL oracle (pairs not computed must be so
+  // because they do not cross; their oracle depth is then 0 as well here).
+  for (size_t k = 0; k < r.pairs.size(); ++k) {
+    const Tow& a = tows[r.pairs[k].tow_a];
+    const Tow& b = tows[r.pairs[k].tow_b];
+    const Side oa = oracle_side(a, b), ob = oracle_side(b, a);
+    expect_count(s.pairs[k].inside_a, oa, "pair " + std::to_string(k) + " a in b");
+    expect_count(s.pairs[k].inside_b, ob, "pair " + std::to_string(k) + " b in a");
+    EXPECT_NEAR(s.pairs[k].depth_a, oa.depth, 1e-12) << k;
+    EXPECT_NEAR(s.pairs[k].depth_b, ob.depth, 1e-12) << k;
+  }
+  return f;
+}
+
+void expect_same(const SetFigures& x, const SetFigures& y) {
+  ASSERT_EQ(x.pairs.size(), y.pairs.size());
+  EXPECT_EQ(x.detect_depths, y.detect_depths);
+  for (size_t k = 0; k < x.pairs.size(); ++k) {
+    EXPECT_EQ(x.pairs[k].depth_a, y.pairs[k].depth_a);
+    EXPECT_EQ(x.pairs[k].depth_b, y.pairs[k].depth_b);
+    EXPECT_EQ(x.pairs[k].inside_a, y.pairs[k].inside_a);
+    EXPECT_EQ(x.pairs[k].inside_b, y.pairs[k].inside_b);
+    EXPECT_EQ(x.pairs[k].deepest_a, y.pairs[k].deepest_a);
+    EXPECT_EQ(x.pairs[k].deepest_b, y.pairs[k].deepest_b);
+  }
+}
+
+// TexGen's interference check (surface points of one tow inside another):
+// plain weave 0.1016 (4028 points), twill 0.090 (5428), refined 0.
+TEST(DepthTexGen, MatchesTexGenAndOracleAtOneAndTwoThreads) {
+  struct Case {
+    std::string set;
+    int tows;
+    double texgen_depth;
+  };
+  for (const Case& c : {Case{"plain_weave_2x2", 4, 0.1016}, Case{"twill_2_2_4x4", 8, 0.090},
+                        Case{"plain_weave_2x2_texgen_refined", 4, 0.0}}) {
+    const std::vector<Tow> tows = read_texgen(c.set, c.tows);
+    SetFigures one, two;
+    {
+      tbb::global_control gc(tbb::global_control::max_allowed_parallelism, 1);
+      one = depths_of(tows);
+    }
+    {
+      tbb::global_control gc(tbb::global_control::max_allowed_parallelism, 2);
+      two = depths_of(tows);
+    }
+    expect_same(one, two);
+    std::printf("%s: max depth %.6f (TexGen %.4f), %lld vertices inside another tow\n",
+                c.set.c_str(), one.max_depth, c.texgen_depth, static_cast<long long>(one.inside));
+    if (c.texgen_depth == 0) {
+      EXPECT_EQ(one.max_depth, 0);
+    } else {
+      EXPECT_NEAR(one.max_depth, c.texgen_depth, 0.05 * c.texgen_depth) << c.set;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace rve::parallel
