@@ -1,0 +1,302 @@
+// Repair on the raw TexGen sets (every invariant of tests/common/repair_checks.h
+// on every output), the HDF5 format 2 round trip, and the `rverepair repair`
+// command: JSON identical at -t 1 and -t 2 (timings aside), HDF5 and XDMF
+// byte-identical, --export-dir files bit-exact, and the repaired file
+// readable by `detect`.
+//
+// Here because it needs repair (rve_parallel) and the readers and writers
+// (rve_io), which only tests/drivers links together.
+#include "parallel/repair.h"
+
+#include "core/error.h"
+
+#include "io/h5_store.h"
+#include "io_test_util.h"
+#include "io/mesh_formats.h"
+#include "io/read_inputs.h"
+#include "io/repair_store.h"
+#include "repair_checks.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <sys/wait.h>
+#include <vector>
+
+namespace rve::parallel {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<Tow> load_texgen(const std::string& folder) {
+  const fs::path dir = test::data_path("texgen/" + folder);
+  std::vector<std::pair<int, fs::path>> files;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_regular_file() || name.rfind("yarn_", 0) != 0 || e.path().extension() != ".stl") continue;
+    files.emplace_back(std::stoi(name.substr(5)), e.path());
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<Tow> tows;
+  for (const auto& [index, path] : files) {
+    for (Tow& t : io::read_mesh_file(path.string())) tows.push_back(std::move(t));
+  }
+  return tows;
+}
+
+// The constructed case of tests/parallel/repair_test.cpp: a cube crossed by
+// three boxes, two of which cross each other on its top face.
+std::vector<Tow> three_crossing() {
+  return {test::make_cube(Vec3(0, 0, 0), 1.0, "a"),
+          test::make_box(Vec3(0.21, 0.17, 0.8), Vec3(0.63, 0.58, 1.3), "b"),
+          test::make_box(Vec3(0.41, 0.29, 0.85), Vec3(0.83, 0.71, 1.25), "c"),
+          test::make_box(Vec3(-0.3, 0.4, 0.27), Vec3(0.35, 0.6, 0.52), "d"),
+          test::make_cube(Vec3(5, 5, 5), 1.0, "far")};
+}
+
+// --- TexGen --------------------------------------------------------------------
+
+class RepairTexGen : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(RepairTexGen, EveryOutputValid) {
+  const std::vector<Tow> tows = load_texgen(GetParam());
+  ASSERT_FALSE(tows.empty());
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
+  const DetectResult det = detect(tows);
+  const RepairResult rep = repair(tows, det);
+  // The refined weave is TexGen's interference-corrected reference: no tow
+  // crosses another, so every tow is untouched. The others cross.
+  const bool reference = GetParam() == "plain_weave_2x2_texgen_refined";
+  if (reference) {
+    EXPECT_EQ(det.intersecting_pairs(), 0);
+  } else {
+    EXPECT_GT(det.intersecting_pairs(), 0);
+  }
+  for (size_t t = 0; t < tows.size(); ++t) {
+    const TowRepair& tr = rep.tows[t];
+    EXPECT_EQ(tr.status, reference ? TowRepairStatus::kUntouched : TowRepairStatus::kRepaired)
+        << "tow " << t << ": " << tr.message;
+    EXPECT_TRUE(test::repaired_tow_valid(tows[t], tr.mesh, tr.parent_triangle)) << "tow " << t;
+  }
+  EXPECT_EQ(static_cast<int64_t>(rep.constraints.size()), det.intersecting_pairs());
+  for (size_t k = 0; k < rep.constraints.size(); ++k) {
+    const PairCurves& pc = det.pairs[rep.constraint_pair[k]];
+    EXPECT_TRUE(test::constraints_valid(pc, rep.tows[pc.tow_a].mesh, rep.tows[pc.tow_b].mesh,
+                                        rep.constraints[k]))
+        << "pair " << pc.tow_a << ", " << pc.tow_b;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(RawSets, RepairTexGen,
+                         ::testing::Values("plain_weave_2x2", "plain_weave_2x2_texgen_refined",
+                                           "twill_2_2_4x4"));
+
+// --- HDF5 format 2 -------------------------------------------------------------
+
+io::RepairedRve repaired_of(const std::vector<Tow>& tows, const RepairResult& rep) {
+  io::RepairedRve r;
+  r.rve.units = "mm";
+  r.rve.provenance.inputs.push_back({"made/up.stl", std::string(64, 'a'), 12});
+  for (size_t t = 0; t < tows.size(); ++t) {
+    r.rve.tows.push_back(rep.tows[t].mesh);
+    r.rve.domain.extend(tows[t].bounds());
+    r.parent_triangle.push_back(rep.tows[t].parent_triangle);
+    r.input_triangles.push_back(static_cast<int64_t>(tows[t].triangles.size()));
+    r.repair_status.emplace_back(tow_repair_status_name(rep.tows[t].status));
+  }
+  r.constraints = rep.constraints;
+  r.report_json = R"({"note": "a report \"quoted\" with\nnewlines"})";
+  return r;
+}
+
+TEST(RepairStore, RoundTripFormat2) {
+  const std::vector<Tow> tows = three_crossing();
+  const DetectResult det = detect(tows);
+  const RepairResult rep = repair(tows, det);
+  ASSERT_EQ(rep.constraints.size(), 4u);
+  const io::RepairedRve w = repaired_of(tows, rep);
+  test::TempDir dir("repair_store");
+  const std::string path = dir.file("out.h5");
+  io::write_repaired_hdf5(path, w, det.pairs);
+  ASSERT_TRUE(fs::exists(dir.file("out.xmf")));
+
+  const io::RepairedRve r = io::read_repaired_hdf5(path);
+  ASSERT_EQ(r.rve.tows.size(), w.rve.tows.size());
+  for (size_t t = 0; t < w.rve.tows.size(); ++t) {
+    EXPECT_TRUE(test::same_bits(w.rve.tows[t], r.rve.tows[t])) << "tow " << t;
+    EXPECT_EQ(r.rve.tows[t].name, w.rve.tows[t].name);
+  }
+  EXPECT_EQ(r.parent_triangle, w.parent_triangle);
+  EXPECT_EQ(r.input_triangles, w.input_triangles);
+  EXPECT_EQ(r.repair_status, w.repair_status);
+  EXPECT_EQ(r.report_json, w.report_json);
+  ASSERT_EQ(r.constraints.size(), w.constraints.size());
+  for (size_t k = 0; k < w.constraints.size(); ++k) {
+    const PairConstraints &a = w.constraints[k], &b = r.constraints[k];
+    EXPECT_EQ(a.tow_a, b.tow_a);
+    EXPECT_EQ(a.tow_b, b.tow_b);
+    EXPECT_EQ(a.vertex_pairs, b.vertex_pairs);
+    EXPECT_EQ(a.chain_offsets_a, b.chain_offsets_a);
+    EXPECT_EQ(a.chain_offsets_b, b.chain_offsets_b);
+    EXPECT_EQ(a.chain_a, b.chain_a);
+    EXPECT_EQ(a.chain_b, b.chain_b);
+    EXPECT_EQ(a.chain_closed, b.chain_closed);
+    EXPECT_EQ(a.unshared_a, b.unshared_a);
+    EXPECT_EQ(a.unshared_b, b.unshared_b);
+  }
+  // /curves holds every curve point of every pair, curve after curve.
+  const io::H5File f = io::H5File::open(path);
+  const io::StoredCurves sc = io::read_curves_group(f);
+  size_t points = 0, curves = 0;
+  for (const PairCurves& pc : det.pairs) {
+    curves += pc.curves.size();
+    for (const Curve& c : pc.curves) points += c.points.size();
+  }
+  EXPECT_EQ(sc.curve_closed.size(), curves);
+  EXPECT_EQ(sc.points.size(), points);
+
+  // Format 2 files are RVE inputs too; the format 1 reader refuses them.
+  const Rve any = io::read_rve_any_hdf5(path);
+  ASSERT_EQ(any.tows.size(), w.rve.tows.size());
+  EXPECT_TRUE(test::same_bits(w.rve.tows[0], any.tows[0]));
+  const Rve in = io::read_inputs({path});
+  EXPECT_EQ(in.tows.size(), w.rve.tows.size());
+  EXPECT_THROW(io::read_rve_hdf5(path), Error);
+}
+
+TEST(RepairStore, RefusesInconsistentInput) {
+  const std::vector<Tow> tows = three_crossing();
+  const DetectResult det = detect(tows);
+  const RepairResult rep = repair(tows, det);
+  test::TempDir dir("repair_store_bad");
+  io::RepairedRve w = repaired_of(tows, rep);
+  w.parent_triangle[0][0] = static_cast<int32_t>(tows[0].triangles.size());  // out of range
+  EXPECT_THROW(io::write_repaired_hdf5(dir.file("bad.h5"), w, det.pairs), Error);
+  EXPECT_FALSE(fs::exists(dir.file("bad.h5")));
+  w = repaired_of(tows, rep);
+  w.constraints[0].chain_a.push_back(1 << 30);
+  EXPECT_THROW(io::write_repaired_hdf5(dir.file("bad.h5"), w, det.pairs), Error);
+  EXPECT_FALSE(fs::exists(dir.file("bad.h5")));
+}
+
+// --- CLI -------------------------------------------------------------------------
+
+int run_cli(const std::string& args) {
+  const std::string cmd = std::string(RVE_CLI) + " -q " + args + " > /dev/null 2>&1";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+// Writes the constructed case as OBJ files tow_<i>.obj into `dir`.
+void write_case(const test::TempDir& dir, const std::vector<Tow>& tows) {
+  fs::create_directories(dir.file("in"));
+  for (size_t t = 0; t < tows.size(); ++t) {
+    io::write_mesh_file(dir.file("in/" + std::to_string(t) + "_" + tows[t].name + ".obj"), tows[t],
+                        io::MeshFormat::kObj);
+  }
+}
+
+void expect_same_at_1_and_2_threads(const std::string& input, int expected_rc) {
+  test::TempDir dir("repair_cli_threads");
+  for (int t : {1, 2}) {
+    const std::string s = std::to_string(t);
+    EXPECT_EQ(run_cli("repair " + input + " -o " + dir.file("o" + s + ".h5") + " --json " +
+                      dir.file("r" + s + ".json") + " -t " + s),
+              expected_rc);
+  }
+  nlohmann::json j1 = read_json(dir.file("r1.json")), j2 = read_json(dir.file("r2.json"));
+  ASSERT_TRUE(j1.contains("timings_s"));
+  for (const char* key : {"inserted_vertices", "retriangulated_triangles", "constraint_pairs",
+                          "min_angle_deg", "max_aspect_ratio", "intersecting_pairs", "curves"}) {
+    EXPECT_TRUE(j1.contains(key)) << key;
+  }
+  j1.erase("timings_s");
+  j2.erase("timings_s");
+  EXPECT_EQ(j1.dump(), j2.dump());
+  const std::string h1 = test::read_bytes(dir.file("o1.h5")), h2 = test::read_bytes(dir.file("o2.h5"));
+  EXPECT_FALSE(h1.empty());
+  EXPECT_TRUE(h1 == h2) << "HDF5 files differ (" << h1.size() << " and " << h2.size() << " bytes)";
+  // The .xmf files name their own .h5, so they differ only in that name.
+  std::string x1 = test::read_bytes(dir.file("o1.xmf")), x2 = test::read_bytes(dir.file("o2.xmf"));
+  for (size_t p; (p = x2.find("o2.h5")) != std::string::npos;) x2.replace(p, 5, "o1.h5");
+  EXPECT_EQ(x1, x2);
+}
+
+TEST(RepairCli, ConstructedCaseSameAtOneAndTwoThreads) {
+  test::TempDir dir("repair_cli_case");
+  write_case(dir, three_crossing());
+  expect_same_at_1_and_2_threads(dir.file("in"), 0);
+}
+
+TEST(RepairCli, TexGenSameAtOneAndTwoThreads) {
+  // Exit code 0 once every tow repairs (3 while some embedding fails).
+  expect_same_at_1_and_2_threads(test::data_path("texgen/plain_weave_2x2"), 0);
+}
+
+TEST(RepairCli, ReportExportsAndReadsBack) {
+  test::TempDir dir("repair_cli_export");
+  const std::vector<Tow> tows = three_crossing();
+  write_case(dir, tows);
+  const std::string out = dir.file("out.h5");
+  ASSERT_EQ(run_cli("repair " + dir.file("in") + " -o " + out + " --json " + dir.file("r.json") +
+                    " --export-dir " + dir.file("exp") + " --export-format ply"),
+            0);
+  const nlohmann::json j = read_json(dir.file("r.json"));
+  EXPECT_EQ(j["tows"], tows.size());
+  EXPECT_EQ(j["intersecting_pairs"], 4);
+  EXPECT_EQ(j["constraint_pairs"], 4);
+  EXPECT_EQ(j["failed_tows"], 0);
+  EXPECT_GT(j["inserted_vertices"].get<int64_t>(), 0);
+  EXPECT_GT(j["retriangulated_triangles"].get<int64_t>(), 0);
+  for (const char* stage : {"read", "detect", "repair_gather", "repair_embed", "repair_constraints", "write", "total"}) {
+    EXPECT_TRUE(j["timings_s"].contains(stage)) << stage;
+  }
+  const io::RepairedRve r = io::read_repaired_hdf5(out);
+  ASSERT_EQ(r.rve.tows.size(), tows.size());
+  // The stored report is the JSON report without timings.
+  nlohmann::json stored = nlohmann::json::parse(r.report_json), full = j;
+  full.erase("timings_s");
+  EXPECT_EQ(stored, full);
+  for (size_t t = 0; t < tows.size(); ++t) {
+    const std::vector<Tow> back = io::read_mesh_file(dir.file("exp/tow_" + std::to_string(t) + ".ply"));
+    ASSERT_EQ(back.size(), 1u);
+    EXPECT_TRUE(test::same_bits(r.rve.tows[t], back[0])) << "tow " << t;
+  }
+  // The repaired file is an input of detect. Where a pair's curves are now
+  // chains of shared vertices and edges on both tows, the surfaces only touch
+  // there: detection calls such a pair contact. (Pair (1,2) keeps short
+  // crossing pieces at the two triple points, whose crossing vertices are
+  // computed separately on each tow, see core/constraints.h: not asserted.)
+  const int rc = run_cli("detect " + out + " --json " + dir.file("d.json"));
+  EXPECT_TRUE(rc == 0 || rc == 3) << rc;
+  const nlohmann::json d = read_json(dir.file("d.json"));
+  EXPECT_EQ(d["tows"], tows.size());
+  int contact_with_cube = 0;
+  for (const nlohmann::json& p : d["pairs"]) {
+    if (p["a"] == 0) {
+      EXPECT_EQ(p["status"], "contact") << p.dump();
+      EXPECT_EQ(p["curves"], 0) << p.dump();
+      ++contact_with_cube;
+    }
+  }
+  EXPECT_EQ(contact_with_cube, 3);
+  // A missing input is an input error; an output in a missing folder an output error.
+  EXPECT_EQ(run_cli("repair " + dir.file("nothing.stl") + " -o " + dir.file("x.h5")), 2);
+  EXPECT_EQ(run_cli("repair " + dir.file("in") + " -o " + dir.file("no/such/x.h5")), 4);
+}
+
+}  // namespace
+}  // namespace rve::parallel
