@@ -12,7 +12,6 @@
 #include "core/error.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -71,10 +70,14 @@ int auto_satin_step(int n) {
 
 int weave_repeat(const WeaveParams& p) {
   switch (p.weave) {
-    case WeaveKind::kPlain: return 2;
-    case WeaveKind::kTwill: return p.twill_over + p.twill_under;
-    case WeaveKind::kSatin: return p.satin_harness;
-    default: return 2;
+    case WeaveKind::kPlain:
+      return 2;
+    case WeaveKind::kTwill:
+      return p.twill_over + p.twill_under;
+    case WeaveKind::kSatin:
+      return p.satin_harness;
+    default:
+      return 2;
   }
 }
 
@@ -116,10 +119,14 @@ std::string tow_name(const TowId& id) {
 // 2D weaves: is warp i over weft j?
 bool warp_over(const WeaveParams& p, const Layout& L, int64_t i, int64_t j) {
   switch (p.weave) {
-    case WeaveKind::kPlain: return pmod(i + j, 2) == 0;
-    case WeaveKind::kTwill: return pmod(j - i, p.twill_over + p.twill_under) < p.twill_over;
-    case WeaveKind::kSatin: return pmod(j - int64_t(L.satin_step) * i, p.satin_harness) != 0;
-    default: return true;
+    case WeaveKind::kPlain:
+      return pmod(i + j, 2) == 0;
+    case WeaveKind::kTwill:
+      return pmod(j - i, p.twill_over + p.twill_under) < p.twill_over;
+    case WeaveKind::kSatin:
+      return pmod(j - int64_t(L.satin_step) * i, p.satin_harness) != 0;
+    default:
+      return true;
   }
 }
 
@@ -200,15 +207,13 @@ int64_t crimp_path(const WeaveParams& p, const Layout& L, const TowId& id, std::
 // A straight or circular piece of a binder's path.
 struct Segment {
   bool arc = false;
-  double u0 = 0, z0 = 0, u1 = 0, z1 = 0;  // line ends
+  double u0 = 0, z0 = 0, u1 = 0, z1 = 0;         // line ends
   double cu = 0, cz = 0, r = 0, a0 = 0, a1 = 0;  // arc centre, radius, angles
   double length() const { return arc ? r * std::abs(a1 - a0) : std::hypot(u1 - u0, z1 - z0); }
 };
 
 Segment line(double u0, double z0, double u1, double z1) { return {false, u0, z0, u1, z1}; }
-Segment arc(double cu, double cz, double r, double a0, double a1) {
-  return {true, 0, 0, 0, 0, cu, cz, r, a0, a1};
-}
+Segment arc(double cu, double cz, double r, double a0, double a1) { return {true, 0, 0, 0, 0, cu, cz, r, a0, a1}; }
 
 // The binder's pieces: half a through-thickness run at x = 0, then per weft
 // column a plateau and a step (bend, run, bend), ending half-way down the
@@ -302,8 +307,12 @@ void section_profile(const WeaveParams& p, double w, double t, std::vector<doubl
     const double sg = sn > 0 ? 1.0 : sn < 0 ? -1.0 : 0.0;
     a[size_t(k)] = c;
     switch (p.section) {
-      case SectionKind::kEllipse: b[size_t(k)] = sn; break;
-      case SectionKind::kPowerEllipse: b[size_t(k)] = sg * std::pow(std::abs(sn), p.power); break;
+      case SectionKind::kEllipse:
+        b[size_t(k)] = sn;
+        break;
+      case SectionKind::kPowerEllipse:
+        b[size_t(k)] = sg * std::pow(std::abs(sn), p.power);
+        break;
       case SectionKind::kLenticular: {
         const double x = c * w / 2;
         b[size_t(k)] = sg * std::max(0.0, std::sqrt(rho * rho - x * x) - (rho - t / 2)) / (t / 2);
@@ -347,8 +356,7 @@ void check_params(const WeaveParams& p) {
        "a lenticular section needs width >= thickness");
   need(p.transition > 0 && p.transition <= 1, "transition must be in (0, 1]");
   need(p.points_per_section >= 6 && p.points_per_section <= 100000, "points_per_section must be in [6, 100000]");
-  need(p.sections_per_spacing >= 1 && p.sections_per_spacing <= 100000,
-       "sections_per_spacing must be in [1, 100000]");
+  need(p.sections_per_spacing >= 1 && p.sections_per_spacing <= 100000, "sections_per_spacing must be in [1, 100000]");
   need(p.overlap > -1 && p.overlap < 1, "overlap must be in (-1, 1)");
   need(p.jitter >= 0 && std::isfinite(p.jitter), "jitter must be >= 0");
   need(p.end_extension >= 0 && std::isfinite(p.end_extension), "end_extension must be >= 0");
@@ -438,192 +446,18 @@ Box3 weave_domain(const WeaveParams& p) {
     case WeaveKind::kOrthogonal:
       half = std::max(p.layers * L.d + p.thickness / 2, p.layers * L.d + L.db + p.binder_thickness / 2);
       break;
-    case WeaveKind::kAngleInterlock: half = (p.layers + 1) * L.d + p.thickness / 2; break;
-    default: half = L.d / 2 + p.thickness / 2; break;
+    case WeaveKind::kAngleInterlock:
+      half = (p.layers + 1) * L.d + p.thickness / 2;
+      break;
+    default:
+      half = L.d / 2 + p.thickness / 2;
+      break;
   }
   half += p.jitter;
   Box3 box;
   box.min = Vec3(0, 0, -half);
   box.max = Vec3(p.weft_count * p.spacing, p.warp_count * p.spacing, half);
   return box;
-}
-
-WeaveParams preset_params(WeaveKind kind) {
-  WeaveParams p;
-  p.weave = kind;
-  switch (kind) {
-    case WeaveKind::kPlain: p.warp_count = p.weft_count = 8; break;
-    case WeaveKind::kTwill: p.warp_count = p.weft_count = 8; break;  // 2/2 twill, repeat 4
-    case WeaveKind::kSatin: p.warp_count = p.weft_count = 10; break;  // 5-harness, step 2
-    case WeaveKind::kOrthogonal:
-    case WeaveKind::kAngleInterlock: p.warp_count = p.weft_count = 8, p.layers = 3; break;
-  }
-  return p;
-}
-
-WeaveParams default_rve_params() {
-  WeaveParams p = preset_params(WeaveKind::kOrthogonal);
-  p.points_per_section = 40;
-  p.sections_per_spacing = 24;
-  p.overlap = 0.1;
-  p.jitter = 0.005;
-  p.seed = 2024;
-  return p;
-}
-
-WeaveParams scale_to_triangles(const WeaveParams& base, int64_t target) {
-  check_params(base);
-  if (target < 1) throw Error("triangle target must be >= 1");
-  // Near-equilateral: sections about one section-point spacing apart.
-  const double a = base.width / 2, b = base.thickness / 2;
-  const double perimeter = kPi * (3 * (a + b) - std::sqrt((3 * a + b) * (a + 3 * b)));
-  const double ratio = base.spacing / perimeter;  // sections per spacing per section point
-  WeaveParams best = base;
-  double best_err = std::numeric_limits<double>::infinity();
-  for (int64_t c = 1; c <= 64; ++c) {
-    WeaveParams q = base;
-    q.warp_count = int(base.warp_count * c);
-    q.weft_count = int(base.weft_count * c);
-    if (c > 1 && tow_count(q) > 1000) break;
-    for (int np = 6; np <= 64; np += 2) {
-      // Sections per spacing within 20 % of the near-equilateral ratio refine the count.
-      q.points_per_section = np;
-      const int lo = std::max(1, int(std::floor(np * ratio * 0.8))), hi = std::max(lo, int(std::ceil(np * ratio * 1.2)));
-      for (int ns = lo; ns <= hi; ++ns) {
-        q.sections_per_spacing = ns;
-        const double err = std::abs(std::log(double(triangle_count(q)) / double(target)));
-        if (err < best_err - 1e-3) best_err = err, best = q;
-      }
-    }
-    if (best_err < 0.02) break;
-    q.points_per_section = 6;
-    q.sections_per_spacing = std::max(1, int(std::lround(6 * ratio)));
-    if (triangle_count(q) > target) break;  // more yarns only overshoot
-  }
-  return best;
-}
-
-WeaveParams params_for_triangles(WeaveKind kind, int64_t target) {
-  return scale_to_triangles(preset_params(kind), target);
-}
-
-// --- names and key=value pairs ----------------------------------------------
-
-std::string weave_name(WeaveKind kind) {
-  switch (kind) {
-    case WeaveKind::kPlain: return "plain";
-    case WeaveKind::kTwill: return "twill";
-    case WeaveKind::kSatin: return "satin";
-    case WeaveKind::kOrthogonal: return "orthogonal";
-    case WeaveKind::kAngleInterlock: return "interlock";
-  }
-  return "?";
-}
-
-WeaveKind parse_weave(const std::string& name) {
-  for (WeaveKind k : {WeaveKind::kPlain, WeaveKind::kTwill, WeaveKind::kSatin, WeaveKind::kOrthogonal,
-                      WeaveKind::kAngleInterlock}) {
-    if (weave_name(k) == name) return k;
-  }
-  throw Error("unknown weave '" + name + "' (plain, twill, satin, orthogonal, interlock)");
-}
-
-std::string section_name(SectionKind kind) {
-  switch (kind) {
-    case SectionKind::kEllipse: return "ellipse";
-    case SectionKind::kLenticular: return "lenticular";
-    case SectionKind::kPowerEllipse: return "power";
-  }
-  return "?";
-}
-
-SectionKind parse_section(const std::string& name) {
-  for (SectionKind k : {SectionKind::kEllipse, SectionKind::kLenticular, SectionKind::kPowerEllipse}) {
-    if (section_name(k) == name) return k;
-  }
-  throw Error("unknown section '" + name + "' (ellipse, lenticular, power)");
-}
-
-namespace {
-
-std::string to_text(double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
-template <class T>
-T from_text(const std::string& key, const std::string& v) {
-  T out{};
-  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
-  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || v.empty()) {
-    throw Error("weave parameter " + key + ": malformed value '" + v + "'");
-  }
-  return out;
-}
-
-}  // namespace
-
-std::vector<std::pair<std::string, std::string>> format_params(const WeaveParams& p) {
-  using S = std::string;
-  return {{"weave", weave_name(p.weave)},
-          {"twill_over", std::to_string(p.twill_over)},
-          {"twill_under", std::to_string(p.twill_under)},
-          {"satin_harness", std::to_string(p.satin_harness)},
-          {"satin_step", std::to_string(p.satin_step)},
-          {"warp_count", std::to_string(p.warp_count)},
-          {"weft_count", std::to_string(p.weft_count)},
-          {"layers", std::to_string(p.layers)},
-          {"spacing", to_text(p.spacing)},
-          {"width", to_text(p.width)},
-          {"thickness", to_text(p.thickness)},
-          {"binder_width", to_text(p.binder_width)},
-          {"binder_thickness", to_text(p.binder_thickness)},
-          {"binder_radius", to_text(p.binder_radius)},
-          {"section", section_name(p.section)},
-          {"power", to_text(p.power)},
-          {"transition", to_text(p.transition)},
-          {"points_per_section", std::to_string(p.points_per_section)},
-          {"sections_per_spacing", std::to_string(p.sections_per_spacing)},
-          {"overlap", to_text(p.overlap)},
-          {"jitter", to_text(p.jitter)},
-          {"seed", std::to_string(p.seed)},
-          {"end_extension", to_text(p.end_extension)},
-          {"generator", S("rverepair generate")}};
-}
-
-WeaveParams parse_params(const std::vector<std::pair<std::string, std::string>>& kv) {
-  WeaveParams p;
-  for (const auto& [k, v] : kv) {
-    auto i = [&] { return from_text<int>(k, v); };
-    auto d = [&] { return from_text<double>(k, v); };
-    if (k == "weave") p.weave = parse_weave(v);
-    else if (k == "twill_over") p.twill_over = i();
-    else if (k == "twill_under") p.twill_under = i();
-    else if (k == "satin_harness") p.satin_harness = i();
-    else if (k == "satin_step") p.satin_step = i();
-    else if (k == "warp_count") p.warp_count = i();
-    else if (k == "weft_count") p.weft_count = i();
-    else if (k == "layers") p.layers = i();
-    else if (k == "spacing") p.spacing = d();
-    else if (k == "width") p.width = d();
-    else if (k == "thickness") p.thickness = d();
-    else if (k == "binder_width") p.binder_width = d();
-    else if (k == "binder_thickness") p.binder_thickness = d();
-    else if (k == "binder_radius") p.binder_radius = d();
-    else if (k == "section") p.section = parse_section(v);
-    else if (k == "power") p.power = d();
-    else if (k == "transition") p.transition = d();
-    else if (k == "points_per_section") p.points_per_section = i();
-    else if (k == "sections_per_spacing") p.sections_per_spacing = i();
-    else if (k == "overlap") p.overlap = d();
-    else if (k == "jitter") p.jitter = d();
-    else if (k == "seed") p.seed = from_text<uint64_t>(k, v);
-    else if (k == "end_extension") p.end_extension = d();
-    else if (k == "generator") continue;
-    else throw Error("unknown weave parameter '" + k + "'");
-  }
-  return p;
 }
 
 }  // namespace rve

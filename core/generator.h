@@ -83,28 +83,28 @@ enum class SectionKind { kEllipse, kLenticular, kPowerEllipse };
 
 struct WeaveParams {
   WeaveKind weave = WeaveKind::kPlain;
-  int twill_over = 2;   // twill n/m: the warp floats over n wefts ...
-  int twill_under = 2;  // ... then under m; the pattern shifts by one weft per warp
+  int twill_over = 2;     // twill n/m: the warp floats over n wefts ...
+  int twill_under = 2;    // ... then under m; the pattern shifts by one weft per warp
   int satin_harness = 5;  // n-harness satin: the warp goes under one weft in n
-  int satin_step = 0;     // shift of that weft from warp to warp; 0: smallest valid (coprime to n, 1 < k < n - 1), else 1
-  int warp_count = 8;   // warp yarns per layer (along y); a multiple of the weave's repeat
-  int weft_count = 8;   // weft yarns per layer (along x); a multiple of the weave's repeat
-  int layers = 3;       // orthogonal and interlock: warp layers L (>= 1); ignored by 2D weaves
-  double spacing = 1.0;    // centre distance of neighbouring yarns, both directions (mm)
-  double width = 0.8;      // warp and weft width (mm)
-  double thickness = 0.2;  // warp and weft thickness (mm)
+  int satin_step = 0;  // shift of that weft from warp to warp; 0: smallest valid (coprime to n, 1 < k < n - 1), else 1
+  int warp_count = 8;  // warp yarns per layer (along y); a multiple of the weave's repeat
+  int weft_count = 8;  // weft yarns per layer (along x); a multiple of the weave's repeat
+  int layers = 3;      // orthogonal and interlock: warp layers L (>= 1); ignored by 2D weaves
+  double spacing = 1.0;            // centre distance of neighbouring yarns, both directions (mm)
+  double width = 0.8;              // warp and weft width (mm)
+  double thickness = 0.2;          // warp and weft thickness (mm)
   double binder_width = 0.16;      // orthogonal binders: width (along y, mm)
   double binder_thickness = 0.12;  // orthogonal binders: thickness (mm)
   double binder_radius = 0;        // bend radius of the binders' centre line; 0: binder_thickness
   SectionKind section = SectionKind::kEllipse;
-  double power = 0.5;        // power ellipse exponent in (0, 2]: z = t/2 sign(sin a) |sin a|^power
-  double transition = 1.0;   // fraction of the spacing over which a crimp changes height, (0, 1]
+  double power = 0.5;            // power ellipse exponent in (0, 2]: z = t/2 sign(sin a) |sin a|^power
+  double transition = 1.0;       // fraction of the spacing over which a crimp changes height, (0, 1]
   int points_per_section = 16;   // >= 6 (even puts points on the lenticular corners)
   int sections_per_spacing = 8;  // >= 1
-  double overlap = 0.1;   // interpenetration at crossovers as a fraction of the mean thickness; < 0: gap
-  double jitter = 0;      // amplitude (mm) of the random vertical shift of each crossover; >= 0
-  uint64_t seed = 1;      // seed of the jitter
-  double end_extension = 0;  // how far warps and wefts run past the domain faces (mm); >= 0
+  double overlap = 0.1;          // interpenetration at crossovers as a fraction of the mean thickness; < 0: gap
+  double jitter = 0;             // amplitude (mm) of the random vertical shift of each crossover; >= 0
+  uint64_t seed = 1;             // seed of the jitter
+  double end_extension = 0;      // how far warps and wefts run past the domain faces (mm); >= 0
 };
 
 // "plain", "twill", "satin", "orthogonal", "interlock" and back. The parser

@@ -65,8 +65,8 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
   const auto t0 = std::chrono::steady_clock::now();
   Rve rve = parallel::generate_rve(p);
   const double gen_s = seconds_since(t0);
-  spdlog::info("generated {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
-               gen_s, threads.threads());
+  spdlog::info("generated {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(), gen_s,
+               threads.threads());
 
   const auto t1 = std::chrono::steady_clock::now();
   as_output([&] { io::write_rve_hdf5(a.output, rve); });
@@ -121,14 +121,13 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
                {a.output});
   }
   if (g.verbosity != Verbosity::kQuiet) {
-    std::string s = fmt::format("{} weave: {} tows, {} triangles, {} vertices\n", weave_name(p.weave),
-                                rve.tows.size(), rve.num_triangles(), rve.num_vertices());
-    s += fmt::format("domain [{:g}, {:g}] x [{:g}, {:g}] x [{:g}, {:g}] mm, periodic in x and y\n",
-                     rve.domain.min.x(), rve.domain.max.x(), rve.domain.min.y(), rve.domain.max.y(),
-                     rve.domain.min.z(), rve.domain.max.z());
-    s += fmt::format("generated in {:.3f} s ({:.3g} M triangles/s, {} threads); HDF5 written in {:.3f} s: {}\n",
-                     gen_s, gen_s > 0 ? double(rve.num_triangles()) / gen_s / 1e6 : 0.0, threads.threads(), h5_s,
-                     a.output);
+    std::string s = fmt::format("{} weave: {} tows, {} triangles, {} vertices\n", weave_name(p.weave), rve.tows.size(),
+                                rve.num_triangles(), rve.num_vertices());
+    s +=
+        fmt::format("domain [{:g}, {:g}] x [{:g}, {:g}] x [{:g}, {:g}] mm, periodic in x and y\n", rve.domain.min.x(),
+                    rve.domain.max.x(), rve.domain.min.y(), rve.domain.max.y(), rve.domain.min.z(), rve.domain.max.z());
+    s += fmt::format("generated in {:.3f} s ({:.3g} M triangles/s, {} threads); HDF5 written in {:.3f} s: {}\n", gen_s,
+                     gen_s > 0 ? double(rve.num_triangles()) / gen_s / 1e6 : 0.0, threads.threads(), h5_s, a.output);
     if (format) {
       s += fmt::format("{} {} files written in {:.3f} s to {}\n", rve.tows.size(), a.export_format, export_s,
                        a.export_dir);

@@ -31,11 +31,19 @@ WeaveParams coarse(WeaveKind kind) {
   p.sections_per_spacing = 4;
   p.layers = 2;
   switch (kind) {
-    case WeaveKind::kPlain: p.warp_count = p.weft_count = 4; break;
-    case WeaveKind::kTwill: p.twill_over = 2, p.twill_under = 1, p.warp_count = p.weft_count = 3; break;
-    case WeaveKind::kSatin: p.satin_harness = 5, p.warp_count = p.weft_count = 5; break;
+    case WeaveKind::kPlain:
+      p.warp_count = p.weft_count = 4;
+      break;
+    case WeaveKind::kTwill:
+      p.twill_over = 2, p.twill_under = 1, p.warp_count = p.weft_count = 3;
+      break;
+    case WeaveKind::kSatin:
+      p.satin_harness = 5, p.warp_count = p.weft_count = 5;
+      break;
     case WeaveKind::kOrthogonal:
-    case WeaveKind::kAngleInterlock: p.warp_count = p.weft_count = 4; break;
+    case WeaveKind::kAngleInterlock:
+      p.warp_count = p.weft_count = 4;
+      break;
   }
   return p;
 }
@@ -226,7 +234,8 @@ TEST(Generator, JitterIsSeededAndDeterministic) {
   p.jitter = 0;
   const Tow flat = generate_tow(p, 1);
   double max_dz = 0;
-  for (size_t v = 0; v < a.num_vertices(); ++v) max_dz = std::max(max_dz, std::abs(a.vertices[v].z() - flat.vertices[v].z()));
+  for (size_t v = 0; v < a.num_vertices(); ++v)
+    max_dz = std::max(max_dz, std::abs(a.vertices[v].z() - flat.vertices[v].z()));
   EXPECT_GT(max_dz, 0.002);
   EXPECT_LE(max_dz, 0.02 + 1e-12);
 }

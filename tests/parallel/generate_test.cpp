@@ -67,8 +67,8 @@ TEST(GenerateRve, InvalidParametersThrow) {
 }
 
 TEST(GenerateRve, NoTowIntersectsItself) {
-  for (WeaveKind kind : {WeaveKind::kPlain, WeaveKind::kTwill, WeaveKind::kSatin, WeaveKind::kOrthogonal,
-                         WeaveKind::kAngleInterlock}) {
+  for (WeaveKind kind :
+       {WeaveKind::kPlain, WeaveKind::kTwill, WeaveKind::kSatin, WeaveKind::kOrthogonal, WeaveKind::kAngleInterlock}) {
     for (SectionKind s : {SectionKind::kEllipse, SectionKind::kLenticular, SectionKind::kPowerEllipse}) {
       WeaveParams p = small(kind);
       p.section = s;
