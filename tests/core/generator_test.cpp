@@ -223,6 +223,21 @@ TEST(Generator, TowsLieInTheDomainsThicknessAndTileInXAndY) {
   }
 }
 
+TEST(Generator, EndExtensionRunsWarpsAndWeftsPastTheDomain) {
+  WeaveParams p = coarse(WeaveKind::kTwill);
+  p.end_extension = 0.3;
+  const Box3 dom = weave_domain(p);
+  const Tow warp = generate_tow(p, 0), weft = generate_tow(p, p.warp_count);
+  EXPECT_TRUE(test::is_closed_manifold_outward(warp));
+  EXPECT_TRUE(test::is_closed_manifold_outward(weft));
+  // Centre line from -0.3 to L + 0.3; the sections tilt with the crimp by a few hundredths.
+  EXPECT_NEAR(warp.bounds().min.x(), -0.3, 0.05);
+  EXPECT_NEAR(warp.bounds().max.x(), dom.max.x() + 0.3, 0.05);
+  EXPECT_NEAR(weft.bounds().min.y(), -0.3, 0.05);
+  EXPECT_NEAR(weft.bounds().max.y(), dom.max.y() + 0.3, 0.05);
+  EXPECT_DOUBLE_EQ(warp.vertices[warp.num_vertices() - 2].x(), -0.3);  // start cap centre
+}
+
 TEST(Generator, JitterIsSeededAndDeterministic) {
   WeaveParams p = coarse(WeaveKind::kPlain);
   p.jitter = 0.02;
