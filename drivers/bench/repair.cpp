@@ -1,0 +1,191 @@
+// bench_repair: detection + repair per stage against CGAL's PMP::corefine run
+// pairwise on copies of the same intersecting tow pairs (what a user of CGAL
+// alone would do), at 1 and 2 threads.
+//
+//   bench_repair TEXGEN_DIR [--generated] [--triangles N] [--cgal-pairs N]
+//
+// TEXGEN_DIR holds TexGen folders with yarn_<i>.stl (the raw sets; the
+// clipped sets crash CGAL, see /work/shared/NOTES.md). --generated adds the
+// default generated RVE (core/generator.h default_rve_params()), --triangles N
+// a generated RVE scaled to about N triangles. --cgal-pairs N runs CGAL on at
+// most the first N intersecting pairs of each RVE and extrapolates its total
+// by pair count (0: all). Prints one table per RVE; timings in seconds.
+#include "core/generator.h"
+#include "io/mesh_formats.h"
+#include "parallel/detect.h"
+#include "parallel/repair.h"
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Polygon_mesh_processing/corefinement.h>
+#include <CGAL/Surface_mesh.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace PMP = CGAL::Polygon_mesh_processing;
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Mesh = CGAL::Surface_mesh<K::Point_3>;
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
+
+std::vector<rve::Tow> load_folder(const fs::path& dir) {
+  std::vector<std::pair<int, fs::path>> files;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (e.is_regular_file() && name.rfind("yarn_", 0) == 0 && e.path().extension() == ".stl") {
+      files.emplace_back(std::stoi(name.substr(5)), e.path());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<rve::Tow> tows;
+  for (const auto& [i, p] : files) {
+    for (rve::Tow& t : rve::io::read_mesh_file(p.string())) tows.push_back(std::move(t));
+  }
+  return tows;
+}
+
+std::vector<rve::Tow> generated(const rve::WeaveParams& p) {
+  std::vector<rve::Tow> tows(static_cast<size_t>(rve::tow_count(p)));
+  tbb::parallel_for(size_t(0), tows.size(), [&](size_t i) { tows[i] = rve::generate_tow(p, int64_t(i)); });
+  return tows;
+}
+
+Mesh to_mesh(const rve::Tow& t) {
+  Mesh m;
+  std::vector<Mesh::Vertex_index> v;
+  v.reserve(t.vertices.size());
+  for (const rve::Vec3& p : t.vertices) v.push_back(m.add_vertex(K::Point_3(p.x(), p.y(), p.z())));
+  for (const rve::Tri& f : t.triangles) m.add_face(v[f[0]], v[f[1]], v[f[2]]);
+  return m;
+}
+
+struct CgalTimes {
+  double copy = 0, corefine = 0;
+  int64_t pairs = 0, run = 0, failed = 0;
+};
+
+CgalTimes cgal_corefine(const std::vector<rve::Tow>& tows, const rve::parallel::DetectResult& det,
+                        int64_t limit) {
+  CgalTimes c;
+  for (const rve::PairCurves& pc : det.pairs) {
+    if (pc.status != rve::PairStatus::kIntersecting) continue;
+    ++c.pairs;
+    if (limit > 0 && c.run >= limit) continue;
+    ++c.run;
+    double t0 = now_s();
+    Mesh a = to_mesh(tows[pc.tow_a]), b = to_mesh(tows[pc.tow_b]);
+    c.copy += now_s() - t0;
+    t0 = now_s();
+    try {
+      PMP::corefine(a, b);
+    } catch (const std::exception&) {
+      ++c.failed;
+    }
+    c.corefine += now_s() - t0;
+  }
+  return c;
+}
+
+void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t cgal_limit) {
+  size_t triangles = 0;
+  for (const rve::Tow& t : tows) triangles += t.triangles.size();
+  std::printf("\n== %s: %zu tows, %zu triangles\n", label.c_str(), tows.size(), triangles);
+  std::printf("%7s %8s %8s %8s %8s %8s %8s %8s %8s %8s %6s %6s\n", "threads", "detect", "gather", "embed",
+              "constr", "quality", "repair", "total", "inserted", "retri", "pairs", "failed");
+  double ours_2 = 0;
+  rve::parallel::DetectResult det;
+  for (int threads : {1, 2}) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    double best_total = 1e300;
+    rve::parallel::RepairResult best;
+    for (int rep = 0; rep < 3; ++rep) {  // best of 3: the machine is shared
+      rve::parallel::DetectResult d = rve::parallel::detect(tows);
+      rve::parallel::RepairResult r = rve::parallel::repair(tows, d);
+      const double total = d.timings.total + r.timings.total;
+      if (total < best_total) {
+        best_total = total;
+        det = std::move(d);
+        best = std::move(r);
+      }
+    }
+    const auto& t = best.timings;
+    std::printf("%7d %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %8lld %8lld %6zu %6lld\n", threads,
+                det.timings.total, t.gather, t.embed, t.constraints, t.quality, t.total, best_total,
+                static_cast<long long>(best.inserted_vertices()),
+                static_cast<long long>(best.retriangulated_triangles()), best.constraints.size(),
+                static_cast<long long>(best.failed_tows()));
+    if (threads == 2) ours_2 = best_total;
+  }
+  const CgalTimes c = cgal_corefine(tows, det, cgal_limit);
+  const double scale = c.run > 0 ? static_cast<double>(c.pairs) / static_cast<double>(c.run) : 0;
+  std::printf("CGAL PMP::corefine on copies, 1 thread: %lld intersecting pairs (%lld run, %lld threw): "
+              "corefine %.4f s, copies %.4f s%s\n",
+              static_cast<long long>(c.pairs), static_cast<long long>(c.run), static_cast<long long>(c.failed),
+              c.corefine * scale, c.copy * scale, scale > 1 ? " (extrapolated by pair count)" : "");
+  if (ours_2 > 0) {
+    std::printf("ratio CGAL corefine / ours (detect + repair, 2 threads): %.1fx\n", c.corefine * scale / ours_2);
+  }
+  std::printf("peak RSS so far %.0f MB (%.0f bytes per input triangle)\n", peak_rss_mb(),
+              peak_rss_mb() * 1048576.0 / static_cast<double>(std::max<size_t>(triangles, 1)));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: %s TEXGEN_DIR [--generated] [--triangles N] [--cgal-pairs N]\n", argv[0]);
+    return 1;
+  }
+  bool gen = false;
+  int64_t target = 0, cgal_limit = 0;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--generated") gen = true;
+    else if (a == "--triangles" && i + 1 < argc) target = std::atoll(argv[++i]);
+    else if (a == "--cgal-pairs" && i + 1 < argc) cgal_limit = std::atoll(argv[++i]);
+    else {
+      std::fprintf(stderr, "unknown argument %s\n", a.c_str());
+      return 1;
+    }
+  }
+  try {
+    std::vector<fs::path> sets;
+    for (const fs::directory_entry& e : fs::directory_iterator(argv[1])) {
+      if (e.is_directory()) sets.push_back(e.path());
+    }
+    std::sort(sets.begin(), sets.end());
+    for (const fs::path& s : sets) {
+      std::vector<rve::Tow> tows = load_folder(s);
+      if (!tows.empty()) bench("texgen/" + s.filename().string(), tows, cgal_limit);
+    }
+    if (gen) bench("generated default_rve_params()", generated(rve::default_rve_params()), cgal_limit);
+    if (target > 0) {
+      bench("generated ~" + std::to_string(target) + " triangles",
+            generated(rve::scale_to_triangles(rve::default_rve_params(), target)), cgal_limit);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
