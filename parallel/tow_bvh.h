@@ -42,7 +42,13 @@ inline float next_down(float f) noexcept {
 inline float round_down(double x) noexcept {
   if (x > kFloatMax) return kFloatMax;
   if (x < -kFloatMax) return -std::numeric_limits<float>::infinity();
-  const float f = static_cast<float>(x);
+  float f = static_cast<float>(x);
+#if defined(__GNUC__)
+  // Keep the float opaque: GCC 12 can fold (double)(float)x back to x when it
+  // vectorizes (see rve::round_to_float in core/types.h), which would skip
+  // the outward step and lose pairs.
+  asm("" : "+m"(f));
+#endif
   return static_cast<double>(f) > x ? next_down(f) : f;
 }
 
