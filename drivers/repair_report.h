@@ -28,7 +28,7 @@ nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResul
                                    const parallel::RepairResult& rep);
 
 // `untimed` with timings_s added: read, the detection stages (bvh, broad,
-// self, narrow, curves, detect), repair_gather, repair_embed,
+// self, narrow, curves, depth, detect), repair_gather, repair_embed,
 // repair_constraints, repair_quality, repair, write, total.
 nlohmann::json with_timings(nlohmann::json untimed, const parallel::DetectResult& det,
                             const parallel::RepairResult& rep, const RepairStageSeconds& io_seconds);
