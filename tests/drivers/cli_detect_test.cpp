@@ -1,0 +1,225 @@
+// `rverepair detect` as a program: the JSON it writes at 1 and 2 threads (the
+// same, timings aside, and the same as the library's detect on the same
+// files), its exit codes (0 ok, 1 bad usage, 2 a missing or malformed input
+// named in the message) and the /curves HDF5 file of --curves.
+//
+// The binary is the one built beside this test (RVE_CLI, see
+// tests/CMakeLists.txt); it runs through std::system with its output in a
+// scratch folder.
+#include "io/h5_handle.h"
+#include "io/read_inputs.h"
+#include "io_test_util.h"
+#include "parallel/detect.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace rve {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct RunResult {
+  int rc = -1;      // exit status; -1 when the program did not exit normally
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+std::string quoted(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Runs the CLI with `args` (each quoted), stdout and stderr into `dir`.
+RunResult run_cli(const test::TempDir& dir, const std::vector<std::string>& args) {
+  std::string cmd = quoted(RVE_CLI);
+  for (const std::string& a : args) cmd += " " + quoted(a);
+  const std::string out = dir.file("stdout.txt"), err = dir.file("stderr.txt");
+  cmd += " >" + quoted(out) + " 2>" + quoted(err) + " </dev/null";
+  const int status = std::system(cmd.c_str());
+  RunResult r;
+  if (status != -1 && WIFEXITED(status)) r.rc = WEXITSTATUS(status);
+  r.out = test::read_bytes(out);
+  r.err = test::read_bytes(err);
+  return r;
+}
+
+// The raw TexGen files of one set, yarn_0.stl ... in order.
+std::vector<std::string> texgen_files(const std::string& set, int tows) {
+  std::vector<std::string> files;
+  for (int i = 0; i < tows; ++i) {
+    files.push_back(test::data_path("texgen/" + set + "/yarn_" + std::to_string(i) + ".stl"));
+  }
+  return files;
+}
+
+json read_json(const std::string& path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << path;
+  return json::parse(in);
+}
+
+json without_timings(json j) {
+  EXPECT_TRUE(j.contains("timings_s"));
+  j.erase("timings_s");
+  return j;
+}
+
+std::vector<std::string> detect_args(const std::vector<std::string>& files, const std::string& json,
+                                     int threads) {
+  std::vector<std::string> args = {"-q", "detect"};
+  args.insert(args.end(), files.begin(), files.end());
+  args.insert(args.end(), {"--json", json, "-t", std::to_string(threads)});
+  return args;
+}
+
+// The JSON against the library's detect on the same files, read the same way.
+void expect_matches_library(const json& j, const std::vector<std::string>& files) {
+  const Rve rve = io::read_inputs(files);
+  parallel::DetectResult r;
+  {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
+    r = parallel::detect(rve.tows);
+  }
+  EXPECT_EQ(j.at("tows").get<int64_t>(), static_cast<int64_t>(rve.tows.size()));
+  EXPECT_EQ(j.at("triangles").get<int64_t>(), static_cast<int64_t>(rve.num_triangles()));
+  EXPECT_EQ(j.at("candidate_tow_pairs").get<int64_t>(), r.candidate_tow_pairs);
+  EXPECT_EQ(j.at("intersecting_pairs").get<int64_t>(), r.intersecting_pairs());
+  EXPECT_EQ(j.at("contact_pairs").get<int64_t>(), r.contact_pairs());
+  EXPECT_EQ(j.at("curves").get<int64_t>(), r.curves());
+  EXPECT_EQ(j.at("closed_curves").get<int64_t>(), r.closed_curves());
+  EXPECT_EQ(j.at("open_curves").get<int64_t>(), r.curves() - r.closed_curves());
+  EXPECT_EQ(j.at("curve_length").get<double>(), r.curve_length());  // JSON doubles round-trip
+  EXPECT_EQ(j.at("junctions").get<int64_t>(), static_cast<int64_t>(r.junctions.size()));
+  double max_depth = 0;
+  for (const PairCurves& p : r.pairs) max_depth = std::max(max_depth, p.max_depth);
+  EXPECT_EQ(j.at("max_depth").get<double>(), max_depth);
+  for (const char* k : {"read", "bvh", "broad", "narrow", "curves", "total"}) {
+    EXPECT_TRUE(j.at("timings_s").at(k).is_number()) << k;
+  }
+  // Every pair that is not disjoint, in order, with the library's figures.
+  std::vector<const PairCurves*> listed;
+  for (const PairCurves& p : r.pairs) {
+    if (p.status != PairStatus::kDisjoint) listed.push_back(&p);
+  }
+  const json& pairs = j.at("pairs");
+  ASSERT_EQ(pairs.size(), listed.size());
+  for (size_t k = 0; k < listed.size(); ++k) {
+    const PairCurves& p = *listed[k];
+    const json& q = pairs[k];
+    EXPECT_LT(q.at("a").get<int>(), q.at("b").get<int>());
+    EXPECT_EQ(q.at("a").get<int>(), p.tow_a);
+    EXPECT_EQ(q.at("b").get<int>(), p.tow_b);
+    EXPECT_EQ(q.at("curves").get<int64_t>(), static_cast<int64_t>(p.curves.size()));
+    EXPECT_EQ(q.at("closed_curves").get<int64_t>(), p.closed_curves());
+    EXPECT_EQ(q.at("curve_length").get<double>(), p.length());
+    EXPECT_EQ(q.at("crossed_triangles_a").get<int64_t>(), static_cast<int64_t>(p.crossed_a.size()));
+    EXPECT_EQ(q.at("crossed_triangles_b").get<int64_t>(), static_cast<int64_t>(p.crossed_b.size()));
+    EXPECT_EQ(q.at("max_depth").get<double>(), p.max_depth);
+    EXPECT_EQ(q.at("status").get<std::string>(),
+              p.status == PairStatus::kIntersecting ? "intersecting" : "contact");
+  }
+}
+
+TEST(CliDetect, SameJsonAtOneAndTwoThreadsAndAsTheLibrary) {
+  test::TempDir dir("cli_detect");
+  for (const auto& [set, tows] :
+       std::vector<std::pair<std::string, int>>{{"plain_weave_2x2", 4}, {"twill_2_2_4x4", 8}}) {
+    const std::vector<std::string> files = texgen_files(set, tows);
+    const std::string j1 = dir.file(set + "_t1.json"), j2 = dir.file(set + "_t2.json");
+    const RunResult r1 = run_cli(dir, detect_args(files, j1, 1));
+    EXPECT_EQ(r1.rc, 0) << set << ": " << r1.err;
+    const RunResult r2 = run_cli(dir, detect_args(files, j2, 2));
+    EXPECT_EQ(r2.rc, 0) << set << ": " << r2.err;
+    const json a = read_json(j1), b = read_json(j2);
+    EXPECT_EQ(without_timings(a), without_timings(b)) << set;
+    EXPECT_GT(a.at("intersecting_pairs").get<int64_t>(), 0) << set;
+    expect_matches_library(a, files);
+  }
+}
+
+TEST(CliDetect, CurvesFileHoldsTheCurves) {
+  test::TempDir dir("cli_detect_curves");
+  const std::vector<std::string> files = texgen_files("plain_weave_2x2", 4);
+  const std::string h5 = dir.file("curves.h5"), js = dir.file("report.json");
+  std::vector<std::string> args = detect_args(files, js, 2);
+  args.insert(args.end(), {"--curves", h5});
+  const RunResult r = run_cli(dir, args);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const json j = read_json(js);
+  const int64_t curves = j.at("curves").get<int64_t>();
+  ASSERT_GT(curves, 0);
+  EXPECT_TRUE(fs::exists(dir.file("curves.xmf")));
+
+  const io::H5File f = io::H5File::open(h5);
+  ASSERT_TRUE(f.is_group("/curves"));
+  EXPECT_EQ(f.read_attribute<int64_t>("/curves", "num_curves"), std::vector<int64_t>{curves});
+  std::vector<double> length(curves);
+  f.read_dataset("/curves/curve_length", length.data(), length.size());
+  std::vector<int8_t> closed(curves);
+  f.read_dataset("/curves/curve_closed", closed.data(), closed.size());
+  std::vector<int64_t> offsets(curves + 1);
+  f.read_dataset("/curves/curve_offsets", offsets.data(), offsets.size());
+  double total = 0;
+  int64_t n_closed = 0;
+  for (int64_t c = 0; c < curves; ++c) {
+    total += length[c];
+    n_closed += closed[c];
+    EXPECT_GE(offsets[c + 1] - offsets[c], 3) << "curve " << c;  // closed curves: >= 3 points
+  }
+  EXPECT_EQ(n_closed, j.at("closed_curves").get<int64_t>());
+  EXPECT_NEAR(total, j.at("curve_length").get<double>(), 1e-12 * total);
+  const io::h5::DataInfo points = f.dataset_info("/curves/points");
+  ASSERT_EQ(points.shape.size(), 2u);
+  EXPECT_EQ(static_cast<int64_t>(points.shape[0]), offsets[curves]);
+  EXPECT_EQ(points.shape[1], 3u);
+}
+
+TEST(CliDetect, MissingOrMalformedInputIsExitTwoNamingTheFile) {
+  test::TempDir dir("cli_detect_bad");
+  std::vector<std::string> files = texgen_files("plain_weave_2x2", 2);
+  const std::string missing = dir.file("no_such_tow.stl");
+  std::vector<std::string> with_missing = files;
+  with_missing.push_back(missing);
+  RunResult r = run_cli(dir, detect_args(with_missing, dir.file("a.json"), 1));
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("no_such_tow.stl"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir.file("a.json")));
+
+  for (const std::string name : {"stl_truncated.stl", "obj_nan.obj", "ply_truncated_binary.ply"}) {
+    std::vector<std::string> with_bad = files;
+    with_bad.push_back(test::data_path("malformed/" + name));
+    r = run_cli(dir, detect_args(with_bad, dir.file("b.json"), 1));
+    EXPECT_EQ(r.rc, 2) << name << ": " << r.err;
+    EXPECT_NE(r.err.find(name), std::string::npos) << name << ": " << r.err;
+    EXPECT_FALSE(fs::exists(dir.file("b.json"))) << name;
+  }
+}
+
+TEST(CliDetect, BadUsageIsExitOne) {
+  test::TempDir dir("cli_detect_usage");
+  const std::string tow = test::data_path("texgen/plain_weave_2x2/yarn_0.stl");
+  EXPECT_EQ(run_cli(dir, {"detect"}).rc, 1);                              // no input
+  EXPECT_EQ(run_cli(dir, {"detect", tow, "--no-such-option"}).rc, 1);     // unknown option
+  EXPECT_EQ(run_cli(dir, {"detect", tow, "-t", "-2"}).rc, 1);             // negative threads
+  EXPECT_EQ(run_cli(dir, {"detect", tow, "-t", "two"}).rc, 1);            // not a number
+  EXPECT_EQ(run_cli(dir, {"detect", tow, "--json"}).rc, 1);               // option without value
+  EXPECT_EQ(run_cli(dir, {"no-such-command", tow}).rc, 1);
+  EXPECT_EQ(run_cli(dir, {"-q", "detect", tow}).rc, 0);                   // and the same, well formed
+}
+
+}  // namespace
+}  // namespace rve
