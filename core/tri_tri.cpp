@@ -85,7 +85,19 @@ bool coplanar_overlap(const TriRef& a, const TriRef& b) {
   n.cwiseAbs().maxCoeff(&axis);
   auto separated_by = [axis](const TriRef& t, const TriRef& o) {
     int orient = orient2d_drop(*t.p[0], *t.p[1], *t.p[2], axis);
-    if (orient == 0) return false;  // degenerate in projection: no separating edge here
+    if (orient == 0) {
+      // A zero-area t (a segment): the line through its two farthest corners
+      // separates when every corner of o lies strictly on one side of it.
+      int e = 0;
+      double best = -1;
+      for (int c = 0; c < 3; ++c) {
+        const double d = (*t.p[c] - *t.p[(c + 1) % 3]).squaredNorm();
+        if (d > best) best = d, e = c;
+      }
+      int side[3];
+      for (int c = 0; c < 3; ++c) side[c] = orient2d_drop(*t.p[e], *t.p[(e + 1) % 3], *o.p[c], axis);
+      return side[0] != 0 && side[0] == side[1] && side[1] == side[2];
+    }
     for (int e = 0; e < 3; ++e) {
       const Vec3& u = *t.p[e];
       const Vec3& w = *t.p[(e + 1) % 3];
@@ -112,8 +124,9 @@ TriTriResult degenerate_crossing(const TriRef& z, const TriRef& t, bool z_is_a) 
   int s[3];
   for (int c = 0; c < 3; ++c) s[c] = orient3d(*t.p[0], *t.p[1], *t.p[2], *z.p[c]);
   if (s[0] == s[1] && s[1] == s[2]) {
-    if (s[0] != 0) r.kind = TriTriKind::kDisjoint;
-    return r;  // all coplanar: contact-like, reported as degenerate
+    // All coplanar: contact-like, reported as degenerate where they share a point.
+    if (s[0] != 0 || !coplanar_overlap(z, t)) r.kind = TriTriKind::kDisjoint;
+    return r;
   }
   // The two extreme corners of z's segment (the pair farthest apart).
   int e0 = 0, e1 = 1;
