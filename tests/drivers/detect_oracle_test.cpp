@@ -25,9 +25,11 @@
 #include "parallel/detect.h"
 
 #include "cgal_intersection.h"
+#include "core/generator.h"
 #include "core/error.h"
 #include "core/tri_tri.h"
 #include "parallel/broad_phase.h"
+#include "parallel/generate.h"
 #include "io/mesh_formats.h"
 #include "test_common.h"
 
@@ -413,6 +415,30 @@ TEST(DetectOracle, RefinedPlainWeaveHasNoCrossingOnEitherSide) {
   expect_same_result(r, detect_with_threads(tows, 2), "refined at 2 threads");
 }
 
+// --- Generated RVEs ----------------------------------------------------------------
+
+// Small versions of generated weaves: a plain weave and the default 3D
+// orthogonal weave with binders, scaled down to a few tens of thousands of
+// triangles.
+TEST(DetectOracle, GeneratedRvesAgreeWithCgal) {
+  struct Gen {
+    std::string name;
+    WeaveParams params;
+  };
+  const std::vector<Gen> gens = {
+      {"generated plain", scale_to_triangles(preset_params(WeaveKind::kPlain), 30000)},
+      {"generated orthogonal", scale_to_triangles(default_rve_params(), 150000)}};
+  for (const Gen& g : gens) {
+    const Rve rve = generate_rve(g.params);
+    ASSERT_GE(rve.tows.size(), 4u) << g.name;
+    const DetectResult r = detect_with_threads(rve.tows, 1);
+    const OracleReport rep = compare_with_cgal(rve.tows, r, g.name);
+    EXPECT_GT(rep.compared_crossing, 0) << g.name;
+    EXPECT_EQ(r.intersecting_pairs(), rep.ours_crossing) << g.name;
+    expect_same_result(r, detect_with_threads(rve.tows, 2), g.name + " at 2 threads");
+  }
+}
+
 // The clipped sets: detection runs to the end with a consistent report. CGAL is
 // not run here (it throws or crashes on this input).
 TEST(DetectOracle, ClippedSetsRunToTheEndWithAClearReport) {
@@ -460,8 +486,9 @@ TEST(DetectOracle, ClippedSetsRunToTheEndWithAClearReport) {
     }
     EXPECT_EQ(r.skipped_pairs, skipped) << label;
     for (const std::string& why : reasons) std::cout << "[clipped] open: " << why << "\n";
-    std::cout << "[clipped] " << label << ": " << tows.size() << " tows, " << r.pairs.size()
-              << " candidate pairs, " << r.intersecting_pairs() << " intersecting, "
+    std::cout << "[clipped] " << label << ": " << tows.size() << " tows, " << r.candidate_tow_pairs
+              << " tow pairs with overlapping boxes, " << r.pairs.size()
+              << " with candidate triangle pairs, " << r.intersecting_pairs() << " intersecting, "
               << r.contact_pairs() << " contact only, " << contact_pairs << " with contacts, "
               << r.curves() << " curves (" << r.closed_curves() << " closed, " << open
               << " open), length " << r.curve_length() << ", " << degenerate
