@@ -174,11 +174,20 @@ TriTriResult intersect_triangles(const TriRef& a, const TriRef& b) {
   int sa[3], sb[3];
   for (int c = 0; c < 3; ++c) sa[c] = orient3d(*b.p[0], *b.p[1], *b.p[2], *a.p[c]);
   if (sa[0] == sa[1] && sa[1] == sa[2] && sa[0] != 0) return r;  // A on one side of plane(B)
-  for (int c = 0; c < 3; ++c) sb[c] = orient3d(*a.p[0], *a.p[1], *a.p[2], *b.p[c]);
-  if (sb[0] == sb[1] && sb[1] == sb[2] && sb[0] != 0) return r;  // B on one side of plane(A)
+  const bool a_in_plane_b = sa[0] == 0 && sa[1] == 0 && sa[2] == 0;
+  const bool deg_b = a_in_plane_b && is_degenerate(b);
+  if (a_in_plane_b && !deg_b) {
+    // A lies in the plane of a proper B: every corner of B is coplanar with
+    // A's corners, so sb is all zero. Skipping the three orient3d calls
+    // matters: an exact zero is the slow path of a filtered predicate, and
+    // flat strips of a tow give many coplanar self-check pairs.
+    sb[0] = sb[1] = sb[2] = 0;
+  } else {
+    for (int c = 0; c < 3; ++c) sb[c] = orient3d(*a.p[0], *a.p[1], *a.p[2], *b.p[c]);
+    if (sb[0] == sb[1] && sb[1] == sb[2] && sb[0] != 0) return r;  // B on one side of plane(A)
+  }
 
   const bool deg_a = sb[0] == 0 && sb[1] == 0 && sb[2] == 0 && is_degenerate(a);
-  const bool deg_b = sa[0] == 0 && sa[1] == 0 && sa[2] == 0 && is_degenerate(b);
   if (deg_a || deg_b) {
     if (deg_a && deg_b) {
       r.kind = TriTriKind::kDegenerate;
