@@ -16,16 +16,41 @@ namespace {
 // millisecond), so task overhead stays small next to the work.
 constexpr int64_t kMinTaskTriangles = int64_t{1} << 15;
 
+// Triangles of one tow above which its boxes are computed in parallel.
+constexpr size_t kParallelBoxTriangles = size_t{1} << 16;
+
+// Fills boxes[6 f .. 6 f + 5] with triangle f's box rounded outward to float.
+void fill_boxes(const Tow& tow, std::vector<float>& boxes) {
+  const size_t n = tow.triangles.size();
+  boxes.resize(6 * n);
+  auto fill = [&](size_t begin, size_t end) {
+    for (size_t f = begin; f != end; ++f) {
+      const TriBox b = tri_box(tow.vertices.data(), tow.triangles[f]);
+      float* o = &boxes[6 * f];
+      for (int k = 0; k < 3; ++k) {
+        o[k] = round_down(b.lo[k]);
+        o[3 + k] = round_up(b.hi[k]);
+      }
+    }
+  };
+  if (n < kParallelBoxTriangles) {
+    fill(0, n);
+  } else {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096),
+                      [&](const tbb::blocked_range<size_t>& r) { fill(r.begin(), r.end()); });
+  }
+}
+
 void tow_bounds(const RTCBoundsFunctionArguments* args) noexcept {
   const auto* g = static_cast<const TowGeometry*>(args->geometryUserPtr);
-  const TriBox b = tri_box(g->vertices, g->triangles[args->primID]);
+  const float* b = g->boxes + 6 * size_t{args->primID};
   RTCBounds* o = args->bounds_o;
-  o->lower_x = round_down(b.lo[0]);
-  o->lower_y = round_down(b.lo[1]);
-  o->lower_z = round_down(b.lo[2]);
-  o->upper_x = round_up(b.hi[0]);
-  o->upper_y = round_up(b.hi[1]);
-  o->upper_z = round_up(b.hi[2]);
+  o->lower_x = b[0];
+  o->lower_y = b[1];
+  o->lower_z = b[2];
+  o->upper_x = b[3];
+  o->upper_y = b[4];
+  o->upper_z = b[5];
   o->align0 = 0.0f;
   o->align1 = 0.0f;
 }
@@ -88,14 +113,18 @@ std::vector<embree::SceneHandle> build_tow_scenes(const std::vector<Tow>& tows,
         for (size_t k = r.begin(); k != r.end(); ++k) {
           const int32_t i = order[k];
           try {
-            geometry[i] = {tows[i].vertices.data(), tows[i].triangles.data()};
             // Isolated, so that while this thread waits inside Embree's build
             // it does not pick up another tow's build: Embree's error code is
-            // per thread, and this keeps each code with its tow.
+            // per thread, and this keeps each code with its tow (and this
+            // thread's box buffer with the tow being built).
             tbb::this_task_arena::isolate([&] {
+              thread_local std::vector<float> boxes;  // reused: no fresh pages per tow
+              fill_boxes(tows[i], boxes);
+              geometry[i] = {tows[i].vertices.data(), tows[i].triangles.data(), boxes.data()};
               scenes[i] =
                   build_scene(device, &geometry[i], static_cast<uint32_t>(tows[i].triangles.size()),
                               quality, tow_context(tow_label(tows, i)));
+              geometry[i].boxes = nullptr;  // the buffer moves on to the next tow
             });
           } catch (...) {
             error.record(i, std::current_exception());

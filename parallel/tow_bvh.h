@@ -124,6 +124,12 @@ class FirstError {
 struct TowGeometry {
   const Vec3* vertices = nullptr;
   const Tri* triangles = nullptr;
+  // The triangles' float boxes (lower xyz, upper xyz per triangle), computed
+  // once before the build: Embree's LOW builder asks for each box ~4.5 times.
+  // Valid only while the tow's scene is being built (a per-thread buffer,
+  // reused for the next tow); rtcCollide on user geometry never asks for
+  // bounds, it reports every primitive pair of overlapping leaves.
+  const float* boxes = nullptr;
 };
 
 // One committed scene (a single user geometry, one primitive per triangle) for
