@@ -17,9 +17,11 @@
 // the vertex is left out) or only touches it (then both ends stay on one
 // side, and joining them is right). A vertex w of A outside box(B) is outside
 // B, so a region with an uncut edge to such a vertex is outside with no test.
-// Every other region gets one exact ray-parity test. A region of vertices
-// lying on B (coplanar contact) is retried vertex by vertex; such vertices have
-// depth 0 and are not counted as inside.
+// Every other region gets one exact ray-parity test. A vertex the test finds
+// on B's surface is not counted and the region is retried from its next
+// vertex. A vertex that touches B's surface without being on any curve (a
+// contact inside an inside region) is not looked for: it counts as inside, at
+// depth ~0, which does not change the maximum.
 
 namespace rve {
 
@@ -50,6 +52,17 @@ double box_sq_dist(const FBox& b, const Vec3& p) {
   double s = 0;
   for (int k = 0; k < 3; ++k) {
     const double d = std::max({static_cast<double>(b.lo[k]) - p[k], 0.0, p[k] - b.hi[k]});
+    s += d * d;
+  }
+  return s;
+}
+
+// Squared distance from p to the farthest point of the box: every point in
+// the box is at most this far.
+double box_far_sq_dist(const FBox& b, const Vec3& p) {
+  double s = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double d = std::max(std::abs(p[k] - b.lo[k]), std::abs(b.hi[k] - p[k]));
     s += d * d;
   }
   return s;
@@ -180,8 +193,8 @@ RayResult cast(const Tow& tow, const TriangleTree& tree, const Vec3& p, const Ve
       continue;
     }
     const auto [f0, f1] = leaf_range(tree, n.index);
-    for (int32_t k = f0; k < f1; ++k) {
-      const Tri& t = tow.triangles[k];
+    for (int32_t slot = f0; slot < f1; ++slot) {
+      const Tri& t = tow.triangles[tree.order[slot]];
       const Vec3& t0 = tow.vertices[t[0]];
       const Vec3& t1 = tow.vertices[t[1]];
       const Vec3& t2 = tow.vertices[t[2]];
@@ -211,6 +224,55 @@ RayResult cast(const Tow& tow, const TriangleTree& tree, const Vec3& p, const Ve
   return result;
 }
 
+// Spreads the low 10 bits of x to every third bit.
+uint32_t spread3(uint32_t x) {
+  x &= 0x3ff;
+  x = (x | (x << 16)) & 0x030000ff;
+  x = (x | (x << 8)) & 0x0300f00f;
+  x = (x | (x << 4)) & 0x030c30c3;
+  x = (x | (x << 2)) & 0x09249249;
+  return x;
+}
+
+// Triangle indices sorted by the Morton code of their centroids in the box of
+// the tow's vertices; LSD radix sort (3 passes of 10 bits), stable, so equal
+// codes keep index order: deterministic.
+std::vector<int32_t> morton_order(const Tow& tow) {
+  const auto nf = static_cast<int32_t>(tow.triangles.size());
+  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+  for (const Tri& f : tow.triangles) {
+    for (int32_t v : f) lo = lo.cwiseMin(tow.vertices[v]), hi = hi.cwiseMax(tow.vertices[v]);
+  }
+  Vec3 scale;
+  for (int k = 0; k < 3; ++k) scale[k] = hi[k] > lo[k] ? 1023.0 / (3.0 * (hi[k] - lo[k])) : 0.0;
+  std::vector<uint32_t> code(nf), code2(nf);
+  std::vector<int32_t> idx(nf), idx2(nf);
+  for (int32_t f = 0; f < nf; ++f) {
+    const Tri& t = tow.triangles[f];
+    const Vec3 c3 = tow.vertices[t[0]] + tow.vertices[t[1]] + tow.vertices[t[2]];  // 3 x centroid
+    uint32_t m = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double q = std::clamp((c3[k] - 3.0 * lo[k]) * scale[k], 0.0, 1023.0);
+      m |= spread3(static_cast<uint32_t>(q)) << k;
+    }
+    code[f] = m;
+    idx[f] = f;
+  }
+  for (int shift = 0; shift < 30; shift += 10) {
+    std::array<int32_t, 1025> count{};
+    for (int32_t i = 0; i < nf; ++i) ++count[((code[i] >> shift) & 1023) + 1];
+    for (int b = 0; b < 1024; ++b) count[b + 1] += count[b];
+    for (int32_t i = 0; i < nf; ++i) {
+      const int32_t at = count[(code[i] >> shift) & 1023]++;
+      code2[at] = code[i];
+      idx2[at] = idx[i];
+    }
+    code.swap(code2);
+    idx.swap(idx2);
+  }
+  return idx;
+}
+
 }  // namespace
 
 TriangleTree build_triangle_tree(const Tow& tow) {
@@ -224,13 +286,14 @@ TriangleTree build_triangle_tree(const Tow& tow) {
     total += m;
     if (m == 1) break;
   }
+  t.order = morton_order(tow);
   t.boxes.reserve(total);
   t.level_begin.push_back(0);
   for (int32_t i = 0; i < n; ++i) {
     double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
     const auto [f0, f1] = leaf_range(t, i);
     for (int32_t f = f0; f < f1; ++f) {
-      for (int32_t v : tow.triangles[f]) {
+      for (int32_t v : tow.triangles[t.order[f]]) {
         const Vec3& p = tow.vertices[v];
         for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
       }
@@ -281,32 +344,55 @@ PointSide classify_point(const Tow& tow, const TriangleTree& tree, const Vec3& p
   return PointSide::kUndecided;
 }
 
-double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t* hint) {
+double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t* hint,
+                           double stop_below) {
   if (tree.empty()) return kInf;
   auto tri_d2 = [&](int32_t k) {
     const Tri& t = tow.triangles[k];
     return sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
   };
+  const double stop2 = stop_below * stop_below;
   double best = kInf;
   int32_t nearest = -1;
   if (hint && *hint >= 0 && *hint < tree.num_triangles) best = tri_d2(*hint), nearest = *hint;
-  // Best-first by depth-first descent into the nearer children first, pruned
-  // by the best squared distance so far.
+  // Best-first by depth-first descent into the nearer children first (ties,
+  // frequent for a point inside a thin tow whose boxes all contain it, by the
+  // distance to the box's farthest corner), pruned by the best squared
+  // distance so far. With a stop distance, a node whose farthest corner is
+  // nearer than it proves that some triangle is: the search ends there.
   struct Entry {
     Node node;
-    double d2;
+    double d2, far2;
+  };
+  auto first_triangle = [&](Node n) {
+    int64_t leaf = n.index;
+    for (int32_t l = 0; l < n.level; ++l) leaf *= TriangleTree::kFan;
+    return tree.order[leaf * TriangleTree::kLeaf];
   };
   std::array<Entry, 64> stack;
   int top = 0;
-  stack[top++] = {{tree.levels() - 1, 0}, box_sq_dist(tree.root(), p)};
-  while (top > 0) {
+  const Node root{tree.levels() - 1, 0};
+  stack[top++] = {root, box_sq_dist(tree.root(), p), box_far_sq_dist(tree.root(), p)};
+  while (top > 0 && !(best < stop2)) {
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
+    if (e.far2 < stop2) {  // every triangle below is nearer than the stop distance
+      best = e.far2, nearest = first_triangle(e.node);
+      break;
+    }
     if (e.node.level == 0) {
       const auto [f0, f1] = leaf_range(tree, e.node.index);
-      for (int32_t k = f0; k < f1; ++k) {
+      for (int32_t slot = f0; slot < f1; ++slot) {
+        const int32_t k = tree.order[slot];
+        const Tri& t = tow.triangles[k];
+        const Vec3& t0 = tow.vertices[t[0]];
+        // The distance to the triangle's plane is a lower bound: a cheap
+        // rejection before the closest-point regions.
+        const Vec3 n = (tow.vertices[t[1]] - t0).cross(tow.vertices[t[2]] - t0);
+        const double h = n.dot(p - t0), nn = n.squaredNorm();
+        if (nn > 0 && h * h > best * nn * (1 + 1e-9)) continue;  // slack: rounding
         const double d2 = tri_d2(k);
-        if (d2 < best) best = d2, nearest = k;
+        if (d2 < best || (d2 == best && k < nearest)) best = d2, nearest = k;
       }
       continue;
     }
@@ -316,13 +402,20 @@ double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3&
     int nk = 0;
     for (int32_t c = c0; c < c1; ++c) {
       const Node child{e.node.level - 1, c};
-      const double d2 = box_sq_dist(box_of(tree, child), p);
-      if (d2 < best) kids[nk++] = {child, d2};
+      const FBox& bx = box_of(tree, child);
+      const double d2 = box_sq_dist(bx, p);
+      if (d2 < best) kids[nk++] = {child, d2, box_far_sq_dist(bx, p)};
     }
-    // Farthest pushed first so the nearest is taken next; ties by index.
-    std::sort(kids.begin(), kids.begin() + nk, [](const Entry& x, const Entry& y) {
-      return x.d2 != y.d2 ? x.d2 > y.d2 : x.node.index > y.node.index;
-    });
+    // Farthest pushed first so the nearest is taken next; ties by the far
+    // corner, then by index.
+    auto before = [](const Entry& x, const Entry& y) {
+      if (x.d2 != y.d2) return x.d2 > y.d2;
+      if (x.far2 != y.far2) return x.far2 > y.far2;
+      return x.node.index > y.node.index;
+    };
+    for (int i = 1; i < nk; ++i) {  // insertion sort of <= kFan entries
+      for (int j = i; j > 0 && before(kids[j], kids[j - 1]); --j) std::swap(kids[j], kids[j - 1]);
+    }
     for (int i = 0; i < nk; ++i) stack[top++] = kids[i];
   }
   if (hint) *hint = nearest;
@@ -349,6 +442,9 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   if (s.local.size() < a.vertices.size()) s.local.resize(a.vertices.size(), kFree);
   s.touched.clear(), s.vertex.clear(), s.leaves.clear();
   for (int32_t v : surface_vertices) s.local[v] = kOnB, s.touched.push_back(v);
+  // Endpoints of cut edges, so most edges skip the binary search below.
+  if (s.cut_end.size() < a.vertices.size()) s.cut_end.resize(a.vertices.size(), 0);
+  for (const auto& [u, w] : cut_edges) s.cut_end[u] = s.cut_end[w] = 1;
 
   // Candidates, numbered in order of first appearance in A's leaves met.
   for_each_leaf(tree_a, [&](const FBox& bx) { return box_overlaps(bx, lo, hi); },
@@ -356,7 +452,7 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   for (int32_t leaf : s.leaves) {
     const auto [f0, f1] = leaf_range(tree_a, leaf);
     for (int32_t f = f0; f < f1; ++f) {
-      for (int32_t v : a.triangles[f]) {
+      for (int32_t v : a.triangles[tree_a.order[f]]) {
         if (s.local[v] == kFree && in_box(a.vertices[v])) {
           s.local[v] = static_cast<int32_t>(s.vertex.size());
           s.vertex.push_back(v);
@@ -382,14 +478,17 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   for (int32_t leaf : s.leaves) {
     const auto [f0, f1] = leaf_range(tree_a, leaf);
     for (int32_t f = f0; f < f1; ++f) {
-      const Tri& t = a.triangles[f];
+      const Tri& t = a.triangles[tree_a.order[f]];
       for (int e = 0; e < 3; ++e) {
         const int32_t u = t[e], w = t[(e + 1) % 3];
         const int32_t lu = s.local[u], lw = s.local[w];
         if (lu < 0 && lw < 0) continue;
         if (lu == kOnB || lw == kOnB) continue;
-        if (std::binary_search(cut_edges.begin(), cut_edges.end(),
-                               std::pair<int32_t, int32_t>(std::min(u, w), std::max(u, w)))) continue;
+        if (s.cut_end[u] && s.cut_end[w] &&
+            std::binary_search(cut_edges.begin(), cut_edges.end(),
+                               std::pair<int32_t, int32_t>(std::min(u, w), std::max(u, w)))) {
+          continue;
+        }
         if (lu >= 0 && lw >= 0) {
           const int32_t ru = find(lu), rw = find(lw);
           if (ru != rw) s.parent[std::max(ru, rw)] = std::min(ru, rw);
@@ -423,13 +522,15 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   for (int32_t i = 0; i < n; ++i) {
     if (!(s.flags[find(i)] & kIn) || (s.flags[i] & kOnSurface)) continue;
     const int32_t v = s.vertex[i];
-    const double d = distance_to_surface(b, tree_b, a.vertices[v], &hint);
-    if (d == 0) continue;  // on B's surface (a touching contact): not inside
+    const double d = distance_to_surface(b, tree_b, a.vertices[v], &hint, r.max_depth);
     ++r.inside;
+    if (d < r.max_depth) continue;  // stopped early: cannot raise the maximum
+    ++r.searches;
     if (d > r.max_depth || (d == r.max_depth && v < r.deepest)) r.max_depth = d, r.deepest = v;
   }
 
   for (int32_t v : s.touched) s.local[v] = kFree;
+  for (const auto& [u, w] : cut_edges) s.cut_end[u] = s.cut_end[w] = 0;
   return r;
 }
 

@@ -21,6 +21,8 @@
 //   - distances: for each vertex of an inside region, the distance to B's
 //     surface through a tree over B's triangles (closest point per triangle,
 //     best-first, warm-started from the previous vertex's nearest triangle).
+//     Only the maximum is wanted, so each search stops as soon as it finds a
+//     triangle nearer than the running maximum (that vertex cannot raise it).
 // The cost is proportional to the candidates and the few tested regions, not
 // to all of A and B.
 //
@@ -38,18 +40,20 @@
 
 namespace rve {
 
-// A bounding-box tree over a tow's triangles in their stored order: leaves of
-// kLeaf consecutive triangles, each level above grouping kFan consecutive
-// nodes. Building is one linear pass (no sorting); the tree is tight when the
-// stored order is spatially coherent (tow meshes are stored section by
-// section along the tow path) and merely slower, never wrong, when it is not.
+// A bounding-box tree over a tow's triangles: the triangles are put in Morton
+// order of their centroids (30-bit codes in the tow's box, stable radix sort,
+// so ties keep index order), then leaves take kLeaf consecutive triangles of
+// that order and each level above groups kFan consecutive nodes. Linear-time
+// build; stored triangle order does not matter (TexGen writes strips along
+// the whole tow, which made file-order leaves 30x too large).
 // Boxes are float, rounded outward from the double coordinates.
 struct TriangleTree {
-  static constexpr int32_t kLeaf = 32;
+  static constexpr int32_t kLeaf = 8;
   static constexpr int32_t kFan = 4;
   struct FBox {
     float lo[3], hi[3];
   };
+  std::vector<int32_t> order;        // #F: triangle at each slot (leaf l holds slots l kLeaf ...)
   std::vector<FBox> boxes;           // every level, leaves first
   std::vector<int32_t> level_begin;  // level l is boxes[level_begin[l], level_begin[l+1]); root last
   int32_t num_triangles = 0;
@@ -77,19 +81,22 @@ PointSide classify_point(const Tow& tow, const TriangleTree& tree, const Vec3& p
 
 // The distance from p to the nearest triangle of `tow` (+inf for an empty
 // tow). `hint`, if >= 0, is a triangle tried first (the nearest for a nearby
-// point); on return it holds the nearest triangle.
+// point); on return it holds the nearest triangle found. With stop_below > 0
+// the search ends as soon as a triangle nearer than stop_below is found and
+// returns that (smaller) distance: the result is exact whenever it is
+// >= stop_below.
 double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p,
-                           int32_t* hint = nullptr);
+                           int32_t* hint = nullptr, double stop_below = 0);
 
 // Buffers reused across calls on one thread (contents never affect results).
 struct InsideScratch {
   std::vector<int32_t> local;     // per vertex of A: candidate index, or a mark
   std::vector<int32_t> touched;   // vertices whose `local` entry was set
+  std::vector<uint8_t> cut_end;   // per vertex of A: endpoint of a cut edge
   std::vector<int32_t> parent;    // union-find over candidates
   std::vector<int32_t> vertex;    // candidate -> vertex of A
   std::vector<uint8_t> flags;     // per candidate / per root
   std::vector<int32_t> leaves;    // leaves of A's tree met
-  std::vector<int32_t> order;
 };
 
 struct InsideResult {
@@ -100,6 +107,7 @@ struct InsideResult {
   int64_t regions = 0;       // regions of candidates
   int64_t ray_tests = 0;     // classify_point calls
   int64_t undecided = 0;     // regions no ray direction could classify (taken as outside)
+  int64_t searches = 0;      // distance searches that ran to the end (not stopped early)
 };
 
 // The vertices of A inside B and their largest distance to B's surface.

@@ -47,8 +47,8 @@ Mesh to_mesh(const Tow& t) {
 }
 
 struct Side {
-  int64_t inside = 0;      // vertices strictly inside (CGAL's exact side test)
-  int64_t near = 0;        // of those, within 1e-12 of the surface
+  int64_t inside = 0;  // vertices strictly inside (CGAL's exact side test)
+  int64_t near = 0;    // vertices inside or on the boundary within 1e-12 of the surface
   double depth = 0;
 };
 
@@ -61,21 +61,22 @@ Side oracle_side(const Tow& a, const Tow& b) {
   Side s;
   for (const Vec3& p : a.vertices) {
     const K::Point_3 q(p.x(), p.y(), p.z());
-    if (side(q) != CGAL::ON_BOUNDED_SIDE) continue;
+    const CGAL::Bounded_side where = side(q);
+    if (where == CGAL::ON_UNBOUNDED_SIDE) continue;
     const double d = std::sqrt(tree.squared_distance(q));
-    ++s.inside;
     if (d < 1e-12) ++s.near;
+    if (where != CGAL::ON_BOUNDED_SIDE) continue;
+    ++s.inside;
     s.depth = std::max(s.depth, d);
   }
   return s;
 }
 
-// Our count leaves out vertices whose computed distance is 0 (taken as on
-// the surface); the oracle's exact side test counts them. So ours lies in
-// [inside - near, inside].
+// Vertices within rounding of the surface may be counted either way (a
+// vertex touching the other surface off every curve counts as inside for us,
+// see core/inside.cpp); every other vertex must agree.
 void expect_count(int64_t ours, const Side& o, const std::string& what) {
-  EXPECT_LE(ours, o.inside) << what;
-  EXPECT_GE(ours, o.inside - o.near) << what;
+  EXPECT_LE(std::abs(ours - o.inside), o.near) << what << ": ours " << ours << ", CGAL " << o.inside;
 }
 
 // --- Data ------------------------------------------------------------------------
@@ -249,18 +250,33 @@ TEST(Inside, TreeOverManyTrianglesAgreesWithBruteForce) {
   const Tow s = make_sphere(Vec3(0.1, 0.2, 0.3), 1.0, 40, 64);  // 5000 triangles: 4 levels
   const TriangleTree tree = build_triangle_tree(s);
   EXPECT_GT(tree.levels(), 2);
+  std::vector<Vec3> points;
   for (int i = 0; i < 200; ++i) {
-    const Vec3 p(std::sin(i * 1.3) * 1.5, std::cos(i * 0.7) * 1.5, std::sin(i * 0.31 + 1) * 1.5);
-    double brute = std::numeric_limits<double>::infinity();
-    for (const Tri& f : s.triangles) {
-      Tow one;
-      one.vertices = {s.vertices[f[0]], s.vertices[f[1]], s.vertices[f[2]]};
-      one.triangles = {{0, 1, 2}};
-      brute = std::min(brute, distance_to_surface(one, build_triangle_tree(one), p));
-    }
-    int32_t hint = i % 7 == 0 ? -1 : 17;
-    EXPECT_EQ(distance_to_surface(s, tree, p, &hint), brute) << i;
+    points.emplace_back(std::sin(i * 1.3) * 1.5, std::cos(i * 0.7) * 1.5, std::sin(i * 0.31 + 1) * 1.5);
   }
+  points.push_back(s.vertices[5]);  // on the surface: 0
+  std::vector<double> brute(points.size(), std::numeric_limits<double>::infinity());
+  for (const Tri& f : s.triangles) {
+    Tow one;
+    one.vertices = {s.vertices[f[0]], s.vertices[f[1]], s.vertices[f[2]]};
+    one.triangles = {{0, 1, 2}};
+    const TriangleTree t1 = build_triangle_tree(one);
+    for (size_t i = 0; i < points.size(); ++i) {
+      brute[i] = std::min(brute[i], distance_to_surface(one, t1, points[i]));
+    }
+  }
+  for (size_t i = 0; i < points.size(); ++i) {
+    int32_t hint = i % 7 == 0 ? -1 : 17;
+    EXPECT_EQ(distance_to_surface(s, tree, points[i], &hint), brute[i]) << i;
+    // A stop distance below the answer leaves it exact; one above it may end
+    // the search early with any distance in [answer, stop).
+    EXPECT_EQ(distance_to_surface(s, tree, points[i], nullptr, 0.5 * brute[i]), brute[i]) << i;
+    EXPECT_EQ(distance_to_surface(s, tree, points[i], nullptr, brute[i]), brute[i]) << i;
+    const double early = distance_to_surface(s, tree, points[i], nullptr, 2 * brute[i] + 1e-3);
+    EXPECT_GE(early, brute[i]) << i;
+    EXPECT_LT(early, 2 * brute[i] + 1e-3) << i;
+  }
+  EXPECT_EQ(brute.back(), 0.0);
 }
 
 // --- TexGen sets ------------------------------------------------------------------
