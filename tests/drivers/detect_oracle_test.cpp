@@ -232,6 +232,7 @@ void expect_same_pair(const PairCurves& x, const PairCurves& y, const std::strin
   EXPECT_EQ(x.degenerate, y.degenerate) << where;
   EXPECT_EQ(x.touching_edge_segments, y.touching_edge_segments) << where;
   EXPECT_EQ(x.status, y.status) << where;
+  EXPECT_EQ(bits(x.max_depth), bits(y.max_depth)) << where;
   EXPECT_EQ(x.crossed_a, y.crossed_a) << where;
   EXPECT_EQ(x.crossed_b, y.crossed_b) << where;
 }
