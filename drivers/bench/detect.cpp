@@ -166,7 +166,7 @@ CgalRun run_cgal(const std::vector<Tow>& tows, double budget_s) {
     return it->second.get();
   };
   for (size_t k : order) {
-    if (out.seconds >= budget_s) break;
+    if (out.run > 0 && out.seconds >= budget_s) break;  // at least one pair
     const Mesh* a = mesh(pairs[k].tow_a);
     const Mesh* b = mesh(pairs[k].tow_b);
     ++out.run;
