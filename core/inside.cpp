@@ -425,7 +425,8 @@ double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3&
 InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow& b,
                              const TriangleTree& tree_b,
                              std::span<const std::pair<int32_t, int32_t>> cut_edges,
-                             std::span<const int32_t> surface_vertices, InsideScratch& s) {
+                             std::span<const int32_t> surface_vertices, InsideScratch& s,
+                             bool per_vertex) {
   InsideResult r;
   if (tree_a.empty() || tree_b.empty()) return r;
   double lo[3], hi[3];
@@ -475,7 +476,7 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   // Regions: join candidates by uncut edges; an uncut edge to a vertex
   // outside the box (left kFree: every vertex of a triangle met was looked at)
   // marks its region outside.
-  for (int32_t leaf : s.leaves) {
+  for (int32_t leaf : per_vertex ? std::span<const int32_t>() : std::span<const int32_t>(s.leaves)) {
     const auto [f0, f1] = leaf_range(tree_a, leaf);
     for (int32_t f = f0; f < f1; ++f) {
       const Tri& t = a.triangles[tree_a.order[f]];
@@ -517,16 +518,41 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
     }
   }
 
-  // Depth: the distance of every inside vertex to B's surface.
+  // Depth: the distance of every inside vertex to B's surface, visited
+  // triangle by triangle so that each search starts from the nearest triangle
+  // of an already visited corner of the same triangle of A (a mesh neighbour,
+  // whose nearest triangle is within an edge length of the answer): when that
+  // one is nearer than the running maximum, the search ends at once.
+  constexpr int32_t kNotDone = -2;
+  s.nearest.assign(n, kNotDone);  // per candidate: nearest triangle of B found, once visited
   int32_t hint = -1;
-  for (int32_t i = 0; i < n; ++i) {
-    if (!(s.flags[find(i)] & kIn) || (s.flags[i] & kOnSurface)) continue;
-    const int32_t v = s.vertex[i];
-    const double d = distance_to_surface(b, tree_b, a.vertices[v], &hint, r.max_depth);
-    ++r.inside;
-    if (d < r.max_depth) continue;  // stopped early: cannot raise the maximum
-    ++r.searches;
-    if (d > r.max_depth || (d == r.max_depth && v < r.deepest)) r.max_depth = d, r.deepest = v;
+  for (int32_t leaf : s.leaves) {
+    const auto [f0, f1] = leaf_range(tree_a, leaf);
+    for (int32_t f = f0; f < f1; ++f) {
+      const Tri& t = a.triangles[tree_a.order[f]];
+      for (int c = 0; c < 3; ++c) {
+        const int32_t i = s.local[t[c]];
+        if (i < 0 || s.nearest[i] != kNotDone) continue;
+        if (!(s.flags[find(i)] & kIn) || (s.flags[i] & kOnSurface)) {
+          s.nearest[i] = -1;
+          continue;
+        }
+        for (int o = 1; o < 3; ++o) {
+          const int32_t j = s.local[t[(c + o) % 3]];
+          if (j >= 0 && s.nearest[j] >= 0) {
+            hint = s.nearest[j];
+            break;
+          }
+        }
+        const int32_t v = t[c];
+        const double d = distance_to_surface(b, tree_b, a.vertices[v], &hint, r.max_depth);
+        s.nearest[i] = hint;
+        ++r.inside;
+        if (d < r.max_depth) continue;  // stopped early: cannot raise the maximum
+        ++r.searches;
+        if (d > r.max_depth || (d == r.max_depth && v < r.deepest)) r.max_depth = d, r.deepest = v;
+      }
+    }
   }
 
   for (int32_t v : s.touched) s.local[v] = kFree;

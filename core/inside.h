@@ -97,6 +97,7 @@ struct InsideScratch {
   std::vector<int32_t> vertex;    // candidate -> vertex of A
   std::vector<uint8_t> flags;     // per candidate / per root
   std::vector<int32_t> leaves;    // leaves of A's tree met
+  std::vector<int32_t> nearest;   // per candidate: nearest triangle of B found (depth pass)
 };
 
 struct InsideResult {
@@ -116,9 +117,15 @@ struct InsideResult {
 // from the pair's curve points). Supersets are allowed (an extra cut only
 // splits a region), missing entries are not. B must be closed for "inside" to
 // mean anything.
+// per_vertex: every candidate is its own region (one ray test each). Needed
+// where the surfaces also touch or overlap in a plane (coplanar cut faces of
+// clipped RVEs): a surface can pass from inside B to outside along such a
+// contact without a crossing, so no curve point cuts the edges there and
+// regions would join both sides.
 InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow& b,
                              const TriangleTree& tree_b,
                              std::span<const std::pair<int32_t, int32_t>> cut_edges,
-                             std::span<const int32_t> surface_vertices, InsideScratch& scratch);
+                             std::span<const int32_t> surface_vertices, InsideScratch& scratch,
+                             bool per_vertex = false);
 
 }  // namespace rve

@@ -41,10 +41,13 @@ struct Buffers {
 PairDepth depth_with(const Tow& a, const TriangleTree& ta, const Tow& b, const TriangleTree& tb,
                      const PairCurves& c, Buffers& buf) {
   PairDepth d;
+  // Touching or coplanar triangle pairs (contacts) can carry a surface from
+  // inside to outside with no crossing: classify vertex by vertex there.
+  const bool per_vertex = c.contacts > 0 || c.degenerate > 0 || c.touching_edge_segments > 0;
   cuts_of_side(c, true, buf.edges, buf.on);
-  const InsideResult ra = vertices_inside(a, ta, b, tb, buf.edges, buf.on, buf.scratch);
+  const InsideResult ra = vertices_inside(a, ta, b, tb, buf.edges, buf.on, buf.scratch, per_vertex);
   cuts_of_side(c, false, buf.edges, buf.on);
-  const InsideResult rb = vertices_inside(b, tb, a, ta, buf.edges, buf.on, buf.scratch);
+  const InsideResult rb = vertices_inside(b, tb, a, ta, buf.edges, buf.on, buf.scratch, per_vertex);
   d.depth_a = ra.max_depth, d.deepest_a = ra.deepest, d.inside_a = ra.inside;
   d.depth_b = rb.max_depth, d.deepest_b = rb.deepest, d.inside_b = rb.inside;
   d.max_depth = std::max(ra.max_depth, rb.max_depth);

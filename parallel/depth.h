@@ -7,7 +7,10 @@
 // distances over a tree per tow); this file schedules it: one tree per tow
 // involved, built in parallel, then one TBB task per pair. Each pair's answer
 // is computed by one task from read-only data, so results are identical at any
-// thread count.
+// thread count. A pair whose surfaces also touch (PairCurves::contacts,
+// degenerate or touching-edge meetings, e.g. coplanar cut faces of a clipped
+// RVE) is classified vertex by vertex instead of by region (see
+// core/inside.h), slower but not misled by contacts that carry no curve point.
 //
 // What detect() reports: the depth of every pair whose surfaces cross
 // (PairStatus::kIntersecting). A tow nested wholly inside another without its

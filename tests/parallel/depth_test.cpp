@@ -357,3 +357,41 @@ TEST(DepthTexGen, MatchesTexGenAndOracleAtOneAndTwoThreads) {
 
 }  // namespace
 }  // namespace rve::parallel
+
+namespace rve::parallel {
+namespace {
+
+// The clipped sets (coplanar cut faces on the cell's faces, zero-area fill
+// triangles, several shells per tow) run to the end, every region decided,
+// the same at 1 and 2 threads; their deepest point is the raw set's (the
+// clipping cuts crossings only at the cell faces), within the copies' rounding.
+TEST(DepthTexGen, ClippedPlainWeaveRunsAndMatchesRaw) {
+  std::vector<Tow> tows;
+  for (int i = 0; i < 4; ++i) {
+    tows.push_back(read_stl(test::data_path("texgen/plain_weave_2x2/clipped/yarn_" + std::to_string(i) + ".stl")));
+  }
+  DepthSummary one, two;
+  double max_one = 0, max_two = 0;
+  {
+    tbb::global_control gc(tbb::global_control::max_allowed_parallelism, 1);
+    DetectResult r = detect(tows);
+    one = compute_depths(tows, r.pairs);
+    for (const PairCurves& p : r.pairs) max_one = std::max(max_one, p.max_depth);
+  }
+  {
+    tbb::global_control gc(tbb::global_control::max_allowed_parallelism, 2);
+    DetectResult r = detect(tows);
+    two = compute_depths(tows, r.pairs);
+    for (const PairCurves& p : r.pairs) max_two = std::max(max_two, p.max_depth);
+  }
+  EXPECT_EQ(one.undecided, 0);
+  EXPECT_EQ(one.inside_vertices, two.inside_vertices);
+  EXPECT_EQ(max_one, max_two);
+  std::printf("clipped plain_weave_2x2: max depth %.6f, %lld inside vertices, %lld ray tests\n", max_one,
+              static_cast<long long>(one.inside_vertices), static_cast<long long>(one.ray_tests));
+  EXPECT_GT(one.inside_vertices, 0);
+  EXPECT_NEAR(max_one, 0.101758, 0.002);
+}
+
+}  // namespace
+}  // namespace rve::parallel
