@@ -26,6 +26,7 @@ using embed_detail::LocalSegment;
 using embed_detail::LocalTriangle;
 
 constexpr int64_t kMaxId = std::numeric_limits<int32_t>::max();
+constexpr double kMinT = 0x1p-40;  // closest 2D place of an edge point to its edge's ends
 
 // An edge point with its parameter t along its edge, from a to b (a < b).
 struct EdgePoint {
@@ -74,6 +75,7 @@ struct EmbedWorkspace::Impl {
   std::vector<PointEdge> edges;
   std::vector<int32_t> edge_head;  // per vertex: first PointEdge with that a; all -1 between calls
   std::vector<int32_t> rank;       // per point: its index along its edge (edge points)
+  std::vector<int32_t> rep;        // per point: the lowest-index point with its simplex and bits
   std::vector<std::pair<int32_t, int32_t>> face_points;    // (triangle, point)
   std::vector<std::pair<int32_t, int32_t>> face_segments;  // (triangle, interior segment)
   std::vector<int32_t> boundary_segments;                  // segments along an edge of their face
@@ -175,7 +177,7 @@ class Embedder {
       }
     }
     // Sorted by (simplex, position, index) so a repeated point is next to its
-    // first occurrence; the lower index is named.
+    // first occurrence, which represents it.
     auto& order = w_.order;
     order.resize(P_);
     std::iota(order.begin(), order.end(), 0);
@@ -189,21 +191,30 @@ class Embedder {
       return x < y;
     };
     std::sort(order.begin(), order.end(), key_less);
-    for (int32_t k = 1; k < P_; ++k) {
+    auto& rep = w_.rep;
+    rep.resize(P_);
+    for (int32_t k = 0; k < P_; ++k) {
+      rep[order[k]] = order[k];
+      if (k == 0) continue;
       const EmbedPoint& x = point(order[k - 1]);
       const EmbedPoint& y = point(order[k]);
       if (x.where == y.where && (x.where.dim == 0 || x.position == y.position)) {
-        refuse(EmbedStatus::kInvalidInput, "point", order[k],
-               "is given twice (the same point as point " + std::to_string(order[k - 1]) + ")");
+        rep[order[k]] = rep[order[k - 1]];
       }
     }
   }
+
+  bool is_rep(int32_t i) const { return w_.rep[i] == i; }
 
   void number_points() {
     out_.point_vertex.resize(P_);
     int32_t next = V_;
     for (int32_t i = 0; i < P_; ++i) {
-      out_.point_vertex[i] = point(i).where.dim == 0 ? point(i).where.a : next++;
+      if (point(i).where.dim == 0) {
+        out_.point_vertex[i] = point(i).where.a;
+      } else {
+        out_.point_vertex[i] = is_rep(i) ? next++ : out_.point_vertex[w_.rep[i]];
+      }
     }
     new_points_ = next - V_;
   }
@@ -215,15 +226,20 @@ class Embedder {
     ep.clear();
     for (int32_t i = 0; i < P_; ++i) {
       const Simplex& s = point(i).where;
-      if (s.dim != 1) continue;
+      if (s.dim != 1 || !is_rep(i)) continue;
       const Vec3& a = tow_.vertices[s.a];
-      const Vec3 d = tow_.vertices[s.b] - a;
-      const double t = (point(i).position - a).dot(d) / d.squaredNorm();
-      if (!(t > 0 && t < 1)) {
+      const Vec3& b = tow_.vertices[s.b];
+      const Vec3 d = b - a;
+      double t = (point(i).position - a).dot(d) / d.squaredNorm();
+      if (!std::isfinite(t) || point(i).position == a || point(i).position == b) {
         refuse(EmbedStatus::kFailed, "point", i,
                "lies on edge (" + std::to_string(s.a) + ", " + std::to_string(s.b) +
-                   ") but not strictly between its ends (parameter " + std::to_string(t) + ")");
+                   ") but not strictly between its ends");
       }
+      // A point within rounding of an end (its parameter rounds to 0 or 1, or
+      // beyond) keeps its bits in 3D; only its place in the triangles' planes
+      // is moved to kMinT from the end, so it stays apart from the corner.
+      t = std::clamp(t, kMinT, 1 - kMinT);
       ep.push_back({s.a, s.b, t, i});
     }
     // Sorted for determinism and so each edge's points are contiguous, in order.
@@ -289,10 +305,10 @@ class Embedder {
     w_.boundary_segments.clear();
     for (int32_t s = 0; s < S_; ++s) {
       const EmbedSegment& g = in_.segments[s];
-      if (g.p < 0 || g.p >= P_ || g.q < 0 || g.q >= P_ || g.p == g.q) {
+      if (g.p < 0 || g.p >= P_ || g.q < 0 || g.q >= P_) {
         refuse(EmbedStatus::kInvalidInput, "segment", s,
                "its points (" + std::to_string(g.p) + ", " + std::to_string(g.q) +
-                   ") are not two distinct input points");
+                   ") are not input points");
       }
       if (g.face < 0 || g.face >= F_) {
         refuse(EmbedStatus::kInvalidInput, "segment", s,
@@ -307,7 +323,9 @@ class Embedder {
                "its face " + std::to_string(g.face) + " does not contain point " +
                    std::to_string(mp < 0 ? g.p : g.q));
       }
-      if (mp & mq) {
+      // A segment between two copies of one point (a zero-length segment) is
+      // that point's vertex alone, chained with the boundary segments.
+      if ((mp & mq) || w_.rep[g.p] == w_.rep[g.q]) {
         w_.boundary_segments.push_back(s);
       } else {
         w_.face_segments.emplace_back(g.face, s);
@@ -315,7 +333,7 @@ class Embedder {
     }
     w_.face_points.clear();
     for (int32_t i = 0; i < P_; ++i) {
-      if (point(i).where.dim == 2) w_.face_points.emplace_back(point(i).where.a, i);
+      if (point(i).where.dim == 2 && is_rep(i)) w_.face_points.emplace_back(point(i).where.a, i);
     }
     // Sorted by (triangle, input index): each triangle's items contiguous, in input order.
     std::sort(w_.face_points.begin(), w_.face_points.end());
@@ -388,7 +406,7 @@ class Embedder {
     verts.reserve(tow_.vertices.size() + new_points_ + S_ / 4 + 16);
     verts.insert(verts.end(), tow_.vertices.begin(), tow_.vertices.end());
     for (int32_t i = 0; i < P_; ++i) {
-      if (point(i).where.dim != 0) verts.push_back(point(i).position);
+      if (point(i).where.dim != 0 && is_rep(i)) verts.push_back(point(i).position);
     }
   }
 
@@ -440,7 +458,7 @@ class Embedder {
     };
     for (int32_t k = ct.segments_begin; k < ct.segments_end; ++k) {
       const int32_t s = w_.face_segments[k].second;
-      L.segments.push_back({local(in_.segments[s].p), local(in_.segments[s].q), s});
+      L.segments.push_back({local(w_.rep[in_.segments[s].p]), local(w_.rep[in_.segments[s].q]), s});
     }
   }
 
@@ -499,6 +517,12 @@ class Embedder {
   void chain_boundary_segments() {
     for (int32_t s : w_.boundary_segments) {
       const EmbedSegment& g = in_.segments[s];
+      if (w_.rep[g.p] == w_.rep[g.q]) {
+        w_.chain_begin[s] = static_cast<int64_t>(w_.chain_pool.size());
+        w_.chain_length[s] = 1;
+        w_.chain_pool.push_back(out_.point_vertex[g.p]);
+        continue;
+      }
       const Tri& tri = tow_.triangles[g.face];
       const int common = edge_mask(g.p, tri, g.face) & edge_mask(g.q, tri, g.face);
       const int k = common & 1 ? 0 : common & 2 ? 1 : 2;
@@ -507,7 +531,7 @@ class Embedder {
       const int32_t n = e < 0 ? 0 : w_.edges[e].end - w_.edges[e].begin;
       auto place = [&](int32_t i) {
         const Simplex& sp = point(i).where;
-        if (sp.dim == 1) return w_.rank[i];
+        if (sp.dim == 1) return w_.rank[w_.rep[i]];
         return sp.a == a ? -1 : n;
       };
       auto vertex_at = [&](int32_t r) {

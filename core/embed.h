@@ -30,6 +30,15 @@
 // orientation) before it is used, so a rounding-level near-degeneracy gives
 // kFailed, never a wrong mesh.
 //
+// Near-degenerate places that are meshed, not refused (each changes only the
+// 2D place used for the triangulation; 3D bits are always the inputs'): an
+// edge point whose parameter rounds to (or beyond) an end of its edge is
+// placed 2^-40 of the edge from that end; an interior point at the 2D place
+// of another vertex (distinct only across the plane) is moved towards the
+// centroid by 2^-44 .. 2^-20 of the distance. A sub-triangle whose area is
+// below 2^-40 of its parent's is kept whatever its sign (a rounding-level
+// sliver, e.g. between two points that coincide in 3D).
+//
 // Thread-safety: reentrant; may run on many tows at once, each call with its
 // own EmbedWorkspace (or none).
 #pragma once
@@ -51,7 +60,8 @@ struct EmbedPoint {
 };
 
 struct EmbedSegment {
-  int32_t p = -1, q = -1;  // indices into EmbedInput::points, p != q
+  int32_t p = -1, q = -1;  // indices into EmbedInput::points; p == q (or two copies of
+                           // one point) is a zero-length segment: a one-vertex chain
   int32_t face = -1;       // a triangle of this tow that contains the segment
                            // (it may lie on that triangle's boundary)
 };
@@ -63,7 +73,8 @@ struct EmbedSegment {
 // more than two triangles are split in all of them, but the guarantees below
 // assume a closed 2-manifold).
 struct EmbedInput {
-  std::vector<EmbedPoint> points;      // #P, distinct
+  std::vector<EmbedPoint> points;      // #P; copies (the same simplex and bits, as two tow
+                                       // pairs give them) share one vertex
   std::vector<EmbedSegment> segments;  // #S; a repeated segment is harmless
 };
 
@@ -74,8 +85,8 @@ struct EmbedOptions {
 
 enum class EmbedStatus {
   kOk,
-  kInvalidInput,  // the input breaks the contract: a simplex that does not exist, a point
-                  // given twice, a segment whose face does not contain both points, ...
+  kInvalidInput,  // the input breaks the contract: a simplex that does not exist, a vertex
+                  // point off its vertex, a segment whose face does not contain both points
   kFailed,        // valid input the mesher could not handle (a zero-area triangle with
                   // interior points, points that coincide in a triangle's plane,
                   // near-concurrent crossings within rounding, a CGAL exception)
@@ -87,7 +98,7 @@ struct EmbedResult {
                         // point or segment. On failure all fields below are empty.
 
   // Vertices: the input's, same indices and bits, then one per input point
-  // that is not a vertex point, in the order of EmbedInput::points (with the
+  // that is not a vertex point (nor a copy of an earlier point), in the order of EmbedInput::points (with the
   // point's bits), then the crossing vertices, by (triangle, pair of crossing
   // segments in input order).
   // Triangles: the untouched input triangles in input order, then the sub-

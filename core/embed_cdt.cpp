@@ -78,6 +78,8 @@ int orient(const Point2& a, const Point2& b, const Point2& c) {
   return static_cast<int>(CGAL::orientation(a, b, c));
 }
 
+constexpr double kSliver = 0x1p-40;  // relative area below which a sub-triangle's sign is noise
+
 double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
 
 // A vertex on an interior segment: the segment's crossings and the points
@@ -103,6 +105,7 @@ struct TriangleMesher::Impl {
   std::vector<Point2> xy;
   std::vector<VertexHandle> handle;
   std::vector<int32_t> alias;  // local vertex -> the local vertex kept at its place
+  std::vector<int32_t> order;
   std::vector<ChainItem> items;
   std::vector<FaceHandle> stack;
   Vec3 normal;
@@ -196,6 +199,36 @@ bool TriangleMesher::Impl::place_points(LocalTriangle& t, std::string& error) {
     if (!moved) {
       error = point_name(t, v) + " lies outside its triangle in the triangle's plane";
       return false;
+    }
+  }
+  // An interior point at the place of another vertex (the two differ in 3D
+  // only across the plane, e.g. points of two tow pairs 1e-30 apart on an end
+  // cap) is moved apart the same way; two boundary points at one place are
+  // left to fail in insert_vertices.
+  order.resize(t.n_points);
+  for (int32_t v = 0; v < t.n_points; ++v) order[v] = v;
+  // Sorted by place, then index, for a deterministic choice of which moves.
+  std::sort(order.begin(), order.end(), [&](int32_t u, int32_t w) {
+    if (xy[u] != xy[w]) return xy[u] < xy[w];
+    return u < w;
+  });
+  for (int32_t k = 1; k < t.n_points; ++k) {
+    const int32_t u = order[k - 1], v = order[k];
+    if (xy[u] != xy[v]) continue;
+    const int32_t w = std::max(u, v) >= t.n_boundary ? std::max(u, v) : -1;
+    if (w < 0) continue;
+    const Point2 p = xy[w];
+    const double tx = p.x() == gx && p.y() == gy ? 0.5 * (gx + c0.x()) : gx;
+    const double ty = p.x() == gx && p.y() == gy ? 0.5 * (gy + c0.y()) : gy;
+    for (int e = 44; e >= 20; e -= 4) {
+      const double lambda = std::ldexp(1.0, -e);
+      const Point2 q(p.x() + lambda * (tx - p.x()), p.y() + lambda * (ty - p.y()));
+      if (!inside(q)) continue;
+      bool taken = false;
+      for (int32_t x = 0; x < t.n_points && !taken; ++x) taken = xy[x] == q;
+      if (taken) continue;
+      xy[w] = q;
+      break;
     }
   }
   return true;
@@ -382,7 +415,10 @@ bool TriangleMesher::Impl::collect_faces(LocalTriangle& t, bool check_orientatio
   if (check_orientation) {
     for (const auto& tri : t.triangles) {
       const Vec3 ns = (t.pos[tri[1]] - t.pos[tri[0]]).cross(t.pos[tri[2]] - t.pos[tri[0]]);
-      if (!(ns.dot(normal) > 0)) {
+      // A sliver whose area is at rounding level of its parent's (two
+      // inputs at one place, a point within rounding of a corner) may have
+      // any sign; it is combinatorially sound and kept.
+      if (!(ns.dot(normal) > 0) && !(ns.norm() <= kSliver * normal.norm())) {
         error = "a sub-triangle's normal disagrees with its parent's (a sliver at rounding level)";
         return false;
       }

@@ -132,7 +132,20 @@ EdgeComparison compare_edges(const std::vector<Segment3>& cgal, const std::vecto
       }
     }
   }
-  for (const Segment3& s : ours) r.ours_matched += best_match(s, cgal, cgal_keys) <= tol;
+  for (const Segment3& s : ours) {
+    if (best_match(s, cgal, cgal_keys) <= tol) {
+      ++r.ours_matched;
+      ++r.ours_covered;
+      continue;
+    }
+    const Vec3 mid = 0.5 * (s.first + s.second);
+    for (const Segment3& o : cgal) {
+      if (point_segment_distance(mid, o) <= tol) {
+        ++r.ours_covered;
+        break;
+      }
+    }
+  }
   return r;
 }
 

@@ -37,13 +37,16 @@ CgalCorefine cgal_corefine(const Tow& a, const Tow& b);
 
 // How a set of CGAL constrained edges compares with our curve edges (both as
 // 3D segments). An edge "matches" one of the other side when both endpoints
-// agree within `tol` (absolute); a CGAL edge that matches none is still
-// "covered" when its midpoint lies within `tol` of one of our edges.
+// agree within `tol` (absolute); an edge that matches none is still
+// "covered" when its midpoint lies within `tol` of an edge of the other side
+// (one side splits an edge the other does not, e.g. where curves of two pairs
+// cross on a tow).
 struct EdgeComparison {
   int64_t cgal_edges = 0, our_edges = 0;
   int64_t cgal_matched = 0;   // CGAL edges with an endpoint match among ours
   int64_t cgal_covered = 0;   // CGAL edges matched or with their midpoint on one of ours
   int64_t ours_matched = 0;   // our edges with an endpoint match among CGAL's
+  int64_t ours_covered = 0;   // our edges matched or with their midpoint on one of CGAL's
   double cgal_length = 0, our_length = 0;
   double max_endpoint_error = 0;  // over matched CGAL edges
 };

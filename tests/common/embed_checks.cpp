@@ -6,7 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <set>
+#include <tuple>
 #include <sstream>
 
 namespace rve::test {
@@ -64,16 +66,22 @@ double signed_volume(const Tow& tow) {
     return fail() << "chain offsets do not span the chain vertices";
   if (auto k = keeps_vertices_bitwise(tow, m); !k) return k;
   int64_t new_points = 0;
+  std::map<std::tuple<Simplex, double, double, double>, int32_t> first;  // copies share a vertex
   for (size_t i = 0; i < P; ++i) {
     const int32_t v = r.point_vertex[i];
     if (v < 0 || static_cast<size_t>(v) >= m.vertices.size())
       return fail() << "point " << i << " has no vertex";
-    if (in.points[i].where.dim == 0) {
-      if (v != in.points[i].where.a) return fail() << "vertex point " << i << " moved";
+    const EmbedPoint& pt = in.points[i];
+    if (pt.where.dim == 0) {
+      if (v != pt.where.a) return fail() << "vertex point " << i << " moved";
     } else {
-      if (v != static_cast<int32_t>(V + new_points))
+      const auto key = std::make_tuple(pt.where, pt.position.x(), pt.position.y(), pt.position.z());
+      const auto [it, fresh] = first.emplace(key, v);
+      if (fresh && v != static_cast<int32_t>(V + new_points))
         return fail() << "point " << i << " is not numbered in input order";
-      ++new_points;
+      if (!fresh && v != it->second)
+        return fail() << "point " << i << " is a copy of an earlier point but not its vertex";
+      new_points += fresh;
     }
     if (!same_bits(m.vertices[v], in.points[i].position))
       return fail() << "point " << i << "'s vertex does not have the point's bits";
@@ -109,7 +117,7 @@ double signed_volume(const Tow& tow) {
     const Vec3 np = tri_normal(tow, tow.triangles[p]);
     const Vec3 nk = tri_normal(m, t);
     area[p] += 0.5 * nk.norm();
-    if (np.norm() > 0 && !(nk.dot(np) > 0))
+    if (np.norm() > 0 && !(nk.dot(np) > 0) && !(nk.norm() <= 0x1p-40 * np.norm()))
       return fail() << "sub-triangle " << k << " of triangle " << p
                     << " is not oriented as its parent (dot " << nk.dot(np) << ")";
   }
@@ -135,7 +143,9 @@ double signed_volume(const Tow& tow) {
   for (size_t s = 0; s < S; ++s) {
     const int64_t b = r.segment_chain_offsets[s], e = r.segment_chain_offsets[s + 1];
     const EmbedSegment& g = in.segments[s];
-    if (e - b < 2) return fail() << "segment " << s << "'s chain has " << e - b << " vertices";
+    const bool zero_length = r.point_vertex[g.p] == r.point_vertex[g.q];
+    if (e - b < (zero_length ? 1 : 2) || (zero_length && e - b != 1))
+      return fail() << "segment " << s << "'s chain has " << e - b << " vertices";
     const int32_t* c = r.segment_chain_vertices.data();
     if (c[b] != r.point_vertex[g.p] || c[e - 1] != r.point_vertex[g.q])
       return fail() << "segment " << s << "'s chain does not run from p to q";
@@ -146,7 +156,7 @@ double signed_volume(const Tow& tow) {
         return fail() << "segment " << s << ": link (" << c[k - 1] << ", " << c[k]
                       << ") is not a mesh edge";
       const Vec3 x = m.vertices[c[k]] - p;
-      const double dist = (x - d * (x.dot(d) / d.squaredNorm())).norm();
+      const double dist = zero_length ? x.norm() : (x - d * (x.dot(d) / d.squaredNorm())).norm();
       if (dist > tol)
         return fail() << "segment " << s << ": chain vertex " << c[k] << " lies " << dist
                       << " off the segment";
@@ -219,14 +229,13 @@ PairCurves brute_force_curves(const Tow& a, const Tow& b, int32_t ia, int32_t ib
     if (pairs) pairs->emplace_back(va, vb);
   }
   for (size_t s = 0; s < pc.segments.size(); ++s) {
-    const int64_t ba = ra.segment_chain_offsets[s], ea = ra.segment_chain_offsets[s + 1];
-    const int64_t bb = rb.segment_chain_offsets[s], eb = rb.segment_chain_offsets[s + 1];
-    if (ea - ba != eb - bb)
-      return ::testing::AssertionFailure() << "segment " << s << ": chain of " << ea - ba
-                                           << " vertices in A, " << eb - bb << " in B";
-    for (int64_t k = 0; k < ea - ba; ++k) {
-      if (!same_bits(ra.mesh.vertices[ra.segment_chain_vertices[ba + k]],
-                     rb.mesh.vertices[rb.segment_chain_vertices[bb + k]]))
+    const std::vector<Vec3> ca = chain_coordinates(ra, static_cast<int32_t>(s));
+    const std::vector<Vec3> cb = chain_coordinates(rb, static_cast<int32_t>(s));
+    if (ca.size() != cb.size())
+      return ::testing::AssertionFailure() << "segment " << s << ": chain of " << ca.size()
+                                           << " places in A, " << cb.size() << " in B";
+    for (size_t k = 0; k < ca.size(); ++k) {
+      if (!same_bits(ca[k], cb[k]))
         return ::testing::AssertionFailure() << "segment " << s << ": chain vertex " << k
                                              << " differs between A and B";
     }
@@ -234,11 +243,21 @@ PairCurves brute_force_curves(const Tow& a, const Tow& b, int32_t ia, int32_t ib
   return ::testing::AssertionSuccess();
 }
 
+std::vector<Vec3> chain_coordinates(const EmbedResult& r, int32_t s) {
+  std::vector<Vec3> c;
+  for (int64_t k = r.segment_chain_offsets[s]; k < r.segment_chain_offsets[s + 1]; ++k) {
+    const Vec3& x = r.mesh.vertices[r.segment_chain_vertices[k]];
+    if (c.empty() || !same_bits(c.back(), x)) c.push_back(x);
+  }
+  return c;
+}
+
 std::vector<std::pair<int32_t, int32_t>> curve_edges(const EmbedResult& r) {
   std::vector<Edge> e;
   for (size_t s = 0; s + 1 < r.segment_chain_offsets.size(); ++s) {
     for (int64_t k = r.segment_chain_offsets[s] + 1; k < r.segment_chain_offsets[s + 1]; ++k) {
-      e.push_back(undirected(r.segment_chain_vertices[k - 1], r.segment_chain_vertices[k]));
+      const int32_t u = r.segment_chain_vertices[k - 1], w = r.segment_chain_vertices[k];
+      if (!same_bits(r.mesh.vertices[u], r.mesh.vertices[w])) e.push_back(undirected(u, w));
     }
   }
   std::sort(e.begin(), e.end());

@@ -27,7 +27,8 @@ double signed_volume(const Tow& tow);
 // Every invariant of a successful embed_curves(tow, in) call:
 //   status kOk; sizes (#parent = #triangles, #point_vertex = #P, chain CSR
 //   #S + 1); the input vertices kept with their indices and bits, one new
-//   vertex per non-vertex point with the point's bits at point_vertex;
+//   vertex per distinct non-vertex point (copies, with the same simplex and
+//   bits, share it) with the point's bits at point_vertex;
 //   parent indices valid, untouched triangles kept verbatim; closed,
 //   manifold and consistently oriented whenever the input is; every
 //   sub-triangle's normal agrees in sign with its parent's (non-degenerate
@@ -52,18 +53,23 @@ EmbedInput embed_input_from_pair(const PairCurves& pc, bool side_a);
 // intersect_candidates and build_curves.
 PairCurves brute_force_curves(const Tow& a, const Tow& b, int32_t ia = 0, int32_t ib = 1);
 
+// The coordinates along segment s's chain, consecutive bitwise-equal ones
+// once (a zero-length curve segment is one vertex on one side and two
+// vertices at one place on the other, when its points differ only there).
+std::vector<Vec3> chain_coordinates(const EmbedResult& r, int32_t s);
+
 // Conformity of one pair after embedding each side with
 // embed_input_from_pair (ra for tow a, rb for tow b): every curve point's
 // vertex in A and in B has bitwise-equal coordinates (the constraint vertex
 // pairs); every curve segment is a chain in both meshes whose vertex
-// coordinates agree bitwise, in order. `pairs` receives the (a-vertex,
+// coordinates (chain_coordinates) agree bitwise, in order. `pairs` receives the (a-vertex,
 // b-vertex) pairs of the curve points, in point order.
 ::testing::AssertionResult pair_conforms(const PairCurves& pc, const EmbedResult& ra,
                                          const EmbedResult& rb,
                                          std::vector<std::pair<int32_t, int32_t>>* pairs = nullptr);
 
-// The curve edges of one side: each chain link (u, w) of every segment, as
-// vertex pairs u < w, sorted and unique.
+// The curve edges of one side: each chain link (u, w) of every segment whose
+// ends differ in position, as vertex pairs u < w, sorted and unique.
 std::vector<std::pair<int32_t, int32_t>> curve_edges(const EmbedResult& r);
 
 }  // namespace rve::test

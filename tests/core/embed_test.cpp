@@ -206,6 +206,45 @@ TEST(Embed, PointOnASegmentSplitsItsChain) {
   EXPECT_EQ(chain(r, 0), (std::vector<int32_t>{4, 6, 5}));
 }
 
+// Copies of one point (the same simplex and bits, as two tow pairs or a
+// zero-length curve segment give them) are one vertex; a segment between
+// them is that vertex alone.
+TEST(Embed, RepeatedPointsAreOneVertex) {
+  const Tow t = tetra();
+  EmbedInput in;
+  in.points = {face_point(2, {0, 0.2, 0.2}), face_point(2, {0, 0.4, 0.3}),
+               face_point(2, {0, 0.2, 0.2}), vertex_point(t, 3), vertex_point(t, 3),
+               edge_point(1, 2, {0.5, 0.5, 0}), edge_point(1, 2, {0.5, 0.5, 0})};
+  in.segments = {{0, 1, 2}, {2, 0, 2}, {1, 2, 2}, {3, 4, 1}, {5, 6, 0}, {5, 5, 3}, {4, 2, 2}};
+  const EmbedResult r = embed_checked(t, in);
+  ASSERT_EQ(r.status, EmbedStatus::kOk) << r.message;
+  EXPECT_EQ(r.point_vertex, (std::vector<int32_t>{4, 5, 4, 3, 3, 6, 6}));
+  EXPECT_EQ(r.mesh.vertices.size(), 7u);
+  EXPECT_EQ(chain(r, 0), (std::vector<int32_t>{4, 5}));
+  EXPECT_EQ(chain(r, 1), (std::vector<int32_t>{4}));
+  EXPECT_EQ(chain(r, 2), (std::vector<int32_t>{5, 4}));
+  EXPECT_EQ(chain(r, 3), (std::vector<int32_t>{3}));
+  EXPECT_EQ(chain(r, 4), (std::vector<int32_t>{6}));
+  EXPECT_EQ(chain(r, 5), (std::vector<int32_t>{6}));
+  EXPECT_EQ(chain(r, 6), (std::vector<int32_t>{3, 4}));
+  // Face 2: 3 boundary + 2 interior -> 5; faces 0 and 3 split in two at the edge point.
+  EXPECT_EQ(r.mesh.triangles.size(), 1u + 5u + 4u);
+}
+
+// An edge point within rounding of its edge's end (its parameter rounds to 1)
+// stays a vertex of its own; the slivers at the corner are kept.
+TEST(Embed, EdgePointWithinRoundingOfAnEnd) {
+  const Tow t = tetra();
+  EmbedInput in;
+  in.points = {edge_point(1, 2, {std::nextafter(1.0, 0.0), 1e-17, 0}),
+               edge_point(1, 2, {0.5, 0.5, 0}), face_point(0, {0.25, 0.25, 0})};
+  in.segments = {{0, 2, 0}};
+  const EmbedResult r = embed_checked(t, in);
+  ASSERT_EQ(r.status, EmbedStatus::kOk) << r.message;
+  EXPECT_EQ(r.mesh.vertices.size(), 7u);
+  EXPECT_EQ(chain(r, 0), (std::vector<int32_t>{4, 6}));
+}
+
 TEST(Embed, RepeatedSegmentIsHarmless) {
   const Tow t = tetra();
   EmbedInput in;
@@ -252,14 +291,6 @@ TEST(Embed, InvalidInputNamesTheElement) {
   }
   {
     EmbedInput in;
-    in.points = {face_point(2, {0, 0.2, 0.2}), face_point(2, {0, 0.2, 0.2})};
-    const EmbedResult r = embed_curves(t, in);
-    EXPECT_EQ(r.status, EmbedStatus::kInvalidInput);
-    EXPECT_NE(r.message.find("point 1"), std::string::npos) << r.message;
-    EXPECT_NE(r.message.find("twice"), std::string::npos) << r.message;
-  }
-  {
-    EmbedInput in;
     in.points = {{Simplex::vertex(2), {0, 1, 1e-300}}};
     const EmbedResult r = embed_curves(t, in);
     EXPECT_EQ(r.status, EmbedStatus::kInvalidInput);
@@ -275,7 +306,7 @@ TEST(Embed, InvalidInputNamesTheElement) {
   {
     EmbedInput in;
     in.points = {face_point(0, {0.2, 0.2, 0})};
-    in.segments = {{0, 0, 0}};
+    in.segments = {{0, 5, 0}};
     const EmbedResult r = embed_curves(t, in);
     EXPECT_EQ(r.status, EmbedStatus::kInvalidInput);
     EXPECT_NE(r.message.find("segment 0"), std::string::npos) << r.message;
@@ -294,13 +325,16 @@ TEST(Embed, InvalidInputNamesTheElement) {
 TEST(Embed, NearDegenerateInputFailsInsteadOfMeshingWrongly) {
   const Tow t = tetra();
   {
-    // Distinct in 3D, the same place in the plane of face 0 (z dropped).
+    // Distinct in 3D, the same place in the plane of face 0 (z dropped): moved
+    // apart in the plane, kept apart in 3D, a rounding-level sliver between.
     EmbedInput in;
-    in.points = {face_point(0, {0.2, 0.2, 0}), face_point(0, {0.2, 0.2, 1e-17})};
-    const EmbedResult r = embed_curves(t, in);
-    EXPECT_EQ(r.status, EmbedStatus::kFailed);
-    EXPECT_NE(r.message.find("triangle 0"), std::string::npos) << r.message;
-    EXPECT_NE(r.message.find("coincide"), std::string::npos) << r.message;
+    in.points = {face_point(0, {0.2, 0.2, 0}), face_point(0, {0.2, 0.2, 1e-17}),
+                 face_point(0, {0.4, 0.3, 0})};
+    in.segments = {{0, 1, 0}, {1, 2, 0}};
+    const EmbedResult r = embed_checked(t, in);
+    ASSERT_EQ(r.status, EmbedStatus::kOk) << r.message;
+    EXPECT_EQ(r.mesh.vertices.size(), 7u);
+    EXPECT_EQ(r.mesh.triangles.size(), 3u + 7u);
   }
   {
     // An edge point at the edge's end.
