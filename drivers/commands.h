@@ -16,5 +16,6 @@ Command register_detect(CLI::App& app, const GlobalOptions& g);
 Command register_check(CLI::App& app, const GlobalOptions& g);
 Command register_repair(CLI::App& app, const GlobalOptions& g);
 Command register_generate(CLI::App& app, const GlobalOptions& g);
+Command register_batch(CLI::App& app, const GlobalOptions& g);
 
 }  // namespace rve::cli

@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   add("detect", register_detect(app, g));
   add("check", register_check(app, g));
   add("generate", register_generate(app, g));
+  add("batch", register_batch(app, g));
   add("repair", register_repair(app, g));
   // Global flags are accepted after the subcommand too.
   for (auto& [sub, cmd] : commands) sub->fallthrough();

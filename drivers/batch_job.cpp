@@ -1,0 +1,268 @@
+#include "drivers/batch_job.h"
+
+#include "core/error.h"
+#include "io/read_inputs.h"
+#include "io/sha256.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace rve::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// Which command takes which key (besides name, command, inputs, threads).
+struct KeySpec {
+  const char* key;
+  bool repair, detect, check;
+};
+constexpr KeySpec kKeys[] = {
+    {"output", true, true, true},         {"json", true, true, true},
+    {"export_dir", true, false, false},   {"export_format", true, false, false},
+    {"gzip", true, false, false},         {"split_shells", true, true, true},
+    {"split_groups", true, true, true},   {"no_self_check", true, true, false},
+    {"self_intersections", false, false, true},
+};
+
+[[noreturn]] void fail(const std::string& file, int index, const std::string& message) {
+  throw Error(index < 0 ? message : "job " + std::to_string(index) + ": " + message, {.file = file});
+}
+
+std::string resolve(const fs::path& base, const std::string& p) {
+  if (p.empty() || fs::path(p).is_absolute()) return p;
+  return (base / p).string();
+}
+
+std::string get_string(const json& j, const char* key, const std::string& file, int index) {
+  if (!j.contains(key)) return {};
+  if (!j[key].is_string() || j[key].get<std::string>().empty()) {
+    fail(file, index, std::string("\"") + key + "\" must be a non-empty string");
+  }
+  return j[key].get<std::string>();
+}
+
+bool get_bool(const json& j, const char* key, const std::string& file, int index) {
+  if (!j.contains(key)) return false;
+  if (!j[key].is_boolean()) fail(file, index, std::string("\"") + key + "\" must be true or false");
+  return j[key].get<bool>();
+}
+
+int get_int(const json& j, const char* key, int lo, int hi, const std::string& file, int index) {
+  if (!j.contains(key)) return 0;
+  if (!j[key].is_number_integer() || j[key].get<int64_t>() < lo || j[key].get<int64_t>() > hi) {
+    fail(file, index, std::string("\"") + key + "\" must be an integer in [" + std::to_string(lo) + ", " +
+                          std::to_string(hi) + "]");
+  }
+  return j[key].get<int>();
+}
+
+BatchJob parse_job(const json& j, int index, const fs::path& base, const std::string& file) {
+  if (!j.is_object()) fail(file, index, "a job must be a JSON object");
+  BatchJob job;
+  job.index = index;
+  if (j.contains("command")) job.command = get_string(j, "command", file, index);
+  const bool repair = job.command == "repair", detect = job.command == "detect", check = job.command == "check";
+  if (!repair && !detect && !check) fail(file, index, "unknown command \"" + job.command + "\" (repair, detect, check)");
+  for (const auto& [key, value] : j.items()) {
+    if (key == "name" || key == "command" || key == "inputs" || key == "threads") continue;
+    const auto* spec = std::find_if(std::begin(kKeys), std::end(kKeys), [&](const KeySpec& s) { return key == s.key; });
+    if (spec == std::end(kKeys)) fail(file, index, "unknown key \"" + key + "\"");
+    if (!(repair ? spec->repair : detect ? spec->detect : spec->check)) {
+      fail(file, index, "\"" + key + "\" is not an option of " + job.command);
+    }
+  }
+
+  const json* in = j.contains("inputs") ? &j["inputs"] : nullptr;
+  if (in && in->is_string()) {
+    job.inputs.push_back(resolve(base, get_string(j, "inputs", file, index)));
+  } else if (in && in->is_array() && !in->empty()) {
+    for (const json& e : *in) {
+      if (!e.is_string() || e.get<std::string>().empty()) fail(file, index, "\"inputs\" must hold non-empty strings");
+      job.inputs.push_back(resolve(base, e.get<std::string>()));
+    }
+  } else {
+    fail(file, index, "\"inputs\" (a path or a non-empty list of paths) is required");
+  }
+  job.output = resolve(base, get_string(j, "output", file, index));
+  job.json = resolve(base, get_string(j, "json", file, index));
+  job.export_dir = resolve(base, get_string(j, "export_dir", file, index));
+  job.threads = get_int(j, "threads", 0, 1 << 16, file, index);
+  if (repair && job.output.empty()) fail(file, index, "\"output\" is required for repair");
+  if (job.output.empty() && job.json.empty()) fail(file, index, "a job needs \"output\" or \"json\"");
+  job.name = j.contains("name") ? get_string(j, "name", file, index)
+                                : (j.contains("output") ? j["output"] : j["json"]).get<std::string>();
+
+  // The options in a fixed order, so the completion record is stable.
+  std::vector<std::string>& o = job.options;
+  if (!job.output.empty()) {
+    if (check) o.insert(o.end(), {"--fix", "-o", job.output});
+    if (detect) o.insert(o.end(), {"--curves", job.output});
+    if (repair) o.insert(o.end(), {"-o", job.output});
+  }
+  if (!job.json.empty()) o.insert(o.end(), {"--json", job.json});
+  if (!job.export_dir.empty()) {
+    o.insert(o.end(), {"--export-dir", job.export_dir});
+    const std::string format = j.contains("export_format") ? get_string(j, "export_format", file, index) : "obj";
+    o.insert(o.end(), {"--export-format", format});
+  } else if (j.contains("export_format")) {
+    fail(file, index, "\"export_format\" needs \"export_dir\"");
+  }
+  if (j.contains("gzip")) o.insert(o.end(), {"--gzip", std::to_string(get_int(j, "gzip", 0, 9, file, index))});
+  if (get_bool(j, "split_shells", file, index)) o.emplace_back("--split-shells");
+  if (get_bool(j, "split_groups", file, index)) o.emplace_back("--split-groups");
+  if (get_bool(j, "no_self_check", file, index)) o.emplace_back("--no-self-check");
+  if (get_bool(j, "self_intersections", file, index)) o.emplace_back("--self-intersections");
+  return job;
+}
+
+uint64_t file_bytes(const std::string& path) {
+  std::error_code ec;
+  const uint64_t n = fs::file_size(path, ec);
+  return ec ? 0 : n;
+}
+
+// Every file the job writes, sorted within the export folder.
+std::vector<std::string> products(const BatchJob& job) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  if (!job.output.empty()) {
+    files.push_back(job.output);
+    const std::string xmf = fs::path(job.output).replace_extension(".xmf").string();
+    if (fs::exists(xmf, ec)) files.push_back(xmf);
+  }
+  if (!job.json.empty()) files.push_back(job.json);
+  if (!job.export_dir.empty()) {
+    std::vector<std::string> exported;
+    for (const auto& e : fs::directory_iterator(job.export_dir, ec)) {
+      if (e.is_regular_file() && e.path().filename().string().rfind("tow_", 0) == 0) {
+        exported.push_back(e.path().string());
+      }
+    }
+    std::sort(exported.begin(), exported.end());
+    files.insert(files.end(), exported.begin(), exported.end());
+  }
+  return files;
+}
+
+json options_of(const BatchJob& job) {
+  json args = json::array();
+  args.push_back(job.command);
+  for (const std::string& in : job.inputs) args.push_back(in);
+  for (const std::string& o : job.options) args.push_back(o);
+  return args;
+}
+
+}  // namespace
+
+std::vector<BatchJob> read_job_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("cannot open the job file", {.file = path});
+  json doc;
+  try {
+    doc = json::parse(in);
+  } catch (const json::exception& e) {
+    throw Error(std::string("the job file is not valid JSON: ") + e.what(), {.file = path});
+  }
+  json defaults = json::object();
+  json list;
+  if (doc.is_array()) {
+    list = doc;
+  } else if (doc.is_object() && doc.contains("jobs") && doc["jobs"].is_array()) {
+    for (const auto& [key, value] : doc.items()) {
+      if (key != "jobs" && key != "defaults") fail(path, -1, "unknown top-level key \"" + key + "\"");
+    }
+    list = doc["jobs"];
+    if (doc.contains("defaults")) defaults = doc["defaults"];
+    if (!defaults.is_object()) fail(path, -1, "\"defaults\" must be an object");
+    for (const char* k : {"name", "inputs", "output", "json", "export_dir"}) {
+      if (defaults.contains(k)) fail(path, -1, std::string("\"") + k + "\" cannot be a default");
+    }
+  } else {
+    fail(path, -1, "expected an array of jobs or an object with \"jobs\"");
+  }
+  if (list.empty()) fail(path, -1, "the job file lists no job");
+
+  // Absolute, so the completion records do not depend on the working folder.
+  const fs::path base = fs::absolute(fs::path(path)).lexically_normal().parent_path();
+  std::vector<BatchJob> jobs;
+  std::set<std::string> written;
+  for (size_t i = 0; i < list.size(); ++i) {
+    json j = defaults;
+    if (list[i].is_object()) {
+      for (const auto& [key, value] : list[i].items()) j[key] = value;
+    } else {
+      j = list[i];
+    }
+    BatchJob job = parse_job(j, static_cast<int>(i), base, path);
+    for (const std::string& out : {job.output, job.json, job.output.empty() ? std::string() : done_path(job)}) {
+      if (out.empty()) continue;
+      std::error_code ec;
+      const fs::path canonical = fs::weakly_canonical(out, ec);
+      const std::string key = ec ? out : canonical.string();
+      if (!written.insert(key).second) fail(path, job.index, "\"" + out + "\" is written by an earlier job too");
+    }
+    jobs.push_back(std::move(job));
+  }
+  return jobs;
+}
+
+std::vector<std::string> job_arguments(const BatchJob& job, int threads, const std::vector<std::string>& globals) {
+  std::vector<std::string> args = globals;
+  if (threads > 0) args.insert(args.end(), {"--threads", std::to_string(threads)});
+  args.push_back(job.command);
+  args.insert(args.end(), job.inputs.begin(), job.inputs.end());
+  args.insert(args.end(), job.options.begin(), job.options.end());
+  return args;
+}
+
+std::string done_path(const BatchJob& job) { return (job.output.empty() ? job.json : job.output) + ".done"; }
+
+json hash_inputs(const BatchJob& job) {
+  json files = json::array();
+  for (const std::string& f : io::expand_inputs(job.inputs)) {
+    const InputFile d = io::describe_input_file(f);
+    files.push_back({{"path", d.path}, {"sha256", d.sha256}, {"bytes", d.bytes}});
+  }
+  return files;
+}
+
+json completion_record(const BatchJob& job, const json& inputs, int exit_code) {
+  json made = json::array();
+  for (const std::string& f : products(job)) made.push_back({{"path", f}, {"bytes", file_bytes(f)}});
+  return {{"tool_version", RVE_VERSION}, {"options", options_of(job)}, {"inputs", inputs},
+          {"products", made},            {"exit_code", exit_code}};
+}
+
+bool is_complete(const BatchJob& job, const json& inputs, int* exit_code) {
+  std::ifstream in(done_path(job), std::ios::binary);
+  if (!in) return false;
+  json rec;
+  try {
+    rec = json::parse(in);
+    if (rec.value("tool_version", "") != RVE_VERSION) return false;
+    if (rec.value("options", json()) != options_of(job)) return false;
+    if (rec.value("inputs", json()) != inputs) return false;
+    const json& made = rec.at("products");
+    if (!made.is_array() || made.empty()) return false;
+    std::vector<std::string> expected = products(job);
+    if (made.size() != expected.size()) return false;
+    for (size_t i = 0; i < made.size(); ++i) {
+      const std::string p = made[i].at("path").get<std::string>();
+      if (p != expected[i] || !fs::is_regular_file(p) || file_bytes(p) != made[i].at("bytes").get<uint64_t>()) {
+        return false;
+      }
+    }
+    *exit_code = rec.at("exit_code").get<int>();
+  } catch (const json::exception&) {
+    return false;  // a damaged record: run the job again
+  }
+  return true;
+}
+
+}  // namespace rve::cli

@@ -1,0 +1,251 @@
+// `rverepair batch` end to end: every job's outputs equal those of the direct
+// subcommand byte for byte; a failing job is reported with its exit code and
+// message while the others finish; a rerun skips complete jobs (outputs left
+// untouched) and reruns a job whose input bytes or options changed; invalid
+// job files are input errors; a job past --timeout is killed and reported;
+// under mpirun the ranks share the jobs and rank 0 writes the merged report.
+#include "cli_run.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace rve {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+test::CliResult run(const test::TempDir& dir, const std::vector<std::string>& args) {
+  return test::run_program(RVE_CLI, dir, args);
+}
+
+json read_json(const std::string& path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << path;
+  return in.good() ? json::parse(in) : json();
+}
+
+// A small plain weave (4 x 4 yarns, 16 crossing pairs); `overlap` changes the
+// geometry, so two overlaps give two different inputs.
+void generate(const test::TempDir& dir, const std::string& out, const std::string& overlap) {
+  const test::CliResult r = run(dir, {"generate", "--weave", "plain", "--warp", "4", "--weft", "4",
+                                      "--points-per-section", "12", "--sections-per-spacing", "8", "--width",
+                                      "0.6", "--overlap", overlap, "-q", "-o", out});
+  ASSERT_EQ(r.rc, 0) << r.err;
+}
+
+std::vector<std::string> names(const json& list) {
+  std::vector<std::string> v;
+  for (const json& e : list) v.push_back(e.get<std::string>());
+  return v;
+}
+
+const json& job_named(const json& report, const std::string& name) {
+  for (const json& j : report["jobs"]) {
+    if (j["name"] == name) return j;
+  }
+  static const json none;
+  ADD_FAILURE() << "no job " << name;
+  return none;
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+// The three-job file of the main test: a, a missing input, b.
+json three_jobs(const test::TempDir& dir, bool b_no_self_check = false) {
+  json b = {{"name", "b"}, {"inputs", {dir.file("b.h5")}}, {"output", "out/b.h5"}, {"json", "out/b.json"}};
+  if (b_no_self_check) b["no_self_check"] = true;
+  return {{"defaults", {{"command", "repair"}}},
+          {"jobs",
+           {{{"name", "a"}, {"inputs", {dir.file("a.h5")}}, {"output", "out/a.h5"}},
+            {{"name", "missing"}, {"inputs", {dir.file("no_such_input.h5")}}, {"output", "out/missing.h5"}},
+            b}}};
+}
+
+TEST(CliBatch, RunsJobsLikeTheSubcommandsReportsFailuresAndSkipsCompleteOnes) {
+  test::TempDir dir("batch_main");
+  generate(dir, dir.file("a.h5"), "0.1");
+  generate(dir, dir.file("b.h5"), "0.15");
+  fs::create_directories(dir.file("out"));
+  fs::create_directories(dir.file("direct"));
+  write_text(dir.file("jobs.json"), three_jobs(dir).dump(1));
+
+  // First run: two jobs succeed, the missing input fails with exit code 2,
+  // the batch with 3.
+  test::CliResult r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r1.json"), "-q"});
+  ASSERT_EQ(r.rc, 3) << r.err;
+  json rep = read_json(dir.file("r1.json"));
+  EXPECT_EQ(names(rep["ok"]), (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(names(rep["failed"]), std::vector<std::string>{"missing"});
+  EXPECT_TRUE(rep["skipped"].empty());
+  EXPECT_EQ(rep["exit_code"], 3);
+  const json& missing = job_named(rep, "missing");
+  EXPECT_EQ(missing["exit_code"], 2);
+  EXPECT_NE(missing["message"].get<std::string>().find("no_such_input.h5"), std::string::npos) << missing;
+  EXPECT_NE(missing["message"].get<std::string>().find("no such file"), std::string::npos) << missing;
+  EXPECT_FALSE(fs::exists(dir.file("out/missing.h5")));
+  EXPECT_FALSE(fs::exists(dir.file("out/missing.h5.done")));
+
+  // The outputs are those of a direct `rverepair repair`, byte for byte.
+  for (const std::string t : {"a", "b"}) {
+    const test::CliResult d = run(dir, {"repair", dir.file(t + ".h5"), "-o", dir.file("direct/" + t + ".h5"), "-q"});
+    ASSERT_EQ(d.rc, 0) << d.err;
+    EXPECT_EQ(test::read_bytes(dir.file("out/" + t + ".h5")), test::read_bytes(dir.file("direct/" + t + ".h5")))
+        << t;
+    EXPECT_EQ(test::read_bytes(dir.file("out/" + t + ".xmf")), test::read_bytes(dir.file("direct/" + t + ".xmf")))
+        << t;
+    EXPECT_TRUE(fs::exists(dir.file("out/" + t + ".h5.done"))) << t;
+  }
+  EXPECT_EQ(read_json(dir.file("out/b.json"))["intersecting_pairs"], 16);
+
+  // Rerun: a and b are complete and skipped; their files are not rewritten
+  // (their times were set to an old value, which stays).
+  const auto old = fs::file_time_type::clock::now() - std::chrono::hours(24);
+  const std::vector<std::string> made = {"out/a.h5", "out/a.xmf", "out/b.h5", "out/b.json", "out/a.h5.done"};
+  for (const std::string& f : made) fs::last_write_time(dir.file(f), old);
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r2.json"), "-q"});
+  ASSERT_EQ(r.rc, 3) << r.err;
+  rep = read_json(dir.file("r2.json"));
+  EXPECT_EQ(names(rep["skipped"]), (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(names(rep["failed"]), std::vector<std::string>{"missing"});
+  EXPECT_TRUE(rep["ok"].empty());
+  for (const std::string& f : made) EXPECT_EQ(fs::last_write_time(dir.file(f)), old) << f;
+
+  // New bytes in a's input: a runs again (and matches a direct repair of the
+  // new input), b is still skipped.
+  generate(dir, dir.file("a.h5"), "0.12");
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r3.json"), "-q"});
+  ASSERT_EQ(r.rc, 3) << r.err;
+  rep = read_json(dir.file("r3.json"));
+  EXPECT_EQ(names(rep["ok"]), std::vector<std::string>{"a"});
+  EXPECT_EQ(names(rep["skipped"]), std::vector<std::string>{"b"});
+  EXPECT_NE(fs::last_write_time(dir.file("out/a.h5")), old);
+  ASSERT_EQ(run(dir, {"repair", dir.file("a.h5"), "-o", dir.file("direct/a.h5"), "-q"}).rc, 0);
+  EXPECT_EQ(test::read_bytes(dir.file("out/a.h5")), test::read_bytes(dir.file("direct/a.h5")));
+
+  // Changed options of b: b runs again. A product that went missing: a runs again.
+  write_text(dir.file("jobs.json"), three_jobs(dir, true).dump(1));
+  fs::remove(dir.file("out/a.xmf"));
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r4.json"), "-q"});
+  ASSERT_EQ(r.rc, 3) << r.err;
+  rep = read_json(dir.file("r4.json"));
+  EXPECT_EQ(names(rep["ok"]), (std::vector<std::string>{"a", "b"}));
+  EXPECT_TRUE(rep["skipped"].empty());
+  EXPECT_TRUE(fs::exists(dir.file("out/a.xmf")));
+
+  // --force runs complete jobs too; two at once give the same bytes.
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r5.json"), "-q", "--force", "--jobs", "2"});
+  EXPECT_EQ(names(read_json(dir.file("r5.json"))["ok"]), (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(test::read_bytes(dir.file("out/a.h5")), test::read_bytes(dir.file("direct/a.h5")));
+}
+
+TEST(CliBatch, DetectAndCheckJobsMatchTheDirectCommands) {
+  test::TempDir dir("batch_commands");
+  generate(dir, dir.file("a.h5"), "0.1");
+  const json jobs = json::array(
+      {{{"command", "detect"}, {"inputs", dir.file("a.h5")}, {"json", "det.json"}, {"output", "curves.h5"}},
+       {{"command", "check"}, {"inputs", {dir.file("a.h5")}}, {"json", "check.json"}, {"output", "fixed.h5"}},
+       {{"command", "check"}, {"inputs", {dir.file("a.h5")}}, {"json", "check_only.json"}}});
+  write_text(dir.file("jobs.json"), jobs.dump());
+  test::CliResult r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err << r.out;
+  EXPECT_EQ(read_json(dir.file("r.json"))["ok"].size(), 3u);
+
+  ASSERT_EQ(run(dir, {"detect", dir.file("a.h5"), "--json", dir.file("d.json"), "--curves", dir.file("c.h5"), "-q"}).rc,
+            0);
+  ASSERT_EQ(run(dir, {"check", dir.file("a.h5"), "--json", dir.file("k.json"), "--fix", "-o", dir.file("f.h5"), "-q"})
+                .rc,
+            0);
+  EXPECT_EQ(test::read_bytes(dir.file("curves.h5")), test::read_bytes(dir.file("c.h5")));
+  EXPECT_EQ(test::read_bytes(dir.file("fixed.h5")), test::read_bytes(dir.file("f.h5")));
+  json a = read_json(dir.file("det.json")), b = read_json(dir.file("d.json"));
+  a.erase("timings_s");
+  b.erase("timings_s");
+  EXPECT_EQ(a, b);
+  ASSERT_EQ(run(dir, {"check", dir.file("a.h5"), "--json", dir.file("k_only.json"), "-q"}).rc, 0);
+  json c = read_json(dir.file("check_only.json")), k = read_json(dir.file("k_only.json"));
+  c.erase("timings_s");
+  k.erase("timings_s");
+  EXPECT_EQ(c, k);
+  EXPECT_TRUE(fs::exists(dir.file("check_only.json.done")));  // no output: the record sits by the report
+
+  // All three are complete on a rerun.
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r2.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(read_json(dir.file("r2.json"))["skipped"].size(), 3u);
+}
+
+TEST(CliBatch, InvalidJobFilesAreInputErrors) {
+  test::TempDir dir("batch_invalid");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"{ not json", "not valid JSON"},
+      {"[]", "lists no job"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "outptu": "p.h5"}])", "unknown key \"outptu\""},
+      {R"([{"inputs": ["x.h5"]}])", "\"output\" is required"},
+      {R"([{"command": "detect", "inputs": ["x.h5"], "export_dir": "e", "json": "j.json"}])", "not an option of detect"},
+      {R"([{"command": "fix", "inputs": ["x.h5"], "output": "o.h5"}])", "unknown command"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5"}, {"inputs": ["y.h5"], "output": "o.h5"}])", "earlier job"},
+  };
+  for (const auto& [text, expect] : cases) {
+    write_text(dir.file("jobs.json"), text);
+    const test::CliResult r = run(dir, {"batch", dir.file("jobs.json")});
+    EXPECT_EQ(r.rc, 2) << text;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << text << "\n" << r.err;
+    EXPECT_NE(r.err.find("jobs.json"), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(run(dir, {"batch", dir.file("absent.json")}).rc, 2);
+  EXPECT_EQ(run(dir, {"batch"}).rc, 1);
+}
+
+TEST(CliBatch, AJobPastTheTimeoutIsKilledAndReported) {
+  test::TempDir dir("batch_timeout");
+  generate(dir, dir.file("a.h5"), "0.1");
+  json jobs = json::array();
+  jobs.push_back({{"name", "slow"}, {"inputs", dir.file("a.h5")}, {"output", "o.h5"}});
+  write_text(dir.file("jobs.json"), jobs.dump());
+  const test::CliResult r =
+      run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r.json"), "-q", "--timeout", "0.001"});
+  EXPECT_EQ(r.rc, 3) << r.err;
+  const json rep = read_json(dir.file("r.json"));
+  const json& j = job_named(rep, "slow");
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_NE(j["message"].get<std::string>().find("killed"), std::string::npos) << j;
+  EXPECT_FALSE(fs::exists(dir.file("o.h5.done")));
+}
+
+TEST(CliBatch, RanksShareTheJobsAndRankZeroMergesTheReport) {
+  if (std::system("command -v mpirun >/dev/null 2>&1") != 0) GTEST_SKIP() << "no mpirun";
+  setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 0);
+  setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 0);
+  test::TempDir dir("batch_mpi");
+  generate(dir, dir.file("a.h5"), "0.1");
+  generate(dir, dir.file("b.h5"), "0.15");
+  fs::create_directories(dir.file("out"));
+  write_text(dir.file("jobs.json"), three_jobs(dir).dump());
+  const test::CliResult r = test::run_program(
+      "mpirun", dir,
+      {"--oversubscribe", "-np", "2", RVE_CLI, "batch", dir.file("jobs.json"), "--json", dir.file("r.json"), "-q"});
+  EXPECT_NE(r.rc, 0) << r.err;  // the missing input
+  const json rep = read_json(dir.file("r.json"));
+  EXPECT_EQ(rep["ranks"], 2);
+  EXPECT_EQ(names(rep["ok"]), (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(names(rep["failed"]), std::vector<std::string>{"missing"});
+  ASSERT_EQ(rep["jobs"].size(), 3u);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(rep["jobs"][i]["rank"], i % 2) << rep["jobs"][i];
+  for (const std::string t : {"a", "b"}) {
+    ASSERT_EQ(run(dir, {"repair", dir.file(t + ".h5"), "-o", dir.file(t + "_direct.h5"), "-q"}).rc, 0);
+    EXPECT_EQ(test::read_bytes(dir.file("out/" + t + ".h5")), test::read_bytes(dir.file(t + "_direct.h5"))) << t;
+  }
+}
+
+}  // namespace
+}  // namespace rve
