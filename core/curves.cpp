@@ -58,6 +58,9 @@ PairCurves build_curves(int32_t tow_a, int32_t tow_b, const Tow& a, const Tow& b
     switch (r.kind) {
       case TriTriKind::kDisjoint: break;
       case TriTriKind::kTouching:
+        ++pc.contacts;
+        if (r.p == r.q) ++pc.point_contacts;  // edges on one line carry their segment
+        break;
       case TriTriKind::kCoplanar: ++pc.contacts; break;
       case TriTriKind::kDegenerate: ++pc.degenerate; break;
       case TriTriKind::kCrossing:

@@ -41,6 +41,7 @@ struct PairCurves {
   std::vector<CurveSegment> segments;  // sorted by (p, q), unique
   std::vector<Curve> curves;     // closed curves first? no: in order of their smallest point
   int64_t contacts = 0;          // touching or coplanar triangle pairs
+  int64_t point_contacts = 0;    // of which touch in one point only (no line, no area)
   int64_t degenerate = 0;        // zero-area triangle meetings without a usable segment
   int64_t touching_edge_segments = 0;  // segments along an edge where the surfaces only touch
   PairStatus status = PairStatus::kDisjoint;

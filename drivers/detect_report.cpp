@@ -59,7 +59,12 @@ nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
     self.push_back({{"tow", s.tow},
                     {"name", rve.tows[s.tow].name},
                     {"triangle_pairs", s.triangle_pairs},
+                    {"contact_pairs", s.contact_pairs},
                     {"examples", ex}});
+  }
+  json self_contacts = json::array();  // touching itself only: reported, not refused
+  for (const auto& s : r.self_contacts) {
+    self_contacts.push_back({{"tow", s.tow}, {"name", rve.tows[s.tow].name}, {"contact_pairs", s.contact_pairs}});
   }
   const auto& t = r.timings;
   return json{{"tows", rve.tows.size()},
@@ -76,6 +81,7 @@ nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
               {"max_depth", max_depth},
               {"self_intersecting_tows", r.self_intersections.size()},
               {"self_intersections", self},
+              {"self_contacts", self_contacts},
               {"pairs", pairs},
               {"timings_s",
                {{"read", read_seconds},

@@ -41,9 +41,13 @@ struct Buffers {
 PairDepth depth_with(const Tow& a, const TriangleTree& ta, const Tow& b, const TriangleTree& tb,
                      const PairCurves& c, Buffers& buf) {
   PairDepth d;
-  // Touching or coplanar triangle pairs (contacts) can carry a surface from
-  // inside to outside with no crossing: classify vertex by vertex there.
-  const bool per_vertex = c.contacts > 0 || c.degenerate > 0 || c.touching_edge_segments > 0;
+  // Coplanar triangle pairs and edges touching along a line can carry a
+  // surface from inside to outside with no crossing: classify vertex by vertex
+  // there. A touch in one point cannot (a segment meeting a closed surface in
+  // one point without crossing it keeps both ends on one side, and a vertex
+  // where the surfaces cross is a curve point, so it cuts the regions).
+  const bool line_or_area_contact = c.contacts > c.point_contacts;
+  const bool per_vertex = line_or_area_contact || c.degenerate > 0 || c.touching_edge_segments > 0;
   cuts_of_side(c, true, buf.edges, buf.on);
   const InsideResult ra = vertices_inside(a, ta, b, tb, buf.edges, buf.on, buf.scratch, per_vertex);
   cuts_of_side(c, false, buf.edges, buf.on);

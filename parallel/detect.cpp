@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <tuple>
 
 namespace rve::parallel {
 
@@ -27,21 +28,79 @@ std::vector<PairHit> narrow(const std::vector<Tow>& tows, const TowPairCandidate
   return hits;
 }
 
+// Splits one tow's self-pair hits into crossings and contacts. An on-edge
+// hit (an edge of one triangle lying in the other's plane) crosses when the
+// two triangles at that edge lie on opposite sides of that plane: the hits
+// are keyed by (edge, triangle the edge lies on) and crossing when both side
+// signs occur, which is how build_curves decides it between tows.
+void classify_self_hits(const std::vector<PairHit>& hits, SelfIntersection& s) {
+  struct OnEdge {
+    Simplex edge;
+    int32_t face;
+    int32_t pair;  // index into hits
+    int8_t side;
+    auto key() const { return std::make_tuple(edge, face); }
+  };
+  std::vector<OnEdge> on_edge;
+  std::vector<char> crossing(hits.size(), 0);
+  for (size_t i = 0; i < hits.size(); ++i) {
+    const PairHit& h = hits[i];
+    const TriTriResult& r = h.result;
+    if (r.kind == TriTriKind::kCrossing) {
+      crossing[i] = 1;
+    } else if (r.kind == TriTriKind::kOnEdgeA || r.kind == TriTriKind::kOnEdgeB) {
+      // The edge is the simplex shared by both endpoints on the edge's side.
+      const bool a = r.kind == TriTriKind::kOnEdgeA;
+      const Simplex& e1 = a ? r.p.on_a : r.p.on_b;
+      const Simplex& e2 = a ? r.q.on_a : r.q.on_b;
+      const Simplex edge = e1.dim == 1 ? e1 : e2;
+      on_edge.push_back({edge, a ? h.tri_b : h.tri_a, static_cast<int32_t>(i), r.side});
+    }
+  }
+  std::sort(on_edge.begin(), on_edge.end(), [](const OnEdge& x, const OnEdge& y) {
+    return std::make_tuple(x.edge, x.face, x.pair) < std::make_tuple(y.edge, y.face, y.pair);
+  });
+  for (size_t i = 0; i < on_edge.size();) {
+    size_t j = i;
+    bool pos = false, neg = false;
+    for (; j < on_edge.size() && on_edge[j].key() == on_edge[i].key(); ++j) {
+      pos |= on_edge[j].side > 0;
+      neg |= on_edge[j].side < 0;
+    }
+    if (pos && neg) {
+      for (size_t k = i; k < j; ++k) crossing[on_edge[k].pair] = 1;
+    }
+    i = j;
+  }
+  for (size_t i = 0; i < hits.size(); ++i) {
+    if (crossing[i]) {
+      ++s.triangle_pairs;
+      if (s.examples.size() < 10) s.examples.emplace_back(hits[i].tri_a, hits[i].tri_b);
+    } else {
+      ++s.contact_pairs;
+    }
+  }
+}
+
+// Self-intersections (tows that cross themselves) and, in `contacts` when
+// given, the tows that only touch themselves; both sorted by tow.
 std::vector<SelfIntersection> self_intersections_from(
-    const std::vector<Tow>& tows, const std::vector<const TowPairCandidates*>& self) {
+    const std::vector<Tow>& tows, const std::vector<const TowPairCandidates*>& self,
+    std::vector<SelfIntersection>* contacts = nullptr) {
   std::vector<SelfIntersection> found(self.size());
   tbb::parallel_for(size_t(0), self.size(), [&](size_t k) {
-    std::vector<PairHit> hits = narrow(tows, *self[k]);
+    std::vector<PairHit> hits = narrow(tows, *self[k]);  // only pairs that meet
     SelfIntersection& s = found[k];
     s.tow = self[k]->tow_a;
-    for (const PairHit& h : hits) {
-      ++s.triangle_pairs;  // narrow() keeps only pairs that meet
-      if (s.examples.size() < 10) s.examples.emplace_back(h.tri_a, h.tri_b);
-    }
+    classify_self_hits(hits, s);  // hits are in candidate order: examples sorted
   });
   std::vector<SelfIntersection> out;
   for (SelfIntersection& s : found) {
-    if (s.triangle_pairs > 0) out.push_back(std::move(s));
+    if (s.triangle_pairs > 0) {
+      out.push_back(std::move(s));
+    } else if (s.contact_pairs > 0 && contacts) {
+      contacts->push_back(std::move(s));
+    }
   }
   return out;
 }
@@ -108,7 +167,7 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
 
   // 2. Self-intersections: any non-adjacent pair of triangles of one tow that meet.
   auto t0 = std::chrono::steady_clock::now();
-  out.self_intersections = self_intersections_from(tows, self);
+  out.self_intersections = self_intersections_from(tows, self, &out.self_contacts);
   std::vector<bool> refused(tows.size(), false);
   for (const SelfIntersection& s : out.self_intersections) refused[s.tow] = true;
   out.timings.self = seconds_since(t0);
@@ -164,6 +223,31 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   report("depth", static_cast<int64_t>(np), static_cast<int64_t>(np));
   out.timings.total = seconds_since(t_start);
   return out;
+}
+
+// Per-pair stages (detect.h): the same steps detect() takes, one pair at a
+// time. Keep them in step with detect() (tests/parallel/distributed_test.cpp
+// compares the two).
+std::vector<PairHit> narrow_phase(const std::vector<Tow>& tows, const TowPairCandidates& c) {
+  return narrow(tows, c);
+}
+
+std::vector<SelfIntersection> self_intersections_of(const std::vector<Tow>& tows,
+                                                    const std::vector<const TowPairCandidates*>& self,
+                                                    std::vector<SelfIntersection>* contacts) {
+  return self_intersections_from(tows, self, contacts);
+}
+
+PairCurves pair_curves(const std::vector<Tow>& tows, int32_t a, int32_t b, std::vector<PairHit> hits,
+                       const DetectOptions& opt) {
+  CurveOptions co;
+  if (!opt.tow_closed.empty()) co.tow_a_closed = opt.tow_closed[a], co.tow_b_closed = opt.tow_closed[b];
+  return build_curves(a, b, tows[a], tows[b], std::move(hits), co);
+}
+
+bool wants_depth(const PairCurves& p, const DetectOptions& opt) {
+  const bool closed = opt.tow_closed.empty() || (opt.tow_closed[p.tow_a] && opt.tow_closed[p.tow_b]);
+  return p.status == PairStatus::kIntersecting && closed;
 }
 
 }  // namespace rve::parallel

@@ -24,10 +24,17 @@ struct DetectOptions {
 };
 
 // A tow that intersects itself: the first few crossing triangle pairs.
+// Only crossings count (a kCrossing pair, or an edge lying in another
+// triangle's plane with the tow's two triangles at that edge on opposite
+// sides of it): a tow that merely touches itself (T-junctions in cut-face
+// fills, coplanar pieces, zero-area slivers) is not refused; those
+// non-adjacent triangle pairs that meet without crossing are counted in
+// `contact_pairs`.
 struct SelfIntersection {
   int32_t tow = -1;
-  int64_t triangle_pairs = 0;                         // intersecting non-adjacent pairs
-  std::vector<std::pair<int32_t, int32_t>> examples;  // up to 10, sorted
+  int64_t triangle_pairs = 0;                         // crossing non-adjacent pairs
+  std::vector<std::pair<int32_t, int32_t>> examples;  // up to 10 crossing pairs, sorted
+  int64_t contact_pairs = 0;                          // meeting without crossing
 };
 
 struct DetectTimings {
@@ -39,7 +46,8 @@ struct DetectResult {
   int64_t candidate_triangle_pairs = 0;
   std::vector<PairCurves> pairs;    // every tow pair with candidates, sorted by (tow_a, tow_b)
   std::vector<Junction> junctions;  // pair indices refer to `pairs`
-  std::vector<SelfIntersection> self_intersections;  // sorted by tow
+  std::vector<SelfIntersection> self_intersections;  // tows that cross themselves, sorted by tow
+  std::vector<SelfIntersection> self_contacts;  // tows that only touch themselves (not refused)
   std::vector<int32_t> skipped_pairs;  // indices into `pairs` left out (a tow self-intersects)
   DetectTimings timings;
 
@@ -62,5 +70,30 @@ using ProgressFn = std::function<void(const std::string& stage, int64_t done, in
 // out of range, non-finite coordinates) naming the tow and element.
 DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt = {},
                     const ProgressFn& progress = {});
+
+// --- The stages of detect() one tow pair at a time (for parallel/distributed.h) ---
+// Each pair's result depends only on the tows, its candidates and `opt`, so
+// pairs may be split over processes; detect() is the reference these match.
+
+// The narrow phase of one tow pair's candidates (tow_a == tow_b: a self
+// pair): the triangle pairs that meet. Reentrant.
+std::vector<PairHit> narrow_phase(const std::vector<Tow>& tows, const TowPairCandidates& c);
+
+// Self-intersections from the candidates of self pairs (tow_a == tow_b, from
+// broad_phase or broad_phase_for_pairs), sorted by tow, as detect() reports
+// them, and in `contacts` (when given) the tows that only touch themselves.
+// Runs on the current TBB arena.
+std::vector<SelfIntersection> self_intersections_of(const std::vector<Tow>& tows,
+                                                    const std::vector<const TowPairCandidates*>& self,
+                                                    std::vector<SelfIntersection>* contacts = nullptr);
+
+// The curves detect() builds for tow pair (a, b) from its hits (no hits for a
+// pair with a self-intersecting tow); max_depth is left 0. Reentrant.
+PairCurves pair_curves(const std::vector<Tow>& tows, int32_t a, int32_t b, std::vector<PairHit> hits,
+                       const DetectOptions& opt);
+
+// Whether detect() computes the penetration depth of `p` (a crossing pair of
+// closed tows).
+bool wants_depth(const PairCurves& p, const DetectOptions& opt);
 
 }  // namespace rve::parallel
