@@ -360,6 +360,7 @@ void check_params(const WeaveParams& p) {
   need(p.overlap > -1 && p.overlap < 1, "overlap must be in (-1, 1)");
   need(p.jitter >= 0 && std::isfinite(p.jitter), "jitter must be >= 0");
   need(p.end_extension >= 0 && std::isfinite(p.end_extension), "end_extension must be >= 0");
+  need(p.periodic_copies == 0 || p.periodic_copies == 1, "periodic_copies must be 0 or 1");
 }
 
 int64_t tow_count(const WeaveParams& p) {

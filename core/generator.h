@@ -105,6 +105,13 @@ struct WeaveParams {
   double jitter = 0;             // amplitude (mm) of the random vertical shift of each crossover; >= 0
   uint64_t seed = 1;             // seed of the jitter
   double end_extension = 0;      // how far warps and wefts run past the domain faces (mm); >= 0
+  // 0: the cell's tows only. 1: also a copy of every tow shifted by each of
+  // the 8 periods (+-x, +-y, and the diagonals): a 3 x 3 block of cells, so
+  // the crossings of tows with their periodic neighbours across the cell's
+  // faces are in the model. Copies follow the cell's tows, shift by shift in
+  // the order (-1,-1), (0,-1), (1,-1), (-1,0), (1,0), (-1,1), (0,1), (1,1),
+  // and are named "<name>@<i>,<j>". The domain stays the cell.
+  int periodic_copies = 0;
 };
 
 // "plain", "twill", "satin", "orthogonal", "interlock" and back. The parser

@@ -170,6 +170,7 @@ std::vector<std::pair<std::string, std::string>> format_params(const WeaveParams
           {"jitter", to_text(p.jitter)},
           {"seed", std::to_string(p.seed)},
           {"end_extension", to_text(p.end_extension)},
+          {"periodic_copies", std::to_string(p.periodic_copies)},
           {"generator", S("rverepair generate")}};
 }
 
@@ -224,6 +225,8 @@ WeaveParams parse_params(const std::vector<std::pair<std::string, std::string>>&
       p.seed = from_text<uint64_t>(k, v);
     else if (k == "end_extension")
       p.end_extension = d();
+    else if (k == "periodic_copies")
+      p.periodic_copies = i();
     else if (k == "generator")
       continue;
     else

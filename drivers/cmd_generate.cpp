@@ -179,6 +179,8 @@ Command register_generate(CLI::App& app, const GlobalOptions& g) {
   add_override(sub, a, "--points-per-section", &WeaveParams::points_per_section, "Points per cross-section");
   add_override(sub, a, "--sections-per-spacing", &WeaveParams::sections_per_spacing, "Sections per spacing");
   add_override(sub, a, "--end-extension", &WeaveParams::end_extension, "Warps and wefts run this far past the domain");
+  add_override(sub, a, "--periodic-copies", &WeaveParams::periodic_copies,
+               "1: add the 8 neighbouring cells' copies of every tow (3 x 3 block; names <tow>@i,j)");
   CLI::Option* section = sub->add_option("--section", a.section, "Cross-section: ellipse, lenticular, power")
                              ->check(CLI::IsMember({"ellipse", "lenticular", "power"}));
   a.overrides.emplace_back(section, [&a](WeaveParams& p) { p.section = parse_section(a.section); });

@@ -27,6 +27,23 @@ Rve generate_rve(const WeaveParams& p) {
     if (e) throw *e;
   }
   rve.domain = weave_domain(p);
+  if (p.periodic_copies == 1) {
+    // The 8 neighbouring cells' copies, shift by shift (see WeaveParams).
+    const Vec3 period = rve.domain.max - rve.domain.min;
+    const std::vector<std::pair<int, int>> shifts = {{-1, -1}, {0, -1}, {1, -1}, {-1, 0},
+                                                     {1, 0},   {-1, 1}, {0, 1},  {1, 1}};
+    rve.tows.resize(size_t(n) * (shifts.size() + 1));
+    tbb::parallel_for(size_t(0), shifts.size() * size_t(n), [&](size_t k) {
+      const auto [si, sj] = shifts[k / size_t(n)];
+      const Tow& base = rve.tows[k % size_t(n)];
+      Tow& copy = rve.tows[size_t(n) + k];
+      copy.name = base.name + "@" + std::to_string(si) + "," + std::to_string(sj);
+      copy.triangles = base.triangles;
+      const Vec3 shift(si * period.x(), sj * period.y(), 0.0);
+      copy.vertices.resize(base.vertices.size());
+      for (size_t v = 0; v < base.vertices.size(); ++v) copy.vertices[v] = base.vertices[v] + shift;
+    });
+  }
   rve.periodic = {true, true, false};
   rve.units = "mm";
   rve.provenance.parameters = format_params(p);

@@ -88,5 +88,53 @@ TEST(GenerateRve, DefaultRveIsAboutOneMillionCleanTriangles) {
   for (const Tow& t : r.tows) EXPECT_TRUE(test::is_closed_manifold_outward(t));
 }
 
+// Periodic copies: 9 x the cell's tows, each copy the base shifted by exactly
+// one period (bit for bit: base + shift), named <tow>@i,j; with tows running
+// past the cell faces, tows cross their neighbours' copies across the faces,
+// and detection finds those pairs.
+TEST(GenerateRve, PeriodicCopiesAreExactShiftsThatCrossTheCellFaces) {
+  WeaveParams p = small(WeaveKind::kPlain);
+  p.warp_count = p.weft_count = 4;
+  p.end_extension = 0.37;  // warps and wefts reach into the neighbours (not symmetric: 0.5 puts
+                          // cap vertices exactly on edges of the crossing tows)
+  const Rve cell = generate_rve(p);
+  p.periodic_copies = 1;
+  const Rve block = generate_rve(p);
+  const size_t n = cell.tows.size();
+  ASSERT_EQ(block.tows.size(), 9 * n);
+  const Vec3 period = cell.domain.max - cell.domain.min;
+  const int shifts[8][2] = {{-1, -1}, {0, -1}, {1, -1}, {-1, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+  for (size_t k = 0; k < 8 * n; ++k) {
+    const Tow& base = cell.tows[k % n];
+    const Tow& copy = block.tows[n + k];
+    const int si = shifts[k / n][0], sj = shifts[k / n][1];
+    EXPECT_EQ(copy.name, base.name + "@" + std::to_string(si) + "," + std::to_string(sj));
+    ASSERT_EQ(copy.triangles, base.triangles);
+    for (size_t v = 0; v < base.vertices.size(); ++v) {
+      ASSERT_EQ(copy.vertices[v], base.vertices[v] + Vec3(si * period.x(), sj * period.y(), 0.0));
+    }
+  }
+  EXPECT_EQ(block.domain.min, cell.domain.min);
+  EXPECT_EQ(block.domain.max, cell.domain.max);
+
+  // Pairs (cell tow, copy of another tow) that cross: a warp of the cell
+  // meets the extended ends of the wefts of the cells beside it, and vice
+  // versa. (A tow and its own shifted copy overlap along their extensions:
+  // coincident surfaces, reported as contact with open curves, each with its
+  // reason.)
+  const DetectResult det = detect(block.tows);
+  int64_t across = 0;
+  for (const PairCurves& pc : det.pairs) {
+    const bool other_tow = size_t(pc.tow_a) % n != size_t(pc.tow_b) % n;
+    if (pc.status == PairStatus::kIntersecting && pc.tow_a < int32_t(n) && pc.tow_b >= int32_t(n) && other_tow) {
+      ++across;
+      EXPECT_EQ(pc.closed_curves(), int64_t(pc.curves.size()))
+          << pc.tow_a << " " << pc.tow_b << ": " << (pc.curves.empty() ? "" : pc.curves[0].open_reason);
+    }
+    for (const Curve& c : pc.curves) EXPECT_TRUE(c.closed || !c.open_reason.empty());
+  }
+  EXPECT_GT(across, 0);
+}
+
 }  // namespace
 }  // namespace rve::parallel
