@@ -16,7 +16,8 @@ Weak scaling: the RVE grows with the cores: `generate --triangles W*C` for C cor
 
 Every point is the best of --repeats runs (by the report's timings_s.total; the median is kept
 too). The per-stage times come from the report's timings_s (read, bvh, broad, narrow, curves,
-depth, self, repair_*, write; nested figures such as timings_s.mpi.* are kept as columns). The
+depth, self, repair_*, write, as stage_<name> columns; nested figures such as timings_s.mpi.* are
+kept as mpi.<name> columns: mpi.ranks > 1 shows the run really was distributed). The
 external wall time (process start, MPI start-up included) is recorded beside them.
 
 Speed-up: strong S(C) = T(1) / T(C); weak (scaled, Gustafson) S(C) = C * T(1) / T(C); ideal is C.
@@ -107,6 +108,7 @@ def machine_info(cli):
         pass
     info["tool_version"] = run_text([cli, "--version"])
     info["git_commit"] = run_text(["git", "-C", REPO, "rev-parse", "--short", "HEAD"])
+    info["git_modified_files"] = len(run_text(["git", "-C", REPO, "status", "--porcelain", "-uno"]).splitlines())
     mpirun = shutil.which("mpirun")
     info["mpirun"] = (run_text([mpirun, "--version"]).splitlines() or [""])[0] if mpirun else None
     return info
@@ -155,6 +157,7 @@ class Study:
         os.makedirs(self.work, exist_ok=True)
         self.rows = []
         self.commands = []
+        self.cache = {}
         self.mpirun = None if args.no_mpi else shutil.which("mpirun")
 
     def generate(self, triangles):
@@ -169,7 +172,13 @@ class Study:
         return path, int(m.get("triangles", triangles)), int(m.get("tows", 0))
 
     def measure(self, rve, ranks, threads):
-        """Best of --repeats runs; returns (best row fields, all totals)."""
+        """Best of --repeats runs (a point shared by several sweeps runs once)."""
+        key = (rve, ranks, threads)
+        if key not in self.cache:
+            self.cache[key] = self.measure_now(rve, ranks, threads)
+        return self.cache[key]
+
+    def measure_now(self, rve, ranks, threads):
         report = os.path.join(self.work, "report.json")
         output = os.path.join(self.work, "out.h5")
         cmd = [self.cli, "-q", "-t", str(threads), self.a.command, rve, "--json", report]
@@ -226,8 +235,8 @@ class Study:
                    "wall_s": round(best["wall_s"], 6), "speedup": round(speedup, 4),
                    "ideal_speedup": cores_used, "efficiency": round(speedup / cores_used, 4),
                    "load_1m": round(best["load_1m"], 2)}
-            for k, v in best["stages"].items():
-                row["stage_" + k] = round(v, 6)
+            for k, v in best["stages"].items():  # nested figures (mpi.ranks, ...) keep their dotted name
+                row[k if "." in k else "stage_" + k] = round(v, 6)
             self.rows.append(row)
 
     def run(self):
