@@ -1,10 +1,15 @@
 // rverepair detect INPUT... [--threads N] [--json FILE] [--curves FILE]
+//
+// Under mpirun with more than one rank the pairs are split over the ranks
+// (parallel/distributed.h); rank 0 alone reports and writes.
 #include "drivers/commands.h"
 #include "drivers/detect_report.h"
 
 #include "io/curves_store.h"
 #include "io/read_inputs.h"
 #include "parallel/detect.h"
+#include "parallel/distributed.h"
+#include "parallel/mpi_context.h"
 
 #include <spdlog/spdlog.h>
 
@@ -26,11 +31,14 @@ struct DetectArgs {
 
 int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   ThreadLimit threads(g.threads);
+  const parallel::MpiContext* mpi = parallel::MpiContext::current();
+  const bool distributed = mpi && mpi->distributed();
   const auto t0 = std::chrono::steady_clock::now();
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;
   in.mesh.split_groups = a.split_groups;
-  Rve rve = io::read_inputs(a.inputs, in);
+  Rve rve;
+  parallel::checked_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
                read_s, threads.threads());
@@ -38,16 +46,27 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   parallel::DetectOptions opt;
   opt.check_self = !a.no_self_check;
   Progress progress(g, "detect", 1);
-  parallel::DetectResult r = parallel::detect(
-      rve.tows, opt, [&](const std::string& stage, int64_t done, int64_t total) {
-        progress.stage(stage, done, total);
-      });
+  auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
+  parallel::DistributedStats stats;
+  parallel::DetectResult r = distributed ? parallel::distributed_detect(*mpi, rve.tows, opt, report, &stats)
+                                         : parallel::detect(rve.tows, opt, report);
   std::vector<double> depth(r.pairs.size(), 0.0);  // per pair, from the depth stage
   for (size_t k = 0; k < r.pairs.size(); ++k) depth[k] = r.pairs[k].max_depth;
   progress.finish();
+  if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
 
   std::vector<std::string> protect = io::expand_inputs(a.inputs);
-  if (!a.json.empty()) write_json(a.json, detect_json(rve, r, depth, read_s), protect);
+  if (!a.json.empty()) {
+    nlohmann::json j = detect_json(rve, r, depth, read_s);
+    if (distributed) {
+      j["timings_s"]["mpi"] = {{"ranks", stats.ranks},
+                               {"plan", stats.plan_seconds},
+                               {"exchange", stats.exchange_seconds},
+                               {"detect_estimate", stats.detect_estimate},
+                               {"detect_busy", stats.detect_busy}};
+    }
+    write_json(a.json, j, protect);
+  }
   if (!a.curves.empty()) as_output([&] { io::write_curves_file(a.curves, r.pairs, protect); });
   if (g.verbosity != Verbosity::kQuiet) std::fputs(detect_table(rve, r, depth, a.all_pairs).c_str(), stdout);
 

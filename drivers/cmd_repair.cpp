@@ -5,6 +5,10 @@
 // and optionally the report as JSON and one mesh file per tow. Exit code 3
 // (findings) when a tow's repair failed, a tow intersects itself, a pair was
 // skipped for either reason, or a curve is open; every other tow is written.
+//
+// Under mpirun with more than one rank, detection and repair are split over
+// the ranks (parallel/distributed.h); rank 0 alone reports and writes, and the
+// files are the same bytes as those of a single process.
 #include "drivers/commands.h"
 #include "drivers/repair_report.h"
 
@@ -12,6 +16,8 @@
 #include "io/read_inputs.h"
 #include "io/repair_store.h"
 #include "parallel/detect.h"
+#include "parallel/distributed.h"
+#include "parallel/mpi_context.h"
 #include "parallel/repair.h"
 
 #include <spdlog/spdlog.h>
@@ -35,18 +41,32 @@ struct RepairArgs {
   int gzip = 0;
 };
 
+// Per-rank figures of a distributed run, under timings_s.mpi of the report.
+nlohmann::json mpi_stats_json(const parallel::DistributedStats& s) {
+  return {{"ranks", s.ranks},
+          {"plan", s.plan_seconds},
+          {"exchange", s.exchange_seconds},
+          {"detect_estimate", s.detect_estimate},
+          {"detect_busy", s.detect_busy},
+          {"repair_estimate", s.repair_estimate},
+          {"repair_busy", s.repair_busy}};
+}
+
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   ThreadLimit threads(g.threads);
+  const parallel::MpiContext* mpi = parallel::MpiContext::current();
+  const bool distributed = mpi && mpi->distributed();
   RepairStageSeconds io_s;
   auto t0 = std::chrono::steady_clock::now();
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;
   in.mesh.split_groups = a.split_groups;
-  Rve rve = io::read_inputs(a.inputs, in);
+  Rve rve;
+  parallel::checked_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
   io_s.read = since(t0);
   spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
                io_s.read, threads.threads());
@@ -55,9 +75,13 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   dopt.check_self = !a.no_self_check;
   Progress progress(g, "repair", 1);
   auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
-  parallel::DetectResult det = parallel::detect(rve.tows, dopt, report);
-  parallel::RepairResult rep = parallel::repair(rve.tows, det, {}, report);
+  parallel::DistributedStats stats;
+  parallel::DetectResult det = distributed ? parallel::distributed_detect(*mpi, rve.tows, dopt, report, &stats)
+                                           : parallel::detect(rve.tows, dopt, report);
+  parallel::RepairResult rep = distributed ? parallel::distributed_repair(*mpi, rve.tows, det, {}, report, &stats)
+                                           : parallel::repair(rve.tows, det, {}, report);
   progress.finish();
+  if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
 
   const nlohmann::json untimed = repair_json_untimed(rve, det, rep);
   const std::string table = repair_table(rve, det, rep);
@@ -104,7 +128,11 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   }
   io_s.write = since(t0);
 
-  if (!a.json.empty()) write_json(a.json, with_timings(untimed, det, rep, io_s), protect);
+  if (!a.json.empty()) {
+    nlohmann::json j = with_timings(untimed, det, rep, io_s);
+    if (distributed) j["timings_s"]["mpi"] = mpi_stats_json(stats);
+    write_json(a.json, j, protect);
+  }
   if (g.verbosity != Verbosity::kQuiet) std::fputs(table.c_str(), stdout);
 
   const int64_t failed = rep.failed_tows();

@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "drivers/cli_common.h"
 #include "drivers/commands.h"
+#include "parallel/mpi_context.h"
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -11,7 +12,9 @@
 #include <exception>
 #include <new>
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
   using namespace rve::cli;
   GlobalOptions g;
   CLI::App app{"rverepair " RVE_VERSION
@@ -45,7 +48,11 @@ int main(int argc, char** argv) {
     return rc == 0 ? kExitOk : kExitUsage;
   }
   g.verbosity = quiet ? Verbosity::kQuiet : verbose ? Verbosity::kVerbose : Verbosity::kNormal;
+  // Under mpirun only rank 0 prints (progress, tables, warnings, errors:
+  // every rank raises the same error, parallel/mpi_context.h).
+  if (!mpi.is_root()) g.verbosity = Verbosity::kQuiet;
   setup_logging(g);
+  if (!mpi.is_root()) spdlog::set_level(spdlog::level::off);
   try {
     for (auto& [sub, cmd] : commands) {
       if (sub->parsed()) return cmd();
@@ -67,4 +74,15 @@ int main(int argc, char** argv) {
     spdlog::error("internal error: {}", e.what());
     return kExitInternal;
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // MPI only when started by mpirun (parallel/mpi_context.h).
+  rve::parallel::MpiContext mpi(&argc, &argv);
+  const int rc = run(argc, argv, mpi);
+  // Every rank ends with the same exit code (rank 0's findings, any rank's
+  // error: all ranks raise the same one, so the largest is the common code).
+  return mpi.max(rc);
 }

@@ -189,6 +189,132 @@ void copy_unchanged(const Tow& in, TowRepair& out) {
   std::iota(out.parent_triangle.begin(), out.parent_triangle.end(), 0);
 }
 
+// What repair() decides from `det` alone before any work: refused tows, the
+// usable pairs and the pair sides of each tow, the pairs skipped so far.
+struct Plan {
+  std::vector<bool> refused;
+  std::vector<std::string> refused_message;  // #tows
+  std::vector<std::vector<TowSide>> sides;   // #tows
+  std::vector<int32_t> usable;
+  std::vector<SkippedRepairPair> skipped_pairs;
+  int64_t contact_pairs = 0;
+};
+
+Plan make_plan(const std::vector<Tow>& tows, const DetectResult& det) {
+  const int32_t nt = static_cast<int32_t>(tows.size());
+  const int32_t np = static_cast<int32_t>(det.pairs.size());
+  Plan plan;
+  plan.refused.assign(nt, false);
+  plan.refused_message.resize(nt);
+  plan.sides.resize(nt);
+  for (const SelfIntersection& s : det.self_intersections) {
+    if (s.tow < 0 || s.tow >= nt) throw Error("self-intersection of tow " + std::to_string(s.tow) + " out of range");
+    plan.refused[s.tow] = true;
+    plan.refused_message[s.tow] = std::to_string(s.triangle_pairs) + " self-intersecting triangle pairs";
+  }
+  for (int32_t k = 0; k < np; ++k) {
+    const PairCurves& pc = det.pairs[k];
+    if (pc.tow_a < 0 || pc.tow_b >= nt || pc.tow_a >= pc.tow_b) {
+      throw Error("detection pair " + std::to_string(k) + " names tows " + std::to_string(pc.tow_a) +
+                  ", " + std::to_string(pc.tow_b) + " (the RVE has " + std::to_string(nt) + ")");
+    }
+    if (plan.refused[pc.tow_a] || plan.refused[pc.tow_b]) {
+      const int32_t t = plan.refused[pc.tow_a] ? pc.tow_a : pc.tow_b;
+      plan.skipped_pairs.push_back({k, "tow " + tow_label(tows, t) + " intersects itself"});
+      continue;
+    }
+    if (pc.status == PairStatus::kContact) {
+      plan.skipped_pairs.push_back({k, "contact only (no crossing curve)"});
+      ++plan.contact_pairs;
+      continue;
+    }
+    if (pc.status != PairStatus::kIntersecting) continue;
+    plan.usable.push_back(k);
+    plan.sides[pc.tow_a].push_back({k, 0});
+    plan.sides[pc.tow_b].push_back({k, 1});
+  }
+  return plan;
+}
+
+// The embed stage of one tow: tr starts as the plan left it (status and
+// message of a refused tow).
+void embed_tow(const Tow& tow, const EmbedInput& in, const EmbedOptions& opt, EmbedWorkspace& ws,
+               TowRepair& tr, EmbedResult& res) {
+  tr.points = static_cast<int64_t>(in.points.size());
+  tr.segments = static_cast<int64_t>(in.segments.size());
+  if (in.points.empty()) {
+    copy_unchanged(tow, tr);
+    return;
+  }
+  embed_curves(tow, in, opt, ws, res);
+  if (res.status != EmbedStatus::kOk) {
+    tr.status = TowRepairStatus::kFailed;
+    tr.message = res.message.empty() ? std::string("embedding failed") : res.message;
+    copy_unchanged(tow, tr);
+    return;
+  }
+  tr.status = TowRepairStatus::kRepaired;
+  tr.mesh = std::move(res.mesh);
+  tr.mesh.name = tow.name;
+  tr.parent_triangle = std::move(res.parent_triangle);
+  tr.inserted_vertices = res.inserted_vertices;
+  tr.crossing_vertices = res.crossing_vertices;
+  tr.retriangulated_triangles = res.retriangulated_triangles;
+}
+
+void measure_quality(TowRepair& tr, QualityMetrics& m) {
+  if (tr.mesh.triangles.empty()) return;
+  m.compute(tr.mesh);
+  const QualitySummary q = m.summarize();
+  tr.min_angle_deg = q.min_angle.min;
+  tr.max_aspect_ratio = q.aspect.max;
+}
+
+// Gathers the embed inputs of the tows with want[t] (and fills `local` for
+// their pair sides).
+std::vector<EmbedInput> gather_tows(const DetectResult& det, const Plan& plan,
+                                    const std::vector<char>& want, std::vector<PairLocal>& local) {
+  const int32_t nt = static_cast<int32_t>(plan.sides.size());
+  std::vector<EmbedInput> inputs(nt);
+  tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
+    for (int32_t t = r.begin(); t != r.end(); ++t) {
+      if (want[t] && !plan.sides[t].empty()) inputs[t] = gather_tow(det.pairs, plan.sides[t], local);
+    }
+  });
+  return inputs;
+}
+
+// Stage 3 of repair(): the constraints of every usable pair whose two tows
+// were repaired; `results` holds each repaired tow's point_vertex and chains.
+void constraints_stage(const std::vector<Tow>& tows, const DetectResult& det, Plan& plan,
+                       const std::vector<PairLocal>& local, const std::vector<EmbedResult>& results,
+                       RepairResult& out) {
+  std::vector<int32_t> done_pairs;
+  for (int32_t k : plan.usable) {
+    const PairCurves& pc = det.pairs[k];
+    const TowRepair& a = out.tows[pc.tow_a];
+    const TowRepair& b = out.tows[pc.tow_b];
+    if (a.status == TowRepairStatus::kRepaired && b.status == TowRepairStatus::kRepaired) {
+      done_pairs.push_back(k);
+    } else {
+      const int32_t t = a.status != TowRepairStatus::kRepaired ? pc.tow_a : pc.tow_b;
+      out.skipped_pairs.push_back({k, "repair of tow " + tow_label(tows, t) + " failed"});
+    }
+  }
+  std::sort(out.skipped_pairs.begin(), out.skipped_pairs.end(),
+            [](const SkippedRepairPair& x, const SkippedRepairPair& y) { return x.pair < y.pair; });
+  out.constraints.resize(done_pairs.size());
+  out.constraint_pair = done_pairs;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, done_pairs.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      const PairCurves& pc = det.pairs[done_pairs[i]];
+      const std::string where = "tows " + tow_label(tows, pc.tow_a) + " and " + tow_label(tows, pc.tow_b);
+      out.constraints[i] = build_constraints(pc, local[done_pairs[i]], results[pc.tow_a], results[pc.tow_b],
+                                             out.tows[pc.tow_a].mesh, out.tows[pc.tow_b].mesh, where);
+    }
+  });
+}
+
 }  // namespace
 
 const char* tow_repair_status_name(TowRepairStatus s) {
@@ -238,47 +364,20 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   out.tows.resize(nt);
 
   // Which pairs are usable, which tows are refused.
-  std::vector<bool> refused(nt, false);
-  for (const SelfIntersection& s : det.self_intersections) {
-    if (s.tow < 0 || s.tow >= nt) throw Error("self-intersection of tow " + std::to_string(s.tow) + " out of range");
-    refused[s.tow] = true;
-    out.tows[s.tow].status = TowRepairStatus::kRefused;
-    out.tows[s.tow].message = std::to_string(s.triangle_pairs) + " self-intersecting triangle pairs";
+  Plan plan = make_plan(tows, det);
+  for (int32_t t = 0; t < nt; ++t) {
+    if (!plan.refused[t]) continue;
+    out.tows[t].status = TowRepairStatus::kRefused;
+    out.tows[t].message = plan.refused_message[t];
   }
-  std::vector<std::vector<TowSide>> sides(nt);
-  std::vector<int32_t> usable;
-  for (int32_t k = 0; k < np; ++k) {
-    const PairCurves& pc = det.pairs[k];
-    if (pc.tow_a < 0 || pc.tow_b >= nt || pc.tow_a >= pc.tow_b) {
-      throw Error("detection pair " + std::to_string(k) + " names tows " + std::to_string(pc.tow_a) +
-                  ", " + std::to_string(pc.tow_b) + " (the RVE has " + std::to_string(nt) + ")");
-    }
-    if (refused[pc.tow_a] || refused[pc.tow_b]) {
-      const int32_t t = refused[pc.tow_a] ? pc.tow_a : pc.tow_b;
-      out.skipped_pairs.push_back({k, "tow " + tow_label(tows, t) + " intersects itself"});
-      continue;
-    }
-    if (pc.status == PairStatus::kContact) {
-      out.skipped_pairs.push_back({k, "contact only (no crossing curve)"});
-      ++out.contact_pairs;
-      continue;
-    }
-    if (pc.status != PairStatus::kIntersecting) continue;
-    usable.push_back(k);
-    sides[pc.tow_a].push_back({k, 0});
-    sides[pc.tow_b].push_back({k, 1});
-  }
+  out.skipped_pairs = std::move(plan.skipped_pairs);
+  out.contact_pairs = plan.contact_pairs;
 
   // 1. Gather.
   report("repair: gather", 0, nt);
   auto t0 = std::chrono::steady_clock::now();
   std::vector<PairLocal> local(np);
-  std::vector<EmbedInput> inputs(nt);
-  tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
-    for (int32_t t = r.begin(); t != r.end(); ++t) {
-      if (!sides[t].empty()) inputs[t] = gather_tow(det.pairs, sides[t], local);
-    }
-  });
+  std::vector<EmbedInput> inputs = gather_tows(det, plan, std::vector<char>(nt, 1), local);
   out.timings.gather = seconds_since(t0);
   report("repair: gather", nt, nt);
 
@@ -301,28 +400,7 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
     for (int32_t i = r.begin(); i != r.end(); ++i) {
       const int32_t t = order[i];
-      TowRepair& tr = out.tows[t];
-      tr.points = static_cast<int64_t>(inputs[t].points.size());
-      tr.segments = static_cast<int64_t>(inputs[t].segments.size());
-      if (inputs[t].points.empty()) {
-        copy_unchanged(tows[t], tr);
-        continue;
-      }
-      EmbedResult& res = results[t];
-      embed_curves(tows[t], inputs[t], opt.embed, workspaces.local(), res);
-      if (res.status != EmbedStatus::kOk) {
-        tr.status = TowRepairStatus::kFailed;
-        tr.message = res.message.empty() ? std::string("embedding failed") : res.message;
-        copy_unchanged(tows[t], tr);
-        continue;
-      }
-      tr.status = TowRepairStatus::kRepaired;
-      tr.mesh = std::move(res.mesh);
-      tr.mesh.name = tows[t].name;
-      tr.parent_triangle = std::move(res.parent_triangle);
-      tr.inserted_vertices = res.inserted_vertices;
-      tr.crossing_vertices = res.crossing_vertices;
-      tr.retriangulated_triangles = res.retriangulated_triangles;
+      embed_tow(tows[t], inputs[t], opt.embed, workspaces.local(), out.tows[t], results[t]);
     }
   });
   inputs.clear();
@@ -331,34 +409,11 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   report("repair: sub-meshing", nt, nt);
 
   // 3. Constraints of every usable pair whose two tows were repaired.
-  report("repair: constraints", 0, static_cast<int64_t>(usable.size()));
+  report("repair: constraints", 0, static_cast<int64_t>(plan.usable.size()));
   t0 = std::chrono::steady_clock::now();
-  std::vector<int32_t> done_pairs;
-  for (int32_t k : usable) {
-    const PairCurves& pc = det.pairs[k];
-    const TowRepair& a = out.tows[pc.tow_a];
-    const TowRepair& b = out.tows[pc.tow_b];
-    if (a.status == TowRepairStatus::kRepaired && b.status == TowRepairStatus::kRepaired) {
-      done_pairs.push_back(k);
-    } else {
-      const int32_t t = a.status != TowRepairStatus::kRepaired ? pc.tow_a : pc.tow_b;
-      out.skipped_pairs.push_back({k, "repair of tow " + tow_label(tows, t) + " failed"});
-    }
-  }
-  std::sort(out.skipped_pairs.begin(), out.skipped_pairs.end(),
-            [](const SkippedRepairPair& x, const SkippedRepairPair& y) { return x.pair < y.pair; });
-  out.constraints.resize(done_pairs.size());
-  out.constraint_pair = done_pairs;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, done_pairs.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      const PairCurves& pc = det.pairs[done_pairs[i]];
-      const std::string where = "tows " + tow_label(tows, pc.tow_a) + " and " + tow_label(tows, pc.tow_b);
-      out.constraints[i] = build_constraints(pc, local[done_pairs[i]], results[pc.tow_a], results[pc.tow_b],
-                                             out.tows[pc.tow_a].mesh, out.tows[pc.tow_b].mesh, where);
-    }
-  });
+  constraints_stage(tows, det, plan, local, results, out);
   out.timings.constraints = seconds_since(t0);
-  report("repair: constraints", static_cast<int64_t>(usable.size()), static_cast<int64_t>(usable.size()));
+  report("repair: constraints", static_cast<int64_t>(plan.usable.size()), static_cast<int64_t>(plan.usable.size()));
   results.clear();
 
   // 4. Quality of the output.
@@ -367,19 +422,98 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
     t0 = std::chrono::steady_clock::now();
     tbb::enumerable_thread_specific<QualityMetrics> metrics;
     tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
-      for (int32_t t = r.begin(); t != r.end(); ++t) {
-        TowRepair& tr = out.tows[t];
-        if (tr.mesh.triangles.empty()) continue;
-        QualityMetrics& m = metrics.local();
-        m.compute(tr.mesh);
-        const QualitySummary q = m.summarize();
-        tr.min_angle_deg = q.min_angle.min;
-        tr.max_aspect_ratio = q.aspect.max;
-      }
+      for (int32_t t = r.begin(); t != r.end(); ++t) measure_quality(out.tows[t], metrics.local());
     });
     out.timings.quality = seconds_since(t0);
     report("repair: quality", nt, nt);
   }
+  out.timings.total = seconds_since(t_start);
+  return out;
+}
+
+std::vector<TowEmbedding> repair_tows(const std::vector<Tow>& tows, const DetectResult& det,
+                                      const std::vector<int32_t>& which, const RepairOptions& opt) {
+  const int32_t nt = static_cast<int32_t>(tows.size());
+  Plan plan = make_plan(tows, det);
+  std::vector<char> want(nt, 0);
+  for (int32_t t : which) {
+    if (t < 0 || t >= nt) throw Error("tow " + std::to_string(t) + " out of range (the RVE has " + std::to_string(nt) + ")");
+    if (want[t]) throw Error("tow " + std::to_string(t) + " listed twice");
+    want[t] = 1;
+  }
+  std::vector<PairLocal> local(det.pairs.size());
+  std::vector<EmbedInput> inputs = gather_tows(det, plan, want, local);
+  std::vector<TowEmbedding> out(which.size());
+  // Largest first, as in repair() (scheduling only).
+  std::vector<size_t> order(which.size());
+  std::iota(order.begin(), order.end(), size_t(0));
+  auto cost = [&](size_t i) {
+    return static_cast<int64_t>(tows[which[i]].triangles.size() + inputs[which[i]].points.size());
+  };
+  std::sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+    return cost(x) != cost(y) ? cost(x) > cost(y) : x < y;
+  });
+  tbb::enumerable_thread_specific<EmbedWorkspace> workspaces;
+  tbb::enumerable_thread_specific<QualityMetrics> metrics;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, order.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      TowEmbedding& e = out[order[i]];
+      e.tow = which[order[i]];
+      if (plan.refused[e.tow]) {
+        e.repair.status = TowRepairStatus::kRefused;
+        e.repair.message = plan.refused_message[e.tow];
+      }
+      EmbedResult res;
+      embed_tow(tows[e.tow], inputs[e.tow], opt.embed, workspaces.local(), e.repair, res);
+      inputs[e.tow] = EmbedInput();  // free early
+      if (e.repair.status == TowRepairStatus::kRepaired) {
+        e.point_vertex = std::move(res.point_vertex);
+        e.segment_chain_offsets = std::move(res.segment_chain_offsets);
+        e.segment_chain_vertices = std::move(res.segment_chain_vertices);
+      }
+      if (opt.compute_quality) measure_quality(e.repair, metrics.local());
+    }
+  });
+  return out;
+}
+
+RepairResult repair_from_embeddings(const std::vector<Tow>& tows, const DetectResult& det,
+                                    std::vector<TowEmbedding> embeddings, const ProgressFn& progress) {
+  const auto t_start = std::chrono::steady_clock::now();
+  const int32_t nt = static_cast<int32_t>(tows.size());
+  RepairResult out;
+  out.tows.resize(nt);
+  Plan plan = make_plan(tows, det);
+  out.skipped_pairs = std::move(plan.skipped_pairs);
+  out.contact_pairs = plan.contact_pairs;
+  std::vector<char> seen(nt, 0);
+  std::vector<EmbedResult> results(nt);
+  for (TowEmbedding& e : embeddings) {
+    if (e.tow < 0 || e.tow >= nt || seen[e.tow]) {
+      throw Error("embedding of tow " + std::to_string(e.tow) + " out of range or given twice");
+    }
+    seen[e.tow] = 1;
+    out.tows[e.tow] = std::move(e.repair);
+    results[e.tow].point_vertex = std::move(e.point_vertex);
+    results[e.tow].segment_chain_offsets = std::move(e.segment_chain_offsets);
+    results[e.tow].segment_chain_vertices = std::move(e.segment_chain_vertices);
+  }
+  if (std::count(seen.begin(), seen.end(), 0) > 0) throw Error("an embedding is missing for some tow");
+  embeddings.clear();
+
+  // The pair-local point numbering of every usable pair (the gather of
+  // repair(), whose embed inputs are dropped here).
+  auto t0 = std::chrono::steady_clock::now();
+  std::vector<PairLocal> local(det.pairs.size());
+  gather_tows(det, plan, std::vector<char>(nt, 1), local);
+  out.timings.gather = seconds_since(t0);
+
+  const auto nu = static_cast<int64_t>(plan.usable.size());
+  if (progress) progress("repair: constraints", 0, nu);
+  t0 = std::chrono::steady_clock::now();
+  constraints_stage(tows, det, plan, local, results, out);
+  out.timings.constraints = seconds_since(t0);
+  if (progress) progress("repair: constraints", nu, nu);
   out.timings.total = seconds_since(t_start);
   return out;
 }

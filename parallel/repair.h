@@ -94,6 +94,38 @@ struct RepairResult {
   double max_aspect_ratio() const;  // over all output tows
 };
 
+// --- The stages of repair() one tow at a time (for parallel/distributed.h) ---
+//
+// Each tow's embedding depends only on `tows` and `det`, so the tows may be
+// split over processes: repair_from_embeddings(tows, det, E) with E the
+// embeddings of every tow from any split of repair_tows calls gives exactly
+// what repair(tows, det, opt) gives (timings aside).
+
+// One tow's embedding and what the constraints of its pairs need from it.
+struct TowEmbedding {
+  int32_t tow = -1;
+  TowRepair repair;                            // as RepairResult::tows[tow] (quality included)
+  std::vector<int32_t> point_vertex;           // EmbedResult's (kRepaired only; else empty)
+  std::vector<int64_t> segment_chain_offsets;  // EmbedResult's
+  std::vector<int32_t> segment_chain_vertices; // EmbedResult's
+};
+
+// Embeds (and, with opt.compute_quality, measures) the tows `which`
+// (distinct indices, any order) as repair() does: one entry per listed tow,
+// in the order of `which`. Runs on the current TBB arena. Throws like
+// repair() when `det` does not match `tows`, or on an index out of range.
+std::vector<TowEmbedding> repair_tows(const std::vector<Tow>& tows, const DetectResult& det,
+                                      const std::vector<int32_t>& which,
+                                      const RepairOptions& opt = {});
+
+// The rest of repair() from the embeddings of every tow (#tows entries, each
+// tow once, any order; moved from): constraints and skipped pairs.
+// timings.embed and timings.quality are left 0 (the caller measured them).
+// Throws rve::Error when a tow is missing or listed twice, and like repair().
+RepairResult repair_from_embeddings(const std::vector<Tow>& tows, const DetectResult& det,
+                                    std::vector<TowEmbedding> embeddings,
+                                    const ProgressFn& progress = {});
+
 // Repairs `tows` along the curves of `det` (detect() on the same tows).
 // Runs on the current TBB arena; `progress` is called from the calling thread
 // between stages. Throws rve::Error when `det` does not match `tows` (a pair

@@ -1,0 +1,138 @@
+// Detection and repair split over MPI ranks (`mpirun -np K rverepair ...`),
+// built from the per-pair and per-tow stages of parallel/detect.h and
+// parallel/repair.h. The result is exactly what detect() and repair() give in
+// one process, for any K (tests/parallel/distributed_test.cpp simulates the
+// ranks in one process and compares field by field; tests/drivers/mpi_test.cpp
+// compares the CLI's files under mpirun).
+//
+// Design (measured on the 1.2 M-triangle default generated RVE, see
+// plan_detect for the cost model):
+// - Every rank reads the whole input. Reading is a few percent of the run,
+//   and every rank then has the tow boxes and any tow a pair needs without
+//   shipping meshes around.
+// - Detection: the items are the self pairs (t, t) and the pairs of distinct
+//   tows whose boxes overlap (all ranks compute the same list from the
+//   boxes). Each gets an estimated cost; a deterministic greedy longest-
+//   processing-time assignment gives each item to the rank where it adds the
+//   least, counting the one-time cost of a tow's BVH and depth tree on a rank
+//   that does not have the tow yet (so pairs of one tow cluster on one rank
+//   and the BVH work is not repeated on every rank). Each rank runs broad
+//   phase, narrow phase, curves and depth for its items only.
+// - Refusal (a self-intersecting tow) is known only once every rank's
+//   self-check is in; instead of a barrier between the self-check and the
+//   pairs, pairs are computed speculatively and those of refused tows are
+//   rebuilt without hits in the merge (as detect() builds them). Self-
+//   intersections are rare, so this wastes nothing in the normal case and
+//   saves one synchronisation.
+// - One exchange: every rank's pairs and self-intersections, as bytes
+//   (parallel/serialize.h), to every rank (allgather: each rank needs the
+//   pairs of its tows for the repair). The merge sorts by (tow_a, tow_b)
+//   exactly as detect() orders its pairs, then junctions and skipped pairs.
+// - Repair: tows go to ranks by estimated embedding cost (greedy LPT); each
+//   rank gathers, embeds and measures its tows; the embeddings go to rank 0
+//   (gather), which derives the constraints (a small share of the time) and
+//   writes the one HDF5 file.
+// - One writer, not parallel HDF5: Debian's libhdf5-dev is the serial build;
+//   the file is written in ~0.1 s per 10^6 triangles (a single stream at
+//   ~1.5 GB/s, chunked, uncompressed), faster than the gather itself, and
+//   collective parallel HDF5 on one node would share the same disk. Rank 0
+//   already needs every tow for the constraints, so gathering costs nothing
+//   extra.
+//
+// Errors: each stage catches on every rank and checks collectively
+// (MpiContext::check), so an error on any rank ends every rank with the same
+// exception (and exit code) instead of a hang.
+#pragma once
+
+#include "core/rve.h"
+#include "parallel/broad_phase.h"
+#include "parallel/detect.h"
+#include "parallel/repair.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace rve::parallel {
+
+class MpiContext;
+
+// --- Detection ----------------------------------------------------------------
+
+struct DetectPlan {
+  int ranks = 1;
+  std::vector<TowPair> items;  // self pairs (t, t) and box pairs (a < b), sorted
+  std::vector<double> cost;    // #items: estimated seconds of the item's own work
+  std::vector<int32_t> rank;   // #items: the rank that runs it
+  std::vector<double> load;    // #ranks: estimated seconds, setup included
+  int64_t candidate_tow_pairs = 0;  // box pairs of distinct tows with triangles on both sides
+};
+
+// The same plan on every rank for the same tows, options and rank count.
+// Checks every tow as broad_phase() does (same errors: index out of range,
+// coordinate not finite or beyond float range), so a bad input fails on every
+// rank alike.
+DetectPlan plan_detect(const std::vector<Tow>& tows, const DetectOptions& opt, int ranks);
+
+// The items of `rank`, sorted.
+std::vector<TowPair> share_of(const DetectPlan& plan, int rank);
+
+// What one rank found.
+struct DetectShare {
+  std::vector<PairCurves> pairs;               // its pairs with candidates, sorted, depth set
+  std::vector<SelfIntersection> self;          // its tows that intersect themselves, sorted
+  std::vector<SelfIntersection> self_contacts; // its tows that only touch themselves, sorted
+  int64_t candidate_tow_pairs = 0;             // broad_phase_for_pairs' count
+  int64_t candidate_triangle_pairs = 0;        // of its pairs of distinct tows
+  DetectTimings timings;                       // its stages (total: the whole share)
+};
+
+// Runs the share of `rank` on the current TBB arena. `progress` as for detect().
+DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
+                         const DetectPlan& plan, int rank, const ProgressFn& progress = {});
+
+std::vector<char> serialize_share(const DetectShare& s);
+DetectShare deserialize_share(const std::vector<char>& bytes);  // throws rve::Error if malformed
+
+// detect()'s result from the shares of every rank of one plan (moved from).
+// Timings: per stage the largest over the shares; total is left 0.
+DetectResult merge_detect(const std::vector<Tow>& tows, const DetectOptions& opt,
+                          std::vector<DetectShare> shares);
+
+// --- Repair -------------------------------------------------------------------
+
+struct RepairPlan {
+  std::vector<double> cost;   // #tows: estimated seconds
+  std::vector<int32_t> rank;  // #tows
+  std::vector<double> load;   // #ranks
+};
+
+// Tows over ranks by estimated cost (greedy LPT); the same on every rank.
+RepairPlan plan_repair(const std::vector<Tow>& tows, const DetectResult& det, int ranks);
+
+// The tows of `rank`, ascending.
+std::vector<int32_t> tows_of(const RepairPlan& plan, int rank);
+
+// --- Under MPI ------------------------------------------------------------------
+
+// Per-rank figures of a distributed run (for the report and load balance).
+struct DistributedStats {
+  int ranks = 1;
+  std::vector<double> detect_estimate, detect_busy;  // #ranks: plan load, measured share time
+  std::vector<double> repair_estimate, repair_busy;  // #ranks
+  double plan_seconds = 0;      // plans (every rank, the same work)
+  double exchange_seconds = 0;  // waiting + sending + merging (this rank)
+};
+
+// detect() over the ranks of `mpi` (collective). Every rank returns the full
+// result. Throws on every rank when any rank fails (see MpiContext::check).
+DetectResult distributed_detect(const MpiContext& mpi, const std::vector<Tow>& tows,
+                                const DetectOptions& opt = {}, const ProgressFn& progress = {},
+                                DistributedStats* stats = nullptr);
+
+// repair() over the ranks of `mpi` (collective) with `det` from
+// distributed_detect. Rank 0 returns the full result; the others an empty one.
+RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& tows,
+                                const DetectResult& det, const RepairOptions& opt = {},
+                                const ProgressFn& progress = {}, DistributedStats* stats = nullptr);
+
+}  // namespace rve::parallel

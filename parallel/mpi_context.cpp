@@ -1,0 +1,173 @@
+// MPI calls of the project. Messages are byte buffers sent in chunks of at
+// most 1 GiB (MPI counts are int), by broadcast from each rank in turn
+// (allgather) or point to point (gather); for the few ranks and few messages
+// per run here that costs the same as MPI_Allgatherv and has no 2 GiB limit.
+// MPI errors use the default handler (MPI_ERRORS_ARE_FATAL): the job aborts,
+// it does not hang.
+//
+// Waiting ranks sleep: every collective is non-blocking, completed by
+// MPI_Test with a sleep that backs off from 20 us to 1 ms. A blocking call
+// spins at 100 % CPU, and on a node shared by several ranks (or with other
+// jobs) the spinning rank takes the core of the rank it waits for: measured
+// on 2 cores with 2 ranks and other load, the spinning version was slower
+// than one rank. The cost is at most ~1 ms per collective, a few per run.
+#include "parallel/mpi_context.h"
+
+#include "core/error.h"
+#include "parallel/serialize.h"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <thread>
+
+namespace rve::parallel {
+
+namespace {
+
+const MpiContext* g_current = nullptr;
+
+constexpr size_t kChunk = size_t(1) << 30;
+
+bool launched_by_mpirun() {
+  return std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr || std::getenv("PMIX_RANK") != nullptr;
+}
+
+// Completes `request`, sleeping between tests (see the top of the file).
+void wait_for(MPI_Request& request) {
+  auto pause = std::chrono::microseconds(20);
+  for (;;) {
+    int done = 0;
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) return;
+    std::this_thread::sleep_for(pause);
+    pause = std::min(pause * 2, std::chrono::microseconds(1000));
+  }
+}
+
+void bcast(void* data, int count, MPI_Datatype type, int root) {
+  MPI_Request request;
+  MPI_Ibcast(data, count, type, root, MPI_COMM_WORLD, &request);
+  wait_for(request);
+}
+
+template <class T>
+T allreduce(T value, MPI_Datatype type, MPI_Op op) {
+  T out = value;
+  MPI_Request request;
+  MPI_Iallreduce(&value, &out, 1, type, op, MPI_COMM_WORLD, &request);
+  wait_for(request);
+  return out;
+}
+
+void bcast_bytes(std::vector<char>& bytes, int root, int rank) {
+  uint64_t n = bytes.size();
+  bcast(&n, 1, MPI_UINT64_T, root);
+  if (rank != root) bytes.resize(n);
+  for (size_t at = 0; at < n; at += kChunk) {
+    const int len = static_cast<int>(std::min(kChunk, n - at));
+    bcast(bytes.data() + at, len, MPI_BYTE, root);
+  }
+}
+
+void send(const void* data, int count, MPI_Datatype type, int to, int tag) {
+  MPI_Request request;
+  MPI_Isend(data, count, type, to, tag, MPI_COMM_WORLD, &request);
+  wait_for(request);
+}
+
+void recv(void* data, int count, MPI_Datatype type, int from, int tag) {
+  MPI_Request request;
+  MPI_Irecv(data, count, type, from, tag, MPI_COMM_WORLD, &request);
+  wait_for(request);
+}
+
+}  // namespace
+
+MpiContext::MpiContext(int* argc, char*** argv) {
+  if (g_current) throw Error("more than one MpiContext in the process");
+  if (launched_by_mpirun()) {
+    int provided = 0;
+    MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+    initialised_ = true;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  }
+  g_current = this;
+}
+
+MpiContext::~MpiContext() {
+  g_current = nullptr;
+  if (initialised_) MPI_Finalize();
+}
+
+const MpiContext* MpiContext::current() { return g_current; }
+
+void MpiContext::check(std::exception_ptr local) const {
+  if (!distributed()) {
+    if (local) std::rethrow_exception(local);
+    return;
+  }
+  const int first = allreduce(local ? rank_ : size_, MPI_INT, MPI_MIN);
+  if (first == size_) return;
+  std::vector<char> bytes;
+  if (rank_ == first) bytes = serialize_exception(local);
+  bcast_bytes(bytes, first, rank_);
+  if (rank_ == first) std::rethrow_exception(local);
+  throw_serialized_exception(bytes);
+}
+
+std::vector<std::vector<char>> MpiContext::allgather(const std::vector<char>& mine) const {
+  std::vector<std::vector<char>> all(size_);
+  for (int r = 0; r < size_; ++r) {
+    if (r == rank_) all[r] = mine;
+    if (distributed()) bcast_bytes(all[r], r, rank_);
+  }
+  return all;
+}
+
+std::vector<std::vector<char>> MpiContext::gather(const std::vector<char>& mine, int root) const {
+  std::vector<std::vector<char>> all;
+  if (!distributed()) {
+    all.push_back(mine);
+    return all;
+  }
+  const int tag = 7;
+  if (rank_ != root) {
+    uint64_t n = mine.size();
+    send(&n, 1, MPI_UINT64_T, root, tag);
+    for (size_t at = 0; at < n; at += kChunk) {
+      const int len = static_cast<int>(std::min(kChunk, n - at));
+      send(mine.data() + at, len, MPI_BYTE, root, tag);
+    }
+    return all;
+  }
+  all.resize(size_);
+  for (int r = 0; r < size_; ++r) {
+    if (r == root) {
+      all[r] = mine;
+      continue;
+    }
+    uint64_t n = 0;
+    recv(&n, 1, MPI_UINT64_T, r, tag);
+    all[r].resize(n);
+    for (size_t at = 0; at < n; at += kChunk) {
+      const int len = static_cast<int>(std::min(kChunk, n - at));
+      recv(all[r].data() + at, len, MPI_BYTE, r, tag);
+    }
+  }
+  return all;
+}
+
+int MpiContext::max(int value) const {
+  return distributed() ? allreduce(value, MPI_INT, MPI_MAX) : value;
+}
+
+double MpiContext::max(double value) const {
+  return distributed() ? allreduce(value, MPI_DOUBLE, MPI_MAX) : value;
+}
+
+}  // namespace rve::parallel

@@ -1,0 +1,81 @@
+// The MPI environment of one rverepair process, and the few collectives the
+// distributed pipeline needs (parallel/distributed.h). mpi.h stays in the
+// .cpp: nothing else in the project sees MPI types.
+//
+// MPI is initialised only when the process was started by mpirun (OpenMPI
+// sets OMPI_COMM_WORLD_SIZE, PMIx launchers PMIX_RANK), so the plain binary
+// runs without an MPI runtime and with no MPI start-up cost. Threads: TBB
+// workers never call MPI; the thread that made the context makes every call
+// (MPI_THREAD_FUNNELED).
+//
+// Every collective must be called by every rank in the same order. Errors:
+// each distributed stage catches what it throws and calls check(), so a
+// failure on one rank is raised on every rank at the same point and the job
+// ends with one exit code instead of hanging in the next collective.
+//
+// Thread-safety: call from the thread that created the context.
+#pragma once
+
+#include <exception>
+#include <vector>
+
+namespace rve::parallel {
+
+class MpiContext {
+ public:
+  // Initialises MPI when launched by mpirun; otherwise a 1-rank context that
+  // touches no MPI function. At most one context per process.
+  MpiContext(int* argc, char*** argv);
+  ~MpiContext();  // MPI_Finalize when it initialised MPI
+  MpiContext(const MpiContext&) = delete;
+  MpiContext& operator=(const MpiContext&) = delete;
+
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+  bool is_root() const { return rank_ == 0; }
+  bool distributed() const { return size_ > 1; }
+
+  // The live context of the process (null when none was created).
+  static const MpiContext* current();
+
+  // Collective. When any rank passes a non-null `local` (the exception it
+  // caught in this stage), every rank throws: the lowest such rank rethrows
+  // its own exception; the others throw a copy (parallel/serialize.h: an
+  // rve::Error with the same message and context, std::bad_alloc, or
+  // std::runtime_error). Returns normally when no rank failed.
+  void check(std::exception_ptr local) const;
+
+  // Collective: every rank's bytes, indexed by rank, on every rank.
+  std::vector<std::vector<char>> allgather(const std::vector<char>& mine) const;
+
+  // Collective: every rank's bytes on rank `root` (others get an empty list).
+  std::vector<std::vector<char>> gather(const std::vector<char>& mine, int root) const;
+
+  // Collective: the largest of the ranks' values, on every rank.
+  int max(int value) const;
+  double max(double value) const;
+
+ private:
+  int rank_ = 0;
+  int size_ = 1;
+  bool initialised_ = false;
+};
+
+// Runs `stage` and, when `mpi` is distributed, checks it on every rank (see
+// MpiContext::check); otherwise lets its exception through unchanged.
+template <class F>
+void checked_stage(const MpiContext* mpi, F&& stage) {
+  if (!mpi || !mpi->distributed()) {
+    stage();
+    return;
+  }
+  std::exception_ptr error;
+  try {
+    stage();
+  } catch (...) {
+    error = std::current_exception();
+  }
+  mpi->check(error);
+}
+
+}  // namespace rve::parallel
