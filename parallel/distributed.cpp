@@ -502,9 +502,10 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
   checked_stage(&mpi, [&] { plan = plan_repair(tows, det, mpi.size()); });
   const double plan_s = seconds_since(t0);
 
-  // Rank 0 keeps its own embeddings as they are; the others send theirs as
-  // bytes (copies of ~40 bytes per output triangle, and fresh pages to touch:
-  // not worth doing for the rank that needs them anyway).
+  // Rank 0 keeps its own embeddings as they are; the others send theirs
+  // relative to the input tows, which rank 0 has (serialize.h: new vertices
+  // and sub-triangles only; the whole meshes took ~0.2 s of 2.2 on the
+  // default RVE at 2 ranks).
   report("repair: sub-meshing", 0, nt);
   std::vector<TowEmbedding> own;
   std::vector<char> mine;
@@ -517,7 +518,7 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
     w.pod(embed_s);
     if (!mpi.is_root()) {
       w.pod(static_cast<uint64_t>(own.size()));
-      for (const TowEmbedding& x : own) write_tow_embedding(w, x);
+      for (const TowEmbedding& x : own) write_tow_embedding_delta(w, x, tows[x.tow]);
       own.clear();
       own.shrink_to_fit();
     }
@@ -540,7 +541,7 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
       busy[r] = rd.pod<double>();
       if (r != 0) {
         const uint64_t n = rd.count(1);
-        for (uint64_t i = 0; i < n; ++i) embeddings.push_back(read_tow_embedding(rd));
+        for (uint64_t i = 0; i < n; ++i) embeddings.push_back(read_tow_embedding_delta(rd, tows));
       }
       if (!rd.at_end()) throw Error("repair share: trailing bytes");
       std::vector<char>().swap(all[r]);

@@ -244,6 +244,138 @@ TowEmbedding read_tow_embedding(ByteReader& r) {
   return e;
 }
 
+namespace {
+
+enum class MeshForm : int8_t { kWhole = 0, kInput = 1, kDelta = 2 };
+
+bool same_vertices(const std::vector<Vec3>& mesh, const std::vector<Vec3>& input) {
+  return mesh.size() >= input.size() &&
+         (input.empty() || std::memcmp(mesh.data(), input.data(), input.size() * sizeof(Vec3)) == 0);
+}
+
+// The number of leading untouched input triangles of a repaired mesh, or -1
+// when the mesh does not have the form of core/embed.h.
+int64_t untouched_prefix(const TowRepair& t, const Tow& input) {
+  const int64_t fin = static_cast<int64_t>(input.triangles.size());
+  const int64_t u = fin - t.retriangulated_triangles;
+  if (u < 0 || u > static_cast<int64_t>(t.mesh.triangles.size()) ||
+      t.parent_triangle.size() != t.mesh.triangles.size()) {
+    return -1;
+  }
+  int32_t last = -1;
+  for (int64_t i = 0; i < u; ++i) {
+    const int32_t p = t.parent_triangle[i];
+    if (p <= last || p >= fin || t.mesh.triangles[i] != input.triangles[p]) return -1;
+    last = p;
+  }
+  return u;
+}
+
+}  // namespace
+
+void write_tow_embedding_delta(ByteWriter& w, const TowEmbedding& e, const Tow& input) {
+  const TowRepair& t = e.repair;
+  bool is_input = t.mesh.name == input.name && t.mesh.vertices.size() == input.vertices.size() &&
+                  same_vertices(t.mesh.vertices, input.vertices) && t.mesh.triangles == input.triangles &&
+                  t.parent_triangle.size() == input.triangles.size();
+  for (size_t f = 0; is_input && f < t.parent_triangle.size(); ++f) is_input = t.parent_triangle[f] == static_cast<int32_t>(f);
+  const int64_t u = is_input || t.mesh.name != input.name || !same_vertices(t.mesh.vertices, input.vertices)
+                        ? -1
+                        : untouched_prefix(t, input);
+  const MeshForm form = is_input ? MeshForm::kInput : u >= 0 ? MeshForm::kDelta : MeshForm::kWhole;
+  w.pod(form);
+  if (form == MeshForm::kWhole) {
+    write_tow_embedding(w, e);
+    return;
+  }
+  // The fields of write_tow_embedding but the mesh and parents.
+  w.pod(e.tow);
+  w.pod(static_cast<int32_t>(t.status));
+  w.str(t.message);
+  w.pod(t.points);
+  w.pod(t.segments);
+  w.pod(t.inserted_vertices);
+  w.pod(t.crossing_vertices);
+  w.pod(t.retriangulated_triangles);
+  w.pod(t.min_angle_deg);
+  w.pod(t.max_aspect_ratio);
+  w.pods(e.point_vertex);
+  w.pods(e.segment_chain_offsets);
+  w.pods(e.segment_chain_vertices);
+  if (form == MeshForm::kInput) return;
+  w.vec3s(std::vector<Vec3>(t.mesh.vertices.begin() + static_cast<std::ptrdiff_t>(input.vertices.size()),
+                            t.mesh.vertices.end()));
+  std::vector<int32_t> replaced;  // input triangles not in the untouched prefix, ascending
+  for (int64_t i = 0, f = 0; f < static_cast<int64_t>(input.triangles.size()); ++f) {
+    if (i < u && t.parent_triangle[i] == f) {
+      ++i;
+    } else {
+      replaced.push_back(static_cast<int32_t>(f));
+    }
+  }
+  w.pods(replaced);
+  w.pods(std::vector<Tri>(t.mesh.triangles.begin() + u, t.mesh.triangles.end()));
+  w.pods(std::vector<int32_t>(t.parent_triangle.begin() + u, t.parent_triangle.end()));
+}
+
+TowEmbedding read_tow_embedding_delta(ByteReader& r, const std::vector<Tow>& tows) {
+  const auto form = r.pod<MeshForm>();
+  if (form == MeshForm::kWhole) return read_tow_embedding(r);
+  if (form != MeshForm::kInput && form != MeshForm::kDelta) throw Error("tow embedding: unknown mesh form");
+  TowEmbedding e;
+  TowRepair& t = e.repair;
+  e.tow = r.pod<int32_t>();
+  if (e.tow < 0 || e.tow >= static_cast<int32_t>(tows.size())) throw Error("tow embedding: tow out of range");
+  t.status = static_cast<TowRepairStatus>(r.pod<int32_t>());
+  t.message = r.str();
+  t.points = r.pod<int64_t>();
+  t.segments = r.pod<int64_t>();
+  t.inserted_vertices = r.pod<int64_t>();
+  t.crossing_vertices = r.pod<int64_t>();
+  t.retriangulated_triangles = r.pod<int64_t>();
+  t.min_angle_deg = r.pod<double>();
+  t.max_aspect_ratio = r.pod<double>();
+  r.pods(e.point_vertex);
+  r.pods(e.segment_chain_offsets);
+  r.pods(e.segment_chain_vertices);
+  const Tow& input = tows[e.tow];
+  t.mesh.name = input.name;
+  if (form == MeshForm::kInput) {
+    t.mesh.vertices = input.vertices;
+    t.mesh.triangles = input.triangles;
+    t.parent_triangle.resize(input.triangles.size());
+    for (size_t f = 0; f < input.triangles.size(); ++f) t.parent_triangle[f] = static_cast<int32_t>(f);
+    return e;
+  }
+  std::vector<Vec3> added;
+  std::vector<int32_t> replaced, sub_parent;
+  std::vector<Tri> sub;
+  r.vec3s(added);
+  r.pods(replaced);
+  r.pods(sub);
+  r.pods(sub_parent);
+  if (sub.size() != sub_parent.size()) throw Error("tow embedding: sub-triangles and parents differ in count");
+  t.mesh.vertices.reserve(input.vertices.size() + added.size());
+  t.mesh.vertices = input.vertices;
+  t.mesh.vertices.insert(t.mesh.vertices.end(), added.begin(), added.end());
+  const size_t kept = input.triangles.size() - std::min(replaced.size(), input.triangles.size());
+  t.mesh.triangles.reserve(kept + sub.size());
+  t.parent_triangle.reserve(kept + sub.size());
+  size_t j = 0;
+  for (size_t f = 0; f < input.triangles.size(); ++f) {
+    if (j < replaced.size() && replaced[j] == static_cast<int32_t>(f)) {
+      ++j;
+      continue;
+    }
+    t.mesh.triangles.push_back(input.triangles[f]);
+    t.parent_triangle.push_back(static_cast<int32_t>(f));
+  }
+  if (j != replaced.size()) throw Error("tow embedding: replaced triangles not ascending or out of range");
+  t.mesh.triangles.insert(t.mesh.triangles.end(), sub.begin(), sub.end());
+  t.parent_triangle.insert(t.parent_triangle.end(), sub_parent.begin(), sub_parent.end());
+  return e;
+}
+
 std::vector<char> serialize_exception(std::exception_ptr e) {
   ByteWriter w;
   try {

@@ -98,6 +98,17 @@ Tow read_tow(ByteReader& r);
 void write_tow_embedding(ByteWriter& w, const TowEmbedding& e);
 TowEmbedding read_tow_embedding(ByteReader& r);
 
+// The same, relative to the input tow `input` (which the reader has too): a
+// mesh equal to the input (parents 0, 1, ...) travels as nothing; a repaired
+// mesh whose first vertices are the input's (same bits) and whose first
+// triangles are the input's untouched ones in order (core/embed.h) travels as
+// its new vertices, the replaced input triangles and the sub-triangles with
+// their parents. Any other mesh travels whole. The sender checks which form
+// applies, so the reader rebuilds the same mesh bit for bit.
+void write_tow_embedding_delta(ByteWriter& w, const TowEmbedding& e, const Tow& input);
+// `tows`: the input tows, indexed by the embedding's tow.
+TowEmbedding read_tow_embedding_delta(ByteReader& r, const std::vector<Tow>& tows);
+
 // An exception caught on one rank, to raise again elsewhere: kind says which
 // type (rve::Error with its context, std::bad_alloc, or any other exception
 // as an internal error).

@@ -99,9 +99,11 @@ RepairResult simulated_repair(const std::vector<Tow>& tows, const DetectResult& 
   std::vector<TowEmbedding> all;
   for (int r = 0; r < ranks; ++r) {
     ByteWriter w;
-    for (const TowEmbedding& e : repair_tows(tows, det, tows_of(plan, r))) write_tow_embedding(w, e);
+    for (const TowEmbedding& e : repair_tows(tows, det, tows_of(plan, r))) {
+      write_tow_embedding_delta(w, e, tows[e.tow]);  // as ranks > 0 send them
+    }
     ByteReader rd(w.bytes());
-    while (!rd.at_end()) all.push_back(read_tow_embedding(rd));
+    while (!rd.at_end()) all.push_back(read_tow_embedding_delta(rd, tows));
   }
   std::reverse(all.begin(), all.end());  // any order
   return repair_from_embeddings(tows, det, std::move(all));

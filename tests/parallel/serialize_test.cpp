@@ -120,6 +120,59 @@ TEST(Serialize, TowEmbeddingsOfEveryStatusRoundTrip) {
   }
 }
 
+void expect_same_embedding(const TowEmbedding& x, const TowEmbedding& y) {
+  EXPECT_EQ(x.tow, y.tow);
+  EXPECT_TRUE(equal(x.repair, y.repair, "tow " + std::to_string(x.tow)));
+  EXPECT_EQ(x.point_vertex, y.point_vertex);
+  EXPECT_EQ(x.segment_chain_offsets, y.segment_chain_offsets);
+  EXPECT_EQ(x.segment_chain_vertices, y.segment_chain_vertices);
+}
+
+// Relative to the input tows: unchanged tows travel without their mesh,
+// repaired ones as a delta much smaller than the mesh; both rebuild exactly.
+TEST(Serialize, TowEmbeddingDeltaRebuildsEveryStatusExactly) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  for (const std::vector<Tow>& tows : {three_crossing(), with_twin()}) {
+    const DetectResult det = detect(tows);
+    std::vector<int32_t> all(tows.size());
+    std::iota(all.begin(), all.end(), 0);
+    for (const TowEmbedding& x : repair_tows(tows, det, all)) {
+      ByteWriter whole, delta;
+      write_tow_embedding(whole, x);
+      write_tow_embedding_delta(delta, x, tows[x.tow]);
+      ByteReader r(delta.bytes());
+      expect_same_embedding(x, read_tow_embedding_delta(r, tows));
+      EXPECT_TRUE(r.at_end());
+      if (x.repair.status != TowRepairStatus::kRepaired) {
+        EXPECT_LT(delta.bytes().size(), 200u) << "an unchanged tow travels without its mesh";
+      } else {
+        EXPECT_LT(delta.bytes().size(), whole.bytes().size());
+      }
+    }
+  }
+}
+
+// A mesh without the form of core/embed.h (first vertex changed, triangles
+// reordered) travels whole, and still comes back exactly.
+TEST(Serialize, TowEmbeddingDeltaFallsBackToTheWholeMesh) {
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  const std::vector<Tow> tows = three_crossing();
+  const DetectResult det = detect(tows);
+  std::vector<TowEmbedding> e = repair_tows(tows, det, {0, 4});
+  ASSERT_EQ(e[0].repair.status, TowRepairStatus::kRepaired);
+  ASSERT_EQ(e[1].repair.status, TowRepairStatus::kUntouched);
+  e[0].repair.mesh.vertices[0].x() = -0.0;  // was 0.0: differs in its bits only
+  std::swap(e[1].repair.mesh.triangles[0], e[1].repair.mesh.triangles[1]);
+  for (const TowEmbedding& x : e) {
+    ByteWriter whole, delta;
+    write_tow_embedding(whole, x);
+    write_tow_embedding_delta(delta, x, tows[x.tow]);
+    EXPECT_EQ(delta.bytes().size(), whole.bytes().size() + 1);  // the form byte
+    ByteReader r(delta.bytes());
+    expect_same_embedding(x, read_tow_embedding_delta(r, tows));
+  }
+}
+
 TEST(Serialize, DetectShareRoundTripAndTrailingBytesRefused) {
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
   const std::vector<Tow> tows = with_twin();
