@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <thread>
 
@@ -34,6 +35,15 @@ constexpr size_t kChunk = size_t(1) << 30;
 
 bool launched_by_mpirun() {
   return std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr || std::getenv("PMIX_RANK") != nullptr;
+}
+
+// A non-negative integer environment variable, or -1.
+int env_int(const char* name) {
+  const char* v = std::getenv(name);
+  if (!v || !*v) return -1;
+  char* end = nullptr;
+  const long x = std::strtol(v, &end, 10);
+  return *end == 0 && x >= 0 && x < (1L << 30) ? static_cast<int>(x) : -1;
 }
 
 // Completes `request`, sleeping between tests (see the top of the file).
@@ -90,18 +100,42 @@ void recv(void* data, int count, MPI_Datatype type, int from, int tag) {
 MpiContext::MpiContext(int* argc, char*** argv) {
   if (g_current) throw Error("more than one MpiContext in the process");
   if (launched_by_mpirun()) {
-    int provided = 0;
-    MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
     initialised_ = true;
-    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
-    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+    const int rank = env_int("OMPI_COMM_WORLD_RANK"), size = env_int("OMPI_COMM_WORLD_SIZE");
+    if (rank >= 0 && size > rank) {
+      rank_ = rank, size_ = size, started_ = false;
+      // argc/argv stay with the main thread (CLI11 reads them meanwhile).
+      start_ = std::thread([this] { MPI_Init_thread(nullptr, nullptr, MPI_THREAD_SERIALIZED, &provided_); });
+    } else {
+      MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided_);
+      MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+      MPI_Comm_size(MPI_COMM_WORLD, &size_);
+    }
   }
   g_current = this;
 }
 
 MpiContext::~MpiContext() {
   g_current = nullptr;
-  if (initialised_) MPI_Finalize();
+  if (!initialised_) return;
+  if (start_.joinable()) start_.join();
+  MPI_Finalize();
+}
+
+void MpiContext::ready() const {
+  if (started_) return;
+  start_.join();
+  started_ = true;
+  int rank = -1, size = -1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  // Started on another thread: the main thread may call MPI only with
+  // SERIALIZED support; and the environment must have told the truth.
+  if (provided_ < MPI_THREAD_SERIALIZED || rank != rank_ || size != size_) {
+    std::fprintf(stderr, "MPI start-up: thread support %d (need %d), rank %d of %d (environment: %d of %d)\n",
+                 provided_, MPI_THREAD_SERIALIZED, rank, size, rank_, size_);
+    MPI_Abort(MPI_COMM_WORLD, 5);
+  }
 }
 
 const MpiContext* MpiContext::current() { return g_current; }
@@ -111,6 +145,7 @@ void MpiContext::check(std::exception_ptr local) const {
     if (local) std::rethrow_exception(local);
     return;
   }
+  ready();
   const int first = allreduce(local ? rank_ : size_, MPI_INT, MPI_MIN);
   if (first == size_) return;
   std::vector<char> bytes;
@@ -122,6 +157,7 @@ void MpiContext::check(std::exception_ptr local) const {
 
 std::vector<std::vector<char>> MpiContext::allgather(const std::vector<char>& mine) const {
   std::vector<std::vector<char>> all(size_);
+  if (distributed()) ready();
   for (int r = 0; r < size_; ++r) {
     if (r == rank_) all[r] = mine;
     if (distributed()) bcast_bytes(all[r], r, rank_);
@@ -135,6 +171,7 @@ std::vector<std::vector<char>> MpiContext::gather(const std::vector<char>& mine,
     all.push_back(mine);
     return all;
   }
+  ready();
   const int tag = 7;
   if (rank_ != root) {
     uint64_t n = mine.size();
@@ -163,11 +200,15 @@ std::vector<std::vector<char>> MpiContext::gather(const std::vector<char>& mine,
 }
 
 int MpiContext::max(int value) const {
-  return distributed() ? allreduce(value, MPI_INT, MPI_MAX) : value;
+  if (!distributed()) return value;
+  ready();
+  return allreduce(value, MPI_INT, MPI_MAX);
 }
 
 double MpiContext::max(double value) const {
-  return distributed() ? allreduce(value, MPI_DOUBLE, MPI_MAX) : value;
+  if (!distributed()) return value;
+  ready();
+  return allreduce(value, MPI_DOUBLE, MPI_MAX);
 }
 
 }  // namespace rve::parallel

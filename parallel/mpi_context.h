@@ -4,9 +4,18 @@
 //
 // MPI is initialised only when the process was started by mpirun (OpenMPI
 // sets OMPI_COMM_WORLD_SIZE, PMIx launchers PMIX_RANK), so the plain binary
-// runs without an MPI runtime and with no MPI start-up cost. Threads: TBB
-// workers never call MPI; the thread that made the context makes every call
-// (MPI_THREAD_FUNNELED).
+// runs without an MPI runtime and with no MPI start-up cost.
+//
+// Start-up: under OpenMPI's mpirun the rank and size are in the environment
+// (OMPI_COMM_WORLD_RANK / _SIZE), so MPI_Init_thread runs on a helper thread
+// while the command line is parsed and the input read; the first collective
+// waits for it (and checks the rank and size). MPI_Init takes ~0.45 s of wall
+// time here, mostly waiting, about as long as reading the default RVE. Other
+// launchers: MPI_Init in the constructor.
+//
+// Threads: TBB workers never call MPI; after start-up only the thread that
+// made the context calls MPI (MPI_THREAD_SERIALIZED, since the start-up
+// thread is another one).
 //
 // Every collective must be called by every rank in the same order. Errors:
 // each distributed stage catches what it throws and calls check(), so a
@@ -17,6 +26,7 @@
 #pragma once
 
 #include <exception>
+#include <thread>
 #include <vector>
 
 namespace rve::parallel {
@@ -56,9 +66,14 @@ class MpiContext {
   double max(double value) const;
 
  private:
+  void ready() const;  // waits for the start-up thread; checks its outcome
+
   int rank_ = 0;
   int size_ = 1;
   bool initialised_ = false;
+  mutable std::thread start_;  // MPI_Init_thread, while the input is read
+  mutable bool started_ = true;
+  mutable int provided_ = 0;
 };
 
 // Runs `stage` and, when `mpi` is distributed, checks it on every rank (see
