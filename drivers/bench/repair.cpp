@@ -5,7 +5,7 @@
 //   bench_repair TEXGEN_DIR [--generated] [--triangles N] [--cgal-pairs N]
 //
 // TEXGEN_DIR holds TexGen folders with yarn_<i>.stl (the raw sets; the
-// clipped sets crash CGAL, see /work/shared/NOTES.md). --generated adds the
+// clipped sets crash CGAL, see ../shared/NOTES.md). --generated adds the
 // default generated RVE (core/generator.h default_rve_params()), --triangles N
 // a generated RVE scaled to about N triangles. --cgal-pairs N runs CGAL on at
 // most the first N intersecting pairs of each RVE and extrapolates its total

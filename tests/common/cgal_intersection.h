@@ -16,7 +16,7 @@
 //     `zero_length_polylines` and left out of the joining;
 //   - it throws on input it cannot handle; the exception is caught and its
 //     text returned in `error`. (It may also crash on coplanar cut faces and
-//     zero-area triangles, see /work/shared/NOTES.md: do not call it on the
+//     zero-area triangles, see ../shared/NOTES.md: do not call it on the
 //     clipped TexGen sets.)
 //
 // Thread-safety: reentrant (no shared state); each call copies its tows.

@@ -3,6 +3,7 @@
 #include "test_common.h"
 
 #include <cstdlib>
+#include <fstream>
 
 #include <sys/wait.h>
 
@@ -25,6 +26,12 @@ CliResult run_program(const std::string& cli, const TempDir& dir, const std::vec
   r.out = read_bytes(out);
   r.err = read_bytes(err);
   return r;
+}
+
+nlohmann::json read_json_file(const std::string& path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << path;
+  return nlohmann::json::parse(in);
 }
 
 std::vector<std::string> texgen_files(const std::string& set, int tows, bool clipped) {

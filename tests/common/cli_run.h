@@ -4,6 +4,8 @@
 
 #include "io_test_util.h"
 
+#include <nlohmann/json.hpp>
+
 #include <string>
 #include <vector>
 
@@ -21,6 +23,10 @@ std::string shell_quoted(const std::string& s);
 // Runs `cli` with `args` (each quoted), stdin from /dev/null, stdout and
 // stderr captured through files in `dir`.
 CliResult run_program(const std::string& cli, const TempDir& dir, const std::vector<std::string>& args);
+
+// The JSON document in `path` (a gtest failure, and an exception from the
+// parser, when it cannot be read).
+nlohmann::json read_json_file(const std::string& path);
 
 // The raw TexGen files of one set in tests/data: yarn_0.stl ... yarn_<tows-1>.stl.
 std::vector<std::string> texgen_files(const std::string& set, int tows, bool clipped = false);

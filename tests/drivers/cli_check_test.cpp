@@ -22,11 +22,7 @@ test::CliResult run(const test::TempDir& dir, const std::vector<std::string>& ar
   return test::run_program(RVE_CLI, dir, args);
 }
 
-json read_json(const std::string& path) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in.good()) << path;
-  return json::parse(in);
-}
+json read_json(const std::string& path) { return test::read_json_file(path); }
 
 std::string write_obj(const test::TempDir& dir, const std::string& name, const Tow& t) {
   const std::string path = dir.file(name);

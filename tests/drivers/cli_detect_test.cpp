@@ -10,6 +10,7 @@
 #include "io/read_inputs.h"
 #include "io_test_util.h"
 #include "parallel/detect.h"
+#include "cli_run.h"
 #include "test_common.h"
 
 #include <gtest/gtest.h>
@@ -31,46 +32,15 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct RunResult {
-  int rc = -1;      // exit status; -1 when the program did not exit normally
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
+using RunResult = test::CliResult;
 
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-// Runs the CLI with `args` (each quoted), stdout and stderr into `dir`.
 RunResult run_cli(const test::TempDir& dir, const std::vector<std::string>& args) {
-  std::string cmd = quoted(RVE_CLI);
-  for (const std::string& a : args) cmd += " " + quoted(a);
-  const std::string out = dir.file("stdout.txt"), err = dir.file("stderr.txt");
-  cmd += " >" + quoted(out) + " 2>" + quoted(err) + " </dev/null";
-  const int status = std::system(cmd.c_str());
-  RunResult r;
-  if (status != -1 && WIFEXITED(status)) r.rc = WEXITSTATUS(status);
-  r.out = test::read_bytes(out);
-  r.err = test::read_bytes(err);
-  return r;
+  return test::run_program(RVE_CLI, dir, args);
 }
 
-// The raw TexGen files of one set, yarn_0.stl ... in order.
-std::vector<std::string> texgen_files(const std::string& set, int tows) {
-  std::vector<std::string> files;
-  for (int i = 0; i < tows; ++i) {
-    files.push_back(test::data_path("texgen/" + set + "/yarn_" + std::to_string(i) + ".stl"));
-  }
-  return files;
-}
+std::vector<std::string> texgen_files(const std::string& set, int tows) { return test::texgen_files(set, tows); }
 
-json read_json(const std::string& path) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in.good()) << path;
-  return json::parse(in);
-}
+json read_json(const std::string& path) { return test::read_json_file(path); }
 
 json without_timings(json j) {
   EXPECT_TRUE(j.contains("timings_s"));

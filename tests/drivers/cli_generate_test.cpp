@@ -24,11 +24,7 @@ test::CliResult run(const test::TempDir& dir, const std::vector<std::string>& ar
   return test::run_program(RVE_CLI, dir, args);
 }
 
-json read_json(const std::string& path) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in.good()) << path;
-  return json::parse(in);
-}
+json read_json(const std::string& path) { return test::read_json_file(path); }
 
 // A small plain weave: 4 x 4 yarns, coarse sections.
 std::vector<std::string> small_plain(const std::string& out, const std::string& overlap) {

@@ -32,6 +32,7 @@
 #include "parallel/generate.h"
 #include "io/mesh_formats.h"
 #include "test_common.h"
+#include "texgen_data.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -55,25 +56,7 @@ namespace fs = std::filesystem;
 // --- Data ----------------------------------------------------------------------
 
 // The tows of one TexGen folder: yarn_<i>.stl in order of i, one tow per file.
-std::vector<Tow> load_texgen(const std::string& folder) {
-  const fs::path dir = test::data_path("texgen/" + folder);
-  std::vector<std::pair<int, fs::path>> files;
-  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (!e.is_regular_file() || name.rfind("yarn_", 0) != 0 || e.path().extension() != ".stl") {
-      continue;
-    }
-    files.emplace_back(std::stoi(name.substr(5)), e.path());
-  }
-  std::sort(files.begin(), files.end());
-  std::vector<Tow> tows;
-  for (const auto& [index, path] : files) {
-    std::vector<Tow> t = io::read_mesh_file(path.string());
-    EXPECT_EQ(t.size(), 1u) << path;
-    for (Tow& x : t) tows.push_back(std::move(x));
-  }
-  return tows;
-}
+std::vector<Tow> load_texgen(const std::string& folder) { return test::read_texgen(folder); }
 
 DetectResult detect_with_threads(const std::vector<Tow>& tows, int threads) {
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);

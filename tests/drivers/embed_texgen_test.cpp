@@ -30,6 +30,7 @@
 #include "io/mesh_formats.h"
 #include "parallel/broad_phase.h"
 #include "test_common.h"
+#include "texgen_data.h"
 
 #include <gtest/gtest.h>
 
@@ -46,25 +47,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<Tow> load_texgen(const std::string& folder) {
-  const fs::path dir = test::data_path("texgen/" + folder);
-  std::vector<std::pair<int, fs::path>> files;
-  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (!e.is_regular_file() || name.rfind("yarn_", 0) != 0 || e.path().extension() != ".stl") {
-      continue;
-    }
-    files.emplace_back(std::stoi(name.substr(5)), e.path());
-  }
-  std::sort(files.begin(), files.end());
-  std::vector<Tow> tows;
-  for (const auto& [index, path] : files) {
-    std::vector<Tow> t = io::read_mesh_file(path.string());
-    EXPECT_EQ(t.size(), 1u) << path;
-    for (Tow& x : t) tows.push_back(std::move(x));
-  }
-  return tows;
-}
+std::vector<Tow> load_texgen(const std::string& folder) { return test::read_texgen(folder); }
 
 // One tow's embedding problem, merged over its pairs: a point is identified
 // by (simplex on the tow, position bits), so a point two pairs share is

@@ -16,6 +16,7 @@
 #include "io/read_inputs.h"
 #include "io/repair_store.h"
 #include "repair_checks.h"
+#include "cli_run.h"
 #include "test_common.h"
 
 #include <gtest/gtest.h>
@@ -195,10 +196,7 @@ int run_cli(const std::string& args) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
+nlohmann::json read_json(const std::string& path) { return test::read_json_file(path); }
 
 // Writes the constructed case as OBJ files tow_<i>.obj into `dir`.
 void write_case(const test::TempDir& dir, const std::vector<Tow>& tows) {
