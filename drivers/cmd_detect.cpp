@@ -30,9 +30,9 @@ struct DetectArgs {
 };
 
 int run_detect(const DetectArgs& a, const GlobalOptions& g) {
-  ThreadLimit threads(g.threads);
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
+  ThreadLimit threads(mpi ? mpi->threads_for(g.threads) : g.threads);
   const auto t0 = std::chrono::steady_clock::now();
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;

@@ -57,9 +57,9 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 int run_repair(const RepairArgs& a, const GlobalOptions& g) {
-  ThreadLimit threads(g.threads);
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
+  ThreadLimit threads(mpi ? mpi->threads_for(g.threads) : g.threads);
   RepairStageSeconds io_s;
   auto t0 = std::chrono::steady_clock::now();
   io::InputOptions in;

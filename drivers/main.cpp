@@ -55,7 +55,16 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
   if (!mpi.is_root()) spdlog::set_level(spdlog::level::off);
   try {
     for (auto& [sub, cmd] : commands) {
-      if (sub->parsed()) return cmd();
+      if (!sub->parsed()) continue;
+      // Under mpirun, detect and repair split their work over the ranks and
+      // batch shares its jobs; the other commands run on rank 0 alone (on
+      // every rank they would write the same files at once).
+      const std::string name = sub->get_name();
+      if (!mpi.is_root() && name != "detect" && name != "repair" && name != "batch") return kExitOk;
+      // detect and repair read their input while MPI starts (their first
+      // collective waits for it); batch calls MPI itself.
+      if (name != "detect" && name != "repair") mpi.wait_started();
+      return cmd();
     }
     return kExitUsage;
   } catch (const CLI::Error& e) {

@@ -5,19 +5,23 @@
 // ranks in one process and compares field by field; tests/drivers/mpi_test.cpp
 // compares the CLI's files under mpirun).
 //
-// Design (measured on the 1.2 M-triangle default generated RVE, see
-// plan_detect for the cost model):
-// - Every rank reads the whole input. Reading is a few percent of the run,
-//   and every rank then has the tow boxes and any tow a pair needs without
+// Design (measured with bench_distributed and the CLI on the default
+// generated RVE: 1.2 M triangles, 64 tows, 640 box pairs, 2 cores):
+// - Every rank reads the whole input (0.28 s of a 3.0 s single-process run):
+//   every rank then has the tow boxes and any tow its work needs without
 //   shipping meshes around.
 // - Detection: the items are the self pairs (t, t) and the pairs of distinct
 //   tows whose boxes overlap (all ranks compute the same list from the
-//   boxes). Each gets an estimated cost; a deterministic greedy longest-
-//   processing-time assignment gives each item to the rank where it adds the
-//   least, counting the one-time cost of a tow's BVH and depth tree on a rank
-//   that does not have the tow yet (so pairs of one tow cluster on one rank
-//   and the BVH work is not repeated on every rank). Each rank runs broad
-//   phase, narrow phase, curves and depth for its items only.
+//   boxes). Each gets an estimated cost (distributed.cpp); a deterministic
+//   greedy longest-processing-time assignment gives each item to the rank
+//   where it adds the least. Self pairs are 3/4 of the detection work and run
+//   on the whole tow (its BVH built once, on its rank). A pair of distinct
+//   tows runs on its overlap pieces: the triangles of a whose boxes overlap
+//   b's box and vice versa, which give exactly the pair's candidates. The
+//   pieces hold 0.3 x the RVE's vertices over all pairs, so no rank builds a
+//   BVH of every tow (with whole tows each rank built ~90 % of them, and the
+//   BVHs were half the detection time). Each rank then runs narrow phase,
+//   curves and depth for its pairs.
 // - Refusal (a self-intersecting tow) is known only once every rank's
 //   self-check is in; instead of a barrier between the self-check and the
 //   pairs, pairs are computed speculatively and those of refused tows are
@@ -30,14 +34,14 @@
 //   exactly as detect() orders its pairs, then junctions and skipped pairs.
 // - Repair: tows go to ranks by estimated embedding cost (greedy LPT); each
 //   rank gathers, embeds and measures its tows; the embeddings go to rank 0
-//   (gather), which derives the constraints (a small share of the time) and
-//   writes the one HDF5 file.
+//   relative to the input tows (new vertices and sub-triangles only), which
+//   derives the constraints (~0.01 s) and writes the one HDF5 file.
 // - One writer, not parallel HDF5: Debian's libhdf5-dev is the serial build;
-//   the file is written in ~0.1 s per 10^6 triangles (a single stream at
-//   ~1.5 GB/s, chunked, uncompressed), faster than the gather itself, and
-//   collective parallel HDF5 on one node would share the same disk. Rank 0
-//   already needs every tow for the constraints, so gathering costs nothing
-//   extra.
+//   writing the repaired default RVE (40 MB, XDMF and report included) takes
+//   ~0.3 s, a tenth of the run, and parallel HDF5 on one node would write to
+//   the same disk through the same page cache. Rank 0 needs every tow's
+//   embedding anyway: a pair's constraints number the vertices of both of
+//   its tows.
 //
 // Errors: each stage catches on every rank and checks collectively
 // (MpiContext::check), so an error on any rank ends every rank with the same

@@ -140,6 +140,17 @@ void MpiContext::ready() const {
 
 const MpiContext* MpiContext::current() { return g_current; }
 
+int MpiContext::local_size() const {
+  const int n = env_int("OMPI_COMM_WORLD_LOCAL_SIZE");
+  return n > 0 ? n : 1;
+}
+
+int MpiContext::threads_for(int requested) const {
+  if (requested > 0 || !distributed()) return requested;
+  const int cores = static_cast<int>(std::thread::hardware_concurrency());
+  return std::max(1, cores / local_size());
+}
+
 void MpiContext::check(std::exception_ptr local) const {
   if (!distributed()) {
     if (local) std::rethrow_exception(local);

@@ -45,6 +45,19 @@ class MpiContext {
   bool is_root() const { return rank_ == 0; }
   bool distributed() const { return size_ > 1; }
 
+  // Ranks on this node (OMPI_COMM_WORLD_LOCAL_SIZE; 1 when not known).
+  int local_size() const;
+
+  // Worker threads for `requested` (0: all cores): under mpirun with several
+  // ranks, 0 becomes the cores divided by the ranks on this node (at least
+  // 1), so the ranks of one node do not oversubscribe it.
+  int threads_for(int requested) const;
+
+  // Waits until MPI is initialised (see start-up above). Code that calls MPI
+  // itself (MPI_Initialized and the like) must call this first; the
+  // collectives here do.
+  void wait_started() const { ready(); }
+
   // The live context of the process (null when none was created).
   static const MpiContext* current();
 

@@ -5,7 +5,8 @@
 // the same; on a TexGen set, a generated RVE and a constructed input with a
 // self-intersecting tow (exit code 3). Errors on the ranks end the job with
 // the single-process exit code (input 2, output 4), printed once, no hang
-// (every run is under `timeout`).
+// (every run is under `timeout`). Commands that are not distributed
+// (generate) run on rank 0 alone.
 //
 // Needs `mpirun` on PATH; skipped with a message when it is not there.
 #include "cli_run.h"
@@ -109,6 +110,12 @@ TEST_F(Mpi, GeneratedRveSameFilesAtOneTwoThreeRanks) {
   const test::CliResult g =
       test::run_program(RVE_CLI, dir, {"-q", "generate", "--weave", "plain", "--warp", "4", "--weft", "4", "-o", rve});
   ASSERT_EQ(g.rc, 0) << g.err;
+  // generate is not distributed: under mpirun rank 0 alone writes the file.
+  const std::string rve2 = dir.file("plain_mpi.h5");
+  const test::CliResult g2 =
+      run_ranks(2, dir, {"-q", "generate", "--weave", "plain", "--warp", "4", "--weft", "4", "-o", rve2});
+  ASSERT_EQ(g2.rc, 0) << g2.err;
+  EXPECT_TRUE(test::read_bytes(rve2) == test::read_bytes(rve));
   expect_same_at_rank_counts("repair", {rve}, 0, "gen_repair");
   expect_same_at_rank_counts("detect", {rve}, 0, "gen_detect");
 }
