@@ -1,6 +1,14 @@
 #include "test_common.h"
 
+#include <gtest/gtest.h>
+
+#include <array>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
 #include <numbers>
 
 namespace rve::test {
@@ -56,6 +64,41 @@ Tow make_sphere(const Vec3& c, double r, int rings, int segments, const std::str
   for (int j = 0; j < segments; ++j)
     t.triangles.push_back({south, ring(rings - 1, j + 1), ring(rings - 1, j)});
   return t;
+}
+
+Tow read_binary_stl(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  EXPECT_TRUE(in) << path;
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  Tow t;
+  t.name = std::filesystem::path(path).stem().string();
+  uint32_t n = 0;
+  if (bytes.size() >= 84) std::memcpy(&n, bytes.data() + 80, 4);
+  EXPECT_EQ(bytes.size(), 84 + 50 * size_t{n}) << path;
+  if (bytes.size() != 84 + 50 * size_t{n}) return t;
+  std::map<std::array<float, 3>, int32_t> index;  // -0.0f == 0.0f: welded, as io does
+  for (uint32_t f = 0; f < n; ++f) {
+    Tri tri;
+    for (int k = 0; k < 3; ++k) {
+      std::array<float, 3> p;
+      std::memcpy(p.data(), bytes.data() + 84 + 50 * size_t{f} + 12 + 12 * k, 12);
+      auto [it, fresh] = index.emplace(p, static_cast<int32_t>(t.vertices.size()));
+      if (fresh) t.vertices.emplace_back(p[0], p[1], p[2]);
+      tri[k] = it->second;
+    }
+    t.triangles.push_back(tri);
+  }
+  return t;
+}
+
+std::vector<Tow> read_texgen_stl(const std::string& folder) {
+  std::vector<Tow> tows;
+  for (int i = 0;; ++i) {
+    const std::string path = data_path("texgen/" + folder + "/yarn_" + std::to_string(i) + ".stl");
+    if (!std::filesystem::exists(path)) break;
+    tows.push_back(read_binary_stl(path));
+  }
+  return tows;
 }
 
 }  // namespace rve::test

@@ -5,6 +5,7 @@
 #include "core/rve.h"
 
 #include <string>
+#include <vector>
 
 namespace rve::test {
 
@@ -20,5 +21,16 @@ Tow make_box(const Vec3& lo, const Vec3& hi, const std::string& name = "box");
 // UV sphere with `rings` latitude bands and `segments` longitudes, outward.
 Tow make_sphere(const Vec3& center, double radius, int rings, int segments,
                 const std::string& name = "sphere");
+
+// A binary STL file read with the io reader's welding rule (corners with
+// equal float coordinates are one vertex, numbered by first appearance), for
+// tests that do not link rve_io. The tow is named after the file's stem. A
+// file whose size disagrees with its triangle count fails the test and gives
+// an empty tow.
+Tow read_binary_stl(const std::string& path);
+
+// tests/data/texgen/<folder>/yarn_0.stl, yarn_1.stl, ... (as long as they
+// exist) read with read_binary_stl; `folder` may end in "/clipped".
+std::vector<Tow> read_texgen_stl(const std::string& folder);
 
 }  // namespace rve::test

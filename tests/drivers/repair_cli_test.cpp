@@ -18,6 +18,7 @@
 #include "repair_checks.h"
 #include "cli_run.h"
 #include "test_common.h"
+#include "texgen_data.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -37,21 +38,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<Tow> load_texgen(const std::string& folder) {
-  const fs::path dir = test::data_path("texgen/" + folder);
-  std::vector<std::pair<int, fs::path>> files;
-  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (!e.is_regular_file() || name.rfind("yarn_", 0) != 0 || e.path().extension() != ".stl") continue;
-    files.emplace_back(std::stoi(name.substr(5)), e.path());
-  }
-  std::sort(files.begin(), files.end());
-  std::vector<Tow> tows;
-  for (const auto& [index, path] : files) {
-    for (Tow& t : io::read_mesh_file(path.string())) tows.push_back(std::move(t));
-  }
-  return tows;
-}
+std::vector<Tow> load_texgen(const std::string& folder) { return test::read_texgen(folder); }
 
 // The constructed case of tests/parallel/repair_test.cpp: a cube crossed by
 // three boxes, two of which cross each other on its top face.

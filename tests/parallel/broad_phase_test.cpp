@@ -188,38 +188,11 @@ std::vector<Tow> soups(uint32_t seed) {
 
 // Binary STL (80-byte header, uint32 count, 50-byte records), vertices welded
 // by exact coordinate equality.
-Tow read_stl(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  EXPECT_TRUE(in) << path;
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  Tow t;
-  t.name = path;
-  if (bytes.size() < 84) return t;
-  uint32_t n = 0;
-  std::memcpy(&n, bytes.data() + 80, 4);
-  EXPECT_EQ(bytes.size(), 84 + 50 * size_t{n}) << path;
-  if (bytes.size() != 84 + 50 * size_t{n}) return t;
-  std::map<std::array<float, 3>, int32_t> index;
-  for (uint32_t f = 0; f < n; ++f) {
-    Tri tri;
-    for (int k = 0; k < 3; ++k) {
-      std::array<float, 3> p;
-      std::memcpy(p.data(), bytes.data() + 84 + 50 * size_t{f} + 12 + 12 * k, 12);
-      auto [it, fresh] = index.emplace(p, static_cast<int32_t>(t.vertices.size()));
-      if (fresh) t.vertices.emplace_back(p[0], p[1], p[2]);
-      tri[k] = it->second;
-    }
-    t.triangles.push_back(tri);
-  }
-  return t;
-}
+Tow read_stl(const std::string& path) { return test::read_binary_stl(path); }
 
 std::vector<Tow> read_texgen(const std::string& set, int count) {
-  std::vector<Tow> tows;
-  for (int i = 0; i < count; ++i) {
-    tows.push_back(
-        read_stl(test::data_path("texgen/" + set + "/yarn_" + std::to_string(i) + ".stl")));
-  }
+  std::vector<Tow> tows = test::read_texgen_stl(set);
+  EXPECT_EQ(tows.size(), size_t(count)) << set;
   return tows;
 }
 

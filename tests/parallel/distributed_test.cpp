@@ -35,33 +35,7 @@ using test_compare::equal;
 // Reads tests/data/texgen/<set>/yarn_<i>.stl with the STL reader's welding
 // (the test links rve_parallel only, so the meshes are loaded by the tests'
 // own small binary STL reader).
-std::vector<Tow> load_texgen(const std::string& set) {
-  std::vector<Tow> tows;
-  for (int i = 0;; ++i) {
-    const std::string path = test::data_path("texgen/" + set + "/yarn_" + std::to_string(i) + ".stl");
-    if (!std::filesystem::exists(path)) break;
-    const std::string bytes = test::read_bytes(path);
-    Tow t;
-    t.name = "yarn_" + std::to_string(i);
-    if (bytes.size() < 84) break;
-    uint32_t n = 0;
-    std::memcpy(&n, bytes.data() + 80, 4);
-    std::map<std::array<float, 3>, int32_t> index;
-    for (uint32_t f = 0; f < n; ++f) {
-      Tri tri;
-      for (int c = 0; c < 3; ++c) {
-        std::array<float, 3> p;
-        std::memcpy(p.data(), bytes.data() + 84 + 50 * size_t(f) + 12 + 12 * c, 12);
-        auto [it, fresh] = index.emplace(p, static_cast<int32_t>(t.vertices.size()));
-        if (fresh) t.vertices.emplace_back(p[0], p[1], p[2]);
-        tri[c] = it->second;
-      }
-      t.triangles.push_back(tri);
-    }
-    tows.push_back(std::move(t));
-  }
-  return tows;
-}
+std::vector<Tow> load_texgen(const std::string& set) { return test::read_texgen_stl(set); }
 
 std::vector<Tow> generated(int warp, int weft) {
   WeaveParams p;
