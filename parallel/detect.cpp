@@ -49,11 +49,12 @@ void classify_self_hits(const std::vector<PairHit>& hits, SelfIntersection& s) {
     if (r.kind == TriTriKind::kCrossing) {
       crossing[i] = 1;
     } else if (r.kind == TriTriKind::kOnEdgeA || r.kind == TriTriKind::kOnEdgeB) {
-      // The edge is the simplex shared by both endpoints on the edge's side.
+      // The edge lying in the other plane: an endpoint inside it names it;
+      // a segment covering the whole edge has its two vertices as endpoints.
       const bool a = r.kind == TriTriKind::kOnEdgeA;
       const Simplex& e1 = a ? r.p.on_a : r.p.on_b;
       const Simplex& e2 = a ? r.q.on_a : r.q.on_b;
-      const Simplex edge = e1.dim == 1 ? e1 : e2;
+      const Simplex edge = e1.dim == 1 ? e1 : e2.dim == 1 ? e2 : Simplex::edge(e1.a, e2.a);
       on_edge.push_back({edge, a ? h.tri_b : h.tri_a, static_cast<int32_t>(i), r.side});
     }
   }
