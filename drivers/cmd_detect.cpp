@@ -50,14 +50,12 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   parallel::DistributedStats stats;
   parallel::DetectResult r = distributed ? parallel::distributed_detect(*mpi, rve.tows, opt, report, &stats)
                                          : parallel::detect(rve.tows, opt, report);
-  std::vector<double> depth(r.pairs.size(), 0.0);  // per pair, from the depth stage
-  for (size_t k = 0; k < r.pairs.size(); ++k) depth[k] = r.pairs[k].max_depth;
   progress.finish();
   if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
 
   std::vector<std::string> protect = io::expand_inputs(a.inputs);
   if (!a.json.empty()) {
-    nlohmann::json j = detect_json(rve, r, depth, read_s);
+    nlohmann::json j = detect_json(rve, r, read_s);
     if (distributed) {
       j["timings_s"]["mpi"] = {{"ranks", stats.ranks},
                                {"plan", stats.plan_seconds},
@@ -68,7 +66,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
     write_json(a.json, j, protect);
   }
   if (!a.curves.empty()) as_output([&] { io::write_curves_file(a.curves, r.pairs, protect); });
-  if (g.verbosity != Verbosity::kQuiet) std::fputs(detect_table(rve, r, depth, a.all_pairs).c_str(), stdout);
+  if (g.verbosity != Verbosity::kQuiet) std::fputs(detect_table(rve, r, a.all_pairs).c_str(), stdout);
 
   int64_t open = r.curves() - r.closed_curves();
   if (!r.self_intersections.empty() || open > 0) {

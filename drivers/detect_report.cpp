@@ -22,7 +22,7 @@ const char* status_name(PairStatus s, bool skipped) {
 }  // namespace
 
 nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
-                           const std::vector<double>& depth, double read_seconds) {
+                           double read_seconds) {
   using nlohmann::json;
   json pairs = json::array();
   double max_depth = 0;
@@ -30,7 +30,7 @@ nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
   for (size_t k = 0; k < r.pairs.size(); ++k) {
     const PairCurves& p = r.pairs[k];
     bool skipped = std::binary_search(r.skipped_pairs.begin(), r.skipped_pairs.end(), static_cast<int32_t>(k));
-    double d = k < depth.size() ? depth[k] : 0.0;
+    const double d = p.max_depth;
     max_depth = std::max(max_depth, d);
     json opens = json::array();
     for (const Curve& c : p.curves) {
@@ -95,7 +95,7 @@ nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
 }
 
 std::string detect_table(const Rve& rve, const parallel::DetectResult& r,
-                         const std::vector<double>& depth, bool all_pairs) {
+                         bool all_pairs) {
   std::string s;
   s += fmt::format("{:>5} {:>5}  {:<14} {:>6} {:>6} {:>12} {:>8} {:>8} {:>10}\n", "a", "b", "status",
                    "curves", "closed", "length", "cross_a", "cross_b", "max_depth");
@@ -111,10 +111,11 @@ std::string detect_table(const Rve& rve, const parallel::DetectResult& r,
     ++shown;
     s += fmt::format("{:>5} {:>5}  {:<14} {:>6} {:>6} {:>12.6g} {:>8} {:>8} {:>10.4g}\n", p.tow_a, p.tow_b,
                      status_name(p.status, skipped), p.curves.size(), p.closed_curves(), p.length(),
-                     p.crossed_a.size(), p.crossed_b.size(), k < depth.size() ? depth[k] : 0.0);
+                     p.crossed_a.size(), p.crossed_b.size(), p.max_depth);
   }
   if (hidden) s += fmt::format("  ... {} more pairs (--all-pairs or --json for the full list)\n", hidden);
-  double max_depth = depth.empty() ? 0.0 : *std::max_element(depth.begin(), depth.end());
+  double max_depth = 0;
+  for (const PairCurves& p : r.pairs) max_depth = std::max(max_depth, p.max_depth);
   s += fmt::format(
       "{} tows, {} triangles: {} candidate tow pairs, {} intersecting, {} in contact; {} curves "
       "({} closed), length {:.6g}, {} junctions, max depth {:.4g}\n",

@@ -15,10 +15,10 @@ namespace rve::cli {
 // closed_curves, open_curves, curve_length, junctions, max_depth, pairs[...],
 // self_intersections, timings_s. `read_seconds` goes into timings_s.read.
 nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
-                           const std::vector<double>& depth, double read_seconds);
+                           double read_seconds);
 
 // A short human summary table.
 std::string detect_table(const Rve& rve, const parallel::DetectResult& r,
-                         const std::vector<double>& depth, bool all_pairs);
+                         bool all_pairs);
 
 }  // namespace rve::cli

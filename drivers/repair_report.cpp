@@ -20,9 +20,7 @@ nlohmann::json finite_or_null(double v) {
 nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
                                    const parallel::RepairResult& rep) {
   using nlohmann::json;
-  std::vector<double> depth(det.pairs.size(), 0.0);  // per pair, from the depth stage
-  for (size_t k = 0; k < det.pairs.size(); ++k) depth[k] = det.pairs[k].max_depth;
-  json j = detect_json(input, det, depth, 0.0);
+  json j = detect_json(input, det, 0.0);
   j.erase("timings_s");
   json tows = json::array();
   int64_t crossing = 0;

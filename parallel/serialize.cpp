@@ -204,13 +204,15 @@ Tow read_tow(ByteReader& r) {
   return t;
 }
 
-void write_tow_embedding(ByteWriter& w, const TowEmbedding& e) {
+namespace {
+
+// Every field of a TowEmbedding but the mesh and its parents: shared by the
+// whole form and the delta forms below.
+void write_embedding_fields(ByteWriter& w, const TowEmbedding& e) {
   const TowRepair& t = e.repair;
   w.pod(e.tow);
   w.pod(static_cast<int32_t>(t.status));
   w.str(t.message);
-  write_tow(w, t.mesh);
-  w.pods(t.parent_triangle);
   w.pod(t.points);
   w.pod(t.segments);
   w.pod(t.inserted_vertices);
@@ -223,14 +225,11 @@ void write_tow_embedding(ByteWriter& w, const TowEmbedding& e) {
   w.pods(e.segment_chain_vertices);
 }
 
-TowEmbedding read_tow_embedding(ByteReader& r) {
-  TowEmbedding e;
+void read_embedding_fields(ByteReader& r, TowEmbedding& e) {
   TowRepair& t = e.repair;
   e.tow = r.pod<int32_t>();
   t.status = static_cast<TowRepairStatus>(r.pod<int32_t>());
   t.message = r.str();
-  t.mesh = read_tow(r);
-  r.pods(t.parent_triangle);
   t.points = r.pod<int64_t>();
   t.segments = r.pod<int64_t>();
   t.inserted_vertices = r.pod<int64_t>();
@@ -241,6 +240,21 @@ TowEmbedding read_tow_embedding(ByteReader& r) {
   r.pods(e.point_vertex);
   r.pods(e.segment_chain_offsets);
   r.pods(e.segment_chain_vertices);
+}
+
+}  // namespace
+
+void write_tow_embedding(ByteWriter& w, const TowEmbedding& e) {
+  write_embedding_fields(w, e);
+  write_tow(w, e.repair.mesh);
+  w.pods(e.repair.parent_triangle);
+}
+
+TowEmbedding read_tow_embedding(ByteReader& r) {
+  TowEmbedding e;
+  read_embedding_fields(r, e);
+  e.repair.mesh = read_tow(r);
+  r.pods(e.repair.parent_triangle);
   return e;
 }
 
@@ -288,20 +302,7 @@ void write_tow_embedding_delta(ByteWriter& w, const TowEmbedding& e, const Tow& 
     write_tow_embedding(w, e);
     return;
   }
-  // The fields of write_tow_embedding but the mesh and parents.
-  w.pod(e.tow);
-  w.pod(static_cast<int32_t>(t.status));
-  w.str(t.message);
-  w.pod(t.points);
-  w.pod(t.segments);
-  w.pod(t.inserted_vertices);
-  w.pod(t.crossing_vertices);
-  w.pod(t.retriangulated_triangles);
-  w.pod(t.min_angle_deg);
-  w.pod(t.max_aspect_ratio);
-  w.pods(e.point_vertex);
-  w.pods(e.segment_chain_offsets);
-  w.pods(e.segment_chain_vertices);
+  write_embedding_fields(w, e);
   if (form == MeshForm::kInput) return;
   w.vec3s(std::vector<Vec3>(t.mesh.vertices.begin() + static_cast<std::ptrdiff_t>(input.vertices.size()),
                             t.mesh.vertices.end()));
@@ -324,20 +325,8 @@ TowEmbedding read_tow_embedding_delta(ByteReader& r, const std::vector<Tow>& tow
   if (form != MeshForm::kInput && form != MeshForm::kDelta) throw Error("tow embedding: unknown mesh form");
   TowEmbedding e;
   TowRepair& t = e.repair;
-  e.tow = r.pod<int32_t>();
+  read_embedding_fields(r, e);
   if (e.tow < 0 || e.tow >= static_cast<int32_t>(tows.size())) throw Error("tow embedding: tow out of range");
-  t.status = static_cast<TowRepairStatus>(r.pod<int32_t>());
-  t.message = r.str();
-  t.points = r.pod<int64_t>();
-  t.segments = r.pod<int64_t>();
-  t.inserted_vertices = r.pod<int64_t>();
-  t.crossing_vertices = r.pod<int64_t>();
-  t.retriangulated_triangles = r.pod<int64_t>();
-  t.min_angle_deg = r.pod<double>();
-  t.max_aspect_ratio = r.pod<double>();
-  r.pods(e.point_vertex);
-  r.pods(e.segment_chain_offsets);
-  r.pods(e.segment_chain_vertices);
   const Tow& input = tows[e.tow];
   t.mesh.name = input.name;
   if (form == MeshForm::kInput) {
