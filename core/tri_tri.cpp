@@ -1,5 +1,6 @@
 #include "core/tri_tri.h"
 
+#include "core/fast_orient.h"
 #include "core/predicates.h"
 
 #include <cmath>
@@ -73,7 +74,7 @@ Interval plane_interval(const TriRef& t, const int s[3]) {
 // Order along d = nA x nB of a point of A ^ L and a point of B ^ L:
 // negative when the A point comes first, 0 when they coincide.
 int compare(const TriRef& a, const Feature& fa, const TriRef& b, const Feature& fb) {
-  return -orient3d(*a.p[fa.x], *a.p[fa.y], *b.p[fb.x], *b.p[fb.y]);
+  return -fast_orient3d(*a.p[fa.x], *a.p[fa.y], *b.p[fb.x], *b.p[fb.y]);
 }
 
 // Coplanar triangles: do they share a point? 2D separating-axis test on the
@@ -84,7 +85,7 @@ bool coplanar_overlap(const TriRef& a, const TriRef& b) {
   int axis = 0;
   n.cwiseAbs().maxCoeff(&axis);
   auto separated_by = [axis](const TriRef& t, const TriRef& o) {
-    int orient = orient2d_drop(*t.p[0], *t.p[1], *t.p[2], axis);
+    int orient = fast_orient2d_drop(*t.p[0], *t.p[1], *t.p[2], axis);
     if (orient == 0) {
       // A zero-area t (a segment): the line through its two farthest corners
       // separates when every corner of o lies strictly on one side of it.
@@ -95,7 +96,7 @@ bool coplanar_overlap(const TriRef& a, const TriRef& b) {
         if (d > best) best = d, e = c;
       }
       int side[3];
-      for (int c = 0; c < 3; ++c) side[c] = orient2d_drop(*t.p[e], *t.p[(e + 1) % 3], *o.p[c], axis);
+      for (int c = 0; c < 3; ++c) side[c] = fast_orient2d_drop(*t.p[e], *t.p[(e + 1) % 3], *o.p[c], axis);
       return side[0] != 0 && side[0] == side[1] && side[1] == side[2];
     }
     for (int e = 0; e < 3; ++e) {
@@ -103,7 +104,7 @@ bool coplanar_overlap(const TriRef& a, const TriRef& b) {
       const Vec3& w = *t.p[(e + 1) % 3];
       bool all_out = true;
       for (int c = 0; c < 3 && all_out; ++c) {
-        all_out = orient2d_drop(u, w, *o.p[c], axis) * orient < 0;
+        all_out = fast_orient2d_drop(u, w, *o.p[c], axis) * orient < 0;
       }
       if (all_out) return true;
     }
@@ -122,7 +123,8 @@ TriTriResult degenerate_crossing(const TriRef& z, const TriRef& t, bool z_is_a) 
   TriTriResult r;
   r.kind = TriTriKind::kDegenerate;
   int s[3];
-  for (int c = 0; c < 3; ++c) s[c] = orient3d(*t.p[0], *t.p[1], *t.p[2], *z.p[c]);
+  const OrientPlane plane_t(*t.p[0], *t.p[1], *t.p[2]);
+  for (int c = 0; c < 3; ++c) s[c] = plane_t.side(*z.p[c]);
   if (s[0] == s[1] && s[1] == s[2]) {
     // All coplanar: contact-like, reported as degenerate where they share a point.
     if (s[0] != 0 || !coplanar_overlap(z, t)) r.kind = TriTriKind::kDisjoint;
@@ -142,7 +144,7 @@ TriTriResult degenerate_crossing(const TriRef& z, const TriRef& t, bool z_is_a) 
   }
   // Does the line of z pierce t's interior? Signs of z's line against t's edges.
   int o[3];
-  for (int c = 0; c < 3; ++c) o[c] = orient3d(*z.p[e0], *z.p[e1], *t.p[c], *t.p[(c + 1) % 3]);
+  for (int c = 0; c < 3; ++c) o[c] = fast_orient3d(*z.p[e0], *z.p[e1], *t.p[c], *t.p[(c + 1) % 3]);
   if (!((o[0] > 0 && o[1] > 0 && o[2] > 0) || (o[0] < 0 && o[1] < 0 && o[2] < 0))) {
     bool any_pos = o[0] > 0 || o[1] > 0 || o[2] > 0, any_neg = o[0] < 0 || o[1] < 0 || o[2] < 0;
     if (any_pos && any_neg) r.kind = TriTriKind::kDisjoint;
@@ -172,7 +174,8 @@ TriTriResult degenerate_crossing(const TriRef& z, const TriRef& t, bool z_is_a) 
 TriTriResult intersect_triangles(const TriRef& a, const TriRef& b) {
   TriTriResult r;
   int sa[3], sb[3];
-  for (int c = 0; c < 3; ++c) sa[c] = orient3d(*b.p[0], *b.p[1], *b.p[2], *a.p[c]);
+  const OrientPlane plane_b(*b.p[0], *b.p[1], *b.p[2]);
+  for (int c = 0; c < 3; ++c) sa[c] = plane_b.side(*a.p[c]);
   if (sa[0] == sa[1] && sa[1] == sa[2] && sa[0] != 0) return r;  // A on one side of plane(B)
   const bool a_in_plane_b = sa[0] == 0 && sa[1] == 0 && sa[2] == 0;
   const bool deg_b = a_in_plane_b && is_degenerate(b);
@@ -183,7 +186,8 @@ TriTriResult intersect_triangles(const TriRef& a, const TriRef& b) {
     // flat strips of a tow give many coplanar self-check pairs.
     sb[0] = sb[1] = sb[2] = 0;
   } else {
-    for (int c = 0; c < 3; ++c) sb[c] = orient3d(*a.p[0], *a.p[1], *a.p[2], *b.p[c]);
+    const OrientPlane plane_a(*a.p[0], *a.p[1], *a.p[2]);
+    for (int c = 0; c < 3; ++c) sb[c] = plane_a.side(*b.p[c]);
     if (sb[0] == sb[1] && sb[1] == sb[2] && sb[0] != 0) return r;  // B on one side of plane(A)
   }
 

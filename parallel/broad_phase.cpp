@@ -92,7 +92,8 @@ std::vector<Box3> checked_tow_boxes(const std::vector<Tow>& tows, const std::vec
 // indices checked; need[i] set for every tow they name), or null for all
 // pairs from the tow boxes (need[i] set for every tow).
 BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* listed,
-                     const std::vector<char>& need, const BroadPhaseOptions& opt) {
+                     const std::vector<char>& need, const BroadPhaseOptions& opt,
+                     std::vector<detail::SelfHits>* self_hits = nullptr) {
   BroadPhaseResult out;
   Clock::time_point t0 = Clock::now();
   const std::vector<Box3> boxes = checked_tow_boxes(tows, need);
@@ -135,7 +136,7 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
   out.bvh_seconds += seconds_since(t0);
 
   t0 = Clock::now();
-  detail::collide_tow_pairs(tows, scenes, pairs, out);
+  detail::collide_tow_pairs(tows, scenes, pairs, out, self_hits);
   out.collide_seconds += seconds_since(t0);
   return out;
 }
@@ -184,15 +185,17 @@ BroadPhaseResult broad_phase(const std::vector<Tow>& tows, const BroadPhaseOptio
   return run(tows, nullptr, std::vector<char>(tows.size(), 1), opt);
 }
 
-BroadPhaseResult broad_phase_for_pairs(const std::vector<Tow>& tows,
-                                       const std::vector<TowPair>& tow_pairs,
-                                       const BroadPhaseOptions& opt) {
+namespace {
+
+// The checked, sorted list and the tows it names (broad_phase_for_pairs).
+std::vector<TowPair> checked_list(const std::vector<Tow>& tows, const std::vector<TowPair>& tow_pairs,
+                                  std::vector<char>& need) {
   if (tows.size() > static_cast<size_t>(std::numeric_limits<int32_t>::max())) {
     throw Error("more than 2^31-1 tows");
   }
   const auto n = static_cast<int32_t>(tows.size());
   std::vector<TowPair> pairs = tow_pairs;
-  std::vector<char> need(tows.size(), 0);
+  need.assign(tows.size(), 0);
   for (const TowPair& p : pairs) {
     if (p.tow_a < 0 || p.tow_b >= n || p.tow_a > p.tow_b) {
       throw Error("tow pair (" + std::to_string(p.tow_a) + ", " + std::to_string(p.tow_b) +
@@ -205,7 +208,34 @@ BroadPhaseResult broad_phase_for_pairs(const std::vector<Tow>& tows,
     throw Error("tow pair (" + std::to_string(d->tow_a) + ", " + std::to_string(d->tow_b) +
                 ") listed twice");
   }
+  return pairs;
+}
+
+}  // namespace
+
+BroadPhaseResult broad_phase_for_pairs(const std::vector<Tow>& tows,
+                                       const std::vector<TowPair>& tow_pairs,
+                                       const BroadPhaseOptions& opt) {
+  std::vector<char> need;
+  const std::vector<TowPair> pairs = checked_list(tows, tow_pairs, need);
   return run(tows, &pairs, need, opt);
 }
+
+namespace detail {
+
+BroadPhaseResult broad_phase_self_narrow(const std::vector<Tow>& tows, const std::vector<TowPair>* listed,
+                                         const BroadPhaseOptions& opt, std::vector<SelfHits>& self_hits) {
+  if (!listed) {
+    if (tows.size() > static_cast<size_t>(std::numeric_limits<int32_t>::max())) {
+      throw Error("more than 2^31-1 tows");
+    }
+    return run(tows, nullptr, std::vector<char>(tows.size(), 1), opt, &self_hits);
+  }
+  std::vector<char> need;
+  const std::vector<TowPair> pairs = checked_list(tows, *listed, need);
+  return run(tows, &pairs, need, opt, &self_hits);
+}
+
+}  // namespace detail
 
 }  // namespace rve::parallel

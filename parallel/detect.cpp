@@ -2,6 +2,7 @@
 
 #include "core/tri_tri.h"
 #include "parallel/depth.h"
+#include "parallel/tow_bvh.h"
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -84,17 +85,10 @@ void classify_self_hits(const std::vector<PairHit>& hits, SelfIntersection& s) {
 }
 
 // Self-intersections (tows that cross themselves) and, in `contacts` when
-// given, the tows that only touch themselves; both sorted by tow.
-std::vector<SelfIntersection> self_intersections_from(
-    const std::vector<Tow>& tows, const std::vector<const TowPairCandidates*>& self,
-    std::vector<SelfIntersection>* contacts = nullptr) {
-  std::vector<SelfIntersection> found(self.size());
-  tbb::parallel_for(size_t(0), self.size(), [&](size_t k) {
-    std::vector<PairHit> hits = narrow(tows, *self[k]);  // only pairs that meet
-    SelfIntersection& s = found[k];
-    s.tow = self[k]->tow_a;
-    classify_self_hits(hits, s);  // hits are in candidate order: examples sorted
-  });
+// given, the tows that only touch themselves; both sorted by tow. `found`:
+// one entry per self pair, classified.
+std::vector<SelfIntersection> split_self(std::vector<SelfIntersection>& found,
+                                         std::vector<SelfIntersection>* contacts) {
   std::vector<SelfIntersection> out;
   for (SelfIntersection& s : found) {
     if (s.triangle_pairs > 0) {
@@ -106,7 +100,34 @@ std::vector<SelfIntersection> self_intersections_from(
   return out;
 }
 
+std::vector<SelfIntersection> self_intersections_from(
+    const std::vector<Tow>& tows, const std::vector<const TowPairCandidates*>& self,
+    std::vector<SelfIntersection>* contacts = nullptr) {
+  std::vector<SelfIntersection> found(self.size());
+  tbb::parallel_for(size_t(0), self.size(), [&](size_t k) {
+    std::vector<PairHit> hits = narrow(tows, *self[k]);  // only pairs that meet
+    SelfIntersection& s = found[k];
+    s.tow = self[k]->tow_a;
+    classify_self_hits(hits, s);  // hits are in candidate order: examples sorted
+  });
+  return split_self(found, contacts);
+}
+
 }  // namespace
+
+namespace detail {
+
+std::vector<SelfIntersection> self_intersections_from_hits(const std::vector<SelfHits>& self,
+                                                           std::vector<SelfIntersection>* contacts) {
+  std::vector<SelfIntersection> found(self.size());
+  tbb::parallel_for(size_t(0), self.size(), [&](size_t k) {
+    found[k].tow = self[k].tow;
+    classify_self_hits(self[k].hits, found[k]);  // hits sorted by (tri_a, tri_b): examples sorted
+  });
+  return split_self(found, contacts);
+}
+
+}  // namespace detail
 
 std::vector<SelfIntersection> find_self_intersections(const std::vector<Tow>& tows,
                                                       const BroadPhaseOptions& opt) {
@@ -150,25 +171,27 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   };
   DetectResult out;
 
-  // 1. Broad phase (self pairs too when checking for self-intersections).
+  // 1. Broad phase (self pairs too when checking for self-intersections; their
+  // narrow phase runs inside the collide, so timings.broad includes it).
   BroadPhaseOptions bo = opt.broad;
   bo.self_pairs = opt.check_self;
   report("broad phase", 0, 1);
-  BroadPhaseResult bp = broad_phase(tows, bo);
+  std::vector<detail::SelfHits> self_hits;
+  BroadPhaseResult bp = detail::broad_phase_self_narrow(tows, nullptr, bo, self_hits);
   out.timings.bvh = bp.bvh_seconds;
   out.timings.broad = bp.collide_seconds;
   out.candidate_tow_pairs = bp.candidate_tow_pairs;
   report("broad phase", 1, 1);
 
-  std::vector<const TowPairCandidates*> self, cross;
+  std::vector<const TowPairCandidates*> cross;
   for (const TowPairCandidates& c : bp.pairs) {
-    (c.tow_a == c.tow_b ? self : cross).push_back(&c);
-    if (c.tow_a != c.tow_b) out.candidate_triangle_pairs += static_cast<int64_t>(c.pairs.size());
+    cross.push_back(&c);
+    out.candidate_triangle_pairs += static_cast<int64_t>(c.pairs.size());
   }
 
   // 2. Self-intersections: any non-adjacent pair of triangles of one tow that meet.
   auto t0 = std::chrono::steady_clock::now();
-  out.self_intersections = self_intersections_from(tows, self, &out.self_contacts);
+  out.self_intersections = detail::self_intersections_from_hits(self_hits, &out.self_contacts);
   std::vector<bool> refused(tows.size(), false);
   for (const SelfIntersection& s : out.self_intersections) refused[s.tow] = true;
   out.timings.self = seconds_since(t0);

@@ -15,6 +15,7 @@
 //                           kEmbedPerCrossed x triangles its curves cross +
 //                           kEmbedPerPoint x curve points
 #include "parallel/distributed.h"
+#include "parallel/improve.h"
 
 #include "core/error.h"
 #include "parallel/depth.h"
@@ -265,8 +266,10 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   std::vector<TowPair> self_items, cross_items;
   for (const TowPair& p : share_of(plan, rank)) (p.tow_a == p.tow_b ? self_items : cross_items).push_back(p);
 
-  // Self pairs on the whole tows (each tow's self pair is on one rank only).
-  BroadPhaseResult bp = broad_phase_for_pairs(tows, self_items, opt.broad);
+  // Self pairs on the whole tows (each tow's self pair is on one rank only),
+  // narrowed inside the collide as detect() does.
+  std::vector<detail::SelfHits> self_hits;
+  BroadPhaseResult bp = detail::broad_phase_self_narrow(tows, &self_items, opt.broad, self_hits);
   // Pairs of distinct tows on their overlap pieces: same candidates, a
   // fraction of the BVH work, and no tow built on every rank.
   auto t0 = Clock::now();
@@ -294,13 +297,13 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   out.candidate_tow_pairs = static_cast<int64_t>(cross_items.size());
   report("broad phase", 1, 1);
 
-  std::vector<const TowPairCandidates*> self, cross;
+  std::vector<const TowPairCandidates*> cross;
   for (const TowPairCandidates& c : bp.pairs) {
-    (c.tow_a == c.tow_b ? self : cross).push_back(&c);
-    if (c.tow_a != c.tow_b) out.candidate_triangle_pairs += static_cast<int64_t>(c.pairs.size());
+    cross.push_back(&c);
+    out.candidate_triangle_pairs += static_cast<int64_t>(c.pairs.size());
   }
   t0 = Clock::now();
-  out.self = self_intersections_of(tows, self, &out.self_contacts);
+  out.self = detail::self_intersections_from_hits(self_hits, &out.self_contacts);
   out.timings.self = seconds_since(t0);
 
   // Speculative: a pair of a tow that another rank finds self-intersecting
@@ -547,6 +550,11 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
       std::vector<char>().swap(all[r]);
     }
     out = repair_from_embeddings(tows, det, std::move(embeddings), progress);
+    if (opt.improve) {
+      const auto ti = Clock::now();
+      out.improvement = improve_repaired(tows, out, opt.quality);
+      out.timings.improve = seconds_since(ti);
+    }
     // Embedding and quality ran together on each rank: embed is the slowest
     // rank's time for both, quality stays 0.
     out.timings.embed = *std::max_element(busy.begin(), busy.end());

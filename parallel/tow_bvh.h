@@ -4,7 +4,9 @@
 // Internal to the parallel module (includes Embree through embree_device.h).
 #pragma once
 
+#include "core/tri_tri.h"
 #include "parallel/broad_phase.h"
+#include "parallel/detect.h"
 #include "parallel/embree_device.h"
 
 #include <algorithm>
@@ -143,11 +145,37 @@ std::vector<embree::SceneHandle> build_tow_scenes(const std::vector<Tow>& tows,
                                                   std::vector<TowGeometry>& geometry,
                                                   BvhQuality quality);
 
+// The triangle pairs of one tow that meet (self-check), as the narrow phase
+// (core/tri_tri.h) finds them on the tow's self candidates.
+struct SelfHits {
+  int32_t tow = -1;
+  std::vector<PairHit> hits;  // sorted by (tri_a, tri_b), unique; tri_a < tri_b
+};
+
 // rtcCollide for every pair (sorted, unique; both tows with a scene; a self
 // pair's tow with >= 2 triangles), in parallel over pairs. Fills out.pairs,
 // out.triangle_pairs and out.embree_pairs.
+// With `self_hits`, a self pair's candidates (exactly those broad_phase lists)
+// go through the narrow phase inside the collide callback and only those
+// that meet are kept, in *self_hits (one entry per self pair, in pair order);
+// out.pairs and out.triangle_pairs then hold the pairs of distinct tows only.
+// The result is the same as the narrow phase over broad_phase's candidates,
+// without the candidate lists (~1 per triangle on smooth tows).
 // Throws rve::Error naming the first tow pair (by index) that failed.
 void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out);
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out,
+                       std::vector<SelfHits>* self_hits = nullptr);
+
+// broad_phase() (listed null: all pairs, self pairs when opt.self_pairs) or
+// broad_phase_for_pairs() (listed: those pairs), with the self pairs' narrow
+// phase done inside the collide as collide_tow_pairs does with self_hits.
+BroadPhaseResult broad_phase_self_narrow(const std::vector<Tow>& tows, const std::vector<TowPair>* listed,
+                                         const BroadPhaseOptions& opt, std::vector<SelfHits>& self_hits);
+
+// Self-intersections (tows that cross themselves) from the self pairs' hits,
+// sorted by tow, as detect() reports them; in `contacts` (when given) the
+// tows that only touch themselves. Runs on the current TBB arena.
+std::vector<SelfIntersection> self_intersections_from_hits(const std::vector<SelfHits>& self,
+                                                           std::vector<SelfIntersection>* contacts);
 
 }  // namespace rve::parallel::detail

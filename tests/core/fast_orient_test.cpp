@@ -1,0 +1,98 @@
+// core/fast_orient.h against core/predicates.h (CGAL's exact predicates) on
+// random, exactly coplanar, nearly coplanar and extreme-magnitude inputs.
+#include "core/fast_orient.h"
+
+#include "core/predicates.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace rve {
+namespace {
+
+// Checks fast_orient3d and OrientPlane against orient3d on every 4-subset
+// order of `pts` drawn at random; returns how many exact zeros it saw.
+int64_t compare3(const std::vector<Vec3>& pts, std::mt19937_64& rng, int draws) {
+  std::uniform_int_distribution<size_t> pick(0, pts.size() - 1);
+  int64_t zeros = 0;
+  for (int k = 0; k < draws; ++k) {
+    const Vec3 &a = pts[pick(rng)], &b = pts[pick(rng)], &c = pts[pick(rng)], &d = pts[pick(rng)];
+    const int want = orient3d(a, b, c, d);
+    EXPECT_EQ(fast_orient3d(a, b, c, d), want) << a.transpose() << " | " << b.transpose() << " | "
+                                               << c.transpose() << " | " << d.transpose();
+    EXPECT_EQ(OrientPlane(a, b, c).side(d), want);
+    zeros += want == 0;
+    for (int axis = 0; axis < 3; ++axis) {
+      EXPECT_EQ(fast_orient2d_drop(a, b, c, axis), orient2d_drop(a, b, c, axis)) << axis;
+    }
+  }
+  return zeros;
+}
+
+TEST(FastOrient, RandomPoints) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Vec3> pts;
+  for (int i = 0; i < 200; ++i) pts.push_back({u(rng), u(rng), u(rng)});
+  compare3(pts, rng, 20000);
+}
+
+TEST(FastOrient, StructuredGridsAreExactlyCoplanar) {
+  // A swept section: the same (y, z) pairs at several x, as on the straight
+  // parts of a generated tow, and a grid in a plane x = const.
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Vec3> pts;
+  std::vector<std::pair<double, double>> section;
+  for (int i = 0; i < 6; ++i) section.push_back({0.3 * u(rng), 0.1 * u(rng)});
+  for (int k = 0; k < 8; ++k) {
+    const double x = 1.0 + 0.0123456789 * k;
+    for (auto [y, z] : section) pts.push_back({x, y, z});
+  }
+  for (int i = 0; i < 6; ++i) pts.push_back({0.75, u(rng), u(rng)});
+  const int64_t zeros = compare3(pts, rng, 40000);
+  EXPECT_GT(zeros, 2000);
+}
+
+TEST(FastOrient, NearlyCoplanarAndUlpPerturbed) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const Vec3 o{0.2, -0.4, 0.9}, v{0.31, 0.77, -0.12}, w{-0.5, 0.13, 0.41};
+  std::vector<Vec3> pts;
+  for (int i = 0; i < 60; ++i) {
+    Vec3 p = o + u(rng) * v + u(rng) * w;  // rounded: on the plane to within rounding
+    if (i % 3 == 1) p.x() = std::nextafter(p.x(), 2.0);
+    if (i % 3 == 2) p.z() = std::nextafter(p.z(), -2.0);
+    pts.push_back(p);
+  }
+  // Points on axis-aligned lines and planes with ulp steps.
+  for (int i = 0; i < 20; ++i) {
+    double x = 0.5;
+    for (int s = 0; s < i; ++s) x = std::nextafter(x, 1.0);
+    pts.push_back({x, 0.25, 0.125});
+    pts.push_back({0.5, x, 0.125});
+  }
+  const int64_t zeros = compare3(pts, rng, 60000);
+  EXPECT_GT(zeros, 100);
+}
+
+TEST(FastOrient, ExtremeMagnitudesFallBack) {
+  std::mt19937_64 rng(4);
+  std::vector<Vec3> pts;
+  const double mags[] = {1e-300, 1e-160, 1e-40, 1.0, 1e40, 3e38};
+  for (double m : mags) {
+    pts.push_back({m, 0, 0});
+    pts.push_back({0, m, 0});
+    pts.push_back({m, m, m});
+    pts.push_back({-m, 2 * m, 0.5 * m});
+    pts.push_back({std::numeric_limits<double>::denorm_min(), m, -m});
+  }
+  compare3(pts, rng, 40000);
+}
+
+}  // namespace
+}  // namespace rve
