@@ -37,6 +37,64 @@ std::string simplex_name(const Simplex& s) {
   }
 }
 
+// Edges of A and B lying on one line, found as one segment (the overlap of
+// the two edges) by the triangle pairs `g[0..n)` at those edges. The surfaces
+// cross along it when, around the line, A's two triangles separate B's two
+// (their half-planes interleave); otherwise they only touch. Exact signs:
+// cr(X, Y) = orient3d(L0, L1, X, Y) orders the half-planes through apexes X
+// and Y around the line L0 L1. Anything but two triangles of each tow at the
+// two edges, or a half-plane on another's plane, is left as a contact.
+bool collinear_edges_cross(const Tow& a, const Tow& b, const RawSegment* g, size_t n) {
+  int32_t fa[2] = {-1, -1}, fb[2] = {-1, -1};
+  auto add = [](int32_t (&f)[2], int32_t t) {
+    if (f[0] == t || f[1] == t) return true;
+    if (f[0] < 0) return f[0] = t, true;
+    if (f[1] < 0) return f[1] = t, true;
+    return false;  // a third triangle: a non-manifold edge
+  };
+  for (size_t k = 0; k < n; ++k) {
+    if (!add(fa, g[k].tri_a) || !add(fb, g[k].tri_b)) return false;
+  }
+  if (fa[1] < 0 || fb[1] < 0 || n != 4) return false;
+  // The common edge of two triangles and their apexes.
+  auto hinge = [](const Tow& t, const int32_t (&f)[2], int32_t edge[2], int32_t apex[2]) {
+    const Tri &s = t.triangles[f[0]], &u = t.triangles[f[1]];
+    int ne = 0;
+    apex[0] = apex[1] = -1;
+    for (int c = 0; c < 3; ++c) {
+      const bool shared = s[c] == u[0] || s[c] == u[1] || s[c] == u[2];
+      if (shared) {
+        if (ne == 2) return false;
+        edge[ne++] = s[c];
+      } else {
+        apex[0] = s[c];
+      }
+    }
+    for (int c = 0; c < 3; ++c) {
+      if (u[c] != edge[0] && u[c] != edge[1]) apex[1] = u[c];
+    }
+    return ne == 2 && apex[0] >= 0 && apex[1] >= 0;
+  };
+  int32_t ea[2], aa[2], eb[2], ab[2];
+  if (!hinge(a, fa, ea, aa) || !hinge(b, fb, eb, ab)) return false;
+  const Vec3 &l0 = a.vertices[ea[0]], &l1 = a.vertices[ea[1]];
+  const Vec3 &a1 = a.vertices[aa[0]], &a2 = a.vertices[aa[1]];
+  auto cr = [&](const Vec3& x, const Vec3& y) { return orient3d(l0, l1, x, y); };
+  // Whether x lies in the open cone swept counter-clockwise from a1 to a2;
+  // 0 when x lies on the plane of a1 or a2 (or A folds onto itself).
+  auto in_cone = [&](const Vec3& x) -> int {
+    const int c12 = cr(a1, a2), c1x = cr(a1, x), cx2 = cr(x, a2);
+    if (c1x == 0 || cx2 == 0) return 0;
+    if (c12 > 0) return c1x > 0 && cx2 > 0 ? 1 : -1;
+    if (c12 < 0) return c1x < 0 && cx2 < 0 ? -1 : 1;
+    // A flat across the edge: opposite half-planes give cx2 == c1x.
+    if (cx2 != c1x) return 0;
+    return c1x > 0 ? 1 : -1;
+  };
+  const int s1 = in_cone(b.vertices[ab[0]]), s2 = in_cone(b.vertices[ab[1]]);
+  return s1 != 0 && s2 != 0 && s1 != s2;
+}
+
 void sort_unique(std::vector<int32_t>& v) {
   std::sort(v.begin(), v.end());
   v.erase(std::unique(v.begin(), v.end()), v.end());
@@ -51,15 +109,22 @@ PairCurves build_curves(int32_t tow_a, int32_t tow_b, const Tow& a, const Tow& b
   pc.tow_b = tow_b;
 
   // 1. Segments with a canonical key; contacts counted.
-  std::vector<RawSegment> raw;
+  std::vector<RawSegment> raw, collinear;
   raw.reserve(hits.size());
   for (const PairHit& h : hits) {
     const TriTriResult& r = h.result;
     switch (r.kind) {
       case TriTriKind::kDisjoint: break;
       case TriTriKind::kTouching:
-        ++pc.contacts;
-        if (r.p == r.q) ++pc.point_contacts;  // edges on one line carry their segment
+        if (r.p == r.q) {
+          ++pc.contacts;
+          ++pc.point_contacts;
+        } else {
+          // Edges of both tows on one line: decided below from the four
+          // triangles at the two edges.
+          const bool fwd = r.p < r.q;
+          collinear.push_back({fwd ? r.p : r.q, fwd ? r.q : r.p, fwd, h.tri_a, h.tri_b, r.kind, r.side});
+        }
         break;
       case TriTriKind::kCoplanar: ++pc.contacts; break;
       case TriTriKind::kDegenerate: ++pc.degenerate; break;
@@ -74,9 +139,23 @@ PairCurves build_curves(int32_t tow_a, int32_t tow_b, const Tow& a, const Tow& b
     }
   }
   // Sorted for determinism: nothing below depends on the order of `hits`.
-  std::sort(raw.begin(), raw.end(), [](const RawSegment& x, const RawSegment& y) {
+  auto by_key = [](const RawSegment& x, const RawSegment& y) {
     return std::tie(x.p, x.q, x.tri_a, x.tri_b) < std::tie(y.p, y.q, y.tri_a, y.tri_b);
-  });
+  };
+  std::sort(collinear.begin(), collinear.end(), by_key);
+  for (size_t i = 0; i < collinear.size();) {
+    size_t j = i;
+    while (j < collinear.size() && collinear[j].p == collinear[i].p && collinear[j].q == collinear[i].q) ++j;
+    if (collinear_edges_cross(a, b, collinear.data() + i, j - i)) {
+      RawSegment seg = collinear[i];  // the smallest triangle pair, its orientation
+      seg.kind = TriTriKind::kCrossing;
+      raw.push_back(seg);
+    } else {
+      pc.contacts += static_cast<int64_t>(j - i);
+    }
+    i = j;
+  }
+  std::sort(raw.begin(), raw.end(), by_key);
 
   // 2. Merge duplicates (the same piece found from two triangle pairs). A piece
   // along an edge of one tow is a crossing only when that tow's two triangles
