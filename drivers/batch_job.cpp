@@ -28,6 +28,7 @@ constexpr KeySpec kKeys[] = {
     {"gzip", true, false, false},         {"split_shells", true, true, true},
     {"split_groups", true, true, true},   {"no_self_check", true, true, false},
     {"self_intersections", false, false, true},
+    {"quality", true, false, false},      {"tolerance", true, false, false},
 };
 
 [[noreturn]] void fail(const std::string& file, int index, const std::string& message) {
@@ -114,6 +115,20 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
     fail(file, index, "\"export_format\" needs \"export_dir\"");
   }
   if (j.contains("gzip")) o.insert(o.end(), {"--gzip", std::to_string(get_int(j, "gzip", 0, 9, file, index))});
+  if (j.contains("quality")) {
+    const std::string q = get_string(j, "quality", file, index);
+    if (q != "none" && q != "snap" && q != "improve" && q != "all") {
+      fail(file, index, "\"quality\" must be none, snap, improve or all");
+    }
+    o.insert(o.end(), {"--quality", q});
+  }
+  if (j.contains("tolerance")) {
+    if (!j["tolerance"].is_number() || j["tolerance"].get<double>() < 0 || j["tolerance"].get<double>() > 0.5) {
+      fail(file, index, "\"tolerance\" must be a number in [0, 0.5]");
+    }
+    // The shortest decimal form that reads back as the same double.
+    o.insert(o.end(), {"--tolerance", nlohmann::json(j["tolerance"].get<double>()).dump()});
+  }
   if (get_bool(j, "split_shells", file, index)) o.emplace_back("--split-shells");
   if (get_bool(j, "split_groups", file, index)) o.emplace_back("--split-groups");
   if (get_bool(j, "no_self_check", file, index)) o.emplace_back("--no-self-check");

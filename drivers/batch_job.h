@@ -13,6 +13,8 @@
 //   json           the job's report (--json)
 //   export_dir, export_format   repair only (--export-dir, --export-format)
 //   gzip           repair only (--gzip)
+//   quality        repair only (--quality none|snap|improve|all)
+//   tolerance      repair only (--tolerance, a number in [0, 0.5])
 //   split_shells, split_groups  all commands (booleans)
 //   no_self_check  repair and detect (boolean)
 //   self_intersections          check only (boolean)

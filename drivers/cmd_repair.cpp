@@ -39,7 +39,22 @@ struct RepairArgs {
   bool split_shells = false, split_groups = false;
   bool no_self_check = false;
   int gzip = 0;
+  std::string quality = "all";
+  double tolerance = 0.2;
+  double max_aspect = 100;
 };
+
+// RepairOptions for --quality MODE: none (conforming only), snap (snap free
+// vertices into curve vertices), improve (flips and smoothing), all.
+parallel::RepairOptions repair_options(const RepairArgs& a) {
+  parallel::RepairOptions o;
+  o.improve = a.quality != "none";
+  ImproveOptions& im = o.quality.improve;
+  im.snap = a.quality == "snap" || a.quality == "all";
+  im.flip = im.smooth = a.quality == "improve" || a.quality == "all";
+  im.snap_tolerance = a.tolerance;
+  return o;
+}
 
 // Per-rank figures of a distributed run, under timings_s.mpi of the report.
 nlohmann::json mpi_stats_json(const parallel::DistributedStats& s) {
@@ -78,12 +93,13 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   parallel::DistributedStats stats;
   parallel::DetectResult det = distributed ? parallel::distributed_detect(*mpi, rve.tows, dopt, report, &stats)
                                            : parallel::detect(rve.tows, dopt, report);
-  parallel::RepairResult rep = distributed ? parallel::distributed_repair(*mpi, rve.tows, det, {}, report, &stats)
-                                           : parallel::repair(rve.tows, det, {}, report);
+  const parallel::RepairOptions ropt = repair_options(a);
+  parallel::RepairResult rep = distributed ? parallel::distributed_repair(*mpi, rve.tows, det, ropt, report, &stats)
+                                           : parallel::repair(rve.tows, det, ropt, report);
   progress.finish();
   if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
 
-  const nlohmann::json untimed = repair_json_untimed(rve, det, rep);
+  const nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect});
   const std::string table = repair_table(rve, det, rep);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
 
@@ -101,6 +117,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     out.repair_status.emplace_back(parallel::tow_repair_status_name(r.status));
     out.rve.tows.push_back(std::move(r.mesh));
     out.parent_triangle.push_back(std::move(r.parent_triangle));
+    out.source_vertex.push_back(std::move(r.source_vertex));
   }
   out.constraints = std::move(rep.constraints);
   out.report_json = untimed.dump();
@@ -165,6 +182,18 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");
   sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
   sub->add_flag("--no-self-check", args->no_self_check, "Skip the self-intersection check of each tow");
+  sub->add_option("--quality", args->quality,
+                  "Element quality along the curves: none (conforming only), snap (merge free vertices "
+                  "into nearby curve vertices), improve (edge flips and tangential smoothing), all")
+      ->check(CLI::IsMember({"none", "snap", "improve", "all"}))
+      ->capture_default_str();
+  sub->add_option("--tolerance", args->tolerance,
+                  "Snap a free vertex into a curve vertex closer than this times its mean edge length")
+      ->check(CLI::Range(0.0, 0.5))
+      ->capture_default_str();
+  sub->add_option("--max-aspect", args->max_aspect, "Report the output triangles above this aspect ratio")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   return [args, &g] { return run_repair(*args, g); };
 }
 

@@ -2,6 +2,7 @@
 
 #include "drivers/cli_common.h"
 #include "drivers/detect_report.h"
+#include "drivers/quality_report.h"
 
 #include <fmt/format.h>
 
@@ -17,8 +18,54 @@ nlohmann::json finite_or_null(double v) {
 
 }  // namespace
 
+nlohmann::json improvement_json(const parallel::ImproveStageReport& r) {
+  return {{"curve_points_merged", r.curve_points_merged},
+          {"collapses", r.collapses},
+          {"flips", r.flips},
+          {"smoothed_vertices", r.smoothed_vertices},
+          {"rounds", r.rounds},
+          {"violations_found", r.violations},
+          {"frozen_vertices", r.frozen_vertices},
+          {"reverted_tows", r.reverted_tows},
+          {"improved_tows", r.improved_tows},
+          {"max_vertex_displacement", r.max_displacement},
+          {"max_relative_volume_change", r.max_relative_volume_change},
+          {"curve_deviation", r.curve_deviation}};
+}
+
+nlohmann::json repair_quality_json(const Rve& input, const parallel::RepairResult& rep, double max_aspect) {
+  using nlohmann::json;
+  std::vector<const Tow*> in, out;
+  std::vector<std::vector<int32_t>> parent;
+  std::vector<std::vector<char>> ring(rep.tows.size());
+  for (size_t t = 0; t < rep.tows.size(); ++t) {
+    const parallel::TowRepair& r = rep.tows[t];
+    in.push_back(&input.tows[t]);
+    out.push_back(&r.mesh);
+    parent.push_back(r.parent_triangle);
+    // The ring: output triangles at a new (curve) vertex.
+    std::vector<char> is_new(r.mesh.vertices.size(), 0);
+    for (size_t v = 0; v < is_new.size(); ++v) {
+      is_new[v] = r.source_vertex.empty() ? v >= input.tows[t].vertices.size() : r.source_vertex[v] < 0;
+    }
+    ring[t].resize(r.mesh.triangles.size());
+    for (size_t f = 0; f < ring[t].size(); ++f) {
+      const Tri& tri = r.mesh.triangles[f];
+      ring[t][f] = is_new[tri[0]] || is_new[tri[1]] || is_new[tri[2]];
+    }
+  }
+  const RveQuality qo = rve_quality(out);
+  json j = {{"input", quality_json(rve_quality(in))},
+            {"output", quality_json(qo)},
+            {"output_ring", quality_json(rve_quality(out, ring))},
+            {"new_min_angle_below_5", new_small_angle_triangles(input.tows, out, parent)},
+            {"max_aspect", max_aspect},
+            {"triangles_above_max_aspect", triangles_above_aspect(out, max_aspect)}};
+  return j;
+}
+
 nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
-                                   const parallel::RepairResult& rep) {
+                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt) {
   using nlohmann::json;
   json j = detect_json(input, det, 0.0);
   j.erase("timings_s");
@@ -65,6 +112,11 @@ nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResul
     for (const auto& t : rep.tows) n += static_cast<int64_t>(t.mesh.triangles.size());
     return n;
   }();
+  j["quality_mode"] = qopt.mode;
+  if (qopt.mode != "none") j["improvement"] = improvement_json(rep.improvement);
+  j["quality"] = repair_quality_json(input, rep, qopt.max_aspect);
+  j["p99_aspect_ratio"] = j["quality"]["output"]["p99_aspect_ratio"];
+  j["new_min_angle_below_5"] = j["quality"]["new_min_angle_below_5"];
   j["tows_repair"] = tows;
   j["skipped_repair_pairs"] = skipped;
   return j;
@@ -85,6 +137,9 @@ nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
                     {"repair_gather", r.gather},
                     {"repair_embed", r.embed},
                     {"repair_constraints", r.constraints},
+                    {"repair_improve", r.improve},
+                    {"repair_improve_mesh", rep.improvement.improve_seconds},
+                    {"repair_improve_check", rep.improvement.check_seconds},
                     {"repair_quality", r.quality},
                     {"repair", r.total},
                     {"write", io.write},
@@ -113,6 +168,15 @@ std::string repair_table(const Rve& input, const parallel::DetectResult& det,
       input.tows.size(), repaired, rep.failed_tows(), det.intersecting_pairs(), rep.constraints.size(),
       rep.inserted_vertices(), rep.retriangulated_triangles(), fmt_num(rep.min_angle_deg()),
       fmt_num(rep.max_aspect_ratio()));
+  const parallel::ImproveStageReport& im = rep.improvement;
+  if (im.rounds > 0) {
+    s += fmt::format(
+        "quality: {} curve points merged (curve moved <= {}), {} snaps, {} flips, {} vertices smoothed in {} tows; largest vertex move {}, volume change "
+        "{} (relative); {} reverted tows\n",
+        im.curve_points_merged, fmt_num(im.curve_deviation), im.collapses, im.flips, im.smoothed_vertices,
+        im.improved_tows, fmt_num(im.max_displacement),
+        fmt_num(im.max_relative_volume_change), im.reverted_tows);
+  }
   return s;
 }
 

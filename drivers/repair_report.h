@@ -16,20 +16,29 @@ struct RepairStageSeconds {
   double write = 0;  // HDF5 (and exports)
 };
 
+// What the quality part of the report says beside the figures.
+struct QualityReportOptions {
+  std::string mode = "none";  // the --quality mode
+  double max_aspect = 100;    // triangles_above_max_aspect counts those above it
+};
+
 // The report written by --json: the detection keys (drivers/detect_report.h
 // detect_json) plus inserted_vertices, crossing_vertices,
 // retriangulated_triangles, constraint_pairs, constraint_vertex_pairs,
 // unshared_chain_vertices, failed_tows, min_angle_deg, max_aspect_ratio,
-// output_triangles, tows_repair[...] (per tow: status, message, counts,
-// quality) and skipped_repair_pairs[...]. Non-finite figures become null.
+// output_triangles, quality_mode, improvement{...} (the quality stage's
+// counts, unless the mode is none), quality{input, output, output_ring,
+// new_min_angle_below_5, max_aspect, triangles_above_max_aspect},
+// p99_aspect_ratio, new_min_angle_below_5, tows_repair[...] (per tow: status,
+// message, counts, quality) and skipped_repair_pairs[...]. Non-finite figures become null.
 // It holds no timings, so it depends neither on run time nor on the thread
 // count: the HDF5 file stores it as it is.
 nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
-                                   const parallel::RepairResult& rep);
+                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt = {});
 
 // `untimed` with timings_s added: read, the detection stages (bvh, broad,
 // self, narrow, curves, depth, detect), repair_gather, repair_embed,
-// repair_constraints, repair_quality, repair, write, total.
+// repair_constraints, repair_improve, repair_quality, repair, write, total.
 nlohmann::json with_timings(nlohmann::json untimed, const parallel::DetectResult& det,
                             const parallel::RepairResult& rep, const RepairStageSeconds& io_seconds);
 

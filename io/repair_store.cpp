@@ -33,9 +33,26 @@ void validate(const std::string& path, const RepairedRve& r) {
       r.repair_status.size() != n) {
     bad(path, "repaired RVE: per-tow lists do not match the " + std::to_string(n) + " tows");
   }
+  if (!r.source_vertex.empty() && r.source_vertex.size() != n) {
+    bad(path, "repaired RVE: source_vertex does not match the " + std::to_string(n) + " tows");
+  }
   for (size_t i = 0; i < n; ++i) {
     const Tow& t = r.rve.tows[i];
     validate_tow(t, i, path);
+    if (!r.source_vertex.empty() && !r.source_vertex[i].empty()) {
+      const std::vector<int32_t>& sv = r.source_vertex[i];
+      if (sv.size() != t.vertices.size()) {
+        throw Error("source_vertex holds " + std::to_string(sv.size()) + " entries for " +
+                        std::to_string(t.vertices.size()) + " vertices",
+                    {.file = path, .tow = t.name});
+      }
+      for (size_t v = 0; v < sv.size(); ++v) {
+        if (sv[v] < -1) {
+          throw Error("source vertex " + std::to_string(sv[v]) + " out of range",
+                      {.file = path, .tow = t.name, .element = int64_t(v), .element_kind = "vertex"});
+        }
+      }
+    }
     const std::vector<int32_t>& par = r.parent_triangle[i];
     if (par.size() != t.triangles.size()) {
       throw Error("parent_triangle holds " + std::to_string(par.size()) + " entries for " +
@@ -172,6 +189,10 @@ void write_repaired_hdf5(const std::string& path, const RepairedRve& r,
       const std::string g = tow_group_path(i, n);
       const std::vector<int32_t>& par = r.parent_triangle[i];
       f.write_dataset(g + "/parent_triangle", par.data(), par.size(), 0, ds);
+      if (!r.source_vertex.empty() && !r.source_vertex[i].empty()) {
+        const std::vector<int32_t>& sv = r.source_vertex[i];
+        f.write_dataset(g + "/source_vertex", sv.data(), sv.size(), 0, ds);
+      }
       f.write_attribute<int64_t>(g, "input_triangles", r.input_triangles[i]);
       f.write_attribute(g, "repair_status", r.repair_status[i]);
     }
@@ -218,6 +239,8 @@ RepairedRve read_repaired_hdf5(const std::string& path) {
   for (size_t i = 0; i < n; ++i) {
     const std::string g = tow_group_path(i, n);
     r.parent_triangle.push_back(read_vector<int32_t>(f, g + "/parent_triangle"));
+    r.source_vertex.push_back(f.is_dataset(g + "/source_vertex") ? read_vector<int32_t>(f, g + "/source_vertex")
+                                                                 : std::vector<int32_t>());
     r.input_triangles.push_back(read_scalar<int64_t>(f, g, "input_triangles"));
     if (!f.has_attribute(g, "repair_status")) bad(path, "missing attribute 'repair_status' of '" + g + "'");
     r.repair_status.push_back(f.read_string_attribute(g, "repair_status"));

@@ -10,6 +10,11 @@
 //   parent_triangle           int32 [M]: the input triangle each output triangle
 //                             came from (original vertices keep their indices;
 //                             new vertices come after them)
+//   source_vertex             int32 [N], optional: the input vertex each output
+//                             vertex is, -1 for a new (curve) vertex; written
+//                             when the quality stage renumbered the vertices
+//                             (a free vertex snapped into a curve vertex is
+//                             gone, the others keep their order)
 //   @input_triangles          int64 scalar: the input tow's triangle count, so
 //                             every parent is in [0, input_triangles)
 //   @repair_status            string scalar: "repaired", "untouched" (no usable
@@ -58,6 +63,8 @@ inline constexpr int32_t kRepairedFormatVersion = 2;
 struct RepairedRve {
   Rve rve;  // the output tows, domain, units, provenance
   std::vector<std::vector<int32_t>> parent_triangle;  // #tows; each #triangles of its tow
+  std::vector<std::vector<int32_t>> source_vertex;    // empty, or #tows; each empty (not
+                                                      // written) or #vertices of its tow
   std::vector<int64_t> input_triangles;               // #tows
   std::vector<std::string> repair_status;             // #tows
   std::vector<PairConstraints> constraints;           // sorted by (tow_a, tow_b)

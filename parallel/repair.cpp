@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/quality.h"
+#include "parallel/improve.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -416,7 +417,16 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   report("repair: constraints", static_cast<int64_t>(plan.usable.size()), static_cast<int64_t>(plan.usable.size()));
   results.clear();
 
-  // 4. Quality of the output.
+  // 4. Local improvement around the curves (issue 5), checked against new crossings.
+  if (opt.improve) {
+    report("repair: improve", 0, nt);
+    t0 = std::chrono::steady_clock::now();
+    out.improvement = improve_repaired(tows, out, opt.quality);
+    out.timings.improve = seconds_since(t0);
+    report("repair: improve", nt, nt);
+  }
+
+  // 5. Quality of the output.
   if (opt.compute_quality) {
     report("repair: quality", 0, nt);
     t0 = std::chrono::steady_clock::now();

@@ -32,6 +32,7 @@
 
 #include "core/constraints.h"
 #include "core/embed.h"
+#include "core/improve.h"
 #include "core/rve.h"
 #include "parallel/detect.h"
 
@@ -41,8 +42,31 @@
 
 namespace rve::parallel {
 
+// The quality stage (parallel/improve.h): local improvement around the
+// curves with an exact no-new-crossing check.
+struct ImproveStageOptions {
+  ImproveOptions improve;  // passed to improve_mesh
+  int max_rounds = 4;      // freeze-and-redo rounds before reverting a tow
+};
+
+struct ImproveStageReport {
+  int64_t curve_points_merged = 0;  // curve coarsening: points merged into a neighbour (both tows)
+  double curve_deviation = 0;       // the largest distance a merged point lies from the new curve
+  int64_t collapses = 0, flips = 0, smoothed_vertices = 0;
+  int32_t rounds = 0;              // improve + check rounds run
+  int64_t violations = 0;          // triangle pairs found meeting beyond their shared corners
+  int64_t frozen_vertices = 0;     // frozen at the end, over all tows
+  int32_t reverted_tows = 0;       // improvements dropped after max_rounds
+  int32_t improved_tows = 0;       // tows whose output changed
+  double max_displacement = 0;     // largest vertex move, over all tows
+  double max_relative_volume_change = 0;  // |V' - V| / |V| over improved tows (V: embedded mesh)
+  double improve_seconds = 0, check_seconds = 0;
+};
+
 struct RepairOptions {
   EmbedOptions embed;           // passed to embed_curves
+  bool improve = false;         // run the quality stage (improve_repaired) after the constraints
+  ImproveStageOptions quality;  // its options
   bool compute_quality = true;  // fill TowRepair::min_angle_deg / max_aspect_ratio
 };
 
@@ -61,6 +85,9 @@ struct TowRepair {
   std::string message;                   // kFailed: embed_curves' message; kRefused: why
   Tow mesh;                              // the output tow (name kept)
   std::vector<int32_t> parent_triangle;  // #mesh.triangles: input triangle of each
+  std::vector<int32_t> source_vertex;    // empty: vertex i < #input vertices is input vertex i,
+                                         // the rest are new; else #mesh.vertices: the input
+                                         // vertex each is, or -1 for a new (curve) vertex
   int64_t points = 0;                    // curve points given to embed_curves
   int64_t segments = 0;                  // curve segments given to embed_curves
   int64_t inserted_vertices = 0;         // from EmbedResult (0 unless kRepaired)
@@ -76,7 +103,7 @@ struct SkippedRepairPair {
 };
 
 struct RepairTimings {
-  double gather = 0, embed = 0, constraints = 0, quality = 0, total = 0;
+  double gather = 0, embed = 0, constraints = 0, improve = 0, quality = 0, total = 0;
 };
 
 struct RepairResult {
@@ -85,6 +112,7 @@ struct RepairResult {
   std::vector<int32_t> constraint_pair;       // #constraints: its index into DetectResult::pairs
   std::vector<SkippedRepairPair> skipped_pairs;  // sorted by pair
   int64_t contact_pairs = 0;                  // of skipped_pairs: contact only
+  ImproveStageReport improvement;             // when RepairOptions::improve
   RepairTimings timings;
 
   int64_t inserted_vertices() const;

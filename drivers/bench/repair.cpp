@@ -11,6 +11,7 @@
 // most the first N intersecting pairs of each RVE and extrapolates its total
 // by pair count (0: all). Prints one table per RVE; timings in seconds.
 #include "core/generator.h"
+#include "core/quality.h"
 #include "io/mesh_formats.h"
 #include "parallel/detect.h"
 #include "parallel/repair.h"
@@ -82,7 +83,27 @@ Mesh to_mesh(const rve::Tow& t) {
 struct CgalTimes {
   double copy = 0, corefine = 0;
   int64_t pairs = 0, run = 0, failed = 0;
+  // Quality of the corefined copies (both sides of every pair run).
+  double min_angle = 180, max_aspect = 0;
+  int64_t triangles = 0, below5 = 0;
 };
+
+// Quality of one corefined mesh, into `c`.
+void measure(const Mesh& m, CgalTimes& c) {
+  for (Mesh::Face_index f : m.faces()) {
+    rve::Vec3 p[3];
+    int k = 0;
+    for (Mesh::Vertex_index v : CGAL::vertices_around_face(m.halfedge(f), m)) {
+      const K::Point_3& q = m.point(v);
+      p[k++ % 3] = rve::Vec3(q.x(), q.y(), q.z());
+    }
+    const rve::TriangleQuality q = rve::triangle_quality(p[0], p[1], p[2]);
+    c.min_angle = std::min(c.min_angle, q.min_angle);
+    c.max_aspect = std::max(c.max_aspect, q.aspect);
+    c.below5 += q.min_angle < 5;
+    ++c.triangles;
+  }
+}
 
 CgalTimes cgal_corefine(const std::vector<rve::Tow>& tows, const rve::parallel::DetectResult& det,
                         int64_t limit) {
@@ -102,6 +123,8 @@ CgalTimes cgal_corefine(const std::vector<rve::Tow>& tows, const rve::parallel::
       ++c.failed;
     }
     c.corefine += now_s() - t0;
+    measure(a, c);
+    measure(b, c);
   }
   return c;
 }
@@ -144,6 +167,50 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
               c.corefine * scale, c.copy * scale, scale > 1 ? " (extrapolated by pair count)" : "");
   if (ours_2 > 0) {
     std::printf("ratio CGAL corefine / ours (detect + repair, 2 threads): %.1fx\n", c.corefine * scale / ours_2);
+  }
+  std::printf("CGAL corefine output quality (the two meshes of each pair run): %lld triangles, min angle %.3g "
+              "deg, max aspect %.3g, %lld under 5 deg\n",
+              static_cast<long long>(c.triangles), c.min_angle, c.max_aspect, static_cast<long long>(c.below5));
+  // The quality stage per remedy (issue 5), 2 threads, best of 2.
+  {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
+    std::printf("%8s %8s %8s %8s %9s %9s %9s %9s %9s %9s %8s\n", "quality", "repair", "improve", "check",
+                "min_angle", "max_asp", "p99_asp", "under5", "new_und5", "max_move", "dvol");
+    for (const char* mode : {"none", "snap", "improve", "all"}) {
+      rve::parallel::RepairOptions o;
+      o.improve = std::string(mode) != "none";
+      o.quality.improve.snap = std::string(mode) == "snap" || std::string(mode) == "all";
+      o.quality.improve.flip = o.quality.improve.smooth =
+          std::string(mode) == "improve" || std::string(mode) == "all";
+      rve::parallel::RepairResult best;
+      double best_t = 1e300;
+      for (int rep = 0; rep < 2; ++rep) {
+        rve::parallel::RepairResult r = rve::parallel::repair(tows, det, o);
+        if (r.timings.total < best_t) best_t = r.timings.total, best = std::move(r);
+      }
+      double min_angle = 180, max_aspect = 0;
+      std::vector<double> aspects;
+      int64_t under5 = 0, new_under5 = 0;
+      rve::QualityMetrics mo, mi;
+      for (size_t t = 0; t < tows.size(); ++t) {
+        const rve::parallel::TowRepair& tr = best.tows[t];
+        if (tr.mesh.triangles.empty()) continue;
+        mo.compute(tr.mesh);
+        mi.compute(tows[t]);
+        for (int32_t f = 0; f < mo.size(); ++f) {
+          min_angle = std::min(min_angle, mo.min_angle(f));
+          max_aspect = std::max(max_aspect, mo.aspect(f));
+          aspects.push_back(mo.aspect(f));
+          under5 += mo.min_angle(f) < 5;
+          new_under5 += mo.min_angle(f) < 5 && mi.min_angle(tr.parent_triangle[f]) >= 5;
+        }
+      }
+      const double p99 = aspects.empty() ? 0 : rve::percentile_nearest_rank(aspects, 99, 100);
+      const auto& im = best.improvement;
+      std::printf("%8s %8.4f %8.4f %8.4f %9.3g %9.3g %9.3g %9lld %9lld %9.3g %8.2g\n", mode, best.timings.total,
+                  im.improve_seconds, im.check_seconds, min_angle, max_aspect, p99, static_cast<long long>(under5),
+                  static_cast<long long>(new_under5), im.max_displacement, im.max_relative_volume_change);
+    }
   }
   std::printf("peak RSS so far %.0f MB (%.0f bytes per input triangle)\n", peak_rss_mb(),
               peak_rss_mb() * 1048576.0 / static_cast<double>(std::max<size_t>(triangles, 1)));

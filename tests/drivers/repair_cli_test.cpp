@@ -260,24 +260,35 @@ TEST(RepairCli, ReportExportsAndReadsBack) {
     ASSERT_EQ(back.size(), 1u);
     EXPECT_TRUE(test::same_bits(r.rve.tows[t], back[0])) << "tow " << t;
   }
-  // The repaired file is an input of detect. Where a pair's curves are now
-  // chains of shared vertices and edges on both tows, the surfaces only touch
-  // there: detection calls such a pair contact. (Pair (1,2) keeps short
-  // crossing pieces at the two triple points, whose crossing vertices are
-  // computed separately on each tow, see core/constraints.h: not asserted.)
+  // The repaired file is an input of detect. A pair's curves are now chains
+  // of shared vertices and edges on both tows, along which the surfaces still
+  // cross (conforming is not resolving the overlap): detection finds the same
+  // closed curves along those edges, nothing else, with the length of the
+  // repaired chains (the curves as coarsened by the quality stage, within its
+  // reported deviation per point). (Pair (1,2) keeps short crossing pieces at
+  // the two triple points, whose crossing vertices are computed separately on
+  // each tow, see core/constraints.h: not asserted.)
   const int rc = run_cli("detect " + out + " --json " + dir.file("d.json"));
   EXPECT_TRUE(rc == 0 || rc == 3) << rc;
   const nlohmann::json d = read_json(dir.file("d.json"));
   EXPECT_EQ(d["tows"], tows.size());
-  int contact_with_cube = 0;
+  int with_cube = 0;
   for (const nlohmann::json& p : d["pairs"]) {
-    if (p["a"] == 0) {
-      EXPECT_EQ(p["status"], "contact") << p.dump();
-      EXPECT_EQ(p["curves"], 0) << p.dump();
-      ++contact_with_cube;
+    if (p["a"] != 0) continue;
+    ++with_cube;
+    const nlohmann::json* before = nullptr;
+    for (const nlohmann::json& q : j["pairs"]) {
+      if (q["a"] == p["a"] && q["b"] == p["b"]) before = &q;
     }
+    ASSERT_NE(before, nullptr) << p.dump();
+    EXPECT_EQ(p["status"], "intersecting") << p.dump();
+    EXPECT_EQ(p["curves"], (*before)["curves"]) << p.dump();
+    EXPECT_EQ(p["closed_curves"], (*before)["closed_curves"]) << p.dump();
+    EXPECT_NEAR(p["curve_length"].get<double>(), (*before)["curve_length"].get<double>(),
+                1e-2 * (*before)["curve_length"].get<double>())
+        << p.dump();
   }
-  EXPECT_EQ(contact_with_cube, 3);
+  EXPECT_EQ(with_cube, 3);
   // A missing input is an input error; an output in a missing folder an output error.
   EXPECT_EQ(run_cli("repair " + dir.file("nothing.stl") + " -o " + dir.file("x.h5")), 2);
   EXPECT_EQ(run_cli("repair " + dir.file("in") + " -o " + dir.file("no/such/x.h5")), 4);

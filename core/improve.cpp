@@ -1,0 +1,615 @@
+// improve_mesh: a small editable copy of the ring around the curves (vertex
+// to triangle incidence for the vertices within two edges of a curve vertex),
+// then snap, flip and smooth passes over it, each in a fixed order (sorted
+// candidate lists, FIFO edge queue seeded in sorted order), so the result
+// does not depend on anything but the input.
+//
+// Notation: V the vertices, F the triangles (alive or dead), inc[slot[v]] the
+// triangles at v (kept for "complete" vertices only: those within two edges
+// of a locked vertex). A vertex is "editable" when it is free, not frozen and
+// within one edge of a locked vertex: then every neighbour is complete, so
+// every triangle an operation at it touches is registered.
+#include "core/improve.h"
+
+#include "core/error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <memory>
+#include <limits>
+#include <numbers>
+#include <string>
+#include <tuple>
+#include <unordered_set>
+
+namespace rve {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// Smallest interior angle (radians); 0 for a zero-area triangle.
+double min_angle(const Vec3& p, const Vec3& q, const Vec3& r) {
+  const Vec3 a = q - p, b = r - q, c = p - r;
+  const double cr = a.cross(-c).norm();
+  if (!(cr > 0)) return 0;
+  const double t0 = std::atan2(cr, a.dot(-c));
+  const double t1 = std::atan2(cr, b.dot(-a));
+  return std::min({t0, t1, kPi - t0 - t1});
+}
+
+Vec3 normal(const Vec3& p, const Vec3& q, const Vec3& r) { return (q - p).cross(r - p); }
+
+// How far a triangle's smallest angle falls short of 30 degrees (radians):
+// summed over a star, the measure a collapse must lower.
+constexpr double kDeficitAngle = kPi / 6;
+double deficit(double angle) { return angle < kDeficitAngle ? kDeficitAngle - angle : 0.0; }
+
+// Below this smallest angle a triangle's normal direction is not trusted.
+constexpr double kConditionedAngle = kPi / 36;  // 5 degrees
+
+// n' within `cos_turn` of n (both non-zero).
+bool within_turn(const Vec3& n, const Vec3& m, double cos_turn) {
+  const double nn = n.norm(), mm = m.norm();
+  return nn > 0 && mm > 0 && n.dot(m) > cos_turn * nn * mm;
+}
+
+// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision
+// Detection, 5.1.5).
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+inline uint64_t edge_key(int32_t u, int32_t w) {
+  if (u > w) std::swap(u, w);
+  return (static_cast<uint64_t>(static_cast<uint32_t>(u)) << 32) | static_cast<uint32_t>(w);
+}
+
+int corner_of(const Tri& t, int32_t v) { return t[0] == v ? 0 : t[1] == v ? 1 : t[2] == v ? 2 : -1; }
+
+}  // namespace
+
+class MeshImprover::Work {
+ public:
+  Work(const ImproveInput& in, const ImproveOptions& opt);
+
+  bool evaluate_collapse(int32_t v, int32_t c, CollapseEval& e);
+  bool curve_collapse(int32_t v, int32_t c);
+  double mean_free_edge(int32_t v);
+  const Vec3& position(int32_t v) const { return v_[v]; }
+  bool is_locked(int32_t v) const { return locked_[v] != 0; }
+  double volume_room() const { return vol_budget_ - vol_used_; }
+  int32_t num_vertices() const { return static_cast<int32_t>(v_.size()); }
+  std::vector<int32_t> star(int32_t v) {
+    std::vector<int32_t> out;
+    if (merged_into_[v] >= 0 || !complete(v)) return out;
+    for (int32_t t : inc(v)) {
+      if (alive_[t]) out.push_back(t);
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+  std::vector<int32_t> closed_neighbourhood(int32_t v) {
+    std::vector<int32_t> out;
+    if (v < 0 || v >= num_vertices() || merged_into_[v] >= 0 || !complete(v)) return out;
+    neighbours(v, out);
+    out.push_back(v);
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+  void snap_pass();
+  void flip_pass();
+  void smooth_pass();
+  ImproveResult finish();
+
+ private:
+  const ImproveInput& in_;
+  const ImproveOptions& opt_;
+  const double cos_turn_;
+  std::vector<Vec3> v_;
+  std::vector<Tri> f_;
+  std::vector<int32_t> parent_;
+  std::vector<char> alive_, changed_, locked_, frozen_, v1_, moved_;
+  std::vector<int32_t> merged_into_, slot_;
+  std::vector<std::vector<int32_t>> inc_;
+  std::unordered_set<uint64_t> locked_edges_;
+  double vol_budget_ = 0, vol_used_ = 0;  // |volume change| allowed and spent
+  ImproveStats stats_;
+
+  bool complete(int32_t v) const { return slot_[v] >= 0; }
+  bool editable(int32_t v) const {
+    return v1_[v] && !locked_[v] && !frozen_[v] && merged_into_[v] < 0;
+  }
+  std::vector<int32_t>& inc(int32_t v) { return inc_[slot_[v]]; }
+  void remove_inc(int32_t v, int32_t t) {
+    auto& l = inc(v);
+    l.erase(std::find(l.begin(), l.end(), t));
+  }
+  Vec3 parent_normal(int32_t t) const {
+    const Tow& src = *in_.input;
+    const Tri& p = src.triangles[parent_[t]];
+    return normal(src.vertices[p[0]], src.vertices[p[1]], src.vertices[p[2]]);
+  }
+  bool is_locked_edge(int32_t u, int32_t w) const { return locked_edges_.count(edge_key(u, w)) > 0; }
+  // Signed volume of triangle (p, q, r) about `o` (times 6).
+  static double vol6(const Vec3& o, const Vec3& p, const Vec3& q, const Vec3& r) {
+    return (p - o).dot((q - o).cross(r - o));
+  }
+  bool within_budget(double dv) const { return vol_used_ + std::abs(dv) <= vol_budget_; }
+  // The alive triangles at edge (u, w); u complete.
+  int tris_of_edge(int32_t u, int32_t w, int32_t out[3]);
+  // Neighbours of v from its star, sorted, and whether the star is a disk
+  // (every edge at v in exactly two triangles).
+  bool neighbours(int32_t v, std::vector<int32_t>& nb);
+  double mean_other_edge(int32_t v, int32_t c, const std::vector<int32_t>& nb) const;
+  bool try_collapse(int32_t v, int32_t c);
+  void apply_collapse(int32_t v, int32_t c, double dvolume);
+  bool try_flip(int32_t u, int32_t w, std::deque<uint64_t>& queue);
+  bool try_move(int32_t v);
+  std::vector<int32_t> nb_, nb2_;
+};
+
+MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
+    : in_(in), opt_(opt), cos_turn_(std::cos(opt.max_normal_turn_deg * kPi / 180.0)) {
+  const Tow& m = *in.mesh;
+  const size_t nv = m.vertices.size(), nf = m.triangles.size();
+  const ErrorContext ctx{.tow = m.name};
+  if (in.locked.size() != nv) throw Error("improve: locked flags do not match the vertices", ctx);
+  if (!in.frozen.empty() && in.frozen.size() != nv) throw Error("improve: frozen flags do not match the vertices", ctx);
+  if (!in.parent_triangle || in.parent_triangle->size() != nf) throw Error("improve: parent_triangle does not match the triangles", ctx);
+  if (!in.input) throw Error("improve: no input tow", ctx);
+  for (size_t f = 0; f < nf; ++f) {
+    for (int32_t k : m.triangles[f]) {
+      if (k < 0 || static_cast<size_t>(k) >= nv) throw Error("improve: vertex index out of range", ErrorContext{.tow = m.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"});
+    }
+    const int32_t p = (*in.parent_triangle)[f];
+    if (p < 0 || static_cast<size_t>(p) >= in.input->triangles.size()) throw Error("improve: parent triangle out of range", ErrorContext{.tow = m.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"});
+  }
+  v_ = m.vertices;
+  f_ = m.triangles;
+  parent_ = *in.parent_triangle;
+  alive_.assign(nf, 1);
+  changed_.assign(nf, 0);
+  locked_ = in.locked;
+  frozen_ = in.frozen.empty() ? std::vector<char>(nv, 0) : in.frozen;
+  moved_.assign(nv, 0);
+  merged_into_.assign(nv, -1);
+  for (const auto& e : in.locked_edges) {
+    if (e[0] < 0 || e[1] < 0 || static_cast<size_t>(e[0]) >= nv || static_cast<size_t>(e[1]) >= nv) throw Error("improve: locked edge out of range", ctx);
+    locked_edges_.insert(edge_key(e[0], e[1]));
+  }
+  // The ring: v1 within one edge of a locked vertex, complete within two.
+  v1_.assign(nv, 0);
+  for (const Tri& t : f_) {
+    if (locked_[t[0]] || locked_[t[1]] || locked_[t[2]]) v1_[t[0]] = v1_[t[1]] = v1_[t[2]] = 1;
+  }
+  std::vector<char> v2(nv, 0);
+  for (const Tri& t : f_) {
+    if (v1_[t[0]] || v1_[t[1]] || v1_[t[2]]) v2[t[0]] = v2[t[1]] = v2[t[2]] = 1;
+  }
+  slot_.assign(nv, -1);
+  int32_t n2 = 0;
+  for (size_t v = 0; v < nv; ++v) {
+    if (v2[v]) slot_[v] = n2++;
+  }
+  inc_.resize(n2);
+  for (size_t f = 0; f < nf; ++f) {
+    for (int32_t k : f_[f]) {
+      if (slot_[k] >= 0) inc_[slot_[k]].push_back(static_cast<int32_t>(f));
+    }
+  }
+  stats_.volume_before = signed_volume(m);
+  vol_budget_ = opt.max_volume_change * std::abs(stats_.volume_before);
+}
+
+int MeshImprover::Work::tris_of_edge(int32_t u, int32_t w, int32_t out[3]) {
+  int n = 0;
+  for (int32_t t : inc(u)) {
+    if (alive_[t] && corner_of(f_[t], w) >= 0) {
+      if (n < 3) out[n] = t;
+      ++n;
+    }
+  }
+  return n;
+}
+
+bool MeshImprover::Work::neighbours(int32_t v, std::vector<int32_t>& nb) {
+  nb.clear();
+  int32_t ntri = 0;
+  for (int32_t t : inc(v)) {
+    if (!alive_[t]) continue;
+    ++ntri;
+    const int k = corner_of(f_[t], v);
+    nb.push_back(f_[t][(k + 1) % 3]);
+    nb.push_back(f_[t][(k + 2) % 3]);
+  }
+  std::sort(nb.begin(), nb.end());
+  // A disk: each neighbour appears exactly twice, and as many neighbours as triangles.
+  for (size_t i = 0; i < nb.size(); i += 2) {
+    if (i + 1 >= nb.size() || nb[i] != nb[i + 1] || (i + 2 < nb.size() && nb[i + 2] == nb[i])) return false;
+  }
+  nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
+  return static_cast<int32_t>(nb.size()) == ntri && ntri >= 3;
+}
+
+double MeshImprover::Work::mean_other_edge(int32_t v, int32_t c, const std::vector<int32_t>& nb) const {
+  double s = 0;
+  int n = 0;
+  for (int32_t r : nb) {
+    if (r == c) continue;
+    s += (v_[r] - v_[v]).norm();
+    ++n;
+  }
+  return n ? s / n : 0;
+}
+
+bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e) {
+  e = CollapseEval();
+  if (merged_into_[v] >= 0 || merged_into_[c] >= 0 || frozen_[v] || frozen_[c]) return false;
+  if (!complete(v) || !complete(c)) return false;
+  if (!neighbours(v, nb_) || !neighbours(c, nb2_)) return false;
+  if (!std::binary_search(nb_.begin(), nb_.end(), c)) return false;
+  for (int32_t r : nb_) {
+    if (!complete(r) || frozen_[r]) return false;
+  }
+  // A curve vertex may only move along its curve: into a chain neighbour,
+  // and only when it has at most one other chain edge.
+  if (locked_[v]) {
+    if (!is_locked_edge(v, c)) return false;
+    int chain_edges = 0;
+    for (int32_t r : nb_) chain_edges += is_locked_edge(v, r) ? 1 : 0;
+    if (chain_edges > 2) return false;
+  }
+  // Link condition: the common neighbours are the two apexes of edge (v, c).
+  int32_t et[3];
+  if (tris_of_edge(v, c, et) != 2) return false;
+  int common = 0;
+  for (int32_t r : nb_) common += std::binary_search(nb2_.begin(), nb2_.end(), r) ? 1 : 0;
+  if (common != 2) return false;
+  // Geometry, quality and volume of the new star.
+  double old_worst = kPi, new_worst = kPi, dv = 0;
+  const Vec3 o = v_[c];
+  for (int32_t t : inc(v)) {
+    if (!alive_[t]) continue;
+    const Tri& tri = f_[t];
+    Vec3 p[3] = {v_[tri[0]], v_[tri[1]], v_[tri[2]]};
+    const double a_old = min_angle(p[0], p[1], p[2]);
+    old_worst = std::min(old_worst, a_old);
+    e.old_deficit += deficit(a_old);
+    dv -= vol6(o, p[0], p[1], p[2]);
+    if (corner_of(tri, c) >= 0) continue;
+    p[corner_of(tri, v)] = v_[c];
+    const Vec3 n_new = normal(p[0], p[1], p[2]);
+    const double a_new = min_angle(p[0], p[1], p[2]);
+    // Against the input triangle's normal (a sliver's own normal means
+    // little); a new sliver's normal is ill-conditioned too, so it need only
+    // keep the orientation (it still has to lower the deficit).
+    const Vec3 n_parent = parent_normal(t);
+    if (a_new >= kConditionedAngle ? !within_turn(n_parent, n_new, cos_turn_) : !(n_parent.dot(n_new) > 0)) {
+      return false;
+    }
+    new_worst = std::min(new_worst, a_new);
+    e.new_deficit += deficit(a_new);
+    dv += vol6(o, p[0], p[1], p[2]);
+  }
+  e.ok = true;
+  e.old_worst = old_worst;
+  e.new_worst = new_worst;
+  e.dvolume = dv / 6.0;
+  return true;
+}
+
+void MeshImprover::Work::apply_collapse(int32_t v, int32_t c, double dvolume) {
+  if (locked_[v]) {
+    // The chain edge (v, c) disappears; the other chain edge (v, w) becomes (c, w).
+    neighbours(v, nb_);
+    locked_edges_.erase(edge_key(v, c));
+    for (int32_t w : nb_) {
+      if (w != c && locked_edges_.erase(edge_key(v, w))) locked_edges_.insert(edge_key(c, w));
+    }
+  }
+  const std::vector<int32_t> star = inc(v);
+  for (int32_t t : star) {
+    if (!alive_[t]) continue;
+    Tri& tri = f_[t];
+    if (corner_of(tri, c) >= 0) {
+      alive_[t] = 0;
+      for (int32_t k : tri) {
+        if (k != v) remove_inc(k, t);
+      }
+      continue;
+    }
+    tri[corner_of(tri, v)] = c;
+    inc(c).push_back(t);
+    changed_[t] = 1;
+  }
+  inc(v).clear();
+  merged_into_[v] = c;
+  vol_used_ += std::abs(dvolume);
+  stats_.max_displacement = std::max(stats_.max_displacement, (in_.mesh->vertices[v] - v_[c]).norm());
+}
+
+bool MeshImprover::Work::try_collapse(int32_t v, int32_t c) {
+  CollapseEval e;
+  if (!evaluate_collapse(v, c, e)) return false;
+  const double len = mean_other_edge(v, c, nb_);
+  if (!(len > 0) || (v_[v] - v_[c]).norm() > opt_.snap_tolerance * len) return false;
+  if (!e.improves() || !within_budget(e.dvolume)) return false;
+  apply_collapse(v, c, e.dvolume);
+  ++stats_.collapses;
+  return true;
+}
+
+bool MeshImprover::Work::curve_collapse(int32_t v, int32_t c) {
+  CollapseEval e;
+  if (!locked_[v] || !evaluate_collapse(v, c, e) || !within_budget(e.dvolume)) return false;
+  apply_collapse(v, c, e.dvolume);
+  ++stats_.curve_collapses;
+  return true;
+}
+
+double MeshImprover::Work::mean_free_edge(int32_t v) {
+  if (merged_into_[v] >= 0 || !complete(v) || !neighbours(v, nb_)) return 0;
+  double s = 0;
+  int n = 0;
+  for (int32_t r : nb_) {
+    if (is_locked_edge(v, r)) continue;
+    s += (v_[r] - v_[v]).norm();
+    ++n;
+  }
+  return n ? s / n : 0;
+}
+
+void MeshImprover::Work::snap_pass() {
+  struct Cand {
+    double ratio;
+    int32_t v, c;
+  };
+  std::vector<Cand> cands;
+  const int32_t nv = static_cast<int32_t>(v_.size());
+  for (int32_t v = 0; v < nv; ++v) {
+    if (!editable(v) || !neighbours(v, nb_)) continue;
+    for (int32_t c : nb_) {
+      if (!locked_[c]) continue;
+      const double len = mean_other_edge(v, c, nb_);
+      if (!(len > 0)) continue;
+      const double ratio = (v_[v] - v_[c]).norm() / len;
+      if (ratio <= opt_.snap_tolerance) cands.push_back({ratio, v, c});
+    }
+  }
+  // Sorted by (ratio, v, c): the order of collapses does not depend on anything else.
+  std::sort(cands.begin(), cands.end(), [](const Cand& a, const Cand& b) {
+    return std::tie(a.ratio, a.v, a.c) < std::tie(b.ratio, b.v, b.c);
+  });
+  for (const Cand& k : cands) {
+    if (merged_into_[k.v] >= 0 || merged_into_[k.c] >= 0) continue;
+    try_collapse(k.v, k.c);
+  }
+}
+
+bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& queue) {
+  if (!complete(u) || !complete(w) || is_locked_edge(u, w)) return false;
+  if (!(v1_[u] || v1_[w]) || frozen_[u] || frozen_[w]) return false;
+  int32_t et[3];
+  if (tris_of_edge(u, w, et) != 2) return false;
+  int32_t t1 = et[0], t2 = et[1];
+  // t1 runs u -> w, t2 runs w -> u.
+  auto runs = [&](int32_t t, int32_t a, int32_t b) {
+    const int k = corner_of(f_[t], a);
+    return f_[t][(k + 1) % 3] == b;
+  };
+  if (!runs(t1, u, w)) std::swap(t1, t2);
+  if (!runs(t1, u, w) || !runs(t2, w, u)) return false;
+  const int32_t x = f_[t1][(corner_of(f_[t1], w) + 1) % 3];
+  const int32_t y = f_[t2][(corner_of(f_[t2], u) + 1) % 3];
+  if (x == y || !complete(x) || !complete(y) || frozen_[x] || frozen_[y]) return false;
+  for (int32_t t : inc(x)) {
+    if (alive_[t] && corner_of(f_[t], y) >= 0) return false;  // edge (x, y) exists
+  }
+  const Vec3 &pu = v_[u], &pw = v_[w], &px = v_[x], &py = v_[y];
+  const Vec3 n1 = normal(pu, pw, px), n2 = normal(pw, pu, py);
+  const Vec3 m1 = normal(pu, py, px), m2 = normal(py, pw, px);
+  if (!within_turn(n1, m1, cos_turn_) || !within_turn(n2, m1, cos_turn_) ||
+      !within_turn(n1, m2, cos_turn_) || !within_turn(n2, m2, cos_turn_)) return false;
+  const Vec3 d1 = pw - pu, d2 = py - px;
+  const Vec3 cr = d1.cross(d2);
+  const double crn = cr.norm();
+  if (!(crn > 0)) return false;
+  const double dev = std::abs((px - pu).dot(cr)) / crn;
+  if (dev > opt_.flip_deviation * std::max(d1.norm(), d2.norm())) return false;
+  const double old_q = std::min(min_angle(pu, pw, px), min_angle(pw, pu, py));
+  const double new_q = std::min(min_angle(pu, py, px), min_angle(py, pw, px));
+  if (!(new_q > old_q + 1e-9)) return false;  // strictly better, by more than rounding
+  const double dv = (vol6(pu, pu, py, px) + vol6(pu, py, pw, px) - vol6(pu, pu, pw, px) - vol6(pu, pw, pu, py)) / 6.0;
+  if (!within_budget(dv)) return false;
+  vol_used_ += std::abs(dv);
+  f_[t1] = {u, y, x};
+  f_[t2] = {y, w, x};
+  remove_inc(w, t1);
+  inc(y).push_back(t1);
+  remove_inc(u, t2);
+  inc(x).push_back(t2);
+  changed_[t1] = changed_[t2] = 1;
+  ++stats_.flips;
+  for (uint64_t e : {edge_key(u, y), edge_key(y, w), edge_key(w, x), edge_key(x, u)}) queue.push_back(e);
+  return true;
+}
+
+void MeshImprover::Work::flip_pass() {
+  std::vector<uint64_t> seeds;
+  for (size_t t = 0; t < f_.size(); ++t) {
+    const Tri& tri = f_[t];
+    if (!alive_[t] || !(v1_[tri[0]] || v1_[tri[1]] || v1_[tri[2]])) continue;
+    for (int k = 0; k < 3; ++k) seeds.push_back(edge_key(tri[k], tri[(k + 1) % 3]));
+  }
+  std::sort(seeds.begin(), seeds.end());  // a fixed seed order
+  seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+  std::deque<uint64_t> queue(seeds.begin(), seeds.end());
+  // Each flip raises a pair's min angle; the cap only guards against cycles.
+  const int64_t cap = 4 * static_cast<int64_t>(seeds.size()) + 16;
+  int64_t done = 0;
+  while (!queue.empty() && done < cap) {
+    const uint64_t e = queue.front();
+    queue.pop_front();
+    const auto u = static_cast<int32_t>(e >> 32), w = static_cast<int32_t>(e & 0xffffffffu);
+    if (merged_into_[u] >= 0 || merged_into_[w] >= 0) continue;
+    if (try_flip(u, w, queue)) ++done;
+  }
+}
+
+bool MeshImprover::Work::try_move(int32_t v) {
+  if (!neighbours(v, nb_)) return false;
+  Vec3 target = Vec3::Zero();
+  for (int32_t r : nb_) target += v_[r];
+  target /= static_cast<double>(nb_.size());
+  // Project onto the input triangles the star came from (ascending, first nearest wins).
+  nb2_.clear();
+  for (int32_t t : inc(v)) {
+    if (alive_[t]) nb2_.push_back(parent_[t]);
+  }
+  std::sort(nb2_.begin(), nb2_.end());
+  nb2_.erase(std::unique(nb2_.begin(), nb2_.end()), nb2_.end());
+  const Tow& src = *in_.input;
+  Vec3 best = v_[v];
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int32_t p : nb2_) {
+    const Tri& t = src.triangles[p];
+    const Vec3 q = closest_on_triangle(target, src.vertices[t[0]], src.vertices[t[1]], src.vertices[t[2]]);
+    const double d = (q - target).squaredNorm();
+    if (d < best_d) best_d = d, best = q;
+  }
+  const double step = (best - v_[v]).norm();
+  if (!(step > 1e-12 * mean_other_edge(v, -1, nb_))) return false;
+  double old_worst = kPi, new_worst = kPi, dv = 0;
+  for (int32_t t : inc(v)) {
+    if (!alive_[t]) continue;
+    const Tri& tri = f_[t];
+    Vec3 p[3] = {v_[tri[0]], v_[tri[1]], v_[tri[2]]};
+    old_worst = std::min(old_worst, min_angle(p[0], p[1], p[2]));
+    const Vec3 n_old = normal(p[0], p[1], p[2]);
+    const Vec3 n_parent = parent_normal(t);
+    p[corner_of(tri, v)] = best;
+    const Vec3 n_new = normal(p[0], p[1], p[2]);
+    if (!within_turn(n_old.norm() > 0 ? n_old : n_parent, n_new, cos_turn_)) return false;
+    if (n_parent.norm() > 0 && !within_turn(n_parent, n_new, cos_turn_)) return false;
+    new_worst = std::min(new_worst, min_angle(p[0], p[1], p[2]));
+    dv += vol6(v_[v], p[0], p[1], p[2]) - vol6(v_[v], v_[tri[0]], v_[tri[1]], v_[tri[2]]);
+  }
+  if (!(new_worst > old_worst + 1e-9) || !within_budget(dv / 6.0)) return false;
+  vol_used_ += std::abs(dv / 6.0);
+  v_[v] = best;
+  for (int32_t t : inc(v)) {
+    if (alive_[t]) changed_[t] = 1;
+  }
+  moved_[v] = 1;
+  return true;
+}
+
+void MeshImprover::Work::smooth_pass() {
+  const int32_t nv = static_cast<int32_t>(v_.size());
+  for (int it = 0; it < opt_.smooth_iterations; ++it) {
+    for (int32_t v = 0; v < nv; ++v) {
+      if (editable(v)) try_move(v);
+    }
+  }
+}
+
+ImproveResult MeshImprover::Work::finish() {
+  ImproveResult r;
+  const int32_t nv = static_cast<int32_t>(v_.size());
+  r.vertex_map.assign(nv, -1);
+  r.mesh.name = in_.mesh->name;
+  for (int32_t v = 0; v < nv; ++v) {
+    if (merged_into_[v] >= 0) continue;
+    r.vertex_map[v] = static_cast<int32_t>(r.mesh.vertices.size());
+    r.mesh.vertices.push_back(v_[v]);
+    r.source_vertex.push_back(v);
+    if (moved_[v]) {
+      ++stats_.smoothed_vertices;
+      stats_.max_displacement = std::max(stats_.max_displacement, (v_[v] - in_.mesh->vertices[v]).norm());
+    }
+  }
+  for (int32_t v = 0; v < nv; ++v) {
+    if (merged_into_[v] >= 0) {
+      int32_t c = merged_into_[v];
+      while (merged_into_[c] >= 0) c = merged_into_[c];
+      r.vertex_map[v] = r.vertex_map[c];
+    }
+  }
+  for (size_t t = 0; t < f_.size(); ++t) {
+    if (!alive_[t]) continue;
+    const Tri& tri = f_[t];
+    r.mesh.triangles.push_back({r.vertex_map[tri[0]], r.vertex_map[tri[1]], r.vertex_map[tri[2]]});
+    r.parent_triangle.push_back(parent_[t]);
+    r.changed.push_back(changed_[t]);
+  }
+  stats_.volume_after = signed_volume(r.mesh);
+  r.stats = stats_;
+  return r;
+}
+
+double signed_volume(const Tow& tow) {
+  if (tow.vertices.empty()) return 0;
+  const Vec3 o = tow.vertices[0];
+  double s = 0;
+  for (const Tri& t : tow.triangles) {
+    s += (tow.vertices[t[0]] - o).dot((tow.vertices[t[1]] - o).cross(tow.vertices[t[2]] - o));
+  }
+  return s / 6.0;
+}
+
+MeshImprover::MeshImprover(const ImproveInput& in, const ImproveOptions& opt) {
+  if (!in.mesh) throw Error("improve: no mesh");
+  work_ = std::make_unique<Work>(in, opt);
+}
+MeshImprover::~MeshImprover() = default;
+MeshImprover::MeshImprover(MeshImprover&&) noexcept = default;
+MeshImprover& MeshImprover::operator=(MeshImprover&&) noexcept = default;
+
+CollapseEval MeshImprover::evaluate_curve_collapse(int32_t v, int32_t c) {
+  CollapseEval e;
+  if (!in_range(v) || !in_range(c) || !work_->is_locked(v) || !work_->evaluate_collapse(v, c, e)) e = CollapseEval();
+  return e;
+}
+bool MeshImprover::curve_collapse(int32_t v, int32_t c) {
+  return in_range(v) && in_range(c) && work_->curve_collapse(v, c);
+}
+std::vector<int32_t> MeshImprover::closed_neighbourhood(int32_t v) { return work_->closed_neighbourhood(v); }
+std::vector<int32_t> MeshImprover::star(int32_t v) { return in_range(v) ? work_->star(v) : std::vector<int32_t>(); }
+double MeshImprover::mean_free_edge(int32_t v) { return in_range(v) ? work_->mean_free_edge(v) : 0; }
+Vec3 MeshImprover::position(int32_t v) const { return work_->position(v); }
+double MeshImprover::volume_room() const { return work_->volume_room(); }
+bool MeshImprover::in_range(int32_t v) const { return v >= 0 && v < work_->num_vertices(); }
+
+void MeshImprover::improve(const ImproveOptions& opt) {
+  if (opt.snap) work_->snap_pass();
+  if (opt.flip) work_->flip_pass();
+  if (opt.smooth) work_->smooth_pass();
+  if (opt.flip && opt.smooth) work_->flip_pass();
+}
+
+ImproveResult MeshImprover::finish() { return work_->finish(); }
+
+ImproveResult improve_mesh(const ImproveInput& in, const ImproveOptions& opt) {
+  MeshImprover m(in, opt);
+  m.improve(opt);
+  return m.finish();
+}
+
+}  // namespace rve

@@ -1,0 +1,174 @@
+// Local improvement of one repaired tow mesh around its intersection curves
+// (issue 5): snapping, edge flips and tangential smoothing of the free
+// vertices near the curves, the curves themselves kept fixed.
+//
+// Why: inserting an exact curve into a tow mesh makes slivers wherever the
+// curve passes close to an existing vertex (tiny or needle triangles at that
+// vertex) or runs close to an edge (a strip of needles between the edge and
+// the curve). The curve vertices are shared bit for bit with the other tow of
+// the pair, so they must not move; the vertices that cause the slivers are
+// the tow's own ("free") vertices next to the curve, and those may move.
+//
+// Notation: V, F the vertex and triangle counts of the mesh given (the output
+// of embed_curves); "locked" vertices are the curve vertices (every vertex of
+// a constraint chain of the tow), "locked" edges the chain edges; the other
+// vertices are free. L(v) is the mean length of the edges at v other than the
+// one being collapsed. The ring is the set of triangles within two edges of a
+// locked vertex; only ring triangles change.
+//
+// Operations (each accepted only when it creates no zero-area triangle, keeps
+// every new triangle's normal within max_normal_turn_deg of its input
+// triangle's (a new sliver, min angle < 5 degrees, need only keep the
+// orientation), keeps the tow's total |volume change| within
+// max_volume_change, and improves the quality: see CollapseEval::improves for
+// collapses; flips and moves must raise the smallest angle they touch):
+//   curve   (MeshImprover::curve_collapse, driven by parallel/coarsen.h for
+//           both tows of a pair) merge a curve vertex into its neighbour along
+//           the curve: the curve coarsening of the method's first plan.
+//   snap    collapse a free vertex v into an adjacent locked vertex c when
+//           |v - c| <= snap_tolerance * L(v) (the link condition holds, so the
+//           mesh stays a 2-manifold). Candidates are processed by increasing
+//           |v - c| / L(v), then v, then c, so the result is deterministic.
+//           This removes the slivers of a curve passing near a vertex; for a
+//           curve along an edge both ends collapse and flips finish the job.
+//   flip    Lawson-style flips of free edges (not chain edges) between two
+//           triangles, when the min angle of the pair rises and the two
+//           surfaces deviate by at most flip_deviation * the longer diagonal
+//           (distance between the two diagonals).
+//   smooth  smooth_iterations Gauss-Seidel passes over the free ring vertices
+//           in index order: move v to the mean of its neighbours projected
+//           to the closest point of the input triangles its star came from,
+//           so v stays on the input surface.
+// Frozen vertices (optional, e.g. from a check that found a new crossing
+// with another tow) take part in no operation, in any role.
+//
+// Guarantees: free operations leave the curve vertices where they are and
+// the chain edges edges, so conformity with the other tows is kept; a curve
+// merge keeps it when the other tow does the same merge (parallel/coarsen.h
+// sees to that). The mesh stays closed, 2-manifold and oriented. Whether the
+// changed triangles cross another tow is not decided here (core has one tow
+// only): parallel/improve.h checks that and freezes where it finds one.
+//
+// Thread-safety: reentrant; improve_mesh may run on many tows at once.
+#pragma once
+
+#include "core/rve.h"
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace rve {
+
+struct ImproveOptions {
+  bool snap = true;                  // collapse free vertices into nearby curve vertices
+  bool flip = true;                  // flip free edges where the min angle rises
+  bool smooth = true;                // move free ring vertices tangentially
+  double snap_tolerance = 0.2;       // collapse when |v - c| <= this * L(v)
+  double max_normal_turn_deg = 30;   // no operation turns a triangle's normal more than this
+  double flip_deviation = 0.02;      // flip surface deviation bound, relative to the diagonal
+  int smooth_iterations = 2;         // Gauss-Seidel passes
+  double max_volume_change = 1e-4;   // sum of |volume change| of all operations, relative to the tow's
+  // Curve coarsening (parallel/improve.h: it edits both tows of a pair):
+  bool coarsen = true;               // merge a curve point into a chain neighbour closer than
+                                     // snap_tolerance * L (L: mean free edge length at it)
+  double coarsen_deviation = 0.05;   // ... when the curve moves by at most this * L
+  int coarsen_passes = 8;            // at most this many passes (merges of one pass do not interact)
+};
+
+struct ImproveInput {
+  const Tow* mesh = nullptr;                          // the embedded tow (V, F)
+  const std::vector<int32_t>* parent_triangle = nullptr;  // #F: input triangle of each
+  const Tow* input = nullptr;                         // the input tow (smoothing projects onto it)
+  std::vector<char> locked;                           // #V: 1 for curve vertices
+  std::vector<std::array<int32_t, 2>> locked_edges;   // chain edges (either order)
+  std::vector<char> frozen;                           // empty or #V: 1 = take part in nothing
+};
+
+struct ImproveStats {
+  int64_t curve_collapses = 0;    // curve vertices merged into a chain neighbour (MeshImprover::curve_collapse)
+  int64_t collapses = 0;          // free vertices snapped into curve vertices
+  int64_t flips = 0;
+  int64_t smoothed_vertices = 0;  // distinct vertices moved by smoothing
+  double max_displacement = 0;    // largest distance from a vertex's input position to its final one
+  double volume_before = 0, volume_after = 0;  // signed, about the first vertex
+};
+
+struct ImproveResult {
+  Tow mesh;                              // V' <= V vertices, F' <= F triangles
+  std::vector<int32_t> parent_triangle;  // #F': input triangle of each (a flipped pair keeps theirs)
+  std::vector<int32_t> vertex_map;       // #V: index in `mesh` of each given vertex (a snapped
+                                         // vertex maps to the curve vertex it merged into)
+  std::vector<int32_t> source_vertex;    // #V': the given vertex each output vertex is
+  std::vector<char> changed;             // #F': 1 when the triangle is not one of the given ones
+  ImproveStats stats;
+};
+
+// Validity of collapsing a curve vertex into a chain neighbour (evaluated, not
+// applied): the link condition, normals within max_normal_turn_deg of the
+// input triangles', and the smallest angle of the star before and after.
+struct CollapseEval {
+  bool ok = false;
+  double old_worst = 0, new_worst = 0;      // smallest angle of the star (radians)
+  double old_deficit = 0, new_deficit = 0;  // sum over the star of max(0, 30 deg - min angle)
+  double dvolume = 0;                       // signed volume change
+  // A collapse is taken when the worst angle does not drop (by more than
+  // 0.1 %: a sliver the collapse only moves keeps its angle up to rounding)
+  // and the deficit does (a star with two slivers loses one, the other may
+  // remain for a later operation).
+  bool improves() const { return ok && new_worst >= 0.999 * old_worst && new_deficit < old_deficit; }
+};
+
+// The editable mesh behind improve_mesh, for callers that coordinate edits
+// of two tows (curve coarsening: a curve vertex dropped on one tow must be
+// dropped on the other). Curve collapses come first, then improve().
+// Indices are those of in.mesh; the input must outlive the object.
+class MeshImprover {
+ public:
+  MeshImprover(const ImproveInput& in, const ImproveOptions& opt);
+  ~MeshImprover();
+  MeshImprover(MeshImprover&&) noexcept;
+  MeshImprover& operator=(MeshImprover&&) noexcept;
+
+  // Merging curve vertex v into its chain neighbour c (see CollapseEval).
+  // Not ok for a free v, a non-chain edge, a frozen or merged vertex, or a v
+  // with more than two chain edges (a junction).
+  CollapseEval evaluate_curve_collapse(int32_t v, int32_t c);
+  // Applies it when still valid and within the volume budget; the chain
+  // edge (v, w) becomes (c, w). Returns whether it was applied.
+  bool curve_collapse(int32_t v, int32_t c);
+  // v and its neighbours, sorted (empty for a merged vertex).
+  std::vector<int32_t> closed_neighbourhood(int32_t v);
+  // The triangles at v (ids of in.mesh), sorted.
+  std::vector<int32_t> star(int32_t v);
+  // Mean length of the edges at v that are not chain edges (0 if none).
+  double mean_free_edge(int32_t v);
+  Vec3 position(int32_t v) const;
+  // Volume change still allowed by max_volume_change (absolute).
+  double volume_room() const;
+
+  // The snap, flip and smooth passes of `opt`.
+  void improve(const ImproveOptions& opt);
+  // The result; the object is spent.
+  ImproveResult finish();
+
+  class Work;
+
+ private:
+  bool in_range(int32_t v) const;
+  std::unique_ptr<Work> work_;
+};
+
+// Improves `in.mesh` (see above). Vertices keep their relative order (removed
+// ones are dropped), triangles too. Throws rve::Error naming the tow when the
+// input's sizes disagree (locked, frozen, parent_triangle) or an index is out
+// of range.
+ImproveResult improve_mesh(const ImproveInput& in, const ImproveOptions& opt = {});
+
+// Signed volume enclosed by a closed tow (sum of signed tetrahedra about its
+// first vertex).
+double signed_volume(const Tow& tow);
+
+}  // namespace rve

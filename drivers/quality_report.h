@@ -1,0 +1,43 @@
+// Element quality of a whole RVE for the reports of `repair` (issue 5): the
+// input, the output, the ring of output triangles around the curves, and the
+// count the quality target is about (output triangles under 5 degrees whose
+// input parent was not).
+#pragma once
+
+#include "core/rve.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <vector>
+
+namespace rve::cli {
+
+// Quality over the triangles of many tows (all, or those with ring[t][f]).
+struct RveQuality {
+  int64_t triangles = 0;
+  int64_t degenerate = 0;         // zero area in floating point
+  double min_angle_deg = 0;       // over the selection (0 when empty)
+  double max_angle_deg = 0;
+  double max_aspect_ratio = 0;    // +inf when a triangle is degenerate
+  double p50_aspect_ratio = 0, p99_aspect_ratio = 0, p999_aspect_ratio = 0;  // nearest rank
+  int64_t aspect_above[3] = {};   // > 5, 10, 100
+  int64_t min_angle_below[2] = {};  // < 5, 10 degrees
+  std::vector<int64_t> aspect_histogram;     // over kAspectBinEdges (core/quality.h)
+  std::vector<int64_t> min_angle_histogram;  // over kMinAngleBinEdges
+};
+
+// `ring`: empty for every triangle, else #tows flags of #triangles each.
+RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<std::vector<char>>& ring = {});
+
+// Output triangles with a min angle under 5 degrees whose parent (input
+// triangle parent[t][f] of tows_in[t]) has at least 5.
+int64_t new_small_angle_triangles(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
+                                  const std::vector<std::vector<int32_t>>& parent);
+
+// Triangles above `max_aspect`, over all tows.
+int64_t triangles_above_aspect(const std::vector<const Tow*>& tows, double max_aspect);
+
+nlohmann::json quality_json(const RveQuality& q);
+
+}  // namespace rve::cli

@@ -1,0 +1,51 @@
+// Curve coarsening for the quality stage (parallel/improve.h, issue 5, the
+// method's first plan): a curve point closer than snap_tolerance * L to a
+// neighbour along its curve (L: the mean length of the free edges at it, the
+// smaller over the two tows) is merged into that neighbour on both tows of
+// the pair, when the curve moves by at most coarsen_deviation * L and the
+// smallest angle around the point rises on the worse of the two sides.
+//
+// A pass lists the candidates of every pair (pairs ascending, curves in
+// order, points along each curve), evaluates each on both tows
+// (MeshImprover::evaluate_curve_collapse), accepts in that order those that
+// pass and whose neighbourhoods are disjoint from the ones accepted before in
+// the pass (so one pass's merges do not interact), and applies them on every
+// tow in that order. The record of each tow's merges replays them exactly on
+// a fresh MeshImprover.
+//
+// Internal to the parallel module.
+#pragma once
+
+#include "core/constraints.h"
+#include "core/improve.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace rve::parallel::detail {
+
+// One merge on one tow: curve vertex v into chain neighbour c, for constraint
+// pair `pair` (index into the constraints), moving the curve by `deviation`.
+struct CurveDrop {
+  int32_t v = -1, c = -1;
+  int32_t pair = -1;
+  double deviation = 0;
+};
+
+struct CoarsenOutcome {
+  std::vector<std::vector<CurveDrop>> drops;  // #tows, each in the order applied
+  std::vector<int32_t> mismatched;            // pairs whose merge failed on one side only (sorted)
+};
+
+// Plans and applies the coarsening on `improvers` (#tows; null for tows not
+// improved, whose pairs are left alone) for every pair of `constraints` not
+// banned (#constraints flags). On a mismatch the improvers are spent: the
+// caller bans the pairs listed and starts again from fresh improvers.
+CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, const std::vector<char>& banned,
+                              std::vector<MeshImprover*>& improvers, const ImproveOptions& opt);
+
+// Replays `drops` on a fresh improver of the same tow; returns the pairs of
+// those that failed (sorted, unique; empty when all applied).
+std::vector<int32_t> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops);
+
+}  // namespace rve::parallel::detail

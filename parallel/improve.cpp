@@ -1,0 +1,443 @@
+// improve_repaired: improve -> check -> freeze rounds (see parallel/improve.h).
+#include "parallel/improve.h"
+
+#include "core/error.h"
+#include "core/quality.h"
+#include "core/shared_contact.h"
+#include "parallel/tow_bvh.h"
+#include "parallel/coarsen.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <tuple>
+#include <vector>
+
+namespace rve::parallel {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Curve vertices and chain edges of one repaired tow: every vertex appended
+// by the embedding, every vertex of a chain, every chain edge.
+struct TowLocks {
+  std::vector<char> locked;
+  std::vector<std::array<int32_t, 2>> edges;
+};
+
+void add_chain(const std::vector<int64_t>& offsets, const std::vector<int32_t>& chain,
+               const std::vector<int8_t>& closed, TowLocks& l) {
+  for (size_t c = 0; c + 1 < offsets.size(); ++c) {
+    const int64_t b = offsets[c], e = offsets[c + 1];
+    for (int64_t i = b; i < e; ++i) {
+      l.locked[chain[i]] = 1;
+      if (i + 1 < e) l.edges.push_back({chain[i], chain[i + 1]});
+    }
+    if (closed[c] && e - b > 2) l.edges.push_back({chain[e - 1], chain[b]});
+  }
+}
+
+// A triangle pair found meeting beyond its shared corners: triangle fa of the
+// current mesh of tow i and triangle fb (changed) of tow j.
+struct Violation {
+  int32_t i, fa, j, fb;
+  friend auto operator<=>(const Violation&, const Violation&) = default;
+};
+
+// The changed triangles of every tow against every triangle of every other
+// tow, for the tow pairs with a tow in `redo`. Sorted violations. The
+// changed triangles go into a hashed uniform grid (cell: twice their mean
+// box extent; a triangle over more than 64 cells is tested by its box
+// alone), and every triangle of every tow near one looks up its cells: one
+// pass over the meshes and no BVH (an Embree BVH of every tow took more time
+// and memory than the rest of the stage).
+//
+// Not checked: a tow against itself. Every operation keeps its vertices on
+// the tow's input surface (a snap moves a vertex to a curve vertex, which lies
+// on it; smoothing projects onto it) and changes only a star, whose normals
+// stay within max_normal_turn_deg of the input's, so a new self-crossing
+// would need another sheet of the same tow within that star's chord
+// deviation; a self-check of every changed triangle cost more than all the
+// rest of the stage (measured on the default RVE).
+std::vector<Violation> check(const std::vector<const Tow*>& meshes,
+                             const std::vector<const std::vector<char>*>& changed, const std::vector<char>& redo) {
+  const auto nt = static_cast<int32_t>(meshes.size());
+  // The changed triangles, and a cell size from their mean box extent.
+  struct Ref {
+    int32_t tow, tri;
+  };
+  std::vector<Ref> refs;
+  double extent = 0;
+  for (int32_t t = 0; t < nt; ++t) {
+    if (!changed[t]) continue;
+    const Tow& m = *meshes[t];
+    for (size_t f = 0; f < m.triangles.size(); ++f) {
+      if (!(*changed[t])[f]) continue;
+      refs.push_back({t, static_cast<int32_t>(f)});
+      const detail::TriBox b = detail::tri_box(m.vertices.data(), m.triangles[f]);
+      extent += std::max({b.hi[0] - b.lo[0], b.hi[1] - b.lo[1], b.hi[2] - b.lo[2]});
+    }
+  }
+  if (refs.empty()) return {};
+  const double h = std::max(2.0 * extent / static_cast<double>(refs.size()), 1e-300);
+  Box3 all;
+  for (const Tow* m : meshes) all.extend(m->bounds());
+  const Vec3 origin = all.min;
+  auto cell = [&](double x, int k) { return static_cast<int64_t>(std::floor((x - origin[k]) / h)); };
+  auto key = [](int64_t i, int64_t j, int64_t k) {
+    return static_cast<uint64_t>(i) * 0x9E3779B97F4A7C15ull ^ static_cast<uint64_t>(j) * 0xC2B2AE3D27D4EB4Full ^
+           static_cast<uint64_t>(k) * 0x165667B19E3779F9ull;
+  };
+  // Triangles spanning many cells go to a short list tested by boxes alone.
+  constexpr int64_t kMaxCells = 64;
+  struct Entry {
+    uint64_t key;
+    uint32_t ref;
+  };
+  std::vector<Entry> grid;
+  std::vector<uint32_t> large;
+  for (size_t r = 0; r < refs.size(); ++r) {
+    const Tow& m = *meshes[refs[r].tow];
+    const detail::TriBox b = detail::tri_box(m.vertices.data(), m.triangles[refs[r].tri]);
+    int64_t lo[3], hi[3], n = 1;
+    for (int k = 0; k < 3; ++k) lo[k] = cell(b.lo[k], k), hi[k] = cell(b.hi[k], k), n *= hi[k] - lo[k] + 1;
+    if (n > kMaxCells) {
+      large.push_back(static_cast<uint32_t>(r));
+      continue;
+    }
+    for (int64_t i = lo[0]; i <= hi[0]; ++i)
+      for (int64_t j = lo[1]; j <= hi[1]; ++j)
+        for (int64_t k = lo[2]; k <= hi[2]; ++k) grid.push_back({key(i, j, k), static_cast<uint32_t>(r)});
+  }
+  std::sort(grid.begin(), grid.end(), [](const Entry& x, const Entry& y) {
+    return x.key != y.key ? x.key < y.key : x.ref < y.ref;
+  });
+  // An open-addressing table from each cell key to its run in `grid`.
+  std::vector<size_t> run_begin;
+  std::vector<uint64_t> run_key;
+  for (size_t e = 0; e < grid.size(); ++e) {
+    if (e == 0 || grid[e].key != grid[e - 1].key) run_begin.push_back(e), run_key.push_back(grid[e].key);
+  }
+  run_begin.push_back(grid.size());
+  size_t cap = 16;
+  while (cap < 2 * run_key.size()) cap *= 2;
+  std::vector<int64_t> table(cap, -1);
+  auto slot_of = [&](uint64_t k) { return static_cast<size_t>((k ^ (k >> 29)) * 0xBF58476D1CE4E5B9ull >> 20) & (cap - 1); };
+  for (size_t r = 0; r < run_key.size(); ++r) {
+    size_t sl = slot_of(run_key[r]);
+    while (table[sl] >= 0) sl = (sl + 1) & (cap - 1);
+    table[sl] = static_cast<int64_t>(r);
+  }
+  auto find_run = [&](uint64_t k) -> int64_t {
+    for (size_t sl = slot_of(k);; sl = (sl + 1) & (cap - 1)) {
+      if (table[sl] < 0) return -1;
+      if (run_key[table[sl]] == k) return table[sl];
+    }
+  };
+  // Every triangle of a tow against the changed triangles of the other tows
+  // in its cells, when one of the two tows was redone.
+  std::vector<Box3> boxes(nt);
+  for (int32_t t = 0; t < nt; ++t) boxes[t] = meshes[t]->bounds();
+  tbb::enumerable_thread_specific<std::vector<Violation>> found;
+  tbb::enumerable_thread_specific<std::vector<uint32_t>> scratch;
+  tbb::parallel_for(int32_t(0), nt, [&](int32_t i) {
+    const Tow& a = *meshes[i];
+    auto& out = found.local();
+    auto& seen = scratch.local();
+    auto test = [&](int32_t fa, const detail::TriBox& ba, uint32_t r) {
+      const Ref& x = refs[r];
+      if (x.tow == i || !(redo[i] || redo[x.tow])) return;
+      const Tow& b = *meshes[x.tow];
+      const Tri& tb = b.triangles[x.tri];
+      if (!detail::overlap(ba, detail::tri_box(b.vertices.data(), tb))) return;
+      const Tri& ta = a.triangles[fa];
+      if (meet_beyond_shared(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], b.vertices[tb[0]],
+                             b.vertices[tb[1]], b.vertices[tb[2]])) {
+        out.push_back({i, fa, x.tow, x.tri});
+      }
+    };
+    bool near = false;
+    for (int32_t t = 0; t < nt && !near; ++t) near = t != i && changed[t] && (redo[i] || redo[t]) && boxes[t].overlaps(boxes[i]);
+    if (!near) return;
+    for (size_t f = 0; f < a.triangles.size(); ++f) {
+      const detail::TriBox ba = detail::tri_box(a.vertices.data(), a.triangles[f]);
+      int64_t lo[3], hi[3], n = 1;
+      for (int k = 0; k < 3; ++k) lo[k] = cell(ba.lo[k], k), hi[k] = cell(ba.hi[k], k), n *= hi[k] - lo[k] + 1;
+      seen.clear();
+      if (n <= kMaxCells) {
+        for (int64_t x = lo[0]; x <= hi[0]; ++x)
+          for (int64_t y = lo[1]; y <= hi[1]; ++y)
+            for (int64_t z = lo[2]; z <= hi[2]; ++z) {
+              const int64_t run = find_run(key(x, y, z));
+              if (run < 0) continue;
+              for (size_t e = run_begin[run]; e < run_begin[run + 1]; ++e) seen.push_back(grid[e].ref);
+            }
+      } else {
+        for (uint32_t r = 0; r < refs.size(); ++r) seen.push_back(r);  // a large triangle: every changed one
+      }
+      seen.insert(seen.end(), large.begin(), large.end());
+      std::sort(seen.begin(), seen.end());  // each candidate once
+      seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
+      for (uint32_t r : seen) test(static_cast<int32_t>(f), ba, r);
+    }
+  });
+  std::vector<Violation> v;
+  for (auto& l : found) v.insert(v.end(), l.begin(), l.end());
+  std::sort(v.begin(), v.end());  // the freezing order must not depend on the threads
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+  return v;
+}
+
+// Renumbers chains through `map`, dropping repeats of a vertex next to
+// itself (a merged curve point) and a closed curve's last vertex when it is
+// its first.
+void remap_chains(const std::vector<int32_t>& map, std::vector<int64_t>& offsets, std::vector<int32_t>& chain) {
+  std::vector<int32_t> out;
+  std::vector<int64_t> off = {0};
+  out.reserve(chain.size());
+  for (size_t c = 0; c + 1 < offsets.size(); ++c) {
+    const size_t begin = out.size();
+    for (int64_t i = offsets[c]; i < offsets[c + 1]; ++i) {
+      const int32_t v = map[chain[i]];
+      if (out.size() == begin || out.back() != v) out.push_back(v);
+    }
+    if (out.size() - begin > 1 && out.back() == out[begin]) out.pop_back();
+    off.push_back(static_cast<int64_t>(out.size()));
+  }
+  chain = std::move(out);
+  offsets = std::move(off);
+}
+
+// Marks every vertex of the embedded mesh within one edge of a seed.
+void freeze_ring(const Tow& embedded, const std::vector<int32_t>& seeds, std::vector<char>& frozen) {
+  if (frozen.empty()) frozen.assign(embedded.vertices.size(), 0);
+  std::vector<char> seed(embedded.vertices.size(), 0);
+  for (int32_t s : seeds) seed[s] = 1;
+  for (const Tri& t : embedded.triangles) {
+    if (seed[t[0]] || seed[t[1]] || seed[t[2]]) frozen[t[0]] = frozen[t[1]] = frozen[t[2]] = 1;
+  }
+}
+
+}  // namespace
+
+ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& out,
+                                    const ImproveStageOptions& opt) {
+  const auto nt = static_cast<int32_t>(out.tows.size());
+  if (static_cast<int32_t>(tows.size()) != nt) throw Error("improve: the repair result does not match the tows");
+  ImproveStageReport rep;
+  std::vector<int32_t> subject;
+  for (int32_t t = 0; t < nt; ++t) {
+    if (out.tows[t].status == TowRepairStatus::kRepaired) subject.push_back(t);
+  }
+  // Locks per subject tow.
+  std::vector<TowLocks> locks(nt);
+  tbb::parallel_for(size_t(0), subject.size(), [&](size_t k) {
+    const int32_t t = subject[k];
+    TowLocks& l = locks[t];
+    l.locked.assign(out.tows[t].mesh.vertices.size(), 0);
+    for (size_t v = tows[t].vertices.size(); v < l.locked.size(); ++v) l.locked[v] = 1;
+  });
+  for (const PairConstraints& pc : out.constraints) {
+    if (out.tows[pc.tow_a].status == TowRepairStatus::kRepaired) {
+      add_chain(pc.chain_offsets_a, pc.chain_a, pc.chain_closed, locks[pc.tow_a]);
+    }
+    if (out.tows[pc.tow_b].status == TowRepairStatus::kRepaired) {
+      add_chain(pc.chain_offsets_b, pc.chain_b, pc.chain_closed, locks[pc.tow_b]);
+    }
+  }
+
+  std::vector<std::vector<char>> frozen(nt);
+  std::vector<ImproveResult> res(nt);
+  std::vector<char> has(nt, 0), dirty(nt, 0), reverted(nt, 0);
+  std::vector<char> banned(out.constraints.size(), 0);  // pairs whose curves are not coarsened
+  std::vector<std::vector<detail::CurveDrop>> drops(nt);
+  std::vector<std::vector<int32_t>> pairs_of(nt);
+  for (size_t k = 0; k < out.constraints.size(); ++k) {
+    pairs_of[out.constraints[k].tow_a].push_back(static_cast<int32_t>(k));
+    pairs_of[out.constraints[k].tow_b].push_back(static_cast<int32_t>(k));
+  }
+  std::vector<ImproveInput> inputs(nt);
+  for (int32_t t : subject) {
+    ImproveInput& in = inputs[t];
+    in.mesh = &out.tows[t].mesh;
+    in.parent_triangle = &out.tows[t].parent_triangle;
+    in.input = &tows[t];
+    in.locked = std::move(locks[t].locked);
+    in.locked_edges = std::move(locks[t].edges);
+    dirty[t] = 1;
+  }
+  std::vector<std::unique_ptr<MeshImprover>> imp(nt);
+  auto build = [&](const std::vector<int32_t>& list) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, list.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        const int32_t t = list[k];
+        inputs[t].frozen = frozen[t];
+        imp[t] = reverted[t] ? nullptr : std::make_unique<MeshImprover>(inputs[t], opt.improve);
+      }
+    });
+  };
+  // Bans the coarsening of pair k: both tows are redone without its merges.
+  auto ban = [&](int32_t k) {
+    if (banned[k]) return;
+    banned[k] = 1;
+    for (int32_t t : {out.constraints[k].tow_a, out.constraints[k].tow_b}) {
+      dirty[t] = 1;
+      auto& d = drops[t];
+      d.erase(std::remove_if(d.begin(), d.end(), [&](const detail::CurveDrop& x) { return x.pair == k; }), d.end());
+    }
+  };
+  for (int round = 0;; ++round) {
+    auto t0 = std::chrono::steady_clock::now();
+    std::vector<int32_t> work;
+    // Coarsening (planned in round 0, replayed after), until both sides of
+    // every pair agree.
+    for (;;) {
+      work.clear();
+      for (int32_t t : subject) {
+        if (dirty[t]) work.push_back(t);
+      }
+      build(work);
+      bool again = false;
+      if (round == 0 && opt.improve.coarsen) {
+        std::vector<MeshImprover*> ptrs(nt, nullptr);
+        for (int32_t t : work) ptrs[t] = imp[t].get();
+        detail::CoarsenOutcome co = detail::coarsen_curves(out.constraints, banned, ptrs, opt.improve);
+        drops = std::move(co.drops);
+        for (int32_t k : co.mismatched) ban(k);
+        again = !co.mismatched.empty();
+      } else {
+        std::vector<std::vector<int32_t>> failed(nt);
+        tbb::parallel_for(size_t(0), work.size(), [&](size_t k) {
+          const int32_t t = work[k];
+          if (imp[t]) failed[t] = detail::replay_drops(*imp[t], drops[t]);
+        });
+        for (int32_t t : work) {
+          for (int32_t k : failed[t]) ban(k), again = true;
+        }
+      }
+      if (!again) break;
+    }
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, work.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        const int32_t t = work[k];
+        if (!imp[t]) {
+          res[t] = ImproveResult();
+          has[t] = 0;
+          continue;
+        }
+        imp[t]->improve(opt.improve);
+        res[t] = imp[t]->finish();
+        imp[t].reset();
+        has[t] = 1;
+      }
+    });
+    std::fill(dirty.begin(), dirty.end(), 0);
+    rep.improve_seconds += seconds_since(t0);
+    ++rep.rounds;
+
+    // Check the current meshes.
+    t0 = std::chrono::steady_clock::now();
+    std::vector<const Tow*> meshes(nt);
+    std::vector<const std::vector<char>*> changed(nt, nullptr);
+    for (int32_t t = 0; t < nt; ++t) {
+      meshes[t] = has[t] ? &res[t].mesh : &out.tows[t].mesh;
+      if (has[t]) changed[t] = &res[t].changed;
+    }
+    std::vector<char> redo(nt, 0);
+    for (int32_t t : work) redo[t] = 1;
+    const std::vector<Violation> v = check(meshes, changed, redo);
+    rep.check_seconds += seconds_since(t0);
+    if (v.empty()) break;
+    rep.violations += static_cast<int64_t>(v.size());
+
+    // Freeze around each violation (both sides where both changed), or revert.
+    std::vector<std::vector<int32_t>> seeds(nt);
+    auto blame = [&](int32_t t, int32_t f) {
+      if (!has[t] || !res[t].changed[f]) return;
+      if (round + 1 >= opt.max_rounds) {
+        reverted[t] = 1;
+        for (int32_t k : pairs_of[t]) ban(k);
+      } else {
+        for (int32_t k : res[t].mesh.triangles[f]) seeds[t].push_back(res[t].source_vertex[k]);
+      }
+      dirty[t] = 1;
+    };
+    for (const Violation& x : v) {
+      blame(x.j, x.fb);
+      blame(x.i, x.fa);
+    }
+    tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
+      if (!seeds[t].empty()) freeze_ring(out.tows[t].mesh, seeds[t], frozen[t]);
+    });
+  }
+
+  // Apply: meshes, numbering, constraints, quality.
+  for (int32_t t : subject) {
+    for (char f : frozen[t]) rep.frozen_vertices += f;
+    if (!has[t]) {
+      if (reverted[t]) ++rep.reverted_tows;
+      continue;
+    }
+    const ImproveStats& s = res[t].stats;
+    rep.collapses += s.collapses;
+    rep.flips += s.flips;
+    rep.smoothed_vertices += s.smoothed_vertices;
+    rep.max_displacement = std::max(rep.max_displacement, s.max_displacement);
+    if (s.curve_collapses + s.collapses + s.flips + s.smoothed_vertices > 0) ++rep.improved_tows;
+    if (s.volume_before != 0) {
+      rep.max_relative_volume_change =
+          std::max(rep.max_relative_volume_change, std::abs(s.volume_after - s.volume_before) / std::abs(s.volume_before));
+    }
+  }
+  for (int32_t t : subject) {
+    for (const detail::CurveDrop& d : drops[t]) {
+      if (!has[t] || banned[d.pair] || out.constraints[d.pair].tow_a != t) continue;
+      ++rep.curve_points_merged;
+      rep.curve_deviation = std::max(rep.curve_deviation, d.deviation);
+    }
+  }
+  tbb::parallel_for(size_t(0), out.constraints.size(), [&](size_t k) {
+    PairConstraints& pc = out.constraints[k];
+    const bool ma = has[pc.tow_a], mb = has[pc.tow_b];
+    for (auto& vp : pc.vertex_pairs) {
+      if (ma) vp[0] = res[pc.tow_a].vertex_map[vp[0]];
+      if (mb) vp[1] = res[pc.tow_b].vertex_map[vp[1]];
+    }
+    // Merged curve points map onto their neighbour: one row, one chain entry.
+    std::sort(pc.vertex_pairs.begin(), pc.vertex_pairs.end());
+    pc.vertex_pairs.erase(std::unique(pc.vertex_pairs.begin(), pc.vertex_pairs.end()), pc.vertex_pairs.end());
+    if (ma) remap_chains(res[pc.tow_a].vertex_map, pc.chain_offsets_a, pc.chain_a);
+    if (mb) remap_chains(res[pc.tow_b].vertex_map, pc.chain_offsets_b, pc.chain_b);
+  });
+  tbb::enumerable_thread_specific<QualityMetrics> metrics;
+  tbb::parallel_for(size_t(0), subject.size(), [&](size_t k) {
+    const int32_t t = subject[k];
+    if (!has[t]) return;
+    TowRepair& tr = out.tows[t];
+    const size_t nin = tows[t].vertices.size();
+    tr.source_vertex.resize(res[t].source_vertex.size());
+    for (size_t v = 0; v < tr.source_vertex.size(); ++v) {
+      const int32_t s = res[t].source_vertex[v];
+      tr.source_vertex[v] = static_cast<size_t>(s) < nin ? s : -1;
+    }
+    tr.mesh = std::move(res[t].mesh);
+    tr.parent_triangle = std::move(res[t].parent_triangle);
+    res[t] = ImproveResult();
+    QualityMetrics& m = metrics.local();
+    m.compute(tr.mesh);
+    const QualitySummary q = m.summarize();
+    tr.min_angle_deg = q.min_angle.min;
+    tr.max_aspect_ratio = q.aspect.max;
+  });
+  return rep;
+}
+
+}  // namespace rve::parallel

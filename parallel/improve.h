@@ -1,0 +1,39 @@
+// The quality stage of repair (issue 5): core/improve.h on every repaired
+// tow, then an exact check that no changed triangle meets another tow (or
+// its own tow) beyond their shared curve vertices, freezing around every
+// violation and redoing the tows concerned, so "interpenetration must not
+// grow" holds on every output.
+//
+// Rounds: 1. improve every dirty tow (TBB tasks, one per tow, each with its
+// frozen set); 2. collide the changed triangles of every tow with the whole
+// current mesh of every other tow whose box overlaps (only pairs with a tow
+// redone in this round) through the Embree broad phase, and decide each
+// candidate with meet_beyond_shared (core/shared_contact.h); 3. freeze the
+// free vertices within one edge of the violating triangles (of both sides
+// when both changed) and mark their tows dirty. A tow is not checked against
+// itself (see check() in the .cpp for why). After max_rounds rounds with violations left, the tows still
+// violating are reverted to their embedded meshes and the check repeats
+// until it finds nothing (reverting only ever removes changes, so it ends).
+//
+// Curve vertices never move and are never removed, so the constraints are
+// only renumbered (vertex_map). Outputs of improved tows get source_vertex.
+//
+// Determinism: every decision depends on sorted candidate lists and per-tow
+// results; the output is identical at any thread count.
+#pragma once
+
+#include "core/improve.h"
+#include "parallel/repair.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace rve::parallel {
+
+// Improves the repaired tows of `out` in place (meshes, parent_triangle,
+// source_vertex, constraint vertex indices). `tows` are the input tows.
+// Runs on the current TBB arena. Throws rve::Error when Embree fails.
+ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& out,
+                                    const ImproveStageOptions& opt = {});
+
+}  // namespace rve::parallel

@@ -1,0 +1,325 @@
+// The quality stage of repair (parallel/improve.h, core/improve.h) on
+// constructed cases where the curve passes 1e-7 from a vertex and 1e-7 along
+// an edge, and on a generated RVE: snapping acts, every output stays closed,
+// manifold and oriented, the constraints stay valid (bitwise-shared curve
+// vertices, chains of edges), the volume barely changes, CGAL's corefine on
+// the improved meshes finds nothing beyond our curves, and the output is the
+// same at 1 and 2 threads.
+#include "parallel/improve.h"
+
+#include "cgal_corefine.h"
+#include "core/quality.h"
+#include "core/validate.h"
+#include "parallel/detect.h"
+#include "parallel/generate.h"
+#include "parallel/repair.h"
+#include "repair_checks.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+#include <numbers>
+#include <string>
+#include <vector>
+
+namespace rve::parallel {
+namespace {
+
+// A closed cylinder about the z axis, z in [0, h], outward.
+Tow make_cylinder(double r, double h, int segments, const std::string& name) {
+  Tow t;
+  t.name = name;
+  for (int k = 0; k < 2; ++k) {
+    for (int j = 0; j < segments; ++j) {
+      const double ph = 2 * std::numbers::pi * j / segments;
+      t.vertices.emplace_back(r * std::cos(ph), r * std::sin(ph), k * h);
+    }
+  }
+  const int bottom = 2 * segments, top = bottom + 1;
+  t.vertices.emplace_back(0, 0, 0);
+  t.vertices.emplace_back(0, 0, h);
+  for (int j = 0; j < segments; ++j) {
+    const int b0 = j, b1 = (j + 1) % segments, t0 = segments + j, t1 = segments + (j + 1) % segments;
+    t.triangles.push_back({b0, b1, t1});
+    t.triangles.push_back({b0, t1, t0});
+    t.triangles.push_back({top, t0, t1});
+    t.triangles.push_back({bottom, b1, b0});
+  }
+  return t;
+}
+
+struct Outcome {
+  DetectResult det;
+  RepairResult rep;
+};
+
+Outcome run(const std::vector<Tow>& tows, bool improve, int threads = 2) {
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+  Outcome o;
+  o.det = detect(tows);
+  RepairOptions opt;
+  opt.improve = improve;
+  o.rep = repair(tows, o.det, opt);
+  return o;
+}
+
+double min_angle_of(const RepairResult& r) {
+  double m = 180;
+  for (const TowRepair& t : r.tows) m = std::min(m, tow_quality(t.mesh).min_angle.min);
+  return m;
+}
+
+bool has_edge(const Tow& m, int32_t u, int32_t w) {
+  for (const Tri& t : m.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      if ((t[k] == u && t[(k + 1) % 3] == w) || (t[k] == w && t[(k + 1) % 3] == u)) return true;
+    }
+  }
+  return false;
+}
+
+double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double l2 = ab.squaredNorm();
+  const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+// Constraints after coarsening: vertex pairs bitwise equal, sorted, unique;
+// each chain a chain of mesh edges on its side; the shared vertices along
+// chain_a, mapped to b, are the shared vertices along chain_b in the same
+// order; every detected curve point lies within `deviation` (plus rounding)
+// of the final chain on a.
+::testing::AssertionResult coarsened_constraints_valid(const PairCurves& pc, const Tow& a, const Tow& b,
+                                                       const PairConstraints& c, double deviation) {
+  if (!std::is_sorted(c.vertex_pairs.begin(), c.vertex_pairs.end()) ||
+      std::adjacent_find(c.vertex_pairs.begin(), c.vertex_pairs.end()) != c.vertex_pairs.end()) {
+    return ::testing::AssertionFailure() << "vertex_pairs not sorted and unique";
+  }
+  std::map<int32_t, int32_t> a_to_b;
+  for (const auto& vp : c.vertex_pairs) {
+    if (a.vertices[vp[0]] != b.vertices[vp[1]]) return ::testing::AssertionFailure() << "pair not bitwise equal";
+    a_to_b[vp[0]] = vp[1];
+  }
+  std::set<int32_t> b_shared;
+  for (const auto& vp : c.vertex_pairs) b_shared.insert(vp[1]);
+  for (size_t k = 0; k < c.num_curves(); ++k) {
+    std::vector<int32_t> sa, sb;
+    for (int side = 0; side < 2; ++side) {
+      const Tow& m = side ? b : a;
+      const auto& off = side ? c.chain_offsets_b : c.chain_offsets_a;
+      const auto& ch = side ? c.chain_b : c.chain_a;
+      const int64_t n = off[k + 1] - off[k];
+      for (int64_t i = off[k]; i < off[k + 1]; ++i) {
+        const bool last = i + 1 == off[k + 1];
+        if (last && !c.chain_closed[k]) break;
+        const int32_t w = last ? ch[off[k]] : ch[i + 1];
+        if (n > 1 && !has_edge(m, ch[i], w)) {
+          return ::testing::AssertionFailure() << "curve " << k << " side " << side << ": no edge " << ch[i] << "-" << w;
+        }
+      }
+      for (int64_t i = off[k]; i < off[k + 1]; ++i) {
+        if (!side && a_to_b.count(ch[i])) sa.push_back(a_to_b[ch[i]]);
+        if (side && b_shared.count(ch[i])) sb.push_back(ch[i]);
+      }
+    }
+    if (sa != sb) return ::testing::AssertionFailure() << "curve " << k << ": chains disagree on the shared points";
+  }
+  // Fidelity: every detected point near the final curves (as polylines on a).
+  double scale = a.bounds().diagonal();
+  for (const Vec3& p : pc.positions) {
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < c.num_curves(); ++k) {
+      const int64_t b0 = c.chain_offsets_a[k], e0 = c.chain_offsets_a[k + 1];
+      for (int64_t i = b0; i < e0; ++i) {
+        const int32_t u = c.chain_a[i], w = i + 1 < e0 ? c.chain_a[i + 1] : c.chain_a[b0];
+        best = std::min(best, distance_to_segment(p, a.vertices[u], a.vertices[w]));
+      }
+    }
+    if (best > deviation + 1e-12 * scale) {
+      return ::testing::AssertionFailure() << "a curve point lies " << best << " from the final curve (bound "
+                                           << deviation << ")";
+    }
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// Everything the quality stage promises, on every tow and pair of `o`.
+void expect_valid(const std::vector<Tow>& tows, const Outcome& o, double max_rel_volume) {
+  for (size_t t = 0; t < tows.size(); ++t) {
+    const TowRepair& tr = o.rep.tows[t];
+    const TowValidation v = validate_tow(tr.mesh);
+    EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward) << "tow " << t;
+    EXPECT_EQ(v.zero_area_triangles, 0) << "tow " << t;
+    EXPECT_EQ(v.unreferenced_vertices, 0) << "tow " << t;
+    ASSERT_EQ(tr.parent_triangle.size(), tr.mesh.triangles.size());
+    for (int32_t p : tr.parent_triangle) {
+      ASSERT_GE(p, 0);
+      ASSERT_LT(p, static_cast<int32_t>(tows[t].triangles.size()));
+    }
+    const double v_in = validate_tow(tows[t]).volume;
+    EXPECT_LE(std::abs(v.volume - v_in), max_rel_volume * std::abs(v_in)) << "tow " << t;
+    if (!tr.source_vertex.empty()) {
+      ASSERT_EQ(tr.source_vertex.size(), tr.mesh.vertices.size());
+      for (size_t k = 0; k < tr.source_vertex.size(); ++k) {
+        ASSERT_GE(tr.source_vertex[k], -1);
+        ASSERT_LT(tr.source_vertex[k], static_cast<int32_t>(tows[t].vertices.size()));
+      }
+    }
+  }
+  ASSERT_EQ(o.rep.constraints.size(), o.rep.constraint_pair.size());
+  for (size_t k = 0; k < o.rep.constraints.size(); ++k) {
+    const PairConstraints& c = o.rep.constraints[k];
+    const PairCurves& pc = o.det.pairs[o.rep.constraint_pair[k]];
+    if (o.rep.improvement.curve_points_merged == 0) {
+      EXPECT_TRUE(test::constraints_valid(pc, o.rep.tows[c.tow_a].mesh, o.rep.tows[c.tow_b].mesh, c))
+          << "pair " << c.tow_a << " " << c.tow_b;
+    }
+    EXPECT_TRUE(coarsened_constraints_valid(pc, o.rep.tows[c.tow_a].mesh, o.rep.tows[c.tow_b].mesh, c,
+                                            o.rep.improvement.curve_deviation))
+        << "pair " << c.tow_a << " " << c.tow_b;
+  }
+}
+
+// CGAL's corefine of the two improved meshes inserts nothing farther than
+// 1e-9 of the pair's size from one of our curve vertices.
+void expect_nothing_new(const Outcome& o, int32_t a, int32_t b) {
+  const Tow& ma = o.rep.tows[a].mesh;
+  const Tow& mb = o.rep.tows[b].mesh;
+  Box3 box = ma.bounds();
+  box.extend(mb.bounds());
+  const double scale = box.diagonal();
+  std::vector<Vec3> curve;
+  for (const PairConstraints& c : o.rep.constraints) {
+    for (int32_t v : c.chain_a) curve.push_back(o.rep.tows[c.tow_a].mesh.vertices[v]);
+  }
+  const test::CgalCorefine cf = test::cgal_corefine(ma, mb);
+  ASSERT_TRUE(cf.ok()) << cf.error;
+  const test::NearestReport na = test::nearest_distances(cf.inserted_a, curve, 1e-9 * scale);
+  const test::NearestReport nb = test::nearest_distances(cf.inserted_b, curve, 1e-9 * scale);
+  EXPECT_EQ(na.farther_than_tol, 0) << "max distance " << na.max_distance;
+  EXPECT_EQ(nb.farther_than_tol, 0) << "max distance " << nb.max_distance;
+}
+
+// A sphere cut by a box face 1e-7 from one of its vertices (the vertex at 45
+// degrees on the equator lies inside the box at depth 1e-7).
+std::vector<Tow> near_vertex_case() {
+  Tow s = test::make_sphere(Vec3::Zero(), 1.0, 8, 16, "sphere");
+  const double x = std::sqrt(0.5) - 1e-7;
+  return {s, test::make_box(Vec3(x, -3, -3), Vec3(3, 3, 3), "box")};
+}
+
+// A cylinder cut by the plane y = 1e-7: the curve runs 1e-7 along the
+// vertical edge at angle 0 (and 1e-7 from the cap centres).
+std::vector<Tow> along_edge_case() {
+  return {make_cylinder(1.0, 1.0, 12, "cylinder"), test::make_box(Vec3(-3, 1e-7, -1), Vec3(3, 3, 2), "box")};
+}
+
+TEST(Improve, CurveNearAVertexIsSnapped) {
+  const std::vector<Tow> tows = near_vertex_case();
+  const Outcome plain = run(tows, false);
+  const Outcome good = run(tows, true);
+  ASSERT_EQ(good.det.intersecting_pairs(), 1);
+  EXPECT_LT(min_angle_of(plain.rep), 1e-3);  // the sliver the curve makes at the vertex
+  EXPECT_GE(good.rep.improvement.collapses, 1);
+  EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
+  EXPECT_GT(min_angle_of(good.rep), 1.0) << "plain " << min_angle_of(plain.rep);
+  EXPECT_GE(good.rep.improvement.curve_points_merged, 1);
+  EXPECT_LE(good.rep.improvement.max_relative_volume_change, ImproveOptions().max_volume_change);
+  expect_valid(tows, good, 1e-4);
+  expect_nothing_new(good, 0, 1);
+}
+
+TEST(Improve, CurveAlongAnEdgeIsSnapped) {
+  const std::vector<Tow> tows = along_edge_case();
+  const Outcome plain = run(tows, false);
+  const Outcome good = run(tows, true);
+  ASSERT_EQ(good.det.intersecting_pairs(), 1);
+  EXPECT_LT(min_angle_of(plain.rep), 1e-3);
+  EXPECT_GE(good.rep.improvement.collapses, 2);
+  EXPECT_GT(min_angle_of(good.rep), 1.0) << "plain " << min_angle_of(plain.rep);
+  EXPECT_LE(good.rep.improvement.max_relative_volume_change, ImproveOptions().max_volume_change);
+  expect_valid(tows, good, 1e-4);
+  expect_nothing_new(good, 0, 1);
+}
+
+TEST(Improve, EveryRemedyKeepsTheInvariants) {
+  const std::vector<Tow> tows = along_edge_case();
+  for (int mode = 0; mode < 3; ++mode) {
+    SCOPED_TRACE("mode " + std::to_string(mode));
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
+    Outcome o;
+    o.det = detect(tows);
+    RepairOptions opt;
+    opt.improve = true;
+    opt.quality.improve.snap = mode == 0;
+    opt.quality.improve.flip = mode == 1;
+    opt.quality.improve.smooth = mode == 2;
+    o.rep = repair(tows, o.det, opt);
+    expect_valid(tows, o, 1e-4);
+    expect_nothing_new(o, 0, 1);
+  }
+}
+
+WeaveParams small_rve() {
+  WeaveParams p;
+  p.weave = WeaveKind::kPlain;
+  p.warp_count = 2;
+  p.weft_count = 2;
+  p.points_per_section = 16;
+  p.sections_per_spacing = 8;
+  return p;
+}
+
+TEST(Improve, GeneratedRveImprovesAndStaysValid) {
+  const Rve rve = generate_rve(small_rve());
+  const Outcome plain = run(rve.tows, false);
+  const Outcome good = run(rve.tows, true);
+  ASSERT_GT(good.det.intersecting_pairs(), 0);
+  EXPECT_GT(good.rep.improvement.collapses + good.rep.improvement.flips, 0);
+  // The worst triangle does not get worse and the count under 5 degrees drops.
+  auto below5 = [](const RepairResult& r) {
+    int64_t n = 0;
+    for (const TowRepair& t : r.tows) n += tow_quality(t.mesh).min_angle_below[0];
+    return n;
+  };
+  EXPECT_GE(min_angle_of(good.rep), min_angle_of(plain.rep));
+  EXPECT_LT(below5(good.rep), below5(plain.rep));
+  expect_valid(rve.tows, good, 1e-4);
+  for (size_t k = 0; k < good.rep.constraints.size(); ++k) {
+    expect_nothing_new(good, good.rep.constraints[k].tow_a, good.rep.constraints[k].tow_b);
+  }
+}
+
+TEST(Improve, SameResultAtOneAndTwoThreads) {
+  const Rve rve = generate_rve(small_rve());
+  const Outcome o1 = run(rve.tows, true, 1);
+  const Outcome o2 = run(rve.tows, true, 2);
+  ASSERT_EQ(o1.rep.tows.size(), o2.rep.tows.size());
+  for (size_t t = 0; t < o1.rep.tows.size(); ++t) {
+    const Tow& a = o1.rep.tows[t].mesh;
+    const Tow& b = o2.rep.tows[t].mesh;
+    ASSERT_EQ(a.vertices.size(), b.vertices.size()) << "tow " << t;
+    ASSERT_EQ(a.triangles, b.triangles) << "tow " << t;
+    for (size_t v = 0; v < a.vertices.size(); ++v) ASSERT_EQ(a.vertices[v], b.vertices[v]) << "tow " << t;
+    EXPECT_EQ(o1.rep.tows[t].parent_triangle, o2.rep.tows[t].parent_triangle);
+    EXPECT_EQ(o1.rep.tows[t].source_vertex, o2.rep.tows[t].source_vertex);
+  }
+  ASSERT_EQ(o1.rep.constraints.size(), o2.rep.constraints.size());
+  for (size_t k = 0; k < o1.rep.constraints.size(); ++k) {
+    EXPECT_EQ(o1.rep.constraints[k].vertex_pairs, o2.rep.constraints[k].vertex_pairs);
+    EXPECT_EQ(o1.rep.constraints[k].chain_a, o2.rep.constraints[k].chain_a);
+    EXPECT_EQ(o1.rep.constraints[k].chain_b, o2.rep.constraints[k].chain_b);
+  }
+  EXPECT_EQ(o1.rep.improvement.collapses, o2.rep.improvement.collapses);
+  EXPECT_EQ(o1.rep.improvement.flips, o2.rep.improvement.flips);
+}
+
+}  // namespace
+}  // namespace rve::parallel
