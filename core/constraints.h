@@ -14,19 +14,22 @@ namespace rve {
 // Constraints of one intersecting tow pair (a < b) after repair.
 //
 // vertex_pairs: one row per curve point of the pair: (vertex of repaired a,
-// vertex of repaired b) whose coordinates are bitwise equal. Sorted, unique.
+// vertex of repaired b) whose coordinates are bitwise equal; then one row per
+// junction point on the pair's curves (core/triple_points.h: where a curve of
+// another pair sharing a tow crosses this one, a point on three or more tows,
+// computed once and inserted into all of them). Sorted, unique.
 //
 // Chains (CSR, one entry per curve of the pair, in the pair's curve order):
 // curve c runs through chain_a[chain_offsets_a[c] .. chain_offsets_a[c + 1])
 // on tow a and likewise on tow b; consecutive vertices share an edge of the
 // repaired mesh. A closed curve does not repeat its first vertex (its last
-// vertex shares an edge with the first). Every curve point is on both chains
-// (and in vertex_pairs), in the same order. The chains of a and b can differ
-// in length: where a curve of another pair crosses this curve on a triangle
-// of a, a crossing vertex is created in a alone (computed in a's plane); the
-// matching crossing in b (if b is crossed there too) is computed in b's plane
-// and in general has other bits. Such inner vertices are not in
-// vertex_pairs; unshared_a / unshared_b count them.
+// vertex shares an edge with the first). Every curve point and junction point
+// is on both chains (and in vertex_pairs), in the same order. Where a crossing
+// with another pair's curve could not be made a junction point (an
+// ill-conditioned or degenerate place, see core/triple_points.h), each tow
+// computes its own crossing vertex in its own plane, so the chains of a and b
+// differ there: such inner vertices are not in vertex_pairs; unshared_a /
+// unshared_b count them.
 struct PairConstraints {
   int32_t tow_a = -1, tow_b = -1;
   std::vector<std::array<int32_t, 2>> vertex_pairs;  // K by 2

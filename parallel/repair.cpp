@@ -4,11 +4,15 @@
 // Notation: "side" 0 is a pair's tow_a, 1 its tow_b. For pair k and side s,
 // local[k].point[s][i] is the index of the pair's point i among the points
 // given to embed_curves for that side's tow, local[k].segment[s][j] that of
-// segment j (-1 when both its points became one point of that tow).
+// the first piece of segment j (-1 when both its points became one point of
+// that tow) and local[k].pieces[s][j] its number of pieces: a segment through
+// a triple point (core/triple_points.h) is given to embed_curves as the two
+// pieces on either side of it, consecutive, from its p to its q.
 #include "parallel/repair.h"
 
 #include "core/error.h"
 #include "core/quality.h"
+#include "core/triple_points.h"
 #include "parallel/improve.h"
 
 #include <tbb/blocked_range.h>
@@ -32,7 +36,18 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 struct PairLocal {
-  std::array<std::vector<int32_t>, 2> point, segment;
+  std::array<std::vector<int32_t>, 2> point, segment, pieces;
+  // Per side: the tow's point index of each of the pair's triple points, in
+  // the order of Triples::of_pair.
+  std::array<std::vector<int32_t>, 2> triple_point;
+};
+
+// The accepted triple points, indexed by tow and by pair.
+struct Triples {
+  TriplePointSet set;
+  std::vector<std::vector<std::array<int32_t, 2>>> of_tow;   // per tow: (triple, j: its place in tow[])
+  std::vector<std::vector<std::array<int32_t, 2>>> of_pair;  // per pair: (segment, triple), sorted
+
 };
 
 // One side of a usable pair, as seen from its tow.
@@ -57,12 +72,14 @@ std::string tow_label(const std::vector<Tow>& tows, int32_t t) {
   return tows[t].name.empty() ? "#" + std::to_string(t) : tows[t].name;
 }
 
-// The embed input of one tow from its pair sides (in pair order).
+// The embed input of tow t from its pair sides (in pair order) and its triple
+// points.
 EmbedInput gather_tow(const std::vector<PairCurves>& pairs, const std::vector<TowSide>& sides,
-                      std::vector<PairLocal>& local) {
+                      const Triples& triples, int32_t t, std::vector<PairLocal>& local) {
   EmbedInput in;
   std::vector<PointKey> keys;
-  std::vector<std::pair<int32_t, int32_t>> refs;  // (side entry, point index)
+  std::vector<std::pair<int32_t, int32_t>> refs;  // (side entry, point index), or (-1, q) for the
+                                                  // tow's triple point of_tow[t][q]
   for (int32_t e = 0; e < static_cast<int32_t>(sides.size()); ++e) {
     const PairCurves& pc = pairs[sides[e].pair];
     const bool on_b = sides[e].side == 1;
@@ -72,6 +89,13 @@ EmbedInput gather_tow(const std::vector<PairCurves>& pairs, const std::vector<To
       refs.emplace_back(e, i);
     }
   }
+  const auto& mine = triples.of_tow[t];
+  for (int32_t q = 0; q < static_cast<int32_t>(mine.size()); ++q) {
+    const TriplePoint& tp = triples.set.points[mine[q][0]];
+    keys.push_back({Simplex::face(tp.tri[mine[q][1]]), bits_of(tp.position), static_cast<int32_t>(refs.size())});
+    refs.emplace_back(-1, q);
+  }
+  std::vector<int32_t> triple_local(mine.size(), -1);
   // Sorted by (simplex, bits) for determinism: the numbering of the tow's
   // points must not depend on the pair order beyond what the key says.
   std::sort(keys.begin(), keys.end(), [](const PointKey& x, const PointKey& y) {
@@ -81,24 +105,55 @@ EmbedInput gather_tow(const std::vector<PairCurves>& pairs, const std::vector<To
     local[s.pair].point[s.side].assign(pairs[s.pair].points.size(), -1);
   }
   for (size_t k = 0; k < keys.size(); ++k) {
-    if (k == 0 || keys[k].where != keys[k - 1].where || keys[k].bits != keys[k - 1].bits) {
-      const auto [e, i] = refs[keys[k].ref];
-      in.points.push_back({keys[k].where, pairs[sides[e].pair].positions[i]});
-    }
     const auto [e, i] = refs[keys[k].ref];
-    local[sides[e].pair].point[sides[e].side][i] = static_cast<int32_t>(in.points.size()) - 1;
+    if (k == 0 || keys[k].where != keys[k - 1].where || keys[k].bits != keys[k - 1].bits) {
+      const Vec3& x = e < 0 ? triples.set.points[mine[i][0]].position : pairs[sides[e].pair].positions[i];
+      in.points.push_back({keys[k].where, x});
+    }
+    const int32_t here = static_cast<int32_t>(in.points.size()) - 1;
+    if (e < 0) {
+      triple_local[i] = here;
+    } else {
+      local[sides[e].pair].point[sides[e].side][i] = here;
+    }
+  }
+  // Each triple point's place on this tow, for the constraints of its pairs.
+  for (const TowSide& s : sides) {
+    const auto& tp = triples.of_pair[s.pair];
+    std::vector<int32_t>& out = local[s.pair].triple_point[s.side];
+    out.assign(tp.size(), -1);
+    for (size_t u = 0; u < tp.size(); ++u) {
+      for (size_t q = 0; q < mine.size(); ++q) {
+        if (mine[q][0] == tp[u][1]) out[u] = triple_local[q];
+      }
+    }
   }
   for (const TowSide& s : sides) {
     const PairCurves& pc = pairs[s.pair];
     const std::vector<int32_t>& pt = local[s.pair].point[s.side];
     std::vector<int32_t>& seg = local[s.pair].segment[s.side];
+    std::vector<int32_t>& pieces = local[s.pair].pieces[s.side];
+    const std::vector<int32_t>& tpl = local[s.pair].triple_point[s.side];
+    const auto& tp = triples.of_pair[s.pair];
     seg.assign(pc.segments.size(), -1);
+    pieces.assign(pc.segments.size(), 0);
+    size_t u = 0;  // tp is sorted by segment
     for (size_t j = 0; j < pc.segments.size(); ++j) {
       const CurveSegment& cs = pc.segments[j];
       const int32_t p = pt[cs.p], q = pt[cs.q];
+      while (u < tp.size() && tp[u][0] < static_cast<int32_t>(j)) ++u;
+      const int32_t x = u < tp.size() && tp[u][0] == static_cast<int32_t>(j) ? tpl[u] : -1;
       if (p == q) continue;
+      const int32_t face = s.side == 1 ? cs.tri_b : cs.tri_a;
       seg[j] = static_cast<int32_t>(in.segments.size());
-      in.segments.push_back({p, q, s.side == 1 ? cs.tri_b : cs.tri_a});
+      if (x >= 0 && x != p && x != q) {
+        in.segments.push_back({p, x, face});
+        in.segments.push_back({x, q, face});
+        pieces[j] = 2;
+      } else {
+        in.segments.push_back({p, q, face});
+        pieces[j] = 1;
+      }
     }
   }
   return in;
@@ -106,7 +161,7 @@ EmbedInput gather_tow(const std::vector<PairCurves>& pairs, const std::vector<To
 
 // Appends the chain of curve `c` of `pc` on one side to `chain`.
 void append_curve_chain(const PairCurves& pc, const Curve& c, const std::vector<int32_t>& pt,
-                        const std::vector<int32_t>& seg, const EmbedResult& r,
+                        const std::vector<int32_t>& seg, const std::vector<int32_t>& pieces, const EmbedResult& r,
                         std::vector<int32_t>& chain, const std::string& where) {
   const size_t n = c.points.size();
   if (n == 0) return;
@@ -121,20 +176,24 @@ void append_curve_chain(const PairCurves& pc, const Curve& c, const std::vector<
                   " does not join its curve's points " + std::to_string(from) + " and " +
                   std::to_string(to) + " (" + where + ")");
     }
-    const int32_t ls = seg[c.segments[k]];
-    if (ls < 0) continue;  // both points are one vertex of this tow
-    const int32_t* b = r.segment_chain_vertices.data() + r.segment_chain_offsets[ls];
-    const int32_t* e = r.segment_chain_vertices.data() + r.segment_chain_offsets[ls + 1];
-    std::span<const int32_t> sc(b, e);
-    const int32_t first = forward ? sc.front() : sc.back();
-    if (first != chain.back()) {
-      throw Error("segment chain " + std::to_string(ls) + " does not start at the end of the "
-                  "chain so far (" + where + ")");
-    }
-    if (forward) {
-      chain.insert(chain.end(), sc.begin() + 1, sc.end());
-    } else {
-      chain.insert(chain.end(), sc.rbegin() + 1, sc.rend());
+    const int32_t first_piece = seg[c.segments[k]];
+    if (first_piece < 0) continue;  // both points are one vertex of this tow
+    const int32_t np = pieces[c.segments[k]];
+    for (int32_t u = 0; u < np; ++u) {
+      const int32_t ls = forward ? first_piece + u : first_piece + np - 1 - u;
+      const int32_t* b = r.segment_chain_vertices.data() + r.segment_chain_offsets[ls];
+      const int32_t* e = r.segment_chain_vertices.data() + r.segment_chain_offsets[ls + 1];
+      std::span<const int32_t> sc(b, e);
+      const int32_t first = forward ? sc.front() : sc.back();
+      if (first != chain.back()) {
+        throw Error("segment chain " + std::to_string(ls) + " does not start at the end of the "
+                    "chain so far (" + where + ")");
+      }
+      if (forward) {
+        chain.insert(chain.end(), sc.begin() + 1, sc.end());
+      } else {
+        chain.insert(chain.end(), sc.rbegin() + 1, sc.rend());
+      }
     }
   }
   if (c.closed && chain.size() - begin > 1) {
@@ -145,8 +204,8 @@ void append_curve_chain(const PairCurves& pc, const Curve& c, const std::vector<
   }
 }
 
-PairConstraints build_constraints(const PairCurves& pc, const PairLocal& loc,
-                                  const EmbedResult& ra, const EmbedResult& rb, const Tow& ma,
+PairConstraints build_constraints(const PairCurves& pc, const PairLocal& loc, const Triples& triples,
+                                  int32_t k, const EmbedResult& ra, const EmbedResult& rb, const Tow& ma,
                                   const Tow& mb, const std::string& where) {
   PairConstraints out;
   out.tow_a = pc.tow_a;
@@ -163,14 +222,26 @@ PairConstraints build_constraints(const PairCurves& pc, const PairLocal& loc,
     }
     out.vertex_pairs.push_back({va, vb});
   }
+  // The triple points on the pair's curves: shared by construction.
+  for (size_t u = 0; u < triples.of_pair[k].size(); ++u) {
+    const int32_t va = ra.point_vertex[loc.triple_point[0][u]];
+    const int32_t vb = rb.point_vertex[loc.triple_point[1][u]];
+    if (std::memcmp(ma.vertices[va].data(), mb.vertices[vb].data(), sizeof(Vec3)) != 0) {
+      throw Error("constraint vertices " + std::to_string(va) + " and " + std::to_string(vb) +
+                      " of triple point " + std::to_string(triples.of_pair[k][u][1]) +
+                      " differ in their bits (" + where + ")",
+                  {.element = triples.of_pair[k][u][1], .element_kind = "triple point"});
+    }
+    out.vertex_pairs.push_back({va, vb});
+  }
   // Sorted for a canonical order (and duplicates removed: two points of the
   // pair can meet in one vertex on both sides only if they are the same point).
   std::sort(out.vertex_pairs.begin(), out.vertex_pairs.end());
   out.vertex_pairs.erase(std::unique(out.vertex_pairs.begin(), out.vertex_pairs.end()),
                          out.vertex_pairs.end());
   for (const Curve& c : pc.curves) {
-    append_curve_chain(pc, c, loc.point[0], loc.segment[0], ra, out.chain_a, where + ", side a");
-    append_curve_chain(pc, c, loc.point[1], loc.segment[1], rb, out.chain_b, where + ", side b");
+    append_curve_chain(pc, c, loc.point[0], loc.segment[0], loc.pieces[0], ra, out.chain_a, where + ", side a");
+    append_curve_chain(pc, c, loc.point[1], loc.segment[1], loc.pieces[1], rb, out.chain_b, where + ", side b");
     out.chain_offsets_a.push_back(static_cast<int64_t>(out.chain_a.size()));
     out.chain_offsets_b.push_back(static_cast<int64_t>(out.chain_b.size()));
     out.chain_closed.push_back(c.closed ? 1 : 0);
@@ -271,15 +342,32 @@ void measure_quality(TowRepair& tr, QualityMetrics& m) {
   tr.max_aspect_ratio = q.aspect.max;
 }
 
+// The triple points of the usable pairs, indexed. Depends on `tows` and
+// `det` alone (every process of a distributed run finds the same).
+Triples find_triples(const std::vector<Tow>& tows, const DetectResult& det, const Plan& plan) {
+  Triples t;
+  t.set = find_triple_points(tows, det.pairs, plan.usable);
+  t.of_tow.resize(tows.size());
+  t.of_pair.resize(det.pairs.size());
+  for (int32_t i = 0; i < static_cast<int32_t>(t.set.points.size()); ++i) {
+    const TriplePoint& tp = t.set.points[i];
+    for (int32_t j = 0; j < static_cast<int32_t>(tp.tow.size()); ++j) t.of_tow[tp.tow[j]].push_back({i, j});
+    for (const auto& [k, seg] : tp.seg) t.of_pair[k].push_back({seg, i});
+  }
+  // Sorted by segment: gather walks them along the pair's segments.
+  for (auto& v : t.of_pair) std::sort(v.begin(), v.end());
+  return t;
+}
+
 // Gathers the embed inputs of the tows with want[t] (and fills `local` for
 // their pair sides).
-std::vector<EmbedInput> gather_tows(const DetectResult& det, const Plan& plan,
+std::vector<EmbedInput> gather_tows(const DetectResult& det, const Plan& plan, const Triples& triples,
                                     const std::vector<char>& want, std::vector<PairLocal>& local) {
   const int32_t nt = static_cast<int32_t>(plan.sides.size());
   std::vector<EmbedInput> inputs(nt);
   tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
     for (int32_t t = r.begin(); t != r.end(); ++t) {
-      if (want[t] && !plan.sides[t].empty()) inputs[t] = gather_tow(det.pairs, plan.sides[t], local);
+      if (want[t] && !plan.sides[t].empty()) inputs[t] = gather_tow(det.pairs, plan.sides[t], triples, t, local);
     }
   });
   return inputs;
@@ -288,7 +376,8 @@ std::vector<EmbedInput> gather_tows(const DetectResult& det, const Plan& plan,
 // Stage 3 of repair(): the constraints of every usable pair whose two tows
 // were repaired; `results` holds each repaired tow's point_vertex and chains.
 void constraints_stage(const std::vector<Tow>& tows, const DetectResult& det, Plan& plan,
-                       const std::vector<PairLocal>& local, const std::vector<EmbedResult>& results,
+                       const std::vector<PairLocal>& local, const Triples& triples,
+                       const std::vector<EmbedResult>& results,
                        RepairResult& out) {
   std::vector<int32_t> done_pairs;
   for (int32_t k : plan.usable) {
@@ -310,7 +399,7 @@ void constraints_stage(const std::vector<Tow>& tows, const DetectResult& det, Pl
     for (size_t i = r.begin(); i != r.end(); ++i) {
       const PairCurves& pc = det.pairs[done_pairs[i]];
       const std::string where = "tows " + tow_label(tows, pc.tow_a) + " and " + tow_label(tows, pc.tow_b);
-      out.constraints[i] = build_constraints(pc, local[done_pairs[i]], results[pc.tow_a], results[pc.tow_b],
+      out.constraints[i] = build_constraints(pc, local[done_pairs[i]], triples, done_pairs[i], results[pc.tow_a], results[pc.tow_b],
                                              out.tows[pc.tow_a].mesh, out.tows[pc.tow_b].mesh, where);
     }
   });
@@ -378,7 +467,8 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   report("repair: gather", 0, nt);
   auto t0 = std::chrono::steady_clock::now();
   std::vector<PairLocal> local(np);
-  std::vector<EmbedInput> inputs = gather_tows(det, plan, std::vector<char>(nt, 1), local);
+  const Triples triples = find_triples(tows, det, plan);
+  std::vector<EmbedInput> inputs = gather_tows(det, plan, triples, std::vector<char>(nt, 1), local);
   out.timings.gather = seconds_since(t0);
   report("repair: gather", nt, nt);
 
@@ -412,7 +502,7 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   // 3. Constraints of every usable pair whose two tows were repaired.
   report("repair: constraints", 0, static_cast<int64_t>(plan.usable.size()));
   t0 = std::chrono::steady_clock::now();
-  constraints_stage(tows, det, plan, local, results, out);
+  constraints_stage(tows, det, plan, local, triples, results, out);
   out.timings.constraints = seconds_since(t0);
   report("repair: constraints", static_cast<int64_t>(plan.usable.size()), static_cast<int64_t>(plan.usable.size()));
   results.clear();
@@ -452,7 +542,8 @@ std::vector<TowEmbedding> repair_tows(const std::vector<Tow>& tows, const Detect
     want[t] = 1;
   }
   std::vector<PairLocal> local(det.pairs.size());
-  std::vector<EmbedInput> inputs = gather_tows(det, plan, want, local);
+  const Triples triples = find_triples(tows, det, plan);
+  std::vector<EmbedInput> inputs = gather_tows(det, plan, triples, want, local);
   std::vector<TowEmbedding> out(which.size());
   // Largest first, as in repair() (scheduling only).
   std::vector<size_t> order(which.size());
@@ -515,13 +606,14 @@ RepairResult repair_from_embeddings(const std::vector<Tow>& tows, const DetectRe
   // repair(), whose embed inputs are dropped here).
   auto t0 = std::chrono::steady_clock::now();
   std::vector<PairLocal> local(det.pairs.size());
-  gather_tows(det, plan, std::vector<char>(nt, 1), local);
+  const Triples triples = find_triples(tows, det, plan);
+  gather_tows(det, plan, triples, std::vector<char>(nt, 1), local);
   out.timings.gather = seconds_since(t0);
 
   const auto nu = static_cast<int64_t>(plan.usable.size());
   if (progress) progress("repair: constraints", 0, nu);
   t0 = std::chrono::steady_clock::now();
-  constraints_stage(tows, det, plan, local, results, out);
+  constraints_stage(tows, det, plan, local, triples, results, out);
   out.timings.constraints = seconds_since(t0);
   if (progress) progress("repair: constraints", nu, nu);
   out.timings.total = seconds_since(t_start);

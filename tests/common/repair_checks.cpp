@@ -110,7 +110,7 @@ std::set<Edge> edges_of(const Tow& t) {
       std::adjacent_find(c.vertex_pairs.begin(), c.vertex_pairs.end()) != c.vertex_pairs.end()) {
     return ::testing::AssertionFailure() << "vertex pairs not sorted and unique";
   }
-  if (c.vertex_pairs.size() != pc.points.size()) {
+  if (c.vertex_pairs.size() < pc.points.size()) {
     return ::testing::AssertionFailure() << c.vertex_pairs.size() << " vertex pairs for " << pc.points.size()
                                          << " curve points";
   }
@@ -153,6 +153,30 @@ std::set<Edge> edges_of(const Tow& t) {
       return r << " (curve " << k << ")";
     if (auto r = chain_valid(pc, pc.curves[k], out_b, eb, bb, c.chain_b.data() + c.chain_offsets_b[k + 1], pv_b, "b"); !r)
       return r << " (curve " << k << ")";
+  }
+  // Vertex pairs beyond the curve points (triple points, where a curve of
+  // another pair crosses this one) lie on both chains.
+  std::set<int32_t> on_a(c.chain_a.begin(), c.chain_a.end()), on_b(c.chain_b.begin(), c.chain_b.end());
+  std::set<std::array<uint64_t, 3>> point_bits;
+  for (const Vec3& p : pc.positions) {
+    std::array<uint64_t, 3> key;
+    std::memcpy(key.data(), p.data(), 24);
+    point_bits.insert(key);
+  }
+  size_t extra = 0;
+  for (const auto& [a, b] : c.vertex_pairs) {
+    std::array<uint64_t, 3> key;
+    std::memcpy(key.data(), out_a.vertices[a].data(), 24);
+    if (point_bits.count(key)) continue;
+    ++extra;
+    if (!on_a.count(a) || !on_b.count(b)) {
+      return ::testing::AssertionFailure() << "vertex pair (" << a << ", " << b
+                                           << ") is neither at a curve point nor on both chains";
+    }
+  }
+  if (c.vertex_pairs.size() - extra != pc.points.size()) {
+    return ::testing::AssertionFailure() << c.vertex_pairs.size() - extra << " vertex pairs at "
+                                         << pc.points.size() << " curve points";
   }
   for (int32_t v : c.chain_a) unshared_a += !shared_a.count(v);
   for (int32_t v : c.chain_b) unshared_b += !shared_b.count(v);

@@ -136,8 +136,9 @@ TEST(Repair, BarThroughCube) {
 // Tow 0 (a cube) is crossed by tows 1, 2 (two boxes through its top face that
 // also cross each other) and 3 (a box through its side); tow 4 is far away.
 // On the top face the square curves of (0,1) and (0,2) cross twice, inside
-// triangles: two crossing vertices on tow 0, and likewise on tows 1 and 2
-// where the (0,1), (0,2) and (1,2) curves meet (the triple points).
+// triangles, where the (1,2) curve meets them too: two triple points
+// (core/triple_points.h), each one vertex shared by tows 0, 1 and 2, so no
+// tow computes a crossing vertex of its own.
 std::vector<Tow> three_crossing() {
   return {test::make_cube(Vec3(0, 0, 0), 1.0, "a"),
           test::make_box(Vec3(0.21, 0.17, 0.8), Vec3(0.63, 0.58, 1.3), "b"),
@@ -152,25 +153,26 @@ TEST(Repair, TowCrossedByThreeCurvesCrossingOnOneTriangle) {
   ASSERT_EQ(r.det.intersecting_pairs(), 4);  // (0,1) (0,2) (0,3) (1,2)
   expect_valid(tows, r);
   EXPECT_EQ(r.rep.tows[4].status, TowRepairStatus::kUntouched);
-  EXPECT_EQ(r.rep.tows[0].crossing_vertices, 2);
-  EXPECT_EQ(r.rep.tows[1].crossing_vertices, 2);
-  EXPECT_EQ(r.rep.tows[2].crossing_vertices, 2);
-  EXPECT_EQ(r.rep.tows[3].crossing_vertices, 0);
+  for (int t = 0; t < 4; ++t) EXPECT_EQ(r.rep.tows[t].crossing_vertices, 0) << "tow " << t;
   ASSERT_EQ(r.rep.constraints.size(), 4u);
   const PairConstraints* c01 = find_constraints(r.rep, 0, 1);
   const PairConstraints* c02 = find_constraints(r.rep, 0, 2);
   const PairConstraints* c03 = find_constraints(r.rep, 0, 3);
   const PairConstraints* c12 = find_constraints(r.rep, 1, 2);
   ASSERT_TRUE(c01 && c02 && c03 && c12);
-  // Both crossings on tow 0 lie on the (0,1) and on the (0,2) curve, both on
-  // tow 1 on (0,1) and (1,2), both on tow 2 on (0,2) and (1,2).
-  EXPECT_EQ(c01->unshared_a, 2);
-  EXPECT_EQ(c01->unshared_b, 2);
-  EXPECT_EQ(c02->unshared_a, 2);
-  EXPECT_EQ(c02->unshared_b, 2);
-  EXPECT_EQ(c12->unshared_a, 2);
-  EXPECT_EQ(c12->unshared_b, 2);
+  // Both triple points are vertex pairs of (0,1), (0,2) and (1,2), beyond
+  // their curve points; every chain vertex is shared.
+  for (const PairConstraints* c : {c01, c02, c12}) {
+    const PairCurves* pc = nullptr;
+    for (const PairCurves& p : r.det.pairs) {
+      if (p.tow_a == c->tow_a && p.tow_b == c->tow_b) pc = &p;
+    }
+    ASSERT_NE(pc, nullptr);
+    EXPECT_EQ(c->vertex_pairs.size(), pc->points.size() + 2);
+    EXPECT_EQ(c->unshared_a + c->unshared_b, 0);
+  }
   EXPECT_EQ(c03->unshared_a + c03->unshared_b, 0);
+  EXPECT_EQ(c03->vertex_pairs.size(), r.det.pairs[r.rep.constraint_pair[c03 - r.rep.constraints.data()]].points.size());
 }
 
 TEST(Repair, SameBytesAtOneAndTwoThreads) {
