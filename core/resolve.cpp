@@ -1,6 +1,7 @@
 #include "core/resolve.h"
 
 #include "core/edge_map.h"
+#include "core/error.h"
 #include "core/validate.h"
 
 #include <algorithm>
@@ -199,136 +200,218 @@ const char* resolve_status_name(ResolveStatus s) {
   return "?";
 }
 
-PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairConstraints& c,
-                                int winner_side) {
+namespace {
+
+// One tow of a resolution: its index and mesh.
+struct Member {
+  int32_t tow;
+  const Tow* mesh;
+};
+
+int32_t find_root(std::vector<int32_t>& parent, int32_t x) {
+  while (parent[x] != x) x = parent[x] = parent[parent[x]];
+  return x;
+}
+
+// l minus the union of `winners` (see resolve_priority_tow). pairs: every
+// constraint among {l} + winners, each naming two of them.
+PriorityResult resolve_general(const Member& l, const std::vector<Member>& winners,
+                               const std::vector<const PairConstraints*>& pairs) {
   PriorityResult r;
-  const int ws = winner_side == 0 ? 0 : 1, ls = 1 - ws;
-  const Tow& w = ws == 0 ? tow_a : tow_b;
-  const Tow& l = ws == 0 ? tow_b : tow_a;
-  r.winner = ws == 0 ? c.tow_a : c.tow_b;
-  r.loser = ws == 0 ? c.tow_b : c.tow_a;
-  const std::string who = pair_name(c, tow_a, tow_b);
+  r.loser = l.tow;
+  for (const Member& w : winners) r.winners.push_back(w.tow);
+  std::vector<Member> all = {l};
+  all.insert(all.end(), winners.begin(), winners.end());
+  const auto nm = static_cast<int32_t>(all.size());
+  auto slot = [&](int32_t tow) {
+    for (int32_t i = 0; i < nm; ++i) {
+      if (all[i].tow == tow) return i;
+    }
+    return -1;
+  };
+  const std::string who = nm == 2 && pairs.size() == 1
+                              ? pair_name(*pairs[0], *all[slot(pairs[0]->tow_a)].mesh, *all[slot(pairs[0]->tow_b)].mesh)
+                              : "tow " + std::to_string(l.tow) + " '" + l.mesh->name + "'";
   auto fail = [&](ResolveStatus s, const std::string& m) {
     r.status = s;
     r.message = who + ": " + m;
     r.mesh = {};
     r.source_vertex.clear();
     r.source_triangle.clear();
-    r.interface_pairs.clear();
+    r.interface.clear();
     r.volume_after = r.overlap_volume = 0;
     return r;
   };
-  for (const Tow* t : {&tow_a, &tow_b}) {
-    const auto nv = static_cast<int64_t>(t->vertices.size());
-    for (const Tri& f : t->triangles) {
+  for (const Member& m : all) {
+    const auto nv = static_cast<int64_t>(m.mesh->vertices.size());
+    for (const Tri& f : m.mesh->triangles) {
       for (int32_t v : f) {
-        if (v < 0 || v >= nv) return fail(ResolveStatus::kBadConstraints, "tow '" + t->name + "' has a triangle index out of range");
+        if (v < 0 || v >= nv) {
+          return fail(ResolveStatus::kBadConstraints, "tow '" + m.mesh->name + "' has a triangle index out of range");
+        }
       }
     }
   }
-  r.volume_before = validate_tow(l).volume;
-  if (std::string e = check_constraints(c, tow_a, tow_b); !e.empty()) {
-    return fail(ResolveStatus::kBadConstraints, e);
-  }
-  if (c.unshared_a != 0 || c.unshared_b != 0) {
-    return fail(ResolveStatus::kUnsharedChain,
-                std::to_string(c.unshared_a) + " chain vertices of tow " + std::to_string(c.tow_a) +
-                    " and " + std::to_string(c.unshared_b) + " of tow " + std::to_string(c.tow_b) +
-                    " are not shared (curves of other pairs cross this pair's curves on a triangle); "
-                    "priority needs every chain vertex shared");
-  }
-  // Winner vertex -> loser vertex along the chains.
-  std::vector<int32_t> w_to_l(w.vertices.size(), -1);
-  for (const auto& p : c.vertex_pairs) w_to_l[p[ws]] = p[ls];
-  for (int32_t v : chain_vertices(c, ws)) {
-    if (w_to_l[v] < 0) {
-      return fail(ResolveStatus::kUnsharedChain, "chain vertex " + std::to_string(v) + " of tow " +
-                                                     std::to_string(r.winner) + " is in no vertex pair");
+  r.volume_before = validate_tow(*l.mesh).volume;
+  for (const PairConstraints* c : pairs) {
+    const Tow& a = *all[slot(c->tow_a)].mesh;
+    const Tow& b = *all[slot(c->tow_b)].mesh;
+    if (std::string e = check_constraints(*c, a, b); !e.empty()) {
+      return fail(ResolveStatus::kBadConstraints, e + (nm > 2 ? " (" + pair_name(*c, a, b) + ")" : ""));
+    }
+    // Only the loser's pairs need every chain vertex shared: a chain of two
+    // winners matters where it runs inside l, and an unshared vertex there
+    // leaves the result open, which validation reports.
+    const bool of_loser = c->tow_a == l.tow || c->tow_b == l.tow;
+    if (of_loser && (c->unshared_a != 0 || c->unshared_b != 0)) {
+      return fail(ResolveStatus::kUnsharedChain,
+                  (nm > 2 ? pair_name(*c, a, b) + ": " : std::string()) + std::to_string(c->unshared_a) +
+                      " chain vertices of tow " + std::to_string(c->tow_a) + " and " +
+                      std::to_string(c->unshared_b) + " of tow " + std::to_string(c->tow_b) +
+                      " are not shared (curves of other pairs cross this pair's curves on a triangle); "
+                      "priority needs every chain vertex shared");
     }
   }
-
-  const auto ew = chain_edges(c, ws), el = chain_edges(c, ls);
-  const Patches pw = compute_patches(w, ew), pl = compute_patches(l, el);
-  if (pw.missing_cut_edges || pl.missing_cut_edges) {
-    return fail(ResolveStatus::kBadConstraints,
-                std::to_string(pw.missing_cut_edges + pl.missing_cut_edges) + " chain edges are no mesh edges");
+  // Global vertex ids: base[i] + v; union of every vertex pair.
+  std::vector<int32_t> base(nm + 1, 0);
+  for (int32_t i = 0; i < nm; ++i) base[i + 1] = base[i] + static_cast<int32_t>(all[i].mesh->vertices.size());
+  std::vector<int32_t> parent(base[nm]);
+  for (int32_t x = 0; x < base[nm]; ++x) parent[x] = x;
+  std::vector<std::vector<uint8_t>> on_curve(nm);
+  std::vector<std::vector<std::array<int32_t, 2>>> cuts(nm);
+  for (int32_t i = 0; i < nm; ++i) on_curve[i].assign(all[i].mesh->vertices.size(), 0);
+  for (const PairConstraints* c : pairs) {
+    const int32_t sa = slot(c->tow_a), sb = slot(c->tow_b);
+    for (const auto& p : c->vertex_pairs) {
+      const int32_t x = find_root(parent, base[sa] + p[0]), y = find_root(parent, base[sb] + p[1]);
+      if (x != y) parent[std::max(x, y)] = std::min(x, y);
+    }
+    for (int side = 0; side < 2; ++side) {
+      const int32_t s = side == 0 ? sa : sb;
+      for (int32_t v : side == 0 ? c->chain_a : c->chain_b) on_curve[s][v] = 1;
+      for (const auto& e : chain_edges(*c, side)) cuts[s].push_back(e);
+    }
   }
-  r.patches_winner = pw.count;
-  r.patches_loser = pl.count;
-  std::vector<uint8_t> on_w(w.vertices.size(), 0), on_l(l.vertices.size(), 0);
-  for (int32_t v : ws == 0 ? c.chain_a : c.chain_b) on_w[v] = 1;
-  for (int32_t v : ls == 0 ? c.chain_a : c.chain_b) on_l[v] = 1;
-  const TriangleTree tw = build_triangle_tree(w), tl = build_triangle_tree(l);
-  const PatchClassification cw = classify_patches(w, pw, on_w, l, tl);
-  const PatchClassification cl = classify_patches(l, pl, on_l, w, tw);
-  r.ray_tests = cw.ray_tests + cl.ray_tests;
-  for (const auto* cls : {&cw, &cl}) {
-    for (size_t i = 0; i < cls->side.size(); ++i) {
-      if (cls->side[i] == PatchSide::kUndecided) {
-        const bool is_w = cls == &cw;
-        const Patches& pp = is_w ? pw : pl;
-        return fail(ResolveStatus::kUndecidedPatch,
-                    "the patch of tow " + std::to_string(is_w ? r.winner : r.loser) + " at triangle " +
-                        std::to_string(pp.first_triangle[i]) + " could not be classified");
+  for (int32_t i = 0; i < nm; ++i) {
+    std::sort(cuts[i].begin(), cuts[i].end());
+    cuts[i].erase(std::unique(cuts[i].begin(), cuts[i].end()), cuts[i].end());
+  }
+  // Every chain vertex of the loser's pairs must have a partner on the other side.
+  for (const PairConstraints* c : pairs) {
+    if (c->tow_a != l.tow && c->tow_b != l.tow) continue;
+    for (int side = 0; side < 2; ++side) {
+      std::vector<int32_t> paired;
+      for (const auto& p : c->vertex_pairs) paired.push_back(p[side]);
+      std::sort(paired.begin(), paired.end());
+      for (int32_t v : chain_vertices(*c, side)) {
+        if (!std::binary_search(paired.begin(), paired.end(), v)) {
+          return fail(ResolveStatus::kUnsharedChain, "chain vertex " + std::to_string(v) + " of tow " +
+                                                         std::to_string(side == 0 ? c->tow_a : c->tow_b) +
+                                                         " is in no vertex pair");
+        }
       }
     }
   }
+  std::vector<Patches> patches(nm);
+  std::vector<TriangleTree> trees(nm);
+  for (int32_t i = 0; i < nm; ++i) {
+    patches[i] = compute_patches(*all[i].mesh, cuts[i]);
+    if (patches[i].missing_cut_edges) {
+      return fail(ResolveStatus::kBadConstraints, std::to_string(patches[i].missing_cut_edges) +
+                                                      " chain edges of tow " + std::to_string(all[i].tow) +
+                                                      " are no mesh edges");
+    }
+    trees[i] = build_triangle_tree(*all[i].mesh);
+  }
+  // take[i][patch]: loser patches outside every winner; winner patches inside
+  // the loser and outside every other winner.
+  std::vector<std::vector<uint8_t>> take(nm);
   int64_t cavities = 0;
-  for (int32_t i = 0; i < pw.count; ++i) {
-    if (cw.side[i] == PatchSide::kInside) ++r.inside_winner, cavities += !pw.has_cut_edge[i];
-  }
-  for (int32_t i = 0; i < pl.count; ++i) r.inside_loser += cl.side[i] == PatchSide::kInside;
-
-  // Loser vertices: those of kept triangles and the chain partners of
-  // borrowed winner vertices, ascending; then the other winner vertices.
-  std::vector<uint8_t> keep(l.triangles.size()), borrow(w.triangles.size());
-  for (size_t f = 0; f < l.triangles.size(); ++f) keep[f] = cl.side[pl.patch[f]] == PatchSide::kOutside;
-  for (size_t f = 0; f < w.triangles.size(); ++f) borrow[f] = cw.side[pw.patch[f]] == PatchSide::kInside;
-  std::vector<int32_t> lmap(l.vertices.size(), -1), wmap(w.vertices.size(), -1);
-  for (size_t f = 0; f < l.triangles.size(); ++f) {
-    if (!keep[f]) continue;
-    for (int32_t v : l.triangles[f]) lmap[v] = 0;
-  }
-  for (size_t f = 0; f < w.triangles.size(); ++f) {
-    if (!borrow[f]) continue;
-    for (int32_t v : w.triangles[f]) {
-      wmap[v] = 0;
-      if (w_to_l[v] >= 0) lmap[w_to_l[v]] = 0;
+  for (int32_t i = 0; i < nm; ++i) {
+    const Patches& p = patches[i];
+    take[i].assign(p.count, 1);
+    (i == 0 ? r.patches_loser : r.patches_winners) += p.count;
+    // Against the loser first (for winners), then the winners in order;
+    // a patch already refused is not tested further.
+    std::vector<int32_t> against;
+    if (i > 0) against.push_back(0);
+    for (int32_t j = 1; j < nm; ++j) {
+      if (j != i) against.push_back(j);
+    }
+    for (int32_t j : against) {
+      const PatchClassification k = classify_patches(*all[i].mesh, p, on_curve[i], *all[j].mesh, trees[j]);
+      r.ray_tests += k.ray_tests;
+      for (int32_t q = 0; q < p.count; ++q) {
+        if (!take[i][q]) continue;
+        if (k.side[q] == PatchSide::kUndecided) {
+          return fail(ResolveStatus::kUndecidedPatch,
+                      "the patch of tow " + std::to_string(all[i].tow) + " at triangle " +
+                          std::to_string(p.first_triangle[q]) + " could not be classified against tow " +
+                          std::to_string(all[j].tow));
+        }
+        const bool inside = k.side[q] == PatchSide::kInside;
+        if (i > 0 && j == 0 ? !inside : inside) take[i][q] = 0;
+      }
+    }
+    for (int32_t q = 0; q < p.count; ++q) {
+      if (i == 0) r.inside_loser += !take[0][q];
+      else if (take[i][q]) ++r.borrowed_patches, cavities += !p.has_cut_edge[q];
     }
   }
-  r.mesh.name = l.name;
-  for (size_t v = 0; v < l.vertices.size(); ++v) {
-    if (lmap[v] < 0) continue;
-    lmap[v] = static_cast<int32_t>(r.mesh.vertices.size());
-    r.mesh.vertices.push_back(l.vertices[v]);
-    r.source_vertex.push_back(static_cast<int32_t>(v));
-  }
-  for (size_t v = 0; v < w.vertices.size(); ++v) {
-    if (wmap[v] < 0) continue;
-    if (w_to_l[v] >= 0) {
-      wmap[v] = lmap[w_to_l[v]];
-    } else {
-      wmap[v] = static_cast<int32_t>(r.mesh.vertices.size());
-      r.mesh.vertices.push_back(w.vertices[v]);
-      r.source_vertex.push_back(-1 - static_cast<int32_t>(v));
+  // Output vertices: classes used by taken triangles, numbered by the first
+  // member in (loser, winners) x ascending vertex order.
+  std::vector<uint8_t> used(base[nm], 0);
+  for (int32_t i = 0; i < nm; ++i) {
+    const Tow& t = *all[i].mesh;
+    for (size_t f = 0; f < t.triangles.size(); ++f) {
+      if (!take[i][patches[i].patch[f]]) continue;
+      for (int32_t v : t.triangles[f]) used[find_root(parent, base[i] + v)] = 1;
     }
-    r.interface_pairs.push_back({static_cast<int32_t>(v), wmap[v]});
   }
-  for (size_t f = 0; f < l.triangles.size(); ++f) {
-    if (!keep[f]) {
-      ++r.removed_triangles;
-      continue;
+  std::vector<int32_t> out_index(base[nm], -1);
+  r.mesh.name = l.mesh->name;
+  for (int32_t i = 0; i < nm; ++i) {
+    for (int32_t v = 0; v < base[i + 1] - base[i]; ++v) {
+      const int32_t root = find_root(parent, base[i] + v);
+      if (!used[root] || out_index[root] >= 0) continue;
+      out_index[root] = static_cast<int32_t>(r.mesh.vertices.size());
+      r.mesh.vertices.push_back(all[i].mesh->vertices[v]);
+      r.source_vertex.push_back({all[i].tow, v});
     }
-    const Tri& t = l.triangles[f];
-    r.mesh.triangles.push_back({lmap[t[0]], lmap[t[1]], lmap[t[2]]});
-    r.source_triangle.push_back(static_cast<int32_t>(f));
   }
-  for (size_t f = 0; f < w.triangles.size(); ++f) {
-    if (!borrow[f]) continue;
-    const Tri& t = w.triangles[f];
-    r.mesh.triangles.push_back({wmap[t[0]], wmap[t[2]], wmap[t[1]]});
-    r.source_triangle.push_back(-1 - static_cast<int32_t>(f));
-    ++r.borrowed_triangles;
+  for (int32_t i = 0; i < nm; ++i) {
+    const Tow& t = *all[i].mesh;
+    for (int32_t f = 0; f < static_cast<int32_t>(t.triangles.size()); ++f) {
+      const bool taken = take[i][patches[i].patch[f]];
+      if (i == 0 && !taken) ++r.removed_triangles;
+      if (!taken) continue;
+      const Tri& tf = t.triangles[f];
+      Tri o;
+      for (int k = 0; k < 3; ++k) o[k] = out_index[find_root(parent, base[i] + tf[k])];
+      if (i > 0) std::swap(o[1], o[2]);
+      if (o[0] == o[1] || o[1] == o[2] || o[0] == o[2]) {
+        ++r.collapsed_triangles;
+        if (i == 0) ++r.removed_triangles;
+        continue;
+      }
+      r.mesh.triangles.push_back(o);
+      r.source_triangle.push_back({all[i].tow, f});
+      if (i > 0) ++r.borrowed_triangles;
+    }
+  }
+  for (int32_t i = 1; i < nm; ++i) {
+    for (int32_t v = 0; v < base[i + 1] - base[i]; ++v) {
+      const int32_t o = out_index[find_root(parent, base[i] + v)];
+      if (o >= 0) r.interface.push_back({all[i].tow, v, o});
+    }
+  }
+  std::sort(r.interface.begin(), r.interface.end());
+  for (const auto& x : r.interface) {
+    const Tow& w = *all[slot(x[0])].mesh;
+    if (!same_bits(w.vertices[x[1]], r.mesh.vertices[x[2]])) {
+      return fail(ResolveStatus::kBadConstraints, "merged vertices differ in their bits (tow " +
+                                                      std::to_string(x[0]) + ", vertex " + std::to_string(x[1]) + ")");
+    }
   }
 
   ValidationOptions vo;
@@ -345,38 +428,64 @@ PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairCo
   return r;
 }
 
-bool remap_constraints(PairConstraints& c, int side, std::span<const int32_t> source_vertex,
-                       std::string* why) {
-  auto& chain = side == 0 ? c.chain_a : c.chain_b;
-  int32_t n_old = 0;
-  for (int32_t s : source_vertex) n_old = std::max(n_old, s + 1);
-  for (int32_t v : chain) n_old = std::max(n_old, v + 1);
-  for (const auto& p : c.vertex_pairs) n_old = std::max(n_old, p[side] + 1);
-  std::vector<int32_t> to_new(n_old, -1);
-  for (size_t i = 0; i < source_vertex.size(); ++i) {
-    if (source_vertex[i] >= 0) to_new[source_vertex[i]] = static_cast<int32_t>(i);
+}  // namespace
+
+PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairConstraints& c,
+                                int winner_side) {
+  const Member a{c.tow_a, &tow_a}, b{c.tow_b, &tow_b};
+  return winner_side == 0 ? resolve_general(b, {a}, {&c}) : resolve_general(a, {b}, {&c});
+}
+
+PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
+                                    const std::vector<PairConstraints>& constraints,
+                                    std::span<const int32_t> rank, int32_t loser) {
+  const auto nt = static_cast<int32_t>(tows.size());
+  if (static_cast<int32_t>(rank.size()) != nt || loser < 0 || loser >= nt) {
+    throw Error("resolve_priority_tow: " + std::to_string(rank.size()) + " ranks for " + std::to_string(nt) +
+                " tows, loser " + std::to_string(loser));
   }
-  const int32_t tow = side == 0 ? c.tow_a : c.tow_b;
-  for (int32_t v : chain) {
-    if (v < 0 || to_new[v] < 0) {
-      if (why) {
-        *why = "pair (" + std::to_string(c.tow_a) + ", " + std::to_string(c.tow_b) + "): chain vertex " +
-               std::to_string(v) + " of tow " + std::to_string(tow) +
-               " was removed by an earlier resolution (a region shared by three tows)";
-      }
-      return false;
+  for (size_t k = 0; k < constraints.size(); ++k) {
+    const PairConstraints& c = constraints[k];
+    if (c.tow_a < 0 || c.tow_a >= nt || c.tow_b < 0 || c.tow_b >= nt || c.tow_a == c.tow_b) {
+      throw Error("resolve_priority_tow: constraints " + std::to_string(k) + " name tows (" +
+                  std::to_string(c.tow_a) + ", " + std::to_string(c.tow_b) + ") of " + std::to_string(nt));
     }
   }
-  for (const auto& p : c.vertex_pairs) {
-    if (p[side] < 0 || to_new[p[side]] < 0) {
-      if (why) *why = "vertex pair of tow " + std::to_string(tow) + " was removed";
-      return false;
-    }
+  auto outranks = [&](int32_t x, int32_t y) { return rank[x] != rank[y] ? rank[x] < rank[y] : x < y; };
+  std::vector<int32_t> win;
+  for (const PairConstraints& c : constraints) {
+    if (c.tow_a == loser && outranks(c.tow_b, loser)) win.push_back(c.tow_b);
+    if (c.tow_b == loser && outranks(c.tow_a, loser)) win.push_back(c.tow_a);
   }
-  for (int32_t& v : chain) v = to_new[v];
-  for (auto& p : c.vertex_pairs) p[side] = to_new[p[side]];
-  std::sort(c.vertex_pairs.begin(), c.vertex_pairs.end());
-  return true;
+  std::sort(win.begin(), win.end());
+  win.erase(std::unique(win.begin(), win.end()), win.end());
+  if (win.empty()) {
+    PriorityResult r;
+    r.loser = loser;
+    r.mesh = tows[loser];
+    for (int32_t v = 0; v < static_cast<int32_t>(tows[loser].vertices.size()); ++v) r.source_vertex.push_back({loser, v});
+    for (int32_t f = 0; f < static_cast<int32_t>(tows[loser].triangles.size()); ++f) r.source_triangle.push_back({loser, f});
+    r.volume_before = r.volume_after = validate_tow(tows[loser]).volume;
+    return r;
+  }
+  std::vector<Member> winners;
+  for (int32_t w : win) winners.push_back({w, &tows[w]});
+  auto in_set = [&](int32_t t) { return t == loser || std::binary_search(win.begin(), win.end(), t); };
+  std::vector<const PairConstraints*> pairs;
+  for (const PairConstraints& c : constraints) {
+    if (in_set(c.tow_a) && in_set(c.tow_b)) pairs.push_back(&c);
+  }
+  return resolve_general({loser, &tows[loser]}, winners, pairs);
+}
+
+std::vector<PriorityResult> resolve_priority_all(const std::vector<Tow>& tows,
+                                                 const std::vector<PairConstraints>& constraints,
+                                                 std::span<const int32_t> rank) {
+  std::vector<PriorityResult> out;
+  for (int32_t t = 0; t < static_cast<int32_t>(tows.size()); ++t) {
+    out.push_back(resolve_priority_tow(tows, constraints, rank, t));
+  }
+  return out;
 }
 
 }  // namespace rve

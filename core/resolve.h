@@ -24,25 +24,18 @@
 // w's inside-l patches with reversed orientation, i.e. the surface of l minus
 // w. The borrowed patches share the chain vertices with l bit for bit, so the
 // result is closed when every chain vertex is shared (c.unshared_a ==
-// c.unshared_b == 0). It is then validated (core/validate.h): closed,
+// c.unshared_b == 0). Vertices are merged through the vertex pairs: a vertex
+// paired with two vertices of the other side (coincident vertices, where a
+// curve runs along a zero-area triangle of the input) merges those two, and
+// triangles left with a repeated index are dropped. It is then validated (core/validate.h): closed,
 // manifold, consistently oriented; shells outward except the cavities left by
 // whole shells of w inside l (patches with no chain edge). A winner shell
 // wholly inside l becomes such a cavity; a loser shell wholly inside w is
 // dropped. A loser wholly inside the winner has no curves, hence no
 // constraints, and is not handled here.
 //
-// Three or more tows: resolve pairs one after another in a fixed order of
-// priority p0 > p1 > p2 ...: p1 -= p0, then p2 -= p0 and p2 -= p1 (the new
-// p1), and so on. Each step needs the pair's constraints on the current
-// meshes: remap_constraints() rewrites the constraints of a later pair
-// through source_vertex after one of its tows was replaced. This works while
-// the overlaps of different pairs are disjoint. It fails, with a status, where
-// three tows share a region: there the curves of (p0, p1) and (p0, p2) cross
-// on triangles of p0, the crossing vertices are unshared (kUnsharedChain), and
-// a chain of (p1, p2) lies inside p0, so it has no vertices left on the new p1
-// (remap_constraints fails). Such a region needs the pair (p1', p2) detected
-// and repaired again, and the new p1 carries p0's surface there, which meets
-// p2's new surface in coplanar contact (not handled by detection as a curve).
+// Three or more tows: see resolve_priority_tow below (each tow minus the
+// union of the tows that outrank it, from the repaired meshes).
 //
 // Thread-safety: reentrant; inputs are read-only.
 #pragma once
@@ -113,26 +106,30 @@ const char* resolve_status_name(ResolveStatus s);
 
 struct PriorityResult {
   ResolveStatus status = ResolveStatus::kResolved;
-  std::string message;       // empty when kResolved; else names the pair and the tows
-  int32_t winner = -1, loser = -1;  // tow indices (from the constraints)
-  Tow mesh;                  // the loser's new surface (loser's name); empty unless kResolved
-  // #mesh.vertices: the loser's vertex v (>= 0, the shared chain vertices
-  // included) or the winner's vertex -1 - v. Loser vertices come first, in
-  // ascending order, then the winner's, ascending.
-  std::vector<int32_t> source_vertex;
-  // #mesh.triangles: the loser's triangle t (>= 0, kept as it is) or the
-  // winner's triangle -1 - t (borrowed, reversed). Same order as the vertices.
-  std::vector<int32_t> source_triangle;
-  // The interface for a tie: (winner vertex, mesh vertex) for every vertex of
-  // the borrowed patches, bitwise equal coordinates; sorted.
-  std::vector<std::array<int32_t, 2>> interface_pairs;
-  int32_t patches_winner = 0, patches_loser = 0;  // patch counts
-  int32_t inside_winner = 0, inside_loser = 0;    // patches inside the other tow
+  std::string message;          // empty when kResolved; else names the pair or tow
+  int32_t loser = -1;           // tow index
+  std::vector<int32_t> winners;  // tows it gives up volume to, ascending
+  Tow mesh;                     // the loser's new surface (its name); empty unless kResolved
+  // #mesh.vertices: the (tow, vertex) each came from: the loser's own vertex
+  // (the shared chain vertices included) or a winner's. Loser vertices come
+  // first, ascending, then each winner's (ascending tow, then vertex).
+  std::vector<std::array<int32_t, 2>> source_vertex;
+  // #mesh.triangles: (tow, triangle): the loser's triangle kept as it is, or
+  // a winner's triangle borrowed reversed. Same order as the vertices.
+  std::vector<std::array<int32_t, 2>> source_triangle;
+  // The interfaces for ties: (winner tow, winner vertex, mesh vertex) for
+  // every winner vertex that is a vertex of the new mesh (borrowed, or a
+  // chain vertex shared with the loser), bitwise equal coordinates; sorted.
+  std::vector<std::array<int32_t, 3>> interface;
+  int32_t patches_loser = 0, inside_loser = 0;         // patches of the loser; of them inside a winner
+  int32_t patches_winners = 0, borrowed_patches = 0;   // patches of the winners; of them borrowed
   int64_t ray_tests = 0;
-  int64_t borrowed_triangles = 0, removed_triangles = 0;
+  int64_t borrowed_triangles = 0;   // winner triangles in `mesh`
+  int64_t removed_triangles = 0;    // loser triangles not in `mesh` (collapsed ones included)
+  int64_t collapsed_triangles = 0;  // zero-area triangles between coincident chain vertices, dropped
   double volume_before = 0;   // the loser's (validate_tow)
   double volume_after = 0;    // of `mesh` (0 unless kResolved)
-  double overlap_volume = 0;  // volume_before - volume_after (0 unless kResolved)
+  double overlap_volume = 0;  // volume_before - volume_after: the volume given up (0 unless kResolved)
 };
 
 // `priority` resolution of one pair: the winner keeps its surface, the loser
@@ -142,12 +139,42 @@ struct PriorityResult {
 PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairConstraints& c,
                                 int winner_side = 0);
 
-// Rewrites one side of `c` (side 0: tow_a, 1: tow_b) for a new mesh of that
-// tow whose vertex i came from old vertex source_vertex[i] (>= 0; negative
-// entries, vertices from elsewhere, are ignored), e.g.
-// PriorityResult::source_vertex. False, with `why`, when a chain vertex has
-// no new vertex (it was removed); c is then unchanged.
-bool remap_constraints(PairConstraints& c, int side, std::span<const int32_t> source_vertex,
-                       std::string* why = nullptr);
+// --- Many tows ---
+//
+// Priority over many tows: with ranks (lower rank wins; equal ranks: lower
+// index wins), every tow l becomes l minus the union of the tows W(l) that
+// outrank it and share a pair with it, computed from the repaired meshes
+// (not from the already resolved winners): l's patches are cut by the chains
+// of every pair (l, w); each winner's patches by the chains of (w, l) and of
+// (w, w') for the other winners w'. Kept: l's patches outside every winner;
+// borrowed (reversed): the patches of a winner w inside l and outside every
+// other winner. All chain vertices of the pairs among {l} + W(l) are merged
+// (union of their vertex pairs), so where three tows share a region the
+// borrowed patches of two winners meet along the winners' own curve, and the
+// triple points (shared by repair) close the corners.
+// Why this is consistent: with l' = l - U_{w in W(l)} w, two resolved tows
+// t_i' (rank i) and t_k' (rank k > i) are disjoint (t_k' misses t_i, t_i'
+// lies in t_i), and the surface t_k' borrows from t_i is outside every tow
+// that outranks t_i, so t_i' keeps it: the interface is one set of triangles.
+// Each tow depends only on the repaired input, so tows are independent tasks.
+// Fails (a status for that tow) where a pair (l, w) has unshared chain
+// vertices, or where a pair of two winners does and its curve runs inside l
+// (the result is then open: kInvalidResult). Not handled: a tow wholly inside a higher-ranked one, or
+// one that contains it, with no curves between them (no pair, no constraints).
+
+// l = `loser` resolved against every tow that outranks it. tows: the
+// repaired meshes (#T); constraints: of the pairs (RepairResult::constraints,
+// indices into tows); rank: #T. A tow no one outranks comes back unchanged
+// (a copy, winners empty). Throws rve::Error when rank, loser or a
+// constraint's tow indices are out of range.
+PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
+                                    const std::vector<PairConstraints>& constraints,
+                                    std::span<const int32_t> rank, int32_t loser);
+
+// resolve_priority_tow for every tow, in index order (serial; a caller may
+// run the tows as parallel tasks instead).
+std::vector<PriorityResult> resolve_priority_all(const std::vector<Tow>& tows,
+                                                 const std::vector<PairConstraints>& constraints,
+                                                 std::span<const int32_t> rank);
 
 }  // namespace rve

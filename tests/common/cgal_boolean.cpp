@@ -37,30 +37,39 @@ std::string to_surface_mesh(const Tow& t, Mesh& m) {
 
 }  // namespace
 
-CgalBoolean cgal_intersection_volume(const Tow& a, const Tow& b) {
+CgalBoolean cgal_intersection_volume(const std::vector<const Tow*>& tows) {
   CgalBoolean out;
-  Mesh ma, mb, mi;
-  if (std::string e = to_surface_mesh(a, ma); !e.empty()) return out.error = e, out;
-  if (std::string e = to_surface_mesh(b, mb); !e.empty()) return out.error = e, out;
-  const auto t0 = std::chrono::steady_clock::now();
-  try {
-    if (!PMP::corefine_and_compute_intersection(ma, mb, mi)) {
-      out.error = "PMP::corefine_and_compute_intersection: result not representable";
+  if (tows.empty()) return out.error = "no tows", out;
+  Mesh acc;
+  if (std::string e = to_surface_mesh(*tows[0], acc); !e.empty()) return out.error = e, out;
+  for (size_t i = 1; i < tows.size() && acc.number_of_faces() > 0; ++i) {
+    Mesh next, res;
+    if (std::string e = to_surface_mesh(*tows[i], next); !e.empty()) return out.error = e, out;
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      if (!PMP::corefine_and_compute_intersection(acc, next, res)) {
+        out.error = "PMP::corefine_and_compute_intersection: result not representable";
+        return out;
+      }
+    } catch (const std::exception& e) {
+      out.error = std::string("PMP::corefine_and_compute_intersection threw: ") + e.what();
       return out;
     }
-  } catch (const std::exception& e) {
-    out.error = std::string("PMP::corefine_and_compute_intersection threw: ") + e.what();
-    return out;
+    out.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    acc = std::move(res);
   }
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  out.triangles = static_cast<int64_t>(mi.number_of_faces());
-  if (mi.number_of_faces() == 0) return out;
-  if (!CGAL::is_closed(mi)) {
+  out.triangles = static_cast<int64_t>(acc.number_of_faces());
+  if (acc.number_of_faces() == 0) return out;
+  if (!CGAL::is_closed(acc)) {
     out.error = "intersection is not closed";
     return out;
   }
-  out.volume = CGAL::to_double(PMP::volume(mi));
+  out.volume = CGAL::to_double(PMP::volume(acc));
   return out;
+}
+
+CgalBoolean cgal_intersection_volume(const Tow& a, const Tow& b) {
+  return cgal_intersection_volume(std::vector<const Tow*>{&a, &b});
 }
 
 }  // namespace rve::test

@@ -13,6 +13,7 @@
 #include "core/rve.h"
 
 #include <string>
+#include <vector>
 
 namespace rve::test {
 
@@ -26,5 +27,9 @@ struct CgalBoolean {
 
 // Volume of a ^ b (both closed, outward, without self-intersections).
 CgalBoolean cgal_intersection_volume(const Tow& a, const Tow& b);
+
+// Volume of the intersection of all `tows` (at least one), intersected in
+// order; seconds sums the boolean calls.
+CgalBoolean cgal_intersection_volume(const std::vector<const Tow*>& tows);
 
 }  // namespace rve::test

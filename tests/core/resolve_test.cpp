@@ -192,26 +192,5 @@ TEST(ResolvePriority, FailureStatuses) {
   }
 }
 
-TEST(ResolvePriority, RemapConstraints) {
-  PairConstraints c = ring_constraints({4});
-  const int32_t nv = static_cast<int32_t>(test::make_sphere(Vec3(0, 0, 0), 1.0, kRings, kSegments).vertices.size());
-  // New vertex i is old vertex nv - 1 - i (reversed), plus one foreign vertex.
-  std::vector<int32_t> src;
-  for (int32_t i = 0; i < nv; ++i) src.push_back(nv - 1 - i);
-  src.push_back(-1);
-  PairConstraints m = c;
-  ASSERT_TRUE(remap_constraints(m, 1, src));
-  for (size_t i = 0; i < c.chain_b.size(); ++i) EXPECT_EQ(m.chain_b[i], nv - 1 - c.chain_b[i]);
-  EXPECT_EQ(m.chain_a, c.chain_a);
-  EXPECT_TRUE(std::is_sorted(m.vertex_pairs.begin(), m.vertex_pairs.end()));
-  // Drop one chain vertex: refused, unchanged.
-  src[nv - 1 - ring_vertex(4, 7)] = -5;
-  PairConstraints k = c;
-  std::string why;
-  EXPECT_FALSE(remap_constraints(k, 1, src, &why));
-  EXPECT_NE(why.find("removed"), std::string::npos);
-  EXPECT_EQ(k.chain_b, c.chain_b);
-}
-
 }  // namespace
 }  // namespace rve

@@ -2,12 +2,12 @@
 // detect() + repair() (default options: no quality stage): two overlapping
 // boxes (exact overlap), two spheres (the polyhedral lens against CGAL's
 // corefine_and_compute_intersection of the same polyhedra), a cube pushed into
-// a cube (either tow winning), three tows with disjoint overlaps resolved one
-// pair after another, and three tows sharing a region (where the sequence
-// stops with a clear failure).
+// a cube (either tow winning); many tows by rank: three tows with disjoint
+// overlaps, three tows sharing a region (inclusion-exclusion with CGAL's
+// volumes), the TexGen plain weave (parallel tows overlap too).
 // After each resolution: the new tow is closed, manifold and outward; CGAL
-// finds no volume shared by the winner and the new loser; the loser lost
-// exactly the overlap.
+// finds no volume shared by the resolved tows; the loser lost exactly the
+// overlap.
 #include "core/resolve.h"
 
 #include "cgal_boolean.h"
@@ -47,22 +47,46 @@ Conforming conform(const std::vector<Tow>& tows) {
 
 double volume(const Tow& t) { return validate_tow(t).volume; }
 
-// The new loser is valid; the winner and it share no volume (CGAL, to 1e-9 of
-// the winner's volume); its volume is the old one minus the overlap that CGAL
-// measures on the conforming pair, to 1e-9 relative.
-void expect_resolved(const Tow& winner, const Tow& loser, const PriorityResult& r) {
-  ASSERT_EQ(r.status, ResolveStatus::kResolved) << r.message;
-  EXPECT_TRUE(r.message.empty());
-  const TowValidation v = validate_tow(r.mesh);
+// Sources and interface of a result against the input meshes: every vertex
+// traced back bit for bit, every interface entry bitwise equal.
+void expect_traced(const std::vector<const Tow*>& in, const PriorityResult& r) {
+  ASSERT_EQ(r.source_vertex.size(), r.mesh.vertices.size());
+  ASSERT_EQ(r.source_triangle.size(), r.mesh.triangles.size());
+  for (size_t i = 0; i < r.source_vertex.size(); ++i) {
+    const auto [t, v] = r.source_vertex[i];
+    EXPECT_EQ(std::memcmp(in[t]->vertices[v].data(), r.mesh.vertices[i].data(), 24), 0) << "vertex " << i;
+  }
+  int64_t borrowed = 0;
+  for (const auto& s : r.source_triangle) borrowed += s[0] != r.loser;
+  EXPECT_EQ(borrowed, r.borrowed_triangles);
+  EXPECT_EQ(static_cast<int64_t>(in[r.loser]->triangles.size()) - r.removed_triangles + r.borrowed_triangles,
+            static_cast<int64_t>(r.mesh.triangles.size()));
+  for (const auto& x : r.interface) {
+    EXPECT_NE(x[0], r.loser);
+    EXPECT_EQ(std::memcmp(in[x[0]]->vertices[x[1]].data(), r.mesh.vertices[x[2]].data(), 24), 0);
+  }
+}
+
+void expect_valid_tow(const Tow& t) {
+  const TowValidation v = validate_tow(t);
   EXPECT_TRUE(v.usable) << (v.reasons.empty() ? "" : v.reasons[0]);
   EXPECT_TRUE(v.closed);
   EXPECT_TRUE(v.manifold);
   EXPECT_TRUE(v.consistently_oriented);
   EXPECT_TRUE(v.outward);
+}
+
+// One pair: the new loser is valid; the winner and it share no volume (CGAL,
+// to 1e-9 of the winner's volume); its volume is the old one minus the
+// overlap that CGAL measures on the conforming pair, to 1e-9 relative.
+void expect_resolved(const Tow& winner, const Tow& loser, int32_t w, const PriorityResult& r) {
+  ASSERT_EQ(r.status, ResolveStatus::kResolved) << r.message;
+  EXPECT_TRUE(r.message.empty());
+  EXPECT_EQ(r.winners, std::vector<int32_t>{w});
+  expect_valid_tow(r.mesh);
   EXPECT_EQ(r.mesh.name, loser.name);
   EXPECT_DOUBLE_EQ(r.volume_before, volume(loser));
-  EXPECT_DOUBLE_EQ(r.volume_after, v.volume);
-
+  EXPECT_DOUBLE_EQ(r.volume_after, volume(r.mesh));
   const test::CgalBoolean before = test::cgal_intersection_volume(winner, loser);
   ASSERT_TRUE(before.ok()) << before.error;
   EXPECT_GT(before.volume, 0);
@@ -71,26 +95,12 @@ void expect_resolved(const Tow& winner, const Tow& loser, const PriorityResult& 
   const test::CgalBoolean after = test::cgal_intersection_volume(winner, r.mesh);
   ASSERT_TRUE(after.ok()) << after.error;
   EXPECT_NEAR(after.volume, 0.0, 1e-9 * volume(winner));
-
-  // Sources and the interface: every vertex and triangle traced back, the
-  // interface pairs bitwise equal.
-  ASSERT_EQ(r.source_vertex.size(), r.mesh.vertices.size());
-  ASSERT_EQ(r.source_triangle.size(), r.mesh.triangles.size());
-  for (size_t i = 0; i < r.source_vertex.size(); ++i) {
-    const int32_t s = r.source_vertex[i];
-    const Vec3& p = s >= 0 ? loser.vertices[s] : winner.vertices[-1 - s];
-    EXPECT_EQ(std::memcmp(p.data(), r.mesh.vertices[i].data(), 24), 0) << "vertex " << i;
-  }
-  int64_t borrowed = 0;
-  for (int32_t s : r.source_triangle) borrowed += s < 0;
-  EXPECT_EQ(borrowed, r.borrowed_triangles);
+  std::vector<const Tow*> in(2);
+  in[w] = &winner;
+  in[r.loser] = &loser;
+  expect_traced(in, r);
   EXPECT_GT(r.borrowed_triangles, 0);
-  EXPECT_EQ(static_cast<int64_t>(loser.triangles.size()) - r.removed_triangles + r.borrowed_triangles,
-            static_cast<int64_t>(r.mesh.triangles.size()));
-  EXPECT_FALSE(r.interface_pairs.empty());
-  for (const auto& p : r.interface_pairs) {
-    EXPECT_EQ(std::memcmp(winner.vertices[p[0]].data(), r.mesh.vertices[p[1]].data(), 24), 0);
-  }
+  EXPECT_FALSE(r.interface.empty());
 }
 
 TEST(ResolvePriority, OverlappingBoxes) {
@@ -104,17 +114,17 @@ TEST(ResolvePriority, OverlappingBoxes) {
   for (int winner = 0; winner < 2; ++winner) {
     SCOPED_TRACE("winner " + std::to_string(winner));
     const PriorityResult r = resolve_priority(cf.mesh(0), cf.mesh(1), *c, winner);
-    EXPECT_EQ(r.winner, winner);
     EXPECT_EQ(r.loser, 1 - winner);
     // One curve: two patches on each tow, one inside the other tow.
-    EXPECT_EQ(r.patches_winner, 2);
+    EXPECT_EQ(r.patches_winners, 2);
     EXPECT_EQ(r.patches_loser, 2);
-    EXPECT_EQ(r.inside_winner, 1);
+    EXPECT_EQ(r.borrowed_patches, 1);
     EXPECT_EQ(r.inside_loser, 1);
+    EXPECT_EQ(r.collapsed_triangles, 0);
     EXPECT_NEAR(r.volume_before, 1.0, 1e-12);
     EXPECT_NEAR(r.overlap_volume, exact, 1e-12);
     EXPECT_NEAR(r.volume_after, 1.0 - exact, 1e-12);
-    expect_resolved(cf.mesh(winner), cf.mesh(1 - winner), r);
+    expect_resolved(cf.mesh(winner), cf.mesh(1 - winner), winner, r);
   }
 }
 
@@ -128,9 +138,9 @@ TEST(ResolvePriority, TwoSpheresLens) {
   ASSERT_NE(c, nullptr);
   ASSERT_EQ(c->num_curves(), 1u);
   const PriorityResult r = resolve_priority(cf.mesh(0), cf.mesh(1), *c, 0);
-  EXPECT_EQ(r.patches_winner, 2);
+  EXPECT_EQ(r.patches_winners, 2);
   EXPECT_EQ(r.patches_loser, 2);
-  expect_resolved(cf.mesh(0), cf.mesh(1), r);
+  expect_resolved(cf.mesh(0), cf.mesh(1), 0, r);
   // The polyhedral lens is close to the smooth one: pi (4R + d)(2R - d)^2 / 12.
   const double dn = d.norm();
   const double smooth = std::numbers::pi * (4 * R + dn) * (2 * R - dn) * (2 * R - dn) / 12;
@@ -157,64 +167,160 @@ TEST(ResolvePriority, CubePushedIntoCube) {
     const PriorityResult r = resolve_priority(cf.mesh(0), cf.mesh(1), *c, winner);
     EXPECT_NEAR(r.overlap_volume, exact, 1e-12);
     EXPECT_NEAR(r.volume_before, winner == 0 ? 0.5 * 0.4 * 1.0 : 1.0, 1e-12);
-    expect_resolved(cf.mesh(winner), cf.mesh(1 - winner), r);
+    expect_resolved(cf.mesh(winner), cf.mesh(1 - winner), winner, r);
   }
 }
 
-TEST(ResolvePriority, ThreeTowsDisjointOverlapsInOrder) {
-  // a > b > c; a overlaps b, b overlaps c, a and c apart: b -= a, then
-  // c -= (new b) through remapped constraints.
+std::vector<Tow> meshes_of(const Conforming& cf) {
+  std::vector<Tow> m;
+  for (const auto& t : cf.rep.tows) m.push_back(t.mesh);
+  return m;
+}
+
+// Many tows by rank: every result resolved and valid, traced to the inputs;
+// the resolved tows pairwise without common volume (CGAL, when `cgal`); each
+// tow gave up what it shares with the tows that outrank it, by
+// inclusion-exclusion over CGAL's intersection volumes of the inputs (when
+// `cgal`).
+void expect_all_resolved(const std::vector<Tow>& in, const std::vector<PriorityResult>& res,
+                         const std::vector<int32_t>& rank, bool cgal = true) {
+  ASSERT_EQ(res.size(), in.size());
+  std::vector<const Tow*> ptr;
+  for (const Tow& t : in) ptr.push_back(&t);
+  for (size_t t = 0; t < in.size(); ++t) {
+    SCOPED_TRACE("tow " + std::to_string(t));
+    const PriorityResult& r = res[t];
+    ASSERT_EQ(r.status, ResolveStatus::kResolved) << r.message;
+    EXPECT_EQ(r.loser, static_cast<int32_t>(t));
+    expect_valid_tow(r.mesh);
+    expect_traced(ptr, r);
+    EXPECT_NEAR(r.volume_after, r.volume_before - r.overlap_volume, 1e-12 * r.volume_before);
+    if (!cgal) continue;
+    for (size_t u = 0; u < t; ++u) {
+      const test::CgalBoolean x = test::cgal_intersection_volume(res[u].mesh, r.mesh);
+      ASSERT_TRUE(x.ok()) << x.error;
+      EXPECT_NEAR(x.volume, 0.0, 1e-9 * std::min(r.volume_after, res[u].volume_after)) << "with tow " << u;
+    }
+    // vol(l ^ U W) = sum over non-empty S in W of (-1)^(|S|+1) vol(l ^ S).
+    const std::vector<int32_t>& w = r.winners;
+    ASSERT_LT(w.size(), 8u);
+    double expected = 0;
+    for (uint32_t m = 1; m < (1u << w.size()); ++m) {
+      std::vector<const Tow*> set = {&in[t]};
+      for (size_t i = 0; i < w.size(); ++i) {
+        if (m >> i & 1) set.push_back(&in[w[i]]);
+      }
+      const test::CgalBoolean x = test::cgal_intersection_volume(set);
+      ASSERT_TRUE(x.ok()) << x.error;
+      expected += (set.size() % 2 == 0 ? 1 : -1) * x.volume;
+    }
+    EXPECT_NEAR(r.overlap_volume, expected, 1e-9 * r.volume_before);
+  }
+}
+
+TEST(ResolvePriorityMany, ThreeTowsDisjointOverlaps) {
+  // Ranks c > b > a: b gives up b ^ c, a gives up a ^ b.
   const std::vector<Tow> tows = {test::make_box(Vec3(0, 0, 0), Vec3(1, 1, 1), "a"),
                                  test::make_box(Vec3(0.8, 0.1, 0.15), Vec3(2.2, 0.9, 0.85), "b"),
                                  test::make_box(Vec3(2.0, 0.2, 0.3), Vec3(3.0, 1.2, 1.3), "c")};
   const Conforming cf = conform(tows);
-  const PairConstraints* ab = cf.constraints(0, 1);
-  const PairConstraints* bc = cf.constraints(1, 2);
-  ASSERT_NE(ab, nullptr);
-  ASSERT_NE(bc, nullptr);
   EXPECT_EQ(cf.constraints(0, 2), nullptr);
-  const PriorityResult r1 = resolve_priority(cf.mesh(0), cf.mesh(1), *ab, 0);
-  expect_resolved(cf.mesh(0), cf.mesh(1), r1);
-  EXPECT_NEAR(r1.overlap_volume, 0.2 * 0.8 * 0.7, 1e-12);
-  PairConstraints bc2 = *bc;
-  std::string why;
-  ASSERT_TRUE(remap_constraints(bc2, 0, r1.source_vertex, &why)) << why;
-  const PriorityResult r2 = resolve_priority(r1.mesh, cf.mesh(2), bc2, 0);
-  expect_resolved(r1.mesh, cf.mesh(2), r2);
-  EXPECT_NEAR(r2.overlap_volume, 0.2 * 0.7 * 0.55, 1e-12);
-  // a and the new c still apart, a and the new b touch without overlap.
-  const test::CgalBoolean ac = test::cgal_intersection_volume(cf.mesh(0), r2.mesh);
-  ASSERT_TRUE(ac.ok()) << ac.error;
-  EXPECT_EQ(ac.volume, 0.0);
+  const std::vector<Tow> in = meshes_of(cf);
+  const std::vector<int32_t> rank = {2, 1, 0};
+  const std::vector<PriorityResult> res = resolve_priority_all(in, cf.rep.constraints, rank);
+  expect_all_resolved(in, res, rank);
+  EXPECT_EQ(res[2].winners, std::vector<int32_t>{});
+  EXPECT_EQ(res[2].mesh.vertices, in[2].vertices);  // the top rank is never changed
+  EXPECT_EQ(res[1].winners, std::vector<int32_t>{2});
+  EXPECT_EQ(res[0].winners, std::vector<int32_t>{1});
+  EXPECT_NEAR(res[1].overlap_volume, 0.2 * 0.7 * 0.55, 1e-12);
+  EXPECT_NEAR(res[0].overlap_volume, 0.2 * 0.8 * 0.7, 1e-12);
 }
 
-TEST(ResolvePriority, ThreeTowsSharingARegionFailClearly) {
-  // a > b > c around one corner of a, with a region inside all three. Repair
-  // shares the triple points, so b -= a and c -= a resolve; but part of the
-  // curve of (b, c) lies inside a, so its chain on b lost vertices with b's
-  // inside patch: the constraints of (b, c) no longer fit the new b.
+TEST(ResolvePriorityMany, ThreeTowsSharingARegion) {
+  // a > b > c around one corner of a, with a region inside all three: c
+  // gives up c ^ (a U b), its new surface borrowing from a and from b, which
+  // meet along the curve of (a, b) inside c.
   const std::vector<Tow> tows = {test::make_box(Vec3(0, 0, 0), Vec3(1, 1, 1), "a"),
                                  test::make_box(Vec3(0.6, 0.55, 0.5), Vec3(1.6, 1.5, 1.45), "b"),
                                  test::make_box(Vec3(0.7, 0.3, 0.65), Vec3(1.7, 1.25, 1.6), "c")};
   const Conforming cf = conform(tows);
-  const PairConstraints* ab = cf.constraints(0, 1);
-  const PairConstraints* ac = cf.constraints(0, 2);
-  const PairConstraints* bc = cf.constraints(1, 2);
-  ASSERT_NE(ab, nullptr);
-  ASSERT_NE(ac, nullptr);
-  ASSERT_NE(bc, nullptr);
-  const PriorityResult rb = resolve_priority(cf.mesh(0), cf.mesh(1), *ab, 0);
-  expect_resolved(cf.mesh(0), cf.mesh(1), rb);
-  EXPECT_NEAR(rb.overlap_volume, 0.4 * 0.45 * 0.5, 1e-12);
-  const PriorityResult rc = resolve_priority(cf.mesh(0), cf.mesh(2), *ac, 0);
-  expect_resolved(cf.mesh(0), cf.mesh(2), rc);
-  EXPECT_NEAR(rc.overlap_volume, 0.3 * 0.7 * 0.35, 1e-12);
-  PairConstraints bc2 = *bc;
-  std::string why;
-  EXPECT_FALSE(remap_constraints(bc2, 0, rb.source_vertex, &why));
-  EXPECT_NE(why.find("pair (1, 2)"), std::string::npos) << why;
-  EXPECT_NE(why.find("three tows"), std::string::npos) << why;
-  EXPECT_EQ(bc2.chain_a, bc->chain_a);
+  ASSERT_EQ(cf.rep.constraints.size(), 3u);
+  const std::vector<Tow> in = meshes_of(cf);
+  const std::vector<int32_t> rank = {0, 1, 2};
+  const std::vector<PriorityResult> res = resolve_priority_all(in, cf.rep.constraints, rank);
+  expect_all_resolved(in, res, rank);
+  EXPECT_EQ(res[1].winners, std::vector<int32_t>{0});
+  EXPECT_EQ(res[2].winners, (std::vector<int32_t>{0, 1}));
+  EXPECT_NEAR(res[1].overlap_volume, 0.4 * 0.45 * 0.5, 1e-12);
+  // c ^ a = [0.7,1]x[0.3,1]x[0.65,1]; c ^ b = [0.7,1.6]x[0.55,1.25]x[0.65,1.45];
+  // c ^ a ^ b = [0.7,1]x[0.55,1]x[0.65,1].
+  const double ca = 0.3 * 0.7 * 0.35, cb = 0.9 * 0.7 * 0.8, cab = 0.3 * 0.45 * 0.35;
+  EXPECT_NEAR(res[2].overlap_volume, ca + cb - cab, 1e-12);
+  int32_t from_a = 0, from_b = 0;
+  for (const auto& s : res[2].source_triangle) from_a += s[0] == 0, from_b += s[0] == 1;
+  EXPECT_GT(from_a, 0);
+  EXPECT_GT(from_b, 0);
+}
+
+TEST(ResolvePriorityMany, TexGenSets) {
+  // Every crossing pair of the TexGen sets, parallel neighbours included;
+  // some curves run along zero-area triangles of the input (coincident chain
+  // vertices, merged). CGAL's exact booleans take minutes on these meshes, so
+  // the check that no overlap is left is our own: detection on the resolved
+  // tows finds no crossing pair (touching along the interfaces is contact).
+  for (const char* set : {"plain_weave_2x2", "twill_2_2_4x4"}) {
+    SCOPED_TRACE(set);
+    const std::vector<Tow> tows = test::read_texgen_stl(set);
+    ASSERT_GE(tows.size(), 4u);
+    const Conforming cf = conform(tows);
+    ASSERT_GT(cf.det.intersecting_pairs(), 0);
+    const std::vector<Tow> in = meshes_of(cf);
+    std::vector<int32_t> rank(in.size());
+    for (size_t t = 0; t < in.size(); ++t) rank[t] = static_cast<int32_t>(t);
+    const std::vector<PriorityResult> res = resolve_priority_all(in, cf.rep.constraints, rank);
+    expect_all_resolved(in, res, rank, false);
+    std::vector<Tow> out;
+    double before = 0, after = 0;
+    for (const PriorityResult& r : res) {
+      out.push_back(r.mesh);
+      before += r.volume_before;
+      after += r.volume_after;
+    }
+    EXPECT_LT(after, before);
+    int64_t collapsed = 0;
+    for (const PriorityResult& r : res) collapsed += r.collapsed_triangles;
+    if (std::string(set) == "plain_weave_2x2") EXPECT_GT(collapsed, 0);
+    const parallel::DetectResult again = parallel::detect(out);
+    EXPECT_EQ(again.intersecting_pairs(), 0);
+    EXPECT_TRUE(again.self_intersections.empty());
+  }
+}
+
+TEST(ResolvePriorityMany, ClippedPlainWeaveUnsharedChainsReported) {
+  // The clipped weave's cut faces lie in the cell's planes: there curves of
+  // different pairs cross on triangles away from any triple point, so the
+  // pairs of yarn_0 have unshared chain vertices. Every tow yarn_0 outranks
+  // fails with a status naming the pair; yarn_0 itself is unchanged.
+  const std::vector<Tow> tows = test::read_texgen_stl("plain_weave_2x2/clipped");
+  ASSERT_EQ(tows.size(), 4u);
+  const Conforming cf = conform(tows);
+  const std::vector<Tow> in = meshes_of(cf);
+  const std::vector<int32_t> rank = {0, 1, 2, 3};
+  const std::vector<PriorityResult> res = resolve_priority_all(in, cf.rep.constraints, rank);
+  EXPECT_EQ(res[0].status, ResolveStatus::kResolved);
+  EXPECT_EQ(res[0].mesh.triangles, in[0].triangles);
+  for (int32_t t = 1; t < 4; ++t) {
+    SCOPED_TRACE("tow " + std::to_string(t));
+    const PairConstraints* c = cf.constraints(0, t);
+    ASSERT_NE(c, nullptr);
+    ASSERT_GT(c->unshared_a + c->unshared_b, 0);
+    EXPECT_EQ(res[t].status, ResolveStatus::kUnsharedChain);
+    EXPECT_NE(res[t].message.find("pair (0 'yarn_0', " + std::to_string(t) + " 'yarn_" + std::to_string(t) + "')"),
+              std::string::npos)
+        << res[t].message;
+    EXPECT_TRUE(res[t].mesh.triangles.empty());
+  }
 }
 
 }  // namespace
