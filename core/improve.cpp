@@ -29,13 +29,16 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 
 // Smallest interior angle (radians); 0 for a zero-area triangle.
+// The angle opposite the shortest side, one arctangent.
 double min_angle(const Vec3& p, const Vec3& q, const Vec3& r) {
   const Vec3 a = q - p, b = r - q, c = p - r;
   const double cr = a.cross(-c).norm();
   if (!(cr > 0)) return 0;
-  const double t0 = std::atan2(cr, a.dot(-c));
-  const double t1 = std::atan2(cr, b.dot(-a));
-  return std::min({t0, t1, kPi - t0 - t1});
+  const double la = a.squaredNorm(), lb = b.squaredNorm(), lc = c.squaredNorm();
+  // Side a = pq is opposite r, b = qr opposite p, c = rp opposite q.
+  if (la <= lb && la <= lc) return std::atan2(cr, -b.dot(c));
+  if (lb <= lc) return std::atan2(cr, -a.dot(c));
+  return std::atan2(cr, -a.dot(b));
 }
 
 Vec3 normal(const Vec3& p, const Vec3& q, const Vec3& r) { return (q - p).cross(r - p); }

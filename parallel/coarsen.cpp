@@ -14,22 +14,66 @@
 namespace rve::parallel::detail {
 namespace {
 
-// The shared points of one curve of a pair, in order: (vertex on a, vertex on b).
+// The shared points of one curve of a pair, in order: (vertex on a, vertex on
+// b), whether each may be merged, and the positions (on a) of the points
+// merged away since, between each point and the next.
 struct SharedCurve {
   std::vector<std::array<int32_t, 2>> points;
+  std::vector<char> mergeable;
+  std::vector<std::vector<Vec3>> hidden;
   bool closed = false;
 };
 
+// A point is mergeable when its vertex has one partner on each side: where
+// two curve points coincide on one tow (one vertex there, two on the
+// other), merging one of them would leave its twin unmatched.
+// A point is also kept when a chain neighbour on either side is an unshared
+// vertex (a crossing with another pair's curve): the chain there is not the
+// list of shared points, so the deviation would be measured to the wrong
+// chord.
 std::vector<SharedCurve> shared_curves(const PairConstraints& c) {
   std::vector<SharedCurve> out(c.num_curves());
+  std::vector<int32_t> rows_b;  // vertex_pairs' b column, sorted
+  for (const auto& vp : c.vertex_pairs) rows_b.push_back(vp[1]);
+  std::sort(rows_b.begin(), rows_b.end());
+  auto shared_a = [&](int32_t va) {
+    auto it = std::lower_bound(c.vertex_pairs.begin(), c.vertex_pairs.end(), std::array<int32_t, 2>{va, INT32_MIN});
+    return it != c.vertex_pairs.end() && (*it)[0] == va;
+  };
+  auto shared_b = [&](int32_t vb) { return std::binary_search(rows_b.begin(), rows_b.end(), vb); };
+  // Whether both chain neighbours of position i (of [b, e)) are shared.
+  auto neighbours_shared = [](const std::vector<int32_t>& ch, int64_t b, int64_t e, int64_t i, bool closed,
+                              const auto& is_shared) {
+    const int64_t n = e - b;
+    if (n < 3) return false;
+    const int64_t ip = i > b ? i - 1 : (closed ? e - 1 : -1), in = i + 1 < e ? i + 1 : (closed ? b : -1);
+    return ip >= 0 && in >= 0 && is_shared(ch[ip]) && is_shared(ch[in]);
+  };
   for (size_t k = 0; k < c.num_curves(); ++k) {
-    out[k].closed = c.chain_closed[k] != 0;
-    for (int64_t i = c.chain_offsets_a[k]; i < c.chain_offsets_a[k + 1]; ++i) {
+    const bool closed = c.chain_closed[k] != 0;
+    out[k].closed = closed;
+    const int64_t ba = c.chain_offsets_a[k], ea = c.chain_offsets_a[k + 1];
+    const int64_t bb = c.chain_offsets_b[k], eb = c.chain_offsets_b[k + 1];
+    std::vector<std::pair<int32_t, int64_t>> pos_b;  // (vertex, position) on b, sorted
+    for (int64_t i = bb; i < eb; ++i) pos_b.emplace_back(c.chain_b[i], i);
+    std::sort(pos_b.begin(), pos_b.end());
+    for (int64_t i = ba; i < ea; ++i) {
       const int32_t va = c.chain_a[i];
       // vertex_pairs is sorted: the rows of va are contiguous.
       auto it = std::lower_bound(c.vertex_pairs.begin(), c.vertex_pairs.end(), std::array<int32_t, 2>{va, INT32_MIN});
-      if (it != c.vertex_pairs.end() && (*it)[0] == va) out[k].points.push_back(*it);
+      if (it == c.vertex_pairs.end() || (*it)[0] != va) continue;
+      const int32_t vb = (*it)[1];
+      const bool single_a = it + 1 == c.vertex_pairs.end() || (*(it + 1))[0] != va;
+      const auto rb = std::equal_range(rows_b.begin(), rows_b.end(), vb);
+      auto pb = std::lower_bound(pos_b.begin(), pos_b.end(), std::pair<int32_t, int64_t>{vb, INT64_MIN});
+      const bool once_b = pb != pos_b.end() && pb->first == vb && (pb + 1 == pos_b.end() || (pb + 1)->first != vb);
+      bool ok = single_a && rb.second - rb.first == 1 && once_b;
+      ok = ok && neighbours_shared(c.chain_a, ba, ea, i, closed, shared_a) &&
+           neighbours_shared(c.chain_b, bb, eb, pb->second, closed, shared_b);
+      out[k].points.push_back(*it);
+      out[k].mergeable.push_back(ok);
     }
+    out[k].hidden.resize(out[k].points.size());
   }
   return out;
 }
@@ -76,15 +120,21 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         const auto n = static_cast<int32_t>(sc.points.size());
         if (n < (sc.closed ? 4 : 3)) continue;
         for (int32_t i = sc.closed ? 0 : 1; i < (sc.closed ? n : n - 1); ++i) {
+          if (!sc.mergeable[i]) continue;
           const auto& p = sc.points[i];
-          const auto& prev = sc.points[(i + n - 1) % n];
-          const auto& next = sc.points[(i + 1) % n];
+          const int32_t ip = (i + n - 1) % n, in = (i + 1) % n;
+          const auto& prev = sc.points[ip];
+          const auto& next = sc.points[in];
           const double len = std::min(ma.mean_free_edge(p[0]), mb.mean_free_edge(p[1]));
           if (!(len > 0)) continue;
           const Vec3 x = ma.position(p[0]), xp = ma.position(prev[0]), xn = ma.position(next[0]);
           const double dp = (x - xp).norm(), dn = (x - xn).norm();
           if (std::min(dp, dn) > opt.snap_tolerance * len) continue;
-          const double dev = distance_to_segment(x, xp, xn);
+          // The curve moves from every point merged away between prev and
+          // next (this one and those merged before) to the chord.
+          double dev = distance_to_segment(x, xp, xn);
+          for (const Vec3& h : sc.hidden[ip]) dev = std::max(dev, distance_to_segment(h, xp, xn));
+          for (const Vec3& h : sc.hidden[i]) dev = std::max(dev, distance_to_segment(h, xp, xn));
           if (dev > opt.coarsen_deviation * len) continue;
           const auto& t = dp <= dn ? prev : next;
           cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], dev, {}, {}});
@@ -170,6 +220,16 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       room[tb] -= std::abs(c.eb.dvolume);
       accepted[i] = 1;
     }
+    // The positions of the points about to merge (on a), for the hidden lists.
+    std::vector<std::vector<std::vector<Vec3>>> pre_merge_position(np);
+    for (size_t i = 0; i < cand.size(); ++i) {
+      if (!accepted[i]) continue;
+      auto& pm = pre_merge_position[cand[i].pair];
+      if (pm.empty()) pm.resize(curves[cand[i].pair].size());
+      auto& pc = pm[cand[i].curve];
+      if (pc.empty()) pc.resize(curves[cand[i].pair][cand[i].curve].points.size());
+      pc[cand[i].index] = improvers[constraints[cand[i].pair].tow_a]->position(cand[i].va);
+    }
     // 4. Apply on every tow in candidate order.
     std::vector<std::vector<char>> applied(nt);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
@@ -210,14 +270,32 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       gc[cand[i].index] = 1;
     }
     for (size_t k = 0; k < np; ++k) {
+      if (gone[k].empty()) continue;
       for (size_t ci = 0; ci < gone[k].size(); ++ci) {
         if (gone[k][ci].empty()) continue;
-        auto& pts = curves[k][ci].points;
-        size_t w = 0;
-        for (size_t i = 0; i < pts.size(); ++i) {
-          if (!gone[k][ci][i]) pts[w++] = pts[i];
+        SharedCurve& sc = curves[k][ci];
+        const size_t n = sc.points.size();
+        // A merged point and what it hid join the hidden list of the point
+        // before it (no two neighbours merge in one pass).
+        for (size_t i = 0; i < n; ++i) {
+          if (!gone[k][ci][i]) continue;
+          auto& to = sc.hidden[(i + n - 1) % n];
+          to.push_back(pre_merge_position[k][ci][i]);
+          to.insert(to.end(), sc.hidden[i].begin(), sc.hidden[i].end());
         }
-        pts.resize(w);
+        size_t w = 0;
+        for (size_t i = 0; i < n; ++i) {
+          if (gone[k][ci][i]) continue;
+          if (w != i) {  // a self-move would empty the list
+            sc.points[w] = sc.points[i];
+            sc.mergeable[w] = sc.mergeable[i];
+            sc.hidden[w] = std::move(sc.hidden[i]);
+          }
+          ++w;
+        }
+        sc.points.resize(w);
+        sc.mergeable.resize(w);
+        sc.hidden.resize(w);
       }
     }
   }

@@ -67,12 +67,107 @@ struct Violation {
 // would need another sheet of the same tow within that star's chord
 // deviation; a self-check of every changed triangle cost more than all the
 // rest of the stage (measured on the default RVE).
+// A hashed uniform grid over some triangles (refs): each cell key maps to its
+// run of refs; triangles over more than kMaxCells cells are kept aside.
+class CellGrid {
+ public:
+  static constexpr int64_t kMaxCells = 64;
+  struct Cells {
+    int64_t lo[3], hi[3], n;
+  };
+
+  CellGrid(const Vec3& origin, double h) : origin_(origin), inv_h_(1.0 / h) {}
+
+  Cells cells(const detail::TriBox& b) const {
+    Cells c;
+    c.n = 1;
+    for (int k = 0; k < 3; ++k) {
+      c.lo[k] = cell(b.lo[k], k);
+      c.hi[k] = cell(b.hi[k], k);
+      c.n *= c.hi[k] - c.lo[k] + 1;
+    }
+    return c;
+  }
+  int64_t cell(double x, int k) const { return static_cast<int64_t>(std::floor((x - origin_[k]) * inv_h_)); }
+  static uint64_t key(int64_t i, int64_t j, int64_t k) {
+    return static_cast<uint64_t>(i) * 0x9E3779B97F4A7C15ull ^ static_cast<uint64_t>(j) * 0xC2B2AE3D27D4EB4Full ^
+           static_cast<uint64_t>(k) * 0x165667B19E3779F9ull;
+  }
+
+  // Adds ref r with box b (before build()).
+  void add(uint32_t r, const detail::TriBox& b) {
+    const Cells c = cells(b);
+    if (c.n > kMaxCells) {
+      large_.push_back(r);
+      return;
+    }
+    all_.push_back(r);
+    for (int64_t i = c.lo[0]; i <= c.hi[0]; ++i)
+      for (int64_t j = c.lo[1]; j <= c.hi[1]; ++j)
+        for (int64_t k = c.lo[2]; k <= c.hi[2]; ++k) entries_.push_back({key(i, j, k), r});
+  }
+
+  void build() {
+    std::sort(entries_.begin(), entries_.end(), [](const Entry& x, const Entry& y) {
+      return x.key != y.key ? x.key < y.key : x.ref < y.ref;
+    });
+    for (size_t e = 0; e < entries_.size(); ++e) {
+      if (e == 0 || entries_[e].key != entries_[e - 1].key) run_begin_.push_back(e), run_key_.push_back(entries_[e].key);
+    }
+    run_begin_.push_back(entries_.size());
+    cap_ = 16;
+    while (cap_ < 2 * run_key_.size()) cap_ *= 2;
+    table_.assign(cap_, -1);
+    for (size_t r = 0; r < run_key_.size(); ++r) {
+      size_t sl = slot(run_key_[r]);
+      while (table_[sl] >= 0) sl = (sl + 1) & (cap_ - 1);
+      table_[sl] = static_cast<int64_t>(r);
+    }
+  }
+
+  // Calls f(ref, cell i, j, k) for every ref in the cells of c.
+  template <class F>
+  void for_each(const Cells& c, F&& f) const {
+    for (int64_t i = c.lo[0]; i <= c.hi[0]; ++i)
+      for (int64_t j = c.lo[1]; j <= c.hi[1]; ++j)
+        for (int64_t k = c.lo[2]; k <= c.hi[2]; ++k) {
+          const uint64_t kk = key(i, j, k);
+          for (size_t sl = slot(kk);; sl = (sl + 1) & (cap_ - 1)) {
+            const int64_t run = table_[sl];
+            if (run < 0) break;
+            if (run_key_[run] != kk) continue;
+            for (size_t e = run_begin_[run]; e < run_begin_[run + 1]; ++e) f(entries_[e].ref, i, j, k);
+            break;
+          }
+        }
+  }
+  const std::vector<uint32_t>& large() const { return large_; }
+  const std::vector<uint32_t>& all() const { return all_; }
+  bool empty() const { return all_.empty() && large_.empty(); }
+
+ private:
+  struct Entry {
+    uint64_t key;
+    uint32_t ref;
+  };
+  size_t slot(uint64_t k) const { return static_cast<size_t>((k ^ (k >> 29)) * 0xBF58476D1CE4E5B9ull >> 20) & (cap_ - 1); }
+  Vec3 origin_;
+  double inv_h_;
+  std::vector<Entry> entries_;
+  std::vector<uint32_t> large_, all_;
+  std::vector<size_t> run_begin_;
+  std::vector<uint64_t> run_key_;
+  std::vector<int64_t> table_;
+  size_t cap_ = 16;
+};
+
 std::vector<Violation> check(const std::vector<const Tow*>& meshes,
                              const std::vector<const std::vector<char>*>& changed, const std::vector<char>& redo) {
   const auto nt = static_cast<int32_t>(meshes.size());
   // The changed triangles, and a cell size from their mean box extent.
   struct Ref {
     int32_t tow, tri;
+    detail::TriBox box;
   };
   std::vector<Ref> refs;
   double extent = 0;
@@ -81,112 +176,66 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
     const Tow& m = *meshes[t];
     for (size_t f = 0; f < m.triangles.size(); ++f) {
       if (!(*changed[t])[f]) continue;
-      refs.push_back({t, static_cast<int32_t>(f)});
       const detail::TriBox b = detail::tri_box(m.vertices.data(), m.triangles[f]);
+      refs.push_back({t, static_cast<int32_t>(f), b});
       extent += std::max({b.hi[0] - b.lo[0], b.hi[1] - b.lo[1], b.hi[2] - b.lo[2]});
     }
   }
   if (refs.empty()) return {};
   const double h = std::max(2.0 * extent / static_cast<double>(refs.size()), 1e-300);
-  Box3 all;
-  for (const Tow* m : meshes) all.extend(m->bounds());
-  const Vec3 origin = all.min;
-  auto cell = [&](double x, int k) { return static_cast<int64_t>(std::floor((x - origin[k]) / h)); };
-  auto key = [](int64_t i, int64_t j, int64_t k) {
-    return static_cast<uint64_t>(i) * 0x9E3779B97F4A7C15ull ^ static_cast<uint64_t>(j) * 0xC2B2AE3D27D4EB4Full ^
-           static_cast<uint64_t>(k) * 0x165667B19E3779F9ull;
-  };
-  // Triangles spanning many cells go to a short list tested by boxes alone.
-  constexpr int64_t kMaxCells = 64;
-  struct Entry {
-    uint64_t key;
-    uint32_t ref;
-  };
-  std::vector<Entry> grid;
-  std::vector<uint32_t> large;
+  Box3 domain;
+  for (const Tow* m : meshes) domain.extend(m->bounds());
+  // Two grids: every changed triangle (scanned by the redone tows) and those
+  // of the redone tows (scanned by the others: their pairs were checked
+  // before unless one side was redone).
+  CellGrid every(domain.min, h), of_redo(domain.min, h);
   for (size_t r = 0; r < refs.size(); ++r) {
-    const Tow& m = *meshes[refs[r].tow];
-    const detail::TriBox b = detail::tri_box(m.vertices.data(), m.triangles[refs[r].tri]);
-    int64_t lo[3], hi[3], n = 1;
-    for (int k = 0; k < 3; ++k) lo[k] = cell(b.lo[k], k), hi[k] = cell(b.hi[k], k), n *= hi[k] - lo[k] + 1;
-    if (n > kMaxCells) {
-      large.push_back(static_cast<uint32_t>(r));
-      continue;
-    }
-    for (int64_t i = lo[0]; i <= hi[0]; ++i)
-      for (int64_t j = lo[1]; j <= hi[1]; ++j)
-        for (int64_t k = lo[2]; k <= hi[2]; ++k) grid.push_back({key(i, j, k), static_cast<uint32_t>(r)});
+    every.add(static_cast<uint32_t>(r), refs[r].box);
+    if (redo[refs[r].tow]) of_redo.add(static_cast<uint32_t>(r), refs[r].box);
   }
-  std::sort(grid.begin(), grid.end(), [](const Entry& x, const Entry& y) {
-    return x.key != y.key ? x.key < y.key : x.ref < y.ref;
-  });
-  // An open-addressing table from each cell key to its run in `grid`.
-  std::vector<size_t> run_begin;
-  std::vector<uint64_t> run_key;
-  for (size_t e = 0; e < grid.size(); ++e) {
-    if (e == 0 || grid[e].key != grid[e - 1].key) run_begin.push_back(e), run_key.push_back(grid[e].key);
-  }
-  run_begin.push_back(grid.size());
-  size_t cap = 16;
-  while (cap < 2 * run_key.size()) cap *= 2;
-  std::vector<int64_t> table(cap, -1);
-  auto slot_of = [&](uint64_t k) { return static_cast<size_t>((k ^ (k >> 29)) * 0xBF58476D1CE4E5B9ull >> 20) & (cap - 1); };
-  for (size_t r = 0; r < run_key.size(); ++r) {
-    size_t sl = slot_of(run_key[r]);
-    while (table[sl] >= 0) sl = (sl + 1) & (cap - 1);
-    table[sl] = static_cast<int64_t>(r);
-  }
-  auto find_run = [&](uint64_t k) -> int64_t {
-    for (size_t sl = slot_of(k);; sl = (sl + 1) & (cap - 1)) {
-      if (table[sl] < 0) return -1;
-      if (run_key[table[sl]] == k) return table[sl];
-    }
-  };
-  // Every triangle of a tow against the changed triangles of the other tows
-  // in its cells, when one of the two tows was redone.
+  every.build();
+  of_redo.build();
   std::vector<Box3> boxes(nt);
   for (int32_t t = 0; t < nt; ++t) boxes[t] = meshes[t]->bounds();
   tbb::enumerable_thread_specific<std::vector<Violation>> found;
-  tbb::enumerable_thread_specific<std::vector<uint32_t>> scratch;
   tbb::parallel_for(int32_t(0), nt, [&](int32_t i) {
+    const CellGrid& grid = redo[i] ? every : of_redo;
+    if (grid.empty()) return;
+    bool near = false;
+    for (int32_t t = 0; t < nt && !near; ++t) near = t != i && changed[t] && (redo[i] || redo[t]) && boxes[t].overlaps(boxes[i]);
+    if (!near) return;
     const Tow& a = *meshes[i];
     auto& out = found.local();
-    auto& seen = scratch.local();
     auto test = [&](int32_t fa, const detail::TriBox& ba, uint32_t r) {
       const Ref& x = refs[r];
-      if (x.tow == i || !(redo[i] || redo[x.tow])) return;
+      if (x.tow == i || !detail::overlap(ba, x.box)) return;
       const Tow& b = *meshes[x.tow];
-      const Tri& tb = b.triangles[x.tri];
-      if (!detail::overlap(ba, detail::tri_box(b.vertices.data(), tb))) return;
       const Tri& ta = a.triangles[fa];
+      const Tri& tb = b.triangles[x.tri];
       if (meet_beyond_shared(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], b.vertices[tb[0]],
                              b.vertices[tb[1]], b.vertices[tb[2]])) {
         out.push_back({i, fa, x.tow, x.tri});
       }
     };
-    bool near = false;
-    for (int32_t t = 0; t < nt && !near; ++t) near = t != i && changed[t] && (redo[i] || redo[t]) && boxes[t].overlaps(boxes[i]);
-    if (!near) return;
     for (size_t f = 0; f < a.triangles.size(); ++f) {
       const detail::TriBox ba = detail::tri_box(a.vertices.data(), a.triangles[f]);
-      int64_t lo[3], hi[3], n = 1;
-      for (int k = 0; k < 3; ++k) lo[k] = cell(ba.lo[k], k), hi[k] = cell(ba.hi[k], k), n *= hi[k] - lo[k] + 1;
-      seen.clear();
-      if (n <= kMaxCells) {
-        for (int64_t x = lo[0]; x <= hi[0]; ++x)
-          for (int64_t y = lo[1]; y <= hi[1]; ++y)
-            for (int64_t z = lo[2]; z <= hi[2]; ++z) {
-              const int64_t run = find_run(key(x, y, z));
-              if (run < 0) continue;
-              for (size_t e = run_begin[run]; e < run_begin[run + 1]; ++e) seen.push_back(grid[e].ref);
-            }
+      const CellGrid::Cells c = grid.cells(ba);
+      const auto fa = static_cast<int32_t>(f);
+      if (c.n <= CellGrid::kMaxCells) {
+        // A pair is tested in one cell only: the one holding the low corner
+        // of the two boxes' intersection.
+        grid.for_each(c, [&](uint32_t r, int64_t x, int64_t y, int64_t z) {
+          const detail::TriBox& br = refs[r].box;
+          if (grid.cell(std::max(ba.lo[0], br.lo[0]), 0) != x || grid.cell(std::max(ba.lo[1], br.lo[1]), 1) != y ||
+              grid.cell(std::max(ba.lo[2], br.lo[2]), 2) != z) {
+            return;
+          }
+          test(fa, ba, r);
+        });
       } else {
-        for (uint32_t r = 0; r < refs.size(); ++r) seen.push_back(r);  // a large triangle: every changed one
+        for (uint32_t r : grid.all()) test(fa, ba, r);  // a large triangle: by boxes
       }
-      seen.insert(seen.end(), large.begin(), large.end());
-      std::sort(seen.begin(), seen.end());  // each candidate once
-      seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
-      for (uint32_t r : seen) test(static_cast<int32_t>(f), ba, r);
+      for (uint32_t r : grid.large()) test(fa, ba, r);
     }
   });
   std::vector<Violation> v;

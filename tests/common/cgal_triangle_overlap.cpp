@@ -3,6 +3,7 @@
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
 #include <CGAL/intersections.h>
 
+#include <stdexcept>
 #include <vector>
 
 namespace rve::test {
@@ -27,6 +28,7 @@ bool cgal_meet_beyond_shared(const Vec3& a0, const Vec3& a1, const Vec3& a2, con
     }
   }
   const K::Triangle_3 ta(pt(a0), pt(a1), pt(a2)), tb(pt(b0), pt(b1), pt(b2));
+  if (ta.is_degenerate() || tb.is_degenerate()) throw std::invalid_argument("cgal_meet_beyond_shared: zero-area triangle");
   const auto r = CGAL::intersection(ta, tb);
   if (!r) return false;
   if (const K::Point_3* p = boost::get<K::Point_3>(&*r)) {

@@ -8,6 +8,7 @@
 #include "parallel/improve.h"
 
 #include "cgal_corefine.h"
+#include "cgal_triangle_overlap.h"
 #include "core/quality.h"
 #include "core/validate.h"
 #include "parallel/detect.h"
@@ -21,6 +22,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <limits>
 #include <map>
 #include <set>
@@ -102,38 +104,51 @@ double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
       std::adjacent_find(c.vertex_pairs.begin(), c.vertex_pairs.end()) != c.vertex_pairs.end()) {
     return ::testing::AssertionFailure() << "vertex_pairs not sorted and unique";
   }
-  std::map<int32_t, int32_t> a_to_b;
+  std::set<int32_t> a_shared, b_shared;
   for (const auto& vp : c.vertex_pairs) {
     if (a.vertices[vp[0]] != b.vertices[vp[1]]) return ::testing::AssertionFailure() << "pair not bitwise equal";
-    a_to_b[vp[0]] = vp[1];
+    a_shared.insert(vp[0]);
+    b_shared.insert(vp[1]);
   }
-  std::set<int32_t> b_shared;
-  for (const auto& vp : c.vertex_pairs) b_shared.insert(vp[1]);
   for (size_t k = 0; k < c.num_curves(); ++k) {
-    std::vector<int32_t> sa, sb;
+    // The shared points along each chain, as coordinates (two coincident
+    // curve points can be one vertex on one side and two on the other),
+    // repeats next to each other collapsed.
+    std::vector<Vec3> sa, sb;
     for (int side = 0; side < 2; ++side) {
       const Tow& m = side ? b : a;
       const auto& off = side ? c.chain_offsets_b : c.chain_offsets_a;
       const auto& ch = side ? c.chain_b : c.chain_a;
+      const auto& shared = side ? b_shared : a_shared;
+      auto& seq = side ? sb : sa;
       const int64_t n = off[k + 1] - off[k];
       for (int64_t i = off[k]; i < off[k + 1]; ++i) {
         const bool last = i + 1 == off[k + 1];
-        if (last && !c.chain_closed[k]) break;
-        const int32_t w = last ? ch[off[k]] : ch[i + 1];
-        if (n > 1 && !has_edge(m, ch[i], w)) {
-          return ::testing::AssertionFailure() << "curve " << k << " side " << side << ": no edge " << ch[i] << "-" << w;
+        if (!(last && !c.chain_closed[k])) {
+          const int32_t w = last ? ch[off[k]] : ch[i + 1];
+          if (n > 1 && !has_edge(m, ch[i], w)) {
+            return ::testing::AssertionFailure() << "curve " << k << " side " << side << ": no edge " << ch[i] << "-" << w;
+          }
         }
+        if (shared.count(ch[i]) && (seq.empty() || seq.back() != m.vertices[ch[i]])) seq.push_back(m.vertices[ch[i]]);
       }
-      for (int64_t i = off[k]; i < off[k + 1]; ++i) {
-        if (!side && a_to_b.count(ch[i])) sa.push_back(a_to_b[ch[i]]);
-        if (side && b_shared.count(ch[i])) sb.push_back(ch[i]);
-      }
+      if (c.chain_closed[k] && seq.size() > 1 && seq.back() == seq.front()) seq.pop_back();
     }
-    if (sa != sb) return ::testing::AssertionFailure() << "curve " << k << ": chains disagree on the shared points";
+    if (sa != sb) {
+      size_t i = 0;
+      while (i < sa.size() && i < sb.size() && sa[i] == sb[i]) ++i;
+      return ::testing::AssertionFailure() << "curve " << k << ": chains disagree on the shared points ("
+                                           << sa.size() << " and " << sb.size() << " points, first difference at "
+                                           << i << ")";
+    }
   }
   // Fidelity: every detected point near the final curves (as polylines on a).
   double scale = a.bounds().diagonal();
-  for (const Vec3& p : pc.positions) {
+  std::vector<Vec3> on_curves;
+  for (const Curve& cv : pc.curves) {
+    for (int32_t q : cv.points) on_curves.push_back(pc.positions[q]);
+  }
+  for (const Vec3& p : on_curves) {
     double best = std::numeric_limits<double>::infinity();
     for (size_t k = 0; k < c.num_curves(); ++k) {
       const int64_t b0 = c.chain_offsets_a[k], e0 = c.chain_offsets_a[k + 1];
@@ -205,6 +220,56 @@ void expect_nothing_new(const Outcome& o, int32_t a, int32_t b) {
   const test::NearestReport nb = test::nearest_distances(cf.inserted_b, curve, 1e-9 * scale);
   EXPECT_EQ(na.farther_than_tol, 0) << "max distance " << na.max_distance;
   EXPECT_EQ(nb.farther_than_tol, 0) << "max distance " << nb.max_distance;
+}
+
+// Every triangle pair of the pair's two meshes with overlapping boxes, by
+// CGAL's exact intersection: how many meet beyond their shared corners
+// without a corner at an unshared chain vertex (zero-area triangles, which
+// CGAL cannot intersect, are left out and counted by validate_tow).
+int64_t meet_beyond_shared_count(const Outcome& o, const PairConstraints& c) {
+  const Tow& a = o.rep.tows[c.tow_a].mesh;
+  const Tow& b = o.rep.tows[c.tow_b].mesh;
+  std::set<int32_t> shared_a, unshared_a, unshared_b;
+  for (const auto& vp : c.vertex_pairs) shared_a.insert(vp[0]);
+  std::set<int32_t> shared_b;
+  for (const auto& vp : c.vertex_pairs) shared_b.insert(vp[1]);
+  for (int32_t v : c.chain_a) {
+    if (!shared_a.count(v)) unshared_a.insert(v);
+  }
+  for (int32_t v : c.chain_b) {
+    if (!shared_b.count(v)) unshared_b.insert(v);
+  }
+  auto box = [](const Tow& m, const Tri& t) {
+    Box3 bx;
+    for (int32_t v : t) bx.extend(m.vertices[v]);
+    return bx;
+  };
+  std::vector<Box3> bb(b.triangles.size());
+  for (size_t f = 0; f < b.triangles.size(); ++f) bb[f] = box(b, b.triangles[f]);
+  int64_t tested = 0, beyond = 0;
+  for (size_t fa = 0; fa < a.triangles.size(); ++fa) {
+    const Tri& ta = a.triangles[fa];
+    const Box3 ba = box(a, ta);
+    for (size_t fb = 0; fb < b.triangles.size(); ++fb) {
+      if (!ba.overlaps(bb[fb])) continue;
+      const Tri& tb = b.triangles[fb];
+      if (is_zero_area_exact(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]]) ||
+          is_zero_area_exact(b.vertices[tb[0]], b.vertices[tb[1]], b.vertices[tb[2]])) {
+        continue;
+      }
+      ++tested;
+      if (!test::cgal_meet_beyond_shared(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], b.vertices[tb[0]],
+                                         b.vertices[tb[1]], b.vertices[tb[2]])) {
+        continue;
+      }
+      bool at_unshared = false;
+      for (int32_t v : ta) at_unshared = at_unshared || unshared_a.count(v);
+      for (int32_t v : tb) at_unshared = at_unshared || unshared_b.count(v);
+      if (!at_unshared) ++beyond;
+    }
+  }
+  EXPECT_GT(tested, 0);
+  return beyond;
 }
 
 // A sphere cut by a box face 1e-7 from one of its vertices (the vertex at 45
@@ -320,6 +385,59 @@ TEST(Improve, SameResultAtOneAndTwoThreads) {
   EXPECT_EQ(o1.rep.improvement.collapses, o2.rep.improvement.collapses);
   EXPECT_EQ(o1.rep.improvement.flips, o2.rep.improvement.flips);
 }
+
+}  // namespace
+}  // namespace rve::parallel
+
+namespace rve::parallel {
+namespace {
+
+// The raw TexGen sets (real modeller output): the quality stage acts, every
+// output stays valid, conforming and within the volume budget, and CGAL's
+// corefine of every repaired pair finds nothing beyond our curves.
+class ImproveTexGen : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ImproveTexGen, ImprovesAndStaysValid) {
+  const std::vector<Tow> tows = test::read_texgen_stl(GetParam());
+  ASSERT_FALSE(tows.empty());
+  const Outcome plain = run(tows, false);
+  const Outcome good = run(tows, true);
+  ASSERT_GT(good.det.intersecting_pairs(), 0);
+  EXPECT_GT(good.rep.improvement.curve_points_merged + good.rep.improvement.collapses, 0);
+  EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
+  EXPECT_GE(min_angle_of(good.rep), min_angle_of(plain.rep));
+  // The conforming output of these sets already holds a few zero-area
+  // triangles and places where two tows meet off their shared vertices (the
+  // embedding's, see README "Known limitations"): the quality stage must not
+  // add to either.
+  for (size_t t = 0; t < tows.size(); ++t) {
+    const TowValidation vp = validate_tow(plain.rep.tows[t].mesh), vg = validate_tow(good.rep.tows[t].mesh);
+    EXPECT_TRUE(vg.closed && vg.manifold && vg.consistently_oriented && vg.outward) << "tow " << t;
+    EXPECT_LE(vg.zero_area_triangles, vp.zero_area_triangles) << "tow " << t;
+    const double v_in = validate_tow(tows[t]).volume;
+    EXPECT_LE(std::abs(vg.volume - v_in), ImproveOptions().max_volume_change * 1.0001 * std::abs(v_in)) << "tow " << t;
+  }
+  for (size_t k = 0; k < good.rep.constraints.size(); ++k) {
+    const PairConstraints& c = good.rep.constraints[k];
+    const PairCurves& pc = good.det.pairs[good.rep.constraint_pair[k]];
+    EXPECT_TRUE(coarsened_constraints_valid(pc, good.rep.tows[c.tow_a].mesh, good.rep.tows[c.tow_b].mesh, c,
+                                            good.rep.improvement.curve_deviation))
+        << "pair " << c.tow_a << " " << c.tow_b;
+  }
+  ASSERT_EQ(plain.rep.constraints.size(), good.rep.constraints.size());
+  for (size_t k = 0; k < good.rep.constraints.size(); ++k) {
+    const int64_t before = meet_beyond_shared_count(plain, plain.rep.constraints[k]);
+    const int64_t after = meet_beyond_shared_count(good, good.rep.constraints[k]);
+    EXPECT_LE(after, before) << "pair " << good.rep.constraints[k].tow_a << " " << good.rep.constraints[k].tow_b;
+    std::cout << GetParam() << " pair " << good.rep.constraints[k].tow_a << " " << good.rep.constraints[k].tow_b
+              << ": triangle pairs meeting off shared vertices " << before << " -> " << after << "\n";
+  }
+  std::cout << GetParam() << ": min angle " << min_angle_of(plain.rep) << " -> " << min_angle_of(good.rep)
+            << " deg; " << good.rep.improvement.curve_points_merged << " curve points merged, "
+            << good.rep.improvement.collapses << " snaps, " << good.rep.improvement.flips << " flips\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(Sets, ImproveTexGen, ::testing::Values("plain_weave_2x2", "twill_2_2_4x4"));
 
 }  // namespace
 }  // namespace rve::parallel
