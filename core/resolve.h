@@ -177,4 +177,58 @@ std::vector<PriorityResult> resolve_priority_all(const std::vector<Tow>& tows,
                                                  const std::vector<PairConstraints>& constraints,
                                                  std::span<const int32_t> rank);
 
+// --- `split` (two tows, first step) ---
+//
+// The overlap of a pair is divided by an interface I midway between the two
+// inside patches, and both tows use I (with opposite orientations) in place
+// of their inside patches, so each gives up about half the overlap:
+//   1. resolve_priority with a winning: b' = b's outside patches + a's inside
+//      patches P_a reversed (chain vertices merged, validated);
+//   2. every vertex v of P_a that is on no chain moves by
+//      d(v) = -fraction h(v) n(v), n(v) a's outward unit vertex normal
+//      (area-weighted), h(v) the distance along -n(v) to the first triangle
+//      of b's inside patches P_b (the closest distance to P_b where that ray
+//      misses P_b); then `smoothing` rounds of d(v) <- (d(v) + mean of the
+//      neighbours' d) / 2 over P_a, chain vertices fixed at d = 0;
+//   3. a' = a with those vertices moved, b' the same moves;
+//   4. exact check (core/shared_contact.h meet_beyond_shared): no moved
+//      triangle meets another triangle of a' or of b' beyond their shared
+//      corners (pairs that already "meet" before the move are not counted:
+//      the test is conservative for zero-area and coplanar neighbours, which
+//      TexGen meshes have); on a violation the fraction is halved and 2-4 repeat, at most
+//      max_halvings times, then fraction 0: the priority result (a keeps all).
+// Every vertex of I is a vertex of both a' and b' with the same bits.
+// Not checked here: that I meets no third tow (needs every tow; the caller's
+// broad phase, as parallel/improve does for the quality stage). A coarse
+// patch with no free vertex (e.g. a flat face of a box pushed into another)
+// cannot move: I is then P_a, as with priority, until the patch is refined.
+struct SplitOptions {
+  double fraction = 0.5;  // of the way from P_a towards P_b
+  int smoothing = 3;      // averaging rounds of the displacements
+  int max_halvings = 4;   // before falling back to fraction 0
+};
+
+struct SplitResult {
+  ResolveStatus status = ResolveStatus::kResolved;
+  std::string message;  // empty when kResolved
+  Tow mesh_a, mesh_b;   // the new tows (names kept); empty unless kResolved
+  // #mesh_b.vertices: as PriorityResult::source_vertex (a moved vertex of
+  // a's names its vertex in a, whose index in mesh_a is the same).
+  std::vector<std::array<int32_t, 2>> source_vertex_b;
+  // (vertex of mesh_a, vertex of mesh_b) on the interface, chains included.
+  std::vector<std::array<int32_t, 2>> interface;
+  double fraction = 0;           // used in the end (0: priority)
+  int32_t halvings = 0;
+  int64_t moved_vertices = 0;
+  int64_t violations = 0;        // triangle pairs found meeting, over all tries
+  double max_displacement = 0;
+  double volume_a_before = 0, volume_b_before = 0, volume_a_after = 0, volume_b_after = 0;
+  double overlap_volume = 0;     // from the priority step: vol(b) - vol(b minus a)
+};
+
+// tow_a, tow_b: the repaired meshes of c.tow_a, c.tow_b. Failures of the
+// priority step come back with its status.
+SplitResult resolve_split(const Tow& tow_a, const Tow& tow_b, const PairConstraints& c,
+                          const SplitOptions& options = {});
+
 }  // namespace rve

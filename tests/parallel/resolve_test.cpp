@@ -5,6 +5,8 @@
 // a cube (either tow winning); many tows by rank: three tows with disjoint
 // overlaps, three tows sharing a region (inclusion-exclusion with CGAL's
 // volumes), the TexGen plain weave (parallel tows overlap too).
+// split (first step, one pair) on the spheres and the TexGen twill's pairs,
+// and its fallback on a coarse flat patch.
 // After each resolution: the new tow is closed, manifold and outward; CGAL
 // finds no volume shared by the resolved tows; the loser lost exactly the
 // overlap.
@@ -321,6 +323,91 @@ TEST(ResolvePriorityMany, ClippedPlainWeaveUnsharedChainsReported) {
         << res[t].message;
     EXPECT_TRUE(res[t].mesh.triangles.empty());
   }
+}
+
+// split: both new tows valid, CGAL finds no common volume, the two volumes
+// sum to the union's, the interface bitwise shared.
+void expect_split_valid(const Tow& a, const Tow& b, const SplitResult& r) {
+  ASSERT_EQ(r.status, ResolveStatus::kResolved) << r.message;
+  expect_valid_tow(r.mesh_a);
+  expect_valid_tow(r.mesh_b);
+  const test::CgalBoolean x = test::cgal_intersection_volume(r.mesh_a, r.mesh_b);
+  ASSERT_TRUE(x.ok()) << x.error;
+  EXPECT_NEAR(x.volume, 0.0, 1e-9 * std::min(volume(a), volume(b)));
+  const test::CgalBoolean o = test::cgal_intersection_volume(a, b);
+  ASSERT_TRUE(o.ok()) << o.error;
+  EXPECT_NEAR(r.overlap_volume, o.volume, 1e-9 * o.volume);
+  EXPECT_NEAR(r.volume_a_after + r.volume_b_after, volume(a) + volume(b) - o.volume,
+              1e-9 * (volume(a) + volume(b)));
+  EXPECT_DOUBLE_EQ(r.volume_a_after, volume(r.mesh_a));
+  EXPECT_DOUBLE_EQ(r.volume_b_after, volume(r.mesh_b));
+  ASSERT_FALSE(r.interface.empty());
+  for (const auto& p : r.interface) {
+    EXPECT_EQ(std::memcmp(r.mesh_a.vertices[p[0]].data(), r.mesh_b.vertices[p[1]].data(), 24), 0);
+  }
+}
+
+TEST(ResolveSplit, TwoSpheresShareTheLens) {
+  const std::vector<Tow> tows = {test::make_sphere(Vec3(0, 0, 0), 1.0, 14, 20, "a"),
+                                 test::make_sphere(Vec3(1.1, 0.13, 0.07), 1.0, 12, 18, "b")};
+  const Conforming cf = conform(tows);
+  const PairConstraints* c = cf.constraints(0, 1);
+  ASSERT_NE(c, nullptr);
+  const SplitResult r = resolve_split(cf.mesh(0), cf.mesh(1), *c);
+  expect_split_valid(cf.mesh(0), cf.mesh(1), r);
+  EXPECT_EQ(r.fraction, 0.5) << r.violations << " violations, " << r.halvings << " halvings";
+  EXPECT_GT(r.moved_vertices, 0);
+  EXPECT_GT(r.max_displacement, 0);
+  // Each gives up about half of the lens (measured: 0.515 and 0.478 of it).
+  const double lost_a = r.volume_a_before - r.volume_a_after;
+  const double lost_b = r.volume_b_before - r.volume_b_after;
+  EXPECT_GT(lost_a, 0.4 * r.overlap_volume);
+  EXPECT_GT(lost_b, 0.4 * r.overlap_volume);
+}
+
+TEST(ResolveSplit, TexGenTwillPairs) {
+  // Every crossing pair of the twill split on its own: both tows valid, the
+  // interface shared, the union's volume kept, each tow giving up a part;
+  // detection on the two new tows finds no crossing (CGAL's exact booleans
+  // take minutes on these meshes).
+  const std::vector<Tow> tows = test::read_texgen_stl("twill_2_2_4x4");
+  const Conforming cf = conform(tows);
+  ASSERT_EQ(cf.rep.constraints.size(), 16u);
+  for (const PairConstraints& c : cf.rep.constraints) {
+    SCOPED_TRACE("pair " + std::to_string(c.tow_a) + ", " + std::to_string(c.tow_b));
+    const Tow& a = cf.mesh(c.tow_a);
+    const Tow& b = cf.mesh(c.tow_b);
+    const SplitResult r = resolve_split(a, b, c);
+    ASSERT_EQ(r.status, ResolveStatus::kResolved) << r.message;
+    expect_valid_tow(r.mesh_a);
+    expect_valid_tow(r.mesh_b);
+    EXPECT_GT(r.fraction, 0);
+    EXPECT_NEAR(r.volume_a_after + r.volume_b_after, volume(a) + volume(b) - r.overlap_volume,
+                1e-9 * (volume(a) + volume(b)));
+    EXPECT_GT(r.volume_a_before - r.volume_a_after, 0.1 * r.overlap_volume);
+    EXPECT_GT(r.volume_b_before - r.volume_b_after, 0.1 * r.overlap_volume);
+    for (const auto& p : r.interface) {
+      EXPECT_EQ(std::memcmp(r.mesh_a.vertices[p[0]].data(), r.mesh_b.vertices[p[1]].data(), 24), 0);
+    }
+    const parallel::DetectResult again = parallel::detect({r.mesh_a, r.mesh_b});
+    EXPECT_EQ(again.intersecting_pairs(), 0);
+  }
+}
+
+TEST(ResolveSplit, CoarseFlatPatchFallsBackToPriority) {
+  // The inside patch of a (part of its top face) has no free vertex: the
+  // interface cannot move, and b gives up the whole overlap.
+  const std::vector<Tow> tows = {test::make_cube(Vec3(0, 0, 0), 1.0, "a"),
+                                 test::make_box(Vec3(0.25, 0.3, 0.8), Vec3(0.75, 0.7, 1.8), "b")};
+  const Conforming cf = conform(tows);
+  const PairConstraints* c = cf.constraints(0, 1);
+  ASSERT_NE(c, nullptr);
+  const SplitResult r = resolve_split(cf.mesh(0), cf.mesh(1), *c);
+  expect_split_valid(cf.mesh(0), cf.mesh(1), r);
+  EXPECT_EQ(r.moved_vertices, 0);
+  EXPECT_EQ(r.fraction, 0.0);
+  EXPECT_EQ(r.mesh_a.vertices, cf.mesh(0).vertices);
+  EXPECT_NEAR(r.volume_b_before - r.volume_b_after, 0.5 * 0.4 * 0.2, 1e-12);
 }
 
 }  // namespace
