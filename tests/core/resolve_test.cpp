@@ -3,6 +3,7 @@
 // runs the whole pipeline on conforming input).
 #include "core/resolve.h"
 
+#include "core/error.h"
 #include "core/validate.h"
 #include "test_common.h"
 
@@ -190,6 +191,46 @@ TEST(ResolvePriority, FailureStatuses) {
     const PriorityResult r = resolve_priority(s, t, c, 0);
     EXPECT_EQ(r.status, ResolveStatus::kBadConstraints);
   }
+}
+
+TEST(ResolvePriority, ManyTowsRanksTiesAndErrors) {
+  // A pair without curves (constraints with no chains) still makes the
+  // higher-ranked tow a winner: the small cube inside the big one.
+  const std::vector<Tow> tows = {test::make_cube(Vec3(0.5, 0.5, 0.5), 1.0, "small"),
+                                 test::make_cube(Vec3(0, 0, 0), 2.0, "big"),
+                                 test::make_cube(Vec3(5, 0, 0), 1.0, "far")};
+  PairConstraints c01;
+  c01.tow_a = 0;
+  c01.tow_b = 1;
+  const std::vector<PairConstraints> cs = {c01};
+  {
+    const std::vector<int32_t> rank = {0, 0, 0};  // ties: the lower index wins
+    const std::vector<PriorityResult> res = resolve_priority_all(tows, cs, rank);
+    ASSERT_EQ(res.size(), 3u);
+    EXPECT_EQ(res[0].winners, std::vector<int32_t>{});
+    EXPECT_EQ(res[0].mesh.triangles, tows[0].triangles);
+    EXPECT_EQ(res[1].winners, std::vector<int32_t>{0});
+    ASSERT_EQ(res[1].status, ResolveStatus::kResolved) << res[1].message;
+    EXPECT_DOUBLE_EQ(res[1].volume_after, 7.0);
+    EXPECT_EQ(res[1].interface.size(), 8u);  // every corner of the cavity
+    EXPECT_EQ(res[2].winners, std::vector<int32_t>{});
+    EXPECT_EQ(res[2].source_vertex.size(), 8u);
+  }
+  {
+    const std::vector<int32_t> rank = {1, 0, 0};  // big wins: small has nothing left
+    const PriorityResult r = resolve_priority_tow(tows, cs, rank, 0);
+    EXPECT_EQ(r.winners, std::vector<int32_t>{1});
+    EXPECT_EQ(r.status, ResolveStatus::kInvalidResult);
+    EXPECT_NE(r.message.find("pair (0 'small', 1 'big')"), std::string::npos) << r.message;
+  }
+  const std::vector<int32_t> short_rank = {0, 1};
+  EXPECT_THROW(resolve_priority_tow(tows, cs, short_rank, 0), Error);
+  const std::vector<int32_t> rank = {0, 1, 2};
+  EXPECT_THROW(resolve_priority_tow(tows, cs, rank, 3), Error);
+  PairConstraints bad;
+  bad.tow_a = 0;
+  bad.tow_b = 7;
+  EXPECT_THROW(resolve_priority_tow(tows, {bad}, rank, 0), Error);
 }
 
 }  // namespace
