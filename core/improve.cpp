@@ -51,6 +51,19 @@ double deficit(double angle) { return angle < kDeficitAngle ? kDeficitAngle - an
 // Below this smallest angle a triangle's normal direction is not trusted.
 constexpr double kConditionedAngle = kPi / 36;  // 5 degrees
 
+// Flips and moves are only tried where a triangle has a smallest angle under
+// 25 degrees: elsewhere they rarely pay, and most of the ring is like that.
+// Tested without an arctangent: sin(min angle) = 2A / (product of the two
+// longer sides).
+constexpr double kWorkSine = 0.42261826174069944;  // sin(25 degrees)
+bool is_poor(const Vec3& p, const Vec3& q, const Vec3& r) {
+  const double a = (q - p).norm(), b = (r - q).norm(), c = (p - r).norm();
+  const double two_area = (q - p).cross(r - p).norm();
+  const double lo = std::min({a, b, c});
+  const double prod = lo == a ? b * c : lo == b ? a * c : a * b;
+  return two_area < kWorkSine * prod;
+}
+
 // n' within `cos_turn` of n (both non-zero).
 bool within_turn(const Vec3& n, const Vec3& m, double cos_turn) {
   const double nn = n.norm(), mm = m.norm();
@@ -419,6 +432,9 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   };
   if (!runs(t1, u, w)) std::swap(t1, t2);
   if (!runs(t1, u, w) || !runs(t2, w, u)) return false;
+  if (!is_poor(v_[f_[t1][0]], v_[f_[t1][1]], v_[f_[t1][2]]) && !is_poor(v_[f_[t2][0]], v_[f_[t2][1]], v_[f_[t2][2]])) {
+    return false;
+  }
   const int32_t x = f_[t1][(corner_of(f_[t1], w) + 1) % 3];
   const int32_t y = f_[t2][(corner_of(f_[t2], u) + 1) % 3];
   if (x == y || !complete(x) || !complete(y) || frozen_[x] || frozen_[y]) return false;
@@ -477,7 +493,14 @@ void MeshImprover::Work::flip_pass() {
 }
 
 bool MeshImprover::Work::try_move(int32_t v) {
-  if (!neighbours(v, nb_)) return false;
+  bool poor = false;
+  for (int32_t t : inc(v)) {
+    if (alive_[t] && is_poor(v_[f_[t][0]], v_[f_[t][1]], v_[f_[t][2]])) {
+      poor = true;
+      break;
+    }
+  }
+  if (!poor || !neighbours(v, nb_)) return false;
   Vec3 target = Vec3::Zero();
   for (int32_t r : nb_) target += v_[r];
   target /= static_cast<double>(nb_.size());
