@@ -136,28 +136,44 @@ const char* patch_side_name(PatchSide s) {
   return "?";
 }
 
-PatchClassification classify_patches(const Tow& tow, const Patches& patches,
-                                     std::span<const uint8_t> on_curve, const Tow& other,
-                                     const TriangleTree& other_tree) {
-  PatchClassification r;
-  r.side.assign(patches.count, PatchSide::kUndecided);
+namespace {
+
+// Triangles of each patch in index order (CSR by a counting sort) and the
+// patches' boxes (of their vertices: exact).
+struct PatchIndex {
+  std::vector<int32_t> off, tri;
+  std::vector<Box3> box;
+};
+
+PatchIndex index_patches(const Tow& tow, const Patches& patches) {
+  PatchIndex ix;
   const auto nf = static_cast<int32_t>(tow.triangles.size());
-  // Triangles of each patch in index order (CSR by a counting sort).
-  std::vector<int32_t> off(patches.count + 1, 0), tri(nf);
-  for (int32_t f = 0; f < nf; ++f) ++off[patches.patch[f] + 1];
-  for (int32_t i = 0; i < patches.count; ++i) off[i + 1] += off[i];
-  {
-    std::vector<int32_t> at(off.begin(), off.end() - 1);
-    for (int32_t f = 0; f < nf; ++f) tri[at[patches.patch[f]]++] = f;
+  ix.off.assign(patches.count + 1, 0);
+  ix.tri.resize(nf);
+  for (int32_t f = 0; f < nf; ++f) ++ix.off[patches.patch[f] + 1];
+  for (int32_t i = 0; i < patches.count; ++i) ix.off[i + 1] += ix.off[i];
+  std::vector<int32_t> at(ix.off.begin(), ix.off.end() - 1);
+  ix.box.resize(patches.count);
+  for (int32_t f = 0; f < nf; ++f) {
+    const int32_t id = patches.patch[f];
+    ix.tri[at[id]++] = f;
+    for (int32_t v : tow.triangles[f]) ix.box[id].extend(tow.vertices[v]);
   }
-  const Box3 ob = other.bounds();
-  std::vector<uint8_t> tried(tow.vertices.size(), 0);
-  for (int32_t id = 0; id < patches.count; ++id) {
-    Box3 pb;
-    for (int32_t i = off[id]; i < off[id + 1]; ++i) {
-      for (int32_t v : tow.triangles[tri[i]]) pb.extend(tow.vertices[v]);
-    }
-    if (!pb.overlaps(ob)) {  // exact: box corners are vertex coordinates
+  return ix;
+}
+
+// Classifies the patches with want[id] != 0 (all when want is empty); the
+// others stay kUndecided. tree() gives other's tree, built on first use.
+template <typename TreeFn>
+void classify_indexed(const Tow& tow, const PatchIndex& ix, std::span<const uint8_t> on_curve,
+                      const Tow& other, const Box3& other_box, TreeFn&& tree,
+                      std::span<const uint8_t> want, PatchClassification& r) {
+  const auto count = static_cast<int32_t>(ix.box.size());
+  r.side.assign(count, PatchSide::kUndecided);
+  std::vector<int32_t> tried;  // vertices of the current patch already tested
+  for (int32_t id = 0; id < count; ++id) {
+    if (!want.empty() && !want[id]) continue;
+    if (!ix.box[id].overlaps(other_box)) {
       r.side[id] = PatchSide::kOutside;
       ++r.box_outside;
       continue;
@@ -165,27 +181,37 @@ PatchClassification classify_patches(const Tow& tow, const Patches& patches,
     PatchSide side = PatchSide::kUndecided;
     auto test = [&](const Vec3& q) {
       ++r.ray_tests;
-      const PointSide s = classify_point(other, other_tree, q);
+      const PointSide s = classify_point(other, tree(), q);
       if (s == PointSide::kInside) side = PatchSide::kInside;
       if (s == PointSide::kOutside) side = PatchSide::kOutside;
     };
-    // Vertices are marked as tried so each is tested once; patches of one
-    // tow share only chain vertices, which are never tried.
-    for (int32_t i = off[id]; i < off[id + 1] && side == PatchSide::kUndecided; ++i) {
-      for (int32_t v : tow.triangles[tri[i]]) {
-        if (on_curve[v] || tried[v]) continue;
-        tried[v] = 1;
+    tried.clear();
+    for (int32_t i = ix.off[id]; i < ix.off[id + 1] && side == PatchSide::kUndecided; ++i) {
+      for (int32_t v : tow.triangles[ix.tri[i]]) {
+        if (on_curve[v] || std::find(tried.begin(), tried.end(), v) != tried.end()) continue;
+        tried.push_back(v);
         test(tow.vertices[v]);
         if (side != PatchSide::kUndecided) break;
       }
     }
-    for (int32_t i = off[id]; i < off[id + 1] && side == PatchSide::kUndecided; ++i) {
-      const Tri& t = tow.triangles[tri[i]];
+    for (int32_t i = ix.off[id]; i < ix.off[id + 1] && side == PatchSide::kUndecided; ++i) {
+      const Tri& t = tow.triangles[ix.tri[i]];
       ++r.centroid_tests;
       test((tow.vertices[t[0]] + tow.vertices[t[1]] + tow.vertices[t[2]]) / 3.0);
     }
     r.side[id] = side;
   }
+}
+
+}  // namespace
+
+PatchClassification classify_patches(const Tow& tow, const Patches& patches,
+                                     std::span<const uint8_t> on_curve, const Tow& other,
+                                     const TriangleTree& other_tree) {
+  PatchClassification r;
+  const PatchIndex ix = index_patches(tow, patches);
+  classify_indexed(tow, ix, on_curve, other, other.bounds(), [&]() -> const TriangleTree& { return other_tree; },
+                   {}, r);
   return r;
 }
 
@@ -206,6 +232,7 @@ namespace {
 struct Member {
   int32_t tow;
   const Tow* mesh;
+  const TriangleTree* tree = nullptr;  // given by the caller, else built on first use
 };
 
 int32_t find_root(std::vector<int32_t>& parent, int32_t x) {
@@ -313,7 +340,10 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
     }
   }
   std::vector<Patches> patches(nm);
-  std::vector<TriangleTree> trees(nm);
+  std::vector<PatchIndex> index(nm);
+  std::vector<Box3> bounds(nm);
+  std::vector<TriangleTree> trees(nm);  // built on first use
+  std::vector<uint8_t> built(nm, 0);
   for (int32_t i = 0; i < nm; ++i) {
     patches[i] = compute_patches(*all[i].mesh, cuts[i]);
     if (patches[i].missing_cut_edges) {
@@ -321,7 +351,8 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
                                                       " chain edges of tow " + std::to_string(all[i].tow) +
                                                       " are no mesh edges");
     }
-    trees[i] = build_triangle_tree(*all[i].mesh);
+    index[i] = index_patches(*all[i].mesh, patches[i]);
+    bounds[i] = all[i].mesh->bounds();
   }
   // take[i][patch]: loser patches outside every winner; winner patches inside
   // the loser and outside every other winner.
@@ -339,7 +370,13 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
       if (j != i) against.push_back(j);
     }
     for (int32_t j : against) {
-      const PatchClassification k = classify_patches(*all[i].mesh, p, on_curve[i], *all[j].mesh, trees[j]);
+      PatchClassification k;
+      auto tree = [&]() -> const TriangleTree& {
+        if (all[j].tree) return *all[j].tree;
+        if (!built[j]) trees[j] = build_triangle_tree(*all[j].mesh), built[j] = 1;
+        return trees[j];
+      };
+      classify_indexed(*all[i].mesh, index[i], on_curve[i], *all[j].mesh, bounds[j], tree, take[i], k);
       r.ray_tests += k.ray_tests;
       for (int32_t q = 0; q < p.count; ++q) {
         if (!take[i][q]) continue;
@@ -438,12 +475,16 @@ PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairCo
 
 PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
                                     const std::vector<PairConstraints>& constraints,
-                                    std::span<const int32_t> rank, int32_t loser) {
+                                    std::span<const int32_t> rank, int32_t loser,
+                                    std::span<const TriangleTree> trees) {
   const auto nt = static_cast<int32_t>(tows.size());
-  if (static_cast<int32_t>(rank.size()) != nt || loser < 0 || loser >= nt) {
-    throw Error("resolve_priority_tow: " + std::to_string(rank.size()) + " ranks for " + std::to_string(nt) +
-                " tows, loser " + std::to_string(loser));
+  if (static_cast<int32_t>(rank.size()) != nt || loser < 0 || loser >= nt ||
+      (!trees.empty() && static_cast<int32_t>(trees.size()) != nt)) {
+    throw Error("resolve_priority_tow: " + std::to_string(rank.size()) + " ranks and " +
+                std::to_string(trees.size()) + " trees for " + std::to_string(nt) + " tows, loser " +
+                std::to_string(loser));
   }
+  auto tree_of = [&](int32_t t) { return trees.empty() ? nullptr : &trees[t]; };
   for (size_t k = 0; k < constraints.size(); ++k) {
     const PairConstraints& c = constraints[k];
     if (c.tow_a < 0 || c.tow_a >= nt || c.tow_b < 0 || c.tow_b >= nt || c.tow_a == c.tow_b) {
@@ -469,21 +510,33 @@ PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
     return r;
   }
   std::vector<Member> winners;
-  for (int32_t w : win) winners.push_back({w, &tows[w]});
+  for (int32_t w : win) winners.push_back({w, &tows[w], tree_of(w)});
   auto in_set = [&](int32_t t) { return t == loser || std::binary_search(win.begin(), win.end(), t); };
   std::vector<const PairConstraints*> pairs;
   for (const PairConstraints& c : constraints) {
     if (in_set(c.tow_a) && in_set(c.tow_b)) pairs.push_back(&c);
   }
-  return resolve_general({loser, &tows[loser]}, winners, pairs);
+  return resolve_general({loser, &tows[loser], tree_of(loser)}, winners, pairs);
 }
 
 std::vector<PriorityResult> resolve_priority_all(const std::vector<Tow>& tows,
                                                  const std::vector<PairConstraints>& constraints,
                                                  std::span<const int32_t> rank) {
+  // Trees of the tows in some pair, built once (each is used by every tow it
+  // outranks or loses to).
+  std::vector<uint8_t> paired(tows.size(), 0);
+  for (const PairConstraints& c : constraints) {
+    for (int32_t t : {c.tow_a, c.tow_b}) {
+      if (t >= 0 && t < static_cast<int32_t>(tows.size())) paired[t] = 1;
+    }
+  }
+  std::vector<TriangleTree> trees(tows.size());
+  for (size_t t = 0; t < tows.size(); ++t) {
+    if (paired[t]) trees[t] = build_triangle_tree(tows[t]);
+  }
   std::vector<PriorityResult> out;
   for (int32_t t = 0; t < static_cast<int32_t>(tows.size()); ++t) {
-    out.push_back(resolve_priority_tow(tows, constraints, rank, t));
+    out.push_back(resolve_priority_tow(tows, constraints, rank, t, trees));
   }
   return out;
 }

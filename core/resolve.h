@@ -165,14 +165,20 @@ PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairCo
 // l = `loser` resolved against every tow that outranks it. tows: the
 // repaired meshes (#T); constraints: of the pairs (RepairResult::constraints,
 // indices into tows); rank: #T. A tow no one outranks comes back unchanged
-// (a copy, winners empty). Throws rve::Error when rank, loser or a
+// (a copy, winners empty). trees: empty, or #T build_triangle_tree(tows[t])
+// (entries of tows in no pair may be empty), so that a caller resolving many
+// tows builds each tree once. Throws rve::Error when rank, trees, loser or a
 // constraint's tow indices are out of range.
+// Cost: O(F) of l and of each winner (edge maps, patches), plus one ray test
+// per patch that is near the other tow. Reentrant: tows may run as parallel
+// tasks sharing `trees`; the result does not depend on the order.
 PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
                                     const std::vector<PairConstraints>& constraints,
-                                    std::span<const int32_t> rank, int32_t loser);
+                                    std::span<const int32_t> rank, int32_t loser,
+                                    std::span<const TriangleTree> trees = {});
 
-// resolve_priority_tow for every tow, in index order (serial; a caller may
-// run the tows as parallel tasks instead).
+// resolve_priority_tow for every tow, in index order, with the trees built
+// once (serial; a caller may run the tows as parallel tasks instead).
 std::vector<PriorityResult> resolve_priority_all(const std::vector<Tow>& tows,
                                                  const std::vector<PairConstraints>& constraints,
                                                  std::span<const int32_t> rank);
