@@ -27,12 +27,14 @@
 // c.unshared_b == 0). Vertices are merged through the vertex pairs: a vertex
 // paired with two vertices of the other side (coincident vertices, where a
 // curve runs along a zero-area triangle of the input) merges those two, and
-// triangles left with a repeated index are dropped. It is then validated (core/validate.h): closed,
-// manifold, consistently oriented; shells outward except the cavities left by
-// whole shells of w inside l (patches with no chain edge). A winner shell
-// wholly inside l becomes such a cavity; a loser shell wholly inside w is
-// dropped. A loser wholly inside the winner has no curves, hence no
-// constraints, and is not handled here.
+// triangles left with a repeated index are dropped. It is then validated
+// (core/validate.h): closed, manifold, consistently oriented; shells outward
+// except the cavities left by whole shells of w inside l (patches with no
+// chain edge). A winner shell wholly inside l becomes such a cavity; a loser
+// shell wholly inside w is dropped (a loser with nothing left is refused:
+// kInvalidResult). A tow wholly inside another has no curves, so repair
+// lists no constraints for the pair; it is resolved only when the caller
+// passes constraints without curves for it.
 //
 // Three or more tows: see resolve_priority_tow below (each tow minus the
 // union of the tows that outrank it, from the repaired meshes).
