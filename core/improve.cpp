@@ -130,6 +130,7 @@ class MeshImprover::Work {
     return out;
   }
   void snap_pass();
+  void merge_coincident();
   void flip_pass();
   void smooth_pass();
   ImproveResult finish();
@@ -392,6 +393,26 @@ double MeshImprover::Work::mean_free_edge(int32_t v) {
   return n ? s / n : 0;
 }
 
+// Two curve vertices of one chain at the same coordinates (two curve points
+// that coincide, one vertex on the other tow) leave zero-area triangles
+// between them: merging them changes no geometry, and the constraints'
+// rows then coincide (parallel/improve.cpp removes the repeat).
+void MeshImprover::Work::merge_coincident() {
+  const int32_t nv = static_cast<int32_t>(v_.size());
+  for (int32_t v = 0; v < nv; ++v) {
+    if (!locked_[v] || merged_into_[v] >= 0 || frozen_[v] || !complete(v) || !neighbours(v, nb_)) continue;
+    int32_t twin = -1;
+    for (int32_t c : nb_) {
+      if (c > v && v_[c] == v_[v] && is_locked_edge(v, c)) twin = c;
+    }
+    if (twin < 0) continue;
+    CollapseEval e;
+    if (!evaluate_collapse(twin, v, e) || !(e.new_worst >= e.old_worst)) continue;
+    apply_collapse(twin, v, e.dvolume);
+    ++stats_.curve_collapses;
+  }
+}
+
 void MeshImprover::Work::snap_pass() {
   struct Cand {
     double ratio;
@@ -444,8 +465,12 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   const Vec3 &pu = v_[u], &pw = v_[w], &px = v_[x], &py = v_[y];
   const Vec3 n1 = normal(pu, pw, px), n2 = normal(pw, pu, py);
   const Vec3 m1 = normal(pu, py, px), m2 = normal(py, pw, px);
-  if (!within_turn(n1, m1, cos_turn_) || !within_turn(n2, m1, cos_turn_) ||
-      !within_turn(n1, m2, cos_turn_) || !within_turn(n2, m2, cos_turn_)) return false;
+  // A zero-area triangle has no normal: the other one (or the input
+  // triangle's) stands for both.
+  const Vec3 r1 = n1.squaredNorm() > 0 ? n1 : n2.squaredNorm() > 0 ? n2 : parent_normal(t1);
+  const Vec3 r2 = n2.squaredNorm() > 0 ? n2 : r1;
+  if (!within_turn(r1, m1, cos_turn_) || !within_turn(r2, m1, cos_turn_) ||
+      !within_turn(r1, m2, cos_turn_) || !within_turn(r2, m2, cos_turn_)) return false;
   const Vec3 d1 = pw - pu, d2 = py - px;
   const Vec3 cr = d1.cross(d2);
   const double crn = cr.norm();
@@ -624,6 +649,7 @@ double MeshImprover::volume_room() const { return work_->volume_room(); }
 bool MeshImprover::in_range(int32_t v) const { return v >= 0 && v < work_->num_vertices(); }
 
 void MeshImprover::improve(const ImproveOptions& opt) {
+  work_->merge_coincident();
   if (opt.snap) work_->snap_pass();
   if (opt.flip) work_->flip_pass();
   if (opt.smooth) work_->smooth_pass();

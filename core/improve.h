@@ -25,6 +25,10 @@
 //   curve   (MeshImprover::curve_collapse, driven by parallel/coarsen.h for
 //           both tows of a pair) merge a curve vertex into its neighbour along
 //           the curve: the curve coarsening of the method's first plan.
+//   twins   merge two curve vertices of one chain at bitwise the same
+//           coordinates (two coinciding curve points: one vertex on the other
+//           tow) and drop the zero-area triangles between them; no geometry
+//           changes, so this needs no partner on the other tow.
 //   snap    collapse a free vertex v into an adjacent locked vertex c when
 //           |v - c| <= snap_tolerance * L(v) (the link condition holds, so the
 //           mesh stays a 2-manifold). Candidates are processed by increasing
