@@ -19,6 +19,7 @@ namespace {
 constexpr long double kMinDet = 1e-6L;  // |det| of the three unit normals below which X is ill-conditioned
 constexpr double kMargin = 1e-9;        // relative distances X keeps (to edges, ends, other segments)
 constexpr double kMinSine = 1e-7;       // |sine| of the angles between the four pieces at X
+constexpr double kMaxSpread = 1e-6;     // of a cluster's triples from their mean, relative to its segments
 
 struct Entry {
   int32_t tow, tri, pair, seg;
@@ -244,15 +245,24 @@ class Finder {
       if (tp.seg[k][0] == tp.seg[k - 1][0]) return false;
     }
     for (const auto& [t, f] : tow_tri) tp.tow.push_back(t), tp.tri.push_back(f);
-    tp.position = cand_[ids[0]].position;
+    // The mean of the triples' points (in candidate order): they coincide
+    // for three tows, and for more tows they differ by the rounding of the
+    // input (TexGen's float coordinates: four planes are not quite
+    // concurrent), which moves the curves by at most the spread.
+    Vec3 sum = Vec3::Zero();
+    for (int32_t i : ids) sum += cand_[i].position;
+    tp.position = sum / static_cast<double>(ids.size());
+    double spread = 0;
+    for (int32_t i : ids) spread = std::max(spread, (cand_[i].position - tp.position).norm());
     for (size_t j = 0; j < nt; ++j) {
-      if (!fits(tp, j)) return false;
+      if (!fits(tp, j, spread)) return false;
     }
     return true;
   }
 
-  // X against tow j's triangle and the point's segments on it.
-  bool fits(const TriplePoint& tp, size_t j) const {
+  // X against tow j's triangle and the point's segments on it; `spread` is
+  // how far the cluster's triples lie from X.
+  bool fits(const TriplePoint& tp, size_t j, double spread) const {
     const int32_t tow_id = tp.tow[j];
     const Tow& tow = tows_[tow_id];
     const Tri& tri = tow.triangles[tp.tri[j]];
@@ -287,17 +297,19 @@ class Finder {
       segs.push_back({&pc.positions[cs.p], &pc.positions[cs.q]});
       len = std::max(len, (pc.positions[cs.q] - pc.positions[cs.p]).norm());
     }
-    if (segs.size() != tp.tow.size() - 1 || !(len > 0)) return false;
-    // In 3D, X lies on every segment's line (it is on all their planes).
+    if (segs.size() != tp.tow.size() - 1 || !(len > 0) || !(spread <= kMaxSpread * len)) return false;
+    // In 3D, X lies on every segment's line (it is on all their planes, up
+    // to the spread).
+    const double near = kMargin * len + 2 * spread;
     for (const auto& [a, b] : segs) {
-      if (!((x - *a).cross(*b - *a).norm() <= kMargin * len * (*b - *a).norm())) return false;
+      if (!((x - *a).cross(*b - *a).norm() <= near * (*b - *a).norm())) return false;
     }
     // The pieces at X: each long enough; every two segments cross at X (their
     // four pieces turn one way around it, in the order a, c, b, d), so no two
     // pieces share a direction.
     auto ray_len = [&](const Vec3& p) { return std::hypot(p[fr.ix] - x[fr.ix], p[fr.iy] - x[fr.iy]); };
     for (const auto& [a, b] : segs) {
-      if (!(ray_len(*a) > kMargin * len) || !(ray_len(*b) > kMargin * len)) return false;
+      if (!(ray_len(*a) > 2 * near) || !(ray_len(*b) > 2 * near)) return false;
     }
     for (size_t u = 0; u < segs.size(); ++u) {
       for (size_t w = u + 1; w < segs.size(); ++w) {
@@ -322,7 +334,7 @@ class Finder {
       if (std::binary_search(tp.seg.begin(), tp.seg.end(), std::array<int32_t, 2>{it->pair, it->seg})) continue;
       const PairCurves& po = pairs_[it->pair];
       const CurveSegment& so = po.segments[it->seg];
-      if (!(distance_2d(fr, x, po.positions[so.p], po.positions[so.q]) > kMargin * len)) return false;
+      if (!(distance_2d(fr, x, po.positions[so.p], po.positions[so.q]) > 2 * near)) return false;
     }
     return true;
   }

@@ -218,6 +218,38 @@ TEST(TriplePoints, PlainWeaveFullyConforming) {
   EXPECT_GT(expect_junctions_shared(r), 0u);
 }
 
+// The clipped plain weave: four-tow junctions whose triples differ by the
+// float rounding of the input (up to 2.5e-9 apart) are one point: of its 6
+// four-tow junctions (24 triples) 4 are shared, and the 2 that lie within
+// rounding of a segment's end (on the cut faces) fall back to per-tow
+// crossings: 24 crossing vertices, 48 unshared chain vertices (96 when
+// triples were clustered only where they coincide within 1e-9).
+TEST(TriplePoints, ClippedPlainWeaveMostlyConforming) {
+  const std::vector<Tow> tows = test::read_texgen_stl("plain_weave_2x2/clipped");
+  ASSERT_EQ(tows.size(), 4u);
+  const Outcome r = run(tows, 2);
+  const TriplePointSet set = find_triple_points(tows, r.det.pairs, usable_pairs(r.det));
+  EXPECT_EQ(set.candidates, 24);
+  EXPECT_EQ(set.rejected, 8);
+  size_t four = 0;
+  for (const TriplePoint& tp : set.points) four += tp.tow.size() == 4;
+  EXPECT_EQ(set.points.size(), 4u);
+  EXPECT_EQ(four, 4u);
+  for (const TowRepair& tr : r.rep.tows) EXPECT_EQ(tr.status, TowRepairStatus::kRepaired) << tr.message;
+  for (size_t t = 0; t < tows.size(); ++t) {
+    EXPECT_TRUE(test::repaired_tow_valid(tows[t], r.rep.tows[t].mesh, r.rep.tows[t].parent_triangle)) << "tow " << t;
+  }
+  int64_t unshared = 0;
+  for (size_t k = 0; k < r.rep.constraints.size(); ++k) {
+    const PairCurves& pc = r.det.pairs[r.rep.constraint_pair[k]];
+    const PairConstraints& c = r.rep.constraints[k];
+    EXPECT_TRUE(test::constraints_valid(pc, r.rep.tows[pc.tow_a].mesh, r.rep.tows[pc.tow_b].mesh, c));
+    unshared += c.unshared_a + c.unshared_b;
+  }
+  EXPECT_LE(unshared, 48);
+  EXPECT_EQ(expect_junctions_shared(r), set.points.size());
+}
+
 TEST(TriplePoints, TwillFullyConforming) {
   const std::vector<Tow> tows = test::read_texgen_stl("twill_2_2_4x4");
   ASSERT_FALSE(tows.empty());
