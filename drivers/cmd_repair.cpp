@@ -2,9 +2,12 @@
 //
 // Reads the inputs, detects the curves, repairs (parallel/repair.h), writes
 // the repaired RVE in HDF5 format version 2 (io/repair_store.h) with its .xmf,
+// with --resolve priority resolves the overlaps (parallel/resolve_stage.h) and
+// writes the resolved meshes instead, with their tie interfaces,
 // and optionally the report as JSON and one mesh file per tow. Exit code 3
 // (findings) when a tow's repair failed, a tow intersects itself, a pair was
-// skipped for either reason, or a curve is open; every other tow is written.
+// skipped for either reason, a curve is open, or a tow's resolution failed
+// (that tow is written repaired, unresolved); every other tow is written.
 //
 // Under mpirun with more than one rank, detection and repair are split over
 // the ranks (parallel/distributed.h); rank 0 alone reports and writes, and the
@@ -19,9 +22,12 @@
 #include "parallel/distributed.h"
 #include "parallel/mpi_context.h"
 #include "parallel/repair.h"
+#include "parallel/resolve_stage.h"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -42,6 +48,8 @@ struct RepairArgs {
   std::string quality = "all";
   double tolerance = 0.2;
   double max_aspect = 100;
+  std::string resolve = "none";
+  std::vector<std::string> priority_order;
 };
 
 // RepairOptions for --quality MODE: none (conforming only), snap (snap free
@@ -99,13 +107,64 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   progress.finish();
   if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
 
-  const nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect});
-  const std::string table = repair_table(rve, det, rep);
+  nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect});
+  std::string table = repair_table(rve, det, rep);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
+
+  // --resolve priority: every tow minus the tows that outrank it (parallel/resolve_stage.h).
+  io::RepairedRve out;
+  int64_t resolve_failed = 0;
+  if (a.resolve == "priority") {
+    t0 = std::chrono::steady_clock::now();
+    std::vector<std::string> names;
+    std::vector<Tow> meshes;
+    for (size_t t = 0; t < rve.tows.size(); ++t) {
+      names.push_back(rve.tows[t].name);
+      meshes.push_back(std::move(rep.tows[t].mesh));
+    }
+    parallel::ResolveStageResult res = parallel::resolve_priority_stage(
+        std::move(meshes), rep.constraints, parallel::priority_ranks(names, a.priority_order));
+    untimed["resolve"] = resolve_json(rve, res, a.resolve, a.priority_order);
+    resolve_failed = res.failed;
+    table += fmt::format("resolve priority: {} tows gave up volume, {} failed, tow volume fraction {} -> {}\n",
+                         std::count(res.changed.begin(), res.changed.end(), 1), res.failed,
+                         untimed["resolve"]["volume_fraction_before"].dump(),
+                         untimed["resolve"]["volume_fraction_after"].dump());
+    out.resolve_mode = a.resolve;
+    out.source_tow.resize(rve.tows.size());
+    std::vector<std::vector<int32_t>> parents(rve.tows.size()), sources(rve.tows.size());
+    for (size_t t = 0; t < rve.tows.size(); ++t) {
+      const PriorityResult& p = res.tows[t];
+      out.resolve_status.emplace_back(resolve_status_name(p.status));
+      if (!res.changed[t]) continue;
+      // parent_triangle through the tow each triangle came from; source_vertex:
+      // the input vertex of the tow's own kept vertices, -1 for borrowed ones.
+      for (const auto& [tow, f] : p.source_triangle) {
+        parents[t].push_back(rep.tows[tow].parent_triangle[f]);
+        out.source_tow[t].push_back(tow);
+      }
+      const std::vector<int32_t>& sv = rep.tows[t].source_vertex;
+      const int32_t input_nv = static_cast<int32_t>(rve.tows[t].vertices.size());
+      for (const auto& [tow, v] : p.source_vertex) {
+        sources[t].push_back(tow != static_cast<int32_t>(t) ? -1 : !sv.empty() ? sv[v] : v < input_nv ? v : -1);
+      }
+    }
+    for (size_t t = 0; t < rve.tows.size(); ++t) {
+      rep.tows[t].mesh = std::move(res.meshes[t]);
+      if (!res.changed[t]) continue;
+      rep.tows[t].parent_triangle = std::move(parents[t]);
+      rep.tows[t].source_vertex = std::move(sources[t]);
+    }
+    rep.constraints = parallel::map_constraints(rep.constraints, res.vertex_map);
+    for (parallel::ResolvedInterface& ri : res.interfaces) {
+      out.interfaces.push_back({ri.winner, ri.loser, std::move(ri.vertex_pairs)});
+    }
+    io_s.resolve = since(t0);
+    spdlog::info("resolved the overlaps in {:.3f} s ({} failed)", io_s.resolve, res.failed);
+  }
 
   // The repaired RVE takes the output meshes (moved: the input is not needed any more).
   t0 = std::chrono::steady_clock::now();
-  io::RepairedRve out;
   out.rve.domain = rve.domain;
   out.rve.periodic = rve.periodic;
   out.rve.units = rve.units;
@@ -155,10 +214,10 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   const int64_t failed = rep.failed_tows();
   const int64_t open = det.curves() - det.closed_curves();
   const int64_t skipped = static_cast<int64_t>(rep.skipped_pairs.size()) - rep.contact_pairs;
-  if (failed > 0 || !det.self_intersections.empty() || skipped > 0 || open > 0) {
-    spdlog::warn("{} tows failed to repair, {} self-intersecting tows, {} pairs skipped, {} open curves "
-                 "(see the report)",
-                 failed, det.self_intersections.size(), skipped, open);
+  if (failed > 0 || !det.self_intersections.empty() || skipped > 0 || open > 0 || resolve_failed > 0) {
+    spdlog::warn("{} tows failed to repair, {} self-intersecting tows, {} pairs skipped, {} open curves, "
+                 "{} tows failed to resolve (written repaired, unresolved; see the report)",
+                 failed, det.self_intersections.size(), skipped, open, resolve_failed);
     return kExitFindings;
   }
   return kExitOk;
@@ -194,6 +253,19 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   sub->add_option("--max-aspect", args->max_aspect, "Report the output triangles above this aspect ratio")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  sub->add_option("--resolve", args->resolve,
+                  "Overlap resolution after the repair: none (conforming only), priority (each tow gives up "
+                  "its overlap with the tows that outrank it and takes their surface there, so tows touch "
+                  "along a shared interface; /interfaces of the HDF5 file holds the tie vertex pairs). "
+                  "split is not available from the CLI yet")
+      ->check(CLI::IsMember({"none", "priority"}))
+      ->capture_default_str();
+  sub->add_option("--priority-order", args->priority_order,
+                  "Comma-separated tow-name substrings in winning order (e.g. binder,weft,warp): a tow "
+                  "matching an earlier substring outranks one matching a later one or none; ties by input "
+                  "index (lower wins). Default: input order")
+      ->delimiter(',')
+      ->check([](const std::string& s) { return s.empty() ? std::string("empty name substring") : std::string(); });
   return [args, &g] { return run_repair(*args, g); };
 }
 

@@ -142,9 +142,56 @@ nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
                     {"repair_improve_check", rep.improvement.check_seconds},
                     {"repair_quality", r.quality},
                     {"repair", r.total},
+                    {"resolve", io.resolve},
                     {"write", io.write},
-                    {"total", io.read + d.total + r.total + io.write}};
+                    {"total", io.read + d.total + r.total + io.resolve + io.write}};
   return j;
+}
+
+nlohmann::json resolve_json(const Rve& input, const parallel::ResolveStageResult& res, const std::string& mode,
+                            const std::vector<std::string>& priority_order) {
+  using nlohmann::json;
+  json tows = json::array();
+  double before = 0, after = 0;
+  for (size_t t = 0; t < res.tows.size(); ++t) {
+    const PriorityResult& p = res.tows[t];
+    before += res.volume_before[t];
+    after += res.volume_after[t];
+    tows.push_back({{"tow", t},
+                    {"name", t < input.tows.size() ? input.tows[t].name : std::string()},
+                    {"rank", res.rank[t]},
+                    {"status", resolve_status_name(p.status)},
+                    {"message", p.message},
+                    {"winners", p.winners},
+                    {"resolved", res.changed[t] != 0},
+                    {"volume_before", finite_or_null(res.volume_before[t])},
+                    {"volume_after", finite_or_null(res.volume_after[t])},
+                    {"volume_given_up", finite_or_null(res.volume_before[t] - res.volume_after[t])},
+                    {"borrowed_triangles", p.borrowed_triangles},
+                    {"removed_triangles", p.removed_triangles}});
+  }
+  json pairs = json::array();
+  for (const parallel::ResolvedInterface& ri : res.interfaces) {
+    const PriorityResult& p = res.tows[ri.loser];
+    pairs.push_back({{"winner", ri.winner},
+                     {"loser", ri.loser},
+                     {"interface_vertex_pairs", ri.vertex_pairs.size()},
+                     {"unmapped_vertices", ri.unmapped},
+                     {"overlap_volume", p.winners.size() == 1 ? finite_or_null(p.overlap_volume) : json(nullptr)}});
+  }
+  const Box3& d = input.domain;
+  const double dv = d.empty() ? 0.0 : (d.max - d.min).prod();
+  auto fraction = [&](double v) { return dv > 0 ? finite_or_null(v / dv) : json(nullptr); };
+  return {{"mode", mode},
+          {"priority_order", priority_order},
+          {"domain_volume", finite_or_null(dv)},
+          {"tow_volume_before", finite_or_null(before)},
+          {"tow_volume_after", finite_or_null(after)},
+          {"volume_fraction_before", fraction(before)},
+          {"volume_fraction_after", fraction(after)},
+          {"failed_tows", res.failed},
+          {"tows", tows},
+          {"pairs", pairs}};
 }
 
 std::string repair_table(const Rve& input, const parallel::DetectResult& det,

@@ -4,6 +4,7 @@
 #include "core/rve.h"
 #include "parallel/detect.h"
 #include "parallel/repair.h"
+#include "parallel/resolve_stage.h"
 
 #include <nlohmann/json.hpp>
 
@@ -14,6 +15,7 @@ namespace rve::cli {
 struct RepairStageSeconds {
   double read = 0;   // reading the inputs
   double write = 0;  // HDF5 (and exports)
+  double resolve = 0;  // the resolve stage (0 without --resolve)
 };
 
 // What the quality part of the report says beside the figures.
@@ -38,9 +40,22 @@ nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResul
 
 // `untimed` with timings_s added: read, the detection stages (bvh, broad,
 // self, narrow, curves, depth, detect), repair_gather, repair_embed,
-// repair_constraints, repair_improve, repair_quality, repair, write, total.
+// repair_constraints, repair_improve, repair_quality, repair, resolve, write, total.
 nlohmann::json with_timings(nlohmann::json untimed, const parallel::DetectResult& det,
                             const parallel::RepairResult& rep, const RepairStageSeconds& io_seconds);
+
+// The "resolve" object of the report (`--resolve priority`): mode,
+// priority_order, domain_volume, tow_volume_before / tow_volume_after (sums
+// over the tows), volume_fraction_before / _after (those over the domain
+// box's volume; null when the box is empty or flat), failed_tows,
+// tows[...] (per tow: tow, name, rank, status, message, winners,
+// volume_before, volume_after, volume_given_up, borrowed_triangles,
+// removed_triangles, resolved: 1 when its output is the resolved mesh) and
+// pairs[...] (per tie interface: winner, loser, interface_vertex_pairs,
+// unmapped_vertices, overlap_volume: the volume the loser gave up when the
+// winner is its only winner, else null: the loser gave up the union).
+nlohmann::json resolve_json(const Rve& input, const parallel::ResolveStageResult& res, const std::string& mode,
+                            const std::vector<std::string>& priority_order);
 
 // A short human summary.
 std::string repair_table(const Rve& input, const parallel::DetectResult& det,

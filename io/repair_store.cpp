@@ -4,6 +4,7 @@
 #include "io/atomic_file.h"
 #include "io/curves_store.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <limits>
 #include <optional>
@@ -16,6 +17,12 @@ namespace {
 
 constexpr const char* kConstraints = "/constraints";
 constexpr const char* kReport = "/report";
+constexpr const char* kInterfaces = "/interfaces";
+
+std::string interface_group(const TieInterface& t, size_t num_tows) {
+  const int32_t a = std::min(t.winner, t.loser), b = std::max(t.winner, t.loser);
+  return std::string(kInterfaces) + "/" + tow_group_name(a, num_tows) + "_" + tow_group_name(b, num_tows);
+}
 
 std::string pair_group(const PairConstraints& c, size_t num_tows) {
   return std::string(kConstraints) + "/" + tow_group_name(c.tow_a, num_tows) + "_" +
@@ -35,6 +42,37 @@ void validate(const std::string& path, const RepairedRve& r) {
   }
   if (!r.source_vertex.empty() && r.source_vertex.size() != n) {
     bad(path, "repaired RVE: source_vertex does not match the " + std::to_string(n) + " tows");
+  }
+  if (!r.source_tow.empty() && r.source_tow.size() != n) {
+    bad(path, "repaired RVE: source_tow does not match the " + std::to_string(n) + " tows");
+  }
+  if (r.resolve_mode.empty() && (!r.resolve_status.empty() || !r.interfaces.empty())) {
+    bad(path, "repaired RVE: resolve_status or interfaces without a resolve mode");
+  }
+  if (!r.resolve_mode.empty() && r.resolve_status.size() != n) {
+    bad(path, "repaired RVE: resolve_status does not match the " + std::to_string(n) + " tows");
+  }
+  for (size_t k = 0; k < r.interfaces.size(); ++k) {
+    const TieInterface& ti = r.interfaces[k];
+    if (ti.winner < 0 || ti.loser < 0 || ti.winner == ti.loser || static_cast<size_t>(ti.winner) >= n ||
+        static_cast<size_t>(ti.loser) >= n) {
+      bad(path, "interface " + std::to_string(k) + " names tows " + std::to_string(ti.winner) + ", " +
+                    std::to_string(ti.loser));
+    }
+    auto key = [](const TieInterface& x) {
+      return std::pair(std::min(x.winner, x.loser), std::max(x.winner, x.loser));
+    };
+    if (k > 0 && key(r.interfaces[k - 1]) >= key(ti)) {
+      bad(path, "interfaces are not sorted by tow pair at " + std::to_string(k));
+    }
+    const int64_t nw = static_cast<int64_t>(r.rve.tows[ti.winner].vertices.size());
+    const int64_t nl = static_cast<int64_t>(r.rve.tows[ti.loser].vertices.size());
+    for (const auto& [w, l] : ti.vertex_pairs) {
+      if (w < 0 || w >= nw || l < 0 || l >= nl) {
+        bad(path, "interface of tows " + std::to_string(ti.winner) + " and " + std::to_string(ti.loser) +
+                      ": vertex index out of range");
+      }
+    }
   }
   for (size_t i = 0; i < n; ++i) {
     const Tow& t = r.rve.tows[i];
@@ -59,8 +97,19 @@ void validate(const std::string& path, const RepairedRve& r) {
                       std::to_string(t.triangles.size()) + " triangles",
                   {.file = path, .tow = t.name});
     }
+    const bool has_source_tow = !r.source_tow.empty() && !r.source_tow[i].empty();
+    if (has_source_tow && r.source_tow[i].size() != par.size()) {
+      throw Error("source_tow holds " + std::to_string(r.source_tow[i].size()) + " entries for " +
+                      std::to_string(par.size()) + " triangles",
+                  {.file = path, .tow = t.name});
+    }
     for (size_t f = 0; f < par.size(); ++f) {
-      if (par[f] < 0 || par[f] >= r.input_triangles[i]) {
+      const int32_t st = has_source_tow ? r.source_tow[i][f] : static_cast<int32_t>(i);
+      if (st < 0 || static_cast<size_t>(st) >= n) {
+        throw Error("source tow " + std::to_string(st) + " out of range",
+                    {.file = path, .tow = t.name, .element = int64_t(f), .element_kind = "triangle"});
+      }
+      if (par[f] < 0 || par[f] >= r.input_triangles[st]) {
         throw Error("parent triangle " + std::to_string(par[f]) + " out of range",
                     {.file = path, .tow = t.name, .element = int64_t(f), .element_kind = "triangle"});
       }
@@ -112,6 +161,20 @@ void write_constraints(H5File& f, const std::vector<PairConstraints>& cs, size_t
     f.write_dataset(g + "/chain_a", c.chain_a.data(), c.chain_a.size(), 0);
     f.write_dataset(g + "/chain_offsets_b", c.chain_offsets_b.data(), c.chain_offsets_b.size(), 0);
     f.write_dataset(g + "/chain_b", c.chain_b.data(), c.chain_b.size(), 0);
+  }
+}
+
+void write_interfaces(H5File& f, const RepairedRve& r, size_t num_tows) {
+  f.create_group(kInterfaces);
+  f.write_attribute(kInterfaces, "mode", r.resolve_mode);
+  f.write_attribute<int64_t>(kInterfaces, "num_pairs", static_cast<int64_t>(r.interfaces.size()));
+  for (const TieInterface& ti : r.interfaces) {
+    const std::string g = interface_group(ti, num_tows);
+    f.create_group(g);
+    f.write_attribute<int32_t>(g, "winner", ti.winner);
+    f.write_attribute<int32_t>(g, "loser", ti.loser);
+    f.write_dataset(g + "/vertex_pairs", ti.vertex_pairs.empty() ? nullptr : ti.vertex_pairs.data()->data(),
+                    ti.vertex_pairs.size(), 2);
   }
 }
 
@@ -193,11 +256,17 @@ void write_repaired_hdf5(const std::string& path, const RepairedRve& r,
         const std::vector<int32_t>& sv = r.source_vertex[i];
         f.write_dataset(g + "/source_vertex", sv.data(), sv.size(), 0, ds);
       }
+      if (!r.source_tow.empty() && !r.source_tow[i].empty()) {
+        const std::vector<int32_t>& st = r.source_tow[i];
+        f.write_dataset(g + "/source_tow", st.data(), st.size(), 0, ds);
+      }
       f.write_attribute<int64_t>(g, "input_triangles", r.input_triangles[i]);
       f.write_attribute(g, "repair_status", r.repair_status[i]);
+      if (!r.resolve_mode.empty()) f.write_attribute(g, "resolve_status", r.resolve_status[i]);
     }
     extra = write_curves_group(f, pairs);
     write_constraints(f, r.constraints, n);
+    if (!r.resolve_mode.empty()) write_interfaces(f, r, n);
     f.write_string_dataset(kReport, r.report_json);
     f.close();
   } catch (const Error& e) {
@@ -244,6 +313,35 @@ RepairedRve read_repaired_hdf5(const std::string& path) {
     r.input_triangles.push_back(read_scalar<int64_t>(f, g, "input_triangles"));
     if (!f.has_attribute(g, "repair_status")) bad(path, "missing attribute 'repair_status' of '" + g + "'");
     r.repair_status.push_back(f.read_string_attribute(g, "repair_status"));
+    r.source_tow.push_back(f.is_dataset(g + "/source_tow") ? read_vector<int32_t>(f, g + "/source_tow")
+                                                           : std::vector<int32_t>());
+  }
+  if (f.is_group(kInterfaces)) {
+    if (!f.has_attribute(kInterfaces, "mode")) bad(path, "missing attribute 'mode' of '/interfaces'");
+    r.resolve_mode = f.read_string_attribute(kInterfaces, "mode");
+    for (size_t i = 0; i < n; ++i) {
+      const std::string g = tow_group_path(i, n);
+      if (!f.has_attribute(g, "resolve_status")) bad(path, "missing attribute 'resolve_status' of '" + g + "'");
+      r.resolve_status.push_back(f.read_string_attribute(g, "resolve_status"));
+    }
+    const int64_t ni = read_scalar<int64_t>(f, kInterfaces, "num_pairs");
+    const std::vector<std::string> inames = f.list_group(kInterfaces);
+    if (ni < 0 || static_cast<size_t>(ni) != inames.size()) {
+      bad(path, "group '/interfaces' holds " + std::to_string(inames.size()) +
+                    " members but its num_pairs is " + std::to_string(ni));
+    }
+    for (const std::string& name : inames) {
+      const std::string g = std::string(kInterfaces) + "/" + name;
+      TieInterface ti;
+      ti.winner = read_scalar<int32_t>(f, g, "winner");
+      ti.loser = read_scalar<int32_t>(f, g, "loser");
+      if (ti.winner < 0 || ti.loser < 0 || static_cast<size_t>(std::max(ti.winner, ti.loser)) >= n ||
+          ti.winner == ti.loser || interface_group(ti, n) != g) {
+        bad(path, "group '" + g + "' names tows " + std::to_string(ti.winner) + ", " + std::to_string(ti.loser));
+      }
+      ti.vertex_pairs = read_pairs(f, g + "/vertex_pairs");
+      r.interfaces.push_back(std::move(ti));
+    }
   }
   if (!f.is_group(kConstraints)) bad(path, "missing group '/constraints'");
   const int64_t np = read_scalar<int64_t>(f, kConstraints, "num_pairs");

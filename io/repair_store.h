@@ -9,17 +9,30 @@
 //                             repaired tow, plus
 //   parent_triangle           int32 [M]: the input triangle each output triangle
 //                             came from (original vertices keep their indices;
-//                             new vertices come after them)
+//                             new vertices come after them); with source_tow, a
+//                             triangle of the input tow source_tow[f]
+//   source_tow                int32 [M], optional (written for tows changed by
+//                             `repair --resolve`): the tow each output triangle
+//                             came from: the tow itself, or the winner whose
+//                             surface it borrowed (reversed), so parent_triangle
+//                             is in [0, input_triangles of that tow)
 //   source_vertex             int32 [N], optional: the input vertex each output
 //                             vertex is, -1 for a new (curve) vertex; written
 //                             when the quality stage renumbered the vertices
 //                             (a free vertex snapped into a curve vertex is
-//                             gone, the others keep their order)
+//                             gone, the others keep their order) or `--resolve`
+//                             changed the tow (a vertex borrowed from a winner
+//                             is -1 too)
 //   @input_triangles          int64 scalar: the input tow's triangle count, so
 //                             every parent is in [0, input_triangles)
 //   @repair_status            string scalar: "repaired", "untouched" (no usable
 //                             pair touches it), "refused" (self-intersecting)
 //                             or "failed" (the tow is the input, unchanged)
+//   @resolve_status           string scalar, optional (with /interfaces):
+//                             "resolved" (it gave up its overlap with the tows
+//                             that outrank it, or no tow outranks it), or the
+//                             failure (core/resolve.h resolve_status_name): the
+//                             tow is then the repaired, unresolved mesh
 // /curves                     the detection curves (io/curves_store.h)
 // /constraints                group
 //   @num_pairs                int64 scalar
@@ -36,6 +49,20 @@
 //     chain_offsets_b, chain_b  the same on tow b (the lengths may differ from
 //                             a's: crossings with curves of other pairs, see
 //                             core/constraints.h)
+//                             After `--resolve`, the indices are those of the
+//                             output meshes; vertices a resolved tow no longer
+//                             has are left out of vertex_pairs and the chains.
+// /interfaces                 group, optional: written by `repair --resolve`
+//   @mode                     string scalar: "priority"
+//   @num_pairs                int64 scalar
+//   /interfaces/<a>_<b>       one group per resolved pair (a < b, named as the
+//                             constraint groups): the loser gave up its overlap
+//                             with the winner and took the winner's surface
+//                             there, so the two tows touch along it
+//     @winner, @loser         int32 scalars (a and b in some order)
+//     vertex_pairs            int32 K x 2: (winner vertex, loser vertex), the
+//                             same coordinates bit for bit; sorted. The tie
+//                             constraints of an FE model.
 // /report                     string dataset (scalar, fixed length, UTF-8): the
 //                             detection and repair report as JSON, without
 //                             timings (so the file does not depend on them)
@@ -52,6 +79,7 @@
 #include "core/rve.h"
 #include "io/h5_store.h"
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -59,6 +87,12 @@
 namespace rve::io {
 
 inline constexpr int32_t kRepairedFormatVersion = 2;
+
+// One resolved pair of /interfaces.
+struct TieInterface {
+  int32_t winner = -1, loser = -1;
+  std::vector<std::array<int32_t, 2>> vertex_pairs;  // (winner vertex, loser vertex), sorted
+};
 
 struct RepairedRve {
   Rve rve;  // the output tows, domain, units, provenance
@@ -69,6 +103,11 @@ struct RepairedRve {
   std::vector<std::string> repair_status;             // #tows
   std::vector<PairConstraints> constraints;           // sorted by (tow_a, tow_b)
   std::string report_json;                            // may be empty
+  // Overlap resolution (`repair --resolve`); all empty without it.
+  std::vector<std::vector<int32_t>> source_tow;       // empty, or #tows; each empty or #triangles
+  std::string resolve_mode;                           // empty: no /interfaces group
+  std::vector<std::string> resolve_status;            // empty, or #tows (needs resolve_mode)
+  std::vector<TieInterface> interfaces;               // sorted by (min, max) tow
 };
 
 // The /curves group as stored (io/curves_store.h).

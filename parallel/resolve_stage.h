@@ -1,0 +1,78 @@
+// The overlap-resolution stage of `rverepair repair --resolve priority`
+// (issue 7): after repair() (and its quality stage), every tow becomes itself
+// minus the union of the tows that outrank it (core/resolve.h
+// resolve_priority_tow), one TBB task per tow, with the triangle trees of the
+// tows in a pair built once and shared.
+//
+// Ranks: lower rank wins; equal ranks: lower index wins (core/resolve.h).
+// priority_ranks turns a list of name substrings into ranks.
+//
+// Output numbering: a resolved tow's vertices are numbered as its
+// PriorityResult (its own kept vertices first, ascending, then the borrowed
+// winner vertices); vertex_map maps the repaired numbering to that one, so
+// the conforming constraints and the winners' side of the tie interfaces can
+// be renumbered. A tow whose resolution failed keeps its repaired mesh (and
+// its numbering); it then still overlaps its winners, and its status says so.
+//
+// Determinism: every task writes its own slot, the interfaces are sorted; the
+// result is identical at any thread count.
+#pragma once
+
+#include "core/constraints.h"
+#include "core/resolve.h"
+#include "core/rve.h"
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace rve::parallel {
+
+// #names ranks: the index of the first substring of `order` that the name
+// contains, order.size() for a name that contains none. Empty `order`: all 0
+// (input order decides). Empty substrings are not allowed (rve::Error).
+std::vector<int32_t> priority_ranks(const std::vector<std::string>& names,
+                                    const std::vector<std::string>& order);
+
+// The tie interface of one resolved pair: the loser borrowed the winner's
+// surface there; the same coordinates bit for bit on both sides.
+struct ResolvedInterface {
+  int32_t winner = -1, loser = -1;
+  // (winner vertex, loser vertex), both in the output numbering; sorted.
+  std::vector<std::array<int32_t, 2>> vertex_pairs;
+  // Interface vertices of the winner that its own output no longer has
+  // (expected 0, see core/resolve.h "Why this is consistent"); left out.
+  int64_t unmapped = 0;
+};
+
+struct ResolveStageResult {
+  std::vector<PriorityResult> tows;  // #tows, by loser index (mesh moved out into `meshes`)
+  std::vector<int32_t> rank;         // #tows, as used
+  std::vector<uint8_t> changed;      // #tows: 1 when the output is the resolved mesh (it lost volume)
+  std::vector<Tow> meshes;           // #tows: the output meshes (resolved, or the repaired one)
+  // #tows: repaired vertex -> output vertex, -1 where it is gone; empty for an
+  // unchanged tow (identity).
+  std::vector<std::vector<int32_t>> vertex_map;
+  std::vector<double> volume_before;          // #tows: of the repaired mesh
+  std::vector<double> volume_after;           // #tows: of the output mesh (the repaired one unless changed)
+  std::vector<ResolvedInterface> interfaces;  // sorted by (min(winner, loser), max(...))
+  int64_t failed = 0;                         // tows whose resolution failed
+  double seconds = 0;
+};
+
+// Resolves every tow of `repaired` (the repaired meshes, #T, moved from)
+// against the tows that outrank it along `constraints` (RepairResult's).
+// rank: #T. Runs on the current TBB arena. Throws rve::Error like
+// resolve_priority_tow (rank or constraint indices out of range).
+ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
+                                          const std::vector<PairConstraints>& constraints,
+                                          const std::vector<int32_t>& rank);
+
+// The constraints renumbered through `vertex_map` (ResolveStageResult's):
+// vertex pairs with a vertex gone are dropped, chain vertices gone are
+// dropped from their chains (the offsets follow).
+std::vector<PairConstraints> map_constraints(const std::vector<PairConstraints>& constraints,
+                                             const std::vector<std::vector<int32_t>>& vertex_map);
+
+}  // namespace rve::parallel
