@@ -123,9 +123,9 @@ EmbedInput gather_tow(const std::vector<PairCurves>& pairs, const std::vector<To
     std::vector<int32_t>& out = local[s.pair].triple_point[s.side];
     out.assign(tp.size(), -1);
     for (size_t u = 0; u < tp.size(); ++u) {
-      for (size_t q = 0; q < mine.size(); ++q) {
-        if (mine[q][0] == tp[u][1]) out[u] = triple_local[q];
-      }
+      // mine is sorted by triple (find_triples adds them in triple order).
+      auto it = std::lower_bound(mine.begin(), mine.end(), std::array<int32_t, 2>{tp[u][1], -1});
+      if (it != mine.end() && (*it)[0] == tp[u][1]) out[u] = triple_local[it - mine.begin()];
     }
   }
   for (const TowSide& s : sides) {
