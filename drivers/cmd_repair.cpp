@@ -49,8 +49,18 @@ struct RepairArgs {
   double tolerance = 0.2;
   double max_aspect = 100;
   std::string resolve = "none";
-  std::vector<std::string> priority_order;
+  std::string priority_order;  // comma-separated name substrings
 };
+
+// The substrings of --priority-order (none when empty).
+std::vector<std::string> split_commas(const std::string& s) {
+  std::vector<std::string> out;
+  if (s.empty()) return out;
+  size_t b = 0;
+  for (size_t e; (e = s.find(',', b)) != std::string::npos; b = e + 1) out.push_back(s.substr(b, e - b));
+  out.push_back(s.substr(b));
+  return out;
+}
 
 // RepairOptions for --quality MODE: none (conforming only), snap (snap free
 // vertices into curve vertices), improve (flips and smoothing), all.
@@ -116,6 +126,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   int64_t resolve_failed = 0;
   if (a.resolve == "priority") {
     t0 = std::chrono::steady_clock::now();
+    const std::vector<std::string> order = split_commas(a.priority_order);
     std::vector<std::string> names;
     std::vector<Tow> meshes;
     for (size_t t = 0; t < rve.tows.size(); ++t) {
@@ -123,8 +134,8 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       meshes.push_back(std::move(rep.tows[t].mesh));
     }
     parallel::ResolveStageResult res = parallel::resolve_priority_stage(
-        std::move(meshes), rep.constraints, parallel::priority_ranks(names, a.priority_order));
-    untimed["resolve"] = resolve_json(rve, res, a.resolve, a.priority_order);
+        std::move(meshes), rep.constraints, parallel::priority_ranks(names, order));
+    untimed["resolve"] = resolve_json(rve, res, a.resolve, order);
     resolve_failed = res.failed;
     table += fmt::format("resolve priority: {} tows gave up volume, {} failed, tow volume fraction {} -> {}\n",
                          std::count(res.changed.begin(), res.changed.end(), 1), res.failed,
@@ -264,8 +275,12 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
                   "Comma-separated tow-name substrings in winning order (e.g. binder,weft,warp): a tow "
                   "matching an earlier substring outranks one matching a later one or none; ties by input "
                   "index (lower wins). Default: input order")
-      ->delimiter(',')
-      ->check([](const std::string& s) { return s.empty() ? std::string("empty name substring") : std::string(); });
+      ->check([](const std::string& s) {
+        for (const std::string& x : split_commas(s)) {
+          if (x.empty()) return std::string("empty name substring in '" + s + "'");
+        }
+        return std::string();
+      });
   return [args, &g] { return run_repair(*args, g); };
 }
 

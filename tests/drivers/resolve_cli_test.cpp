@@ -1,0 +1,192 @@
+// `rverepair repair --resolve priority` on a constructed case of three boxes
+// written as STL files: a unit cube a, a flat box b through its face x = 1 and
+// a thin box c through its top face, with b and c crossing inside a. All
+// coordinates are dyadic (exact in STL's float32). The overlaps are boxes, so
+// the volume each tow gives up is known exactly:
+//   default order (input order: a, b, c): b gives up b n a = 0.5 x 0.5 x 0.25;
+//   c gives up c n (a u b) = c n a = 0.375 x 0.125 x 0.5 (b n c lies inside
+//   a); a keeps its shape.
+//   --priority-order box_c (c first, then a and b by index): a gives up
+//   a n c; b gives up b n (a u c) = b n a.
+// Checked on every output: the HDF5 file reads back (its validation covers
+// parent_triangle / source_tow ranges), every tow is closed, manifold,
+// consistently oriented and outward (core/validate.h), each tie interface
+// pairs vertices with the same coordinate bits, `rverepair detect` on the
+// output finds no intersecting pair, the report's volumes and volume
+// fractions match the analytic values, and the HDF5 bytes are the same at
+// 1 and 2 threads.
+#include "core/validate.h"
+#include "io/mesh_formats.h"
+#include "io/repair_store.h"
+#include "cli_run.h"
+#include "io_test_util.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <sys/wait.h>
+#include <vector>
+
+namespace rve {
+namespace {
+
+namespace fs = std::filesystem;
+
+int run_cli(const std::string& args) {
+  const std::string cmd = std::string(RVE_CLI) + " -q " + args + " > /dev/null 2>&1";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::vector<Tow> three_boxes() {
+  return {test::make_cube(Vec3(0, 0, 0), 1.0, "box_a"),
+          test::make_box(Vec3(0.5, 0.25, 0.375), Vec3(1.5, 0.75, 0.625), "box_b"),
+          test::make_box(Vec3(0.3125, 0.4375, 0.5), Vec3(0.6875, 0.5625, 1.375), "box_c")};
+}
+
+constexpr double kVolA = 1.0, kVolB = 1.0 * 0.5 * 0.25, kVolC = 0.375 * 0.125 * 0.875;
+constexpr double kDomain = 1.5 * 1.0 * 1.375;  // the tows' bounds (STL inputs carry no cell)
+constexpr double kAB = 0.5 * 0.5 * 0.25, kAC = 0.375 * 0.125 * 0.5;
+
+std::string write_case(const test::TempDir& dir) {
+  const std::vector<Tow> tows = three_boxes();
+  fs::create_directories(dir.file("in"));
+  for (size_t t = 0; t < tows.size(); ++t) {
+    io::write_mesh_file(dir.file("in/" + tows[t].name + ".stl"), tows[t], io::MeshFormat::kStl);
+  }
+  return dir.file("in");
+}
+
+// Every invariant of the header comment on `out`; given_up: #3 expected
+// volumes each tow gives up.
+void check_resolved(const test::TempDir& dir, const std::string& out, const nlohmann::json& j,
+                    const std::vector<double>& given_up) {
+  const io::RepairedRve r = io::read_repaired_hdf5(out);
+  ASSERT_EQ(r.rve.tows.size(), 3u);
+  EXPECT_EQ(r.resolve_mode, "priority");
+  ASSERT_EQ(r.resolve_status.size(), 3u);
+  for (size_t t = 0; t < 3; ++t) {
+    EXPECT_EQ(r.resolve_status[t], "resolved") << t;
+    const TowValidation v = validate_tow(r.rve.tows[t]);
+    EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward) << "tow " << t;
+    const double volume[3] = {kVolA, kVolB, kVolC};
+    EXPECT_NEAR(v.volume, volume[t] - given_up[t], 1e-9) << "tow " << t;
+    // A tow that gave up volume borrowed triangles of another tow.
+    const bool lost = given_up[t] > 0;
+    EXPECT_EQ(!r.source_tow[t].empty(), lost) << "tow " << t;
+    if (lost) {
+      int64_t borrowed = 0;
+      for (int32_t s : r.source_tow[t]) borrowed += s != static_cast<int32_t>(t);
+      EXPECT_GT(borrowed, 0) << "tow " << t;
+    }
+  }
+  // Tie interfaces: one per (winner, loser) that share surface, same bits on both sides.
+  int64_t losers_with_interface = 0;
+  for (const io::TieInterface& ti : r.interfaces) {
+    EXPECT_GT(given_up[ti.loser], 0) << ti.winner << " " << ti.loser;
+    EXPECT_FALSE(ti.vertex_pairs.empty());
+    for (const auto& [w, l] : ti.vertex_pairs) {
+      ASSERT_TRUE(r.rve.tows[ti.winner].vertices[w] == r.rve.tows[ti.loser].vertices[l])
+          << ti.winner << ":" << w << " " << ti.loser << ":" << l;
+    }
+  }
+  for (size_t t = 0; t < 3; ++t) {
+    bool found = false;
+    for (const io::TieInterface& ti : r.interfaces) found = found || ti.loser == static_cast<int32_t>(t);
+    losers_with_interface += found;
+    EXPECT_EQ(found, given_up[t] > 0) << "tow " << t;
+  }
+  EXPECT_EQ(losers_with_interface, 2);
+  // The report.
+  const nlohmann::json& res = j["resolve"];
+  EXPECT_EQ(res["mode"], "priority");
+  EXPECT_EQ(res["failed_tows"], 0);
+  const double before = kVolA + kVolB + kVolC, after = before - given_up[0] - given_up[1] - given_up[2];
+  EXPECT_NEAR(res["domain_volume"].get<double>(), kDomain, 1e-12);
+  EXPECT_NEAR(res["tow_volume_before"].get<double>(), before, 1e-9);
+  EXPECT_NEAR(res["tow_volume_after"].get<double>(), after, 1e-9);
+  EXPECT_NEAR(res["volume_fraction_before"].get<double>(), before / kDomain, 1e-9);
+  EXPECT_NEAR(res["volume_fraction_after"].get<double>(), after / kDomain, 1e-9);
+  ASSERT_EQ(res["tows"].size(), 3u);
+  for (size_t t = 0; t < 3; ++t) {
+    const nlohmann::json& jt = res["tows"][t];
+    EXPECT_EQ(jt["status"], "resolved");
+    EXPECT_EQ(jt["resolved"], given_up[t] > 0);
+    EXPECT_NEAR(jt["volume_given_up"].get<double>(), given_up[t], 1e-9) << "tow " << t;
+  }
+  // The resolved RVE has no intersecting pair left (the tows touch).
+  const std::string dj = dir.file(fs::path(out).stem().string() + "_detect.json");
+  EXPECT_EQ(run_cli("detect " + out + " --json " + dj), 0);
+  const nlohmann::json d = test::read_json_file(dj);
+  EXPECT_EQ(d["tows"], 3);
+  EXPECT_EQ(d["intersecting_pairs"], 0) << d.dump();
+}
+
+TEST(ResolveCli, PriorityInputOrderAnalyticVolumes) {
+  test::TempDir dir("resolve_cli_priority");
+  const std::string in = write_case(dir);
+  for (const char* quality : {"all", "none"}) {
+    SCOPED_TRACE(quality);
+    const std::string out = dir.file(std::string("o_") + quality + ".h5");
+    const std::string js = dir.file(std::string("r_") + quality + ".json");
+    ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + js + " --resolve priority --quality " + quality), 0);
+    const nlohmann::json j = test::read_json_file(js);
+    check_resolved(dir, out, j, {0.0, kAB, kAC});
+    // b's only winner is a: the pair's overlap is b n a.
+    bool ab = false;
+    for (const nlohmann::json& p : j["resolve"]["pairs"]) {
+      if (p["winner"] == 0 && p["loser"] == 1) {
+        ab = true;
+        EXPECT_NEAR(p["overlap_volume"].get<double>(), kAB, 1e-9);
+      }
+    }
+    EXPECT_TRUE(ab);
+  }
+}
+
+TEST(ResolveCli, PriorityOrderByName) {
+  test::TempDir dir("resolve_cli_order");
+  const std::string in = write_case(dir);
+  const std::string out = dir.file("o.h5"), js = dir.file("r.json");
+  ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + js + " --resolve priority --priority-order box_c"), 0);
+  const nlohmann::json j = test::read_json_file(js);
+  EXPECT_EQ(j["resolve"]["tows"][2]["rank"], 0);
+  EXPECT_EQ(j["resolve"]["tows"][0]["rank"], 1);
+  check_resolved(dir, out, j, {kAC, kAB, 0.0});
+}
+
+TEST(ResolveCli, SameBytesAtOneAndTwoThreads) {
+  test::TempDir dir("resolve_cli_threads");
+  const std::string in = write_case(dir);
+  for (int t : {1, 2}) {
+    const std::string s = std::to_string(t);
+    ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("o" + s + ".h5") + " --resolve priority -t " + s), 0);
+  }
+  const std::string h1 = test::read_bytes(dir.file("o1.h5")), h2 = test::read_bytes(dir.file("o2.h5"));
+  EXPECT_FALSE(h1.empty());
+  EXPECT_TRUE(h1 == h2) << "HDF5 files differ (" << h1.size() << " and " << h2.size() << " bytes)";
+}
+
+TEST(ResolveCli, NoneIsTheDefaultAndSplitIsRefused) {
+  test::TempDir dir("resolve_cli_none");
+  const std::string in = write_case(dir);
+  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("o.h5") + " --json " + dir.file("r.json")), 0);
+  const nlohmann::json j = test::read_json_file(dir.file("r.json"));
+  EXPECT_FALSE(j.contains("resolve"));
+  const io::RepairedRve r = io::read_repaired_hdf5(dir.file("o.h5"));
+  EXPECT_TRUE(r.resolve_mode.empty());
+  EXPECT_TRUE(r.interfaces.empty());
+  // Without resolution the tows still overlap.
+  EXPECT_EQ(run_cli("detect " + dir.file("o.h5") + " --json " + dir.file("d.json")), 0);
+  EXPECT_GT(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);
+  EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("s.h5") + " --resolve split"), 1);  // usage error
+  EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("s.h5") + " --resolve priority --priority-order a,,b"), 1);
+}
+
+}  // namespace
+}  // namespace rve
