@@ -188,5 +188,39 @@ TEST(ResolveCli, NoneIsTheDefaultAndSplitIsRefused) {
   EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("s.h5") + " --resolve priority --priority-order a,,b"), 1);
 }
 
+// The clipped TexGen plain weave: the curves of other pairs cross the pairs
+// of tow 0 on a triangle, so the chains of tows 1-3 are not shared and their
+// resolution fails (core/resolve.h kUnsharedChain). Exit code 3, those tows
+// are written as repaired (the same bits as without --resolve), their status
+// says so, and the report counts them.
+TEST(ResolveCli, FailedResolutionWritesTheRepairedTow) {
+  test::TempDir dir("resolve_cli_failed");
+  const std::string in = test::data_path("texgen/plain_weave_2x2/clipped");
+  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("p.h5") + " --json " + dir.file("p.json") +
+                    " --resolve priority"),
+            3);
+  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("n.h5")), 3);  // open curves (clipped)
+  const nlohmann::json res = test::read_json_file(dir.file("p.json"))["resolve"];
+  const io::RepairedRve p = io::read_repaired_hdf5(dir.file("p.h5")), n = io::read_repaired_hdf5(dir.file("n.h5"));
+  ASSERT_EQ(p.rve.tows.size(), n.rve.tows.size());
+  int64_t failed = 0;
+  for (size_t t = 0; t < p.rve.tows.size(); ++t) {
+    const nlohmann::json& jt = res["tows"][t];
+    EXPECT_EQ(jt["status"], p.resolve_status[t]) << t;
+    if (p.resolve_status[t] == "resolved") continue;
+    ++failed;
+    EXPECT_EQ(p.resolve_status[t], "unshared_chain") << t;
+    EXPECT_FALSE(jt["message"].get<std::string>().empty());
+    EXPECT_EQ(jt["resolved"], false);
+    EXPECT_EQ(jt["volume_before"], jt["volume_after"]);
+    EXPECT_TRUE(test::same_bits(n.rve.tows[t], p.rve.tows[t])) << "tow " << t;
+    EXPECT_EQ(n.parent_triangle[t], p.parent_triangle[t]) << t;
+    EXPECT_TRUE(p.source_tow[t].empty());
+    for (const io::TieInterface& ti : p.interfaces) EXPECT_NE(ti.loser, static_cast<int32_t>(t));
+  }
+  EXPECT_EQ(failed, 3);
+  EXPECT_EQ(res["failed_tows"], failed);
+}
+
 }  // namespace
 }  // namespace rve
