@@ -76,7 +76,11 @@ class CellGrid {
     int64_t lo[3], hi[3], n;
   };
 
-  CellGrid(const Vec3& origin, double h) : origin_(origin), inv_h_(1.0 / h) {}
+  static constexpr int kCoarse = 2;            // coarse cell: 2^2 fine cells per axis
+  static constexpr int kOccupancyBits = 21;    // 2^21-bit occupancy map (256 KiB)
+
+  CellGrid(const Vec3& origin, double h)
+      : origin_(origin), inv_h_(1.0 / h), occupied_(size_t{1} << (kOccupancyBits - 6), 0) {}
 
   Cells cells(const detail::TriBox& b) const {
     Cells c;
@@ -102,6 +106,12 @@ class CellGrid {
       return;
     }
     all_.push_back(r);
+    for (int64_t i = c.lo[0] >> kCoarse; i <= c.hi[0] >> kCoarse; ++i)
+      for (int64_t j = c.lo[1] >> kCoarse; j <= c.hi[1] >> kCoarse; ++j)
+        for (int64_t k = c.lo[2] >> kCoarse; k <= c.hi[2] >> kCoarse; ++k) {
+          const uint64_t bit = key(i, j, k) >> (64 - kOccupancyBits);
+          occupied_[bit >> 6] |= uint64_t{1} << (bit & 63);
+        }
     for (int64_t i = c.lo[0]; i <= c.hi[0]; ++i)
       for (int64_t j = c.lo[1]; j <= c.hi[1]; ++j)
         for (int64_t k = c.lo[2]; k <= c.hi[2]; ++k) entries_.push_back({key(i, j, k), r});
@@ -123,6 +133,18 @@ class CellGrid {
       while (table_[sl] >= 0) sl = (sl + 1) & (cap_ - 1);
       table_[sl] = static_cast<int64_t>(r);
     }
+  }
+
+  // False when no ref lies in the coarse cells (4 x 4 x 4 fine cells) around
+  // c: a test on a bitmap that stays in cache, before the hashed lookups.
+  bool maybe(const Cells& c) const {
+    for (int64_t i = c.lo[0] >> kCoarse; i <= c.hi[0] >> kCoarse; ++i)
+      for (int64_t j = c.lo[1] >> kCoarse; j <= c.hi[1] >> kCoarse; ++j)
+        for (int64_t k = c.lo[2] >> kCoarse; k <= c.hi[2] >> kCoarse; ++k) {
+          const uint64_t bit = key(i, j, k) >> (64 - kOccupancyBits);
+          if (occupied_[bit >> 6] >> (bit & 63) & 1) return true;
+        }
+    return false;
   }
 
   // Calls f(ref, cell i, j, k) for every ref in the cells of c.
@@ -159,6 +181,7 @@ class CellGrid {
   std::vector<uint64_t> run_key_;
   std::vector<int64_t> table_;
   size_t cap_ = 16;
+  std::vector<uint64_t> occupied_;
 };
 
 std::vector<Violation> check(const std::vector<const Tow*>& meshes,
@@ -222,6 +245,10 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
       const CellGrid::Cells c = grid.cells(ba);
       const auto fa = static_cast<int32_t>(f);
       if (c.n <= CellGrid::kMaxCells) {
+        if (!grid.maybe(c)) {
+          for (uint32_t r : grid.large()) test(fa, ba, r);
+          continue;
+        }
         // A pair is tested in one cell only: the one holding the low corner
         // of the two boxes' intersection.
         grid.for_each(c, [&](uint32_t r, int64_t x, int64_t y, int64_t z) {
