@@ -50,6 +50,7 @@ struct RepairArgs {
   double max_aspect = 100;
   std::string resolve = "none";
   std::string priority_order;  // comma-separated name substrings
+  bool pair_volumes = false;
 };
 
 // The substrings of --priority-order (none when empty).
@@ -133,9 +134,11 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       names.push_back(rve.tows[t].name);
       meshes.push_back(std::move(rep.tows[t].mesh));
     }
+    parallel::ResolveStageOptions so;
+    so.pair_volumes = a.pair_volumes;
     parallel::ResolveStageResult res = parallel::resolve_priority_stage(
-        std::move(meshes), rep.constraints, parallel::priority_ranks(names, order));
-    untimed["resolve"] = resolve_json(rve, res, a.resolve, order);
+        std::move(meshes), rep.constraints, parallel::priority_ranks(names, order), so);
+    untimed["resolve"] = resolve_json(rve, rep.constraints, res, a.resolve, order);
     resolve_failed = res.failed;
     table += fmt::format("resolve priority: {} tows gave up volume, {} failed, tow volume fraction {} -> {}\n",
                          std::count(res.changed.begin(), res.changed.end(), 1), res.failed,
@@ -281,6 +284,9 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
         }
         return std::string();
       });
+  sub->add_flag("--pair-volumes", args->pair_volumes,
+                "With --resolve: also report each pair's own overlap volume (resolves every pair alone; "
+                "costs several times the resolution itself)");
   return [args, &g] { return run_repair(*args, g); };
 }
 

@@ -6,7 +6,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace rve::cli {
 
@@ -148,7 +150,8 @@ nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
   return j;
 }
 
-nlohmann::json resolve_json(const Rve& input, const parallel::ResolveStageResult& res, const std::string& mode,
+nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>& constraints,
+                            const parallel::ResolveStageResult& res, const std::string& mode,
                             const std::vector<std::string>& priority_order) {
   using nlohmann::json;
   json tows = json::array();
@@ -170,14 +173,31 @@ nlohmann::json resolve_json(const Rve& input, const parallel::ResolveStageResult
                     {"borrowed_triangles", p.borrowed_triangles},
                     {"removed_triangles", p.removed_triangles}});
   }
+  // One entry per constrained pair; the tie interface where the loser took the winner's surface.
   json pairs = json::array();
-  for (const parallel::ResolvedInterface& ri : res.interfaces) {
-    const PriorityResult& p = res.tows[ri.loser];
-    pairs.push_back({{"winner", ri.winner},
-                     {"loser", ri.loser},
-                     {"interface_vertex_pairs", ri.vertex_pairs.size()},
-                     {"unmapped_vertices", ri.unmapped},
-                     {"overlap_volume", p.winners.size() == 1 ? finite_or_null(p.overlap_volume) : json(nullptr)}});
+  size_t next_interface = 0;  // both lists are sorted by (a, b)
+  for (size_t k = 0; k < constraints.size(); ++k) {
+    const int32_t a = constraints[k].tow_a, b = constraints[k].tow_b;
+    const bool b_wins = std::pair(res.rank[b], b) < std::pair(res.rank[a], a);
+    const parallel::ResolvedInterface* ri = nullptr;
+    while (next_interface < res.interfaces.size()) {
+      const parallel::ResolvedInterface& x = res.interfaces[next_interface];
+      const auto key = std::pair(std::min(x.winner, x.loser), std::max(x.winner, x.loser));
+      if (key > std::pair(a, b)) break;
+      ++next_interface;
+      if (key == std::pair(a, b)) ri = &x;
+    }
+    json jp = {{"a", a},
+               {"b", b},
+               {"winner", b_wins ? b : a},
+               {"loser", b_wins ? a : b},
+               {"interface_vertex_pairs", ri ? ri->vertex_pairs.size() : 0},
+               {"unmapped_vertices", ri ? ri->unmapped : 0}};
+    if (k < res.pair_overlap.size()) {
+      jp["overlap_volume"] = finite_or_null(res.pair_overlap[k]);
+      jp["overlap_status"] = resolve_status_name(res.pair_status[k]);
+    }
+    pairs.push_back(std::move(jp));
   }
   const Box3& d = input.domain;
   const double dv = d.empty() ? 0.0 : (d.max - d.min).prod();

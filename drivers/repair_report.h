@@ -51,10 +51,15 @@ nlohmann::json with_timings(nlohmann::json untimed, const parallel::DetectResult
 // tows[...] (per tow: tow, name, rank, status, message, winners,
 // volume_before, volume_after, volume_given_up, borrowed_triangles,
 // removed_triangles, resolved: 1 when its output is the resolved mesh) and
-// pairs[...] (per tie interface: winner, loser, interface_vertex_pairs,
-// unmapped_vertices, overlap_volume: the volume the loser gave up when the
-// winner is its only winner, else null: the loser gave up the union).
-nlohmann::json resolve_json(const Rve& input, const parallel::ResolveStageResult& res, const std::string& mode,
+// pairs[...] (per constrained pair, in constraint order: a, b, winner, loser,
+// interface_vertex_pairs and unmapped_vertices of its tie interface (0 when
+// the loser took none of the winner's surface, e.g. where the pair's overlap
+// lies inside a third tow that outranks both), overlap_volume (of the pair
+// alone: ResolveStageResult::pair_overlap, null where that failed) and
+// overlap_status, both only with --pair-volumes). constraints: those given to
+// the stage.
+nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>& constraints,
+                            const parallel::ResolveStageResult& res, const std::string& mode,
                             const std::vector<std::string>& priority_order);
 
 // A short human summary.

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <map>
 
 namespace rve::parallel {
@@ -33,7 +34,8 @@ std::vector<int32_t> priority_ranks(const std::vector<std::string>& names,
 
 ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
                                           const std::vector<PairConstraints>& constraints,
-                                          const std::vector<int32_t>& rank) {
+                                          const std::vector<int32_t>& rank,
+                                          const ResolveStageOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   const int32_t nt = static_cast<int32_t>(repaired.size());
   if (rank.size() != repaired.size()) {
@@ -74,6 +76,21 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
     }
   });
   trees.clear();
+  if (options.pair_volumes) {
+    const size_t np = constraints.size();
+    out.pair_overlap.assign(np, 0);
+    out.pair_status.assign(np, ResolveStatus::kResolved);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        const PairConstraints& c = constraints[k];
+        const bool b_wins = std::pair(rank[c.tow_b], c.tow_b) < std::pair(rank[c.tow_a], c.tow_a);
+        const PriorityResult p = resolve_priority(repaired[c.tow_a], repaired[c.tow_b], c, b_wins ? 1 : 0);
+        out.pair_status[k] = p.status;
+        out.pair_overlap[k] =
+            p.status == ResolveStatus::kResolved ? p.overlap_volume : std::numeric_limits<double>::quiet_NaN();
+      }
+    });
+  }
 
   out.changed.assign(nt, 0);
   out.vertex_map.resize(nt);

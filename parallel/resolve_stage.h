@@ -57,8 +57,20 @@ struct ResolveStageResult {
   std::vector<double> volume_before;          // #tows: of the repaired mesh
   std::vector<double> volume_after;           // #tows: of the output mesh (the repaired one unless changed)
   std::vector<ResolvedInterface> interfaces;  // sorted by (min(winner, loser), max(...))
+  // #constraints: the overlap volume of each pair alone (core/resolve.h
+  // resolve_priority of the pair, the higher-ranked tow winning), NaN where
+  // that failed; with its status. Empty unless ResolveStageOptions::pair_volumes.
+  std::vector<double> pair_overlap;
+  std::vector<ResolveStatus> pair_status;
   int64_t failed = 0;                         // tows whose resolution failed
   double seconds = 0;
+};
+
+struct ResolveStageOptions {
+  // Also resolve each pair alone for its overlap volume (one more task per
+  // pair; resolve_priority builds its own trees: about 4 s on 2 threads for
+  // the 448 pairs of the default RVE, against 0.9 s for the tows).
+  bool pair_volumes = false;
 };
 
 // Resolves every tow of `repaired` (the repaired meshes, #T, moved from)
@@ -67,7 +79,8 @@ struct ResolveStageResult {
 // resolve_priority_tow (rank or constraint indices out of range).
 ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
                                           const std::vector<PairConstraints>& constraints,
-                                          const std::vector<int32_t>& rank);
+                                          const std::vector<int32_t>& rank,
+                                          const ResolveStageOptions& options = {});
 
 // The constraints renumbered through `vertex_map` (ResolveStageResult's):
 // vertex pairs with a vertex gone are dropped, chain vertices gone are

@@ -8,6 +8,7 @@
 //   a); a keeps its shape.
 //   --priority-order box_c (c first, then a and b by index): a gives up
 //   a n c; b gives up b n (a u c) = b n a.
+// Each pair's own overlap (the report's pairs) is a box too, b n c included.
 // Checked on every output: the HDF5 file reads back (its validation covers
 // parent_triangle / source_tow ranges), every tow is closed, manifold,
 // consistently oriented and outward (core/validate.h), each tie interface
@@ -26,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdlib>
+#include <array>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -51,7 +53,7 @@ std::vector<Tow> three_boxes() {
 
 constexpr double kVolA = 1.0, kVolB = 1.0 * 0.5 * 0.25, kVolC = 0.375 * 0.125 * 0.875;
 constexpr double kDomain = 1.5 * 1.0 * 1.375;  // the tows' bounds (STL inputs carry no cell)
-constexpr double kAB = 0.5 * 0.5 * 0.25, kAC = 0.375 * 0.125 * 0.5;
+constexpr double kAB = 0.5 * 0.5 * 0.25, kAC = 0.375 * 0.125 * 0.5, kBC = 0.1875 * 0.125 * 0.125;
 
 std::string write_case(const test::TempDir& dir) {
   const std::vector<Tow> tows = three_boxes();
@@ -127,6 +129,23 @@ void check_resolved(const test::TempDir& dir, const std::string& out, const nloh
   EXPECT_EQ(d["intersecting_pairs"], 0) << d.dump();
 }
 
+// The report's pairs: (0,1), (0,2), (1,2), each with its analytic overlap and
+// the expected (winner, loser).
+void check_pair_volumes(const nlohmann::json& j, const std::vector<std::array<int, 2>>& winner_loser) {
+  const nlohmann::json& pairs = j["resolve"]["pairs"];
+  ASSERT_EQ(pairs.size(), 3u);
+  const double overlap[3] = {kAB, kAC, kBC};
+  const int ab[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+  for (size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(pairs[k]["a"], ab[k][0]);
+    EXPECT_EQ(pairs[k]["b"], ab[k][1]);
+    EXPECT_EQ(pairs[k]["winner"], winner_loser[k][0]) << k;
+    EXPECT_EQ(pairs[k]["loser"], winner_loser[k][1]) << k;
+    EXPECT_EQ(pairs[k]["overlap_status"], "resolved") << k;
+    EXPECT_NEAR(pairs[k]["overlap_volume"].get<double>(), overlap[k], 1e-12) << k;
+  }
+}
+
 TEST(ResolveCli, PriorityInputOrderAnalyticVolumes) {
   test::TempDir dir("resolve_cli_priority");
   const std::string in = write_case(dir);
@@ -134,18 +153,10 @@ TEST(ResolveCli, PriorityInputOrderAnalyticVolumes) {
     SCOPED_TRACE(quality);
     const std::string out = dir.file(std::string("o_") + quality + ".h5");
     const std::string js = dir.file(std::string("r_") + quality + ".json");
-    ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + js + " --resolve priority --quality " + quality), 0);
+    ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + js + " --resolve priority --pair-volumes --quality " + quality), 0);
     const nlohmann::json j = test::read_json_file(js);
     check_resolved(dir, out, j, {0.0, kAB, kAC});
-    // b's only winner is a: the pair's overlap is b n a.
-    bool ab = false;
-    for (const nlohmann::json& p : j["resolve"]["pairs"]) {
-      if (p["winner"] == 0 && p["loser"] == 1) {
-        ab = true;
-        EXPECT_NEAR(p["overlap_volume"].get<double>(), kAB, 1e-9);
-      }
-    }
-    EXPECT_TRUE(ab);
+    check_pair_volumes(j, {{0, 1}, {0, 2}, {1, 2}});
   }
 }
 
@@ -153,11 +164,12 @@ TEST(ResolveCli, PriorityOrderByName) {
   test::TempDir dir("resolve_cli_order");
   const std::string in = write_case(dir);
   const std::string out = dir.file("o.h5"), js = dir.file("r.json");
-  ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + js + " --resolve priority --priority-order box_c"), 0);
+  ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + js + " --resolve priority --pair-volumes --priority-order box_c"), 0);
   const nlohmann::json j = test::read_json_file(js);
   EXPECT_EQ(j["resolve"]["tows"][2]["rank"], 0);
   EXPECT_EQ(j["resolve"]["tows"][0]["rank"], 1);
   check_resolved(dir, out, j, {kAC, kAB, 0.0});
+  check_pair_volumes(j, {{0, 1}, {2, 0}, {2, 1}});
 }
 
 TEST(ResolveCli, SameBytesAtOneAndTwoThreads) {
@@ -220,6 +232,9 @@ TEST(ResolveCli, FailedResolutionWritesTheRepairedTow) {
   }
   EXPECT_EQ(failed, 3);
   EXPECT_EQ(res["failed_tows"], failed);
+  // Pair volumes are reported only with --pair-volumes.
+  ASSERT_FALSE(res["pairs"].empty());
+  EXPECT_FALSE(res["pairs"][0].contains("overlap_volume"));
 }
 
 }  // namespace
