@@ -16,6 +16,7 @@
 // output finds no intersecting pair, the report's volumes and volume
 // fractions match the analytic values, and the HDF5 bytes are the same at
 // 1 and 2 threads.
+#include "core/error.h"
 #include "core/validate.h"
 #include "io/mesh_formats.h"
 #include "io/repair_store.h"
@@ -170,6 +171,50 @@ TEST(ResolveCli, PriorityOrderByName) {
   EXPECT_EQ(j["resolve"]["tows"][0]["rank"], 1);
   check_resolved(dir, out, j, {kAC, kAB, 0.0});
   check_pair_volumes(j, {{0, 1}, {2, 0}, {2, 1}});
+}
+
+// The format 2 additions (source_tow, @resolve_status, /interfaces) round
+// trip, and the writer refuses them when inconsistent (nothing written).
+TEST(ResolveCli, StoreRoundTripAndRefusals) {
+  test::TempDir dir("resolve_cli_store");
+  const std::string in = write_case(dir);
+  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("o.h5") + " --resolve priority"), 0);
+  const io::RepairedRve r = io::read_repaired_hdf5(dir.file("o.h5"));
+  ASSERT_EQ(r.interfaces.size(), 2u);  // (a, b) and (a, c): c took no surface of b
+  io::write_repaired_hdf5(dir.file("w.h5"), r, {});
+  const io::RepairedRve w = io::read_repaired_hdf5(dir.file("w.h5"));
+  EXPECT_EQ(w.source_tow, r.source_tow);
+  EXPECT_EQ(w.parent_triangle, r.parent_triangle);
+  EXPECT_EQ(w.resolve_status, r.resolve_status);
+  EXPECT_EQ(w.resolve_mode, r.resolve_mode);
+  ASSERT_EQ(w.interfaces.size(), r.interfaces.size());
+  for (size_t k = 0; k < r.interfaces.size(); ++k) {
+    EXPECT_EQ(w.interfaces[k].winner, r.interfaces[k].winner);
+    EXPECT_EQ(w.interfaces[k].loser, r.interfaces[k].loser);
+    EXPECT_EQ(w.interfaces[k].vertex_pairs, r.interfaces[k].vertex_pairs);
+  }
+  auto refused = [&](io::RepairedRve bad, const char* what) {
+    EXPECT_THROW(io::write_repaired_hdf5(dir.file("bad.h5"), bad, {}), Error) << what;
+    EXPECT_FALSE(fs::exists(dir.file("bad.h5"))) << what;
+  };
+  io::RepairedRve bad = r;
+  bad.source_tow[1][0] = 3;
+  refused(bad, "source tow out of range");
+  bad = r;
+  bad.source_tow[1].pop_back();
+  refused(bad, "source_tow length");
+  bad = r;
+  bad.interfaces[0].vertex_pairs[0][1] = static_cast<int32_t>(r.rve.tows[bad.interfaces[0].loser].vertices.size());
+  refused(bad, "interface vertex out of range");
+  bad = r;
+  std::swap(bad.interfaces[0], bad.interfaces[1]);
+  refused(bad, "interfaces unsorted");
+  bad = r;
+  bad.resolve_status.pop_back();
+  refused(bad, "resolve_status length");
+  bad = r;
+  bad.resolve_mode.clear();
+  refused(bad, "interfaces without a mode");
 }
 
 TEST(ResolveCli, SameBytesAtOneAndTwoThreads) {
