@@ -12,6 +12,7 @@
 #include "core/improve.h"
 
 #include "core/error.h"
+#include "core/inside.h"
 
 #include <algorithm>
 #include <cmath>
@@ -68,28 +69,6 @@ bool is_poor(const Vec3& p, const Vec3& q, const Vec3& r) {
 bool within_turn(const Vec3& n, const Vec3& m, double cos_turn) {
   const double nn = n.norm(), mm = m.norm();
   return nn > 0 && mm > 0 && n.dot(m) > cos_turn * nn * mm;
-}
-
-// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision
-// Detection, 5.1.5).
-Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Vec3 bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
-  const Vec3 cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-  const double denom = 1.0 / (va + vb + vc);
-  return a + ab * (vb * denom) + ac * (vc * denom);
 }
 
 inline uint64_t edge_key(int32_t u, int32_t w) {
@@ -541,7 +520,7 @@ bool MeshImprover::Work::try_move(int32_t v) {
   double best_d = std::numeric_limits<double>::infinity();
   for (int32_t p : nb2_) {
     const Tri& t = src.triangles[p];
-    const Vec3 q = closest_on_triangle(target, src.vertices[t[0]], src.vertices[t[1]], src.vertices[t[2]]);
+    const Vec3 q = closest_point_on_triangle(target, src.vertices[t[0]], src.vertices[t[1]], src.vertices[t[2]]);
     const double d = (q - target).squaredNorm();
     if (d < best_d) best_d = d, best = q;
   }

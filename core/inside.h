@@ -79,6 +79,11 @@ enum class PointSide : uint8_t {
 // dropped and the next of a fixed list of directions is tried.
 PointSide classify_point(const Tow& tow, const TriangleTree& tree, const Vec3& p);
 
+// The point of the closed triangle (a, b, c) closest to p (Ericson,
+// Real-Time Collision Detection 5.1.5); for a zero-area triangle, a point of
+// its edges or corner a.
+Vec3 closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+
 // The distance from p to the nearest triangle of `tow` (+inf for an empty
 // tow). `hint`, if >= 0, is a triangle tried first (the nearest for a nearby
 // point); on return it holds the nearest triangle found. With stop_below > 0
