@@ -140,10 +140,12 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
         std::move(meshes), rep.constraints, parallel::priority_ranks(names, order), so);
     untimed["resolve"] = resolve_json(rve, rep.constraints, res, a.resolve, order);
     resolve_failed = res.failed;
-    table += fmt::format("resolve priority: {} tows gave up volume, {} failed, tow volume fraction {} -> {}\n",
-                         std::count(res.changed.begin(), res.changed.end(), 1), res.failed,
-                         untimed["resolve"]["volume_fraction_before"].dump(),
-                         untimed["resolve"]["volume_fraction_after"].dump());
+    const nlohmann::json& jr = untimed["resolve"];
+    auto num = [](const nlohmann::json& v) { return v.is_number() ? fmt_num(v.get<double>()) : std::string("n/a"); };
+    table += fmt::format("resolve priority: {} tows gave up volume ({} in all), {} failed; tow volume fraction {} -> {}\n",
+                         std::count(res.changed.begin(), res.changed.end(), 1),
+                         fmt_num(jr["tow_volume_before"].get<double>() - jr["tow_volume_after"].get<double>()),
+                         res.failed, num(jr["volume_fraction_before"]), num(jr["volume_fraction_after"]));
     out.resolve_mode = a.resolve;
     out.source_tow.resize(rve.tows.size());
     std::vector<std::vector<int32_t>> parents(rve.tows.size()), sources(rve.tows.size());
