@@ -84,7 +84,8 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
 
 // The constraints renumbered through `vertex_map` (ResolveStageResult's):
 // vertex pairs with a vertex gone are dropped, chain vertices gone are
-// dropped from their chains (the offsets follow).
+// dropped from their chains (the offsets follow). unshared_a / unshared_b are
+// copied (they count the repair's chains, before resolution).
 std::vector<PairConstraints> map_constraints(const std::vector<PairConstraints>& constraints,
                                              const std::vector<std::vector<int32_t>>& vertex_map);
 
