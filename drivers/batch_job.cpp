@@ -29,6 +29,7 @@ constexpr KeySpec kKeys[] = {
     {"split_groups", true, true, true},   {"no_self_check", true, true, false},
     {"self_intersections", false, false, true},
     {"quality", true, false, false},      {"tolerance", true, false, false},
+    {"resolve", true, false, false},      {"priority_order", true, false, false},
 };
 
 [[noreturn]] void fail(const std::string& file, int index, const std::string& message) {
@@ -128,6 +129,14 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
     }
     // The shortest decimal form that reads back as the same double.
     o.insert(o.end(), {"--tolerance", nlohmann::json(j["tolerance"].get<double>()).dump()});
+  }
+  if (j.contains("resolve")) {
+    const std::string r = get_string(j, "resolve", file, index);
+    if (r != "none" && r != "priority") fail(file, index, "\"resolve\" must be none or priority");
+    o.insert(o.end(), {"--resolve", r});
+  }
+  if (j.contains("priority_order")) {
+    o.insert(o.end(), {"--priority-order", get_string(j, "priority_order", file, index)});
   }
   if (get_bool(j, "split_shells", file, index)) o.emplace_back("--split-shells");
   if (get_bool(j, "split_groups", file, index)) o.emplace_back("--split-groups");

@@ -197,6 +197,7 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "quality": "best"}])", "\"quality\" must be none, snap, improve or all"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "tolerance": 0.9}])", "\"tolerance\" must be a number in [0, 0.5]"},
       {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "quality": "none"}])", "not an option of detect"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "resolve": "split"}])", "\"resolve\" must be none or priority"},
   };
   for (const auto& [text, expect] : cases) {
     write_text(dir.file("jobs.json"), text);
