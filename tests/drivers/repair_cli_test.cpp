@@ -29,6 +29,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 #include <sys/wait.h>
 #include <vector>
@@ -292,6 +293,55 @@ TEST(RepairCli, ReportExportsAndReadsBack) {
   // A missing input is an input error; an output in a missing folder an output error.
   EXPECT_EQ(run_cli("repair " + dir.file("nothing.stl") + " -o " + dir.file("x.h5")), 2);
   EXPECT_EQ(run_cli("repair " + dir.file("in") + " -o " + dir.file("no/such/x.h5")), 4);
+}
+
+}  // namespace
+}  // namespace rve::parallel
+
+namespace rve::parallel {
+namespace {
+
+// The quality report of `repair`: keys, the remedies' effect per --quality
+// mode on the TexGen twill, the source_vertex numbering in the HDF5 file.
+TEST(RepairCli, QualityModesReportAndImprove) {
+  test::TempDir dir("repair_cli_quality");
+  const std::string in = test::data_path("texgen/twill_2_2_4x4");
+  std::map<std::string, nlohmann::json> rep;
+  for (const std::string mode : {"none", "snap", "all"}) {
+    const std::string out = dir.file(mode + ".h5"), json = dir.file(mode + ".json");
+    ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + json + " --quality " + mode + " -q"), 0) << mode;
+    rep[mode] = read_json(json);
+    const nlohmann::json& j = rep[mode];
+    EXPECT_EQ(j["quality_mode"], mode);
+    for (const char* k : {"input", "output", "output_ring"}) {
+      ASSERT_TRUE(j["quality"].contains(k)) << k;
+      EXPECT_EQ(j["quality"][k]["aspect_histogram"].size(), 9u);
+      EXPECT_EQ(j["quality"][k]["min_angle_histogram"].size(), 9u);
+    }
+    EXPECT_EQ(j["p99_aspect_ratio"], j["quality"]["output"]["p99_aspect_ratio"]);
+    EXPECT_EQ(j["quality"]["input"]["triangles"], 27808);
+    EXPECT_EQ(j.contains("improvement"), mode != "none");
+    // The file's vertices: source_vertex where the stage renumbered them, in range.
+    const io::RepairedRve r = io::read_repaired_hdf5(out);
+    for (size_t t = 0; t < r.rve.tows.size(); ++t) {
+      if (mode == "none") {
+        EXPECT_TRUE(r.source_vertex.empty() || r.source_vertex[t].empty()) << t;
+        continue;
+      }
+      ASSERT_EQ(r.source_vertex[t].size(), r.rve.tows[t].vertices.size()) << t;
+      for (int32_t s : r.source_vertex[t]) EXPECT_GE(s, -1);
+    }
+  }
+  auto below5 = [&](const std::string& m) { return rep[m]["quality"]["output"]["min_angle_below_5_10"][0].get<int64_t>(); };
+  auto p99 = [&](const std::string& m) { return rep[m]["quality"]["output"]["p99_aspect_ratio"].get<double>(); };
+  EXPECT_LT(below5("snap"), below5("none"));
+  EXPECT_LT(below5("all"), below5("none"));
+  EXPECT_LT(p99("all"), p99("none"));
+  EXPECT_GE(rep["all"]["min_angle_deg"].get<double>(), rep["none"]["min_angle_deg"].get<double>());
+  EXPECT_LE(rep["all"]["improvement"]["max_relative_volume_change"].get<double>(), 1e-4 * (1 + 1e-9));
+  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), rep["none"]["new_min_angle_below_5"].get<int64_t>());
+  // A bad mode is a usage error.
+  EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("x.h5") + " --quality best"), 1);
 }
 
 }  // namespace
