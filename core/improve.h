@@ -70,7 +70,7 @@ struct ImproveOptions {
   bool snap = true;                  // collapse free vertices into nearby curve vertices
   bool flip = true;                  // flip free edges where the min angle rises
   bool smooth = true;                // move free ring vertices tangentially
-  double snap_tolerance = 0.2;       // collapse when |v - c| <= this * L(v)
+  double snap_tolerance = 0.4;       // collapse when |v - c| <= this * L(v) (0.4: measured, README)
   double max_normal_turn_deg = 30;   // no operation turns a triangle's normal more than this
   double flip_deviation = 0.02;      // flip surface deviation bound, relative to the diagonal
   int smooth_iterations = 2;         // Gauss-Seidel passes

@@ -46,7 +46,7 @@ struct RepairArgs {
   bool no_self_check = false;
   int gzip = 0;
   std::string quality = "all";
-  double tolerance = 0.2;
+  double tolerance = 0.4;  // ImproveOptions::snap_tolerance
   double max_aspect = 100;
   std::string resolve = "none";
   std::string priority_order;  // comma-separated name substrings
