@@ -20,6 +20,7 @@
 #include <memory>
 #include <limits>
 #include <numbers>
+#include <span>
 #include <string>
 #include <tuple>
 #include <unordered_set>
@@ -78,6 +79,53 @@ inline uint64_t edge_key(int32_t u, int32_t w) {
 
 int corner_of(const Tri& t, int32_t v) { return t[0] == v ? 0 : t[1] == v ? 1 : t[2] == v ? 2 : -1; }
 
+// Vertex-to-triangle lists in one arena: each list has room for a few more
+// entries than it starts with and moves to the end of the arena, with twice
+// the room, when it fills up (one allocation instead of one per vertex; the
+// order of entries is kept, so results do not change).
+class IncidenceLists {
+ public:
+  void reset(const std::vector<int32_t>& counts) {
+    const size_t n = counts.size();
+    begin_.resize(n);
+    size_.assign(n, 0);
+    cap_.resize(n);
+    size_t total = 0;
+    for (size_t i = 0; i < n; ++i) {
+      begin_[i] = total;
+      cap_[i] = counts[i] + kSlack;
+      total += cap_[i];
+    }
+    data_.assign(total, -1);
+  }
+  std::span<int32_t> operator[](int32_t i) { return {data_.data() + begin_[i], static_cast<size_t>(size_[i])}; }
+  void push(int32_t i, int32_t t) {
+    if (size_[i] == cap_[i]) {
+      const size_t at = data_.size();
+      data_.resize(at + 2 * static_cast<size_t>(cap_[i]), -1);
+      std::copy_n(data_.begin() + static_cast<std::ptrdiff_t>(begin_[i]), size_[i], data_.begin() + static_cast<std::ptrdiff_t>(at));
+      begin_[i] = at;
+      cap_[i] *= 2;
+    }
+    data_[begin_[i] + size_[i]++] = t;
+  }
+  void remove(int32_t i, int32_t t) {
+    int32_t* b = data_.data() + begin_[i];
+    int32_t* e = b + size_[i];
+    int32_t* p = std::find(b, e, t);
+    if (p == e) return;
+    std::copy(p + 1, e, p);
+    --size_[i];
+  }
+  void clear(int32_t i) { size_[i] = 0; }
+
+ private:
+  static constexpr int32_t kSlack = 6;
+  std::vector<int32_t> data_;
+  std::vector<size_t> begin_;
+  std::vector<int32_t> size_, cap_;
+};
+
 }  // namespace
 
 class MeshImprover::Work {
@@ -123,7 +171,7 @@ class MeshImprover::Work {
   std::vector<int32_t> parent_;
   std::vector<char> alive_, changed_, locked_, frozen_, v1_, moved_;
   std::vector<int32_t> merged_into_, slot_;
-  std::vector<std::vector<int32_t>> inc_;
+  IncidenceLists inc_;
   std::unordered_set<uint64_t> locked_edges_;
   double vol_budget_ = 0, vol_used_ = 0;  // |volume change| allowed and spent
   ImproveStats stats_;
@@ -132,11 +180,9 @@ class MeshImprover::Work {
   bool editable(int32_t v) const {
     return v1_[v] && !locked_[v] && !frozen_[v] && merged_into_[v] < 0;
   }
-  std::vector<int32_t>& inc(int32_t v) { return inc_[slot_[v]]; }
-  void remove_inc(int32_t v, int32_t t) {
-    auto& l = inc(v);
-    l.erase(std::find(l.begin(), l.end(), t));
-  }
+  std::span<int32_t> inc(int32_t v) { return inc_[slot_[v]]; }
+  void push_inc(int32_t v, int32_t t) { inc_.push(slot_[v], t); }
+  void remove_inc(int32_t v, int32_t t) { inc_.remove(slot_[v], t); }
   Vec3 parent_normal(int32_t t) const {
     const Tow& src = *in_.input;
     const Tri& p = src.triangles[parent_[t]];
@@ -204,10 +250,16 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
   for (size_t v = 0; v < nv; ++v) {
     if (v2[v]) slot_[v] = n2++;
   }
-  inc_.resize(n2);
+  std::vector<int32_t> counts(n2, 0);
+  for (const Tri& t : f_) {
+    for (int32_t k : t) {
+      if (slot_[k] >= 0) ++counts[slot_[k]];
+    }
+  }
+  inc_.reset(counts);
   for (size_t f = 0; f < nf; ++f) {
     for (int32_t k : f_[f]) {
-      if (slot_[k] >= 0) inc_[slot_[k]].push_back(static_cast<int32_t>(f));
+      if (slot_[k] >= 0) inc_.push(slot_[k], static_cast<int32_t>(f));
     }
   }
   stats_.volume_before = signed_volume(m);
@@ -320,7 +372,7 @@ void MeshImprover::Work::apply_collapse(int32_t v, int32_t c, double dvolume) {
       if (w != c && locked_edges_.erase(edge_key(v, w))) locked_edges_.insert(edge_key(c, w));
     }
   }
-  const std::vector<int32_t> star = inc(v);
+  const std::vector<int32_t> star(inc(v).begin(), inc(v).end());
   for (int32_t t : star) {
     if (!alive_[t]) continue;
     Tri& tri = f_[t];
@@ -332,10 +384,10 @@ void MeshImprover::Work::apply_collapse(int32_t v, int32_t c, double dvolume) {
       continue;
     }
     tri[corner_of(tri, v)] = c;
-    inc(c).push_back(t);
+    push_inc(c, t);
     changed_[t] = 1;
   }
-  inc(v).clear();
+  inc_.clear(slot_[v]);
   merged_into_[v] = c;
   vol_used_ += std::abs(dvolume);
   stats_.max_displacement = std::max(stats_.max_displacement, (in_.mesh->vertices[v] - v_[c]).norm());
@@ -465,9 +517,9 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   f_[t1] = {u, y, x};
   f_[t2] = {y, w, x};
   remove_inc(w, t1);
-  inc(y).push_back(t1);
+  push_inc(y, t1);
   remove_inc(u, t2);
-  inc(x).push_back(t2);
+  push_inc(x, t2);
   changed_[t1] = changed_[t2] = 1;
   ++stats_.flips;
   for (uint64_t e : {edge_key(u, y), edge_key(y, w), edge_key(w, x), edge_key(x, u)}) queue.push_back(e);
