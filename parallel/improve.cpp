@@ -10,6 +10,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <array>
@@ -118,7 +120,8 @@ class CellGrid {
   }
 
   void build() {
-    std::sort(entries_.begin(), entries_.end(), [](const Entry& x, const Entry& y) {
+    // A total order on (key, ref), so the parallel sort is deterministic.
+    tbb::parallel_sort(entries_.begin(), entries_.end(), [](const Entry& x, const Entry& y) {
       return x.key != y.key ? x.key < y.key : x.ref < y.ref;
     });
     for (size_t e = 0; e < entries_.size(); ++e) {
@@ -216,8 +219,7 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
     every.add(static_cast<uint32_t>(r), refs[r].box);
     if (redo[refs[r].tow]) of_redo.add(static_cast<uint32_t>(r), refs[r].box);
   }
-  every.build();
-  of_redo.build();
+  tbb::parallel_invoke([&] { every.build(); }, [&] { of_redo.build(); });
   std::vector<Box3> boxes(nt);
   for (int32_t t = 0; t < nt; ++t) boxes[t] = meshes[t]->bounds();
   tbb::enumerable_thread_specific<std::vector<Violation>> found;
