@@ -413,10 +413,12 @@ bool MeshImprover::Work::curve_collapse(int32_t v, int32_t c) {
 }
 
 double MeshImprover::Work::mean_free_edge(int32_t v) {
-  if (merged_into_[v] >= 0 || !complete(v) || !neighbours(v, nb_)) return 0;
+  // Its own scratch (not nb_): callers may ask from several threads at once.
+  thread_local std::vector<int32_t> nb;
+  if (merged_into_[v] >= 0 || !complete(v) || !neighbours(v, nb)) return 0;
   double s = 0;
   int n = 0;
-  for (int32_t r : nb_) {
+  for (int32_t r : nb) {
     if (is_locked_edge(v, r)) continue;
     s += (v_[r] - v_[v]).norm();
     ++n;

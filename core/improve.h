@@ -148,6 +148,8 @@ class MeshImprover {
   // The triangles at v (ids of in.mesh), sorted.
   std::vector<int32_t> star(int32_t v);
   // Mean length of the edges at v that are not chain edges (0 if none).
+  // mean_free_edge and position may be called from several threads at once
+  // while nothing edits the mesh; the other members may not.
   double mean_free_edge(int32_t v);
   Vec3 position(int32_t v) const;
   // Volume change still allowed by max_volume_change (absolute).

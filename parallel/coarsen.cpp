@@ -109,10 +109,12 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     curves[k] = shared_curves(c);
   });
   for (int pass = 0; pass < opt.coarsen_passes; ++pass) {
-    // 1. Candidates, in (pair, curve, point) order.
-    std::vector<Candidate> cand;
-    for (size_t k = 0; k < np; ++k) {
-      if (!active[k]) continue;
+    // 1. Candidates, in (pair, curve, point) order: listed per pair (TBB
+    // tasks; they only read the meshes), then concatenated in pair order.
+    std::vector<std::vector<Candidate>> per_pair(np);
+    tbb::parallel_for(size_t(0), np, [&](size_t k) {
+      if (!active[k]) return;
+      std::vector<Candidate>& cand = per_pair[k];
       MeshImprover& ma = *improvers[constraints[k].tow_a];
       MeshImprover& mb = *improvers[constraints[k].tow_b];
       for (size_t ci = 0; ci < curves[k].size(); ++ci) {
@@ -140,7 +142,9 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], dev, {}, {}});
         }
       }
-    }
+    });
+    std::vector<Candidate> cand;
+    for (auto& v : per_pair) cand.insert(cand.end(), v.begin(), v.end());
     if (cand.empty()) break;
     // 2. Evaluate on every tow (each tow's candidates by one task).
     std::vector<std::vector<size_t>> by_tow(nt);
