@@ -1,22 +1,26 @@
-// The quality stage of repair (issue 5): core/improve.h on every repaired
-// tow, then an exact check that no changed triangle meets another tow (or
-// its own tow) beyond their shared curve vertices, freezing around every
-// violation and redoing the tows concerned, so "interpenetration must not
-// grow" holds on every output.
+// The quality stage of repair (issue 5): curve coarsening on both tows of
+// every pair (parallel/coarsen.h), then core/improve.h on every repaired tow,
+// then an exact check that no changed triangle meets another tow beyond
+// their shared curve vertices, freezing around every violation and redoing
+// the tows concerned, so "interpenetration must not grow" holds on every
+// output.
 //
 // Rounds: 1. improve every dirty tow (TBB tasks, one per tow, each with its
-// frozen set); 2. collide the changed triangles of every tow with the whole
-// current mesh of every other tow whose box overlaps (only pairs with a tow
-// redone in this round) through the Embree broad phase, and decide each
-// candidate with meet_beyond_shared (core/shared_contact.h); 3. freeze the
-// free vertices within one edge of the violating triangles (of both sides
-// when both changed) and mark their tows dirty. A tow is not checked against
-// itself (see check() in the .cpp for why). After max_rounds rounds with violations left, the tows still
+// frozen set; round 0 plans the coarsening, later rounds replay each tow's
+// merges, and a pair whose merges no longer apply on both sides loses its
+// coarsening on both); 2. test the changed triangles of every tow against
+// every triangle of every other tow near them (a hashed grid, only pairs
+// with a tow redone in this round) with meet_beyond_shared
+// (core/shared_contact.h); 3. freeze the free vertices within one edge of the
+// violating triangles (of both sides when both changed) and mark their tows
+// dirty. A tow is not checked against itself (see check() in the .cpp for
+// why). After max_rounds rounds with violations left, the tows still
 // violating are reverted to their embedded meshes and the check repeats
 // until it finds nothing (reverting only ever removes changes, so it ends).
 //
-// Curve vertices never move and are never removed, so the constraints are
-// only renumbered (vertex_map). Outputs of improved tows get source_vertex.
+// Curve vertices never move; coarsening removes some on both tows of a pair
+// alike, so the constraints are renumbered (vertex_map) and their repeated
+// rows and chain entries dropped. Outputs of improved tows get source_vertex.
 //
 // Determinism: every decision depends on sorted candidate lists and per-tow
 // results; the output is identical at any thread count.
@@ -32,7 +36,8 @@ namespace rve::parallel {
 
 // Improves the repaired tows of `out` in place (meshes, parent_triangle,
 // source_vertex, constraint vertex indices). `tows` are the input tows.
-// Runs on the current TBB arena. Throws rve::Error when Embree fails.
+// Runs on the current TBB arena. Throws rve::Error when the result does not
+// match `tows`.
 ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& out,
                                     const ImproveStageOptions& opt = {});
 
