@@ -1,4 +1,5 @@
 #include "cgal_corefine.h"
+#include "cgal_surface_mesh.h"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/corefinement.h>
@@ -17,25 +18,6 @@ using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Point = Kernel::Point_3;
 using Mesh = CGAL::Surface_mesh<Point>;
 namespace PMP = CGAL::Polygon_mesh_processing;
-
-std::string to_surface_mesh(const Tow& t, Mesh& m) {
-  const int64_t nv = static_cast<int64_t>(t.vertices.size());
-  std::vector<Mesh::Vertex_index> vi;
-  vi.reserve(t.vertices.size());
-  for (const Vec3& p : t.vertices) vi.push_back(m.add_vertex(Point(p.x(), p.y(), p.z())));
-  for (size_t f = 0; f < t.triangles.size(); ++f) {
-    const Tri& tri = t.triangles[f];
-    const std::string where = "tow '" + t.name + "': triangle " + std::to_string(f);
-    for (int32_t v : tri) {
-      if (v < 0 || v >= nv) return where + ": vertex index out of range";
-    }
-    if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) return where + ": repeated index";
-    if (m.add_face(vi[tri[0]], vi[tri[1]], vi[tri[2]]) == Mesh::null_face()) {
-      return where + ": not addable to a Surface_mesh (non-manifold or misoriented)";
-    }
-  }
-  return {};
-}
 
 Vec3 to_vec(const Point& p) { return {p.x(), p.y(), p.z()}; }
 

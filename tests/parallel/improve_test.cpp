@@ -15,6 +15,7 @@
 #include "parallel/generate.h"
 #include "parallel/repair.h"
 #include "repair_checks.h"
+#include "result_compare.h"
 #include "test_common.h"
 
 #include <gtest/gtest.h>
@@ -366,24 +367,8 @@ TEST(Improve, SameResultAtOneAndTwoThreads) {
   const Rve rve = generate_rve(small_rve());
   const Outcome o1 = run(rve.tows, true, 1);
   const Outcome o2 = run(rve.tows, true, 2);
-  ASSERT_EQ(o1.rep.tows.size(), o2.rep.tows.size());
-  for (size_t t = 0; t < o1.rep.tows.size(); ++t) {
-    const Tow& a = o1.rep.tows[t].mesh;
-    const Tow& b = o2.rep.tows[t].mesh;
-    ASSERT_EQ(a.vertices.size(), b.vertices.size()) << "tow " << t;
-    ASSERT_EQ(a.triangles, b.triangles) << "tow " << t;
-    for (size_t v = 0; v < a.vertices.size(); ++v) ASSERT_EQ(a.vertices[v], b.vertices[v]) << "tow " << t;
-    EXPECT_EQ(o1.rep.tows[t].parent_triangle, o2.rep.tows[t].parent_triangle);
-    EXPECT_EQ(o1.rep.tows[t].source_vertex, o2.rep.tows[t].source_vertex);
-  }
-  ASSERT_EQ(o1.rep.constraints.size(), o2.rep.constraints.size());
-  for (size_t k = 0; k < o1.rep.constraints.size(); ++k) {
-    EXPECT_EQ(o1.rep.constraints[k].vertex_pairs, o2.rep.constraints[k].vertex_pairs);
-    EXPECT_EQ(o1.rep.constraints[k].chain_a, o2.rep.constraints[k].chain_a);
-    EXPECT_EQ(o1.rep.constraints[k].chain_b, o2.rep.constraints[k].chain_b);
-  }
-  EXPECT_EQ(o1.rep.improvement.collapses, o2.rep.improvement.collapses);
-  EXPECT_EQ(o1.rep.improvement.flips, o2.rep.improvement.flips);
+  EXPECT_GT(o1.rep.improvement.collapses + o1.rep.improvement.flips, 0);
+  EXPECT_TRUE(test_compare::equal(o1.rep, o2.rep));
 }
 
 }  // namespace

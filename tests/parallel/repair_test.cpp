@@ -9,6 +9,7 @@
 #include "parallel/repair.h"
 
 #include "repair_checks.h"
+#include "result_compare.h"
 #include "test_common.h"
 
 #include <gtest/gtest.h>
@@ -63,32 +64,6 @@ void expect_valid(const std::vector<Tow>& tows, const Outcome& r) {
     EXPECT_TRUE(test::constraints_valid(pc, r.rep.tows[pc.tow_a].mesh, r.rep.tows[pc.tow_b].mesh, c))
         << "pair " << pc.tow_a << ", " << pc.tow_b;
   }
-}
-
-// Every byte of a repair result that the output depends on.
-std::string bytes_of(const RepairResult& r) {
-  std::string s;
-  auto put = [&](const void* p, size_t n) { s.append(static_cast<const char*>(p), n); };
-  for (const TowRepair& t : r.tows) {
-    s += std::to_string(static_cast<int>(t.status)) + t.message + "|";
-    put(t.mesh.vertices.data(), t.mesh.vertices.size() * sizeof(Vec3));
-    put(t.mesh.triangles.data(), t.mesh.triangles.size() * sizeof(Tri));
-    put(t.parent_triangle.data(), t.parent_triangle.size() * 4);
-    put(&t.inserted_vertices, 8);
-    put(&t.min_angle_deg, 8);
-    put(&t.max_aspect_ratio, 8);
-  }
-  for (const PairConstraints& c : r.constraints) {
-    put(&c.tow_a, 4), put(&c.tow_b, 4);
-    put(c.vertex_pairs.data(), c.vertex_pairs.size() * 8);
-    put(c.chain_offsets_a.data(), c.chain_offsets_a.size() * 8);
-    put(c.chain_offsets_b.data(), c.chain_offsets_b.size() * 8);
-    put(c.chain_a.data(), c.chain_a.size() * 4);
-    put(c.chain_b.data(), c.chain_b.size() * 4);
-    put(c.chain_closed.data(), c.chain_closed.size());
-  }
-  for (const SkippedRepairPair& p : r.skipped_pairs) s += std::to_string(p.pair) + p.reason + "|";
-  return s;
 }
 
 TEST(Repair, OffsetCubes) {
@@ -179,7 +154,7 @@ TEST(Repair, SameBytesAtOneAndTwoThreads) {
   const std::vector<Tow> tows = three_crossing();
   const Outcome r1 = run(tows, 1);
   const Outcome r2 = run(tows, 2);
-  EXPECT_EQ(bytes_of(r1.rep), bytes_of(r2.rep));
+  EXPECT_TRUE(test_compare::equal(r1.rep, r2.rep));
 }
 
 // A tow that intersects itself (two overlapping cubes in one tow) is refused:

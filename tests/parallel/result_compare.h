@@ -119,6 +119,7 @@ inline ::testing::AssertionResult equal(const TowRepair& a, const TowRepair& b, 
   RVE_FIELD(a.message == b.message, ": message");
   if (auto r = equal(a.mesh, b.mesh, where + ": mesh"); !r) return r;
   RVE_FIELD(a.parent_triangle == b.parent_triangle, ": parent_triangle");
+  RVE_FIELD(a.source_vertex == b.source_vertex, ": source_vertex");
   RVE_FIELD(a.points == b.points && a.segments == b.segments, ": points/segments");
   RVE_FIELD(a.inserted_vertices == b.inserted_vertices && a.crossing_vertices == b.crossing_vertices &&
                 a.retriangulated_triangles == b.retriangulated_triangles,
@@ -128,7 +129,7 @@ inline ::testing::AssertionResult equal(const TowRepair& a, const TowRepair& b, 
   return ::testing::AssertionSuccess();
 }
 
-// Every field of RepairResult but the timings.
+// Every field of RepairResult but the timings (also those of the quality stage).
 inline ::testing::AssertionResult equal(const RepairResult& a, const RepairResult& b,
                                         const std::string& where = "repair") {
   RVE_FIELD(a.tows.size() == b.tows.size(), ": #tows");
@@ -151,6 +152,14 @@ inline ::testing::AssertionResult equal(const RepairResult& a, const RepairResul
               ": skipped pair " << i);
   }
   RVE_FIELD(a.contact_pairs == b.contact_pairs, ": contact_pairs");
+  const ImproveStageReport &p = a.improvement, &q = b.improvement;
+  RVE_FIELD(p.curve_points_merged == q.curve_points_merged && same_bits(p.curve_deviation, q.curve_deviation) &&
+                p.collapses == q.collapses && p.flips == q.flips && p.smoothed_vertices == q.smoothed_vertices &&
+                p.rounds == q.rounds && p.violations == q.violations && p.frozen_vertices == q.frozen_vertices &&
+                p.reverted_tows == q.reverted_tows && p.improved_tows == q.improved_tows &&
+                same_bits(p.max_displacement, q.max_displacement) &&
+                same_bits(p.max_relative_volume_change, q.max_relative_volume_change),
+            ": improvement (timings aside)");
   return ::testing::AssertionSuccess();
 }
 

@@ -11,6 +11,7 @@
 #include "parallel/repair.h"
 
 #include "repair_checks.h"
+#include "result_compare.h"
 #include "test_common.h"
 
 #include <gtest/gtest.h>
@@ -259,28 +260,9 @@ TEST(TriplePoints, TwillFullyConforming) {
   expect_junctions_shared(r);
 }
 
-// Every byte the output depends on.
-std::string bytes_of(const RepairResult& r) {
-  std::string s;
-  auto put = [&](const void* p, size_t n) { s.append(static_cast<const char*>(p), n); };
-  for (const TowRepair& t : r.tows) {
-    s += std::to_string(static_cast<int>(t.status)) + t.message + "|";
-    put(t.mesh.vertices.data(), t.mesh.vertices.size() * sizeof(Vec3));
-    put(t.mesh.triangles.data(), t.mesh.triangles.size() * sizeof(Tri));
-    put(t.parent_triangle.data(), t.parent_triangle.size() * 4);
-  }
-  for (const PairConstraints& c : r.constraints) {
-    put(c.vertex_pairs.data(), c.vertex_pairs.size() * 8);
-    put(c.chain_a.data(), c.chain_a.size() * 4);
-    put(c.chain_b.data(), c.chain_b.size() * 4);
-    put(&c.unshared_a, 8), put(&c.unshared_b, 8);
-  }
-  return s;
-}
-
 TEST(TriplePoints, SameBytesAtOneAndTwoThreads) {
   for (const std::vector<Tow>& tows : {three_crossing(), test::read_texgen_stl("plain_weave_2x2")}) {
-    EXPECT_EQ(bytes_of(run(tows, 1).rep), bytes_of(run(tows, 2).rep));
+    EXPECT_TRUE(test_compare::equal(run(tows, 1).rep, run(tows, 2).rep));
   }
 }
 
