@@ -1,4 +1,4 @@
-// improve_mesh: a small editable copy of the ring around the curves (vertex
+// MeshImprover: a small editable copy of the ring around the curves (vertex
 // to triangle incidence for the vertices within two edges of a curve vertex),
 // then snap, flip and smooth passes over it, each in a fixed order (sorted
 // candidate lists, FIFO edge queue seeded in sorted order), so the result
@@ -690,11 +690,5 @@ void MeshImprover::improve(const ImproveOptions& opt) {
 }
 
 ImproveResult MeshImprover::finish() { return work_->finish(); }
-
-ImproveResult improve_mesh(const ImproveInput& in, const ImproveOptions& opt) {
-  MeshImprover m(in, opt);
-  m.improve(opt);
-  return m.finish();
-}
 
 }  // namespace rve

@@ -53,7 +53,7 @@
 // changed triangles cross another tow is not decided here (core has one tow
 // only): parallel/improve.h checks that and freezes where it finds one.
 //
-// Thread-safety: reentrant; improve_mesh may run on many tows at once.
+// Thread-safety: reentrant; one MeshImprover per tow, many tows at once.
 #pragma once
 
 #include "core/rve.h"
@@ -125,10 +125,14 @@ struct CollapseEval {
   bool improves() const { return ok && new_worst >= 0.999 * old_worst && new_deficit < old_deficit; }
 };
 
-// The editable mesh behind improve_mesh, for callers that coordinate edits
-// of two tows (curve coarsening: a curve vertex dropped on one tow must be
-// dropped on the other). Curve collapses come first, then improve().
-// Indices are those of in.mesh; the input must outlive the object.
+// The editable mesh of one tow (see above). Callers coordinate the curve
+// merges of the two tows of a pair (a curve vertex dropped on one tow must be
+// dropped on the other): curve collapses come first, then improve(), then
+// finish(), whose result keeps the vertices' relative order (removed ones
+// dropped) and the triangles'. Indices are those of in.mesh; the input must
+// outlive the object. The constructor throws rve::Error naming the tow when
+// the input's sizes disagree (locked, frozen, parent_triangle) or an index is
+// out of range.
 class MeshImprover {
  public:
   MeshImprover(const ImproveInput& in, const ImproveOptions& opt);
@@ -166,12 +170,6 @@ class MeshImprover {
   bool in_range(int32_t v) const;
   std::unique_ptr<Work> work_;
 };
-
-// Improves `in.mesh` (see above). Vertices keep their relative order (removed
-// ones are dropped), triangles too. Throws rve::Error naming the tow when the
-// input's sizes disagree (locked, frozen, parent_triangle) or an index is out
-// of range.
-ImproveResult improve_mesh(const ImproveInput& in, const ImproveOptions& opt = {});
 
 // Signed volume enclosed by a closed tow (sum of signed tetrahedra about its
 // first vertex).

@@ -45,7 +45,7 @@ namespace rve::parallel {
 // The quality stage (parallel/improve.h): local improvement around the
 // curves with an exact no-new-crossing check.
 struct ImproveStageOptions {
-  ImproveOptions improve;  // passed to improve_mesh
+  ImproveOptions improve;  // passed to every tow's MeshImprover and to the coarsening
   int max_rounds = 4;      // freeze-and-redo rounds before reverting a tow
 };
 
