@@ -1,5 +1,8 @@
 // SHA-256 (FIPS 180-4) of bytes and files, as lowercase hex; used to record
-// the inputs of a run in its provenance.
+// the inputs of a run in its provenance. Computed by OpenSSL's libcrypto
+// (EVP), which uses the CPU's SHA extensions where present: ~1.5 GB/s here
+// against ~0.26 GB/s for the portable code it replaced, whose hashing of the
+// inputs was ~0.5 s of every 5 M-triangle run.
 //
 // Thread-safety: a Sha256 object is used by one thread at a time; the free
 // functions are reentrant.
@@ -9,6 +12,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -18,18 +22,18 @@ namespace rve::io {
 class Sha256 {
  public:
   Sha256();
+  ~Sha256();
+  Sha256(const Sha256&) = delete;
+  Sha256& operator=(const Sha256&) = delete;
   void update(std::string_view bytes);
-  // Finishes the hash; the object must not be updated afterwards.
+  // Finishes the hash (later calls return the same digest); the object must
+  // not be updated afterwards (rve::Error).
   std::array<uint8_t, 32> digest();
   std::string hex_digest();  // 64 lowercase hex characters
 
  private:
-  void block(const uint8_t* p);
-
-  std::array<uint32_t, 8> h_;
-  std::array<uint8_t, 64> buf_{};
-  size_t buf_len_ = 0;
-  uint64_t total_ = 0;  // bytes hashed
+  struct Ctx;  // OpenSSL's EVP_MD_CTX, kept out of this header
+  std::unique_ptr<Ctx> ctx_;
   bool finished_ = false;
 };
 
