@@ -444,7 +444,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
         reverted[t] = 1;
         for (int32_t k : pairs_of[t]) ban(k);
       } else {
-        for (int32_t k : res[t].mesh.triangles[f]) seeds[t].push_back(res[t].source_vertex[k]);
+        for (int32_t k : res[t].mesh.triangles[f]) {
+          if (res[t].source_vertex[k] >= 0) seeds[t].push_back(res[t].source_vertex[k]);  // not a Steiner point
+        }
       }
       dirty[t] = 1;
     };
