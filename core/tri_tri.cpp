@@ -241,6 +241,70 @@ TriTriResult intersect_triangles(const TriRef& a, const TriRef& b) {
   return r;
 }
 
+namespace {
+
+// Sign of orient2d of projected (u, w, c) on axes (i, j) when the filter
+// certifies it, else 0.
+inline int filtered_orient2d(const Vec3& u, const Vec3& w, const Vec3& c, int i, int j) {
+  const double l = (w[i] - u[i]) * (c[j] - u[j]);
+  const double r = (w[j] - u[j]) * (c[i] - u[i]);
+  const double det = l - r;
+  const double bound = fast_orient_detail::kO2dBound * (std::abs(l) + std::abs(r));
+  if (bound < fast_orient_detail::kMinBound) return 0;
+  return det > bound ? 1 : (-det > bound ? -1 : 0);
+}
+
+// An edge line of t separates the projections of t and o strictly.
+bool separated_2d(const TriRef& t, const TriRef& o, int i, int j) {
+  for (int e = 0; e < 3; ++e) {
+    const Vec3& u = *t.p[e];
+    const Vec3& w = *t.p[(e + 1) % 3];
+    const int own = filtered_orient2d(u, w, *t.p[(e + 2) % 3], i, j);
+    if (own == 0) continue;
+    bool all = true;
+    for (int c = 0; c < 3 && all; ++c) all = filtered_orient2d(u, w, *o.p[c], i, j) == -own;
+    if (all) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool certainly_disjoint(const TriRef& a, const TriRef& b) {
+  // Plane of a, with the filter of OrientPlane::side (certified signs only).
+  const Vec3& a0 = *a.p[0];
+  double v[3], w[3], m[3], perm[3];
+  for (int k = 0; k < 3; ++k) v[k] = (*a.p[1])[k] - a0[k], w[k] = (*a.p[2])[k] - a0[k];
+  const double p1 = v[1] * w[2], p2 = v[2] * w[1];
+  const double q1 = v[2] * w[0], q2 = v[0] * w[2];
+  const double r1 = v[0] * w[1], r2 = v[1] * w[0];
+  m[0] = p1 - p2, m[1] = q1 - q2, m[2] = r1 - r2;
+  perm[0] = std::abs(p1) + std::abs(p2);
+  perm[1] = std::abs(q1) + std::abs(q2);
+  perm[2] = std::abs(r1) + std::abs(r2);
+  int first = 0;
+  bool one_side = true;
+  for (int c = 0; c < 3 && one_side; ++c) {
+    double u[3];
+    for (int k = 0; k < 3; ++k) u[k] = (*b.p[c])[k] - a0[k];
+    const double det = u[0] * m[0] + u[1] * m[1] + u[2] * m[2];
+    const double bound = fast_orient_detail::kO3dBound *
+                         (std::abs(u[0]) * perm[0] + std::abs(u[1]) * perm[1] + std::abs(u[2]) * perm[2]);
+    int s = 0;
+    if (bound >= fast_orient_detail::kMinBound) s = det > bound ? 1 : (-det > bound ? -1 : 0);
+    if (s == 0 || (c > 0 && s != first)) one_side = false;
+    first = s;
+  }
+  if (one_side) return true;
+  // Projection dropping the dominant axis of a's (float) normal: any axis is
+  // sound, this one keeps nearly coplanar neighbours well separated.
+  const double ax = std::abs(m[0]), ay = std::abs(m[1]), az = std::abs(m[2]);
+  const int axis = ax >= ay ? (ax >= az ? 0 : 2) : (ay >= az ? 1 : 2);
+  const int i = axis == 0 ? 1 : (axis == 1 ? 2 : 0);
+  const int j = axis == 0 ? 2 : (axis == 1 ? 0 : 1);
+  return separated_2d(a, b, i, j) || separated_2d(b, a, i, j);
+}
+
 void intersect_candidates(const Tow& a, const Tow& b, const int32_t* tri_a, const int32_t* tri_b,
                           size_t n, std::vector<PairHit>& out) {
   auto ref = [](const Tow& t, int32_t f) {

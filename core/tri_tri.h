@@ -66,6 +66,20 @@ struct PairHit {
 // one tow). Either may have zero area.
 TriTriResult intersect_triangles(const TriRef& a, const TriRef& b);
 
+// A cheap, conservative disjointness test: true only when a and b certainly
+// have no common point, proven by floating-point filters with certified error
+// bounds (no exact fallback): every corner of b strictly on one side of
+// plane(a), or, in the projection dropping the dominant axis of a's normal,
+// an edge line of one triangle with that triangle's third corner strictly on
+// one side and the other triangle's three corners strictly on the other.
+// False means "undecided", not "meeting". Never true for two zero-area
+// triangles (their projections have no strict side), so it may run before
+// intersect_triangles on any pair: where it is true, intersect_triangles
+// returns kDisjoint. About 10-20 ns; meant for the self-check's many pairs of
+// nearby, nearly coplanar triangles, where the exact test's zero signs are
+// its slow path.
+bool certainly_disjoint(const TriRef& a, const TriRef& b);
+
 // Runs intersect_triangles on `n` candidate triangle pairs (tri_a[i] of tow a,
 // tri_b[i] of tow b) and appends every non-disjoint answer to `out`. For a
 // self-check (&a == &b) pairs sharing a vertex must not be passed.

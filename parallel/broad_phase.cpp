@@ -119,14 +119,21 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
     const size_t na = tows[p.tow_a].triangles.size();
     return p.tow_a == p.tow_b ? na < 2 : (na == 0 || tows[p.tow_b].triangles.empty());
   });
+  std::vector<int32_t> self_ids;  // self pairs for self_check (with self_hits)
   std::vector<char> build(tows.size(), 0);
   for (const TowPair& p : pairs) {
-    build[p.tow_a] = build[p.tow_b] = 1;
-    if (p.tow_a == p.tow_b)
+    if (p.tow_a == p.tow_b) {
       ++out.self_tows;
-    else
+      if (self_hits) {
+        self_ids.push_back(p.tow_a);
+        continue;
+      }
+    } else {
       ++out.candidate_tow_pairs;
+    }
+    build[p.tow_a] = build[p.tow_b] = 1;
   }
+  if (self_hits) std::erase_if(pairs, [](const TowPair& p) { return p.tow_a == p.tow_b; });
   out.collide_seconds = seconds_since(t0);
 
   t0 = Clock::now();
@@ -136,7 +143,8 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
   out.bvh_seconds += seconds_since(t0);
 
   t0 = Clock::now();
-  detail::collide_tow_pairs(tows, scenes, pairs, out, self_hits);
+  detail::collide_tow_pairs(tows, scenes, pairs, out);
+  if (self_hits) *self_hits = detail::self_check(tows, self_ids);
   out.collide_seconds += seconds_since(t0);
   return out;
 }

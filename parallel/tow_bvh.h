@@ -8,6 +8,7 @@
 #include "parallel/broad_phase.h"
 #include "parallel/detect.h"
 #include "parallel/embree_device.h"
+#include "parallel/self_check.h"
 
 #include <algorithm>
 #include <atomic>
@@ -145,13 +146,6 @@ std::vector<embree::SceneHandle> build_tow_scenes(const std::vector<Tow>& tows,
                                                   std::vector<TowGeometry>& geometry,
                                                   BvhQuality quality);
 
-// The triangle pairs of one tow that meet (self-check), as the narrow phase
-// (core/tri_tri.h) finds them on the tow's self candidates.
-struct SelfHits {
-  int32_t tow = -1;
-  std::vector<PairHit> hits;  // sorted by (tri_a, tri_b), unique; tri_a < tri_b
-};
-
 // rtcCollide for every pair (sorted, unique; both tows with a scene; a self
 // pair's tow with >= 2 triangles), in parallel over pairs. Fills out.pairs,
 // out.triangle_pairs and out.embree_pairs.
@@ -167,8 +161,12 @@ void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::S
                        std::vector<SelfHits>* self_hits = nullptr);
 
 // broad_phase() (listed null: all pairs, self pairs when opt.self_pairs) or
-// broad_phase_for_pairs() (listed: those pairs), with the self pairs' narrow
-// phase done inside the collide as collide_tow_pairs does with self_hits.
+// broad_phase_for_pairs() (listed: those pairs), with the self pairs checked
+// by self_check (parallel/self_check.h) instead of rtcCollide: their hits go
+// to self_hits (one entry per self pair, in pair order), the result holds the
+// pairs of distinct tows only, no BVH is built for a tow only checked against
+// itself, embree_pairs counts no self pairs, and collide_seconds includes the
+// self-check.
 BroadPhaseResult broad_phase_self_narrow(const std::vector<Tow>& tows, const std::vector<TowPair>* listed,
                                          const BroadPhaseOptions& opt, std::vector<SelfHits>& self_hits);
 

@@ -28,6 +28,7 @@
 #include "parallel/broad_phase.h"
 #include "parallel/detect.h"
 #include "parallel/generate.h"
+#include "parallel/self_check.h"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/intersection.h>
@@ -211,6 +212,27 @@ void profile_broad(const std::vector<Tow>& tows, int threads) {
         threads, self ? "on" : "off", wall, cpu, r.bvh_seconds, r.collide_seconds,
         static_cast<long long>(r.candidate_tow_pairs), static_cast<long long>(r.embree_pairs),
         static_cast<long long>(r.triangle_pairs), static_cast<long long>(self_pairs));
+    if (self) {
+      // The self-check alone as detect runs it (parallel/self_check.h), on
+      // every tow with >= 2 triangles.
+      std::vector<int32_t> ids;
+      for (size_t i = 0; i < tows.size(); ++i) {
+        if (tows[i].triangles.size() >= 2) ids.push_back(static_cast<int32_t>(i));
+      }
+      par::detail::self_check(tows, ids);  // warm
+      par::detail::SelfCheckStats st;
+      const double c1 = cpu_seconds();
+      const auto t1 = Clock::now();
+      const std::vector<par::detail::SelfHits> sh = par::detail::self_check(tows, ids, &st);
+      const double w1 = seconds_since(t1), cpu1 = cpu_seconds() - c1;
+      int64_t meet = 0;
+      for (const auto& h : sh) meet += static_cast<int64_t>(h.hits.size());
+      std::printf(
+          "  profile self-check %d thr: %.4f s (cpu %.4f s); %lld non-adjacent box pairs, %lld to the exact test, "
+          "%lld meet\n",
+          threads, w1, cpu1, static_cast<long long>(st.box_pairs), static_cast<long long>(st.exact_pairs),
+          static_cast<long long>(meet));
+    }
     if (!self || threads != 1) continue;
     // The narrow phase alone, serially, on the self pairs and on the others.
     double t_self = 0, t_cross = 0;

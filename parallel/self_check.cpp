@@ -1,0 +1,367 @@
+#include "parallel/self_check.h"
+
+#include "parallel/tow_bvh.h"
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cstring>
+#include <numeric>
+
+namespace rve::parallel::detail {
+namespace {
+
+// Leaf size: bigger leaves test more box pairs, smaller ones traverse more
+// nodes; 8 measured best on the generated RVEs.
+constexpr int32_t kLeaf = 8;
+// A tow with at least this many triangles is traversed in parallel when
+// there are too few tows to keep the threads busy.
+constexpr size_t kParallelTriangles = size_t{1} << 15;
+// Node pairs expanded before a large tow's traversal is split into tasks.
+constexpr size_t kMinItems = 256;
+// Padding of the per-triangle arrays: a leaf's lanes are read in two groups
+// of 4 from its first triangle on.
+constexpr size_t kPad = 8;
+
+// 4 lanes (GCC/Clang vector extensions: SSE2 on x86-64, NEON elsewhere).
+using F4 = float __attribute__((vector_size(16)));
+using I4 = int32_t __attribute__((vector_size(16)));
+
+inline F4 load_f4(const float* p) {
+  F4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline I4 load_i4(const int32_t* p) {
+  I4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+struct Node {
+  float lo[3], hi[3];
+  int32_t begin, end;  // sorted triangles [begin, end)
+  int32_t right;       // right child (the left child is the next node); -1: leaf
+};
+
+inline bool overlap(const Node& a, const Node& b) {
+  return a.lo[0] <= b.hi[0] && b.lo[0] <= a.hi[0] && a.lo[1] <= b.hi[1] && b.lo[1] <= a.hi[1] &&
+         a.lo[2] <= b.hi[2] && b.lo[2] <= a.hi[2];
+}
+
+// Spreads the low 10 bits of x to every third bit.
+inline uint32_t spread3(uint32_t x) {
+  x &= 0x3ff;
+  x = (x | (x << 16)) & 0x030000ff;
+  x = (x | (x << 8)) & 0x0300f00f;
+  x = (x | (x << 4)) & 0x030c30c3;
+  x = (x | (x << 2)) & 0x09249249;
+  return x;
+}
+
+// One thread's buffers, reused from tow to tow.
+struct Workspace {
+  std::vector<uint32_t> key, key_tmp;
+  std::vector<int32_t> order, order_tmp;
+  std::vector<float> box;  // 6 per triangle in input order (lo xyz, hi xyz)
+  // Per sorted triangle, structure of arrays for the 4-lane leaf tests, each
+  // padded with kPad entries that match nothing: box bounds and vertex ids.
+  std::vector<float> lo[3], hi[3];
+  std::vector<int32_t> vid[3];
+  std::vector<int32_t> orig;  // the input index
+  std::vector<Node> nodes;
+};
+
+// Stable LSD radix sort of order[] by key[] (30-bit keys, 3 passes of 10 bits).
+void radix_sort(Workspace& ws, size_t n) {
+  ws.key_tmp.resize(n);
+  ws.order_tmp.resize(n);
+  for (int shift = 0; shift < 30; shift += 10) {
+    std::array<uint32_t, 1025> count{};
+    for (size_t i = 0; i < n; ++i) ++count[((ws.key[i] >> shift) & 0x3ff) + 1];
+    if (count[((ws.key[0] >> shift) & 0x3ff) + 1] == n) continue;  // one bucket: nothing moves
+    for (size_t b = 1; b < count.size(); ++b) count[b] += count[b - 1];
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t at = count[(ws.key[i] >> shift) & 0x3ff]++;
+      ws.key_tmp[at] = ws.key[i];
+      ws.order_tmp[at] = ws.order[i];
+    }
+    ws.key.swap(ws.key_tmp);
+    ws.order.swap(ws.order_tmp);
+  }
+}
+
+// Builds the subtree over sorted triangles [begin, end); returns its index.
+int32_t build_node(Workspace& ws, int32_t begin, int32_t end) {
+  const auto id = static_cast<int32_t>(ws.nodes.size());
+  ws.nodes.push_back({});
+  if (end - begin <= kLeaf) {
+    Node& n = ws.nodes[id];
+    n.begin = begin, n.end = end, n.right = -1;
+    for (int k = 0; k < 3; ++k) n.lo[k] = kFloatMax, n.hi[k] = -kFloatMax;
+    for (int32_t i = begin; i < end; ++i) {
+      for (int k = 0; k < 3; ++k) n.lo[k] = std::min(n.lo[k], ws.lo[k][i]), n.hi[k] = std::max(n.hi[k], ws.hi[k][i]);
+    }
+    return id;
+  }
+  // Split at the highest Morton bit that differs in the range (a spatial
+  // cell boundary), or in the middle when all keys are equal.
+  int32_t mid = begin + (end - begin) / 2;
+  const uint32_t first = ws.key[begin], last = ws.key[end - 1];
+  if (first != last) {
+    const uint32_t bit = uint32_t{1} << (31 - std::countl_zero(first ^ last));
+    mid = static_cast<int32_t>(
+        std::partition_point(ws.key.begin() + begin, ws.key.begin() + end, [&](uint32_t k) { return !(k & bit); }) -
+        ws.key.begin());
+  }
+  build_node(ws, begin, mid);
+  const int32_t right = build_node(ws, mid, end);
+  Node& n = ws.nodes[id];
+  const Node& l = ws.nodes[id + 1];
+  const Node& r = ws.nodes[right];
+  n.begin = begin, n.end = end, n.right = right;
+  for (int k = 0; k < 3; ++k) n.lo[k] = std::min(l.lo[k], r.lo[k]), n.hi[k] = std::max(l.hi[k], r.hi[k]);
+  return id;
+}
+
+// Sorted triangles, their boxes and the tree of one tow (>= 2 triangles).
+void build_tree(const Tow& tow, Workspace& ws) {
+  const size_t n = tow.triangles.size();
+  ws.box.resize(6 * n);
+  ws.key.resize(n);
+  ws.order.resize(n);
+  // Float boxes (outward) and the tow's box, then Morton keys of the box
+  // centres.
+  float lo[3] = {kFloatMax, kFloatMax, kFloatMax}, hi[3] = {-kFloatMax, -kFloatMax, -kFloatMax};
+  for (size_t f = 0; f < n; ++f) {
+    const TriBox b = tri_box(tow.vertices.data(), tow.triangles[f]);
+    float* o = &ws.box[6 * f];
+    for (int k = 0; k < 3; ++k) {
+      o[k] = round_down(b.lo[k]), o[3 + k] = round_up(b.hi[k]);
+      lo[k] = std::min(lo[k], o[k]), hi[k] = std::max(hi[k], o[3 + k]);
+    }
+  }
+  // One scale for all axes: cubic cells, so long tows are not cut into slivers.
+  const double extent = std::max({double{hi[0]} - lo[0], double{hi[1]} - lo[1], double{hi[2]} - lo[2]});
+  const double scale = extent > 0 ? 1023.0 / extent : 0.0;
+  for (size_t f = 0; f < n; ++f) {
+    const float* o = &ws.box[6 * f];
+    uint32_t code = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double c = (0.5 * (double{o[k]} + o[3 + k]) - lo[k]) * scale;
+      const auto q = static_cast<uint32_t>(std::clamp(c, 0.0, 1023.0));
+      code |= spread3(q) << (2 - k);
+    }
+    ws.key[f] = code;
+    ws.order[f] = static_cast<int32_t>(f);
+  }
+  radix_sort(ws, n);
+  ws.orig.resize(n);
+  for (int k = 0; k < 3; ++k) {
+    ws.lo[k].resize(n + kPad);
+    ws.hi[k].resize(n + kPad);
+    ws.vid[k].resize(n + kPad);
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t f = ws.order[i];
+    const Tri& t = tow.triangles[f];
+    ws.orig[i] = f;
+    const float* o = &ws.box[6 * static_cast<size_t>(f)];
+    for (int k = 0; k < 3; ++k) ws.lo[k][i] = o[k], ws.hi[k][i] = o[3 + k], ws.vid[k][i] = t[k];
+  }
+  for (size_t i = n; i < n + kPad; ++i) {
+    for (int k = 0; k < 3; ++k) ws.lo[k][i] = kFloatMax, ws.hi[k][i] = -kFloatMax, ws.vid[k][i] = -1;
+  }
+  ws.nodes.clear();
+  ws.nodes.reserve(2 * (n / kLeaf + 1));
+  build_node(ws, 0, static_cast<int32_t>(n));
+}
+
+struct NodePair {
+  int32_t a, b;
+};
+
+// Traverses one tow's tree from the given node pairs; appends the pairs that
+// meet to `hits` (unsorted).
+class Traversal {
+ public:
+  Traversal(const Tow& tow, const Workspace& ws, std::vector<PairHit>& hits, SelfCheckStats& stats)
+      : tow_(tow), ws_(ws), hits_(hits), stats_(stats) {}
+
+  void run(NodePair start) {
+    stack_.clear();
+    stack_.push_back(start);
+    while (!stack_.empty()) {
+      const NodePair p = stack_.back();
+      stack_.pop_back();
+      step(p, stack_);
+    }
+  }
+
+  // One step: expands p into `out` or tests its leaves.
+  void step(NodePair p, std::vector<NodePair>& out) {
+    const Node& a = ws_.nodes[p.a];
+    if (p.a == p.b) {
+      if (a.right < 0) {
+        leaf_self(a);
+        return;
+      }
+      out.push_back({p.a + 1, p.a + 1});
+      out.push_back({a.right, a.right});
+      out.push_back({p.a + 1, a.right});
+      return;
+    }
+    const Node& b = ws_.nodes[p.b];
+    if (!overlap(a, b)) return;
+    if (a.right < 0 && b.right < 0) {
+      leaf_pair(a, b);
+      return;
+    }
+    // Descend the bigger node (a leaf is never split).
+    if (b.right < 0 || (a.right >= 0 && a.end - a.begin >= b.end - b.begin)) {
+      out.push_back({p.a + 1, p.b});
+      out.push_back({a.right, p.b});
+    } else {
+      out.push_back({p.a, p.b + 1});
+      out.push_back({p.a, b.right});
+    }
+  }
+
+ private:
+  void leaf_self(const Node& n) {
+    for (int32_t i = n.begin; i + 1 < n.end; ++i) lanes(i, i + 1, n.end);
+  }
+  void leaf_pair(const Node& a, const Node& b) {
+    for (int32_t i = a.begin; i < a.end; ++i) lanes(i, b.begin, b.end);
+  }
+  // Sorted triangle i against sorted triangles [begin, end) (at most 8), four
+  // at a time: float boxes overlap and no shared vertex index.
+  void lanes(int32_t i, int32_t begin, int32_t end) {
+    const auto& w = ws_;
+    const F4 ilo0 = F4{} + w.lo[0][i], ilo1 = F4{} + w.lo[1][i], ilo2 = F4{} + w.lo[2][i];
+    const F4 ihi0 = F4{} + w.hi[0][i], ihi1 = F4{} + w.hi[1][i], ihi2 = F4{} + w.hi[2][i];
+    const I4 v0 = I4{} + w.vid[0][i], v1 = I4{} + w.vid[1][i], v2 = I4{} + w.vid[2][i];
+    for (int32_t j = begin; j < end; j += 4) {
+      const I4 box = (load_f4(&w.lo[0][j]) <= ihi0) & (ilo0 <= load_f4(&w.hi[0][j])) &
+                     (load_f4(&w.lo[1][j]) <= ihi1) & (ilo1 <= load_f4(&w.hi[1][j])) &
+                     (load_f4(&w.lo[2][j]) <= ihi2) & (ilo2 <= load_f4(&w.hi[2][j]));
+      const I4 x = load_i4(&w.vid[0][j]), y = load_i4(&w.vid[1][j]), z = load_i4(&w.vid[2][j]);
+      const I4 shared = (x == v0) | (x == v1) | (x == v2) | (y == v0) | (y == v1) | (y == v2) | (z == v0) |
+                        (z == v1) | (z == v2);
+      const I4 keep = box & ~shared;
+      for (int l = 0; l < 4; ++l) {
+        if (keep[l] && j + l < end) candidate(i, j + l);
+      }
+    }
+  }
+  // Sorted triangles i and j: float boxes overlap, no shared vertex index.
+  void candidate(int32_t i, int32_t j) {
+    ++stats_.box_pairs;
+    const int32_t fa = std::min(ws_.orig[i], ws_.orig[j]);
+    const int32_t fb = std::max(ws_.orig[i], ws_.orig[j]);
+    const Vec3* v = tow_.vertices.data();
+    const Tri& ta = tow_.triangles[fa];
+    const Tri& tb = tow_.triangles[fb];
+    const TriRef ra{{&v[ta[0]], &v[ta[1]], &v[ta[2]]}, {ta[0], ta[1], ta[2]}, fa};
+    const TriRef rb{{&v[tb[0]], &v[tb[1]], &v[tb[2]]}, {tb[0], tb[1], tb[2]}, fb};
+    if (certainly_disjoint(ra, rb)) return;
+    // The double boxes (inclusive), as broad_phase's candidates: two zero-area
+    // triangles with overlapping boxes are reported kDegenerate.
+    if (!rve::parallel::detail::overlap(tri_box(v, ta), tri_box(v, tb))) return;
+    ++stats_.exact_pairs;
+    const TriTriResult r = intersect_triangles(ra, rb);
+    if (r.kind != TriTriKind::kDisjoint) hits_.push_back({fa, fb, r});
+  }
+
+  const Tow& tow_;
+  const Workspace& ws_;
+  std::vector<PairHit>& hits_;
+  SelfCheckStats& stats_;
+  std::vector<NodePair> stack_;
+};
+
+void sort_hits(std::vector<PairHit>& v) {
+  // Sorted for determinism: the traversal order depends on the tree.
+  std::sort(v.begin(), v.end(), [](const PairHit& x, const PairHit& y) {
+    return x.tri_a < y.tri_a || (x.tri_a == y.tri_a && x.tri_b < y.tri_b);
+  });
+}
+
+struct Local {
+  std::vector<PairHit> hits;
+  SelfCheckStats stats;
+};
+
+// One tow; `parallel`: split the traversal into tasks.
+void check_tow(const Tow& tow, Workspace& ws, bool parallel, SelfHits& out, SelfCheckStats& stats) {
+  if (tow.triangles.size() < 2) return;
+  build_tree(tow, ws);
+  if (!parallel) {
+    Traversal(tow, ws, out.hits, stats).run({0, 0});
+    sort_hits(out.hits);
+    return;
+  }
+  // Breadth-first expansion until there are enough independent node pairs.
+  std::vector<NodePair> items = {{0, 0}}, next;
+  Traversal expand(tow, ws, out.hits, stats);
+  while (!items.empty() && items.size() < kMinItems) {
+    next.clear();
+    for (const NodePair& p : items) expand.step(p, next);
+    items.swap(next);
+  }
+  tbb::enumerable_thread_specific<Local> locals;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, items.size(), 1), [&](const auto& r) {
+    Local& l = locals.local();
+    Traversal t(tow, ws, l.hits, l.stats);
+    for (size_t k = r.begin(); k != r.end(); ++k) t.run(items[k]);
+  });
+  for (const Local& l : locals) {
+    out.hits.insert(out.hits.end(), l.hits.begin(), l.hits.end());
+    stats.box_pairs += l.stats.box_pairs;
+    stats.exact_pairs += l.stats.exact_pairs;
+  }
+  sort_hits(out.hits);
+}
+
+}  // namespace
+
+std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
+                                 SelfCheckStats* stats) {
+  std::vector<SelfHits> out(ids.size());
+  std::vector<SelfCheckStats> per(ids.size());
+  std::vector<size_t> order(ids.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  // Big tows first, so a large one does not start last and run alone.
+  std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+    return tows[ids[x]].triangles.size() > tows[ids[y]].triangles.size();
+  });
+  const bool few = ids.size() < 4 * static_cast<size_t>(tbb::this_task_arena::max_concurrency());
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, order.size(), 1),
+      [&](const auto& r) {
+        for (size_t k = r.begin(); k != r.end(); ++k) {
+          const size_t s = order[k];
+          const Tow& tow = tows[ids[s]];
+          out[s].tow = ids[s];
+          // Isolated: while this thread waits inside a tow's own parallel
+          // traversal it must not start another tow in its workspace.
+          tbb::this_task_arena::isolate([&] {
+            thread_local Workspace ws;  // reused: no fresh pages per tow
+            check_tow(tow, ws, few && tow.triangles.size() >= kParallelTriangles, out[s], per[s]);
+          });
+        }
+      },
+      tbb::simple_partitioner());
+  if (stats) {
+    *stats = {};
+    for (const SelfCheckStats& s : per) stats->box_pairs += s.box_pairs, stats->exact_pairs += s.exact_pairs;
+  }
+  return out;
+}
+
+}  // namespace rve::parallel::detail

@@ -1,0 +1,58 @@
+// Self-intersection check of whole tows: every pair of triangles of one tow
+// that share no vertex index and meet (core/tri_tri.h), without Embree.
+//
+// rtcCollide of a tow's BVH with itself reports every box-overlapping
+// triangle pair, ~14 per triangle on a smooth tube, nearly all of them
+// neighbours sharing a vertex, each through a callback. Here each tow gets its
+// own small BVH instead (triangles in Morton order of their box centres, split
+// at the highest differing Morton bit, leaves of up to 8 triangles), and one
+// traversal of the tree against itself (self(N) = self(L) + self(R) +
+// cross(L, R), so each triangle pair is met exactly once) tests the leaves'
+// float boxes directly and drops neighbours by their vertex indices before any
+// geometry. The pairs left go through the double box test (inclusive, as
+// broad_phase does), core/tri_tri.h certainly_disjoint (float filters with
+// certified bounds: nearby nearly coplanar neighbours, the exact test's slow
+// path) and intersect_triangles.
+//
+// The result is exactly the narrow phase (intersect_triangles, kept when not
+// kDisjoint) over the self candidates broad_phase() lists with self_pairs
+// (pairs whose double boxes overlap, no shared vertex index): the float boxes
+// are rounded outward, so no such pair is missed, and the pairs skipped on
+// the way are disjoint, for which intersect_triangles says kDisjoint (see
+// certainly_disjoint). tests/parallel/self_check_test.cpp compares the two.
+//
+// Memory: each thread reuses one workspace (boxes, order, tree) across tows,
+// so pages are touched once per thread, not once per tow.
+//
+// Thread-safety: self_check may run on several threads at once; it runs on
+// the calling thread's TBB arena (parallel over tows, and inside a large tow
+// when there are few tows).
+#pragma once
+
+#include "core/rve.h"
+#include "core/tri_tri.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace rve::parallel::detail {
+
+// The triangle pairs of one tow that meet (self-check).
+struct SelfHits {
+  int32_t tow = -1;
+  std::vector<PairHit> hits;  // sorted by (tri_a, tri_b), unique; tri_a < tri_b
+};
+
+struct SelfCheckStats {
+  int64_t box_pairs = 0;    // pairs without a shared vertex whose float boxes overlap
+  int64_t exact_pairs = 0;  // of those, sent to intersect_triangles (not settled by filters)
+};
+
+// One entry per tow of `ids` (in the order given), each with its tow's hits.
+// Preconditions (checked by broad_phase's input checks, not here): vertex
+// indices in range, used coordinates finite and within float range.
+// `stats`, when given, receives totals (thread count independent).
+std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
+                                 SelfCheckStats* stats = nullptr);
+
+}  // namespace rve::parallel::detail
