@@ -266,6 +266,7 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
     r.source_vertex.clear();
     r.source_triangle.clear();
     r.interface.clear();
+    r.removed_inside.clear();
     r.volume_after = r.overlap_volume = 0;
     return r;
   };
@@ -357,11 +358,13 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
   // take[i][patch]: loser patches outside every winner; winner patches inside
   // the loser and outside every other winner.
   std::vector<std::vector<uint8_t>> take(nm);
+  std::vector<int32_t> inside_of;  // loser patch -> the first winner slot found containing it
   int64_t cavities = 0;
   for (int32_t i = 0; i < nm; ++i) {
     const Patches& p = patches[i];
     take[i].assign(p.count, 1);
     (i == 0 ? r.patches_loser : r.patches_winners) += p.count;
+    if (i == 0) inside_of.assign(p.count, -1);
     // Against the loser first (for winners), then the winners in order;
     // a patch already refused is not tested further.
     std::vector<int32_t> against;
@@ -388,6 +391,7 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
         }
         const bool inside = k.side[q] == PatchSide::kInside;
         if (i > 0 && j == 0 ? !inside : inside) take[i][q] = 0;
+        if (i == 0 && inside) inside_of[q] = j;
       }
     }
     for (int32_t q = 0; q < p.count; ++q) {
@@ -420,7 +424,10 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
     const Tow& t = *all[i].mesh;
     for (int32_t f = 0; f < static_cast<int32_t>(t.triangles.size()); ++f) {
       const bool taken = take[i][patches[i].patch[f]];
-      if (i == 0 && !taken) ++r.removed_triangles;
+      if (i == 0 && !taken) {
+        ++r.removed_triangles;
+        r.removed_inside.push_back({f, all[inside_of[patches[i].patch[f]]].tow});
+      }
       if (!taken) continue;
       const Tri& tf = t.triangles[f];
       Tri o;

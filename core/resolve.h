@@ -123,6 +123,11 @@ struct PriorityResult {
   // every winner vertex that is a vertex of the new mesh (borrowed, or a
   // chain vertex shared with the loser), bitwise equal coordinates; sorted.
   std::vector<std::array<int32_t, 3>> interface;
+  // (loser triangle, winner tow): every triangle of the loser dropped because
+  // its patch lies inside a winner, with the first winner (ascending) found
+  // containing it; ascending triangles. Lets a caller split the volume given
+  // up among the winners (parallel/split_stage.h).
+  std::vector<std::array<int32_t, 2>> removed_inside;
   int32_t patches_loser = 0, inside_loser = 0;         // patches of the loser; of them inside a winner
   int32_t patches_winners = 0, borrowed_patches = 0;   // patches of the winners; of them borrowed
   int64_t ray_tests = 0;

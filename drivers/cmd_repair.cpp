@@ -2,7 +2,8 @@
 //
 // Reads the inputs, detects the curves, repairs (parallel/repair.h), writes
 // the repaired RVE in HDF5 format version 2 (io/repair_store.h) with its .xmf,
-// with --resolve priority resolves the overlaps (parallel/resolve_stage.h) and
+// with --resolve priority|split resolves the overlaps (parallel/resolve_stage.h,
+// parallel/split_stage.h) and
 // writes the resolved meshes instead, with their tie interfaces,
 // and optionally the report as JSON and one mesh file per tow. Exit code 3
 // (findings) when a tow's repair failed, a tow intersects itself, a pair was
@@ -23,6 +24,7 @@
 #include "parallel/mpi_context.h"
 #include "parallel/repair.h"
 #include "parallel/resolve_stage.h"
+#include "parallel/split_stage.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -122,10 +124,12 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   std::string table = repair_table(rve, det, rep);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
 
-  // --resolve priority: every tow minus the tows that outrank it (parallel/resolve_stage.h).
+  // --resolve priority: every tow minus the tows that outrank it
+  // (parallel/resolve_stage.h); split: then each interface moved part of the
+  // way back, so both tows give up about half (parallel/split_stage.h).
   io::RepairedRve out;
   int64_t resolve_failed = 0;
-  if (a.resolve == "priority") {
+  if (a.resolve == "priority" || a.resolve == "split") {
     t0 = std::chrono::steady_clock::now();
     const std::vector<std::string> order = split_commas(a.priority_order);
     std::vector<std::string> names;
@@ -136,16 +140,38 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     }
     parallel::ResolveStageOptions so;
     so.pair_volumes = a.pair_volumes;
-    parallel::ResolveStageResult res = parallel::resolve_priority_stage(
-        std::move(meshes), rep.constraints, parallel::priority_ranks(names, order), so);
-    untimed["resolve"] = resolve_json(rve, rep.constraints, res, a.resolve, order);
+    for (const PairCurves& pc : det.pairs) {  // crossing or touching: not nested
+      if (!pc.curves.empty() || pc.contacts > 0) so.not_nested.push_back({pc.tow_a, pc.tow_b});
+    }
+    const std::vector<int32_t> ranks = parallel::priority_ranks(names, order);
+    parallel::ResolveStageResult res;
+    parallel::SplitStageResult split;
+    if (a.resolve == "split") {
+      parallel::SplitStageOptions sp;
+      sp.priority = so;
+      split = parallel::resolve_split_stage(std::move(meshes), rep.constraints, ranks, sp);
+      res = std::move(split.base);
+    } else {
+      res = parallel::resolve_priority_stage(std::move(meshes), rep.constraints, ranks, so);
+    }
+    const bool is_split = a.resolve == "split";
+    untimed["resolve"] = resolve_json(rve, rep.constraints, res, a.resolve, order, is_split ? &split : nullptr);
     resolve_failed = res.failed;
     const nlohmann::json& jr = untimed["resolve"];
     auto num = [](const nlohmann::json& v) { return v.is_number() ? fmt_num(v.get<double>()) : std::string("n/a"); };
-    table += fmt::format("resolve priority: {} tows gave up volume ({} in all), {} failed; tow volume fraction {} -> {}\n",
-                         std::count(res.changed.begin(), res.changed.end(), 1),
+    table += fmt::format("resolve {}: {} tows gave up volume ({} in all), {} failed; tow volume fraction {} -> {}\n",
+                         a.resolve, std::count(res.changed.begin(), res.changed.end(), 1),
                          fmt_num(jr["tow_volume_before"].get<double>() - jr["tow_volume_after"].get<double>()),
                          res.failed, num(jr["volume_fraction_before"]), num(jr["volume_fraction_after"]));
+    if (is_split) {
+      table += fmt::format("split: {} interfaces, {} moved, {} fell back to priority, {} share vertices with another "
+                           "(three tows meet); largest vertex move {}; {} check rounds\n",
+                           split.pairs.size(),
+                           std::count_if(split.pairs.begin(), split.pairs.end(),
+                                         [](const parallel::SplitPair& p) { return p.status == parallel::SplitPairStatus::kSplit; }),
+                           jr["split_fallback_pairs"].get<int64_t>(), jr["split_shared_pairs"].get<int64_t>(),
+                           num(jr["max_vertex_displacement"]), split.rounds);
+    }
     out.resolve_mode = a.resolve;
     out.source_tow.resize(rve.tows.size());
     std::vector<std::vector<int32_t>> parents(rve.tows.size()), sources(rve.tows.size());
@@ -167,9 +193,18 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     }
     for (size_t t = 0; t < rve.tows.size(); ++t) {
       rep.tows[t].mesh = std::move(res.meshes[t]);
-      if (!res.changed[t]) continue;
-      rep.tows[t].parent_triangle = std::move(parents[t]);
-      rep.tows[t].source_vertex = std::move(sources[t]);
+      if (res.changed[t]) {
+        rep.tows[t].parent_triangle = std::move(parents[t]);
+        rep.tows[t].source_vertex = std::move(sources[t]);
+      }
+      if (is_split && !split.moved_vertices[t].empty()) {  // a moved vertex is no input vertex any more
+        std::vector<int32_t>& sv = rep.tows[t].source_vertex;
+        if (sv.empty()) {  // the repair's numbering: input vertices first, then the new ones
+          const auto input_nv = static_cast<int32_t>(rve.tows[t].vertices.size());
+          for (int32_t v = 0; v < static_cast<int32_t>(rep.tows[t].mesh.vertices.size()); ++v) sv.push_back(v < input_nv ? v : -1);
+        }
+        for (int32_t v : split.moved_vertices[t]) sv[v] = -1;
+      }
     }
     rep.constraints = parallel::map_constraints(rep.constraints, res.vertex_map);
     for (parallel::ResolvedInterface& ri : res.interfaces) {
@@ -272,9 +307,10 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   sub->add_option("--resolve", args->resolve,
                   "Overlap resolution after the repair: none (conforming only), priority (each tow gives up "
                   "its overlap with the tows that outrank it and takes their surface there, so tows touch "
-                  "along a shared interface; /interfaces of the HDF5 file holds the tie vertex pairs). "
-                  "split is not available from the CLI yet")
-      ->check(CLI::IsMember({"none", "priority"}))
+                  "along a shared interface; /interfaces of the HDF5 file holds the tie vertex pairs), split "
+                  "(priority, then the interface moved halfway back between the two tows, checked exactly "
+                  "against every tow, so each gives up about half of the overlap)")
+      ->check(CLI::IsMember({"none", "priority", "split"}))
       ->capture_default_str();
   sub->add_option("--priority-order", args->priority_order,
                   "Comma-separated tow-name substrings in winning order (e.g. binder,weft,warp): a tow "

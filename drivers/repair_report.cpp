@@ -152,14 +152,17 @@ nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
 
 nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>& constraints,
                             const parallel::ResolveStageResult& res, const std::string& mode,
-                            const std::vector<std::string>& priority_order) {
+                            const std::vector<std::string>& priority_order,
+                            const parallel::SplitStageResult* split) {
   using nlohmann::json;
   json tows = json::array();
-  double before = 0, after = 0;
+  double before = 0, after = 0, max_move = 0;
   for (size_t t = 0; t < res.tows.size(); ++t) {
     const PriorityResult& p = res.tows[t];
     before += res.volume_before[t];
     after += res.volume_after[t];
+    const double move = split ? split->max_displacement[t] : 0.0;
+    max_move = std::max(max_move, move);
     tows.push_back({{"tow", t},
                     {"name", t < input.tows.size() ? input.tows[t].name : std::string()},
                     {"rank", res.rank[t]},
@@ -171,47 +174,82 @@ nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>
                     {"volume_after", finite_or_null(res.volume_after[t])},
                     {"volume_given_up", finite_or_null(res.volume_before[t] - res.volume_after[t])},
                     {"borrowed_triangles", p.borrowed_triangles},
-                    {"removed_triangles", p.removed_triangles}});
+                    {"removed_triangles", p.removed_triangles},
+                    {"max_displacement", finite_or_null(move)}});
   }
-  // One entry per constrained pair; the tie interface where the loser took the winner's surface.
+  // One entry per constrained or nested pair; the tie interface where the
+  // loser took the winner's surface.
+  const std::vector<const PairConstraints*> list = parallel::pair_list(constraints, res);
+  auto key_of = [](int32_t x, int32_t y) { return std::pair(std::min(x, y), std::max(x, y)); };
   json pairs = json::array();
   size_t next_interface = 0;  // both lists are sorted by (a, b)
-  for (size_t k = 0; k < constraints.size(); ++k) {
-    const int32_t a = constraints[k].tow_a, b = constraints[k].tow_b;
+  int64_t fallback = 0, shared = 0;
+  for (size_t k = 0; k < list.size(); ++k) {
+    const int32_t a = list[k]->tow_a, b = list[k]->tow_b;
     const bool b_wins = std::pair(res.rank[b], b) < std::pair(res.rank[a], a);
     const parallel::ResolvedInterface* ri = nullptr;
+    size_t at = 0;
     while (next_interface < res.interfaces.size()) {
       const parallel::ResolvedInterface& x = res.interfaces[next_interface];
-      const auto key = std::pair(std::min(x.winner, x.loser), std::max(x.winner, x.loser));
+      const auto key = key_of(x.winner, x.loser);
       if (key > std::pair(a, b)) break;
+      if (key == std::pair(a, b)) ri = &x, at = next_interface;
       ++next_interface;
-      if (key == std::pair(a, b)) ri = &x;
     }
     json jp = {{"a", a},
                {"b", b},
+               {"nested", list[k]->num_curves() == 0},
                {"winner", b_wins ? b : a},
                {"loser", b_wins ? a : b},
                {"interface_vertex_pairs", ri ? ri->vertex_pairs.size() : 0},
-               {"unmapped_vertices", ri ? ri->unmapped : 0}};
+               {"unmapped_vertices", ri ? ri->unmapped : 0},
+               {"volume_given_up", ri ? finite_or_null(ri->given_up) : json(0.0)}};
     if (k < res.pair_overlap.size()) {
       jp["overlap_volume"] = finite_or_null(res.pair_overlap[k]);
       jp["overlap_status"] = resolve_status_name(res.pair_status[k]);
+    }
+    if (split && ri) {
+      const parallel::SplitPair& sp = split->pairs[at];
+      json with = json::array();
+      for (int32_t j : sp.shares_vertices_with) {
+        const parallel::ResolvedInterface& o = res.interfaces[j];
+        with.push_back({std::min(o.winner, o.loser), std::max(o.winner, o.loser)});
+      }
+      fallback += sp.status == parallel::SplitPairStatus::kPriorityFallback;
+      shared += !sp.shares_vertices_with.empty();
+      jp["split"] = {{"status", parallel::split_pair_status_name(sp.status)},
+                     {"fraction", sp.fraction},
+                     {"halvings", sp.halvings},
+                     {"free_vertices", sp.free_vertices},
+                     {"fixed_vertices", sp.fixed_vertices},
+                     {"volume_returned", finite_or_null(sp.volume_returned)},
+                     {"max_displacement", finite_or_null(sp.max_displacement)},
+                     {"shares_vertices_with", with}};
     }
     pairs.push_back(std::move(jp));
   }
   const Box3& d = input.domain;
   const double dv = d.empty() ? 0.0 : (d.max - d.min).prod();
   auto fraction = [&](double v) { return dv > 0 ? finite_or_null(v / dv) : json(nullptr); };
-  return {{"mode", mode},
-          {"priority_order", priority_order},
-          {"domain_volume", finite_or_null(dv)},
-          {"tow_volume_before", finite_or_null(before)},
-          {"tow_volume_after", finite_or_null(after)},
-          {"volume_fraction_before", fraction(before)},
-          {"volume_fraction_after", fraction(after)},
-          {"failed_tows", res.failed},
-          {"tows", tows},
-          {"pairs", pairs}};
+  json j = {{"mode", mode},
+            {"priority_order", priority_order},
+            {"domain_volume", finite_or_null(dv)},
+            {"tow_volume_before", finite_or_null(before)},
+            {"tow_volume_after", finite_or_null(after)},
+            {"volume_fraction_before", fraction(before)},
+            {"volume_fraction_after", fraction(after)},
+            {"failed_tows", res.failed},
+            {"nested_pairs", res.nested.size()},
+            {"max_vertex_displacement", finite_or_null(max_move)},
+            {"tows", tows},
+            {"pairs", pairs}};
+  if (split) {
+    j["split_rounds"] = split->rounds;
+    j["split_violations"] = split->violations;
+    j["split_fallback_pairs"] = fallback;
+    j["split_shared_pairs"] = shared;
+  }
+  return j;
 }
 
 std::string repair_table(const Rve& input, const parallel::DetectResult& det,

@@ -5,6 +5,7 @@
 #include "parallel/detect.h"
 #include "parallel/repair.h"
 #include "parallel/resolve_stage.h"
+#include "parallel/split_stage.h"
 
 #include <nlohmann/json.hpp>
 
@@ -44,23 +45,31 @@ nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResul
 nlohmann::json with_timings(nlohmann::json untimed, const parallel::DetectResult& det,
                             const parallel::RepairResult& rep, const RepairStageSeconds& io_seconds);
 
-// The "resolve" object of the report (`--resolve priority`): mode,
+// The "resolve" object of the report (`--resolve priority|split`): mode,
 // priority_order, domain_volume, tow_volume_before / tow_volume_after (sums
 // over the tows), volume_fraction_before / _after (those over the domain
 // box's volume; null when the box is empty or flat), failed_tows,
-// tows[...] (per tow: tow, name, rank, status, message, winners,
-// volume_before, volume_after, volume_given_up, borrowed_triangles,
-// removed_triangles, resolved: 1 when its output is the resolved mesh) and
-// pairs[...] (per constrained pair, in constraint order: a, b, winner, loser,
-// interface_vertex_pairs and unmapped_vertices of its tie interface (0 when
-// the loser took none of the winner's surface, e.g. where the pair's overlap
-// lies inside a third tow that outranks both), overlap_volume (of the pair
-// alone: ResolveStageResult::pair_overlap, null where that failed) and
-// overlap_status, both only with --pair-volumes). constraints: those given to
-// the stage.
+// nested_pairs, max_vertex_displacement, tows[...] (per tow: tow, name, rank,
+// status, message, winners, volume_before, volume_after, volume_given_up,
+// borrowed_triangles, removed_triangles, max_displacement, resolved: 1 when
+// its output is the resolved mesh) and pairs[...] (per constrained or nested
+// pair, in pair order: a, b, nested, winner, loser, interface_vertex_pairs
+// and unmapped_vertices of its tie interface (0 when the loser took none of
+// the winner's surface, e.g. where the pair's overlap lies inside a third tow
+// that outranks both), volume_given_up (ResolvedInterface::given_up: the
+// pair's overlap volume where no third tow shares it), overlap_volume (of
+// the pair alone: ResolveStageResult::pair_overlap, null where that failed)
+// and overlap_status, both only with --pair-volumes; with split also an
+// object split (status, fraction, halvings, free_vertices, fixed_vertices,
+// volume_returned, max_displacement, shares_vertices_with [[a, b], ...])).
+// split: the split stage's result
+// (its base moved into res), or null for priority; with it the object also
+// holds split_rounds, split_violations, split_fallback_pairs,
+// split_shared_pairs. constraints: the repair's (the nested pairs are res's).
 nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>& constraints,
                             const parallel::ResolveStageResult& res, const std::string& mode,
-                            const std::vector<std::string>& priority_order);
+                            const std::vector<std::string>& priority_order,
+                            const parallel::SplitStageResult* split = nullptr);
 
 // A short human summary.
 std::string repair_table(const Rve& input, const parallel::DetectResult& det,

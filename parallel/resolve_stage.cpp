@@ -32,8 +32,62 @@ std::vector<int32_t> priority_ranks(const std::vector<std::string>& names,
   return rank;
 }
 
-ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
+std::vector<PairConstraints> nested_pairs(const std::vector<Tow>& tows,
                                           const std::vector<PairConstraints>& constraints,
+                                          const std::vector<std::array<int32_t, 2>>& not_nested,
+                                          const std::vector<TriangleTree>& trees) {
+  const auto nt = static_cast<int32_t>(tows.size());
+  std::vector<std::array<int32_t, 2>> known = not_nested;
+  for (const PairConstraints& c : constraints) known.push_back({std::min(c.tow_a, c.tow_b), std::max(c.tow_a, c.tow_b)});
+  std::sort(known.begin(), known.end());
+  std::vector<Box3> box(nt);
+  for (int32_t t = 0; t < nt; ++t) box[t] = tows[t].bounds();
+  auto contains = [](const Box3& o, const Box3& i) {
+    return !o.empty() && !i.empty() && (o.min.array() <= i.min.array()).all() && (i.max.array() <= o.max.array()).all();
+  };
+  // (inner, outer) candidates by boxes, in order.
+  std::vector<std::array<int32_t, 2>> cand;
+  for (int32_t a = 0; a < nt; ++a) {
+    for (int32_t b = a + 1; b < nt; ++b) {
+      if (std::binary_search(known.begin(), known.end(), std::array<int32_t, 2>{a, b})) continue;
+      if (contains(box[b], box[a])) cand.push_back({a, b});
+      else if (contains(box[a], box[b])) cand.push_back({b, a});
+    }
+  }
+  std::vector<uint8_t> nested(cand.size(), 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, cand.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k != r.end(); ++k) {
+      const Tow& in = tows[cand[k][0]];
+      const Tow& out = tows[cand[k][1]];
+      const bool have = !trees.empty() && !trees[cand[k][1]].empty();
+      const TriangleTree own = have ? TriangleTree{} : build_triangle_tree(out);
+      const TriangleTree& tree = have ? trees[cand[k][1]] : own;
+      for (const Vec3& v : in.vertices) {
+        const PointSide s = classify_point(out, tree, v);
+        if (s == PointSide::kOnSurface || s == PointSide::kUndecided) continue;
+        nested[k] = s == PointSide::kInside;
+        break;
+      }
+    }
+  });
+  std::vector<PairConstraints> out;
+  for (size_t k = 0; k < cand.size(); ++k) {
+    if (!nested[k]) continue;
+    PairConstraints c;
+    c.tow_a = std::min(cand[k][0], cand[k][1]);
+    c.tow_b = std::max(cand[k][0], cand[k][1]);
+    c.chain_offsets_a = {0};
+    c.chain_offsets_b = {0};
+    out.push_back(std::move(c));
+  }
+  std::sort(out.begin(), out.end(), [](const PairConstraints& x, const PairConstraints& y) {
+    return std::pair(x.tow_a, x.tow_b) < std::pair(y.tow_a, y.tow_b);
+  });
+  return out;
+}
+
+ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
+                                          const std::vector<PairConstraints>& repair_constraints,
                                           const std::vector<int32_t>& rank,
                                           const ResolveStageOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -45,7 +99,7 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
   out.rank = rank;
   // Trees of the tows in a pair, once (each is read-only afterwards).
   std::vector<uint8_t> in_pair(nt, 0);
-  for (const PairConstraints& c : constraints) {
+  for (const PairConstraints& c : repair_constraints) {
     if (c.tow_a < 0 || c.tow_a >= nt || c.tow_b < 0 || c.tow_b >= nt) {
       throw Error("resolve: constraint names tows " + std::to_string(c.tow_a) + ", " +
                       std::to_string(c.tow_b) + " of " + std::to_string(nt),
@@ -59,15 +113,43 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
       if (in_pair[t]) trees[t] = build_triangle_tree(repaired[t]);
     }
   });
+  // Nested pairs join the constraints (sorted by pair, as the repair's are).
+  std::vector<PairConstraints> merged;
+  if (options.nested) out.nested = nested_pairs(repaired, repair_constraints, options.not_nested, trees);
+  if (!out.nested.empty()) {
+    merged = repair_constraints;
+    merged.insert(merged.end(), out.nested.begin(), out.nested.end());
+    std::sort(merged.begin(), merged.end(), [](const PairConstraints& x, const PairConstraints& y) {
+      return std::pair(x.tow_a, x.tow_b) < std::pair(y.tow_a, y.tow_b);
+    });
+    for (const PairConstraints& c : out.nested) {
+      for (int32_t t : {c.tow_a, c.tow_b}) {
+        if (trees[t].empty()) trees[t] = build_triangle_tree(repaired[t]);
+      }
+    }
+  }
+  const std::vector<PairConstraints>& constraints = merged.empty() ? repair_constraints : merged;
   // One task per tow, each into its own slot.
   out.tows.resize(nt);
   out.volume_before.assign(nt, 0);
   out.volume_after.assign(nt, 0);
+  std::vector<std::vector<std::pair<int32_t, double>>> given_up(nt);  // per loser: (winner, volume), ascending
   tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
     for (int32_t t = r.begin(); t != r.end(); ++t) {
       PriorityResult& p = out.tows[t];
       p = resolve_priority_tow(repaired, constraints, rank, t, trees);
       if (p.status == ResolveStatus::kResolved) {
+        auto vol = [](const Tow& m, const Tri& f) {
+          return m.vertices[f[0]].dot(m.vertices[f[1]].cross(m.vertices[f[2]])) / 6.0;
+        };
+        for (int32_t w : p.winners) given_up[t].push_back({w, 0.0});
+        auto slot = [&](int32_t w) -> double& {
+          return std::lower_bound(given_up[t].begin(), given_up[t].end(), std::pair(w, -1e300))->second;
+        };
+        for (const auto& [f, w] : p.removed_inside) slot(w) += vol(repaired[t], repaired[t].triangles[f]);
+        for (size_t f = 0; f < p.source_triangle.size(); ++f) {
+          if (p.source_triangle[f][0] != t) slot(p.source_triangle[f][0]) -= vol(p.mesh, p.mesh.triangles[f]);
+        }
         out.volume_before[t] = p.volume_before;
         out.volume_after[t] = p.winners.empty() ? p.volume_before : p.volume_after;
       } else {
@@ -111,6 +193,11 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
     if (!out.changed[l]) continue;
     for (const auto& [w, wv, mv] : out.tows[l].interface) {
       ResolvedInterface& ri = by_pair[{std::min(w, l), std::max(w, l)}];
+      if (ri.winner < 0) {
+        for (const auto& [gw, v] : given_up[l]) {
+          if (gw == w) ri.given_up = v;
+        }
+      }
       ri.winner = w;
       ri.loser = l;
       const std::vector<int32_t>& mw = out.vertex_map[w];
@@ -137,6 +224,17 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
     }
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+std::vector<const PairConstraints*> pair_list(const std::vector<PairConstraints>& constraints,
+                                              const ResolveStageResult& res) {
+  std::vector<const PairConstraints*> out;
+  for (const PairConstraints& c : constraints) out.push_back(&c);
+  for (const PairConstraints& c : res.nested) out.push_back(&c);
+  std::stable_sort(out.begin(), out.end(), [](const PairConstraints* x, const PairConstraints* y) {
+    return std::pair(x->tow_a, x->tow_b) < std::pair(y->tow_a, y->tow_b);
+  });
   return out;
 }
 

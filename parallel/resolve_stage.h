@@ -44,6 +44,13 @@ struct ResolvedInterface {
   // Interface vertices of the winner that its own output no longer has
   // (expected 0, see core/resolve.h "Why this is consistent"); left out.
   int64_t unmapped = 0;
+  // The volume the loser gave up to this winner: the signed volumes of its
+  // triangles dropped inside the winner (PriorityResult::removed_inside; a
+  // region inside several winners counts for the first) less those of the
+  // winner's triangles it borrowed. Over a loser's winners these sum to its
+  // volume given up; where no third tow shares the region it is the pair's
+  // overlap volume.
+  double given_up = 0;
 };
 
 struct ResolveStageResult {
@@ -57,16 +64,26 @@ struct ResolveStageResult {
   std::vector<double> volume_before;          // #tows: of the repaired mesh
   std::vector<double> volume_after;           // #tows: of the output mesh (the repaired one unless changed)
   std::vector<ResolvedInterface> interfaces;  // sorted by (min(winner, loser), max(...))
-  // #constraints: the overlap volume of each pair alone (core/resolve.h
+  // #constraints + #nested, in pair order (the repair's constraints and the
+  // nested pairs merged, as pair_list gives): the overlap volume of each pair alone (core/resolve.h
   // resolve_priority of the pair, the higher-ranked tow winning), NaN where
   // that failed; with its status. Empty unless ResolveStageOptions::pair_volumes.
   std::vector<double> pair_overlap;
   std::vector<ResolveStatus> pair_status;
+  // The nested pairs found (constraints without curves, sorted), resolved
+  // like the others; not part of the repair's constraints.
+  std::vector<PairConstraints> nested;
   int64_t failed = 0;                         // tows whose resolution failed
   double seconds = 0;
 };
 
 struct ResolveStageOptions {
+  // Also resolve nested tows (one wholly inside the other, so no curves and no
+  // constraints): parallel/split_stage.h nested_pairs. Pairs listed in
+  // `not_nested` ((a, b), a < b: those whose surfaces cross or touch, from
+  // detection) are never taken as nested.
+  bool nested = true;
+  std::vector<std::array<int32_t, 2>> not_nested;
   // Also resolve each pair alone for its overlap volume (one more task per
   // pair; resolve_priority builds its own trees: about 4 s on 2 threads for
   // the 448 pairs of the default RVE, against 0.9 s for the tows).
@@ -81,6 +98,21 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
                                           const std::vector<PairConstraints>& constraints,
                                           const std::vector<int32_t>& rank,
                                           const ResolveStageOptions& options = {});
+
+// The pairs (a, b), a < b, of `tows` in no entry of `constraints` or
+// `not_nested` where one tow lies wholly inside the other: box containment,
+// then one exact inside test (core/inside.h classify_point) of the first
+// vertex of the inner tow not on the outer's surface. As constraints without
+// curves, sorted. trees: empty or #tows (entries may be empty: built here).
+std::vector<PairConstraints> nested_pairs(const std::vector<Tow>& tows,
+                                          const std::vector<PairConstraints>& constraints,
+                                          const std::vector<std::array<int32_t, 2>>& not_nested,
+                                          const std::vector<TriangleTree>& trees = {});
+
+// The repair's constraints and the stage's nested pairs, merged in pair
+// order: the pairs that the report lists (pointers into both).
+std::vector<const PairConstraints*> pair_list(const std::vector<PairConstraints>& constraints,
+                                              const ResolveStageResult& res);
 
 // The constraints renumbered through `vertex_map` (ResolveStageResult's):
 // vertex pairs with a vertex gone are dropped, chain vertices gone are

@@ -229,7 +229,7 @@ TEST(ResolveCli, SameBytesAtOneAndTwoThreads) {
   EXPECT_TRUE(h1 == h2) << "HDF5 files differ (" << h1.size() << " and " << h2.size() << " bytes)";
 }
 
-TEST(ResolveCli, NoneIsTheDefaultAndSplitIsRefused) {
+TEST(ResolveCli, NoneIsTheDefault) {
   test::TempDir dir("resolve_cli_none");
   const std::string in = write_case(dir);
   ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("o.h5") + " --json " + dir.file("r.json")), 0);
@@ -241,7 +241,7 @@ TEST(ResolveCli, NoneIsTheDefaultAndSplitIsRefused) {
   // Without resolution the tows still overlap.
   EXPECT_EQ(run_cli("detect " + dir.file("o.h5") + " --json " + dir.file("d.json")), 0);
   EXPECT_GT(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);
-  EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("s.h5") + " --resolve split"), 1);  // usage error
+  EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("s.h5") + " --resolve halfway"), 1);  // usage error
   EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("s.h5") + " --resolve priority --priority-order a,,b"), 1);
 }
 
@@ -280,6 +280,77 @@ TEST(ResolveCli, FailedResolutionWritesTheRepairedTow) {
   // Pair volumes are reported only with --pair-volumes.
   ASSERT_FALSE(res["pairs"].empty());
   EXPECT_FALSE(res["pairs"][0].contains("overlap_volume"));
+}
+
+// `--resolve split` on two overlapping spheres written as OBJ (exact
+// doubles): the report's keys, the lens shared by both tows (each gives up a
+// part, the union's volume is kept), the interface bitwise shared in the
+// file, moved vertices with source_vertex -1 and every other vertex traced
+// to its input bits, valid outputs that detection finds touching only, and
+// the same bytes at 1 and 2 threads.
+TEST(ResolveCli, SplitTwoSpheres) {
+  test::TempDir dir("resolve_cli_split");
+  const std::vector<Tow> in = {test::make_sphere(Vec3(0, 0, 0), 1.0, 14, 20, "sphere_a"),
+                               test::make_sphere(Vec3(1.1, 0.13, 0.07), 1.0, 12, 18, "sphere_b")};
+  fs::create_directories(dir.file("in"));
+  for (const Tow& t : in) io::write_mesh_file(dir.file("in/" + t.name + ".obj"), t, io::MeshFormat::kObj);
+  const std::string base = "repair " + dir.file("in") + " --resolve split";
+  ASSERT_EQ(run_cli(base + " -o " + dir.file("s1.h5") + " --json " + dir.file("s.json") + " -t 1"), 0);
+  ASSERT_EQ(run_cli(base + " -o " + dir.file("s2.h5") + " -t 2"), 0);
+  EXPECT_TRUE(test::read_bytes(dir.file("s1.h5")) == test::read_bytes(dir.file("s2.h5")));
+  const nlohmann::json res = test::read_json_file(dir.file("s.json"))["resolve"];
+  EXPECT_EQ(res["mode"], "split");
+  for (const char* k : {"split_rounds", "split_violations", "split_fallback_pairs", "split_shared_pairs",
+                        "max_vertex_displacement", "volume_fraction_before", "volume_fraction_after", "nested_pairs"}) {
+    EXPECT_TRUE(res.contains(k)) << k;
+  }
+  ASSERT_EQ(res["pairs"].size(), 1u);
+  const nlohmann::json& p = res["pairs"][0];
+  ASSERT_TRUE(p.contains("split"));
+  EXPECT_EQ(p["split"]["status"], "split");
+  EXPECT_EQ(p["split"]["fraction"], 0.5);
+  EXPECT_GT(p["split"]["free_vertices"].get<int64_t>(), 0);
+  const double lens = p["volume_given_up"].get<double>();
+  EXPECT_GT(lens, 0);
+  double before = 0, after = 0;
+  for (const nlohmann::json& t : res["tows"]) {
+    EXPECT_GT(t["volume_given_up"].get<double>(), 0.3 * lens) << t["tow"];
+    EXPECT_GT(t["max_displacement"].get<double>(), 0) << t["tow"];
+    before += t["volume_before"].get<double>();
+    after += t["volume_after"].get<double>();
+  }
+  EXPECT_NEAR(after, before - lens, 1e-9 * before);
+  EXPECT_EQ(res["max_vertex_displacement"], res["tows"][0]["max_displacement"]);
+
+  const io::RepairedRve r = io::read_repaired_hdf5(dir.file("s1.h5"));
+  EXPECT_EQ(r.resolve_mode, "split");
+  ASSERT_EQ(r.interfaces.size(), 1u);
+  const io::TieInterface& ti = r.interfaces[0];
+  EXPECT_EQ(ti.winner, 0);
+  EXPECT_EQ(ti.loser, 1);
+  ASSERT_FALSE(ti.vertex_pairs.empty());
+  for (const auto& [wv, lv] : ti.vertex_pairs) {
+    ASSERT_TRUE(r.rve.tows[0].vertices[wv] == r.rve.tows[1].vertices[lv]);
+  }
+  ASSERT_EQ(r.source_vertex.size(), 2u);
+  for (size_t t = 0; t < 2; ++t) {
+    const TowValidation v = validate_tow(r.rve.tows[t]);
+    EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward) << "tow " << t;
+    ASSERT_EQ(r.source_vertex[t].size(), r.rve.tows[t].vertices.size()) << t;
+    int64_t moved = 0;
+    for (size_t v = 0; v < r.source_vertex[t].size(); ++v) {
+      const int32_t sv = r.source_vertex[t][v];
+      if (sv < 0) {
+        ++moved;
+        continue;
+      }
+      ASSERT_TRUE(in[t].vertices[sv] == r.rve.tows[t].vertices[v]) << "tow " << t << " vertex " << v;
+    }
+    EXPECT_GT(moved, p["split"]["free_vertices"].get<int64_t>() - 1) << t;
+  }
+  EXPECT_FALSE(r.source_tow[1].empty());  // the loser borrowed a's (moved) surface
+  EXPECT_EQ(run_cli("detect " + dir.file("s1.h5") + " --json " + dir.file("d.json")), 0);
+  EXPECT_EQ(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);
 }
 
 }  // namespace

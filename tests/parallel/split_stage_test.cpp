@@ -1,0 +1,363 @@
+// The split stage (parallel/split_stage.h) on conforming input from detect()
+// + repair(): two spheres (the lens shared about half and half), a cube
+// pushed into a cube (finely meshed faces, so the inside patch has free
+// vertices: each gives up about half of the exact overlap box), three boxes
+// around one region (the interfaces meet: shared vertices reported, all
+// outputs pairwise disjoint by CGAL), nested tows (a cavity kept; a tow
+// crossing another with a second shell wholly inside it), the TexGen sets
+// and a small generated RVE (every output valid, detection finds no crossing
+// pair; CGAL on the generated one), and the same bits at 1 and 2 threads.
+// After each: every tow closed, manifold, consistently oriented and outward;
+// the tie interfaces bitwise shared; the union's volume kept.
+#include "parallel/split_stage.h"
+
+#include "cgal_boolean.h"
+#include "io_test_util.h"
+#include "core/generator.h"
+#include "core/validate.h"
+#include "parallel/detect.h"
+#include "parallel/generate.h"
+#include "parallel/repair.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+#include <tbb/task_arena.h>
+
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace rve {
+namespace {
+
+using parallel::SplitPairStatus;
+using parallel::SplitStageResult;
+
+// A box [lo, hi] whose faces are n[k] x n[k'] grids of squares split in two:
+// a closed, outward mesh with vertices inside its faces.
+Tow grid_box(const Vec3& lo, const Vec3& hi, std::array<int, 3> n, const std::string& name) {
+  Tow t;
+  t.name = name;
+  std::map<std::array<int, 3>, int32_t> index;
+  auto vertex = [&](int i, int j, int k) {
+    const std::array<int, 3> key{i, j, k};
+    auto it = index.find(key);
+    if (it != index.end()) return it->second;
+    const Vec3 p(lo[0] + (hi[0] - lo[0]) * i / n[0], lo[1] + (hi[1] - lo[1]) * j / n[1],
+                 lo[2] + (hi[2] - lo[2]) * k / n[2]);
+    t.vertices.push_back(p);
+    return index[key] = static_cast<int32_t>(t.vertices.size() - 1);
+  };
+  // Face with normal +-axis d at layer 0 or n[d]: grid over the other two axes (u, v).
+  for (int d = 0; d < 3; ++d) {
+    const int u = (d + 1) % 3, v = (d + 2) % 3;
+    for (int side = 0; side < 2; ++side) {
+      for (int a = 0; a < n[u]; ++a) {
+        for (int b = 0; b < n[v]; ++b) {
+          auto at = [&](int da, int db) {
+            std::array<int, 3> c{};
+            c[d] = side * n[d];
+            c[u] = a + da;
+            c[v] = b + db;
+            return vertex(c[0], c[1], c[2]);
+          };
+          const int32_t p00 = at(0, 0), p10 = at(1, 0), p11 = at(1, 1), p01 = at(0, 1);
+          // (u, v, d) is right-handed: counter-clockwise in (u, v) faces +d.
+          if (side == 1) {
+            t.triangles.push_back({p00, p10, p11});
+            t.triangles.push_back({p00, p11, p01});
+          } else {
+            t.triangles.push_back({p00, p11, p10});
+            t.triangles.push_back({p00, p01, p11});
+          }
+        }
+      }
+    }
+  }
+  return t;
+}
+
+double volume(const Tow& t) { return validate_tow(t).volume; }
+
+struct Split {
+  std::vector<Tow> input;
+  parallel::DetectResult det;
+  parallel::RepairResult rep;
+  SplitStageResult res;
+};
+
+Split run_split(std::vector<Tow> tows, std::vector<int32_t> rank = {}) {
+  Split s;
+  s.input = std::move(tows);
+  s.det = parallel::detect(s.input);
+  s.rep = parallel::repair(s.input, s.det);
+  std::vector<Tow> meshes;
+  for (const auto& t : s.rep.tows) meshes.push_back(t.mesh);
+  if (rank.empty()) rank.assign(meshes.size(), 0);
+  parallel::SplitStageOptions o;
+  for (const PairCurves& pc : s.det.pairs) {
+    if (!pc.curves.empty() || pc.contacts > 0) o.priority.not_nested.push_back({pc.tow_a, pc.tow_b});
+  }
+  s.res = parallel::resolve_split_stage(std::move(meshes), s.rep.constraints, rank, o);
+  return s;
+}
+
+void expect_valid(const Tow& t, int64_t cavities = 0) {
+  ValidationOptions vo;
+  vo.max_inward_shells = cavities;
+  const TowValidation v = validate_tow(t, vo);
+  EXPECT_TRUE(v.usable) << t.name << ": " << (v.reasons.empty() ? "" : v.reasons[0]);
+  EXPECT_TRUE(v.closed) << t.name;
+  EXPECT_TRUE(v.manifold) << t.name;
+  EXPECT_TRUE(v.consistently_oriented) << t.name;
+  if (cavities == 0) EXPECT_TRUE(v.outward) << t.name;
+  EXPECT_EQ(v.inward_shells, cavities) << t.name;
+}
+
+// Every output valid, every interface bitwise shared, the reported volumes
+// those of the meshes, and the total kept (what one tow gives back the other
+// takes).
+void expect_consistent(const Split& s) {
+  const parallel::ResolveStageResult& b = s.res.base;
+  ASSERT_EQ(b.failed, 0);
+  ASSERT_EQ(s.res.pairs.size(), b.interfaces.size());
+  for (size_t t = 0; t < b.meshes.size(); ++t) {
+    SCOPED_TRACE("tow " + std::to_string(t));
+    expect_valid(b.meshes[t]);
+    EXPECT_NEAR(b.volume_after[t], volume(b.meshes[t]), 1e-9 * b.volume_before[t]);
+  }
+  for (const parallel::ResolvedInterface& ri : b.interfaces) {
+    EXPECT_EQ(ri.unmapped, 0);
+    for (const auto& [wv, lv] : ri.vertex_pairs) {
+      ASSERT_EQ(std::memcmp(b.meshes[ri.winner].vertices[wv].data(), b.meshes[ri.loser].vertices[lv].data(), 24), 0);
+    }
+  }
+}
+
+// No two outputs share volume (CGAL, to 1e-9 of the smaller tow).
+void expect_disjoint_cgal(const Split& s) {
+  const std::vector<Tow>& m = s.res.base.meshes;
+  for (const parallel::ResolvedInterface& ri : s.res.base.interfaces) {
+    const test::CgalBoolean x = test::cgal_intersection_volume(m[ri.winner], m[ri.loser]);
+    ASSERT_TRUE(x.ok()) << x.error;
+    EXPECT_NEAR(x.volume, 0.0, 1e-9 * std::min(volume(m[ri.winner]), volume(m[ri.loser])))
+        << "tows " << ri.winner << ", " << ri.loser;
+  }
+}
+
+TEST(SplitStage, TwoSpheresShareTheLens) {
+  const Split s = run_split({test::make_sphere(Vec3(0, 0, 0), 1.0, 14, 20, "a"),
+                             test::make_sphere(Vec3(1.1, 0.13, 0.07), 1.0, 12, 18, "b")});
+  expect_consistent(s);
+  expect_disjoint_cgal(s);
+  ASSERT_EQ(s.res.pairs.size(), 1u);
+  const parallel::SplitPair& p = s.res.pairs[0];
+  EXPECT_EQ(p.status, SplitPairStatus::kSplit) << p.halvings << " halvings";
+  EXPECT_EQ(p.fraction, 0.5);
+  EXPECT_GT(p.free_vertices, 0);
+  EXPECT_TRUE(p.shares_vertices_with.empty());
+  // The lens: CGAL on the inputs; the priority step takes it all from b.
+  const test::CgalBoolean lens = test::cgal_intersection_volume(s.input[0], s.input[1]);
+  ASSERT_TRUE(lens.ok()) << lens.error;
+  EXPECT_NEAR(p.overlap_volume, lens.volume, 1e-9 * lens.volume);
+  const std::vector<double>& vb = s.res.base.volume_before;
+  const std::vector<double>& va = s.res.base.volume_after;
+  EXPECT_NEAR(va[0] + va[1], vb[0] + vb[1] - lens.volume, 1e-9 * (vb[0] + vb[1]));
+  const double lost_a = vb[0] - va[0], lost_b = vb[1] - va[1];
+  EXPECT_NEAR(lost_a, p.volume_returned, 1e-12);
+  EXPECT_GT(lost_a, 0.35 * lens.volume);
+  EXPECT_GT(lost_b, 0.35 * lens.volume);
+  EXPECT_GT(s.res.max_displacement[0], 0);
+  EXPECT_EQ(s.res.max_displacement[0], s.res.max_displacement[1]);
+}
+
+TEST(SplitStage, CubePushedIntoCubeEachGivesUpHalf) {
+  // b's bottom 0.2 inside a's top: the overlap is the box
+  // [0.13, 0.87] x [0.11, 0.89] x [0.8, 1]. Grid steps avoid b's faces.
+  const Vec3 blo(0.13, 0.11, 0.8), bhi(0.87, 0.89, 1.85);
+  const Split s = run_split({grid_box(Vec3(0, 0, 0), Vec3(1, 1, 1), {20, 20, 20}, "a"),
+                             grid_box(blo, bhi, {9, 7, 11}, "b")});
+  expect_consistent(s);
+  expect_disjoint_cgal(s);
+  ASSERT_EQ(s.res.pairs.size(), 1u);
+  const parallel::SplitPair& p = s.res.pairs[0];
+  EXPECT_EQ(p.status, SplitPairStatus::kSplit);
+  const double exact = 0.74 * 0.78 * 0.2;
+  EXPECT_NEAR(p.overlap_volume, exact, 1e-12);
+  const std::vector<double>& vb = s.res.base.volume_before;
+  const std::vector<double>& va = s.res.base.volume_after;
+  EXPECT_NEAR(va[0] + va[1], vb[0] + vb[1] - exact, 1e-12);
+  const double lost_a = vb[0] - va[0], lost_b = vb[1] - va[1];
+  EXPECT_GT(lost_a, 0.35 * exact) << p.free_vertices << " free, " << p.frozen_vertices << " frozen, fraction "
+                                  << p.fraction << ", largest move " << p.max_displacement;
+  EXPECT_GT(lost_b, 0.35 * exact);
+  // They touch: detection on the outputs finds no crossing pair.
+  const parallel::DetectResult again = parallel::detect(s.res.base.meshes);
+  EXPECT_EQ(again.intersecting_pairs(), 0);
+}
+
+TEST(SplitStage, ThreeTowsSharingARegion) {
+  // a > b > c around one corner of a, with a region inside all three.
+  const Split s = run_split({grid_box(Vec3(0, 0, 0), Vec3(1, 1, 1), {6, 6, 6}, "a"),
+                             grid_box(Vec3(0.6, 0.55, 0.5), Vec3(1.6, 1.5, 1.45), {7, 5, 6}, "b"),
+                             grid_box(Vec3(0.7, 0.3, 0.65), Vec3(1.7, 1.25, 1.6), {5, 7, 6}, "c")});
+  expect_consistent(s);
+  expect_disjoint_cgal(s);
+  ASSERT_EQ(s.res.pairs.size(), 3u);
+  int64_t shared = 0;
+  for (const parallel::SplitPair& p : s.res.pairs) shared += !p.shares_vertices_with.empty();
+  EXPECT_GT(shared, 0);
+  // The union's volume is kept: sum after = sum before - (ab + ac + bc - abc) (boxes).
+  const double ab = 0.4 * 0.45 * 0.5, ca = 0.3 * 0.7 * 0.35, cb = 0.9 * 0.7 * 0.8, cab = 0.3 * 0.45 * 0.35;
+  double before = 0, after = 0;
+  for (size_t t = 0; t < 3; ++t) before += s.res.base.volume_before[t], after += s.res.base.volume_after[t];
+  EXPECT_NEAR(after, before - (ab + ca + cb - cab), 1e-12);
+}
+
+TEST(SplitStage, NestedTowBecomesACavity) {
+  // c wholly inside a, no curve: found by boxes and one inside test. c wins
+  // (input order): a keeps c's surface as a cavity; nothing moves.
+  const Split s = run_split({grid_box(Vec3(0, 0, 0), Vec3(1, 1, 1), {3, 3, 3}, "a"),
+                             grid_box(Vec3(0.3, 0.35, 0.4), Vec3(0.6, 0.55, 0.7), {2, 2, 2}, "c")},
+                            {1, 0});
+  const parallel::ResolveStageResult& b = s.res.base;
+  ASSERT_EQ(b.nested.size(), 1u);
+  EXPECT_EQ(b.nested[0].tow_a, 0);
+  EXPECT_EQ(b.nested[0].tow_b, 1);
+  ASSERT_EQ(b.failed, 0) << b.tows[0].message;
+  expect_valid(b.meshes[0], 1);
+  expect_valid(b.meshes[1]);
+  const double inner = 0.3 * 0.2 * 0.3;
+  EXPECT_NEAR(b.volume_after[0], 1.0 - inner, 1e-12);
+  EXPECT_NEAR(volume(b.meshes[0]), 1.0 - inner, 1e-12);
+  EXPECT_EQ(validate_tow(b.meshes[0], {.max_inward_shells = 1}).shells, 2);
+  ASSERT_EQ(s.res.pairs.size(), 1u);
+  EXPECT_EQ(s.res.pairs[0].status, SplitPairStatus::kNoFreeVertex);
+  EXPECT_NEAR(s.res.pairs[0].overlap_volume, inner, 1e-12);
+  // The other way round c has nothing left: a failure, reported.
+  const Split r = run_split({grid_box(Vec3(0, 0, 0), Vec3(1, 1, 1), {3, 3, 3}, "a"),
+                             grid_box(Vec3(0.3, 0.35, 0.4), Vec3(0.6, 0.55, 0.7), {2, 2, 2}, "c")});
+  EXPECT_EQ(r.res.base.failed, 1);
+  EXPECT_EQ(r.res.base.tows[1].status, ResolveStatus::kInvalidResult);
+  EXPECT_EQ(r.res.base.tows[0].status, ResolveStatus::kResolved);
+}
+
+// The shell of `t` holding triangle 0 alone (vertices kept: unreferenced
+// ones do not change a volume).
+Tow first_shell(const Tow& t) {
+  const Shells sh = compute_shells(t);
+  Tow o = t;
+  o.triangles.clear();
+  for (size_t f = 0; f < t.triangles.size(); ++f) {
+    if (sh.shell[f] == sh.shell[0]) o.triangles.push_back(t.triangles[f]);
+  }
+  return o;
+}
+
+TEST(SplitStage, CrossingTowWithAShellInsideTheOther) {
+  // Tow a: a box through b's face plus a second shell wholly inside b. When a
+  // wins, b keeps that shell as a cavity and splits the crossing; when b
+  // wins, a's inner shell is dropped and a gives up the crossing overlap.
+  Tow a = grid_box(Vec3(0.8, 0.2, 0.3), Vec3(1.6, 0.7, 0.65), {5, 4, 3}, "a");
+  const Tow inner = grid_box(Vec3(0.2, 0.3, 0.25), Vec3(0.45, 0.6, 0.5), {2, 2, 2}, "inner");
+  const auto off = static_cast<int32_t>(a.vertices.size());
+  for (const Vec3& v : inner.vertices) a.vertices.push_back(v);
+  for (const Tri& f : inner.triangles) a.triangles.push_back({f[0] + off, f[1] + off, f[2] + off});
+  const Tow b = grid_box(Vec3(0, 0, 0), Vec3(1, 1, 1), {6, 6, 6}, "b");
+  const double cross = 0.2 * 0.5 * 0.35, shell = 0.25 * 0.3 * 0.25;
+  {
+    const Split s = run_split({a, b}, {0, 1});
+    const parallel::ResolveStageResult& r = s.res.base;
+    ASSERT_EQ(r.failed, 0) << r.tows[1].message;
+    expect_valid(r.meshes[0]);
+    expect_valid(r.meshes[1], 1);
+    double before = r.volume_before[0] + r.volume_before[1], after = r.volume_after[0] + r.volume_after[1];
+    EXPECT_NEAR(after, before - cross - shell, 1e-12);
+    EXPECT_NEAR(r.volume_before[1] - r.volume_after[1], shell + cross - s.res.pairs[0].volume_returned, 1e-12);
+    EXPECT_EQ(validate_tow(r.meshes[1], {.max_inward_shells = 1}).shells, 2);
+    // CGAL takes a closed component that coincides with another mesh's
+    // cavity as inside it, so the oracle sees a's crossing shell alone (the
+    // volumes above account for the cavity).
+    const test::CgalBoolean x = test::cgal_intersection_volume(first_shell(r.meshes[0]), r.meshes[1]);
+    ASSERT_TRUE(x.ok()) << x.error;
+    EXPECT_NEAR(x.volume, 0.0, 1e-9);
+  }
+  {
+    const Split s = run_split({a, b}, {1, 0});
+    const parallel::ResolveStageResult& r = s.res.base;
+    ASSERT_EQ(r.failed, 0) << r.tows[0].message;
+    expect_valid(r.meshes[0]);
+    expect_valid(r.meshes[1]);
+    EXPECT_EQ(validate_tow(r.meshes[0]).shells, 1);
+    EXPECT_NEAR(r.volume_before[0] - r.volume_after[0], shell + cross - s.res.pairs[0].volume_returned, 1e-12);
+    expect_disjoint_cgal(s);
+  }
+}
+
+TEST(SplitStage, TexGenSetsResolve) {
+  for (const char* set : {"plain_weave_2x2", "twill_2_2_4x4"}) {
+    SCOPED_TRACE(set);
+    const Split s = run_split(test::read_texgen_stl(set));
+    expect_consistent(s);
+    int64_t moved = 0;
+    for (const parallel::SplitPair& p : s.res.pairs) moved += p.status == SplitPairStatus::kSplit;
+    EXPECT_GT(moved, 0);
+    // CGAL's exact booleans take minutes on these meshes: detection is the
+    // oracle here (touching along the interfaces is contact, not crossing).
+    const parallel::DetectResult again = parallel::detect(s.res.base.meshes);
+    EXPECT_EQ(again.intersecting_pairs(), 0);
+    EXPECT_TRUE(again.self_intersections.empty());
+  }
+}
+
+TEST(SplitStage, SmallGeneratedRveCgalOracle) {
+  // The default RVE's weave at its 60 000-triangle resolution, cut down to
+  // 2 x 2 yarns per layer and 2 layers so CGAL checks every pair in seconds.
+  WeaveParams p = scale_to_triangles(default_rve_params(), 60000);
+  p.warp_count = 2;
+  p.weft_count = 2;
+  p.layers = 2;
+  const Rve rve = parallel::generate_rve(p);
+  const Split s = run_split(rve.tows);
+  ASSERT_GT(s.res.pairs.size(), 10u);
+  int64_t moved = 0;
+  for (const parallel::SplitPair& p : s.res.pairs) moved += p.status == SplitPairStatus::kSplit;
+  EXPECT_GT(moved, 0);
+  expect_consistent(s);
+  expect_disjoint_cgal(s);
+  const parallel::DetectResult again = parallel::detect(s.res.base.meshes);
+  EXPECT_EQ(again.intersecting_pairs(), 0);
+}
+
+SplitStageResult split_at(int threads, const std::vector<Tow>& meshes, const std::vector<PairConstraints>& c) {
+  tbb::task_arena arena(threads);
+  SplitStageResult r;
+  arena.execute([&] { r = parallel::resolve_split_stage(meshes, c, std::vector<int32_t>(meshes.size(), 0)); });
+  return r;
+}
+
+TEST(SplitStage, SameBitsAtOneAndTwoThreads) {
+  const std::vector<Tow> tows = test::read_texgen_stl("twill_2_2_4x4");
+  const parallel::DetectResult det = parallel::detect(tows);
+  const parallel::RepairResult rep = parallel::repair(tows, det);
+  std::vector<Tow> meshes;
+  for (const auto& t : rep.tows) meshes.push_back(t.mesh);
+  const SplitStageResult r1 = split_at(1, meshes, rep.constraints), r2 = split_at(2, meshes, rep.constraints);
+  ASSERT_EQ(r1.base.meshes.size(), r2.base.meshes.size());
+  for (size_t t = 0; t < r1.base.meshes.size(); ++t) {
+    EXPECT_TRUE(test::same_bits(r1.base.meshes[t], r2.base.meshes[t])) << "tow " << t;
+  }
+  ASSERT_EQ(r1.pairs.size(), r2.pairs.size());
+  for (size_t i = 0; i < r1.pairs.size(); ++i) {
+    EXPECT_EQ(r1.pairs[i].fraction, r2.pairs[i].fraction);
+    EXPECT_EQ(r1.pairs[i].volume_returned, r2.pairs[i].volume_returned);
+  }
+  EXPECT_EQ(r1.violations, r2.violations);
+  EXPECT_EQ(r1.rounds, r2.rounds);
+}
+
+}  // namespace
+}  // namespace rve
