@@ -137,7 +137,9 @@ const Vec3& base_of(const Tow& m, const MovedVertices& mv, int32_t v) {
 }  // namespace
 
 std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, const std::vector<MovedVertices>& moved,
-                                             const std::vector<std::array<int32_t, 2>>& query) {
+                                             const std::vector<std::array<int32_t, 2>>& query,
+                                             const std::vector<std::vector<int32_t>>& group) {
+  auto group_of = [&](int32_t t, int32_t f) { return group.empty() || group[t].empty() ? -1 : group[t][f]; };
   if (query.empty()) return {};
   const auto nt = static_cast<int32_t>(meshes.size());
   std::vector<TriBox> qbox(query.size());
@@ -178,10 +180,17 @@ std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, con
       const MovedVertices& ma = moved[blk.tow];
       auto test = [&](int32_t fa, const TriBox& ba, uint32_t r) {
         const auto [tq, fq] = query[r];
-        if ((tq == blk.tow && fq == fa) || !detail::overlap(ba, qbox[r])) return;
+        if (!detail::overlap(ba, qbox[r])) return;
         const Tow& q = meshes[tq];
         const Tri& A = a.triangles[fa];
         const Tri& Q = q.triangles[fq];
+        if (tq == blk.tow) {
+          int shared = 0;
+          for (int32_t x : A) shared += x == Q[0] || x == Q[1] || x == Q[2];
+          if (shared >= 2) return;  // itself, or an edge neighbour (the fold test's)
+        } else if (const int32_t g = group_of(tq, fq); g >= 0 && g == group_of(blk.tow, fa)) {
+          return;  // copies of one interface
+        }
         if (!meet_beyond_shared(q.vertices[Q[0]], q.vertices[Q[1]], q.vertices[Q[2]], a.vertices[A[0]],
                                 a.vertices[A[1]], a.vertices[A[2]])) {
           return;

@@ -16,6 +16,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
 
@@ -113,6 +114,7 @@ struct Iface {
   std::vector<Vec3> x0, full, dir;
   std::vector<std::vector<int32_t>> nbr;  // per free vertex: free neighbours (local), -1 for fixed ones
   std::vector<uint8_t> frozen;             // per free vertex: kept at x0 (d = 0, like a fixed one)
+  std::vector<uint8_t> changed;            // per free vertex: moved by the last apply
   int64_t frozen_count = 0;                // frozen for a fold (not those of unanchored shells)
   std::vector<std::array<int32_t, 2>> tri_w, tri_l;  // moved triangles (tow, triangle)
   double t = 0;
@@ -349,11 +351,15 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       }
     }
   }
+  // Moves interface i to fraction t; changed[k]: vertex k now has other bits.
   auto apply = [&](int32_t i) {
-    const Iface& f = ifs[i];
+    Iface& f = ifs[i];
+    f.changed.assign(f.wv.size(), 0);
     for (size_t k = 0; k < f.wv.size(); ++k) {
       const Vec3 x = f.t > 0 ? Vec3(f.x0[k] + f.t * f.dir[k]) : f.x0[k];
-      meshes[f.w].vertices[f.wv[k]] = x;
+      Vec3& y = meshes[f.w].vertices[f.wv[k]];
+      f.changed[k] = std::memcmp(x.data(), y.data(), sizeof(double) * 3) != 0;
+      y = x;
       meshes[f.l].vertices[f.lv[k]] = x;
     }
   };
@@ -371,12 +377,19 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     ++out.rounds;
     std::vector<std::array<int32_t, 2>> query;
     for (int32_t i : todo) {
-      query.insert(query.end(), ifs[i].tri_w.begin(), ifs[i].tri_w.end());
-      query.insert(query.end(), ifs[i].tri_l.begin(), ifs[i].tri_l.end());
+      // The triangles whose corners moved since the last check (every other
+      // pair was checked then, as it is now); w's side only: l's copies are
+      // the same triangles (skipped as one group).
+      const Iface& f = ifs[i];
+      for (const auto& [t, tri] : f.tri_w) {
+        bool moved_now = false;
+        for (int32_t v : meshes[t].triangles[tri]) moved_now |= vif[t][v] == i && f.changed[vloc[t][v]];
+        if (moved_now) query.push_back({t, tri});
+      }
     }
     std::sort(query.begin(), query.end());
     out.checked_triangles += static_cast<int64_t>(query.size());
-    const std::vector<SplitViolation> v = split_violations(meshes, moved, query);
+    const std::vector<SplitViolation> v = split_violations(meshes, moved, query, tif);
     std::vector<int32_t> bad;
     for (const SplitViolation& x : v) {
       bad.push_back(tif[x.ta][x.fa]);

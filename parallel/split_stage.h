@@ -20,10 +20,11 @@
 //      SplitOptions); the interface moves by fraction t of that, in w's and
 //      l's output at once. Free vertices in a component of the interface
 //      with no fixed vertex (a whole shell: a cavity) do not move;
-//   3. exact check: every triangle with a moved vertex against every triangle
-//      of every output tow near it (itself and its own tow included; a hashed
-//      uniform grid over the moved triangles, every tow's triangles scanned
-//      against it: split_violations), core/shared_contact.h
+//   3. exact check: every moved triangle of w (l holds the same triangles)
+//      against every triangle of every output tow near it (its own tow
+//      included, except its edge neighbours, which the fold test below
+//      covers; a hashed uniform grid over the moved triangles, every tow's
+//      triangles scanned against it: split_violations), core/shared_contact.h
 //      meet_beyond_shared. A pair that already meets in the priority output
 //      (coplanar contact, zero-area triangles of the input) is not counted.
 //      Every interface with a triangle in such a violation halves its
@@ -134,11 +135,18 @@ struct MovedVertices {
 
 // Every triangle listed in `query` ((tow, triangle), sorted, unique) against
 // every triangle of every tow of `meshes` whose box overlaps it (its own tow
-// included, itself excluded) that meets it beyond their shared corners
+// included) that meets it beyond their shared corners
 // (core/shared_contact.h) and did not meet at the positions before the moves
-// (moved: #meshes). Sorted, unique; a pair of two query triangles may come
-// once from each side. Runs on the current TBB arena.
+// (moved: #meshes). Not tested: a triangle against itself or against a
+// triangle of its own tow that shares an edge with it (two such triangles
+// meet beyond the edge only when one has turned over onto the other: the
+// caller's fold test), and, where `group` is given (#meshes, each empty or
+// one id per triangle, -1 for none), a pair of different tows with the same
+// id >= 0 (the split's copies of one interface: the same triangles). Sorted,
+// unique; a pair of two query triangles may come once from each side. Runs
+// on the current TBB arena.
 std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, const std::vector<MovedVertices>& moved,
-                                             const std::vector<std::array<int32_t, 2>>& query);
+                                             const std::vector<std::array<int32_t, 2>>& query,
+                                             const std::vector<std::vector<int32_t>>& group = {});
 
 }  // namespace rve::parallel
