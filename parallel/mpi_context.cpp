@@ -6,7 +6,8 @@
 // it does not hang.
 //
 // Waiting ranks sleep: every collective is non-blocking, completed by
-// MPI_Test with a sleep that backs off from 20 us to 1 ms. A blocking call
+// MPI_Test, first without a pause for 1 ms, then with a sleep that backs off
+// from 20 us to 1 ms. A blocking call
 // spins at 100 % CPU, and on a node shared by several ranks (or with other
 // jobs) the spinning rank takes the core of the rank it waits for: measured
 // on 2 cores with 2 ranks and other load, the spinning version was slower
@@ -31,7 +32,9 @@ namespace {
 
 const MpiContext* g_current = nullptr;
 
-constexpr size_t kChunk = size_t(1) << 30;
+// Bytes are broadcast in pieces of this size, each completed before the next
+// (see wait_for).
+constexpr size_t kChunk = size_t(4) << 20;
 
 bool launched_by_mpirun() {
   return std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr || std::getenv("PMIX_RANK") != nullptr;
@@ -46,13 +49,21 @@ int env_int(const char* name) {
   return *end == 0 && x >= 0 && x < (1L << 30) ? static_cast<int>(x) : -1;
 }
 
-// Completes `request`, sleeping between tests (see the top of the file).
+// Completes `request`: tests without a pause for the first millisecond, then
+// sleeps between tests (see the top of the file). MPI moves a message only
+// inside a test, so a transfer between two ranks that are both waiting runs
+// at full speed in the first millisecond, and a rank waiting for a busy one
+// soon sleeps. With whole large messages, the sleeps between tests stalled
+// the transfer itself: ~100 MB took seconds; in 4 MiB pieces (kChunk), each
+// completes within its first millisecond once both ranks are there.
 void wait_for(MPI_Request& request) {
+  const auto spin_until = std::chrono::steady_clock::now() + std::chrono::milliseconds(1);
   auto pause = std::chrono::microseconds(20);
   for (;;) {
     int done = 0;
     MPI_Test(&request, &done, MPI_STATUS_IGNORE);
     if (done) return;
+    if (std::chrono::steady_clock::now() < spin_until) continue;
     std::this_thread::sleep_for(pause);
     pause = std::min(pause * 2, std::chrono::microseconds(1000));
   }
