@@ -2,6 +2,9 @@
 
 #include "core/quality.h"
 
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <span>
@@ -22,65 +25,114 @@ nlohmann::json finite_or_null(double v) {
 
 }  // namespace
 
-RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<std::vector<char>>& ring) {
+namespace {
+
+// What one tow adds to an RveQuality (merged in tow order, so the figures do
+// not depend on the threads; the percentiles are values of the multiset).
+struct Part {
   RveQuality q;
-  q.aspect_histogram.assign(kNumBins, 0);
-  q.min_angle_histogram.assign(kNumBins, 0);
   std::vector<double> aspects;
   double min_angle = 180, max_angle = 0, max_aspect = 0;
-  QualityMetrics m;
-  for (size_t t = 0; t < tows.size(); ++t) {
-    if (tows[t]->triangles.empty()) continue;
-    m.compute(*tows[t]);
-    for (int32_t f = 0; f < m.size(); ++f) {
-      if (!ring.empty() && !ring[t][f]) continue;
-      const double a = m.aspect(f), lo = m.min_angle(f), hi = m.max_angle(f);
-      ++q.triangles;
-      if (std::isinf(a)) ++q.degenerate;
-      aspects.push_back(a);
-      min_angle = std::min(min_angle, lo);
-      max_angle = std::max(max_angle, hi);
-      max_aspect = std::max(max_aspect, a);
-      for (int k = 0; k < 3; ++k) q.aspect_above[k] += a > kAspectThresholds[k];
-      for (int k = 0; k < 2; ++k) q.min_angle_below[k] += lo < kMinAngleThresholds[k];
-      ++q.aspect_histogram[bin_of(kAspectBinEdges, a)];
-      ++q.min_angle_histogram[bin_of(kMinAngleBinEdges, lo)];
+};
+
+void add(Part& p, const QualityMetrics& m, int32_t f) {
+  const double a = m.aspect(f), lo = m.min_angle(f), hi = m.max_angle(f);
+  ++p.q.triangles;
+  if (std::isinf(a)) ++p.q.degenerate;
+  p.aspects.push_back(a);
+  p.min_angle = std::min(p.min_angle, lo);
+  p.max_angle = std::max(p.max_angle, hi);
+  p.max_aspect = std::max(p.max_aspect, a);
+  for (int k = 0; k < 3; ++k) p.q.aspect_above[k] += a > kAspectThresholds[k];
+  for (int k = 0; k < 2; ++k) p.q.min_angle_below[k] += lo < kMinAngleThresholds[k];
+  ++p.q.aspect_histogram[bin_of(kAspectBinEdges, a)];
+  ++p.q.min_angle_histogram[bin_of(kMinAngleBinEdges, lo)];
+}
+
+Part new_part() {
+  Part p;
+  p.q.aspect_histogram.assign(kNumBins, 0);
+  p.q.min_angle_histogram.assign(kNumBins, 0);
+  return p;
+}
+
+RveQuality merge(std::vector<Part>& parts) {
+  Part all = new_part();
+  size_t n = 0;
+  for (const Part& p : parts) n += p.aspects.size();
+  all.aspects.reserve(n);
+  for (Part& p : parts) {
+    all.q.triangles += p.q.triangles;
+    all.q.degenerate += p.q.degenerate;
+    for (int k = 0; k < 3; ++k) all.q.aspect_above[k] += p.q.aspect_above[k];
+    for (int k = 0; k < 2; ++k) all.q.min_angle_below[k] += p.q.min_angle_below[k];
+    for (int b = 0; b < kNumBins; ++b) {
+      all.q.aspect_histogram[b] += p.q.aspect_histogram[b];
+      all.q.min_angle_histogram[b] += p.q.min_angle_histogram[b];
     }
+    all.min_angle = std::min(all.min_angle, p.min_angle);
+    all.max_angle = std::max(all.max_angle, p.max_angle);
+    all.max_aspect = std::max(all.max_aspect, p.max_aspect);
+    all.aspects.insert(all.aspects.end(), p.aspects.begin(), p.aspects.end());
+    std::vector<double>().swap(p.aspects);
   }
+  RveQuality q = std::move(all.q);
   if (q.triangles == 0) return q;
-  q.min_angle_deg = min_angle;
-  q.max_angle_deg = max_angle;
-  q.max_aspect_ratio = max_aspect;
-  q.p50_aspect_ratio = percentile_nearest_rank(aspects, 1, 2);
-  q.p99_aspect_ratio = percentile_nearest_rank(aspects, 99, 100);
-  q.p999_aspect_ratio = percentile_nearest_rank(aspects, 999, 1000);
+  q.min_angle_deg = all.min_angle;
+  q.max_angle_deg = all.max_angle;
+  q.max_aspect_ratio = all.max_aspect;
+  q.p50_aspect_ratio = percentile_nearest_rank(all.aspects, 1, 2);
+  q.p99_aspect_ratio = percentile_nearest_rank(all.aspects, 99, 100);
+  q.p999_aspect_ratio = percentile_nearest_rank(all.aspects, 999, 1000);
   return q;
 }
 
-int64_t new_small_angle_triangles(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
-                                  const std::vector<std::vector<int32_t>>& parent) {
-  int64_t n = 0;
-  QualityMetrics mi, mo;
-  for (size_t t = 0; t < tows_out.size(); ++t) {
-    if (tows_out[t]->triangles.empty()) continue;
-    mo.compute(*tows_out[t]);
-    mi.compute(tows_in[t]);
-    for (int32_t f = 0; f < mo.size(); ++f) {
-      if (mo.min_angle(f) < 5 && mi.min_angle(parent[t][f]) >= 5) ++n;
+}  // namespace
+
+RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<std::vector<char>>& ring) {
+  std::vector<Part> parts(tows.size());
+  tbb::enumerable_thread_specific<QualityMetrics> metrics;
+  tbb::parallel_for(size_t(0), tows.size(), [&](size_t t) {
+    parts[t] = new_part();
+    if (tows[t]->triangles.empty()) return;
+    QualityMetrics& m = metrics.local();
+    m.compute(*tows[t]);
+    for (int32_t f = 0; f < m.size(); ++f) {
+      if (ring.empty() || ring[t][f]) add(parts[t], m, f);
     }
-  }
-  return n;
+  });
+  return merge(parts);
 }
 
-int64_t triangles_above_aspect(const std::vector<const Tow*>& tows, double max_aspect) {
-  int64_t n = 0;
-  QualityMetrics m;
-  for (const Tow* tow : tows) {
-    if (tow->triangles.empty()) continue;
-    m.compute(*tow);
-    for (int32_t f = 0; f < m.size(); ++f) n += m.aspect(f) > max_aspect;
-  }
-  return n;
+RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
+                             const std::vector<std::vector<int32_t>>& parent,
+                             const std::vector<std::vector<char>>& ring, double max_aspect) {
+  const size_t nt = tows_out.size();
+  std::vector<Part> in(nt), out(nt), near(nt);
+  std::vector<int64_t> fresh(nt, 0), above(nt, 0);
+  tbb::enumerable_thread_specific<std::array<QualityMetrics, 2>> metrics;
+  tbb::parallel_for(size_t(0), nt, [&](size_t t) {
+    in[t] = new_part(), out[t] = new_part(), near[t] = new_part();
+    auto& [mi, mo] = metrics.local();
+    if (!tows_in[t].triangles.empty()) {
+      mi.compute(tows_in[t]);
+      for (int32_t f = 0; f < mi.size(); ++f) add(in[t], mi, f);
+    }
+    if (tows_out[t]->triangles.empty()) return;
+    mo.compute(*tows_out[t]);
+    for (int32_t f = 0; f < mo.size(); ++f) {
+      add(out[t], mo, f);
+      if (ring[t][f]) add(near[t], mo, f);
+      fresh[t] += mo.min_angle(f) < 5 && mi.min_angle(parent[t][f]) >= 5;
+      above[t] += mo.aspect(f) > max_aspect;
+    }
+  });
+  RepairQuality r;
+  r.input = merge(in);
+  r.output = merge(out);
+  r.output_ring = merge(near);
+  for (size_t t = 0; t < nt; ++t) r.new_min_angle_below_5 += fresh[t], r.triangles_above_max_aspect += above[t];
+  return r;
 }
 
 nlohmann::json quality_json(const RveQuality& q) {

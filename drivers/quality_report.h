@@ -13,7 +13,8 @@
 
 namespace rve::cli {
 
-// Quality over the triangles of many tows (all, or those with ring[t][f]).
+// Quality over the triangles of many tows (all, or those with ring[t][f]);
+// tows as parallel tasks, merged in tow order.
 struct RveQuality {
   int64_t triangles = 0;
   int64_t degenerate = 0;         // zero area in floating point
@@ -30,13 +31,21 @@ struct RveQuality {
 // `ring`: empty for every triangle, else #tows flags of #triangles each.
 RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<std::vector<char>>& ring = {});
 
-// Output triangles with a min angle under 5 degrees whose parent (input
-// triangle parent[t][f] of tows_in[t]) has at least 5.
-int64_t new_small_angle_triangles(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
-                                  const std::vector<std::vector<int32_t>>& parent);
+// The quality figures of a repair, computed together (each tow's input and
+// output metrics once; tows as parallel tasks, merged in tow order, so the
+// figures do not depend on the threads).
+struct RepairQuality {
+  RveQuality input, output, output_ring;  // output_ring: triangles with ring[t][f]
+  // Output triangles with a min angle under 5 degrees whose parent (input
+  // triangle parent[t][f] of tows_in[t]) has at least 5.
+  int64_t new_min_angle_below_5 = 0;
+  int64_t triangles_above_max_aspect = 0;  // output triangles above max_aspect
+};
 
-// Triangles above `max_aspect`, over all tows.
-int64_t triangles_above_aspect(const std::vector<const Tow*>& tows, double max_aspect);
+// ring: #tows flags of #triangles each (of the output).
+RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
+                             const std::vector<std::vector<int32_t>>& parent,
+                             const std::vector<std::vector<char>>& ring, double max_aspect);
 
 nlohmann::json quality_json(const RveQuality& q);
 

@@ -4,6 +4,7 @@
 #include "drivers/detect_report.h"
 #include "drivers/quality_report.h"
 
+#include <tbb/parallel_for.h>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -37,14 +38,14 @@ nlohmann::json improvement_json(const parallel::ImproveStageReport& r) {
 
 nlohmann::json repair_quality_json(const Rve& input, const parallel::RepairResult& rep, double max_aspect) {
   using nlohmann::json;
-  std::vector<const Tow*> in, out;
-  std::vector<std::vector<int32_t>> parent;
-  std::vector<std::vector<char>> ring(rep.tows.size());
-  for (size_t t = 0; t < rep.tows.size(); ++t) {
+  const size_t nt = rep.tows.size();
+  std::vector<const Tow*> out(nt);
+  std::vector<std::vector<int32_t>> parent(nt);
+  std::vector<std::vector<char>> ring(nt);
+  tbb::parallel_for(size_t(0), nt, [&](size_t t) {
     const parallel::TowRepair& r = rep.tows[t];
-    in.push_back(&input.tows[t]);
-    out.push_back(&r.mesh);
-    parent.push_back(r.parent_triangle);
+    out[t] = &r.mesh;
+    parent[t] = r.parent_triangle;
     // The ring: output triangles at a new (curve) vertex.
     std::vector<char> is_new(r.mesh.vertices.size(), 0);
     for (size_t v = 0; v < is_new.size(); ++v) {
@@ -55,14 +56,14 @@ nlohmann::json repair_quality_json(const Rve& input, const parallel::RepairResul
       const Tri& tri = r.mesh.triangles[f];
       ring[t][f] = is_new[tri[0]] || is_new[tri[1]] || is_new[tri[2]];
     }
-  }
-  const RveQuality qo = rve_quality(out);
-  json j = {{"input", quality_json(rve_quality(in))},
-            {"output", quality_json(qo)},
-            {"output_ring", quality_json(rve_quality(out, ring))},
-            {"new_min_angle_below_5", new_small_angle_triangles(input.tows, out, parent)},
+  });
+  const RepairQuality q = repair_quality(input.tows, out, parent, ring, max_aspect);
+  json j = {{"input", quality_json(q.input)},
+            {"output", quality_json(q.output)},
+            {"output_ring", quality_json(q.output_ring)},
+            {"new_min_angle_below_5", q.new_min_angle_below_5},
             {"max_aspect", max_aspect},
-            {"triangles_above_max_aspect", triangles_above_aspect(out, max_aspect)}};
+            {"triangles_above_max_aspect", q.triangles_above_max_aspect}};
   return j;
 }
 
