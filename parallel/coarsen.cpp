@@ -3,6 +3,9 @@
 // pair's curves (see parallel/coarsen.h).
 #include "parallel/coarsen.h"
 
+#include "parallel/mpi_context.h"
+#include "parallel/serialize.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -92,34 +95,108 @@ struct Candidate {
   CollapseEval ea, eb;
 };
 
+// Every rank's records, concatenated in rank order (an allgather of PODs).
+template <class T>
+std::vector<T> share_all(const CoarsenSplit& s, const std::vector<T>& mine) {
+  ByteWriter w;
+  w.pods(mine);
+  std::vector<T> all;
+  for (const std::vector<char>& b : s.mpi->allgather(w.take())) {
+    ByteReader r(b);
+    std::vector<T> part;
+    r.pods(part);
+    all.insert(all.end(), part.begin(), part.end());
+  }
+  return all;
+}
+
+// A value computed on one side of candidate i by the owner of that side's tow.
+template <class T>
+struct SideValue {
+  uint32_t i;
+  uint32_t side;  // 0: tow_a, 1: tow_b
+  T value;
+};
+
 }  // namespace
 
 CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, const std::vector<char>& banned,
-                              std::vector<MeshImprover*>& improvers, const ImproveOptions& opt) {
+                              std::vector<MeshImprover*>& improvers, const ImproveOptions& opt,
+                              const CoarsenSplit* split) {
   CoarsenOutcome out;
   const size_t nt = improvers.size();
   out.drops.resize(nt);
   const size_t np = constraints.size();
+  if (split && (split->owner.size() != nt || split->improved.size() != nt)) {
+    throw Error("coarsening: the split does not match the tows");
+  }
+  // This process edits tow t; tow t takes part (an improver exists somewhere).
+  auto mine = [&](int32_t t) { return !split || split->owner[t] == split->mpi->rank(); };
+  auto present = [&](int32_t t) { return split ? split->improved[t] != 0 : improvers[t] != nullptr; };
+  // A step without exchanges; in a split run checked on every rank before the
+  // next exchange, so that an error on one rank leaves none waiting.
+  auto local = [&](auto&& step) {
+    if (split) checked_stage(split->mpi, step);
+    else step();
+  };
   std::vector<std::vector<SharedCurve>> curves(np);
   std::vector<char> active(np, 0);
   tbb::parallel_for(size_t(0), np, [&](size_t k) {
     const PairConstraints& c = constraints[k];
-    if (banned[k] || !improvers[c.tow_a] || !improvers[c.tow_b]) return;
+    if (banned[k] || !present(c.tow_a) || !present(c.tow_b)) return;
     active[k] = 1;
-    curves[k] = shared_curves(c);
+    if (mine(c.tow_a) || mine(c.tow_b)) curves[k] = shared_curves(c);
   });
+  if (split) {
+    for (size_t t = 0; t < nt; ++t) {
+      if (split->improved[t] && mine(static_cast<int32_t>(t)) != (improvers[t] != nullptr)) {
+        throw Error("coarsening: a process must hold exactly the improvers of its own tows");
+      }
+    }
+  }
   for (int pass = 0; pass < opt.coarsen_passes; ++pass) {
+    // 0. Split runs: the owner of tow b gives the mean free edge length at
+    // every mergeable point of its side (the owner of a lists the pair).
+    std::vector<std::vector<double>> len_b(np);
+    if (split) {
+      struct Len {
+        uint32_t pair, at;
+        double len;
+      };
+      std::vector<std::vector<Len>> part(np);
+      local([&] { tbb::parallel_for(size_t(0), np, [&](size_t k) {
+        const int32_t tb = constraints[k].tow_b;
+        if (!active[k] || !mine(tb) || mine(constraints[k].tow_a)) return;
+        uint32_t at = 0;
+        for (const SharedCurve& sc : curves[k]) {
+          for (size_t i = 0; i < sc.points.size(); ++i, ++at) {
+            if (sc.mergeable[i]) part[k].push_back({static_cast<uint32_t>(k), at, improvers[tb]->mean_free_edge(sc.points[i][1])});
+          }
+        }
+      }); });
+      std::vector<Len> flat;
+      for (const auto& v : part) flat.insert(flat.end(), v.begin(), v.end());
+      for (const Len& x : share_all(*split, flat)) {
+        if (x.pair >= np || !mine(constraints[x.pair].tow_a)) continue;
+        auto& l = len_b[x.pair];
+        if (l.size() <= x.at) l.resize(x.at + 1, 0.0);
+        l[x.at] = x.len;
+      }
+    }
     // 1. Candidates, in (pair, curve, point) order: listed per pair (TBB
     // tasks; they only read the meshes), then concatenated in pair order.
     std::vector<std::vector<Candidate>> per_pair(np);
-    tbb::parallel_for(size_t(0), np, [&](size_t k) {
-      if (!active[k]) return;
+    local([&] { tbb::parallel_for(size_t(0), np, [&](size_t k) {
+      if (!active[k] || !mine(constraints[k].tow_a)) return;
       std::vector<Candidate>& cand = per_pair[k];
       MeshImprover& ma = *improvers[constraints[k].tow_a];
-      MeshImprover& mb = *improvers[constraints[k].tow_b];
+      MeshImprover* mb = mine(constraints[k].tow_b) ? improvers[constraints[k].tow_b] : nullptr;
+      uint32_t at = 0;  // the point's position over all curves of the pair
       for (size_t ci = 0; ci < curves[k].size(); ++ci) {
         const SharedCurve& sc = curves[k][ci];
         const auto n = static_cast<int32_t>(sc.points.size());
+        const uint32_t first = at;
+        at += static_cast<uint32_t>(n);
         if (n < (sc.closed ? 4 : 3)) continue;
         for (int32_t i = sc.closed ? 0 : 1; i < (sc.closed ? n : n - 1); ++i) {
           if (!sc.mergeable[i]) continue;
@@ -127,7 +204,8 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const int32_t ip = (i + n - 1) % n, in = (i + 1) % n;
           const auto& prev = sc.points[ip];
           const auto& next = sc.points[in];
-          const double len = std::min(ma.mean_free_edge(p[0]), mb.mean_free_edge(p[1]));
+          const double lb = mb ? mb->mean_free_edge(p[1]) : len_b[k][first + static_cast<uint32_t>(i)];
+          const double len = std::min(ma.mean_free_edge(p[0]), lb);
           if (!(len > 0)) continue;
           const Vec3 x = ma.position(p[0]), xp = ma.position(prev[0]), xn = ma.position(next[0]);
           const double dp = (x - xp).norm(), dn = (x - xn).norm();
@@ -142,9 +220,15 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], dev, {}, {}});
         }
       }
-    });
+    }); });
     std::vector<Candidate> cand;
     for (auto& v : per_pair) cand.insert(cand.end(), v.begin(), v.end());
+    // Every rank's candidates: each pair is listed by one rank, so sorting by
+    // pair (stable) gives the single-process order.
+    if (split) {
+      cand = share_all(*split, cand);
+      std::stable_sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) { return x.pair < y.pair; });
+    }
     if (cand.empty()) break;
     // 2. Evaluate on every tow (each tow's candidates by one task).
     std::vector<std::vector<size_t>> by_tow(nt);
@@ -152,8 +236,11 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       by_tow[constraints[cand[i].pair].tow_a].push_back(i);
       by_tow[constraints[cand[i].pair].tow_b].push_back(i);
     }
+    std::vector<double> room(nt, 0);
+    local([&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t t = r.begin(); t != r.end(); ++t) {
+        if (!mine(static_cast<int32_t>(t))) continue;
         for (size_t i : by_tow[t]) {
           Candidate& c = cand[i];
           if (constraints[c.pair].tow_a == static_cast<int32_t>(t)) c.ea = improvers[t]->evaluate_curve_collapse(c.va, c.ca);
@@ -161,6 +248,29 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         }
       }
     });
+    // The evaluations, and the volume room of the tows, to every rank.
+    for (size_t t = 0; t < nt; ++t) {
+      if (improvers[t] && mine(static_cast<int32_t>(t)) && !by_tow[t].empty()) room[t] = improvers[t]->volume_room();
+    }
+    });
+    if (split) {
+      std::vector<SideValue<CollapseEval>> ev;
+      struct Room {
+        int32_t t;
+        double v;
+      };
+      std::vector<Room> rooms;
+      for (size_t t = 0; t < nt; ++t) {
+        if (!mine(static_cast<int32_t>(t))) continue;
+        if (!by_tow[t].empty() && improvers[t]) rooms.push_back({static_cast<int32_t>(t), room[t]});
+        for (size_t i : by_tow[t]) {
+          const bool a = constraints[cand[i].pair].tow_a == static_cast<int32_t>(t);
+          ev.push_back({static_cast<uint32_t>(i), a ? 0u : 1u, a ? cand[i].ea : cand[i].eb});
+        }
+      }
+      for (const auto& x : share_all(*split, ev)) (x.side == 0 ? cand[x.i].ea : cand[x.i].eb) = x.value;
+      for (const Room& x : share_all(*split, rooms)) room[x.t] = x.v;
+    }
     // 3. Accept in candidate order: valid on both sides, the worse side
     // better, within both volume budgets, disjoint from earlier acceptances.
     // Two merges v1 -> c1, v2 -> c2 on one tow do not interact when their
@@ -202,21 +312,57 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       set(mk.key, s.key);
       set(mk.tri, s.star);
     };
-    std::vector<double> room(nt, 0);
-    for (size_t t = 0; t < nt; ++t) {
-      if (improvers[t] && !by_tow[t].empty()) room[t] = improvers[t]->volume_room();
+    // Whether candidate i passes the tests that do not depend on the others.
+    auto passes = [&](const Candidate& c) {
+      if (!c.ea.ok || !c.eb.ok) return false;
+      return std::min(c.ea.new_worst, c.eb.new_worst) >= 0.999 * std::min(c.ea.old_worst, c.eb.old_worst) &&
+             c.ea.new_deficit + c.eb.new_deficit < c.ea.old_deficit + c.eb.old_deficit;
+    };
+    // Split runs: the owners give the sides of every candidate that passes
+    // (what side_of would find: the meshes do not change while accepting).
+    std::vector<std::array<Side, 2>> sides;
+    if (split) {
+      sides.resize(cand.size());
+      std::vector<int32_t> flat;  // (i, side, #zone, zone..., #key, key..., #star, star...)
+      local([&] {
+      for (size_t i = 0; i < cand.size(); ++i) {
+        const Candidate& c = cand[i];
+        if (!passes(c)) continue;
+        for (int s = 0; s < 2; ++s) {
+          const int32_t t = s == 0 ? constraints[c.pair].tow_a : constraints[c.pair].tow_b;
+          if (!mine(t)) continue;
+          const Side x = s == 0 ? side_of(*improvers[t], c.va, c.ca) : side_of(*improvers[t], c.vb, c.cb);
+          flat.push_back(static_cast<int32_t>(i));
+          flat.push_back(s);
+          for (const std::vector<int32_t>* v : {&x.zone, &x.key, &x.star}) {
+            flat.push_back(static_cast<int32_t>(v->size()));
+            flat.insert(flat.end(), v->begin(), v->end());
+          }
+        }
+      }
+      });
+      const std::vector<int32_t> all = share_all(*split, flat);
+      for (size_t at = 0; at < all.size();) {
+        const auto i = static_cast<size_t>(all.at(at)), s = static_cast<size_t>(all.at(at + 1));
+        at += 2;
+        if (i >= cand.size() || s > 1) throw Error("coarsening share: bad side record");
+        Side& x = sides[i][s];
+        for (std::vector<int32_t>* v : {&x.zone, &x.key, &x.star}) {
+          const auto n = static_cast<size_t>(all.at(at++));
+          if (n > all.size() - at) throw Error("coarsening share: truncated side record");
+          v->assign(all.begin() + static_cast<std::ptrdiff_t>(at), all.begin() + static_cast<std::ptrdiff_t>(at + n));
+          at += n;
+        }
+      }
     }
     std::vector<char> accepted(cand.size(), 0);
     for (size_t i = 0; i < cand.size(); ++i) {
       Candidate& c = cand[i];
-      if (!c.ea.ok || !c.eb.ok) continue;
-      if (!(std::min(c.ea.new_worst, c.eb.new_worst) >= 0.999 * std::min(c.ea.old_worst, c.eb.old_worst)) ||
-          !(c.ea.new_deficit + c.eb.new_deficit < c.ea.old_deficit + c.eb.old_deficit)) {
-        continue;
-      }
+      if (!passes(c)) continue;
       const int32_t ta = constraints[c.pair].tow_a, tb = constraints[c.pair].tow_b;
       if (std::abs(c.ea.dvolume) > room[ta] || std::abs(c.eb.dvolume) > room[tb]) continue;
-      const Side sa = side_of(*improvers[ta], c.va, c.ca), sb = side_of(*improvers[tb], c.vb, c.cb);
+      const Side sa = split ? sides[i][0] : side_of(*improvers[ta], c.va, c.ca);
+      const Side sb = split ? sides[i][1] : side_of(*improvers[tb], c.vb, c.cb);
       if (clashes(marks[ta], sa) || clashes(marks[tb], sb)) continue;
       take(marks[ta], sa);
       take(marks[tb], sb);
@@ -227,7 +373,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     // The positions of the points about to merge (on a), for the hidden lists.
     std::vector<std::vector<std::vector<Vec3>>> pre_merge_position(np);
     for (size_t i = 0; i < cand.size(); ++i) {
-      if (!accepted[i]) continue;
+      if (!accepted[i] || !mine(constraints[cand[i].pair].tow_a)) continue;  // (the lister's hidden lists)
       auto& pm = pre_merge_position[cand[i].pair];
       if (pm.empty()) pm.resize(curves[cand[i].pair].size());
       auto& pc = pm[cand[i].curve];
@@ -236,8 +382,11 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     }
     // 4. Apply on every tow in candidate order.
     std::vector<std::vector<char>> applied(nt);
+    std::vector<uint32_t> failed;
+    local([&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t t = r.begin(); t != r.end(); ++t) {
+        if (!mine(static_cast<int32_t>(t))) continue;
         for (size_t i : by_tow[t]) {
           if (!accepted[i]) continue;
           const Candidate& c = cand[i];
@@ -250,13 +399,18 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         }
       }
     });
+    // Split runs: every rank's failed merges (applied is only known to the
+    // owner of each side).
     for (size_t i = 0; i < cand.size(); ++i) {
       if (!accepted[i]) continue;
       const Candidate& c = cand[i];
-      if (!applied[constraints[c.pair].tow_a][i] || !applied[constraints[c.pair].tow_b][i]) {
-        out.mismatched.push_back(c.pair);
+      for (const int32_t t : {constraints[c.pair].tow_a, constraints[c.pair].tow_b}) {
+        if (mine(t) && !applied[t][i]) failed.push_back(static_cast<uint32_t>(i));
       }
     }
+    });
+    if (split) failed = share_all(*split, failed);
+    for (const uint32_t i : failed) out.mismatched.push_back(cand[i].pair);
     if (std::find(accepted.begin(), accepted.end(), 1) == accepted.end()) break;
     if (!out.mismatched.empty()) {
       std::sort(out.mismatched.begin(), out.mismatched.end());
@@ -266,7 +420,8 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     // 5. The merged points leave their curves.
     std::vector<std::vector<std::vector<char>>> gone(np);
     for (size_t i = 0; i < cand.size(); ++i) {
-      if (!accepted[i]) continue;
+      const PairConstraints& pc = constraints[cand[i].pair];
+      if (!accepted[i] || !(mine(pc.tow_a) || mine(pc.tow_b))) continue;  // (curves kept where used)
       auto& g = gone[cand[i].pair];
       if (g.empty()) g.resize(curves[cand[i].pair].size());
       auto& gc = g[cand[i].curve];
@@ -281,7 +436,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         const size_t n = sc.points.size();
         // A merged point and what it hid join the hidden list of the point
         // before it (no two neighbours merge in one pass).
-        for (size_t i = 0; i < n; ++i) {
+        for (size_t i = 0; i < n && mine(constraints[k].tow_a); ++i) {
           if (!gone[k][ci][i]) continue;
           auto& to = sc.hidden[(i + n - 1) % n];
           to.push_back(pre_merge_position[k][ci][i]);

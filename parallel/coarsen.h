@@ -22,6 +22,10 @@
 #include <cstdint>
 #include <vector>
 
+namespace rve::parallel {
+class MpiContext;
+}
+
 namespace rve::parallel::detail {
 
 // One merge on one tow: curve vertex v into chain neighbour c, for constraint
@@ -37,12 +41,28 @@ struct CoarsenOutcome {
   std::vector<int32_t> mismatched;            // pairs whose merge failed on one side only (sorted)
 };
 
+// The coarsening split over the ranks of a distributed run: each rank holds
+// the improvers of its own tows only (owner[t] == its rank, improved[t]);
+// the owner of a pair's tow a lists the pair's candidates (the owner of b
+// sends the edge lengths of its side), each side is evaluated, measured and
+// applied by the owner of its tow, and every rank takes the same acceptance
+// decisions from the shared records. Each rank's drops are those of its own
+// tows; the result is otherwise the single-process one.
+struct CoarsenSplit {
+  const MpiContext* mpi = nullptr;
+  std::vector<int32_t> owner;  // #tows
+  std::vector<char> improved;  // #tows: 1 when the tow takes part (has an improver on its owner)
+};
+
 // Plans and applies the coarsening on `improvers` (#tows; null for tows not
-// improved, whose pairs are left alone) for every pair of `constraints` not
-// banned (#constraints flags). On a mismatch the improvers are spent: the
-// caller bans the pairs listed and starts again from fresh improvers.
+// improved, whose pairs are left alone; with `split`, null also for other
+// ranks' tows) for every pair of `constraints` not banned (#constraints
+// flags). On a mismatch the improvers are spent: the caller bans the pairs
+// listed and starts again from fresh improvers. With `split`, every rank
+// calls it at the same point (collective).
 CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, const std::vector<char>& banned,
-                              std::vector<MeshImprover*>& improvers, const ImproveOptions& opt);
+                              std::vector<MeshImprover*>& improvers, const ImproveOptions& opt,
+                              const CoarsenSplit* split = nullptr);
 
 // Replays `drops` on a fresh improver of the same tow; returns the pairs of
 // those that failed (sorted, unique; empty when all applied).

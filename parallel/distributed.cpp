@@ -505,10 +505,13 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
   checked_stage(&mpi, [&] { plan = plan_repair(tows, det, mpi.size()); });
   const double plan_s = seconds_since(t0);
 
-  // Rank 0 keeps its own embeddings as they are; the others send theirs
-  // relative to the input tows, which rank 0 has (serialize.h: new vertices
-  // and sub-triangles only; the whole meshes took ~0.2 s of 2.2 on the
-  // default RVE at 2 ranks).
+  // Each rank keeps its own embeddings as they are and sends them relative to
+  // the input tows, which every rank has (serialize.h: new vertices and
+  // sub-triangles only; the whole meshes took ~0.2 s of 2.2 on the default
+  // RVE at 2 ranks): to rank 0 alone, or, when the quality stage follows, to
+  // every rank, since that stage is split over the ranks too
+  // (parallel/improve.h ImproveDistribution).
+  const bool everyone = opt.improve;
   report("repair: sub-meshing", 0, nt);
   std::vector<TowEmbedding> own;
   std::vector<char> mine;
@@ -519,7 +522,10 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
     embed_s = seconds_since(t0);
     ByteWriter w;
     w.pod(embed_s);
-    if (!mpi.is_root()) {
+    if (everyone) {
+      w.pod(static_cast<uint64_t>(own.size()));
+      for (const TowEmbedding& x : own) write_tow_embedding_delta(w, x, tows[x.tow]);
+    } else if (!mpi.is_root()) {
       w.pod(static_cast<uint64_t>(own.size()));
       for (const TowEmbedding& x : own) write_tow_embedding_delta(w, x, tows[x.tow]);
       own.clear();
@@ -530,41 +536,45 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
   report("repair: sub-meshing", nt, nt);
 
   t0 = Clock::now();
-  std::vector<std::vector<char>> all = mpi.gather(mine, 0);
+  std::vector<std::vector<char>> all = everyone ? mpi.allgather(mine) : mpi.gather(mine, 0);
+  const double exchange_s = seconds_since(t0);
   mine.clear();
   mine.shrink_to_fit();
   RepairResult out;
   std::vector<double> busy(mpi.size(), 0.0);
-  // Rank 0 decodes and finishes; the check tells every rank how it went.
+  // Rank 0 (every rank when the quality stage follows) decodes and finishes;
+  // the check tells every rank how it went.
   checked_stage(&mpi, [&] {
-    if (!mpi.is_root()) return;
+    if (!mpi.is_root() && !everyone) return;
     std::vector<TowEmbedding> embeddings = std::move(own);
     for (size_t r = 0; r < all.size(); ++r) {
       ByteReader rd(all[r]);
       busy[r] = rd.pod<double>();
-      if (r != 0) {
+      if (static_cast<int>(r) != mpi.rank()) {
         const uint64_t n = rd.count(1);
         for (uint64_t i = 0; i < n; ++i) embeddings.push_back(read_tow_embedding_delta(rd, tows));
-      }
-      if (!rd.at_end()) throw Error("repair share: trailing bytes");
+        if (!rd.at_end()) throw Error("repair share: trailing bytes");
+      }  // (this rank's own embeddings are in `own`)
       std::vector<char>().swap(all[r]);
     }
-    out = repair_from_embeddings(tows, det, std::move(embeddings), progress);
-    if (opt.improve) {
-      const auto ti = Clock::now();
-      out.improvement = improve_repaired(tows, out, opt.quality);
-      out.timings.improve = seconds_since(ti);
-    }
+    out = repair_from_embeddings(tows, det, std::move(embeddings), mpi.is_root() ? progress : ProgressFn());
     // Embedding and quality ran together on each rank: embed is the slowest
     // rank's time for both, quality stays 0.
     out.timings.embed = *std::max_element(busy.begin(), busy.end());
   });
+  if (opt.improve) {
+    // Every rank, its own tows (the plan's); only rank 0's result is complete.
+    const auto ti = Clock::now();
+    ImproveDistribution dist{&mpi, plan.rank};
+    checked_stage(&mpi, [&] { out.improvement = improve_repaired(tows, out, opt.quality, &dist); });
+    out.timings.improve = seconds_since(ti);
+  }
   if (stats) {
     stats->ranks = mpi.size();
     stats->repair_estimate = plan.load;
     stats->repair_busy = busy;
     stats->plan_seconds += plan_s;
-    stats->exchange_seconds += seconds_since(t0);
+    stats->exchange_seconds += exchange_s;
   }
   out.timings.total = seconds_since(t_start);
   return out;

@@ -36,6 +36,16 @@
 //   rank gathers, embeds and measures its tows; the embeddings go to rank 0
 //   relative to the input tows (new vertices and sub-triangles only), which
 //   derives the constraints (~0.01 s) and writes the one HDF5 file.
+// - Quality stage (repair --quality, parallel/improve.h ImproveDistribution):
+//   the embeddings go to every rank instead, every rank derives the same
+//   constraints, coarsens, improves and checks the tows it embedded (the
+//   coarsening, which edits both tows of a pair in one fixed order, exchanges
+//   its candidates, evaluations and neighbourhoods each pass and decides
+//   alike everywhere), and after each round sends only what the others'
+//   checks need (the changed triangles and the bounds of its tows) and the
+//   violations it found; the improved meshes go to rank 0 once, at the end. Sending whole meshes after
+//   each round instead cost more than the improvement it split (the receiving
+//   ranks' first touch of the memory).
 // - One writer, not parallel HDF5: Debian's libhdf5-dev is the serial build;
 //   writing the repaired default RVE (40 MB, XDMF and report included) takes
 //   ~0.3 s, a tenth of the run, and parallel HDF5 on one node would write to

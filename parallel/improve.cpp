@@ -6,6 +6,8 @@
 #include "core/shared_contact.h"
 #include "parallel/tow_bvh.h"
 #include "parallel/coarsen.h"
+#include "parallel/mpi_context.h"
+#include "parallel/serialize.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -48,14 +50,46 @@ void add_chain(const std::vector<int64_t>& offsets, const std::vector<int32_t>& 
 }
 
 // A triangle pair found meeting beyond its shared corners: triangle fa of the
-// current mesh of tow i and triangle fb (changed) of tow j.
+// current mesh of tow i and triangle fb (changed) of tow j; a_changed: fa is
+// a changed triangle too; src_a, src_b: the embedded-mesh vertices of their
+// corners (what freezing starts from; src_a only when a_changed). The last
+// fields follow from the first four, so the order is that of (i, fa, j, fb).
 struct Violation {
   int32_t i, fa, j, fb;
+  int32_t a_changed;
+  std::array<int32_t, 3> src_a, src_b;
   friend auto operator<=>(const Violation&, const Violation&) = default;
 };
 
+// A changed triangle as the check needs it: its tow and index in the tow's
+// current mesh, its corners, and the embedded-mesh vertices they came from.
+struct ChangedTri {
+  int32_t tow, tri;
+  std::array<std::array<double, 3>, 3> p;  // (plain doubles: the struct travels as bytes)
+  std::array<int32_t, 3> source;
+  Vec3 corner(int k) const { return {p[k][0], p[k][1], p[k][2]}; }
+};
+
+// The changed triangles of an improved tow, in triangle order.
+std::vector<ChangedTri> changed_triangles(int32_t t, const ImproveResult& r) {
+  std::vector<ChangedTri> out;
+  for (size_t f = 0; f < r.mesh.triangles.size(); ++f) {
+    if (!r.changed[f]) continue;
+    const Tri& x = r.mesh.triangles[f];
+    ChangedTri ct{t, static_cast<int32_t>(f), {}, {r.source_vertex[x[0]], r.source_vertex[x[1]], r.source_vertex[x[2]]}};
+    for (int k = 0; k < 3; ++k) {
+      const Vec3& q = r.mesh.vertices[x[k]];
+      ct.p[k] = {q[0], q[1], q[2]};
+    }
+    out.push_back(ct);
+  }
+  return out;
+}
+
 // The changed triangles of every tow against every triangle of every other
-// tow, for the tow pairs with a tow in `redo`. Sorted violations. The
+// tow, for the tow pairs with a tow in `redo`, scanning the triangles of the
+// tows in `scan` only (a distributed run splits them over the ranks). Sorted
+// violations. The
 // changed triangles go into a hashed uniform grid (cell: twice their mean
 // box extent; a triangle over more than 64 cells is tested by its box
 // alone), and every triangle of every tow near one looks up its cells: one
@@ -187,59 +221,71 @@ class CellGrid {
   std::vector<uint64_t> occupied_;
 };
 
+//
+// meshes[t]: the current mesh of every scanned tow (null for the others);
+// changed[t]: #triangles flags of a scanned improved tow (null otherwise);
+// has[t]: tow t is improved; boxes[t]: the bounds of every tow's current
+// mesh; tris[t]: the changed triangles of every improved tow.
 std::vector<Violation> check(const std::vector<const Tow*>& meshes,
-                             const std::vector<const std::vector<char>*>& changed, const std::vector<char>& redo) {
+                             const std::vector<const std::vector<char>*>& changed, const std::vector<char>& has,
+                             const std::vector<Box3>& boxes, const std::vector<const std::vector<ChangedTri>*>& tris,
+                             const std::vector<char>& redo, const std::vector<char>& scan,
+                             const std::vector<const std::vector<int32_t>*>& source) {
   const auto nt = static_cast<int32_t>(meshes.size());
   // The changed triangles, and a cell size from their mean box extent.
   struct Ref {
-    int32_t tow, tri;
+    const ChangedTri* tri;
     detail::TriBox box;
   };
   std::vector<Ref> refs;
   double extent = 0;
   for (int32_t t = 0; t < nt; ++t) {
-    if (!changed[t]) continue;
-    const Tow& m = *meshes[t];
-    for (size_t f = 0; f < m.triangles.size(); ++f) {
-      if (!(*changed[t])[f]) continue;
-      const detail::TriBox b = detail::tri_box(m.vertices.data(), m.triangles[f]);
-      refs.push_back({t, static_cast<int32_t>(f), b});
+    if (!has[t]) continue;
+    for (const ChangedTri& x : *tris[t]) {
+      detail::TriBox b;
+      for (int k = 0; k < 3; ++k) {
+        b.lo[k] = std::min({x.p[0][k], x.p[1][k], x.p[2][k]});
+        b.hi[k] = std::max({x.p[0][k], x.p[1][k], x.p[2][k]});
+      }
+      refs.push_back({&x, b});
       extent += std::max({b.hi[0] - b.lo[0], b.hi[1] - b.lo[1], b.hi[2] - b.lo[2]});
     }
   }
   if (refs.empty()) return {};
   const double h = std::max(2.0 * extent / static_cast<double>(refs.size()), 1e-300);
   Box3 domain;
-  for (const Tow* m : meshes) domain.extend(m->bounds());
+  for (const Box3& b : boxes) domain.extend(b);
   // Two grids: every changed triangle (scanned by the redone tows) and those
   // of the redone tows (scanned by the others: their pairs were checked
   // before unless one side was redone).
   CellGrid every(domain.min, h), of_redo(domain.min, h);
   for (size_t r = 0; r < refs.size(); ++r) {
     every.add(static_cast<uint32_t>(r), refs[r].box);
-    if (redo[refs[r].tow]) of_redo.add(static_cast<uint32_t>(r), refs[r].box);
+    if (redo[refs[r].tri->tow]) of_redo.add(static_cast<uint32_t>(r), refs[r].box);
   }
   tbb::parallel_invoke([&] { every.build(); }, [&] { of_redo.build(); });
-  std::vector<Box3> boxes(nt);
-  for (int32_t t = 0; t < nt; ++t) boxes[t] = meshes[t]->bounds();
   tbb::enumerable_thread_specific<std::vector<Violation>> found;
   tbb::parallel_for(int32_t(0), nt, [&](int32_t i) {
+    if (!scan[i]) return;
     const CellGrid& grid = redo[i] ? every : of_redo;
     if (grid.empty()) return;
     bool near = false;
-    for (int32_t t = 0; t < nt && !near; ++t) near = t != i && changed[t] && (redo[i] || redo[t]) && boxes[t].overlaps(boxes[i]);
+    for (int32_t t = 0; t < nt && !near; ++t) near = t != i && has[t] && (redo[i] || redo[t]) && boxes[t].overlaps(boxes[i]);
     if (!near) return;
     const Tow& a = *meshes[i];
     auto& out = found.local();
     auto test = [&](int32_t fa, const detail::TriBox& ba, uint32_t r) {
-      const Ref& x = refs[r];
-      if (x.tow == i || !detail::overlap(ba, x.box)) return;
-      const Tow& b = *meshes[x.tow];
+      const ChangedTri& x = *refs[r].tri;
+      if (x.tow == i || !detail::overlap(ba, refs[r].box)) return;
       const Tri& ta = a.triangles[fa];
-      const Tri& tb = b.triangles[x.tri];
-      if (meet_beyond_shared(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], b.vertices[tb[0]],
-                             b.vertices[tb[1]], b.vertices[tb[2]])) {
-        out.push_back({i, fa, x.tow, x.tri});
+      if (meet_beyond_shared(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], x.corner(0), x.corner(1),
+                             x.corner(2))) {
+        Violation v{i, fa, x.tow, x.tri, 0, {-1, -1, -1}, x.source};
+        if (changed[i] && (*changed[i])[fa]) {
+          v.a_changed = 1;
+          for (int k = 0; k < 3; ++k) v.src_a[k] = (*source[i])[ta[k]];
+        }
+        out.push_back(v);
       }
     };
     for (size_t f = 0; f < a.triangles.size(); ++f) {
@@ -304,12 +350,136 @@ void freeze_ring(const Tow& embedded, const std::vector<int32_t>& seeds, std::ve
   }
 }
 
+// {smallest angle, largest aspect} of a mesh (TowRepair's quality fields).
+std::array<double, 2> measure(const Tow& mesh) {
+  if (mesh.triangles.empty()) return {0.0, 0.0};
+  QualityMetrics m;
+  m.compute(mesh);
+  const QualitySummary q = m.summarize();
+  return {q.min_angle.min, q.aspect.max};
+}
+
+// --- The exchanges of a split run (every rank calls them in the same order).
+
+// The pairs whose replayed merges failed on any rank's tows of `work`: every
+// rank ends with the same lists in `failed`.
+void share_failed_replays(const ImproveDistribution& d, const std::vector<int32_t>& work,
+                          std::vector<std::vector<int32_t>>& failed) {
+  ByteWriter w;
+  for (int32_t t : work) {
+    if (d.owner[t] != d.mpi->rank() || failed[t].empty()) continue;
+    w.pod(t);
+    w.pods(failed[t]);
+  }
+  const std::vector<std::vector<char>> all = d.mpi->allgather(w.take());
+  for (const std::vector<char>& b : all) {
+    ByteReader r(b);
+    while (!r.at_end()) {
+      const auto t = r.pod<int32_t>();
+      if (t < 0 || t >= static_cast<int32_t>(failed.size())) throw Error("improve share: tow out of range");
+      r.pods(failed[t]);
+    }
+  }
+}
+
+// What the check needs of the improved tows of `work` (has[t]): each
+// owner's changed triangles and mesh bounds, to every rank.
+void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& work, const std::vector<char>& has,
+                   std::vector<std::vector<ChangedTri>>& tris, std::vector<Box3>& boxes) {
+  static_assert(sizeof(ChangedTri) == 2 * sizeof(int32_t) + 9 * sizeof(double) + 3 * sizeof(int32_t) + 4);
+  ByteWriter w;
+  for (int32_t t : work) {
+    if (d.owner[t] != d.mpi->rank() || !has[t]) continue;
+    w.pod(t);
+    w.pod(std::array<double, 6>{boxes[t].min[0], boxes[t].min[1], boxes[t].min[2], boxes[t].max[0], boxes[t].max[1],
+                                boxes[t].max[2]});
+    w.pods(tris[t]);
+  }
+  std::vector<std::vector<char>> all = d.mpi->allgather(w.take());
+  for (int r = 0; r < static_cast<int>(all.size()); ++r) {
+    if (r == d.mpi->rank()) continue;
+    ByteReader rd(all[r]);
+    while (!rd.at_end()) {
+      const auto t = rd.pod<int32_t>();
+      if (t < 0 || t >= static_cast<int32_t>(tris.size()) || d.owner[t] != r) throw Error("improve share: bad tow");
+      const auto b = rd.pod<std::array<double, 6>>();
+      boxes[t].min = Vec3(b[0], b[1], b[2]);
+      boxes[t].max = Vec3(b[3], b[4], b[5]);
+      rd.pods(tris[t]);
+    }
+    std::vector<char>().swap(all[r]);
+  }
+}
+
+// What the report needs of one tow besides its result, from its owner.
+struct TowTally {
+  int64_t frozen = 0;         // frozen vertices
+  int64_t merged = 0;         // curve points merged (counted on the pair's tow a)
+  double deviation = 0;       // the largest curve deviation of those
+};
+
+// The results of every rank's improved tows, with their measured quality and
+// tallies (#tows, of its own tows), to the root.
+void gather_results(const ImproveDistribution& d, const std::vector<int32_t>& subject, const std::vector<char>& has,
+                    std::vector<ImproveResult>& res, std::vector<std::array<double, 2>>& measured,
+                    std::vector<TowTally>& tally) {
+  ByteWriter w;
+  for (int32_t t : subject) {
+    if (d.owner[t] != d.mpi->rank() || d.mpi->is_root()) continue;
+    w.pod(t);
+    w.pod(tally[t]);
+    if (!has[t]) continue;
+    write_improve_result(w, res[t]);
+    w.pod(measured[t]);
+    res[t] = ImproveResult();
+  }
+  std::vector<std::vector<char>> all = d.mpi->gather(w.take(), 0);
+  for (int r = 0; r < static_cast<int>(all.size()); ++r) {
+    if (r == d.mpi->rank()) continue;
+    ByteReader rd(all[r]);
+    while (!rd.at_end()) {
+      const auto t = rd.pod<int32_t>();
+      if (t < 0 || t >= static_cast<int32_t>(res.size()) || d.owner[t] != r) throw Error("improve share: bad tow");
+      tally[t] = rd.pod<TowTally>();
+      if (!has[t]) continue;
+      res[t] = read_improve_result(rd);
+      measured[t] = rd.pod<std::array<double, 2>>();
+    }
+    std::vector<char>().swap(all[r]);
+  }
+}
+
+// Every rank's violations, merged: sorted and unique as check() returns them.
+std::vector<Violation> share_violations(const ImproveDistribution& d, std::vector<Violation> mine) {
+  static_assert(sizeof(Violation) == 11 * sizeof(int32_t));
+  ByteWriter w;
+  w.pods(mine);
+  mine.clear();
+  for (const std::vector<char>& b : d.mpi->allgather(w.take())) {
+    ByteReader r(b);
+    std::vector<Violation> part;
+    r.pods(part);
+    mine.insert(mine.end(), part.begin(), part.end());
+  }
+  std::sort(mine.begin(), mine.end());
+  mine.erase(std::unique(mine.begin(), mine.end()), mine.end());
+  return mine;
+}
+
 }  // namespace
 
 ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& out,
-                                    const ImproveStageOptions& opt) {
+                                    const ImproveStageOptions& opt, const ImproveDistribution* dist) {
   const auto nt = static_cast<int32_t>(out.tows.size());
   if (static_cast<int32_t>(tows.size()) != nt) throw Error("improve: the repair result does not match the tows");
+  const bool split = dist != nullptr && dist->mpi != nullptr && dist->mpi->distributed();
+  if (split && static_cast<int32_t>(dist->owner.size()) != nt) throw Error("improve: the tow owners do not match the tows");
+  // This process improves tow t (all of them unless split).
+  auto mine = [&](int32_t t) { return !split || dist->owner[t] == dist->mpi->rank(); };
+  // Split runs check every local step on every rank, so that an error on one
+  // rank is raised on all of them before the next exchange (no rank is left
+  // waiting in a collective).
+  const MpiContext* cs = split ? dist->mpi : nullptr;
   ImproveStageReport rep;
   std::vector<int32_t> subject;
   for (int32_t t = 0; t < nt; ++t) {
@@ -353,12 +523,22 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     dirty[t] = 1;
   }
   std::vector<std::unique_ptr<MeshImprover>> imp(nt);
-  auto build = [&](const std::vector<int32_t>& list) {
+  // Split runs: the smallest angle and largest aspect of each improved tow,
+  // measured by its owner (the root then need not measure them again).
+  std::vector<std::array<double, 2>> measured(nt, {0.0, 0.0});
+  // The check's view of every tow: the changed triangles of an improved tow
+  // and the bounds of its current mesh (this process's, or received).
+  std::vector<std::vector<ChangedTri>> tris(nt);
+  std::vector<Box3> boxes(nt);
+  tbb::parallel_for(int32_t(0), nt, [&](int32_t t) { boxes[t] = out.tows[t].mesh.bounds(); });
+  // Builds the improvers of `list` (all of them: the coarsening edits both
+  // tows of every pair; or only this process's tows).
+  auto build = [&](const std::vector<int32_t>& list, bool all) {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, list.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t k = r.begin(); k != r.end(); ++k) {
         const int32_t t = list[k];
         inputs[t].frozen = frozen[t];
-        imp[t] = reverted[t] ? nullptr : std::make_unique<MeshImprover>(inputs[t], opt.improve);
+        imp[t] = reverted[t] || !(all || mine(t)) ? nullptr : std::make_unique<MeshImprover>(inputs[t], opt.improve);
       }
     });
   };
@@ -382,86 +562,143 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       for (int32_t t : subject) {
         if (dirty[t]) work.push_back(t);
       }
-      build(work);
+      const bool coarsen = round == 0 && opt.improve.coarsen;
       bool again = false;
-      if (round == 0 && opt.improve.coarsen) {
-        std::vector<MeshImprover*> ptrs(nt, nullptr);
-        for (int32_t t : work) ptrs[t] = imp[t].get();
-        detail::CoarsenOutcome co = detail::coarsen_curves(out.constraints, banned, ptrs, opt.improve);
-        drops = std::move(co.drops);
-        for (int32_t k : co.mismatched) ban(k);
-        again = !co.mismatched.empty();
+      if (coarsen) {
+        checked_stage(cs, [&] {
+          // (Split runs: every process its own tows; coarsen_curves exchanges
+          // what the pairs across processes need.)
+          build(work, !split);
+          std::vector<MeshImprover*> ptrs(nt, nullptr);
+          for (int32_t t : work) ptrs[t] = imp[t].get();
+          detail::CoarsenSplit spl;
+          if (split) {
+            spl.mpi = dist->mpi;
+            spl.owner = dist->owner;
+            spl.improved.assign(nt, 0);
+            for (int32_t t : work) spl.improved[t] = !reverted[t];
+          }
+          detail::CoarsenOutcome co =
+              detail::coarsen_curves(out.constraints, banned, ptrs, opt.improve, split ? &spl : nullptr);
+          drops = std::move(co.drops);
+          for (int32_t k : co.mismatched) ban(k);
+          again = !co.mismatched.empty();
+        });
       } else {
         std::vector<std::vector<int32_t>> failed(nt);
-        tbb::parallel_for(size_t(0), work.size(), [&](size_t k) {
-          const int32_t t = work[k];
-          if (imp[t]) failed[t] = detail::replay_drops(*imp[t], drops[t]);
+        checked_stage(cs, [&] {
+          build(work, false);
+          tbb::parallel_for(size_t(0), work.size(), [&](size_t k) {
+            const int32_t t = work[k];
+            if (imp[t]) failed[t] = detail::replay_drops(*imp[t], drops[t]);
+          });
         });
+        if (split) share_failed_replays(*dist, work, failed);
         for (int32_t t : work) {
           for (int32_t k : failed[t]) ban(k), again = true;
         }
       }
       if (!again) break;
     }
+    checked_stage(cs, [&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, work.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t k = r.begin(); k != r.end(); ++k) {
         const int32_t t = work[k];
-        if (!imp[t]) {
-          res[t] = ImproveResult();
-          has[t] = 0;
+        has[t] = !reverted[t];
+        if (!imp[t] || !mine(t)) {
+          res[t] = ImproveResult();  // a reverted tow; or another rank's, received below
+          imp[t].reset();
           continue;
         }
         imp[t]->improve(opt.improve);
         res[t] = imp[t]->finish();
         imp[t].reset();
-        has[t] = 1;
+        if (split) measured[t] = measure(res[t].mesh);
       }
     });
+    });
+    // The check's view of this round's tows: their changed triangles and bounds.
+    tbb::parallel_for(size_t(0), work.size(), [&](size_t k) {
+      const int32_t t = work[k];
+      if (!has[t]) {
+        tris[t].clear();
+        boxes[t] = out.tows[t].mesh.bounds();
+      } else if (mine(t)) {
+        tris[t] = changed_triangles(t, res[t]);
+        boxes[t] = res[t].mesh.bounds();
+      }
+    });
+    if (split) checked_stage(cs, [&] { share_digests(*dist, work, has, tris, boxes); });
     std::fill(dirty.begin(), dirty.end(), 0);
     rep.improve_seconds += seconds_since(t0);
     ++rep.rounds;
 
     // Check the current meshes.
     t0 = std::chrono::steady_clock::now();
-    std::vector<const Tow*> meshes(nt);
+    std::vector<const Tow*> meshes(nt, nullptr);
     std::vector<const std::vector<char>*> changed(nt, nullptr);
+    std::vector<const std::vector<int32_t>*> source(nt, nullptr);
+    std::vector<const std::vector<ChangedTri>*> tri_ptrs(nt);
+    std::vector<char> redo(nt, 0), scan(nt, 0);
     for (int32_t t = 0; t < nt; ++t) {
+      tri_ptrs[t] = &tris[t];
+      scan[t] = mine(t);
+      if (!scan[t]) continue;
       meshes[t] = has[t] ? &res[t].mesh : &out.tows[t].mesh;
-      if (has[t]) changed[t] = &res[t].changed;
+      if (has[t]) changed[t] = &res[t].changed, source[t] = &res[t].source_vertex;
     }
-    std::vector<char> redo(nt, 0);
     for (int32_t t : work) redo[t] = 1;
-    const std::vector<Violation> v = check(meshes, changed, redo);
+    std::vector<Violation> v;
+    checked_stage(cs, [&] { v = check(meshes, changed, has, boxes, tri_ptrs, redo, scan, source); });
+    if (split) v = share_violations(*dist, std::move(v));
     rep.check_seconds += seconds_since(t0);
     if (v.empty()) break;
     rep.violations += static_cast<int64_t>(v.size());
 
     // Freeze around each violation (both sides where both changed), or revert.
     std::vector<std::vector<int32_t>> seeds(nt);
-    auto blame = [&](int32_t t, int32_t f) {
-      if (!has[t] || !res[t].changed[f]) return;
+    // (A changed triangle's corners come from src; seeds only matter to the
+    // process that improves the tow.)
+    auto blame = [&](int32_t t, const std::array<int32_t, 3>& src) {
       if (round + 1 >= opt.max_rounds) {
         reverted[t] = 1;
         for (int32_t k : pairs_of[t]) ban(k);
-      } else {
-        for (int32_t k : res[t].mesh.triangles[f]) {
-          if (res[t].source_vertex[k] >= 0) seeds[t].push_back(res[t].source_vertex[k]);  // not a Steiner point
+      } else if (mine(t)) {
+        for (int32_t s : src) {
+          if (s >= 0) seeds[t].push_back(s);  // not a Steiner point
         }
       }
       dirty[t] = 1;
     };
     for (const Violation& x : v) {
-      blame(x.j, x.fb);
-      blame(x.i, x.fa);
+      blame(x.j, x.src_b);
+      if (x.a_changed) blame(x.i, x.src_a);
     }
     tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
       if (!seeds[t].empty()) freeze_ring(out.tows[t].mesh, seeds[t], frozen[t]);
     });
   }
 
-  // Apply: meshes, numbering, constraints, quality.
+  // Apply: meshes, numbering, constraints, quality (the root alone when split).
+  std::vector<TowTally> tally(nt);
   for (int32_t t : subject) {
-    for (char f : frozen[t]) rep.frozen_vertices += f;
+    if (!mine(t)) continue;
+    TowTally& y = tally[t];
+    y.frozen = std::count(frozen[t].begin(), frozen[t].end(), char(1));
+    for (const detail::CurveDrop& d : drops[t]) {
+      if (!has[t] || banned[d.pair] || out.constraints[d.pair].tow_a != t) continue;
+      ++y.merged;
+      y.deviation = std::max(y.deviation, d.deviation);
+    }
+  }
+  if (split) {
+    checked_stage(cs, [&] { gather_results(*dist, subject, has, res, measured, tally); });
+    if (!dist->mpi->is_root()) return rep;
+  }
+  for (int32_t t : subject) {
+    rep.frozen_vertices += tally[t].frozen;
+    rep.curve_points_merged += tally[t].merged;
+    rep.curve_deviation = std::max(rep.curve_deviation, tally[t].deviation);
     if (!has[t]) {
       if (reverted[t]) ++rep.reverted_tows;
       continue;
@@ -475,13 +712,6 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     if (s.volume_before != 0) {
       rep.max_relative_volume_change =
           std::max(rep.max_relative_volume_change, std::abs(s.volume_after - s.volume_before) / std::abs(s.volume_before));
-    }
-  }
-  for (int32_t t : subject) {
-    for (const detail::CurveDrop& d : drops[t]) {
-      if (!has[t] || banned[d.pair] || out.constraints[d.pair].tow_a != t) continue;
-      ++rep.curve_points_merged;
-      rep.curve_deviation = std::max(rep.curve_deviation, d.deviation);
     }
   }
   tbb::parallel_for(size_t(0), out.constraints.size(), [&](size_t k) {
@@ -511,6 +741,11 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     tr.mesh = std::move(res[t].mesh);
     tr.parent_triangle = std::move(res[t].parent_triangle);
     res[t] = ImproveResult();
+    if (split) {
+      tr.min_angle_deg = measured[t][0];
+      tr.max_aspect_ratio = measured[t][1];
+      return;
+    }
     QualityMetrics& m = metrics.local();
     m.compute(tr.mesh);
     const QualitySummary q = m.summarize();

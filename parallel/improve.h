@@ -34,11 +34,29 @@
 
 namespace rve::parallel {
 
+class MpiContext;
+
+// The stage split over the ranks of a distributed run (parallel/mpi_context.h):
+// every rank calls improve_repaired with the same `out` (repair_from_embeddings
+// on every rank) and the same owners. Each rank builds, coarsens, improves
+// and checks its own tows: the coarsening exchanges what the pairs across
+// ranks need (parallel/coarsen.h CoarsenSplit) and takes the same decisions
+// everywhere; after each round a rank sends only what the others' checks
+// need (its tows' changed triangles and bounds) and the violations it found;
+// the improved meshes go to the root once, at the end. Only the root's `out`
+// is complete afterwards; the other ranks' `out` is left unspecified. Same
+// bytes on the root as one process (ctest: 1, 2 and 3 ranks).
+struct ImproveDistribution {
+  const MpiContext* mpi = nullptr;
+  std::vector<int32_t> owner;  // #tows: the rank that improves tow t
+};
+
 // Improves the repaired tows of `out` in place (meshes, parent_triangle,
 // source_vertex, constraint vertex indices). `tows` are the input tows.
 // Runs on the current TBB arena. Throws rve::Error when the result does not
 // match `tows`.
 ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& out,
-                                    const ImproveStageOptions& opt = {});
+                                    const ImproveStageOptions& opt = {},
+                                    const ImproveDistribution* dist = nullptr);
 
 }  // namespace rve::parallel

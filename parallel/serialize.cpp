@@ -204,6 +204,26 @@ Tow read_tow(ByteReader& r) {
   return t;
 }
 
+void write_improve_result(ByteWriter& w, const ImproveResult& x) {
+  write_tow(w, x.mesh);
+  w.pods(x.parent_triangle);
+  w.pods(x.vertex_map);
+  w.pods(x.source_vertex);
+  w.pods(x.changed);
+  w.pod(x.stats);
+}
+
+ImproveResult read_improve_result(ByteReader& r) {
+  ImproveResult x;
+  x.mesh = read_tow(r);
+  r.pods(x.parent_triangle);
+  r.pods(x.vertex_map);
+  r.pods(x.source_vertex);
+  r.pods(x.changed);
+  x.stats = r.pod<ImproveStats>();
+  return x;
+}
+
 namespace {
 
 // Every field of a TowEmbedding but the mesh and its parents: shared by the

@@ -1,6 +1,6 @@
 // Byte serialization of the per-pair and per-tow results that MPI ranks
 // exchange (parallel/distributed.h): PairCurves, SelfIntersection,
-// TowEmbedding, and rve::Error (message and context), so an error on one
+// TowEmbedding, ImproveResult (parallel/improve.h), and rve::Error (message and context), so an error on one
 // rank can be raised on all of them.
 //
 // The format is private to one run of one binary (every rank runs the same
@@ -14,6 +14,7 @@
 
 #include "core/curves.h"
 #include "core/error.h"
+#include "core/improve.h"
 #include "parallel/detect.h"
 #include "parallel/repair.h"
 
@@ -108,6 +109,10 @@ TowEmbedding read_tow_embedding(ByteReader& r);
 void write_tow_embedding_delta(ByteWriter& w, const TowEmbedding& e, const Tow& input);
 // `tows`: the input tows, indexed by the embedding's tow.
 TowEmbedding read_tow_embedding_delta(ByteReader& r, const std::vector<Tow>& tows);
+
+// One tow's quality-stage result, whole.
+void write_improve_result(ByteWriter& w, const ImproveResult& x);
+ImproveResult read_improve_result(ByteReader& r);
 
 // An exception caught on one rank, to raise again elsewhere: kind says which
 // type (rve::Error with its context, std::bad_alloc, or any other exception
