@@ -3,6 +3,8 @@
 #include "core/predicates.h"
 
 #include <algorithm>
+#include <array>
+#include <cstring>
 #include <map>
 #include <tuple>
 
@@ -98,6 +100,67 @@ bool collinear_edges_cross(const Tow& a, const Tow& b, const RawSegment* g, size
 void sort_unique(std::vector<int32_t>& v) {
   std::sort(v.begin(), v.end());
   v.erase(std::unique(v.begin(), v.end()), v.end());
+}
+
+constexpr double kSnap = 0x1p-40;  // relative to the simplices' longest edge: "within rounding"
+
+// The vertices of simplex s of tow t.
+int vertices_of(const Tow& t, const Simplex& s, std::array<int32_t, 3>& v) {
+  if (s.dim == 0) return v[0] = s.a, 1;
+  if (s.dim == 1) return v[0] = s.a, v[1] = s.b, 2;
+  v = t.triangles[s.a];
+  return 3;
+}
+
+// Points of the pair whose coordinates round to the same bits are one vertex
+// on each tow after the embedding (core/embed.h merges them onto the largest
+// face their simplices share). Where on one tow they share only a vertex
+// (a curve's ulp-sized zig-zag around it, as exact periodic copies make) and
+// lie within rounding of it, their position becomes that vertex's bits, on
+// both tows alike, so the embedding can make them that vertex.
+void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
+  const int32_t n = static_cast<int32_t>(pc.positions.size());
+  std::vector<int32_t> order(n);
+  for (int32_t i = 0; i < n; ++i) order[i] = i;
+  auto bits = [&](int32_t i) {
+    std::array<uint64_t, 3> k;
+    std::memcpy(k.data(), pc.positions[i].data(), sizeof(k));
+    return k;
+  };
+  // Sorted by (bits, index) for a deterministic grouping.
+  std::sort(order.begin(), order.end(), [&](int32_t x, int32_t y) {
+    const auto bx = bits(x), by = bits(y);
+    return bx != by ? bx < by : x < y;
+  });
+  for (int32_t k = 0; k < n;) {
+    int32_t j = k + 1;
+    while (j < n && bits(order[j]) == bits(order[k])) ++j;
+    for (int side = 0; side < 2 && j > k + 1; ++side) {
+      const Tow& t = side == 0 ? a : b;
+      std::array<int32_t, 3> common{}, v{};
+      const Simplex& s0 = side == 0 ? pc.points[order[k]].on_a : pc.points[order[k]].on_b;
+      int nc = vertices_of(t, s0, common);
+      double h = 0;
+      for (int32_t u = k; u < j; ++u) {
+        const Simplex& s = side == 0 ? pc.points[order[u]].on_a : pc.points[order[u]].on_b;
+        const int m = vertices_of(t, s, v);
+        for (int x = 0; x < m; ++x) {
+          for (int y = x + 1; y < m; ++y) h = std::max(h, (t.vertices[v[x]] - t.vertices[v[y]]).norm());
+        }
+        int kept = 0;
+        for (int c = 0; c < nc; ++c) {
+          if (std::find(v.begin(), v.begin() + m, common[c]) != v.begin() + m) common[kept++] = common[c];
+        }
+        nc = kept;
+      }
+      if (nc != 1) continue;
+      const Vec3& x = t.vertices[common[0]];
+      if (x == pc.positions[order[k]] || !((x - pc.positions[order[k]]).norm() <= kSnap * h)) continue;
+      for (int32_t u = k; u < j; ++u) pc.positions[order[u]] = x;
+      break;
+    }
+    k = j;
+  }
 }
 
 }  // namespace
@@ -196,6 +259,7 @@ PairCurves build_curves(int32_t tow_a, int32_t tow_b, const Tow& a, const Tow& b
     pc.positions.push_back(construct_point(p, a.vertices.data(), a.triangles.data(),
                                            b.vertices.data(), b.triangles.data()));
   }
+  snap_coinciding(a, b, pc);
   pc.segments.reserve(kept.size());
   for (const RawSegment& s : kept) {
     int32_t ip = index_of(s.p), iq = index_of(s.q);

@@ -37,7 +37,10 @@ enum class PairStatus { kDisjoint, kIntersecting, kContact };
 struct PairCurves {
   int32_t tow_a = -1, tow_b = -1;
   std::vector<SymPoint> points;  // sorted by key, unique
-  std::vector<Vec3> positions;   // #points, canonical coordinates
+  std::vector<Vec3> positions;   // #points, canonical coordinates; points whose coordinates
+                                 // round to the same bits and whose simplices on one tow share
+                                 // only a vertex within 2^-40 (of their longest edge) of them
+                                 // take that vertex's bits (so the embedding makes them it)
   std::vector<CurveSegment> segments;  // sorted by (p, q), unique
   std::vector<Curve> curves;     // closed curves first? no: in order of their smallest point
   int64_t contacts = 0;          // touching or coplanar triangle pairs

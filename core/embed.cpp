@@ -13,6 +13,8 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
+#include <cstring>
 #include <cstdlib>
 #include <limits>
 #include <new>
@@ -32,6 +34,7 @@ constexpr double kMinT = 0x1p-40;  // closest 2D place of an edge point to its e
 struct EdgePoint {
   int32_t a, b;
   double t;
+  double along;  // coordinate along the edge's dominant axis, increasing from a to b (ties of t)
   int32_t point;
 };
 
@@ -76,6 +79,7 @@ struct EmbedWorkspace::Impl {
   std::vector<int32_t> edge_head;  // per vertex: first PointEdge with that a; all -1 between calls
   std::vector<int32_t> rank;       // per point: its index along its edge (edge points)
   std::vector<int32_t> rep;        // per point: the lowest-index point with its simplex and bits
+  std::vector<EmbedPoint> pts;     // per point: the input point on its effective simplex
   std::vector<std::pair<int32_t, int32_t>> face_points;    // (triangle, point)
   std::vector<std::pair<int32_t, int32_t>> face_segments;  // (triangle, interior segment)
   std::vector<int32_t> boundary_segments;                  // segments along an edge of their face
@@ -143,11 +147,12 @@ class Embedder {
     throw Refusal(status, message, std::move(where));
   }
 
-  const EmbedPoint& point(int32_t i) const { return in_.points[i]; }
+  // The point on its effective simplex (after merge_coinciding).
+  const EmbedPoint& point(int32_t i) const { return w_.pts[i]; }
 
   void check_points() {
     for (int32_t i = 0; i < P_; ++i) {
-      const EmbedPoint& pt = point(i);
+      const EmbedPoint& pt = in_.points[i];
       const Simplex& s = pt.where;
       if (!pt.position.allFinite()) {
         refuse(EmbedStatus::kInvalidInput, "point", i, "its position is not finite");
@@ -176,6 +181,7 @@ class Embedder {
         refuse(EmbedStatus::kInvalidInput, "point", i, "names no simplex");
       }
     }
+    merge_coinciding();
     // Sorted by (simplex, position, index) so a repeated point is next to its
     // first occurrence, which represents it.
     auto& order = w_.order;
@@ -206,6 +212,94 @@ class Embedder {
 
   bool is_rep(int32_t i) const { return w_.rep[i] == i; }
 
+  // The vertices of simplex s (ascending for edges; a triangle's in its order).
+  int vertices_of(const Simplex& s, std::array<int32_t, 3>& v) const {
+    if (s.dim == 0) return v[0] = s.a, 1;
+    if (s.dim == 1) return v[0] = s.a, v[1] = s.b, 2;
+    v = tow_.triangles[s.a];
+    return 3;
+  }
+
+  // The largest common face of the simplices of points order[k, j) (the
+  // simplex spanned by the vertices they all have), or dim -1 when they have
+  // no vertex in common.
+  Simplex common_face(int32_t k, int32_t j) const {
+    std::array<int32_t, 3> common{}, v{};
+    int n = vertices_of(w_.pts[w_.order[k]].where, common);
+    if (n == 3 && j > k + 1) std::sort(common.begin(), common.end());
+    for (int32_t u = k + 1; u < j && n > 0; ++u) {
+      const int m = vertices_of(w_.pts[w_.order[u]].where, v);
+      int kept = 0;
+      for (int c = 0; c < n; ++c) {
+        if (std::find(v.begin(), v.begin() + m, common[c]) != v.begin() + m) common[kept++] = common[c];
+      }
+      n = kept;
+    }
+    if (n == 1) return Simplex::vertex(common[0]);
+    if (n == 2) return Simplex::edge(common[0], common[1]);
+    if (n == 3) return w_.pts[w_.order[k]].where;  // all on one triangle
+    return {};
+  }
+
+  // Coinciding points become one (their simplices are effective from here
+  // on, in w_.pts): a point on an edge or in a triangle whose bits are those
+  // of one of its corners is that vertex; points with equal bits move to the
+  // largest face their simplices have in common (a vertex only when the bits
+  // are the vertex's): the smallest of simplices that nest (a vertex of an
+  // edge, an edge of a triangle), or the edge between two triangles. Exact
+  // periodic copies make such points: an edge that meets the other tow
+  // within rounding of its end, a curve's ulp-sized zig-zag across an edge.
+  // Points with equal bits and nothing in common stay apart (the mesher
+  // separates their 2D places or refuses).
+  void merge_coinciding() {
+    auto& pts = w_.pts;
+    pts.assign(in_.points.begin(), in_.points.end());
+    for (EmbedPoint& pt : pts) {
+      Simplex& s = pt.where;
+      if (s.dim == 1) {
+        if (tow_.vertices[s.a] == pt.position) s = Simplex::vertex(s.a);
+        else if (tow_.vertices[s.b] == pt.position) s = Simplex::vertex(s.b);
+      } else if (s.dim == 2) {
+        const Tri& t = tow_.triangles[s.a];
+        for (int k = 0; k < 3; ++k) {
+          if (t[k] >= 0 && t[k] < V_ && tow_.vertices[t[k]] == pt.position) {
+            s = Simplex::vertex(t[k]);
+            break;
+          }
+        }
+      }
+    }
+    // Sorted by (bits, simplex, index) so equal bits are contiguous.
+    auto& order = w_.order;
+    order.resize(P_);
+    std::iota(order.begin(), order.end(), 0);
+    auto bits_less = [&](int32_t x, int32_t y) {
+      const EmbedPoint& px = pts[x];
+      const EmbedPoint& py = pts[y];
+      for (int k = 0; k < 3; ++k) {
+        const uint64_t bx = std::bit_cast<uint64_t>(px.position[k]);
+        const uint64_t by = std::bit_cast<uint64_t>(py.position[k]);
+        if (bx != by) return bx < by;
+      }
+      if (px.where != py.where) return px.where < py.where;
+      return x < y;
+    };
+    std::sort(order.begin(), order.end(), bits_less);
+    for (int32_t k = 0; k < P_;) {
+      int32_t j = k + 1;
+      while (j < P_ && std::memcmp(pts[order[j]].position.data(), pts[order[k]].position.data(),
+                                   sizeof(Vec3)) == 0) {
+        ++j;
+      }
+      if (j > k + 1) {
+        const Simplex c = common_face(k, j);
+        const bool usable = c.dim > 0 || (c.dim == 0 && tow_.vertices[c.a] == pts[order[k]].position);
+        for (int32_t u = k; u < j && usable; ++u) pts[order[u]].where = c;
+      }
+      k = j;
+    }
+  }
+
   void number_points() {
     out_.point_vertex.resize(P_);
     int32_t next = V_;
@@ -219,8 +313,9 @@ class Embedder {
     new_points_ = next - V_;
   }
 
-  // Sorts the edge points along their edges (by parameter, then index) and
-  // indexes the edges by their smaller vertex.
+  // Sorts the edge points along their edges (by parameter, then by their
+  // coordinate along the edge's dominant axis, then index) and indexes the
+  // edges by their smaller vertex.
   void group_edge_points() {
     auto& ep = w_.edge_points;
     ep.clear();
@@ -240,13 +335,17 @@ class Embedder {
       // beyond) keeps its bits in 3D; only its place in the triangles' planes
       // is moved to kMinT from the end, so it stays apart from the corner.
       t = std::clamp(t, kMinT, 1 - kMinT);
-      ep.push_back({s.a, s.b, t, i});
+      int axis = 0;
+      d.cwiseAbs().maxCoeff(&axis);
+      const double along = d[axis] < 0 ? -point(i).position[axis] : point(i).position[axis];
+      ep.push_back({s.a, s.b, t, along, i});
     }
     // Sorted for determinism and so each edge's points are contiguous, in order.
     std::sort(ep.begin(), ep.end(), [](const EdgePoint& x, const EdgePoint& y) {
       if (x.a != y.a) return x.a < y.a;
       if (x.b != y.b) return x.b < y.b;
       if (x.t != y.t) return x.t < y.t;
+      if (x.along != y.along) return x.along < y.along;
       return x.point < y.point;
     });
     w_.rank.resize(P_);
@@ -255,17 +354,32 @@ class Embedder {
     for (int32_t k = 0; k < static_cast<int32_t>(ep.size()); ++k) {
       if (k == 0 || ep[k].a != ep[k - 1].a || ep[k].b != ep[k - 1].b) {
         edges.push_back({ep[k].a, ep[k].b, k, k, 0});
-      } else if (ep[k].t == ep[k - 1].t) {
-        refuse(EmbedStatus::kFailed, "point", ep[k].point,
-               "has the same parameter on edge (" + std::to_string(ep[k].a) + ", " +
-                   std::to_string(ep[k].b) + ") as point " + std::to_string(ep[k - 1].point));
       }
       w_.rank[ep[k].point] = k - edges.back().begin;
       edges.back().end = k + 1;
     }
+    for (const PointEdge& e : edges) spread(e);
     if (w_.edge_head.size() < static_cast<size_t>(V_)) w_.edge_head.resize(V_, -1);
     for (int32_t e = static_cast<int32_t>(edges.size()) - 1; e >= 0; --e) {
       w_.edge_head[edges[e].a] = e;
+    }
+  }
+
+  // Distinct points of one edge whose parameters are equal or closer than
+  // kMinT (within rounding of each other or of an end: periodic copies make
+  // them) get parameters kMinT apart, in their sorted order, inside
+  // [kMinT, 1 - kMinT]. Only their 2D places change.
+  void spread(const PointEdge& e) {
+    auto& ep = w_.edge_points;
+    for (int32_t k = e.begin + 1; k < e.end; ++k) ep[k].t = std::max(ep[k].t, ep[k - 1].t + kMinT);
+    ep[e.end - 1].t = std::min(ep[e.end - 1].t, 1 - kMinT);
+    for (int32_t k = e.end - 2; k >= e.begin; --k) ep[k].t = std::min(ep[k].t, ep[k + 1].t - kMinT);
+    for (int32_t k = e.begin; k < e.end; ++k) {
+      if (ep[k].t < kMinT || (k > e.begin && !(ep[k].t > ep[k - 1].t))) {
+        refuse(EmbedStatus::kFailed, "point", ep[k].point,
+               "is one of too many points within rounding of each other on edge (" +
+                   std::to_string(e.a) + ", " + std::to_string(e.b) + ")");
+      }
     }
   }
 

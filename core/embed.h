@@ -30,11 +30,23 @@
 // orientation) before it is used, so a rounding-level near-degeneracy gives
 // kFailed, never a wrong mesh.
 //
+// Coinciding points are merged before anything else (exact periodic copies
+// of tows make them: curve points symbolically inside an edge or triangle
+// whose coordinates round onto one of its corners, or onto another point):
+// a point whose bits are those of a corner of its simplex is that vertex;
+// points with equal bits are one vertex on the largest face their simplices
+// share (the smallest of nested simplices, the common edge of two
+// triangles; a common vertex only when the bits are the vertex's). Points
+// with equal bits and no common face stay apart.
+//
 // Near-degenerate places that are meshed, not refused (each changes only the
 // 2D place used for the triangulation; 3D bits are always the inputs'): an
 // edge point whose parameter rounds to (or beyond) an end of its edge is
-// placed 2^-40 of the edge from that end; an interior point at the 2D place
-// of another vertex (distinct only across the plane) is moved towards the
+// placed 2^-40 of the edge from that end, and distinct points of one edge
+// whose parameters are equal or closer than 2^-40 are spread to 2^-40 apart,
+// in the order of their parameter, then their coordinate along the edge; an
+// interior point on or outside the boundary chain in 2D, or at the 2D place
+// of another vertex (distinct only across the plane), is moved towards the
 // centroid by 2^-44 .. 2^-20 of the distance. A sub-triangle whose area is
 // below 2^-40 of its parent's is kept whatever its sign (a rounding-level
 // sliver, e.g. between two points that coincide in 3D).
@@ -74,7 +86,8 @@ struct EmbedSegment {
 // assume a closed 2-manifold).
 struct EmbedInput {
   std::vector<EmbedPoint> points;      // #P; copies (the same simplex and bits, as two tow
-                                       // pairs give them) share one vertex
+                                       // pairs give them) share one vertex, and so do
+                                       // coinciding points (see above)
   std::vector<EmbedSegment> segments;  // #S; a repeated segment is harmless
 };
 
@@ -98,7 +111,8 @@ struct EmbedResult {
                         // point or segment. On failure all fields below are empty.
 
   // Vertices: the input's, same indices and bits, then one per input point
-  // that is not a vertex point (nor a copy of an earlier point), in the order of EmbedInput::points (with the
+  // that is not a vertex point (nor a copy of an earlier point, nor merged
+  // with a vertex or an earlier point), in the order of EmbedInput::points (with the
   // point's bits), then the crossing vertices, by (triangle, pair of crossing
   // segments in input order).
   // Triangles: the untouched input triangles in input order, then the sub-

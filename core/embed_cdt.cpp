@@ -166,8 +166,9 @@ bool TriangleMesher::Impl::choose_frame(const LocalTriangle& t) {
 
 // 2D places: the kept coordinates for corners and interior points, the edge
 // parameter for edge points. An interior point that is not strictly inside
-// the corners (it rounded onto or just outside an edge) is moved towards the
-// centroid by the smallest of a few relative steps that brings it inside.
+// the boundary chain (it rounded onto or just outside an edge) is moved
+// towards the centroid by the smallest of a few relative steps that brings it
+// inside.
 bool TriangleMesher::Impl::place_points(LocalTriangle& t, std::string& error) {
   xy.clear();
   for (int32_t v = 0; v < t.n_points; ++v) xy.emplace_back(t.pos[v][ix], t.pos[v][iy]);
@@ -181,8 +182,26 @@ bool TriangleMesher::Impl::place_points(LocalTriangle& t, std::string& error) {
   const Point2& c0 = xy[t.corner[0]];
   const Point2& c1 = xy[t.corner[1]];
   const Point2& c2 = xy[t.corner[2]];
+  // Strictly inside the corners and strictly inside the boundary chain (off
+  // every link, odd crossing number; exact signs): an edge point's 2D place
+  // may round off its edge's line, so a point within rounding of a corner
+  // can be inside the corners yet on or across a link next to it (periodic
+  // copies make such points).
+  const int32_t nb = t.n_boundary;
   auto inside = [&](const Point2& p) {
-    return orient(c0, c1, p) > 0 && orient(c1, c2, p) > 0 && orient(c2, c0, p) > 0;
+    if (!(orient(c0, c1, p) > 0 && orient(c1, c2, p) > 0 && orient(c2, c0, p) > 0)) return false;
+    bool odd = false;
+    for (int32_t k = 0; k < nb; ++k) {
+      const Point2& a = xy[k];
+      const Point2& b = xy[(k + 1) % nb];
+      const int o = orient(a, b, p);
+      if (o == 0 && std::min(a.x(), b.x()) <= p.x() && p.x() <= std::max(a.x(), b.x()) &&
+          std::min(a.y(), b.y()) <= p.y() && p.y() <= std::max(a.y(), b.y())) {
+        return false;  // on the link
+      }
+      if ((a.y() > p.y()) != (b.y() > p.y()) && (b.y() > a.y() ? o > 0 : o < 0)) odd = !odd;
+    }
+    return odd;
   };
   const double gx = (c0.x() + c1.x() + c2.x()) / 3, gy = (c0.y() + c1.y() + c2.y()) / 3;
   for (int32_t v = t.n_boundary; v < t.n_points; ++v) {

@@ -75,13 +75,23 @@ double signed_volume(const Tow& tow) {
     if (pt.where.dim == 0) {
       if (v != pt.where.a) return fail() << "vertex point " << i << " moved";
     } else {
+      // Copies share a vertex. A point that coincides with a corner of its
+      // simplex (its bits) is that vertex, and one with the bits of an
+      // earlier point may share its vertex (embed merges coinciding points).
       const auto key = std::make_tuple(pt.where, pt.position.x(), pt.position.y(), pt.position.z());
       const auto [it, fresh] = first.emplace(key, v);
-      if (fresh && v != static_cast<int32_t>(V + new_points))
-        return fail() << "point " << i << " is not numbered in input order";
       if (!fresh && v != it->second)
         return fail() << "point " << i << " is a copy of an earlier point but not its vertex";
-      new_points += fresh;
+      if (fresh && v < static_cast<int32_t>(V)) {
+        const bool corner = pt.where.dim == 1 ? v == pt.where.a || v == pt.where.b
+                                              : std::count(tow.triangles[pt.where.a].begin(),
+                                                           tow.triangles[pt.where.a].end(), v) > 0;
+        if (!corner) return fail() << "point " << i << " is an input vertex that is not on its simplex";
+      } else if (fresh && v == static_cast<int32_t>(V + new_points)) {
+        ++new_points;
+      } else if (fresh && v > static_cast<int32_t>(V + new_points)) {
+        return fail() << "point " << i << " is not numbered in input order";
+      }
     }
     if (!same_bits(m.vertices[v], in.points[i].position))
       return fail() << "point " << i << "'s vertex does not have the point's bits";

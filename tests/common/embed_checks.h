@@ -27,8 +27,10 @@ double signed_volume(const Tow& tow);
 // Every invariant of a successful embed_curves(tow, in) call:
 //   status kOk; sizes (#parent = #triangles, #point_vertex = #P, chain CSR
 //   #S + 1); the input vertices kept with their indices and bits, one new
-//   vertex per distinct non-vertex point (copies, with the same simplex and
-//   bits, share it) with the point's bits at point_vertex;
+//   vertex per distinct non-vertex point, in input order (copies, with the
+//   same simplex and bits, share it; a point with a corner's bits may be that
+//   corner, one with an earlier point's bits its vertex) with the point's
+//   bits at point_vertex;
 //   parent indices valid, untouched triangles kept verbatim; closed,
 //   manifold and consistently oriented whenever the input is; every
 //   sub-triangle's normal agrees in sign with its parent's (non-degenerate

@@ -110,9 +110,17 @@ std::set<Edge> edges_of(const Tow& t) {
       std::adjacent_find(c.vertex_pairs.begin(), c.vertex_pairs.end()) != c.vertex_pairs.end()) {
     return ::testing::AssertionFailure() << "vertex pairs not sorted and unique";
   }
-  if (c.vertex_pairs.size() < pc.points.size()) {
-    return ::testing::AssertionFailure() << c.vertex_pairs.size() << " vertex pairs for " << pc.points.size()
-                                         << " curve points";
+  // Curve points with the same bits are one vertex on each tow (the
+  // embedding merges them), so one vertex pair per distinct position.
+  std::set<std::array<uint64_t, 3>> point_bits;
+  for (const Vec3& p : pc.positions) {
+    std::array<uint64_t, 3> key;
+    std::memcpy(key.data(), p.data(), 24);
+    point_bits.insert(key);
+  }
+  if (c.vertex_pairs.size() < point_bits.size()) {
+    return ::testing::AssertionFailure() << c.vertex_pairs.size() << " vertex pairs for " << point_bits.size()
+                                         << " curve point positions";
   }
   // Each curve point's vertex on each side: the vertex pair at its bits.
   std::map<std::array<uint64_t, 3>, std::array<int32_t, 2>> by_bits;
@@ -157,12 +165,6 @@ std::set<Edge> edges_of(const Tow& t) {
   // Vertex pairs beyond the curve points (triple points, where a curve of
   // another pair crosses this one) lie on both chains.
   std::set<int32_t> on_a(c.chain_a.begin(), c.chain_a.end()), on_b(c.chain_b.begin(), c.chain_b.end());
-  std::set<std::array<uint64_t, 3>> point_bits;
-  for (const Vec3& p : pc.positions) {
-    std::array<uint64_t, 3> key;
-    std::memcpy(key.data(), p.data(), 24);
-    point_bits.insert(key);
-  }
   size_t extra = 0;
   for (const auto& [a, b] : c.vertex_pairs) {
     std::array<uint64_t, 3> key;
@@ -174,9 +176,9 @@ std::set<Edge> edges_of(const Tow& t) {
                                            << ") is neither at a curve point nor on both chains";
     }
   }
-  if (c.vertex_pairs.size() - extra != pc.points.size()) {
+  if (c.vertex_pairs.size() - extra != point_bits.size()) {
     return ::testing::AssertionFailure() << c.vertex_pairs.size() - extra << " vertex pairs at "
-                                         << pc.points.size() << " curve points";
+                                         << point_bits.size() << " curve point positions";
   }
   for (int32_t v : c.chain_a) unshared_a += !shared_a.count(v);
   for (int32_t v : c.chain_b) unshared_b += !shared_b.count(v);

@@ -25,8 +25,9 @@ namespace rve::test {
 
 // The constraints of one pair against its curves and the two output meshes:
 // every vertex pair's coordinates bitwise equal; one vertex pair per curve
-// point (sorted, each at its point's bits), any other vertex pair (a triple
-// point) on both chains; one chain
+// point position (sorted, each at its point's bits; points with equal bits
+// are one vertex on each tow), any other vertex pair (a triple point) on
+// both chains; one chain
 // per curve on each side, each a chain of mesh edges (consecutive vertices,
 // and last-first for closed curves, share an edge), passing through the
 // curve's points in order with the vertices of vertex_pairs; unshared counts

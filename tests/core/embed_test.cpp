@@ -337,12 +337,14 @@ TEST(Embed, NearDegenerateInputFailsInsteadOfMeshingWrongly) {
     EXPECT_EQ(r.mesh.triangles.size(), 3u + 7u);
   }
   {
-    // An edge point at the edge's end.
+    // An edge point with its end's bits is that vertex (more cases in
+    // tests/core/embed_degenerate_test.cpp).
     EmbedInput in;
     in.points = {edge_point(0, 1, {0, 0, 0})};
     const EmbedResult r = embed_curves(t, in);
-    EXPECT_EQ(r.status, EmbedStatus::kFailed);
-    EXPECT_NE(r.message.find("point 0"), std::string::npos) << r.message;
+    ASSERT_EQ(r.status, EmbedStatus::kOk) << r.message;
+    EXPECT_EQ(r.point_vertex, std::vector<int32_t>{0});
+    EXPECT_EQ(r.mesh.triangles, t.triangles);
   }
   {
     // A zero-area triangle with an interior point.
