@@ -136,6 +136,18 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
   if (self_hits) std::erase_if(pairs, [](const TowPair& p) { return p.tow_a == p.tow_b; });
   out.collide_seconds = seconds_since(t0);
 
+  if (self_hits) {
+    // The self-check's trees serve the pairs of distinct tows too (no Embree
+    // scene): one tree per tow, built while its self-check runs.
+    t0 = Clock::now();
+    std::vector<detail::TowTree> trees;
+    *self_hits = detail::self_check(tows, self_ids, build, trees);
+    const double self_s = seconds_since(t0);
+    t0 = Clock::now();
+    detail::collide_tow_trees(tows, trees, pairs, out);
+    out.collide_seconds += self_s + seconds_since(t0);
+    return out;
+  }
   t0 = Clock::now();
   std::vector<detail::TowGeometry> geometry;
   const std::vector<embree::SceneHandle> scenes =
@@ -144,7 +156,6 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
 
   t0 = Clock::now();
   detail::collide_tow_pairs(tows, scenes, pairs, out);
-  if (self_hits) *self_hits = detail::self_check(tows, self_ids);
   out.collide_seconds += seconds_since(t0);
   return out;
 }

@@ -43,11 +43,7 @@ inline I4 load_i4(const int32_t* p) {
   return v;
 }
 
-struct Node {
-  float lo[3], hi[3];
-  int32_t begin, end;  // sorted triangles [begin, end)
-  int32_t right;       // right child (the left child is the next node); -1: leaf
-};
+using Node = TowTree::Node;  // here begin, end index the sorted triangles
 
 inline bool overlap(const Node& a, const Node& b) {
   return a.lo[0] <= b.hi[0] && b.lo[0] <= a.hi[0] && a.lo[1] <= b.hi[1] && b.lo[1] <= a.hi[1] &&
@@ -68,7 +64,8 @@ inline uint32_t spread3(uint32_t x) {
 struct Workspace {
   std::vector<uint32_t> key, key_tmp;
   std::vector<int32_t> order, order_tmp;
-  std::vector<float> box;  // 6 per triangle in input order (lo xyz, hi xyz)
+  std::vector<float> vertex;  // 6 per vertex: rounded down xyz, rounded up xyz
+  std::vector<float> box;     // 6 per triangle in input order (lo xyz, hi xyz)
   // Per sorted triangle, structure of arrays for the 4-lane leaf tests, each
   // padded with kPad entries that match nothing: box bounds and vertex ids.
   std::vector<float> lo[3], hi[3];
@@ -137,12 +134,26 @@ void build_tree(const Tow& tow, Workspace& ws) {
   ws.order.resize(n);
   // Float boxes (outward) and the tow's box, then Morton keys of the box
   // centres.
+  // Rounding is monotone, so it commutes with min and max: rounding each
+  // vertex once gives the rounded double boxes, with half the roundings.
+  // Vertices no triangle uses are rounded too: broad_phase's input checks
+  // look only at used ones, so these are clamped (a NaN stays NaN, unused).
+  ws.vertex.resize(6 * tow.vertices.size());
+  for (size_t v = 0; v < tow.vertices.size(); ++v) {
+    for (int k = 0; k < 3; ++k) {
+      const double x = std::clamp(tow.vertices[v][k], -double{kFloatMax}, double{kFloatMax});
+      ws.vertex[6 * v + k] = round_down(x), ws.vertex[6 * v + 3 + k] = round_up(x);
+    }
+  }
   float lo[3] = {kFloatMax, kFloatMax, kFloatMax}, hi[3] = {-kFloatMax, -kFloatMax, -kFloatMax};
   for (size_t f = 0; f < n; ++f) {
-    const TriBox b = tri_box(tow.vertices.data(), tow.triangles[f]);
+    const Tri& t = tow.triangles[f];
+    const float* p = &ws.vertex[6 * static_cast<size_t>(t[0])];
+    const float* q = &ws.vertex[6 * static_cast<size_t>(t[1])];
+    const float* r = &ws.vertex[6 * static_cast<size_t>(t[2])];
     float* o = &ws.box[6 * f];
     for (int k = 0; k < 3; ++k) {
-      o[k] = round_down(b.lo[k]), o[3 + k] = round_up(b.hi[k]);
+      o[k] = std::min({p[k], q[k], r[k]}), o[3 + k] = std::max({p[3 + k], q[3 + k], r[3 + k]});
       lo[k] = std::min(lo[k], o[k]), hi[k] = std::max(hi[k], o[3 + k]);
     }
   }
@@ -297,10 +308,17 @@ struct Local {
   SelfCheckStats stats;
 };
 
-// One tow; `parallel`: split the traversal into tasks.
-void check_tow(const Tow& tow, Workspace& ws, bool parallel, SelfHits& out, SelfCheckStats& stats) {
-  if (tow.triangles.size() < 2) return;
+// One tow: its tree, exported to `tree` when given, and with `self` its
+// self-check; `parallel`: split the traversal into tasks.
+void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, TowTree* tree, SelfHits& out,
+               SelfCheckStats& stats) {
+  if (tow.triangles.empty()) return;
   build_tree(tow, ws);
+  if (tree) {
+    tree->nodes = ws.nodes;
+    tree->order = ws.orig;
+  }
+  if (!self || tow.triangles.size() < 2) return;
   if (!parallel) {
     Traversal(tow, ws, out.hits, stats).run({0, 0});
     sort_hits(out.hits);
@@ -332,27 +350,43 @@ void check_tow(const Tow& tow, Workspace& ws, bool parallel, SelfHits& out, Self
 
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
                                  SelfCheckStats* stats) {
+  std::vector<TowTree> none;
+  return self_check(tows, ids, {}, none, stats);
+}
+
+std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
+                                 const std::vector<char>& keep, std::vector<TowTree>& trees,
+                                 SelfCheckStats* stats) {
   std::vector<SelfHits> out(ids.size());
-  std::vector<SelfCheckStats> per(ids.size());
-  std::vector<size_t> order(ids.size());
-  std::iota(order.begin(), order.end(), size_t{0});
+  // Work items: every tow to check or keep; slot[i] its entry in `out` or -1.
+  std::vector<int64_t> slot(tows.size(), -1);
+  for (size_t s = 0; s < ids.size(); ++s) slot[ids[s]] = static_cast<int64_t>(s), out[s].tow = ids[s];
+  std::vector<int32_t> work;
+  for (size_t i = 0; i < tows.size(); ++i) {
+    if (slot[i] >= 0 || (!keep.empty() && keep[i])) work.push_back(static_cast<int32_t>(i));
+  }
+  if (!keep.empty()) trees.assign(tows.size(), {});
+  std::vector<SelfCheckStats> per(work.size());
   // Big tows first, so a large one does not start last and run alone.
-  std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
-    return tows[ids[x]].triangles.size() > tows[ids[y]].triangles.size();
+  std::stable_sort(work.begin(), work.end(), [&](int32_t x, int32_t y) {
+    return tows[x].triangles.size() > tows[y].triangles.size();
   });
-  const bool few = ids.size() < 4 * static_cast<size_t>(tbb::this_task_arena::max_concurrency());
+  const bool few = work.size() < 4 * static_cast<size_t>(tbb::this_task_arena::max_concurrency());
   tbb::parallel_for(
-      tbb::blocked_range<size_t>(0, order.size(), 1),
+      tbb::blocked_range<size_t>(0, work.size(), 1),
       [&](const auto& r) {
         for (size_t k = r.begin(); k != r.end(); ++k) {
-          const size_t s = order[k];
-          const Tow& tow = tows[ids[s]];
-          out[s].tow = ids[s];
+          const int32_t i = work[k];
+          const Tow& tow = tows[i];
+          SelfHits scratch;
+          SelfHits& hits = slot[i] >= 0 ? out[static_cast<size_t>(slot[i])] : scratch;
+          TowTree* tree = !keep.empty() && keep[i] ? &trees[i] : nullptr;
           // Isolated: while this thread waits inside a tow's own parallel
           // traversal it must not start another tow in its workspace.
           tbb::this_task_arena::isolate([&] {
             thread_local Workspace ws;  // reused: no fresh pages per tow
-            check_tow(tow, ws, few && tow.triangles.size() >= kParallelTriangles, out[s], per[s]);
+            check_tow(tow, ws, slot[i] >= 0, few && tow.triangles.size() >= kParallelTriangles, tree, hits,
+                      per[k]);
           });
         }
       },

@@ -43,6 +43,20 @@ struct SelfHits {
   std::vector<PairHit> hits;  // sorted by (tri_a, tri_b), unique; tri_a < tri_b
 };
 
+// One tow's tree, kept for the pairs of distinct tows (collide_tow_trees in
+// parallel/tow_bvh.h): nodes in depth-first order (the left child follows its
+// parent), leaves of up to 8 triangles, float boxes rounded outward from the
+// triangles' double boxes. ~12 bytes per triangle.
+struct TowTree {
+  struct Node {
+    float lo[3], hi[3];
+    int32_t begin, end;  // leaf triangles: order[begin, end)
+    int32_t right;       // right child; -1: leaf
+  };
+  std::vector<Node> nodes;     // empty for a tow without triangles
+  std::vector<int32_t> order;  // the tree's triangle order: input triangle indices
+};
+
 struct SelfCheckStats {
   int64_t box_pairs = 0;    // pairs without a shared vertex whose float boxes overlap
   int64_t exact_pairs = 0;  // of those, sent to intersect_triangles (not settled by filters)
@@ -53,6 +67,13 @@ struct SelfCheckStats {
 // indices in range, used coordinates finite and within float range.
 // `stats`, when given, receives totals (thread count independent).
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
+                                 SelfCheckStats* stats = nullptr);
+
+// The same, and in trees[i] (resized to #tows) the tree of every tow with
+// keep[i] set (built for that alone when i is not in ids), so the pairs of
+// distinct tows need no second tree.
+std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
+                                 const std::vector<char>& keep, std::vector<TowTree>& trees,
                                  SelfCheckStats* stats = nullptr);
 
 }  // namespace rve::parallel::detail

@@ -305,7 +305,72 @@ void gather(Collector& collector, const std::vector<TowPair>& pairs, BroadPhaseR
     out.triangle_pairs += static_cast<int64_t>(c.pairs.size());
 }
 
+inline bool node_overlap(const TowTree::Node& a, const TowTree::Node& b) {
+  return a.lo[0] <= b.hi[0] && b.lo[0] <= a.hi[0] && a.lo[1] <= b.hi[1] && b.lo[1] <= a.hi[1] &&
+         a.lo[2] <= b.hi[2] && b.lo[2] <= a.hi[2];
+}
+
+// The triangle pairs of tows a and b whose double boxes overlap, by one
+// traversal of their trees; appended to `local` as pair `pair`.
+void collide_trees(const Tow& ta, const TowTree& a, const Tow& tb, const TowTree& b, uint32_t pair,
+                   ThreadHits& local) {
+  thread_local std::vector<std::pair<int32_t, int32_t>> stack;
+  stack.clear();
+  stack.emplace_back(0, 0);
+  TriBox box_a[8], box_b[8];
+  while (!stack.empty()) {
+    const auto [x, y] = stack.back();
+    stack.pop_back();
+    const TowTree::Node& nx = a.nodes[x];
+    const TowTree::Node& ny = b.nodes[y];
+    if (!node_overlap(nx, ny)) continue;
+    if (nx.right >= 0 && (ny.right < 0 || nx.end - nx.begin >= ny.end - ny.begin)) {
+      stack.emplace_back(x + 1, y);
+      stack.emplace_back(nx.right, y);
+      continue;
+    }
+    if (ny.right >= 0) {
+      stack.emplace_back(x, y + 1);
+      stack.emplace_back(x, ny.right);
+      continue;
+    }
+    const int32_t na = nx.end - nx.begin, nb = ny.end - ny.begin;
+    local.reported += int64_t{na} * nb;
+    for (int32_t i = 0; i < na; ++i) box_a[i] = tri_box(ta.vertices.data(), ta.triangles[a.order[nx.begin + i]]);
+    for (int32_t j = 0; j < nb; ++j) box_b[j] = tri_box(tb.vertices.data(), tb.triangles[b.order[ny.begin + j]]);
+    for (int32_t i = 0; i < na; ++i) {
+      for (int32_t j = 0; j < nb; ++j) {
+        if (overlap(box_a[i], box_b[j])) local.hits.push_back({pair, a.order[nx.begin + i], b.order[ny.begin + j]});
+      }
+    }
+  }
+}
+
 }  // namespace
+
+void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>& trees,
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
+  if (pairs.size() > std::numeric_limits<uint32_t>::max()) {
+    throw Error("more than 2^32-1 tow pairs to collide");
+  }
+  Collector collector;
+  std::vector<uint32_t> order;
+  const std::vector<size_t> tasks = plan_tasks(tows, pairs, order);
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, tasks.size() - 1, 1),
+      [&](const auto& r) {
+        ThreadHits& local = collector.local();
+        for (size_t t = r.begin(); t != r.end(); ++t) {
+          for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) {
+            const uint32_t p = order[k];
+            const auto [a, b] = pairs[p];
+            collide_trees(tows[a], trees[a], tows[b], trees[b], p, local);
+          }
+        }
+      },
+      tbb::simple_partitioner());
+  gather(collector, pairs, out, nullptr);
+}
 
 void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
                        const std::vector<TowPair>& pairs, BroadPhaseResult& out,

@@ -160,6 +160,13 @@ void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::S
                        const std::vector<TowPair>& pairs, BroadPhaseResult& out,
                        std::vector<SelfHits>* self_hits = nullptr);
 
+// The same as collide_tow_pairs for pairs of distinct tows, on the trees of
+// self_check (parallel/self_check.h) instead of Embree scenes: every pair's
+// tows have non-empty trees[i]. embree_pairs counts the triangle pairs of
+// overlapping leaves (before the double-box check), as Embree's leaves would.
+void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>& trees,
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out);
+
 // broad_phase() (listed null: all pairs, self pairs when opt.self_pairs) or
 // broad_phase_for_pairs() (listed: those pairs), with the self pairs checked
 // by self_check (parallel/self_check.h) instead of rtcCollide: their hits go

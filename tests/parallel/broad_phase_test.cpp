@@ -4,6 +4,7 @@
 #include "parallel/broad_phase.h"
 
 #include "core/error.h"
+#include "parallel/tow_bvh.h"
 #include "test_common.h"
 
 #include <gtest/gtest.h>
@@ -460,6 +461,45 @@ TEST(BroadPhaseTexGen, RawAndClippedSetsMatchBruteForce) {
     int64_t crossing = 0;
     for (const TowPairCandidates& c : r.pairs) crossing += c.tow_a != c.tow_b;
     EXPECT_GE(crossing, count * count / 4);
+  }
+}
+
+// detect()'s broad phase (detail::broad_phase_self_narrow: the
+// self-check's trees instead of Embree scenes, parallel/self_check.h) gives
+// the same candidates of distinct tows as brute force, and as broad_phase.
+void expect_tree_path_matches(const std::vector<Tow>& tows) {
+  for (const int threads : {1, 2}) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    std::vector<detail::SelfHits> self;
+    const BroadPhaseResult r = detail::broad_phase_self_narrow(tows, nullptr, {.self_pairs = true}, self);
+    expect_brute_force(tows, r, false);
+    const BroadPhaseResult e = broad_phase(tows);
+    EXPECT_EQ(r.candidate_tow_pairs, e.candidate_tow_pairs);
+    EXPECT_EQ(r.triangle_pairs, e.triangle_pairs);
+    ASSERT_EQ(r.pairs.size(), e.pairs.size());
+    for (size_t k = 0; k < r.pairs.size(); ++k) {
+      EXPECT_EQ(r.pairs[k].tow_a, e.pairs[k].tow_a);
+      EXPECT_EQ(r.pairs[k].tow_b, e.pairs[k].tow_b);
+      EXPECT_EQ(r.pairs[k].pairs, e.pairs[k].pairs);
+    }
+    size_t checked = 0;
+    for (const Tow& t : tows) checked += t.triangles.size() >= 2;
+    EXPECT_EQ(self.size(), checked);
+  }
+}
+
+TEST(BroadPhaseTrees, ConstructedAndRandomCasesMatch) {
+  expect_tree_path_matches({make_sphere(Vec3(0.5, 0.5, 0.5), 0.7, 24, 48, "sphere"), make_cube(Vec3(0, 0, 0), 1.0),
+                            make_box(Vec3(1, 0, 0), Vec3(2, 1, 1)), Tow{}, make_cube(Vec3(5, 5, 5), 1.0)});
+  expect_tree_path_matches(soups(11));
+  expect_tree_path_matches(soups(12));
+}
+
+TEST(BroadPhaseTrees, TexGenRawAndClippedSetsMatch) {
+  for (const auto& [set, count] : std::vector<std::pair<std::string, int>>{
+           {"plain_weave_2x2", 4}, {"plain_weave_2x2/clipped", 4}, {"twill_2_2_4x4", 8}}) {
+    SCOPED_TRACE(set);
+    expect_tree_path_matches(read_texgen(set, count));
   }
 }
 
