@@ -82,8 +82,12 @@ std::vector<int32_t> chain_vertices(const PairConstraints& c, int side) {
 }
 
 Patches compute_patches(const Tow& tow, std::span<const std::array<int32_t, 2>> cut_edges) {
-  const auto nf = static_cast<int32_t>(tow.triangles.size());
   const EdgeMap em(tow.triangles, static_cast<int32_t>(tow.vertices.size()));
+  return compute_patches(tow, em, cut_edges);
+}
+
+Patches compute_patches(const Tow& tow, const EdgeMap& em, std::span<const std::array<int32_t, 2>> cut_edges) {
+  const auto nf = static_cast<int32_t>(tow.triangles.size());
   const auto edges = em.edges();
   std::vector<uint8_t> cut(em.num_edges(), 0);
   Patches p;
@@ -233,6 +237,7 @@ struct Member {
   int32_t tow;
   const Tow* mesh;
   const TriangleTree* tree = nullptr;  // given by the caller, else built on first use
+  const EdgeMap* edges = nullptr;      // given by the caller, else built here
 };
 
 int32_t find_root(std::vector<int32_t>& parent, int32_t x) {
@@ -346,7 +351,8 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
   std::vector<TriangleTree> trees(nm);  // built on first use
   std::vector<uint8_t> built(nm, 0);
   for (int32_t i = 0; i < nm; ++i) {
-    patches[i] = compute_patches(*all[i].mesh, cuts[i]);
+    patches[i] = all[i].edges ? compute_patches(*all[i].mesh, *all[i].edges, cuts[i])
+                              : compute_patches(*all[i].mesh, cuts[i]);
     if (patches[i].missing_cut_edges) {
       return fail(ResolveStatus::kBadConstraints, std::to_string(patches[i].missing_cut_edges) +
                                                       " chain edges of tow " + std::to_string(all[i].tow) +
@@ -483,15 +489,22 @@ PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairCo
 PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
                                     const std::vector<PairConstraints>& constraints,
                                     std::span<const int32_t> rank, int32_t loser,
-                                    std::span<const TriangleTree> trees) {
+                                    std::span<const TriangleTree> trees, std::span<const EdgeMap> edge_maps) {
   const auto nt = static_cast<int32_t>(tows.size());
   if (static_cast<int32_t>(rank.size()) != nt || loser < 0 || loser >= nt ||
-      (!trees.empty() && static_cast<int32_t>(trees.size()) != nt)) {
+      (!trees.empty() && static_cast<int32_t>(trees.size()) != nt) ||
+      (!edge_maps.empty() && static_cast<int32_t>(edge_maps.size()) != nt)) {
     throw Error("resolve_priority_tow: " + std::to_string(rank.size()) + " ranks and " +
                 std::to_string(trees.size()) + " trees for " + std::to_string(nt) + " tows, loser " +
                 std::to_string(loser));
   }
   auto tree_of = [&](int32_t t) { return trees.empty() ? nullptr : &trees[t]; };
+  // An EdgeMap of another mesh (an empty entry) must not be used.
+  auto edges_of = [&](int32_t t) -> const EdgeMap* {
+    if (edge_maps.empty()) return nullptr;
+    const EdgeMap& m = edge_maps[t];
+    return m.num_half_edges() == 3 * static_cast<int32_t>(tows[t].triangles.size()) ? &m : nullptr;
+  };
   for (size_t k = 0; k < constraints.size(); ++k) {
     const PairConstraints& c = constraints[k];
     if (c.tow_a < 0 || c.tow_a >= nt || c.tow_b < 0 || c.tow_b >= nt || c.tow_a == c.tow_b) {
@@ -517,13 +530,13 @@ PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
     return r;
   }
   std::vector<Member> winners;
-  for (int32_t w : win) winners.push_back({w, &tows[w], tree_of(w)});
+  for (int32_t w : win) winners.push_back({w, &tows[w], tree_of(w), edges_of(w)});
   auto in_set = [&](int32_t t) { return t == loser || std::binary_search(win.begin(), win.end(), t); };
   std::vector<const PairConstraints*> pairs;
   for (const PairConstraints& c : constraints) {
     if (in_set(c.tow_a) && in_set(c.tow_b)) pairs.push_back(&c);
   }
-  return resolve_general({loser, &tows[loser], tree_of(loser)}, winners, pairs);
+  return resolve_general({loser, &tows[loser], tree_of(loser), edges_of(loser)}, winners, pairs);
 }
 
 std::vector<PriorityResult> resolve_priority_all(const std::vector<Tow>& tows,

@@ -43,6 +43,7 @@
 #pragma once
 
 #include "core/constraints.h"
+#include "core/edge_map.h"
 #include "core/inside.h"
 #include "core/rve.h"
 
@@ -74,6 +75,10 @@ struct Patches {
 // (valence > 2) uncut edge are all joined. Throws rve::Error (EdgeMap) on an
 // index out of range.
 Patches compute_patches(const Tow& tow, std::span<const std::array<int32_t, 2>> cut_edges);
+
+// The same with edges = EdgeMap of tow.triangles (built once by a caller that
+// cuts one tow many ways).
+Patches compute_patches(const Tow& tow, const EdgeMap& edges, std::span<const std::array<int32_t, 2>> cut_edges);
 
 enum class PatchSide : uint8_t { kOutside, kInside, kUndecided };
 
@@ -174,7 +179,8 @@ PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairCo
 // indices into tows); rank: #T. A tow no one outranks comes back unchanged
 // (a copy, winners empty). trees: empty, or #T build_triangle_tree(tows[t])
 // (entries of tows in no pair may be empty), so that a caller resolving many
-// tows builds each tree once. Throws rve::Error when rank, trees, loser or a
+// tows builds each tree once; edge_maps likewise (empty, or #T EdgeMaps of
+// the tows' triangles; entries of tows in no pair may be empty). Throws rve::Error when rank, trees, loser or a
 // constraint's tow indices are out of range.
 // Cost: O(F) of l and of each winner (edge maps, patches), plus one ray test
 // per patch that is near the other tow. Reentrant: tows may run as parallel
@@ -182,7 +188,8 @@ PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairCo
 PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
                                     const std::vector<PairConstraints>& constraints,
                                     std::span<const int32_t> rank, int32_t loser,
-                                    std::span<const TriangleTree> trees = {});
+                                    std::span<const TriangleTree> trees = {},
+                                    std::span<const EdgeMap> edge_maps = {});
 
 // resolve_priority_tow for every tow, in index order, with the trees built
 // once (serial; a caller may run the tows as parallel tasks instead).

@@ -223,6 +223,7 @@ nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>
                      {"halvings", sp.halvings},
                      {"free_vertices", sp.free_vertices},
                      {"fixed_vertices", sp.fixed_vertices},
+                     {"frozen_vertices", sp.frozen_vertices},
                      {"volume_returned", finite_or_null(sp.volume_returned)},
                      {"max_displacement", finite_or_null(sp.max_displacement)},
                      {"shares_vertices_with", with}};

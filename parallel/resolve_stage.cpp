@@ -107,10 +107,15 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
     }
     in_pair[c.tow_a] = in_pair[c.tow_b] = 1;
   }
+  // Trees and edge maps of the tows in a pair, once (a winner is cut by the
+  // chains of each of its losers in turn).
   std::vector<TriangleTree> trees(nt);
+  std::vector<EdgeMap> edge_maps(nt);
   tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
     for (int32_t t = r.begin(); t != r.end(); ++t) {
-      if (in_pair[t]) trees[t] = build_triangle_tree(repaired[t]);
+      if (!in_pair[t]) continue;
+      trees[t] = build_triangle_tree(repaired[t]);
+      edge_maps[t].build(repaired[t].triangles, static_cast<int32_t>(repaired[t].vertices.size()));
     }
   });
   // Nested pairs join the constraints (sorted by pair, as the repair's are).
@@ -137,7 +142,7 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
   tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
     for (int32_t t = r.begin(); t != r.end(); ++t) {
       PriorityResult& p = out.tows[t];
-      p = resolve_priority_tow(repaired, constraints, rank, t, trees);
+      p = resolve_priority_tow(repaired, constraints, rank, t, trees, edge_maps);
       if (p.status == ResolveStatus::kResolved) {
         auto vol = [](const Tow& m, const Tri& f) {
           return m.vertices[f[0]].dot(m.vertices[f[1]].cross(m.vertices[f[2]])) / 6.0;
@@ -158,6 +163,7 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
     }
   });
   trees.clear();
+  edge_maps.clear();
   if (options.pair_volumes) {
     const size_t np = constraints.size();
     out.pair_overlap.assign(np, 0);

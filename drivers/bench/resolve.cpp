@@ -13,6 +13,9 @@
 // tow volume fraction before and after (tows' volume over the domain box; the
 // tows' bounds where the input has no cell), the share of the overlap the
 // split gave back, and the interfaces moved / fallen back / sharing vertices.
+// Wall seconds per stage, and below them the process's CPU seconds (user +
+// system, all threads) with the same ratios: on a shared machine the wall
+// clock also measures the neighbours.
 // Reading and writing are not timed.
 #include "io/read_inputs.h"
 #include "parallel/detect.h"
@@ -34,6 +37,15 @@ namespace {
 
 double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// User + system CPU seconds of the process (all threads): on a shared
+// machine a fairer measure of work than the wall clock.
+double cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 double peak_rss_mb() {
@@ -64,14 +76,14 @@ void bench(const std::string& path, const std::vector<int>& thread_counts) {
               "priority", "split", "sp.prio", "sp.move", "sp.check", "x prio", "x split");
   for (int threads : thread_counts) {
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
-    double t0 = now_s();
+    double t0 = now_s(), c0 = cpu_s();
     const rve::parallel::DetectResult det = rve::parallel::detect(rve.tows);
     const double detect_s = now_s() - t0;
     t0 = now_s();
     rve::parallel::RepairOptions ro;
     ro.improve = true;  // the CLI's default --quality all
     rve::parallel::RepairResult rep = rve::parallel::repair(rve.tows, det, ro);
-    const double repair_s = now_s() - t0;
+    const double repair_s = now_s() - t0, conform_cpu = cpu_s() - c0;
     std::vector<rve::Tow> meshes;
     for (const auto& t : rep.tows) meshes.push_back(t.mesh);
     rve::parallel::ResolveStageOptions so;
@@ -79,18 +91,20 @@ void bench(const std::string& path, const std::vector<int>& thread_counts) {
       if (!pc.curves.empty() || pc.contacts > 0) so.not_nested.push_back({pc.tow_a, pc.tow_b});
     }
     const std::vector<int32_t> rank(meshes.size(), 0);
-    t0 = now_s();
+    t0 = now_s(), c0 = cpu_s();
     const rve::parallel::ResolveStageResult pr = rve::parallel::resolve_priority_stage(meshes, rep.constraints, rank, so);
-    const double prio_s = now_s() - t0;
+    const double prio_s = now_s() - t0, prio_cpu = cpu_s() - c0;
     rve::parallel::SplitStageOptions sopt;
     sopt.priority = so;
-    t0 = now_s();
+    t0 = now_s(), c0 = cpu_s();
     const rve::parallel::SplitStageResult sp = rve::parallel::resolve_split_stage(std::move(meshes), rep.constraints, rank, sopt);
-    const double split_s = now_s() - t0;
+    const double split_s = now_s() - t0, split_cpu = cpu_s() - c0;
     const double conform = detect_s + repair_s;
     std::printf("%7d %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %7.2f %7.2f\n", threads, detect_s, repair_s,
                 conform, prio_s, split_s, sp.priority_seconds, sp.move_seconds, sp.check_seconds,
                 (conform + prio_s) / conform, (conform + split_s) / conform);
+    std::printf("%7s cpu s: conforming %.3f, priority %.3f (x %.2f), split %.3f (x %.2f)\n", "", conform_cpu,
+                prio_cpu, (conform_cpu + prio_cpu) / conform_cpu, split_cpu, (conform_cpu + split_cpu) / conform_cpu);
     if (threads != thread_counts.back()) continue;
     double before = 0, after = 0, given = 0, returned = 0, move = 0;
     int64_t moved = 0, fallback = 0, none = 0, shared = 0;

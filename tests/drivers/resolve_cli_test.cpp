@@ -310,6 +310,10 @@ TEST(ResolveCli, SplitTwoSpheres) {
   EXPECT_EQ(p["split"]["status"], "split");
   EXPECT_EQ(p["split"]["fraction"], 0.5);
   EXPECT_GT(p["split"]["free_vertices"].get<int64_t>(), 0);
+  for (const char* k : {"halvings", "fixed_vertices", "frozen_vertices", "volume_returned", "max_displacement",
+                        "shares_vertices_with"}) {
+    EXPECT_TRUE(p["split"].contains(k)) << k;
+  }
   const double lens = p["volume_given_up"].get<double>();
   EXPECT_GT(lens, 0);
   double before = 0, after = 0;

@@ -19,6 +19,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -259,6 +260,20 @@ TEST(ResolvePriorityMany, ThreeTowsSharingARegion) {
   // c ^ a ^ b = [0.7,1]x[0.55,1]x[0.65,1].
   const double ca = 0.3 * 0.7 * 0.35, cb = 0.9 * 0.7 * 0.8, cab = 0.3 * 0.45 * 0.35;
   EXPECT_NEAR(res[2].overlap_volume, ca + cb - cab, 1e-12);
+  // removed_inside: every dropped triangle once, ascending, with a winner
+  // containing it; both winners appear for c.
+  for (int32_t t = 1; t < 3; ++t) {
+    const PriorityResult& r = res[t];
+    EXPECT_EQ(static_cast<int64_t>(r.removed_inside.size()), r.removed_triangles - r.collapsed_triangles);
+    std::vector<int32_t> seen;
+    for (const auto& [f, w] : r.removed_inside) {
+      EXPECT_TRUE(std::find(r.winners.begin(), r.winners.end(), w) != r.winners.end());
+      EXPECT_TRUE(seen.empty() || seen.back() < f);
+      seen.push_back(f);
+    }
+  }
+  EXPECT_TRUE(std::any_of(res[2].removed_inside.begin(), res[2].removed_inside.end(), [](const auto& x) { return x[1] == 0; }));
+  EXPECT_TRUE(std::any_of(res[2].removed_inside.begin(), res[2].removed_inside.end(), [](const auto& x) { return x[1] == 1; }));
   int32_t from_a = 0, from_b = 0;
   for (const auto& s : res[2].source_triangle) from_a += s[0] == 0, from_b += s[0] == 1;
   EXPECT_GT(from_a, 0);
