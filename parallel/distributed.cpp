@@ -7,8 +7,9 @@
 //   self pair (t, t)        kSelfPerTriangle x #triangles (its tow's BVH,
 //                           collide, narrow phase)
 //   pair (a, b)             kPairPerVertex x vertices of a and b inside the
-//                           overlap of the two tow boxes (the overlap pieces'
-//                           BVHs, collide, narrow, curves, depth queries)
+//                           overlap of the two tow boxes, every 8th counted
+//                           (the overlap pieces' BVHs, collide, narrow,
+//                           curves, depth queries)
 //   tow setup on a rank     kSetupPerTriangle x #triangles, once per tow named
 //                           by the rank's pairs (the depth stage's tree)
 //   repair of a tow         kCopyPerTriangle x #triangles (copy, quality) +
@@ -75,12 +76,18 @@ Box3 checked_box(const Tow& tow, const std::string& label) {
   return box;
 }
 
+// About how many vertices of `tow` lie in `b`: every kVertexStride-th vertex
+// counted, times the stride (a cost estimate only; the plan's speed mattered:
+// counting every vertex of both tows of every box pair took ~0.4 s of a
+// 5 M-triangle run on every rank, before any work was split).
+constexpr size_t kVertexStride = 8;
 int64_t vertices_in(const Tow& tow, const Box3& b) {
   int64_t n = 0;
-  for (const Vec3& p : tow.vertices) {
+  for (size_t i = 0; i < tow.vertices.size(); i += kVertexStride) {
+    const Vec3& p = tow.vertices[i];
     n += (b.min.array() <= p.array()).all() && (p.array() <= b.max.array()).all();
   }
-  return n;
+  return n * static_cast<int64_t>(kVertexStride);
 }
 
 // The triangles of one tow whose boxes overlap a box (inclusive), as a
