@@ -15,6 +15,12 @@
 // Box of a tow: the box of its triangles (vertices no triangle uses do not
 // count), so a tow without triangles has an empty box and no pairs.
 //
+// detect() and the distributed detect take another route to the same
+// candidates: the self-check's own per-tow trees (parallel/self_check.h,
+// detail::broad_phase_self_narrow), no Embree scene, since the self-check
+// needs a tree per tow anyway and rtcCollide of a tow with itself spends most
+// of its time on neighbours that share a vertex.
+//
 // Thread-safety: broad_phase may be called from several threads at once; it
 // runs on the calling thread's TBB arena and obeys tbb::global_control.
 #pragma once

@@ -133,10 +133,10 @@ std::vector<SelfIntersection> find_self_intersections(const std::vector<Tow>& to
                                                       const BroadPhaseOptions& opt) {
   std::vector<TowPair> list;
   for (int32_t i = 0; i < static_cast<int32_t>(tows.size()); ++i) list.push_back({i, i});
-  BroadPhaseResult bp = broad_phase_for_pairs(tows, list, opt);
-  std::vector<const TowPairCandidates*> self;
-  for (const TowPairCandidates& c : bp.pairs) self.push_back(&c);
-  return self_intersections_from(tows, self);
+  // The input checks of the broad phase, then the self-check (parallel/self_check.h).
+  std::vector<detail::SelfHits> self_hits;
+  detail::broad_phase_self_narrow(tows, &list, opt, self_hits);
+  return detail::self_intersections_from_hits(self_hits, nullptr);
 }
 
 int64_t DetectResult::intersecting_pairs() const {
@@ -171,8 +171,8 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   };
   DetectResult out;
 
-  // 1. Broad phase (self pairs too when checking for self-intersections; their
-  // narrow phase runs inside the collide, so timings.broad includes it).
+  // 1. Broad phase (self pairs too when checking for self-intersections; the
+  // self-check runs inside it, so timings.broad includes it).
   BroadPhaseOptions bo = opt.broad;
   bo.self_pairs = opt.check_self;
   report("broad phase", 0, 1);

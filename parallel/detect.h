@@ -1,6 +1,8 @@
 // Detection (`rverepair detect`): every tow pair whose surfaces cross, as
-// unique closed curves. Broad phase (Embree), then per tow pair the exact
-// narrow phase and curve building as TBB tasks, then junctions.
+// unique closed curves. Broad phase (per-tow trees shared with the
+// self-intersection check, parallel/self_check.h; the candidates of
+// broad_phase.h), then per tow pair the exact narrow phase and curve building
+// as TBB tasks, then junctions.
 //
 // Output is identical at any thread count: tasks write to their pair's slot,
 // and every collection is sorted by a stable key before numbering.

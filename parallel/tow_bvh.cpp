@@ -144,14 +144,8 @@ struct Hit {
   int32_t b;
 };
 
-struct SelfHit {
-  uint32_t slot;  // index into the self pairs
-  PairHit hit;
-};
-
 struct ThreadHits {
   std::vector<Hit> hits;
-  std::vector<SelfHit> self_hits;  // self pairs that meet (with narrowing)
   int64_t reported = 0;  // pairs Embree handed to this thread
 };
 
@@ -186,7 +180,6 @@ struct CollideJob {
   const Tri* tb;
   uint32_t pair;
   bool self;
-  int64_t self_slot;  // >= 0: narrow the self pair's candidates here, into this slot
 };
 
 TriRef tri_ref(const Vec3* v, const Tri* t, int32_t f) {
@@ -209,13 +202,6 @@ void on_collide(void* user, RTCCollision* c, unsigned int n) noexcept {
       // A self collide reports (a, b) and (b, a): keep a < b only.
       if (job.self && (a >= b || share_vertex(job.ta[a], job.ta[b]))) continue;
       if (!overlap(tri_box(job.va, job.ta[a]), tri_box(job.vb, job.tb[b]))) continue;
-      if (job.self_slot >= 0) {
-        const TriTriResult r = intersect_triangles(tri_ref(job.va, job.ta, a), tri_ref(job.va, job.ta, b));
-        if (r.kind != TriTriKind::kDisjoint) {
-          local.self_hits.push_back({static_cast<uint32_t>(job.self_slot), PairHit{a, b, r}});
-        }
-        continue;
-      }
       local.hits.push_back({job.pair, a, b});
     }
   } catch (...) {
@@ -250,26 +236,7 @@ std::vector<size_t> plan_tasks(const std::vector<Tow>& tows, const std::vector<T
 }
 
 // Moves the thread-local hits into one sorted, unique vector per tow pair.
-void gather(Collector& collector, const std::vector<TowPair>& pairs, BroadPhaseResult& out,
-            std::vector<SelfHits>* self_hits) {
-  if (self_hits) {
-    // Self hits per self pair, sorted for determinism (callback order is not).
-    std::vector<int64_t> count(self_hits->size(), 0);
-    for (const ThreadHits& t : collector.threads) {
-      for (const SelfHit& h : t.self_hits) ++count[h.slot];
-    }
-    for (size_t k = 0; k < self_hits->size(); ++k) (*self_hits)[k].hits.reserve(static_cast<size_t>(count[k]));
-    for (const ThreadHits& t : collector.threads) {
-      for (const SelfHit& h : t.self_hits) (*self_hits)[h.slot].hits.push_back(h.hit);
-    }
-    tbb::parallel_for(size_t{0}, self_hits->size(), [&](size_t k) {
-      auto& v = (*self_hits)[k].hits;
-      auto key = [](const PairHit& h) { return std::make_pair(h.tri_a, h.tri_b); };
-      std::sort(v.begin(), v.end(), [&](const PairHit& x, const PairHit& y) { return key(x) < key(y); });
-      v.erase(std::unique(v.begin(), v.end(), [&](const PairHit& x, const PairHit& y) { return key(x) == key(y); }),
-              v.end());
-    });
-  }
+void gather(Collector& collector, const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
   std::vector<int64_t> count(pairs.size(), 0);
   for (const ThreadHits& t : collector.threads) {
     out.embree_pairs += t.reported;
@@ -369,12 +336,11 @@ void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>&
         }
       },
       tbb::simple_partitioner());
-  gather(collector, pairs, out, nullptr);
+  gather(collector, pairs, out);
 }
 
 void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out,
-                       std::vector<SelfHits>* self_hits) {
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
   if (pairs.size() > std::numeric_limits<uint32_t>::max()) {
     throw Error("more than 2^32-1 tow pairs to collide");
   }
@@ -382,15 +348,6 @@ void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::S
   Collector collector;
   std::vector<uint32_t> order;
   const std::vector<size_t> tasks = plan_tasks(tows, pairs, order);
-  std::vector<int64_t> self_slot(pairs.size(), -1);
-  if (self_hits) {
-    self_hits->clear();
-    for (size_t p = 0; p < pairs.size(); ++p) {
-      if (pairs[p].tow_a != pairs[p].tow_b) continue;
-      self_slot[p] = static_cast<int64_t>(self_hits->size());
-      self_hits->push_back({pairs[p].tow_a, {}});
-    }
-  }
   tbb::parallel_for(
       tbb::blocked_range<size_t>(0, tasks.size() - 1, 1),
       [&](const auto& r) {
@@ -404,8 +361,7 @@ void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::S
                                  tows[b].vertices.data(),
                                  tows[b].triangles.data(),
                                  p,
-                                 a == b,
-                                 self_slot[p]};
+                                 a == b};
             try {
               // Isolated for the same reason as the builds (per-thread error codes).
               tbb::this_task_arena::isolate([&] {
@@ -422,7 +378,7 @@ void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::S
       },
       tbb::simple_partitioner());
   collector.error.rethrow_if_any();
-  gather(collector, pairs, out, self_hits);
+  gather(collector, pairs, out);
 }
 
 }  // namespace rve::parallel::detail

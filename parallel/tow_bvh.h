@@ -149,16 +149,9 @@ std::vector<embree::SceneHandle> build_tow_scenes(const std::vector<Tow>& tows,
 // rtcCollide for every pair (sorted, unique; both tows with a scene; a self
 // pair's tow with >= 2 triangles), in parallel over pairs. Fills out.pairs,
 // out.triangle_pairs and out.embree_pairs.
-// With `self_hits`, a self pair's candidates (exactly those broad_phase lists)
-// go through the narrow phase inside the collide callback and only those
-// that meet are kept, in *self_hits (one entry per self pair, in pair order);
-// out.pairs and out.triangle_pairs then hold the pairs of distinct tows only.
-// The result is the same as the narrow phase over broad_phase's candidates,
-// without the candidate lists (~1 per triangle on smooth tows).
 // Throws rve::Error naming the first tow pair (by index) that failed.
 void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out,
-                       std::vector<SelfHits>* self_hits = nullptr);
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out);
 
 // The same as collide_tow_pairs for pairs of distinct tows, on the trees of
 // self_check (parallel/self_check.h) instead of Embree scenes: every pair's
@@ -168,12 +161,15 @@ void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>&
                        const std::vector<TowPair>& pairs, BroadPhaseResult& out);
 
 // broad_phase() (listed null: all pairs, self pairs when opt.self_pairs) or
-// broad_phase_for_pairs() (listed: those pairs), with the self pairs checked
-// by self_check (parallel/self_check.h) instead of rtcCollide: their hits go
-// to self_hits (one entry per self pair, in pair order), the result holds the
-// pairs of distinct tows only, no BVH is built for a tow only checked against
-// itself, embree_pairs counts no self pairs, and collide_seconds includes the
-// self-check.
+// broad_phase_for_pairs() (listed: those pairs), without Embree: the self
+// pairs go through self_check (parallel/self_check.h), their hits to
+// self_hits (one entry per self pair, in pair order), and the same per-tow
+// trees serve the pairs of distinct tows (collide_tow_trees), whose
+// candidates are those of broad_phase. The result holds the pairs of distinct
+// tows only; embree_pairs counts no self pairs; opt.quality is not used; the
+// tree builds and the self-check count in collide_seconds (bvh_seconds: the
+// input checks).
+// Thread-safety and errors: as broad_phase.
 BroadPhaseResult broad_phase_self_narrow(const std::vector<Tow>& tows, const std::vector<TowPair>* listed,
                                          const BroadPhaseOptions& opt, std::vector<SelfHits>& self_hits);
 
