@@ -10,6 +10,7 @@
 
 #include "core/embed_cdt.h"
 #include "core/error.h"
+#include "core/predicates.h"
 
 #include <algorithm>
 #include <array>
@@ -241,11 +242,21 @@ class Embedder {
     return {};
   }
 
+  // Whether p lies exactly on the segment (a, b), strictly between its ends
+  // (exact collinearity; the order along the dominant axis of b - a).
+  static bool on_edge(const Vec3& a, const Vec3& b, const Vec3& p) {
+    if (p == a || p == b || !collinear3d(a, b, p)) return false;
+    int axis = 0;
+    (b - a).cwiseAbs().maxCoeff(&axis);
+    return std::min(a[axis], b[axis]) < p[axis] && p[axis] < std::max(a[axis], b[axis]);
+  }
+
   // Coinciding points become one (their simplices are effective from here
   // on, in w_.pts): a point on an edge or in a triangle whose bits are those
-  // of one of its corners is that vertex; points with equal bits move to the
-  // largest face their simplices have in common (a vertex only when the bits
-  // are the vertex's): the smallest of simplices that nest (a vertex of an
+  // of one of its corners is that vertex, a point in a triangle exactly on
+  // one of its edges (collinear in 3D) is on that edge; points with equal
+  // bits move to the largest face their simplices have in common (a vertex
+  // only when the bits are the vertex's): the smallest of simplices that nest (a vertex of an
   // edge, an edge of a triangle), or the edge between two triangles. Exact
   // periodic copies make such points: an edge that meets the other tow
   // within rounding of its end, a curve's ulp-sized zig-zag across an edge.
@@ -261,10 +272,18 @@ class Embedder {
         else if (tow_.vertices[s.b] == pt.position) s = Simplex::vertex(s.b);
       } else if (s.dim == 2) {
         const Tri& t = tow_.triangles[s.a];
-        for (int k = 0; k < 3; ++k) {
-          if (t[k] >= 0 && t[k] < V_ && tow_.vertices[t[k]] == pt.position) {
-            s = Simplex::vertex(t[k]);
-            break;
+        bool valid = true;
+        for (int k = 0; k < 3; ++k) valid = valid && t[k] >= 0 && t[k] < V_;
+        if (!valid) continue;  // refused with the triangle later
+        for (int k = 0; k < 3 && s.dim == 2; ++k) {
+          if (tow_.vertices[t[k]] == pt.position) s = Simplex::vertex(t[k]);
+        }
+        // (A zero-area triangle keeps its points: it is refused when it has
+        // interior points.)
+        const bool flat = collinear3d(tow_.vertices[t[0]], tow_.vertices[t[1]], tow_.vertices[t[2]]);
+        for (int k = 0; k < 3 && s.dim == 2 && !flat; ++k) {
+          if (on_edge(tow_.vertices[t[k]], tow_.vertices[t[(k + 1) % 3]], pt.position)) {
+            s = Simplex::edge(t[k], t[(k + 1) % 3]);
           }
         }
       }

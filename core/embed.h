@@ -33,8 +33,9 @@
 // Coinciding points are merged before anything else (exact periodic copies
 // of tows make them: curve points symbolically inside an edge or triangle
 // whose coordinates round onto one of its corners, or onto another point):
-// a point whose bits are those of a corner of its simplex is that vertex;
-// points with equal bits are one vertex on the largest face their simplices
+// a point whose bits are those of a corner of its simplex is that vertex, a
+// point in a triangle exactly on one of its edges (collinear in 3D, between
+// the ends) is on that edge; points with equal bits are one vertex on the largest face their simplices
 // share (the smallest of nested simplices, the common edge of two
 // triangles; a common vertex only when the bits are the vertex's). Points
 // with equal bits and no common face stay apart.

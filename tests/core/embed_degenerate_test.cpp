@@ -1,7 +1,8 @@
 // core/embed.h on coinciding points (what exact periodic copies of tows
 // make): a point whose bits are those of a corner of its simplex is that
-// vertex; points with equal bits on nested or neighbouring simplices are one
-// vertex on the largest face they share; distinct points of one edge at one
+// vertex, one in a triangle exactly on its edge is on that edge; points with
+// equal bits on nested or neighbouring simplices are one vertex on the
+// largest face they share; distinct points of one edge at one
 // parameter (or within rounding of an end) are kept in order. Each case
 // failed before ("lies on edge ... but not strictly between its ends", "has
 // the same parameter on edge"). Oracle: the result is byte for byte the one
@@ -79,6 +80,21 @@ TEST(EmbedDegenerate, FacePointWithACornersBitsIsThatVertex) {
   // the new edge of face 3's split.
   EXPECT_EQ(r.mesh.triangles.size(), 2u + 2u + 2u);
   EXPECT_EQ(chain(r, 0), (std::vector<int32_t>{2, 4}));
+}
+
+TEST(EmbedDegenerate, FacePointExactlyOnAnEdgeIsOnThatEdge) {
+  // Without this the point would be moved inside face 0 in its plane only,
+  // leaving a zero-area sub-triangle (0, point, 1) in 3D and face 1 unsplit.
+  const Tow t = tetra();
+  EmbedInput in;
+  in.points = {face_point(0, {0.375, 0, 0}), face_point(0, {0.2, 0.3, 0})};
+  in.segments = {{0, 1, 0}};
+  EmbedInput named = in;
+  named.points[0] = edge_point(0, 1, {0.375, 0, 0});
+  const EmbedResult r = expect_same_as(t, in, named);
+  ASSERT_EQ(r.status, EmbedStatus::kOk);
+  EXPECT_EQ(r.inserted_vertices, 2);
+  EXPECT_EQ(r.mesh.triangles.size(), 2u + 2u + 4u);  // face 1 in 2, face 0 in 4
 }
 
 TEST(EmbedDegenerate, EqualBitsOnAnEdgeAndItsTriangleAreOnePoint) {
