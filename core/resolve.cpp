@@ -86,7 +86,8 @@ Patches compute_patches(const Tow& tow, std::span<const std::array<int32_t, 2>> 
   return compute_patches(tow, em, cut_edges);
 }
 
-Patches compute_patches(const Tow& tow, const EdgeMap& em, std::span<const std::array<int32_t, 2>> cut_edges) {
+Patches compute_patches(const Tow& tow, const EdgeMap& em, std::span<const std::array<int32_t, 2>> cut_edges,
+                        std::span<const uint8_t> far) {
   const auto nf = static_cast<int32_t>(tow.triangles.size());
   const auto edges = em.edges();
   std::vector<uint8_t> cut(em.num_edges(), 0);
@@ -103,6 +104,15 @@ Patches compute_patches(const Tow& tow, const EdgeMap& em, std::span<const std::
   std::vector<int32_t> stack;
   for (int32_t seed = 0; seed < nf; ++seed) {
     if (p.patch[seed] >= 0) continue;
+    if (!far.empty() && far[seed]) {
+      if (p.far_patch < 0) {
+        p.far_patch = p.count++;
+        p.first_triangle.push_back(seed);
+        p.has_cut_edge.push_back(1);
+      }
+      p.patch[seed] = p.far_patch;
+      continue;
+    }
     const int32_t id = p.count++;
     p.first_triangle.push_back(seed);
     p.has_cut_edge.push_back(0);
@@ -120,7 +130,7 @@ Patches compute_patches(const Tow& tow, const EdgeMap& em, std::span<const std::
         }
         for (int32_t h : em.half_edges(e)) {
           const int32_t g = EdgeMap::face(h);
-          if (p.patch[g] < 0) {
+          if (p.patch[g] < 0 && (far.empty() || !far[g])) {
             p.patch[g] = id;
             stack.push_back(g);
           }
@@ -246,9 +256,13 @@ int32_t find_root(std::vector<int32_t>& parent, int32_t x) {
 }
 
 // l minus the union of `winners` (see resolve_priority_tow). pairs: every
-// constraint among {l} + winners, each naming two of them.
+// constraint among {l} + winners, each naming two of them. near_only: a
+// winner triangle with a vertex strictly outside l's box lies in a patch
+// outside l (a patch does not cross l's surface), so such triangles form one
+// far patch that is never borrowed, and the flood fill visits only the rest;
+// the counts of winner patches then count the near parts.
 PriorityResult resolve_general(const Member& l, const std::vector<Member>& winners,
-                               const std::vector<const PairConstraints*>& pairs) {
+                               const std::vector<const PairConstraints*>& pairs, bool near_only = false) {
   PriorityResult r;
   r.loser = l.tow;
   for (const Member& w : winners) r.winners.push_back(w.tow);
@@ -350,9 +364,29 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
   std::vector<Box3> bounds(nm);
   std::vector<TriangleTree> trees(nm);  // built on first use
   std::vector<uint8_t> built(nm, 0);
+  const Box3 lbox = l.mesh->bounds();
+  std::vector<uint8_t> far;
   for (int32_t i = 0; i < nm; ++i) {
-    patches[i] = all[i].edges ? compute_patches(*all[i].mesh, *all[i].edges, cuts[i])
-                              : compute_patches(*all[i].mesh, cuts[i]);
+    const Tow& m = *all[i].mesh;
+    far.clear();
+    if (near_only && i > 0) {
+      far.assign(m.triangles.size(), 0);
+      for (size_t f = 0; f < m.triangles.size(); ++f) {
+        for (int32_t v : m.triangles[f]) {
+          const Vec3& x = m.vertices[v];
+          if ((x.array() < lbox.min.array()).any() || (x.array() > lbox.max.array()).any()) {
+            far[f] = 1;
+            break;
+          }
+        }
+      }
+    }
+    if (all[i].edges) {
+      patches[i] = compute_patches(m, *all[i].edges, cuts[i], far);
+    } else {
+      const EdgeMap em(m.triangles, static_cast<int32_t>(m.vertices.size()));
+      patches[i] = compute_patches(m, em, cuts[i], far);
+    }
     if (patches[i].missing_cut_edges) {
       return fail(ResolveStatus::kBadConstraints, std::to_string(patches[i].missing_cut_edges) +
                                                       " chain edges of tow " + std::to_string(all[i].tow) +
@@ -369,6 +403,7 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
   for (int32_t i = 0; i < nm; ++i) {
     const Patches& p = patches[i];
     take[i].assign(p.count, 1);
+    if (p.far_patch >= 0) take[i][p.far_patch] = 0;  // outside l (winners only)
     (i == 0 ? r.patches_loser : r.patches_winners) += p.count;
     if (i == 0) inside_of.assign(p.count, -1);
     // Against the loser first (for winners), then the winners in order;
@@ -536,7 +571,7 @@ PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
   for (const PairConstraints& c : constraints) {
     if (in_set(c.tow_a) && in_set(c.tow_b)) pairs.push_back(&c);
   }
-  return resolve_general({loser, &tows[loser], tree_of(loser), edges_of(loser)}, winners, pairs);
+  return resolve_general({loser, &tows[loser], tree_of(loser), edges_of(loser)}, winners, pairs, true);
 }
 
 std::vector<PriorityResult> resolve_priority_all(const std::vector<Tow>& tows,

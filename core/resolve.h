@@ -68,6 +68,7 @@ struct Patches {
   std::vector<int32_t> first_triangle;  // #count: smallest triangle of each patch
   std::vector<uint8_t> has_cut_edge;    // #count: 1 when the patch borders a cut edge
   int64_t missing_cut_edges = 0;        // cut edges that are not edges of the mesh
+  int32_t far_patch = -1;               // with `far`: the one patch holding every far triangle
 };
 
 // The patches of `tow` separated by `cut_edges` ((u, v), u < v, sorted,
@@ -77,8 +78,11 @@ struct Patches {
 Patches compute_patches(const Tow& tow, std::span<const std::array<int32_t, 2>> cut_edges);
 
 // The same with edges = EdgeMap of tow.triangles (built once by a caller that
-// cuts one tow many ways).
-Patches compute_patches(const Tow& tow, const EdgeMap& edges, std::span<const std::array<int32_t, 2>> cut_edges);
+// cuts one tow many ways). far: empty, or #F; triangles with far[f] != 0 all
+// go into one patch (far_patch) and are not joined to the others, so the
+// other patches are the parts of the real ones that avoid far triangles.
+Patches compute_patches(const Tow& tow, const EdgeMap& edges, std::span<const std::array<int32_t, 2>> cut_edges,
+                        std::span<const uint8_t> far = {});
 
 enum class PatchSide : uint8_t { kOutside, kInside, kUndecided };
 
@@ -169,6 +173,13 @@ PriorityResult resolve_priority(const Tow& tow_a, const Tow& tow_b, const PairCo
 // lies in t_i), and the surface t_k' borrows from t_i is outside every tow
 // that outranks t_i, so t_i' keeps it: the interface is one set of triangles.
 // Each tow depends only on the repaired input, so tows are independent tasks.
+// Cost: a winner triangle with a vertex strictly outside l's box is in a
+// patch outside l, so those triangles are set aside without a flood fill
+// (compute_patches' far); the patches of a winner are then the parts of its
+// patches near l, classified each by its own test point. Where a winner's
+// surface passes from inside l to outside without a curve (coplanar or
+// tangent contact, which TexGen data has) a near part may be classified
+// otherwise than the whole patch would be; the result is validated either way.
 // Fails (a status for that tow) where a pair (l, w) has unshared chain
 // vertices, or where a pair of two winners does and its curve runs inside l
 // (the result is then open: kInvalidResult). Not handled: a tow wholly inside a higher-ranked one, or
