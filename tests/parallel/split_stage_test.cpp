@@ -5,8 +5,9 @@
 // around one region (the interfaces meet: shared vertices reported, all
 // outputs pairwise disjoint by CGAL), nested tows (a cavity kept; a tow
 // crossing another with a second shell wholly inside it), the TexGen sets
-// and a small generated RVE (every output valid, detection finds no crossing
-// pair; CGAL on the generated one), and the same bits at 1 and 2 threads.
+// and a small generated RVE (every output valid, CGAL's intersection of
+// every resolved pair empty (not on the plain weave, where CGAL crashes),
+// detection finds no crossing pair), and the same bits at 1 and 2 threads.
 // After each: every tow closed, manifold, consistently oriented and outward;
 // the tie interfaces bitwise shared; the union's volume kept.
 #include "parallel/split_stage.h"
@@ -305,8 +306,10 @@ TEST(SplitStage, TexGenSetsResolve) {
     int64_t moved = 0;
     for (const parallel::SplitPair& p : s.res.pairs) moved += p.status == SplitPairStatus::kSplit;
     EXPECT_GT(moved, 0);
-    // CGAL's exact booleans take minutes on these meshes: detection is the
-    // oracle here (touching along the interfaces is contact, not crossing).
+    // CGAL on every resolved pair of the twill (about 0.1 s each; on the
+    // plain weave's resolved pairs CGAL 5.5 crashes), and detection on all
+    // outputs (touching along the interfaces is contact, not crossing).
+    if (std::string(set) == "twill_2_2_4x4") expect_disjoint_cgal(s);
     const parallel::DetectResult again = parallel::detect(s.res.base.meshes);
     EXPECT_EQ(again.intersecting_pairs(), 0);
     EXPECT_TRUE(again.self_intersections.empty());
