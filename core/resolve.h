@@ -229,10 +229,12 @@ std::vector<PriorityResult> resolve_priority_all(const std::vector<Tow>& tows,
 //      TexGen meshes have); on a violation the fraction is halved and 2-4 repeat, at most
 //      max_halvings times, then fraction 0: the priority result (a keeps all).
 // Every vertex of I is a vertex of both a' and b' with the same bits.
-// Not checked here: that I meets no third tow (needs every tow; the caller's
-// broad phase, as parallel/improve does for the quality stage). A coarse
-// patch with no free vertex (e.g. a flat face of a box pushed into another)
-// cannot move: I is then P_a, as with priority, until the patch is refined.
+// Not checked here: that I meets no third tow (needs every tow:
+// parallel/split_stage.h does that for a whole RVE, with the interfaces of
+// all pairs at once; it smooths over free neighbours only and freezes
+// vertices at folds). A coarse patch with no free vertex (e.g. a flat face
+// of a box pushed into another) cannot move: I is then P_a, as with
+// priority, until the patch is refined.
 struct SplitOptions {
   double fraction = 0.5;  // of the way from P_a towards P_b
   int smoothing = 3;      // averaging rounds of the displacements

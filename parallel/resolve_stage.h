@@ -1,5 +1,6 @@
-// The overlap-resolution stage of `rverepair repair --resolve priority`
-// (issue 7): after repair() (and its quality stage), every tow becomes itself
+// The overlap-resolution stage of `rverepair repair --resolve priority` (and
+// the first step of `split`, parallel/split_stage.h) (issue 7): after
+// repair() (and its quality stage), every tow becomes itself
 // minus the union of the tows that outrank it (core/resolve.h
 // resolve_priority_tow), one TBB task per tow, with the triangle trees of the
 // tows in a pair built once and shared.
