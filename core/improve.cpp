@@ -10,6 +10,7 @@
 // within one edge of a locked vertex: then every neighbour is complete, so
 // every triangle an operation at it touches is registered.
 #include "core/improve.h"
+#include "core/improve_work.h"
 
 #include "core/error.h"
 #include "core/inside.h"
@@ -17,195 +18,14 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
-#include <memory>
 #include <limits>
-#include <numbers>
-#include <span>
+#include <memory>
 #include <string>
 #include <tuple>
-#include <unordered_set>
 
 namespace rve {
-namespace {
 
-constexpr double kPi = std::numbers::pi;
-
-// Smallest interior angle (radians); 0 for a zero-area triangle.
-// The angle opposite the shortest side, one arctangent.
-double min_angle(const Vec3& p, const Vec3& q, const Vec3& r) {
-  const Vec3 a = q - p, b = r - q, c = p - r;
-  const double cr = a.cross(-c).norm();
-  if (!(cr > 0)) return 0;
-  const double la = a.squaredNorm(), lb = b.squaredNorm(), lc = c.squaredNorm();
-  // Side a = pq is opposite r, b = qr opposite p, c = rp opposite q.
-  if (la <= lb && la <= lc) return std::atan2(cr, -b.dot(c));
-  if (lb <= lc) return std::atan2(cr, -a.dot(c));
-  return std::atan2(cr, -a.dot(b));
-}
-
-Vec3 normal(const Vec3& p, const Vec3& q, const Vec3& r) { return (q - p).cross(r - p); }
-
-// How far a triangle's smallest angle falls short of 30 degrees (radians):
-// summed over a star, the measure a collapse must lower.
-constexpr double kDeficitAngle = kPi / 6;
-double deficit(double angle) { return angle < kDeficitAngle ? kDeficitAngle - angle : 0.0; }
-
-// Below this smallest angle a triangle's normal direction is not trusted.
-constexpr double kConditionedAngle = kPi / 36;  // 5 degrees
-
-// Flips and moves are only tried where a triangle has a smallest angle under
-// 25 degrees: elsewhere they rarely pay, and most of the ring is like that.
-// Tested without an arctangent: sin(min angle) = 2A / (product of the two
-// longer sides).
-constexpr double kWorkSine = 0.42261826174069944;  // sin(25 degrees)
-bool is_poor(const Vec3& p, const Vec3& q, const Vec3& r) {
-  const double a = (q - p).norm(), b = (r - q).norm(), c = (p - r).norm();
-  const double two_area = (q - p).cross(r - p).norm();
-  const double lo = std::min({a, b, c});
-  const double prod = lo == a ? b * c : lo == b ? a * c : a * b;
-  return two_area < kWorkSine * prod;
-}
-
-// n' within `cos_turn` of n (both non-zero).
-bool within_turn(const Vec3& n, const Vec3& m, double cos_turn) {
-  const double nn = n.norm(), mm = m.norm();
-  return nn > 0 && mm > 0 && n.dot(m) > cos_turn * nn * mm;
-}
-
-inline uint64_t edge_key(int32_t u, int32_t w) {
-  if (u > w) std::swap(u, w);
-  return (static_cast<uint64_t>(static_cast<uint32_t>(u)) << 32) | static_cast<uint32_t>(w);
-}
-
-int corner_of(const Tri& t, int32_t v) { return t[0] == v ? 0 : t[1] == v ? 1 : t[2] == v ? 2 : -1; }
-
-// Vertex-to-triangle lists in one arena: each list has room for a few more
-// entries than it starts with and moves to the end of the arena, with twice
-// the room, when it fills up (one allocation instead of one per vertex; the
-// order of entries is kept, so results do not change).
-class IncidenceLists {
- public:
-  void reset(const std::vector<int32_t>& counts) {
-    const size_t n = counts.size();
-    begin_.resize(n);
-    size_.assign(n, 0);
-    cap_.resize(n);
-    size_t total = 0;
-    for (size_t i = 0; i < n; ++i) {
-      begin_[i] = total;
-      cap_[i] = counts[i] + kSlack;
-      total += cap_[i];
-    }
-    data_.assign(total, -1);
-  }
-  std::span<int32_t> operator[](int32_t i) { return {data_.data() + begin_[i], static_cast<size_t>(size_[i])}; }
-  void push(int32_t i, int32_t t) {
-    if (size_[i] == cap_[i]) {
-      const size_t at = data_.size();
-      data_.resize(at + 2 * static_cast<size_t>(cap_[i]), -1);
-      std::copy_n(data_.begin() + static_cast<std::ptrdiff_t>(begin_[i]), size_[i], data_.begin() + static_cast<std::ptrdiff_t>(at));
-      begin_[i] = at;
-      cap_[i] *= 2;
-    }
-    data_[begin_[i] + size_[i]++] = t;
-  }
-  void remove(int32_t i, int32_t t) {
-    int32_t* b = data_.data() + begin_[i];
-    int32_t* e = b + size_[i];
-    int32_t* p = std::find(b, e, t);
-    if (p == e) return;
-    std::copy(p + 1, e, p);
-    --size_[i];
-  }
-  void clear(int32_t i) { size_[i] = 0; }
-
- private:
-  static constexpr int32_t kSlack = 6;
-  std::vector<int32_t> data_;
-  std::vector<size_t> begin_;
-  std::vector<int32_t> size_, cap_;
-};
-
-}  // namespace
-
-class MeshImprover::Work {
- public:
-  Work(const ImproveInput& in, const ImproveOptions& opt);
-
-  bool evaluate_collapse(int32_t v, int32_t c, CollapseEval& e);
-  bool curve_collapse(int32_t v, int32_t c);
-  double mean_free_edge(int32_t v);
-  const Vec3& position(int32_t v) const { return v_[v]; }
-  bool is_locked(int32_t v) const { return locked_[v] != 0; }
-  double volume_room() const { return vol_budget_ - vol_used_; }
-  int32_t num_vertices() const { return static_cast<int32_t>(v_.size()); }
-  std::vector<int32_t> star(int32_t v) {
-    std::vector<int32_t> out;
-    if (merged_into_[v] >= 0 || !complete(v)) return out;
-    for (int32_t t : inc(v)) {
-      if (alive_[t]) out.push_back(t);
-    }
-    std::sort(out.begin(), out.end());
-    return out;
-  }
-  std::vector<int32_t> closed_neighbourhood(int32_t v) {
-    std::vector<int32_t> out;
-    if (v < 0 || v >= num_vertices() || merged_into_[v] >= 0 || !complete(v)) return out;
-    neighbours(v, out);
-    out.push_back(v);
-    std::sort(out.begin(), out.end());
-    return out;
-  }
-  void snap_pass();
-  void merge_coincident();
-  void flip_pass();
-  void smooth_pass();
-  ImproveResult finish();
-
- private:
-  const ImproveInput& in_;
-  const ImproveOptions& opt_;
-  const double cos_turn_;
-  std::vector<Vec3> v_;
-  std::vector<Tri> f_;
-  std::vector<int32_t> parent_;
-  std::vector<char> alive_, changed_, locked_, frozen_, v1_, moved_;
-  std::vector<int32_t> merged_into_, slot_;
-  IncidenceLists inc_;
-  std::unordered_set<uint64_t> locked_edges_;
-  double vol_budget_ = 0, vol_used_ = 0;  // |volume change| allowed and spent
-  ImproveStats stats_;
-
-  bool complete(int32_t v) const { return slot_[v] >= 0; }
-  bool editable(int32_t v) const {
-    return v1_[v] && !locked_[v] && !frozen_[v] && merged_into_[v] < 0;
-  }
-  std::span<int32_t> inc(int32_t v) { return inc_[slot_[v]]; }
-  void push_inc(int32_t v, int32_t t) { inc_.push(slot_[v], t); }
-  void remove_inc(int32_t v, int32_t t) { inc_.remove(slot_[v], t); }
-  Vec3 parent_normal(int32_t t) const {
-    const Tow& src = *in_.input;
-    const Tri& p = src.triangles[parent_[t]];
-    return normal(src.vertices[p[0]], src.vertices[p[1]], src.vertices[p[2]]);
-  }
-  bool is_locked_edge(int32_t u, int32_t w) const { return locked_edges_.count(edge_key(u, w)) > 0; }
-  // Signed volume of triangle (p, q, r) about `o` (times 6).
-  static double vol6(const Vec3& o, const Vec3& p, const Vec3& q, const Vec3& r) {
-    return (p - o).dot((q - o).cross(r - o));
-  }
-  bool within_budget(double dv) const { return vol_used_ + std::abs(dv) <= vol_budget_; }
-  // The alive triangles at edge (u, w); u complete.
-  int tris_of_edge(int32_t u, int32_t w, int32_t out[3]);
-  // Neighbours of v from its star, sorted, and whether the star is a disk
-  // (every edge at v in exactly two triangles).
-  bool neighbours(int32_t v, std::vector<int32_t>& nb);
-  double mean_other_edge(int32_t v, int32_t c, const std::vector<int32_t>& nb) const;
-  bool try_collapse(int32_t v, int32_t c);
-  void apply_collapse(int32_t v, int32_t c, double dvolume);
-  bool try_flip(int32_t u, int32_t w, std::deque<uint64_t>& queue);
-  bool try_move(int32_t v);
-  std::vector<int32_t> nb_, nb2_;
-};
+using namespace improve_detail;
 
 MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
     : in_(in), opt_(opt), cos_turn_(std::cos(opt.max_normal_turn_deg * kPi / 180.0)) {
@@ -617,13 +437,14 @@ void MeshImprover::Work::smooth_pass() {
 ImproveResult MeshImprover::Work::finish() {
   ImproveResult r;
   const int32_t nv = static_cast<int32_t>(v_.size());
-  r.vertex_map.assign(nv, -1);
+  const auto given = static_cast<int32_t>(in_.mesh->vertices.size());
+  std::vector<int32_t> map(nv, -1);
   r.mesh.name = in_.mesh->name;
   for (int32_t v = 0; v < nv; ++v) {
     if (merged_into_[v] >= 0) continue;
-    r.vertex_map[v] = static_cast<int32_t>(r.mesh.vertices.size());
+    map[v] = static_cast<int32_t>(r.mesh.vertices.size());
     r.mesh.vertices.push_back(v_[v]);
-    r.source_vertex.push_back(v);
+    r.source_vertex.push_back(v < given ? v : -1);  // Steiner points come last
     if (moved_[v]) {
       ++stats_.smoothed_vertices;
       stats_.max_displacement = std::max(stats_.max_displacement, (v_[v] - in_.mesh->vertices[v]).norm());
@@ -633,16 +454,18 @@ ImproveResult MeshImprover::Work::finish() {
     if (merged_into_[v] >= 0) {
       int32_t c = merged_into_[v];
       while (merged_into_[c] >= 0) c = merged_into_[c];
-      r.vertex_map[v] = r.vertex_map[c];
+      map[v] = map[c];
     }
   }
   for (size_t t = 0; t < f_.size(); ++t) {
     if (!alive_[t]) continue;
     const Tri& tri = f_[t];
-    r.mesh.triangles.push_back({r.vertex_map[tri[0]], r.vertex_map[tri[1]], r.vertex_map[tri[2]]});
+    r.mesh.triangles.push_back({map[tri[0]], map[tri[1]], map[tri[2]]});
     r.parent_triangle.push_back(parent_[t]);
     r.changed.push_back(changed_[t]);
   }
+  map.resize(given);
+  r.vertex_map = std::move(map);
   stats_.volume_after = signed_volume(r.mesh);
   r.stats = stats_;
   return r;
@@ -684,6 +507,8 @@ bool MeshImprover::in_range(int32_t v) const { return v >= 0 && v < work_->num_v
 void MeshImprover::improve(const ImproveOptions& opt) {
   work_->merge_coincident();
   if (opt.snap) work_->snap_pass();
+  // Before flips and moves: the input triangles' regions are still flat.
+  if (opt.refine) work_->refine_pass();
   if (opt.flip) work_->flip_pass();
   if (opt.smooth) work_->smooth_pass();
   if (opt.flip && opt.smooth) work_->flip_pass();

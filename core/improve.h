@@ -43,6 +43,16 @@
 //           in index order: move v to the mean of its neighbours projected
 //           to the closest point of the input triangles its star came from,
 //           so v stays on the input surface.
+//   refine  (core/refine.cpp; after snap, before flip and smooth, while the
+//           input triangles' regions are flat) a triangle under
+//           refine_angle_deg whose input triangle is not gets Steiner
+//           points: inserted inside it,
+//           on its input triangle's plane, with Delaunay flips among the
+//           triangles on that plane (chain edges never flipped or split), so
+//           the surface, the volume and the curves stay what they are (up to
+//           rounding) and no crossing can appear. These are the fans a dense
+//           curve leaves across a large input triangle. New vertices come
+//           after the given ones (source_vertex -1), in a fixed order.
 // Frozen vertices (optional, e.g. from a check that found a new crossing
 // with another tow) take part in no operation, in any role.
 //
@@ -80,6 +90,8 @@ struct ImproveOptions {
                                      // snap_tolerance * L (L: mean free edge length at it)
   double coarsen_deviation = 0.05;   // ... when the curve moves by at most this * L
   int coarsen_passes = 8;            // at most this many passes (merges of one pass do not interact)
+  bool refine = true;                // Steiner points in flat regions where a triangle stays poor
+  double refine_angle_deg = 5;       // ... a triangle under this smallest angle (degrees)
 };
 
 struct ImproveInput {
@@ -96,16 +108,17 @@ struct ImproveStats {
   int64_t collapses = 0;          // free vertices snapped into curve vertices
   int64_t flips = 0;
   int64_t smoothed_vertices = 0;  // distinct vertices moved by smoothing
+  int64_t steiner_vertices = 0;   // vertices added by refine (on the input surface's planes)
   double max_displacement = 0;    // largest distance from a vertex's input position to its final one
   double volume_before = 0, volume_after = 0;  // signed, about the first vertex
 };
 
 struct ImproveResult {
-  Tow mesh;                              // V' <= V vertices, F' <= F triangles
+  Tow mesh;                              // V' vertices (given ones first, then Steiner points), F' triangles
   std::vector<int32_t> parent_triangle;  // #F': input triangle of each (a flipped pair keeps theirs)
   std::vector<int32_t> vertex_map;       // #V: index in `mesh` of each given vertex (a snapped
                                          // vertex maps to the curve vertex it merged into)
-  std::vector<int32_t> source_vertex;    // #V': the given vertex each output vertex is
+  std::vector<int32_t> source_vertex;    // #V': the given vertex each output vertex is (-1: a Steiner point)
   std::vector<char> changed;             // #F': 1 when the triangle is not one of the given ones
   ImproveStats stats;
 };
@@ -129,7 +142,7 @@ struct CollapseEval {
 // merges of the two tows of a pair (a curve vertex dropped on one tow must be
 // dropped on the other): curve collapses come first, then improve(), then
 // finish(), whose result keeps the vertices' relative order (removed ones
-// dropped) and the triangles'. Indices are those of in.mesh; the input must
+// dropped, Steiner points appended) and the triangles'. Indices are those of in.mesh; the input must
 // outlive the object. The constructor throws rve::Error naming the tow when
 // the input's sizes disagree (locked, frozen, parent_triangle) or an index is
 // out of range.
@@ -159,7 +172,7 @@ class MeshImprover {
   // Volume change still allowed by max_volume_change (absolute).
   double volume_room() const;
 
-  // The snap, flip and smooth passes of `opt`.
+  // The snap, flip, smooth and refine passes of `opt`.
   void improve(const ImproveOptions& opt);
   // The result; the object is spent.
   ImproveResult finish();

@@ -9,6 +9,7 @@
 
 #include "cgal_corefine.h"
 #include "cgal_triangle_overlap.h"
+#include "core/generator.h"
 #include "core/quality.h"
 #include "core/validate.h"
 #include "parallel/detect.h"
@@ -22,6 +23,7 @@
 #include <tbb/global_control.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -333,6 +335,113 @@ TEST(Improve, EveryRemedyKeepsTheInvariants) {
   }
 }
 
+// A box whose top face is two large triangles, crossed near a corner of one
+// of them by a thin cylinder of `segments` sides: a dense closed curve in one
+// large input triangle, which the embedding joins to the triangle's corners
+// (and across the disk inside the curve) with fans of needles under 5
+// degrees that no snap, flip or move can open.
+std::vector<Tow> dense_curve_case(int segments) {
+  Tow c = make_cylinder(0.1, 1.0, segments, "cylinder");
+  for (Vec3& v : c.vertices) v += Vec3(0.75, -0.75, -0.5);
+  return {test::make_box(Vec3(-1, -1, -1), Vec3(1, 1, 0), "box"), c};
+}
+
+// Output triangles under 5 degrees whose input triangle is not (the report's
+// new_min_angle_below_5).
+int64_t new_below5(const std::vector<Tow>& tows, const RepairResult& r) {
+  int64_t n = 0;
+  QualityMetrics mi, mo;
+  for (size_t t = 0; t < tows.size(); ++t) {
+    mo.compute(r.tows[t].mesh);
+    mi.compute(tows[t]);
+    for (int32_t f = 0; f < mo.size(); ++f) n += mo.min_angle(f) < 5 && mi.min_angle(r.tows[t].parent_triangle[f]) >= 5;
+  }
+  return n;
+}
+
+double area_of(const Tow& m) {
+  double a = 0;
+  for (const Tri& t : m.triangles) a += 0.5 * (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
+  return a;
+}
+
+Outcome run_with(const std::vector<Tow>& tows, const ImproveOptions& im, int threads = 2) {
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+  Outcome o;
+  o.det = detect(tows);
+  RepairOptions opt;
+  opt.improve = true;
+  opt.quality.improve = im;
+  o.rep = repair(tows, o.det, opt);
+  return o;
+}
+
+// Refinement alone (no snap, flip, move or coarsening) on the dense curve:
+// the fans open up, and the surface is the embedded one: same area and
+// volume to 1e-12, every new vertex on its input triangle's plane (to
+// rounding), closed, manifold, conforming, nothing new for CGAL's corefine,
+// same bytes at 1 and 2 threads.
+TEST(Improve, DenseCurveFansAreRefinedWithoutChangingTheSurface) {
+  const std::vector<Tow> tows = dense_curve_case(96);
+  const Outcome plain = run(tows, false);
+  ImproveOptions im;
+  im.snap = im.flip = im.smooth = im.coarsen = false;
+  const Outcome ref = run_with(tows, im);
+  ASSERT_EQ(ref.det.intersecting_pairs(), 1);
+  const int64_t before = new_below5(tows, plain.rep), after = new_below5(tows, ref.rep);
+  std::cout << "refinement alone: new triangles under 5 degrees " << before << " -> " << after << "\n";
+  EXPECT_GT(before, 300);
+  EXPECT_LT(after, before / 10);
+  expect_valid(tows, ref, 1e-9);
+  expect_nothing_new(ref, 0, 1);
+  int64_t steiner = 0;
+  for (size_t t = 0; t < tows.size(); ++t) {
+    const Tow& m0 = plain.rep.tows[t].mesh;
+    const Tow& m1 = ref.rep.tows[t].mesh;
+    EXPECT_NEAR(area_of(m1), area_of(m0), 1e-12 * area_of(m0)) << "tow " << t;
+    EXPECT_NEAR(signed_volume(m1), signed_volume(m0), 1e-12 * std::abs(signed_volume(m0))) << "tow " << t;
+    // The new vertices are the ones not in the embedded mesh; each lies on
+    // the plane of every input triangle its triangles come from.
+    std::set<std::array<double, 3>> old;
+    for (const Vec3& v : m0.vertices) old.insert({v.x(), v.y(), v.z()});
+    std::vector<char> is_new(m1.vertices.size(), 0);
+    for (size_t v = 0; v < m1.vertices.size(); ++v) {
+      is_new[v] = !old.count({m1.vertices[v].x(), m1.vertices[v].y(), m1.vertices[v].z()});
+      steiner += is_new[v];
+      if (is_new[v]) EXPECT_EQ(ref.rep.tows[t].source_vertex[v], -1);
+    }
+    for (size_t f = 0; f < m1.triangles.size(); ++f) {
+      const Tri& p = tows[t].triangles[ref.rep.tows[t].parent_triangle[f]];
+      const Vec3 &a = tows[t].vertices[p[0]], &b = tows[t].vertices[p[1]], &c = tows[t].vertices[p[2]];
+      const Vec3 n = (b - a).cross(c - a).normalized();
+      const double len = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+      for (int32_t k : m1.triangles[f]) {
+        if (is_new[k]) EXPECT_LE(std::abs(n.dot(m1.vertices[k] - a)), 1e-12 * len) << "tow " << t << " triangle " << f;
+      }
+    }
+  }
+  EXPECT_GT(steiner, 0);
+  EXPECT_TRUE(test_compare::equal(ref.rep, run_with(tows, im, 1).rep));
+}
+
+// The default quality stage on the same case: refinement runs between the
+// snaps and the flips and moves, and takes the count far below theirs.
+TEST(Improve, DenseCurveDefaultQualityStage) {
+  const std::vector<Tow> tows = dense_curve_case(96);
+  ImproveOptions off;
+  off.refine = false;
+  const Outcome unrefined = run_with(tows, off);
+  const Outcome good = run(tows, true);
+  const int64_t without = new_below5(tows, unrefined.rep), with = new_below5(tows, good.rep);
+  std::cout << "default stage: new triangles under 5 degrees " << without << " without refinement, " << with
+            << " with\n";
+  EXPECT_LT(with, without / 10);
+  EXPECT_GE(min_angle_of(good.rep), min_angle_of(unrefined.rep));
+  expect_valid(tows, good, 1e-4);
+  expect_nothing_new(good, 0, 1);
+  EXPECT_TRUE(test_compare::equal(good.rep, run(tows, true, 1).rep));
+}
+
 WeaveParams small_rve() {
   WeaveParams p;
   p.weave = WeaveKind::kPlain;
@@ -357,9 +466,34 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
   };
   EXPECT_GE(min_angle_of(good.rep), min_angle_of(plain.rep));
   EXPECT_LT(below5(good.rep), below5(plain.rep));
+  EXPECT_EQ(new_below5(rve.tows, good.rep), 0);  // measured: 288 embedded, 0 with or without refinement
   expect_valid(rve.tows, good, 1e-4);
   for (size_t k = 0; k < good.rep.constraints.size(); ++k) {
     expect_nothing_new(good, good.rep.constraints[k].tow_a, good.rep.constraints[k].tow_b);
+  }
+}
+
+// The default generated RVE scaled to 100 k triangles: the new triangles
+// under 5 degrees after the default stage. Measured 511 (583 without
+// refinement; the 1.16 M default RVE: 2480 and 3196); the bound is the
+// measurement plus 4 %, so a change that loses refinement fails.
+constexpr int64_t kRveNewBelow5Bound = 530;
+
+TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
+  const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 100000));
+  ImproveOptions off;
+  off.refine = false;
+  const Outcome good = run(rve.tows, true);
+  const int64_t refined = new_below5(rve.tows, good.rep);
+  const int64_t unrefined = new_below5(rve.tows, run_with(rve.tows, off).rep);
+  std::cout << "new triangles under 5 degrees: " << unrefined << " without refinement, " << refined << " with\n";
+  EXPECT_LE(refined, kRveNewBelow5Bound);
+  EXPECT_LT(refined, unrefined);
+  EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
+  for (size_t t = 0; t < rve.tows.size(); ++t) {
+    const TowValidation v = validate_tow(good.rep.tows[t].mesh);
+    EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward) << "tow " << t;
+    EXPECT_EQ(v.zero_area_triangles, 0) << "tow " << t;
   }
 }
 

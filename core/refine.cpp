@@ -1,0 +1,332 @@
+// MeshImprover::Work::refine_pass: Steiner points where a triangle is under
+// refine_angle_deg after snapping, before flips and moves (the regions of
+// the input triangles are still flat then; see core/improve.h, "refine").
+//
+// Notation: a "plane" is that of the seed triangle's input (parent)
+// triangle, with its outward unit normal n and an orthonormal basis (e1, e2),
+// e1 x e2 = n, for 2D coordinates. A triangle is "in the plane" when it is
+// alive, all three corners are complete, not frozen, within `tol` of the
+// plane (rounding: kPlaneTol of the parent's longest edge), and it is
+// positively oriented in 2D. Only triangles in the plane change, and every
+// new vertex is a convex combination of the corners of a triangle in the
+// plane, so the surface is the same point set up to rounding: no volume,
+// area or curve changes (the stage's exact crossing check still sees every
+// new triangle).
+//
+// For a bad triangle (p, q, r), pq its shortest edge (the smallest angle is
+// at r): s = m + a (r - m), m the midpoint of pq, at distance
+// d = |pq| / (2 tan(kOffCentreAngle / 2)) from pq (Ungor's off-centre, taken
+// along the median so s is always inside), a at most 1/2. The triangle is
+// split in three at s and Lawson flips restore the Delaunay property in the
+// plane around s (2D in-circle), never across a chain edge or out of the
+// plane. The triangles at s still under the angle are refined in turn (not
+// below kMinEdge of the seed's shortest edge, at most kMaxPerSeed points).
+// Not refined: a triangle whose small angle lies between two chain edges (no
+// Steiner point opens an angle of the curve), one whose long edges both
+// cannot flip (a point would only split it into two thinner ones).
+// Each seed's refinement is tentative: it is undone unless fewer of the
+// triangles it changed are under the angle and their smallest angle does not
+// drop (or as many, and it rises). Seeds and queues are in index order, new
+// vertices and triangles are appended: deterministic.
+#include "core/improve.h"
+#include "core/improve_work.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace rve {
+
+using namespace improve_detail;
+
+namespace {
+
+constexpr double kOffCentreAngle = 30 * kPi / 180;  // the angle at s of the new triangle (p, q, s)
+constexpr int kMaxPerSeed = 24;                     // Steiner points per seed triangle at most
+constexpr double kMinEdge = 0.5;                    // no point in a triangle whose shortest edge is under this * the seed's
+constexpr int kPasses = 2;                          // refinement passes over the poor triangles
+constexpr double kPlaneTol = 1e-9;                  // on the plane: distance <= this * the parent's longest edge
+
+struct P2 {
+  double x, y;
+};
+double orient2(const P2& a, const P2& b, const P2& c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); }
+// > 0 when d lies inside the circle through a, b, c (counter-clockwise).
+double in_circle(const P2& a, const P2& b, const P2& c, const P2& d) {
+  const double adx = a.x - d.x, ady = a.y - d.y, bdx = b.x - d.x, bdy = b.y - d.y, cdx = c.x - d.x, cdy = c.y - d.y;
+  const double al = adx * adx + ady * ady, bl = bdx * bdx + bdy * bdy, cl = cdx * cdx + cdy * cdy;
+  return adx * (bdy * cl - bl * cdy) - ady * (bdx * cl - bl * cdx) + al * (bdx * cdy - bdy * cdx);
+}
+
+}  // namespace
+
+struct MeshImprover::Work::Plane {
+  Vec3 o, n, e1, e2;
+  double tol = 0;
+  P2 uv(const Vec3& p) const {
+    const Vec3 d = p - o;
+    return {d.dot(e1), d.dot(e2)};
+  }
+};
+
+int32_t MeshImprover::Work::add_vertex(const Vec3& p) {
+  const auto v = static_cast<int32_t>(v_.size());
+  v_.push_back(p);
+  locked_.push_back(0);
+  frozen_.push_back(0);
+  v1_.push_back(0);  // a Steiner point is never moved or snapped
+  moved_.push_back(0);
+  merged_into_.push_back(-1);
+  slot_.push_back(inc_.add_list());
+  return v;
+}
+
+int32_t MeshImprover::Work::add_triangle(const Tri& t, int32_t parent) {
+  const auto f = static_cast<int32_t>(f_.size());
+  f_.push_back(t);
+  parent_.push_back(parent);
+  alive_.push_back(1);
+  changed_.push_back(1);
+  for (int32_t k : t) push_inc(k, f);
+  return f;
+}
+
+bool MeshImprover::Work::in_plane(int32_t t, const Plane& pl) const {
+  if (!alive_[t]) return false;
+  const Tri& tri = f_[t];
+  for (int32_t k : tri) {
+    if (!complete(k) || frozen_[k] || merged_into_[k] >= 0) return false;
+    if (!(std::abs(pl.n.dot(v_[k] - pl.o)) <= pl.tol)) return false;
+  }
+  return orient2(pl.uv(v_[tri[0]]), pl.uv(v_[tri[1]]), pl.uv(v_[tri[2]])) > 0;
+}
+
+void MeshImprover::Work::touch(int32_t t) {
+  if (static_cast<size_t>(t) >= seed_nf_ || is_touched_[t]) return;  // new ones are dropped on undo
+  is_touched_[t] = 1;
+  touched_.push_back({t, f_[t], changed_[t]});
+}
+
+// Back to the mesh before the seed: the triangles from nf on and the
+// vertices from nv on go, the touched ones get their corners back.
+void MeshImprover::Work::undo_refinement(size_t nf, size_t nv, int64_t flips) {
+  while (f_.size() > nf) {
+    const auto f = static_cast<int32_t>(f_.size()) - 1;
+    for (int32_t k : f_[f]) remove_inc(k, f);
+    f_.pop_back();
+    parent_.pop_back();
+    alive_.pop_back();
+    changed_.pop_back();
+  }
+  for (auto it = touched_.rbegin(); it != touched_.rend(); ++it) {
+    for (int32_t k : f_[it->t]) remove_inc(k, it->t);
+    f_[it->t] = it->old;
+    for (int32_t k : it->old) push_inc(k, it->t);
+    changed_[it->t] = it->changed;
+  }
+  v_.resize(nv);
+  locked_.resize(nv);
+  frozen_.resize(nv);
+  v1_.resize(nv);
+  moved_.resize(nv);
+  merged_into_.resize(nv);
+  slot_.resize(nv);  // their (empty) lists stay in the arena, unused
+  stats_.flips = flips;
+}
+
+void MeshImprover::Work::split_triangle(int32_t t, int32_t s) {
+  touch(t);
+  const Tri tri = f_[t];
+  remove_inc(tri[2], t);
+  f_[t] = {tri[0], tri[1], s};
+  push_inc(s, t);
+  changed_[t] = 1;
+  add_triangle({tri[1], tri[2], s}, parent_[t]);
+  add_triangle({tri[2], tri[0], s}, parent_[t]);
+}
+
+// Lawson flips around s: `stack` holds the edges opposite s still to test.
+void MeshImprover::Work::delaunay_flips(int32_t s, const Plane& pl, std::vector<uint64_t>& stack) {
+  int guard = 0;
+  while (!stack.empty() && ++guard < 4096) {
+    const uint64_t e = stack.back();
+    stack.pop_back();
+    auto u = static_cast<int32_t>(e >> 32), w = static_cast<int32_t>(e & 0xffffffffu);
+    if (is_locked_edge(u, w)) continue;
+    int32_t et[3];
+    if (tris_of_edge(u, w, et) != 2) continue;
+    int32_t t1 = corner_of(f_[et[0]], s) >= 0 ? et[0] : et[1];
+    int32_t t2 = t1 == et[0] ? et[1] : et[0];
+    if (corner_of(f_[t1], s) < 0 || corner_of(f_[t2], s) >= 0) continue;
+    // t1 runs u -> w -> s.
+    if (f_[t1][(corner_of(f_[t1], u) + 1) % 3] != w) std::swap(u, w);
+    const int32_t y = f_[t2][(corner_of(f_[t2], u) + 1) % 3];
+    if (!in_plane(t2, pl) || !in_plane(t1, pl)) continue;
+    bool exists = false;
+    for (int32_t f : inc(s)) exists = exists || (alive_[f] && corner_of(f_[f], y) >= 0);
+    if (exists) continue;
+    const P2 pu = pl.uv(v_[u]), pw = pl.uv(v_[w]), ps = pl.uv(v_[s]), py = pl.uv(v_[y]);
+    if (!(orient2(pu, py, ps) > 0 && orient2(py, pw, ps) > 0)) continue;  // convex quad only
+    const double scale = std::max({std::abs(pu.x - ps.x), std::abs(pu.y - ps.y), std::abs(pw.x - ps.x),
+                                   std::abs(pw.y - ps.y), std::abs(py.x - ps.x), std::abs(py.y - ps.y)});
+    if (!(in_circle(pu, pw, ps, py) > 1e-12 * scale * scale * scale * scale)) continue;
+    // (u, w, s), (w, u, y) -> (u, y, s), (y, w, s).
+    touch(t1);
+    touch(t2);
+    f_[t1] = {u, y, s};
+    f_[t2] = {y, w, s};
+    remove_inc(w, t1);
+    push_inc(y, t1);
+    remove_inc(u, t2);
+    push_inc(s, t2);
+    changed_[t1] = changed_[t2] = 1;
+    ++stats_.flips;
+    stack.push_back(edge_key(u, y));
+    stack.push_back(edge_key(y, w));
+  }
+}
+
+// Inserts the off-centre of t (see the top) unless neither long edge of t
+// can flip (a chain edge, or out of the plane): the point would only split
+// t into two thinner triangles. New triangles under the angle go to `bad`.
+bool MeshImprover::Work::insert_in(int32_t t, const Plane& pl, double min_edge, std::vector<int32_t>& bad) {
+  const Tri tri = f_[t];
+  int k = 0;  // the shortest edge runs tri[k] -> tri[k + 1]
+  double best = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < 3; ++j) {
+    const double l = (v_[tri[(j + 1) % 3]] - v_[tri[j]]).squaredNorm();
+    if (l < best) best = l, k = j;
+  }
+  if (best < min_edge * min_edge) return false;  // no cascade to ever smaller triangles
+  const int32_t p = tri[k], q = tri[(k + 1) % 3], r = tri[(k + 2) % 3];
+  auto can_flip = [&](int32_t u, int32_t w) {
+    if (is_locked_edge(u, w)) return false;
+    int32_t et[3];
+    if (tris_of_edge(u, w, et) != 2) return false;
+    return in_plane(et[0] == t ? et[1] : et[0], pl);
+  };
+  if (!can_flip(q, r) && !can_flip(r, p)) return false;
+  const Vec3 m = 0.5 * (v_[p] + v_[q]);
+  const double base = std::sqrt(best);
+  const double height = (v_[q] - v_[p]).cross(v_[r] - v_[p]).norm() / base;
+  if (!(height > 0)) return false;
+  const double d = 0.5 * base / std::tan(0.5 * kOffCentreAngle);
+  const double a = std::min(d / height, 0.5);
+  const int32_t s = add_vertex((1 - a) * m + a * v_[r]);
+  split_triangle(t, s);
+  std::vector<uint64_t> stack = {edge_key(p, q), edge_key(q, r), edge_key(r, p)};
+  delaunay_flips(s, pl, stack);
+  const double lim = opt_.refine_angle_deg * kPi / 180;
+  for (int32_t f : inc(s)) {
+    if (alive_[f] && min_angle(v_[f_[f][0]], v_[f_[f][1]], v_[f_[f][2]]) < lim) bad.push_back(f);
+  }
+  return true;
+}
+
+// Smallest angle under `sine_lim` (its sine), without an arctangent:
+// sin(min angle) = 2A / (product of the two longer sides).
+bool MeshImprover::Work::is_below(int32_t t, double sine_lim) const {
+  const Tri& tri = f_[t];
+  const Vec3 &p = v_[tri[0]], &q = v_[tri[1]], &r = v_[tri[2]];
+  const double a = (q - p).squaredNorm(), b = (r - q).squaredNorm(), c = (p - r).squaredNorm();
+  const double two_area = (q - p).cross(r - p).norm();
+  const double lo = std::min({a, b, c});
+  const double prod = lo == a ? b * c : lo == b ? a * c : a * b;
+  return two_area < sine_lim * std::sqrt(prod);
+}
+
+void MeshImprover::Work::refine_pass() {
+  // Seeds: the poor triangles at a curve vertex (the fans), in index order.
+  const double sine_lim = std::sin(opt_.refine_angle_deg * kPi / 180);
+  auto poor = [&](int32_t t) {
+    const Tri& tri = f_[t];
+    return alive_[t] && complete(tri[0]) && complete(tri[1]) && complete(tri[2]) && is_below(t, sine_lim);
+  };
+  std::vector<int32_t> seeds;
+  for (int32_t t = 0; t < static_cast<int32_t>(f_.size()); ++t) {
+    const Tri& tri = f_[t];
+    if ((locked_[tri[0]] || locked_[tri[1]] || locked_[tri[2]]) && poor(t)) seeds.push_back(t);
+  }
+  // A seed's refinement can leave poor new triangles that no later seed
+  // reaches: a second pass over those (the seeds that failed once are not
+  // retried: on the default RVE that doubled the cost for 3 triangles).
+  for (int pass = 0; pass < kPasses && !seeds.empty(); ++pass) {
+    const size_t nf = f_.size();
+    const int64_t before = stats_.steiner_vertices;
+    refine_seeds(seeds);
+    if (stats_.steiner_vertices == before) break;
+    std::vector<int32_t> next;
+    for (auto t = static_cast<int32_t>(nf); t < static_cast<int32_t>(f_.size()); ++t) {
+      if (poor(t)) next.push_back(t);
+    }
+    seeds = std::move(next);
+  }
+}
+
+void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
+  const double lim = opt_.refine_angle_deg * kPi / 180;
+  const double sine_lim = std::sin(lim);
+  auto poor = [&](int32_t t) {
+    const Tri& tri = f_[t];
+    return alive_[t] && complete(tri[0]) && complete(tri[1]) && complete(tri[2]) && is_below(t, sine_lim);
+  };
+  const Tow& src = *in_.input;
+  std::vector<int32_t> bad;
+  for (int32_t seed : seeds) {
+    if (!poor(seed)) continue;
+    const Tri& pt = src.triangles[parent_[seed]];
+    const Vec3 &a = src.vertices[pt[0]], &b = src.vertices[pt[1]], &c = src.vertices[pt[2]];
+    // The input triangle under 5 degrees is counted as the input's (report).
+    if (min_angle(a, b, c) < lim) continue;
+    Plane pl;
+    pl.o = a;
+    pl.n = (b - a).cross(c - a).normalized();
+    pl.e1 = (b - a).normalized();
+    pl.e2 = pl.n.cross(pl.e1);
+    pl.tol = kPlaneTol * std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    if (!in_plane(seed, pl)) continue;
+    bad.assign(1, seed);
+    const Tri& st = f_[seed];
+    const double min_edge = kMinEdge * std::min({(v_[st[1]] - v_[st[0]]).norm(), (v_[st[2]] - v_[st[1]]).norm(),
+                                                 (v_[st[0]] - v_[st[2]]).norm()});
+    const size_t nf = f_.size(), nv = v_.size();
+    const int64_t flips = stats_.flips;
+    seed_nf_ = nf;
+    touched_.clear();
+    is_touched_.resize(nf, 0);
+    int budget = kMaxPerSeed;
+    for (size_t i = 0; i < bad.size() && budget > 0; ++i) {
+      const int32_t t = bad[i];
+      if (!poor(t) || !in_plane(t, pl)) continue;
+      if (insert_in(t, pl, min_edge, bad)) --budget;
+    }
+    if (v_.size() == nv) continue;
+    // Kept when fewer of the triangles it changed are under the angle and
+    // the smallest of them does not drop (or as many, and it rises).
+    auto angle = [&](const Tri& x) { return min_angle(v_[x[0]], v_[x[1]], v_[x[2]]); };
+    double worst_before = kPi, worst_after = kPi;
+    int bad_before = 0, bad_after = 0;
+    for (const Touched& x : touched_) {
+      const double b = angle(x.old);
+      worst_before = std::min(worst_before, b);
+      bad_before += b < lim;
+    }
+    auto after = [&](int32_t f) {
+      const double b = angle(f_[f]);
+      worst_after = std::min(worst_after, b);
+      bad_after += b < lim;
+    };
+    for (const Touched& x : touched_) after(x.t);
+    for (size_t f = nf; f < f_.size(); ++f) after(static_cast<int32_t>(f));
+    if (worst_after >= worst_before && (bad_after < bad_before || worst_after > worst_before + 1e-9)) {
+      stats_.steiner_vertices += static_cast<int64_t>(v_.size() - nv);
+    } else {
+      undo_refinement(nf, nv, flips);
+    }
+    for (const Touched& x : touched_) is_touched_[x.t] = 0;
+    touched_.clear();
+  }
+}
+
+}  // namespace rve
