@@ -106,7 +106,7 @@ struct ImproveInput {
 struct ImproveStats {
   int64_t curve_collapses = 0;    // curve vertices merged into a chain neighbour (MeshImprover::curve_collapse)
   int64_t collapses = 0;          // free vertices snapped into curve vertices
-  int64_t flips = 0;
+  int64_t flips = 0;              // free-edge flips, refinement's Delaunay flips included
   int64_t smoothed_vertices = 0;  // distinct vertices moved by smoothing
   int64_t steiner_vertices = 0;   // vertices added by refine (on the input surface's planes)
   double max_displacement = 0;    // largest distance from a vertex's input position to its final one

@@ -43,10 +43,14 @@ using namespace improve_detail;
 namespace {
 
 constexpr double kOffCentreAngle = 30 * kPi / 180;  // the angle at s of the new triangle (p, q, s)
-constexpr int kMaxPerSeed = 24;                     // Steiner points per seed triangle at most
-constexpr double kMinEdge = 0.5;                    // no point in a triangle whose shortest edge is under this * the seed's
-constexpr int kPasses = 2;                          // refinement passes over the poor triangles
-constexpr double kPlaneTol = 1e-9;                  // on the plane: distance <= this * the parent's longest edge
+// Measured on the default RVE (new triangles under 5 degrees, refine CPU
+// time at 1 thread): 24 points per seed and 2 passes 2480 in 0.15 s; 64
+// points 2480 at twice the time; 12 points 2512; kMinEdge 0.25 or 0.9 did
+// not do better.
+constexpr int kMaxPerSeed = 24;     // Steiner points per seed triangle at most
+constexpr double kMinEdge = 0.5;    // no point in a triangle whose shortest edge is under this * the seed's
+constexpr int kPasses = 2;          // refinement passes (the second over new poor triangles)
+constexpr double kPlaneTol = 1e-9;  // on the plane: distance <= this * the parent's longest edge
 
 struct P2 {
   double x, y;
