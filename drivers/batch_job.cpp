@@ -132,7 +132,9 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
   }
   if (j.contains("resolve")) {
     const std::string r = get_string(j, "resolve", file, index);
-    if (r != "none" && r != "priority") fail(file, index, "\"resolve\" must be none or priority");
+    if (r != "none" && r != "priority" && r != "split") {
+      fail(file, index, "\"resolve\" must be none, priority or split");
+    }
     o.insert(o.end(), {"--resolve", r});
   }
   if (j.contains("priority_order")) {

@@ -15,7 +15,7 @@
 //   gzip           repair only (--gzip)
 //   quality        repair only (--quality none|snap|improve|all)
 //   tolerance      repair only (--tolerance, a number in [0, 0.5])
-//   resolve        repair only (--resolve none|priority)
+//   resolve        repair only (--resolve none|priority|split)
 //   priority_order repair only (--priority-order, comma-separated tow-name substrings)
 //   split_shells, split_groups  all commands (booleans)
 //   no_self_check  repair and detect (boolean)

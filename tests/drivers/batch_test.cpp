@@ -184,6 +184,27 @@ TEST(CliBatch, DetectAndCheckJobsMatchTheDirectCommands) {
   EXPECT_EQ(read_json(dir.file("r2.json"))["skipped"].size(), 3u);
 }
 
+TEST(CliBatch, ResolveJobsMatchTheDirectCommand) {
+  test::TempDir dir("batch_resolve");
+  generate(dir, dir.file("a.h5"), "0.1");
+  fs::create_directories(dir.file("out"));
+  write_text(dir.file("jobs.json"),
+             json({{{"name", "split"}, {"inputs", {dir.file("a.h5")}}, {"output", "out/split.h5"}, {"resolve", "split"}},
+                   {{"name", "priority"}, {"inputs", {dir.file("a.h5")}}, {"output", "out/priority.h5"},
+                    {"resolve", "priority"}}})
+                 .dump(1));
+  const test::CliResult r = run(dir, {"batch", dir.file("jobs.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  for (const std::string mode : {"split", "priority"}) {
+    const std::string direct = dir.file("direct_" + mode + ".h5");
+    const test::CliResult d = run(dir, {"repair", dir.file("a.h5"), "-o", direct, "--resolve", mode, "-q"});
+    ASSERT_EQ(d.rc, 0) << d.err;
+    EXPECT_EQ(test::read_bytes(dir.file("out/" + mode + ".h5")), test::read_bytes(direct)) << mode;
+  }
+  // The two modes give different tows (split moves the interfaces).
+  EXPECT_NE(test::read_bytes(dir.file("out/split.h5")), test::read_bytes(dir.file("out/priority.h5")));
+}
+
 TEST(CliBatch, InvalidJobFilesAreInputErrors) {
   test::TempDir dir("batch_invalid");
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -197,7 +218,7 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "quality": "best"}])", "\"quality\" must be none, snap, improve or all"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "tolerance": 0.9}])", "\"tolerance\" must be a number in [0, 0.5]"},
       {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "quality": "none"}])", "not an option of detect"},
-      {R"([{"inputs": ["x.h5"], "output": "o.h5", "resolve": "split"}])", "\"resolve\" must be none or priority"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "resolve": "halves"}])", "\"resolve\" must be none, priority or split"},
   };
   for (const auto& [text, expect] : cases) {
     write_text(dir.file("jobs.json"), text);
