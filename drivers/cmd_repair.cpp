@@ -66,13 +66,14 @@ std::vector<std::string> split_commas(const std::string& s) {
 }
 
 // RepairOptions for --quality MODE: none (conforming only), snap (snap free
-// vertices into curve vertices), improve (flips and smoothing), all.
+// vertices into curve vertices), improve (Steiner refinement, flips and
+// smoothing), all.
 parallel::RepairOptions repair_options(const RepairArgs& a) {
   parallel::RepairOptions o;
   o.improve = a.quality != "none";
   ImproveOptions& im = o.quality.improve;
   im.snap = a.quality == "snap" || a.quality == "all";
-  im.flip = im.smooth = a.quality == "improve" || a.quality == "all";
+  im.flip = im.smooth = im.refine = a.quality == "improve" || a.quality == "all";
   im.snap_tolerance = a.tolerance;
   return o;
 }

@@ -26,6 +26,7 @@ nlohmann::json improvement_json(const parallel::ImproveStageReport& r) {
           {"collapses", r.collapses},
           {"flips", r.flips},
           {"smoothed_vertices", r.smoothed_vertices},
+          {"steiner_vertices", r.steiner_vertices},
           {"rounds", r.rounds},
           {"violations_found", r.violations},
           {"frozen_vertices", r.frozen_vertices},
@@ -278,10 +279,10 @@ std::string repair_table(const Rve& input, const parallel::DetectResult& det,
   const parallel::ImproveStageReport& im = rep.improvement;
   if (im.rounds > 0) {
     s += fmt::format(
-        "quality: {} curve points merged (curve moved <= {}), {} snaps, {} flips, {} vertices smoothed in {} tows; largest vertex move {}, volume change "
-        "{} (relative); {} reverted tows\n",
-        im.curve_points_merged, fmt_num(im.curve_deviation), im.collapses, im.flips, im.smoothed_vertices,
-        im.improved_tows, fmt_num(im.max_displacement),
+        "quality: {} curve points merged (curve moved <= {}), {} snaps, {} Steiner points, {} flips, {} vertices smoothed in {} tows; largest vertex "
+        "move {}, volume change {} (relative); {} reverted tows\n",
+        im.curve_points_merged, fmt_num(im.curve_deviation), im.collapses, im.steiner_vertices, im.flips,
+        im.smoothed_vertices, im.improved_tows, fmt_num(im.max_displacement),
         fmt_num(im.max_relative_volume_change), im.reverted_tows);
   }
   return s;

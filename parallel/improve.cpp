@@ -707,6 +707,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     rep.collapses += s.collapses;
     rep.flips += s.flips;
     rep.smoothed_vertices += s.smoothed_vertices;
+    rep.steiner_vertices += s.steiner_vertices;
     rep.max_displacement = std::max(rep.max_displacement, s.max_displacement);
     if (s.curve_collapses + s.collapses + s.flips + s.smoothed_vertices > 0) ++rep.improved_tows;
     if (s.volume_before != 0) {
