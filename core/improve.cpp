@@ -25,6 +25,9 @@
 
 namespace rve {
 
+using namespace improve_detail;  // this file's helpers (core/improve_work.h)
+
+
 using namespace improve_detail;
 
 MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)

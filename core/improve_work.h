@@ -125,8 +125,6 @@ class IncidenceLists {
 
 namespace rve {
 
-using namespace improve_detail;  // NOLINT: an internal header, included by two files only
-
 class MeshImprover::Work {
 
  public:
@@ -174,7 +172,7 @@ class MeshImprover::Work {
   std::vector<int32_t> parent_;
   std::vector<char> alive_, changed_, locked_, frozen_, v1_, moved_;
   std::vector<int32_t> merged_into_, slot_;
-  IncidenceLists inc_;
+  improve_detail::IncidenceLists inc_;
   std::unordered_set<uint64_t> locked_edges_;
   double vol_budget_ = 0, vol_used_ = 0;  // |volume change| allowed and spent
   ImproveStats stats_;
@@ -189,9 +187,11 @@ class MeshImprover::Work {
   Vec3 parent_normal(int32_t t) const {
     const Tow& src = *in_.input;
     const Tri& p = src.triangles[parent_[t]];
-    return normal(src.vertices[p[0]], src.vertices[p[1]], src.vertices[p[2]]);
+    return improve_detail::normal(src.vertices[p[0]], src.vertices[p[1]], src.vertices[p[2]]);
   }
-  bool is_locked_edge(int32_t u, int32_t w) const { return locked_edges_.count(edge_key(u, w)) > 0; }
+  bool is_locked_edge(int32_t u, int32_t w) const {
+    return locked_edges_.count(improve_detail::edge_key(u, w)) > 0;
+  }
   // Signed volume of triangle (p, q, r) about `o` (times 6).
   static double vol6(const Vec3& o, const Vec3& p, const Vec3& q, const Vec3& r) {
     return (p - o).dot((q - o).cross(r - o));

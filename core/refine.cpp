@@ -38,6 +38,9 @@
 
 namespace rve {
 
+using namespace improve_detail;  // this file's helpers (core/improve_work.h)
+
+
 using namespace improve_detail;
 
 namespace {
