@@ -1,9 +1,11 @@
 // Plans, shares and merges of the distributed pipeline (see distributed.h).
 //
 // Cost model (CPU seconds on one core; constants fitted with bench_distributed
-// on the default generated RVE, 1.2 M triangles, 64 tows, 640 box pairs,
-// where self pairs are 3/4 of the detection work; only the ratios matter, and
-// only for speed: any assignment gives the same result):
+// on the default generated RVE, 1.2 M triangles, 64 tows, 640 box pairs;
+// kSelfPerTriangle refitted on the 5 M-triangle RVE at 2 ranks after the
+// self-check moved to its own trees (parallel/self_check.h: ~4x cheaper; the
+// ranks' busy times went from 2.0 / 2.8 s to 2.13 / 2.17 s); only the ratios
+// matter, and only for speed: any assignment gives the same result):
 //   self pair (t, t)        kSelfPerTriangle x #triangles (its tow's BVH,
 //                           collide, narrow phase)
 //   pair (a, b)             kPairPerVertex x vertices of a and b inside the
@@ -37,7 +39,7 @@ namespace rve::parallel {
 
 namespace {
 
-constexpr double kSelfPerTriangle = 1.4e-6;
+constexpr double kSelfPerTriangle = 0.3e-6;
 constexpr double kPairPerVertex = 2.3e-6;
 constexpr double kSetupPerTriangle = 0.15e-6;
 constexpr double kCopyPerTriangle = 0.08e-6;
@@ -289,7 +291,10 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
     piece_tows[2 * i + 1] = std::move(pieces[i].b.mesh);
     piece_pairs.push_back({static_cast<int32_t>(2 * i), static_cast<int32_t>(2 * i + 1)});
   }
-  BroadPhaseResult cp = broad_phase_for_pairs(piece_tows, piece_pairs, opt.broad);
+  // On the pieces' own trees (no Embree scene), as detect() does for whole
+  // tows: the same candidates as broad_phase_for_pairs (parallel/tow_bvh.h).
+  std::vector<detail::SelfHits> no_self_hits;  // (the list has no self pairs)
+  BroadPhaseResult cp = detail::broad_phase_self_narrow(piece_tows, &piece_pairs, opt.broad, no_self_hits);
   piece_tows.clear();
   piece_tows.shrink_to_fit();
   for (TowPairCandidates& c : cp.pairs) {
