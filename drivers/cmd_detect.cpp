@@ -27,6 +27,7 @@ struct DetectArgs {
   bool split_shells = false, split_groups = false;
   bool all_pairs = false;
   bool no_self_check = false;
+  std::string broad_phase = "trees";
 };
 
 int run_detect(const DetectArgs& a, const GlobalOptions& g) {
@@ -45,6 +46,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
 
   parallel::DetectOptions opt;
   opt.check_self = !a.no_self_check;
+  opt.broad.pair_engine = a.broad_phase == "embree" ? parallel::PairEngine::kEmbree : parallel::PairEngine::kTrees;
   Progress progress(g, "detect", 1);
   auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
   parallel::DistributedStats stats;
@@ -88,6 +90,11 @@ Command register_detect(CLI::App& app, const GlobalOptions& g) {
   sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
   sub->add_flag("--all-pairs", args->all_pairs, "List every pair in the table, not the first 20");
   sub->add_flag("--no-self-check", args->no_self_check, "Skip the self-intersection check of each tow");
+  sub->add_option("--broad-phase", args->broad_phase,
+                  "What collides the pairs of distinct tows: trees (the self-check's per-tow trees, no Embree scene) or "
+                  "embree (one Embree BVH per tow, rtcCollide per pair); same candidates, same output")
+      ->check(CLI::IsMember({"trees", "embree"}))
+      ->capture_default_str();
   return [args, &g] { return run_detect(*args, g); };
 }
 

@@ -46,6 +46,7 @@ struct RepairArgs {
   std::string export_format = "obj";
   bool split_shells = false, split_groups = false;
   bool no_self_check = false;
+  std::string broad_phase = "trees";
   int gzip = 0;
   std::string quality = "all";
   double tolerance = 0.4;  // ImproveOptions::snap_tolerance
@@ -110,6 +111,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
 
   parallel::DetectOptions dopt;
   dopt.check_self = !a.no_self_check;
+  dopt.broad.pair_engine = a.broad_phase == "embree" ? parallel::PairEngine::kEmbree : parallel::PairEngine::kTrees;
   Progress progress(g, "repair", 1);
   auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
   parallel::DistributedStats stats;
@@ -293,6 +295,11 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");
   sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
   sub->add_flag("--no-self-check", args->no_self_check, "Skip the self-intersection check of each tow");
+  sub->add_option("--broad-phase", args->broad_phase,
+                  "What collides the pairs of distinct tows: trees (the self-check's per-tow trees, no Embree scene) or "
+                  "embree (one Embree BVH per tow, rtcCollide per pair); same candidates, same output")
+      ->check(CLI::IsMember({"trees", "embree"}))
+      ->capture_default_str();
   sub->add_option("--quality", args->quality,
                   "Element quality along the curves: none (conforming only), snap (merge free vertices "
                   "into nearby curve vertices), improve (edge flips and tangential smoothing), all")

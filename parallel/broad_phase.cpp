@@ -136,7 +136,11 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
   if (self_hits) std::erase_if(pairs, [](const TowPair& p) { return p.tow_a == p.tow_b; });
   out.collide_seconds = seconds_since(t0);
 
-  if (self_hits) {
+  if (self_hits && opt.pair_engine == PairEngine::kEmbree) {
+    t0 = Clock::now();
+    *self_hits = detail::self_check(tows, self_ids);
+    out.collide_seconds += seconds_since(t0);
+  } else if (self_hits) {
     // The self-check's trees serve the pairs of distinct tows too (no Embree
     // scene): one tree per tow, built while its self-check runs.
     t0 = Clock::now();

@@ -15,11 +15,12 @@
 // Box of a tow: the box of its triangles (vertices no triangle uses do not
 // count), so a tow without triangles has an empty box and no pairs.
 //
-// detect() and the distributed detect take another route to the same
-// candidates: the self-check's own per-tow trees (parallel/self_check.h,
-// detail::broad_phase_self_narrow), no Embree scene, since the self-check
-// needs a tree per tow anyway and rtcCollide of a tow with itself spends most
-// of its time on neighbours that share a vertex.
+// detect() and the distributed detect check the self pairs on the
+// self-check's own per-tow trees instead (parallel/self_check.h,
+// detail::broad_phase_self_narrow): rtcCollide of a tow with itself spends
+// most of its time on neighbours that share a vertex. The pairs of distinct
+// tows go through the self-check's trees too (no Embree scene), or, with
+// PairEngine::kEmbree, through Embree as above (the same candidates).
 //
 // Thread-safety: broad_phase may be called from several threads at once; it
 // runs on the calling thread's TBB arena and obeys tbb::global_control.
@@ -56,8 +57,18 @@ struct TowPairCandidates {
 
 enum class BvhQuality { kLow, kMedium, kHigh };
 
+// What collides the pairs of distinct tows on detect()'s route (the self
+// pairs always go through parallel/self_check.h): the self-check's own
+// per-tow trees (collide_tow_trees, the default), or one Embree BVH per tow
+// and rtcCollide per pair. The same candidates; chosen by measurement
+// (`rverepair -t 2 detect`, 2-core VM): the Embree scenes took 0.31 s and
+// 86 MB more on the default RVE (0.95 vs 0.70 s in all), 1.5 s and 460 MB
+// more on 5 M triangles (3.9 vs 2.6 s), where the trees cost 0.01-0.03 s.
+enum class PairEngine { kTrees, kEmbree };
+
 struct BroadPhaseOptions {
   BvhQuality quality = BvhQuality::kLow;  // LOW measured fastest for build + collide here
+  PairEngine pair_engine = PairEngine::kTrees;
   bool self_pairs = false;                // also collide each tow with itself (pairs of triangles
                             // sharing a vertex index are left out), for self-intersection checks
 };

@@ -121,6 +121,29 @@ TEST(CliDetect, SameJsonAtOneAndTwoThreadsAndAsTheLibrary) {
   }
 }
 
+TEST(CliDetect, BothBroadPhaseEnginesGiveTheSameReportAndCurves) {
+  test::TempDir dir("cli_detect_engines");
+  for (const auto& [set, tows] :
+       std::vector<std::pair<std::string, int>>{{"plain_weave_2x2", 4}, {"twill_2_2_4x4", 8}}) {
+    const std::vector<std::string> files = texgen_files(set, tows);
+    std::vector<json> reports;
+    std::vector<std::string> curves;
+    for (const std::string engine : {"trees", "embree"}) {
+      const std::string js = dir.file(set + engine + ".json"), h5 = dir.file(set + engine + ".h5");
+      std::vector<std::string> args = detect_args(files, js, 2);
+      args.insert(args.end(), {"--broad-phase", engine, "--curves", h5});
+      const RunResult r = run_cli(dir, args);
+      ASSERT_EQ(r.rc, 0) << set << " " << engine << ": " << r.err;
+      reports.push_back(without_timings(read_json(js)));
+      curves.push_back(test::read_bytes(h5));
+    }
+    EXPECT_EQ(reports[0], reports[1]) << set;
+    EXPECT_EQ(curves[0], curves[1]) << set;
+    EXPECT_GT(reports[0].at("intersecting_pairs").get<int64_t>(), 0) << set;
+  }
+  EXPECT_EQ(run_cli(dir, {"detect", texgen_files("plain_weave_2x2", 4)[0], "--broad-phase", "octree"}).rc, 1);
+}
+
 TEST(CliDetect, CurvesFileHoldsTheCurves) {
   test::TempDir dir("cli_detect_curves");
   const std::vector<std::string> files = texgen_files("plain_weave_2x2", 4);
