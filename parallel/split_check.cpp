@@ -3,11 +3,11 @@
 // twice their mean box extent; a triangle over more than kMaxCells cells is
 // kept aside and tested by boxes), with a coarse occupancy bitmap in front of
 // the hashed lookups; every triangle of every tow near the query box looks up
-// its cells. The same scheme as the quality stage's check (parallel/improve.cpp),
-// written again here because that one is private to its file.
+// its cells: the quality stage's grid (parallel/cell_grid.h).
 #include "parallel/split_stage.h"
 
 #include "core/shared_contact.h"
+#include "parallel/cell_grid.h"
 #include "parallel/tow_bvh.h"
 
 #include <tbb/enumerable_thread_specific.h>
@@ -23,111 +23,6 @@ namespace {
 
 using detail::TriBox;
 
-class Grid {
- public:
-  static constexpr int64_t kMaxCells = 64;
-  static constexpr int kCoarse = 2;          // coarse cell: 4 fine cells per axis
-  static constexpr int kOccupancyBits = 21;  // 2^21-bit bitmap (256 KiB)
-  struct Cells {
-    int64_t lo[3], hi[3], n;
-  };
-
-  Grid(const Vec3& origin, double h) : origin_(origin), inv_h_(1.0 / h), occupied_(size_t{1} << (kOccupancyBits - 6), 0) {}
-
-  int64_t cell(double x, int k) const { return static_cast<int64_t>(std::floor((x - origin_[k]) * inv_h_)); }
-  Cells cells(const TriBox& b) const {
-    Cells c;
-    c.n = 1;
-    for (int k = 0; k < 3; ++k) {
-      c.lo[k] = cell(b.lo[k], k);
-      c.hi[k] = cell(b.hi[k], k);
-      c.n *= c.hi[k] - c.lo[k] + 1;
-    }
-    return c;
-  }
-  static uint64_t key(int64_t i, int64_t j, int64_t k) {
-    return static_cast<uint64_t>(i) * 0x9E3779B97F4A7C15ull ^ static_cast<uint64_t>(j) * 0xC2B2AE3D27D4EB4Full ^
-           static_cast<uint64_t>(k) * 0x165667B19E3779F9ull;
-  }
-  static uint64_t bit(int64_t i, int64_t j, int64_t k) { return key(i, j, k) >> (64 - kOccupancyBits); }
-
-  void add(uint32_t r, const TriBox& b) {
-    const Cells c = cells(b);
-    if (c.n > kMaxCells) {
-      large_.push_back(r);
-      return;
-    }
-    for (int64_t i = c.lo[0] >> kCoarse; i <= c.hi[0] >> kCoarse; ++i)
-      for (int64_t j = c.lo[1] >> kCoarse; j <= c.hi[1] >> kCoarse; ++j)
-        for (int64_t k = c.lo[2] >> kCoarse; k <= c.hi[2] >> kCoarse; ++k) {
-          const uint64_t x = bit(i, j, k);
-          occupied_[x >> 6] |= uint64_t{1} << (x & 63);
-        }
-    for (int64_t i = c.lo[0]; i <= c.hi[0]; ++i)
-      for (int64_t j = c.lo[1]; j <= c.hi[1]; ++j)
-        for (int64_t k = c.lo[2]; k <= c.hi[2]; ++k) entries_.push_back({key(i, j, k), r});
-  }
-
-  void build() {
-    // A total order on (key, ref): the parallel sort gives the same runs always.
-    tbb::parallel_sort(entries_.begin(), entries_.end(),
-                       [](const Entry& x, const Entry& y) { return x.key != y.key ? x.key < y.key : x.ref < y.ref; });
-    for (size_t e = 0; e < entries_.size(); ++e) {
-      if (e == 0 || entries_[e].key != entries_[e - 1].key) run_begin_.push_back(e), run_key_.push_back(entries_[e].key);
-    }
-    run_begin_.push_back(entries_.size());
-    while (cap_ < 2 * run_key_.size()) cap_ *= 2;
-    table_.assign(cap_, -1);
-    for (size_t r = 0; r < run_key_.size(); ++r) {
-      size_t s = slot(run_key_[r]);
-      while (table_[s] >= 0) s = (s + 1) & (cap_ - 1);
-      table_[s] = static_cast<int64_t>(r);
-    }
-  }
-
-  bool maybe(const Cells& c) const {
-    for (int64_t i = c.lo[0] >> kCoarse; i <= c.hi[0] >> kCoarse; ++i)
-      for (int64_t j = c.lo[1] >> kCoarse; j <= c.hi[1] >> kCoarse; ++j)
-        for (int64_t k = c.lo[2] >> kCoarse; k <= c.hi[2] >> kCoarse; ++k) {
-          const uint64_t x = bit(i, j, k);
-          if (occupied_[x >> 6] >> (x & 63) & 1) return true;
-        }
-    return false;
-  }
-
-  template <class F>
-  void for_each(const Cells& c, F&& f) const {
-    for (int64_t i = c.lo[0]; i <= c.hi[0]; ++i)
-      for (int64_t j = c.lo[1]; j <= c.hi[1]; ++j)
-        for (int64_t k = c.lo[2]; k <= c.hi[2]; ++k) {
-          const uint64_t kk = key(i, j, k);
-          for (size_t s = slot(kk);; s = (s + 1) & (cap_ - 1)) {
-            const int64_t run = table_[s];
-            if (run < 0) break;
-            if (run_key_[run] != kk) continue;
-            for (size_t e = run_begin_[run]; e < run_begin_[run + 1]; ++e) f(entries_[e].ref, i, j, k);
-            break;
-          }
-        }
-  }
-  const std::vector<uint32_t>& large() const { return large_; }
-
- private:
-  struct Entry {
-    uint64_t key;
-    uint32_t ref;
-  };
-  size_t slot(uint64_t k) const { return static_cast<size_t>((k ^ (k >> 29)) * 0xBF58476D1CE4E5B9ull >> 20) & (cap_ - 1); }
-  Vec3 origin_;
-  double inv_h_;
-  std::vector<Entry> entries_;
-  std::vector<uint32_t> large_;
-  std::vector<size_t> run_begin_;
-  std::vector<uint64_t> run_key_;
-  std::vector<int64_t> table_;
-  size_t cap_ = 16;
-  std::vector<uint64_t> occupied_;
-};
 
 const Vec3& base_of(const Tow& m, const MovedVertices& mv, int32_t v) {
   if (mv.slot.empty() || mv.slot[v] < 0) return m.vertices[v];
@@ -152,7 +47,7 @@ std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, con
     for (int k = 0; k < 3; ++k) all.lo[k] = std::min(all.lo[k], qbox[r].lo[k]), all.hi[k] = std::max(all.hi[k], qbox[r].hi[k]);
   }
   const double h = std::max(2.0 * extent / static_cast<double>(query.size()), 1e-300);
-  Grid grid(Vec3(all.lo[0], all.lo[1], all.lo[2]), h);
+  detail::CellGrid grid(Vec3(all.lo[0], all.lo[1], all.lo[2]), h);
   for (size_t r = 0; r < query.size(); ++r) grid.add(static_cast<uint32_t>(r), qbox[r]);
   grid.build();
 
@@ -206,8 +101,8 @@ std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, con
         const TriBox ba = detail::tri_box(a.vertices.data(), a.triangles[f]);
         for (uint32_t r : grid.large()) test(f, ba, r);
         if (!detail::overlap(ba, all)) continue;
-        const Grid::Cells c = grid.cells(ba);
-        if (c.n > Grid::kMaxCells) {
+        const detail::CellGrid::Cells c = grid.cells(ba);
+        if (c.n > detail::CellGrid::kMaxCells) {
           for (size_t r = 0; r < query.size(); ++r) test(f, ba, static_cast<uint32_t>(r));
           continue;
         }
