@@ -18,6 +18,21 @@
 
 namespace rve::test {
 
+// The unit corner tetrahedron, outward: face 0 {0,2,1} is z = 0, face 1
+// {0,1,3} is y = 0, face 2 {0,3,2} is x = 0, face 3 {1,2,3} is x + y + z = 1.
+inline Tow tetra() {
+  Tow t;
+  t.name = "tet";
+  t.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  t.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  return t;
+}
+
+// Curve points on a vertex, an edge and a face of t.
+inline EmbedPoint vertex_point(const Tow& t, int32_t v) { return {Simplex::vertex(v), t.vertices[v]}; }
+inline EmbedPoint edge_point(int32_t u, int32_t v, const Vec3& x) { return {Simplex::edge(u, v), x}; }
+inline EmbedPoint face_point(int32_t f, const Vec3& x) { return {Simplex::face(f), x}; }
+
 // Sum of triangle areas (|cross| / 2, in 3D).
 double surface_area(const Tow& tow);
 // Signed volume of a closed surface (divergence theorem, about the origin of

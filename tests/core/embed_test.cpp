@@ -18,19 +18,10 @@
 namespace rve {
 namespace {
 
-// The unit corner tetrahedron, outward: face 0 {0,2,1} is z = 0, face 1
-// {0,1,3} is y = 0, face 2 {0,3,2} is x = 0, face 3 {1,2,3} is x + y + z = 1.
-Tow tetra() {
-  Tow t;
-  t.name = "tet";
-  t.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-  t.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
-  return t;
-}
-
-EmbedPoint vertex_point(const Tow& t, int32_t v) { return {Simplex::vertex(v), t.vertices[v]}; }
-EmbedPoint edge_point(int32_t u, int32_t v, const Vec3& x) { return {Simplex::edge(u, v), x}; }
-EmbedPoint face_point(int32_t f, const Vec3& x) { return {Simplex::face(f), x}; }
+using test::edge_point;
+using test::face_point;
+using test::tetra;
+using test::vertex_point;
 
 // Embeds twice (fresh workspace, then a reused one that has seen another
 // input first) and checks the bytes agree and every invariant holds.

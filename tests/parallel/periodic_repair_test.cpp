@@ -40,18 +40,8 @@ Rve plain_with_copies(int yarns) {
   return generate_rve(p);
 }
 
-struct Outcome {
-  DetectResult det;
-  RepairResult rep;
-};
-
-Outcome run(const std::vector<Tow>& tows, int threads) {
-  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
-  Outcome r;
-  r.det = detect(tows);
-  r.rep = repair(tows, r.det);
-  return r;
-}
+using test_compare::Outcome;
+Outcome run(const std::vector<Tow>& tows, int threads) { return test_compare::detect_and_repair(tows, threads); }
 
 using Bits = std::array<uint64_t, 3>;
 Bits bits_of(const Vec3& p) {

@@ -1,5 +1,6 @@
 // Field-by-field equality of detection and repair results (doubles bit for
-// bit), for the serialization and distributed tests. Timings are not
+// bit), for the serialization, distributed and thread-count tests, and the
+// detect-then-repair run they compare. Timings are not
 // compared. Each returns a gtest AssertionResult naming the first field that
 // differs.
 #pragma once
@@ -8,12 +9,28 @@
 #include "parallel/repair.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <cstring>
 #include <string>
 #include <vector>
 
 namespace rve::parallel::test_compare {
+
+// detect() then repair() with their defaults at `threads` threads: what the
+// tests compare between thread counts.
+struct Outcome {
+  DetectResult det;
+  RepairResult rep;
+};
+
+inline Outcome detect_and_repair(const std::vector<Tow>& tows, int threads) {
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+  Outcome r;
+  r.det = detect(tows);
+  r.rep = repair(tows, r.det);
+  return r;
+}
 
 inline bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
 

@@ -35,18 +35,8 @@ Bits bits_of(const Vec3& p) {
   return b;
 }
 
-struct Outcome {
-  DetectResult det;
-  RepairResult rep;
-};
-
-Outcome run(const std::vector<Tow>& tows, int threads) {
-  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
-  Outcome r;
-  r.det = detect(tows);
-  r.rep = repair(tows, r.det);
-  return r;
-}
+using test_compare::Outcome;
+Outcome run(const std::vector<Tow>& tows, int threads) { return test_compare::detect_and_repair(tows, threads); }
 
 std::vector<int32_t> usable_pairs(const DetectResult& det) {
   std::vector<int32_t> u;
