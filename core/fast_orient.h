@@ -56,6 +56,13 @@ class OrientPlane {
   // The sign of orient3d(a, b, c, d) (core/predicates.h), exact.
   int side(const Vec3& d) const {
     double u[3];
+    const int s = filtered_side(d, u);
+    return s != 0 ? s : slow_side(d, u);
+  }
+
+  // The sign when the floating-point filter certifies it, else 0 (unknown,
+  // not "on the plane"). u receives d - a.
+  int filtered_side(const Vec3& d, double u[3]) const {
     for (int k = 0; k < 3; ++k) u[k] = d[k] - (*a_)[k];
     const double det = u[0] * m_[0] + u[1] * m_[1] + u[2] * m_[2];
     const double bound = fast_orient_detail::kO3dBound *
@@ -64,8 +71,11 @@ class OrientPlane {
       if (det > bound) return 1;
       if (-det > bound) return -1;
     }
-    return slow_side(d, u);
+    return 0;
   }
+
+  // The floating-point normal (b - a) x (c - a), as the filter uses it.
+  const double* normal() const { return m_; }
 
  private:
   int slow_side(const Vec3& d, const double u[3]) const;

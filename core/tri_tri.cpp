@@ -271,31 +271,18 @@ bool separated_2d(const TriRef& t, const TriRef& o, int i, int j) {
 }  // namespace
 
 bool certainly_disjoint(const TriRef& a, const TriRef& b) {
-  // Plane of a, with the filter of OrientPlane::side (certified signs only).
-  const Vec3& a0 = *a.p[0];
-  double v[3], w[3], m[3], perm[3];
-  for (int k = 0; k < 3; ++k) v[k] = (*a.p[1])[k] - a0[k], w[k] = (*a.p[2])[k] - a0[k];
-  const double p1 = v[1] * w[2], p2 = v[2] * w[1];
-  const double q1 = v[2] * w[0], q2 = v[0] * w[2];
-  const double r1 = v[0] * w[1], r2 = v[1] * w[0];
-  m[0] = p1 - p2, m[1] = q1 - q2, m[2] = r1 - r2;
-  perm[0] = std::abs(p1) + std::abs(p2);
-  perm[1] = std::abs(q1) + std::abs(q2);
-  perm[2] = std::abs(r1) + std::abs(r2);
+  // Plane of a, with OrientPlane's filter (certified signs only).
+  const OrientPlane plane(*a.p[0], *a.p[1], *a.p[2]);
   int first = 0;
   bool one_side = true;
   for (int c = 0; c < 3 && one_side; ++c) {
     double u[3];
-    for (int k = 0; k < 3; ++k) u[k] = (*b.p[c])[k] - a0[k];
-    const double det = u[0] * m[0] + u[1] * m[1] + u[2] * m[2];
-    const double bound = fast_orient_detail::kO3dBound *
-                         (std::abs(u[0]) * perm[0] + std::abs(u[1]) * perm[1] + std::abs(u[2]) * perm[2]);
-    int s = 0;
-    if (bound >= fast_orient_detail::kMinBound) s = det > bound ? 1 : (-det > bound ? -1 : 0);
+    const int s = plane.filtered_side(*b.p[c], u);
     if (s == 0 || (c > 0 && s != first)) one_side = false;
     first = s;
   }
   if (one_side) return true;
+  const double* m = plane.normal();
   // Projection dropping the dominant axis of a's (float) normal: any axis is
   // sound, this one keeps nearly coplanar neighbours well separated.
   const double ax = std::abs(m[0]), ay = std::abs(m[1]), az = std::abs(m[2]);
