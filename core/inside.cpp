@@ -1,4 +1,5 @@
 #include "core/inside.h"
+#include "core/morton.h"
 
 #include "core/predicates.h"
 
@@ -222,16 +223,6 @@ RayResult cast(const Tow& tow, const TriangleTree& tree, const Vec3& p, const Ve
     }
   }
   return result;
-}
-
-// Spreads the low 10 bits of x to every third bit.
-uint32_t spread3(uint32_t x) {
-  x &= 0x3ff;
-  x = (x | (x << 16)) & 0x030000ff;
-  x = (x | (x << 8)) & 0x0300f00f;
-  x = (x | (x << 4)) & 0x030c30c3;
-  x = (x | (x << 2)) & 0x09249249;
-  return x;
 }
 
 // Triangle indices sorted by the Morton code of their centroids in the box of

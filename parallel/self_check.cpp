@@ -1,5 +1,7 @@
 #include "parallel/self_check.h"
 
+#include "core/morton.h"
+
 #include "parallel/tow_bvh.h"
 
 #include <tbb/enumerable_thread_specific.h>
@@ -48,16 +50,6 @@ using Node = TowTree::Node;  // here begin, end index the sorted triangles
 inline bool overlap(const Node& a, const Node& b) {
   return a.lo[0] <= b.hi[0] && b.lo[0] <= a.hi[0] && a.lo[1] <= b.hi[1] && b.lo[1] <= a.hi[1] &&
          a.lo[2] <= b.hi[2] && b.lo[2] <= a.hi[2];
-}
-
-// Spreads the low 10 bits of x to every third bit.
-inline uint32_t spread3(uint32_t x) {
-  x &= 0x3ff;
-  x = (x | (x << 16)) & 0x030000ff;
-  x = (x | (x << 8)) & 0x0300f00f;
-  x = (x | (x << 4)) & 0x030c30c3;
-  x = (x | (x << 2)) & 0x09249249;
-  return x;
 }
 
 // One thread's buffers, reused from tow to tow.
