@@ -339,14 +339,7 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   const double dv = (vol6(pu, pu, py, px) + vol6(pu, py, pw, px) - vol6(pu, pu, pw, px) - vol6(pu, pw, pu, py)) / 6.0;
   if (!within_budget(dv)) return false;
   vol_used_ += std::abs(dv);
-  f_[t1] = {u, y, x};
-  f_[t2] = {y, w, x};
-  remove_inc(w, t1);
-  push_inc(y, t1);
-  remove_inc(u, t2);
-  push_inc(x, t2);
-  changed_[t1] = changed_[t2] = 1;
-  ++stats_.flips;
+  apply_flip(t1, t2, u, w, x, y);
   for (uint64_t e : {edge_key(u, y), edge_key(y, w), edge_key(w, x), edge_key(x, u)}) queue.push_back(e);
   return true;
 }

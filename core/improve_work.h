@@ -184,6 +184,19 @@ class MeshImprover::Work {
   std::span<int32_t> inc(int32_t v) { return inc_[slot_[v]]; }
   void push_inc(int32_t v, int32_t t) { inc_.push(slot_[v], t); }
   void remove_inc(int32_t v, int32_t t) { inc_.remove(slot_[v], t); }
+  // Flips edge (u, w) of triangles t1 = (u, w, x), t2 = (w, u, y) into
+  // t1 = (u, y, x), t2 = (y, w, x): triangles, incidences, changed flags and
+  // the flip count (the callers check the flip first).
+  void apply_flip(int32_t t1, int32_t t2, int32_t u, int32_t w, int32_t x, int32_t y) {
+    f_[t1] = {u, y, x};
+    f_[t2] = {y, w, x};
+    remove_inc(w, t1);
+    push_inc(y, t1);
+    remove_inc(u, t2);
+    push_inc(x, t2);
+    changed_[t1] = changed_[t2] = 1;
+    ++stats_.flips;
+  }
   Vec3 parent_normal(int32_t t) const {
     const Tow& src = *in_.input;
     const Tri& p = src.triangles[parent_[t]];

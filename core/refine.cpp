@@ -181,14 +181,7 @@ void MeshImprover::Work::delaunay_flips(int32_t s, const Plane& pl, std::vector<
     // (u, w, s), (w, u, y) -> (u, y, s), (y, w, s).
     touch(t1);
     touch(t2);
-    f_[t1] = {u, y, s};
-    f_[t2] = {y, w, s};
-    remove_inc(w, t1);
-    push_inc(y, t1);
-    remove_inc(u, t2);
-    push_inc(s, t2);
-    changed_[t1] = changed_[t2] = 1;
-    ++stats_.flips;
+    apply_flip(t1, t2, u, w, s, y);
     stack.push_back(edge_key(u, y));
     stack.push_back(edge_key(y, w));
   }
