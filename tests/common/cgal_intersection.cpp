@@ -1,4 +1,5 @@
 #include "cgal_intersection.h"
+#include "cgal_surface_mesh.h"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/intersection.h>
@@ -17,29 +18,6 @@ using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Point = Kernel::Point_3;
 using Mesh = CGAL::Surface_mesh<Point>;
 
-// Copies `t` into a Surface_mesh; returns a non-empty message when it cannot.
-std::string to_surface_mesh(const Tow& t, Mesh& m) {
-  const int64_t nv = static_cast<int64_t>(t.vertices.size());
-  std::vector<Mesh::Vertex_index> vi;
-  vi.reserve(t.vertices.size());
-  m.reserve(static_cast<Mesh::size_type>(nv), static_cast<Mesh::size_type>(3 * t.triangles.size()),
-            static_cast<Mesh::size_type>(t.triangles.size()));
-  for (const Vec3& p : t.vertices) vi.push_back(m.add_vertex(Point(p.x(), p.y(), p.z())));
-  for (size_t f = 0; f < t.triangles.size(); ++f) {
-    const Tri& tri = t.triangles[f];
-    const std::string where = "tow '" + t.name + "': triangle " + std::to_string(f);
-    for (int32_t v : tri) {
-      if (v < 0 || v >= nv) return where + ": vertex index out of range";
-    }
-    if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) {
-      return where + ": repeated vertex index";
-    }
-    if (m.add_face(vi[tri[0]], vi[tri[1]], vi[tri[2]]) == Mesh::null_face()) {
-      return where + ": not addable to a Surface_mesh (non-manifold or misoriented)";
-    }
-  }
-  return {};
-}
 
 // Union-find with path halving; small sets only.
 struct DisjointSets {

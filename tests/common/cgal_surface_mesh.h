@@ -20,6 +20,8 @@ std::string to_surface_mesh(const Tow& t, Mesh& m) {
   const auto nv = static_cast<int64_t>(t.vertices.size());
   std::vector<typename Mesh::Vertex_index> vi;
   vi.reserve(t.vertices.size());
+  using Size = typename Mesh::size_type;
+  m.reserve(static_cast<Size>(nv), static_cast<Size>(3 * t.triangles.size()), static_cast<Size>(t.triangles.size()));
   for (const Vec3& p : t.vertices) vi.push_back(m.add_vertex(Point(p.x(), p.y(), p.z())));
   for (size_t f = 0; f < t.triangles.size(); ++f) {
     const Tri& tri = t.triangles[f];
