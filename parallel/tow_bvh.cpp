@@ -182,11 +182,6 @@ struct CollideJob {
   bool self;
 };
 
-TriRef tri_ref(const Vec3* v, const Tri* t, int32_t f) {
-  const Tri& x = t[f];
-  return TriRef{{&v[x[0]], &v[x[1]], &v[x[2]]}, {x[0], x[1], x[2]}, f};
-}
-
 // Called by Embree from several threads at once, in no fixed order. Nothing
 // may escape: an exception is recorded and rethrown after rtcCollide.
 void on_collide(void* user, RTCCollision* c, unsigned int n) noexcept {
@@ -315,36 +310,17 @@ void collide_trees(const Tow& ta, const TowTree& a, const Tow& tb, const TowTree
 
 }  // namespace
 
-void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>& trees,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
-  if (pairs.size() > std::numeric_limits<uint32_t>::max()) {
-    throw Error("more than 2^32-1 tow pairs to collide");
-  }
-  Collector collector;
-  std::vector<uint32_t> order;
-  const std::vector<size_t> tasks = plan_tasks(tows, pairs, order);
-  tbb::parallel_for(
-      tbb::blocked_range<size_t>(0, tasks.size() - 1, 1),
-      [&](const auto& r) {
-        ThreadHits& local = collector.local();
-        for (size_t t = r.begin(); t != r.end(); ++t) {
-          for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) {
-            const uint32_t p = order[k];
-            const auto [a, b] = pairs[p];
-            collide_trees(tows[a], trees[a], tows[b], trees[b], p, local);
-          }
-        }
-      },
-      tbb::simple_partitioner());
-  gather(collector, pairs, out);
-}
+namespace {
 
-void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
+// Runs each_pair(p, a, b, collector) for every pair, in planned tasks (most
+// triangles first, small pairs batched) on the TBB arena, then gathers the
+// hits into `out` (sorted; independent of the threads).
+template <class F>
+void collide_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& pairs, BroadPhaseResult& out,
+                     F&& each_pair) {
   if (pairs.size() > std::numeric_limits<uint32_t>::max()) {
     throw Error("more than 2^32-1 tow pairs to collide");
   }
-  RTCDevice device = embree::shared_device();
   Collector collector;
   std::vector<uint32_t> order;
   const std::vector<size_t> tasks = plan_tasks(tows, pairs, order);
@@ -354,31 +330,39 @@ void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::S
         for (size_t t = r.begin(); t != r.end(); ++t) {
           for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) {
             const uint32_t p = order[k];
-            const auto [a, b] = pairs[p];
-            const CollideJob job{&collector,
-                                 tows[a].vertices.data(),
-                                 tows[a].triangles.data(),
-                                 tows[b].vertices.data(),
-                                 tows[b].triangles.data(),
-                                 p,
-                                 a == b};
-            try {
-              // Isolated for the same reason as the builds (per-thread error codes).
-              tbb::this_task_arena::isolate([&] {
-                rtcCollide(scenes[a].get(), scenes[b].get(), on_collide,
-                           const_cast<CollideJob*>(&job));
-              });
-              embree::check(device, "rtcCollide",
-                            tow_context(tow_label(tows, a) + "' with tow '" + tow_label(tows, b)));
-            } catch (...) {
-              collector.error.record(p, std::current_exception());
-            }
+            each_pair(p, pairs[p].tow_a, pairs[p].tow_b, collector);
           }
         }
       },
       tbb::simple_partitioner());
   collector.error.rethrow_if_any();
   gather(collector, pairs, out);
+}
+
+}  // namespace
+
+void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>& trees,
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
+  collide_planned(tows, pairs, out, [&](uint32_t p, int32_t a, int32_t b, Collector& collector) {
+    collide_trees(tows[a], trees[a], tows[b], trees[b], p, collector.local());
+  });
+}
+
+void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
+  RTCDevice device = embree::shared_device();
+  collide_planned(tows, pairs, out, [&](uint32_t p, int32_t a, int32_t b, Collector& collector) {
+    const CollideJob job{&collector, tows[a].vertices.data(), tows[a].triangles.data(),
+                         tows[b].vertices.data(), tows[b].triangles.data(), p, a == b};
+    try {
+      // Isolated for the same reason as the builds (per-thread error codes).
+      tbb::this_task_arena::isolate(
+          [&] { rtcCollide(scenes[a].get(), scenes[b].get(), on_collide, const_cast<CollideJob*>(&job)); });
+      embree::check(device, "rtcCollide", tow_context(tow_label(tows, a) + "' with tow '" + tow_label(tows, b)));
+    } catch (...) {
+      collector.error.record(p, std::current_exception());
+    }
+  });
 }
 
 }  // namespace rve::parallel::detail
