@@ -196,6 +196,58 @@ double percentile_nearest_rank(std::span<double> values, int64_t num, int64_t de
   return values[k];
 }
 
+double angle_from_cot_deg(double cot) { return angle_deg(cot); }
+double cot_of_deg(double deg) { return cot_deg(deg); }
+
+std::vector<double> select_union_ranks(std::span<const std::span<const double>> parts,
+                                       std::span<const int64_t> ranks) {
+  int64_t n = 0;
+  for (const std::span<const double>& p : parts) n += static_cast<int64_t>(p.size());
+  for (const int64_t r : ranks) {
+    if (r < 0 || r >= n) throw Error("rank " + std::to_string(r) + " outside the " + std::to_string(n) + " values");
+  }
+  // The top 16 bits of each key first (one pass), then only the keys in the
+  // buckets the ranks fall in, refined by the lower digits.
+  std::vector<int64_t> top(kRadix, 0);
+  for (const std::span<const double>& p : parts) {
+    for (const double x : p) ++top[key_of(x) >> 48];
+  }
+  // The bucket of each rank and the rank within it; one gather pass for all.
+  std::vector<uint64_t> bucket(ranks.size());
+  std::vector<int64_t> rest(ranks.size());
+  std::vector<uint64_t> wanted;  // distinct buckets, ascending
+  for (size_t j = 0; j < ranks.size(); ++j) {
+    int64_t r = ranks[j];
+    uint64_t b = 0;
+    while (r >= top[b]) r -= top[b++];
+    bucket[j] = b, rest[j] = r;
+    wanted.push_back(b);
+  }
+  std::sort(wanted.begin(), wanted.end());
+  wanted.erase(std::unique(wanted.begin(), wanted.end()), wanted.end());
+  std::vector<int32_t> slot(kRadix, -1);
+  std::vector<std::vector<uint64_t>> keys(wanted.size());
+  for (size_t i = 0; i < wanted.size(); ++i) {
+    slot[wanted[i]] = static_cast<int32_t>(i);
+    keys[i].reserve(static_cast<size_t>(top[wanted[i]]));
+  }
+  for (const std::span<const double>& p : parts) {
+    for (const double x : p) {
+      const uint64_t k = key_of(x);
+      const int32_t s = slot[k >> 48];
+      if (s >= 0) keys[s].push_back(k);
+    }
+  }
+  std::vector<double> out(ranks.size());
+  std::vector<uint64_t> work;
+  std::vector<uint32_t> hist;
+  for (size_t j = 0; j < ranks.size(); ++j) {
+    work = keys[slot[bucket[j]]];
+    out[j] = value_of(refine(work, rest[j], hist));
+  }
+  return out;
+}
+
 double QualityMetrics::min_angle(int32_t f) const { return angle_deg(cot_min_[f]); }
 double QualityMetrics::max_angle(int32_t f) const { return angle_deg(cot_max_[f]); }
 double QualityMetrics::relative_area(int32_t f) const { return relative(area_[f], median_area_); }
@@ -235,6 +287,16 @@ void QualityMetrics::compute(const Tow& tow) {
   select_ranks<1>({area_.data()}, [](int64_t i) { return static_cast<int32_t>(i); },
                   static_cast<int64_t>(nf), {{{r, r, r}}}, top_, cand_, work_, hist_, out);
   median_area_ = out[0][0];
+}
+
+std::array<double, 2> QualityMetrics::extremes() const {
+  if (aspect_.empty()) return {0.0, 0.0};
+  double cot = -kInf, aspect = -kInf;
+  for (size_t f = 0; f < aspect_.size(); ++f) {
+    cot = std::max(cot, cot_min_[f]);
+    aspect = std::max(aspect, aspect_[f]);
+  }
+  return {angle_deg(cot), aspect};
 }
 
 QualitySummary QualityMetrics::summarize() {

@@ -79,6 +79,19 @@ int64_t nearest_rank(int64_t n, int64_t num, int64_t den);
 // The nearest-rank num/den percentile of `values` (reordered; not empty).
 double percentile_nearest_rank(std::span<double> values, int64_t num, int64_t den);
 
+// The values at 0-based ascending `ranks` of the multiset union of `parts`
+// (exact, by radix selection on the doubles' bits; the parts are neither
+// copied whole nor reordered). Precondition: every rank < the total size.
+std::vector<double> select_union_ranks(std::span<const std::span<const double>> parts,
+                                       std::span<const int64_t> ranks);
+
+// Angles from their cotangents, as QualityMetrics keeps them: the angle
+// descends as its cotangent ascends (+inf -> 0 degrees, -inf -> 180).
+double angle_from_cot_deg(double cot);
+// cot(deg), exact at 90; angle_from_cot_deg(c) < deg exactly when c > cot_of_deg(deg) up to rounding
+// at the edge itself.
+double cot_of_deg(double deg);
+
 struct MetricSummary {
   double min = 0, max = 0;
   double p50 = 0, p99 = 0, p999 = 0;  // nearest rank, see above
@@ -109,8 +122,17 @@ class QualityMetrics {
   double aspect(int32_t f) const { return aspect_[f]; }
   double min_angle(int32_t f) const;  // degrees
   double max_angle(int32_t f) const;  // degrees
+  // Cotangents of the smallest and largest angle (no trigonometry: compare
+  // them with cot_of_deg thresholds; angle_from_cot_deg converts).
+  double cot_min(int32_t f) const { return cot_min_[f]; }
+  double cot_max(int32_t f) const { return cot_max_[f]; }
   double area(int32_t f) const { return area_[f]; }
   double relative_area(int32_t f) const;
+
+  // The smallest angle (degrees; 0 for an empty tow) and the largest aspect
+  // over every triangle: summarize()'s min_angle.min and aspect.max, without
+  // the histograms and percentiles.
+  std::array<double, 2> extremes() const;
 
   // Summary over every triangle. Empty tow: all zero.
   QualitySummary summarize();

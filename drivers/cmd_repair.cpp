@@ -28,6 +28,7 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
 #include <chrono>
@@ -123,8 +124,14 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   progress.finish();
   if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
 
-  nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect});
+  // The report's quality figures read the output meshes only: without
+  // --resolve they are computed while the output is written (below); with
+  // it, here, of the repaired meshes before the resolution.
+  const bool resolving = a.resolve == "priority" || a.resolve == "split";
+  t0 = std::chrono::steady_clock::now();
+  nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect}, resolving);
   std::string table = repair_table(rve, det, rep);
+  io_s.report = since(t0);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
 
   // --resolve priority: every tow minus the tows that outrank it
@@ -132,7 +139,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // way back, so both tows give up about half (parallel/split_stage.h).
   io::RepairedRve out;
   int64_t resolve_failed = 0;
-  if (a.resolve == "priority" || a.resolve == "split") {
+  if (resolving) {
     t0 = std::chrono::steady_clock::now();
     const std::vector<std::string> order = split_commas(a.priority_order);
     std::vector<std::string> names;
@@ -233,12 +240,33 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     out.source_vertex.push_back(std::move(r.source_vertex));
   }
   out.constraints = std::move(rep.constraints);
-  out.report_json = untimed.dump();
-  as_output([&] {
-    io::H5WriteOptions wo;
-    wo.gzip_level = a.gzip;
-    io::write_repaired_hdf5(a.output, out, det.pairs, wo, protect);
-  });
+  // The quality figures as a task beside the write (HDF5 is written by this
+  // thread alone); /report, written last, waits for them.
+  std::vector<OutputView> views;
+  for (size_t t = 0; t < out.rve.tows.size(); ++t) {
+    views.push_back({&out.rve.tows[t], &out.parent_triangle[t], &out.source_vertex[t]});
+  }
+  nlohmann::json quality;
+  tbb::task_group figures;
+  if (!resolving) figures.run([&] { quality = repair_quality_json(rve, views, a.max_aspect); });
+  double waited = 0;
+  auto late_report = [&] {
+    const auto w0 = std::chrono::steady_clock::now();
+    figures.wait();
+    if (!resolving) add_quality_json(untimed, std::move(quality));
+    waited = since(w0);
+    return untimed.dump();
+  };
+  try {
+    as_output([&] {
+      io::H5WriteOptions wo;
+      wo.gzip_level = a.gzip;
+      io::write_repaired_hdf5(a.output, out, det.pairs, wo, protect, late_report);
+    });
+  } catch (...) {
+    figures.wait();  // the task reads `out`: it ends before `out` goes
+    throw;
+  }
   if (!a.export_dir.empty()) {
     const auto format = io::format_from_extension("x." + a.export_format);
     as_output([&] {
@@ -256,7 +284,9 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       }
     });
   }
-  io_s.write = since(t0);
+  io_s.write = since(t0) - waited;
+  io_s.report += waited;
+  spdlog::debug("report figures: {:.3f} s not overlapping the write", io_s.report);
 
   if (!a.json.empty()) {
     nlohmann::json j = with_timings(untimed, det, rep, io_s);

@@ -4,6 +4,7 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,40 +14,58 @@ namespace rve::cli {
 
 namespace {
 
-int bin_of(const std::array<double, 10>& edges, double x) {
-  // Bin i holds edges[i] <= x < edges[i + 1]; the ends are open (core/quality.h).
-  int i = static_cast<int>(std::upper_bound(edges.begin() + 1, edges.end() - 1, x) - edges.begin()) - 1;
-  return std::clamp(i, 0, kNumBins - 1);
-}
-
 nlohmann::json finite_or_null(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
 
-}  // namespace
+// Bin i holds edges[i] <= x < edges[i + 1]; the ends are open (core/quality.h).
+int bin_of(const std::array<double, 10>& edges, double x) {
+  int b = 0;
+  for (int i = 1; i < kNumBins; ++i) b += x >= edges[i];
+  return b;
+}
 
-namespace {
+// The angle thresholds as cotangents, so that no triangle needs trigonometry
+// (an angle is below a threshold when its cotangent is above the threshold's).
+struct CotEdges {
+  std::array<double, 10> min_angle{};  // cot of kMinAngleBinEdges[1 .. 8]
+  std::array<double, 2> below{};       // cot of kMinAngleThresholds
+  CotEdges() {
+    for (int i = 1; i < kNumBins; ++i) min_angle[i] = cot_of_deg(kMinAngleBinEdges[i]);
+    for (int k = 0; k < 2; ++k) below[k] = cot_of_deg(kMinAngleThresholds[k]);
+  }
+  int min_angle_bin(double cot) const {
+    int b = 0;
+    for (int i = 1; i < kNumBins; ++i) b += cot <= min_angle[i];
+    return b;
+  }
+};
+const CotEdges& cot_edges() {
+  static const CotEdges e;
+  return e;
+}
 
 // What one tow adds to an RveQuality (merged in tow order, so the figures do
 // not depend on the threads; the percentiles are values of the multiset).
 struct Part {
   RveQuality q;
   std::vector<double> aspects;
-  double min_angle = 180, max_angle = 0, max_aspect = 0;
+  double cot_of_min = -kInf, cot_of_max = kInf, max_aspect = 0;  // of the smallest and largest angle
 };
 
 void add(Part& p, const QualityMetrics& m, int32_t f) {
-  const double a = m.aspect(f), lo = m.min_angle(f), hi = m.max_angle(f);
+  const CotEdges& e = cot_edges();
+  const double a = m.aspect(f), lo = m.cot_min(f), hi = m.cot_max(f);
   ++p.q.triangles;
   if (std::isinf(a)) ++p.q.degenerate;
   p.aspects.push_back(a);
-  p.min_angle = std::min(p.min_angle, lo);
-  p.max_angle = std::max(p.max_angle, hi);
+  p.cot_of_min = std::max(p.cot_of_min, lo);
+  p.cot_of_max = std::min(p.cot_of_max, hi);
   p.max_aspect = std::max(p.max_aspect, a);
   for (int k = 0; k < 3; ++k) p.q.aspect_above[k] += a > kAspectThresholds[k];
-  for (int k = 0; k < 2; ++k) p.q.min_angle_below[k] += lo < kMinAngleThresholds[k];
+  for (int k = 0; k < 2; ++k) p.q.min_angle_below[k] += lo > e.below[k];
   ++p.q.aspect_histogram[bin_of(kAspectBinEdges, a)];
-  ++p.q.min_angle_histogram[bin_of(kMinAngleBinEdges, lo)];
+  ++p.q.min_angle_histogram[e.min_angle_bin(lo)];
 }
 
 Part new_part() {
@@ -58,9 +77,7 @@ Part new_part() {
 
 RveQuality merge(std::vector<Part>& parts) {
   Part all = new_part();
-  size_t n = 0;
-  for (const Part& p : parts) n += p.aspects.size();
-  all.aspects.reserve(n);
+  std::vector<std::span<const double>> aspects;
   for (Part& p : parts) {
     all.q.triangles += p.q.triangles;
     all.q.degenerate += p.q.degenerate;
@@ -70,20 +87,23 @@ RveQuality merge(std::vector<Part>& parts) {
       all.q.aspect_histogram[b] += p.q.aspect_histogram[b];
       all.q.min_angle_histogram[b] += p.q.min_angle_histogram[b];
     }
-    all.min_angle = std::min(all.min_angle, p.min_angle);
-    all.max_angle = std::max(all.max_angle, p.max_angle);
+    all.cot_of_min = std::max(all.cot_of_min, p.cot_of_min);
+    all.cot_of_max = std::min(all.cot_of_max, p.cot_of_max);
     all.max_aspect = std::max(all.max_aspect, p.max_aspect);
-    all.aspects.insert(all.aspects.end(), p.aspects.begin(), p.aspects.end());
-    std::vector<double>().swap(p.aspects);
+    aspects.emplace_back(p.aspects);
   }
   RveQuality q = std::move(all.q);
   if (q.triangles == 0) return q;
-  q.min_angle_deg = all.min_angle;
-  q.max_angle_deg = all.max_angle;
+  q.min_angle_deg = angle_from_cot_deg(all.cot_of_min);
+  q.max_angle_deg = angle_from_cot_deg(all.cot_of_max);
   q.max_aspect_ratio = all.max_aspect;
-  q.p50_aspect_ratio = percentile_nearest_rank(all.aspects, 1, 2);
-  q.p99_aspect_ratio = percentile_nearest_rank(all.aspects, 99, 100);
-  q.p999_aspect_ratio = percentile_nearest_rank(all.aspects, 999, 1000);
+  const int64_t n = q.triangles;
+  const int64_t ranks[3] = {nearest_rank(n, 1, 2) - 1, nearest_rank(n, 99, 100) - 1, nearest_rank(n, 999, 1000) - 1};
+  const std::vector<double> v = select_union_ranks(aspects, ranks);
+  q.p50_aspect_ratio = v[0];
+  q.p99_aspect_ratio = v[1];
+  q.p999_aspect_ratio = v[2];
+  for (Part& p : parts) std::vector<double>().swap(p.aspects);
   return q;
 }
 
@@ -105,7 +125,7 @@ RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<st
 }
 
 RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
-                             const std::vector<std::vector<int32_t>>& parent,
+                             const std::vector<const std::vector<int32_t>*>& parent,
                              const std::vector<std::vector<char>>& ring, double max_aspect) {
   const size_t nt = tows_out.size();
   std::vector<Part> in(nt), out(nt), near(nt);
@@ -116,21 +136,23 @@ RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<
     auto& [mi, mo] = metrics.local();
     if (!tows_in[t].triangles.empty()) {
       mi.compute(tows_in[t]);
+      in[t].aspects.reserve(mi.size());
       for (int32_t f = 0; f < mi.size(); ++f) add(in[t], mi, f);
     }
     if (tows_out[t]->triangles.empty()) return;
     mo.compute(*tows_out[t]);
+    out[t].aspects.reserve(mo.size());
+    const double cot5 = cot_edges().below[0];  // under 5 degrees: a cotangent above cot5
     for (int32_t f = 0; f < mo.size(); ++f) {
       add(out[t], mo, f);
       if (ring[t][f]) add(near[t], mo, f);
-      fresh[t] += mo.min_angle(f) < 5 && mi.min_angle(parent[t][f]) >= 5;
+      fresh[t] += mo.cot_min(f) > cot5 && mi.cot_min((*parent[t])[f]) <= cot5;
       above[t] += mo.aspect(f) > max_aspect;
     }
   });
   RepairQuality r;
-  r.input = merge(in);
-  r.output = merge(out);
-  r.output_ring = merge(near);
+  tbb::parallel_invoke([&] { r.input = merge(in); }, [&] { r.output = merge(out); },
+                       [&] { r.output_ring = merge(near); });
   for (size_t t = 0; t < nt; ++t) r.new_min_angle_below_5 += fresh[t], r.triangles_above_max_aspect += above[t];
   return r;
 }

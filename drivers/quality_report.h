@@ -44,7 +44,7 @@ struct RepairQuality {
 
 // ring: #tows flags of #triangles each (of the output).
 RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
-                             const std::vector<std::vector<int32_t>>& parent,
+                             const std::vector<const std::vector<int32_t>*>& parent,
                              const std::vector<std::vector<char>>& ring, double max_aspect);
 
 nlohmann::json quality_json(const RveQuality& q);

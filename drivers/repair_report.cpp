@@ -37,24 +37,31 @@ nlohmann::json improvement_json(const parallel::ImproveStageReport& r) {
           {"curve_deviation", r.curve_deviation}};
 }
 
-nlohmann::json repair_quality_json(const Rve& input, const parallel::RepairResult& rep, double max_aspect) {
+std::vector<OutputView> output_views(const parallel::RepairResult& rep) {
+  std::vector<OutputView> v;
+  v.reserve(rep.tows.size());
+  for (const parallel::TowRepair& r : rep.tows) v.push_back({&r.mesh, &r.parent_triangle, &r.source_vertex});
+  return v;
+}
+
+nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputView>& views, double max_aspect) {
   using nlohmann::json;
-  const size_t nt = rep.tows.size();
+  const size_t nt = views.size();
   std::vector<const Tow*> out(nt);
-  std::vector<std::vector<int32_t>> parent(nt);
+  std::vector<const std::vector<int32_t>*> parent(nt);
   std::vector<std::vector<char>> ring(nt);
   tbb::parallel_for(size_t(0), nt, [&](size_t t) {
-    const parallel::TowRepair& r = rep.tows[t];
-    out[t] = &r.mesh;
+    const OutputView& r = views[t];
+    out[t] = r.mesh;
     parent[t] = r.parent_triangle;
     // The ring: output triangles at a new (curve) vertex.
-    std::vector<char> is_new(r.mesh.vertices.size(), 0);
-    for (size_t v = 0; v < is_new.size(); ++v) {
-      is_new[v] = r.source_vertex.empty() ? v >= input.tows[t].vertices.size() : r.source_vertex[v] < 0;
-    }
-    ring[t].resize(r.mesh.triangles.size());
+    const std::vector<int32_t>& sv = *r.source_vertex;
+    const size_t input_nv = input.tows[t].vertices.size();
+    std::vector<char> is_new(r.mesh->vertices.size(), 0);
+    for (size_t v = 0; v < is_new.size(); ++v) is_new[v] = sv.empty() ? v >= input_nv : sv[v] < 0;
+    ring[t].resize(r.mesh->triangles.size());
     for (size_t f = 0; f < ring[t].size(); ++f) {
-      const Tri& tri = r.mesh.triangles[f];
+      const Tri& tri = r.mesh->triangles[f];
       ring[t][f] = is_new[tri[0]] || is_new[tri[1]] || is_new[tri[2]];
     }
   });
@@ -68,8 +75,15 @@ nlohmann::json repair_quality_json(const Rve& input, const parallel::RepairResul
   return j;
 }
 
+void add_quality_json(nlohmann::json& j, nlohmann::json quality) {
+  j["p99_aspect_ratio"] = quality["output"]["p99_aspect_ratio"];
+  j["new_min_angle_below_5"] = quality["new_min_angle_below_5"];
+  j["quality"] = std::move(quality);
+}
+
 nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
-                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt) {
+                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt,
+                                   bool with_quality) {
   using nlohmann::json;
   json j = detect_json(input, det, 0.0);
   j.erase("timings_s");
@@ -118,9 +132,7 @@ nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResul
   }();
   j["quality_mode"] = qopt.mode;
   if (qopt.mode != "none") j["improvement"] = improvement_json(rep.improvement);
-  j["quality"] = repair_quality_json(input, rep, qopt.max_aspect);
-  j["p99_aspect_ratio"] = j["quality"]["output"]["p99_aspect_ratio"];
-  j["new_min_angle_below_5"] = j["quality"]["new_min_angle_below_5"];
+  if (with_quality) add_quality_json(j, repair_quality_json(input, output_views(rep), qopt.max_aspect));
   j["tows_repair"] = tows;
   j["skipped_repair_pairs"] = skipped;
   return j;
@@ -147,8 +159,9 @@ nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
                     {"repair_quality", r.quality},
                     {"repair", r.total},
                     {"resolve", io.resolve},
+                    {"report", io.report},
                     {"write", io.write},
-                    {"total", io.read + d.total + r.total + io.resolve + io.write}};
+                    {"total", io.read + d.total + r.total + io.resolve + io.report + io.write}};
   return j;
 }
 

@@ -17,6 +17,8 @@ struct RepairStageSeconds {
   double read = 0;   // reading the inputs
   double write = 0;  // HDF5 (and exports)
   double resolve = 0;  // the resolve stage (0 without --resolve)
+  double report = 0;   // the report (quality figures of the input and output, the table), where it did not
+                       // overlap the write
 };
 
 // What the quality part of the report says beside the figures.
@@ -36,8 +38,28 @@ struct QualityReportOptions {
 // message, counts, quality) and skipped_repair_pairs[...]. Non-finite figures become null.
 // It holds no timings, so it depends neither on run time nor on the thread
 // count: the HDF5 file stores it as it is.
+// With with_quality false the three quality keys are left out: add them with
+// add_quality_json (so that the figures can be computed while the output is
+// written).
 nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
-                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt = {});
+                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt = {},
+                                   bool with_quality = true);
+
+// The output meshes a quality report reads, per tow: the mesh, its
+// parent_triangle and source_vertex (TowRepair's fields; empty source_vertex:
+// the input vertices first, then the new ones). Views: nothing is copied.
+struct OutputView {
+  const Tow* mesh = nullptr;
+  const std::vector<int32_t>* parent_triangle = nullptr;
+  const std::vector<int32_t>* source_vertex = nullptr;
+};
+std::vector<OutputView> output_views(const parallel::RepairResult& rep);
+
+// The "quality" object of the report (input, output, the ring of output
+// triangles at a new vertex, new_min_angle_below_5, ...); tows as parallel tasks.
+nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputView>& out, double max_aspect);
+// Adds quality (from repair_quality_json) to a report made with with_quality false.
+void add_quality_json(nlohmann::json& untimed, nlohmann::json quality);
 
 // `untimed` with timings_s added: read, the detection stages (bvh, broad,
 // self, narrow, curves, depth, detect), repair_gather, repair_embed,

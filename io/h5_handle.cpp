@@ -21,6 +21,10 @@ using h5::Handle;
 using h5::TypeClass;
 using Kind = h5::Handle::Kind;
 
+// Uncompressed datasets up to this size are compact (stored in their object
+// header, whose limit is 64 KiB in all).
+constexpr uint64_t kCompactBytes = 16 * 1024;
+
 // Switches off HDF5's printing of its error stack (the stack is still kept,
 // and reason() reads it). Called before any other HDF5 call of this module.
 void quiet_hdf5() {
@@ -294,7 +298,16 @@ void H5File::write_dataset(const std::string& path, const T* data, uint64_t rows
   Handle space = own(H5Screate_simple(rank, dims, nullptr), Kind::kDataspace, path_,
                      "cannot create the dataspace of " + what);
   Handle dcpl = untimed_plist(H5P_DATASET_CREATE, path_);
-  if (rows > 0) {
+  const uint64_t bytes = rows * std::max<uint64_t>(cols, 1) * sizeof(T);
+  if (rows > 0 && options.gzip_level == 0) {
+    // Uncompressed: no chunk index to build. A small dataset lives in its
+    // object header (compact: one metadata write instead of a B-tree and a
+    // raw-data block), a large one in one contiguous block.
+    check(H5Pset_layout(dcpl.get(), bytes <= kCompactBytes ? H5D_COMPACT : H5D_CONTIGUOUS), path_,
+          "cannot set the layout of " + what);
+    check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), path_,
+          "cannot set the fill time of " + what);
+  } else if (rows > 0) {
     const hsize_t chunk[2] = {std::min<hsize_t>(options.chunk_rows, rows), cols};
     check(H5Pset_chunk(dcpl.get(), rank, chunk), path_, "cannot set the chunks of " + what);
     // Every chunk is written in full, so fill values would only cost time.

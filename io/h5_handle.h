@@ -86,7 +86,7 @@ struct DataInfo {
 
 // How a dataset is laid out in the file.
 struct DatasetOptions {
-  uint64_t chunk_rows = 65536;  // rows per chunk (clamped to [1, rows]); > 0
+  uint64_t chunk_rows = 65536;  // rows per chunk (clamped to [1, rows]) of a deflated dataset; > 0
   int gzip_level = 0;           // 0: no compression; 1..9: deflate level
 };
 
@@ -116,10 +116,11 @@ class H5File {
   void create_group(const std::string& path);
 
   // Writes `data` (rows by cols, row-major) as a new dataset at `path`; its
-  // group must exist. cols == 0 makes a 1-D dataset of `rows` elements. A
-  // dataset with rows > 0 is chunked (chunk = min(chunk_rows, rows) rows) and
-  // deflated if gzip_level > 0; an empty one is contiguous. `data` may be null
-  // when rows == 0.
+  // group must exist. cols == 0 makes a 1-D dataset of `rows` elements. With
+  // gzip_level > 0 a dataset with rows > 0 is chunked (chunk = min(chunk_rows,
+  // rows) rows) and deflated; uncompressed, one of up to 16 KiB is compact
+  // (kept in its object header) and a larger one contiguous; an empty one is
+  // contiguous. `data` may be null when rows == 0.
   template <h5::Scalar T>
   void write_dataset(const std::string& path, const T* data, uint64_t rows, uint64_t cols,
                      const DatasetOptions& options = {});

@@ -32,9 +32,9 @@
 //     vertices              float64 dataset, N x 3 (x, y, z per row)
 //     triangles             int32 dataset, M x 3, 0-based rows of `vertices`,
 //                           counter-clockwise seen from outside
-//   Both datasets are chunked by rows (chunk = min(chunk_rows, rows) x 3,
-//   default 65536 rows) and optionally deflated; when empty (0 rows) they are
-//   contiguous. Every coordinate is finite and every index is in [0, N).
+//   Uncompressed (the default), both datasets are contiguous (compact up to
+//   16 KiB); deflated, they are chunked by rows (chunk = min(chunk_rows,
+//   rows) x 3, default 65536 rows); when empty (0 rows) they are contiguous. Every coordinate is finite and every index is in [0, N).
 // ===========================================================================
 //
 // Thread safety: see io/h5_handle.h (one thread at a time in the process).
@@ -55,7 +55,7 @@ inline constexpr int32_t kRveFormatVersion = 1;
 
 struct H5WriteOptions {
   int gzip_level = 0;           // 0: uncompressed (~1.5 GB/s); 1..9: deflate (level 1 ~0.2 GB/s)
-  uint64_t chunk_rows = 65536;  // rows per chunk of each vertices / triangles dataset; > 0
+  uint64_t chunk_rows = 65536;  // rows per chunk of each deflated vertices / triangles dataset; > 0
   bool write_xdmf = true;       // also write <stem>.xmf beside the .h5
 };
 

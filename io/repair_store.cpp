@@ -226,7 +226,8 @@ int32_t format_version_of(const H5File& f) {
 
 void write_repaired_hdf5(const std::string& path, const RepairedRve& r,
                          const std::vector<PairCurves>& pairs, const H5WriteOptions& options,
-                         const std::vector<std::string>& protected_inputs) {
+                         const std::vector<std::string>& protected_inputs,
+                         const std::function<std::string()>& late_report) {
   if (options.gzip_level < 0 || options.gzip_level > 9) {
     bad(path, "gzip level must be 0..9, got " + std::to_string(options.gzip_level));
   }
@@ -267,7 +268,7 @@ void write_repaired_hdf5(const std::string& path, const RepairedRve& r,
     extra = write_curves_group(f, pairs);
     write_constraints(f, r.constraints, n);
     if (!r.resolve_mode.empty()) write_interfaces(f, r, n);
-    f.write_string_dataset(kReport, r.report_json);
+    f.write_string_dataset(kReport, late_report ? late_report() : r.report_json);
     f.close();
   } catch (const Error& e) {
     ErrorContext w = e.where();

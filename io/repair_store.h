@@ -81,6 +81,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -123,9 +124,13 @@ struct StoredCurves {
 // written) when a tow is invalid (io/h5_store.h validate_tow), the per-tow
 // vectors do not match the tows, a parent index is out of range, a
 // constraint names a tow or vertex out of range, or the path is protected.
+// `late_report`, when set, gives /report in place of r.report_json: it is
+// called once, after every other object is written, so that a caller can
+// compute the report while the file is written.
 void write_repaired_hdf5(const std::string& path, const RepairedRve& r,
                          const std::vector<PairCurves>& pairs, const H5WriteOptions& options = {},
-                         const std::vector<std::string>& protected_inputs = {});
+                         const std::vector<std::string>& protected_inputs = {},
+                         const std::function<std::string()>& late_report = {});
 
 // Reads a version 2 file back (every value bit for bit). Throws rve::Error
 // naming the file and object when anything of the format is missing,

@@ -239,8 +239,7 @@ std::array<double, 2> measure(const Tow& mesh) {
   if (mesh.triangles.empty()) return {0.0, 0.0};
   QualityMetrics m;
   m.compute(mesh);
-  const QualitySummary q = m.summarize();
-  return {q.min_angle.min, q.aspect.max};
+  return m.extremes();
 }
 
 // --- The exchanges of a split run (every rank calls them in the same order).
@@ -633,9 +632,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     }
     QualityMetrics& m = metrics.local();
     m.compute(tr.mesh);
-    const QualitySummary q = m.summarize();
-    tr.min_angle_deg = q.min_angle.min;
-    tr.max_aspect_ratio = q.aspect.max;
+    const std::array<double, 2> e = m.extremes();
+  tr.min_angle_deg = e[0];
+  tr.max_aspect_ratio = e[1];
   });
   return rep;
 }

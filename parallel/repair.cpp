@@ -337,9 +337,9 @@ void embed_tow(const Tow& tow, const EmbedInput& in, const EmbedOptions& opt, Em
 void measure_quality(TowRepair& tr, QualityMetrics& m) {
   if (tr.mesh.triangles.empty()) return;
   m.compute(tr.mesh);
-  const QualitySummary q = m.summarize();
-  tr.min_angle_deg = q.min_angle.min;
-  tr.max_aspect_ratio = q.aspect.max;
+  const std::array<double, 2> e = m.extremes();
+  tr.min_angle_deg = e[0];
+  tr.max_aspect_ratio = e[1];
 }
 
 // The triple points of the usable pairs, indexed. Depends on `tows` and

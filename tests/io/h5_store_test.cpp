@@ -156,7 +156,14 @@ TEST(H5Store, RoundTripManyTowsGzipAndSmallChunks) {
   write_rve_hdf5(dir / "raw.h5", r, no_xdmf());
   expect_identical(r, read_rve_hdf5(dir / "gz.h5"));
   expect_identical(r, read_rve_hdf5(dir / "raw.h5"));
-  EXPECT_LT(fs::file_size(dir / "gz.h5"), fs::file_size(dir / "raw.h5"));
+  // Deflate shrinks a tow large enough to outweigh its chunk index (the
+  // uncompressed datasets are contiguous or compact, with no index).
+  Rve big;
+  big.tows.push_back(test::make_sphere(Vec3::Zero(), 1.0, 200, 200, "sphere"));
+  write_rve_hdf5(dir / "big_gz.h5", big, {.gzip_level = 1, .write_xdmf = false});
+  write_rve_hdf5(dir / "big_raw.h5", big, no_xdmf());
+  expect_identical(big, read_rve_hdf5(dir / "big_gz.h5"));
+  EXPECT_LT(fs::file_size(dir / "big_gz.h5"), fs::file_size(dir / "big_raw.h5"));
 
   // Listing order (what h5ls shows) is tow order.
   const H5File f = H5File::open(dir / "raw.h5");
