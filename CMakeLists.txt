@@ -70,7 +70,7 @@ add_library(rve_io STATIC ${RVE_IO_SOURCES})
 target_compile_options(rve_io PRIVATE ${RVE_WARNINGS})
 target_include_directories(rve_io PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(rve_io PRIVATE ${HDF5_DEFINITIONS})
-target_link_libraries(rve_io PUBLIC rve_core PRIVATE ${HDF5_HL_LIBRARIES} ${HDF5_CXX_LIBRARIES} ${HDF5_C_LIBRARIES} OpenSSL::Crypto)
+target_link_libraries(rve_io PUBLIC rve_core PRIVATE ${HDF5_HL_LIBRARIES} ${HDF5_CXX_LIBRARIES} ${HDF5_C_LIBRARIES} OpenSSL::Crypto TBB::tbb)
 
 file(GLOB RVE_PARALLEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/parallel/*.cpp)
 add_library(rve_parallel STATIC ${RVE_PARALLEL_SOURCES})

@@ -299,7 +299,7 @@ void H5File::write_dataset(const std::string& path, const T* data, uint64_t rows
                      "cannot create the dataspace of " + what);
   Handle dcpl = untimed_plist(H5P_DATASET_CREATE, path_);
   const uint64_t bytes = rows * std::max<uint64_t>(cols, 1) * sizeof(T);
-  if (rows > 0 && options.gzip_level == 0) {
+  if (rows > 0 && options.gzip_level == 0 && !options.chunk_uncompressed) {
     // Uncompressed: no chunk index to build. A small dataset lives in its
     // object header (compact: one metadata write instead of a B-tree and a
     // raw-data block), a large one in one contiguous block.
@@ -537,6 +537,56 @@ void H5File::read_dataset(const std::string& path, T* out, uint64_t count) const
 }
 
 template <h5::Scalar T>
+std::vector<H5File::RawExtent> H5File::raw_extents(const std::string& path, uint64_t count) const {
+  std::vector<RawExtent> none;
+  const std::string what = "dataset " + quoted(path);
+  Handle dapl = uncached_access(path_);
+  Handle ds = own(H5Dopen2(id(), path.c_str(), dapl.get()), Kind::kDataset, path_, "cannot open " + what);
+  Handle space = own(H5Dget_space(ds.get()), Kind::kDataspace, path_, "cannot read " + what);
+  Handle type = own(H5Dget_type(ds.get()), Kind::kDatatype, path_, "cannot read " + what);
+  const DataInfo info = describe(space.get(), type.get(), path_, what);
+  if (count == 0 || info.num_elements() != count || H5Tequal(type.get(), memory_type<T>()) <= 0) return none;
+  Handle dcpl = own(H5Dget_create_plist(ds.get()), Kind::kPropList, path_, "cannot read " + what);
+  if (H5Pget_nfilters(dcpl.get()) != 0) return none;
+  const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+  if (layout == H5D_CONTIGUOUS) {
+    const haddr_t addr = H5Dget_offset(ds.get());
+    if (addr == HADDR_UNDEF) return none;
+    return {{addr, 0, count}};
+  }
+  if (layout != H5D_CHUNKED || info.shape.empty() || info.shape.size() > 2) return none;
+  hsize_t chunk[2] = {0, 0};
+  if (H5Pget_chunk(dcpl.get(), 2, chunk) != static_cast<int>(info.shape.size())) return none;
+  const uint64_t cols = info.shape.size() == 2 ? info.shape[1] : 1;
+  if (info.shape.size() == 2 && chunk[1] != cols) return none;  // whole rows per chunk only
+  hsize_t chunks = 0;
+  if (H5Dget_num_chunks(ds.get(), space.get(), &chunks) < 0) return none;
+  const uint64_t rows = info.shape[0];
+  if (chunk[0] == 0 || chunks != (rows + chunk[0] - 1) / chunk[0]) return none;  // all allocated
+  std::vector<RawExtent> out;
+  out.reserve(chunks);
+  for (hsize_t i = 0; i < chunks; ++i) {
+    hsize_t offset[2] = {0, 0};
+    unsigned mask = 0;
+    haddr_t addr = HADDR_UNDEF;
+    hsize_t size = 0;
+    if (H5Dget_chunk_info(ds.get(), space.get(), i, offset, &mask, &addr, &size) < 0) return none;
+    if (mask != 0 || addr == HADDR_UNDEF || size != chunk[0] * cols * sizeof(T)) return none;
+    const uint64_t first_row = offset[0];
+    if (first_row >= rows || first_row % chunk[0] != 0) return none;
+    out.push_back({addr, first_row * cols, std::min<uint64_t>(chunk[0], rows - first_row) * cols});
+  }
+  std::sort(out.begin(), out.end(), [](const RawExtent& a, const RawExtent& b) { return a.first < b.first; });
+  uint64_t next = 0;  // the extents tile the elements exactly
+  for (const RawExtent& e : out) {
+    if (e.first != next) return none;
+    next += e.count;
+  }
+  if (next != count) return none;
+  return out;
+}
+
+template <h5::Scalar T>
 std::vector<T> H5File::read_attribute(const std::string& object, const std::string& name) const {
   const std::string what = attr_name(object, name);
   Handle a = own(H5Aopen_by_name(id(), object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT),
@@ -623,6 +673,7 @@ std::vector<std::string> H5File::read_string_array_attribute(const std::string& 
                                            size_t);                                            \
   template void H5File::write_attribute<T>(const std::string&, const std::string&, T);         \
   template void H5File::read_dataset<T>(const std::string&, T*, uint64_t) const;               \
+  template std::vector<H5File::RawExtent> H5File::raw_extents<T>(const std::string&, uint64_t) const; \
   template std::vector<T> H5File::read_attribute<T>(const std::string&, const std::string&)    \
       const;
 

@@ -86,8 +86,9 @@ struct DataInfo {
 
 // How a dataset is laid out in the file.
 struct DatasetOptions {
-  uint64_t chunk_rows = 65536;  // rows per chunk (clamped to [1, rows]) of a deflated dataset; > 0
-  int gzip_level = 0;           // 0: no compression; 1..9: deflate level
+  uint64_t chunk_rows = 65536;  // rows per chunk (clamped to [1, rows]) of a chunked dataset; > 0
+  int gzip_level = 0;           // 0: no compression; 1..9: deflate level (chunked)
+  bool chunk_uncompressed = false;  // chunk an uncompressed dataset too (as the first releases wrote)
 };
 
 // An open HDF5 file. Object paths are absolute ("/tows/000003/vertices").
@@ -117,10 +118,11 @@ class H5File {
 
   // Writes `data` (rows by cols, row-major) as a new dataset at `path`; its
   // group must exist. cols == 0 makes a 1-D dataset of `rows` elements. With
-  // gzip_level > 0 a dataset with rows > 0 is chunked (chunk = min(chunk_rows,
-  // rows) rows) and deflated; uncompressed, one of up to 16 KiB is compact
-  // (kept in its object header) and a larger one contiguous; an empty one is
-  // contiguous. `data` may be null when rows == 0.
+  // gzip_level > 0 (or chunk_uncompressed) a dataset with rows > 0 is chunked
+  // (chunk = min(chunk_rows, rows) rows) and deflated if gzip_level > 0;
+  // otherwise one of up to 16 KiB is compact (kept in its object header) and
+  // a larger one contiguous; an empty one is contiguous. `data` may be null
+  // when rows == 0.
   template <h5::Scalar T>
   void write_dataset(const std::string& path, const T* data, uint64_t rows, uint64_t cols,
                      const DatasetOptions& options = {});
@@ -164,6 +166,19 @@ class H5File {
   // (integer for integer T, float for floating T). HDF5 converts sizes.
   template <h5::Scalar T>
   void read_dataset(const std::string& path, T* out, uint64_t count) const;
+
+  // Where the `count` elements of dataset `path` lie in the file when they
+  // can be read without HDF5: stored as T's native type, unfiltered, and
+  // contiguous or chunked (whole rows per chunk) with all storage allocated.
+  // One extent per block, in element order; empty when that does not hold
+  // (compact, filtered, converted, or not allocated): read_dataset then.
+  struct RawExtent {
+    uint64_t file_offset = 0;  // bytes from the start of the file
+    uint64_t first = 0;        // first element
+    uint64_t count = 0;        // elements
+  };
+  template <h5::Scalar T>
+  std::vector<RawExtent> raw_extents(const std::string& path, uint64_t count) const;
 
   // Reads a numeric attribute (scalar or any shape, flattened); throws unless
   // its class matches T.

@@ -2,8 +2,10 @@
 
 #include "core/error.h"
 #include "io/atomic_file.h"
+#include "io/raw_read.h"
 
 #include <Eigen/Core>
+#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <filesystem>
@@ -138,7 +140,10 @@ uint64_t rows_of(const H5File& f, const std::string& path, h5::TypeClass type,
   return info.shape[0];
 }
 
-Tow read_tow(const H5File& f, size_t index, size_t num_tows) {
+// Opens tow `index`: its name, shapes and arrays (sized, not filled). The
+// raw data whose place HDF5 reports goes to `ranges` (read later, in
+// parallel); the rest is read here.
+Tow open_tow(const H5File& f, size_t index, size_t num_tows, std::vector<RawRange>& ranges) {
   const std::string group = tow_group_path(index, num_tows);
   if (!f.is_group(group)) throw Error("missing group '" + group + "'", {.file = f.path()});
   Tow t;
@@ -153,9 +158,16 @@ Tow read_tow(const H5File& f, size_t index, size_t num_tows) {
     }
     t.vertices.resize(nv);
     t.triangles.resize(nf);
-    f.read_dataset<double>(group + "/vertices", t.vertices.data()->data(), 3 * nv);
-    f.read_dataset<int32_t>(group + "/triangles", t.triangles.data()->data(), 3 * nf);
-    validate_tow(t, index, f.path());
+    auto plan = [&]<class T>(const std::string& path, T* out, uint64_t count) {
+      const std::vector<H5File::RawExtent> ex = f.raw_extents<T>(path, count);
+      if (ex.empty()) {
+        f.read_dataset<T>(path, out, count);
+        return;
+      }
+      for (const H5File::RawExtent& e : ex) ranges.push_back({e.file_offset, e.count * sizeof(T), out + e.first});
+    };
+    plan(group + "/vertices", t.vertices.data()->data(), 3 * nv);
+    plan(group + "/triangles", t.triangles.data()->data(), 3 * nf);
   } catch (const Error& e) {
     rethrow_with(e, f.path(), t.name);
   }
@@ -230,7 +242,8 @@ void write_rve_groups(H5File& f, const Rve& rve, const H5WriteOptions& options) 
 
 void write_rve_groups(H5File& f, const Rve& rve, const H5WriteOptions& options,
                       int32_t format_version) {
-  const DatasetOptions ds{.chunk_rows = options.chunk_rows, .gzip_level = options.gzip_level};
+  const DatasetOptions ds{.chunk_rows = options.chunk_rows, .gzip_level = options.gzip_level,
+                          .chunk_uncompressed = options.chunk_uncompressed};
   f.create_group(kRve);
   f.write_attribute<int32_t>(kRve, "format_version", format_version);
   f.write_attribute(kRve, "units", rve.units);
@@ -290,13 +303,28 @@ Rve read_rve_groups(const H5File& f, int32_t format_version) {
                     " members but its num_tows is " + std::to_string(n),
                 {.file = f.path()});
   }
+  // HDF5 (serial) finds each tow's data; the raw reads and the validation
+  // then run in parallel, and the first bad tow in tow order is reported.
   rve.tows.reserve(static_cast<size_t>(n));
+  std::vector<RawRange> ranges;
   for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
     try {
-      rve.tows.push_back(read_tow(f, i, static_cast<size_t>(n)));
+      rve.tows.push_back(open_tow(f, i, static_cast<size_t>(n), ranges));
     } catch (const Error& e) {
       rethrow_with(e, f.path(), tow_label(i));
     }
+  }
+  read_ranges(f.path(), ranges);
+  std::vector<std::optional<Error>> bad(rve.tows.size());
+  tbb::parallel_for(size_t(0), rve.tows.size(), [&](size_t i) {
+    try {
+      validate_tow(rve.tows[i], i, f.path());
+    } catch (const Error& e) {
+      bad[i] = e;
+    }
+  });
+  for (size_t i = 0; i < bad.size(); ++i) {
+    if (bad[i]) rethrow_with(*bad[i], f.path(), rve.tows[i].name.empty() ? tow_label(i) : rve.tows[i].name);
   }
   return rve;
 }

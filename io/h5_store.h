@@ -56,6 +56,7 @@ inline constexpr int32_t kRveFormatVersion = 1;
 struct H5WriteOptions {
   int gzip_level = 0;           // 0: uncompressed (~1.5 GB/s); 1..9: deflate (level 1 ~0.2 GB/s)
   uint64_t chunk_rows = 65536;  // rows per chunk of each deflated vertices / triangles dataset; > 0
+  bool chunk_uncompressed = false;  // chunk the uncompressed datasets too (the layout of the first releases)
   bool write_xdmf = true;       // also write <stem>.xmf beside the .h5
 };
 

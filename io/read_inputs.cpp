@@ -5,6 +5,9 @@
 #include "io/repair_store.h"
 #include "io/sha256.h"
 
+#include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
+
 #include <algorithm>
 #include <filesystem>
 
@@ -47,14 +50,15 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
   return files;
 }
 
-Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt) {
-  Rve rve;
-  Box3 domain;  // union of the HDF5 domains and the mesh files' tow bounds
-  for (const std::string& file : expand_inputs(inputs)) {
+namespace {
+
+// Reads `files` in order into `rve` (tows, provenance without the SHA-256)
+// and `domain`.
+void read_files(const std::vector<std::string>& files, const InputOptions& opt, Rve& rve, Box3& domain) {
+  for (const std::string& file : files) {
     InputFile record;
     record.path = file;
     record.bytes = fs::file_size(file);
-    record.sha256 = sha256_file(file);
     if (is_hdf5(file)) {
       Rve part = read_rve_any_hdf5(file);  // format 1, or 2 (repaired)
       domain.extend(part.domain);
@@ -69,6 +73,30 @@ Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt)
     }
     rve.provenance.inputs.push_back(std::move(record));
   }
+}
+
+}  // namespace
+
+Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt) {
+  Rve rve;
+  Box3 domain;  // union of the HDF5 domains and the mesh files' tow bounds
+  const std::vector<std::string> files = expand_inputs(inputs);
+  // The inputs' SHA-256 (provenance) as tasks beside the reading.
+  std::vector<std::string> sha(files.size());
+  tbb::task_group hashing;
+  hashing.run([&] { tbb::parallel_for(size_t(0), files.size(), [&](size_t i) { sha[i] = sha256_file(files[i]); }); });
+  try {
+    read_files(files, opt, rve, domain);
+  } catch (...) {
+    try {
+      hashing.wait();  // the tasks write `sha`: they end first
+    } catch (...) {
+      // the reading error is the one to report
+    }
+    throw;
+  }
+  hashing.wait();
+  for (size_t i = 0; i < files.size(); ++i) rve.provenance.inputs[i].sha256 = std::move(sha[i]);
   if (rve.tows.empty()) throw Error("the inputs hold no tow");
   rve.domain = domain;
   return rve;

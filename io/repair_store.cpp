@@ -233,7 +233,8 @@ void write_repaired_hdf5(const std::string& path, const RepairedRve& r,
   }
   if (options.chunk_rows == 0) bad(path, "chunk_rows must be > 0");
   validate(path, r);
-  const DatasetOptions ds{.chunk_rows = options.chunk_rows, .gzip_level = options.gzip_level};
+  const DatasetOptions ds{.chunk_rows = options.chunk_rows, .gzip_level = options.gzip_level,
+                          .chunk_uncompressed = options.chunk_uncompressed};
 
   AtomicFile h5(path, protected_inputs);
   std::optional<AtomicFile> xmf;

@@ -173,6 +173,70 @@ TEST(H5Store, RoundTripManyTowsGzipAndSmallChunks) {
   EXPECT_EQ(f.read_attribute<int64_t>("/tows", "num_tows"), std::vector<int64_t>{1004});
 }
 
+// The raw data of uncompressed datasets is read beside HDF5 (H5File::raw_extents,
+// io/raw_read.h): every layout reads back bit for bit, and only the layouts
+// whose place HDF5 reports take that path.
+TEST(H5Store, EveryLayoutReadsBackAndOnlyRawLayoutsHaveExtents) {
+  TempDir dir;
+  Rve r;
+  r.tows.push_back(test::make_sphere(Vec3::Zero(), 1.0, 60, 60, "sphere"));  // ~57 KiB of triangles
+  r.tows.push_back(test::make_cube(Vec3(3, 0, 0), 0.5, "cube"));             // compact
+  struct Case {
+    const char* name;
+    H5WriteOptions o;
+    uint64_t sphere_extents;  // of the sphere's triangles; 0: read by HDF5
+  };
+  const uint64_t nf = r.tows[0].triangles.size();
+  const Case cases[] = {
+      {"contiguous", {.write_xdmf = false}, 1},
+      {"chunked", {.chunk_rows = 1000, .chunk_uncompressed = true, .write_xdmf = false}, (nf + 999) / 1000},
+      {"chunked_one", {.chunk_rows = 1 << 20, .chunk_uncompressed = true, .write_xdmf = false}, 1},
+      {"deflated", {.gzip_level = 1, .chunk_rows = 1000, .write_xdmf = false}, 0},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::string path = dir / (std::string(c.name) + ".h5");
+    write_rve_hdf5(path, r, c.o);
+    expect_identical(r, read_rve_hdf5(path));
+    const H5File f = H5File::open(path);
+    const auto ex = f.raw_extents<int32_t>("/tows/000000/triangles", 3 * nf);
+    EXPECT_EQ(ex.size(), c.sphere_extents);
+    uint64_t next = 0;
+    for (const auto& e : ex) {
+      EXPECT_EQ(e.first, next);
+      next += e.count;
+    }
+    if (!ex.empty()) EXPECT_EQ(next, 3 * nf);
+    // A type that needs conversion, and a wrong count, go through HDF5.
+    EXPECT_TRUE((f.raw_extents<int64_t>("/tows/000000/triangles", 3 * nf).empty()));
+    EXPECT_TRUE((f.raw_extents<int32_t>("/tows/000000/triangles", 3 * nf - 1).empty()));
+    if (!c.o.chunk_uncompressed && c.o.gzip_level == 0) {  // the cube's 144 bytes are compact
+      EXPECT_TRUE((f.raw_extents<int32_t>("/tows/000001/triangles", 3 * r.tows[1].triangles.size()).empty()));
+    }
+  }
+}
+
+// A file cut short is reported with its name, not read as zeros.
+TEST(H5Store, TruncatedRawDataIsAnError) {
+  TempDir dir;
+  Rve r;
+  r.tows.push_back(test::make_sphere(Vec3::Zero(), 1.0, 60, 60, "sphere"));
+  const std::string path = dir / "r.h5";
+  write_rve_hdf5(path, r, {.write_xdmf = false});
+  const H5File f = H5File::open(path);
+  const auto ex = f.raw_extents<double>("/tows/000000/vertices", 3 * r.tows[0].vertices.size());
+  ASSERT_EQ(ex.size(), 1u);
+  const std::string cut = dir / "cut.h5";
+  fs::copy_file(path, cut);
+  fs::resize_file(cut, ex[0].file_offset + 8);  // inside the vertices
+  try {
+    read_rve_hdf5(cut);
+    ADD_FAILURE() << "a truncated file was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cut.h5"), std::string::npos) << e.what();
+  }
+}
+
 TEST(H5Store, SameInputGivesIdenticalBytes) {
   TempDir dir;
   const Rve r = sample_rve();
