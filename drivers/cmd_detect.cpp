@@ -38,6 +38,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;
   in.mesh.split_groups = a.split_groups;
+  in.hash = !distributed || mpi->is_root();  // the provenance is rank 0's to write
   Rve rve;
   parallel::checked_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

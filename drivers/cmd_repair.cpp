@@ -34,6 +34,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 namespace rve::cli {
 
@@ -98,17 +99,18 @@ double since(std::chrono::steady_clock::time_point t0) {
 int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
-  ThreadLimit threads(mpi ? mpi->threads_for(g.threads) : g.threads);
+  std::optional<ThreadLimit> threads(std::in_place, mpi ? mpi->threads_for(g.threads) : g.threads);
   RepairStageSeconds io_s;
   auto t0 = std::chrono::steady_clock::now();
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;
   in.mesh.split_groups = a.split_groups;
+  in.hash = !distributed || mpi->is_root();  // the provenance is rank 0's to write
   Rve rve;
   parallel::checked_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
   io_s.read = since(t0);
   spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
-               io_s.read, threads.threads());
+               io_s.read, threads->threads());
 
   parallel::DetectOptions dopt;
   dopt.check_self = !a.no_self_check;
@@ -123,6 +125,14 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
                                            : parallel::repair(rve.tows, det, ropt, report);
   progress.finish();
   if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
+  if (distributed) {
+    // The other ranks sleep from here on (parallel/mpi_context.h): rank 0
+    // takes the threads of this node's ranks for the report and the write.
+    const int node = threads->threads() * mpi->local_size();
+    threads.reset();
+    threads.emplace(node);
+    spdlog::debug("rank 0 reports and writes on {} threads", node);
+  }
 
   // The report's quality figures read the output meshes only: without
   // --resolve they are computed while the output is written (below); with

@@ -84,7 +84,9 @@ Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt)
   // The inputs' SHA-256 (provenance) as tasks beside the reading.
   std::vector<std::string> sha(files.size());
   tbb::task_group hashing;
-  hashing.run([&] { tbb::parallel_for(size_t(0), files.size(), [&](size_t i) { sha[i] = sha256_file(files[i]); }); });
+  if (opt.hash) {
+    hashing.run([&] { tbb::parallel_for(size_t(0), files.size(), [&](size_t i) { sha[i] = sha256_file(files[i]); }); });
+  }
   try {
     read_files(files, opt, rve, domain);
   } catch (...) {

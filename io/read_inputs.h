@@ -17,6 +17,7 @@ namespace rve::io {
 
 struct InputOptions {
   ReadOptions mesh;  // split_shells / split_groups for mesh files
+  bool hash = true;  // SHA-256 of each file into the provenance (else left empty)
 };
 
 // Throws rve::Error naming the input when it does not exist, has an unknown

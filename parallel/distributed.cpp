@@ -274,6 +274,17 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   report("broad phase", 0, 1);
   std::vector<TowPair> self_items, cross_items;
   for (const TowPair& p : share_of(plan, rank)) (p.tow_a == p.tow_b ? self_items : cross_items).push_back(p);
+  // On the per-tow trees (the default engine) a rank builds the trees of the
+  // tows its pairs touch, a linear pass each (cheaper than cutting overlap
+  // pieces), and collides its self and cross pairs on them as detect() does.
+  // With Embree, whose scenes cost far more, the pairs of distinct tows run
+  // on their overlap pieces instead (below).
+  const bool on_trees = opt.broad.pair_engine == PairEngine::kTrees;
+  out.candidate_tow_pairs = static_cast<int64_t>(cross_items.size());
+  if (on_trees) {
+    self_items.insert(self_items.end(), cross_items.begin(), cross_items.end());
+    cross_items.clear();
+  }
 
   // Self pairs on the whole tows (each tow's self pair is on one rank only),
   // narrowed inside the collide as detect() does.
@@ -306,7 +317,6 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   }
   out.timings.bvh = bp.bvh_seconds + cp.bvh_seconds + cut_s;
   out.timings.broad = bp.collide_seconds + cp.collide_seconds;
-  out.candidate_tow_pairs = static_cast<int64_t>(cross_items.size());
   report("broad phase", 1, 1);
 
   std::vector<const TowPairCandidates*> cross;
