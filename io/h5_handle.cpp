@@ -278,11 +278,33 @@ H5File H5File::open(const std::string& path, Mode mode) {
 // ---------------------------------------------------------------------------
 // Writing
 
+std::pair<h5::Id, std::string> H5File::parent_of(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos || slash == 0) return {id(), path};
+  const std::string parent = path.substr(0, slash);
+  if (parent != group_path_) {
+    group_path_.clear();
+    group_.close(path_);
+    group_ = own(H5Gopen2(id(), parent.c_str(), H5P_DEFAULT), Kind::kGroup, path_, "cannot open group " + quoted(parent));
+    group_path_ = parent;
+  }
+  return {group_.get(), path.substr(slash + 1)};
+}
+
+h5::Id H5File::object_for_write(const std::string& object) {
+  return !group_path_.empty() && object == group_path_ ? group_.get() : id();
+}
+
 void H5File::create_group(const std::string& path) {
   Handle gcpl = untimed_plist(H5P_GROUP_CREATE, path_);
-  Handle g = own(H5Gcreate2(id(), path.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), Kind::kGroup,
+  const auto [where, name] = parent_of(path);
+  Handle g = own(H5Gcreate2(where, name.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), Kind::kGroup,
                  path_, "cannot create group " + quoted(path));
-  g.close(path_);
+  // Writes into a new group usually follow: it becomes the open group.
+  group_path_.clear();
+  group_.close(path_);
+  group_ = std::move(g);
+  group_path_ = path;
 }
 
 template <h5::Scalar T>
@@ -322,7 +344,8 @@ void H5File::write_dataset(const std::string& path, const T* data, uint64_t rows
     }
   }
   Handle dapl = uncached_access(path_);
-  Handle ds = own(H5Dcreate2(id(), path.c_str(), file_type<T>(), space.get(), H5P_DEFAULT,
+  const auto [where, name] = parent_of(path);
+  Handle ds = own(H5Dcreate2(where, name.c_str(), file_type<T>(), space.get(), H5P_DEFAULT,
                              dcpl.get(), dapl.get()),
                   Kind::kDataset, path_, "cannot create " + what);
   if (rows > 0) {
@@ -333,11 +356,12 @@ void H5File::write_dataset(const std::string& path, const T* data, uint64_t rows
 }
 
 namespace {
-void write_attribute_raw(hid_t file, const std::string& fname, const std::string& object,
+// `at`: the file, or the open group when that is `object` (then named ".").
+void write_attribute_raw(hid_t at, bool at_object, const std::string& fname, const std::string& object,
                          const std::string& name, hid_t ftype, hid_t mtype, hid_t space,
                          const void* data, size_t count) {
   const std::string what = attr_name(object, name);
-  Handle a = own(H5Acreate_by_name(file, object.c_str(), name.c_str(), ftype, space, H5P_DEFAULT,
+  Handle a = own(H5Acreate_by_name(at, at_object ? "." : object.c_str(), name.c_str(), ftype, space, H5P_DEFAULT,
                                    H5P_DEFAULT, H5P_DEFAULT),
                  Kind::kAttribute, fname, "cannot create " + what);
   // HDF5 refuses a null buffer even for zero elements: nothing to write then.
@@ -352,7 +376,8 @@ void H5File::write_attribute(const std::string& object, const std::string& name,
   const hsize_t dims[1] = {count};
   Handle space = own(H5Screate_simple(1, dims, nullptr), Kind::kDataspace, path_,
                      "cannot create the dataspace of " + attr_name(object, name));
-  write_attribute_raw(id(), path_, object, name, file_type<T>(), memory_type<T>(), space.get(),
+  const h5::Id at = object_for_write(object);
+  write_attribute_raw(at, at != id(), path_, object, name, file_type<T>(), memory_type<T>(), space.get(),
                       values, count);
 }
 
@@ -360,7 +385,8 @@ template <h5::Scalar T>
 void H5File::write_attribute(const std::string& object, const std::string& name, T value) {
   Handle space = own(H5Screate(H5S_SCALAR), Kind::kDataspace, path_,
                      "cannot create the dataspace of " + attr_name(object, name));
-  write_attribute_raw(id(), path_, object, name, file_type<T>(), memory_type<T>(), space.get(),
+  const h5::Id at = object_for_write(object);
+  write_attribute_raw(at, at != id(), path_, object, name, file_type<T>(), memory_type<T>(), space.get(),
                       &value, 1);
 }
 
@@ -372,7 +398,8 @@ void H5File::write_attribute(const std::string& object, const std::string& name,
   Handle type = string_type(value.size(), path_);
   Handle space = own(H5Screate(H5S_SCALAR), Kind::kDataspace, path_,
                      "cannot create the dataspace of " + attr_name(object, name));
-  write_attribute_raw(id(), path_, object, name, type.get(), type.get(), space.get(),
+  const h5::Id at = object_for_write(object);
+  write_attribute_raw(at, at != id(), path_, object, name, type.get(), type.get(), space.get(),
                       value.c_str(), 1);
 }
 
@@ -395,7 +422,8 @@ void H5File::write_attribute(const std::string& object, const std::string& name,
   const hsize_t dims[1] = {values.size()};
   Handle space = own(H5Screate_simple(1, dims, nullptr), Kind::kDataspace, path_,
                      "cannot create the dataspace of " + attr_name(object, name));
-  write_attribute_raw(id(), path_, object, name, type.get(), type.get(), space.get(), buf.data(),
+  const h5::Id at = object_for_write(object);
+  write_attribute_raw(at, at != id(), path_, object, name, type.get(), type.get(), space.get(), buf.data(),
                       values.size());
 }
 
@@ -408,7 +436,8 @@ void H5File::write_string_dataset(const std::string& path, const std::string& te
   Handle space = own(H5Screate(H5S_SCALAR), Kind::kDataspace, path_,
                      "cannot create the dataspace of " + what);
   Handle dcpl = untimed_plist(H5P_DATASET_CREATE, path_);
-  Handle ds = own(H5Dcreate2(id(), path.c_str(), type.get(), space.get(), H5P_DEFAULT,
+  const auto [where, name] = parent_of(path);
+  Handle ds = own(H5Dcreate2(where, name.c_str(), type.get(), space.get(), H5P_DEFAULT,
                              dcpl.get(), H5P_DEFAULT),
                   Kind::kDataset, path_, "cannot create " + what);
   check(H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, text.c_str()), path_,
@@ -417,6 +446,8 @@ void H5File::write_string_dataset(const std::string& path, const std::string& te
 }
 
 void H5File::remove(const std::string& path) {
+  group_path_.clear();  // it may be the open group, or hold it
+  group_.close(path_);
   check(H5Ldelete(id(), path.c_str(), H5P_DEFAULT), path_, "cannot remove " + quoted(path));
 }
 

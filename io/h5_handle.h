@@ -110,7 +110,11 @@ class H5File {
 
   const std::string& path() const { return path_; }
   h5::Id id() const { return file_.get(); }  // raw hid_t for io-internal code
-  void close() { file_.close(path_); }
+  void close() {
+    group_path_.clear();
+    group_.close(path_);
+    file_.close(path_);
+  }
 
   // --- writing (file from create() or opened kReadWrite) ------------------
   // Creates group `path`; its parent must exist. No time stamps.
@@ -196,8 +200,18 @@ class H5File {
  private:
   H5File(std::string path, h5::Handle file) : path_(std::move(path)), file_(std::move(file)) {}
 
+  // The group that writes go to: the last one created (or opened for a
+  // write), kept open so that its datasets and attributes are created by a
+  // name relative to it instead of a lookup from the root each (a repaired
+  // RVE has thousands of small groups). Returns it and the leaf name of
+  // `path`, or the file and `path` when `path` lies in the root group.
+  std::pair<h5::Id, std::string> parent_of(const std::string& path);
+  h5::Id object_for_write(const std::string& object);  // `object` itself, via the cache when it is the group
+
   std::string path_;
   h5::Handle file_;
+  std::string group_path_;  // of group_; empty when none is open
+  h5::Handle group_;
 };
 
 }  // namespace rve::io
