@@ -9,6 +9,7 @@
 #include "parallel/repair.h"
 
 #include "core/error.h"
+#include "core/quality.h"
 
 #include "io/h5_store.h"
 #include "io_test_util.h"
@@ -300,6 +301,77 @@ TEST(RepairCli, ReportExportsAndReadsBack) {
 
 namespace rve::parallel {
 namespace {
+
+// The report's quality figures against core/quality.h on the meshes
+// themselves: the input's and the output's counts, extremes, histograms
+// (summed per-tow summaries), percentiles (ranks of the sorted union), the
+// ring (output triangles at a new vertex), and the new slivers counted
+// triangle by triangle through parent_triangle.
+TEST(RepairCli, QualityFiguresMatchThePerTowMetrics) {
+  test::TempDir dir("repair_cli_quality_oracle");
+  const std::string in = test::data_path("texgen/twill_2_2_4x4");
+  const std::string out = dir.file("o.h5"), json = dir.file("o.json");
+  ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + json + " -q"), 0);
+  const nlohmann::json q = read_json(json)["quality"];
+  const Rve input = io::read_inputs({in});
+  const io::RepairedRve r = io::read_repaired_hdf5(out);
+  ASSERT_EQ(r.rve.tows.size(), input.tows.size());
+  struct Expect {
+    int64_t triangles = 0;
+    double min_angle = 180, max_aspect = 0;
+    std::vector<int64_t> aspect_hist = std::vector<int64_t>(kNumBins, 0), angle_hist = std::vector<int64_t>(kNumBins, 0);
+    std::vector<double> aspects;
+    void add(QualityMetrics& m, const std::vector<int32_t>* subset) {
+      std::vector<int32_t> all;
+      if (!subset) {
+        for (int32_t f = 0; f < m.size(); ++f) all.push_back(f);
+        subset = &all;
+      }
+      if (subset->empty()) return;
+      const QualitySummary s = m.summarize(*subset);
+      triangles += s.triangles;
+      min_angle = std::min(min_angle, s.min_angle.min);
+      max_aspect = std::max(max_aspect, s.aspect.max);
+      for (int b = 0; b < kNumBins; ++b) aspect_hist[b] += s.aspect.histogram[b], angle_hist[b] += s.min_angle.histogram[b];
+      for (int32_t f : *subset) aspects.push_back(m.aspect(f));
+    }
+    void check(const nlohmann::json& j, const char* what) {
+      SCOPED_TRACE(what);
+      EXPECT_EQ(j["triangles"].get<int64_t>(), triangles);
+      EXPECT_EQ(j["min_angle_deg"].get<double>(), min_angle);
+      EXPECT_EQ(j["max_aspect_ratio"].get<double>(), max_aspect);
+      EXPECT_EQ(j["aspect_histogram"].get<std::vector<int64_t>>(), aspect_hist);
+      EXPECT_EQ(j["min_angle_histogram"].get<std::vector<int64_t>>(), angle_hist);
+      std::sort(aspects.begin(), aspects.end());
+      const auto n = static_cast<int64_t>(aspects.size());
+      EXPECT_EQ(j["p50_aspect_ratio"].get<double>(), aspects[nearest_rank(n, 1, 2) - 1]);
+      EXPECT_EQ(j["p99_aspect_ratio"].get<double>(), aspects[nearest_rank(n, 99, 100) - 1]);
+      EXPECT_EQ(j["p999_aspect_ratio"].get<double>(), aspects[nearest_rank(n, 999, 1000) - 1]);
+    }
+  } e_in, e_out, e_ring;
+  int64_t fresh = 0;
+  for (size_t t = 0; t < input.tows.size(); ++t) {
+    QualityMetrics mi, mo;
+    mi.compute(input.tows[t]);
+    mo.compute(r.rve.tows[t]);
+    e_in.add(mi, nullptr);
+    e_out.add(mo, nullptr);
+    const std::vector<int32_t>& sv = r.source_vertex.empty() ? std::vector<int32_t>() : r.source_vertex[t];
+    const size_t nin = input.tows[t].vertices.size();
+    std::vector<int32_t> ring;
+    for (int32_t f = 0; f < mo.size(); ++f) {
+      bool at_new = false;
+      for (int32_t v : r.rve.tows[t].triangles[f]) at_new = at_new || (sv.empty() ? static_cast<size_t>(v) >= nin : sv[v] < 0);
+      if (at_new) ring.push_back(f);
+      fresh += mo.min_angle(f) < 5 && mi.min_angle(r.parent_triangle[t][f]) >= 5;
+    }
+    e_ring.add(mo, &ring);
+  }
+  e_in.check(q["input"], "input");
+  e_out.check(q["output"], "output");
+  e_ring.check(q["output_ring"], "output_ring");
+  EXPECT_EQ(q["new_min_angle_below_5"].get<int64_t>(), fresh);
+}
 
 // The quality report of `repair`: keys, the remedies' effect per --quality
 // mode on the TexGen twill, the source_vertex numbering in the HDF5 file.
