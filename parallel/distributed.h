@@ -15,13 +15,16 @@
 //   boxes). Each gets an estimated cost (distributed.cpp); a deterministic
 //   greedy longest-processing-time assignment gives each item to the rank
 //   where it adds the least. Self pairs are 3/4 of the detection work and run
-//   on the whole tow (its BVH built once, on its rank). A pair of distinct
-//   tows runs on its overlap pieces: the triangles of a whose boxes overlap
-//   b's box and vice versa, which give exactly the pair's candidates. The
-//   pieces hold 0.3 x the RVE's vertices over all pairs, so no rank builds a
-//   BVH of every tow (with whole tows each rank built ~90 % of them, and the
-//   BVHs were half the detection time). Each rank then runs narrow phase,
-//   curves and depth for its pairs.
+//   on the whole tow (its BVH built once, on its rank). With the per-tow
+//   trees (the default engine) a rank builds the trees of every tow its
+//   pairs touch and collides its pairs on them, as detect() does: a tree is
+//   one linear pass (all 128 trees of the 5 M-triangle RVE: 0.05 s), while
+//   cutting overlap pieces cost 0.7 s per rank there. With Embree, whose
+//   BVHs were half the detection time, a pair of distinct tows runs on its
+//   overlap pieces: the triangles of a whose boxes overlap b's box and vice
+//   versa, which give exactly the pair's candidates (0.3 x the RVE's
+//   vertices over all pairs). Each rank then runs narrow phase, curves and
+//   depth for its pairs.
 // - Refusal (a self-intersecting tow) is known only once every rank's
 //   self-check is in; instead of a barrier between the self-check and the
 //   pairs, pairs are computed speculatively and those of refused tows are
