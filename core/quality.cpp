@@ -197,6 +197,12 @@ double percentile_nearest_rank(std::span<double> values, int64_t num, int64_t de
 }
 
 double angle_from_cot_deg(double cot) { return angle_deg(cot); }
+
+int aspect_bin(double aspect) { return bin_up(aspect, kAspectBinEdges); }
+int min_angle_bin(double cot_min) {
+  static const std::array<double, 10> min_cot = cot_edges(kMinAngleBinEdges);
+  return bin_cot(cot_min, min_cot);
+}
 double cot_of_deg(double deg) { return cot_deg(deg); }
 
 std::vector<double> select_union_ranks(std::span<const std::span<const double>> parts,

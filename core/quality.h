@@ -92,6 +92,12 @@ double angle_from_cot_deg(double cot);
 // at the edge itself.
 double cot_of_deg(double deg);
 
+// The histogram bins of QualitySummary (0 .. kNumBins - 1, open-ended first
+// and last): of an aspect ratio over kAspectBinEdges, and of a smallest angle
+// given by its cotangent (QualityMetrics::cot_min) over kMinAngleBinEdges.
+int aspect_bin(double aspect);
+int min_angle_bin(double cot_min);
+
 struct MetricSummary {
   double min = 0, max = 0;
   double p50 = 0, p99 = 0, p999 = 0;  // nearest rank, see above

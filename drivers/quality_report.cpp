@@ -18,26 +18,12 @@ nlohmann::json finite_or_null(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
 
-// Bin i holds edges[i] <= x < edges[i + 1]; the ends are open (core/quality.h).
-int bin_of(const std::array<double, 10>& edges, double x) {
-  int b = 0;
-  for (int i = 1; i < kNumBins; ++i) b += x >= edges[i];
-  return b;
-}
-
 // The angle thresholds as cotangents, so that no triangle needs trigonometry
 // (an angle is below a threshold when its cotangent is above the threshold's).
 struct CotEdges {
-  std::array<double, 10> min_angle{};  // cot of kMinAngleBinEdges[1 .. 8]
-  std::array<double, 2> below{};       // cot of kMinAngleThresholds
+  std::array<double, 2> below{};  // cot of kMinAngleThresholds
   CotEdges() {
-    for (int i = 1; i < kNumBins; ++i) min_angle[i] = cot_of_deg(kMinAngleBinEdges[i]);
     for (int k = 0; k < 2; ++k) below[k] = cot_of_deg(kMinAngleThresholds[k]);
-  }
-  int min_angle_bin(double cot) const {
-    int b = 0;
-    for (int i = 1; i < kNumBins; ++i) b += cot <= min_angle[i];
-    return b;
   }
 };
 const CotEdges& cot_edges() {
@@ -64,8 +50,8 @@ void add(Part& p, const QualityMetrics& m, int32_t f) {
   p.max_aspect = std::max(p.max_aspect, a);
   for (int k = 0; k < 3; ++k) p.q.aspect_above[k] += a > kAspectThresholds[k];
   for (int k = 0; k < 2; ++k) p.q.min_angle_below[k] += lo > e.below[k];
-  ++p.q.aspect_histogram[bin_of(kAspectBinEdges, a)];
-  ++p.q.min_angle_histogram[e.min_angle_bin(lo)];
+  ++p.q.aspect_histogram[aspect_bin(a)];
+  ++p.q.min_angle_histogram[min_angle_bin(lo)];
 }
 
 Part new_part() {
