@@ -165,6 +165,14 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     e.old_deficit += deficit(a_old);
     dv -= vol6(o, p[0], p[1], p[2]);
     if (corner_of(tri, c) >= 0) continue;
+    // ImproveOptions::snap_keeps_crossings: no ear of a chain from a snap.
+    if (opt_.snap_keeps_crossings && !locked_[v]) {
+      Tri ids = tri;
+      ids[corner_of(tri, v)] = c;
+      int curve_edges = 0;
+      for (int k = 0; k < 3; ++k) curve_edges += is_locked_edge(ids[k], ids[(k + 1) % 3]) ? 1 : 0;
+      if (curve_edges >= 2) return false;
+    }
     p[corner_of(tri, v)] = v_[c];
     const Vec3 n_new = normal(p[0], p[1], p[2]);
     const double a_new = min_angle(p[0], p[1], p[2]);

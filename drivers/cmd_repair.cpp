@@ -78,6 +78,10 @@ parallel::RepairOptions repair_options(const RepairArgs& a) {
   im.snap = a.quality == "snap" || a.quality == "all";
   im.flip = im.smooth = im.refine = a.quality == "improve" || a.quality == "all";
   im.snap_tolerance = a.tolerance;
+  // The resolution splits crossing surfaces; a snap that made both tows share
+  // a triangle leaves a sheet where they coincide (measured: 4 tows of a
+  // generated plain weave failed with non-manifold results).
+  im.snap_keeps_crossings = a.resolve != "none";
   return o;
 }
 

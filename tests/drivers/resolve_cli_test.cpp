@@ -20,6 +20,7 @@
 #include "core/validate.h"
 #include "io/mesh_formats.h"
 #include "io/repair_store.h"
+#include "cgal_boolean.h"
 #include "cli_run.h"
 #include "io_test_util.h"
 #include "test_common.h"
@@ -248,15 +249,18 @@ TEST(ResolveCli, NoneIsTheDefault) {
 // The clipped TexGen plain weave: the curves of other pairs cross the pairs
 // of tow 0 on a triangle, so the chains of tows 1-3 are not shared and their
 // resolution fails (core/resolve.h kUnsharedChain). Exit code 3, those tows
-// are written as repaired (the same bits as without --resolve), their status
+// are written as repaired (the same bits as without --resolve, both runs
+// conforming only), their status
 // says so, and the report counts them.
 TEST(ResolveCli, FailedResolutionWritesTheRepairedTow) {
   test::TempDir dir("resolve_cli_failed");
   const std::string in = test::data_path("texgen/plain_weave_2x2/clipped");
+  // (--quality none in both: with --resolve the snaps keep the crossings,
+  // ImproveOptions::snap_keeps_crossings, so the quality stage differs.)
   ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("p.h5") + " --json " + dir.file("p.json") +
-                    " --resolve priority"),
+                    " --resolve priority --quality none"),
             3);
-  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("n.h5")), 3);  // open curves (clipped)
+  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("n.h5") + " --quality none"), 3);  // open curves (clipped)
   const nlohmann::json res = test::read_json_file(dir.file("p.json"))["resolve"];
   const io::RepairedRve p = io::read_repaired_hdf5(dir.file("p.h5")), n = io::read_repaired_hdf5(dir.file("n.h5"));
   ASSERT_EQ(p.rve.tows.size(), n.rve.tows.size());
@@ -288,6 +292,46 @@ TEST(ResolveCli, FailedResolutionWritesTheRepairedTow) {
 // file, moved vertices with source_vertex -1 and every other vertex traced
 // to its input bits, valid outputs that detection finds touching only, and
 // the same bytes at 1 and 2 threads.
+// A coarse generated plain weave where snapping used to give both tows of a
+// pair the same triangle on three shared curve vertices (a sheet where the
+// surfaces coincide instead of crossing): the resolution then failed for 4
+// tows with non-manifold results. With --resolve the snaps keep the
+// crossings (ImproveOptions::snap_keeps_crossings): every tow resolves, every
+// output tow is a valid closed surface, and CGAL finds no overlap volume
+// between any two of them.
+TEST(ResolveCli, SplitAfterSnappingOnACoarseWeave) {
+  test::TempDir dir("resolve_cli_snap_split");
+  ASSERT_EQ(run_cli("generate --weave plain --warp 4 --weft 4 --points-per-section 12 --sections-per-spacing 8 "
+                    "--width 0.6 --overlap 0.12 -q -o " + dir.file("g.h5")),
+            0);
+  for (const std::string q : {"snap", "all"}) {
+    SCOPED_TRACE(q);
+    const std::string out = dir.file(q + ".h5"), json = dir.file(q + ".json");
+    ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + out + " --json " + json + " --quality " + q +
+                      " --resolve split -q"),
+              0);
+    const nlohmann::json res = test::read_json_file(json)["resolve"];
+    EXPECT_EQ(res["failed_tows"], 0);
+    EXPECT_LT(res["volume_fraction_after"].get<double>(), res["volume_fraction_before"].get<double>());
+    const io::RepairedRve r = io::read_repaired_hdf5(out);
+    double total = 0;
+    for (const Tow& t : r.rve.tows) {
+      const TowValidation v = validate_tow(t);
+      EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented) << t.name;
+      total += v.volume;
+    }
+    if (q != "all") continue;  // the oracle once (CGAL takes a few seconds)
+    for (size_t a = 0; a < r.rve.tows.size(); ++a) {
+      for (size_t b = a + 1; b < r.rve.tows.size(); ++b) {
+        if (!r.rve.tows[a].bounds().overlaps(r.rve.tows[b].bounds())) continue;
+        const test::CgalBoolean c = test::cgal_intersection_volume(r.rve.tows[a], r.rve.tows[b]);
+        ASSERT_TRUE(c.ok()) << a << " " << b << ": " << c.error;
+        EXPECT_LE(std::abs(c.volume), 1e-9 * total) << "tows " << a << " and " << b;
+      }
+    }
+  }
+}
+
 TEST(ResolveCli, SplitTwoSpheres) {
   test::TempDir dir("resolve_cli_split");
   const std::vector<Tow> in = {test::make_sphere(Vec3(0, 0, 0), 1.0, 14, 20, "sphere_a"),
