@@ -165,13 +165,11 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     e.old_deficit += deficit(a_old);
     dv -= vol6(o, p[0], p[1], p[2]);
     if (corner_of(tri, c) >= 0) continue;
-    // ImproveOptions::snap_keeps_crossings: no ear of a chain from a snap.
-    if (opt_.snap_keeps_crossings && !locked_[v]) {
+    // ImproveOptions::keep_crossings: no ear of a chain from a snap.
+    if (opt_.keep_crossings && !locked_[v]) {
       Tri ids = tri;
       ids[corner_of(tri, v)] = c;
-      int curve_edges = 0;
-      for (int k = 0; k < 3; ++k) curve_edges += is_locked_edge(ids[k], ids[(k + 1) % 3]) ? 1 : 0;
-      if (curve_edges >= 2) return false;
+      if (curve_ear(ids[0], ids[1], ids[2])) return false;
     }
     p[corner_of(tri, v)] = v_[c];
     const Vec3 n_new = normal(p[0], p[1], p[2]);
@@ -326,6 +324,7 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   for (int32_t t : inc(x)) {
     if (alive_[t] && corner_of(f_[t], y) >= 0) return false;  // edge (x, y) exists
   }
+  if (opt_.keep_crossings && (curve_ear(u, y, x) || curve_ear(y, w, x))) return false;
   const Vec3 &pu = v_[u], &pw = v_[w], &px = v_[x], &py = v_[y];
   const Vec3 n1 = normal(pu, pw, px), n2 = normal(pw, pu, py);
   const Vec3 m1 = normal(pu, py, px), m2 = normal(py, pw, px);

@@ -81,11 +81,11 @@ struct ImproveOptions {
   bool flip = true;                  // flip free edges where the min angle rises
   bool smooth = true;                // move free ring vertices tangentially
   double snap_tolerance = 0.4;       // collapse when |v - c| <= this * L(v) (0.4: measured, README)
-  bool snap_keeps_crossings = false;  // no snap leaves a triangle with two curve edges (an ear of a
-                                      // chain, which the other tow may also get on the same shared
-                                      // vertices: the surfaces would coincide there instead of
-                                      // crossing); set for the overlap resolution, which splits
-                                      // crossings only
+  bool keep_crossings = false;       // no snap or flip leaves a triangle with two curve edges (an
+                                     // ear of a chain, which the other tow may also get on the same
+                                     // shared vertices: the surfaces would coincide there instead
+                                     // of crossing); set for the overlap resolution, which splits
+                                     // crossings only
   double max_normal_turn_deg = 30;   // no operation turns a triangle's normal more than this
   double flip_deviation = 0.02;      // flip surface deviation bound, relative to the diagonal
   int smooth_iterations = 2;         // Gauss-Seidel passes

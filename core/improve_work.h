@@ -178,6 +178,10 @@ class MeshImprover::Work {
   ImproveStats stats_;
 
   bool complete(int32_t v) const { return slot_[v] >= 0; }
+  // Triangle (a, b, c) has two or three curve edges (ImproveOptions::keep_crossings).
+  bool curve_ear(int32_t a, int32_t b, int32_t c) const {
+    return (is_locked_edge(a, b) ? 1 : 0) + (is_locked_edge(b, c) ? 1 : 0) + (is_locked_edge(c, a) ? 1 : 0) >= 2;
+  }
   bool editable(int32_t v) const {
     return v1_[v] && !locked_[v] && !frozen_[v] && merged_into_[v] < 0;
   }

@@ -81,7 +81,7 @@ parallel::RepairOptions repair_options(const RepairArgs& a) {
   // The resolution splits crossing surfaces; a snap that made both tows share
   // a triangle leaves a sheet where they coincide (measured: 4 tows of a
   // generated plain weave failed with non-manifold results).
-  im.snap_keeps_crossings = a.resolve != "none";
+  im.keep_crossings = a.resolve != "none";
   return o;
 }
 
