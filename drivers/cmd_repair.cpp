@@ -256,13 +256,17 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   out.constraints = std::move(rep.constraints);
   // The quality figures as a task beside the write (HDF5 is written by this
   // thread alone); /report, written last, waits for them.
-  std::vector<OutputView> views;
-  for (size_t t = 0; t < out.rve.tows.size(); ++t) {
-    views.push_back({&out.rve.tows[t], &out.parent_triangle[t], &out.source_vertex[t]});
-  }
   nlohmann::json quality;
   tbb::task_group figures;
-  if (!resolving) figures.run([&] { quality = repair_quality_json(rve, views, a.max_aspect); });
+  if (!resolving) {
+    figures.run([&] {
+      std::vector<OutputView> views;
+      for (size_t t = 0; t < out.rve.tows.size(); ++t) {
+        views.push_back({&out.rve.tows[t], &out.parent_triangle[t], &out.source_vertex[t]});
+      }
+      quality = repair_quality_json(rve, views, a.max_aspect);
+    });
+  }
   double waited = 0;
   auto late_report = [&] {
     const auto w0 = std::chrono::steady_clock::now();
