@@ -2,7 +2,7 @@
 //
 // Reads the inputs, detects the curves, repairs (parallel/repair.h), writes
 // the repaired RVE in HDF5 format version 2 (io/repair_store.h) with its .xmf,
-// with --resolve priority|split resolves the overlaps (parallel/resolve_stage.h,
+// with --resolve priority|split (split by default) resolves the overlaps (parallel/resolve_stage.h,
 // parallel/split_stage.h) and
 // writes the resolved meshes instead, with their tie interfaces,
 // and optionally the report as JSON and one mesh file per tow. Exit code 3
@@ -53,7 +53,7 @@ struct RepairArgs {
   std::string quality = "all";
   double tolerance = 0.4;  // ImproveOptions::snap_tolerance
   double max_aspect = 100;
-  std::string resolve = "none";
+  std::string resolve = "split";
   std::string priority_order;  // comma-separated name substrings
   bool pair_volumes = false;
 };
@@ -138,12 +138,11 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     spdlog::debug("rank 0 reports and writes on {} threads", node);
   }
 
-  // The report's quality figures read the output meshes only: without
-  // --resolve they are computed while the output is written (below); with
-  // it, here, of the repaired meshes before the resolution.
+  // The report's quality figures read the output meshes only (the resolved
+  // ones with --resolve): they are computed while the output is written (below).
   const bool resolving = a.resolve == "priority" || a.resolve == "split";
   t0 = std::chrono::steady_clock::now();
-  nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect}, resolving);
+  nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect}, false);
   std::string table = repair_table(rve, det, rep);
   io_s.report = since(t0);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
@@ -258,20 +257,25 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // thread alone); /report, written last, waits for them.
   nlohmann::json quality;
   tbb::task_group figures;
-  if (!resolving) {
-    figures.run([&] {
-      std::vector<OutputView> views;
-      for (size_t t = 0; t < out.rve.tows.size(); ++t) {
-        views.push_back({&out.rve.tows[t], &out.parent_triangle[t], &out.source_vertex[t]});
-      }
-      quality = repair_quality_json(rve, views, a.max_aspect);
-    });
-  }
+  figures.run([&] {
+    std::vector<OutputView> views;
+    for (size_t t = 0; t < out.rve.tows.size(); ++t) {
+      views.push_back({&out.rve.tows[t], &out.parent_triangle[t], &out.source_vertex[t],
+                       t < out.source_tow.size() ? &out.source_tow[t] : nullptr});
+    }
+    quality = repair_quality_json(rve, views, a.max_aspect);
+  });
   double waited = 0;
   auto late_report = [&] {
     const auto w0 = std::chrono::steady_clock::now();
     figures.wait();
-    if (!resolving) add_quality_json(untimed, std::move(quality));
+    if (resolving) {  // the written meshes are the resolved ones: the top-level figures describe them
+      const nlohmann::json& o = quality["output"];
+      untimed["min_angle_deg"] = o["min_angle_deg"];
+      untimed["max_aspect_ratio"] = o["max_aspect_ratio"];
+      untimed["output_triangles"] = o["triangles"];
+    }
+    add_quality_json(untimed, std::move(quality));
     waited = since(w0);
     return untimed.dump();
   };
@@ -361,7 +365,7 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   sub->add_option("--resolve", args->resolve,
-                  "Overlap resolution after the repair: none (conforming only), priority (each tow gives up "
+                  "Overlap resolution after the repair (default split): none (conforming only), priority (each tow gives up "
                   "its overlap with the tows that outrank it and takes their surface there, so tows touch "
                   "along a shared interface; /interfaces of the HDF5 file holds the tie vertex pairs), split "
                   "(priority, then the interface moved halfway back between the two tows, checked exactly "

@@ -112,27 +112,40 @@ RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<st
 
 RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
                              const std::vector<const std::vector<int32_t>*>& parent,
-                             const std::vector<std::vector<char>>& ring, double max_aspect) {
+                             const std::vector<std::vector<char>>& ring, double max_aspect,
+                             const std::vector<const std::vector<int32_t>*>& source) {
   const size_t nt = tows_out.size();
   std::vector<Part> in(nt), out(nt), near(nt);
   std::vector<int64_t> fresh(nt, 0), above(nt, 0);
-  tbb::enumerable_thread_specific<std::array<QualityMetrics, 2>> metrics;
-  tbb::parallel_for(size_t(0), nt, [&](size_t t) {
-    in[t] = new_part(), out[t] = new_part(), near[t] = new_part();
-    auto& [mi, mo] = metrics.local();
-    if (!tows_in[t].triangles.empty()) {
-      mi.compute(tows_in[t]);
-      in[t].aspects.reserve(mi.size());
-      for (int32_t f = 0; f < mi.size(); ++f) add(in[t], mi, f);
+  const double cot5 = cot_edges().below[0];  // under 5 degrees: a cotangent above cot5
+  // The input first: its figures, and per input triangle whether it is under
+  // 5 degrees (an output triangle's parent may belong to another tow).
+  std::vector<std::vector<char>> below5(tows_in.size());
+  tbb::enumerable_thread_specific<QualityMetrics> metrics;
+  tbb::parallel_for(size_t(0), tows_in.size(), [&](size_t t) {
+    if (t < nt) in[t] = new_part();
+    if (tows_in[t].triangles.empty()) return;
+    QualityMetrics& mi = metrics.local();
+    mi.compute(tows_in[t]);
+    below5[t].resize(mi.size());
+    if (t < nt) in[t].aspects.reserve(mi.size());
+    for (int32_t f = 0; f < mi.size(); ++f) {
+      if (t < nt) add(in[t], mi, f);
+      below5[t][f] = !(mi.cot_min(f) <= cot5);  // a degenerate parent (NaN) counts as under
     }
+  });
+  tbb::parallel_for(size_t(0), nt, [&](size_t t) {
+    out[t] = new_part(), near[t] = new_part();
     if (tows_out[t]->triangles.empty()) return;
+    QualityMetrics& mo = metrics.local();
     mo.compute(*tows_out[t]);
     out[t].aspects.reserve(mo.size());
-    const double cot5 = cot_edges().below[0];  // under 5 degrees: a cotangent above cot5
+    const std::vector<int32_t>* src = t < source.size() && source[t] && !source[t]->empty() ? source[t] : nullptr;
     for (int32_t f = 0; f < mo.size(); ++f) {
       add(out[t], mo, f);
       if (ring[t][f]) add(near[t], mo, f);
-      fresh[t] += mo.cot_min(f) > cot5 && mi.cot_min((*parent[t])[f]) <= cot5;
+      const size_t from = src ? static_cast<size_t>((*src)[f]) : t;
+      fresh[t] += mo.cot_min(f) > cot5 && !below5[from][(*parent[t])[f]];
       above[t] += mo.aspect(f) > max_aspect;
     }
   });

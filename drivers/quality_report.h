@@ -37,15 +37,19 @@ RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<st
 struct RepairQuality {
   RveQuality input, output, output_ring;  // output_ring: triangles with ring[t][f]
   // Output triangles with a min angle under 5 degrees whose parent (input
-  // triangle parent[t][f] of tows_in[t]) has at least 5.
+  // triangle parent[t][f] of tows_in[t], or of tows_in[source[t][f]]) has at least 5.
   int64_t new_min_angle_below_5 = 0;
   int64_t triangles_above_max_aspect = 0;  // output triangles above max_aspect
 };
 
-// ring: #tows flags of #triangles each (of the output).
+// ring: #tows flags of #triangles each (of the output). source (empty, or
+// one entry per tow, null or an empty vector for "its own"): the input tow
+// each output triangle's parent belongs to (the resolved meshes of --resolve
+// borrow triangles of other tows).
 RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
                              const std::vector<const std::vector<int32_t>*>& parent,
-                             const std::vector<std::vector<char>>& ring, double max_aspect);
+                             const std::vector<std::vector<char>>& ring, double max_aspect,
+                             const std::vector<const std::vector<int32_t>*>& source = {});
 
 nlohmann::json quality_json(const RveQuality& q);
 

@@ -48,12 +48,13 @@ nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputVie
   using nlohmann::json;
   const size_t nt = views.size();
   std::vector<const Tow*> out(nt);
-  std::vector<const std::vector<int32_t>*> parent(nt);
+  std::vector<const std::vector<int32_t>*> parent(nt), source(nt);
   std::vector<std::vector<char>> ring(nt);
   tbb::parallel_for(size_t(0), nt, [&](size_t t) {
     const OutputView& r = views[t];
     out[t] = r.mesh;
     parent[t] = r.parent_triangle;
+    source[t] = r.source_tow;
     // The ring: output triangles at a new (curve) vertex.
     const std::vector<int32_t>& sv = *r.source_vertex;
     const size_t input_nv = input.tows[t].vertices.size();
@@ -65,7 +66,7 @@ nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputVie
       ring[t][f] = is_new[tri[0]] || is_new[tri[1]] || is_new[tri[2]];
     }
   });
-  const RepairQuality q = repair_quality(input.tows, out, parent, ring, max_aspect);
+  const RepairQuality q = repair_quality(input.tows, out, parent, ring, max_aspect, source);
   json j = {{"input", quality_json(q.input)},
             {"output", quality_json(q.output)},
             {"output_ring", quality_json(q.output_ring)},

@@ -48,10 +48,13 @@ nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResul
 // The output meshes a quality report reads, per tow: the mesh, its
 // parent_triangle and source_vertex (TowRepair's fields; empty source_vertex:
 // the input vertices first, then the new ones). Views: nothing is copied.
+// source_tow: null (or empty) when every parent is the tow's own input
+// triangle, else the input tow of each triangle's parent (--resolve).
 struct OutputView {
   const Tow* mesh = nullptr;
   const std::vector<int32_t>* parent_triangle = nullptr;
   const std::vector<int32_t>* source_vertex = nullptr;
+  const std::vector<int32_t>* source_tow = nullptr;
 };
 std::vector<OutputView> output_views(const parallel::RepairResult& rep);
 

@@ -184,6 +184,7 @@ class Study:
         cmd = [self.cli, "-q", "-t", str(threads), self.a.command, rve, "--json", report]
         if self.a.command == "repair":
             cmd += ["-o", output]
+        cmd += self.a.command_args.split()
         env = None
         if ranks > 1 or self.a.mpi_single:
             cmd = [self.mpirun, "--oversubscribe", "--bind-to", "none", "-np", str(ranks)] + \
@@ -399,6 +400,9 @@ def main():
     p.add_argument("--mpi-single", action="store_true", help="run the 1-rank point under mpirun too")
     p.add_argument("--repeats", type=int, default=3, help="runs per point; the best counts")
     p.add_argument("--command", default="repair", choices=["repair", "detect"])
+    p.add_argument("--command-args", default="",
+                   help="extra options of the command (one string), e.g. \"--quality none --resolve none\"; "
+                        "default: the command's defaults (repair: --quality all --resolve split)")
     p.add_argument("--no-strong", action="store_true")
     p.add_argument("--no-weak", action="store_true")
     p.add_argument("--no-mpi", action="store_true", help="skip the rank sweep")

@@ -239,7 +239,7 @@ TEST(RepairCli, ReportExportsAndReadsBack) {
   write_case(dir, tows);
   const std::string out = dir.file("out.h5");
   ASSERT_EQ(run_cli("repair " + dir.file("in") + " -o " + out + " --json " + dir.file("r.json") +
-                    " --export-dir " + dir.file("exp") + " --export-format ply"),
+                    " --export-dir " + dir.file("exp") + " --export-format ply --resolve none"),
             0);
   const nlohmann::json j = read_json(dir.file("r.json"));
   EXPECT_EQ(j["tows"], tows.size());
@@ -307,15 +307,27 @@ namespace {
 // (summed per-tow summaries), percentiles (ranks of the sorted union), the
 // ring (output triangles at a new vertex), and the new slivers counted
 // triangle by triangle through parent_triangle.
-TEST(RepairCli, QualityFiguresMatchThePerTowMetrics) {
-  test::TempDir dir("repair_cli_quality_oracle");
+// With the default --resolve split the figures describe the resolved meshes
+// written, whose triangles may come from another tow (source_tow): a new
+// sliver is judged against the parent in that tow.
+class QualityFigures : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(QualityFigures, MatchThePerTowMetrics) {
+  const std::string resolve = GetParam();
+  test::TempDir dir("repair_cli_quality_oracle_" + resolve);
   const std::string in = test::data_path("texgen/twill_2_2_4x4");
   const std::string out = dir.file("o.h5"), json = dir.file("o.json");
-  ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + json + " -q"), 0);
-  const nlohmann::json q = read_json(json)["quality"];
+  const std::string flag = resolve == "default" ? "" : " --resolve " + resolve;
+  ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + json + flag + " -q"), 0);
+  const nlohmann::json report = read_json(json);
+  const nlohmann::json q = report["quality"];
   const Rve input = io::read_inputs({in});
   const io::RepairedRve r = io::read_repaired_hdf5(out);
   ASSERT_EQ(r.rve.tows.size(), input.tows.size());
+  EXPECT_EQ(r.resolve_mode, resolve == "none" ? "" : "split");
+  std::vector<QualityMetrics> inputs(input.tows.size());
+  for (size_t t = 0; t < input.tows.size(); ++t) inputs[t].compute(input.tows[t]);
+  int64_t borrowed = 0;
   struct Expect {
     int64_t triangles = 0;
     double min_angle = 180, max_aspect = 0;
@@ -351,10 +363,9 @@ TEST(RepairCli, QualityFiguresMatchThePerTowMetrics) {
   } e_in, e_out, e_ring;
   int64_t fresh = 0;
   for (size_t t = 0; t < input.tows.size(); ++t) {
-    QualityMetrics mi, mo;
-    mi.compute(input.tows[t]);
+    QualityMetrics mo;
     mo.compute(r.rve.tows[t]);
-    e_in.add(mi, nullptr);
+    e_in.add(inputs[t], nullptr);
     e_out.add(mo, nullptr);
     const std::vector<int32_t>& sv = r.source_vertex.empty() ? std::vector<int32_t>() : r.source_vertex[t];
     const size_t nin = input.tows[t].vertices.size();
@@ -363,7 +374,10 @@ TEST(RepairCli, QualityFiguresMatchThePerTowMetrics) {
       bool at_new = false;
       for (int32_t v : r.rve.tows[t].triangles[f]) at_new = at_new || (sv.empty() ? static_cast<size_t>(v) >= nin : sv[v] < 0);
       if (at_new) ring.push_back(f);
-      fresh += mo.min_angle(f) < 5 && mi.min_angle(r.parent_triangle[t][f]) >= 5;
+      const bool other = !r.source_tow.empty() && !r.source_tow[t].empty() && r.source_tow[t][f] != static_cast<int32_t>(t);
+      const int32_t from = other ? r.source_tow[t][f] : static_cast<int32_t>(t);
+      borrowed += other;
+      fresh += mo.min_angle(f) < 5 && inputs[from].min_angle(r.parent_triangle[t][f]) >= 5;
     }
     e_ring.add(mo, &ring);
   }
@@ -371,7 +385,20 @@ TEST(RepairCli, QualityFiguresMatchThePerTowMetrics) {
   e_out.check(q["output"], "output");
   e_ring.check(q["output_ring"], "output_ring");
   EXPECT_EQ(q["new_min_angle_below_5"].get<int64_t>(), fresh);
+  EXPECT_EQ(report["new_min_angle_below_5"].get<int64_t>(), fresh);
+  // The top-level figures describe the written meshes too.
+  EXPECT_EQ(report["output_triangles"].get<int64_t>(), e_out.triangles);
+  EXPECT_EQ(report["min_angle_deg"].get<double>(), e_out.min_angle);
+  EXPECT_EQ(report["max_aspect_ratio"].get<double>(), e_out.max_aspect);
+  // Resolving borrows triangles of the winners (the case this test is for).
+  if (resolve == "none") {
+    EXPECT_EQ(borrowed, 0);
+  } else {
+    EXPECT_GT(borrowed, 0);
+  }
 }
+
+INSTANTIATE_TEST_SUITE_P(Resolve, QualityFigures, ::testing::Values("default", "none"));
 
 // The quality report of `repair`: keys, the remedies' effect per --quality
 // mode on the TexGen twill, the source_vertex numbering in the HDF5 file.
@@ -381,7 +408,8 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   std::map<std::string, nlohmann::json> rep;
   for (const std::string mode : {"none", "snap", "all"}) {
     const std::string out = dir.file(mode + ".h5"), json = dir.file(mode + ".json");
-    ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + json + " --quality " + mode + " -q"), 0) << mode;
+    ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + json + " --quality " + mode + " --resolve none -q"), 0)
+        << mode;
     rep[mode] = read_json(json);
     const nlohmann::json& j = rep[mode];
     EXPECT_EQ(j["quality_mode"], mode);

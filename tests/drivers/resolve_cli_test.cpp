@@ -230,17 +230,29 @@ TEST(ResolveCli, SameBytesAtOneAndTwoThreads) {
   EXPECT_TRUE(h1 == h2) << "HDF5 files differ (" << h1.size() << " and " << h2.size() << " bytes)";
 }
 
-TEST(ResolveCli, NoneIsTheDefault) {
-  test::TempDir dir("resolve_cli_none");
+// Without --resolve the overlaps are split (issue 7's default): the report
+// and the file say so, the tows no longer overlap; --resolve none keeps the
+// conforming-only output, whose tows still cross.
+TEST(ResolveCli, SplitIsTheDefault) {
+  test::TempDir dir("resolve_cli_default");
   const std::string in = write_case(dir);
   ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("o.h5") + " --json " + dir.file("r.json")), 0);
   const nlohmann::json j = test::read_json_file(dir.file("r.json"));
-  EXPECT_FALSE(j.contains("resolve"));
+  ASSERT_TRUE(j.contains("resolve"));
+  EXPECT_EQ(j["resolve"]["mode"], "split");
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
   const io::RepairedRve r = io::read_repaired_hdf5(dir.file("o.h5"));
-  EXPECT_TRUE(r.resolve_mode.empty());
-  EXPECT_TRUE(r.interfaces.empty());
-  // Without resolution the tows still overlap.
+  EXPECT_EQ(r.resolve_mode, "split");
+  EXPECT_FALSE(r.interfaces.empty());
   EXPECT_EQ(run_cli("detect " + dir.file("o.h5") + " --json " + dir.file("d.json")), 0);
+  EXPECT_EQ(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);
+
+  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("n.h5") + " --json " + dir.file("n.json") + " --resolve none"), 0);
+  EXPECT_FALSE(test::read_json_file(dir.file("n.json")).contains("resolve"));
+  const io::RepairedRve n = io::read_repaired_hdf5(dir.file("n.h5"));
+  EXPECT_TRUE(n.resolve_mode.empty());
+  EXPECT_TRUE(n.interfaces.empty());
+  EXPECT_EQ(run_cli("detect " + dir.file("n.h5") + " --json " + dir.file("d.json")), 0);
   EXPECT_GT(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);
   EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("s.h5") + " --resolve halfway"), 1);  // usage error
   EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("s.h5") + " --resolve priority --priority-order a,,b"), 1);
@@ -260,7 +272,7 @@ TEST(ResolveCli, FailedResolutionWritesTheRepairedTow) {
   ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("p.h5") + " --json " + dir.file("p.json") +
                     " --resolve priority --quality none"),
             3);
-  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("n.h5") + " --quality none"), 3);  // open curves (clipped)
+  ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("n.h5") + " --quality none --resolve none"), 3);  // open curves
   const nlohmann::json res = test::read_json_file(dir.file("p.json"))["resolve"];
   const io::RepairedRve p = io::read_repaired_hdf5(dir.file("p.h5")), n = io::read_repaired_hdf5(dir.file("n.h5"));
   ASSERT_EQ(p.rve.tows.size(), n.rve.tows.size());
