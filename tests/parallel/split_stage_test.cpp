@@ -1,7 +1,11 @@
 // The split stage (parallel/split_stage.h) on conforming input from detect()
 // + repair(): two spheres (the lens shared about half and half), a cube
 // pushed into a cube (finely meshed faces, so the inside patch has free
-// vertices: each gives up about half of the exact overlap box), three boxes
+// vertices: each gives up about half of the exact overlap box), two crossing
+// polygonal cylinders (overlap volume exact by integrating the sections'
+// chords; stacked axes: each gives up 43 / 57 %; meeting axes, the
+// Steinmetz solid: 18 / 82 %, since the halfway surface's two planes would
+// touch), three boxes
 // around one region (the interfaces meet: shared vertices reported, all
 // outputs pairwise disjoint by CGAL), nested tows (a cavity kept; a tow
 // crossing another with a second shell wholly inside it), the TexGen sets
@@ -24,6 +28,7 @@
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -198,6 +203,138 @@ TEST(SplitStage, CubePushedIntoCubeEachGivesUpHalf) {
   // They touch: detection on the outputs finds no crossing pair.
   const parallel::DetectResult again = parallel::detect(s.res.base.meshes);
   EXPECT_EQ(again.intersecting_pairs(), 0);
+}
+
+// A closed, outward prism along axis `axis` (0: x, 1: y) from -half to
+// +half: a regular n-gon of circumradius r in the cross-section plane (the
+// other horizontal axis u and z), centred at z = lift, first corner at angle phase from +u,
+// `slices` rings along the axis, the two caps fans around a centre vertex.
+Tow polygon_prism(int axis, double r, int n, double phase, double lift, double half, int slices,
+                  const std::string& name) {
+  Tow t;
+  t.name = name;
+  const int along = axis, u = 1 - axis;
+  auto point = [&](double s, double cu, double cz) {
+    Vec3 p;
+    p[along] = s, p[u] = cu, p[2] = cz;
+    return p;
+  };
+  for (int i = 0; i <= slices; ++i) {
+    const double s = -half + 2 * half * i / slices;
+    for (int k = 0; k < n; ++k) {
+      const double a = phase + 2 * M_PI * k / n;
+      t.vertices.push_back(point(s, r * std::cos(a), lift + r * std::sin(a)));
+    }
+  }
+  const auto c0 = static_cast<int32_t>(t.vertices.size());
+  t.vertices.push_back(point(-half, 0, lift));
+  t.vertices.push_back(point(half, 0, lift));
+  auto at = [&](int i, int k) { return static_cast<int32_t>(i * n + (k % n)); };
+  // (along, u, z) is right-handed for axis x ((x, y, z)) and left-handed for
+  // axis y ((y, x, z)): the winding flips with it.
+  const bool flip = axis == 1;
+  auto add = [&](int32_t a, int32_t b, int32_t c) {
+    if (flip) std::swap(b, c);
+    t.triangles.push_back({a, b, c});
+  };
+  for (int i = 0; i < slices; ++i) {
+    for (int k = 0; k < n; ++k) {  // corners counter-clockwise in (u, z): these face outward
+      add(at(i, k), at(i + 1, k + 1), at(i + 1, k));
+      add(at(i, k), at(i, k + 1), at(i + 1, k + 1));
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    add(c0, at(0, k + 1), at(0, k));                      // cap at -half faces -along
+    add(c0 + 1, at(slices, k), at(slices, k + 1));        // cap at +half faces +along
+  }
+  return t;
+}
+
+// The width at height z of a regular n-gon (circumradius r, first corner at
+// `phase`) in the (u, z) plane: its chord along u.
+double chord(double r, int n, double phase, double z) {
+  double lo = 1e300, hi = -1e300;
+  for (int k = 0; k < n; ++k) {
+    const double a = phase + 2 * M_PI * k / n, b = phase + 2 * M_PI * (k + 1) / n;
+    const double u0 = r * std::cos(a), z0 = r * std::sin(a), u1 = r * std::cos(b), z1 = r * std::sin(b);
+    if ((z0 - z) * (z1 - z) > 0 || z0 == z1) continue;
+    const double x = u0 + (u1 - u0) * (z - z0) / (z1 - z0);
+    lo = std::min(lo, x), hi = std::max(hi, x);
+  }
+  return hi > lo ? hi - lo : 0.0;
+}
+
+// Two polygonal cylinders, radius 0.5, along x (axis at z = 0) and along y
+// (axis at z = lift). At height z their overlap is the rectangle w_x(z) x
+// w_y(z) of the two cross-sections' chords, so its volume is the integral of
+// their product, a quadratic between the corners' heights: Gauss's 2-point
+// rule per piece gives it exactly. lift 0: the Steinmetz solid (16 r^3 / 3 for
+// circles).
+struct Cylinders {
+  Split s;
+  double exact = 0;
+};
+
+Cylinders crossing_cylinders(double lift) {
+  const double r = 0.5;
+  const int na = 40, nb = 36;
+  const double pa = 0.013, pb = 0.071;  // phases: no corner of one at a corner height of the other
+  Cylinders c;
+  c.s = run_split({polygon_prism(0, r, na, pa, 0, 1.5, 40, "warp"), polygon_prism(1, r, nb, pb, lift, 1.4, 37, "weft")});
+  std::vector<double> zs;
+  for (int k = 0; k < na; ++k) zs.push_back(r * std::sin(pa + 2 * M_PI * k / na));
+  for (int k = 0; k < nb; ++k) zs.push_back(lift + r * std::sin(pb + 2 * M_PI * k / nb));
+  std::sort(zs.begin(), zs.end());
+  auto f = [&](double z) { return chord(r, na, pa, z) * chord(r, nb, pb, z - lift); };
+  for (size_t i = 0; i + 1 < zs.size(); ++i) {  // 2-point Gauss per piece: exact for cubics, no corner sampled
+    const double m = 0.5 * (zs[i] + zs[i + 1]), h = 0.5 * (zs[i + 1] - zs[i]), g = h / std::sqrt(3.0);
+    c.exact += h * (f(m - g) + f(m + g));
+  }
+  return c;
+}
+
+// Checks common to both cases; returns the share of the overlap each tow gave up.
+std::array<double, 2> expect_cylinders_resolved(const Cylinders& c) {
+  const Split& s = c.s;
+  for (const Tow& t : s.input) expect_valid(t);
+  expect_consistent(s);
+  expect_disjoint_cgal(s);
+  EXPECT_EQ(s.res.pairs.size(), 1u);
+  if (s.res.pairs.size() != 1) return {0, 0};
+  const parallel::SplitPair& p = s.res.pairs[0];
+  EXPECT_EQ(p.status, SplitPairStatus::kSplit);
+  EXPECT_NEAR(p.overlap_volume, c.exact, 1e-9 * c.exact);  // what the priority step takes from the loser
+  const std::vector<double>& vb = s.res.base.volume_before;
+  const std::vector<double>& va = s.res.base.volume_after;
+  EXPECT_NEAR(va[0] + va[1], vb[0] + vb[1] - c.exact, 1e-9 * (vb[0] + vb[1]));
+  EXPECT_EQ(parallel::detect(s.res.base.meshes).intersecting_pairs(), 0);  // they touch
+  return {(vb[0] - va[0]) / c.exact, (vb[1] - va[1]) / c.exact};
+}
+
+TEST(SplitStage, TwoCrossingCylindersStacked) {
+  // Tows crossing over each other as in a weave: axes 0.3 apart.
+  const Cylinders c = crossing_cylinders(0.3);
+  const test::CgalBoolean x = test::cgal_intersection_volume(c.s.input[0], c.s.input[1]);
+  ASSERT_TRUE(x.ok()) << x.error;
+  EXPECT_NEAR(x.volume, c.exact, 1e-9 * c.exact);
+  const auto [a, b] = expect_cylinders_resolved(c);
+  EXPECT_GT(a, 0.35) << c.s.res.pairs[0].frozen_vertices << " frozen";
+  EXPECT_GT(b, 0.35);
+}
+
+TEST(SplitStage, TwoCrossingCylindersSteinmetz) {
+  // Axes meeting: the overlap is the Steinmetz solid, and the halfway
+  // surface is the two planes x = +-y, which meet along the z axis: the two
+  // halves of the interface would touch there, so the check halves the move
+  // (each side still gives up a fair part, less than half).
+  const Cylinders c = crossing_cylinders(0.0);
+  const double r = 0.5;
+  EXPECT_LT(c.exact, 16 * r * r * r / 3);  // inscribed polygons: a little under the circles'
+  EXPECT_GT(c.exact, 0.99 * 16 * r * r * r / 3);
+  const auto [a, b] = expect_cylinders_resolved(c);
+  EXPECT_GT(a, 0.1);
+  EXPECT_GT(b, 0.1);
+  EXPECT_NEAR(a + b, 1.0, 1e-9);
 }
 
 TEST(SplitStage, ThreeTowsSharingARegion) {
