@@ -315,6 +315,15 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     if (distributed) j["timings_s"]["mpi"] = mpi_stats_json(stats);
     write_json(a.json, j, protect);
   }
+  {  // the meshes written (resolved, by default): the figures of the report
+    const nlohmann::json& o = untimed["quality"]["output"];
+    auto num = [](const nlohmann::json& v) { return v.is_number() ? fmt_num(v.get<double>()) : std::string("inf"); };
+    table += fmt::format("output: {} triangles; min angle {} deg, max aspect ratio {}, p99 {}; {} under 5 degrees, {} of "
+                         "them new (their input triangle was not)\n",
+                         o["triangles"].get<int64_t>(), num(o["min_angle_deg"]), num(o["max_aspect_ratio"]),
+                         num(o["p99_aspect_ratio"]), o["min_angle_below_5_10"][0].get<int64_t>(),
+                         untimed["new_min_angle_below_5"].get<int64_t>());
+  }
   if (g.verbosity != Verbosity::kQuiet) std::fputs(table.c_str(), stdout);
 
   const int64_t failed = rep.failed_tows();

@@ -286,7 +286,7 @@ std::string repair_table(const Rve& input, const parallel::DetectResult& det,
   }
   s += fmt::format(
       "{} tows ({} repaired, {} failed), {} intersecting pairs, {} constrained; {} vertices inserted, "
-      "{} triangles re-triangulated; min angle {} deg, max aspect ratio {}\n",
+      "{} triangles re-triangulated; repaired meshes: min angle {} deg, max aspect ratio {}\n",
       input.tows.size(), repaired, rep.failed_tows(), det.intersecting_pairs(), rep.constraints.size(),
       rep.inserted_vertices(), rep.retriangulated_triangles(), fmt_num(rep.min_angle_deg()),
       fmt_num(rep.max_aspect_ratio()));
