@@ -328,12 +328,18 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   const Vec3 &pu = v_[u], &pw = v_[w], &px = v_[x], &py = v_[y];
   const Vec3 n1 = normal(pu, pw, px), n2 = normal(pw, pu, py);
   const Vec3 m1 = normal(pu, py, px), m2 = normal(py, pw, px);
-  // A zero-area triangle has no normal: the other one (or the input
-  // triangle's) stands for both.
-  const Vec3 r1 = n1.squaredNorm() > 0 ? n1 : n2.squaredNorm() > 0 ? n2 : parent_normal(t1);
-  const Vec3 r2 = n2.squaredNorm() > 0 ? n2 : r1;
-  if (!within_turn(r1, m1, cos_turn_) || !within_turn(r2, m1, cos_turn_) ||
-      !within_turn(r1, m2, cos_turn_) || !within_turn(r2, m2, cos_turn_)) return false;
+  // A sliver's normal means little (a cap whose apex lies on its long edge
+  // to rounding points anywhere): the other triangle, or the input
+  // triangles, stand for it. A new sliver need only keep the orientation,
+  // as in evaluate_collapse (the flip must still raise the min angle).
+  const bool c1 = min_angle(pu, pw, px) >= kConditionedAngle, c2 = min_angle(pw, pu, py) >= kConditionedAngle;
+  const Vec3 r1 = c1 ? n1 : c2 ? n2 : parent_normal(t1);
+  const Vec3 r2 = c2 ? n2 : c1 ? n1 : parent_normal(t2);
+  auto keeps = [&](const Vec3& m, const Vec3& a, const Vec3& b, const Vec3& c) {
+    if (min_angle(a, b, c) >= kConditionedAngle) return within_turn(r1, m, cos_turn_) && within_turn(r2, m, cos_turn_);
+    return r1.dot(m) > 0 && r2.dot(m) > 0;
+  };
+  if (!keeps(m1, pu, py, px) || !keeps(m2, py, pw, px)) return false;
   const Vec3 d1 = pw - pu, d2 = py - px;
   const Vec3 cr = d1.cross(d2);
   const double crn = cr.norm();

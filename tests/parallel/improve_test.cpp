@@ -28,8 +28,8 @@
 #include <iostream>
 #include <limits>
 #include <map>
-#include <set>
 #include <numbers>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -511,6 +511,42 @@ TEST(Improve, SameResultAtOneAndTwoThreads) {
 namespace rve::parallel {
 namespace {
 
+// Output triangles with a corner above 179.99 degrees whose longest edge is
+// not on a curve chain of the tow.
+int64_t free_caps(const Outcome& o) {
+  const double cos_max = std::cos((180.0 - 0.01) * std::numbers::pi / 180.0);
+  int64_t n = 0;
+  for (size_t t = 0; t < o.rep.tows.size(); ++t) {
+    std::set<std::pair<int32_t, int32_t>> curve;
+    for (const PairConstraints& c : o.rep.constraints) {
+      for (int side = 0; side < 2; ++side) {
+        if ((side == 0 ? c.tow_a : c.tow_b) != static_cast<int32_t>(t)) continue;
+        const auto& off = side == 0 ? c.chain_offsets_a : c.chain_offsets_b;
+        const auto& ch = side == 0 ? c.chain_a : c.chain_b;
+        for (size_t k = 0; k + 1 < off.size(); ++k) {
+          const int64_t b = off[k], e = off[k + 1];
+          for (int64_t i = b; i < e; ++i) {
+            if (i + 1 == e && !c.chain_closed[k]) break;
+            const int32_t u = ch[i], w = ch[i + 1 == e ? b : i + 1];
+            curve.insert({std::min(u, w), std::max(u, w)});
+          }
+        }
+      }
+    }
+    const Tow& m = o.rep.tows[t].mesh;
+    for (const Tri& f : m.triangles) {
+      for (int k = 0; k < 3; ++k) {  // the corner at f[k], opposite edge (f[k+1], f[k+2])
+        const Vec3 a = m.vertices[f[(k + 1) % 3]] - m.vertices[f[k]], b = m.vertices[f[(k + 2) % 3]] - m.vertices[f[k]];
+        const double la = a.norm(), lb = b.norm();
+        if (!(la > 0 && lb > 0) || a.dot(b) / (la * lb) > cos_max) continue;
+        const int32_t u = f[(k + 1) % 3], w = f[(k + 2) % 3];
+        n += !curve.count({std::min(u, w), std::max(u, w)});
+      }
+    }
+  }
+  return n;
+}
+
 // The raw TexGen sets (real modeller output): the quality stage acts, every
 // output stays valid, conforming and within the volume budget, and CGAL's
 // corefine of every repaired pair finds nothing beyond our curves.
@@ -543,6 +579,14 @@ TEST_P(ImproveTexGen, ImprovesAndStaysValid) {
                                             good.rep.improvement.curve_deviation))
         << "pair " << c.tow_a << " " << c.tow_b;
   }
+  // Caps (a corner within 0.01 degree of 180: the apex lies on the long edge
+  // to rounding; the raw plain weave's end caps make them where a curve point
+  // falls on an input edge's line) are flipped away unless their long edge
+  // is a curve edge, which no flip may change. A cap's own normal points
+  // anywhere, so the flip's turn test must not trust it.
+  const int64_t caps_before = free_caps(plain), caps_after = free_caps(good);
+  std::cout << GetParam() << ": caps with a free long edge " << caps_before << " -> " << caps_after << "\n";
+  EXPECT_EQ(caps_after, 0);
   ASSERT_EQ(plain.rep.constraints.size(), good.rep.constraints.size());
   for (size_t k = 0; k < good.rep.constraints.size(); ++k) {
     const int64_t before = meet_beyond_shared_count(plain, plain.rep.constraints[k]);
