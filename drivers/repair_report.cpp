@@ -236,6 +236,7 @@ nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>
       jp["split"] = {{"status", parallel::split_pair_status_name(sp.status)},
                      {"fraction", sp.fraction},
                      {"halvings", sp.halvings},
+                     {"halved_vertices", sp.halved_vertices},
                      {"free_vertices", sp.free_vertices},
                      {"fixed_vertices", sp.fixed_vertices},
                      {"frozen_vertices", sp.frozen_vertices},

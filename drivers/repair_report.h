@@ -85,7 +85,7 @@ nlohmann::json with_timings(nlohmann::json untimed, const parallel::DetectResult
 // pair's overlap volume where no third tow shares it), overlap_volume (of
 // the pair alone: ResolveStageResult::pair_overlap, null where that failed)
 // and overlap_status, both only with --pair-volumes; with split also an
-// object split (status, fraction, halvings, free_vertices, fixed_vertices,
+// object split (status, fraction, halvings, halved_vertices, free_vertices, fixed_vertices,
 // frozen_vertices, volume_returned, max_displacement, shares_vertices_with [[a, b], ...])).
 // split: the split stage's result
 // (its base moved into res), or null for priority; with it the object also

@@ -117,7 +117,11 @@ struct Iface {
   std::vector<uint8_t> changed;            // per free vertex: moved by the last apply
   int64_t frozen_count = 0;                // frozen for a fold (not those of unanchored shells)
   std::vector<std::array<int32_t, 2>> tri_w, tri_l;  // moved triangles (tow, triangle)
-  double t = 0;
+  // Per free vertex: the fraction of dir it moves by (halved near a
+  // meeting, 0 after max_halvings: its priority place) and its halvings.
+  std::vector<double> tk;
+  std::vector<uint8_t> hk;
+  double t = 0;  // the largest tk: 0 when every free vertex is at its priority place
 };
 
 // dir: `smoothing` rounds of d <- (d + mean of the neighbours' d) / 2 from
@@ -335,6 +339,8 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     }
     smooth(f, options.split.smoothing);
     f.t = options.split.fraction;
+    f.tk.assign(n, f.t);
+    f.hk.assign(n, 0);
   });
   repaired.clear();
   repaired.shrink_to_fit();
@@ -356,7 +362,7 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     Iface& f = ifs[i];
     f.changed.assign(f.wv.size(), 0);
     for (size_t k = 0; k < f.wv.size(); ++k) {
-      const Vec3 x = f.t > 0 ? Vec3(f.x0[k] + f.t * f.dir[k]) : f.x0[k];
+      const Vec3 x = f.tk[k] > 0 ? Vec3(f.x0[k] + f.tk[k] * f.dir[k]) : f.x0[k];
       Vec3& y = meshes[f.w].vertices[f.wv[k]];
       f.changed[k] = std::memcmp(x.data(), y.data(), sizeof(double) * 3) != 0;
       y = x;
@@ -390,11 +396,25 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     std::sort(query.begin(), query.end());
     out.checked_triangles += static_cast<int64_t>(query.size());
     const std::vector<SplitViolation> v = split_violations(meshes, moved, query, tif);
-    std::vector<int32_t> bad;
-    for (const SplitViolation& x : v) {
-      bad.push_back(tif[x.ta][x.fa]);
-      if (!tif[x.tb].empty() && tif[x.tb][x.fb] >= 0) bad.push_back(tif[x.tb][x.fb]);
-    }
+    // Each triangle in a violation names the free vertices to halve: its own
+    // and their neighbours on the interface (one ring, so the move tapers).
+    std::vector<std::array<int32_t, 2>> halve;  // (interface, free vertex)
+    auto blame = [&](int32_t t, int32_t tri) {
+      if (tif[t].empty() || tif[t][tri] < 0) return;
+      const int32_t i = tif[t][tri];
+      const Iface& f = ifs[i];
+      for (int32_t u : meshes[t].triangles[tri]) {
+        if (vif[t][u] != i) continue;
+        const int32_t k = vloc[t][u];
+        halve.push_back({i, k});
+        for (int32_t j : f.nbr[k]) {
+          if (j >= 0) halve.push_back({i, j});
+        }
+      }
+    };
+    for (const SplitViolation& x : v) blame(x.ta, x.fa), blame(x.tb, x.fb);
+    std::sort(halve.begin(), halve.end());
+    halve.erase(std::unique(halve.begin(), halve.end()), halve.end());
     out.violations += static_cast<int64_t>(v.size());
     // Folds: a moved triangle whose normal turned too far (or vanished): its
     // free vertices are frozen and the interface smoothed again.
@@ -415,16 +435,24 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       refrozen.push_back(i);
       ++out.folds;
     }
-    std::sort(bad.begin(), bad.end());
-    bad.erase(std::unique(bad.begin(), bad.end()), bad.end());
     std::sort(refrozen.begin(), refrozen.end());
     refrozen.erase(std::unique(refrozen.begin(), refrozen.end()), refrozen.end());
     todo.clear();
-    for (int32_t i : bad) {
+    for (size_t s0 = 0, s1; s0 < halve.size(); s0 = s1) {
+      const int32_t i = halve[s0][0];
+      for (s1 = s0; s1 < halve.size() && halve[s1][0] == i; ++s1) {}
       Iface& f = ifs[i];
-      if (f.t == 0) continue;  // at its priority place already: the other side halves
+      bool any = false;
+      for (size_t x = s0; x < s1; ++x) {
+        const int32_t k = halve[x][1];
+        if (f.tk[k] == 0) continue;  // at its priority place already: the others halve
+        ++f.hk[k];
+        f.tk[k] = f.hk[k] > options.split.max_halvings ? 0.0 : 0.5 * f.tk[k];
+        any = true;
+      }
+      if (!any) continue;
       ++out.pairs[i].halvings;
-      f.t = out.pairs[i].halvings > options.split.max_halvings ? 0.0 : 0.5 * f.t;
+      f.t = *std::max_element(f.tk.begin(), f.tk.end());
       todo.push_back(i);
     }
     for (int32_t i : refrozen) {
@@ -442,13 +470,17 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
   for (int32_t i = 0; i < ni; ++i) {
     const Iface& f = ifs[i];
     SplitPair& sp = out.pairs[i];
-    sp.fraction = f.t;
+    // The mean fraction over the free vertices (the initial one where nothing was halved).
+    double sum = 0;
+    for (double x : f.tk) sum += x;
+    sp.fraction = f.tk.empty() ? 0.0 : sum / static_cast<double>(f.tk.size());
+    sp.halved_vertices = std::count_if(f.hk.begin(), f.hk.end(), [](uint8_t h) { return h > 0; });
     sp.frozen_vertices = f.frozen_count;
     sp.status = f.wv.empty() ? SplitPairStatus::kNoFreeVertex
                 : f.t == 0   ? SplitPairStatus::kPriorityFallback
                              : SplitPairStatus::kSplit;
     if (f.wv.empty()) sp.free_vertices = 0;
-    for (size_t k = 0; k < f.wv.size() && f.t > 0; ++k) sp.max_displacement = std::max(sp.max_displacement, f.t * f.dir[k].norm());
+    for (size_t k = 0; k < f.wv.size() && f.t > 0; ++k) sp.max_displacement = std::max(sp.max_displacement, f.tk[k] * f.dir[k].norm());
     for (int32_t t : {f.w, f.l}) out.max_displacement[t] = std::max(out.max_displacement[t], sp.max_displacement);
     if (f.t > 0) {
       out.moved_vertices[f.w].insert(out.moved_vertices[f.w].end(), f.wv.begin(), f.wv.end());

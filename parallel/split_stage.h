@@ -27,9 +27,13 @@
 //      triangles scanned against it: split_violations), core/shared_contact.h
 //      meet_beyond_shared. A pair that already meets in the priority output
 //      (coplanar contact, zero-area triangles of the input) is not counted.
-//      Every interface with a triangle in such a violation halves its
-//      fraction; after max_halvings it is 0 (the priority interface for that
-//      pair, reported as "priority_fallback"). A moved triangle whose normal
+//      Every free vertex of a triangle in such a violation, and its
+//      neighbours on the interface, halve their own fraction (so the move
+//      tapers off around the meeting and the rest of the interface keeps its
+//      fraction; halving whole interfaces gave back a quarter where half was
+//      due); after max_halvings a vertex's fraction is 0 (its priority
+//      place). An interface whose free vertices are all at 0 is the priority
+//      interface for that pair, reported as "priority_fallback". A moved triangle whose normal
 //      turns by more than max_normal_turn_deg (turned over: a fold, which the
 //      pair test cannot see next to its edge neighbours; slivers along the
 //      curves do it at any fraction) freezes its free vertices instead (they
@@ -66,8 +70,8 @@
 namespace rve::parallel {
 
 enum class SplitPairStatus : uint8_t {
-  kSplit,             // the interface moved (fraction > 0)
-  kPriorityFallback,  // every try met something: fraction 0, the priority interface
+  kSplit,             // the interface moved (some free vertex at fraction > 0)
+  kPriorityFallback,  // every try met something: every fraction 0, the priority interface
   kNoFreeVertex,      // nothing to move (a coarse flat patch, a cavity): priority
 };
 
@@ -78,8 +82,9 @@ const char* split_pair_status_name(SplitPairStatus s);
 struct SplitPair {
   int32_t winner = -1, loser = -1;  // as in ResolvedInterface: the winner's patch moved
   SplitPairStatus status = SplitPairStatus::kSplit;
-  double fraction = 0;          // of the full move, in the end
-  int32_t halvings = 0;
+  double fraction = 0;          // of the full move, in the end: the mean over the free vertices
+  int32_t halvings = 0;         // check rounds that halved some of its free vertices
+  int64_t halved_vertices = 0;  // free vertices whose fraction was halved (near a meeting)
   int64_t free_vertices = 0;    // of the interface (moved when fraction > 0)
   int64_t fixed_vertices = 0;   // interface vertices on chains or shared with other interfaces
   int64_t frozen_vertices = 0;  // free vertices kept in place because a triangle at them turned over

@@ -6,10 +6,13 @@
 // Each INPUT is what `rverepair repair` reads (a folder of mesh files, one
 // tow each, or an RVE .h5, e.g. from `rverepair generate --triangles
 // 5000000`). Per input and thread count: detection + repair with the default
-// quality stage (the conforming-only run, `--resolve none`), then the
-// priority stage and the split stage (parallel/split_stage.h, with its
-// priority / move / check parts) on the repaired meshes, and the ratio
-// (conforming + resolution) / conforming that issue 7 bounds by 1.5. Also the
+// quality stage, two ways (best of two runs each): conforming only (`--resolve none`, the baseline) and
+// as the CLI repairs before it resolves (ImproveOptions::keep_crossings, a
+// different quality stage); then the priority stage and the split stage
+// (parallel/split_stage.h, with its priority / move / check parts) on the
+// second repair's meshes, and the ratio (detection + that repair +
+// resolution) / (detection + conforming-only repair) that issue 7 bounds by
+// 1.5: what `rverepair repair` costs against `rverepair repair --resolve none`. Also the
 // tow volume fraction before and after (tows' volume over the domain box; the
 // tows' bounds where the input has no cell), the share of the overlap the
 // split gave back, and the interfaces moved / fallen back / sharing vertices.
@@ -72,18 +75,32 @@ void bench(const std::string& path, const std::vector<int>& thread_counts) {
   }
   const double dv = (domain.max - domain.min).prod();
   std::printf("\n== %s: %zu tows, %zu triangles\n", path.c_str(), rve.tows.size(), triangles);
-  std::printf("%7s %8s %8s %8s %8s %8s %8s %8s %8s %7s %7s\n", "threads", "detect", "repair", "conform",
-              "priority", "split", "sp.prio", "sp.move", "sp.check", "x prio", "x split");
+  std::printf("%7s %8s %8s %8s %8s %8s %8s %8s %8s %8s %7s %7s\n", "threads", "detect", "repair", "conform",
+              "rep.keep", "priority", "split", "sp.prio", "sp.move", "sp.check", "x prio", "x split");
   for (int threads : thread_counts) {
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
     double t0 = now_s(), c0 = cpu_s();
     const rve::parallel::DetectResult det = rve::parallel::detect(rve.tows);
     const double detect_s = now_s() - t0;
-    t0 = now_s();
-    rve::parallel::RepairOptions ro;
-    ro.improve = true;  // the CLI's default --quality all
-    rve::parallel::RepairResult rep = rve::parallel::repair(rve.tows, det, ro);
-    const double repair_s = now_s() - t0, conform_cpu = cpu_s() - c0;
+    const double detect_cpu = cpu_s() - c0;
+    // The two repairs, each the best of two runs (interleaved: the first run
+    // of a process pays for its allocations).
+    rve::parallel::RepairOptions only, keep;
+    only.improve = keep.improve = true;  // the CLI's default --quality all
+    keep.quality.improve.keep_crossings = true;  // as the CLI sets it whenever it resolves (drivers/cmd_repair.cpp)
+    double repair_s = 1e300, keep_s = 1e300, repair_cpu = 1e300, keep_cpu = 1e300;
+    rve::parallel::RepairResult rep;
+    for (int run = 0; run < 2; ++run) {
+      for (const bool k : {false, true}) {
+        t0 = now_s(), c0 = cpu_s();
+        rve::parallel::RepairResult r = rve::parallel::repair(rve.tows, det, k ? keep : only);
+        const double w = now_s() - t0, c = cpu_s() - c0;
+        (k ? keep_s : repair_s) = std::min(k ? keep_s : repair_s, w);
+        (k ? keep_cpu : repair_cpu) = std::min(k ? keep_cpu : repair_cpu, c);
+        if (k && run == 1) rep = std::move(r);
+      }
+    }
+    const double conform_cpu = detect_cpu + repair_cpu;
     std::vector<rve::Tow> meshes;
     for (const auto& t : rep.tows) meshes.push_back(t.mesh);
     rve::parallel::ResolveStageOptions so;
@@ -99,12 +116,14 @@ void bench(const std::string& path, const std::vector<int>& thread_counts) {
     t0 = now_s(), c0 = cpu_s();
     const rve::parallel::SplitStageResult sp = rve::parallel::resolve_split_stage(std::move(meshes), rep.constraints, rank, sopt);
     const double split_s = now_s() - t0, split_cpu = cpu_s() - c0;
-    const double conform = detect_s + repair_s;
-    std::printf("%7d %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %7.2f %7.2f\n", threads, detect_s, repair_s,
-                conform, prio_s, split_s, sp.priority_seconds, sp.move_seconds, sp.check_seconds,
-                (conform + prio_s) / conform, (conform + split_s) / conform);
-    std::printf("%7s cpu s: conforming %.3f, priority %.3f (x %.2f), split %.3f (x %.2f)\n", "", conform_cpu,
-                prio_cpu, (conform_cpu + prio_cpu) / conform_cpu, split_cpu, (conform_cpu + split_cpu) / conform_cpu);
+    const double conform = detect_s + repair_s, resolving = detect_s + keep_s;
+    std::printf("%7d %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %7.2f %7.2f\n", threads, detect_s, repair_s,
+                conform, keep_s, prio_s, split_s, sp.priority_seconds, sp.move_seconds, sp.check_seconds,
+                (resolving + prio_s) / conform, (resolving + split_s) / conform);
+    const double resolving_cpu = detect_cpu + keep_cpu;
+    std::printf("%7s cpu s: conforming %.3f, repair before resolving %.3f, priority %.3f (x %.2f), split %.3f (x %.2f)\n",
+                "", conform_cpu, keep_cpu, prio_cpu, (resolving_cpu + prio_cpu) / conform_cpu, split_cpu,
+                (resolving_cpu + split_cpu) / conform_cpu);
     if (threads != thread_counts.back()) continue;
     double before = 0, after = 0, given = 0, returned = 0, move = 0;
     int64_t moved = 0, fallback = 0, none = 0, shared = 0;

@@ -366,10 +366,11 @@ TEST(ResolveCli, SplitTwoSpheres) {
   EXPECT_EQ(p["split"]["status"], "split");
   EXPECT_EQ(p["split"]["fraction"], 0.5);
   EXPECT_GT(p["split"]["free_vertices"].get<int64_t>(), 0);
-  for (const char* k : {"halvings", "fixed_vertices", "frozen_vertices", "volume_returned", "max_displacement",
-                        "shares_vertices_with"}) {
+  for (const char* k : {"halvings", "halved_vertices", "fixed_vertices", "frozen_vertices", "volume_returned",
+                        "max_displacement", "shares_vertices_with"}) {
     EXPECT_TRUE(p["split"].contains(k)) << k;
   }
+  EXPECT_EQ(p["split"]["halved_vertices"], 0);  // fraction 0.5 everywhere: nothing was halved
   const double lens = p["volume_given_up"].get<double>();
   EXPECT_GT(lens, 0);
   double before = 0, after = 0;

@@ -3,9 +3,9 @@
 // pushed into a cube (finely meshed faces, so the inside patch has free
 // vertices: each gives up about half of the exact overlap box), two crossing
 // polygonal cylinders (overlap volume exact by integrating the sections'
-// chords; stacked axes: each gives up 43 / 57 %; meeting axes, the
-// Steinmetz solid: 18 / 82 %, since the halfway surface's two planes would
-// touch), three boxes
+// chords; stacked axes: the two give up 62 / 38 %; meeting axes, the
+// Steinmetz solid: 24 / 76 %, since the halfway surface's two planes would
+// touch), the TexGen sets (about half back), three boxes
 // around one region (the interfaces meet: shared vertices reported, all
 // outputs pairwise disjoint by CGAL), nested tows (a cavity kept; a tow
 // crossing another with a second shell wholly inside it), the TexGen sets
@@ -31,6 +31,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <iostream>
 #include <map>
 #include <string>
 #include <tuple>
@@ -441,8 +442,16 @@ TEST(SplitStage, TexGenSetsResolve) {
     const Split s = run_split(test::read_texgen_stl(set));
     expect_consistent(s);
     int64_t moved = 0;
-    for (const parallel::SplitPair& p : s.res.pairs) moved += p.status == SplitPairStatus::kSplit;
+    double overlap = 0, returned = 0;
+    for (const parallel::SplitPair& p : s.res.pairs) {
+      moved += p.status == SplitPairStatus::kSplit;
+      overlap += p.overlap_volume, returned += p.volume_returned;
+    }
     EXPECT_GT(moved, 0);
+    // About half back: a meeting halves the moves near it, not the whole
+    // interface's (which gave back 23 % of the plain weave's overlap).
+    EXPECT_GT(returned, 0.35 * overlap) << returned / overlap;
+    std::cout << set << ": split gave back " << 100 * returned / overlap << " % of the overlap\n";
     // CGAL on every resolved pair of the twill (about 0.1 s each; on the
     // plain weave's resolved pairs CGAL 5.5 crashes), and detection on all
     // outputs (touching along the interfaces is contact, not crossing).
