@@ -130,14 +130,15 @@ double MeshImprover::Work::mean_other_edge(int32_t v, int32_t c, const std::vect
   return n ? s / n : 0;
 }
 
-bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e) {
+bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e, bool ignore_frozen) {
   e = CollapseEval();
-  if (merged_into_[v] >= 0 || merged_into_[c] >= 0 || frozen_[v] || frozen_[c]) return false;
+  if (merged_into_[v] >= 0 || merged_into_[c] >= 0) return false;
+  if (!ignore_frozen && (frozen_[v] || frozen_[c])) return false;
   if (!complete(v) || !complete(c)) return false;
   if (!neighbours(v, nb_) || !neighbours(c, nb2_)) return false;
   if (!std::binary_search(nb_.begin(), nb_.end(), c)) return false;
   for (int32_t r : nb_) {
-    if (!complete(r) || frozen_[r]) return false;
+    if (!complete(r) || (!ignore_frozen && frozen_[r])) return false;
   }
   // A curve vertex may only move along its curve: into a chain neighbour,
   // and only when it has at most one other chain edge.
@@ -233,9 +234,9 @@ bool MeshImprover::Work::try_collapse(int32_t v, int32_t c) {
   return true;
 }
 
-bool MeshImprover::Work::curve_collapse(int32_t v, int32_t c) {
+bool MeshImprover::Work::curve_collapse(int32_t v, int32_t c, bool ignore_frozen) {
   CollapseEval e;
-  if (!locked_[v] || !evaluate_collapse(v, c, e) || !within_budget(e.dvolume)) return false;
+  if (!locked_[v] || !evaluate_collapse(v, c, e, ignore_frozen) || !within_budget(e.dvolume)) return false;
   apply_collapse(v, c, e.dvolume);
   ++stats_.curve_collapses;
   return true;
@@ -503,8 +504,8 @@ CollapseEval MeshImprover::evaluate_curve_collapse(int32_t v, int32_t c) {
   if (!in_range(v) || !in_range(c) || !work_->is_locked(v) || !work_->evaluate_collapse(v, c, e)) e = CollapseEval();
   return e;
 }
-bool MeshImprover::curve_collapse(int32_t v, int32_t c) {
-  return in_range(v) && in_range(c) && work_->curve_collapse(v, c);
+bool MeshImprover::curve_collapse(int32_t v, int32_t c, bool rounding) {
+  return in_range(v) && in_range(c) && work_->curve_collapse(v, c, rounding);
 }
 std::vector<int32_t> MeshImprover::closed_neighbourhood(int32_t v) { return work_->closed_neighbourhood(v); }
 std::vector<int32_t> MeshImprover::star(int32_t v) { return in_range(v) ? work_->star(v) : std::vector<int32_t>(); }

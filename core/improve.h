@@ -163,8 +163,10 @@ class MeshImprover {
   // with more than two chain edges (a junction).
   CollapseEval evaluate_curve_collapse(int32_t v, int32_t c);
   // Applies it when still valid and within the volume budget; the chain
-  // edge (v, w) becomes (c, w). Returns whether it was applied.
-  bool curve_collapse(int32_t v, int32_t c);
+  // edge (v, w) becomes (c, w). Returns whether it was applied. rounding:
+  // v lies at rounding distance from c (the merge moves nothing that
+  // matters), so frozen vertices do not stop it.
+  bool curve_collapse(int32_t v, int32_t c, bool rounding = false);
   // v and its neighbours, sorted (empty for a merged vertex).
   std::vector<int32_t> closed_neighbourhood(int32_t v);
   // The triangles at v (ids of in.mesh), sorted.

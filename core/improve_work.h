@@ -130,8 +130,10 @@ class MeshImprover::Work {
  public:
   Work(const ImproveInput& in, const ImproveOptions& opt);
 
-  bool evaluate_collapse(int32_t v, int32_t c, CollapseEval& e);
-  bool curve_collapse(int32_t v, int32_t c);
+  // ignore_frozen: a merge at rounding distance (a geometric no-op) may
+  // touch frozen vertices.
+  bool evaluate_collapse(int32_t v, int32_t c, CollapseEval& e, bool ignore_frozen = false);
+  bool curve_collapse(int32_t v, int32_t c, bool ignore_frozen = false);
   double mean_free_edge(int32_t v);
   const Vec3& position(int32_t v) const { return v_[v]; }
   bool is_locked(int32_t v) const { return locked_[v] != 0; }

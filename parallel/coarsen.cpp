@@ -93,6 +93,7 @@ struct Candidate {
   int32_t va, vb, ca, cb;       // the point and its target on both tows
   double deviation;
   CollapseEval ea, eb;
+  bool rounding;                // the point lies within kRoundingMerge of its target
 };
 
 // Every rank's records, concatenated in rank order (an allgather of PODs).
@@ -143,7 +144,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
   std::vector<char> active(np, 0);
   tbb::parallel_for(size_t(0), np, [&](size_t k) {
     const PairConstraints& c = constraints[k];
-    if (banned[k] || !present(c.tow_a) || !present(c.tow_b)) return;
+    if (banned[k] >= 2 || !present(c.tow_a) || !present(c.tow_b)) return;  // 1: rounding merges only
     active[k] = 1;
     if (mine(c.tow_a) || mine(c.tow_b)) curves[k] = shared_curves(c);
   });
@@ -217,7 +218,10 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           for (const Vec3& h : sc.hidden[i]) dev = std::max(dev, distance_to_segment(h, xp, xn));
           if (dev > opt.coarsen_deviation * len) continue;
           const auto& t = dp <= dn ? prev : next;
-          cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], dev, {}, {}});
+          const bool rounding = std::min(dp, dn) <= kRoundingMerge * len;
+          if (banned[k] && !rounding) continue;
+          cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], dev, {}, {},
+                          rounding});
         }
       }
     }); });
@@ -315,6 +319,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     // Whether candidate i passes the tests that do not depend on the others.
     auto passes = [&](const Candidate& c) {
       if (!c.ea.ok || !c.eb.ok) return false;
+      if (c.rounding) return true;  // a needle's removal: no quality test
       return std::min(c.ea.new_worst, c.eb.new_worst) >= 0.999 * std::min(c.ea.old_worst, c.eb.old_worst) &&
              c.ea.new_deficit + c.eb.new_deficit < c.ea.old_deficit + c.eb.old_deficit;
     };
@@ -393,7 +398,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const bool side_a = constraints[c.pair].tow_a == static_cast<int32_t>(t);
           const int32_t v = side_a ? c.va : c.vb, to = side_a ? c.ca : c.cb;
           const bool ok = improvers[t]->curve_collapse(v, to);
-          if (ok) out.drops[t].push_back({v, to, c.pair, c.deviation});
+          if (ok) out.drops[t].push_back({v, to, c.pair, c.deviation, c.rounding});
           if (applied[t].empty()) applied[t].assign(cand.size(), 0);
           applied[t][i] = ok;
         }
@@ -464,7 +469,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
 std::vector<int32_t> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops) {
   std::vector<int32_t> failed;
   for (const CurveDrop& d : drops) {
-    if (!m.curve_collapse(d.v, d.c)) failed.push_back(d.pair);
+    if (!m.curve_collapse(d.v, d.c, d.rounding)) failed.push_back(d.pair);
   }
   std::sort(failed.begin(), failed.end());
   failed.erase(std::unique(failed.begin(), failed.end()), failed.end());

@@ -387,8 +387,12 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
 
   std::vector<std::vector<char>> frozen(nt);
   std::vector<ImproveResult> res(nt);
+  // reverted: 1 keeps only the merges at rounding distance (CurveDrop::rounding:
+  // needles removed, nothing moved), 2 the embedded mesh as it is.
   std::vector<char> has(nt, 0), dirty(nt, 0), reverted(nt, 0);
-  std::vector<char> banned(out.constraints.size(), 0);  // pairs whose curves are not coarsened
+  // Pairs whose curves are not coarsened: 1, but for the merges at rounding
+  // distance (CurveDrop::rounding); 2 (when even those fail to replay), none.
+  std::vector<char> banned(out.constraints.size(), 0);
   std::vector<std::vector<detail::CurveDrop>> drops(nt);
   std::vector<std::vector<int32_t>> pairs_of(nt);
   for (size_t k = 0; k < out.constraints.size(); ++k) {
@@ -421,18 +425,23 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       for (size_t k = r.begin(); k != r.end(); ++k) {
         const int32_t t = list[k];
         inputs[t].frozen = frozen[t];
-        imp[t] = reverted[t] || !(all || mine(t)) ? nullptr : std::make_unique<MeshImprover>(inputs[t], opt.improve);
+        imp[t] = reverted[t] == 2 || !(all || mine(t)) ? nullptr : std::make_unique<MeshImprover>(inputs[t], opt.improve);
       }
     });
   };
-  // Bans the coarsening of pair k: both tows are redone without its merges.
-  auto ban = [&](int32_t k) {
-    if (banned[k]) return;
-    banned[k] = 1;
+  // Bans the coarsening of pair k: both tows are redone without its merges,
+  // the first time but for those at rounding distance (CurveDrop::rounding);
+  // a second ban, or all, takes those too. all: every merge goes (a reverted tow keeps none, so its partners may not either).
+  auto ban = [&](int32_t k, bool all = false) {
+    if (banned[k] >= 2) return;
+    banned[k] = all ? 2 : banned[k] + 1;
+    all = banned[k] == 2;
     for (int32_t t : {out.constraints[k].tow_a, out.constraints[k].tow_b}) {
       dirty[t] = 1;
       auto& d = drops[t];
-      d.erase(std::remove_if(d.begin(), d.end(), [&](const detail::CurveDrop& x) { return x.pair == k; }), d.end());
+      d.erase(std::remove_if(d.begin(), d.end(),
+                             [&](const detail::CurveDrop& x) { return x.pair == k && (all || !x.rounding); }),
+              d.end());
     }
   };
   for (int round = 0;; ++round) {
@@ -459,7 +468,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
             spl.mpi = dist->mpi;
             spl.owner = dist->owner;
             spl.improved.assign(nt, 0);
-            for (int32_t t : work) spl.improved[t] = !reverted[t];
+            for (int32_t t : work) spl.improved[t] = reverted[t] != 2;
           }
           detail::CoarsenOutcome co =
               detail::coarsen_curves(out.constraints, banned, ptrs, opt.improve, split ? &spl : nullptr);
@@ -477,9 +486,13 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
           });
         });
         if (split) share_failed_replays(*dist, work, failed);
-        for (int32_t t : work) {
-          for (int32_t k : failed[t]) ban(k), again = true;
-        }
+        // Once per pair (it may fail on both tows): a second ban would also
+        // drop its merges at rounding distance.
+        std::vector<int32_t> fail;
+        for (int32_t t : work) fail.insert(fail.end(), failed[t].begin(), failed[t].end());
+        std::sort(fail.begin(), fail.end());
+        fail.erase(std::unique(fail.begin(), fail.end()), fail.end());
+        for (int32_t k : fail) ban(k), again = true;
       }
       if (!again) break;
     }
@@ -487,13 +500,13 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     tbb::parallel_for(tbb::blocked_range<size_t>(0, work.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t k = r.begin(); k != r.end(); ++k) {
         const int32_t t = work[k];
-        has[t] = !reverted[t];
+        has[t] = reverted[t] != 2;
         if (!imp[t] || !mine(t)) {
           res[t] = ImproveResult();  // a reverted tow; or another rank's, received below
           imp[t].reset();
           continue;
         }
-        imp[t]->improve(opt.improve);
+        if (!reverted[t]) imp[t]->improve(opt.improve);  // (reverted 1: the replayed rounding merges only)
         res[t] = imp[t]->finish();
         imp[t].reset();
         if (split) measured[t] = measure(res[t].mesh);
@@ -542,10 +555,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     std::vector<std::vector<int32_t>> seeds(nt);
     // (A changed triangle's corners come from src; seeds only matter to the
     // process that improves the tow.)
+    std::vector<int32_t> to_revert;
     auto blame = [&](int32_t t, const std::array<int32_t, 3>& src) {
       if (round + 1 >= opt.max_rounds) {
-        reverted[t] = 1;
-        for (int32_t k : pairs_of[t]) ban(k);
+        to_revert.push_back(t);
       } else if (mine(t)) {
         for (int32_t s : src) {
           if (s >= 0) seeds[t].push_back(s);  // not a Steiner point
@@ -556,6 +569,26 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     for (const Violation& x : v) {
       blame(x.j, x.src_b);
       if (x.a_changed) blame(x.i, x.src_a);
+    }
+    // Reverts, once per tow and round: first to its rounding merges (its
+    // pairs' other merges banned on both sides), then, if it is blamed
+    // again, to the embedded mesh (every merge of its pairs banned).
+    std::sort(to_revert.begin(), to_revert.end());
+    to_revert.erase(std::unique(to_revert.begin(), to_revert.end()), to_revert.end());
+    std::vector<int32_t> soft, hard;
+    for (int32_t t : to_revert) {
+      if (reverted[t] == 2) continue;
+      std::vector<int32_t>& list = reverted[t] == 0 ? soft : hard;
+      list.insert(list.end(), pairs_of[t].begin(), pairs_of[t].end());
+      ++reverted[t];
+    }
+    std::sort(hard.begin(), hard.end());
+    hard.erase(std::unique(hard.begin(), hard.end()), hard.end());
+    std::sort(soft.begin(), soft.end());
+    soft.erase(std::unique(soft.begin(), soft.end()), soft.end());
+    for (int32_t k : hard) ban(k, true);
+    for (int32_t k : soft) {
+      if (banned[k] == 0) ban(k);
     }
     tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
       if (!seeds[t].empty()) freeze_ring(out.tows[t].mesh, seeds[t], frozen[t]);
@@ -569,7 +602,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     TowTally& y = tally[t];
     y.frozen = std::count(frozen[t].begin(), frozen[t].end(), char(1));
     for (const detail::CurveDrop& d : drops[t]) {
-      if (!has[t] || banned[d.pair] || out.constraints[d.pair].tow_a != t) continue;
+      if (!has[t] || (banned[d.pair] && !d.rounding) || out.constraints[d.pair].tow_a != t) continue;
       ++y.merged;
       y.deviation = std::max(y.deviation, d.deviation);
     }
@@ -582,10 +615,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     rep.frozen_vertices += tally[t].frozen;
     rep.curve_points_merged += tally[t].merged;
     rep.curve_deviation = std::max(rep.curve_deviation, tally[t].deviation);
-    if (!has[t]) {
-      if (reverted[t]) ++rep.reverted_tows;
-      continue;
-    }
+    if (reverted[t]) ++rep.reverted_tows;
+    if (!has[t]) continue;
     const ImproveStats& s = res[t].stats;
     rep.collapses += s.collapses;
     rep.flips += s.flips;

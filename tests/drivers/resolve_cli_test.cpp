@@ -17,6 +17,7 @@
 // fractions match the analytic values, and the HDF5 bytes are the same at
 // 1 and 2 threads.
 #include "core/error.h"
+#include "core/quality.h"
 #include "core/validate.h"
 #include "io/mesh_formats.h"
 #include "io/repair_store.h"
@@ -28,6 +29,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 #include <array>
 #include <filesystem>
@@ -342,6 +344,41 @@ TEST(ResolveCli, SplitAfterSnappingOnACoarseWeave) {
       }
     }
   }
+}
+
+// A generated angle interlock (4 x 4 yarns, 2 layers, 37 k triangles) whose
+// curves carry pairs of distinct curve points at rounding distance (1e-16
+// apart): they made needles of aspect 1e15 on both tows, and where the
+// quality stage gave up on a tow (reverted) they stayed and 2 tows failed to
+// resolve. The coarsening now merges such points whatever else it drops
+// (parallel/coarsen.h kRoundingMerge), also on reverted tows.
+TEST(ResolveCli, RoundingDistanceCurvePointsAreMerged) {
+  test::TempDir dir("resolve_cli_rounding");
+  ASSERT_EQ(run_cli("generate --weave interlock --warp 4 --weft 4 --layers 2 --points-per-section 16 "
+                    "--sections-per-spacing 12 --overlap 0.05 --jitter 0.01 --seed 26 -q -o " + dir.file("g.h5")),
+            0);
+  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json")), 0);
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+  // The written meshes, measured here: no needle (the worst is a few 1e4).
+  const io::RepairedRve r = io::read_repaired_hdf5(dir.file("o.h5"));
+  double worst = 0;
+  for (const Tow& t : r.rve.tows) {
+    const TowValidation v = validate_tow(t);
+    EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward) << t.name;
+    QualityMetrics m;
+    m.compute(t);
+    for (int32_t f = 0; f < m.size(); ++f) worst = std::max(worst, m.aspect(f));
+  }
+  EXPECT_LT(worst, 1e6);
+  EXPECT_EQ(j["max_aspect_ratio"].get<double>(), worst);
+  EXPECT_EQ(run_cli("detect " + dir.file("o.h5") + " --json " + dir.file("d.json")), 0);
+  EXPECT_EQ(test::read_json_file(dir.file("d.json"))["intersecting_pairs"], 0);
+  // Conforming only, the same: the needles were the repair's, not the resolution's.
+  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("n.h5") + " --json " + dir.file("n.json") +
+                    " --resolve none"),
+            0);
+  EXPECT_LT(test::read_json_file(dir.file("n.json"))["max_aspect_ratio"].get<double>(), 1e6);
 }
 
 TEST(ResolveCli, SplitTwoSpheres) {
