@@ -325,7 +325,7 @@ def plot(stem, rows):
         curves = {}
         for r in srows:
             curves.setdefault((r["hostname"], r["run"], r["mode"]), []).append(r)
-        fig, ax = plt.subplots(2, 2, figsize=(11, 8.5))
+        fig, ax = plt.subplots(2, 2, figsize=(12, 8.5))
         max_cores = 1
         for (host, run, mode), pts in sorted(curves.items()):
             pts.sort(key=lambda r: num(r, "cores"))
@@ -374,13 +374,13 @@ def plot(stem, rows):
                                   for r in pts], fontsize=8)
         ax[1][1].set_title("stages on %s (ranks x threads)" % host)
         ax[1][1].set_ylabel("seconds")
-        ax[1][1].legend(fontsize=7, ncol=2)
+        ax[1][1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))  # beside the bars, not over them
         tri = sorted({int(num(r, "triangles")) for r in srows})
         fig.suptitle("rverepair %s, %s scaling, %s triangles" %
                      (srows[0]["command"], study, ", ".join("%.2g" % t for t in tri[:4])))
         fig.tight_layout()
         path = "%s_%s.png" % (stem, study)
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=110, bbox_inches="tight")
         plt.close(fig)
         log("wrote " + path)
 
