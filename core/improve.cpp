@@ -154,7 +154,13 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
   int common = 0;
   for (int32_t r : nb_) common += std::binary_search(nb2_.begin(), nb2_.end(), r) ? 1 : 0;
   if (common != 2) return false;
-  // Geometry, quality and volume of the new star.
+  // Geometry, quality and volume of the new star. A move at rounding
+  // distance (v within kRoundingMove of c: two points that coincide but for
+  // their last bits) changes no triangle's direction that matters: it need
+  // only keep each triangle's own orientation (the turn test would judge the
+  // needles it removes, whose normals point anywhere).
+  const double len = mean_other_edge(v, c, nb_);
+  const bool rounding = len > 0 && (v_[v] - v_[c]).norm() <= kRoundingMove * len;
   double old_worst = kPi, new_worst = kPi, dv = 0;
   const Vec3 o = v_[c];
   for (int32_t t : inc(v)) {
@@ -172,6 +178,7 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
       ids[corner_of(tri, v)] = c;
       if (curve_ear(ids[0], ids[1], ids[2])) return false;
     }
+    const Vec3 n_old = normal(p[0], p[1], p[2]);
     p[corner_of(tri, v)] = v_[c];
     const Vec3 n_new = normal(p[0], p[1], p[2]);
     const double a_new = min_angle(p[0], p[1], p[2]);
@@ -179,7 +186,9 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     // little); a new sliver's normal is ill-conditioned too, so it need only
     // keep the orientation (it still has to lower the deficit).
     const Vec3 n_parent = parent_normal(t);
-    if (a_new >= kConditionedAngle ? !within_turn(n_parent, n_new, cos_turn_) : !(n_parent.dot(n_new) > 0)) {
+    if (rounding) {
+      if (!(n_old.dot(n_new) > 0)) return false;
+    } else if (a_new >= kConditionedAngle ? !within_turn(n_parent, n_new, cos_turn_) : !(n_parent.dot(n_new) > 0)) {
       return false;
     }
     new_worst = std::min(new_worst, a_new);
@@ -187,6 +196,7 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     dv += vol6(o, p[0], p[1], p[2]);
   }
   e.ok = true;
+  e.rounding = rounding;
   e.old_worst = old_worst;
   e.new_worst = new_worst;
   e.dvolume = dv / 6.0;

@@ -136,11 +136,15 @@ struct CollapseEval {
   double old_worst = 0, new_worst = 0;      // smallest angle of the star (radians)
   double old_deficit = 0, new_deficit = 0;  // sum over the star of max(0, 30 deg - min angle)
   double dvolume = 0;                       // signed volume change
+  bool rounding = false;  // a move at rounding distance: the worst angles compared are both noise
   // A collapse is taken when the worst angle does not drop (by more than
   // 0.1 %: a sliver the collapse only moves keeps its angle up to rounding)
   // and the deficit does (a star with two slivers loses one, the other may
-  // remain for a later operation).
-  bool improves() const { return ok && new_worst >= 0.999 * old_worst && new_deficit < old_deficit; }
+  // remain for a later operation). At rounding distance the worst angles
+  // are those of needles (1e-16 rad, noise): only the deficit counts.
+  bool improves() const {
+    return ok && (rounding || new_worst >= 0.999 * old_worst) && new_deficit < old_deficit;
+  }
 };
 
 // The editable mesh of one tow (see above). Callers coordinate the curve

@@ -547,6 +547,22 @@ int64_t free_caps(const Outcome& o) {
   return n;
 }
 
+// Output triangles whose shortest edge is under 1e-9 of their longest.
+int64_t needles(const Outcome& o) {
+  int64_t n = 0;
+  for (const TowRepair& r : o.rep.tows) {
+    for (const Tri& f : r.mesh.triangles) {
+      double lo = 1e300, hi = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double l = (r.mesh.vertices[f[(k + 1) % 3]] - r.mesh.vertices[f[k]]).norm();
+        lo = std::min(lo, l), hi = std::max(hi, l);
+      }
+      n += lo < 1e-9 * hi;
+    }
+  }
+  return n;
+}
+
 // The raw TexGen sets (real modeller output): the quality stage acts, every
 // output stays valid, conforming and within the volume budget, and CGAL's
 // corefine of every repaired pair finds nothing beyond our curves.
@@ -587,6 +603,14 @@ TEST_P(ImproveTexGen, ImprovesAndStaysValid) {
   const int64_t caps_before = free_caps(plain), caps_after = free_caps(good);
   std::cout << GetParam() << ": caps with a free long edge " << caps_before << " -> " << caps_after << "\n";
   EXPECT_EQ(caps_after, 0);
+  // Needles (shortest edge under 1e-9 of the longest: two vertices at
+  // rounding distance, e.g. TexGen's -9.6e-17 for 0 beside a curve point on
+  // the plane): snapped or merged at rounding distance whatever the worst
+  // angle (both noise). Measured on the plain weave: 186 -> 2 (6 before
+  // the rounding rule of evaluate_collapse).
+  const int64_t needles_before = needles(plain), needles_after = needles(good);
+  std::cout << GetParam() << ": needles " << needles_before << " -> " << needles_after << "\n";
+  EXPECT_LE(needles_after, 2);
   ASSERT_EQ(plain.rep.constraints.size(), good.rep.constraints.size());
   for (size_t k = 0; k < good.rep.constraints.size(); ++k) {
     const int64_t before = meet_beyond_shared_count(plain, plain.rep.constraints[k]);
