@@ -271,8 +271,10 @@ class Study:
         rows = [dict(machine_cols, **r) for r in self.rows]
         write_csv(stem + ".csv", rows)
         with open(stem + ".json", "w") as f:
-            json.dump(info, f, indent=2)
-            f.write("\n")
+            # Paths of this machine as $OUT and $REPO, so the record can be kept and compared.
+            text = json.dumps(info, indent=2)
+            text = text.replace(os.path.abspath(self.out), "$OUT").replace(REPO, "$REPO")
+            f.write(text + "\n")
         log("wrote %s.csv and %s.json" % (stem, stem))
         if not self.a.keep:
             for name in os.listdir(self.work):
