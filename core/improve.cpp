@@ -155,12 +155,12 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
   for (int32_t r : nb_) common += std::binary_search(nb2_.begin(), nb2_.end(), r) ? 1 : 0;
   if (common != 2) return false;
   // Geometry, quality and volume of the new star. A move at rounding
-  // distance (v within kRoundingMove of c: two points that coincide but for
+  // distance (v within kRoundingDistance of c: two points that coincide but for
   // their last bits) changes no triangle's direction that matters: it need
   // only keep each triangle's own orientation (the turn test would judge the
   // needles it removes, whose normals point anywhere).
   const double len = mean_other_edge(v, c, nb_);
-  const bool rounding = len > 0 && (v_[v] - v_[c]).norm() <= kRoundingMove * len;
+  const bool rounding = len > 0 && (v_[v] - v_[c]).norm() <= kRoundingDistance * len;
   double old_worst = kPi, new_worst = kPi, dv = 0;
   const Vec3 o = v_[c];
   for (int32_t t : inc(v)) {

@@ -155,6 +155,15 @@ struct CollapseEval {
 // outlive the object. The constructor throws rve::Error naming the tow when
 // the input's sizes disagree (locked, frozen, parent_triangle) or an index is
 // out of range.
+// Two vertices closer than this times the local edge length coincide but
+// for their last bits (distinct intersection points computed apart, or a
+// modeller's -9.6e-17 for 0): merging them moves nothing that matters, so a
+// collapse at that distance is judged by the angle deficit alone and need
+// only keep each triangle's orientation (evaluate_curve_collapse, the snaps),
+// and the coarsening merges such curve points whatever else it drops
+// (parallel/coarsen.h). Left alone they make needles of aspect 1e15.
+inline constexpr double kRoundingDistance = 1e-12;
+
 class MeshImprover {
  public:
   MeshImprover(const ImproveInput& in, const ImproveOptions& opt);

@@ -39,9 +39,7 @@ inline double deficit(double angle) { return angle < kDeficitAngle ? kDeficitAng
 
 // Below this smallest angle a triangle's normal direction is not trusted.
 inline constexpr double kConditionedAngle = kPi / 36;  // 5 degrees
-// A collapse moving a vertex by at most this times the local edge length is
-// a move at rounding distance (evaluate_collapse).
-inline constexpr double kRoundingMove = 1e-12;
+
 
 // Flips and moves are only tried where a triangle has a smallest angle under
 // 25 degrees: elsewhere they rarely pay, and most of the ring is like that.

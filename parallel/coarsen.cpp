@@ -93,7 +93,7 @@ struct Candidate {
   int32_t va, vb, ca, cb;       // the point and its target on both tows
   double deviation;
   CollapseEval ea, eb;
-  bool rounding;                // the point lies within kRoundingMerge of its target
+  bool rounding;                // the point lies within kRoundingDistance of its target
 };
 
 // Every rank's records, concatenated in rank order (an allgather of PODs).
@@ -218,7 +218,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           for (const Vec3& h : sc.hidden[i]) dev = std::max(dev, distance_to_segment(h, xp, xn));
           if (dev > opt.coarsen_deviation * len) continue;
           const auto& t = dp <= dn ? prev : next;
-          const bool rounding = std::min(dp, dn) <= kRoundingMerge * len;
+          const bool rounding = std::min(dp, dn) <= kRoundingDistance * len;
           if (banned[k] && !rounding) continue;
           cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], dev, {}, {},
                           rounding});

@@ -34,17 +34,11 @@ struct CurveDrop {
   int32_t v = -1, c = -1;
   int32_t pair = -1;
   double deviation = 0;
-  // v was within kRoundingMerge of c: a geometric no-op that removes a
-  // needle; kept when its pair's coarsening is banned, replayed past frozen
-  // vertices.
+  // v was within kRoundingDistance (core/improve.h) of c: a geometric
+  // no-op that removes a needle; kept when its pair's coarsening is banned
+  // once, replayed past frozen vertices.
   bool rounding = false;
 };
-
-// Two consecutive shared curve points closer than this times the local edge
-// length are merged whatever the quality test says (different symbolic
-// points that coincide to rounding: left alone, they make needles of aspect
-// 1e15 on both tows).
-inline constexpr double kRoundingMerge = 1e-12;
 
 struct CoarsenOutcome {
   std::vector<std::vector<CurveDrop>> drops;  // #tows, each in the order applied
@@ -67,7 +61,8 @@ struct CoarsenSplit {
 // Plans and applies the coarsening on `improvers` (#tows; null for tows not
 // improved, whose pairs are left alone; with `split`, null also for other
 // ranks' tows) for every pair of `constraints` not banned (#constraints
-// levels: 0 coarsened, 1 only its merges at rounding distance, 2 left alone). On a mismatch the improvers are spent: the caller bans the pairs
+// levels: 0 coarsened, 1 only its merges at rounding distance, 2 left
+// alone). On a mismatch the improvers are spent: the caller bans the pairs
 // listed and starts again from fresh improvers. With `split`, every rank
 // calls it at the same point (collective).
 CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, const std::vector<char>& banned,

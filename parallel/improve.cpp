@@ -431,7 +431,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   };
   // Bans the coarsening of pair k: both tows are redone without its merges,
   // the first time but for those at rounding distance (CurveDrop::rounding);
-  // a second ban, or all, takes those too. all: every merge goes (a reverted tow keeps none, so its partners may not either).
+  // a second ban, or all, takes those too (a tow reverted to its embedded
+  // mesh keeps none, so its partners may not either).
   auto ban = [&](int32_t k, bool all = false) {
     if (banned[k] >= 2) return;
     banned[k] = all ? 2 : banned[k] + 1;

@@ -482,9 +482,11 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     if (f.wv.empty()) sp.free_vertices = 0;
     for (size_t k = 0; k < f.wv.size() && f.t > 0; ++k) sp.max_displacement = std::max(sp.max_displacement, f.tk[k] * f.dir[k].norm());
     for (int32_t t : {f.w, f.l}) out.max_displacement[t] = std::max(out.max_displacement[t], sp.max_displacement);
-    if (f.t > 0) {
-      out.moved_vertices[f.w].insert(out.moved_vertices[f.w].end(), f.wv.begin(), f.wv.end());
-      out.moved_vertices[f.l].insert(out.moved_vertices[f.l].end(), f.lv.begin(), f.lv.end());
+    for (size_t k = 0; k < f.wv.size(); ++k) {  // the free vertices that left their priority place
+      if (f.tk[k] > 0 && f.dir[k] != Vec3::Zero()) {
+        out.moved_vertices[f.w].push_back(f.wv[k]);
+        out.moved_vertices[f.l].push_back(f.lv[k]);
+      }
     }
     const Tow& wm = meshes[f.w];
     const MovedVertices& mv = moved[f.w];

@@ -108,7 +108,7 @@ struct SplitStageResult {
   ResolveStageResult base;        // the priority stage's result, meshes moved (final positions)
   std::vector<SplitPair> pairs;   // #base.interfaces, same order
   std::vector<double> max_displacement;  // #tows: the largest move of a vertex of the tow
-  // #tows: the output vertices that moved (fraction > 0), ascending.
+  // #tows: the output vertices that moved (a free vertex with a fraction > 0 and a move), ascending.
   std::vector<std::vector<int32_t>> moved_vertices;
   int32_t rounds = 0;             // check rounds
   int64_t violations = 0;         // triangle pairs found meeting, all rounds

@@ -351,7 +351,7 @@ TEST(ResolveCli, SplitAfterSnappingOnACoarseWeave) {
 // apart): they made needles of aspect 1e15 on both tows, and where the
 // quality stage gave up on a tow (reverted) they stayed and 2 tows failed to
 // resolve. The coarsening now merges such points whatever else it drops
-// (parallel/coarsen.h kRoundingMerge), also on reverted tows.
+// (core/improve.h kRoundingDistance), also on reverted tows.
 TEST(ResolveCli, RoundingDistanceCurvePointsAreMerged) {
   test::TempDir dir("resolve_cli_rounding");
   ASSERT_EQ(run_cli("generate --weave interlock --warp 4 --weft 4 --layers 2 --points-per-section 16 "
