@@ -142,7 +142,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // ones with --resolve): they are computed while the output is written (below).
   const bool resolving = a.resolve == "priority" || a.resolve == "split";
   t0 = std::chrono::steady_clock::now();
-  nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect}, false);
+  nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect});
   std::string table = repair_table(rve, det, rep);
   io_s.report = since(t0);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
@@ -269,12 +269,6 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   auto late_report = [&] {
     const auto w0 = std::chrono::steady_clock::now();
     figures.wait();
-    if (resolving) {  // the written meshes are the resolved ones: the top-level figures describe them
-      const nlohmann::json& o = quality["output"];
-      untimed["min_angle_deg"] = o["min_angle_deg"];
-      untimed["max_aspect_ratio"] = o["max_aspect_ratio"];
-      untimed["output_triangles"] = o["triangles"];
-    }
     add_quality_json(untimed, std::move(quality));
     waited = since(w0);
     return untimed.dump();

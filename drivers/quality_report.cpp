@@ -1,5 +1,6 @@
 #include "drivers/quality_report.h"
 
+#include "core/error.h"
 #include "core/quality.h"
 
 #include <tbb/enumerable_thread_specific.h>
@@ -115,22 +116,25 @@ RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<
                              const std::vector<std::vector<char>>& ring, double max_aspect,
                              const std::vector<const std::vector<int32_t>*>& source) {
   const size_t nt = tows_out.size();
+  if (tows_in.size() != nt || parent.size() != nt || ring.size() != nt) {
+    throw Error("repair quality: the input and output tows do not match");
+  }
   std::vector<Part> in(nt), out(nt), near(nt);
   std::vector<int64_t> fresh(nt, 0), above(nt, 0);
   const double cot5 = cot_edges().below[0];  // under 5 degrees: a cotangent above cot5
   // The input first: its figures, and per input triangle whether it is under
   // 5 degrees (an output triangle's parent may belong to another tow).
-  std::vector<std::vector<char>> below5(tows_in.size());
+  std::vector<std::vector<char>> below5(nt);
   tbb::enumerable_thread_specific<QualityMetrics> metrics;
-  tbb::parallel_for(size_t(0), tows_in.size(), [&](size_t t) {
-    if (t < nt) in[t] = new_part();
+  tbb::parallel_for(size_t(0), nt, [&](size_t t) {
+    in[t] = new_part();
     if (tows_in[t].triangles.empty()) return;
     QualityMetrics& mi = metrics.local();
     mi.compute(tows_in[t]);
     below5[t].resize(mi.size());
-    if (t < nt) in[t].aspects.reserve(mi.size());
+    in[t].aspects.reserve(mi.size());
     for (int32_t f = 0; f < mi.size(); ++f) {
-      if (t < nt) add(in[t], mi, f);
+      add(in[t], mi, f);
       below5[t][f] = !(mi.cot_min(f) <= cot5);  // a degenerate parent (NaN) counts as under
     }
   });

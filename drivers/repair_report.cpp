@@ -37,13 +37,6 @@ nlohmann::json improvement_json(const parallel::ImproveStageReport& r) {
           {"curve_deviation", r.curve_deviation}};
 }
 
-std::vector<OutputView> output_views(const parallel::RepairResult& rep) {
-  std::vector<OutputView> v;
-  v.reserve(rep.tows.size());
-  for (const parallel::TowRepair& r : rep.tows) v.push_back({&r.mesh, &r.parent_triangle, &r.source_vertex});
-  return v;
-}
-
 nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputView>& views, double max_aspect) {
   using nlohmann::json;
   const size_t nt = views.size();
@@ -77,14 +70,17 @@ nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputVie
 }
 
 void add_quality_json(nlohmann::json& j, nlohmann::json quality) {
-  j["p99_aspect_ratio"] = quality["output"]["p99_aspect_ratio"];
+  const nlohmann::json& o = quality["output"];
+  j["min_angle_deg"] = o["min_angle_deg"];
+  j["max_aspect_ratio"] = o["max_aspect_ratio"];
+  j["output_triangles"] = o["triangles"];
+  j["p99_aspect_ratio"] = o["p99_aspect_ratio"];
   j["new_min_angle_below_5"] = quality["new_min_angle_below_5"];
   j["quality"] = std::move(quality);
 }
 
 nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
-                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt,
-                                   bool with_quality) {
+                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt) {
   using nlohmann::json;
   json j = detect_json(input, det, 0.0);
   j.erase("timings_s");
@@ -124,16 +120,8 @@ nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResul
   j["constraint_vertex_pairs"] = vertex_pairs;
   j["unshared_chain_vertices"] = unshared;
   j["failed_tows"] = rep.failed_tows();
-  j["min_angle_deg"] = finite_or_null(rep.min_angle_deg());
-  j["max_aspect_ratio"] = finite_or_null(rep.max_aspect_ratio());
-  j["output_triangles"] = [&] {
-    int64_t n = 0;
-    for (const auto& t : rep.tows) n += static_cast<int64_t>(t.mesh.triangles.size());
-    return n;
-  }();
   j["quality_mode"] = qopt.mode;
   if (qopt.mode != "none") j["improvement"] = improvement_json(rep.improvement);
-  if (with_quality) add_quality_json(j, repair_quality_json(input, output_views(rep), qopt.max_aspect));
   j["tows_repair"] = tows;
   j["skipped_repair_pairs"] = skipped;
   return j;

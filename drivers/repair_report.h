@@ -30,20 +30,15 @@ struct QualityReportOptions {
 // The report written by --json: the detection keys (drivers/detect_report.h
 // detect_json) plus inserted_vertices, crossing_vertices,
 // retriangulated_triangles, constraint_pairs, constraint_vertex_pairs,
-// unshared_chain_vertices, failed_tows, min_angle_deg, max_aspect_ratio,
-// output_triangles, quality_mode, improvement{...} (the quality stage's
-// counts, unless the mode is none), quality{input, output, output_ring,
-// new_min_angle_below_5, max_aspect, triangles_above_max_aspect},
-// p99_aspect_ratio, new_min_angle_below_5, tows_repair[...] (per tow: status,
-// message, counts, quality) and skipped_repair_pairs[...]. Non-finite figures become null.
+// unshared_chain_vertices, failed_tows, quality_mode, improvement{...} (the
+// quality stage's counts, unless the mode is none), tows_repair[...] (per
+// tow: status, message, counts, quality of the repaired mesh) and
+// skipped_repair_pairs[...]; add_quality_json adds the figures of the meshes
+// written (computed while the output is written). Non-finite figures become null.
 // It holds no timings, so it depends neither on run time nor on the thread
 // count: the HDF5 file stores it as it is.
-// With with_quality false the three quality keys are left out: add them with
-// add_quality_json (so that the figures can be computed while the output is
-// written).
 nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResult& det,
-                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt = {},
-                                   bool with_quality = true);
+                                   const parallel::RepairResult& rep, const QualityReportOptions& qopt = {});
 
 // The output meshes a quality report reads, per tow: the mesh, its
 // parent_triangle and source_vertex (TowRepair's fields; empty source_vertex:
@@ -56,12 +51,13 @@ struct OutputView {
   const std::vector<int32_t>* source_vertex = nullptr;
   const std::vector<int32_t>* source_tow = nullptr;
 };
-std::vector<OutputView> output_views(const parallel::RepairResult& rep);
 
 // The "quality" object of the report (input, output, the ring of output
 // triangles at a new vertex, new_min_angle_below_5, ...); tows as parallel tasks.
 nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputView>& out, double max_aspect);
-// Adds quality (from repair_quality_json) to a report made with with_quality false.
+// Adds quality (from repair_quality_json) to the report, with the figures of
+// the meshes written beside it: min_angle_deg, max_aspect_ratio,
+// output_triangles, p99_aspect_ratio, new_min_angle_below_5.
 void add_quality_json(nlohmann::json& untimed, nlohmann::json quality);
 
 // `untimed` with timings_s added: read, the detection stages (bvh, broad,
