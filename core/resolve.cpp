@@ -299,7 +299,7 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
       }
     }
   }
-  r.volume_before = validate_tow(*l.mesh).volume;
+  r.volume_before = tow_volume(*l.mesh);
   for (const PairConstraints* c : pairs) {
     const Tow& a = *all[slot(c->tow_a)].mesh;
     const Tow& b = *all[slot(c->tow_b)].mesh;
@@ -561,7 +561,7 @@ PriorityResult resolve_priority_tow(const std::vector<Tow>& tows,
     r.mesh = tows[loser];
     for (int32_t v = 0; v < static_cast<int32_t>(tows[loser].vertices.size()); ++v) r.source_vertex.push_back({loser, v});
     for (int32_t f = 0; f < static_cast<int32_t>(tows[loser].triangles.size()); ++f) r.source_triangle.push_back({loser, f});
-    r.volume_before = r.volume_after = validate_tow(tows[loser]).volume;
+    r.volume_before = r.volume_after = tow_volume(tows[loser]);
     return r;
   }
   std::vector<Member> winners;

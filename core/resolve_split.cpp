@@ -79,7 +79,7 @@ SplitResult resolve_split(const Tow& tow_a, const Tow& tow_b, const PairConstrai
                           const SplitOptions& options) {
   SplitResult r;
   const PriorityResult p = resolve_priority(tow_a, tow_b, c, 0);
-  r.volume_a_before = validate_tow(tow_a).volume;
+  r.volume_a_before = tow_volume(tow_a);
   r.volume_b_before = p.volume_before;
   if (p.status != ResolveStatus::kResolved) {
     r.status = p.status;

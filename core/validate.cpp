@@ -189,13 +189,34 @@ bool surely_not_collinear(const Vec3& a, const Vec3& b, const Vec3& c) {
   return false;
 }
 
-// Area, volume and zero-area triangles; per shell sums.
+Vec3 box_centre(const Box3& b) { return b.empty() ? Vec3::Zero() : Vec3(0.5 * (b.min + b.max)); }
+
+// Per shell (`volume`) and in total (returned): the signed volumes about
+// `centre`, triangles with a bad corner left out. Indices valid.
+double shell_volumes(const Tow& tow, const Shells& shells, const std::vector<uint8_t>& bad_vertex,
+                     const Vec3& centre, std::vector<double>& volume) {
+  std::vector<Sum> sum(shells.count);
+  for (size_t f = 0; f < tow.triangles.size(); ++f) {
+    const Tri& t = tow.triangles[f];
+    if (bad_vertex[t[0]] || bad_vertex[t[1]] || bad_vertex[t[2]]) continue;
+    const Vec3 p0 = tow.vertices[t[0]] - centre, p1 = tow.vertices[t[1]] - centre, p2 = tow.vertices[t[2]] - centre;
+    sum[shells.shell[f]].add(p0.dot(p1.cross(p2)) / 6.0);
+  }
+  Sum total;
+  volume.resize(shells.count);
+  for (int32_t s = 0; s < shells.count; ++s) volume[s] = sum[s].value(), total.add(volume[s]);
+  return total.value();
+}
+
+// Area and zero-area triangles; per shell sums (volumes: shell_volumes).
 void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint8_t>& bad_vertex,
                     TowValidation& r, Details& d) {
   const auto& tris = tow.triangles;
   const auto& vs = tow.vertices;
-  const Vec3 centre = r.bounds.empty() ? Vec3::Zero() : Vec3(0.5 * (r.bounds.min + r.bounds.max));
-  std::vector<Sum> area(shells.count), volume(shells.count);
+  const Vec3 centre = box_centre(r.bounds);
+  std::vector<Sum> area(shells.count);
+  std::vector<double> volume;
+  r.volume = shell_volumes(tow, shells, bad_vertex, centre, volume);
   Sum total_area;
   r.shell_stats.assign(shells.count, {});
   int32_t first_zero = -1;
@@ -211,22 +232,18 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
     const double a = 0.5 * (p1 - p0).cross(p2 - p0).norm();
     area[shells.shell[f]].add(a);
     total_area.add(a);
-    volume[shells.shell[f]].add(p0.dot(p1.cross(p2)) / 6.0);
     if (repeated || (!surely_not_collinear(vs[t[0]], vs[t[1]], vs[t[2]]) &&
                      collinear3d(vs[t[0]], vs[t[1]], vs[t[2]]))) {
       if (r.zero_area_triangles++ == 0) first_zero = f;
     }
   }
-  Sum total_volume;
   for (int32_t s = 0; s < shells.count; ++s) {
     ShellStats& st = r.shell_stats[s];
     st.area = area[s].value();
-    st.signed_volume = volume[s].value();
-    total_volume.add(st.signed_volume);
+    st.signed_volume = volume[s];
     if (st.signed_volume <= 0) ++r.inward_shells;
   }
   r.area = total_area.value();
-  r.volume = total_volume.value();
   if (first_zero >= 0) {
     const Tri& t = tris[first_zero];
     const bool repeated = t[0] == t[1] || t[1] == t[2] || t[2] == t[0];
@@ -409,6 +426,23 @@ TowValidation validate_tow(const Tow& tow, const ValidationOptions& opt,
     r.reasons.push_back(std::move(d[c]));
   }
   return r;
+}
+
+double tow_volume(const Tow& tow) {
+  const auto nv = static_cast<uint64_t>(tow.vertices.size());
+  for (const Tri& t : tow.triangles) {
+    for (int32_t v : t) {
+      if (v < 0 || static_cast<uint64_t>(v) >= nv) return 0;
+    }
+  }
+  std::vector<uint8_t> bad(nv, 0);
+  Box3 bounds;
+  for (uint64_t v = 0; v < nv; ++v) {
+    if (finite(tow.vertices[v])) bounds.extend(tow.vertices[v]);
+    else bad[v] = 1;
+  }
+  std::vector<double> volume;
+  return shell_volumes(tow, compute_shells(tow), bad, box_centre(bounds), volume);
 }
 
 }  // namespace rve

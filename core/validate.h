@@ -128,6 +128,13 @@ struct ValidationWorkspace {
 TowValidation validate_tow(const Tow& tow, const ValidationOptions& options = {},
                            ValidationWorkspace* workspace = nullptr);
 
+// The volume validate_tow(tow).volume reports (the same sums, so the same
+// bits) without its checks: the shells' signed volumes about the centre of
+// the finite vertices' box, triangles with a non-finite corner left out; 0
+// when a triangle has an index out of range (validate_tow does not sum then).
+// For callers that need the volume of a mesh they know is valid.
+double tow_volume(const Tow& tow);
+
 // True when triangle (a, b, c) has zero area exactly: the three points are
 // collinear or two coincide. Precondition: finite coordinates.
 bool is_zero_area_exact(const Vec3& a, const Vec3& b, const Vec3& c);

@@ -158,7 +158,7 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
         out.volume_before[t] = p.volume_before;
         out.volume_after[t] = p.winners.empty() ? p.volume_before : p.volume_after;
       } else {
-        out.volume_before[t] = out.volume_after[t] = validate_tow(repaired[t]).volume;
+        out.volume_before[t] = out.volume_after[t] = tow_volume(repaired[t]);
       }
     }
   });

@@ -33,7 +33,8 @@ const Vec3& base_of(const Tow& m, const MovedVertices& mv, int32_t v) {
 
 std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, const std::vector<MovedVertices>& moved,
                                              const std::vector<std::array<int32_t, 2>>& query,
-                                             const std::vector<std::vector<int32_t>>& group) {
+                                             const std::vector<std::vector<int32_t>>& group,
+                                             const std::vector<std::vector<uint8_t>>& twin) {
   auto group_of = [&](int32_t t, int32_t f) { return group.empty() || group[t].empty() ? -1 : group[t][f]; };
   if (query.empty()) return {};
   const auto nt = static_cast<int32_t>(meshes.size());
@@ -51,12 +52,19 @@ std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, con
   for (size_t r = 0; r < query.size(); ++r) grid.add(static_cast<uint32_t>(r), qbox[r]);
   grid.build();
 
+  // Per tow with query triangles: triangle -> its index in query, or -1.
+  std::vector<std::vector<int32_t>> qindex(nt);
+  for (size_t r = 0; r < query.size(); ++r) {
+    std::vector<int32_t>& qi = qindex[query[r][0]];
+    if (qi.empty()) qi.assign(meshes[query[r][0]].triangles.size(), -1);
+    qi[query[r][1]] = static_cast<int32_t>(r);
+  }
   tbb::enumerable_thread_specific<std::vector<SplitViolation>> found;
   // Tasks: blocks of triangles of every tow near the query box.
   struct Block {
     int32_t tow, begin, end;
   };
-  constexpr int32_t kBlock = 8192;
+  constexpr int32_t kBlock = 1024;
   std::vector<Block> blocks;
   for (int32_t t = 0; t < nt; ++t) {
     const Tow& m = meshes[t];
@@ -73,9 +81,12 @@ std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, con
       const Block& blk = blocks[bi];
       const Tow& a = meshes[blk.tow];
       const MovedVertices& ma = moved[blk.tow];
-      auto test = [&](int32_t fa, const TriBox& ba, uint32_t r) {
+      const std::vector<int32_t>& qa = qindex[blk.tow];
+      // The box test is the caller's.
+      auto test = [&](int32_t fa, uint32_t r) {
         const auto [tq, fq] = query[r];
-        if (!detail::overlap(ba, qbox[r])) return;
+        // Two query triangles: tested once, when the lower one is scanned.
+        if (!qa.empty() && qa[fa] >= 0 && static_cast<uint32_t>(qa[fa]) > r) return;
         const Tow& q = meshes[tq];
         const Tri& A = a.triangles[fa];
         const Tri& Q = q.triangles[fq];
@@ -97,13 +108,19 @@ std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, con
         }
         out.push_back({tq, fq, blk.tow, fa});
       };
+      const bool has_twins = !twin.empty() && !twin[blk.tow].empty();
       for (int32_t f = blk.begin; f < blk.end; ++f) {
+        if (has_twins && twin[blk.tow][f]) continue;  // its twin is scanned
         const TriBox ba = detail::tri_box(a.vertices.data(), a.triangles[f]);
-        for (uint32_t r : grid.large()) test(f, ba, r);
+        for (uint32_t r : grid.large()) {
+          if (detail::overlap(ba, qbox[r])) test(f, r);
+        }
         if (!detail::overlap(ba, all)) continue;
         const detail::CellGrid::Cells c = grid.cells(ba);
         if (c.n > detail::CellGrid::kMaxCells) {
-          for (size_t r = 0; r < query.size(); ++r) test(f, ba, static_cast<uint32_t>(r));
+          for (size_t r = 0; r < query.size(); ++r) {
+            if (detail::overlap(ba, qbox[r])) test(f, static_cast<uint32_t>(r));
+          }
           continue;
         }
         if (!grid.maybe(c)) continue;
@@ -111,11 +128,12 @@ std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, con
         // of the two boxes' intersection.
         grid.for_each(c, [&](uint32_t r, int64_t x, int64_t y, int64_t z) {
           const TriBox& br2 = qbox[r];
+          if (!detail::overlap(ba, br2)) return;
           if (grid.cell(std::max(ba.lo[0], br2.lo[0]), 0) != x || grid.cell(std::max(ba.lo[1], br2.lo[1]), 1) != y ||
               grid.cell(std::max(ba.lo[2], br2.lo[2]), 2) != z) {
             return;
           }
-          test(f, ba, r);
+          test(f, r);
         });
       }
     }

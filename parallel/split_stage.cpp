@@ -76,10 +76,19 @@ bool ray_box(const Vec3& x, const Vec3& inv, const TriangleTree::FBox& b, double
 }
 
 // The first hit of x + s d (s > 0) on the triangles of `t`, +inf if none.
-double ray_hit(const Tow& t, const TriangleTree& tree, const Vec3& x, const Vec3& d) {
+// `hint` (>= 0: a triangle, tried first; a neighbouring ray's hit prunes most
+// boxes) is set to the triangle hit, when there is one. The result does not
+// depend on the hint: it is the least of the same per-triangle values.
+double ray_hit(const Tow& t, const TriangleTree& tree, const Vec3& x, const Vec3& d, int32_t& hint) {
   if (tree.empty()) return kInf;
   const Vec3 inv(1.0 / d[0], 1.0 / d[1], 1.0 / d[2]);
   double best = kInf;
+  int32_t best_tri = -1;
+  if (hint >= 0) {
+    const Tri& f = t.triangles[hint];
+    best = ray_triangle(x, d, t.vertices[f[0]], t.vertices[f[1]], t.vertices[f[2]]);
+    if (best < kInf) best_tri = hint;
+  }
   struct Node {
     int32_t level, index;
   };
@@ -93,7 +102,8 @@ double ray_hit(const Tow& t, const TriangleTree& tree, const Vec3& x, const Vec3
       const int32_t f0 = n.index * TriangleTree::kLeaf, f1 = std::min(f0 + TriangleTree::kLeaf, tree.num_triangles);
       for (int32_t s = f0; s < f1; ++s) {
         const Tri& f = t.triangles[tree.order[s]];
-        best = std::min(best, ray_triangle(x, d, t.vertices[f[0]], t.vertices[f[1]], t.vertices[f[2]]));
+        const double h = ray_triangle(x, d, t.vertices[f[0]], t.vertices[f[1]], t.vertices[f[2]]);
+        if (h < best) best = h, best_tri = tree.order[s];
       }
       continue;
     }
@@ -101,6 +111,7 @@ double ray_hit(const Tow& t, const TriangleTree& tree, const Vec3& x, const Vec3
     const int32_t c1 = std::min(c0 + TriangleTree::kFan, tree.level_begin[n.level] - tree.level_begin[n.level - 1]);
     for (int32_t c = c0; c < c1; ++c) stack[top++] = {n.level - 1, c};
   }
+  if (best_tri >= 0) hint = best_tri;
   return best;
 }
 
@@ -114,7 +125,7 @@ struct Iface {
   std::vector<Vec3> x0, full, dir;
   std::vector<std::vector<int32_t>> nbr;  // per free vertex: free neighbours (local), -1 for fixed ones
   std::vector<uint8_t> frozen;             // per free vertex: kept at x0 (d = 0, like a fixed one)
-  std::vector<uint8_t> changed;            // per free vertex: moved by the last apply
+  std::vector<uint8_t> changed;            // per free vertex: moved since the last exact check
   int64_t frozen_count = 0;                // frozen for a fold (not those of unanchored shells)
   std::vector<std::array<int32_t, 2>> tri_w, tri_l;  // moved triangles (tow, triangle)
   // Per free vertex: the fraction of dir it moves by (halved near a
@@ -254,10 +265,18 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       }
     }
   });
+  // twin[t][f]: a loser's copy of a moved interface triangle (the winner's
+  // triangle, with the same coordinates, stands for it in the check).
+  std::vector<std::vector<uint8_t>> twin(nt);
   for (int32_t t = 0; t < nt; ++t) {
     for (size_t f = 0; f < tif[t].size(); ++f) {
       const int32_t i = tif[t][f];
-      if (i >= 0) (ifs[i].w == t ? ifs[i].tri_w : ifs[i].tri_l).push_back({t, static_cast<int32_t>(f)});
+      if (i < 0) continue;
+      (ifs[i].w == t ? ifs[i].tri_w : ifs[i].tri_l).push_back({t, static_cast<int32_t>(f)});
+      if (ifs[i].l == t) {
+        if (twin[t].empty()) twin[t].assign(tif[t].size(), 0);
+        twin[t][f] = 1;
+      }
     }
   }
   // Full moves: along the inward normal to P_l (the loser's triangles dropped
@@ -328,15 +347,21 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     // bound where the ray misses.
     f.full.assign(n, Vec3::Zero());
     f.x0.resize(n);
-    for (size_t k = 0; k < n; ++k) {
-      f.x0[k] = wm.vertices[f.wv[k]];
-      const double len = normal[i][k].norm();
-      if (len == 0 || f.frozen[k]) continue;
-      const Vec3 d = normal[i][k] / len;
-      const double closest = distance_to_surface(pl, tree, f.x0[k]);
-      const double hit = ray_hit(pl, tree, f.x0[k], d);
-      f.full[k] = std::min(hit, kRayCap * closest) * d;
-    }
+    for (size_t k = 0; k < n; ++k) f.x0[k] = wm.vertices[f.wv[k]];
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 64), [&](const tbb::blocked_range<size_t>& r) {
+      int32_t hint = -1, hit_hint = -1;  // the previous vertex's nearest and hit triangles (neighbours: near)
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        const double len = normal[i][k].norm();
+        if (len == 0 || f.frozen[k]) continue;
+        const Vec3 d = normal[i][k] / len;
+        const double hit = ray_hit(pl, tree, f.x0[k], d, hit_hint);
+        // min(hit, kRayCap closest): the search for the closest may stop at
+        // hit / kRayCap (the hit stands unless something is nearer).
+        double closest = distance_to_surface(pl, tree, f.x0[k], &hint, std::isfinite(hit) ? hit / kRayCap : 0.0);
+        if (std::isfinite(hit) && closest < hit / kRayCap) closest = distance_to_surface(pl, tree, f.x0[k], &hint);
+        f.full[k] = std::min(hit, kRayCap * closest) * d;
+      }
+    });
     smooth(f, options.split.smoothing);
     f.t = options.split.fraction;
     f.tk.assign(n, f.t);
@@ -357,14 +382,14 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       }
     }
   }
-  // Moves interface i to fraction t; changed[k]: vertex k now has other bits.
+  // Moves interface i to its fractions; changed[k] |= vertex k now has other bits.
   auto apply = [&](int32_t i) {
     Iface& f = ifs[i];
-    f.changed.assign(f.wv.size(), 0);
+    f.changed.resize(f.wv.size(), 0);
     for (size_t k = 0; k < f.wv.size(); ++k) {
       const Vec3 x = f.tk[k] > 0 ? Vec3(f.x0[k] + f.tk[k] * f.dir[k]) : f.x0[k];
       Vec3& y = meshes[f.w].vertices[f.wv[k]];
-      f.changed[k] = std::memcmp(x.data(), y.data(), sizeof(double) * 3) != 0;
+      f.changed[k] |= std::memcmp(x.data(), y.data(), sizeof(double) * 3) != 0;
       y = x;
       meshes[f.l].vertices[f.lv[k]] = x;
     }
@@ -379,23 +404,70 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
   for (int32_t i = 0; i < ni; ++i) {
     if (ifs[i].t > 0) todo.push_back(i);
   }
-  while (!todo.empty()) {
-    ++out.rounds;
-    std::vector<std::array<int32_t, 2>> query;
-    for (int32_t i : todo) {
-      // The triangles whose corners moved since the last check (every other
-      // pair was checked then, as it is now); w's side only: l's copies are
-      // the same triangles (skipped as one group).
+  // The triangles whose corners moved since the last exact check (every
+  // other pair was checked then, as it is now); w's side only: l's copies are
+  // the same triangles (skipped as one group).
+  auto changed_triangles = [&](const std::vector<int32_t>& which) {
+    std::vector<std::array<int32_t, 2>> q;
+    for (int32_t i : which) {
       const Iface& f = ifs[i];
       for (const auto& [t, tri] : f.tri_w) {
         bool moved_now = false;
         for (int32_t v : meshes[t].triangles[tri]) moved_now |= vif[t][v] == i && f.changed[vloc[t][v]];
-        if (moved_now) query.push_back({t, tri});
+        if (moved_now) q.push_back({t, tri});
       }
     }
-    std::sort(query.begin(), query.end());
+    std::sort(q.begin(), q.end());
+    return q;
+  };
+  // Folds: a moved triangle whose normal turned too far (or vanished): its
+  // free vertices are frozen and the interface smoothed again. Local and
+  // cheap, so it runs to the end before each exact check (folds, slivers
+  // along the curves turning over, would otherwise make the check run
+  // again over the whole re-smoothed interface). Returns the interfaces
+  // smoothed again (sorted).
+  auto freeze_folds = [&](const std::vector<std::array<int32_t, 2>>& q) {
+    std::vector<int32_t> refrozen;
+    for (const auto& [t, tri] : q) {
+      const Tow& m = meshes[t];
+      const Tri& tr = m.triangles[tri];
+      const MovedVertices& mv = moved[t];
+      auto base = [&](int32_t v) -> const Vec3& { return mv.slot[v] >= 0 ? mv.base[mv.slot[v]] : m.vertices[v]; };
+      const Vec3 n1 = tri_normal(m.vertices[tr[0]], m.vertices[tr[1]], m.vertices[tr[2]]);
+      const Vec3 n0 = tri_normal(base(tr[0]), base(tr[1]), base(tr[2]));
+      if (n0.squaredNorm() == 0 || n1.dot(n0) > cos_max * n1.norm() * n0.norm()) continue;
+      const int32_t i = tif[t][tri];
+      Iface& f = ifs[i];
+      for (int32_t v : tr) {
+        if (vif[t][v] == i && !f.frozen[vloc[t][v]]) f.frozen[vloc[t][v]] = 1, ++f.frozen_count;
+      }
+      refrozen.push_back(i);
+      ++out.folds;
+    }
+    std::sort(refrozen.begin(), refrozen.end());
+    refrozen.erase(std::unique(refrozen.begin(), refrozen.end()), refrozen.end());
+    return refrozen;
+  };
+  while (!todo.empty()) {
+    std::vector<std::array<int32_t, 2>> query = changed_triangles(todo);
+    // Folds first, until there are none (each freezes at least one free vertex).
+    for (std::vector<int32_t> refrozen = freeze_folds(query); !refrozen.empty(); refrozen = freeze_folds(query)) {
+      std::vector<int32_t> again;
+      for (int32_t i : refrozen) {
+        if (ifs[i].t > 0) smooth(ifs[i], options.split.smoothing), again.push_back(i);
+      }
+      tbb::parallel_for(size_t(0), again.size(), [&](size_t x) { apply(again[x]); });
+      std::vector<int32_t> all = todo;
+      all.insert(all.end(), again.begin(), again.end());
+      std::sort(all.begin(), all.end());
+      all.erase(std::unique(all.begin(), all.end()), all.end());
+      todo = std::move(all);
+      query = changed_triangles(todo);
+    }
+    ++out.rounds;
     out.checked_triangles += static_cast<int64_t>(query.size());
-    const std::vector<SplitViolation> v = split_violations(meshes, moved, query, tif);
+    const std::vector<SplitViolation> v = split_violations(meshes, moved, query, tif, twin);
+    for (int32_t i : todo) std::fill(ifs[i].changed.begin(), ifs[i].changed.end(), 0);
     // Each triangle in a violation names the free vertices to halve: its own
     // and their neighbours on the interface (one ring, so the move tapers).
     std::vector<std::array<int32_t, 2>> halve;  // (interface, free vertex)
@@ -416,27 +488,6 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     std::sort(halve.begin(), halve.end());
     halve.erase(std::unique(halve.begin(), halve.end()), halve.end());
     out.violations += static_cast<int64_t>(v.size());
-    // Folds: a moved triangle whose normal turned too far (or vanished): its
-    // free vertices are frozen and the interface smoothed again.
-    std::vector<int32_t> refrozen;
-    for (const auto& [t, tri] : query) {
-      const Tow& m = meshes[t];
-      const Tri& tr = m.triangles[tri];
-      const MovedVertices& mv = moved[t];
-      auto base = [&](int32_t v) -> const Vec3& { return mv.slot[v] >= 0 ? mv.base[mv.slot[v]] : m.vertices[v]; };
-      const Vec3 n1 = tri_normal(m.vertices[tr[0]], m.vertices[tr[1]], m.vertices[tr[2]]);
-      const Vec3 n0 = tri_normal(base(tr[0]), base(tr[1]), base(tr[2]));
-      if (n0.squaredNorm() == 0 || n1.dot(n0) > cos_max * n1.norm() * n0.norm()) continue;
-      const int32_t i = tif[t][tri];
-      Iface& f = ifs[i];
-      for (int32_t v : tr) {
-        if (vif[t][v] == i && !f.frozen[vloc[t][v]]) f.frozen[vloc[t][v]] = 1, ++f.frozen_count;
-      }
-      refrozen.push_back(i);
-      ++out.folds;
-    }
-    std::sort(refrozen.begin(), refrozen.end());
-    refrozen.erase(std::unique(refrozen.begin(), refrozen.end()), refrozen.end());
     todo.clear();
     for (size_t s0 = 0, s1; s0 < halve.size(); s0 = s1) {
       const int32_t i = halve[s0][0];
@@ -455,12 +506,7 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       f.t = *std::max_element(f.tk.begin(), f.tk.end());
       todo.push_back(i);
     }
-    for (int32_t i : refrozen) {
-      if (ifs[i].t > 0) smooth(ifs[i], options.split.smoothing), todo.push_back(i);
-    }
-    std::sort(todo.begin(), todo.end());
-    todo.erase(std::unique(todo.begin(), todo.end()), todo.end());
-    for (int32_t i : todo) apply(i);
+    tbb::parallel_for(size_t(0), todo.size(), [&](size_t x) { apply(todo[x]); });
   }
   out.check_seconds = since(t2);
 

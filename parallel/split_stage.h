@@ -33,14 +33,17 @@
 //      fraction; halving whole interfaces gave back a quarter where half was
 //      due); after max_halvings a vertex's fraction is 0 (its priority
 //      place). An interface whose free vertices are all at 0 is the priority
-//      interface for that pair, reported as "priority_fallback". A moved triangle whose normal
-//      turns by more than max_normal_turn_deg (turned over: a fold, which the
-//      pair test cannot see next to its edge neighbours; slivers along the
-//      curves do it at any fraction) freezes its free vertices instead (they
-//      stay, like fixed ones) and the interface is smoothed again. The check
-//      runs again on the changed interfaces until nothing is found, so the
-//      final state has no new meeting anywhere: no two tows overlap (the
-//      priority output's guarantee) and no moved interface meets a third tow.
+//      interface for that pair, reported as "priority_fallback". Before
+//      each exact check, a moved triangle whose normal turns by more than
+//      max_normal_turn_deg (turned over: a fold, which the pair test cannot
+//      see next to its edge neighbours; slivers along the curves do it at
+//      any fraction) freezes its free vertices (they stay, like fixed ones)
+//      and the interface is smoothed again, until no triangle is folded (a
+//      local test; each pass freezes a vertex, so it ends). The check runs
+//      again on the triangles changed since, until nothing is found, so the
+//      final state has no fold and no new meeting anywhere: no two tows
+//      overlap (the priority output's guarantee) and no moved interface
+//      meets a third tow.
 //   Nested tows (one wholly inside another: no curve, so no constraints) are
 //   found by boxes and one exact inside test (resolve_stage.h nested_pairs)
 //   and resolved with constraints without curves: a winner inside the loser becomes a cavity of it, a loser
@@ -147,11 +150,20 @@ struct MovedVertices {
 // meet beyond the edge only when one has turned over onto the other: the
 // caller's fold test), and, where `group` is given (#meshes, each empty or
 // one id per triangle, -1 for none), a pair of different tows with the same
-// id >= 0 (the split's copies of one interface: the same triangles). Sorted,
-// unique; a pair of two query triangles may come once from each side. Runs
-// on the current TBB arena.
+// id >= 0 (the split's copies of one interface: the same triangles). Where
+// `twin` is given (#meshes, each empty or one flag per triangle), a flagged
+// triangle is not scanned: the caller vouches that another triangle, of
+// another tow and not flagged, has the same corner coordinates before and
+// after the moves (the loser's copy of an interface triangle; the winner's
+// is scanned). Its pairs with the queries are then tested on the twin, and
+// the test of a pair reads only coordinates, except that edge neighbours in
+// one tow are skipped: so every meeting on a flagged triangle is found on
+// its twin (named in its place), and nothing else. Sorted, unique; a pair
+// of two query triangles is tested and listed once. Runs on the current
+// TBB arena.
 std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, const std::vector<MovedVertices>& moved,
                                              const std::vector<std::array<int32_t, 2>>& query,
-                                             const std::vector<std::vector<int32_t>>& group = {});
+                                             const std::vector<std::vector<int32_t>>& group = {},
+                                             const std::vector<std::vector<uint8_t>>& twin = {});
 
 }  // namespace rve::parallel

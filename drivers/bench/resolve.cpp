@@ -1,7 +1,10 @@
 // bench_resolve: overlap resolution (`repair --resolve priority|split`)
 // against conforming-only repair on the same input, at 1 and 2 threads.
 //
-//   bench_resolve INPUT... [--threads 1,2]
+//   bench_resolve INPUT... [--threads 1,2] [--runs N]
+//
+// --runs: each resolution stage runs N times and the best is kept (default
+// 2, as the repairs; more for profiling).
 //
 // Each INPUT is what `rverepair repair` reads (a folder of mesh files, one
 // tow each, or an RVE .h5, e.g. from `rverepair generate --triangles
@@ -11,7 +14,7 @@
 // different quality stage); then the priority stage and the split stage
 // (parallel/split_stage.h, with its priority / move / check parts) on the
 // second repair's meshes, and the ratio (detection + that repair +
-// resolution) / (detection + conforming-only repair) that issue 7 bounds by
+// resolution, best of two runs) / (detection + conforming-only repair) that issue 7 bounds by
 // 1.5: what `rverepair repair` costs against `rverepair repair --resolve none`. Also the
 // tow volume fraction before and after (tows' volume over the domain box; the
 // tows' bounds where the input has no cell), the share of the overlap the
@@ -30,6 +33,7 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -37,6 +41,8 @@
 #include <vector>
 
 namespace {
+
+int g_runs = 2;  // of each resolution stage (--runs)
 
 double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -108,14 +114,24 @@ void bench(const std::string& path, const std::vector<int>& thread_counts) {
       if (!pc.curves.empty() || pc.contacts > 0) so.not_nested.push_back({pc.tow_a, pc.tow_b});
     }
     const std::vector<int32_t> rank(meshes.size(), 0);
-    t0 = now_s(), c0 = cpu_s();
-    const rve::parallel::ResolveStageResult pr = rve::parallel::resolve_priority_stage(meshes, rep.constraints, rank, so);
-    const double prio_s = now_s() - t0, prio_cpu = cpu_s() - c0;
+    double prio_s = 1e300, prio_cpu = 1e300;
+    for (int run = 0; run < g_runs; ++run) {
+      t0 = now_s(), c0 = cpu_s();
+      const rve::parallel::ResolveStageResult pr = rve::parallel::resolve_priority_stage(meshes, rep.constraints, rank, so);
+      prio_s = std::min(prio_s, now_s() - t0), prio_cpu = std::min(prio_cpu, cpu_s() - c0);
+    }
     rve::parallel::SplitStageOptions sopt;
     sopt.priority = so;
-    t0 = now_s(), c0 = cpu_s();
-    const rve::parallel::SplitStageResult sp = rve::parallel::resolve_split_stage(std::move(meshes), rep.constraints, rank, sopt);
-    const double split_s = now_s() - t0, split_cpu = cpu_s() - c0;
+    // Best of g_runs runs (2: like the repairs it is compared with).
+    double split_s = 1e300, split_cpu = 1e300;
+    rve::parallel::SplitStageResult sp;
+    for (int run = 0; run < g_runs; ++run) {
+      std::vector<rve::Tow> input = run + 1 < g_runs ? meshes : std::move(meshes);
+      t0 = now_s(), c0 = cpu_s();
+      rve::parallel::SplitStageResult r = rve::parallel::resolve_split_stage(std::move(input), rep.constraints, rank, sopt);
+      split_s = std::min(split_s, now_s() - t0), split_cpu = std::min(split_cpu, cpu_s() - c0);
+      if (run + 1 == g_runs) sp = std::move(r);
+    }
     const double conform = detect_s + repair_s, resolving = detect_s + keep_s;
     std::printf("%7d %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %8.3f %7.2f %7.2f\n", threads, detect_s, repair_s,
                 conform, keep_s, prio_s, split_s, sp.priority_seconds, sp.move_seconds, sp.check_seconds,
@@ -151,7 +167,6 @@ void bench(const std::string& path, const std::vector<int>& thread_counts) {
                 static_cast<long long>(sp.violations), static_cast<long long>(sp.folds),
                 static_cast<long long>(sp.checked_triangles), static_cast<long long>(sp.base.failed),
                 sp.base.nested.size(), peak_rss_mb());
-    (void)pr;
   }
 }
 
@@ -164,12 +179,14 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--threads" && i + 1 < argc) {
       threads = parse_threads(argv[++i]);
+    } else if (a == "--runs" && i + 1 < argc) {
+      g_runs = std::max(1, std::stoi(argv[++i]));
     } else {
       inputs.push_back(a);
     }
   }
   if (inputs.empty()) {
-    std::fprintf(stderr, "usage: bench_resolve INPUT... [--threads 1,2]\n");
+    std::fprintf(stderr, "usage: bench_resolve INPUT... [--threads 1,2] [--runs N]\n");
     return 1;
   }
   try {

@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <string>
@@ -327,6 +329,31 @@ TEST(Validate, TwoCubesAreTwoShellsAndReportsAreDeterministic) {
   EXPECT_EQ(again.reasons, v.reasons);
   EXPECT_EQ(again.volume, v.volume);
   EXPECT_EQ(again.edges, v.edges);
+}
+
+// tow_volume is validate_tow's volume, bit for bit, without the checks: on
+// a multi-shell tow far from the origin (the centring matters), a jittered
+// sphere, with non-finite corners, and 0 with an index out of range.
+TEST(Validate, TowVolumeHasValidateTowsBits) {
+  Tow two = test::make_cube(Vec3(1e3, -7, 2), 1.0);
+  const Tow b = test::make_cube(Vec3(1e3 + 3.1, -7, 2), 2.0);
+  for (const Vec3& p : b.vertices) two.vertices.push_back(p);
+  for (const Tri& f : b.triangles) two.triangles.push_back({f[0] + 8, f[1] + 8, f[2] + 8});
+  Tow sphere = test::make_sphere(Vec3(0.3, 0.1, -0.2), 0.7, 24, 12);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> jitter(-1e-3, 1e-3);
+  for (Vec3& p : sphere.vertices) p += Vec3(jitter(rng), jitter(rng), jitter(rng));
+  Tow nonfinite = two;
+  nonfinite.vertices[3].z() = std::numeric_limits<double>::infinity();
+  for (const Tow* t : {&two, &sphere, &nonfinite}) {
+    const double v = validate_tow(*t).volume;
+    EXPECT_EQ(std::memcmp(&v, std::array{tow_volume(*t)}.data(), sizeof v), 0) << v << " " << tow_volume(*t);
+  }
+  EXPECT_DOUBLE_EQ(tow_volume(two), 9.0);
+  Tow bad = two;
+  bad.triangles[2][1] = 99;
+  EXPECT_EQ(tow_volume(bad), 0.0);
+  EXPECT_EQ(validate_tow(bad).volume, 0.0);
 }
 
 TEST(Validate, ForEachFieldListsScalarsInFixedOrder) {

@@ -481,6 +481,52 @@ TEST(SplitStage, SmallGeneratedRveCgalOracle) {
   EXPECT_EQ(again.intersecting_pairs(), 0);
 }
 
+// split_violations with twins (parallel/split_stage.h): a flagged copy is
+// not scanned, and its meetings are found on its twin instead. Tow 0 a flat
+// 2 x 2 grid at z = 1 whose centre vertex moved to z = -0.5 (so the four
+// triangles at it dip through tow 2's vertical triangle); tow 1 holds a copy
+// of that triangle (own vertices, same coordinates).
+TEST(SplitStage, TwinsAreCheckedOnTheirOriginals) {
+  Tow grid;
+  for (int j = 0; j <= 2; ++j)
+    for (int i = 0; i <= 2; ++i) grid.vertices.push_back(Vec3(i, j, 1));
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) {
+      const int32_t a = 3 * j + i, b = a + 1, c = a + 4, d = a + 3;
+      grid.triangles.push_back({a, b, c});
+      grid.triangles.push_back({a, c, d});
+    }
+  grid.vertices[4].z() = -0.5;  // the centre, moved
+  Tow wall;
+  wall.vertices = {Vec3(0.7, 1, -1), Vec3(1.3, 1, -1), Vec3(1, 1, 0.5)};
+  wall.triangles = {{0, 1, 2}};
+  const std::vector<Tow> meshes = {grid, wall, wall};
+  std::vector<parallel::MovedVertices> moved(3);
+  moved[0].slot.assign(9, -1);
+  moved[0].slot[4] = 0;
+  moved[0].base = {Vec3(1, 1, 1)};
+  std::vector<std::array<int32_t, 2>> query;
+  for (int32_t f = 0; f < 8; ++f) {
+    const Tri& t = grid.triangles[f];
+    if (t[0] == 4 || t[1] == 4 || t[2] == 4) query.push_back({0, f});
+  }
+  const auto plain = parallel::split_violations(meshes, moved, query);
+  const auto twinned = parallel::split_violations(meshes, moved, query, {}, {{}, {1}, {}});
+  // Without twins each dipping triangle meets the wall and its copy.
+  std::vector<std::array<int32_t, 2>> on_copy, on_wall, found;
+  for (const auto& v : plain) {
+    EXPECT_EQ(v.ta, 0);
+    (v.tb == 1 ? on_copy : on_wall).push_back({v.fa, v.fb});
+  }
+  ASSERT_FALSE(on_wall.empty());
+  EXPECT_EQ(on_copy, on_wall);
+  for (const auto& v : twinned) {
+    EXPECT_EQ(v.tb, 2) << "a flagged copy was scanned";
+    found.push_back({v.fa, v.fb});
+  }
+  EXPECT_EQ(found, on_wall);
+}
+
 SplitStageResult split_at(int threads, const std::vector<Tow>& meshes, const std::vector<PairConstraints>& c) {
   tbb::task_arena arena(threads);
   SplitStageResult r;
