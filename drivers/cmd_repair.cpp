@@ -231,7 +231,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     }
     rep.constraints = parallel::map_constraints(rep.constraints, res.vertex_map);
     for (parallel::ResolvedInterface& ri : res.interfaces) {
-      out.interfaces.push_back({ri.winner, ri.loser, std::move(ri.vertex_pairs)});
+      out.interfaces.push_back({ri.winner, ri.loser, std::move(ri.vertex_pairs), std::move(ri.triangle_pairs)});
     }
     io_s.resolve = since(t0);
     spdlog::info("resolved the overlaps in {:.3f} s ({} failed)", io_s.resolve, res.failed);

@@ -207,6 +207,8 @@ nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>
                {"loser", b_wins ? a : b},
                {"interface_vertex_pairs", ri ? ri->vertex_pairs.size() : 0},
                {"unmapped_vertices", ri ? ri->unmapped : 0},
+               {"interface_triangle_pairs", ri ? ri->triangle_pairs.size() : 0},
+               {"unmapped_triangles", ri ? ri->unmapped_triangles : 0},
                {"volume_given_up", ri ? finite_or_null(ri->given_up) : json(0.0)}};
     if (k < res.pair_overlap.size()) {
       jp["overlap_volume"] = finite_or_null(res.pair_overlap[k]);

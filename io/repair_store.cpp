@@ -73,6 +73,14 @@ void validate(const std::string& path, const RepairedRve& r) {
                       ": vertex index out of range");
       }
     }
+    const int64_t fw = static_cast<int64_t>(r.rve.tows[ti.winner].triangles.size());
+    const int64_t fl = static_cast<int64_t>(r.rve.tows[ti.loser].triangles.size());
+    for (const auto& [w, l] : ti.triangle_pairs) {
+      if (w < 0 || w >= fw || l < 0 || l >= fl) {
+        bad(path, "interface of tows " + std::to_string(ti.winner) + " and " + std::to_string(ti.loser) +
+                      ": triangle index out of range");
+      }
+    }
   }
   for (size_t i = 0; i < n; ++i) {
     const Tow& t = r.rve.tows[i];
@@ -175,6 +183,8 @@ void write_interfaces(H5File& f, const RepairedRve& r, size_t num_tows) {
     f.write_attribute<int32_t>(g, "loser", ti.loser);
     f.write_dataset(g + "/vertex_pairs", ti.vertex_pairs.empty() ? nullptr : ti.vertex_pairs.data()->data(),
                     ti.vertex_pairs.size(), 2);
+    f.write_dataset(g + "/triangle_pairs", ti.triangle_pairs.empty() ? nullptr : ti.triangle_pairs.data()->data(),
+                    ti.triangle_pairs.size(), 2);
   }
 }
 
@@ -342,6 +352,7 @@ RepairedRve read_repaired_hdf5(const std::string& path) {
         bad(path, "group '" + g + "' names tows " + std::to_string(ti.winner) + ", " + std::to_string(ti.loser));
       }
       ti.vertex_pairs = read_pairs(f, g + "/vertex_pairs");
+      if (f.is_dataset(g + "/triangle_pairs")) ti.triangle_pairs = read_pairs(f, g + "/triangle_pairs");
       r.interfaces.push_back(std::move(ti));
     }
   }

@@ -93,6 +93,9 @@ inline constexpr int32_t kRepairedFormatVersion = 2;
 struct TieInterface {
   int32_t winner = -1, loser = -1;
   std::vector<std::array<int32_t, 2>> vertex_pairs;  // (winner vertex, loser vertex), sorted
+  // (winner triangle, loser triangle): the loser's is the winner's borrowed
+  // reversed (the tie's facets); sorted. Empty in files written before 0.3.
+  std::vector<std::array<int32_t, 2>> triangle_pairs;
 };
 
 struct RepairedRve {

@@ -215,8 +215,36 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
       ri.vertex_pairs.push_back({ow, mv});
     }
   }
+  // Facets: every triangle a loser borrowed, with the winner's output
+  // triangle it copies (through the winner's own map when it changed too).
+  std::vector<std::vector<int32_t>> own_triangle(nt);  // changed tows: repaired triangle -> output, or -1
+  for (int32_t t = 0; t < nt; ++t) {
+    if (!out.changed[t]) continue;
+    own_triangle[t].assign(repaired[t].triangles.size(), -1);
+    const auto& st = out.tows[t].source_triangle;
+    for (size_t f = 0; f < st.size(); ++f) {
+      if (st[f][0] == t) own_triangle[t][st[f][1]] = static_cast<int32_t>(f);
+    }
+  }
+  for (int32_t l = 0; l < nt; ++l) {
+    if (!out.changed[l]) continue;
+    const auto& st = out.tows[l].source_triangle;
+    for (size_t f = 0; f < st.size(); ++f) {
+      const int32_t w = st[f][0];
+      if (w == l) continue;
+      auto it = by_pair.find({std::min(w, l), std::max(w, l)});
+      if (it == by_pair.end()) continue;  // (a borrowed triangle always has its interface)
+      const int32_t ow = own_triangle[w].empty() ? st[f][1] : own_triangle[w][st[f][1]];
+      if (ow < 0) {
+        ++it->second.unmapped_triangles;
+        continue;
+      }
+      it->second.triangle_pairs.push_back({ow, static_cast<int32_t>(f)});
+    }
+  }
   for (auto& [key, ri] : by_pair) {
     std::sort(ri.vertex_pairs.begin(), ri.vertex_pairs.end());  // determinism (and lookup)
+    std::sort(ri.triangle_pairs.begin(), ri.triangle_pairs.end());
     out.interfaces.push_back(std::move(ri));
   }
 

@@ -42,9 +42,18 @@ struct ResolvedInterface {
   int32_t winner = -1, loser = -1;
   // (winner vertex, loser vertex), both in the output numbering; sorted.
   std::vector<std::array<int32_t, 2>> vertex_pairs;
+  // (winner triangle, loser triangle), both in the output numbering: the
+  // loser's triangle is the winner's, borrowed reversed (the same corners in
+  // the other order, so the same bits); sorted. The facets of the tie, one
+  // pair per facet. Priority and split alike (split moves vertices, not
+  // triangles).
+  std::vector<std::array<int32_t, 2>> triangle_pairs;
   // Interface vertices of the winner that its own output no longer has
   // (expected 0, see core/resolve.h "Why this is consistent"); left out.
   int64_t unmapped = 0;
+  // Borrowed triangles whose winner triangle its own output no longer has
+  // (expected 0, likewise); left out of triangle_pairs.
+  int64_t unmapped_triangles = 0;
   // The volume the loser gave up to this winner: the signed volumes of its
   // triangles dropped inside the winner (PriorityResult::removed_inside; a
   // region inside several winners counts for the first) less those of the

@@ -100,6 +100,22 @@ void check_resolved(const test::TempDir& dir, const std::string& out, const nloh
       ASSERT_TRUE(r.rve.tows[ti.winner].vertices[w] == r.rve.tows[ti.loser].vertices[l])
           << ti.winner << ":" << w << " " << ti.loser << ":" << l;
     }
+    // The facets: every triangle the loser borrowed from this winner, once,
+    // with the winner triangle it copies (parent_triangle names it too).
+    int64_t borrowed = 0;
+    for (int32_t s : r.source_tow[ti.loser]) borrowed += s == ti.winner;
+    EXPECT_EQ(static_cast<int64_t>(ti.triangle_pairs.size()), borrowed);
+    for (const auto& [fw, fl] : ti.triangle_pairs) {
+      ASSERT_EQ(r.source_tow[ti.loser][fl], ti.winner);
+      EXPECT_EQ(r.parent_triangle[ti.loser][fl], r.parent_triangle[ti.winner][fw]);
+      const Tri& a = r.rve.tows[ti.winner].triangles[fw];
+      const Tri& b = r.rve.tows[ti.loser].triangles[fl];
+      int same = 0;
+      for (int32_t x : a) {
+        for (int32_t y : b) same += r.rve.tows[ti.winner].vertices[x] == r.rve.tows[ti.loser].vertices[y];
+      }
+      EXPECT_EQ(same, 3) << fw << " " << fl;
+    }
   }
   for (size_t t = 0; t < 3; ++t) {
     bool found = false;
@@ -195,6 +211,8 @@ TEST(ResolveCli, StoreRoundTripAndRefusals) {
     EXPECT_EQ(w.interfaces[k].winner, r.interfaces[k].winner);
     EXPECT_EQ(w.interfaces[k].loser, r.interfaces[k].loser);
     EXPECT_EQ(w.interfaces[k].vertex_pairs, r.interfaces[k].vertex_pairs);
+    EXPECT_EQ(w.interfaces[k].triangle_pairs, r.interfaces[k].triangle_pairs);
+    EXPECT_FALSE(w.interfaces[k].triangle_pairs.empty());
   }
   auto refused = [&](io::RepairedRve bad, const char* what) {
     EXPECT_THROW(io::write_repaired_hdf5(dir.file("bad.h5"), bad, {}), Error) << what;
@@ -209,6 +227,9 @@ TEST(ResolveCli, StoreRoundTripAndRefusals) {
   bad = r;
   bad.interfaces[0].vertex_pairs[0][1] = static_cast<int32_t>(r.rve.tows[bad.interfaces[0].loser].vertices.size());
   refused(bad, "interface vertex out of range");
+  bad = r;
+  bad.interfaces[0].triangle_pairs[0][0] = static_cast<int32_t>(r.rve.tows[bad.interfaces[0].winner].triangles.size());
+  refused(bad, "interface triangle out of range");
   bad = r;
   std::swap(bad.interfaces[0], bad.interfaces[1]);
   refused(bad, "interfaces unsorted");

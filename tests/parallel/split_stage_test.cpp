@@ -124,6 +124,37 @@ void expect_valid(const Tow& t, int64_t cavities = 0) {
   EXPECT_EQ(v.inward_shells, cavities) << t.name;
 }
 
+// The tie's facets: one (winner, loser) triangle pair per triangle the loser
+// borrowed from the winner, the loser's corners the winner's in reverse
+// order, bit for bit (after the split's moves too), sorted, each once.
+void expect_facets(const parallel::ResolveStageResult& b, const parallel::ResolvedInterface& ri) {
+  EXPECT_EQ(ri.unmapped_triangles, 0);
+  const Tow& w = b.meshes[ri.winner];
+  const Tow& l = b.meshes[ri.loser];
+  int64_t borrowed = 0;
+  for (const auto& st : b.tows[ri.loser].source_triangle) borrowed += st[0] == ri.winner;
+  ASSERT_EQ(static_cast<int64_t>(ri.triangle_pairs.size()), borrowed) << ri.winner << " " << ri.loser;
+  EXPECT_TRUE(std::is_sorted(ri.triangle_pairs.begin(), ri.triangle_pairs.end()));
+  std::vector<int32_t> losers;
+  for (const auto& [fw, fl] : ri.triangle_pairs) {
+    ASSERT_EQ(b.tows[ri.loser].source_triangle[fl][0], ri.winner);
+    losers.push_back(fl);
+    const Tri& tw = w.triangles[fw];
+    const Tri& tl = l.triangles[fl];
+    bool reversed = false;
+    for (int r = 0; r < 3 && !reversed; ++r) {
+      bool all = true;
+      for (int k = 0; k < 3; ++k) {
+        all = all && std::memcmp(l.vertices[tl[k]].data(), w.vertices[tw[(r + 3 - k) % 3]].data(), 24) == 0;
+      }
+      reversed = all;
+    }
+    ASSERT_TRUE(reversed) << "winner triangle " << fw << ", loser triangle " << fl;
+  }
+  std::sort(losers.begin(), losers.end());
+  EXPECT_EQ(std::adjacent_find(losers.begin(), losers.end()), losers.end());
+}
+
 // Every output valid, every interface bitwise shared, the reported volumes
 // those of the meshes, and the total kept (what one tow gives back the other
 // takes).
@@ -141,6 +172,7 @@ void expect_consistent(const Split& s) {
     for (const auto& [wv, lv] : ri.vertex_pairs) {
       ASSERT_EQ(std::memcmp(b.meshes[ri.winner].vertices[wv].data(), b.meshes[ri.loser].vertices[lv].data(), 24), 0);
     }
+    expect_facets(b, ri);
   }
 }
 
