@@ -9,6 +9,9 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <exception>
 #include <new>
 
@@ -85,9 +88,27 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
   }
 }
 
+// glibc returns every freed block above its mmap threshold (128 KiB at first,
+// rising with use) and the heap's free top to the kernel at once, so the
+// stages' large short-lived buffers (per-round candidate lists, exchange
+// buffers, per-tow scratch) are faulted in afresh each time. Kept instead:
+// blocks below 32 MiB come from the heap and freed memory stays for reuse.
+// Measured on the 5 M-triangle RVE (2-core VM, wall): 2 MPI ranks of 1
+// thread 13.6-14.0 -> 12.8-13.4 s, 2 threads 9.7 -> 9.3 s, --quality none
+// --resolve none 3.06 -> 2.91 s; peak RSS the same there, +1 % with the
+// default pipeline (1.174 -> 1.188 GB).
+void keep_freed_memory() {
+#if defined(__GLIBC__)
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_TOP_PAD, 64 << 20);
+#endif
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_freed_memory();
   // MPI only when started by mpirun (parallel/mpi_context.h).
   rve::parallel::MpiContext mpi(&argc, &argv);
   const int rc = run(argc, argv, mpi);
