@@ -7,6 +7,12 @@
 // and measures the result's volume with PMP::volume in the exact kernel,
 // rounded to double at the end.
 //
+// Where corefinement cannot run (CGAL 5.5 segfaults in
+// Intersect_coplanar_faces_3 on the TexGen plain weave's resolved pairs),
+// cgal_points_inside_both samples the pair instead: points in the common box,
+// each classified against both tows by CGAL::Side_of_triangle_mesh (an AABB
+// tree, exact predicates); a point strictly inside both is overlap.
+//
 // Thread-safety: reentrant; each call copies its tows.
 #pragma once
 
@@ -31,5 +37,17 @@ CgalBoolean cgal_intersection_volume(const Tow& a, const Tow& b);
 // Volume of the intersection of all `tows` (at least one), intersected in
 // order; seconds sums the boolean calls.
 CgalBoolean cgal_intersection_volume(const std::vector<const Tow*>& tows);
+
+struct CgalSampling {
+  std::string error;
+  int64_t samples = 0;      // points in the common box (0 when the boxes do not meet)
+  int64_t inside_both = 0;  // strictly inside a and b
+  int64_t inside_a = 0, inside_b = 0;  // strictly inside each
+  double box_volume = 0;    // of the common box
+};
+
+// `n` points on a regular jittered grid over the common box of a and b
+// (deterministic for a seed), classified against both.
+CgalSampling cgal_points_inside_both(const Tow& a, const Tow& b, int64_t n, uint32_t seed = 1);
 
 }  // namespace rve::test

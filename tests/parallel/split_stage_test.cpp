@@ -10,8 +10,12 @@
 // outputs pairwise disjoint by CGAL), nested tows (a cavity kept; a tow
 // crossing another with a second shell wholly inside it), the TexGen sets
 // and a small generated RVE (every output valid, CGAL's intersection of
-// every resolved pair empty (not on the plain weave, where CGAL crashes),
-// detection finds no crossing pair), and the same bits at 1 and 2 threads.
+// every resolved pair empty (raw twill); on the plain weave, where CGAL's
+// corefinement crashes, and on the clipped twill (coplanar cut faces)
+// no CGAL-classified sample point inside both tows of a pair while
+// the repaired pair has some; detection finds no crossing pair), the
+// loser's copies checked on their winner twins, and the same bits at 1 and
+// 2 threads.
 // After each: every tow closed, manifold, consistently oriented and outward;
 // the tie interfaces bitwise shared; the union's volume kept.
 #include "parallel/split_stage.h"
@@ -468,8 +472,28 @@ TEST(SplitStage, CrossingTowWithAShellInsideTheOther) {
   }
 }
 
+// Where CGAL's corefinement crashes (the plain weave), CGAL's
+// Side_of_triangle_mesh on 100 000 points per resolved pair: none inside both
+// outputs, while the same points find the repaired (unresolved) pair's
+// overlap, which a tenth of a percent of the box would show.
+void expect_disjoint_sampled(const Split& s) {
+  const std::vector<Tow>& m = s.res.base.meshes;
+  for (const parallel::ResolvedInterface& ri : s.res.base.interfaces) {
+    SCOPED_TRACE("tows " + std::to_string(ri.winner) + ", " + std::to_string(ri.loser));
+    const test::CgalSampling after = test::cgal_points_inside_both(m[ri.winner], m[ri.loser], 100000);
+    ASSERT_TRUE(after.error.empty()) << after.error;
+    ASSERT_GT(after.samples, 50000);
+    EXPECT_GT(after.inside_a, 0);
+    EXPECT_GT(after.inside_b, 0);
+    EXPECT_EQ(after.inside_both, 0);
+    const test::CgalSampling before =
+        test::cgal_points_inside_both(s.rep.tows[ri.winner].mesh, s.rep.tows[ri.loser].mesh, 100000);
+    EXPECT_GT(before.inside_both, 0);
+  }
+}
+
 TEST(SplitStage, TexGenSetsResolve) {
-  for (const char* set : {"plain_weave_2x2", "twill_2_2_4x4"}) {
+  for (const char* set : {"plain_weave_2x2", "twill_2_2_4x4", "twill_2_2_4x4/clipped"}) {
     SCOPED_TRACE(set);
     const Split s = run_split(test::read_texgen_stl(set));
     expect_consistent(s);
@@ -488,6 +512,7 @@ TEST(SplitStage, TexGenSetsResolve) {
     // plain weave's resolved pairs CGAL 5.5 crashes), and detection on all
     // outputs (touching along the interfaces is contact, not crossing).
     if (std::string(set) == "twill_2_2_4x4") expect_disjoint_cgal(s);
+    else expect_disjoint_sampled(s);
     const parallel::DetectResult again = parallel::detect(s.res.base.meshes);
     EXPECT_EQ(again.intersecting_pairs(), 0);
     EXPECT_TRUE(again.self_intersections.empty());
