@@ -153,23 +153,29 @@ const char* patch_side_name(PatchSide s) {
 namespace {
 
 // Triangles of each patch in index order (CSR by a counting sort) and the
-// patches' boxes (of their vertices: exact).
+// patches' boxes (of their vertices: exact). skip_far: the far patch
+// (Patches::far_patch: outside the loser by construction, never classified
+// by resolve_general) is left empty; it holds most of a winner's triangles.
 struct PatchIndex {
   std::vector<int32_t> off, tri;
   std::vector<Box3> box;
 };
 
-PatchIndex index_patches(const Tow& tow, const Patches& patches) {
+PatchIndex index_patches(const Tow& tow, const Patches& patches, bool skip_far = false) {
   PatchIndex ix;
   const auto nf = static_cast<int32_t>(tow.triangles.size());
+  const int32_t far = skip_far ? patches.far_patch : -1;
   ix.off.assign(patches.count + 1, 0);
-  ix.tri.resize(nf);
-  for (int32_t f = 0; f < nf; ++f) ++ix.off[patches.patch[f] + 1];
+  for (int32_t f = 0; f < nf; ++f) {
+    if (patches.patch[f] != far) ++ix.off[patches.patch[f] + 1];
+  }
   for (int32_t i = 0; i < patches.count; ++i) ix.off[i + 1] += ix.off[i];
+  ix.tri.resize(ix.off.back());
   std::vector<int32_t> at(ix.off.begin(), ix.off.end() - 1);
   ix.box.resize(patches.count);
   for (int32_t f = 0; f < nf; ++f) {
     const int32_t id = patches.patch[f];
+    if (id == far) continue;
     ix.tri[at[id]++] = f;
     for (int32_t v : tow.triangles[f]) ix.box[id].extend(tow.vertices[v]);
   }
@@ -365,20 +371,25 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
   std::vector<TriangleTree> trees(nm);  // built on first use
   std::vector<uint8_t> built(nm, 0);
   const Box3 lbox = l.mesh->bounds();
+  // near_only: per winner vertex, strictly outside l's box. Such a vertex is
+  // in no taken triangle, and every vertex it is merged with has its
+  // coordinates (outside too): the output loops skip them.
+  std::vector<std::vector<uint8_t>> outside(nm);
   std::vector<uint8_t> far;
   for (int32_t i = 0; i < nm; ++i) {
     const Tow& m = *all[i].mesh;
     far.clear();
     if (near_only && i > 0) {
-      far.assign(m.triangles.size(), 0);
+      std::vector<uint8_t>& out = outside[i];
+      out.resize(m.vertices.size());
+      for (size_t v = 0; v < m.vertices.size(); ++v) {
+        const Vec3& x = m.vertices[v];
+        out[v] = (x.array() < lbox.min.array()).any() || (x.array() > lbox.max.array()).any();
+      }
+      far.resize(m.triangles.size());
       for (size_t f = 0; f < m.triangles.size(); ++f) {
-        for (int32_t v : m.triangles[f]) {
-          const Vec3& x = m.vertices[v];
-          if ((x.array() < lbox.min.array()).any() || (x.array() > lbox.max.array()).any()) {
-            far[f] = 1;
-            break;
-          }
-        }
+        const Tri& t = m.triangles[f];
+        far[f] = out[t[0]] | out[t[1]] | out[t[2]];
       }
     }
     if (all[i].edges) {
@@ -392,7 +403,7 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
                                                       " chain edges of tow " + std::to_string(all[i].tow) +
                                                       " are no mesh edges");
     }
-    index[i] = index_patches(*all[i].mesh, patches[i]);
+    index[i] = index_patches(*all[i].mesh, patches[i], /*skip_far=*/true);
     bounds[i] = all[i].mesh->bounds();
   }
   // take[i][patch]: loser patches outside every winner; winner patches inside
@@ -454,6 +465,7 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
   r.mesh.name = l.mesh->name;
   for (int32_t i = 0; i < nm; ++i) {
     for (int32_t v = 0; v < base[i + 1] - base[i]; ++v) {
+      if (!outside[i].empty() && outside[i][v]) continue;
       const int32_t root = find_root(parent, base[i] + v);
       if (!used[root] || out_index[root] >= 0) continue;
       out_index[root] = static_cast<int32_t>(r.mesh.vertices.size());
@@ -486,6 +498,7 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
   }
   for (int32_t i = 1; i < nm; ++i) {
     for (int32_t v = 0; v < base[i + 1] - base[i]; ++v) {
+      if (!outside[i].empty() && outside[i][v]) continue;  // (out_index -1, see above)
       const int32_t o = out_index[find_root(parent, base[i] + v)];
       if (o >= 0) r.interface.push_back({all[i].tow, v, o});
     }
