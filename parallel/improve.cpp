@@ -185,6 +185,8 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         // of the two boxes' intersection.
         grid.for_each(c, [&](uint32_t r, int64_t x, int64_t y, int64_t z) {
           const detail::TriBox& br = refs[r].box;
+          // (test's own rejections first: cheaper than the cell of the corner)
+          if (refs[r].tri->tow == i || !detail::overlap(ba, br)) return;
           if (grid.cell(std::max(ba.lo[0], br.lo[0]), 0) != x || grid.cell(std::max(ba.lo[1], br.lo[1]), 1) != y ||
               grid.cell(std::max(ba.lo[2], br.lo[2]), 2) != z) {
             return;
