@@ -342,7 +342,11 @@ double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3&
     const Tri& t = tow.triangles[k];
     return sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
   };
-  const double stop2 = stop_below * stop_below;
+  // Squared distances below stop2 have square roots below stop_below (the
+  // square of the double before stop_below: sqrt(s^2) of a square s^2
+  // rounded to nearest rounds to s or below, never up to stop_below).
+  const double stop_prev = stop_below > 0 ? std::nextafter(stop_below, 0.0) : 0.0;
+  const double stop2 = stop_prev * stop_prev;
   double best = kInf;
   int32_t nearest = -1;
   if (hint && *hint >= 0 && *hint < tree.num_triangles) best = tri_d2(*hint), nearest = *hint;

@@ -88,8 +88,8 @@ Vec3 closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, cons
 // tow). `hint`, if >= 0, is a triangle tried first (the nearest for a nearby
 // point); on return it holds the nearest triangle found. With stop_below > 0
 // the search ends as soon as a triangle nearer than stop_below is found and
-// returns that (smaller) distance: the result is exact whenever it is
-// >= stop_below.
+// returns that (smaller) distance, always below stop_below: the result is
+// exact whenever it is >= stop_below.
 double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p,
                            int32_t* hint = nullptr, double stop_below = 0);
 

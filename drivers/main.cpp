@@ -92,7 +92,8 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
 // rising with use) and the heap's free top to the kernel at once, so the
 // stages' large short-lived buffers (per-round candidate lists, exchange
 // buffers, per-tow scratch) are faulted in afresh each time. Kept instead:
-// blocks below 32 MiB come from the heap and freed memory stays for reuse.
+// blocks below 32 MiB come from the heap and up to 256 MiB freed at a heap's
+// top stays for reuse (per glibc arena: a bound on what many threads keep).
 // Measured on the 5 M-triangle RVE (2-core VM, wall): 2 MPI ranks of 1
 // thread 13.6-14.0 -> 12.8-13.4 s, 2 threads 9.7 -> 9.3 s, --quality none
 // --resolve none 3.06 -> 2.91 s; peak RSS the same there, +1 % with the
@@ -100,7 +101,7 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
 void keep_freed_memory() {
 #if defined(__GLIBC__)
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   mallopt(M_TOP_PAD, 64 << 20);
 #endif
 }

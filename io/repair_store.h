@@ -53,16 +53,21 @@
 //                             output meshes; vertices a resolved tow no longer
 //                             has are left out of vertex_pairs and the chains.
 // /interfaces                 group, optional: written by `repair --resolve`
-//   @mode                     string scalar: "priority"
+//   @mode                     string scalar: "priority" or "split"
 //   @num_pairs                int64 scalar
 //   /interfaces/<a>_<b>       one group per resolved pair (a < b, named as the
 //                             constraint groups): the loser gave up its overlap
 //                             with the winner and took the winner's surface
-//                             there, so the two tows touch along it
+//                             there (split: moved halfway first, on both), so
+//                             the two tows touch along it
 //     @winner, @loser         int32 scalars (a and b in some order)
 //     vertex_pairs            int32 K x 2: (winner vertex, loser vertex), the
 //                             same coordinates bit for bit; sorted. The tie
 //                             constraints of an FE model.
+//     triangle_pairs          int32 F x 2: (winner triangle, loser triangle),
+//                             the loser's the winner's reversed; sorted. The
+//                             tie's facets. Optional on reading (files of
+//                             versions before 0.3.0 lack it).
 // /report                     string dataset (scalar, fixed length, UTF-8): the
 //                             detection and repair report as JSON, without
 //                             timings (so the file does not depend on them)

@@ -127,7 +127,7 @@ struct Iface {
   std::vector<uint8_t> frozen;             // per free vertex: kept at x0 (d = 0, like a fixed one)
   std::vector<uint8_t> changed;            // per free vertex: moved since the last exact check
   int64_t frozen_count = 0;                // frozen for a fold (not those of unanchored shells)
-  std::vector<std::array<int32_t, 2>> tri_w, tri_l;  // moved triangles (tow, triangle)
+  std::vector<std::array<int32_t, 2>> tri_w;  // moved triangles of w (tow, triangle)
   // Per free vertex: the fraction of dir it moves by (halved near a
   // meeting, 0 after max_halvings: its priority place) and its halvings.
   std::vector<double> tk;
@@ -265,18 +265,24 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       }
     }
   });
-  // twin[t][f]: a loser's copy of a moved interface triangle (the winner's
-  // triangle, with the same coordinates, stands for it in the check).
-  std::vector<std::vector<uint8_t>> twin(nt);
   for (int32_t t = 0; t < nt; ++t) {
     for (size_t f = 0; f < tif[t].size(); ++f) {
       const int32_t i = tif[t][f];
-      if (i < 0) continue;
-      (ifs[i].w == t ? ifs[i].tri_w : ifs[i].tri_l).push_back({t, static_cast<int32_t>(f)});
-      if (ifs[i].l == t) {
-        if (twin[t].empty()) twin[t].assign(tif[t].size(), 0);
-        twin[t][f] = 1;
-      }
+      if (i >= 0 && ifs[i].w == t) ifs[i].tri_w.push_back({t, static_cast<int32_t>(f)});
+    }
+  }
+  // twin[t][f]: a loser's copy of a moved interface triangle whose winner
+  // triangle (the same corners, moved alike) stands for it in the check:
+  // the interface's facets (ResolvedInterface::triangle_pairs), so a copy
+  // without its winner triangle is scanned itself.
+  std::vector<std::vector<uint8_t>> twin(nt);
+  for (int32_t i = 0; i < ni; ++i) {
+    const int32_t l = ifs[i].l;
+    if (tif[l].empty()) continue;
+    for (const auto& [fw, fl] : b.interfaces[i].triangle_pairs) {
+      if (tif[l][fl] != i || tif[ifs[i].w].empty() || tif[ifs[i].w][fw] != i) continue;
+      if (twin[l].empty()) twin[l].assign(tif[l].size(), 0);
+      twin[l][fl] = 1;
     }
   }
   // Full moves: along the inward normal to P_l (the loser's triangles dropped
@@ -298,7 +304,7 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       pl.triangles.push_back(o);
     }
     if (pl.triangles.empty()) {
-      f.wv.clear(), f.lv.clear(), f.tri_w.clear(), f.tri_l.clear();
+      f.wv.clear(), f.lv.clear(), f.tri_w.clear();
       return;
     }
     const TriangleTree tree = build_triangle_tree(pl);
@@ -348,9 +354,14 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     f.full.assign(n, Vec3::Zero());
     f.x0.resize(n);
     for (size_t k = 0; k < n; ++k) f.x0[k] = wm.vertices[f.wv[k]];
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 64), [&](const tbb::blocked_range<size_t>& r) {
+    // Fixed blocks of vertices, each starting without hints: the hints follow
+    // the same sequence at any thread count (a search's result does not
+    // depend on its hint in exact arithmetic; in floating point, a box test
+    // and a triangle's value at a tie could).
+    constexpr size_t kBlock = 64;
+    tbb::parallel_for(size_t(0), (n + kBlock - 1) / kBlock, [&](size_t blk) {
       int32_t hint = -1, hit_hint = -1;  // the previous vertex's nearest and hit triangles (neighbours: near)
-      for (size_t k = r.begin(); k != r.end(); ++k) {
+      for (size_t k = blk * kBlock; k < std::min(n, (blk + 1) * kBlock); ++k) {
         const double len = normal[i][k].norm();
         if (len == 0 || f.frozen[k]) continue;
         const Vec3 d = normal[i][k] / len;
@@ -358,7 +369,7 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
         // min(hit, kRayCap closest): the search for the closest may stop at
         // hit / kRayCap (the hit stands unless something is nearer).
         double closest = distance_to_surface(pl, tree, f.x0[k], &hint, std::isfinite(hit) ? hit / kRayCap : 0.0);
-        if (std::isfinite(hit) && closest < hit / kRayCap) closest = distance_to_surface(pl, tree, f.x0[k], &hint);
+        if (std::isfinite(hit) && closest < hit / kRayCap) closest = distance_to_surface(pl, tree, f.x0[k], &hint);  // stopped early
         f.full[k] = std::min(hit, kRayCap * closest) * d;
       }
     });
@@ -399,6 +410,9 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
   const auto t2 = std::chrono::steady_clock::now();
 
   // 3. Check, halve, check the changed interfaces again.
+  if (!(options.max_normal_turn_deg > 0 && options.max_normal_turn_deg < 180)) {
+    throw Error("split: max_normal_turn_deg must lie in (0, 180), not " + std::to_string(options.max_normal_turn_deg), {});
+  }
   const double cos_max = std::cos(options.max_normal_turn_deg * std::numbers::pi / 180.0);
   std::vector<int32_t> todo;
   for (int32_t i = 0; i < ni; ++i) {
@@ -406,9 +420,11 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
   }
   // The triangles whose corners moved since the last exact check (every
   // other pair was checked then, as it is now); w's side only: l's copies are
-  // the same triangles (skipped as one group).
+  // the same triangles (their twins). Also `again`: the triangles of the
+  // last check's meetings, whose halving may not have changed a bit.
+  std::vector<std::array<int32_t, 2>> again;
   auto changed_triangles = [&](const std::vector<int32_t>& which) {
-    std::vector<std::array<int32_t, 2>> q;
+    std::vector<std::array<int32_t, 2>> q = again;
     for (int32_t i : which) {
       const Iface& f = ifs[i];
       for (const auto& [t, tri] : f.tri_w) {
@@ -418,6 +434,7 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       }
     }
     std::sort(q.begin(), q.end());
+    q.erase(std::unique(q.begin(), q.end()), q.end());
     return q;
   };
   // Folds: a moved triangle whose normal turned too far (or vanished): its
@@ -438,10 +455,11 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       if (n0.squaredNorm() == 0 || n1.dot(n0) > cos_max * n1.norm() * n0.norm()) continue;
       const int32_t i = tif[t][tri];
       Iface& f = ifs[i];
+      bool froze = false;
       for (int32_t v : tr) {
-        if (vif[t][v] == i && !f.frozen[vloc[t][v]]) f.frozen[vloc[t][v]] = 1, ++f.frozen_count;
+        if (vif[t][v] == i && !f.frozen[vloc[t][v]]) f.frozen[vloc[t][v]] = 1, ++f.frozen_count, froze = true;
       }
-      refrozen.push_back(i);
+      if (froze) refrozen.push_back(i);  // (a triangle with every free vertex frozen is at its place: no fold)
       ++out.folds;
     }
     std::sort(refrozen.begin(), refrozen.end());
@@ -452,13 +470,13 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     std::vector<std::array<int32_t, 2>> query = changed_triangles(todo);
     // Folds first, until there are none (each freezes at least one free vertex).
     for (std::vector<int32_t> refrozen = freeze_folds(query); !refrozen.empty(); refrozen = freeze_folds(query)) {
-      std::vector<int32_t> again;
+      std::vector<int32_t> resmoothed;
       for (int32_t i : refrozen) {
-        if (ifs[i].t > 0) smooth(ifs[i], options.split.smoothing), again.push_back(i);
+        if (ifs[i].t > 0) smooth(ifs[i], options.split.smoothing), resmoothed.push_back(i);
       }
-      tbb::parallel_for(size_t(0), again.size(), [&](size_t x) { apply(again[x]); });
+      tbb::parallel_for(size_t(0), resmoothed.size(), [&](size_t x) { apply(resmoothed[x]); });
       std::vector<int32_t> all = todo;
-      all.insert(all.end(), again.begin(), again.end());
+      all.insert(all.end(), resmoothed.begin(), resmoothed.end());
       std::sort(all.begin(), all.end());
       all.erase(std::unique(all.begin(), all.end()), all.end());
       todo = std::move(all);
@@ -468,6 +486,7 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     out.checked_triangles += static_cast<int64_t>(query.size());
     const std::vector<SplitViolation> v = split_violations(meshes, moved, query, tif, twin);
     for (int32_t i : todo) std::fill(ifs[i].changed.begin(), ifs[i].changed.end(), 0);
+    again.clear();
     // Each triangle in a violation names the free vertices to halve: its own
     // and their neighbours on the interface (one ring, so the move tapers).
     std::vector<std::array<int32_t, 2>> halve;  // (interface, free vertex)
@@ -475,6 +494,8 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       if (tif[t].empty() || tif[t][tri] < 0) return;
       const int32_t i = tif[t][tri];
       const Iface& f = ifs[i];
+      if (f.tk.empty()) return;  // no P_l: nothing moved (its triangles are at their priority place)
+      if (t == f.w) again.push_back({t, tri});
       for (int32_t u : meshes[t].triangles[tri]) {
         if (vif[t][u] != i) continue;
         const int32_t k = vloc[t][u];
@@ -505,6 +526,20 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       ++out.pairs[i].halvings;
       f.t = *std::max_element(f.tk.begin(), f.tk.end());
       todo.push_back(i);
+    }
+    // A meeting needs a moved triangle, so some blamed vertex had a fraction
+    // left; should none have had one, every interface blamed goes back to
+    // its priority place, so that no meeting is ever left unchecked.
+    if (todo.empty() && !v.empty()) {
+      for (const auto& [i, k] : halve) {
+        Iface& f = ifs[i];
+        if (f.t == 0) continue;
+        std::fill(f.tk.begin(), f.tk.end(), 0.0);
+        f.t = 0;
+        todo.push_back(i);
+      }
+      todo.erase(std::unique(todo.begin(), todo.end()), todo.end());
+      if (todo.empty()) throw Error("split: a meeting of moved triangles remains at every priority place", {});
     }
     tbb::parallel_for(size_t(0), todo.size(), [&](size_t x) { apply(todo[x]); });
   }

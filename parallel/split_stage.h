@@ -40,7 +40,11 @@
 //      any fraction) freezes its free vertices (they stay, like fixed ones)
 //      and the interface is smoothed again, until no triangle is folded (a
 //      local test; each pass freezes a vertex, so it ends). The check runs
-//      again on the triangles changed since, until nothing is found, so the
+//      again on the triangles changed since and on those of the last
+//      meetings (a halving may change no bit), until nothing is found (a
+//      meeting where no blamed vertex has a fraction left sends its
+//      interfaces back to priority; each halving counts towards
+//      max_halvings, so it ends), so the
 //      final state has no fold and no new meeting anywhere: no two tows
 //      overlap (the priority output's guarantee) and no moved interface
 //      meets a third tow.
@@ -56,8 +60,9 @@
 // (winner = the tow whose inside patch was moved) as in ResolveStageResult.
 //
 // Determinism: tasks write their own slots, violations are sorted, the
-// halving decisions depend only on the set found: identical at any thread
-// count.
+// halving decisions depend only on the set found, and the closest-point and
+// ray searches run over fixed blocks of vertices (their hints follow the
+// same sequence): identical at any thread count.
 #pragma once
 
 #include "core/constraints.h"
@@ -103,7 +108,7 @@ struct SplitPair {
 
 struct SplitStageOptions {
   SplitOptions split;          // fraction, smoothing, max_halvings (core/resolve.h)
-  double max_normal_turn_deg = 90;  // a moved triangle turning more is a violation (a fold)
+  double max_normal_turn_deg = 90;  // in (0, 180): a moved triangle turning more is a fold (its vertices freeze)
   ResolveStageOptions priority;  // of the priority step (pair_volumes, nested pairs)
 };
 
@@ -158,7 +163,9 @@ struct MovedVertices {
 // is scanned). Its pairs with the queries are then tested on the twin, and
 // the test of a pair reads only coordinates, except that edge neighbours in
 // one tow are skipped: so every meeting on a flagged triangle is found on
-// its twin (named in its place), and nothing else. Sorted, unique; a pair
+// its twin (named in its place); the only pairs tested differently are edge
+// neighbours of the twins across the two tows, which meet beyond their edge
+// only when coplanar. Sorted, unique; a pair
 // of two query triangles is tested and listed once. Runs on the current
 // TBB arena.
 std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, const std::vector<MovedVertices>& moved,

@@ -116,8 +116,10 @@ void bench(const std::string& path, const std::vector<int>& thread_counts) {
     const std::vector<int32_t> rank(meshes.size(), 0);
     double prio_s = 1e300, prio_cpu = 1e300;
     for (int run = 0; run < g_runs; ++run) {
+      std::vector<rve::Tow> input = meshes;  // (copied untimed, as for the split: the CLI moves its meshes in)
       t0 = now_s(), c0 = cpu_s();
-      const rve::parallel::ResolveStageResult pr = rve::parallel::resolve_priority_stage(meshes, rep.constraints, rank, so);
+      const rve::parallel::ResolveStageResult pr =
+          rve::parallel::resolve_priority_stage(std::move(input), rep.constraints, rank, so);
       prio_s = std::min(prio_s, now_s() - t0), prio_cpu = std::min(prio_cpu, cpu_s() - c0);
     }
     rve::parallel::SplitStageOptions sopt;

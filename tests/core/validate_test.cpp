@@ -354,6 +354,14 @@ TEST(Validate, TowVolumeHasValidateTowsBits) {
   bad.triangles[2][1] = 99;
   EXPECT_EQ(tow_volume(bad), 0.0);
   EXPECT_EQ(validate_tow(bad).volume, 0.0);
+  bad = two;
+  bad.triangles[5][0] = -1;
+  EXPECT_EQ(tow_volume(bad), 0.0);
+  EXPECT_EQ(validate_tow(bad).volume, 0.0);
+  Tow repeated = two;  // a repeated index: summed like any triangle (zero volume of its own)
+  repeated.triangles[4][2] = repeated.triangles[4][1];
+  const double vr = validate_tow(repeated).volume;
+  EXPECT_EQ(std::memcmp(&vr, std::array{tow_volume(repeated)}.data(), sizeof vr), 0);
 }
 
 TEST(Validate, ForEachFieldListsScalarsInFixedOrder) {

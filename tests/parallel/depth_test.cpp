@@ -250,6 +250,12 @@ TEST(Inside, TreeOverManyTrianglesAgreesWithBruteForce) {
     const double early = distance_to_surface(s, tree, points[i], nullptr, 2 * brute[i] + 1e-3);
     EXPECT_GE(early, brute[i]) << i;
     EXPECT_LT(early, 2 * brute[i] + 1e-3) << i;
+    // A stop one ulp above the answer: whatever ends the search reads as
+    // below the stop (never the stop itself), and only the answer is there.
+    const double up = std::nextafter(brute[i], 1e300);
+    const double r = distance_to_surface(s, tree, points[i], nullptr, up);
+    EXPECT_LT(r, up) << i;
+    EXPECT_EQ(r, brute[i]) << i;
   }
   EXPECT_EQ(brute.back(), 0.0);
 }

@@ -22,6 +22,7 @@
 
 #include "cgal_boolean.h"
 #include "io_test_util.h"
+#include "core/error.h"
 #include "core/generator.h"
 #include "core/validate.h"
 #include "parallel/detect.h"
@@ -582,6 +583,43 @@ TEST(SplitStage, TwinsAreCheckedOnTheirOriginals) {
     found.push_back({v.fa, v.fb});
   }
   EXPECT_EQ(found, on_wall);
+}
+
+// Two moved (query) triangles of different tows that meet: the pair is
+// tested once and listed once (not once from each side), and a pair that
+// already met before the moves is not listed.
+TEST(SplitStage, TwoQueryTrianglesMeetOnce) {
+  Tow a, b;
+  a.vertices = {Vec3(0, 0, 0), Vec3(2, 0, 0), Vec3(0, 2, 0)};
+  a.triangles = {{0, 1, 2}};
+  b.vertices = {Vec3(0.5, 0.5, -1), Vec3(0.5, 0.5, 1), Vec3(0.6, 0.4, 0.3)};  // through a, after the move
+  b.triangles = {{0, 1, 2}};
+  std::vector<parallel::MovedVertices> moved(2);
+  moved[1].slot = {0, 1, -1};
+  moved[1].base = {Vec3(0.5, 0.5, 3), Vec3(0.5, 0.5, 5)};  // before: above a
+  moved[0].slot = {-1, -1, 0};
+  moved[0].base = {Vec3(0, 2, 0)};  // a's corner "moved" in place: a is a query too
+  const std::vector<std::array<int32_t, 2>> query = {{0, 0}, {1, 0}};
+  const auto v = parallel::split_violations({a, b}, moved, query);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(std::min(v[0].ta, v[0].tb), 0);
+  EXPECT_EQ(std::max(v[0].ta, v[0].tb), 1);
+  // Met already before the moves: not the split's doing.
+  moved[1].base = {Vec3(0.5, 0.5, -2), Vec3(0.5, 0.5, 2)};
+  EXPECT_TRUE(parallel::split_violations({a, b}, moved, query).empty());
+}
+
+// The fold bound must be an angle in (0, 180): 0 would freeze for ever.
+TEST(SplitStage, RefusesAFoldBoundOutsideZeroTo180) {
+  const Split s = run_split({grid_box(Vec3(0, 0, 0), Vec3(1, 1, 1), {2, 2, 2}, "a"),
+                             grid_box(Vec3(0.5, 0.2, 0.2), Vec3(1.5, 0.8, 0.8), {2, 2, 2}, "b")});
+  std::vector<Tow> meshes;
+  for (const auto& t : s.rep.tows) meshes.push_back(t.mesh);
+  parallel::SplitStageOptions o;
+  for (double bad : {0.0, 180.0, std::nan("")}) {
+    o.max_normal_turn_deg = bad;
+    EXPECT_THROW(parallel::resolve_split_stage(meshes, s.rep.constraints, {0, 0}, o), Error) << bad;
+  }
 }
 
 SplitStageResult split_at(int threads, const std::vector<Tow>& meshes, const std::vector<PairConstraints>& c) {
