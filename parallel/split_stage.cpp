@@ -557,8 +557,10 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     sp.fraction = f.tk.empty() ? 0.0 : sum / static_cast<double>(f.tk.size());
     sp.halved_vertices = std::count_if(f.hk.begin(), f.hk.end(), [](uint8_t h) { return h > 0; });
     sp.frozen_vertices = f.frozen_count;
+    bool any_moved = false;  // (every free vertex frozen or at 0: the priority interface)
+    for (size_t k = 0; k < f.wv.size() && !any_moved; ++k) any_moved = f.tk[k] > 0 && f.dir[k] != Vec3::Zero();
     sp.status = f.wv.empty() ? SplitPairStatus::kNoFreeVertex
-                : f.t == 0   ? SplitPairStatus::kPriorityFallback
+                : !any_moved ? SplitPairStatus::kPriorityFallback
                              : SplitPairStatus::kSplit;
     if (f.wv.empty()) sp.free_vertices = 0;
     for (size_t k = 0; k < f.wv.size() && f.t > 0; ++k) sp.max_displacement = std::max(sp.max_displacement, f.tk[k] * f.dir[k].norm());

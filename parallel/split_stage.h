@@ -79,7 +79,7 @@ namespace rve::parallel {
 
 enum class SplitPairStatus : uint8_t {
   kSplit,             // the interface moved (some free vertex at fraction > 0)
-  kPriorityFallback,  // every try met something: every fraction 0, the priority interface
+  kPriorityFallback,  // no free vertex moved (every try met something, or all frozen): the priority interface
   kNoFreeVertex,      // nothing to move (a coarse flat patch, a cavity): priority
 };
 

@@ -231,6 +231,10 @@ TEST(ResolveCli, StoreRoundTripAndRefusals) {
   bad.interfaces[0].triangle_pairs[0][0] = static_cast<int32_t>(r.rve.tows[bad.interfaces[0].winner].triangles.size());
   refused(bad, "interface triangle out of range");
   bad = r;
+  ASSERT_GE(bad.interfaces[0].triangle_pairs.size(), 2u);
+  std::swap(bad.interfaces[0].triangle_pairs[0], bad.interfaces[0].triangle_pairs[1]);
+  refused(bad, "interface triangles unsorted");
+  bad = r;
   std::swap(bad.interfaces[0], bad.interfaces[1]);
   refused(bad, "interfaces unsorted");
   bad = r;
