@@ -94,10 +94,11 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
 // buffers, per-tow scratch) are faulted in afresh each time. Kept instead:
 // blocks below 32 MiB come from the heap and up to 256 MiB freed at a heap's
 // top stays for reuse (per glibc arena: a bound on what many threads keep).
-// Measured on the 5 M-triangle RVE (2-core VM, wall): 2 MPI ranks of 1
-// thread 13.6-14.0 -> 12.8-13.4 s, 2 threads 9.7 -> 9.3 s, --quality none
-// --resolve none 3.06 -> 2.91 s; peak RSS the same there, +1 % with the
-// default pipeline (1.174 -> 1.188 GB).
+// Measured on the 5 M-triangle RVE (2-core VM, wall, with a 1 GiB trim
+// threshold, lowered to 256 MiB afterwards to bound what each arena keeps on
+// many threads): 2 MPI ranks of 1 thread 13.6-14.0 -> 12.8-13.4 s, 2 threads
+// 9.7 -> 9.3 s, --quality none --resolve none 3.06 -> 2.91 s; peak RSS the
+// same there, +1 % with the default pipeline (1.174 -> 1.188 GB).
 void keep_freed_memory() {
 #if defined(__GLIBC__)
   mallopt(M_MMAP_THRESHOLD, 32 << 20);

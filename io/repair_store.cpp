@@ -67,23 +67,17 @@ void validate(const std::string& path, const RepairedRve& r) {
     }
     const int64_t nw = static_cast<int64_t>(r.rve.tows[ti.winner].vertices.size());
     const int64_t nl = static_cast<int64_t>(r.rve.tows[ti.loser].vertices.size());
+    const std::string who = "interface of tows " + std::to_string(ti.winner) + " and " + std::to_string(ti.loser);
     for (const auto& [w, l] : ti.vertex_pairs) {
-      if (w < 0 || w >= nw || l < 0 || l >= nl) {
-        bad(path, "interface of tows " + std::to_string(ti.winner) + " and " + std::to_string(ti.loser) +
-                      ": vertex index out of range");
-      }
+      if (w < 0 || w >= nw || l < 0 || l >= nl) bad(path, who + ": vertex index out of range");
     }
     const int64_t fw = static_cast<int64_t>(r.rve.tows[ti.winner].triangles.size());
     const int64_t fl = static_cast<int64_t>(r.rve.tows[ti.loser].triangles.size());
     for (size_t j = 0; j < ti.triangle_pairs.size(); ++j) {
       const auto& [w, l] = ti.triangle_pairs[j];
-      if (w < 0 || w >= fw || l < 0 || l >= fl) {
-        bad(path, "interface of tows " + std::to_string(ti.winner) + " and " + std::to_string(ti.loser) +
-                      ": triangle index out of range");
-      }
+      if (w < 0 || w >= fw || l < 0 || l >= fl) bad(path, who + ": triangle index out of range");
       if (j > 0 && !(ti.triangle_pairs[j - 1] < ti.triangle_pairs[j])) {
-        bad(path, "interface of tows " + std::to_string(ti.winner) + " and " + std::to_string(ti.loser) +
-                      ": triangle_pairs not sorted and unique at row " + std::to_string(j));
+        bad(path, who + ": triangle_pairs not sorted and unique at row " + std::to_string(j));
       }
     }
   }
