@@ -1,6 +1,7 @@
 // rverepair: repairs the tow meshes of textile RVEs. The only place that
 // catches everything and turns it into an exit code.
 #include "core/error.h"
+#include "drivers/allocator.h"
 #include "drivers/cli_common.h"
 #include "drivers/commands.h"
 #include "parallel/mpi_context.h"
@@ -9,9 +10,6 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
 #include <exception>
 #include <new>
 
@@ -56,6 +54,7 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
   if (!mpi.is_root()) g.verbosity = Verbosity::kQuiet;
   setup_logging(g);
   if (!mpi.is_root()) spdlog::set_level(spdlog::level::off);
+  spdlog::debug("malloc huge pages: {}", huge_pages_state());
   try {
     for (auto& [sub, cmd] : commands) {
       if (!sub->parsed()) continue;
@@ -88,29 +87,11 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
   }
 }
 
-// glibc returns every freed block above its mmap threshold (128 KiB at first,
-// rising with use) and the heap's free top to the kernel at once, so the
-// stages' large short-lived buffers (per-round candidate lists, exchange
-// buffers, per-tow scratch) are faulted in afresh each time. Kept instead:
-// blocks below 32 MiB come from the heap and up to 256 MiB freed at a heap's
-// top stays for reuse (per glibc arena: a bound on what many threads keep).
-// Measured on the 5 M-triangle RVE (2-core VM, wall, with a 1 GiB trim
-// threshold, lowered to 256 MiB afterwards to bound what each arena keeps on
-// many threads): 2 MPI ranks of 1 thread 13.6-14.0 -> 12.8-13.4 s, 2 threads
-// 9.7 -> 9.3 s, --quality none --resolve none 3.06 -> 2.91 s; peak RSS the
-// same there, +1 % with the default pipeline (1.174 -> 1.188 GB).
-void keep_freed_memory() {
-#if defined(__GLIBC__)
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
-  mallopt(M_TOP_PAD, 64 << 20);
-#endif
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  keep_freed_memory();
+  rve::cli::use_huge_pages(argv);  // may re-execute this program once, before anything starts
+  rve::cli::keep_freed_memory();
   // MPI only when started by mpirun (parallel/mpi_context.h).
   rve::parallel::MpiContext mpi(&argc, &argv);
   const int rc = run(argc, argv, mpi);

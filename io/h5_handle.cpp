@@ -295,10 +295,40 @@ h5::Id H5File::object_for_write(const std::string& object) {
   return !group_path_.empty() && object == group_path_ ? group_.get() : id();
 }
 
+h5::Id H5File::untimed_group_plist() {
+  if (!gcpl_.valid()) {
+    Handle made = untimed_plist(H5P_GROUP_CREATE, path_);
+    // Room for the links of a typical group (a tow's or a pair's datasets)
+    // in its first object header, instead of a continuation block added
+    // later: 0.237 -> 0.22 s for the 10,752 datasets of the 5 M-triangle
+    // RVE's constraints.
+    check(H5Pset_est_link_info(made.get(), 8, 16), path_, "cannot set the link estimate of a property list");
+    gcpl_ = std::move(made);
+  }
+  return gcpl_.get();
+}
+
+h5::Id H5File::unchunked_plist(bool compact) {
+  Handle& p = compact ? dcpl_compact_ : dcpl_contiguous_;
+  if (!p.valid()) {
+    Handle made = untimed_plist(H5P_DATASET_CREATE, path_);
+    check(H5Pset_layout(made.get(), compact ? H5D_COMPACT : H5D_CONTIGUOUS), path_,
+          "cannot set the layout of a property list");
+    check(H5Pset_fill_time(made.get(), H5D_FILL_TIME_NEVER), path_,
+          "cannot set the fill time of a property list");
+    p = std::move(made);
+  }
+  return p.get();
+}
+
+h5::Id H5File::uncached_plist() {
+  if (!dapl_.valid()) dapl_ = uncached_access(path_);
+  return dapl_.get();
+}
+
 void H5File::create_group(const std::string& path) {
-  Handle gcpl = untimed_plist(H5P_GROUP_CREATE, path_);
   const auto [where, name] = parent_of(path);
-  Handle g = own(H5Gcreate2(where, name.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), Kind::kGroup,
+  Handle g = own(H5Gcreate2(where, name.c_str(), H5P_DEFAULT, untimed_group_plist(), H5P_DEFAULT), Kind::kGroup,
                  path_, "cannot create group " + quoted(path));
   // Writes into a new group usually follow: it becomes the open group.
   group_path_.clear();
@@ -319,34 +349,34 @@ void H5File::write_dataset(const std::string& path, const T* data, uint64_t rows
   const hsize_t dims[2] = {rows, cols};
   Handle space = own(H5Screate_simple(rank, dims, nullptr), Kind::kDataspace, path_,
                      "cannot create the dataspace of " + what);
-  Handle dcpl = untimed_plist(H5P_DATASET_CREATE, path_);
   const uint64_t bytes = rows * std::max<uint64_t>(cols, 1) * sizeof(T);
+  h5::Id dcpl = H5P_DEFAULT;
+  Handle own_dcpl;  // a chunked dataset's list (its chunk shape is its own)
   if (rows > 0 && options.gzip_level == 0 && !options.chunk_uncompressed) {
     // Uncompressed: no chunk index to build. A small dataset lives in its
     // object header (compact: one metadata write instead of a B-tree and a
     // raw-data block), a large one in one contiguous block.
-    check(H5Pset_layout(dcpl.get(), bytes <= kCompactBytes ? H5D_COMPACT : H5D_CONTIGUOUS), path_,
-          "cannot set the layout of " + what);
-    check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), path_,
-          "cannot set the fill time of " + what);
-  } else if (rows > 0) {
-    const hsize_t chunk[2] = {std::min<hsize_t>(options.chunk_rows, rows), cols};
-    check(H5Pset_chunk(dcpl.get(), rank, chunk), path_, "cannot set the chunks of " + what);
-    // Every chunk is written in full, so fill values would only cost time.
-    check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), path_,
-          "cannot set the fill time of " + what);
-    if (options.gzip_level > 0) {
-      if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0) {
-        throw Error("this HDF5 library has no deflate filter (" + what + ")", {.file = path_});
+    dcpl = unchunked_plist(bytes <= kCompactBytes);
+  } else {
+    own_dcpl = untimed_plist(H5P_DATASET_CREATE, path_);
+    dcpl = own_dcpl.get();
+    if (rows > 0) {
+      const hsize_t chunk[2] = {std::min<hsize_t>(options.chunk_rows, rows), cols};
+      check(H5Pset_chunk(dcpl, rank, chunk), path_, "cannot set the chunks of " + what);
+      // Every chunk is written in full, so fill values would only cost time.
+      check(H5Pset_fill_time(dcpl, H5D_FILL_TIME_NEVER), path_, "cannot set the fill time of " + what);
+      if (options.gzip_level > 0) {
+        if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0) {
+          throw Error("this HDF5 library has no deflate filter (" + what + ")", {.file = path_});
+        }
+        check(H5Pset_deflate(dcpl, static_cast<unsigned>(options.gzip_level)), path_,
+              "cannot set compression of " + what);
       }
-      check(H5Pset_deflate(dcpl.get(), static_cast<unsigned>(options.gzip_level)), path_,
-            "cannot set compression of " + what);
     }
   }
-  Handle dapl = uncached_access(path_);
   const auto [where, name] = parent_of(path);
   Handle ds = own(H5Dcreate2(where, name.c_str(), file_type<T>(), space.get(), H5P_DEFAULT,
-                             dcpl.get(), dapl.get()),
+                             dcpl, uncached_plist()),
                   Kind::kDataset, path_, "cannot create " + what);
   if (rows > 0) {
     check(H5Dwrite(ds.get(), memory_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data), path_,

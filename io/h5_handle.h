@@ -208,10 +208,18 @@ class H5File {
   std::pair<h5::Id, std::string> parent_of(const std::string& path);
   h5::Id object_for_write(const std::string& object);  // `object` itself, via the cache when it is the group
 
+  // Property lists shared by the writes (creating and closing a list per
+  // object was a fifth of the time of a repaired RVE's thousands of small
+  // groups and datasets); made on first use.
+  h5::Id untimed_group_plist();
+  h5::Id unchunked_plist(bool compact);  // untimed, compact or contiguous, never filled
+  h5::Id uncached_plist();               // dataset access without a chunk cache
+
   std::string path_;
   h5::Handle file_;
   std::string group_path_;  // of group_; empty when none is open
   h5::Handle group_;
+  h5::Handle gcpl_, dcpl_compact_, dcpl_contiguous_, dapl_;
 };
 
 }  // namespace rve::io

@@ -31,3 +31,4 @@ rve_add_tests(drivers rve_parallel rve_io nlohmann_json::nlohmann_json)
 # The report's quality figures are tested as code, not through the CLI: the
 # one drivers source they need is compiled into their test.
 target_sources(drivers_quality_report_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/quality_report.cpp)
+target_sources(drivers_allocator_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/allocator.cpp)
