@@ -4,6 +4,7 @@
 #include "core/predicates.h"
 
 #include <algorithm>
+#include <climits>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -513,41 +514,89 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
     }
   }
 
-  // Depth: the distance of every inside vertex to B's surface, visited
-  // triangle by triangle so that each search starts from the nearest triangle
-  // of an already visited corner of the same triangle of A (a mesh neighbour,
-  // whose nearest triangle is within an edge length of the answer): when that
-  // one is nearer than the running maximum, the search ends at once.
+  // Depth: the distance of every inside vertex to B's surface. Only the
+  // maximum is wanted and a search stops at the first triangle nearer than
+  // the running maximum, so the likely deepest vertices go first: by
+  // decreasing number of edges from the nearest vertex that is not inside
+  // (breadth-first from the region borders, over the edges of the triangles
+  // met). Each later vertex has a neighbour one layer deeper, already
+  // visited, whose nearest triangle is within an edge length of its own: the
+  // search starts there and, below the maximum, ends at once. The order only
+  // changes how soon searches stop, never the result: a vertex as deep as
+  // the running maximum is always searched to the end.
+  constexpr int32_t kNotInside = -1, kUnreached = INT32_MAX;
+  auto inside = [&](int32_t i) { return (s.flags[find(i)] & kIn) && !(s.flags[i] & kOnSurface); };
+  s.level.assign(n, kNotInside);
+  for (int32_t i = 0; i < n; ++i) {
+    if (inside(i)) s.level[i] = kUnreached;
+  }
+  // Edges among inside candidates (both ways, compressed rows); a vertex with
+  // an edge to anything else borders its region (layer 0).
+  s.adj_begin.assign(n + 1, 0);
+  auto each_edge = [&](auto&& f) {
+    for (int32_t leaf : s.leaves) {
+      const auto [f0, f1] = leaf_range(tree_a, leaf);
+      for (int32_t g = f0; g < f1; ++g) {
+        const Tri& t = a.triangles[tree_a.order[g]];
+        for (int e = 0; e < 3; ++e) f(t[e], t[(e + 1) % 3]);
+      }
+    }
+  };
+  s.queue.clear();
+  each_edge([&](int32_t u, int32_t w) {
+    const int32_t lu = s.local[u], lw = s.local[w];
+    const bool iu = lu >= 0 && s.level[lu] != kNotInside, iw = lw >= 0 && s.level[lw] != kNotInside;
+    if (iu && iw) {
+      ++s.adj_begin[lu + 1], ++s.adj_begin[lw + 1];
+    } else if (iu || iw) {
+      const int32_t x = iu ? lu : lw;
+      if (s.level[x] == kUnreached) s.level[x] = 0, s.queue.push_back(x);
+    }
+  });
+  for (int32_t i = 0; i < n; ++i) s.adj_begin[i + 1] += s.adj_begin[i];
+  s.adj.resize(static_cast<size_t>(s.adj_begin[n]));
+  s.adj_fill.assign(s.adj_begin.begin(), s.adj_begin.end() - 1);
+  each_edge([&](int32_t u, int32_t w) {
+    const int32_t lu = s.local[u], lw = s.local[w];
+    if (lu >= 0 && lw >= 0 && s.level[lu] != kNotInside && s.level[lw] != kNotInside) {
+      s.adj[s.adj_fill[lu]++] = lw, s.adj[s.adj_fill[lw]++] = lu;
+    }
+  });
+  // Breadth-first layers; a component with no border vertex (a whole shell
+  // inside) starts from its first vertex.
+  auto spread = [&](size_t head) {
+    for (; head < s.queue.size(); ++head) {
+      const int32_t x = s.queue[head];
+      for (int32_t k = s.adj_begin[x]; k < s.adj_begin[x + 1]; ++k) {
+        const int32_t y = s.adj[k];
+        if (s.level[y] == kUnreached) s.level[y] = s.level[x] + 1, s.queue.push_back(y);
+      }
+    }
+  };
+  spread(0);
+  for (int32_t i = 0; i < n; ++i) {
+    if (s.level[i] == kUnreached) s.level[i] = 0, s.queue.push_back(i), spread(s.queue.size() - 1);
+  }
+  // Visit deepest layer first: the queue reversed is in decreasing layer order.
   constexpr int32_t kNotDone = -2;
   s.nearest.assign(n, kNotDone);  // per candidate: nearest triangle of B found, once visited
   int32_t hint = -1;
-  for (int32_t leaf : s.leaves) {
-    const auto [f0, f1] = leaf_range(tree_a, leaf);
-    for (int32_t f = f0; f < f1; ++f) {
-      const Tri& t = a.triangles[tree_a.order[f]];
-      for (int c = 0; c < 3; ++c) {
-        const int32_t i = s.local[t[c]];
-        if (i < 0 || s.nearest[i] != kNotDone) continue;
-        if (!(s.flags[find(i)] & kIn) || (s.flags[i] & kOnSurface)) {
-          s.nearest[i] = -1;
-          continue;
-        }
-        for (int o = 1; o < 3; ++o) {
-          const int32_t j = s.local[t[(c + o) % 3]];
-          if (j >= 0 && s.nearest[j] >= 0) {
-            hint = s.nearest[j];
-            break;
-          }
-        }
-        const int32_t v = t[c];
-        const double d = distance_to_surface(b, tree_b, a.vertices[v], &hint, r.max_depth);
-        s.nearest[i] = hint;
-        ++r.inside;
-        if (d < r.max_depth) continue;  // stopped early: cannot raise the maximum
-        ++r.searches;
-        if (d > r.max_depth || (d == r.max_depth && v < r.deepest)) r.max_depth = d, r.deepest = v;
+  for (auto it = s.queue.rbegin(); it != s.queue.rend(); ++it) {
+    const int32_t i = *it;
+    for (int32_t k = s.adj_begin[i]; k < s.adj_begin[i + 1]; ++k) {
+      const int32_t j = s.adj[k];
+      if (s.nearest[j] >= 0) {  // visited (a deeper or equal layer)
+        hint = s.nearest[j];
+        break;
       }
     }
+    const int32_t v = s.vertex[i];
+    const double d = distance_to_surface(b, tree_b, a.vertices[v], &hint, r.max_depth);
+    s.nearest[i] = hint;
+    ++r.inside;
+    if (d < r.max_depth) continue;  // stopped early: cannot raise the maximum
+    ++r.searches;
+    if (d > r.max_depth || (d == r.max_depth && v < r.deepest)) r.max_depth = d, r.deepest = v;
   }
 
   for (int32_t v : s.touched) s.local[v] = kFree;

@@ -103,6 +103,9 @@ struct InsideScratch {
   std::vector<uint8_t> flags;     // per candidate / per root
   std::vector<int32_t> leaves;    // leaves of A's tree met
   std::vector<int32_t> nearest;   // per candidate: nearest triangle of B found (depth pass)
+  std::vector<int32_t> level;     // per candidate: edges to its region's border (depth order)
+  std::vector<int32_t> adj_begin, adj_fill, adj;  // edges among inside candidates
+  std::vector<int32_t> queue;     // breadth-first order
 };
 
 struct InsideResult {

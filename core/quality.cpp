@@ -185,6 +185,11 @@ TriangleQuality triangle_quality(const Vec3& a, const Vec3& b, const Vec3& c) {
   return {r.aspect, angle_deg(r.cot_min), angle_deg(r.cot_max), r.area};
 }
 
+TriangleCots triangle_cots(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Raw r = raw_quality(a, b, c);
+  return {r.aspect, r.cot_min, r.cot_max, std::isfinite(r.nn) && std::isfinite(r.lsum)};
+}
+
 int64_t nearest_rank(int64_t n, int64_t num, int64_t den) {
   return std::max<int64_t>(1, (n * num + den - 1) / den);
 }
@@ -256,16 +261,35 @@ std::vector<double> select_union_ranks(std::span<const std::span<const double>> 
 
 double QualityMetrics::min_angle(int32_t f) const { return angle_deg(cot_min_[f]); }
 double QualityMetrics::max_angle(int32_t f) const { return angle_deg(cot_max_[f]); }
-double QualityMetrics::relative_area(int32_t f) const { return relative(area_[f], median_area_); }
+double QualityMetrics::relative_area(int32_t f) const {
+  need_area();
+  return relative(area_[f], median_area_);
+}
 
-void QualityMetrics::compute(const Tow& tow) {
+void QualityMetrics::compute(const Tow& tow) { fill(tow, true); }
+void QualityMetrics::compute_angles(const Tow& tow) { fill(tow, false); }
+
+void QualityMetrics::need_area() const {
+  if (!has_area_) throw Error("quality: areas asked of metrics computed without them (compute_angles)");
+}
+double QualityMetrics::area(int32_t f) const {
+  need_area();
+  return area_[f];
+}
+double QualityMetrics::median_area() const {
+  need_area();
+  return median_area_;
+}
+
+void QualityMetrics::fill(const Tow& tow, bool areas) {
   tow_ = tow.name;
+  has_area_ = false;
   const size_t nf = tow.triangles.size();
   if (nf > static_cast<size_t>(INT32_MAX)) throw_bad(tow_, -1, "too many triangles");
   aspect_.resize(nf);
   cot_min_.resize(nf);
   cot_max_.resize(nf);
-  area_.resize(nf);
+  area_.resize(areas ? nf : 0);
   const auto nv = static_cast<uint64_t>(tow.vertices.size());
   const Vec3* vs = tow.vertices.data();
   for (size_t f = 0; f < nf; ++f) {
@@ -282,10 +306,11 @@ void QualityMetrics::compute(const Tow& tow) {
     aspect_[f] = r.aspect;
     cot_min_[f] = r.cot_min;
     cot_max_[f] = r.cot_max;
-    area_[f] = r.area;
+    if (areas) area_[f] = r.area;
   }
   median_area_ = 0;
-  if (nf == 0) return;
+  has_area_ = areas;
+  if (nf == 0 || !areas) return;
   top_.assign(kRadix, 0);
   for (const double a : area_) ++top_[key_of(a) >> 48];
   const int64_t r = nearest_rank(static_cast<int64_t>(nf), 50, 100) - 1;
@@ -319,6 +344,7 @@ QualitySummary QualityMetrics::summarize(std::span<const int32_t> triangles) {
 }
 
 QualitySummary QualityMetrics::summarize_selection(int64_t n, const int32_t* subset) {
+  need_area();
   QualitySummary s;
   s.triangles = n;
   s.median_area = median_area_;

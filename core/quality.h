@@ -72,6 +72,16 @@ struct TriangleQuality {
 // Quality of triangle (a, b, c). Precondition: finite coordinates.
 TriangleQuality triangle_quality(const Vec3& a, const Vec3& b, const Vec3& c);
 
+// What QualityMetrics keeps of triangle (a, b, c), with the same bits:
+// aspect and the cotangents of the smallest and largest angle. `finite` is
+// false where QualityMetrics::compute would throw (a non-finite coordinate,
+// or an overflow).
+struct TriangleCots {
+  double aspect = 1, cot_min = 0, cot_max = 0;
+  bool finite = true;
+};
+TriangleCots triangle_cots(const Vec3& a, const Vec3& b, const Vec3& c);
+
 // Nearest-rank position (1-based) of the num/den quantile among n >= 1 values:
 // max(1, ceil(n num / den)). Precondition: 0 <= num <= den, n num < 2^63.
 int64_t nearest_rank(int64_t n, int64_t num, int64_t den);
@@ -122,9 +132,13 @@ class QualityMetrics {
   // the tow and triangle when an index is out of range or a coordinate is not
   // finite. Reuses the buffers of an earlier call.
   void compute(const Tow& tow);
+  // compute() without the areas and the median area (a third of its time):
+  // aspect(), cot_min(), cot_max(), min_angle(), max_angle() and extremes()
+  // only; the area accessors and summarize() throw until compute() runs.
+  void compute_angles(const Tow& tow);
 
   int32_t size() const { return static_cast<int32_t>(aspect_.size()); }
-  double median_area() const { return median_area_; }
+  double median_area() const;
   double aspect(int32_t f) const { return aspect_[f]; }
   double min_angle(int32_t f) const;  // degrees
   double max_angle(int32_t f) const;  // degrees
@@ -132,7 +146,7 @@ class QualityMetrics {
   // them with cot_of_deg thresholds; angle_from_cot_deg converts).
   double cot_min(int32_t f) const { return cot_min_[f]; }
   double cot_max(int32_t f) const { return cot_max_[f]; }
-  double area(int32_t f) const { return area_[f]; }
+  double area(int32_t f) const;
   double relative_area(int32_t f) const;
 
   // The smallest angle (degrees; 0 for an empty tow) and the largest aspect
@@ -150,6 +164,9 @@ class QualityMetrics {
   std::string tow_;
   std::vector<double> aspect_, cot_min_, cot_max_, area_;
   double median_area_ = 0;
+  bool has_area_ = false;  // compute() ran, not compute_angles()
+  void fill(const Tow& tow, bool areas);
+  void need_area() const;
   QualitySummary summarize_selection(int64_t n, const int32_t* subset);
 
   // Scratch for the radix selection.

@@ -40,9 +40,9 @@ struct Part {
   double cot_of_min = -kInf, cot_of_max = kInf, max_aspect = 0;  // of the smallest and largest angle
 };
 
-void add(Part& p, const QualityMetrics& m, int32_t f) {
+// One triangle: its aspect and the cotangents of its smallest and largest angle.
+void add(Part& p, double a, double lo, double hi) {
   const CotEdges& e = cot_edges();
-  const double a = m.aspect(f), lo = m.cot_min(f), hi = m.cot_max(f);
   ++p.q.triangles;
   if (std::isinf(a)) ++p.q.degenerate;
   p.aspects.push_back(a);
@@ -54,6 +54,8 @@ void add(Part& p, const QualityMetrics& m, int32_t f) {
   ++p.q.aspect_histogram[aspect_bin(a)];
   ++p.q.min_angle_histogram[min_angle_bin(lo)];
 }
+
+void add(Part& p, const QualityMetrics& m, int32_t f) { add(p, m.aspect(f), m.cot_min(f), m.cot_max(f)); }
 
 Part new_part() {
   Part p;
@@ -103,7 +105,7 @@ RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<st
     parts[t] = new_part();
     if (tows[t]->triangles.empty()) return;
     QualityMetrics& m = metrics.local();
-    m.compute(*tows[t]);
+    m.compute_angles(*tows[t]);
     for (int32_t f = 0; f < m.size(); ++f) {
       if (ring.empty() || ring[t][f]) add(parts[t], m, f);
     }
@@ -122,37 +124,80 @@ RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<
   std::vector<Part> in(nt), out(nt), near(nt);
   std::vector<int64_t> fresh(nt, 0), above(nt, 0);
   const double cot5 = cot_edges().below[0];  // under 5 degrees: a cotangent above cot5
-  // The input first: its figures, and per input triangle whether it is under
-  // 5 degrees (an output triangle's parent may belong to another tow).
+  // Per input triangle, whether it is under 5 degrees (an output triangle's
+  // parent may belong to another tow: those are counted once all are known).
   std::vector<std::vector<char>> below5(nt);
+  struct Borrowed {
+    int32_t tow, parent;
+  };
+  std::vector<std::vector<Borrowed>> under5_elsewhere(nt);  // output triangles under 5 degrees, parent in another tow
   tbb::enumerable_thread_specific<QualityMetrics> metrics;
-  tbb::parallel_for(size_t(0), nt, [&](size_t t) {
-    in[t] = new_part();
-    if (tows_in[t].triangles.empty()) return;
-    QualityMetrics& mi = metrics.local();
-    mi.compute(tows_in[t]);
-    below5[t].resize(mi.size());
-    in[t].aspects.reserve(mi.size());
-    for (int32_t f = 0; f < mi.size(); ++f) {
-      add(in[t], mi, f);
-      below5[t][f] = !(mi.cot_min(f) <= cot5);  // a degenerate parent (NaN) counts as under
+  // One task per tow: its input, then its output. An output triangle with
+  // the corners of its parent (same coordinates, same order: most of them)
+  // takes the parent's figures, which have the same bits; the others are
+  // computed.
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
+    for (size_t t = range.begin(); t != range.end(); ++t) {
+      in[t] = new_part(), out[t] = new_part(), near[t] = new_part();
+      const Tow& ti = tows_in[t];
+      QualityMetrics& mi = metrics.local();
+      mi.compute_angles(ti);
+      below5[t].resize(mi.size());
+      in[t].aspects.reserve(mi.size());
+      for (int32_t f = 0; f < mi.size(); ++f) {
+        add(in[t], mi, f);
+        below5[t][f] = !(mi.cot_min(f) <= cot5);  // a degenerate parent (NaN) counts as under
+      }
+      const Tow& to = *tows_out[t];
+      const size_t nf = to.triangles.size();
+      if (nf == 0) continue;
+      const std::vector<int32_t>& par = *parent[t];
+      const std::vector<int32_t>* src = t < source.size() && source[t] && !source[t]->empty() ? source[t] : nullptr;
+      if (par.size() != nf || (src && src->size() != nf)) {
+        throw Error("repair quality: the parent list does not match the output tow", {.tow = to.name});
+      }
+      out[t].aspects.reserve(nf);
+      const auto nv = static_cast<uint64_t>(to.vertices.size());
+      for (size_t f = 0; f < nf; ++f) {
+        const Tri& tri = to.triangles[f];
+        ErrorContext where{.tow = to.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"};
+        for (int c = 0; c < 3; ++c) {
+          if (static_cast<uint64_t>(static_cast<uint32_t>(tri[c])) >= nv) throw Error("vertex index out of range", where);
+        }
+        const auto from = src ? static_cast<size_t>((*src)[f]) : t;
+        const int32_t p = par[f];
+        if (from >= nt || p < 0 || static_cast<size_t>(p) >= tows_in[from].triangles.size()) {
+          throw Error("repair quality: parent triangle " + std::to_string(p) + " out of range", where);
+        }
+        const Vec3 &a = to.vertices[tri[0]], &b = to.vertices[tri[1]], &c = to.vertices[tri[2]];
+        double as = 0, lo = 0, hi = 0;
+        auto unchanged = [&] {
+          const Tri& pt = ti.triangles[p];  // p is in range for tow `from` = t
+          return a == ti.vertices[pt[0]] && b == ti.vertices[pt[1]] && c == ti.vertices[pt[2]];
+        };
+        if (from == t && unchanged()) {
+          as = mi.aspect(p), lo = mi.cot_min(p), hi = mi.cot_max(p);
+        } else {
+          const TriangleCots q = triangle_cots(a, b, c);
+          if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where);
+          as = q.aspect, lo = q.cot_min, hi = q.cot_max;
+        }
+        add(out[t], as, lo, hi);
+        if (ring[t][f]) add(near[t], as, lo, hi);
+        if (lo > cot5) {
+          if (from == t) {
+            fresh[t] += !below5[t][p];
+          } else {
+            under5_elsewhere[t].push_back({static_cast<int32_t>(from), p});
+          }
+        }
+        above[t] += as > max_aspect;
+      }
     }
   });
-  tbb::parallel_for(size_t(0), nt, [&](size_t t) {
-    out[t] = new_part(), near[t] = new_part();
-    if (tows_out[t]->triangles.empty()) return;
-    QualityMetrics& mo = metrics.local();
-    mo.compute(*tows_out[t]);
-    out[t].aspects.reserve(mo.size());
-    const std::vector<int32_t>* src = t < source.size() && source[t] && !source[t]->empty() ? source[t] : nullptr;
-    for (int32_t f = 0; f < mo.size(); ++f) {
-      add(out[t], mo, f);
-      if (ring[t][f]) add(near[t], mo, f);
-      const size_t from = src ? static_cast<size_t>((*src)[f]) : t;
-      fresh[t] += mo.cot_min(f) > cot5 && !below5[from][(*parent[t])[f]];
-      above[t] += mo.aspect(f) > max_aspect;
-    }
-  });
+  for (size_t t = 0; t < nt; ++t) {
+    for (const Borrowed& x : under5_elsewhere[t]) fresh[t] += !below5[x.tow][x.parent];
+  }
   RepairQuality r;
   tbb::parallel_invoke([&] { r.input = merge(in); }, [&] { r.output = merge(out); },
                        [&] { r.output_ring = merge(near); });

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -32,6 +33,45 @@ TEST(Quality, TriangleMetricsMatchClosedForms) {
   const TriangleQuality flat = triangle_quality({0, 0, 0}, {1, 0, 0}, {2, 0, 0});
   EXPECT_TRUE(std::isinf(flat.aspect));
   EXPECT_EQ(flat.area, 0.0);
+}
+
+// compute_angles and triangle_cots give compute's bits (the repair report
+// takes an unchanged triangle's figures from its parent, and computes the
+// others with triangle_cots); without areas, the area accessors refuse.
+TEST(Quality, AnglesOnlyAndPerTriangleGiveComputesBits) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Tow t;
+  t.name = "random";
+  for (int i = 0; i < 300; ++i) t.vertices.emplace_back(u(rng), u(rng), u(rng));
+  t.vertices.emplace_back(0, 0, 0), t.vertices.emplace_back(1, 0, 0), t.vertices.emplace_back(2, 0, 0);
+  for (int i = 0; i + 2 < 300; i += 3) t.triangles.push_back({i, i + 1, i + 2});
+  t.triangles.push_back({300, 301, 302});  // collinear: aspect +inf
+  t.triangles.push_back({300, 300, 301});  // repeated corner
+  QualityMetrics full, angles;
+  full.compute(t);
+  angles.compute_angles(t);
+  ASSERT_EQ(full.size(), angles.size());
+  for (int32_t f = 0; f < full.size(); ++f) {
+    const Tri& tri = t.triangles[f];
+    const TriangleCots c = triangle_cots(t.vertices[tri[0]], t.vertices[tri[1]], t.vertices[tri[2]]);
+    EXPECT_TRUE(c.finite);
+    for (const auto& [x, y] : {std::pair{full.aspect(f), angles.aspect(f)}, std::pair{full.aspect(f), c.aspect},
+                               std::pair{full.cot_min(f), angles.cot_min(f)}, std::pair{full.cot_min(f), c.cot_min},
+                               std::pair{full.cot_max(f), angles.cot_max(f)}, std::pair{full.cot_max(f), c.cot_max}}) {
+      EXPECT_EQ(std::bit_cast<uint64_t>(x), std::bit_cast<uint64_t>(y)) << f;
+    }
+  }
+  EXPECT_EQ(full.extremes(), angles.extremes());
+  EXPECT_THROW(angles.area(0), Error);
+  EXPECT_THROW(angles.median_area(), Error);
+  EXPECT_THROW(angles.summarize(), Error);
+  EXPECT_NO_THROW(full.summarize());
+  angles.compute(t);  // areas again
+  EXPECT_EQ(angles.median_area(), full.median_area());
+  // Non-finite input: compute throws, triangle_cots says so.
+  EXPECT_FALSE(triangle_cots({0, 0, 0}, {std::numeric_limits<double>::infinity(), 0, 0}, {0, 1, 0}).finite);
+  EXPECT_FALSE(triangle_cots({0, 0, 0}, {1e300, 0, 0}, {0, 1e300, 0}).finite);  // overflow
 }
 
 // The angles come from cotangents; the threshold helpers agree with them.

@@ -206,6 +206,47 @@ TEST(Depth, GenericSpheresMatchCgalOracle) {
   }
 }
 
+// The deepest vertex and its depth, bit for bit, against every vertex of A
+// measured to the end (no early stop) and classified by CGAL: the visiting
+// order (deepest layers first, searches stopped below the running maximum)
+// must not change either, ties included (the smallest index wins).
+TEST(Depth, DeepestVertexAndDepthEqualAFullScan) {
+  const Tow a = make_sphere(Vec3(0, 0, 0), 1.0, 24, 40, "A");
+  const Tow b = make_sphere(Vec3(0.9, 0.37, -0.21), 0.8, 30, 36, "B");
+  const Tow c = make_cube(Vec3(0.3, -0.4, -0.45), 0.9);
+  for (auto [x, y] : {std::pair{&a, &b}, std::pair{&b, &a}, std::pair{&a, &c}, std::pair{&c, &a}}) {
+    const PairDepth d = pair_depth(*x, *y, curves_of(*x, *y));
+    Mesh my = to_mesh(*y);
+    Tree tree(faces(my).first, faces(my).second, my);
+    CGAL::Side_of_triangle_mesh<Mesh, K> side(tree);
+    const TriangleTree ty = build_triangle_tree(*y);
+    double best = 0;
+    int32_t deepest = -1;
+    for (size_t v = 0; v < x->vertices.size(); ++v) {
+      const Vec3& p = x->vertices[v];
+      if (side(K::Point_3(p.x(), p.y(), p.z())) != CGAL::ON_BOUNDED_SIDE) continue;
+      const double dist = distance_to_surface(*y, ty, p);
+      if (dist > best) best = dist, deepest = static_cast<int32_t>(v);
+    }
+    ASSERT_GT(deepest, -1) << x->name << " in " << y->name;
+    EXPECT_EQ(d.depth_a, best) << x->name << " in " << y->name;
+    EXPECT_EQ(d.deepest_a, deepest) << x->name << " in " << y->name;
+  }
+  // Ties: a cube through a cube's face centre; the four corners of the
+  // inner face lie equally deep: the smallest index is named.
+  const Tow big = make_cube(Vec3(0, 0, 0), 1.0), probe = make_cube(Vec3(0.25, 0.25, 0.75), 0.5);
+  const PairDepth t = pair_depth(probe, big, curves_of(probe, big));
+  const TriangleTree tb = build_triangle_tree(big);
+  int32_t first = -1;
+  for (size_t v = 0; v < probe.vertices.size() && first < 0; ++v) {
+    if (probe.vertices[v].z() < 1 && distance_to_surface(big, tb, probe.vertices[v]) == t.depth_a) {
+      first = static_cast<int32_t>(v);
+    }
+  }
+  EXPECT_EQ(t.depth_a, 0.25);
+  EXPECT_EQ(t.deepest_a, first);
+}
+
 TEST(Inside, ClassifyPointOnCubeIncludingDegenerateRays) {
   const Tow cube = make_cube(Vec3(0, 0, 0), 1.0);
   const TriangleTree tree = build_triangle_tree(cube);
