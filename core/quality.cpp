@@ -217,44 +217,63 @@ std::vector<double> select_union_ranks(std::span<const std::span<const double>> 
   for (const int64_t r : ranks) {
     if (r < 0 || r >= n) throw Error("rank " + std::to_string(r) + " outside the " + std::to_string(n) + " values");
   }
-  // The top 16 bits of each key first (one pass), then only the keys in the
-  // buckets the ranks fall in, refined by the lower digits.
-  std::vector<int64_t> top(kRadix, 0);
-  for (const std::span<const double>& p : parts) {
-    for (const double x : p) ++top[key_of(x) >> 48];
-  }
-  // The bucket of each rank and the rank within it; one gather pass for all.
-  std::vector<uint64_t> bucket(ranks.size());
-  std::vector<int64_t> rest(ranks.size());
-  std::vector<uint64_t> wanted;  // distinct buckets, ascending
-  for (size_t j = 0; j < ranks.size(); ++j) {
-    int64_t r = ranks[j];
-    uint64_t b = 0;
-    while (r >= top[b]) r -= top[b++];
-    bucket[j] = b, rest[j] = r;
-    wanted.push_back(b);
-  }
-  std::sort(wanted.begin(), wanted.end());
-  wanted.erase(std::unique(wanted.begin(), wanted.end()), wanted.end());
-  std::vector<int32_t> slot(kRadix, -1);
-  std::vector<std::vector<uint64_t>> keys(wanted.size());
-  for (size_t i = 0; i < wanted.size(); ++i) {
-    slot[wanted[i]] = static_cast<int32_t>(i);
-    keys[i].reserve(static_cast<size_t>(top[wanted[i]]));
-  }
-  for (const std::span<const double>& p : parts) {
-    for (const double x : p) {
-      const uint64_t k = key_of(x);
-      const int32_t s = slot[k >> 48];
-      if (s >= 0) keys[s].push_back(k);
+  // Three reading passes and no copy of the values: the histogram of the top
+  // 16 bits of every key; for the buckets the ranks fall in, the histogram of
+  // the next 16 bits; then the keys that share a rank's top 32 bits (few,
+  // unless many values are equal), selected exactly. (Gathering whole top
+  // buckets instead wrote tens of MB per call: a p50 bucket holds a large
+  // share of the aspects.)
+  auto each_key = [&](auto&& f) {
+    for (const std::span<const double>& p : parts) {
+      for (const double x : p) f(key_of(x));
     }
-  }
-  std::vector<double> out(ranks.size());
-  std::vector<uint64_t> work;
-  std::vector<uint32_t> hist;
+  };
+  std::vector<int64_t> top(kRadix, 0);
+  each_key([&](uint64_t k) { ++top[k >> 48]; });
+  // Descends one digit: the digit of rank r in histogram h, r made relative to it.
+  auto digit_of = [](const std::vector<int64_t>& h, size_t at, int64_t& r) {
+    uint64_t d = 0;
+    while (r >= h[at + d]) r -= h[at + d++];
+    return d;
+  };
+  std::vector<uint64_t> hi(ranks.size());
+  std::vector<int64_t> rest(ranks.size());
+  std::vector<uint64_t> buckets;  // distinct top digits, ascending
   for (size_t j = 0; j < ranks.size(); ++j) {
-    work = keys[slot[bucket[j]]];
-    out[j] = value_of(refine(work, rest[j], hist));
+    rest[j] = ranks[j];
+    hi[j] = digit_of(top, 0, rest[j]);
+    buckets.push_back(hi[j]);
+  }
+  std::sort(buckets.begin(), buckets.end());
+  buckets.erase(std::unique(buckets.begin(), buckets.end()), buckets.end());
+  std::vector<int32_t> slot(kRadix, -1);
+  for (size_t i = 0; i < buckets.size(); ++i) slot[buckets[i]] = static_cast<int32_t>(i);
+  std::vector<int64_t> second(buckets.size() * kRadix, 0);
+  each_key([&](uint64_t k) {
+    const int32_t s = slot[k >> 48];
+    if (s >= 0) ++second[static_cast<size_t>(s) * kRadix + ((k >> 32) & (kRadix - 1))];
+  });
+  std::vector<uint64_t> prefixes;  // distinct top 32 bits, ascending
+  for (size_t j = 0; j < ranks.size(); ++j) {
+    const auto at = static_cast<size_t>(slot[hi[j]]) * kRadix;
+    hi[j] = (hi[j] << 16) | digit_of(second, at, rest[j]);
+    prefixes.push_back(hi[j]);
+  }
+  std::sort(prefixes.begin(), prefixes.end());
+  prefixes.erase(std::unique(prefixes.begin(), prefixes.end()), prefixes.end());
+  std::vector<std::vector<uint64_t>> keys(prefixes.size());
+  each_key([&](uint64_t k) {
+    const uint64_t p = k >> 32;
+    for (size_t i = 0; i < prefixes.size(); ++i) {
+      if (p == prefixes[i]) keys[i].push_back(k);
+    }
+  });
+  std::vector<double> out(ranks.size());
+  for (size_t j = 0; j < ranks.size(); ++j) {
+    std::vector<uint64_t>& v =
+        keys[static_cast<size_t>(std::lower_bound(prefixes.begin(), prefixes.end(), hi[j]) - prefixes.begin())];
+    std::nth_element(v.begin(), v.begin() + rest[j], v.end());
+    out[j] = value_of(v[static_cast<size_t>(rest[j])]);
   }
   return out;
 }

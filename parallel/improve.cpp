@@ -240,7 +240,7 @@ void freeze_ring(const Tow& embedded, const std::vector<int32_t>& seeds, std::ve
 std::array<double, 2> measure(const Tow& mesh) {
   if (mesh.triangles.empty()) return {0.0, 0.0};
   QualityMetrics m;
-  m.compute(mesh);
+  m.compute_angles(mesh);
   return m.extremes();
 }
 
@@ -665,10 +665,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       return;
     }
     QualityMetrics& m = metrics.local();
-    m.compute(tr.mesh);
+    m.compute_angles(tr.mesh);
     const std::array<double, 2> e = m.extremes();
-  tr.min_angle_deg = e[0];
-  tr.max_aspect_ratio = e[1];
+    tr.min_angle_deg = e[0];
+    tr.max_aspect_ratio = e[1];
   });
   return rep;
 }

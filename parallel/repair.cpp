@@ -336,7 +336,7 @@ void embed_tow(const Tow& tow, const EmbedInput& in, const EmbedOptions& opt, Em
 
 void measure_quality(TowRepair& tr, QualityMetrics& m) {
   if (tr.mesh.triangles.empty()) return;
-  m.compute(tr.mesh);
+  m.compute_angles(tr.mesh);
   const std::array<double, 2> e = m.extremes();
   tr.min_angle_deg = e[0];
   tr.max_aspect_ratio = e[1];
