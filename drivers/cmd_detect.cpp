@@ -40,10 +40,12 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   in.mesh.split_groups = a.split_groups;
   in.hash = !distributed || mpi->is_root();  // the provenance is rank 0's to write
   Rve rve;
-  parallel::checked_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
+  // Checked with the first stage of the distributed detection (MPI starts meanwhile).
+  parallel::deferred_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
-               read_s, threads.threads());
+  if (!mpi || !mpi->has_deferred())  // (a failed read is reported by the check)
+    spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
+                 read_s, threads.threads());
 
   parallel::DetectOptions opt;
   opt.check_self = !a.no_self_check;

@@ -111,10 +111,12 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   in.mesh.split_groups = a.split_groups;
   in.hash = !distributed || mpi->is_root();  // the provenance is rank 0's to write
   Rve rve;
-  parallel::checked_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
+  // Checked with the first stage of the distributed detection (MPI starts meanwhile).
+  parallel::deferred_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
   io_s.read = since(t0);
-  spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
-               io_s.read, threads->threads());
+  if (!mpi || !mpi->has_deferred())  // (a failed read is reported by the check)
+    spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
+                 io_s.read, threads->threads());
 
   parallel::DetectOptions dopt;
   dopt.check_self = !a.no_self_check;

@@ -479,7 +479,7 @@ DetectResult distributed_detect(const MpiContext& mpi, const std::vector<Tow>& t
   const auto t_start = Clock::now();
   DetectPlan plan;
   auto t0 = Clock::now();
-  checked_stage(&mpi, [&] { plan = plan_detect(tows, opt, mpi.size()); });
+  deferred_stage(&mpi, [&] { plan = plan_detect(tows, opt, mpi.size()); });  // checked with the share
   const double plan_s = seconds_since(t0);
 
   std::vector<char> mine;

@@ -167,6 +167,10 @@ void MpiContext::check(std::exception_ptr local) const {
     if (local) std::rethrow_exception(local);
     return;
   }
+  if (deferred_) {  // the earlier failure comes first (later stages were skipped)
+    local = deferred_;
+    deferred_ = nullptr;
+  }
   ready();
   const int first = allreduce(local ? rank_ : size_, MPI_INT, MPI_MIN);
   if (first == size_) return;
@@ -177,7 +181,16 @@ void MpiContext::check(std::exception_ptr local) const {
   throw_serialized_exception(bytes);
 }
 
+void MpiContext::defer(std::exception_ptr local) const {
+  if (!deferred_) deferred_ = local;
+}
+
+void MpiContext::no_deferred(const char* what) const {
+  if (deferred_) throw Error(std::string("internal: ") + what + " called with a deferred stage error unchecked");
+}
+
 std::vector<std::vector<char>> MpiContext::allgather(const std::vector<char>& mine) const {
+  no_deferred("allgather");
   std::vector<std::vector<char>> all(size_);
   if (distributed()) ready();
   for (int r = 0; r < size_; ++r) {
@@ -188,6 +201,7 @@ std::vector<std::vector<char>> MpiContext::allgather(const std::vector<char>& mi
 }
 
 std::vector<std::vector<char>> MpiContext::gather(const std::vector<char>& mine, int root) const {
+  no_deferred("gather");
   std::vector<std::vector<char>> all;
   if (!distributed()) {
     all.push_back(mine);

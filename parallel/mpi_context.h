@@ -68,6 +68,11 @@ class MpiContext {
   // std::runtime_error). Returns normally when no rank failed.
   void check(std::exception_ptr local) const;
 
+  // Keeps the exception of a stage whose check is deferred to the next
+  // check() (deferred_stage below); the first one kept wins.
+  void defer(std::exception_ptr local) const;
+  bool has_deferred() const { return static_cast<bool>(deferred_); }
+
   // Collective: every rank's bytes, indexed by rank, on every rank.
   std::vector<std::vector<char>> allgather(const std::vector<char>& mine) const;
 
@@ -87,6 +92,8 @@ class MpiContext {
   mutable std::thread start_;  // MPI_Init_thread, while the input is read
   mutable bool started_ = true;
   mutable int provided_ = 0;
+  mutable std::exception_ptr deferred_;  // a deferred stage's error, until the next check
+  void no_deferred(const char* what) const;  // a collective other than check() with one pending: a bug
 };
 
 // Runs `stage` and, when `mpi` is distributed, checks it on every rank (see
@@ -98,12 +105,36 @@ void checked_stage(const MpiContext* mpi, F&& stage) {
     return;
   }
   std::exception_ptr error;
+  if (!mpi->has_deferred()) {  // else a deferred stage failed: its error is checked instead
+    try {
+      stage();
+    } catch (...) {
+      error = std::current_exception();
+    }
+  }
+  mpi->check(error);
+}
+
+// Runs `stage` with its check deferred to the next checked_stage: local
+// stages that need no other rank (reading the input, planning the split,
+// a rank's own share of the work) run back to back while MPI is still
+// starting (the first collective waits for MPI_Init, ~0.3 s here). Once one
+// has failed, the following deferred and checked stages of this rank are
+// skipped and that check raises its error on every rank. Rule: every
+// deferred stage is followed by a checked_stage before any other collective
+// (every rank follows the same sequence of stages).
+template <class F>
+void deferred_stage(const MpiContext* mpi, F&& stage) {
+  if (!mpi || !mpi->distributed()) {
+    stage();
+    return;
+  }
+  if (mpi->has_deferred()) return;
   try {
     stage();
   } catch (...) {
-    error = std::current_exception();
+    mpi->defer(std::current_exception());
   }
-  mpi->check(error);
 }
 
 }  // namespace rve::parallel
