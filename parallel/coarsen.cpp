@@ -101,15 +101,26 @@ template <class T>
 std::vector<T> share_all(const CoarsenSplit& s, const std::vector<T>& mine) {
   ByteWriter w;
   w.pods(mine);
+  const std::vector<std::vector<char>> parts = s.mpi->allgather(w.take());
+  size_t n = 0;  // each part: a uint64 count, then the records
+  for (const std::vector<char>& b : parts) n += b.size() / sizeof(T);
   std::vector<T> all;
-  for (const std::vector<char>& b : s.mpi->allgather(w.take())) {
+  all.reserve(n);  // read straight into place, no copy per part
+  for (const std::vector<char>& b : parts) {
     ByteReader r(b);
-    std::vector<T> part;
-    r.pods(part);
-    all.insert(all.end(), part.begin(), part.end());
+    r.append_pods(all);
+    if (!r.at_end()) throw Error("coarsening share: trailing bytes");
   }
   return all;
 }
+
+// What a candidate's lister shares (the evaluations follow separately): a
+// fifth of the Candidate's bytes.
+struct CandidateRecord {
+  int32_t pair, curve, index, va, vb, ca, cb, rounding;
+  double deviation;
+};
+static_assert(sizeof(CandidateRecord) == 40);
 
 // A value computed on one side of candidate i by the owner of that side's tow.
 template <class T>
@@ -230,8 +241,16 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     // Every rank's candidates: each pair is listed by one rank, so sorting by
     // pair (stable) gives the single-process order.
     if (split) {
-      cand = share_all(*split, cand);
-      std::stable_sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) { return x.pair < y.pair; });
+      std::vector<CandidateRecord> rec;
+      rec.reserve(cand.size());
+      for (const Candidate& c : cand) rec.push_back({c.pair, c.curve, c.index, c.va, c.vb, c.ca, c.cb, c.rounding, c.deviation});
+      rec = share_all(*split, rec);
+      std::stable_sort(rec.begin(), rec.end(), [](const CandidateRecord& x, const CandidateRecord& y) { return x.pair < y.pair; });
+      cand.clear();
+      cand.reserve(rec.size());
+      for (const CandidateRecord& r : rec) {
+        cand.push_back({r.pair, r.curve, r.index, r.va, r.vb, r.ca, r.cb, r.deviation, {}, {}, r.rounding != 0});
+      }
     }
     if (cand.empty()) break;
     // 2. Evaluate on every tow (each tow's candidates by one task).

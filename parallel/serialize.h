@@ -74,6 +74,15 @@ class ByteReader {
     v.resize(n);
     take(v.data(), n * sizeof(T));
   }
+  // As pods(), appended to what `v` holds.
+  template <class T>
+  void append_pods(std::vector<T>& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    const uint64_t n = count(sizeof(T));
+    const size_t at = v.size();
+    v.resize(at + n);
+    take(v.data() + at, n * sizeof(T));
+  }
   std::string str();
   void vec3s(std::vector<Vec3>& v);
   bool at_end() const { return p_ == end_; }
