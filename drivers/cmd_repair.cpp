@@ -14,6 +14,7 @@
 // the ranks (parallel/distributed.h); rank 0 alone reports and writes, and the
 // files are the same bytes as those of a single process.
 #include "drivers/commands.h"
+#include "drivers/quality_report.h"
 #include "drivers/repair_report.h"
 
 #include "io/mesh_formats.h"
@@ -117,6 +118,23 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   if (!mpi || !mpi->has_deferred())  // (a failed read is reported by the check)
     spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
                  io_s.read, threads->threads());
+
+  // The input's quality figures, while the input is detected and repaired
+  // (they read the input alone, and fill the threads' idle moments); the
+  // report's output figures, beside the write, then wait for them. (Split
+  // runs leave them to rank 0's end, when it has the node's threads.)
+  InputQuality input_figures;
+  tbb::task_group input_task;
+  struct JoinOnExit {  // on every way out: the task reads `rve`
+    tbb::task_group& g;
+    ~JoinOnExit() {
+      try {
+        g.wait();
+      } catch (...) {
+      }
+    }
+  } join_input_task{input_task};
+  if (!distributed) input_task.run([&] { input_figures = InputQuality(rve.tows); });
 
   parallel::DetectOptions dopt;
   dopt.check_self = !a.no_self_check;
@@ -265,7 +283,12 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       views.push_back({&out.rve.tows[t], &out.parent_triangle[t], &out.source_vertex[t],
                        t < out.source_tow.size() ? &out.source_tow[t] : nullptr});
     }
-    quality = repair_quality_json(rve, views, a.max_aspect);
+    if (distributed) {
+      quality = repair_quality_json(rve, views, a.max_aspect);
+    } else {
+      input_task.wait();
+      quality = repair_quality_json(rve, views, a.max_aspect, &input_figures);
+    }
   });
   double waited = 0;
   auto late_report = [&] {

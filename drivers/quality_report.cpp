@@ -113,96 +113,172 @@ RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<st
   return merge(parts);
 }
 
+struct InputQuality::Parts {
+  std::vector<Part> in;
+  std::vector<std::vector<char>> below5;  // per input triangle: under 5 degrees
+};
+
+namespace {
+
+const double kCot5 = cot_of_deg(5);  // under 5 degrees: a cotangent above this
+
+// Tow t's input figures into `part` and `below5`; its metrics stay in `mi`.
+void input_figures(const Tow& ti, QualityMetrics& mi, Part& part, std::vector<char>& below5) {
+  part = new_part();
+  mi.compute_angles(ti);
+  below5.resize(mi.size());
+  part.aspects.reserve(mi.size());
+  for (int32_t f = 0; f < mi.size(); ++f) {
+    add(part, mi, f);
+    below5[f] = !(mi.cot_min(f) <= kCot5);  // a degenerate parent (NaN) counts as under
+  }
+}
+
+struct Borrowed {
+  int32_t tow, parent;
+};
+
+// What repair_quality gathers per output tow.
+struct OutputParts {
+  std::vector<Part> out, near;
+  std::vector<int64_t> fresh, above;
+  std::vector<std::vector<Borrowed>> under5_elsewhere;  // under 5 degrees, parent in another tow
+  explicit OutputParts(size_t nt) : out(nt), near(nt), fresh(nt, 0), above(nt, 0), under5_elsewhere(nt) {}
+};
+
+// Tow t's output figures. `mi`: the metrics of input tow t, or null: an
+// output triangle with the corners of its parent (same coordinates, same
+// order: most of them) then takes the parent's figures, which have the same
+// bits; the others are computed. `below5_t`: input tow t's flags.
+void output_figures(size_t t, const std::vector<Tow>& tows_in, const Tow& to, const std::vector<int32_t>& par,
+                    const std::vector<int32_t>* src, const std::vector<char>& ring, double max_aspect,
+                    const QualityMetrics* mi, const std::vector<char>& below5_t, OutputParts& o) {
+  const size_t nt = tows_in.size();
+  o.out[t] = new_part(), o.near[t] = new_part();
+  const size_t nf = to.triangles.size();
+  if (nf == 0) return;
+  if (par.size() != nf || (src && src->size() != nf) || ring.size() != nf) {
+    throw Error("repair quality: the parent list does not match the output tow", {.tow = to.name});
+  }
+  const Tow& ti = tows_in[t];
+  o.out[t].aspects.reserve(nf);
+  const auto nv = static_cast<uint64_t>(to.vertices.size());
+  for (size_t f = 0; f < nf; ++f) {
+    const Tri& tri = to.triangles[f];
+    ErrorContext where{.tow = to.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"};
+    for (int c = 0; c < 3; ++c) {
+      if (static_cast<uint64_t>(static_cast<uint32_t>(tri[c])) >= nv) throw Error("vertex index out of range", where);
+    }
+    const auto from = src ? static_cast<size_t>((*src)[f]) : t;
+    const int32_t p = par[f];
+    if (from >= nt || p < 0 || static_cast<size_t>(p) >= tows_in[from].triangles.size()) {
+      throw Error("repair quality: parent triangle " + std::to_string(p) + " out of range", where);
+    }
+    const Vec3 &a = to.vertices[tri[0]], &b = to.vertices[tri[1]], &c = to.vertices[tri[2]];
+    double as = 0, lo = 0, hi = 0;
+    auto unchanged = [&] {
+      const Tri& pt = ti.triangles[p];  // p is in range for tow `from` = t
+      return a == ti.vertices[pt[0]] && b == ti.vertices[pt[1]] && c == ti.vertices[pt[2]];
+    };
+    if (mi && from == t && unchanged()) {
+      as = mi->aspect(p), lo = mi->cot_min(p), hi = mi->cot_max(p);
+    } else {
+      const TriangleCots q = triangle_cots(a, b, c);
+      if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where);
+      as = q.aspect, lo = q.cot_min, hi = q.cot_max;
+    }
+    add(o.out[t], as, lo, hi);
+    if (ring[f]) add(o.near[t], as, lo, hi);
+    if (lo > kCot5) {
+      if (from == t) {
+        o.fresh[t] += !below5_t[p];
+      } else {
+        o.under5_elsewhere[t].push_back({static_cast<int32_t>(from), p});
+      }
+    }
+    o.above[t] += as > max_aspect;
+  }
+}
+
+RepairQuality finish(std::vector<Part>& in, const std::vector<std::vector<char>>& below5, OutputParts& o) {
+  const size_t nt = in.size();
+  for (size_t t = 0; t < nt; ++t) {
+    for (const Borrowed& x : o.under5_elsewhere[t]) o.fresh[t] += !below5[x.tow][x.parent];
+  }
+  RepairQuality r;
+  tbb::parallel_invoke([&] { r.input = merge(in); }, [&] { r.output = merge(o.out); },
+                       [&] { r.output_ring = merge(o.near); });
+  for (size_t t = 0; t < nt; ++t) r.new_min_angle_below_5 += o.fresh[t], r.triangles_above_max_aspect += o.above[t];
+  return r;
+}
+
+void check_sizes(size_t nt, const std::vector<Tow>& tows_in, const std::vector<const std::vector<int32_t>*>& parent,
+                 const std::vector<std::vector<char>>& ring) {
+  if (tows_in.size() != nt || parent.size() != nt || ring.size() != nt) {
+    throw Error("repair quality: the input and output tows do not match");
+  }
+}
+
+const std::vector<int32_t>* source_of(const std::vector<const std::vector<int32_t>*>& source, size_t t) {
+  return t < source.size() && source[t] && !source[t]->empty() ? source[t] : nullptr;
+}
+
+}  // namespace
+
+InputQuality::InputQuality() = default;
+InputQuality::InputQuality(InputQuality&&) noexcept = default;
+InputQuality& InputQuality::operator=(InputQuality&&) noexcept = default;
+InputQuality::~InputQuality() = default;
+
+InputQuality::InputQuality(const std::vector<Tow>& tows_in) : parts_(std::make_unique<Parts>()) {
+  const size_t nt = tows_in.size();
+  parts_->in.resize(nt);
+  parts_->below5.resize(nt);
+  tbb::enumerable_thread_specific<QualityMetrics> metrics;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
+    for (size_t t = range.begin(); t != range.end(); ++t) {
+      input_figures(tows_in[t], metrics.local(), parts_->in[t], parts_->below5[t]);
+    }
+  });
+}
+
 RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
                              const std::vector<const std::vector<int32_t>*>& parent,
                              const std::vector<std::vector<char>>& ring, double max_aspect,
                              const std::vector<const std::vector<int32_t>*>& source) {
   const size_t nt = tows_out.size();
-  if (tows_in.size() != nt || parent.size() != nt || ring.size() != nt) {
-    throw Error("repair quality: the input and output tows do not match");
-  }
-  std::vector<Part> in(nt), out(nt), near(nt);
-  std::vector<int64_t> fresh(nt, 0), above(nt, 0);
-  const double cot5 = cot_edges().below[0];  // under 5 degrees: a cotangent above cot5
-  // Per input triangle, whether it is under 5 degrees (an output triangle's
-  // parent may belong to another tow: those are counted once all are known).
+  check_sizes(nt, tows_in, parent, ring);
+  std::vector<Part> in(nt);
   std::vector<std::vector<char>> below5(nt);
-  struct Borrowed {
-    int32_t tow, parent;
-  };
-  std::vector<std::vector<Borrowed>> under5_elsewhere(nt);  // output triangles under 5 degrees, parent in another tow
+  OutputParts o(nt);
   tbb::enumerable_thread_specific<QualityMetrics> metrics;
-  // One task per tow: its input, then its output. An output triangle with
-  // the corners of its parent (same coordinates, same order: most of them)
-  // takes the parent's figures, which have the same bits; the others are
-  // computed.
+  // One task per tow: its input, then its output (reusing the input's metrics).
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
     for (size_t t = range.begin(); t != range.end(); ++t) {
-      in[t] = new_part(), out[t] = new_part(), near[t] = new_part();
-      const Tow& ti = tows_in[t];
       QualityMetrics& mi = metrics.local();
-      mi.compute_angles(ti);
-      below5[t].resize(mi.size());
-      in[t].aspects.reserve(mi.size());
-      for (int32_t f = 0; f < mi.size(); ++f) {
-        add(in[t], mi, f);
-        below5[t][f] = !(mi.cot_min(f) <= cot5);  // a degenerate parent (NaN) counts as under
-      }
-      const Tow& to = *tows_out[t];
-      const size_t nf = to.triangles.size();
-      if (nf == 0) continue;
-      const std::vector<int32_t>& par = *parent[t];
-      const std::vector<int32_t>* src = t < source.size() && source[t] && !source[t]->empty() ? source[t] : nullptr;
-      if (par.size() != nf || (src && src->size() != nf)) {
-        throw Error("repair quality: the parent list does not match the output tow", {.tow = to.name});
-      }
-      out[t].aspects.reserve(nf);
-      const auto nv = static_cast<uint64_t>(to.vertices.size());
-      for (size_t f = 0; f < nf; ++f) {
-        const Tri& tri = to.triangles[f];
-        ErrorContext where{.tow = to.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"};
-        for (int c = 0; c < 3; ++c) {
-          if (static_cast<uint64_t>(static_cast<uint32_t>(tri[c])) >= nv) throw Error("vertex index out of range", where);
-        }
-        const auto from = src ? static_cast<size_t>((*src)[f]) : t;
-        const int32_t p = par[f];
-        if (from >= nt || p < 0 || static_cast<size_t>(p) >= tows_in[from].triangles.size()) {
-          throw Error("repair quality: parent triangle " + std::to_string(p) + " out of range", where);
-        }
-        const Vec3 &a = to.vertices[tri[0]], &b = to.vertices[tri[1]], &c = to.vertices[tri[2]];
-        double as = 0, lo = 0, hi = 0;
-        auto unchanged = [&] {
-          const Tri& pt = ti.triangles[p];  // p is in range for tow `from` = t
-          return a == ti.vertices[pt[0]] && b == ti.vertices[pt[1]] && c == ti.vertices[pt[2]];
-        };
-        if (from == t && unchanged()) {
-          as = mi.aspect(p), lo = mi.cot_min(p), hi = mi.cot_max(p);
-        } else {
-          const TriangleCots q = triangle_cots(a, b, c);
-          if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where);
-          as = q.aspect, lo = q.cot_min, hi = q.cot_max;
-        }
-        add(out[t], as, lo, hi);
-        if (ring[t][f]) add(near[t], as, lo, hi);
-        if (lo > cot5) {
-          if (from == t) {
-            fresh[t] += !below5[t][p];
-          } else {
-            under5_elsewhere[t].push_back({static_cast<int32_t>(from), p});
-          }
-        }
-        above[t] += as > max_aspect;
-      }
+      input_figures(tows_in[t], mi, in[t], below5[t]);
+      output_figures(t, tows_in, *tows_out[t], *parent[t], source_of(source, t), ring[t], max_aspect, &mi, below5[t], o);
     }
   });
-  for (size_t t = 0; t < nt; ++t) {
-    for (const Borrowed& x : under5_elsewhere[t]) fresh[t] += !below5[x.tow][x.parent];
-  }
-  RepairQuality r;
-  tbb::parallel_invoke([&] { r.input = merge(in); }, [&] { r.output = merge(out); },
-                       [&] { r.output_ring = merge(near); });
-  for (size_t t = 0; t < nt; ++t) r.new_min_angle_below_5 += fresh[t], r.triangles_above_max_aspect += above[t];
-  return r;
+  return finish(in, below5, o);
+}
+
+RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input,
+                             const std::vector<const Tow*>& tows_out,
+                             const std::vector<const std::vector<int32_t>*>& parent,
+                             const std::vector<std::vector<char>>& ring, double max_aspect,
+                             const std::vector<const std::vector<int32_t>*>& source) {
+  const size_t nt = tows_out.size();
+  check_sizes(nt, tows_in, parent, ring);
+  if (!input.parts_ || input.parts_->in.size() != nt) throw Error("repair quality: the input figures do not match");
+  OutputParts o(nt);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
+    for (size_t t = range.begin(); t != range.end(); ++t) {
+      output_figures(t, tows_in, *tows_out[t], *parent[t], source_of(source, t), ring[t], max_aspect, nullptr,
+                     input.parts_->below5[t], o);
+    }
+  });
+  return finish(input.parts_->in, input.parts_->below5, o);
 }
 
 nlohmann::json quality_json(const RveQuality& q) {

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace rve::cli {
@@ -47,6 +48,36 @@ struct RepairQuality {
 // each output triangle's parent belongs to (the resolved meshes of --resolve
 // borrow triangles of other tows).
 RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<const Tow*>& tows_out,
+                             const std::vector<const std::vector<int32_t>*>& parent,
+                             const std::vector<std::vector<char>>& ring, double max_aspect,
+                             const std::vector<const std::vector<int32_t>*>& source = {});
+
+// The input's share of repair_quality (its figures, and which of its
+// triangles are under 5 degrees), computed on its own so that it can run
+// while the input is detected and repaired (it only reads the input).
+class InputQuality {
+ public:
+  InputQuality();
+  explicit InputQuality(const std::vector<Tow>& tows_in);
+  InputQuality(InputQuality&&) noexcept;
+  InputQuality& operator=(InputQuality&&) noexcept;
+  ~InputQuality();
+
+ private:
+  struct Parts;
+  std::unique_ptr<Parts> parts_;
+  friend RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input,
+                                      const std::vector<const Tow*>& tows_out,
+                                      const std::vector<const std::vector<int32_t>*>& parent,
+                                      const std::vector<std::vector<char>>& ring, double max_aspect,
+                                      const std::vector<const std::vector<int32_t>*>& source);
+};
+
+// As above with the input's share done (InputQuality(tows_in), consumed):
+// the same figures, bit for bit. Every output triangle is measured (the
+// input's per-triangle metrics are not kept).
+RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input,
+                             const std::vector<const Tow*>& tows_out,
                              const std::vector<const std::vector<int32_t>*>& parent,
                              const std::vector<std::vector<char>>& ring, double max_aspect,
                              const std::vector<const std::vector<int32_t>*>& source = {});

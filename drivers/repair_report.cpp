@@ -37,7 +37,8 @@ nlohmann::json improvement_json(const parallel::ImproveStageReport& r) {
           {"curve_deviation", r.curve_deviation}};
 }
 
-nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputView>& views, double max_aspect) {
+nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputView>& views, double max_aspect,
+                                   InputQuality* input_figures) {
   using nlohmann::json;
   const size_t nt = views.size();
   std::vector<const Tow*> out(nt);
@@ -59,7 +60,9 @@ nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputVie
       ring[t][f] = is_new[tri[0]] || is_new[tri[1]] || is_new[tri[2]];
     }
   });
-  const RepairQuality q = repair_quality(input.tows, out, parent, ring, max_aspect, source);
+  const RepairQuality q = input_figures
+                              ? repair_quality(input.tows, std::move(*input_figures), out, parent, ring, max_aspect, source)
+                              : repair_quality(input.tows, out, parent, ring, max_aspect, source);
   json j = {{"input", quality_json(q.input)},
             {"output", quality_json(q.output)},
             {"output_ring", quality_json(q.output_ring)},

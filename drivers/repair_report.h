@@ -13,6 +13,8 @@
 
 namespace rve::cli {
 
+class InputQuality;  // drivers/quality_report.h
+
 struct RepairStageSeconds {
   double read = 0;   // reading the inputs
   double write = 0;  // HDF5 (and exports)
@@ -54,7 +56,10 @@ struct OutputView {
 
 // The "quality" object of the report (input, output, the ring of output
 // triangles at a new vertex, new_min_angle_below_5, ...); tows as parallel tasks.
-nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputView>& out, double max_aspect);
+// `input_figures`: the input's share done beforehand (InputQuality(input.tows)),
+// or null to compute it here.
+nlohmann::json repair_quality_json(const Rve& input, const std::vector<OutputView>& out, double max_aspect,
+                                   InputQuality* input_figures = nullptr);
 // Adds quality (from repair_quality_json) to the report, with the figures of
 // the meshes written beside it: min_angle_deg, max_aspect_ratio,
 // output_triangles, p99_aspect_ratio, new_min_angle_below_5.

@@ -5,6 +5,8 @@
 // and ring selection match the triangles' exact shapes.
 #include "drivers/quality_report.h"
 
+#include "core/error.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -65,6 +67,51 @@ TEST(RepairQuality, NewSliversAreJudgedAgainstTheParentsOwnTow) {
     EXPECT_EQ(q->triangles_above_max_aspect, 2);
   }
   EXPECT_EQ(repair_quality(in, out, parent, ring, 1251).triangles_above_max_aspect, 0);
+}
+
+// The input's share computed beforehand (InputQuality, as the CLI does while
+// it detects) gives the same figures, bit for bit, as the one-pass version,
+// which takes unchanged triangles' figures from their parents: on meshes
+// where some output triangles keep their parent's corners and others are new.
+bool same(const RveQuality& a, const RveQuality& b) {
+  return a.triangles == b.triangles && a.degenerate == b.degenerate && a.min_angle_deg == b.min_angle_deg &&
+         a.max_angle_deg == b.max_angle_deg && a.max_aspect_ratio == b.max_aspect_ratio &&
+         a.p50_aspect_ratio == b.p50_aspect_ratio && a.p99_aspect_ratio == b.p99_aspect_ratio &&
+         a.p999_aspect_ratio == b.p999_aspect_ratio && a.aspect_above[0] == b.aspect_above[0] &&
+         a.aspect_above[1] == b.aspect_above[1] && a.aspect_above[2] == b.aspect_above[2] &&
+         a.min_angle_below[0] == b.min_angle_below[0] && a.min_angle_below[1] == b.min_angle_below[1] &&
+         a.aspect_histogram == b.aspect_histogram && a.min_angle_histogram == b.min_angle_histogram;
+}
+
+TEST(RepairQuality, InputFiguresComputedBeforehandGiveTheSameBits) {
+  std::vector<double> h0, h1;
+  for (int i = 0; i < 200; ++i) h0.push_back(0.002 + 0.01 * i), h1.push_back(0.9 - 0.004 * i);
+  const std::vector<Tow> in = {triangles(h0), triangles(h1)};
+  // Output: every other triangle of tow 0 kept as it was, the others lowered
+  // (new shapes); tow 1 as it was, with two triangles borrowed from tow 0.
+  Tow out0 = in[0], out1 = in[1];
+  for (size_t f = 1; f < out0.triangles.size(); f += 2) out0.vertices[out0.triangles[f][2]].y() *= 0.5;
+  std::vector<int32_t> parent0(out0.triangles.size()), parent1(out1.triangles.size()), src1(out1.triangles.size(), 1);
+  for (size_t f = 0; f < parent0.size(); ++f) parent0[f] = static_cast<int32_t>(f);
+  for (size_t f = 0; f < parent1.size(); ++f) parent1[f] = static_cast<int32_t>(f);
+  src1[3] = 0, src1[10] = 0;
+  const std::vector<const Tow*> out = {&out0, &out1};
+  const std::vector<const std::vector<int32_t>*> parent = {&parent0, &parent1};
+  std::vector<std::vector<char>> ring = {std::vector<char>(out0.triangles.size(), 0), std::vector<char>(out1.triangles.size(), 1)};
+  for (size_t f = 0; f < ring[0].size(); f += 3) ring[0][f] = 1;
+  const std::vector<int32_t> none;
+  const std::vector<const std::vector<int32_t>*> source = {&none, &src1};
+  const RepairQuality one = repair_quality(in, out, parent, ring, 20, source);
+  const RepairQuality two = repair_quality(in, InputQuality(in), out, parent, ring, 20, source);
+  EXPECT_TRUE(same(one.input, two.input));
+  EXPECT_TRUE(same(one.output, two.output));
+  EXPECT_TRUE(same(one.output_ring, two.output_ring));
+  EXPECT_EQ(one.new_min_angle_below_5, two.new_min_angle_below_5);
+  EXPECT_EQ(one.triangles_above_max_aspect, two.triangles_above_max_aspect);
+  EXPECT_GT(one.new_min_angle_below_5, 0);  // the lowered ones made new slivers
+  // An InputQuality of other tows, or none, is refused.
+  EXPECT_THROW(repair_quality(in, InputQuality({in[0]}), out, parent, ring, 20, source), Error);
+  EXPECT_THROW(repair_quality(in, InputQuality(), out, parent, ring, 20, source), Error);
 }
 
 }  // namespace
