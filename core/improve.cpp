@@ -57,6 +57,8 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
   merged_into_.assign(nv, -1);
   for (const auto& e : in.locked_edges) {
     if (e[0] < 0 || e[1] < 0 || static_cast<size_t>(e[0]) >= nv || static_cast<size_t>(e[1]) >= nv) throw Error("improve: locked edge out of range", ctx);
+    // (is_locked_edge looks an edge up only when both ends are locked)
+    if (!locked_[e[0]] || !locked_[e[1]]) throw Error("improve: a locked edge has an end that is not locked", ctx);
     locked_edges_.insert(edge_key(e[0], e[1]));
   }
   // The ring: v1 within one edge of a locked vertex, complete within two.

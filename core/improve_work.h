@@ -209,8 +209,10 @@ class MeshImprover::Work {
     const Tri& p = src.triangles[parent_[t]];
     return improve_detail::normal(src.vertices[p[0]], src.vertices[p[1]], src.vertices[p[2]]);
   }
+  // Both ends of a locked edge are locked (checked on construction, kept by
+  // the curve collapses): most questions end before the hash lookup.
   bool is_locked_edge(int32_t u, int32_t w) const {
-    return locked_edges_.count(improve_detail::edge_key(u, w)) > 0;
+    return locked_[u] && locked_[w] && locked_edges_.count(improve_detail::edge_key(u, w)) > 0;
   }
   // Signed volume of triangle (p, q, r) about `o` (times 6).
   static double vol6(const Vec3& o, const Vec3& p, const Vec3& q, const Vec3& r) {
