@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <span>
 #include <vector>
 
 namespace rve::parallel::detail {
@@ -100,6 +101,7 @@ struct Candidate {
 template <class T>
 std::vector<T> share_all(const CoarsenSplit& s, const std::vector<T>& mine) {
   ByteWriter w;
+  w.reserve_more(sizeof(uint64_t) + mine.size() * sizeof(T));
   w.pods(mine);
   const std::vector<std::vector<char>> parts = s.mpi->allgather(w.take());
   size_t n = 0;  // each part: a uint64 count, then the records
@@ -304,13 +306,13 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       std::vector<char> zone, key, tri;
     };
     std::vector<Marks> marks(nt);
-    auto hit = [](const std::vector<char>& m, const std::vector<int32_t>& xs) {
+    auto hit = [](const std::vector<char>& m, std::span<const int32_t> xs) {
       for (int32_t x : xs) {
         if (static_cast<size_t>(x) < m.size() && m[x]) return true;
       }
       return false;
     };
-    auto set = [](std::vector<char>& m, const std::vector<int32_t>& xs) {
+    auto set = [](std::vector<char>& m, std::span<const int32_t> xs) {
       for (int32_t x : xs) {
         if (static_cast<size_t>(x) >= m.size()) m.resize(static_cast<size_t>(x) + 1, 0);
         m[x] = 1;
@@ -319,6 +321,12 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     struct Side {
       std::vector<int32_t> zone, key, star;
     };
+    // A side as the accept loop reads it: a Side of this process, or a
+    // record of the shared array (split runs), without a copy.
+    struct SideView {
+      std::span<const int32_t> zone, key, star;
+    };
+    auto view_of = [](const Side& x) { return SideView{x.zone, x.key, x.star}; };
     auto side_of = [&](MeshImprover& m, int32_t v, int32_t c) {
       Side s;
       s.zone = m.closed_neighbourhood(v);
@@ -327,10 +335,10 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       s.star = m.star(v);
       return s;
     };
-    auto clashes = [&](const Marks& mk, const Side& s) {
+    auto clashes = [&](const Marks& mk, const SideView& s) {
       return hit(mk.zone, s.key) || hit(mk.key, s.zone) || hit(mk.tri, s.star);
     };
-    auto take = [&](Marks& mk, const Side& s) {
+    auto take = [&](Marks& mk, const SideView& s) {
       set(mk.zone, s.zone);
       set(mk.key, s.key);
       set(mk.tri, s.star);
@@ -344,9 +352,10 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     };
     // Split runs: the owners give the sides of every candidate that passes
     // (what side_of would find: the meshes do not change while accepting).
-    std::vector<std::array<Side, 2>> sides;
+    // sides[i][s]: where side s of candidate i starts in `shared` (its #zone).
+    std::vector<int32_t> shared;
+    std::vector<std::array<int64_t, 2>> sides;
     if (split) {
-      sides.resize(cand.size());
       std::vector<int32_t> flat;  // (i, side, #zone, zone..., #key, key..., #star, star...)
       local([&] {
       for (size_t i = 0; i < cand.size(); ++i) {
@@ -365,28 +374,48 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         }
       }
       });
-      const std::vector<int32_t> all = share_all(*split, flat);
-      for (size_t at = 0; at < all.size();) {
-        const auto i = static_cast<size_t>(all.at(at)), s = static_cast<size_t>(all.at(at + 1));
+      shared = share_all(*split, flat);
+      sides.assign(cand.size(), {-1, -1});
+      for (size_t at = 0; at < shared.size();) {
+        if (shared.size() - at < 2) throw Error("coarsening share: truncated side record");
+        const auto i = static_cast<size_t>(shared[at]), s = static_cast<size_t>(shared[at + 1]);
         at += 2;
-        if (i >= cand.size() || s > 1) throw Error("coarsening share: bad side record");
-        Side& x = sides[i][s];
-        for (std::vector<int32_t>* v : {&x.zone, &x.key, &x.star}) {
-          const auto n = static_cast<size_t>(all.at(at++));
-          if (n > all.size() - at) throw Error("coarsening share: truncated side record");
-          v->assign(all.begin() + static_cast<std::ptrdiff_t>(at), all.begin() + static_cast<std::ptrdiff_t>(at + n));
+        if (i >= cand.size() || s > 1 || sides[i][s] >= 0) throw Error("coarsening share: bad side record");
+        sides[i][s] = static_cast<int64_t>(at);
+        for (int part = 0; part < 3; ++part) {
+          if (at >= shared.size()) throw Error("coarsening share: truncated side record");
+          const auto n = static_cast<size_t>(shared[at++]);
+          if (n > shared.size() - at) throw Error("coarsening share: truncated side record");
           at += n;
         }
       }
     }
+    // Side s of candidate i from the shared array (checked above).
+    auto shared_side = [&](size_t i, int s) {
+      if (sides[i][s] < 0) throw Error("coarsening share: a side of a passing candidate is missing");
+      size_t at = static_cast<size_t>(sides[i][s]);
+      std::span<const int32_t> part[3];
+      for (auto& p : part) {
+        const auto n = static_cast<size_t>(shared[at++]);
+        p = std::span<const int32_t>(shared.data() + at, n);
+        at += n;
+      }
+      return SideView{part[0], part[1], part[2]};
+    };
     std::vector<char> accepted(cand.size(), 0);
+    Side own_a, own_b;  // this process's sides (one process: computed here)
     for (size_t i = 0; i < cand.size(); ++i) {
       Candidate& c = cand[i];
       if (!passes(c)) continue;
       const int32_t ta = constraints[c.pair].tow_a, tb = constraints[c.pair].tow_b;
       if (std::abs(c.ea.dvolume) > room[ta] || std::abs(c.eb.dvolume) > room[tb]) continue;
-      const Side sa = split ? sides[i][0] : side_of(*improvers[ta], c.va, c.ca);
-      const Side sb = split ? sides[i][1] : side_of(*improvers[tb], c.vb, c.cb);
+      SideView sa, sb;
+      if (split) {
+        sa = shared_side(i, 0), sb = shared_side(i, 1);
+      } else {
+        own_a = side_of(*improvers[ta], c.va, c.ca), own_b = side_of(*improvers[tb], c.vb, c.cb);
+        sa = view_of(own_a), sb = view_of(own_b);
+      }
       if (clashes(marks[ta], sa) || clashes(marks[tb], sb)) continue;
       take(marks[ta], sa);
       take(marks[tb], sb);

@@ -280,6 +280,11 @@ void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& wor
                    std::vector<std::vector<ChangedTri>>& tris, std::vector<Box3>& boxes) {
   static_assert(sizeof(ChangedTri) == 2 * sizeof(int32_t) + 9 * sizeof(double) + 3 * sizeof(int32_t) + 4);
   ByteWriter w;
+  size_t bytes = 0;
+  for (int32_t t : work) {
+    if (d.owner[t] == d.mpi->rank() && has[t]) bytes += 64 + tris[t].size() * sizeof(ChangedTri);
+  }
+  w.reserve_more(bytes);
   for (int32_t t : work) {
     if (d.owner[t] != d.mpi->rank() || !has[t]) continue;
     w.pod(t);
@@ -316,6 +321,17 @@ void gather_results(const ImproveDistribution& d, const std::vector<int32_t>& su
                     std::vector<ImproveResult>& res, std::vector<std::array<double, 2>>& measured,
                     std::vector<TowTally>& tally) {
   ByteWriter w;
+  size_t bytes = 0;  // (an upper bound: the headers and the vectors' counts)
+  for (int32_t t : subject) {
+    if (d.owner[t] != d.mpi->rank() || d.mpi->is_root()) continue;
+    bytes += 256 + sizeof(TowTally);
+    if (!has[t]) continue;
+    const ImproveResult& x = res[t];
+    bytes += x.mesh.name.size() + x.mesh.vertices.size() * sizeof(Vec3) + x.mesh.triangles.size() * sizeof(Tri) +
+             (x.parent_triangle.size() + x.vertex_map.size() + x.source_vertex.size()) * sizeof(int32_t) +
+             x.changed.size() + sizeof(ImproveStats);
+  }
+  w.reserve_more(bytes);
   for (int32_t t : subject) {
     if (d.owner[t] != d.mpi->rank() || d.mpi->is_root()) continue;
     w.pod(t);

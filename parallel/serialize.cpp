@@ -80,9 +80,8 @@ std::optional<T> read_optional(ByteReader& r) {
 
 void ByteWriter::append(const void* p, size_t n) {
   if (n == 0) return;
-  const size_t at = bytes_.size();
-  bytes_.resize(at + n);
-  std::memcpy(bytes_.data() + at, p, n);
+  const char* c = static_cast<const char*>(p);
+  bytes_.insert(bytes_.end(), c, c + n);  // (no zero fill before the copy, unlike resize)
 }
 
 void ByteWriter::str(const std::string& s) {

@@ -45,6 +45,9 @@ class ByteWriter {
   void str(const std::string& s);
   void vec3s(const std::vector<Vec3>& v);
 
+  // Room for n more bytes (one allocation for a message whose size is known:
+  // growing a large buffer by doubling copies it and faults in twice the memory).
+  void reserve_more(size_t n) { bytes_.reserve(bytes_.size() + n); }
   const std::vector<char>& bytes() const { return bytes_; }
   std::vector<char> take() { return std::move(bytes_); }
 
