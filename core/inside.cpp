@@ -518,12 +518,14 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   // maximum is wanted and a search stops at the first triangle nearer than
   // the running maximum, so the likely deepest vertices go first: by
   // decreasing number of edges from the nearest vertex that is not inside
-  // (breadth-first from the region borders, over the edges of the triangles
-  // met). Each later vertex has a neighbour one layer deeper, already
-  // visited, whose nearest triangle is within an edge length of its own: the
-  // search starts there and, below the maximum, ends at once. The order only
-  // changes how soon searches stop, never the result: a vertex as deep as
-  // the running maximum is always searched to the end.
+  // (breadth-first layers from the region borders, over the edges of the
+  // triangles met). A vertex visited later mostly has an already visited
+  // neighbour (its layer or a deeper one) whose nearest triangle is within an
+  // edge length of its own: the search starts there and, below the maximum,
+  // ends at once. The order only changes how soon searches stop, never the
+  // result: a search stops early only strictly below the running maximum, a
+  // full search is the minimum over every triangle whatever its start, and
+  // ties go to the smallest vertex index.
   constexpr int32_t kNotInside = -1, kUnreached = INT32_MAX;
   auto inside = [&](int32_t i) { return (s.flags[find(i)] & kIn) && !(s.flags[i] & kOnSurface); };
   s.level.assign(n, kNotInside);
@@ -577,7 +579,8 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   for (int32_t i = 0; i < n; ++i) {
     if (s.level[i] == kUnreached) s.level[i] = 0, s.queue.push_back(i), spread(s.queue.size() - 1);
   }
-  // Visit deepest layer first: the queue reversed is in decreasing layer order.
+  // The queue reversed: components with no border vertex (whole shells
+  // inside, appended last) first, then the bordered ones deepest layer first.
   constexpr int32_t kNotDone = -2;
   s.nearest.assign(n, kNotDone);  // per candidate: nearest triangle of B found, once visited
   int32_t hint = -1;

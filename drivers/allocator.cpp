@@ -11,7 +11,6 @@
 #include <malloc.h>
 #endif
 #if defined(__linux__)
-#include <climits>
 #include <unistd.h>
 #endif
 
@@ -115,17 +114,10 @@ void use_huge_pages(char** argv) {
     state() = "not re-executed: " + why;
     return;
   }
-  char exe[PATH_MAX];
-  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
-  if (n <= 0) {
-    state() = "not re-executed: /proc/self/exe unreadable";
-    return;
-  }
-  exe[n] = '\0';
   const std::string saved = tunables ? std::string("=") + tunables : std::string("-");
   setenv(kSaved, saved.c_str(), 1);
   setenv("GLIBC_TUNABLES", value->c_str(), 1);
-  execv(exe, argv);
+  execv("/proc/self/exe", argv);  // the running file itself, even if its path now names another
   // exec failed: go on as we are, with the environment as it was.
   if (tunables) {
     setenv("GLIBC_TUNABLES", saved.c_str() + 1, 1);

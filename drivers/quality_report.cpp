@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <span>
 
 namespace rve::cli {
@@ -165,26 +166,29 @@ void output_figures(size_t t, const std::vector<Tow>& tows_in, const Tow& to, co
   const auto nv = static_cast<uint64_t>(to.vertices.size());
   for (size_t f = 0; f < nf; ++f) {
     const Tri& tri = to.triangles[f];
-    ErrorContext where{.tow = to.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"};
+    auto where = [&] {  // (built on the error paths only)
+      return ErrorContext{.tow = to.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"};
+    };
     for (int c = 0; c < 3; ++c) {
-      if (static_cast<uint64_t>(static_cast<uint32_t>(tri[c])) >= nv) throw Error("vertex index out of range", where);
+      if (static_cast<uint64_t>(static_cast<uint32_t>(tri[c])) >= nv) throw Error("vertex index out of range", where());
     }
     const auto from = src ? static_cast<size_t>((*src)[f]) : t;
     const int32_t p = par[f];
     if (from >= nt || p < 0 || static_cast<size_t>(p) >= tows_in[from].triangles.size()) {
-      throw Error("repair quality: parent triangle " + std::to_string(p) + " out of range", where);
+      throw Error("repair quality: parent triangle " + std::to_string(p) + " out of range", where());
     }
     const Vec3 &a = to.vertices[tri[0]], &b = to.vertices[tri[1]], &c = to.vertices[tri[2]];
     double as = 0, lo = 0, hi = 0;
-    auto unchanged = [&] {
+    auto same_bits = [](const Vec3& x, const Vec3& y) { return std::memcmp(x.data(), y.data(), sizeof(Vec3)) == 0; };
+    auto unchanged = [&] {  // bit for bit (-0.0 is not +0.0 here)
       const Tri& pt = ti.triangles[p];  // p is in range for tow `from` = t
-      return a == ti.vertices[pt[0]] && b == ti.vertices[pt[1]] && c == ti.vertices[pt[2]];
+      return same_bits(a, ti.vertices[pt[0]]) && same_bits(b, ti.vertices[pt[1]]) && same_bits(c, ti.vertices[pt[2]]);
     };
     if (mi && from == t && unchanged()) {
       as = mi->aspect(p), lo = mi->cot_min(p), hi = mi->cot_max(p);
     } else {
       const TriangleCots q = triangle_cots(a, b, c);
-      if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where);
+      if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where());
       as = q.aspect, lo = q.cot_min, hi = q.cot_max;
     }
     add(o.out[t], as, lo, hi);
@@ -271,6 +275,11 @@ RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input
   const size_t nt = tows_out.size();
   check_sizes(nt, tows_in, parent, ring);
   if (!input.parts_ || input.parts_->in.size() != nt) throw Error("repair quality: the input figures do not match");
+  for (size_t t = 0; t < nt; ++t) {
+    if (input.parts_->below5[t].size() != tows_in[t].triangles.size()) {
+      throw Error("repair quality: the input figures do not match", {.tow = tows_in[t].name});
+    }
+  }
   OutputParts o(nt);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
     for (size_t t = range.begin(); t != range.end(); ++t) {

@@ -186,7 +186,11 @@ void MpiContext::defer(std::exception_ptr local) const {
 }
 
 void MpiContext::no_deferred(const char* what) const {
-  if (deferred_) throw Error(std::string("internal: ") + what + " called with a deferred stage error unchecked");
+  // A bug (a deferred stage not followed by a checked one): only this rank
+  // knows, and the others wait in the collective, so the job ends here.
+  if (!deferred_) return;
+  std::fprintf(stderr, "internal error: MPI %s with a deferred stage's error unchecked\n", what);
+  MPI_Abort(MPI_COMM_WORLD, 5);
 }
 
 std::vector<std::vector<char>> MpiContext::allgather(const std::vector<char>& mine) const {
@@ -237,12 +241,14 @@ std::vector<std::vector<char>> MpiContext::gather(const std::vector<char>& mine,
 
 int MpiContext::max(int value) const {
   if (!distributed()) return value;
+  no_deferred("max");
   ready();
   return allreduce(value, MPI_INT, MPI_MAX);
 }
 
 double MpiContext::max(double value) const {
   if (!distributed()) return value;
+  no_deferred("max");
   ready();
   return allreduce(value, MPI_DOUBLE, MPI_MAX);
 }

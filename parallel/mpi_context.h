@@ -93,11 +93,13 @@ class MpiContext {
   mutable bool started_ = true;
   mutable int provided_ = 0;
   mutable std::exception_ptr deferred_;  // a deferred stage's error, until the next check
-  void no_deferred(const char* what) const;  // a collective other than check() with one pending: a bug
+  void no_deferred(const char* what) const;  // a collective other than check() with one pending: a bug (MPI_Abort)
 };
 
 // Runs `stage` and, when `mpi` is distributed, checks it on every rank (see
-// MpiContext::check); otherwise lets its exception through unchanged.
+// MpiContext::check); otherwise lets its exception through unchanged. When a
+// deferred stage of this rank failed (deferred_stage below), `stage` is
+// skipped and the check raises that error on every rank.
 template <class F>
 void checked_stage(const MpiContext* mpi, F&& stage) {
   if (!mpi || !mpi->distributed()) {

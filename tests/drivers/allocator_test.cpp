@@ -47,8 +47,11 @@ TEST(HugePageTunables, NotAddedOtherwiseAndSaysWhy) {
 }
 
 // rverepair --verbose generate under `env` with the given settings.
+// Whatever the test's own environment holds of these is cleared first.
 test::CliResult generate(const test::TempDir& dir, const std::vector<std::string>& env, const std::string& out) {
-  std::vector<std::string> args = env;
+  std::vector<std::string> args = {"-u", "RVEREPAIR_HUGE_PAGES", "-u", "RVEREPAIR_SAVED_GLIBC_TUNABLES", "-u",
+                                   "LD_PRELOAD", "-u", "GLIBC_TUNABLES"};
+  args.insert(args.end(), env.begin(), env.end());
   args.insert(args.end(), {RVE_CLI, "--verbose", "generate", "--weave", "plain", "--warp", "2", "--weft", "2",
                            "--points-per-section", "8", "--sections-per-spacing", "4", "-o", dir.file(out)});
   return test::run_program("env", dir, args);
@@ -71,7 +74,7 @@ TEST(CliHugePages, OptOutAndUserSettingAreHonouredAndBytesDoNotChange) {
   ASSERT_EQ(user.rc, 0) << user.err;
   EXPECT_NE(user.err.find("glibc.malloc.hugetlb already set"), std::string::npos) << user.err;
 
-  const test::CliResult plain = generate(dir, {"-u", "GLIBC_TUNABLES", "-u", "LD_PRELOAD"}, "plain.h5");
+  const test::CliResult plain = generate(dir, {}, "plain.h5");
   ASSERT_EQ(plain.rc, 0) << plain.err;
   if (active_thp_mode() == "madvise") {  // Debian's default: the program re-executes itself once
     EXPECT_NE(plain.err.find("malloc huge pages: on (re-executed"), std::string::npos) << plain.err;
