@@ -118,6 +118,7 @@ void use_huge_pages(char** argv) {
   setenv(kSaved, saved.c_str(), 1);
   setenv("GLIBC_TUNABLES", value->c_str(), 1);
   execv("/proc/self/exe", argv);  // the running file itself, even if its path now names another
+  const int exec_errno = errno;
   // exec failed: go on as we are, with the environment as it was.
   if (tunables) {
     setenv("GLIBC_TUNABLES", saved.c_str() + 1, 1);
@@ -125,7 +126,7 @@ void use_huge_pages(char** argv) {
     unsetenv("GLIBC_TUNABLES");
   }
   unsetenv(kSaved);
-  state() = std::string("not re-executed: exec failed (") + std::strerror(errno) + ")";
+  state() = std::string("not re-executed: exec failed (") + std::strerror(exec_errno) + ")";
 #else
   (void)argv;
   state() = "not re-executed: not glibc on Linux";

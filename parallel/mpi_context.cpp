@@ -190,6 +190,7 @@ void MpiContext::no_deferred(const char* what) const {
   // knows, and the others wait in the collective, so the job ends here.
   if (!deferred_) return;
   std::fprintf(stderr, "internal error: MPI %s with a deferred stage's error unchecked\n", what);
+  ready();  // (MPI_Abort needs MPI started)
   MPI_Abort(MPI_COMM_WORLD, 5);
 }
 
