@@ -1,4 +1,5 @@
 #include "core/inside.h"
+#include "core/error.h"
 #include "core/morton.h"
 
 #include "core/predicates.h"
@@ -267,7 +268,7 @@ std::vector<int32_t> morton_order(const Tow& tow) {
 
 }  // namespace
 
-TriangleTree build_triangle_tree(const Tow& tow) {
+TriangleTree build_triangle_tree(const Tow& tow, std::vector<int32_t> order) {
   TriangleTree t;
   const auto nf = static_cast<int32_t>(tow.triangles.size());
   t.num_triangles = nf;
@@ -278,7 +279,17 @@ TriangleTree build_triangle_tree(const Tow& tow) {
     total += m;
     if (m == 1) break;
   }
-  t.order = morton_order(tow);
+  if (order.empty()) {
+    t.order = morton_order(tow);
+  } else {
+    if (order.size() != static_cast<size_t>(nf)) throw Error("triangle tree: the given order is not a permutation");
+    std::vector<char> seen(order.size(), 0);
+    for (const int32_t f : order) {
+      if (f < 0 || f >= nf || seen[f]) throw Error("triangle tree: the given order is not a permutation");
+      seen[f] = 1;
+    }
+    t.order = std::move(order);
+  }
   t.boxes.reserve(total);
   t.level_begin.push_back(0);
   for (int32_t i = 0; i < n; ++i) {

@@ -64,7 +64,11 @@ struct TriangleTree {
 };
 
 // Preconditions: triangle indices valid (as after the broad phase's checks).
-TriangleTree build_triangle_tree(const Tow& tow);
+// `order`, if not empty: the slot order to use instead of the Morton order
+// (a permutation of the triangles, such as the self-check tree's; any order
+// gives the same answers, a spatial one fast ones). Throws rve::Error when it
+// is not a permutation.
+TriangleTree build_triangle_tree(const Tow& tow, std::vector<int32_t> order = {});
 
 enum class PointSide : uint8_t {
   kOutside,

@@ -150,6 +150,8 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
     t0 = Clock::now();
     detail::collide_tow_trees(tows, trees, pairs, out);
     out.collide_seconds += self_s + seconds_since(t0);
+    out.tree_orders.resize(tows.size());
+    for (size_t i = 0; i < trees.size(); ++i) out.tree_orders[i] = std::move(trees[i].order);
     return out;
   }
   t0 = Clock::now();

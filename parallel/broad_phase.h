@@ -82,6 +82,10 @@ struct BroadPhaseResult {
   std::vector<TowPairCandidates> pairs;  // tow pairs with >= 1 candidate, sorted by (tow_a, tow_b)
   double bvh_seconds = 0;                // input checks, tow boxes, BVH builds
   double collide_seconds = 0;            // tow pairs from boxes + rtcCollide + sort
+  // Per tow, the triangle order of its tree (PairEngine::kTrees with the
+  // self-check, detail::broad_phase_self_narrow; empty otherwise): a spatial
+  // order the depth stage's trees reuse instead of sorting again.
+  std::vector<std::vector<int32_t>> tree_orders;
 };
 
 // All tow pairs and, with opt.self_pairs, every tow with itself.

@@ -69,7 +69,7 @@ PairDepth pair_depth(const Tow& a, const Tow& b, const PairCurves& curves) {
 }
 
 DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves>& pairs,
-                            const std::vector<char>& compute) {
+                            const std::vector<char>& compute, std::vector<std::vector<int32_t>>* orders) {
   const auto t0 = std::chrono::steady_clock::now();
   DepthSummary out;
   out.pairs.resize(pairs.size());
@@ -92,7 +92,10 @@ DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves
   // varies by orders of magnitude with the size of the overlap.
   std::vector<TriangleTree> trees(tows.size());
   tbb::parallel_for(size_t(0), tow_list.size(), [&](size_t i) {
-    trees[tow_list[i]] = build_triangle_tree(tows[tow_list[i]]);
+    const int32_t t = tow_list[i];
+    std::vector<int32_t> order;
+    if (orders && static_cast<size_t>(t) < orders->size()) order = std::move((*orders)[t]);
+    trees[t] = build_triangle_tree(tows[t], std::move(order));
   });
   tbb::enumerable_thread_specific<Buffers> buffers;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, work.size(), 1),

@@ -58,7 +58,10 @@ struct DepthSummary {
 // The depth of every pairs[k] with compute[k] set (compute empty: every pair
 // whose status is kIntersecting), written to pairs[k].max_depth; the details
 // are returned. Tows are indexed by pairs[k].tow_a / tow_b.
+// `orders` (null, or per tow an empty vector or a triangle order for its
+// tree, BroadPhaseResult::tree_orders): used, and consumed, for the trees.
 DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves>& pairs,
-                            const std::vector<char>& compute = {});
+                            const std::vector<char>& compute = {},
+                            std::vector<std::vector<int32_t>>* orders = nullptr);
 
 }  // namespace rve::parallel

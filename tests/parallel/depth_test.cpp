@@ -4,6 +4,7 @@
 // 1 and 2 threads.
 #include "parallel/depth.h"
 
+#include "core/error.h"
 #include "core/inside.h"
 #include "parallel/detect.h"
 #include "test_common.h"
@@ -245,6 +246,26 @@ TEST(Depth, DeepestVertexAndDepthEqualAFullScan) {
   }
   EXPECT_EQ(t.depth_a, 0.25);
   EXPECT_EQ(t.deepest_a, first);
+}
+
+// A tree in another order (the self-check's, say) gives the same distances
+// bit for bit and classifications; a list that is not a permutation is refused.
+TEST(Inside, TreeInAGivenOrderGivesTheSameAnswers) {
+  const Tow s = make_sphere(Vec3(0.1, -0.2, 0.3), 1.0, 20, 30, "S");
+  const auto nf = static_cast<int32_t>(s.triangles.size());
+  std::vector<int32_t> reversed(nf);
+  for (int32_t f = 0; f < nf; ++f) reversed[f] = nf - 1 - f;
+  const TriangleTree morton = build_triangle_tree(s), other = build_triangle_tree(s, reversed);
+  EXPECT_EQ(other.order, reversed);
+  for (int i = 0; i < 200; ++i) {
+    const Vec3 p(std::sin(0.37 * i) * 1.3, std::cos(0.91 * i) * 1.2, std::sin(1.7 * i + 0.2) * 1.1);
+    EXPECT_EQ(distance_to_surface(s, morton, p), distance_to_surface(s, other, p)) << i;
+    EXPECT_EQ(classify_point(s, morton, p), classify_point(s, other, p)) << i;
+  }
+  std::vector<int32_t> repeat = reversed;
+  repeat[0] = repeat[1];
+  EXPECT_THROW(build_triangle_tree(s, repeat), Error);
+  EXPECT_THROW(build_triangle_tree(s, std::vector<int32_t>(reversed.begin(), reversed.end() - 1)), Error);
 }
 
 TEST(Inside, ClassifyPointOnCubeIncludingDegenerateRays) {
