@@ -82,7 +82,7 @@ Box3 checked_box(const Tow& tow, const std::string& label) {
 // counted, times the stride (a cost estimate only; the plan's speed mattered:
 // counting every vertex of both tows of every box pair took ~0.4 s of a
 // 5 M-triangle run on every rank, before any work was split).
-constexpr size_t kVertexStride = 8;
+constexpr size_t kVertexStride = 32;
 int64_t vertices_in(const Tow& tow, const Box3& b) {
   int64_t n = 0;
   for (size_t i = 0; i < tow.vertices.size(); i += kVertexStride) {
