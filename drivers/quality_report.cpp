@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <span>
 
 namespace rve::cli {
@@ -121,17 +120,16 @@ struct InputQuality::Parts {
 
 namespace {
 
-const double kCot5 = cot_of_deg(5);  // under 5 degrees: a cotangent above this
-
-// Tow t's input figures into `part` and `below5`; its metrics stay in `mi`.
+// Tow t's input figures into `part` and `below5`.
 void input_figures(const Tow& ti, QualityMetrics& mi, Part& part, std::vector<char>& below5) {
+  const double cot5 = cot_edges().below[0];  // under 5 degrees: a cotangent above cot5
   part = new_part();
   mi.compute_angles(ti);
   below5.resize(mi.size());
   part.aspects.reserve(mi.size());
   for (int32_t f = 0; f < mi.size(); ++f) {
     add(part, mi, f);
-    below5[f] = !(mi.cot_min(f) <= kCot5);  // a degenerate parent (NaN) counts as under
+    below5[f] = !(mi.cot_min(f) <= cot5);  // a degenerate parent (NaN) counts as under
   }
 }
 
@@ -147,21 +145,18 @@ struct OutputParts {
   explicit OutputParts(size_t nt) : out(nt), near(nt), fresh(nt, 0), above(nt, 0), under5_elsewhere(nt) {}
 };
 
-// Tow t's output figures. `mi`: the metrics of input tow t, or null: an
-// output triangle with the corners of its parent (same coordinates, same
-// order: most of them) then takes the parent's figures, which have the same
-// bits; the others are computed. `below5_t`: input tow t's flags.
+// Tow t's output figures; `below5_t`: input tow t's flags.
 void output_figures(size_t t, const std::vector<Tow>& tows_in, const Tow& to, const std::vector<int32_t>& par,
                     const std::vector<int32_t>* src, const std::vector<char>& ring, double max_aspect,
-                    const QualityMetrics* mi, const std::vector<char>& below5_t, OutputParts& o) {
+                    const std::vector<char>& below5_t, OutputParts& o) {
   const size_t nt = tows_in.size();
+  const double cot5 = cot_edges().below[0];
   o.out[t] = new_part(), o.near[t] = new_part();
   const size_t nf = to.triangles.size();
   if (nf == 0) return;
   if (par.size() != nf || (src && src->size() != nf) || ring.size() != nf) {
     throw Error("repair quality: the parent list does not match the output tow", {.tow = to.name});
   }
-  const Tow& ti = tows_in[t];
   o.out[t].aspects.reserve(nf);
   const auto nv = static_cast<uint64_t>(to.vertices.size());
   for (size_t f = 0; f < nf; ++f) {
@@ -177,23 +172,12 @@ void output_figures(size_t t, const std::vector<Tow>& tows_in, const Tow& to, co
     if (from >= nt || p < 0 || static_cast<size_t>(p) >= tows_in[from].triangles.size()) {
       throw Error("repair quality: parent triangle " + std::to_string(p) + " out of range", where());
     }
-    const Vec3 &a = to.vertices[tri[0]], &b = to.vertices[tri[1]], &c = to.vertices[tri[2]];
-    double as = 0, lo = 0, hi = 0;
-    auto same_bits = [](const Vec3& x, const Vec3& y) { return std::memcmp(x.data(), y.data(), sizeof(Vec3)) == 0; };
-    auto unchanged = [&] {  // bit for bit (-0.0 is not +0.0 here)
-      const Tri& pt = ti.triangles[p];  // p is in range for tow `from` = t
-      return same_bits(a, ti.vertices[pt[0]]) && same_bits(b, ti.vertices[pt[1]]) && same_bits(c, ti.vertices[pt[2]]);
-    };
-    if (mi && from == t && unchanged()) {
-      as = mi->aspect(p), lo = mi->cot_min(p), hi = mi->cot_max(p);
-    } else {
-      const TriangleCots q = triangle_cots(a, b, c);
-      if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where());
-      as = q.aspect, lo = q.cot_min, hi = q.cot_max;
-    }
+    const TriangleCots q = triangle_cots(to.vertices[tri[0]], to.vertices[tri[1]], to.vertices[tri[2]]);
+    if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where());
+    const double as = q.aspect, lo = q.cot_min, hi = q.cot_max;
     add(o.out[t], as, lo, hi);
     if (ring[f]) add(o.near[t], as, lo, hi);
-    if (lo > kCot5) {
+    if (lo > cot5) {
       if (from == t) {
         o.fresh[t] += !below5_t[p];
       } else {
@@ -250,21 +234,8 @@ RepairQuality repair_quality(const std::vector<Tow>& tows_in, const std::vector<
                              const std::vector<const std::vector<int32_t>*>& parent,
                              const std::vector<std::vector<char>>& ring, double max_aspect,
                              const std::vector<const std::vector<int32_t>*>& source) {
-  const size_t nt = tows_out.size();
-  check_sizes(nt, tows_in, parent, ring);
-  std::vector<Part> in(nt);
-  std::vector<std::vector<char>> below5(nt);
-  OutputParts o(nt);
-  tbb::enumerable_thread_specific<QualityMetrics> metrics;
-  // One task per tow: its input, then its output (reusing the input's metrics).
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
-    for (size_t t = range.begin(); t != range.end(); ++t) {
-      QualityMetrics& mi = metrics.local();
-      input_figures(tows_in[t], mi, in[t], below5[t]);
-      output_figures(t, tows_in, *tows_out[t], *parent[t], source_of(source, t), ring[t], max_aspect, &mi, below5[t], o);
-    }
-  });
-  return finish(in, below5, o);
+  check_sizes(tows_out.size(), tows_in, parent, ring);
+  return repair_quality(tows_in, InputQuality(tows_in), tows_out, parent, ring, max_aspect, source);
 }
 
 RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input,
@@ -283,7 +254,7 @@ RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input
   OutputParts o(nt);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
     for (size_t t = range.begin(); t != range.end(); ++t) {
-      output_figures(t, tows_in, *tows_out[t], *parent[t], source_of(source, t), ring[t], max_aspect, nullptr,
+      output_figures(t, tows_in, *tows_out[t], *parent[t], source_of(source, t), ring[t], max_aspect,
                      input.parts_->below5[t], o);
     }
   });

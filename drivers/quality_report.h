@@ -74,8 +74,7 @@ class InputQuality {
 };
 
 // As above with the input's share done (InputQuality(tows_in), consumed):
-// the same figures, bit for bit. Every output triangle is measured (the
-// input's per-triangle metrics are not kept).
+// the same figures (the version above is this one with InputQuality(tows_in)).
 RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input,
                              const std::vector<const Tow*>& tows_out,
                              const std::vector<const std::vector<int32_t>*>& parent,

@@ -17,6 +17,7 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <optional>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -147,13 +148,15 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   // (5 M triangles, 2 threads: the check went 1.2 -> 0.84 s).
   bool all_redo = true;
   for (const Ref& r : refs) all_redo = all_redo && redo[r.tri->tow];
-  detail::CellGrid every(domain.min, h), redo_only(domain.min, all_redo ? 1.0 : h);
+  detail::CellGrid every(domain.min, h);
+  std::optional<detail::CellGrid> redo_only;
+  if (!all_redo) redo_only.emplace(domain.min, h);
   for (size_t r = 0; r < refs.size(); ++r) {
     every.add(static_cast<uint32_t>(r), refs[r].box);
-    if (!all_redo && redo[refs[r].tri->tow]) redo_only.add(static_cast<uint32_t>(r), refs[r].box);
+    if (redo_only && redo[refs[r].tri->tow]) redo_only->add(static_cast<uint32_t>(r), refs[r].box);
   }
-  tbb::parallel_invoke([&] { every.build(); }, [&] { if (!all_redo) redo_only.build(); });
-  const detail::CellGrid& of_redo = all_redo ? every : redo_only;
+  tbb::parallel_invoke([&] { every.build(); }, [&] { if (redo_only) redo_only->build(); });
+  const detail::CellGrid& of_redo = redo_only ? *redo_only : every;
   tbb::enumerable_thread_specific<std::vector<Violation>> found;
   tbb::parallel_for(int32_t(0), nt, [&](int32_t i) {
     if (!scan[i]) return;

@@ -72,10 +72,8 @@ class ByteReader {
   }
   template <class T>
   void pods(std::vector<T>& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    const uint64_t n = count(sizeof(T));
-    v.resize(n);
-    take(v.data(), n * sizeof(T));
+    v.clear();
+    append_pods(v);
   }
   // As pods(), appended to what `v` holds.
   template <class T>

@@ -70,9 +70,10 @@ TEST(RepairQuality, NewSliversAreJudgedAgainstTheParentsOwnTow) {
 }
 
 // The input's share computed beforehand (InputQuality, as the CLI does while
-// it detects) gives the same figures, bit for bit, as the one-pass version,
-// which takes unchanged triangles' figures from their parents: on meshes
-// where some output triangles keep their parent's corners and others are new.
+// it detects) gives the same figures, bit for bit, as the one-pass call, and
+// both equal rve_quality's of the input, the output and the ring (whole-tow
+// metrics, QualityMetrics): on meshes where some output triangles keep their
+// parent's corners and others are new.
 bool same(const RveQuality& a, const RveQuality& b) {
   return a.triangles == b.triangles && a.degenerate == b.degenerate && a.min_angle_deg == b.min_angle_deg &&
          a.max_angle_deg == b.max_angle_deg && a.max_aspect_ratio == b.max_aspect_ratio &&
@@ -109,6 +110,9 @@ TEST(RepairQuality, InputFiguresComputedBeforehandGiveTheSameBits) {
   EXPECT_EQ(one.new_min_angle_below_5, two.new_min_angle_below_5);
   EXPECT_EQ(one.triangles_above_max_aspect, two.triangles_above_max_aspect);
   EXPECT_GT(one.new_min_angle_below_5, 0);  // the lowered ones made new slivers
+  EXPECT_TRUE(same(one.input, rve_quality({&in[0], &in[1]})));
+  EXPECT_TRUE(same(one.output, rve_quality(out)));
+  EXPECT_TRUE(same(one.output_ring, rve_quality(out, ring)));
   // An InputQuality of other tows, or none, is refused.
   EXPECT_THROW(repair_quality(in, InputQuality({in[0]}), out, parent, ring, 20, source), Error);
   EXPECT_THROW(repair_quality(in, InputQuality(), out, parent, ring, 20, source), Error);
