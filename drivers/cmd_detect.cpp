@@ -38,7 +38,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;
   in.mesh.split_groups = a.split_groups;
-  in.hash = !distributed || mpi->is_root();  // the provenance is rank 0's to write
+  in.hash = false;  // detect's report and curves record no provenance: no SHA-256 of the inputs
   Rve rve;
   // Checked with the first stage of the distributed detection (MPI starts meanwhile).
   parallel::deferred_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });

@@ -20,6 +20,7 @@
 #include "io/mesh_formats.h"
 #include "io/read_inputs.h"
 #include "io/repair_store.h"
+#include "io/sha256.h"
 #include "parallel/detect.h"
 #include "parallel/distributed.h"
 #include "parallel/mpi_context.h"
@@ -29,6 +30,7 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <tbb/parallel_for.h>
 #include <tbb/task_group.h>
 
 #include <algorithm>
@@ -110,7 +112,11 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;
   in.mesh.split_groups = a.split_groups;
-  in.hash = !distributed || mpi->is_root();  // the provenance is rank 0's to write
+  // The provenance's SHA-256 of the inputs: beside the read in one process;
+  // in a split run by rank 0 once it has the node's threads (below), not on
+  // the way to its first share, where the other ranks would wait for it
+  // (5 M triangles: ~0.1 s of rank 0's 1-thread read).
+  in.hash = !distributed;
   Rve rve;
   // Checked with the first stage of the distributed detection (MPI starts meanwhile).
   parallel::deferred_stage(mpi, [&] { rve = io::read_inputs(a.inputs, in); });
@@ -156,6 +162,14 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     threads.reset();
     threads.emplace(node);
     spdlog::debug("rank 0 reports and writes on {} threads", node);
+  }
+  tbb::task_group hashing;
+  JoinOnExit join_hashing{hashing};
+  if (distributed) {
+    hashing.run([&] {
+      std::vector<InputFile>& inputs = rve.provenance.inputs;
+      tbb::parallel_for(size_t(0), inputs.size(), [&](size_t i) { inputs[i].sha256 = io::sha256_file(inputs[i].path); });
+    });
   }
 
   // The report's quality figures read the output meshes only (the resolved
@@ -262,6 +276,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   out.rve.domain = rve.domain;
   out.rve.periodic = rve.periodic;
   out.rve.units = rve.units;
+  hashing.wait();
   out.rve.provenance = rve.provenance;
   out.rve.provenance.parameters.emplace_back("command", "repair");
   for (size_t t = 0; t < rve.tows.size(); ++t) {

@@ -3,8 +3,8 @@
 // pair's curves (see parallel/coarsen.h).
 #include "parallel/coarsen.h"
 
+#include "core/error.h"
 #include "parallel/mpi_context.h"
-#include "parallel/serialize.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -12,7 +12,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <span>
+#include <type_traits>
 #include <vector>
 
 namespace rve::parallel::detail {
@@ -97,21 +99,53 @@ struct Candidate {
   bool rounding;                // the point lies within kRoundingDistance of its target
 };
 
-// Every rank's records, concatenated in rank order (an allgather of PODs).
+// The exchanges of a split run move arrays of PODs. This process's records
+// go to every other rank straight from `mine` (MpiContext::allgather_others)
+// and the others' are read where they arrive: no copy into a message, none
+// of its own slot, no concatenation unless asked for (in pass 0 on 5 M
+// triangles every one of those was a fresh page, ~0.1 s per exchange).
+// Returns what every other rank sent (this rank's slot empty), checked to be
+// whole records.
+template <class T>
+std::vector<std::vector<char>> exchange_records(const CoarsenSplit& s, const std::vector<T>& mine) {
+  static_assert(std::is_trivially_copyable_v<T> && alignof(T) <= alignof(std::max_align_t));
+  std::vector<std::vector<char>> others =
+      s.mpi->allgather_others({{reinterpret_cast<const char*>(mine.data()), mine.size() * sizeof(T)}});
+  for (const std::vector<char>& b : others) {
+    if (b.size() % sizeof(T) != 0) throw Error("coarsening share: truncated record");
+  }
+  return others;
+}
+
+// Rank r's records of an exchange: `mine` for this rank, else read in place
+// (operator new's storage is aligned for any T of at most max_align_t).
+template <class T>
+std::span<const T> records_of(const CoarsenSplit& s, int r, const std::vector<T>& mine,
+                              const std::vector<std::vector<char>>& others) {
+  if (r == s.mpi->rank()) return mine;
+  return {reinterpret_cast<const T*>(others[r].data()), others[r].size() / sizeof(T)};
+}
+
+// f(record) for every rank's records, in rank order.
+template <class T, class F>
+void for_each_shared(const CoarsenSplit& s, const std::vector<T>& mine, F&& f) {
+  const std::vector<std::vector<char>> others = exchange_records(s, mine);
+  for (int r = 0; r < static_cast<int>(others.size()); ++r) {
+    for (const T& x : records_of(s, r, mine, others)) f(x);
+  }
+}
+
+// Every rank's records, concatenated in rank order.
 template <class T>
 std::vector<T> share_all(const CoarsenSplit& s, const std::vector<T>& mine) {
-  ByteWriter w;
-  w.reserve_more(sizeof(uint64_t) + mine.size() * sizeof(T));
-  w.pods(mine);
-  const std::vector<std::vector<char>> parts = s.mpi->allgather(w.take());
-  size_t n = 0;  // each part: a uint64 count, then the records
-  for (const std::vector<char>& b : parts) n += b.size() / sizeof(T);
+  const std::vector<std::vector<char>> others = exchange_records(s, mine);
+  size_t n = 0;
+  for (int r = 0; r < static_cast<int>(others.size()); ++r) n += records_of(s, r, mine, others).size();
   std::vector<T> all;
-  all.reserve(n);  // read straight into place, no copy per part
-  for (const std::vector<char>& b : parts) {
-    ByteReader r(b);
-    r.append_pods(all);
-    if (!r.at_end()) throw Error("coarsening share: trailing bytes");
+  all.reserve(n);
+  for (int r = 0; r < static_cast<int>(others.size()); ++r) {
+    const std::span<const T> x = records_of(s, r, mine, others);
+    all.insert(all.end(), x.begin(), x.end());
   }
   return all;
 }
@@ -190,19 +224,20 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       }); });
       std::vector<Len> flat;
       for (const auto& v : part) flat.insert(flat.end(), v.begin(), v.end());
-      for (const Len& x : share_all(*split, flat)) {
-        if (x.pair >= np || !mine(constraints[x.pair].tow_a)) continue;
+      for_each_shared(*split, flat, [&](const Len& x) {
+        if (x.pair >= np || !mine(constraints[x.pair].tow_a)) return;
         auto& l = len_b[x.pair];
         if (l.size() <= x.at) l.resize(x.at + 1, 0.0);
         l[x.at] = x.len;
-      }
+      });
     }
     // 1. Candidates, in (pair, curve, point) order: listed per pair (TBB
-    // tasks; they only read the meshes), then concatenated in pair order.
-    std::vector<std::vector<Candidate>> per_pair(np);
+    // tasks; they only read the meshes) as records, then concatenated in pair
+    // order (split runs: every rank's, shared first).
+    std::vector<std::vector<CandidateRecord>> per_pair(np);
     local([&] { tbb::parallel_for(size_t(0), np, [&](size_t k) {
       if (!active[k] || !mine(constraints[k].tow_a)) return;
-      std::vector<Candidate>& cand = per_pair[k];
+      std::vector<CandidateRecord>& cand = per_pair[k];
       MeshImprover& ma = *improvers[constraints[k].tow_a];
       MeshImprover* mb = mine(constraints[k].tow_b) ? improvers[constraints[k].tow_b] : nullptr;
       uint32_t at = 0;  // the point's position over all curves of the pair
@@ -233,27 +268,30 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const auto& t = dp <= dn ? prev : next;
           const bool rounding = std::min(dp, dn) <= kRoundingDistance * len;
           if (banned[k] && !rounding) continue;
-          cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], dev, {}, {},
-                          rounding});
+          cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], rounding, dev});
         }
       }
     }); });
-    std::vector<Candidate> cand;
-    for (auto& v : per_pair) cand.insert(cand.end(), v.begin(), v.end());
+    std::vector<CandidateRecord> rec;
+    {
+      size_t n = 0;
+      for (const auto& v : per_pair) n += v.size();
+      rec.reserve(n);
+      for (auto& v : per_pair) rec.insert(rec.end(), v.begin(), v.end());
+      std::vector<std::vector<CandidateRecord>>().swap(per_pair);
+    }
     // Every rank's candidates: each pair is listed by one rank, so sorting by
     // pair (stable) gives the single-process order.
     if (split) {
-      std::vector<CandidateRecord> rec;
-      rec.reserve(cand.size());
-      for (const Candidate& c : cand) rec.push_back({c.pair, c.curve, c.index, c.va, c.vb, c.ca, c.cb, c.rounding, c.deviation});
       rec = share_all(*split, rec);
       std::stable_sort(rec.begin(), rec.end(), [](const CandidateRecord& x, const CandidateRecord& y) { return x.pair < y.pair; });
-      cand.clear();
-      cand.reserve(rec.size());
-      for (const CandidateRecord& r : rec) {
-        cand.push_back({r.pair, r.curve, r.index, r.va, r.vb, r.ca, r.cb, r.deviation, {}, {}, r.rounding != 0});
-      }
     }
+    std::vector<Candidate> cand;
+    cand.reserve(rec.size());
+    for (const CandidateRecord& r : rec) {
+      cand.push_back({r.pair, r.curve, r.index, r.va, r.vb, r.ca, r.cb, r.deviation, {}, {}, r.rounding != 0});
+    }
+    std::vector<CandidateRecord>().swap(rec);
     if (cand.empty()) break;
     // 2. Evaluate on every tow (each tow's candidates by one task).
     std::vector<std::vector<size_t>> by_tow(nt);
@@ -293,8 +331,14 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           ev.push_back({static_cast<uint32_t>(i), a ? 0u : 1u, a ? cand[i].ea : cand[i].eb});
         }
       }
-      for (const auto& x : share_all(*split, ev)) (x.side == 0 ? cand[x.i].ea : cand[x.i].eb) = x.value;
-      for (const Room& x : share_all(*split, rooms)) room[x.t] = x.v;
+      for_each_shared(*split, ev, [&](const SideValue<CollapseEval>& x) {
+        if (x.i >= cand.size() || x.side > 1) throw Error("coarsening share: bad evaluation record");
+        (x.side == 0 ? cand[x.i].ea : cand[x.i].eb) = x.value;
+      });
+      for_each_shared(*split, rooms, [&](const Room& x) {
+        if (x.t < 0 || static_cast<size_t>(x.t) >= nt) throw Error("coarsening share: bad volume record");
+        room[x.t] = x.v;
+      });
     }
     // 3. Accept in candidate order: valid on both sides, the worse side
     // better, within both volume budgets, disjoint from earlier acceptances.
@@ -352,11 +396,13 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     };
     // Split runs: the owners give the sides of every candidate that passes
     // (what side_of would find: the meshes do not change while accepting).
-    // sides[i][s]: where side s of candidate i starts in `shared` (its #zone).
-    std::vector<int32_t> shared;
-    std::vector<std::array<int64_t, 2>> sides;
+    // sides[i][s]: where side s of candidate i starts (its #zone), in this
+    // process's `flat` or in the bytes received from another rank (`others`,
+    // read in place).
+    std::vector<int32_t> flat;  // (i, side, #zone, zone..., #key, key..., #star, star...)
+    std::vector<std::vector<char>> others;
+    std::vector<std::array<const int32_t*, 2>> sides;
     if (split) {
-      std::vector<int32_t> flat;  // (i, side, #zone, zone..., #key, key..., #star, star...)
       local([&] {
       for (size_t i = 0; i < cand.size(); ++i) {
         const Candidate& c = cand[i];
@@ -374,31 +420,37 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         }
       }
       });
-      shared = share_all(*split, flat);
-      sides.assign(cand.size(), {-1, -1});
-      for (size_t at = 0; at < shared.size();) {
-        if (shared.size() - at < 2) throw Error("coarsening share: truncated side record");
-        const auto i = static_cast<size_t>(shared[at]), s = static_cast<size_t>(shared[at + 1]);
-        at += 2;
-        if (i >= cand.size() || s > 1 || sides[i][s] >= 0) throw Error("coarsening share: bad side record");
-        sides[i][s] = static_cast<int64_t>(at);
-        for (int part = 0; part < 3; ++part) {
-          if (at >= shared.size()) throw Error("coarsening share: truncated side record");
-          const auto n = static_cast<size_t>(shared[at++]);
-          if (n > shared.size() - at) throw Error("coarsening share: truncated side record");
-          at += n;
+      others = exchange_records(*split, flat);
+      sides.assign(cand.size(), {nullptr, nullptr});
+      auto index = [&](const int32_t* p, size_t size) {
+        for (size_t at = 0; at < size;) {
+          if (size - at < 2) throw Error("coarsening share: truncated side record");
+          const auto i = static_cast<size_t>(p[at]), s = static_cast<size_t>(p[at + 1]);
+          at += 2;
+          if (i >= cand.size() || s > 1 || sides[i][s]) throw Error("coarsening share: bad side record");
+          sides[i][s] = p + at;
+          for (int part = 0; part < 3; ++part) {
+            if (at >= size) throw Error("coarsening share: truncated side record");
+            const auto n = static_cast<size_t>(p[at++]);
+            if (n > size - at) throw Error("coarsening share: truncated side record");
+            at += n;
+          }
         }
+      };
+      for (int r = 0; r < static_cast<int>(others.size()); ++r) {
+        const std::span<const int32_t> x = records_of(*split, r, flat, others);
+        index(x.data(), x.size());
       }
     }
-    // Side s of candidate i from the shared array (checked above).
+    // Side s of candidate i as shared (checked above).
     auto shared_side = [&](size_t i, int s) {
-      if (sides[i][s] < 0) throw Error("coarsening share: a side of a passing candidate is missing");
-      size_t at = static_cast<size_t>(sides[i][s]);
+      const int32_t* p = sides[i][s];
+      if (!p) throw Error("coarsening share: a side of a passing candidate is missing");
       std::span<const int32_t> part[3];
-      for (auto& p : part) {
-        const auto n = static_cast<size_t>(shared[at++]);
-        p = std::span<const int32_t>(shared.data() + at, n);
-        at += n;
+      for (auto& x : part) {
+        const auto n = static_cast<size_t>(*p++);
+        x = std::span<const int32_t>(p, n);
+        p += n;
       }
       return SideView{part[0], part[1], part[2]};
     };

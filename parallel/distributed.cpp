@@ -34,6 +34,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <utility>
 
 namespace rve::parallel {
 
@@ -491,7 +492,7 @@ DetectResult distributed_detect(const MpiContext& mpi, const std::vector<Tow>& t
   });
 
   t0 = Clock::now();
-  const std::vector<std::vector<char>> all = mpi.allgather(mine);
+  const std::vector<std::vector<char>> all = mpi.allgather(std::move(mine));
   mine.clear();
   DetectResult out;
   std::vector<double> busy_all(mpi.size(), 0.0);
@@ -558,7 +559,7 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
   report("repair: sub-meshing", nt, nt);
 
   t0 = Clock::now();
-  std::vector<std::vector<char>> all = everyone ? mpi.allgather(mine) : mpi.gather(mine, 0);
+  std::vector<std::vector<char>> all = everyone ? mpi.allgather(std::move(mine)) : mpi.gather(mine, 0);
   const double exchange_s = seconds_since(t0);
   mine.clear();
   mine.shrink_to_fit();

@@ -17,12 +17,16 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
-#include <optional>
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <memory>
+#include <optional>
+#include <span>
 #include <tuple>
+#include <type_traits>
 #include <vector>
 
 namespace rve::parallel {
@@ -113,7 +117,7 @@ std::vector<ChangedTri> changed_triangles(int32_t t, const ImproveResult& r) {
 // mesh; tris[t]: the changed triangles of every improved tow.
 std::vector<Violation> check(const std::vector<const Tow*>& meshes,
                              const std::vector<const std::vector<char>*>& changed, const std::vector<char>& has,
-                             const std::vector<Box3>& boxes, const std::vector<const std::vector<ChangedTri>*>& tris,
+                             const std::vector<Box3>& boxes, const std::vector<std::span<const ChangedTri>>& tris,
                              const std::vector<char>& redo, const std::vector<char>& scan,
                              const std::vector<const std::vector<int32_t>*>& source) {
   const auto nt = static_cast<int32_t>(meshes.size());
@@ -122,19 +126,27 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
     const ChangedTri* tri;
     detail::TriBox box;
   };
-  std::vector<Ref> refs;
-  double extent = 0;
-  for (int32_t t = 0; t < nt; ++t) {
-    if (!has[t]) continue;
-    for (const ChangedTri& x : *tris[t]) {
-      detail::TriBox b;
+  // (Filled per tow in parallel, summed in order: the serial fill was 0.17 s
+  // of the 5 M-triangle RVE's first check, on every rank of a split run.)
+  std::vector<size_t> first(static_cast<size_t>(nt) + 1, 0);
+  for (int32_t t = 0; t < nt; ++t) first[t + 1] = first[t] + (has[t] ? tris[t].size() : 0);
+  std::vector<Ref> refs(first[nt]);
+  tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
+    if (!has[t]) return;
+    Ref* out = refs.data() + first[t];
+    for (const ChangedTri& x : tris[t]) {
+      detail::TriBox& b = out->box;
       for (int k = 0; k < 3; ++k) {
         b.lo[k] = std::min({x.p[0][k], x.p[1][k], x.p[2][k]});
         b.hi[k] = std::max({x.p[0][k], x.p[1][k], x.p[2][k]});
       }
-      refs.push_back({&x, b});
-      extent += std::max({b.hi[0] - b.lo[0], b.hi[1] - b.lo[1], b.hi[2] - b.lo[2]});
+      (out++)->tri = &x;
     }
+  });
+  double extent = 0;
+  for (const Ref& r : refs) {
+    const detail::TriBox& b = r.box;
+    extent += std::max({b.hi[0] - b.lo[0], b.hi[1] - b.lo[1], b.hi[2] - b.lo[2]});
   }
   if (refs.empty()) return {};
   const double h = std::max(2.0 * extent / static_cast<double>(refs.size()), 1e-300);
@@ -277,36 +289,59 @@ void share_failed_replays(const ImproveDistribution& d, const std::vector<int32_
 }
 
 // What the check needs of the improved tows of `work` (has[t]): each
-// owner's changed triangles and mesh bounds, to every rank.
+// owner's changed triangles and mesh bounds, to every rank. The triangles
+// travel straight from `tris` and are read where they arrive: view[t] of
+// another rank's tow points into a buffer moved to the end of `received`,
+// which must outlive the views. (5 M triangles, 2 ranks: 42 MB each way; a
+// copy into one message, the own copy, and a copy out of the received one
+// were 0.17 s of the 0.31 s exchange, all in fresh pages.)
 void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& work, const std::vector<char>& has,
-                   std::vector<std::vector<ChangedTri>>& tris, std::vector<Box3>& boxes) {
-  static_assert(sizeof(ChangedTri) == 2 * sizeof(int32_t) + 9 * sizeof(double) + 3 * sizeof(int32_t) + 4);
-  ByteWriter w;
-  size_t bytes = 0;
-  for (int32_t t : work) {
-    if (d.owner[t] == d.mpi->rank() && has[t]) bytes += 64 + tris[t].size() * sizeof(ChangedTri);
-  }
-  w.reserve_more(bytes);
+                   const std::vector<std::vector<ChangedTri>>& tris, std::vector<std::span<const ChangedTri>>& view,
+                   std::vector<Box3>& boxes, std::vector<std::vector<char>>& received) {
+  struct Header {
+    int64_t tow;
+    double box[6];
+    uint64_t count;  // ChangedTri records after the header
+  };
+  static_assert(sizeof(Header) == 64 && sizeof(Header) % alignof(ChangedTri) == 0 &&
+                sizeof(ChangedTri) % alignof(ChangedTri) == 0 && std::is_trivially_copyable_v<ChangedTri>);
+  std::vector<Header> heads;
   for (int32_t t : work) {
     if (d.owner[t] != d.mpi->rank() || !has[t]) continue;
-    w.pod(t);
-    w.pod(std::array<double, 6>{boxes[t].min[0], boxes[t].min[1], boxes[t].min[2], boxes[t].max[0], boxes[t].max[1],
-                                boxes[t].max[2]});
-    w.pods(tris[t]);
+    const Box3& b = boxes[t];
+    heads.push_back({t, {b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]}, tris[t].size()});
   }
-  std::vector<std::vector<char>> all = d.mpi->allgather(w.take());
+  std::vector<std::span<const char>> parts;
+  for (const Header& h : heads) {
+    parts.emplace_back(reinterpret_cast<const char*>(&h), sizeof(Header));
+    const std::vector<ChangedTri>& x = tris[h.tow];
+    parts.emplace_back(reinterpret_cast<const char*>(x.data()), x.size() * sizeof(ChangedTri));
+  }
+  std::vector<std::vector<char>> all = d.mpi->allgather_others(parts);
   for (int r = 0; r < static_cast<int>(all.size()); ++r) {
     if (r == d.mpi->rank()) continue;
-    ByteReader rd(all[r]);
-    while (!rd.at_end()) {
-      const auto t = rd.pod<int32_t>();
-      if (t < 0 || t >= static_cast<int32_t>(tris.size()) || d.owner[t] != r) throw Error("improve share: bad tow");
-      const auto b = rd.pod<std::array<double, 6>>();
-      boxes[t].min = Vec3(b[0], b[1], b[2]);
-      boxes[t].max = Vec3(b[3], b[4], b[5]);
-      rd.pods(tris[t]);
+    const std::vector<char>& buf = all[r];
+    if (reinterpret_cast<uintptr_t>(buf.data()) % alignof(ChangedTri) != 0) throw Error("improve share: misaligned buffer");
+    for (size_t at = 0; at < buf.size();) {
+      Header h;
+      if (buf.size() - at < sizeof(Header)) throw Error("improve share: truncated digest");
+      std::memcpy(&h, buf.data() + at, sizeof(Header));
+      at += sizeof(Header);
+      const int64_t t = h.tow;
+      if (t < 0 || t >= static_cast<int64_t>(view.size()) || d.owner[t] != r || !has[t]) {
+        throw Error("improve share: bad tow");
+      }
+      if (h.count > (buf.size() - at) / sizeof(ChangedTri)) throw Error("improve share: truncated digest");
+      const auto* first = reinterpret_cast<const ChangedTri*>(buf.data() + at);
+      view[t] = std::span<const ChangedTri>(first, h.count);
+      for (const ChangedTri& x : view[t]) {
+        if (x.tow != t) throw Error("improve share: a changed triangle of another tow");
+      }
+      at += h.count * sizeof(ChangedTri);
+      boxes[t].min = Vec3(h.box[0], h.box[1], h.box[2]);
+      boxes[t].max = Vec3(h.box[3], h.box[4], h.box[5]);
     }
-    std::vector<char>().swap(all[r]);
+    received.push_back(std::move(all[r]));  // (moving keeps the bytes where the views point)
   }
 }
 
@@ -442,7 +477,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   std::vector<std::array<double, 2>> measured(nt, {0.0, 0.0});
   // The check's view of every tow: the changed triangles of an improved tow
   // and the bounds of its current mesh (this process's, or received).
-  std::vector<std::vector<ChangedTri>> tris(nt);
+  std::vector<std::vector<ChangedTri>> tris(nt);       // this process's tows
+  std::vector<std::span<const ChangedTri>> tri_view(nt);  // every tow's: tris, or received
+  std::vector<std::vector<char>> received;                // what tri_view points into (split runs)
   std::vector<Box3> boxes(nt);
   tbb::parallel_for(int32_t(0), nt, [&](int32_t t) { boxes[t] = out.tows[t].mesh.bounds(); });
   // Builds the improvers of `list` (all of them: the coarsening edits both
@@ -546,13 +583,15 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       const int32_t t = work[k];
       if (!has[t]) {
         tris[t].clear();
+        tri_view[t] = {};
         boxes[t] = out.tows[t].mesh.bounds();
       } else if (mine(t)) {
         tris[t] = changed_triangles(t, res[t]);
+        tri_view[t] = tris[t];
         boxes[t] = res[t].mesh.bounds();
       }
     });
-    if (split) checked_stage(cs, [&] { share_digests(*dist, work, has, tris, boxes); });
+    if (split) checked_stage(cs, [&] { share_digests(*dist, work, has, tris, tri_view, boxes, received); });
     std::fill(dirty.begin(), dirty.end(), 0);
     rep.improve_seconds += seconds_since(t0);
     ++rep.rounds;
@@ -562,10 +601,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     std::vector<const Tow*> meshes(nt, nullptr);
     std::vector<const std::vector<char>*> changed(nt, nullptr);
     std::vector<const std::vector<int32_t>*> source(nt, nullptr);
-    std::vector<const std::vector<ChangedTri>*> tri_ptrs(nt);
     std::vector<char> redo(nt, 0), scan(nt, 0);
     for (int32_t t = 0; t < nt; ++t) {
-      tri_ptrs[t] = &tris[t];
       scan[t] = mine(t);
       if (!scan[t]) continue;
       meshes[t] = has[t] ? &res[t].mesh : &out.tows[t].mesh;
@@ -573,7 +610,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     }
     for (int32_t t : work) redo[t] = 1;
     std::vector<Violation> v;
-    checked_stage(cs, [&] { v = check(meshes, changed, has, boxes, tri_ptrs, redo, scan, source); });
+    checked_stage(cs, [&] { v = check(meshes, changed, has, boxes, tri_view, redo, scan, source); });
     if (split) v = share_violations(*dist, std::move(v));
     rep.check_seconds += seconds_since(t0);
     if (v.empty()) break;

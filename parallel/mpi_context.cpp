@@ -194,13 +194,50 @@ void MpiContext::no_deferred(const char* what) const {
   MPI_Abort(MPI_COMM_WORLD, 5);
 }
 
-std::vector<std::vector<char>> MpiContext::allgather(const std::vector<char>& mine) const {
+std::vector<std::vector<char>> MpiContext::allgather(std::vector<char> mine) const {
   no_deferred("allgather");
   std::vector<std::vector<char>> all(size_);
   if (distributed()) ready();
   for (int r = 0; r < size_; ++r) {
-    if (r == rank_) all[r] = mine;
+    if (r == rank_) all[r] = std::move(mine);
     if (distributed()) bcast_bytes(all[r], r, rank_);
+  }
+  return all;
+}
+
+std::vector<std::vector<char>> MpiContext::allgather_others(const std::vector<std::span<const char>>& parts) const {
+  no_deferred("allgather");
+  std::vector<std::vector<char>> all(size_);
+  if (!distributed()) return all;
+  ready();
+  std::vector<char> stage;
+  for (int r = 0; r < size_; ++r) {
+    if (r != rank_) {
+      bcast_bytes(all[r], r, rank_);
+      continue;
+    }
+    // As bcast_bytes, the pieces taken from the parts in order.
+    uint64_t n = 0;
+    for (const std::span<const char>& p : parts) n += p.size();
+    bcast(&n, 1, MPI_UINT64_T, r);
+    size_t part = 0, in_part = 0;  // the next byte to send: parts[part][in_part]
+    for (size_t at = 0; at < n; at += kChunk) {
+      const size_t len = std::min(kChunk, static_cast<size_t>(n - at));
+      while (in_part == parts[part].size()) ++part, in_part = 0;  // (skips empty parts)
+      if (parts[part].size() - in_part >= len) {  // within one part: sent from it
+        bcast(const_cast<char*>(parts[part].data() + in_part), static_cast<int>(len), MPI_BYTE, r);
+        in_part += len;
+        continue;
+      }
+      stage.resize(kChunk);
+      for (size_t filled = 0; filled < len;) {
+        while (in_part == parts[part].size()) ++part, in_part = 0;
+        const size_t k = std::min(len - filled, parts[part].size() - in_part);
+        std::copy_n(parts[part].data() + in_part, k, stage.data() + filled);
+        filled += k, in_part += k;
+      }
+      bcast(stage.data(), static_cast<int>(len), MPI_BYTE, r);
+    }
   }
   return all;
 }

@@ -26,6 +26,7 @@
 #pragma once
 
 #include <exception>
+#include <span>
 #include <thread>
 #include <vector>
 
@@ -73,8 +74,16 @@ class MpiContext {
   void defer(std::exception_ptr local) const;
   bool has_deferred() const { return static_cast<bool>(deferred_); }
 
-  // Collective: every rank's bytes, indexed by rank, on every rank.
-  std::vector<std::vector<char>> allgather(const std::vector<char>& mine) const;
+  // Collective: every rank's bytes, indexed by rank, on every rank (`mine`
+  // is moved into its own slot: pass an rvalue to save a copy).
+  std::vector<std::vector<char>> allgather(std::vector<char> mine) const;
+
+  // Collective: every other rank's bytes, indexed by rank; this rank's slot
+  // is left empty. This rank sends the concatenation of `parts` straight
+  // from where they lie (through one 4 MiB staging buffer where a piece
+  // spans parts), so a large message is not first copied into one buffer:
+  // on this VM every fresh page costs as much as a pass over it.
+  std::vector<std::vector<char>> allgather_others(const std::vector<std::span<const char>>& parts) const;
 
   // Collective: every rank's bytes on rank `root` (others get an empty list).
   std::vector<std::vector<char>> gather(const std::vector<char>& mine, int root) const;
