@@ -248,12 +248,10 @@ DetectPlan plan_detect(const std::vector<Tow>& tows, const DetectOptions& opt, i
       plan.cost, ranks, plan.load,
       [&](int r, size_t i) {
         const auto [a, b] = plan.items[i];
-        if (a == b) return 0.0;  // a self pair builds its own tow's BVH (in its cost)
+        if (a == b) return 0.0;  // a self pair builds its own tow's tree (in its cost), reused by the rank's other pairs
         return (has[r][a] ? 0.0 : setup_of(a)) + (has[r][b] ? 0.0 : setup_of(b));
       },
-      [&](int r, size_t i) {
-        if (plan.items[i].tow_a != plan.items[i].tow_b) has[r][plan.items[i].tow_a] = has[r][plan.items[i].tow_b] = 1;
-      });
+      [&](int r, size_t i) { has[r][plan.items[i].tow_a] = has[r][plan.items[i].tow_b] = 1; });
   return plan;
 }
 
