@@ -48,7 +48,11 @@
 //   checks need (the changed triangles and the bounds of its tows) and the
 //   violations it found; the improved meshes go to rank 0 once, at the end. Sending whole meshes after
 //   each round instead cost more than the improvement it split (the receiving
-//   ranks' first touch of the memory).
+//   ranks' first touch of the memory). For the same reason the large
+//   exchanges (the changed triangles, 42 MB each way on 5 M triangles, and
+//   the coarsening's records) leave from where the data lies and are read
+//   where they arrive (MpiContext::allgather_others): no message buffer, no
+//   copy of the sender's own part, no copy out (0.31 -> 0.08 s there).
 // - One writer, not parallel HDF5: Debian's libhdf5-dev is the serial build;
 //   writing the repaired default RVE (40 MB, XDMF and report included) takes
 //   ~0.3 s, a tenth of the run, and parallel HDF5 on one node would write to
