@@ -373,9 +373,9 @@ void gather_results(const ImproveDistribution& d, const std::vector<int32_t>& su
     if (d.owner[t] != d.mpi->rank() || d.mpi->is_root()) continue;
     w.pod(t);
     w.pod(tally[t]);
+    w.pod(measured[t]);
     if (!has[t]) continue;
     write_improve_result(w, res[t]);
-    w.pod(measured[t]);
     res[t] = ImproveResult();
   }
   std::vector<std::vector<char>> all = d.mpi->gather(w.take(), 0);
@@ -386,9 +386,9 @@ void gather_results(const ImproveDistribution& d, const std::vector<int32_t>& su
       const auto t = rd.pod<int32_t>();
       if (t < 0 || t >= static_cast<int32_t>(res.size()) || d.owner[t] != r) throw Error("improve share: bad tow");
       tally[t] = rd.pod<TowTally>();
+      measured[t] = rd.pod<std::array<double, 2>>();
       if (!has[t]) continue;
       res[t] = read_improve_result(rd);
-      measured[t] = rd.pod<std::array<double, 2>>();
     }
     std::vector<char>().swap(all[r]);
   }
@@ -666,6 +666,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     if (!mine(t)) continue;
     TowTally& y = tally[t];
     y.frozen = std::count(frozen[t].begin(), frozen[t].end(), char(1));
+    if (split && !has[t]) measured[t] = measure(out.tows[t].mesh);  // (reverted: the embedded mesh)
     for (const detail::CurveDrop& d : drops[t]) {
       if (!has[t] || (banned[d.pair] && !d.rounding) || out.constraints[d.pair].tow_a != t) continue;
       ++y.merged;
@@ -710,22 +711,26 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   tbb::enumerable_thread_specific<QualityMetrics> metrics;
   tbb::parallel_for(size_t(0), subject.size(), [&](size_t k) {
     const int32_t t = subject[k];
-    if (!has[t]) return;
     TowRepair& tr = out.tows[t];
-    const size_t nin = tows[t].vertices.size();
-    tr.source_vertex.resize(res[t].source_vertex.size());
-    for (size_t v = 0; v < tr.source_vertex.size(); ++v) {
-      const int32_t s = res[t].source_vertex[v];
-      tr.source_vertex[v] = static_cast<size_t>(s) < nin ? s : -1;
+    if (has[t]) {
+      const size_t nin = tows[t].vertices.size();
+      tr.source_vertex.resize(res[t].source_vertex.size());
+      for (size_t v = 0; v < tr.source_vertex.size(); ++v) {
+        const int32_t s = res[t].source_vertex[v];
+        tr.source_vertex[v] = static_cast<size_t>(s) < nin ? s : -1;
+      }
+      tr.mesh = std::move(res[t].mesh);
+      tr.parent_triangle = std::move(res[t].parent_triangle);
+      res[t] = ImproveResult();
     }
-    tr.mesh = std::move(res[t].mesh);
-    tr.parent_triangle = std::move(res[t].parent_triangle);
-    res[t] = ImproveResult();
+    // The quality of every subject tow (a reverted one: its embedded mesh),
+    // measured by its owner in a split run.
     if (split) {
       tr.min_angle_deg = measured[t][0];
       tr.max_aspect_ratio = measured[t][1];
       return;
     }
+    if (!opt.measure || tr.mesh.triangles.empty()) return;
     QualityMetrics& m = metrics.local();
     m.compute_angles(tr.mesh);
     const std::array<double, 2> e = m.extremes();

@@ -511,7 +511,9 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   if (opt.improve) {
     report("repair: improve", 0, nt);
     t0 = std::chrono::steady_clock::now();
-    out.improvement = improve_repaired(tows, out, opt.quality);
+    ImproveStageOptions q = opt.quality;
+    q.measure = false;  // (step 5 measures every tow, when asked)
+    out.improvement = improve_repaired(tows, out, q);
     out.timings.improve = seconds_since(t0);
     report("repair: improve", nt, nt);
   }
@@ -572,7 +574,9 @@ std::vector<TowEmbedding> repair_tows(const std::vector<Tow>& tows, const Detect
         e.segment_chain_offsets = std::move(res.segment_chain_offsets);
         e.segment_chain_vertices = std::move(res.segment_chain_vertices);
       }
-      if (opt.compute_quality) measure_quality(e.repair, metrics.local());
+      // (A tow the quality stage will take is measured there, after it.)
+      const bool improved_later = opt.improve && e.repair.status == TowRepairStatus::kRepaired;
+      if (opt.compute_quality && !improved_later) measure_quality(e.repair, metrics.local());
     }
   });
   return out;

@@ -47,6 +47,10 @@ namespace rve::parallel {
 struct ImproveStageOptions {
   ImproveOptions improve;  // passed to every tow's MeshImprover and to the coarsening
   int max_rounds = 4;      // freeze-and-redo rounds before reverting a tow
+  // Fill TowRepair::min_angle_deg / max_aspect_ratio of the tows it takes
+  // (repair() turns it off: it measures every tow afterwards). A split run
+  // (ImproveDistribution) always measures, on each tow's owner.
+  bool measure = true;
 };
 
 struct ImproveStageReport {
@@ -133,7 +137,7 @@ struct RepairResult {
 // One tow's embedding and what the constraints of its pairs need from it.
 struct TowEmbedding {
   int32_t tow = -1;
-  TowRepair repair;                            // as RepairResult::tows[tow] (quality included)
+  TowRepair repair;                            // as RepairResult::tows[tow] (quality included, see repair_tows)
   std::vector<int32_t> point_vertex;           // EmbedResult's (kRepaired only; else empty)
   std::vector<int64_t> segment_chain_offsets;  // EmbedResult's
   std::vector<int32_t> segment_chain_vertices; // EmbedResult's
@@ -141,8 +145,10 @@ struct TowEmbedding {
 
 // Embeds (and, with opt.compute_quality, measures) the tows `which`
 // (distinct indices, any order) as repair() does: one entry per listed tow,
-// in the order of `which`. Runs on the current TBB arena. Throws like
-// repair() when `det` does not match `tows`, or on an index out of range.
+// in the order of `which`. With opt.improve the repaired tows are not
+// measured here: the quality stage measures them after it changed them.
+// Runs on the current TBB arena. Throws like repair() when `det` does not
+// match `tows`, or on an index out of range.
 std::vector<TowEmbedding> repair_tows(const std::vector<Tow>& tows, const DetectResult& det,
                                       const std::vector<int32_t>& which,
                                       const RepairOptions& opt = {});
