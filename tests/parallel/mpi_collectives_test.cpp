@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -44,6 +45,16 @@ std::vector<size_t> part_sizes(int r, int m) {
   }
 }
 
+// Whether `got` is rank r's message m, byte for byte.
+void expect_message(const std::vector<char>& got, int r, int m, const char* what) {
+  size_t total = 0;
+  for (size_t s : part_sizes(r, m)) total += s;
+  EXPECT_EQ(got.size(), total) << what << " message " << m << " from rank " << r;
+  size_t bad = 0;
+  for (size_t i = 0; i < std::min(total, got.size()); ++i) bad += got[i] != pattern(r, m, i);
+  EXPECT_EQ(bad, 0u) << "wrong bytes in " << what << " message " << m << " from rank " << r;
+}
+
 TEST(MpiCollectives, ProbeUnderMpirun) {
   if (!under_mpirun()) GTEST_SKIP() << "runs on the ranks of the MpiCollectives.Ranks* tests";
   int argc = 1;
@@ -51,7 +62,7 @@ TEST(MpiCollectives, ProbeUnderMpirun) {
   char* args[] = {name, nullptr};
   char** argv = args;
   MpiContext mpi(&argc, &argv);
-  ASSERT_TRUE(mpi.distributed());
+  EXPECT_TRUE(mpi.distributed());
   const int me = mpi.rank(), n = mpi.size();
   for (int m = 0; m < 5; ++m) {
     // allgather_others: the parts' concatenation from every other rank.
@@ -66,30 +77,22 @@ TEST(MpiCollectives, ProbeUnderMpirun) {
     }
     for (const std::vector<char>& p : storage) parts.emplace_back(p.data(), p.size());
     const std::vector<std::vector<char>> got = mpi.allgather_others(parts);
-    ASSERT_EQ(static_cast<int>(got.size()), n);
-    EXPECT_TRUE(got[me].empty()) << "own slot of message " << m;
-    for (int r = 0; r < n; ++r) {
-      if (r == me) continue;
-      size_t total = 0;
-      for (size_t s : part_sizes(r, m)) total += s;
-      ASSERT_EQ(got[r].size(), total) << "message " << m << " from rank " << r;
-      size_t bad = 0;
-      for (size_t i = 0; i < total; ++i) bad += got[r][i] != pattern(r, m, i);
-      EXPECT_EQ(bad, 0u) << "wrong bytes in message " << m << " from rank " << r;
+    // (EXPECT only: a rank that left the loop early would leave the others
+    // waiting in the next collective.)
+    EXPECT_EQ(static_cast<int>(got.size()), n);
+    for (int r = 0; r < n && r < static_cast<int>(got.size()); ++r) {
+      if (r == me) {
+        EXPECT_TRUE(got[r].empty()) << "own slot of message " << m;
+      } else {
+        expect_message(got[r], r, m, "allgather_others");
+      }
     }
     // allgather: the same bytes as one buffer, every rank's slot filled.
     std::vector<char> mine(offset);
     for (size_t i = 0; i < offset; ++i) mine[i] = pattern(me, m, i);
     const std::vector<std::vector<char>> all = mpi.allgather(std::move(mine));
-    ASSERT_EQ(static_cast<int>(all.size()), n);
-    for (int r = 0; r < n; ++r) {
-      size_t total = 0;
-      for (size_t s : part_sizes(r, m)) total += s;
-      ASSERT_EQ(all[r].size(), total) << "allgather message " << m << " from rank " << r;
-      size_t bad = 0;
-      for (size_t i = 0; i < total; ++i) bad += all[r][i] != pattern(r, m, i);
-      EXPECT_EQ(bad, 0u) << "wrong bytes in allgather message " << m << " from rank " << r;
-    }
+    EXPECT_EQ(static_cast<int>(all.size()), n);
+    for (int r = 0; r < n && r < static_cast<int>(all.size()); ++r) expect_message(all[r], r, m, "allgather");
   }
   EXPECT_EQ(mpi.max(me), n - 1);
 }
