@@ -168,7 +168,8 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   if (distributed) {
     hashing.run([&] {
       std::vector<InputFile>& inputs = rve.provenance.inputs;
-      tbb::parallel_for(size_t(0), inputs.size(), [&](size_t i) { inputs[i].sha256 = io::sha256_file(inputs[i].path); });
+      tbb::parallel_for(size_t(0), inputs.size(),
+                        [&](size_t i) { inputs[i].sha256 = io::sha256_file(inputs[i].path); });
     });
   }
 

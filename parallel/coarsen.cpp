@@ -118,7 +118,9 @@ std::vector<std::vector<char>> exchange_records(const CoarsenSplit& s, const std
 }
 
 // Rank r's records of an exchange: `mine` for this rank, else read in place
-// (operator new's storage is aligned for any T of at most max_align_t).
+// (MpiContext::allgather_others: the bytes lie in operator new's storage,
+// aligned for any T of at most max_align_t, written by MPI, where the
+// compiler sees no store of another type).
 template <class T>
 std::span<const T> records_of(const CoarsenSplit& s, int r, const std::vector<T>& mine,
                               const std::vector<std::vector<char>>& others) {

@@ -13,7 +13,9 @@
 //                           (the overlap pieces' BVHs, collide, narrow,
 //                           curves, depth queries)
 //   tow setup on a rank     kSetupPerTriangle x #triangles, once per tow named
-//                           by the rank's pairs (the depth stage's tree)
+//                           by the rank's pairs (its tree for the pairs and the
+//                           depth stage; none where the rank runs its self pair,
+//                           whose tree the per-tow trees engine reuses)
 //   repair of a tow         kCopyPerTriangle x #triangles (copy, quality) +
 //                           kEmbedPerCrossed x triangles its curves cross +
 //                           kEmbedPerPoint x curve points
@@ -248,7 +250,9 @@ DetectPlan plan_detect(const std::vector<Tow>& tows, const DetectOptions& opt, i
       plan.cost, ranks, plan.load,
       [&](int r, size_t i) {
         const auto [a, b] = plan.items[i];
-        if (a == b) return 0.0;  // a self pair builds its own tow's tree (in its cost), reused by the rank's other pairs
+        // A self pair builds its own tow's tree (in its cost), which the
+        // rank's other pairs of that tow reuse (the per-tow trees engine).
+        if (a == b) return 0.0;
         return (has[r][a] ? 0.0 : setup_of(a)) + (has[r][b] ? 0.0 : setup_of(b));
       },
       [&](int r, size_t i) { has[r][plan.items[i].tow_a] = has[r][plan.items[i].tow_b] = 1; });

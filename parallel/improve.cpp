@@ -130,7 +130,9 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   // of the 5 M-triangle RVE's first check, on every rank of a split run.)
   std::vector<size_t> first(static_cast<size_t>(nt) + 1, 0);
   for (int32_t t = 0; t < nt; ++t) first[t + 1] = first[t] + (has[t] ? tris[t].size() : 0);
-  std::vector<Ref> refs(first[nt]);
+  // (Not value-initialised: the tasks touch their pages first.)
+  const std::unique_ptr<Ref[]> ref_store(new Ref[first[nt]]);
+  const std::span<Ref> refs(ref_store.get(), first[nt]);
   tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
     if (!has[t]) return;
     Ref* out = refs.data() + first[t];
@@ -292,7 +294,8 @@ void share_failed_replays(const ImproveDistribution& d, const std::vector<int32_
 // owner's changed triangles and mesh bounds, to every rank. The triangles
 // travel straight from `tris` and are read where they arrive: view[t] of
 // another rank's tow points into a buffer moved to the end of `received`,
-// which must outlive the views. (5 M triangles, 2 ranks: 42 MB each way; a
+// which must outlive the views (a tow's digest of an earlier round stays
+// there while its view does). Every such tow of `work` must arrive once. (5 M triangles, 2 ranks: 42 MB each way; a
 // copy into one message, the own copy, and a copy out of the received one
 // were 0.17 s of the 0.31 s exchange, all in fresh pages.)
 void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& work, const std::vector<char>& has,
@@ -303,11 +306,19 @@ void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& wor
     double box[6];
     uint64_t count;  // ChangedTri records after the header
   };
+  // (ChangedTri: 92 bytes and 4 of padding, sent as they are.)
+  static_assert(sizeof(ChangedTri) == 2 * sizeof(int32_t) + 9 * sizeof(double) + 3 * sizeof(int32_t) + 4);
   static_assert(sizeof(Header) == 64 && sizeof(Header) % alignof(ChangedTri) == 0 &&
-                sizeof(ChangedTri) % alignof(ChangedTri) == 0 && std::is_trivially_copyable_v<ChangedTri>);
+                std::is_trivially_copyable_v<ChangedTri>);
   std::vector<Header> heads;
+  std::vector<char> expected(view.size(), 0);  // another rank's tow whose digest must arrive
   for (int32_t t : work) {
-    if (d.owner[t] != d.mpi->rank() || !has[t]) continue;
+    if (!has[t]) continue;
+    if (d.owner[t] != d.mpi->rank()) {
+      expected[t] = 1;
+      view[t] = {};  // (its last round's view goes: it must be replaced)
+      continue;
+    }
     const Box3& b = boxes[t];
     heads.push_back({t, {b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]}, tris[t].size()});
   }
@@ -320,17 +331,24 @@ void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& wor
   std::vector<std::vector<char>> all = d.mpi->allgather_others(parts);
   for (int r = 0; r < static_cast<int>(all.size()); ++r) {
     if (r == d.mpi->rank()) continue;
-    const std::vector<char>& buf = all[r];
-    if (reinterpret_cast<uintptr_t>(buf.data()) % alignof(ChangedTri) != 0) throw Error("improve share: misaligned buffer");
+    // Kept first, then read: every view points into `received`. (The records
+    // are read in place: MPI wrote them into operator new's storage, aligned
+    // for them, where the compiler sees no other type's stores.)
+    received.push_back(std::move(all[r]));
+    const std::vector<char>& buf = received.back();
+    if (reinterpret_cast<uintptr_t>(buf.data()) % alignof(ChangedTri) != 0) {
+      throw Error("improve share: misaligned buffer");
+    }
     for (size_t at = 0; at < buf.size();) {
       Header h;
       if (buf.size() - at < sizeof(Header)) throw Error("improve share: truncated digest");
       std::memcpy(&h, buf.data() + at, sizeof(Header));
       at += sizeof(Header);
       const int64_t t = h.tow;
-      if (t < 0 || t >= static_cast<int64_t>(view.size()) || d.owner[t] != r || !has[t]) {
-        throw Error("improve share: bad tow");
+      if (t < 0 || t >= static_cast<int64_t>(view.size()) || d.owner[t] != r || expected[t] != 1) {
+        throw Error("improve share: a digest of a tow not expected from that rank, or twice");
       }
+      expected[t] = 2;
       if (h.count > (buf.size() - at) / sizeof(ChangedTri)) throw Error("improve share: truncated digest");
       const auto* first = reinterpret_cast<const ChangedTri*>(buf.data() + at);
       view[t] = std::span<const ChangedTri>(first, h.count);
@@ -341,7 +359,9 @@ void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& wor
       boxes[t].min = Vec3(h.box[0], h.box[1], h.box[2]);
       boxes[t].max = Vec3(h.box[3], h.box[4], h.box[5]);
     }
-    received.push_back(std::move(all[r]));  // (moving keeps the bytes where the views point)
+  }
+  if (std::find(expected.begin(), expected.end(), char(1)) != expected.end()) {
+    throw Error("improve share: the digest of a changed tow is missing");
   }
 }
 

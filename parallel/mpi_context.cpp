@@ -1,5 +1,5 @@
-// MPI calls of the project. Messages are byte buffers sent in chunks of at
-// most 1 GiB (MPI counts are int), by broadcast from each rank in turn
+// MPI calls of the project. Messages are byte buffers sent in pieces of
+// 4 MiB (kChunk; MPI counts are int), by broadcast from each rank in turn
 // (allgather) or point to point (gather); for the few ranks and few messages
 // per run here that costs the same as MPI_Allgatherv and has no 2 GiB limit.
 // MPI errors use the default handler (MPI_ERRORS_ARE_FATAL): the job aborts,
@@ -206,7 +206,7 @@ std::vector<std::vector<char>> MpiContext::allgather(std::vector<char> mine) con
 }
 
 std::vector<std::vector<char>> MpiContext::allgather_others(const std::vector<std::span<const char>>& parts) const {
-  no_deferred("allgather");
+  no_deferred("allgather_others");
   std::vector<std::vector<char>> all(size_);
   if (!distributed()) return all;
   ready();

@@ -82,7 +82,10 @@ class MpiContext {
   // is left empty. This rank sends the concatenation of `parts` straight
   // from where they lie (through one 4 MiB staging buffer where a piece
   // spans parts), so a large message is not first copied into one buffer:
-  // on this VM every fresh page costs as much as a pass over it.
+  // on this VM every fresh page costs as much as a pass over it. Each
+  // received buffer is operator new's storage (aligned for max_align_t), so
+  // a receiver may read trivially copyable records of at most that alignment
+  // in place.
   std::vector<std::vector<char>> allgather_others(const std::vector<std::span<const char>>& parts) const;
 
   // Collective: every rank's bytes on rank `root` (others get an empty list).

@@ -27,9 +27,16 @@ namespace {
 
 bool under_mpirun() { return std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr; }
 
-// The byte at `offset` of rank r's message number m.
+// The byte at `offset` of rank r's message number m: a hash of all three, so
+// a piece sent twice, dropped or out of place does not repeat the bytes it
+// replaces (an affine pattern repeats every 256 bytes, as every piece does).
 char pattern(int r, int m, size_t offset) {
-  return static_cast<char>((offset * 131 + static_cast<size_t>(r) * 17 + static_cast<size_t>(m) * 7) & 0xff);
+  uint64_t z = (offset / 8) ^ (static_cast<uint64_t>(r) << 40) ^ (static_cast<uint64_t>(m) << 48);
+  z += 0x9E3779B97F4A7C15ull;  // splitmix64
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  z ^= z >> 31;
+  return static_cast<char>(z >> (8 * (offset % 8)));
 }
 
 // Rank r's parts for message m: sizes chosen so that, with 4 MiB pieces, one
@@ -56,7 +63,7 @@ void expect_message(const std::vector<char>& got, int r, int m, const char* what
 }
 
 TEST(MpiCollectives, ProbeUnderMpirun) {
-  if (!under_mpirun()) GTEST_SKIP() << "runs on the ranks of the MpiCollectives.Ranks* tests";
+  if (!under_mpirun()) GTEST_SKIP() << "runs on the ranks of Ranks/MpiCollectivesRanks.EveryByteArrives";
   int argc = 1;
   char name[] = "mpi_collectives_test";
   char* args[] = {name, nullptr};
@@ -113,9 +120,8 @@ TEST_P(MpiCollectivesRanks, EveryByteArrives) {
                          "--gtest_filter=MpiCollectives.ProbeUnderMpirun", "--gtest_color=no"});
   EXPECT_EQ(r.rc, 0) << r.out << r.err;
   int passed = 0;  // one line per rank
-  for (size_t at = r.out.find("[  PASSED  ] 1 test"); at != std::string::npos; at = r.out.find("[  PASSED  ] 1 test", at + 1)) {
-    ++passed;
-  }
+  const std::string line = "[  PASSED  ] 1 test";
+  for (size_t at = r.out.find(line); at != std::string::npos; at = r.out.find(line, at + 1)) ++passed;
   EXPECT_EQ(passed, GetParam()) << r.out;
 }
 
