@@ -295,9 +295,10 @@ void share_failed_replays(const ImproveDistribution& d, const std::vector<int32_
 // travel straight from `tris` and are read where they arrive: view[t] of
 // another rank's tow points into a buffer moved to the end of `received`,
 // which must outlive the views (a tow's digest of an earlier round stays
-// there while its view does). Every such tow of `work` must arrive once. (5 M triangles, 2 ranks: 42 MB each way; a
-// copy into one message, the own copy, and a copy out of the received one
-// were 0.17 s of the 0.31 s exchange, all in fresh pages.)
+// there while its view does). Every such tow of `work` must arrive once.
+// (5 M triangles, 2 ranks: 42 MB each way; a copy into one message, the own
+// copy, and a copy out of the received one were 0.17 s of the 0.31 s
+// exchange, all in fresh pages.)
 void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& work, const std::vector<char>& has,
                    const std::vector<std::vector<ChangedTri>>& tris, std::vector<std::span<const ChangedTri>>& view,
                    std::vector<Box3>& boxes, std::vector<std::vector<char>>& received) {
