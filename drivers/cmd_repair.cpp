@@ -20,7 +20,6 @@
 #include "io/mesh_formats.h"
 #include "io/read_inputs.h"
 #include "io/repair_store.h"
-#include "io/sha256.h"
 #include "parallel/detect.h"
 #include "parallel/distributed.h"
 #include "parallel/mpi_context.h"
@@ -30,7 +29,6 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
-#include <tbb/parallel_for.h>
 #include <tbb/task_group.h>
 
 #include <algorithm>
@@ -166,11 +164,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   tbb::task_group hashing;
   JoinOnExit join_hashing{hashing};
   if (distributed) {
-    hashing.run([&] {
-      std::vector<InputFile>& inputs = rve.provenance.inputs;
-      tbb::parallel_for(size_t(0), inputs.size(),
-                        [&](size_t i) { inputs[i].sha256 = io::sha256_file(inputs[i].path); });
-    });
+    hashing.run([&] { io::hash_inputs(rve.provenance); });
   }
 
   // The report's quality figures read the output meshes only (the resolved

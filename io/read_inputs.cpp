@@ -75,6 +75,13 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
   }
 }
 
+// The SHA-256 of every file, in parallel.
+std::vector<std::string> sha256_files(const std::vector<std::string>& files) {
+  std::vector<std::string> sha(files.size());
+  tbb::parallel_for(size_t(0), files.size(), [&](size_t i) { sha[i] = sha256_file(files[i]); });
+  return sha;
+}
+
 }  // namespace
 
 Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt) {
@@ -85,7 +92,7 @@ Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt)
   std::vector<std::string> sha(files.size());
   tbb::task_group hashing;
   if (opt.hash) {
-    hashing.run([&] { tbb::parallel_for(size_t(0), files.size(), [&](size_t i) { sha[i] = sha256_file(files[i]); }); });
+    hashing.run([&] { sha = sha256_files(files); });
   }
   try {
     read_files(files, opt, rve, domain);
@@ -102,6 +109,13 @@ Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt)
   if (rve.tows.empty()) throw Error("the inputs hold no tow");
   rve.domain = domain;
   return rve;
+}
+
+void hash_inputs(Provenance& p) {
+  std::vector<std::string> paths;
+  for (const InputFile& f : p.inputs) paths.push_back(f.path);
+  std::vector<std::string> sha = sha256_files(paths);
+  for (size_t i = 0; i < sha.size(); ++i) p.inputs[i].sha256 = std::move(sha[i]);
 }
 
 }  // namespace rve::io

@@ -29,4 +29,9 @@ Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt 
 // The files read_inputs would read for `inputs`, in order (folders expanded).
 std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs);
 
+// Fills the SHA-256 of every input file of `p` (files hashed in parallel, on
+// the current TBB arena), for a read with InputOptions::hash off. Throws
+// rve::Error naming a file that cannot be read.
+void hash_inputs(Provenance& p);
+
 }  // namespace rve::io

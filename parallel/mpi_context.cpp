@@ -195,13 +195,8 @@ void MpiContext::no_deferred(const char* what) const {
 }
 
 std::vector<std::vector<char>> MpiContext::allgather(std::vector<char> mine) const {
-  no_deferred("allgather");
-  std::vector<std::vector<char>> all(size_);
-  if (distributed()) ready();
-  for (int r = 0; r < size_; ++r) {
-    if (r == rank_) all[r] = std::move(mine);
-    if (distributed()) bcast_bytes(all[r], r, rank_);
-  }
+  std::vector<std::vector<char>> all = allgather_others({{mine.data(), mine.size()}});
+  all[rank_] = std::move(mine);
   return all;
 }
 
