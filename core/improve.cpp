@@ -172,6 +172,7 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     const double a_old = min_angle(p[0], p[1], p[2]);
     old_worst = std::min(old_worst, a_old);
     e.old_deficit += deficit(a_old);
+    e.old_poor += a_old < kPoorAngle;
     dv -= vol6(o, p[0], p[1], p[2]);
     if (corner_of(tri, c) >= 0) continue;
     // ImproveOptions::keep_crossings: no ear of a chain from a snap.
@@ -195,6 +196,7 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     }
     new_worst = std::min(new_worst, a_new);
     e.new_deficit += deficit(a_new);
+    e.new_poor += a_new < kPoorAngle;
     dv += vol6(o, p[0], p[1], p[2]);
   }
   e.ok = true;
@@ -525,6 +527,11 @@ double MeshImprover::mean_free_edge(int32_t v) { return in_range(v) ? work_->mea
 Vec3 MeshImprover::position(int32_t v) const { return work_->position(v); }
 double MeshImprover::volume_room() const { return work_->volume_room(); }
 bool MeshImprover::in_range(int32_t v) const { return v >= 0 && v < work_->num_vertices(); }
+
+void MeshImprover::prepare(const ImproveOptions& opt) {
+  work_->merge_coincident();
+  if (opt.snap) work_->snap_pass();
+}
 
 void MeshImprover::improve(const ImproveOptions& opt) {
   work_->merge_coincident();

@@ -128,6 +128,33 @@ struct ImproveResult {
   ImproveStats stats;
 };
 
+// The smallest angle under which a triangle counts as poor (issue 5's target:
+// no new triangle under 5 degrees), and how far a change that removes poor
+// triangles from a star may lower its worst angle: to this fraction of it.
+inline constexpr double kPoorAngleDeg = 5;
+inline constexpr double kPoorAngleRad = kPoorAngleDeg * 3.14159265358979323846 / 180;
+inline constexpr double kPoorTradeFactor = 0.1;
+
+// Whether a star (the triangles a change replaces, and those it makes) may
+// take a change, as far as its worst angle goes: the worst angle does not
+// drop (by more than 0.1 %: a sliver the change only moves keeps its angle up
+// to rounding), or the star loses poor triangles and keeps its worst angle
+// above kPoorTradeFactor of what it was; or, with `above_poor`, the worst
+// angle stays at kPoorAngleDeg or more. The second is what removes a short
+// curve edge whose removal leaves a slightly worse sliver beside it. A curve
+// merge asks it of both tows' stars, each its own (a poor star on one tow
+// must not excuse a worse one on the other), with `above_poor` (a good side
+// may lose some of its margin); the angle deficit decides the rest.
+// Measured on the default RVE with --resolve none (README, "Element
+// quality"): new triangles under 5 degrees 2,480 with the first rule and one
+// coarsening round, 438 with these rules and two. (In a one-round trial a
+// factor of 0.2 left 1.6 times as many, 0.05 7 % fewer than 0.1, which keeps
+// the worst angle further from zero.)
+inline bool worst_acceptable(double old_worst, double new_worst, int old_poor, int new_poor, bool above_poor) {
+  if (new_worst >= 0.999 * old_worst || (above_poor && new_worst >= kPoorAngleRad)) return true;
+  return new_poor < old_poor && new_worst >= kPoorTradeFactor * old_worst;
+}
+
 // Validity of collapsing a curve vertex into a chain neighbour (evaluated, not
 // applied): the link condition, normals within max_normal_turn_deg of the
 // input triangles', and the smallest angle of the star before and after.
@@ -135,15 +162,18 @@ struct CollapseEval {
   bool ok = false;
   double old_worst = 0, new_worst = 0;      // smallest angle of the star (radians)
   double old_deficit = 0, new_deficit = 0;  // sum over the star of max(0, 30 deg - min angle)
+  int old_poor = 0, new_poor = 0;           // triangles of the star under kPoorAngleDeg
   double dvolume = 0;                       // signed volume change
   bool rounding = false;  // a move at rounding distance: the worst angles compared are both noise
-  // A collapse is taken when the worst angle does not drop (by more than
-  // 0.1 %: a sliver the collapse only moves keeps its angle up to rounding)
-  // and the deficit does (a star with two slivers loses one, the other may
-  // remain for a later operation). At rounding distance the worst angles
-  // are those of needles (1e-16 rad, noise): only the deficit counts.
+  // A collapse is taken when the deficit drops (a star with two slivers
+  // loses one, the other may remain for a later operation) and its worst
+  // angle is acceptable (worst_acceptable, without above_poor: a snap that
+  // only trades a good angle for a worse one is not taken). At rounding
+  // distance the worst angles are those of needles (1e-16 rad, noise): only
+  // the deficit counts.
   bool improves() const {
-    return ok && (rounding || new_worst >= 0.999 * old_worst) && new_deficit < old_deficit;
+    if (!ok || !(new_deficit < old_deficit)) return false;
+    return rounding || worst_acceptable(old_worst, new_worst, old_poor, new_poor, false);
   }
 };
 
@@ -192,6 +222,12 @@ class MeshImprover {
   // Volume change still allowed by max_volume_change (absolute).
   double volume_room() const;
 
+  // The passes between the curve coarsening's two rounds (parallel/coarsen.h):
+  // the merge of coinciding curve points and, with opt.snap, the snap. A
+  // snap takes the free vertices next to the curves away, so the second
+  // round judges each curve point by the edges that remain. Optional:
+  // improve() runs both again.
+  void prepare(const ImproveOptions& opt);
   // The snap, flip, smooth and refine passes of `opt`.
   void improve(const ImproveOptions& opt);
   // The result; the object is spent.

@@ -224,6 +224,16 @@ bool MeshImprover::Work::insert_in(int32_t t, const Plane& pl, double min_edge, 
   return true;
 }
 
+// R / (2 r) = a b c (a + b + c) / (16 A^2) (core/quality.h), +inf for a
+// zero-area triangle.
+double MeshImprover::Work::aspect_of(const Tri& t) const {
+  const Vec3 &p = v_[t[0]], &q = v_[t[1]], &r = v_[t[2]];
+  const double a = (q - p).norm(), b = (r - q).norm(), c = (p - r).norm();
+  const double a4 = (q - p).cross(r - p).squaredNorm();  // (2 A)^2
+  if (!(a4 > 0)) return std::numeric_limits<double>::infinity();
+  return a * b * c * (a + b + c) / (4 * a4);
+}
+
 // Smallest angle under `sine_lim` (its sine), without an arctangent:
 // sin(min angle) = 2A / (product of the two longer sides).
 bool MeshImprover::Work::is_below(int32_t t, double sine_lim) const {
@@ -304,22 +314,29 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
     if (v_.size() == nv) continue;
     // Kept when fewer of the triangles it changed are under the angle and
     // the smallest of them does not drop (or as many, and it rises).
+    // The largest aspect ratio must not rise either: a point that lands on
+    // (to rounding) the long edge of a needle turns it into a cap, whose
+    // smallest angle may be larger while its aspect is far worse (1e7
+    // against 1e5 on a generated interlock).
     auto angle = [&](const Tri& x) { return min_angle(v_[x[0]], v_[x[1]], v_[x[2]]); };
-    double worst_before = kPi, worst_after = kPi;
+    double worst_before = kPi, worst_after = kPi, aspect_before = 1, aspect_after = 1;
     int bad_before = 0, bad_after = 0;
     for (const Touched& x : touched_) {
       const double b = angle(x.old);
       worst_before = std::min(worst_before, b);
       bad_before += b < lim;
+      aspect_before = std::max(aspect_before, aspect_of(x.old));
     }
     auto after = [&](int32_t f) {
       const double b = angle(f_[f]);
       worst_after = std::min(worst_after, b);
       bad_after += b < lim;
+      aspect_after = std::max(aspect_after, aspect_of(f_[f]));
     };
     for (const Touched& x : touched_) after(x.t);
     for (size_t f = nf; f < f_.size(); ++f) after(static_cast<int32_t>(f));
-    if (worst_after >= worst_before && (bad_after < bad_before || worst_after > worst_before + 1e-9)) {
+    if (worst_after >= worst_before && aspect_after <= aspect_before &&
+        (bad_after < bad_before || worst_after > worst_before + 1e-9)) {
       stats_.steiner_vertices += static_cast<int64_t>(v_.size() - nv);
     } else {
       undo_refinement(nf, nv, flips);

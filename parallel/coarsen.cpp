@@ -10,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <functional>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -172,7 +173,7 @@ struct SideValue {
 
 CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, const std::vector<char>& banned,
                               std::vector<MeshImprover*>& improvers, const ImproveOptions& opt,
-                              const CoarsenSplit* split) {
+                              const CoarsenSplit* split, const std::function<void()>& between) {
   CoarsenOutcome out;
   const size_t nt = improvers.size();
   out.drops.resize(nt);
@@ -203,6 +204,12 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         throw Error("coarsening: a process must hold exactly the improvers of its own tows");
       }
     }
+  }
+  const int rounds = between ? 2 : 1;
+  for (int round = 0; round < rounds; ++round) {
+  if (round == 1) {
+    if (!out.mismatched.empty()) break;  // the caller starts again (on every rank: shared)
+    local(between);
   }
   for (int pass = 0; pass < opt.coarsen_passes; ++pass) {
     // 0. Split runs: the owner of tow b gives the mean free edge length at
@@ -342,8 +349,8 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         room[x.t] = x.v;
       });
     }
-    // 3. Accept in candidate order: valid on both sides, the worse side
-    // better, within both volume budgets, disjoint from earlier acceptances.
+    // 3. Accept in candidate order: valid on both sides, acceptable to both
+    // (passes), within both volume budgets, disjoint from earlier acceptances.
     // Two merges v1 -> c1, v2 -> c2 on one tow do not interact when their
     // stars share no triangle and neither's v or c lies in the other's zone
     // (v, c and v's neighbours): each one's evaluation then holds after the
@@ -393,8 +400,9 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     auto passes = [&](const Candidate& c) {
       if (!c.ea.ok || !c.eb.ok) return false;
       if (c.rounding) return true;  // a needle's removal: no quality test
-      return std::min(c.ea.new_worst, c.eb.new_worst) >= 0.999 * std::min(c.ea.old_worst, c.eb.old_worst) &&
-             c.ea.new_deficit + c.eb.new_deficit < c.ea.old_deficit + c.eb.old_deficit;
+      return c.ea.new_deficit + c.eb.new_deficit < c.ea.old_deficit + c.eb.old_deficit &&
+             worst_acceptable(c.ea.old_worst, c.ea.new_worst, c.ea.old_poor, c.ea.new_poor, true) &&
+             worst_acceptable(c.eb.old_worst, c.eb.new_worst, c.eb.old_poor, c.eb.new_poor, true);
     };
     // Split runs: the owners give the sides of every candidate that passes
     // (what side_of would find: the meshes do not change while accepting).
@@ -500,7 +508,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const bool side_a = constraints[c.pair].tow_a == static_cast<int32_t>(t);
           const int32_t v = side_a ? c.va : c.vb, to = side_a ? c.ca : c.cb;
           const bool ok = improvers[t]->curve_collapse(v, to);
-          if (ok) out.drops[t].push_back({v, to, c.pair, c.deviation, c.rounding});
+          if (ok) out.drops[t].push_back({v, to, c.pair, c.deviation, c.rounding, round == 1});
           if (applied[t].empty()) applied[t].assign(cand.size(), 0);
           applied[t][i] = ok;
         }
@@ -565,12 +573,14 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       }
     }
   }
+  }  // rounds
   return out;
 }
 
-std::vector<int32_t> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops) {
+std::vector<int32_t> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops, bool after_snap) {
   std::vector<int32_t> failed;
   for (const CurveDrop& d : drops) {
+    if (d.after_snap != after_snap) continue;
     if (!m.curve_collapse(d.v, d.c, d.rounding)) failed.push_back(d.pair);
   }
   std::sort(failed.begin(), failed.end());

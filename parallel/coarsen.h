@@ -2,8 +2,10 @@
 // method's first plan): a curve point closer than snap_tolerance * L to a
 // neighbour along its curve (L: the mean length of the free edges at it, the
 // smaller over the two tows) is merged into that neighbour on both tows of
-// the pair, when the curve moves by at most coarsen_deviation * L and the
-// smallest angle around the point rises on the worse of the two sides.
+// the pair, when the curve moves by at most coarsen_deviation * L, the angle
+// deficit of the two stars drops and each tow's star takes the change
+// (worst_acceptable, core/improve.h). The tows are snapped first
+// (MeshImprover::prepare), so L is measured on the edges that remain.
 //
 // A pass lists the candidates of every pair (pairs ascending, curves in
 // order, points along each curve), evaluates each on both tows
@@ -20,6 +22,7 @@
 #include "core/improve.h"
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace rve::parallel {
@@ -38,6 +41,9 @@ struct CurveDrop {
   // no-op that removes a needle; kept when its pair's coarsening is banned
   // once, replayed past frozen vertices.
   bool rounding = false;
+  // Planned after the tow's snap (MeshImprover::prepare): the second of the
+  // coarsening's two rounds (parallel/improve.cpp).
+  bool after_snap = false;
 };
 
 struct CoarsenOutcome {
@@ -65,12 +71,18 @@ struct CoarsenSplit {
 // alone). On a mismatch the improvers are spent: the caller bans the pairs
 // listed and starts again from fresh improvers. With `split`, every rank
 // calls it at the same point (collective).
+// With `between`: two rounds of passes, `between` run after the first (on
+// every rank, at the same point: the snap of each process's tows), the
+// curves as the first round left them (its merged points and the
+// deviations they hid carry over); the second round's drops are after_snap.
 CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, const std::vector<char>& banned,
                               std::vector<MeshImprover*>& improvers, const ImproveOptions& opt,
-                              const CoarsenSplit* split = nullptr);
+                              const CoarsenSplit* split = nullptr, const std::function<void()>& between = {});
 
-// Replays `drops` on a fresh improver of the same tow; returns the pairs of
-// those that failed (sorted, unique; empty when all applied).
-std::vector<int32_t> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops);
+// Replays those of `drops` planned before the snap (after_snap false) or
+// after it (true) on an improver of the same tow in the state they were
+// planned on; returns the pairs of those that failed (sorted, unique; empty
+// when all applied).
+std::vector<int32_t> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops, bool after_snap);
 
 }  // namespace rve::parallel::detail

@@ -514,6 +514,16 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       }
     });
   };
+  // The snap between the coarsening's two rounds (MeshImprover::prepare; a
+  // reverted tow: the replayed rounding merges only).
+  auto prepare = [&](const std::vector<int32_t>& list) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, list.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        const int32_t t = list[k];
+        if (imp[t] && !reverted[t]) imp[t]->prepare(opt.improve);
+      }
+    });
+  };
   // Bans the coarsening of pair k: both tows are redone without its merges,
   // the first time but for those at rounding distance (CurveDrop::rounding);
   // a second ban, or all, takes those too (a tow reverted to its embedded
@@ -556,8 +566,15 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
             spl.improved.assign(nt, 0);
             for (int32_t t : work) spl.improved[t] = reverted[t] != 2;
           }
-          detail::CoarsenOutcome co =
-              detail::coarsen_curves(out.constraints, banned, ptrs, opt.improve, split ? &spl : nullptr);
+          // Two rounds: the curves as embedded, then, once the tows are
+          // snapped, the curve points whose neighbourhood the snap changed
+          // (it takes free vertices next to the curves away, so the lengths
+          // L at a point are those that remain). Either round alone leaves
+          // more slivers (README, "Element quality"): a merge of two close
+          // curve points can need the free vertex that a snap takes, and a
+          // short curve edge can become mergeable only once it has.
+          detail::CoarsenOutcome co = detail::coarsen_curves(out.constraints, banned, ptrs, opt.improve,
+                                                             split ? &spl : nullptr, [&] { prepare(work); });
           drops = std::move(co.drops);
           for (int32_t k : co.mismatched) ban(k);
           again = !co.mismatched.empty();
@@ -568,7 +585,11 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
           build(work, false);
           tbb::parallel_for(size_t(0), work.size(), [&](size_t k) {
             const int32_t t = work[k];
-            if (imp[t]) failed[t] = detail::replay_drops(*imp[t], drops[t]);
+            if (!imp[t]) return;
+            failed[t] = detail::replay_drops(*imp[t], drops[t], false);
+            if (!reverted[t]) imp[t]->prepare(opt.improve);
+            const std::vector<int32_t> second = detail::replay_drops(*imp[t], drops[t], true);
+            failed[t].insert(failed[t].end(), second.begin(), second.end());
           });
         });
         if (split) share_failed_replays(*dist, work, failed);

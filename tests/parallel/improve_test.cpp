@@ -289,6 +289,38 @@ std::vector<Tow> along_edge_case() {
   return {make_cylinder(1.0, 1.0, 12, "cylinder"), test::make_box(Vec3(-3, 1e-7, -1), Vec3(3, 3, 2), "box")};
 }
 
+// The acceptance of a change by the worst angle of its star (core/improve.h
+// worst_acceptable, CollapseEval::improves), on exact figures.
+TEST(Improve, WorstAngleAcceptance) {
+  const double deg = std::numbers::pi / 180;
+  // No drop (0.1 % of rounding allowed): taken whatever the poor counts.
+  EXPECT_TRUE(worst_acceptable(3 * deg, 3 * deg, 1, 1, false));
+  EXPECT_TRUE(worst_acceptable(3 * deg, 2.998 * deg, 1, 2, false));
+  EXPECT_FALSE(worst_acceptable(3 * deg, 2.99 * deg, 1, 1, false));
+  // Fewer poor triangles: the worst may fall to a tenth of what it was.
+  EXPECT_TRUE(worst_acceptable(3 * deg, 0.31 * deg, 2, 1, false));
+  EXPECT_FALSE(worst_acceptable(3 * deg, 0.29 * deg, 2, 1, false));
+  EXPECT_FALSE(worst_acceptable(3 * deg, 0.31 * deg, 2, 2, false));
+  // A star that stays at 5 degrees or more: only with above_poor.
+  EXPECT_TRUE(worst_acceptable(20 * deg, 5 * deg, 0, 0, true));
+  EXPECT_FALSE(worst_acceptable(20 * deg, 4.99 * deg, 0, 1, true));
+  EXPECT_FALSE(worst_acceptable(20 * deg, 6 * deg, 0, 0, false));
+  // A collapse: the deficit must drop too; at rounding distance only it.
+  CollapseEval e;
+  e.ok = true;
+  e.old_worst = 3 * deg, e.new_worst = 0.5 * deg, e.old_poor = 2, e.new_poor = 1;
+  e.old_deficit = 2, e.new_deficit = 1;
+  EXPECT_TRUE(e.improves());
+  e.new_deficit = 2;
+  EXPECT_FALSE(e.improves());
+  e.new_deficit = 1, e.new_poor = 2;
+  EXPECT_FALSE(e.improves());
+  e.rounding = true;
+  EXPECT_TRUE(e.improves());
+  e.ok = false;
+  EXPECT_FALSE(e.improves());
+}
+
 TEST(Improve, CurveNearAVertexIsSnapped) {
   const std::vector<Tow> tows = near_vertex_case();
   const Outcome plain = run(tows, false);
