@@ -277,6 +277,9 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const auto& t = dp <= dn ? prev : next;
           const bool rounding = std::min(dp, dn) <= kRoundingDistance * len;
           if (banned[k] && !rounding) continue;
+          // Merges at rounding distance belong to the first round: a
+          // reverted tow replays them without the snap (parallel/improve.cpp).
+          if (round == 1 && rounding) continue;
           cand.push_back({static_cast<int32_t>(k), static_cast<int32_t>(ci), i, p[0], p[1], t[0], t[1], rounding, dev});
         }
       }

@@ -4,8 +4,10 @@
 // smaller over the two tows) is merged into that neighbour on both tows of
 // the pair, when the curve moves by at most coarsen_deviation * L, the angle
 // deficit of the two stars drops and each tow's star takes the change
-// (worst_acceptable, core/improve.h). The tows are snapped first
-// (MeshImprover::prepare), so L is measured on the edges that remain.
+// (worst_acceptable, core/improve.h). With a `between` step (the snap,
+// MeshImprover::prepare) the passes run again after it, so that L is measured
+// on the edges that remain; merges at rounding distance are the first
+// round's only.
 //
 // A pass lists the candidates of every pair (pairs ascending, curves in
 // order, points along each curve), evaluates each on both tows

@@ -566,10 +566,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
             spl.improved.assign(nt, 0);
             for (int32_t t : work) spl.improved[t] = reverted[t] != 2;
           }
-          // Two rounds: the curves as embedded, then, once the tows are
-          // snapped, the curve points whose neighbourhood the snap changed
-          // (it takes free vertices next to the curves away, so the lengths
-          // L at a point are those that remain). Either round alone leaves
+          // Two rounds: the curves as embedded, then every remaining curve
+          // point again once the tows are snapped (the snap takes free
+          // vertices next to the curves away, so the lengths L at a point
+          // are those that remain). Either round alone leaves
           // more slivers (README, "Element quality"): a merge of two close
           // curve points can need the free vertex that a snap takes, and a
           // short curve edge can become mergeable only once it has.
@@ -587,7 +587,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
             const int32_t t = work[k];
             if (!imp[t]) return;
             failed[t] = detail::replay_drops(*imp[t], drops[t], false);
-            if (!reverted[t]) imp[t]->prepare(opt.improve);
+            // (A reverted tow has no second-round drops: those at rounding
+            // distance are all the first round's, coarsen.h.)
+            if (!reverted[t] && opt.improve.coarsen) imp[t]->prepare(opt.improve);
             const std::vector<int32_t> second = detail::replay_drops(*imp[t], drops[t], true);
             failed[t].insert(failed[t].end(), second.begin(), second.end());
           });
