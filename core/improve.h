@@ -135,24 +135,24 @@ inline constexpr double kPoorAngleDeg = 5;
 inline constexpr double kPoorAngleRad = kPoorAngleDeg * 3.14159265358979323846 / 180;
 inline constexpr double kPoorTradeFactor = 0.1;
 
-// Whether a star (the triangles a change replaces, and those it makes) may
-// take a change, as far as its worst angle goes: the worst angle does not
-// drop (by more than 0.1 %: a sliver the change only moves keeps its angle up
-// to rounding), or the star loses poor triangles and keeps its worst angle
-// above kPoorTradeFactor of what it was; or, with `above_poor`, the worst
-// angle stays at kPoorAngleDeg or more. The second is what removes a short
-// curve edge whose removal leaves a slightly worse sliver beside it. A curve
-// merge asks it of both tows' stars, each its own (a poor star on one tow
-// must not excuse a worse one on the other), with `above_poor` (a good side
-// may lose some of its margin); the angle deficit decides the rest.
+// Whether a star (the triangles a change replaces, and those it makes; for a
+// curve merge, both tows' stars together) may take a change, as far as its
+// worst angle goes: the worst angle does not drop (by more than 0.1 %: a
+// sliver the change only moves keeps its angle up to rounding), or the star
+// loses poor triangles and keeps its worst angle above kPoorTradeFactor of
+// what it was. The second is what removes a short curve edge whose removal
+// leaves a slightly worse sliver beside it. The angle deficit decides the
+// rest (CollapseEval::improves, parallel/coarsen.cpp).
 // Measured on the default RVE with --resolve none (README, "Element
 // quality"): new triangles under 5 degrees 2,480 with the first rule and one
-// coarsening round, 438 with these rules and two. (In a one-round trial a
-// factor of 0.2 left 1.6 times as many, 0.05 7 % fewer than 0.1, which keeps
-// the worst angle further from zero.)
-inline bool worst_acceptable(double old_worst, double new_worst, int old_poor, int new_poor, bool above_poor) {
-  if (new_worst >= 0.999 * old_worst || (above_poor && new_worst >= kPoorAngleRad)) return true;
-  return new_poor < old_poor && new_worst >= kPoorTradeFactor * old_worst;
+// coarsening round, 551 with both and two rounds. Judging each tow's star on
+// its own (and letting a side that stays above 5 degrees lose margin) gave
+// 438 there, but reverted 16 of the 24 tows of a generated interlock (new
+// crossings; 6,654 against 2,706). In a one-round trial a factor of 0.2 left
+// 1.6 times as many, 0.05 7 % fewer than 0.1, which keeps the worst angle
+// further from zero.
+inline bool worst_acceptable(double old_worst, double new_worst, int old_poor, int new_poor) {
+  return new_worst >= 0.999 * old_worst || (new_poor < old_poor && new_worst >= kPoorTradeFactor * old_worst);
 }
 
 // Validity of collapsing a curve vertex into a chain neighbour (evaluated, not
@@ -167,13 +167,11 @@ struct CollapseEval {
   bool rounding = false;  // a move at rounding distance: the worst angles compared are both noise
   // A collapse is taken when the deficit drops (a star with two slivers
   // loses one, the other may remain for a later operation) and its worst
-  // angle is acceptable (worst_acceptable, without above_poor: a snap that
-  // only trades a good angle for a worse one is not taken). At rounding
-  // distance the worst angles are those of needles (1e-16 rad, noise): only
-  // the deficit counts.
+  // angle is acceptable (worst_acceptable). At rounding distance the worst
+  // angles are those of needles (1e-16 rad, noise): only the deficit counts.
   bool improves() const {
     if (!ok || !(new_deficit < old_deficit)) return false;
-    return rounding || worst_acceptable(old_worst, new_worst, old_poor, new_poor, false);
+    return rounding || worst_acceptable(old_worst, new_worst, old_poor, new_poor);
   }
 };
 

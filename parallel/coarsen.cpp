@@ -403,9 +403,10 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     auto passes = [&](const Candidate& c) {
       if (!c.ea.ok || !c.eb.ok) return false;
       if (c.rounding) return true;  // a needle's removal: no quality test
+      // Both stars as one (worst_acceptable, core/improve.h).
       return c.ea.new_deficit + c.eb.new_deficit < c.ea.old_deficit + c.eb.old_deficit &&
-             worst_acceptable(c.ea.old_worst, c.ea.new_worst, c.ea.old_poor, c.ea.new_poor, true) &&
-             worst_acceptable(c.eb.old_worst, c.eb.new_worst, c.eb.old_poor, c.eb.new_poor, true);
+             worst_acceptable(std::min(c.ea.old_worst, c.eb.old_worst), std::min(c.ea.new_worst, c.eb.new_worst),
+                              c.ea.old_poor + c.eb.old_poor, c.ea.new_poor + c.eb.new_poor);
     };
     // Split runs: the owners give the sides of every candidate that passes
     // (what side_of would find: the meshes do not change while accepting).

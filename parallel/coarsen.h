@@ -3,7 +3,7 @@
 // neighbour along its curve (L: the mean length of the free edges at it, the
 // smaller over the two tows) is merged into that neighbour on both tows of
 // the pair, when the curve moves by at most coarsen_deviation * L, the angle
-// deficit of the two stars drops and each tow's star takes the change
+// deficit of the two stars drops and the two stars together take the change
 // (worst_acceptable, core/improve.h). With a `between` step (the snap,
 // MeshImprover::prepare) the passes run again after it, so that L is measured
 // on the edges that remain; merges at rounding distance are the first

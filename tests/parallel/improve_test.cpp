@@ -294,17 +294,14 @@ std::vector<Tow> along_edge_case() {
 TEST(Improve, WorstAngleAcceptance) {
   const double deg = std::numbers::pi / 180;
   // No drop (0.1 % of rounding allowed): taken whatever the poor counts.
-  EXPECT_TRUE(worst_acceptable(3 * deg, 3 * deg, 1, 1, false));
-  EXPECT_TRUE(worst_acceptable(3 * deg, 2.998 * deg, 1, 2, false));
-  EXPECT_FALSE(worst_acceptable(3 * deg, 2.99 * deg, 1, 1, false));
+  EXPECT_TRUE(worst_acceptable(3 * deg, 3 * deg, 1, 1));
+  EXPECT_TRUE(worst_acceptable(3 * deg, 2.998 * deg, 1, 2));
+  EXPECT_FALSE(worst_acceptable(3 * deg, 2.99 * deg, 1, 1));
+  EXPECT_FALSE(worst_acceptable(20 * deg, 6 * deg, 0, 0));  // no poor triangle to lose
   // Fewer poor triangles: the worst may fall to a tenth of what it was.
-  EXPECT_TRUE(worst_acceptable(3 * deg, 0.31 * deg, 2, 1, false));
-  EXPECT_FALSE(worst_acceptable(3 * deg, 0.29 * deg, 2, 1, false));
-  EXPECT_FALSE(worst_acceptable(3 * deg, 0.31 * deg, 2, 2, false));
-  // A star that stays at 5 degrees or more: only with above_poor.
-  EXPECT_TRUE(worst_acceptable(20 * deg, 5 * deg, 0, 0, true));
-  EXPECT_FALSE(worst_acceptable(20 * deg, 4.99 * deg, 0, 1, true));
-  EXPECT_FALSE(worst_acceptable(20 * deg, 6 * deg, 0, 0, false));
+  EXPECT_TRUE(worst_acceptable(3 * deg, 0.31 * deg, 2, 1));
+  EXPECT_FALSE(worst_acceptable(3 * deg, 0.29 * deg, 2, 1));
+  EXPECT_FALSE(worst_acceptable(3 * deg, 0.31 * deg, 2, 2));
   // A collapse: the deficit must drop too; at rounding distance only it.
   CollapseEval e;
   e.ok = true;
