@@ -291,6 +291,15 @@ void MeshImprover::Work::merge_coincident() {
 }
 
 void MeshImprover::Work::snap_pass() {
+  const int32_t pass = snap_passes_++;
+  if (in_.snaps) {  // a replay (ImproveInput::snaps)
+    for (const auto& [v, c, p] : *in_.snaps) {
+      if (p != pass || v < 0 || c < 0 || v >= static_cast<int32_t>(v_.size()) || c >= static_cast<int32_t>(v_.size())) continue;
+      if (merged_into_[v] >= 0 || merged_into_[c] >= 0 || !editable(v) || !locked_[c]) continue;
+      if (try_collapse(v, c)) snaps_.push_back({v, c, pass});
+    }
+    return;
+  }
   struct Cand {
     double ratio;
     int32_t v, c;
@@ -313,7 +322,7 @@ void MeshImprover::Work::snap_pass() {
   });
   for (const Cand& k : cands) {
     if (merged_into_[k.v] >= 0 || merged_into_[k.c] >= 0) continue;
-    try_collapse(k.v, k.c);
+    if (try_collapse(k.v, k.c)) snaps_.push_back({k.v, k.c, pass});
   }
 }
 
@@ -460,6 +469,7 @@ void MeshImprover::Work::smooth_pass() {
 
 ImproveResult MeshImprover::Work::finish() {
   ImproveResult r;
+  r.snaps = std::move(snaps_);
   const int32_t nv = static_cast<int32_t>(v_.size());
   const auto given = static_cast<int32_t>(in_.mesh->vertices.size());
   std::vector<int32_t> map(nv, -1);

@@ -106,6 +106,15 @@ struct ImproveInput {
   std::vector<char> locked;                           // #V: 1 for curve vertices
   std::vector<std::array<int32_t, 2>> locked_edges;   // chain edges (either order)
   std::vector<char> frozen;                           // empty or #V: 1 = take part in nothing
+  // When set: the snaps of an earlier run on the same mesh (ImproveResult::
+  // snaps). Each snap pass then replays its own part of them, those still
+  // valid and improving (frozen vertices take part in none), in order,
+  // instead of searching for candidates, so that a tow redone after a
+  // crossing keeps its other snaps. A search would spend the volume budget
+  // the frozen ones freed on snaps elsewhere: on a generated plain weave
+  // those made new crossings every round (6, 12, 18, 24 violations) until
+  // every tow was reverted.
+  const std::vector<std::array<int32_t, 3>>* snaps = nullptr;
 };
 
 struct ImproveStats {
@@ -125,6 +134,7 @@ struct ImproveResult {
                                          // vertex maps to the curve vertex it merged into)
   std::vector<int32_t> source_vertex;    // #V': the given vertex each output vertex is (-1: a Steiner point)
   std::vector<char> changed;             // #F': 1 when the triangle is not one of the given ones
+  std::vector<std::array<int32_t, 3>> snaps;  // (v, c, pass): the snaps made, in order (pass: the snap pass)
   ImproveStats stats;
 };
 

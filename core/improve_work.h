@@ -180,6 +180,8 @@ class MeshImprover::Work {
   improve_detail::IncidenceLists inc_;
   std::unordered_set<uint64_t> locked_edges_;
   double vol_budget_ = 0, vol_used_ = 0;  // |volume change| allowed and spent
+  std::vector<std::array<int32_t, 3>> snaps_;  // (v, c, pass) made (ImproveResult::snaps)
+  int32_t snap_passes_ = 0;                    // snap passes run so far
   ImproveStats stats_;
 
   bool complete(int32_t v) const { return slot_[v] >= 0; }

@@ -493,6 +493,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     dirty[t] = 1;
   }
   std::vector<std::unique_ptr<MeshImprover>> imp(nt);
+  // The snaps of each tow's last improvement: a redone tow replays them
+  // (ImproveInput::snaps) instead of searching again.
+  std::vector<std::vector<std::array<int32_t, 3>>> snap_log(nt);
+  std::vector<char> logged(nt, 0);
   // Split runs: the smallest angle and largest aspect of each improved tow,
   // measured by its owner (the root then need not measure them again).
   std::vector<std::array<double, 2>> measured(nt, {0.0, 0.0});
@@ -510,6 +514,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       for (size_t k = r.begin(); k != r.end(); ++k) {
         const int32_t t = list[k];
         inputs[t].frozen = frozen[t];
+        inputs[t].snaps = logged[t] ? &snap_log[t] : nullptr;
         imp[t] = reverted[t] == 2 || !(all || mine(t)) ? nullptr : std::make_unique<MeshImprover>(inputs[t], opt.improve);
       }
     });
@@ -618,6 +623,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
         if (!reverted[t]) imp[t]->improve(opt.improve);  // (reverted 1: the replayed rounding merges only)
         res[t] = imp[t]->finish();
         imp[t].reset();
+        if (!reverted[t]) snap_log[t] = std::move(res[t].snaps), logged[t] = 1;
         if (split) measured[t] = measure(res[t].mesh);
       }
     });

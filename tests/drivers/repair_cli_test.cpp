@@ -440,7 +440,7 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   EXPECT_GE(rep["all"]["min_angle_deg"].get<double>(), rep["none"]["min_angle_deg"].get<double>());
   EXPECT_LE(rep["all"]["improvement"]["max_relative_volume_change"].get<double>(), 1e-4 * (1 + 1e-9));
   EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), rep["none"]["new_min_angle_below_5"].get<int64_t>());
-  // Measured 181 (393 before the coarsening's second round after the snap
+  // Measured 173 (393 before the coarsening's second round after the snap
   // and its acceptance by poor-triangle count, README "Element quality").
   EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 200);
   // The refinement belongs to improve and all; snap only snaps.

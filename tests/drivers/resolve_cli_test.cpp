@@ -406,6 +406,25 @@ TEST(ResolveCli, RoundingDistanceCurvePointsAreMerged) {
   EXPECT_LT(test::read_json_file(dir.file("n.json"))["max_aspect_ratio"].get<double>(), 1e6);
 }
 
+// The generated 4 x 4 plain weave (the generator's defaults), default
+// pipeline: the quality stage's snaps made crossings there on both tows at
+// the same curve points; redoing a tow searched for new snaps with the
+// volume budget the frozen ones freed, which made new crossings every round
+// (6, 12, 18, 24) until every tow was reverted: 1,152 new triangles under 5
+// degrees. A redone tow now replays its other snaps (ImproveInput::snaps):
+// measured 60, no tow reverted.
+TEST(ResolveCli, RedoneTowsKeepTheirOtherSnaps) {
+  test::TempDir dir("resolve_cli_snap_replay");
+  ASSERT_EQ(run_cli("generate --weave plain --warp 4 --weft 4 -q -o " + dir.file("g.h5")), 0);
+  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 0);
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
+  EXPECT_GT(j["improvement"]["violations_found"].get<int64_t>(), 0);  // the case this is about
+  EXPECT_GT(j["improvement"]["collapses"].get<int64_t>(), 0);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 100);
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+}
+
 TEST(ResolveCli, SplitTwoSpheres) {
   test::TempDir dir("resolve_cli_split");
   const std::vector<Tow> in = {test::make_sphere(Vec3(0, 0, 0), 1.0, 14, 20, "sphere_a"),
