@@ -107,7 +107,8 @@ struct ImproveInput {
   std::vector<std::array<int32_t, 2>> locked_edges;   // chain edges (either order)
   std::vector<char> frozen;                           // empty or #V: 1 = take part in nothing
   // When set: the snaps of an earlier run on the same mesh (ImproveResult::
-  // snaps). Each snap pass then replays its own part of them, those still
+  // snaps), which made the same sequence of snap passes (prepare() called in
+  // both or in neither). Each snap pass then replays its own part of them, those still
   // valid and improving (frozen vertices take part in none), in order,
   // instead of searching for candidates, so that a tow redone after a
   // crossing keeps its other snaps. A search would spend the volume budget

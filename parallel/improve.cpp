@@ -493,7 +493,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     dirty[t] = 1;
   }
   std::vector<std::unique_ptr<MeshImprover>> imp(nt);
-  // The snaps of each tow's last improvement: a redone tow replays them
+  // The snaps of each tow's last improvement (not reverted): a redone tow replays them
   // (ImproveInput::snaps) instead of searching again.
   std::vector<std::vector<std::array<int32_t, 3>>> snap_log(nt);
   std::vector<char> logged(nt, 0);
