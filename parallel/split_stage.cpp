@@ -119,6 +119,16 @@ Vec3 tri_normal(const Vec3& a, const Vec3& b, const Vec3& c) { return (b - a).cr
 
 double signed_volume(const Vec3& a, const Vec3& b, const Vec3& c) { return a.dot(b.cross(c)) / 6.0; }
 
+// The smallest angle of a triangle (radians; 0 for a degenerate one).
+double smallest_angle(const Vec3& a, const Vec3& b, const Vec3& c) {
+  auto at = [](const Vec3& p, const Vec3& q, const Vec3& r) {
+    const Vec3 u = q - p, v = r - p;
+    return std::atan2(u.cross(v).norm(), u.dot(v));
+  };
+  return std::min({at(a, b, c), at(b, c, a), at(c, a, b)});
+}
+constexpr double kSliverAngle = 5 * std::numbers::pi / 180;
+
 struct Iface {
   int32_t w = -1, l = -1;
   std::vector<int32_t> wv, lv;  // free vertices, ascending wv
@@ -437,7 +447,8 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     q.erase(std::unique(q.begin(), q.end()), q.end());
     return q;
   };
-  // Folds: a moved triangle whose normal turned too far (or vanished): its
+  // Folds: a moved triangle whose normal turned too far (or vanished), or
+  // that the move made a sliver: its
   // free vertices are frozen and the interface smoothed again. Local and
   // cheap, so it runs to the end before each exact check (folds, slivers
   // along the curves turning over, would otherwise make the check run
@@ -452,7 +463,16 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       auto base = [&](int32_t v) -> const Vec3& { return mv.slot[v] >= 0 ? mv.base[mv.slot[v]] : m.vertices[v]; };
       const Vec3 n1 = tri_normal(m.vertices[tr[0]], m.vertices[tr[1]], m.vertices[tr[2]]);
       const Vec3 n0 = tri_normal(base(tr[0]), base(tr[1]), base(tr[2]));
-      if (n0.squaredNorm() == 0 || n1.dot(n0) > cos_max * n1.norm() * n0.norm()) continue;
+      if (n0.squaredNorm() == 0) continue;
+      const bool turned = !(n1.dot(n0) > cos_max * n1.norm() * n0.norm());
+      // A move that makes a sliver (under 5 degrees where the triangle at its
+      // priority place is not) is taken back the same way: on the default
+      // RVE the moves made 64 of the 403 new slivers (4 of the 4x4 plain
+      // weave's 60, 4 of the twill's 57).
+      const bool sliver = !turned &&
+                          smallest_angle(m.vertices[tr[0]], m.vertices[tr[1]], m.vertices[tr[2]]) < kSliverAngle &&
+                          smallest_angle(base(tr[0]), base(tr[1]), base(tr[2])) >= kSliverAngle;
+      if (!turned && !sliver) continue;
       const int32_t i = tif[t][tri];
       Iface& f = ifs[i];
       bool froze = false;
@@ -460,7 +480,7 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
         if (vif[t][v] == i && !f.frozen[vloc[t][v]]) f.frozen[vloc[t][v]] = 1, ++f.frozen_count, froze = true;
       }
       if (froze) refrozen.push_back(i);  // (a triangle with every free vertex frozen is at its place: no fold)
-      ++out.folds;
+      ++(turned ? out.folds : out.slivers);
     }
     std::sort(refrozen.begin(), refrozen.end());
     refrozen.erase(std::unique(refrozen.begin(), refrozen.end()), refrozen.end());

@@ -121,6 +121,7 @@ struct SplitStageResult {
   int32_t rounds = 0;             // check rounds
   int64_t violations = 0;         // triangle pairs found meeting, all rounds
   int64_t folds = 0;              // moved triangles found turned over, all rounds
+  int64_t slivers = 0;            // moved triangles found made slivers (under 5 degrees), all rounds
   int64_t checked_triangles = 0;  // moved triangles checked, all rounds
   double priority_seconds = 0, move_seconds = 0, check_seconds = 0, seconds = 0;
 };

@@ -38,6 +38,7 @@
 #include <cstring>
 #include <iostream>
 #include <map>
+#include <numbers>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -518,6 +519,46 @@ TEST(SplitStage, TexGenSetsResolve) {
     EXPECT_EQ(again.intersecting_pairs(), 0);
     EXPECT_TRUE(again.self_intersections.empty());
   }
+}
+
+// A move makes no sliver (a triangle under 5 degrees that is not one at its
+// priority place): such a move is taken back like a fold. On the raw TexGen
+// twill the rule acts (4 of its new slivers came from the moves).
+TEST(SplitStage, MovesMakeNoNewSliver) {
+  const Split s = run_split(test::read_texgen_stl("twill_2_2_4x4"));
+  EXPECT_GT(s.res.slivers, 0);
+  // The priority step alone, on the same input: the same triangles at their priority places.
+  std::vector<Tow> meshes;
+  for (const auto& t : s.rep.tows) meshes.push_back(t.mesh);
+  parallel::ResolveStageOptions po;
+  for (const PairCurves& pc : s.det.pairs) {
+    if (!pc.curves.empty() || pc.contacts > 0) po.not_nested.push_back({pc.tow_a, pc.tow_b});
+  }
+  const parallel::ResolveStageResult pri =
+      parallel::resolve_priority_stage(std::move(meshes), s.rep.constraints, std::vector<int32_t>(s.input.size(), 0), po);
+  auto smallest = [](const Vec3& a, const Vec3& b, const Vec3& c) {
+    auto at = [](const Vec3& p, const Vec3& q, const Vec3& r) {
+      return std::atan2((q - p).cross(r - p).norm(), (q - p).dot(r - p));
+    };
+    return std::min({at(a, b, c), at(b, c, a), at(c, a, b)}) * 180 / std::numbers::pi;
+  };
+  int64_t moved_triangles = 0, new_slivers = 0;
+  ASSERT_EQ(pri.meshes.size(), s.res.base.meshes.size());
+  for (size_t t = 0; t < pri.meshes.size(); ++t) {
+    const Tow &a = pri.meshes[t], &b = s.res.base.meshes[t];
+    ASSERT_EQ(a.triangles, b.triangles) << t;
+    std::vector<char> moved(b.vertices.size(), 0);
+    for (int32_t v : s.res.moved_vertices[t]) moved[v] = 1;
+    for (const Tri& f : b.triangles) {
+      if (!moved[f[0]] && !moved[f[1]] && !moved[f[2]]) continue;
+      ++moved_triangles;
+      const double after = smallest(b.vertices[f[0]], b.vertices[f[1]], b.vertices[f[2]]);
+      const double before = smallest(a.vertices[f[0]], a.vertices[f[1]], a.vertices[f[2]]);
+      new_slivers += after < 5 && before >= 5;
+    }
+  }
+  EXPECT_GT(moved_triangles, 1000);
+  EXPECT_EQ(new_slivers, 0);
 }
 
 TEST(SplitStage, SmallGeneratedRveCgalOracle) {
