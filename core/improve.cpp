@@ -172,7 +172,7 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     const double a_old = min_angle(p[0], p[1], p[2]);
     old_worst = std::min(old_worst, a_old);
     e.old_deficit += deficit(a_old);
-    e.old_poor += a_old < kPoorAngle;
+    e.old_poor += a_old < kPoorAngleRad;
     dv -= vol6(o, p[0], p[1], p[2]);
     if (corner_of(tri, c) >= 0) continue;
     // ImproveOptions::keep_crossings: no ear of a chain from a snap.
@@ -196,7 +196,7 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     }
     new_worst = std::min(new_worst, a_new);
     e.new_deficit += deficit(a_new);
-    e.new_poor += a_new < kPoorAngle;
+    e.new_poor += a_new < kPoorAngleRad;
     dv += vol6(o, p[0], p[1], p[2]);
   }
   e.ok = true;
@@ -294,9 +294,9 @@ void MeshImprover::Work::snap_pass() {
   const int32_t pass = snap_passes_++;
   if (in_.snaps) {  // a replay (ImproveInput::snaps)
     for (const auto& [v, c, p] : *in_.snaps) {
-      if (p != pass || v < 0 || c < 0 || v >= static_cast<int32_t>(v_.size()) || c >= static_cast<int32_t>(v_.size())) continue;
-      if (merged_into_[v] >= 0 || merged_into_[c] >= 0 || !editable(v) || !locked_[c]) continue;
-      if (try_collapse(v, c)) snaps_.push_back({v, c, pass});
+      const auto nv = static_cast<int32_t>(v_.size());
+      if (p != pass || v < 0 || c < 0 || v >= nv || c >= nv || !editable(v) || !locked_[c]) continue;
+      if (try_collapse(v, c)) snaps_.push_back({v, c, pass});  // (try_collapse checks the rest)
     }
     return;
   }
@@ -544,8 +544,7 @@ void MeshImprover::prepare(const ImproveOptions& opt) {
 }
 
 void MeshImprover::improve(const ImproveOptions& opt) {
-  work_->merge_coincident();
-  if (opt.snap) work_->snap_pass();
+  prepare(opt);
   // Before flips and moves: the input triangles' regions are still flat.
   if (opt.refine) work_->refine_pass();
   if (opt.flip) work_->flip_pass();

@@ -66,11 +66,13 @@
 // Thread-safety: reentrant; one MeshImprover per tow, many tows at once.
 #pragma once
 
+#include "core/quality.h"
 #include "core/rve.h"
 
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -142,8 +144,8 @@ struct ImproveResult {
 // The smallest angle under which a triangle counts as poor (issue 5's target:
 // no new triangle under 5 degrees), and how far a change that removes poor
 // triangles from a star may lower its worst angle: to this fraction of it.
-inline constexpr double kPoorAngleDeg = 5;
-inline constexpr double kPoorAngleRad = kPoorAngleDeg * 3.14159265358979323846 / 180;
+inline constexpr double kPoorAngleDeg = kMinAngleThresholds[0];  // core/quality.h: the report's 5 degrees
+inline constexpr double kPoorAngleRad = kPoorAngleDeg * std::numbers::pi / 180;
 inline constexpr double kPoorTradeFactor = 0.1;
 
 // Whether a star (the triangles a change replaces, and those it makes; for a

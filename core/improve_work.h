@@ -39,7 +39,6 @@ inline double deficit(double angle) { return angle < kDeficitAngle ? kDeficitAng
 
 // Below this smallest angle a triangle's normal direction is not trusted.
 inline constexpr double kConditionedAngle = kPi / 36;  // 5 degrees
-inline constexpr double kPoorAngle = kPoorAngleRad;
 
 
 // Flips and moves are only tried where a triangle has a smallest angle under
@@ -163,7 +162,6 @@ class MeshImprover::Work {
   void flip_pass();
   void smooth_pass();
   void refine_pass();  // core/refine.cpp
-  double aspect_of(const Tri& t) const;
   void refine_seeds(const std::vector<int32_t>& seeds);
   bool is_below(int32_t t, double sine_lim) const;
   ImproveResult finish();

@@ -30,6 +30,7 @@
 // vertices and triangles are appended: deterministic.
 #include "core/improve.h"
 #include "core/improve_work.h"
+#include "core/quality.h"
 
 #include <algorithm>
 #include <cmath>
@@ -224,16 +225,6 @@ bool MeshImprover::Work::insert_in(int32_t t, const Plane& pl, double min_edge, 
   return true;
 }
 
-// R / (2 r) = a b c (a + b + c) / (16 A^2) (core/quality.h), +inf for a
-// zero-area triangle.
-double MeshImprover::Work::aspect_of(const Tri& t) const {
-  const Vec3 &p = v_[t[0]], &q = v_[t[1]], &r = v_[t[2]];
-  const double a = (q - p).norm(), b = (r - q).norm(), c = (p - r).norm();
-  const double a4 = (q - p).cross(r - p).squaredNorm();  // (2 A)^2
-  if (!(a4 > 0)) return std::numeric_limits<double>::infinity();
-  return a * b * c * (a + b + c) / (4 * a4);
-}
-
 // Smallest angle under `sine_lim` (its sine), without an arctangent:
 // sin(min angle) = 2A / (product of the two longer sides).
 bool MeshImprover::Work::is_below(int32_t t, double sine_lim) const {
@@ -319,6 +310,7 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
     // smallest angle may be larger while its aspect is far worse (1e7
     // against 1e5 on a generated interlock).
     auto angle = [&](const Tri& x) { return min_angle(v_[x[0]], v_[x[1]], v_[x[2]]); };
+    auto aspect_of = [&](const Tri& x) { return triangle_quality(v_[x[0]], v_[x[1]], v_[x[2]]).aspect; };
     double worst_before = kPi, worst_after = kPi, aspect_before = 1, aspect_after = 1;
     int bad_before = 0, bad_after = 0;
     for (const Touched& x : touched_) {

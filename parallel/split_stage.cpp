@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/inside.h"
+#include "core/quality.h"
 
 #include <tbb/parallel_for.h>
 
@@ -118,16 +119,6 @@ double ray_hit(const Tow& t, const TriangleTree& tree, const Vec3& x, const Vec3
 Vec3 tri_normal(const Vec3& a, const Vec3& b, const Vec3& c) { return (b - a).cross(c - a); }
 
 double signed_volume(const Vec3& a, const Vec3& b, const Vec3& c) { return a.dot(b.cross(c)) / 6.0; }
-
-// The smallest angle of a triangle (radians; 0 for a degenerate one).
-double smallest_angle(const Vec3& a, const Vec3& b, const Vec3& c) {
-  auto at = [](const Vec3& p, const Vec3& q, const Vec3& r) {
-    const Vec3 u = q - p, v = r - p;
-    return std::atan2(u.cross(v).norm(), u.dot(v));
-  };
-  return std::min({at(a, b, c), at(b, c, a), at(c, a, b)});
-}
-constexpr double kSliverAngle = 5 * std::numbers::pi / 180;
 
 struct Iface {
   int32_t w = -1, l = -1;
@@ -469,9 +460,12 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       // priority place is not) is taken back the same way: on the default
       // RVE the moves made 64 of the 403 new slivers (4 of the 4x4 plain
       // weave's 60, 4 of the twill's 57).
-      const bool sliver = !turned &&
-                          smallest_angle(m.vertices[tr[0]], m.vertices[tr[1]], m.vertices[tr[2]]) < kSliverAngle &&
-                          smallest_angle(base(tr[0]), base(tr[1]), base(tr[2])) >= kSliverAngle;
+      // (The report's measure and threshold, core/quality.h.)
+      auto poor = [](const Vec3& a, const Vec3& b, const Vec3& c) {
+        return triangle_quality(a, b, c).min_angle < kMinAngleThresholds[0];
+      };
+      const bool sliver = !turned && poor(m.vertices[tr[0]], m.vertices[tr[1]], m.vertices[tr[2]]) &&
+                          !poor(base(tr[0]), base(tr[1]), base(tr[2]));
       if (!turned && !sliver) continue;
       const int32_t i = tif[t][tri];
       Iface& f = ifs[i];

@@ -24,6 +24,7 @@
 #include "io_test_util.h"
 #include "core/error.h"
 #include "core/generator.h"
+#include "core/quality.h"
 #include "core/validate.h"
 #include "parallel/detect.h"
 #include "parallel/generate.h"
@@ -38,7 +39,6 @@
 #include <cstring>
 #include <iostream>
 #include <map>
-#include <numbers>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -536,12 +536,7 @@ TEST(SplitStage, MovesMakeNoNewSliver) {
   }
   const parallel::ResolveStageResult pri =
       parallel::resolve_priority_stage(std::move(meshes), s.rep.constraints, std::vector<int32_t>(s.input.size(), 0), po);
-  auto smallest = [](const Vec3& a, const Vec3& b, const Vec3& c) {
-    auto at = [](const Vec3& p, const Vec3& q, const Vec3& r) {
-      return std::atan2((q - p).cross(r - p).norm(), (q - p).dot(r - p));
-    };
-    return std::min({at(a, b, c), at(b, c, a), at(c, a, b)}) * 180 / std::numbers::pi;
-  };
+  auto smallest = [](const Vec3& a, const Vec3& b, const Vec3& c) { return triangle_quality(a, b, c).min_angle; };
   int64_t moved_triangles = 0, new_slivers = 0;
   ASSERT_EQ(pri.meshes.size(), s.res.base.meshes.size());
   for (size_t t = 0; t < pri.meshes.size(); ++t) {
