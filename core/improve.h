@@ -148,17 +148,16 @@ inline constexpr double kPoorAngleDeg = kMinAngleThresholds[0];  // core/quality
 inline constexpr double kPoorAngleRad = kPoorAngleDeg * std::numbers::pi / 180;
 inline constexpr double kPoorTradeFactor = 0.1;
 
-// Whether a star (the triangles a change replaces, and those it makes; for a
-// curve merge, both tows' stars together) may take a change, as far as its
-// worst angle goes: the worst angle does not drop (by more than 0.1 %: a
+// Whether the stars of a curve merge (the triangles it replaces and those it
+// makes, both tows' together) may take it, as far as their worst angle goes: the worst angle does not drop (by more than 0.1 %: a
 // sliver the change only moves keeps its angle up to rounding), or the star
 // loses poor triangles and keeps its worst angle above kPoorTradeFactor of
 // what it was. The second is what removes a short curve edge whose removal
 // leaves a slightly worse sliver beside it. The angle deficit decides the
-// rest (CollapseEval::improves, parallel/coarsen.cpp).
+// rest (parallel/coarsen.cpp).
 // Measured on the default RVE with --resolve none (README, "Element
 // quality"): new triangles under 5 degrees 2,480 with the first rule and one
-// coarsening round, 551 with both and two rounds. Judging each tow's star on
+// coarsening round, 655 with both and two rounds. Judging each tow's star on
 // its own (and letting a side that stays above 5 degrees lose margin) gave
 // 438 there, but reverted 16 of the 24 tows of a generated interlock (new
 // crossings; 6,654 against 2,706). In a one-round trial a factor of 0.2 left
@@ -178,13 +177,17 @@ struct CollapseEval {
   int old_poor = 0, new_poor = 0;           // triangles of the star under kPoorAngleDeg
   double dvolume = 0;                       // signed volume change
   bool rounding = false;  // a move at rounding distance: the worst angles compared are both noise
-  // A collapse is taken when the deficit drops (a star with two slivers
-  // loses one, the other may remain for a later operation) and its worst
-  // angle is acceptable (worst_acceptable). At rounding distance the worst
-  // angles are those of needles (1e-16 rad, noise): only the deficit counts.
+  // A snap is taken when the worst angle does not drop (by more than 0.1 %:
+  // a sliver the collapse only moves keeps its angle up to rounding) and the
+  // deficit does (a star with two slivers loses one, the other may remain
+  // for a later operation). At rounding distance the worst angles are those
+  // of needles (1e-16 rad, noise): only the deficit counts. (Curve merges
+  // may also trade, worst_acceptable; letting snaps trade too left 551 new
+  // slivers on the default RVE with --resolve none instead of 655, but made
+  // a needle of aspect 1e6 on the TexGen twill, where CGAL's is 2.3e6, and
+  // 34 more slivers on the clipped plain weave.)
   bool improves() const {
-    if (!ok || !(new_deficit < old_deficit)) return false;
-    return rounding || worst_acceptable(old_worst, new_worst, old_poor, new_poor);
+    return ok && (rounding || new_worst >= 0.999 * old_worst) && new_deficit < old_deficit;
   }
 };
 

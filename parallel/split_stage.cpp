@@ -458,8 +458,8 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
       const bool turned = !(n1.dot(n0) > cos_max * n1.norm() * n0.norm());
       // A move that makes a sliver (under 5 degrees where the triangle at its
       // priority place is not) is taken back the same way: on the default
-      // RVE the moves made 64 of the 403 new slivers (4 of the 4x4 plain
-      // weave's 60, 4 of the twill's 57).
+      // RVE the moves made 64 of the 437 new slivers (4 of the 4x4 plain
+      // weave's 60, 4 of the twill's 80, 22 of the 5 M RVE's 170).
       // (The report's measure and threshold, core/quality.h.)
       auto poor = [](const Vec3& a, const Vec3& b, const Vec3& c) {
         return triangle_quality(a, b, c).min_angle < kMinAngleThresholds[0];

@@ -440,9 +440,12 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   EXPECT_GE(rep["all"]["min_angle_deg"].get<double>(), rep["none"]["min_angle_deg"].get<double>());
   EXPECT_LE(rep["all"]["improvement"]["max_relative_volume_change"].get<double>(), 1e-4 * (1 + 1e-9));
   EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), rep["none"]["new_min_angle_below_5"].get<int64_t>());
-  // Measured 173 (393 before the coarsening's second round after the snap
+  // Measured 90 (393 before the coarsening's second round after the snap
   // and its acceptance by poor-triangle count, README "Element quality").
-  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 200);
+  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 100);
+  // No needle: the largest aspect stays far below CGAL corefine's 2.3e6 on
+  // this set (issue 5: at least 10x better; measured 1.8e3).
+  EXPECT_LT(rep["all"]["max_aspect_ratio"].get<double>(), 2.3e5);
   // The refinement belongs to improve and all; snap only snaps.
   EXPECT_EQ(rep["snap"]["improvement"]["steiner_vertices"], 0);
   EXPECT_GT(rep["all"]["improvement"]["steiner_vertices"].get<int64_t>(), 0);

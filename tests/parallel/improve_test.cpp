@@ -302,16 +302,19 @@ TEST(Improve, WorstAngleAcceptance) {
   EXPECT_TRUE(worst_acceptable(3 * deg, 0.31 * deg, 2, 1));
   EXPECT_FALSE(worst_acceptable(3 * deg, 0.29 * deg, 2, 1));
   EXPECT_FALSE(worst_acceptable(3 * deg, 0.31 * deg, 2, 2));
-  // A collapse: the deficit must drop too; at rounding distance only it.
+  // A snap (CollapseEval::improves) does not trade: its worst angle may not
+  // drop, whatever the poor counts; the deficit must drop too; at rounding
+  // distance only the deficit counts.
   CollapseEval e;
   e.ok = true;
   e.old_worst = 3 * deg, e.new_worst = 0.5 * deg, e.old_poor = 2, e.new_poor = 1;
   e.old_deficit = 2, e.new_deficit = 1;
+  EXPECT_FALSE(e.improves());
+  e.new_worst = 3 * deg;
   EXPECT_TRUE(e.improves());
   e.new_deficit = 2;
   EXPECT_FALSE(e.improves());
-  e.new_deficit = 1, e.new_poor = 2;
-  EXPECT_FALSE(e.improves());
+  e.new_deficit = 1, e.new_worst = 0.5 * deg;
   e.rounding = true;
   EXPECT_TRUE(e.improves());
   e.ok = false;
