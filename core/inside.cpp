@@ -268,43 +268,20 @@ std::vector<int32_t> morton_order(const Tow& tow) {
 
 }  // namespace
 
-TriangleTree build_triangle_tree(const Tow& tow, std::vector<int32_t> order) {
-  TriangleTree t;
-  const auto nf = static_cast<int32_t>(tow.triangles.size());
-  t.num_triangles = nf;
-  if (nf == 0) return t;
-  int32_t n = (nf + TriangleTree::kLeaf - 1) / TriangleTree::kLeaf;
+namespace {
+
+// The number of nodes of a tree over n leaves (every level, root included).
+size_t node_count(int32_t n) {
   size_t total = 0;
   for (int32_t m = n;; m = (m + TriangleTree::kFan - 1) / TriangleTree::kFan) {
     total += m;
     if (m == 1) break;
   }
-  if (order.empty()) {
-    t.order = morton_order(tow);
-  } else {
-    if (order.size() != static_cast<size_t>(nf)) throw Error("triangle tree: the given order is not a permutation");
-    std::vector<char> seen(order.size(), 0);
-    for (const int32_t f : order) {
-      if (f < 0 || f >= nf || seen[f]) throw Error("triangle tree: the given order is not a permutation");
-      seen[f] = 1;
-    }
-    t.order = std::move(order);
-  }
-  t.boxes.reserve(total);
-  t.level_begin.push_back(0);
-  for (int32_t i = 0; i < n; ++i) {
-    double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
-    const auto [f0, f1] = leaf_range(t, i);
-    for (int32_t f = f0; f < f1; ++f) {
-      for (int32_t v : tow.triangles[t.order[f]]) {
-        const Vec3& p = tow.vertices[v];
-        for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
-      }
-    }
-    FBox b;
-    for (int k = 0; k < 3; ++k) b.lo[k] = round_down(lo[k]), b.hi[k] = round_up(hi[k]);
-    t.boxes.push_back(b);
-  }
+  return total;
+}
+
+// The levels above the leaves (t.boxes holds the n leaf boxes, level 0).
+void add_upper_levels(TriangleTree& t, int32_t n) {
   while (n > 1) {
     const int32_t begin = t.level_begin.back();
     t.level_begin.push_back(static_cast<int32_t>(t.boxes.size()));
@@ -320,6 +297,68 @@ TriangleTree build_triangle_tree(const Tow& tow, std::vector<int32_t> order) {
     n = m;
   }
   t.level_begin.push_back(static_cast<int32_t>(t.boxes.size()));
+}
+
+}  // namespace
+
+TriangleTree build_triangle_tree(const Tow& tow, std::vector<int32_t> order) {
+  TriangleTree t;
+  const auto nf = static_cast<int32_t>(tow.triangles.size());
+  t.num_triangles = nf;
+  if (nf == 0) return t;
+  const int32_t n = (nf + TriangleTree::kLeaf - 1) / TriangleTree::kLeaf;
+  if (order.empty()) {
+    t.order = morton_order(tow);
+  } else {
+    if (order.size() != static_cast<size_t>(nf)) throw Error("triangle tree: the given order is not a permutation");
+    std::vector<char> seen(order.size(), 0);
+    for (const int32_t f : order) {
+      if (f < 0 || f >= nf || seen[f]) throw Error("triangle tree: the given order is not a permutation");
+      seen[f] = 1;
+    }
+    t.order = std::move(order);
+  }
+  t.boxes.reserve(node_count(n));
+  t.level_begin.push_back(0);
+  for (int32_t i = 0; i < n; ++i) {
+    double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+    const auto [f0, f1] = leaf_range(t, i);
+    for (int32_t f = f0; f < f1; ++f) {
+      for (int32_t v : tow.triangles[t.order[f]]) {
+        const Vec3& p = tow.vertices[v];
+        for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
+      }
+    }
+    FBox b;
+    for (int k = 0; k < 3; ++k) b.lo[k] = round_down(lo[k]), b.hi[k] = round_up(hi[k]);
+    t.boxes.push_back(b);
+  }
+  add_upper_levels(t, n);
+  return t;
+}
+
+TriangleTree triangle_tree_from_boxes(std::vector<int32_t> order, const float* const lo[3],
+                                      const float* const hi[3]) {
+  TriangleTree t;
+  const auto nf = static_cast<int32_t>(order.size());
+  t.num_triangles = nf;
+  if (nf == 0) return t;
+  t.order = std::move(order);
+  const int32_t n = (nf + TriangleTree::kLeaf - 1) / TriangleTree::kLeaf;
+  t.boxes.reserve(node_count(n));
+  t.level_begin.push_back(0);
+  // Rounding outward is monotone, so the rounded box of a leaf is the hull
+  // of its triangles' rounded boxes.
+  for (int32_t i = 0; i < n; ++i) {
+    const auto [f0, f1] = leaf_range(t, i);
+    FBox b;
+    for (int k = 0; k < 3; ++k) {
+      b.lo[k] = lo[k][f0], b.hi[k] = hi[k][f0];
+      for (int32_t f = f0 + 1; f < f1; ++f) b.lo[k] = std::min(b.lo[k], lo[k][f]), b.hi[k] = std::max(b.hi[k], hi[k][f]);
+    }
+    t.boxes.push_back(b);
+  }
+  add_upper_levels(t, n);
   return t;
 }
 
@@ -347,21 +386,17 @@ PointSide classify_point(const Tow& tow, const TriangleTree& tree, const Vec3& p
   return PointSide::kUndecided;
 }
 
-double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t* hint,
-                           double stop_below) {
-  if (tree.empty()) return kInf;
+namespace {
+
+// The search of distance_to_surface below: `best` and `slot` (of
+// tree.order, -1: none) are the nearest triangle found so far and its
+// squared distance, updated in place; stop2 as there.
+void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, double stop2, double& best,
+                    int32_t& slot, Node start) {
   auto tri_d2 = [&](int32_t k) {
     const Tri& t = tow.triangles[k];
     return sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
   };
-  // Squared distances below stop2 have square roots below stop_below (the
-  // square of the double before stop_below: sqrt(s^2) of a square s^2
-  // rounded to nearest rounds to s or below, never up to stop_below).
-  const double stop_prev = stop_below > 0 ? std::nextafter(stop_below, 0.0) : 0.0;
-  const double stop2 = stop_prev * stop_prev;
-  double best = kInf;
-  int32_t nearest = -1;
-  if (hint && *hint >= 0 && *hint < tree.num_triangles) best = tri_d2(*hint), nearest = *hint;
   // Best-first by depth-first descent into the nearer children first (ties,
   // frequent for a point inside a thin tow whose boxes all contain it, by the
   // distance to the box's farthest corner), pruned by the best squared
@@ -371,26 +406,29 @@ double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3&
     Node node;
     double d2, far2;
   };
-  auto first_triangle = [&](Node n) {
+  auto first_slot = [&](Node n) {
     int64_t leaf = n.index;
     for (int32_t l = 0; l < n.level; ++l) leaf *= TriangleTree::kFan;
-    return tree.order[leaf * TriangleTree::kLeaf];
+    return static_cast<int32_t>(leaf * TriangleTree::kLeaf);
+  };
+  // Ties between triangles at one distance go to the smallest triangle index.
+  auto nearer = [&](double d2, int32_t at) {
+    return d2 < best || (d2 == best && (slot < 0 || tree.order[at] < tree.order[slot]));
   };
   std::array<Entry, 64> stack;
   int top = 0;
-  const Node root{tree.levels() - 1, 0};
-  stack[top++] = {root, box_sq_dist(tree.root(), p), box_far_sq_dist(tree.root(), p)};
+  stack[top++] = {start, box_sq_dist(box_of(tree, start), p), box_far_sq_dist(box_of(tree, start), p)};
   while (top > 0 && !(best < stop2)) {
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
     if (e.far2 < stop2) {  // every triangle below is nearer than the stop distance
-      best = e.far2, nearest = first_triangle(e.node);
+      best = e.far2, slot = first_slot(e.node);
       break;
     }
     if (e.node.level == 0) {
       const auto [f0, f1] = leaf_range(tree, e.node.index);
-      for (int32_t slot = f0; slot < f1; ++slot) {
-        const int32_t k = tree.order[slot];
+      for (int32_t at = f0; at < f1; ++at) {
+        const int32_t k = tree.order[at];
         const Tri& t = tow.triangles[k];
         const Vec3& t0 = tow.vertices[t[0]];
         // The distance to the triangle's plane is a lower bound: a cheap
@@ -399,7 +437,7 @@ double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3&
         const double h = n.dot(p - t0), nn = n.squaredNorm();
         if (nn > 0 && h * h > best * nn * (1 + 1e-9)) continue;  // slack: rounding
         const double d2 = tri_d2(k);
-        if (d2 < best || (d2 == best && k < nearest)) best = d2, nearest = k;
+        if (nearer(d2, at)) best = d2, slot = at;
       }
       continue;
     }
@@ -425,6 +463,61 @@ double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3&
     }
     for (int i = 0; i < nk; ++i) stack[top++] = kids[i];
   }
+}
+
+// Squared distances below the returned bound have square roots below
+// stop_below (the square of the double before stop_below: sqrt(s^2) of a
+// square s^2 rounded to nearest rounds to s or below, never up to
+// stop_below); 0 without a stop distance.
+double stop_square(double stop_below) {
+  const double stop_prev = stop_below > 0 ? std::nextafter(stop_below, 0.0) : 0.0;
+  return stop_prev * stop_prev;
+}
+
+// distance_to_surface with the hint given as a slot of tree.order: every
+// triangle of the hint's leaf is tried first (the triangles of one leaf are
+// neighbours, so a nearby point's nearest triangle is often among them and a
+// search with a stop distance ends there). On return `slot` holds the slot
+// of the nearest triangle found.
+double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t& slot,
+                          double stop_below) {
+  if (tree.empty()) return kInf;
+  const double stop2 = stop_square(stop_below);
+  double best = kInf;
+  if (slot >= 0 && slot < tree.num_triangles) {
+    const auto [f0, f1] = leaf_range(tree, slot / TriangleTree::kLeaf);
+    slot = -1;
+    for (int32_t at = f0; at < f1; ++at) {
+      const Tri& t = tow.triangles[tree.order[at]];
+      const double d2 = sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
+      if (d2 < best || (d2 == best && (slot < 0 || tree.order[at] < tree.order[slot]))) best = d2, slot = at;
+    }
+  } else {
+    slot = -1;
+  }
+  nearest_search(tow, tree, p, stop2, best, slot, Node{tree.levels() - 1, 0});
+  return std::sqrt(best);
+}
+
+}  // namespace
+
+double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t* hint,
+                           double stop_below) {
+  if (tree.empty()) return kInf;
+  const double stop2 = stop_square(stop_below);
+  double best = kInf;
+  int32_t slot = -1;
+  if (hint && *hint >= 0 && *hint < tree.num_triangles) {
+    const Tri& t = tow.triangles[*hint];
+    best = sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
+    // The hint's slot is not known (no inverse of tree.order is kept): a
+    // triangle at the same distance found below replaces it only when its
+    // index is smaller, as before.
+  }
+  int32_t nearest = hint && *hint >= 0 && *hint < tree.num_triangles ? *hint : -1;
+  const double before = best;
+  nearest_search(tow, tree, p, stop2, best, slot, Node{tree.levels() - 1, 0});
+  if (slot >= 0 && (best < before || nearest < 0 || tree.order[slot] < nearest)) nearest = tree.order[slot];
   if (hint) *hint = nearest;
   return std::sqrt(best);
 }
@@ -593,7 +686,7 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   // The queue reversed: components with no border vertex (whole shells
   // inside, appended last) first, then the bordered ones deepest layer first.
   constexpr int32_t kNotDone = -2;
-  s.nearest.assign(n, kNotDone);  // per candidate: nearest triangle of B found, once visited
+  s.nearest.assign(n, kNotDone);  // per candidate: slot of B's tree of the nearest triangle found, once visited
   int32_t hint = -1;
   for (auto it = s.queue.rbegin(); it != s.queue.rend(); ++it) {
     const int32_t i = *it;
@@ -605,7 +698,7 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
       }
     }
     const int32_t v = s.vertex[i];
-    const double d = distance_to_surface(b, tree_b, a.vertices[v], &hint, r.max_depth);
+    const double d = distance_from_slot(b, tree_b, a.vertices[v], hint, r.max_depth);
     s.nearest[i] = hint;
     ++r.inside;
     if (d < r.max_depth) continue;  // stopped early: cannot raise the maximum

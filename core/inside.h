@@ -70,6 +70,15 @@ struct TriangleTree {
 // is not a permutation.
 TriangleTree build_triangle_tree(const Tow& tow, std::vector<int32_t> order = {});
 
+// The same tree from boxes already rounded: order is the slot order (a
+// permutation of the tow's triangles, not checked), and lo[k][i], hi[k][i]
+// the float box of triangle order[i], rounded outward from its double
+// coordinates (as the self-check's tree has them, parallel/self_check.h).
+// Gives the boxes build_triangle_tree(tow, order) gives, without reading the
+// vertices again.
+TriangleTree triangle_tree_from_boxes(std::vector<int32_t> order, const float* const lo[3],
+                                      const float* const hi[3]);
+
 enum class PointSide : uint8_t {
   kOutside,
   kInside,     // strictly inside the closed surface
@@ -106,7 +115,7 @@ struct InsideScratch {
   std::vector<int32_t> vertex;    // candidate -> vertex of A
   std::vector<uint8_t> flags;     // per candidate / per root
   std::vector<int32_t> leaves;    // leaves of A's tree met
-  std::vector<int32_t> nearest;   // per candidate: nearest triangle of B found (depth pass)
+  std::vector<int32_t> nearest;   // per candidate: slot in B's tree of the nearest triangle found (depth pass)
   std::vector<int32_t> level;     // per candidate: edges to its region's border (depth order)
   std::vector<int32_t> adj_begin, adj_fill, adj;  // edges among inside candidates
   std::vector<int32_t> queue;     // breadth-first order

@@ -26,6 +26,7 @@
 // runs on the calling thread's TBB arena and obeys tbb::global_control.
 #pragma once
 
+#include "core/inside.h"
 #include "core/rve.h"
 
 #include <compare>
@@ -82,10 +83,11 @@ struct BroadPhaseResult {
   std::vector<TowPairCandidates> pairs;  // tow pairs with >= 1 candidate, sorted by (tow_a, tow_b)
   double bvh_seconds = 0;                // input checks, tow boxes, BVH builds
   double collide_seconds = 0;            // tow pairs from boxes + rtcCollide + sort
-  // Per tow, the triangle order of its tree (PairEngine::kTrees with the
-  // self-check, detail::broad_phase_self_narrow; empty otherwise): a spatial
-  // order the depth stage's trees reuse instead of sorting again.
-  std::vector<std::vector<int32_t>> tree_orders;
+  // Per tow, the depth stage's tree (core/inside.h) over the self-check's
+  // triangle order and boxes (PairEngine::kTrees with the self-check,
+  // detail::broad_phase_self_narrow; empty otherwise), so that stage builds
+  // none of its own.
+  std::vector<TriangleTree> depth_trees;
 };
 
 // All tow pairs and, with opt.self_pairs, every tow with itself.

@@ -69,7 +69,7 @@ PairDepth pair_depth(const Tow& a, const Tow& b, const PairCurves& curves) {
 }
 
 DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves>& pairs,
-                            const std::vector<char>& compute, std::vector<std::vector<int32_t>>* orders) {
+                            const std::vector<char>& compute, std::vector<TriangleTree>* given) {
   const auto t0 = std::chrono::steady_clock::now();
   DepthSummary out;
   out.pairs.resize(pairs.size());
@@ -87,15 +87,19 @@ DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves
     if (needed[i]) tow_list.push_back(static_cast<int32_t>(i));
   }
 
-  // Trees for the tows involved (one linear pass each), then pairs: one slot
-  // per pair, so the schedule does not matter. Pairs are grain 1: their cost
-  // varies by orders of magnitude with the size of the overlap.
+  // Trees for the tows involved (given, or one linear pass each), then
+  // pairs: one slot per pair, so the schedule does not matter. Pairs are
+  // grain 1: their cost varies by orders of magnitude with the size of the
+  // overlap.
   std::vector<TriangleTree> trees(tows.size());
   tbb::parallel_for(size_t(0), tow_list.size(), [&](size_t i) {
     const int32_t t = tow_list[i];
-    std::vector<int32_t> order;
-    if (orders && static_cast<size_t>(t) < orders->size()) order = std::move((*orders)[t]);
-    trees[t] = build_triangle_tree(tows[t], std::move(order));
+    if (given && static_cast<size_t>(t) < given->size() && !(*given)[t].empty() &&
+        static_cast<size_t>((*given)[t].num_triangles) == tows[t].triangles.size()) {
+      trees[t] = std::move((*given)[t]);
+    } else {
+      trees[t] = build_triangle_tree(tows[t]);
+    }
   });
   tbb::enumerable_thread_specific<Buffers> buffers;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, work.size(), 1),

@@ -23,6 +23,7 @@
 #pragma once
 
 #include "core/curves.h"
+#include "core/inside.h"
 #include "core/rve.h"
 
 #include <cstdint>
@@ -58,10 +59,11 @@ struct DepthSummary {
 // The depth of every pairs[k] with compute[k] set (compute empty: every pair
 // whose status is kIntersecting), written to pairs[k].max_depth; the details
 // are returned. Tows are indexed by pairs[k].tow_a / tow_b.
-// `orders` (null, or per tow an empty vector or a triangle order for its
-// tree, BroadPhaseResult::tree_orders): used, and consumed, for the trees.
+// `trees` (null, or per tow an empty tree or that tow's tree,
+// BroadPhaseResult::depth_trees): used, and consumed, instead of building
+// them; a tow with none (or one of another size) gets its tree built.
 DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves>& pairs,
                             const std::vector<char>& compute = {},
-                            std::vector<std::vector<int32_t>>* orders = nullptr);
+                            std::vector<TriangleTree>* trees = nullptr);
 
 }  // namespace rve::parallel

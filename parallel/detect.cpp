@@ -242,7 +242,7 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
     const bool closed = opt.tow_closed.empty() || (opt.tow_closed[p.tow_a] && opt.tow_closed[p.tow_b]);
     want[k] = p.status == PairStatus::kIntersecting && closed;
   }
-  compute_depths(tows, out.pairs, want, &bp.tree_orders);
+  compute_depths(tows, out.pairs, want, &bp.depth_trees);
   out.timings.depth = seconds_since(t0);
   report("depth", static_cast<int64_t>(np), static_cast<int64_t>(np));
   out.timings.total = seconds_since(t_start);

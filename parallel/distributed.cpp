@@ -355,7 +355,7 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   t0 = Clock::now();
   std::vector<char> want(np, 0);
   for (size_t k = 0; k < np; ++k) want[k] = wants_depth(out.pairs[k], opt);
-  compute_depths(tows, out.pairs, want, &bp.tree_orders);
+  compute_depths(tows, out.pairs, want, &bp.depth_trees);
   out.timings.depth = seconds_since(t0);
   report("depth", static_cast<int64_t>(np), static_cast<int64_t>(np));
   out.timings.total = seconds_since(t_start);

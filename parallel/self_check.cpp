@@ -240,7 +240,14 @@ class Traversal {
     for (int32_t i = n.begin; i + 1 < n.end; ++i) lanes(i, i + 1, n.end);
   }
   void leaf_pair(const Node& a, const Node& b) {
-    for (int32_t i = a.begin; i < a.end; ++i) lanes(i, b.begin, b.end);
+    // A triangle of a whose box misses b's box meets none of b's triangles.
+    const auto& w = ws_;
+    for (int32_t i = a.begin; i < a.end; ++i) {
+      if (w.lo[0][i] <= b.hi[0] && b.lo[0] <= w.hi[0][i] && w.lo[1][i] <= b.hi[1] && b.lo[1] <= w.hi[1][i] &&
+          w.lo[2][i] <= b.hi[2] && b.lo[2] <= w.hi[2][i]) {
+        lanes(i, b.begin, b.end);
+      }
+    }
   }
   // Sorted triangle i against sorted triangles [begin, end) (at most 8), four
   // at a time: float boxes overlap and no shared vertex index.
@@ -308,7 +315,9 @@ void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, TowTree*
   build_tree(tow, ws);
   if (tree) {
     tree->nodes = ws.nodes;
-    tree->order = ws.orig;
+    const float* const lo[3] = {ws.lo[0].data(), ws.lo[1].data(), ws.lo[2].data()};
+    const float* const hi[3] = {ws.hi[0].data(), ws.hi[1].data(), ws.hi[2].data()};
+    tree->slots = triangle_tree_from_boxes(ws.orig, lo, hi);
   }
   if (!self || tow.triangles.size() < 2) return;
   if (!parallel) {

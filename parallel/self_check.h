@@ -29,6 +29,7 @@
 // when there are few tows).
 #pragma once
 
+#include "core/inside.h"
 #include "core/rve.h"
 #include "core/tri_tri.h"
 
@@ -46,15 +47,22 @@ struct SelfHits {
 // One tow's tree, kept for the pairs of distinct tows (collide_tow_trees in
 // parallel/tow_bvh.h): nodes in depth-first order (the left child follows its
 // parent), leaves of up to 8 triangles, float boxes rounded outward from the
-// triangles' double boxes. ~12 bytes per triangle.
+// triangles' double boxes. ~16 bytes per triangle.
 struct TowTree {
   struct Node {
     float lo[3], hi[3];
-    int32_t begin, end;  // leaf triangles: order[begin, end)
+    int32_t begin, end;  // leaf triangles: order()[begin, end)
     int32_t right;       // right child; -1: leaf
   };
-  std::vector<Node> nodes;     // empty for a tow without triangles
-  std::vector<int32_t> order;  // the tree's triangle order: input triangle indices
+  std::vector<Node> nodes;  // empty for a tow without triangles
+  // The same triangles in the same order as core/inside.h's tree (fixed
+  // leaves of 8 slots, 4 children per node), its boxes taken from the
+  // rounded triangle boxes the build computed anyway: the depth stage's tree
+  // (BroadPhaseResult::depth_trees), so that stage reads no vertex to build it.
+  TriangleTree slots;
+
+  // The tree's triangle order: input triangle indices.
+  const std::vector<int32_t>& order() const { return slots.order; }
 };
 
 struct SelfCheckStats {

@@ -333,5 +333,41 @@ TEST(SelfCheckReference, GeneratedRveMatches) {
   expect_matches_reference(rve.tows, "generated");
 }
 
+// The trees the self-check keeps carry the depth stage's tree
+// (TowTree::slots, from the rounded triangle boxes it computed anyway): it
+// must be the tree core/inside.h builds from the vertices over the same
+// order, box for box and bit for bit, on tows of every size (one leaf,
+// partial leaves and levels).
+TEST(SelfCheckTrees, DepthTreesEqualTheTreesBuiltFromTheVertices) {
+  std::vector<Tow> tows = test::read_texgen_stl("plain_weave_2x2/clipped");
+  ASSERT_FALSE(tows.empty());
+  const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 20000));
+  tows.insert(tows.end(), rve.tows.begin(), rve.tows.end());
+  tows.push_back(octahedron(Vec3(0.1, 0.2, 0.3), 0.7));
+  Tow single;
+  single.vertices = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0.3)};
+  single.triangles = {{0, 1, 2}};
+  tows.push_back(single);
+  std::vector<int32_t> ids;
+  for (size_t i = 0; i < tows.size(); ++i) ids.push_back(static_cast<int32_t>(i));
+  std::vector<detail::TowTree> trees;
+  detail::self_check(tows, ids, std::vector<char>(tows.size(), 1), trees);
+  ASSERT_EQ(trees.size(), tows.size());
+  for (size_t i = 0; i < tows.size(); ++i) {
+    const TriangleTree& got = trees[i].slots;
+    const TriangleTree want = build_triangle_tree(tows[i], got.order);
+    ASSERT_EQ(got.num_triangles, static_cast<int32_t>(tows[i].triangles.size())) << i;
+    EXPECT_EQ(got.order, want.order) << i;
+    EXPECT_EQ(got.level_begin, want.level_begin) << i;
+    ASSERT_EQ(got.boxes.size(), want.boxes.size()) << i;
+    for (size_t b = 0; b < got.boxes.size(); ++b) {
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_EQ(got.boxes[b].lo[k], want.boxes[b].lo[k]) << "tow " << i << " box " << b;
+        ASSERT_EQ(got.boxes[b].hi[k], want.boxes[b].hi[k]) << "tow " << i << " box " << b;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace rve::parallel
