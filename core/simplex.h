@@ -7,8 +7,8 @@
 // by equal keys, and the key tells the sub-mesher where to put the node.
 #pragma once
 
+#include <compare>
 #include <cstdint>
-#include <tuple>
 
 namespace rve {
 
@@ -21,10 +21,17 @@ struct Simplex {
   static Simplex edge(int32_t u, int32_t v) { return u < v ? Simplex{1, u, v} : Simplex{1, v, u}; }
   static Simplex face(int32_t f) { return {2, f, -1}; }
 
-  friend bool operator==(const Simplex&, const Simplex&) = default;
-  friend auto operator<=>(const Simplex& x, const Simplex& y) {
-    return std::tie(x.dim, x.a, x.b) <=> std::tie(y.dim, y.a, y.b);
+  // (dim, a, b) packed into one integer whose order is theirs, in that
+  // order (dim >= -1, a, b >= -1 and below 2^31 - 1): comparisons are one
+  // integer compare, and sorting by symbolic keys is most of the curve
+  // stage's work.
+  constexpr uint64_t key() const {
+    return (static_cast<uint64_t>(dim + 1) << 62) | (static_cast<uint64_t>(static_cast<uint32_t>(a + 1)) << 31) |
+           static_cast<uint64_t>(static_cast<uint32_t>(b + 1));
   }
+
+  friend bool operator==(const Simplex&, const Simplex&) = default;
+  friend std::strong_ordering operator<=>(const Simplex& x, const Simplex& y) { return x.key() <=> y.key(); }
 };
 
 // A point where the surface of tow A meets the surface of tow B (A < B in tow
@@ -33,9 +40,10 @@ struct SymPoint {
   Simplex on_a;
   Simplex on_b;
   friend bool operator==(const SymPoint&, const SymPoint&) = default;
-  friend auto operator<=>(const SymPoint& x, const SymPoint& y) {
-    if (auto c = x.on_a <=> y.on_a; c != 0) return c;
-    return x.on_b <=> y.on_b;
+  friend std::strong_ordering operator<=>(const SymPoint& x, const SymPoint& y) {
+    const uint64_t xa = x.on_a.key(), ya = y.on_a.key();
+    if (xa != ya) return xa <=> ya;
+    return x.on_b.key() <=> y.on_b.key();
   }
 };
 
