@@ -387,9 +387,22 @@ std::vector<Junction> find_junctions(const std::vector<PairCurves>& pairs) {
       entries.push_back({pc.tow_b, pc.segments[k].tri_b, i, k});
     }
   }
-  std::sort(entries.begin(), entries.end(), [](const Entry& x, const Entry& y) {
-    return std::tie(x.tow, x.tri, x.pair, x.seg) < std::tie(y.tow, y.tri, y.pair, y.seg);
-  });
+  // Sorted by (tow, tri, pair, seg): entries are appended in (pair, seg)
+  // order, so two stable counting sorts, by triangle and then by tow, give
+  // that order in linear time (a comparison sort of the ~2 entries per
+  // segment was half the curve stage's time on 5 M triangles, serially).
+  auto counting_sort = [&entries](auto key) {
+    int32_t range = 0;
+    for (const Entry& e : entries) range = std::max(range, key(e) + 1);
+    std::vector<int64_t> start(static_cast<size_t>(range) + 1, 0);
+    for (const Entry& e : entries) ++start[key(e) + 1];
+    for (int32_t v = 0; v < range; ++v) start[v + 1] += start[v];
+    std::vector<Entry> sorted(entries.size());
+    for (const Entry& e : entries) sorted[start[key(e)]++] = e;
+    entries.swap(sorted);
+  };
+  counting_sort([](const Entry& e) { return e.tri; });
+  counting_sort([](const Entry& e) { return e.tow; });
   std::vector<Junction> out;
   for (size_t i = 0; i < entries.size();) {
     size_t j = i;
