@@ -412,10 +412,9 @@ bool MeshImprover::Work::try_move(int32_t v) {
     }
   }
   if (!poor || !neighbours(v, nb_)) return false;
-  Vec3 target = Vec3::Zero();
-  for (int32_t r : nb_) target += v_[r];
-  target /= static_cast<double>(nb_.size());
-  // Project onto the input triangles the star came from (ascending, first nearest wins).
+  // The input triangles the star came from (ascending): every candidate
+  // position is projected onto the nearest of them (first nearest wins), so
+  // v stays on the input surface.
   nb2_.clear();
   for (int32_t t : inc(v)) {
     if (alive_[t]) nb2_.push_back(parent_[t]);
@@ -423,34 +422,70 @@ bool MeshImprover::Work::try_move(int32_t v) {
   std::sort(nb2_.begin(), nb2_.end());
   nb2_.erase(std::unique(nb2_.begin(), nb2_.end()), nb2_.end());
   const Tow& src = *in_.input;
-  Vec3 best = v_[v];
-  double best_d = std::numeric_limits<double>::infinity();
-  for (int32_t p : nb2_) {
-    const Tri& t = src.triangles[p];
-    const Vec3 q = closest_point_on_triangle(target, src.vertices[t[0]], src.vertices[t[1]], src.vertices[t[2]]);
-    const double d = (q - target).squaredNorm();
-    if (d < best_d) best_d = d, best = q;
-  }
-  const double step = (best - v_[v]).norm();
-  if (!(step > 1e-12 * mean_other_edge(v, -1, nb_))) return false;
-  double old_worst = kPi, new_worst = kPi, dv = 0;
+  auto project = [&](const Vec3& target) {
+    Vec3 best = v_[v];
+    double best_d = std::numeric_limits<double>::infinity();
+    for (int32_t p : nb2_) {
+      const Tri& t = src.triangles[p];
+      const Vec3 q = closest_point_on_triangle(target, src.vertices[t[0]], src.vertices[t[1]], src.vertices[t[2]]);
+      const double d = (q - target).squaredNorm();
+      if (d < best_d) best_d = d, best = q;
+    }
+    return best;
+  };
+  const double min_step = 1e-12 * mean_other_edge(v, -1, nb_);
+  double old_worst = kPi;
   for (int32_t t : inc(v)) {
-    if (!alive_[t]) continue;
-    const Tri& tri = f_[t];
-    Vec3 p[3] = {v_[tri[0]], v_[tri[1]], v_[tri[2]]};
-    old_worst = std::min(old_worst, min_angle(p[0], p[1], p[2]));
-    const Vec3 n_old = normal(p[0], p[1], p[2]);
-    const Vec3 n_parent = parent_normal(t);
-    p[corner_of(tri, v)] = best;
-    const Vec3 n_new = normal(p[0], p[1], p[2]);
-    if (!within_turn(n_old.norm() > 0 ? n_old : n_parent, n_new, cos_turn_)) return false;
-    if (n_parent.norm() > 0 && !within_turn(n_parent, n_new, cos_turn_)) return false;
-    new_worst = std::min(new_worst, min_angle(p[0], p[1], p[2]));
-    dv += vol6(v_[v], p[0], p[1], p[2]) - vol6(v_[v], v_[tri[0]], v_[tri[1]], v_[tri[2]]);
+    if (alive_[t]) old_worst = std::min(old_worst, min_angle(v_[f_[t][0]], v_[f_[t][1]], v_[f_[t][2]]));
   }
-  if (!(new_worst > old_worst + 1e-9) || !within_budget(dv / 6.0)) return false;
-  vol_used_ += std::abs(dv / 6.0);
-  v_[v] = best;
+  // The star's smallest angle with v at `to` (-1: refused: a normal turns
+  // too far), and the volume change (times 6).
+  auto evaluate = [&](const Vec3& to, double& dv) {
+    double worst = kPi;
+    dv = 0;
+    for (int32_t t : inc(v)) {
+      if (!alive_[t]) continue;
+      const Tri& tri = f_[t];
+      Vec3 p[3] = {v_[tri[0]], v_[tri[1]], v_[tri[2]]};
+      const Vec3 n_old = normal(p[0], p[1], p[2]);
+      const Vec3 n_parent = parent_normal(t);
+      p[corner_of(tri, v)] = to;
+      const Vec3 n_new = normal(p[0], p[1], p[2]);
+      if (!within_turn(n_old.norm() > 0 ? n_old : n_parent, n_new, cos_turn_)) return -1.0;
+      if (n_parent.norm() > 0 && !within_turn(n_parent, n_new, cos_turn_)) return -1.0;
+      worst = std::min(worst, min_angle(p[0], p[1], p[2]));
+      dv += vol6(v_[v], p[0], p[1], p[2]) - vol6(v_[v], v_[tri[0]], v_[tri[1]], v_[tri[2]]);
+    }
+    return worst;
+  };
+  // Candidates in a fixed order: the mean of the neighbours first (the
+  // smoothing proper), then, for a star the mean does not lift out of the
+  // poor range, steps towards each neighbour (a vertex at the tip of a
+  // needle moves closer to the short edge it faces, one at its wide corner
+  // away along its other edges). The one that lifts the worst angle most is
+  // taken (ties: the first).
+  Vec3 mean = Vec3::Zero();
+  for (int32_t r : nb_) mean += v_[r];
+  mean /= static_cast<double>(nb_.size());
+  Vec3 best_at = v_[v];
+  double best_worst = old_worst + 1e-9, best_dv = 0;
+  bool found = false;
+  auto consider = [&](const Vec3& target) {
+    const Vec3 to = project(target);
+    if (!((to - v_[v]).norm() > min_step)) return;
+    double dv = 0;
+    const double w = evaluate(to, dv);
+    if (w > best_worst && within_budget(dv / 6.0)) best_worst = w, best_at = to, best_dv = dv, found = true;
+  };
+  consider(mean);
+  if (!(best_worst >= kPoorAngleRad)) {
+    for (int32_t r : nb_) {
+      for (double a : {0.1, 0.2, 0.35, 0.5}) consider(v_[v] + a * (v_[r] - v_[v]));
+    }
+  }
+  if (!found) return false;
+  vol_used_ += std::abs(best_dv / 6.0);
+  v_[v] = best_at;
   for (int32_t t : inc(v)) {
     if (alive_[t]) changed_[t] = 1;
   }

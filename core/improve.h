@@ -40,9 +40,16 @@
 //           surfaces deviate by at most flip_deviation * the longer diagonal
 //           (distance between the two diagonals).
 //   smooth  smooth_iterations Gauss-Seidel passes over the free ring vertices
-//           in index order: move v to the mean of its neighbours projected
-//           to the closest point of the input triangles its star came from,
-//           so v stays on the input surface.
+//           of a poor star (a triangle under 5 degrees) in index order: move v
+//           to the mean of its neighbours projected to the closest point of
+//           the input triangles its star came from, so v stays on the input
+//           surface. Where the mean leaves the star poor, steps of 0.1, 0.2,
+//           0.35 and 0.5 of the way to each neighbour are tried as well
+//           (projected likewise; a needle's tip moves towards the short edge
+//           it faces) and the position that lifts the star's smallest angle
+//           most is taken (ties: the first). Measured on the default RVE:
+//           new triangles under 5 degrees 373 -> 259 (--resolve split),
+//           655 -> 580 (--resolve none).
 //   refine  (core/refine.cpp; after snap, before flip and smooth, while the
 //           input triangles' regions are flat) a triangle under
 //           refine_angle_deg whose input triangle is not gets Steiner

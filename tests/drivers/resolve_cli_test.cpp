@@ -474,6 +474,14 @@ TEST(ResolveCli, SplitTwoSpheres) {
   for (const auto& [wv, lv] : ti.vertex_pairs) {
     ASSERT_TRUE(r.rve.tows[0].vertices[wv] == r.rve.tows[1].vertices[lv]);
   }
+  // Every vertex the split moved is marked -1; one that keeps its input
+  // vertex is where that vertex was, or where the quality stage's smoothing
+  // put it (at most its largest displacement away, and no more of them than
+  // it smoothed).
+  const nlohmann::json report = test::read_json_file(dir.file("s.json"));
+  const nlohmann::json& imp = report["improvement"];
+  const double smooth_reach = imp["max_vertex_displacement"].get<double>();
+  int64_t smoothed = 0;
   ASSERT_EQ(r.source_vertex.size(), 2u);
   for (size_t t = 0; t < 2; ++t) {
     const TowValidation v = validate_tow(r.rve.tows[t]);
@@ -486,10 +494,14 @@ TEST(ResolveCli, SplitTwoSpheres) {
         ++moved;
         continue;
       }
-      ASSERT_TRUE(in[t].vertices[sv] == r.rve.tows[t].vertices[v]) << "tow " << t << " vertex " << v;
+      if (in[t].vertices[sv] == r.rve.tows[t].vertices[v]) continue;
+      ++smoothed;
+      ASSERT_LE((in[t].vertices[sv] - r.rve.tows[t].vertices[v]).norm(), smooth_reach)
+          << "tow " << t << " vertex " << v;
     }
     EXPECT_GT(moved, p["split"]["free_vertices"].get<int64_t>() - 1) << t;
   }
+  EXPECT_LE(smoothed, imp["smoothed_vertices"].get<int64_t>());
   EXPECT_FALSE(r.source_tow[1].empty());  // the loser borrowed a's (moved) surface
   EXPECT_EQ(run_cli("detect " + dir.file("s1.h5") + " --json " + dir.file("d.json")), 0);
   EXPECT_EQ(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);

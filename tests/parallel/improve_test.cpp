@@ -29,6 +29,7 @@
 #include <limits>
 #include <map>
 #include <numbers>
+#include <numeric>
 #include <set>
 #include <string>
 #include <vector>
@@ -319,6 +320,67 @@ TEST(Improve, WorstAngleAcceptance) {
   EXPECT_TRUE(e.improves());
   e.ok = false;
   EXPECT_FALSE(e.improves());
+}
+
+// The smoothing's search (core/improve.h, smooth): a free vertex at the tip
+// of a needle (3.4 degrees) over a short curve edge, where the mean of its
+// neighbours lies farther from the edge and would sharpen the needle: the
+// mean is refused, a step towards the edge is taken and lifts the star's
+// smallest angle over 5 degrees, in the plane, the curve vertices and the
+// boundary where they were, the area unchanged.
+TEST(Improve, NeedleTipMovesTowardsItsShortEdge) {
+  Tow t;
+  t.name = "patch";
+  t.vertices = {Vec3(0, 0, 0),      Vec3(0.06, 0, 0),   Vec3(0.03, 1, 0),  Vec3(-1, 1, 0),
+                Vec3(1.06, 1, 0),   Vec3(-0.6, 2.6, 0), Vec3(0.66, 2.6, 0)};
+  // p = 0, q = 1 (the curve edge), a = 2 (the tip), then a's other neighbours.
+  t.triangles = {{0, 1, 2}, {0, 2, 3}, {1, 4, 2}, {2, 5, 3}, {2, 6, 5}, {2, 4, 6}};
+  auto star_min_deg = [](const Tow& m, int32_t v) {
+    double w = 180;
+    for (const Tri& f : m.triangles) {
+      if (f[0] == v || f[1] == v || f[2] == v) {
+        w = std::min(w, triangle_quality(m.vertices[f[0]], m.vertices[f[1]], m.vertices[f[2]]).min_angle);
+      }
+    }
+    return w;
+  };
+  ASSERT_LT(star_min_deg(t, 2), 3.5);
+  {  // the plain smoothing target: the mean of the neighbours sharpens the needle
+    Tow at_mean = t;
+    Vec3 mean = Vec3::Zero();
+    for (int v : {0, 1, 3, 4, 5, 6}) mean += t.vertices[v];
+    at_mean.vertices[2] = mean / 6;
+    ASSERT_LT(star_min_deg(at_mean, 2), star_min_deg(t, 2));
+  }
+  std::vector<int32_t> parent(t.triangles.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  ImproveInput in;
+  in.mesh = &t;
+  in.input = &t;
+  in.parent_triangle = &parent;
+  in.locked = {1, 1, 0, 0, 0, 0, 0};
+  in.locked_edges = {{0, 1}};
+  ImproveOptions opt;
+  opt.snap = opt.flip = opt.coarsen = opt.refine = false;
+  opt.smooth = true;
+  MeshImprover m(in, opt);
+  m.improve(opt);
+  const ImproveResult r = m.finish();
+  ASSERT_EQ(r.mesh.vertices.size(), t.vertices.size());
+  ASSERT_EQ(r.mesh.triangles.size(), t.triangles.size());
+  EXPECT_GE(star_min_deg(r.mesh, 2), 5.0);
+  EXPECT_LT(r.mesh.vertices[2].y(), t.vertices[2].y());  // towards the edge
+  EXPECT_EQ(r.mesh.vertices[2].z(), 0.0);                 // on the input surface
+  for (int v : {0, 1, 3, 4, 5, 6}) EXPECT_TRUE(r.mesh.vertices[v] == t.vertices[v]) << v;
+  double area_in = 0, area_out = 0;
+  for (const Tri& f : t.triangles) {
+    area_in += 0.5 * (t.vertices[f[1]] - t.vertices[f[0]]).cross(t.vertices[f[2]] - t.vertices[f[0]]).norm();
+    area_out += 0.5 * (r.mesh.vertices[f[1]] - r.mesh.vertices[f[0]])
+                          .cross(r.mesh.vertices[f[2]] - r.mesh.vertices[f[0]])
+                          .norm();
+  }
+  EXPECT_NEAR(area_out, area_in, 1e-12);
+  EXPECT_EQ(r.stats.smoothed_vertices, 1);
 }
 
 TEST(Improve, CurveNearAVertexIsSnapped) {
