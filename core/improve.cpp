@@ -89,6 +89,7 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
   }
   stats_.volume_before = signed_volume(m);
   vol_budget_ = opt.max_volume_change * std::abs(stats_.volume_before);
+  move_budget_ = opt.max_smooth_volume_change * std::abs(stats_.volume_before);
 }
 
 int MeshImprover::Work::tris_of_edge(int32_t u, int32_t w, int32_t out[3]) {
@@ -475,7 +476,9 @@ bool MeshImprover::Work::try_move(int32_t v) {
     if (!((to - v_[v]).norm() > min_step)) return;
     double dv = 0;
     const double w = evaluate(to, dv);
-    if (w > best_worst && within_budget(dv / 6.0)) best_worst = w, best_at = to, best_dv = dv, found = true;
+    if (w > best_worst && move_used_ + std::abs(dv / 6.0) <= move_budget_) {
+      best_worst = w, best_at = to, best_dv = dv, found = true;
+    }
   };
   consider(mean);
   if (!(best_worst >= kPoorAngleRad)) {
@@ -484,7 +487,7 @@ bool MeshImprover::Work::try_move(int32_t v) {
     }
   }
   if (!found) return false;
-  vol_used_ += std::abs(best_dv / 6.0);
+  move_used_ += std::abs(best_dv / 6.0);
   v_[v] = best_at;
   for (int32_t t : inc(v)) {
     if (alive_[t]) changed_[t] = 1;

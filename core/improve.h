@@ -20,7 +20,8 @@
 // every new triangle's normal within max_normal_turn_deg of its input
 // triangle's (a new sliver, min angle < 5 degrees, need only keep the
 // orientation), keeps the tow's total |volume change| within
-// max_volume_change, and improves the quality: see CollapseEval::improves for
+// max_volume_change (the moves within max_smooth_volume_change, on top),
+// and improves the quality: see CollapseEval::improves for
 // collapses; flips and moves must raise the smallest angle they touch):
 //   curve   (MeshImprover::curve_collapse, driven by parallel/coarsen.h for
 //           both tows of a pair) merge a curve vertex into its neighbour along
@@ -98,7 +99,17 @@ struct ImproveOptions {
   double max_normal_turn_deg = 30;   // no operation turns a triangle's normal more than this
   double flip_deviation = 0.02;      // flip surface deviation bound, relative to the diagonal
   int smooth_iterations = 2;         // Gauss-Seidel passes
-  double max_volume_change = 1e-4;   // sum of |volume change| of all operations, relative to the tow's
+  double max_volume_change = 1e-4;   // sum of |volume change| of the snaps, curve merges, flips and
+                                     // refinements, relative to the tow's volume
+  // The smoothing's own budget, on top of that: sum of |volume change| of its
+  // moves, relative to the tow's volume. A tow's total stays within the sum
+  // of the two (3e-4 by default). Separate, so that the snaps, which come
+  // first, cannot spend the moves' share: with one budget of 1e-4 the
+  // smoothing had no room left on most tows (measured on the default RVE:
+  // new triangles under 5 degrees 259 with one budget of 1e-4, 117 with one
+  // of 2e-4 and over, but the generated 4x4 plain weave then went from 44 to
+  // 771, its snaps making new crossings; 122 and 46 with the budgets apart).
+  double max_smooth_volume_change = 2e-4;
   // Curve coarsening (parallel/improve.h: it edits both tows of a pair):
   bool coarsen = true;               // merge a curve point into a chain neighbour closer than
                                      // snap_tolerance * L (L: mean free edge length at it)

@@ -177,7 +177,8 @@ class MeshImprover::Work {
   std::vector<int32_t> merged_into_, slot_;
   improve_detail::IncidenceLists inc_;
   std::unordered_set<uint64_t> locked_edges_;
-  double vol_budget_ = 0, vol_used_ = 0;  // |volume change| allowed and spent
+  double vol_budget_ = 0, vol_used_ = 0;    // |volume change| allowed and spent (all but moves)
+  double move_budget_ = 0, move_used_ = 0;  // the same for the smoothing's moves
   std::vector<std::array<int32_t, 3>> snaps_;  // (v, c, pass) made (ImproveResult::snaps)
   int32_t snap_passes_ = 0;                    // snap passes run so far
   ImproveStats stats_;

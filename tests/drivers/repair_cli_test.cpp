@@ -438,11 +438,16 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   EXPECT_LT(below5("all"), below5("none"));
   EXPECT_LT(p99("all"), p99("none"));
   EXPECT_GE(rep["all"]["min_angle_deg"].get<double>(), rep["none"]["min_angle_deg"].get<double>());
-  EXPECT_LE(rep["all"]["improvement"]["max_relative_volume_change"].get<double>(), 1e-4 * (1 + 1e-9));
+  {  // the two budgets of the stage together (core/improve.h)
+    const ImproveOptions io;
+    EXPECT_LE(rep["all"]["improvement"]["max_relative_volume_change"].get<double>(),
+              (io.max_volume_change + io.max_smooth_volume_change) * (1 + 1e-9));
+  }
   EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), rep["none"]["new_min_angle_below_5"].get<int64_t>());
-  // Measured 90 (393 before the coarsening's second round after the snap
-  // and its acceptance by poor-triangle count, README "Element quality").
-  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 100);
+  // Measured 31 (393 before the coarsening's second round after the snap
+  // and its acceptance by poor-triangle count, 90 before the smoothing's
+  // search and budget, README "Element quality").
+  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 40);
   // No needle: the largest aspect stays far below CGAL corefine's 2.3e6 on
   // this set (issue 5: at least 10x better; measured 1.8e3).
   EXPECT_LT(rep["all"]["max_aspect_ratio"].get<double>(), 2.3e5);

@@ -169,6 +169,13 @@ double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
   return ::testing::AssertionSuccess();
 }
 
+// The bound on a tow's relative volume change: the budgets of the snaps,
+// merges and flips and of the smoothing's moves together.
+double volume_bound() {
+  const ImproveOptions o;
+  return o.max_volume_change + o.max_smooth_volume_change;
+}
+
 // Everything the quality stage promises, on every tow and pair of `o`.
 void expect_valid(const std::vector<Tow>& tows, const Outcome& o, double max_rel_volume) {
   for (size_t t = 0; t < tows.size(); ++t) {
@@ -393,8 +400,8 @@ TEST(Improve, CurveNearAVertexIsSnapped) {
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
   EXPECT_GT(min_angle_of(good.rep), 1.0) << "plain " << min_angle_of(plain.rep);
   EXPECT_GE(good.rep.improvement.curve_points_merged, 1);
-  EXPECT_LE(good.rep.improvement.max_relative_volume_change, ImproveOptions().max_volume_change);
-  expect_valid(tows, good, 1e-4);
+  EXPECT_LE(good.rep.improvement.max_relative_volume_change, volume_bound());
+  expect_valid(tows, good, volume_bound());
   expect_nothing_new(good, 0, 1);
 }
 
@@ -406,8 +413,8 @@ TEST(Improve, CurveAlongAnEdgeIsSnapped) {
   EXPECT_LT(min_angle_of(plain.rep), 1e-3);
   EXPECT_GE(good.rep.improvement.collapses, 2);
   EXPECT_GT(min_angle_of(good.rep), 1.0) << "plain " << min_angle_of(plain.rep);
-  EXPECT_LE(good.rep.improvement.max_relative_volume_change, ImproveOptions().max_volume_change);
-  expect_valid(tows, good, 1e-4);
+  EXPECT_LE(good.rep.improvement.max_relative_volume_change, volume_bound());
+  expect_valid(tows, good, volume_bound());
   expect_nothing_new(good, 0, 1);
 }
 
@@ -424,7 +431,7 @@ TEST(Improve, EveryRemedyKeepsTheInvariants) {
     opt.quality.improve.flip = mode == 1;
     opt.quality.improve.smooth = mode == 2;
     o.rep = repair(tows, o.det, opt);
-    expect_valid(tows, o, 1e-4);
+    expect_valid(tows, o, volume_bound());
     expect_nothing_new(o, 0, 1);
   }
 }
@@ -531,7 +538,7 @@ TEST(Improve, DenseCurveDefaultQualityStage) {
             << " with\n";
   EXPECT_LT(with, without / 10);
   EXPECT_GE(min_angle_of(good.rep), min_angle_of(unrefined.rep));
-  expect_valid(tows, good, 1e-4);
+  expect_valid(tows, good, volume_bound());
   expect_nothing_new(good, 0, 1);
   EXPECT_TRUE(test_compare::equal(good.rep, run(tows, true, 1).rep));
 }
@@ -561,17 +568,18 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
   EXPECT_GE(min_angle_of(good.rep), min_angle_of(plain.rep));
   EXPECT_LT(below5(good.rep), below5(plain.rep));
   EXPECT_EQ(new_below5(rve.tows, good.rep), 0);  // measured: 288 embedded, 0 with or without refinement
-  expect_valid(rve.tows, good, 1e-4);
+  expect_valid(rve.tows, good, volume_bound());
   for (size_t k = 0; k < good.rep.constraints.size(); ++k) {
     expect_nothing_new(good, good.rep.constraints[k].tow_a, good.rep.constraints[k].tow_b);
   }
 }
 
 // The default generated RVE scaled to 100 k triangles: the new triangles
-// under 5 degrees after the default stage. Measured 511 (583 without
-// refinement; the 1.16 M default RVE: 2480 and 3196); the bound is the
-// measurement plus 4 %, so a change that loses refinement fails.
-constexpr int64_t kRveNewBelow5Bound = 530;
+// under 5 degrees after the default stage. Measured 317 (360 without
+// refinement; 511 and 583 before the smoothing's search and budget, 2026-12-23);
+// the bound is the measurement plus 4 %, so a change that loses refinement
+// or the smoothing's gains fails.
+constexpr int64_t kRveNewBelow5Bound = 330;
 
 TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 100000));
@@ -680,7 +688,7 @@ TEST_P(ImproveTexGen, ImprovesAndStaysValid) {
     EXPECT_TRUE(vg.closed && vg.manifold && vg.consistently_oriented && vg.outward) << "tow " << t;
     EXPECT_LE(vg.zero_area_triangles, vp.zero_area_triangles) << "tow " << t;
     const double v_in = validate_tow(tows[t]).volume;
-    EXPECT_LE(std::abs(vg.volume - v_in), ImproveOptions().max_volume_change * 1.0001 * std::abs(v_in)) << "tow " << t;
+    EXPECT_LE(std::abs(vg.volume - v_in), volume_bound() * 1.0001 * std::abs(v_in)) << "tow " << t;
   }
   for (size_t k = 0; k < good.rep.constraints.size(); ++k) {
     const PairConstraints& c = good.rep.constraints[k];
