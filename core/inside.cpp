@@ -392,7 +392,7 @@ namespace {
 // tree.order, -1: none) are the nearest triangle found so far and its
 // squared distance, updated in place; stop2 as there.
 void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, double stop2, double& best,
-                    int32_t& slot, Node start) {
+                    int32_t& slot) {
   auto tri_d2 = [&](int32_t k) {
     const Tri& t = tow.triangles[k];
     return sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
@@ -417,7 +417,7 @@ void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, dou
   };
   std::array<Entry, 64> stack;
   int top = 0;
-  stack[top++] = {start, box_sq_dist(box_of(tree, start), p), box_far_sq_dist(box_of(tree, start), p)};
+  stack[top++] = {Node{tree.levels() - 1, 0}, box_sq_dist(tree.root(), p), box_far_sq_dist(tree.root(), p)};
   while (top > 0 && !(best < stop2)) {
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
@@ -495,7 +495,7 @@ double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& 
   } else {
     slot = -1;
   }
-  nearest_search(tow, tree, p, stop2, best, slot, Node{tree.levels() - 1, 0});
+  nearest_search(tow, tree, p, stop2, best, slot);
   return std::sqrt(best);
 }
 
@@ -516,7 +516,7 @@ double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3&
   }
   int32_t nearest = hint && *hint >= 0 && *hint < tree.num_triangles ? *hint : -1;
   const double before = best;
-  nearest_search(tow, tree, p, stop2, best, slot, Node{tree.levels() - 1, 0});
+  nearest_search(tow, tree, p, stop2, best, slot);
   if (slot >= 0 && (best < before || nearest < 0 || tree.order[slot] < nearest)) nearest = tree.order[slot];
   if (hint) *hint = nearest;
   return std::sqrt(best);
