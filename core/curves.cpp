@@ -391,9 +391,16 @@ std::vector<Junction> find_junctions(const std::vector<PairCurves>& pairs) {
   // order, so two stable counting sorts, by triangle and then by tow, give
   // that order in linear time (a comparison sort of the ~2 entries per
   // segment was half the curve stage's time on 5 M triangles, serially).
+  // (A range far above the entry count, a few segments on a huge tow, takes
+  // the comparison sort instead: the counts would cost more than the sort.)
   auto counting_sort = [&entries](auto key) {
     int32_t range = 0;
     for (const Entry& e : entries) range = std::max(range, key(e) + 1);
+    if (static_cast<size_t>(range) > 4 * entries.size() + 4096) {
+      std::stable_sort(entries.begin(), entries.end(),
+                       [&key](const Entry& x, const Entry& y) { return key(x) < key(y); });
+      return;
+    }
     std::vector<int64_t> start(static_cast<size_t>(range) + 1, 0);
     for (const Entry& e : entries) ++start[key(e) + 1];
     for (int32_t v = 0; v < range; ++v) start[v + 1] += start[v];

@@ -41,16 +41,19 @@
 //           surfaces deviate by at most flip_deviation * the longer diagonal
 //           (distance between the two diagonals).
 //   smooth  smooth_iterations Gauss-Seidel passes over the free ring vertices
-//           of a poor star (a triangle under 5 degrees) in index order: move v
-//           to the mean of its neighbours projected to the closest point of
-//           the input triangles its star came from, so v stays on the input
-//           surface. Where the mean leaves the star poor, steps of 0.1, 0.2,
-//           0.35 and 0.5 of the way to each neighbour are tried as well
-//           (projected likewise; a needle's tip moves towards the short edge
-//           it faces) and the position that lifts the star's smallest angle
-//           most is taken (ties: the first). Measured on the default RVE:
-//           new triangles under 5 degrees 373 -> 259 (--resolve split),
-//           655 -> 580 (--resolve none).
+//           whose star has a triangle under 25 degrees (improve_work.h
+//           is_poor), in index order: move v to the mean of its neighbours
+//           projected to the closest point of the input triangles its star
+//           came from, so v stays on the input surface. Where the mean leaves
+//           a triangle of the star under 5 degrees, steps of 0.1, 0.2, 0.35
+//           and 0.5 of the way to each neighbour are tried as well (projected
+//           likewise; a needle's tip moves towards the short edge it faces)
+//           and the position that lifts the star's smallest angle most is
+//           taken (ties: the first). The moves have their own volume budget
+//           (max_smooth_volume_change). Measured on the default RVE, new
+//           triangles under 5 degrees: 373 -> 259 with the search alone, 122
+//           with its budget too (--resolve split); 655 -> 580 -> 305
+//           (--resolve none).
 //   refine  (core/refine.cpp; after snap, before flip and smooth, while the
 //           input triangles' regions are flat) a triangle under
 //           refine_angle_deg whose input triangle is not gets Steiner

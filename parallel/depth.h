@@ -59,11 +59,11 @@ struct DepthSummary {
 // The depth of every pairs[k] with compute[k] set (compute empty: every pair
 // whose status is kIntersecting), written to pairs[k].max_depth; the details
 // are returned. Tows are indexed by pairs[k].tow_a / tow_b.
-// `trees` (null, or per tow an empty tree or that tow's tree,
+// `given` (null, or per tow an empty tree or that tow's tree,
 // BroadPhaseResult::depth_trees): used, and consumed, instead of building
 // them; a tow with none (or one of another size) gets its tree built.
 DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves>& pairs,
                             const std::vector<char>& compute = {},
-                            std::vector<TriangleTree>* trees = nullptr);
+                            std::vector<TriangleTree>* given = nullptr);
 
 }  // namespace rve::parallel

@@ -446,8 +446,9 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), rep["none"]["new_min_angle_below_5"].get<int64_t>());
   // Measured 31 (393 before the coarsening's second round after the snap
   // and its acceptance by poor-triangle count, 90 before the smoothing's
-  // search and budget, README "Element quality").
-  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 40);
+  // search and budget, README "Element quality"); the bound is the
+  // measurement plus 4 %, rounded up.
+  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 33);
   // No needle: the largest aspect stays far below CGAL corefine's 2.3e6 on
   // this set (issue 5: at least 10x better; measured 1.8e3).
   EXPECT_LT(rep["all"]["max_aspect_ratio"].get<double>(), 2.3e5);

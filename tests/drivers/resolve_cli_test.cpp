@@ -502,6 +502,25 @@ TEST(ResolveCli, SplitTwoSpheres) {
     EXPECT_GT(moved, p["split"]["free_vertices"].get<int64_t>() - 1) << t;
   }
   EXPECT_LE(smoothed, imp["smoothed_vertices"].get<int64_t>());
+  // Without the smoothing (--quality snap: no move), strictly: a vertex that
+  // keeps its input vertex is exactly where that vertex was, so every vertex
+  // the split moved, however little, is marked -1.
+  ASSERT_EQ(run_cli(base + " --quality snap -o " + dir.file("s3.h5") + " -t 2"), 0);
+  const io::RepairedRve r3 = io::read_repaired_hdf5(dir.file("s3.h5"));
+  ASSERT_EQ(r3.source_vertex.size(), 2u);
+  for (size_t t = 0; t < 2; ++t) {
+    ASSERT_EQ(r3.source_vertex[t].size(), r3.rve.tows[t].vertices.size()) << t;
+    int64_t marked = 0;
+    for (size_t v = 0; v < r3.source_vertex[t].size(); ++v) {
+      const int32_t sv = r3.source_vertex[t][v];
+      if (sv < 0) {
+        ++marked;
+        continue;
+      }
+      ASSERT_TRUE(in[t].vertices[sv] == r3.rve.tows[t].vertices[v]) << "tow " << t << " vertex " << v;
+    }
+    EXPECT_GT(marked, 0) << t;
+  }
   EXPECT_FALSE(r.source_tow[1].empty());  // the loser borrowed a's (moved) surface
   EXPECT_EQ(run_cli("detect " + dir.file("s1.h5") + " --json " + dir.file("d.json")), 0);
   EXPECT_EQ(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);
