@@ -29,6 +29,7 @@ constexpr KeySpec kKeys[] = {
     {"split_groups", true, true, true},   {"no_self_check", true, true, false},
     {"self_intersections", false, false, true},
     {"quality", true, false, false},      {"tolerance", true, false, false},
+    {"max_volume_change", true, false, false},
     {"resolve", true, false, false},      {"priority_order", true, false, false},
 };
 
@@ -129,6 +130,13 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
     }
     // The shortest decimal form that reads back as the same double.
     o.insert(o.end(), {"--tolerance", nlohmann::json(j["tolerance"].get<double>()).dump()});
+  }
+  if (j.contains("max_volume_change")) {
+    const json& m = j["max_volume_change"];
+    if (!m.is_number() || m.get<double>() < 0 || m.get<double>() > 0.01) {
+      fail(file, index, "\"max_volume_change\" must be a number in [0, 0.01]");
+    }
+    o.insert(o.end(), {"--max-volume-change", nlohmann::json(m.get<double>()).dump()});
   }
   if (j.contains("resolve")) {
     const std::string r = get_string(j, "resolve", file, index);

@@ -15,6 +15,7 @@
 //   gzip           repair only (--gzip)
 //   quality        repair only (--quality none|snap|improve|all)
 //   tolerance      repair only (--tolerance, a number in [0, 0.5])
+//   max_volume_change  repair only (--max-volume-change, a number in [0, 0.01])
 //   resolve        repair only (--resolve none|priority|split)
 //   priority_order repair only (--priority-order, comma-separated tow-name substrings)
 //   split_shells, split_groups  all commands (booleans)

@@ -54,6 +54,11 @@ struct RepairArgs {
   std::string quality = "all";
   double tolerance = 0.4;  // ImproveOptions::snap_tolerance
   double max_aspect = 100;
+  // --max-volume-change: the bound on a tow's relative volume change, a third
+  // for the snaps, merges, flips and refinements, two thirds for the
+  // smoothing's moves (ImproveOptions); negative: not given (the defaults,
+  // 1e-4 + 2e-4).
+  double max_volume_change = -1;
   std::string resolve = "split";
   std::string priority_order;  // comma-separated name substrings
   bool pair_volumes = false;
@@ -79,6 +84,10 @@ parallel::RepairOptions repair_options(const RepairArgs& a) {
   im.snap = a.quality == "snap" || a.quality == "all";
   im.flip = im.smooth = im.refine = a.quality == "improve" || a.quality == "all";
   im.snap_tolerance = a.tolerance;
+  if (a.max_volume_change >= 0) {
+    im.max_volume_change = a.max_volume_change / 3;
+    im.max_smooth_volume_change = a.max_volume_change - im.max_volume_change;
+  }
   // The resolution splits crossing surfaces; a snap that made both tows share
   // a triangle leaves a sheet where they coincide (measured: 4 tows of a
   // generated plain weave failed with non-manifold results).
@@ -171,7 +180,9 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // ones with --resolve): they are computed while the output is written (below).
   const bool resolving = a.resolve == "priority" || a.resolve == "split";
   t0 = std::chrono::steady_clock::now();
-  nlohmann::json untimed = repair_json_untimed(rve, det, rep, {a.quality, a.max_aspect});
+  const ImproveOptions& im = repair_options(a).quality.improve;
+  nlohmann::json untimed = repair_json_untimed(
+      rve, det, rep, {a.quality, a.max_aspect, im.max_volume_change + im.max_smooth_volume_change});
   std::string table = repair_table(rve, det, rep);
   io_s.report = since(t0);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
@@ -399,6 +410,11 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
                   "Snap a free vertex into a curve vertex closer than this times its mean edge length")
       ->check(CLI::Range(0.0, 0.5))
       ->capture_default_str();
+  sub->add_option("--max-volume-change", args->max_volume_change,
+                  "Bound on each tow's relative volume change by the quality stage (default 3e-4: 1e-4 for "
+                  "snaps, curve merges, flips and refinements, 2e-4 for smoothing; a value given is split "
+                  "the same way)")
+      ->check(CLI::Range(0.0, 0.01));
   sub->add_option("--max-aspect", args->max_aspect, "Report the output triangles above this aspect ratio")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

@@ -124,7 +124,10 @@ nlohmann::json repair_json_untimed(const Rve& input, const parallel::DetectResul
   j["unshared_chain_vertices"] = unshared;
   j["failed_tows"] = rep.failed_tows();
   j["quality_mode"] = qopt.mode;
-  if (qopt.mode != "none") j["improvement"] = improvement_json(rep.improvement);
+  if (qopt.mode != "none") {
+    j["improvement"] = improvement_json(rep.improvement);
+    j["improvement"]["volume_budget"] = qopt.volume_budget;
+  }
   j["tows_repair"] = tows;
   j["skipped_repair_pairs"] = skipped;
   return j;

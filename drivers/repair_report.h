@@ -27,6 +27,7 @@ struct RepairStageSeconds {
 struct QualityReportOptions {
   std::string mode = "none";  // the --quality mode
   double max_aspect = 100;    // triangles_above_max_aspect counts those above it
+  double volume_budget = 0;   // the bound on a tow's relative volume change (improvement.volume_budget)
 };
 
 // The report written by --json: the detection keys (drivers/detect_report.h

@@ -7,6 +7,8 @@
 #include "cli_run.h"
 #include "test_common.h"
 
+#include "core/improve.h"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -205,6 +207,33 @@ TEST(CliBatch, ResolveJobsMatchTheDirectCommand) {
   EXPECT_NE(test::read_bytes(dir.file("out/split.h5")), test::read_bytes(dir.file("out/priority.h5")));
 }
 
+// --max-volume-change (and the job key): the bound is reported, kept, and the
+// job gives the direct command's bytes; a tighter bound changes the output.
+TEST(CliBatch, VolumeBoundJobsMatchTheDirectCommandAndHoldTheBound) {
+  test::TempDir dir("batch_volume");
+  generate(dir, dir.file("a.h5"), "0.1");
+  fs::create_directories(dir.file("out"));
+  write_text(dir.file("jobs.json"), json({{{"inputs", {dir.file("a.h5")}}, {"output", "out/tight.h5"},
+                                           {"json", "out/tight.json"}, {"max_volume_change", 1e-5}}})
+                                        .dump(1));
+  const test::CliResult r = run(dir, {"batch", dir.file("jobs.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const std::string direct = dir.file("direct.h5"), loose = dir.file("loose.h5");
+  ASSERT_EQ(run(dir, {"repair", dir.file("a.h5"), "-o", direct, "--max-volume-change", "1e-5", "-q"}).rc, 0);
+  EXPECT_EQ(test::read_bytes(dir.file("out/tight.h5")), test::read_bytes(direct));
+  const json tight = test::read_json_file(dir.file("out/tight.json"));
+  EXPECT_EQ(tight["improvement"]["volume_budget"].get<double>(), 1e-5);
+  EXPECT_LE(tight["improvement"]["max_relative_volume_change"].get<double>(), 1e-5 * (1 + 1e-9));
+  const test::CliResult d = run(dir, {"repair", dir.file("a.h5"), "-o", loose, "--json", dir.file("loose.json"), "-q"});
+  ASSERT_EQ(d.rc, 0) << d.err;
+  const json def = test::read_json_file(dir.file("loose.json"));
+  const ImproveOptions io;
+  EXPECT_EQ(def["improvement"]["volume_budget"].get<double>(), io.max_volume_change + io.max_smooth_volume_change);
+  EXPECT_GT(def["improvement"]["max_relative_volume_change"].get<double>(), 1e-5);  // the bound binds
+  EXPECT_NE(test::read_bytes(loose), test::read_bytes(direct));
+  EXPECT_NE(run(dir, {"repair", dir.file("a.h5"), "-o", loose, "--max-volume-change", "0.5", "-q"}).rc, 0);
+}
+
 TEST(CliBatch, InvalidJobFilesAreInputErrors) {
   test::TempDir dir("batch_invalid");
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -217,6 +246,10 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"inputs": ["x.h5"], "output": "o.h5"}, {"inputs": ["y.h5"], "output": "o.h5"}])", "earlier job"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "quality": "best"}])", "\"quality\" must be none, snap, improve or all"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "tolerance": 0.9}])", "\"tolerance\" must be a number in [0, 0.5]"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "max_volume_change": -1}])",
+       "\"max_volume_change\" must be a number in [0, 0.01]"},
+      {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "max_volume_change": 0.001}])",
+       "not an option of detect"},
       {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "quality": "none"}])", "not an option of detect"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "resolve": "halves"}])", "\"resolve\" must be none, priority or split"},
   };
