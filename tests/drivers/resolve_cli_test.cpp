@@ -477,29 +477,35 @@ TEST(ResolveCli, SplitTwoSpheres) {
   // Every vertex the split moved is marked -1; one that keeps its input
   // vertex is where that vertex was, or where the quality stage's smoothing
   // put it (at most its largest displacement away, and no more of them than
-  // it smoothed).
+  // it smoothed). Per tow of `out`: the vertices marked -1, and those with a
+  // source that are not where it was (each within `reach` of it).
+  struct Sources {
+    int64_t marked = 0, displaced = 0;
+  };
+  auto sources_of = [&](const io::RepairedRve& out, size_t t, double reach) {
+    Sources n;
+    EXPECT_EQ(out.source_vertex[t].size(), out.rve.tows[t].vertices.size()) << t;
+    for (size_t v = 0; v < out.source_vertex[t].size() && v < out.rve.tows[t].vertices.size(); ++v) {
+      const int32_t sv = out.source_vertex[t][v];
+      if (sv < 0) {
+        ++n.marked;
+      } else if (!(in[t].vertices[sv] == out.rve.tows[t].vertices[v])) {
+        ++n.displaced;
+        EXPECT_LE((in[t].vertices[sv] - out.rve.tows[t].vertices[v]).norm(), reach) << "tow " << t << " vertex " << v;
+      }
+    }
+    return n;
+  };
   const nlohmann::json report = test::read_json_file(dir.file("s.json"));
   const nlohmann::json& imp = report["improvement"];
-  const double smooth_reach = imp["max_vertex_displacement"].get<double>();
   int64_t smoothed = 0;
   ASSERT_EQ(r.source_vertex.size(), 2u);
   for (size_t t = 0; t < 2; ++t) {
     const TowValidation v = validate_tow(r.rve.tows[t]);
     EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward) << "tow " << t;
-    ASSERT_EQ(r.source_vertex[t].size(), r.rve.tows[t].vertices.size()) << t;
-    int64_t moved = 0;
-    for (size_t v = 0; v < r.source_vertex[t].size(); ++v) {
-      const int32_t sv = r.source_vertex[t][v];
-      if (sv < 0) {
-        ++moved;
-        continue;
-      }
-      if (in[t].vertices[sv] == r.rve.tows[t].vertices[v]) continue;
-      ++smoothed;
-      ASSERT_LE((in[t].vertices[sv] - r.rve.tows[t].vertices[v]).norm(), smooth_reach)
-          << "tow " << t << " vertex " << v;
-    }
-    EXPECT_GT(moved, p["split"]["free_vertices"].get<int64_t>() - 1) << t;
+    const Sources n = sources_of(r, t, imp["max_vertex_displacement"].get<double>());
+    smoothed += n.displaced;
+    EXPECT_GT(n.marked, p["split"]["free_vertices"].get<int64_t>() - 1) << t;
   }
   EXPECT_LE(smoothed, imp["smoothed_vertices"].get<int64_t>());
   // Without the smoothing (--quality snap: no move), strictly: a vertex that
@@ -509,17 +515,9 @@ TEST(ResolveCli, SplitTwoSpheres) {
   const io::RepairedRve r3 = io::read_repaired_hdf5(dir.file("s3.h5"));
   ASSERT_EQ(r3.source_vertex.size(), 2u);
   for (size_t t = 0; t < 2; ++t) {
-    ASSERT_EQ(r3.source_vertex[t].size(), r3.rve.tows[t].vertices.size()) << t;
-    int64_t marked = 0;
-    for (size_t v = 0; v < r3.source_vertex[t].size(); ++v) {
-      const int32_t sv = r3.source_vertex[t][v];
-      if (sv < 0) {
-        ++marked;
-        continue;
-      }
-      ASSERT_TRUE(in[t].vertices[sv] == r3.rve.tows[t].vertices[v]) << "tow " << t << " vertex " << v;
-    }
-    EXPECT_GT(marked, 0) << t;
+    const Sources n = sources_of(r3, t, 0.0);
+    EXPECT_EQ(n.displaced, 0) << t;
+    EXPECT_GT(n.marked, 0) << t;
   }
   EXPECT_FALSE(r.source_tow[1].empty());  // the loser borrowed a's (moved) surface
   EXPECT_EQ(run_cli("detect " + dir.file("s1.h5") + " --json " + dir.file("d.json")), 0);
