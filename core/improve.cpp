@@ -435,24 +435,31 @@ bool MeshImprover::Work::try_move(int32_t v) {
     return best;
   };
   const double min_step = 1e-12 * mean_other_edge(v, -1, nb_);
+  // The star once: each triangle's smallest angle, normal (or its input
+  // triangle's where it has none) and input normal, shared by the candidates.
+  std::vector<StarTri>& star = star_;
+  star.clear();
   double old_worst = kPi;
   for (int32_t t : inc(v)) {
-    if (alive_[t]) old_worst = std::min(old_worst, min_angle(v_[f_[t][0]], v_[f_[t][1]], v_[f_[t][2]]));
+    if (!alive_[t]) continue;
+    const Tri& tri = f_[t];
+    old_worst = std::min(old_worst, min_angle(v_[tri[0]], v_[tri[1]], v_[tri[2]]));
+    const Vec3 n = normal(v_[tri[0]], v_[tri[1]], v_[tri[2]]), np = parent_normal(t);
+    star.push_back({t, n.norm() > 0 ? n : np, np});
   }
   // The star's smallest angle with v at `to` (-1: refused: a normal turns
   // too far), and the volume change (times 6).
   auto evaluate = [&](const Vec3& to, double& dv) {
     double worst = kPi;
     dv = 0;
-    for (int32_t t : inc(v)) {
-      if (!alive_[t]) continue;
-      const Tri& tri = f_[t];
+    for (const StarTri& st : star) {
+      const Tri& tri = f_[st.t];
       Vec3 p[3] = {v_[tri[0]], v_[tri[1]], v_[tri[2]]};
-      const Vec3 n_old = normal(p[0], p[1], p[2]);
-      const Vec3 n_parent = parent_normal(t);
+      const Vec3& n_old = st.n_old;
+      const Vec3& n_parent = st.n_parent;
       p[corner_of(tri, v)] = to;
       const Vec3 n_new = normal(p[0], p[1], p[2]);
-      if (!within_turn(n_old.norm() > 0 ? n_old : n_parent, n_new, cos_turn_)) return -1.0;
+      if (!within_turn(n_old, n_new, cos_turn_)) return -1.0;
       if (n_parent.norm() > 0 && !within_turn(n_parent, n_new, cos_turn_)) return -1.0;
       worst = std::min(worst, min_angle(p[0], p[1], p[2]));
       dv += vol6(v_[v], p[0], p[1], p[2]) - vol6(v_[v], v_[tri[0]], v_[tri[1]], v_[tri[2]]);

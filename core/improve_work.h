@@ -179,6 +179,13 @@ class MeshImprover::Work {
   std::unordered_set<uint64_t> locked_edges_;
   double vol_budget_ = 0, vol_used_ = 0;    // |volume change| allowed and spent (all but moves)
   double move_budget_ = 0, move_used_ = 0;  // the same for the smoothing's moves
+  // try_move's star: a triangle, its normal (its input triangle's where it
+  // has none) and its input triangle's normal.
+  struct StarTri {
+    int32_t t;
+    Vec3 n_old, n_parent;
+  };
+  std::vector<StarTri> star_;
   std::vector<std::array<int32_t, 3>> snaps_;  // (v, c, pass) made (ImproveResult::snaps)
   int32_t snap_passes_ = 0;                    // snap passes run so far
   ImproveStats stats_;

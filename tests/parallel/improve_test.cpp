@@ -329,6 +329,12 @@ TEST(Improve, WorstAngleAcceptance) {
   EXPECT_FALSE(e.improves());
 }
 
+double area_of(const Tow& m) {
+  double a = 0;
+  for (const Tri& t : m.triangles) a += 0.5 * (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
+  return a;
+}
+
 // The smoothing's search (core/improve.h, smooth): a free vertex at the tip
 // of a needle (3.4 degrees) over a short curve edge, where the mean of its
 // neighbours lies farther from the edge and would sharpen the needle: the
@@ -379,14 +385,7 @@ TEST(Improve, NeedleTipMovesTowardsItsShortEdge) {
   EXPECT_LT(r.mesh.vertices[2].y(), t.vertices[2].y());  // towards the edge
   EXPECT_EQ(r.mesh.vertices[2].z(), 0.0);                 // on the input surface
   for (int v : {0, 1, 3, 4, 5, 6}) EXPECT_TRUE(r.mesh.vertices[v] == t.vertices[v]) << v;
-  double area_in = 0, area_out = 0;
-  for (const Tri& f : t.triangles) {
-    area_in += 0.5 * (t.vertices[f[1]] - t.vertices[f[0]]).cross(t.vertices[f[2]] - t.vertices[f[0]]).norm();
-    area_out += 0.5 * (r.mesh.vertices[f[1]] - r.mesh.vertices[f[0]])
-                          .cross(r.mesh.vertices[f[2]] - r.mesh.vertices[f[0]])
-                          .norm();
-  }
-  EXPECT_NEAR(area_out, area_in, 1e-12);
+  EXPECT_NEAR(area_of(r.mesh), area_of(t), 1e-12);
   EXPECT_EQ(r.stats.smoothed_vertices, 1);
 }
 
@@ -458,12 +457,6 @@ int64_t new_below5(const std::vector<Tow>& tows, const RepairResult& r) {
     for (int32_t f = 0; f < mo.size(); ++f) n += mo.min_angle(f) < 5 && mi.min_angle(r.tows[t].parent_triangle[f]) >= 5;
   }
   return n;
-}
-
-double area_of(const Tow& m) {
-  double a = 0;
-  for (const Tri& t : m.triangles) a += 0.5 * (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
-  return a;
 }
 
 Outcome run_with(const std::vector<Tow>& tows, const ImproveOptions& im, int threads = 2) {

@@ -549,7 +549,7 @@ TEST(SplitStage, MovesMakeNoNewSliver) {
       ++moved_triangles;
       const double after = smallest(b.vertices[f[0]], b.vertices[f[1]], b.vertices[f[2]]);
       const double before = smallest(a.vertices[f[0]], a.vertices[f[1]], a.vertices[f[2]]);
-      new_slivers += after < 5 && before >= 5;
+      new_slivers += after < kMinAngleThresholds[0] && before >= kMinAngleThresholds[0];
     }
   }
   EXPECT_GT(moved_triangles, 1000);
