@@ -485,6 +485,13 @@ double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& 
   const double stop2 = stop_square(stop_below);
   double best = kInf;
   if (slot >= 0 && slot < tree.num_triangles) {
+    // The hint's own triangle first: below the stop distance it settles the
+    // search alone (a third of the searches on the generated RVEs).
+    if (stop2 > 0) {
+      const Tri& t = tow.triangles[tree.order[slot]];
+      const double d2 = sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
+      if (d2 < stop2) return std::sqrt(d2);
+    }
     const auto [f0, f1] = leaf_range(tree, slot / TriangleTree::kLeaf);
     slot = -1;
     for (int32_t at = f0; at < f1; ++at) {
@@ -685,22 +692,44 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   }
   // The queue reversed: components with no border vertex (whole shells
   // inside, appended last) first, then the bordered ones deepest layer first.
+  //
+  // Bounds: a visited vertex keeps the slot of the triangle its search ended
+  // on and an upper bound of its distance to it (its reach). A neighbour at
+  // distance l is within reach + l of that triangle (triangle inequality).
+  // When that bound, plus a margin far above the rounding of any distance
+  // computed here, is below the running maximum, the neighbour's computed
+  // distance is too, so it cannot raise the maximum and needs no search; it
+  // keeps the slot and the bound for its own neighbours. The hint is the
+  // slot of the visited neighbour with the smallest bound.
   constexpr int32_t kNotDone = -2;
   s.nearest.assign(n, kNotDone);  // per candidate: slot of B's tree of the nearest triangle found, once visited
+  s.reach.assign(n, kInf);
+  double scale = 1;
+  for (int k = 0; k < 3; ++k) {
+    scale = std::max({scale, std::abs(double{tree_a.root().lo[k]}), std::abs(double{tree_a.root().hi[k]}),
+                      std::abs(double{tree_b.root().lo[k]}), std::abs(double{tree_b.root().hi[k]})});
+  }
+  const double margin = 1e-10 * scale;
   int32_t hint = -1;
   for (auto it = s.queue.rbegin(); it != s.queue.rend(); ++it) {
     const int32_t i = *it;
+    const int32_t v = s.vertex[i];
+    const Vec3& x = a.vertices[v];
+    double bound = kInf;
     for (int32_t k = s.adj_begin[i]; k < s.adj_begin[i + 1]; ++k) {
       const int32_t j = s.adj[k];
-      if (s.nearest[j] >= 0) {  // visited (a deeper or equal layer)
-        hint = s.nearest[j];
-        break;
-      }
+      if (s.nearest[j] < 0) continue;  // not visited yet
+      const double ub = s.reach[j] + (x - a.vertices[s.vertex[j]]).norm() + margin;
+      if (ub < bound) bound = ub, hint = s.nearest[j];
     }
-    const int32_t v = s.vertex[i];
-    const double d = distance_from_slot(b, tree_b, a.vertices[v], hint, r.max_depth);
-    s.nearest[i] = hint;
     ++r.inside;
+    if (bound < r.max_depth) {
+      s.nearest[i] = hint, s.reach[i] = bound;
+      ++r.bounded;
+      continue;
+    }
+    const double d = distance_from_slot(b, tree_b, x, hint, r.max_depth);
+    s.nearest[i] = hint, s.reach[i] = d + margin;
     if (d < r.max_depth) continue;  // stopped early: cannot raise the maximum
     ++r.searches;
     if (d > r.max_depth || (d == r.max_depth && v < r.deepest)) r.max_depth = d, r.deepest = v;

@@ -116,6 +116,7 @@ struct InsideScratch {
   std::vector<uint8_t> flags;     // per candidate / per root
   std::vector<int32_t> leaves;    // leaves of A's tree met
   std::vector<int32_t> nearest;   // per candidate: slot in B's tree of the nearest triangle found (depth pass)
+  std::vector<double> reach;      // per candidate: an upper bound of its distance to that triangle
   std::vector<int32_t> level;     // per candidate: edges to its region's border (depth order)
   std::vector<int32_t> adj_begin, adj_fill, adj;  // edges among inside candidates
   std::vector<int32_t> queue;     // breadth-first order
@@ -130,6 +131,7 @@ struct InsideResult {
   int64_t ray_tests = 0;     // classify_point calls
   int64_t undecided = 0;     // regions no ray direction could classify (taken as outside)
   int64_t searches = 0;      // distance searches that ran to the end (not stopped early)
+  int64_t bounded = 0;       // inside vertices no search looked at: a neighbour's bound is below the maximum
 };
 
 // The vertices of A inside B and their largest distance to B's surface.

@@ -212,27 +212,47 @@ TEST(Depth, GenericSpheresMatchCgalOracle) {
 // order (deepest layers first, searches stopped below the running maximum)
 // must not change either, ties included (the smallest index wins).
 TEST(Depth, DeepestVertexAndDepthEqualAFullScan) {
-  const Tow a = make_sphere(Vec3(0, 0, 0), 1.0, 24, 40, "A");
-  const Tow b = make_sphere(Vec3(0.9, 0.37, -0.21), 0.8, 30, 36, "B");
-  const Tow c = make_cube(Vec3(0.3, -0.4, -0.45), 0.9);
-  for (auto [x, y] : {std::pair{&a, &b}, std::pair{&b, &a}, std::pair{&a, &c}, std::pair{&c, &a}}) {
-    const PairDepth d = pair_depth(*x, *y, curves_of(*x, *y));
-    Mesh my = to_mesh(*y);
+  // The deepest vertex of x in y by brute force: every vertex of x that CGAL
+  // puts inside y, measured to the end.
+  auto full_scan = [](const Tow& x, const Tow& y) {
+    Mesh my = to_mesh(y);
     Tree tree(faces(my).first, faces(my).second, my);
     CGAL::Side_of_triangle_mesh<Mesh, K> side(tree);
-    const TriangleTree ty = build_triangle_tree(*y);
-    double best = 0;
-    int32_t deepest = -1;
-    for (size_t v = 0; v < x->vertices.size(); ++v) {
-      const Vec3& p = x->vertices[v];
+    const TriangleTree ty = build_triangle_tree(y);
+    std::pair<double, int32_t> best{0.0, -1};
+    for (size_t v = 0; v < x.vertices.size(); ++v) {
+      const Vec3& p = x.vertices[v];
       if (side(K::Point_3(p.x(), p.y(), p.z())) != CGAL::ON_BOUNDED_SIDE) continue;
-      const double dist = distance_to_surface(*y, ty, p);
-      if (dist > best) best = dist, deepest = static_cast<int32_t>(v);
+      const double dist = distance_to_surface(y, ty, p);
+      if (dist > best.first) best = {dist, static_cast<int32_t>(v)};
     }
-    ASSERT_GT(deepest, -1) << x->name << " in " << y->name;
-    EXPECT_EQ(d.depth_a, best) << x->name << " in " << y->name;
-    EXPECT_EQ(d.deepest_a, deepest) << x->name << " in " << y->name;
+    return best;
+  };
+  const Tow a = make_sphere(Vec3(0, 0, 0), 1.0, 24, 40, "A");
+  const Tow c = make_cube(Vec3(0.3, -0.4, -0.45), 0.9);
+  std::vector<Tow> others = {make_sphere(Vec3(0.9, 0.37, -0.21), 0.8, 30, 36, "B")};
+  // Spheres at other depths and resolutions: shallow and deep overlaps,
+  // coarser and finer than A.
+  for (int k = 0; k < 8; ++k) {
+    const double t = k / 7.0;
+    others.push_back(make_sphere(Vec3(0.6 + 0.9 * t, 0.3 - 0.5 * t, 0.1 * k - 0.35), 0.5 + 0.4 * t, 10 + 4 * k,
+                                 16 + 3 * k, "B" + std::to_string(k)));
   }
+  others.push_back(c);
+  int64_t bounded = 0;
+  for (const Tow& o : others) {
+    for (auto [x, y] : {std::pair{&a, &o}, std::pair{&o, &a}}) {
+      const PairDepth d = pair_depth(*x, *y, curves_of(*x, *y));
+      bounded += d.bounded;
+      const auto [best, deepest] = full_scan(*x, *y);
+      ASSERT_GT(deepest, -1) << x->name << " in " << y->name;
+      EXPECT_EQ(d.depth_a, best) << x->name << " in " << y->name;
+      EXPECT_EQ(d.deepest_a, deepest) << x->name << " in " << y->name;
+    }
+  }
+  // The comparison covers vertices settled by a neighbour's bound, with no
+  // search of their own.
+  EXPECT_GT(bounded, 0);
   // Ties: a cube through a cube's face centre; the four corners of the
   // inner face lie equally deep: the smallest index is named.
   const Tow big = make_cube(Vec3(0, 0, 0), 1.0), probe = make_cube(Vec3(0.25, 0.25, 0.75), 0.5);
