@@ -474,11 +474,16 @@ double stop_square(double stop_below) {
   return stop_prev * stop_prev;
 }
 
-// distance_to_surface with the hint given as a slot of tree.order: every
-// triangle of the hint's leaf is tried first (the triangles of one leaf are
-// neighbours, so a nearby point's nearest triangle is often among them and a
-// search with a stop distance ends there). On return `slot` holds the slot
-// of the nearest triangle found.
+// distance_to_surface with the hint given as a slot of tree.order: with a
+// stop distance the hint's own triangle is tried alone first and, when it is
+// nearer than the stop distance, its distance is returned at once (`slot`
+// unchanged); then every triangle of the hint's leaf (the triangles of one
+// leaf are neighbours, so a nearby point's nearest triangle is often among
+// them and a search with a stop distance ends there), then the tree. On
+// return `slot` holds the slot of the triangle the search ended on (the
+// nearest found) and the result is never below the computed distance to it
+// (a node's far corner when the search stopped at a node wholly nearer than
+// the stop distance: `slot` is then that node's first triangle).
 double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t& slot,
                           double stop_below) {
   if (tree.empty()) return kInf;
@@ -700,7 +705,13 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   // computed here, is below the running maximum, the neighbour's computed
   // distance is too, so it cannot raise the maximum and needs no search; it
   // keeps the slot and the bound for its own neighbours. The hint is the
-  // slot of the visited neighbour with the smallest bound.
+  // slot of the visited neighbour with the smallest bound. The maximum and
+  // its vertex are those of the full scan wherever the computed distance to
+  // a triangle exceeds the true one by less than the margin: everywhere but
+  // near-degenerate slivers (relative height ~1e-13 or less), where the
+  // closest-point formula can overshoot by up to the sliver's length; a
+  // vertex whose full scan that overshoot would have made the deepest may
+  // then be skipped, and the reported maximum is the truer one.
   constexpr int32_t kNotDone = -2;
   s.nearest.assign(n, kNotDone);  // per candidate: slot of B's tree of the nearest triangle found, once visited
   s.reach.assign(n, kInf);
@@ -726,6 +737,7 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
     if (bound < r.max_depth) {
       s.nearest[i] = hint, s.reach[i] = bound;
       ++r.bounded;
+      if (s.bounded_log) s.bounded_log->push_back({v, bound});
       continue;
     }
     const double d = distance_from_slot(b, tree_b, x, hint, r.max_depth);

@@ -117,6 +117,9 @@ struct InsideScratch {
   std::vector<int32_t> leaves;    // leaves of A's tree met
   std::vector<int32_t> nearest;   // per candidate: slot in B's tree of the nearest triangle found (depth pass)
   std::vector<double> reach;      // per candidate: an upper bound of its distance to that triangle
+  // When set (tests): every inside vertex settled by a neighbour's bound,
+  // with that bound, is appended.
+  std::vector<std::pair<int32_t, double>>* bounded_log = nullptr;
   std::vector<int32_t> level;     // per candidate: edges to its region's border (depth order)
   std::vector<int32_t> adj_begin, adj_fill, adj;  // edges among inside candidates
   std::vector<int32_t> queue;     // breadth-first order

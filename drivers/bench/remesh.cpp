@@ -20,8 +20,12 @@
 //     (default 3), target edge length the median edge of the input tow, raised
 //     to 3/4 of the longest protected or patch-border edge (CGAL's
 //     precondition for protected constraints). Tows run in parallel (each
-//     call is serial), so both sides use 2 threads. A tow CGAL throws on is
-//     counted and left as it was. Then again with nothing constrained or
+//     call is serial), so both sides use 2 threads; the time is that of the
+//     remeshing calls alone (best of 2; the copies into Surface_mesh are not
+//     counted), ours that of the stage's improve and check (best of 2). A tow
+//     CGAL throws on is counted and left as it was (the build defines
+//     NDEBUG, so CGAL's preconditions are not checked: the target rule above
+//     keeps the protected-constraint one true). Then again with nothing constrained or
 //     protected: CGAL remeshes each tow's curves on its own, so the pairs no
 //     longer conform (the curve vertices moved or removed and the curve
 //     edges lost say how much).
@@ -50,6 +54,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -179,30 +184,52 @@ struct CgalTow {
   bool threw = false, remeshed = false;
 };
 
-// One tow through CGAL's isotropic remeshing (see the file's comment).
-CgalTow remesh_tow(const rve::Tow& input, const rve::Tow& conforming, const std::vector<std::array<int32_t, 2>>& curve_edges,
-                   const std::vector<int32_t>& curve_vertices, int rings, int iterations, bool protect) {
-  CgalTow out;
+// One tow through CGAL's isotropic remeshing (see the file's comment), in
+// three steps so that only the remeshing itself is timed: the copy and its
+// maps (prepare), the call (run), the figures (measure).
+struct CgalJob {
   Mesh m;
   std::vector<VI> vid;
-  vid.reserve(conforming.vertices.size());
-  for (const rve::Vec3& p : conforming.vertices) vid.push_back(m.add_vertex(K::Point_3(p.x(), p.y(), p.z())));
-  for (const rve::Tri& f : conforming.triangles) m.add_face(vid[f[0]], vid[f[1]], vid[f[2]]);
-  auto ecm = m.add_property_map<EI, bool>("e:curve", false).first;
-  auto vcm = m.add_property_map<VI, bool>("v:curve", false).first;
+  Mesh::Property_map<EI, bool> ecm;
+  Mesh::Property_map<VI, bool> vcm;
+  std::vector<FI> patch;
+  std::vector<char> on_curve;
+  double before = 0, target = 0;
+  bool threw = false, remeshed = false;
+};
+
+void prepare(CgalJob& j, const rve::Tow& input, const rve::Tow& conforming,
+             const std::vector<std::array<int32_t, 2>>& curve_edges, const std::vector<int32_t>& curve_vertices,
+             int rings, bool protect) {
+  Mesh& m = j.m;
+  // Removed elements keep their indices (no recycling): the input's vertex
+  // indices keep naming the same vertices, so the conformity count below is
+  // exact.
+  m.set_recycle_garbage(false);
+  j.vid.reserve(conforming.vertices.size());
+  for (const rve::Vec3& p : conforming.vertices) j.vid.push_back(m.add_vertex(K::Point_3(p.x(), p.y(), p.z())));
+  for (size_t f = 0; f < conforming.triangles.size(); ++f) {
+    const rve::Tri& t = conforming.triangles[f];
+    // Face f is the f-th added: a repaired tow is closed and manifold.
+    if (m.add_face(j.vid[t[0]], j.vid[t[1]], j.vid[t[2]]) != FI(static_cast<Mesh::size_type>(f))) {
+      throw std::runtime_error(input.name + ": triangle " + std::to_string(f) + " is not manifold");
+    }
+  }
+  j.ecm = m.add_property_map<EI, bool>("e:curve", false).first;
+  j.vcm = m.add_property_map<VI, bool>("v:curve", false).first;
   double longest = 0;
   // protect: the curve edges constrained and protected, the curve vertices
   // constrained; else nothing is (CGAL remeshes the curves like any edge).
   if (protect) {
     for (const auto& [u, w] : curve_edges) {
-      const auto [h, found] = CGAL::halfedge(vid[u], vid[w], m);
-      if (found) ecm[CGAL::edge(h, m)] = true;
+      const auto [h, found] = CGAL::halfedge(j.vid[u], j.vid[w], m);
+      if (found) j.ecm[CGAL::edge(h, m)] = true;
       longest = std::max(longest, (conforming.vertices[u] - conforming.vertices[w]).norm());
     }
-    for (int32_t v : curve_vertices) vcm[vid[v]] = true;
+    for (int32_t v : curve_vertices) j.vcm[j.vid[v]] = true;
   }
-  std::vector<char> on_curve(conforming.vertices.size(), 0);
-  for (int32_t v : curve_vertices) on_curve[v] = 1;
+  j.on_curve.assign(conforming.vertices.size(), 0);
+  for (int32_t v : curve_vertices) j.on_curve[v] = 1;
   // The patch: triangles within `rings` rings of a curve vertex.
   std::vector<char> near(conforming.vertices.size(), 0), in(conforming.triangles.size(), 0);
   for (int32_t v : curve_vertices) near[v] = 1;
@@ -216,14 +243,12 @@ CgalTow remesh_tow(const rve::Tow& input, const rve::Tow& conforming, const std:
       if (in[f]) near[conforming.triangles[f][0]] = near[conforming.triangles[f][1]] = near[conforming.triangles[f][2]] = 1;
     }
   }
-  std::vector<FI> patch;
   for (size_t f = 0; f < conforming.triangles.size(); ++f) {
-    if (in[f]) patch.push_back(FI(static_cast<Mesh::size_type>(f)));
+    if (in[f]) j.patch.push_back(FI(static_cast<Mesh::size_type>(f)));
   }
   // Patch border edges count as constrained: they must be short enough too.
-  for (size_t f = 0; f < conforming.triangles.size(); ++f) {
-    if (!in[f]) continue;
-    for (Mesh::Halfedge_index h : CGAL::halfedges_around_face(m.halfedge(FI(static_cast<Mesh::size_type>(f))), m)) {
+  for (const FI f : j.patch) {
+    for (Mesh::Halfedge_index h : CGAL::halfedges_around_face(m.halfedge(f), m)) {
       const FI g = m.face(m.opposite(h));
       if (g == Mesh::null_face() || !in[static_cast<size_t>(g.idx())]) {
         const K::Point_3 &p = m.point(m.source(h)), &q = m.point(m.target(h));
@@ -231,49 +256,53 @@ CgalTow remesh_tow(const rve::Tow& input, const rve::Tow& conforming, const std:
       }
     }
   }
-  const double before = volume_of(m);
-  const double target = std::max(median_edge(input), 0.75 * longest * (1 + 1e-6));
-  out.target = target;
-  const double t0 = now_s();
-  if (!patch.empty()) {
-    try {
-      PMP::isotropic_remeshing(patch, target, m,
-                               CGAL::parameters::number_of_iterations(iterations)
-                                   .edge_is_constrained_map(ecm)
-                                   .vertex_is_constrained_map(vcm)
-                                   .protect_constraints(protect));
-      out.remeshed = true;
-    } catch (const std::exception&) {
-      out.threw = true;
-    }
+  j.before = volume_of(m);
+  j.target = std::max(median_edge(input), 0.75 * longest * (1 + 1e-6));
+}
+
+void run(CgalJob& j, int iterations, bool protect) {
+  if (j.patch.empty()) return;
+  try {
+    PMP::isotropic_remeshing(j.patch, j.target, j.m,
+                             CGAL::parameters::number_of_iterations(iterations)
+                                 .edge_is_constrained_map(j.ecm)
+                                 .vertex_is_constrained_map(j.vcm)
+                                 .protect_constraints(protect));
+    j.remeshed = true;
+  } catch (const std::exception&) {
+    j.threw = true;
   }
-  out.fig.seconds = now_s() - t0;
+}
+
+CgalTow measure(const CgalJob& j, const rve::Tow& conforming, const std::vector<std::array<int32_t, 2>>& curve_edges,
+                const std::vector<int32_t>& curve_vertices) {
+  CgalTow out;
+  const Mesh& m = j.m;
+  out.target = j.target, out.threw = j.threw, out.remeshed = j.remeshed;
   // Conformity: every curve vertex where it was, every curve edge still an edge.
   for (int32_t v : curve_vertices) {
     const rve::Vec3& p = conforming.vertices[v];
-    if (m.is_removed(vid[v]) || m.point(vid[v]) != K::Point_3(p.x(), p.y(), p.z())) ++out.moved;
+    if (m.is_removed(j.vid[v]) || m.point(j.vid[v]) != K::Point_3(p.x(), p.y(), p.z())) ++out.moved;
   }
   for (const auto& [u, w] : curve_edges) {
-    if (m.is_removed(vid[u]) || m.is_removed(vid[w]) || !CGAL::halfedge(vid[u], vid[w], m).second) ++out.lost_edges;
+    if (m.is_removed(j.vid[u]) || m.is_removed(j.vid[w]) || !CGAL::halfedge(j.vid[u], j.vid[w], m).second) {
+      ++out.lost_edges;
+    }
   }
   for (FI f : m.faces()) {
     rve::Vec3 p[3];
     int k = 0;
+    bool at = false;  // a corner is a curve vertex of the conforming mesh (still there)
     for (VI x : CGAL::vertices_around_face(m.halfedge(f), m)) {
       const K::Point_3& q = m.point(x);
       p[k++ % 3] = rve::Vec3(q.x(), q.y(), q.z());
+      at = at || (x.idx() < j.on_curve.size() && j.on_curve[x.idx()]);
     }
     const int64_t before_add = out.fig.under5;
     out.fig.add(p[0], p[1], p[2]);
-    if (out.fig.under5 > before_add) {
-      bool at = false;
-      for (VI x : CGAL::vertices_around_face(m.halfedge(f), m)) {
-        at = at || (x.idx() < on_curve.size() && on_curve[x.idx()]);
-      }
-      out.under5_at_curve += at;
-    }
+    if (out.fig.under5 > before_add) out.under5_at_curve += at;
   }
-  out.fig.max_dvol = before != 0 ? std::abs(volume_of(m) - before) / std::abs(before) : 0;
+  out.fig.max_dvol = j.before != 0 ? std::abs(volume_of(m) - j.before) / std::abs(j.before) : 0;
   return out;
 }
 
@@ -331,15 +360,31 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int ring
   const Curves curves = curves_of(base);
   double cgal_wall = 0;
   for (const bool protect : {true, false}) {
+    // Best of 2 for the remeshing calls (the copies are made afresh and not
+    // timed); the figures are those of the second run.
+    std::vector<CgalJob> jobs;
+    double wall = 1e300;
+    auto wanted = [&](size_t t) {
+      return base.tows[t].status == par::TowRepairStatus::kRepaired && !curves.vertices[t].empty();
+    };
+    for (int rep = 0; rep < 2; ++rep) {
+      jobs = std::vector<CgalJob>(tows.size());
+      tbb::parallel_for(size_t(0), tows.size(), [&](size_t t) {
+        if (wanted(t)) prepare(jobs[t], tows[t], base.tows[t].mesh, curves.edges[t], curves.vertices[t], rings, protect);
+      });
+      const double c0 = now_s();
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, tows.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t t = r.begin(); t != r.end(); ++t) {
+          if (wanted(t)) run(jobs[t], iterations, protect);
+        }
+      });
+      wall = std::min(wall, now_s() - c0);
+    }
     std::vector<CgalTow> per(tows.size());
-    const double c0 = now_s();
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, tows.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t t = r.begin(); t != r.end(); ++t) {
-        if (base.tows[t].status != par::TowRepairStatus::kRepaired || curves.vertices[t].empty()) continue;
-        per[t] = remesh_tow(tows[t], base.tows[t].mesh, curves.edges[t], curves.vertices[t], rings, iterations, protect);
-      }
+    tbb::parallel_for(size_t(0), tows.size(), [&](size_t t) {
+      if (wanted(t)) per[t] = measure(jobs[t], base.tows[t].mesh, curves.edges[t], curves.vertices[t]);
     });
-    const double wall = now_s() - c0;
+    jobs.clear();
     if (protect) cgal_wall = wall;
     Figures fc;
     int64_t moved = 0, lost = 0, threw = 0, remeshed = 0, at_curve = 0;

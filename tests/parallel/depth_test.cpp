@@ -268,6 +268,38 @@ TEST(Depth, DeepestVertexAndDepthEqualAFullScan) {
   EXPECT_EQ(t.deepest_a, first);
 }
 
+// The bound that lets a vertex skip its search is sound: every vertex of A
+// inside B settled by a neighbour's bound is within that bound of B's
+// surface (a full search from no hint), and the bound is below the maximum.
+// Spheres at several depths and resolutions, each vertex classified on its
+// own (per_vertex: no cut edges needed).
+TEST(Depth, EveryBoundedVertexIsWithinItsBound) {
+  const Tow a = make_sphere(Vec3(0, 0, 0), 1.0, 30, 48, "A");
+  std::vector<Tow> others;
+  for (int k = 0; k < 6; ++k) {
+    const double t = k / 5.0;
+    others.push_back(make_sphere(Vec3(0.7 + 0.8 * t, 0.2 - 0.3 * t, 0.05 * k), 0.45 + 0.5 * t, 12 + 5 * k,
+                                 20 + 4 * k, "B" + std::to_string(k)));
+  }
+  int64_t checked = 0;
+  for (const Tow& o : others) {
+    for (auto [x, y] : {std::pair{&a, &o}, std::pair{&o, &a}}) {
+      const TriangleTree tx = build_triangle_tree(*x), ty = build_triangle_tree(*y);
+      InsideScratch scratch;
+      std::vector<std::pair<int32_t, double>> log;
+      scratch.bounded_log = &log;
+      const InsideResult r = vertices_inside(*x, tx, *y, ty, {}, {}, scratch, true);
+      EXPECT_EQ(r.bounded, static_cast<int64_t>(log.size()));
+      for (const auto& [v, bound] : log) {
+        EXPECT_LE(distance_to_surface(*y, ty, x->vertices[v]), bound) << x->name << " in " << y->name << ", vertex " << v;
+        EXPECT_LT(bound, r.max_depth) << x->name << " in " << y->name << ", vertex " << v;
+      }
+      checked += static_cast<int64_t>(log.size());
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
 // A tree in another order (the self-check's, say) gives the same distances
 // bit for bit and classifications; a list that is not a permutation is refused.
 TEST(Inside, TreeInAGivenOrderGivesTheSameAnswers) {
