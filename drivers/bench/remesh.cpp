@@ -38,6 +38,7 @@
 #include "core/generator.h"
 #include "core/improve.h"
 #include "core/quality.h"
+#include "drivers/bench/common.h"
 #include "io/mesh_formats.h"
 #include "parallel/detect.h"
 #include "parallel/repair.h"
@@ -72,27 +73,8 @@ double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-std::vector<rve::Tow> load_folder(const fs::path& dir) {
-  std::vector<std::pair<int, fs::path>> files;
-  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (e.is_regular_file() && name.rfind("yarn_", 0) == 0 && e.path().extension() == ".stl") {
-      files.emplace_back(std::stoi(name.substr(5)), e.path());
-    }
-  }
-  std::sort(files.begin(), files.end());
-  std::vector<rve::Tow> tows;
-  for (const auto& [i, p] : files) {
-    for (rve::Tow& t : rve::io::read_mesh_file(p.string())) tows.push_back(std::move(t));
-  }
-  return tows;
-}
-
-std::vector<rve::Tow> generated(const rve::WeaveParams& p) {
-  std::vector<rve::Tow> tows(static_cast<size_t>(rve::tow_count(p)));
-  tbb::parallel_for(size_t(0), tows.size(), [&](size_t i) { tows[i] = rve::generate_tow(p, int64_t(i)); });
-  return tows;
-}
+using rve::bench::generated;
+using rve::bench::load_folder;
 
 // Quality figures over a set of triangles.
 struct Figures {

@@ -12,6 +12,7 @@
 // by pair count (0: all). Prints one table per RVE; timings in seconds.
 #include "core/generator.h"
 #include "core/quality.h"
+#include "drivers/bench/common.h"
 #include "io/mesh_formats.h"
 #include "parallel/detect.h"
 #include "parallel/repair.h"
@@ -49,27 +50,8 @@ double peak_rss_mb() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
-std::vector<rve::Tow> load_folder(const fs::path& dir) {
-  std::vector<std::pair<int, fs::path>> files;
-  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (e.is_regular_file() && name.rfind("yarn_", 0) == 0 && e.path().extension() == ".stl") {
-      files.emplace_back(std::stoi(name.substr(5)), e.path());
-    }
-  }
-  std::sort(files.begin(), files.end());
-  std::vector<rve::Tow> tows;
-  for (const auto& [i, p] : files) {
-    for (rve::Tow& t : rve::io::read_mesh_file(p.string())) tows.push_back(std::move(t));
-  }
-  return tows;
-}
-
-std::vector<rve::Tow> generated(const rve::WeaveParams& p) {
-  std::vector<rve::Tow> tows(static_cast<size_t>(rve::tow_count(p)));
-  tbb::parallel_for(size_t(0), tows.size(), [&](size_t i) { tows[i] = rve::generate_tow(p, int64_t(i)); });
-  return tows;
-}
+using rve::bench::generated;
+using rve::bench::load_folder;
 
 Mesh to_mesh(const rve::Tow& t) {
   Mesh m;
