@@ -481,9 +481,11 @@ double stop_square(double stop_below) {
 // leaf are neighbours, so a nearby point's nearest triangle is often among
 // them and a search with a stop distance ends there), then the tree. On
 // return `slot` holds the slot of the triangle the search ended on (the
-// nearest found) and the result is never below the computed distance to it
-// (a node's far corner when the search stopped at a node wholly nearer than
-// the stop distance: `slot` is then that node's first triangle).
+// nearest found) and the result is the computed distance to it, or, when the
+// search stopped at a node wholly nearer than the stop distance, the
+// distance to the node's far corner (`slot` is then the node's first
+// triangle): up to rounding, an upper bound of the distance to that
+// triangle either way.
 double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t& slot,
                           double stop_below) {
   if (tree.empty()) return kInf;
