@@ -29,6 +29,7 @@ nlohmann::json improvement_json(const parallel::ImproveStageReport& r) {
           {"steiner_vertices", r.steiner_vertices},
           {"rounds", r.rounds},
           {"violations_found", r.violations},
+          {"pre_existing_contacts", r.pre_existing_contacts},
           {"frozen_vertices", r.frozen_vertices},
           {"reverted_tows", r.reverted_tows},
           {"improved_tows", r.improved_tows},

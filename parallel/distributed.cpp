@@ -591,7 +591,9 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
     // Every rank, its own tows (the plan's); only rank 0's result is complete.
     const auto ti = Clock::now();
     ImproveDistribution dist{&mpi, plan.rank};
-    checked_stage(&mpi, [&] { out.improvement = improve_repaired(tows, out, opt.quality, &dist); });
+    ImproveStageOptions q = opt.quality;
+    q.contact_tows = tows_in_contact(det, tows.size());
+    checked_stage(&mpi, [&] { out.improvement = improve_repaired(tows, out, q, &dist); });
     out.timings.improve = seconds_since(ti);
   }
   if (stats) {

@@ -2,6 +2,7 @@
 #include "parallel/improve.h"
 
 #include "core/error.h"
+#include "core/fast_orient.h"
 #include "core/quality.h"
 #include "core/shared_contact.h"
 #include "parallel/tow_bvh.h"
@@ -23,6 +24,7 @@
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <numeric>
 #include <optional>
 #include <span>
 #include <tuple>
@@ -545,6 +547,79 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
               d.end());
     }
   };
+  // Meetings the embedded meshes already have (ImproveStageOptions::
+  // contact_tows): the check run on the embedded meshes with every triangle
+  // of the contact tows taken as changed, kept where both triangles lie in
+  // one plane (coplanar contacts, such as the cut faces of clipped RVEs on a
+  // face of the domain). Found when the first round finds violations; the
+  // free vertices around them are then frozen and the stage starts again.
+  // On the clipped TexGen plain weave the rounds otherwise found ~24,000
+  // such meetings again and again and reverted 2 of its 4 tows. Frozen only
+  // on demand: the raw TexGen twill has 16 such meetings and no violation,
+  // and freezing them up front cost it 4 more slivers.
+  std::vector<char> contact(nt, 0);
+  bool any_contact = false;
+  for (int32_t t : subject) {
+    if (static_cast<size_t>(t) < opt.contact_tows.size() && opt.contact_tows[t]) contact[t] = 1, any_contact = true;
+  }
+  std::vector<std::vector<int32_t>> baseline(nt);  // per tow (this process's): seeds of its pre-existing meetings
+  auto find_baseline = [&] {
+    std::vector<std::vector<ChangedTri>> all(nt);
+    std::vector<std::vector<char>> every(nt);
+    std::vector<std::vector<int32_t>> identity(nt);
+    std::vector<std::span<const ChangedTri>> view(nt);
+    tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
+      if (!contact[t]) return;
+      const Tow& m = out.tows[t].mesh;
+      all[t].reserve(m.triangles.size());
+      for (size_t f = 0; f < m.triangles.size(); ++f) {
+        const Tri& x = m.triangles[f];
+        ChangedTri ct{t, static_cast<int32_t>(f), {}, {x[0], x[1], x[2]}};
+        for (int k = 0; k < 3; ++k) ct.p[k] = {m.vertices[x[k]][0], m.vertices[x[k]][1], m.vertices[x[k]][2]};
+        all[t].push_back(ct);
+      }
+      view[t] = all[t];
+      every[t].assign(m.triangles.size(), 1);
+      identity[t].resize(m.vertices.size());
+      std::iota(identity[t].begin(), identity[t].end(), 0);
+    });
+    std::vector<const Tow*> meshes(nt, nullptr);
+    std::vector<const std::vector<char>*> changed(nt, nullptr);
+    std::vector<const std::vector<int32_t>*> source(nt, nullptr);
+    std::vector<char> scan(nt, 0), embedded_has(nt, 0);
+    std::vector<Box3> embedded_boxes(nt);
+    for (int32_t t = 0; t < nt; ++t) {
+      scan[t] = mine(t);
+      embedded_has[t] = contact[t];
+      embedded_boxes[t] = out.tows[t].mesh.bounds();
+      if (scan[t]) meshes[t] = &out.tows[t].mesh;
+      if (scan[t] && contact[t]) changed[t] = &every[t], source[t] = &identity[t];
+    }
+    std::vector<Violation> v;
+    checked_stage(cs, [&] {
+      v = check(meshes, changed, embedded_has, embedded_boxes, view, embedded_has, scan, source);
+    });
+    if (split) v = share_violations(*dist, std::move(v));
+    // Only meetings in a common plane (both triangles on it: a coplanar
+    // contact, such as two cut faces on one face of the domain).
+    auto coplanar = [&](const Violation& x) {
+      const Tow& a = out.tows[x.i].mesh;
+      const Tow& b = out.tows[x.j].mesh;
+      const Tri& ta = a.triangles[x.fa];
+      const Tri& tb = b.triangles[x.fb];
+      for (int k = 0; k < 3; ++k) {
+        if (fast_orient3d(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], b.vertices[tb[k]]) != 0) return false;
+      }
+      return true;
+    };
+    v.erase(std::remove_if(v.begin(), v.end(), [&](const Violation& x) { return !coplanar(x); }), v.end());
+    rep.pre_existing_contacts = static_cast<int64_t>(v.size());
+    for (const Violation& x : v) {
+      if (mine(x.j)) baseline[x.j].insert(baseline[x.j].end(), x.src_b.begin(), x.src_b.end());
+      if (x.a_changed && mine(x.i)) baseline[x.i].insert(baseline[x.i].end(), x.src_a.begin(), x.src_a.end());
+    }
+  };
+  bool restarted = false;
   for (int round = 0;; ++round) {
     auto t0 = std::chrono::steady_clock::now();
     std::vector<int32_t> work;
@@ -665,6 +740,29 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     rep.check_seconds += seconds_since(t0);
     if (v.empty()) break;
     rep.violations += static_cast<int64_t>(v.size());
+    if (round == 0 && !restarted && any_contact) {
+      // Violations on an input with coplanar contacts: freeze around the
+      // meetings the embedded meshes already have and start again, the
+      // coarsening planned anew (replayed merges across the frozen cut faces
+      // would meet them again). (Every process takes the same branch: the
+      // count is over the merged violations.)
+      restarted = true;
+      t0 = std::chrono::steady_clock::now();
+      find_baseline();
+      rep.check_seconds += seconds_since(t0);
+      if (rep.pre_existing_contacts > 0) {
+        tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
+          if (!baseline[t].empty()) freeze_ring(out.tows[t].mesh, baseline[t], frozen[t]);
+          baseline[t].clear();
+        });
+        for (int32_t t : subject) dirty[t] = 1;
+        std::fill(banned.begin(), banned.end(), 0);
+        std::fill(logged.begin(), logged.end(), 0);
+        for (auto& d : drops) d.clear();
+        round = -1;
+        continue;
+      }
+    }
 
     // Freeze around each violation (both sides where both changed), or revert.
     std::vector<std::vector<int32_t>> seeds(nt);

@@ -407,6 +407,17 @@ void constraints_stage(const std::vector<Tow>& tows, const DetectResult& det, Pl
 
 }  // namespace
 
+std::vector<char> tows_in_contact(const DetectResult& det, size_t num_tows) {
+  std::vector<char> in(num_tows, 0);
+  for (const PairCurves& c : det.pairs) {
+    if (c.contacts <= c.point_contacts) continue;
+    for (int32_t t : {c.tow_a, c.tow_b}) {
+      if (t >= 0 && static_cast<size_t>(t) < num_tows) in[t] = 1;
+    }
+  }
+  return in;
+}
+
 const char* tow_repair_status_name(TowRepairStatus s) {
   switch (s) {
     case TowRepairStatus::kUntouched: return "untouched";
@@ -513,6 +524,7 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
     t0 = std::chrono::steady_clock::now();
     ImproveStageOptions q = opt.quality;
     q.measure = false;  // (step 5 measures every tow, when asked)
+    q.contact_tows = tows_in_contact(det, tows.size());
     out.improvement = improve_repaired(tows, out, q);
     out.timings.improve = seconds_since(t0);
     report("repair: improve", nt, nt);

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/quality.h"
+#include "core/validate.h"
 
 #include "io/h5_store.h"
 #include "io_test_util.h"
@@ -457,6 +458,49 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   EXPECT_GT(rep["all"]["improvement"]["steiner_vertices"].get<int64_t>(), 0);
   // A bad mode is a usage error.
   EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("x.h5") + " --quality best"), 1);
+}
+
+// The clipped TexGen plain weave: its tows' cut faces lie in the domain's
+// planes and overlap their neighbours' there already in the embedded
+// meshes. The stage's check used to count those meetings as new each round
+// and reverted 2 of the 4 tows (1,553 new triangles under 5 degrees with
+// --resolve none). Now the first round's violations make it find the
+// meetings the embedded meshes already have in a common plane, freeze around
+// them and start again: no tow reverted, every tow improved; measured 992 new
+// slivers (the bound is the measurement plus 4 %, rounded up). The raw twill
+// has no violation, so no such search: its report says 0.
+TEST(RepairCli, ClippedCutFaceContactsAreNotTakenForNewCrossings) {
+  test::TempDir dir("repair_cli_clipped_contacts");
+  const std::string out = dir.file("o.h5"), json = dir.file("o.json");
+  // (Exit code 3: the clipped set's curves run into the cut faces, so some
+  // are open; the report says so.)
+  ASSERT_EQ(run_cli("repair " + test::data_path("texgen/plain_weave_2x2/clipped") + " -o " + out + " --json " + json +
+                    " --resolve none -q"),
+            3);
+  const nlohmann::json j = read_json(json);
+  EXPECT_GT(j["open_curves"].get<int64_t>(), 0);
+  const nlohmann::json& im = j["improvement"];
+  EXPECT_GT(im["pre_existing_contacts"].get<int64_t>(), 1000);
+  EXPECT_GT(im["violations_found"].get<int64_t>(), 0);  // the first round's, which set it off
+  EXPECT_EQ(im["reverted_tows"], 0);
+  EXPECT_EQ(im["improved_tows"], 4);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 1032);
+  // The output: closed, manifold, oriented, every constraint pair bitwise equal.
+  const io::RepairedRve r = io::read_repaired_hdf5(out);
+  for (size_t t = 0; t < r.rve.tows.size(); ++t) {
+    const TowValidation v = validate_tow(r.rve.tows[t]);
+    EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented) << t;
+  }
+  for (const PairConstraints& c : r.constraints) {
+    for (const auto& [a, b] : c.vertex_pairs) {
+      EXPECT_TRUE(r.rve.tows[c.tow_a].vertices[a] == r.rve.tows[c.tow_b].vertices[b]) << c.tow_a << " " << c.tow_b;
+    }
+  }
+  const std::string raw = dir.file("raw.json");
+  ASSERT_EQ(run_cli("repair " + test::data_path("texgen/twill_2_2_4x4") + " -o " + dir.file("raw.h5") + " --json " +
+                    raw + " --resolve none -q"),
+            0);
+  EXPECT_EQ(read_json(raw)["improvement"]["pre_existing_contacts"], 0);
 }
 
 }  // namespace
