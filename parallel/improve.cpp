@@ -127,6 +127,7 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   struct Ref {
     const ChangedTri* tri;
     detail::TriBox box;
+    int32_t tow;  // tri->tow, here so the first rejection reads no ChangedTri
   };
   // (Filled per tow in parallel, summed in order: the serial fill was 0.17 s
   // of the 5 M-triangle RVE's first check, on every rank of a split run.)
@@ -144,6 +145,7 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         b.lo[k] = std::min({x.p[0][k], x.p[1][k], x.p[2][k]});
         b.hi[k] = std::max({x.p[0][k], x.p[1][k], x.p[2][k]});
       }
+      out->tow = x.tow;
       (out++)->tri = &x;
     }
   });
@@ -184,8 +186,8 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
     const Tow& a = *meshes[i];
     auto& out = found.local();
     auto test = [&](int32_t fa, const detail::TriBox& ba, uint32_t r) {
+      if (refs[r].tow == i || !detail::overlap(ba, refs[r].box)) return;
       const ChangedTri& x = *refs[r].tri;
-      if (x.tow == i || !detail::overlap(ba, refs[r].box)) return;
       const Tri& ta = a.triangles[fa];
       if (meet_beyond_shared(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], x.corner(0), x.corner(1),
                              x.corner(2))) {
@@ -211,7 +213,7 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         grid.for_each(c, [&](uint32_t r, int64_t x, int64_t y, int64_t z) {
           const detail::TriBox& br = refs[r].box;
           // (test's own rejections first: cheaper than the cell of the corner)
-          if (refs[r].tri->tow == i || !detail::overlap(ba, br)) return;
+          if (refs[r].tow == i || !detail::overlap(ba, br)) return;
           if (grid.cell(std::max(ba.lo[0], br.lo[0]), 0) != x || grid.cell(std::max(ba.lo[1], br.lo[1]), 1) != y ||
               grid.cell(std::max(ba.lo[2], br.lo[2]), 2) != z) {
             return;
