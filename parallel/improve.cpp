@@ -165,13 +165,13 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   // every tow is redone) the two are the same grid: it is built once
   // (5 M triangles, 2 threads: the check went 1.2 -> 0.84 s).
   bool all_redo = true;
-  for (const Ref& r : refs) all_redo = all_redo && redo[r.tri->tow];
+  for (const Ref& r : refs) all_redo = all_redo && redo[r.tow];
   detail::CellGrid every(domain.min, h);
   std::optional<detail::CellGrid> redo_only;
   if (!all_redo) redo_only.emplace(domain.min, h);
   for (size_t r = 0; r < refs.size(); ++r) {
     every.add(static_cast<uint32_t>(r), refs[r].box);
-    if (redo_only && redo[refs[r].tri->tow]) redo_only->add(static_cast<uint32_t>(r), refs[r].box);
+    if (redo_only && redo[refs[r].tow]) redo_only->add(static_cast<uint32_t>(r), refs[r].box);
   }
   tbb::parallel_invoke([&] { every.build(); }, [&] { if (redo_only) redo_only->build(); });
   const detail::CellGrid& of_redo = redo_only ? *redo_only : every;
@@ -566,44 +566,46 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   }
   std::vector<std::vector<int32_t>> baseline(nt);  // per tow (this process's): seeds of its pre-existing meetings
   auto find_baseline = [&] {
-    std::vector<std::vector<ChangedTri>> all(nt);
-    std::vector<std::vector<char>> every(nt);
-    std::vector<std::vector<int32_t>> identity(nt);
-    std::vector<std::span<const ChangedTri>> view(nt);
-    tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
-      if (!contact[t]) return;
-      const Tow& m = out.tows[t].mesh;
-      all[t].reserve(m.triangles.size());
-      for (size_t f = 0; f < m.triangles.size(); ++f) {
-        const Tri& x = m.triangles[f];
-        ChangedTri ct{t, static_cast<int32_t>(f), {}, {x[0], x[1], x[2]}};
-        for (int k = 0; k < 3; ++k) ct.p[k] = {m.vertices[x[k]][0], m.vertices[x[k]][1], m.vertices[x[k]][2]};
-        all[t].push_back(ct);
-      }
-      view[t] = all[t];
-      every[t].assign(m.triangles.size(), 1);
-      identity[t].resize(m.vertices.size());
-      std::iota(identity[t].begin(), identity[t].end(), 0);
-    });
-    std::vector<const Tow*> meshes(nt, nullptr);
-    std::vector<const std::vector<char>*> changed(nt, nullptr);
-    std::vector<const std::vector<int32_t>*> source(nt, nullptr);
-    std::vector<char> scan(nt, 0), embedded_has(nt, 0);
-    std::vector<Box3> embedded_boxes(nt);
-    for (int32_t t = 0; t < nt; ++t) {
-      scan[t] = mine(t);
-      embedded_has[t] = contact[t];
-      embedded_boxes[t] = out.tows[t].mesh.bounds();
-      if (scan[t]) meshes[t] = &out.tows[t].mesh;
-      if (scan[t] && contact[t]) changed[t] = &every[t], source[t] = &identity[t];
-    }
     std::vector<Violation> v;
+    // (Built inside the checked stage: a failure on one rank is raised on
+    // every rank before the exchange below.)
     checked_stage(cs, [&] {
-      v = check(meshes, changed, embedded_has, embedded_boxes, view, embedded_has, scan, source);
+      std::vector<std::vector<ChangedTri>> all(nt);
+      std::vector<std::vector<char>> every(nt);
+      std::vector<std::vector<int32_t>> identity(nt);
+      std::vector<std::span<const ChangedTri>> view(nt);
+      tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
+        if (!contact[t]) return;
+        const Tow& m = out.tows[t].mesh;
+        all[t].reserve(m.triangles.size());
+        for (size_t f = 0; f < m.triangles.size(); ++f) {
+          const Tri& x = m.triangles[f];
+          ChangedTri ct{t, static_cast<int32_t>(f), {}, {x[0], x[1], x[2]}};
+          for (int k = 0; k < 3; ++k) ct.p[k] = {m.vertices[x[k]][0], m.vertices[x[k]][1], m.vertices[x[k]][2]};
+          all[t].push_back(ct);
+        }
+        view[t] = all[t];
+        every[t].assign(m.triangles.size(), 1);
+        identity[t].resize(m.vertices.size());
+        std::iota(identity[t].begin(), identity[t].end(), 0);
+      });
+      std::vector<const Tow*> meshes(nt, nullptr);
+      std::vector<const std::vector<char>*> changed(nt, nullptr);
+      std::vector<const std::vector<int32_t>*> source(nt, nullptr);
+      std::vector<char> scan(nt, 0);
+      std::vector<Box3> embedded_boxes(nt);
+      for (int32_t t = 0; t < nt; ++t) {
+        scan[t] = mine(t);
+        embedded_boxes[t] = out.tows[t].mesh.bounds();
+        if (scan[t]) meshes[t] = &out.tows[t].mesh;
+        if (scan[t] && contact[t]) changed[t] = &every[t], source[t] = &identity[t];
+      }
+      v = check(meshes, changed, contact, embedded_boxes, view, contact, scan, source);
     });
     if (split) v = share_violations(*dist, std::move(v));
     // Only meetings in a common plane (both triangles on it: a coplanar
     // contact, such as two cut faces on one face of the domain).
+    // (Each way: a zero-area triangle has every point on its "plane".)
     auto coplanar = [&](const Violation& x) {
       const Tow& a = out.tows[x.i].mesh;
       const Tow& b = out.tows[x.j].mesh;
@@ -611,11 +613,20 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       const Tri& tb = b.triangles[x.fb];
       for (int k = 0; k < 3; ++k) {
         if (fast_orient3d(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], b.vertices[tb[k]]) != 0) return false;
+        if (fast_orient3d(b.vertices[tb[0]], b.vertices[tb[1]], b.vertices[tb[2]], a.vertices[ta[k]]) != 0) return false;
       }
       return true;
     };
     v.erase(std::remove_if(v.begin(), v.end(), [&](const Violation& x) { return !coplanar(x); }), v.end());
-    rep.pre_existing_contacts = static_cast<int64_t>(v.size());
+    // Counted once per triangle pair (a pair of contact tows finds each
+    // meeting from both sides).
+    std::vector<std::array<int32_t, 4>> pairs;
+    pairs.reserve(v.size());
+    for (const Violation& x : v) {
+      pairs.push_back(x.i < x.j ? std::array<int32_t, 4>{x.i, x.fa, x.j, x.fb} : std::array<int32_t, 4>{x.j, x.fb, x.i, x.fa});
+    }
+    std::sort(pairs.begin(), pairs.end());
+    rep.pre_existing_contacts = static_cast<int64_t>(std::unique(pairs.begin(), pairs.end()) - pairs.begin());
     for (const Violation& x : v) {
       if (mine(x.j)) baseline[x.j].insert(baseline[x.j].end(), x.src_b.begin(), x.src_b.end());
       if (x.a_changed && mine(x.i)) baseline[x.i].insert(baseline[x.i].end(), x.src_a.begin(), x.src_a.end());
@@ -758,6 +769,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
           baseline[t].clear();
         });
         for (int32_t t : subject) dirty[t] = 1;
+        for (auto& x : tri_view) x = {};
+        received.clear();
         std::fill(banned.begin(), banned.end(), 0);
         std::fill(logged.begin(), logged.end(), 0);
         for (auto& d : drops) d.clear();

@@ -104,6 +104,14 @@ TEST_F(Mpi, TexGenTwillSameFilesAtOneTwoThreeRanks) {
   expect_same_at_rank_counts("detect", files, 0, "twill_detect");
 }
 
+// The clipped plain weave: the quality stage finds the contacts the embedded
+// meshes already have and starts again (parallel/improve.cpp), a branch every
+// rank must take alike. Exit code 3: open curves at the cut faces.
+TEST_F(Mpi, ClippedPlainWeaveSameFilesAtOneTwoThreeRanks) {
+  const std::vector<std::string> files = test::texgen_files("plain_weave_2x2", 4, true);
+  expect_same_at_rank_counts("repair", files, 3, "clipped_repair");
+}
+
 TEST_F(Mpi, GeneratedRveSameFilesAtOneTwoThreeRanks) {
   test::TempDir dir("mpi_gen");
   const std::string rve = dir.file("plain.h5");
