@@ -253,11 +253,16 @@ void remap_chains(const std::vector<int32_t>& map, std::vector<int64_t>& offsets
   offsets = std::move(off);
 }
 
-// Marks every vertex of the embedded mesh within one edge of a seed.
-void freeze_ring(const Tow& embedded, const std::vector<int32_t>& seeds, std::vector<char>& frozen) {
+// Marks the seeds, and with `ring` every vertex of the embedded mesh within
+// one edge of a seed, frozen.
+void freeze_ring(const Tow& embedded, const std::vector<int32_t>& seeds, std::vector<char>& frozen, bool ring = true) {
   if (frozen.empty()) frozen.assign(embedded.vertices.size(), 0);
   std::vector<char> seed(embedded.vertices.size(), 0);
   for (int32_t s : seeds) seed[s] = 1;
+  if (!ring) {
+    for (int32_t s : seeds) frozen[s] = 1;
+    return;
+  }
   for (const Tri& t : embedded.triangles) {
     if (seed[t[0]] || seed[t[1]] || seed[t[2]]) frozen[t[0]] = frozen[t[1]] = frozen[t[2]] = 1;
   }
@@ -779,7 +784,14 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       }
     }
 
-    // Freeze around each violation (both sides where both changed), or revert.
+    // Freeze at each violation (both sides where both changed), or revert:
+    // after the first round the violating triangles' corners only, after
+    // later rounds their whole ring. Measured with --resolve none, new
+    // triangles under 5 degrees, ring from the first round -> corners first:
+    // default RVE 305 -> 223 (largest aspect 4.9e3 -> 352), 5 M 87 -> 37,
+    // clipped TexGen twill 1,128 -> 1,010, interlock 2,260 -> 2,253, the
+    // rest unchanged and no tow reverted; corners only in every round left
+    // the clipped plain weave 1,335 (992).
     std::vector<std::vector<int32_t>> seeds(nt);
     // (A changed triangle's corners come from src; seeds only matter to the
     // process that improves the tow.)
@@ -819,7 +831,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       if (banned[k] == 0) ban(k);
     }
     tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
-      if (!seeds[t].empty()) freeze_ring(out.tows[t].mesh, seeds[t], frozen[t]);
+      if (!seeds[t].empty()) freeze_ring(out.tows[t].mesh, seeds[t], frozen[t], round > 0);
     });
   }
 

@@ -568,11 +568,12 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 }
 
 // The default generated RVE scaled to 100 k triangles: the new triangles
-// under 5 degrees after the default stage. Measured 317 (360 without
-// refinement; 511 and 583 before the smoothing's search and budget, 2026-12-23);
-// the bound is the measurement plus 4 %, so a change that loses refinement
-// or the smoothing's gains fails.
-constexpr int64_t kRveNewBelow5Bound = 330;
+// under 5 degrees after the default stage. Measured 306 (352 without
+// refinement; 317 when a violation froze its whole ring from the first round;
+// 511 and 583 before the smoothing's search and budget, 2026-12-23); the bound
+// is the measurement plus 4 %, so a change that loses refinement or the
+// smoothing's gains fails.
+constexpr int64_t kRveNewBelow5Bound = 319;
 
 TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 100000));
@@ -590,6 +591,21 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
     EXPECT_TRUE(v.closed && v.manifold && v.consistently_oriented && v.outward) << "tow " << t;
     EXPECT_EQ(v.zero_area_triangles, 0) << "tow " << t;
   }
+}
+
+// The default generated RVE at full size (1.16 M triangles), where the
+// first round's check finds violations: freezing only the violating
+// triangles' corners after the first round (their ring after later ones)
+// leaves 223 new triangles under 5 degrees, freezing the ring at once 305
+// (2026-12-23). The bound is the measurement plus 4 %.
+TEST(Improve, FirstViolationsFreezeTheirCornersOnly) {
+  const Rve rve = generate_rve(default_rve_params());
+  const Outcome good = run(rve.tows, true);
+  EXPECT_GT(good.rep.improvement.violations, 0);  // the case this is about
+  EXPECT_GE(good.rep.improvement.rounds, 3);      // and a later round's ring
+  EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
+  EXPECT_LE(new_below5(rve.tows, good.rep), 232);
+  EXPECT_LE(good.rep.improvement.max_relative_volume_change, volume_bound());
 }
 
 TEST(Improve, SameResultAtOneAndTwoThreads) {
