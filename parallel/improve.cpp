@@ -791,7 +791,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     // default RVE 305 -> 223 (largest aspect 4.9e3 -> 352), 5 M 87 -> 37,
     // clipped TexGen twill 1,128 -> 1,010, interlock 2,260 -> 2,253, the
     // rest unchanged and no tow reverted; corners only in every round left
-    // the clipped plain weave 1,335 (992).
+    // the clipped plain weave 1,335 (992), corners in the first two rounds
+    // the clipped twill 1,291 (1,010; default RVE 206).
     std::vector<std::vector<int32_t>> seeds(nt);
     // (A changed triangle's corners come from src; seeds only matter to the
     // process that improves the tow.)
