@@ -257,12 +257,12 @@ void remap_chains(const std::vector<int32_t>& map, std::vector<int64_t>& offsets
 // one edge of a seed, frozen.
 void freeze_ring(const Tow& embedded, const std::vector<int32_t>& seeds, std::vector<char>& frozen, bool ring = true) {
   if (frozen.empty()) frozen.assign(embedded.vertices.size(), 0);
-  std::vector<char> seed(embedded.vertices.size(), 0);
-  for (int32_t s : seeds) seed[s] = 1;
   if (!ring) {
     for (int32_t s : seeds) frozen[s] = 1;
     return;
   }
+  std::vector<char> seed(embedded.vertices.size(), 0);
+  for (int32_t s : seeds) seed[s] = 1;
   for (const Tri& t : embedded.triangles) {
     if (seed[t[0]] || seed[t[1]] || seed[t[2]]) frozen[t[0]] = frozen[t[1]] = frozen[t[2]] = 1;
   }
