@@ -790,7 +790,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     // triangles under 5 degrees, ring from the first round -> corners first:
     // default RVE 305 -> 223 (largest aspect 4.9e3 -> 352), 5 M 87 -> 37,
     // clipped TexGen twill 1,128 -> 1,010, interlock 2,260 -> 2,253, the
-    // rest unchanged and no tow reverted; corners only in every round left
+    // TexGen sets unchanged, the weaves `generate --weave W` makes by default
+    // within 4 % either way (plain 520 -> 528, twill 763 -> 738), no tow
+    // reverted; corners only in every round left
     // the clipped plain weave 1,335 (992), corners in the first two rounds
     // the clipped twill 1,291 (1,010; default RVE 206).
     std::vector<std::vector<int32_t>> seeds(nt);
