@@ -206,6 +206,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     }
   }
   const int rounds = between ? 2 : 1;
+  int64_t next_id = 0;  // CurveDrop::id: candidates numbered over every pass of both rounds
   for (int round = 0; round < rounds; ++round) {
   if (round == 1) {
     if (!out.mismatched.empty()) break;  // the caller starts again (on every rank: shared)
@@ -305,6 +306,8 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     }
     std::vector<CandidateRecord>().swap(rec);
     if (cand.empty()) break;
+    const int64_t id_base = next_id;  // (every rank sees the same candidates: the same numbers)
+    next_id += static_cast<int64_t>(cand.size());
     // 2. Evaluate on every tow (each tow's candidates by one task).
     std::vector<std::vector<size_t>> by_tow(nt);
     for (size_t i = 0; i < cand.size(); ++i) {
@@ -512,7 +515,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const bool side_a = constraints[c.pair].tow_a == static_cast<int32_t>(t);
           const int32_t v = side_a ? c.va : c.vb, to = side_a ? c.ca : c.cb;
           const bool ok = improvers[t]->curve_collapse(v, to);
-          if (ok) out.drops[t].push_back({v, to, c.pair, c.deviation, c.rounding, round == 1});
+          if (ok) out.drops[t].push_back({v, to, c.pair, c.deviation, c.rounding, round == 1, id_base + static_cast<int64_t>(i)});
           if (applied[t].empty()) applied[t].assign(cand.size(), 0);
           applied[t][i] = ok;
         }
@@ -581,14 +584,12 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
   return out;
 }
 
-std::vector<int32_t> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops, bool after_snap) {
-  std::vector<int32_t> failed;
+std::vector<FailedDrop> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops, bool after_snap) {
+  std::vector<FailedDrop> failed;
   for (const CurveDrop& d : drops) {
     if (d.after_snap != after_snap) continue;
-    if (!m.curve_collapse(d.v, d.c, d.rounding)) failed.push_back(d.pair);
+    if (!m.curve_collapse(d.v, d.c, d.rounding)) failed.push_back({d.pair, 0, d.id});
   }
-  std::sort(failed.begin(), failed.end());
-  failed.erase(std::unique(failed.begin(), failed.end()), failed.end());
   return failed;
 }
 

@@ -23,6 +23,7 @@
 #include "core/constraints.h"
 #include "core/improve.h"
 
+#include <compare>
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -46,6 +47,17 @@ struct CurveDrop {
   // Planned after the tow's snap (MeshImprover::prepare): the second of the
   // coarsening's two rounds (parallel/improve.cpp).
   bool after_snap = false;
+  // The merge's number in its coarsening run, the same on both tows of the
+  // pair (and on every rank): the two sides of one merge.
+  int64_t id = -1;
+};
+
+// A merge that failed to replay: its pair and CurveDrop::id.
+struct FailedDrop {
+  int32_t pair = -1;
+  int32_t pad = 0;
+  int64_t id = -1;
+  friend auto operator<=>(const FailedDrop&, const FailedDrop&) = default;
 };
 
 struct CoarsenOutcome {
@@ -83,8 +95,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
 
 // Replays those of `drops` planned before the snap (after_snap false) or
 // after it (true) on an improver of the same tow in the state they were
-// planned on; returns the pairs of those that failed (sorted, unique; empty
-// when all applied).
-std::vector<int32_t> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops, bool after_snap);
+// planned on; returns those that failed (in order; empty when all applied).
+std::vector<FailedDrop> replay_drops(MeshImprover& m, const std::vector<CurveDrop>& drops, bool after_snap);
 
 }  // namespace rve::parallel::detail

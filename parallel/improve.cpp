@@ -34,6 +34,10 @@
 namespace rve::parallel {
 namespace {
 
+// Passes per round that drop single merges failing to replay before their
+// pairs are banned (improve_repaired).
+constexpr int kDropPasses = 4;
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -281,7 +285,7 @@ std::array<double, 2> measure(const Tow& mesh) {
 // The pairs whose replayed merges failed on any rank's tows of `work`: every
 // rank ends with the same lists in `failed`.
 void share_failed_replays(const ImproveDistribution& d, const std::vector<int32_t>& work,
-                          std::vector<std::vector<int32_t>>& failed) {
+                          std::vector<std::vector<detail::FailedDrop>>& failed) {
   ByteWriter w;
   for (int32_t t : work) {
     if (d.owner[t] != d.mpi->rank() || failed[t].empty()) continue;
@@ -643,6 +647,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     std::vector<int32_t> work;
     // Coarsening (planned in round 0, replayed after), until both sides of
     // every pair agree.
+    int drop_passes = 0;
     for (;;) {
       work.clear();
       for (int32_t t : subject) {
@@ -678,7 +683,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
           again = !co.mismatched.empty();
         });
       } else {
-        std::vector<std::vector<int32_t>> failed(nt);
+        std::vector<std::vector<detail::FailedDrop>> failed(nt);
         checked_stage(cs, [&] {
           build(work, false);
           tbb::parallel_for(size_t(0), work.size(), [&](size_t k) {
@@ -688,18 +693,46 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
             // (A reverted tow has no second-round drops: those at rounding
             // distance are all the first round's, coarsen.h.)
             if (!reverted[t] && opt.improve.coarsen) imp[t]->prepare(opt.improve);
-            const std::vector<int32_t> second = detail::replay_drops(*imp[t], drops[t], true);
+            const std::vector<detail::FailedDrop> second = detail::replay_drops(*imp[t], drops[t], true);
             failed[t].insert(failed[t].end(), second.begin(), second.end());
           });
         });
         if (split) share_failed_replays(*dist, work, failed);
-        // Once per pair (it may fail on both tows): a second ban would also
-        // drop its merges at rounding distance.
-        std::vector<int32_t> fail;
+        std::vector<detail::FailedDrop> fail;
         for (int32_t t : work) fail.insert(fail.end(), failed[t].begin(), failed[t].end());
         std::sort(fail.begin(), fail.end());
         fail.erase(std::unique(fail.begin(), fail.end()), fail.end());
-        for (int32_t k : fail) ban(k), again = true;
+        // In the first redo (round 1), a merge that fails to replay (the
+        // tow's frozen vertices or refused snaps changed its star) is
+        // dropped on both tows of its pair and both are redone; the pair
+        // keeps its other merges. Banning the whole pair instead lost most
+        // merges of the generated weaves (twill at the CLI's defaults: 32 of
+        // its 64 pairs banned, 1,996 -> 884 merges). With --resolve none:
+        // default RVE 223 -> 75 new slivers, 5 M 37 -> 17, interlock 2,253 ->
+        // 962, generated twill 738 -> 419. In later rounds, or after
+        // kDropPasses such passes, the pairs still failing are banned as
+        // before: dropping single merges in every round kept the clipped
+        // TexGen twill's crossings coming back until 2 tows were reverted
+        // (1,253).
+        if (round >= 2 || ++drop_passes > kDropPasses) {
+          std::vector<int32_t> pairs;
+          for (const detail::FailedDrop& f : fail) pairs.push_back(f.pair);
+          pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+          // Once per pair (it may fail on both tows): a second ban would also
+          // drop its merges at rounding distance.
+          for (int32_t k : pairs) ban(k), again = true;
+        } else {
+          for (const detail::FailedDrop& f : fail) {
+            for (const int32_t t : {out.constraints[f.pair].tow_a, out.constraints[f.pair].tow_b}) {
+              auto& d = drops[t];
+              d.erase(std::remove_if(d.begin(), d.end(),
+                                     [&](const detail::CurveDrop& x) { return x.pair == f.pair && x.id == f.id; }),
+                      d.end());
+              dirty[t] = 1;
+            }
+            again = true;
+          }
+        }
       }
       if (!again) break;
     }

@@ -594,18 +594,36 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
 }
 
 // The default generated RVE at full size (1.16 M triangles), where the
-// first round's check finds violations: freezing only the violating
-// triangles' corners after the first round (their ring after later ones)
-// leaves 223 new triangles under 5 degrees, freezing the ring at once 305
-// (2026-12-23). The bound is the measurement plus 4 %.
-TEST(Improve, FirstViolationsFreezeTheirCornersOnly) {
+// first round's check finds violations: they freeze only the violating
+// triangles' corners (their ring after later rounds), and a merge that then
+// fails to replay is dropped alone, on both tows, instead of its pair's whole
+// coarsening. Measured 75 new triangles under 5 degrees (223 with the pair
+// banned, 305 with the ring frozen and the pair banned; 2026-12-23). The
+// bound is the measurement plus 4 %.
+TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   const Rve rve = generate_rve(default_rve_params());
   const Outcome good = run(rve.tows, true);
   EXPECT_GT(good.rep.improvement.violations, 0);  // the case this is about
-  EXPECT_GE(good.rep.improvement.rounds, 3);      // and a later round's ring
+  EXPECT_GE(good.rep.improvement.rounds, 2);      // and a redo
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
-  EXPECT_LE(new_below5(rve.tows, good.rep), 232);
+  EXPECT_LE(new_below5(rve.tows, good.rep), 78);
   EXPECT_LE(good.rep.improvement.max_relative_volume_change, volume_bound());
+}
+
+// The twill that `generate --weave twill` makes with its defaults (16 tows,
+// 33 k triangles): 192 crossings from the first round's snaps, and the redo
+// used to ban 32 of its 64 pairs' coarsening for merges that no longer
+// replayed (738 new triangles under 5 degrees). Dropping those merges alone:
+// measured 419; the bound is that plus 4 %.
+TEST(Improve, GeneratedTwillKeepsItsOtherMerges) {
+  WeaveParams p;
+  p.weave = WeaveKind::kTwill;
+  const Rve rve = generate_rve(p);
+  const Outcome good = run(rve.tows, true);
+  EXPECT_GT(good.rep.improvement.violations, 0);
+  EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
+  EXPECT_LE(new_below5(rve.tows, good.rep), 436);
+  expect_valid(rve.tows, good, volume_bound());
 }
 
 TEST(Improve, SameResultAtOneAndTwoThreads) {
