@@ -515,7 +515,13 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const bool side_a = constraints[c.pair].tow_a == static_cast<int32_t>(t);
           const int32_t v = side_a ? c.va : c.vb, to = side_a ? c.ca : c.cb;
           const bool ok = improvers[t]->curve_collapse(v, to);
-          if (ok) out.drops[t].push_back({v, to, c.pair, c.deviation, c.rounding, round == 1, id_base + static_cast<int64_t>(i)});
+          if (ok) {
+            const auto& pts = curves[c.pair][c.curve].points;
+            const size_t n = pts.size();
+            const std::array<int32_t, 4> ids = {c.va, c.ca, pts[(static_cast<size_t>(c.index) + n - 1) % n][0],
+                                                pts[(static_cast<size_t>(c.index) + 1) % n][0]};
+            out.drops[t].push_back({v, to, c.pair, c.deviation, c.rounding, round == 1, id_base + static_cast<int64_t>(i), ids});
+          }
           if (applied[t].empty()) applied[t].assign(cand.size(), 0);
           applied[t][i] = ok;
         }

@@ -23,6 +23,7 @@
 #include "core/constraints.h"
 #include "core/improve.h"
 
+#include <array>
 #include <compare>
 #include <cstdint>
 #include <functional>
@@ -50,6 +51,10 @@ struct CurveDrop {
   // The merge's number in its coarsening run, the same on both tows of the
   // pair (and on every rank): the two sides of one merge.
   int64_t id = -1;
+  // On both tows, tow a's vertices of the point merged, its target and its
+  // neighbours along the curve when planned: which later merges of the pair
+  // were judged on a curve without this one (parallel/improve.cpp).
+  std::array<int32_t, 4> curve_a = {-1, -1, -1, -1};
 };
 
 // A merge that failed to replay: its pair and CurveDrop::id.

@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -722,13 +723,42 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
           // drop its merges at rounding distance.
           for (int32_t k : pairs) ban(k), again = true;
         } else {
-          for (const detail::FailedDrop& f : fail) {
-            for (const int32_t t : {out.constraints[f.pair].tow_a, out.constraints[f.pair].tow_b}) {
-              auto& d = drops[t];
-              d.erase(std::remove_if(d.begin(), d.end(),
-                                     [&](const detail::CurveDrop& x) { return x.pair == f.pair && x.id == f.id; }),
-                      d.end());
+          // With the failing merge go the pair's later merges that were
+          // planned on a curve without it (deviation and quality judged
+          // there): those whose point, target or curve neighbours is the
+          // point or target of a merge removed before them (in planning
+          // order, on tow a's vertices, known on both tows). The rest keep
+          // the chords they were judged on.
+          std::vector<int64_t> first_failed(out.constraints.size(), INT64_MAX);
+          for (const detail::FailedDrop& f : fail) first_failed[f.pair] = std::min(first_failed[f.pair], f.id);
+          for (size_t k = 0; k < first_failed.size(); ++k) {
+            if (first_failed[k] == INT64_MAX) continue;
+            const PairConstraints& pc = out.constraints[k];
+            for (const int32_t t : {pc.tow_a, pc.tow_b}) {
               dirty[t] = 1;
+              if (!mine(t)) continue;
+              std::vector<int32_t> gone;    // tow a's vertices of the removed merges
+              auto& d = drops[t];
+              std::vector<size_t> order;   // pair k's drops by id
+              for (size_t q = 0; q < d.size(); ++q) {
+                if (d[q].pair == static_cast<int32_t>(k)) order.push_back(q);
+              }
+              std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return d[x].id < d[y].id; });
+              std::vector<char> drop(d.size(), 0);
+              for (size_t q : order) {
+                const detail::CurveDrop& x = d[q];
+                const bool fails = std::binary_search(fail.begin(), fail.end(), detail::FailedDrop{static_cast<int32_t>(k), 0, x.id});
+                bool depends = false;
+                for (int32_t u : x.curve_a) depends = depends || (u >= 0 && std::find(gone.begin(), gone.end(), u) != gone.end());
+                if (!fails && (!depends || x.rounding)) continue;  // (merges at rounding distance stay, as under a ban)
+                drop[q] = 1;
+                gone.push_back(x.curve_a[0]), gone.push_back(x.curve_a[1]);
+              }
+              size_t w = 0;
+              for (size_t q = 0; q < d.size(); ++q) {
+                if (!drop[q]) d[w++] = d[q];
+              }
+              d.resize(w);
             }
             again = true;
           }
