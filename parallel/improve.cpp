@@ -709,8 +709,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
         // keeps its other merges. Banning the whole pair instead lost most
         // merges of the generated weaves (twill at the CLI's defaults: 32 of
         // its 64 pairs banned, 1,996 -> 884 merges). With --resolve none:
-        // default RVE 223 -> 75 new slivers, 5 M 37 -> 17, interlock 2,253 ->
-        // 962, generated twill 738 -> 419. In later rounds, or after
+        // default RVE 223 -> 72 new slivers, 5 M 37 -> 17, interlock 2,253 ->
+        // 993, generated twill 738 -> 419. In later rounds, or after
         // kDropPasses such passes, the pairs still failing are banned as
         // before: dropping single merges in every round kept the clipped
         // TexGen twill's crossings coming back until 2 tows were reverted

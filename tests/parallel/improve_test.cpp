@@ -597,16 +597,17 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
 // first round's check finds violations: they freeze only the violating
 // triangles' corners (their ring after later rounds), and a merge that then
 // fails to replay is dropped alone, on both tows, instead of its pair's whole
-// coarsening. Measured 75 new triangles under 5 degrees (223 with the pair
-// banned, 305 with the ring frozen and the pair banned; 2026-12-23). The
-// bound is the measurement plus 4 %.
+// coarsening (with the later merges planned without it). Measured 72 new
+// triangles under 5 degrees (223 with the pair banned, 305 with the ring
+// frozen and the pair banned; 2026-12-23). The bound is the measurement plus
+// 4 %.
 TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   const Rve rve = generate_rve(default_rve_params());
   const Outcome good = run(rve.tows, true);
   EXPECT_GT(good.rep.improvement.violations, 0);  // the case this is about
   EXPECT_GE(good.rep.improvement.rounds, 2);      // and a redo
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
-  EXPECT_LE(new_below5(rve.tows, good.rep), 78);
+  EXPECT_LE(new_below5(rve.tows, good.rep), 75);
   EXPECT_LE(good.rep.improvement.max_relative_volume_change, volume_bound());
 }
 
