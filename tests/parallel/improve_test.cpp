@@ -608,7 +608,10 @@ TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   EXPECT_GE(good.rep.improvement.rounds, 2);      // and a redo
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
   EXPECT_LE(new_below5(rve.tows, good.rep), 75);
-  EXPECT_LE(good.rep.improvement.max_relative_volume_change, volume_bound());
+  // Closed, manifold, conforming, and every curve point of the embedding
+  // within the reported curve deviation of the output's chains (a merge kept
+  // on a chord it was not judged on would break that).
+  expect_valid(rve.tows, good, volume_bound());
 }
 
 // The twill that `generate --weave twill` makes with its defaults (16 tows,
