@@ -474,10 +474,10 @@ double stop_square(double stop_below) {
   return stop_prev * stop_prev;
 }
 
-// distance_to_surface with the hint given as a slot of tree.order: with a
-// stop distance the hint's own triangle is tried alone first and, when it is
-// nearer than the stop distance, its distance is returned at once (`slot`
-// unchanged); then every triangle of the hint's leaf (the triangles of one
+// distance_to_surface with the hint given as a slot of tree.order: the
+// hint's own triangle is tried first and, when it is nearer than the stop
+// distance, its distance is returned at once (`slot` unchanged); then the
+// other triangles of the hint's leaf (the triangles of one
 // leaf are neighbours, so a nearby point's nearest triangle is often among
 // them and a search with a stop distance ends there), then the tree. On
 // return `slot` holds the slot of the triangle the search ended on (the
@@ -493,15 +493,15 @@ double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& 
   double best = kInf;
   if (slot >= 0 && slot < tree.num_triangles) {
     // The hint's own triangle first: below the stop distance it settles the
-    // search alone (a third of the searches on the generated RVEs).
-    if (stop2 > 0) {
-      const Tri& t = tow.triangles[tree.order[slot]];
-      const double d2 = sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
-      if (d2 < stop2) return std::sqrt(d2);
-    }
+    // search alone (a third of the searches on the generated RVEs); else it
+    // is the leaf's first candidate.
+    const Tri& h = tow.triangles[tree.order[slot]];
+    best = sq_dist_point_triangle(p, tow.vertices[h[0]], tow.vertices[h[1]], tow.vertices[h[2]]);
+    if (best < stop2) return std::sqrt(best);
+    const int32_t hint = slot;
     const auto [f0, f1] = leaf_range(tree, slot / TriangleTree::kLeaf);
-    slot = -1;
     for (int32_t at = f0; at < f1; ++at) {
+      if (at == hint) continue;
       const Tri& t = tow.triangles[tree.order[at]];
       const double d2 = sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
       if (d2 < best || (d2 == best && (slot < 0 || tree.order[at] < tree.order[slot]))) best = d2, slot = at;

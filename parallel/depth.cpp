@@ -57,7 +57,6 @@ PairDepth depth_with(const Tow& a, const TriangleTree& ta, const Tow& b, const T
   d.max_depth = std::max(ra.max_depth, rb.max_depth);
   d.ray_tests = ra.ray_tests + rb.ray_tests;
   d.undecided = ra.undecided + rb.undecided;
-  d.searches = ra.searches + rb.searches;
   d.bounded = ra.bounded + rb.bounded;
   return d;
 }

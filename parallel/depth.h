@@ -40,7 +40,6 @@ struct PairDepth {
   int64_t inside_b = 0;  // vertices of B strictly inside A
   int64_t ray_tests = 0;  // exact inside tests run (one per region not settled by the box)
   int64_t undecided = 0;  // regions no ray direction classified (taken as outside)
-  int64_t searches = 0;   // distance searches run to the end (not stopped below the running maximum)
   int64_t bounded = 0;    // inside vertices settled by a neighbour's bound, with no search
 };
 

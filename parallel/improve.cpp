@@ -20,7 +20,6 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
-#include <climits>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -84,19 +83,23 @@ struct ChangedTri {
 };
 
 // The changed triangles of an improved tow, in triangle order.
-std::vector<ChangedTri> changed_triangles(int32_t t, const ImproveResult& r) {
+std::vector<ChangedTri> changed_triangles(int32_t t, const Tow& mesh, const std::vector<char>& changed,
+                                          const std::vector<int32_t>& source) {
   std::vector<ChangedTri> out;
-  for (size_t f = 0; f < r.mesh.triangles.size(); ++f) {
-    if (!r.changed[f]) continue;
-    const Tri& x = r.mesh.triangles[f];
-    ChangedTri ct{t, static_cast<int32_t>(f), {}, {r.source_vertex[x[0]], r.source_vertex[x[1]], r.source_vertex[x[2]]}};
+  for (size_t f = 0; f < mesh.triangles.size(); ++f) {
+    if (!changed[f]) continue;
+    const Tri& x = mesh.triangles[f];
+    ChangedTri ct{t, static_cast<int32_t>(f), {}, {source[x[0]], source[x[1]], source[x[2]]}};
     for (int k = 0; k < 3; ++k) {
-      const Vec3& q = r.mesh.vertices[x[k]];
+      const Vec3& q = mesh.vertices[x[k]];
       ct.p[k] = {q[0], q[1], q[2]};
     }
     out.push_back(ct);
   }
   return out;
+}
+std::vector<ChangedTri> changed_triangles(int32_t t, const ImproveResult& r) {
+  return changed_triangles(t, r.mesh, r.changed, r.source_vertex);
 }
 
 // The changed triangles of every tow against every triangle of every other
@@ -587,17 +590,11 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
         if (!contact[t]) return;
         const Tow& m = out.tows[t].mesh;
-        all[t].reserve(m.triangles.size());
-        for (size_t f = 0; f < m.triangles.size(); ++f) {
-          const Tri& x = m.triangles[f];
-          ChangedTri ct{t, static_cast<int32_t>(f), {}, {x[0], x[1], x[2]}};
-          for (int k = 0; k < 3; ++k) ct.p[k] = {m.vertices[x[k]][0], m.vertices[x[k]][1], m.vertices[x[k]][2]};
-          all[t].push_back(ct);
-        }
-        view[t] = all[t];
         every[t].assign(m.triangles.size(), 1);
         identity[t].resize(m.vertices.size());
         std::iota(identity[t].begin(), identity[t].end(), 0);
+        all[t] = changed_triangles(t, m, every[t], identity[t]);
+        view[t] = all[t];
       });
       std::vector<const Tow*> meshes(nt, nullptr);
       std::vector<const std::vector<char>*> changed(nt, nullptr);
@@ -715,10 +712,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
         // before: dropping single merges in every round kept the clipped
         // TexGen twill's crossings coming back until 2 tows were reverted
         // (1,253).
+        std::vector<int32_t> pairs;  // the pairs concerned, sorted (fail is sorted by pair)
+        for (const detail::FailedDrop& f : fail) pairs.push_back(f.pair);
+        pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
         if (round >= 2 || ++drop_passes > kDropPasses) {
-          std::vector<int32_t> pairs;
-          for (const detail::FailedDrop& f : fail) pairs.push_back(f.pair);
-          pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
           // Once per pair (it may fail on both tows): a second ban would also
           // drop its merges at rounding distance.
           for (int32_t k : pairs) ban(k), again = true;
@@ -727,41 +724,35 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
           // planned on a curve without it (deviation and quality judged
           // there): those whose point, target or curve neighbours is the
           // point or target of a merge removed before them (in planning
-          // order, on tow a's vertices, known on both tows). The rest keep
-          // the chords they were judged on.
-          std::vector<int64_t> first_failed(out.constraints.size(), INT64_MAX);
-          for (const detail::FailedDrop& f : fail) first_failed[f.pair] = std::min(first_failed[f.pair], f.id);
-          for (size_t k = 0; k < first_failed.size(); ++k) {
-            if (first_failed[k] == INT64_MAX) continue;
-            const PairConstraints& pc = out.constraints[k];
-            for (const int32_t t : {pc.tow_a, pc.tow_b}) {
-              dirty[t] = 1;
-              if (!mine(t)) continue;
-              std::vector<int32_t> gone;    // tow a's vertices of the removed merges
-              auto& d = drops[t];
-              std::vector<size_t> order;   // pair k's drops by id
-              for (size_t q = 0; q < d.size(); ++q) {
-                if (d[q].pair == static_cast<int32_t>(k)) order.push_back(q);
-              }
-              std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return d[x].id < d[y].id; });
-              std::vector<char> drop(d.size(), 0);
-              for (size_t q : order) {
-                const detail::CurveDrop& x = d[q];
-                const bool fails = std::binary_search(fail.begin(), fail.end(), detail::FailedDrop{static_cast<int32_t>(k), 0, x.id});
+          // order, which is each tow's list order; on tow a's vertices,
+          // known on both tows). The rest keep the chords they were judged on.
+          std::vector<int32_t> tows_of;  // both tows of every pair concerned
+          for (int32_t k : pairs) tows_of.push_back(out.constraints[k].tow_a), tows_of.push_back(out.constraints[k].tow_b);
+          std::sort(tows_of.begin(), tows_of.end());
+          tows_of.erase(std::unique(tows_of.begin(), tows_of.end()), tows_of.end());
+          for (int32_t t : tows_of) dirty[t] = 1;
+          tbb::parallel_for(size_t(0), tows_of.size(), [&](size_t w) {
+            const int32_t t = tows_of[w];
+            if (!mine(t)) return;
+            std::vector<std::vector<int32_t>> gone(pairs.size());  // per pair: tow a's vertices of its removed merges
+            auto& d = drops[t];
+            size_t kept = 0;
+            for (const detail::CurveDrop& x : d) {
+              const auto at = std::lower_bound(pairs.begin(), pairs.end(), x.pair);
+              bool remove = false;
+              if (at != pairs.end() && *at == x.pair) {
+                std::vector<int32_t>& seen = gone[static_cast<size_t>(at - pairs.begin())];
+                const bool fails = std::binary_search(fail.begin(), fail.end(), detail::FailedDrop{x.pair, 0, x.id});
                 bool depends = false;
-                for (int32_t u : x.curve_a) depends = depends || (u >= 0 && std::find(gone.begin(), gone.end(), u) != gone.end());
-                if (!fails && (!depends || x.rounding)) continue;  // (merges at rounding distance stay, as under a ban)
-                drop[q] = 1;
-                gone.push_back(x.curve_a[0]), gone.push_back(x.curve_a[1]);
+                for (int32_t u : x.curve_a) depends = depends || (u >= 0 && std::find(seen.begin(), seen.end(), u) != seen.end());
+                remove = fails || (depends && !x.rounding);  // (merges at rounding distance stay, as under a ban)
+                if (remove) seen.push_back(x.curve_a[0]), seen.push_back(x.curve_a[1]);
               }
-              size_t w = 0;
-              for (size_t q = 0; q < d.size(); ++q) {
-                if (!drop[q]) d[w++] = d[q];
-              }
-              d.resize(w);
+              if (!remove) d[kept++] = x;
             }
-            again = true;
-          }
+            d.resize(kept);
+          });
+          again = true;
         }
       }
       if (!again) break;

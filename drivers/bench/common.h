@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <utility>
@@ -39,6 +40,42 @@ inline std::vector<Tow> generated(const WeaveParams& p) {
   std::vector<Tow> tows(static_cast<size_t>(tow_count(p)));
   tbb::parallel_for(size_t(0), tows.size(), [&](size_t i) { tows[i] = generate_tow(p, int64_t(i)); });
   return tows;
+}
+
+// The RVE options two programs share: --generated (the default generated
+// RVE) and --triangles N (one scaled to about N triangles). Reads argv[i]
+// (and its value); returns false when it is neither.
+struct RveChoice {
+  bool generated = false;
+  int64_t triangles = 0;
+  bool parse(int argc, char** argv, int& i) {
+    const std::string a = argv[i];
+    if (a == "--generated") return generated = true;
+    if (a == "--triangles" && i + 1 < argc) return triangles = std::atoll(argv[++i]), true;
+    return false;
+  }
+};
+
+// f(label, tows) for every TexGen folder of texgen_dir ("-": none) with
+// yarn_<i>.stl files, in name order, then the generated RVEs chosen.
+template <class F>
+void for_each_rve(const std::string& texgen_dir, const RveChoice& c, F&& f) {
+  if (texgen_dir != "-") {
+    std::vector<std::filesystem::path> sets;
+    for (const std::filesystem::directory_entry& e : std::filesystem::directory_iterator(texgen_dir)) {
+      if (e.is_directory()) sets.push_back(e.path());
+    }
+    std::sort(sets.begin(), sets.end());
+    for (const std::filesystem::path& s : sets) {
+      std::vector<Tow> tows = load_folder(s);
+      if (!tows.empty()) f("texgen/" + s.filename().string(), tows);
+    }
+  }
+  if (c.generated) f(std::string("generated default_rve_params()"), generated(default_rve_params()));
+  if (c.triangles > 0) {
+    f("generated ~" + std::to_string(c.triangles) + " triangles",
+      generated(scale_to_triangles(default_rve_params(), c.triangles)));
+  }
 }
 
 }  // namespace rve::bench

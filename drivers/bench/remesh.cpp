@@ -61,7 +61,6 @@
 
 namespace {
 
-namespace fs = std::filesystem;
 namespace PMP = CGAL::Polygon_mesh_processing;
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Mesh = CGAL::Surface_mesh<K::Point_3>;
@@ -73,8 +72,6 @@ double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-using rve::bench::generated;
-using rve::bench::load_folder;
 
 // Quality figures over a set of triangles.
 struct Figures {
@@ -144,16 +141,27 @@ double median_edge(const rve::Tow& t) {
   return len[len.size() / 2];
 }
 
+// The corners of triangle f and their vertices.
+struct Corners {
+  rve::Vec3 p[3];
+  VI v[3];
+};
+Corners corners(const Mesh& m, FI f) {
+  Corners c;
+  int k = 0;
+  for (VI x : CGAL::vertices_around_face(m.halfedge(f), m)) {
+    const K::Point_3& q = m.point(x);
+    c.p[k % 3] = rve::Vec3(q.x(), q.y(), q.z()), c.v[k % 3] = x;
+    ++k;
+  }
+  return c;
+}
+
 double volume_of(const Mesh& m) {
   double v = 0;
   for (FI f : m.faces()) {
-    rve::Vec3 p[3];
-    int k = 0;
-    for (VI x : CGAL::vertices_around_face(m.halfedge(f), m)) {
-      const K::Point_3& q = m.point(x);
-      p[k++ % 3] = rve::Vec3(q.x(), q.y(), q.z());
-    }
-    v += p[0].dot(p[1].cross(p[2])) / 6.0;
+    const Corners c = corners(m, f);
+    v += c.p[0].dot(c.p[1].cross(c.p[2])) / 6.0;
   }
   return v;
 }
@@ -272,16 +280,11 @@ CgalTow measure(const CgalJob& j, const rve::Tow& conforming, const std::vector<
     }
   }
   for (FI f : m.faces()) {
-    rve::Vec3 p[3];
-    int k = 0;
+    const Corners c = corners(m, f);
     bool at = false;  // a corner is a curve vertex of the conforming mesh (still there)
-    for (VI x : CGAL::vertices_around_face(m.halfedge(f), m)) {
-      const K::Point_3& q = m.point(x);
-      p[k++ % 3] = rve::Vec3(q.x(), q.y(), q.z());
-      at = at || (x.idx() < j.on_curve.size() && j.on_curve[x.idx()]);
-    }
+    for (VI x : c.v) at = at || (x.idx() < j.on_curve.size() && j.on_curve[x.idx()]);
     const int64_t before_add = out.fig.under5;
-    out.fig.add(p[0], p[1], p[2]);
+    out.fig.add(c.p[0], c.p[1], c.p[2]);
     if (out.fig.under5 > before_add) out.under5_at_curve += at;
   }
   out.fig.max_dvol = j.before != 0 ? std::abs(volume_of(m) - j.before) / std::abs(j.before) : 0;
@@ -408,14 +411,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: %s TEXGEN_DIR [--generated] [--triangles N] [--rings R] [--iterations I]\n", argv[0]);
     return 1;
   }
-  bool gen = false;
-  int64_t target = 0;
+  rve::bench::RveChoice choice;
   int rings = 2, iterations = 3;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--generated") gen = true;
-    else if (a == "--triangles" && i + 1 < argc) target = std::atoll(argv[++i]);
-    else if (a == "--rings" && i + 1 < argc) rings = std::max(0, std::atoi(argv[++i]));
+    if (choice.parse(argc, argv, i)) continue;
+    if (a == "--rings" && i + 1 < argc) rings = std::max(0, std::atoi(argv[++i]));
     else if (a == "--iterations" && i + 1 < argc) iterations = std::max(1, std::atoi(argv[++i]));
     else {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
@@ -423,22 +424,9 @@ int main(int argc, char** argv) {
     }
   }
   try {
-    if (std::string(argv[1]) != "-") {
-      std::vector<fs::path> sets;
-      for (const fs::directory_entry& e : fs::directory_iterator(argv[1])) {
-        if (e.is_directory()) sets.push_back(e.path());
-      }
-      std::sort(sets.begin(), sets.end());
-      for (const fs::path& s : sets) {
-        std::vector<rve::Tow> tows = load_folder(s);
-        if (!tows.empty()) bench("texgen/" + s.filename().string(), tows, rings, iterations);
-      }
-    }
-    if (gen) bench("generated default_rve_params()", generated(rve::default_rve_params()), rings, iterations);
-    if (target > 0) {
-      bench("generated ~" + std::to_string(target) + " triangles",
-            generated(rve::scale_to_triangles(rve::default_rve_params(), target)), rings, iterations);
-    }
+    rve::bench::for_each_rve(argv[1], choice, [&](const std::string& label, const std::vector<rve::Tow>& tows) {
+      bench(label, tows, rings, iterations);
+    });
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 2;

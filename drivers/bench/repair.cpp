@@ -4,7 +4,7 @@
 //
 //   bench_repair TEXGEN_DIR [--generated] [--triangles N] [--cgal-pairs N]
 //
-// TEXGEN_DIR holds TexGen folders with yarn_<i>.stl (the raw sets; the
+// TEXGEN_DIR holds TexGen folders with yarn_<i>.stl ("-": none; the raw sets: the
 // clipped sets crash CGAL, see ../shared/NOTES.md). --generated adds the
 // default generated RVE (core/generator.h default_rve_params()), --triangles N
 // a generated RVE scaled to about N triangles. --cgal-pairs N runs CGAL on at
@@ -35,7 +35,6 @@
 
 namespace {
 
-namespace fs = std::filesystem;
 namespace PMP = CGAL::Polygon_mesh_processing;
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Mesh = CGAL::Surface_mesh<K::Point_3>;
@@ -50,8 +49,6 @@ double peak_rss_mb() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
-using rve::bench::generated;
-using rve::bench::load_folder;
 
 Mesh to_mesh(const rve::Tow& t) {
   Mesh m;
@@ -205,33 +202,21 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: %s TEXGEN_DIR [--generated] [--triangles N] [--cgal-pairs N]\n", argv[0]);
     return 1;
   }
-  bool gen = false;
-  int64_t target = 0, cgal_limit = 0;
+  rve::bench::RveChoice choice;
+  int64_t cgal_limit = 0;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--generated") gen = true;
-    else if (a == "--triangles" && i + 1 < argc) target = std::atoll(argv[++i]);
-    else if (a == "--cgal-pairs" && i + 1 < argc) cgal_limit = std::atoll(argv[++i]);
+    if (choice.parse(argc, argv, i)) continue;
+    if (a == "--cgal-pairs" && i + 1 < argc) cgal_limit = std::atoll(argv[++i]);
     else {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
       return 1;
     }
   }
   try {
-    std::vector<fs::path> sets;
-    for (const fs::directory_entry& e : fs::directory_iterator(argv[1])) {
-      if (e.is_directory()) sets.push_back(e.path());
-    }
-    std::sort(sets.begin(), sets.end());
-    for (const fs::path& s : sets) {
-      std::vector<rve::Tow> tows = load_folder(s);
-      if (!tows.empty()) bench("texgen/" + s.filename().string(), tows, cgal_limit);
-    }
-    if (gen) bench("generated default_rve_params()", generated(rve::default_rve_params()), cgal_limit);
-    if (target > 0) {
-      bench("generated ~" + std::to_string(target) + " triangles",
-            generated(rve::scale_to_triangles(rve::default_rve_params(), target)), cgal_limit);
-    }
+    rve::bench::for_each_rve(argv[1], choice, [&](const std::string& label, const std::vector<rve::Tow>& tows) {
+      bench(label, tows, cgal_limit);
+    });
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 2;
