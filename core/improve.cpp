@@ -90,6 +90,7 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
   stats_.volume_before = signed_volume(m);
   vol_budget_ = opt.max_volume_change * std::abs(stats_.volume_before);
   move_budget_ = opt.max_smooth_volume_change * std::abs(stats_.volume_before);
+  flip_budget_ = opt.max_flip_volume_change * std::abs(stats_.volume_before);
 }
 
 int MeshImprover::Work::tris_of_edge(int32_t u, int32_t w, int32_t out[3]) {
@@ -375,8 +376,8 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   const double new_q = std::min(min_angle(pu, py, px), min_angle(py, pw, px));
   if (!(new_q > old_q + 1e-9)) return false;  // strictly better, by more than rounding
   const double dv = (vol6(pu, pu, py, px) + vol6(pu, py, pw, px) - vol6(pu, pu, pw, px) - vol6(pu, pw, pu, py)) / 6.0;
-  if (!within_budget(dv)) return false;
-  vol_used_ += std::abs(dv);
+  if (!(flip_used_ + std::abs(dv) <= flip_budget_)) return false;
+  flip_used_ += std::abs(dv);
   apply_flip(t1, t2, u, w, x, y);
   for (uint64_t e : {edge_key(u, y), edge_key(y, w), edge_key(w, x), edge_key(x, u)}) queue.push_back(e);
   return true;

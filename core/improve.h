@@ -20,7 +20,8 @@
 // every new triangle's normal within max_normal_turn_deg of its input
 // triangle's (a new sliver, min angle < 5 degrees, need only keep the
 // orientation), keeps the tow's total |volume change| within
-// max_volume_change (the moves within max_smooth_volume_change, on top),
+// max_volume_change (the flips within max_flip_volume_change and the moves
+// within max_smooth_volume_change, on top),
 // and improves the quality: see CollapseEval::improves for
 // collapses; flips and moves must raise the smallest angle they touch):
 //   curve   (MeshImprover::curve_collapse, driven by parallel/coarsen.h for
@@ -102,17 +103,33 @@ struct ImproveOptions {
   double max_normal_turn_deg = 30;   // no operation turns a triangle's normal more than this
   double flip_deviation = 0.02;      // flip surface deviation bound, relative to the diagonal
   int smooth_iterations = 2;         // Gauss-Seidel passes
-  double max_volume_change = 1e-4;   // sum of |volume change| of the snaps, curve merges, flips and
+  double max_volume_change = 1e-4;   // sum of |volume change| of the snaps, curve merges and
                                      // refinements, relative to the tow's volume
   // The smoothing's own budget, on top of that: sum of |volume change| of its
   // moves, relative to the tow's volume. A tow's total stays within the sum
-  // of the two (3e-4 by default). Separate, so that the snaps, which come
+  // of the three budgets here (total_volume_change()). Separate, so that the snaps, which come
   // first, cannot spend the moves' share: with one budget of 1e-4 the
   // smoothing had no room left on most tows (measured on the default RVE:
   // new triangles under 5 degrees 259 with one budget of 1e-4, 117 with one
   // of 2e-4 and over, but the generated 4x4 plain weave then went from 44 to
   // 771, its snaps making new crossings; 122 and 46 with the budgets apart).
   double max_smooth_volume_change = 2e-4;
+  // The flips' own budget, likewise on top (sum of |volume change| of the
+  // free-edge flips, relative to the tow's volume; refinement's Delaunay
+  // flips, in a plane, count with the refinements). Separate, because the
+  // flips come after the snaps and curve merges and found their share spent
+  // where the mesh is coarse. Measured (new triangles under 5 degrees,
+  // `--resolve split` / `none`, flips sharing 1e-4 -> their own 1e-4): TexGen
+  // twill 27 -> 16 / 31 -> 18, generated orthogonal 3D weave 70 -> 29 /
+  // 72 -> 29, interlock 4x4x2 404 -> 302 / 993 -> 592, default RVE
+  // 122 -> 121 / 72 -> 58; generated satin 504 -> 510 / 530 -> 499; the
+  // other sets the same. 5e-5 did less (default RVE 64, interlock 817, with
+  // --resolve none), 2e-4 no more (74, 612: more flips make more new
+  // crossings, whose corners are then frozen).
+  double max_flip_volume_change = 1e-4;
+  // The bound on a tow's relative volume change that the three budgets
+  // make together (4e-4 by default).
+  double total_volume_change() const { return max_volume_change + max_flip_volume_change + max_smooth_volume_change; }
   // Curve coarsening (parallel/improve.h: it edits both tows of a pair):
   bool coarsen = true;               // merge a curve point into a chain neighbour closer than
                                      // snap_tolerance * L (L: mean free edge length at it)

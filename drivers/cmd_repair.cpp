@@ -85,8 +85,9 @@ parallel::RepairOptions repair_options(const RepairArgs& a) {
   im.flip = im.smooth = im.refine = a.quality == "improve" || a.quality == "all";
   im.snap_tolerance = a.tolerance;
   if (a.max_volume_change >= 0) {
-    im.max_volume_change = a.max_volume_change / 3;
-    im.max_smooth_volume_change = a.max_volume_change - im.max_volume_change;
+    // Split as the defaults are (1e-4, 1e-4, 2e-4 of 4e-4).
+    im.max_volume_change = im.max_flip_volume_change = a.max_volume_change / 4;
+    im.max_smooth_volume_change = a.max_volume_change - 2 * im.max_volume_change;
   }
   // The resolution splits crossing surfaces; a snap that made both tows share
   // a triangle leaves a sheet where they coincide (measured: 4 tows of a
@@ -182,7 +183,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   t0 = std::chrono::steady_clock::now();
   const ImproveOptions& im = repair_options(a).quality.improve;
   nlohmann::json untimed = repair_json_untimed(
-      rve, det, rep, {a.quality, a.max_aspect, im.max_volume_change + im.max_smooth_volume_change});
+      rve, det, rep, {a.quality, a.max_aspect, im.total_volume_change()});
   std::string table = repair_table(rve, det, rep);
   io_s.report = since(t0);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
@@ -411,9 +412,9 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
       ->check(CLI::Range(0.0, 0.5))
       ->capture_default_str();
   sub->add_option("--max-volume-change", args->max_volume_change,
-                  "Bound on each tow's relative volume change by the quality stage (default 3e-4: 1e-4 for "
-                  "snaps, curve merges, flips and refinements, 2e-4 for smoothing; a value given is split "
-                  "the same way)")
+                  "Bound on each tow's relative volume change by the quality stage (default 4e-4: 1e-4 for "
+                  "snaps, curve merges and refinements, 1e-4 for flips, 2e-4 for smoothing; a value given "
+                  "is split the same way)")
       ->check(CLI::Range(0.0, 0.01));
   sub->add_option("--max-aspect", args->max_aspect, "Report the output triangles above this aspect ratio")
       ->check(CLI::PositiveNumber)

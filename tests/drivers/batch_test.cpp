@@ -228,7 +228,7 @@ TEST(CliBatch, VolumeBoundJobsMatchTheDirectCommandAndHoldTheBound) {
   ASSERT_EQ(d.rc, 0) << d.err;
   const json def = test::read_json_file(dir.file("loose.json"));
   const ImproveOptions io;
-  EXPECT_EQ(def["improvement"]["volume_budget"].get<double>(), io.max_volume_change + io.max_smooth_volume_change);
+  EXPECT_EQ(def["improvement"]["volume_budget"].get<double>(), io.total_volume_change());
   EXPECT_GT(def["improvement"]["max_relative_volume_change"].get<double>(), 1e-5);  // the bound binds
   EXPECT_NE(test::read_bytes(loose), test::read_bytes(direct));
   EXPECT_NE(run(dir, {"repair", dir.file("a.h5"), "-o", loose, "--max-volume-change", "0.5", "-q"}).rc, 0);

@@ -439,19 +439,20 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   EXPECT_LT(below5("all"), below5("none"));
   EXPECT_LT(p99("all"), p99("none"));
   EXPECT_GE(rep["all"]["min_angle_deg"].get<double>(), rep["none"]["min_angle_deg"].get<double>());
-  {  // the two budgets of the stage together (core/improve.h)
+  {  // the three budgets of the stage together (core/improve.h)
     const ImproveOptions io;
     EXPECT_LE(rep["all"]["improvement"]["max_relative_volume_change"].get<double>(),
-              (io.max_volume_change + io.max_smooth_volume_change) * (1 + 1e-9));
+              io.total_volume_change() * (1 + 1e-9));
   }
   EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), rep["none"]["new_min_angle_below_5"].get<int64_t>());
-  // Measured 31 (393 before the coarsening's second round after the snap
-  // and its acceptance by poor-triangle count, 90 before the smoothing's
-  // search and budget, README "Element quality"); the bound is the
-  // measurement plus 4 %, rounded up.
-  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 33);
+  // Measured 18 (31 before the flips' own volume budget, 393 before the
+  // coarsening's second round after the snap and its acceptance by
+  // poor-triangle count, 90 before the smoothing's search and budget, README
+  // "Element quality"); the bound is the measurement plus 4 %, rounded up.
+  EXPECT_LE(rep["all"]["new_min_angle_below_5"].get<int64_t>(), 19);
   // No needle: the largest aspect stays far below CGAL corefine's 2.3e6 on
-  // this set (issue 5: at least 10x better; measured 1.8e3).
+  // this set (issue 5: at least 10x better; measured 2.0e2, 1.8e3 before
+  // the flips' own volume budget).
   EXPECT_LT(rep["all"]["max_aspect_ratio"].get<double>(), 2.3e5);
   // The refinement belongs to improve and all; snap only snaps.
   EXPECT_EQ(rep["snap"]["improvement"]["steiner_vertices"], 0);

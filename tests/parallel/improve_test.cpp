@@ -170,10 +170,10 @@ double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
 }
 
 // The bound on a tow's relative volume change: the budgets of the snaps,
-// merges and flips and of the smoothing's moves together.
+// merges and refinements, of the flips and of the smoothing's moves together.
 double volume_bound() {
   const ImproveOptions o;
-  return o.max_volume_change + o.max_smooth_volume_change;
+  return o.total_volume_change();
 }
 
 // Everything the quality stage promises, on every tow and pair of `o`.
@@ -389,6 +389,56 @@ TEST(Improve, NeedleTipMovesTowardsItsShortEdge) {
   EXPECT_EQ(r.stats.smoothed_vertices, 1);
 }
 
+// A cap at curve vertex O (2.9 degrees at P) whose long free edge PQ has a
+// neighbour X slightly out of the plane: its flip to OX changes the volume by
+// 1/6000 (2.5e-5 of the volume about vertex 0, which lies below the patch and
+// is used by no triangle). The flips have their own budget: they take it with
+// none left for the snaps and merges, and do not take the snaps' share when
+// theirs is too small.
+TEST(Improve, FlipsSpendTheirOwnVolumeBudget) {
+  Tow t;
+  t.name = "cap";
+  // 0: the volume's origin (unused); P, Q, O (locked), R (locked), X.
+  t.vertices = {Vec3(0, 0, -10), Vec3(0, 0, 0), Vec3(2, 0, 0), Vec3(1, 0.05, 0), Vec3(1, 1, 0),
+                Vec3(1, -1, 0.01)};
+  t.triangles = {{1, 2, 3}, {2, 4, 3}, {4, 1, 3}, {1, 5, 2}};
+  std::vector<int32_t> parent(t.triangles.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  ImproveInput in;
+  in.mesh = &t;
+  in.input = &t;
+  in.parent_triangle = &parent;
+  in.locked = {0, 0, 0, 1, 1, 0};
+  in.locked_edges = {{3, 4}};
+  auto run_with = [&](double shared, double flips) {
+    ImproveOptions opt;
+    opt.snap = opt.smooth = opt.coarsen = opt.refine = false;
+    opt.flip = true;
+    opt.max_volume_change = shared;
+    opt.max_flip_volume_change = flips;
+    MeshImprover m(in, opt);
+    m.improve(opt);
+    return m.finish();
+  };
+  const double volume = signed_volume(t);
+  ASSERT_GT(volume, 0);
+  {
+    const ImproveResult r = run_with(0, 1e-4);
+    EXPECT_EQ(r.stats.flips, 1);
+    std::set<std::array<int32_t, 3>> tris;
+    for (Tri f : r.mesh.triangles) {
+      std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+      tris.insert({f[0], f[1], f[2]});
+    }
+    EXPECT_EQ(tris, (std::set<std::array<int32_t, 3>>{{1, 5, 3}, {2, 3, 5}, {2, 4, 3}, {1, 3, 4}}));
+    const double change = std::abs(r.stats.volume_after - volume) / volume;
+    EXPECT_NEAR(change, (1.0 / 6000) / volume, 1e-12);
+    EXPECT_LE(change, 1e-4);
+  }
+  EXPECT_EQ(run_with(1e-2, 0).stats.flips, 0);     // not from the snaps' budget
+  EXPECT_EQ(run_with(1e-2, 2e-5).stats.flips, 0);  // 2.5e-5 needed
+}
+
 TEST(Improve, CurveNearAVertexIsSnapped) {
   const std::vector<Tow> tows = near_vertex_case();
   const Outcome plain = run(tows, false);
@@ -568,12 +618,13 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 }
 
 // The default generated RVE scaled to 100 k triangles: the new triangles
-// under 5 degrees after the default stage. Measured 306 (352 without
-// refinement; 317 when a violation froze its whole ring from the first round;
-// 511 and 583 before the smoothing's search and budget, 2026-12-23); the bound
-// is the measurement plus 4 %, so a change that loses refinement or the
-// smoothing's gains fails.
-constexpr int64_t kRveNewBelow5Bound = 319;
+// under 5 degrees after the default stage. Measured 246 (296 without
+// refinement; 306 before the flips' own volume budget, 317 when a violation
+// froze its whole ring from the first round; 511 and 583 before the
+// smoothing's search and budget, 2026-12-23); the bound is the measurement
+// plus 4 %, so a change that loses refinement, the flips' or the smoothing's
+// gains fails.
+constexpr int64_t kRveNewBelow5Bound = 256;
 
 TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 100000));
@@ -597,17 +648,17 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
 // first round's check finds violations: they freeze only the violating
 // triangles' corners (their ring after later rounds), and a merge that then
 // fails to replay is dropped alone, on both tows, instead of its pair's whole
-// coarsening (with the later merges planned without it). Measured 72 new
-// triangles under 5 degrees (223 with the pair banned, 305 with the ring
-// frozen and the pair banned; 2026-12-23). The bound is the measurement plus
-// 4 %.
+// coarsening (with the later merges planned without it). Measured 58 new
+// triangles under 5 degrees (72 before the flips' own volume budget, 223
+// with the pair banned, 305 with the ring frozen and the pair banned;
+// 2026-12-23). The bound is the measurement plus 4 %.
 TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   const Rve rve = generate_rve(default_rve_params());
   const Outcome good = run(rve.tows, true);
   EXPECT_GT(good.rep.improvement.violations, 0);  // the case this is about
   EXPECT_GE(good.rep.improvement.rounds, 2);      // and a redo
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
-  EXPECT_LE(new_below5(rve.tows, good.rep), 75);
+  EXPECT_LE(new_below5(rve.tows, good.rep), 61);
   // Closed, manifold, conforming, and every curve point of the embedding
   // within the reported curve deviation of the output's chains (a merge kept
   // on a chord it was not judged on would break that).
@@ -618,7 +669,8 @@ TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
 // 33 k triangles): 192 crossings from the first round's snaps, and the redo
 // used to ban 32 of its 64 pairs' coarsening for merges that no longer
 // replayed (738 new triangles under 5 degrees). Dropping those merges alone:
-// measured 419; the bound is that plus 4 %.
+// measured 419, 403 since the flips' own volume budget; the bound is that
+// plus 4 %.
 TEST(Improve, GeneratedTwillKeepsItsOtherMerges) {
   WeaveParams p;
   p.weave = WeaveKind::kTwill;
@@ -626,7 +678,7 @@ TEST(Improve, GeneratedTwillKeepsItsOtherMerges) {
   const Outcome good = run(rve.tows, true);
   EXPECT_GT(good.rep.improvement.violations, 0);
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
-  EXPECT_LE(new_below5(rve.tows, good.rep), 436);
+  EXPECT_LE(new_below5(rve.tows, good.rep), 420);
   expect_valid(rve.tows, good, volume_bound());
 }
 
