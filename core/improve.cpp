@@ -137,12 +137,17 @@ double MeshImprover::Work::mean_other_edge(int32_t v, int32_t c, const std::vect
 bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e, bool ignore_frozen) {
   e = CollapseEval();
   if (merged_into_[v] >= 0 || merged_into_[c] >= 0) return false;
-  if (!ignore_frozen && (frozen_[v] || frozen_[c])) return false;
+  // Frozen: in no role. kNoSnap: neither end of a snap (v free), nothing else.
+  const bool snap = !locked_[v];
+  auto stops = [&](int32_t k, bool end) {
+    return !ignore_frozen && (frozen_[k] == kFrozen || (frozen_[k] == kNoSnap && end && snap));
+  };
+  if (stops(v, true) || stops(c, true)) return false;
   if (!complete(v) || !complete(c)) return false;
   if (!neighbours(v, nb_) || !neighbours(c, nb2_)) return false;
   if (!std::binary_search(nb_.begin(), nb_.end(), c)) return false;
   for (int32_t r : nb_) {
-    if (!complete(r) || (!ignore_frozen && frozen_[r])) return false;
+    if (!complete(r) || stops(r, false)) return false;
   }
   // A curve vertex may only move along its curve: into a chain neighbour,
   // and only when it has at most one other chain edge.
@@ -330,7 +335,7 @@ void MeshImprover::Work::snap_pass() {
 
 bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& queue) {
   if (!complete(u) || !complete(w) || is_locked_edge(u, w)) return false;
-  if (!(v1_[u] || v1_[w]) || frozen_[u] || frozen_[w]) return false;
+  if (!(v1_[u] || v1_[w]) || frozen_[u] == kFrozen || frozen_[w] == kFrozen) return false;
   int32_t et[3];
   if (tris_of_edge(u, w, et) != 2) return false;
   int32_t t1 = et[0], t2 = et[1];
@@ -346,7 +351,7 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   }
   const int32_t x = f_[t1][(corner_of(f_[t1], w) + 1) % 3];
   const int32_t y = f_[t2][(corner_of(f_[t2], u) + 1) % 3];
-  if (x == y || !complete(x) || !complete(y) || frozen_[x] || frozen_[y]) return false;
+  if (x == y || !complete(x) || !complete(y) || frozen_[x] == kFrozen || frozen_[y] == kFrozen) return false;
   for (int32_t t : inc(x)) {
     if (alive_[t] && corner_of(f_[t], y) >= 0) return false;  // edge (x, y) exists
   }

@@ -66,7 +66,9 @@
 //           curve leaves across a large input triangle. New vertices come
 //           after the given ones (source_vertex -1), in a fixed order.
 // Frozen vertices (optional, e.g. from a check that found a new crossing
-// with another tow) take part in no operation, in any role.
+// with another tow) take part in no operation, in any role; vertices marked
+// kNoSnap (parallel/improve.h: after a first crossing, which the snaps made
+// on the generated weaves) in no snap, in either role, and no twins merge.
 //
 // Guarantees: free operations leave the curve vertices where they are and
 // the chain edges edges, so conformity with the other tows is kept; a curve
@@ -139,13 +141,20 @@ struct ImproveOptions {
   double refine_angle_deg = 5;       // ... a triangle under this smallest angle (degrees)
 };
 
+// Values of ImproveInput::frozen.
+inline constexpr char kFrozen = 1;
+inline constexpr char kNoSnap = 2;
+
 struct ImproveInput {
   const Tow* mesh = nullptr;                          // the embedded tow (V, F)
   const std::vector<int32_t>* parent_triangle = nullptr;  // #F: input triangle of each
   const Tow* input = nullptr;                         // the input tow (smoothing projects onto it)
   std::vector<char> locked;                           // #V: 1 for curve vertices
   std::vector<std::array<int32_t, 2>> locked_edges;   // chain edges (either order)
-  std::vector<char> frozen;                           // empty or #V: 1 = take part in nothing
+  // Empty or #V: kFrozen takes part in no operation; kNoSnap in no snap (as
+  // the snapped vertex or as the one it merges into) and no twins merge, but
+  // in curve merges, flips, moves and refinement; 0 in everything.
+  std::vector<char> frozen;
   // When set: the snaps of an earlier run on the same mesh (ImproveResult::
   // snaps), which made the same sequence of snap passes (prepare() called in
   // both or in neither). Each snap pass then replays its own part of them, those still

@@ -197,7 +197,7 @@ class MeshImprover::Work {
     return (is_locked_edge(a, b) ? 1 : 0) + (is_locked_edge(b, c) ? 1 : 0) + (is_locked_edge(c, a) ? 1 : 0) >= 2;
   }
   bool editable(int32_t v) const {
-    return v1_[v] && !locked_[v] && !frozen_[v] && merged_into_[v] < 0;
+    return v1_[v] && !locked_[v] && frozen_[v] != kFrozen && merged_into_[v] < 0;
   }
   std::span<int32_t> inc(int32_t v) { return inc_[slot_[v]]; }
   void push_inc(int32_t v, int32_t t) { inc_.push(slot_[v], t); }

@@ -5,7 +5,7 @@
 // Notation: a "plane" is that of the seed triangle's input (parent)
 // triangle, with its outward unit normal n and an orthonormal basis (e1, e2),
 // e1 x e2 = n, for 2D coordinates. A triangle is "in the plane" when it is
-// alive, all three corners are complete, not frozen, within `tol` of the
+// alive, all three corners are complete, not kFrozen, within `tol` of the
 // plane (rounding: kPlaneTol of the parent's longest edge), and it is
 // positively oriented in 2D. Only triangles in the plane change, and every
 // new vertex is a convex combination of the corners of a triangle in the
@@ -104,7 +104,7 @@ bool MeshImprover::Work::in_plane(int32_t t, const Plane& pl) const {
   if (!alive_[t]) return false;
   const Tri& tri = f_[t];
   for (int32_t k : tri) {
-    if (!complete(k) || frozen_[k] || merged_into_[k] >= 0) return false;
+    if (!complete(k) || frozen_[k] == kFrozen || merged_into_[k] >= 0) return false;
     if (!(std::abs(pl.n.dot(v_[k] - pl.o)) <= pl.tol)) return false;
   }
   return orient2(pl.uv(v_[tri[0]]), pl.uv(v_[tri[1]]), pl.uv(v_[tri[2]])) > 0;

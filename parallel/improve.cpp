@@ -262,17 +262,19 @@ void remap_chains(const std::vector<int32_t>& map, std::vector<int64_t>& offsets
 }
 
 // Marks the seeds, and with `ring` every vertex of the embedded mesh within
-// one edge of a seed, frozen.
-void freeze_ring(const Tow& embedded, const std::vector<int32_t>& seeds, std::vector<char>& frozen, bool ring = true) {
+// one edge of a seed, frozen (kFrozen); with `no_snap` (seeds only) the
+// seeds not frozen already kNoSnap instead (core/improve.h).
+void freeze_ring(const Tow& embedded, const std::vector<int32_t>& seeds, std::vector<char>& frozen, bool ring = true,
+                 bool no_snap = false) {
   if (frozen.empty()) frozen.assign(embedded.vertices.size(), 0);
   if (!ring) {
-    for (int32_t s : seeds) frozen[s] = 1;
+    for (int32_t s : seeds) frozen[s] = no_snap && frozen[s] != kFrozen ? kNoSnap : kFrozen;
     return;
   }
   std::vector<char> seed(embedded.vertices.size(), 0);
   for (int32_t s : seeds) seed[s] = 1;
   for (const Tri& t : embedded.triangles) {
-    if (seed[t[0]] || seed[t[1]] || seed[t[2]]) frozen[t[0]] = frozen[t[1]] = frozen[t[2]] = 1;
+    if (seed[t[0]] || seed[t[1]] || seed[t[2]]) frozen[t[0]] = frozen[t[1]] = frozen[t[2]] = kFrozen;
   }
 }
 
@@ -385,7 +387,7 @@ void share_digests(const ImproveDistribution& d, const std::vector<int32_t>& wor
 
 // What the report needs of one tow besides its result, from its owner.
 struct TowTally {
-  int64_t frozen = 0;         // frozen vertices
+  int64_t frozen = 0;         // frozen or kNoSnap vertices
   int64_t merged = 0;         // curve points merged (counted on the pair's tow a)
   double deviation = 0;       // the largest curve deviation of those
 };
@@ -700,7 +702,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
         for (int32_t t : work) fail.insert(fail.end(), failed[t].begin(), failed[t].end());
         std::sort(fail.begin(), fail.end());
         fail.erase(std::unique(fail.begin(), fail.end()), fail.end());
-        // In the first redo (round 1), a merge that fails to replay (the
+        // In the first two redos (rounds 1 and 2: the second round's
+        // violations freeze what the first one's only kept from snapping,
+        // below), a merge that fails to replay (the
         // tow's frozen vertices or refused snaps changed its star) is
         // dropped on both tows of its pair and both are redone; the pair
         // keeps its other merges. Banning the whole pair instead lost most
@@ -715,7 +719,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
         std::vector<int32_t> pairs;  // the pairs concerned, sorted (fail is sorted by pair)
         for (const detail::FailedDrop& f : fail) pairs.push_back(f.pair);
         pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-        if (round >= 2 || ++drop_passes > kDropPasses) {
+        if (round >= 3 || ++drop_passes > kDropPasses) {
           // Once per pair (it may fail on both tows): a second ban would also
           // drop its merges at rounding distance.
           for (int32_t k : pairs) ban(k), again = true;
@@ -839,9 +843,23 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     }
 
     // Freeze at each violation (both sides where both changed), or revert:
-    // after the first round the violating triangles' corners only, after
-    // later rounds their whole ring. Measured with --resolve none, new
-    // triangles under 5 degrees, ring from the first round -> corners first:
+    // after the first round the violating triangles' corners take part in
+    // no snap (kNoSnap: they may still be merged along their curve, flipped
+    // and moved); after the second, the tow's kNoSnap marks become kFrozen
+    // and so do the violating triangles' corners; after later rounds their
+    // whole ring. On the weaves `generate --weave W` makes by default the
+    // first round's crossings all come from snaps: with the corners frozen
+    // outright the curve merges and flips at them were lost too. Measured
+    // with --resolve none, new triangles under 5 degrees, corners frozen
+    // after the first round and their ring after later ones -> the above:
+    // generated plain weave 126 -> 0, twill 403 -> 0, satin 499 -> 0,
+    // default RVE 58 -> 33, 5 M 17 -> 4, clipped TexGen twill 963 -> 870,
+    // the others the same (interlock 4x4x2 592, TexGen sets, generated 4x4
+    // plain weave, orthogonal 3D weave; no tow reverted). Without the second
+    // round's hardening the redos kept finding crossings (interlock 1,743,
+    // default RVE 107); with the ring from the second round the clipped
+    // twill gave 754 but the interlock 659 and the default RVE 46.
+    // Before, ring from the first round -> corners first:
     // default RVE 305 -> 223 (largest aspect 4.9e3 -> 352), 5 M 87 -> 37,
     // clipped TexGen twill 1,128 -> 1,010, interlock 2,260 -> 2,253, the
     // TexGen sets unchanged, the weaves `generate --weave W` makes by default
@@ -888,7 +906,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       if (banned[k] == 0) ban(k);
     }
     tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
-      if (!seeds[t].empty()) freeze_ring(out.tows[t].mesh, seeds[t], frozen[t], round > 0);
+      if (seeds[t].empty()) return;
+      if (round > 0) std::replace(frozen[t].begin(), frozen[t].end(), kNoSnap, kFrozen);
+      freeze_ring(out.tows[t].mesh, seeds[t], frozen[t], round > 1, round == 0);
     });
   }
 
@@ -897,7 +917,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   for (int32_t t : subject) {
     if (!mine(t)) continue;
     TowTally& y = tally[t];
-    y.frozen = std::count(frozen[t].begin(), frozen[t].end(), char(1));
+    y.frozen = static_cast<int64_t>(frozen[t].size()) - std::count(frozen[t].begin(), frozen[t].end(), char(0));
     if (split && !has[t]) measured[t] = measure(out.tows[t].mesh);  // (reverted: the embedded mesh)
     for (const detail::CurveDrop& d : drops[t]) {
       if (!has[t] || (banned[d.pair] && !d.rounding) || out.constraints[d.pair].tow_a != t) continue;

@@ -11,10 +11,12 @@
 // coarsening on both); 2. test the changed triangles of every tow against
 // every triangle of every other tow near them (a hashed grid, only pairs
 // with a tow redone in this round) with meet_beyond_shared
-// (core/shared_contact.h); 3. freeze the corners of the violating triangles
-// (after the first round; after later ones every vertex within one edge of
-// them) of both sides when both changed, and mark their tows dirty. A tow is not checked against itself (see check() in the .cpp for
-// why). After max_rounds rounds with violations left, the tows still
+// (core/shared_contact.h); 3. keep the corners of the violating triangles
+// from snapping (after the first round: kNoSnap, core/improve.h), freeze
+// them and the tow's kNoSnap vertices (after the second), or freeze every
+// vertex within one edge of them (after later ones), on both sides when both
+// changed, and mark their tows dirty. A tow is not checked against itself
+// (see check() in the .cpp for why). After max_rounds rounds with violations left, the tows still
 // violating are reverted to their embedded meshes and the check repeats
 // until it finds nothing (reverting only ever removes changes, so it ends).
 //

@@ -71,7 +71,7 @@ struct ImproveStageReport {
   int32_t rounds = 0;              // improve + check rounds run
   int64_t violations = 0;          // triangle pairs found meeting beyond their shared corners
   int64_t pre_existing_contacts = 0;  // such pairs the embedded meshes already had (contact_tows)
-  int64_t frozen_vertices = 0;     // frozen at the end, over all tows
+  int64_t frozen_vertices = 0;     // frozen or kept from snapping (core/improve.h) at the end, over all tows
   int32_t reverted_tows = 0;       // improvements dropped after max_rounds
   int32_t improved_tows = 0;       // tows whose output changed
   double max_displacement = 0;     // largest vertex move, over all tows

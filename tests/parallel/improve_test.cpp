@@ -437,6 +437,62 @@ TEST(Improve, FlipsSpendTheirOwnVolumeBudget) {
   }
   EXPECT_EQ(run_with(1e-2, 0).stats.flips, 0);     // not from the snaps' budget
   EXPECT_EQ(run_with(1e-2, 2e-5).stats.flips, 0);  // 2.5e-5 needed
+  // A vertex kept from snapping (ImproveInput::frozen kNoSnap) still takes
+  // part in flips; a frozen one does not.
+  for (const int32_t v : {1, 3, 5}) {
+    in.frozen.assign(t.vertices.size(), 0);
+    in.frozen[v] = kNoSnap;
+    EXPECT_EQ(run_with(0, 1e-4).stats.flips, 1) << v;
+    in.frozen[v] = kFrozen;
+    EXPECT_EQ(run_with(0, 1e-4).stats.flips, 0) << v;
+  }
+}
+
+// A closed hexagonal bipyramid whose ring vertex v sits at a tenth of the
+// way from curve vertex c (the ring's next vertex, locked with the top apex
+// and their chain edge): the snap merges v into c. Kept from snapping
+// (kNoSnap) at either end, or frozen at either end, it does not; kNoSnap on
+// a vertex of v's star other than the two ends does not stop it, a frozen
+// one does.
+TEST(Improve, NoSnapMarksStopSnapsOnly) {
+  Tow t;
+  t.name = "bipyramid";
+  t.vertices.push_back(Vec3(0, 0, 1));   // 0: top (locked)
+  t.vertices.push_back(Vec3(0, 0, -1));  // 1: bottom
+  for (int k = 0; k < 6; ++k) t.vertices.push_back(Vec3(std::cos(k * std::numbers::pi / 3), std::sin(k * std::numbers::pi / 3), 0));
+  t.vertices[2] = 0.9 * t.vertices[3] + 0.1 * t.vertices[2];  // v = 2, c = 3
+  for (int k = 0; k < 6; ++k) {
+    const int32_t a = 2 + k, b = 2 + (k + 1) % 6;
+    t.triangles.push_back({0, a, b});
+    t.triangles.push_back({1, b, a});
+  }
+  std::vector<int32_t> parent(t.triangles.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  ImproveInput in;
+  in.mesh = &t;
+  in.input = &t;
+  in.parent_triangle = &parent;
+  in.locked.assign(t.vertices.size(), 0);
+  in.locked[0] = in.locked[3] = 1;
+  in.locked_edges = {{0, 3}};
+  auto snaps = [&](int32_t v, char mark) {
+    in.frozen.assign(t.vertices.size(), 0);
+    if (v >= 0) in.frozen[v] = mark;
+    ImproveOptions opt;
+    opt.flip = opt.smooth = opt.coarsen = opt.refine = false;
+    opt.snap = true;
+    opt.max_volume_change = 0.1;  // the move is 1.7 % of the volume
+    MeshImprover m(in, opt);
+    m.improve(opt);
+    return m.finish().stats.collapses;
+  };
+  ASSERT_EQ(snaps(-1, 0), 1);
+  for (const int32_t end : {2, 3}) {
+    EXPECT_EQ(snaps(end, kNoSnap), 0) << end;
+    EXPECT_EQ(snaps(end, kFrozen), 0) << end;
+  }
+  EXPECT_EQ(snaps(7, kNoSnap), 1);  // v's other ring neighbour
+  EXPECT_EQ(snaps(7, kFrozen), 0);
 }
 
 TEST(Improve, CurveNearAVertexIsSnapped) {
@@ -618,13 +674,14 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 }
 
 // The default generated RVE scaled to 100 k triangles: the new triangles
-// under 5 degrees after the default stage. Measured 246 (296 without
-// refinement; 306 before the flips' own volume budget, 317 when a violation
+// under 5 degrees after the default stage. Measured 213 (262 without
+// refinement; 246 before the first crossings only kept their corners from
+// snapping, 306 before the flips' own volume budget, 317 when a violation
 // froze its whole ring from the first round; 511 and 583 before the
 // smoothing's search and budget, 2026-12-23); the bound is the measurement
 // plus 4 %, so a change that loses refinement, the flips' or the smoothing's
 // gains fails.
-constexpr int64_t kRveNewBelow5Bound = 256;
+constexpr int64_t kRveNewBelow5Bound = 222;
 
 TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 100000));
@@ -645,20 +702,21 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
 }
 
 // The default generated RVE at full size (1.16 M triangles), where the
-// first round's check finds violations: they freeze only the violating
-// triangles' corners (their ring after later rounds), and a merge that then
-// fails to replay is dropped alone, on both tows, instead of its pair's whole
-// coarsening (with the later merges planned without it). Measured 58 new
-// triangles under 5 degrees (72 before the flips' own volume budget, 223
-// with the pair banned, 305 with the ring frozen and the pair banned;
-// 2026-12-23). The bound is the measurement plus 4 %.
+// first round's check finds violations: they keep only the violating
+// triangles' corners from snapping (freeze them after the second round,
+// their ring after later ones), and a merge that then fails to replay is
+// dropped alone, on both tows, instead of its pair's whole coarsening (with
+// the later merges planned without it). Measured 33 new triangles under 5
+// degrees (58 with the corners frozen outright, 72 before the flips' own
+// volume budget, 223 with the pair banned, 305 with the ring frozen and the
+// pair banned; 2026-12-23). The bound is the measurement plus 4 %.
 TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   const Rve rve = generate_rve(default_rve_params());
   const Outcome good = run(rve.tows, true);
   EXPECT_GT(good.rep.improvement.violations, 0);  // the case this is about
   EXPECT_GE(good.rep.improvement.rounds, 2);      // and a redo
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
-  EXPECT_LE(new_below5(rve.tows, good.rep), 61);
+  EXPECT_LE(new_below5(rve.tows, good.rep), 35);
   // Closed, manifold, conforming, and every curve point of the embedding
   // within the reported curve deviation of the output's chains (a merge kept
   // on a chord it was not judged on would break that).
@@ -666,19 +724,21 @@ TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
 }
 
 // The twill that `generate --weave twill` makes with its defaults (16 tows,
-// 33 k triangles): 192 crossings from the first round's snaps, and the redo
-// used to ban 32 of its 64 pairs' coarsening for merges that no longer
-// replayed (738 new triangles under 5 degrees). Dropping those merges alone:
-// measured 419, 403 since the flips' own volume budget; the bound is that
-// plus 4 %.
+// 33 k triangles): 192 crossings from the first round's snaps. The redo used
+// to ban 32 of its 64 pairs' coarsening for merges that no longer replayed
+// (738 new triangles under 5 degrees); dropping those merges alone left 419
+// (403 with the flips' own volume budget), the violating triangles' corners
+// being frozen. Kept from snapping only, so that the curve merges and flips
+// there still happen, it has none: the target, met here.
 TEST(Improve, GeneratedTwillKeepsItsOtherMerges) {
   WeaveParams p;
   p.weave = WeaveKind::kTwill;
   const Rve rve = generate_rve(p);
   const Outcome good = run(rve.tows, true);
   EXPECT_GT(good.rep.improvement.violations, 0);
+  EXPECT_GE(good.rep.improvement.rounds, 2);
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
-  EXPECT_LE(new_below5(rve.tows, good.rep), 420);
+  EXPECT_EQ(new_below5(rve.tows, good.rep), 0);
   expect_valid(rve.tows, good, volume_bound());
 }
 
