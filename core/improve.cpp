@@ -284,7 +284,7 @@ double MeshImprover::Work::mean_free_edge(int32_t v) {
 void MeshImprover::Work::merge_coincident() {
   const int32_t nv = static_cast<int32_t>(v_.size());
   for (int32_t v = 0; v < nv; ++v) {
-    if (!locked_[v] || merged_into_[v] >= 0 || frozen_[v] || !complete(v) || !neighbours(v, nb_)) continue;
+    if (!locked_[v] || merged_into_[v] >= 0 || frozen_[v] == kFrozen || !complete(v) || !neighbours(v, nb_)) continue;
     int32_t twin = -1;
     for (int32_t c : nb_) {
       if (c > v && v_[c] == v_[v] && is_locked_edge(v, c)) twin = c;

@@ -68,7 +68,7 @@
 // Frozen vertices (optional, e.g. from a check that found a new crossing
 // with another tow) take part in no operation, in any role; vertices marked
 // kNoSnap (parallel/improve.h: after a first crossing, which the snaps made
-// on the generated weaves) in no snap, in either role, and no twins merge.
+// on the generated weaves) in no snap, in either role.
 //
 // Guarantees: free operations leave the curve vertices where they are and
 // the chain edges edges, so conformity with the other tows is kept; a curve
@@ -105,8 +105,9 @@ struct ImproveOptions {
   double max_normal_turn_deg = 30;   // no operation turns a triangle's normal more than this
   double flip_deviation = 0.02;      // flip surface deviation bound, relative to the diagonal
   int smooth_iterations = 2;         // Gauss-Seidel passes
-  double max_volume_change = 1e-4;   // sum of |volume change| of the snaps, curve merges and
-                                     // refinements, relative to the tow's volume
+  double max_volume_change = 1e-4;   // sum of |volume change| of the snaps and curve merges,
+                                     // relative to the tow's volume (refinements change none: they
+                                     // stay in a plane, to rounding)
   // The smoothing's own budget, on top of that: sum of |volume change| of its
   // moves, relative to the tow's volume. A tow's total stays within the sum
   // of the three budgets here (total_volume_change()). Separate, so that the snaps, which come
@@ -118,7 +119,7 @@ struct ImproveOptions {
   double max_smooth_volume_change = 2e-4;
   // The flips' own budget, likewise on top (sum of |volume change| of the
   // free-edge flips, relative to the tow's volume; refinement's Delaunay
-  // flips, in a plane, count with the refinements). Separate, because the
+  // flips, in a plane, count in neither). Separate, because the
   // flips come after the snaps and curve merges and found their share spent
   // where the mesh is coarse. Measured (new triangles under 5 degrees,
   // `--resolve split` / `none`, flips sharing 1e-4 -> their own 1e-4): TexGen
@@ -152,8 +153,8 @@ struct ImproveInput {
   std::vector<char> locked;                           // #V: 1 for curve vertices
   std::vector<std::array<int32_t, 2>> locked_edges;   // chain edges (either order)
   // Empty or #V: kFrozen takes part in no operation; kNoSnap in no snap (as
-  // the snapped vertex or as the one it merges into) and no twins merge, but
-  // in curve merges, flips, moves and refinement; 0 in everything.
+  // the snapped vertex or as the one it merges into), but in curve and twins
+  // merges, flips, moves and refinement; 0 in everything.
   std::vector<char> frozen;
   // When set: the snaps of an earlier run on the same mesh (ImproveResult::
   // snaps), which made the same sequence of snap passes (prepare() called in

@@ -177,7 +177,7 @@ class MeshImprover::Work {
   std::vector<int32_t> merged_into_, slot_;
   improve_detail::IncidenceLists inc_;
   std::unordered_set<uint64_t> locked_edges_;
-  double vol_budget_ = 0, vol_used_ = 0;    // |volume change| allowed and spent (all but moves)
+  double vol_budget_ = 0, vol_used_ = 0;    // |volume change| allowed and spent (snaps and merges)
   double move_budget_ = 0, move_used_ = 0;  // the same for the smoothing's moves
   double flip_budget_ = 0, flip_used_ = 0;  // the same for the free-edge flips
   // try_move's star: a triangle, its normal (its input triangle's where it

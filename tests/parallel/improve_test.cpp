@@ -495,6 +495,47 @@ TEST(Improve, NoSnapMarksStopSnapsOnly) {
   EXPECT_EQ(snaps(7, kFrozen), 0);
 }
 
+// A planar 4 x 3 grid (diagonals from (x, y) to (x + 1, y + 1)) with the
+// chain (1, 1) - (2, 1): merging curve vertex m = (1, 1) into c = (2, 1) is
+// valid with kNoSnap on m, on c or on a vertex of m's star, and not with any
+// of them frozen.
+TEST(Improve, NoSnapMarksLeaveCurveMergesValid) {
+  Tow t;
+  t.name = "grid";
+  auto id = [](int x, int y) { return static_cast<int32_t>(y * 4 + x); };
+  for (int y = 0; y < 3; ++y) {
+    for (int x = 0; x < 4; ++x) t.vertices.push_back(Vec3(x, y, 0));
+  }
+  for (int y = 0; y < 2; ++y) {
+    for (int x = 0; x < 3; ++x) {
+      t.triangles.push_back({id(x, y), id(x + 1, y), id(x + 1, y + 1)});
+      t.triangles.push_back({id(x, y), id(x + 1, y + 1), id(x, y + 1)});
+    }
+  }
+  std::vector<int32_t> parent(t.triangles.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  ImproveInput in;
+  in.mesh = &t;
+  in.input = &t;
+  in.parent_triangle = &parent;
+  in.locked.assign(t.vertices.size(), 0);
+  const int32_t m = id(1, 1), c = id(2, 1), star = id(1, 2);
+  in.locked[m] = in.locked[c] = 1;
+  in.locked_edges = {{m, c}};
+  auto valid = [&](int32_t v, char mark) {
+    in.frozen.assign(t.vertices.size(), 0);
+    if (v >= 0) in.frozen[v] = mark;
+    const ImproveOptions opt;
+    MeshImprover imp(in, opt);
+    return imp.evaluate_curve_collapse(m, c).ok;
+  };
+  ASSERT_TRUE(valid(-1, 0));
+  for (const int32_t v : {m, c, star}) {
+    EXPECT_TRUE(valid(v, kNoSnap)) << v;
+    EXPECT_FALSE(valid(v, kFrozen)) << v;
+  }
+}
+
 TEST(Improve, CurveNearAVertexIsSnapped) {
   const std::vector<Tow> tows = near_vertex_case();
   const Outcome plain = run(tows, false);
@@ -714,7 +755,9 @@ TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   const Rve rve = generate_rve(default_rve_params());
   const Outcome good = run(rve.tows, true);
   EXPECT_GT(good.rep.improvement.violations, 0);  // the case this is about
-  EXPECT_GE(good.rep.improvement.rounds, 2);      // and a redo
+  // and two redos: the second round's violations freeze what the first's
+  // kept from snapping (measured 3 rounds)
+  EXPECT_GE(good.rep.improvement.rounds, 3);
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
   EXPECT_LE(new_below5(rve.tows, good.rep), 35);
   // Closed, manifold, conforming, and every curve point of the embedding
@@ -729,7 +772,9 @@ TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
 // (738 new triangles under 5 degrees); dropping those merges alone left 419
 // (403 with the flips' own volume budget), the violating triangles' corners
 // being frozen. Kept from snapping only, so that the curve merges and flips
-// there still happen, it has none: the target, met here.
+// there still happen, it has none: the target, met here (measured
+// 1,996 curve points merged). The same result at 1 and 2 threads, through
+// the redo.
 TEST(Improve, GeneratedTwillKeepsItsOtherMerges) {
   WeaveParams p;
   p.weave = WeaveKind::kTwill;
@@ -738,8 +783,10 @@ TEST(Improve, GeneratedTwillKeepsItsOtherMerges) {
   EXPECT_GT(good.rep.improvement.violations, 0);
   EXPECT_GE(good.rep.improvement.rounds, 2);
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
+  EXPECT_GE(good.rep.improvement.curve_points_merged, 1900);
   EXPECT_EQ(new_below5(rve.tows, good.rep), 0);
   expect_valid(rve.tows, good, volume_bound());
+  EXPECT_TRUE(test_compare::equal(good.rep, run(rve.tows, true, 1).rep));
 }
 
 TEST(Improve, SameResultAtOneAndTwoThreads) {
