@@ -61,6 +61,18 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
     if (!locked_[e[0]] || !locked_[e[1]]) throw Error("improve: a locked edge has an end that is not locked", ctx);
     locked_edges_.insert(edge_key(e[0], e[1]));
   }
+  for (const auto& e : in.ear_edges) {
+    if (e[0] < 0 || e[1] < 0 || static_cast<size_t>(e[0]) >= nv || static_cast<size_t>(e[1]) >= nv) throw Error("improve: ear edge out of range", ctx);
+    ear_edges_.insert(edge_key(e[0], e[1]));
+  }
+  for (const auto& t : in.partner_ears) {
+    for (int32_t k : t) {
+      if (k < 0 || static_cast<size_t>(k) >= nv) throw Error("improve: partner ear out of range", ctx);
+    }
+    const auto id = static_cast<int32_t>(partner_ears_.size());
+    partner_ears_.push_back(t);
+    for (int32_t k : t) ears_at_[k].push_back(id);
+  }
   // The ring: v1 within one edge of a locked vertex, complete within two.
   v1_.assign(nv, 0);
   for (const Tri& t : f_) {
@@ -182,11 +194,12 @@ bool MeshImprover::Work::evaluate_collapse(int32_t v, int32_t c, CollapseEval& e
     e.old_poor += a_old < kPoorAngleRad;
     dv -= vol6(o, p[0], p[1], p[2]);
     if (corner_of(tri, c) >= 0) continue;
-    // ImproveOptions::keep_crossings: no ear of a chain from a snap.
+    // ImproveOptions::keep_crossings: no ear of a chain from a snap, but
+    // along ear edges (snap_ear).
     if (opt_.keep_crossings && !locked_[v]) {
       Tri ids = tri;
       ids[corner_of(tri, v)] = c;
-      if (curve_ear(ids[0], ids[1], ids[2])) return false;
+      if (snap_ear(ids[0], ids[1], ids[2])) return false;
     }
     const Vec3 n_old = normal(p[0], p[1], p[2]);
     p[corner_of(tri, v)] = v_[c];
@@ -221,6 +234,21 @@ void MeshImprover::Work::apply_collapse(int32_t v, int32_t c, double dvolume) {
     locked_edges_.erase(edge_key(v, c));
     for (int32_t w : nb_) {
       if (w != c && locked_edges_.erase(edge_key(v, w))) locked_edges_.insert(edge_key(c, w));
+    }
+    if (!ear_edges_.empty()) {
+      ear_edges_.erase(edge_key(v, c));
+      for (int32_t w : nb_) {
+        if (w != c && ear_edges_.erase(edge_key(v, w))) ear_edges_.insert(edge_key(c, w));
+      }
+    }
+    if (const auto at = ears_at_.find(v); at != ears_at_.end()) {
+      const std::vector<int32_t> ids = std::move(at->second);
+      ears_at_.erase(at);
+      std::vector<int32_t>& to = ears_at_[c];
+      for (int32_t id : ids) {
+        for (int32_t& k : partner_ears_[id]) k = k == v ? c : k;
+        to.push_back(id);
+      }
     }
   }
   const std::vector<int32_t> star(inc(v).begin(), inc(v).end());
@@ -331,6 +359,28 @@ void MeshImprover::Work::snap_pass() {
     if (merged_into_[k.v] >= 0 || merged_into_[k.c] >= 0) continue;
     if (try_collapse(k.v, k.c)) snaps_.push_back({k.v, k.c, pass});
   }
+}
+
+bool MeshImprover::Work::snap_ear(int32_t a, int32_t b, int32_t c) const {
+  int chain = 0, ear = 0;
+  for (const auto& [u, w] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) {
+    if (!is_locked_edge(u, w)) continue;
+    ++chain;
+    ear += ear_edges_.count(edge_key(u, w)) > 0 ? 1 : 0;
+  }
+  if (chain < 2) return false;
+  if (chain - ear >= 2) return true;  // two curve edges the other tow may also close
+  // An ear along ear edges: only the partner's own ones are out.
+  std::array<int32_t, 3> t{a, b, c};
+  std::sort(t.begin(), t.end());
+  if (const auto at = ears_at_.find(a); at != ears_at_.end()) {
+    for (int32_t id : at->second) {
+      std::array<int32_t, 3> e = partner_ears_[id];
+      std::sort(e.begin(), e.end());
+      if (e == t) return true;
+    }
+  }
+  return false;
 }
 
 bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& queue) {

@@ -10,6 +10,7 @@
 #include <deque>
 #include <numbers>
 #include <span>
+#include <unordered_map>
 #include <unordered_set>
 #include <vector>
 
@@ -177,6 +178,9 @@ class MeshImprover::Work {
   std::vector<int32_t> merged_into_, slot_;
   improve_detail::IncidenceLists inc_;
   std::unordered_set<uint64_t> locked_edges_;
+  std::unordered_set<uint64_t> ear_edges_;           // ImproveInput::ear_edges, renamed by curve merges
+  std::vector<std::array<int32_t, 3>> partner_ears_;  // ImproveInput::partner_ears, likewise
+  std::unordered_map<int32_t, std::vector<int32_t>> ears_at_;  // vertex -> partner_ears_ entries
   double vol_budget_ = 0, vol_used_ = 0;    // |volume change| allowed and spent (snaps and merges)
   double move_budget_ = 0, move_used_ = 0;  // the same for the smoothing's moves
   double flip_budget_ = 0, flip_used_ = 0;  // the same for the free-edge flips
@@ -196,6 +200,9 @@ class MeshImprover::Work {
   bool curve_ear(int32_t a, int32_t b, int32_t c) const {
     return (is_locked_edge(a, b) ? 1 : 0) + (is_locked_edge(b, c) ? 1 : 0) + (is_locked_edge(c, a) ? 1 : 0) >= 2;
   }
+  // The same for a snap: an ear counts unless two of its curve edges are
+  // ear edges (ImproveInput::ear_edges) and it is no partner ear.
+  bool snap_ear(int32_t a, int32_t b, int32_t c) const;
   bool editable(int32_t v) const {
     return v1_[v] && !locked_[v] && frozen_[v] != kFrozen && merged_into_[v] < 0;
   }

@@ -28,6 +28,8 @@
 #include <optional>
 #include <span>
 #include <tuple>
+#include <unordered_map>
+#include <unordered_set>
 #include <type_traits>
 #include <vector>
 
@@ -47,7 +49,15 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 struct TowLocks {
   std::vector<char> locked;
   std::vector<std::array<int32_t, 2>> edges;
+  std::vector<std::array<int32_t, 2>> ear_edges;      // ImproveInput::ear_edges
+  std::vector<std::array<int32_t, 3>> partner_ears;   // ImproveInput::partner_ears
 };
+
+// An edge's key, either order.
+uint64_t undirected_key(int32_t u, int32_t w) {
+  const auto lo = static_cast<uint32_t>(std::min(u, w)), hi = static_cast<uint32_t>(std::max(u, w));
+  return (uint64_t{lo} << 32) | hi;
+}
 
 void add_chain(const std::vector<int64_t>& offsets, const std::vector<int32_t>& chain,
                const std::vector<int8_t>& closed, TowLocks& l) {
@@ -472,6 +482,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   }
   // Locks per subject tow.
   std::vector<TowLocks> locks(nt);
+  std::vector<std::vector<std::array<int32_t, 3>>> pair_ears(out.constraints.size());
   tbb::parallel_for(size_t(0), subject.size(), [&](size_t k) {
     const int32_t t = subject[k];
     TowLocks& l = locks[t];
@@ -480,10 +491,54 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   });
   for (const PairConstraints& pc : out.constraints) {
     if (out.tows[pc.tow_a].status == TowRepairStatus::kRepaired) {
-      add_chain(pc.chain_offsets_a, pc.chain_a, pc.chain_closed, locks[pc.tow_a]);
+      TowLocks& l = locks[pc.tow_a];
+      const size_t first = l.edges.size();
+      add_chain(pc.chain_offsets_a, pc.chain_a, pc.chain_closed, l);
+      if (opt.improve.keep_crossings) l.ear_edges.insert(l.ear_edges.end(), l.edges.begin() + first, l.edges.end());
     }
     if (out.tows[pc.tow_b].status == TowRepairStatus::kRepaired) {
       add_chain(pc.chain_offsets_b, pc.chain_b, pc.chain_closed, locks[pc.tow_b]);
+    }
+  }
+  // With keep_crossings (the resolution follows), a snap may leave an ear of
+  // a chain (two curve edges: the curve turns there) on the first tow of a
+  // pair, never on the second, so the two cannot both get the same one and
+  // coincide there; the ears the second has already, from the embedding, are
+  // the exception (partner_ears). Measured (`--resolve split`, new triangles
+  // under 5 degrees, no ear from any snap -> this): default RVE 121 -> 12
+  // (largest aspect 2.3e4 -> 160), TexGen twill 16 -> 14, interlock 4x4x2
+  // 302 -> 301, clipped TexGen twill 871 -> 872, the others the same, every
+  // tow resolved as before. Letting the flips of the first tow leave ears too
+  // made 2 tows of the interlock fail to resolve.
+  if (opt.improve.keep_crossings) {
+    tbb::parallel_for(size_t(0), out.constraints.size(), [&](size_t k) {
+      const PairConstraints& pc = out.constraints[k];
+      if (out.tows[pc.tow_a].status != TowRepairStatus::kRepaired ||
+          out.tows[pc.tow_b].status != TowRepairStatus::kRepaired) {
+        return;
+      }
+      // The second tow's chain edges of this pair, and its vertices' twins on the first.
+      std::unordered_set<uint64_t> chain;
+      for (size_t c = 0; c + 1 < pc.chain_offsets_b.size(); ++c) {
+        const int64_t b = pc.chain_offsets_b[c], e = pc.chain_offsets_b[c + 1];
+        for (int64_t i = b; i + 1 < e; ++i) chain.insert(undirected_key(pc.chain_b[i], pc.chain_b[i + 1]));
+        if (pc.chain_closed[c] && e - b > 2) chain.insert(undirected_key(pc.chain_b[e - 1], pc.chain_b[b]));
+      }
+      if (chain.empty()) return;
+      std::unordered_map<int32_t, int32_t> twin;
+      for (const auto& vp : pc.vertex_pairs) twin.emplace(vp[1], vp[0]);
+      std::vector<std::array<int32_t, 3>>& ears = pair_ears[k];
+      for (const Tri& t : out.tows[pc.tow_b].mesh.triangles) {
+        int n = 0;
+        for (int e = 0; e < 3; ++e) n += chain.count(undirected_key(t[e], t[(e + 1) % 3])) > 0 ? 1 : 0;
+        if (n < 2) continue;
+        const auto x = twin.find(t[0]), y = twin.find(t[1]), z = twin.find(t[2]);
+        if (x != twin.end() && y != twin.end() && z != twin.end()) ears.push_back({x->second, y->second, z->second});
+      }
+    });
+    for (size_t k = 0; k < out.constraints.size(); ++k) {
+      std::vector<std::array<int32_t, 3>>& to = locks[out.constraints[k].tow_a].partner_ears;
+      to.insert(to.end(), pair_ears[k].begin(), pair_ears[k].end());
     }
   }
 
@@ -509,6 +564,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     in.input = &tows[t];
     in.locked = std::move(locks[t].locked);
     in.locked_edges = std::move(locks[t].edges);
+    in.ear_edges = std::move(locks[t].ear_edges);
+    in.partner_ears = std::move(locks[t].partner_ears);
     dirty[t] = 1;
   }
   std::vector<std::unique_ptr<MeshImprover>> imp(nt);

@@ -406,23 +406,47 @@ TEST(ResolveCli, RoundingDistanceCurvePointsAreMerged) {
   EXPECT_LT(test::read_json_file(dir.file("n.json"))["max_aspect_ratio"].get<double>(), 1e6);
 }
 
-// The generated 4 x 4 plain weave (the generator's defaults), default
-// pipeline: the quality stage's snaps made crossings there on both tows at
-// the same curve points; redoing a tow searched for new snaps with the
-// volume budget the frozen ones freed, which made new crossings every round
-// (6, 12, 18, 24) until every tow was reverted: 1,152 new triangles under 5
-// degrees. A redone tow now replays its other snaps (ImproveInput::snaps):
-// measured 60, no tow reverted.
+// A generated plain weave, default pipeline: the quality stage's snaps
+// make crossings there on both tows at the same curve points; redoing a tow
+// searched for new snaps with the volume budget the frozen ones freed, which
+// made new crossings every round until every tow was reverted (the 4 x 4
+// weave: 1,152 new triangles under 5 degrees). A redone tow now replays its
+// other snaps (ImproveInput::snaps). The 4 x 4 weave no longer has crossings
+// to redo since the snaps may leave ears on one tow of a pair (it has none
+// left under 5 degrees), so this takes `generate --weave plain` as it comes
+// (16 tows, 33 k triangles): 60 crossings in the first round, none left
+// after, no new triangle under 5 degrees; with a search instead of the
+// replay, 360 crossings over 5 rounds, all 16 tows reverted, 4,352.
 TEST(ResolveCli, RedoneTowsKeepTheirOtherSnaps) {
   test::TempDir dir("resolve_cli_snap_replay");
-  ASSERT_EQ(run_cli("generate --weave plain --warp 4 --weft 4 -q -o " + dir.file("g.h5")), 0);
+  ASSERT_EQ(run_cli("generate --weave plain -q -o " + dir.file("g.h5")), 0);
   ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 0);
   const nlohmann::json j = test::read_json_file(dir.file("o.json"));
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_GT(j["improvement"]["violations_found"].get<int64_t>(), 0);  // the case this is about
   EXPECT_GT(j["improvement"]["collapses"].get<int64_t>(), 0);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 100);
+  EXPECT_EQ(j["new_min_angle_below_5"].get<int64_t>(), 0);
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+}
+
+// The default RVE with the default settings (the README's main job): with
+// the resolution to follow, a snap may leave an ear of a chain only on the
+// first tow of its pair and not one the second has (ImproveInput::ear_edges,
+// partner_ears), instead of nowhere. Measured 12 new triangles under 5
+// degrees (121 with no ear from any snap, 2026-12-23); the bound is that
+// plus 4 %, rounded up. Every tow resolves and none is reverted.
+TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
+  test::TempDir dir("resolve_cli_default_rve");
+  ASSERT_EQ(run_cli("generate -q -o " + dir.file("g.h5")), 0);
+  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 0);
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  EXPECT_EQ(j["quality_mode"], "all");
+  EXPECT_EQ(j["resolve"]["mode"], "split");
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+  EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
+  EXPECT_GT(j["improvement"]["collapses"].get<int64_t>(), 0);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 13);
+  EXPECT_LT(j["max_aspect_ratio"].get<double>(), 1e3);  // measured 160 (2.3e4 before)
 }
 
 TEST(ResolveCli, SplitTwoSpheres) {

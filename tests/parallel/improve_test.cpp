@@ -495,6 +495,55 @@ TEST(Improve, NoSnapMarksStopSnapsOnly) {
   EXPECT_EQ(snaps(7, kFrozen), 0);
 }
 
+// A planar patch: the chain p - c - q turns at c, and a free vertex v just
+// inside the turn (its only neighbours p, c, q) makes slivers there; the
+// snap of v into c leaves the ear (p, c, q). With keep_crossings the snap is
+// refused unless both curve edges are ear edges (ImproveInput::ear_edges:
+// the tow comes first in their pair) and the ear is not one the other tow
+// already has (partner_ears).
+TEST(Improve, SnapEarsOnlyAlongEarEdgesAndNotThePartners) {
+  Tow t;
+  t.name = "turn";
+  //            p = 0       c = 1       q = 2       v = 3           A = 4         B = 5        C = 6        D = 7
+  t.vertices = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0), Vec3(0.95, 0.03, 0), Vec3(-1, -1, 0), Vec3(3, -1, 0),
+                Vec3(3, 3, 0), Vec3(-1, 3, 0)};
+  t.triangles = {{0, 1, 3}, {1, 2, 3}, {2, 0, 3}, {4, 1, 0}, {4, 5, 1}, {5, 6, 1}, {1, 6, 2}, {6, 7, 2}, {2, 7, 0}, {0, 7, 4}};
+  std::vector<int32_t> parent(t.triangles.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  ImproveInput in;
+  in.mesh = &t;
+  in.input = &t;
+  in.parent_triangle = &parent;
+  in.locked = {1, 1, 1, 0, 0, 0, 0, 0};
+  in.locked_edges = {{0, 1}, {1, 2}};
+  auto snaps = [&](bool keep) {
+    ImproveOptions opt;
+    opt.flip = opt.smooth = opt.coarsen = opt.refine = false;
+    opt.snap = true;
+    opt.keep_crossings = keep;
+    MeshImprover m(in, opt);
+    m.improve(opt);
+    const ImproveResult r = m.finish();
+    if (r.stats.collapses == 1) {  // the ear is there
+      bool ear = false;
+      for (Tri f : r.mesh.triangles) {
+        std::sort(f.begin(), f.end());
+        ear = ear || f == Tri{0, 1, 2};
+      }
+      EXPECT_TRUE(ear);
+    }
+    return r.stats.collapses;
+  };
+  EXPECT_EQ(snaps(false), 1);
+  EXPECT_EQ(snaps(true), 0);  // no ear edges: no ear
+  in.ear_edges = {{1, 0}, {2, 1}};
+  EXPECT_EQ(snaps(true), 1);
+  in.partner_ears = {{2, 1, 0}};
+  EXPECT_EQ(snaps(true), 0);  // the other tow has it
+  in.partner_ears = {{0, 1, 4}};
+  EXPECT_EQ(snaps(true), 1);  // another triple
+}
+
 // A planar 4 x 3 grid (diagonals from (x, y) to (x + 1, y + 1)) with the
 // chain (1, 1) - (2, 1): merging curve vertex m = (1, 1) into c = (2, 1) is
 // valid with kNoSnap on m, on c or on a vertex of m's star, and not with any
