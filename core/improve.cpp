@@ -369,8 +369,8 @@ bool MeshImprover::Work::snap_ear(int32_t a, int32_t b, int32_t c) const {
     ear += ear_edges_.count(edge_key(u, w)) > 0 ? 1 : 0;
   }
   if (chain < 2) return false;
-  if (chain - ear >= 2) return true;  // two curve edges the other tow may also close
-  // An ear along ear edges: only the partner's own ones are out.
+  if (ear < chain) return true;  // a curve edge another tow may also close an ear on
+  // An ear along ear edges: only the partner's own triangles are out.
   std::array<int32_t, 3> t{a, b, c};
   std::sort(t.begin(), t.end());
   if (const auto at = ears_at_.find(a); at != ears_at_.end()) {

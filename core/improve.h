@@ -101,8 +101,8 @@ struct ImproveOptions {
                                      // ear of a chain, which the other tow may also get on the same
                                      // shared vertices: the surfaces would coincide there instead
                                      // of crossing); set for the overlap resolution, which splits
-                                     // crossings only. A snap may leave one whose two curve edges
-                                     // are ImproveInput::ear_edges, unless it is one of
+                                     // crossings only. A snap may leave one whose curve edges
+                                     // are all ImproveInput::ear_edges, unless it is one of
                                      // ImproveInput::partner_ears.
   double max_normal_turn_deg = 30;   // no operation turns a triangle's normal more than this
   double flip_deviation = 0.02;      // flip surface deviation bound, relative to the diagonal
@@ -156,10 +156,12 @@ struct ImproveInput {
   std::vector<std::array<int32_t, 2>> locked_edges;   // chain edges (either order)
   // With ImproveOptions::keep_crossings: the chain edges along which a snap
   // may leave an ear (those of the pairs where this tow comes first: the
-  // other tow leaves none there, so the two cannot make the same one), and
-  // the ears it may not leave all the same (vertex triples, any order: the
-  // ears the other tow of such a pair has already, in this tow's vertices).
-  // Both follow the curve merges (a merged vertex is renamed to its target).
+  // other tow's snaps and flips leave none there, so the two cannot make the
+  // same one), and the triangles it may not leave as ears all the same
+  // (vertex triples, any order: the other tow's triangles on three vertices
+  // it shares with this one, in this tow's vertices). Both follow the curve
+  // and twins merges (a merged vertex is renamed to its target), which the
+  // other tow does alike.
   std::vector<std::array<int32_t, 2>> ear_edges;
   std::vector<std::array<int32_t, 3>> partner_ears;
   // Empty or #V: kFrozen takes part in no operation; kNoSnap in no snap (as

@@ -200,8 +200,8 @@ class MeshImprover::Work {
   bool curve_ear(int32_t a, int32_t b, int32_t c) const {
     return (is_locked_edge(a, b) ? 1 : 0) + (is_locked_edge(b, c) ? 1 : 0) + (is_locked_edge(c, a) ? 1 : 0) >= 2;
   }
-  // The same for a snap: an ear counts unless two of its curve edges are
-  // ear edges (ImproveInput::ear_edges) and it is no partner ear.
+  // The same for a snap: an ear counts unless all its curve edges are ear
+  // edges (ImproveInput::ear_edges) and it is no partner ear.
   bool snap_ear(int32_t a, int32_t b, int32_t c) const;
   bool editable(int32_t v) const {
     return v1_[v] && !locked_[v] && frozen_[v] != kFrozen && merged_into_[v] < 0;

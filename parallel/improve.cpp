@@ -503,8 +503,11 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   // With keep_crossings (the resolution follows), a snap may leave an ear of
   // a chain (two curve edges: the curve turns there) on the first tow of a
   // pair, never on the second, so the two cannot both get the same one and
-  // coincide there; the ears the second has already, from the embedding, are
-  // the exception (partner_ears). Measured (`--resolve split`, new triangles
+  // coincide there: the second's snaps and flips leave no ear, and the
+  // triangles it has on vertices it shares with the first (from the
+  // embedding; its curve and twins merges, done alike on both tows, rename
+  // them) are out for the first's snaps (partner_ears). An edge on the
+  // chains of a pair where the tow comes second is no ear edge. Measured (`--resolve split`, new triangles
   // under 5 degrees, no ear from any snap -> this): default RVE 121 -> 12
   // (largest aspect 2.3e4 -> 160), TexGen twill 16 -> 14, interlock 4x4x2
   // 302 -> 301, clipped TexGen twill 871 -> 872, the others the same, every
@@ -517,29 +520,45 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
           out.tows[pc.tow_b].status != TowRepairStatus::kRepaired) {
         return;
       }
-      // The second tow's chain edges of this pair, and its vertices' twins on the first.
-      std::unordered_set<uint64_t> chain;
-      for (size_t c = 0; c + 1 < pc.chain_offsets_b.size(); ++c) {
-        const int64_t b = pc.chain_offsets_b[c], e = pc.chain_offsets_b[c + 1];
-        for (int64_t i = b; i + 1 < e; ++i) chain.insert(undirected_key(pc.chain_b[i], pc.chain_b[i + 1]));
-        if (pc.chain_closed[c] && e - b > 2) chain.insert(undirected_key(pc.chain_b[e - 1], pc.chain_b[b]));
-      }
-      if (chain.empty()) return;
-      std::unordered_map<int32_t, int32_t> twin;
-      for (const auto& vp : pc.vertex_pairs) twin.emplace(vp[1], vp[0]);
+      // The second tow's triangles on three vertices it shares with the
+      // first, in the first's vertices (every twin: a vertex may pair with
+      // two coinciding ones).
+      if (pc.vertex_pairs.empty()) return;
+      const std::vector<char>& curve_b = locks[pc.tow_b].locked;  // a shared vertex is a curve vertex
+      std::unordered_map<int32_t, std::vector<int32_t>> twins;
+      for (const auto& vp : pc.vertex_pairs) twins[vp[1]].push_back(vp[0]);
       std::vector<std::array<int32_t, 3>>& ears = pair_ears[k];
       for (const Tri& t : out.tows[pc.tow_b].mesh.triangles) {
-        int n = 0;
-        for (int e = 0; e < 3; ++e) n += chain.count(undirected_key(t[e], t[(e + 1) % 3])) > 0 ? 1 : 0;
-        if (n < 2) continue;
-        const auto x = twin.find(t[0]), y = twin.find(t[1]), z = twin.find(t[2]);
-        if (x != twin.end() && y != twin.end() && z != twin.end()) ears.push_back({x->second, y->second, z->second});
+        if (!curve_b[t[0]] || !curve_b[t[1]] || !curve_b[t[2]]) continue;
+        const auto x = twins.find(t[0]), y = twins.find(t[1]), z = twins.find(t[2]);
+        if (x == twins.end() || y == twins.end() || z == twins.end()) continue;
+        for (int32_t p : x->second) {
+          for (int32_t q : y->second) {
+            for (int32_t r : z->second) ears.push_back({p, q, r});
+          }
+        }
       }
     });
     for (size_t k = 0; k < out.constraints.size(); ++k) {
       std::vector<std::array<int32_t, 3>>& to = locks[out.constraints[k].tow_a].partner_ears;
       to.insert(to.end(), pair_ears[k].begin(), pair_ears[k].end());
     }
+    // No ear edge that is also a chain edge of a pair where the tow comes second.
+    std::vector<std::unordered_set<uint64_t>> second(nt);
+    for (const PairConstraints& pc : out.constraints) {
+      if (out.tows[pc.tow_b].status != TowRepairStatus::kRepaired) continue;
+      std::unordered_set<uint64_t>& s = second[pc.tow_b];
+      for (size_t c = 0; c + 1 < pc.chain_offsets_b.size(); ++c) {
+        const int64_t b = pc.chain_offsets_b[c], e = pc.chain_offsets_b[c + 1];
+        for (int64_t i = b; i + 1 < e; ++i) s.insert(undirected_key(pc.chain_b[i], pc.chain_b[i + 1]));
+        if (pc.chain_closed[c] && e - b > 2) s.insert(undirected_key(pc.chain_b[e - 1], pc.chain_b[b]));
+      }
+    }
+    tbb::parallel_for(size_t(0), subject.size(), [&](size_t k) {
+      const int32_t t = subject[k];
+      if (second[t].empty()) return;
+      std::erase_if(locks[t].ear_edges, [&](const std::array<int32_t, 2>& e) { return second[t].count(undirected_key(e[0], e[1])) > 0; });
+    });
   }
 
   std::vector<std::vector<char>> frozen(nt);

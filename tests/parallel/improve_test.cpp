@@ -499,8 +499,8 @@ TEST(Improve, NoSnapMarksStopSnapsOnly) {
 // inside the turn (its only neighbours p, c, q) makes slivers there; the
 // snap of v into c leaves the ear (p, c, q). With keep_crossings the snap is
 // refused unless both curve edges are ear edges (ImproveInput::ear_edges:
-// the tow comes first in their pair) and the ear is not one the other tow
-// already has (partner_ears).
+// the tow comes first in their pair) and the ear is not a triangle the other
+// tow has (partner_ears).
 TEST(Improve, SnapEarsOnlyAlongEarEdgesAndNotThePartners) {
   Tow t;
   t.name = "turn";
@@ -536,12 +536,38 @@ TEST(Improve, SnapEarsOnlyAlongEarEdgesAndNotThePartners) {
   };
   EXPECT_EQ(snaps(false), 1);
   EXPECT_EQ(snaps(true), 0);  // no ear edges: no ear
+  in.ear_edges = {{1, 0}};
+  EXPECT_EQ(snaps(true), 0);  // one curve edge is not an ear edge
   in.ear_edges = {{1, 0}, {2, 1}};
   EXPECT_EQ(snaps(true), 1);
   in.partner_ears = {{2, 1, 0}};
   EXPECT_EQ(snaps(true), 0);  // the other tow has it
   in.partner_ears = {{0, 1, 4}};
   EXPECT_EQ(snaps(true), 1);  // another triple
+  // A partner triangle follows a curve merge: with the chain extended by w
+  // (w - p - c - q, w in place of the corner triangle (p, D, A)), the other
+  // tow's (w, c, q) is (p, c, q) once w is merged into p, as on both tows.
+  t.vertices.push_back(Vec3(-0.5, 0.3, 0));  // w = 8
+  t.triangles.erase(std::find(t.triangles.begin(), t.triangles.end(), Tri{0, 7, 4}));
+  for (const Tri f : {Tri{0, 7, 8}, Tri{8, 7, 4}, Tri{0, 8, 4}}) t.triangles.push_back(f);
+  parent.resize(t.triangles.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  in.locked.push_back(1);
+  in.locked_edges = {{0, 1}, {1, 2}, {8, 0}};
+  in.ear_edges = {{0, 1}, {1, 2}, {8, 0}};
+  auto merged_then_snaps = [&] {
+    ImproveOptions opt;
+    opt.flip = opt.smooth = opt.coarsen = opt.refine = false;
+    opt.snap = opt.keep_crossings = true;
+    MeshImprover m(in, opt);
+    EXPECT_TRUE(m.curve_collapse(8, 0));
+    m.improve(opt);
+    return m.finish().stats.collapses;
+  };
+  in.partner_ears = {};
+  EXPECT_EQ(merged_then_snaps(), 1);
+  in.partner_ears = {{8, 1, 2}};
+  EXPECT_EQ(merged_then_snaps(), 0);
 }
 
 // A planar 4 x 3 grid (diagonals from (x, y) to (x + 1, y + 1)) with the
