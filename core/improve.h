@@ -131,7 +131,7 @@ struct ImproveOptions {
   // other sets the same. 5e-5 did less (default RVE 64, interlock 817, with
   // --resolve none), 2e-4 no more (74, 612: more flips make more new
   // crossings, whose corners are then frozen).
-  double max_flip_volume_change = 1e-4;
+  double max_flip_volume_change = 1e-4;  // (kResolvingFlipVolumeChange before a resolution)
   // The bound on a tow's relative volume change that the three budgets
   // make together (4e-4 by default).
   double total_volume_change() const { return max_volume_change + max_flip_volume_change + max_smooth_volume_change; }
@@ -147,6 +147,20 @@ struct ImproveOptions {
 // Values of ImproveInput::frozen.
 inline constexpr char kFrozen = 1;
 inline constexpr char kNoSnap = 2;
+
+// The flips' budget the CLI gives the stage when the overlap resolution
+// follows (keep_crossings; with --max-volume-change it splits that value as
+// always). Measured, new triangles under 5 degrees with `--resolve split`,
+// flip budget 1e-4 -> 2e-4 (1.5e-4 the same but the clipped twill):
+// default RVE 12 -> 7 (largest aspect 160 -> 84), generated orthogonal 3D
+// weave 29 -> 0 (the flips its thin input triangles need ran out), clipped
+// TexGen twill 872 -> 805, the others unchanged (TexGen sets, interlocks,
+// generated plain, twill, satin, 4x4 plain weave, 5 M); the largest relative
+// volume change 3.95e-4 -> 4.86e-4 (orthogonal weave). Without the
+// resolution 2e-4 made more flips cross other tows (default RVE 33 -> 55 new
+// slivers, 28 -> 44 violations; interlock 592 -> 612), so the stage's own
+// default stays 1e-4.
+inline constexpr double kResolvingFlipVolumeChange = 2e-4;
 
 struct ImproveInput {
   const Tow* mesh = nullptr;                          // the embedded tow (V, F)

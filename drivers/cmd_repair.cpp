@@ -84,6 +84,7 @@ parallel::RepairOptions repair_options(const RepairArgs& a) {
   im.snap = a.quality == "snap" || a.quality == "all";
   im.flip = im.smooth = im.refine = a.quality == "improve" || a.quality == "all";
   im.snap_tolerance = a.tolerance;
+  if (a.resolve != "none") im.max_flip_volume_change = kResolvingFlipVolumeChange;
   if (a.max_volume_change >= 0) {
     // Split as the defaults are (1e-4, 1e-4, 2e-4 of 4e-4).
     im.max_volume_change = im.max_flip_volume_change = a.max_volume_change / 4;
@@ -412,9 +413,10 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
       ->check(CLI::Range(0.0, 0.5))
       ->capture_default_str();
   sub->add_option("--max-volume-change", args->max_volume_change,
-                  "Bound on each tow's relative volume change by the quality stage (default 4e-4: 1e-4 for "
-                  "snaps, curve merges and refinements, 1e-4 for flips, 2e-4 for smoothing; a value given "
-                  "is split the same way)")
+                  "Bound on each tow's relative volume change by the quality stage (default 4e-4 with "
+                  "--resolve none: 1e-4 for snaps and curve merges, 1e-4 for flips, 2e-4 for smoothing; "
+                  "5e-4 when resolving, the flips' share 2e-4; a value given is split a quarter, a "
+                  "quarter, a half)")
       ->check(CLI::Range(0.0, 0.01));
   sub->add_option("--max-aspect", args->max_aspect, "Report the output triangles above this aspect ratio")
       ->check(CLI::PositiveNumber)

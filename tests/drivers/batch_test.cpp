@@ -227,7 +227,8 @@ TEST(CliBatch, VolumeBoundJobsMatchTheDirectCommandAndHoldTheBound) {
   const test::CliResult d = run(dir, {"repair", dir.file("a.h5"), "-o", loose, "--json", dir.file("loose.json"), "-q"});
   ASSERT_EQ(d.rc, 0) << d.err;
   const json def = test::read_json_file(dir.file("loose.json"));
-  const ImproveOptions io;
+  ImproveOptions io;  // the CLI's default job resolves: the flips' share is kResolvingFlipVolumeChange
+  io.max_flip_volume_change = kResolvingFlipVolumeChange;
   EXPECT_EQ(def["improvement"]["volume_budget"].get<double>(), io.total_volume_change());
   EXPECT_GT(def["improvement"]["max_relative_volume_change"].get<double>(), 1e-5);  // the bound binds
   EXPECT_NE(test::read_bytes(loose), test::read_bytes(direct));

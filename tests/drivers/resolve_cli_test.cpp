@@ -17,6 +17,7 @@
 // fractions match the analytic values, and the HDF5 bytes are the same at
 // 1 and 2 threads.
 #include "core/error.h"
+#include "core/improve.h"
 #include "core/quality.h"
 #include "core/validate.h"
 #include "io/mesh_formats.h"
@@ -432,9 +433,11 @@ TEST(ResolveCli, RedoneTowsKeepTheirOtherSnaps) {
 // The default RVE with the default settings (the README's main job): with
 // the resolution to follow, a snap may leave an ear of a chain only on the
 // first tow of its pair and not one the second has (ImproveInput::ear_edges,
-// partner_ears), instead of nowhere. Measured 12 new triangles under 5
-// degrees (121 with no ear from any snap, 2026-12-23); the bound is that
-// plus 4 %, rounded up. Every tow resolves and none is reverted.
+// partner_ears), instead of nowhere, and the flips have the larger budget
+// (kResolvingFlipVolumeChange). Measured 7 new triangles under 5 degrees (12
+// with the flips' budget of 1e-4, 121 with no ear from any snap,
+// 2026-12-23); the bound is that plus 4 %, rounded up. Every tow resolves
+// and none is reverted.
 TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
   test::TempDir dir("resolve_cli_default_rve");
   ASSERT_EQ(run_cli("generate -q -o " + dir.file("g.h5")), 0);
@@ -445,8 +448,27 @@ TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_GT(j["improvement"]["collapses"].get<int64_t>(), 0);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 13);
-  EXPECT_LT(j["max_aspect_ratio"].get<double>(), 1e3);  // measured 160 (2.3e4 before)
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 8);
+  EXPECT_LT(j["max_aspect_ratio"].get<double>(), 1e3);  // measured 84 (2.3e4 before the ears)
+  ImproveOptions io;
+  io.max_flip_volume_change = kResolvingFlipVolumeChange;
+  EXPECT_EQ(j["improvement"]["volume_budget"].get<double>(), io.total_volume_change());
+  EXPECT_LE(j["improvement"]["max_relative_volume_change"].get<double>(), io.total_volume_change() * (1 + 1e-9));
+}
+
+// The orthogonal 3D weave `generate` makes by default, default settings:
+// its thin input triangles (smallest angle 15 degrees) need flips that the
+// budget of 1e-4 ran out of (29 new triangles under 5 degrees); with the
+// resolving budget (kResolvingFlipVolumeChange) none is left.
+TEST(ResolveCli, GeneratedOrthogonalWeaveHasNoNewSliver) {
+  test::TempDir dir("resolve_cli_orthogonal");
+  ASSERT_EQ(run_cli("generate --weave orthogonal -q -o " + dir.file("g.h5")), 0);
+  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 0);
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+  EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
+  EXPECT_GT(j["improvement"]["flips"].get<int64_t>(), 0);
+  EXPECT_EQ(j["new_min_angle_below_5"].get<int64_t>(), 0);
 }
 
 TEST(ResolveCli, SplitTwoSpheres) {
