@@ -129,11 +129,13 @@ struct ImproveOptions {
   // 72 -> 29, interlock 4x4x2 404 -> 302 / 993 -> 592, default RVE
   // 122 -> 121 / 72 -> 58; generated satin 504 -> 510 / 530 -> 499; the
   // other sets the same. 5e-5 did less (default RVE 64, interlock 817, with
-  // --resolve none), 2e-4 no more (74, 612: more flips make more new
-  // crossings, whose corners are then frozen).
+  // --resolve none), 2e-4 no more there (74, 612: more flips make more new
+  // crossings, whose corners are then frozen; before a resolution 2e-4 is
+  // better, kResolvingFlipVolumeChange).
   double max_flip_volume_change = 1e-4;  // (kResolvingFlipVolumeChange before a resolution)
   // The bound on a tow's relative volume change that the three budgets
-  // make together (4e-4 by default).
+  // make together (4e-4 by default; 5e-4 as the CLI resolves, with
+  // kResolvingFlipVolumeChange).
   double total_volume_change() const { return max_volume_change + max_flip_volume_change + max_smooth_volume_change; }
   // Curve coarsening (parallel/improve.h: it edits both tows of a pair):
   bool coarsen = true;               // merge a curve point into a chain neighbour closer than

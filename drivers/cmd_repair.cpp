@@ -54,10 +54,10 @@ struct RepairArgs {
   std::string quality = "all";
   double tolerance = 0.4;  // ImproveOptions::snap_tolerance
   double max_aspect = 100;
-  // --max-volume-change: the bound on a tow's relative volume change, a third
-  // for the snaps, merges, flips and refinements, two thirds for the
-  // smoothing's moves (ImproveOptions); negative: not given (the defaults,
-  // 1e-4 + 2e-4).
+  // --max-volume-change: the bound on a tow's relative volume change, a
+  // quarter for the snaps and curve merges, a quarter for the flips, a half
+  // for the smoothing's moves (ImproveOptions); negative: not given (the
+  // defaults: 1e-4 + 1e-4 + 2e-4, or 1e-4 + 2e-4 + 2e-4 when resolving).
   double max_volume_change = -1;
   std::string resolve = "split";
   std::string priority_order;  // comma-separated name substrings
@@ -86,7 +86,8 @@ parallel::RepairOptions repair_options(const RepairArgs& a) {
   im.snap_tolerance = a.tolerance;
   if (a.resolve != "none") im.max_flip_volume_change = kResolvingFlipVolumeChange;
   if (a.max_volume_change >= 0) {
-    // Split as the defaults are (1e-4, 1e-4, 2e-4 of 4e-4).
+    // A quarter, a quarter and a half, whatever the mode (the defaults of
+    // --resolve none: 1e-4, 1e-4, 2e-4 of 4e-4).
     im.max_volume_change = im.max_flip_volume_change = a.max_volume_change / 4;
     im.max_smooth_volume_change = a.max_volume_change - 2 * im.max_volume_change;
   }

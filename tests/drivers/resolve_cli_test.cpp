@@ -50,6 +50,16 @@ int run_cli(const std::string& args) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+// `generate GENERATE_ARGS` then `repair` with the default settings in `dir`;
+// the repair's report (empty when either command failed, after a test
+// failure).
+nlohmann::json generated_then_repaired(const test::TempDir& dir, const std::string& generate_args) {
+  EXPECT_EQ(run_cli("generate " + generate_args + " -o " + dir.file("g.h5")), 0);
+  const int rc = run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json"));
+  EXPECT_EQ(rc, 0);
+  return rc == 0 ? test::read_json_file(dir.file("o.json")) : nlohmann::json::object();
+}
+
 std::vector<Tow> three_boxes() {
   return {test::make_cube(Vec3(0, 0, 0), 1.0, "box_a"),
           test::make_box(Vec3(0.5, 0.25, 0.375), Vec3(1.5, 0.75, 0.625), "box_b"),
@@ -296,7 +306,7 @@ TEST(ResolveCli, FailedResolutionWritesTheRepairedTow) {
   test::TempDir dir("resolve_cli_failed");
   const std::string in = test::data_path("texgen/plain_weave_2x2/clipped");
   // (--quality none in both: with --resolve the snaps keep the crossings,
-  // ImproveOptions::snap_keeps_crossings, so the quality stage differs.)
+  // ImproveOptions::keep_crossings, so the quality stage differs.)
   ASSERT_EQ(run_cli("repair " + in + " -o " + dir.file("p.h5") + " --json " + dir.file("p.json") +
                     " --resolve priority --quality none"),
             3);
@@ -336,7 +346,7 @@ TEST(ResolveCli, FailedResolutionWritesTheRepairedTow) {
 // pair the same triangle on three shared curve vertices (a sheet where the
 // surfaces coincide instead of crossing): the resolution then failed for 4
 // tows with non-manifold results. With --resolve the snaps keep the
-// crossings (ImproveOptions::snap_keeps_crossings): every tow resolves, every
+// crossings (ImproveOptions::keep_crossings): every tow resolves, every
 // output tow is a valid closed surface, and CGAL finds no overlap volume
 // between any two of them.
 TEST(ResolveCli, SplitAfterSnappingOnACoarseWeave) {
@@ -420,9 +430,8 @@ TEST(ResolveCli, RoundingDistanceCurvePointsAreMerged) {
 // replay, 360 crossings over 5 rounds, all 16 tows reverted, 4,352.
 TEST(ResolveCli, RedoneTowsKeepTheirOtherSnaps) {
   test::TempDir dir("resolve_cli_snap_replay");
-  ASSERT_EQ(run_cli("generate --weave plain -q -o " + dir.file("g.h5")), 0);
-  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 0);
-  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  const nlohmann::json j = generated_then_repaired(dir, "--weave plain");
+  ASSERT_FALSE(j.empty());
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_GT(j["improvement"]["violations_found"].get<int64_t>(), 0);  // the case this is about
   EXPECT_GT(j["improvement"]["collapses"].get<int64_t>(), 0);
@@ -440,9 +449,8 @@ TEST(ResolveCli, RedoneTowsKeepTheirOtherSnaps) {
 // and none is reverted.
 TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
   test::TempDir dir("resolve_cli_default_rve");
-  ASSERT_EQ(run_cli("generate -q -o " + dir.file("g.h5")), 0);
-  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 0);
-  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  const nlohmann::json j = generated_then_repaired(dir, "");
+  ASSERT_FALSE(j.empty());
   EXPECT_EQ(j["quality_mode"], "all");
   EXPECT_EQ(j["resolve"]["mode"], "split");
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
@@ -462,9 +470,8 @@ TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
 // resolving budget (kResolvingFlipVolumeChange) none is left.
 TEST(ResolveCli, GeneratedOrthogonalWeaveHasNoNewSliver) {
   test::TempDir dir("resolve_cli_orthogonal");
-  ASSERT_EQ(run_cli("generate --weave orthogonal -q -o " + dir.file("g.h5")), 0);
-  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 0);
-  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  const nlohmann::json j = generated_then_repaired(dir, "--weave orthogonal");
+  ASSERT_FALSE(j.empty());
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_GT(j["improvement"]["flips"].get<int64_t>(), 0);

@@ -65,6 +65,18 @@ struct Outcome {
   RepairResult rep;
 };
 
+// The input of a MeshImprover on a mesh that is its own input tow: every
+// triangle its own parent (`parent` filled here, kept by the caller).
+ImproveInput own_input(const Tow& t, std::vector<int32_t>& parent) {
+  parent.resize(t.triangles.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  ImproveInput in;
+  in.mesh = &t;
+  in.input = &t;
+  in.parent_triangle = &parent;
+  return in;
+}
+
 Outcome run(const std::vector<Tow>& tows, bool improve, int threads = 2) {
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
   Outcome o;
@@ -365,12 +377,8 @@ TEST(Improve, NeedleTipMovesTowardsItsShortEdge) {
     at_mean.vertices[2] = mean / 6;
     ASSERT_LT(star_min_deg(at_mean, 2), star_min_deg(t, 2));
   }
-  std::vector<int32_t> parent(t.triangles.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  ImproveInput in;
-  in.mesh = &t;
-  in.input = &t;
-  in.parent_triangle = &parent;
+  std::vector<int32_t> parent;
+  ImproveInput in = own_input(t, parent);
   in.locked = {1, 1, 0, 0, 0, 0, 0};
   in.locked_edges = {{0, 1}};
   ImproveOptions opt;
@@ -402,12 +410,8 @@ TEST(Improve, FlipsSpendTheirOwnVolumeBudget) {
   t.vertices = {Vec3(0, 0, -10), Vec3(0, 0, 0), Vec3(2, 0, 0), Vec3(1, 0.05, 0), Vec3(1, 1, 0),
                 Vec3(1, -1, 0.01)};
   t.triangles = {{1, 2, 3}, {2, 4, 3}, {4, 1, 3}, {1, 5, 2}};
-  std::vector<int32_t> parent(t.triangles.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  ImproveInput in;
-  in.mesh = &t;
-  in.input = &t;
-  in.parent_triangle = &parent;
+  std::vector<int32_t> parent;
+  ImproveInput in = own_input(t, parent);
   in.locked = {0, 0, 0, 1, 1, 0};
   in.locked_edges = {{3, 4}};
   auto run_with = [&](double shared, double flips) {
@@ -466,12 +470,8 @@ TEST(Improve, NoSnapMarksStopSnapsOnly) {
     t.triangles.push_back({0, a, b});
     t.triangles.push_back({1, b, a});
   }
-  std::vector<int32_t> parent(t.triangles.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  ImproveInput in;
-  in.mesh = &t;
-  in.input = &t;
-  in.parent_triangle = &parent;
+  std::vector<int32_t> parent;
+  ImproveInput in = own_input(t, parent);
   in.locked.assign(t.vertices.size(), 0);
   in.locked[0] = in.locked[3] = 1;
   in.locked_edges = {{0, 3}};
@@ -508,12 +508,8 @@ TEST(Improve, SnapEarsOnlyAlongEarEdgesAndNotThePartners) {
   t.vertices = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0), Vec3(0.95, 0.03, 0), Vec3(-1, -1, 0), Vec3(3, -1, 0),
                 Vec3(3, 3, 0), Vec3(-1, 3, 0)};
   t.triangles = {{0, 1, 3}, {1, 2, 3}, {2, 0, 3}, {4, 1, 0}, {4, 5, 1}, {5, 6, 1}, {1, 6, 2}, {6, 7, 2}, {2, 7, 0}, {0, 7, 4}};
-  std::vector<int32_t> parent(t.triangles.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  ImproveInput in;
-  in.mesh = &t;
-  in.input = &t;
-  in.parent_triangle = &parent;
+  std::vector<int32_t> parent;
+  ImproveInput in = own_input(t, parent);
   in.locked = {1, 1, 1, 0, 0, 0, 0, 0};
   in.locked_edges = {{0, 1}, {1, 2}};
   auto snaps = [&](bool keep) {
@@ -587,12 +583,8 @@ TEST(Improve, NoSnapMarksLeaveCurveMergesValid) {
       t.triangles.push_back({id(x, y), id(x + 1, y + 1), id(x, y + 1)});
     }
   }
-  std::vector<int32_t> parent(t.triangles.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  ImproveInput in;
-  in.mesh = &t;
-  in.input = &t;
-  in.parent_triangle = &parent;
+  std::vector<int32_t> parent;
+  ImproveInput in = own_input(t, parent);
   in.locked.assign(t.vertices.size(), 0);
   const int32_t m = id(1, 1), c = id(2, 1), star = id(1, 2);
   in.locked[m] = in.locked[c] = 1;
