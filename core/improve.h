@@ -158,7 +158,9 @@ inline constexpr char kNoSnap = 2;
 // weave 29 -> 0 (the flips its thin input triangles need ran out), clipped
 // TexGen twill 872 -> 805, the others unchanged (TexGen sets, interlocks,
 // generated plain, twill, satin, 4x4 plain weave, 5 M); the largest relative
-// volume change 3.95e-4 -> 4.86e-4 (orthogonal weave). Without the
+// volume change 3.95e-4 -> 4.86e-4 (orthogonal weave); `--resolve priority`
+// likewise (default RVE 12 -> 7, orthogonal 29 -> 0, clipped twill 892 ->
+// 823, interlock 695 -> 689). Without the
 // resolution 2e-4 made more flips cross other tows (default RVE 33 -> 55 new
 // slivers, 28 -> 44 violations; interlock 592 -> 612), so the stage's own
 // default stays 1e-4.
