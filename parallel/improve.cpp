@@ -50,6 +50,7 @@ struct TowLocks {
   std::vector<char> locked;
   std::vector<std::array<int32_t, 2>> edges;
   std::vector<std::array<int32_t, 2>> ear_edges;      // ImproveInput::ear_edges
+  std::vector<std::array<int32_t, 2>> second_edges;   // chain edges of the pairs where the tow comes second
   std::vector<std::array<int32_t, 3>> partner_ears;   // ImproveInput::partner_ears
 };
 
@@ -497,7 +498,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       if (opt.improve.keep_crossings) l.ear_edges.insert(l.ear_edges.end(), l.edges.begin() + first, l.edges.end());
     }
     if (out.tows[pc.tow_b].status == TowRepairStatus::kRepaired) {
-      add_chain(pc.chain_offsets_b, pc.chain_b, pc.chain_closed, locks[pc.tow_b]);
+      TowLocks& l = locks[pc.tow_b];
+      const size_t first = l.edges.size();
+      add_chain(pc.chain_offsets_b, pc.chain_b, pc.chain_closed, l);
+      if (opt.improve.keep_crossings) l.second_edges.insert(l.second_edges.end(), l.edges.begin() + first, l.edges.end());
     }
   }
   // With keep_crossings (the resolution follows), a snap may leave an ear of
@@ -544,20 +548,13 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       to.insert(to.end(), pair_ears[k].begin(), pair_ears[k].end());
     }
     // No ear edge that is also a chain edge of a pair where the tow comes second.
-    std::vector<std::unordered_set<uint64_t>> second(nt);
-    for (const PairConstraints& pc : out.constraints) {
-      if (out.tows[pc.tow_b].status != TowRepairStatus::kRepaired) continue;
-      std::unordered_set<uint64_t>& s = second[pc.tow_b];
-      for (size_t c = 0; c + 1 < pc.chain_offsets_b.size(); ++c) {
-        const int64_t b = pc.chain_offsets_b[c], e = pc.chain_offsets_b[c + 1];
-        for (int64_t i = b; i + 1 < e; ++i) s.insert(undirected_key(pc.chain_b[i], pc.chain_b[i + 1]));
-        if (pc.chain_closed[c] && e - b > 2) s.insert(undirected_key(pc.chain_b[e - 1], pc.chain_b[b]));
-      }
-    }
     tbb::parallel_for(size_t(0), subject.size(), [&](size_t k) {
-      const int32_t t = subject[k];
-      if (second[t].empty()) return;
-      std::erase_if(locks[t].ear_edges, [&](const std::array<int32_t, 2>& e) { return second[t].count(undirected_key(e[0], e[1])) > 0; });
+      TowLocks& l = locks[subject[k]];
+      if (l.second_edges.empty() || l.ear_edges.empty()) return;
+      std::unordered_set<uint64_t> second;
+      for (const auto& e : l.second_edges) second.insert(undirected_key(e[0], e[1]));
+      std::erase_if(l.ear_edges, [&](const std::array<int32_t, 2>& e) { return second.count(undirected_key(e[0], e[1])) > 0; });
+      std::vector<std::array<int32_t, 2>>().swap(l.second_edges);
     });
   }
 
