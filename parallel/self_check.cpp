@@ -1,5 +1,6 @@
 #include "parallel/self_check.h"
 
+#include "core/fast_orient.h"
 #include "core/morton.h"
 
 #include "parallel/tow_bvh.h"
@@ -14,6 +15,7 @@
 #include <bit>
 #include <cstring>
 #include <numeric>
+#include <span>
 
 namespace rve::parallel::detail {
 namespace {
@@ -64,6 +66,14 @@ struct Workspace {
   std::vector<int32_t> vid[3];
   std::vector<int32_t> orig;  // the input index
   std::vector<Node> nodes;
+  // Projection pruning (see injective_patch): per sorted triangle and per
+  // node, the axis directions its projection is positive along (bit 2k:
+  // positive after dropping coordinate k, bit 2k + 1: negative); per
+  // half-edge 3 i + k of sorted triangle i, the sorted triangle across it
+  // (-1 unless the edge has exactly that one other triangle, the other way).
+  std::vector<uint8_t> tri_mask, node_mask, mask_in;
+  std::vector<int32_t> mate;
+  std::vector<int32_t> inc_begin, inc;  // vertex -> sorted triangles at it
 };
 
 // Stable LSD radix sort of order[] by key[] (30-bit keys, 3 passes of 10 bits).
@@ -185,6 +195,116 @@ void build_tree(const Tow& tow, Workspace& ws) {
   build_node(ws, 0, static_cast<int32_t>(n));
 }
 
+}  // namespace
+
+bool star_shaped_once(const Vec3* points, std::span<const int32_t> loop, const Vec3& c, int axis, int sign) {
+  const int j = axis == 0 ? 2 : (axis == 1 ? 0 : 1);  // the second projected coordinate (cyclic after axis)
+  int64_t crossings = 0;
+  for (size_t e = 0; e < loop.size(); ++e) {
+    const Vec3& pa = points[loop[e]];
+    const Vec3& pb = points[loop[e + 1 < loop.size() ? e + 1 : 0]];
+    if (fast_orient2d_drop(c, pa, pb, axis) != sign) return false;
+    // Crossings of the ray from c along the first projected coordinate
+    // (half-open in the second): every edge turns the same way about c, so
+    // each crosses that ray at most once and all cross it the same way;
+    // the count is the winding number.
+    if (sign > 0 ? (pa[j] < c[j] && c[j] <= pb[j]) : (pb[j] < c[j] && c[j] <= pa[j])) ++crossings;
+  }
+  return crossings == 1;
+}
+
+namespace {
+
+// The axes along which triangle (a, b, c) certainly projects with a strict
+// orientation: bit 2k when its projection after dropping coordinate k (the
+// other two in cyclic order, as orient2d_drop) is counterclockwise, bit
+// 2k + 1 when clockwise. fast_orient2d_drop's filter alone: where it cannot
+// decide, neither bit is set (no pruning along that axis), which spares the
+// exact evaluation of the many components that are zero or nearly so on
+// axis-aligned tows.
+inline uint8_t certain_orientations(const Vec3& a, const Vec3& b, const Vec3& c) {
+  uint8_t m = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int i = k == 0 ? 1 : (k == 1 ? 2 : 0);
+    const int j = k == 0 ? 2 : (k == 1 ? 0 : 1);
+    const double l = (b[i] - a[i]) * (c[j] - a[j]);
+    const double r = (b[j] - a[j]) * (c[i] - a[i]);
+    const double det = l - r;
+    const double bound = fast_orient_detail::kO2dBound * (std::abs(l) + std::abs(r));
+    if (!(bound >= fast_orient_detail::kMinBound)) continue;
+    if (det > bound) m |= uint8_t(1u << (2 * k));
+    if (-det > bound) m |= uint8_t(1u << (2 * k + 1));
+  }
+  return m;
+}
+
+// The masks and mates of injective_patch over the tree build_tree made.
+void build_projection_data(const Tow& tow, Workspace& ws) {
+  const size_t n = tow.triangles.size();
+  ws.tri_mask.resize(n);
+  // (In input order, where a triangle's vertices mostly lie near the last
+  // one's; then into tree order.)
+  ws.mask_in.resize(n);
+  const Vec3* v = tow.vertices.data();
+  for (size_t f = 0; f < n; ++f) {
+    const Tri& t = tow.triangles[f];
+    ws.mask_in[f] = certain_orientations(v[t[0]], v[t[1]], v[t[2]]);
+  }
+  for (size_t i = 0; i < n; ++i) ws.tri_mask[i] = ws.mask_in[static_cast<size_t>(ws.orig[i])];
+  // Nodes are in depth-first order (children after their parent).
+  ws.node_mask.resize(ws.nodes.size());
+  for (size_t id = ws.nodes.size(); id-- > 0;) {
+    const Node& nd = ws.nodes[id];
+    uint8_t m = 0x3f;
+    if (nd.right < 0) {
+      for (int32_t i = nd.begin; i < nd.end; ++i) m &= ws.tri_mask[i];
+    } else {
+      m = ws.node_mask[id + 1] & ws.node_mask[nd.right];
+    }
+    ws.node_mask[id] = m;
+  }
+  // Mates, through a vertex-to-triangles list.
+  const size_t nv = tow.vertices.size();
+  ws.inc_begin.assign(nv + 1, 0);
+  for (size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) ++ws.inc_begin[static_cast<size_t>(ws.vid[k][i]) + 1];
+  }
+  for (size_t x = 0; x < nv; ++x) ws.inc_begin[x + 1] += ws.inc_begin[x];
+  ws.inc.resize(3 * n);
+  {
+    std::vector<int32_t>& fill = ws.mate;  // (scratch: the mates come after)
+    fill.assign(ws.inc_begin.begin(), ws.inc_begin.end() - 1);
+    for (size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < 3; ++k) ws.inc[static_cast<size_t>(fill[static_cast<size_t>(ws.vid[k][i])]++)] = static_cast<int32_t>(i);
+    }
+  }
+  ws.mate.assign(3 * n, -1);
+  // Each edge once, from the half-edge a -> b with a < b: the triangles at a
+  // that have b, which must be exactly one other, the other way round.
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t t0 = ws.vid[0][i], t1 = ws.vid[1][i], t2 = ws.vid[2][i];
+    for (int k = 0; k < 3; ++k) {
+      const int32_t a = k == 0 ? t0 : (k == 1 ? t1 : t2), b = k == 0 ? t1 : (k == 1 ? t2 : t0);
+      if (a >= b) continue;
+      int32_t other = -1, back = -1, count = 0;
+      for (int32_t x = ws.inc_begin[a]; x < ws.inc_begin[a + 1]; ++x) {
+        const int32_t j = ws.inc[x];
+        if (j == static_cast<int32_t>(i)) continue;
+        const int32_t j0 = ws.vid[0][j], j1 = ws.vid[1][j], j2 = ws.vid[2][j];
+        if (j0 != b && j1 != b && j2 != b) continue;
+        ++count, other = j;
+        // The corner of j whose half-edge runs b -> a, if any.
+        back = (j0 == b && j1 == a) ? 0 : (j1 == b && j2 == a) ? 1 : (j2 == b && j0 == a) ? 2 : -1;
+      }
+      // (A triangle met twice at a, a repeated index, counts twice: no mate.)
+      if (count == 1 && back >= 0) {
+        ws.mate[3 * i + static_cast<size_t>(k)] = other;
+        ws.mate[3 * static_cast<size_t>(other) + static_cast<size_t>(back)] = static_cast<int32_t>(i);
+      }
+    }
+  }
+}
+
 struct NodePair {
   int32_t a, b;
 };
@@ -193,8 +313,8 @@ struct NodePair {
 // meet to `hits` (unsorted).
 class Traversal {
  public:
-  Traversal(const Tow& tow, const Workspace& ws, std::vector<PairHit>& hits, SelfCheckStats& stats)
-      : tow_(tow), ws_(ws), hits_(hits), stats_(stats) {}
+  Traversal(const Tow& tow, const Workspace& ws, std::vector<PairHit>& hits, SelfCheckStats& stats, bool prune)
+      : tow_(tow), ws_(ws), hits_(hits), stats_(stats), prune_(prune) {}
 
   void run(NodePair start) {
     stack_.clear();
@@ -212,6 +332,11 @@ class Traversal {
     if (p.a == p.b) {
       if (a.right < 0) {
         leaf_self(a);
+        return;
+      }
+      if (prune_ && ws_.node_mask[p.a] && injective_patch(a, ws_.node_mask[p.a])) {
+        ++stats_.pruned_nodes;
+        stats_.pruned_triangles += a.end - a.begin;
         return;
       }
       out.push_back({p.a + 1, p.a + 1});
@@ -236,6 +361,75 @@ class Traversal {
   }
 
  private:
+  // Whether no two triangles of node n that share no vertex index can meet,
+  // shown by a projection along a coordinate axis that is one-to-one on
+  // them: the axes in `mask` are those along which every triangle of n
+  // projects with one strict orientation (exact signs); every edge of n's
+  // triangles has exactly one other triangle, the other way round (a
+  // manifold, consistently oriented patch); and n's boundary (its edges
+  // whose other triangle is outside n) is one closed loop whose projection
+  // is strictly star-shaped around a point c with winding number 1 (every
+  // edge turns strictly the same way about c, exact signs, and crosses a ray
+  // from c once in all), hence a simple polygon.
+  // Why that suffices: summed over the triangles, each projected
+  // triangle's indicator, signed by its orientation, is the winding number
+  // of the projected boundary chain (the interior edges cancel); with one
+  // orientation and a simple loop, every point of the plane is covered at
+  // most once. Two triangles meeting in a point p of the surface both
+  // cover p's projection: if they share no vertex, the angles they and the
+  // other triangles at p fill around it add to more than one turn (p
+  // inside a triangle, on an edge with its two triangles, or a vertex with
+  // its fan), or, on the boundary, reach the outside of the loop where
+  // nothing is covered. So the pairs of n need no test (their exact test
+  // would say disjoint; zero-area triangles have no strict orientation).
+  bool injective_patch(const Node& n, uint8_t mask) {
+    const auto& w = ws_;
+    boundary_.clear();
+    for (int32_t i = n.begin; i < n.end; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        // No mate (an open edge, a non-manifold one, or one whose other
+        // triangle runs the same way): a boundary edge too. For an open edge
+        // that is its part of the boundary chain; otherwise the edge comes
+        // out twice (a to b and b to a, or a to b twice) where the chain has
+        // it once or not at all, which no single loop through distinct
+        // vertices can take (a vertex with two edges out, or a two-edge
+        // cycle of its own).
+        const int32_t m = w.mate[3 * static_cast<size_t>(i) + k];
+        if (m < n.begin || m >= n.end) boundary_.push_back({w.vid[k][i], w.vid[(k + 1) % 3][i]});
+      }
+    }
+    if (boundary_.size() < 3) return false;
+    std::sort(boundary_.begin(), boundary_.end());
+    for (size_t e = 1; e < boundary_.size(); ++e) {
+      // A vertex where the boundary meets itself (an early out: the walk
+      // below could not take both edges out of it either).
+      if (boundary_[e][0] == boundary_[e - 1][0]) return false;
+    }
+    // One loop through every boundary edge.
+    loop_.clear();
+    int32_t at = boundary_[0][0];
+    for (size_t step = 0; step < boundary_.size(); ++step) {
+      loop_.push_back(at);
+      const auto next = std::lower_bound(boundary_.begin(), boundary_.end(), std::array<int32_t, 2>{at, INT32_MIN});
+      if (next == boundary_.end() || (*next)[0] != at) return false;
+      at = (*next)[1];
+      if (at == boundary_[0][0]) {
+        if (step + 1 != boundary_.size()) return false;  // a shorter loop: more than one
+        break;
+      }
+      if (step + 1 == boundary_.size()) return false;
+    }
+    const Vec3* v = tow_.vertices.data();
+    Vec3 c(0, 0, 0);
+    for (int32_t x : loop_) c += v[x];
+    c /= static_cast<double>(loop_.size());
+    for (int k = 0; k < 3; ++k) {
+      for (int sign = 0; sign < 2; ++sign) {
+        if ((mask & (1u << (2 * k + sign))) && star_shaped_once(v, loop_, c, k, sign == 0 ? 1 : -1)) return true;
+      }
+    }
+    return false;
+  }
   void leaf_self(const Node& n) {
     for (int32_t i = n.begin; i + 1 < n.end; ++i) lanes(i, i + 1, n.end);
   }
@@ -292,7 +486,10 @@ class Traversal {
   const Workspace& ws_;
   std::vector<PairHit>& hits_;
   SelfCheckStats& stats_;
+  const bool prune_;
   std::vector<NodePair> stack_;
+  std::vector<std::array<int32_t, 2>> boundary_;  // injective_patch's scratch
+  std::vector<int32_t> loop_;
 };
 
 void sort_hits(std::vector<PairHit>& v) {
@@ -309,7 +506,7 @@ struct Local {
 
 // One tow: its tree, exported to `tree` when given, and with `self` its
 // self-check; `parallel`: split the traversal into tasks.
-void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, TowTree* tree, SelfHits& out,
+void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, bool prune, TowTree* tree, SelfHits& out,
                SelfCheckStats& stats) {
   if (tow.triangles.empty()) return;
   build_tree(tow, ws);
@@ -320,14 +517,15 @@ void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, TowTree*
     tree->slots = triangle_tree_from_boxes(ws.orig, lo, hi);
   }
   if (!self || tow.triangles.size() < 2) return;
+  if (prune) build_projection_data(tow, ws);
   if (!parallel) {
-    Traversal(tow, ws, out.hits, stats).run({0, 0});
+    Traversal(tow, ws, out.hits, stats, prune).run({0, 0});
     sort_hits(out.hits);
     return;
   }
   // Breadth-first expansion until there are enough independent node pairs.
   std::vector<NodePair> items = {{0, 0}}, next;
-  Traversal expand(tow, ws, out.hits, stats);
+  Traversal expand(tow, ws, out.hits, stats, prune);
   while (!items.empty() && items.size() < kMinItems) {
     next.clear();
     for (const NodePair& p : items) expand.step(p, next);
@@ -336,13 +534,15 @@ void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, TowTree*
   tbb::enumerable_thread_specific<Local> locals;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, items.size(), 1), [&](const auto& r) {
     Local& l = locals.local();
-    Traversal t(tow, ws, l.hits, l.stats);
+    Traversal t(tow, ws, l.hits, l.stats, prune);
     for (size_t k = r.begin(); k != r.end(); ++k) t.run(items[k]);
   });
   for (const Local& l : locals) {
     out.hits.insert(out.hits.end(), l.hits.begin(), l.hits.end());
     stats.box_pairs += l.stats.box_pairs;
     stats.exact_pairs += l.stats.exact_pairs;
+    stats.pruned_nodes += l.stats.pruned_nodes;
+    stats.pruned_triangles += l.stats.pruned_triangles;
   }
   sort_hits(out.hits);
 }
@@ -350,14 +550,14 @@ void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, TowTree*
 }  // namespace
 
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
-                                 SelfCheckStats* stats) {
+                                 SelfCheckStats* stats, bool prune) {
   std::vector<TowTree> none;
-  return self_check(tows, ids, {}, none, stats);
+  return self_check(tows, ids, {}, none, stats, prune);
 }
 
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
                                  const std::vector<char>& keep, std::vector<TowTree>& trees,
-                                 SelfCheckStats* stats) {
+                                 SelfCheckStats* stats, bool prune) {
   std::vector<SelfHits> out(ids.size());
   // Work items: every tow to check or keep; slot[i] its entry in `out` or -1.
   std::vector<int64_t> slot(tows.size(), -1);
@@ -386,7 +586,7 @@ std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector
           // traversal it must not start another tow in its workspace.
           tbb::this_task_arena::isolate([&] {
             thread_local Workspace ws;  // reused: no fresh pages per tow
-            check_tow(tow, ws, slot[i] >= 0, few && tow.triangles.size() >= kParallelTriangles, tree, hits,
+            check_tow(tow, ws, slot[i] >= 0, few && tow.triangles.size() >= kParallelTriangles, prune, tree, hits,
                       per[k]);
           });
         }
@@ -394,7 +594,10 @@ std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector
       tbb::simple_partitioner());
   if (stats) {
     *stats = {};
-    for (const SelfCheckStats& s : per) stats->box_pairs += s.box_pairs, stats->exact_pairs += s.exact_pairs;
+    for (const SelfCheckStats& s : per) {
+      stats->box_pairs += s.box_pairs, stats->exact_pairs += s.exact_pairs;
+      stats->pruned_nodes += s.pruned_nodes, stats->pruned_triangles += s.pruned_triangles;
+    }
   }
   return out;
 }

@@ -14,12 +14,28 @@
 // certified bounds: nearby nearly coplanar neighbours, the exact test's slow
 // path) and intersect_triangles.
 //
+// Projection pruning: a node whose triangles the projection along one
+// coordinate axis maps one-to-one (every triangle projected with the same
+// strict orientation, exact signs; each edge with exactly one other
+// triangle, the other way round, or none; the node's boundary one loop of
+// distinct vertices whose projection is strictly star-shaped about its
+// vertices' mean with winding number 1) holds no two triangles that share no
+// vertex and meet, so its traversal against itself is skipped (the proof is
+// at injective_patch in self_check.cpp). On a smooth tube the patches are a
+// Morton cell's piece of one wall: on the 5 M-triangle RVE 99 % of the
+// triangles lie in pruned nodes, the box pairs left without a shared vertex
+// go 5.2 M -> 1.5 M and the self-check 0.46 -> 0.34 s (2 threads); the
+// edge mates it needs (a vertex-to-triangle list per tow) cost ~20 ns a
+// triangle.
+//
 // The result is exactly the narrow phase (intersect_triangles, kept when not
 // kDisjoint) over the self candidates broad_phase() lists with self_pairs
 // (pairs whose double boxes overlap, no shared vertex index): the float boxes
 // are rounded outward, so no such pair is missed, and the pairs skipped on
 // the way are disjoint, for which intersect_triangles says kDisjoint (see
-// certainly_disjoint). tests/parallel/self_check_test.cpp compares the two.
+// certainly_disjoint; the pruned ones by the projection argument).
+// tests/parallel/self_check_test.cpp compares the two, with and without the
+// pruning.
 //
 // Memory: each thread reuses one workspace (boxes, order, tree) across tows,
 // so pages are touched once per thread, not once per tow.
@@ -34,6 +50,7 @@
 #include "core/tri_tri.h"
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace rve::parallel::detail {
@@ -66,22 +83,35 @@ struct TowTree {
 };
 
 struct SelfCheckStats {
-  int64_t box_pairs = 0;    // pairs without a shared vertex whose float boxes overlap
+  int64_t box_pairs = 0;    // pairs without a shared vertex whose float boxes overlap (outside pruned nodes)
   int64_t exact_pairs = 0;  // of those, sent to intersect_triangles (not settled by filters)
+  int64_t pruned_nodes = 0;      // nodes shown free of meetings by a projection (no pair of theirs tested)
+  int64_t pruned_triangles = 0;  // the triangles of those nodes
 };
 
 // One entry per tow of `ids` (in the order given), each with its tow's hits.
 // Preconditions (checked by broad_phase's input checks, not here): vertex
 // indices in range, used coordinates finite and within float range.
 // `stats`, when given, receives totals (thread count independent).
+// Whether the closed polygon through points[loop[0]], points[loop[1]], ...
+// projected by dropping coordinate `axis` (the other two in cyclic order, as
+// orient2d_drop) turns strictly one way about c at every edge (exact signs:
+// counterclockwise for sign +1, clockwise for -1) and winds about c exactly
+// once: a strictly star-shaped polygon, hence a simple one. The pruning's
+// test of a patch's boundary (loop.size() >= 3).
+bool star_shaped_once(const Vec3* points, std::span<const int32_t> loop, const Vec3& c, int axis, int sign);
+
+// `prune` (the default) skips the nodes a projection shows free of meetings
+// (see the file comment); false tests every pair (same result: tests and
+// benchmarks compare the two).
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
-                                 SelfCheckStats* stats = nullptr);
+                                 SelfCheckStats* stats = nullptr, bool prune = true);
 
 // The same, and in trees[i] (resized to #tows) the tree of every tow with
 // keep[i] set (built for that alone when i is not in ids), so the pairs of
 // distinct tows need no second tree.
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
                                  const std::vector<char>& keep, std::vector<TowTree>& trees,
-                                 SelfCheckStats* stats = nullptr);
+                                 SelfCheckStats* stats = nullptr, bool prune = true);
 
 }  // namespace rve::parallel::detail

@@ -219,19 +219,22 @@ void profile_broad(const std::vector<Tow>& tows, int threads) {
       for (size_t i = 0; i < tows.size(); ++i) {
         if (tows[i].triangles.size() >= 2) ids.push_back(static_cast<int32_t>(i));
       }
-      par::detail::self_check(tows, ids);  // warm
-      par::detail::SelfCheckStats st;
-      const double c1 = cpu_seconds();
-      const auto t1 = Clock::now();
-      const std::vector<par::detail::SelfHits> sh = par::detail::self_check(tows, ids, &st);
-      const double w1 = seconds_since(t1), cpu1 = cpu_seconds() - c1;
-      int64_t meet = 0;
-      for (const auto& h : sh) meet += static_cast<int64_t>(h.hits.size());
-      std::printf(
-          "  profile self-check %d thr: %.4f s (cpu %.4f s); %lld non-adjacent box pairs, %lld to the exact test, "
-          "%lld meet\n",
-          threads, w1, cpu1, static_cast<long long>(st.box_pairs), static_cast<long long>(st.exact_pairs),
-          static_cast<long long>(meet));
+      for (const bool prune : {false, true}) {
+        par::detail::self_check(tows, ids, nullptr, prune);  // warm
+        par::detail::SelfCheckStats st;
+        const double c1 = cpu_seconds();
+        const auto t1 = Clock::now();
+        const std::vector<par::detail::SelfHits> sh = par::detail::self_check(tows, ids, &st, prune);
+        const double w1 = seconds_since(t1), cpu1 = cpu_seconds() - c1;
+        int64_t meet = 0;
+        for (const auto& h : sh) meet += static_cast<int64_t>(h.hits.size());
+        std::printf(
+            "  profile self-check %d thr, pruning %s: %.4f s (cpu %.4f s); %lld non-adjacent box pairs, %lld to the "
+            "exact test, %lld meet; %lld nodes (%lld triangles) pruned\n",
+            threads, prune ? "on " : "off", w1, cpu1, static_cast<long long>(st.box_pairs),
+            static_cast<long long>(st.exact_pairs), static_cast<long long>(meet),
+            static_cast<long long>(st.pruned_nodes), static_cast<long long>(st.pruned_triangles));
+      }
     }
     if (!self || threads != 1) continue;
     // The narrow phase alone, serially, on the self pairs and on the others.

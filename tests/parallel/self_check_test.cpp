@@ -198,21 +198,197 @@ void expect_same_hits(const std::vector<PairHit>& got, const std::vector<PairHit
   }
 }
 
-// self_check equals the former path, hit by hit, at 1 and 2 threads.
-void expect_matches_reference(const std::vector<Tow>& tows, const std::string& what) {
+// self_check equals the former path, hit by hit, at 1 and 2 threads, with
+// and without the projection pruning; `pruned` receives the pruning's counts
+// (1 thread).
+void expect_matches_reference(const std::vector<Tow>& tows, const std::string& what,
+                              detail::SelfCheckStats* pruned = nullptr) {
   const std::vector<std::vector<PairHit>> want = reference_hits(tows);
   std::vector<int32_t> ids;
   for (int32_t i = 0; i < static_cast<int32_t>(tows.size()); ++i) ids.push_back(i);
   for (const int threads : {1, 2}) {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
-    const std::vector<detail::SelfHits> got = detail::self_check(tows, ids);
-    ASSERT_EQ(got.size(), tows.size());
-    for (size_t i = 0; i < tows.size(); ++i) {
-      EXPECT_EQ(got[i].tow, static_cast<int32_t>(i));
-      expect_same_hits(got[i].hits, want[i], what + ", tow " + std::to_string(i) + ", " +
-                                                 std::to_string(threads) + " threads");
+    for (const bool prune : {true, false}) {
+      detail::SelfCheckStats st;
+      const std::vector<detail::SelfHits> got = detail::self_check(tows, ids, &st, prune);
+      if (threads == 1 && prune && pruned) *pruned = st;
+      if (!prune) EXPECT_EQ(st.pruned_nodes, 0);
+      ASSERT_EQ(got.size(), tows.size());
+      for (size_t i = 0; i < tows.size(); ++i) {
+        EXPECT_EQ(got[i].tow, static_cast<int32_t>(i));
+        expect_same_hits(got[i].hits, want[i], what + ", tow " + std::to_string(i) + ", " +
+                                                   std::to_string(threads) + " threads, pruning " +
+                                                   (prune ? "on" : "off"));
+      }
     }
   }
+}
+
+// --- The projection pruning (parallel/self_check.h) ----------------------------
+
+// A flat n x n grid of unit squares in z = 0, two counterclockwise triangles each.
+Tow flat_grid(int n) {
+  Tow t;
+  t.name = "grid";
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) t.vertices.emplace_back(i, j, 0);
+  }
+  auto at = [&](int i, int j) { return j * (n + 1) + i; };
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      t.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      t.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  }
+  return t;
+}
+
+// A disc that winds twice about its centre: a fan of 2 x 96 triangles about
+// vertex 0 spanning two turns, ringed by a band out to radius 2, at height
+// h sin(phi / 2) (phi over two turns). Every triangle projects
+// counterclockwise on z = 0 and the boundary (the outer circle, twice) is
+// star-shaped about the centre, but winds about it twice; the two turns swap
+// heights where sin(phi / 2) changes sign, so the band crosses itself there.
+Tow double_cover() {
+  constexpr int kSteps = 192;
+  const double step = 4 * std::numbers::pi / kSteps, h = 1.0;
+  Tow t;
+  t.name = "double_cover";
+  t.vertices.emplace_back(0, 0, 0);
+  for (int i = 0; i < kSteps; ++i) {
+    const double phi = (i + 0.5) * step;  // (no vertex where the turns swap)
+    for (const double r : {1.0, 2.0}) t.vertices.emplace_back(r * std::cos(phi), r * std::sin(phi), h * std::sin(phi / 2));
+  }
+  auto q = [&](int i) { return 1 + 2 * (i % kSteps); };  // inner ring
+  auto p = [&](int i) { return 2 + 2 * (i % kSteps); };  // outer ring
+  for (int i = 0; i < kSteps; ++i) {
+    t.triangles.push_back({0, q(i), q(i + 1)});
+    t.triangles.push_back({q(i), p(i), p(i + 1)});
+    t.triangles.push_back({q(i), p(i + 1), q(i + 1)});
+  }
+  return t;
+}
+
+// An annular strip over the angles [a0, a1] (more than one turn) at height
+// h sin(theta / 2 - shift): it projects counterclockwise on z = 0
+// everywhere, covers the angles from a0 to a1 - 2 pi twice, and the two
+// layers there swap heights where theta = 2 shift (mod 2 pi), crossing.
+Tow spiral_strip(double a0, double a1, double shift) {
+  constexpr int kSteps = 84;
+  const double h = 0.3;
+  Tow t;
+  t.name = "spiral";
+  for (int i = 0; i <= kSteps; ++i) {
+    const double th = a0 + (a1 - a0) * (i + (i == 0 || i == kSteps ? 0.0 : 0.37)) / kSteps;
+    for (const double r : {1.0, 1.5, 2.0}) t.vertices.emplace_back(r * std::cos(th), r * std::sin(th), h * std::sin(th / 2 - shift));
+  }
+  for (int i = 0; i < kSteps; ++i) {
+    for (int k = 0; k < 2; ++k) {
+      const int a = 3 * i + k, b = 3 * (i + 1) + k;
+      t.triangles.push_back({a, b, b + 1});
+      t.triangles.push_back({a, b + 1, a + 1});
+    }
+  }
+  return t;
+}
+
+// The boundary test on constructed polygons in the plane z = 0 (and the same
+// points seen along y, where the plane is edge-on).
+TEST(SelfCheckPruning, StarShapedOnceOnConstructedPolygons) {
+  auto check = [](const std::vector<Vec3>& pts, const std::vector<int32_t>& loop, const Vec3& c, int axis, int sign) {
+    return detail::star_shaped_once(pts.data(), loop, c, axis, sign);
+  };
+  const std::vector<Vec3> square = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0), Vec3(0, 1, 0)};
+  const Vec3 mid(0.5, 0.5, 0);
+  EXPECT_TRUE(check(square, {0, 1, 2, 3}, mid, 2, 1));
+  EXPECT_FALSE(check(square, {0, 1, 2, 3}, mid, 2, -1));      // it turns counterclockwise
+  EXPECT_TRUE(check(square, {3, 2, 1, 0}, mid, 2, -1));
+  EXPECT_FALSE(check(square, {0, 1, 2, 3, 0, 1, 2, 3}, mid, 2, 1));  // twice round
+  EXPECT_FALSE(check(square, {0, 1, 2, 3}, Vec3(0.5, 0, 0), 2, 1));  // c on an edge
+  EXPECT_FALSE(check(square, {0, 1, 2, 3}, Vec3(2, 0.5, 0), 2, 1));  // c outside
+  EXPECT_FALSE(check(square, {0, 1, 2, 3}, mid, 1, 1));       // edge-on along y
+  // A pentagram: every edge turns counterclockwise about the centre, twice round.
+  std::vector<Vec3> star;
+  for (int i = 0; i < 5; ++i) {
+    const double a = 2 * std::numbers::pi * i / 5;
+    star.emplace_back(std::cos(a), std::sin(a), 0);
+  }
+  EXPECT_FALSE(check(star, {0, 2, 4, 1, 3}, Vec3(0, 0, 0), 2, 1));
+  EXPECT_TRUE(check(star, {0, 1, 2, 3, 4}, Vec3(0, 0, 0), 2, 1));
+  // Simple polygons that are not star-shaped about c (an edge turns back
+  // about it) while crossing the ray from c once: refused all the same (the
+  // test is a sufficient condition). A square with a slot cut down from the
+  // top, seen from below the slot; a V-notch, seen from beside it and from
+  // below it (star-shaped there).
+  const std::vector<Vec3> slot = {Vec3(0, 0, 0), Vec3(4, 0, 0), Vec3(4, 4, 0), Vec3(2.2, 4, 0),
+                                  Vec3(2.2, 1, 0), Vec3(1.8, 1, 0), Vec3(1.8, 4, 0), Vec3(0, 4, 0)};
+  EXPECT_FALSE(check(slot, {0, 1, 2, 3, 4, 5, 6, 7}, Vec3(2, 0.5, 0), 2, 1));
+  const std::vector<Vec3> vee = {Vec3(0, 0, 0), Vec3(4, 0, 0), Vec3(4, 4, 0), Vec3(2.5, 4, 0),
+                                 Vec3(2, 3, 0), Vec3(1.5, 4, 0), Vec3(0, 4, 0)};
+  EXPECT_FALSE(check(vee, {0, 1, 2, 3, 4, 5, 6}, Vec3(3.5, 3.5, 0), 2, 1));
+  EXPECT_TRUE(check(vee, {0, 1, 2, 3, 4, 5, 6}, Vec3(2, 0.5, 0), 2, 1));
+}
+
+// A flat grid is one patch: its root is pruned and no pair is tested.
+TEST(SelfCheckPruning, FlatGridIsOnePatch) {
+  const Tow t = flat_grid(12);
+  detail::SelfCheckStats st;
+  EXPECT_TRUE(detail::self_check({t}, {0}, &st)[0].hits.empty());
+  EXPECT_EQ(st.pruned_nodes, 1);
+  EXPECT_EQ(st.pruned_triangles, 288);
+  EXPECT_EQ(st.box_pairs, 0);
+  detail::SelfCheckStats off;
+  EXPECT_TRUE(detail::self_check({t}, {0}, &off, false)[0].hits.empty());
+  EXPECT_GT(off.box_pairs, 100);  // (what the root's pruning spared)
+  expect_matches_reference({t}, "grid");
+}
+
+// Every triangle positive, the boundary star-shaped, but winding twice: no
+// pruning where the turns overlap, and the crossings are found.
+TEST(SelfCheckPruning, DiscWindingTwiceIsNotOnePatch) {
+  const Tow t = double_cover();
+  const auto want = reference_hits({t});
+  ASSERT_FALSE(want[0].empty());
+  detail::SelfCheckStats st;
+  expect_matches_reference({t}, "double cover", &st);
+  EXPECT_GT(st.pruned_triangles, 0);  // single-turn pieces are
+}
+
+// Every triangle positive, a single boundary loop that overlaps itself:
+// 1.75 turns (the outer edge crosses a ray from the centre twice), and 1.1
+// turns, where it crosses it once but the inner edge turns the other way
+// (not star-shaped).
+TEST(SelfCheckPruning, SpiralStripIsNotOnePatch) {
+  const double pi = std::numbers::pi;
+  for (const Tow& t : {spiral_strip(-pi / 2, 3 * pi, 0.0), spiral_strip(0.1, 2 * pi + 0.5, 0.15)}) {
+    const auto want = reference_hits({t});
+    ASSERT_FALSE(want[0].empty());
+    detail::SelfCheckStats st;
+    expect_matches_reference({t}, "spiral", &st);
+    EXPECT_GT(st.pruned_triangles, 0);
+  }
+}
+
+// A grid with a vertex pushed across its neighbours (triangles folded over
+// others in the plane, some of them flipped), or lifted through the plane:
+// whatever the pruning keeps, the hits are the reference's.
+TEST(SelfCheckPruning, FoldedGridsMatch) {
+  std::vector<Tow> tows;
+  for (const Vec3& d : {Vec3(1.6, 0.3, 0), Vec3(0.4, 1.3, 0), Vec3(0, 0, 0.7), Vec3(2.5, 0, 0)}) {
+    Tow t = flat_grid(10);
+    t.vertices[5 * 11 + 5] += d;
+    tows.push_back(std::move(t));
+  }
+  // A grid bent up along x = 5 and folded back down over itself.
+  Tow fold = flat_grid(10);
+  for (Vec3& v : fold.vertices) {
+    if (v.x() > 5) v = Vec3(10 - v.x() + 0.25, v.y(), 0.4 * (v.x() - 5) * (10 - v.x()) / 5);
+  }
+  tows.push_back(fold);
+  int64_t hits = 0;
+  for (const auto& h : reference_hits(tows)) hits += static_cast<int64_t>(h.size());
+  EXPECT_GT(hits, 0);
+  expect_matches_reference(tows, "folded grids");
 }
 
 std::vector<std::pair<int32_t, int32_t>> pairs_of(const std::vector<PairHit>& hits) {
@@ -320,7 +496,9 @@ TEST(SelfCheckReference, TexGenRawAndClippedMatch) {
   for (const char* set : {"plain_weave_2x2", "plain_weave_2x2/clipped", "twill_2_2_4x4/clipped"}) {
     const std::vector<Tow> tows = test::read_texgen_stl(set);
     ASSERT_FALSE(tows.empty()) << set;
-    expect_matches_reference(tows, set);
+    detail::SelfCheckStats st;
+    expect_matches_reference(tows, set, &st);
+    EXPECT_GT(st.pruned_triangles, 0) << set;
   }
   // The clipped twill touches itself (coplanar cut-face fills): hits to compare.
   int64_t hits = 0;
@@ -330,7 +508,12 @@ TEST(SelfCheckReference, TexGenRawAndClippedMatch) {
 
 TEST(SelfCheckReference, GeneratedRveMatches) {
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 150000));
-  expect_matches_reference(rve.tows, "generated");
+  detail::SelfCheckStats st;
+  expect_matches_reference(rve.tows, "generated", &st);
+  // Most triangles lie in pruned patches (the smooth tubes' walls).
+  int64_t triangles = 0;
+  for (const Tow& t : rve.tows) triangles += static_cast<int64_t>(t.triangles.size());
+  EXPECT_GT(st.pruned_triangles, triangles / 2);
 }
 
 // The trees the self-check keeps carry the depth stage's tree
