@@ -578,6 +578,30 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   }
   const auto n = static_cast<int32_t>(s.vertex.size());
   r.candidates = n;
+  // The triangles met, once more, as their corners' local codes (candidate
+  // index, kOnB or kFree) and which of their edges (k, k + 1) are cut (bit
+  // k): the passes below read these in a row instead of A's triangles and
+  // the vertex-indexed marks in tree order (same triangles, same order).
+  s.corners.clear();
+  s.cut_bits.clear();
+  for (int32_t leaf : s.leaves) {
+    const auto [f0, f1] = leaf_range(tree_a, leaf);
+    for (int32_t f = f0; f < f1; ++f) {
+      const Tri& t = a.triangles[tree_a.order[f]];
+      uint8_t bits = 0;
+      for (int e = 0; e < 3; ++e) {
+        const int32_t u = t[e], w = t[(e + 1) % 3];
+        s.corners.push_back(s.local[u]);
+        if (s.cut_end[u] && s.cut_end[w] &&
+            std::binary_search(cut_edges.begin(), cut_edges.end(),
+                               std::pair<int32_t, int32_t>(std::min(u, w), std::max(u, w)))) {
+          bits |= uint8_t(1u << e);
+        }
+      }
+      s.cut_bits.push_back(bits);
+    }
+  }
+  const size_t nt_met = s.cut_bits.size();
   s.parent.resize(n);
   std::iota(s.parent.begin(), s.parent.end(), 0);
   constexpr uint8_t kOut = 1, kIn = 2, kTested = 4, kOnSurface = 8;
@@ -590,26 +614,18 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   // Regions: join candidates by uncut edges; an uncut edge to a vertex
   // outside the box (left kFree: every vertex of a triangle met was looked at)
   // marks its region outside.
-  for (int32_t leaf : per_vertex ? std::span<const int32_t>() : std::span<const int32_t>(s.leaves)) {
-    const auto [f0, f1] = leaf_range(tree_a, leaf);
-    for (int32_t f = f0; f < f1; ++f) {
-      const Tri& t = a.triangles[tree_a.order[f]];
-      for (int e = 0; e < 3; ++e) {
-        const int32_t u = t[e], w = t[(e + 1) % 3];
-        const int32_t lu = s.local[u], lw = s.local[w];
-        if (lu < 0 && lw < 0) continue;
-        if (lu == kOnB || lw == kOnB) continue;
-        if (s.cut_end[u] && s.cut_end[w] &&
-            std::binary_search(cut_edges.begin(), cut_edges.end(),
-                               std::pair<int32_t, int32_t>(std::min(u, w), std::max(u, w)))) {
-          continue;
-        }
-        if (lu >= 0 && lw >= 0) {
-          const int32_t ru = find(lu), rw = find(lw);
-          if (ru != rw) s.parent[std::max(ru, rw)] = std::min(ru, rw);
-        } else {
-          s.flags[lu >= 0 ? lu : lw] |= kOut;
-        }
+  for (size_t g = 0; g < (per_vertex ? size_t{0} : nt_met); ++g) {
+    const int32_t* lc = &s.corners[3 * g];
+    for (int e = 0; e < 3; ++e) {
+      const int32_t lu = lc[e], lw = lc[(e + 1) % 3];
+      if (lu < 0 && lw < 0) continue;
+      if (lu == kOnB || lw == kOnB) continue;
+      if (s.cut_bits[g] >> e & 1) continue;
+      if (lu >= 0 && lw >= 0) {
+        const int32_t ru = find(lu), rw = find(lw);
+        if (ru != rw) s.parent[std::max(ru, rw)] = std::min(ru, rw);
+      } else {
+        s.flags[lu >= 0 ? lu : lw] |= kOut;
       }
     }
   }
@@ -653,18 +669,16 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   // Edges among inside candidates (both ways, compressed rows); a vertex with
   // an edge to anything else borders its region (layer 0).
   s.adj_begin.assign(n + 1, 0);
+  // f(local code of u, local code of w) for every edge (u, w) of the
+  // triangles met.
   auto each_edge = [&](auto&& f) {
-    for (int32_t leaf : s.leaves) {
-      const auto [f0, f1] = leaf_range(tree_a, leaf);
-      for (int32_t g = f0; g < f1; ++g) {
-        const Tri& t = a.triangles[tree_a.order[g]];
-        for (int e = 0; e < 3; ++e) f(t[e], t[(e + 1) % 3]);
-      }
+    for (size_t g = 0; g < nt_met; ++g) {
+      const int32_t* lc = &s.corners[3 * g];
+      f(lc[0], lc[1]), f(lc[1], lc[2]), f(lc[2], lc[0]);
     }
   };
   s.queue.clear();
-  each_edge([&](int32_t u, int32_t w) {
-    const int32_t lu = s.local[u], lw = s.local[w];
+  each_edge([&](int32_t lu, int32_t lw) {
     const bool iu = lu >= 0 && s.level[lu] != kNotInside, iw = lw >= 0 && s.level[lw] != kNotInside;
     if (iu && iw) {
       ++s.adj_begin[lu + 1], ++s.adj_begin[lw + 1];
@@ -676,8 +690,7 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   for (int32_t i = 0; i < n; ++i) s.adj_begin[i + 1] += s.adj_begin[i];
   s.adj.resize(static_cast<size_t>(s.adj_begin[n]));
   s.adj_fill.assign(s.adj_begin.begin(), s.adj_begin.end() - 1);
-  each_edge([&](int32_t u, int32_t w) {
-    const int32_t lu = s.local[u], lw = s.local[w];
+  each_edge([&](int32_t lu, int32_t lw) {
     if (lu >= 0 && lw >= 0 && s.level[lu] != kNotInside && s.level[lw] != kNotInside) {
       s.adj[s.adj_fill[lu]++] = lw, s.adj[s.adj_fill[lw]++] = lu;
     }

@@ -115,6 +115,8 @@ struct InsideScratch {
   std::vector<int32_t> vertex;    // candidate -> vertex of A
   std::vector<uint8_t> flags;     // per candidate / per root
   std::vector<int32_t> leaves;    // leaves of A's tree met
+  std::vector<int32_t> corners;   // per triangle met, 3 local codes of its corners
+  std::vector<uint8_t> cut_bits;  // per triangle met: which of its edges are cut
   std::vector<int32_t> nearest;   // per candidate: slot in B's tree of the nearest triangle found (depth pass)
   std::vector<double> reach;      // per candidate: an upper bound of its distance to that triangle
   // When set (tests): every inside vertex settled by a neighbour's bound,
