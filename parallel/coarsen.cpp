@@ -263,11 +263,16 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const int32_t ip = (i + n - 1) % n, in = (i + 1) % n;
           const auto& prev = sc.points[ip];
           const auto& next = sc.points[in];
-          const double lb = mb ? mb->mean_free_edge(p[1]) : len_b[k][first + static_cast<uint32_t>(i)];
-          const double len = std::min(ma.mean_free_edge(p[0]), lb);
-          if (!(len > 0)) continue;
+          // len = min(la, lb) <= la: a point too far from its neighbours
+          // for la alone is so for len, and most are (b's length unasked).
+          const double la = ma.mean_free_edge(p[0]);
+          if (!(la > 0)) continue;
           const Vec3 x = ma.position(p[0]), xp = ma.position(prev[0]), xn = ma.position(next[0]);
           const double dp = (x - xp).norm(), dn = (x - xn).norm();
+          if (std::min(dp, dn) > opt.snap_tolerance * la) continue;
+          const double lb = mb ? mb->mean_free_edge(p[1]) : len_b[k][first + static_cast<uint32_t>(i)];
+          const double len = std::min(la, lb);
+          if (!(len > 0)) continue;
           if (std::min(dp, dn) > opt.snap_tolerance * len) continue;
           // The curve moves from every point merged away between prev and
           // next (this one and those merged before) to the chord.

@@ -18,6 +18,7 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <atomic>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -155,6 +156,9 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   // (Not value-initialised: the tasks touch their pages first.)
   const std::unique_ptr<Ref[]> ref_store(new Ref[first[nt]]);
   const std::span<Ref> refs(ref_store.get(), first[nt]);
+  // (A received tow's triangles name their tow too: the refs of tow t are
+  // exactly [first[t], first[t + 1]), which the scan below relies on.)
+  std::atomic<bool> misnamed = false;
   tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
     if (!has[t]) return;
     Ref* out = refs.data() + first[t];
@@ -164,10 +168,12 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         b.lo[k] = std::min({x.p[0][k], x.p[1][k], x.p[2][k]});
         b.hi[k] = std::max({x.p[0][k], x.p[1][k], x.p[2][k]});
       }
+      if (x.tow != t) misnamed = true;
       out->tow = x.tow;
       (out++)->tri = &x;
     }
   });
+  if (misnamed) throw Error("quality check: a changed triangle names another tow than its own");
   double extent = 0;
   for (const Ref& r : refs) {
     const detail::TriBox& b = r.box;
@@ -218,6 +224,10 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         out.push_back(v);
       }
     };
+    // This tow's own refs (its changed triangles, in the grid too): skipped
+    // by index, before any ref is read (half of the entries met on the
+    // default RVE).
+    const size_t own_first = first[i], own_count = has[i] ? first[i + 1] - first[i] : 0;
     for (size_t f = 0; f < a.triangles.size(); ++f) {
       const detail::TriBox ba = detail::tri_box(a.vertices.data(), a.triangles[f]);
       const detail::CellGrid::Cells c = grid.cells(ba);
@@ -230,6 +240,7 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         // A pair is tested in one cell only: the one holding the low corner
         // of the two boxes' intersection.
         grid.for_each(c, [&](uint32_t r, int64_t x, int64_t y, int64_t z) {
+          if (r - own_first < own_count) return;
           const detail::TriBox& br = refs[r].box;
           // (test's own rejections first: cheaper than the cell of the corner)
           if (refs[r].tow == i || !detail::overlap(ba, br)) return;
