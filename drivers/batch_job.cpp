@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "io/read_inputs.h"
 #include "io/sha256.h"
+#include "parallel/repair.h"
 
 #include <algorithm>
 #include <filesystem>
@@ -119,8 +120,8 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
   if (j.contains("gzip")) o.insert(o.end(), {"--gzip", std::to_string(get_int(j, "gzip", 0, 9, file, index))});
   if (j.contains("quality")) {
     const std::string q = get_string(j, "quality", file, index);
-    if (q != "none" && q != "snap" && q != "improve" && q != "all") {
-      fail(file, index, "\"quality\" must be none, snap, improve or all");
+    if (std::find(parallel::kQualityModes.begin(), parallel::kQualityModes.end(), q) == parallel::kQualityModes.end()) {
+      fail(file, index, "\"quality\" must be none, coarsen, snap, improve or all");
     }
     o.insert(o.end(), {"--quality", q});
   }

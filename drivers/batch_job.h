@@ -13,7 +13,7 @@
 //   json           the job's report (--json)
 //   export_dir, export_format   repair only (--export-dir, --export-format)
 //   gzip           repair only (--gzip)
-//   quality        repair only (--quality none|snap|improve|all)
+//   quality        repair only (--quality none|coarsen|snap|improve|all)
 //   tolerance      repair only (--tolerance, a number in [0, 0.5])
 //   max_volume_change  repair only (--max-volume-change, a number in [0, 0.01])
 //   resolve        repair only (--resolve none|priority|split)

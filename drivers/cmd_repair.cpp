@@ -74,15 +74,12 @@ std::vector<std::string> split_commas(const std::string& s) {
   return out;
 }
 
-// RepairOptions for --quality MODE: none (conforming only), snap (snap free
-// vertices into curve vertices), improve (Steiner refinement, flips and
-// smoothing), all.
+// RepairOptions for --quality MODE (parallel::set_quality_mode) and the
+// other quality options.
 parallel::RepairOptions repair_options(const RepairArgs& a) {
   parallel::RepairOptions o;
-  o.improve = a.quality != "none";
+  parallel::set_quality_mode(a.quality, o);
   ImproveOptions& im = o.quality.improve;
-  im.snap = a.quality == "snap" || a.quality == "all";
-  im.flip = im.smooth = im.refine = a.quality == "improve" || a.quality == "all";
   im.snap_tolerance = a.tolerance;
   if (a.resolve != "none") im.max_flip_volume_change = kResolvingFlipVolumeChange;
   if (a.max_volume_change >= 0) {
@@ -405,9 +402,11 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
       ->check(CLI::IsMember({"trees", "embree"}))
       ->capture_default_str();
   sub->add_option("--quality", args->quality,
-                  "Element quality along the curves: none (conforming only), snap (merge free vertices "
-                  "into nearby curve vertices), improve (edge flips and tangential smoothing), all")
-      ->check(CLI::IsMember({"none", "snap", "improve", "all"}))
+                  "Element quality along the curves: none (conforming only), coarsen (merge close curve "
+                  "points along their curves, on both tows), snap (coarsen, then merge free vertices into "
+                  "nearby curve vertices), improve (coarsen, then Steiner points, edge flips and tangential "
+                  "smoothing), all")
+      ->check(CLI::IsMember(std::vector<std::string>(parallel::kQualityModes.begin(), parallel::kQualityModes.end())))
       ->capture_default_str();
   sub->add_option("--tolerance", args->tolerance,
                   "Snap a free vertex into a curve vertex closer than this times its mean edge length")

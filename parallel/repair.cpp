@@ -418,6 +418,17 @@ std::vector<char> tows_in_contact(const DetectResult& det, size_t num_tows) {
   return in;
 }
 
+void set_quality_mode(std::string_view mode, RepairOptions& o) {
+  if (std::find(kQualityModes.begin(), kQualityModes.end(), mode) == kQualityModes.end()) {
+    throw Error("unknown quality mode '" + std::string(mode) + "' (none, coarsen, snap, improve or all)");
+  }
+  ImproveOptions& im = o.quality.improve;
+  o.improve = mode != "none";
+  im.coarsen = o.improve;
+  im.snap = mode == "snap" || mode == "all";
+  im.flip = im.smooth = im.refine = mode == "improve" || mode == "all";
+}
+
 const char* tow_repair_status_name(TowRepairStatus s) {
   switch (s) {
     case TowRepairStatus::kUntouched: return "untouched";

@@ -36,8 +36,10 @@
 #include "core/rve.h"
 #include "parallel/detect.h"
 
+#include <array>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace rve::parallel {
@@ -85,6 +87,17 @@ struct RepairOptions {
   ImproveStageOptions quality;  // its options
   bool compute_quality = true;  // fill TowRepair::min_angle_deg / max_aspect_ratio
 };
+
+// The quality modes of `repair --quality`, in the order the CLI lists them:
+// none (conforming only), coarsen (curve coarsening only), snap (coarsening,
+// then snaps), improve (coarsening, then Steiner refinement, flips and
+// smoothing), all (every remedy).
+inline constexpr std::array<const char*, 5> kQualityModes = {"none", "coarsen", "snap", "improve", "all"};
+
+// Sets o.improve and the remedies of o.quality.improve for `mode` (one of
+// kQualityModes; the other options are left as they are). Throws rve::Error
+// for any other name.
+void set_quality_mode(std::string_view mode, RepairOptions& o);
 
 enum class TowRepairStatus {
   kUntouched,  // no usable pair touches it: copied unchanged

@@ -155,12 +155,9 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
     std::printf("%8s %8s %8s %8s %9s %9s %9s %9s %9s %9s %8s\n", "quality", "repair", "improve", "check",
                 "min_angle", "max_asp", "p99_asp", "under5", "new_und5", "max_move", "dvol");
-    for (const char* mode : {"none", "snap", "improve", "all"}) {
+    for (const char* mode : rve::parallel::kQualityModes) {
       rve::parallel::RepairOptions o;
-      o.improve = std::string(mode) != "none";
-      o.quality.improve.snap = std::string(mode) == "snap" || std::string(mode) == "all";
-      o.quality.improve.flip = o.quality.improve.smooth =
-          std::string(mode) == "improve" || std::string(mode) == "all";
+      rve::parallel::set_quality_mode(mode, o);  // (as the CLI, --resolve none)
       rve::parallel::RepairResult best;
       double best_t = 1e300;
       for (int rep = 0; rep < 2; ++rep) {

@@ -245,7 +245,7 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"command": "detect", "inputs": ["x.h5"], "export_dir": "e", "json": "j.json"}])", "not an option of detect"},
       {R"([{"command": "fix", "inputs": ["x.h5"], "output": "o.h5"}])", "unknown command"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5"}, {"inputs": ["y.h5"], "output": "o.h5"}])", "earlier job"},
-      {R"([{"inputs": ["x.h5"], "output": "o.h5", "quality": "best"}])", "\"quality\" must be none, snap, improve or all"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "quality": "best"}])", "\"quality\" must be none, coarsen, snap, improve or all"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "tolerance": 0.9}])", "\"tolerance\" must be a number in [0, 0.5]"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "max_volume_change": -1}])",
        "\"max_volume_change\" must be a number in [0, 0.01]"},

@@ -407,7 +407,7 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   test::TempDir dir("repair_cli_quality");
   const std::string in = test::data_path("texgen/twill_2_2_4x4");
   std::map<std::string, nlohmann::json> rep;
-  for (const std::string mode : {"none", "snap", "all"}) {
+  for (const std::string mode : {"none", "coarsen", "snap", "all"}) {
     const std::string out = dir.file(mode + ".h5"), json = dir.file(mode + ".json");
     ASSERT_EQ(run_cli("repair " + in + " -o " + out + " --json " + json + " --quality " + mode + " --resolve none -q"), 0)
         << mode;
@@ -454,8 +454,19 @@ TEST(RepairCli, QualityModesReportAndImprove) {
   // this set (issue 5: at least 10x better; measured 2.0e2, 1.8e3 before
   // the flips' own volume budget).
   EXPECT_LT(rep["all"]["max_aspect_ratio"].get<double>(), 2.3e5);
-  // The refinement belongs to improve and all; snap only snaps.
+  // The refinement belongs to improve and all; snap only snaps (after the
+  // coarsening), coarsen only merges curve points along their curves.
   EXPECT_EQ(rep["snap"]["improvement"]["steiner_vertices"], 0);
+  EXPECT_EQ(rep["snap"]["improvement"]["flips"], 0);
+  EXPECT_GT(rep["snap"]["improvement"]["collapses"].get<int64_t>(), 0);
+  const nlohmann::json& coarsen = rep["coarsen"]["improvement"];
+  EXPECT_GT(coarsen["curve_points_merged"].get<int64_t>(), 0);
+  for (const char* k : {"collapses", "flips", "smoothed_vertices", "steiner_vertices"}) EXPECT_EQ(coarsen[k], 0) << k;
+  EXPECT_GT(coarsen["curve_deviation"].get<double>(), 0);
+  // Measured 439 of the 2,525 without it (the snaps then take 439 -> 177).
+  EXPECT_LT(below5("coarsen"), below5("none"));
+  EXPECT_LT(rep["coarsen"]["new_min_angle_below_5"].get<int64_t>(), rep["none"]["new_min_angle_below_5"].get<int64_t>() / 4);
+  EXPECT_LT(below5("snap"), below5("coarsen"));
   EXPECT_GT(rep["all"]["improvement"]["steiner_vertices"].get<int64_t>(), 0);
   // A bad mode is a usage error.
   EXPECT_EQ(run_cli("repair " + in + " -o " + dir.file("x.h5") + " --quality best"), 1);

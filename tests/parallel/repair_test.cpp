@@ -8,6 +8,8 @@
 // tests/drivers/repair_cli_test.cpp.
 #include "parallel/repair.h"
 
+#include "core/error.h"
+
 #include "repair_checks.h"
 #include "result_compare.h"
 #include "test_common.h"
@@ -224,5 +226,33 @@ TEST(Repair, EmbedFailureReportedOthersRepaired) {
   EXPECT_EQ(rep.tows[0].status, TowRepairStatus::kRepaired);
 }
 
+// The --quality modes switch exactly their remedies on (one mapping for the
+// CLI, the batch jobs and bench_repair) and leave the other options alone.
+TEST(Repair, QualityModesSetTheirRemedies) {
+  struct Want {
+    const char* mode;
+    bool improve, coarsen, snap, rest;  // rest: refine, flip and smooth
+  };
+  for (const Want& w : {Want{"none", false, false, false, false}, Want{"coarsen", true, true, false, false},
+                        Want{"snap", true, true, true, false}, Want{"improve", true, true, false, true},
+                        Want{"all", true, true, true, true}}) {
+    RepairOptions o;
+    o.quality.improve.snap_tolerance = 0.25;
+    set_quality_mode(w.mode, o);
+    const ImproveOptions& im = o.quality.improve;
+    EXPECT_EQ(o.improve, w.improve) << w.mode;
+    EXPECT_EQ(im.coarsen, w.coarsen) << w.mode;
+    EXPECT_EQ(im.snap, w.snap) << w.mode;
+    EXPECT_EQ(im.refine, w.rest) << w.mode;
+    EXPECT_EQ(im.flip, w.rest) << w.mode;
+    EXPECT_EQ(im.smooth, w.rest) << w.mode;
+    EXPECT_EQ(im.snap_tolerance, 0.25) << w.mode;
+  }
+  EXPECT_EQ(kQualityModes.size(), 5u);
+  RepairOptions o;
+  EXPECT_THROW(set_quality_mode("best", o), Error);
+  EXPECT_THROW(set_quality_mode("", o), Error);
+}
 }  // namespace
 }  // namespace rve::parallel
+
