@@ -210,8 +210,14 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
     if (!near) return;
     const Tow& a = *meshes[i];
     auto& out = found.local();
-    auto test = [&](int32_t fa, const detail::TriBox& ba, uint32_t r) {
-      if (refs[r].tow == i || !detail::overlap(ba, refs[r].box)) return;
+    // A pair of two changed triangles is met from both tows' scans (each is
+    // in the other's grid: the grids, the `near` test and the cell of the
+    // boxes' low corner are symmetric); it is tested from the lower tow's
+    // only, whose triangle goes first (a violation names both sides).
+    // Measured on the default RVE: 88 % of the pairs tested had both
+    // triangles changed.
+    auto test = [&](int32_t fa, const detail::TriBox& ba, uint32_t r, bool fa_changed) {
+      if (refs[r].tow == i || (fa_changed && refs[r].tow < i) || !detail::overlap(ba, refs[r].box)) return;
       const ChangedTri& x = *refs[r].tri;
       const Tri& ta = a.triangles[fa];
       if (meet_beyond_shared(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], x.corner(0), x.corner(1),
@@ -228,19 +234,21 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
     // by index, before any ref is read (half of the entries met on the
     // default RVE).
     const size_t own_first = first[i], own_count = has[i] ? first[i + 1] - first[i] : 0;
+    // (Refs of lower tows sit before own_first: the refs are filled in tow order.)
     for (size_t f = 0; f < a.triangles.size(); ++f) {
       const detail::TriBox ba = detail::tri_box(a.vertices.data(), a.triangles[f]);
       const detail::CellGrid::Cells c = grid.cells(ba);
       const auto fa = static_cast<int32_t>(f);
+      const bool fa_changed = changed[i] && (*changed[i])[fa];
       if (c.n <= detail::CellGrid::kMaxCells) {
         if (!grid.maybe(c)) {
-          for (uint32_t r : grid.large()) test(fa, ba, r);
+          for (uint32_t r : grid.large()) test(fa, ba, r, fa_changed);
           continue;
         }
         // A pair is tested in one cell only: the one holding the low corner
         // of the two boxes' intersection.
         grid.for_each(c, [&](uint32_t r, int64_t x, int64_t y, int64_t z) {
-          if (r - own_first < own_count) return;
+          if (r - own_first < own_count || (fa_changed && r < own_first)) return;
           const detail::TriBox& br = refs[r].box;
           // (test's own rejections first: cheaper than the cell of the corner)
           if (refs[r].tow == i || !detail::overlap(ba, br)) return;
@@ -248,12 +256,12 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
               grid.cell(std::max(ba.lo[2], br.lo[2]), 2) != z) {
             return;
           }
-          test(fa, ba, r);
+          test(fa, ba, r, fa_changed);
         });
       } else {
-        for (uint32_t r : grid.all()) test(fa, ba, r);  // a large triangle: by boxes
+        for (uint32_t r : grid.all()) test(fa, ba, r, fa_changed);  // a large triangle: by boxes
       }
-      for (uint32_t r : grid.large()) test(fa, ba, r);
+      for (uint32_t r : grid.large()) test(fa, ba, r, fa_changed);
     }
   });
   std::vector<Violation> v;
