@@ -363,25 +363,34 @@ class Traversal {
  private:
   // Whether no two triangles of node n that share no vertex index can meet,
   // shown by a projection along a coordinate axis that is one-to-one on
-  // them: the axes in `mask` are those along which every triangle of n
-  // projects with one strict orientation (exact signs); every edge of n's
-  // triangles has exactly one other triangle, the other way round (a
-  // manifold, consistently oriented patch); and n's boundary (its edges
-  // whose other triangle is outside n) is one closed loop whose projection
-  // is strictly star-shaped around a point c with winding number 1 (every
-  // edge turns strictly the same way about c, exact signs, and crosses a ray
-  // from c once in all), hence a simple polygon.
+  // them. Along one of the axes in `mask` (those along which every triangle
+  // of n projects with one strict orientation, exact signs), the boundary
+  // chain of n (the sum of its triangles' directed edges, where an edge and
+  // its mate cancel) must be one closed loop through distinct vertices whose
+  // projection is strictly star-shaped about a point c with winding number 1
+  // (every edge turns strictly the same way about c, exact signs, and the
+  // loop crosses a ray from c once in all), hence a simple polygon. The
+  // chain is taken as the half-edges whose mate (the one other triangle on
+  // the edge, running the other way) is outside n or missing; an edge whose
+  // triangles do not pair so comes out of it twice where the true chain has
+  // it once or not at all, and no single loop through distinct vertices can
+  // take that (see below).
   // Why that suffices: summed over the triangles, each projected
   // triangle's indicator, signed by its orientation, is the winding number
-  // of the projected boundary chain (the interior edges cancel); with one
-  // orientation and a simple loop, every point of the plane is covered at
-  // most once. Two triangles meeting in a point p of the surface both
-  // cover p's projection: if they share no vertex, the angles they and the
-  // other triangles at p fill around it add to more than one turn (p
-  // inside a triangle, on an edge with its two triangles, or a vertex with
-  // its fan), or, on the boundary, reach the outside of the loop where
-  // nothing is covered. So the pairs of n need no test (their exact test
-  // would say disjoint; zero-area triangles have no strict orientation).
+  // of the projected boundary chain; with one orientation and a simple loop,
+  // every point of the plane is covered at most once. Two triangles meeting
+  // in a point p of the surface both cover p's projection q. If they share
+  // no vertex, the angles at q of the triangles containing q add to more
+  // than one turn, or some of them reach the outside of the loop, where
+  // nothing is covered: p inside the first triangle (a full turn already);
+  // p on an edge of it (that edge is paired in n, and its mate, which covers
+  // the other half turn, shares vertices with the first so is not the
+  // second; or it is a boundary edge, the outside beyond it); p a vertex
+  // of it (its fan in n closes through mated edges to a full turn, the
+  // coverage bound allowing no more than one; or, at a boundary vertex, the
+  // fan fills exactly the inside angle of the loop there). So the pairs of n
+  // need no test (their exact test would say disjoint; zero-area triangles
+  // have no strict orientation and are never in such a node).
   bool injective_patch(const Node& n, uint8_t mask) {
     const auto& w = ws_;
     boundary_.clear();

@@ -15,18 +15,19 @@
 // path) and intersect_triangles.
 //
 // Projection pruning: a node whose triangles the projection along one
-// coordinate axis maps one-to-one (every triangle projected with the same
-// strict orientation, exact signs; each edge with exactly one other
-// triangle, the other way round, or none; the node's boundary one loop of
-// distinct vertices whose projection is strictly star-shaped about its
-// vertices' mean with winding number 1) holds no two triangles that share no
-// vertex and meet, so its traversal against itself is skipped (the proof is
-// at injective_patch in self_check.cpp). On a smooth tube the patches are a
-// Morton cell's piece of one wall: on the 5 M-triangle RVE 99 % of the
-// triangles lie in pruned nodes, the box pairs left without a shared vertex
-// go 5.2 M -> 1.5 M and the self-check 0.46 -> 0.34 s (2 threads); the
-// edge mates it needs (a vertex-to-triangle list per tow) cost ~20 ns a
-// triangle.
+// coordinate axis maps one-to-one holds no two triangles that share no
+// vertex and meet, so its traversal against itself is skipped. The test:
+// every triangle of the node projects with the same strict orientation
+// along that axis (exact signs); every edge of its triangles either pairs
+// with its one other triangle, running the other way, inside the node, or
+// lies on the node's boundary; and that boundary is one loop of distinct
+// vertices whose projection is strictly star-shaped about the vertices' mean
+// with winding number 1 (the argument is at injective_patch in
+// self_check.cpp). On a smooth tube the patches are a Morton cell's piece of
+// one wall: on the 5 M-triangle RVE 99 % of the triangles lie in pruned
+// nodes, the box pairs left without a shared vertex go 5.2 M -> 1.5 M and the
+// self-check 0.42 -> 0.33 s (2 threads); the edge mates it needs (a
+// vertex-to-triangle list per tow) cost ~20 ns a triangle.
 //
 // The result is exactly the narrow phase (intersect_triangles, kept when not
 // kDisjoint) over the self candidates broad_phase() lists with self_pairs
@@ -89,10 +90,6 @@ struct SelfCheckStats {
   int64_t pruned_triangles = 0;  // the triangles of those nodes
 };
 
-// One entry per tow of `ids` (in the order given), each with its tow's hits.
-// Preconditions (checked by broad_phase's input checks, not here): vertex
-// indices in range, used coordinates finite and within float range.
-// `stats`, when given, receives totals (thread count independent).
 // Whether the closed polygon through points[loop[0]], points[loop[1]], ...
 // projected by dropping coordinate `axis` (the other two in cyclic order, as
 // orient2d_drop) turns strictly one way about c at every edge (exact signs:
@@ -101,6 +98,10 @@ struct SelfCheckStats {
 // test of a patch's boundary (loop.size() >= 3).
 bool star_shaped_once(const Vec3* points, std::span<const int32_t> loop, const Vec3& c, int axis, int sign);
 
+// One entry per tow of `ids` (in the order given), each with its tow's hits.
+// Preconditions (checked by broad_phase's input checks, not here): vertex
+// indices in range, used coordinates finite and within float range.
+// `stats`, when given, receives totals (thread count independent).
 // `prune` (the default) skips the nodes a projection shows free of meetings
 // (see the file comment); false tests every pair (same result: tests and
 // benchmarks compare the two).

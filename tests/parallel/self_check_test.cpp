@@ -20,6 +20,9 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <vector>
 
 namespace rve::parallel {
@@ -354,10 +357,10 @@ TEST(SelfCheckPruning, DiscWindingTwiceIsNotOnePatch) {
   EXPECT_GT(st.pruned_triangles, 0);  // single-turn pieces are
 }
 
-// Every triangle positive, a single boundary loop that overlaps itself:
-// 1.75 turns (the outer edge crosses a ray from the centre twice), and 1.1
-// turns, where it crosses it once but the inner edge turns the other way
-// (not star-shaped).
+// Every triangle positive, a single boundary loop that overlaps itself, over
+// 1.75 and 1.1 turns: the loop winds about its mean twice, or not at all (the
+// mean lies in the strip's hole). (The star test's turning rule is exercised
+// by StarShapedOnceOnConstructedPolygons and by the tents below.)
 TEST(SelfCheckPruning, SpiralStripIsNotOnePatch) {
   const double pi = std::numbers::pi;
   for (const Tow& t : {spiral_strip(-pi / 2, 3 * pi, 0.0), spiral_strip(0.1, 2 * pi + 0.5, 0.15)}) {
@@ -367,6 +370,156 @@ TEST(SelfCheckPruning, SpiralStripIsNotOnePatch) {
     expect_matches_reference({t}, "spiral", &st);
     EXPECT_GT(st.pruned_triangles, 0);
   }
+}
+
+// Two six-triangle tents over the same hexagon, apexes apart (each hexagon
+// edge has two triangles running the same way: no mate), beside a flat 2 x 2
+// grid: the tents cross each other and must not be pruned as one patch.
+Tow two_tents() {
+  Tow t;
+  t.name = "tents";
+  auto add = [&](double x, double y, double z) {
+    t.vertices.emplace_back(x, y, z);
+    return static_cast<int32_t>(t.vertices.size()) - 1;
+  };
+  int32_t h[6];
+  for (int i = 0; i < 6; ++i) h[i] = add(std::cos(std::numbers::pi / 3 * i), std::sin(std::numbers::pi / 3 * i), 0);
+  const int32_t pa = add(0.5, 0.1, 1.0), pb = add(-0.5, -0.1, 1.0);
+  for (const int32_t apex : {pa, pb}) {
+    for (int i = 0; i < 6; ++i) t.triangles.push_back({h[i], h[(i + 1) % 6], apex});
+  }
+  int32_t g[3][3];
+  for (int j = 0; j < 3; ++j) {
+    for (int i = 0; i < 3; ++i) g[j][i] = add(3 + i, j, 0);
+  }
+  for (int j = 0; j < 2; ++j) {
+    for (int i = 0; i < 2; ++i) {
+      t.triangles.push_back({g[j][i], g[j][i + 1], g[j + 1][i + 1]});
+      t.triangles.push_back({g[j][i], g[j + 1][i + 1], g[j + 1][i]});
+    }
+  }
+  return t;
+}
+
+TEST(SelfCheckPruning, TentsOverOneHexagonAreNotOnePatch) {
+  const Tow t = two_tents();
+  const auto want = reference_hits({t});
+  EXPECT_EQ(want[0].size(), 3u);
+  expect_matches_reference({t}, "tents");
+}
+
+// A soup found by fuzzing (tests/data/self_check/mask_axes.txt): one of its
+// nodes passes the boundary test along an axis that is not one of the node's.
+TEST(SelfCheckPruning, BoundaryTestOnlyAlongTheNodesAxes) {
+  std::ifstream in(test::data_path("self_check/mask_axes.txt"));
+  ASSERT_TRUE(in.good());
+  Tow t;
+  t.name = "mask_axes";
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream ls(line);
+    std::string kind;
+    ls >> kind;
+    if (kind == "v") {
+      double x, y, z;
+      ls >> x >> y >> z;
+      t.vertices.emplace_back(x, y, z);
+    } else if (kind == "f") {
+      Tri f;
+      ls >> f[0] >> f[1] >> f[2];
+      t.triangles.push_back(f);
+    }
+  }
+  ASSERT_EQ(t.vertices.size(), 65u);
+  ASSERT_EQ(t.triangles.size(), 98u);
+  const auto want = reference_hits({t});
+  EXPECT_EQ(want[0].size(), 6u);
+  detail::SelfCheckStats st;
+  expect_matches_reference({t}, "mask axes", &st);
+  EXPECT_GT(st.pruned_nodes, 0);
+}
+
+// One tow large enough for the parallel traversal (kParallelTriangles): a
+// 130 x 130 grid whose second half is folded back over the first in an arch
+// (up to 10 above it) that comes down through it near x = 5.25, pruned while
+// the traversal is expanded into tasks and inside them.
+TEST(SelfCheckPruning, LargeFoldedGridInTasks) {
+  Tow t = flat_grid(130);
+  for (Vec3& v : t.vertices) {
+    if (v.x() > 65) v = Vec3(130 - v.x() + 0.25, v.y(), 10 * std::sin(std::numbers::pi * (v.x() - 65) / 60));
+  }
+  ASSERT_GE(t.triangles.size(), size_t{1} << 15);
+  const auto want = reference_hits({t});
+  EXPECT_FALSE(want[0].empty());
+  detail::SelfCheckStats st;
+  expect_matches_reference({t}, "large fold", &st);
+  EXPECT_GT(st.pruned_triangles, static_cast<int64_t>(t.triangles.size() / 2));
+}
+
+// Random small grids (jittered, with heights, or on a half-unit lattice where
+// many points are exactly coplanar), then damaged at random: vertex indices
+// merged (bow-ties, edges of three or more triangles), triangles repeated,
+// rotated or reversed, removed or added, vertices moved in and out of the
+// plane, onto an edge's midpoint or onto another's position (under another
+// index); mirrored and scaled. The pruning must change no hit, and both
+// sides of the comparison must come up often.
+TEST(SelfCheckPruning, RandomDamagedGridsMatch) {
+  std::mt19937_64 rng(20261224);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int64_t pruned = 0, with_hits = 0;
+  for (int run = 0; run < 3000; ++run) {
+    const int nx = 2 + static_cast<int>(rng() % 6), ny = 2 + static_cast<int>(rng() % 6);
+    const double jitter = 0.2 * static_cast<double>(rng() % 3), height = 0.5 * static_cast<double>(rng() % 4);
+    const bool lattice = rng() % 3 == 0;
+    Tow t;
+    for (int j = 0; j <= ny; ++j) {
+      for (int i = 0; i <= nx; ++i) {
+        Vec3 p(i + jitter * u(rng), j + jitter * u(rng), height * u(rng));
+        if (lattice) p = Vec3(std::round(2 * p.x()) / 2, std::round(2 * p.y()) / 2, std::round(2 * p.z()) / 2);
+        t.vertices.push_back(p);
+      }
+    }
+    auto at = [&](int i, int j) { return j * (nx + 1) + i; };
+    for (int j = 0; j < ny; ++j) {
+      for (int i = 0; i < nx; ++i) {
+        if (rng() & 1) {
+          t.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+          t.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+        } else {
+          t.triangles.push_back({at(i, j), at(i + 1, j), at(i, j + 1)});
+          t.triangles.push_back({at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)});
+        }
+      }
+    }
+    for (int m = static_cast<int>(rng() % 5); m > 0 && t.triangles.size() > 2; --m) {
+      const auto nv = static_cast<int32_t>(t.vertices.size());
+      const Tri f = t.triangles[rng() % t.triangles.size()];
+      const auto a = static_cast<int32_t>(rng() % static_cast<uint64_t>(nv));
+      const auto b = static_cast<int32_t>(rng() % static_cast<uint64_t>(nv));
+      switch (rng() % 9) {
+        case 0: for (Tri& x : t.triangles) for (int32_t& k : x) k = k == a ? b : k; break;
+        case 1: t.triangles.push_back(f); break;
+        case 2: t.triangles.push_back({f[1], f[2], f[0]}); break;
+        case 3: t.triangles.push_back({f[0], f[2], f[1]}); break;
+        case 4: t.vertices[a] += Vec3(1.5 * u(rng), 1.5 * u(rng), 0); break;
+        case 5: t.vertices[a] += Vec3(0, 0, 2 * u(rng)); break;
+        case 6: t.vertices[a] = 0.5 * (t.vertices[f[0]] + t.vertices[f[1]]); break;
+        case 7: t.vertices[a] = t.vertices[b]; break;
+        case 8: t.triangles.erase(t.triangles.begin() + static_cast<std::ptrdiff_t>(rng() % t.triangles.size())); break;
+      }
+    }
+    const double scale = std::ldexp(1.0, static_cast<int>(rng() % 20) - 10);
+    const bool mirror = rng() & 1;
+    for (Vec3& p : t.vertices) p = scale * Vec3(mirror ? -p.z() : p.x(), p.y(), mirror ? p.x() : p.z());
+    detail::SelfCheckStats on, off;
+    const auto a = detail::self_check({t}, {0}, &on, true);
+    const auto b = detail::self_check({t}, {0}, &off, false);
+    expect_same_hits(a[0].hits, b[0].hits, "random grid " + std::to_string(run));
+    if (::testing::Test::HasFailure()) return;
+    pruned += on.pruned_nodes > 0;
+    with_hits += !b[0].hits.empty();
+  }
+  EXPECT_GT(pruned, 300);
+  EXPECT_GT(with_hits, 300);
 }
 
 // A grid with a vertex pushed across its neighbours (triangles folded over
