@@ -409,7 +409,9 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
       ->check(CLI::IsMember(std::vector<std::string>(parallel::kQualityModes.begin(), parallel::kQualityModes.end())))
       ->capture_default_str();
   sub->add_option("--tolerance", args->tolerance,
-                  "Snap a free vertex into a curve vertex closer than this times its mean edge length")
+                  "Snap a free vertex into a curve vertex closer than this times its mean edge length; also "
+                  "the curve coarsening's bound (a curve point closer than this times the local free-edge length "
+                  "to its neighbour along the curve is merged into it)")
       ->check(CLI::Range(0.0, 0.5))
       ->capture_default_str();
   sub->add_option("--max-volume-change", args->max_volume_change,

@@ -116,8 +116,10 @@ std::vector<ChangedTri> changed_triangles(int32_t t, const ImproveResult& r) {
 
 // The changed triangles of every tow against every triangle of every other
 // tow, for the tow pairs with a tow in `redo`, scanning the triangles of the
-// tows in `scan` only (a distributed run splits them over the ranks). Sorted
-// violations. The
+// tows in `scan` only (a distributed run splits them over the ranks, and the
+// scans of all ranks together must cover every tow with changed triangles: a
+// pair of two changed triangles is tested from the lower tow's scan only,
+// see `test` below). Sorted violations. The
 // changed triangles go into a hashed uniform grid (cell: twice their mean
 // box extent; a triangle over more than 64 cells is tested by its box
 // alone), and every triangle of every tow near one looks up its cells: one
@@ -210,10 +212,14 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
     if (!near) return;
     const Tow& a = *meshes[i];
     auto& out = found.local();
-    // A pair of two changed triangles is met from both tows' scans (each is
-    // in the other's grid: the grids, the `near` test and the cell of the
-    // boxes' low corner are symmetric); it is tested from the lower tow's
-    // only, whose triangle goes first (a violation names both sides).
+    // A pair of two changed triangles is met from both tows' scans: each is
+    // in the other's grid (`every` holds every changed triangle, `of_redo`
+    // those of the redone tows, and one of the two tows is redone when the
+    // pair is met at all), the `near` test passes for both, and the lookup is
+    // symmetric (the cell of the boxes' low corner, or a large triangle's
+    // all()/large() lists, with the same boxes on both sides). It is tested
+    // from the lower tow's scan only, whose triangle goes first
+    // (meet_beyond_shared is symmetric; a violation names both sides).
     // Measured on the default RVE: 88 % of the pairs tested had both
     // triangles changed.
     auto test = [&](int32_t fa, const detail::TriBox& ba, uint32_t r, bool fa_changed) {
