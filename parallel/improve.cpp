@@ -741,6 +741,12 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   };
   bool restarted = false;
   for (int round = 0;; ++round) {
+    // The freezing's stage: the round, but one ahead without snaps, where the
+    // first round's kNoSnap marks would stop nothing (curve merges, flips,
+    // moves and refinement ignore them) and its redo would find the same
+    // violations again (measured on the interlock with --quality improve:
+    // one check round fewer, the same meshes).
+    const int stage = round + (opt.improve.snap ? 0 : 1);
     auto t0 = std::chrono::steady_clock::now();
     std::vector<int32_t> work;
     // Coarsening (planned in round 0, replayed after), until both sides of
@@ -817,7 +823,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
         std::vector<int32_t> pairs;  // the pairs concerned, sorted (fail is sorted by pair)
         for (const detail::FailedDrop& f : fail) pairs.push_back(f.pair);
         pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-        if (round >= 3 || ++drop_passes > kDropPasses) {
+        if (stage >= 3 || ++drop_passes > kDropPasses) {
           // Once per pair (it may fail on both tows): a second ban would also
           // drop its merges at rounding distance.
           for (int32_t k : pairs) ban(k), again = true;
@@ -970,7 +976,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     // process that improves the tow.)
     std::vector<int32_t> to_revert;
     auto blame = [&](int32_t t, const std::array<int32_t, 3>& src) {
-      if (round + 1 >= opt.max_rounds) {
+      if (stage + 1 >= opt.max_rounds) {
         to_revert.push_back(t);
       } else if (mine(t)) {
         for (int32_t s : src) {
@@ -1005,8 +1011,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     }
     tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
       if (seeds[t].empty()) return;
-      if (round > 0) std::replace(frozen[t].begin(), frozen[t].end(), kNoSnap, kFrozen);
-      freeze_ring(out.tows[t].mesh, seeds[t], frozen[t], round > 1, round == 0);
+      if (stage > 0) std::replace(frozen[t].begin(), frozen[t].end(), kNoSnap, kFrozen);
+      freeze_ring(out.tows[t].mesh, seeds[t], frozen[t], stage > 1, stage == 0);
     });
   }
 
