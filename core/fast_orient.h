@@ -93,8 +93,10 @@ namespace fast_orient_detail {
 int orient2d_slow(const Vec3& a, const Vec3& b, const Vec3& c, int axis, int i, int j);
 }
 
-// orient2d_drop (core/predicates.h), exact, usually without multi-precision.
-inline int fast_orient2d_drop(const Vec3& a, const Vec3& b, const Vec3& c, int axis) {
+// orient2d_drop's floating-point filter alone: +1 or -1 where the double
+// evaluation certainly has orient2d_drop's sign, 0 where it cannot tell (the
+// exact sign may then be anything, 0 included).
+inline int filtered_orient2d_drop(const Vec3& a, const Vec3& b, const Vec3& c, int axis) {
   // The projected coordinates in cyclic order after `axis`.
   const int i = axis == 0 ? 1 : (axis == 1 ? 2 : 0);
   const int j = axis == 0 ? 2 : (axis == 1 ? 0 : 1);
@@ -106,6 +108,14 @@ inline int fast_orient2d_drop(const Vec3& a, const Vec3& b, const Vec3& c, int a
     if (det > bound) return 1;
     if (-det > bound) return -1;
   }
+  return 0;
+}
+
+// orient2d_drop (core/predicates.h), exact, usually without multi-precision.
+inline int fast_orient2d_drop(const Vec3& a, const Vec3& b, const Vec3& c, int axis) {
+  if (const int s = filtered_orient2d_drop(a, b, c, axis)) return s;
+  const int i = axis == 0 ? 1 : (axis == 1 ? 2 : 0);
+  const int j = axis == 0 ? 2 : (axis == 1 ? 0 : 1);
   return fast_orient_detail::orient2d_slow(a, b, c, axis, i, j);
 }
 

@@ -218,22 +218,16 @@ namespace {
 // The axes along which triangle (a, b, c) certainly projects with a strict
 // orientation: bit 2k when its projection after dropping coordinate k (the
 // other two in cyclic order, as orient2d_drop) is counterclockwise, bit
-// 2k + 1 when clockwise. fast_orient2d_drop's filter alone: where it cannot
-// decide, neither bit is set (no pruning along that axis), which spares the
-// exact evaluation of the many components that are zero or nearly so on
-// axis-aligned tows.
+// 2k + 1 when clockwise. The filter alone (filtered_orient2d_drop): where it
+// cannot decide, neither bit is set (no pruning along that axis), which
+// spares the exact evaluation of the many components that are zero or nearly
+// so on axis-aligned tows.
 inline uint8_t certain_orientations(const Vec3& a, const Vec3& b, const Vec3& c) {
   uint8_t m = 0;
   for (int k = 0; k < 3; ++k) {
-    const int i = k == 0 ? 1 : (k == 1 ? 2 : 0);
-    const int j = k == 0 ? 2 : (k == 1 ? 0 : 1);
-    const double l = (b[i] - a[i]) * (c[j] - a[j]);
-    const double r = (b[j] - a[j]) * (c[i] - a[i]);
-    const double det = l - r;
-    const double bound = fast_orient_detail::kO2dBound * (std::abs(l) + std::abs(r));
-    if (!(bound >= fast_orient_detail::kMinBound)) continue;
-    if (det > bound) m |= uint8_t(1u << (2 * k));
-    if (-det > bound) m |= uint8_t(1u << (2 * k + 1));
+    const int o = filtered_orient2d_drop(a, b, c, k);
+    if (o > 0) m |= uint8_t(1u << (2 * k));
+    if (o < 0) m |= uint8_t(1u << (2 * k + 1));
   }
   return m;
 }

@@ -94,5 +94,36 @@ TEST(FastOrient, ExtremeMagnitudesFallBack) {
   compare3(pts, rng, 40000);
 }
 
+// The filter alone: a sign only where it is the exact one, 0 on exactly
+// collinear points and on ulp-close ones it cannot settle, and for coordinates
+// too small to bound.
+TEST(FastOrient, FilteredOrient2dDropIsExactWhereItAnswers) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int64_t answered = 0, undecided = 0;
+  for (int n = 0; n < 20000; ++n) {
+    const Vec3 a(u(rng), u(rng), u(rng)), b(u(rng), u(rng), u(rng));
+    // Every fourth c on the segment ab, up to rounding: the hard cases.
+    const double t = u(rng);
+    const Vec3 c = n % 4 == 0 ? Vec3(a + t * (b - a)) : Vec3(u(rng), u(rng), u(rng));
+    for (int axis = 0; axis < 3; ++axis) {
+      const int f = filtered_orient2d_drop(a, b, c, axis);
+      if (f != 0) {
+        EXPECT_EQ(f, orient2d_drop(a, b, c, axis));
+        ++answered;
+      } else {
+        ++undecided;
+      }
+      EXPECT_EQ(fast_orient2d_drop(a, b, c, axis), orient2d_drop(a, b, c, axis));
+    }
+  }
+  EXPECT_GT(answered, 40000);
+  EXPECT_GT(undecided, 0);
+  EXPECT_EQ(filtered_orient2d_drop(Vec3(0, 0, 0), Vec3(1, 1, 1), Vec3(2, 2, 2), 2), 0);
+  EXPECT_EQ(filtered_orient2d_drop(Vec3(0, 0, 0), Vec3(1e-300, 0, 0), Vec3(0, 1e-300, 0), 2), 0);
+  EXPECT_EQ(filtered_orient2d_drop(Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), 2), 1);
+  EXPECT_EQ(filtered_orient2d_drop(Vec3(0, 0, 0), Vec3(0, 1, 0), Vec3(1, 0, 0), 2), -1);
+}
+
 }  // namespace
 }  // namespace rve
