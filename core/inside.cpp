@@ -580,8 +580,9 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   r.candidates = n;
   // The triangles met, once more, as their corners' local codes (candidate
   // index, kOnB or kFree) and which of their edges (k, k + 1) are cut (bit
-  // k): the passes below read these in a row instead of A's triangles and
-  // the vertex-indexed marks in tree order (same triangles, same order).
+  // k; only the regions read them, which per_vertex skips): the passes below
+  // read these in a row instead of A's triangles and the vertex-indexed
+  // marks in tree order (same triangles, same order).
   s.corners.clear();
   s.cut_bits.clear();
   for (int32_t leaf : s.leaves) {
@@ -592,7 +593,7 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
       for (int e = 0; e < 3; ++e) {
         const int32_t u = t[e], w = t[(e + 1) % 3];
         s.corners.push_back(s.local[u]);
-        if (s.cut_end[u] && s.cut_end[w] &&
+        if (!per_vertex && s.cut_end[u] && s.cut_end[w] &&
             std::binary_search(cut_edges.begin(), cut_edges.end(),
                                std::pair<int32_t, int32_t>(std::min(u, w), std::max(u, w)))) {
           bits |= uint8_t(1u << e);
