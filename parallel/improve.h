@@ -15,7 +15,10 @@
 // from snapping (after the first round: kNoSnap, core/improve.h), freeze
 // them and the tow's kNoSnap vertices (after the second), or freeze every
 // vertex within one edge of them (after later ones), on both sides when both
-// changed, and mark their tows dirty. A tow is not checked against itself
+// changed, and mark their tows dirty (without snaps, ImproveOptions::snap
+// off, the first round goes straight to the second's freezing: its marks
+// would stop nothing, and the rounds below count as if it had run). A tow
+// is not checked against itself
 // (see check() in the .cpp for why). After max_rounds rounds with violations left, the tows still
 // violating are reverted to their embedded meshes and the check repeats
 // until it finds nothing (reverting only ever removes changes, so it ends).
