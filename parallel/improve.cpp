@@ -18,7 +18,6 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
-#include <atomic>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -149,7 +148,6 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   struct Ref {
     const ChangedTri* tri;
     detail::TriBox box;
-    int32_t tow;  // tri->tow, here so the first rejection reads no ChangedTri
   };
   // (Filled per tow in parallel, summed in order: the serial fill was 0.17 s
   // of the 5 M-triangle RVE's first check, on every rank of a split run.)
@@ -158,9 +156,9 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   // (Not value-initialised: the tasks touch their pages first.)
   const std::unique_ptr<Ref[]> ref_store(new Ref[first[nt]]);
   const std::span<Ref> refs(ref_store.get(), first[nt]);
-  // (A received tow's triangles name their tow too: the refs of tow t are
-  // exactly [first[t], first[t + 1]), which the scan below relies on.)
-  std::atomic<bool> misnamed = false;
+  // The refs of tow t are exactly [first[t], first[t + 1]), which the scan
+  // below relies on: changed_triangles names the tow it is given, and
+  // share_digests refuses a received triangle of another tow.
   tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
     if (!has[t]) return;
     Ref* out = refs.data() + first[t];
@@ -170,12 +168,9 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         b.lo[k] = std::min({x.p[0][k], x.p[1][k], x.p[2][k]});
         b.hi[k] = std::max({x.p[0][k], x.p[1][k], x.p[2][k]});
       }
-      if (x.tow != t) misnamed = true;
-      out->tow = x.tow;
       (out++)->tri = &x;
     }
   });
-  if (misnamed) throw Error("quality check: a changed triangle names another tow than its own");
   double extent = 0;
   for (const Ref& r : refs) {
     const detail::TriBox& b = r.box;
@@ -192,13 +187,15 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   // every tow is redone) the two are the same grid: it is built once
   // (5 M triangles, 2 threads: the check went 1.2 -> 0.84 s).
   bool all_redo = true;
-  for (const Ref& r : refs) all_redo = all_redo && redo[r.tow];
+  for (int32_t t = 0; t < nt; ++t) all_redo = all_redo && (first[t + 1] == first[t] || redo[t]);
   detail::CellGrid every(domain.min, h);
   std::optional<detail::CellGrid> redo_only;
   if (!all_redo) redo_only.emplace(domain.min, h);
-  for (size_t r = 0; r < refs.size(); ++r) {
-    every.add(static_cast<uint32_t>(r), refs[r].box);
-    if (redo_only && redo[refs[r].tow]) redo_only->add(static_cast<uint32_t>(r), refs[r].box);
+  for (int32_t t = 0; t < nt; ++t) {
+    for (size_t r = first[t]; r < first[t + 1]; ++r) {
+      every.add(static_cast<uint32_t>(r), refs[r].box);
+      if (redo_only && redo[t]) redo_only->add(static_cast<uint32_t>(r), refs[r].box);
+    }
   }
   tbb::parallel_invoke([&] { every.build(); }, [&] { if (redo_only) redo_only->build(); });
   const detail::CellGrid& of_redo = redo_only ? *redo_only : every;
@@ -222,8 +219,14 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
     // (meet_beyond_shared is symmetric; a violation names both sides).
     // Measured on the default RVE: 88 % of the pairs tested had both
     // triangles changed.
+    // This tow's own refs (its changed triangles, in the grid too) are
+    // skipped by index, before any ref is read (half of the entries met on
+    // the default RVE), and so are, for a changed triangle, the lower tows'
+    // (their refs sit before own_first: the refs are filled in tow order).
+    const size_t own_first = first[i], own_count = has[i] ? first[i + 1] - first[i] : 0;
+    auto skipped = [&](uint32_t r, bool fa_changed) { return r - own_first < own_count || (fa_changed && r < own_first); };
     auto test = [&](int32_t fa, const detail::TriBox& ba, uint32_t r, bool fa_changed) {
-      if (refs[r].tow == i || (fa_changed && refs[r].tow < i) || !detail::overlap(ba, refs[r].box)) return;
+      if (skipped(r, fa_changed) || !detail::overlap(ba, refs[r].box)) return;
       const ChangedTri& x = *refs[r].tri;
       const Tri& ta = a.triangles[fa];
       if (meet_beyond_shared(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], x.corner(0), x.corner(1),
@@ -236,11 +239,6 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         out.push_back(v);
       }
     };
-    // This tow's own refs (its changed triangles, in the grid too): skipped
-    // by index, before any ref is read (half of the entries met on the
-    // default RVE).
-    const size_t own_first = first[i], own_count = has[i] ? first[i + 1] - first[i] : 0;
-    // (Refs of lower tows sit before own_first: the refs are filled in tow order.)
     for (size_t f = 0; f < a.triangles.size(); ++f) {
       const detail::TriBox ba = detail::tri_box(a.vertices.data(), a.triangles[f]);
       const detail::CellGrid::Cells c = grid.cells(ba);
@@ -254,10 +252,10 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
         // A pair is tested in one cell only: the one holding the low corner
         // of the two boxes' intersection.
         grid.for_each(c, [&](uint32_t r, int64_t x, int64_t y, int64_t z) {
-          if (r - own_first < own_count || (fa_changed && r < own_first)) return;
+          if (skipped(r, fa_changed)) return;
           const detail::TriBox& br = refs[r].box;
           // (test's own rejections first: cheaper than the cell of the corner)
-          if (refs[r].tow == i || !detail::overlap(ba, br)) return;
+          if (!detail::overlap(ba, br)) return;
           if (grid.cell(std::max(ba.lo[0], br.lo[0]), 0) != x || grid.cell(std::max(ba.lo[1], br.lo[1]), 1) != y ||
               grid.cell(std::max(ba.lo[2], br.lo[2]), 2) != z) {
             return;
