@@ -257,7 +257,11 @@ void build_projection_data(const Tow& tow, Workspace& ws) {
     }
     ws.node_mask[id] = m;
   }
-  // Mates, through a vertex-to-triangles list.
+  // Mates, through a vertex-to-triangles list over the sorted triangles.
+  // (core/edge_map.h's EdgeMap gives the same mates, but its sorted buckets,
+  // index checks and input-order numbering made the pruned self-check 7 %
+  // slower on the default RVE: 0.153 against 0.143 s at 1 thread, a third of
+  // what the pruning saves there.)
   const size_t nv = tow.vertices.size();
   ws.inc_begin.assign(nv + 1, 0);
   for (size_t i = 0; i < n; ++i) {
