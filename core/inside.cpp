@@ -390,9 +390,11 @@ namespace {
 
 // The search of distance_to_surface below: `best` and `slot` (of
 // tree.order, -1: none) are the nearest triangle found so far and its
-// squared distance, updated in place; stop2 as there.
+// squared distance, updated in place; stop2 as there. The search covers the
+// subtrees of `start` (the root by default; several disjoint subtrees when
+// a search goes up from a leaf already scanned, distance_from_slot).
 void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, double stop2, double& best,
-                    int32_t& slot) {
+                    int32_t& slot, std::span<const Node> start = {}) {
   auto tri_d2 = [&](int32_t k) {
     const Tri& t = tow.triangles[k];
     return sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
@@ -415,9 +417,33 @@ void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, dou
   auto nearer = [&](double d2, int32_t at) {
     return d2 < best || (d2 == best && (slot < 0 || tree.order[at] < tree.order[slot]));
   };
+  // Farthest pushed first so the nearest is taken next; ties by the far
+  // corner, then by index.
+  auto before = [](const Entry& x, const Entry& y) {
+    if (x.d2 != y.d2) return x.d2 > y.d2;
+    if (x.far2 != y.far2) return x.far2 > y.far2;
+    return x.node.index > y.node.index;
+  };
+  // Entries of the nodes in `nodes` nearer than best, pushed in that order.
   std::array<Entry, 64> stack;
   int top = 0;
-  stack[top++] = {Node{tree.levels() - 1, 0}, box_sq_dist(tree.root(), p), box_far_sq_dist(tree.root(), p)};
+  auto push_sorted = [&](std::span<const Node> nodes) {
+    const int first = top;
+    for (const Node& n : nodes) {
+      const FBox& bx = box_of(tree, n);
+      const double d2 = box_sq_dist(bx, p);
+      if (d2 < best) stack[top++] = {n, d2, box_far_sq_dist(bx, p)};
+    }
+    for (int i = first + 1; i < top; ++i) {  // insertion sort of <= kFan entries
+      for (int j = i; j > first && before(stack[j], stack[j - 1]); --j) std::swap(stack[j], stack[j - 1]);
+    }
+  };
+  const Node root{tree.levels() - 1, 0};
+  if (start.empty()) {
+    stack[top++] = {root, box_sq_dist(tree.root(), p), box_far_sq_dist(tree.root(), p)};
+  } else {
+    push_sorted(start);
+  }
   while (top > 0 && !(best < stop2)) {
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
@@ -443,25 +469,9 @@ void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, dou
     }
     const int32_t c0 = e.node.index * TriangleTree::kFan;
     const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(tree, e.node.level - 1));
-    std::array<Entry, TriangleTree::kFan> kids;
-    int nk = 0;
-    for (int32_t c = c0; c < c1; ++c) {
-      const Node child{e.node.level - 1, c};
-      const FBox& bx = box_of(tree, child);
-      const double d2 = box_sq_dist(bx, p);
-      if (d2 < best) kids[nk++] = {child, d2, box_far_sq_dist(bx, p)};
-    }
-    // Farthest pushed first so the nearest is taken next; ties by the far
-    // corner, then by index.
-    auto before = [](const Entry& x, const Entry& y) {
-      if (x.d2 != y.d2) return x.d2 > y.d2;
-      if (x.far2 != y.far2) return x.far2 > y.far2;
-      return x.node.index > y.node.index;
-    };
-    for (int i = 1; i < nk; ++i) {  // insertion sort of <= kFan entries
-      for (int j = i; j > 0 && before(kids[j], kids[j - 1]); --j) std::swap(kids[j], kids[j - 1]);
-    }
-    for (int i = 0; i < nk; ++i) stack[top++] = kids[i];
+    std::array<Node, TriangleTree::kFan> kids;
+    for (int32_t c = c0; c < c1; ++c) kids[static_cast<size_t>(c - c0)] = {e.node.level - 1, c};
+    push_sorted(std::span<const Node>(kids.data(), static_cast<size_t>(c1 - c0)));
   }
 }
 
@@ -474,12 +484,19 @@ double stop_square(double stop_below) {
   return stop_prev * stop_prev;
 }
 
-// distance_to_surface with the hint given as a slot of tree.order: the
-// hint's own triangle is tried first and, when it is nearer than the stop
-// distance, its distance is returned at once (`slot` unchanged); then the
-// other triangles of the hint's leaf (the triangles of one
-// leaf are neighbours, so a nearby point's nearest triangle is often among
-// them and a search with a stop distance ends there), then the tree. On
+}  // namespace
+
+namespace detail {
+
+// The hint's own triangle is tried first and, when it is nearer than the
+// stop distance, its distance is returned at once (`slot` unchanged); then
+// the other triangles of the hint's leaf (the triangles of one leaf are
+// neighbours, so a nearby point's nearest triangle is often among them and a
+// search with a stop distance ends there), then the tree upwards from that
+// leaf (measured on the 5 M-triangle RVE's depth pass: 1 thread 0.39 ->
+// 0.36 s against a search from the root; of its 268k searches that stop
+// early, half end at the hint's triangle or leaf, a fifth at the leaf's
+// parent or grandparent). On
 // return `slot` holds the slot of the triangle the search ended on (the
 // nearest found) and the result is the computed distance to it, or, when the
 // search stopped at a node wholly nearer than the stop distance, the
@@ -506,14 +523,33 @@ double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& 
       const double d2 = sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
       if (d2 < best || (d2 == best && (slot < 0 || tree.order[at] < tree.order[slot]))) best = d2, slot = at;
     }
-  } else {
-    slot = -1;
+    // Then upwards from the hint's leaf: at each ancestor, its other
+    // children's subtrees (a nearby point's near triangles are mostly the
+    // hint's neighbours in the tree). Every triangle lies in the leaf or in
+    // exactly one such subtree, so a search that runs to the root without
+    // stopping has met, or pruned by a lower bound, every triangle, as one
+    // from the root does: the same distance.
+    Node at{0, hint / TriangleTree::kLeaf};
+    while (!(best < stop2) && at.level + 1 < tree.levels()) {
+      const Node up{at.level + 1, at.index / TriangleTree::kFan};
+      const int32_t c0 = up.index * TriangleTree::kFan;
+      const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(tree, at.level));
+      std::array<Node, TriangleTree::kFan> others;
+      size_t k = 0;
+      for (int32_t c = c0; c < c1; ++c) {
+        if (c != at.index) others[k++] = {at.level, c};
+      }
+      nearest_search(tow, tree, p, stop2, best, slot, std::span<const Node>(others.data(), k));
+      at = up;
+    }
+    return std::sqrt(best);
   }
+  slot = -1;
   nearest_search(tow, tree, p, stop2, best, slot);
   return std::sqrt(best);
 }
 
-}  // namespace
+}  // namespace detail
 
 double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t* hint,
                            double stop_below) {
@@ -756,7 +792,7 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
       if (s.bounded_log) s.bounded_log->push_back({v, bound});
       continue;
     }
-    const double d = distance_from_slot(b, tree_b, x, hint, r.max_depth);
+    const double d = detail::distance_from_slot(b, tree_b, x, hint, r.max_depth);
     s.nearest[i] = hint, s.reach[i] = d + margin;
     if (d < r.max_depth) continue;  // stopped early: cannot raise the maximum
     ++r.searches;

@@ -106,6 +106,17 @@ Vec3 closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, cons
 double distance_to_surface(const Tow& tow, const TriangleTree& tree, const Vec3& p,
                            int32_t* hint = nullptr, double stop_below = 0);
 
+namespace detail {
+// distance_to_surface with the hint given as a slot of tree.order (the
+// depth pass's form; exported for tests): the hint's triangle, then the rest
+// of its leaf, then upwards, each ancestor's other subtrees, best-first.
+// `slot` (-1 or out of range: no hint, a search from the root) is updated to
+// the slot the search ended on. The same contract as distance_to_surface's
+// stop_below: exact at or above the stop distance, else some value below it.
+double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& p, int32_t& slot,
+                          double stop_below);
+}  // namespace detail
+
 // Buffers reused across calls on one thread (contents never affect results).
 struct InsideScratch {
   std::vector<int32_t> local;     // per vertex of A: candidate index, or a mark

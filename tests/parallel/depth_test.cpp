@@ -374,6 +374,60 @@ TEST(Inside, TreeOverManyTrianglesAgreesWithBruteForce) {
   EXPECT_EQ(brute.back(), 0.0);
 }
 
+// The depth pass's search from a hint slot (its leaf, then upwards through
+// each ancestor's other subtrees) against brute force, from every kind of
+// start: no hint, the first and last slots, slots in the middle of the
+// tree, the nearest triangle's own slot; run to the end it finds the nearest
+// distance bit for bit, and stopped it keeps the stop contract.
+TEST(Inside, SearchUpwardsFromAHintSlotAgreesWithBruteForce) {
+  const Tow s = make_sphere(Vec3(0.1, 0.2, 0.3), 1.0, 40, 64);  // 5000 triangles
+  const TriangleTree tree = build_triangle_tree(s);
+  ASSERT_GT(tree.levels(), 3);
+  std::vector<int32_t> slot_of(s.triangles.size());
+  for (int32_t at = 0; at < tree.num_triangles; ++at) slot_of[tree.order[at]] = at;
+  // Brute force: each triangle as a tow of its own (as the test above).
+  std::vector<Tow> ones(s.triangles.size());
+  std::vector<TriangleTree> one_trees;
+  for (size_t f = 0; f < s.triangles.size(); ++f) {
+    const Tri& t = s.triangles[f];
+    ones[f].vertices = {s.vertices[t[0]], s.vertices[t[1]], s.vertices[t[2]]};
+    ones[f].triangles = {{0, 1, 2}};
+    one_trees.push_back(build_triangle_tree(ones[f]));
+  }
+  int64_t checked = 0;
+  for (int i = 0; i < 120; ++i) {
+    // Points inside, outside and near the sphere.
+    const double r = 0.2 + 0.012 * i;
+    const Vec3 p = Vec3(0.1, 0.2, 0.3) + r * Vec3(std::sin(i * 1.3) * std::cos(i * 0.4),
+                                                  std::sin(i * 1.3) * std::sin(i * 0.4), std::cos(i * 1.3));
+    double brute = std::numeric_limits<double>::infinity();
+    int32_t nearest = -1;
+    for (size_t f = 0; f < ones.size(); ++f) {
+      const double d = distance_to_surface(ones[f], one_trees[f], p);
+      if (d < brute) brute = d, nearest = static_cast<int32_t>(f);
+    }
+    const int32_t n = tree.num_triangles;
+    for (int32_t start : {-1, 0, n - 1, n / 2, (i * 977) % n, (i * 31 + 5) % n, slot_of[nearest]}) {
+      int32_t slot = start;
+      EXPECT_EQ(detail::distance_from_slot(s, tree, p, slot, 0), brute) << i << " from " << start;
+      ASSERT_GE(slot, 0);
+      ASSERT_LT(slot, n);
+      slot = start;
+      EXPECT_EQ(detail::distance_from_slot(s, tree, p, slot, brute), brute) << i << " from " << start;
+      slot = start;
+      const double up = std::nextafter(brute, 1e300);
+      EXPECT_EQ(detail::distance_from_slot(s, tree, p, slot, up), brute) << i << " from " << start;
+      slot = start;
+      const double stop = 1.5 * brute + 1e-3;
+      const double early = detail::distance_from_slot(s, tree, p, slot, stop);
+      EXPECT_GE(early, brute) << i << " from " << start;
+      EXPECT_LT(early, stop) << i << " from " << start;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 120 * 7);
+}
+
 // --- TexGen sets ------------------------------------------------------------------
 
 struct SetFigures {
