@@ -10,6 +10,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <vector>
 
 namespace rve::parallel {
 namespace detail {
@@ -41,30 +42,40 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// Checks one tow and returns the box of its triangles. Each use of a vertex is
-// checked, so bad unused vertices do not matter.
+// Checks one tow and returns the box of its triangles. Each used vertex is
+// checked, so bad unused vertices do not matter. Two passes: the indices,
+// marking the vertices they name, then each marked vertex once (a vertex is
+// used by ~6 triangles: checking it per use read every vertex 6 times).
+// The first bad index in triangle order is reported, else the first bad used
+// vertex in vertex order.
 Box3 checked_tow_box(const Tow& tow, const std::string& label) {
   if (tow.triangles.size() > static_cast<size_t>(std::numeric_limits<int32_t>::max())) {
     throw Error("more than 2^31-1 triangles", tow_context(label));
   }
   const int64_t nv = static_cast<int64_t>(tow.vertices.size());
-  Box3 box;
+  thread_local std::vector<uint8_t> used;
+  used.assign(tow.vertices.size(), 0);
   for (size_t f = 0; f < tow.triangles.size(); ++f) {
-    for (int32_t v : tow.triangles[f]) {
+    const Tri& t = tow.triangles[f];
+    for (int32_t v : t) {
       if (v < 0 || v >= nv) {
         throw Error(
             "vertex index " + std::to_string(v) + " out of range [0, " + std::to_string(nv) + ")",
             tow_context(label, static_cast<int64_t>(f), "triangle"));
       }
-      const Vec3& p = tow.vertices[v];
-      // One comparison per coordinate rejects NaN, infinities and values
-      // Embree's float boxes cannot hold.
-      if (!(std::abs(p.x()) <= kFloatMax && std::abs(p.y()) <= kFloatMax &&
-            std::abs(p.z()) <= kFloatMax)) {
-        throw Error("coordinate not finite or beyond float range", tow_context(label, v, "vertex"));
-      }
-      box.extend(p);
     }
+    used[t[0]] = used[t[1]] = used[t[2]] = 1;
+  }
+  Box3 box;
+  for (int64_t v = 0; v < nv; ++v) {
+    if (!used[v]) continue;
+    const Vec3& p = tow.vertices[v];
+    // One comparison per coordinate rejects NaN, infinities and values
+    // Embree's float boxes cannot hold.
+    if (!(std::abs(p.x()) <= kFloatMax && std::abs(p.y()) <= kFloatMax && std::abs(p.z()) <= kFloatMax)) {
+      throw Error("coordinate not finite or beyond float range", tow_context(label, v, "vertex"));
+    }
+    box.extend(p);
   }
   return box;
 }
