@@ -5,6 +5,7 @@
 //
 //   bench_detect TEXGEN_DIR [--triangles N] [--cgal-budget S] [--repeat R]
 //                           [--no-generated] [--no-large] [--profile]
+//                           [--only SET] [--no-cgal]
 //
 // TEXGEN_DIR holds the TexGen folders (plain_weave_2x2/yarn_<i>.stl, ...);
 // "-" skips them. Per data set it prints:
@@ -21,7 +22,10 @@
 //     extrapolated per pair; the output says so;
 //   - the ratio CGAL time / our total at 1 and 2 threads.
 // Reading files is excluded everywhere. --profile adds the broad phase alone,
-// with and without the self pairs of the self-intersection check.
+// with and without the self pairs of the self-intersection check. For quick
+// comparisons of our side alone (A/B of a change): --only SET runs one data
+// set (plain_weave_2x2, twill_2_2_4x4, plain_weave_2x2_texgen_refined,
+// default or large), --no-cgal skips CGAL and the ratios.
 #include "core/generator.h"
 #include "core/tri_tri.h"
 #include "io/read_inputs.h"
@@ -264,7 +268,7 @@ void profile_broad(const std::vector<Tow>& tows, int threads) {
 // --- One data set ----------------------------------------------------------------
 
 void bench(const std::string& label, const std::vector<Tow>& tows, int repeat, double budget_s,
-           bool profile) {
+           bool profile, bool cgal) {
   const size_t triangles = triangles_of(tows);
   std::printf("%s: %zu tows, %zu triangles\n", label.c_str(), tows.size(), triangles);
   std::fflush(stdout);
@@ -276,6 +280,11 @@ void bench(const std::string& label, const std::vector<Tow>& tows, int repeat, d
   if (profile) {
     profile_broad(tows, 1);
     profile_broad(tows, 2);
+  }
+  if (!cgal) {
+    std::printf("  peak RSS %.0f MiB\n\n", peak_rss_mib());
+    std::fflush(stdout);
+    return;
   }
 
   const CgalRun c = run_cgal(tows, budget_s);
@@ -313,7 +322,7 @@ int main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr,
                  "usage: %s TEXGEN_DIR|- [--triangles N] [--cgal-budget S] [--repeat R] [--no-generated]\n"
-                 "       [--no-large] [--profile]\n",
+                 "       [--no-large] [--profile] [--only SET] [--no-cgal]\n",
                  argv[0]);
     return 1;
   }
@@ -321,7 +330,8 @@ int main(int argc, char** argv) {
   int64_t big = 5'000'000;
   double budget = 30;
   int repeat = 3;
-  bool generated = true, profile = false, texgen_only = false;
+  bool generated = true, profile = false, texgen_only = false, cgal = true;
+  std::string only;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -343,34 +353,46 @@ int main(int argc, char** argv) {
       profile = true;
     } else if (a == "--no-large") {
       texgen_only = true;
+    } else if (a == "--only") {
+      only = next();
+    } else if (a == "--no-cgal") {
+      cgal = false;
     } else {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
       return 1;
     }
   }
+  const std::vector<std::string> sets = {"plain_weave_2x2", "twill_2_2_4x4", "plain_weave_2x2_texgen_refined",
+                                         "default", "large"};
+  if (!only.empty() && std::find(sets.begin(), sets.end(), only) == sets.end()) {
+    std::fprintf(stderr, "--only: unknown set %s\n", only.c_str());
+    return 1;
+  }
+  auto wanted = [&](const std::string& set) { return only.empty() || only == set; };
   try {
     if (texgen != "-") {
       for (const char* set : {"plain_weave_2x2", "twill_2_2_4x4", "plain_weave_2x2_texgen_refined"}) {
+        if (!wanted(set)) continue;
         const std::vector<Tow> tows = load_texgen(std::filesystem::path(texgen) / set);
         if (tows.empty()) {
           std::fprintf(stderr, "no yarn_<i>.stl in %s/%s\n", texgen.c_str(), set);
           return 1;
         }
-        bench(set, tows, repeat, budget, profile);
+        bench(set, tows, repeat, budget, profile, cgal);
       }
     }
-    if (generated) {
+    if (generated && wanted("default")) {
       const auto t0 = Clock::now();
       rve::Rve def = par::generate_rve(rve::default_rve_params());
       std::printf("(default RVE generated in %.2f s)\n", seconds_since(t0));
-      bench("default", def.tows, repeat, budget, profile);
-      def = {};
-      if (texgen_only) return 0;
+      bench("default", def.tows, repeat, budget, profile, cgal);
+    }
+    if (generated && !texgen_only && wanted("large")) {
       const auto t1 = Clock::now();
       const rve::Rve large = par::generate_rve(rve::scale_to_triangles(rve::default_rve_params(), big));
       std::printf("(large RVE, default weave scaled to %lld triangles, generated in %.2f s)\n",
                   static_cast<long long>(big), seconds_since(t1));
-      bench("large", large.tows, repeat, budget, profile);
+      bench("large", large.tows, repeat, budget, profile, cgal);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
