@@ -73,7 +73,7 @@ struct Workspace {
   // (-1 unless the edge has exactly that one other triangle, the other way).
   std::vector<uint8_t> tri_mask, node_mask, mask_in;
   std::vector<int32_t> mate;
-  std::vector<int32_t> inc_begin, inc;  // vertex -> sorted triangles at it
+  std::vector<int32_t> inc_begin, inc, inc_id;  // vertex -> half-edges out of it (end vertex, id)
 };
 
 // Stable LSD radix sort of order[] by key[] (30-bit keys, 3 passes of 10 bits).
@@ -257,7 +257,13 @@ void build_projection_data(const Tow& tow, Workspace& ws) {
     }
     ws.node_mask[id] = m;
   }
-  // Mates, through a vertex-to-triangles list over the sorted triangles.
+  // Mates, through lists of the half-edges out of each vertex (their end
+  // vertex and id 3 i + k, in a row per vertex). An edge a - b has a mate
+  // pair when exactly one half-edge runs a -> b and exactly one b -> a: that
+  // is, exactly one other triangle has both a and b, and it runs the other
+  // way (a triangle with a repeated index, a -> a, has both directions or
+  // none of a -> b, so it pairs with nothing here and lies in no pruned
+  // node: it has no strict orientation).
   // (core/edge_map.h's EdgeMap gives the same mates, but its sorted buckets,
   // index checks and input-order numbering made the pruned self-check 7 %
   // slower on the default RVE: 0.153 against 0.143 s at 1 thread, a third of
@@ -268,37 +274,37 @@ void build_projection_data(const Tow& tow, Workspace& ws) {
     for (int k = 0; k < 3; ++k) ++ws.inc_begin[static_cast<size_t>(ws.vid[k][i]) + 1];
   }
   for (size_t x = 0; x < nv; ++x) ws.inc_begin[x + 1] += ws.inc_begin[x];
-  ws.inc.resize(3 * n);
+  ws.inc.resize(3 * n);      // end vertex of each half-edge, by start vertex
+  ws.inc_id.resize(3 * n);   // its id
   {
     std::vector<int32_t>& fill = ws.mate;  // (scratch: the mates come after)
     fill.assign(ws.inc_begin.begin(), ws.inc_begin.end() - 1);
     for (size_t i = 0; i < n; ++i) {
-      for (int k = 0; k < 3; ++k) ws.inc[static_cast<size_t>(fill[static_cast<size_t>(ws.vid[k][i])]++)] = static_cast<int32_t>(i);
+      for (int k = 0; k < 3; ++k) {
+        const auto at = static_cast<size_t>(fill[static_cast<size_t>(ws.vid[k][i])]++);
+        ws.inc[at] = ws.vid[(k + 1) % 3][i];
+        ws.inc_id[at] = static_cast<int32_t>(3 * i + static_cast<size_t>(k));
+      }
     }
   }
   ws.mate.assign(3 * n, -1);
-  // Each edge once, from the half-edge a -> b with a < b: the triangles at a
-  // that have b, which must be exactly one other, the other way round.
-  for (size_t i = 0; i < n; ++i) {
-    const int32_t t0 = ws.vid[0][i], t1 = ws.vid[1][i], t2 = ws.vid[2][i];
-    for (int k = 0; k < 3; ++k) {
-      const int32_t a = k == 0 ? t0 : (k == 1 ? t1 : t2), b = k == 0 ? t1 : (k == 1 ? t2 : t0);
-      if (a >= b) continue;
-      int32_t other = -1, back = -1, count = 0;
-      for (int32_t x = ws.inc_begin[a]; x < ws.inc_begin[a + 1]; ++x) {
-        const int32_t j = ws.inc[x];
-        if (j == static_cast<int32_t>(i)) continue;
-        const int32_t j0 = ws.vid[0][j], j1 = ws.vid[1][j], j2 = ws.vid[2][j];
-        if (j0 != b && j1 != b && j2 != b) continue;
-        ++count, other = j;
-        // The corner of j whose half-edge runs b -> a, if any.
-        back = (j0 == b && j1 == a) ? 0 : (j1 == b && j2 == a) ? 1 : (j2 == b && j0 == a) ? 2 : -1;
+  // Each edge once, from its first half-edge a -> b with a < b in the list.
+  for (size_t a = 0; a < nv; ++a) {
+    const int32_t a0 = ws.inc_begin[a], a1 = ws.inc_begin[a + 1];
+    for (int32_t x = a0; x < a1; ++x) {
+      const int32_t b = ws.inc[x];
+      if (b <= static_cast<int32_t>(a)) continue;
+      int32_t same = 0;
+      for (int32_t y = a0; y < a1; ++y) same += ws.inc[y] == b;
+      if (same != 1) continue;
+      int32_t back = -1, count = 0;
+      for (int32_t y = ws.inc_begin[b]; y < ws.inc_begin[b + 1]; ++y) {
+        if (ws.inc[y] == static_cast<int32_t>(a)) ++count, back = ws.inc_id[y];
       }
-      // (A triangle met twice at a, a repeated index, counts twice: no mate.)
-      if (count == 1 && back >= 0) {
-        ws.mate[3 * i + static_cast<size_t>(k)] = other;
-        ws.mate[3 * static_cast<size_t>(other) + static_cast<size_t>(back)] = static_cast<int32_t>(i);
-      }
+      const int32_t h = ws.inc_id[x];
+      if (count != 1 || back / 3 == h / 3) continue;  // (a, b, a): no other triangle
+      ws.mate[static_cast<size_t>(h)] = back / 3;
+      ws.mate[static_cast<size_t>(back)] = h / 3;
     }
   }
 }
