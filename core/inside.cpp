@@ -33,25 +33,33 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr float kFloatMax = std::numeric_limits<float>::max();
 
+// The largest float <= x (x not NaN), and the smallest float >= x.
 float round_down(double x) {
   if (x > kFloatMax) return kFloatMax;
   if (x < -kFloatMax) return -std::numeric_limits<float>::infinity();
   float f = static_cast<float>(x);
+#if defined(__GNUC__)
+  // Keep the float opaque: GCC 12 can fold (double)(float)x back to x when it
+  // vectorizes (see rve::round_to_float in core/types.h).
+  asm("" : "+m"(f));
+#endif
   if (static_cast<double>(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
   return f;
 }
 float round_up(double x) { return -round_down(-x); }
 
-using FBox = TriangleTree::FBox;
+using TNode = TriangleTree::Node;
 
-bool box_overlaps(const FBox& b, const double lo[3], const double hi[3]) {
+template <class Box>
+bool box_overlaps(const Box& b, const double lo[3], const double hi[3]) {
   for (int k = 0; k < 3; ++k) {
     if (b.lo[k] > hi[k] || lo[k] > b.hi[k]) return false;
   }
   return true;
 }
 
-double box_sq_dist(const FBox& b, const Vec3& p) {
+template <class Box>
+double box_sq_dist(const Box& b, const Vec3& p) {
   double s = 0;
   for (int k = 0; k < 3; ++k) {
     const double d = std::max({static_cast<double>(b.lo[k]) - p[k], 0.0, p[k] - b.hi[k]});
@@ -62,7 +70,8 @@ double box_sq_dist(const FBox& b, const Vec3& p) {
 
 // Squared distance from p to the farthest point of the box: every point in
 // the box is at most this far.
-double box_far_sq_dist(const FBox& b, const Vec3& p) {
+template <class Box>
+double box_far_sq_dist(const Box& b, const Vec3& p) {
   double s = 0;
   for (int k = 0; k < 3; ++k) {
     const double d = std::max(std::abs(p[k] - b.lo[k]), std::abs(b.hi[k] - p[k]));
@@ -73,7 +82,8 @@ double box_far_sq_dist(const FBox& b, const Vec3& p) {
 
 // Conservative: true whenever the segment p + t d, t in [0, 1], may meet the
 // box (the box is padded against rounding in the slab arithmetic).
-bool segment_meets_box(const FBox& b, const Vec3& p, const Vec3& d, double pad) {
+template <class Box>
+bool segment_meets_box(const Box& b, const Vec3& p, const Vec3& d, double pad) {
   double t0 = 0, t1 = 1;
   for (int k = 0; k < 3; ++k) {
     const double lo = b.lo[k] - pad, hi = b.hi[k] + pad;
@@ -90,38 +100,32 @@ bool segment_meets_box(const FBox& b, const Vec3& p, const Vec3& d, double pad) 
   return true;
 }
 
-// Node (level, index) packed for the traversal stacks.
-struct Node {
-  int32_t level, index;
-};
+// Depth of the traversal stacks: a path from the root has at most 30
+// Morton splits (each fixes one more bit of the codes) and, below them, at
+// most 31 splits in the middle (all codes equal), so a depth-first stack
+// (one node popped, at most two pushed) holds at most 63 entries; the
+// nearest search's seeds add one per level.
+constexpr size_t kStack = 160;
 
-int32_t level_size(const TriangleTree& t, int32_t l) { return t.level_begin[l + 1] - t.level_begin[l]; }
-const FBox& box_of(const TriangleTree& t, Node n) { return t.boxes[t.level_begin[n.level] + n.index]; }
-
-// Calls fn(leaf index) for every leaf whose box passes `keep`, depth first in
-// index order (deterministic).
+// Calls fn(node index) for every leaf whose box passes `keep`, depth first,
+// left before right (deterministic).
 template <typename Keep, typename Fn>
 void for_each_leaf(const TriangleTree& t, Keep&& keep, Fn&& fn) {
   if (t.empty()) return;
-  std::array<Node, 64> stack;
-  int top = 0;
-  stack[top++] = {t.levels() - 1, 0};
+  std::array<int32_t, kStack> stack;
+  size_t top = 0;
+  stack[top++] = 0;
   while (top > 0) {
-    const Node n = stack[--top];
-    if (!keep(box_of(t, n))) continue;
-    if (n.level == 0) {
-      fn(n.index);
+    const int32_t id = stack[--top];
+    const TNode& n = t.nodes[static_cast<size_t>(id)];
+    if (!keep(n)) continue;
+    if (n.right < 0) {
+      fn(id);
       continue;
     }
-    const int32_t c0 = n.index * TriangleTree::kFan;
-    const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(t, n.level - 1));
-    for (int32_t c = c1 - 1; c >= c0; --c) stack[top++] = {n.level - 1, c};
+    stack[top++] = n.right;
+    stack[top++] = id + 1;
   }
-}
-
-std::pair<int32_t, int32_t> leaf_range(const TriangleTree& t, int32_t leaf) {
-  const int32_t f0 = leaf * TriangleTree::kLeaf;
-  return {f0, std::min(f0 + TriangleTree::kLeaf, t.num_triangles)};
 }
 
 double sq_dist_point_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
@@ -183,20 +187,18 @@ RayResult cast(const Tow& tow, const TriangleTree& tree, const Vec3& p, const Ve
   const Vec3 d = f - p;
   RayResult result = RayResult::kCount;
   crossings = 0;
-  std::array<Node, 64> stack;
-  int top = 0;
-  stack[top++] = {tree.levels() - 1, 0};
+  std::array<int32_t, kStack> stack;
+  size_t top = 0;
+  stack[top++] = 0;
   while (top > 0 && result == RayResult::kCount) {
-    const Node n = stack[--top];
-    if (!segment_meets_box(box_of(tree, n), p, d, pad)) continue;
-    if (n.level > 0) {
-      const int32_t c0 = n.index * TriangleTree::kFan;
-      const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(tree, n.level - 1));
-      for (int32_t c = c1 - 1; c >= c0; --c) stack[top++] = {n.level - 1, c};
+    const TNode& n = tree.nodes[static_cast<size_t>(stack[--top])];
+    if (!segment_meets_box(n, p, d, pad)) continue;
+    if (n.right >= 0) {
+      stack[top++] = n.right;
+      stack[top++] = static_cast<int32_t>(&n - tree.nodes.data()) + 1;
       continue;
     }
-    const auto [f0, f1] = leaf_range(tree, n.index);
-    for (int32_t slot = f0; slot < f1; ++slot) {
+    for (int32_t slot = n.begin; slot < n.end; ++slot) {
       const Tri& t = tow.triangles[tree.order[slot]];
       const Vec3& t0 = tow.vertices[t[0]];
       const Vec3& t1 = tow.vertices[t[1]];
@@ -227,144 +229,167 @@ RayResult cast(const Tow& tow, const TriangleTree& tree, const Vec3& p, const Ve
   return result;
 }
 
-// Triangle indices sorted by the Morton code of their centroids in the box of
-// the tow's vertices; LSD radix sort (3 passes of 10 bits), stable, so equal
-// codes keep index order: deterministic.
-std::vector<int32_t> morton_order(const Tow& tow) {
-  const auto nf = static_cast<int32_t>(tow.triangles.size());
-  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
-  for (const Tri& f : tow.triangles) {
-    for (int32_t v : f) lo = lo.cwiseMin(tow.vertices[v]), hi = hi.cwiseMax(tow.vertices[v]);
-  }
-  Vec3 scale;
-  for (int k = 0; k < 3; ++k) scale[k] = hi[k] > lo[k] ? 1023.0 / (3.0 * (hi[k] - lo[k])) : 0.0;
-  std::vector<uint32_t> code(nf), code2(nf);
-  std::vector<int32_t> idx(nf), idx2(nf);
-  for (int32_t f = 0; f < nf; ++f) {
-    const Tri& t = tow.triangles[f];
-    const Vec3 c3 = tow.vertices[t[0]] + tow.vertices[t[1]] + tow.vertices[t[2]];  // 3 x centroid
-    uint32_t m = 0;
-    for (int k = 0; k < 3; ++k) {
-      const double q = std::clamp((c3[k] - 3.0 * lo[k]) * scale[k], 0.0, 1023.0);
-      m |= spread3(static_cast<uint32_t>(q)) << k;
-    }
-    code[f] = m;
-    idx[f] = f;
-  }
-  for (int shift = 0; shift < 30; shift += 10) {
-    std::array<int32_t, 1025> count{};
-    for (int32_t i = 0; i < nf; ++i) ++count[((code[i] >> shift) & 1023) + 1];
-    for (int b = 0; b < 1024; ++b) count[b + 1] += count[b];
-    for (int32_t i = 0; i < nf; ++i) {
-      const int32_t at = count[(code[i] >> shift) & 1023]++;
-      code2[at] = code[i];
-      idx2[at] = idx[i];
-    }
-    code.swap(code2);
-    idx.swap(idx2);
-  }
-  return idx;
-}
-
 }  // namespace
+
+namespace detail {
 
 namespace {
 
-// The number of nodes of a tree over n leaves (every level, root included).
-size_t node_count(int32_t n) {
-  size_t total = 0;
-  for (int32_t m = n;; m = (m + TriangleTree::kFan - 1) / TriangleTree::kFan) {
-    total += m;
-    if (m == 1) break;
+// Stable LSD radix sort of order[] by key[] (30-bit keys, 3 passes of 10
+// bits; a pass whose digits are all equal moves nothing and is skipped).
+void radix_sort(TreeBuild& b, std::vector<int32_t>& order, size_t n) {
+  b.key_tmp.resize(n);
+  b.order_tmp.resize(n);
+  for (int shift = 0; shift < 30; shift += 10) {
+    std::array<uint32_t, 1025> count{};
+    for (size_t i = 0; i < n; ++i) ++count[((b.key[i] >> shift) & 0x3ff) + 1];
+    if (count[((b.key[0] >> shift) & 0x3ff) + 1] == n) continue;
+    for (size_t c = 1; c < count.size(); ++c) count[c] += count[c - 1];
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t at = count[(b.key[i] >> shift) & 0x3ff]++;
+      b.key_tmp[at] = b.key[i];
+      b.order_tmp[at] = order[i];
+    }
+    b.key.swap(b.key_tmp);
+    order.swap(b.order_tmp);
   }
-  return total;
 }
 
-// The levels above the leaves (t.boxes holds the n leaf boxes, level 0).
-void add_upper_levels(TriangleTree& t, int32_t n) {
-  while (n > 1) {
-    const int32_t begin = t.level_begin.back();
-    t.level_begin.push_back(static_cast<int32_t>(t.boxes.size()));
-    const int32_t m = (n + TriangleTree::kFan - 1) / TriangleTree::kFan;
-    for (int32_t j = 0; j < m; ++j) {
-      FBox b = t.boxes[begin + j * TriangleTree::kFan];
-      for (int32_t c = j * TriangleTree::kFan + 1; c < std::min(n, (j + 1) * TriangleTree::kFan); ++c) {
-        const FBox& o = t.boxes[begin + c];
-        for (int k = 0; k < 3; ++k) b.lo[k] = std::min(b.lo[k], o.lo[k]), b.hi[k] = std::max(b.hi[k], o.hi[k]);
-      }
-      t.boxes.push_back(b);
+// The subtree over slots [begin, end) (boxes b.lo, b.hi in slot order);
+// returns its index. key: the slots' Morton codes, sorted (split at the
+// highest differing bit, in the middle where all are equal), or null (split
+// in the middle).
+int32_t build_node(const TreeBuild& b, std::vector<TNode>& nodes, const uint32_t* key, int32_t begin, int32_t end) {
+  const auto id = static_cast<int32_t>(nodes.size());
+  nodes.push_back({});
+  if (end - begin <= TriangleTree::kLeaf) {
+    TNode& n = nodes[static_cast<size_t>(id)];
+    n.begin = begin, n.end = end, n.right = -1;
+    for (int k = 0; k < 3; ++k) n.lo[k] = kFloatMax, n.hi[k] = -kFloatMax;
+    for (int32_t i = begin; i < end; ++i) {
+      for (int k = 0; k < 3; ++k) n.lo[k] = std::min(n.lo[k], b.lo[k][i]), n.hi[k] = std::max(n.hi[k], b.hi[k][i]);
     }
-    n = m;
+    return id;
   }
-  t.level_begin.push_back(static_cast<int32_t>(t.boxes.size()));
+  int32_t mid = begin + (end - begin) / 2;
+  if (key && key[begin] != key[end - 1]) {
+    const uint32_t bit = uint32_t{1} << (31 - std::countl_zero(key[begin] ^ key[end - 1]));
+    mid = static_cast<int32_t>(std::partition_point(key + begin, key + end, [&](uint32_t k) { return !(k & bit); }) -
+                               key);
+  }
+  build_node(b, nodes, key, begin, mid);
+  const int32_t right = build_node(b, nodes, key, mid, end);
+  TNode& n = nodes[static_cast<size_t>(id)];
+  const TNode& l = nodes[static_cast<size_t>(id) + 1];
+  const TNode& r = nodes[static_cast<size_t>(right)];
+  n.begin = begin, n.end = end, n.right = right;
+  for (int k = 0; k < 3; ++k) n.lo[k] = std::min(l.lo[k], r.lo[k]), n.hi[k] = std::max(l.hi[k], r.hi[k]);
+  return id;
+}
+
+// Per vertex its coordinates rounded down and up (b.vertex), per triangle
+// its float box in input order (b.box); returns the tow's float box. Rounding
+// is monotone, so it commutes with min and max: rounding each vertex once
+// gives the rounded double boxes, with half the roundings. Vertices no
+// triangle uses are rounded too: they are clamped (a NaN stays NaN, unused).
+TriangleTree::FBox triangle_boxes(const Tow& tow, TreeBuild& b) {
+  const size_t n = tow.triangles.size();
+  b.vertex.resize(6 * tow.vertices.size());
+  for (size_t v = 0; v < tow.vertices.size(); ++v) {
+    for (int k = 0; k < 3; ++k) {
+      const double x = std::clamp(tow.vertices[v][k], -double{kFloatMax}, double{kFloatMax});
+      b.vertex[6 * v + k] = round_down(x), b.vertex[6 * v + 3 + k] = round_up(x);
+    }
+  }
+  b.box.resize(6 * n);
+  TriangleTree::FBox all{{kFloatMax, kFloatMax, kFloatMax}, {-kFloatMax, -kFloatMax, -kFloatMax}};
+  for (size_t f = 0; f < n; ++f) {
+    const Tri& t = tow.triangles[f];
+    const float* p = &b.vertex[6 * static_cast<size_t>(t[0])];
+    const float* q = &b.vertex[6 * static_cast<size_t>(t[1])];
+    const float* r = &b.vertex[6 * static_cast<size_t>(t[2])];
+    float* o = &b.box[6 * f];
+    for (int k = 0; k < 3; ++k) {
+      o[k] = std::min({p[k], q[k], r[k]}), o[3 + k] = std::max({p[3 + k], q[3 + k], r[3 + k]});
+      all.lo[k] = std::min(all.lo[k], o[k]), all.hi[k] = std::max(all.hi[k], o[3 + k]);
+    }
+  }
+  return all;
+}
+
+// The slots' boxes (b.lo, b.hi) in the order of tree.order, padded.
+void sorted_boxes(TreeBuild& b, const TriangleTree& tree, size_t pad) {
+  const size_t n = tree.order.size();
+  for (int k = 0; k < 3; ++k) b.lo[k].resize(n + pad), b.hi[k].resize(n + pad);
+  for (size_t i = 0; i < n; ++i) {
+    const float* o = &b.box[6 * static_cast<size_t>(tree.order[i])];
+    for (int k = 0; k < 3; ++k) b.lo[k][i] = o[k], b.hi[k][i] = o[3 + k];
+  }
+  for (size_t i = n; i < n + pad; ++i) {
+    for (int k = 0; k < 3; ++k) b.lo[k][i] = kFloatMax, b.hi[k][i] = -kFloatMax;
+  }
 }
 
 }  // namespace
+
+void build_morton_tree(const Tow& tow, TreeBuild& b, TriangleTree& tree, size_t pad) {
+  const size_t n = tow.triangles.size();
+  const TriangleTree::FBox all = triangle_boxes(tow, b);
+  // Morton keys of the box centres; one scale for all axes: cubic cells, so
+  // long tows are not cut into slivers.
+  const double extent =
+      std::max({double{all.hi[0]} - all.lo[0], double{all.hi[1]} - all.lo[1], double{all.hi[2]} - all.lo[2]});
+  const double scale = extent > 0 ? 1023.0 / extent : 0.0;
+  b.key.resize(n);
+  tree.order.resize(n);
+  for (size_t f = 0; f < n; ++f) {
+    const float* o = &b.box[6 * f];
+    uint32_t code = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double c = (0.5 * (double{o[k]} + o[3 + k]) - all.lo[k]) * scale;
+      const auto q = static_cast<uint32_t>(std::clamp(c, 0.0, 1023.0));
+      code |= spread3(q) << (2 - k);
+    }
+    b.key[f] = code;
+    tree.order[f] = static_cast<int32_t>(f);
+  }
+  radix_sort(b, tree.order, n);
+  sorted_boxes(b, tree, pad);
+  tree.num_triangles = static_cast<int32_t>(n);
+  tree.nodes.clear();
+  tree.nodes.reserve(2 * (n / TriangleTree::kLeaf + 1));
+  build_node(b, tree.nodes, b.key.data(), 0, static_cast<int32_t>(n));
+}
+
+}  // namespace detail
 
 TriangleTree build_triangle_tree(const Tow& tow, std::vector<int32_t> order) {
   TriangleTree t;
   const auto nf = static_cast<int32_t>(tow.triangles.size());
-  t.num_triangles = nf;
   if (nf == 0) return t;
-  const int32_t n = (nf + TriangleTree::kLeaf - 1) / TriangleTree::kLeaf;
+  detail::TreeBuild b;
   if (order.empty()) {
-    t.order = morton_order(tow);
-  } else {
-    if (order.size() != static_cast<size_t>(nf)) throw Error("triangle tree: the given order is not a permutation");
-    std::vector<char> seen(order.size(), 0);
-    for (const int32_t f : order) {
-      if (f < 0 || f >= nf || seen[f]) throw Error("triangle tree: the given order is not a permutation");
-      seen[f] = 1;
-    }
-    t.order = std::move(order);
+    detail::build_morton_tree(tow, b, t);
+    return t;
   }
-  t.boxes.reserve(node_count(n));
-  t.level_begin.push_back(0);
-  for (int32_t i = 0; i < n; ++i) {
-    double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
-    const auto [f0, f1] = leaf_range(t, i);
-    for (int32_t f = f0; f < f1; ++f) {
-      for (int32_t v : tow.triangles[t.order[f]]) {
-        const Vec3& p = tow.vertices[v];
-        for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
-      }
-    }
-    FBox b;
-    for (int k = 0; k < 3; ++k) b.lo[k] = round_down(lo[k]), b.hi[k] = round_up(hi[k]);
-    t.boxes.push_back(b);
+  if (order.size() != static_cast<size_t>(nf)) throw Error("triangle tree: the given order is not a permutation");
+  std::vector<char> seen(order.size(), 0);
+  for (const int32_t f : order) {
+    if (f < 0 || f >= nf || seen[f]) throw Error("triangle tree: the given order is not a permutation");
+    seen[f] = 1;
   }
-  add_upper_levels(t, n);
-  return t;
-}
-
-TriangleTree triangle_tree_from_boxes(std::vector<int32_t> order, const float* const lo[3],
-                                      const float* const hi[3]) {
-  TriangleTree t;
-  const auto nf = static_cast<int32_t>(order.size());
-  t.num_triangles = nf;
-  if (nf == 0) return t;
   t.order = std::move(order);
-  const int32_t n = (nf + TriangleTree::kLeaf - 1) / TriangleTree::kLeaf;
-  t.boxes.reserve(node_count(n));
-  t.level_begin.push_back(0);
-  // Rounding outward is monotone, so the rounded box of a leaf is the hull
-  // of its triangles' rounded boxes.
-  for (int32_t i = 0; i < n; ++i) {
-    const auto [f0, f1] = leaf_range(t, i);
-    FBox b;
-    for (int k = 0; k < 3; ++k) {
-      b.lo[k] = lo[k][f0], b.hi[k] = hi[k][f0];
-      for (int32_t f = f0 + 1; f < f1; ++f) b.lo[k] = std::min(b.lo[k], lo[k][f]), b.hi[k] = std::max(b.hi[k], hi[k][f]);
-    }
-    t.boxes.push_back(b);
-  }
-  add_upper_levels(t, n);
+  t.num_triangles = nf;
+  detail::triangle_boxes(tow, b);
+  detail::sorted_boxes(b, t, 0);
+  t.nodes.reserve(2 * (static_cast<size_t>(nf) / TriangleTree::kLeaf + 1));
+  detail::build_node(b, t.nodes, nullptr, 0, nf);
   return t;
 }
 
 PointSide classify_point(const Tow& tow, const TriangleTree& tree, const Vec3& p) {
   if (tree.empty()) return PointSide::kOutside;
-  const FBox& r = tree.root();
+  const TNode& r = tree.root();
   Vec3 lo(r.lo[0], r.lo[1], r.lo[2]), hi(r.hi[0], r.hi[1], r.hi[2]);
   for (int k = 0; k < 3; ++k) {
     if (p[k] < lo[k] || p[k] > hi[k]) return PointSide::kOutside;
@@ -394,24 +419,19 @@ namespace {
 // subtrees of `start` (the root by default; several disjoint subtrees when
 // a search goes up from a leaf already scanned, distance_from_slot).
 void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, double stop2, double& best,
-                    int32_t& slot, std::span<const Node> start = {}) {
+                    int32_t& slot, std::span<const int32_t> start = {}) {
   auto tri_d2 = [&](int32_t k) {
     const Tri& t = tow.triangles[k];
     return sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
   };
-  // Best-first by depth-first descent into the nearer children first (ties,
+  // Best-first by depth-first descent into the nearer child first (ties,
   // frequent for a point inside a thin tow whose boxes all contain it, by the
   // distance to the box's farthest corner), pruned by the best squared
   // distance so far. With a stop distance, a node whose farthest corner is
   // nearer than it proves that some triangle is: the search ends there.
   struct Entry {
-    Node node;
+    int32_t id;
     double d2, far2;
-  };
-  auto first_slot = [&](Node n) {
-    int64_t leaf = n.index;
-    for (int32_t l = 0; l < n.level; ++l) leaf *= TriangleTree::kFan;
-    return static_cast<int32_t>(leaf * TriangleTree::kLeaf);
   };
   // Ties between triangles at one distance go to the smallest triangle index.
   auto nearer = [&](double d2, int32_t at) {
@@ -422,56 +442,49 @@ void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, dou
   auto before = [](const Entry& x, const Entry& y) {
     if (x.d2 != y.d2) return x.d2 > y.d2;
     if (x.far2 != y.far2) return x.far2 > y.far2;
-    return x.node.index > y.node.index;
+    return x.id > y.id;
   };
-  // Entries of the nodes in `nodes` nearer than best, pushed in that order.
-  std::array<Entry, 64> stack;
-  int top = 0;
-  auto push_sorted = [&](std::span<const Node> nodes) {
-    const int first = top;
-    for (const Node& n : nodes) {
-      const FBox& bx = box_of(tree, n);
-      const double d2 = box_sq_dist(bx, p);
-      if (d2 < best) stack[top++] = {n, d2, box_far_sq_dist(bx, p)};
+  std::array<Entry, kStack> stack;
+  size_t top = 0;
+  // Entries of the nodes in `ids` nearer than best, pushed in that order.
+  auto push_sorted = [&](std::span<const int32_t> ids) {
+    const size_t first = top;
+    for (const int32_t id : ids) {
+      const TNode& n = tree.nodes[static_cast<size_t>(id)];
+      const double d2 = box_sq_dist(n, p);
+      if (d2 < best) stack[top++] = {id, d2, box_far_sq_dist(n, p)};
     }
-    for (int i = first + 1; i < top; ++i) {  // insertion sort of <= kFan entries
-      for (int j = i; j > first && before(stack[j], stack[j - 1]); --j) std::swap(stack[j], stack[j - 1]);
+    for (size_t i = first + 1; i < top; ++i) {  // insertion sort of a few entries
+      for (size_t j = i; j > first && before(stack[j], stack[j - 1]); --j) std::swap(stack[j], stack[j - 1]);
     }
   };
-  const Node root{tree.levels() - 1, 0};
-  if (start.empty()) {
-    stack[top++] = {root, box_sq_dist(tree.root(), p), box_far_sq_dist(tree.root(), p)};
-  } else {
-    push_sorted(start);
-  }
+  const int32_t root = 0;
+  push_sorted(start.empty() ? std::span<const int32_t>(&root, 1) : start);
   while (top > 0 && !(best < stop2)) {
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
+    const TNode& n = tree.nodes[static_cast<size_t>(e.id)];
     if (e.far2 < stop2) {  // every triangle below is nearer than the stop distance
-      best = e.far2, slot = first_slot(e.node);
+      best = e.far2, slot = n.begin;
       break;
     }
-    if (e.node.level == 0) {
-      const auto [f0, f1] = leaf_range(tree, e.node.index);
-      for (int32_t at = f0; at < f1; ++at) {
+    if (n.right < 0) {
+      for (int32_t at = n.begin; at < n.end; ++at) {
         const int32_t k = tree.order[at];
         const Tri& t = tow.triangles[k];
         const Vec3& t0 = tow.vertices[t[0]];
         // The distance to the triangle's plane is a lower bound: a cheap
         // rejection before the closest-point regions.
-        const Vec3 n = (tow.vertices[t[1]] - t0).cross(tow.vertices[t[2]] - t0);
-        const double h = n.dot(p - t0), nn = n.squaredNorm();
+        const Vec3 nv = (tow.vertices[t[1]] - t0).cross(tow.vertices[t[2]] - t0);
+        const double h = nv.dot(p - t0), nn = nv.squaredNorm();
         if (nn > 0 && h * h > best * nn * (1 + 1e-9)) continue;  // slack: rounding
         const double d2 = tri_d2(k);
         if (nearer(d2, at)) best = d2, slot = at;
       }
       continue;
     }
-    const int32_t c0 = e.node.index * TriangleTree::kFan;
-    const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(tree, e.node.level - 1));
-    std::array<Node, TriangleTree::kFan> kids;
-    for (int32_t c = c0; c < c1; ++c) kids[static_cast<size_t>(c - c0)] = {e.node.level - 1, c};
-    push_sorted(std::span<const Node>(kids.data(), static_cast<size_t>(c1 - c0)));
+    const std::array<int32_t, 2> kids = {e.id + 1, n.right};
+    push_sorted(kids);
   }
 }
 
@@ -516,31 +529,33 @@ double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& 
     best = sq_dist_point_triangle(p, tow.vertices[h[0]], tow.vertices[h[1]], tow.vertices[h[2]]);
     if (best < stop2) return std::sqrt(best);
     const int32_t hint = slot;
-    const auto [f0, f1] = leaf_range(tree, slot / TriangleTree::kLeaf);
-    for (int32_t at = f0; at < f1; ++at) {
+    // The path from the root to the hint's leaf (node ranges nest).
+    std::array<int32_t, kStack> path;
+    size_t depth = 0;
+    int32_t id = 0;
+    for (;;) {
+      path[depth++] = id;
+      const TNode& n = tree.nodes[static_cast<size_t>(id)];
+      if (n.right < 0) break;
+      id = hint < tree.nodes[static_cast<size_t>(n.right)].begin ? id + 1 : n.right;
+    }
+    const TNode& leaf = tree.nodes[static_cast<size_t>(id)];
+    for (int32_t at = leaf.begin; at < leaf.end; ++at) {
       if (at == hint) continue;
       const Tri& t = tow.triangles[tree.order[at]];
       const double d2 = sq_dist_point_triangle(p, tow.vertices[t[0]], tow.vertices[t[1]], tow.vertices[t[2]]);
       if (d2 < best || (d2 == best && (slot < 0 || tree.order[at] < tree.order[slot]))) best = d2, slot = at;
     }
-    // Then upwards from the hint's leaf: at each ancestor, its other
-    // children's subtrees (a nearby point's near triangles are mostly the
-    // hint's neighbours in the tree). Every triangle lies in the leaf or in
-    // exactly one such subtree, so a search that runs to the root without
-    // stopping has met, or pruned by a lower bound, every triangle, as one
-    // from the root does: the same distance.
-    Node at{0, hint / TriangleTree::kLeaf};
-    while (!(best < stop2) && at.level + 1 < tree.levels()) {
-      const Node up{at.level + 1, at.index / TriangleTree::kFan};
-      const int32_t c0 = up.index * TriangleTree::kFan;
-      const int32_t c1 = std::min(c0 + TriangleTree::kFan, level_size(tree, at.level));
-      std::array<Node, TriangleTree::kFan> others;
-      size_t k = 0;
-      for (int32_t c = c0; c < c1; ++c) {
-        if (c != at.index) others[k++] = {at.level, c};
-      }
-      nearest_search(tow, tree, p, stop2, best, slot, std::span<const Node>(others.data(), k));
-      at = up;
+    // Then upwards from the hint's leaf: at each ancestor, the subtree of its
+    // other child (a nearby point's near triangles are mostly the hint's
+    // neighbours in the tree). Every triangle lies in the leaf or in exactly
+    // one such subtree, so a search that runs to the root without stopping
+    // has met, or pruned by a lower bound, every triangle, as one from the
+    // root does: the same distance.
+    for (size_t up = depth - 1; up-- > 0 && !(best < stop2);) {
+      const int32_t parent = path[up], child = path[up + 1];
+      const int32_t other = child == parent + 1 ? tree.nodes[static_cast<size_t>(parent)].right : parent + 1;
+      nearest_search(tow, tree, p, stop2, best, slot, std::span<const int32_t>(&other, 1));
     }
     return std::sqrt(best);
   }
@@ -598,10 +613,11 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   for (const auto& [u, w] : cut_edges) s.cut_end[u] = s.cut_end[w] = 1;
 
   // Candidates, numbered in order of first appearance in A's leaves met.
-  for_each_leaf(tree_a, [&](const FBox& bx) { return box_overlaps(bx, lo, hi); },
+  for_each_leaf(tree_a, [&](const TNode& bx) { return box_overlaps(bx, lo, hi); },
                 [&](int32_t leaf) { s.leaves.push_back(leaf); });
   for (int32_t leaf : s.leaves) {
-    const auto [f0, f1] = leaf_range(tree_a, leaf);
+    const TNode& nl = tree_a.nodes[static_cast<size_t>(leaf)];
+    const int32_t f0 = nl.begin, f1 = nl.end;
     for (int32_t f = f0; f < f1; ++f) {
       for (int32_t v : a.triangles[tree_a.order[f]]) {
         if (s.local[v] == kFree && in_box(a.vertices[v])) {
@@ -622,7 +638,8 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   s.corners.clear();
   s.cut_bits.clear();
   for (int32_t leaf : s.leaves) {
-    const auto [f0, f1] = leaf_range(tree_a, leaf);
+    const TNode& nl = tree_a.nodes[static_cast<size_t>(leaf)];
+    const int32_t f0 = nl.begin, f1 = nl.end;
     for (int32_t f = f0; f < f1; ++f) {
       const Tri& t = a.triangles[tree_a.order[f]];
       uint8_t bits = 0;

@@ -40,44 +40,66 @@
 
 namespace rve {
 
-// A bounding-box tree over a tow's triangles: the triangles are put in Morton
-// order of their centroids (30-bit codes in the tow's box, stable radix sort,
-// so ties keep index order), then leaves take kLeaf consecutive triangles of
-// that order and each level above groups kFan consecutive nodes. Linear-time
-// build; stored triangle order does not matter (TexGen writes strips along
-// the whole tow, which made file-order leaves 30x too large).
-// Boxes are float, rounded outward from the double coordinates.
+// A bounding-box tree over a tow's triangles, binary: the triangles are put
+// in Morton order of the centres of their float boxes (30-bit codes in the
+// tow's box, one scale for all axes so cells are cubes; stable radix sort, so
+// ties keep index order), then each node's slot range is split at the
+// highest Morton bit that differs in it (a spatial cell boundary), or in the
+// middle when all its codes are equal, down to leaves of at most kLeaf
+// triangles. A node never straddles a cell boundary of its level: the fixed
+// groups of 8 and 4 this replaced did, and their leaves' boxes were 5x
+// larger on the 5 M-triangle RVE (summed area 37,500 against 9,700).
+// Linear-time build (three radix passes); stored triangle order does not
+// matter (TexGen writes strips along the whole tow, which made file-order
+// leaves 30x too large). Boxes are float, rounded outward from the double
+// coordinates. The self-check builds the same tree (parallel/self_check.h)
+// and hands it on to the pairs' collisions and the depth stage.
 struct TriangleTree {
   static constexpr int32_t kLeaf = 8;
-  static constexpr int32_t kFan = 4;
+  // A box of floats (lower, upper corner).
   struct FBox {
     float lo[3], hi[3];
   };
-  std::vector<int32_t> order;        // #F: triangle at each slot (leaf l holds slots l kLeaf ...)
-  std::vector<FBox> boxes;           // every level, leaves first
-  std::vector<int32_t> level_begin;  // level l is boxes[level_begin[l], level_begin[l+1]); root last
+  struct Node {
+    float lo[3], hi[3];
+    int32_t begin, end;  // the node's slots: order[begin, end)
+    int32_t right;       // right child (the left one is the next node); -1: leaf
+  };
+  std::vector<int32_t> order;  // #F: triangle at each slot
+  std::vector<Node> nodes;     // depth first: root first, a left child right after its parent
   int32_t num_triangles = 0;
 
   bool empty() const { return num_triangles == 0; }
-  int32_t levels() const { return static_cast<int32_t>(level_begin.size()) - 1; }
-  const FBox& root() const { return boxes.back(); }
+  const Node& root() const { return nodes.front(); }
 };
 
 // Preconditions: triangle indices valid (as after the broad phase's checks).
 // `order`, if not empty: the slot order to use instead of the Morton order
-// (a permutation of the triangles, such as the self-check tree's; any order
-// gives the same answers, a spatial one fast ones). Throws rve::Error when it
-// is not a permutation.
+// (a permutation of the triangles; nodes are then split in the middle of
+// their range; any order gives the same answers, a spatial one fast ones).
+// Throws rve::Error when it is not a permutation.
 TriangleTree build_triangle_tree(const Tow& tow, std::vector<int32_t> order = {});
 
-// The same tree from boxes already rounded: order is the slot order (a
-// permutation of the tow's triangles, not checked), and lo[k][i], hi[k][i]
-// the float box of triangle order[i], rounded outward from its double
-// coordinates (as the self-check's tree has them, parallel/self_check.h).
-// Gives the boxes build_triangle_tree(tow, order) gives, without reading the
-// vertices again.
-TriangleTree triangle_tree_from_boxes(std::vector<int32_t> order, const float* const lo[3],
-                                      const float* const hi[3]);
+namespace detail {
+
+// The scratch of the Morton build, reused across tows by a caller that
+// builds many (the self-check's per-thread workspace).
+struct TreeBuild {
+  std::vector<float> vertex;  // 6 per vertex: rounded down xyz, rounded up xyz
+  std::vector<float> box;     // 6 per triangle in input order (lo xyz, hi xyz)
+  std::vector<uint32_t> key, key_tmp;
+  std::vector<int32_t> order_tmp;
+  // Per slot (sorted order), the triangle's box, padded with `pad` entries
+  // that overlap nothing (lo = FLT_MAX, hi = -FLT_MAX).
+  std::vector<float> lo[3], hi[3];
+};
+
+// build_triangle_tree(tow) into `tree` (its vectors' capacity reused),
+// leaving the sorted boxes in b.lo, b.hi (with `pad` padding entries).
+// Preconditions: tow.triangles not empty, indices valid.
+void build_morton_tree(const Tow& tow, TreeBuild& b, TriangleTree& tree, size_t pad = 0);
+
+}  // namespace detail
 
 enum class PointSide : uint8_t {
   kOutside,

@@ -161,8 +161,7 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
     t0 = Clock::now();
     detail::collide_tow_trees(tows, trees, pairs, out);
     out.collide_seconds += self_s + seconds_since(t0);
-    out.depth_trees.resize(tows.size());
-    for (size_t i = 0; i < trees.size(); ++i) out.depth_trees[i] = std::move(trees[i].slots);
+    out.depth_trees = std::move(trees);
     return out;
   }
   t0 = Clock::now();

@@ -83,10 +83,10 @@ struct BroadPhaseResult {
   std::vector<TowPairCandidates> pairs;  // tow pairs with >= 1 candidate, sorted by (tow_a, tow_b)
   double bvh_seconds = 0;                // input checks, tow boxes, BVH builds
   double collide_seconds = 0;            // tow pairs from boxes + rtcCollide + sort
-  // Per tow, the depth stage's tree (core/inside.h) over the self-check's
-  // triangle order and boxes (PairEngine::kTrees with the self-check,
-  // detail::broad_phase_self_narrow; empty otherwise), so that stage builds
-  // none of its own.
+  // Per tow, the self-check's tree (core/inside.h; PairEngine::kTrees with
+  // the self-check, detail::broad_phase_self_narrow; empty otherwise), which
+  // served the pairs' collisions and serves the depth stage, so that stage
+  // builds none of its own.
   std::vector<TriangleTree> depth_trees;
 };
 

@@ -47,7 +47,7 @@ inline I4 load_i4(const int32_t* p) {
   return v;
 }
 
-using Node = TowTree::Node;  // here begin, end index the sorted triangles
+using Node = TriangleTree::Node;  // here begin, end index the sorted triangles
 
 inline bool overlap(const Node& a, const Node& b) {
   return a.lo[0] <= b.hi[0] && b.lo[0] <= a.hi[0] && a.lo[1] <= b.hi[1] && b.lo[1] <= a.hi[1] &&
@@ -56,16 +56,12 @@ inline bool overlap(const Node& a, const Node& b) {
 
 // One thread's buffers, reused from tow to tow.
 struct Workspace {
-  std::vector<uint32_t> key, key_tmp;
-  std::vector<int32_t> order, order_tmp;
-  std::vector<float> vertex;  // 6 per vertex: rounded down xyz, rounded up xyz
-  std::vector<float> box;     // 6 per triangle in input order (lo xyz, hi xyz)
-  // Per sorted triangle, structure of arrays for the 4-lane leaf tests, each
-  // padded with kPad entries that match nothing: box bounds and vertex ids.
-  std::vector<float> lo[3], hi[3];
-  std::vector<int32_t> vid[3];
-  std::vector<int32_t> orig;  // the input index
-  std::vector<Node> nodes;
+  // The tree (core/inside.h; exported as the tow's TowTree) and its build's
+  // scratch, whose per-slot boxes (build.lo, build.hi) the 4-lane leaf tests
+  // read, padded with kPad entries that match nothing.
+  TriangleTree tree;
+  rve::detail::TreeBuild build;
+  std::vector<int32_t> vid[3];  // per slot, the triangle's vertex ids (padded with -1)
   // Projection pruning (see injective_patch): per sorted triangle and per
   // node, the axis directions its projection is positive along (bit 2k:
   // positive after dropping coordinate k, bit 2k + 1: negative); per
@@ -76,123 +72,18 @@ struct Workspace {
   std::vector<int32_t> inc_begin, inc, inc_id;  // vertex -> half-edges out of it (end vertex, id)
 };
 
-// Stable LSD radix sort of order[] by key[] (30-bit keys, 3 passes of 10 bits).
-void radix_sort(Workspace& ws, size_t n) {
-  ws.key_tmp.resize(n);
-  ws.order_tmp.resize(n);
-  for (int shift = 0; shift < 30; shift += 10) {
-    std::array<uint32_t, 1025> count{};
-    for (size_t i = 0; i < n; ++i) ++count[((ws.key[i] >> shift) & 0x3ff) + 1];
-    if (count[((ws.key[0] >> shift) & 0x3ff) + 1] == n) continue;  // one bucket: nothing moves
-    for (size_t b = 1; b < count.size(); ++b) count[b] += count[b - 1];
-    for (size_t i = 0; i < n; ++i) {
-      const uint32_t at = count[(ws.key[i] >> shift) & 0x3ff]++;
-      ws.key_tmp[at] = ws.key[i];
-      ws.order_tmp[at] = ws.order[i];
-    }
-    ws.key.swap(ws.key_tmp);
-    ws.order.swap(ws.order_tmp);
-  }
-}
-
-// Builds the subtree over sorted triangles [begin, end); returns its index.
-int32_t build_node(Workspace& ws, int32_t begin, int32_t end) {
-  const auto id = static_cast<int32_t>(ws.nodes.size());
-  ws.nodes.push_back({});
-  if (end - begin <= kLeaf) {
-    Node& n = ws.nodes[id];
-    n.begin = begin, n.end = end, n.right = -1;
-    for (int k = 0; k < 3; ++k) n.lo[k] = kFloatMax, n.hi[k] = -kFloatMax;
-    for (int32_t i = begin; i < end; ++i) {
-      for (int k = 0; k < 3; ++k) n.lo[k] = std::min(n.lo[k], ws.lo[k][i]), n.hi[k] = std::max(n.hi[k], ws.hi[k][i]);
-    }
-    return id;
-  }
-  // Split at the highest Morton bit that differs in the range (a spatial
-  // cell boundary), or in the middle when all keys are equal.
-  int32_t mid = begin + (end - begin) / 2;
-  const uint32_t first = ws.key[begin], last = ws.key[end - 1];
-  if (first != last) {
-    const uint32_t bit = uint32_t{1} << (31 - std::countl_zero(first ^ last));
-    mid = static_cast<int32_t>(
-        std::partition_point(ws.key.begin() + begin, ws.key.begin() + end, [&](uint32_t k) { return !(k & bit); }) -
-        ws.key.begin());
-  }
-  build_node(ws, begin, mid);
-  const int32_t right = build_node(ws, mid, end);
-  Node& n = ws.nodes[id];
-  const Node& l = ws.nodes[id + 1];
-  const Node& r = ws.nodes[right];
-  n.begin = begin, n.end = end, n.right = right;
-  for (int k = 0; k < 3; ++k) n.lo[k] = std::min(l.lo[k], r.lo[k]), n.hi[k] = std::max(l.hi[k], r.hi[k]);
-  return id;
-}
-
-// Sorted triangles, their boxes and the tree of one tow (>= 2 triangles).
+// Sorted triangles, their boxes and the tree of one tow (>= 1 triangle).
 void build_tree(const Tow& tow, Workspace& ws) {
+  rve::detail::build_morton_tree(tow, ws.build, ws.tree, kPad);
   const size_t n = tow.triangles.size();
-  ws.box.resize(6 * n);
-  ws.key.resize(n);
-  ws.order.resize(n);
-  // Float boxes (outward) and the tow's box, then Morton keys of the box
-  // centres.
-  // Rounding is monotone, so it commutes with min and max: rounding each
-  // vertex once gives the rounded double boxes, with half the roundings.
-  // Vertices no triangle uses are rounded too: broad_phase's input checks
-  // look only at used ones, so these are clamped (a NaN stays NaN, unused).
-  ws.vertex.resize(6 * tow.vertices.size());
-  for (size_t v = 0; v < tow.vertices.size(); ++v) {
-    for (int k = 0; k < 3; ++k) {
-      const double x = std::clamp(tow.vertices[v][k], -double{kFloatMax}, double{kFloatMax});
-      ws.vertex[6 * v + k] = round_down(x), ws.vertex[6 * v + 3 + k] = round_up(x);
-    }
-  }
-  float lo[3] = {kFloatMax, kFloatMax, kFloatMax}, hi[3] = {-kFloatMax, -kFloatMax, -kFloatMax};
-  for (size_t f = 0; f < n; ++f) {
-    const Tri& t = tow.triangles[f];
-    const float* p = &ws.vertex[6 * static_cast<size_t>(t[0])];
-    const float* q = &ws.vertex[6 * static_cast<size_t>(t[1])];
-    const float* r = &ws.vertex[6 * static_cast<size_t>(t[2])];
-    float* o = &ws.box[6 * f];
-    for (int k = 0; k < 3; ++k) {
-      o[k] = std::min({p[k], q[k], r[k]}), o[3 + k] = std::max({p[3 + k], q[3 + k], r[3 + k]});
-      lo[k] = std::min(lo[k], o[k]), hi[k] = std::max(hi[k], o[3 + k]);
-    }
-  }
-  // One scale for all axes: cubic cells, so long tows are not cut into slivers.
-  const double extent = std::max({double{hi[0]} - lo[0], double{hi[1]} - lo[1], double{hi[2]} - lo[2]});
-  const double scale = extent > 0 ? 1023.0 / extent : 0.0;
-  for (size_t f = 0; f < n; ++f) {
-    const float* o = &ws.box[6 * f];
-    uint32_t code = 0;
-    for (int k = 0; k < 3; ++k) {
-      const double c = (0.5 * (double{o[k]} + o[3 + k]) - lo[k]) * scale;
-      const auto q = static_cast<uint32_t>(std::clamp(c, 0.0, 1023.0));
-      code |= spread3(q) << (2 - k);
-    }
-    ws.key[f] = code;
-    ws.order[f] = static_cast<int32_t>(f);
-  }
-  radix_sort(ws, n);
-  ws.orig.resize(n);
-  for (int k = 0; k < 3; ++k) {
-    ws.lo[k].resize(n + kPad);
-    ws.hi[k].resize(n + kPad);
-    ws.vid[k].resize(n + kPad);
-  }
+  for (int k = 0; k < 3; ++k) ws.vid[k].resize(n + kPad);
   for (size_t i = 0; i < n; ++i) {
-    const int32_t f = ws.order[i];
-    const Tri& t = tow.triangles[f];
-    ws.orig[i] = f;
-    const float* o = &ws.box[6 * static_cast<size_t>(f)];
-    for (int k = 0; k < 3; ++k) ws.lo[k][i] = o[k], ws.hi[k][i] = o[3 + k], ws.vid[k][i] = t[k];
+    const Tri& t = tow.triangles[static_cast<size_t>(ws.tree.order[i])];
+    for (int k = 0; k < 3; ++k) ws.vid[k][i] = t[k];
   }
   for (size_t i = n; i < n + kPad; ++i) {
-    for (int k = 0; k < 3; ++k) ws.lo[k][i] = kFloatMax, ws.hi[k][i] = -kFloatMax, ws.vid[k][i] = -1;
+    for (int k = 0; k < 3; ++k) ws.vid[k][i] = -1;
   }
-  ws.nodes.clear();
-  ws.nodes.reserve(2 * (n / kLeaf + 1));
-  build_node(ws, 0, static_cast<int32_t>(n));
 }
 
 }  // namespace
@@ -244,11 +135,11 @@ void build_projection_data(const Tow& tow, Workspace& ws) {
     const Tri& t = tow.triangles[f];
     ws.mask_in[f] = certain_orientations(v[t[0]], v[t[1]], v[t[2]]);
   }
-  for (size_t i = 0; i < n; ++i) ws.tri_mask[i] = ws.mask_in[static_cast<size_t>(ws.orig[i])];
+  for (size_t i = 0; i < n; ++i) ws.tri_mask[i] = ws.mask_in[static_cast<size_t>(ws.tree.order[i])];
   // Nodes are in depth-first order (children after their parent).
-  ws.node_mask.resize(ws.nodes.size());
-  for (size_t id = ws.nodes.size(); id-- > 0;) {
-    const Node& nd = ws.nodes[id];
+  ws.node_mask.resize(ws.tree.nodes.size());
+  for (size_t id = ws.tree.nodes.size(); id-- > 0;) {
+    const Node& nd = ws.tree.nodes[id];
     uint8_t m = 0x3f;
     if (nd.right < 0) {
       for (int32_t i = nd.begin; i < nd.end; ++i) m &= ws.tri_mask[i];
@@ -332,7 +223,7 @@ class Traversal {
 
   // One step: expands p into `out` or tests its leaves.
   void step(NodePair p, std::vector<NodePair>& out) {
-    const Node& a = ws_.nodes[p.a];
+    const Node& a = ws_.tree.nodes[p.a];
     if (p.a == p.b) {
       if (a.right < 0) {
         leaf_self(a);
@@ -348,7 +239,7 @@ class Traversal {
       out.push_back({p.a + 1, a.right});
       return;
     }
-    const Node& b = ws_.nodes[p.b];
+    const Node& b = ws_.tree.nodes[p.b];
     if (!overlap(a, b)) return;
     if (a.right < 0 && b.right < 0) {
       leaf_pair(a, b);
@@ -450,8 +341,8 @@ class Traversal {
     // A triangle of a whose box misses b's box meets none of b's triangles.
     const auto& w = ws_;
     for (int32_t i = a.begin; i < a.end; ++i) {
-      if (w.lo[0][i] <= b.hi[0] && b.lo[0] <= w.hi[0][i] && w.lo[1][i] <= b.hi[1] && b.lo[1] <= w.hi[1][i] &&
-          w.lo[2][i] <= b.hi[2] && b.lo[2] <= w.hi[2][i]) {
+      if (w.build.lo[0][i] <= b.hi[0] && b.lo[0] <= w.build.hi[0][i] && w.build.lo[1][i] <= b.hi[1] && b.lo[1] <= w.build.hi[1][i] &&
+          w.build.lo[2][i] <= b.hi[2] && b.lo[2] <= w.build.hi[2][i]) {
         lanes(i, b.begin, b.end);
       }
     }
@@ -460,13 +351,13 @@ class Traversal {
   // at a time: float boxes overlap and no shared vertex index.
   void lanes(int32_t i, int32_t begin, int32_t end) {
     const auto& w = ws_;
-    const F4 ilo0 = F4{} + w.lo[0][i], ilo1 = F4{} + w.lo[1][i], ilo2 = F4{} + w.lo[2][i];
-    const F4 ihi0 = F4{} + w.hi[0][i], ihi1 = F4{} + w.hi[1][i], ihi2 = F4{} + w.hi[2][i];
+    const F4 ilo0 = F4{} + w.build.lo[0][i], ilo1 = F4{} + w.build.lo[1][i], ilo2 = F4{} + w.build.lo[2][i];
+    const F4 ihi0 = F4{} + w.build.hi[0][i], ihi1 = F4{} + w.build.hi[1][i], ihi2 = F4{} + w.build.hi[2][i];
     const I4 v0 = I4{} + w.vid[0][i], v1 = I4{} + w.vid[1][i], v2 = I4{} + w.vid[2][i];
     for (int32_t j = begin; j < end; j += 4) {
-      const I4 box = (load_f4(&w.lo[0][j]) <= ihi0) & (ilo0 <= load_f4(&w.hi[0][j])) &
-                     (load_f4(&w.lo[1][j]) <= ihi1) & (ilo1 <= load_f4(&w.hi[1][j])) &
-                     (load_f4(&w.lo[2][j]) <= ihi2) & (ilo2 <= load_f4(&w.hi[2][j]));
+      const I4 box = (load_f4(&w.build.lo[0][j]) <= ihi0) & (ilo0 <= load_f4(&w.build.hi[0][j])) &
+                     (load_f4(&w.build.lo[1][j]) <= ihi1) & (ilo1 <= load_f4(&w.build.hi[1][j])) &
+                     (load_f4(&w.build.lo[2][j]) <= ihi2) & (ilo2 <= load_f4(&w.build.hi[2][j]));
       const I4 x = load_i4(&w.vid[0][j]), y = load_i4(&w.vid[1][j]), z = load_i4(&w.vid[2][j]);
       const I4 shared = (x == v0) | (x == v1) | (x == v2) | (y == v0) | (y == v1) | (y == v2) | (z == v0) |
                         (z == v1) | (z == v2);
@@ -479,8 +370,8 @@ class Traversal {
   // Sorted triangles i and j: float boxes overlap, no shared vertex index.
   void candidate(int32_t i, int32_t j) {
     ++stats_.box_pairs;
-    const int32_t fa = std::min(ws_.orig[i], ws_.orig[j]);
-    const int32_t fb = std::max(ws_.orig[i], ws_.orig[j]);
+    const int32_t fa = std::min(ws_.tree.order[i], ws_.tree.order[j]);
+    const int32_t fb = std::max(ws_.tree.order[i], ws_.tree.order[j]);
     const Vec3* v = tow_.vertices.data();
     const Tri& ta = tow_.triangles[fa];
     const Tri& tb = tow_.triangles[fb];
@@ -523,12 +414,7 @@ void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, bool pru
                SelfCheckStats& stats) {
   if (tow.triangles.empty()) return;
   build_tree(tow, ws);
-  if (tree) {
-    tree->nodes = ws.nodes;
-    const float* const lo[3] = {ws.lo[0].data(), ws.lo[1].data(), ws.lo[2].data()};
-    const float* const hi[3] = {ws.hi[0].data(), ws.hi[1].data(), ws.hi[2].data()};
-    tree->slots = triangle_tree_from_boxes(ws.orig, lo, hi);
-  }
+  if (tree) *tree = ws.tree;  // (a copy: the workspace keeps its capacity for the next tow)
   if (!self || tow.triangles.size() < 2) return;
   if (prune) build_projection_data(tow, ws);
   if (!parallel) {

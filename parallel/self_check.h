@@ -63,25 +63,12 @@ struct SelfHits {
 };
 
 // One tow's tree, kept for the pairs of distinct tows (collide_tow_trees in
-// parallel/tow_bvh.h): nodes in depth-first order (the left child follows its
-// parent), leaves of up to 8 triangles, float boxes rounded outward from the
-// triangles' double boxes. ~16 bytes per triangle.
-struct TowTree {
-  struct Node {
-    float lo[3], hi[3];
-    int32_t begin, end;  // leaf triangles: order()[begin, end)
-    int32_t right;       // right child; -1: leaf
-  };
-  std::vector<Node> nodes;  // empty for a tow without triangles
-  // The same triangles in the same order as core/inside.h's tree (fixed
-  // leaves of 8 slots, 4 children per node), its boxes taken from the
-  // rounded triangle boxes the build computed anyway: the depth stage's tree
-  // (BroadPhaseResult::depth_trees), so that stage reads no vertex to build it.
-  TriangleTree slots;
-
-  // The tree's triangle order: input triangle indices.
-  const std::vector<int32_t>& order() const { return slots.order; }
-};
+// parallel/tow_bvh.h) and the depth stage (BroadPhaseResult::depth_trees):
+// core/inside.h's tree, built by its Morton build (nodes in depth-first
+// order, the left child right after its parent, leaves of up to 8
+// triangles, float boxes rounded outward from the triangles' double boxes),
+// the same as build_triangle_tree(tow). ~16 bytes per triangle.
+using TowTree = TriangleTree;
 
 struct SelfCheckStats {
   int64_t box_pairs = 0;    // pairs without a shared vertex whose float boxes overlap (outside pruned nodes)

@@ -60,7 +60,7 @@ double ray_triangle(const Vec3& x, const Vec3& d, const Vec3& a, const Vec3& b, 
 }
 
 // Slab test of the ray against a float box, for s in (0, best).
-bool ray_box(const Vec3& x, const Vec3& inv, const TriangleTree::FBox& b, double best) {
+bool ray_box(const Vec3& x, const Vec3& inv, const TriangleTree::Node& b, double best) {
   double lo = 0, hi = best;
   for (int k = 0; k < 3; ++k) {
     double s0 = (static_cast<double>(b.lo[k]) - x[k]) * inv[k], s1 = (static_cast<double>(b.hi[k]) - x[k]) * inv[k];
@@ -90,27 +90,23 @@ double ray_hit(const Tow& t, const TriangleTree& tree, const Vec3& x, const Vec3
     best = ray_triangle(x, d, t.vertices[f[0]], t.vertices[f[1]], t.vertices[f[2]]);
     if (best < kInf) best_tri = hint;
   }
-  struct Node {
-    int32_t level, index;
-  };
-  std::array<Node, 256> stack;  // depth * (kFan - 1) + 1 entries at most
-  int top = 0;
-  stack[top++] = {tree.levels() - 1, 0};
+  std::array<int32_t, 160> stack;  // tree depth + 1 entries at most (core/inside.cpp kStack)
+  size_t top = 0;
+  stack[top++] = 0;
   while (top > 0) {
-    const Node n = stack[--top];
-    if (!ray_box(x, inv, tree.boxes[tree.level_begin[n.level] + n.index], best)) continue;
-    if (n.level == 0) {
-      const int32_t f0 = n.index * TriangleTree::kLeaf, f1 = std::min(f0 + TriangleTree::kLeaf, tree.num_triangles);
-      for (int32_t s = f0; s < f1; ++s) {
+    const int32_t id = stack[--top];
+    const TriangleTree::Node& n = tree.nodes[static_cast<size_t>(id)];
+    if (!ray_box(x, inv, n, best)) continue;
+    if (n.right < 0) {
+      for (int32_t s = n.begin; s < n.end; ++s) {
         const Tri& f = t.triangles[tree.order[s]];
         const double h = ray_triangle(x, d, t.vertices[f[0]], t.vertices[f[1]], t.vertices[f[2]]);
         if (h < best) best = h, best_tri = tree.order[s];
       }
       continue;
     }
-    const int32_t c0 = n.index * TriangleTree::kFan;
-    const int32_t c1 = std::min(c0 + TriangleTree::kFan, tree.level_begin[n.level] - tree.level_begin[n.level - 1]);
-    for (int32_t c = c0; c < c1; ++c) stack[top++] = {n.level - 1, c};
+    stack[top++] = n.right;
+    stack[top++] = id + 1;
   }
   if (best_tri >= 0) hint = best_tri;
   return best;

@@ -298,11 +298,11 @@ void collide_trees(const Tow& ta, const TowTree& a, const Tow& tb, const TowTree
     }
     const int32_t na = nx.end - nx.begin, nb = ny.end - ny.begin;
     local.reported += int64_t{na} * nb;
-    for (int32_t i = 0; i < na; ++i) box_a[i] = tri_box(ta.vertices.data(), ta.triangles[a.order()[nx.begin + i]]);
-    for (int32_t j = 0; j < nb; ++j) box_b[j] = tri_box(tb.vertices.data(), tb.triangles[b.order()[ny.begin + j]]);
+    for (int32_t i = 0; i < na; ++i) box_a[i] = tri_box(ta.vertices.data(), ta.triangles[a.order[nx.begin + i]]);
+    for (int32_t j = 0; j < nb; ++j) box_b[j] = tri_box(tb.vertices.data(), tb.triangles[b.order[ny.begin + j]]);
     for (int32_t i = 0; i < na; ++i) {
       for (int32_t j = 0; j < nb; ++j) {
-        if (overlap(box_a[i], box_b[j])) local.hits.push_back({pair, a.order()[nx.begin + i], b.order()[ny.begin + j]});
+        if (overlap(box_a[i], box_b[j])) local.hits.push_back({pair, a.order[nx.begin + i], b.order[ny.begin + j]});
       }
     }
   }

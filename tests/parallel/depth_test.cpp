@@ -338,7 +338,7 @@ TEST(Inside, ClassifyPointOnCubeIncludingDegenerateRays) {
 TEST(Inside, TreeOverManyTrianglesAgreesWithBruteForce) {
   const Tow s = make_sphere(Vec3(0.1, 0.2, 0.3), 1.0, 40, 64);  // 5000 triangles: 4 levels
   const TriangleTree tree = build_triangle_tree(s);
-  EXPECT_GT(tree.levels(), 2);
+  EXPECT_GT(tree.nodes.size(), 200u);  // many levels
   std::vector<Vec3> points;
   for (int i = 0; i < 200; ++i) {
     points.emplace_back(std::sin(i * 1.3) * 1.5, std::cos(i * 0.7) * 1.5, std::sin(i * 0.31 + 1) * 1.5);
@@ -382,7 +382,7 @@ TEST(Inside, TreeOverManyTrianglesAgreesWithBruteForce) {
 TEST(Inside, SearchUpwardsFromAHintSlotAgreesWithBruteForce) {
   const Tow s = make_sphere(Vec3(0.1, 0.2, 0.3), 1.0, 40, 64);  // 5000 triangles
   const TriangleTree tree = build_triangle_tree(s);
-  ASSERT_GT(tree.levels(), 3);
+  ASSERT_GT(tree.nodes.size(), 200u);
   std::vector<int32_t> slot_of(s.triangles.size());
   for (int32_t at = 0; at < tree.num_triangles; ++at) slot_of[tree.order[at]] = at;
   // Brute force: each triangle as a tow of its own (as the test above).

@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -669,12 +670,33 @@ TEST(SelfCheckReference, GeneratedRveMatches) {
   EXPECT_GT(st.pruned_triangles, triangles / 2);
 }
 
-// The trees the self-check keeps carry the depth stage's tree
-// (TowTree::slots, from the rounded triangle boxes it computed anyway): it
-// must be the tree core/inside.h builds from the vertices over the same
-// order, box for box and bit for bit, on tows of every size (one leaf,
-// partial leaves and levels).
-TEST(SelfCheckTrees, DepthTreesEqualTheTreesBuiltFromTheVertices) {
+// The float box of a triangle range, rounded outward from the doubles
+// (nextafter: independent of the build's rounding code).
+TriangleTree::FBox outward_box(const Tow& t, const TriangleTree& tree, int32_t begin, int32_t end) {
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (int32_t s = begin; s < end; ++s) {
+    for (int32_t v : t.triangles[static_cast<size_t>(tree.order[static_cast<size_t>(s)])]) {
+      for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], t.vertices[v][k]), hi[k] = std::max(hi[k], t.vertices[v][k]);
+    }
+  }
+  TriangleTree::FBox b;
+  for (int k = 0; k < 3; ++k) {
+    float l = static_cast<float>(lo[k]), h = static_cast<float>(hi[k]);
+    if (double{l} > lo[k]) l = std::nextafter(l, -INFINITY);
+    if (double{h} < hi[k]) h = std::nextafter(h, INFINITY);
+    b.lo[k] = l, b.hi[k] = h;
+  }
+  return b;
+}
+
+// The trees the self-check keeps serve the pairs' collisions and the depth
+// stage: each must be the tree core/inside.h builds from the vertices, node
+// for node and bit for bit, on tows of every size (one leaf, partial
+// leaves), and a valid tree: the order a permutation, every node's box the
+// outward-rounded box of its triangles, children splitting their parent's
+// range in two (the left one right after it), leaves of 1 to 8 triangles
+// covering every slot once.
+TEST(SelfCheckTrees, KeptTreesEqualTheTreesBuiltFromTheVertices) {
   std::vector<Tow> tows = test::read_texgen_stl("plain_weave_2x2/clipped");
   ASSERT_FALSE(tows.empty());
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 20000));
@@ -690,18 +712,45 @@ TEST(SelfCheckTrees, DepthTreesEqualTheTreesBuiltFromTheVertices) {
   detail::self_check(tows, ids, std::vector<char>(tows.size(), 1), trees);
   ASSERT_EQ(trees.size(), tows.size());
   for (size_t i = 0; i < tows.size(); ++i) {
-    const TriangleTree& got = trees[i].slots;
-    const TriangleTree want = build_triangle_tree(tows[i], got.order);
-    ASSERT_EQ(got.num_triangles, static_cast<int32_t>(tows[i].triangles.size())) << i;
+    const TriangleTree& got = trees[i];
+    const TriangleTree want = build_triangle_tree(tows[i]);
+    const auto nf = static_cast<int32_t>(tows[i].triangles.size());
+    ASSERT_EQ(got.num_triangles, nf) << i;
     EXPECT_EQ(got.order, want.order) << i;
-    EXPECT_EQ(got.level_begin, want.level_begin) << i;
-    ASSERT_EQ(got.boxes.size(), want.boxes.size()) << i;
-    for (size_t b = 0; b < got.boxes.size(); ++b) {
+    ASSERT_EQ(got.nodes.size(), want.nodes.size()) << i;
+    std::vector<int32_t> sorted = got.order;
+    std::sort(sorted.begin(), sorted.end());
+    for (int32_t f = 0; f < nf; ++f) ASSERT_EQ(sorted[static_cast<size_t>(f)], f) << i;
+    std::vector<int32_t> covered(static_cast<size_t>(nf), 0);
+    for (size_t id = 0; id < got.nodes.size(); ++id) {
+      const TriangleTree::Node& n = got.nodes[id];
+      const TriangleTree::Node& w = want.nodes[id];
+      ASSERT_EQ(n.begin, w.begin) << "tow " << i << " node " << id;
+      ASSERT_EQ(n.end, w.end) << "tow " << i << " node " << id;
+      ASSERT_EQ(n.right, w.right) << "tow " << i << " node " << id;
+      const TriangleTree::FBox b = outward_box(tows[i], got, n.begin, n.end);
       for (int k = 0; k < 3; ++k) {
-        ASSERT_EQ(got.boxes[b].lo[k], want.boxes[b].lo[k]) << "tow " << i << " box " << b;
-        ASSERT_EQ(got.boxes[b].hi[k], want.boxes[b].hi[k]) << "tow " << i << " box " << b;
+        ASSERT_EQ(n.lo[k], w.lo[k]) << "tow " << i << " node " << id;
+        ASSERT_EQ(n.hi[k], w.hi[k]) << "tow " << i << " node " << id;
+        ASSERT_EQ(n.lo[k], b.lo[k]) << "tow " << i << " node " << id;
+        ASSERT_EQ(n.hi[k], b.hi[k]) << "tow " << i << " node " << id;
+      }
+      ASSERT_LT(n.begin, n.end);
+      if (n.right < 0) {
+        ASSERT_LE(n.end - n.begin, TriangleTree::kLeaf);
+        for (int32_t sl = n.begin; sl < n.end; ++sl) ++covered[static_cast<size_t>(sl)];
+      } else {
+        ASSERT_GT(n.end - n.begin, TriangleTree::kLeaf);
+        const TriangleTree::Node& l = got.nodes[id + 1];
+        const TriangleTree::Node& r = got.nodes[static_cast<size_t>(n.right)];
+        ASSERT_EQ(l.begin, n.begin);
+        ASSERT_EQ(l.end, r.begin);
+        ASSERT_EQ(r.end, n.end);
       }
     }
+    EXPECT_EQ(got.nodes[0].begin, 0);
+    EXPECT_EQ(got.nodes[0].end, nf);
+    for (int32_t c : covered) ASSERT_EQ(c, 1) << i;
   }
 }
 
