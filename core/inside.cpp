@@ -5,6 +5,7 @@
 #include "core/predicates.h"
 
 #include <algorithm>
+#include <bit>
 #include <climits>
 #include <array>
 #include <cmath>
@@ -33,20 +34,8 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr float kFloatMax = std::numeric_limits<float>::max();
 
-// The largest float <= x (x not NaN), and the smallest float >= x.
-float round_down(double x) {
-  if (x > kFloatMax) return kFloatMax;
-  if (x < -kFloatMax) return -std::numeric_limits<float>::infinity();
-  float f = static_cast<float>(x);
-#if defined(__GNUC__)
-  // Keep the float opaque: GCC 12 can fold (double)(float)x back to x when it
-  // vectorizes (see rve::round_to_float in core/types.h).
-  asm("" : "+m"(f));
-#endif
-  if (static_cast<double>(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
-  return f;
-}
-float round_up(double x) { return -round_down(-x); }
+float round_down(double x) { return round_down_to_float(x); }
+float round_up(double x) { return round_up_to_float(x); }
 
 using TNode = TriangleTree::Node;
 

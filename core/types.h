@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>  // cross products
 
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -46,6 +47,27 @@ inline double round_to_float(double x) {
 #endif
   return static_cast<double>(f);
 }
+
+// The largest float <= x and the smallest float >= x (x not NaN; beyond the
+// float range: FLT_MAX or -inf, and -FLT_MAX or +inf): float boxes rounded
+// outward from doubles, so that no box overlap is lost. The same opaque
+// float as round_to_float (GCC would fold the comparison's round trip), and
+// the step to the next float by its bits (no libm call: these run per
+// vertex coordinate).
+inline float round_down_to_float(double x) noexcept {
+  constexpr float kMax = std::numeric_limits<float>::max();
+  if (x > kMax) return kMax;
+  if (x < -kMax) return -std::numeric_limits<float>::infinity();
+  float f = static_cast<float>(x);
+#if defined(__GNUC__)
+  asm("" : "+m"(f));
+#endif
+  if (static_cast<double>(f) <= x) return f;
+  if (f == 0.0f) return -std::numeric_limits<float>::denorm_min();
+  const auto u = std::bit_cast<uint32_t>(f);
+  return std::bit_cast<float>(f > 0.0f ? u - 1 : u + 1);
+}
+inline float round_up_to_float(double x) noexcept { return -round_down_to_float(-x); }
 
 // p with each coordinate rounded to float32.
 inline Vec3 round_to_float(const Vec3& p) {

@@ -34,29 +34,9 @@ ErrorContext tow_context(std::string tow, std::optional<int64_t> element = {},
 
 inline constexpr float kFloatMax = std::numeric_limits<float>::max();
 
-// The next float toward -inf of a finite float, by bit stepping (no libm call).
-inline float next_down(float f) noexcept {
-  if (f == 0.0f) return -std::numeric_limits<float>::denorm_min();
-  const auto u = std::bit_cast<uint32_t>(f);
-  return std::bit_cast<float>(f > 0.0f ? u - 1 : u + 1);
-}
-
-// The largest float <= x (x not NaN).
-inline float round_down(double x) noexcept {
-  if (x > kFloatMax) return kFloatMax;
-  if (x < -kFloatMax) return -std::numeric_limits<float>::infinity();
-  float f = static_cast<float>(x);
-#if defined(__GNUC__)
-  // Keep the float opaque: GCC 12 can fold (double)(float)x back to x when it
-  // vectorizes (see rve::round_to_float in core/types.h), which would skip
-  // the outward step and lose pairs.
-  asm("" : "+m"(f));
-#endif
-  return static_cast<double>(f) > x ? next_down(f) : f;
-}
-
-// The smallest float >= x (x not NaN).
-inline float round_up(double x) noexcept { return -round_down(-x); }
+// The largest float <= x and the smallest float >= x (core/types.h).
+inline float round_down(double x) noexcept { return round_down_to_float(x); }
+inline float round_up(double x) noexcept { return round_up_to_float(x); }
 
 // --- Triangle boxes in double -------------------------------------------------
 
