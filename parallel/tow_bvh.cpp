@@ -273,9 +273,10 @@ inline bool node_overlap(const TowTree::Node& a, const TowTree::Node& b) {
 }
 
 // The triangle pairs of tows a and b whose double boxes overlap, by one
-// traversal of their trees; appended to `local` as pair `pair`.
-void collide_trees(const Tow& ta, const TowTree& a, const Tow& tb, const TowTree& b, uint32_t pair,
-                   ThreadHits& local) {
+// traversal of their trees, appended to `out` (in traversal order);
+// `reported` counts the pairs of the leaves met (before the double boxes).
+void collide_trees(const Tow& ta, const TowTree& a, const Tow& tb, const TowTree& b,
+                   std::vector<CandidatePair>& out, int64_t& reported) {
   thread_local std::vector<std::pair<int32_t, int32_t>> stack;
   stack.clear();
   stack.emplace_back(0, 0);
@@ -297,12 +298,12 @@ void collide_trees(const Tow& ta, const TowTree& a, const Tow& tb, const TowTree
       continue;
     }
     const int32_t na = nx.end - nx.begin, nb = ny.end - ny.begin;
-    local.reported += int64_t{na} * nb;
+    reported += int64_t{na} * nb;
     for (int32_t i = 0; i < na; ++i) box_a[i] = tri_box(ta.vertices.data(), ta.triangles[a.order[nx.begin + i]]);
     for (int32_t j = 0; j < nb; ++j) box_b[j] = tri_box(tb.vertices.data(), tb.triangles[b.order[ny.begin + j]]);
     for (int32_t i = 0; i < na; ++i) {
       for (int32_t j = 0; j < nb; ++j) {
-        if (overlap(box_a[i], box_b[j])) local.hits.push_back({pair, a.order[nx.begin + i], b.order[ny.begin + j]});
+        if (overlap(box_a[i], box_b[j])) out.push_back({a.order[nx.begin + i], b.order[ny.begin + j]});
       }
     }
   }
@@ -343,9 +344,47 @@ void collide_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& p
 
 void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>& trees,
                        const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
-  collide_planned(tows, pairs, out, [&](uint32_t p, int32_t a, int32_t b, Collector& collector) {
-    collide_trees(tows[a], trees[a], tows[b], trees[b], p, collector.local());
-  });
+  if (pairs.size() > std::numeric_limits<uint32_t>::max()) {
+    throw Error("more than 2^32-1 tow pairs to collide");
+  }
+  // One task runs a whole pair, so its candidates are sorted there and stored
+  // per pair: no pair ids, no scatter (Embree's callbacks, below, need both).
+  std::vector<std::vector<CandidatePair>> per(pairs.size());
+  std::vector<int64_t> reported(pairs.size(), 0);
+  std::vector<uint32_t> order;
+  const std::vector<size_t> tasks = plan_tasks(tows, pairs, order);
+  FirstError error;
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, tasks.size() - 1, 1),
+      [&](const auto& r) {
+        thread_local std::vector<CandidatePair> found;
+        for (size_t t = r.begin(); t != r.end(); ++t) {
+          for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) {
+            const uint32_t p = order[k];
+            try {
+              const int32_t a = pairs[p].tow_a, b = pairs[p].tow_b;
+              found.clear();
+              collide_trees(tows[a], trees[a], tows[b], trees[b], found, reported[p]);
+              std::sort(found.begin(), found.end());
+              found.erase(std::unique(found.begin(), found.end()), found.end());
+              per[p].assign(found.begin(), found.end());
+            } catch (...) {
+              error.record(p, std::current_exception());
+            }
+          }
+        }
+      },
+      tbb::simple_partitioner());
+  error.rethrow_if_any();
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    out.embree_pairs += reported[p];
+    if (per[p].empty()) continue;
+    TowPairCandidates& c = out.pairs.emplace_back();
+    c.tow_a = pairs[p].tow_a;
+    c.tow_b = pairs[p].tow_b;
+    c.pairs = std::move(per[p]);
+    out.triangle_pairs += static_cast<int64_t>(c.pairs.size());
+  }
 }
 
 void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
