@@ -8,6 +8,7 @@
 #include <bit>
 #include <climits>
 #include <array>
+#include <cfenv>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -284,12 +285,23 @@ int32_t build_node(const TreeBuild& b, std::vector<TNode>& nodes, const uint32_t
 TriangleTree::FBox triangle_boxes(const Tow& tow, TreeBuild& b) {
   const size_t n = tow.triangles.size();
   b.vertex.resize(6 * tow.vertices.size());
-  for (size_t v = 0; v < tow.vertices.size(); ++v) {
-    for (int k = 0; k < 3; ++k) {
-      const double x = std::clamp(tow.vertices[v][k], -double{kFloatMax}, double{kFloatMax});
-      b.vertex[6 * v + k] = round_down(x), b.vertex[6 * v + 3 + k] = round_up(x);
+  // Each conversion in the rounding mode toward the side wanted (this file
+  // is built with -frounding-math, as CGAL requires, so the conversions keep
+  // to the mode; the mode is the thread's own): the largest float <= x, then
+  // the smallest >= x, as round_down / round_up give, without their test and
+  // step per coordinate (measured: 4 % of the 5 M RVE's detection).
+  const int mode = std::fegetround();
+  for (const int dir : {FE_DOWNWARD, FE_UPWARD}) {
+    std::fesetround(dir);
+    const size_t off = dir == FE_DOWNWARD ? 0 : 3;
+    for (size_t v = 0; v < tow.vertices.size(); ++v) {
+      for (int k = 0; k < 3; ++k) {
+        const double x = std::clamp(tow.vertices[v][k], -double{kFloatMax}, double{kFloatMax});
+        b.vertex[6 * v + off + static_cast<size_t>(k)] = static_cast<float>(x);
+      }
     }
   }
+  std::fesetround(mode);
   b.box.resize(6 * n);
   TriangleTree::FBox all{{kFloatMax, kFloatMax, kFloatMax}, {-kFloatMax, -kFloatMax, -kFloatMax}};
   for (size_t f = 0; f < n; ++f) {

@@ -19,6 +19,9 @@
 #include <tbb/global_control.h>
 
 #include <array>
+#include <algorithm>
+#include <random>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -372,6 +375,53 @@ TEST(Inside, TreeOverManyTrianglesAgreesWithBruteForce) {
     EXPECT_EQ(r, brute[i]) << i;
   }
   EXPECT_EQ(brute.back(), 0.0);
+}
+
+// A tree's boxes are the triangles' double boxes rounded outward to floats:
+// single-triangle tows (the root is the triangle's box) with coordinates of
+// every kind: exact floats, doubles just above and below a float, halfway
+// cases, tiny, subnormal and huge magnitudes, both signs, zeros. The oracle
+// rounds with nextafter from the nearest float.
+TEST(Inside, TreeBoxesAreTheOutwardRoundedBoxes) {
+  auto down = [](double x) {
+    float f = static_cast<float>(x);
+    if (double{f} > x) f = std::nextafter(f, -INFINITY);
+    return f;
+  };
+  auto up = [](double x) {
+    float f = static_cast<float>(x);
+    if (double{f} < x) f = std::nextafter(f, INFINITY);
+    return f;
+  };
+  std::vector<double> values = {0.0, -0.0, 1.0, -1.0, 0.1, -0.1, 1e-40, -1e-40, 1e-46, -1e-46, 3e38, -3e38,
+                                std::numeric_limits<float>::max(), -std::numeric_limits<float>::max()};
+  for (double base : {1.0, 3.0, 1e-3, 12345.678, 1e20}) {
+    const double f = static_cast<float>(base);
+    const double ulp = std::nextafter(static_cast<float>(base), INFINITY) - f;
+    for (double x : {f, std::nextafter(f, 0.0), std::nextafter(f, 1e300), f + ulp / 2, f - ulp / 2}) {
+      values.push_back(x), values.push_back(-x);
+    }
+  }
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  for (int i = 0; i < 300; ++i) values.push_back(u(rng) * std::pow(10.0, static_cast<int>(rng() % 40) - 20));
+  int64_t checked = 0;
+  for (size_t i = 0; i + 8 < values.size(); ++i) {
+    Tow t;
+    t.vertices = {Vec3(values[i], values[i + 1], values[i + 2]), Vec3(values[i + 3], values[i + 4], values[i + 5]),
+                  Vec3(values[i + 6], values[i + 7], values[i + 8])};
+    t.triangles = {{0, 1, 2}};
+    const TriangleTree tree = build_triangle_tree(t);
+    ASSERT_EQ(tree.nodes.size(), 1u);
+    for (int k = 0; k < 3; ++k) {
+      const double lo = std::min({t.vertices[0][k], t.vertices[1][k], t.vertices[2][k]});
+      const double hi = std::max({t.vertices[0][k], t.vertices[1][k], t.vertices[2][k]});
+      EXPECT_EQ(std::bit_cast<uint32_t>(tree.root().lo[k]), std::bit_cast<uint32_t>(down(lo))) << i << " " << lo;
+      EXPECT_EQ(std::bit_cast<uint32_t>(tree.root().hi[k]), std::bit_cast<uint32_t>(up(hi))) << i << " " << hi;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 900);
 }
 
 // The depth pass's search from a hint slot (its leaf, then upwards through
