@@ -35,8 +35,6 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr float kFloatMax = std::numeric_limits<float>::max();
 
-float round_down(double x) { return round_down_to_float(x); }
-float round_up(double x) { return round_up_to_float(x); }
 
 using TNode = TriangleTree::Node;
 
@@ -288,8 +286,9 @@ TriangleTree::FBox triangle_boxes(const Tow& tow, TreeBuild& b) {
   // Each conversion in the rounding mode toward the side wanted (this file
   // is built with -frounding-math, as CGAL requires, so the conversions keep
   // to the mode; the mode is the thread's own): the largest float <= x, then
-  // the smallest >= x, as round_down / round_up give, without their test and
-  // step per coordinate (measured: 4 % of the 5 M RVE's detection).
+  // the smallest >= x, as round_down_to_float / round_up_to_float
+  // (core/types.h) give, without their test and step per coordinate
+  // (measured: 5 M RVE detection 0.59 -> 0.56 s at 2 threads).
   const int mode = std::fegetround();
   for (const int dir : {FE_DOWNWARD, FE_UPWARD}) {
     std::fesetround(dir);
