@@ -64,6 +64,12 @@ target_include_directories(rve_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_compile_options(rve_core PRIVATE ${RVE_WARNINGS})
 target_compile_definitions(rve_core PUBLIC RVE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rve_core PUBLIC Eigen3::Eigen PRIVATE CGAL::CGAL)
+# core/inside.cpp converts to float in directed rounding modes (fesetround):
+# its conversions must keep to the mode, so it says so itself instead of
+# relying on CGAL's flags (GCC and Clang).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(core/inside.cpp PROPERTIES COMPILE_OPTIONS -frounding-math)
+endif()
 
 file(GLOB RVE_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/io/*.cpp)
 add_library(rve_io STATIC ${RVE_IO_SOURCES})

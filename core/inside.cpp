@@ -88,12 +88,13 @@ bool segment_meets_box(const Box& b, const Vec3& p, const Vec3& d, double pad) {
   return true;
 }
 
-// Depth of the traversal stacks: a path from the root has at most 30
-// Morton splits (each fixes one more bit of the codes) and, below them, at
-// most 31 splits in the middle (all codes equal), so a depth-first stack
-// (one node popped, at most two pushed) holds at most 63 entries; the
-// nearest search's seeds add one per level.
-constexpr size_t kStack = 160;
+// Depth of the traversal stacks (TriangleTree::kStack): a path from the
+// root has at most 30 Morton splits (each fixes one more bit of the codes)
+// and, below them, at most 28 splits in the middle (all codes equal, ranges
+// of up to 2^31 slots halved down to leaves of 8), so a depth-first stack
+// (one node popped, at most two pushed) and a root-to-leaf path hold at most
+// 60 entries.
+constexpr size_t kStack = TriangleTree::kStack;
 
 // Calls fn(node index) for every leaf whose box passes `keep`, depth first,
 // left before right (deterministic).
@@ -275,11 +276,25 @@ int32_t build_node(const TreeBuild& b, std::vector<TNode>& nodes, const uint32_t
   return id;
 }
 
+// The rounding mode `mode` for a scope; the one before it restored after.
+class RoundingScope {
+ public:
+  explicit RoundingScope(int mode) : saved_(std::fegetround()) { std::fesetround(mode); }
+  ~RoundingScope() { std::fesetround(saved_); }
+  RoundingScope(const RoundingScope&) = delete;
+  RoundingScope& operator=(const RoundingScope&) = delete;
+
+ private:
+  int saved_;
+};
+
 // Per vertex its coordinates rounded down and up (b.vertex), per triangle
 // its float box in input order (b.box); returns the tow's float box. Rounding
 // is monotone, so it commutes with min and max: rounding each vertex once
 // gives the rounded double boxes, with half the roundings. Vertices no
-// triangle uses are rounded too: they are clamped (a NaN stays NaN, unused).
+// triangle uses are rounded too: they are clamped to the float range (a NaN
+// stays NaN, unused); used ones are within it (the precondition), where the
+// clamp changes nothing.
 TriangleTree::FBox triangle_boxes(const Tow& tow, TreeBuild& b) {
   const size_t n = tow.triangles.size();
   b.vertex.resize(6 * tow.vertices.size());
@@ -289,9 +304,8 @@ TriangleTree::FBox triangle_boxes(const Tow& tow, TreeBuild& b) {
   // the smallest >= x, as round_down_to_float / round_up_to_float
   // (core/types.h) give, without their test and step per coordinate
   // (measured: 5 M RVE detection 0.59 -> 0.56 s at 2 threads).
-  const int mode = std::fegetround();
   for (const int dir : {FE_DOWNWARD, FE_UPWARD}) {
-    std::fesetround(dir);
+    const RoundingScope scope(dir);
     const size_t off = dir == FE_DOWNWARD ? 0 : 3;
     for (size_t v = 0; v < tow.vertices.size(); ++v) {
       for (int k = 0; k < 3; ++k) {
@@ -300,7 +314,6 @@ TriangleTree::FBox triangle_boxes(const Tow& tow, TreeBuild& b) {
       }
     }
   }
-  std::fesetround(mode);
   b.box.resize(6 * n);
   TriangleTree::FBox all{{kFloatMax, kFloatMax, kFloatMax}, {-kFloatMax, -kFloatMax, -kFloatMax}};
   for (size_t f = 0; f < n; ++f) {
@@ -333,6 +346,9 @@ void sorted_boxes(TreeBuild& b, const TriangleTree& tree, size_t pad) {
 }  // namespace
 
 void build_morton_tree(const Tow& tow, TreeBuild& b, TriangleTree& tree, size_t pad) {
+  // The keys' arithmetic rounds to nearest whatever the caller's mode, so
+  // the tree does not depend on it; the caller's mode comes back on return.
+  const RoundingScope nearest(FE_TONEAREST);
   const size_t n = tow.triangles.size();
   const TriangleTree::FBox all = triangle_boxes(tow, b);
   // Morton keys of the box centres; one scale for all axes: cubic cells, so
@@ -474,7 +490,12 @@ void nearest_search(const Tow& tow, const TriangleTree& tree, const Vec3& p, dou
         const Tri& t = tow.triangles[k];
         const Vec3& t0 = tow.vertices[t[0]];
         // The distance to the triangle's plane is a lower bound: a cheap
-        // rejection before the closest-point regions.
+        // rejection before the closest-point regions. Its slack is relative,
+        // while h's rounding error is absolute (~eps |nv| |p - t0|): on tight
+        // clusters of nearly coplanar triangles (a review measured 27 of
+        // 180k searches) a triangle within ~1e-9 relative of the nearest can
+        // be rejected, so the distance found is that much above the minimum
+        // and may depend on where the search started (deterministically).
         const Vec3 nv = (tow.vertices[t[1]] - t0).cross(tow.vertices[t[2]] - t0);
         const double h = nv.dot(p - t0), nn = nv.squaredNorm();
         if (nn > 0 && h * h > best * nn * (1 + 1e-9)) continue;  // slack: rounding
@@ -551,7 +572,8 @@ double distance_from_slot(const Tow& tow, const TriangleTree& tree, const Vec3& 
     // neighbours in the tree). Every triangle lies in the leaf or in exactly
     // one such subtree, so a search that runs to the root without stopping
     // has met, or pruned by a lower bound, every triangle, as one from the
-    // root does: the same distance.
+    // root does: the same distance (but for the plane test's slack, in
+    // nearest_search).
     for (size_t up = depth - 1; up-- > 0 && !(best < stop2);) {
       const int32_t parent = path[up], child = path[up + 1];
       const int32_t other = child == parent + 1 ? tree.nodes[static_cast<size_t>(parent)].right : parent + 1;
@@ -712,8 +734,9 @@ InsideResult vertices_inside(const Tow& a, const TriangleTree& tree_a, const Tow
   // edge length of its own: the search starts there and, below the maximum,
   // ends at once. The order only changes how soon searches stop, never the
   // result: a search stops early only strictly below the running maximum, a
-  // full search is the minimum over every triangle whatever its start, and
-  // ties go to the smallest vertex index.
+  // full search is the minimum over every triangle whatever its start (up to
+  // the plane test's slack on near-coplanar clusters, see nearest_search),
+  // and ties go to the smallest vertex index.
   constexpr int32_t kNotInside = -1, kUnreached = INT32_MAX;
   auto inside = [&](int32_t i) { return (s.flags[find(i)] & kIn) && !(s.flags[i] & kOnSurface); };
   s.level.assign(n, kNotInside);

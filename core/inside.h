@@ -56,6 +56,9 @@ namespace rve {
 // and hands it on to the pairs' collisions and the depth stage.
 struct TriangleTree {
   static constexpr int32_t kLeaf = 8;
+  // Entries enough for any traversal stack or root-to-leaf path of such a
+  // tree (the bound is argued at kStack in core/inside.cpp).
+  static constexpr size_t kStack = 160;
   // A box of floats (lower, upper corner).
   struct FBox {
     float lo[3], hi[3];
@@ -73,8 +76,9 @@ struct TriangleTree {
   const Node& root() const { return nodes.front(); }
 };
 
-// Preconditions: triangle indices valid (as after the broad phase's checks).
-// `order`, if not empty: the slot order to use instead of the Morton order
+// Preconditions: triangle indices valid and the coordinates of the vertices
+// they use finite and within float range (as after the broad phase's
+// checks; unused vertices do not matter). `order`, if not empty: the slot order to use instead of the Morton order
 // (a permutation of the triangles; nodes are then split in the middle of
 // their range; any order gives the same answers, a spatial one fast ones).
 // Throws rve::Error when it is not a permutation.
@@ -96,7 +100,9 @@ struct TreeBuild {
 
 // build_triangle_tree(tow) into `tree` (its vectors' capacity reused),
 // leaving the sorted boxes in b.lo, b.hi (with `pad` padding entries).
-// Preconditions: tow.triangles not empty, indices valid.
+// Preconditions: tow.triangles not empty, and those of build_triangle_tree.
+// The tree does not depend on the caller's floating-point rounding mode,
+// which is restored on return (the build converts in directed modes).
 void build_morton_tree(const Tow& tow, TreeBuild& b, TriangleTree& tree, size_t pad = 0);
 
 }  // namespace detail

@@ -1,5 +1,5 @@
-// Morton (Z-order) codes for the BVH builds that sort triangles by their box
-// centres (core/inside.cpp TriangleTree, parallel/self_check.cpp TowTree).
+// Morton (Z-order) codes for the tree build that sorts triangles by their box
+// centres (core/inside.cpp TriangleTree, which the self-check builds too).
 #pragma once
 
 #include <cstdint>

@@ -28,20 +28,6 @@ ErrorContext tow_context(std::string tow, std::optional<int64_t> element,
   return where;
 }
 
-}  // namespace detail
-
-namespace {
-
-using Clock = std::chrono::steady_clock;
-using detail::FirstError;
-using detail::kFloatMax;
-using detail::tow_context;
-using detail::tow_label;
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
 // Checks one tow and returns the box of its triangles. Each used vertex is
 // checked, so bad unused vertices do not matter. Two passes: the indices,
 // marking the vertices they name, then each marked vertex once (a vertex is
@@ -78,6 +64,21 @@ Box3 checked_tow_box(const Tow& tow, const std::string& label) {
     box.extend(p);
   }
   return box;
+}
+
+}  // namespace detail
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using detail::checked_tow_box;
+using detail::FirstError;
+using detail::kFloatMax;
+using detail::tow_context;
+using detail::tow_label;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
 // Boxes of the tows with need[i] set (others stay empty); throws the error of

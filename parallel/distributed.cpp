@@ -55,32 +55,6 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// The box of a tow's triangles with broad_phase()'s checks and messages
-// (parallel/broad_phase.cpp checked_tow_box), so the same input fails the
-// same way with and without MPI.
-Box3 checked_box(const Tow& tow, const std::string& label) {
-  if (tow.triangles.size() > static_cast<size_t>(std::numeric_limits<int32_t>::max())) {
-    throw Error("more than 2^31-1 triangles", detail::tow_context(label));
-  }
-  const int64_t nv = static_cast<int64_t>(tow.vertices.size());
-  Box3 box;
-  for (size_t f = 0; f < tow.triangles.size(); ++f) {
-    for (int32_t v : tow.triangles[f]) {
-      if (v < 0 || v >= nv) {
-        throw Error("vertex index " + std::to_string(v) + " out of range [0, " + std::to_string(nv) + ")",
-                    detail::tow_context(label, static_cast<int64_t>(f), "triangle"));
-      }
-      const Vec3& p = tow.vertices[v];
-      if (!(std::abs(p.x()) <= detail::kFloatMax && std::abs(p.y()) <= detail::kFloatMax &&
-            std::abs(p.z()) <= detail::kFloatMax)) {
-        throw Error("coordinate not finite or beyond float range", detail::tow_context(label, v, "vertex"));
-      }
-      box.extend(p);
-    }
-  }
-  return box;
-}
-
 // About how many vertices of `tow` lie in `b`: every kVertexStride-th vertex
 // counted, times the stride (a cost estimate only; the plan's speed mattered:
 // counting every vertex of both tows of every box pair took ~0.4 s of a
@@ -206,7 +180,7 @@ DetectPlan plan_detect(const std::vector<Tow>& tows, const DetectOptions& opt, i
   tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt), [&](const tbb::blocked_range<int32_t>& r) {
     for (int32_t t = r.begin(); t != r.end(); ++t) {
       try {
-        boxes[t] = checked_box(tows[t], detail::tow_label(tows, t));
+        boxes[t] = detail::checked_tow_box(tows[t], detail::tow_label(tows, t));
       } catch (...) {
         error.record(t, std::current_exception());
       }

@@ -1,7 +1,6 @@
 #include "parallel/self_check.h"
 
 #include "core/fast_orient.h"
-#include "core/morton.h"
 
 #include "parallel/tow_bvh.h"
 
@@ -20,9 +19,9 @@
 namespace rve::parallel::detail {
 namespace {
 
-// Leaf size: bigger leaves test more box pairs, smaller ones traverse more
-// nodes; 8 measured best on the generated RVEs.
-constexpr int32_t kLeaf = 8;
+// (Leaf size: TriangleTree::kLeaf, 8; bigger leaves test more box pairs,
+// smaller ones traverse more nodes, and 8 measured best on the generated
+// RVEs.)
 // A tow with at least this many triangles is traversed in parallel when
 // there are too few tows to keep the threads busy.
 constexpr size_t kParallelTriangles = size_t{1} << 15;

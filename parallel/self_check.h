@@ -26,8 +26,8 @@
 // self_check.cpp). On a smooth tube the patches are a Morton cell's piece of
 // one wall: on the 5 M-triangle RVE 99 % of the triangles lie in pruned
 // nodes, the box pairs left without a shared vertex go 5.2 M -> 1.5 M and the
-// self-check 0.42 -> 0.33 s (2 threads); the edge mates it needs (a
-// vertex-to-triangle list per tow) cost ~20 ns a triangle.
+// self-check 0.42 -> 0.33 s (2 threads); the edge mates it needs (lists of
+// the half-edges out of each vertex, per tow) cost ~20 ns a triangle.
 //
 // The result is exactly the narrow phase (intersect_triangles, kept when not
 // kDisjoint) over the self candidates broad_phase() lists with self_pairs

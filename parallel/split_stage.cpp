@@ -90,7 +90,7 @@ double ray_hit(const Tow& t, const TriangleTree& tree, const Vec3& x, const Vec3
     best = ray_triangle(x, d, t.vertices[f[0]], t.vertices[f[1]], t.vertices[f[2]]);
     if (best < kInf) best_tri = hint;
   }
-  std::array<int32_t, 160> stack;  // tree depth + 1 entries at most (core/inside.cpp kStack)
+  std::array<int32_t, TriangleTree::kStack> stack;
   size_t top = 0;
   stack[top++] = 0;
   while (top > 0) {

@@ -280,7 +280,7 @@ void collide_trees(const Tow& ta, const TowTree& a, const Tow& tb, const TowTree
   thread_local std::vector<std::pair<int32_t, int32_t>> stack;
   stack.clear();
   stack.emplace_back(0, 0);
-  TriBox box_a[8], box_b[8];
+  TriBox box_a[TriangleTree::kLeaf], box_b[TriangleTree::kLeaf];
   while (!stack.empty()) {
     const auto [x, y] = stack.back();
     stack.pop_back();

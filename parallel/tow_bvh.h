@@ -30,6 +30,13 @@ std::string tow_label(const std::vector<Tow>& tows, size_t i);
 ErrorContext tow_context(std::string tow, std::optional<int64_t> element = {},
                          std::string element_kind = {});
 
+// The box of a tow's triangles after the broad phase's input checks (throws
+// rve::Error naming the tow and the triangle or vertex: the first bad index
+// in triangle order, else the first bad used vertex in vertex order; unused
+// vertices are not looked at). The MPI plan uses it too, so the same input
+// fails the same way with and without MPI.
+Box3 checked_tow_box(const Tow& tow, const std::string& label);
+
 // --- Outward float rounding (inline: the bounds callback runs per triangle) --
 
 inline constexpr float kFloatMax = std::numeric_limits<float>::max();

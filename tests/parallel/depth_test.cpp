@@ -19,6 +19,7 @@
 #include <tbb/global_control.h>
 
 #include <array>
+#include <cfenv>
 #include <algorithm>
 #include <random>
 #include <bit>
@@ -339,7 +340,7 @@ TEST(Inside, ClassifyPointOnCubeIncludingDegenerateRays) {
 }
 
 TEST(Inside, TreeOverManyTrianglesAgreesWithBruteForce) {
-  const Tow s = make_sphere(Vec3(0.1, 0.2, 0.3), 1.0, 40, 64);  // 5000 triangles: 4 levels
+  const Tow s = make_sphere(Vec3(0.1, 0.2, 0.3), 1.0, 40, 64);  // 5000 triangles
   const TriangleTree tree = build_triangle_tree(s);
   EXPECT_GT(tree.nodes.size(), 200u);  // many levels
   std::vector<Vec3> points;
@@ -424,6 +425,27 @@ TEST(Inside, TreeBoxesAreTheOutwardRoundedBoxes) {
   EXPECT_GT(checked, 900);
 }
 
+// The tree build converts in directed rounding modes: it gives the same tree
+// whatever the caller's mode and hands that mode back.
+TEST(Inside, TreeBuildKeepsTheCallersRoundingMode) {
+  const Tow s = make_sphere(Vec3(0.1, 0.2, 0.3), 1.0, 24, 40);
+  ASSERT_EQ(std::fegetround(), FE_TONEAREST);
+  const TriangleTree want = build_triangle_tree(s);
+  EXPECT_EQ(std::fegetround(), FE_TONEAREST);
+  for (const int mode : {FE_TOWARDZERO, FE_UPWARD, FE_DOWNWARD}) {
+    std::fesetround(mode);
+    const TriangleTree got = build_triangle_tree(s);
+    const int after = std::fegetround();
+    std::fesetround(FE_TONEAREST);
+    EXPECT_EQ(after, mode);
+    EXPECT_EQ(got.order, want.order);
+    ASSERT_EQ(got.nodes.size(), want.nodes.size());
+    for (size_t id = 0; id < got.nodes.size(); ++id) {
+      EXPECT_EQ(std::memcmp(&got.nodes[id], &want.nodes[id], sizeof(TriangleTree::Node)), 0) << mode << " " << id;
+    }
+  }
+}
+
 // The depth pass's search from a hint slot (its leaf, then upwards through
 // each ancestor's other subtrees) against brute force, from every kind of
 // start: no hint, the first and last slots, slots in the middle of the
@@ -472,6 +494,12 @@ TEST(Inside, SearchUpwardsFromAHintSlotAgreesWithBruteForce) {
       const double early = detail::distance_from_slot(s, tree, p, slot, stop);
       EXPECT_GE(early, brute) << i << " from " << start;
       EXPECT_LT(early, stop) << i << " from " << start;
+      // The slot it ended on is a triangle, and the result bounds the
+      // distance to it (the far-corner stop names the node's first one).
+      ASSERT_GE(slot, 0);
+      ASSERT_LT(slot, n);
+      const auto f = static_cast<size_t>(tree.order[static_cast<size_t>(slot)]);
+      EXPECT_LE(distance_to_surface(ones[f], one_trees[f], p), early * (1 + 1e-12)) << i << " from " << start;
       ++checked;
     }
   }

@@ -226,6 +226,41 @@ TEST(Distributed, BadTowFailsLikeDetect) {
   }
 }
 
+// The same holds where the order of the checks decides which error is named:
+// two bad vertices used in the opposite order of their indices, and a bad
+// vertex in an earlier triangle than a bad index.
+TEST(Distributed, BadTowNamesTheSameElementAsDetect) {
+  auto error_of = [](auto&& f) {
+    try {
+      f();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  std::vector<Tow> cases;
+  {
+    Tow t = test::make_cube(Vec3(0, 0, 0), 1.0, "two_nans");
+    t.triangles[0] = {4, 1, 3};
+    t.triangles[1] = {2, 0, 1};
+    t.vertices[2].x() = std::numeric_limits<double>::quiet_NaN();
+    t.vertices[4].y() = std::numeric_limits<double>::quiet_NaN();
+    cases.push_back(t);
+  }
+  {
+    Tow t = test::make_cube(Vec3(0, 0, 0), 1.0, "nan_then_index");
+    t.vertices[t.triangles[0][1]].z() = std::numeric_limits<double>::infinity();
+    t.triangles[1][2] = 99;
+    cases.push_back(t);
+  }
+  for (const Tow& bad : cases) {
+    const std::vector<Tow> tows = {test::make_cube(Vec3(0.3, 0.2, 0.1), 1.0, "ok"), bad};
+    const std::string expected = error_of([&] { detect(tows); });
+    ASSERT_FALSE(expected.empty()) << bad.name;
+    EXPECT_EQ(error_of([&] { plan_detect(tows, {}, 2); }), expected) << bad.name;
+  }
+}
+
 TEST(Distributed, MalformedSharesRefused) {
   const std::vector<Tow> tows = with_twin();
   const DetectPlan plan = plan_detect(tows, {}, 1);

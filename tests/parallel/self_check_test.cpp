@@ -692,10 +692,13 @@ TriangleTree::FBox outward_box(const Tow& t, const TriangleTree& tree, int32_t b
 // The trees the self-check keeps serve the pairs' collisions and the depth
 // stage: each must be the tree core/inside.h builds from the vertices, node
 // for node and bit for bit, on tows of every size (one leaf, partial
-// leaves), and a valid tree: the order a permutation, every node's box the
-// outward-rounded box of its triangles, children splitting their parent's
-// range in two (the left one right after it), leaves of 1 to 8 triangles
-// covering every slot once.
+// leaves; both come from detail::build_morton_tree, so this half guards the
+// hand-over through the self-check's workspace, padding and reuse), and a
+// valid tree: the order a permutation, every node's box the outward-rounded
+// box of its triangles, children splitting their parent's range in two (the
+// left one right after it), leaves of 1 to 8 triangles covering every slot
+// once. (The split rule itself is not checked here; a midpoint split shows
+// in the pruning counts of SelfCheckPruning.)
 TEST(SelfCheckTrees, KeptTreesEqualTheTreesBuiltFromTheVertices) {
   std::vector<Tow> tows = test::read_texgen_stl("plain_weave_2x2/clipped");
   ASSERT_FALSE(tows.empty());
