@@ -313,29 +313,33 @@ void collide_trees(const Tow& ta, const TowTree& a, const Tow& tb, const TowTree
 
 namespace {
 
-// Runs each_pair(p, a, b, collector) for every pair, in planned tasks (most
-// triangles first, small pairs batched) on the TBB arena, then gathers the
-// hits into `out` (sorted; independent of the threads).
+// Runs each_pair(p) for every pair p, in planned tasks (most triangles first,
+// small pairs batched) on the TBB arena; each pair runs whole in one task.
 template <class F>
-void collide_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& pairs, BroadPhaseResult& out,
-                     F&& each_pair) {
+void for_each_pair_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& pairs, F&& each_pair) {
   if (pairs.size() > std::numeric_limits<uint32_t>::max()) {
     throw Error("more than 2^32-1 tow pairs to collide");
   }
-  Collector collector;
   std::vector<uint32_t> order;
   const std::vector<size_t> tasks = plan_tasks(tows, pairs, order);
   tbb::parallel_for(
       tbb::blocked_range<size_t>(0, tasks.size() - 1, 1),
       [&](const auto& r) {
         for (size_t t = r.begin(); t != r.end(); ++t) {
-          for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) {
-            const uint32_t p = order[k];
-            each_pair(p, pairs[p].tow_a, pairs[p].tow_b, collector);
-          }
+          for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) each_pair(order[k]);
         }
       },
       tbb::simple_partitioner());
+}
+
+// each_pair(p, a, b, collector) for every pair, then the hits gathered into
+// `out` (sorted; independent of the threads).
+template <class F>
+void collide_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& pairs, BroadPhaseResult& out,
+                     F&& each_pair) {
+  Collector collector;
+  for_each_pair_planned(tows, pairs,
+                        [&](uint32_t p) { each_pair(p, pairs[p].tow_a, pairs[p].tow_b, collector); });
   collector.error.rethrow_if_any();
   gather(collector, pairs, out);
 }
@@ -344,37 +348,24 @@ void collide_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& p
 
 void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>& trees,
                        const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
-  if (pairs.size() > std::numeric_limits<uint32_t>::max()) {
-    throw Error("more than 2^32-1 tow pairs to collide");
-  }
   // One task runs a whole pair, so its candidates are sorted there and stored
   // per pair: no pair ids, no scatter (Embree's callbacks, below, need both).
   std::vector<std::vector<CandidatePair>> per(pairs.size());
   std::vector<int64_t> reported(pairs.size(), 0);
-  std::vector<uint32_t> order;
-  const std::vector<size_t> tasks = plan_tasks(tows, pairs, order);
   FirstError error;
-  tbb::parallel_for(
-      tbb::blocked_range<size_t>(0, tasks.size() - 1, 1),
-      [&](const auto& r) {
-        thread_local std::vector<CandidatePair> found;
-        for (size_t t = r.begin(); t != r.end(); ++t) {
-          for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) {
-            const uint32_t p = order[k];
-            try {
-              const int32_t a = pairs[p].tow_a, b = pairs[p].tow_b;
-              found.clear();
-              collide_trees(tows[a], trees[a], tows[b], trees[b], found, reported[p]);
-              std::sort(found.begin(), found.end());
-              found.erase(std::unique(found.begin(), found.end()), found.end());
-              per[p].assign(found.begin(), found.end());
-            } catch (...) {
-              error.record(p, std::current_exception());
-            }
-          }
-        }
-      },
-      tbb::simple_partitioner());
+  for_each_pair_planned(tows, pairs, [&](uint32_t p) {
+    thread_local std::vector<CandidatePair> found;
+    try {
+      const int32_t a = pairs[p].tow_a, b = pairs[p].tow_b;
+      found.clear();
+      collide_trees(tows[a], trees[a], tows[b], trees[b], found, reported[p]);
+      std::sort(found.begin(), found.end());
+      found.erase(std::unique(found.begin(), found.end()), found.end());
+      per[p].assign(found.begin(), found.end());
+    } catch (...) {
+      error.record(p, std::current_exception());
+    }
+  });
   error.rethrow_if_any();
   for (size_t p = 0; p < pairs.size(); ++p) {
     out.embree_pairs += reported[p];
