@@ -534,8 +534,44 @@ bool MeshImprover::Work::try_move(int32_t v) {
   Vec3 best_at = v_[v];
   double best_worst = old_worst + 1e-9, best_dv = 0;
   bool found = false;
+  // Volume-keeping moves (ImproveOptions::keep_star_volume): the star's
+  // volume (times 6, about v's position) is linear in v's position x,
+  // g . (x - v) with g the sum of (a - v) x (b - v) over its triangles
+  // (v, a, b). A projected position that adds volume (g . (x - v) of the
+  // sign of the tow's volume) has
+  // that component along g removed: the star's volume stays what it was (to
+  // rounding) and the vertex moves inward. Only on a smooth patch (every
+  // input triangle of the star within max_normal_turn_deg of g), so no ridge
+  // is cut into, and only where the shift is at most kMaxVolumeShift of the
+  // move (no deeper than a slope of ~6 degrees; caps of 1 and 0.25 gave the
+  // same meshes but on the default RVE, 32 against 33 new slivers with
+  // --resolve none); the stage's exact check still sees every moved triangle.
+  // Measured (new triangles under 5 degrees, --resolve none / split, against
+  // no shift): generated 4x4x2 interlock 592 -> 405 / 301 -> 246, TexGen
+  // twill 18 -> 15 / 14 -> 11, clipped plain weave 992 -> 980 / 992 -> 980,
+  // clipped twill 870 -> 836 / 805 -> 783; the default RVE 33 -> 32 / 7, the
+  // TexGen plain weave, the generated orthogonal weave (29 / 0) and satin the
+  // same.
+  constexpr double kMaxVolumeShift = 0.1;
+  Vec3 g = Vec3::Zero();
+  for (const StarTri& st : star) {
+    const Tri& tri = f_[st.t];
+    const int c = corner_of(tri, v);
+    g += (v_[tri[(c + 1) % 3]] - v_[v]).cross(v_[tri[(c + 2) % 3]] - v_[v]);
+  }
+  const double g2 = g.squaredNorm();
+  bool keep_volume = opt_.keep_star_volume && g2 > 0;
+  for (const StarTri& st : star) keep_volume = keep_volume && within_turn(g, st.n_parent, cos_turn_);
   auto consider = [&](const Vec3& target) {
-    const Vec3 to = project(target);
+    Vec3 to = project(target);
+    if (keep_volume) {
+      const double gain = g.dot(to - v_[v]);
+      // (Signed: an inward-oriented tow too.) The shift, gain / |g|, at most
+      // kMaxVolumeShift of the move.
+      if (gain * stats_.volume_before > 0 && std::abs(gain) <= kMaxVolumeShift * std::sqrt(g2) * (to - v_[v]).norm()) {
+        to -= g * (gain / g2);
+      }
+    }
     if (!((to - v_[v]).norm() > min_step)) return;
     double dv = 0;
     const double w = evaluate(to, dv);

@@ -119,6 +119,20 @@ struct ImproveOptions {
   // of 2e-4 and over, but the generated 4x4 plain weave then went from 44 to
   // 771, its snaps making new crossings; 122 and 46 with the budgets apart).
   double max_smooth_volume_change = 2e-4;
+  // A smoothing move that would add volume to its star keeps the star's
+  // volume instead, where the star's input triangles form a smooth patch
+  // (each within max_normal_turn_deg of the star's area-weighted normal):
+  // the position projected onto the input surface is shifted inward along
+  // that normal by what the move would add, so the move spends none of
+  // max_smooth_volume_change. The vertex then lies inside the input surface,
+  // on its own tow's side, by at most a tenth of the move (larger shifts are
+  // not made: the move is then judged on the surface). A move that would
+  // remove volume is not shifted (outward, towards neighbours the coarse
+  // chords keep clear of; measured on the generated 4x4x2 interlock,
+  // --resolve none: 76 -> 208 crossings found by the check, new slivers
+  // 592 -> 711) and spends the budget as before. See core/improve.cpp
+  // try_move for the measurements.
+  bool keep_star_volume = true;
   // The flips' own budget, likewise on top (sum of |volume change| of the
   // free-edge flips, relative to the tow's volume; refinement's Delaunay
   // flips, in a plane, count in neither). Separate, because the

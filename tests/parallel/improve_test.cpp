@@ -397,6 +397,80 @@ TEST(Improve, NeedleTipMovesTowardsItsShortEdge) {
   EXPECT_EQ(r.stats.smoothed_vertices, 1);
 }
 
+// The volume-keeping moves (ImproveOptions::keep_star_volume) on the needle
+// above, bent along the tip's line y = 1: the curve edge's side (y < 1) lies
+// on the plane z = s (1 - y), the rest on z = 0, the outward normal +z (the
+// volume is taken about vertex 0, an unused point below). With s > 0 (a
+// valley) the tip's step towards the edge, projected onto the surface, would
+// add volume: the move is shifted inward along the star's normal, keeps the
+// volume to rounding and needs no budget; without the shift, or on a ridge
+// (s < 0, where the step would remove volume and is not shifted), a budget
+// of 1e-9 refuses it. With a budget it takes, the ridge's move is made on
+// the surface.
+TEST(Improve, MovesThatWouldAddVolumeKeepTheStarsVolume) {
+  auto bent = [](double s) {
+    Tow t;
+    t.name = "bent";
+    auto at = [&](double x, double y) { return Vec3(x, y, y < 1 ? s * (1 - y) : 0.0); };
+    t.vertices = {Vec3(0.03, 1, -10), at(0, 0),     at(0.06, 0),    at(0.03, 1), at(-1, 1),
+                  at(1.06, 1),        at(-0.6, 2.6), at(0.66, 2.6)};
+    // p = 1, q = 2 (the curve edge), a = 3 (the tip), then a's other neighbours.
+    t.triangles = {{1, 2, 3}, {1, 3, 4}, {2, 5, 3}, {3, 6, 4}, {3, 7, 6}, {3, 5, 7}};
+    return t;
+  };
+  auto star_min_deg = [](const Tow& m, int32_t v) {
+    double w = 180;
+    for (const Tri& f : m.triangles) {
+      if (f[0] == v || f[1] == v || f[2] == v) {
+        w = std::min(w, triangle_quality(m.vertices[f[0]], m.vertices[f[1]], m.vertices[f[2]]).min_angle);
+      }
+    }
+    return w;
+  };
+  auto run_with = [&](const Tow& t, bool keep, double budget) {
+    std::vector<int32_t> parent;
+    ImproveInput in = own_input(t, parent);
+    in.locked = {0, 1, 1, 0, 0, 0, 0, 0};
+    in.locked_edges = {{1, 2}};
+    ImproveOptions opt;
+    opt.snap = opt.flip = opt.coarsen = opt.refine = false;
+    opt.smooth = true;
+    opt.keep_star_volume = keep;
+    opt.max_smooth_volume_change = budget;
+    MeshImprover m(in, opt);
+    m.improve(opt);
+    return m.finish();
+  };
+  const double s = 0.05;
+  const Tow valley = bent(s), ridge = bent(-s);
+  ASSERT_GT(signed_volume(valley), 0);
+  ASSERT_LT(star_min_deg(valley, 3), 5.0);
+  {
+    const ImproveResult r = run_with(valley, true, 1e-9);
+    ASSERT_EQ(r.mesh.vertices.size(), valley.vertices.size());
+    EXPECT_EQ(r.stats.smoothed_vertices, 1);
+    const Vec3& tip = r.mesh.vertices[3];
+    EXPECT_GE(star_min_deg(r.mesh, 3), 5.0);
+    EXPECT_LT(tip.y(), 1.0);                           // towards the edge
+    EXPECT_LT(tip.z(), s * (1 - tip.y()) - 1e-6);      // inside the input surface, not on it
+    // The shift, along the star's normal, is at most a tenth of the move.
+    const double shift = s * (1 - tip.y()) - tip.z();
+    EXPECT_LE(shift, 0.1 * (tip - valley.vertices[3]).norm());
+    const double v0 = signed_volume(valley);
+    EXPECT_LE(std::abs(r.stats.volume_after - v0), 1e-12 * v0);
+    for (int v : {1, 2, 4, 5, 6, 7}) EXPECT_TRUE(r.mesh.vertices[v] == valley.vertices[v]) << v;
+  }
+  EXPECT_EQ(run_with(valley, false, 1e-9).stats.smoothed_vertices, 0);  // the volume it would add is over the budget
+  EXPECT_EQ(run_with(ridge, true, 1e-9).stats.smoothed_vertices, 0);    // a loss is not shifted
+  {
+    const ImproveResult r = run_with(ridge, true, 1e-2);
+    EXPECT_EQ(r.stats.smoothed_vertices, 1);
+    const Vec3& tip = r.mesh.vertices[3];
+    EXPECT_NEAR(tip.z(), -s * (1 - tip.y()), 1e-12);  // on the input surface
+    EXPECT_LT(r.stats.volume_after, signed_volume(ridge));
+  }
+}
+
 // A cap at curve vertex O (2.9 degrees at P) whose long free edge PQ has a
 // neighbour X slightly out of the plane: its flip to OX changes the volume by
 // 1/6000 (2.5e-5 of the volume about vertex 0, which lies below the patch and
