@@ -471,7 +471,7 @@ bool MeshImprover::Work::try_move(int32_t v) {
   if (!poor || !neighbours(v, nb_)) return false;
   // The input triangles the star came from (ascending): every candidate
   // position is projected onto the nearest of them (first nearest wins), so
-  // v stays on the input surface.
+  // v stays on the input surface (a volume-keeping shift, below, aside).
   nb2_.clear();
   for (int32_t t : inc(v)) {
     if (alive_[t]) nb2_.push_back(parent_[t]);
@@ -543,13 +543,14 @@ bool MeshImprover::Work::try_move(int32_t v) {
   // rounding) and the vertex moves inward. Only on a smooth patch (every
   // input triangle of the star within max_normal_turn_deg of g), so no ridge
   // is cut into, and only where the shift is at most kMaxVolumeShift of the
-  // move (no deeper than a slope of ~6 degrees; caps of 1 and 0.25 gave the
-  // same meshes but on the default RVE, 32 against 33 new slivers with
-  // --resolve none); the stage's exact check still sees every moved triangle.
+  // projected move (no deeper than a slope of ~6 degrees; a cap of 1 instead
+  // left the same new slivers on every set below but the default RVE with
+  // --resolve none, 32 instead of 33, and 0.25 the same as 0.1); the stage's
+  // exact check still sees every moved triangle.
   // Measured (new triangles under 5 degrees, --resolve none / split, against
   // no shift): generated 4x4x2 interlock 592 -> 405 / 301 -> 246, TexGen
   // twill 18 -> 15 / 14 -> 11, clipped plain weave 992 -> 980 / 992 -> 980,
-  // clipped twill 870 -> 836 / 805 -> 783; the default RVE 33 -> 32 / 7, the
+  // clipped twill 870 -> 836 / 805 -> 783; the default RVE (33 / 7), the
   // TexGen plain weave, the generated orthogonal weave (29 / 0) and satin the
   // same.
   constexpr double kMaxVolumeShift = 0.1;

@@ -45,7 +45,9 @@
 //           whose star has a triangle under 25 degrees (improve_work.h
 //           is_poor), in index order: move v to the mean of its neighbours
 //           projected to the closest point of the input triangles its star
-//           came from, so v stays on the input surface. Where the mean leaves
+//           came from, so v stays on the input surface (but for the inward
+//           shift of a move that would add volume: keep_star_volume below).
+//           Where the mean leaves
 //           a triangle of the star under 5 degrees, steps of 0.1, 0.2, 0.35
 //           and 0.5 of the way to each neighbour are tried as well (projected
 //           likewise; a needle's tip moves towards the short edge it faces)

@@ -127,10 +127,11 @@ std::vector<ChangedTri> changed_triangles(int32_t t, const ImproveResult& r) {
 //
 // Not checked: a tow against itself. Every operation keeps its vertices on
 // the tow's input surface (a snap moves a vertex to a curve vertex, which lies
-// on it; smoothing projects onto it) and changes only a star, whose normals
-// stay within max_normal_turn_deg of the input's, so a new self-crossing
-// would need another sheet of the same tow within that star's chord
-// deviation; a self-check of every changed triangle cost more than all the
+// on it; smoothing projects onto it, and a volume-keeping move then goes
+// inside it by at most a tenth of the move, ImproveOptions::keep_star_volume)
+// and changes only a star, whose normals stay within max_normal_turn_deg of
+// the input's, so a new self-crossing would need another sheet of the same
+// tow within that star's chord deviation or that shift; a self-check of every changed triangle cost more than all the
 // rest of the stage (measured on the default RVE).
 
 //

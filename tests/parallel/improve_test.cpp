@@ -347,6 +347,17 @@ double area_of(const Tow& m) {
   return a;
 }
 
+// The smallest angle (degrees) of the triangles at vertex v.
+double star_min_deg(const Tow& m, int32_t v) {
+  double w = 180;
+  for (const Tri& f : m.triangles) {
+    if (f[0] == v || f[1] == v || f[2] == v) {
+      w = std::min(w, triangle_quality(m.vertices[f[0]], m.vertices[f[1]], m.vertices[f[2]]).min_angle);
+    }
+  }
+  return w;
+}
+
 // The smoothing's search (core/improve.h, smooth): a free vertex at the tip
 // of a needle (3.4 degrees) over a short curve edge, where the mean of its
 // neighbours lies farther from the edge and would sharpen the needle: the
@@ -360,15 +371,6 @@ TEST(Improve, NeedleTipMovesTowardsItsShortEdge) {
                 Vec3(1.06, 1, 0),   Vec3(-0.6, 2.6, 0), Vec3(0.66, 2.6, 0)};
   // p = 0, q = 1 (the curve edge), a = 2 (the tip), then a's other neighbours.
   t.triangles = {{0, 1, 2}, {0, 2, 3}, {1, 4, 2}, {2, 5, 3}, {2, 6, 5}, {2, 4, 6}};
-  auto star_min_deg = [](const Tow& m, int32_t v) {
-    double w = 180;
-    for (const Tri& f : m.triangles) {
-      if (f[0] == v || f[1] == v || f[2] == v) {
-        w = std::min(w, triangle_quality(m.vertices[f[0]], m.vertices[f[1]], m.vertices[f[2]]).min_angle);
-      }
-    }
-    return w;
-  };
   ASSERT_LT(star_min_deg(t, 2), 3.5);
   {  // the plain smoothing target: the mean of the neighbours sharpens the needle
     Tow at_mean = t;
@@ -408,7 +410,9 @@ TEST(Improve, NeedleTipMovesTowardsItsShortEdge) {
 // of 1e-9 refuses it. With a budget it takes, the ridge's move is made on
 // the surface.
 TEST(Improve, MovesThatWouldAddVolumeKeepTheStarsVolume) {
-  auto bent = [](double s) {
+  // reversed: every triangle the other way round (an inward-oriented tow:
+  // its signed volume is negative, its inside still below).
+  auto bent = [](double s, bool reversed = false) {
     Tow t;
     t.name = "bent";
     auto at = [&](double x, double y) { return Vec3(x, y, y < 1 ? s * (1 - y) : 0.0); };
@@ -416,16 +420,10 @@ TEST(Improve, MovesThatWouldAddVolumeKeepTheStarsVolume) {
                   at(1.06, 1),        at(-0.6, 2.6), at(0.66, 2.6)};
     // p = 1, q = 2 (the curve edge), a = 3 (the tip), then a's other neighbours.
     t.triangles = {{1, 2, 3}, {1, 3, 4}, {2, 5, 3}, {3, 6, 4}, {3, 7, 6}, {3, 5, 7}};
-    return t;
-  };
-  auto star_min_deg = [](const Tow& m, int32_t v) {
-    double w = 180;
-    for (const Tri& f : m.triangles) {
-      if (f[0] == v || f[1] == v || f[2] == v) {
-        w = std::min(w, triangle_quality(m.vertices[f[0]], m.vertices[f[1]], m.vertices[f[2]]).min_angle);
-      }
+    if (reversed) {
+      for (Tri& f : t.triangles) std::swap(f[1], f[2]);
     }
-    return w;
+    return t;
   };
   auto run_with = [&](const Tow& t, bool keep, double budget) {
     std::vector<int32_t> parent;
@@ -461,6 +459,22 @@ TEST(Improve, MovesThatWouldAddVolumeKeepTheStarsVolume) {
     for (int v : {1, 2, 4, 5, 6, 7}) EXPECT_TRUE(r.mesh.vertices[v] == valley.vertices[v]) << v;
   }
   EXPECT_EQ(run_with(valley, false, 1e-9).stats.smoothed_vertices, 0);  // the volume it would add is over the budget
+  // A steeper valley (slope 0.3): the shift would exceed a tenth of the
+  // move, so the move is judged on the surface, and the budget refuses it.
+  EXPECT_EQ(run_with(bent(0.3), true, 1e-9).stats.smoothed_vertices, 0);
+  EXPECT_EQ(run_with(bent(0.3), true, 1e-2).stats.smoothed_vertices, 1);
+  // Inward-oriented, the same geometry: the valley's step is shifted the
+  // same way (inward, -z) to the same point, the ridge's is not.
+  {
+    const Tow rv = bent(s, true);
+    ASSERT_LT(signed_volume(rv), 0);
+    const ImproveResult r = run_with(rv, true, 1e-9), o = run_with(valley, true, 1e-9);
+    EXPECT_EQ(r.stats.smoothed_vertices, 1);
+    EXPECT_LE((r.mesh.vertices[3] - o.mesh.vertices[3]).norm(), 1e-12);
+    EXPECT_LT(r.mesh.vertices[3].z(), s * (1 - r.mesh.vertices[3].y()) - 1e-6);
+    EXPECT_LE(std::abs(r.stats.volume_after - signed_volume(rv)), 1e-12 * std::abs(signed_volume(rv)));
+    EXPECT_EQ(run_with(bent(-s, true), true, 1e-9).stats.smoothed_vertices, 0);
+  }
   EXPECT_EQ(run_with(ridge, true, 1e-9).stats.smoothed_vertices, 0);    // a loss is not shifted
   {
     const ImproveResult r = run_with(ridge, true, 1e-2);
