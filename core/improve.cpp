@@ -550,9 +550,10 @@ bool MeshImprover::Work::try_move(int32_t v) {
   // Measured (new triangles under 5 degrees, --resolve none / split, against
   // no shift): generated 4x4x2 interlock 592 -> 405 / 301 -> 246, TexGen
   // twill 18 -> 15 / 14 -> 11, clipped plain weave 992 -> 980 / 992 -> 980,
-  // clipped twill 870 -> 836 / 805 -> 783; the default RVE (33 / 7), the
-  // TexGen plain weave, the generated orthogonal weave (29 / 0) and satin the
-  // same.
+  // clipped twill 870 -> 836 / 805 -> 783, `generate --weave interlock`
+  // 3,531 -> 2,912 / 2,969 -> 1,811; a finer 64-tow interlock 539 -> 542 /
+  // 310 -> 314; the default RVE (33 / 7), the TexGen plain weave, the
+  // generated orthogonal weave (29 / 0) and satin the same.
   constexpr double kMaxVolumeShift = 0.1;
   Vec3 g = Vec3::Zero();
   for (const StarTri& st : star) {

@@ -12,11 +12,30 @@
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace rve::bench {
+
+// The process's peak resident memory in MiB since start or since the last
+// reset_peak_rss() (Linux VmHWM; 0 where /proc is not readable).
+inline double peak_rss_since_reset_mib() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;  // kB
+  }
+  return 0;
+}
+
+// Resets the peak to the current resident memory (Linux clear_refs 5);
+// false where that is not possible (the peak then stays the process's).
+inline bool reset_peak_rss() {
+  std::ofstream out("/proc/self/clear_refs");
+  return static_cast<bool>(out << "5" << std::flush);
+}
 
 // The tows of a TexGen folder: yarn_<i>.stl in the order of i.
 inline std::vector<Tow> load_folder(const std::filesystem::path& dir) {

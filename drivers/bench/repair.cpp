@@ -114,6 +114,20 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
   std::printf("\n== %s: %zu tows, %zu triangles\n", label.c_str(), tows.size(), triangles);
   std::printf("%7s %8s %8s %8s %8s %8s %8s %8s %8s %8s %6s %6s\n", "threads", "detect", "gather", "embed",
               "constr", "quality", "repair", "total", "inserted", "retri", "pairs", "failed");
+  // The peak of one detect + conforming repair at 2 threads, the input
+  // loaded and nothing else held (issue 4's bound is per input triangle):
+  // measured first, as a CLI run would see it; the process peak printed at
+  // the end also holds the best-of-3 results, the CGAL runs and the quality
+  // modes.
+  double run_peak = 0;
+  bool run_peak_ok = false;
+  {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
+    run_peak_ok = rve::bench::reset_peak_rss();
+    rve::parallel::DetectResult d = rve::parallel::detect(tows);
+    rve::parallel::RepairResult r = rve::parallel::repair(tows, d);
+    run_peak = rve::bench::peak_rss_since_reset_mib();
+  }
   double ours_2 = 0;
   rve::parallel::DetectResult det;
   for (int threads : {1, 2}) {
@@ -137,6 +151,10 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
                 static_cast<long long>(best.retriangulated_triangles()), best.constraints.size(),
                 static_cast<long long>(best.failed_tows()));
     if (threads == 2) ours_2 = best_total;
+  }
+  if (run_peak_ok && run_peak > 0) {
+    std::printf("peak RSS of one detect + repair (2 threads, input loaded): %.0f MB (%.0f bytes per input triangle)\n",
+                run_peak, run_peak * 1048576.0 / static_cast<double>(std::max<size_t>(triangles, 1)));
   }
   const CgalTimes c = cgal_corefine(tows, det, cgal_limit);
   const double scale = c.run > 0 ? static_cast<double>(c.pairs) / static_cast<double>(c.run) : 0;
@@ -188,7 +206,8 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
                   static_cast<long long>(new_under5), im.max_displacement, im.max_relative_volume_change);
     }
   }
-  std::printf("peak RSS so far %.0f MB (%.0f bytes per input triangle)\n", peak_rss_mb(),
+  std::printf("process peak RSS so far, CGAL and quality runs included: %.0f MB (%.0f bytes per input triangle)\n",
+              peak_rss_mb(),
               peak_rss_mb() * 1048576.0 / static_cast<double>(std::max<size_t>(triangles, 1)));
 }
 
