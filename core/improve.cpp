@@ -37,6 +37,9 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
   const ErrorContext ctx{.tow = m.name};
   if (in.locked.size() != nv) throw Error("improve: locked flags do not match the vertices", ctx);
   if (!in.frozen.empty() && in.frozen.size() != nv) throw Error("improve: frozen flags do not match the vertices", ctx);
+  if (!in.no_outward.empty() && in.no_outward.size() != nv) {
+    throw Error("improve: no_outward flags do not match the vertices", ctx);
+  }
   if (!in.parent_triangle || in.parent_triangle->size() != nf) throw Error("improve: parent_triangle does not match the triangles", ctx);
   if (!in.input) throw Error("improve: no input tow", ctx);
   for (size_t f = 0; f < nf; ++f) {
@@ -54,6 +57,8 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
   locked_ = in.locked;
   frozen_ = in.frozen.empty() ? std::vector<char>(nv, 0) : in.frozen;
   moved_.assign(nv, 0);
+  no_outward_ = in.no_outward.empty() ? std::vector<char>(nv, 0) : in.no_outward;
+  shifted_out_.assign(nv, 0);
   merged_into_.assign(nv, -1);
   for (const auto& e : in.locked_edges) {
     if (e[0] < 0 || e[1] < 0 || static_cast<size_t>(e[0]) >= nv || static_cast<size_t>(e[1]) >= nv) throw Error("improve: locked edge out of range", ctx);
@@ -537,23 +542,32 @@ bool MeshImprover::Work::try_move(int32_t v) {
   // Volume-keeping moves (ImproveOptions::keep_star_volume): the star's
   // volume (times 6, about v's position) is linear in v's position x,
   // g . (x - v) with g the sum of (a - v) x (b - v) over its triangles
-  // (v, a, b). A projected position that adds volume (g . (x - v) of the
-  // sign of the tow's volume) has
-  // that component along g removed: the star's volume stays what it was (to
-  // rounding) and the vertex moves inward. Only on a smooth patch (every
-  // input triangle of the star within max_normal_turn_deg of g), so no ridge
-  // is cut into, and only where the shift is at most kMaxVolumeShift of the
-  // projected move (no deeper than a slope of ~6 degrees; a cap of 1 instead
-  // left the same new slivers on every set below but the default RVE with
-  // --resolve none, 32 instead of 33, and 0.25 the same as 0.1); the stage's
-  // exact check still sees every moved triangle.
-  // Measured (new triangles under 5 degrees, --resolve none / split, against
-  // no shift): generated 4x4x2 interlock 592 -> 405 / 301 -> 246, TexGen
-  // twill 18 -> 15 / 14 -> 11, clipped plain weave 992 -> 980 / 992 -> 980,
-  // clipped twill 870 -> 836 / 805 -> 783, `generate --weave interlock`
-  // 3,531 -> 2,912 / 2,969 -> 1,811; a finer 64-tow interlock 539 -> 542 /
-  // 310 -> 314; the default RVE (33 / 7), the TexGen plain weave, the
-  // generated orthogonal weave (29 / 0) and satin the same.
+  // (v, a, b). A projected position has that component along g removed, so
+  // the star's volume stays what it was (to rounding): inward for a move
+  // that would add volume (g . (x - v) of the sign of the tow's volume),
+  // outward for one that would remove some where keep_star_volume_outward
+  // allows it. Only on a smooth patch (every input triangle of the star
+  // within max_normal_turn_deg of g), so no ridge is cut into, and only
+  // where the shift is at most kMaxVolumeShift of the projected move (no
+  // deeper than a slope of ~6 degrees); the stage's exact check still sees
+  // every moved triangle.
+  // Measured, new triangles under 5 degrees, against no shift (2026-12-24):
+  // - inward only (--resolve none): generated 4x4x2 interlock 592 -> 405,
+  //   `generate --weave interlock` 3,531 -> 2,912, TexGen twill 18 -> 15,
+  //   clipped plain weave 992 -> 980, clipped twill 870 -> 836, a finer
+  //   64-tow interlock 539 -> 542; the default RVE (33), the TexGen plain
+  //   weave and the generated weaves the same. Caps of 1 and 0.25 instead of
+  //   0.1 gave the same but 32 on the default RVE with a cap of 1.
+  // - both ways (--resolve split, the CLI's default; a tow barred from
+  //   outward shifts once blamed for one, parallel/improve.cpp): 4x4x2
+  //   interlock 301 -> 32, `generate --weave interlock` 2,969 -> 202, the
+  //   finer interlock 310 -> 0, TexGen twill 14 -> 0, default RVE 7 -> 4,
+  //   clipped plain weave 992 -> 976, clipped twill 805 -> 750; the TexGen
+  //   plain weave (12), the 5 M RVE (4) and the generated weaves (0) the
+  //   same. --resolve priority likewise (interlock 689 -> 32, TexGen twill
+  //   16 -> 0). Both ways without a resolution: the generated twill 0 -> 109
+  //   (its round-0 crossings, from snaps, now had shifted corners too; the
+  //   redos without them dropped curve merges), the interlock 405 -> 86.
   constexpr double kMaxVolumeShift = 0.1;
   Vec3 g = Vec3::Zero();
   for (const StarTri& st : star) {
@@ -564,21 +578,26 @@ bool MeshImprover::Work::try_move(int32_t v) {
   const double g2 = g.squaredNorm();
   bool keep_volume = opt_.keep_star_volume && g2 > 0;
   for (const StarTri& st : star) keep_volume = keep_volume && within_turn(g, st.n_parent, cos_turn_);
+  const bool outward_ok = opt_.keep_star_volume_outward && !no_outward_[v];
+  bool best_outward = false;
   auto consider = [&](const Vec3& target) {
     Vec3 to = project(target);
+    bool outward = false;
     if (keep_volume) {
-      const double gain = g.dot(to - v_[v]);
       // (Signed: an inward-oriented tow too.) The shift, gain / |g|, at most
       // kMaxVolumeShift of the move.
-      if (gain * stats_.volume_before > 0 && std::abs(gain) <= kMaxVolumeShift * std::sqrt(g2) * (to - v_[v]).norm()) {
+      const double gain = g.dot(to - v_[v]);
+      const bool adds = gain * stats_.volume_before > 0;
+      if ((adds || outward_ok) && std::abs(gain) <= kMaxVolumeShift * std::sqrt(g2) * (to - v_[v]).norm()) {
         to -= g * (gain / g2);
+        outward = !adds && gain != 0;
       }
     }
     if (!((to - v_[v]).norm() > min_step)) return;
     double dv = 0;
     const double w = evaluate(to, dv);
     if (w > best_worst && move_used_ + std::abs(dv / 6.0) <= move_budget_) {
-      best_worst = w, best_at = to, best_dv = dv, found = true;
+      best_worst = w, best_at = to, best_dv = dv, found = true, best_outward = outward;
     }
   };
   consider(mean);
@@ -594,6 +613,7 @@ bool MeshImprover::Work::try_move(int32_t v) {
     if (alive_[t]) changed_[t] = 1;
   }
   moved_[v] = 1;
+  if (best_outward) shifted_out_[v] = 1;
   return true;
 }
 
@@ -609,6 +629,9 @@ void MeshImprover::Work::smooth_pass() {
 ImproveResult MeshImprover::Work::finish() {
   ImproveResult r;
   r.snaps = std::move(snaps_);
+  for (int32_t v = 0; v < static_cast<int32_t>(in_.mesh->vertices.size()); ++v) {
+    if (shifted_out_[v]) r.shifted_outward.push_back(v);
+  }
   const int32_t nv = static_cast<int32_t>(v_.size());
   const auto given = static_cast<int32_t>(in_.mesh->vertices.size());
   std::vector<int32_t> map(nv, -1);

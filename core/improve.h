@@ -45,8 +45,8 @@
 //           whose star has a triangle under 25 degrees (improve_work.h
 //           is_poor), in index order: move v to the mean of its neighbours
 //           projected to the closest point of the input triangles its star
-//           came from, so v stays on the input surface (but for the inward
-//           shift of a move that would add volume: keep_star_volume below).
+//           came from, so v stays on the input surface (but for a
+//           volume-keeping shift: keep_star_volume below).
 //           Where the mean leaves
 //           a triangle of the star under 5 degrees, steps of 0.1, 0.2, 0.35
 //           and 0.5 of the way to each neighbour are tried as well (projected
@@ -121,20 +121,26 @@ struct ImproveOptions {
   // of 2e-4 and over, but the generated 4x4 plain weave then went from 44 to
   // 771, its snaps making new crossings; 122 and 46 with the budgets apart).
   double max_smooth_volume_change = 2e-4;
-  // A smoothing move that would add volume to its star keeps the star's
-  // volume instead, where the star's input triangles form a smooth patch
-  // (each within max_normal_turn_deg of the star's area-weighted normal):
-  // the position projected onto the input surface is shifted inward along
-  // that normal by what the move would add, so the move spends none of
-  // max_smooth_volume_change. The vertex then lies inside the input surface,
-  // on its own tow's side, by at most a tenth of the move (larger shifts are
-  // not made: the move is then judged on the surface). A move that would
-  // remove volume is not shifted (outward, towards neighbours the coarse
-  // chords keep clear of; measured on the generated 4x4x2 interlock,
-  // --resolve none: 76 -> 208 crossings found by the check, new slivers
-  // 592 -> 711) and spends the budget as before. See core/improve.cpp
-  // try_move for the measurements.
+  // A smoothing move keeps its star's volume where the star's input
+  // triangles form a smooth patch (each within max_normal_turn_deg of the
+  // star's area-weighted normal): the position projected onto the input
+  // surface is shifted along that normal by what the move would change, when
+  // that shift is at most a tenth of the move (larger shifts are not made:
+  // the move is then judged on the surface), so the move spends none of
+  // max_smooth_volume_change. A move that would add volume is shifted inward
+  // (the vertex then lies inside the input surface, on its own tow's side);
+  // one that would remove volume outward, with keep_star_volume_outward, but
+  // for the vertices ImproveInput::no_outward names. An outward shift can
+  // reach a neighbour that the coarse chords keep clear of, which only the
+  // stage's check against the other tows sees: parallel/improve.h bars a tow
+  // from outward shifts once it blames a triangle with a corner shifted so
+  // (ImproveResult::shifted_outward), and redoes it. The CLI shifts outward
+  // when the overlap resolution follows (drivers/cmd_repair.cpp, as with
+  // kResolvingFlipVolumeChange); without it the generated twill went from
+  // 0 to 109 new slivers (a cascade of redos). Measurements at
+  // core/improve.cpp try_move.
   bool keep_star_volume = true;
+  bool keep_star_volume_outward = false;
   // The flips' own budget, likewise on top (sum of |volume change| of the
   // free-edge flips, relative to the tow's volume; refinement's Delaunay
   // flips, in a plane, count in neither). Separate, because the
@@ -202,6 +208,9 @@ struct ImproveInput {
   // the snapped vertex or as the one it merges into), but in curve and twins
   // merges, flips, moves and refinement; 0 in everything.
   std::vector<char> frozen;
+  // Empty or #V: 1 for the vertices whose smoothing moves are not shifted
+  // outward (ImproveOptions::keep_star_volume_outward).
+  std::vector<char> no_outward;
   // When set: the snaps of an earlier run on the same mesh (ImproveResult::
   // snaps), which made the same sequence of snap passes (prepare() called in
   // both or in neither). Each snap pass then replays its own part of them, those still
@@ -232,6 +241,7 @@ struct ImproveResult {
   std::vector<int32_t> source_vertex;    // #V': the given vertex each output vertex is (-1: a Steiner point)
   std::vector<char> changed;             // #F': 1 when the triangle is not one of the given ones
   std::vector<std::array<int32_t, 3>> snaps;  // (v, c, pass): the snaps made, in order (pass: the snap pass)
+  std::vector<int32_t> shifted_outward;       // given vertices a move shifted outward (ascending)
   ImproveStats stats;
 };
 

@@ -85,6 +85,8 @@ int32_t MeshImprover::Work::add_vertex(const Vec3& p) {
   frozen_.push_back(0);
   v1_.push_back(0);  // a Steiner point is never moved or snapped
   moved_.push_back(0);
+  no_outward_.push_back(1);
+  shifted_out_.push_back(0);
   merged_into_.push_back(-1);
   slot_.push_back(inc_.add_list());
   return v;
@@ -138,6 +140,8 @@ void MeshImprover::Work::undo_refinement(size_t nf, size_t nv, int64_t flips) {
   frozen_.resize(nv);
   v1_.resize(nv);
   moved_.resize(nv);
+  no_outward_.resize(nv);
+  shifted_out_.resize(nv);
   merged_into_.resize(nv);
   slot_.resize(nv);  // their (empty) lists stay in the arena, unused
   stats_.flips = flips;

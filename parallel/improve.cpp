@@ -127,8 +127,8 @@ std::vector<ChangedTri> changed_triangles(int32_t t, const ImproveResult& r) {
 //
 // Not checked: a tow against itself. Every operation keeps its vertices on
 // the tow's input surface (a snap moves a vertex to a curve vertex, which lies
-// on it; smoothing projects onto it, and a volume-keeping move then goes
-// inside it by at most a tenth of the move, ImproveOptions::keep_star_volume)
+// on it; smoothing projects onto it, and a volume-keeping move then leaves
+// it by at most a tenth of the move, ImproveOptions::keep_star_volume)
 // and changes only a star, whose normals stay within max_normal_turn_deg of
 // the input's, so a new self-crossing would need another sheet of the same
 // tow within that star's chord deviation or that shift; a self-check of every changed triangle cost more than all the
@@ -609,6 +609,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     dirty[t] = 1;
   }
   std::vector<std::unique_ptr<MeshImprover>> imp(nt);
+  // Per tow (this process's): the vertices whose moves may not shift outward
+  // any more (ImproveInput::no_outward): corners of a blamed triangle that a
+  // move had shifted outward.
+  std::vector<std::vector<char>> no_outward(nt);
   // The snaps of each tow's last improvement (not reverted): a redone tow replays them
   // (ImproveInput::snaps) instead of searching again.
   std::vector<std::vector<std::array<int32_t, 3>>> snap_log(nt);
@@ -630,6 +634,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       for (size_t k = r.begin(); k != r.end(); ++k) {
         const int32_t t = list[k];
         inputs[t].frozen = frozen[t];
+        inputs[t].no_outward = no_outward[t];
         inputs[t].snaps = logged[t] ? &snap_log[t] : nullptr;
         imp[t] = reverted[t] == 2 || !(all || mine(t)) ? nullptr : std::make_unique<MeshImprover>(inputs[t], opt.improve);
       }
@@ -975,6 +980,26 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     // process that improves the tow.)
     std::vector<int32_t> to_revert;
     auto blame = [&](int32_t t, const std::array<int32_t, 3>& src) {
+      // A blamed triangle with a corner that a move shifted outward
+      // (ImproveOptions::keep_star_volume_outward): the tow's moves shift no
+      // vertex outward from now on (only inward; the other tows keep their
+      // outward shifts). Measured, new triangles under 5 degrees, outward
+      // shifts with --resolve split / without a resolution: as now 32 / 86
+      // on the generated 4x4x2 interlock, 750 / 797 on the clipped TexGen
+      // twill; with no barring, or only the shifted corners barred, 32 /
+      // 5,590 (without a resolution its redos shifted other vertices into
+      // the neighbours, round after round) and 665 / 1,728; every blamed
+      // tow barred whatever its corners: 32 / 300, 775 / 825, default RVE
+      // 7 / 33 (now 4 / 31). The CLI shifts outward only when resolving.
+      if (mine(t) && has[t] && no_outward[t].empty()) {
+        const std::vector<int32_t>& shifted = res[t].shifted_outward;
+        for (int32_t s : src) {
+          if (s >= 0 && std::binary_search(shifted.begin(), shifted.end(), s)) {
+            no_outward[t].assign(out.tows[t].mesh.vertices.size(), 1);
+            break;
+          }
+        }
+      }
       if (stage + 1 >= opt.max_rounds) {
         to_revert.push_back(t);
       } else if (mine(t)) {

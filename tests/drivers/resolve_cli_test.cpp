@@ -443,7 +443,8 @@ TEST(ResolveCli, RedoneTowsKeepTheirOtherSnaps) {
 // the resolution to follow, a snap may leave an ear of a chain only on the
 // first tow of its pair and not one the second has (ImproveInput::ear_edges,
 // partner_ears), instead of nowhere, and the flips have the larger budget
-// (kResolvingFlipVolumeChange). Measured 7 new triangles under 5 degrees (12
+// (kResolvingFlipVolumeChange). Measured 4 new triangles under 5 degrees
+// (7 before the smoothing's outward volume-keeping shifts, 2026-12-24; 12
 // with the flips' budget of 1e-4, 121 with no ear from any snap,
 // 2026-12-23); the bound is that plus 4 %, rounded up. Every tow resolves
 // and none is reverted.
@@ -456,12 +457,32 @@ TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_GT(j["improvement"]["collapses"].get<int64_t>(), 0);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 8);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 5);
   EXPECT_LT(j["max_aspect_ratio"].get<double>(), 1e3);  // measured 84 (2.3e4 before the ears)
   ImproveOptions io;
   io.max_flip_volume_change = kResolvingFlipVolumeChange;
   EXPECT_EQ(j["improvement"]["volume_budget"].get<double>(), io.total_volume_change());
   EXPECT_LE(j["improvement"]["max_relative_volume_change"].get<double>(), io.total_volume_change() * (1 + 1e-9));
+}
+
+// The interlock `generate --weave interlock` makes (64 coarse tows, 133,120
+// triangles), default settings: the smoothing's volume budget is what binds
+// on such coarse tows, and with the resolution to follow its moves keep
+// their star's volume both ways (ImproveOptions::keep_star_volume_outward,
+// set by the CLI when resolving). Measured 202 new triangles under 5
+// degrees (2,969 with no shift, 1,811 with inward shifts only, 2026-12-24);
+// the bound is that plus 4 %. Nothing is reverted and every tow's volume
+// change stays within the budget.
+TEST(ResolveCli, GeneratedInterlockSmoothingKeepsTheVolume) {
+  test::TempDir dir("resolve_cli_interlock");
+  const nlohmann::json j = generated_then_repaired(dir, "--weave interlock");
+  ASSERT_FALSE(j.empty());
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+  EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
+  EXPECT_GT(j["improvement"]["smoothed_vertices"].get<int64_t>(), 0);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 211);
+  EXPECT_LE(j["improvement"]["max_relative_volume_change"].get<double>(),
+            j["improvement"]["volume_budget"].get<double>() * (1 + 1e-9));
 }
 
 // The orthogonal 3D weave `generate` makes by default, default settings:

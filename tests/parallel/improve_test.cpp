@@ -425,15 +425,18 @@ TEST(Improve, MovesThatWouldAddVolumeKeepTheStarsVolume) {
     }
     return t;
   };
-  auto run_with = [&](const Tow& t, bool keep, double budget) {
+  auto run_with = [&](const Tow& t, bool keep, double budget, bool outward = false,
+                      std::vector<char> no_outward = {}) {
     std::vector<int32_t> parent;
     ImproveInput in = own_input(t, parent);
     in.locked = {0, 1, 1, 0, 0, 0, 0, 0};
     in.locked_edges = {{1, 2}};
+    in.no_outward = std::move(no_outward);
     ImproveOptions opt;
     opt.snap = opt.flip = opt.coarsen = opt.refine = false;
     opt.smooth = true;
     opt.keep_star_volume = keep;
+    opt.keep_star_volume_outward = outward;
     opt.max_smooth_volume_change = budget;
     MeshImprover m(in, opt);
     m.improve(opt);
@@ -476,6 +479,24 @@ TEST(Improve, MovesThatWouldAddVolumeKeepTheStarsVolume) {
     EXPECT_EQ(run_with(bent(-s, true), true, 1e-9).stats.smoothed_vertices, 0);
   }
   EXPECT_EQ(run_with(ridge, true, 1e-9).stats.smoothed_vertices, 0);    // a loss is not shifted
+  EXPECT_TRUE(run_with(valley, true, 1e-9).shifted_outward.empty());    // (an inward shift)
+  {  // ... unless outward shifts are allowed: then it is, outward, and reported
+    const ImproveResult r = run_with(ridge, true, 1e-9, true);
+    EXPECT_EQ(r.stats.smoothed_vertices, 1);
+    const Vec3& tip = r.mesh.vertices[3];
+    EXPECT_LT(tip.y(), 1.0);
+    const double lift = tip.z() + s * (1 - tip.y());  // above the input surface z = -s (1 - y): outside
+    EXPECT_GT(lift, 1e-6);
+    EXPECT_LE(lift, 0.1 * (tip - ridge.vertices[3]).norm());
+    EXPECT_LE(std::abs(r.stats.volume_after - signed_volume(ridge)), 1e-12 * signed_volume(ridge));
+    EXPECT_EQ(r.shifted_outward, std::vector<int32_t>{3});
+    // A vertex named in ImproveInput::no_outward is not.
+    std::vector<char> bar(ridge.vertices.size(), 0);
+    bar[3] = 1;
+    EXPECT_EQ(run_with(ridge, true, 1e-9, true, bar).stats.smoothed_vertices, 0);
+    bar[3] = 0, bar[4] = 1;
+    EXPECT_EQ(run_with(ridge, true, 1e-9, true, bar).stats.smoothed_vertices, 1);
+  }
   {
     const ImproveResult r = run_with(ridge, true, 1e-2);
     EXPECT_EQ(r.stats.smoothed_vertices, 1);
