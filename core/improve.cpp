@@ -549,7 +549,7 @@ bool MeshImprover::Work::try_move(int32_t v) {
   // allows it. Only on a smooth patch (every input triangle of the star
   // within max_normal_turn_deg of g), so no ridge is cut into, and only
   // where the shift is at most kMaxVolumeShift of the projected move (no
-  // deeper than a slope of ~6 degrees); the stage's exact check still sees
+  // farther off the surface than a slope of ~6 degrees); the stage's exact check still sees
   // every moved triangle.
   // Measured, new triangles under 5 degrees, against no shift (2026-12-24):
   // - inward only (--resolve none): generated 4x4x2 interlock 592 -> 405,

@@ -132,9 +132,10 @@ struct ImproveOptions {
   // one that would remove volume outward, with keep_star_volume_outward, but
   // for the vertices ImproveInput::no_outward names. An outward shift can
   // reach a neighbour that the coarse chords keep clear of, which only the
-  // stage's check against the other tows sees: parallel/improve.h bars a tow
-  // from outward shifts once it blames a triangle with a corner shifted so
-  // (ImproveResult::shifted_outward), and redoes it. The CLI shifts outward
+  // stage's check against the other tows sees: the stage (parallel/improve.h,
+  // improve_repaired) bars a tow from outward shifts once it blames a
+  // triangle with a corner shifted so (ImproveResult::shifted_outward), and
+  // redoes it. The CLI shifts outward
   // when the overlap resolution follows (drivers/cmd_repair.cpp, as with
   // kResolvingFlipVolumeChange); without it the generated twill went from
   // 0 to 109 new slivers (a cascade of redos). Measurements at

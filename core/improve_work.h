@@ -175,7 +175,7 @@ class MeshImprover::Work {
   std::vector<Tri> f_;
   std::vector<int32_t> parent_;
   std::vector<char> alive_, changed_, locked_, frozen_, v1_, moved_;
-  std::vector<char> no_outward_, shifted_out_;  // #V given: ImproveInput::no_outward; moved with an outward shift
+  std::vector<char> no_outward_, shifted_out_;  // #V: ImproveInput::no_outward; moved with an outward shift
   std::vector<int32_t> merged_into_, slot_;
   improve_detail::IncidenceLists inc_;
   std::unordered_set<uint64_t> locked_edges_;

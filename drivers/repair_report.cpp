@@ -32,6 +32,7 @@ nlohmann::json improvement_json(const parallel::ImproveStageReport& r) {
           {"pre_existing_contacts", r.pre_existing_contacts},
           {"frozen_vertices", r.frozen_vertices},
           {"reverted_tows", r.reverted_tows},
+          {"outward_barred_tows", r.outward_barred_tows},
           {"improved_tows", r.improved_tows},
           {"max_vertex_displacement", r.max_displacement},
           {"max_relative_volume_change", r.max_relative_volume_change},

@@ -425,6 +425,7 @@ struct TowTally {
   int64_t frozen = 0;         // frozen or kNoSnap vertices
   int64_t merged = 0;         // curve points merged (counted on the pair's tow a)
   double deviation = 0;       // the largest curve deviation of those
+  int64_t barred = 0;         // 1: barred from outward volume-keeping shifts
 };
 
 // The results of every rank's improved tows, with their measured quality and
@@ -990,7 +991,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       // 5,590 (without a resolution its redos shifted other vertices into
       // the neighbours, round after round) and 665 / 1,728; every blamed
       // tow barred whatever its corners: 32 / 300, 775 / 825, default RVE
-      // 7 / 33 (now 4 / 31). The CLI shifts outward only when resolving.
+      // 7 / 33 (now 4 / 31). The CLI shifts outward only when resolving,
+      // where no barring left the same counts on the sets measured but the
+      // clipped twill (665): the bar stays as the guard against the redo
+      // cascade that the run without a resolution showed.
       if (mine(t) && has[t] && no_outward[t].empty()) {
         const std::vector<int32_t>& shifted = res[t].shifted_outward;
         for (int32_t s : src) {
@@ -1046,6 +1050,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     if (!mine(t)) continue;
     TowTally& y = tally[t];
     y.frozen = static_cast<int64_t>(frozen[t].size()) - std::count(frozen[t].begin(), frozen[t].end(), char(0));
+    y.barred = no_outward[t].empty() ? 0 : 1;
     if (split && !has[t]) measured[t] = measure(out.tows[t].mesh);  // (reverted: the embedded mesh)
     for (const detail::CurveDrop& d : drops[t]) {
       if (!has[t] || (banned[d.pair] && !d.rounding) || out.constraints[d.pair].tow_a != t) continue;
@@ -1059,6 +1064,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   }
   for (int32_t t : subject) {
     rep.frozen_vertices += tally[t].frozen;
+    rep.outward_barred_tows += static_cast<int32_t>(tally[t].barred);
     rep.curve_points_merged += tally[t].merged;
     rep.curve_deviation = std::max(rep.curve_deviation, tally[t].deviation);
     if (reverted[t]) ++rep.reverted_tows;

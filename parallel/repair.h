@@ -75,6 +75,7 @@ struct ImproveStageReport {
   int64_t pre_existing_contacts = 0;  // such pairs the embedded meshes already had (contact_tows)
   int64_t frozen_vertices = 0;     // frozen or kept from snapping (core/improve.h) at the end, over all tows
   int32_t reverted_tows = 0;       // improvements dropped after max_rounds
+  int32_t outward_barred_tows = 0;  // tows barred from outward volume-keeping shifts (ImproveInput::no_outward)
   int32_t improved_tows = 0;       // tows whose output changed
   double max_displacement = 0;     // largest vertex move, over all tows
   double max_relative_volume_change = 0;  // |V' - V| / |V| over improved tows (V: embedded mesh)

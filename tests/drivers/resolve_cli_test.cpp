@@ -485,6 +485,26 @@ TEST(ResolveCli, GeneratedInterlockSmoothingKeepsTheVolume) {
             j["improvement"]["volume_budget"].get<double>() * (1 + 1e-9));
 }
 
+// The twill `generate --weave twill` makes, default settings: its first
+// round's crossings (from snaps) have corners that smoothing moves shifted
+// outward, so those tows are barred from outward shifts and redone
+// (improvement.outward_barred_tows; measured 16 of its tows, 2026-12-24),
+// and no new sliver remains. The same bytes at 1 and 2 threads.
+TEST(ResolveCli, GeneratedTwillBarsOutwardShiftsWhereTheyCross) {
+  test::TempDir dir("resolve_cli_twill_bar");
+  ASSERT_EQ(run_cli("generate --weave twill -o " + dir.file("g.h5")), 0);
+  const std::string base = "repair " + dir.file("g.h5");
+  ASSERT_EQ(run_cli(base + " -o " + dir.file("o1.h5") + " --json " + dir.file("o.json") + " -t 1"), 0);
+  ASSERT_EQ(run_cli(base + " -o " + dir.file("o2.h5") + " -t 2"), 0);
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  EXPECT_GT(j["improvement"]["violations_found"].get<int64_t>(), 0);
+  EXPECT_GT(j["improvement"]["outward_barred_tows"].get<int64_t>(), 0);
+  EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+  EXPECT_EQ(j["new_min_angle_below_5"].get<int64_t>(), 0);
+  EXPECT_TRUE(test::read_bytes(dir.file("o1.h5")) == test::read_bytes(dir.file("o2.h5")));
+}
+
 // The orthogonal 3D weave `generate` makes by default, default settings:
 // its thin input triangles (smallest angle 15 degrees) need flips that the
 // budget of 1e-4 ran out of (29 new triangles under 5 degrees); with the

@@ -406,10 +406,12 @@ TEST(Improve, NeedleTipMovesTowardsItsShortEdge) {
 // valley) the tip's step towards the edge, projected onto the surface, would
 // add volume: the move is shifted inward along the star's normal, keeps the
 // volume to rounding and needs no budget; without the shift, or on a ridge
-// (s < 0, where the step would remove volume and is not shifted), a budget
-// of 1e-9 refuses it. With a budget it takes, the ridge's move is made on
-// the surface.
-TEST(Improve, MovesThatWouldAddVolumeKeepTheStarsVolume) {
+// (s < 0, where the step would remove volume and is not shifted unless
+// ImproveOptions::keep_star_volume_outward), a budget of 1e-9 refuses it.
+// With a budget it takes, the ridge's move is made on the surface; with
+// outward shifts it is shifted outward, reported, and stopped by a
+// no_outward mark on the tip.
+TEST(Improve, VolumeKeepingMovesShiftAlongTheStarsNormal) {
   // reversed: every triangle the other way round (an inward-oriented tow:
   // its signed volume is negative, its inside still below).
   auto bent = [](double s, bool reversed = false) {

@@ -173,6 +173,7 @@ inline ::testing::AssertionResult equal(const RepairResult& a, const RepairResul
   RVE_FIELD(p.curve_points_merged == q.curve_points_merged && same_bits(p.curve_deviation, q.curve_deviation) &&
                 p.collapses == q.collapses && p.flips == q.flips && p.smoothed_vertices == q.smoothed_vertices &&
                 p.rounds == q.rounds && p.violations == q.violations && p.frozen_vertices == q.frozen_vertices &&
+                p.outward_barred_tows == q.outward_barred_tows &&
                 p.pre_existing_contacts == q.pre_existing_contacts &&
                 p.reverted_tows == q.reverted_tows && p.improved_tows == q.improved_tows &&
                 same_bits(p.max_displacement, q.max_displacement) &&
