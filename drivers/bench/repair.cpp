@@ -173,9 +173,23 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
     std::printf("%8s %8s %8s %8s %9s %9s %9s %9s %9s %9s %8s\n", "quality", "repair", "improve", "check",
                 "min_angle", "max_asp", "p99_asp", "under5", "new_und5", "max_move", "dvol");
-    for (const char* mode : rve::parallel::kQualityModes) {
+    // The five modes as the CLI runs them with --resolve none, then `all`
+    // with the options the CLI sets when a resolution follows (its default:
+    // ears only on a pair's first tow, the flips' larger budget, outward
+    // volume-keeping shifts; drivers/cmd_repair.cpp), the resolution itself
+    // not run.
+    std::vector<std::string> modes(rve::parallel::kQualityModes.begin(), rve::parallel::kQualityModes.end());
+    modes.push_back("all+res");
+    for (const std::string& label : modes) {
+      const bool resolving = label == "all+res";
+      const char* mode = resolving ? "all" : label.c_str();
       rve::parallel::RepairOptions o;
       rve::parallel::set_quality_mode(mode, o);  // (as the CLI, --resolve none)
+      if (resolving) {
+        o.quality.improve.keep_crossings = true;
+        o.quality.improve.max_flip_volume_change = rve::kResolvingFlipVolumeChange;
+        o.quality.improve.keep_star_volume_outward = true;
+      }
       rve::parallel::RepairResult best;
       double best_t = 1e300;
       for (int rep = 0; rep < 2; ++rep) {
@@ -201,7 +215,7 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
       }
       const double p99 = aspects.empty() ? 0 : rve::percentile_nearest_rank(aspects, 99, 100);
       const auto& im = best.improvement;
-      std::printf("%8s %8.4f %8.4f %8.4f %9.3g %9.3g %9.3g %9lld %9lld %9.3g %8.2g\n", mode, best.timings.total,
+      std::printf("%8s %8.4f %8.4f %8.4f %9.3g %9.3g %9.3g %9lld %9lld %9.3g %8.2g\n", label.c_str(), best.timings.total,
                   im.improve_seconds, im.check_seconds, min_angle, max_aspect, p99, static_cast<long long>(under5),
                   static_cast<long long>(new_under5), im.max_displacement, im.max_relative_volume_change);
     }
