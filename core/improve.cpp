@@ -551,23 +551,21 @@ bool MeshImprover::Work::try_move(int32_t v) {
   // where the shift is at most kMaxVolumeShift of the projected move (no
   // farther off the surface than a slope of ~6 degrees); the stage's exact check still sees
   // every moved triangle.
-  // Measured, new triangles under 5 degrees, against no shift (2026-12-24):
-  // - inward only (--resolve none): generated 4x4x2 interlock 592 -> 405,
-  //   `generate --weave interlock` 3,531 -> 2,912, TexGen twill 18 -> 15,
-  //   clipped plain weave 992 -> 980, clipped twill 870 -> 836, a finer
-  //   64-tow interlock 539 -> 542; the default RVE (33), the TexGen plain
-  //   weave and the generated weaves the same. Caps of 1 and 0.25 instead of
-  //   0.1 gave the same but 32 on the default RVE with a cap of 1.
-  // - both ways (--resolve split, the CLI's default; a tow barred from
-  //   outward shifts once blamed for one, parallel/improve.cpp): 4x4x2
-  //   interlock 301 -> 32, `generate --weave interlock` 2,969 -> 202, the
-  //   finer interlock 310 -> 0, TexGen twill 14 -> 0, default RVE 7 -> 4,
-  //   clipped plain weave 992 -> 976, clipped twill 805 -> 750; the TexGen
-  //   plain weave (12), the 5 M RVE (4) and the generated weaves (0) the
-  //   same. --resolve priority likewise (interlock 689 -> 32, TexGen twill
-  //   16 -> 0). Both ways without a resolution: the generated twill 0 -> 109
-  //   (its round-0 crossings, from snaps, now had shifted corners too; the
-  //   redos without them dropped curve merges), the interlock 405 -> 86.
+  // Measured, new triangles under 5 degrees, against no shift (2026-12-24),
+  // --resolve split (the CLI's default) / none:
+  // - inward only: generated 4x4x2 interlock 301 -> 246 / 592 -> 405,
+  //   `generate --weave interlock` 2,969 -> 1,811 / 3,531 -> 2,912, TexGen
+  //   twill 14 -> 11 / 18 -> 15, clipped plain weave 992 -> 980 (both),
+  //   clipped twill 805 -> 783 / 870 -> 836, a finer 64-tow interlock
+  //   310 -> 314 / 539 -> 542; the rest the same. Caps of 1 and 0.25 instead
+  //   of 0.1 gave the same but 32 on the default RVE (none) with a cap of 1.
+  // - both ways (a tow barred from outward shifts as parallel/improve.cpp
+  //   decides): interlock 32 / 86, `generate --weave interlock` 202 / 181,
+  //   the finer interlock 0 / 0, TexGen twill 0 / 0, default RVE 4 / 31
+  //   (7 / 33), clipped plain weave 976 / 976, clipped twill 750 / 794,
+  //   generated orthogonal weave 0 / 0 (0 / 29); the TexGen plain weave
+  //   (12), the 5 M RVE (4) and the other generated weaves (0) the same.
+  //   --resolve priority: interlock 689 -> 32, TexGen twill 16 -> 0.
   constexpr double kMaxVolumeShift = 0.1;
   Vec3 g = Vec3::Zero();
   for (const StarTri& st : star) {

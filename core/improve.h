@@ -134,14 +134,11 @@ struct ImproveOptions {
   // reach a neighbour that the coarse chords keep clear of, which only the
   // stage's check against the other tows sees: the stage (parallel/improve.h,
   // improve_repaired) bars a tow from outward shifts once it blames a
-  // triangle with a corner shifted so (ImproveResult::shifted_outward), and
-  // redoes it. The CLI shifts outward
-  // when the overlap resolution follows (drivers/cmd_repair.cpp, as with
-  // kResolvingFlipVolumeChange); without it the generated twill went from
-  // 0 to 109 new slivers (a cascade of redos). Measurements at
+  // triangle with a corner shifted so (ImproveResult::shifted_outward) and
+  // no corner a snap merged into, and redoes it. Measurements at
   // core/improve.cpp try_move.
   bool keep_star_volume = true;
-  bool keep_star_volume_outward = false;
+  bool keep_star_volume_outward = true;
   // The flips' own budget, likewise on top (sum of |volume change| of the
   // free-edge flips, relative to the tow's volume; refinement's Delaunay
   // flips, in a plane, count in neither). Separate, because the

@@ -82,8 +82,6 @@ parallel::RepairOptions repair_options(const RepairArgs& a) {
   ImproveOptions& im = o.quality.improve;
   im.snap_tolerance = a.tolerance;
   if (a.resolve != "none") im.max_flip_volume_change = kResolvingFlipVolumeChange;
-  // Outward volume-keeping shifts too when resolving (core/improve.h).
-  im.keep_star_volume_outward = a.resolve != "none";
   if (a.max_volume_change >= 0) {
     // A quarter, a quarter and a half, whatever the mode (the defaults of
     // --resolve none: 1e-4, 1e-4, 2e-4 of 4e-4).

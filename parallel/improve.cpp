@@ -982,27 +982,29 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     std::vector<int32_t> to_revert;
     auto blame = [&](int32_t t, const std::array<int32_t, 3>& src) {
       // A blamed triangle with a corner that a move shifted outward
-      // (ImproveOptions::keep_star_volume_outward): the tow's moves shift no
-      // vertex outward from now on (only inward; the other tows keep their
-      // outward shifts). Measured, new triangles under 5 degrees, outward
-      // shifts with --resolve split / without a resolution: as now 32 / 86
-      // on the generated 4x4x2 interlock, 750 / 797 on the clipped TexGen
-      // twill; with no barring, or only the shifted corners barred, 32 /
-      // 5,590 (without a resolution its redos shifted other vertices into
-      // the neighbours, round after round) and 665 / 1,728; every blamed
-      // tow barred whatever its corners: 32 / 300, 775 / 825, default RVE
-      // 7 / 33 (now 4 / 31). The CLI shifts outward only when resolving,
-      // where no barring left the same counts on the sets measured but the
-      // clipped twill (665): the bar stays as the guard against the redo
-      // cascade that the run without a resolution showed.
+      // (ImproveOptions::keep_star_volume_outward) and none that a snap
+      // merged a vertex into (then the snap is the likelier cause, and the
+      // corners it froze deal with it): the tow's moves shift no vertex
+      // outward from now on (only inward; the other tows keep their outward
+      // shifts). Measured, new triangles under 5 degrees, --resolve split /
+      // none: as now 32 / 86 on the generated 4x4x2 interlock, 750 / 794 on
+      // the clipped TexGen twill, 0 / 0 on the generated twill; barring
+      // whatever the snaps, 32 / 86, 750 / 797, 0 / 109 (the twill's
+      // first-round crossings come from snaps, and its redos without
+      // outward shifts dropped curve merges); no barring, or only the
+      // shifted corners barred, 32 / 5,590 (without a resolution the redos
+      // shifted other vertices into the neighbours, round after round),
+      // 665 / 1,728; every blamed tow barred: 32 / 300, 775 / 825, default
+      // RVE 7 / 33 (now 4 / 31).
       if (mine(t) && has[t] && no_outward[t].empty()) {
         const std::vector<int32_t>& shifted = res[t].shifted_outward;
+        bool lifted = false, snapped = false;
         for (int32_t s : src) {
-          if (s >= 0 && std::binary_search(shifted.begin(), shifted.end(), s)) {
-            no_outward[t].assign(out.tows[t].mesh.vertices.size(), 1);
-            break;
-          }
+          if (s < 0) continue;
+          lifted = lifted || std::binary_search(shifted.begin(), shifted.end(), s);
+          for (const std::array<int32_t, 3>& sn : snap_log[t]) snapped = snapped || sn[1] == s;
         }
+        if (lifted && !snapped) no_outward[t].assign(out.tows[t].mesh.vertices.size(), 1);
       }
       if (stage + 1 >= opt.max_rounds) {
         to_revert.push_back(t);

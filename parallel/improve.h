@@ -19,8 +19,9 @@
 // off, the first round goes straight to the second's freezing: its marks
 // would stop nothing, and the rounds below count as if it had run); a tow
 // blamed for a triangle with a corner that a smoothing move shifted outward
-// (ImproveOptions::keep_star_volume_outward) is barred from such shifts from
-// then on (ImproveInput::no_outward; counted in outward_barred_tows). A tow
+// (ImproveOptions::keep_star_volume_outward) and none that a snap merged
+// into is barred from such shifts from then on (ImproveInput::no_outward;
+// counted in outward_barred_tows). A tow
 // is not checked against itself
 // (see check() in the .cpp for why). After max_rounds rounds with violations left, the tows still
 // violating are reverted to their embedded meshes and the check repeats

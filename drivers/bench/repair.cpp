@@ -175,9 +175,8 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
                 "min_angle", "max_asp", "p99_asp", "under5", "new_und5", "max_move", "dvol");
     // The five modes as the CLI runs them with --resolve none, then `all`
     // with the options the CLI sets when a resolution follows (its default:
-    // ears only on a pair's first tow, the flips' larger budget, outward
-    // volume-keeping shifts; drivers/cmd_repair.cpp), the resolution itself
-    // not run.
+    // ears only on a pair's first tow, the flips' larger budget;
+    // drivers/cmd_repair.cpp), the resolution itself not run.
     std::vector<std::string> modes(rve::parallel::kQualityModes.begin(), rve::parallel::kQualityModes.end());
     modes.push_back("all+res");
     for (const std::string& label : modes) {
@@ -188,7 +187,6 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
       if (resolving) {
         o.quality.improve.keep_crossings = true;
         o.quality.improve.max_flip_volume_change = rve::kResolvingFlipVolumeChange;
-        o.quality.improve.keep_star_volume_outward = true;
       }
       rve::parallel::RepairResult best;
       double best_t = 1e300;

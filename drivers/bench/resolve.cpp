@@ -95,7 +95,6 @@ void bench(const std::string& path, const std::vector<int>& thread_counts) {
     only.improve = keep.improve = true;  // the CLI's default --quality all
     keep.quality.improve.keep_crossings = true;  // as the CLI sets it whenever it resolves (drivers/cmd_repair.cpp),
     keep.quality.improve.max_flip_volume_change = rve::kResolvingFlipVolumeChange;  // with this flip budget
-    keep.quality.improve.keep_star_volume_outward = true;  // and outward volume-keeping shifts
     double repair_s = 1e300, keep_s = 1e300, repair_cpu = 1e300, keep_cpu = 1e300;
     rve::parallel::RepairResult rep;
     for (int run = 0; run < 2; ++run) {

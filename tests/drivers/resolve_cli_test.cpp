@@ -485,15 +485,16 @@ TEST(ResolveCli, GeneratedInterlockSmoothingKeepsTheVolume) {
             j["improvement"]["volume_budget"].get<double>() * (1 + 1e-9));
 }
 
-// The twill `generate --weave twill` makes, default settings: its first
-// round's crossings (from snaps) have corners that smoothing moves shifted
-// outward, so those tows are barred from outward shifts and redone
-// (improvement.outward_barred_tows; measured 16 of its tows, 2026-12-24),
-// and no new sliver remains. The same bytes at 1 and 2 threads.
-TEST(ResolveCli, GeneratedTwillBarsOutwardShiftsWhereTheyCross) {
+// The clipped TexGen twill, default settings: some of the crossings the
+// check finds have a corner that a smoothing move shifted outward and none
+// that a snap merged into, so those tows are barred from outward shifts and
+// redone (improvement.outward_barred_tows; measured 4, and 750 new
+// triangles under 5 degrees, 2026-12-24; the bound is that plus 4 %). No
+// tow is reverted, every tow resolves, the same bytes at 1 and 2 threads.
+TEST(ResolveCli, ClippedTexGenTwillBarsOutwardShiftsWhereTheyCross) {
   test::TempDir dir("resolve_cli_twill_bar");
-  ASSERT_EQ(run_cli("generate --weave twill -o " + dir.file("g.h5")), 0);
-  const std::string base = "repair " + dir.file("g.h5");
+  std::string base = "repair";
+  for (const std::string& f : test::texgen_files("twill_2_2_4x4", 8, true)) base += " " + f;
   ASSERT_EQ(run_cli(base + " -o " + dir.file("o1.h5") + " --json " + dir.file("o.json") + " -t 1"), 0);
   ASSERT_EQ(run_cli(base + " -o " + dir.file("o2.h5") + " -t 2"), 0);
   const nlohmann::json j = test::read_json_file(dir.file("o.json"));
@@ -501,8 +502,26 @@ TEST(ResolveCli, GeneratedTwillBarsOutwardShiftsWhereTheyCross) {
   EXPECT_GT(j["improvement"]["outward_barred_tows"].get<int64_t>(), 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
-  EXPECT_EQ(j["new_min_angle_below_5"].get<int64_t>(), 0);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 780);
   EXPECT_TRUE(test::read_bytes(dir.file("o1.h5")) == test::read_bytes(dir.file("o2.h5")));
+}
+
+// The twill `generate --weave twill` makes, without a resolution: its first
+// round's crossings come from snaps (corners a snap merged into), which bar
+// no tow from outward shifts, and no new sliver remains (109 when they
+// barred, 2026-12-24: the redos without outward shifts dropped curve
+// merges).
+TEST(ResolveCli, GeneratedTwillSnapCrossingsBarNoOutwardShift) {
+  test::TempDir dir("resolve_cli_twill_snaps");
+  ASSERT_EQ(run_cli("generate --weave twill -o " + dir.file("g.h5")), 0);
+  ASSERT_EQ(run_cli("repair " + dir.file("g.h5") + " -o " + dir.file("o.h5") + " --resolve none --json " +
+                    dir.file("o.json")),
+            0);
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  EXPECT_GT(j["improvement"]["violations_found"].get<int64_t>(), 0);
+  EXPECT_EQ(j["improvement"]["outward_barred_tows"], 0);
+  EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
+  EXPECT_EQ(j["new_min_angle_below_5"].get<int64_t>(), 0);
 }
 
 // The orthogonal 3D weave `generate` makes by default, default settings:
