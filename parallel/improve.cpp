@@ -610,10 +610,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     dirty[t] = 1;
   }
   std::vector<std::unique_ptr<MeshImprover>> imp(nt);
-  // Per tow (this process's): the vertices whose moves may not shift outward
-  // any more (ImproveInput::no_outward): corners of a blamed triangle that a
-  // move had shifted outward.
-  std::vector<std::vector<char>> no_outward(nt);
+  // Per tow (this process's): 1 once barred from outward volume-keeping
+  // shifts (every vertex in ImproveInput::no_outward; see blame below).
+  std::vector<char> barred(nt, 0);
   // The snaps of each tow's last improvement (not reverted): a redone tow replays them
   // (ImproveInput::snaps) instead of searching again.
   std::vector<std::vector<std::array<int32_t, 3>>> snap_log(nt);
@@ -635,7 +634,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       for (size_t k = r.begin(); k != r.end(); ++k) {
         const int32_t t = list[k];
         inputs[t].frozen = frozen[t];
-        inputs[t].no_outward = no_outward[t];
+        inputs[t].no_outward.assign(barred[t] ? out.tows[t].mesh.vertices.size() : 0, 1);
         inputs[t].snaps = logged[t] ? &snap_log[t] : nullptr;
         imp[t] = reverted[t] == 2 || !(all || mine(t)) ? nullptr : std::make_unique<MeshImprover>(inputs[t], opt.improve);
       }
@@ -996,15 +995,17 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       // shifted other vertices into the neighbours, round after round),
       // 665 / 1,728; every blamed tow barred: 32 / 300, 775 / 825, default
       // RVE 7 / 33 (now 4 / 31).
-      if (mine(t) && has[t] && no_outward[t].empty()) {
+      if (mine(t) && has[t] && !barred[t]) {
         const std::vector<int32_t>& shifted = res[t].shifted_outward;
-        bool lifted = false, snapped = false;
-        for (int32_t s : src) {
-          if (s < 0) continue;
-          lifted = lifted || std::binary_search(shifted.begin(), shifted.end(), s);
-          for (const std::array<int32_t, 3>& sn : snap_log[t]) snapped = snapped || sn[1] == s;
+        auto lifted = [&](int32_t s) { return s >= 0 && std::binary_search(shifted.begin(), shifted.end(), s); };
+        auto snapped = [&](int32_t s) {
+          return s >= 0 && std::any_of(snap_log[t].begin(), snap_log[t].end(),
+                                       [&](const std::array<int32_t, 3>& sn) { return sn[1] == s; });
+        };
+        // (The snaps are looked at only for the rare triangle with a shifted corner.)
+        if (std::any_of(src.begin(), src.end(), lifted) && std::none_of(src.begin(), src.end(), snapped)) {
+          barred[t] = 1;
         }
-        if (lifted && !snapped) no_outward[t].assign(out.tows[t].mesh.vertices.size(), 1);
       }
       if (stage + 1 >= opt.max_rounds) {
         to_revert.push_back(t);
@@ -1052,7 +1053,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     if (!mine(t)) continue;
     TowTally& y = tally[t];
     y.frozen = static_cast<int64_t>(frozen[t].size()) - std::count(frozen[t].begin(), frozen[t].end(), char(0));
-    y.barred = no_outward[t].empty() ? 0 : 1;
+    y.barred = barred[t];
     if (split && !has[t]) measured[t] = measure(out.tows[t].mesh);  // (reverted: the embedded mesh)
     for (const detail::CurveDrop& d : drops[t]) {
       if (!has[t] || (banned[d.pair] && !d.rounding) || out.constraints[d.pair].tow_a != t) continue;
