@@ -2,7 +2,6 @@
 #include "parallel/improve.h"
 
 #include "core/error.h"
-#include "core/fast_orient.h"
 #include "core/quality.h"
 #include "core/shared_contact.h"
 #include "parallel/tow_bvh.h"
@@ -668,36 +667,85 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   };
   // Meetings the embedded meshes already have (ImproveStageOptions::
   // contact_tows): the check run on the embedded meshes with every triangle
-  // of the contact tows taken as changed, kept where both triangles lie in
-  // one plane (coplanar contacts, such as the cut faces of clipped RVEs on a
-  // face of the domain). Found when the first round finds violations; the
-  // free vertices around them are then frozen and the stage starts again.
-  // On the clipped TexGen plain weave the rounds otherwise found ~24,000
-  // such meetings again and again and reverted 2 of its 4 tows. Frozen only
-  // on demand: the raw TexGen twill has 16 such meetings and no violation,
-  // and freezing them up front cost it 4 more slivers.
+  // of the contact tows taken as changed. Found when the first round finds
+  // violations; the corners of those meetings that lie within two edges of
+  // a violating triangle's corners (embedded-mesh vertices) are then frozen
+  // and the stage starts again. On the clipped TexGen plain weave (cut faces
+  // overlapping in the domain's planes) the rounds otherwise found ~24,000
+  // such meetings again and again and reverted 2 of its 4 tows. On the
+  // clipped TexGen twill the meetings are cut-face rims lying on a
+  // neighbour's cut face (line contacts, not coplanar): a flip or merge on
+  // the cut face re-meets them, or tilts it through the neighbour's.
+  // Measured (new triangles under 5 degrees, the CLI's defaults / --resolve
+  // none), against the earlier rule (coplanar meetings only, of tows with a
+  // line or area contact, the ring around every one frozen): clipped twill
+  // 750 -> 374 / 794 -> 364, clipped plain weave 976 -> 918 (both); all
+  // meetings with the rings frozen: 497 and 1,016; every meeting's corners,
+  // near a violation or not: the raw TexGen plain weave 12 -> 68 (its 3
+  // violations lie elsewhere; near them, nothing is frozen and it stays at
+  // 12). Frozen only on demand: the raw TexGen twill has such meetings and
+  // no violation.
   std::vector<char> contact(nt, 0);
   bool any_contact = false;
   for (int32_t t : subject) {
     if (static_cast<size_t>(t) < opt.contact_tows.size() && opt.contact_tows[t]) contact[t] = 1, any_contact = true;
   }
   std::vector<std::vector<int32_t>> baseline(nt);  // per tow (this process's): seeds of its pre-existing meetings
+  // within[t]: the embedded-mesh vertices of contact tow t within two edges
+  // of a corner of a violating changed triangle of `found` (empty: none).
+  std::vector<std::vector<char>> within(nt);
+  auto near_violations = [&](const std::vector<Violation>& found) {
+    std::vector<std::vector<int32_t>> corners(nt);
+    for (const Violation& x : found) {
+      // (Every process: the violations are merged, the embedded meshes the same everywhere.)
+      if (contact[x.j]) corners[x.j].insert(corners[x.j].end(), x.src_b.begin(), x.src_b.end());
+      if (x.a_changed && contact[x.i]) corners[x.i].insert(corners[x.i].end(), x.src_a.begin(), x.src_a.end());
+    }
+    tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
+      within[t].clear();
+      if (corners[t].empty()) return;
+      const Tow& m = out.tows[t].mesh;
+      std::vector<char>& w = within[t];
+      w.assign(m.vertices.size(), 0);
+      for (int32_t q : corners[t]) {
+        if (q >= 0 && static_cast<size_t>(q) < w.size()) w[q] = 1;
+      }
+      std::vector<char> next;
+      for (int ring = 0; ring < 2; ++ring) {
+        next = w;
+        for (const Tri& f : m.triangles) {
+          if (w[f[0]] || w[f[1]] || w[f[2]]) next[f[0]] = next[f[1]] = next[f[2]] = 1;
+        }
+        w.swap(next);
+      }
+    });
+  };
+  // The meetings of the embedded meshes that involve a triangle with a
+  // corner in `within` (those whose corners the freezing may keep); their
+  // corners there go to `baseline`.
   auto find_baseline = [&] {
     std::vector<Violation> v;
+    std::vector<char> near(nt, 0);
+    for (int32_t t = 0; t < nt; ++t) near[t] = !within[t].empty();
     // (Built inside the checked stage: a failure on one rank is raised on
     // every rank before the exchange below.)
     checked_stage(cs, [&] {
       std::vector<std::vector<ChangedTri>> all(nt);
-      std::vector<std::vector<char>> every(nt);
+      std::vector<std::vector<char>> flagged(nt);
       std::vector<std::vector<int32_t>> identity(nt);
       std::vector<std::span<const ChangedTri>> view(nt);
       tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
-        if (!contact[t]) return;
+        if (!near[t]) return;
         const Tow& m = out.tows[t].mesh;
-        every[t].assign(m.triangles.size(), 1);
+        const std::vector<char>& w = within[t];
+        flagged[t].resize(m.triangles.size());
+        for (size_t f = 0; f < m.triangles.size(); ++f) {
+          const Tri& x = m.triangles[f];
+          flagged[t][f] = w[x[0]] || w[x[1]] || w[x[2]];
+        }
         identity[t].resize(m.vertices.size());
         std::iota(identity[t].begin(), identity[t].end(), 0);
-        all[t] = changed_triangles(t, m, every[t], identity[t]);
+        all[t] = changed_triangles(t, m, flagged[t], identity[t]);
         view[t] = all[t];
       });
       std::vector<const Tow*> meshes(nt, nullptr);
@@ -709,26 +757,11 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
         scan[t] = mine(t);
         embedded_boxes[t] = out.tows[t].mesh.bounds();
         if (scan[t]) meshes[t] = &out.tows[t].mesh;
-        if (scan[t] && contact[t]) changed[t] = &every[t], source[t] = &identity[t];
+        if (scan[t] && near[t]) changed[t] = &flagged[t], source[t] = &identity[t];
       }
-      v = check(meshes, changed, contact, embedded_boxes, view, contact, scan, source);
+      v = check(meshes, changed, near, embedded_boxes, view, near, scan, source);
     });
     if (split) v = share_violations(*dist, std::move(v));
-    // Only meetings in a common plane (both triangles on it: a coplanar
-    // contact, such as two cut faces on one face of the domain).
-    // (Each way: a zero-area triangle has every point on its "plane".)
-    auto coplanar = [&](const Violation& x) {
-      const Tow& a = out.tows[x.i].mesh;
-      const Tow& b = out.tows[x.j].mesh;
-      const Tri& ta = a.triangles[x.fa];
-      const Tri& tb = b.triangles[x.fb];
-      for (int k = 0; k < 3; ++k) {
-        if (fast_orient3d(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], b.vertices[tb[k]]) != 0) return false;
-        if (fast_orient3d(b.vertices[tb[0]], b.vertices[tb[1]], b.vertices[tb[2]], a.vertices[ta[k]]) != 0) return false;
-      }
-      return true;
-    };
-    v.erase(std::remove_if(v.begin(), v.end(), [&](const Violation& x) { return !coplanar(x); }), v.end());
     // Counted once per triangle pair (a pair of contact tows finds each
     // meeting from both sides).
     std::vector<std::array<int32_t, 4>> pairs;
@@ -738,9 +771,15 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     }
     std::sort(pairs.begin(), pairs.end());
     rep.pre_existing_contacts = static_cast<int64_t>(std::unique(pairs.begin(), pairs.end()) - pairs.begin());
+    auto keep = [&](int32_t t, const std::array<int32_t, 3>& src) {
+      if (!mine(t) || within[t].empty()) return;
+      for (int32_t q : src) {
+        if (q >= 0 && within[t][q]) baseline[t].push_back(q);
+      }
+    };
     for (const Violation& x : v) {
-      if (mine(x.j)) baseline[x.j].insert(baseline[x.j].end(), x.src_b.begin(), x.src_b.end());
-      if (x.a_changed && mine(x.i)) baseline[x.i].insert(baseline[x.i].end(), x.src_a.begin(), x.src_a.end());
+      keep(x.j, x.src_b);
+      if (x.a_changed) keep(x.i, x.src_a);
     }
   };
   bool restarted = false;
@@ -925,18 +964,22 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     if (v.empty()) break;
     rep.violations += static_cast<int64_t>(v.size());
     if (round == 0 && !restarted && any_contact) {
-      // Violations on an input with coplanar contacts: freeze around the
-      // meetings the embedded meshes already have and start again, the
-      // coarsening planned anew (replayed merges across the frozen cut faces
-      // would meet them again). (Every process takes the same branch: the
-      // count is over the merged violations.)
+      // Violations on an input with contacts: freeze the corners of the
+      // meetings the embedded meshes already have near them and start
+      // again, the coarsening planned anew (replayed merges across the
+      // frozen cut faces would meet them again). (Every process takes the
+      // same branch: the violations are merged, the decision is shared.)
       restarted = true;
       t0 = std::chrono::steady_clock::now();
+      near_violations(v);
       find_baseline();
       rep.check_seconds += seconds_since(t0);
-      if (rep.pre_existing_contacts > 0) {
+      int any_kept = 0;
+      for (int32_t t = 0; t < nt && !any_kept; ++t) any_kept = !baseline[t].empty();
+      if (split) any_kept = dist->mpi->max(any_kept);  // (every process takes the same branch)
+      if (any_kept) {
         tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
-          if (!baseline[t].empty()) freeze_ring(out.tows[t].mesh, baseline[t], frozen[t]);
+          if (!baseline[t].empty()) freeze_ring(out.tows[t].mesh, baseline[t], frozen[t], /*ring=*/false);
           baseline[t].clear();
         });
         for (int32_t t : subject) dirty[t] = 1;

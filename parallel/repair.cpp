@@ -410,7 +410,7 @@ void constraints_stage(const std::vector<Tow>& tows, const DetectResult& det, Pl
 std::vector<char> tows_in_contact(const DetectResult& det, size_t num_tows) {
   std::vector<char> in(num_tows, 0);
   for (const PairCurves& c : det.pairs) {
-    if (c.contacts <= c.point_contacts) continue;
+    if (c.contacts == 0) continue;
     for (int32_t t : {c.tow_a, c.tow_b}) {
       if (t >= 0 && static_cast<size_t>(t) < num_tows) in[t] = 1;
     }

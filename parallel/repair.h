@@ -53,16 +53,17 @@ struct ImproveStageOptions {
   // (repair() turns it off: it measures every tow afterwards). A split run
   // (ImproveDistribution) always measures, on each tow's owner.
   bool measure = true;
-  // #tows or empty: the tows of a pair whose surfaces touch along a line or
-  // an area (tows_in_contact). Before the first round their meetings with
-  // other tows that the embedded meshes already have (coplanar cut faces of
-  // clipped RVEs) are found by the same check, and the free vertices around
-  // them frozen, so that the check's later rounds see only new ones.
+  // #tows or empty: the tows of a pair whose surfaces touch (tows_in_contact).
+  // When the first round finds violations, their meetings with other tows
+  // that the embedded meshes already have (coplanar cut faces of clipped
+  // RVEs, cut-face rims lying on a neighbour's cut face) are found by the
+  // same check, and those near a violation frozen, so that the check's later
+  // rounds see only new ones (parallel/improve.cpp).
   std::vector<char> contact_tows;
 };
 
-// The tows of every detected pair with a line or area contact
-// (PairCurves::contacts > point_contacts): #num_tows flags.
+// The tows of every detected pair whose surfaces touch anywhere
+// (PairCurves::contacts > 0): #num_tows flags.
 std::vector<char> tows_in_contact(const DetectResult& det, size_t num_tows);
 
 struct ImproveStageReport {
@@ -72,7 +73,7 @@ struct ImproveStageReport {
   int64_t steiner_vertices = 0;    // added by the refinement (on input triangles' planes)
   int32_t rounds = 0;              // improve + check rounds run
   int64_t violations = 0;          // triangle pairs found meeting beyond their shared corners
-  int64_t pre_existing_contacts = 0;  // such pairs the embedded meshes already had (contact_tows)
+  int64_t pre_existing_contacts = 0;  // such pairs the embedded meshes already had (contact_tows; searched for when the first round finds violations)
   int64_t frozen_vertices = 0;     // frozen or kept from snapping (core/improve.h) at the end, over all tows
   int32_t reverted_tows = 0;       // improvements dropped after max_rounds
   int32_t outward_barred_tows = 0;  // tows barred from outward volume-keeping shifts (ImproveInput::no_outward)

@@ -485,24 +485,49 @@ TEST(ResolveCli, GeneratedInterlockSmoothingKeepsTheVolume) {
             j["improvement"]["volume_budget"].get<double>() * (1 + 1e-9));
 }
 
-// The clipped TexGen twill, default settings: some of the crossings the
-// check finds have a corner that a smoothing move shifted outward and none
-// that a snap merged into, so those tows are barred from outward shifts and
-// redone (improvement.outward_barred_tows; measured 4, and 750 new
-// triangles under 5 degrees, 2026-12-24; the bound is that plus 4 %). No
-// tow is reverted, every tow resolves, the same bytes at 1 and 2 threads.
-TEST(ResolveCli, ClippedTexGenTwillBarsOutwardShiftsWhereTheyCross) {
-  test::TempDir dir("resolve_cli_twill_bar");
+// The clipped TexGen twill, default settings: its cut faces' rims lie on
+// the neighbours' cut faces (line contacts the embedded meshes already
+// have), so the first round's flips and merges there meet them again or
+// tilt a cut face through its neighbour's. Those meetings near the first
+// round's violations are found, their corners frozen, and the stage starts
+// again (improvement.pre_existing_contacts): measured 374 new triangles
+// under 5 degrees (750 when only coplanar meetings of tows with a line or
+// area contact were looked for, 2026-12-24; the bound is that plus 4 %).
+// No tow is reverted, every tow resolves, the same bytes at 1 and 2 threads.
+TEST(ResolveCli, ClippedTexGenTwillFreezesTheMeetingsItAlreadyHas) {
+  test::TempDir dir("resolve_cli_twill_meetings");
   std::string base = "repair";
   for (const std::string& f : test::texgen_files("twill_2_2_4x4", 8, true)) base += " " + f;
   ASSERT_EQ(run_cli(base + " -o " + dir.file("o1.h5") + " --json " + dir.file("o.json") + " -t 1"), 0);
   ASSERT_EQ(run_cli(base + " -o " + dir.file("o2.h5") + " -t 2"), 0);
   const nlohmann::json j = test::read_json_file(dir.file("o.json"));
   EXPECT_GT(j["improvement"]["violations_found"].get<int64_t>(), 0);
-  EXPECT_GT(j["improvement"]["outward_barred_tows"].get<int64_t>(), 0);
+  EXPECT_GT(j["improvement"]["pre_existing_contacts"].get<int64_t>(), 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 780);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 389);
+  EXPECT_TRUE(test::read_bytes(dir.file("o1.h5")) == test::read_bytes(dir.file("o2.h5")));
+}
+
+// The generated 4 x 4 x 2 angle interlock, without a resolution: some of the
+// crossings the check finds have a corner that a smoothing move shifted
+// outward and none that a snap merged into, so those tows are barred from
+// outward shifts and redone (improvement.outward_barred_tows; measured 2,
+// and 86 new triangles under 5 degrees, 2026-12-24; the bound is that plus
+// 4 %). No tow is reverted, the same bytes at 1 and 2 threads.
+TEST(ResolveCli, GeneratedInterlockBarsOutwardShiftsWhereTheyCross) {
+  test::TempDir dir("resolve_cli_interlock_bar");
+  ASSERT_EQ(run_cli("generate --weave interlock --warp 4 --weft 4 --layers 2 --points-per-section 16 "
+                    "--sections-per-spacing 12 --overlap 0.05 --jitter 0.01 --seed 26 -q -o " + dir.file("g.h5")),
+            0);
+  const std::string base = "repair " + dir.file("g.h5") + " --resolve none -q";
+  ASSERT_EQ(run_cli(base + " -o " + dir.file("o1.h5") + " --json " + dir.file("o.json") + " -t 1"), 0);
+  ASSERT_EQ(run_cli(base + " -o " + dir.file("o2.h5") + " -t 2"), 0);
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  EXPECT_GT(j["improvement"]["violations_found"].get<int64_t>(), 0);
+  EXPECT_GT(j["improvement"]["outward_barred_tows"].get<int64_t>(), 0);
+  EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 90);
   EXPECT_TRUE(test::read_bytes(dir.file("o1.h5")) == test::read_bytes(dir.file("o2.h5")));
 }
 
