@@ -28,6 +28,7 @@ constexpr KeySpec kKeys[] = {
     {"export_dir", true, false, false},   {"export_format", true, false, false},
     {"gzip", true, false, false},         {"split_shells", true, true, true},
     {"split_groups", true, true, true},   {"no_self_check", true, true, false},
+    {"keep_unusable", true, true, false},
     {"self_intersections", false, false, true},
     {"quality", true, false, false},      {"tolerance", true, false, false},
     {"max_volume_change", true, false, false},
@@ -152,6 +153,7 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
   if (get_bool(j, "split_shells", file, index)) o.emplace_back("--split-shells");
   if (get_bool(j, "split_groups", file, index)) o.emplace_back("--split-groups");
   if (get_bool(j, "no_self_check", file, index)) o.emplace_back("--no-self-check");
+  if (get_bool(j, "keep_unusable", file, index)) o.emplace_back("--keep-unusable");
   if (get_bool(j, "self_intersections", file, index)) o.emplace_back("--self-intersections");
   return job;
 }

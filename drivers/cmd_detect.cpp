@@ -4,6 +4,7 @@
 // (parallel/distributed.h); rank 0 alone reports and writes.
 #include "drivers/commands.h"
 #include "drivers/detect_report.h"
+#include "drivers/input_check.h"
 
 #include "io/curves_store.h"
 #include "io/read_inputs.h"
@@ -27,6 +28,7 @@ struct DetectArgs {
   bool split_shells = false, split_groups = false;
   bool all_pairs = false;
   bool no_self_check = false;
+  bool keep_unusable = false;
   std::string broad_phase = "trees";
 };
 
@@ -47,8 +49,13 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
     spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
                  read_s, threads.threads());
 
+  // Every tow validated (the verdict of `check`): unusable ones are left out.
+  InputCheck input;
+  parallel::deferred_stage(mpi, [&] { input = check_inputs(rve, a.keep_unusable, !mpi || mpi->is_root()); });
   parallel::DetectOptions opt;
   opt.check_self = !a.no_self_check;
+  opt.refuse = input.refuse;
+  opt.tow_closed = input.closed;
   opt.broad.pair_engine = a.broad_phase == "embree" ? parallel::PairEngine::kEmbree : parallel::PairEngine::kTrees;
   Progress progress(g, "detect", 1);
   auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
@@ -61,6 +68,10 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   std::vector<std::string> protect = io::expand_inputs(a.inputs);
   if (!a.json.empty()) {
     nlohmann::json j = detect_json(rve, r, read_s);
+    j["unusable_tows"] = input.unusable;
+    j["input_validation"] = input_check_json(input);
+    j["timings_s"]["validate"] = input.seconds;
+    j["timings_s"]["total"] = j["timings_s"]["total"].get<double>() + input.seconds;
     if (distributed) {
       j["timings_s"]["mpi"] = {{"ranks", stats.ranks},
                                {"plan", stats.plan_seconds},
@@ -74,8 +85,9 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   if (g.verbosity != Verbosity::kQuiet) std::fputs(detect_table(rve, r, a.all_pairs).c_str(), stdout);
 
   int64_t open = r.curves() - r.closed_curves();
-  if (!r.self_intersections.empty() || open > 0) {
-    spdlog::warn("{} self-intersecting tows, {} open curves (see the report)", r.self_intersections.size(), open);
+  if (!r.self_intersections.empty() || open > 0 || input.unusable > 0) {
+    spdlog::warn("{} unusable tows, {} self-intersecting tows, {} open curves (see the report)", input.unusable,
+                 r.self_intersections.size(), open);
     return kExitFindings;
   }
   return kExitOk;
@@ -93,6 +105,9 @@ Command register_detect(CLI::App& app, const GlobalOptions& g) {
   sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
   sub->add_flag("--all-pairs", args->all_pairs, "List every pair in the table, not the first 20");
   sub->add_flag("--no-self-check", args->no_self_check, "Skip the self-intersection check of each tow");
+  sub->add_flag("--keep-unusable", args->keep_unusable,
+                "Detect on tows `check` calls unusable (open, non-manifold, inverted, duplicate triangles) instead of "
+                "leaving them out (they are still reported, exit code 3)");
   sub->add_option("--broad-phase", args->broad_phase,
                   "What collides the pairs of distinct tows: trees (the self-check's per-tow trees, no Embree scene) or "
                   "embree (one Embree BVH per tow, rtcCollide per pair); same candidates, same output")

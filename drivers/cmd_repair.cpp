@@ -14,6 +14,7 @@
 // the ranks (parallel/distributed.h); rank 0 alone reports and writes, and the
 // files are the same bytes as those of a single process.
 #include "drivers/commands.h"
+#include "drivers/input_check.h"
 #include "drivers/quality_report.h"
 #include "drivers/repair_report.h"
 
@@ -49,6 +50,7 @@ struct RepairArgs {
   std::string export_format = "obj";
   bool split_shells = false, split_groups = false;
   bool no_self_check = false;
+  bool keep_unusable = false;
   std::string broad_phase = "trees";
   int gzip = 0;
   std::string quality = "all";
@@ -149,8 +151,16 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   } join_input_task{input_task};
   if (!distributed) input_task.run([&] { input_figures = InputQuality(rve.tows); });
 
+  // Every tow validated (the verdict of `check`): unusable ones are left out
+  // and written unchanged.
+  t0 = std::chrono::steady_clock::now();
+  InputCheck input;
+  parallel::deferred_stage(mpi, [&] { input = check_inputs(rve, a.keep_unusable, !mpi || mpi->is_root(), "left out and written unchanged"); });
+  io_s.validate = since(t0);
   parallel::DetectOptions dopt;
   dopt.check_self = !a.no_self_check;
+  dopt.refuse = input.refuse;
+  dopt.tow_closed = input.closed;
   dopt.broad.pair_engine = a.broad_phase == "embree" ? parallel::PairEngine::kEmbree : parallel::PairEngine::kTrees;
   Progress progress(g, "repair", 1);
   auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
@@ -183,6 +193,8 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   const ImproveOptions& im = repair_options(a).quality.improve;
   nlohmann::json untimed = repair_json_untimed(
       rve, det, rep, {a.quality, a.max_aspect, im.total_volume_change()});
+  untimed["unusable_tows"] = input.unusable;
+  untimed["input_validation"] = input_check_json(input);
   std::string table = repair_table(rve, det, rep);
   io_s.report = since(t0);
   const std::vector<std::string> protect = io::expand_inputs(a.inputs);
@@ -275,6 +287,18 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     }
     io_s.resolve = since(t0);
     spdlog::info("resolved the overlaps in {:.3f} s ({} failed)", io_s.resolve, res.failed);
+    // Each tow whose resolution failed, by name and why (the first few; the report has all).
+    int64_t named = 0;
+    for (size_t t = 0; t < rve.tows.size() && named < 10; ++t) {
+      const std::string& st = out.resolve_status[t];
+      if (st == "resolved") continue;
+      ++named;
+      std::string why = res.tows[t].message;
+      const std::string self = fmt::format("tow {} '{}': ", t, rve.tows[t].name);  // (some messages name it already)
+      if (why.starts_with(self)) why.erase(0, self.size());
+      spdlog::warn("tow {} '{}' was not resolved ({}): {}", t, rve.tows[t].name, st, why);
+    }
+    if (res.failed > named) spdlog::warn("... and {} more tows not resolved (see the report)", res.failed - named);
   }
 
   // The repaired RVE takes the output meshes (moved: the input is not needed any more).
@@ -369,10 +393,11 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   const int64_t failed = rep.failed_tows();
   const int64_t open = det.curves() - det.closed_curves();
   const int64_t skipped = static_cast<int64_t>(rep.skipped_pairs.size()) - rep.contact_pairs;
-  if (failed > 0 || !det.self_intersections.empty() || skipped > 0 || open > 0 || resolve_failed > 0) {
-    spdlog::warn("{} tows failed to repair, {} self-intersecting tows, {} pairs skipped, {} open curves, "
-                 "{} tows failed to resolve (written repaired, unresolved; see the report)",
-                 failed, det.self_intersections.size(), skipped, open, resolve_failed);
+  if (failed > 0 || !det.self_intersections.empty() || skipped > 0 || open > 0 || resolve_failed > 0 ||
+      input.unusable > 0) {
+    spdlog::warn("{} unusable tows, {} tows failed to repair, {} self-intersecting tows, {} pairs skipped, {} open "
+                 "curves, {} tows failed to resolve (written repaired, unresolved; see the report)",
+                 input.unusable, failed, det.self_intersections.size(), skipped, open, resolve_failed);
     return kExitFindings;
   }
   return kExitOk;
@@ -396,6 +421,9 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");
   sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
   sub->add_flag("--no-self-check", args->no_self_check, "Skip the self-intersection check of each tow");
+  sub->add_flag("--keep-unusable", args->keep_unusable,
+                "Repair tows `check` calls unusable (open, non-manifold, inverted, duplicate triangles) instead of "
+                "writing them unchanged (they are still reported, exit code 3)");
   sub->add_option("--broad-phase", args->broad_phase,
                   "What collides the pairs of distinct tows: trees (the self-check's per-tow trees, no Embree scene) or "
                   "embree (one Embree BVH per tow, rtcCollide per pair); same candidates, same output")

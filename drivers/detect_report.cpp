@@ -66,6 +66,10 @@ nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
   for (const auto& s : r.self_contacts) {
     self_contacts.push_back({{"tow", s.tow}, {"name", rve.tows[s.tow].name}, {"contact_pairs", s.contact_pairs}});
   }
+  json refused = json::array();  // refused by the caller (the input validation): left out
+  for (const parallel::RefusedTow& x : r.refused_tows) {
+    refused.push_back({{"tow", x.tow}, {"name", rve.tows[x.tow].name}, {"reason", x.reason}});
+  }
   const auto& t = r.timings;
   return json{{"tows", rve.tows.size()},
               {"triangles", rve.num_triangles()},
@@ -82,6 +86,7 @@ nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
               {"self_intersecting_tows", r.self_intersections.size()},
               {"self_intersections", self},
               {"self_contacts", self_contacts},
+              {"refused_tows", refused},
               {"pairs", pairs},
               {"timings_s",
                {{"read", read_seconds},
@@ -125,6 +130,9 @@ std::string detect_table(const Rve& rve, const parallel::DetectResult& r,
     s += fmt::format("tow {} '{}' intersects itself ({} triangle pairs, e.g. {} x {}): its pairs were skipped\n",
                      si.tow, rve.tows[si.tow].name, si.triangle_pairs, si.examples[0].first,
                      si.examples[0].second);
+  }
+  for (const parallel::RefusedTow& x : r.refused_tows) {
+    s += fmt::format("tow {} '{}' was left out, {}: its pairs were skipped\n", x.tow, rve.tows[x.tow].name, x.reason);
   }
   return s;
 }

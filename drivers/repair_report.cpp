@@ -140,6 +140,7 @@ nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
   const auto& d = det.timings;
   const auto& r = rep.timings;
   j["timings_s"] = {{"read", io.read},
+                    {"validate", io.validate},
                     {"bvh", d.bvh},
                     {"broad", d.broad},
                     {"self", d.self},
@@ -158,7 +159,7 @@ nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
                     {"resolve", io.resolve},
                     {"report", io.report},
                     {"write", io.write},
-                    {"total", io.read + d.total + r.total + io.resolve + io.report + io.write}};
+                    {"total", io.read + io.validate + d.total + r.total + io.resolve + io.report + io.write}};
   return j;
 }
 

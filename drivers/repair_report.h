@@ -17,6 +17,7 @@ class InputQuality;  // drivers/quality_report.h
 
 struct RepairStageSeconds {
   double read = 0;   // reading the inputs
+  double validate = 0;  // validating them (drivers/input_check.h)
   double write = 0;  // HDF5 (and exports)
   double resolve = 0;  // the resolve stage (0 without --resolve)
   double report = 0;   // the report (quality figures of the input and output, the table), where it did not

@@ -131,6 +131,15 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
     const size_t na = tows[p.tow_a].triangles.size();
     return p.tow_a == p.tow_b ? na < 2 : (na == 0 || tows[p.tow_b].triangles.empty());
   });
+  // Excluded tows: listed (distinct pairs), not collided.
+  if (!opt.exclude.empty()) {
+    if (opt.exclude.size() != tows.size()) throw Error("broad phase: the exclusion flags do not match the tows");
+    std::erase_if(pairs, [&](const TowPair& p) {
+      if (!opt.exclude[p.tow_a] && !opt.exclude[p.tow_b]) return false;
+      if (p.tow_a != p.tow_b) out.excluded_pairs.push_back(p), ++out.candidate_tow_pairs;
+      return true;
+    });
+  }
   std::vector<int32_t> self_ids;  // self pairs for self_check (with self_hits)
   std::vector<char> build(tows.size(), 0);
   for (const TowPair& p : pairs) {

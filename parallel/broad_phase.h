@@ -72,15 +72,22 @@ struct BroadPhaseOptions {
   PairEngine pair_engine = PairEngine::kTrees;
   bool self_pairs = false;                // also collide each tow with itself (pairs of triangles
                             // sharing a vertex index are left out), for self-intersection checks
+  // #tows or empty: tows left out (set: the caller refused them, e.g. a
+  // validation found them unusable). Their box is still taken, so the pairs
+  // whose boxes overlap are listed in excluded_pairs, but nothing of theirs
+  // is collided: a degenerate tow (every triangle on one point) would give
+  // a quadratic number of candidates.
+  std::vector<char> exclude;
 };
 
 struct BroadPhaseResult {
-  int64_t candidate_tow_pairs = 0;       // pairs of distinct tows whose boxes overlap (collided)
+  int64_t candidate_tow_pairs = 0;       // pairs of distinct tows whose boxes overlap (collided, or excluded)
   int64_t self_tows = 0;                 // tows collided with themselves (>= 2 triangles)
   int64_t triangle_pairs = 0;            // total of pairs[k].pairs.size()
   int64_t embree_pairs = 0;              // pairs Embree reported before the double-box check
                                          // (self pairs count in both orders)
   std::vector<TowPairCandidates> pairs;  // tow pairs with >= 1 candidate, sorted by (tow_a, tow_b)
+  std::vector<TowPair> excluded_pairs;   // pairs of distinct tows (boxes overlap) with an excluded tow, sorted
   double bvh_seconds = 0;                // input checks, tow boxes, BVH builds
   double collide_seconds = 0;            // tow pairs from boxes + rtcCollide + sort
   // Per tow, the self-check's tree (core/inside.h; PairEngine::kTrees with

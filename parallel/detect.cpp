@@ -117,6 +117,24 @@ std::vector<SelfIntersection> self_intersections_from(
 
 namespace detail {
 
+std::vector<char> refused_flags(const std::vector<Tow>& tows, const DetectOptions& opt) {
+  if (opt.refuse.empty()) return {};
+  if (opt.refuse.size() != tows.size()) throw Error("detect: the refusals do not match the tows");
+  std::vector<char> f(tows.size(), 0);
+  bool any = false;
+  for (size_t t = 0; t < tows.size(); ++t) f[t] = !opt.refuse[t].empty(), any = any || f[t];
+  if (!any) return {};
+  return f;
+}
+
+std::vector<RefusedTow> refused_tows(const DetectOptions& opt) {
+  std::vector<RefusedTow> out;
+  for (size_t t = 0; t < opt.refuse.size(); ++t) {
+    if (!opt.refuse[t].empty()) out.push_back({static_cast<int32_t>(t), opt.refuse[t]});
+  }
+  return out;
+}
+
 std::vector<SelfIntersection> self_intersections_from_hits(const std::vector<SelfHits>& self,
                                                            std::vector<SelfIntersection>* contacts) {
   std::vector<SelfIntersection> found(self.size());
@@ -175,12 +193,22 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   // self-check runs inside it, so timings.broad includes it).
   BroadPhaseOptions bo = opt.broad;
   bo.self_pairs = opt.check_self;
+  const std::vector<char> excluded = detail::refused_flags(tows, opt);
+  if (!excluded.empty()) bo.exclude = excluded;
   report("broad phase", 0, 1);
   std::vector<detail::SelfHits> self_hits;
   BroadPhaseResult bp = detail::broad_phase_self_narrow(tows, nullptr, bo, self_hits);
   out.timings.bvh = bp.bvh_seconds;
   out.timings.broad = bp.collide_seconds;
   out.candidate_tow_pairs = bp.candidate_tow_pairs;
+  out.refused_tows = detail::refused_tows(opt);
+  // The pairs of refused tows join the list, without candidates.
+  if (!bp.excluded_pairs.empty()) {
+    for (const TowPair& p : bp.excluded_pairs) bp.pairs.push_back({p.tow_a, p.tow_b, {}});
+    std::sort(bp.pairs.begin(), bp.pairs.end(), [](const TowPairCandidates& x, const TowPairCandidates& y) {
+      return std::tie(x.tow_a, x.tow_b) < std::tie(y.tow_a, y.tow_b);
+    });
+  }
   report("broad phase", 1, 1);
 
   std::vector<const TowPairCandidates*> cross;
@@ -194,6 +222,7 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   out.self_intersections = detail::self_intersections_from_hits(self_hits, &out.self_contacts);
   std::vector<bool> refused(tows.size(), false);
   for (const SelfIntersection& s : out.self_intersections) refused[s.tow] = true;
+  for (const RefusedTow& r : out.refused_tows) refused[r.tow] = true;
   out.timings.self = seconds_since(t0);
 
   // 3. Narrow phase per tow pair, then curves per tow pair: TBB tasks, one

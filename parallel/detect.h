@@ -23,6 +23,17 @@ struct DetectOptions {
   BroadPhaseOptions broad;       // BVH settings (self_pairs is set by check_self)
   bool check_self = true;        // find self-intersections first; such tows are isolated
   std::vector<bool> tow_closed;  // per tow (from validation), for open-curve reasons; empty: all
+  // #tows or empty: a non-empty entry refuses tow t with that reason (the
+  // caller's, e.g. its validation found the tow unusable). A refused tow is
+  // left out of everything (no self-check, nothing collided: BroadPhaseOptions::
+  // exclude); its pairs whose boxes overlap are listed and skipped, as those
+  // of a self-intersecting tow, and repair() copies it unchanged.
+  std::vector<std::string> refuse;
+};
+
+struct RefusedTow {
+  int32_t tow = -1;
+  std::string reason;  // DetectOptions::refuse's
 };
 
 // A tow that intersects itself: the first few crossing triangle pairs.
@@ -46,11 +57,13 @@ struct DetectTimings {
 struct DetectResult {
   int64_t candidate_tow_pairs = 0;  // tow pairs whose boxes overlap
   int64_t candidate_triangle_pairs = 0;
-  std::vector<PairCurves> pairs;    // every tow pair with candidates, sorted by (tow_a, tow_b)
+  std::vector<PairCurves> pairs;    // every tow pair with candidates (or a refused tow and
+                                    // overlapping boxes), sorted by (tow_a, tow_b)
   std::vector<Junction> junctions;  // pair indices refer to `pairs`
   std::vector<SelfIntersection> self_intersections;  // tows that cross themselves, sorted by tow
   std::vector<SelfIntersection> self_contacts;  // tows that only touch themselves (not refused)
-  std::vector<int32_t> skipped_pairs;  // indices into `pairs` left out (a tow self-intersects)
+  std::vector<RefusedTow> refused_tows;  // DetectOptions::refuse's, sorted by tow
+  std::vector<int32_t> skipped_pairs;  // indices into `pairs` left out (a tow self-intersects or is refused)
   DetectTimings timings;
 
   int64_t intersecting_pairs() const;

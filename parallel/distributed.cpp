@@ -188,15 +188,19 @@ DetectPlan plan_detect(const std::vector<Tow>& tows, const DetectOptions& opt, i
   });
   error.rethrow_if_any();
 
-  // Items: what broad_phase() would collide.
+  // Items: what broad_phase() would collide (nothing of a refused tow's:
+  // merge_detect lists its pairs).
+  const std::vector<char> refused = detail::refused_flags(tows, opt);
+  auto is_refused = [&](int32_t t) { return !refused.empty() && refused[t]; };
   for (const TowPair& p : overlapping_box_pairs(boxes)) {
     if (tows[p.tow_a].triangles.empty() || tows[p.tow_b].triangles.empty()) continue;
-    plan.items.push_back(p);
     ++plan.candidate_tow_pairs;
+    if (is_refused(p.tow_a) || is_refused(p.tow_b)) continue;
+    plan.items.push_back(p);
   }
   if (opt.check_self) {
     for (int32_t t = 0; t < nt; ++t) {
-      if (tows[t].triangles.size() >= 2) plan.items.push_back({t, t});
+      if (tows[t].triangles.size() >= 2 && !is_refused(t)) plan.items.push_back({t, t});
     }
   }
   std::sort(plan.items.begin(), plan.items.end());
@@ -405,6 +409,24 @@ DetectResult merge_detect(const std::vector<Tow>& tows, const DetectOptions& opt
     }
     refused[s.tow] = true;
   }
+  // Refused tows (DetectOptions::refuse): no rank collided their pairs;
+  // detect() lists those whose boxes overlap, skipped.
+  const std::vector<char> flags = detail::refused_flags(tows, opt);
+  out.refused_tows = detail::refused_tows(opt);
+  if (!flags.empty()) {
+    std::vector<Box3> boxes(tows.size());
+    tbb::parallel_for(int32_t(0), nt, [&](int32_t t) { boxes[t] = detail::checked_tow_box(tows[t], detail::tow_label(tows, t)); });
+    for (const TowPair& p : overlapping_box_pairs(boxes)) {
+      if (tows[p.tow_a].triangles.empty() || tows[p.tow_b].triangles.empty()) continue;
+      if (!flags[p.tow_a] && !flags[p.tow_b]) continue;
+      PairCurves pc;
+      pc.tow_a = p.tow_a, pc.tow_b = p.tow_b;
+      out.pairs.push_back(std::move(pc));
+      ++out.candidate_tow_pairs;
+    }
+    std::sort(out.pairs.begin(), out.pairs.end(), by_tows);
+    for (const RefusedTow& r : out.refused_tows) refused[r.tow] = true;
+  }
   // Pairs of refused tows as detect() builds them: no narrow phase, no depth.
   for (size_t k = 0; k < out.pairs.size(); ++k) {
     PairCurves& p = out.pairs[k];
@@ -422,6 +444,9 @@ RepairPlan plan_repair(const std::vector<Tow>& tows, const DetectResult& det, in
   std::vector<bool> refused(nt, false);
   for (const SelfIntersection& s : det.self_intersections) {
     if (s.tow >= 0 && s.tow < nt) refused[s.tow] = true;
+  }
+  for (const RefusedTow& r : det.refused_tows) {
+    if (r.tow >= 0 && r.tow < nt) refused[r.tow] = true;
   }
   std::vector<double> crossed(nt, 0.0), points(nt, 0.0);
   for (const PairCurves& p : det.pairs) {

@@ -85,7 +85,7 @@ struct DetectPlan {
   std::vector<double> cost;    // #items: estimated seconds of the item's own work
   std::vector<int32_t> rank;   // #items: the rank that runs it
   std::vector<double> load;    // #ranks: estimated seconds, setup included
-  int64_t candidate_tow_pairs = 0;  // box pairs of distinct tows with triangles on both sides
+  int64_t candidate_tow_pairs = 0;  // box pairs of distinct tows with triangles on both sides (refused ones too)
 };
 
 // The same plan on every rank for the same tows, options and rank count.

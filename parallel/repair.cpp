@@ -279,10 +279,18 @@ Plan make_plan(const std::vector<Tow>& tows, const DetectResult& det) {
   plan.refused.assign(nt, false);
   plan.refused_message.resize(nt);
   plan.sides.resize(nt);
+  std::vector<std::string> skip_why(nt);  // why a refused tow's pairs are skipped
   for (const SelfIntersection& s : det.self_intersections) {
     if (s.tow < 0 || s.tow >= nt) throw Error("self-intersection of tow " + std::to_string(s.tow) + " out of range");
     plan.refused[s.tow] = true;
     plan.refused_message[s.tow] = std::to_string(s.triangle_pairs) + " self-intersecting triangle pairs";
+    skip_why[s.tow] = " intersects itself";
+  }
+  for (const RefusedTow& r : det.refused_tows) {  // (the caller's refusals: DetectOptions::refuse)
+    if (r.tow < 0 || r.tow >= nt) throw Error("refused tow " + std::to_string(r.tow) + " out of range");
+    plan.refused[r.tow] = true;
+    plan.refused_message[r.tow] = r.reason;
+    skip_why[r.tow] = " was refused: " + r.reason;
   }
   for (int32_t k = 0; k < np; ++k) {
     const PairCurves& pc = det.pairs[k];
@@ -292,7 +300,7 @@ Plan make_plan(const std::vector<Tow>& tows, const DetectResult& det) {
     }
     if (plan.refused[pc.tow_a] || plan.refused[pc.tow_b]) {
       const int32_t t = plan.refused[pc.tow_a] ? pc.tow_a : pc.tow_b;
-      plan.skipped_pairs.push_back({k, "tow " + tow_label(tows, t) + " intersects itself"});
+      plan.skipped_pairs.push_back({k, "tow " + tow_label(tows, t) + skip_why[t]});
       continue;
     }
     if (pc.status == PairStatus::kContact) {

@@ -104,7 +104,7 @@ void set_quality_mode(std::string_view mode, RepairOptions& o);
 enum class TowRepairStatus {
   kUntouched,  // no usable pair touches it: copied unchanged
   kRepaired,   // embed_curves succeeded
-  kRefused,    // self-intersecting (detection refused it): copied unchanged
+  kRefused,    // self-intersecting or refused by the caller (DetectResult::refused_tows): copied unchanged
   kFailed,     // embed_curves failed: copied unchanged, `message` says why
 };
 

@@ -583,11 +583,15 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     }
     const Tow& wm = meshes[f.w];
     const MovedVertices& mv = moved[f.w];
+    // About a point near the triangles (their change sums to the same for
+    // any point: the moved patch's rim stays), so that coordinates far from
+    // the origin (an RVE at 1e6) keep their digits.
+    auto base = [&](int32_t v) -> const Vec3& { return mv.slot[v] >= 0 ? mv.base[mv.slot[v]] : wm.vertices[v]; };
+    const Vec3 o = f.tri_w.empty() ? Vec3::Zero() : Vec3(base(wm.triangles[f.tri_w.front()[1]][0]));
     for (const auto& [t, tri] : f.tri_w) {
       const Tri& tr = wm.triangles[tri];
-      auto base = [&](int32_t v) -> const Vec3& { return mv.slot[v] >= 0 ? mv.base[mv.slot[v]] : wm.vertices[v]; };
-      sp.volume_returned += signed_volume(base(tr[0]), base(tr[1]), base(tr[2])) -
-                            signed_volume(wm.vertices[tr[0]], wm.vertices[tr[1]], wm.vertices[tr[2]]);
+      sp.volume_returned += signed_volume(base(tr[0]) - o, base(tr[1]) - o, base(tr[2]) - o) -
+                            signed_volume(wm.vertices[tr[0]] - o, wm.vertices[tr[1]] - o, wm.vertices[tr[2]] - o);
     }
     b.volume_after[f.w] -= sp.volume_returned;
     b.volume_after[f.l] += sp.volume_returned;
@@ -596,7 +600,8 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
   for (auto& m : out.moved_vertices) std::sort(m.begin(), m.end());
   for (int32_t t = 0; t < nt; ++t) {
     if (b.volume_after[t] <= 0 && b.changed[t]) {
-      throw Error("split: tow " + std::to_string(t) + " has no volume left after the moves", {});
+      throw Error("split: tow " + std::to_string(t) + " '" + meshes[t].name + "' has no volume left after the moves",
+                  {.tow = meshes[t].name});
     }
   }
   out.seconds = since(t0);

@@ -166,4 +166,9 @@ BroadPhaseResult broad_phase_self_narrow(const std::vector<Tow>& tows, const std
 std::vector<SelfIntersection> self_intersections_from_hits(const std::vector<SelfHits>& self,
                                                            std::vector<SelfIntersection>* contacts);
 
+// DetectOptions::refuse as #tows flags (empty when no tow is refused), and
+// as detect() reports it. Throws when refuse is neither empty nor #tows.
+std::vector<char> refused_flags(const std::vector<Tow>& tows, const DetectOptions& opt);
+std::vector<RefusedTow> refused_tows(const DetectOptions& opt);
+
 }  // namespace rve::parallel::detail

@@ -516,5 +516,104 @@ TEST(RepairCli, ClippedCutFaceContactsAreNotTakenForNewCrossings) {
   EXPECT_EQ(read_json(raw)["improvement"]["pre_existing_contacts"], 0);
 }
 
+// Inputs `check` calls unusable (2026-12-24, found by a geometry fuzz: an
+// open tow, a fully inverted one, duplicate triangles and a tow collapsed
+// onto one point were repaired with exit code 0, the last one in 14 s and
+// 5 GB). Now `detect` and `repair` validate every tow first: an unusable one
+// is named with its first offending element, left out (its pairs skipped)
+// and written unchanged, and the exit code is 3; --keep-unusable processes
+// it as before.
+TEST(RepairCli, UnusableTowsAreNamedLeftOutAndWrittenUnchanged) {
+  test::TempDir dir("repair_cli_unusable");
+  std::vector<std::string> files = test::texgen_files("plain_weave_2x2", 4);
+  // Tow 0 with one triangle fewer (3 boundary edges), tow 3 inside out.
+  std::vector<Tow> in;
+  for (const std::string& f : files) in.push_back(io::read_mesh_file(f).at(0));
+  in[0].triangles.erase(in[0].triangles.begin() + 14);
+  for (Tri& t : in[3].triangles) std::swap(t[1], t[2]);
+  std::string inputs;
+  for (size_t t = 0; t < in.size(); ++t) {
+    const std::string path = dir.file(in[t].name + ".stl");
+    io::write_mesh_file(path, in[t], io::MeshFormat::kStl);
+    inputs += " " + path;
+  }
+  const std::string json = dir.file("o.json"), out = dir.file("o.h5");
+  ASSERT_EQ(run_cli("repair" + inputs + " -o " + out + " --json " + json + " --resolve none -q"), 3);
+  const nlohmann::json j = read_json(json);
+  EXPECT_EQ(j["unusable_tows"], 2);
+  const nlohmann::json& v = j["input_validation"]["tows"];
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_EQ(v[0]["index"], 0);
+  EXPECT_EQ(v[0]["name"], in[0].name);
+  EXPECT_TRUE(v[0]["refused"].get<bool>());
+  EXPECT_NE(v[0]["reasons"][0].get<std::string>().find("3 boundary edges; first: edge"), std::string::npos)
+      << v[0]["reasons"][0];
+  EXPECT_EQ(v[1]["index"], 3);
+  EXPECT_NE(v[1]["reasons"].dump().find("signed volume <= 0"), std::string::npos) << v[1]["reasons"];
+  ASSERT_EQ(j["refused_tows"].size(), 2u);
+  EXPECT_EQ(j["refused_tows"][0]["tow"], 0);
+  EXPECT_EQ(j["refused_tows"][1]["tow"], 3);
+  // Their pairs are skipped; the pair of the two usable tows is repaired.
+  int64_t repaired = 0;
+  for (const nlohmann::json& p : j["pairs"]) {
+    const bool refused = p["a"] == 0 || p["a"] == 3 || p["b"] == 0 || p["b"] == 3;
+    EXPECT_EQ(p["status"] == "skipped", refused) << p["a"] << " " << p["b"];
+    repaired += !refused && p["status"] == "intersecting";
+  }
+  EXPECT_EQ(repaired, 1);
+  const io::RepairedRve r = io::read_repaired_hdf5(out);
+  ASSERT_EQ(r.rve.tows.size(), 4u);
+  for (int t : {0, 3}) {
+    EXPECT_EQ(r.repair_status[t], "refused");
+    const Tow written = io::read_mesh_file(dir.file(in[t].name + ".stl")).at(0);  // (as the run read it)
+    EXPECT_TRUE(r.rve.tows[t].vertices == written.vertices) << t;
+    EXPECT_TRUE(r.rve.tows[t].triangles == written.triangles) << t;
+  }
+  ASSERT_EQ(r.constraints.size(), 1u);
+  EXPECT_EQ(r.constraints[0].tow_a, 1);
+  EXPECT_EQ(r.constraints[0].tow_b, 2);
+  // detect says the same; --keep-unusable detects on them (findings still reported).
+  ASSERT_EQ(run_cli("detect" + inputs + " --json " + dir.file("d.json") + " -q"), 3);
+  const nlohmann::json d = read_json(dir.file("d.json"));
+  EXPECT_EQ(d["unusable_tows"], 2);
+  EXPECT_EQ(d["refused_tows"].size(), 2u);
+  EXPECT_EQ(d["intersecting_pairs"], 1);
+  ASSERT_EQ(run_cli("detect" + inputs + " --keep-unusable --json " + dir.file("k.json") + " -q"), 3);
+  const nlohmann::json k = read_json(dir.file("k.json"));
+  EXPECT_EQ(k["unusable_tows"], 2);
+  EXPECT_FALSE(k["input_validation"]["tows"][0]["refused"].get<bool>());
+  EXPECT_EQ(k["refused_tows"].size(), 0u);
+  EXPECT_EQ(k["intersecting_pairs"], 6);
+  // The usable input: exit code 0 and nothing refused.
+  ASSERT_EQ(run_cli("detect " + test::data_path("texgen/plain_weave_2x2") + " --json " + dir.file("u.json") + " -q"),
+            0);
+  EXPECT_EQ(read_json(dir.file("u.json"))["unusable_tows"], 0);
+}
+
+// A tow whose every triangle lies on one point (a far translation collapsed
+// it in float32): every pair of its triangles' boxes overlaps, so the
+// detection took seconds and gigabytes per tow. It is refused before any
+// collision now: the run is quick and says why.
+TEST(RepairCli, TowCollapsedOntoOnePointIsRefusedBeforeTheBroadPhase) {
+  test::TempDir dir("repair_cli_point_tow");
+  std::string inputs;
+  for (int t = 0; t < 4; ++t) {
+    Tow tow;
+    tow.name = "p" + std::to_string(t);
+    tow.vertices = {Vec3(1e8, 1e8, 1e8)};
+    tow.triangles.assign(3000, Tri{0, 0, 0});
+    // (STL can carry it: three equal corners per facet.)
+    const std::string path = dir.file(tow.name + ".stl");
+    io::write_mesh_file(path, tow, io::MeshFormat::kStl);
+    inputs += " " + path;
+  }
+  ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 3);
+  const nlohmann::json j = read_json(dir.file("o.json"));
+  EXPECT_EQ(j["unusable_tows"], 4);
+  EXPECT_EQ(j["refused_tows"].size(), 4u);
+  EXPECT_EQ(j["candidate_triangle_pairs"], 0);
+  EXPECT_NE(j["input_validation"]["tows"][0]["reasons"].dump().find("repeated vertex index"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace rve::parallel

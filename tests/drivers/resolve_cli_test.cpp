@@ -662,5 +662,33 @@ TEST(ResolveCli, SplitTwoSpheres) {
   EXPECT_EQ(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);
 }
 
+// The TexGen twill translated by 1e6 (double coordinates, OBJ): the split
+// stage's volume bookkeeping summed tetrahedra about the origin, which at
+// 1e6 lost every digit, found a tow with "no volume left" and failed the run
+// with exit code 2 (2026-12-24, found by a geometry fuzz). It sums about a
+// point near the moved triangles now: the run resolves every tow, and the
+// volumes are those of the untranslated twill to 1e-6.
+TEST(ResolveCli, FarFromTheOriginTheSplitKeepsItsVolumes) {
+  test::TempDir dir("resolve_cli_far");
+  std::string inputs, near;
+  for (const std::string& f : test::texgen_files("twill_2_2_4x4", 8)) {
+    Tow t = io::read_mesh_file(f).at(0);
+    for (Vec3& v : t.vertices) v += Vec3(1e6, -1e6, 1e6);
+    const std::string path = dir.file(t.name + ".obj");
+    io::write_mesh_file(path, t, io::MeshFormat::kObj);
+    inputs += " " + path;
+    near += " " + f;
+  }
+  ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json")), 0);
+  ASSERT_EQ(run_cli("repair" + near + " -o " + dir.file("n.h5") + " --json " + dir.file("n.json")), 0);
+  const nlohmann::json far = test::read_json_file(dir.file("o.json"))["resolve"];
+  const nlohmann::json ref = test::read_json_file(dir.file("n.json"))["resolve"];
+  EXPECT_EQ(far["failed_tows"], 0);
+  EXPECT_NEAR(far["tow_volume_after"].get<double>(), ref["tow_volume_after"].get<double>(),
+              1e-6 * ref["tow_volume_after"].get<double>());
+  EXPECT_NEAR(far["tow_volume_before"].get<double>(), ref["tow_volume_before"].get<double>(),
+              1e-6 * ref["tow_volume_before"].get<double>());
+}
+
 }  // namespace
 }  // namespace rve

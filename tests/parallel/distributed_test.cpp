@@ -125,6 +125,45 @@ TEST(Distributed, WithoutSelfCheckSameAsOneProcess) {
   expect_same_at_rank_counts(with_twin(), opt);
 }
 
+// Tows the caller refuses (DetectOptions::refuse, e.g. unusable by the
+// input validation): nothing of theirs is collided, their box pairs are
+// listed and skipped, repair() copies them unchanged; the same at any rank
+// count.
+TEST(Distributed, RefusedTowsSameAsOneProcess) {
+  tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+  const std::vector<Tow> tows = load_texgen("twill_2_2_4x4");
+  DetectOptions opt;
+  opt.refuse.assign(tows.size(), std::string());
+  opt.refuse[1] = "not usable (test)";
+  opt.refuse[6] = "also not usable";
+  const DetectResult plain = detect(tows);
+  const DetectResult det = detect(tows, opt);
+  ASSERT_EQ(det.refused_tows.size(), 2u);
+  EXPECT_EQ(det.refused_tows[1].tow, 6);
+  EXPECT_EQ(det.refused_tows[1].reason, "also not usable");
+  // The pairs: the same list as without refusals, less the other pairs of
+  // the refused tows' candidates; each pair of a refused tow skipped and empty.
+  EXPECT_EQ(det.candidate_tow_pairs, plain.candidate_tow_pairs);
+  int64_t refused_pairs = 0;
+  for (size_t k = 0; k < det.pairs.size(); ++k) {
+    const PairCurves& p = det.pairs[k];
+    const bool refused = p.tow_a == 1 || p.tow_b == 1 || p.tow_a == 6 || p.tow_b == 6;
+    const bool skipped = std::binary_search(det.skipped_pairs.begin(), det.skipped_pairs.end(), static_cast<int32_t>(k));
+    EXPECT_EQ(skipped, refused) << p.tow_a << " " << p.tow_b;
+    if (refused) EXPECT_TRUE(p.points.empty() && p.curves.empty()) << p.tow_a << " " << p.tow_b;
+    refused_pairs += refused;
+  }
+  EXPECT_GT(refused_pairs, 4);
+  EXPECT_LT(det.intersecting_pairs(), plain.intersecting_pairs());
+  const RepairResult rep = repair(tows, det);
+  for (int t : {1, 6}) {
+    EXPECT_EQ(rep.tows[t].status, TowRepairStatus::kRefused);
+    EXPECT_EQ(rep.tows[t].message, opt.refuse[t]);
+    EXPECT_TRUE(equal(rep.tows[t].mesh, tows[t], "refused tow " + std::to_string(t)));
+  }
+  expect_same_at_rank_counts(tows, opt);
+}
+
 TEST(Distributed, OpenTowsSameAsOneProcess) {
   tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
   DetectOptions opt;

@@ -121,6 +121,11 @@ inline ::testing::AssertionResult equal(const DetectResult& a, const DetectResul
       return r;
   }
   RVE_FIELD(a.skipped_pairs == b.skipped_pairs, ": skipped_pairs");
+  RVE_FIELD(a.refused_tows.size() == b.refused_tows.size(), ": #refused_tows");
+  for (size_t i = 0; i < a.refused_tows.size(); ++i) {
+    RVE_FIELD(a.refused_tows[i].tow == b.refused_tows[i].tow && a.refused_tows[i].reason == b.refused_tows[i].reason,
+              ": refused tow " << i);
+  }
   return ::testing::AssertionSuccess();
 }
 

@@ -1,0 +1,60 @@
+#include "drivers/input_check.h"
+
+#include "core/validate.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <numeric>
+
+#include <chrono>
+
+namespace rve::cli {
+
+InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char* fate) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const size_t n = rve.tows.size();
+  std::vector<TowValidation> val(n);
+  // (A workspace per thread: no fresh pages per tow. Big tows first, so a
+  // large one does not start last.)
+  tbb::enumerable_thread_specific<ValidationWorkspace> ws;
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t(0));
+  std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+    return rve.tows[x].triangles.size() > rve.tows[y].triangles.size();
+  });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k != r.end(); ++k) val[order[k]] = validate_tow(rve.tows[order[k]], {}, &ws.local());
+  });
+  InputCheck out;
+  out.refuse.assign(n, std::string());
+  out.closed.assign(n, true);
+  for (size_t i = 0; i < n; ++i) {
+    const TowValidation& v = val[i];
+    out.closed[i] = v.boundary_edges == 0;
+    if (v.usable) continue;
+    ++out.unusable;
+    // Broken data is the detection's input error; an empty tow has nothing to refuse.
+    const bool broken = v.invalid_index_triangles > 0 || v.nonfinite_vertices > 0 || v.triangles == 0;
+    const bool refused = !keep_unusable && !broken;
+    std::string reasons;
+    for (const std::string& r : v.reasons) reasons += (reasons.empty() ? "" : "; ") + r;
+    if (refused) out.refuse[i] = "not usable (" + reasons + ")";
+    out.tows.push_back({{"index", i}, {"name", rve.tows[i].name}, {"refused", refused}, {"reasons", v.reasons}});
+    if (log) {
+      spdlog::warn("tow {} '{}' is not usable: {}{}", i, rve.tows[i].name, reasons,
+                   refused ? fmt::format("; {} (`rverepair check` lists it; --keep-unusable processes it)", fate)
+                           : std::string());
+    }
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+nlohmann::json input_check_json(const InputCheck& c) { return {{"unusable_tows", c.unusable}, {"tows", c.tows}}; }
+
+}  // namespace rve::cli

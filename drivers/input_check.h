@@ -1,0 +1,39 @@
+// The validation `detect` and `repair` run on their inputs before any work:
+// every tow through core/validate.h (the verdict `rverepair check` gives), a
+// warning for each unusable one naming the tow and the first offending
+// element, and the refusals the detection takes (parallel::DetectOptions::
+// refuse): an unusable tow is left out of detection and repair and written
+// unchanged, and the command exits with code 3 (findings). Unless
+// `keep_unusable`: the tows are then processed as they are (the warnings and
+// the exit code stay). Tows with broken data (indices out of range,
+// non-finite coordinates) are not refused here: the detection raises its
+// input error on them, as before.
+#pragma once
+
+#include "core/rve.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace rve::cli {
+
+struct InputCheck {
+  std::vector<std::string> refuse;  // #tows: why tow t is left out ("" kept); DetectOptions::refuse
+  std::vector<bool> closed;         // #tows: no boundary edge (DetectOptions::tow_closed)
+  int64_t unusable = 0;             // tows `check` calls unusable
+  nlohmann::json tows = nlohmann::json::array();  // per unusable tow: index, name, refused, reasons
+  double seconds = 0;
+};
+
+// Validates every tow (in parallel, on the current TBB arena) and, with
+// `log`, logs one warning per unusable tow.
+// `fate`: what the warning says becomes of a refused tow ("left out").
+InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log = true, const char* fate = "left out");
+
+// The report's entry: {"unusable_tows": count, "tows": [...]}.
+nlohmann::json input_check_json(const InputCheck& c);
+
+}  // namespace rve::cli
