@@ -14,6 +14,9 @@
 //     time of each stage (DetectTimings), triangles per second of the total,
 //     and the peak resident memory so far (getrusage ru_maxrss: the process's
 //     high-water mark, so it includes the meshes and any earlier data set);
+//   - the peak of one detect at 2 threads on its own (the peak reset first,
+//     Linux clear_refs 5: the input loaded and nothing else held), in MiB and
+//     bytes per input triangle;
 //   - CGAL: PMP::surface_intersection on every tow pair whose boxes overlap
 //     (the pairs our broad phase collides), serially (CGAL is serial here),
 //     timing only the call (copies into Surface_mesh excluded). When the
@@ -27,6 +30,7 @@
 // set (plain_weave_2x2, twill_2_2_4x4, plain_weave_2x2_texgen_refined,
 // default or large), --no-cgal skips CGAL and the ratios.
 #include "core/generator.h"
+#include "drivers/bench/common.h"
 #include "core/tri_tri.h"
 #include "io/read_inputs.h"
 #include "parallel/broad_phase.h"
@@ -272,6 +276,22 @@ void bench(const std::string& label, const std::vector<Tow>& tows, int repeat, d
   const size_t triangles = triangles_of(tows);
   std::printf("%s: %zu tows, %zu triangles\n", label.c_str(), tows.size(), triangles);
   std::fflush(stdout);
+  {
+    // One detect at 2 threads with the peak reset first, before the timed
+    // runs (whose freed memory would stay resident and hide the need): what
+    // it takes on top of the loaded input. (The process marks printed
+    // elsewhere hold earlier data sets and CGAL's runs too.)
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
+    const double before = rve::bench::peak_rss_since_reset_mib();
+    if (rve::bench::reset_peak_rss() && before > 0) {
+      const double base = rve::bench::peak_rss_since_reset_mib();
+      { const par::DetectResult d = par::detect(tows); }
+      const double peak = rve::bench::peak_rss_since_reset_mib();
+      std::printf("  peak of one detect (2 thr, input loaded): %.0f MiB, %.0f MiB above the %.0f MiB before it "
+                  "(%.0f bytes per input triangle)\n",
+                  peak, peak - base, base, (peak - base) * 1048576.0 / static_cast<double>(std::max<size_t>(triangles, 1)));
+    }
+  }
   const OurRun o1 = run_ours(tows, 1, repeat);
   print_ours(label.c_str(), 1, o1, triangles);
   const OurRun o2 = run_ours(tows, 2, repeat);
