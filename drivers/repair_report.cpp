@@ -182,7 +182,8 @@ nlohmann::json resolve_json(const Rve& input, const std::vector<PairConstraints>
                     {"status", resolve_status_name(p.status)},
                     {"message", p.message},
                     {"winners", p.winners},
-                    {"resolved", res.changed[t] != 0},
+                    {"resolved", res.changed[t] != 0},  // (the mesh changed: kept for scripts; see "changed")
+                    {"changed", res.changed[t] != 0},
                     {"volume_before", finite_or_null(res.volume_before[t])},
                     {"volume_after", finite_or_null(res.volume_after[t])},
                     {"volume_given_up", finite_or_null(res.volume_before[t] - res.volume_after[t])},
