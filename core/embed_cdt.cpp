@@ -231,9 +231,14 @@ bool TriangleMesher::Impl::place_points(LocalTriangle& t, std::string& error) {
     if (xy[u] != xy[w]) return xy[u] < xy[w];
     return u < w;
   });
+  // (Groups by the places before any move: of three or more points at one
+  // place, each after the first moves, not only the second; comparing
+  // neighbours' current places left the third where the first is, and the
+  // tow failed. Found on a randomly rotated TexGen plain weave, 2026-12-24.)
+  const std::vector<Point2> at(xy.begin(), xy.begin() + t.n_points);
   for (int32_t k = 1; k < t.n_points; ++k) {
     const int32_t u = order[k - 1], v = order[k];
-    if (xy[u] != xy[v]) continue;
+    if (at[u] != at[v]) continue;
     const int32_t w = std::max(u, v) >= t.n_boundary ? std::max(u, v) : -1;
     if (w < 0) continue;
     const Point2 p = xy[w];

@@ -308,11 +308,44 @@ void intersect_candidates(const Tow& a, const Tow& b, const int32_t* tri_a, cons
 
 namespace {
 
+// Quad precision (GCC's __float128, software) for the ill-conditioned
+// cases below: a product of two doubles is exact in it, so the determinants
+// keep ~60 more bits than in double.
+using Quad = __float128;
+struct Vec3q {
+  Quad x, y, z;
+};
+Vec3q quad(const Vec3& p) { return {p.x(), p.y(), p.z()}; }
+Vec3q sub(const Vec3q& a, const Vec3q& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+Quad dot(const Vec3q& a, const Vec3q& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+Vec3q cross(const Vec3q& a, const Vec3q& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+Vec3 along(const Vec3& u, const Vec3& v, Quad t) {
+  const Vec3q a = quad(u), e = sub(quad(v), a);
+  return Vec3(static_cast<double>(a.x + t * e.x), static_cast<double>(a.y + t * e.y),
+              static_cast<double>(a.z + t * e.z));
+}
+
+// An ill-conditioned parameter: the denominator's size against the terms it
+// came from (an edge grazing a plane, two nearly parallel edges). Below this
+// the double formula's error, ~2^-52 of the terms over the denominator,
+// could pass 2^-36 of the edge: the parameter is taken again in quad
+// precision. (On a randomly rotated TexGen plain weave, edges grazing a
+// neighbour's once coplanar face put curve points 1e-4 outside their
+// triangle, and the tow's embedding failed.)
+constexpr double kIllConditioned = 0x1p-16;
+
 // Intersection of line (u, v) with the plane of triangle (p0, p1, p2).
 Vec3 line_plane(const Vec3& u, const Vec3& v, const Vec3& p0, const Vec3& p1, const Vec3& p2) {
   const Vec3 n = (p1 - p0).cross(p2 - p0);
   const Vec3 e = v - u;
   const double den = e.dot(n);
+  if (std::abs(den) < kIllConditioned * e.norm() * n.norm()) {
+    const Vec3q nq = cross(sub(quad(p1), quad(p0)), sub(quad(p2), quad(p0)));
+    const Quad dq = dot(sub(quad(v), quad(u)), nq);
+    if (dq != 0) return along(u, v, dot(sub(quad(p0), quad(u)), nq) / dq);
+  }
   const double t = den != 0 ? (p0 - u).dot(n) / den : 0.5;
   return u + t * e;
 }
@@ -322,6 +355,12 @@ Vec3 line_line(const Vec3& u, const Vec3& v, const Vec3& p, const Vec3& q) {
   const Vec3 e = v - u, f = q - p, w = u - p;
   const double a = e.dot(e), b = e.dot(f), c = f.dot(f), d = e.dot(w), g = f.dot(w);
   const double den = a * c - b * b;
+  if (den < kIllConditioned * a * c) {
+    const Vec3q eq = sub(quad(v), quad(u)), fq = sub(quad(q), quad(p)), wq = sub(quad(u), quad(p));
+    const Quad aq = dot(eq, eq), bq = dot(eq, fq), cq = dot(fq, fq), dq = dot(eq, wq), gq = dot(fq, wq);
+    const Quad denq = aq * cq - bq * bq;
+    if (denq != 0) return along(u, v, (bq * gq - cq * dq) / denq);
+  }
   const double t = den != 0 ? (b * g - c * d) / den : 0.5;
   return u + t * e;
 }

@@ -2,6 +2,7 @@
 #include "parallel/improve.h"
 
 #include "core/error.h"
+#include "core/fast_orient.h"
 #include "core/quality.h"
 #include "core/shared_contact.h"
 #include "parallel/tow_bvh.h"
@@ -685,10 +686,21 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   // violations lie elsewhere; near them, nothing is frozen and it stays at
   // 12). Frozen only on demand: the raw TexGen twill has such meetings and
   // no violation.
+  // With flips or smoothing the meetings near the violations, of any tow that
+  // touches another; with merges and snaps alone the coplanar ones of tows
+  // in line or area contact, with their rings, as until 0.4.4: measured, new
+  // triangles under 5 degrees, --resolve none, the rule of the first kind
+  // against the second: --quality snap on the TexGen plain weave 150 / 120
+  // (the frozen corners kept rounding-level snaps off its end caps: zero-area
+  // triangles), on the clipped twill 667 / 554, --quality coarsen there 880 /
+  // 767; --quality improve there 391 / 1,083 and all 364 / 794.
+  const bool near_rule = opt.improve.flip || opt.improve.smooth;
   std::vector<char> contact(nt, 0);
   bool any_contact = false;
   for (int32_t t : subject) {
-    if (static_cast<size_t>(t) < opt.contact_tows.size() && opt.contact_tows[t]) contact[t] = 1, any_contact = true;
+    if (static_cast<size_t>(t) < opt.contact_tows.size() && opt.contact_tows[t] >= (near_rule ? 1 : 2)) {
+      contact[t] = 1, any_contact = true;
+    }
   }
   std::vector<std::vector<int32_t>> baseline(nt);  // per tow (this process's): seeds of its pre-existing meetings
   // within[t]: the embedded-mesh vertices of contact tow t within two edges
@@ -762,6 +774,23 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       v = check(meshes, changed, near, embedded_boxes, view, near, scan, source);
     });
     if (split) v = share_violations(*dist, std::move(v));
+    if (!near_rule) {
+      // Only meetings in a common plane (both triangles on it: a coplanar
+      // contact, such as two cut faces on one face of the domain).
+      // (Each way: a zero-area triangle has every point on its "plane".)
+      auto coplanar = [&](const Violation& x) {
+        const Tow& a = out.tows[x.i].mesh;
+        const Tow& b = out.tows[x.j].mesh;
+        const Tri& ta = a.triangles[x.fa];
+        const Tri& tb = b.triangles[x.fb];
+        for (int k = 0; k < 3; ++k) {
+          if (fast_orient3d(a.vertices[ta[0]], a.vertices[ta[1]], a.vertices[ta[2]], b.vertices[tb[k]]) != 0) return false;
+          if (fast_orient3d(b.vertices[tb[0]], b.vertices[tb[1]], b.vertices[tb[2]], a.vertices[ta[k]]) != 0) return false;
+        }
+        return true;
+      };
+      v.erase(std::remove_if(v.begin(), v.end(), [&](const Violation& x) { return !coplanar(x); }), v.end());
+    }
     // Counted once per triangle pair (a pair of contact tows finds each
     // meeting from both sides).
     std::vector<std::array<int32_t, 4>> pairs;
@@ -971,7 +1000,11 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       // same branch: the violations are merged, the decision is shared.)
       restarted = true;
       t0 = std::chrono::steady_clock::now();
-      near_violations(v);
+      if (near_rule) {
+        near_violations(v);
+      } else {
+        for (int32_t t = 0; t < nt; ++t) within[t].assign(contact[t] ? out.tows[t].mesh.vertices.size() : 0, 1);
+      }
       find_baseline();
       rep.check_seconds += seconds_since(t0);
       int any_kept = 0;
@@ -979,7 +1012,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       if (split) any_kept = dist->mpi->max(any_kept);  // (every process takes the same branch)
       if (any_kept) {
         tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
-          if (!baseline[t].empty()) freeze_ring(out.tows[t].mesh, baseline[t], frozen[t], /*ring=*/false);
+          if (!baseline[t].empty()) freeze_ring(out.tows[t].mesh, baseline[t], frozen[t], /*ring=*/!near_rule);
           baseline[t].clear();
         });
         for (int32_t t : subject) dirty[t] = 1;

@@ -419,8 +419,9 @@ std::vector<char> tows_in_contact(const DetectResult& det, size_t num_tows) {
   std::vector<char> in(num_tows, 0);
   for (const PairCurves& c : det.pairs) {
     if (c.contacts == 0) continue;
+    const char level = c.contacts > c.point_contacts ? 2 : 1;
     for (int32_t t : {c.tow_a, c.tow_b}) {
-      if (t >= 0 && static_cast<size_t>(t) < num_tows) in[t] = 1;
+      if (t >= 0 && static_cast<size_t>(t) < num_tows) in[t] = std::max(in[t], level);
     }
   }
   return in;

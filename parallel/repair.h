@@ -53,17 +53,21 @@ struct ImproveStageOptions {
   // (repair() turns it off: it measures every tow afterwards). A split run
   // (ImproveDistribution) always measures, on each tow's owner.
   bool measure = true;
-  // #tows or empty: the tows of a pair whose surfaces touch (tows_in_contact).
-  // When the first round finds violations, their meetings with other tows
-  // that the embedded meshes already have (coplanar cut faces of clipped
-  // RVEs, cut-face rims lying on a neighbour's cut face) are found by the
-  // same check, and those near a violation frozen, so that the check's later
-  // rounds see only new ones (parallel/improve.cpp).
+  // #tows or empty: 1 for the tows of a pair whose surfaces touch, 2 where
+  // they touch along a line or an area (tows_in_contact). When the first
+  // round finds violations, their meetings with other tows that the embedded
+  // meshes already have (coplanar cut faces of clipped RVEs, cut-face rims
+  // lying on a neighbour's cut face) are found by the same check and frozen,
+  // so that the check's later rounds see only new ones: with flips or
+  // smoothing, the corners of every meeting near a violation, on tows of
+  // level 1 and up; else, as until 0.4.4, the ring around every meeting in
+  // one plane, on tows of level 2 (parallel/improve.cpp).
   std::vector<char> contact_tows;
 };
 
-// The tows of every detected pair whose surfaces touch anywhere
-// (PairCurves::contacts > 0): #num_tows flags.
+// Per tow of the detected pairs: 2 where a pair touches along a line or an
+// area (PairCurves::contacts > point_contacts), 1 where it touches only in
+// points, else 0 (#num_tows).
 std::vector<char> tows_in_contact(const DetectResult& det, size_t num_tows);
 
 struct ImproveStageReport {

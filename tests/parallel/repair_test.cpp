@@ -253,6 +253,57 @@ TEST(Repair, QualityModesSetTheirRemedies) {
   EXPECT_THROW(set_quality_mode("best", o), Error);
   EXPECT_THROW(set_quality_mode("", o), Error);
 }
+// The TexGen plain weave turned by random rotations (double coordinates):
+// its once coplanar or axis-parallel faces meet at grazing angles, where the
+// double construction of a curve point (an edge through a plane, or two
+// nearly parallel edges) put some 1e-4 outside their triangle, and three
+// points at one 2D place left the third on the first; 8 of 20 rotations
+// failed a tow's embedding (2026-12-24, geometry fuzz). Now such points are
+// constructed in quad precision and every point of a group is moved apart:
+// every tow repairs under each of these ten rotations (the first ten seeds
+// of the fuzz's failures), conforming as always.
+TEST(Repair, RandomlyRotatedTexGenPlainWeaveRepairsEveryTow) {
+  tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+  const std::vector<Tow> base = test::read_texgen_stl("plain_weave_2x2");
+  ASSERT_EQ(base.size(), 4u);
+  const double quats[][4] = {
+      {0.07449520394891201, -0.20598548088715687, -0.16276489009038167, -0.9620436771821552},
+      {-0.49397787494037915, -0.8157855169621357, -0.1529870789894313, 0.258988036492981},
+      {0.32040385782981945, 0.5404863280404446, -0.7768230146796324, -0.04197500390915061},
+      {-0.4077112819744429, 0.12332846497818092, -0.8411555163753681, 0.3331951343404791},
+      {-0.7084464626932998, -0.4655336195178206, -0.501992085502955, 0.17142346597937513},
+      {0.017995102771955096, 0.7156132333662547, 0.6445509809996788, -0.2685663966315829},
+      {-0.004635891856002778, 0.710409192114262, 0.5035937573026994, 0.49162039814475866},
+      {0.4928923424945689, -0.8305902710039557, 0.2585031894236869, 0.018789398116315335},
+      {0.19692412025581194, -0.27732078544187355, -0.4455059552509161, -0.828153679373186},
+      {-0.7812596404807988, -0.5113569970611642, 0.21509116049340132, -0.2861523866578842},
+  };
+  for (const auto& q : quats) {
+    const double a = q[0], b = q[1], c = q[2], e = q[3];
+    const double m[3][3] = {{a * a + b * b - c * c - e * e, 2 * (b * c - a * e), 2 * (b * e + a * c)},
+                            {2 * (b * c + a * e), a * a - b * b + c * c - e * e, 2 * (c * e - a * b)},
+                            {2 * (b * e - a * c), 2 * (c * e + a * b), a * a - b * b - c * c + e * e}};
+    std::vector<Tow> tows = base;
+    for (Tow& t : tows) {
+      for (Vec3& v : t.vertices) {
+        const Vec3 p = v;
+        for (int k = 0; k < 3; ++k) v[k] = p.x() * m[k][0] + p.y() * m[k][1] + p.z() * m[k][2];
+      }
+    }
+    const std::string where = "rotation " + std::to_string(q[0]);
+    Outcome r;
+    r.det = detect(tows);
+    EXPECT_EQ(r.det.intersecting_pairs(), 6) << where;
+    r.rep = repair(tows, r.det);
+    EXPECT_EQ(r.rep.failed_tows(), 0) << where;
+    for (size_t t = 0; t < tows.size(); ++t) {
+      EXPECT_EQ(r.rep.tows[t].status, TowRepairStatus::kRepaired) << where << " tow " << t << ": " << r.rep.tows[t].message;
+    }
+    SCOPED_TRACE(where);
+    expect_valid(tows, r);
+  }
+}
+
 }  // namespace
 }  // namespace rve::parallel
 
