@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <string>
 
@@ -51,6 +52,7 @@ enum Check {
   kNonmanifoldVertex,
   kInconsistent,
   kInward,
+  kFlat,
   kDuplicate,
   kRepeatedIndex,
   kZeroArea,
@@ -209,6 +211,12 @@ double shell_volumes(const Tow& tow, const Shells& shells, const std::vector<uin
 }
 
 // Area and zero-area triangles; per shell sums (volumes: shell_volumes).
+std::string short_num(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", x);
+  return b;
+}
+
 void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint8_t>& bad_vertex,
                     TowValidation& r, Details& d) {
   const auto& tris = tow.triangles;
@@ -219,6 +227,10 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
   r.volume = shell_volumes(tow, shells, bad_vertex, centre, volume);
   Sum total_area;
   r.shell_stats.assign(shells.count, {});
+  const double diag = r.bounds.empty() ? 0.0 : (r.bounds.max - r.bounds.min).norm();
+  auto flat = [&](const ShellStats& st) {
+    return st.area <= kFlatShell * diag * diag || std::abs(st.signed_volume) <= kFlatShell * st.area * diag;
+  };
   int32_t first_zero = -1;
   for (int32_t f = 0; f < static_cast<int32_t>(tris.size()); ++f) {
     const Tri& t = tris[f];
@@ -242,6 +254,7 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
     st.area = area[s].value();
     st.signed_volume = volume[s];
     if (st.signed_volume <= 0) ++r.inward_shells;
+    if (flat(st)) ++r.flat_shells;
   }
   r.area = total_area.value();
   if (first_zero >= 0) {
@@ -253,6 +266,16 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
                         std::to_string(t[0]) + ", " + std::to_string(t[1]) + ", " +
                         std::to_string(t[2]) + ") " +
                         (repeated ? "repeats a vertex" : "has collinear vertices"));
+  }
+  for (int32_t s = 0; s < shells.count; ++s) {
+    const ShellStats& st = r.shell_stats[s];
+    if (!flat(st)) continue;
+    d[kFlat] = count_of(r.flat_shells, "flat shell", "flat shells") + " (enclosing no volume: every vertex on a " +
+               "sheet, line or point); first: shell " + std::to_string(s) + " (from triangle " +
+               std::to_string(st.first_triangle) + ", " + count_of(st.triangles, "triangle", "triangles") +
+               ") has area " + short_num(st.area) + " and volume " + short_num(st.signed_volume) + " (box diagonal " +
+               short_num(diag) + ")";
+    break;
   }
   for (int32_t s = 0; s < shells.count; ++s) {
     const ShellStats& st = r.shell_stats[s];
@@ -413,6 +436,7 @@ TowValidation validate_tow(const Tow& tow, const ValidationOptions& opt,
       {r.nonmanifold_vertices, opt.max_nonmanifold_vertices},
       {r.inconsistent_edges, opt.max_inconsistent_edges},
       {r.inward_shells, opt.max_inward_shells},
+      {r.flat_shells, opt.max_flat_shells},
       {r.duplicate_triangles, opt.max_duplicate_triangles},
       {r.repeated_index_triangles, opt.max_repeated_index_triangles},
       {r.zero_area_triangles, opt.max_zero_area_triangles},

@@ -43,6 +43,14 @@ namespace rve {
 
 inline constexpr int64_t kNoLimit = std::numeric_limits<int64_t>::max();
 
+// A shell is flat when its area is at most this times D^2 or the volume it
+// encloses at most this times its area times D (D: the diagonal of the tow's
+// box): a closed surface folded onto a sheet, a line or a point (every
+// vertex collinear, or a tow collapsed by a far translation in float32),
+// whose self-check meets every pair of its triangles. A tow of 4 x 1 x 0.26
+// has a volume of 0.02 x area x D.
+inline constexpr double kFlatShell = 1e-9;
+
 // How many of each defect a tow may have and still be usable. The defaults
 // accept what the pipeline handles (zero-area triangles, stray vertices,
 // several shells) and refuse the rest.
@@ -52,6 +60,7 @@ struct ValidationOptions {
   int64_t max_nonmanifold_vertices = 0;    // vertices with > 1 fan
   int64_t max_inconsistent_edges = 0;      // neighbours with opposite orientation
   int64_t max_inward_shells = 0;           // shells with signed volume <= 0
+  int64_t max_flat_shells = 0;             // shells enclosing (next to) no volume (kFlatShell)
   int64_t max_duplicate_triangles = 0;     // repeats of an earlier vertex set
   int64_t max_repeated_index_triangles = 0;  // triangles such as (a, a, b)
   int64_t max_zero_area_triangles = kNoLimit;  // exactly collinear corners (repeated ones included)
@@ -90,6 +99,7 @@ struct TowValidation {
   int64_t inconsistent_edges = 0;    // valence 2, same direction twice
   int64_t shells = 0;
   int64_t inward_shells = 0;         // signed volume <= 0
+  int64_t flat_shells = 0;           // area or |signed volume| next to none (kFlatShell: a sheet, a line, a point)
 
   // Geometry.
   int64_t zero_area_triangles = 0;       // exact; includes repeated_index_triangles
@@ -167,6 +177,7 @@ void for_each_field(const TowValidation& v, F&& f) {
   f("inconsistent_edges", v.inconsistent_edges);
   f("shells", v.shells);
   f("inward_shells", v.inward_shells);
+  f("flat_shells", v.flat_shells);
   f("zero_area_triangles", v.zero_area_triangles);
   f("repeated_index_triangles", v.repeated_index_triangles);
   f("duplicate_triangles", v.duplicate_triangles);

@@ -56,6 +56,7 @@ nlohmann::json tow_json(const TowValidation& v, const QualitySummary& q) {
           {"nonmanifold_vertices", v.nonmanifold_vertices},
           {"inconsistent_edges", v.inconsistent_edges},
           {"inward_shells", v.inward_shells},
+          {"flat_shells", v.flat_shells},
           {"zero_area_triangles", v.zero_area_triangles},
           {"duplicate_triangles", v.duplicate_triangles},
           {"unreferenced_vertices", v.unreferenced_vertices},

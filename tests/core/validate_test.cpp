@@ -53,6 +53,36 @@ TEST(Validate, CubeIsClosedManifoldOutward) {
   EXPECT_EQ(v.bounds.max, Vec3(11, 21, 31));
 }
 
+// A closed, manifold, outward surface that encloses no volume: a box
+// squashed onto a sheet, onto a line, onto a point. Such a tow passed (a
+// geometry fuzz, 2026-12-24: every vertex of a yarn on one line, volume
+// 1.4e-18 of noise) and its self-check met every pair of its triangles.
+// A box 1e-6 thin (of 1: volume 1e-6 x area x diagonal) is no such shell.
+TEST(Validate, FlatShellsAreRefused) {
+  auto squashed = [](const Vec3& scale) {
+    Tow t = test::make_box(Vec3(0, 0, 0), Vec3(1, 1, 1), "squashed");
+    for (Vec3& v : t.vertices) v = Vec3(v.x() * scale.x(), v.y() * scale.y(), v.z() * scale.z()) + Vec3(0.3, 0.7, 0.1);
+    return t;
+  };
+  for (const Vec3& scale : {Vec3(1, 1, 0), Vec3(2, 0, 0), Vec3(0, 0, 0)}) {
+    const TowValidation v = validate_tow(squashed(scale));
+    EXPECT_EQ(v.flat_shells, 1) << scale.transpose();
+    EXPECT_FALSE(v.usable) << scale.transpose();
+    EXPECT_TRUE(has_reason(v, "1 flat shell (enclosing no volume")) << scale.transpose();
+  }
+  // Nearly a line, as rounding leaves one: still flat.
+  Tow line = squashed(Vec3(2, 0, 0));
+  for (size_t k = 0; k < line.vertices.size(); ++k) line.vertices[k].y() += 1e-16 * static_cast<double>(k);
+  EXPECT_EQ(validate_tow(line).flat_shells, 1);
+  const TowValidation thin = validate_tow(squashed(Vec3(1, 1, 1e-6)));
+  EXPECT_EQ(thin.flat_shells, 0);
+  EXPECT_TRUE(thin.usable);
+  // The limit can be lifted like the others.
+  const TowValidation lifted = validate_tow(squashed(Vec3(1, 1, 0)), {.max_inward_shells = 1, .max_flat_shells = 1});
+  EXPECT_EQ(lifted.flat_shells, 1);
+  EXPECT_TRUE(lifted.usable) << (lifted.reasons.empty() ? "" : lifted.reasons[0]);
+}
+
 TEST(Validate, VolumeFarFromOriginKeepsItsDigits) {
   // Relative to the box centre, a cube at 1e7 has the same volume bits.
   const TowValidation v = validate_tow(test::make_cube(Vec3::Constant(1e7), 0.5));
@@ -376,7 +406,7 @@ TEST(Validate, ForEachFieldListsScalarsInFixedOrder) {
   });
   EXPECT_EQ(names.front(), "name");
   EXPECT_EQ(names.back(), "bounds_max_z");
-  EXPECT_EQ(names.size(), 30u);
+  EXPECT_EQ(names.size(), 31u);  // (flat_shells since 0.4.5)
   EXPECT_EQ(triangles, 12);
 }
 
