@@ -51,7 +51,11 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
 
   // Every tow validated (the verdict of `check`): unusable ones are left out.
   InputCheck input;
-  parallel::deferred_stage(mpi, [&] { input = check_inputs(rve, a.keep_unusable, !mpi || mpi->is_root()); });
+  int64_t repeated = 0;
+  parallel::deferred_stage(mpi, [&] {
+    input = check_inputs(rve, a.keep_unusable, !mpi || mpi->is_root());
+    repeated = warn_repeated_inputs(a.inputs, !mpi || mpi->is_root());
+  });
   parallel::DetectOptions opt;
   opt.check_self = !a.no_self_check;
   opt.refuse = input.refuse;
@@ -69,6 +73,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   if (!a.json.empty()) {
     nlohmann::json j = detect_json(rve, r, read_s);
     j["unusable_tows"] = input.unusable;
+    j["repeated_inputs"] = repeated;
     j["input_validation"] = input_check_json(input);
     j["timings_s"]["validate"] = input.seconds;
     j["timings_s"]["total"] = j["timings_s"]["total"].get<double>() + input.seconds;
@@ -85,9 +90,18 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   if (g.verbosity != Verbosity::kQuiet) std::fputs(detect_table(rve, r, a.all_pairs).c_str(), stdout);
 
   int64_t open = r.curves() - r.closed_curves();
-  if (!r.self_intersections.empty() || open > 0 || input.unusable > 0) {
-    spdlog::warn("{} unusable tows, {} self-intersecting tows, {} open curves (see the report)", input.unusable,
-                 r.self_intersections.size(), open);
+  if (!r.self_intersections.empty() || open > 0 || input.unusable > 0 || repeated > 0) {
+    std::vector<std::string> parts;
+    auto add = [&](int64_t n, const char* one, const char* many) {
+      if (n > 0) parts.push_back(std::to_string(n) + " " + (n == 1 ? one : many));
+    };
+    add(repeated, "input given twice", "inputs given twice");
+    add(input.unusable, "unusable tow (left out)", "unusable tows (left out)");
+    add(static_cast<int64_t>(r.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
+    add(open, "open curve", "open curves");
+    std::string all;
+    for (const std::string& x : parts) all += (all.empty() ? "" : ", ") + x;
+    spdlog::warn("findings: {} (see the report)", all);
     return kExitFindings;
   }
   return kExitOk;

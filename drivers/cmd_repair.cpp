@@ -155,7 +155,11 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // and written unchanged.
   t0 = std::chrono::steady_clock::now();
   InputCheck input;
-  parallel::deferred_stage(mpi, [&] { input = check_inputs(rve, a.keep_unusable, !mpi || mpi->is_root(), "left out and written unchanged"); });
+  int64_t repeated = 0;
+  parallel::deferred_stage(mpi, [&] {
+    input = check_inputs(rve, a.keep_unusable, !mpi || mpi->is_root(), "left out and written unchanged");
+    repeated = warn_repeated_inputs(a.inputs, !mpi || mpi->is_root());
+  });
   io_s.validate = since(t0);
   parallel::DetectOptions dopt;
   dopt.check_self = !a.no_self_check;
@@ -194,6 +198,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   nlohmann::json untimed = repair_json_untimed(
       rve, det, rep, {a.quality, a.max_aspect, im.total_volume_change()});
   untimed["unusable_tows"] = input.unusable;
+  untimed["repeated_inputs"] = repeated;
   untimed["input_validation"] = input_check_json(input);
   std::string table = repair_table(rve, det, rep);
   io_s.report = since(t0);
@@ -394,10 +399,22 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   const int64_t open = det.curves() - det.closed_curves();
   const int64_t skipped = static_cast<int64_t>(rep.skipped_pairs.size()) - rep.contact_pairs;
   if (failed > 0 || !det.self_intersections.empty() || skipped > 0 || open > 0 || resolve_failed > 0 ||
-      input.unusable > 0) {
-    spdlog::warn("{} unusable tows, {} tows failed to repair, {} self-intersecting tows, {} pairs skipped, {} open "
-                 "curves, {} tows failed to resolve (written repaired, unresolved; see the report)",
-                 input.unusable, failed, det.self_intersections.size(), skipped, open, resolve_failed);
+      input.unusable > 0 || repeated > 0) {
+    // The findings that occurred, one clause each.
+    std::vector<std::string> parts;
+    auto add = [&](int64_t n, const char* one, const char* many, const char* tail = "") {
+      if (n > 0) parts.push_back(fmt::format("{} {}{}", n, n == 1 ? one : many, tail));
+    };
+    add(repeated, "input given twice", "inputs given twice");
+    add(input.unusable, "unusable tow (written unchanged)", "unusable tows (written unchanged)");
+    add(static_cast<int64_t>(det.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
+    add(failed, "tow failed to repair", "tows failed to repair");
+    add(skipped, "pair skipped", "pairs skipped");
+    add(open, "open curve", "open curves");
+    add(resolve_failed, "tow failed to resolve", "tows failed to resolve", " (written repaired, unresolved)");
+    std::string all;
+    for (const std::string& x : parts) all += (all.empty() ? "" : ", ") + x;
+    spdlog::warn("findings: {} (see the report)", all);
     return kExitFindings;
   }
   return kExitOk;

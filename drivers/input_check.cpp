@@ -1,6 +1,7 @@
 #include "drivers/input_check.h"
 
 #include "core/validate.h"
+#include "io/read_inputs.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -12,6 +13,8 @@
 #include <numeric>
 
 #include <chrono>
+#include <filesystem>
+#include <map>
 
 namespace rve::cli {
 
@@ -53,6 +56,20 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
+}
+
+int64_t warn_repeated_inputs(const std::vector<std::string>& inputs, bool log) {
+  std::map<std::string, int> seen;
+  int64_t repeats = 0;
+  for (const std::string& f : io::expand_inputs(inputs)) {
+    std::error_code ec;
+    const std::filesystem::path c = std::filesystem::weakly_canonical(f, ec);
+    if (++seen[ec ? f : c.string()] == 2) {
+      ++repeats;
+      if (log) spdlog::warn("input '{}' is given more than once: its tows lie on each other (a finding)", f);
+    }
+  }
+  return repeats;
 }
 
 nlohmann::json input_check_json(const InputCheck& c) { return {{"unusable_tows", c.unusable}, {"tows", c.tows}}; }

@@ -584,10 +584,14 @@ TEST(RepairCli, UnusableTowsAreNamedLeftOutAndWrittenUnchanged) {
   EXPECT_FALSE(k["input_validation"]["tows"][0]["refused"].get<bool>());
   EXPECT_EQ(k["refused_tows"].size(), 0u);
   EXPECT_EQ(k["intersecting_pairs"], 6);
+  // A file given twice is a finding too (its tows would lie on each other).
+  ASSERT_EQ(run_cli("detect " + files[1] + " " + files[2] + " " + files[1] + " --json " + dir.file("r.json") + " -q"), 3);
+  EXPECT_EQ(read_json(dir.file("r.json"))["repeated_inputs"], 1);
   // The usable input: exit code 0 and nothing refused.
   ASSERT_EQ(run_cli("detect " + test::data_path("texgen/plain_weave_2x2") + " --json " + dir.file("u.json") + " -q"),
             0);
   EXPECT_EQ(read_json(dir.file("u.json"))["unusable_tows"], 0);
+  EXPECT_EQ(read_json(dir.file("u.json"))["repeated_inputs"], 0);
 }
 
 // A tow whose every triangle lies on one point (a far translation collapsed
