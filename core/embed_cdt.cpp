@@ -106,6 +106,7 @@ struct TriangleMesher::Impl {
   std::vector<VertexHandle> handle;
   std::vector<int32_t> alias;  // local vertex -> the local vertex kept at its place
   std::vector<int32_t> order;
+  std::vector<Point2> places;  // place_points' scratch: the places before any move
   std::vector<ChainItem> items;
   std::vector<FaceHandle> stack;
   Vec3 normal;
@@ -235,7 +236,8 @@ bool TriangleMesher::Impl::place_points(LocalTriangle& t, std::string& error) {
   // place, each after the first moves, not only the second; comparing
   // neighbours' current places left the third where the first is, and the
   // tow failed. Found on a randomly rotated TexGen plain weave, 2026-12-24.)
-  const std::vector<Point2> at(xy.begin(), xy.begin() + t.n_points);
+  std::vector<Point2>& at = places;
+  at.assign(xy.begin(), xy.begin() + t.n_points);
   for (int32_t k = 1; k < t.n_points; ++k) {
     const int32_t u = order[k - 1], v = order[k];
     if (at[u] != at[v]) continue;

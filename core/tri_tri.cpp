@@ -310,8 +310,15 @@ namespace {
 
 // Quad precision (GCC's __float128, software) for the ill-conditioned
 // cases below: a product of two doubles is exact in it, so the determinants
-// keep ~60 more bits than in double.
+// keep ~60 more bits than in double. Where the compiler has no __float128
+// (AArch64, MSVC), long double: quad on AArch64 Linux, else at least double
+// (then the fallback gains little; x86-64 GCC and Clang, the platforms
+// built and tested, have __float128).
+#if defined(__SIZEOF_FLOAT128__)
 using Quad = __float128;
+#else
+using Quad = long double;
+#endif
 struct Vec3q {
   Quad x, y, z;
 };
@@ -341,7 +348,7 @@ Vec3 line_plane(const Vec3& u, const Vec3& v, const Vec3& p0, const Vec3& p1, co
   const Vec3 n = (p1 - p0).cross(p2 - p0);
   const Vec3 e = v - u;
   const double den = e.dot(n);
-  if (std::abs(den) < kIllConditioned * e.norm() * n.norm()) {
+  if (den * den < kIllConditioned * kIllConditioned * e.squaredNorm() * n.squaredNorm()) {
     const Vec3q nq = cross(sub(quad(p1), quad(p0)), sub(quad(p2), quad(p0)));
     const Quad dq = dot(sub(quad(v), quad(u)), nq);
     if (dq != 0) return along(u, v, dot(sub(quad(p0), quad(u)), nq) / dq);

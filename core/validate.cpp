@@ -227,9 +227,14 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
   r.volume = shell_volumes(tow, shells, bad_vertex, centre, volume);
   Sum total_area;
   r.shell_stats.assign(shells.count, {});
-  const double diag = r.bounds.empty() ? 0.0 : (r.bounds.max - r.bounds.min).norm();
-  auto flat = [&](const ShellStats& st) {
-    return st.area <= kFlatShell * diag * diag || std::abs(st.signed_volume) <= kFlatShell * st.area * diag;
+  // Each shell against the diagonal of its own corners' box (a stray vertex
+  // or another shell of the tow does not scale it).
+  std::vector<Box3> shell_box(shells.count);
+  auto diag_of = [&](int32_t s) { return shell_box[s].empty() ? 0.0 : (shell_box[s].max - shell_box[s].min).norm(); };
+  auto flat = [&](int32_t s) {
+    const ShellStats& st = r.shell_stats[s];
+    const double d = diag_of(s);
+    return st.area <= kFlatShell * d * d || std::abs(st.signed_volume) <= kFlatShell * st.area * d;
   };
   int32_t first_zero = -1;
   for (int32_t f = 0; f < static_cast<int32_t>(tris.size()); ++f) {
@@ -240,6 +245,7 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
     const bool repeated = t[0] == t[1] || t[1] == t[2] || t[2] == t[0];
     if (repeated) ++r.repeated_index_triangles;
     if (bad_vertex[t[0]] || bad_vertex[t[1]] || bad_vertex[t[2]]) continue;
+    for (int k = 0; k < 3; ++k) shell_box[shells.shell[f]].extend(vs[t[k]]);
     const Vec3 p0 = vs[t[0]] - centre, p1 = vs[t[1]] - centre, p2 = vs[t[2]] - centre;
     const double a = 0.5 * (p1 - p0).cross(p2 - p0).norm();
     area[shells.shell[f]].add(a);
@@ -254,7 +260,7 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
     st.area = area[s].value();
     st.signed_volume = volume[s];
     if (st.signed_volume <= 0) ++r.inward_shells;
-    if (flat(st)) ++r.flat_shells;
+    if (flat(s)) ++r.flat_shells;
   }
   r.area = total_area.value();
   if (first_zero >= 0) {
@@ -269,12 +275,12 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
   }
   for (int32_t s = 0; s < shells.count; ++s) {
     const ShellStats& st = r.shell_stats[s];
-    if (!flat(st)) continue;
+    if (!flat(s)) continue;
     d[kFlat] = count_of(r.flat_shells, "flat shell", "flat shells") + " (enclosing no volume: every vertex on a " +
                "sheet, line or point); first: shell " + std::to_string(s) + " (from triangle " +
                std::to_string(st.first_triangle) + ", " + count_of(st.triangles, "triangle", "triangles") +
-               ") has area " + short_num(st.area) + " and volume " + short_num(st.signed_volume) + " (box diagonal " +
-               short_num(diag) + ")";
+               ") has area " + short_num(st.area) + " and volume " + short_num(st.signed_volume) + " (its box's diagonal " +
+               short_num(diag_of(s)) + ")";
     break;
   }
   for (int32_t s = 0; s < shells.count; ++s) {

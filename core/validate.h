@@ -44,8 +44,8 @@ namespace rve {
 inline constexpr int64_t kNoLimit = std::numeric_limits<int64_t>::max();
 
 // A shell is flat when its area is at most this times D^2 or the volume it
-// encloses at most this times its area times D (D: the diagonal of the tow's
-// box): a closed surface folded onto a sheet, a line or a point (every
+// encloses at most this times its area times D (D: the diagonal of the box of
+// the shell's corners): a closed surface folded onto a sheet, a line or a point (every
 // vertex collinear, or a tow collapsed by a far translation in float32),
 // whose self-check meets every pair of its triangles. A tow of 4 x 1 x 0.26
 // has a volume of 0.02 x area x D.

@@ -96,7 +96,8 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
       if (n > 0) parts.push_back(std::to_string(n) + " " + (n == 1 ? one : many));
     };
     add(repeated, "input given twice", "inputs given twice");
-    add(input.unusable, "unusable tow (left out)", "unusable tows (left out)");
+    add(input.refused, "unusable tow (left out)", "unusable tows (left out)");
+    add(input.unusable - input.refused, "unusable tow (detected on as it is)", "unusable tows (detected on as they are)");
     add(static_cast<int64_t>(r.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
     add(open, "open curve", "open curves");
     std::string all;

@@ -223,6 +223,20 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     for (const PairCurves& pc : det.pairs) {  // crossing or touching: not nested
       if (!pc.curves.empty() || pc.contacts > 0) so.not_nested.push_back({pc.tow_a, pc.tow_b});
     }
+    // Nor any pair of a tow the detection refused (unusable or self-
+    // intersecting): it is written unchanged, and an inside test against an
+    // open or inverted surface means nothing.
+    {
+      std::vector<int32_t> out_of_it;
+      for (const parallel::RefusedTow& r : det.refused_tows) out_of_it.push_back(r.tow);
+      for (const parallel::SelfIntersection& x : det.self_intersections) out_of_it.push_back(x.tow);
+      const auto nt = static_cast<int32_t>(rve.tows.size());
+      for (int32_t r : out_of_it) {
+        for (int32_t t = 0; t < nt; ++t) {
+          if (t != r) so.not_nested.push_back({std::min(r, t), std::max(r, t)});
+        }
+      }
+    }
     const std::vector<int32_t> ranks = parallel::priority_ranks(names, order);
     parallel::ResolveStageResult res;
     parallel::SplitStageResult split;
@@ -406,7 +420,8 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       if (n > 0) parts.push_back(fmt::format("{} {}{}", n, n == 1 ? one : many, tail));
     };
     add(repeated, "input given twice", "inputs given twice");
-    add(input.unusable, "unusable tow (written unchanged)", "unusable tows (written unchanged)");
+    add(input.refused, "unusable tow (written unchanged)", "unusable tows (written unchanged)");
+    add(input.unusable - input.refused, "unusable tow (repaired as it is)", "unusable tows (repaired as they are)");
     add(static_cast<int64_t>(det.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
     add(failed, "tow failed to repair", "tows failed to repair");
     add(skipped, "pair skipped", "pairs skipped");

@@ -46,7 +46,7 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
     const bool refused = !keep_unusable && !broken;
     std::string reasons;
     for (const std::string& r : v.reasons) reasons += (reasons.empty() ? "" : "; ") + r;
-    if (refused) out.refuse[i] = "not usable (" + reasons + ")";
+    if (refused) out.refuse[i] = "not usable (" + reasons + ")", ++out.refused;
     out.tows.push_back({{"index", i}, {"name", rve.tows[i].name}, {"refused", refused}, {"reasons", v.reasons}});
     if (log) {
       spdlog::warn("tow {} '{}' is not usable: {}{}", i, rve.tows[i].name, reasons,

@@ -24,6 +24,7 @@ struct InputCheck {
   std::vector<std::string> refuse;  // #tows: why tow t is left out ("" kept); DetectOptions::refuse
   std::vector<bool> closed;         // #tows: no boundary edge (DetectOptions::tow_closed)
   int64_t unusable = 0;             // tows `check` calls unusable
+  int64_t refused = 0;              // of them, left out (refuse non-empty)
   nlohmann::json tows = nlohmann::json::array();  // per unusable tow: index, name, refused, reasons
   double seconds = 0;
 };

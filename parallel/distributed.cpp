@@ -389,6 +389,24 @@ DetectResult merge_detect(const std::vector<Tow>& tows, const DetectOptions& opt
   auto by_tows = [](const PairCurves& x, const PairCurves& y) {
     return std::tie(x.tow_a, x.tow_b) < std::tie(y.tow_a, y.tow_b);
   };
+  // Refused tows (DetectOptions::refuse): no rank collided their pairs;
+  // detect() lists those whose boxes overlap, skipped. (Added before the
+  // checks below, so a share that names a refused tow's pair is refused as a
+  // duplicate.)
+  const std::vector<char> flags = detail::refused_flags(tows, opt);
+  out.refused_tows = detail::refused_tows(opt);
+  if (!flags.empty()) {
+    std::vector<Box3> boxes(tows.size());
+    tbb::parallel_for(int32_t(0), nt, [&](int32_t t) { boxes[t] = detail::checked_tow_box(tows[t], detail::tow_label(tows, t)); });
+    for (const TowPair& p : overlapping_box_pairs(boxes)) {
+      if (tows[p.tow_a].triangles.empty() || tows[p.tow_b].triangles.empty()) continue;
+      if (!flags[p.tow_a] && !flags[p.tow_b]) continue;
+      PairCurves pc;
+      pc.tow_a = p.tow_a, pc.tow_b = p.tow_b;
+      out.pairs.push_back(std::move(pc));
+      ++out.candidate_tow_pairs;
+    }
+  }
   std::sort(out.pairs.begin(), out.pairs.end(), by_tows);
   auto by_tow = [](const SelfIntersection& x, const SelfIntersection& y) { return x.tow < y.tow; };
   std::sort(out.self_intersections.begin(), out.self_intersections.end(), by_tow);
@@ -409,24 +427,7 @@ DetectResult merge_detect(const std::vector<Tow>& tows, const DetectOptions& opt
     }
     refused[s.tow] = true;
   }
-  // Refused tows (DetectOptions::refuse): no rank collided their pairs;
-  // detect() lists those whose boxes overlap, skipped.
-  const std::vector<char> flags = detail::refused_flags(tows, opt);
-  out.refused_tows = detail::refused_tows(opt);
-  if (!flags.empty()) {
-    std::vector<Box3> boxes(tows.size());
-    tbb::parallel_for(int32_t(0), nt, [&](int32_t t) { boxes[t] = detail::checked_tow_box(tows[t], detail::tow_label(tows, t)); });
-    for (const TowPair& p : overlapping_box_pairs(boxes)) {
-      if (tows[p.tow_a].triangles.empty() || tows[p.tow_b].triangles.empty()) continue;
-      if (!flags[p.tow_a] && !flags[p.tow_b]) continue;
-      PairCurves pc;
-      pc.tow_a = p.tow_a, pc.tow_b = p.tow_b;
-      out.pairs.push_back(std::move(pc));
-      ++out.candidate_tow_pairs;
-    }
-    std::sort(out.pairs.begin(), out.pairs.end(), by_tows);
-    for (const RefusedTow& r : out.refused_tows) refused[r.tow] = true;
-  }
+  for (const RefusedTow& r : out.refused_tows) refused[r.tow] = true;
   // Pairs of refused tows as detect() builds them: no narrow phase, no depth.
   for (size_t k = 0; k < out.pairs.size(); ++k) {
     PairCurves& p = out.pairs[k];

@@ -735,13 +735,18 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   // The meetings of the embedded meshes that involve a triangle with a
   // corner in `within` (those whose corners the freezing may keep); their
   // corners there go to `baseline`.
-  auto find_baseline = [&] {
+  auto find_baseline = [&](const std::vector<Violation>& round_violations) {
     std::vector<Violation> v;
     std::vector<char> near(nt, 0);
-    for (int32_t t = 0; t < nt; ++t) near[t] = !within[t].empty();
     // (Built inside the checked stage: a failure on one rank is raised on
     // every rank before the exchange below.)
     checked_stage(cs, [&] {
+      if (near_rule) {
+        near_violations(round_violations);
+      } else {
+        for (int32_t t = 0; t < nt; ++t) within[t].assign(contact[t] ? out.tows[t].mesh.vertices.size() : 0, 1);
+      }
+      for (int32_t t = 0; t < nt; ++t) near[t] = !within[t].empty();
       std::vector<std::vector<ChangedTri>> all(nt);
       std::vector<std::vector<char>> flagged(nt);
       std::vector<std::vector<int32_t>> identity(nt);
@@ -1000,12 +1005,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       // same branch: the violations are merged, the decision is shared.)
       restarted = true;
       t0 = std::chrono::steady_clock::now();
-      if (near_rule) {
-        near_violations(v);
-      } else {
-        for (int32_t t = 0; t < nt; ++t) within[t].assign(contact[t] ? out.tows[t].mesh.vertices.size() : 0, 1);
-      }
-      find_baseline();
+      find_baseline(v);
       rep.check_seconds += seconds_since(t0);
       int any_kept = 0;
       for (int32_t t = 0; t < nt && !any_kept; ++t) any_kept = !baseline[t].empty();

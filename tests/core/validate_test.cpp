@@ -77,6 +77,21 @@ TEST(Validate, FlatShellsAreRefused) {
   const TowValidation thin = validate_tow(squashed(Vec3(1, 1, 1e-6)));
   EXPECT_EQ(thin.flat_shells, 0);
   EXPECT_TRUE(thin.usable);
+  // Each shell on its own scale: a stray vertex far away, or a second shell
+  // a million times smaller, makes no shell flat.
+  Tow stray = squashed(Vec3(1, 1, 1));
+  stray.vertices.push_back(Vec3(1e5, 0, 0));
+  EXPECT_EQ(validate_tow(stray).flat_shells, 0);
+  EXPECT_TRUE(validate_tow(stray).usable);
+  Tow two = squashed(Vec3(1, 1, 1));
+  const Tow tiny = test::make_cube(Vec3(5, 5, 5), 1e-6, "tiny");
+  const auto off = static_cast<int32_t>(two.vertices.size());
+  two.vertices.insert(two.vertices.end(), tiny.vertices.begin(), tiny.vertices.end());
+  for (Tri f : tiny.triangles) two.triangles.push_back({f[0] + off, f[1] + off, f[2] + off});
+  const TowValidation tv = validate_tow(two);
+  EXPECT_EQ(tv.shells, 2);
+  EXPECT_EQ(tv.flat_shells, 0);
+  EXPECT_TRUE(tv.usable);
   // The limit can be lifted like the others.
   const TowValidation lifted = validate_tow(squashed(Vec3(1, 1, 0)), {.max_inward_shells = 1, .max_flat_shells = 1});
   EXPECT_EQ(lifted.flat_shells, 1);

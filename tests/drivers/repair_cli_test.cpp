@@ -572,6 +572,25 @@ TEST(RepairCli, UnusableTowsAreNamedLeftOutAndWrittenUnchanged) {
   ASSERT_EQ(r.constraints.size(), 1u);
   EXPECT_EQ(r.constraints[0].tow_a, 1);
   EXPECT_EQ(r.constraints[0].tow_b, 2);
+  // With the resolution (the default, split): the refused tows take no part
+  // in it (no inside test against them: an open or inverted surface), and
+  // are written unchanged; the usable pair is resolved.
+  ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file("s.h5") + " --json " + dir.file("s.json") + " -q"), 3);
+  const nlohmann::json sj = read_json(dir.file("s.json"));
+  EXPECT_EQ(sj["resolve"]["nested_pairs"], 0);
+  EXPECT_EQ(sj["resolve"]["failed_tows"], 0);
+  const io::RepairedRve sr = io::read_repaired_hdf5(dir.file("s.h5"));
+  for (int t : {0, 3}) {
+    const Tow written = io::read_mesh_file(dir.file(in[t].name + ".stl")).at(0);
+    EXPECT_TRUE(sr.rve.tows[t].vertices == written.vertices && sr.rve.tows[t].triangles == written.triangles) << t;
+    EXPECT_FALSE(sj["resolve"]["tows"][t]["changed"].get<bool>()) << t;
+  }
+  EXPECT_TRUE(sj["resolve"]["tows"][1]["changed"].get<bool>() || sj["resolve"]["tows"][2]["changed"].get<bool>());
+  // A file given twice to repair: a finding.
+  ASSERT_EQ(run_cli("repair " + files[1] + " " + files[1] + " -o " + dir.file("t.h5") + " --json " + dir.file("t.json") +
+                    " --resolve none -q"),
+            3);
+  EXPECT_EQ(read_json(dir.file("t.json"))["repeated_inputs"], 1);
   // detect says the same; --keep-unusable detects on them (findings still reported).
   ASSERT_EQ(run_cli("detect" + inputs + " --json " + dir.file("d.json") + " -q"), 3);
   const nlohmann::json d = read_json(dir.file("d.json"));
