@@ -237,19 +237,44 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
         }
       }
     }
+    // Pairs whose curves have no length (tows side by side that cross only
+    // at rounding level: a rotated twill's once coplanar neighbours) hold no
+    // overlap to resolve, and their zero-length chains cut no patch: they
+    // are left out of the resolution (resolve.negligible_pairs), as contacts.
+    // (Resolving them left the loser's new surface open.)
+    std::vector<PairConstraints> to_resolve;
+    nlohmann::json negligible = nlohmann::json::array();
+    for (const PairConstraints& c : rep.constraints) {
+      const Tow& m = meshes[c.tow_a];
+      double length = 0;
+      for (size_t k = 0; k < c.num_curves(); ++k) {
+        const int64_t b = c.chain_offsets_a[k], e = c.chain_offsets_a[k + 1];
+        for (int64_t i = b; i + 1 < e; ++i) length += (m.vertices[c.chain_a[i + 1]] - m.vertices[c.chain_a[i]]).norm();
+        if (c.chain_closed[k] && e - b > 1) length += (m.vertices[c.chain_a[b]] - m.vertices[c.chain_a[e - 1]]).norm();
+      }
+      const Box3 box = m.bounds();
+      const double diag = box.empty() ? 0.0 : (box.max - box.min).norm();
+      if (c.num_curves() > 0 && length <= kRoundingDistance * diag) {
+        negligible.push_back({c.tow_a, c.tow_b});
+        so.not_nested.push_back({c.tow_a, c.tow_b});
+        continue;
+      }
+      to_resolve.push_back(c);
+    }
     const std::vector<int32_t> ranks = parallel::priority_ranks(names, order);
     parallel::ResolveStageResult res;
     parallel::SplitStageResult split;
     if (a.resolve == "split") {
       parallel::SplitStageOptions sp;
       sp.priority = so;
-      split = parallel::resolve_split_stage(std::move(meshes), rep.constraints, ranks, sp);
+      split = parallel::resolve_split_stage(std::move(meshes), to_resolve, ranks, sp);
       res = std::move(split.base);
     } else {
-      res = parallel::resolve_priority_stage(std::move(meshes), rep.constraints, ranks, so);
+      res = parallel::resolve_priority_stage(std::move(meshes), to_resolve, ranks, so);
     }
     const bool is_split = a.resolve == "split";
-    untimed["resolve"] = resolve_json(rve, rep.constraints, res, a.resolve, order, is_split ? &split : nullptr);
+    untimed["resolve"] = resolve_json(rve, to_resolve, res, a.resolve, order, is_split ? &split : nullptr);
+    untimed["resolve"]["negligible_pairs"] = negligible;
     resolve_failed = res.failed;
     const nlohmann::json& jr = untimed["resolve"];
     auto num = [](const nlohmann::json& v) { return v.is_number() ? fmt_num(v.get<double>()) : std::string("n/a"); };

@@ -690,5 +690,48 @@ TEST(ResolveCli, FarFromTheOriginTheSplitKeepsItsVolumes) {
               1e-6 * ref["tow_volume_before"].get<double>());
 }
 
+// The TexGen twill turned by a random rotation (double OBJ): its side-by-side
+// neighbours, which touch in the axis-aligned model (contact pairs), now
+// cross at rounding level, in closed curves of no length. Their chains cut
+// no patch, and resolving them left the loser's new surface open
+// (invalid_result on 1 to 5 of the 8 tows in each of 8 rotations,
+// 2026-12-24). Such pairs are left out of the resolution now
+// (resolve.negligible_pairs): every tow resolves, the output passes check.
+TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
+  test::TempDir dir("resolve_cli_rotated_twill");
+  const double quats[][4] = {
+      {-0.3185828276437135, 0.21269536111609105, 0.4892992919575719, -0.7834869929871525},
+      {0.43886513834611685, -0.6200355502112764, 0.6486912927348077, 0.04639949944436326},
+  };
+  int n = 0;
+  for (const auto& q : quats) {
+    const double a = q[0], b = q[1], c = q[2], e = q[3];
+    const double m[3][3] = {{a * a + b * b - c * c - e * e, 2 * (b * c - a * e), 2 * (b * e + a * c)},
+                            {2 * (b * c + a * e), a * a - b * b + c * c - e * e, 2 * (c * e - a * b)},
+                            {2 * (b * e - a * c), 2 * (c * e + a * b), a * a - b * b - c * c + e * e}};
+    std::string inputs;
+    for (const std::string& f : test::texgen_files("twill_2_2_4x4", 8)) {
+      Tow t = io::read_mesh_file(f).at(0);
+      for (Vec3& v : t.vertices) {
+        const Vec3 p = v;
+        for (int k = 0; k < 3; ++k) v[k] = p.x() * m[k][0] + p.y() * m[k][1] + p.z() * m[k][2];
+      }
+      const std::string path = dir.file(std::to_string(n) + "_" + t.name + ".obj");
+      io::write_mesh_file(path, t, io::MeshFormat::kObj);
+      inputs += " " + path;
+    }
+    const std::string out = dir.file(std::to_string(n) + ".h5"), js = dir.file(std::to_string(n) + ".json");
+    ASSERT_EQ(run_cli("repair" + inputs + " -o " + out + " --json " + js), 0) << n;
+    const nlohmann::json j = test::read_json_file(js);
+    EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;
+    EXPECT_GE(j["resolve"]["negligible_pairs"].size(), 2u) << n;
+    for (const nlohmann::json& p : j["resolve"]["negligible_pairs"]) {
+      EXPECT_EQ(p[1].get<int>() - p[0].get<int>(), 1) << n << ": " << p;  // side-by-side neighbours
+    }
+    EXPECT_EQ(run_cli("check " + out + " -q"), 0) << n;
+    ++n;
+  }
+}
+
 }  // namespace
 }  // namespace rve
