@@ -686,8 +686,13 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   // violations lie elsewhere; near them, nothing is frozen and it stays at
   // 12). Frozen only on demand: the raw TexGen twill has such meetings and
   // no violation.
-  // With flips or smoothing the meetings near the violations, of any tow that
-  // touches another; with merges and snaps alone the coplanar ones of tows
+  // With flips or smoothing the meetings near the violations, of any tow (an
+  // input with no contact may have them too: the embedding of a randomly
+  // rotated TexGen plain weave left crossings at rounding level, and without
+  // the search the redos reverted 2 to 4 of its tows on 3 of 26 rotations,
+  // 1,225 / 792 / 831 new slivers, now 46 / 138 / 52; an embedding with none
+  // costs one check near the first round's violations and changes nothing);
+  // with merges and snaps alone the coplanar ones of tows
   // in line or area contact, with their rings, as until 0.4.4: measured, new
   // triangles under 5 degrees, --resolve none, the rule of the first kind
   // against the second: --quality snap on the TexGen plain weave 150 / 120
@@ -698,7 +703,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   std::vector<char> contact(nt, 0);
   bool any_contact = false;
   for (int32_t t : subject) {
-    if (static_cast<size_t>(t) < opt.contact_tows.size() && opt.contact_tows[t] >= (near_rule ? 1 : 2)) {
+    if (near_rule || (static_cast<size_t>(t) < opt.contact_tows.size() && opt.contact_tows[t] >= 2)) {
       contact[t] = 1, any_contact = true;
     }
   }

@@ -733,5 +733,48 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
   }
 }
 
+// The TexGen plain weave turned by three random rotations (double OBJ) whose
+// embeddings leave crossings at rounding level where no curve was
+// embedded: the quality stage's redos kept meeting them, reverted 2 to 4
+// tows and the resolution failed on 1 or 2 (2026-12-24). The meetings the
+// embedded meshes already have near the first round's violations are now
+// searched for on every input, not only on one with contacts, and frozen:
+// no tow reverted, every tow resolved, at most 150 new triangles under 5
+// degrees (46, 138, 52 measured).
+TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
+  test::TempDir dir("resolve_cli_rotated_plain");
+  const double quats[][4] = {
+      {-0.34079861683160045, -0.09135351304263678, 0.8699026256857795, 0.34464512218428894},
+      {0.017995102771955096, 0.7156132333662547, 0.6445509809996788, -0.2685663966315829},
+      {0.4928923424945689, -0.8305902710039557, 0.2585031894236869, 0.018789398116315335},
+  };
+  int n = 0;
+  for (const auto& q : quats) {
+    const double a = q[0], b = q[1], c = q[2], e = q[3];
+    const double m[3][3] = {{a * a + b * b - c * c - e * e, 2 * (b * c - a * e), 2 * (b * e + a * c)},
+                            {2 * (b * c + a * e), a * a - b * b + c * c - e * e, 2 * (c * e - a * b)},
+                            {2 * (b * e - a * c), 2 * (c * e + a * b), a * a - b * b - c * c + e * e}};
+    std::string inputs;
+    for (const std::string& f : test::texgen_files("plain_weave_2x2", 4)) {
+      Tow t = io::read_mesh_file(f).at(0);
+      for (Vec3& v : t.vertices) {
+        const Vec3 p = v;
+        for (int k = 0; k < 3; ++k) v[k] = p.x() * m[k][0] + p.y() * m[k][1] + p.z() * m[k][2];
+      }
+      const std::string path = dir.file(std::to_string(n) + "_" + t.name + ".obj");
+      io::write_mesh_file(path, t, io::MeshFormat::kObj);
+      inputs += " " + path;
+    }
+    const std::string js = dir.file(std::to_string(n) + ".json");
+    ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file(std::to_string(n) + ".h5") + " --json " + js), 0) << n;
+    const nlohmann::json j = test::read_json_file(js);
+    EXPECT_EQ(j["improvement"]["reverted_tows"], 0) << n;
+    EXPECT_GT(j["improvement"]["pre_existing_contacts"].get<int64_t>(), 0) << n;
+    EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;
+    EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 150) << n;
+    ++n;
+  }
+}
+
 }  // namespace
 }  // namespace rve
