@@ -220,8 +220,12 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     }
     parallel::ResolveStageOptions so;
     so.pair_volumes = a.pair_volumes;
-    for (const PairCurves& pc : det.pairs) {  // crossing or touching: not nested
-      if (!pc.curves.empty() || pc.contacts > 0) so.not_nested.push_back({pc.tow_a, pc.tow_b});
+    // Crossing: not nested. (Touching only may be: a tow inside another
+    // that shares a face with it. Until 0.4.5 touching pairs were listed here
+    // too, and such an overlap stayed with exit code 0; the nested test skips
+    // the inner tow's vertices on the other surface.)
+    for (const PairCurves& pc : det.pairs) {
+      if (!pc.curves.empty()) so.not_nested.push_back({pc.tow_a, pc.tow_b});
     }
     // Nor any pair of a tow the detection refused (unusable or self-
     // intersecting): it is written unchanged, and an inside test against an

@@ -34,6 +34,7 @@
 #include <cstdlib>
 #include <array>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 #include <sys/wait.h>
@@ -773,6 +774,32 @@ TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
     EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;
     EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 150) << n;
     ++n;
+  }
+}
+
+// A tow inside another that shares a face with it: the pair only touches
+// (no curve), and touching pairs were taken as not nested, so the overlap
+// stayed with exit code 0 (2026-12-24, geometry fuzz). The nested test now
+// sees it (the inner tow's vertices on the shared face are skipped, its
+// apex is inside): nested_pairs 1, and the outcome is reported.
+TEST(ResolveCli, NestedTowSharingAFaceIsFound) {
+  test::TempDir dir("resolve_cli_nested_face");
+  // Tetrahedra on the base (0,0,0), (1,0,0), (0,1,0), outward.
+  auto tet = [&](const std::string& name, const char* apex) {
+    const std::string path = dir.file(name + ".obj");
+    std::ofstream f(path);
+    f << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv " << apex << "\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+    return path;
+  };
+  const std::string outer = tet("outer", "0 0 1"), inner = tet("inner", "0.2 0.2 0.2");
+  ASSERT_EQ(run_cli("check " + outer + " " + inner + " -q"), 0);  // both valid tows
+  for (const char* mode : {"priority", "split"}) {
+    const std::string js = dir.file(std::string(mode) + ".json");
+    EXPECT_EQ(run_cli("repair " + outer + " " + inner + " -o " + dir.file(std::string(mode) + ".h5") + " --json " + js +
+                      " --resolve " + mode + " -q"),
+              3)
+        << mode;
+    EXPECT_EQ(test::read_json_file(js)["resolve"]["nested_pairs"], 1) << mode;
   }
 }
 
