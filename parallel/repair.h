@@ -59,9 +59,10 @@ struct ImproveStageOptions {
   // meshes already have (coplanar cut faces of clipped RVEs, cut-face rims
   // lying on a neighbour's cut face) are found by the same check and frozen,
   // so that the check's later rounds see only new ones: with flips or
-  // smoothing, the corners of every meeting near a violation, on tows of
-  // level 1 and up; else, as until 0.4.4, the ring around every meeting in
-  // one plane, on tows of level 2 (parallel/improve.cpp).
+  // smoothing, the corners of every meeting near a violation, on every tow
+  // (the levels do not matter then: an embedding can leave such meetings
+  // without any contact); else, as until 0.4.4, the ring around every
+  // meeting in one plane, on tows of level 2 (parallel/improve.cpp).
   std::vector<char> contact_tows;
 };
 
