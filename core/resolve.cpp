@@ -516,9 +516,9 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
   vo.max_inward_shells = cavities;
   const TowValidation v = validate_tow(r.mesh, vo);
   if (!v.usable || !v.closed || !v.manifold || !v.consistently_oriented) {
-    std::string why = "the new surface of tow " + std::to_string(r.loser) + " is not valid:";
-    for (const std::string& s : v.reasons) why += " " + s + ";";
-    if (v.reasons.empty()) why += " not closed, manifold and consistently oriented";
+    std::string why = "the new surface of tow " + std::to_string(r.loser) + " is not valid: ";
+    for (size_t k = 0; k < v.reasons.size(); ++k) why += (k ? "; " : "") + v.reasons[k];
+    if (v.reasons.empty()) why += "not closed, manifold and consistently oriented";
     return fail(ResolveStatus::kInvalidResult, why);
   }
   r.volume_after = v.volume;
