@@ -91,6 +91,16 @@ void write_json(const std::string& path, const nlohmann::json& j,
   as_output([&] { io::write_file_atomic(path, j.dump(2) + "\n", protected_inputs); });
 }
 
+void Findings::add(int64_t n, const char* one, const char* many, const char* tail) {
+  if (n > 0) parts_.push_back(std::to_string(n) + " " + (n == 1 ? one : many) + tail);
+}
+
+std::string Findings::line() const {
+  std::string all;
+  for (const std::string& x : parts_) all += (all.empty() ? "" : ", ") + x;
+  return "findings: " + all + " (see the report)";
+}
+
 std::string fmt_num(double v, int digits) {
   std::ostringstream s;
   s.precision(digits);

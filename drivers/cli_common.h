@@ -90,6 +90,17 @@ void as_output(F&& write) {
 void write_json(const std::string& path, const nlohmann::json& j,
                 const std::vector<std::string>& protected_inputs = {});
 
+// The findings of a run (exit code kExitFindings), as the last warning
+// lists them: add() each count with its wording, line() joins those above 0.
+class Findings {
+ public:
+  void add(int64_t n, const char* one, const char* many, const char* tail = "");
+  bool any() const { return !parts_.empty(); }
+  std::string line() const;  // "findings: 2 open curves, 1 input given twice (see the report)"
+ private:
+  std::vector<std::string> parts_;
+};
+
 // Round to `digits` significant figures for human tables.
 std::string fmt_num(double v, int digits = 4);
 

@@ -52,9 +52,11 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   // Every tow validated (the verdict of `check`): unusable ones are left out.
   InputCheck input;
   int64_t repeated = 0;
+  std::vector<std::string> protect;  // the input files
   parallel::deferred_stage(mpi, [&] {
     input = check_inputs(rve, a.keep_unusable, !mpi || mpi->is_root());
-    repeated = warn_repeated_inputs(a.inputs, !mpi || mpi->is_root());
+    protect = io::expand_inputs(a.inputs);  // (also what the outputs may not overwrite)
+    repeated = warn_repeated_inputs(protect, !mpi || mpi->is_root());
   });
   parallel::DetectOptions opt;
   opt.check_self = !a.no_self_check;
@@ -69,7 +71,6 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   progress.finish();
   if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
 
-  std::vector<std::string> protect = io::expand_inputs(a.inputs);
   if (!a.json.empty()) {
     nlohmann::json j = detect_json(rve, r, read_s);
     j["unusable_tows"] = input.unusable;
@@ -90,19 +91,14 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   if (g.verbosity != Verbosity::kQuiet) std::fputs(detect_table(rve, r, a.all_pairs).c_str(), stdout);
 
   int64_t open = r.curves() - r.closed_curves();
-  if (!r.self_intersections.empty() || open > 0 || input.unusable > 0 || repeated > 0) {
-    std::vector<std::string> parts;
-    auto add = [&](int64_t n, const char* one, const char* many) {
-      if (n > 0) parts.push_back(std::to_string(n) + " " + (n == 1 ? one : many));
-    };
-    add(repeated, "input given twice", "inputs given twice");
-    add(input.refused, "unusable tow (left out)", "unusable tows (left out)");
-    add(input.unusable - input.refused, "unusable tow (detected on as it is)", "unusable tows (detected on as they are)");
-    add(static_cast<int64_t>(r.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
-    add(open, "open curve", "open curves");
-    std::string all;
-    for (const std::string& x : parts) all += (all.empty() ? "" : ", ") + x;
-    spdlog::warn("findings: {} (see the report)", all);
+  Findings f;
+  f.add(repeated, "input given twice", "inputs given twice");
+  f.add(input.refused, "unusable tow (left out)", "unusable tows (left out)");
+  f.add(input.unusable - input.refused, "unusable tow (detected on as it is)", "unusable tows (detected on as they are)");
+  f.add(static_cast<int64_t>(r.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
+  f.add(open, "open curve", "open curves");
+  if (f.any()) {
+    spdlog::warn("{}", f.line());
     return kExitFindings;
   }
   return kExitOk;

@@ -156,9 +156,11 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   t0 = std::chrono::steady_clock::now();
   InputCheck input;
   int64_t repeated = 0;
+  std::vector<std::string> protect;  // the input files
   parallel::deferred_stage(mpi, [&] {
     input = check_inputs(rve, a.keep_unusable, !mpi || mpi->is_root(), "left out and written unchanged");
-    repeated = warn_repeated_inputs(a.inputs, !mpi || mpi->is_root());
+    protect = io::expand_inputs(a.inputs);  // (also what the outputs may not overwrite)
+    repeated = warn_repeated_inputs(protect, !mpi || mpi->is_root());
   });
   io_s.validate = since(t0);
   parallel::DetectOptions dopt;
@@ -202,7 +204,6 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   untimed["input_validation"] = input_check_json(input);
   std::string table = repair_table(rve, det, rep);
   io_s.report = since(t0);
-  const std::vector<std::string> protect = io::expand_inputs(a.inputs);
 
   // --resolve priority: every tow minus the tows that outrank it
   // (parallel/resolve_stage.h); split: then each interface moved part of the
@@ -441,24 +442,17 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   const int64_t failed = rep.failed_tows();
   const int64_t open = det.curves() - det.closed_curves();
   const int64_t skipped = static_cast<int64_t>(rep.skipped_pairs.size()) - rep.contact_pairs;
-  if (failed > 0 || !det.self_intersections.empty() || skipped > 0 || open > 0 || resolve_failed > 0 ||
-      input.unusable > 0 || repeated > 0) {
-    // The findings that occurred, one clause each.
-    std::vector<std::string> parts;
-    auto add = [&](int64_t n, const char* one, const char* many, const char* tail = "") {
-      if (n > 0) parts.push_back(fmt::format("{} {}{}", n, n == 1 ? one : many, tail));
-    };
-    add(repeated, "input given twice", "inputs given twice");
-    add(input.refused, "unusable tow (written unchanged)", "unusable tows (written unchanged)");
-    add(input.unusable - input.refused, "unusable tow (repaired as it is)", "unusable tows (repaired as they are)");
-    add(static_cast<int64_t>(det.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
-    add(failed, "tow failed to repair", "tows failed to repair");
-    add(skipped, "pair skipped", "pairs skipped");
-    add(open, "open curve", "open curves");
-    add(resolve_failed, "tow failed to resolve", "tows failed to resolve", " (written repaired, unresolved)");
-    std::string all;
-    for (const std::string& x : parts) all += (all.empty() ? "" : ", ") + x;
-    spdlog::warn("findings: {} (see the report)", all);
+  Findings f;
+  f.add(repeated, "input given twice", "inputs given twice");
+  f.add(input.refused, "unusable tow (written unchanged)", "unusable tows (written unchanged)");
+  f.add(input.unusable - input.refused, "unusable tow (repaired as it is)", "unusable tows (repaired as they are)");
+  f.add(static_cast<int64_t>(det.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
+  f.add(failed, "tow failed to repair", "tows failed to repair");
+  f.add(skipped, "pair skipped", "pairs skipped");
+  f.add(open, "open curve", "open curves");
+  f.add(resolve_failed, "tow failed to resolve", "tows failed to resolve", " (written repaired, unresolved)");
+  if (f.any()) {
+    spdlog::warn("{}", f.line());
     return kExitFindings;
   }
   return kExitOk;

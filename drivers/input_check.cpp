@@ -1,7 +1,6 @@
 #include "drivers/input_check.h"
 
 #include "core/validate.h"
-#include "io/read_inputs.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -58,10 +57,10 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   return out;
 }
 
-int64_t warn_repeated_inputs(const std::vector<std::string>& inputs, bool log) {
+int64_t warn_repeated_inputs(const std::vector<std::string>& files, bool log) {
   std::map<std::string, int> seen;
   int64_t repeats = 0;
-  for (const std::string& f : io::expand_inputs(inputs)) {
+  for (const std::string& f : files) {
     std::error_code ec;
     const std::filesystem::path c = std::filesystem::weakly_canonical(f, ec);
     if (++seen[ec ? f : c.string()] == 2) {

@@ -34,10 +34,11 @@ struct InputCheck {
 // `fate`: what the warning says becomes of a refused tow ("left out").
 InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log = true, const char* fate = "left out");
 
-// Files named more than once among `inputs` (folders expanded; the same
-// file by its canonical path): one warning each; returns how many such
-// repeats there are (a finding: the tows would lie on each other).
-int64_t warn_repeated_inputs(const std::vector<std::string>& inputs, bool log = true);
+// Files named more than once among `files` (io::expand_inputs of the
+// command line; the same file by its canonical path): one warning each;
+// returns how many such repeats there are (a finding: the tows would lie on
+// each other).
+int64_t warn_repeated_inputs(const std::vector<std::string>& files, bool log = true);
 
 // The report's entry: {"unusable_tows": count, "tows": [...]}.
 nlohmann::json input_check_json(const InputCheck& c);

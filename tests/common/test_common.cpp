@@ -101,4 +101,15 @@ std::vector<Tow> read_texgen_stl(const std::string& folder) {
   return tows;
 }
 
+void rotate(Tow& tow, const std::array<double, 4>& q) {
+  const double a = q[0], b = q[1], c = q[2], e = q[3];
+  const double m[3][3] = {{a * a + b * b - c * c - e * e, 2 * (b * c - a * e), 2 * (b * e + a * c)},
+                          {2 * (b * c + a * e), a * a - b * b + c * c - e * e, 2 * (c * e - a * b)},
+                          {2 * (b * e - a * c), 2 * (c * e + a * b), a * a - b * b - c * c + e * e}};
+  for (Vec3& v : tow.vertices) {
+    const Vec3 p = v;
+    for (int k = 0; k < 3; ++k) v[k] = p.x() * m[k][0] + p.y() * m[k][1] + p.z() * m[k][2];
+  }
+}
+
 }  // namespace rve::test

@@ -4,6 +4,7 @@
 
 #include "core/rve.h"
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -32,5 +33,10 @@ Tow read_binary_stl(const std::string& path);
 // tests/data/texgen/<folder>/yarn_0.stl, yarn_1.stl, ... (as long as they
 // exist) read with read_binary_stl; `folder` may end in "/clipped".
 std::vector<Tow> read_texgen_stl(const std::string& folder);
+
+// Every vertex of `tow` turned by the unit quaternion q = (w, x, y, z), the
+// matrix and each product in the order of numpy's R @ v, so the bits are
+// those of the geometry fuzz's rotated inputs (2026-12-24).
+void rotate(Tow& tow, const std::array<double, 4>& q);
 
 }  // namespace rve::test

@@ -34,6 +34,7 @@
 #include <cstdlib>
 #include <array>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <map>
 #include <string>
@@ -663,6 +664,22 @@ TEST(ResolveCli, SplitTwoSpheres) {
   EXPECT_EQ(test::read_json_file(dir.file("d.json"))["intersecting_pairs"].get<int64_t>(), 0);
 }
 
+// The tows of a TexGen set, each vertex through `move`, written as OBJ (exact
+// doubles) into `dir` with file names starting with `prefix`: their paths,
+// each after a space (for a command line).
+std::string moved_texgen(const test::TempDir& dir, const std::string& set, int tows, const std::string& prefix,
+                         const std::function<void(Tow&)>& move) {
+  std::string inputs;
+  for (const std::string& f : test::texgen_files(set, tows)) {
+    Tow t = io::read_mesh_file(f).at(0);
+    move(t);
+    const std::string path = dir.file(prefix + t.name + ".obj");
+    io::write_mesh_file(path, t, io::MeshFormat::kObj);
+    inputs += " " + path;
+  }
+  return inputs;
+}
+
 // The TexGen twill translated by 1e6 (double coordinates, OBJ): the split
 // stage's volume bookkeeping summed tetrahedra about the origin, which at
 // 1e6 lost every digit, found a tow with "no volume left" and failed the run
@@ -671,15 +688,11 @@ TEST(ResolveCli, SplitTwoSpheres) {
 // volumes are those of the untranslated twill to 1e-6.
 TEST(ResolveCli, FarFromTheOriginTheSplitKeepsItsVolumes) {
   test::TempDir dir("resolve_cli_far");
-  std::string inputs, near;
-  for (const std::string& f : test::texgen_files("twill_2_2_4x4", 8)) {
-    Tow t = io::read_mesh_file(f).at(0);
+  const std::string inputs = moved_texgen(dir, "twill_2_2_4x4", 8, "", [](Tow& t) {
     for (Vec3& v : t.vertices) v += Vec3(1e6, -1e6, 1e6);
-    const std::string path = dir.file(t.name + ".obj");
-    io::write_mesh_file(path, t, io::MeshFormat::kObj);
-    inputs += " " + path;
-    near += " " + f;
-  }
+  });
+  std::string near;
+  for (const std::string& f : test::texgen_files("twill_2_2_4x4", 8)) near += " " + f;
   ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json")), 0);
   ASSERT_EQ(run_cli("repair" + near + " -o " + dir.file("n.h5") + " --json " + dir.file("n.json")), 0);
   const nlohmann::json far = test::read_json_file(dir.file("o.json"))["resolve"];
@@ -700,27 +713,14 @@ TEST(ResolveCli, FarFromTheOriginTheSplitKeepsItsVolumes) {
 // (resolve.negligible_pairs): every tow resolves, the output passes check.
 TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
   test::TempDir dir("resolve_cli_rotated_twill");
-  const double quats[][4] = {
+  const std::array<double, 4> quats[] = {
       {-0.3185828276437135, 0.21269536111609105, 0.4892992919575719, -0.7834869929871525},
       {0.43886513834611685, -0.6200355502112764, 0.6486912927348077, 0.04639949944436326},
   };
   int n = 0;
   for (const auto& q : quats) {
-    const double a = q[0], b = q[1], c = q[2], e = q[3];
-    const double m[3][3] = {{a * a + b * b - c * c - e * e, 2 * (b * c - a * e), 2 * (b * e + a * c)},
-                            {2 * (b * c + a * e), a * a - b * b + c * c - e * e, 2 * (c * e - a * b)},
-                            {2 * (b * e - a * c), 2 * (c * e + a * b), a * a - b * b - c * c + e * e}};
-    std::string inputs;
-    for (const std::string& f : test::texgen_files("twill_2_2_4x4", 8)) {
-      Tow t = io::read_mesh_file(f).at(0);
-      for (Vec3& v : t.vertices) {
-        const Vec3 p = v;
-        for (int k = 0; k < 3; ++k) v[k] = p.x() * m[k][0] + p.y() * m[k][1] + p.z() * m[k][2];
-      }
-      const std::string path = dir.file(std::to_string(n) + "_" + t.name + ".obj");
-      io::write_mesh_file(path, t, io::MeshFormat::kObj);
-      inputs += " " + path;
-    }
+    const std::string inputs = moved_texgen(dir, "twill_2_2_4x4", 8, std::to_string(n) + "_",
+                                            [&](Tow& t) { test::rotate(t, q); });
     const std::string out = dir.file(std::to_string(n) + ".h5"), js = dir.file(std::to_string(n) + ".json");
     ASSERT_EQ(run_cli("repair" + inputs + " -o " + out + " --json " + js), 0) << n;
     const nlohmann::json j = test::read_json_file(js);
@@ -744,28 +744,15 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
 // degrees (46, 138, 52 measured).
 TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
   test::TempDir dir("resolve_cli_rotated_plain");
-  const double quats[][4] = {
+  const std::array<double, 4> quats[] = {
       {-0.34079861683160045, -0.09135351304263678, 0.8699026256857795, 0.34464512218428894},
       {0.017995102771955096, 0.7156132333662547, 0.6445509809996788, -0.2685663966315829},
       {0.4928923424945689, -0.8305902710039557, 0.2585031894236869, 0.018789398116315335},
   };
   int n = 0;
   for (const auto& q : quats) {
-    const double a = q[0], b = q[1], c = q[2], e = q[3];
-    const double m[3][3] = {{a * a + b * b - c * c - e * e, 2 * (b * c - a * e), 2 * (b * e + a * c)},
-                            {2 * (b * c + a * e), a * a - b * b + c * c - e * e, 2 * (c * e - a * b)},
-                            {2 * (b * e - a * c), 2 * (c * e + a * b), a * a - b * b - c * c + e * e}};
-    std::string inputs;
-    for (const std::string& f : test::texgen_files("plain_weave_2x2", 4)) {
-      Tow t = io::read_mesh_file(f).at(0);
-      for (Vec3& v : t.vertices) {
-        const Vec3 p = v;
-        for (int k = 0; k < 3; ++k) v[k] = p.x() * m[k][0] + p.y() * m[k][1] + p.z() * m[k][2];
-      }
-      const std::string path = dir.file(std::to_string(n) + "_" + t.name + ".obj");
-      io::write_mesh_file(path, t, io::MeshFormat::kObj);
-      inputs += " " + path;
-    }
+    const std::string inputs = moved_texgen(dir, "plain_weave_2x2", 4, std::to_string(n) + "_",
+                                            [&](Tow& t) { test::rotate(t, q); });
     const std::string js = dir.file(std::to_string(n) + ".json");
     ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file(std::to_string(n) + ".h5") + " --json " + js), 0) << n;
     const nlohmann::json j = test::read_json_file(js);

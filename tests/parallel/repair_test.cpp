@@ -18,6 +18,7 @@
 #include <tbb/global_control.h>
 
 #include <algorithm>
+#include <array>
 #include <string>
 #include <vector>
 
@@ -266,7 +267,7 @@ TEST(Repair, RandomlyRotatedTexGenPlainWeaveRepairsEveryTow) {
   tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
   const std::vector<Tow> base = test::read_texgen_stl("plain_weave_2x2");
   ASSERT_EQ(base.size(), 4u);
-  const double quats[][4] = {
+  const std::array<double, 4> quats[] = {
       {0.07449520394891201, -0.20598548088715687, -0.16276489009038167, -0.9620436771821552},
       {-0.49397787494037915, -0.8157855169621357, -0.1529870789894313, 0.258988036492981},
       {0.32040385782981945, 0.5404863280404446, -0.7768230146796324, -0.04197500390915061},
@@ -279,17 +280,8 @@ TEST(Repair, RandomlyRotatedTexGenPlainWeaveRepairsEveryTow) {
       {-0.7812596404807988, -0.5113569970611642, 0.21509116049340132, -0.2861523866578842},
   };
   for (const auto& q : quats) {
-    const double a = q[0], b = q[1], c = q[2], e = q[3];
-    const double m[3][3] = {{a * a + b * b - c * c - e * e, 2 * (b * c - a * e), 2 * (b * e + a * c)},
-                            {2 * (b * c + a * e), a * a - b * b + c * c - e * e, 2 * (c * e - a * b)},
-                            {2 * (b * e - a * c), 2 * (c * e + a * b), a * a - b * b - c * c + e * e}};
     std::vector<Tow> tows = base;
-    for (Tow& t : tows) {
-      for (Vec3& v : t.vertices) {
-        const Vec3 p = v;
-        for (int k = 0; k < 3; ++k) v[k] = p.x() * m[k][0] + p.y() * m[k][1] + p.z() * m[k][2];
-      }
-    }
+    for (Tow& t : tows) test::rotate(t, q);
     const std::string where = "rotation " + std::to_string(q[0]);
     Outcome r;
     r.det = detect(tows);
