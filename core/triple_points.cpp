@@ -19,7 +19,8 @@ namespace {
 constexpr long double kMinDet = 1e-6L;  // |det| of the three unit normals below which X is ill-conditioned
 constexpr double kMargin = 1e-9;        // relative distances X keeps (to edges, ends, other segments)
 constexpr double kMinSine = 1e-7;       // |sine| of the angles between the four pieces at X
-constexpr double kMaxSpread = 1e-6;     // of a cluster's triples from their mean, relative to its segments
+constexpr double kMaxSpread = 1e-4;     // of a cluster's triples from their mean, relative to its segments (float32
+                                        // input off its axes: 4.5e-6 measured on a rotated TexGen plain weave)
 
 struct Entry {
   int32_t tow, tri, pair, seg;

@@ -665,16 +665,17 @@ TEST(ResolveCli, SplitTwoSpheres) {
 }
 
 // The tows of a TexGen set, each vertex through `move`, written as OBJ (exact
-// doubles) into `dir` with file names starting with `prefix`: their paths,
-// each after a space (for a command line).
+// doubles; or binary STL, rounded to float) into `dir` with file names
+// starting with `prefix`: their paths, each after a space (for a command
+// line).
 std::string moved_texgen(const test::TempDir& dir, const std::string& set, int tows, const std::string& prefix,
-                         const std::function<void(Tow&)>& move) {
+                         const std::function<void(Tow&)>& move, io::MeshFormat format = io::MeshFormat::kObj) {
   std::string inputs;
   for (const std::string& f : test::texgen_files(set, tows)) {
     Tow t = io::read_mesh_file(f).at(0);
     move(t);
-    const std::string path = dir.file(prefix + t.name + ".obj");
-    io::write_mesh_file(path, t, io::MeshFormat::kObj);
+    const std::string path = dir.file(prefix + t.name + (format == io::MeshFormat::kStl ? ".stl" : ".obj"));
+    io::write_mesh_file(path, t, format);
     inputs += " " + path;
   }
   return inputs;
@@ -760,6 +761,48 @@ TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
     EXPECT_GT(j["improvement"]["pre_existing_contacts"].get<int64_t>(), 0) << n;
     EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;
     EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 150) << n;
+    ++n;
+  }
+}
+
+// The TexGen plain weave and twill turned by a random rotation and written
+// as binary STL (float coordinates, as TexGen writes them): every run failed
+// to resolve 2 to 6 tows (2026-12-24, 10 of 10 plain weaves and 6 of 6
+// twills). Two causes, both fixed:
+//   - plain weave: the four tows meet at one place, and in float their four
+//     planes' triple points lie 2.7e-8 apart (4.5e-6 of the segments there),
+//     above the 1e-6 the junction finder allowed, so each tow computed its own
+//     crossings (unshared_chain). It allows 1e-4 now;
+//   - twill: a touching contact rounds into a closed curve of three points
+//     (5e-7 across), one triangle on each side on the same three vertices.
+//     Both were classified by a ray test from their centroids, which
+//     disagreed: the loser dropped its triangle, the winner lent none, and the
+//     new surface had a hole of three edges (invalid_result). A patch with no
+//     usable vertex lying on the other surface is outside now on both sides.
+// Now every tow resolves, the outputs pass check, and nothing crosses.
+TEST(ResolveCli, Float32RotatedTexGenSetsResolveEveryTow) {
+  test::TempDir dir("resolve_cli_float_rotated");
+  const struct {
+    const char* set;
+    int tows;
+    std::array<double, 4> q;
+  } cases[] = {
+      {"plain_weave_2x2", 4, {0.21424427007839494, 0.5093606231982167, 0.20485384406841473, -0.8078898754434873}},
+      {"twill_2_2_4x4", 8, {0.017995102771955096, 0.7156132333662547, 0.6445509809996788, -0.2685663966315829}},
+  };
+  int n = 0;
+  for (const auto& c : cases) {
+    const std::string inputs = moved_texgen(
+        dir, c.set, c.tows, std::to_string(n) + "_", [&](Tow& t) { test::rotate(t, c.q); }, io::MeshFormat::kStl);
+    const std::string out = dir.file(std::to_string(n) + ".h5"), js = dir.file(std::to_string(n) + ".json");
+    ASSERT_EQ(run_cli("repair" + inputs + " -o " + out + " --json " + js + " -q"), 0) << c.set;
+    const nlohmann::json j = test::read_json_file(js);
+    EXPECT_EQ(j["resolve"]["failed_tows"], 0) << c.set;
+    EXPECT_EQ(j["unshared_chain_vertices"], 0) << c.set;
+    EXPECT_EQ(run_cli("check " + out + " -q"), 0) << c.set;
+    const std::string dj = dir.file(std::to_string(n) + "_detect.json");
+    EXPECT_EQ(run_cli("detect " + out + " --json " + dj + " -q"), 0) << c.set;
+    EXPECT_EQ(test::read_json_file(dj)["intersecting_pairs"], 0) << c.set;
     ++n;
   }
 }
