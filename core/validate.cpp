@@ -3,6 +3,8 @@
 #include "core/predicates.h"
 
 #include <algorithm>
+#include <array>
+#include <cstring>
 #include <cmath>
 #include <cstdio>
 #include <numeric>
@@ -473,6 +475,69 @@ double tow_volume(const Tow& tow) {
   }
   std::vector<double> volume;
   return shell_volumes(tow, compute_shells(tow), bad, box_centre(bounds), volume);
+}
+
+namespace {
+
+// A triangle as its corners' coordinate bits (-0 as +0), turned so that the
+// lexicographically smallest corner comes first (orientation kept).
+using TriangleBits = std::array<uint64_t, 9>;
+
+bool triangle_bits(const Tow& tow, const Tri& t, TriangleBits& out) {
+  const auto nv = static_cast<int32_t>(tow.vertices.size());
+  std::array<std::array<uint64_t, 3>, 3> c;
+  for (int k = 0; k < 3; ++k) {
+    if (t[k] < 0 || t[k] >= nv) return false;
+    for (int d = 0; d < 3; ++d) {
+      const double x = tow.vertices[t[k]][d] + 0.0;  // -0 + 0 = +0
+      std::memcpy(&c[k][d], &x, sizeof x);
+    }
+  }
+  int first = 0;
+  for (int k = 1; k < 3; ++k) {
+    if (c[k] < c[first]) first = k;
+  }
+  for (int k = 0; k < 3; ++k) {
+    for (int d = 0; d < 3; ++d) out[3 * k + d] = c[(first + k) % 3][d];
+  }
+  return true;
+}
+
+uint64_t mix(uint64_t x) {  // splitmix64's finaliser
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+std::vector<TriangleBits> sorted_triangle_bits(const Tow& tow) {
+  std::vector<TriangleBits> out;
+  out.reserve(tow.triangles.size());
+  TriangleBits b;
+  for (const Tri& t : tow.triangles) {
+    if (triangle_bits(tow, t, b)) out.push_back(b);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+uint64_t surface_fingerprint(const Tow& tow) {
+  uint64_t sum = 0;
+  TriangleBits b;
+  for (const Tri& t : tow.triangles) {
+    if (!triangle_bits(tow, t, b)) continue;
+    uint64_t h = 0;
+    for (uint64_t w : b) h = mix(h ^ w);
+    sum += h;  // (a sum: the triangles' order does not matter)
+  }
+  return sum;
+}
+
+bool same_surface(const Tow& a, const Tow& b) {
+  if (a.triangles.size() != b.triangles.size()) return false;
+  return sorted_triangle_bits(a) == sorted_triangle_bits(b);
 }
 
 }  // namespace rve

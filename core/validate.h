@@ -156,6 +156,20 @@ bool is_zero_area_exact(const Vec3& a, const Vec3& b, const Vec3& c);
 void find_duplicate_triangles(std::span<const Tri> triangles, const EdgeMap& edge_map,
                               std::vector<std::array<int32_t, 2>>& out);
 
+// Copies among tows (two input files holding the same tow: exported twice,
+// or listed under two names). surface_fingerprint: a hash of the tow's
+// triangles as coordinate triples (the bits, -0 as 0), each triangle turned
+// to start at its smallest corner (orientation kept), summed over the
+// triangles: independent of vertex numbering, of unused vertices and of
+// triangle order; equal for tows with the same triangles. same_surface:
+// whether two tows have exactly those same triangles (the multisets of such
+// triples are equal), the exact test behind a fingerprint match. Triangles
+// with an index out of range are left out of both (validate_tow reports
+// them). A copy moved by rounding (one file in float, the other in double) is
+// not the same surface here.
+uint64_t surface_fingerprint(const Tow& tow);
+bool same_surface(const Tow& a, const Tow& b);
+
 // Calls f(name, value) for each scalar field of v in a fixed order; value is
 // a const std::string&, int64_t, double or bool. Box corners are listed as
 // bounds_min_x ... bounds_max_z (NaN-free: 0 when the box is empty).

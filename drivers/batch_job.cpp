@@ -33,6 +33,7 @@ constexpr KeySpec kKeys[] = {
     {"quality", true, false, false},      {"tolerance", true, false, false},
     {"max_volume_change", true, false, false},
     {"resolve", true, false, false},      {"priority_order", true, false, false},
+    {"no_verify", true, false, false},
 };
 
 [[noreturn]] void fail(const std::string& file, int index, const std::string& message) {
@@ -154,6 +155,7 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
   if (get_bool(j, "split_groups", file, index)) o.emplace_back("--split-groups");
   if (get_bool(j, "no_self_check", file, index)) o.emplace_back("--no-self-check");
   if (get_bool(j, "keep_unusable", file, index)) o.emplace_back("--keep-unusable");
+  if (get_bool(j, "no_verify", file, index)) o.emplace_back("--no-verify");
   if (get_bool(j, "self_intersections", file, index)) o.emplace_back("--self-intersections");
   return job;
 }

@@ -75,6 +75,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
     nlohmann::json j = detect_json(rve, r, read_s);
     j["unusable_tows"] = input.unusable;
     j["repeated_inputs"] = repeated;
+    j["copied_tows"] = input.copies;
     j["input_validation"] = input_check_json(input);
     j["timings_s"]["validate"] = input.seconds;
     j["timings_s"]["total"] = j["timings_s"]["total"].get<double>() + input.seconds;
@@ -94,6 +95,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   Findings f;
   f.add(repeated, "input given twice", "inputs given twice");
   f.add(input.refused, "unusable tow (left out)", "unusable tows (left out)");
+  f.add(input.copies, "tow copying another (left out)", "tows copying others (left out)");
   f.add(input.unusable - input.refused, "unusable tow (detected on as it is)", "unusable tows (detected on as they are)");
   f.add(static_cast<int64_t>(r.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
   f.add(open, "open curve", "open curves");

@@ -64,6 +64,7 @@ struct RepairArgs {
   std::string resolve = "split";
   std::string priority_order;  // comma-separated name substrings
   bool pair_volumes = false;
+  bool no_verify = false;
 };
 
 // The substrings of --priority-order (none when empty).
@@ -110,6 +111,66 @@ nlohmann::json mpi_stats_json(const parallel::DistributedStats& s) {
 
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The verification after the resolution: the resolved meshes detected again
+// (with the detection's options: refused tows stay out) for pairs that still
+// cross and tows that cross themselves. The stages' own checks cover what
+// they move; this covers everything, for about 25 % of the whole run
+// (3.5x the first detection on the default RVE: the interfaces' shared
+// triangles make many near pairs; those that can only touch by their shared
+// corners are not tested, parallel::DetectOptions::skip_touching_corners). A pair whose curves
+// have no length (as resolve.negligible_pairs) is a contact at rounding
+// level. Only pairs of two resolved tows count as findings (a failed tow is
+// one already), and tows crossing themselves that did not in the input; each
+// is warned about by name (the first 10 pairs).
+struct Verification {
+  int64_t crossing_pairs = 0;  // of two resolved tows
+  int64_t crossing_tows = 0;
+  nlohmann::json json;
+};
+
+Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved, parallel::DetectOptions opt,
+                               const std::vector<std::string>& status, const parallel::DetectResult& before) {
+  opt.tow_closed.clear();
+  opt.skip_touching_corners = true;
+  const parallel::DetectResult after = parallel::detect(resolved, opt);
+  Verification v;
+  nlohmann::json pairs = nlohmann::json::array(), tows = nlohmann::json::array();
+  int64_t negligible = 0;
+  for (const PairCurves& pc : after.pairs) {
+    if (pc.status != PairStatus::kIntersecting) continue;
+    const Box3 box = resolved[pc.tow_a].bounds();
+    const double diag = box.empty() ? 0.0 : (box.max - box.min).norm();
+    if (pc.length() <= kRoundingDistance * diag) {
+      ++negligible;
+      continue;
+    }
+    const bool both = status[pc.tow_a] == "resolved" && status[pc.tow_b] == "resolved";
+    pairs.push_back({{"a", pc.tow_a}, {"b", pc.tow_b}, {"curve_length", pc.length()}, {"max_depth", pc.max_depth}, {"resolved", both}});
+    if (both && ++v.crossing_pairs <= 10) {
+      spdlog::warn("after the resolution, tows {} '{}' and {} '{}' still cross (curves {:.3g} long)", pc.tow_a,
+                   rve.tows[pc.tow_a].name, pc.tow_b, rve.tows[pc.tow_b].name, pc.length());
+    }
+  }
+  for (const parallel::SelfIntersection& x : after.self_intersections) {
+    // (A tow crossing itself in the input already is a finding of its own, written unchanged.)
+    if (std::any_of(before.self_intersections.begin(), before.self_intersections.end(),
+                    [&](const parallel::SelfIntersection& y) { return y.tow == x.tow; })) {
+      continue;
+    }
+    tows.push_back({{"tow", x.tow}, {"triangle_pairs", x.triangle_pairs}});
+    ++v.crossing_tows;
+    const auto [f1, f2] = x.examples.empty() ? std::pair<int32_t, int32_t>(-1, -1) : x.examples.front();
+    spdlog::warn("after the resolution, tow {} '{}' crosses itself ({} triangle pairs, e.g. triangles {} and {})", x.tow,
+                 rve.tows[x.tow].name, x.triangle_pairs, f1, f2);
+  }
+  if (v.crossing_pairs > 10) spdlog::warn("... and {} more pairs still crossing (see the report)", v.crossing_pairs - 10);
+  v.json = {{"intersecting_pairs", pairs.size()},
+            {"pairs", pairs},
+            {"negligible_pairs", negligible},
+            {"self_intersecting_tows", tows}};
+  return v;
 }
 
 int run_repair(const RepairArgs& a, const GlobalOptions& g) {
@@ -173,7 +234,12 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   parallel::DistributedStats stats;
   parallel::DetectResult det = distributed ? parallel::distributed_detect(*mpi, rve.tows, dopt, report, &stats)
                                            : parallel::detect(rve.tows, dopt, report);
-  const parallel::RepairOptions ropt = repair_options(a);
+  parallel::RepairOptions ropt = repair_options(a);
+  // Copies lie on their originals: no crossing check against them.
+  for (const nlohmann::json& c : input.copy_list) {
+    ropt.quality.unchecked.resize(rve.tows.size(), 0);
+    ropt.quality.unchecked[c["index"].get<size_t>()] = 1;
+  }
   parallel::RepairResult rep = distributed ? parallel::distributed_repair(*mpi, rve.tows, det, ropt, report, &stats)
                                            : parallel::repair(rve.tows, det, ropt, report);
   progress.finish();
@@ -201,6 +267,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       rve, det, rep, {a.quality, a.max_aspect, im.total_volume_change()});
   untimed["unusable_tows"] = input.unusable;
   untimed["repeated_inputs"] = repeated;
+  untimed["copied_tows"] = input.copies;
   untimed["input_validation"] = input_check_json(input);
   std::string table = repair_table(rve, det, rep);
   io_s.report = since(t0);
@@ -210,6 +277,8 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // way back, so both tows give up about half (parallel/split_stage.h).
   io::RepairedRve out;
   int64_t resolve_failed = 0;
+  int64_t unverified = 0;     // pairs of resolved tows that still cross after the resolution
+  int64_t self_crossing = 0;  // tows crossing themselves after the resolution
   if (resolving) {
     t0 = std::chrono::steady_clock::now();
     const std::vector<std::string> order = split_commas(a.priority_order);
@@ -272,6 +341,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     if (a.resolve == "split") {
       parallel::SplitStageOptions sp;
       sp.priority = so;
+      sp.unchecked = ropt.quality.unchecked;  // (copies of other tows)
       split = parallel::resolve_split_stage(std::move(meshes), to_resolve, ranks, sp);
       res = std::move(split.base);
     } else {
@@ -348,6 +418,19 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       spdlog::warn("tow {} '{}' was not resolved ({}): {}", t, rve.tows[t].name, st, why);
     }
     if (res.failed > named) spdlog::warn("... and {} more tows not resolved (see the report)", res.failed - named);
+
+    // The resolved meshes detected again (resolve.verify, verify_resolution).
+    const auto tv = std::chrono::steady_clock::now();
+    if (!a.no_verify) {
+      std::vector<Tow> resolved;
+      for (parallel::TowRepair& r : rep.tows) resolved.push_back(std::move(r.mesh));
+      const Verification v = verify_resolution(rve, resolved, dopt, out.resolve_status, det);
+      for (size_t t = 0; t < rep.tows.size(); ++t) rep.tows[t].mesh = std::move(resolved[t]);
+      untimed["resolve"]["verify"] = v.json;
+      unverified = v.crossing_pairs, self_crossing = v.crossing_tows;
+    }
+    io_s.verify = since(tv);
+    io_s.resolve = since(t0);
   }
 
   // The repaired RVE takes the output meshes (moved: the input is not needed any more).
@@ -445,12 +528,15 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   Findings f;
   f.add(repeated, "input given twice", "inputs given twice");
   f.add(input.refused, "unusable tow (written unchanged)", "unusable tows (written unchanged)");
+  f.add(input.copies, "tow copying another (written unchanged)", "tows copying others (written unchanged)");
   f.add(input.unusable - input.refused, "unusable tow (repaired as it is)", "unusable tows (repaired as they are)");
   f.add(static_cast<int64_t>(det.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
   f.add(failed, "tow failed to repair", "tows failed to repair");
   f.add(skipped, "pair skipped", "pairs skipped");
   f.add(open, "open curve", "open curves");
   f.add(resolve_failed, "tow failed to resolve", "tows failed to resolve", " (written repaired, unresolved)");
+  f.add(unverified, "pair of resolved tows still crossing", "pairs of resolved tows still crossing");
+  f.add(self_crossing, "tow crossing itself after the resolution", "tows crossing themselves after the resolution");
   if (f.any()) {
     spdlog::warn("{}", f.line());
     return kExitFindings;
@@ -527,6 +613,10 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   sub->add_flag("--pair-volumes", args->pair_volumes,
                 "With --resolve: also report each pair's own overlap volume (resolves every pair alone; "
                 "costs several times the resolution itself)");
+  sub->add_flag("--no-verify", args->no_verify,
+                "With --resolve: skip the verification that detects the resolved meshes again (a pair of resolved "
+                "tows still crossing, or a tow crossing itself, is a finding: exit code 3); it costs about 25 % "
+                "of the run");
   return [args, &g] { return run_repair(*args, g); };
 }
 

@@ -21,6 +21,7 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   const auto t0 = std::chrono::steady_clock::now();
   const size_t n = rve.tows.size();
   std::vector<TowValidation> val(n);
+  std::vector<uint64_t> print(n);
   // (A workspace per thread: no fresh pages per tow. Big tows first, so a
   // large one does not start last.)
   tbb::enumerable_thread_specific<ValidationWorkspace> ws;
@@ -30,7 +31,10 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
     return rve.tows[x].triangles.size() > rve.tows[y].triangles.size();
   });
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t k = r.begin(); k != r.end(); ++k) val[order[k]] = validate_tow(rve.tows[order[k]], {}, &ws.local());
+    for (size_t k = r.begin(); k != r.end(); ++k) {
+      val[order[k]] = validate_tow(rve.tows[order[k]], {}, &ws.local());
+      print[order[k]] = surface_fingerprint(rve.tows[order[k]]);
+    }
   });
   InputCheck out;
   out.refuse.assign(n, std::string());
@@ -53,6 +57,28 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
                            : std::string());
     }
   }
+  // Copies: usable tows with an earlier usable tow's triangles, in input
+  // order (the first of each group is kept).
+  std::map<std::pair<uint64_t, size_t>, std::vector<size_t>> originals;  // (fingerprint, #F) -> tows kept
+  for (size_t i = 0; i < n; ++i) {
+    const Tow& tow = rve.tows[i];
+    if (!val[i].usable || tow.triangles.empty()) continue;
+    std::vector<size_t>& same = originals[{print[i], tow.triangles.size()}];
+    const auto it = std::find_if(same.begin(), same.end(), [&](size_t j) { return same_surface(rve.tows[j], tow); });
+    if (it == same.end()) {
+      same.push_back(i);
+      continue;
+    }
+    const size_t j = *it;
+    ++out.copies;
+    out.refuse[i] = fmt::format("a copy of tow {} '{}' (the same {} triangles)", j, rve.tows[j].name, tow.triangles.size());
+    out.copy_list.push_back({{"index", i}, {"name", tow.name}, {"copy_of", j}, {"copy_of_name", rve.tows[j].name}});
+    if (log) {
+      spdlog::warn("tow {} '{}' is a copy of tow {} '{}': the same {} triangles at the same coordinates (the two would "
+                   "lie on each other); {}",
+                   i, tow.name, j, rve.tows[j].name, tow.triangles.size(), fate);
+    }
+  }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
@@ -71,6 +97,8 @@ int64_t warn_repeated_inputs(const std::vector<std::string>& files, bool log) {
   return repeats;
 }
 
-nlohmann::json input_check_json(const InputCheck& c) { return {{"unusable_tows", c.unusable}, {"tows", c.tows}}; }
+nlohmann::json input_check_json(const InputCheck& c) {
+  return {{"unusable_tows", c.unusable}, {"tows", c.tows}, {"copied_tows", c.copies}, {"copies", c.copy_list}};
+}
 
 }  // namespace rve::cli

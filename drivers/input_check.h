@@ -25,12 +25,19 @@ struct InputCheck {
   std::vector<bool> closed;         // #tows: no boundary edge (DetectOptions::tow_closed)
   int64_t unusable = 0;             // tows `check` calls unusable
   int64_t refused = 0;              // of them, left out (refuse non-empty)
+  int64_t copies = 0;               // usable tows with the same triangles as an earlier one (left out)
   nlohmann::json tows = nlohmann::json::array();  // per unusable tow: index, name, refused, reasons
+  nlohmann::json copy_list = nlohmann::json::array();  // per copy: index, name, copy_of, copy_of_name
   double seconds = 0;
 };
 
 // Validates every tow (in parallel, on the current TBB arena) and, with
-// `log`, logs one warning per unusable tow.
+// `log`, logs one warning per unusable tow. A usable tow whose triangles are
+// exactly those of an earlier usable one (core/validate.h same_surface: the
+// same coordinates, in any numbering and order; one file exported twice, or
+// under two names) is a copy: refused whatever `keep_unusable` says (the two
+// would lie on each other, and no repair of that means anything), with a
+// warning naming both.
 // `fate`: what the warning says becomes of a refused tow ("left out").
 InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log = true, const char* fate = "left out");
 
@@ -40,7 +47,8 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log = true, con
 // each other).
 int64_t warn_repeated_inputs(const std::vector<std::string>& files, bool log = true);
 
-// The report's entry: {"unusable_tows": count, "tows": [...]}.
+// The report's entry: {"unusable_tows": count, "tows": [...], "copied_tows":
+// count, "copies": [...]}.
 nlohmann::json input_check_json(const InputCheck& c);
 
 }  // namespace rve::cli

@@ -157,6 +157,7 @@ nlohmann::json with_timings(nlohmann::json j, const parallel::DetectResult& det,
                     {"repair_quality", r.quality},
                     {"repair", r.total},
                     {"resolve", io.resolve},
+                    {"resolve_verify", io.verify},
                     {"report", io.report},
                     {"write", io.write},
                     {"total", io.read + io.validate + d.total + r.total + io.resolve + io.report + io.write}};

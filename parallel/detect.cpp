@@ -1,5 +1,6 @@
 #include "parallel/detect.h"
 
+#include "core/predicates.h"
 #include "core/tri_tri.h"
 #include "parallel/depth.h"
 #include "parallel/tow_bvh.h"
@@ -21,9 +22,47 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 // Runs the narrow phase over one tow pair's candidates.
-std::vector<PairHit> narrow(const std::vector<Tow>& tows, const TowPairCandidates& c) {
-  std::vector<int32_t> ta(c.pairs.size()), tb(c.pairs.size());
-  for (size_t i = 0; i < c.pairs.size(); ++i) ta[i] = c.pairs[i].tri_a, tb[i] = c.pairs[i].tri_b;
+// Whether triangles fa of a and fb of b can only touch, by their corners at
+// the same coordinates (DetectOptions::skip_touching_corners): all three shared,
+// or one shared with the rest of either triangle strictly on one side of the
+// other's plane (exact signs), so that they meet in that corner alone.
+bool only_touch(const Tow& a, int32_t fa, const Tow& b, int32_t fb) {
+  const Tri& ta = a.triangles[fa];
+  const Tri& tb = b.triangles[fb];
+  int same = 0, ia = -1, ib = -1;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      if (a.vertices[ta[i]] == b.vertices[tb[j]]) {
+        ++same, ia = i, ib = j;
+        break;
+      }
+    }
+  }
+  if (same == 3) return true;
+  if (same != 1) return false;
+  auto one_side = [](const Vec3& p, const Vec3& q, const Vec3& r, const Vec3& x, const Vec3& y) {
+    const int sx = orient3d(p, q, r, x), sy = orient3d(p, q, r, y);
+    return sx != 0 && sx == sy;
+  };
+  const Vec3 &a0 = a.vertices[ta[0]], &a1 = a.vertices[ta[1]], &a2 = a.vertices[ta[2]];
+  const Vec3 &b0 = b.vertices[tb[0]], &b1 = b.vertices[tb[1]], &b2 = b.vertices[tb[2]];
+  const Vec3& bx = b.vertices[tb[(ib + 1) % 3]];
+  const Vec3& by = b.vertices[tb[(ib + 2) % 3]];
+  const Vec3& ax = a.vertices[ta[(ia + 1) % 3]];
+  const Vec3& ay = a.vertices[ta[(ia + 2) % 3]];
+  return one_side(a0, a1, a2, bx, by) || one_side(b0, b1, b2, ax, ay);
+}
+
+std::vector<PairHit> narrow(const std::vector<Tow>& tows, const TowPairCandidates& c, bool skip_touching_corners = false) {
+  std::vector<int32_t> ta, tb;
+  ta.reserve(c.pairs.size()), tb.reserve(c.pairs.size());
+  for (size_t i = 0; i < c.pairs.size(); ++i) {
+    if (skip_touching_corners && c.tow_a != c.tow_b &&
+        only_touch(tows[c.tow_a], c.pairs[i].tri_a, tows[c.tow_b], c.pairs[i].tri_b)) {
+      continue;
+    }
+    ta.push_back(c.pairs[i].tri_a), tb.push_back(c.pairs[i].tri_b);
+  }
   std::vector<PairHit> hits;
   intersect_candidates(tows[c.tow_a], tows[c.tow_b], ta.data(), tb.data(), ta.size(), hits);
   return hits;
@@ -236,7 +275,7 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t k = r.begin(); k != r.end(); ++k) {
       if (refused[cross[k]->tow_a] || refused[cross[k]->tow_b]) continue;
-      hits[k] = narrow(tows, *cross[k]);
+      hits[k] = narrow(tows, *cross[k], opt.skip_touching_corners);
     }
     done += static_cast<int64_t>(r.size());
   });

@@ -29,6 +29,14 @@ struct DetectOptions {
   // exclude); its pairs whose boxes overlap are listed and skipped, as those
   // of a self-intersecting tow, and repair() copies it unchanged.
   std::vector<std::string> refuse;
+  // Leave out candidate pairs of different tows whose triangles can only
+  // touch by their corners at the same coordinates (bitwise): all three (the
+  // same triangle twice), or one with the rest of either triangle strictly on
+  // one side of the other's plane (exact signs). For checking resolved
+  // meshes (drivers/cmd_repair.cpp), whose interfaces are shared surfaces:
+  // the exact tests of those pairs were 40 % of the time there. (Pairs
+  // sharing an edge are tested: the surfaces may cross along it.)
+  bool skip_touching_corners = false;
 };
 
 struct RefusedTow {

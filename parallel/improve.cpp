@@ -497,6 +497,8 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
   if (split && static_cast<int32_t>(dist->owner.size()) != nt) throw Error("improve: the tow owners do not match the tows");
   // This process improves tow t (all of them unless split).
   auto mine = [&](int32_t t) { return !split || dist->owner[t] == dist->mpi->rank(); };
+  // Tows the check leaves out (ImproveStageOptions::unchecked).
+  auto unchecked = [&](int32_t t) { return static_cast<size_t>(t) < opt.unchecked.size() && opt.unchecked[t]; };
   // Split runs check every local step on every rank, so that an error on one
   // rank is raised on all of them before the next exchange (no rank is left
   // waiting in a collective).
@@ -776,7 +778,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       std::vector<char> scan(nt, 0);
       std::vector<Box3> embedded_boxes(nt);
       for (int32_t t = 0; t < nt; ++t) {
-        scan[t] = mine(t);
+        scan[t] = mine(t) && !unchecked(t);
         embedded_boxes[t] = out.tows[t].mesh.bounds();
         if (scan[t]) meshes[t] = &out.tows[t].mesh;
         if (scan[t] && near[t]) changed[t] = &flagged[t], source[t] = &identity[t];
@@ -990,7 +992,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     std::vector<const std::vector<int32_t>*> source(nt, nullptr);
     std::vector<char> redo(nt, 0), scan(nt, 0);
     for (int32_t t = 0; t < nt; ++t) {
-      scan[t] = mine(t);
+      scan[t] = mine(t) && !unchecked(t);
       if (!scan[t]) continue;
       meshes[t] = has[t] ? &res[t].mesh : &out.tows[t].mesh;
       if (has[t]) changed[t] = &res[t].changed, source[t] = &res[t].source_vertex;

@@ -64,6 +64,11 @@ struct ImproveStageOptions {
   // without any contact); else, as until 0.4.4, the ring around every
   // meeting in one plane, on tows of level 2 (parallel/improve.cpp).
   std::vector<char> contact_tows;
+  // #tows or empty: 1 for tows the crossing check never scans, so nothing
+  // is frozen or redone for meeting them: copies of another tow (the
+  // caller's refusals, drivers/input_check.h), which lie on their original
+  // everywhere and are written unchanged.
+  std::vector<char> unchecked;
 };
 
 // Per tow of the detected pairs: 2 where a pair touches along a line or an

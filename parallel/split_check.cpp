@@ -34,7 +34,8 @@ const Vec3& base_of(const Tow& m, const MovedVertices& mv, int32_t v) {
 std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, const std::vector<MovedVertices>& moved,
                                              const std::vector<std::array<int32_t, 2>>& query,
                                              const std::vector<std::vector<int32_t>>& group,
-                                             const std::vector<std::vector<uint8_t>>& twin) {
+                                             const std::vector<std::vector<uint8_t>>& twin,
+                                             const std::vector<char>& skip) {
   auto group_of = [&](int32_t t, int32_t f) { return group.empty() || group[t].empty() ? -1 : group[t][f]; };
   if (query.empty()) return {};
   const auto nt = static_cast<int32_t>(meshes.size());
@@ -67,6 +68,7 @@ std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, con
   constexpr int32_t kBlock = 1024;
   std::vector<Block> blocks;
   for (int32_t t = 0; t < nt; ++t) {
+    if (static_cast<size_t>(t) < skip.size() && skip[t]) continue;
     const Tow& m = meshes[t];
     const Box3 b = m.bounds();
     if (b.empty()) continue;

@@ -494,7 +494,7 @@ SplitStageResult resolve_split_stage(std::vector<Tow> repaired, const std::vecto
     }
     ++out.rounds;
     out.checked_triangles += static_cast<int64_t>(query.size());
-    const std::vector<SplitViolation> v = split_violations(meshes, moved, query, tif, twin);
+    const std::vector<SplitViolation> v = split_violations(meshes, moved, query, tif, twin, options.unchecked);
     for (int32_t i : todo) std::fill(ifs[i].changed.begin(), ifs[i].changed.end(), 0);
     again.clear();
     // Each triangle in a violation names the free vertices to halve: its own

@@ -110,6 +110,9 @@ struct SplitStageOptions {
   SplitOptions split;          // fraction, smoothing, max_halvings (core/resolve.h)
   double max_normal_turn_deg = 90;  // in (0, 180): a moved triangle turning more is a fold (its vertices freeze)
   ResolveStageOptions priority;  // of the priority step (pair_volumes, nested pairs)
+  // #tows or empty: 1 for tows the exact check never scans (copies of another
+  // tow, drivers/input_check.h: they lie on their original everywhere).
+  std::vector<char> unchecked;
 };
 
 struct SplitStageResult {
@@ -168,10 +171,11 @@ struct MovedVertices {
 // neighbours of the twins across the two tows, which meet beyond their edge
 // only when coplanar. Sorted, unique; a pair
 // of two query triangles is tested and listed once. Runs on the current
-// TBB arena.
+// TBB arena. Tows with skip[t] != 0 (skip: empty or #meshes) are not scanned.
 std::vector<SplitViolation> split_violations(const std::vector<Tow>& meshes, const std::vector<MovedVertices>& moved,
                                              const std::vector<std::array<int32_t, 2>>& query,
                                              const std::vector<std::vector<int32_t>>& group = {},
-                                             const std::vector<std::vector<uint8_t>>& twin = {});
+                                             const std::vector<std::vector<uint8_t>>& twin = {},
+                                             const std::vector<char>& skip = {});
 
 }  // namespace rve::parallel

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -96,6 +97,55 @@ TEST(Validate, FlatShellsAreRefused) {
   const TowValidation lifted = validate_tow(squashed(Vec3(1, 1, 0)), {.max_inward_shells = 1, .max_flat_shells = 1});
   EXPECT_EQ(lifted.flat_shells, 1);
   EXPECT_TRUE(lifted.usable) << (lifted.reasons.empty() ? "" : lifted.reasons[0]);
+}
+
+// A copy of a tow (one file exported twice, or under two names) has the
+// same fingerprint and the same surface whatever its vertex numbering,
+// unused vertices, triangle order and the corner each triangle starts at;
+// one vertex moved by an ulp, one triangle turned over, or one triangle
+// fewer is not the same surface.
+TEST(Validate, CopiedTowsHaveTheSameSurfaceInAnyNumbering) {
+  const Tow a = test::read_texgen_stl("plain_weave_2x2").at(1);
+  std::mt19937 rng(7);
+  Tow b;
+  // Vertices shuffled, with unused ones among them; triangles shuffled, each
+  // starting at another corner.
+  std::vector<int32_t> to(a.vertices.size());
+  for (size_t v = 0; v < to.size(); ++v) to[v] = static_cast<int32_t>(v);
+  std::shuffle(to.begin(), to.end(), rng);
+  b.vertices.assign(a.vertices.size() + 5, Vec3(9, 9, 9));
+  for (size_t v = 0; v < to.size(); ++v) b.vertices[to[v] + 5] = a.vertices[v];
+  for (const Tri& t : a.triangles) {
+    const int r = static_cast<int>(rng() % 3);
+    b.triangles.push_back({to[t[r]] + 5, to[t[(r + 1) % 3]] + 5, to[t[(r + 2) % 3]] + 5});
+  }
+  std::shuffle(b.triangles.begin(), b.triangles.end(), rng);
+  EXPECT_EQ(surface_fingerprint(a), surface_fingerprint(b));
+  EXPECT_TRUE(same_surface(a, b));
+  EXPECT_TRUE(same_surface(b, a));
+  // -0 is 0.
+  Tow z = a;
+  z.vertices.push_back(Vec3(-0.0, 0, 0));
+  z.triangles.push_back({0, 1, static_cast<int32_t>(z.vertices.size() - 1)});
+  Tow zp = a;
+  zp.vertices.push_back(Vec3(0.0, 0, 0));
+  zp.triangles.push_back({0, 1, static_cast<int32_t>(zp.vertices.size() - 1)});
+  EXPECT_EQ(surface_fingerprint(z), surface_fingerprint(zp));
+  EXPECT_TRUE(same_surface(z, zp));
+  // Not copies.
+  Tow moved = a;
+  moved.vertices[17][0] = std::nextafter(moved.vertices[17][0], 1e300);
+  EXPECT_NE(surface_fingerprint(moved), surface_fingerprint(a));
+  EXPECT_FALSE(same_surface(moved, a));
+  Tow flipped = a;
+  std::swap(flipped.triangles[3][1], flipped.triangles[3][2]);
+  EXPECT_NE(surface_fingerprint(flipped), surface_fingerprint(a));
+  EXPECT_FALSE(same_surface(flipped, a));
+  Tow fewer = a;
+  fewer.triangles.pop_back();
+  EXPECT_FALSE(same_surface(fewer, a));
+  // Another tow of the set.
+  EXPECT_NE(surface_fingerprint(test::read_texgen_stl("plain_weave_2x2").at(0)), surface_fingerprint(a));
 }
 
 TEST(Validate, VolumeFarFromOriginKeepsItsDigits) {

@@ -613,6 +613,64 @@ TEST(RepairCli, UnusableTowsAreNamedLeftOutAndWrittenUnchanged) {
   EXPECT_EQ(read_json(dir.file("u.json"))["repeated_inputs"], 0);
 }
 
+// A tow given twice under two names (the same triangles, renumbered and
+// reordered, in another format): the two lay on each other, every triangle
+// pair a coplanar contact, and the run failed to resolve every tow with
+// "unshared_chain" without saying why (2026-12-24). The copy is found by
+// the input validation now, named with its original, left out and written
+// unchanged (exit code 3); the other tows come out as without it.
+TEST(RepairCli, CopiedTowIsLeftOutAndTheOthersRepairAsWithoutIt) {
+  test::TempDir dir("repair_cli_copied_tow");
+  const std::vector<std::string> files = test::texgen_files("plain_weave_2x2", 4);
+  std::string inputs;
+  for (const std::string& f : files) inputs += " " + f;
+  // yarn_1 again: triangles in reverse order, each starting at its second corner.
+  Tow copy = io::read_mesh_file(files[1]).at(0);
+  std::reverse(copy.triangles.begin(), copy.triangles.end());
+  for (Tri& t : copy.triangles) t = {t[1], t[2], t[0]};
+  const std::string again = dir.file("yarn_1_again.obj");
+  io::write_mesh_file(again, copy, io::MeshFormat::kObj);
+  // One vertex of it moved by an ulp: not a copy.
+  Tow near = copy;
+  near.vertices[5][2] = std::nextafter(near.vertices[5][2], 1e300);
+  const std::string almost = dir.file("yarn_1_almost.obj");
+  io::write_mesh_file(almost, near, io::MeshFormat::kObj);
+
+  ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file("four.h5") + " --json " + dir.file("four.json") + " -q"), 0);
+  ASSERT_EQ(run_cli("repair" + inputs + " " + again + " -o " + dir.file("five.h5") + " --json " + dir.file("five.json") +
+                    " -q"),
+            3);
+  const nlohmann::json j = read_json(dir.file("five.json"));
+  EXPECT_EQ(j["copied_tows"], 1);
+  ASSERT_EQ(j["input_validation"]["copies"].size(), 1u);
+  EXPECT_EQ(j["input_validation"]["copies"][0]["index"], 4);
+  EXPECT_EQ(j["input_validation"]["copies"][0]["copy_of"], 1);
+  ASSERT_EQ(j["refused_tows"].size(), 1u);
+  EXPECT_EQ(j["refused_tows"][0]["tow"], 4);
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+  EXPECT_TRUE(j["resolve"]["verify"]["pairs"].empty());
+  const io::RepairedRve four = io::read_repaired_hdf5(dir.file("four.h5"));
+  const io::RepairedRve five = io::read_repaired_hdf5(dir.file("five.h5"));
+  ASSERT_EQ(five.rve.tows.size(), 5u);
+  for (size_t t = 0; t < 4; ++t) {
+    EXPECT_TRUE(five.rve.tows[t].vertices == four.rve.tows[t].vertices) << t;
+    EXPECT_TRUE(five.rve.tows[t].triangles == four.rve.tows[t].triangles) << t;
+  }
+  EXPECT_EQ(five.repair_status[4], "refused");
+  const Tow written = io::read_mesh_file(again).at(0);
+  EXPECT_TRUE(five.rve.tows[4].vertices == written.vertices && five.rve.tows[4].triangles == written.triangles);
+  // detect: the same finding, the same pairs as the four tows alone.
+  ASSERT_EQ(run_cli("detect" + inputs + " " + again + " --json " + dir.file("d5.json") + " -q"), 3);
+  ASSERT_EQ(run_cli("detect" + inputs + " --json " + dir.file("d4.json") + " -q"), 0);
+  const nlohmann::json d5 = read_json(dir.file("d5.json")), d4 = read_json(dir.file("d4.json"));
+  EXPECT_EQ(d5["copied_tows"], 1);
+  EXPECT_EQ(d5["intersecting_pairs"], d4["intersecting_pairs"]);
+  EXPECT_EQ(d5["curve_length"], d4["curve_length"]);
+  // Moved by an ulp: no copy (it crosses yarn_1 at rounding level instead).
+  run_cli("detect" + inputs + " " + almost + " --json " + dir.file("d6.json") + " -q");
+  EXPECT_EQ(read_json(dir.file("d6.json"))["copied_tows"], 0);
+}
+
 // A tow whose every triangle lies on one point (a far translation collapsed
 // it in float32): every pair of its triangles' boxes overlaps, so the
 // detection took seconds and gigabytes per tow. It is refused before any

@@ -712,6 +712,10 @@ TEST(ResolveCli, FarFromTheOriginTheSplitKeepsItsVolumes) {
 // (invalid_result on 1 to 5 of the 8 tows in each of 8 rotations,
 // 2026-12-24). Such pairs are left out of the resolution now
 // (resolve.negligible_pairs): every tow resolves, the output passes check.
+// The verification after the resolution (0.4.6) finds that two of those
+// pairs cross again afterwards, over curves 2e-6 to 2e-5 long with no vertex
+// inside the other tow (the losers took other tows' surfaces next to them):
+// reported, exit code 3. Nothing else crosses.
 TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
   test::TempDir dir("resolve_cli_rotated_twill");
   const std::array<double, 4> quats[] = {
@@ -723,13 +727,25 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
     const std::string inputs = moved_texgen(dir, "twill_2_2_4x4", 8, std::to_string(n) + "_",
                                             [&](Tow& t) { test::rotate(t, q); });
     const std::string out = dir.file(std::to_string(n) + ".h5"), js = dir.file(std::to_string(n) + ".json");
-    ASSERT_EQ(run_cli("repair" + inputs + " -o " + out + " --json " + js), 0) << n;
+    const int rc = run_cli("repair" + inputs + " -o " + out + " --json " + js);
     const nlohmann::json j = test::read_json_file(js);
     EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;
-    EXPECT_GE(j["resolve"]["negligible_pairs"].size(), 2u) << n;
-    for (const nlohmann::json& p : j["resolve"]["negligible_pairs"]) {
+    const nlohmann::json& negligible = j["resolve"]["negligible_pairs"];
+    EXPECT_GE(negligible.size(), 2u) << n;
+    for (const nlohmann::json& p : negligible) {
       EXPECT_EQ(p[1].get<int>() - p[0].get<int>(), 1) << n << ": " << p;  // side-by-side neighbours
     }
+    // What still crosses: negligible pairs only, shallowly, and exit code 3 says so.
+    const nlohmann::json& verify = j["resolve"]["verify"];
+    EXPECT_TRUE(verify["self_intersecting_tows"].empty()) << n;
+    for (const nlohmann::json& p : verify["pairs"]) {
+      EXPECT_NE(std::find(negligible.begin(), negligible.end(), nlohmann::json::array({p["a"], p["b"]})),
+                negligible.end())
+          << n << ": " << p;
+      EXPECT_LT(p["curve_length"].get<double>(), 1e-4) << n;
+      EXPECT_EQ(p["max_depth"].get<double>(), 0.0) << n;
+    }
+    EXPECT_EQ(rc, verify["pairs"].empty() ? 0 : 3) << n;
     EXPECT_EQ(run_cli("check " + out + " -q"), 0) << n;
     ++n;
   }
@@ -742,7 +758,10 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
 // embedded meshes already have near the first round's violations are now
 // searched for on every input, not only on one with contacts, and frozen:
 // no tow reverted, every tow resolved, at most 150 new triangles under 5
-// degrees (46, 138, 52 measured).
+// degrees (46, 138, 52 measured). The verification after the resolution
+// (0.4.6) finds crossings the priority step left on two of them (a tow
+// crossing itself; a pair crossing along a curve 0.048 long with no vertex
+// inside the other tow): reported, exit code 3.
 TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
   test::TempDir dir("resolve_cli_rotated_plain");
   const std::array<double, 4> quats[] = {
@@ -755,8 +774,22 @@ TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
     const std::string inputs = moved_texgen(dir, "plain_weave_2x2", 4, std::to_string(n) + "_",
                                             [&](Tow& t) { test::rotate(t, q); });
     const std::string js = dir.file(std::to_string(n) + ".json");
-    ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file(std::to_string(n) + ".h5") + " --json " + js), 0) << n;
+    const int rc = run_cli("repair" + inputs + " -o " + dir.file(std::to_string(n) + ".h5") + " --json " + js);
     const nlohmann::json j = test::read_json_file(js);
+    const nlohmann::json& verify = j["resolve"]["verify"];
+    const bool crossing = !verify["pairs"].empty() || !verify["self_intersecting_tows"].empty();
+    EXPECT_EQ(rc, crossing ? 3 : 0) << n;  // (the verification's findings only)
+    if (n == 1) {
+      // What the priority step left here: tows 1 and 2 crossing along 0.048
+      // (no vertex inside), tow 3 crossing itself. --no-verify does not look.
+      ASSERT_EQ(verify["pairs"].size(), 1u);
+      EXPECT_EQ(verify["pairs"][0]["a"], 1);
+      EXPECT_EQ(verify["pairs"][0]["b"], 2);
+      EXPECT_EQ(verify["self_intersecting_tows"].size(), 1u);
+      const std::string skip = dir.file("skip.json");
+      EXPECT_EQ(run_cli("repair" + inputs + " -o " + dir.file("skip.h5") + " --json " + skip + " --no-verify"), 0);
+      EXPECT_FALSE(test::read_json_file(skip)["resolve"].contains("verify"));
+    }
     EXPECT_EQ(j["improvement"]["reverted_tows"], 0) << n;
     EXPECT_GT(j["improvement"]["pre_existing_contacts"].get<int64_t>(), 0) << n;
     EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;

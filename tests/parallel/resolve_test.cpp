@@ -14,6 +14,7 @@
 
 #include "cgal_boolean.h"
 #include "core/validate.h"
+#include "parallel/detect.h"
 #include "parallel/repair.h"
 #include "test_common.h"
 
@@ -308,6 +309,24 @@ TEST(ResolvePriorityMany, TexGenSets) {
     const parallel::DetectResult again = parallel::detect(out);
     EXPECT_EQ(again.intersecting_pairs(), 0);
     EXPECT_TRUE(again.self_intersections.empty());
+    // The CLI's verification leaves out the triangle pairs that can only
+    // touch by their shared corners: the same answer on the resolved tows,
+    // with fewer exact tests; and on the conforming (unresolved) meshes,
+    // which cross along their shared curve edges, the same crossings.
+    parallel::DetectOptions quick;
+    quick.skip_touching_corners = true;
+    const parallel::DetectResult again_quick = parallel::detect(out, quick);
+    EXPECT_EQ(again_quick.intersecting_pairs(), 0);
+    EXPECT_TRUE(again_quick.self_intersections.empty());
+    const parallel::DetectResult conforming = parallel::detect(in), conforming_quick = parallel::detect(in, quick);
+    ASSERT_EQ(conforming.pairs.size(), conforming_quick.pairs.size());
+    EXPECT_GT(conforming.intersecting_pairs(), 0);
+    for (size_t k = 0; k < conforming.pairs.size(); ++k) {
+      const PairCurves& x = conforming.pairs[k];
+      const PairCurves& y = conforming_quick.pairs[k];
+      EXPECT_EQ(x.status, y.status) << x.tow_a << " " << x.tow_b;
+      EXPECT_EQ(x.length(), y.length()) << x.tow_a << " " << x.tow_b;
+    }
   }
 }
 
