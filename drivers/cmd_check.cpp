@@ -1,5 +1,6 @@
 // rverepair check INPUT... [--json FILE] [--self-intersections] [--fix -o OUT.h5]
 #include "drivers/commands.h"
+#include "drivers/input_check.h"
 
 #include "core/error.h"
 #include "core/mesh_fix.h"
@@ -116,11 +117,22 @@ int run_check(const CheckArgs& a, const GlobalOptions& g) {
     for (auto [x, y] : s.examples) ex.push_back({x, y});
     selfj.push_back({{"tow", s.tow}, {"name", rve.tows[s.tow].name}, {"triangle_pairs", s.triangle_pairs}, {"examples", ex}});
   }
-  const bool ok = unusable == 0 && self.empty();
+  // Copies (drivers/input_check.h): usable tows with an earlier one's triangles.
+  std::vector<char> usable(n);
+  for (size_t i = 0; i < n; ++i) usable[i] = val[i].usable;
+  const std::vector<std::array<size_t, 2>> copies = find_copies(rve.tows, usable);
+  nlohmann::json copyj = nlohmann::json::array();
+  for (const auto& [i, j] : copies) {
+    copyj.push_back({{"index", i}, {"name", rve.tows[i].name}, {"copy_of", j}, {"copy_of_name", rve.tows[j].name}});
+    spdlog::warn("tow {} '{}' is a copy of tow {} '{}': the same {} triangles at the same coordinates", i,
+                 rve.tows[i].name, j, rve.tows[j].name, rve.tows[i].triangles.size());
+  }
+  const bool ok = unusable == 0 && self.empty() && copies.empty();
   std::vector<std::string> protect = io::expand_inputs(a.inputs);
   if (!a.json.empty()) {
     write_json(a.json, {{"tows", tows}, {"usable", ok}, {"unusable_tows", unusable},
-                        {"self_intersections_checked", a.self}, {"self_intersections", selfj}}, protect);
+                        {"self_intersections_checked", a.self}, {"self_intersections", selfj},
+                        {"copied_tows", copies.size()}, {"copies", copyj}}, protect);
   }
   if (a.fix) as_output([&] { io::write_rve_hdf5(a.output, rve, {}, protect); });
 
@@ -145,8 +157,9 @@ int run_check(const CheckArgs& a, const GlobalOptions& g) {
       s += fmt::format("tow {} '{}' intersects itself: {} triangle pairs, e.g. triangles {} and {}\n", si.tow,
                        rve.tows[si.tow].name, si.triangle_pairs, si.examples[0].first, si.examples[0].second);
     }
-    s += fmt::format("{} tows, {} usable{}\n", n, n - unusable,
-                     a.self ? fmt::format(", {} self-intersecting", self.size()) : std::string());
+    s += fmt::format("{} tows, {} usable{}{}\n", n, n - unusable,
+                     a.self ? fmt::format(", {} self-intersecting", self.size()) : std::string(),
+                     copies.empty() ? std::string() : fmt::format(", {} copying another", copies.size()));
     std::fputs(s.c_str(), stdout);
   }
   return ok ? kExitOk : kExitFindings;

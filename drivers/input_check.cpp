@@ -57,19 +57,10 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
                            : std::string());
     }
   }
-  // Copies: usable tows with an earlier usable tow's triangles, in input
-  // order (the first of each group is kept).
-  std::map<std::pair<uint64_t, size_t>, std::vector<size_t>> originals;  // (fingerprint, #F) -> tows kept
-  for (size_t i = 0; i < n; ++i) {
+  std::vector<char> usable(n);
+  for (size_t i = 0; i < n; ++i) usable[i] = val[i].usable;
+  for (const auto& [i, j] : find_copies(rve.tows, usable, std::move(print))) {
     const Tow& tow = rve.tows[i];
-    if (!val[i].usable || tow.triangles.empty()) continue;
-    std::vector<size_t>& same = originals[{print[i], tow.triangles.size()}];
-    const auto it = std::find_if(same.begin(), same.end(), [&](size_t j) { return same_surface(rve.tows[j], tow); });
-    if (it == same.end()) {
-      same.push_back(i);
-      continue;
-    }
-    const size_t j = *it;
     ++out.copies;
     out.refuse[i] = fmt::format("a copy of tow {} '{}' (the same {} triangles)", j, rve.tows[j].name, tow.triangles.size());
     out.copy_list.push_back({{"index", i}, {"name", tow.name}, {"copy_of", j}, {"copy_of_name", rve.tows[j].name}});
@@ -80,6 +71,25 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
     }
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+std::vector<std::array<size_t, 2>> find_copies(const std::vector<Tow>& tows, const std::vector<char>& usable,
+                                               std::vector<uint64_t> fingerprints) {
+  const size_t n = tows.size();
+  if (fingerprints.size() != n) {
+    fingerprints.assign(n, 0);
+    tbb::parallel_for(size_t(0), n, [&](size_t i) { fingerprints[i] = surface_fingerprint(tows[i]); });
+  }
+  std::vector<std::array<size_t, 2>> out;
+  std::map<std::pair<uint64_t, size_t>, std::vector<size_t>> originals;  // (fingerprint, #F) -> tows kept
+  for (size_t i = 0; i < n; ++i) {
+    if (!usable[i] || tows[i].triangles.empty()) continue;
+    std::vector<size_t>& same = originals[{fingerprints[i], tows[i].triangles.size()}];
+    const auto it = std::find_if(same.begin(), same.end(), [&](size_t j) { return same_surface(tows[j], tows[i]); });
+    if (it == same.end()) same.push_back(i);
+    else out.push_back({i, *it});
+  }
   return out;
 }
 

@@ -666,6 +666,10 @@ TEST(RepairCli, CopiedTowIsLeftOutAndTheOthersRepairAsWithoutIt) {
   EXPECT_EQ(d5["copied_tows"], 1);
   EXPECT_EQ(d5["intersecting_pairs"], d4["intersecting_pairs"]);
   EXPECT_EQ(d5["curve_length"], d4["curve_length"]);
+  // check: the same finding.
+  ASSERT_EQ(run_cli("check" + inputs + " " + again + " --json " + dir.file("c.json") + " -q"), 3);
+  EXPECT_EQ(read_json(dir.file("c.json"))["copied_tows"], 1);
+  EXPECT_EQ(read_json(dir.file("c.json"))["copies"][0]["copy_of_name"], "yarn_1");
   // Moved by an ulp: no copy (it crosses yarn_1 at rounding level instead).
   run_cli("detect" + inputs + " " + almost + " --json " + dir.file("d6.json") + " -q");
   EXPECT_EQ(read_json(dir.file("d6.json"))["copied_tows"], 0);
