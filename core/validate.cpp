@@ -503,13 +503,6 @@ bool triangle_bits(const Tow& tow, const Tri& t, TriangleBits& out) {
   return true;
 }
 
-uint64_t mix(uint64_t x) {  // splitmix64's finaliser
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
-}
-
 std::vector<TriangleBits> sorted_triangle_bits(const Tow& tow) {
   std::vector<TriangleBits> out;
   out.reserve(tow.triangles.size());
@@ -522,18 +515,6 @@ std::vector<TriangleBits> sorted_triangle_bits(const Tow& tow) {
 }
 
 }  // namespace
-
-uint64_t surface_fingerprint(const Tow& tow) {
-  uint64_t sum = 0;
-  TriangleBits b;
-  for (const Tri& t : tow.triangles) {
-    if (!triangle_bits(tow, t, b)) continue;
-    uint64_t h = 0;
-    for (uint64_t w : b) h = mix(h ^ w);
-    sum += h;  // (a sum: the triangles' order does not matter)
-  }
-  return sum;
-}
 
 bool same_surface(const Tow& a, const Tow& b) {
   if (a.triangles.size() != b.triangles.size()) return false;

@@ -157,17 +157,13 @@ void find_duplicate_triangles(std::span<const Tri> triangles, const EdgeMap& edg
                               std::vector<std::array<int32_t, 2>>& out);
 
 // Copies among tows (two input files holding the same tow: exported twice,
-// or listed under two names). surface_fingerprint: a hash of the tow's
-// triangles as coordinate triples (the bits, -0 as 0), each triangle turned
-// to start at its smallest corner (orientation kept), summed over the
-// triangles: independent of vertex numbering, of unused vertices and of
-// triangle order; equal for tows with the same triangles. same_surface:
-// whether two tows have exactly those same triangles (the multisets of such
-// triples are equal), the exact test behind a fingerprint match. Triangles
-// with an index out of range are left out of both (validate_tow reports
-// them). A copy moved by rounding (one file in float, the other in double) is
-// not the same surface here.
-uint64_t surface_fingerprint(const Tow& tow);
+// or listed under two names): whether two tows have exactly the same
+// triangles, each as its corners' coordinate bits (-0 as 0) turned to start
+// at its smallest corner (orientation kept), as multisets: independent of
+// vertex numbering, unused vertices, triangle order and the corner each
+// triangle starts at. Triangles with an index out of range are left out
+// (validate_tow reports them). A copy moved by rounding (one file in float,
+// the other in double) is not the same surface here. O(F log F).
 bool same_surface(const Tow& a, const Tow& b);
 
 // Calls f(name, value) for each scalar field of v in a fixed order; value is

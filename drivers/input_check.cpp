@@ -9,6 +9,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cstring>
 #include <numeric>
 
 #include <chrono>
@@ -21,7 +22,6 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   const auto t0 = std::chrono::steady_clock::now();
   const size_t n = rve.tows.size();
   std::vector<TowValidation> val(n);
-  std::vector<uint64_t> print(n);
   // (A workspace per thread: no fresh pages per tow. Big tows first, so a
   // large one does not start last.)
   tbb::enumerable_thread_specific<ValidationWorkspace> ws;
@@ -31,10 +31,7 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
     return rve.tows[x].triangles.size() > rve.tows[y].triangles.size();
   });
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t k = r.begin(); k != r.end(); ++k) {
-      val[order[k]] = validate_tow(rve.tows[order[k]], {}, &ws.local());
-      print[order[k]] = surface_fingerprint(rve.tows[order[k]]);
-    }
+    for (size_t k = r.begin(); k != r.end(); ++k) val[order[k]] = validate_tow(rve.tows[order[k]], {}, &ws.local());
   });
   InputCheck out;
   out.refuse.assign(n, std::string());
@@ -59,7 +56,7 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   }
   std::vector<char> usable(n);
   for (size_t i = 0; i < n; ++i) usable[i] = val[i].usable;
-  for (const auto& [i, j] : find_copies(rve.tows, usable, std::move(print))) {
+  for (const auto& [i, j] : find_copies(rve.tows, usable)) {
     const Tow& tow = rve.tows[i];
     ++out.copies;
     out.refuse[i] = fmt::format("a copy of tow {} '{}' (the same {} triangles)", j, rve.tows[j].name, tow.triangles.size());
@@ -74,18 +71,34 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   return out;
 }
 
-std::vector<std::array<size_t, 2>> find_copies(const std::vector<Tow>& tows, const std::vector<char>& usable,
-                                               std::vector<uint64_t> fingerprints) {
+std::vector<std::array<size_t, 2>> find_copies(const std::vector<Tow>& tows, const std::vector<char>& usable) {
+  // Candidates by a cheap key: the triangle count and the box of the corners
+  // (bits, -0 as 0), which copies share whatever their numbering; the exact
+  // test (core/validate.h same_surface) only within a key's group.
   const size_t n = tows.size();
-  if (fingerprints.size() != n) {
-    fingerprints.assign(n, 0);
-    tbb::parallel_for(size_t(0), n, [&](size_t i) { fingerprints[i] = surface_fingerprint(tows[i]); });
-  }
+  using Key = std::array<uint64_t, 7>;
+  std::vector<Key> key(n);
+  tbb::parallel_for(size_t(0), n, [&](size_t i) {
+    const Tow& t = tows[i];
+    const auto nv = static_cast<int32_t>(t.vertices.size());
+    Box3 box;
+    for (const Tri& f : t.triangles) {
+      for (int32_t v : f) {
+        if (v >= 0 && v < nv) box.extend(t.vertices[v]);
+      }
+    }
+    key[i][0] = t.triangles.size();
+    for (int k = 0; k < 3; ++k) {
+      const double lo = box.min[k] + 0.0, hi = box.max[k] + 0.0;  // (-0 + 0 = +0)
+      std::memcpy(&key[i][1 + k], &lo, sizeof lo);
+      std::memcpy(&key[i][4 + k], &hi, sizeof hi);
+    }
+  });
   std::vector<std::array<size_t, 2>> out;
-  std::map<std::pair<uint64_t, size_t>, std::vector<size_t>> originals;  // (fingerprint, #F) -> tows kept
+  std::map<Key, std::vector<size_t>> originals;  // key -> the tows kept so far
   for (size_t i = 0; i < n; ++i) {
     if (!usable[i] || tows[i].triangles.empty()) continue;
-    std::vector<size_t>& same = originals[{fingerprints[i], tows[i].triangles.size()}];
+    std::vector<size_t>& same = originals[key[i]];
     const auto it = std::find_if(same.begin(), same.end(), [&](size_t j) { return same_surface(tows[j], tows[i]); });
     if (it == same.end()) same.push_back(i);
     else out.push_back({i, *it});

@@ -44,10 +44,8 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log = true, con
 
 // The copies among `tows` (InputCheck above): (copy, original) for each
 // tow with usable[t] whose triangles are exactly those of an earlier usable
-// one (the first of each group kept), ascending by copy. Fingerprints, one per
-// tow (core/validate.h surface_fingerprint), computed here when not given.
-std::vector<std::array<size_t, 2>> find_copies(const std::vector<Tow>& tows, const std::vector<char>& usable,
-                                               std::vector<uint64_t> fingerprints = {});
+// one (the first of each group kept), ascending by copy.
+std::vector<std::array<size_t, 2>> find_copies(const std::vector<Tow>& tows, const std::vector<char>& usable);
 
 // Files named more than once among `files` (io::expand_inputs of the
 // command line; the same file by its canonical path): one warning each;

@@ -100,7 +100,7 @@ TEST(Validate, FlatShellsAreRefused) {
 }
 
 // A copy of a tow (one file exported twice, or under two names) has the
-// same fingerprint and the same surface whatever its vertex numbering,
+// same surface whatever its vertex numbering,
 // unused vertices, triangle order and the corner each triangle starts at;
 // one vertex moved by an ulp, one triangle turned over, or one triangle
 // fewer is not the same surface.
@@ -120,7 +120,6 @@ TEST(Validate, CopiedTowsHaveTheSameSurfaceInAnyNumbering) {
     b.triangles.push_back({to[t[r]] + 5, to[t[(r + 1) % 3]] + 5, to[t[(r + 2) % 3]] + 5});
   }
   std::shuffle(b.triangles.begin(), b.triangles.end(), rng);
-  EXPECT_EQ(surface_fingerprint(a), surface_fingerprint(b));
   EXPECT_TRUE(same_surface(a, b));
   EXPECT_TRUE(same_surface(b, a));
   // -0 is 0.
@@ -130,22 +129,19 @@ TEST(Validate, CopiedTowsHaveTheSameSurfaceInAnyNumbering) {
   Tow zp = a;
   zp.vertices.push_back(Vec3(0.0, 0, 0));
   zp.triangles.push_back({0, 1, static_cast<int32_t>(zp.vertices.size() - 1)});
-  EXPECT_EQ(surface_fingerprint(z), surface_fingerprint(zp));
   EXPECT_TRUE(same_surface(z, zp));
   // Not copies.
   Tow moved = a;
   moved.vertices[17][0] = std::nextafter(moved.vertices[17][0], 1e300);
-  EXPECT_NE(surface_fingerprint(moved), surface_fingerprint(a));
   EXPECT_FALSE(same_surface(moved, a));
   Tow flipped = a;
   std::swap(flipped.triangles[3][1], flipped.triangles[3][2]);
-  EXPECT_NE(surface_fingerprint(flipped), surface_fingerprint(a));
   EXPECT_FALSE(same_surface(flipped, a));
   Tow fewer = a;
   fewer.triangles.pop_back();
   EXPECT_FALSE(same_surface(fewer, a));
   // Another tow of the set.
-  EXPECT_NE(surface_fingerprint(test::read_texgen_stl("plain_weave_2x2").at(0)), surface_fingerprint(a));
+  EXPECT_FALSE(same_surface(test::read_texgen_stl("plain_weave_2x2").at(0), a));
 }
 
 TEST(Validate, VolumeFarFromOriginKeepsItsDigits) {
