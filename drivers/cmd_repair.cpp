@@ -116,10 +116,11 @@ double since(std::chrono::steady_clock::time_point t0) {
 // The verification after the resolution: the resolved meshes detected again
 // (with the detection's options: refused tows stay out) for pairs that still
 // cross and tows that cross themselves. The stages' own checks cover what
-// they move; this covers everything, for about 25 % of the whole run
-// (3.5x the first detection on the default RVE: the interfaces' shared
-// triangles make many near pairs; those that can only touch by their shared
-// corners are not tested, parallel::DetectOptions::skip_touching_corners). A pair whose curves
+// they move; this covers everything, for about a third of the whole run
+// even beside the write (3.5x the first detection on the default RVE: the
+// interfaces' shared triangles make many near pairs; those that can only
+// touch by their shared corners are not tested,
+// parallel::DetectOptions::skip_touching_corners). A pair whose curves
 // have no length (as resolve.negligible_pairs) is a contact at rounding
 // level. Only pairs of two resolved tows count as findings (a failed tow is
 // one already), and tows crossing themselves that did not in the input; each
@@ -419,18 +420,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     }
     if (res.failed > named) spdlog::warn("... and {} more tows not resolved (see the report)", res.failed - named);
 
-    // The resolved meshes detected again (resolve.verify, verify_resolution).
-    const auto tv = std::chrono::steady_clock::now();
-    if (!a.no_verify) {
-      std::vector<Tow> resolved;
-      for (parallel::TowRepair& r : rep.tows) resolved.push_back(std::move(r.mesh));
-      const Verification v = verify_resolution(rve, resolved, dopt, out.resolve_status, det);
-      for (size_t t = 0; t < rep.tows.size(); ++t) rep.tows[t].mesh = std::move(resolved[t]);
-      untimed["resolve"]["verify"] = v.json;
-      unverified = v.crossing_pairs, self_crossing = v.crossing_tows;
-    }
-    io_s.verify = since(tv);
-    io_s.resolve = since(t0);
+    // (The resolved meshes are detected again beside the write: verify_resolution.)
   }
 
   // The repaired RVE takes the output meshes (moved: the input is not needed any more).
@@ -467,11 +457,21 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       quality = repair_quality_json(rve, views, a.max_aspect, &input_figures);
     }
   });
+  // The resolution's verification too (resolve.verify).
+  Verification verified;
+  if (resolving && !a.no_verify) {
+    figures.run([&] {
+      const auto tv = std::chrono::steady_clock::now();
+      verified = verify_resolution(rve, out.rve.tows, dopt, out.resolve_status, det);
+      io_s.verify = since(tv);
+    });
+  }
   double waited = 0;
   auto late_report = [&] {
     const auto w0 = std::chrono::steady_clock::now();
     figures.wait();
     add_quality_json(untimed, std::move(quality));
+    if (resolving && !a.no_verify) untimed["resolve"]["verify"] = verified.json;
     waited = since(w0);
     return untimed.dump();
   };
@@ -485,6 +485,8 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     figures.wait();  // the task reads `out`: it ends before `out` goes
     throw;
   }
+  figures.wait();
+  unverified = verified.crossing_pairs, self_crossing = verified.crossing_tows;
   if (!a.export_dir.empty()) {
     const auto format = io::format_from_extension("x." + a.export_format);
     as_output([&] {
@@ -615,8 +617,8 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
                 "costs several times the resolution itself)");
   sub->add_flag("--no-verify", args->no_verify,
                 "With --resolve: skip the verification that detects the resolved meshes again (a pair of resolved "
-                "tows still crossing, or a tow crossing itself, is a finding: exit code 3); it costs about 25 % "
-                "of the run");
+                "tows still crossing, or a tow crossing itself, is a finding: exit code 3); it costs about a "
+                "third of the run");
   return [args, &g] { return run_repair(*args, g); };
 }
 

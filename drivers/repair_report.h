@@ -19,8 +19,8 @@ struct RepairStageSeconds {
   double read = 0;   // reading the inputs
   double validate = 0;  // validating them (drivers/input_check.h)
   double write = 0;  // HDF5 (and exports)
-  double resolve = 0;  // the resolve stage (0 without --resolve), its verification included
-  double verify = 0;   // of which the verification (the resolved meshes detected again)
+  double resolve = 0;  // the resolve stage (0 without --resolve)
+  double verify = 0;   // its verification (the resolved meshes detected again), beside the write: not in the total
   double report = 0;   // the report (quality figures of the input and output, the table), where it did not
                        // overlap the write
 };
