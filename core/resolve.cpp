@@ -152,9 +152,9 @@ const char* patch_side_name(PatchSide s) {
 
 namespace {
 
-// Relative to a patch's size (box diagonal), the distance from the other
-// surface below which a patch with no usable vertex lies on it: far above
-// the rounding of a centroid (1e-16 of the coordinates, with patches down to
+// Relative to a triangle's longest edge, the distance of its centroid from
+// the other surface below which it lies on that surface: far above the
+// rounding of a centroid (1e-16 of the coordinates, with triangles down to
 // 1e-7 of them in float32 input), far below any real overlap's thickness.
 constexpr double kOnOther = 1e-6;
 
@@ -220,24 +220,28 @@ void classify_indexed(const Tow& tow, const PatchIndex& ix, std::span<const uint
         if (side != PatchSide::kUndecided) break;
       }
     }
-    // No usable vertex: triangle centroids. A patch lying on the other
-    // surface (a centroid nearer to it than kOnOther of the patch's size: a
+    // No usable vertex: triangle centroids, the first one off the other
+    // surface deciding. A patch whose every centroid lies on the other
+    // surface (nearer to it than kOnOther of its triangle's longest edge: a
     // loop of a touching contact broken into a crossing by the input's
     // rounding, each side one triangle on the same three shared vertices)
     // counts as outside, so the two sides agree: the loser keeps its patch
     // and the winner lends none. A ray test there follows the centroid's
     // rounding, and the two sides' tests could disagree, leaving a hole.
-    const double size = (ix.box[id].max - ix.box[id].min).norm();
+    bool on_other = side == PatchSide::kUndecided;
     for (int32_t i = ix.off[id]; i < ix.off[id + 1] && side == PatchSide::kUndecided; ++i) {
       const Tri& t = tow.triangles[ix.tri[i]];
       ++r.centroid_tests;
-      const Vec3 c = (tow.vertices[t[0]] + tow.vertices[t[1]] + tow.vertices[t[2]]) / 3.0;
-      if (distance_to_surface(other, tree(), c) <= kOnOther * size) {
-        side = PatchSide::kOutside;
-        ++r.on_other;
-        break;
-      }
-      test(c);
+      const Vec3 &a = tow.vertices[t[0]], &b = tow.vertices[t[1]], &c = tow.vertices[t[2]];
+      const Vec3 m = (a + b + c) / 3.0;
+      const double edge = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+      if (distance_to_surface(other, tree(), m) <= kOnOther * edge) continue;
+      on_other = false;
+      test(m);
+    }
+    if (side == PatchSide::kUndecided && on_other) {
+      side = PatchSide::kOutside;
+      ++r.on_other;
     }
     r.side[id] = side;
   }

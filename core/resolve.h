@@ -17,12 +17,13 @@
 // triangle then corner order, skipping vertices the test finds on the other
 // surface (contact); only a patch whose every vertex is a chain vertex or on
 // the other surface falls back to triangle centroids (rounded; fine unless a
-// triangle is a sliver thinner than the rounding), and a centroid within
-// 1e-6 of the patch's size of the other surface makes it outside (the patch
-// lies on that surface: a touching contact the input's rounding turned into
-// a tiny closed curve, the same triangle on both sides, which ray tests at
-// the rounded centroids could put on opposite sides, leaving a hole). A
-// patch whose box misses the other tow's box is outside without a test.
+// triangle is a sliver thinner than the rounding), skipping centroids within
+// 1e-6 of their triangle's longest edge of the other surface; a patch whose
+// every centroid is so is outside (it lies on that surface: a touching
+// contact the input's rounding turned into a tiny closed curve, the same
+// triangle on both sides, which ray tests at the rounded centroids could put
+// on opposite sides, leaving a hole). A patch whose box misses the other
+// tow's box is outside without a test.
 //
 // `priority` (winner w, loser l): l's new surface is l's outside patches plus
 // w's inside-l patches with reversed orientation, i.e. the surface of l minus
@@ -98,7 +99,7 @@ struct PatchClassification {
   int64_t ray_tests = 0;        // classify_point calls
   int64_t box_outside = 0;      // patches decided outside by boxes alone
   int64_t centroid_tests = 0;   // tests at a centroid (no usable vertex)
-  int64_t on_other = 0;         // patches with no usable vertex lying on the other surface (outside)
+  int64_t on_other = 0;         // patches with no usable vertex, every centroid on the other surface (outside)
 };
 
 // Classifies every patch of `tow` against `other` (closed), as described at

@@ -479,8 +479,8 @@ double tow_volume(const Tow& tow) {
 
 namespace {
 
-// A triangle as its corners' coordinate bits (-0 as +0), turned so that the
-// lexicographically smallest corner comes first (orientation kept).
+// A triangle as its corners' coordinate bits (-0 as +0), turned to the
+// lexicographically smallest of its three rotations (orientation kept).
 using TriangleBits = std::array<uint64_t, 9>;
 
 bool triangle_bits(const Tow& tow, const Tri& t, TriangleBits& out) {
@@ -493,12 +493,14 @@ bool triangle_bits(const Tow& tow, const Tri& t, TriangleBits& out) {
       std::memcpy(&c[k][d], &x, sizeof x);
     }
   }
-  int first = 0;
-  for (int k = 1; k < 3; ++k) {
-    if (c[k] < c[first]) first = k;
-  }
-  for (int k = 0; k < 3; ++k) {
-    for (int d = 0; d < 3; ++d) out[3 * k + d] = c[(first + k) % 3][d];
+  // The smallest of the three rotations as a whole (two corners with the same
+  // bits would make "start at the smallest corner" ambiguous).
+  for (int r = 0; r < 3; ++r) {
+    TriangleBits x;
+    for (int k = 0; k < 3; ++k) {
+      for (int d = 0; d < 3; ++d) x[3 * k + d] = c[(r + k) % 3][d];
+    }
+    if (r == 0 || x < out) out = x;
   }
   return true;
 }

@@ -158,8 +158,8 @@ void find_duplicate_triangles(std::span<const Tri> triangles, const EdgeMap& edg
 
 // Copies among tows (two input files holding the same tow: exported twice,
 // or listed under two names): whether two tows have exactly the same
-// triangles, each as its corners' coordinate bits (-0 as 0) turned to start
-// at its smallest corner (orientation kept), as multisets: independent of
+// triangles, each as its corners' coordinate bits (-0 as 0) turned to the
+// smallest of its three rotations (orientation kept), as multisets: independent of
 // vertex numbering, unused vertices, triangle order and the corner each
 // triangle starts at. Triangles with an index out of range are left out
 // (validate_tow reports them). A copy moved by rounding (one file in float,

@@ -20,6 +20,8 @@
 //   priority_order repair only (--priority-order, comma-separated tow-name substrings)
 //   split_shells, split_groups  all commands (booleans)
 //   no_self_check  repair and detect (boolean)
+//   keep_unusable  repair and detect (boolean: --keep-unusable)
+//   no_verify      repair only (boolean: --no-verify)
 //   self_intersections          check only (boolean)
 //   threads        worker threads of this job (default: the batch's choice)
 // Relative paths are relative to the folder of the job file. Unknown keys, a

@@ -114,8 +114,9 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 // The verification after the resolution: the resolved meshes detected again
-// (with the detection's options: refused tows stay out) for pairs that still
-// cross and tows that cross themselves. The stages' own checks cover what
+// (with the detection's options: refused tows stay out, the self-check only
+// without --no-self-check) for pairs that still cross and tows that cross
+// themselves. The stages' own checks cover what
 // they move; this covers everything, for about a third of the whole run
 // even beside the write (3.5x the first detection on the default RVE: the
 // interfaces' shared triangles make many near pairs; those that can only
@@ -132,8 +133,8 @@ struct Verification {
 };
 
 Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved, parallel::DetectOptions opt,
-                               const std::vector<std::string>& status, const parallel::DetectResult& before) {
-  opt.tow_closed.clear();
+                               const std::vector<std::string>& status, const parallel::RepairResult& rep,
+                               const parallel::DetectResult& before) {
   opt.skip_touching_corners = true;
   const parallel::DetectResult after = parallel::detect(resolved, opt);
   Verification v;
@@ -147,7 +148,13 @@ Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved,
       ++negligible;
       continue;
     }
-    const bool both = status[pc.tow_a] == "resolved" && status[pc.tow_b] == "resolved";
+    // (Resolved: repaired or untouched, and resolved; not failed, not refused.)
+    auto resolved_tow = [&](int32_t t) {
+      const parallel::TowRepairStatus r = rep.tows[t].status;
+      return status[t] == "resolved" && r != parallel::TowRepairStatus::kFailed &&
+             r != parallel::TowRepairStatus::kRefused;
+    };
+    const bool both = resolved_tow(pc.tow_a) && resolved_tow(pc.tow_b);
     pairs.push_back({{"a", pc.tow_a}, {"b", pc.tow_b}, {"curve_length", pc.length()}, {"max_depth", pc.max_depth}, {"resolved", both}});
     if (both && ++v.crossing_pairs <= 10) {
       spdlog::warn("after the resolution, tows {} '{}' and {} '{}' still cross (curves {:.3g} long)", pc.tow_a,
@@ -169,7 +176,7 @@ Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved,
   if (v.crossing_pairs > 10) spdlog::warn("... and {} more pairs still crossing (see the report)", v.crossing_pairs - 10);
   v.json = {{"intersecting_pairs", pairs.size()},
             {"pairs", pairs},
-            {"negligible_pairs", negligible},
+            {"negligible_crossings", negligible},
             {"self_intersecting_tows", tows}};
   return v;
 }
@@ -462,7 +469,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   if (resolving && !a.no_verify) {
     figures.run([&] {
       const auto tv = std::chrono::steady_clock::now();
-      verified = verify_resolution(rve, out.rve.tows, dopt, out.resolve_status, det);
+      verified = verify_resolution(rve, out.rve.tows, dopt, out.resolve_status, rep, det);
       io_s.verify = since(tv);
     });
   }

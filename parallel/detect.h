@@ -35,7 +35,9 @@ struct DetectOptions {
   // one side of the other's plane (exact signs). For checking resolved
   // meshes (drivers/cmd_repair.cpp), whose interfaces are shared surfaces:
   // the exact tests of those pairs were 40 % of the time there. (Pairs
-  // sharing an edge are tested: the surfaces may cross along it.)
+  // sharing an edge are tested: the surfaces may cross along it.) The curves
+  // are the same; a pair whose only meetings are such corners comes out
+  // kDisjoint instead of kContact.
   bool skip_touching_corners = false;
 };
 

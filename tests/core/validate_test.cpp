@@ -130,6 +130,15 @@ TEST(Validate, CopiedTowsHaveTheSameSurfaceInAnyNumbering) {
   zp.vertices.push_back(Vec3(0.0, 0, 0));
   zp.triangles.push_back({0, 1, static_cast<int32_t>(zp.vertices.size() - 1)});
   EXPECT_TRUE(same_surface(z, zp));
+  // A zero-area triangle with two corners at the same coordinates (two
+  // vertices there), started at another corner: the same triangle.
+  Tow rep = a;
+  rep.vertices.push_back(a.vertices[0]);
+  const auto twin = static_cast<int32_t>(rep.vertices.size() - 1);
+  Tow rep2 = rep;
+  rep.triangles.push_back({0, twin, 5});
+  rep2.triangles.push_back({twin, 5, 0});
+  EXPECT_TRUE(same_surface(rep, rep2));
   // Not copies.
   Tow moved = a;
   moved.vertices[17][0] = std::nextafter(moved.vertices[17][0], 1e300);

@@ -712,10 +712,11 @@ TEST(ResolveCli, FarFromTheOriginTheSplitKeepsItsVolumes) {
 // (invalid_result on 1 to 5 of the 8 tows in each of 8 rotations,
 // 2026-12-24). Such pairs are left out of the resolution now
 // (resolve.negligible_pairs): every tow resolves, the output passes check.
-// The verification after the resolution (0.4.6) finds that two of those
-// pairs cross again afterwards, over curves 2e-6 to 2e-5 long with no vertex
-// inside the other tow (the losers took other tows' surfaces next to them):
-// reported, exit code 3. Nothing else crosses.
+// The verification after the resolution (0.4.6) may find some of those pairs
+// crossing again afterwards (measured: one on the first rotation, two on the
+// second, over curves 2e-6 to 2e-5 long with no vertex inside the other tow:
+// the losers took other tows' surfaces next to them): reported, exit code 3.
+// Nothing else may cross.
 TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
   test::TempDir dir("resolve_cli_rotated_twill");
   const std::array<double, 4> quats[] = {
@@ -759,9 +760,10 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
 // searched for on every input, not only on one with contacts, and frozen:
 // no tow reverted, every tow resolved, at most 150 new triangles under 5
 // degrees (46, 138, 52 measured). The verification after the resolution
-// (0.4.6) finds crossings the priority step left on two of them (a tow
-// crossing itself; a pair crossing along a curve 0.048 long with no vertex
-// inside the other tow): reported, exit code 3.
+// (0.4.6) finds crossings the priority step left on the first two (a tow
+// crossing itself on each; on the second also a pair crossing along a curve
+// 0.048 long with no vertex inside the other tow): reported, exit code 3;
+// the exit code follows what it finds, and the second's findings are pinned.
 TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
   test::TempDir dir("resolve_cli_rotated_plain");
   const std::array<double, 4> quats[] = {
