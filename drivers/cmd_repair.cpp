@@ -116,16 +116,15 @@ double since(std::chrono::steady_clock::time_point t0) {
 // The verification after the resolution: the resolved meshes detected again
 // (with the detection's options: refused tows stay out, the self-check only
 // without --no-self-check) for pairs that still cross and tows that cross
-// themselves. The stages' own checks cover what
-// they move; this covers everything, for about a third of the whole run
-// even beside the write (3.5x the first detection on the default RVE: the
-// interfaces' shared triangles make many near pairs; those that can only
-// touch by their shared corners are not tested,
-// parallel::DetectOptions::skip_touching_corners). A pair whose curves
-// have no length (as resolve.negligible_pairs) is a contact at rounding
-// level. Only pairs of two resolved tows count as findings (a failed tow is
-// one already), and tows crossing themselves that did not in the input; each
-// is warned about by name (the first 10 pairs).
+// themselves. The stages' own checks cover what they move; this covers
+// everything, for about a third of the whole run even beside the write
+// (3.5x the first detection on the default RVE: the interfaces' shared
+// triangles make many near pairs; those that can only touch by their shared
+// corners are not tested, parallel::DetectOptions::skip_touching_corners).
+// A pair whose curves have no length (as resolve.negligible_pairs) is a
+// contact at rounding level. Only pairs of two resolved tows count as
+// findings (a failed tow is one already), and tows crossing themselves that
+// did not in the input; each is warned about by name (the first 10 pairs).
 struct Verification {
   int64_t crossing_pairs = 0;  // of two resolved tows
   int64_t crossing_tows = 0;
@@ -155,7 +154,11 @@ Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved,
              r != parallel::TowRepairStatus::kRefused;
     };
     const bool both = resolved_tow(pc.tow_a) && resolved_tow(pc.tow_b);
-    pairs.push_back({{"a", pc.tow_a}, {"b", pc.tow_b}, {"curve_length", pc.length()}, {"max_depth", pc.max_depth}, {"resolved", both}});
+    pairs.push_back({{"a", pc.tow_a},
+                     {"b", pc.tow_b},
+                     {"curve_length", pc.length()},
+                     {"max_depth", pc.max_depth},
+                     {"resolved", both}});
     if (both && ++v.crossing_pairs <= 10) {
       spdlog::warn("after the resolution, tows {} '{}' and {} '{}' still cross (curves {:.3g} long)", pc.tow_a,
                    rve.tows[pc.tow_a].name, pc.tow_b, rve.tows[pc.tow_b].name, pc.length());
@@ -426,7 +429,6 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       spdlog::warn("tow {} '{}' was not resolved ({}): {}", t, rve.tows[t].name, st, why);
     }
     if (res.failed > named) spdlog::warn("... and {} more tows not resolved (see the report)", res.failed - named);
-
     // (The resolved meshes are detected again beside the write: verify_resolution.)
   }
 

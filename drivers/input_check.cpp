@@ -59,7 +59,8 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   for (const auto& [i, j] : find_copies(rve.tows, usable)) {
     const Tow& tow = rve.tows[i];
     ++out.copies;
-    out.refuse[i] = fmt::format("a copy of tow {} '{}' (the same {} triangles)", j, rve.tows[j].name, tow.triangles.size());
+    out.refuse[i] =
+        fmt::format("a copy of tow {} '{}' (the same {} triangles)", j, rve.tows[j].name, tow.triangles.size());
     out.copy_list.push_back({{"index", i}, {"name", tow.name}, {"copy_of", j}, {"copy_of_name", rve.tows[j].name}});
     if (log) {
       spdlog::warn("tow {} '{}' is a copy of tow {} '{}': the same {} triangles at the same coordinates (the two would "

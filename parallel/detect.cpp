@@ -53,7 +53,8 @@ bool only_touch(const Tow& a, int32_t fa, const Tow& b, int32_t fb) {
   return one_side(a0, a1, a2, bx, by) || one_side(b0, b1, b2, ax, ay);
 }
 
-std::vector<PairHit> narrow(const std::vector<Tow>& tows, const TowPairCandidates& c, bool skip_touching_corners = false) {
+std::vector<PairHit> narrow(const std::vector<Tow>& tows, const TowPairCandidates& c,
+                            bool skip_touching_corners = false) {
   std::vector<int32_t> ta, tb;
   ta.reserve(c.pairs.size()), tb.reserve(c.pairs.size());
   for (size_t i = 0; i < c.pairs.size(); ++i) {
