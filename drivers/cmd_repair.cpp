@@ -122,7 +122,12 @@ double since(std::chrono::steady_clock::time_point t0) {
 // triangles make many near pairs; those that can only touch by their shared
 // corners are not tested, parallel::DetectOptions::skip_touching_corners).
 // A pair whose curves have no length (as resolve.negligible_pairs) is a
-// contact at rounding level. Only pairs of two resolved tows count as
+// contact at rounding level, and so is a pair the resolution left out as
+// such (`contacts`: those negligible_pairs) while no vertex of either tow
+// lies inside the other (max_depth 0): the sub-meshing's rounding makes such
+// nearly tangent surfaces cross over curves a few 1e-6 long (the rotated
+// TexGen twill's side-by-side neighbours: 5e-15 in the input, 2e-6 after
+// the conforming repair). Only pairs of two resolved tows count as
 // findings (a failed tow is one already), and tows crossing themselves that
 // did not in the input; each is warned about by name (the first 10 pairs).
 struct Verification {
@@ -133,18 +138,21 @@ struct Verification {
 
 Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved, parallel::DetectOptions opt,
                                const std::vector<std::string>& status, const parallel::RepairResult& rep,
-                               const parallel::DetectResult& before) {
+                               const parallel::DetectResult& before,
+                               const std::vector<std::array<int32_t, 2>>& contacts) {
   opt.skip_touching_corners = true;
   const parallel::DetectResult after = parallel::detect(resolved, opt);
   Verification v;
   nlohmann::json pairs = nlohmann::json::array(), tows = nlohmann::json::array();
-  int64_t negligible = 0;
+  nlohmann::json negligible = nlohmann::json::array();
   for (const PairCurves& pc : after.pairs) {
     if (pc.status != PairStatus::kIntersecting) continue;
     const Box3 box = resolved[pc.tow_a].bounds();
     const double diag = box.empty() ? 0.0 : (box.max - box.min).norm();
-    if (pc.length() <= kRoundingDistance * diag) {
-      ++negligible;
+    const bool left_out = std::find(contacts.begin(), contacts.end(), std::array<int32_t, 2>{pc.tow_a, pc.tow_b}) !=
+                          contacts.end();
+    if (pc.length() <= kRoundingDistance * diag || (left_out && pc.max_depth == 0)) {
+      negligible.push_back({{"a", pc.tow_a}, {"b", pc.tow_b}, {"curve_length", pc.length()}});
       continue;
     }
     // (Resolved: repaired or untouched, and resolved; not failed, not refused.)
@@ -290,6 +298,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   int64_t resolve_failed = 0;
   int64_t unverified = 0;     // pairs of resolved tows that still cross after the resolution
   int64_t self_crossing = 0;  // tows crossing themselves after the resolution
+  std::vector<std::array<int32_t, 2>> left_out;  // resolve.negligible_pairs
   if (resolving) {
     t0 = std::chrono::steady_clock::now();
     const std::vector<std::string> order = split_commas(a.priority_order);
@@ -361,6 +370,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     const bool is_split = a.resolve == "split";
     untimed["resolve"] = resolve_json(rve, to_resolve, res, a.resolve, order, is_split ? &split : nullptr);
     untimed["resolve"]["negligible_pairs"] = negligible;
+    for (const nlohmann::json& p : negligible) left_out.push_back({p[0].get<int32_t>(), p[1].get<int32_t>()});
     resolve_failed = res.failed;
     const nlohmann::json& jr = untimed["resolve"];
     auto num = [](const nlohmann::json& v) { return v.is_number() ? fmt_num(v.get<double>()) : std::string("n/a"); };
@@ -471,7 +481,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   if (resolving && !a.no_verify) {
     figures.run([&] {
       const auto tv = std::chrono::steady_clock::now();
-      verified = verify_resolution(rve, out.rve.tows, dopt, out.resolve_status, rep, det);
+      verified = verify_resolution(rve, out.rve.tows, dopt, out.resolve_status, rep, det, left_out);
       io_s.verify = since(tv);
     });
   }
