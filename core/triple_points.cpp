@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <tuple>
 
 namespace rve {
@@ -21,6 +22,11 @@ constexpr double kMargin = 1e-9;        // relative distances X keeps (to edges,
 constexpr double kMinSine = 1e-7;       // |sine| of the angles between the four pieces at X
 constexpr double kMaxSpread = 1e-4;     // of a cluster's triples from their mean, relative to its segments (float32
                                         // input off its axes: 4.5e-6 measured on a rotated TexGen plain weave)
+// Where every corner of the junction's triangles is a float (float input:
+// binary STL), the spread may also reach this many float steps at the
+// point's largest coordinate: the input's own rounding (a float32 plain
+// weave moved by 1e3: triple points 6e-4 apart, 0.1 of the segments).
+constexpr double kMaxFloatSteps = 8;
 
 struct Entry {
   int32_t tow, tri, pair, seg;
@@ -261,6 +267,22 @@ class Finder {
     return true;
   }
 
+  // The largest spread a cluster at tp may have (kMaxSpread, kMaxFloatSteps).
+  double max_spread(const TriplePoint& tp, double len) const {
+    bool floats = true;
+    for (size_t j = 0; j < tp.tow.size() && floats; ++j) {
+      const Tow& tow = tows_[tp.tow[j]];
+      for (int32_t v : tow.triangles[tp.tri[j]]) {
+        const Vec3& p = tow.vertices[v];
+        for (int k = 0; k < 3; ++k) floats = floats && static_cast<double>(static_cast<float>(p[k])) == p[k];
+      }
+    }
+    const double by_length = kMaxSpread * len;
+    if (!floats) return by_length;
+    const double step = std::numeric_limits<float>::epsilon() * tp.position.cwiseAbs().maxCoeff();
+    return std::max(by_length, kMaxFloatSteps * step);
+  }
+
   // X against tow j's triangle and the point's segments on it; `spread` is
   // how far the cluster's triples lie from X.
   bool fits(const TriplePoint& tp, size_t j, double spread) const {
@@ -298,7 +320,7 @@ class Finder {
       segs.push_back({&pc.positions[cs.p], &pc.positions[cs.q]});
       len = std::max(len, (pc.positions[cs.q] - pc.positions[cs.p]).norm());
     }
-    if (segs.size() != tp.tow.size() - 1 || !(len > 0) || !(spread <= kMaxSpread * len)) return false;
+    if (segs.size() != tp.tow.size() - 1 || !(len > 0) || !(spread <= max_spread(tp, len))) return false;
     // In 3D, X lies on every segment's line (it is on all their planes, up
     // to the spread).
     const double near = kMargin * len + 2 * spread;

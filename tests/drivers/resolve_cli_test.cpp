@@ -813,6 +813,10 @@ TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
 //     disagreed: the loser dropped its triangle, the winner lent none, and the
 //     new surface had a hole of three edges (invalid_result). A patch with no
 //     usable vertex lying on the other surface is outside now on both sides.
+// Moved by (1e3, -2e3, 5e2) as well, the plain weave's float steps (1.2e-4
+// there) put its junctions' triple points 6e-4 apart, 0.1 of the segments:
+// where every corner is a float, 8 float steps at the point are allowed too
+// (0.4.6).
 // Now every tow resolves, the outputs pass check, and nothing crosses.
 TEST(ResolveCli, Float32RotatedTexGenSetsResolveEveryTow) {
   test::TempDir dir("resolve_cli_float_rotated");
@@ -820,14 +824,24 @@ TEST(ResolveCli, Float32RotatedTexGenSetsResolveEveryTow) {
     const char* set;
     int tows;
     std::array<double, 4> q;
+    Vec3 shift;
   } cases[] = {
-      {"plain_weave_2x2", 4, {0.21424427007839494, 0.5093606231982167, 0.20485384406841473, -0.8078898754434873}},
-      {"twill_2_2_4x4", 8, {0.017995102771955096, 0.7156132333662547, 0.6445509809996788, -0.2685663966315829}},
+      {"plain_weave_2x2", 4, {0.21424427007839494, 0.5093606231982167, 0.20485384406841473, -0.8078898754434873},
+       Vec3::Zero()},
+      {"twill_2_2_4x4", 8, {0.017995102771955096, 0.7156132333662547, 0.6445509809996788, -0.2685663966315829},
+       Vec3::Zero()},
+      {"plain_weave_2x2", 4, {0.21424427007839494, 0.5093606231982167, 0.20485384406841473, -0.8078898754434873},
+       Vec3(1e3, -2e3, 5e2)},
   };
   int n = 0;
   for (const auto& c : cases) {
     const std::string inputs = moved_texgen(
-        dir, c.set, c.tows, std::to_string(n) + "_", [&](Tow& t) { test::rotate(t, c.q); }, io::MeshFormat::kStl);
+        dir, c.set, c.tows, std::to_string(n) + "_",
+        [&](Tow& t) {
+          test::rotate(t, c.q);
+          for (Vec3& v : t.vertices) v += c.shift;
+        },
+        io::MeshFormat::kStl);
     const std::string out = dir.file(std::to_string(n) + ".h5"), js = dir.file(std::to_string(n) + ".json");
     ASSERT_EQ(run_cli("repair" + inputs + " -o " + out + " --json " + js + " -q"), 0) << c.set;
     const nlohmann::json j = test::read_json_file(js);
