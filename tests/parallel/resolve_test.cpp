@@ -281,6 +281,37 @@ TEST(ResolvePriorityMany, ThreeTowsSharingARegion) {
   EXPECT_GT(from_b, 0);
 }
 
+// DetectOptions::skip_touching_corners leaves out only pairs that cannot
+// cross: a tetrahedron whose apex is a corner of a cube and which pokes into
+// the cube from there crosses it along curves through that shared corner;
+// with the option the same curves are found. A box touching the cube only
+// at that corner is no crossing either way.
+TEST(ResolvePriorityMany, SkippingTouchingCornersKeepsCrossingsThroughThem) {
+  const Tow cube = test::make_cube(Vec3(0, 0, 0), 1.0, "cube");
+  Tow tet;
+  tet.name = "tet";
+  tet.vertices = {Vec3(1, 1, 1), Vec3(0.2, 0.2, 1.6), Vec3(1.6, 0.2, 0.2), Vec3(0.2, 1.6, 0.2)};
+  tet.triangles = {{0, 1, 2}, {0, 2, 3}, {0, 3, 1}, {1, 3, 2}};
+  if (tow_volume(tet) < 0) {
+    for (Tri& t : tet.triangles) std::swap(t[1], t[2]);
+  }
+  const Tow corner = test::make_box(Vec3(1, 1, 1), Vec3(2, 2, 2), "corner");
+  parallel::DetectOptions quick;
+  quick.skip_touching_corners = true;
+  for (const Tow* other : {static_cast<const Tow*>(&tet), &corner}) {
+    SCOPED_TRACE(other->name);
+    const std::vector<Tow> tows = {cube, *other};
+    const parallel::DetectResult full = parallel::detect(tows), fast = parallel::detect(tows, quick);
+    EXPECT_EQ(full.intersecting_pairs(), other == &tet ? 1 : 0);
+    EXPECT_EQ(fast.intersecting_pairs(), full.intersecting_pairs());
+    EXPECT_EQ(fast.curve_length(), full.curve_length());
+    if (other == &tet) {
+      EXPECT_GT(full.curve_length(), 0.5);
+      EXPECT_EQ(fast.closed_curves(), full.closed_curves());
+    }
+  }
+}
+
 TEST(ResolvePriorityMany, TexGenSets) {
   // Every crossing pair of the TexGen sets, parallel neighbours included;
   // curves may run along zero-area triangles of the input (coincident chain
