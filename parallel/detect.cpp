@@ -21,7 +21,6 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Runs the narrow phase over one tow pair's candidates.
 // Whether triangles fa of a and fb of b can only touch, by their corners at
 // the same coordinates (DetectOptions::skip_touching_corners): all three shared,
 // or one shared with the rest of either triangle strictly on one side of the
@@ -53,6 +52,8 @@ bool only_touch(const Tow& a, int32_t fa, const Tow& b, int32_t fb) {
   return one_side(a0, a1, a2, bx, by) || one_side(b0, b1, b2, ax, ay);
 }
 
+// Runs the narrow phase over one tow pair's candidates (without those that
+// can only touch by shared corners, when asked).
 std::vector<PairHit> narrow(const std::vector<Tow>& tows, const TowPairCandidates& c,
                             bool skip_touching_corners = false) {
   std::vector<int32_t> ta, tb;
