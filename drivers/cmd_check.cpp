@@ -122,11 +122,7 @@ int run_check(const CheckArgs& a, const GlobalOptions& g) {
   for (size_t i = 0; i < n; ++i) usable[i] = val[i].usable;
   const std::vector<std::array<size_t, 2>> copies = find_copies(rve.tows, usable);
   nlohmann::json copyj = nlohmann::json::array();
-  for (const auto& [i, j] : copies) {
-    copyj.push_back({{"index", i}, {"name", rve.tows[i].name}, {"copy_of", j}, {"copy_of_name", rve.tows[j].name}});
-    spdlog::warn("tow {} '{}' is a copy of tow {} '{}': the same {} triangles at the same coordinates", i,
-                 rve.tows[i].name, j, rve.tows[j].name, rve.tows[i].triangles.size());
-  }
+  for (const auto& [i, j] : copies) copyj.push_back(report_copy(rve.tows, i, j, "", true));
   const bool ok = unusable == 0 && self.empty() && copies.empty();
   std::vector<std::string> protect = io::expand_inputs(a.inputs);
   if (!a.json.empty()) {

@@ -93,10 +93,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
 
   int64_t open = r.curves() - r.closed_curves();
   Findings f;
-  f.add(repeated, "input given twice", "inputs given twice");
-  f.add(input.refused, "unusable tow (left out)", "unusable tows (left out)");
-  f.add(input.copies, "tow copying another (left out)", "tows copying others (left out)");
-  f.add(input.unusable - input.refused, "unusable tow (detected on as it is)", "unusable tows (detected on as they are)");
+  add_input_findings(f, repeated, input, "left out", "detected on as it is", "detected on as they are");
   f.add(static_cast<int64_t>(r.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
   f.add(open, "open curve", "open curves");
   if (f.any()) {

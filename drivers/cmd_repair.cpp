@@ -145,6 +145,11 @@ Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved,
   Verification v;
   nlohmann::json pairs = nlohmann::json::array(), tows = nlohmann::json::array();
   nlohmann::json negligible = nlohmann::json::array();
+  // (Resolved: repaired or untouched, and resolved; not failed, not refused.)
+  auto resolved_tow = [&](int32_t t) {
+    const parallel::TowRepairStatus r = rep.tows[t].status;
+    return status[t] == "resolved" && r != parallel::TowRepairStatus::kFailed && r != parallel::TowRepairStatus::kRefused;
+  };
   for (const PairCurves& pc : after.pairs) {
     if (pc.status != PairStatus::kIntersecting) continue;
     const Box3 box = resolved[pc.tow_a].bounds();
@@ -155,12 +160,6 @@ Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved,
       negligible.push_back({{"a", pc.tow_a}, {"b", pc.tow_b}, {"curve_length", pc.length()}});
       continue;
     }
-    // (Resolved: repaired or untouched, and resolved; not failed, not refused.)
-    auto resolved_tow = [&](int32_t t) {
-      const parallel::TowRepairStatus r = rep.tows[t].status;
-      return status[t] == "resolved" && r != parallel::TowRepairStatus::kFailed &&
-             r != parallel::TowRepairStatus::kRefused;
-    };
     const bool both = resolved_tow(pc.tow_a) && resolved_tow(pc.tow_b);
     pairs.push_back({{"a", pc.tow_a},
                      {"b", pc.tow_b},
@@ -255,10 +254,8 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
                                            : parallel::detect(rve.tows, dopt, report);
   parallel::RepairOptions ropt = repair_options(a);
   // Copies lie on their originals: no crossing check against them.
-  for (const nlohmann::json& c : input.copy_list) {
-    ropt.quality.unchecked.resize(rve.tows.size(), 0);
-    ropt.quality.unchecked[c["index"].get<size_t>()] = 1;
-  }
+  if (input.copies > 0) ropt.quality.unchecked.assign(rve.tows.size(), 0);
+  for (const nlohmann::json& c : input.copy_list) ropt.quality.unchecked[c["index"].get<size_t>()] = 1;
   parallel::RepairResult rep = distributed ? parallel::distributed_repair(*mpi, rve.tows, det, ropt, report, &stats)
                                            : parallel::repair(rve.tows, det, ropt, report);
   progress.finish();
@@ -547,10 +544,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   const int64_t open = det.curves() - det.closed_curves();
   const int64_t skipped = static_cast<int64_t>(rep.skipped_pairs.size()) - rep.contact_pairs;
   Findings f;
-  f.add(repeated, "input given twice", "inputs given twice");
-  f.add(input.refused, "unusable tow (written unchanged)", "unusable tows (written unchanged)");
-  f.add(input.copies, "tow copying another (written unchanged)", "tows copying others (written unchanged)");
-  f.add(input.unusable - input.refused, "unusable tow (repaired as it is)", "unusable tows (repaired as they are)");
+  add_input_findings(f, repeated, input, "written unchanged", "repaired as it is", "repaired as they are");
   f.add(static_cast<int64_t>(det.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
   f.add(failed, "tow failed to repair", "tows failed to repair");
   f.add(skipped, "pair skipped", "pairs skipped");

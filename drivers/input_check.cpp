@@ -1,6 +1,7 @@
 #include "drivers/input_check.h"
 
 #include "core/validate.h"
+#include "drivers/cli_common.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -57,16 +58,10 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   std::vector<char> usable(n);
   for (size_t i = 0; i < n; ++i) usable[i] = val[i].usable;
   for (const auto& [i, j] : find_copies(rve.tows, usable)) {
-    const Tow& tow = rve.tows[i];
     ++out.copies;
-    out.refuse[i] =
-        fmt::format("a copy of tow {} '{}' (the same {} triangles)", j, rve.tows[j].name, tow.triangles.size());
-    out.copy_list.push_back({{"index", i}, {"name", tow.name}, {"copy_of", j}, {"copy_of_name", rve.tows[j].name}});
-    if (log) {
-      spdlog::warn("tow {} '{}' is a copy of tow {} '{}': the same {} triangles at the same coordinates (the two would "
-                   "lie on each other); {}",
-                   i, tow.name, j, rve.tows[j].name, tow.triangles.size(), fate);
-    }
+    out.refuse[i] = fmt::format("a copy of tow {} '{}' (the same {} triangles)", j, rve.tows[j].name,
+                                rve.tows[i].triangles.size());
+    out.copy_list.push_back(report_copy(rve.tows, i, j, fate, log));
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
@@ -105,6 +100,28 @@ std::vector<std::array<size_t, 2>> find_copies(const std::vector<Tow>& tows, con
     else out.push_back({i, *it});
   }
   return out;
+}
+
+nlohmann::json report_copy(const std::vector<Tow>& tows, size_t copy, size_t original, const char* fate, bool log) {
+  const Tow& c = tows[copy];
+  const Tow& o = tows[original];
+  if (log) {
+    spdlog::warn("tow {} '{}' is a copy of tow {} '{}': the same {} triangles at the same coordinates (the two would "
+                 "lie on each other){}{}",
+                 copy, c.name, original, o.name, c.triangles.size(), *fate ? "; " : "", fate);
+  }
+  return {{"index", copy}, {"name", c.name}, {"copy_of", original}, {"copy_of_name", o.name}};
+}
+
+void add_input_findings(Findings& f, int64_t repeated, const InputCheck& c, const std::string& fate,
+                        const std::string& kept_one, const std::string& kept_many) {
+  const std::string refused_one = "unusable tow (" + fate + ")", refused_many = "unusable tows (" + fate + ")";
+  const std::string copy_one = "tow copying another (" + fate + ")", copy_many = "tows copying others (" + fate + ")";
+  const std::string one = "unusable tow (" + kept_one + ")", many = "unusable tows (" + kept_many + ")";
+  f.add(repeated, "input given twice", "inputs given twice");
+  f.add(c.refused, refused_one.c_str(), refused_many.c_str());
+  f.add(c.copies, copy_one.c_str(), copy_many.c_str());
+  f.add(c.unusable - c.refused, one.c_str(), many.c_str());
 }
 
 int64_t warn_repeated_inputs(const std::vector<std::string>& files, bool log) {

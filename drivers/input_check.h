@@ -21,6 +21,8 @@
 
 namespace rve::cli {
 
+class Findings;  // drivers/cli_common.h
+
 struct InputCheck {
   std::vector<std::string> refuse;  // #tows: why tow t is left out ("" kept); DetectOptions::refuse
   std::vector<bool> closed;         // #tows: no boundary edge (DetectOptions::tow_closed)
@@ -46,6 +48,18 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log = true, con
 // tow with usable[t] whose triangles are exactly those of an earlier usable
 // one (the first of each group kept), ascending by copy.
 std::vector<std::array<size_t, 2>> find_copies(const std::vector<Tow>& tows, const std::vector<char>& usable);
+
+// A copy found by find_copies: its report entry {index, name, copy_of,
+// copy_of_name}, and with `log` its warning, naming both tows (`fate`, when
+// not empty, says what becomes of the copy).
+nlohmann::json report_copy(const std::vector<Tow>& tows, size_t copy, size_t original, const char* fate, bool log);
+
+// The findings of the input validation, in the order of the last warning:
+// inputs given twice, unusable tows refused ("unusable tow (FATE)"), copies
+// ("tow copying another (FATE)"), unusable tows kept ("unusable tow
+// (KEPT_ONE)" / "unusable tows (KEPT_MANY)").
+void add_input_findings(Findings& f, int64_t repeated, const InputCheck& c, const std::string& fate,
+                        const std::string& kept_one, const std::string& kept_many);
 
 // Files named more than once among `files` (io::expand_inputs of the
 // command line; the same file by its canonical path): one warning each;
