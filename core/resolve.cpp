@@ -536,6 +536,12 @@ PriorityResult resolve_general(const Member& l, const std::vector<Member>& winne
     }
   }
 
+  if (r.mesh.triangles.empty()) {
+    // (Every patch inside its winners: a tow nested wholly in the tows that outrank it.)
+    return fail(ResolveStatus::kInvalidResult, "tow " + std::to_string(r.loser) +
+                                                   " lies wholly inside the tows that outrank it: it would give up "
+                                                   "all of itself (written unresolved; --priority-order can rank it first)");
+  }
   ValidationOptions vo;
   vo.max_inward_shells = cavities;
   const TowValidation v = validate_tow(r.mesh, vo);

@@ -62,6 +62,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   opt.check_self = !a.no_self_check;
   opt.refuse = input.refuse;
   opt.tow_closed = input.closed;
+  opt.tow_shells = input.shells;
   opt.broad.pair_engine = a.broad_phase == "embree" ? parallel::PairEngine::kEmbree : parallel::PairEngine::kTrees;
   Progress progress(g, "detect", 1);
   auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
@@ -91,11 +92,14 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   if (!a.curves.empty()) as_output([&] { io::write_curves_file(a.curves, r.pairs, protect); });
   if (g.verbosity != Verbosity::kQuiet) std::fputs(detect_table(rve, r, a.all_pairs).c_str(), stdout);
 
+  warn_nested(rve, r.nested, "");
   int64_t open = r.curves() - r.closed_curves();
   Findings f;
   add_input_findings(f, repeated, input, "left out", "detected on as it is", "detected on as they are");
   f.add(static_cast<int64_t>(r.self_intersections.size()), "self-intersecting tow", "self-intersecting tows");
   f.add(open, "open curve", "open curves");
+  f.add(static_cast<int64_t>(r.nested.size()), "nested tow pair (one inside the other, no curve)",
+        "nested tow pairs (one inside the other, no curve)");
   if (f.any()) {
     spdlog::warn("{}", f.line());
     return kExitFindings;

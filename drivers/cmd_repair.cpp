@@ -14,6 +14,7 @@
 // the ranks (parallel/distributed.h); rank 0 alone reports and writes, and the
 // files are the same bytes as those of a single process.
 #include "drivers/commands.h"
+#include "drivers/detect_report.h"
 #include "drivers/input_check.h"
 #include "drivers/quality_report.h"
 #include "drivers/repair_report.h"
@@ -133,6 +134,7 @@ double since(std::chrono::steady_clock::time_point t0) {
 struct Verification {
   int64_t crossing_pairs = 0;  // of two resolved tows
   int64_t crossing_tows = 0;
+  int64_t nested_pairs = 0;  // of two resolved tows, one inside the other
   nlohmann::json json;
 };
 
@@ -141,6 +143,7 @@ Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved,
                                const parallel::DetectResult& before,
                                const std::vector<std::array<int32_t, 2>>& contacts) {
   opt.skip_touching_corners = true;
+  opt.tow_shells.clear();  // (the input's: a resolved tow may have a cavity, a shell more)
   const parallel::DetectResult after = parallel::detect(resolved, opt);
   Verification v;
   nlohmann::json pairs = nlohmann::json::array(), tows = nlohmann::json::array();
@@ -184,8 +187,23 @@ Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved,
                  rve.tows[x.tow].name, x.triangle_pairs, f1, f2);
   }
   if (v.crossing_pairs > 10) spdlog::warn("... and {} more pairs still crossing (see the report)", v.crossing_pairs - 10);
+  nlohmann::json nested = nlohmann::json::array();
+  for (const parallel::NestedPair& n : after.nested) {
+    const bool both = resolved_tow(n.tow_a) && resolved_tow(n.tow_b);
+    nested.push_back({{"a", n.tow_a},
+                      {"b", n.tow_b},
+                      {"inside_a", n.depth.inside_a},
+                      {"inside_b", n.depth.inside_b},
+                      {"max_depth", n.depth.max_depth},
+                      {"resolved", both}});
+    if (both && ++v.nested_pairs <= 10) spdlog::warn("after the resolution, {}", nested_line(rve, n));
+  }
+  if (v.nested_pairs > 10) {
+    spdlog::warn("... and {} more pairs still one inside the other (see the report)", v.nested_pairs - 10);
+  }
   v.json = {{"intersecting_pairs", pairs.size()},
             {"pairs", pairs},
+            {"nested_pairs", nested},
             {"negligible_crossings", negligible},
             {"self_intersecting_tows", tows}};
   return v;
@@ -246,6 +264,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   dopt.check_self = !a.no_self_check;
   dopt.refuse = input.refuse;
   dopt.tow_closed = input.closed;
+  dopt.tow_shells = input.shells;
   dopt.broad.pair_engine = a.broad_phase == "embree" ? parallel::PairEngine::kEmbree : parallel::PairEngine::kTrees;
   Progress progress(g, "repair", 1);
   auto report = [&](const std::string& stage, int64_t done, int64_t total) { progress.stage(stage, done, total); };
@@ -277,6 +296,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // The report's quality figures read the output meshes only (the resolved
   // ones with --resolve): they are computed while the output is written (below).
   const bool resolving = a.resolve == "priority" || a.resolve == "split";
+  warn_nested(rve, det.nested, resolving ? "" : ": left so (--resolve none)");
   t0 = std::chrono::steady_clock::now();
   const ImproveOptions& im = repair_options(a).quality.improve;
   nlohmann::json untimed = repair_json_untimed(
@@ -295,6 +315,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   int64_t resolve_failed = 0;
   int64_t unverified = 0;     // pairs of resolved tows that still cross after the resolution
   int64_t self_crossing = 0;  // tows crossing themselves after the resolution
+  int64_t still_nested = 0;  // pairs of resolved tows one inside the other after the resolution
   std::vector<std::array<int32_t, 2>> left_out;  // resolve.negligible_pairs
   if (resolving) {
     t0 = std::chrono::steady_clock::now();
@@ -502,7 +523,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     throw;
   }
   figures.wait();
-  unverified = verified.crossing_pairs, self_crossing = verified.crossing_tows;
+  unverified = verified.crossing_pairs, self_crossing = verified.crossing_tows, still_nested = verified.nested_pairs;
   if (!a.export_dir.empty()) {
     const auto format = io::format_from_extension("x." + a.export_format);
     as_output([&] {
@@ -549,8 +570,14 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   f.add(failed, "tow failed to repair", "tows failed to repair");
   f.add(skipped, "pair skipped", "pairs skipped");
   f.add(open, "open curve", "open curves");
+  if (!resolving) {  // (resolving: the resolution takes them on, and its verification checks)
+    f.add(static_cast<int64_t>(det.nested.size()), "nested tow pair (one inside the other, no curve)",
+          "nested tow pairs (one inside the other, no curve)");
+  }
   f.add(resolve_failed, "tow failed to resolve", "tows failed to resolve", " (written repaired, unresolved)");
   f.add(unverified, "pair of resolved tows still crossing", "pairs of resolved tows still crossing");
+  f.add(still_nested, "pair of resolved tows still one inside the other",
+        "pairs of resolved tows still one inside the other");
   f.add(self_crossing, "tow crossing itself after the resolution", "tows crossing themselves after the resolution");
   if (f.any()) {
     spdlog::warn("{}", f.line());

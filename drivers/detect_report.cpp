@@ -3,6 +3,7 @@
 #include "drivers/cli_common.h"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 
@@ -21,17 +22,36 @@ const char* status_name(PairStatus s, bool skipped) {
 
 }  // namespace
 
+std::string nested_line(const Rve& rve, const parallel::NestedPair& n) {
+  // (Both ways at once only with shells of each inside the other.)
+  const bool a_in = n.depth.inside_a > 0;
+  const int32_t in = a_in ? n.tow_a : n.tow_b, out = a_in ? n.tow_b : n.tow_a;
+  const int64_t count = a_in ? n.depth.inside_a : n.depth.inside_b;
+  std::string s = fmt::format("tow {} '{}' lies inside tow {} '{}' with no crossing curve ({} of its vertices, "
+                              "depth {:.4g})",
+                              in, rve.tows[in].name, out, rve.tows[out].name, count, n.depth.max_depth);
+  if (a_in && n.depth.inside_b > 0) {
+    s += fmt::format("; and {} vertices of tow {} inside tow {}", n.depth.inside_b, out, in);
+  }
+  return s;
+}
+
+void warn_nested(const Rve& rve, const std::vector<parallel::NestedPair>& nested, const std::string& tail) {
+  for (size_t k = 0; k < std::min<size_t>(nested.size(), 10); ++k) {
+    spdlog::warn("{}{}", nested_line(rve, nested[k]), tail);
+  }
+  if (nested.size() > 10) spdlog::warn("... and {} more nested pairs (see the report)", nested.size() - 10);
+}
+
 nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
                            double read_seconds) {
   using nlohmann::json;
   json pairs = json::array();
-  double max_depth = 0;
   int64_t open = 0;
   for (size_t k = 0; k < r.pairs.size(); ++k) {
     const PairCurves& p = r.pairs[k];
     bool skipped = std::binary_search(r.skipped_pairs.begin(), r.skipped_pairs.end(), static_cast<int32_t>(k));
     const double d = p.max_depth;
-    max_depth = std::max(max_depth, d);
     json opens = json::array();
     for (const Curve& c : p.curves) {
       if (!c.closed) opens.push_back(c.open_reason);
@@ -70,6 +90,16 @@ nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
   for (const parallel::RefusedTow& x : r.refused_tows) {
     refused.push_back({{"tow", x.tow}, {"name", rve.tows[x.tow].name}, {"reason", x.reason}});
   }
+  json nested = json::array();  // no crossing, yet one inside the other
+  for (const parallel::NestedPair& n : r.nested) {
+    nested.push_back({{"a", n.tow_a},
+                      {"b", n.tow_b},
+                      {"name_a", rve.tows[n.tow_a].name},
+                      {"name_b", rve.tows[n.tow_b].name},
+                      {"inside_a", n.depth.inside_a},
+                      {"inside_b", n.depth.inside_b},
+                      {"max_depth", n.depth.max_depth}});
+  }
   const auto& t = r.timings;
   return json{{"tows", rve.tows.size()},
               {"triangles", rve.num_triangles()},
@@ -82,7 +112,9 @@ nlohmann::json detect_json(const Rve& rve, const parallel::DetectResult& r,
               {"open_curves", open},
               {"curve_length", r.curve_length()},
               {"junctions", r.junctions.size()},
-              {"max_depth", max_depth},
+              {"nested_pairs", r.nested.size()},
+              {"nested", nested},
+              {"max_depth", r.max_depth()},
               {"self_intersecting_tows", r.self_intersections.size()},
               {"self_intersections", self},
               {"self_contacts", self_contacts},
@@ -119,13 +151,12 @@ std::string detect_table(const Rve& rve, const parallel::DetectResult& r,
                      p.crossed_a.size(), p.crossed_b.size(), p.max_depth);
   }
   if (hidden) s += fmt::format("  ... {} more pairs (--all-pairs or --json for the full list)\n", hidden);
-  double max_depth = 0;
-  for (const PairCurves& p : r.pairs) max_depth = std::max(max_depth, p.max_depth);
   s += fmt::format(
-      "{} tows, {} triangles: {} candidate tow pairs, {} intersecting, {} in contact; {} curves "
+      "{} tows, {} triangles: {} candidate tow pairs, {} intersecting, {} in contact{}; {} curves "
       "({} closed), length {:.6g}, {} junctions, max depth {:.4g}\n",
-      rve.tows.size(), rve.num_triangles(), r.candidate_tow_pairs, r.intersecting_pairs(),
-      r.contact_pairs(), r.curves(), r.closed_curves(), r.curve_length(), r.junctions.size(), max_depth);
+      rve.tows.size(), rve.num_triangles(), r.candidate_tow_pairs, r.intersecting_pairs(), r.contact_pairs(),
+      r.nested.empty() ? std::string() : fmt::format(", {} nested", r.nested.size()), r.curves(), r.closed_curves(),
+      r.curve_length(), r.junctions.size(), r.max_depth());
   for (const auto& si : r.self_intersections) {
     s += fmt::format("tow {} '{}' intersects itself ({} triangle pairs, e.g. {} x {}): its pairs were skipped\n",
                      si.tow, rve.tows[si.tow].name, si.triangle_pairs, si.examples[0].first,

@@ -37,9 +37,11 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   InputCheck out;
   out.refuse.assign(n, std::string());
   out.closed.assign(n, true);
+  out.shells.assign(n, 0);
   for (size_t i = 0; i < n; ++i) {
     const TowValidation& v = val[i];
     out.closed[i] = v.boundary_edges == 0;
+    out.shells[i] = static_cast<int32_t>(v.shells);
     if (v.usable) continue;
     ++out.unusable;
     // Broken data is the detection's input error; an empty tow has nothing to refuse.

@@ -1,6 +1,7 @@
 #include "parallel/depth.h"
 
 #include "core/inside.h"
+#include "parallel/broad_phase.h"
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -121,6 +122,131 @@ DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves
   }
   out.pairs_computed = static_cast<int64_t>(work.size());
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+namespace {
+
+// The boxes of a tow's shells (triangles sharing a vertex are connected), in
+// order of their smallest vertex; one box per shell, the tow's own box when
+// `one` (a single shell known). `parent` is scratch (#V).
+void shell_boxes(const Tow& tow, bool one, std::vector<int32_t>& parent, std::vector<Box3>& out) {
+  out.clear();
+  if (one) {
+    out.push_back(tow.bounds());
+    return;
+  }
+  // Union-find over the vertices; -1: used by no triangle.
+  const auto nv = static_cast<int32_t>(tow.vertices.size());
+  parent.assign(static_cast<size_t>(nv), -1);
+  auto find = [&](int32_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (const Tri& t : tow.triangles) {
+    for (int32_t v : t) {
+      if (parent[v] < 0) parent[v] = v;
+    }
+    int32_t r = find(t[0]);
+    for (int k = 1; k < 3; ++k) {
+      const int32_t q = find(t[k]);
+      if (q != r) parent[std::max(q, r)] = std::min(q, r), r = std::min(q, r);
+    }
+  }
+  // Roots (parent[v] == v) become -2 - (their shell), every other used vertex points at its root.
+  for (int32_t v = 0; v < nv; ++v) {
+    if (parent[v] < 0) continue;
+    if (parent[v] == v) {
+      parent[v] = -2 - static_cast<int32_t>(out.size());
+      out.emplace_back();
+      out.back().extend(tow.vertices[v]);
+      continue;
+    }
+    int32_t r = parent[v];  // (roots are below v: a root is its shell's smallest vertex, already coded)
+    while (parent[r] >= 0) r = parent[r];
+    parent[v] = r;
+    out[static_cast<size_t>(-2 - parent[r])].extend(tow.vertices[v]);
+  }
+}
+
+}  // namespace
+
+std::vector<NestedPair> find_nested(const std::vector<Tow>& tows, const std::vector<PairCurves>& pairs,
+                                    const std::vector<char>& usable, const std::vector<int32_t>& shells,
+                                    const std::vector<TriangleTree>* given) {
+  const auto nt = static_cast<int32_t>(tows.size());
+  // Shell boxes and tow boxes of the usable tows (a tow left out: empty, no pair).
+  std::vector<std::vector<Box3>> shell_box(nt);
+  std::vector<Box3> box(nt);
+  tbb::enumerable_thread_specific<std::vector<int32_t>> scratch;
+  tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
+    for (int32_t t = r.begin(); t != r.end(); ++t) {
+      if (static_cast<size_t>(t) >= usable.size() || !usable[t] || tows[t].triangles.empty()) continue;
+      const bool one = static_cast<size_t>(t) < shells.size() && shells[t] == 1;
+      shell_box[t].clear();
+      shell_boxes(tows[t], one, scratch.local(), shell_box[t]);
+      for (const Box3& b : shell_box[t]) box[t].extend(b);
+    }
+  });
+  auto by_tows = [](const PairCurves& p, const std::pair<int32_t, int32_t>& k) {
+    return std::pair(p.tow_a, p.tow_b) < k;
+  };
+  // Pairs whose boxes overlap and whose surfaces do not cross, with the
+  // detection's entry where there is one.
+  struct Candidate {
+    int32_t a, b;
+    const PairCurves* curves;  // null: not listed (no triangle boxes overlap)
+  };
+  std::vector<Candidate> cand;
+  for (const TowPair& p : overlapping_box_pairs(box)) {
+    const auto it = std::lower_bound(pairs.begin(), pairs.end(), std::pair(p.tow_a, p.tow_b), by_tows);
+    const bool listed = it != pairs.end() && it->tow_a == p.tow_a && it->tow_b == p.tow_b;
+    if (listed && it->status == PairStatus::kIntersecting) continue;
+    cand.push_back({p.tow_a, p.tow_b, listed ? &*it : nullptr});
+  }
+  if (cand.empty()) return {};
+  std::vector<char> concerned(nt, 0);
+  auto within = [](const Box3& i, const Box3& o) {
+    return (o.min.array() <= i.min.array()).all() && (i.max.array() <= o.max.array()).all();
+  };
+  auto some_shell_within = [&](int32_t t, const Box3& o) {
+    return std::any_of(shell_box[t].begin(), shell_box[t].end(), [&](const Box3& s) { return within(s, o); });
+  };
+  std::vector<Candidate> kept;
+  for (const Candidate& c : cand) {
+    if (!some_shell_within(c.a, box[c.b]) && !some_shell_within(c.b, box[c.a])) continue;
+    kept.push_back(c);
+    concerned[c.a] = concerned[c.b] = 1;
+  }
+  if (kept.empty()) return {};
+  // The given trees where they fit, else built (once per tow concerned).
+  std::vector<TriangleTree> built(nt);
+  std::vector<const TriangleTree*> tree(nt, nullptr);
+  tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
+    if (!concerned[t]) return;
+    if (given && static_cast<size_t>(t) < given->size() && !(*given)[t].empty() &&
+        static_cast<size_t>((*given)[t].num_triangles) == tows[t].triangles.size()) {
+      tree[t] = &(*given)[t];
+    } else {
+      built[t] = build_triangle_tree(tows[t]);
+      tree[t] = &built[t];
+    }
+  });
+  std::vector<PairDepth> depth(kept.size());
+  tbb::enumerable_thread_specific<Buffers> buffers;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, kept.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    Buffers& buf = buffers.local();
+    for (size_t k = r.begin(); k != r.end(); ++k) {
+      const Candidate& c = kept[k];
+      const PairCurves none;
+      depth[k] = depth_with(tows[c.a], *tree[c.a], tows[c.b], *tree[c.b], c.curves ? *c.curves : none, buf);
+    }
+  });
+  std::vector<NestedPair> out;
+  for (size_t k = 0; k < kept.size(); ++k) {
+    if (depth[k].inside_a + depth[k].inside_b == 0) continue;
+    out.push_back({kept[k].a, kept[k].b, depth[k]});
+  }
   return out;
 }
 

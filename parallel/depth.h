@@ -13,11 +13,11 @@
 // core/inside.h), slower but not misled by contacts that carry no curve point.
 //
 // What detect() reports: the depth of every pair whose surfaces cross
-// (PairStatus::kIntersecting). A tow nested wholly inside another without its
-// surface crossing the other's has no curve; detect() reports no depth for it
-// (its pair is disjoint or contact, or not listed at all when no triangle boxes
-// overlap). pair_depth() called directly on such a pair does measure it (the
-// whole shell is one region, classified by one ray test).
+// (PairStatus::kIntersecting), in the pair; and the pairs whose surfaces do
+// not cross while one tow (or a shell of it) lies inside the other
+// (find_nested below: DetectResult::nested), with their depth there. Such a
+// pair has no curve: it is disjoint or contact, or not listed at all when no
+// triangle boxes overlap.
 //
 // Thread-safety: reentrant; runs on the calling thread's TBB arena.
 #pragma once
@@ -66,5 +66,32 @@ struct DepthSummary {
 DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves>& pairs,
                             const std::vector<char>& compute = {},
                             std::vector<TriangleTree>* given = nullptr);
+
+// A pair of tows whose surfaces do not cross (no curve: PairStatus other than
+// kIntersecting, or no candidate triangle pair at all) while vertices of one
+// lie strictly inside the other: a tow, or a shell of one, nested wholly in
+// the other (touching it or not), or surfaces that pass through each other
+// only where they touch (coplanar patches). An overlap the curves do not
+// describe.
+struct NestedPair {
+  int32_t tow_a = -1, tow_b = -1;  // a < b
+  PairDepth depth;                 // inside_a: vertices of A strictly inside B; ...
+};
+
+// The nested pairs among the tows with usable[t] (closed, not refused; #tows),
+// sorted by (tow_a, tow_b). `pairs`: the detection's pairs, sorted by (tow_a,
+// tow_b) (those kIntersecting are left out; a listed pair's contacts decide
+// how its vertices are classified, as in pair_depth). Candidates are the
+// pairs where a shell's box lies within the other tow's box; each is measured
+// as pair_depth does. `shells` (#tows or empty): each tow's shell count
+// (TowValidation::shells), so that the tows of one shell skip the shell
+// search (a union-find over their vertices); empty: searched for every usable
+// tow. `given`: as compute_depths's, but only read (a tow with no fitting
+// tree gets one built, once).
+// Reentrant; one TBB task per tow, then per candidate pair, each into its
+// own slot, so the result does not depend on the thread count.
+std::vector<NestedPair> find_nested(const std::vector<Tow>& tows, const std::vector<PairCurves>& pairs,
+                                    const std::vector<char>& usable, const std::vector<int32_t>& shells = {},
+                                    const std::vector<TriangleTree>* given = nullptr);
 
 }  // namespace rve::parallel

@@ -186,6 +186,14 @@ std::vector<SelfIntersection> self_intersections_from_hits(const std::vector<Sel
   return split_self(found, contacts);
 }
 
+std::vector<char> nested_candidates(size_t num_tows, const DetectOptions& opt, const std::vector<bool>& refused) {
+  std::vector<char> usable(num_tows, 0);
+  for (size_t t = 0; t < num_tows; ++t) {
+    usable[t] = !refused[t] && (opt.tow_closed.empty() || opt.tow_closed[t]);
+  }
+  return usable;
+}
+
 }  // namespace detail
 
 std::vector<SelfIntersection> find_self_intersections(const std::vector<Tow>& tows,
@@ -220,6 +228,13 @@ double DetectResult::curve_length() const {
   double s = 0;  // fixed order: deterministic
   for (const PairCurves& p : pairs) s += p.length();
   return s;
+}
+
+double DetectResult::max_depth() const {
+  double d = 0;
+  for (const PairCurves& p : pairs) d = std::max(d, p.max_depth);
+  for (const NestedPair& p : nested) d = std::max(d, p.depth.max_depth);
+  return d;
 }
 
 DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
@@ -304,7 +319,8 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   report("curves", static_cast<int64_t>(np), static_cast<int64_t>(np));
 
   // 4. Penetration depth of the crossing pairs (parallel/depth.h). Inside
-  // tests need closed tows: pairs with an open tow are left at 0.
+  // tests need closed tows: pairs with an open tow are left at 0. With it,
+  // the pairs that overlap with no curve (tows nested in others).
   t0 = std::chrono::steady_clock::now();
   std::vector<char> want(np, 0);
   for (size_t k = 0; k < np; ++k) {
@@ -312,6 +328,10 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
     const bool closed = opt.tow_closed.empty() || (opt.tow_closed[p.tow_a] && opt.tow_closed[p.tow_b]);
     want[k] = p.status == PairStatus::kIntersecting && closed;
   }
+  // The overlaps with no curve first (tows nested in others, parallel/depth.h:
+  // it reads the trees that the depths then consume).
+  out.nested = find_nested(tows, out.pairs, detail::nested_candidates(tows.size(), opt, refused), opt.tow_shells,
+                           &bp.depth_trees);
   compute_depths(tows, out.pairs, want, &bp.depth_trees);
   out.timings.depth = seconds_since(t0);
   report("depth", static_cast<int64_t>(np), static_cast<int64_t>(np));

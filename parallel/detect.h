@@ -11,6 +11,7 @@
 #include "core/curves.h"
 #include "core/rve.h"
 #include "parallel/broad_phase.h"
+#include "parallel/depth.h"
 
 #include <cstdint>
 #include <functional>
@@ -23,6 +24,10 @@ struct DetectOptions {
   BroadPhaseOptions broad;       // BVH settings (self_pairs is set by check_self)
   bool check_self = true;        // find self-intersections first; such tows are isolated
   std::vector<bool> tow_closed;  // per tow (from validation), for open-curve reasons; empty: all
+  // Per tow (from validation: TowValidation::shells) or empty: its shell
+  // count, so that the nested-pair test (find_nested) skips computing the
+  // shells of one-shell tows.
+  std::vector<int32_t> tow_shells;
   // #tows or empty: a non-empty entry refuses tow t with that reason (the
   // caller's, e.g. its validation found the tow unusable). A refused tow is
   // left out of everything (no self-check, nothing collided: BroadPhaseOptions::
@@ -74,6 +79,11 @@ struct DetectResult {
   std::vector<SelfIntersection> self_contacts;  // tows that only touch themselves (not refused)
   std::vector<RefusedTow> refused_tows;  // DetectOptions::refuse's, sorted by tow
   std::vector<int32_t> skipped_pairs;  // indices into `pairs` left out (a tow self-intersects or is refused)
+  // Pairs of closed, usable tows whose surfaces do not cross while vertices
+  // of one lie inside the other (a tow or shell nested in another; depth.h
+  // find_nested), sorted by (tow_a, tow_b). Their depth counts in no pair of
+  // `pairs` (max_depth()).
+  std::vector<NestedPair> nested;
   DetectTimings timings;
 
   int64_t intersecting_pairs() const;
@@ -81,6 +91,8 @@ struct DetectResult {
   int64_t curves() const;
   int64_t closed_curves() const;
   double curve_length() const;
+  // The largest depth of the crossing pairs and the nested ones.
+  double max_depth() const;
 };
 
 // Self-intersections of every tow (non-adjacent triangle pairs of one tow

@@ -436,6 +436,10 @@ DetectResult merge_detect(const std::vector<Tow>& tows, const DetectOptions& opt
     out.skipped_pairs.push_back(static_cast<int32_t>(k));
   }
   out.junctions = find_junctions(out.pairs);
+  // The nested pairs, as detect() finds them (every process: the same answer).
+  const auto t0 = Clock::now();
+  out.nested = find_nested(tows, out.pairs, detail::nested_candidates(tows.size(), opt, refused), opt.tow_shells);
+  out.timings.depth += seconds_since(t0);
   return out;
 }
 

@@ -171,4 +171,9 @@ std::vector<SelfIntersection> self_intersections_from_hits(const std::vector<Sel
 std::vector<char> refused_flags(const std::vector<Tow>& tows, const DetectOptions& opt);
 std::vector<RefusedTow> refused_tows(const DetectOptions& opt);
 
+// The tows whose nested pairs detect() looks for (find_nested's `usable`):
+// not refused (refused[t]: a self-intersecting tow or DetectOptions::refuse's)
+// and closed (DetectOptions::tow_closed).
+std::vector<char> nested_candidates(size_t num_tows, const DetectOptions& opt, const std::vector<bool>& refused);
+
 }  // namespace rve::parallel::detail

@@ -7,6 +7,7 @@
 // tests/CMakeLists.txt); it runs through std::system with its output in a
 // scratch folder.
 #include "io/h5_handle.h"
+#include "io/mesh_formats.h"
 #include "io/read_inputs.h"
 #include "io_test_util.h"
 #include "parallel/detect.h"
@@ -74,9 +75,8 @@ void expect_matches_library(const json& j, const std::vector<std::string>& files
   EXPECT_EQ(j.at("open_curves").get<int64_t>(), r.curves() - r.closed_curves());
   EXPECT_EQ(j.at("curve_length").get<double>(), r.curve_length());  // JSON doubles round-trip
   EXPECT_EQ(j.at("junctions").get<int64_t>(), static_cast<int64_t>(r.junctions.size()));
-  double max_depth = 0;
-  for (const PairCurves& p : r.pairs) max_depth = std::max(max_depth, p.max_depth);
-  EXPECT_EQ(j.at("max_depth").get<double>(), max_depth);
+  EXPECT_EQ(j.at("max_depth").get<double>(), r.max_depth());
+  EXPECT_EQ(j.at("nested_pairs").get<int64_t>(), static_cast<int64_t>(r.nested.size()));
   for (const char* k : {"read", "bvh", "broad", "narrow", "curves", "total"}) {
     EXPECT_TRUE(j.at("timings_s").at(k).is_number()) << k;
   }
@@ -200,6 +200,46 @@ TEST(CliDetect, MissingOrMalformedInputIsExitTwoNamingTheFile) {
     EXPECT_NE(r.err.find(name), std::string::npos) << name << ": " << r.err;
     EXPECT_FALSE(fs::exists(dir.file("b.json"))) << name;
   }
+}
+
+// A tow wholly inside another crosses nothing, so no curve describes that
+// overlap: the pair is reported as nested (JSON nested_pairs, nested[...],
+// its depth in max_depth), named in a warning, and it is a finding (exit 3),
+// in either order and at 1 and 2 threads. The same tows side by side are no
+// finding.
+TEST(CliDetect, NestedTowIsAFindingWithItsDepth) {
+  test::TempDir dir("cli_detect_nested");
+  const std::string outer = dir.file("outer.obj"), inner = dir.file("inner.obj"), beside = dir.file("beside.obj");
+  io::write_mesh_file(outer, test::make_cube(Vec3(0, 0, 0), 1.0, "outer"), io::MeshFormat::kObj);
+  io::write_mesh_file(inner, test::make_cube(Vec3(0.25, 0.25, 0.25), 0.5, "inner"), io::MeshFormat::kObj);
+  io::write_mesh_file(beside, test::make_cube(Vec3(1, 0, 0), 1.0, "beside"), io::MeshFormat::kObj);
+  for (int threads : {1, 2}) {
+    for (bool inner_first : {false, true}) {
+      const std::string js = dir.file("n" + std::to_string(threads) + std::to_string(inner_first) + ".json");
+      const std::vector<std::string> files = inner_first ? std::vector{inner, outer} : std::vector{outer, inner};
+      const RunResult r = run_cli(dir, detect_args(files, js, threads));
+      EXPECT_EQ(r.rc, 3) << r.err;
+      const std::string named = inner_first ? "tow 0 'inner' lies inside tow 1 'outer'" : "tow 1 'inner' lies inside tow 0 'outer'";
+      EXPECT_NE(r.err.find(named), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find("1 nested tow pair"), std::string::npos) << r.err;
+      const json j = read_json(js);
+      EXPECT_EQ(j.at("intersecting_pairs"), 0);
+      EXPECT_EQ(j.at("curves"), 0);
+      ASSERT_EQ(j.at("nested_pairs"), 1);
+      const json& n = j.at("nested")[0];
+      EXPECT_EQ(n.at("a"), 0);
+      EXPECT_EQ(n.at("b"), 1);
+      EXPECT_EQ(n.at(inner_first ? "inside_a" : "inside_b"), 8);
+      EXPECT_EQ(n.at(inner_first ? "inside_b" : "inside_a"), 0);
+      EXPECT_EQ(n.at(inner_first ? "name_a" : "name_b"), "inner");
+      // The inner cube's corners lie 0.25 inside every face they are nearest to.
+      EXPECT_NEAR(n.at("max_depth").get<double>(), 0.25, 1e-15);
+      EXPECT_EQ(j.at("max_depth"), n.at("max_depth"));
+    }
+  }
+  const std::string js = dir.file("beside.json");
+  EXPECT_EQ(run_cli(dir, detect_args({outer, beside}, js, 2)).rc, 0);
+  EXPECT_EQ(read_json(js).at("nested_pairs"), 0);
 }
 
 TEST(CliDetect, BadUsageIsExitOne) {

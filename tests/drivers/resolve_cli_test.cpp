@@ -881,5 +881,50 @@ TEST(ResolveCli, NestedTowSharingAFaceIsFound) {
   }
 }
 
+// A cube wholly inside another (no curve): `detect` and the repair report it
+// as nested; without a resolution it is a finding (exit 3) and stays as it
+// is; with one, the inner cube gives itself up entirely when the outer one
+// outranks it, which the resolution refuses by name (exit 3), or, ranked
+// first, it hollows the outer cube (a cavity: volume 1 - 0.125), and the
+// verification finds nothing nested or crossing afterwards (exit 0).
+TEST(ResolveCli, NestedCubeIsReportedGivenUpOrHollowsItsOuterTow) {
+  test::TempDir dir("resolve_cli_nested_cube");
+  const std::string outer = dir.file("outer.obj"), inner = dir.file("inner.obj");
+  io::write_mesh_file(outer, test::make_cube(Vec3(0, 0, 0), 1.0, "outer"), io::MeshFormat::kObj);
+  io::write_mesh_file(inner, test::make_cube(Vec3(0.25, 0.25, 0.25), 0.5, "inner"), io::MeshFormat::kObj);
+  auto repair = [&](const std::string& first, const std::string& second, const std::string& mode) {
+    return test::run_program(RVE_CLI, dir,
+                             {"-q", "repair", first, second, "-o", dir.file(mode + ".h5"), "--json",
+                              dir.file(mode + ".json"), "--resolve", mode == "inner_first" ? "split" : mode});
+  };
+  test::CliResult r = repair(outer, inner, "none");
+  EXPECT_EQ(r.rc, 3) << r.err;
+  EXPECT_NE(r.err.find("tow 1 'inner' lies inside tow 0 'outer' with no crossing curve (8 of its vertices, depth 0.25): "
+                       "left so (--resolve none)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("1 nested tow pair"), std::string::npos) << r.err;
+  EXPECT_EQ(test::read_json_file(dir.file("none.json"))["nested_pairs"], 1);
+
+  r = repair(outer, inner, "split");
+  EXPECT_EQ(r.rc, 3) << r.err;
+  nlohmann::json j = test::read_json_file(dir.file("split.json"));
+  EXPECT_EQ(j["nested_pairs"], 1);
+  EXPECT_EQ(j["resolve"]["tows"][1]["status"], "invalid_result");
+  EXPECT_NE(j["resolve"]["tows"][1]["message"].get<std::string>().find("lies wholly inside the tows that outrank it"),
+            std::string::npos)
+      << j["resolve"]["tows"][1]["message"];
+  EXPECT_EQ(r.err.find("nested tow pair"), std::string::npos) << r.err;  // resolving: the failure is the finding
+
+  r = repair(inner, outer, "inner_first");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  j = test::read_json_file(dir.file("inner_first.json"));
+  EXPECT_EQ(j["nested_pairs"], 1);  // (in the input)
+  EXPECT_EQ(j["resolve"]["tows"][1]["status"], "resolved");
+  EXPECT_NEAR(j["resolve"]["tows"][1]["volume_after"].get<double>(), 0.875, 1e-12);
+  EXPECT_TRUE(j["resolve"]["verify"]["nested_pairs"].empty());
+  EXPECT_TRUE(j["resolve"]["verify"]["pairs"].empty());
+}
+
 }  // namespace
 }  // namespace rve

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/inside.h"
 #include "parallel/detect.h"
+#include "result_compare.h"
 #include "test_common.h"
 
 #include <CGAL/AABB_face_graph_triangle_primitive.h>
@@ -159,9 +160,10 @@ TEST(Depth, DisjointIsZero) {
 }
 
 // A tow wholly inside another has no curve. pair_depth measures it (one
-// region, one ray test); detect() reports depth only for crossing pairs, and
-// here the pair is not even a candidate (no triangle boxes overlap).
-TEST(Depth, NestedTowMeasuredDirectlyNotByDetect) {
+// region, one ray test); detect() finds the pair by its boxes (here no
+// triangle boxes overlap, so it is not among `pairs` at all) and reports it
+// in `nested`, in either input order, with the same depth.
+TEST(Depth, NestedTowFoundByDetect) {
   const Tow big = make_cube(Vec3(0, 0, 0), 1.0), small = make_cube(Vec3(0.25, 0.3, 0.35), 0.4);
   const PairDepth d = pair_depth(small, big, PairCurves{});
   EXPECT_EQ(d.inside_a, 8);
@@ -171,9 +173,85 @@ TEST(Depth, NestedTowMeasuredDirectlyNotByDetect) {
   // corner's distance is min over axes of min(x, 1 - x): the deepest corner
   // is (0.65, y, 0.35) at min(0.35, 0.3, 0.35) = 0.3.
   EXPECT_NEAR(d.depth_a, 0.3, 1e-15);
-  DetectResult r = detect({small, big});
+  const DetectResult r = detect({small, big});
   EXPECT_EQ(r.intersecting_pairs(), 0);
   for (const PairCurves& p : r.pairs) EXPECT_EQ(p.max_depth, 0);
+  ASSERT_EQ(r.nested.size(), 1u);
+  EXPECT_EQ(r.nested[0].tow_a, 0);
+  EXPECT_EQ(r.nested[0].tow_b, 1);
+  EXPECT_EQ(r.nested[0].depth.inside_a, 8);
+  EXPECT_EQ(r.nested[0].depth.inside_b, 0);
+  EXPECT_EQ(r.nested[0].depth.depth_a, d.depth_a);
+  EXPECT_EQ(r.max_depth(), d.depth_a);
+  const DetectResult q = detect({big, small});
+  ASSERT_EQ(q.nested.size(), 1u);
+  EXPECT_EQ(q.nested[0].depth.inside_a, 0);
+  EXPECT_EQ(q.nested[0].depth.inside_b, 8);
+  EXPECT_EQ(q.nested[0].depth.depth_b, d.depth_a);
+  // Side by side, or far apart: nothing nested.
+  EXPECT_TRUE(detect({big, make_cube(Vec3(1, 0, 0), 1.0)}).nested.empty());
+  EXPECT_TRUE(detect({big, make_cube(Vec3(3, 0, 0), 0.4)}).nested.empty());
+}
+
+// A sphere inside another, off centre: the inside count and the depth are
+// CGAL's (Side_of_triangle_mesh, AABB distance), at 1 and 2 threads.
+TEST(Depth, NestedSphereMatchesCgalOracle) {
+  const Tow outer = make_sphere(Vec3(0, 0, 0), 1.0, 24, 40, "outer");
+  const Tow inner = make_sphere(Vec3(0.2, -0.1, 0.15), 0.5, 12, 20, "inner");
+  const Side o = oracle_side(inner, outer);
+  ASSERT_EQ(o.inside, static_cast<int64_t>(inner.vertices.size()));
+  for (int threads : {1, 2}) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    const DetectResult r = detect({outer, inner});
+    ASSERT_EQ(r.nested.size(), 1u) << threads;
+    const PairDepth& d = r.nested[0].depth;
+    EXPECT_EQ(d.inside_a, 0);
+    expect_count(d.inside_b, o, "inner in outer");
+    EXPECT_NEAR(d.depth_b, o.depth, 1e-12);
+    EXPECT_EQ(r.max_depth(), d.depth_b);
+  }
+}
+
+// A shell nested while its tow's box is not: the tow holds a small cube
+// inside `big` and another far outside. A tow sharing a face with `big` from
+// inside (its fourth corner inside) is nested too; one sharing a face from
+// outside is not. The shell counts given (DetectOptions::tow_shells) give the
+// same answer as counting them; refusing `big` leaves no pair.
+TEST(Depth, NestedShellFoundByDetect) {
+  const Tow big = make_cube(Vec3(0, 0, 0), 1.0, "big");
+  Tow two = make_cube(Vec3(0.3, 0.3, 0.3), 0.4, "two");
+  const Tow far = make_cube(Vec3(3, 0, 0), 0.5);
+  const auto off = static_cast<int32_t>(two.vertices.size());
+  two.vertices.insert(two.vertices.end(), far.vertices.begin(), far.vertices.end());
+  for (Tri f : far.triangles) two.triangles.push_back({f[0] + off, f[1] + off, f[2] + off});
+  // Tetrahedra on big's bottom face (z = 0), apex up (inside) or down (outside).
+  auto tet = [](double apex_z, const std::string& name) {
+    Tow t;
+    t.name = name;
+    t.vertices = {Vec3(0.1, 0.1, 0), Vec3(0.6, 0.1, 0), Vec3(0.1, 0.6, 0), Vec3(0.2, 0.2, apex_z)};
+    t.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+    if (apex_z < 0) {
+      for (Tri& f : t.triangles) std::swap(f[1], f[2]);
+    }
+    return t;
+  };
+  const std::vector<Tow> tows = {big, two, tet(0.3, "up"), tet(-0.3, "down")};
+  DetectOptions opt;
+  const DetectResult r = detect(tows, opt);
+  ASSERT_EQ(r.nested.size(), 2u);
+  EXPECT_EQ(r.nested[0].tow_a, 0);
+  EXPECT_EQ(r.nested[0].tow_b, 1);
+  EXPECT_EQ(r.nested[0].depth.inside_b, 8);  // the small cube's corners, not the far one's
+  EXPECT_NEAR(r.nested[0].depth.depth_b, 0.3, 1e-15);
+  EXPECT_EQ(r.nested[1].tow_a, 0);
+  EXPECT_EQ(r.nested[1].tow_b, 2);
+  EXPECT_EQ(r.nested[1].depth.inside_b, 1);  // the apex; the base lies on big's face
+  EXPECT_EQ(r.nested[1].depth.inside_a, 0);
+  opt.tow_shells = {1, 2, 1, 1};
+  EXPECT_TRUE(test_compare::equal(r, detect(tows, opt)));
+  opt.tow_shells.clear();
+  opt.refuse = {"refused", "", "", ""};
+  EXPECT_TRUE(detect(tows, opt).nested.empty());
 }
 
 TEST(Depth, SphereIntoSphereMatchesAnalyticDepth) {

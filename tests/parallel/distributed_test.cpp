@@ -171,6 +171,21 @@ TEST(Distributed, OpenTowsSameAsOneProcess) {
   expect_same_at_rank_counts(with_twin(), opt);
 }
 
+// Nested tows (no curve, found after the merge): a cube inside a cube, beside
+// a crossing pair, at any rank count.
+TEST(Distributed, NestedTowsSameAsOneProcess) {
+  tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+  const std::vector<Tow> tows = {test::make_cube(Vec3(0, 0, 0), 1.0, "outer"),
+                                 test::make_cube(Vec3(0.3, 0.2, 0.1), 0.5, "inner"),
+                                 test::make_cube(Vec3(0.6, 0.55, 0.45), 1.0, "crossing")};
+  const DetectResult det = detect(tows);
+  ASSERT_EQ(det.nested.size(), 1u);
+  EXPECT_EQ(det.nested[0].tow_a, 0);
+  EXPECT_EQ(det.nested[0].tow_b, 1);
+  EXPECT_GE(det.intersecting_pairs(), 2);  // crossing crosses both
+  expect_same_at_rank_counts(tows);
+}
+
 // The refused tow's self pair and its pairs on different ranks: the pairs are
 // computed speculatively there and rebuilt in the merge.
 TEST(Distributed, RefusedTowWhosePairsAnotherRankComputed) {

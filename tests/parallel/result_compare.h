@@ -126,6 +126,14 @@ inline ::testing::AssertionResult equal(const DetectResult& a, const DetectResul
     RVE_FIELD(a.refused_tows[i].tow == b.refused_tows[i].tow && a.refused_tows[i].reason == b.refused_tows[i].reason,
               ": refused tow " << i);
   }
+  RVE_FIELD(a.nested.size() == b.nested.size(), ": #nested");
+  for (size_t i = 0; i < a.nested.size(); ++i) {
+    const NestedPair &x = a.nested[i], &y = b.nested[i];
+    RVE_FIELD(x.tow_a == y.tow_a && x.tow_b == y.tow_b && x.depth.inside_a == y.depth.inside_a &&
+                  x.depth.inside_b == y.depth.inside_b && same_bits(x.depth.max_depth, y.depth.max_depth) &&
+                  x.depth.deepest_a == y.depth.deepest_a && x.depth.deepest_b == y.depth.deepest_b,
+              ": nested pair " << i);
+  }
   return ::testing::AssertionSuccess();
 }
 
