@@ -54,6 +54,7 @@ void FixReport::merge(const FixReport& o) {
   triangles_flipped += o.triangles_flipped;
   consistency_flips += o.consistency_flips;
   patches_flipped_outward += o.patches_flipped_outward;
+  cavities_kept += o.cavities_kept;
   conflicting_edges += o.conflicting_edges;
   duplicate_triangles_removed += o.duplicate_triangles_removed;
   unreferenced_vertices_removed += o.unreferenced_vertices_removed;
@@ -105,6 +106,10 @@ FixReport fix_orientation(Tow& tow) {
     if (std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z())) box.extend(p);
   }
   const Vec3 c = box.empty() ? Vec3::Zero() : Vec3(0.5 * (box.min + box.max));
+  // (A patch of a closed tow lying inside its other patches is a cavity, kept
+  // inward: validate_tow's cavity_shells.)
+  bool closed = true;
+  for (int32_t e = 0; e < em.num_edges() && closed; ++e) closed = em.valence(e) == 2;
   for (int64_t p = 0; p < rep.patches; ++p) {
     double s = 0, comp = 0;  // Neumaier sum
     bool finite = true;
@@ -120,6 +125,10 @@ FixReport fix_orientation(Tow& tow) {
       s = sum;
     }
     if (!finite || s + comp >= 0) continue;
+    if (closed && rep.patches > 1 && lies_inside_the_rest(tow, patch, static_cast<int32_t>(p))) {
+      ++rep.cavities_kept;
+      continue;
+    }
     ++rep.patches_flipped_outward;
     for (int32_t i = patch_begin[p]; i < patch_begin[p + 1]; ++i) flip[order[i]] ^= 1;
   }

@@ -14,7 +14,9 @@
 //   orientation; a neighbour that disagrees with an already visited triangle
 //   marks a conflicting edge (a non-orientable patch such as a Moebius
 //   strip), which is counted and left as it is. Then every patch whose signed
-//   volume (from the centre of the tow's box) is < 0 is flipped whole. For a
+//   volume (from the centre of the tow's box) is < 0 is flipped whole, but
+//   for a cavity (a closed tow's patch lying inside its other patches,
+//   validate_tow's cavity_shells), which is kept. For a
 //   closed manifold tow the patches are its shells; patches of a non-manifold
 //   shell are oriented one by one. A flip turns (a, b, c) into (a, c, b).
 // Duplicates (remove_duplicate_triangles): triangles whose vertex set equals
@@ -48,6 +50,7 @@ struct FixReport {
   int64_t triangles_flipped = 0;       // triangles whose orientation changed (net)
   int64_t consistency_flips = 0;       // triangles flipped to agree with their patch's seed
   int64_t patches_flipped_outward = 0; // patches turned whole because their volume was < 0
+  int64_t cavities_kept = 0;           // patches with volume < 0 inside the others (closed tow): kept
   int64_t conflicting_edges = 0;       // manifold edges left inconsistent (non-orientable)
   // Duplicates.
   int64_t duplicate_triangles_removed = 0;

@@ -1,5 +1,6 @@
 #include "core/validate.h"
 
+#include "core/inside.h"
 #include "core/predicates.h"
 
 #include <algorithm>
@@ -223,6 +224,11 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
                     TowValidation& r, Details& d) {
   const auto& tris = tow.triangles;
   const auto& vs = tow.vertices;
+  // (The inside test of a cavity needs a closed, manifold, consistently
+  // oriented surface with finite coordinates.)
+  const bool closed_and_manifold = r.boundary_edges == 0 && r.nonmanifold_edges == 0 &&
+                                   r.nonmanifold_vertices == 0 && r.inconsistent_edges == 0 &&
+                                   r.nonfinite_vertices == 0;
   const Vec3 centre = box_centre(r.bounds);
   std::vector<Sum> area(shells.count);
   std::vector<double> volume;
@@ -257,12 +263,24 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
       if (r.zero_area_triangles++ == 0) first_zero = f;
     }
   }
+  std::vector<char> cavity(shells.count, 0);
   for (int32_t s = 0; s < shells.count; ++s) {
     ShellStats& st = r.shell_stats[s];
     st.area = area[s].value();
     st.signed_volume = volume[s];
-    if (st.signed_volume <= 0) ++r.inward_shells;
     if (flat(s)) ++r.flat_shells;
+  }
+  if (closed_and_manifold) {
+    for (int32_t s = 0; s < shells.count; ++s) {
+      if (r.shell_stats[s].signed_volume < 0 && !flat(s)) cavity[s] = lies_inside_the_rest(tow, shells.shell, s);
+    }
+  }
+  for (int32_t s = 0; s < shells.count; ++s) {
+    if (cavity[s]) {
+      ++r.cavity_shells;
+    } else if (r.shell_stats[s].signed_volume <= 0) {
+      ++r.inward_shells;
+    }
   }
   r.area = total_area.value();
   if (first_zero >= 0) {
@@ -287,7 +305,7 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
   }
   for (int32_t s = 0; s < shells.count; ++s) {
     const ShellStats& st = r.shell_stats[s];
-    if (st.signed_volume > 0) continue;
+    if (st.signed_volume > 0 || cavity[s]) continue;
     d[kInward] = (count_of(r.inward_shells, "shell", "shells") +
                         " with signed volume <= 0; first: shell " + std::to_string(s) +
                         " (from triangle " + std::to_string(st.first_triangle) + ", " +
@@ -521,6 +539,27 @@ std::vector<TriangleBits> sorted_triangle_bits(const Tow& tow) {
 bool same_surface(const Tow& a, const Tow& b) {
   if (a.triangles.size() != b.triangles.size()) return false;
   return sorted_triangle_bits(a) == sorted_triangle_bits(b);
+}
+
+bool lies_inside_the_rest(const Tow& tow, const std::vector<int32_t>& label, int32_t s) {
+  Tow others;
+  others.vertices = tow.vertices;
+  std::vector<int32_t> own;  // the first corners of s's triangles (up to 64 tested)
+  for (size_t f = 0; f < tow.triangles.size(); ++f) {
+    if (label[f] != s) {
+      others.triangles.push_back(tow.triangles[f]);
+    } else if (own.size() < 64) {
+      own.insert(own.end(), tow.triangles[f].begin(), tow.triangles[f].end());
+    }
+  }
+  if (others.triangles.empty()) return false;
+  const TriangleTree tree = build_triangle_tree(others);
+  for (size_t k = 0; k < std::min<size_t>(own.size(), 64); ++k) {
+    const PointSide side = classify_point(others, tree, tow.vertices[own[k]]);
+    if (side == PointSide::kInside) return true;
+    if (side == PointSide::kOutside) return false;
+  }
+  return false;
 }
 
 }  // namespace rve

@@ -18,7 +18,12 @@
 // with compensated (Neumaier) summation, so they do not lose digits to the
 // mesh's distance from the origin. A shell is outward when its signed volume
 // is > 0; for an open shell the value depends on that centre and only its
-// sign for nearly closed shells is meaningful.
+// sign for nearly closed shells is meaningful. A closed shell with signed
+// volume < 0 that lies inside the tow's other shells (an exact inside test of
+// one of its vertices against them, core/inside.h) is a cavity: the tow is
+// hollow there (what the overlap resolution makes of a tow that another,
+// outranking tow lies in), which is sound, so it is counted apart
+// (cavity_shells) and not as inward.
 //
 // Topology checks need valid indices: when any index is out of range they are
 // skipped (topology_checked = false) and the tow is not usable. Triangles
@@ -98,7 +103,8 @@ struct TowValidation {
   int64_t nonmanifold_vertices = 0;  // more than one fan
   int64_t inconsistent_edges = 0;    // valence 2, same direction twice
   int64_t shells = 0;
-  int64_t inward_shells = 0;         // signed volume <= 0
+  int64_t inward_shells = 0;         // signed volume <= 0, but for cavities
+  int64_t cavity_shells = 0;         // signed volume < 0 and inside the tow's other shells (a hollow tow)
   int64_t flat_shells = 0;           // area or |signed volume| next to none (kFlatShell: a sheet, a line, a point)
 
   // Geometry.
@@ -114,7 +120,7 @@ struct TowValidation {
   bool closed = false;                 // topology checked, no boundary edge
   bool manifold = false;               // no non-manifold edge or vertex
   bool consistently_oriented = false;  // no inconsistent edge
-  bool outward = false;                // every shell has signed volume > 0
+  bool outward = false;                // every shell has signed volume > 0 or is a cavity
   bool usable = false;                 // within ValidationOptions
   // Why not usable: one line per check that refused the tow, with the count
   // and the first offending element (findings within their limits are not
@@ -122,6 +128,14 @@ struct TowValidation {
   // "1 non-manifold edge; first: edge (12, 40) is used by 3 triangles: 5, 9, 77".
   std::vector<std::string> reasons;
 };
+
+// Whether the triangles f of `tow` with label[f] == s lie inside the others
+// (#F labels, e.g. Shells::shell): the exact inside test (core/inside.h
+// classify_point: ray parity, so the others' orientation does not matter)
+// of s's first corners against the other triangles, the first one it decides
+// of 64; false when none is decided or there are no others. Meaningful for a
+// closed tow whose parts do not cross one another (then one point decides).
+bool lies_inside_the_rest(const Tow& tow, const std::vector<int32_t>& label, int32_t s);
 
 // Buffers reused across calls (a caller validating many tows keeps one per
 // thread, so memory is touched once).
@@ -187,6 +201,7 @@ void for_each_field(const TowValidation& v, F&& f) {
   f("inconsistent_edges", v.inconsistent_edges);
   f("shells", v.shells);
   f("inward_shells", v.inward_shells);
+  f("cavity_shells", v.cavity_shells);
   f("flat_shells", v.flat_shells);
   f("zero_area_triangles", v.zero_area_triangles);
   f("repeated_index_triangles", v.repeated_index_triangles);

@@ -57,6 +57,7 @@ nlohmann::json tow_json(const TowValidation& v, const QualitySummary& q) {
           {"nonmanifold_vertices", v.nonmanifold_vertices},
           {"inconsistent_edges", v.inconsistent_edges},
           {"inward_shells", v.inward_shells},
+          {"cavity_shells", v.cavity_shells},
           {"flat_shells", v.flat_shells},
           {"zero_area_triangles", v.zero_area_triangles},
           {"duplicate_triangles", v.duplicate_triangles},
@@ -73,6 +74,7 @@ nlohmann::json tow_json(const TowValidation& v, const QualitySummary& q) {
 nlohmann::json fix_json(const FixReport& f) {
   return {{"triangles_flipped", f.triangles_flipped},
           {"patches_flipped_outward", f.patches_flipped_outward},
+          {"cavities_kept", f.cavities_kept},
           {"conflicting_edges", f.conflicting_edges},
           {"duplicate_triangles_removed", f.duplicate_triangles_removed},
           {"unreferenced_vertices_removed", f.unreferenced_vertices_removed}};

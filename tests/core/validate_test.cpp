@@ -1,5 +1,7 @@
 #include "core/validate.h"
 
+#include "core/mesh_fix.h"
+
 #include "cgal_validate.h"
 #include "defect_meshes.h"
 #include "mesh_checks.h"
@@ -257,6 +259,57 @@ TEST(Validate, InvertedCubeIsNotOutward) {
             "signed volume -1.000000");
 }
 
+// A tow with a cavity (what the overlap resolution makes of a tow that an
+// outranking tow lies in): an inward shell inside the outward one is sound,
+// counted as a cavity, not as inward, and --fix keeps it; the same inward
+// cube outside the outer one is inward, unusable, and --fix turns it. An
+// island inside the cavity (outward again) is sound as well.
+TEST(Validate, CavityInsideItsTowIsSoundAndKeptByTheFix) {
+  auto with = [](Tow t, const Tow& more, bool reversed) {
+    const auto off = static_cast<int32_t>(t.vertices.size());
+    t.vertices.insert(t.vertices.end(), more.vertices.begin(), more.vertices.end());
+    for (const Tri& f : more.triangles) {
+      t.triangles.push_back(reversed ? Tri{f[0] + off, f[2] + off, f[1] + off} : Tri{f[0] + off, f[1] + off, f[2] + off});
+    }
+    return t;
+  };
+  const Tow outer = test::make_cube(Vec3::Zero(), 1.0);
+  const Tow hollow = with(outer, test::make_cube(Vec3(0.25, 0.3, 0.35), 0.5), true);
+  TowValidation v = validate_tow(hollow);
+  EXPECT_TRUE(v.usable) << (v.reasons.empty() ? "" : v.reasons[0]);
+  EXPECT_TRUE(v.outward);
+  EXPECT_EQ(v.shells, 2);
+  EXPECT_EQ(v.cavity_shells, 1);
+  EXPECT_EQ(v.inward_shells, 0);
+  EXPECT_DOUBLE_EQ(v.volume, 1.0 - 0.125);
+  Tow fixed = hollow;
+  FixReport f = fix_mesh(fixed);
+  EXPECT_EQ(f.cavities_kept, 1);
+  EXPECT_EQ(f.patches_flipped_outward, 0);
+  EXPECT_EQ(fixed.triangles, hollow.triangles);
+
+  const Tow island = with(hollow, test::make_cube(Vec3(0.4, 0.45, 0.5), 0.2), false);
+  v = validate_tow(island);
+  EXPECT_TRUE(v.usable) << (v.reasons.empty() ? "" : v.reasons[0]);
+  EXPECT_EQ(v.shells, 3);
+  EXPECT_EQ(v.cavity_shells, 1);
+  EXPECT_EQ(v.inward_shells, 0);
+
+  const Tow beside = with(outer, test::make_cube(Vec3(2, 0, 0), 0.5), true);
+  v = validate_tow(beside);
+  EXPECT_FALSE(v.usable);
+  EXPECT_FALSE(v.outward);
+  EXPECT_EQ(v.cavity_shells, 0);
+  EXPECT_EQ(v.inward_shells, 1);
+  fixed = beside;
+  f = fix_mesh(fixed);
+  EXPECT_EQ(f.cavities_kept, 0);
+  EXPECT_EQ(f.patches_flipped_outward, 1);
+  EXPECT_TRUE(validate_tow(fixed).usable);
+  // A tow that is all cavity (one inverted cube) has nothing around it.
+  EXPECT_EQ(validate_tow(test::make_inverted_cube()).cavity_shells, 0);
+}
+
 TEST(Validate, DuplicateTriangleEitherOrientation) {
   for (const bool reversed : {false, true}) {
     const TowValidation v = validate_tow(test::make_cube_with_duplicate(7, reversed));
@@ -476,7 +529,7 @@ TEST(Validate, ForEachFieldListsScalarsInFixedOrder) {
   });
   EXPECT_EQ(names.front(), "name");
   EXPECT_EQ(names.back(), "bounds_max_z");
-  EXPECT_EQ(names.size(), 31u);  // (flat_shells since 0.4.5)
+  EXPECT_EQ(names.size(), 32u);  // (flat_shells since 0.4.5, cavity_shells since 0.4.7)
   EXPECT_EQ(triangles, 12);
 }
 

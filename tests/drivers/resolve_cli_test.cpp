@@ -886,7 +886,8 @@ TEST(ResolveCli, NestedTowSharingAFaceIsFound) {
 // is; with one, the inner cube gives itself up entirely when the outer one
 // outranks it, which the resolution refuses by name (exit 3), or, ranked
 // first, it hollows the outer cube (a cavity: volume 1 - 0.125), and the
-// verification finds nothing nested or crossing afterwards (exit 0).
+// verification finds nothing nested or crossing afterwards (exit 0), and `check`
+// accepts the hollow tow.
 TEST(ResolveCli, NestedCubeIsReportedGivenUpOrHollowsItsOuterTow) {
   test::TempDir dir("resolve_cli_nested_cube");
   const std::string outer = dir.file("outer.obj"), inner = dir.file("inner.obj");
@@ -924,6 +925,13 @@ TEST(ResolveCli, NestedCubeIsReportedGivenUpOrHollowsItsOuterTow) {
   EXPECT_NEAR(j["resolve"]["tows"][1]["volume_after"].get<double>(), 0.875, 1e-12);
   EXPECT_TRUE(j["resolve"]["verify"]["nested_pairs"].empty());
   EXPECT_TRUE(j["resolve"]["verify"]["pairs"].empty());
+  // The hollow outer cube is a sound tow: `check` finds its cavity (0.4.7;
+  // before, the cavity was an inward shell and the tow unusable).
+  r = test::run_program(RVE_CLI, dir, {"-q", "check", dir.file("inner_first.h5"), "--json", dir.file("check.json")});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  j = test::read_json_file(dir.file("check.json"));
+  EXPECT_EQ(j["tows"][1]["cavity_shells"], 1);
+  EXPECT_EQ(j["tows"][1]["inward_shells"], 0);
 }
 
 }  // namespace

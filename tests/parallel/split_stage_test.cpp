@@ -126,8 +126,11 @@ void expect_valid(const Tow& t, int64_t cavities = 0) {
   EXPECT_TRUE(v.closed) << t.name;
   EXPECT_TRUE(v.manifold) << t.name;
   EXPECT_TRUE(v.consistently_oriented) << t.name;
-  if (cavities == 0) EXPECT_TRUE(v.outward) << t.name;
-  EXPECT_EQ(v.inward_shells, cavities) << t.name;
+  // A cavity (an inward shell inside the tow's other shells) is sound: the
+  // validation finds each as such, and no shell inward.
+  EXPECT_TRUE(v.outward) << t.name;
+  EXPECT_EQ(v.inward_shells, 0) << t.name;
+  EXPECT_EQ(v.cavity_shells, cavities) << t.name;
 }
 
 // The tie's facets: one (winner, loser) triangle pair per triangle the loser
