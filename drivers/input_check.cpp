@@ -41,7 +41,9 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
   for (size_t i = 0; i < n; ++i) {
     const TowValidation& v = val[i];
     out.closed[i] = v.boundary_edges == 0;
-    out.shells[i] = static_cast<int32_t>(v.shells);
+    // (A tow's box spans its unused vertices too: only a tow with none has its
+    // one shell's box; DetectOptions::tow_shells.)
+    out.shells[i] = v.unreferenced_vertices == 0 ? static_cast<int32_t>(v.shells) : 0;
     if (v.usable) continue;
     ++out.unusable;
     // Broken data is the detection's input error; an empty tow has nothing to refuse.

@@ -26,7 +26,7 @@ class Findings;  // drivers/cli_common.h
 struct InputCheck {
   std::vector<std::string> refuse;  // #tows: why tow t is left out ("" kept); DetectOptions::refuse
   std::vector<bool> closed;         // #tows: no boundary edge (DetectOptions::tow_closed)
-  std::vector<int32_t> shells;      // #tows: connected shells, 0 unchecked (DetectOptions::tow_shells)
+  std::vector<int32_t> shells;      // #tows: shells of a tow with no unused vertex, else 0 (DetectOptions::tow_shells)
   int64_t unusable = 0;             // tows `check` calls unusable
   int64_t refused = 0;              // of them, left out (refuse non-empty)
   int64_t copies = 0;               // usable tows with the same triangles as an earlier one (left out)

@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <utility>
 
@@ -40,7 +41,7 @@ struct Buffers {
 };
 
 PairDepth depth_with(const Tow& a, const TriangleTree& ta, const Tow& b, const TriangleTree& tb,
-                     const PairCurves& c, Buffers& buf) {
+                     const PairCurves& c, Buffers& buf, bool every_vertex = false) {
   PairDepth d;
   // Coplanar triangle pairs and edges touching along a line can carry a
   // surface from inside to outside with no crossing: classify vertex by vertex
@@ -48,7 +49,8 @@ PairDepth depth_with(const Tow& a, const TriangleTree& ta, const Tow& b, const T
   // one point without crossing it keeps both ends on one side, and a vertex
   // where the surfaces cross is a curve point, so it cuts the regions).
   const bool line_or_area_contact = c.contacts > c.point_contacts;
-  const bool per_vertex = line_or_area_contact || c.degenerate > 0 || c.touching_edge_segments > 0;
+  const bool per_vertex =
+      every_vertex || line_or_area_contact || c.degenerate > 0 || c.touching_edge_segments > 0;
   cuts_of_side(c, true, buf.edges, buf.on);
   const InsideResult ra = vertices_inside(a, ta, b, tb, buf.edges, buf.on, buf.scratch, per_vertex);
   cuts_of_side(c, false, buf.edges, buf.on);
@@ -127,9 +129,10 @@ DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves
 
 namespace {
 
-// The boxes of a tow's shells (triangles sharing a vertex are connected), in
-// order of their smallest vertex; one box per shell, the tow's own box when
-// `one` (a single shell known). `parent` is scratch (#V).
+// The boxes of a tow's shells (triangles sharing a vertex are connected; the
+// vertices no triangle uses are in none), in order of their smallest vertex;
+// the tow's own box when `one` (one shell and every vertex used, known).
+// `parent` is scratch (#V).
 void shell_boxes(const Tow& tow, bool one, std::vector<int32_t>& parent, std::vector<Box3>& out) {
   out.clear();
   if (one) {
@@ -172,9 +175,10 @@ void shell_boxes(const Tow& tow, bool one, std::vector<int32_t>& parent, std::ve
 }  // namespace
 
 std::vector<NestedPair> find_nested(const std::vector<Tow>& tows, const std::vector<PairCurves>& pairs,
-                                    const std::vector<char>& usable, const std::vector<int32_t>& shells,
-                                    const std::vector<TriangleTree>* given) {
+                                    const std::vector<char>& usable, const NestedOptions& opt) {
   const auto nt = static_cast<int32_t>(tows.size());
+  const std::vector<int32_t>& shells = opt.shells;
+  const std::vector<TriangleTree>* given = opt.trees;
   // Shell boxes and tow boxes of the usable tows (a tow left out: empty, no pair).
   std::vector<std::vector<Box3>> shell_box(nt);
   std::vector<Box3> box(nt);
@@ -199,6 +203,7 @@ std::vector<NestedPair> find_nested(const std::vector<Tow>& tows, const std::vec
   };
   std::vector<Candidate> cand;
   for (const TowPair& p : overlapping_box_pairs(box)) {
+    if (std::binary_search(opt.skip.begin(), opt.skip.end(), std::array<int32_t, 2>{p.tow_a, p.tow_b})) continue;
     const auto it = std::lower_bound(pairs.begin(), pairs.end(), std::pair(p.tow_a, p.tow_b), by_tows);
     const bool listed = it != pairs.end() && it->tow_a == p.tow_a && it->tow_b == p.tow_b;
     if (listed && it->status == PairStatus::kIntersecting) continue;
@@ -239,7 +244,12 @@ std::vector<NestedPair> find_nested(const std::vector<Tow>& tows, const std::vec
     for (size_t k = r.begin(); k != r.end(); ++k) {
       const Candidate& c = kept[k];
       const PairCurves none;
-      depth[k] = depth_with(tows[c.a], *tree[c.a], tows[c.b], *tree[c.b], c.curves ? *c.curves : none, buf);
+      // Vertex by vertex where the surfaces touch at all (a touching vertex
+      // joins no curve, so a region would count it inside), or where the
+      // caller has no contacts to give.
+      const bool every_vertex = opt.every_vertex || (c.curves && c.curves->contacts > 0);
+      depth[k] = depth_with(tows[c.a], *tree[c.a], tows[c.b], *tree[c.b], c.curves ? *c.curves : none, buf,
+                            every_vertex);
     }
   });
   std::vector<NestedPair> out;

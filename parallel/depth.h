@@ -26,6 +26,7 @@
 #include "core/inside.h"
 #include "core/rve.h"
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -78,20 +79,33 @@ struct NestedPair {
   PairDepth depth;                 // inside_a: vertices of A strictly inside B; ...
 };
 
+struct NestedOptions {
+  // #tows or empty: each tow's shell count where every vertex of it is used
+  // by a triangle, else 0 (from validation: TowValidation::shells), so that a
+  // tow of one shell skips the shell search (a union-find over its
+  // vertices); empty or 0: searched.
+  std::vector<int32_t> shells;
+  // As compute_depths's `given`, but only read (a tow with no fitting tree
+  // gets one built, once).
+  const std::vector<TriangleTree>* trees = nullptr;
+  // Pairs (a, b), a < b, sorted, never taken as nested (e.g. those whose
+  // surfaces cross in another mesh of the same tows).
+  std::vector<std::array<int32_t, 2>> skip;
+  // Classify every vertex on its own, with no regions: for a caller whose
+  // `pairs` hold no contacts (surfaces that touch without a curve point carry
+  // no region boundary).
+  bool every_vertex = false;
+};
+
 // The nested pairs among the tows with usable[t] (closed, not refused; #tows),
 // sorted by (tow_a, tow_b). `pairs`: the detection's pairs, sorted by (tow_a,
-// tow_b) (those kIntersecting are left out; a listed pair's contacts decide
-// how its vertices are classified, as in pair_depth). Candidates are the
-// pairs where a shell's box lies within the other tow's box; each is measured
-// as pair_depth does. `shells` (#tows or empty): each tow's shell count
-// (TowValidation::shells), so that the tows of one shell skip the shell
-// search (a union-find over their vertices); empty: searched for every usable
-// tow. `given`: as compute_depths's, but only read (a tow with no fitting
-// tree gets one built, once).
+// tow_b) (those kIntersecting are left out; a listed pair that touches is
+// classified vertex by vertex, the others by regions as pair_depth does).
+// Candidates are the pairs where the box of a shell of one lies within the
+// other tow's box (the vertices no triangle uses left out).
 // Reentrant; one TBB task per tow, then per candidate pair, each into its
 // own slot, so the result does not depend on the thread count.
 std::vector<NestedPair> find_nested(const std::vector<Tow>& tows, const std::vector<PairCurves>& pairs,
-                                    const std::vector<char>& usable, const std::vector<int32_t>& shells = {},
-                                    const std::vector<TriangleTree>* given = nullptr);
+                                    const std::vector<char>& usable, const NestedOptions& opt = {});
 
 }  // namespace rve::parallel

@@ -330,8 +330,10 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   }
   // The overlaps with no curve first (tows nested in others, parallel/depth.h:
   // it reads the trees that the depths then consume).
-  out.nested = find_nested(tows, out.pairs, detail::nested_candidates(tows.size(), opt, refused), opt.tow_shells,
-                           &bp.depth_trees);
+  NestedOptions no;
+  no.shells = opt.tow_shells;
+  no.trees = &bp.depth_trees;
+  out.nested = find_nested(tows, out.pairs, detail::nested_candidates(tows.size(), opt, refused), no);
   compute_depths(tows, out.pairs, want, &bp.depth_trees);
   out.timings.depth = seconds_since(t0);
   report("depth", static_cast<int64_t>(np), static_cast<int64_t>(np));

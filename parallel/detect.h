@@ -24,9 +24,9 @@ struct DetectOptions {
   BroadPhaseOptions broad;       // BVH settings (self_pairs is set by check_self)
   bool check_self = true;        // find self-intersections first; such tows are isolated
   std::vector<bool> tow_closed;  // per tow (from validation), for open-curve reasons; empty: all
-  // Per tow (from validation: TowValidation::shells) or empty: its shell
-  // count, so that the nested-pair test (find_nested) skips computing the
-  // shells of one-shell tows.
+  // Per tow or empty: NestedOptions::shells (from validation: the shell
+  // count of a tow whose every vertex is used, else 0), so that the
+  // nested-pair test (find_nested) skips the shell search of one-shell tows.
   std::vector<int32_t> tow_shells;
   // #tows or empty: a non-empty entry refuses tow t with that reason (the
   // caller's, e.g. its validation found the tow unusable). A refused tow is

@@ -438,7 +438,9 @@ DetectResult merge_detect(const std::vector<Tow>& tows, const DetectOptions& opt
   out.junctions = find_junctions(out.pairs);
   // The nested pairs, as detect() finds them (every process: the same answer).
   const auto t0 = Clock::now();
-  out.nested = find_nested(tows, out.pairs, detail::nested_candidates(tows.size(), opt, refused), opt.tow_shells);
+  NestedOptions no;
+  no.shells = opt.tow_shells;
+  out.nested = find_nested(tows, out.pairs, detail::nested_candidates(tows.size(), opt, refused), no);
   out.timings.depth += seconds_since(t0);
   return out;
 }

@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "core/inside.h"
 #include "core/validate.h"
+#include "parallel/depth.h"
 
 #include <tbb/parallel_for.h>
 
@@ -36,46 +37,22 @@ std::vector<PairConstraints> nested_pairs(const std::vector<Tow>& tows,
                                           const std::vector<PairConstraints>& constraints,
                                           const std::vector<std::array<int32_t, 2>>& not_nested,
                                           const std::vector<TriangleTree>& trees) {
-  const auto nt = static_cast<int32_t>(tows.size());
-  std::vector<std::array<int32_t, 2>> known = not_nested;
-  for (const PairConstraints& c : constraints) known.push_back({std::min(c.tow_a, c.tow_b), std::max(c.tow_a, c.tow_b)});
-  std::sort(known.begin(), known.end());
-  std::vector<Box3> box(nt);
-  for (int32_t t = 0; t < nt; ++t) box[t] = tows[t].bounds();
-  auto contains = [](const Box3& o, const Box3& i) {
-    return !o.empty() && !i.empty() && (o.min.array() <= i.min.array()).all() && (i.max.array() <= o.max.array()).all();
-  };
-  // (inner, outer) candidates by boxes, in order.
-  std::vector<std::array<int32_t, 2>> cand;
-  for (int32_t a = 0; a < nt; ++a) {
-    for (int32_t b = a + 1; b < nt; ++b) {
-      if (std::binary_search(known.begin(), known.end(), std::array<int32_t, 2>{a, b})) continue;
-      if (contains(box[b], box[a])) cand.push_back({a, b});
-      else if (contains(box[a], box[b])) cand.push_back({b, a});
-    }
-  }
-  std::vector<uint8_t> nested(cand.size(), 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, cand.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t k = r.begin(); k != r.end(); ++k) {
-      const Tow& in = tows[cand[k][0]];
-      const Tow& out = tows[cand[k][1]];
-      const bool have = !trees.empty() && !trees[cand[k][1]].empty();
-      const TriangleTree own = have ? TriangleTree{} : build_triangle_tree(out);
-      const TriangleTree& tree = have ? trees[cand[k][1]] : own;
-      for (const Vec3& v : in.vertices) {
-        const PointSide s = classify_point(out, tree, v);
-        if (s == PointSide::kOnSurface || s == PointSide::kUndecided) continue;
-        nested[k] = s == PointSide::kInside;
-        break;
-      }
-    }
-  });
+  // detect()'s test (parallel/depth.h find_nested: a shell's box within the
+  // other tow's box, then exact inside tests), every vertex on its own (no
+  // contacts known here), the crossing and refused pairs skipped.
+  NestedOptions no;
+  no.skip = not_nested;
+  for (const PairConstraints& c : constraints) no.skip.push_back({std::min(c.tow_a, c.tow_b), std::max(c.tow_a, c.tow_b)});
+  std::sort(no.skip.begin(), no.skip.end());
+  no.skip.erase(std::unique(no.skip.begin(), no.skip.end()), no.skip.end());
+  if (!trees.empty()) no.trees = &trees;
+  no.every_vertex = true;
+  const std::vector<NestedPair> found = find_nested(tows, {}, std::vector<char>(tows.size(), 1), no);
   std::vector<PairConstraints> out;
-  for (size_t k = 0; k < cand.size(); ++k) {
-    if (!nested[k]) continue;
+  for (const NestedPair& n : found) {
     PairConstraints c;
-    c.tow_a = std::min(cand[k][0], cand[k][1]);
-    c.tow_b = std::max(cand[k][0], cand[k][1]);
+    c.tow_a = n.tow_a;
+    c.tow_b = n.tow_b;
     c.chain_offsets_a = {0};
     c.chain_offsets_b = {0};
     out.push_back(std::move(c));

@@ -110,10 +110,11 @@ ResolveStageResult resolve_priority_stage(std::vector<Tow> repaired,
                                           const ResolveStageOptions& options = {});
 
 // The pairs (a, b), a < b, of `tows` in no entry of `constraints` or
-// `not_nested` where one tow lies wholly inside the other: box containment,
-// then one exact inside test (core/inside.h classify_point) of the first
-// vertex of the inner tow not on the outer's surface. As constraints without
-// curves, sorted. trees: empty or #tows (entries may be empty: built here).
+// `not_nested` where one tow, or a shell of it, lies inside the other, as
+// detect() finds them (parallel/depth.h find_nested: the box of a shell
+// within the other tow's box, then exact inside tests, here of every vertex
+// on its own). As constraints without curves, sorted. trees: empty or #tows
+// (entries may be empty: built here).
 std::vector<PairConstraints> nested_pairs(const std::vector<Tow>& tows,
                                           const std::vector<PairConstraints>& constraints,
                                           const std::vector<std::array<int32_t, 2>>& not_nested,

@@ -143,6 +143,7 @@ void write_pair_curves(ByteWriter& w, const PairCurves& p) {
   w.pod(static_cast<uint64_t>(p.curves.size()));
   for (const Curve& c : p.curves) write_curve(w, c);
   w.pod(p.contacts);
+  w.pod(p.point_contacts);
   w.pod(p.degenerate);
   w.pod(p.touching_edge_segments);
   w.pod(static_cast<int32_t>(p.status));
@@ -162,6 +163,7 @@ PairCurves read_pair_curves(ByteReader& r) {
   p.curves.resize(r.count(1));
   for (Curve& c : p.curves) c = read_curve(r);
   p.contacts = r.pod<int64_t>();
+  p.point_contacts = r.pod<int64_t>();
   p.degenerate = r.pod<int64_t>();
   p.touching_edge_segments = r.pod<int64_t>();
   p.status = static_cast<PairStatus>(r.pod<int32_t>());

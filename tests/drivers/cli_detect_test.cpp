@@ -240,6 +240,18 @@ TEST(CliDetect, NestedTowIsAFindingWithItsDepth) {
   const std::string js = dir.file("beside.json");
   EXPECT_EQ(run_cli(dir, detect_args({outer, beside}, js, 2)).rc, 0);
   EXPECT_EQ(read_json(js).at("nested_pairs"), 0);
+  // A vertex no triangle uses, far away, is not part of the inner tow's box
+  // (the validation counts it; the tow stays usable): still nested.
+  const std::string stray = dir.file("stray.obj");
+  {
+    std::ifstream in(inner);
+    std::ofstream out(stray);
+    out << in.rdbuf() << "v 5 5 5\n";
+  }
+  const std::string sj = dir.file("stray.json");
+  EXPECT_EQ(run_cli(dir, detect_args({outer, stray}, sj, 2)).rc, 3);
+  ASSERT_EQ(read_json(sj).at("nested_pairs"), 1);
+  EXPECT_EQ(read_json(sj).at("nested")[0].at("inside_b"), 8);
 }
 
 TEST(CliDetect, BadUsageIsExitOne) {

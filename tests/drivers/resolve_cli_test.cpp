@@ -932,6 +932,28 @@ TEST(ResolveCli, NestedCubeIsReportedGivenUpOrHollowsItsOuterTow) {
   j = test::read_json_file(dir.file("check.json"));
   EXPECT_EQ(j["tows"][1]["cavity_shells"], 1);
   EXPECT_EQ(j["tows"][1]["inward_shells"], 0);
+
+  // One shell of a two-shell tow inside the outer cube, the other far out:
+  // the resolution finds it as detect does (by the shell's box), so the shell
+  // goes (its tow keeps the far one), or, ranked first, hollows the outer one.
+  Tow two = test::make_cube(Vec3(0.2, 0.2, 0.2), 0.2, "two");
+  const Tow far = test::make_cube(Vec3(2, 2, 2), 1.0);
+  for (const Tri& f : far.triangles) two.triangles.push_back({f[0] + 8, f[1] + 8, f[2] + 8});
+  two.vertices.insert(two.vertices.end(), far.vertices.begin(), far.vertices.end());
+  const std::string shells = dir.file("two.obj");
+  io::write_mesh_file(shells, two, io::MeshFormat::kObj);
+  r = test::run_program(RVE_CLI, dir, {"-q", "repair", outer, shells, "-o", dir.file("two.h5"), "--json", dir.file("two.json")});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  j = test::read_json_file(dir.file("two.json"));
+  EXPECT_EQ(j["resolve"]["nested_pairs"], 1);
+  EXPECT_NEAR(j["resolve"]["tows"][1]["volume_after"].get<double>(), 1.0, 1e-12);  // the far cube alone
+  EXPECT_TRUE(j["resolve"]["verify"]["nested_pairs"].empty());
+  r = test::run_program(RVE_CLI, dir, {"-q", "repair", outer, shells, "-o", dir.file("two_first.h5"), "--json",
+                                       dir.file("two_first.json"), "--priority-order", "two"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  j = test::read_json_file(dir.file("two_first.json"));
+  EXPECT_NEAR(j["resolve"]["tows"][0]["volume_after"].get<double>(), 1.0 - 0.008, 1e-12);  // hollowed
+  EXPECT_EQ(test::run_program(RVE_CLI, dir, {"-q", "check", dir.file("two_first.h5")}).rc, 0);
 }
 
 }  // namespace

@@ -186,6 +186,25 @@ TEST(Distributed, NestedTowsSameAsOneProcess) {
   expect_same_at_rank_counts(tows);
 }
 
+// A sphere inside a cube touching its top face at its pole (a point contact,
+// no curve): nested, the pole on the surface and not inside, at any rank
+// count (the shares carry point_contacts: without it the merged pair looked
+// like a contact along a line, 2026-12-24 review).
+TEST(Distributed, TouchingNestedSphereSameAsOneProcess) {
+  tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+  const std::vector<Tow> tows = {test::make_cube(Vec3(0, 0, 0), 1.0, "outer"),
+                                 test::make_sphere(Vec3(0.5, 0.5, 0.75), 0.25, 6, 8, "ball")};
+  ASSERT_EQ(tows[1].vertices[0], Vec3(0.5, 0.5, 1.0));  // the pole, on the top face
+  const DetectResult det = detect(tows);
+  ASSERT_EQ(det.pairs.size(), 1u);
+  EXPECT_EQ(det.pairs[0].status, PairStatus::kContact);
+  EXPECT_GT(det.pairs[0].point_contacts, 0);
+  ASSERT_EQ(det.nested.size(), 1u);
+  EXPECT_EQ(det.nested[0].depth.inside_b, static_cast<int64_t>(tows[1].vertices.size()) - 1);
+  EXPECT_EQ(det.nested[0].depth.inside_a, 0);
+  expect_same_at_rank_counts(tows);
+}
+
 // The refused tow's self pair and its pairs on different ranks: the pairs are
 // computed speculatively there and rebuilt in the merge.
 TEST(Distributed, RefusedTowWhosePairsAnotherRankComputed) {

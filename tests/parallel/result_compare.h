@@ -77,6 +77,7 @@ inline ::testing::AssertionResult equal(const PairCurves& a, const PairCurves& b
     if (auto r = equal(a.curves[i], b.curves[i], where + ": curve " + std::to_string(i)); !r) return r;
   }
   RVE_FIELD(a.contacts == b.contacts, ": contacts");
+  RVE_FIELD(a.point_contacts == b.point_contacts, ": point_contacts");
   RVE_FIELD(a.degenerate == b.degenerate, ": degenerate");
   RVE_FIELD(a.touching_edge_segments == b.touching_edge_segments, ": touching_edge_segments");
   RVE_FIELD(a.status == b.status, ": status");
