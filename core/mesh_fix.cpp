@@ -110,6 +110,7 @@ FixReport fix_orientation(Tow& tow) {
   // inward: validate_tow's cavity_shells.)
   bool closed = true;
   for (int32_t e = 0; e < em.num_edges() && closed; ++e) closed = em.valence(e) == 2;
+  std::vector<char> negative(static_cast<size_t>(rep.patches), 0);
   for (int64_t p = 0; p < rep.patches; ++p) {
     double s = 0, comp = 0;  // Neumaier sum
     bool finite = true;
@@ -124,8 +125,14 @@ FixReport fix_orientation(Tow& tow) {
       comp += std::fabs(s) >= std::fabs(v) ? (s - sum) + v : (v - sum) + s;
       s = sum;
     }
-    if (!finite || s + comp >= 0) continue;
-    if (closed && rep.patches > 1 && lies_inside_the_rest(tow, patch, static_cast<int32_t>(p))) {
+    negative[p] = finite && s + comp < 0;
+  }
+  const std::vector<char> cavity = closed && rep.patches > 1
+                                       ? cavities(tow, patch, static_cast<int32_t>(rep.patches), negative)
+                                       : std::vector<char>(negative.size(), 0);
+  for (int64_t p = 0; p < rep.patches; ++p) {
+    if (!negative[p]) continue;
+    if (cavity[p]) {
       ++rep.cavities_kept;
       continue;
     }

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <numeric>
 #include <string>
 
@@ -271,9 +272,13 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
     if (flat(s)) ++r.flat_shells;
   }
   if (closed_and_manifold) {
+    std::vector<char> negative(shells.count, 0);
+    bool any = false;
     for (int32_t s = 0; s < shells.count; ++s) {
-      if (r.shell_stats[s].signed_volume < 0 && !flat(s)) cavity[s] = lies_inside_the_rest(tow, shells.shell, s);
+      negative[s] = r.shell_stats[s].signed_volume < 0 && !flat(s);
+      any = any || negative[s];
     }
+    if (any && shells.count > 1) cavity = cavities(tow, shells.shell, shells.count, negative);
   }
   for (int32_t s = 0; s < shells.count; ++s) {
     if (cavity[s]) {
@@ -541,25 +546,68 @@ bool same_surface(const Tow& a, const Tow& b) {
   return sorted_triangle_bits(a) == sorted_triangle_bits(b);
 }
 
-bool lies_inside_the_rest(const Tow& tow, const std::vector<int32_t>& label, int32_t s) {
-  Tow others;
-  others.vertices = tow.vertices;
-  std::vector<int32_t> own;  // the first corners of s's triangles (up to 64 tested)
+std::vector<char> cavities(const Tow& tow, const std::vector<int32_t>& label, int32_t parts,
+                           const std::vector<char>& candidate) {
+  std::vector<char> out(static_cast<size_t>(parts), 0);
+  // (Each candidate looks at every part's box: past this many pairs, a tow of
+  // that many inverted specks, none is taken as a cavity, as before 0.4.7.)
+  constexpr int64_t kMaxBoxTests = int64_t{1} << 26;
+  const auto n_cand = std::count(candidate.begin(), candidate.end(), char(1));
+  if (static_cast<int64_t>(n_cand) * parts > kMaxBoxTests) return out;
+  std::vector<Box3> box(static_cast<size_t>(parts));
+  // The triangles by part (counting sort: each part's in index order).
+  std::vector<int32_t> begin(static_cast<size_t>(parts) + 1, 0), by_part(tow.triangles.size());
   for (size_t f = 0; f < tow.triangles.size(); ++f) {
-    if (label[f] != s) {
-      others.triangles.push_back(tow.triangles[f]);
-    } else if (own.size() < 64) {
-      own.insert(own.end(), tow.triangles[f].begin(), tow.triangles[f].end());
+    ++begin[label[f] + 1];
+    for (int32_t v : tow.triangles[f]) box[label[f]].extend(tow.vertices[v]);
+  }
+  for (int32_t s = 0; s < parts; ++s) begin[s + 1] += begin[s];
+  {
+    std::vector<int32_t> fill(begin.begin(), begin.end() - 1);
+    for (size_t f = 0; f < tow.triangles.size(); ++f) by_part[fill[label[f]]++] = static_cast<int32_t>(f);
+  }
+  auto within = [](const Box3& i, const Box3& o) {
+    return (o.min.array() <= i.min.array()).all() && (i.max.array() <= o.max.array()).all();
+  };
+  // Trees of the enclosing sets met so far (most cavities share their outer shell).
+  std::map<std::vector<int32_t>, std::pair<Tow, TriangleTree>> trees;
+  std::vector<char> seen(tow.vertices.size(), 0);
+  for (int32_t s = 0; s < parts; ++s) {
+    if (!candidate[s]) continue;
+    // Only parts whose box holds s's can enclose it (parts that do not cross it).
+    std::vector<int32_t> around;
+    for (int32_t t = 0; t < parts; ++t) {
+      if (t != s && within(box[s], box[t])) around.push_back(t);
     }
+    if (around.empty()) continue;
+    auto it = trees.find(around);
+    if (it == trees.end()) {
+      Tow others;
+      others.vertices = tow.vertices;
+      for (int32_t t : around) {
+        for (int32_t k = begin[t]; k < begin[t + 1]; ++k) others.triangles.push_back(tow.triangles[by_part[k]]);
+      }
+      TriangleTree tree = build_triangle_tree(others);
+      it = trees.emplace(around, std::pair(std::move(others), std::move(tree))).first;
+    }
+    const auto& [others, tree] = it->second;
+    // Inside when the first 64 vertices of s off the others' surface all are.
+    int decided = 0;
+    bool inside = true;
+    std::vector<int32_t> touched;
+    for (int32_t k = begin[s]; k < begin[s + 1] && inside && decided < 64; ++k) {
+      for (int32_t v : tow.triangles[by_part[k]]) {
+        if (seen[v] || !inside || decided >= 64) continue;
+        seen[v] = 1, touched.push_back(v);
+        const PointSide side = classify_point(others, tree, tow.vertices[v]);
+        if (side == PointSide::kInside) ++decided;
+        if (side == PointSide::kOutside) inside = false;
+      }
+    }
+    for (int32_t v : touched) seen[v] = 0;
+    out[s] = inside && decided > 0;
   }
-  if (others.triangles.empty()) return false;
-  const TriangleTree tree = build_triangle_tree(others);
-  for (size_t k = 0; k < std::min<size_t>(own.size(), 64); ++k) {
-    const PointSide side = classify_point(others, tree, tow.vertices[own[k]]);
-    if (side == PointSide::kInside) return true;
-    if (side == PointSide::kOutside) return false;
-  }
-  return false;
+  return out;
 }
 
 }  // namespace rve

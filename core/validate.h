@@ -129,13 +129,19 @@ struct TowValidation {
   std::vector<std::string> reasons;
 };
 
-// Whether the triangles f of `tow` with label[f] == s lie inside the others
-// (#F labels, e.g. Shells::shell): the exact inside test (core/inside.h
-// classify_point: ray parity, so the others' orientation does not matter)
-// of s's first corners against the other triangles, the first one it decides
-// of 64; false when none is decided or there are no others. Meaningful for a
-// closed tow whose parts do not cross one another (then one point decides).
-bool lies_inside_the_rest(const Tow& tow, const std::vector<int32_t>& label, int32_t s);
+// The cavities among the parts of `tow` (label[f] in [0, parts) per
+// triangle, e.g. Shells::shell) with candidate[s] set: a part is one when the
+// first 64 of its vertices that the exact inside test decides (core/inside.h
+// classify_point: ray parity, so orientation does not matter) against the
+// parts whose box holds its own all lie inside them, and one at least does.
+// (Parts that do not cross one another: only a part whose box holds s's can
+// enclose it. One tree per set of such parts, shared by the cavities of one
+// outer shell.) Meaningful for a closed tow whose parts do not cross; a
+// crossing part is caught when one of those vertices lies outside. With more
+// than 2^26 (candidate, part) pairs none is taken as a cavity (the cost
+// stays bounded on a tow of thousands of inverted specks).
+std::vector<char> cavities(const Tow& tow, const std::vector<int32_t>& label, int32_t parts,
+                           const std::vector<char>& candidate);
 
 // Buffers reused across calls (a caller validating many tows keeps one per
 // thread, so memory is touched once).

@@ -89,7 +89,7 @@ struct ResolveStageResult {
 
 struct ResolveStageOptions {
   // Also resolve nested tows (one wholly inside the other, so no curves and no
-  // constraints): parallel/split_stage.h nested_pairs. Pairs listed in
+  // constraints): nested_pairs below. Pairs listed in
   // `not_nested` ((a, b), a < b: those whose surfaces cross or touch, from
   // detection) are never taken as nested.
   bool nested = true;

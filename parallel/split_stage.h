@@ -48,11 +48,12 @@
 //      final state has no fold and no new meeting anywhere: no two tows
 //      overlap (the priority output's guarantee) and no moved interface
 //      meets a third tow.
-//   Nested tows (one wholly inside another: no curve, so no constraints) are
-//   found by boxes and one exact inside test (resolve_stage.h nested_pairs)
-//   and resolved with constraints without curves: a winner inside the loser becomes a cavity of it, a loser
-//   inside its winner has nothing left (a failure, reported). Such pairs have
-//   no P_l to move towards and stay priority.
+//   Nested tows (one, or a shell of one, wholly inside another: no curve, so
+//   no constraints) are found as detect() finds them (resolve_stage.h
+//   nested_pairs) and resolved with constraints without curves: a winner
+//   inside the loser becomes a cavity of it, a loser's shell inside its
+//   winner is given up (a loser with nothing left is a failure, reported).
+//   Such pairs have no P_l to move towards and stay priority.
 //
 // Output: the priority output's meshes and numbering (moving vertices changes
 // no topology, so it stays closed, manifold and consistently oriented; every

@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <limits>
 #include <random>
 #include <string>
@@ -308,6 +309,86 @@ TEST(Validate, CavityInsideItsTowIsSoundAndKeptByTheFix) {
   EXPECT_TRUE(validate_tow(fixed).usable);
   // A tow that is all cavity (one inverted cube) has nothing around it.
   EXPECT_EQ(validate_tow(test::make_inverted_cube()).cavity_shells, 0);
+}
+
+// A box [lo, hi] whose faces are n x n grids (two triangles a square), one
+// vertex per lattice point, outward or inward; the triangles of its x = lo
+// face first or last.
+Tow grid_box(const Vec3& lo, const Vec3& hi, int n, bool inward, bool x_lo_face_first) {
+  Tow t;
+  std::map<std::array<int, 3>, int32_t> id;
+  auto vertex = [&](std::array<int, 3> q) {
+    auto [it, fresh] = id.try_emplace(q, static_cast<int32_t>(t.vertices.size()));
+    if (fresh) {
+      Vec3 p;
+      for (int k = 0; k < 3; ++k) p[k] = lo[k] + (hi[k] - lo[k]) * q[k] / n;
+      t.vertices.push_back(p);
+    }
+    return it->second;
+  };
+  std::vector<Tri> first, rest;
+  for (int d = 0; d < 3; ++d) {
+    for (int side = 0; side < 2; ++side) {
+      const int u = (d + 1) % 3, v = (d + 2) % 3;
+      for (int a = 0; a < n; ++a) {
+        for (int b = 0; b < n; ++b) {
+          auto at = [&](int da, int db) {
+            std::array<int, 3> q{};
+            q[d] = side * n, q[u] = a + da, q[v] = b + db;
+            return vertex(q);
+          };
+          const int32_t p00 = at(0, 0), p10 = at(1, 0), p11 = at(1, 1), p01 = at(0, 1);
+          // (e_u x e_v = e_d: counterclockwise seen from +d.)
+          const bool ccw = (side == 1) != inward;
+          std::vector<Tri>& out = d == 0 && side == 0 ? first : rest;
+          out.push_back(ccw ? Tri{p00, p10, p11} : Tri{p00, p11, p10});
+          out.push_back(ccw ? Tri{p00, p11, p01} : Tri{p00, p01, p11});
+        }
+      }
+    }
+  }
+  t.triangles = x_lo_face_first ? first : rest;
+  const std::vector<Tri>& more = x_lo_face_first ? rest : first;
+  t.triangles.insert(t.triangles.end(), more.begin(), more.end());
+  return t;
+}
+
+// A cavity touching its outer shell along a whole face (its first corners
+// all lie on the outer surface): a cavity in either triangle order, and
+// --fix keeps it (2026-12-24 review: only the first triangles' corners were
+// tested, so the verdict depended on the order and --fix turned the cavity
+// outward). An inverted cube crossing the outer one is no cavity, whichever
+// of its corners comes first.
+TEST(Validate, CavityTouchingItsTowAndCrossingShells) {
+  auto join = [](Tow t, const Tow& more) {
+    const auto off = static_cast<int32_t>(t.vertices.size());
+    t.vertices.insert(t.vertices.end(), more.vertices.begin(), more.vertices.end());
+    for (const Tri& f : more.triangles) t.triangles.push_back({f[0] + off, f[1] + off, f[2] + off});
+    return t;
+  };
+  for (bool face_first : {true, false}) {
+    const Tow outer = grid_box(Vec3(0, 0, 0), Vec3(1, 1, 1), 8, false, face_first);
+    const Tow hollow = join(outer, grid_box(Vec3(0, 0.25, 0.25), Vec3(0.5, 0.75, 0.75), 8, true, face_first));
+    ASSERT_TRUE(validate_tow(outer).usable);
+    const TowValidation v = validate_tow(hollow);
+    EXPECT_TRUE(v.usable) << face_first << ": " << (v.reasons.empty() ? "" : v.reasons[0]);
+    EXPECT_EQ(v.cavity_shells, 1) << face_first;
+    EXPECT_EQ(v.inward_shells, 0) << face_first;
+    EXPECT_NEAR(v.volume, 1.0 - 0.125, 1e-12);
+    Tow fixed = hollow;
+    const FixReport f = fix_mesh(fixed);
+    EXPECT_EQ(f.cavities_kept, 1) << face_first;
+    EXPECT_EQ(fixed.triangles, hollow.triangles) << face_first;
+  }
+  const Tow cube = test::make_cube(Vec3::Zero(), 1.0);
+  for (const Vec3& at : {Vec3(0.5, 0.5, 0.5), Vec3(-0.5, -0.5, -0.5)}) {
+    Tow inverted = test::make_cube(at, 1.0);
+    for (Tri& f : inverted.triangles) std::swap(f[1], f[2]);
+    const TowValidation v = validate_tow(join(cube, inverted));
+    EXPECT_FALSE(v.usable) << at.transpose();
+    EXPECT_EQ(v.cavity_shells, 0) << at.transpose();
+    EXPECT_EQ(v.inward_shells, 1) << at.transpose();
+  }
 }
 
 TEST(Validate, DuplicateTriangleEitherOrientation) {
