@@ -128,7 +128,7 @@ FixReport fix_orientation(Tow& tow) {
     negative[p] = finite && s + comp < 0;
   }
   const std::vector<char> cavity = closed && rep.patches > 1
-                                       ? cavities(tow, patch, static_cast<int32_t>(rep.patches), negative)
+                                       ? inside_other_parts(tow, patch, static_cast<int32_t>(rep.patches), negative)
                                        : std::vector<char>(negative.size(), 0);
   for (int64_t p = 0; p < rep.patches; ++p) {
     if (!negative[p]) continue;

@@ -56,6 +56,7 @@ enum Check {
   kNonmanifoldVertex,
   kInconsistent,
   kInward,
+  kNested,
   kFlat,
   kDuplicate,
   kRepeatedIndex,
@@ -264,29 +265,37 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
       if (r.zero_area_triangles++ == 0) first_zero = f;
     }
   }
-  std::vector<char> cavity(shells.count, 0);
   for (int32_t s = 0; s < shells.count; ++s) {
     ShellStats& st = r.shell_stats[s];
     st.area = area[s].value();
     st.signed_volume = volume[s];
     if (flat(s)) ++r.flat_shells;
   }
-  if (closed_and_manifold) {
-    std::vector<char> negative(shells.count, 0);
-    bool any = false;
-    for (int32_t s = 0; s < shells.count; ++s) {
-      negative[s] = r.shell_stats[s].signed_volume < 0 && !flat(s);
-      any = any || negative[s];
-    }
-    if (any && shells.count > 1) cavity = cavities(tow, shells.shell, shells.count, negative);
+  // Shells inside the tow's other shells (odd parity): sound when inward (a
+  // cavity), material counted twice when outward.
+  std::vector<char> inside(shells.count, 0);
+  if (closed_and_manifold && shells.count > 1) {
+    std::vector<char> candidate(shells.count, 0);
+    for (int32_t s = 0; s < shells.count; ++s) candidate[s] = r.shell_stats[s].signed_volume != 0 && !flat(s);
+    inside = inside_other_parts(tow, shells.shell, shells.count, candidate);
   }
+  std::vector<char> cavity(shells.count, 0);
   for (int32_t s = 0; s < shells.count; ++s) {
+    const double v = r.shell_stats[s].signed_volume;
+    cavity[s] = inside[s] && v < 0;
     if (cavity[s]) {
       ++r.cavity_shells;
-    } else if (r.shell_stats[s].signed_volume <= 0) {
+    } else if (v <= 0) {
       ++r.inward_shells;
+    } else if (inside[s]) {
+      if (r.nested_shells++ == 0) {
+        d[kNested] = " inside the tow's own volume (its material counted twice); first: shell " + std::to_string(s) +
+                     " (from triangle " + std::to_string(r.shell_stats[s].first_triangle) + ", " +
+                     count_of(r.shell_stats[s].triangles, "triangle", "triangles") + ")";
+      }
     }
   }
+  if (r.nested_shells > 0) d[kNested] = count_of(r.nested_shells, "outward shell", "outward shells") + d[kNested];
   r.area = total_area.value();
   if (first_zero >= 0) {
     const Tri& t = tris[first_zero];
@@ -467,6 +476,7 @@ TowValidation validate_tow(const Tow& tow, const ValidationOptions& opt,
       {r.nonmanifold_vertices, opt.max_nonmanifold_vertices},
       {r.inconsistent_edges, opt.max_inconsistent_edges},
       {r.inward_shells, opt.max_inward_shells},
+      {r.nested_shells, opt.max_nested_shells},
       {r.flat_shells, opt.max_flat_shells},
       {r.duplicate_triangles, opt.max_duplicate_triangles},
       {r.repeated_index_triangles, opt.max_repeated_index_triangles},
@@ -546,8 +556,8 @@ bool same_surface(const Tow& a, const Tow& b) {
   return sorted_triangle_bits(a) == sorted_triangle_bits(b);
 }
 
-std::vector<char> cavities(const Tow& tow, const std::vector<int32_t>& label, int32_t parts,
-                           const std::vector<char>& candidate) {
+std::vector<char> inside_other_parts(const Tow& tow, const std::vector<int32_t>& label, int32_t parts,
+                                     const std::vector<char>& candidate) {
   std::vector<char> out(static_cast<size_t>(parts), 0);
   // (Each candidate looks at every part's box: past this many pairs, a tow of
   // that many inverted specks, none is taken as a cavity, as before 0.4.7.)

@@ -23,7 +23,8 @@
 // one of its vertices against them, core/inside.h) is a cavity: the tow is
 // hollow there (what the overlap resolution makes of a tow that another,
 // outranking tow lies in), which is sound, so it is counted apart
-// (cavity_shells) and not as inward.
+// (cavity_shells) and not as inward. An outward shell inside the other
+// shells puts material inside material (nested_shells): refused.
 //
 // Topology checks need valid indices: when any index is out of range they are
 // skipped (topology_checked = false) and the tow is not usable. Triangles
@@ -65,6 +66,7 @@ struct ValidationOptions {
   int64_t max_nonmanifold_vertices = 0;    // vertices with > 1 fan
   int64_t max_inconsistent_edges = 0;      // neighbours with opposite orientation
   int64_t max_inward_shells = 0;           // shells with signed volume <= 0
+  int64_t max_nested_shells = 0;           // outward shells inside the tow's other shells
   int64_t max_flat_shells = 0;             // shells enclosing (next to) no volume (kFlatShell)
   int64_t max_duplicate_triangles = 0;     // repeats of an earlier vertex set
   int64_t max_repeated_index_triangles = 0;  // triangles such as (a, a, b)
@@ -105,6 +107,7 @@ struct TowValidation {
   int64_t shells = 0;
   int64_t inward_shells = 0;         // signed volume <= 0, but for cavities
   int64_t cavity_shells = 0;         // signed volume < 0 and inside the tow's other shells (a hollow tow)
+  int64_t nested_shells = 0;         // signed volume > 0 and inside the tow's other shells (material counted twice)
   int64_t flat_shells = 0;           // area or |signed volume| next to none (kFlatShell: a sheet, a line, a point)
 
   // Geometry.
@@ -129,8 +132,9 @@ struct TowValidation {
   std::vector<std::string> reasons;
 };
 
-// The cavities among the parts of `tow` (label[f] in [0, parts) per
-// triangle, e.g. Shells::shell) with candidate[s] set: a part is one when the
+// Which parts of `tow` (label[f] in [0, parts) per triangle, e.g.
+// Shells::shell) with candidate[s] set lie inside its other parts: an inward
+// one is a cavity, an outward one material counted twice. A part does when the
 // first 64 of its vertices that the exact inside test decides (core/inside.h
 // classify_point: ray parity, so orientation does not matter) against the
 // parts whose box holds its own all lie inside them, and one at least does.
@@ -140,8 +144,8 @@ struct TowValidation {
 // crossing part is caught when one of those vertices lies outside. With more
 // than 2^26 (candidate, part) pairs none is taken as a cavity (the cost
 // stays bounded on a tow of thousands of inverted specks).
-std::vector<char> cavities(const Tow& tow, const std::vector<int32_t>& label, int32_t parts,
-                           const std::vector<char>& candidate);
+std::vector<char> inside_other_parts(const Tow& tow, const std::vector<int32_t>& label, int32_t parts,
+                                     const std::vector<char>& candidate);
 
 // Buffers reused across calls (a caller validating many tows keeps one per
 // thread, so memory is touched once).
@@ -208,6 +212,7 @@ void for_each_field(const TowValidation& v, F&& f) {
   f("shells", v.shells);
   f("inward_shells", v.inward_shells);
   f("cavity_shells", v.cavity_shells);
+  f("nested_shells", v.nested_shells);
   f("flat_shells", v.flat_shells);
   f("zero_area_triangles", v.zero_area_triangles);
   f("repeated_index_triangles", v.repeated_index_triangles);

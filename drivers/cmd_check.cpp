@@ -58,6 +58,7 @@ nlohmann::json tow_json(const TowValidation& v, const QualitySummary& q) {
           {"inconsistent_edges", v.inconsistent_edges},
           {"inward_shells", v.inward_shells},
           {"cavity_shells", v.cavity_shells},
+          {"nested_shells", v.nested_shells},
           {"flat_shells", v.flat_shells},
           {"zero_area_triangles", v.zero_area_triangles},
           {"duplicate_triangles", v.duplicate_triangles},

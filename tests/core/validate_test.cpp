@@ -391,6 +391,30 @@ TEST(Validate, CavityTouchingItsTowAndCrossingShells) {
   }
 }
 
+// An outward cube inside an outward cube of the same tow: material inside
+// material (no crossing, so no self-intersection either), refused with the
+// shell named; inverted, it is a cavity. (Accepted until 0.4.6.)
+TEST(Validate, OutwardShellInsideItsTowIsRefused) {
+  Tow t = test::make_cube(Vec3::Zero(), 1.0);
+  const Tow inner = test::make_cube(Vec3(0.25, 0.3, 0.35), 0.5);
+  for (const Vec3& p : inner.vertices) t.vertices.push_back(p);
+  for (const Tri& f : inner.triangles) t.triangles.push_back({f[0] + 8, f[1] + 8, f[2] + 8});
+  const TowValidation v = validate_tow(t);
+  EXPECT_FALSE(v.usable);
+  EXPECT_TRUE(v.outward);
+  EXPECT_EQ(v.nested_shells, 1);
+  EXPECT_EQ(v.cavity_shells, 0);
+  ASSERT_EQ(v.reasons.size(), 1u);
+  EXPECT_EQ(v.reasons[0],
+            "1 outward shell inside the tow's own volume (its material counted twice); first: shell 1 (from "
+            "triangle 12, 12 triangles)");
+  for (size_t f = 12; f < t.triangles.size(); ++f) std::swap(t.triangles[f][1], t.triangles[f][2]);
+  const TowValidation c = validate_tow(t);
+  EXPECT_TRUE(c.usable);
+  EXPECT_EQ(c.nested_shells, 0);
+  EXPECT_EQ(c.cavity_shells, 1);
+}
+
 TEST(Validate, DuplicateTriangleEitherOrientation) {
   for (const bool reversed : {false, true}) {
     const TowValidation v = validate_tow(test::make_cube_with_duplicate(7, reversed));
@@ -610,7 +634,7 @@ TEST(Validate, ForEachFieldListsScalarsInFixedOrder) {
   });
   EXPECT_EQ(names.front(), "name");
   EXPECT_EQ(names.back(), "bounds_max_z");
-  EXPECT_EQ(names.size(), 32u);  // (flat_shells since 0.4.5, cavity_shells since 0.4.7)
+  EXPECT_EQ(names.size(), 33u);  // (flat_shells since 0.4.5, cavity_shells and nested_shells since 0.4.7)
   EXPECT_EQ(triangles, 12);
 }
 
