@@ -560,7 +560,8 @@ std::vector<char> inside_other_parts(const Tow& tow, const std::vector<int32_t>&
                                      const std::vector<char>& candidate) {
   std::vector<char> out(static_cast<size_t>(parts), 0);
   // (Each candidate looks at every part's box: past this many pairs, a tow of
-  // that many inverted specks, none is taken as a cavity, as before 0.4.7.)
+  // thousands of specks, none is taken as inside another, so none is a
+  // cavity or a nested shell, as before 0.4.7.)
   constexpr int64_t kMaxBoxTests = int64_t{1} << 26;
   const auto n_cand = std::count(candidate.begin(), candidate.end(), char(1));
   if (static_cast<int64_t>(n_cand) * parts > kMaxBoxTests) return out;

@@ -142,8 +142,8 @@ struct TowValidation {
 // enclose it. One tree per set of such parts, shared by the cavities of one
 // outer shell.) Meaningful for a closed tow whose parts do not cross; a
 // crossing part is caught when one of those vertices lies outside. With more
-// than 2^26 (candidate, part) pairs none is taken as a cavity (the cost
-// stays bounded on a tow of thousands of inverted specks).
+// than 2^26 (candidate, part) pairs none is taken as inside (the cost stays
+// bounded on a tow of thousands of specks).
 std::vector<char> inside_other_parts(const Tow& tow, const std::vector<int32_t>& label, int32_t parts,
                                      const std::vector<char>& candidate);
 
