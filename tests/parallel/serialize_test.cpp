@@ -75,7 +75,7 @@ TEST(Serialize, OpenCurveReasonAndNegativeZeroSurvive) {
   c.crossed_a = {5};
   c.crossed_b = {7};
   p.curves = {c, Curve{}};  // an empty curve keeps its empty box (+inf / -inf)
-  p.contacts = 2, p.degenerate = 1, p.touching_edge_segments = 4;
+  p.contacts = 2, p.point_contacts = 1, p.degenerate = 1, p.touching_edge_segments = 4;
   p.status = PairStatus::kContact;
   p.crossed_a = {5}, p.crossed_b = {7};
   p.max_depth = -0.0;
