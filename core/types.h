@@ -32,6 +32,10 @@ struct Box3 {
   bool overlaps(const Box3& b) const {
     return (min.array() <= b.max.array()).all() && (b.min.array() <= max.array()).all();
   }
+  // b lies within this box (inclusive).
+  bool contains(const Box3& b) const {
+    return (min.array() <= b.min.array()).all() && (b.max.array() <= max.array()).all();
+  }
   Vec3 extent() const { return empty() ? Vec3::Zero() : Vec3(max - min); }
   double diagonal() const { return extent().norm(); }
 };

@@ -280,6 +280,7 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
     inside = inside_other_parts(tow, shells.shell, shells.count, candidate);
   }
   std::vector<char> cavity(shells.count, 0);
+  int32_t first_nested = -1;
   for (int32_t s = 0; s < shells.count; ++s) {
     const double v = r.shell_stats[s].signed_volume;
     cavity[s] = inside[s] && v < 0;
@@ -287,15 +288,17 @@ void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint
       ++r.cavity_shells;
     } else if (v <= 0) {
       ++r.inward_shells;
-    } else if (inside[s]) {
-      if (r.nested_shells++ == 0) {
-        d[kNested] = " inside the tow's own volume (its material counted twice); first: shell " + std::to_string(s) +
-                     " (from triangle " + std::to_string(r.shell_stats[s].first_triangle) + ", " +
-                     count_of(r.shell_stats[s].triangles, "triangle", "triangles") + ")";
-      }
+    } else if (inside[s] && r.nested_shells++ == 0) {
+      first_nested = s;
     }
   }
-  if (r.nested_shells > 0) d[kNested] = count_of(r.nested_shells, "outward shell", "outward shells") + d[kNested];
+  if (first_nested >= 0) {
+    const ShellStats& st = r.shell_stats[first_nested];
+    d[kNested] = count_of(r.nested_shells, "outward shell", "outward shells") +
+                 " inside the tow's own volume (its material counted twice); first: shell " +
+                 std::to_string(first_nested) + " (from triangle " + std::to_string(st.first_triangle) + ", " +
+                 count_of(st.triangles, "triangle", "triangles") + ")";
+  }
   r.area = total_area.value();
   if (first_zero >= 0) {
     const Tri& t = tris[first_zero];
@@ -577,9 +580,6 @@ std::vector<char> inside_other_parts(const Tow& tow, const std::vector<int32_t>&
     std::vector<int32_t> fill(begin.begin(), begin.end() - 1);
     for (size_t f = 0; f < tow.triangles.size(); ++f) by_part[fill[label[f]]++] = static_cast<int32_t>(f);
   }
-  auto within = [](const Box3& i, const Box3& o) {
-    return (o.min.array() <= i.min.array()).all() && (i.max.array() <= o.max.array()).all();
-  };
   // Trees of the enclosing sets met so far (most cavities share their outer shell).
   std::map<std::vector<int32_t>, std::pair<Tow, TriangleTree>> trees;
   std::vector<char> seen(tow.vertices.size(), 0);
@@ -588,7 +588,7 @@ std::vector<char> inside_other_parts(const Tow& tow, const std::vector<int32_t>&
     // Only parts whose box holds s's can enclose it (parts that do not cross it).
     std::vector<int32_t> around;
     for (int32_t t = 0; t < parts; ++t) {
-      if (t != s && within(box[s], box[t])) around.push_back(t);
+      if (t != s && box[t].contains(box[s])) around.push_back(t);
     }
     if (around.empty()) continue;
     auto it = trees.find(around);

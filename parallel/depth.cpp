@@ -40,6 +40,13 @@ struct Buffers {
   std::vector<int32_t> on;
 };
 
+// `given`'s tree of tow t when it has one of this tow (compute_depths).
+const TriangleTree* given_tree(const std::vector<TriangleTree>* given, const Tow& tow, int32_t t) {
+  if (!given || static_cast<size_t>(t) >= given->size()) return nullptr;
+  const TriangleTree& g = (*given)[t];
+  return !g.empty() && static_cast<size_t>(g.num_triangles) == tow.triangles.size() ? &g : nullptr;
+}
+
 PairDepth depth_with(const Tow& a, const TriangleTree& ta, const Tow& b, const TriangleTree& tb,
                      const PairCurves& c, Buffers& buf, bool every_vertex = false) {
   PairDepth d;
@@ -98,8 +105,7 @@ DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves
   std::vector<TriangleTree> trees(tows.size());
   tbb::parallel_for(size_t(0), tow_list.size(), [&](size_t i) {
     const int32_t t = tow_list[i];
-    if (given && static_cast<size_t>(t) < given->size() && !(*given)[t].empty() &&
-        static_cast<size_t>((*given)[t].num_triangles) == tows[t].triangles.size()) {
+    if (given_tree(given, tows[t], t)) {
       trees[t] = std::move((*given)[t]);
     } else {
       trees[t] = build_triangle_tree(tows[t]);
@@ -132,7 +138,8 @@ namespace {
 // The boxes of a tow's shells (triangles sharing a vertex are connected; the
 // vertices no triangle uses are in none), in order of their smallest vertex;
 // the tow's own box when `one` (one shell and every vertex used, known).
-// `parent` is scratch (#V).
+// `parent` is scratch (#V). (compute_shells labels every triangle, which
+// the boxes do not need: this took half its time on 5 M triangles.)
 void shell_boxes(const Tow& tow, bool one, std::vector<int32_t>& parent, std::vector<Box3>& out) {
   out.clear();
   if (one) {
@@ -211,11 +218,8 @@ std::vector<NestedPair> find_nested(const std::vector<Tow>& tows, const std::vec
   }
   if (cand.empty()) return {};
   std::vector<char> concerned(nt, 0);
-  auto within = [](const Box3& i, const Box3& o) {
-    return (o.min.array() <= i.min.array()).all() && (i.max.array() <= o.max.array()).all();
-  };
   auto some_shell_within = [&](int32_t t, const Box3& o) {
-    return std::any_of(shell_box[t].begin(), shell_box[t].end(), [&](const Box3& s) { return within(s, o); });
+    return std::any_of(shell_box[t].begin(), shell_box[t].end(), [&](const Box3& s) { return o.contains(s); });
   };
   std::vector<Candidate> kept;
   for (const Candidate& c : cand) {
@@ -229,13 +233,8 @@ std::vector<NestedPair> find_nested(const std::vector<Tow>& tows, const std::vec
   std::vector<const TriangleTree*> tree(nt, nullptr);
   tbb::parallel_for(int32_t(0), nt, [&](int32_t t) {
     if (!concerned[t]) return;
-    if (given && static_cast<size_t>(t) < given->size() && !(*given)[t].empty() &&
-        static_cast<size_t>((*given)[t].num_triangles) == tows[t].triangles.size()) {
-      tree[t] = &(*given)[t];
-    } else {
-      built[t] = build_triangle_tree(tows[t]);
-      tree[t] = &built[t];
-    }
+    tree[t] = given_tree(given, tows[t], t);
+    if (!tree[t]) built[t] = build_triangle_tree(tows[t]), tree[t] = &built[t];
   });
   std::vector<PairDepth> depth(kept.size());
   tbb::enumerable_thread_specific<Buffers> buffers;
