@@ -60,13 +60,17 @@
 //   refine  (core/refine.cpp; after snap, before flip and smooth, while the
 //           input triangles' regions are flat) a triangle under
 //           refine_angle_deg whose input triangle is not gets Steiner
-//           points: inserted inside it,
-//           on its input triangle's plane, with Delaunay flips among the
-//           triangles on that plane (chain edges never flipped or split), so
-//           the surface, the volume and the curves stay what they are (up to
-//           rounding) and no crossing can appear. These are the fans a dense
-//           curve leaves across a large input triangle. New vertices come
-//           after the given ones (source_vertex -1), in a fixed order.
+//           points: inserted inside it (or, for a long chain edge next to
+//           a close corner, at the apex above that edge, in a neighbour), on
+//           its input triangle's plane, with Delaunay flips among the
+//           triangles on or within 1e-4 of that plane (chain edges never
+//           flipped or split), so the curves stay what they are, the surface
+//           moves by at most that tolerance (the flips' volume is charged to
+//           their budget, max_flip_volume_change) and the stage's crossing
+//           check sees every new triangle. These are the fans a dense curve
+//           leaves across a large input triangle, and the triangles between
+//           two curves leaving a junction. New vertices come after the given
+//           ones (source_vertex -1), in a fixed order.
 // Frozen vertices (optional, e.g. from a check that found a new crossing
 // with another tow) take part in no operation, in any role; vertices marked
 // kNoSnap (parallel/improve.h: after a first crossing, which the snaps made
@@ -110,8 +114,8 @@ struct ImproveOptions {
   double flip_deviation = 0.02;      // flip surface deviation bound, relative to the diagonal
   int smooth_iterations = 2;         // Gauss-Seidel passes
   double max_volume_change = 1e-4;   // sum of |volume change| of the snaps and curve merges,
-                                     // relative to the tow's volume (refinements change none: they
-                                     // stay in a plane, to rounding)
+                                     // relative to the tow's volume (refinement's flips are charged
+                                     // to max_flip_volume_change)
   // The smoothing's own budget, on top of that: sum of |volume change| of its
   // moves, relative to the tow's volume. A tow's total stays within the sum
   // of the three budgets here (total_volume_change()). Separate, so that the snaps, which come
@@ -140,8 +144,8 @@ struct ImproveOptions {
   bool keep_star_volume = true;
   bool keep_star_volume_outward = true;
   // The flips' own budget, likewise on top (sum of |volume change| of the
-  // free-edge flips, relative to the tow's volume; refinement's Delaunay
-  // flips, in a plane, count in neither). Separate, because the
+  // free-edge flips and refinement's Delaunay flips, relative to the tow's
+  // volume). Separate, because the
   // flips come after the snaps and curve merges and found their share spent
   // where the mesh is coarse. Measured (new triangles under 5 degrees,
   // `--resolve split` / `none`, flips sharing 1e-4 -> their own 1e-4): TexGen
@@ -226,7 +230,7 @@ struct ImproveStats {
   int64_t collapses = 0;          // free vertices snapped into curve vertices
   int64_t flips = 0;              // free-edge flips, refinement's Delaunay flips included
   int64_t smoothed_vertices = 0;  // distinct vertices moved by smoothing
-  int64_t steiner_vertices = 0;   // vertices added by refine (on the input surface's planes)
+  int64_t steiner_vertices = 0;   // vertices added by refine (on the current surface)
   double max_displacement = 0;    // largest distance from a vertex's input position to its final one
   double volume_before = 0, volume_after = 0;  // signed, about the first vertex
 };

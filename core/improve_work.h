@@ -254,6 +254,7 @@ class MeshImprover::Work {
   int32_t add_triangle(const Tri& t, int32_t parent);
   bool in_plane(int32_t t, const Plane& pl) const;
   bool insert_in(int32_t t, const Plane& pl, double min_edge, std::vector<int32_t>& bad);
+  bool insert_apex(int32_t t, const Plane& pl, std::vector<int32_t>& bad);
   void split_triangle(int32_t t, int32_t s);
   void delaunay_flips(int32_t s, const Plane& pl, std::vector<uint64_t>& stack);
   // The refinement of one seed is tentative: the given triangles it changed
@@ -268,7 +269,7 @@ class MeshImprover::Work {
   std::vector<char> is_touched_;  // #F at the start of the seed
   size_t seed_nf_ = 0;            // triangles before the seed's refinement
   void touch(int32_t t);
-  void undo_refinement(size_t nf, size_t nv, int64_t flips);
+  void undo_refinement(size_t nf, size_t nv, int64_t flips, double flip_used);
   std::vector<int32_t> nb_, nb2_;
 };
 

@@ -6,28 +6,47 @@
 // triangle, with its outward unit normal n and an orthonormal basis (e1, e2),
 // e1 x e2 = n, for 2D coordinates. A triangle is "in the plane" when it is
 // alive, all three corners are complete, not kFrozen, within `tol` of the
-// plane (rounding: kPlaneTol of the parent's longest edge), and it is
-// positively oriented in 2D. Only triangles in the plane change, and every
-// new vertex is a convex combination of the corners of a triangle in the
-// plane, so the surface is the same point set up to rounding: no volume,
-// area or curve changes (the stage's exact crossing check still sees every
-// new triangle).
+// plane (kPlaneTol of the parent's longest edge: the input triangle's own
+// pieces, and those of neighbours meeting it at a small dihedral angle), and
+// it is positively oriented in 2D. Only triangles in the plane change, and
+// every new vertex is a convex combination of the corners of a triangle in
+// the plane, so it lies on the current surface. A Delaunay flip between two
+// triangles that are not exactly coplanar changes the surface by at most
+// `tol`: its volume change is charged to the flips' budget
+// (max_flip_volume_change), and the stage's exact crossing check sees every
+// new triangle. Curves never change.
 //
-// For a bad triangle (p, q, r), pq its shortest edge (the smallest angle is
-// at r): s = m + a (r - m), m the midpoint of pq, at distance
-// d = |pq| / (2 tan(kOffCentreAngle / 2)) from pq (Ungor's off-centre, taken
-// along the median so s is always inside), a at most 1/2. The triangle is
-// split in three at s and Lawson flips restore the Delaunay property in the
-// plane around s (2D in-circle), never across a chain edge or out of the
-// plane. The triangles at s still under the angle are refined in turn (not
-// below kMinEdge of the seed's shortest edge, at most kMaxPerSeed points).
+// For a bad triangle whose smallest angle lies at an end of a chain edge e
+// with the third corner nearer to e than the apex of the isosceles triangle
+// on e with base angles kApexAngle (a long curve edge next to a corner close
+// to one of its ends: where two curves leave a junction, the triangle between
+// them), that apex s is inserted, on the triangle's side of e, into the
+// triangle in the plane that holds it (the bad one or a neighbour across one
+// of its two other edges; not within kApexMargin, in barycentric terms, of
+// that triangle's edges); no point inside the bad triangle could do (any
+// has an angle at e's end smaller than the triangle's own). Measured (new
+// triangles under 5 degrees, --resolve none / split): TexGen plain weave
+// 12 -> 0 / 12 -> 0 (with kPlaneTol 1e-4; 6 with 1e-9), default RVE
+// 31 -> 29 / 4 -> 2, the default RVE at 100 k triangles 85 -> 27 / 57 -> 0,
+// clipped TexGen plain weave 918 -> 894 / 918 -> 894, clipped twill 364 ->
+// 345 / 374 -> 354; the others the same (5 M RVE 4 / 4, TexGen twill 0 / 0,
+// generated plain, twill, satin, orthogonal 0, interlock 181 / 202).
+// Otherwise, for a bad triangle (p, q, r), pq its shortest edge (the
+// smallest angle is at r): s = m + a (r - m), m the midpoint of pq, at
+// distance d = |pq| / (2 tan(kOffCentreAngle / 2)) from pq (Ungor's
+// off-centre, taken along the median so s is always inside), a at most 1/2.
+// The triangle holding s is split in three at s and Lawson flips restore the
+// Delaunay property in the plane around s (2D in-circle), never across a
+// chain edge or out of the plane. The triangles at s still under the angle
+// are refined in turn (not below kMinEdge of the seed's shortest edge, at
+// most kMaxPerSeed points).
 // Not refined: a triangle whose small angle lies between two chain edges (no
 // Steiner point opens an angle of the curve), one whose long edges both
 // cannot flip (a point would only split it into two thinner ones).
-// Each seed's refinement is tentative: it is undone unless fewer of the
-// triangles it changed are under the angle and their smallest angle does not
-// drop (or as many, and it rises). Seeds and queues are in index order, new
-// vertices and triangles are appended: deterministic.
+// Each seed's refinement is tentative: it is undone (flips' budget included)
+// unless fewer of the triangles it changed are under the angle and their
+// smallest angle does not drop (or as many, and it rises). Seeds and queues
+// are in index order, new vertices and triangles are appended: deterministic.
 #include "core/improve.h"
 #include "core/improve_work.h"
 #include "core/quality.h"
@@ -47,6 +66,8 @@ using namespace improve_detail;
 namespace {
 
 constexpr double kOffCentreAngle = 30 * kPi / 180;  // the angle at s of the new triangle (p, q, s)
+constexpr double kApexAngle = 30 * kPi / 180;       // base angles of the apex point's triangle on a chain edge
+constexpr double kApexMargin = 0.05;                // the apex's barycentric coordinates in its triangle: above this
 // Measured on the default RVE (new triangles under 5 degrees, refine CPU
 // time at 1 thread): 24 points per seed and 2 passes 2480 in 0.15 s; 64
 // points 2480 at twice the time; 12 points 2512; kMinEdge 0.25 or 0.9 did
@@ -54,7 +75,13 @@ constexpr double kOffCentreAngle = 30 * kPi / 180;  // the angle at s of the new
 constexpr int kMaxPerSeed = 24;     // Steiner points per seed triangle at most
 constexpr double kMinEdge = 0.5;    // no point in a triangle whose shortest edge is under this * the seed's
 constexpr int kPasses = 2;          // refinement passes (the second over new poor triangles)
-constexpr double kPlaneTol = 1e-9;  // on the plane: distance <= this * the parent's longest edge
+// On the plane: distance <= this * the parent's longest edge. Not rounding
+// only: the corners of a fan across two input triangles that meet at a
+// small dihedral angle count too, and a Delaunay flip among them changes the
+// surface by at most that (charged to the flips' volume budget). Measured
+// (new triangles under 5 degrees, --resolve none, with the apex points):
+// 1e-9 -> 1e-4 took the TexGen plain weave 6 -> 0 (its junctions).
+constexpr double kPlaneTol = 1e-4;
 
 struct P2 {
   double x, y;
@@ -120,7 +147,8 @@ void MeshImprover::Work::touch(int32_t t) {
 
 // Back to the mesh before the seed: the triangles from nf on and the
 // vertices from nv on go, the touched ones get their corners back.
-void MeshImprover::Work::undo_refinement(size_t nf, size_t nv, int64_t flips) {
+void MeshImprover::Work::undo_refinement(size_t nf, size_t nv, int64_t flips, double flip_used) {
+  flip_used_ = flip_used;
   while (f_.size() > nf) {
     const auto f = static_cast<int32_t>(f_.size()) - 1;
     for (int32_t k : f_[f]) remove_inc(k, f);
@@ -183,6 +211,12 @@ void MeshImprover::Work::delaunay_flips(int32_t s, const Plane& pl, std::vector<
     const double scale = std::max({std::abs(pu.x - ps.x), std::abs(pu.y - ps.y), std::abs(pw.x - ps.x),
                                    std::abs(pw.y - ps.y), std::abs(py.x - ps.x), std::abs(py.y - ps.y)});
     if (!(in_circle(pu, pw, ps, py) > 1e-12 * scale * scale * scale * scale)) continue;
+    // The corners lie within the plane's tolerance, not on it: the flip's
+    // volume change goes to the flips' budget (undone with the seed).
+    const Vec3 &qu = v_[u], &qw = v_[w], &qs = v_[s], &qy = v_[y];
+    const double dv = (vol6(qu, qu, qy, qs) + vol6(qu, qy, qw, qs) - vol6(qu, qu, qw, qs) - vol6(qu, qw, qu, qy)) / 6.0;
+    if (!(flip_used_ + std::abs(dv) <= flip_budget_)) continue;
+    flip_used_ += std::abs(dv);
     // (u, w, s), (w, u, y) -> (u, y, s), (y, w, s).
     touch(t1);
     touch(t2);
@@ -221,6 +255,75 @@ bool MeshImprover::Work::insert_in(int32_t t, const Plane& pl, double min_edge, 
   const int32_t s = add_vertex((1 - a) * m + a * v_[r]);
   split_triangle(t, s);
   std::vector<uint64_t> stack = {edge_key(p, q), edge_key(q, r), edge_key(r, p)};
+  delaunay_flips(s, pl, stack);
+  const double lim = opt_.refine_angle_deg * kPi / 180;
+  for (int32_t f : inc(s)) {
+    if (alive_[f] && min_angle(v_[f_[f][0]], v_[f_[f][1]], v_[f_[f][2]]) < lim) bad.push_back(f);
+  }
+  return true;
+}
+
+// The apex point of t (see the top): false when t's smallest angle is not at
+// an end of a chain edge, its third corner is no nearer to that edge than
+// the apex, or no triangle in the plane holds the apex. s is the convex
+// combination of its triangle's corners (on the surface).
+bool MeshImprover::Work::insert_apex(int32_t t, const Plane& pl, std::vector<int32_t>& bad) {
+  const Tri tri = f_[t];
+  // The smallest angle's corner.
+  int k = 0;
+  double worst = kPi;
+  for (int j = 0; j < 3; ++j) {
+    const Vec3 &a = v_[tri[j]], &b = v_[tri[(j + 1) % 3]], &c = v_[tri[(j + 2) % 3]];
+    const double ang = std::atan2((b - a).cross(c - a).norm(), (b - a).dot(c - a));
+    if (ang < worst) worst = ang, k = j;
+  }
+  // The chain edge at that corner (u -> w in t's order), if one.
+  int32_t u = -1, w = -1, r = -1;
+  const int32_t x = tri[k], y = tri[(k + 1) % 3], z = tri[(k + 2) % 3];
+  if (is_locked_edge(x, y)) u = x, w = y, r = z;
+  else if (is_locked_edge(z, x)) u = z, w = x, r = y;
+  else return false;
+  const P2 pu = pl.uv(v_[u]), pw = pl.uv(v_[w]), pr = pl.uv(v_[r]);
+  const double ex = pw.x - pu.x, ey = pw.y - pu.y;
+  const double len = std::hypot(ex, ey);
+  if (!(len > 0)) return false;
+  // The left normal of u -> w: t (counter-clockwise) lies to the left.
+  const double nx = -ey / len, ny = ex / len;
+  const double h = 0.5 * len * std::tan(kApexAngle);
+  if ((pr.x - pu.x) * nx + (pr.y - pu.y) * ny >= h) return false;  // r is no nearer than the apex: the off-centre's case
+  const P2 ps{0.5 * (pu.x + pw.x) + h * nx, 0.5 * (pu.y + pw.y) + h * ny};
+  // The triangle holding ps: t or a neighbour across (w, r) or (r, u).
+  auto holds = [&](int32_t f, double lam[3]) {
+    const Tri& q = f_[f];
+    const P2 a = pl.uv(v_[q[0]]), b = pl.uv(v_[q[1]]), c = pl.uv(v_[q[2]]);
+    const double area = orient2(a, b, c);
+    if (!(area > 0)) return false;
+    lam[0] = orient2(b, c, ps) / area, lam[1] = orient2(c, a, ps) / area, lam[2] = orient2(a, b, ps) / area;
+    return lam[0] > kApexMargin && lam[1] > kApexMargin && lam[2] > kApexMargin;
+  };
+  double lam[3];
+  int32_t host = -1;
+  if (holds(t, lam)) {
+    host = t;
+  } else {
+    for (const auto& e : {std::array<int32_t, 2>{w, r}, std::array<int32_t, 2>{r, u}}) {
+      if (is_locked_edge(e[0], e[1])) continue;
+      int32_t et[3];
+      if (tris_of_edge(e[0], e[1], et) != 2) continue;
+      const int32_t f = et[0] == t ? et[1] : et[0];
+      if (in_plane(f, pl) && holds(f, lam)) {
+        host = f;
+        break;
+      }
+    }
+  }
+  if (host < 0) return false;
+  const Tri& q = f_[host];
+  const Vec3 p3 = lam[0] * v_[q[0]] + lam[1] * v_[q[1]] + lam[2] * v_[q[2]];
+  const Tri hq = q;
+  const int32_t s = add_vertex(p3);
+  split_triangle(host, s);
+  std::vector<uint64_t> stack = {edge_key(hq[0], hq[1]), edge_key(hq[1], hq[2]), edge_key(hq[2], hq[0])};
   delaunay_flips(s, pl, stack);
   const double lim = opt_.refine_angle_deg * kPi / 180;
   for (int32_t f : inc(s)) {
@@ -297,6 +400,7 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
                                                  (v_[st[0]] - v_[st[2]]).norm()});
     const size_t nf = f_.size(), nv = v_.size();
     const int64_t flips = stats_.flips;
+    const double flip_used = flip_used_;
     seed_nf_ = nf;
     touched_.clear();
     is_touched_.resize(nf, 0);
@@ -304,7 +408,7 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
     for (size_t i = 0; i < bad.size() && budget > 0; ++i) {
       const int32_t t = bad[i];
       if (!poor(t) || !in_plane(t, pl)) continue;
-      if (insert_in(t, pl, min_edge, bad)) --budget;
+      if (insert_apex(t, pl, bad) || insert_in(t, pl, min_edge, bad)) --budget;
     }
     if (v_.size() == nv) continue;
     // Kept when fewer of the triangles it changed are under the angle and
@@ -335,7 +439,7 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
         (bad_after < bad_before || worst_after > worst_before + 1e-9)) {
       stats_.steiner_vertices += static_cast<int64_t>(v_.size() - nv);
     } else {
-      undo_refinement(nf, nv, flips);
+      undo_refinement(nf, nv, flips, flip_used);
     }
     for (const Touched& x : touched_) is_touched_[x.t] = 0;
     touched_.clear();

@@ -758,10 +758,13 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
 // embedded meshes already have near the first round's violations are now
 // searched for on every input, not only on one with contacts, and frozen:
 // no tow reverted, every tow resolved, at most 150 new triangles under 5
-// degrees (46, 138, 52 measured). The verification after the resolution
-// (0.4.6) finds crossings the priority step left on the first two (a tow
-// crossing itself on each; on the second also a pair crossing along a curve
-// 0.048 long with no vertex inside the other tow): reported, exit code 3;
+// degrees (46, 138, 52 measured; 6, 121, 36 since the refinement's apex
+// points of 2026-12-24, with which the first rotation's first round finds no
+// violation at all, so only the other two search for such meetings). The
+// verification after the resolution (0.4.6) finds crossings the priority
+// step left on the second (a tow crossing itself, and a pair crossing along
+// a curve 0.048 long with no vertex inside the other tow; the first had a
+// tow crossing itself too until the apex points): reported, exit code 3;
 // the exit code follows what it finds, and the second's findings are pinned.
 TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
   test::TempDir dir("resolve_cli_rotated_plain");
@@ -792,7 +795,7 @@ TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
       EXPECT_FALSE(test::read_json_file(skip)["resolve"].contains("verify"));
     }
     EXPECT_EQ(j["improvement"]["reverted_tows"], 0) << n;
-    EXPECT_GT(j["improvement"]["pre_existing_contacts"].get<int64_t>(), 0) << n;
+    if (n > 0) EXPECT_GT(j["improvement"]["pre_existing_contacts"].get<int64_t>(), 0) << n;  // (measured 93, 24)
     EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;
     EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 150) << n;
     ++n;

@@ -893,14 +893,16 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 }
 
 // The default generated RVE scaled to 100 k triangles: the new triangles
-// under 5 degrees after the default stage. Measured 213 (262 without
-// refinement; 246 before the first crossings only kept their corners from
+// under 5 degrees after the default stage. Measured 27 (108 without
+// refinement; 85 before the refinement's apex points and its plane
+// tolerance of 1e-4, 2026-12-24; earlier figures, before later changes: 213,
+// 262 without refinement; 246 before the first crossings only kept their corners from
 // snapping, 306 before the flips' own volume budget, 317 when a violation
 // froze its whole ring from the first round; 511 and 583 before the
 // smoothing's search and budget, 2026-12-23); the bound is the measurement
 // plus 4 %, so a change that loses refinement, the flips' or the smoothing's
 // gains fails.
-constexpr int64_t kRveNewBelow5Bound = 222;
+constexpr int64_t kRveNewBelow5Bound = 28;
 
 TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 100000));
@@ -925,8 +927,9 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
 // triangles' corners from snapping (freeze them after the second round,
 // their ring after later ones), and a merge that then fails to replay is
 // dropped alone, on both tows, instead of its pair's whole coarsening (with
-// the later merges planned without it). Measured 33 new triangles under 5
-// degrees (58 with the corners frozen outright, 72 before the flips' own
+// the later merges planned without it). Measured 29 new triangles under 5
+// degrees (31 before the refinement's apex points, 2026-12-24; 33 before
+// later changes of 2026-12-23, 58 with the corners frozen outright, 72 before the flips' own
 // volume budget, 223 with the pair banned, 305 with the ring frozen and the
 // pair banned; 2026-12-23). The bound is the measurement plus 4 %.
 TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
@@ -937,7 +940,9 @@ TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   // kept from snapping (measured 3 rounds)
   EXPECT_GE(good.rep.improvement.rounds, 3);
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
-  EXPECT_LE(new_below5(rve.tows, good.rep), 35);
+  const int64_t fresh = new_below5(rve.tows, good.rep);
+  std::cout << "new triangles under 5 degrees: " << fresh << "\n";
+  EXPECT_LE(fresh, 30);
   // Closed, manifold, conforming, and every curve point of the embedding
   // within the reported curve deviation of the output's chains (a merge kept
   // on a chord it was not judged on would break that).
@@ -1065,6 +1070,14 @@ TEST_P(ImproveTexGen, ImprovesAndStaysValid) {
                                             good.rep.improvement.curve_deviation))
         << "pair " << c.tow_a << " " << c.tow_b;
   }
+  // No new triangle under 5 degrees (issue 5's target). Measured 0 on both
+  // sets; the plain weave's 12 all lay where two curves leave a junction (a
+  // long curve edge, the other curve's first point close to its end) until
+  // the refinement's apex points (core/refine.cpp; 6 with the apex points
+  // alone, before the plane's tolerance of 1e-4).
+  const int64_t fresh = new_below5(tows, good.rep);
+  std::cout << GetParam() << ": new triangles under 5 degrees " << new_below5(tows, plain.rep) << " -> " << fresh << "\n";
+  EXPECT_EQ(fresh, 0);
   // Caps (a corner within 0.01 degree of 180: the apex lies on the long edge
   // to rounding; the raw plain weave's end caps make them where a curve point
   // falls on an input edge's line) are flipped away unless their long edge
