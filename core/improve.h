@@ -65,9 +65,11 @@
 //           its input triangle's plane, with Delaunay flips among the
 //           triangles on or within 1e-4 of that plane (chain edges never
 //           flipped or split), so the curves stay what they are, the surface
-//           moves by at most that tolerance (the flips' volume is charged to
-//           their budget, max_flip_volume_change) and the stage's crossing
-//           check sees every new triangle. These are the fans a dense curve
+//           moves by at most twice that tolerance (the volume of the flips
+//           that are not exactly planar is charged to their budget,
+//           max_flip_volume_change, and their normals stay within
+//           max_normal_turn_deg) and the stage's crossing check sees every
+//           new triangle. These are the fans a dense curve
 //           leaves across a large input triangle, and the triangles between
 //           two curves leaving a junction. New vertices come after the given
 //           ones (source_vertex -1), in a fixed order.

@@ -10,21 +10,24 @@
 // pieces, and those of neighbours meeting it at a small dihedral angle), and
 // it is positively oriented in 2D. Only triangles in the plane change, and
 // every new vertex is a convex combination of the corners of a triangle in
-// the plane, so it lies on the current surface. A Delaunay flip between two
-// triangles that are not exactly coplanar changes the surface by at most
-// `tol`: its volume change is charged to the flips' budget
-// (max_flip_volume_change), and the stage's exact crossing check sees every
-// new triangle. Curves never change.
+// the plane, so it lies on the current surface. A Delaunay flip among
+// corners on the plane to rounding (kFlatTol) keeps the surface and costs
+// nothing; one among corners only within `tol` moves it by at most 2 tol
+// (old and new triangles both lie within tol of the plane): its volume
+// change is charged to the flips' budget (max_flip_volume_change), its new
+// triangles' normals stay within max_normal_turn_deg of the plane's, and the
+// stage's exact crossing check sees every new triangle. Curves never change.
 //
 // For a bad triangle whose smallest angle lies at an end of a chain edge e
 // with the third corner nearer to e than the apex of the isosceles triangle
 // on e with base angles kApexAngle (a long curve edge next to a corner close
 // to one of its ends: where two curves leave a junction, the triangle between
 // them), that apex s is inserted, on the triangle's side of e, into the
-// triangle in the plane that holds it (the bad one or a neighbour across one
-// of its two other edges; not within kApexMargin, in barycentric terms, of
-// that triangle's edges); no point inside the bad triangle could do (any
-// has an angle at e's end smaller than the triangle's own). Measured (new
+// triangle in the plane that holds it (a neighbour across one of the bad
+// triangle's two other edges, never the bad one, which lies below the apex;
+// not within kApexMargin, in barycentric terms, of that triangle's edges): no
+// point inside the bad triangle could do (any has an angle at e's end
+// smaller than the triangle's own). Measured (new
 // triangles under 5 degrees, --resolve none / split): TexGen plain weave
 // 12 -> 0 / 12 -> 0 (with kPlaneTol 1e-4; 6 with 1e-9), default RVE
 // 31 -> 29 / 4 -> 2, the default RVE at 100 k triangles 85 -> 27 / 57 -> 0,
@@ -82,6 +85,7 @@ constexpr int kPasses = 2;          // refinement passes (the second over new po
 // (new triangles under 5 degrees, --resolve none, with the apex points):
 // 1e-9 -> 1e-4 took the TexGen plain weave 6 -> 0 (its junctions).
 constexpr double kPlaneTol = 1e-4;
+constexpr double kFlatTol = 1e-9;  // on the plane to rounding (the tolerance until 0.4.8): a flip there is free
 
 struct P2 {
   double x, y;
@@ -98,7 +102,8 @@ double in_circle(const P2& a, const P2& b, const P2& c, const P2& d) {
 
 struct MeshImprover::Work::Plane {
   Vec3 o, n, e1, e2;
-  double tol = 0;
+  double tol = 0;   // "in the plane": within this of it
+  double flat = 0;  // on it, to rounding
   P2 uv(const Vec3& p) const {
     const Vec3 d = p - o;
     return {d.dot(e1), d.dot(e2)};
@@ -211,12 +216,22 @@ void MeshImprover::Work::delaunay_flips(int32_t s, const Plane& pl, std::vector<
     const double scale = std::max({std::abs(pu.x - ps.x), std::abs(pu.y - ps.y), std::abs(pw.x - ps.x),
                                    std::abs(pw.y - ps.y), std::abs(py.x - ps.x), std::abs(py.y - ps.y)});
     if (!(in_circle(pu, pw, ps, py) > 1e-12 * scale * scale * scale * scale)) continue;
-    // The corners lie within the plane's tolerance, not on it: the flip's
-    // volume change goes to the flips' budget (undone with the seed).
+    // Corners on the plane to rounding: the flip keeps the surface and costs
+    // nothing (its computed volume change is noise, which an empty budget
+    // would refuse). Corners only within the plane's tolerance: the volume
+    // change goes to the flips' budget (undone with the seed), and the new
+    // triangles' normals stay within max_normal_turn_deg of the plane's.
     const Vec3 &qu = v_[u], &qw = v_[w], &qs = v_[s], &qy = v_[y];
-    const double dv = (vol6(qu, qu, qy, qs) + vol6(qu, qy, qw, qs) - vol6(qu, qu, qw, qs) - vol6(qu, qw, qu, qy)) / 6.0;
-    if (!(flip_used_ + std::abs(dv) <= flip_budget_)) continue;
-    flip_used_ += std::abs(dv);
+    auto off = [&](const Vec3& x) { return std::abs(pl.n.dot(x - pl.o)); };
+    if (!(off(qu) <= pl.flat && off(qw) <= pl.flat && off(qs) <= pl.flat && off(qy) <= pl.flat)) {
+      const double dv =
+          (vol6(qu, qu, qy, qs) + vol6(qu, qy, qw, qs) - vol6(qu, qu, qw, qs) - vol6(qu, qw, qu, qy)) / 6.0;
+      if (!(flip_used_ + std::abs(dv) <= flip_budget_)) continue;
+      if (!within_turn(pl.n, normal(qu, qy, qs), cos_turn_) || !within_turn(pl.n, normal(qy, qw, qs), cos_turn_)) {
+        continue;
+      }
+      flip_used_ += std::abs(dv);
+    }
     // (u, w, s), (w, u, y) -> (u, y, s), (y, w, s).
     touch(t1);
     touch(t2);
@@ -292,7 +307,8 @@ bool MeshImprover::Work::insert_apex(int32_t t, const Plane& pl, std::vector<int
   const double h = 0.5 * len * std::tan(kApexAngle);
   if ((pr.x - pu.x) * nx + (pr.y - pu.y) * ny >= h) return false;  // r is no nearer than the apex: the off-centre's case
   const P2 ps{0.5 * (pu.x + pw.x) + h * nx, 0.5 * (pu.y + pw.y) + h * ny};
-  // The triangle holding ps: t or a neighbour across (w, r) or (r, u).
+  // The triangle holding ps: a neighbour across (w, r) or (r, u) (not t:
+  // all of t lies nearer to e than r, below the apex).
   auto holds = [&](int32_t f, double lam[3]) {
     const Tri& q = f_[f];
     const P2 a = pl.uv(v_[q[0]]), b = pl.uv(v_[q[1]]), c = pl.uv(v_[q[2]]);
@@ -303,18 +319,14 @@ bool MeshImprover::Work::insert_apex(int32_t t, const Plane& pl, std::vector<int
   };
   double lam[3];
   int32_t host = -1;
-  if (holds(t, lam)) {
-    host = t;
-  } else {
-    for (const auto& e : {std::array<int32_t, 2>{w, r}, std::array<int32_t, 2>{r, u}}) {
-      if (is_locked_edge(e[0], e[1])) continue;
-      int32_t et[3];
-      if (tris_of_edge(e[0], e[1], et) != 2) continue;
-      const int32_t f = et[0] == t ? et[1] : et[0];
-      if (in_plane(f, pl) && holds(f, lam)) {
-        host = f;
-        break;
-      }
+  for (const auto& e : {std::array<int32_t, 2>{w, r}, std::array<int32_t, 2>{r, u}}) {
+    if (is_locked_edge(e[0], e[1])) continue;
+    int32_t et[3];
+    if (tris_of_edge(e[0], e[1], et) != 2) continue;
+    const int32_t f = et[0] == t ? et[1] : et[0];
+    if (in_plane(f, pl) && holds(f, lam)) {
+      host = f;
+      break;
     }
   }
   if (host < 0) return false;
@@ -393,6 +405,7 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
     pl.e1 = (b - a).normalized();
     pl.e2 = pl.n.cross(pl.e1);
     pl.tol = kPlaneTol * std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    pl.flat = kFlatTol * std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
     if (!in_plane(seed, pl)) continue;
     bad.assign(1, seed);
     const Tri& st = f_[seed];

@@ -80,7 +80,7 @@ struct ImproveStageReport {
   int64_t curve_points_merged = 0;  // curve coarsening: points merged into a neighbour (both tows)
   double curve_deviation = 0;       // the largest distance a merged point lies from the new curve
   int64_t collapses = 0, flips = 0, smoothed_vertices = 0;
-  int64_t steiner_vertices = 0;    // added by the refinement (on input triangles' planes)
+  int64_t steiner_vertices = 0;    // added by the refinement (on the current surface, core/refine.cpp)
   int32_t rounds = 0;              // improve + check rounds run
   int64_t violations = 0;          // triangle pairs found meeting beyond their shared corners
   int64_t pre_existing_contacts = 0;  // such pairs the embedded meshes already had (contact_tows; searched for when the first round finds violations)

@@ -795,11 +795,15 @@ Outcome run_with(const std::vector<Tow>& tows, const ImproveOptions& im, int thr
   return o;
 }
 
-// Refinement alone (no snap, flip, move or coarsening) on the dense curve:
-// the fans open up, and the surface is the embedded one: same area and
-// volume to 1e-12, every new vertex on its input triangle's plane (to
-// rounding), closed, manifold, conforming, nothing new for CGAL's corefine,
-// same bytes at 1 and 2 threads.
+// Refinement alone (no snap, flip, move or coarsening) on the dense curve,
+// whose fans lie on flat faces: the fans open up, and the surface is the
+// embedded one (every refinement flip there is planar to rounding): same
+// area and volume to 1e-12, every new vertex on its input triangle's plane
+// (to rounding), closed, manifold, conforming, nothing new for CGAL's
+// corefine, same bytes at 1 and 2 threads; and the same result with an
+// empty flips' volume budget, since planar flips cost nothing (charging
+// their rounding-level volume refused nearly every one: the default RVE
+// with --max-volume-change 0 kept 3 Steiner points instead of 15,286).
 TEST(Improve, DenseCurveFansAreRefinedWithoutChangingTheSurface) {
   const std::vector<Tow> tows = dense_curve_case(96);
   const Outcome plain = run(tows, false);
@@ -841,6 +845,17 @@ TEST(Improve, DenseCurveFansAreRefinedWithoutChangingTheSurface) {
   }
   EXPECT_GT(steiner, 0);
   EXPECT_TRUE(test_compare::equal(ref.rep, run_with(tows, im, 1).rep));
+  // Turned so that the flat faces lie off the axes (their volumes are then
+  // rounding noise, not exact zeros): the same refinement with an empty
+  // flips' budget.
+  std::vector<Tow> turned = tows;
+  for (Tow& t : turned) test::rotate(t, {0.8, 0.36, -0.48, 0.0});
+  ImproveOptions no_budget = im;
+  no_budget.max_flip_volume_change = 0;
+  const Outcome with_budget = run_with(turned, im), without = run_with(turned, no_budget);
+  EXPECT_EQ(with_budget.rep.improvement.steiner_vertices, without.rep.improvement.steiner_vertices);
+  EXPECT_GT(without.rep.improvement.steiner_vertices, steiner / 2);
+  EXPECT_TRUE(test_compare::equal(with_budget.rep, without.rep));
 }
 
 // The default quality stage on the same case: refinement runs between the
