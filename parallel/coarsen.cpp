@@ -256,7 +256,13 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         const auto n = static_cast<int32_t>(sc.points.size());
         const uint32_t first = at;
         at += static_cast<uint32_t>(n);
-        if (n < (sc.closed ? 4 : 3)) continue;
+        // A closed curve of fewer than 4 points loses only points at
+        // rounding distance (below): a curve of no length, where two tows
+        // touch and rounding made them cross (a randomly rotated TexGen
+        // twill: 4 points within 1e-14), goes down to one point, a point
+        // contact on both tows; its 3 last points left needles of aspect
+        // ~1e15 (new triangles under 5 degrees on 6 rotations 22-49 -> 0-4).
+        if (n < (sc.closed ? 2 : 3)) continue;
         for (int32_t i = sc.closed ? 0 : 1; i < (sc.closed ? n : n - 1); ++i) {
           if (!sc.mergeable[i]) continue;
           const auto& p = sc.points[i];
@@ -283,6 +289,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const auto& t = dp <= dn ? prev : next;
           const bool rounding = std::min(dp, dn) <= kRoundingDistance * len;
           if (banned[k] && !rounding) continue;
+          if (sc.closed && n < 4 && !rounding) continue;
           // Merges at rounding distance belong to the first round: a
           // reverted tow replays them without the snap (parallel/improve.cpp).
           if (round == 1 && rounding) continue;

@@ -712,11 +712,15 @@ TEST(ResolveCli, FarFromTheOriginTheSplitKeepsItsVolumes) {
 // (invalid_result on 1 to 5 of the 8 tows in each of 8 rotations,
 // 2026-12-24). Such pairs are left out of the resolution now
 // (resolve.negligible_pairs): every tow resolves, the output passes check.
-// The verification after the resolution (0.4.6) finds some of those pairs
+// The verification after the resolution (0.4.6) found some of those pairs
 // crossing again (one on the first rotation, two on the second, over curves
 // 2e-6 to 2e-5 long with no vertex inside the other tow: the sub-meshing's
-// rounding on nearly tangent surfaces): contacts still, counted in
-// negligible_crossings, not findings. Nothing else crosses: exit code 0.
+// rounding on nearly tangent surfaces), counted in negligible_crossings, not
+// findings. Since 0.4.8 the coarsening merges the points of such a closed
+// curve at rounding distance down to one point on both tows (a closed curve
+// kept at least 3 points before), and nothing crosses again: the new
+// triangles under 5 degrees went 20 -> 4 and 33 -> 0 (largest aspect on the
+// second 4.0e14 -> 51). Exit code 0.
 TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
   test::TempDir dir("resolve_cli_rotated_twill");
   const std::array<double, 4> quats[] = {
@@ -739,7 +743,8 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
     const nlohmann::json& verify = j["resolve"]["verify"];
     EXPECT_TRUE(verify["pairs"].empty()) << n;
     EXPECT_TRUE(verify["self_intersecting_tows"].empty()) << n;
-    ASSERT_EQ(verify["negligible_crossings"].size(), static_cast<size_t>(n + 1)) << n;
+    EXPECT_TRUE(verify["negligible_crossings"].empty()) << n;
+    EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 5) << n;  // (measured 4, 0)
     for (const nlohmann::json& p : verify["negligible_crossings"]) {
       EXPECT_NE(std::find(negligible.begin(), negligible.end(), nlohmann::json::array({p["a"], p["b"]})),
                 negligible.end())
