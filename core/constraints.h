@@ -23,7 +23,9 @@ namespace rve {
 // curve c runs through chain_a[chain_offsets_a[c] .. chain_offsets_a[c + 1])
 // on tow a and likewise on tow b; consecutive vertices share an edge of the
 // repaired mesh. A closed curve does not repeat its first vertex (its last
-// vertex shares an edge with the first). Every curve point and junction point
+// vertex shares an edge with the first when it has 3 or more; the quality
+// stage's coarsening takes a closed curve of no length down to one vertex, a
+// point contact, parallel/coarsen.h). Every curve point and junction point
 // is on both chains (and in vertex_pairs), in the same order. Where a crossing
 // with another pair's curve could not be made a junction point (an
 // ill-conditioned or degenerate place, see core/triple_points.h), each tow

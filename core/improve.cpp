@@ -106,6 +106,7 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
   }
   stats_.volume_before = signed_volume(m);
   vol_budget_ = opt.max_volume_change * std::abs(stats_.volume_before);
+  if (const Box3 box = m.bounds(); !box.empty()) diagonal_ = (box.max - box.min).norm();
   move_budget_ = opt.max_smooth_volume_change * std::abs(stats_.volume_before);
   flip_budget_ = opt.max_flip_volume_change * std::abs(stats_.volume_before);
 }
@@ -696,6 +697,7 @@ std::vector<int32_t> MeshImprover::star(int32_t v) { return in_range(v) ? work_-
 double MeshImprover::mean_free_edge(int32_t v) { return in_range(v) ? work_->mean_free_edge(v) : 0; }
 Vec3 MeshImprover::position(int32_t v) const { return work_->position(v); }
 double MeshImprover::volume_room() const { return work_->volume_room(); }
+double MeshImprover::diagonal() const { return work_->diagonal_; }
 bool MeshImprover::in_range(int32_t v) const { return v >= 0 && v < work_->num_vertices(); }
 
 void MeshImprover::prepare(const ImproveOptions& opt) {

@@ -343,6 +343,9 @@ class MeshImprover {
   Vec3 position(int32_t v) const;
   // Volume change still allowed by max_volume_change (absolute).
   double volume_room() const;
+  // The length of the given mesh's box diagonal (the tow's size, for what
+  // counts as rounding at its scale).
+  double diagonal() const;
 
   // The passes between the curve coarsening's two rounds (parallel/coarsen.h):
   // the merge of coinciding curve points and, with opt.snap, the snap. A

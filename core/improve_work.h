@@ -140,6 +140,7 @@ class MeshImprover::Work {
   const Vec3& position(int32_t v) const { return v_[v]; }
   bool is_locked(int32_t v) const { return locked_[v] != 0; }
   double volume_room() const { return vol_budget_ - vol_used_; }
+  double diagonal_ = 0;  // the given mesh's box diagonal
   int32_t num_vertices() const { return static_cast<int32_t>(v_.size()); }
   std::vector<int32_t> star(int32_t v) {
     std::vector<int32_t> out;

@@ -52,7 +52,7 @@ std::vector<SharedCurve> shared_curves(const PairConstraints& c) {
   auto neighbours_shared = [](const std::vector<int32_t>& ch, int64_t b, int64_t e, int64_t i, bool closed,
                               const auto& is_shared) {
     const int64_t n = e - b;
-    if (n < 3) return false;
+    if (n < 2) return false;  // (a closed curve of 2: both neighbours are the other point)
     const int64_t ip = i > b ? i - 1 : (closed ? e - 1 : -1), in = i + 1 < e ? i + 1 : (closed ? b : -1);
     return ip >= 0 && in >= 0 && is_shared(ch[ip]) && is_shared(ch[in]);
   };
@@ -256,13 +256,23 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         const auto n = static_cast<int32_t>(sc.points.size());
         const uint32_t first = at;
         at += static_cast<uint32_t>(n);
-        // A closed curve of fewer than 4 points loses only points at
-        // rounding distance (below): a curve of no length, where two tows
-        // touch and rounding made them cross (a randomly rotated TexGen
-        // twill: 4 points within 1e-14), goes down to one point, a point
-        // contact on both tows; its 3 last points left needles of aspect
-        // ~1e15 (new triangles under 5 degrees on 6 rotations 22-49 -> 0-4).
+        // A closed curve of no length (its perimeter on tow a within
+        // kRoundingDistance of the tow's size, as the resolution's
+        // negligible pairs): where two tows touch and rounding made them
+        // cross (a randomly rotated TexGen twill: closed curves of 4 points
+        // within 1e-13), every merge is one at rounding distance, down to one
+        // point, a point contact on both tows. Otherwise a closed curve of
+        // fewer than 4 points loses only points at rounding distance of a
+        // neighbour. Its 2 or 3 last points left needles of aspect ~1e12 to
+        // 1e15 (new triangles under 5 degrees on 6 rotations, default
+        // settings, 22-49 -> 0, largest aspect 50.8 as unrotated).
         if (n < (sc.closed ? 2 : 3)) continue;
+        bool no_length = false;
+        if (sc.closed) {
+          double perimeter = 0;
+          for (int32_t i = 0; i < n; ++i) perimeter += (ma.position(sc.points[i][0]) - ma.position(sc.points[(i + 1) % n][0])).norm();
+          no_length = perimeter <= kRoundingDistance * ma.diagonal();
+        }
         for (int32_t i = sc.closed ? 0 : 1; i < (sc.closed ? n : n - 1); ++i) {
           if (!sc.mergeable[i]) continue;
           const auto& p = sc.points[i];
@@ -287,7 +297,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           for (const Vec3& h : sc.hidden[i]) dev = std::max(dev, distance_to_segment(h, xp, xn));
           if (dev > opt.coarsen_deviation * len) continue;
           const auto& t = dp <= dn ? prev : next;
-          const bool rounding = std::min(dp, dn) <= kRoundingDistance * len;
+          const bool rounding = no_length || std::min(dp, dn) <= kRoundingDistance * len;
           if (banned[k] && !rounding) continue;
           if (sc.closed && n < 4 && !rounding) continue;
           // Merges at rounding distance belong to the first round: a

@@ -7,9 +7,10 @@
 // (worst_acceptable, core/improve.h). With a `between` step (the snap,
 // MeshImprover::prepare) the passes run again after it, so that L is measured
 // on the edges that remain; merges at rounding distance are the first
-// round's only. A closed curve keeps at least 3 points, but for merges at
-// rounding distance, which take a curve of no length down to one point (a
-// point contact).
+// round's only. A closed curve keeps at least 3 points but for merges at
+// rounding distance; one of no length (its perimeter within
+// kRoundingDistance of the tow's size) merges at rounding distance
+// throughout, down to one point (a point contact).
 //
 // A pass lists the candidates of every pair (pairs ascending, curves in
 // order, points along each curve), evaluates each on both tows

@@ -716,11 +716,12 @@ TEST(ResolveCli, FarFromTheOriginTheSplitKeepsItsVolumes) {
 // crossing again (one on the first rotation, two on the second, over curves
 // 2e-6 to 2e-5 long with no vertex inside the other tow: the sub-meshing's
 // rounding on nearly tangent surfaces), counted in negligible_crossings, not
-// findings. Since 0.4.8 the coarsening merges the points of such a closed
-// curve at rounding distance down to one point on both tows (a closed curve
-// kept at least 3 points before), and nothing crosses again: the new
-// triangles under 5 degrees went 20 -> 4 and 33 -> 0 (largest aspect on the
-// second 4.0e14 -> 51). Exit code 0.
+// findings. Since 0.4.8 the coarsening takes such a closed curve of no
+// length down to one point on both tows (a closed curve kept at least 3
+// points before, and one embedded with 2 could not merge), and nothing
+// crosses again: the new triangles under 5 degrees went 20 -> 0 and 33 -> 0,
+// the largest aspect 1.1e15 -> 50.8 and 4.0e14 -> 50.7 (the axis-aligned
+// twill's: 50.8). Exit code 0.
 TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
   test::TempDir dir("resolve_cli_rotated_twill");
   const std::array<double, 4> quats[] = {
@@ -744,13 +745,8 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
     EXPECT_TRUE(verify["pairs"].empty()) << n;
     EXPECT_TRUE(verify["self_intersecting_tows"].empty()) << n;
     EXPECT_TRUE(verify["negligible_crossings"].empty()) << n;
-    EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 5) << n;  // (measured 4, 0)
-    for (const nlohmann::json& p : verify["negligible_crossings"]) {
-      EXPECT_NE(std::find(negligible.begin(), negligible.end(), nlohmann::json::array({p["a"], p["b"]})),
-                negligible.end())
-          << n << ": " << p;
-      EXPECT_LT(p["curve_length"].get<double>(), 1e-4) << n;
-    }
+    EXPECT_EQ(j["new_min_angle_below_5"].get<int64_t>(), 0) << n;
+    EXPECT_LT(j["max_aspect_ratio"].get<double>(), 100) << n;
     EXPECT_EQ(run_cli("check " + out + " -q"), 0) << n;
     ++n;
   }
