@@ -515,8 +515,9 @@ TEST(ResolveCli, ClippedTexGenTwillFreezesTheMeetingsItAlreadyHas) {
 // crossings the check finds have a corner that a smoothing move shifted
 // outward and none that a snap merged into, so those tows are barred from
 // outward shifts and redone (improvement.outward_barred_tows; measured 2,
-// and 86 new triangles under 5 degrees, 2026-12-24; the bound is that plus
-// 4 %). No tow is reverted, the same bytes at 1 and 2 threads.
+// and 86 new triangles under 5 degrees, 2026-12-24, 80 since the
+// refinement's apex points of 0.4.8; the bound is 86 plus 4 %). No tow is
+// reverted, the same bytes at 1 and 2 threads.
 TEST(ResolveCli, GeneratedInterlockBarsOutwardShiftsWhereTheyCross) {
   test::TempDir dir("resolve_cli_interlock_bar");
   ASSERT_EQ(run_cli("generate --weave interlock --warp 4 --weft 4 --layers 2 --points-per-section 16 "
