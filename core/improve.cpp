@@ -697,7 +697,7 @@ std::vector<int32_t> MeshImprover::star(int32_t v) { return in_range(v) ? work_-
 double MeshImprover::mean_free_edge(int32_t v) { return in_range(v) ? work_->mean_free_edge(v) : 0; }
 Vec3 MeshImprover::position(int32_t v) const { return work_->position(v); }
 double MeshImprover::volume_room() const { return work_->volume_room(); }
-double MeshImprover::diagonal() const { return work_->diagonal_; }
+double MeshImprover::diagonal() const { return work_->diagonal(); }
 bool MeshImprover::in_range(int32_t v) const { return v >= 0 && v < work_->num_vertices(); }
 
 void MeshImprover::prepare(const ImproveOptions& opt) {

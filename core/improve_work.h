@@ -140,7 +140,7 @@ class MeshImprover::Work {
   const Vec3& position(int32_t v) const { return v_[v]; }
   bool is_locked(int32_t v) const { return locked_[v] != 0; }
   double volume_room() const { return vol_budget_ - vol_used_; }
-  double diagonal_ = 0;  // the given mesh's box diagonal
+  double diagonal() const { return diagonal_; }
   int32_t num_vertices() const { return static_cast<int32_t>(v_.size()); }
   std::vector<int32_t> star(int32_t v) {
     std::vector<int32_t> out;
@@ -186,6 +186,7 @@ class MeshImprover::Work {
   double vol_budget_ = 0, vol_used_ = 0;    // |volume change| allowed and spent (snaps and merges)
   double move_budget_ = 0, move_used_ = 0;  // the same for the smoothing's moves
   double flip_budget_ = 0, flip_used_ = 0;  // the same for the free-edge flips
+  double diagonal_ = 0;  // the given mesh's box diagonal (MeshImprover::diagonal)
   // try_move's star: a triangle, its normal (its input triangle's where it
   // has none) and its input triangle's normal.
   struct StarTri {

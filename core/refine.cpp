@@ -27,8 +27,8 @@
 // triangle's two other edges, never the bad one, which lies below the apex;
 // not within kApexMargin, in barycentric terms, of that triangle's edges): no
 // point inside the bad triangle could do (any has an angle at e's end
-// smaller than the triangle's own). Measured (new
-// triangles under 5 degrees, --resolve none / split): TexGen plain weave
+// smaller than the triangle's own). Measured (new triangles under 5
+// degrees, --resolve none / split): TexGen plain weave
 // 12 -> 0 / 12 -> 0 (with kPlaneTol 1e-4; 6 with 1e-9), default RVE
 // 31 -> 29 / 4 -> 2, the default RVE at 100 k triangles 85 -> 27 / 57 -> 0,
 // clipped TexGen plain weave 918 -> 894 / 918 -> 894, clipped twill 364 ->
