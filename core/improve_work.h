@@ -257,6 +257,7 @@ class MeshImprover::Work {
   bool in_plane(int32_t t, const Plane& pl) const;
   bool insert_in(int32_t t, const Plane& pl, double min_edge, std::vector<int32_t>& bad);
   bool insert_apex(int32_t t, const Plane& pl, std::vector<int32_t>& bad);
+  void place(const Vec3& p, int32_t host, int first, const Plane& pl, std::vector<int32_t>& bad);
   void split_triangle(int32_t t, int32_t s);
   void delaunay_flips(int32_t s, const Plane& pl, std::vector<uint64_t>& stack);
   // The refinement of one seed is tentative: the given triangles it changed

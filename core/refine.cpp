@@ -57,6 +57,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 #include <vector>
 
 namespace rve {
@@ -96,6 +97,14 @@ double in_circle(const P2& a, const P2& b, const P2& c, const P2& d) {
   const double adx = a.x - d.x, ady = a.y - d.y, bdx = b.x - d.x, bdy = b.y - d.y, cdx = c.x - d.x, cdy = c.y - d.y;
   const double al = adx * adx + ady * ady, bl = bdx * bdx + bdy * bdy, cl = cdx * cdx + cdy * cdy;
   return adx * (bdy * cl - bl * cdy) - ady * (bdx * cl - bl * cdx) + al * (bdx * cdy - bdy * cdx);
+}
+
+// The shortest edge of (x, y, z) runs corner k -> k + 1 (the first of
+// equals); its squared length.
+std::pair<int, double> shortest_edge(const Vec3& x, const Vec3& y, const Vec3& z) {
+  const double l[3] = {(y - x).squaredNorm(), (z - y).squaredNorm(), (x - z).squaredNorm()};
+  const int k = l[1] < l[0] ? (l[2] < l[1] ? 2 : 1) : (l[2] < l[0] ? 2 : 0);
+  return {k, l[k]};
 }
 
 }  // namespace
@@ -246,12 +255,7 @@ void MeshImprover::Work::delaunay_flips(int32_t s, const Plane& pl, std::vector<
 // t into two thinner triangles. New triangles under the angle go to `bad`.
 bool MeshImprover::Work::insert_in(int32_t t, const Plane& pl, double min_edge, std::vector<int32_t>& bad) {
   const Tri tri = f_[t];
-  int k = 0;  // the shortest edge runs tri[k] -> tri[k + 1]
-  double best = std::numeric_limits<double>::infinity();
-  for (int j = 0; j < 3; ++j) {
-    const double l = (v_[tri[(j + 1) % 3]] - v_[tri[j]]).squaredNorm();
-    if (l < best) best = l, k = j;
-  }
+  const auto [k, best] = shortest_edge(v_[tri[0]], v_[tri[1]], v_[tri[2]]);
   if (best < min_edge * min_edge) return false;  // no cascade to ever smaller triangles
   const int32_t p = tri[k], q = tri[(k + 1) % 3], r = tri[(k + 2) % 3];
   auto can_flip = [&](int32_t u, int32_t w) {
@@ -267,15 +271,24 @@ bool MeshImprover::Work::insert_in(int32_t t, const Plane& pl, double min_edge, 
   if (!(height > 0)) return false;
   const double d = 0.5 * base / std::tan(0.5 * kOffCentreAngle);
   const double a = std::min(d / height, 0.5);
-  const int32_t s = add_vertex((1 - a) * m + a * v_[r]);
-  split_triangle(t, s);
-  std::vector<uint64_t> stack = {edge_key(p, q), edge_key(q, r), edge_key(r, p)};
+  place((1 - a) * m + a * v_[r], t, k, pl, bad);
+  return true;
+}
+
+// A new vertex at p inside triangle `host` (in the plane): host split in
+// three, Lawson flips from the new vertex (host's edges from corner `first`
+// on, the last tested first); its triangles under the angle go to `bad`.
+void MeshImprover::Work::place(const Vec3& p, int32_t host, int first, const Plane& pl, std::vector<int32_t>& bad) {
+  const Tri h = f_[host];
+  const int32_t s = add_vertex(p);
+  split_triangle(host, s);
+  const int32_t a = h[first], b = h[(first + 1) % 3], c = h[(first + 2) % 3];
+  std::vector<uint64_t> stack = {edge_key(a, b), edge_key(b, c), edge_key(c, a)};
   delaunay_flips(s, pl, stack);
   const double lim = opt_.refine_angle_deg * kPi / 180;
   for (int32_t f : inc(s)) {
     if (alive_[f] && min_angle(v_[f_[f][0]], v_[f_[f][1]], v_[f_[f][2]]) < lim) bad.push_back(f);
   }
-  return true;
 }
 
 // The apex point of t (see the top): false when t's smallest angle is not at
@@ -284,7 +297,8 @@ bool MeshImprover::Work::insert_in(int32_t t, const Plane& pl, double min_edge, 
 // combination of its triangle's corners (on the surface).
 bool MeshImprover::Work::insert_apex(int32_t t, const Plane& pl, std::vector<int32_t>& bad) {
   const Tri tri = f_[t];
-  // The smallest angle's corner.
+  // The smallest angle's corner (by the angles: on a zero-area triangle the
+  // shortest edge need not face it).
   int k = 0;
   double worst = kPi;
   for (int j = 0; j < 3; ++j) {
@@ -331,16 +345,7 @@ bool MeshImprover::Work::insert_apex(int32_t t, const Plane& pl, std::vector<int
   }
   if (host < 0) return false;
   const Tri& q = f_[host];
-  const Vec3 p3 = lam[0] * v_[q[0]] + lam[1] * v_[q[1]] + lam[2] * v_[q[2]];
-  const Tri hq = q;
-  const int32_t s = add_vertex(p3);
-  split_triangle(host, s);
-  std::vector<uint64_t> stack = {edge_key(hq[0], hq[1]), edge_key(hq[1], hq[2]), edge_key(hq[2], hq[0])};
-  delaunay_flips(s, pl, stack);
-  const double lim = opt_.refine_angle_deg * kPi / 180;
-  for (int32_t f : inc(s)) {
-    if (alive_[f] && min_angle(v_[f_[f][0]], v_[f_[f][1]], v_[f_[f][2]]) < lim) bad.push_back(f);
-  }
+  place(lam[0] * v_[q[0]] + lam[1] * v_[q[1]] + lam[2] * v_[q[2]], host, 0, pl, bad);
   return true;
 }
 
@@ -404,8 +409,9 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
     pl.n = (b - a).cross(c - a).normalized();
     pl.e1 = (b - a).normalized();
     pl.e2 = pl.n.cross(pl.e1);
-    pl.tol = kPlaneTol * std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
-    pl.flat = kFlatTol * std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    pl.tol = kPlaneTol * longest;
+    pl.flat = kFlatTol * longest;
     if (!in_plane(seed, pl)) continue;
     bad.assign(1, seed);
     const Tri& st = f_[seed];
