@@ -712,6 +712,10 @@ void MeshImprover::improve(const ImproveOptions& opt) {
   if (opt.flip) work_->flip_pass();
   if (opt.smooth) work_->smooth_pass();
   if (opt.flip && opt.smooth) work_->flip_pass();
+  if (opt.snap && opt.final_snap && (opt.flip || opt.smooth)) {
+    work_->snap_pass();
+    if (opt.flip) work_->flip_pass();
+  }
 }
 
 ImproveResult MeshImprover::finish() { return work_->finish(); }

@@ -73,6 +73,18 @@
 //           leaves across a large input triangle, and the triangles between
 //           two curves leaving a junction. New vertices come after the given
 //           ones (source_vertex -1), in a fixed order.
+//   final snap  (ImproveOptions::final_snap) a snap pass after the flips
+//           and moves, under the same rules, then a flip pass. A snap
+//           judged before them can lower its star's worst angle where a
+//           later flip would have lifted it (a free vertex next to a curve
+//           that runs along a crease: the snap first leaves three nearly
+//           collinear corners that a flip then removes); afterwards the same
+//           snap raises it. Measured (new triangles under 5 degrees, largest
+//           aspect ratio, --resolve none): default RVE 29 -> 27, the default
+//           RVE at 100 k triangles 27 -> 26 and 3557 -> 168; the same counts
+//           on the 5 M RVE, the raw TexGen sets, the generated weaves, 18
+//           random rotations of the TexGen weaves; interlock 181 either way,
+//           whose snaps there find the merge budget spent by the coarsening.
 // Frozen vertices (optional, e.g. from a check that found a new crossing
 // with another tow) take part in no operation, in any role; vertices marked
 // kNoSnap (parallel/improve.h: after a first crossing, which the snaps made
@@ -170,6 +182,8 @@ struct ImproveOptions {
   int coarsen_passes = 8;            // at most this many passes (merges of one pass do not interact)
   bool refine = true;                // Steiner points in flat regions where a triangle stays poor
   double refine_angle_deg = 5;       // ... a triangle under this smallest angle (degrees)
+  bool final_snap = true;            // with snap and flip or smooth: a last snap pass after
+                                     // them, then a flip pass (see "final snap" above)
 };
 
 // Values of ImproveInput::frozen.

@@ -908,7 +908,9 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 }
 
 // The default generated RVE scaled to 100 k triangles: the new triangles
-// under 5 degrees after the default stage. Measured 27 (108 without
+// under 5 degrees after the default stage. Measured 26, the largest aspect
+// ratio 168 (27 and 3557 without the final snap pass, 2026-12-24; 27 with
+// it off is the figure below; 108 without
 // refinement; 85 before the refinement's apex points and its plane
 // tolerance of 1e-4, 2026-12-24; earlier figures, before later changes: 213,
 // 262 without refinement; 246 before the first crossings only kept their corners from
@@ -917,7 +919,7 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 // smoothing's search and budget, 2026-12-23); the bound is the measurement
 // plus 4 %, so a change that loses refinement, the flips' or the smoothing's
 // gains fails.
-constexpr int64_t kRveNewBelow5Bound = 28;
+constexpr int64_t kRveNewBelow5Bound = 27;
 
 TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 100000));
@@ -926,9 +928,24 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
   const Outcome good = run(rve.tows, true);
   const int64_t refined = new_below5(rve.tows, good.rep);
   const int64_t unrefined = new_below5(rve.tows, run_with(rve.tows, off).rep);
-  std::cout << "new triangles under 5 degrees: " << unrefined << " without refinement, " << refined << " with\n";
+  ImproveOptions no_final;
+  no_final.final_snap = false;
+  const Outcome early = run_with(rve.tows, no_final);
+  const int64_t early_only = new_below5(rve.tows, early.rep);
+  auto max_aspect = [](const RepairResult& r) {
+    double m = 1;
+    for (const TowRepair& t : r.tows) m = std::max(m, tow_quality(t.mesh).aspect.max);
+    return m;
+  };
+  std::cout << "new triangles under 5 degrees: " << unrefined << " without refinement, " << early_only
+            << " without the final snap pass, " << refined << " with both; largest aspect ratio "
+            << max_aspect(early.rep) << " without the final snap pass, " << max_aspect(good.rep) << " with it\n";
   EXPECT_LE(refined, kRveNewBelow5Bound);
   EXPECT_LT(refined, unrefined);
+  // The final snap pass: no more slivers, and the needle it removes (an
+  // aspect ratio of 3557 without it) gone.
+  EXPECT_LE(refined, early_only);
+  EXPECT_LT(max_aspect(good.rep), 0.1 * max_aspect(early.rep));
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
   for (size_t t = 0; t < rve.tows.size(); ++t) {
     const TowValidation v = validate_tow(good.rep.tows[t].mesh);
@@ -942,8 +959,8 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
 // triangles' corners from snapping (freeze them after the second round,
 // their ring after later ones), and a merge that then fails to replay is
 // dropped alone, on both tows, instead of its pair's whole coarsening (with
-// the later merges planned without it). Measured 29 new triangles under 5
-// degrees (31 before the refinement's apex points, 2026-12-24; 33 before
+// the later merges planned without it). Measured 27 new triangles under 5
+// degrees (29 before the final snap pass, 31 before the refinement's apex points, 2026-12-24; 33 before
 // later changes of 2026-12-23, 58 with the corners frozen outright, 72 before the flips' own
 // volume budget, 223 with the pair banned, 305 with the ring frozen and the
 // pair banned; 2026-12-23). The bound is the measurement plus 4 %.
@@ -957,7 +974,7 @@ TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
   const int64_t fresh = new_below5(rve.tows, good.rep);
   std::cout << "new triangles under 5 degrees: " << fresh << "\n";
-  EXPECT_LE(fresh, 30);
+  EXPECT_LE(fresh, 28);
   // Closed, manifold, conforming, and every curve point of the embedding
   // within the reported curve deviation of the output's chains (a merge kept
   // on a chord it was not judged on would break that).
