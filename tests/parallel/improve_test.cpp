@@ -909,8 +909,7 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 
 // The default generated RVE scaled to 100 k triangles: the new triangles
 // under 5 degrees after the default stage. Measured 26, the largest aspect
-// ratio 168 (27 and 3557 without the final snap pass, 2026-12-24; 27 with
-// it off is the figure below; 108 without
+// ratio 168 (27 and 3557 without the final snap pass, 2026-12-24; 108 without
 // refinement; 85 before the refinement's apex points and its plane
 // tolerance of 1e-4, 2026-12-24; earlier figures, before later changes: 213,
 // 262 without refinement; 246 before the first crossings only kept their corners from
