@@ -233,8 +233,9 @@ void MeshImprover::Work::delaunay_flips(int32_t s, const Plane& pl, std::vector<
     const Vec3 &qu = v_[u], &qw = v_[w], &qs = v_[s], &qy = v_[y];
     auto off = [&](const Vec3& x) { return std::abs(pl.n.dot(x - pl.o)); };
     if (!(off(qu) <= pl.flat && off(qw) <= pl.flat && off(qs) <= pl.flat && off(qy) <= pl.flat)) {
-      const double dv =
-          (vol6(qu, qu, qy, qs) + vol6(qu, qy, qw, qs) - vol6(qu, qu, qw, qs) - vol6(qu, qw, qu, qy)) / 6.0;
+      // (u, y, s) + (y, w, s) - (u, w, s) - (w, u, y), each a cone from u:
+      // the terms with a corner at u vanish, the tetrahedron (u, y, w, s) is left.
+      const double dv = vol6(qu, qy, qw, qs) / 6.0;
       if (!(flip_used_ + std::abs(dv) <= flip_budget_)) continue;
       if (!within_turn(pl.n, normal(qu, qy, qs), cos_turn_) || !within_turn(pl.n, normal(qy, qw, qs), cos_turn_)) {
         continue;
