@@ -716,6 +716,10 @@ void MeshImprover::improve(const ImproveOptions& opt) {
     work_->snap_pass();
     if (opt.flip) work_->flip_pass();
   }
+  if (opt.refine && opt.final_refine && (opt.flip || opt.smooth)) {
+    work_->refine_pass(/*final=*/true);
+    if (opt.flip) work_->flip_pass();
+  }
 }
 
 ImproveResult MeshImprover::finish() { return work_->finish(); }

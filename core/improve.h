@@ -85,6 +85,19 @@
 //           on the 5 M RVE, the raw TexGen sets, the generated weaves, 18
 //           random rotations of the TexGen weaves; interlock 181 either way,
 //           whose snaps there find the merge budget spent by the coarsening.
+//   final refine  (ImproveOptions::final_refine) a refinement pass after
+//           the final snap, then a flip pass. The flips and moves leave
+//           poor triangles of their own at the curves (a short curve edge
+//           facing a far corner that a flip made its neighbour), and a
+//           smoothed free vertex may now lie on a neighbouring input
+//           triangle, off its parent's plane: the pass takes a plane
+//           tolerance of 3e-4 instead of 1e-4 (its points still lie on the
+//           current surface; a flip that is not exactly planar is still
+//           charged and turn-checked). Measured (new triangles under
+//           5 degrees, --resolve split / none): default RVE 2 -> 0 /
+//           27 -> 26, 5 M RVE 4 -> 0 / 4 -> 0, clipped TexGen twill
+//           354 -> 348 / 345 -> 339, clipped plain weave 894 -> 886; the
+//           others the same.
 // Frozen vertices (optional, e.g. from a check that found a new crossing
 // with another tow) take part in no operation, in any role; vertices marked
 // kNoSnap (parallel/improve.h: after a first crossing, which the snaps made
@@ -184,6 +197,8 @@ struct ImproveOptions {
   double refine_angle_deg = 5;       // ... a triangle under this smallest angle (degrees)
   bool final_snap = true;            // with snap and flip or smooth: a last snap pass after
                                      // them, then a flip pass (see "final snap" above)
+  bool final_refine = true;          // with refine and flip or smooth: a last refinement pass
+                                     // after them, then a flip pass (see "final refine" above)
 };
 
 // Values of ImproveInput::frozen.

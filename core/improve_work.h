@@ -163,8 +163,10 @@ class MeshImprover::Work {
   void merge_coincident();
   void flip_pass();
   void smooth_pass();
-  void refine_pass();  // core/refine.cpp
-  void refine_seeds(const std::vector<int32_t>& seeds);
+  // core/refine.cpp; final: the pass after the flips and moves (its wider
+  // plane tolerance, kFinalPlaneTol).
+  void refine_pass(bool final = false);
+  void refine_seeds(const std::vector<int32_t>& seeds, double plane_tol);
   bool is_below(int32_t t, double sine_lim) const;
   ImproveResult finish();
 

@@ -86,6 +86,12 @@ constexpr int kPasses = 2;          // refinement passes (the second over new po
 // (new triangles under 5 degrees, --resolve none, with the apex points):
 // 1e-9 -> 1e-4 took the TexGen plain weave 6 -> 0 (its junctions).
 constexpr double kPlaneTol = 1e-4;
+// The final pass (ImproveOptions::final_refine), after the flips and moves:
+// a smoothed free vertex lies on the surface but may sit on a neighbouring
+// input triangle, off its old parent's plane by more than kPlaneTol (the
+// default RVE's last sliver under the default --resolve split: 9.6e-6
+// off, with 7.2e-6 allowed). 3e-4 and 1e-3 measured the same (README).
+constexpr double kFinalPlaneTol = 3e-4;
 constexpr double kFlatTol = 1e-9;  // on the plane to rounding (the tolerance until 0.4.8): a flip there is free
 
 struct P2 {
@@ -362,7 +368,7 @@ bool MeshImprover::Work::is_below(int32_t t, double sine_lim) const {
   return two_area < sine_lim * std::sqrt(prod);
 }
 
-void MeshImprover::Work::refine_pass() {
+void MeshImprover::Work::refine_pass(bool final) {
   // Seeds: the poor triangles at a curve vertex (the fans), in index order.
   const double sine_lim = std::sin(opt_.refine_angle_deg * kPi / 180);
   auto poor = [&](int32_t t) {
@@ -380,7 +386,7 @@ void MeshImprover::Work::refine_pass() {
   for (int pass = 0; pass < kPasses && !seeds.empty(); ++pass) {
     const size_t nf = f_.size();
     const int64_t before = stats_.steiner_vertices;
-    refine_seeds(seeds);
+    refine_seeds(seeds, final ? kFinalPlaneTol : kPlaneTol);
     if (stats_.steiner_vertices == before) break;
     std::vector<int32_t> next;
     for (auto t = static_cast<int32_t>(nf); t < static_cast<int32_t>(f_.size()); ++t) {
@@ -390,7 +396,7 @@ void MeshImprover::Work::refine_pass() {
   }
 }
 
-void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
+void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds, double plane_tol) {
   const double lim = opt_.refine_angle_deg * kPi / 180;
   const double sine_lim = std::sin(lim);
   auto poor = [&](int32_t t) {
@@ -411,7 +417,7 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds) {
     pl.e1 = (b - a).normalized();
     pl.e2 = pl.n.cross(pl.e1);
     const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
-    pl.tol = kPlaneTol * longest;
+    pl.tol = plane_tol * longest;
     pl.flat = kFlatTol * longest;
     if (!in_plane(seed, pl)) continue;
     bad.assign(1, seed);

@@ -445,11 +445,11 @@ TEST(ResolveCli, RedoneTowsKeepTheirOtherSnaps) {
 // the resolution to follow, a snap may leave an ear of a chain only on the
 // first tow of its pair and not one the second has (ImproveInput::ear_edges,
 // partner_ears), instead of nowhere, and the flips have the larger budget
-// (kResolvingFlipVolumeChange). Measured 4 new triangles under 5 degrees
-// (7 before the smoothing's outward volume-keeping shifts, 2026-12-24; 12
-// with the flips' budget of 1e-4, 121 with no ear from any snap,
-// 2026-12-23); the bound is that plus 4 %, rounded up. Every tow resolves
-// and none is reverted.
+// (kResolvingFlipVolumeChange). No new triangle under 5 degrees: the
+// issue's target (2 before the final refinement pass of 0.4.10, 4 before the
+// refinement's apex points, 7 before the smoothing's outward volume-keeping
+// shifts, 2026-12-24; 12 with the flips' budget of 1e-4, 121 with no ear
+// from any snap, 2026-12-23). Every tow resolves and none is reverted.
 TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
   test::TempDir dir("resolve_cli_default_rve");
   const nlohmann::json j = generated_then_repaired(dir, "");
@@ -459,8 +459,8 @@ TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_GT(j["improvement"]["collapses"].get<int64_t>(), 0);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 5);
-  EXPECT_LT(j["max_aspect_ratio"].get<double>(), 1e3);  // measured 84 (2.3e4 before the ears)
+  EXPECT_EQ(j["new_min_angle_below_5"].get<int64_t>(), 0);
+  EXPECT_LT(j["max_aspect_ratio"].get<double>(), 1e3);  // measured 26 (2.3e4 before the ears)
   ImproveOptions io;
   io.max_flip_volume_change = kResolvingFlipVolumeChange;
   EXPECT_EQ(j["improvement"]["volume_budget"].get<double>(), io.total_volume_change());
@@ -492,9 +492,11 @@ TEST(ResolveCli, GeneratedInterlockSmoothingKeepsTheVolume) {
 // have), so the first round's flips and merges there meet them again or
 // tilt a cut face through its neighbour's. Those meetings near the first
 // round's violations are found, their corners frozen, and the stage starts
-// again (improvement.pre_existing_contacts): measured 374 new triangles
-// under 5 degrees (750 when only coplanar meetings of tows with a line or
-// area contact were looked for, 2026-12-24; the bound is that plus 4 %).
+// again (improvement.pre_existing_contacts): measured 348 new triangles
+// under 5 degrees (354 before the final refinement pass of 0.4.10, 374
+// before the refinement's apex points, 750 when only coplanar meetings of
+// tows with a line or area contact were looked for, 2026-12-24; the bound
+// is that plus 4 %).
 // No tow is reverted, every tow resolves, the same bytes at 1 and 2 threads.
 TEST(ResolveCli, ClippedTexGenTwillFreezesTheMeetingsItAlreadyHas) {
   test::TempDir dir("resolve_cli_twill_meetings");
@@ -507,7 +509,7 @@ TEST(ResolveCli, ClippedTexGenTwillFreezesTheMeetingsItAlreadyHas) {
   EXPECT_GT(j["improvement"]["pre_existing_contacts"].get<int64_t>(), 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 389);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 362);
   EXPECT_TRUE(test::read_bytes(dir.file("o1.h5")) == test::read_bytes(dir.file("o2.h5")));
 }
 

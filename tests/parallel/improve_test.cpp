@@ -958,8 +958,9 @@ TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
 // triangles' corners from snapping (freeze them after the second round,
 // their ring after later ones), and a merge that then fails to replay is
 // dropped alone, on both tows, instead of its pair's whole coarsening (with
-// the later merges planned without it). Measured 27 new triangles under 5
-// degrees (29 before the final snap pass, 31 before the refinement's apex points, 2026-12-24; 33 before
+// the later merges planned without it). Measured 26 new triangles under 5
+// degrees (27 before the final refinement pass of 0.4.10, 29 before the
+// final snap pass, 31 before the refinement's apex points, 2026-12-24; 33 before
 // later changes of 2026-12-23, 58 with the corners frozen outright, 72 before the flips' own
 // volume budget, 223 with the pair banned, 305 with the ring frozen and the
 // pair banned; 2026-12-23). The bound is the measurement plus 4 %.
@@ -973,7 +974,7 @@ TEST(Improve, FirstViolationsFreezeTheirCornersAndKeepOtherMerges) {
   EXPECT_EQ(good.rep.improvement.reverted_tows, 0);
   const int64_t fresh = new_below5(rve.tows, good.rep);
   std::cout << "new triangles under 5 degrees: " << fresh << "\n";
-  EXPECT_LE(fresh, 28);
+  EXPECT_LE(fresh, 27);
   // Closed, manifold, conforming, and every curve point of the embedding
   // within the reported curve deviation of the output's chains (a merge kept
   // on a chord it was not judged on would break that).
