@@ -522,7 +522,16 @@ bool MeshImprover::Work::try_move(int32_t v) {
       p[corner_of(tri, v)] = to;
       const Vec3 n_new = normal(p[0], p[1], p[2]);
       if (!within_turn(n_old, n_new, cos_turn_)) return -1.0;
-      if (n_parent.norm() > 0 && !within_turn(n_parent, n_new, cos_turn_)) return -1.0;
+      // Beyond max_normal_turn_deg of its input triangle's normal only where
+      // it already was, and no further: a triangle whose corners lie on two
+      // input triangles across a crease (a prism's edge, 22.5 degrees on
+      // the generated interlock's 16-gon wefts) may already be turned more
+      // than that from its parent's, and a move of one corner in its own
+      // plane was refused for it (measured below, smooth_pass).
+      if (n_parent.norm() > 0 && !within_turn(n_parent, n_new, cos_turn_) &&
+          !(cos_between(n_parent, n_new) >= cos_between(n_parent, n_old) - 1e-12)) {
+        return -1.0;
+      }
       worst = std::min(worst, min_angle(p[0], p[1], p[2]));
       dv += vol6(v_[v], p[0], p[1], p[2]) - vol6(v_[v], v_[tri[0]], v_[tri[1]], v_[tri[2]]);
     }
@@ -618,6 +627,28 @@ bool MeshImprover::Work::try_move(int32_t v) {
 
 void MeshImprover::Work::smooth_pass() {
   const int32_t nv = static_cast<int32_t>(v_.size());
+  // Slivers first: the moves share one volume budget (max_smooth_volume_
+  // change), which on a coarse tow the moves of merely poor stars (under 25
+  // degrees) can spend before, in index order, a vertex at a sliver (under
+  // 5 degrees) comes; so one sweep over those goes first. Measured with the
+  // rule above (a triangle may stay turned beyond the limit where it
+  // already was), new triangles under 5 degrees, --resolve split / none:
+  // `generate --weave interlock` 202 -> 100 / 181 -> 153 with the rule,
+  // -> 24 / 110 with the sweep too (its wefts' needles between a crease
+  // vertex and a curve point 0.0067 away: the move that fixes one had the
+  // budget spent, 1.96e-4 of 1.96e-4); jittered 4x4x2 interlock 32 -> 24 /
+  // 80 -> 58; clipped TexGen plain weave 886 -> 874; clipped twill
+  // 348 / 339 -> 348 / 341; the default RVE at 100 k triangles 0 / 26 ->
+  // 0 / 27; the rest the same (README, "Element quality").
+  for (int32_t v = 0; v < nv; ++v) {
+    if (!editable(v)) continue;
+    for (int32_t t : inc(v)) {
+      if (alive_[t] && min_angle(v_[f_[t][0]], v_[f_[t][1]], v_[f_[t][2]]) < kPoorAngleRad) {
+        try_move(v);
+        break;
+      }
+    }
+  }
   for (int it = 0; it < opt_.smooth_iterations; ++it) {
     for (int32_t v = 0; v < nv; ++v) {
       if (editable(v)) try_move(v);

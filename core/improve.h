@@ -41,7 +41,9 @@
 //           triangles, when the min angle of the pair rises and the two
 //           surfaces deviate by at most flip_deviation * the longer diagonal
 //           (distance between the two diagonals).
-//   smooth  smooth_iterations Gauss-Seidel passes over the free ring vertices
+//   smooth  one sweep over the free ring vertices at a triangle under
+//           5 degrees (they come first to the moves' budget), then
+//           smooth_iterations Gauss-Seidel passes over those
 //           whose star has a triangle under 25 degrees (improve_work.h
 //           is_poor), in index order: move v to the mean of its neighbours
 //           projected to the closest point of the input triangles its star
@@ -53,7 +55,10 @@
 //           likewise; a needle's tip moves towards the short edge it faces)
 //           and the position that lifts the star's smallest angle most is
 //           taken (ties: the first). The moves have their own volume budget
-//           (max_smooth_volume_change). Measured on the default RVE, new
+//           (max_smooth_volume_change); no star triangle turns beyond
+//           max_normal_turn_deg of its input triangle's normal, or further
+//           where it already was (a triangle across a crease of the input).
+//           Measured on the default RVE, new
 //           triangles under 5 degrees: 373 -> 259 with the search alone, 122
 //           with its budget too (--resolve split); 655 -> 580 -> 305
 //           (--resolve none).

@@ -55,6 +55,12 @@ inline bool is_poor(const Vec3& p, const Vec3& q, const Vec3& r) {
   return two_area < kWorkSine * prod;
 }
 
+// The cosine of the angle between n and m (-1 when either is zero).
+inline double cos_between(const Vec3& n, const Vec3& m) {
+  const double nn = n.norm(), mm = m.norm();
+  return nn > 0 && mm > 0 ? n.dot(m) / (nn * mm) : -1.0;
+}
+
 // n' within `cos_turn` of n (both non-zero).
 inline bool within_turn(const Vec3& n, const Vec3& m, double cos_turn) {
   const double nn = n.norm(), mm = m.norm();

@@ -478,9 +478,11 @@ TEST(RepairCli, QualityModesReportAndImprove) {
 // and reverted 2 of the 4 tows (1,553 new triangles under 5 degrees with
 // --resolve none). Now the first round's violations make it find the
 // meetings the embedded meshes already have near them, freeze their corners
-// and start again: no tow reverted, every tow improved; measured 918 new
-// slivers (992 when the ring around every coplanar meeting was frozen; the
-// bound is the measurement plus 4 %, rounded up). The raw twill has no
+// and start again: no tow reverted, every tow improved; measured 874 new
+// slivers (886 before 0.4.10's smoothing changes, 894 before its final
+// refinement pass, 918 before 0.4.8's apex points; 992 when the ring around
+// every coplanar meeting was frozen; the bound is the measurement plus 4 %,
+// rounded up). The raw twill has no
 // violation, so no such search: its report says 0.
 TEST(RepairCli, ClippedCutFaceContactsAreNotTakenForNewCrossings) {
   test::TempDir dir("repair_cli_clipped_contacts");
@@ -497,7 +499,7 @@ TEST(RepairCli, ClippedCutFaceContactsAreNotTakenForNewCrossings) {
   EXPECT_GT(im["violations_found"].get<int64_t>(), 0);  // the first round's, which set it off
   EXPECT_EQ(im["reverted_tows"], 0);
   EXPECT_EQ(im["improved_tows"], 4);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 955);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 909);
   // The output: closed, manifold, oriented, every constraint pair bitwise equal.
   const io::RepairedRve r = io::read_repaired_hdf5(out);
   for (size_t t = 0; t < r.rve.tows.size(); ++t) {

@@ -471,10 +471,12 @@ TEST(ResolveCli, DefaultRveDefaultSettingsKeepsTheSnapsEars) {
 // triangles), default settings: the smoothing's volume budget is what binds
 // on such coarse tows, and with the resolution to follow its moves keep
 // their star's volume both ways (ImproveOptions::keep_star_volume_outward,
-// set by the CLI when resolving). Measured 202 new triangles under 5
-// degrees (2,969 with no shift, 1,811 with inward shifts only, 2026-12-24);
-// the bound is that plus 4 %. Nothing is reverted and every tow's volume
-// change stays within the budget.
+// set by the CLI when resolving). Measured 24 new triangles under 5
+// degrees (202 before 0.4.10's moves of triangles already turned beyond the
+// limit and its sliver-first sweep, core/improve.cpp smooth_pass; 2,969 with
+// no shift, 1,811 with inward shifts only, 2026-12-24); the bound is that
+// plus 4 %. Nothing is reverted and every tow's volume change stays within
+// the budget.
 TEST(ResolveCli, GeneratedInterlockSmoothingKeepsTheVolume) {
   test::TempDir dir("resolve_cli_interlock");
   const nlohmann::json j = generated_then_repaired(dir, "--weave interlock");
@@ -482,7 +484,7 @@ TEST(ResolveCli, GeneratedInterlockSmoothingKeepsTheVolume) {
   EXPECT_EQ(j["resolve"]["failed_tows"], 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
   EXPECT_GT(j["improvement"]["smoothed_vertices"].get<int64_t>(), 0);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 211);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 25);
   EXPECT_LE(j["improvement"]["max_relative_volume_change"].get<double>(),
             j["improvement"]["volume_budget"].get<double>() * (1 + 1e-9));
 }
@@ -518,8 +520,9 @@ TEST(ResolveCli, ClippedTexGenTwillFreezesTheMeetingsItAlreadyHas) {
 // outward and none that a snap merged into, so those tows are barred from
 // outward shifts and redone (improvement.outward_barred_tows; measured 2,
 // and 86 new triangles under 5 degrees, 2026-12-24, 80 since the
-// refinement's apex points of 0.4.8; the bound is 86 plus 4 %). No tow is
-// reverted, the same bytes at 1 and 2 threads.
+// refinement's apex points of 0.4.8, 58 since 0.4.10's smoothing changes;
+// the bound is 58 plus 4 %). No tow is reverted, the same bytes at 1 and 2
+// threads.
 TEST(ResolveCli, GeneratedInterlockBarsOutwardShiftsWhereTheyCross) {
   test::TempDir dir("resolve_cli_interlock_bar");
   ASSERT_EQ(run_cli("generate --weave interlock --warp 4 --weft 4 --layers 2 --points-per-section 16 "
@@ -532,7 +535,7 @@ TEST(ResolveCli, GeneratedInterlockBarsOutwardShiftsWhereTheyCross) {
   EXPECT_GT(j["improvement"]["violations_found"].get<int64_t>(), 0);
   EXPECT_GT(j["improvement"]["outward_barred_tows"].get<int64_t>(), 0);
   EXPECT_EQ(j["improvement"]["reverted_tows"], 0);
-  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 90);
+  EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 60);
   EXPECT_TRUE(test::read_bytes(dir.file("o1.h5")) == test::read_bytes(dir.file("o2.h5")));
 }
 

@@ -908,8 +908,9 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 }
 
 // The default generated RVE scaled to 100 k triangles: the new triangles
-// under 5 degrees after the default stage. Measured 26, the largest aspect
-// ratio 168 (27 and 3557 without the final snap pass, 2026-12-24; 108 without
+// under 5 degrees after the default stage. Measured 27, the largest aspect
+// ratio 168 (26 before the smoothing's sliver-first sweep of 0.4.10; 27 and
+// 3557 without the final snap pass, 2026-12-24; 108 without
 // refinement; 85 before the refinement's apex points and its plane
 // tolerance of 1e-4, 2026-12-24; earlier figures, before later changes: 213,
 // 262 without refinement; 246 before the first crossings only kept their corners from
@@ -918,7 +919,7 @@ TEST(Improve, GeneratedRveImprovesAndStaysValid) {
 // smoothing's search and budget, 2026-12-23); the bound is the measurement
 // plus 4 %, so a change that loses refinement, the flips' or the smoothing's
 // gains fails.
-constexpr int64_t kRveNewBelow5Bound = 27;
+constexpr int64_t kRveNewBelow5Bound = 28;
 
 TEST(Improve, GeneratedDefaultRveNewSliversStayUnderBound) {
   const Rve rve = generate_rve(scale_to_triangles(default_rve_params(), 100000));
