@@ -55,8 +55,6 @@
 #include "core/quality.h"
 
 #include <algorithm>
-#include <atomic>
-#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -407,17 +405,12 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds, double 
   };
   const Tow& src = *in_.input;
   std::vector<int32_t> bad;
-  static std::atomic<int> C[8];
-  struct Pr { ~Pr() { if (getenv("RVE_DBG")) fprintf(stderr, "poor %d parentbad %d frozen %d offplane %d noinsert %d rejected %d accepted %d\n", C[0].load(), C[1].load(), C[2].load(), C[3].load(), C[4].load(), C[5].load(), C[6].load()); } };
-  static Pr pr;
-  const bool fin = plane_tol > 2e-4;
   for (int32_t seed : seeds) {
     if (!poor(seed)) continue;
-    if (fin) ++C[0];
     const Tri& pt = src.triangles[parent_[seed]];
     const Vec3 &a = src.vertices[pt[0]], &b = src.vertices[pt[1]], &c = src.vertices[pt[2]];
     // The input triangle under 5 degrees is counted as the input's (report).
-    if (min_angle(a, b, c) < lim) { if (fin) ++C[1]; continue; }
+    if (min_angle(a, b, c) < lim) continue;
     Plane pl;
     pl.o = a;
     pl.n = (b - a).cross(c - a).normalized();
@@ -426,7 +419,7 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds, double 
     const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
     pl.tol = plane_tol * longest;
     pl.flat = kFlatTol * longest;
-    if (!in_plane(seed, pl)) { bool fr = false; for (int32_t k : f_[seed]) fr = fr || frozen_[k] == kFrozen || !complete(k); if (fin) ++C[fr ? 2 : 3]; continue; }
+    if (!in_plane(seed, pl)) continue;
     bad.assign(1, seed);
     const Tri& st = f_[seed];
     const double min_edge = kMinEdge * std::min({(v_[st[1]] - v_[st[0]]).norm(), (v_[st[2]] - v_[st[1]]).norm(),
@@ -443,7 +436,7 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds, double 
       if (!poor(t) || !in_plane(t, pl)) continue;
       if (insert_apex(t, pl, bad) || insert_in(t, pl, min_edge, bad)) --budget;
     }
-    if (v_.size() == nv) { if (fin) ++C[4]; continue; }
+    if (v_.size() == nv) continue;
     // Kept when fewer of the triangles it changed are under the angle and
     // the smallest of them does not drop (or as many, and it rises).
     // The largest aspect ratio must not rise either: a point that lands on
@@ -470,8 +463,8 @@ void MeshImprover::Work::refine_seeds(const std::vector<int32_t>& seeds, double 
     for (size_t f = nf; f < f_.size(); ++f) after(static_cast<int32_t>(f));
     if (worst_after >= worst_before && aspect_after <= aspect_before &&
         (bad_after < bad_before || worst_after > worst_before + 1e-9)) {
-      stats_.steiner_vertices += static_cast<int64_t>(v_.size() - nv); if (fin) ++C[6];
-    } else { if (fin) ++C[5];
+      stats_.steiner_vertices += static_cast<int64_t>(v_.size() - nv);
+    } else {
       undo_refinement(nf, nv, flips, flip_used);
     }
     for (const Touched& x : touched_) is_touched_[x.t] = 0;
