@@ -528,9 +528,9 @@ bool MeshImprover::Work::try_move(int32_t v) {
       // the generated interlock's 16-gon wefts) may already be turned more
       // than that from its parent's, and a move of one corner in its own
       // plane was refused for it (measured below, smooth_pass).
-      if (n_parent.norm() > 0 && !within_turn(n_parent, n_new, cos_turn_) &&
-          !(cos_between(n_parent, n_new) >= cos_between(n_parent, n_old) - 1e-12)) {
-        return -1.0;
+      if (n_parent.norm() > 0) {
+        const double c = cos_between(n_parent, n_new);
+        if (!(c > cos_turn_ || c >= cos_between(n_parent, n_old) - 1e-12)) return -1.0;
       }
       worst = std::min(worst, min_angle(p[0], p[1], p[2]));
       dv += vol6(v_[v], p[0], p[1], p[2]) - vol6(v_[v], v_[tri[0]], v_[tri[1]], v_[tri[2]]);
@@ -640,10 +640,11 @@ void MeshImprover::Work::smooth_pass() {
   // 80 -> 58; clipped TexGen plain weave 886 -> 874; clipped twill
   // 348 / 339 -> 348 / 341; the default RVE at 100 k triangles 0 / 26 ->
   // 0 / 27; the rest the same (README, "Element quality").
+  const double sliver_sine = std::sin(kPoorAngleRad);
   for (int32_t v = 0; v < nv; ++v) {
     if (!editable(v)) continue;
     for (int32_t t : inc(v)) {
-      if (alive_[t] && min_angle(v_[f_[t][0]], v_[f_[t][1]], v_[f_[t][2]]) < kPoorAngleRad) {
+      if (alive_[t] && is_below(t, sliver_sine)) {
         try_move(v);
         break;
       }
