@@ -97,8 +97,13 @@ void use_huge_pages(char** argv) {
     state() = "on (re-executed with glibc.malloc.hugetlb=1)";
     return;
   }
-  if (const char* opt = std::getenv("RVEREPAIR_HUGE_PAGES"); opt && std::strcmp(opt, "0") == 0) {
-    state() = "off (RVEREPAIR_HUGE_PAGES=0)";
+  // Opt-in (RVEREPAIR_HUGE_PAGES=1) since 0.4.11: on the 2-core VM the
+  // kernel's zeroing of fresh huge pages outweighed the fewer faults on the
+  // large runs on two days of three (README, "Memory allocator").
+  const char* opt = std::getenv("RVEREPAIR_HUGE_PAGES");
+  if (!opt || std::strcmp(opt, "1") != 0) {
+    state() = opt ? std::string("off (RVEREPAIR_HUGE_PAGES=") + opt + "; 1 turns them on)"
+                  : std::string("off (the default; RVEREPAIR_HUGE_PAGES=1 turns them on)");
     return;
   }
   if (const char* pre = std::getenv("LD_PRELOAD"); pre && *pre) {

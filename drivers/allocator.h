@@ -14,10 +14,11 @@ void keep_freed_memory();
 
 // Where the kernel offers transparent huge pages only to memory that asks
 // for them ("madvise", Debian's default), glibc's malloc asks only when the
-// tunable glibc.malloc.hugetlb=1 was set at program start. This re-executes
-// the program once (same argv, same PID) with the tunable added, then puts
-// GLIBC_TUNABLES back as it was, so child processes do not inherit it.
-// Returns without re-executing when: RVEREPAIR_HUGE_PAGES=0; the tunable is
+// tunable glibc.malloc.hugetlb=1 was set at program start. With
+// RVEREPAIR_HUGE_PAGES=1 this re-executes the program once (same argv, same
+// PID) with the tunable added, then puts GLIBC_TUNABLES back as it was, so
+// child processes do not inherit it. Returns without re-executing when:
+// RVEREPAIR_HUGE_PAGES is unset or not 1 (the default: off); the tunable is
 // already set (the user's choice); the kernel mode is not "madvise"; glibc is
 // older than 2.35 (no such tunable); LD_PRELOAD is set (a preloaded tool,
 // such as valgrind or heaptrack, keeps watching its process); or exec fails.

@@ -119,11 +119,12 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
   // measured first, as a CLI run would see it; the process peak printed at
   // the end also holds the best-of-3 results, the CGAL runs and the quality
   // modes.
-  double run_peak = 0;
+  double run_peak = 0, run_base = 0;
   bool run_peak_ok = false;
   {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
     run_peak_ok = rve::bench::reset_peak_rss();
+    run_base = rve::bench::peak_rss_since_reset_mib();  // (just reset: the resident memory now)
     rve::parallel::DetectResult d = rve::parallel::detect(tows);
     rve::parallel::RepairResult r = rve::parallel::repair(tows, d);
     run_peak = rve::bench::peak_rss_since_reset_mib();
@@ -153,8 +154,10 @@ void bench(const std::string& label, const std::vector<rve::Tow>& tows, int64_t 
     if (threads == 2) ours_2 = best_total;
   }
   if (run_peak_ok && run_peak > 0) {
-    std::printf("peak RSS of one detect + repair (2 threads, input loaded): %.0f MB (%.0f bytes per input triangle)\n",
-                run_peak, run_peak * 1048576.0 / static_cast<double>(std::max<size_t>(triangles, 1)));
+    const double per = 1048576.0 / static_cast<double>(std::max<size_t>(triangles, 1));
+    std::printf("peak RSS of one detect + repair (2 threads, input loaded): %.0f MB (%.0f bytes per input triangle); "
+                "%.1f MB above the %.1f MB resident before it (%.0f bytes per input triangle)\n",
+                run_peak, run_peak * per, run_peak - run_base, run_base, (run_peak - run_base) * per);
   }
   const CgalTimes c = cgal_corefine(tows, det, cgal_limit);
   const double scale = c.run > 0 ? static_cast<double>(c.pairs) / static_cast<double>(c.run) : 0;

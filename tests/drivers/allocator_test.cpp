@@ -1,6 +1,6 @@
 // The CLI's malloc settings (drivers/allocator.h): when it re-executes itself
-// with glibc's huge-page tunable, that the user's own setting and the opt-out
-// are honoured, and that the output does not depend on the allocator.
+// with glibc's huge-page tunable (opt-in), that the user's own setting is
+// honoured, and that the output does not depend on the allocator.
 #include "cli_run.h"
 #include "drivers/allocator.h"
 #include "test_common.h"
@@ -64,27 +64,41 @@ std::string active_thp_mode() {
   return a == std::string::npos || b == std::string::npos ? "" : s.substr(a + 1, b - a - 1);
 }
 
-TEST(CliHugePages, OptOutAndUserSettingAreHonouredAndBytesDoNotChange) {
+// Off by default (since 0.4.11), on with RVEREPAIR_HUGE_PAGES=1: the opt-in
+// re-executes the program where the kernel waits for advice, and the user's
+// own tunable still wins over it.
+TEST(CliHugePages, OptInAndUserSettingAreHonouredAndBytesDoNotChange) {
   test::TempDir dir("huge_pages");
+  const test::CliResult plain = generate(dir, {}, "plain.h5");
+  ASSERT_EQ(plain.rc, 0) << plain.err;
+  EXPECT_NE(plain.err.find("malloc huge pages: off (the default; RVEREPAIR_HUGE_PAGES=1 turns them on)"),
+            std::string::npos)
+      << plain.err;
+
   const test::CliResult off = generate(dir, {"RVEREPAIR_HUGE_PAGES=0"}, "off.h5");
   ASSERT_EQ(off.rc, 0) << off.err;
-  EXPECT_NE(off.err.find("malloc huge pages: off (RVEREPAIR_HUGE_PAGES=0)"), std::string::npos) << off.err;
+  EXPECT_NE(off.err.find("malloc huge pages: off (RVEREPAIR_HUGE_PAGES=0; 1 turns them on)"), std::string::npos)
+      << off.err;
 
-  const test::CliResult user = generate(dir, {"GLIBC_TUNABLES=glibc.malloc.hugetlb=0"}, "user.h5");
+  const test::CliResult user =
+      generate(dir, {"RVEREPAIR_HUGE_PAGES=1", "GLIBC_TUNABLES=glibc.malloc.hugetlb=0"}, "user.h5");
   ASSERT_EQ(user.rc, 0) << user.err;
   EXPECT_NE(user.err.find("glibc.malloc.hugetlb already set"), std::string::npos) << user.err;
 
-  const test::CliResult plain = generate(dir, {}, "plain.h5");
-  ASSERT_EQ(plain.rc, 0) << plain.err;
+  const test::CliResult on = generate(dir, {"RVEREPAIR_HUGE_PAGES=1"}, "on.h5");
+  ASSERT_EQ(on.rc, 0) << on.err;
   if (active_thp_mode() == "madvise") {  // Debian's default: the program re-executes itself once
-    EXPECT_NE(plain.err.find("malloc huge pages: on (re-executed"), std::string::npos) << plain.err;
+    EXPECT_NE(on.err.find("malloc huge pages: on (re-executed"), std::string::npos) << on.err;
   } else {
-    EXPECT_NE(plain.err.find("malloc huge pages: not re-executed"), std::string::npos) << plain.err;
+    EXPECT_NE(on.err.find("malloc huge pages: not re-executed"), std::string::npos) << on.err;
   }
   // Same arguments after the re-execution (the file is the one asked for),
   // and the same bytes whatever the allocator does.
-  EXPECT_EQ(test::read_bytes(dir.file("off.h5")), test::read_bytes(dir.file("plain.h5")));
-  EXPECT_EQ(test::read_bytes(dir.file("off.h5")), test::read_bytes(dir.file("user.h5")));
+  const std::string bytes = test::read_bytes(dir.file("plain.h5"));
+  EXPECT_FALSE(bytes.empty());
+  EXPECT_EQ(bytes, test::read_bytes(dir.file("on.h5")));
+  EXPECT_EQ(bytes, test::read_bytes(dir.file("off.h5")));
+  EXPECT_EQ(bytes, test::read_bytes(dir.file("user.h5")));
 }
 
 }  // namespace
