@@ -10,6 +10,11 @@
 // a generated RVE scaled to about N triangles. --cgal-pairs N runs CGAL on at
 // most the first N intersecting pairs of each RVE and extrapolates its total
 // by pair count (0: all). Prints one table per RVE; timings in seconds.
+// The peak of one detect + repair is printed as the process's resident peak
+// (shared libraries, input and all) and as the part above what was resident
+// just before it: the memory the job itself needs. The latter means that
+// for the first RVE of a run only (later ones reuse what earlier ones freed):
+// to measure one set alone, give a folder that holds only that set.
 #include "core/generator.h"
 #include "core/quality.h"
 #include "drivers/bench/common.h"
