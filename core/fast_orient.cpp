@@ -112,6 +112,8 @@ int det2_sign_exact(double v0, double v1, double w0, double w1) {
 }
 
 int orient2d_slow(const Vec3& a, const Vec3& b, const Vec3& c, int axis, int i, int j) {
+  // Two of the projected points the same: zero, exactly (as in slow_side).
+  if ((c[i] == a[i] && c[j] == a[j]) || (c[i] == b[i] && c[j] == b[j]) || (a[i] == b[i] && a[j] == b[j])) return 0;
   const double v0 = b[i] - a[i], v1 = b[j] - a[j], w0 = c[i] - a[i], w1 = c[j] - a[j];
   if (exact_diff(b[i], a[i], v0) && exact_diff(b[j], a[j], v1) && exact_diff(c[i], a[i], w0) &&
       exact_diff(c[j], a[j], w1)) {
@@ -124,6 +126,14 @@ int orient2d_slow(const Vec3& a, const Vec3& b, const Vec3& c, int axis, int i, 
 }  // namespace fast_orient_detail
 
 int OrientPlane::slow_side(const Vec3& d, const double u[3]) const {
+  // Two of the four points the same: zero, exactly (a corner of the plane's
+  // own triangle lies on it; two equal corners span no plane). The filter
+  // fails there, and the exact sum would build a full expansion to find the
+  // zero. Triangles of two tows that share corners by their coordinates (a
+  // resolved RVE's interfaces) ask this for every shared corner, and the
+  // interval comparisons of tri_tri.cpp for tetrahedra on two shared
+  // points: 47 % of the resolution's verification before this test.
+  if (d == *a_ || d == *b_ || d == *c_ || *a_ == *b_ || *a_ == *c_ || *b_ == *c_) return 0;
   bool exact = true;
   for (int k = 0; k < 3 && exact; ++k) {
     exact = fast_orient_detail::exact_diff((*b_)[k], (*a_)[k], v_[k]) &&

@@ -94,6 +94,47 @@ TEST(FastOrient, ExtremeMagnitudesFallBack) {
   compare3(pts, rng, 40000);
 }
 
+// A point at the coordinates of a corner of the plane's own triangle (as
+// triangles of two tows sharing corners give it): zero, as the exact
+// predicate says, whatever the magnitudes (the slow path answers it without
+// the exact sum), with -0 for 0 and on degenerate triangles too; and in 2D,
+// two of the three points the same in the projection.
+TEST(FastOrient, ACornerOfThePlaneIsOnIt) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const double mags[] = {1e-300, 1e-40, 1.0, 1e40};
+  int64_t checked = 0;
+  for (double m : mags) {
+    for (int n = 0; n < 500; ++n) {
+      Vec3 p[3] = {m * Vec3(u(rng), u(rng), u(rng)), m * Vec3(u(rng), u(rng), u(rng)), m * Vec3(u(rng), u(rng), u(rng))};
+      if (n % 5 == 1) p[1] = p[0];                              // a repeated corner
+      if (n % 5 == 2) p[2] = p[0] + 0.5 * (p[1] - p[0]);        // collinear up to rounding
+      if (n % 5 == 3) p[0].x() = 0.0, p[1].x() = 0.0;           // zeros, the copy below -0
+      for (int k = 0; k < 3; ++k) {
+        Vec3 d = p[k];
+        if (n % 5 == 3 && d.x() == 0.0) d.x() = -0.0;
+        const int want = orient3d(p[0], p[1], p[2], d);
+        EXPECT_EQ(want, 0);
+        EXPECT_EQ(OrientPlane(p[0], p[1], p[2]).side(d), want) << m << " " << n << " " << k;
+        EXPECT_EQ(fast_orient3d(p[0], p[1], p[2], d), want);
+        // Two equal corners of the plane (the interval comparisons' tetrahedra on shared points).
+        const Vec3 q = m * Vec3(u(rng), u(rng), u(rng));
+        EXPECT_EQ(fast_orient3d(d, p[(k + 1) % 3], d, q), orient3d(d, p[(k + 1) % 3], d, q));
+        EXPECT_EQ(fast_orient3d(p[(k + 1) % 3], d, d, q), orient3d(p[(k + 1) % 3], d, d, q));
+        EXPECT_EQ(fast_orient3d(d, d, p[(k + 1) % 3], q), orient3d(d, d, p[(k + 1) % 3], q));
+        for (int axis = 0; axis < 3; ++axis) {
+          // c at a, at b, and a at b (projected), against the exact 2D predicate.
+          EXPECT_EQ(fast_orient2d_drop(p[0], p[1], p[0], axis), orient2d_drop(p[0], p[1], p[0], axis));
+          EXPECT_EQ(fast_orient2d_drop(p[0], p[1], p[1], axis), orient2d_drop(p[0], p[1], p[1], axis));
+          EXPECT_EQ(fast_orient2d_drop(p[0], p[0], p[2], axis), orient2d_drop(p[0], p[0], p[2], axis));
+        }
+        ++checked;
+      }
+    }
+  }
+  EXPECT_EQ(checked, 4 * 500 * 3);
+}
+
 // The filter alone: a sign only where it is the exact one, 0 on exactly
 // collinear points and on ulp-close ones it cannot settle, and for coordinates
 // too small to bound.
