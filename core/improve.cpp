@@ -372,7 +372,7 @@ bool MeshImprover::Work::snap_ear(int32_t a, int32_t b, int32_t c) const {
   for (const auto& [u, w] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) {
     if (!is_locked_edge(u, w)) continue;
     ++chain;
-    ear += ear_edges_.count(edge_key(u, w)) > 0 ? 1 : 0;
+    ear += ear_edges_.contains(edge_key(u, w)) ? 1 : 0;
   }
   if (chain < 2) return false;
   if (ear < chain) return true;  // a curve edge another tow may also close an ear on

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <deque>
 #include <numbers>
 #include <span>
@@ -71,6 +72,84 @@ inline uint64_t edge_key(int32_t u, int32_t w) {
   if (u > w) std::swap(u, w);
   return (static_cast<uint64_t>(static_cast<uint32_t>(u)) << 32) | static_cast<uint32_t>(w);
 }
+
+// A set of edge keys (edge_key: two non-negative indices, so never the two
+// reserved values below): open addressing with linear probing, tombstones
+// for erased keys, grown to keep at most half the slots used. Only
+// membership is asked (no iteration), so its layout cannot reach any result.
+// The chain edges are looked up by nearly every operation of the stage:
+// std::unordered_set's node lookups were 2.5 % of the default pipeline.
+class EdgeSet {
+ public:
+  bool contains(uint64_t k) const {
+    if (slots_.empty()) return false;
+    for (size_t i = mix(k) & mask_;; i = (i + 1) & mask_) {
+      if (slots_[i] == k) return true;
+      if (slots_[i] == kEmpty) return false;
+    }
+  }
+  // Whether k was new.
+  bool insert(uint64_t k) {
+    if (2 * (used_ + 1) > slots_.size()) grow();
+    size_t tomb = SIZE_MAX;
+    for (size_t i = mix(k) & mask_;; i = (i + 1) & mask_) {
+      if (slots_[i] == k) return false;
+      if (slots_[i] == kTomb && tomb == SIZE_MAX) tomb = i;
+      if (slots_[i] == kEmpty) {
+        if (tomb != SIZE_MAX) {
+          slots_[tomb] = k;  // (a tombstone reused: `used_` counts it already)
+        } else {
+          slots_[i] = k;
+          ++used_;
+        }
+        ++size_;
+        return true;
+      }
+    }
+  }
+  // Whether k was there.
+  bool erase(uint64_t k) {
+    if (slots_.empty()) return false;
+    for (size_t i = mix(k) & mask_;; i = (i + 1) & mask_) {
+      if (slots_[i] == k) {
+        slots_[i] = kTomb;
+        --size_;
+        return true;
+      }
+      if (slots_[i] == kEmpty) return false;
+    }
+  }
+  bool empty() const { return size_ == 0; }
+  size_t size() const { return size_; }
+
+ private:
+  static constexpr uint64_t kEmpty = ~uint64_t{0}, kTomb = ~uint64_t{0} - 1;
+  static size_t mix(uint64_t k) {  // fmix64 (MurmurHash3's finaliser)
+    k ^= k >> 33;
+    k *= 0xff51afd7ed558ccdULL;
+    k ^= k >> 33;
+    k *= 0xc4ceb9fe1a85ec53ULL;
+    k ^= k >> 33;
+    return static_cast<size_t>(k);
+  }
+  void grow() {
+    std::vector<uint64_t> old;
+    old.swap(slots_);
+    // Room for twice the live keys (at least 16 slots); tombstones go.
+    size_t n = 16;
+    while (n < 4 * (size_ + 1)) n *= 2;
+    slots_.assign(n, kEmpty);
+    mask_ = n - 1;
+    used_ = size_ = 0;
+    for (uint64_t k : old) {
+      if (k != kEmpty && k != kTomb) insert(k);
+    }
+  }
+  std::vector<uint64_t> slots_;
+  size_t mask_ = 0;
+  size_t used_ = 0;  // slots holding a key or a tombstone
+  size_t size_ = 0;  // keys
+};
 
 inline int corner_of(const Tri& t, int32_t v) { return t[0] == v ? 0 : t[1] == v ? 1 : t[2] == v ? 2 : -1; }
 
@@ -187,8 +266,8 @@ class MeshImprover::Work {
   std::vector<char> no_outward_, shifted_out_;  // #V: ImproveInput::no_outward; moved with an outward shift
   std::vector<int32_t> merged_into_, slot_;
   improve_detail::IncidenceLists inc_;
-  std::unordered_set<uint64_t> locked_edges_;
-  std::unordered_set<uint64_t> ear_edges_;           // ImproveInput::ear_edges, renamed by curve merges
+  improve_detail::EdgeSet locked_edges_;
+  improve_detail::EdgeSet ear_edges_;                // ImproveInput::ear_edges, renamed by curve merges
   std::vector<std::array<int32_t, 3>> partner_ears_;  // ImproveInput::partner_ears, likewise
   std::unordered_map<int32_t, std::vector<int32_t>> ears_at_;  // vertex -> partner_ears_ entries
   double vol_budget_ = 0, vol_used_ = 0;    // |volume change| allowed and spent (snaps and merges)
@@ -241,7 +320,7 @@ class MeshImprover::Work {
   // Both ends of a locked edge are locked (checked on construction, kept by
   // the curve collapses): most questions end before the hash lookup.
   bool is_locked_edge(int32_t u, int32_t w) const {
-    return locked_[u] && locked_[w] && locked_edges_.count(improve_detail::edge_key(u, w)) > 0;
+    return locked_[u] && locked_[w] && locked_edges_.contains(improve_detail::edge_key(u, w));
   }
   // Signed volume of triangle (p, q, r) about `o` (times 6).
   static double vol6(const Vec3& o, const Vec3& p, const Vec3& q, const Vec3& r) {
