@@ -31,6 +31,7 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <tbb/parallel_for.h>
 #include <tbb/task_group.h>
 
 #include <algorithm>
@@ -356,6 +357,13 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     // (Resolving them left the loser's new surface open.)
     std::vector<PairConstraints> to_resolve;
     nlohmann::json negligible = nlohmann::json::array();
+    // Each tow's box diagonal once (per pair, the boxes of the 5 M RVE's
+    // 1,792 pairs were a serial pass over 35 M vertices).
+    std::vector<double> diagonal(meshes.size(), 0.0);
+    tbb::parallel_for(size_t(0), meshes.size(), [&](size_t t) {
+      const Box3 box = meshes[t].bounds();
+      diagonal[t] = box.empty() ? 0.0 : (box.max - box.min).norm();
+    });
     for (const PairConstraints& c : rep.constraints) {
       const Tow& m = meshes[c.tow_a];
       double length = 0;
@@ -364,8 +372,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
         for (int64_t i = b; i + 1 < e; ++i) length += (m.vertices[c.chain_a[i + 1]] - m.vertices[c.chain_a[i]]).norm();
         if (c.chain_closed[k] && e - b > 1) length += (m.vertices[c.chain_a[b]] - m.vertices[c.chain_a[e - 1]]).norm();
       }
-      const Box3 box = m.bounds();
-      const double diag = box.empty() ? 0.0 : (box.max - box.min).norm();
+      const double diag = diagonal[c.tow_a];
       if (c.num_curves() > 0 && length <= kRoundingDistance * diag) {
         negligible.push_back({c.tow_a, c.tow_b});
         so.not_nested.push_back({c.tow_a, c.tow_b});
