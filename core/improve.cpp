@@ -451,7 +451,27 @@ void MeshImprover::Work::flip_pass() {
     if (!alive_[t] || !(v1_[tri[0]] || v1_[tri[1]] || v1_[tri[2]])) continue;
     for (int k = 0; k < 3; ++k) seeds.push_back(edge_key(tri[k], tri[(k + 1) % 3]));
   }
-  std::sort(seeds.begin(), seeds.end());  // a fixed seed order
+  // A fixed seed order: ascending keys, (smaller vertex, larger vertex). A
+  // counting sort by the smaller vertex, then each vertex's few keys by
+  // insertion (std::sort of the keys was 2 % of the default pipeline).
+  {
+    std::vector<int32_t> start(v_.size() + 1, 0);
+    for (const uint64_t e : seeds) ++start[(e >> 32) + 1];
+    for (size_t v = 0; v < v_.size(); ++v) start[v + 1] += start[v];
+    std::vector<uint64_t> sorted(seeds.size());
+    for (const uint64_t e : seeds) sorted[static_cast<size_t>(start[e >> 32]++)] = e;
+    // (start[v] is now the end of vertex v's keys.)
+    for (size_t v = 0, b = 0; v < v_.size(); b = static_cast<size_t>(start[v++])) {
+      const auto end = static_cast<size_t>(start[v]);
+      for (size_t i = b + 1; i < end; ++i) {
+        const uint64_t x = sorted[i];
+        size_t j = i;
+        for (; j > b && sorted[j - 1] > x; --j) sorted[j] = sorted[j - 1];
+        sorted[j] = x;
+      }
+    }
+    seeds.swap(sorted);
+  }
   seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
   std::deque<uint64_t> queue(seeds.begin(), seeds.end());
   // Each flip raises a pair's min angle; the cap only guards against cycles.
