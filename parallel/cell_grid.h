@@ -5,14 +5,12 @@
 // kMaxCells cells is kept aside (large()), and a coarse occupancy bitmap in
 // front of the hashed lookups answers most misses from cache.
 //
-// Internal to the parallel module. A grid is filled by one thread (build()
-// sorts in parallel) and then read by many.
+// Internal to the parallel module. A grid is filled and built by one thread
+// and then read by many.
 #pragma once
 
 #include "core/types.h"
 #include "parallel/tow_bvh.h"
-
-#include <tbb/parallel_sort.h>
 
 #include <cmath>
 #include <cstdint>
@@ -71,22 +69,42 @@ class CellGrid {
   }
 
   void build() {
-    // A total order on (key, ref), so the parallel sort is deterministic.
-    tbb::parallel_sort(entries_.begin(), entries_.end(), [](const Entry& x, const Entry& y) {
-      return x.key != y.key ? x.key < y.key : x.ref < y.ref;
-    });
-    for (size_t e = 0; e < entries_.size(); ++e) {
-      if (e == 0 || entries_[e].key != entries_[e - 1].key) run_begin_.push_back(e), run_key_.push_back(entries_[e].key);
-    }
-    run_begin_.push_back(entries_.size());
+    // Entries grouped by key, each key's refs in the order they were added
+    // (ascending: every caller adds its refs in order), as a sort on
+    // (key, ref) would leave them; the runs in order of first appearance
+    // (lookups go through the table, so their order reaches nothing). One
+    // pass through an open-addressing table of the runs, then a stable
+    // scatter: the parallel sort of the entries was 2.4 % of the quality
+    // stage.
+    const size_t n = entries_.size();
+    std::vector<uint32_t> run_of(n), count;
+    run_key_.clear();
     cap_ = 16;
-    while (cap_ < 2 * run_key_.size()) cap_ *= 2;
     table_.assign(cap_, -1);
-    for (size_t r = 0; r < run_key_.size(); ++r) {
-      size_t sl = slot(run_key_[r]);
-      while (table_[sl] >= 0) sl = (sl + 1) & (cap_ - 1);
-      table_[sl] = static_cast<int64_t>(r);
+    for (size_t e = 0; e < n; ++e) {
+      const uint64_t kk = entries_[e].key;
+      size_t sl = slot(kk);
+      for (; table_[sl] >= 0 && run_key_[static_cast<size_t>(table_[sl])] != kk; sl = (sl + 1) & (cap_ - 1)) {
+      }
+      size_t r;
+      if (table_[sl] >= 0) {
+        r = static_cast<size_t>(table_[sl]);
+      } else {
+        r = run_key_.size();
+        table_[sl] = static_cast<int64_t>(r);
+        run_key_.push_back(kk);
+        count.push_back(0);
+        if (2 * run_key_.size() > cap_) rehash(2 * cap_);
+      }
+      run_of[e] = static_cast<uint32_t>(r);
+      ++count[r];
     }
+    run_begin_.assign(run_key_.size() + 1, 0);
+    for (size_t r = 0; r < run_key_.size(); ++r) run_begin_[r + 1] = run_begin_[r] + count[r];
+    std::vector<size_t> cursor(run_begin_.begin(), run_begin_.end() - 1);
+    refs_.resize(n);
+    for (size_t e = 0; e < n; ++e) refs_[cursor[run_of[e]]++] = entries_[e].ref;
+    std::vector<Entry>().swap(entries_);
   }
 
   // False when no ref lies in the coarse cells (4 x 4 x 4 fine cells) around
@@ -112,7 +130,7 @@ class CellGrid {
             const int64_t run = table_[sl];
             if (run < 0) break;
             if (run_key_[run] != kk) continue;
-            for (size_t e = run_begin_[run]; e < run_begin_[run + 1]; ++e) f(entries_[e].ref, i, j, k);
+            for (size_t e = run_begin_[run]; e < run_begin_[run + 1]; ++e) f(refs_[e], i, j, k);
             break;
           }
         }
@@ -127,9 +145,19 @@ class CellGrid {
     uint32_t ref;
   };
   size_t slot(uint64_t k) const { return static_cast<size_t>((k ^ (k >> 29)) * 0xBF58476D1CE4E5B9ull >> 20) & (cap_ - 1); }
+  void rehash(size_t cap) {
+    cap_ = cap;
+    table_.assign(cap_, -1);
+    for (size_t r = 0; r < run_key_.size(); ++r) {
+      size_t sl = slot(run_key_[r]);
+      while (table_[sl] >= 0) sl = (sl + 1) & (cap_ - 1);
+      table_[sl] = static_cast<int64_t>(r);
+    }
+  }
   Vec3 origin_;
   double inv_h_;
-  std::vector<Entry> entries_;
+  std::vector<Entry> entries_;  // (until build())
+  std::vector<uint32_t> refs_;  // the refs by run (after build())
   std::vector<uint32_t> large_, all_;
   std::vector<size_t> run_begin_;
   std::vector<uint64_t> run_key_;
