@@ -124,14 +124,7 @@ class EdgeSet {
 
  private:
   static constexpr uint64_t kEmpty = ~uint64_t{0}, kTomb = ~uint64_t{0} - 1;
-  static size_t mix(uint64_t k) {  // fmix64 (MurmurHash3's finaliser)
-    k ^= k >> 33;
-    k *= 0xff51afd7ed558ccdULL;
-    k ^= k >> 33;
-    k *= 0xc4ceb9fe1a85ec53ULL;
-    k ^= k >> 33;
-    return static_cast<size_t>(k);
-  }
+  static size_t mix(uint64_t k) { return static_cast<size_t>(fmix64(k)); }
   void grow() {
     std::vector<uint64_t> old;
     old.swap(slots_);

@@ -15,6 +15,17 @@ namespace rve {
 using Vec3 = Eigen::Vector3d;     // a point or vector, double precision
 using Tri = std::array<int32_t, 3>;  // a triangle: three vertex indices, CCW seen from outside
 
+// MurmurHash3's 64-bit finaliser: every bit of k reaches every bit of the
+// result (the hash of the project's open-addressing tables).
+inline uint64_t fmix64(uint64_t k) {
+  k ^= k >> 33;
+  k *= 0xff51afd7ed558ccdull;
+  k ^= k >> 33;
+  k *= 0xc4ceb9fe1a85ec53ull;
+  k ^= k >> 33;
+  return k;
+}
+
 // Axis-aligned box. An empty box has min > max on every axis.
 struct Box3 {
   Vec3 min = Vec3::Constant(std::numeric_limits<double>::infinity());

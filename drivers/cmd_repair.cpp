@@ -360,10 +360,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     // Each tow's box diagonal once (per pair, the boxes of the 5 M RVE's
     // 1,792 pairs were a serial pass over 35 M vertices).
     std::vector<double> diagonal(meshes.size(), 0.0);
-    tbb::parallel_for(size_t(0), meshes.size(), [&](size_t t) {
-      const Box3 box = meshes[t].bounds();
-      diagonal[t] = box.empty() ? 0.0 : (box.max - box.min).norm();
-    });
+    tbb::parallel_for(size_t(0), meshes.size(), [&](size_t t) { diagonal[t] = meshes[t].bounds().diagonal(); });
     for (const PairConstraints& c : rep.constraints) {
       const Tow& m = meshes[c.tow_a];
       double length = 0;
@@ -372,8 +369,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
         for (int64_t i = b; i + 1 < e; ++i) length += (m.vertices[c.chain_a[i + 1]] - m.vertices[c.chain_a[i]]).norm();
         if (c.chain_closed[k] && e - b > 1) length += (m.vertices[c.chain_a[b]] - m.vertices[c.chain_a[e - 1]]).norm();
       }
-      const double diag = diagonal[c.tow_a];
-      if (c.num_curves() > 0 && length <= kRoundingDistance * diag) {
+      if (c.num_curves() > 0 && length <= kRoundingDistance * diagonal[c.tow_a]) {
         negligible.push_back({c.tow_a, c.tow_b});
         so.not_nested.push_back({c.tow_a, c.tow_b});
         continue;

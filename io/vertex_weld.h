@@ -7,6 +7,8 @@
 // is deterministic. Not thread-safe; one welder per reader.
 #pragma once
 
+#include "core/types.h"  // fmix64
+
 #include <array>
 #include <bit>
 #include <cstdint>
@@ -53,15 +55,8 @@ class FloatVertexWelder {
 
  private:
   static uint64_t hash(const Key& k) {
-    // fmix64 (MurmurHash3 finaliser) of the packed bits.
-    uint64_t h = (static_cast<uint64_t>(k[0]) << 32 | k[1]) ^
-                 (static_cast<uint64_t>(k[2]) * 0x9E3779B97F4A7C15ull);
-    h ^= h >> 33;
-    h *= 0xff51afd7ed558ccdull;
-    h ^= h >> 33;
-    h *= 0xc4ceb9fe1a85ec53ull;
-    h ^= h >> 33;
-    return h;
+    // fmix64 of the packed bits.
+    return fmix64((static_cast<uint64_t>(k[0]) << 32 | k[1]) ^ (static_cast<uint64_t>(k[2]) * 0x9E3779B97F4A7C15ull));
   }
 
   void grow() {

@@ -77,8 +77,9 @@ class CellGrid {
     // scatter: the parallel sort of the entries was 2.4 % of the quality
     // stage.
     const size_t n = entries_.size();
-    std::vector<uint32_t> run_of(n), count;
+    std::vector<uint32_t> run_of(n);
     run_key_.clear();
+    run_begin_.assign(1, 0);  // run r's count in run_begin_[r + 1], then the prefix sums
     cap_ = 16;
     table_.assign(cap_, -1);
     for (size_t e = 0; e < n; ++e) {
@@ -93,14 +94,13 @@ class CellGrid {
         r = run_key_.size();
         table_[sl] = static_cast<int64_t>(r);
         run_key_.push_back(kk);
-        count.push_back(0);
+        run_begin_.push_back(0);
         if (2 * run_key_.size() > cap_) rehash(2 * cap_);
       }
       run_of[e] = static_cast<uint32_t>(r);
-      ++count[r];
+      ++run_begin_[r + 1];
     }
-    run_begin_.assign(run_key_.size() + 1, 0);
-    for (size_t r = 0; r < run_key_.size(); ++r) run_begin_[r + 1] = run_begin_[r] + count[r];
+    for (size_t r = 0; r < run_key_.size(); ++r) run_begin_[r + 1] += run_begin_[r];
     std::vector<size_t> cursor(run_begin_.begin(), run_begin_.end() - 1);
     refs_.resize(n);
     for (size_t e = 0; e < n; ++e) refs_[cursor[run_of[e]]++] = entries_[e].ref;
