@@ -151,19 +151,6 @@ std::array<int64_t, 3> ascending_ranks(int64_t n) {
           nearest_rank(n, 999, 1000) - 1};
 }
 
-// Bin of x among the interior edges e[1 .. 8] (open-ended first and last).
-inline int bin_up(double x, const std::array<double, 10>& e) {
-  int b = 0;
-  for (int i = 1; i < kNumBins; ++i) b += x >= e[i];
-  return b;
-}
-// The same for an angle given by its cotangent c; ce[i] = cot(e[i]).
-inline int bin_cot(double c, const std::array<double, 10>& ce) {
-  int b = 0;
-  for (int i = 1; i < kNumBins; ++i) b += c <= ce[i];
-  return b;
-}
-
 std::array<double, 10> cot_edges(const std::array<double, 10>& deg) {
   std::array<double, 10> c{};
   for (int i = 1; i < kNumBins; ++i) c[i] = cot_deg(deg[i]);
@@ -203,10 +190,9 @@ double percentile_nearest_rank(std::span<double> values, int64_t num, int64_t de
 
 double angle_from_cot_deg(double cot) { return angle_deg(cot); }
 
-int aspect_bin(double aspect) { return bin_up(aspect, kAspectBinEdges); }
-int min_angle_bin(double cot_min) {
+const std::array<double, 10>& min_angle_bin_cots() {
   static const std::array<double, 10> min_cot = cot_edges(kMinAngleBinEdges);
-  return bin_cot(cot_min, min_cot);
+  return min_cot;
 }
 double cot_of_deg(double deg) { return cot_deg(deg); }
 
@@ -369,7 +355,7 @@ QualitySummary QualityMetrics::summarize_selection(int64_t n, const int32_t* sub
   s.median_area = median_area_;
   if (n == 0) return s;
   auto get = [subset](int64_t i) { return subset ? subset[i] : static_cast<int32_t>(i); };
-  static const std::array<double, 10> min_cot = cot_edges(kMinAngleBinEdges);
+  const std::array<double, 10>& min_cot = min_angle_bin_cots();
   static const std::array<double, 10> max_cot = cot_edges(kMaxAngleBinEdges);
   const double min5 = cot_deg(kMinAngleThresholds[0]), min10 = cot_deg(kMinAngleThresholds[1]);
 
@@ -385,10 +371,10 @@ QualitySummary QualityMetrics::summarize_selection(int64_t n, const int32_t* sub
     const int32_t f = get(i);
     const double as = aspect_[f], cmin = cot_min_[f], cmax = cot_max_[f], ar = area_[f];
     const double rel = relative(ar, median_area_);
-    ++s.aspect.histogram[bin_up(as, kAspectBinEdges)];
-    ++s.min_angle.histogram[bin_cot(cmin, min_cot)];
-    ++s.max_angle.histogram[bin_cot(cmax, max_cot)];
-    ++s.relative_area.histogram[bin_up(rel, kRelativeAreaBinEdges)];
+    ++s.aspect.histogram[bin_ascending(as, kAspectBinEdges)];
+    ++s.min_angle.histogram[bin_of_cot(cmin, min_cot)];
+    ++s.max_angle.histogram[bin_of_cot(cmax, max_cot)];
+    ++s.relative_area.histogram[bin_ascending(rel, kRelativeAreaBinEdges)];
     s.degenerate += as == kInf;
     s.aspect_above[0] += as > kAspectThresholds[0];
     s.aspect_above[1] += as > kAspectThresholds[1];

@@ -105,8 +105,27 @@ double cot_of_deg(double deg);
 // The histogram bins of QualitySummary (0 .. kNumBins - 1, open-ended first
 // and last): of an aspect ratio over kAspectBinEdges, and of a smallest angle
 // given by its cotangent (QualityMetrics::cot_min) over kMinAngleBinEdges.
-int aspect_bin(double aspect);
-int min_angle_bin(double cot_min);
+// Inline: the reports bin every triangle of the input and of the output.
+//
+// Bin of x among the interior edges e[1 .. kNumBins - 1].
+inline int bin_ascending(double x, const std::array<double, 10>& e) {
+  int b = 0;
+#pragma GCC unroll 8
+  for (int i = 1; i < kNumBins; ++i) b += x >= e[i];
+  return b;
+}
+// The same for an angle given by its cotangent c; cot_edges[i] = cot_of_deg(edge i).
+inline int bin_of_cot(double c, const std::array<double, 10>& cot_edges) {
+  int b = 0;
+#pragma GCC unroll 8
+  for (int i = 1; i < kNumBins; ++i) b += c <= cot_edges[i];
+  return b;
+}
+inline int aspect_bin(double aspect) { return bin_ascending(aspect, kAspectBinEdges); }
+// cot_of_deg of kMinAngleBinEdges (computed once; index 0 unused).
+const std::array<double, 10>& min_angle_bin_cots();
+inline int min_angle_bin(double cot_min, const std::array<double, 10>& cots) { return bin_of_cot(cot_min, cots); }
+inline int min_angle_bin(double cot_min) { return min_angle_bin(cot_min, min_angle_bin_cots()); }
 
 struct MetricSummary {
   double min = 0, max = 0;

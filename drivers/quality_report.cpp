@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <span>
 
 namespace rve::cli {
@@ -23,6 +24,7 @@ nlohmann::json finite_or_null(double v) {
 // (an angle is below a threshold when its cotangent is above the threshold's).
 struct CotEdges {
   std::array<double, 2> below{};  // cot of kMinAngleThresholds
+  const std::array<double, 10>& bins = min_angle_bin_cots();
   CotEdges() {
     for (int k = 0; k < 2; ++k) below[k] = cot_of_deg(kMinAngleThresholds[k]);
   }
@@ -40,9 +42,9 @@ struct Part {
   double cot_of_min = -kInf, cot_of_max = kInf, max_aspect = 0;  // of the smallest and largest angle
 };
 
-// One triangle: its aspect and the cotangents of its smallest and largest angle.
-void add(Part& p, double a, double lo, double hi) {
-  const CotEdges& e = cot_edges();
+// One triangle: its aspect and the cotangents of its smallest and largest
+// angle (e: cot_edges(), looked up once per tow).
+inline void add(Part& p, const CotEdges& e, double a, double lo, double hi) {
   ++p.q.triangles;
   if (std::isinf(a)) ++p.q.degenerate;
   p.aspects.push_back(a);
@@ -52,10 +54,12 @@ void add(Part& p, double a, double lo, double hi) {
   for (int k = 0; k < 3; ++k) p.q.aspect_above[k] += a > kAspectThresholds[k];
   for (int k = 0; k < 2; ++k) p.q.min_angle_below[k] += lo > e.below[k];
   ++p.q.aspect_histogram[aspect_bin(a)];
-  ++p.q.min_angle_histogram[min_angle_bin(lo)];
+  ++p.q.min_angle_histogram[min_angle_bin(lo, e.bins)];
 }
 
-void add(Part& p, const QualityMetrics& m, int32_t f) { add(p, m.aspect(f), m.cot_min(f), m.cot_max(f)); }
+inline void add(Part& p, const CotEdges& e, const QualityMetrics& m, int32_t f) {
+  add(p, e, m.aspect(f), m.cot_min(f), m.cot_max(f));
+}
 
 Part new_part() {
   Part p;
@@ -105,33 +109,43 @@ RveQuality rve_quality(const std::vector<const Tow*>& tows, const std::vector<st
     parts[t] = new_part();
     if (tows[t]->triangles.empty()) return;
     QualityMetrics& m = metrics.local();
+    const CotEdges& e = cot_edges();
     m.compute_angles(*tows[t]);
     for (int32_t f = 0; f < m.size(); ++f) {
-      if (ring.empty() || ring[t][f]) add(parts[t], m, f);
+      if (ring.empty() || ring[t][f]) add(parts[t], e, m, f);
     }
   });
   return merge(parts);
 }
 
+// Per input tow: its figures, and per triangle the cotangents of its smallest
+// and largest angle (with in[t].aspects, its aspect: an output triangle with
+// the same corners in the same order takes them instead of computing them).
 struct InputQuality::Parts {
   std::vector<Part> in;
-  std::vector<std::vector<char>> below5;  // per input triangle: under 5 degrees
+  std::vector<std::vector<double>> cot_min, cot_max;
 };
 
 namespace {
 
-// Tow t's input figures into `part` and `below5`.
-void input_figures(const Tow& ti, QualityMetrics& mi, Part& part, std::vector<char>& below5) {
-  const double cot5 = cot_edges().below[0];  // under 5 degrees: a cotangent above cot5
+// Tow t's input figures into `part` (its aspects in triangle order),
+// `cot_min` and `cot_max`.
+void input_figures(const Tow& ti, QualityMetrics& mi, Part& part, std::vector<double>& cot_min,
+                   std::vector<double>& cot_max) {
+  const CotEdges& e = cot_edges();
   part = new_part();
   mi.compute_angles(ti);
-  below5.resize(mi.size());
+  cot_min.resize(mi.size()), cot_max.resize(mi.size());
   part.aspects.reserve(mi.size());
   for (int32_t f = 0; f < mi.size(); ++f) {
-    add(part, mi, f);
-    below5[f] = !(mi.cot_min(f) <= cot5);  // a degenerate parent (NaN) counts as under
+    add(part, e, mi, f);
+    cot_min[f] = mi.cot_min(f), cot_max[f] = mi.cot_max(f);
   }
 }
+
+// Under 5 degrees, from the cotangent of the smallest angle (a degenerate
+// triangle, NaN, counts as under).
+inline bool under_5(double cot_min, const CotEdges& e = cot_edges()) { return !(cot_min <= e.below[0]); }
 
 struct Borrowed {
   int32_t tow, parent;
@@ -145,12 +159,18 @@ struct OutputParts {
   explicit OutputParts(size_t nt) : out(nt), near(nt), fresh(nt, 0), above(nt, 0), under5_elsewhere(nt) {}
 };
 
-// Tow t's output figures; `below5_t`: input tow t's flags.
+// Tow t's output figures; `in_t`: input tow t's figures.
+struct InputOfTow {
+  const Tow& tow;
+  const std::vector<double>& aspect;  // in[t].aspects, in triangle order
+  const std::vector<double>& cot_min;
+  const std::vector<double>& cot_max;
+};
 void output_figures(size_t t, const std::vector<Tow>& tows_in, const Tow& to, const std::vector<int32_t>& par,
                     const std::vector<int32_t>* src, const std::vector<char>& ring, double max_aspect,
-                    const std::vector<char>& below5_t, OutputParts& o) {
+                    const InputOfTow& in_t, OutputParts& o) {
   const size_t nt = tows_in.size();
-  const double cot5 = cot_edges().below[0];
+  const CotEdges& e = cot_edges();
   o.out[t] = new_part(), o.near[t] = new_part();
   const size_t nf = to.triangles.size();
   if (nf == 0) return;
@@ -159,6 +179,8 @@ void output_figures(size_t t, const std::vector<Tow>& tows_in, const Tow& to, co
   }
   o.out[t].aspects.reserve(nf);
   const auto nv = static_cast<uint64_t>(to.vertices.size());
+  // Corners with the same bits, in the same order: the same figures.
+  auto same = [](const Vec3& x, const Vec3& y) { return std::memcmp(x.data(), y.data(), sizeof(double) * 3) == 0; };
   for (size_t f = 0; f < nf; ++f) {
     const Tri& tri = to.triangles[f];
     auto where = [&] {  // (built on the error paths only)
@@ -172,26 +194,36 @@ void output_figures(size_t t, const std::vector<Tow>& tows_in, const Tow& to, co
     if (from >= nt || p < 0 || static_cast<size_t>(p) >= tows_in[from].triangles.size()) {
       throw Error("repair quality: parent triangle " + std::to_string(p) + " out of range", where());
     }
-    const TriangleCots q = triangle_cots(to.vertices[tri[0]], to.vertices[tri[1]], to.vertices[tri[2]]);
-    if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where());
-    const double as = q.aspect, lo = q.cot_min, hi = q.cot_max;
-    add(o.out[t], as, lo, hi);
-    if (ring[f]) add(o.near[t], as, lo, hi);
-    if (lo > cot5) {
-      if (from == t) {
-        o.fresh[t] += !below5_t[p];
-      } else {
-        o.under5_elsewhere[t].push_back({static_cast<int32_t>(from), p});
+    const Vec3* vo = to.vertices.data();
+    double as, lo, hi;
+    const Tri* pt = from == t ? &in_t.tow.triangles[static_cast<size_t>(p)] : nullptr;
+    const Vec3* vi = in_t.tow.vertices.data();
+    if (pt && same(vo[tri[0]], vi[(*pt)[0]]) && same(vo[tri[1]], vi[(*pt)[1]]) && same(vo[tri[2]], vi[(*pt)[2]])) {
+      // (Most output triangles: their parent, unchanged. Its corners are
+      // finite, or the input figures would have thrown.)
+      as = in_t.aspect[p], lo = in_t.cot_min[p], hi = in_t.cot_max[p];
+    } else {
+      const TriangleCots q = triangle_cots(vo[tri[0]], vo[tri[1]], vo[tri[2]]);
+      if (!q.finite) throw Error("non-finite coordinate (or overflow) in quality", where());
+      as = q.aspect, lo = q.cot_min, hi = q.cot_max;
+      if (under_5(lo, e)) {
+        if (from == t) {
+          o.fresh[t] += !under_5(in_t.cot_min[p], e);
+        } else {
+          o.under5_elsewhere[t].push_back({static_cast<int32_t>(from), p});
+        }
       }
     }
+    add(o.out[t], e, as, lo, hi);
+    if (ring[f]) add(o.near[t], e, as, lo, hi);
     o.above[t] += as > max_aspect;
   }
 }
 
-RepairQuality finish(std::vector<Part>& in, const std::vector<std::vector<char>>& below5, OutputParts& o) {
+RepairQuality finish(std::vector<Part>& in, const std::vector<std::vector<double>>& cot_min, OutputParts& o) {
   const size_t nt = in.size();
   for (size_t t = 0; t < nt; ++t) {
-    for (const Borrowed& x : o.under5_elsewhere[t]) o.fresh[t] += !below5[x.tow][x.parent];
+    for (const Borrowed& x : o.under5_elsewhere[t]) o.fresh[t] += !under_5(cot_min[x.tow][x.parent]);
   }
   RepairQuality r;
   tbb::parallel_invoke([&] { r.input = merge(in); }, [&] { r.output = merge(o.out); },
@@ -221,11 +253,11 @@ InputQuality::~InputQuality() = default;
 InputQuality::InputQuality(const std::vector<Tow>& tows_in) : parts_(std::make_unique<Parts>()) {
   const size_t nt = tows_in.size();
   parts_->in.resize(nt);
-  parts_->below5.resize(nt);
+  parts_->cot_min.resize(nt), parts_->cot_max.resize(nt);
   tbb::enumerable_thread_specific<QualityMetrics> metrics;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
     for (size_t t = range.begin(); t != range.end(); ++t) {
-      input_figures(tows_in[t], metrics.local(), parts_->in[t], parts_->below5[t]);
+      input_figures(tows_in[t], metrics.local(), parts_->in[t], parts_->cot_min[t], parts_->cot_max[t]);
     }
   });
 }
@@ -247,7 +279,7 @@ RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input
   check_sizes(nt, tows_in, parent, ring);
   if (!input.parts_ || input.parts_->in.size() != nt) throw Error("repair quality: the input figures do not match");
   for (size_t t = 0; t < nt; ++t) {
-    if (input.parts_->below5[t].size() != tows_in[t].triangles.size()) {
+    if (input.parts_->cot_min[t].size() != tows_in[t].triangles.size()) {
       throw Error("repair quality: the input figures do not match", {.tow = tows_in[t].name});
     }
   }
@@ -255,10 +287,10 @@ RepairQuality repair_quality(const std::vector<Tow>& tows_in, InputQuality input
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& range) {
     for (size_t t = range.begin(); t != range.end(); ++t) {
       output_figures(t, tows_in, *tows_out[t], *parent[t], source_of(source, t), ring[t], max_aspect,
-                     input.parts_->below5[t], o);
+                     {tows_in[t], input.parts_->in[t].aspects, input.parts_->cot_min[t], input.parts_->cot_max[t]}, o);
     }
   });
-  return finish(input.parts_->in, input.parts_->below5, o);
+  return finish(input.parts_->in, input.parts_->cot_min, o);
 }
 
 nlohmann::json quality_json(const RveQuality& q) {

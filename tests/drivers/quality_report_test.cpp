@@ -118,5 +118,41 @@ TEST(RepairQuality, InputFiguresComputedBeforehandGiveTheSameBits) {
   EXPECT_THROW(repair_quality(in, InputQuality(), out, parent, ring, 20, source), Error);
 }
 
+// Output triangles whose corners have the bits of their parent's, in the same
+// order, take the parent's figures (drivers/quality_report.cpp); the others
+// are computed. Either way the figures are those of the output's own corners:
+// here with the vertices renumbered, corners rotated, a corner moved by one
+// ulp, and a parent index naming a triangle of another shape.
+TEST(RepairQuality, KeptCornersGiveTheOutputsOwnFigures) {
+  std::vector<double> h;
+  for (int i = 0; i < 120; ++i) h.push_back(0.003 + 0.0075 * i);
+  const std::vector<Tow> in = {triangles(h)};
+  Tow out0;
+  const auto nv = static_cast<int32_t>(in[0].vertices.size());
+  for (int32_t v = nv - 1; v >= 0; --v) out0.vertices.push_back(in[0].vertices[v]);  // reversed numbering
+  for (const Tri& t : in[0].triangles) out0.triangles.push_back({nv - 1 - t[0], nv - 1 - t[1], nv - 1 - t[2]});
+  std::vector<int32_t> parent0(out0.triangles.size());
+  for (size_t f = 0; f < parent0.size(); ++f) parent0[f] = static_cast<int32_t>(f);
+  for (size_t f = 5; f < out0.triangles.size(); f += 9) {  // rotated corners
+    Tri& t = out0.triangles[f];
+    t = {t[1], t[2], t[0]};
+  }
+  Vec3& moved = out0.vertices[out0.triangles[9][2]];
+  moved.y() = std::nextafter(moved.y(), 1.0);  // a sliver's corner, one ulp away
+  parent0[0] = 100;                               // a sliver whose parent is a good triangle: new
+  const std::vector<const Tow*> out = {&out0};
+  const std::vector<const std::vector<int32_t>*> parent = {&parent0};
+  const std::vector<std::vector<char>> ring = {std::vector<char>(out0.triangles.size(), 1)};
+  const RepairQuality q = repair_quality(in, InputQuality(in), out, parent, ring, 20);
+  EXPECT_TRUE(same(q.output, rve_quality(out)));
+  EXPECT_TRUE(same(q.output_ring, rve_quality(out, ring)));
+  EXPECT_TRUE(same(q.input, rve_quality({&in[0]})));
+  EXPECT_EQ(q.new_min_angle_below_5, 1);
+  // The input's slivers are the output's (same shapes): triangles 0 .. 11
+  // have heights below tan(5 degrees) / 2 = 0.0437.
+  EXPECT_EQ(q.output.min_angle_below[0], 6);
+  EXPECT_EQ(q.input.min_angle_below[0], q.output.min_angle_below[0]);
+}
+
 }  // namespace
 }  // namespace rve::cli
