@@ -209,6 +209,26 @@ TEST(TriplePoints, PlainWeaveFullyConforming) {
   EXPECT_GT(expect_junctions_shared(r), 0u);
 }
 
+// The same weave moved far from the origin in double precision (1e6, -2e6,
+// 3e5: double steps of 2.3e-10 there, above kMargin of its 0.01-0.03
+// segments): the junctions' tests allow for the rounding at that magnitude,
+// so it stays fully conforming with as many junction points (before 0.4.12
+// none was found: 3 tows left unresolved by the default pipeline).
+TEST(TriplePoints, PlainWeaveFarFromTheOriginFullyConforming) {
+  std::vector<Tow> tows = test::read_texgen_stl("plain_weave_2x2");
+  const Outcome near = run(tows, 2);
+  for (Tow& t : tows) {
+    for (Vec3& p : t.vertices) p += Vec3(1e6, -2e6, 3e5);
+  }
+  const Outcome r = run(tows, 2);
+  ASSERT_EQ(r.det.intersecting_pairs(), near.det.intersecting_pairs());
+  EXPECT_EQ(expect_valid(tows, r), 0);
+  int64_t crossings = 0;
+  for (const TowRepair& tr : r.rep.tows) crossings += tr.crossing_vertices;
+  EXPECT_EQ(crossings, 0);
+  EXPECT_EQ(expect_junctions_shared(r), expect_junctions_shared(near));
+}
+
 // The clipped plain weave: four-tow junctions whose triples differ by the
 // float rounding of the input (up to 2.5e-9 apart) are one point: of its 6
 // four-tow junctions (24 triples) 4 are shared, and the 2 that lie within
