@@ -4,11 +4,13 @@
 //   read_mesh_file(path) returns one tow per file (named after the file's
 //   stem), or, on request, one tow per connected shell or per named group.
 //   - STL, binary or ASCII (told apart by the binary size rule, then by the
-//     `solid ... facet` keywords). STL is a single-precision format: ASCII
-//     values are rounded to the nearest float, so both encodings of one mesh
-//     read equal. Corners are welded by exact coordinate equality (-0.0 and
-//     0.0 weld), vertices numbered in order of first appearance. Each `solid`
-//     of an ASCII file is a group.
+//     `solid ... facet` keywords). Binary STL holds float32; ASCII values are
+//     read as doubles (text can hold more than float32: a model far from the
+//     origin written with 17 digits), so float data written either way read
+//     equal. Corners are welded by exact coordinate equality (-0.0 and 0.0
+//     weld), vertices numbered in order of first appearance. Each `solid` of
+//     an ASCII file is a group. Coordinates beyond float32's range are refused
+//     in both (the broad phase's float boxes cannot hold them).
 //   - OBJ: `v` (a fourth weight or colour values are ignored), `f` with the
 //     forms v, v/vt, v//vn, v/vt/vn and negative (relative) indices; polygons
 //     become fans (v0, vi, vi+1). `o` and `g` start a group named by the rest
@@ -36,9 +38,10 @@
 // Writing
 //   OBJ, OFF and ASCII PLY write doubles in the shortest form that parses back
 //   to the same bits; binary PLY writes double properties; so these read back
-//   bit for bit (vertex order and triangles included). STL writes float32
-//   (binary by default, ASCII on request) and reads back equal to the
-//   float-rounded mesh, welded. Files are written atomically (io/atomic_file.h)
+//   bit for bit (vertex order and triangles included). Binary STL (the
+//   default) writes float32 and reads back equal to the float-rounded mesh,
+//   welded; ASCII STL (on request) writes the doubles as above and reads back
+//   equal to the mesh welded. Files are written atomically (io/atomic_file.h)
 //   and an output that names one of `protected_inputs` is refused.
 //
 // Thread-safety: every function is reentrant; distinct files may be read and

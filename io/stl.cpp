@@ -4,6 +4,7 @@
 #include "io/vertex_weld.h"
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace rve::io::detail {
@@ -38,13 +39,13 @@ bool looks_ascii(std::string_view b) {
   return iequals(t, "facet") || iequals(t, "endsolid");
 }
 
-void finish_vertices(const FloatVertexWelder& welder, ParsedMesh& m) {
+template <class Scalar>
+void finish_vertices(const VertexWelder<Scalar>& welder, ParsedMesh& m) {
+  using W = VertexWelder<Scalar>;
   m.vertices.resize(welder.size());
   const auto& keys = welder.keys();
   for (size_t i = 0; i < keys.size(); ++i) {
-    m.vertices[i] = Vec3(FloatVertexWelder::to_float(keys[i][0]),
-                         FloatVertexWelder::to_float(keys[i][1]),
-                         FloatVertexWelder::to_float(keys[i][2]));
+    m.vertices[i] = Vec3(W::value(keys[i][0]), W::value(keys[i][1]), W::value(keys[i][2]));
   }
 }
 
@@ -103,6 +104,13 @@ ParsedMesh parse_binary(std::string_view b, const Source& src) {
   return m;
 }
 
+// ASCII STL: the text's coordinates as doubles, welded by exact equality
+// (binary STL is float32 by its layout; text can hold more: a model far from
+// the origin written with 17 digits lost whole tows to float32 rounding,
+// non-manifold after welding, and distorted others without a word, until
+// 0.4.12). Coordinates beyond float32's range are refused here as in binary
+// STL, whose layout cannot hold them (the broad phase's float boxes could not
+// either).
 class AsciiParser {
  public:
   AsciiParser(std::string_view b, const Source& src)
@@ -158,13 +166,16 @@ class AsciiParser {
       if (!iequals(t, "vertex")) {
         fail_here("facet with " + std::to_string(c) + " vertices (expected 3), found " + quote(t));
       }
-      FloatVertexWelder::Key key;
+      DoubleVertexWelder::Key key;
       for (int k = 0; k < 3; ++k) {
         std::string_view v = expect_token("a coordinate");
-        float x;
-        if (!parse_float(v, x)) fail_here("bad coordinate " + quote(v) + " (not a number, or beyond float32 range)");
+        double x;
+        if (!parse_double(v, x)) fail_here("bad coordinate " + quote(v) + " (not a number)");
         if (!std::isfinite(x)) fail_here("non-finite coordinate " + quote(v));
-        key[k] = std::bit_cast<uint32_t>(x);
+        if (!(std::abs(x) <= std::numeric_limits<float>::max())) {
+          fail_here("bad coordinate " + quote(v) + " (beyond float32 range)");
+        }
+        key[k] = std::bit_cast<uint64_t>(x);
       }
       if (static_cast<int64_t>(welder_.size()) >= kMaxVertices) {
         fail_here("more than 2^31-1 distinct vertices");
@@ -181,24 +192,25 @@ class AsciiParser {
 
   TokenStream ts_;
   const Source& src_;
-  FloatVertexWelder welder_;
+  DoubleVertexWelder welder_;
   ParsedMesh m_;
 };
 
-void append_vec(std::string& out, const char* keyword, float x, float y, float z) {
+template <class Scalar>
+void append_vec(std::string& out, const char* keyword, Scalar x, Scalar y, Scalar z) {
   out += keyword;
-  for (float v : {x, y, z}) {
+  for (Scalar v : {x, y, z}) {
     out += ' ';
     append_shortest(out, v);
   }
   out += '\n';
 }
 
-// The unit normal of the float-rounded triangle, zero when degenerate.
-Eigen::Vector3f facet_normal(const Tow& tow, const Tri& t) {
-  Vec3 a = round_to_float(tow.vertices[t[0]]);
-  Vec3 b = round_to_float(tow.vertices[t[1]]);
-  Vec3 c = round_to_float(tow.vertices[t[2]]);
+// The unit normal of the triangle as written (float-rounded corners in
+// binary STL, `as_float`; the doubles in ASCII), zero when degenerate.
+Eigen::Vector3f facet_normal(const Tow& tow, const Tri& t, bool as_float) {
+  auto corner = [&](int k) { return as_float ? round_to_float(tow.vertices[t[k]]) : tow.vertices[t[k]]; };
+  const Vec3 a = corner(0), b = corner(1), c = corner(2);
   Vec3 n = (b - a).cross(c - a);
   double len = n.norm();
   if (!(len > 0) || !std::isfinite(len)) return Eigen::Vector3f::Zero();
@@ -229,13 +241,12 @@ std::string encode_stl(const Tow& tow, bool ascii) {
     out.reserve(tow.triangles.size() * 260 + 64);
     out += "solid " + name + "\n";
     for (const Tri& t : tow.triangles) {
-      Eigen::Vector3f n = facet_normal(tow, t);
+      Eigen::Vector3f n = facet_normal(tow, t, false);
       append_vec(out, "facet normal", n.x(), n.y(), n.z());
       out += "outer loop\n";
       for (int c = 0; c < 3; ++c) {
         const Vec3& p = tow.vertices[t[c]];
-        append_vec(out, "vertex", static_cast<float>(p.x()), static_cast<float>(p.y()),
-                   static_cast<float>(p.z()));
+        append_vec(out, "vertex", p.x(), p.y(), p.z());  // exact doubles: they read back bit for bit
       }
       out += "endloop\nendfacet\n";
     }
@@ -249,7 +260,7 @@ std::string encode_stl(const Tow& tow, bool ascii) {
   out += header;
   append_le(out, static_cast<uint32_t>(tow.triangles.size()));
   for (const Tri& t : tow.triangles) {
-    Eigen::Vector3f n = facet_normal(tow, t);
+    Eigen::Vector3f n = facet_normal(tow, t, true);
     for (int k = 0; k < 3; ++k) append_le(out, n[k]);
     for (int c = 0; c < 3; ++c) {
       for (int k = 0; k < 3; ++k) append_le(out, static_cast<float>(tow.vertices[t[c]][k]));

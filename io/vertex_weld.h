@@ -1,7 +1,9 @@
-// Internal: welding of float32 triangle-soup corners (STL) by exact coordinate
-// equality, with a flat open-addressing hash table on the coordinate bits.
+// Internal: welding of triangle-soup corners (STL) by exact coordinate
+// equality, with a flat open-addressing hash table on the coordinate bits:
+// float32 corners (binary STL, and ASCII STL as a rule) or double ones (an
+// ASCII STL whose text float32 would collapse, io/stl.cpp).
 //
-// -0.0f and +0.0f weld (their bits are normalised first); every other pair of
+// -0 and +0 weld (their bits are normalised first); every other pair of
 // distinct bit patterns stays apart. Callers reject NaN and Inf before
 // inserting. Vertices are numbered in order of first appearance, so the result
 // is deterministic. Not thread-safe; one welder per reader.
@@ -12,16 +14,21 @@
 #include <array>
 #include <bit>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 namespace rve::io::detail {
 
-class FloatVertexWelder {
+// Scalar: float or double.
+template <class Scalar>
+class VertexWelder {
  public:
-  using Key = std::array<uint32_t, 3>;  // bits of x, y, z
+  using Bits = std::conditional_t<sizeof(Scalar) == 4, uint32_t, uint64_t>;
+  static_assert(sizeof(Bits) == sizeof(Scalar));
+  using Key = std::array<Bits, 3>;  // bits of x, y, z
 
   // `expected_vertices` sizes the table once (it grows if exceeded).
-  explicit FloatVertexWelder(size_t expected_vertices) {
+  explicit VertexWelder(size_t expected_vertices) {
     size_t cap = 64;
     while (cap < 2 * expected_vertices) cap *= 2;
     slots_.assign(cap, -1);
@@ -31,8 +38,8 @@ class FloatVertexWelder {
 
   // Index of the vertex with these coordinate bits, added if new.
   int32_t insert(Key k) {
-    for (uint32_t& b : k) {
-      if (b == 0x80000000u) b = 0;  // -0.0f welds with +0.0f
+    for (Bits& b : k) {
+      if (b == kNegativeZero) b = 0;  // -0 welds with +0
     }
     size_t i = hash(k) & mask_;
     while (true) {
@@ -51,12 +58,17 @@ class FloatVertexWelder {
   size_t size() const { return keys_.size(); }
   const std::vector<Key>& keys() const { return keys_; }
 
-  static float to_float(uint32_t bits) { return std::bit_cast<float>(bits); }
+  static Scalar value(Bits bits) { return std::bit_cast<Scalar>(bits); }
 
  private:
+  static constexpr Bits kNegativeZero = Bits{1} << (8 * sizeof(Bits) - 1);
   static uint64_t hash(const Key& k) {
-    // fmix64 of the packed bits.
-    return fmix64((static_cast<uint64_t>(k[0]) << 32 | k[1]) ^ (static_cast<uint64_t>(k[2]) * 0x9E3779B97F4A7C15ull));
+    if constexpr (sizeof(Bits) == 4) {
+      // fmix64 of the packed bits.
+      return fmix64((static_cast<uint64_t>(k[0]) << 32 | k[1]) ^ (static_cast<uint64_t>(k[2]) * 0x9E3779B97F4A7C15ull));
+    } else {
+      return fmix64(k[0] ^ fmix64(k[1] ^ fmix64(k[2])));
+    }
   }
 
   void grow() {
@@ -75,5 +87,8 @@ class FloatVertexWelder {
   std::vector<Key> keys_;
   size_t mask_ = 0;
 };
+
+using FloatVertexWelder = VertexWelder<float>;
+using DoubleVertexWelder = VertexWelder<double>;
 
 }  // namespace rve::io::detail

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <limits>
@@ -91,10 +92,11 @@ INSTANTIATE_TEST_SUITE_P(Formats, BitwiseRoundTrip,
 
 Vec3 float_rounded(const Vec3& p) { return round_to_float(p); }
 
-// STL: every corner reads back as the float-rounded input, vertices welded.
+// STL: every corner reads back as the float-rounded input (binary) or as
+// the input's own double (ASCII), vertices welded.
 class StlRoundTrip : public ::testing::TestWithParam<bool> {};
 
-TEST_P(StlRoundTrip, IsFloatExactAndWelded) {
+TEST_P(StlRoundTrip, IsExactAndWelded) {
   const bool ascii = GetParam();
   Tow mesh = test::make_sphere(Vec3(0.1, 0.2, 0.3), 1.0 / 3.0, 12, 20, "s");
   test::TempDir dir("stl");
@@ -104,15 +106,16 @@ TEST_P(StlRoundTrip, IsFloatExactAndWelded) {
   ASSERT_EQ(back.size(), 1u);
   const Tow& r = back[0];
   ASSERT_EQ(r.triangles.size(), mesh.triangles.size());
-  std::set<std::tuple<float, float, float>> distinct;
+  auto written = [&](const Vec3& p) { return ascii ? p : float_rounded(p); };
+  std::set<std::tuple<double, double, double>> distinct;
   for (const Vec3& p : mesh.vertices) {
-    distinct.emplace(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                     static_cast<float>(p.z()));
+    const Vec3 w = written(p);
+    distinct.emplace(w.x(), w.y(), w.z());
   }
   EXPECT_EQ(r.vertices.size(), distinct.size());
   for (size_t f = 0; f < mesh.triangles.size(); ++f) {
     for (int c = 0; c < 3; ++c) {
-      ASSERT_EQ(r.vertices[r.triangles[f][c]], float_rounded(mesh.vertices[mesh.triangles[f][c]]))
+      ASSERT_EQ(r.vertices[r.triangles[f][c]], written(mesh.vertices[mesh.triangles[f][c]]))
           << "triangle " << f << " corner " << c;
     }
   }
@@ -122,10 +125,12 @@ TEST_P(StlRoundTrip, IsFloatExactAndWelded) {
 INSTANTIATE_TEST_SUITE_P(Encodings, StlRoundTrip, ::testing::Bool(),
                          [](const auto& info) { return info.param ? "ascii" : "binary"; });
 
-TEST(Stl, AsciiAndBinaryReadEqual) {
+TEST(Stl, AsciiAndBinaryReadFloatDataEqual) {
   const Tow mesh = test::make_sphere(Vec3(1e-3, 7.0, -2.0 / 3.0), 0.123456789, 9, 17, "s");
+  Tow as_float = mesh;  // the data binary STL holds
+  for (Vec3& p : as_float.vertices) p = float_rounded(p);
   const Tow bin = read_mesh_bytes(encode_mesh(mesh, MeshFormat::kStl), MeshFormat::kStl, "a")[0];
-  const Tow txt = read_mesh_bytes(encode_mesh(mesh, MeshFormat::kStl, {.ascii = true}),
+  const Tow txt = read_mesh_bytes(encode_mesh(as_float, MeshFormat::kStl, {.ascii = true}),
                                   MeshFormat::kStl, "a")[0];
   EXPECT_TRUE(same_bits(bin, txt));
   // And on real data: a TexGen binary file rewritten as ASCII.
@@ -133,6 +138,37 @@ TEST(Stl, AsciiAndBinaryReadEqual) {
   const Tow tex_txt = read_mesh_bytes(encode_mesh(tex, MeshFormat::kStl, {.ascii = true}),
                                       MeshFormat::kStl, "yarn_1")[0];
   EXPECT_TRUE(same_bits(tex, tex_txt));
+}
+
+// ASCII STL keeps the text's doubles: a tow 1e6 from the origin with 0.01
+// features, written with 17 digits (what float32 rounding, 0.06 there, used
+// to weld into a non-manifold tangle), and one at 1e5 (float32 steps of 0.008:
+// distorted, still manifold) read back exactly, as from OBJ.
+TEST(Stl, AsciiFarFromTheOriginKeepsItsDoubles) {
+  for (const double offset : {1e5, 1e6}) {
+    Tow mesh = test::make_sphere(Vec3(offset, -2 * offset, 0.3 * offset), 0.01, 10, 16, "far");
+    std::string text = "solid far\n";
+    char line[128];
+    for (const Tri& t : mesh.triangles) {
+      text += "facet normal 0 0 0\nouter loop\n";
+      for (int c = 0; c < 3; ++c) {
+        const Vec3& p = mesh.vertices[t[c]];
+        std::snprintf(line, sizeof line, "vertex %.17g %.17g %.17g\n", p.x(), p.y(), p.z());
+        text += line;
+      }
+      text += "endloop\nendfacet\n";
+    }
+    text += "endsolid far\n";
+    const Tow r = read_mesh_bytes(text, MeshFormat::kStl, "far")[0];
+    const Tow obj = read_mesh_bytes(encode_mesh(mesh, MeshFormat::kObj), MeshFormat::kObj, "far")[0];
+    EXPECT_EQ(r.vertices.size(), mesh.vertices.size()) << offset;
+    EXPECT_TRUE(test::is_closed_oriented(r)) << offset;
+    for (size_t f = 0; f < mesh.triangles.size(); ++f) {
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_EQ(r.vertices[r.triangles[f][c]], obj.vertices[obj.triangles[f][c]]) << offset << " triangle " << f;
+      }
+    }
+  }
 }
 
 TEST(Stl, WeldsSignedZeroAndNothingElse) {
