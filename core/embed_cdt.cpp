@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <limits>
 
 namespace rve::embed_detail {
 
@@ -79,6 +80,7 @@ int orient(const Point2& a, const Point2& b, const Point2& c) {
 }
 
 constexpr double kSliver = 0x1p-40;  // relative area below which a sub-triangle's sign is noise
+constexpr double kCoordinateSteps = 16;  // double steps at the corners' magnitude a point may be off by
 
 double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
 
@@ -439,12 +441,24 @@ bool TriangleMesher::Impl::collect_faces(LocalTriangle& t, bool check_orientatio
     }
   }
   if (check_orientation) {
+    // Rounding level: kSliver of the parent's area, or a height within
+    // kCoordinateSteps double steps at the corners' magnitude along the
+    // parent's longest edge (the points' own rounding: 1e6 from the origin a
+    // step is 1.2e-10, and the TexGen twill moved there failed a tow).
+    double magnitude = 0, longest = 0;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3& p = t.pos[t.corner[k]];
+      magnitude = std::max(magnitude, p.cwiseAbs().maxCoeff());
+      longest = std::max(longest, (t.pos[t.corner[(k + 1) % 3]] - p).norm());
+    }
+    const double rounding_area =
+        kSliver * normal.norm() + kCoordinateSteps * std::numeric_limits<double>::epsilon() * magnitude * longest;
     for (const auto& tri : t.triangles) {
       const Vec3 ns = (t.pos[tri[1]] - t.pos[tri[0]]).cross(t.pos[tri[2]] - t.pos[tri[0]]);
-      // A sliver whose area is at rounding level of its parent's (two
-      // inputs at one place, a point within rounding of a corner) may have
-      // any sign; it is combinatorially sound and kept.
-      if (!(ns.dot(normal) > 0) && !(ns.norm() <= kSliver * normal.norm())) {
+      // A sliver whose area is at rounding level (two inputs at one place, a
+      // point within rounding of a corner) may have any sign; it is
+      // combinatorially sound and kept.
+      if (!(ns.dot(normal) > 0) && !(ns.norm() <= rounding_area)) {
         error = "a sub-triangle's normal disagrees with its parent's (a sliver at rounding level)";
         return false;
       }

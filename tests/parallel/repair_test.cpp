@@ -296,6 +296,33 @@ TEST(Repair, RandomlyRotatedTexGenPlainWeaveRepairsEveryTow) {
   }
 }
 
+// The clipped TexGen twill (coplanar cut faces, zero-area triangles) moved far
+// from the origin in double precision: a double step there (1.2e-10 at 1e6)
+// is above the relative area under which a sub-triangle's sign is taken for
+// rounding (2^-40 of its parent's), and tow 3 failed its embedding ("a
+// sub-triangle's normal disagrees with its parent's"). The allowance now also
+// covers the points' rounding at the corners' magnitude: every tow repairs,
+// with the crossing pairs and the curve length of the unmoved twill.
+TEST(Repair, ClippedTwillFarFromTheOriginRepairsEveryTow) {
+  tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+  std::vector<Tow> tows = test::read_texgen_stl("twill_2_2_4x4/clipped");
+  ASSERT_EQ(tows.size(), 8u);
+  const DetectResult near = detect(tows);
+  for (Tow& t : tows) {
+    for (Vec3& p : t.vertices) p += Vec3(1e6, -2e6, 3e5);
+  }
+  Outcome r;
+  r.det = detect(tows);
+  EXPECT_EQ(r.det.intersecting_pairs(), near.intersecting_pairs());
+  EXPECT_NEAR(r.det.curve_length(), near.curve_length(), 1e-9 * near.curve_length());
+  r.rep = repair(tows, r.det);
+  EXPECT_EQ(r.rep.failed_tows(), 0);
+  for (size_t t = 0; t < tows.size(); ++t) {
+    EXPECT_EQ(r.rep.tows[t].status, TowRepairStatus::kRepaired) << "tow " << t << ": " << r.rep.tows[t].message;
+  }
+  expect_valid(tows, r);
+}
+
 }  // namespace
 }  // namespace rve::parallel
 
