@@ -113,6 +113,7 @@ struct TriangleMesher::Impl {
   std::vector<FaceHandle> stack;
   Vec3 normal;
   int ix = 0, iy = 1;
+  bool relative = false;  // 2D places relative to corner 0 (place_points)
 
   bool choose_frame(const LocalTriangle& t);
   bool place_points(LocalTriangle& t, std::string& error);
@@ -122,6 +123,7 @@ struct TriangleMesher::Impl {
   bool collect_faces(LocalTriangle& t, bool check_orientation, std::string& error);
   bool fan(LocalTriangle& t, std::string& error);
   void drop_merged(LocalTriangle& t);
+  bool attempt(LocalTriangle& t, bool check_orientation, std::string& error);
   bool run(LocalTriangle& t, bool check_orientation, std::string& error);
 };
 
@@ -174,7 +176,9 @@ bool TriangleMesher::Impl::choose_frame(const LocalTriangle& t) {
 // inside.
 bool TriangleMesher::Impl::place_points(LocalTriangle& t, std::string& error) {
   xy.clear();
-  for (int32_t v = 0; v < t.n_points; ++v) xy.emplace_back(t.pos[v][ix], t.pos[v][iy]);
+  // `relative`: relative to corner 0 (run's second attempt).
+  const Vec3 o = relative ? t.pos[t.corner[0]] : Vec3::Zero();
+  for (int32_t v = 0; v < t.n_points; ++v) xy.emplace_back(t.pos[v][ix] - o[ix], t.pos[v][iy] - o[iy]);
   for (int32_t v = 0; v < t.n_boundary; ++v) {
     if (t.lerp_from[v] < 0) continue;
     const Point2& f = xy[t.lerp_from[v]];
@@ -483,15 +487,43 @@ bool TriangleMesher::Impl::fan(LocalTriangle& t, std::string& error) {
   return true;
 }
 
+bool TriangleMesher::Impl::attempt(LocalTriangle& t, bool check_orientation, std::string& error) {
+  try {
+    if (place_points(t, error) && find_crossings(t, error) && insert_vertices(t, error) &&
+        insert_constraints(t, error) && collect_faces(t, check_orientation, error)) {
+      drop_merged(t);
+      return true;
+    }
+  } catch (const std::exception& e) {
+    error = std::string("the constrained triangulation failed (") + e.what() + ")";
+  } catch (...) {
+    error = "the constrained triangulation failed (unknown exception)";
+  }
+  cdt.clear();
+  return false;
+}
+
+// The 2D places in the kept coordinates first; where that fails, once more
+// relative to corner 0, where the coordinates are small. Far from the origin
+// a double step is large (1.1e-13 at 1e3): a curve passing within 3e-14 of a
+// corner, across both edges there, put its two points at one place and
+// failed the tow (the TexGen plain weave turned and moved by 1e3 to 1e7: one
+// or two of its four tows). Relative to the corner they are apart (the
+// differences are exact near it, Sterbenz). Not the first choice: the places
+// of the edge points round differently, which changed the bytes of half the
+// test sets (and on the jittered interlock 24 new slivers became 34).
 bool TriangleMesher::Impl::run(LocalTriangle& t, bool check_orientation, std::string& error) {
   if (!choose_frame(t)) return fan(t, error);
-  if (!place_points(t, error) || !find_crossings(t, error) || !insert_vertices(t, error) ||
-      !insert_constraints(t, error) || !collect_faces(t, check_orientation, error)) {
-    cdt.clear();
-    return false;
-  }
-  drop_merged(t);
-  return true;
+  relative = false;
+  if (attempt(t, check_orientation, error)) return true;
+  // Back to the caller's triangle (the attempt appended crossing vertices).
+  const auto n = static_cast<size_t>(t.n_points);
+  t.pos.resize(n), t.lerp_from.resize(n), t.lerp_to.resize(n), t.lerp_t.resize(n), t.point.resize(n);
+  t.triangles.clear(), t.chain.clear(), t.chain_offsets.clear();
+  relative = true;
+  std::string second;
+  if (attempt(t, check_orientation, second)) return true;
+  return false;  // (with the first attempt's error)
 }
 
 // Removes the crossing vertices that were merged with another vertex (none
