@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <tuple>
 
@@ -103,6 +104,7 @@ void sort_unique(std::vector<int32_t>& v) {
 }
 
 constexpr double kSnap = 0x1p-40;  // relative to the simplices' longest edge: "within rounding"
+constexpr double kCoordinateSteps = 16;  // double steps at the coordinates' magnitude: also "within rounding"
 
 // The vertices of simplex s of tow t.
 int vertices_of(const Tow& t, const Simplex& s, std::array<int32_t, 3>& v) {
@@ -155,7 +157,12 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
       }
       if (nc != 1) continue;
       const Vec3& x = t.vertices[common[0]];
-      if (x == pc.positions[order[k]] || !((x - pc.positions[order[k]]).norm() <= kSnap * h)) continue;
+      // Within rounding: kSnap of the simplices, or kCoordinateSteps double
+      // steps at the coordinates' magnitude (1e3 from the origin a step is
+      // 1.1e-13, above kSnap of a 0.05 edge: such points stayed apart).
+      const double magnitude = std::max(x.cwiseAbs().maxCoeff(), pc.positions[order[k]].cwiseAbs().maxCoeff());
+      const double within = kSnap * h + kCoordinateSteps * std::numeric_limits<double>::epsilon() * magnitude;
+      if (x == pc.positions[order[k]] || !((x - pc.positions[order[k]]).norm() <= within)) continue;
       for (int32_t u = k; u < j; ++u) pc.positions[order[u]] = x;
       break;
     }

@@ -19,7 +19,6 @@
 
 #include <algorithm>
 #include <array>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -44,52 +43,6 @@ const PairConstraints* find_constraints(const RepairResult& rep, int32_t a, int3
     if (c.tow_a == a && c.tow_b == b) return &c;
   }
   return nullptr;
-}
-
-// Every invariant on every output tow.
-void expect_tows_valid(const std::vector<Tow>& tows, const Outcome& r) {
-  ASSERT_EQ(r.rep.tows.size(), tows.size());
-  for (size_t t = 0; t < tows.size(); ++t) {
-    const TowRepair& tr = r.rep.tows[t];
-    EXPECT_EQ(tr.status, TowRepairStatus::kRepaired) << "tow " << t << ": " << tr.message;
-    EXPECT_TRUE(test::repaired_tow_valid(tows[t], tr.mesh, tr.parent_triangle)) << "tow " << t;
-  }
-}
-
-// Conforming where one curve point may be two coinciding vertices on one tow
-// (twins: points with one place and no common face there, which the mesher
-// separates; the other tow has one vertex; a chain edge of no length joins
-// them): every vertex pair has equal bits, every chain runs along edges of
-// its mesh (twins included) through paired or counted unshared vertices.
-void expect_conforming_with_twins(const Outcome& r) {
-  for (const PairConstraints& c : r.rep.constraints) {
-    const Tow& ma = r.rep.tows[c.tow_a].mesh;
-    const Tow& mb = r.rep.tows[c.tow_b].mesh;
-    std::set<int32_t> shared_a, shared_b;
-    for (const auto& [a, b] : c.vertex_pairs) {
-      EXPECT_TRUE(test_compare::same_bits(ma.vertices[a], mb.vertices[b])) << c.tow_a << "_" << c.tow_b;
-      shared_a.insert(a), shared_b.insert(b);
-    }
-    auto check_side = [&](const Tow& m, const std::vector<int32_t>& chain, const std::vector<int64_t>& off,
-                          const std::set<int32_t>& shared, int64_t unshared) {
-      std::set<std::pair<int32_t, int32_t>> edges;
-      for (const Tri& t : m.triangles) {
-        for (int k = 0; k < 3; ++k) edges.insert(std::minmax(t[k], t[(k + 1) % 3]));
-      }
-      int64_t missing = 0;
-      for (size_t k = 0; k + 1 < off.size(); ++k) {
-        const int64_t b = off[k], e = off[k + 1];
-        for (int64_t i = b; i < e; ++i) {
-          missing += !shared.count(chain[i]);
-          const int64_t j = i + 1 < e ? i + 1 : (c.chain_closed[k] ? b : -1);
-          if (j >= 0 && j != i) EXPECT_TRUE(edges.count(std::minmax(chain[i], chain[j]))) << "chain edge " << i;
-        }
-      }
-      EXPECT_EQ(missing, unshared);
-    };
-    check_side(ma, c.chain_a, c.chain_offsets_a, shared_a, c.unshared_a);
-    check_side(mb, c.chain_b, c.chain_offsets_b, shared_b, c.unshared_b);
-  }
 }
 
 // Every invariant on every output tow and every constraint pair.
@@ -312,8 +265,11 @@ TEST(Repair, QualityModesSetTheirRemedies) {
 // of the fuzz's failures), conforming as always. The same turned and moved
 // by 1e3 and 1e6 (double steps of 1.1e-13 and 1.2e-10 there): a curve passing
 // within rounding of a corner put its two points on the corner's edges at
-// one 2D place, and one or two tows failed, until the mesher retried such a
-// triangle relative to its corner (0.4.12); checked after the quality stage.
+// one 2D place, not the corner's, and one or two tows failed. Now such points
+// snap to the corner (build_curves: within rounding also by the coordinates'
+// magnitude), and a triangle whose 2D placement still fails is retried
+// relative to its corner (0.4.12); each alone leaves failures or two
+// vertices at one curve point (both checked).
 TEST(Repair, RandomlyRotatedTexGenPlainWeaveRepairsEveryTow) {
   tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
   const std::vector<Tow> base = test::read_texgen_stl("plain_weave_2x2");
@@ -347,12 +303,7 @@ TEST(Repair, RandomlyRotatedTexGenPlainWeaveRepairsEveryTow) {
       EXPECT_EQ(r.rep.tows[t].status, TowRepairStatus::kRepaired) << where << " tow " << t << ": " << r.rep.tows[t].message;
     }
     SCOPED_TRACE(where);
-    if (offset == 0) {
-      expect_valid(tows, r);
-    } else {
-      expect_tows_valid(tows, r);
-      expect_conforming_with_twins(r);
-    }
+    expect_valid(tows, r);
    }
   }
 }
