@@ -114,6 +114,40 @@ int vertices_of(const Tow& t, const Simplex& s, std::array<int32_t, 3>& v) {
   return 3;
 }
 
+// kCoordinateSteps double steps at the larger magnitude of x and y.
+double rounding_at(const Vec3& x, const Vec3& y) {
+  return kCoordinateSteps * std::numeric_limits<double>::epsilon() *
+         std::max(x.cwiseAbs().maxCoeff(), y.cwiseAbs().maxCoeff());
+}
+
+struct CommonVertices {
+  int count;       // vertices every simplex of the points has (0 to 3)
+  int32_t vertex;  // the first of them
+  double h;        // the longest edge among the simplices
+};
+
+// The vertices that the simplices of points `ids` on one side (0: tow a, 1:
+// tow b) all have.
+CommonVertices common_vertices(const Tow& t, const PairCurves& pc, const std::vector<int32_t>& ids, int side) {
+  std::array<int32_t, 3> common{}, v{};
+  const Simplex& s0 = side == 0 ? pc.points[ids[0]].on_a : pc.points[ids[0]].on_b;
+  int nc = vertices_of(t, s0, common);
+  double h = 0;
+  for (int32_t u : ids) {
+    const Simplex& s = side == 0 ? pc.points[u].on_a : pc.points[u].on_b;
+    const int m = vertices_of(t, s, v);
+    for (int x = 0; x < m; ++x) {
+      for (int y = x + 1; y < m; ++y) h = std::max(h, (t.vertices[v[x]] - t.vertices[v[y]]).norm());
+    }
+    int kept = 0;
+    for (int c = 0; c < nc; ++c) {
+      if (std::find(v.begin(), v.begin() + m, common[c]) != v.begin() + m) common[kept++] = common[c];
+    }
+    nc = kept;
+  }
+  return {nc, nc > 0 ? common[0] : -1, h};
+}
+
 // Points of the pair whose coordinates round to the same bits are one vertex
 // on each tow after the embedding (core/embed.h merges them onto the largest
 // face their simplices share). Where on one tow they share only a vertex
@@ -124,6 +158,67 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
   const int32_t n = static_cast<int32_t>(pc.positions.size());
   std::vector<int32_t> order(n);
   for (int32_t i = 0; i < n; ++i) order[i] = i;
+  // Points within kCoordinateSteps double steps (at the curves' magnitude)
+  // of each other first take the bits of the smallest index among them:
+  // near a zero coordinate two points can lie 1e-17 apart, far below the
+  // precision of the rest of the model, and then stayed two vertices. On the
+  // TexGen plain weave turned by random rotations (8 seeds and one more) new
+  // triangles under 5 degrees went 85 -> 2, 62 -> 0 and 30 -> 4 (16 and 1
+  // zero-area triangles and a tow unresolved -> none), the others unchanged;
+  // on the standard sets the clipped plain weave 874 -> 858, the jittered
+  // interlock 24 -> 32, the rest unchanged.
+  {
+    double magnitude = 0;
+    for (const Vec3& p : pc.positions) magnitude = std::max(magnitude, p.cwiseAbs().maxCoeff());
+    const double delta = kCoordinateSteps * std::numeric_limits<double>::epsilon() * magnitude;
+    std::sort(order.begin(), order.end(), [&](int32_t x, int32_t y) {
+      const double px = pc.positions[x].x(), py = pc.positions[y].x();
+      return px != py ? px < py : x < y;
+    });
+    std::vector<int32_t> root(n);
+    for (int32_t i = 0; i < n; ++i) root[i] = i;
+    auto find = [&](int32_t x) {
+      while (root[x] != x) x = root[x] = root[root[x]];
+      return x;
+    };
+    for (int32_t k = 0; k < n; ++k) {
+      const Vec3& p = pc.positions[order[k]];
+      for (int32_t j = k + 1; j < n && pc.positions[order[j]].x() - p.x() <= delta; ++j) {
+        if ((pc.positions[order[j]] - p).cwiseAbs().maxCoeff() > delta) continue;
+        const int32_t x = find(order[k]), y = find(order[j]);
+        if (x != y) root[std::max(x, y)] = std::min(x, y);
+      }
+    }
+    // A cluster is joined only where the embedding can make it one vertex on
+    // both tows: on each, its simplices share an edge or a triangle, or only
+    // a vertex within rounding (the grouping below then snaps it there).
+    // Elsewhere (exact periodic copies: a curve's ulp-sized zig-zag across
+    // an edge) its points keep their bits, as before.
+    std::vector<std::vector<int32_t>> members(n);
+    for (int32_t i = 0; i < n; ++i) members[find(i)].push_back(i);
+    for (int32_t r = 0; r < n; ++r) {
+      if (members[r].size() < 2) continue;
+      // (Only a vertex on both sides: snapped to one tow's, the points would
+      // stay two vertices on the other.)
+      int at_vertex = 0;
+      bool ok = true;
+      for (int side = 0; side < 2 && ok; ++side) {
+        const Tow& t = side == 0 ? a : b;
+        const CommonVertices c = common_vertices(t, pc, members[r], side);
+        if (c.count >= 2) continue;
+        if (c.count == 0) {
+          ok = false;
+          break;
+        }
+        const Vec3& x = t.vertices[c.vertex];
+        ok = (x - pc.positions[r]).norm() <= kSnap * c.h + rounding_at(x, pc.positions[r]);
+        ++at_vertex;
+      }
+      if (!ok || at_vertex == 2) continue;
+      for (int32_t i : members[r]) pc.positions[i] = pc.positions[r];  // (r: the smallest index)
+    }
+    for (int32_t i = 0; i < n; ++i) order[i] = i;
+  }
   auto bits = [&](int32_t i) {
     std::array<uint64_t, 3> k;
     std::memcpy(k.data(), pc.positions[i].data(), sizeof(k));
@@ -137,34 +232,21 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
   for (int32_t k = 0; k < n;) {
     int32_t j = k + 1;
     while (j < n && bits(order[j]) == bits(order[k])) ++j;
-    for (int side = 0; side < 2 && j > k + 1; ++side) {
-      const Tow& t = side == 0 ? a : b;
-      std::array<int32_t, 3> common{}, v{};
-      const Simplex& s0 = side == 0 ? pc.points[order[k]].on_a : pc.points[order[k]].on_b;
-      int nc = vertices_of(t, s0, common);
-      double h = 0;
-      for (int32_t u = k; u < j; ++u) {
-        const Simplex& s = side == 0 ? pc.points[order[u]].on_a : pc.points[order[u]].on_b;
-        const int m = vertices_of(t, s, v);
-        for (int x = 0; x < m; ++x) {
-          for (int y = x + 1; y < m; ++y) h = std::max(h, (t.vertices[v[x]] - t.vertices[v[y]]).norm());
-        }
-        int kept = 0;
-        for (int c = 0; c < nc; ++c) {
-          if (std::find(v.begin(), v.begin() + m, common[c]) != v.begin() + m) common[kept++] = common[c];
-        }
-        nc = kept;
+    if (j > k + 1) {
+      const std::vector<int32_t> ids(order.begin() + k, order.begin() + j);
+      for (int side = 0; side < 2; ++side) {
+        const Tow& t = side == 0 ? a : b;
+        const CommonVertices c = common_vertices(t, pc, ids, side);
+        if (c.count != 1) continue;
+        const Vec3& x = t.vertices[c.vertex];
+        const Vec3& p = pc.positions[order[k]];
+        // Within rounding: kSnap of the simplices, or kCoordinateSteps double
+        // steps at the coordinates' magnitude (1e3 from the origin a step is
+        // 1.1e-13, above kSnap of a 0.05 edge: such points stayed apart).
+        if (x == p || !((x - p).norm() <= kSnap * c.h + rounding_at(x, p))) continue;
+        for (int32_t u : ids) pc.positions[u] = x;
+        break;
       }
-      if (nc != 1) continue;
-      const Vec3& x = t.vertices[common[0]];
-      // Within rounding: kSnap of the simplices, or kCoordinateSteps double
-      // steps at the coordinates' magnitude (1e3 from the origin a step is
-      // 1.1e-13, above kSnap of a 0.05 edge: such points stayed apart).
-      const double magnitude = std::max(x.cwiseAbs().maxCoeff(), pc.positions[order[k]].cwiseAbs().maxCoeff());
-      const double within = kSnap * h + kCoordinateSteps * std::numeric_limits<double>::epsilon() * magnitude;
-      if (x == pc.positions[order[k]] || !((x - pc.positions[order[k]]).norm() <= within)) continue;
-      for (int32_t u = k; u < j; ++u) pc.positions[order[u]] = x;
-      break;
     }
     k = j;
   }

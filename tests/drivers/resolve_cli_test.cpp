@@ -758,22 +758,21 @@ TEST(ResolveCli, RotatedTwillLeavesItsZeroLengthCurvesOut) {
   }
 }
 
-// The TexGen plain weave turned by three random rotations (double OBJ) whose
-// embeddings leave crossings at rounding level where no curve was
-// embedded: the quality stage's redos kept meeting them, reverted 2 to 4
-// tows and the resolution failed on 1 or 2 (2026-12-24). The meetings the
-// embedded meshes already have near the first round's violations are now
-// searched for on every input, not only on one with contacts, and frozen:
-// no tow reverted, every tow resolved, at most 150 new triangles under 5
-// degrees (46, 138, 52 measured; 6, 121, 36 since the refinement's apex
-// points of 2026-12-24, with which the first rotation's first round finds no
-// violation at all, so only the other two search for such meetings). The
-// verification after the resolution (0.4.6) finds crossings the priority
-// step left on the second (a tow crossing itself, and a pair crossing along
-// a curve 0.048 long with no vertex inside the other tow; the first had a
-// tow crossing itself too until the apex points): reported, exit code 3;
-// the exit code follows what it finds, and the second's findings are pinned.
-TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
+// The TexGen plain weave turned by three random rotations (double OBJ). Their
+// embeddings left crossings at rounding level where no curve was embedded:
+// the quality stage's redos kept meeting them, reverted 2 to 4 tows, and the
+// resolution failed on 1 or 2 (2026-12-24). The meetings the embedded meshes
+// already had near the first round's violations were then searched for and
+// frozen (new triangles under 5 degrees: 46, 138, 52; 6, 121, 36 with the
+// refinement's apex points), and the verification found what the priority
+// step left on the second rotation (a pair crossing along 0.048, a tow
+// crossing itself). Since 0.4.12 curve points within rounding of each other
+// at the curves' magnitude are one point (core/curves.cpp, snap_coinciding):
+// near a zero coordinate they lay 1e-17 apart and stayed two vertices. The
+// embeddings now leave no such crossing: no pre-existing contact, nothing for
+// the verification to find, no tow reverted, every tow resolved, 6, 2 and 4
+// new triangles under 5 degrees.
+TEST(ResolveCli, RotatedPlainWeaveLeavesNoCrossingAtRounding) {
   test::TempDir dir("resolve_cli_rotated_plain");
   const std::array<double, 4> quats[] = {
       {-0.34079861683160045, -0.09135351304263678, 0.8699026256857795, 0.34464512218428894},
@@ -785,26 +784,20 @@ TEST(ResolveCli, RotatedPlainWeaveFreezesTheCrossingsItsEmbeddingLeft) {
     const std::string inputs = moved_texgen(dir, "plain_weave_2x2", 4, std::to_string(n) + "_",
                                             [&](Tow& t) { test::rotate(t, q); });
     const std::string js = dir.file(std::to_string(n) + ".json");
-    const int rc = run_cli("repair" + inputs + " -o " + dir.file(std::to_string(n) + ".h5") + " --json " + js);
+    EXPECT_EQ(run_cli("repair" + inputs + " -o " + dir.file(std::to_string(n) + ".h5") + " --json " + js), 0) << n;
     const nlohmann::json j = test::read_json_file(js);
     const nlohmann::json& verify = j["resolve"]["verify"];
-    const bool crossing = !verify["pairs"].empty() || !verify["self_intersecting_tows"].empty();
-    EXPECT_EQ(rc, crossing ? 3 : 0) << n;  // (the verification's findings only)
-    if (n == 1) {
-      // What the priority step left here: tows 1 and 2 crossing along 0.048
-      // (no vertex inside), tow 3 crossing itself. --no-verify does not look.
-      ASSERT_EQ(verify["pairs"].size(), 1u);
-      EXPECT_EQ(verify["pairs"][0]["a"], 1);
-      EXPECT_EQ(verify["pairs"][0]["b"], 2);
-      EXPECT_EQ(verify["self_intersecting_tows"].size(), 1u);
+    EXPECT_TRUE(verify["pairs"].empty()) << n;
+    EXPECT_TRUE(verify["self_intersecting_tows"].empty()) << n;
+    EXPECT_EQ(j["improvement"]["reverted_tows"], 0) << n;
+    EXPECT_EQ(j["improvement"]["pre_existing_contacts"], 0) << n;
+    EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;
+    EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 10) << n;
+    if (n == 1) {  // --no-verify does not look
       const std::string skip = dir.file("skip.json");
       EXPECT_EQ(run_cli("repair" + inputs + " -o " + dir.file("skip.h5") + " --json " + skip + " --no-verify"), 0);
       EXPECT_FALSE(test::read_json_file(skip)["resolve"].contains("verify"));
     }
-    EXPECT_EQ(j["improvement"]["reverted_tows"], 0) << n;
-    if (n > 0) EXPECT_GT(j["improvement"]["pre_existing_contacts"].get<int64_t>(), 0) << n;  // (measured 93, 24)
-    EXPECT_EQ(j["resolve"]["failed_tows"], 0) << n;
-    EXPECT_LE(j["new_min_angle_below_5"].get<int64_t>(), 150) << n;
     ++n;
   }
 }
