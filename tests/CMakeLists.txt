@@ -32,3 +32,8 @@ rve_add_tests(drivers rve_parallel rve_io nlohmann_json::nlohmann_json)
 # one drivers source they need is compiled into their test.
 target_sources(drivers_quality_report_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/quality_report.cpp)
 target_sources(drivers_allocator_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/allocator.cpp)
+# The verification after the resolution, with the report helper it names
+# nested pairs with.
+target_sources(drivers_resolve_verify_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/resolve_verify.cpp
+               ${CMAKE_SOURCE_DIR}/drivers/detect_report.cpp ${CMAKE_SOURCE_DIR}/drivers/cli_common.cpp)
+target_link_libraries(drivers_resolve_verify_test PRIVATE spdlog::spdlog fmt::fmt)
