@@ -181,12 +181,13 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
       while (root[x] != x) x = root[x] = root[root[x]];
       return x;
     };
+    bool joined = false;  // (most pairs have no such points)
     for (int32_t k = 0; k < n; ++k) {
       const Vec3& p = pc.positions[order[k]];
       for (int32_t j = k + 1; j < n && pc.positions[order[j]].x() - p.x() <= delta; ++j) {
         if ((pc.positions[order[j]] - p).cwiseAbs().maxCoeff() > delta) continue;
         const int32_t x = find(order[k]), y = find(order[j]);
-        if (x != y) root[std::max(x, y)] = std::min(x, y);
+        if (x != y) root[std::max(x, y)] = std::min(x, y), joined = true;
       }
     }
     // A cluster is joined only where the embedding can make it one vertex on
@@ -194,9 +195,9 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
     // a vertex within rounding (the grouping below then snaps it there).
     // Elsewhere (exact periodic copies: a curve's ulp-sized zig-zag across
     // an edge) its points keep their bits, as before.
-    std::vector<std::vector<int32_t>> members(n);
-    for (int32_t i = 0; i < n; ++i) members[find(i)].push_back(i);
-    for (int32_t r = 0; r < n; ++r) {
+    std::vector<std::vector<int32_t>> members(joined ? n : 0);
+    for (int32_t i = 0; i < n && joined; ++i) members[find(i)].push_back(i);
+    for (int32_t r = 0; r < static_cast<int32_t>(members.size()); ++r) {
       if (members[r].size() < 2) continue;
       // (Only a vertex on both sides: snapped to one tow's, the points would
       // stay two vertices on the other.)
