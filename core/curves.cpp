@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
-#include <limits>
 #include <map>
 #include <tuple>
 
@@ -104,7 +103,6 @@ void sort_unique(std::vector<int32_t>& v) {
 }
 
 constexpr double kSnap = 0x1p-40;  // relative to the simplices' longest edge: "within rounding"
-constexpr double kCoordinateSteps = 16;  // double steps at the coordinates' magnitude: also "within rounding"
 
 // The vertices of simplex s of tow t.
 int vertices_of(const Tow& t, const Simplex& s, std::array<int32_t, 3>& v) {
@@ -114,10 +112,11 @@ int vertices_of(const Tow& t, const Simplex& s, std::array<int32_t, 3>& v) {
   return 3;
 }
 
-// kCoordinateSteps double steps at the larger magnitude of x and y.
-double rounding_at(const Vec3& x, const Vec3& y) {
-  return kCoordinateSteps * std::numeric_limits<double>::epsilon() *
-         std::max(x.cwiseAbs().maxCoeff(), y.cwiseAbs().maxCoeff());
+// Whether p lies within rounding of vertex x: kSnap of the simplices'
+// longest edge h, or coordinate_rounding at their magnitude (1e3 from the
+// origin a step is 1.1e-13, above kSnap of a 0.05 edge).
+bool within_rounding_of(const Vec3& x, const Vec3& p, double h) {
+  return (x - p).norm() <= kSnap * h + coordinate_rounding(std::max(max_abs_coordinate(x), max_abs_coordinate(p)));
 }
 
 struct CommonVertices {
@@ -158,7 +157,7 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
   const int32_t n = static_cast<int32_t>(pc.positions.size());
   std::vector<int32_t> order(n);
   for (int32_t i = 0; i < n; ++i) order[i] = i;
-  // Points within kCoordinateSteps double steps (at the curves' magnitude)
+  // Points within coordinate_rounding (at the curves' magnitude)
   // of each other first take the bits of the smallest index among them:
   // near a zero coordinate two points can lie 1e-17 apart, far below the
   // precision of the rest of the model, and then stayed two vertices. On the
@@ -168,9 +167,9 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
   // on the standard sets the clipped plain weave 874 -> 858, the jittered
   // interlock 24 -> 32, the rest unchanged.
   {
-    double magnitude = 0;
-    for (const Vec3& p : pc.positions) magnitude = std::max(magnitude, p.cwiseAbs().maxCoeff());
-    const double delta = kCoordinateSteps * std::numeric_limits<double>::epsilon() * magnitude;
+    double largest = 0;
+    for (const Vec3& p : pc.positions) largest = std::max(largest, max_abs_coordinate(p));
+    const double delta = coordinate_rounding(largest);
     std::sort(order.begin(), order.end(), [&](int32_t x, int32_t y) {
       const double px = pc.positions[x].x(), py = pc.positions[y].x();
       return px != py ? px < py : x < y;
@@ -211,8 +210,7 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
           ok = false;
           break;
         }
-        const Vec3& x = t.vertices[c.vertex];
-        ok = (x - pc.positions[r]).norm() <= kSnap * c.h + rounding_at(x, pc.positions[r]);
+        ok = within_rounding_of(t.vertices[c.vertex], pc.positions[r], c.h);
         ++at_vertex;
       }
       if (!ok || at_vertex == 2) continue;
@@ -240,11 +238,7 @@ void snap_coinciding(const Tow& a, const Tow& b, PairCurves& pc) {
         const CommonVertices c = common_vertices(t, pc, ids, side);
         if (c.count != 1) continue;
         const Vec3& x = t.vertices[c.vertex];
-        const Vec3& p = pc.positions[order[k]];
-        // Within rounding: kSnap of the simplices, or kCoordinateSteps double
-        // steps at the coordinates' magnitude (1e3 from the origin a step is
-        // 1.1e-13, above kSnap of a 0.05 edge: such points stayed apart).
-        if (x == p || !((x - p).norm() <= kSnap * c.h + rounding_at(x, p))) continue;
+        if (x == pc.positions[order[k]] || !within_rounding_of(x, pc.positions[order[k]], c.h)) continue;
         for (int32_t u : ids) pc.positions[u] = x;
         break;
       }

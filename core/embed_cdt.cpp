@@ -20,7 +20,6 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
-#include <limits>
 
 namespace rve::embed_detail {
 
@@ -80,7 +79,6 @@ int orient(const Point2& a, const Point2& b, const Point2& c) {
 }
 
 constexpr double kSliver = 0x1p-40;  // relative area below which a sub-triangle's sign is noise
-constexpr double kCoordinateSteps = 16;  // double steps at the corners' magnitude a point may be off by
 
 double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
 
@@ -132,13 +130,26 @@ TriangleMesher::~TriangleMesher() = default;
 TriangleMesher::TriangleMesher(TriangleMesher&&) noexcept = default;
 TriangleMesher& TriangleMesher::operator=(TriangleMesher&&) noexcept = default;
 
+namespace {
+
+// The message of the exception being handled (call from a catch block).
+std::string failure_of_current_exception() {
+  try {
+    throw;
+  } catch (const std::exception& e) {
+    return std::string("the constrained triangulation failed (") + e.what() + ")";
+  } catch (...) {
+    return "the constrained triangulation failed (unknown exception)";
+  }
+}
+
+}  // namespace
+
 bool TriangleMesher::triangulate(LocalTriangle& t, bool check_orientation, std::string& error) {
   try {
     return impl_->run(t, check_orientation, error);
-  } catch (const std::exception& e) {
-    error = std::string("the constrained triangulation failed (") + e.what() + ")";
-  } catch (...) {
-    error = "the constrained triangulation failed (unknown exception)";
+  } catch (...) {  // (outside the attempts: the frame and the fan)
+    error = failure_of_current_exception();
   }
   impl_->cdt.clear();
   return false;
@@ -446,17 +457,16 @@ bool TriangleMesher::Impl::collect_faces(LocalTriangle& t, bool check_orientatio
   }
   if (check_orientation) {
     // Rounding level: kSliver of the parent's area, or a height within
-    // kCoordinateSteps double steps at the corners' magnitude along the
-    // parent's longest edge (the points' own rounding: 1e6 from the origin a
-    // step is 1.2e-10, and the TexGen twill moved there failed a tow).
-    double magnitude = 0, longest = 0;
+    // coordinate_rounding at the corners' magnitude along the parent's
+    // longest edge (the points' own rounding: the TexGen twill moved by 1e6
+    // failed a tow).
+    double largest = 0, longest = 0;
     for (int k = 0; k < 3; ++k) {
       const Vec3& p = t.pos[t.corner[k]];
-      magnitude = std::max(magnitude, p.cwiseAbs().maxCoeff());
+      largest = std::max(largest, max_abs_coordinate(p));
       longest = std::max(longest, (t.pos[t.corner[(k + 1) % 3]] - p).norm());
     }
-    const double rounding_area =
-        kSliver * normal.norm() + kCoordinateSteps * std::numeric_limits<double>::epsilon() * magnitude * longest;
+    const double rounding_area = kSliver * normal.norm() + coordinate_rounding(largest) * longest;
     for (const auto& tri : t.triangles) {
       const Vec3 ns = (t.pos[tri[1]] - t.pos[tri[0]]).cross(t.pos[tri[2]] - t.pos[tri[0]]);
       // A sliver whose area is at rounding level (two inputs at one place, a
@@ -494,10 +504,8 @@ bool TriangleMesher::Impl::attempt(LocalTriangle& t, bool check_orientation, std
       drop_merged(t);
       return true;
     }
-  } catch (const std::exception& e) {
-    error = std::string("the constrained triangulation failed (") + e.what() + ")";
   } catch (...) {
-    error = "the constrained triangulation failed (unknown exception)";
+    error = failure_of_current_exception();
   }
   cdt.clear();
   return false;
@@ -521,9 +529,8 @@ bool TriangleMesher::Impl::run(LocalTriangle& t, bool check_orientation, std::st
   t.pos.resize(n), t.lerp_from.resize(n), t.lerp_to.resize(n), t.lerp_t.resize(n), t.point.resize(n);
   t.triangles.clear(), t.chain.clear(), t.chain_offsets.clear();
   relative = true;
-  std::string second;
-  if (attempt(t, check_orientation, second)) return true;
-  return false;  // (with the first attempt's error)
+  std::string second;  // (a failure keeps the first attempt's error)
+  return attempt(t, check_orientation, second);
 }
 
 // Removes the crossing vertices that were merged with another vertex (none

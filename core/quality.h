@@ -124,8 +124,9 @@ inline int bin_of_cot(double c, const std::array<double, 10>& cot_edges) {
 inline int aspect_bin(double aspect) { return bin_ascending(aspect, kAspectBinEdges); }
 // cot_of_deg of kMinAngleBinEdges (computed once; index 0 unused).
 const std::array<double, 10>& min_angle_bin_cots();
-inline int min_angle_bin(double cot_min, const std::array<double, 10>& cots) { return bin_of_cot(cot_min, cots); }
-inline int min_angle_bin(double cot_min) { return min_angle_bin(cot_min, min_angle_bin_cots()); }
+inline int min_angle_bin(double cot_min, const std::array<double, 10>& cots = min_angle_bin_cots()) {
+  return bin_of_cot(cot_min, cots);
+}
 
 struct MetricSummary {
   double min = 0, max = 0;

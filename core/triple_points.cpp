@@ -27,11 +27,6 @@ constexpr double kMaxSpread = 1e-4;     // of a cluster's triples from their mea
 // point's largest coordinate: the input's own rounding (a float32 plain
 // weave moved by 1e3: triple points 6e-4 apart, 0.1 of the segments).
 constexpr double kMaxFloatSteps = 8;
-// The rounding of coordinates at the point's magnitude, in double steps, that
-// the distances X keeps also allow for (a model far from the origin: at 1e6
-// a double step is 1.2e-10, above kMargin of a 0.01 segment, and no junction
-// of the TexGen plain weave moved by (1e6, -2e6, 3e5) was found).
-constexpr double kCoordinateSteps = 16;
 
 struct Entry {
   int32_t tow, tri, pair, seg;
@@ -308,12 +303,14 @@ class Finder {
     const double area = orient(c[0], c[1], c[2]);
     if (!(area != 0)) return false;
     fr.sign = area > 0 ? 1 : -1;
-    double h = 0, magnitude = x.cwiseAbs().maxCoeff();
+    double h = 0, largest = max_abs_coordinate(x);
     for (int k = 0; k < 3; ++k) {
       h = std::max(h, (c[(k + 1) % 3] - c[k]).norm());
-      magnitude = std::max(magnitude, c[k].cwiseAbs().maxCoeff());
+      largest = std::max(largest, max_abs_coordinate(c[k]));
     }
-    const double rounding = kCoordinateSteps * std::numeric_limits<double>::epsilon() * magnitude;
+    // The distances X keeps also allow the coordinates' rounding there (no
+    // junction of the TexGen plain weave moved by (1e6, -2e6, 3e5) was found).
+    const double rounding = coordinate_rounding(largest);
     for (int k = 0; k < 3; ++k) {
       const Vec3 e = c[(k + 1) % 3] - c[k];
       const double le = std::hypot(e[fr.ix], e[fr.iy]);

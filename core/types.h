@@ -89,4 +89,15 @@ inline Vec3 round_to_float(const Vec3& p) {
   return Vec3(round_to_float(p.x()), round_to_float(p.y()), round_to_float(p.z()));
 }
 
+// "Within rounding" at a coordinate magnitude: kCoordinateSteps double steps
+// there. Tolerances relative to a mesh's own sizes miss this far from the
+// origin (1e6 away a step is 1.2e-10, above 1e-9 of a 0.01 segment); the
+// junction, snap and sub-triangle sign tests add it.
+inline constexpr double kCoordinateSteps = 16;
+inline double coordinate_rounding(double magnitude) {
+  return kCoordinateSteps * std::numeric_limits<double>::epsilon() * magnitude;
+}
+// The largest |coordinate| of p.
+inline double max_abs_coordinate(const Vec3& p) { return p.cwiseAbs().maxCoeff(); }
+
 }  // namespace rve

@@ -27,8 +27,7 @@ Verification verify_resolution(const Rve& rve, const std::vector<Tow>& resolved,
   };
   for (const PairCurves& pc : after.pairs) {
     if (pc.status != PairStatus::kIntersecting) continue;
-    const Box3 box = resolved[pc.tow_a].bounds();
-    const double diag = box.empty() ? 0.0 : (box.max - box.min).norm();
+    const double diag = resolved[pc.tow_a].bounds().diagonal();
     const bool left_out = std::find(contacts.begin(), contacts.end(), std::array<int32_t, 2>{pc.tow_a, pc.tow_b}) !=
                           contacts.end();
     if (pc.length() <= kRoundingDistance * diag || (left_out && pc.max_depth == 0)) {

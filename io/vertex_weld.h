@@ -1,7 +1,6 @@
 // Internal: welding of triangle-soup corners (STL) by exact coordinate
 // equality, with a flat open-addressing hash table on the coordinate bits:
-// float32 corners (binary STL, and ASCII STL as a rule) or double ones (an
-// ASCII STL whose text float32 would collapse, io/stl.cpp).
+// float32 corners (binary STL) or double ones (ASCII STL, io/stl.cpp).
 //
 // -0 and +0 weld (their bits are normalised first); every other pair of
 // distinct bit patterns stays apart. Callers reject NaN and Inf before
