@@ -161,6 +161,19 @@ Handle string_type(size_t length, const std::string& file) {
   return t;
 }
 
+// The memory type for reading variable-length strings of file type `ftype`:
+// its character set kept (h5py, for one, writes Python strings as UTF-8; HDF5
+// has no conversion between ASCII and UTF-8 strings, so a memory type of the
+// other set fails the read). The bytes come as they are either way.
+Handle vlen_string_type(hid_t ftype, const std::string& file) {
+  Handle t = own(H5Tcopy(H5T_C_S1), Kind::kDatatype, file, "cannot create a string type");
+  check(H5Tset_size(t.get(), H5T_VARIABLE), file, "cannot size a string type");
+  const H5T_cset_t cset = H5Tget_cset(ftype);
+  if (cset < 0) fail(file, "cannot read the character set of a string type");
+  check(H5Tset_cset(t.get(), cset), file, "cannot set string encoding");
+  return t;
+}
+
 // Reads every element of a string attribute, fixed or variable length.
 std::vector<std::string> read_strings(hid_t attr, const DataInfo& info, const std::string& file,
                                       const std::string& what) {
@@ -169,8 +182,7 @@ std::vector<std::string> read_strings(hid_t attr, const DataInfo& info, const st
   if (n == 0) return out;
   Handle ftype = own(H5Aget_type(attr), Kind::kDatatype, file, "cannot read the type of " + what);
   if (info.type_size == 0) {  // variable length
-    Handle mtype = own(H5Tcopy(H5T_C_S1), Kind::kDatatype, file, "cannot create a string type");
-    check(H5Tset_size(mtype.get(), H5T_VARIABLE), file, "cannot size a string type");
+    Handle mtype = vlen_string_type(ftype.get(), file);
     std::vector<char*> ptrs(n, nullptr);
     check(H5Aread(attr, mtype.get(), ptrs.data()), file, "cannot read " + what);
     for (size_t i = 0; i < n; ++i) {
@@ -689,8 +701,7 @@ std::string H5File::read_string_dataset(const std::string& path) const {
     throw Error(what + " must hold one string", {.file = path_});
   }
   if (info.type_size == 0) {  // variable length
-    Handle mtype = own(H5Tcopy(H5T_C_S1), Kind::kDatatype, path_, "cannot create a string type");
-    check(H5Tset_size(mtype.get(), H5T_VARIABLE), path_, "cannot size a string type");
+    Handle mtype = vlen_string_type(type.get(), path_);
     char* p = nullptr;
     check(H5Dread(ds.get(), mtype.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &p), path_,
           "cannot read " + what);

@@ -6,6 +6,7 @@
 #include "test_common.h"
 
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include <chrono>
 #include <cmath>
@@ -472,6 +473,47 @@ TEST(H5StoreBadFiles, TowDatasets) {
   } catch (const Error& e) {
     EXPECT_EQ(e.where().element, 3);
     EXPECT_EQ(e.where().element_kind, "vertex");
+  }
+}
+
+// Replaces the scalar string attribute `name` of `object` by a
+// variable-length one in character set `cset`, as h5py writes a Python str
+// (H5T_CSET_UTF8) and other tools plain C strings (H5T_CSET_ASCII).
+void write_vlen_string_attribute(H5File& f, const char* object, const char* name, const char* value,
+                                 H5T_cset_t cset) {
+  ASSERT_GE(H5Adelete_by_name(f.id(), object, name, H5P_DEFAULT), 0);
+  const hid_t type = H5Tcopy(H5T_C_S1);
+  ASSERT_GE(H5Tset_size(type, H5T_VARIABLE), 0);
+  ASSERT_GE(H5Tset_cset(type, cset), 0);
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t attr = H5Acreate_by_name(f.id(), object, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  ASSERT_GE(attr, 0);
+  EXPECT_GE(H5Awrite(attr, type, &value), 0);
+  H5Aclose(attr);
+  H5Sclose(space);
+  H5Tclose(type);
+}
+
+// An RVE written by another tool: its strings variable length, UTF-8 (h5py's
+// default) or ASCII. Before 0.4.13 the UTF-8 ones failed ("no appropriate
+// function for conversion path": the memory type was ASCII).
+TEST(H5Store, ReadsVariableLengthStringsInEitherCharacterSet) {
+  TempDir dir;
+  for (const H5T_cset_t cset : {H5T_CSET_UTF8, H5T_CSET_ASCII}) {
+    const std::string path = dir / (cset == H5T_CSET_UTF8 ? "utf8.h5" : "ascii.h5");
+    const bool utf8 = cset == H5T_CSET_UTF8;
+    const std::string warp = utf8 ? "w\xc3\xa4rp \"0\"" : "warp \"0\"";  // "wärp" in UTF-8
+    make_bad_file(path, [&](H5File& f) {
+      write_vlen_string_attribute(f, "/tows/000000", "name", warp.c_str(), cset);
+      write_vlen_string_attribute(f, "/rve", "units", "mm", cset);
+      write_vlen_string_attribute(f, "/rve", "tool_version", "h5py 3.8", cset);
+    });
+    const Rve r = read_rve_hdf5(path);
+    Rve want = sample_rve();
+    want.tows[0].name = warp;
+    want.units = "mm";
+    want.provenance.tool_version = "h5py 3.8";
+    expect_identical(r, want);
   }
 }
 
