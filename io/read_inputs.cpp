@@ -5,10 +5,13 @@
 #include "io/repair_store.h"
 #include "io/sha256.h"
 
+#include <Eigen/Core>
 #include <tbb/parallel_for.h>
 #include <tbb/task_group.h>
 
 #include <algorithm>
+#include <charconv>
+#include <limits>
 #include <filesystem>
 
 namespace rve::io {
@@ -42,6 +45,9 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
       if (!is_hdf5(in) && !format_from_extension(in)) {
         throw Error("unknown input format (expected .stl, .obj, .ply, .off, .h5)", {.file = in});
       }
+      // Before anything reads it: a device (/dev/zero) or a FIFO has no end
+      // to read to or hash.
+      if (!fs::is_regular_file(in, ec)) throw Error("not a regular file (a device, FIFO or socket)", {.file = in});
       files.push_back(in);
     } else {
       throw Error("no such file or folder", {.file = in});
@@ -51,6 +57,40 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
 }
 
 namespace {
+
+// Refuses a tow with a coordinate beyond float32's range (|x| > FLT_MAX): the
+// detection's float boxes cannot hold it. (The codecs accept any finite
+// double: an HDF5 or OBJ file may hold one; an input to the pipeline may not.)
+void refuse_beyond_float(const Tow& tow, size_t index, const std::string& file) {
+  const auto n = static_cast<Eigen::Index>(3 * tow.vertices.size());
+  constexpr double kMax = std::numeric_limits<float>::max();
+  if (n == 0 || !(Eigen::Map<const Eigen::ArrayXd>(tow.vertices.data()->data(), n).abs().maxCoeff() > kMax)) return;
+  for (size_t i = 0; i < tow.vertices.size(); ++i) {
+    const Vec3& p = tow.vertices[i];
+    if (!(p.cwiseAbs().maxCoeff() > kMax)) continue;
+    std::string xyz;
+    for (int k = 0; k < 3; ++k) {
+      char c[32];
+      const auto r = std::to_chars(c, c + sizeof c, p[k]);  // the shortest form that reads back
+      xyz += (k ? ", " : "(") + std::string(c, r.ptr) + (k == 2 ? ")" : "");
+    }
+    throw Error("coordinate beyond float range (|x| > 3.4e38, more than the detection's float boxes hold): " + xyz,
+                {.file = file,
+                 .tow = tow.name.empty() ? "#" + std::to_string(index) : tow.name,
+                 .element = static_cast<int64_t>(i),
+                 .element_kind = "vertex"});
+  }
+}
+
+// The box of the vertices the tow's triangles use (an unused stray vertex is
+// no part of the cell).
+Box3 corner_box(const Tow& tow) {
+  Box3 b;
+  for (const Tri& t : tow.triangles) {
+    for (int32_t v : t) b.extend(tow.vertices[v]);
+  }
+  return b;
+}
 
 // Reads `files` in order into `rve` (tows, provenance without the SHA-256)
 // and `domain`.
@@ -64,10 +104,14 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
       domain.extend(part.domain);
       rve.periodic = part.periodic;
       rve.units = part.units;
-      for (Tow& t : part.tows) rve.tows.push_back(std::move(t));
+      for (Tow& t : part.tows) {
+        refuse_beyond_float(t, rve.tows.size(), file);
+        rve.tows.push_back(std::move(t));
+      }
     } else {
       for (Tow& t : read_mesh_file(file, opt.mesh)) {
-        domain.extend(t.bounds());
+        refuse_beyond_float(t, rve.tows.size(), file);
+        domain.extend(corner_box(t));
         rve.tows.push_back(std::move(t));
       }
     }
@@ -106,7 +150,11 @@ Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt)
   }
   hashing.wait();
   for (size_t i = 0; i < files.size(); ++i) rve.provenance.inputs[i].sha256 = std::move(sha[i]);
-  if (rve.tows.empty()) throw Error("the inputs hold no tow");
+  if (rve.tows.empty()) {
+    // (Only an HDF5 RVE can hold none: a mesh file gives a tow or an error.)
+    if (files.size() == 1) throw Error("the RVE holds no tow", {.file = files[0]});
+    throw Error("none of the " + std::to_string(files.size()) + " inputs holds a tow");
+  }
   rve.domain = domain;
   return rve;
 }

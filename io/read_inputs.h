@@ -21,7 +21,10 @@ struct InputOptions {
 };
 
 // Throws rve::Error naming the input when it does not exist, has an unknown
-// extension, a folder holds no mesh file, or a file is malformed. When several
+// extension, a folder holds no mesh file, or a file is malformed; naming the
+// file, the tow and the vertex when a coordinate lies beyond float32's range
+// (the detection's float boxes cannot hold it; the codecs take any finite
+// double), and the file when an HDF5 RVE, the only input, holds no tow. When several
 // HDF5 RVEs or a mix of HDF5 and mesh files are given, the domain is the union
 // of the HDF5 domains and the tows' bounds.
 Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt = {});

@@ -8,6 +8,7 @@
 
 #include <fcntl.h>
 #include <openssl/evp.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace rve::io {
@@ -70,12 +71,17 @@ std::string sha256_hex(std::string_view bytes) {
 namespace {
 
 std::string hash_file(const std::string& path, uint64_t& size) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: opening a FIFO must not wait for a writer (it is refused
+  // below, as a device is: /dev/zero would be hashed forever).
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) throw Error(std::string("cannot open: ") + std::strerror(errno), {.file = path});
   struct FdCloser {
     int fd;
     ~FdCloser() { ::close(fd); }
   } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw Error(std::string("cannot stat: ") + std::strerror(errno), {.file = path});
+  if (!S_ISREG(st.st_mode)) throw Error("not a regular file (a device, FIFO or socket)", {.file = path});
   constexpr size_t kChunk = size_t{1} << 20;
   auto buf = std::make_unique_for_overwrite<char[]>(kChunk);
   Sha256 h;

@@ -11,7 +11,8 @@
 namespace rve::io::detail {
 
 FileBytes FileBytes::read(const std::string& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: opening a FIFO must not wait for a writer (refused below).
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) throw Error(std::string("cannot open: ") + std::strerror(errno), {.file = path});
   struct FdCloser {
     int fd;
@@ -21,7 +22,7 @@ FileBytes FileBytes::read(const std::string& path) {
   if (::fstat(fd, &st) != 0) {
     throw Error(std::string("cannot stat: ") + std::strerror(errno), {.file = path});
   }
-  if (!S_ISREG(st.st_mode)) throw Error("not a regular file", {.file = path});
+  if (!S_ISREG(st.st_mode)) throw Error("not a regular file (a device, FIFO or socket)", {.file = path});
   FileBytes f;
   f.size_ = static_cast<size_t>(st.st_size);
   // No zero fill: read() writes every byte.

@@ -1,0 +1,138 @@
+// The command line's input path (io/read_inputs.h): what it refuses beyond
+// the codecs, with the file, the tow and the element named.
+#include "io/read_inputs.h"
+
+#include "core/error.h"
+#include "io/h5_store.h"
+#include "io/mesh_formats.h"
+#include "test_common.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace rve::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ReadInputs : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() / ("rve_inputs_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  static void write_text(const std::string& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+
+  // read_inputs must throw an Error naming `file`, `tow`, `vertex` and `needle`.
+  static void expect_refused(const std::vector<std::string>& inputs, const std::string& file, const std::string& tow,
+                             int64_t vertex, const std::string& needle) {
+    try {
+      read_inputs(inputs);
+      ADD_FAILURE() << "no error for " << file;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.where().file, file) << e.what();
+      EXPECT_EQ(e.where().tow, tow) << e.what();
+      EXPECT_EQ(e.where().element_kind, "vertex") << e.what();
+      EXPECT_EQ(e.where().element, vertex) << e.what();
+      EXPECT_NE(e.message().find("coordinate beyond float range"), std::string::npos) << e.what();
+      EXPECT_NE(e.message().find(needle), std::string::npos) << e.what();
+    }
+  }
+
+ private:
+  fs::path dir_;
+};
+
+// Finite doubles beyond float32: the codecs read them (an OBJ, PLY or HDF5
+// file may hold any double), the pipeline's input refuses them, naming the
+// file, the tow and the first such vertex with its coordinates. Before 0.4.13
+// an OBJ or an HDF5 RVE got through to the detection, whose error named no
+// file, or (`check`) to the quality figures, whose squares overflowed.
+TEST_F(ReadInputs, RefusesCoordinatesBeyondTheFloatRange) {
+  const std::string obj = path("big.obj");
+  write_text(obj, "v 0 0 0\nv 1 0 0\nv 0 1e39 0\nf 1 2 3\n");
+  EXPECT_EQ(read_mesh_file(obj)[0].vertices[2].y(), 1e39);  // the codec takes it
+  expect_refused({obj}, obj, "big", 2, "(0, 1e+39, 0)");
+
+  const std::string ply = path("far.ply");
+  write_text(ply,
+             "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n"
+             "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n-3.5e38 0 0\n0 1 0\n"
+             "3 0 1 2\n");
+  // The second input: the tows before it are named as read.
+  const std::string fine = path("fine.obj");
+  write_text(fine, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  expect_refused({fine, ply}, ply, "far", 1, "(-3.5e+38, 0, 0)");
+
+  // An HDF5 RVE: its tow named as stored.
+  Rve rve;
+  rve.tows.push_back(test::make_cube(Vec3::Zero(), 1.0, "warp 0"));
+  rve.tows.push_back(test::make_cube(Vec3(2, 0, 0), 1.0, "weft 0"));
+  rve.tows[1].vertices[5].z() = -1e300;
+  const std::string h5 = path("rve.h5");
+  write_rve_hdf5(h5, rve, {.write_xdmf = false});
+  EXPECT_EQ(read_rve_hdf5(h5).tows[1].vertices[5].z(), -1e300);  // the codec takes it
+  expect_refused({h5}, h5, "weft 0", 5, "-1e+300");
+
+  // FLT_MAX itself is within range.
+  const std::string edge = path("edge.obj");
+  write_text(edge, "v 0 0 0\nv 3.4028234663852886e+38 0 0\nv 0 -3.4028234663852886e+38 0\nf 1 2 3\n");
+  const Rve r = read_inputs({edge});
+  ASSERT_EQ(r.tows.size(), 1u);
+  EXPECT_EQ(r.tows[0].vertices[1].x(), std::numeric_limits<float>::max());
+}
+
+// An HDF5 RVE with no tow is refused with its file named (before 0.4.13 the
+// message named none).
+TEST_F(ReadInputs, AnRveWithNoTowNamesItsFile) {
+  const std::string h5 = path("empty.h5");
+  write_rve_hdf5(h5, Rve{}, {.write_xdmf = false});
+  try {
+    read_inputs({h5});
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.where().file, h5) << e.what();
+    EXPECT_EQ(e.message(), "the RVE holds no tow");
+  }
+  try {
+    read_inputs({h5, h5});
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.message(), "none of the 2 inputs holds a tow");
+  }
+}
+
+// Devices and FIFOs are refused before anything reads or hashes them (the
+// hashing beside the read would read /dev/zero forever; opening a FIFO with
+// no writer waits forever).
+TEST_F(ReadInputs, RefusesDevicesAndFifos) {
+  const std::string zero = path("zero.stl"), fifo = path("pipe.ply");
+  ASSERT_EQ(::symlink("/dev/zero", zero.c_str()), 0);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& in : {zero, fifo}) {
+    try {
+      read_inputs({in});
+      ADD_FAILURE() << "no error for " << in;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.where().file, in);
+      EXPECT_EQ(e.message(), "not a regular file (a device, FIFO or socket)");
+    }
+  }
+}
+
+}  // namespace
+}  // namespace rve::io
