@@ -720,11 +720,25 @@ ImproveResult MeshImprover::Work::finish() {
 
 double signed_volume(const Tow& tow) {
   if (tow.vertices.empty()) return 0;
+  // About vertex 0, taken through a corner p (vertex 0 itself when a
+  // triangle uses it, else triangle 0's first corner):
+  //   det(a - o, b - o, c - o) = det(a - p, b - p, c - p) + (p - o) . N,
+  // N = (b - a) x (c - a). An unused vertex 0 can lie anywhere: a stray
+  // point at the origin of a model at 1e5 took the direct sums' digits (a
+  // relative volume change of 3.4 reported for one of 2e-4); the sum of N is
+  // zero but for rounding on a closed mesh.
+  const bool zero_used = std::any_of(tow.triangles.begin(), tow.triangles.end(),
+                                     [](const Tri& t) { return t[0] == 0 || t[1] == 0 || t[2] == 0; });
   const Vec3 o = tow.vertices[0];
+  const Vec3 p = zero_used || tow.triangles.empty() ? o : tow.vertices[tow.triangles[0][0]];
   double s = 0;
+  Vec3 n = Vec3::Zero();
   for (const Tri& t : tow.triangles) {
-    s += (tow.vertices[t[0]] - o).dot((tow.vertices[t[1]] - o).cross(tow.vertices[t[2]] - o));
+    const Vec3 &a = tow.vertices[t[0]], &b = tow.vertices[t[1]], &c = tow.vertices[t[2]];
+    s += (a - p).dot((b - p).cross(c - p));
+    if (!zero_used) n += (b - a).cross(c - a);
   }
+  if (!zero_used) s += (p - o).dot(n);
   return s / 6.0;
 }
 

@@ -400,7 +400,9 @@ class MeshImprover {
 };
 
 // Signed volume enclosed by a closed tow (sum of signed tetrahedra about its
-// first vertex).
+// first vertex; when no triangle uses that vertex, summed about a corner and
+// carried over to it, so that a stray vertex far away does not take the
+// digits).
 double signed_volume(const Tow& tow);
 
 }  // namespace rve

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <string>
@@ -222,16 +223,18 @@ std::string short_num(double x) {
   return b;
 }
 
+// `centre`: of the box of the corners (the vertices triangles use, finite
+// ones), so that an unused stray vertex far away does not take the volumes'
+// digits.
 void check_geometry(const Tow& tow, const Shells& shells, const std::vector<uint8_t>& bad_vertex,
-                    TowValidation& r, Details& d) {
+                    const Vec3& centre, TowValidation& r, Details& d) {
   const auto& tris = tow.triangles;
   const auto& vs = tow.vertices;
   // (The inside test of a cavity needs a closed, manifold, consistently
   // oriented surface with finite coordinates.)
   const bool closed_and_manifold = r.boundary_edges == 0 && r.nonmanifold_edges == 0 &&
                                    r.nonmanifold_vertices == 0 && r.inconsistent_edges == 0 &&
-                                   r.nonfinite_vertices == 0;
-  const Vec3 centre = box_centre(r.bounds);
+                                   r.nonfinite_vertices == 0 && r.beyond_float_vertices == 0;
   std::vector<Sum> area(shells.count);
   std::vector<double> volume;
   r.volume = shell_volumes(tow, shells, bad_vertex, centre, volume);
@@ -391,16 +394,20 @@ TowValidation validate_tow(const Tow& tow, const ValidationOptions& opt,
   const auto nv = static_cast<uint64_t>(tow.vertices.size());
 
   // Data: coordinates, indices, references.
-  int32_t first_invalid = -1, first_nonfinite = -1, first_unreferenced = -1;
-  std::vector<uint8_t>& bad_vertex = ws.bad_vertex;  // 1: non-finite coordinate
+  int32_t first_invalid = -1, first_nonfinite = -1, first_beyond = -1, first_unreferenced = -1;
+  std::vector<uint8_t>& bad_vertex = ws.bad_vertex;  // 1: non-finite coordinate, or beyond the float range
   bad_vertex.assign(nv, 0);
   for (uint64_t v = 0; v < nv; ++v) {
-    if (finite(tow.vertices[v])) {
-      r.bounds.extend(tow.vertices[v]);
-      continue;
+    const Vec3& p = tow.vertices[v];
+    if (!finite(p)) {
+      bad_vertex[v] = 1;
+      if (r.nonfinite_vertices++ == 0) first_nonfinite = static_cast<int32_t>(v);
+    } else if (p.cwiseAbs().maxCoeff() > std::numeric_limits<float>::max()) {
+      bad_vertex[v] = 1;
+      if (r.beyond_float_vertices++ == 0) first_beyond = static_cast<int32_t>(v);
+    } else {
+      r.bounds.extend(p);
     }
-    bad_vertex[v] = 1;
-    if (r.nonfinite_vertices++ == 0) first_nonfinite = static_cast<int32_t>(v);
   }
   std::vector<uint8_t>& used = ws.flags;
   used.assign(nv, 0);
@@ -414,8 +421,13 @@ TowValidation validate_tow(const Tow& tow, const ValidationOptions& opt,
     }
     used[t[0]] = used[t[1]] = used[t[2]] = 1;
   }
+  Box3 corners;  // of the used vertices with sound coordinates: the volumes' centre
   for (uint64_t v = 0; v < nv; ++v) {
-    if (!used[v] && r.unreferenced_vertices++ == 0) first_unreferenced = static_cast<int32_t>(v);
+    if (!used[v]) {
+      if (r.unreferenced_vertices++ == 0) first_unreferenced = static_cast<int32_t>(v);
+    } else if (!bad_vertex[v]) {
+      corners.extend(tow.vertices[v]);
+    }
   }
   if (first_unreferenced >= 0) {
     d[kUnreferenced] = count_of(r.unreferenced_vertices, "unreferenced vertex",
@@ -437,6 +449,12 @@ TowValidation validate_tow(const Tow& tow, const ValidationOptions& opt,
                         " with a non-finite coordinate; first: vertex " +
                         std::to_string(first_nonfinite));
   }
+  if (first_beyond >= 0) {
+    r.reasons.push_back(count_of(r.beyond_float_vertices, "vertex", "vertices") +
+                        " with a coordinate beyond the float range (|x| > 3.4e38, more than the "
+                        "detection's float boxes hold); first: vertex " +
+                        std::to_string(first_beyond));
+  }
   if (tris.empty()) r.reasons.push_back("tow has no triangles");
 
   // Topology and geometry need valid indices.
@@ -447,7 +465,7 @@ TowValidation validate_tow(const Tow& tow, const ValidationOptions& opt,
     check_vertex_fans(tow, ws.edge_map, ws, r, d);
     const Shells shells = compute_shells(tow);
     r.shells = shells.count;
-    check_geometry(tow, shells, bad_vertex, r, d);
+    check_geometry(tow, shells, bad_vertex, box_centre(corners), r, d);
     if (r.repeated_index_triangles > 0) {
       d[kRepeatedIndex] = count_of(r.repeated_index_triangles, "triangle", "triangles") +
                           " with a repeated vertex index";
@@ -503,14 +521,19 @@ double tow_volume(const Tow& tow) {
       if (v < 0 || static_cast<uint64_t>(v) >= nv) return 0;
     }
   }
-  std::vector<uint8_t> bad(nv, 0);
-  Box3 bounds;
+  std::vector<uint8_t> bad(nv, 0), used(nv, 0);
+  for (const Tri& t : tow.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
+  Box3 corners;  // as validate_tow: the used vertices with sound coordinates
   for (uint64_t v = 0; v < nv; ++v) {
-    if (finite(tow.vertices[v])) bounds.extend(tow.vertices[v]);
-    else bad[v] = 1;
+    const Vec3& p = tow.vertices[v];
+    if (!finite(p) || p.cwiseAbs().maxCoeff() > std::numeric_limits<float>::max()) {
+      bad[v] = 1;
+    } else if (used[v]) {
+      corners.extend(p);
+    }
   }
   std::vector<double> volume;
-  return shell_volumes(tow, compute_shells(tow), bad, box_centre(bounds), volume);
+  return shell_volumes(tow, compute_shells(tow), bad, box_centre(corners), volume);
 }
 
 namespace {

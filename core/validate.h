@@ -2,8 +2,8 @@
 // and outward oriented triangle surface, with sound data?
 //
 // What is checked (F: triangles, V: vertices, E: edges of core/edge_map.h):
-//   data      indices outside [0, V); non-finite coordinates; vertices no
-//             triangle uses
+//   data      indices outside [0, V); non-finite coordinates, and finite ones
+//             beyond the float range; vertices no triangle uses
 //   topology  boundary edges (valence 1; a closed tow has none); non-manifold
 //             edges (valence > 2); non-manifold vertices (the triangles around
 //             the vertex, joined through the edges at that vertex, form more
@@ -14,11 +14,12 @@
 //             floating-point filter); duplicate triangles (the vertex set of an
 //             earlier triangle, either orientation); bounding box, area and
 //             signed volume per shell and in total
-// Volumes are sums of signed tetrahedra from the centre of the tow's box,
-// with compensated (Neumaier) summation, so they do not lose digits to the
-// mesh's distance from the origin. A shell is outward when its signed volume
-// is > 0; for an open shell the value depends on that centre and only its
-// sign for nearly closed shells is meaningful. A closed shell with signed
+// Volumes are sums of signed tetrahedra from the centre of the box of the
+// tow's corners (the vertices its triangles use: a stray unused vertex does
+// not move it), with compensated (Neumaier) summation, so they do not lose
+// digits to the mesh's distance from the origin. A shell is outward when its
+// signed volume is > 0; for an open shell the value depends on that centre
+// and only its sign for nearly closed shells is meaningful. A closed shell with signed
 // volume < 0 that lies inside the tow's other shells (an exact inside test of
 // one of its vertices against them, core/inside.h) is a cavity: the tow is
 // hollow there (what the overlap resolution makes of a tow that another,
@@ -28,7 +29,8 @@
 //
 // Topology checks need valid indices: when any index is out of range they are
 // skipped (topology_checked = false) and the tow is not usable. Triangles
-// with a non-finite vertex are left out of the geometric sums and tests.
+// with a non-finite vertex, or one beyond the float range, are left out of the
+// geometric sums and tests.
 //
 // The result is deterministic: serial, fixed summation order, first offenders
 // by smallest index.
@@ -95,6 +97,9 @@ struct TowValidation {
   // Data.
   int64_t invalid_index_triangles = 0;  // triangles with an index outside [0, V)
   int64_t nonfinite_vertices = 0;       // vertices with a NaN or infinite coordinate
+  int64_t beyond_float_vertices = 0;    // finite vertices with a coordinate beyond the float
+                                        // range (|x| > FLT_MAX), which the detection's float
+                                        // boxes cannot hold
   int64_t unreferenced_vertices = 0;    // vertices no triangle uses
 
   // Topology (all 0 when !topology_checked).
@@ -132,6 +137,13 @@ struct TowValidation {
   std::vector<std::string> reasons;
 };
 
+// Whether the tow's data cannot be processed at all (an index out of range, a
+// coordinate that is not finite or beyond the float range): its geometry is
+// not checked and nothing may run on it, --keep-unusable or not.
+inline bool broken_data(const TowValidation& v) {
+  return v.invalid_index_triangles > 0 || v.nonfinite_vertices > 0 || v.beyond_float_vertices > 0;
+}
+
 // Which parts of `tow` (label[f] in [0, parts) per triangle, e.g.
 // Shells::shell) with candidate[s] set lie inside its other parts: an inward
 // one is a cavity, an outward one material counted twice. A part does when the
@@ -164,8 +176,9 @@ TowValidation validate_tow(const Tow& tow, const ValidationOptions& options = {}
 
 // The volume validate_tow(tow).volume reports (the same sums, so the same
 // bits) without its checks: the shells' signed volumes about the centre of
-// the finite vertices' box, triangles with a non-finite corner left out; 0
-// when a triangle has an index out of range (validate_tow does not sum then).
+// the box of its corners, triangles with a corner not finite or beyond the
+// float range left out; 0 when a triangle has an index out of range
+// (validate_tow does not sum then).
 // For callers that need the volume of a mesh they know is valid.
 double tow_volume(const Tow& tow);
 

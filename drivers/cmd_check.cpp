@@ -65,6 +65,7 @@ nlohmann::json tow_json(const TowValidation& v, const QualitySummary& q) {
           {"unreferenced_vertices", v.unreferenced_vertices},
           {"invalid_index_triangles", v.invalid_index_triangles},
           {"nonfinite_vertices", v.nonfinite_vertices},
+          {"beyond_float_vertices", v.beyond_float_vertices},
           {"bbox_min", {v.bounds.min.x(), v.bounds.min.y(), v.bounds.min.z()}},
           {"bbox_max", {v.bounds.max.x(), v.bounds.max.y(), v.bounds.max.z()}},
           {"area", v.area},
@@ -100,7 +101,7 @@ int run_check(const CheckArgs& a, const GlobalOptions& g) {
   std::vector<QualitySummary> qual(n);
   tbb::parallel_for(size_t(0), n, [&](size_t i) {
     val[i] = validate_tow(rve.tows[i]);
-    if (val[i].invalid_index_triangles == 0 && val[i].nonfinite_vertices == 0) qual[i] = tow_quality(rve.tows[i]);
+    if (!broken_data(val[i])) qual[i] = tow_quality(rve.tows[i]);
   });
   std::vector<parallel::SelfIntersection> self;
   if (a.self) self = parallel::find_self_intersections(rve.tows);

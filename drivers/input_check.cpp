@@ -47,7 +47,7 @@ InputCheck check_inputs(const Rve& rve, bool keep_unusable, bool log, const char
     if (v.usable) continue;
     ++out.unusable;
     // Broken data is the detection's input error; an empty tow has nothing to refuse.
-    const bool broken = v.invalid_index_triangles > 0 || v.nonfinite_vertices > 0 || v.triangles == 0;
+    const bool broken = broken_data(v) || v.triangles == 0;
     const bool refused = !keep_unusable && !broken;
     std::string reasons;
     for (const std::string& r : v.reasons) reasons += (reasons.empty() ? "" : "; ") + r;

@@ -6,8 +6,9 @@
 // unchanged, and the command exits with code 3 (findings). Unless
 // `keep_unusable`: the tows are then processed as they are (the warnings and
 // the exit code stay). Tows with broken data (indices out of range,
-// non-finite coordinates) are not refused here: the detection raises its
-// input error on them, as before.
+// coordinates not finite or beyond the float range; the readers refuse
+// them) are not refused here: the detection raises its input error on them,
+// as before.
 #pragma once
 
 #include "core/rve.h"

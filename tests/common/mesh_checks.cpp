@@ -71,7 +71,7 @@ std::vector<std::array<uint64_t, 3>> bit_set(const Tow& t) {
 ::testing::AssertionResult is_closed_manifold_outward(const Tow& tow) {
   const TowValidation v = validate_tow(tow);
   const bool ok = v.closed && v.manifold && v.consistently_oriented && v.outward &&
-                  v.nonfinite_vertices == 0 && v.duplicate_triangles == 0 &&
+                  v.nonfinite_vertices == 0 && v.beyond_float_vertices == 0 && v.duplicate_triangles == 0 &&
                   v.repeated_index_triangles == 0;
   return verdict(tow, ok, v, "a closed, manifold, outward surface");
 }

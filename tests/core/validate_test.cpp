@@ -1,5 +1,6 @@
 #include "core/validate.h"
 
+#include "core/improve.h"
 #include "core/mesh_fix.h"
 
 #include "cgal_validate.h"
@@ -552,6 +553,78 @@ TEST(Validate, NonFiniteCoordinates) {
   EXPECT_EQ(v.reasons[0], "2 vertices with a non-finite coordinate; first: vertex 2");
 }
 
+// Finite doubles beyond float32 (the readers refuse them; a tow made in code
+// can hold them): counted apart, the tow refused, and its sums stay finite
+// (those vertices are left out, as non-finite ones: 1e300 squared overflows).
+TEST(Validate, CoordinatesBeyondTheFloatRange) {
+  Tow t = test::make_cube(Vec3::Zero(), 1.0);
+  t.vertices[5].z() = -1e300;
+  t.vertices[3].x() = 4e38;
+  TowValidation v = validate_tow(t);
+  EXPECT_EQ(v.beyond_float_vertices, 2);
+  EXPECT_EQ(v.nonfinite_vertices, 0);
+  EXPECT_FALSE(v.usable);
+  EXPECT_TRUE(broken_data(v));
+  EXPECT_TRUE(v.closed);
+  EXPECT_TRUE(std::isfinite(v.volume));
+  EXPECT_TRUE(std::isfinite(v.area));
+  EXPECT_LE(v.bounds.max.x(), 1.0);  // the box of the vertices kept
+  ASSERT_FALSE(v.reasons.empty());
+  EXPECT_EQ(v.reasons[0],
+            "2 vertices with a coordinate beyond the float range (|x| > 3.4e38, more than the detection's float "
+            "boxes hold); first: vertex 3");
+  // FLT_MAX itself is within range.
+  t = test::make_cube(Vec3::Zero(), 1.0);
+  t.vertices[3].x() = std::numeric_limits<float>::max();
+  v = validate_tow(t);
+  EXPECT_EQ(v.beyond_float_vertices, 0);
+  EXPECT_FALSE(broken_data(v));
+}
+
+// An unused vertex can lie anywhere (a placeholder at the origin of a model
+// placed far from it; OBJ and PLY keep unused vertices): the validation's
+// volumes are taken about the corners the triangles use, so it changes
+// nothing there; signed_volume, about vertex 0 by definition, sums about a
+// corner and carries the sum over (exact but for the rounding of the normals'
+// sum, times the distance). Before 0.4.13 a stray vertex at 1e30 made a
+// closed sphere "flat" (its volume, about the centre of a box reaching 1e30,
+// lost every digit: refused as unusable), and signed_volume about a stray
+// vertex 0 at the origin of a model at 1e5 gave the quality stage a relative
+// volume change of 3.4 where it was 2e-4.
+TEST(Validate, UnusedStrayVerticesDoNotTakeTheVolumesDigits) {
+  const Tow cube = test::make_sphere(Vec3(1e5, -2e5, 3e4), 0.7, 24, 12);
+  const TowValidation clean = validate_tow(cube);
+  ASSERT_TRUE(clean.usable);
+  for (const Vec3 stray : {Vec3(1e30, -1e30, 5), Vec3(0, 0, 0), Vec3(5e6, -5e6, 5)}) {
+    // Appended, and as vertex 0 (the triangles renumbered).
+    Tow last = cube;
+    last.vertices.push_back(stray);
+    Tow first = cube;
+    first.vertices.insert(first.vertices.begin(), stray);
+    for (Tri& t : first.triangles) t = {t[0] + 1, t[1] + 1, t[2] + 1};
+    for (const Tow* t : {&last, &first}) {
+      const TowValidation v = validate_tow(*t);
+      EXPECT_EQ(v.unreferenced_vertices, 1);
+      EXPECT_EQ(v.flat_shells, 0) << stray.transpose();
+      EXPECT_TRUE(v.usable) << stray.transpose();
+      // The same centre, so the same bits.
+      EXPECT_EQ(std::memcmp(&v.volume, &clean.volume, sizeof v.volume), 0) << v.volume << " " << clean.volume;
+      const double tv = tow_volume(*t);
+      EXPECT_EQ(std::memcmp(&tv, &clean.volume, sizeof tv), 0);
+      if (stray.norm() < 1e10) {
+        EXPECT_NEAR(signed_volume(*t), clean.volume, 1e-10 * std::abs(clean.volume)) << stray.transpose();
+      }
+    }
+  }
+  // Where vertex 0 is used, signed_volume takes it, as before.
+  const Vec3 o = cube.vertices[0];
+  double s = 0;
+  for (const Tri& t : cube.triangles) {
+    s += (cube.vertices[t[0]] - o).dot((cube.vertices[t[1]] - o).cross(cube.vertices[t[2]] - o));
+  }
+  EXPECT_EQ(signed_volume(cube), s / 6.0);
+}
+
 TEST(Validate, EmptyTowIsNotUsable) {
   Tow t;
   t.name = "empty";
@@ -603,7 +676,11 @@ TEST(Validate, TowVolumeHasValidateTowsBits) {
   for (Vec3& p : sphere.vertices) p += Vec3(jitter(rng), jitter(rng), jitter(rng));
   Tow nonfinite = two;
   nonfinite.vertices[3].z() = std::numeric_limits<double>::infinity();
-  for (const Tow* t : {&two, &sphere, &nonfinite}) {
+  Tow beyond = two;
+  beyond.vertices[4].x() = -1e300;
+  Tow stray = two;
+  stray.vertices.push_back(Vec3(-5e6, 0, 0));
+  for (const Tow* t : {&two, &sphere, &nonfinite, &beyond, &stray}) {
     const double v = validate_tow(*t).volume;
     EXPECT_EQ(std::memcmp(&v, std::array{tow_volume(*t)}.data(), sizeof v), 0) << v << " " << tow_volume(*t);
   }
