@@ -426,10 +426,10 @@ Command register_batch(CLI::App& app, const GlobalOptions& g) {
       "batch", "Run the jobs of a job file (JSON: repair/detect/check of many RVEs); skip complete ones");
   sub->add_option("jobfile", args->job_file, "The job file (JSON, see drivers/batch_job.h)")->required();
   sub->add_option("--json", args->json, "Write the batch report as JSON to FILE");
-  sub->add_option("-j,--jobs", args->jobs, "Jobs run at once (per rank)")->check(CLI::PositiveNumber);
+  sub->add_option("-j,--jobs", args->jobs, "Jobs run at once (per rank)")->check(positive_number());
   sub->add_option("--log-dir", args->log_dir, "Keep each job's output as DIR/<index>_<name>.log");
   sub->add_option("--timeout", args->timeout_s, "Kill a job after S seconds (0: never)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(non_negative_number());
   sub->add_flag("--force", args->force, "Run every job, complete or not");
   CLI::Option* stop = sub->add_flag("--stop-on-error", args->stop_on_error, "Start no further job after one fails");
   sub->add_flag("--continue", args->keep_going, "Go on after a failed job (the default)")->excludes(stop);

@@ -156,7 +156,7 @@ Command register_generate(CLI::App& app, const GlobalOptions& g) {
   sub->add_option("--preset", a.preset, "Built-in RVE: 'default' (3D orthogonal, ~1.1 M triangles; the default)");
   sub->add_option("--weave", a.weave, "Weave kind: plain, twill, satin, orthogonal, interlock (its preset)");
   sub->add_option("--triangles", a.triangles, "Scale resolution and yarn counts to about N triangles")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
   add_override(sub, a, "--warp", &WeaveParams::warp_count, "Warp yarns per layer (multiple of the repeat)");
   add_override(sub, a, "--weft", &WeaveParams::weft_count, "Weft yarns per layer (multiple of the repeat)");
   add_override(sub, a, "--layers", &WeaveParams::layers, "Warp layers of 3D weaves");

@@ -509,7 +509,7 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   sub->add_option("--export-format", args->export_format, "Format of --export-dir files")
       ->check(CLI::IsMember({"obj", "ply", "stl", "off"}));
   sub->add_option("--gzip", args->gzip, "Deflate level of the HDF5 datasets (0: uncompressed)")
-      ->check(CLI::Range(0, 9));
+      ->check(number_in(0, 9));
   sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");
   sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
   sub->add_flag("--no-self-check", args->no_self_check, "Skip the self-intersection check of each tow");
@@ -532,16 +532,16 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
                   "Snap a free vertex into a curve vertex closer than this times its mean edge length; also "
                   "the curve coarsening's bound (a curve point closer than this times the local free-edge length "
                   "to its neighbour along the curve is merged into it)")
-      ->check(CLI::Range(0.0, 0.5))
+      ->check(number_in(0.0, 0.5))
       ->capture_default_str();
   sub->add_option("--max-volume-change", args->max_volume_change,
                   "Bound on each tow's relative volume change by the quality stage (default 4e-4 with "
                   "--resolve none: 1e-4 for snaps and curve merges, 1e-4 for flips, 2e-4 for smoothing; "
                   "5e-4 when resolving, the flips' share 2e-4; a value given is split a quarter, a "
                   "quarter, a half)")
-      ->check(CLI::Range(0.0, 0.01));
+      ->check(number_in(0.0, 0.01));
   sub->add_option("--max-aspect", args->max_aspect, "Report the output triangles above this aspect ratio")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->capture_default_str();
   sub->add_option("--resolve", args->resolve,
                   "Overlap resolution after the repair (default split): none (conforming only), priority (each tow gives up "

@@ -27,10 +27,10 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
   bool quiet = false, verbose = false;
   app.add_flag("-q,--quiet", quiet, "Only warnings and errors");
   app.add_flag("-v,--verbose", verbose, "Debug detail");
-  app.add_option("-t,--threads", g.threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_option("-t,--threads", g.threads, "Worker threads (default: all cores)")->check(non_negative_number());
   app.add_option("--progress-interval", g.progress_interval_s,
                  "Seconds between progress lines when stderr is not a terminal")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
 
   std::vector<std::pair<CLI::App*, Command>> commands;
   auto add = [&](const char* name, Command c) { commands.emplace_back(app.get_subcommand(name), std::move(c)); };

@@ -8,10 +8,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace rve {
 namespace {
@@ -133,6 +137,56 @@ TEST(CliCheck, MalformedInputNamesTheFileAndExitsTwo) {
   EXPECT_EQ(missing.rc, 2);
   EXPECT_NE(missing.err.find("nope.stl"), std::string::npos) << missing.err;
   EXPECT_EQ(run(dir, {"check"}).rc, 1);  // no input: usage
+}
+
+// A device or a FIFO given as an input (a link named yarn.stl to /dev/zero,
+// a FIFO no one writes to) is refused at once, named; before 0.4.13 the
+// input's hashing read /dev/zero forever, and opening the FIFO waited for a
+// writer forever.
+TEST(CliCheck, DeviceOrFifoInputIsRefusedNotReadForever) {
+  test::TempDir dir("check_device");
+  const std::string zero = dir.file("yarn.stl"), fifo = dir.file("pipe.obj");
+  ASSERT_EQ(::symlink("/dev/zero", zero.c_str()), 0);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& in : {zero, fifo}) {
+    const test::CliResult r = run(dir, {"check", in});
+    EXPECT_EQ(r.rc, 2) << in;
+    EXPECT_NE(r.err.find(in + ": not a regular file (a device, FIFO or socket)"), std::string::npos) << r.err;
+  }
+  // In a folder such entries are no mesh files: skipped.
+  write_obj(dir, "cube.obj", test::make_cube(Vec3(0, 0, 0), 1.0));
+  const test::CliResult folder = run(dir, {"check", dir.file("")});
+  EXPECT_EQ(folder.rc, 0) << folder.err;
+  EXPECT_NE(folder.out.find("1 tows, 1 usable"), std::string::npos) << folder.out;
+}
+
+// Option numbers: NaN is refused (CLI11's range checks let it through:
+// `--tolerance nan` ran), and the message says what is wanted in words
+// (CLI11 wrote the bound out as DBL_MAX in full).
+TEST(CliCheck, OptionNumbersRefuseNanAndSayWhatIsWanted) {
+  test::TempDir dir("check_numbers");
+  const std::string obj = write_obj(dir, "cube.obj", test::make_cube(Vec3(0, 0, 0), 1.0));
+  const std::string out = dir.file("o.h5");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"-t", "-1", "check", obj}, "--threads: '-1' is not a finite number >= 0"},
+      {{"-t", "nan", "check", obj}, "--threads: 'nan' is not a finite number >= 0"},
+      {{"--progress-interval", "0", "check", obj}, "--progress-interval: '0' is not a finite number > 0"},
+      {{"repair", obj, "-o", out, "--tolerance", "nan"}, "--tolerance: 'nan' is not a number in [0, 0.5]"},
+      {{"repair", obj, "-o", out, "--tolerance", "0.7"}, "--tolerance: '0.7' is not a number in [0, 0.5]"},
+      {{"repair", obj, "-o", out, "--max-volume-change", "NaN"}, "'NaN' is not a number in [0, 0.01]"},
+      {{"repair", obj, "-o", out, "--max-aspect", "inf"}, "--max-aspect: 'inf' is not a finite number > 0"},
+      {{"repair", obj, "-o", out, "--max-aspect", "ten"}, "--max-aspect: 'ten' is not a number"},
+      {{"repair", obj, "-o", out, "--gzip", "12"}, "--gzip: '12' is not a number in [0, 9]"},
+  };
+  for (const auto& [args, says] : cases) {
+    const test::CliResult r = run(dir, args);
+    EXPECT_EQ(r.rc, 1) << says;
+    EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("179769313486"), std::string::npos) << r.err;  // no DBL_MAX written out
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));
+  // The bounds themselves pass.
+  EXPECT_EQ(run(dir, {"-q", "repair", obj, "-o", out, "--tolerance", "0.5", "--gzip", "9"}).rc, 0);
 }
 
 TEST(CliCheck, QuietPrintsNothingOnSuccess) {
