@@ -18,6 +18,23 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+// Deeper than any job file or completion record nests (4 levels).
+constexpr int kMaxJsonDepth = 64;
+
+// json::parse with the nesting bounded: nlohmann's parser is iterative, but
+// copying or destroying a document recurses per level, so 100,000 nested
+// brackets overflowed the stack (a crash, not an error). Throws
+// json::exception beyond kMaxJsonDepth, as for any malformed document.
+json parse_bounded(std::istream& in) {
+  return json::parse(in, [](int depth, json::parse_event_t, json&) {
+    if (depth > kMaxJsonDepth) {
+      throw json::out_of_range::create(406, "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels",
+                                       static_cast<const json*>(nullptr));
+    }
+    return true;
+  });
+}
+
 // Which command takes which key (besides name, command, inputs, threads).
 struct KeySpec {
   const char* key;
@@ -204,7 +221,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
   if (!in) throw Error("cannot open the job file", {.file = path});
   json doc;
   try {
-    doc = json::parse(in);
+    doc = parse_bounded(in);
   } catch (const json::exception& e) {
     throw Error(std::string("the job file is not valid JSON: ") + e.what(), {.file = path});
   }
@@ -283,7 +300,7 @@ bool is_complete(const BatchJob& job, const json& inputs, int* exit_code) {
   if (!in) return false;
   json rec;
   try {
-    rec = json::parse(in);
+    rec = parse_bounded(in);
     if (rec.value("tool_version", "") != RVE_VERSION) return false;
     if (rec.value("options", json()) != options_of(job)) return false;
     if (rec.value("inputs", json()) != inputs) return false;

@@ -253,6 +253,12 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
        "not an option of detect"},
       {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "quality": "none"}])", "not an option of detect"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "resolve": "halves"}])", "\"resolve\" must be none, priority or split"},
+      // Nested past any job file: refused (100,000 levels crashed the copy
+      // of the document before 0.4.13: a stack overflow).
+      {std::string(100000, '[') + std::string(100000, ']'), "nested deeper than 64 levels"},
+      {R"({"jobs": [{"inputs": ["x.h5"], "output": "o.h5", "name": )" + std::string(70, '[') +
+           std::string(70, ']') + "}]}",
+       "nested deeper than 64 levels"},
   };
   for (const auto& [text, expect] : cases) {
     write_text(dir.file("jobs.json"), text);
