@@ -19,12 +19,12 @@
 // not move it), with compensated (Neumaier) summation, so they do not lose
 // digits to the mesh's distance from the origin. A shell is outward when its
 // signed volume is > 0; for an open shell the value depends on that centre
-// and only its sign for nearly closed shells is meaningful. A closed shell with signed
-// volume < 0 that lies inside the tow's other shells (an exact inside test of
-// one of its vertices against them, core/inside.h) is a cavity: the tow is
-// hollow there (what the overlap resolution makes of a tow that another,
-// outranking tow lies in), which is sound, so it is counted apart
-// (cavity_shells) and not as inward. An outward shell inside the other
+// and only its sign for nearly closed shells is meaningful. A closed shell
+// with signed volume < 0 that lies inside the tow's other shells (an exact
+// inside test of one of its vertices against them, core/inside.h) is a
+// cavity: the tow is hollow there (what the overlap resolution makes of a
+// tow that another, outranking tow lies in), which is sound, so it is counted
+// apart (cavity_shells) and not as inward. An outward shell inside the other
 // shells puts material inside material (nested_shells): refused.
 //
 // Topology checks need valid indices: when any index is out of range they are

@@ -22,9 +22,9 @@ using nlohmann::json;
 constexpr int kMaxJsonDepth = 64;
 
 // json::parse with the nesting bounded: nlohmann's parser is iterative, but
-// copying or destroying a document recurses per level, so 100,000 nested
-// brackets overflowed the stack (a crash, not an error). Throws
-// json::exception beyond kMaxJsonDepth, as for any malformed document.
+// copying a document recurses per level, so 100,000 nested brackets
+// overflowed the stack (a crash, not an error). Throws json::exception beyond
+// kMaxJsonDepth, as for any malformed document.
 json parse_bounded(std::istream& in) {
   return json::parse(in, [](int depth, json::parse_event_t, json&) {
     if (depth > kMaxJsonDepth) {
