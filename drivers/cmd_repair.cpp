@@ -20,6 +20,7 @@
 #include "drivers/repair_report.h"
 #include "drivers/resolve_verify.h"
 
+#include "io/gmsh.h"
 #include "io/mesh_formats.h"
 #include "io/read_inputs.h"
 #include "io/repair_store.h"
@@ -51,6 +52,7 @@ struct RepairArgs {
   std::string json;
   std::string export_dir;
   std::string export_format = "obj";
+  std::string gmsh;  // --gmsh OUT.msh (and OUT.geo)
   bool split_shells = false, split_groups = false;
   bool no_self_check = false;
   bool keep_unusable = false;
@@ -450,6 +452,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       }
     });
   }
+  if (!a.gmsh.empty()) as_output([&] { io::write_gmsh(a.gmsh, out.rve.tows, protect); });
   io_s.write = since(t0) - waited;
   io_s.report += waited;
   spdlog::debug("report figures: {:.3f} s not overlapping the write", io_s.report);
@@ -506,6 +509,9 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
       ->required();
   sub->add_option("--json", args->json, "Write the report as JSON to FILE");
   sub->add_option("--export-dir", args->export_dir, "Also write each tow as DIR/tow_<index>.<ext>");
+  sub->add_option("--gmsh", args->gmsh,
+                  "Also write the repaired tows as a Gmsh mesh FILE.msh (MSH 4.1: one surface per shell, one physical "
+                  "group per tow) and FILE.geo beside it, whose volumes `gmsh -3 FILE.geo` meshes with tetrahedra");
   sub->add_option("--export-format", args->export_format, "Format of --export-dir files")
       ->check(CLI::IsMember({"obj", "ply", "stl", "off"}));
   sub->add_option("--gzip", args->gzip, "Deflate level of the HDF5 datasets (0: uncompressed)")

@@ -27,11 +27,13 @@
 #include <tbb/global_control.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <string>
 #include <sys/wait.h>
 #include <vector>
@@ -704,3 +706,99 @@ TEST(RepairCli, TowCollapsedOntoOnePointIsRefusedBeforeTheBroadPhase) {
 
 }  // namespace
 }  // namespace rve::parallel
+
+namespace rve {
+namespace {
+
+// Node tag -> coordinate text, and the dim-3 element blocks (entity, type,
+// count), of an MSH 4.1 ASCII file.
+struct MshNodes {
+  std::map<int64_t, std::string> coords;
+  std::vector<std::array<int64_t, 3>> volume_blocks;
+};
+
+MshNodes read_msh_nodes(const std::string& path) {
+  std::ifstream in(path);
+  MshNodes m;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line == "$Nodes") {
+      int64_t blocks = 0, total = 0, lo = 0, hi = 0;
+      in >> blocks >> total >> lo >> hi;
+      for (int64_t b = 0; b < blocks; ++b) {
+        int64_t dim = 0, ent = 0, param = 0, n = 0;
+        in >> dim >> ent >> param >> n;
+        std::vector<int64_t> tags(static_cast<size_t>(n));
+        for (int64_t& t : tags) in >> t;
+        std::getline(in, line);
+        for (int64_t t : tags) std::getline(in, m.coords[t]);
+      }
+    } else if (line == "$Elements") {
+      int64_t blocks = 0, total = 0, lo = 0, hi = 0;
+      in >> blocks >> total >> lo >> hi;
+      for (int64_t b = 0; b < blocks; ++b) {
+        int64_t dim = 0, ent = 0, type = 0, n = 0;
+        in >> dim >> ent >> type >> n;
+        std::getline(in, line);
+        for (int64_t e = 0; e < n; ++e) std::getline(in, line);
+        if (dim == 3) m.volume_blocks.push_back({ent, type, n});
+      }
+    }
+  }
+  return m;
+}
+
+// --gmsh: the repaired (resolved) TexGen plain weave as a Gmsh mesh. Every
+// constraint vertex pair is two nodes written at the same place, under the
+// tags the header documents (the used vertices' ranks); where Gmsh is
+// installed (scripts/setup.sh installs it), `gmsh -3` meshes all four tows
+// with tetrahedra from the .geo beside it.
+TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
+  test::TempDir dir("repair_gmsh");
+  std::vector<std::string> args = {"-q", "repair"};
+  for (const std::string& f : test::texgen_files("plain_weave_2x2", 4)) args.push_back(f);
+  const std::string out = dir.file("o.h5"), msh = dir.file("o.msh");
+  for (const std::string& a : {std::string("-o"), out, std::string("--gmsh"), msh}) args.push_back(a);
+  const test::CliResult r = test::run_program(RVE_CLI, dir, args);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  ASSERT_TRUE(std::filesystem::exists(dir.file("o.geo")));
+  const io::RepairedRve rep = io::read_repaired_hdf5(out);
+  std::vector<std::vector<int64_t>> tag(rep.rve.tows.size());
+  int64_t next = 0;
+  for (size_t t = 0; t < rep.rve.tows.size(); ++t) {
+    tag[t].assign(rep.rve.tows[t].vertices.size(), 0);
+    for (const Tri& tr : rep.rve.tows[t].triangles) {
+      for (int32_t v : tr) tag[t][v] = 1;
+    }
+    for (int64_t& x : tag[t]) x = x ? ++next : 0;
+  }
+  const MshNodes m = read_msh_nodes(msh);
+  EXPECT_EQ(static_cast<int64_t>(m.coords.size()), next);
+  size_t pairs = 0;
+  for (const PairConstraints& c : rep.constraints) {
+    for (const auto& [va, vb] : c.vertex_pairs) {
+      const int64_t ta = tag[c.tow_a][va], tb = tag[c.tow_b][vb];
+      ASSERT_GT(ta, 0);
+      ASSERT_GT(tb, 0);
+      EXPECT_EQ(m.coords.at(ta), m.coords.at(tb)) << ta << " " << tb;
+      ++pairs;
+    }
+  }
+  EXPECT_GT(pairs, 100u);
+  if (std::system("command -v gmsh > /dev/null 2>&1") != 0) GTEST_SKIP() << "gmsh is not installed";
+  const std::string cmd = "gmsh -3 '" + dir.file("o.geo") + "' -o '" + dir.file("vol.msh") + "' > '" +
+                          dir.file("gmsh.log") + "' 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream log(dir.file("gmsh.log"));
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text.find("Error"), std::string::npos) << text;
+  const MshNodes vol = read_msh_nodes(dir.file("vol.msh"));
+  std::set<int64_t> meshed;
+  for (const auto& [ent, type, n] : vol.volume_blocks) {
+    if (type == 4 && n > 0) meshed.insert(ent);
+  }
+  EXPECT_EQ(meshed.size(), 4u);  // the four tows, one shell each
+}
+
+}  // namespace
+}  // namespace rve

@@ -1,0 +1,260 @@
+#include "io/gmsh.h"
+
+#include "core/error.h"
+#include "io/atomic_file.h"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+namespace rve::io {
+namespace {
+
+// One shell of one tow: a discrete surface entity of the .msh.
+struct Entity {
+  int32_t tow = 0;
+  std::vector<int32_t> triangles;  // in triangle order
+  std::vector<int32_t> nodes;      // its vertices, ascending
+  Box3 box;
+  double volume = 0;  // signed, about the box's centre
+};
+
+// Buffered writing to a FILE, errors as rve::Error naming the file.
+class Out {
+ public:
+  explicit Out(const std::string& path, const std::string& name) : name_(name) {
+    f_ = std::fopen(path.c_str(), "wb");
+    if (!f_) throw Error("cannot write", {.file = name_});
+    buf_.reserve(kFlush + 256);
+  }
+  ~Out() {
+    if (f_) std::fclose(f_);
+  }
+  Out(const Out&) = delete;
+  Out& operator=(const Out&) = delete;
+  Out& operator<<(std::string_view s) {
+    buf_.append(s);
+    if (buf_.size() >= kFlush) flush();
+    return *this;
+  }
+  Out& operator<<(int64_t x) {
+    char b[24];
+    const auto r = std::to_chars(b, b + sizeof b, x);
+    return *this << std::string_view(b, static_cast<size_t>(r.ptr - b));
+  }
+  Out& operator<<(double x) {  // the shortest form that reads back
+    char b[32];
+    const auto r = std::to_chars(b, b + sizeof b, x);
+    return *this << std::string_view(b, static_cast<size_t>(r.ptr - b));
+  }
+  void close() {
+    flush();
+    const bool failed = std::ferror(f_) != 0;
+    const int rc = std::fclose(f_);
+    f_ = nullptr;
+    if (failed || rc != 0) throw Error("write failed (disk full?)", {.file = name_});
+  }
+
+ private:
+  static constexpr size_t kFlush = size_t{1} << 20;
+  void flush() {
+    if (!buf_.empty() && std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size()) {
+      throw Error("write failed (disk full?)", {.file = name_});
+    }
+    buf_.clear();
+  }
+  std::FILE* f_ = nullptr;
+  std::string name_;
+  std::string buf_;
+};
+
+// "<t>_<name>" with every character but letters, digits, '_', '-' and '.'
+// replaced by '_' (a physical group's name is a quoted string in both files).
+std::string group_name(size_t t, const std::string& name) {
+  std::string s = std::to_string(t) + "_" + name;
+  for (char& c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (!std::isalnum(u) && c != '_' && c != '-' && c != '.') c = '_';
+  }
+  return s;
+}
+
+bool box_holds(const Box3& outer, const Box3& inner) {
+  for (int k = 0; k < 3; ++k) {
+    if (inner.min[k] < outer.min[k] || inner.max[k] > outer.max[k]) return false;
+  }
+  return true;
+}
+
+double box_volume(const Box3& b) {
+  const Vec3 d = b.max - b.min;
+  return d.x() * d.y() * d.z();
+}
+
+// The entities (shells) of every tow, checked.
+std::vector<Entity> entities_of(const std::vector<Tow>& tows, const std::string& file) {
+  std::vector<Entity> out;
+  for (size_t t = 0; t < tows.size(); ++t) {
+    const Tow& tow = tows[t];
+    const auto nv = static_cast<int64_t>(tow.vertices.size());
+    for (size_t f = 0; f < tow.triangles.size(); ++f) {
+      for (int32_t v : tow.triangles[f]) {
+        if (v < 0 || v >= nv) {
+          throw Error("cannot write Gmsh: vertex index " + std::to_string(v) + " out of range",
+                      {.file = file, .tow = tow.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"});
+        }
+        if (!tow.vertices[v].allFinite()) {
+          throw Error("cannot write Gmsh: non-finite coordinate",
+                      {.file = file, .tow = tow.name, .element = v, .element_kind = "vertex"});
+        }
+      }
+    }
+    if (tow.triangles.empty()) continue;
+    const Shells shells = compute_shells(tow);
+    const size_t first = out.size();
+    out.resize(first + static_cast<size_t>(shells.count));
+    for (int32_t s = 0; s < shells.count; ++s) out[first + s].tow = static_cast<int32_t>(t);
+    for (size_t f = 0; f < tow.triangles.size(); ++f) {
+      Entity& e = out[first + static_cast<size_t>(shells.shell[f])];
+      e.triangles.push_back(static_cast<int32_t>(f));
+      for (int32_t v : tow.triangles[f]) e.nodes.push_back(v), e.box.extend(tow.vertices[v]);
+    }
+    for (size_t s = first; s < out.size(); ++s) {
+      Entity& e = out[s];
+      std::sort(e.nodes.begin(), e.nodes.end());
+      e.nodes.erase(std::unique(e.nodes.begin(), e.nodes.end()), e.nodes.end());
+      const Vec3 c = 0.5 * (e.box.min + e.box.max);
+      for (int32_t f : e.triangles) {
+        const Tri& tr = tow.triangles[f];
+        e.volume += (tow.vertices[tr[0]] - c).dot((tow.vertices[tr[1]] - c).cross(tow.vertices[tr[2]] - c)) / 6.0;
+      }
+    }
+  }
+  if (out.empty()) throw Error("cannot write Gmsh: no tow has a triangle", {.file = file});
+  return out;
+}
+
+}  // namespace
+
+std::string gmsh_geo_path_for(const std::string& msh_path) {
+  return std::filesystem::path(msh_path).replace_extension(".geo").string();
+}
+
+void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows,
+                const std::vector<std::string>& protected_inputs) {
+  std::string ext = std::filesystem::path(msh_path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext != ".msh") throw Error("a Gmsh file must end in .msh (its .geo goes beside it)", {.file = msh_path});
+  const std::string geo_path = gmsh_geo_path_for(msh_path);
+  const std::vector<Entity> ents = entities_of(tows, msh_path);
+  // Node tags 1, 2, ...: the used vertices, in tow order, then vertex order
+  // (dense: Gmsh then keeps them when it meshes the volumes).
+  std::vector<std::vector<int64_t>> tag(tows.size());
+  int64_t nodes = 0;
+  for (size_t t = 0; t < tows.size(); ++t) {
+    tag[t].assign(tows[t].vertices.size(), 0);
+    for (const Tri& tr : tows[t].triangles) {
+      for (int32_t v : tr) tag[t][v] = 1;
+    }
+    for (int64_t& x : tag[t]) x = x ? ++nodes : 0;
+  }
+  std::vector<char> has(tows.size(), 0);
+  for (const Entity& e : ents) has[e.tow] = 1;
+  int64_t groups = 0, elements = 0;
+  for (char h : has) groups += h;
+  for (const Entity& e : ents) elements += static_cast<int64_t>(e.triangles.size());
+  const auto n_ent = static_cast<int64_t>(ents.size());
+
+  AtomicFile msh(msh_path, protected_inputs);
+  AtomicFile geo(geo_path, protected_inputs);
+  {
+    Out o(msh.temp_path(), msh_path);
+    o << "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n";
+    o << "$PhysicalNames\n" << groups << "\n";
+    for (size_t t = 0; t < tows.size(); ++t) {
+      if (has[t]) o << "2 " << static_cast<int64_t>(t + 1) << " \"" << group_name(t, tows[t].name) << "\"\n";
+    }
+    o << "$EndPhysicalNames\n";
+    o << "$Entities\n0 0 " << n_ent << " 0\n";
+    for (int64_t k = 0; k < n_ent; ++k) {
+      const Entity& e = ents[static_cast<size_t>(k)];
+      o << k + 1;
+      for (int c = 0; c < 3; ++c) o << " " << e.box.min[c];
+      for (int c = 0; c < 3; ++c) o << " " << e.box.max[c];
+      o << " 1 " << static_cast<int64_t>(e.tow + 1) << " 0\n";
+    }
+    o << "$EndEntities\n";
+    o << "$Nodes\n" << n_ent << " " << nodes << " 1 " << nodes << "\n";
+    for (int64_t k = 0; k < n_ent; ++k) {
+      const Entity& e = ents[static_cast<size_t>(k)];
+      const Tow& tow = tows[static_cast<size_t>(e.tow)];
+      o << "2 " << k + 1 << " 0 " << static_cast<int64_t>(e.nodes.size()) << "\n";
+      for (int32_t v : e.nodes) o << tag[e.tow][v] << "\n";
+      for (int32_t v : e.nodes) {
+        const Vec3& p = tow.vertices[v];
+        o << p.x() << " " << p.y() << " " << p.z() << "\n";
+      }
+    }
+    o << "$EndNodes\n";
+    o << "$Elements\n" << n_ent << " " << elements << " 1 " << elements << "\n";
+    int64_t id = 0;
+    for (int64_t k = 0; k < n_ent; ++k) {
+      const Entity& e = ents[static_cast<size_t>(k)];
+      const Tow& tow = tows[static_cast<size_t>(e.tow)];
+      o << "2 " << k + 1 << " 2 " << static_cast<int64_t>(e.triangles.size()) << "\n";
+      for (int32_t f : e.triangles) {
+        const Tri& tr = tow.triangles[f];
+        o << ++id;
+        for (int32_t v : tr) o << " " << tag[e.tow][v];
+        o << "\n";
+      }
+    }
+    o << "$EndElements\n";
+    o.close();
+  }
+  {
+    Out o(geo.temp_path(), geo_path);
+    o << "// RVE-Repair: one volume per outward shell of each tow, bounded by the surfaces of\n"
+         "// " << std::filesystem::path(msh_path).filename().string()
+      << " (a shell of negative signed volume is a hole). Mesh with: gmsh -3 "
+      << std::filesystem::path(geo_path).filename().string() << "\n";
+    o << "Merge \"" << std::filesystem::path(msh_path).filename().string() << "\";\n";
+    // Holes: each cavity goes to the smallest outward shell of its tow whose
+    // box holds its box (none: it is a volume of its own, as written).
+    std::vector<int64_t> host(ents.size(), -1);
+    for (size_t k = 0; k < ents.size(); ++k) {
+      if (!(ents[k].volume < 0)) continue;
+      double best = INFINITY;
+      for (size_t j = 0; j < ents.size(); ++j) {
+        if (j == k || ents[j].tow != ents[k].tow || ents[j].volume < 0 || !box_holds(ents[j].box, ents[k].box)) continue;
+        if (const double bv = box_volume(ents[j].box); bv < best) best = bv, host[k] = static_cast<int64_t>(j);
+      }
+    }
+    for (int64_t k = 0; k < n_ent; ++k) o << "Surface Loop(" << k + 1 << ") = {" << k + 1 << "};\n";
+    std::vector<std::vector<int64_t>> volumes_of(tows.size());
+    for (size_t k = 0; k < ents.size(); ++k) {
+      if (host[k] >= 0) continue;
+      o << "Volume(" << static_cast<int64_t>(k + 1) << ") = {" << static_cast<int64_t>(k + 1);
+      for (size_t j = 0; j < ents.size(); ++j) {
+        if (host[j] == static_cast<int64_t>(k)) o << ", " << static_cast<int64_t>(j + 1);
+      }
+      o << "};\n";
+      volumes_of[static_cast<size_t>(ents[k].tow)].push_back(static_cast<int64_t>(k + 1));
+    }
+    for (size_t t = 0; t < tows.size(); ++t) {
+      if (volumes_of[t].empty()) continue;
+      o << "Physical Volume(\"" << group_name(t, tows[t].name) << "\", " << static_cast<int64_t>(t + 1) << ") = {";
+      for (size_t i = 0; i < volumes_of[t].size(); ++i) o << (i ? ", " : "") << volumes_of[t][i];
+      o << "};\n";
+    }
+    o.close();
+  }
+  msh.commit();
+  geo.commit();
+}
+
+}  // namespace rve::io

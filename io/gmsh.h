@@ -1,0 +1,49 @@
+// Gmsh output (`repair --gmsh OUT.msh`): the tows' surface meshes for volume
+// meshing, the step to a finite element model.
+//
+// OUT.msh, MSH 4.1 ASCII:
+//   - one discrete surface entity per shell of each tow (entity tags 1, 2, ...
+//     in tow order, then shell order: core/rve.h compute_shells), without
+//     bounding curves;
+//   - one 2D physical group per tow (tag t + 1, named "<t>_<name>", the name's
+//     blanks and quotes replaced by '_'), holding its shells;
+//   - nodes: the vertices the triangles use (unused ones are left out),
+//     tagged 1, 2, ... in tow order, then vertex order (vertex v of tow t in
+//     the HDF5 output, and in its /constraints vertex pairs, is the node whose
+//     tag is its rank there); coordinates in the shortest form that reads
+//     back to the same double;
+//   - elements: 3-node triangles (type 2), numbered 1, 2, ... in tow and
+//     triangle order.
+// OUT.geo beside it (OUT with .geo for .msh): merges OUT.msh and defines one
+// volume per outward shell (its surface loop; a shell of negative signed
+// volume, a cavity, is a hole in the smallest outward shell of its tow whose
+// box holds its box), one 3D physical group per tow (tag t + 1, same name).
+// `gmsh -3 OUT.geo -o VOL.msh` then meshes every tow with tetrahedra, keeping
+// the surface nodes and their tags (the tags being dense) and numbering the
+// new ones after them; Gmsh 4.8 writes coordinates with 16 digits, so a
+// coordinate may move by an ulp there, and coincident vertices of two tows
+// (the constraints) stay coincident nodes. `-format inp` (Abaqus) and other
+// formats write the volume mesh for a solver.
+//
+// Both files are written atomically (io/atomic_file.h); a path that names one
+// of `protected_inputs` is refused.
+#pragma once
+
+#include "core/rve.h"
+
+#include <string>
+#include <vector>
+
+namespace rve::io {
+
+// The .geo path beside an .msh path (extension replaced).
+std::string gmsh_geo_path_for(const std::string& msh_path);
+
+// Writes `tows` as described above. Throws rve::Error (naming the file, and
+// the tow and element where one is at fault) when the path does not end in
+// .msh, a triangle index is out of range, a coordinate is not finite, there is
+// no triangle at all, or a write fails.
+void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows,
+                const std::vector<std::string>& protected_inputs = {});
+
+}  // namespace rve::io
