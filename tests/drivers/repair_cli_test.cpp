@@ -785,6 +785,18 @@ TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
     }
   }
   EXPECT_GT(pairs, 100u);
+  // The same bytes at 1 thread (the run above took every core).
+  std::vector<std::string> one = {"-q", "-t", "1", "repair"};
+  for (const std::string& f : test::texgen_files("plain_weave_2x2", 4)) one.push_back(f);
+  for (const std::string& a : {std::string("-o"), dir.file("t1.h5"), std::string("--gmsh"), dir.file("t1.msh")}) {
+    one.push_back(a);
+  }
+  ASSERT_EQ(test::run_program(RVE_CLI, dir, one).rc, 0);
+  auto bytes = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  EXPECT_TRUE(bytes(msh) == bytes(dir.file("t1.msh")));
   if (std::system("command -v gmsh > /dev/null 2>&1") != 0) GTEST_SKIP() << "gmsh is not installed";
   const std::string cmd = "gmsh -3 '" + dir.file("o.geo") + "' -o '" + dir.file("vol.msh") + "' > '" +
                           dir.file("gmsh.log") + "' 2>&1";
