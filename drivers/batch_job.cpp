@@ -1,6 +1,7 @@
 #include "drivers/batch_job.h"
 
 #include "core/error.h"
+#include "io/gmsh.h"
 #include "io/read_inputs.h"
 #include "io/sha256.h"
 #include "parallel/repair.h"
@@ -43,6 +44,7 @@ struct KeySpec {
 constexpr KeySpec kKeys[] = {
     {"output", true, true, true},         {"json", true, true, true},
     {"export_dir", true, false, false},   {"export_format", true, false, false},
+    {"gmsh", true, false, false},
     {"gzip", true, false, false},         {"split_shells", true, true, true},
     {"split_groups", true, true, true},   {"no_self_check", true, true, false},
     {"keep_unusable", true, true, false},
@@ -115,6 +117,7 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
   job.output = resolve(base, get_string(j, "output", file, index));
   job.json = resolve(base, get_string(j, "json", file, index));
   job.export_dir = resolve(base, get_string(j, "export_dir", file, index));
+  job.gmsh = resolve(base, get_string(j, "gmsh", file, index));
   job.threads = get_int(j, "threads", 0, 1 << 16, file, index);
   if (repair && job.output.empty()) fail(file, index, "\"output\" is required for repair");
   if (job.output.empty() && job.json.empty()) fail(file, index, "a job needs \"output\" or \"json\"");
@@ -136,6 +139,7 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
   } else if (j.contains("export_format")) {
     fail(file, index, "\"export_format\" needs \"export_dir\"");
   }
+  if (!job.gmsh.empty()) o.insert(o.end(), {"--gmsh", job.gmsh});
   if (j.contains("gzip")) o.insert(o.end(), {"--gzip", std::to_string(get_int(j, "gzip", 0, 9, file, index))});
   if (j.contains("quality")) {
     const std::string q = get_string(j, "quality", file, index);
@@ -193,6 +197,7 @@ std::vector<std::string> products(const BatchJob& job) {
     if (fs::exists(xmf, ec)) files.push_back(xmf);
   }
   if (!job.json.empty()) files.push_back(job.json);
+  if (!job.gmsh.empty()) files.insert(files.end(), {job.gmsh, io::gmsh_geo_path_for(job.gmsh)});
   if (!job.export_dir.empty()) {
     std::vector<std::string> exported;
     for (const auto& e : fs::directory_iterator(job.export_dir, ec)) {
@@ -236,7 +241,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
     list = doc["jobs"];
     if (doc.contains("defaults")) defaults = doc["defaults"];
     if (!defaults.is_object()) fail(path, -1, "\"defaults\" must be an object");
-    for (const char* k : {"name", "inputs", "output", "json", "export_dir"}) {
+    for (const char* k : {"name", "inputs", "output", "json", "export_dir", "gmsh"}) {
       if (defaults.contains(k)) fail(path, -1, std::string("\"") + k + "\" cannot be a default");
     }
   } else {
@@ -256,7 +261,8 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
       j = list[i];
     }
     BatchJob job = parse_job(j, static_cast<int>(i), base, path);
-    for (const std::string& out : {job.output, job.json, job.output.empty() ? std::string() : done_path(job)}) {
+    for (const std::string& out : {job.output, job.json, job.output.empty() ? std::string() : done_path(job), job.gmsh,
+                                   job.gmsh.empty() ? std::string() : io::gmsh_geo_path_for(job.gmsh)}) {
       if (out.empty()) continue;
       std::error_code ec;
       const fs::path canonical = fs::weakly_canonical(out, ec);

@@ -12,6 +12,7 @@
 //                  file (--curves); check: the fixed RVE (--fix -o)
 //   json           the job's report (--json)
 //   export_dir, export_format   repair only (--export-dir, --export-format)
+//   gmsh           repair only (--gmsh: the .msh; its .geo beside it is a product too)
 //   gzip           repair only (--gzip)
 //   quality        repair only (--quality none|coarsen|snap|improve|all)
 //   tolerance      repair only (--tolerance, a number in [0, 0.5])
@@ -55,6 +56,7 @@ struct BatchJob {
   std::string output;                // resolved; may be empty for detect/check
   std::string json;                  // resolved; may be empty
   std::string export_dir;            // resolved; repair only
+  std::string gmsh;                  // resolved; repair only (--gmsh)
   std::vector<std::string> options;  // command-line arguments after the inputs
   int threads = 0;                   // 0: the batch decides
 };

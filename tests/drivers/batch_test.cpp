@@ -235,6 +235,35 @@ TEST(CliBatch, VolumeBoundJobsMatchTheDirectCommandAndHoldTheBound) {
   EXPECT_NE(run(dir, {"repair", dir.file("a.h5"), "-o", loose, "--max-volume-change", "0.5", "-q"}).rc, 0);
 }
 
+// A job's `gmsh` key: the files of a direct `repair --gmsh`, byte for byte;
+// both are products (a rerun skips the job, and runs it again when the .geo
+// is gone).
+TEST(CliBatch, GmshJobsMatchTheDirectCommandAndCountTheGeoAsAProduct) {
+  test::TempDir dir("batch_gmsh");
+  generate(dir, dir.file("a.h5"), "0.1");
+  const json jobs = json::array({{{"inputs", "a.h5"}, {"output", "o.h5"}, {"gmsh", "o.msh"}, {"resolve", "none"}}});
+  write_text(dir.file("jobs.json"), jobs.dump());
+  ASSERT_EQ(run(dir, {"batch", dir.file("jobs.json"), "-q"}).rc, 0);
+  ASSERT_EQ(run(dir, {"-q", "repair", dir.file("a.h5"), "-o", dir.file("d.h5"), "--gmsh", dir.file("d.msh"), "--resolve",
+                      "none"})
+                .rc,
+            0);
+  EXPECT_EQ(test::read_bytes(dir.file("o.msh")), test::read_bytes(dir.file("d.msh")));
+  std::string geo = test::read_bytes(dir.file("o.geo")), direct = test::read_bytes(dir.file("d.geo"));
+  for (std::string* g : {&geo, &direct}) {  // (each names its own .msh)
+    for (const char* name : {"o.msh", "o.geo", "d.msh", "d.geo"}) {
+      for (size_t at; (at = g->find(name)) != std::string::npos;) g->replace(at, 5, "X");
+    }
+  }
+  EXPECT_EQ(geo, direct);
+  ASSERT_EQ(run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r.json"), "-q"}).rc, 0);
+  EXPECT_EQ(read_json(dir.file("r.json"))["skipped"].size(), 1u);
+  std::filesystem::remove(dir.file("o.geo"));
+  ASSERT_EQ(run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r2.json"), "-q"}).rc, 0);
+  EXPECT_TRUE(read_json(dir.file("r2.json"))["skipped"].empty());
+  EXPECT_TRUE(std::filesystem::exists(dir.file("o.geo")));
+}
+
 TEST(CliBatch, InvalidJobFilesAreInputErrors) {
   test::TempDir dir("batch_invalid");
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -253,6 +282,9 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
        "not an option of detect"},
       {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "quality": "none"}])", "not an option of detect"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "resolve": "halves"}])", "\"resolve\" must be none, priority or split"},
+      {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "gmsh": "g.msh"}])", "not an option of detect"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "gmsh": "g.msh"}, {"inputs": ["y.h5"], "output": "p.h5", "gmsh": "g.msh"}])",
+       "earlier job"},
       // Nested past any job file: refused (100,000 levels crashed the copy
       // of the document before 0.4.13: a stack overflow).
       {std::string(100000, '[') + std::string(100000, ']'), "nested deeper than 64 levels"},
