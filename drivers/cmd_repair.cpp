@@ -452,7 +452,17 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       }
     });
   }
-  if (!a.gmsh.empty()) as_output([&] { io::write_gmsh(a.gmsh, out.rve.tows, protect); });
+  if (!a.gmsh.empty()) {
+    // The ties: the constraints' vertex pairs and, after --resolve, the interfaces'.
+    std::vector<io::VertexTie> ties;
+    for (const PairConstraints& c : out.constraints) {
+      for (const auto& [va, vb] : c.vertex_pairs) ties.push_back({c.tow_a, va, c.tow_b, vb});
+    }
+    for (const io::TieInterface& ti : out.interfaces) {
+      for (const auto& [vw, vl] : ti.vertex_pairs) ties.push_back({ti.winner, vw, ti.loser, vl});
+    }
+    as_output([&] { io::write_gmsh(a.gmsh, out.rve.tows, ties, protect); });
+  }
   io_s.write = since(t0) - waited;
   io_s.report += waited;
   spdlog::debug("report figures: {:.3f} s not overlapping the write", io_s.report);
@@ -510,8 +520,10 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   sub->add_option("--json", args->json, "Write the report as JSON to FILE");
   sub->add_option("--export-dir", args->export_dir, "Also write each tow as DIR/tow_<index>.<ext>");
   sub->add_option("--gmsh", args->gmsh,
-                  "Also write the repaired tows as a Gmsh mesh FILE.msh (MSH 4.1: one surface per shell, one physical "
-                  "group per tow) and FILE.geo beside it, whose volumes `gmsh -3 FILE.geo` meshes with tetrahedra");
+                  "Also write the repaired tows as a Gmsh mesh FILE.msh (MSH 4.1: one surface per shell), FILE.geo "
+                  "beside it (a volume and a physical group per tow), which `gmsh -3 FILE.geo` meshes with tetrahedra, "
+                  "and FILE_ties.inp (the ties of coincident nodes as Abaqus/CalculiX *EQUATION data for the deck "
+                  "`gmsh -3 FILE.geo -format inp` writes)");
   sub->add_option("--export-format", args->export_format, "Format of --export-dir files")
       ->check(CLI::IsMember({"obj", "ply", "stl", "off"}));
   sub->add_option("--gzip", args->gzip, "Deflate level of the HDF5 datasets (0: uncompressed)")

@@ -144,7 +144,12 @@ std::string gmsh_geo_path_for(const std::string& msh_path) {
   return std::filesystem::path(msh_path).replace_extension(".geo").string();
 }
 
-void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows,
+std::string gmsh_ties_path_for(const std::string& msh_path) {
+  std::filesystem::path p(msh_path);
+  return (p.parent_path() / (p.stem().string() + "_ties.inp")).string();
+}
+
+void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const std::vector<VertexTie>& ties,
                 const std::vector<std::string>& protected_inputs) {
   std::string ext = std::filesystem::path(msh_path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -162,30 +167,52 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows,
     }
     for (int64_t& x : tag[t]) x = x ? ++nodes : 0;
   }
-  std::vector<char> has(tows.size(), 0);
-  for (const Entity& e : ents) has[e.tow] = 1;
-  int64_t groups = 0, elements = 0;
-  for (char h : has) groups += h;
+  int64_t elements = 0;
   for (const Entity& e : ents) elements += static_cast<int64_t>(e.triangles.size());
+  // Ties: groups of coincident nodes (union-find over the node tags, the
+  // smallest tag the root).
+  std::vector<int64_t> root(static_cast<size_t>(nodes) + 1);
+  for (size_t i = 0; i < root.size(); ++i) root[i] = static_cast<int64_t>(i);
+  auto find = [&](int64_t x) {
+    while (root[static_cast<size_t>(x)] != x) x = root[static_cast<size_t>(x)] = root[static_cast<size_t>(root[static_cast<size_t>(x)])];
+    return x;
+  };
+  int64_t unused_ties = 0;  // naming a vertex no triangle uses: no node to tie
+  for (const VertexTie& t : ties) {
+    int64_t n[2] = {0, 0};
+    for (int s = 0; s < 2; ++s) {
+      const int32_t tow = t[2 * s], v = t[2 * s + 1];
+      if (tow < 0 || static_cast<size_t>(tow) >= tows.size() || v < 0 ||
+          static_cast<size_t>(v) >= tag[static_cast<size_t>(tow)].size()) {
+        throw Error("cannot write Gmsh ties: vertex " + std::to_string(v) + " of tow " + std::to_string(tow) +
+                        " out of range",
+                    {.file = msh_path});
+      }
+      n[s] = tag[static_cast<size_t>(tow)][v];
+    }
+    if (n[0] == 0 || n[1] == 0) {
+      ++unused_ties;
+      continue;
+    }
+    const int64_t r0 = find(n[0]), r1 = find(n[1]);
+    if (r0 != r1) root[static_cast<size_t>(std::max(r0, r1))] = std::min(r0, r1);
+  }
   const auto n_ent = static_cast<int64_t>(ents.size());
 
   AtomicFile msh(msh_path, protected_inputs);
   AtomicFile geo(geo_path, protected_inputs);
+  const std::string ties_path = gmsh_ties_path_for(msh_path);
+  AtomicFile tie(ties_path, protected_inputs);
   {
     Out o(msh.temp_path(), msh_path);
     o << "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n";
-    o << "$PhysicalNames\n" << groups << "\n";
-    for (size_t t = 0; t < tows.size(); ++t) {
-      if (has[t]) o << "2 " << static_cast<int64_t>(t + 1) << " \"" << group_name(t, tows[t].name) << "\"\n";
-    }
-    o << "$EndPhysicalNames\n";
     o << "$Entities\n0 0 " << n_ent << " 0\n";
     for (int64_t k = 0; k < n_ent; ++k) {
       const Entity& e = ents[static_cast<size_t>(k)];
       o << k + 1;
       for (int c = 0; c < 3; ++c) o << " " << e.box.min[c];
       for (int c = 0; c < 3; ++c) o << " " << e.box.max[c];
-      o << " 1 " << static_cast<int64_t>(e.tow + 1) << " 0\n";
+      o << " 0 0\n";
     }
     o << "$EndEntities\n";
     o << "$Nodes\n" << n_ent << " " << nodes << " 1 " << nodes << "\n";
@@ -253,8 +280,28 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows,
     }
     o.close();
   }
+  {
+    Out o(tie.temp_path(), ties_path);
+    const std::string deck = std::filesystem::path(geo_path).stem().string();
+    o << "** RVE-Repair: the ties of " << std::filesystem::path(msh_path).filename().string()
+      << " for Abaqus or CalculiX; *INCLUDE, INPUT=" << std::filesystem::path(ties_path).filename().string()
+      << "\n** in the model data of the deck `gmsh -3 " << deck << ".geo -format inp` writes (Gmsh keeps the\n"
+         "** node numbers). Each group of coincident nodes of different tows is tied to its smallest node:\n"
+         "** the three displacements of every other node equal its.\n";
+    if (unused_ties > 0) o << "** " << unused_ties << " vertex pairs left out: a vertex no triangle uses.\n";
+    int64_t tied = 0;
+    for (int64_t n = 1; n <= nodes; ++n) tied += find(n) != n;
+    if (tied > 0) o << "*EQUATION\n";
+    for (int64_t n = 1; n <= nodes; ++n) {
+      const int64_t r = find(n);
+      if (r == n) continue;
+      for (int64_t dof = 1; dof <= 3; ++dof) o << "2\n" << n << ", " << dof << ", 1., " << r << ", " << dof << ", -1.\n";
+    }
+    o.close();
+  }
   msh.commit();
   geo.commit();
+  tie.commit();
 }
 
 }  // namespace rve::io

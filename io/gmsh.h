@@ -4,9 +4,8 @@
 // OUT.msh, MSH 4.1 ASCII:
 //   - one discrete surface entity per shell of each tow (entity tags 1, 2, ...
 //     in tow order, then shell order: core/rve.h compute_shells), without
-//     bounding curves;
-//   - one 2D physical group per tow (tag t + 1, named "<t>_<name>", the name's
-//     blanks and quotes replaced by '_'), holding its shells;
+//     bounding curves or physical groups (so that Gmsh's volume mesh holds the
+//     tetrahedra alone: a solver would want a section for surface elements);
 //   - nodes: the vertices the triangles use (unused ones are left out),
 //     tagged 1, 2, ... in tow order, then vertex order (vertex v of tow t in
 //     the HDF5 output, and in its /constraints vertex pairs, is the node whose
@@ -17,33 +16,51 @@
 // OUT.geo beside it (OUT with .geo for .msh): merges OUT.msh and defines one
 // volume per outward shell (its surface loop; a shell of negative signed
 // volume, a cavity, is a hole in the smallest outward shell of its tow whose
-// box holds its box), one 3D physical group per tow (tag t + 1, same name).
+// box holds its box), one 3D physical group per tow (tag t + 1, named
+// "<t>_<name>", the name's characters but letters, digits, '_', '-' and '.'
+// replaced by '_').
 // `gmsh -3 OUT.geo -o VOL.msh` then meshes every tow with tetrahedra, keeping
 // the surface nodes and their tags (the tags being dense) and numbering the
-// new ones after them; Gmsh 4.8 writes coordinates with 16 digits, so a
-// coordinate may move by an ulp there, and coincident vertices of two tows
-// (the constraints) stay coincident nodes. `-format inp` (Abaqus) and other
-// formats write the volume mesh for a solver.
+// new ones after them; Gmsh 4.8 writes coordinates with 16 digits (14 in an
+// Abaqus deck), so a coordinate may move there, and coincident vertices of
+// two tows stay coincident nodes. `-format inp` writes an Abaqus or CalculiX
+// deck (its element sets named as the physical groups).
+// OUT_ties.inp beside it (OUT with _ties.inp for .msh): the ties as Abaqus /
+// CalculiX *EQUATION data for that deck (*INCLUDE it in the model data):
+// each group of coincident nodes, joined through the given vertex pairs (the
+// constraints' vertex pairs and, after --resolve, the interfaces'), is tied
+// to its smallest node, the three displacements of every other node equal to
+// its (each node is dependent in one group at most, and the smallest never);
+// a pair naming a vertex no triangle uses is left out (the file's header
+// counts them).
 //
-// Both files are written atomically (io/atomic_file.h); a path that names one
+// The files are written atomically (io/atomic_file.h); a path that names one
 // of `protected_inputs` is refused.
 #pragma once
 
 #include "core/rve.h"
 
+#include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
 namespace rve::io {
 
-// The .geo path beside an .msh path (extension replaced).
+// The .geo and _ties.inp paths beside an .msh path.
 std::string gmsh_geo_path_for(const std::string& msh_path);
+std::string gmsh_ties_path_for(const std::string& msh_path);
 
-// Writes `tows` as described above. Throws rve::Error (naming the file, and
-// the tow and element where one is at fault) when the path does not end in
-// .msh, a triangle index is out of range, a coordinate is not finite, there is
-// no triangle at all, or a write fails.
-void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows,
+// A pair of coincident vertices of two tows: (tow a, vertex of a, tow b,
+// vertex of b).
+using VertexTie = std::array<int32_t, 4>;
+
+// Writes `tows` and `ties` as described above. Throws rve::Error (naming the
+// file, and the tow and element where one is at fault) when the path does not
+// end in .msh, a triangle index is out of range, a coordinate is not finite,
+// there is no triangle at all, a tie names a tow or vertex out of range, or a
+// write fails.
+void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const std::vector<VertexTie>& ties = {},
                 const std::vector<std::string>& protected_inputs = {});
 
 }  // namespace rve::io

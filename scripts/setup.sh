@@ -13,7 +13,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
   python3 python3-matplotlib python3-h5py
-  gmsh
+  gmsh calculix-ccx
 )
 
 # One dpkg-query call for all packages: fast when nothing is missing.

@@ -28,6 +28,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -810,6 +812,88 @@ TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
     if (type == 4 && n > 0) meshed.insert(ent);
   }
   EXPECT_EQ(meshed.size(), 4u);  // the four tows, one shell each
+
+  // CalculiX on the deck Gmsh writes, with the ties included: the tows held
+  // at x = min and pulled by 0.01 at x = max, CalculiX parses the deck and
+  // the ties, solves, and every tied node moves as its group's smallest node
+  // (without the ties included they move apart, by up to 0.016 here).
+  if (std::system("command -v ccx > /dev/null 2>&1") != 0) GTEST_SKIP() << "CalculiX (ccx) is not installed";
+  const std::string inp_cmd = "gmsh -3 '" + dir.file("o.geo") + "' -format inp -o '" + dir.file("vol.inp") +
+                              "' > /dev/null 2>&1";
+  ASSERT_EQ(std::system(inp_cmd.c_str()), 0);
+  std::map<int64_t, Vec3> node;
+  std::set<std::string> sets;
+  {
+    std::ifstream in(dir.file("vol.inp"));
+    std::string l;
+    bool nodes = false;
+    while (std::getline(in, l)) {
+      if (!l.empty() && l[0] == '*') {
+        nodes = l == "*NODE";
+        if (l.rfind("*ELSET,ELSET=", 0) == 0) sets.insert(l.substr(13));
+        continue;
+      }
+      if (!nodes) continue;
+      int64_t n = 0;
+      double x = 0, y = 0, z = 0;
+      ASSERT_EQ(std::sscanf(l.c_str(), "%ld, %lf, %lf, %lf", &n, &x, &y, &z), 4) << l;
+      node[n] = Vec3(x, y, z);
+    }
+  }
+  ASSERT_EQ(sets.size(), 4u);
+  std::map<int64_t, int64_t> master;  // dependent node -> its group's smallest
+  {
+    std::ifstream in(dir.file("o_ties.inp"));
+    std::string l;
+    while (std::getline(in, l)) {
+      int64_t n = 0, d = 0, r = 0, e = 0;
+      if (std::sscanf(l.c_str(), "%ld, %ld, 1., %ld, %ld, -1.", &n, &d, &r, &e) == 4) master[n] = r;
+    }
+  }
+  EXPECT_GT(master.size(), 100u);
+  double xmin = INFINITY, xmax = -INFINITY;
+  for (const auto& [n, p] : node) xmin = std::min(xmin, p.x()), xmax = std::max(xmax, p.x());
+  auto nset = [&](const std::string& name, bool bc, auto&& pick) {
+    std::string out = "*NSET, NSET=" + name + "\n";
+    int k = 0;
+    for (const auto& [n, p] : node) {
+      if (!pick(p) || (bc && master.count(n))) continue;  // (a dependent node takes no boundary condition)
+      out += std::to_string(n) + (++k % 12 ? ", " : ",\n");
+    }
+    return out + "\n";
+  };
+  std::string deck = "*INCLUDE, INPUT=vol.inp\n*INCLUDE, INPUT=o_ties.inp\n";
+  deck += nset("FIXED", true, [&](const Vec3& p) { return p.x() <= xmin + 1e-6; });
+  deck += nset("PULLED", true, [&](const Vec3& p) { return p.x() >= xmax - 1e-6; });
+  deck += nset("EVERY", false, [](const Vec3&) { return true; });
+  deck += "*MATERIAL, NAME=M\n*ELASTIC\n1000., 0.3\n";
+  for (const std::string& e : sets) deck += "*SOLID SECTION, ELSET=" + e + ", MATERIAL=M\n";
+  deck += "*STEP\n*STATIC\n*BOUNDARY\nFIXED, 1, 3, 0.\nPULLED, 1, 1, 0.01\n*NODE PRINT, NSET=EVERY\nU\n*END STEP\n";
+  { std::ofstream(dir.file("deck.inp")) << deck; }
+  const std::string ccx = "cd '" + dir.path() + "' && ccx deck > ccx.log 2>&1";
+  ASSERT_EQ(std::system(ccx.c_str()), 0);
+  std::ifstream clog(dir.file("ccx.log"));
+  const std::string ctext((std::istreambuf_iterator<char>(clog)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(ctext.find("ERROR"), std::string::npos) << ctext;
+  EXPECT_EQ(ctext.find("WARNING"), std::string::npos) << ctext;
+  std::map<int64_t, Vec3> u;
+  {
+    std::ifstream in(dir.file("deck.dat"));
+    std::string l;
+    while (std::getline(in, l)) {
+      int64_t n = 0;
+      double x = 0, y = 0, z = 0;
+      if (std::sscanf(l.c_str(), "%ld %lf %lf %lf", &n, &x, &y, &z) == 4) u[n] = Vec3(x, y, z);
+    }
+  }
+  ASSERT_EQ(u.size(), node.size());
+  double umax = 0;
+  for (const auto& [n, v] : u) umax = std::max(umax, v.cwiseAbs().maxCoeff());
+  EXPECT_GE(umax, 0.01 * (1 - 1e-6));
+  EXPECT_LT(umax, 1.0);
+  for (const auto& [n, r] : master) {
+    EXPECT_LE((u.at(n) - u.at(r)).cwiseAbs().maxCoeff(), 1e-9 * umax) << n << " tied to " << r;
+  }
 }
 
 }  // namespace

@@ -25,7 +25,7 @@ namespace {
 // The parts of an MSH 4.1 ASCII file the tests look at.
 struct Msh {
   std::map<std::pair<int, int>, std::string> physical_names;  // (dim, tag) -> name
-  std::map<int, int> surface_physical;                        // surface entity -> its physical tag
+  std::map<int, int> surface_physical;                        // surface entity -> its number of physical tags
   std::map<int64_t, Vec3> nodes;                              // tag -> coordinates
   std::map<int64_t, int> node_entity;                         // tag -> (dim 2) entity
   // per (dim, entity): elements of each type, as node tag lists
@@ -61,10 +61,10 @@ Msh read_msh(const std::string& path) {
         in >> tag;
         for (double& b : box) in >> b;
         in >> nphys;
-        EXPECT_EQ(nphys, 1);
-        in >> phys >> nbound;
+        for (int k = 0; k < nphys; ++k) in >> phys;
+        in >> nbound;
         EXPECT_EQ(nbound, 0);
-        m.surface_physical[tag] = phys;
+        m.surface_physical[tag] = nphys;
       }
       std::string rest;
       for (int i = 0; i < nv; ++i) std::getline(in >> std::ws, rest);  // (volumes: not checked here)
@@ -152,15 +152,11 @@ TEST(Gmsh, WritesEveryShellAsASurfaceWithTheToWsNodeNumbering) {
   write_gmsh(msh, tows);
   ASSERT_EQ(gmsh_geo_path_for(msh), dir.file("rve.geo"));
   const Msh m = read_msh(msh);
-  // Physical groups: one per tow with triangles, tag t + 1, names made safe.
-  EXPECT_EQ(m.physical_names.size(), 2u);
-  EXPECT_EQ(m.physical_names.at({2, 1}), "0_warp_0");
-  EXPECT_EQ(m.physical_names.at({2, 3}), "2_weft__1__x");
-  // Surfaces: tow 0's three shells, then tow 2's one.
+  // Surfaces: tow 0's three shells, then tow 2's one, with no physical group
+  // (the .geo's volumes have them).
+  EXPECT_TRUE(m.physical_names.empty());
   ASSERT_EQ(m.surface_physical.size(), 4u);
-  EXPECT_EQ(m.surface_physical.at(1), 1);
-  EXPECT_EQ(m.surface_physical.at(3), 1);
-  EXPECT_EQ(m.surface_physical.at(4), 3);
+  for (const auto& [ent, groups] : m.surface_physical) EXPECT_EQ(groups, 0) << ent;
   // Nodes: the used vertices, tagged 1, 2, ... in tow and vertex order,
   // coordinates bit for bit; tow 2's unused vertex 0 is left out.
   const auto n0 = static_cast<int64_t>(tows[0].vertices.size());
@@ -221,8 +217,38 @@ TEST(Gmsh, RefusesWhatItCannotWrite) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("bad.geo")));
   // An input is never overwritten.
   const std::string input = dir.write("in.msh", "x");
-  EXPECT_THROW(write_gmsh(input, tows, {input}), Error);
+  EXPECT_THROW(write_gmsh(input, tows, {}, {input}), Error);
+  EXPECT_THROW(write_gmsh(dir.file("t.msh"), tows, {{0, 1, 2, 99}}), Error);  // a tie out of range
+  EXPECT_THROW(write_gmsh(dir.file("t.msh"), tows, {{5, 1, 2, 1}}), Error);
   EXPECT_EQ(read_text(input), "x");
+}
+
+// The ties file: coincident nodes grouped through the pairs, each group tied
+// to its smallest node, three equations per other node; a pair naming an
+// unused vertex is left out and counted.
+TEST(Gmsh, TiesTieEachGroupOfNodesToItsSmallest) {
+  test::TempDir dir("gmsh_ties");
+  const std::vector<Tow> tows = sample();
+  const int64_t n0 = static_cast<int64_t>(tows[0].vertices.size());
+  // Tags: vertex v of tow 0 is v + 1; vertex v >= 1 of tow 2 is n0 + v.
+  write_gmsh(dir.file("r.msh"), tows, {{0, 6, 2, 3}, {2, 3, 0, 4}, {2, 0, 0, 1}, {0, 9, 0, 10}});
+  ASSERT_EQ(gmsh_ties_path_for(dir.file("r.msh")), dir.file("r_ties.inp"));
+  const std::string t = read_text(dir.file("r_ties.inp"));
+  EXPECT_NE(t.find("** 1 vertex pairs left out: a vertex no triangle uses."), std::string::npos) << t;
+  // Group {5, 7, n0 + 3} -> 5; group {10, 11} -> 10.
+  std::string want = "*EQUATION\n";
+  for (const int64_t n : {int64_t{7}, int64_t{11}, n0 + 3}) {
+    const int64_t r = n == 11 ? 10 : 5;
+    for (int d = 1; d <= 3; ++d) {
+      want += "2\n" + std::to_string(n) + ", " + std::to_string(d) + ", 1., " + std::to_string(r) + ", " +
+              std::to_string(d) + ", -1.\n";
+    }
+  }
+  EXPECT_NE(t.find(want), std::string::npos) << t;
+  EXPECT_EQ(t.size(), t.find(want) + want.size()) << t;  // nothing else after the header
+  // No ties: no *EQUATION keyword (an empty one is an error in a deck).
+  write_gmsh(dir.file("n.msh"), tows);
+  EXPECT_EQ(read_text(dir.file("n_ties.inp")).find("*EQUATION"), std::string::npos);
 }
 
 // Gmsh itself: `gmsh -3` on the .geo gives every volume tetrahedra (the
