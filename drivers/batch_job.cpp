@@ -197,7 +197,9 @@ std::vector<std::string> products(const BatchJob& job) {
     if (fs::exists(xmf, ec)) files.push_back(xmf);
   }
   if (!job.json.empty()) files.push_back(job.json);
-  if (!job.gmsh.empty()) files.insert(files.end(), {job.gmsh, io::gmsh_geo_path_for(job.gmsh)});
+  if (!job.gmsh.empty()) {
+    files.insert(files.end(), {job.gmsh, io::gmsh_geo_path_for(job.gmsh), io::gmsh_ties_path_for(job.gmsh)});
+  }
   if (!job.export_dir.empty()) {
     std::vector<std::string> exported;
     for (const auto& e : fs::directory_iterator(job.export_dir, ec)) {
@@ -261,8 +263,10 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
       j = list[i];
     }
     BatchJob job = parse_job(j, static_cast<int>(i), base, path);
-    for (const std::string& out : {job.output, job.json, job.output.empty() ? std::string() : done_path(job), job.gmsh,
-                                   job.gmsh.empty() ? std::string() : io::gmsh_geo_path_for(job.gmsh)}) {
+    for (const std::string& out :
+         {job.output, job.json, job.output.empty() ? std::string() : done_path(job), job.gmsh,
+          job.gmsh.empty() ? std::string() : io::gmsh_geo_path_for(job.gmsh),
+          job.gmsh.empty() ? std::string() : io::gmsh_ties_path_for(job.gmsh)}) {
       if (out.empty()) continue;
       std::error_code ec;
       const fs::path canonical = fs::weakly_canonical(out, ec);

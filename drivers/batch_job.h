@@ -12,7 +12,7 @@
 //                  file (--curves); check: the fixed RVE (--fix -o)
 //   json           the job's report (--json)
 //   export_dir, export_format   repair only (--export-dir, --export-format)
-//   gmsh           repair only (--gmsh: the .msh; its .geo beside it is a product too)
+//   gmsh           repair only (--gmsh: the .msh; its .geo and _ties.inp are products too)
 //   gzip           repair only (--gzip)
 //   quality        repair only (--quality none|coarsen|snap|improve|all)
 //   tolerance      repair only (--tolerance, a number in [0, 0.5])
