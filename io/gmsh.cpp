@@ -2,10 +2,10 @@
 
 #include "core/error.h"
 #include "io/atomic_file.h"
+#include "io/mesh_codecs.h"
 
 #include <algorithm>
 #include <cctype>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -38,18 +38,15 @@ class Out {
   Out& operator=(const Out&) = delete;
   Out& operator<<(std::string_view s) {
     buf_.append(s);
-    if (buf_.size() >= kFlush) flush();
-    return *this;
+    return flushed_when_full();
   }
   Out& operator<<(int64_t x) {
-    char b[24];
-    const auto r = std::to_chars(b, b + sizeof b, x);
-    return *this << std::string_view(b, static_cast<size_t>(r.ptr - b));
+    detail::append_int(buf_, x);
+    return flushed_when_full();
   }
   Out& operator<<(double x) {  // the shortest form that reads back
-    char b[32];
-    const auto r = std::to_chars(b, b + sizeof b, x);
-    return *this << std::string_view(b, static_cast<size_t>(r.ptr - b));
+    detail::append_shortest(buf_, x);
+    return flushed_when_full();
   }
   void close() {
     flush();
@@ -61,6 +58,10 @@ class Out {
 
  private:
   static constexpr size_t kFlush = size_t{1} << 20;
+  Out& flushed_when_full() {
+    if (buf_.size() >= kFlush) flush();
+    return *this;
+  }
   void flush() {
     if (!buf_.empty() && std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size()) {
       throw Error("write failed (disk full?)", {.file = name_});

@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "io/h5_store.h"
+#include "io/mesh_codecs.h"
 #include "io/repair_store.h"
 #include "io/sha256.h"
 
@@ -10,7 +11,6 @@
 #include <tbb/task_group.h>
 
 #include <algorithm>
-#include <charconv>
 #include <limits>
 #include <filesystem>
 
@@ -68,12 +68,12 @@ void refuse_beyond_float(const Tow& tow, size_t index, const std::string& file) 
   for (size_t i = 0; i < tow.vertices.size(); ++i) {
     const Vec3& p = tow.vertices[i];
     if (!(p.cwiseAbs().maxCoeff() > kMax)) continue;
-    std::string xyz;
+    std::string xyz = "(";
     for (int k = 0; k < 3; ++k) {
-      char c[32];
-      const auto r = std::to_chars(c, c + sizeof c, p[k]);  // the shortest form that reads back
-      xyz += (k ? ", " : "(") + std::string(c, r.ptr) + (k == 2 ? ")" : "");
+      if (k) xyz += ", ";
+      detail::append_shortest(xyz, p[k]);  // the shortest form that reads back
     }
+    xyz += ")";
     throw Error("coordinate beyond float range (|x| > 3.4e38, more than the detection's float boxes hold): " + xyz,
                 {.file = file,
                  .tow = tow.name.empty() ? "#" + std::to_string(index) : tow.name,
