@@ -12,6 +12,7 @@
 #include "core/types.h"
 #include "parallel/tow_bvh.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -33,17 +34,26 @@ class CellGrid {
   CellGrid(const Vec3& origin, double h)
       : origin_(origin), inv_h_(1.0 / h), occupied_(size_t{1} << (kOccupancyBits - 6), 0) {}
 
+  // n saturates at kMaxCells + 1 (a box that far over the limit is large
+  // either way), so it cannot overflow.
   Cells cells(const TriBox& b) const {
     Cells c;
     c.n = 1;
     for (int k = 0; k < 3; ++k) {
       c.lo[k] = cell(b.lo[k], k);
       c.hi[k] = cell(b.hi[k], k);
-      c.n *= c.hi[k] - c.lo[k] + 1;
+      c.n = std::min(c.n * (c.hi[k] - c.lo[k] + 1), kMaxCells + 1);
     }
     return c;
   }
-  int64_t cell(double x, int k) const { return static_cast<int64_t>(std::floor((x - origin_[k]) * inv_h_)); }
+  // Clamped to +-2^40 cells (monotone, so overlapping boxes keep overlapping
+  // cell ranges): a coordinate far from the origin in cell units (a stray
+  // vertex at 1e38 with cells of 0.01) overflowed the conversion and the
+  // spans (undefined behaviour).
+  int64_t cell(double x, int k) const {
+    constexpr double kLimit = 0x1p40;
+    return static_cast<int64_t>(std::clamp(std::floor((x - origin_[k]) * inv_h_), -kLimit, kLimit));
+  }
   static uint64_t key(int64_t i, int64_t j, int64_t k) {
     return static_cast<uint64_t>(i) * 0x9E3779B97F4A7C15ull ^ static_cast<uint64_t>(j) * 0xC2B2AE3D27D4EB4Full ^
            static_cast<uint64_t>(k) * 0x165667B19E3779F9ull;
