@@ -166,8 +166,9 @@ Tow open_tow(const H5File& f, size_t index, size_t num_tows, std::vector<RawRang
       }
       for (const H5File::RawExtent& e : ex) ranges.push_back({e.file_offset, e.count * sizeof(T), out + e.first});
     };
-    plan(group + "/vertices", t.vertices.data()->data(), 3 * nv);
-    plan(group + "/triangles", t.triangles.data()->data(), 3 * nf);
+    // (An empty vector's data() may be null: no member access through it.)
+    plan(group + "/vertices", nv == 0 ? nullptr : t.vertices.data()->data(), 3 * nv);
+    plan(group + "/triangles", nf == 0 ? nullptr : t.triangles.data()->data(), 3 * nf);
   } catch (const Error& e) {
     rethrow_with(e, f.path(), t.name);
   }
