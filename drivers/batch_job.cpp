@@ -1,6 +1,7 @@
 #include "drivers/batch_job.h"
 
 #include "core/error.h"
+#include "drivers/cli_common.h"
 #include "io/gmsh.h"
 #include "io/read_inputs.h"
 #include "io/sha256.h"
@@ -170,7 +171,13 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
     o.insert(o.end(), {"--resolve", r});
   }
   if (j.contains("priority_order")) {
-    o.insert(o.end(), {"--priority-order", get_string(j, "priority_order", file, index)});
+    // Checked here as the command line checks it, so the job file is refused
+    // before any job runs (the child used to refuse it, a failed job).
+    const std::string order = get_string(j, "priority_order", file, index);
+    for (const std::string& x : split_commas(order)) {
+      if (x.empty()) fail(file, index, "\"priority_order\" has an empty name substring: '" + order + "'");
+    }
+    o.insert(o.end(), {"--priority-order", order});
   }
   if (get_bool(j, "split_shells", file, index)) o.emplace_back("--split-shells");
   if (get_bool(j, "split_groups", file, index)) o.emplace_back("--split-groups");

@@ -104,4 +104,8 @@ class Findings {
 // Round to `digits` significant figures for human tables.
 std::string fmt_num(double v, int digits = 4);
 
+// The comma-separated parts of `s` (none when s is empty; "a,,b" has an
+// empty one): --priority-order and the batch key priority_order.
+std::vector<std::string> split_commas(const std::string& s);
+
 }  // namespace rve::cli

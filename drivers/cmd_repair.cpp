@@ -72,16 +72,6 @@ struct RepairArgs {
   bool no_verify = false;
 };
 
-// The substrings of --priority-order (none when empty).
-std::vector<std::string> split_commas(const std::string& s) {
-  std::vector<std::string> out;
-  if (s.empty()) return out;
-  size_t b = 0;
-  for (size_t e; (e = s.find(',', b)) != std::string::npos; b = e + 1) out.push_back(s.substr(b, e - b));
-  out.push_back(s.substr(b));
-  return out;
-}
-
 // RepairOptions for --quality MODE (parallel::set_quality_mode) and the
 // other quality options.
 parallel::RepairOptions repair_options(const RepairArgs& a) {

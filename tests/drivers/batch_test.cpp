@@ -283,6 +283,8 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "quality": "none"}])", "not an option of detect"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "resolve": "halves"}])", "\"resolve\" must be none, priority or split"},
       {R"([{"command": "detect", "inputs": ["x.h5"], "json": "j.json", "gmsh": "g.msh"}])", "not an option of detect"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "priority_order": "binder,,warp"}])",
+       "\"priority_order\" has an empty name substring: 'binder,,warp'"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "gmsh": "g.msh"}, {"inputs": ["y.h5"], "output": "p.h5", "gmsh": "g.msh"}])",
        "earlier job"},
       // Nested past any job file: refused (100,000 levels crashed the copy
