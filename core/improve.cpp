@@ -419,22 +419,28 @@ bool MeshImprover::Work::try_flip(int32_t u, int32_t w, std::deque<uint64_t>& qu
   // to rounding points anywhere): the other triangle, or the input
   // triangles, stand for it. A new sliver need only keep the orientation,
   // as in evaluate_collapse (the flip must still raise the min angle).
-  const bool c1 = min_angle(pu, pw, px) >= kConditionedAngle, c2 = min_angle(pw, pu, py) >= kConditionedAngle;
+  // (Each triangle's smallest angle is computed once: the arctangents were
+  // 4 % of the default pipeline's samples, half of them here.)
+  const double a1 = min_angle(pu, pw, px), a2 = min_angle(pw, pu, py);
+  const bool c1 = a1 >= kConditionedAngle, c2 = a2 >= kConditionedAngle;
   const Vec3 r1 = c1 ? n1 : c2 ? n2 : parent_normal(t1);
   const Vec3 r2 = c2 ? n2 : c1 ? n1 : parent_normal(t2);
-  auto keeps = [&](const Vec3& m, const Vec3& a, const Vec3& b, const Vec3& c) {
-    if (min_angle(a, b, c) >= kConditionedAngle) return within_turn(r1, m, cos_turn_) && within_turn(r2, m, cos_turn_);
+  auto keeps = [&](const Vec3& m, double angle) {
+    if (angle >= kConditionedAngle) return within_turn(r1, m, cos_turn_) && within_turn(r2, m, cos_turn_);
     return r1.dot(m) > 0 && r2.dot(m) > 0;
   };
-  if (!keeps(m1, pu, py, px) || !keeps(m2, py, pw, px)) return false;
+  const double b1 = min_angle(pu, py, px);
+  if (!keeps(m1, b1)) return false;
+  const double b2 = min_angle(py, pw, px);
+  if (!keeps(m2, b2)) return false;
   const Vec3 d1 = pw - pu, d2 = py - px;
   const Vec3 cr = d1.cross(d2);
   const double crn = cr.norm();
   if (!(crn > 0)) return false;
   const double dev = std::abs((px - pu).dot(cr)) / crn;
   if (dev > opt_.flip_deviation * std::max(d1.norm(), d2.norm())) return false;
-  const double old_q = std::min(min_angle(pu, pw, px), min_angle(pw, pu, py));
-  const double new_q = std::min(min_angle(pu, py, px), min_angle(py, pw, px));
+  const double old_q = std::min(a1, a2);
+  const double new_q = std::min(b1, b2);
   if (!(new_q > old_q + 1e-9)) return false;  // strictly better, by more than rounding
   const double dv = (vol6(pu, pu, py, px) + vol6(pu, py, pw, px) - vol6(pu, pu, pw, px) - vol6(pu, pw, pu, py)) / 6.0;
   if (!(flip_used_ + std::abs(dv) <= flip_budget_)) return false;
