@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -119,6 +120,9 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
   job.json = resolve(base, get_string(j, "json", file, index));
   job.export_dir = resolve(base, get_string(j, "export_dir", file, index));
   job.gmsh = resolve(base, get_string(j, "gmsh", file, index));
+  if (const std::string why = job.gmsh.empty() ? "" : io::gmsh_path_problem(job.gmsh); !why.empty()) {
+    fail(file, index, "\"gmsh\": " + why);
+  }
   job.threads = get_int(j, "threads", 0, 1 << 16, file, index);
   if (repair && job.output.empty()) fail(file, index, "\"output\" is required for repair");
   if (job.output.empty() && job.json.empty()) fail(file, index, "a job needs \"output\" or \"json\"");
@@ -261,7 +265,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
   // Absolute, so the completion records do not depend on the working folder.
   const fs::path base = fs::absolute(fs::path(path)).lexically_normal().parent_path();
   std::vector<BatchJob> jobs;
-  std::set<std::string> written;
+  std::map<std::string, int> written;  // path -> the job writing it
   for (size_t i = 0; i < list.size(); ++i) {
     json j = defaults;
     if (list[i].is_object()) {
@@ -271,14 +275,21 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
     }
     BatchJob job = parse_job(j, static_cast<int>(i), base, path);
     for (const std::string& out :
-         {job.output, job.json, job.output.empty() ? std::string() : done_path(job), job.gmsh,
+         {job.output, job.output.empty() ? std::string() : fs::path(job.output).replace_extension(".xmf").string(),
+          job.json, job.output.empty() ? std::string() : done_path(job), job.gmsh,
           job.gmsh.empty() ? std::string() : io::gmsh_geo_path_for(job.gmsh),
           job.gmsh.empty() ? std::string() : io::gmsh_ties_path_for(job.gmsh)}) {
       if (out.empty()) continue;
       std::error_code ec;
       const fs::path canonical = fs::weakly_canonical(out, ec);
       const std::string key = ec ? out : canonical.string();
-      if (!written.insert(key).second) fail(path, job.index, "\"" + out + "\" is written by an earlier job too");
+      const auto [it, fresh] = written.emplace(key, job.index);
+      if (!fresh) {
+        fail(path, job.index,
+             "\"" + out + "\" is written " +
+                 (it->second == job.index ? std::string("twice by this job (one product would overwrite another)")
+                                          : "by job " + std::to_string(it->second) + " too"));
+      }
     }
     jobs.push_back(std::move(job));
   }

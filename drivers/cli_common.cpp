@@ -7,8 +7,12 @@
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 
+#include <CLI/CLI.hpp>
+
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
+#include <utility>
 
 #include <unistd.h>
 
@@ -115,6 +119,54 @@ std::vector<std::string> split_commas(const std::string& s) {
   for (size_t e; (e = s.find(',', b)) != std::string::npos; b = e + 1) out.push_back(s.substr(b, e - b));
   out.push_back(s.substr(b));
   return out;
+}
+
+namespace {
+
+std::string canonical_key(const std::string& path) {
+  std::error_code ec;
+  const std::filesystem::path a = std::filesystem::absolute(path, ec);  // ("" is the working folder)
+  if (ec) return std::filesystem::path(path).lexically_normal().string();
+  const std::filesystem::path c = std::filesystem::weakly_canonical(a, ec);
+  return (ec ? a.lexically_normal() : c).string();
+}
+
+// tow_<digits>.<ext>
+bool export_name(const std::string& name, const std::string& ext) {
+  const std::string tail = "." + ext;
+  if (name.size() <= 4 + tail.size() || name.rfind("tow_", 0) != 0 ||
+      name.compare(name.size() - tail.size(), tail.size(), tail) != 0) {
+    return false;
+  }
+  for (size_t i = 4; i < name.size() - tail.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9') return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
+                             const std::string& export_dir,
+                             const std::string& export_ext) {
+  std::vector<std::pair<std::string, const std::pair<std::string, std::string>*>> seen;
+  const std::string dir_key = export_dir.empty() ? std::string() : canonical_key(export_dir);
+  for (const auto& o : outputs) {
+    if (o.second.empty()) continue;
+    const std::string key = canonical_key(o.second);
+    for (const auto& [k, earlier] : seen) {
+      if (k == key) {
+        throw CLI::ValidationError(o.first, "'" + o.second + "' is also " + earlier->first + " ('" + earlier->second +
+                                                "'): one output would overwrite the other");
+      }
+    }
+    if (!dir_key.empty() && canonical_key(std::filesystem::path(o.second).parent_path().string()) == dir_key &&
+        export_name(std::filesystem::path(o.second).filename().string(), export_ext)) {
+      throw CLI::ValidationError(o.first, "'" + o.second + "' may be one of the files --export-dir writes (tow_<index>." +
+                                              export_ext + " in '" + export_dir + "')");
+    }
+    seen.emplace_back(key, &o);
+  }
 }
 
 }  // namespace rve::cli

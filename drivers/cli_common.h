@@ -104,6 +104,17 @@ class Findings {
 // Round to `digits` significant figures for human tables.
 std::string fmt_num(double v, int digits = 4);
 
+// Refuses, before anything runs, two outputs of one command that name the
+// same file (one would overwrite the other: `repair -o c_ties.inp --gmsh
+// c.msh` lost the HDF5 output) and an output that may be one of the files
+// `export_dir` receives (tow_<digits>.<export_ext>). `outputs`: {what,
+// path}, e.g. {"-o", "r.h5"}, {"the .xmf beside -o", "r.xmf"}; empty paths
+// are skipped; paths compare as weakly canonical ones. Throws
+// CLI::ValidationError (exit code 1) naming both. (An output naming an
+// input is refused where it is written: io/atomic_file.h, exit code 4.)
+void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
+                             const std::string& export_dir = "", const std::string& export_ext = "");
+
 // The comma-separated parts of `s` (none when s is empty; "a,,b" has an
 // empty one): --priority-order and the batch key priority_order.
 std::vector<std::string> split_commas(const std::string& s);

@@ -1,6 +1,8 @@
 // The option number checks of drivers/commands.h.
 #include "drivers/commands.h"
 
+#include "io/gmsh.h"
+
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -43,6 +45,10 @@ CLI::Validator positive_number() {
 
 CLI::Validator non_negative_number() {
   return number_check("a finite number >= 0", [](double x) { return x >= 0 && std::isfinite(x); });
+}
+
+CLI::Validator gmsh_file() {
+  return CLI::Validator([](std::string& path) { return io::gmsh_path_problem(path); }, "FILE.msh");
 }
 
 }  // namespace rve::cli

@@ -86,6 +86,9 @@ int run_check(const CheckArgs& a, const GlobalOptions& g) {
   if (a.fix && a.output.empty()) {
     throw CLI::ValidationError("--fix", "needs -o OUT.h5: inputs are never modified");
   }
+  refuse_clashing_outputs({{"--json", a.json},
+                           {"-o", a.fix ? a.output : ""},
+                           {"the .xmf beside -o", a.fix ? io::xdmf_path_for(a.output) : ""}});
   ThreadLimit threads(g.threads);
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;

@@ -7,6 +7,7 @@
 #include "drivers/input_check.h"
 
 #include "io/curves_store.h"
+#include "io/h5_store.h"
 #include "io/read_inputs.h"
 #include "parallel/detect.h"
 #include "parallel/distributed.h"
@@ -33,6 +34,9 @@ struct DetectArgs {
 };
 
 int run_detect(const DetectArgs& a, const GlobalOptions& g) {
+  refuse_clashing_outputs({{"--json", a.json},
+                           {"--curves", a.curves},
+                           {"the .xmf beside --curves", a.curves.empty() ? "" : io::xdmf_path_for(a.curves)}});
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
   ThreadLimit threads(mpi ? mpi->threads_for(g.threads) : g.threads);

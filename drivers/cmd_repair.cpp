@@ -109,6 +109,13 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 int run_repair(const RepairArgs& a, const GlobalOptions& g) {
+  refuse_clashing_outputs({{"-o", a.output},
+                           {"the .xmf beside -o", io::xdmf_path_for(a.output)},
+                           {"--json", a.json},
+                           {"--gmsh", a.gmsh},
+                           {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)},
+                           {"the _ties.inp beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_ties_path_for(a.gmsh)}},
+                          a.export_dir, a.export_format);
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
   std::optional<ThreadLimit> threads(std::in_place, mpi ? mpi->threads_for(g.threads) : g.threads);
@@ -451,7 +458,25 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     for (const io::TieInterface& ti : out.interfaces) {
       for (const auto& [vw, vl] : ti.vertex_pairs) ties.push_back({ti.winner, vw, ti.loser, vl});
     }
-    as_output([&] { io::write_gmsh(a.gmsh, out.rve.tows, ties, protect); });
+    // Unusable input tows, written unchanged, get no volume (an open or
+    // non-manifold surface bounds none), nor do copies (left out: they lie
+    // on their originals).
+    std::vector<std::string> no_volume(out.rve.tows.size());
+    for (size_t t = 0; t < input.refuse.size() && t < no_volume.size(); ++t) no_volume[t] = input.refuse[t];
+    for (const nlohmann::json& u : input.tows) {
+      const auto t = u["index"].get<size_t>();
+      if (t >= no_volume.size() || !no_volume[t].empty()) continue;
+      std::string why;
+      for (const nlohmann::json& r : u["reasons"]) why += (why.empty() ? "" : "; ") + r.get<std::string>();
+      no_volume[t] = "not usable (" + why + ")";
+    }
+    for (size_t t = 0; t < no_volume.size(); ++t) {
+      if (!no_volume[t].empty()) {
+        spdlog::warn("--gmsh: tow {} '{}' gets no volume in {}: {}", t, out.rve.tows[t].name,
+                     io::gmsh_geo_path_for(a.gmsh), no_volume[t]);
+      }
+    }
+    as_output([&] { io::write_gmsh(a.gmsh, out.rve.tows, ties, protect, no_volume); });
   }
   io_s.write = since(t0) - waited;
   io_s.report += waited;
@@ -513,7 +538,8 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
                   "Also write the repaired tows as a Gmsh mesh FILE.msh (MSH 4.1: one surface per shell), FILE.geo "
                   "beside it (a volume and a physical group per tow), which `gmsh -3 FILE.geo` meshes with tetrahedra, "
                   "and FILE_ties.inp (the ties of coincident nodes as Abaqus/CalculiX *EQUATION data for the deck "
-                  "`gmsh -3 FILE.geo -format inp` writes)");
+                  "`gmsh -3 FILE.geo -format inp` writes)")
+      ->check(gmsh_file());
   sub->add_option("--export-format", args->export_format, "Format of --export-dir files")
       ->check(CLI::IsMember({"obj", "ply", "stl", "off"}));
   sub->add_option("--gzip", args->gzip, "Deflate level of the HDF5 datasets (0: uncompressed)")

@@ -20,6 +20,7 @@ using Command = std::function<int()>;
 CLI::Validator number_in(double lo, double hi);
 CLI::Validator positive_number();      // a finite x > 0
 CLI::Validator non_negative_number();  // a finite x >= 0
+CLI::Validator gmsh_file();            // io::gmsh_path_problem says nothing
 
 Command register_detect(CLI::App& app, const GlobalOptions& g);
 Command register_check(CLI::App& app, const GlobalOptions& g);

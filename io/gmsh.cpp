@@ -1,6 +1,7 @@
 #include "io/gmsh.h"
 
 #include "core/error.h"
+#include "core/inside.h"
 #include "io/atomic_file.h"
 #include "io/mesh_codecs.h"
 
@@ -9,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 
 namespace rve::io {
@@ -73,13 +75,15 @@ class Out {
   std::string buf_;
 };
 
-// "<t>_<name>" with every character but letters, digits, '_', '-' and '.'
-// replaced by '_' (a physical group's name is a quoted string in both files).
+// "tow<t>_<name>" with every character but ASCII letters, digits and '_'
+// replaced by '_': a physical group's name is a quoted string in the .geo,
+// and an element set's label in the deck Gmsh writes, where Abaqus wants a
+// letter first and takes '.' for an instance's set.
 std::string group_name(size_t t, const std::string& name) {
-  std::string s = std::to_string(t) + "_" + name;
+  std::string s = "tow" + std::to_string(t) + "_" + name;
   for (char& c : s) {
     const auto u = static_cast<unsigned char>(c);
-    if (!std::isalnum(u) && c != '_' && c != '-' && c != '.') c = '_';
+    if (!(u < 0x80 && std::isalnum(u)) && c != '_') c = '_';
   }
   return s;
 }
@@ -91,9 +95,12 @@ bool box_holds(const Box3& outer, const Box3& inner) {
   return true;
 }
 
-double box_volume(const Box3& b) {
-  const Vec3 d = b.max - b.min;
-  return d.x() * d.y() * d.z();
+// A reason on one line (the .geo comment).
+std::string one_line(std::string s) {
+  for (char& c : s) {
+    if (static_cast<unsigned char>(c) < 0x20) c = ' ';
+  }
+  return s;
 }
 
 // The entities (shells) of every tow, checked.
@@ -139,6 +146,52 @@ std::vector<Entity> entities_of(const std::vector<Tow>& tows, const std::string&
   return out;
 }
 
+// For each entity of negative signed volume (a cavity), the entity that
+// holds it: of the outward shells of its tow whose box holds its box, the
+// one of least volume with a vertex of the cavity strictly inside it (exact
+// ray parity, core/inside.h: the first vertex the test decides; a shell
+// whose box merely overlaps, or another outward shell whose box is smaller,
+// is not taken). -1 for the others and for a cavity no shell holds.
+std::vector<int64_t> cavity_hosts(const std::vector<Tow>& tows, const std::vector<Entity>& ents) {
+  std::vector<int64_t> host(ents.size(), -1);
+  std::map<size_t, std::pair<Tow, TriangleTree>> shell_of;  // entity -> its triangles alone, and their tree
+  auto shell = [&](size_t j) -> const std::pair<Tow, TriangleTree>& {
+    auto it = shell_of.find(j);
+    if (it == shell_of.end()) {
+      Tow t;
+      t.vertices = tows[static_cast<size_t>(ents[j].tow)].vertices;
+      for (int32_t f : ents[j].triangles) t.triangles.push_back(tows[static_cast<size_t>(ents[j].tow)].triangles[f]);
+      TriangleTree tree = build_triangle_tree(t);
+      it = shell_of.emplace(j, std::pair(std::move(t), std::move(tree))).first;
+    }
+    return it->second;
+  };
+  for (size_t k = 0; k < ents.size(); ++k) {
+    if (!(ents[k].volume < 0)) continue;
+    std::vector<size_t> around;
+    for (size_t j = 0; j < ents.size(); ++j) {
+      if (j != k && ents[j].tow == ents[k].tow && ents[j].volume > 0 && box_holds(ents[j].box, ents[k].box)) {
+        around.push_back(j);
+      }
+    }
+    std::stable_sort(around.begin(), around.end(), [&](size_t a, size_t b) { return ents[a].volume < ents[b].volume; });
+    const Tow& tow = tows[static_cast<size_t>(ents[k].tow)];
+    for (size_t j : around) {
+      const auto& [surface, tree] = shell(j);
+      PointSide side = PointSide::kUndecided;
+      for (int32_t v : ents[k].nodes) {
+        side = classify_point(surface, tree, tow.vertices[v]);
+        if (side == PointSide::kInside || side == PointSide::kOutside) break;
+      }
+      if (side == PointSide::kInside) {
+        host[k] = static_cast<int64_t>(j);
+        break;
+      }
+    }
+  }
+  return host;
+}
+
 }  // namespace
 
 std::string gmsh_geo_path_for(const std::string& msh_path) {
@@ -150,11 +203,23 @@ std::string gmsh_ties_path_for(const std::string& msh_path) {
   return (p.parent_path() / (p.stem().string() + "_ties.inp")).string();
 }
 
-void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const std::vector<VertexTie>& ties,
-                const std::vector<std::string>& protected_inputs) {
-  std::string ext = std::filesystem::path(msh_path).extension().string();
+std::string gmsh_path_problem(const std::string& msh_path) {
+  const std::filesystem::path p(msh_path);
+  std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (ext != ".msh") throw Error("a Gmsh file must end in .msh (its .geo goes beside it)", {.file = msh_path});
+  if (ext != ".msh") return "a Gmsh file must end in .msh (its .geo and _ties.inp go beside it)";
+  for (const char c : p.filename().string()) {
+    if (c == '"' || static_cast<unsigned char>(c) < 0x20) {
+      return "a Gmsh file's name may not hold a double quote or a control character (the .geo names it in quotes)";
+    }
+  }
+  return {};
+}
+
+void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const std::vector<VertexTie>& ties,
+                const std::vector<std::string>& protected_inputs, const std::vector<std::string>& no_volume) {
+  if (const std::string why = gmsh_path_problem(msh_path); !why.empty()) throw Error(why, {.file = msh_path});
+  auto volumeless = [&](int32_t t) { return static_cast<size_t>(t) < no_volume.size() && !no_volume[t].empty(); };
   const std::string geo_path = gmsh_geo_path_for(msh_path);
   const std::vector<Entity> ents = entities_of(tows, msh_path);
   // Node tags 1, 2, ...: the used vertices, in tow order, then vertex order
@@ -168,8 +233,13 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
     }
     for (int64_t& x : tag[t]) x = x ? ++nodes : 0;
   }
-  int64_t elements = 0;
-  for (const Entity& e : ents) elements += static_cast<int64_t>(e.triangles.size());
+  // Element tags 1, 2, ...: the triangles in tow, then triangle order (a
+  // shell's block lists its own, so its tags need not be consecutive).
+  std::vector<int64_t> first_element(tows.size() + 1, 0);
+  for (size_t t = 0; t < tows.size(); ++t) {
+    first_element[t + 1] = first_element[t] + static_cast<int64_t>(tows[t].triangles.size());
+  }
+  const int64_t elements = first_element[tows.size()];
   // Ties: groups of coincident nodes (union-find over the node tags, the
   // smallest tag the root).
   std::vector<int64_t> root(static_cast<size_t>(nodes) + 1);
@@ -229,14 +299,13 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
     }
     o << "$EndNodes\n";
     o << "$Elements\n" << n_ent << " " << elements << " 1 " << elements << "\n";
-    int64_t id = 0;
     for (int64_t k = 0; k < n_ent; ++k) {
       const Entity& e = ents[static_cast<size_t>(k)];
       const Tow& tow = tows[static_cast<size_t>(e.tow)];
       o << "2 " << k + 1 << " 2 " << static_cast<int64_t>(e.triangles.size()) << "\n";
       for (int32_t f : e.triangles) {
         const Tri& tr = tow.triangles[f];
-        o << ++id;
+        o << first_element[static_cast<size_t>(e.tow)] + f + 1;
         for (int32_t v : tr) o << " " << tag[e.tow][v];
         o << "\n";
       }
@@ -251,21 +320,20 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
       << " (a shell of negative signed volume is a hole). Mesh with: gmsh -3 "
       << std::filesystem::path(geo_path).filename().string() << "\n";
     o << "Merge \"" << std::filesystem::path(msh_path).filename().string() << "\";\n";
-    // Holes: each cavity goes to the smallest outward shell of its tow whose
-    // box holds its box (none: it is a volume of its own, as written).
-    std::vector<int64_t> host(ents.size(), -1);
-    for (size_t k = 0; k < ents.size(); ++k) {
-      if (!(ents[k].volume < 0)) continue;
-      double best = INFINITY;
-      for (size_t j = 0; j < ents.size(); ++j) {
-        if (j == k || ents[j].tow != ents[k].tow || ents[j].volume < 0 || !box_holds(ents[j].box, ents[k].box)) continue;
-        if (const double bv = box_volume(ents[j].box); bv < best) best = bv, host[k] = static_cast<int64_t>(j);
-      }
-    }
+    // Holes: each cavity goes to the smallest outward shell of its tow that
+    // holds it (exact inside test of its vertices; none: a volume of its own,
+    // as written).
+    const std::vector<int64_t> host = cavity_hosts(tows, ents);
     for (int64_t k = 0; k < n_ent; ++k) o << "Surface Loop(" << k + 1 << ") = {" << k + 1 << "};\n";
     std::vector<std::vector<int64_t>> volumes_of(tows.size());
+    for (size_t t = 0; t < tows.size(); ++t) {
+      if (t < no_volume.size() && !no_volume[t].empty()) {
+        o << "// tow " << static_cast<int64_t>(t) << " (" << group_name(t, tows[t].name) << "): no volume, "
+          << one_line(no_volume[t]) << "\n";
+      }
+    }
     for (size_t k = 0; k < ents.size(); ++k) {
-      if (host[k] >= 0) continue;
+      if (host[k] >= 0 || volumeless(ents[k].tow)) continue;
       o << "Volume(" << static_cast<int64_t>(k + 1) << ") = {" << static_cast<int64_t>(k + 1);
       for (size_t j = 0; j < ents.size(); ++j) {
         if (host[j] == static_cast<int64_t>(k)) o << ", " << static_cast<int64_t>(j + 1);

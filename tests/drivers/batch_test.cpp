@@ -273,7 +273,7 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"inputs": ["x.h5"]}])", "\"output\" is required"},
       {R"([{"command": "detect", "inputs": ["x.h5"], "export_dir": "e", "json": "j.json"}])", "not an option of detect"},
       {R"([{"command": "fix", "inputs": ["x.h5"], "output": "o.h5"}])", "unknown command"},
-      {R"([{"inputs": ["x.h5"], "output": "o.h5"}, {"inputs": ["y.h5"], "output": "o.h5"}])", "earlier job"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5"}, {"inputs": ["y.h5"], "output": "o.h5"}])", "written by job 0 too"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "quality": "best"}])", "\"quality\" must be none, coarsen, snap, improve or all"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "tolerance": 0.9}])", "\"tolerance\" must be a number in [0, 0.5]"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "max_volume_change": -1}])",
@@ -286,7 +286,14 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "priority_order": "binder,,warp"}])",
        "\"priority_order\" has an empty name substring: 'binder,,warp'"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "gmsh": "g.msh"}, {"inputs": ["y.h5"], "output": "p.h5", "gmsh": "g.msh"}])",
-       "earlier job"},
+       "written by job 0 too"},
+      // Within one job: the report over the .geo (the direct CLI refuses it too).
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "json": "g.geo", "gmsh": "g.msh"}])",
+       "written twice by this job"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "json": "o.xmf"}])", "written twice by this job"},
+      // A Gmsh name the .geo could not merge, refused before any job runs.
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "gmsh": "g.vtk"}])", "\"gmsh\": a Gmsh file must end in .msh"},
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "gmsh": "a\"b.msh"}])", "may not hold a double quote"},
       // Nested past any job file: refused (100,000 levels crashed the copy
       // of the document before 0.4.13: a stack overflow).
       {std::string(100000, '[') + std::string(100000, ']'), "nested deeper than 64 levels"},

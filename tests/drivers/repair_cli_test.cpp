@@ -755,6 +755,77 @@ MshNodes read_msh_nodes(const std::string& path) {
 // tags the header documents (the used vertices' ranks); where Gmsh is
 // installed (scripts/setup.sh installs it), `gmsh -3` meshes all four tows
 // with tetrahedra from the .geo beside it.
+// Two outputs naming one file are refused before anything runs (exit code
+// 1), whichever options name them; nothing is written. Until 0.4.14
+// `-o c_ties.inp --gmsh c.msh` ran and the ties replaced the HDF5 output.
+TEST(RepairCli, OutputsNamingOneFileAreRefusedBeforeAnythingRuns) {
+  test::TempDir dir("repair_clash");
+  const std::string in = test::texgen_files("plain_weave_2x2", 1)[0];
+  const std::string w = dir.file("w");  // every output goes here: it must stay empty
+  std::filesystem::create_directories(w);
+  auto at = [&](const std::string& name) { return w + "/" + name; };
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"repair", in, "-o", at("c_ties.inp"), "--gmsh", at("c.msh")}, "c_ties.inp' is also -o"},
+      {{"repair", in, "-o", at("c.h5"), "--json", at("c.geo"), "--gmsh", at("c.msh")}, "c.geo' is also --json"},
+      {{"repair", in, "-o", at("c.h5"), "--json", at("c.xmf")}, "is also the .xmf beside -o"},
+      {{"repair", in, "-o", at("c.h5"), "--json", at("./c.h5")}, "is also -o"},
+      {{"repair", in, "-o", at("e/tow_0.obj"), "--export-dir", at("e"), "--export-format", "obj"},
+       "may be one of the files --export-dir writes"},
+      {{"repair", in, "-o", at("c.h5"), "--gmsh", at("c.vtk")}, "a Gmsh file must end in .msh"},
+      {{"repair", in, "-o", at("c.h5"), "--gmsh", at("a\"b.msh")}, "may not hold a double quote"},
+      {{"detect", in, "--json", at("k.h5"), "--curves", at("k.h5")}, "is also --json"},
+      {{"check", in, "--fix", "-o", at("f.h5"), "--json", at("f.xmf")}, "is also --json"},
+      {{"generate", "--preset", "default", "-o", at("g.h5"), "--json", at("g.xmf")}, "is also the .xmf beside -o"},
+  };
+  for (const auto& [args, expect] : cases) {
+    std::vector<std::string> a = {"-q"};
+    a.insert(a.end(), args.begin(), args.end());
+    const test::CliResult r = test::run_program(RVE_CLI, dir, a);
+    EXPECT_EQ(r.rc, 1) << args[0] << " " << expect << "\n" << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
+  }
+  std::vector<std::string> left;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(w)) left.push_back(e.path().string());
+  EXPECT_TRUE(left.empty()) << left.size() << " files written, the first " << left[0];
+}
+
+// An unusable input tow (here open: a cube missing a face), written
+// unchanged, gets no volume in the .geo (a warning and a comment say why),
+// so Gmsh meshes the others without an error; until 0.4.14 it was a volume
+// and `gmsh -3` failed on it.
+TEST(RepairCli, GmshLeavesAnUnusableTowWithoutAVolume) {
+  test::TempDir dir("repair_gmsh_open");
+  auto cube_obj = [](double x0, bool open) {
+    std::string s;
+    for (int k = 0; k < 8; ++k) {
+      s += "v " + std::to_string(x0 + (k & 1)) + " " + std::to_string((k >> 1) & 1) + " " + std::to_string(k >> 2) + "\n";
+    }
+    const int f[12][3] = {{1, 3, 4}, {1, 4, 2}, {5, 6, 8}, {5, 8, 7}, {1, 2, 6}, {1, 6, 5},
+                          {3, 7, 8}, {3, 8, 4}, {1, 5, 7}, {1, 7, 3}, {2, 4, 8}, {2, 8, 6}};
+    for (int i = open ? 2 : 0; i < 12; ++i) {
+      s += "f " + std::to_string(f[i][0]) + " " + std::to_string(f[i][1]) + " " + std::to_string(f[i][2]) + "\n";
+    }
+    return s;
+  };
+  const std::string open = dir.write("open.obj", cube_obj(0, true)), good = dir.write("good.obj", cube_obj(3, false));
+  const test::CliResult r = test::run_program(
+      RVE_CLI, dir, {"repair", open, good, "-o", dir.file("o.h5"), "--gmsh", dir.file("o.msh")});
+  EXPECT_EQ(r.rc, 3) << r.err;
+  EXPECT_NE(r.err.find("--gmsh: tow 0 'open' gets no volume"), std::string::npos) << r.err;
+  std::ifstream in(dir.file("o.geo"));
+  const std::string geo((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(geo.find("// tow 0 (tow0_open): no volume, not usable ("), std::string::npos) << geo;
+  EXPECT_EQ(geo.find("Volume(1)"), std::string::npos) << geo;
+  EXPECT_NE(geo.find("Physical Volume(\"tow1_good\", 2) = {2};"), std::string::npos) << geo;
+  if (std::system("command -v gmsh > /dev/null 2>&1") != 0) GTEST_SKIP() << "gmsh is not installed";
+  const std::string cmd = "gmsh -3 '" + dir.file("o.geo") + "' -o '" + dir.file("vol.msh") + "' > '" +
+                          dir.file("gmsh.log") + "' 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream log(dir.file("gmsh.log"));
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text.find("Error"), std::string::npos) << text;
+}
+
 TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
   test::TempDir dir("repair_gmsh");
   std::vector<std::string> args = {"-q", "repair"};
@@ -787,10 +858,13 @@ TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
     }
   }
   EXPECT_GT(pairs, 100u);
-  // The same bytes at 1 thread (the run above took every core).
+  // The same bytes at 1 thread (the run above took every core; under the
+  // same file names in another folder, since the .geo and the ties name
+  // the .msh), in all three files.
+  std::filesystem::create_directories(dir.file("one"));
   std::vector<std::string> one = {"-q", "-t", "1", "repair"};
   for (const std::string& f : test::texgen_files("plain_weave_2x2", 4)) one.push_back(f);
-  for (const std::string& a : {std::string("-o"), dir.file("t1.h5"), std::string("--gmsh"), dir.file("t1.msh")}) {
+  for (const std::string& a : {std::string("-o"), dir.file("one/o.h5"), std::string("--gmsh"), dir.file("one/o.msh")}) {
     one.push_back(a);
   }
   ASSERT_EQ(test::run_program(RVE_CLI, dir, one).rc, 0);
@@ -798,7 +872,10 @@ TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
     std::ifstream in(path, std::ios::binary);
     return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   };
-  EXPECT_TRUE(bytes(msh) == bytes(dir.file("t1.msh")));
+  for (const char* f : {"o.msh", "o.geo", "o_ties.inp"}) {
+    EXPECT_FALSE(bytes(dir.file(f)).empty()) << f;
+    EXPECT_TRUE(bytes(dir.file(f)) == bytes(dir.file(std::string("one/") + f))) << f;
+  }
   if (std::system("command -v gmsh > /dev/null 2>&1") != 0) GTEST_SKIP() << "gmsh is not installed";
   const std::string cmd = "gmsh -3 '" + dir.file("o.geo") + "' -o '" + dir.file("vol.msh") + "' > '" +
                           dir.file("gmsh.log") + "' 2>&1";
@@ -841,6 +918,9 @@ TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
     }
   }
   ASSERT_EQ(sets.size(), 4u);
+  for (const std::string& e : sets) {  // valid Abaqus labels: a letter first, no '.'
+    EXPECT_TRUE(std::isalpha(static_cast<unsigned char>(e[0])) && e.find('.') == std::string::npos) << e;
+  }
   std::map<int64_t, int64_t> master;  // dependent node -> its group's smallest
   {
     std::ifstream in(dir.file("o_ties.inp"));

@@ -30,6 +30,8 @@ struct Msh {
   std::map<int64_t, int> node_entity;                         // tag -> (dim 2) entity
   // per (dim, entity): elements of each type, as node tag lists
   std::map<std::pair<int, int>, std::map<int, std::vector<std::vector<int64_t>>>> elements;
+  std::map<int64_t, std::vector<int64_t>> element_nodes;  // (dim 2) element tag -> its node tags
+  int64_t min_element = 0, max_element = 0;               // the $Elements header's
 };
 
 Msh read_msh(const std::string& path) {
@@ -90,6 +92,7 @@ Msh read_msh(const std::string& path) {
     } else if (line == "$Elements") {
       int64_t blocks = 0, total = 0, lo = 0, hi = 0;
       in >> blocks >> total >> lo >> hi;
+      m.min_element = lo, m.max_element = hi;
       for (int64_t b = 0; b < blocks; ++b) {
         int dim = 0, ent = 0, type = 0;
         int64_t n = 0;
@@ -102,6 +105,10 @@ Msh read_msh(const std::string& path) {
           in >> id;
           std::vector<int64_t> v(static_cast<size_t>(nn));
           for (int64_t& x : v) in >> x;
+          if (dim == 2) {
+            EXPECT_EQ(m.element_nodes.count(id), 0u) << "element " << id << " twice";
+            m.element_nodes[id] = v;
+          }
           list.push_back(std::move(v));
         }
       }
@@ -195,14 +202,99 @@ TEST(Gmsh, WritesEveryShellAsASurfaceWithTheToWsNodeNumbering) {
   EXPECT_NE(geo.find("Volume(1) = {1, 3};"), std::string::npos) << geo;
   EXPECT_NE(geo.find("Volume(2) = {2};"), std::string::npos) << geo;
   EXPECT_EQ(geo.find("Volume(3)"), std::string::npos) << geo;
-  EXPECT_NE(geo.find("Physical Volume(\"0_warp_0\", 1) = {1, 2};"), std::string::npos) << geo;
-  EXPECT_NE(geo.find("Physical Volume(\"2_weft__1__x\", 3) = {4};"), std::string::npos) << geo;
+  EXPECT_NE(geo.find("Physical Volume(\"tow0_warp_0\", 1) = {1, 2};"), std::string::npos) << geo;
+  EXPECT_NE(geo.find("Physical Volume(\"tow2_weft__1__x\", 3) = {4};"), std::string::npos) << geo;
+}
+
+// Element tags are the triangles' ranks in tow, then triangle order, also
+// where a tow's shells interleave in its triangle list (each shell's block
+// then holds tags that are not consecutive; until 0.4.14 they were numbered
+// block by block, against the rule).
+TEST(Gmsh, ElementTagsAreTheTrianglesRanksWhereShellsInterleave) {
+  test::TempDir dir("gmsh_tags");
+  std::vector<Tow> tows = sample();
+  // Tow 0's triangles dealt out: every third from each end in turn, so its
+  // three shells alternate.
+  std::vector<Tri> dealt;
+  const std::vector<Tri>& t0 = tows[0].triangles;
+  for (size_t i = 0, j = t0.size(); i < j;) {
+    dealt.push_back(t0[i++]);
+    if (i < j) dealt.push_back(t0[--j]);
+  }
+  tows[0].triangles = dealt;
+  write_gmsh(dir.file("t.msh"), tows);
+  const Msh m = read_msh(dir.file("t.msh"));
+  const auto n0 = static_cast<int64_t>(tows[0].vertices.size());
+  const int64_t total = static_cast<int64_t>(tows[0].triangles.size() + tows[2].triangles.size());
+  EXPECT_EQ(m.min_element, 1);
+  EXPECT_EQ(m.max_element, total);
+  ASSERT_EQ(static_cast<int64_t>(m.element_nodes.size()), total);
+  int64_t rank = 0;
+  for (size_t t : {size_t{0}, size_t{2}}) {
+    for (const Tri& tr : tows[t].triangles) {
+      ++rank;
+      std::vector<int64_t> want;
+      for (int32_t v : tr) want.push_back(t == 0 ? v + 1 : n0 + v);  // (tow 2: its vertex 0 is unused)
+      EXPECT_EQ(m.element_nodes.at(rank), want) << "element " << rank;
+    }
+  }
+  // The blocks are still one per shell: tow 0's first block is not consecutive.
+  EXPECT_EQ(m.elements.at({2, 1}).at(2).size(), 12u);
+}
+
+// A cavity goes to the outward shell that holds it, found by an exact inside
+// test: here a slanted rod of the same tow, outside the big cube, has a box
+// that holds the cavity's and is smaller than the cube's (the box rule of
+// 0.4.13 gave the cavity to the rod; Gmsh then failed the rod's volume).
+TEST(Gmsh, ACavityGoesToTheShellThatHoldsItNotToASmallerBox) {
+  test::TempDir dir("gmsh_belt");
+  Tow t = test::make_cube(Vec3(0, 0, 0), 10.0, "belted");
+  Tow cavity = test::make_cube(Vec3(1, 1, 1), 1.0);
+  for (Tri& f : cavity.triangles) std::swap(f[1], f[2]);
+  // A box in (p, q, z), p in [-6.5, 6.5], q in [-1, -0.5], z in [0.5, 2.5],
+  // placed at x = (p + q) / 2, y = (q - p) / 2 (orientation kept: the map's
+  // determinant is 1/2): x + y = q < 0, outside the cube, and its box
+  // [-3.75, 3] x [-3.75, 3] x [0.5, 2.5] holds [1, 2]^3.
+  Tow rod = test::make_box(Vec3(-6.5, -1, 0.5), Vec3(6.5, -0.5, 2.5));
+  for (Vec3& p : rod.vertices) p = Vec3((p.x() + p.y()) / 2, (p.y() - p.x()) / 2, p.z());
+  for (const Tow* s : std::initializer_list<const Tow*>{&cavity, &rod}) {
+    const auto base = static_cast<int32_t>(t.vertices.size());
+    for (const Vec3& p : s->vertices) t.vertices.push_back(p);
+    for (const Tri& f : s->triangles) t.triangles.push_back({f[0] + base, f[1] + base, f[2] + base});
+  }
+  write_gmsh(dir.file("belt.msh"), {t});
+  const std::string geo = read_text(dir.file("belt.geo"));
+  EXPECT_NE(geo.find("Volume(1) = {1, 2};"), std::string::npos) << geo;
+  EXPECT_NE(geo.find("Volume(3) = {3};"), std::string::npos) << geo;
+  EXPECT_NE(geo.find("Physical Volume(\"tow0_belted\", 1) = {1, 3};"), std::string::npos) << geo;
+  if (gmsh_installed()) {
+    EXPECT_TRUE(gmsh_meshes(dir.file("belt.geo"), dir.file("vol.msh"), dir.file("log.txt")))
+        << read_text(dir.file("log.txt"));
+  }
+}
+
+// A tow given a reason in no_volume (an unusable input tow) keeps its
+// surface in the .msh but gets no volume and no group; the .geo says why.
+TEST(Gmsh, ATowWithoutVolumeKeepsItsSurfaceAndTheGeoSaysWhy) {
+  test::TempDir dir("gmsh_novol");
+  const std::vector<Tow> tows = sample();
+  write_gmsh(dir.file("n.msh"), tows, {}, {}, {"", "", "not usable (2 boundary\nedges)"});
+  const std::string geo = read_text(dir.file("n.geo"));
+  EXPECT_NE(geo.find("// tow 2 (tow2_weft__1__x): no volume, not usable (2 boundary edges)\n"), std::string::npos)
+      << geo;
+  EXPECT_EQ(geo.find("Volume(4)"), std::string::npos) << geo;
+  EXPECT_EQ(geo.find("tow2_weft__1__x\", 3)"), std::string::npos) << geo;
+  EXPECT_NE(geo.find("Physical Volume(\"tow0_warp_0\", 1) = {1, 2};"), std::string::npos) << geo;
+  EXPECT_EQ(read_msh(dir.file("n.msh")).surface_physical.size(), 4u);
 }
 
 TEST(Gmsh, RefusesWhatItCannotWrite) {
   test::TempDir dir("gmsh_bad");
   const std::vector<Tow> tows = sample();
   EXPECT_THROW(write_gmsh(dir.file("rve.vtk"), tows), Error);
+  EXPECT_THROW(write_gmsh(dir.file("a\"b.msh"), tows), Error);  // the .geo could not merge it
+  EXPECT_EQ(gmsh_path_problem(dir.file("r.MSH")), "");
+  EXPECT_NE(gmsh_path_problem("r.msh.gz"), "");
   EXPECT_THROW(write_gmsh(dir.file("none.msh"), {Tow{.name = "e", .vertices = {}, .triangles = {}}}), Error);
   std::vector<Tow> bad = tows;
   bad[2].triangles[3][1] = 1000;
