@@ -266,6 +266,7 @@ const char* resolve_status_name(ResolveStatus s) {
     case ResolveStatus::kBadConstraints: return "bad_constraints";
     case ResolveStatus::kUndecidedPatch: return "undecided_patch";
     case ResolveStatus::kInvalidResult: return "invalid_result";
+    case ResolveStatus::kLeftOut: return "left_out";
   }
   return "?";
 }

@@ -116,9 +116,11 @@ enum class ResolveStatus : uint8_t {
                     // pair's coordinates differ
   kUndecidedPatch,  // no test point of a patch could be classified
   kInvalidResult,   // the new surface failed validation (message: the reasons)
+  kLeftOut,         // took no part (the CLI's refused tows: unusable, copies, self-
+                    // intersecting), written as they are; not a failure
 };
 
-// "resolved", "unshared_chain", "bad_constraints", "undecided_patch", "invalid_result".
+// "resolved", "unshared_chain", "bad_constraints", "undecided_patch", "invalid_result", "left_out".
 const char* resolve_status_name(ResolveStatus s);
 
 struct PriorityResult {

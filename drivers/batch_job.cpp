@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "drivers/cli_common.h"
 #include "io/gmsh.h"
+#include "io/xdmf.h"
 #include "io/read_inputs.h"
 #include "io/sha256.h"
 #include "parallel/repair.h"
@@ -120,6 +121,9 @@ BatchJob parse_job(const json& j, int index, const fs::path& base, const std::st
   job.json = resolve(base, get_string(j, "json", file, index));
   job.export_dir = resolve(base, get_string(j, "export_dir", file, index));
   job.gmsh = resolve(base, get_string(j, "gmsh", file, index));
+  if (const std::string why = job.output.empty() ? "" : io::xdmf_name_problem(job.output); !why.empty()) {
+    fail(file, index, "\"output\": " + why);
+  }
   if (const std::string why = job.gmsh.empty() ? "" : io::gmsh_path_problem(job.gmsh); !why.empty()) {
     fail(file, index, "\"gmsh\": " + why);
   }

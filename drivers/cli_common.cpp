@@ -92,7 +92,7 @@ void Progress::finish() {
 
 void write_json(const std::string& path, const nlohmann::json& j,
                 const std::vector<std::string>& protected_inputs) {
-  as_output([&] { io::write_file_atomic(path, j.dump(2) + "\n", protected_inputs); });
+  as_output([&] { io::write_file_atomic(path, j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n", protected_inputs); });
 }
 
 void Findings::add(int64_t n, const char* one, const char* many, const char* tail) {

@@ -2,6 +2,7 @@
 #include "drivers/commands.h"
 
 #include "io/gmsh.h"
+#include "io/xdmf.h"
 
 #include <charconv>
 #include <cmath>
@@ -45,6 +46,10 @@ CLI::Validator positive_number() {
 
 CLI::Validator non_negative_number() {
   return number_check("a finite number >= 0", [](double x) { return x >= 0 && std::isfinite(x); });
+}
+
+CLI::Validator xdmf_named_file() {
+  return CLI::Validator([](std::string& path) { return io::xdmf_name_problem(path); }, "FILE.h5");
 }
 
 CLI::Validator gmsh_file() {

@@ -354,7 +354,7 @@ json gather_results(const json& mine, const Placement& p) {
   int rank = 0, size = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &size);
-  const std::string text = mine.dump();
+  const std::string text = mine.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   int len = static_cast<int>(text.size());
   std::vector<int> lens(size), offsets(size + 1, 0);
   MPI_Gather(&len, 1, MPI_INT, lens.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);

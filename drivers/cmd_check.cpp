@@ -177,7 +177,7 @@ Command register_check(CLI::App& app, const GlobalOptions& g) {
   sub->add_option("--json", args->json, "Write the report as JSON to FILE");
   sub->add_flag("--self-intersections", args->self, "Also look for self-intersecting tows");
   sub->add_flag("--fix", args->fix, "Fix orientation, duplicate triangles and unreferenced vertices (needs -o)");
-  sub->add_option("-o,--output", args->output, "Where --fix writes the fixed RVE (.h5)");
+  sub->add_option("-o,--output", args->output, "Where --fix writes the fixed RVE (.h5)")->check(xdmf_named_file());
   sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");
   sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
   return [args, &g] { return run_check(*args, g); };

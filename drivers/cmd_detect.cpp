@@ -118,7 +118,8 @@ Command register_detect(CLI::App& app, const GlobalOptions& g) {
   CLI::App* sub = app.add_subcommand("detect", "Find the tow pairs whose surfaces cross, as closed curves");
   sub->add_option("inputs", args->inputs, "Mesh files, folders of mesh files, or an RVE .h5")->required();
   sub->add_option("--json", args->json, "Write the report as JSON to FILE");
-  sub->add_option("--curves", args->curves, "Write the curves to FILE (.h5, with a ParaView .xmf beside it)");
+  sub->add_option("--curves", args->curves, "Write the curves to FILE (.h5, with a ParaView .xmf beside it)")
+      ->check(xdmf_named_file());
   sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");
   sub->add_flag("--split-groups", args->split_groups, "Each OBJ group / STL solid is a tow");
   sub->add_flag("--all-pairs", args->all_pairs, "List every pair in the table, not the first 20");

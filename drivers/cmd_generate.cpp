@@ -186,7 +186,9 @@ Command register_generate(CLI::App& app, const GlobalOptions& g) {
   CLI::Option* section = sub->add_option("--section", a.section, "Cross-section: ellipse, lenticular, power")
                              ->check(CLI::IsMember({"ellipse", "lenticular", "power"}));
   a.overrides.emplace_back(section, [&a](WeaveParams& p) { p.section = parse_section(a.section); });
-  sub->add_option("-o,--output", a.output, "Output RVE (.h5, with a ParaView .xmf beside it)")->required();
+  sub->add_option("-o,--output", a.output, "Output RVE (.h5, with a ParaView .xmf beside it)")
+      ->required()
+      ->check(xdmf_named_file());
   sub->add_option("--export-dir", a.export_dir, "Also write one mesh file per tow into DIR");
   sub->add_option("--export-format", a.export_format, "Format of the per-tow files: obj, ply, stl, off (default ply)")
       ->check(CLI::IsMember({"obj", "ply", "stl", "off"}));

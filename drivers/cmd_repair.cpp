@@ -293,6 +293,15 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     } else {
       res = parallel::resolve_priority_stage(std::move(meshes), to_resolve, ranks, so);
     }
+    // Refused tows (unusable, copies, self-intersecting) took no part: not
+    // "resolved" (until 0.4.14 they were, in the report and @resolve_status).
+    for (size_t t = 0; t < res.tows.size() && t < rep.tows.size(); ++t) {
+      if (rep.tows[t].status == parallel::TowRepairStatus::kRefused && res.tows[t].status == ResolveStatus::kResolved &&
+          res.tows[t].winners.empty()) {
+        res.tows[t].status = ResolveStatus::kLeftOut;
+        res.tows[t].message = "left out of the repair (refused), written as it is";
+      }
+    }
     const bool is_split = a.resolve == "split";
     untimed["resolve"] = resolve_json(rve, to_resolve, res, a.resolve, order, is_split ? &split : nullptr);
     untimed["resolve"]["negligible_pairs"] = negligible;
@@ -357,7 +366,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     int64_t named = 0;
     for (size_t t = 0; t < rve.tows.size() && named < 10; ++t) {
       const std::string& st = out.resolve_status[t];
-      if (st == "resolved") continue;
+      if (st == "resolved" || st == "left_out") continue;
       ++named;
       std::string why = res.tows[t].message;
       const std::string self = fmt::format("tow {} '{}': ", t, rve.tows[t].name);  // (some messages name it already)
@@ -418,7 +427,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     add_quality_json(untimed, std::move(quality));
     if (resolving && !a.no_verify) untimed["resolve"]["verify"] = verified.json;
     waited = since(w0);
-    return untimed.dump();
+    return untimed.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   };
   try {
     as_output([&] {
@@ -531,7 +540,8 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
       "repair", "Make the tow meshes conforming along their intersection curves; write HDF5 (format 2)");
   sub->add_option("inputs", args->inputs, "Mesh files, folders of mesh files, or an RVE .h5")->required();
   sub->add_option("-o,--output", args->output, "The repaired RVE (.h5, with a ParaView .xmf beside it)")
-      ->required();
+      ->required()
+      ->check(xdmf_named_file());
   sub->add_option("--json", args->json, "Write the report as JSON to FILE");
   sub->add_option("--export-dir", args->export_dir, "Also write each tow as DIR/tow_<index>.<ext>");
   sub->add_option("--gmsh", args->gmsh,

@@ -21,6 +21,7 @@ CLI::Validator number_in(double lo, double hi);
 CLI::Validator positive_number();      // a finite x > 0
 CLI::Validator non_negative_number();  // a finite x >= 0
 CLI::Validator gmsh_file();            // io::gmsh_path_problem says nothing
+CLI::Validator xdmf_named_file();      // io::xdmf_name_problem says nothing (an .h5 with its .xmf)
 
 Command register_detect(CLI::App& app, const GlobalOptions& g);
 Command register_check(CLI::App& app, const GlobalOptions& g);

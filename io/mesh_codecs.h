@@ -45,6 +45,14 @@ std::string encode_obj(const Tow& tow);
 std::string encode_ply(const Tow& tow, bool ascii);
 std::string encode_off(const Tow& tow);
 
+// `s` as valid UTF-8: each byte of an invalid sequence becomes U+FFFD, and,
+// when `control` is not 0, each C0 control character and DEL becomes
+// `control`. Tow names pass through it when read (io/read_inputs.h), so that
+// the JSON reports, the XDMF and the HDF5 @name (UTF-8) can hold them; a
+// Latin-1 file name crashed the report's JSON until 0.4.14.
+std::string valid_utf8(std::string_view s, char control = 0);
+bool is_valid_utf8(std::string_view s);
+
 // Appends the shortest decimal form of v that parses back to the same bits.
 void append_shortest(std::string& out, double v);
 void append_shortest(std::string& out, float v);

@@ -151,13 +151,16 @@ class ObjParser {
   std::vector<int32_t> poly_;
 };
 
-// OBJ names run to the end of the line; '#' would start a comment.
+// OBJ names run to the end of the line; '#' would start a comment, and a
+// line ending in '\\' continues on the next (which the reader refuses).
 std::string object_name(const std::string& name) {
   std::string s = name;
   for (char& c : s) {
     if (c == '\n' || c == '\r' || c == '#') c = '_';
   }
-  return std::string(trim(s));
+  s = std::string(trim(s));
+  if (!s.empty() && s.back() == '\\') s.back() = '_';
+  return s;
 }
 
 }  // namespace

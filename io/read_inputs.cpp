@@ -106,11 +106,13 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
       rve.units = part.units;
       for (Tow& t : part.tows) {
         refuse_beyond_float(t, rve.tows.size(), file);
+        t.name = detail::valid_utf8(t.name, '_');
         rve.tows.push_back(std::move(t));
       }
     } else {
       for (Tow& t : read_mesh_file(file, opt.mesh)) {
         refuse_beyond_float(t, rve.tows.size(), file);
+        t.name = detail::valid_utf8(t.name, '_');
         domain.extend(corner_box(t));
         rve.tows.push_back(std::move(t));
       }

@@ -30,9 +30,11 @@
 //                             or "failed" (the tow is the input, unchanged)
 //   @resolve_status           string scalar, optional (with /interfaces):
 //                             "resolved" (it gave up its overlap with the tows
-//                             that outrank it, or no tow outranks it), or the
-//                             failure (core/resolve.h resolve_status_name): the
-//                             tow is then the repaired, unresolved mesh
+//                             that outrank it, or no tow outranks it),
+//                             "left_out" (a refused tow, @repair_status
+//                             "refused": it took no part, written as it is), or
+//                             the failure (core/resolve.h resolve_status_name):
+//                             the tow is then the repaired, unresolved mesh
 // /curves                     the detection curves (io/curves_store.h)
 // /constraints                group
 //   @num_pairs                int64 scalar

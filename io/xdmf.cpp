@@ -1,13 +1,27 @@
 #include "io/xdmf.h"
 
 #include "io/h5_store.h"
+#include "io/mesh_codecs.h"
+
+#include <filesystem>
 
 namespace rve::io {
 
-std::string xml_escape(const std::string& text) {
+std::string xml_escape(const std::string& raw) {
+  // (XML 1.0 takes no C0 control but tab, newline and carriage return, and
+  // those three are kept as character references; invalid UTF-8 is U+FFFD.)
+  const std::string text = detail::valid_utf8(raw);
   std::string out;
   out.reserve(text.size());
   for (char c : text) {
+    if (c == '\t' || c == '\n' || c == '\r') {
+      out += c == '\t' ? "&#9;" : c == '\n' ? "&#10;" : "&#13;";
+      continue;
+    }
+    if (static_cast<unsigned char>(c) < 0x20) {
+      out += "\xEF\xBF\xBD";
+      continue;
+    }
     switch (c) {
       case '&': out += "&amp;"; break;
       case '<': out += "&lt;"; break;
@@ -18,6 +32,21 @@ std::string xml_escape(const std::string& text) {
     }
   }
   return out;
+}
+
+std::string xdmf_name_problem(const std::string& h5_path) {
+  const std::string name = std::filesystem::path(h5_path).filename().string();
+  for (const char c : name) {
+    if (c == ':' || c == '|') {
+      return std::string("the .xmf beside it names it as FILE:/dataset, which XDMF readers split at ") +
+             (c == ':' ? "':'" : "'|'") + ": choose a file name without it";
+    }
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) {
+      return "a file name with a control character cannot be named in the .xmf beside it (XML)";
+    }
+  }
+  if (!detail::is_valid_utf8(name)) return "a file name that is not valid UTF-8 cannot be named in the .xmf beside it (XML)";
+  return {};
 }
 
 std::vector<XdmfGrid> xdmf_tow_grids(const Rve& rve) {

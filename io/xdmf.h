@@ -56,4 +56,10 @@ std::string xdmf_for_rve(const Rve& rve, const std::string& h5_file_name,
 // "a<b&c" -> "a&lt;b&amp;c"; also escapes '>', '"' and '\''.
 std::string xml_escape(const std::string& text);
 
+// Why the .xmf beside `h5_path` could not name it ("" when it can): the XDMF
+// names the data as "<file name>:/dataset", and readers split that at the
+// first ':' (and Xdmf3's at every '|'), and XML holds no control character
+// or invalid UTF-8. The CLI refuses such an output name before it runs.
+std::string xdmf_name_problem(const std::string& h5_path);
+
 }  // namespace rve::io

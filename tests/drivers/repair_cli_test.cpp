@@ -13,6 +13,7 @@
 #include "core/validate.h"
 
 #include "io/h5_store.h"
+#include "io/mesh_codecs.h"
 #include "io_test_util.h"
 #include "io/mesh_formats.h"
 #include "io/read_inputs.h"
@@ -699,7 +700,7 @@ TEST(RepairCli, TowCollapsedOntoOnePointIsRefusedBeforeTheBroadPhase) {
     inputs += " " + path;
   }
   ASSERT_EQ(run_cli("repair" + inputs + " -o " + dir.file("o.h5") + " --json " + dir.file("o.json") + " -q"), 3);
-  const nlohmann::json j = read_json(dir.file("o.json"));
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
   EXPECT_EQ(j["unusable_tows"], 4);
   EXPECT_EQ(j["refused_tows"].size(), 4u);
   EXPECT_EQ(j["candidate_triangle_pairs"], 0);
@@ -787,6 +788,58 @@ TEST(RepairCli, OutputsNamingOneFileAreRefusedBeforeAnythingRuns) {
   std::vector<std::string> left;
   for (const auto& e : std::filesystem::recursive_directory_iterator(w)) left.push_back(e.path().string());
   EXPECT_TRUE(left.empty()) << left.size() << " files written, the first " << left[0];
+}
+
+// A file name that is not UTF-8 (Latin-1 "lat\xe9x") names its tow with
+// U+FFFD for the byte: the report, the HDF5 @name and the .xmf hold valid
+// UTF-8. Until 0.4.14 the report's JSON threw (exit code 5, nothing written).
+// An output name the .xmf cannot name (':' is where XDMF readers split a
+// data path) is refused before anything runs.
+TEST(RepairCli, ANonUtf8FileNameNamesItsTowAndTheOutputsStayReadable) {
+  test::TempDir dir("repair_latin1");
+  const std::vector<std::string> yarns = test::texgen_files("plain_weave_2x2", 2);
+  const std::string latin1 = dir.file("lat\xe9x.stl");
+  std::filesystem::copy_file(yarns[1], latin1);
+  const test::CliResult r = test::run_program(
+      RVE_CLI, dir, {"-q", "repair", yarns[0], latin1, "-o", dir.file("o.h5"), "--json", dir.file("o.json")});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const std::string fffd = "\xEF\xBF\xBD";
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  bool named = false;
+  for (const auto& t : j["tows_repair"]) named = named || t["name"] == "lat" + fffd + "x";
+  EXPECT_TRUE(named) << j["tows_repair"].dump();
+  EXPECT_EQ(io::read_repaired_hdf5(dir.file("o.h5")).rve.tows[1].name, "lat" + fffd + "x");
+  const std::string xmf = test::read_bytes(dir.file("o.xmf"));
+  EXPECT_NE(xmf.find("lat" + fffd + "x"), std::string::npos);
+  EXPECT_TRUE(io::detail::is_valid_utf8(xmf));
+  const test::CliResult colon =
+      test::run_program(RVE_CLI, dir, {"-q", "repair", yarns[0], "-o", dir.file("run:1.h5")});
+  EXPECT_EQ(colon.rc, 1) << colon.err;
+  EXPECT_NE(colon.err.find("XDMF readers split at ':'"), std::string::npos) << colon.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("run:1.h5")));
+}
+
+// A refused tow (here a copy of another) took no part in the resolution: its
+// @resolve_status and the report's resolve status say "left_out" (until
+// 0.4.14 "resolved"), and it counts as no failure.
+TEST(RepairCli, ARefusedTowIsLeftOutOfTheResolutionNotResolved) {
+  test::TempDir dir("repair_left_out");
+  const std::vector<std::string> yarns = test::texgen_files("plain_weave_2x2", 2);
+  const std::string copy = dir.file("copy.stl");
+  std::filesystem::copy_file(yarns[1], copy);
+  const test::CliResult r = test::run_program(
+      RVE_CLI, dir, {"-q", "repair", yarns[0], yarns[1], copy, "-o", dir.file("o.h5"), "--json", dir.file("o.json")});
+  EXPECT_EQ(r.rc, 3) << r.err;  // (the copy is a finding)
+  const io::RepairedRve rep = io::read_repaired_hdf5(dir.file("o.h5"));
+  ASSERT_EQ(rep.resolve_status.size(), 3u);
+  EXPECT_EQ(rep.resolve_status[0], "resolved");
+  EXPECT_EQ(rep.resolve_status[1], "resolved");
+  EXPECT_EQ(rep.resolve_status[2], "left_out");
+  EXPECT_EQ(rep.repair_status[2], "refused");
+  const nlohmann::json j = test::read_json_file(dir.file("o.json"));
+  EXPECT_EQ(j["resolve"]["tows"][2]["status"], "left_out");
+  EXPECT_EQ(j["resolve"]["failed_tows"], 0);
+  EXPECT_EQ(r.err.find("was not resolved"), std::string::npos) << r.err;
 }
 
 // An unusable input tow (here open: a cube missing a face), written

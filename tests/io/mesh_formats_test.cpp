@@ -3,6 +3,8 @@
 #include "io/mesh_formats.h"
 
 #include "core/error.h"
+#include "io/mesh_codecs.h"
+#include "io/xdmf.h"
 #include "io_test_util.h"
 #include "test_common.h"
 
@@ -89,6 +91,47 @@ INSTANTIATE_TEST_SUITE_P(Formats, BitwiseRoundTrip,
                          [](const auto& info) {
                            return std::string(info.param.ext) + (info.param.ascii ? "_ascii" : "");
                          });
+
+// Names as valid UTF-8 (io/mesh_codecs.h valid_utf8): each byte of an
+// invalid sequence one U+FFFD, controls '_' when asked; valid text as it is.
+TEST(Names, InvalidUtf8BecomesReplacementCharactersAndControlsUnderscores) {
+  const std::string fffd = "\xEF\xBF\xBD";
+  EXPECT_EQ(detail::valid_utf8("warp_0"), "warp_0");
+  const std::string valid = "\xC3\xA9\xE2\x82\xAC\xF0\x9D\x84\x9E";  // U+00E9, U+20AC, U+1D11E
+  EXPECT_EQ(detail::valid_utf8(valid), valid);
+  EXPECT_TRUE(detail::is_valid_utf8(valid));
+  EXPECT_EQ(detail::valid_utf8("lat\xE9x"), "lat" + fffd + "x");  // Latin-1
+  EXPECT_FALSE(detail::is_valid_utf8("lat\xE9x"));
+  EXPECT_EQ(detail::valid_utf8("\xC0\xAF"), fffd + fffd);             // overlong
+  EXPECT_EQ(detail::valid_utf8("\xED\xA0\x80"), fffd + fffd + fffd);  // a surrogate
+  EXPECT_EQ(detail::valid_utf8("\xF4\x90\x80\x80"), fffd + fffd + fffd + fffd);  // past U+10FFFF
+  EXPECT_EQ(detail::valid_utf8("ab\xE2\x82"), "ab" + fffd + fffd);      // cut short
+  EXPECT_EQ(detail::valid_utf8(std::string("a\x01" "b\tc\x7F", 6), '_'), "a_b_c_");
+  EXPECT_EQ(detail::valid_utf8("a\tb"), "a\tb");  // (controls kept unless asked)
+}
+
+// XML text: no control character but tab, newline and return (kept as
+// character references), invalid UTF-8 replaced, the five specials escaped.
+TEST(Names, XmlEscapeGivesWellFormedText) {
+  EXPECT_EQ(xml_escape("a&b<c>\"'"), "a&amp;b&lt;c&gt;&quot;&apos;");
+  EXPECT_EQ(xml_escape(std::string("a\x01" "b\tc\n\xFF", 7)), "a\xEF\xBF\xBD"
+                                                              "b&#9;c&#10;\xEF\xBF\xBD");
+  EXPECT_EQ(xdmf_name_problem("out/ok name.h5"), "");
+  EXPECT_NE(xdmf_name_problem("run:1.h5"), "");
+  EXPECT_NE(xdmf_name_problem("a|b.h5"), "");
+  EXPECT_NE(xdmf_name_problem("lat\xE9x.h5"), "");
+  EXPECT_EQ(xdmf_name_problem("dir:with/colon.h5"), "");  // (only the file name is in the .xmf)
+}
+
+// An OBJ tow named with a trailing backslash reads back (the reader refuses
+// a line ending in '\\', a continuation: 0.4.13 wrote "o a\\").
+TEST(Obj, ANameEndingInABackslashReadsBack) {
+  Tow t = tricky_mesh();
+  t.name = "a\\";
+  const std::vector<Tow> back = read_mesh_bytes(encode_mesh(t, MeshFormat::kObj, {}), MeshFormat::kObj, "m");
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_TRUE(same_bits(t, back[0]));
+}
 
 Vec3 float_rounded(const Vec3& p) { return round_to_float(p); }
 
