@@ -9,6 +9,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -119,6 +121,44 @@ std::vector<std::string> split_commas(const std::string& s) {
   for (size_t e; (e = s.find(',', b)) != std::string::npos; b = e + 1) out.push_back(s.substr(b, e - b));
   out.push_back(s.substr(b));
   return out;
+}
+
+namespace {
+
+constexpr int kChildSlots = 1024;
+std::atomic<int> g_child[kChildSlots];
+
+extern "C" void on_stop_signal(int sig) {
+  io::remove_registered_temp_files();
+  for (std::atomic<int>& c : g_child) {
+    const int pid = c.load(std::memory_order_acquire);
+    if (pid > 0) ::kill(pid, SIGTERM);
+  }
+  ::raise(sig);  // (SA_RESETHAND: the default action, once this returns)
+}
+
+}  // namespace
+
+void install_signal_cleanup() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) ::sigaction(sig, &sa, nullptr);
+}
+
+void register_child(int pid) noexcept {
+  for (std::atomic<int>& c : g_child) {
+    int empty = 0;
+    if (c.compare_exchange_strong(empty, pid, std::memory_order_acq_rel)) return;
+  }
+}
+
+void release_child(int pid) noexcept {
+  for (std::atomic<int>& c : g_child) {
+    int mine = pid;
+    if (c.compare_exchange_strong(mine, 0, std::memory_order_acq_rel)) return;
+  }
 }
 
 namespace {

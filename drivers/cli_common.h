@@ -104,6 +104,17 @@ class Findings {
 // Round to `digits` significant figures for human tables.
 std::string fmt_num(double v, int digits = 4);
 
+// SIGINT, SIGTERM and SIGHUP: the temporary files of the outputs being
+// written are removed (io/atomic_file.h), the registered child processes
+// (the batch runner's jobs) get SIGTERM, and the signal then takes its
+// default action, so the exit status still says which signal stopped the
+// program. Until 0.4.14 a stopped run left its ".<name>.tmp<pid>" files.
+void install_signal_cleanup();
+// The child processes the handler above passes SIGTERM on to (a fixed
+// table of 1024; past it a child is not registered).
+void register_child(int pid) noexcept;
+void release_child(int pid) noexcept;
+
 // Refuses, before anything runs, two outputs of one command that name the
 // same file (one would overwrite the other: `repair -o c_ties.inp --gmsh
 // c.msh` lost the HDF5 output) and an output that may be one of the files

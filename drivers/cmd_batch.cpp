@@ -24,7 +24,9 @@
 // says which), 2 for an unreadable or invalid job file, 4 when the report
 // cannot be written.
 #include "drivers/batch_job.h"
+#include "drivers/cli_common.h"
 #include "drivers/commands.h"
+#include "io/atomic_file.h"
 
 #include <mpi.h>
 #include <spdlog/spdlog.h>
@@ -155,8 +157,18 @@ struct Running {
   std::string log;
   bool keep_log = false;
   std::chrono::steady_clock::time_point start;
-  bool killed = false;
+  bool killed = false;  // past --timeout: sent SIGTERM
+  std::chrono::steady_clock::time_point term_sent;
+  bool hard_killed = false;  // still running kTimeoutGrace after it: SIGKILL
+  int log_slot = -1;  // io::register_temp_file of a temporary log
 };
+
+// A job's exit_code in the report when --timeout stopped it (as timeout(1)).
+constexpr int kJobTimedOut = 124;
+
+// How long a job past --timeout has, after SIGTERM, to remove its temporary
+// files and end before it gets SIGKILL.
+constexpr double kTimeoutGrace = 10.0;
 
 class Batch {
  public:
@@ -257,6 +269,8 @@ class Batch {
     }
     spdlog::info("[{}/{}] {}: started ({} {})", job.index + 1, total_, job.name, job.command,
                  job.output.empty() ? job.json : job.output);
+    register_child(pid);
+    if (!r.keep_log) r.log_slot = io::register_temp_file(r.log);
     r.start = std::chrono::steady_clock::now();
     running_.emplace(pid, std::move(r));
   }
@@ -273,9 +287,15 @@ class Batch {
       if (pid < 0 && errno != EINTR) throw Error(std::string("waitpid: ") + std::strerror(errno));
       const auto now = std::chrono::steady_clock::now();
       for (auto& [cpid, r] : running_) {
+        // Past --timeout: SIGTERM (the job removes its temporary files and
+        // ends), then SIGKILL if it is still there kTimeoutGrace later.
         if (a_.timeout_s > 0 && !r.killed && std::chrono::duration<double>(now - r.start).count() > a_.timeout_s) {
-          ::kill(cpid, SIGKILL);
+          ::kill(cpid, SIGTERM);
           r.killed = true;
+          r.term_sent = now;
+        } else if (r.killed && !r.hard_killed && std::chrono::duration<double>(now - r.term_sent).count() > kTimeoutGrace) {
+          ::kill(cpid, SIGKILL);
+          r.hard_killed = true;
         }
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -285,20 +305,24 @@ class Batch {
   void finish(pid_t pid, int status) {
     Running r = std::move(running_.at(pid));
     running_.erase(pid);
+    release_child(pid);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count();
     const std::string log = read_file(r.log);
     std::error_code ec;
     if (!r.keep_log) fs::remove(r.log, ec);
+    io::release_temp_file(r.log_slot);
 
     json res = base_result(r.job);
     res["seconds"] = seconds;
     if (r.keep_log) res["log"] = r.log;
     int code = kExitInternal;
     std::string message;
-    if (WIFEXITED(status)) {
+    if (r.killed) {  // (whatever it ended with once told to stop)
+      code = kJobTimedOut;
+      message = std::string(r.hard_killed ? "killed (SIGKILL)" : "stopped (SIGTERM)") + " after the --timeout of " +
+                fmt_num(a_.timeout_s) + " s";
+    } else if (WIFEXITED(status)) {
       code = WEXITSTATUS(status);
-    } else if (r.killed) {
-      message = "killed after the --timeout of " + fmt_num(a_.timeout_s) + " s";
     } else if (WIFSIGNALED(status)) {
       message = std::string("crashed: signal ") + std::to_string(WTERMSIG(status)) + " (" +
                 strsignal(WTERMSIG(status)) + ")";
@@ -316,7 +340,7 @@ class Batch {
         }
       }
     } else {
-      res["status"] = "failed";
+      res["status"] = code == kJobTimedOut ? "timeout" : "failed";
     }
     if (code != kExitOk) {
       if (message.empty()) message = log_message(log);

@@ -92,6 +92,7 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
 int main(int argc, char** argv) {
   rve::cli::use_huge_pages(argv);  // may re-execute this program once, before anything starts
   rve::cli::keep_freed_memory();
+  rve::cli::install_signal_cleanup();
   // MPI only when started by mpirun (parallel/mpi_context.h).
   rve::parallel::MpiContext mpi(&argc, &argv);
   const int rc = run(argc, argv, mpi);

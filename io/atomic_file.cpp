@@ -2,7 +2,10 @@
 
 #include "core/error.h"
 
+#include <atomic>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <system_error>
@@ -12,6 +15,37 @@
 namespace rve::io {
 
 namespace fs = std::filesystem;
+
+namespace {
+constexpr int kTempSlots = 256;
+constexpr size_t kTempPathBytes = 4096;
+char g_temp_path[kTempSlots][kTempPathBytes];
+std::atomic<bool> g_temp_claimed[kTempSlots];  // a slot taken
+std::atomic<bool> g_temp_live[kTempSlots];     // its path complete, to remove on a signal
+}  // namespace
+
+int register_temp_file(const std::string& path) noexcept {
+  if (path.empty() || path.size() >= kTempPathBytes) return -1;
+  for (int i = 0; i < kTempSlots; ++i) {
+    if (g_temp_claimed[i].exchange(true, std::memory_order_acq_rel)) continue;
+    std::memcpy(g_temp_path[i], path.c_str(), path.size() + 1);
+    g_temp_live[i].store(true, std::memory_order_release);
+    return i;
+  }
+  return -1;
+}
+
+void release_temp_file(int slot) noexcept {
+  if (slot < 0 || slot >= kTempSlots) return;
+  g_temp_live[slot].store(false, std::memory_order_release);
+  g_temp_claimed[slot].store(false, std::memory_order_release);
+}
+
+void remove_registered_temp_files() noexcept {
+  for (int i = 0; i < kTempSlots; ++i) {
+    if (g_temp_live[i].load(std::memory_order_acquire)) ::unlink(g_temp_path[i]);
+  }
+}
 
 bool same_file(const std::string& a, const std::string& b) {
   std::error_code ec;
@@ -32,10 +66,12 @@ AtomicFile::AtomicFile(std::string path, const std::vector<std::string>& protect
     throw Error("output directory does not exist: " + dir.string(), {.file = path_});
   }
   temp_ = (dir / ("." + p.filename().string() + ".tmp" + std::to_string(::getpid()))).string();
+  slot_ = register_temp_file(temp_);
 }
 
 AtomicFile::~AtomicFile() {
   if (!committed_) std::remove(temp_.c_str());
+  release_temp_file(slot_);
 }
 
 void AtomicFile::commit() {
@@ -43,14 +79,21 @@ void AtomicFile::commit() {
   fs::rename(temp_, path_, ec);
   if (ec) throw Error("cannot move output into place: " + ec.message(), {.file = path_});
   committed_ = true;
+  release_temp_file(slot_);
+  slot_ = -1;
 }
 
 void write_file_atomic(const std::string& path, const std::string& bytes,
                        const std::vector<std::string>& protected_inputs) {
   AtomicFile f(path, protected_inputs);
   {
+    errno = 0;
     std::ofstream out(f.temp_path(), std::ios::binary | std::ios::trunc);
-    if (!out) throw Error("cannot open for writing", {.file = f.temp_path()});
+    if (!out) {
+      const int e = errno;
+      throw Error(std::string("cannot write in its folder") + (e != 0 ? std::string(": ") + std::strerror(e) : ""),
+                  {.file = path});
+    }
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     out.flush();
     if (!out) throw Error("write failed (disk full?)", {.file = path});

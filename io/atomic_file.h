@@ -25,7 +25,18 @@ class AtomicFile {
   std::string path_;
   std::string temp_;
   bool committed_ = false;
+  int slot_ = -1;  // register_temp_file's
 };
+
+// Temporary files to remove when the process is stopped by a signal: every
+// AtomicFile's while it lives (so SIGINT or SIGTERM during a write leaves no
+// ".<name>.tmp<pid>" behind), and what else a caller registers (the batch
+// runner's job logs). A fixed table of 256 paths of up to 4095 bytes; a path
+// that does not fit, or one past the table, is not registered (returns -1).
+int register_temp_file(const std::string& path) noexcept;
+void release_temp_file(int slot) noexcept;  // -1: nothing
+// unlink() of every registered path: async-signal-safe, for a signal handler.
+void remove_registered_temp_files() noexcept;
 
 // Writes `bytes` to `path` atomically.
 void write_file_atomic(const std::string& path, const std::string& bytes,

@@ -27,9 +27,17 @@ constexpr uint64_t kCompactBytes = 16 * 1024;
 
 // Switches off HDF5's printing of its error stack (the stack is still kept,
 // and reason() reads it). Called before any other HDF5 call of this module.
+// Also keeps HDF5 from shutting down at exit (H5dont_atexit, which must come
+// before the library starts): every file this module writes is closed, or
+// its close has failed, before then, and after a failed close (a full disk)
+// HDF5's exit-time shutdown crashed in H5F__close_cb (signal 11 instead of
+// exit code 4, in repair and generate alike).
 void quiet_hdf5() {
   static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+  std::call_once(once, [] {
+    H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  });
 }
 
 herr_t deepest_error(unsigned /*n*/, const H5E_error2_t* e, void* data) {
@@ -38,10 +46,20 @@ herr_t deepest_error(unsigned /*n*/, const H5E_error2_t* e, void* data) {
 }
 
 // The innermost description on HDF5's error stack, which is then cleared.
+// A failed system call's description ("file write failed: time = ...,
+// filename = '<the temporary file>', ..., error message = 'No space left on
+// device', buf = ...", over two lines) is cut to its first words and the
+// system's message.
 std::string reason() {
   std::string s;
   H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, deepest_error, &s);
   H5Eclear2(H5E_DEFAULT);
+  const std::string key = "error message = '";
+  if (const size_t m = s.find(key); m != std::string::npos) {
+    const size_t b = m + key.size(), e = s.find('\'', b);
+    const size_t head = std::min(s.find(':'), s.find(','));
+    s = s.substr(0, head) + ": " + s.substr(b, e == std::string::npos ? std::string::npos : e - b);
+  }
   return s;
 }
 

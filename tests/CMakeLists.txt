@@ -37,6 +37,9 @@ target_sources(drivers_allocator_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/alloca
 target_sources(drivers_resolve_verify_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/resolve_verify.cpp
                ${CMAKE_SOURCE_DIR}/drivers/detect_report.cpp ${CMAKE_SOURCE_DIR}/drivers/cli_common.cpp)
 target_link_libraries(drivers_resolve_verify_test PRIVATE spdlog::spdlog fmt::fmt)
+# The signal handler of the CLI, in forked children.
+target_sources(drivers_signal_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/cli_common.cpp)
+target_link_libraries(drivers_signal_test PRIVATE spdlog::spdlog fmt::fmt)
 # Strings the way other writers store them (h5py: variable length, UTF-8)
 # are made with the HDF5 C API in the test itself.
 target_include_directories(io_h5_store_test PRIVATE ${HDF5_INCLUDE_DIRS})

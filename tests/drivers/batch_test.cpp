@@ -312,20 +312,27 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
   EXPECT_EQ(run(dir, {"batch"}).rc, 1);
 }
 
-TEST(CliBatch, AJobPastTheTimeoutIsKilledAndReported) {
+// A job past --timeout is stopped with SIGTERM (it removes its temporary
+// files), reported as "timeout" with exit_code 124; no completion record, and
+// nothing left in the output folder. (Until 0.4.14: SIGKILL, exit_code 5 as
+// for a bug, and its temporary files stayed.)
+TEST(CliBatch, AJobPastTheTimeoutIsStoppedAndReported) {
   test::TempDir dir("batch_timeout");
   generate(dir, dir.file("a.h5"), "0.1");
+  fs::create_directories(dir.file("out"));
   json jobs = json::array();
-  jobs.push_back({{"name", "slow"}, {"inputs", dir.file("a.h5")}, {"output", "o.h5"}});
+  jobs.push_back({{"name", "slow"}, {"inputs", dir.file("a.h5")}, {"output", "out/o.h5"}});
   write_text(dir.file("jobs.json"), jobs.dump());
   const test::CliResult r =
       run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r.json"), "-q", "--timeout", "0.001"});
   EXPECT_EQ(r.rc, 3) << r.err;
   const json rep = read_json(dir.file("r.json"));
   const json& j = job_named(rep, "slow");
-  EXPECT_EQ(j["status"], "failed");
-  EXPECT_NE(j["message"].get<std::string>().find("killed"), std::string::npos) << j;
-  EXPECT_FALSE(fs::exists(dir.file("o.h5.done")));
+  EXPECT_EQ(j["status"], "timeout");
+  EXPECT_EQ(j["exit_code"], 124);
+  EXPECT_NE(j["message"].get<std::string>().find("after the --timeout of 0.001 s"), std::string::npos) << j;
+  EXPECT_FALSE(fs::exists(dir.file("out/o.h5.done")));
+  EXPECT_TRUE(fs::is_empty(dir.file("out")));
 }
 
 TEST(CliBatch, RanksShareTheJobsAndRankZeroMergesTheReport) {

@@ -819,6 +819,31 @@ TEST(RepairCli, ANonUtf8FileNameNamesItsTowAndTheOutputsStayReadable) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("run:1.h5")));
 }
 
+// A write that fails for want of space (here the file size limit, with
+// SIGXFSZ ignored: write() then fails as on a full disk) is an output error,
+// exit code 4, naming the file and the system's reason, with no temporary
+// file left. Until 0.4.14 HDF5's shutdown at exit crashed after the failed
+// close (signal 11), in repair and generate alike.
+TEST(RepairCli, AFullDiskIsAnOutputErrorNotACrash) {
+  test::TempDir dir("repair_full");
+  const std::string w = dir.file("w");
+  std::filesystem::create_directories(w);
+  const std::string script = "trap '' XFSZ; ulimit -f 100; exec \"$0\" \"$@\"";
+  for (const std::vector<std::string>& cmd :
+       {std::vector<std::string>{"repair", test::texgen_files("plain_weave_2x2", 4)[0], "-o", w + "/x.h5"},
+        std::vector<std::string>{"generate", "--preset", "default", "-o", w + "/g.h5"}}) {
+    std::vector<std::string> args = {"-c", script, RVE_CLI, "-q"};
+    args.insert(args.end(), cmd.begin(), cmd.end());
+    const test::CliResult r = test::run_program("/bin/sh", dir, args);
+    EXPECT_EQ(r.rc, 4) << cmd[0] << ": " << r.err;
+    EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(cmd.back()), std::string::npos) << r.err;
+  }
+  std::vector<std::string> left;
+  for (const auto& e : std::filesystem::directory_iterator(w)) left.push_back(e.path().string());
+  EXPECT_TRUE(left.empty()) << left.size() << " files left, the first " << left[0];
+}
+
 // A refused tow (here a copy of another) took no part in the resolution: its
 // @resolve_status and the report's resolve status say "left_out" (until
 // 0.4.14 "resolved"), and it counts as no failure.
