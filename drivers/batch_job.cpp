@@ -278,12 +278,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
       j = list[i];
     }
     BatchJob job = parse_job(j, static_cast<int>(i), base, path);
-    for (const std::string& out :
-         {job.output, job.output.empty() ? std::string() : fs::path(job.output).replace_extension(".xmf").string(),
-          job.json, job.output.empty() ? std::string() : done_path(job), job.gmsh,
-          job.gmsh.empty() ? std::string() : io::gmsh_geo_path_for(job.gmsh),
-          job.gmsh.empty() ? std::string() : io::gmsh_ties_path_for(job.gmsh)}) {
-      if (out.empty()) continue;
+    for (const std::string& out : planned_outputs(job)) {
       std::error_code ec;
       const fs::path canonical = fs::weakly_canonical(out, ec);
       const std::string key = ec ? out : canonical.string();
@@ -310,6 +305,17 @@ std::vector<std::string> job_arguments(const BatchJob& job, int threads, const s
 }
 
 std::string done_path(const BatchJob& job) { return (job.output.empty() ? job.json : job.output) + ".done"; }
+
+std::vector<std::string> planned_outputs(const BatchJob& job) {
+  std::vector<std::string> out;
+  if (!job.output.empty()) out.insert(out.end(), {job.output, fs::path(job.output).replace_extension(".xmf").string()});
+  if (!job.json.empty()) out.push_back(job.json);
+  if (!job.output.empty()) out.push_back(done_path(job));
+  if (!job.gmsh.empty()) {
+    out.insert(out.end(), {job.gmsh, io::gmsh_geo_path_for(job.gmsh), io::gmsh_ties_path_for(job.gmsh)});
+  }
+  return out;
+}
 
 json hash_inputs(const BatchJob& job) {
   json files = json::array();

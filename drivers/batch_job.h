@@ -72,6 +72,10 @@ std::vector<std::string> job_arguments(const BatchJob& job, int threads, const s
 // Path of the completion record: <output>.done, else <json>.done.
 std::string done_path(const BatchJob& job);
 
+// Every file the job will write, but its export folder's: the output and the
+// .xmf beside it, the report, the completion record, and the Gmsh files.
+std::vector<std::string> planned_outputs(const BatchJob& job);
+
 // SHA-256 and size of every file the job reads (folders expanded), in order.
 // Throws rve::Error when an input is missing or unreadable.
 nlohmann::json hash_inputs(const BatchJob& job);

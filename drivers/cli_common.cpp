@@ -1,6 +1,7 @@
 #include "drivers/cli_common.h"
 
 #include "io/atomic_file.h"
+#include "io/read_inputs.h"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -206,6 +207,34 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
                                               export_ext + " in '" + export_dir + "')");
     }
     seen.emplace_back(key, &o);
+  }
+}
+
+void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
+                               const std::vector<std::string>& inputs, const std::string& export_dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!export_dir.empty()) {
+    for (const std::string& in : inputs) {
+      if (fs::is_directory(in, ec) && canonical_key(in) == canonical_key(export_dir)) {
+        throw CLI::ValidationError("--export-dir", "'" + export_dir +
+                                                       "' is an input folder: the next run would read the exports as tows");
+      }
+    }
+  }
+  std::vector<std::string> files;  // the input files (a folder's files too)
+  for (const auto& [what, path] : outputs) {
+    if (path.empty()) continue;
+    const fs::path p(path);
+    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    auto refuse = [&](const std::string& why) { throw OutputError(Error(why + " (" + what + ")", {.file = path})); };
+    if (!fs::exists(dir, ec)) refuse("the output folder does not exist: " + dir.string());
+    if (!fs::is_directory(dir, ec)) refuse("not a folder: " + dir.string());
+    if (fs::is_directory(p, ec)) refuse("is a folder, not a file");
+    if (files.empty() && !inputs.empty()) files = io::expand_inputs(inputs);
+    for (const std::string& in : files) {
+      if (io::same_file(path, in)) refuse("refusing to overwrite an input file");
+    }
   }
 }
 

@@ -126,6 +126,16 @@ void release_child(int pid) noexcept;
 void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                              const std::string& export_dir = "", const std::string& export_ext = "");
 
+// Refuses, before anything runs, what the write would refuse at the end of
+// the run (until 0.4.14 found there, after hours on a large RVE): an output
+// whose folder does not exist or is not a folder, one that is an existing
+// folder, and one that names an input file (`inputs` as given: files and
+// folders). Throws OutputError (exit code 4) naming the output. With
+// `export_dir`, also refuses (CLI::ValidationError, exit code 1) an export
+// folder that is an input folder: the next run would read the exports as tows.
+void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
+                               const std::vector<std::string>& inputs, const std::string& export_dir = "");
+
 // The comma-separated parts of `s` (none when s is empty; "a,,b" has an
 // empty one): --priority-order and the batch key priority_order.
 std::vector<std::string> split_commas(const std::string& s);

@@ -27,6 +27,7 @@
 #include "drivers/cli_common.h"
 #include "drivers/commands.h"
 #include "io/atomic_file.h"
+#include "io/read_inputs.h"
 
 #include <mpi.h>
 #include <spdlog/spdlog.h>
@@ -402,6 +403,27 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
   const auto t0 = std::chrono::steady_clock::now();
   const Placement p = placement();
   const std::vector<BatchJob> jobs = read_job_file(a.job_file);
+  if (!a.json.empty()) {
+    // The batch report may not take the place of the job file, a job's
+    // product or input (until 0.4.14 `--json jobs.json` replaced the job
+    // file), and its folder must be there before the jobs run.
+    std::vector<std::pair<std::string, std::string>> outs = {{"--json", a.json}, {"the job file", a.job_file}};
+    for (const BatchJob& j : jobs) {
+      for (const std::string& f : planned_outputs(j)) outs.emplace_back("a product of job " + std::to_string(j.index), f);
+    }
+    refuse_clashing_outputs(outs);
+    std::vector<std::string> inputs;  // every job's input files, folders expanded
+    for (const BatchJob& j : jobs) {
+      for (const std::string& in : j.inputs) {
+        try {
+          for (std::string& f : io::expand_inputs({in})) inputs.push_back(std::move(f));
+        } catch (const Error&) {
+          // a missing or unreadable input is the job's error, reported by it
+        }
+      }
+    }
+    refuse_unwritable_outputs({{"--json", a.json}}, inputs);
+  }
   spdlog::info("{} jobs in {}{}", jobs.size(), a.job_file,
                p.size > 1 ? fmt::format(" (rank {} of {})", p.rank, p.size) : std::string());
   Batch batch(a, g, p);

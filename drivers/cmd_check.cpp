@@ -86,9 +86,13 @@ int run_check(const CheckArgs& a, const GlobalOptions& g) {
   if (a.fix && a.output.empty()) {
     throw CLI::ValidationError("--fix", "needs -o OUT.h5: inputs are never modified");
   }
+  if (!a.fix && !a.output.empty()) {  // (until 0.4.14 it ran, wrote nothing and exited 0)
+    throw CLI::ValidationError("-o", "is where --fix writes the fixed RVE: give --fix too");
+  }
   refuse_clashing_outputs({{"--json", a.json},
                            {"-o", a.fix ? a.output : ""},
                            {"the .xmf beside -o", a.fix ? io::xdmf_path_for(a.output) : ""}});
+  refuse_unwritable_outputs({{"--json", a.json}, {"-o", a.fix ? a.output : ""}}, a.inputs);
   ThreadLimit threads(g.threads);
   io::InputOptions in;
   in.mesh.split_shells = a.split_shells;

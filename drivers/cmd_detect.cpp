@@ -37,6 +37,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   refuse_clashing_outputs({{"--json", a.json},
                            {"--curves", a.curves},
                            {"the .xmf beside --curves", a.curves.empty() ? "" : io::xdmf_path_for(a.curves)}});
+  refuse_unwritable_outputs({{"--json", a.json}, {"--curves", a.curves}}, a.inputs);
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
   ThreadLimit threads(mpi ? mpi->threads_for(g.threads) : g.threads);

@@ -116,6 +116,11 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
                            {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)},
                            {"the _ties.inp beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_ties_path_for(a.gmsh)}},
                           a.export_dir, a.export_format);
+  refuse_unwritable_outputs({{"-o", a.output},
+                             {"--json", a.json},
+                             {"--gmsh", a.gmsh},
+                             {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)}},
+                            a.inputs, a.export_dir);
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
   std::optional<ThreadLimit> threads(std::in_place, mpi ? mpi->threads_for(g.threads) : g.threads);

@@ -27,7 +27,9 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
   bool quiet = false, verbose = false;
   app.add_flag("-q,--quiet", quiet, "Only warnings and errors");
   app.add_flag("-v,--verbose", verbose, "Debug detail");
-  app.add_option("-t,--threads", g.threads, "Worker threads (default: all cores)")->check(non_negative_number());
+  // (At most 65536, as a job file's "threads": 1e8 hung in TBB's allocation.)
+  app.add_option("-t,--threads", g.threads, "Worker threads (default: all cores; at most 65536)")
+      ->check(number_in(0, 65536));
   app.add_option("--progress-interval", g.progress_interval_s,
                  "Seconds between progress lines when stderr is not a terminal")
       ->check(positive_number());

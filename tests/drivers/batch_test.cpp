@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace rve {
@@ -316,6 +317,33 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
 // files), reported as "timeout" with exit_code 124; no completion record, and
 // nothing left in the output folder. (Until 0.4.14: SIGKILL, exit_code 5 as
 // for a bug, and its temporary files stayed.)
+// The batch report may not replace the job file, a job's product or input,
+// and its folder must exist, all checked before any job runs. (Until 0.4.14
+// `--json jobs.json` replaced the job file, `--json a.h5` a job's output.)
+TEST(CliBatch, TheReportIsRefusedWhereItWouldReplaceAnotherFile) {
+  test::TempDir dir("batch_report_place");
+  generate(dir, dir.file("a.h5"), "0.1");
+  json jobs = json::array();
+  jobs.push_back({{"name", "a"}, {"inputs", dir.file("a.h5")}, {"output", "o.h5"}});
+  write_text(dir.file("jobs.json"), jobs.dump());
+  const std::string job_file = test::read_bytes(dir.file("jobs.json")), input = test::read_bytes(dir.file("a.h5"));
+  const std::vector<std::tuple<std::string, int, std::string>> cases = {
+      {dir.file("jobs.json"), 1, "is also --json"},
+      {dir.file("o.h5"), 1, "a product of job 0"},
+      {dir.file("o.xmf"), 1, "a product of job 0"},
+      {dir.file("a.h5"), 4, "refusing to overwrite an input file"},
+      {dir.file("nodir/r.json"), 4, "the output folder does not exist"},
+  };
+  for (const auto& [report, rc, expect] : cases) {
+    const test::CliResult r = run(dir, {"batch", dir.file("jobs.json"), "--json", report, "-q"});
+    EXPECT_EQ(r.rc, rc) << report << "\n" << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir.file("o.h5"))) << "a job ran: " << report;
+  }
+  EXPECT_EQ(test::read_bytes(dir.file("jobs.json")), job_file);
+  EXPECT_EQ(test::read_bytes(dir.file("a.h5")), input);
+}
+
 TEST(CliBatch, AJobPastTheTimeoutIsStoppedAndReported) {
   test::TempDir dir("batch_timeout");
   generate(dir, dir.file("a.h5"), "0.1");

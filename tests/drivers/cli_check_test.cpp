@@ -168,8 +168,8 @@ TEST(CliCheck, OptionNumbersRefuseNanAndSayWhatIsWanted) {
   const std::string obj = write_obj(dir, "cube.obj", test::make_cube(Vec3(0, 0, 0), 1.0));
   const std::string out = dir.file("o.h5");
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
-      {{"-t", "-1", "check", obj}, "--threads: '-1' is not a finite number >= 0"},
-      {{"-t", "nan", "check", obj}, "--threads: 'nan' is not a finite number >= 0"},
+      {{"-t", "-1", "check", obj}, "--threads: '-1' is not a number in [0, 65536]"},
+      {{"-t", "nan", "check", obj}, "--threads: 'nan' is not a number in [0, 65536]"},
       {{"--progress-interval", "0", "check", obj}, "--progress-interval: '0' is not a finite number > 0"},
       {{"repair", obj, "-o", out, "--tolerance", "nan"}, "--tolerance: 'nan' is not a number in [0, 0.5]"},
       {{"repair", obj, "-o", out, "--tolerance", "0.7"}, "--tolerance: '0.7' is not a number in [0, 0.5]"},

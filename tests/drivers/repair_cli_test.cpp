@@ -37,6 +37,7 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <tuple>
 #include <string>
 #include <sys/wait.h>
 #include <vector>
@@ -785,6 +786,28 @@ TEST(RepairCli, OutputsNamingOneFileAreRefusedBeforeAnythingRuns) {
     EXPECT_EQ(r.rc, 1) << args[0] << " " << expect << "\n" << r.err;
     EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
   }
+  // What the write would refuse at the end, refused first: exit code 4 for
+  // the places (a missing folder, a folder, an input), 1 for options.
+  std::filesystem::create_directories(at("adir.h5"));
+  const std::string folder = std::filesystem::path(in).parent_path().string();
+  const std::vector<std::tuple<std::vector<std::string>, int, std::string>> late = {
+      {{"repair", in, "-o", at("nodir/x.h5")}, 4, "the output folder does not exist"},
+      {{"repair", in, "-o", at("adir.h5")}, 4, "is a folder, not a file"},
+      {{"repair", in, "-o", in}, 4, "refusing to overwrite an input file"},
+      {{"repair", folder, "-o", at("c.h5"), "--json", at("nodir/r.json")}, 4, "the output folder does not exist"},
+      {{"repair", folder, "-o", at("c.h5"), "--export-dir", folder}, 1, "is an input folder"},
+      {{"detect", in, "--curves", at("nodir/c.h5")}, 4, "the output folder does not exist"},
+      {{"check", in, "-o", at("f.h5")}, 1, "give --fix too"},
+      {{"-t", "100000000", "check", in}, 1, "is not a number in [0, 65536]"},
+  };
+  for (const auto& [args, rc, expect] : late) {
+    std::vector<std::string> a = {"-q"};
+    a.insert(a.end(), args.begin(), args.end());
+    const test::CliResult r = test::run_program(RVE_CLI, dir, a);
+    EXPECT_EQ(r.rc, rc) << expect << "\n" << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
+  }
+  std::filesystem::remove(at("adir.h5"));
   std::vector<std::string> left;
   for (const auto& e : std::filesystem::recursive_directory_iterator(w)) left.push_back(e.path().string());
   EXPECT_TRUE(left.empty()) << left.size() << " files written, the first " << left[0];
