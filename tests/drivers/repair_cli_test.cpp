@@ -757,6 +757,13 @@ MshNodes read_msh_nodes(const std::string& path) {
 // tags the header documents (the used vertices' ranks); where Gmsh is
 // installed (scripts/setup.sh installs it), `gmsh -3` meshes all four tows
 // with tetrahedra from the .geo beside it.
+// Every file and folder below `dir` (what a refused or failed run must not leave).
+std::vector<std::string> files_under(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) out.push_back(e.path().string());
+  return out;
+}
+
 // Two outputs naming one file are refused before anything runs (exit code
 // 1), whichever options name them; nothing is written. Until 0.4.14
 // `-o c_ties.inp --gmsh c.msh` ran and the ties replaced the HDF5 output.
@@ -808,8 +815,7 @@ TEST(RepairCli, OutputsNamingOneFileAreRefusedBeforeAnythingRuns) {
     EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
   }
   std::filesystem::remove(at("adir.h5"));
-  std::vector<std::string> left;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(w)) left.push_back(e.path().string());
+  const std::vector<std::string> left = files_under(w);
   EXPECT_TRUE(left.empty()) << left.size() << " files written, the first " << left[0];
 }
 
@@ -862,8 +868,7 @@ TEST(RepairCli, AFullDiskIsAnOutputErrorNotACrash) {
     EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(cmd.back()), std::string::npos) << r.err;
   }
-  std::vector<std::string> left;
-  for (const auto& e : std::filesystem::directory_iterator(w)) left.push_back(e.path().string());
+  const std::vector<std::string> left = files_under(w);
   EXPECT_TRUE(left.empty()) << left.size() << " files left, the first " << left[0];
 }
 
