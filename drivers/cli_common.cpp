@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -145,7 +146,13 @@ void install_signal_cleanup() {
   sa.sa_handler = on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = SA_RESETHAND;
-  for (int sig : {SIGINT, SIGTERM, SIGHUP}) ::sigaction(sig, &sa, nullptr);
+  // A signal ignored when the program started stays ignored (`nohup`, and
+  // SIGINT for a job a shell starts in the background).
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    struct sigaction old {};
+    if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+    ::sigaction(sig, &sa, nullptr);
+  }
 }
 
 void register_child(int pid) noexcept {
@@ -166,7 +173,8 @@ namespace {
 
 std::string canonical_key(const std::string& path) {
   std::error_code ec;
-  const std::filesystem::path a = std::filesystem::absolute(path, ec);  // ("" is the working folder)
+  // ("" is the working folder: the folder of a bare file name)
+  const std::filesystem::path a = std::filesystem::absolute(path.empty() ? std::string(".") : path, ec);
   if (ec) return std::filesystem::path(path).lexically_normal().string();
   const std::filesystem::path c = std::filesystem::weakly_canonical(a, ec);
   return (ec ? a.lexically_normal() : c).string();
@@ -211,7 +219,8 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
 }
 
 void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
-                               const std::vector<std::string>& inputs, const std::string& export_dir) {
+                               const std::vector<std::string>& inputs, const std::string& export_dir,
+                               const std::vector<std::string>& made_folders) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!export_dir.empty()) {
@@ -228,8 +237,11 @@ void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::str
     const fs::path p(path);
     const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
     auto refuse = [&](const std::string& why) { throw OutputError(Error(why + " (" + what + ")", {.file = path})); };
-    if (!fs::exists(dir, ec)) refuse("the output folder does not exist: " + dir.string());
-    if (!fs::is_directory(dir, ec)) refuse("not a folder: " + dir.string());
+    const bool made = std::any_of(made_folders.begin(), made_folders.end(), [&](const std::string& m) {
+      return !m.empty() && canonical_key(m) == canonical_key(dir.string());
+    });
+    if (!made && !fs::exists(dir, ec)) refuse("the output folder does not exist: " + dir.string());
+    if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) refuse("not a folder: " + dir.string());
     if (fs::is_directory(p, ec)) refuse("is a folder, not a file");
     if (files.empty() && !inputs.empty()) files = io::expand_inputs(inputs);
     for (const std::string& in : files) {

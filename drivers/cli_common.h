@@ -133,8 +133,11 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
 // folders). Throws OutputError (exit code 4) naming the output. With
 // `export_dir`, also refuses (CLI::ValidationError, exit code 1) an export
 // folder that is an input folder: the next run would read the exports as tows.
+// `made_folders`: folders the run creates before it writes (--export-dir,
+// --log-dir): an output's missing folder is accepted when it is one of them.
 void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
-                               const std::vector<std::string>& inputs, const std::string& export_dir = "");
+                               const std::vector<std::string>& inputs, const std::string& export_dir = "",
+                               const std::vector<std::string>& made_folders = {});
 
 // The comma-separated parts of `s` (none when s is empty; "a,,b" has an
 // empty one): --priority-order and the batch key priority_order.

@@ -422,7 +422,7 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
         }
       }
     }
-    refuse_unwritable_outputs({{"--json", a.json}}, inputs);
+    refuse_unwritable_outputs({{"--json", a.json}}, inputs, "", {a.log_dir});
   }
   spdlog::info("{} jobs in {}{}", jobs.size(), a.job_file,
                p.size > 1 ? fmt::format(" (rank {} of {})", p.rank, p.size) : std::string());
@@ -454,7 +454,7 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
     std::printf("%zu jobs: %zu ok, %zu with findings, %zu failed, %zu skipped (complete), %zu not run; %.2f s\n",
                 jobs.size(), ok.size(), findings.size(), failed.size(), skipped.size(), not_run.size(), seconds);
     for (const json& r : results) {
-      if (r["status"] == "failed" || r["status"] == "findings") {
+      if (r["status"] == "failed" || r["status"] == "findings" || r["status"] == "timeout") {
         std::printf("  %s: %s, exit code %d: %s\n", r["name"].get<std::string>().c_str(),
                     r["status"].get<std::string>().c_str(), r.value("exit_code", -1),
                     r.value("message", std::string()).c_str());

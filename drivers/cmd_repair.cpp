@@ -117,10 +117,12 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
                            {"the _ties.inp beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_ties_path_for(a.gmsh)}},
                           a.export_dir, a.export_format);
   refuse_unwritable_outputs({{"-o", a.output},
+                             {"the .xmf beside -o", io::xdmf_path_for(a.output)},
                              {"--json", a.json},
                              {"--gmsh", a.gmsh},
-                             {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)}},
-                            a.inputs, a.export_dir);
+                             {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)},
+                             {"the _ties.inp beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_ties_path_for(a.gmsh)}},
+                            a.inputs, a.export_dir, {a.export_dir});
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
   std::optional<ThreadLimit> threads(std::in_place, mpi ? mpi->threads_for(g.threads) : g.threads);
@@ -472,17 +474,15 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     for (const io::TieInterface& ti : out.interfaces) {
       for (const auto& [vw, vl] : ti.vertex_pairs) ties.push_back({ti.winner, vw, ti.loser, vl});
     }
-    // Unusable input tows, written unchanged, get no volume (an open or
-    // non-manifold surface bounds none), nor do copies (left out: they lie
-    // on their originals).
+    // Refused tows, written unchanged, get no volume (an unusable surface
+    // may bound none, and a copy lies on its original); so does an open tow
+    // kept with --keep-unusable (an open surface bounds none). A kept
+    // unusable tow that is closed (inverted, duplicate triangles) keeps its
+    // volume: it was repaired and tied like the others.
     std::vector<std::string> no_volume(out.rve.tows.size());
     for (size_t t = 0; t < input.refuse.size() && t < no_volume.size(); ++t) no_volume[t] = input.refuse[t];
-    for (const nlohmann::json& u : input.tows) {
-      const auto t = u["index"].get<size_t>();
-      if (t >= no_volume.size() || !no_volume[t].empty()) continue;
-      std::string why;
-      for (const nlohmann::json& r : u["reasons"]) why += (why.empty() ? "" : "; ") + r.get<std::string>();
-      no_volume[t] = "not usable (" + why + ")";
+    for (size_t t = 0; t < input.closed.size() && t < no_volume.size(); ++t) {
+      if (no_volume[t].empty() && !input.closed[t]) no_volume[t] = "an open surface (kept with --keep-unusable)";
     }
     for (size_t t = 0; t < no_volume.size(); ++t) {
       if (!no_volume[t].empty()) {

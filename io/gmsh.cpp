@@ -248,7 +248,8 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
     while (root[static_cast<size_t>(x)] != x) x = root[static_cast<size_t>(x)] = root[static_cast<size_t>(root[static_cast<size_t>(x)])];
     return x;
   };
-  int64_t unused_ties = 0;  // naming a vertex no triangle uses: no node to tie
+  int64_t unused_ties = 0;      // naming a vertex no triangle uses: no node to tie
+  int64_t volumeless_ties = 0;  // naming a tow without a volume
   for (const VertexTie& t : ties) {
     int64_t n[2] = {0, 0};
     for (int s = 0; s < 2; ++s) {
@@ -263,6 +264,10 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
     }
     if (n[0] == 0 || n[1] == 0) {
       ++unused_ties;
+      continue;
+    }
+    if (volumeless(t[0]) || volumeless(t[2])) {  // (its nodes are in no volume, so not in the deck)
+      ++volumeless_ties;
       continue;
     }
     const int64_t r0 = find(n[0]), r1 = find(n[1]);
@@ -358,6 +363,9 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
          "** node numbers). Each group of coincident nodes of different tows is tied to its smallest node:\n"
          "** the three displacements of every other node equal its.\n";
     if (unused_ties > 0) o << "** " << unused_ties << " vertex pairs left out: a vertex no triangle uses.\n";
+    if (volumeless_ties > 0) {
+      o << "** " << volumeless_ties << " vertex pairs left out: a tow without a volume (see the .geo).\n";
+    }
     int64_t tied = 0;
     for (int64_t n = 1; n <= nodes; ++n) tied += find(n) != n;
     if (tied > 0) o << "*EQUATION\n";

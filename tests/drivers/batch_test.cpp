@@ -313,10 +313,11 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
   EXPECT_EQ(run(dir, {"batch"}).rc, 1);
 }
 
-// A job past --timeout is stopped with SIGTERM (it removes its temporary
-// files), reported as "timeout" with exit_code 124; no completion record, and
-// nothing left in the output folder. (Until 0.4.14: SIGKILL, exit_code 5 as
-// for a bug, and its temporary files stayed.)
+// A job past --timeout is stopped with SIGTERM, reported as "timeout" with
+// exit_code 124, and leaves no completion record. (Until 0.4.14: SIGKILL and
+// exit_code 5, as for a bug. That the stopped job removes its temporary files
+// is tested on the handler itself, signal_test.cpp: here the signal comes
+// before the job writes anything.)
 // The batch report may not replace the job file, a job's product or input,
 // and its folder must exist, all checked before any job runs. (Until 0.4.14
 // `--json jobs.json` replaced the job file, `--json a.h5` a job's output.)

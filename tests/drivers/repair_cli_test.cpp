@@ -819,6 +819,33 @@ TEST(RepairCli, OutputsNamingOneFileAreRefusedBeforeAnythingRuns) {
   EXPECT_TRUE(left.empty()) << left.size() << " files written, the first " << left[0];
 }
 
+// Outputs may go into the folder the run creates (--export-dir), and a bare
+// file name (no folder part: the working folder) is compared with the export
+// folder's files too (0.4.14's first check took its folder for none, and
+// `--json tow_0.obj --export-dir .` lost the export).
+TEST(RepairCli, OutputsMayGoIntoTheExportFolderButNotOverItsFiles) {
+  test::TempDir dir("repair_made_folder");
+  const std::string in = test::texgen_files("plain_weave_2x2", 1)[0];
+  const std::string w = dir.file("w");
+  std::filesystem::create_directories(w);
+  auto in_w = [&](const std::vector<std::string>& args) {
+    std::string cmd = "cd " + test::shell_quoted(w) + " && exec " + test::shell_quoted(RVE_CLI);
+    for (const std::string& a : args) cmd += " " + test::shell_quoted(a);
+    return test::run_program("/bin/sh", dir, {"-c", cmd});
+  };
+  const test::CliResult ok = in_w({"-q", "repair", in, "-o", "r.h5", "--export-dir", "newexp", "--export-format", "obj",
+                                   "--gmsh", "newexp/r.msh", "--json", "newexp/r.json"});
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+  for (const char* f : {"r.h5", "newexp/tow_0.obj", "newexp/r.msh", "newexp/r.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(w + "/" + f)) << f;
+  }
+  const test::CliResult clash =
+      in_w({"-q", "repair", in, "-o", "r2.h5", "--json", "tow_0.obj", "--export-dir", ".", "--export-format", "obj"});
+  EXPECT_EQ(clash.rc, 1) << clash.err;
+  EXPECT_NE(clash.err.find("may be one of the files --export-dir writes"), std::string::npos) << clash.err;
+  EXPECT_FALSE(std::filesystem::exists(w + "/r2.h5"));
+}
+
 // A file name that is not UTF-8 (Latin-1 "lat\xe9x") names its tow with
 // U+FFFD for the byte: the report, the HDF5 @name and the .xmf hold valid
 // UTF-8. Until 0.4.14 the report's JSON threw (exit code 5, nothing written).

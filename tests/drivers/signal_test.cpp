@@ -42,6 +42,23 @@ TEST(Signals, AStopSignalRemovesTheTemporaryFilesAndEndsTheProcessAsItself) {
   }
 }
 
+// A signal ignored when the program started (nohup, a background job's
+// SIGINT) stays ignored: the handler is not installed for it.
+TEST(Signals, ASignalIgnoredAtStartStaysIgnored) {
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::signal(SIGHUP, SIG_IGN);
+    install_signal_cleanup();
+    ::raise(SIGHUP);
+    ::_exit(7);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 7);
+}
+
 // The table: a released slot's path is not removed; a path too long for it
 // is not registered.
 TEST(Signals, TheTemporaryFileTableRemovesOnlyWhatIsRegistered) {

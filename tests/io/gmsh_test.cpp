@@ -278,7 +278,12 @@ TEST(Gmsh, ACavityGoesToTheShellThatHoldsItNotToASmallerBox) {
 TEST(Gmsh, ATowWithoutVolumeKeepsItsSurfaceAndTheGeoSaysWhy) {
   test::TempDir dir("gmsh_novol");
   const std::vector<Tow> tows = sample();
-  write_gmsh(dir.file("n.msh"), tows, {}, {}, {"", "", "not usable (2 boundary\nedges)"});
+  // (tie 0: between tows 0 and 2, left out with tow 2's volume; tie 1 within tow 0)
+  write_gmsh(dir.file("n.msh"), tows, {{0, 6, 2, 3}, {0, 9, 0, 10}}, {}, {"", "", "not usable (2 boundary\nedges)"});
+  const std::string ties = read_text(dir.file("n_ties.inp"));
+  EXPECT_NE(ties.find("** 1 vertex pairs left out: a tow without a volume"), std::string::npos) << ties;
+  EXPECT_NE(ties.find("11, 1, 1., 10, 1, -1."), std::string::npos) << ties;
+  EXPECT_EQ(ties.find("7, 1, 1."), std::string::npos) << ties;
   const std::string geo = read_text(dir.file("n.geo"));
   EXPECT_NE(geo.find("// tow 2 (tow2_weft__1__x): no volume, not usable (2 boundary edges)\n"), std::string::npos)
       << geo;
