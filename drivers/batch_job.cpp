@@ -270,6 +270,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
   const fs::path base = fs::absolute(fs::path(path)).lexically_normal().parent_path();
   std::vector<BatchJob> jobs;
   std::map<std::string, int> written;  // path -> the job writing it
+  std::map<std::string, int> exports;  // export folder -> the job writing into it
   for (size_t i = 0; i < list.size(); ++i) {
     json j = defaults;
     if (list[i].is_object()) {
@@ -289,6 +290,16 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
                  (it->second == job.index ? std::string("twice by this job (one product would overwrite another)")
                                           : "by job " + std::to_string(it->second) + " too"));
       }
+    }
+    if (!job.export_dir.empty()) {
+      // Two jobs exporting into one folder write the same tow_<i> files
+      // (at once with -j), and each one's record would list the other's.
+      std::error_code ec;
+      const fs::path canonical = fs::weakly_canonical(fs::absolute(job.export_dir).lexically_normal(), ec);
+      std::string key = ec ? job.export_dir : canonical.string();
+      while (key.size() > 1 && key.back() == '/') key.pop_back();
+      const auto [it, fresh] = exports.emplace(key, job.index);
+      if (!fresh) fail(path, job.index, "\"export_dir\" \"" + job.export_dir + "\" is job " + std::to_string(it->second) + "'s too");
     }
     jobs.push_back(std::move(job));
   }

@@ -172,12 +172,18 @@ void release_child(int pid) noexcept {
 namespace {
 
 std::string canonical_key(const std::string& path) {
+  namespace fs = std::filesystem;
   std::error_code ec;
-  // ("" is the working folder: the folder of a bare file name)
-  const std::filesystem::path a = std::filesystem::absolute(path.empty() ? std::string(".") : path, ec);
-  if (ec) return std::filesystem::path(path).lexically_normal().string();
-  const std::filesystem::path c = std::filesystem::weakly_canonical(a, ec);
-  return (ec ? a.lexically_normal() : c).string();
+  // ("" is the working folder: the folder of a bare file name.) Normalised
+  // first, so that "in/nosuch/.." is "in", then through the links that exist,
+  // and without a trailing separator ("t1/" is "t1").
+  fs::path a = fs::absolute(path.empty() ? std::string(".") : path, ec);
+  if (ec) a = fs::path(path);
+  a = a.lexically_normal();
+  fs::path c = fs::weakly_canonical(a, ec);
+  if (ec) c = a;
+  if (c.has_relative_path() && c.filename().empty()) c = c.parent_path();
+  return c.string();
 }
 
 // tow_<digits>.<ext>

@@ -152,6 +152,11 @@ std::string safe_name(const std::string& s) {
   return r.substr(0, 80);
 }
 
+// Where --log-dir keeps a job's log.
+std::string log_path(const std::string& log_dir, const BatchJob& job) {
+  return (fs::path(log_dir) / (std::to_string(job.index) + "_" + safe_name(job.name) + ".log")).string();
+}
+
 struct Running {
   BatchJob job;
   json inputs;  // hashes before the run; null when an input could not be hashed
@@ -239,7 +244,7 @@ class Batch {
     fs::remove(done_path(job), ec);
 
     r.keep_log = !a_.log_dir.empty();
-    r.log = r.keep_log ? (fs::path(a_.log_dir) / (std::to_string(job.index) + "_" + safe_name(job.name) + ".log")).string()
+    r.log = r.keep_log ? log_path(a_.log_dir, job)
                        : (fs::temp_directory_path() / ("rverepair-batch-" + std::to_string(::getpid()) + "-" +
                                                        std::to_string(job.index) + ".log"))
                              .string();
@@ -256,9 +261,20 @@ class Batch {
     posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
     posix_spawn_file_actions_addopen(&fa, 1, r.log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    // SIGTERM at its default in the job (were it ignored here, --timeout's
+    // SIGTERM would be too, and the job's temporary files would stay after
+    // the SIGKILL); the others as this process has them (nohup's SIGHUP).
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    sigset_t defaults;
+    sigemptyset(&defaults);
+    sigaddset(&defaults, SIGTERM);
+    posix_spawnattr_setsigdefault(&attr, &defaults);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF);
     pid_t pid = 0;
-    const int rc = posix_spawn(&pid, exe_.c_str(), &fa, nullptr, cargv.data(), cenv.data());
+    const int rc = posix_spawn(&pid, exe_.c_str(), &fa, &attr, cargv.data(), cenv.data());
     posix_spawn_file_actions_destroy(&fa);
+    posix_spawnattr_destroy(&attr);
     if (rc != 0) {
       json res = base_result(job);
       res["status"] = "failed";
@@ -410,6 +426,7 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
     std::vector<std::pair<std::string, std::string>> outs = {{"--json", a.json}, {"the job file", a.job_file}};
     for (const BatchJob& j : jobs) {
       for (const std::string& f : planned_outputs(j)) outs.emplace_back("a product of job " + std::to_string(j.index), f);
+      if (!a.log_dir.empty()) outs.emplace_back("the log of job " + std::to_string(j.index), log_path(a.log_dir, j));
     }
     refuse_clashing_outputs(outs);
     std::vector<std::string> inputs;  // every job's input files, folders expanded

@@ -249,7 +249,16 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
     return x;
   };
   int64_t unused_ties = 0;      // naming a vertex no triangle uses: no node to tie
-  int64_t volumeless_ties = 0;  // naming a tow without a volume
+  // Nodes of tows without a volume are in no deck: they join their groups
+  // (so that two tows tied through one keep their tie) but are written in no
+  // equation, and no group is tied to one.
+  std::vector<char> dead(static_cast<size_t>(nodes) + 1, 0);
+  for (size_t t = 0; t < tows.size(); ++t) {
+    if (!volumeless(static_cast<int32_t>(t))) continue;
+    for (const int64_t x : tag[t]) {
+      if (x > 0) dead[static_cast<size_t>(x)] = 1;
+    }
+  }
   for (const VertexTie& t : ties) {
     int64_t n[2] = {0, 0};
     for (int s = 0; s < 2; ++s) {
@@ -264,10 +273,6 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
     }
     if (n[0] == 0 || n[1] == 0) {
       ++unused_ties;
-      continue;
-    }
-    if (volumeless(t[0]) || volumeless(t[2])) {  // (its nodes are in no volume, so not in the deck)
-      ++volumeless_ties;
       continue;
     }
     const int64_t r0 = find(n[0]), r1 = find(n[1]);
@@ -363,14 +368,26 @@ void write_gmsh(const std::string& msh_path, const std::vector<Tow>& tows, const
          "** node numbers). Each group of coincident nodes of different tows is tied to its smallest node:\n"
          "** the three displacements of every other node equal its.\n";
     if (unused_ties > 0) o << "** " << unused_ties << " vertex pairs left out: a vertex no triangle uses.\n";
-    if (volumeless_ties > 0) {
-      o << "** " << volumeless_ties << " vertex pairs left out: a tow without a volume (see the .geo).\n";
+    // Each group's master: its smallest node of a tow with a volume.
+    std::vector<int64_t> master(static_cast<size_t>(nodes) + 1, 0);
+    for (int64_t n = 1; n <= nodes; ++n) {
+      int64_t& m = master[static_cast<size_t>(find(n))];
+      if (!dead[static_cast<size_t>(n)] && m == 0) m = n;
     }
-    int64_t tied = 0;
-    for (int64_t n = 1; n <= nodes; ++n) tied += find(n) != n;
+    int64_t tied = 0, dropped = 0;
+    for (int64_t n = 1; n <= nodes; ++n) {
+      const int64_t g = find(n);
+      if (dead[static_cast<size_t>(n)]) {
+        dropped += g != n || master[static_cast<size_t>(g)] != 0;  // (a tied node of a tow without a volume)
+      } else {
+        tied += master[static_cast<size_t>(g)] != n;
+      }
+    }
+    if (dropped > 0) o << "** " << dropped << " tied nodes left out: their tow has no volume (see the .geo).\n";
     if (tied > 0) o << "*EQUATION\n";
     for (int64_t n = 1; n <= nodes; ++n) {
-      const int64_t r = find(n);
+      if (dead[static_cast<size_t>(n)]) continue;
+      const int64_t r = master[static_cast<size_t>(find(n))];
       if (r == n) continue;
       for (int64_t dof = 1; dof <= 3; ++dof) o << "2\n" << n << ", " << dof << ", 1., " << r << ", " << dof << ", -1.\n";
     }

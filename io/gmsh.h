@@ -23,8 +23,9 @@
 // also a valid Abaqus label). A tow with a reason in `no_volume` (an unusable
 // input tow, written unchanged: an open or non-manifold surface bounds no
 // volume) keeps its surfaces in OUT.msh but gets no volume and no group, a
-// comment in OUT.geo says why, and its ties are left out of OUT_ties.inp
-// (its nodes are in no volume, so in no deck; the file's header counts them).
+// comment in OUT.geo says why, and its nodes are left out of OUT_ties.inp
+// (they are in no volume, so in no deck; the file's header counts them):
+// they still join their groups, so two tows tied through one stay tied.
 // `gmsh -3 OUT.geo -o VOL.msh` then meshes every tow with tetrahedra, keeping
 // the surface nodes and their tags (the tags being dense) and numbering the
 // new ones after them; Gmsh 4.8 writes coordinates with 16 digits (14 in an

@@ -292,6 +292,9 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "json": "g.geo", "gmsh": "g.msh"}])",
        "written twice by this job"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "json": "o.xmf"}])", "written twice by this job"},
+      // Two jobs exporting into one folder (the same tow_<i> files).
+      {R"([{"inputs": ["x.h5"], "output": "o.h5", "export_dir": "e"}, {"inputs": ["y.h5"], "output": "p.h5", "export_dir": "e/"}])",
+       "e/\" is job 0's too"},
       // A Gmsh name the .geo could not merge, refused before any job runs.
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "gmsh": "g.vtk"}])", "\"gmsh\": a Gmsh file must end in .msh"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "gmsh": "a\"b.msh"}])", "may not hold a double quote"},
@@ -335,6 +338,11 @@ TEST(CliBatch, TheReportIsRefusedWhereItWouldReplaceAnotherFile) {
       {dir.file("a.h5"), 4, "refusing to overwrite an input file"},
       {dir.file("nodir/r.json"), 4, "the output folder does not exist"},
   };
+  // (and a kept log: job 0's is logs/0_a.log)
+  EXPECT_EQ(run(dir, {"batch", dir.file("jobs.json"), "--log-dir", dir.file("logs"), "--json", dir.file("logs/0_a.log"),
+                      "-q"})
+                .rc,
+            1);
   for (const auto& [report, rc, expect] : cases) {
     const test::CliResult r = run(dir, {"batch", dir.file("jobs.json"), "--json", report, "-q"});
     EXPECT_EQ(r.rc, rc) << report << "\n" << r.err;

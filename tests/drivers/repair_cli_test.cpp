@@ -844,6 +844,20 @@ TEST(RepairCli, OutputsMayGoIntoTheExportFolderButNotOverItsFiles) {
   EXPECT_EQ(clash.rc, 1) << clash.err;
   EXPECT_NE(clash.err.find("may be one of the files --export-dir writes"), std::string::npos) << clash.err;
   EXPECT_FALSE(std::filesystem::exists(w + "/r2.h5"));
+  // Paths compare normalised: a trailing separator, a ".." past a folder
+  // that does not exist (both slipped through the first check).
+  const test::CliResult slash = in_w({"-q", "repair", in, "-o", "r3.h5", "--export-dir", "t1/", "--json", "t1/r.json"});
+  EXPECT_EQ(slash.rc, 0) << slash.err;
+  EXPECT_TRUE(std::filesystem::exists(w + "/t1/r.json"));
+  const std::string folder = std::filesystem::path(in).parent_path().string();
+  const test::CliResult dotdot = in_w({"-q", "repair", folder, "-o", "r4.h5", "--export-dir", folder + "/nosuch/.."});
+  EXPECT_EQ(dotdot.rc, 1) << dotdot.err;
+  EXPECT_NE(dotdot.err.find("is an input folder"), std::string::npos) << dotdot.err;
+  // -o is written before the export folder is made: it cannot go into it.
+  const test::CliResult early = in_w({"-q", "repair", in, "-o", "e1/r.h5", "--export-dir", "e1"});
+  EXPECT_EQ(early.rc, 4) << early.err;
+  EXPECT_NE(early.err.find("the output folder does not exist"), std::string::npos) << early.err;
+  EXPECT_FALSE(std::filesystem::exists(w + "/e1"));
 }
 
 // A file name that is not UTF-8 (Latin-1 "lat\xe9x") names its tow with

@@ -278,12 +278,18 @@ TEST(Gmsh, ACavityGoesToTheShellThatHoldsItNotToASmallerBox) {
 TEST(Gmsh, ATowWithoutVolumeKeepsItsSurfaceAndTheGeoSaysWhy) {
   test::TempDir dir("gmsh_novol");
   const std::vector<Tow> tows = sample();
-  // (tie 0: between tows 0 and 2, left out with tow 2's volume; tie 1 within tow 0)
-  write_gmsh(dir.file("n.msh"), tows, {{0, 6, 2, 3}, {0, 9, 0, 10}}, {}, {"", "", "not usable (2 boundary\nedges)"});
+  // Ties: tow 0's vertices 6 and 4 (nodes 7 and 5) are tied through tow 2's
+  // vertex 3, which is in no volume: 7 stays tied to 5, and the node of tow 2
+  // is left out; vertices 9 and 10 of tow 0 (nodes 10 and 11) as usual.
+  write_gmsh(dir.file("n.msh"), tows, {{0, 6, 2, 3}, {2, 3, 0, 4}, {0, 9, 0, 10}}, {},
+             {"", "", "not usable (2 boundary\nedges)"});
   const std::string ties = read_text(dir.file("n_ties.inp"));
-  EXPECT_NE(ties.find("** 1 vertex pairs left out: a tow without a volume"), std::string::npos) << ties;
+  EXPECT_NE(ties.find("** 1 tied nodes left out: their tow has no volume"), std::string::npos) << ties;
   EXPECT_NE(ties.find("11, 1, 1., 10, 1, -1."), std::string::npos) << ties;
-  EXPECT_EQ(ties.find("7, 1, 1."), std::string::npos) << ties;
+  EXPECT_NE(ties.find("7, 1, 1., 5, 1, -1."), std::string::npos) << ties;
+  const auto n0 = static_cast<int64_t>(tows[0].vertices.size());
+  EXPECT_EQ(ties.find("\n" + std::to_string(n0 + 3) + ", "), std::string::npos) << ties;  // tow 2's node
+  EXPECT_EQ(ties.find(", " + std::to_string(n0 + 3) + ", "), std::string::npos) << ties;
   const std::string geo = read_text(dir.file("n.geo"));
   EXPECT_NE(geo.find("// tow 2 (tow2_weft__1__x): no volume, not usable (2 boundary edges)\n"), std::string::npos)
       << geo;
