@@ -280,10 +280,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
     }
     BatchJob job = parse_job(j, static_cast<int>(i), base, path);
     for (const std::string& out : planned_outputs(job)) {
-      std::error_code ec;
-      const fs::path canonical = fs::weakly_canonical(out, ec);
-      const std::string key = ec ? out : canonical.string();
-      const auto [it, fresh] = written.emplace(key, job.index);
+      const auto [it, fresh] = written.emplace(path_key(out), job.index);
       if (!fresh) {
         fail(path, job.index,
              "\"" + out + "\" is written " +
@@ -294,11 +291,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
     if (!job.export_dir.empty()) {
       // Two jobs exporting into one folder write the same tow_<i> files
       // (at once with -j), and each one's record would list the other's.
-      std::error_code ec;
-      const fs::path canonical = fs::weakly_canonical(fs::absolute(job.export_dir).lexically_normal(), ec);
-      std::string key = ec ? job.export_dir : canonical.string();
-      while (key.size() > 1 && key.back() == '/') key.pop_back();
-      const auto [it, fresh] = exports.emplace(key, job.index);
+      const auto [it, fresh] = exports.emplace(path_key(job.export_dir), job.index);
       if (!fresh) fail(path, job.index, "\"export_dir\" \"" + job.export_dir + "\" is job " + std::to_string(it->second) + "'s too");
     }
     jobs.push_back(std::move(job));

@@ -169,9 +169,7 @@ void release_child(int pid) noexcept {
   }
 }
 
-namespace {
-
-std::string canonical_key(const std::string& path) {
+std::string path_key(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
   // ("" is the working folder: the folder of a bare file name.) Normalised
@@ -185,6 +183,8 @@ std::string canonical_key(const std::string& path) {
   if (c.has_relative_path() && c.filename().empty()) c = c.parent_path();
   return c.string();
 }
+
+namespace {
 
 // tow_<digits>.<ext>
 bool export_name(const std::string& name, const std::string& ext) {
@@ -205,17 +205,17 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
                              const std::string& export_dir,
                              const std::string& export_ext) {
   std::vector<std::pair<std::string, const std::pair<std::string, std::string>*>> seen;
-  const std::string dir_key = export_dir.empty() ? std::string() : canonical_key(export_dir);
+  const std::string dir_key = export_dir.empty() ? std::string() : path_key(export_dir);
   for (const auto& o : outputs) {
     if (o.second.empty()) continue;
-    const std::string key = canonical_key(o.second);
+    const std::string key = path_key(o.second);
     for (const auto& [k, earlier] : seen) {
       if (k == key) {
         throw CLI::ValidationError(o.first, "'" + o.second + "' is also " + earlier->first + " ('" + earlier->second +
                                                 "'): one output would overwrite the other");
       }
     }
-    if (!dir_key.empty() && canonical_key(std::filesystem::path(o.second).parent_path().string()) == dir_key &&
+    if (!dir_key.empty() && path_key(std::filesystem::path(o.second).parent_path().string()) == dir_key &&
         export_name(std::filesystem::path(o.second).filename().string(), export_ext)) {
       throw CLI::ValidationError(o.first, "'" + o.second + "' may be one of the files --export-dir writes (tow_<index>." +
                                               export_ext + " in '" + export_dir + "')");
@@ -226,25 +226,26 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
 
 void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                                const std::vector<std::string>& inputs, const std::string& export_dir,
-                               const std::vector<std::string>& made_folders) {
+                               const std::vector<std::string>& made_folders, size_t made_from) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!export_dir.empty()) {
     for (const std::string& in : inputs) {
-      if (fs::is_directory(in, ec) && canonical_key(in) == canonical_key(export_dir)) {
+      if (fs::is_directory(in, ec) && path_key(in) == path_key(export_dir)) {
         throw CLI::ValidationError("--export-dir", "'" + export_dir +
                                                        "' is an input folder: the next run would read the exports as tows");
       }
     }
   }
   std::vector<std::string> files;  // the input files (a folder's files too)
-  for (const auto& [what, path] : outputs) {
+  for (size_t k = 0; k < outputs.size(); ++k) {
+    const auto& [what, path] = outputs[k];
     if (path.empty()) continue;
     const fs::path p(path);
     const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
     auto refuse = [&](const std::string& why) { throw OutputError(Error(why + " (" + what + ")", {.file = path})); };
-    const bool made = std::any_of(made_folders.begin(), made_folders.end(), [&](const std::string& m) {
-      return !m.empty() && canonical_key(m) == canonical_key(dir.string());
+    const bool made = k >= made_from && std::any_of(made_folders.begin(), made_folders.end(), [&](const std::string& m) {
+      return !m.empty() && path_key(m) == path_key(dir.string());
     });
     if (!made && !fs::exists(dir, ec)) refuse("the output folder does not exist: " + dir.string());
     if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) refuse("not a folder: " + dir.string());

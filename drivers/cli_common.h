@@ -115,6 +115,11 @@ void install_signal_cleanup();
 void register_child(int pid) noexcept;
 void release_child(int pid) noexcept;
 
+// The key under which two paths name one place: absolute, normalised
+// ("a/b/../c" is "a/c", "t1/" is "t1"), through the links that exist; a bare
+// file name's folder, "", is the working folder.
+std::string path_key(const std::string& path);
+
 // Refuses, before anything runs, two outputs of one command that name the
 // same file (one would overwrite the other: `repair -o c_ties.inp --gmsh
 // c.msh` lost the HDF5 output) and an output that may be one of the files
@@ -133,11 +138,12 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
 // folders). Throws OutputError (exit code 4) naming the output. With
 // `export_dir`, also refuses (CLI::ValidationError, exit code 1) an export
 // folder that is an input folder: the next run would read the exports as tows.
-// `made_folders`: folders the run creates before it writes (--export-dir,
-// --log-dir): an output's missing folder is accepted when it is one of them.
+// `made_folders`: folders the run creates (--export-dir, --log-dir): the
+// missing folder of outputs[made_from], outputs[made_from + 1], ... (those
+// written after the folders are made) is accepted when it is one of them.
 void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                                const std::vector<std::string>& inputs, const std::string& export_dir = "",
-                               const std::vector<std::string>& made_folders = {});
+                               const std::vector<std::string>& made_folders = {}, size_t made_from = 0);
 
 // The comma-separated parts of `s` (none when s is empty; "a,,b" has an
 // empty one): --priority-order and the batch key priority_order.

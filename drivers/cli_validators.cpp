@@ -2,9 +2,9 @@
 #include "drivers/commands.h"
 
 #include "io/gmsh.h"
+#include "io/mesh_codecs.h"
 #include "io/xdmf.h"
 
-#include <charconv>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -14,9 +14,9 @@ namespace {
 
 // The shortest form of x that reads back ("0.5", "1e-09", "inf").
 std::string short_form(double x) {
-  char b[32];
-  const auto r = std::to_chars(b, b + sizeof b, x);
-  return std::string(b, r.ptr);
+  std::string s;
+  io::detail::append_shortest(s, x);
+  return s;
 }
 
 // A validator refusing what is not a number, NaN, or a value `ok` refuses

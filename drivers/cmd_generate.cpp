@@ -34,11 +34,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 int run_generate(GenerateArgs& a, const GlobalOptions& g) {
-  refuse_clashing_outputs(
-      {{"-o", a.output}, {"the .xmf beside -o", io::xdmf_path_for(a.output)}, {"--json", a.json}});
   // (-o and its .xmf are written before the export folder is made, the report after.)
-  refuse_unwritable_outputs({{"-o", a.output}, {"the .xmf beside -o", io::xdmf_path_for(a.output)}}, {});
-  refuse_unwritable_outputs({{"--json", a.json}}, {}, "", {a.export_dir});
+  const std::vector<std::pair<std::string, std::string>> outputs = {
+      {"-o", a.output}, {"the .xmf beside -o", io::xdmf_path_for(a.output)}, {"--json", a.json}};
+  refuse_clashing_outputs(outputs);
+  refuse_unwritable_outputs(outputs, {}, "", {a.export_dir}, 2);
   ThreadLimit threads(g.threads);
   if (!a.preset.empty() && a.preset != "default") {
     throw CLI::ValidationError("--preset", "unknown preset '" + a.preset + "' (default)");

@@ -109,22 +109,17 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 int run_repair(const RepairArgs& a, const GlobalOptions& g) {
-  refuse_clashing_outputs({{"-o", a.output},
-                           {"the .xmf beside -o", io::xdmf_path_for(a.output)},
-                           {"--json", a.json},
-                           {"--gmsh", a.gmsh},
-                           {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)},
-                           {"the _ties.inp beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_ties_path_for(a.gmsh)}},
-                          a.export_dir, a.export_format);
-  // (-o and its .xmf are written before the export folder is made; the
-  // others after it, so they may go into it.)
-  refuse_unwritable_outputs({{"-o", a.output}, {"the .xmf beside -o", io::xdmf_path_for(a.output)}}, a.inputs,
-                            a.export_dir);
-  refuse_unwritable_outputs({{"--json", a.json},
-                             {"--gmsh", a.gmsh},
-                             {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)},
-                             {"the _ties.inp beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_ties_path_for(a.gmsh)}},
-                            a.inputs, "", {a.export_dir});
+  // (-o and its .xmf, the first two, are written before the export folder
+  // is made; the others after it, so they may go into it.)
+  const std::vector<std::pair<std::string, std::string>> outputs = {
+      {"-o", a.output},
+      {"the .xmf beside -o", io::xdmf_path_for(a.output)},
+      {"--json", a.json},
+      {"--gmsh", a.gmsh},
+      {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)},
+      {"the _ties.inp beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_ties_path_for(a.gmsh)}};
+  refuse_clashing_outputs(outputs, a.export_dir, a.export_format);
+  refuse_unwritable_outputs(outputs, a.inputs, a.export_dir, {a.export_dir}, 2);
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
   const bool distributed = mpi && mpi->distributed();
   std::optional<ThreadLimit> threads(std::in_place, mpi ? mpi->threads_for(g.threads) : g.threads);

@@ -757,6 +757,14 @@ MshNodes read_msh_nodes(const std::string& path) {
 // tags the header documents (the used vertices' ranks); where Gmsh is
 // installed (scripts/setup.sh installs it), `gmsh -3` meshes all four tows
 // with tetrahedra from the .geo beside it.
+// `gmsh -3 geo -o out`, its output in dir/gmsh.log: the exit status and the log.
+std::pair<int, std::string> gmsh_volumes(const test::TempDir& dir, const std::string& geo, const std::string& out) {
+  const std::string cmd = "gmsh -3 '" + geo + "' -o '" + out + "' > '" + dir.file("gmsh.log") + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream log(dir.file("gmsh.log"));
+  return {rc, std::string((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>())};
+}
+
 // Every file and folder below `dir` (what a refused or failed run must not leave).
 std::vector<std::string> files_under(const std::string& dir) {
   std::vector<std::string> out;
@@ -965,11 +973,8 @@ TEST(RepairCli, GmshLeavesAnUnusableTowWithoutAVolume) {
   EXPECT_EQ(geo.find("Volume(1)"), std::string::npos) << geo;
   EXPECT_NE(geo.find("Physical Volume(\"tow1_good\", 2) = {2};"), std::string::npos) << geo;
   if (std::system("command -v gmsh > /dev/null 2>&1") != 0) GTEST_SKIP() << "gmsh is not installed";
-  const std::string cmd = "gmsh -3 '" + dir.file("o.geo") + "' -o '" + dir.file("vol.msh") + "' > '" +
-                          dir.file("gmsh.log") + "' 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0);
-  std::ifstream log(dir.file("gmsh.log"));
-  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  const auto [rc, text] = gmsh_volumes(dir, dir.file("o.geo"), dir.file("vol.msh"));
+  EXPECT_EQ(rc, 0);
   EXPECT_EQ(text.find("Error"), std::string::npos) << text;
 }
 
@@ -1024,11 +1029,8 @@ TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
     EXPECT_TRUE(bytes(dir.file(f)) == bytes(dir.file(std::string("one/") + f))) << f;
   }
   if (std::system("command -v gmsh > /dev/null 2>&1") != 0) GTEST_SKIP() << "gmsh is not installed";
-  const std::string cmd = "gmsh -3 '" + dir.file("o.geo") + "' -o '" + dir.file("vol.msh") + "' > '" +
-                          dir.file("gmsh.log") + "' 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
-  std::ifstream log(dir.file("gmsh.log"));
-  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  const auto [rc, text] = gmsh_volumes(dir, dir.file("o.geo"), dir.file("vol.msh"));
+  ASSERT_EQ(rc, 0);
   EXPECT_EQ(text.find("Error"), std::string::npos) << text;
   const MshNodes vol = read_msh_nodes(dir.file("vol.msh"));
   std::set<int64_t> meshed;
