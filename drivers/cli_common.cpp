@@ -15,6 +15,8 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <optional>
 #include <sstream>
 #include <utility>
 
@@ -253,6 +255,91 @@ void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::str
     if (files.empty() && !inputs.empty()) files = io::expand_inputs(inputs);
     for (const std::string& in : files) {
       if (io::same_file(path, in)) refuse("refusing to overwrite an input file");
+    }
+  }
+}
+
+uint64_t estimated_rve_bytes(int64_t triangles, int64_t tows) {
+  return 24 * static_cast<uint64_t>(std::max<int64_t>(triangles, 0)) + 4096 * static_cast<uint64_t>(std::max<int64_t>(tows, 0));
+}
+
+uint64_t estimated_export_bytes(int64_t triangles, int64_t tows, const std::string& format) {
+  const uint64_t per = format == "ply" ? 26 : format == "stl" ? 51 : format == "obj" ? 42 : 41;
+  return per * static_cast<uint64_t>(std::max<int64_t>(triangles, 0)) + 512 * static_cast<uint64_t>(std::max<int64_t>(tows, 0));
+}
+
+namespace {
+
+// The free bytes of the file system holding `path` (a file's folder, or the
+// nearest folder that exists above a folder to be made); nullopt when unknown.
+std::optional<uint64_t> room_for(const std::string& path, bool is_folder) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::path p = fs::absolute(fs::path(path), ec);
+  if (ec) return std::nullopt;
+  if (!is_folder) p = p.parent_path();
+  while (!p.empty() && !fs::exists(p, ec)) {
+    if (p == p.parent_path()) return std::nullopt;
+    p = p.parent_path();
+  }
+  const fs::space_info s = fs::space(p, ec);
+  if (ec || s.available == static_cast<std::uintmax_t>(-1)) return std::nullopt;
+  return static_cast<uint64_t>(s.available);
+}
+
+// "1.41 MB", "24 GB": 3 significant figures in the largest unit below it.
+std::string size_text(uint64_t b) {
+  const double x = static_cast<double>(b);
+  if (x >= 1e9) return fmt_num(x / 1e9, 3) + " GB";
+  if (x >= 1e6) return fmt_num(x / 1e6, 3) + " MB";
+  return fmt_num(x / 1e3, 3) + " kB";
+}
+
+}  // namespace
+
+namespace {
+
+std::optional<uint64_t> available_memory() {
+  std::ifstream f("/proc/meminfo");
+  std::string key;
+  uint64_t kb = 0;
+  std::string unit;
+  while (f >> key >> kb >> unit) {
+    if (key == "MemAvailable:") return kb * 1024;
+  }
+#if defined(_SC_AVPHYS_PAGES)
+  const long pages = sysconf(_SC_AVPHYS_PAGES), size = sysconf(_SC_PAGESIZE);
+  if (pages > 0 && size > 0) return static_cast<uint64_t>(pages) * static_cast<uint64_t>(size);
+#endif
+  return std::nullopt;
+}
+
+}  // namespace
+
+bool warn_if_short_of_memory(uint64_t bytes, const std::string& what) {
+  const std::optional<uint64_t> free = available_memory();
+  if (!free || bytes <= *free) return false;
+  spdlog::warn("{} may need about {} of memory, and {} are available: the system may stop it (exit status 137)",
+               what, size_text(bytes), size_text(*free));
+  return true;
+}
+
+void refuse_if_no_room(const std::vector<std::pair<std::string, std::string>>& outputs, uint64_t bytes,
+                       const std::string& export_dir, uint64_t export_bytes) {
+  for (const auto& [what, path] : outputs) {
+    if (path.empty()) continue;
+    if (const std::optional<uint64_t> free = room_for(path, false); free && *free < bytes) {
+      throw OutputError(Error("not enough room: " + what + " takes about " + size_text(bytes) + ", and " +
+                                  size_text(*free) + " are free there",
+                              {.file = path}));
+    }
+    break;  // (the first output given: the others are small or checked below)
+  }
+  if (!export_dir.empty() && export_bytes > 0) {
+    if (const std::optional<uint64_t> free = room_for(export_dir, true); free && *free < export_bytes) {
+      throw OutputError(Error("not enough room: the per-tow files take about " + size_text(export_bytes) + ", and " +
+                                  size_text(*free) + " are free there (--export-dir)",
+                              {.file = export_dir}));
     }
   }
 }

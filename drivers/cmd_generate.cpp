@@ -60,12 +60,26 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
   for (auto& [opt, apply] : a.overrides) {
     if (opt->count() > 0) apply(p);
   }
+  int64_t expected = 0;
   try {
     check_params(p);
     if (a.triangles > 0) p = scale_to_triangles(p, a.triangles);
+    expected = triangle_count(p);
   } catch (const Error& e) {
     throw CLI::ValidationError("generate", e.message());
   }
+  // The scaling stops at 1000 tows and 64 points per section: a target far
+  // beyond that used to run for minutes and write a smaller RVE than asked.
+  if (a.triangles > 0 && expected < a.triangles / 2) {
+    throw CLI::ValidationError(
+        "--triangles", fmt::format("{} is beyond what the generator makes of this weave: at most about {} triangles "
+                                   "({} tows, {} points per section)",
+                                   a.triangles, expected, tow_count(p), p.points_per_section));
+  }
+  warn_if_short_of_memory(kGenerateBytesPerTriangle * static_cast<uint64_t>(expected),
+                          fmt::format("generating {} triangles", expected));
+  refuse_if_no_room(outputs, estimated_rve_bytes(expected, tow_count(p)), a.export_dir,
+                    a.export_dir.empty() ? 0 : estimated_export_bytes(expected, tow_count(p), a.export_format));
 
   const auto t0 = std::chrono::steady_clock::now();
   Rve rve = parallel::generate_rve(p);

@@ -140,6 +140,15 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   if (!mpi || !mpi->has_deferred())  // (a failed read is reported by the check)
     spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
                  io_s.read, threads->threads());
+  if (!mpi || !mpi->has_deferred()) {
+    const auto n = static_cast<int64_t>(rve.num_triangles()), nt = static_cast<int64_t>(rve.tows.size());
+    warn_if_short_of_memory(kRepairBytesPerTriangle * static_cast<uint64_t>(n),
+                            fmt::format("repairing {} triangles", n));
+    // (A split run's read is checked later, with its first stage: these
+    // two are for single-process runs.)
+    refuse_if_no_room(outputs, kRepairedBytesPerTriangle * static_cast<uint64_t>(n), a.export_dir,
+                      a.export_dir.empty() ? 0 : estimated_export_bytes(n, nt, a.export_format) * 11 / 10);
+  }
 
   // The input's quality figures, while the input is detected and repaired
   // (they read the input alone, and fill the threads' idle moments); the

@@ -40,6 +40,10 @@ target_link_libraries(drivers_resolve_verify_test PRIVATE spdlog::spdlog fmt::fm
 # The signal handler of the CLI, in forked children.
 target_sources(drivers_signal_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/cli_common.cpp)
 target_link_libraries(drivers_signal_test PRIVATE spdlog::spdlog fmt::fmt)
+# The checks before a large run (room on the disk, memory), with the CLI for
+# the files they estimate.
+target_sources(drivers_run_limits_test PRIVATE ${CMAKE_SOURCE_DIR}/drivers/cli_common.cpp)
+target_link_libraries(drivers_run_limits_test PRIVATE spdlog::spdlog fmt::fmt)
 # Strings the way other writers store them (h5py: variable length, UTF-8)
 # are made with the HDF5 C API in the test itself.
 target_include_directories(io_h5_store_test PRIVATE ${HDF5_INCLUDE_DIRS})

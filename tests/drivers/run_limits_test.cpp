@@ -1,0 +1,95 @@
+// What the CLI checks before a large run (drivers/cli_common.h): the size
+// estimates of an RVE's files against the files `generate` really writes,
+// the refusal of outputs the disk has no room for, the memory warning, and a
+// `--triangles` target beyond what the generator makes.
+#include "cli_run.h"
+#include "drivers/cli_common.h"
+#include "io_test_util.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace rve::cli {
+namespace {
+
+uint64_t bytes_under(const std::filesystem::path& p) {
+  uint64_t n = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(p)) {
+    if (e.is_regular_file()) n += e.file_size();
+  }
+  return n;
+}
+
+TEST(RunLimits, TheSizeEstimatesAreWithinAFifthOfTheFilesWritten) {
+  for (const char* weave : {"plain", "orthogonal"}) {
+    for (const char* format : {"ply", "obj", "stl", "off"}) {
+      test::TempDir dir("limits_sizes");
+      const std::string out = dir.file("r.h5"), json = dir.file("r.json");
+      const test::CliResult r = test::run_program(RVE_CLI, dir,
+                                                  {"generate", "--weave", weave, "-o", out, "--json", json,
+                                                   "--export-dir", dir.file("tows"), "--export-format", format, "-q"});
+      ASSERT_EQ(r.rc, 0) << r.err;
+      const nlohmann::json j = test::read_json_file(json);
+      const auto triangles = j["triangles"].get<int64_t>(), tows = j["tows"].get<int64_t>();
+      const auto h5 = static_cast<double>(std::filesystem::file_size(out));
+      const auto files = static_cast<double>(bytes_under(dir.file("tows")));
+      const auto est_h5 = static_cast<double>(estimated_rve_bytes(triangles, tows));
+      const auto est_files = static_cast<double>(estimated_export_bytes(triangles, tows, format));
+      EXPECT_NEAR(est_h5 / h5, 1.0, 0.2) << weave << ": " << est_h5 << " for " << h5;
+      EXPECT_NEAR(est_files / files, 1.0, 0.2) << weave << " " << format << ": " << est_files << " for " << files;
+    }
+  }
+}
+
+TEST(RunLimits, AnOutputTheDiskHasNoRoomForIsRefusedNamingIt) {
+  test::TempDir dir("limits_room");
+  const std::string out = dir.file("r.h5");
+  const uint64_t all = std::numeric_limits<uint64_t>::max() / 2;  // more than any disk
+  EXPECT_NO_THROW(refuse_if_no_room({{"-o", out}}, 1 << 20, dir.file("tows"), 1 << 20));
+  try {
+    refuse_if_no_room({{"--json", ""}, {"-o", out}}, all);
+    ADD_FAILURE() << "not refused";
+  } catch (const OutputError& e) {
+    EXPECT_EQ(e.where().file, out);
+    EXPECT_NE(e.message().find("not enough room: -o takes about"), std::string::npos) << e.message();
+  }
+  // The export folder does not exist yet: the folder above it is asked.
+  try {
+    refuse_if_no_room({{"-o", out}}, 0, dir.file("tows/deeper"), all);
+    ADD_FAILURE() << "not refused";
+  } catch (const OutputError& e) {
+    EXPECT_EQ(e.where().file, dir.file("tows/deeper"));
+    EXPECT_NE(e.message().find("--export-dir"), std::string::npos) << e.message();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.file("tows")));
+}
+
+TEST(RunLimits, MoreMemoryThanAvailableIsWarnedOf) {
+  EXPECT_TRUE(warn_if_short_of_memory(std::numeric_limits<uint64_t>::max() / 2, "a test"));
+  EXPECT_FALSE(warn_if_short_of_memory(1, "a test"));
+}
+
+TEST(RunLimits, ATriangleTargetBeyondTheGeneratorIsAUsageErrorAndWritesNothing) {
+  test::TempDir dir("limits_target");
+  const test::CliResult r =
+      test::run_program(RVE_CLI, dir, {"generate", "--triangles", "1000000000000", "-o", dir.file("r.h5")});
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_NE(r.err.find("beyond what the generator makes of this weave: at most about"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("r.h5")));
+  // Within reach: the RVE is made, about as large as asked.
+  const test::CliResult ok = test::run_program(
+      RVE_CLI, dir, {"generate", "--weave", "plain", "--triangles", "20000", "-o", dir.file("s.h5"), "--json",
+                     dir.file("s.json"), "-q"});
+  ASSERT_EQ(ok.rc, 0) << ok.err;
+  EXPECT_NEAR(static_cast<double>(test::read_json_file(dir.file("s.json"))["triangles"].get<int64_t>()), 20000.0,
+              4000.0);
+}
+
+}  // namespace
+}  // namespace rve::cli
