@@ -173,7 +173,8 @@ struct SideValue {
 
 CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, const std::vector<char>& banned,
                               std::vector<MeshImprover*>& improvers, const ImproveOptions& opt,
-                              const CoarsenSplit* split, const std::function<void()>& between) {
+                              const CoarsenSplit* split, const std::function<void()>& between,
+                              const std::function<void()>& pass_done) {
   CoarsenOutcome out;
   const size_t nt = improvers.size();
   out.drops.resize(nt);
@@ -213,6 +214,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     local(between);
   }
   for (int pass = 0; pass < opt.coarsen_passes; ++pass) {
+    if (pass_done && pass > 0) pass_done();
     // 0. Split runs: the owner of tow b gives the mean free edge length at
     // every mergeable point of its side (the owner of a lists the pair).
     std::vector<std::vector<double>> len_b(np);

@@ -97,9 +97,12 @@ struct CoarsenSplit {
 // every rank, at the same point: the snap of each process's tows), the
 // curves as the first round left them (its merged points and the
 // deviations they hid carry over); the second round's drops are after_snap.
+// `pass_done` is called (on the calling thread) as each pass after a round's
+// first begins: the stage's progress.
 CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, const std::vector<char>& banned,
                               std::vector<MeshImprover*>& improvers, const ImproveOptions& opt,
-                              const CoarsenSplit* split = nullptr, const std::function<void()>& between = {});
+                              const CoarsenSplit* split = nullptr, const std::function<void()>& between = {},
+                              const std::function<void()>& pass_done = {});
 
 // Replays those of `drops` planned before the snap (after_snap false) or
 // after it (true) on an improver of the same tow in the state they were

@@ -3,6 +3,7 @@
 #include "core/predicates.h"
 #include "core/tri_tri.h"
 #include "parallel/depth.h"
+#include "parallel/progress.h"
 #include "parallel/tow_bvh.h"
 
 #include <tbb/enumerable_thread_specific.h>
@@ -286,22 +287,23 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   const size_t np = cross.size();
   out.pairs.resize(np);
   std::vector<std::vector<PairHit>> hits(np);
-  std::atomic<int64_t> done{0};
-  const bool main_thread_reports = static_cast<bool>(progress);
   t0 = std::chrono::steady_clock::now();
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t k = r.begin(); k != r.end(); ++k) {
-      if (refused[cross[k]->tow_a] || refused[cross[k]->tow_b]) continue;
-      hits[k] = narrow(tows, *cross[k], opt.skip_touching_corners);
-    }
-    done += static_cast<int64_t>(r.size());
-  });
+  {
+    StageProgress narrowing(progress, "narrow phase", static_cast<int64_t>(np));
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k, narrowing.add()) {
+        if (refused[cross[k]->tow_a] || refused[cross[k]->tow_b]) continue;
+        hits[k] = narrow(tows, *cross[k], opt.skip_touching_corners);
+      }
+    });
+    narrowing.finish();
+  }
   out.timings.narrow = seconds_since(t0);
-  if (main_thread_reports) report("narrow phase", done.load(), static_cast<int64_t>(np));
 
   t0 = std::chrono::steady_clock::now();
+  StageProgress chaining(progress, "curves", static_cast<int64_t>(np));
   tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t k = r.begin(); k != r.end(); ++k) {
+    for (size_t k = r.begin(); k != r.end(); ++k, chaining.add()) {
       const int32_t a = cross[k]->tow_a, b = cross[k]->tow_b;
       CurveOptions co;
       if (!opt.tow_closed.empty())
@@ -316,7 +318,7 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   }
   out.junctions = find_junctions(out.pairs);
   out.timings.curves = seconds_since(t0);
-  report("curves", static_cast<int64_t>(np), static_cast<int64_t>(np));
+  chaining.finish();
 
   // 4. Penetration depth of the crossing pairs (parallel/depth.h). Inside
   // tests need closed tows: pairs with an open tow are left at 0. With it,

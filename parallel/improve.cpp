@@ -7,6 +7,7 @@
 #include "core/shared_contact.h"
 #include "parallel/tow_bvh.h"
 #include "parallel/cell_grid.h"
+#include "parallel/progress.h"
 #include "parallel/coarsen.h"
 #include "parallel/mpi_context.h"
 #include "parallel/serialize.h"
@@ -143,7 +144,8 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
                              const std::vector<const std::vector<char>*>& changed, const std::vector<char>& has,
                              const std::vector<Box3>& boxes, const std::vector<std::span<const ChangedTri>>& tris,
                              const std::vector<char>& redo, const std::vector<char>& scan,
-                             const std::vector<const std::vector<int32_t>*>& source) {
+                             const std::vector<const std::vector<int32_t>*>& source,
+                             StageProgress* progress = nullptr) {
   const auto nt = static_cast<int32_t>(meshes.size());
   // The changed triangles, and a cell size from their mean box extent.
   struct Ref {
@@ -203,6 +205,12 @@ std::vector<Violation> check(const std::vector<const Tow*>& meshes,
   tbb::enumerable_thread_specific<std::vector<Violation>> found;
   tbb::parallel_for(int32_t(0), nt, [&](int32_t i) {
     if (!scan[i]) return;
+    struct Tick {  // one scanned tow done, however the scan ends
+      StageProgress* p;
+      ~Tick() {
+        if (p) p->add();
+      }
+    } tick{progress};
     const detail::CellGrid& grid = redo[i] ? every : of_redo;
     if (grid.empty()) return;
     bool near = false;
@@ -490,7 +498,8 @@ std::vector<Violation> share_violations(const ImproveDistribution& d, std::vecto
 }  // namespace
 
 ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& out,
-                                    const ImproveStageOptions& opt, const ImproveDistribution* dist) {
+                                    const ImproveStageOptions& opt, const ImproveDistribution* dist,
+                                    const ProgressFn& progress) {
   const auto nt = static_cast<int32_t>(out.tows.size());
   if (static_cast<int32_t>(tows.size()) != nt) throw Error("improve: the repair result does not match the tows");
   const bool split = dist != nullptr && dist->mpi != nullptr && dist->mpi->distributed();
@@ -844,6 +853,9 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       const bool coarsen = round == 0 && opt.improve.coarsen;
       bool again = false;
       if (coarsen) {
+        // (Its passes, up to coarsen_passes in each of its two rounds; a
+        // round ends early when a pass merges nothing.)
+        StageProgress coarsening(progress, "repair: coarsening", 2 * int64_t{opt.improve.coarsen_passes});
         checked_stage(cs, [&] {
           // (Split runs: every process its own tows; coarsen_curves exchanges
           // what the pairs across processes need.)
@@ -865,11 +877,13 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
           // curve points can need the free vertex that a snap takes, and a
           // short curve edge can become mergeable only once it has.
           detail::CoarsenOutcome co = detail::coarsen_curves(out.constraints, banned, ptrs, opt.improve,
-                                                             split ? &spl : nullptr, [&] { prepare(work); });
+                                                             split ? &spl : nullptr, [&] { prepare(work); },
+                                                             [&] { coarsening.add(); });
           drops = std::move(co.drops);
           for (int32_t k : co.mismatched) ban(k);
           again = !co.mismatched.empty();
         });
+        coarsening.finish();
       } else {
         std::vector<std::vector<detail::FailedDrop>> failed(nt);
         checked_stage(cs, [&] {
@@ -949,9 +963,10 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       }
       if (!again) break;
     }
+    StageProgress improving(progress, "repair: improve", static_cast<int64_t>(work.size()));
     checked_stage(cs, [&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, work.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t k = r.begin(); k != r.end(); ++k) {
+      for (size_t k = r.begin(); k != r.end(); ++k, improving.add()) {
         const int32_t t = work[k];
         has[t] = reverted[t] != 2;
         if (!imp[t] || !mine(t)) {
@@ -967,6 +982,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       }
     });
     });
+    improving.finish();
     // The check's view of this round's tows: their changed triangles and bounds.
     tbb::parallel_for(size_t(0), work.size(), [&](size_t k) {
       const int32_t t = work[k];
@@ -999,7 +1015,11 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     }
     for (int32_t t : work) redo[t] = 1;
     std::vector<Violation> v;
-    checked_stage(cs, [&] { v = check(meshes, changed, has, boxes, tri_view, redo, scan, source); });
+    {
+      StageProgress checking(progress, "repair: check", std::count(scan.begin(), scan.end(), char(1)));
+      checked_stage(cs, [&] { v = check(meshes, changed, has, boxes, tri_view, redo, scan, source, &checking); });
+      checking.finish();
+    }
     if (split) v = share_violations(*dist, std::move(v));
     rep.check_seconds += seconds_since(t0);
     if (v.empty()) break;

@@ -63,9 +63,11 @@ struct ImproveDistribution {
 // Improves the repaired tows of `out` in place (meshes, parent_triangle,
 // source_vertex, constraint vertex indices). `tows` are the input tows.
 // Runs on the current TBB arena. Throws rve::Error when the result does not
-// match `tows`.
+// match `tows`. `progress` (from the calling thread) follows its steps:
+// "repair: coarsening" (passes), "repair: improve" and "repair: check" (tows),
+// in each round.
 ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& out,
                                     const ImproveStageOptions& opt = {},
-                                    const ImproveDistribution* dist = nullptr);
+                                    const ImproveDistribution* dist = nullptr, const ProgressFn& progress = {});
 
 }  // namespace rve::parallel

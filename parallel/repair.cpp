@@ -14,6 +14,7 @@
 #include "core/quality.h"
 #include "core/triple_points.h"
 #include "parallel/improve.h"
+#include "parallel/progress.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -504,7 +505,7 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   report("repair: gather", nt, nt);
 
   // 2. Embed, largest tows first (scheduling only: every tow has its slot).
-  report("repair: sub-meshing", 0, nt);
+  StageProgress embedding(progress, "repair: sub-meshing", nt);
   t0 = std::chrono::steady_clock::now();
   std::vector<int32_t> order(nt);
   std::iota(order.begin(), order.end(), 0);
@@ -523,12 +524,13 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
     for (int32_t i = r.begin(); i != r.end(); ++i) {
       const int32_t t = order[i];
       embed_tow(tows[t], inputs[t], opt.embed, workspaces.local(), out.tows[t], results[t]);
+      embedding.add();
     }
   });
   inputs.clear();
   inputs.shrink_to_fit();
   out.timings.embed = seconds_since(t0);
-  report("repair: sub-meshing", nt, nt);
+  embedding.finish();
 
   // 3. Constraints of every usable pair whose two tows were repaired.
   report("repair: constraints", 0, static_cast<int64_t>(plan.usable.size()));
@@ -540,14 +542,12 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
 
   // 4. Local improvement around the curves (issue 5), checked against new crossings.
   if (opt.improve) {
-    report("repair: improve", 0, nt);
     t0 = std::chrono::steady_clock::now();
     ImproveStageOptions q = opt.quality;
     q.measure = false;  // (step 5 measures every tow, when asked)
     q.contact_tows = tows_in_contact(det, tows.size());
-    out.improvement = improve_repaired(tows, out, q);
+    out.improvement = improve_repaired(tows, out, q, nullptr, progress);
     out.timings.improve = seconds_since(t0);
-    report("repair: improve", nt, nt);
   }
 
   // 5. Quality of the output.
