@@ -60,6 +60,11 @@ void Progress::stage(const std::string& label, int64_t done, int64_t total) {
     draw(true);
     std::fputc('\n', stderr);
   }
+  if (label != label_) {
+    log_stage_time();
+    staged_ = true;
+    stage_start_ = std::chrono::steady_clock::now();
+  }
   label_ = label;
   total_ = total;
   done_ = done;
@@ -93,7 +98,16 @@ void Progress::finish() {
     draw(true);
     std::fputc('\n', stderr);
   }
+  log_stage_time();
   finished_ = true;
+}
+
+void Progress::log_stage_time() const {
+  // (--verbose: each stage's wall time as it ends; a stage the caller
+  // reports several times, as the quality stage's rounds, once per stretch.)
+  if (!staged_ || finished_ || g_.verbosity != Verbosity::kVerbose) return;
+  spdlog::debug("{}: {:.3f} s", label_,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start_).count());
 }
 
 void write_json(const std::string& path, const nlohmann::json& j,

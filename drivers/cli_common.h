@@ -50,7 +50,8 @@ class ThreadLimit {
 };
 
 // Progress of a long stage: a bar on a terminal, a log line every
-// `interval` seconds otherwise, nothing with --quiet. Call from one thread.
+// `interval` seconds otherwise, nothing with --quiet; with --verbose a debug
+// line with each stage's wall time as it ends. Call from one thread.
 class Progress {
  public:
   Progress(const GlobalOptions& g, std::string label, int64_t total);
@@ -61,11 +62,12 @@ class Progress {
 
  private:
   void draw(bool force);
+  void log_stage_time() const;
   const GlobalOptions& g_;
   std::string label_;
   int64_t total_, done_ = 0;
-  bool tty_, finished_ = false;
-  std::chrono::steady_clock::time_point start_, last_;
+  bool tty_, finished_ = false, staged_ = false;
+  std::chrono::steady_clock::time_point start_, last_, stage_start_;
 };
 
 // An rve::Error raised while writing an output (exit code kExitOutput).

@@ -516,6 +516,27 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
                          num(o["p99_aspect_ratio"]), o["min_angle_below_5_10"][0].get<int64_t>(),
                          untimed["new_min_angle_below_5"].get<int64_t>());
   }
+  if (g.verbosity == Verbosity::kVerbose && untimed.contains("tows_repair")) {
+    // --verbose: one line per tow before the summary (what the report's
+    // tows_repair and resolve.tows say).
+    std::string per_tow = "tow  name                     input tri  repair     inserted  min angle  max aspect  resolve\n";
+    const nlohmann::json* resolved = untimed.contains("resolve") ? &untimed["resolve"]["tows"] : nullptr;
+    for (const nlohmann::json& x : untimed["tows_repair"]) {
+      const auto t = x["tow"].get<size_t>();
+      auto num = [](const nlohmann::json& v) { return v.is_number() ? fmt_num(v.get<double>()) : std::string("-"); };
+      std::string res = "-";
+      if (resolved && t < resolved->size()) {
+        const nlohmann::json& r = (*resolved)[t];
+        res = r["status"].get<std::string>();
+        if (r.value("volume_given_up", 0.0) > 0) res += ", gave up " + fmt_num(r["volume_given_up"].get<double>());
+      }
+      per_tow += fmt::format("{:<4} {:<24} {:>9}  {:<10} {:>8}  {:>9}  {:>10}  {}\n", t, x["name"].get<std::string>(),
+                             t < rve.tows.size() ? rve.tows[t].triangles.size() : 0, x["status"].get<std::string>(),
+                             x["inserted_vertices"].get<int64_t>(), num(x["min_angle_deg"]), num(x["max_aspect_ratio"]),
+                             res);
+    }
+    table = per_tow + table;
+  }
   if (g.verbosity != Verbosity::kQuiet) std::fputs(table.c_str(), stdout);
 
   const int64_t failed = rep.failed_tows();

@@ -4,13 +4,18 @@
 #include "drivers/allocator.h"
 #include "drivers/cli_common.h"
 #include "drivers/commands.h"
+#include "core/versions.h"
+#include "io/versions.h"
 #include "parallel/mpi_context.h"
+#include "parallel/versions.h"
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <tbb/info.h>
 
 #include <cstdio>
 #include <exception>
+#include <string>
 #include <new>
 
 namespace {
@@ -56,6 +61,15 @@ int run(int argc, char** argv, const rve::parallel::MpiContext& mpi) {
   if (!mpi.is_root()) g.verbosity = Verbosity::kQuiet;
   setup_logging(g);
   if (!mpi.is_root()) spdlog::set_level(spdlog::level::off);
+  if (spdlog::should_log(spdlog::level::debug)) {
+    std::string line;
+    for (int k = 0; k < argc; ++k) line += (k ? " " : "") + std::string(argv[k]);
+    const int threads = mpi.threads_for(g.threads);
+    spdlog::debug("rverepair {} ({}, {}, {}, CLI11 {}); {} threads", RVE_VERSION, rve::core_library_versions(),
+                  rve::parallel::library_versions(), rve::io::library_versions(), CLI11_VERSION,
+                  threads > 0 ? threads : tbb::info::default_concurrency());
+    spdlog::debug("command: {}", line);
+  }
   spdlog::debug("malloc huge pages: {}", huge_pages_state());
   try {
     for (auto& [sub, cmd] : commands) {

@@ -38,6 +38,7 @@
 #include <map>
 #include <set>
 #include <tuple>
+#include <sstream>
 #include <string>
 #include <sys/wait.h>
 #include <vector>
@@ -1123,6 +1124,48 @@ TEST(RepairCli, GmshOutputOfTheTexGenPlainWeaveMeshesEveryTow) {
   for (const auto& [n, r] : master) {
     EXPECT_LE((u.at(n) - u.at(r)).cwiseAbs().maxCoeff(), 1e-9 * umax) << n << " tied to " << r;
   }
+}
+
+// --verbose: the versions of the program and its libraries and the command
+// first, each stage's wall time as it ends, and one line per tow before the
+// summary, whose figures are the report's (0.4.15; before, two debug lines).
+TEST(RepairCli, VerboseNamesTheVersionsTheStagesAndEveryTow) {
+  test::TempDir dir("repair_cli_verbose");
+  const std::string in = test::data_path("texgen/twill_2_2_4x4");
+  const test::CliResult r = test::run_program(
+      RVE_CLI, dir, {"-v", "repair", in, "-o", dir.file("o.h5"), "--json", dir.file("r.json")});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  for (const char* part : {"debug rverepair " RVE_VERSION " (CGAL ", ", Embree ", ", HDF5 ", ", TBB ", "debug command: "}) {
+    EXPECT_NE(r.err.find(part), std::string::npos) << part << "\n" << r.err;
+  }
+  for (const char* stage : {"broad phase", "narrow phase", "curves", "repair: sub-meshing", "repair: coarsening",
+                            "repair: improve", "repair: check"}) {
+    EXPECT_NE(r.err.find(std::string("debug ") + stage + ": "), std::string::npos) << stage << "\n" << r.err;
+  }
+  const nlohmann::json j = test::read_json_file(dir.file("r.json"));
+  ASSERT_EQ(j["tows_repair"].size(), 8u);
+  for (const nlohmann::json& t : j["tows_repair"]) {
+    // "<tow> <name> <input triangles> <status> <inserted vertices> ..."
+    std::ostringstream line;
+    line << t["tow"].get<int>();
+    const size_t at = r.out.find("\n" + line.str() + " ");
+    ASSERT_NE(at, std::string::npos) << t["tow"] << "\n" << r.out;
+    std::istringstream row(r.out.substr(at + 1, r.out.find('\n', at + 1) - at - 1));
+    std::string name, status;
+    int tow = -1;
+    int64_t triangles = 0, inserted = 0;
+    row >> tow >> name >> triangles >> status >> inserted;
+    EXPECT_EQ(name, t["name"].get<std::string>());
+    EXPECT_EQ(status, t["status"].get<std::string>());
+    EXPECT_EQ(inserted, t["inserted_vertices"].get<int64_t>());
+    EXPECT_GT(triangles, 0);
+  }
+  // Without --verbose: neither.
+  const test::CliResult plain =
+      test::run_program(RVE_CLI, dir, {"repair", in, "-o", dir.file("p.h5")});
+  ASSERT_EQ(plain.rc, 0) << plain.err;
+  EXPECT_EQ(plain.err.find("debug"), std::string::npos) << plain.err;
+  EXPECT_EQ(plain.out.find("tow  name "), std::string::npos) << plain.out;
 }
 
 }  // namespace
