@@ -202,8 +202,27 @@ uint64_t file_bytes(const std::string& path) {
   return ec ? 0 : n;
 }
 
-// Every file the job writes, sorted within the export folder.
-std::vector<std::string> products(const BatchJob& job) {
+// The modification stamp of a file (file_clock ticks; 0 when unreadable).
+int64_t file_stamp(const std::string& path) {
+  std::error_code ec;
+  const auto t = fs::last_write_time(path, ec);
+  return ec ? 0 : static_cast<int64_t>(t.time_since_epoch().count());
+}
+
+// The tow_* files in the job's export folder, sorted.
+std::vector<std::string> export_files(const BatchJob& job) {
+  std::vector<std::string> exported;
+  if (job.export_dir.empty()) return exported;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(job.export_dir, ec)) {
+    if (e.is_regular_file() && e.path().filename().string().rfind("tow_", 0) == 0) exported.push_back(e.path().string());
+  }
+  std::sort(exported.begin(), exported.end());
+  return exported;
+}
+
+// The files the job writes but its exports.
+std::vector<std::string> fixed_products(const BatchJob& job) {
   std::vector<std::string> files;
   std::error_code ec;
   if (!job.output.empty()) {
@@ -214,16 +233,6 @@ std::vector<std::string> products(const BatchJob& job) {
   if (!job.json.empty()) files.push_back(job.json);
   if (!job.gmsh.empty()) {
     files.insert(files.end(), {job.gmsh, io::gmsh_geo_path_for(job.gmsh), io::gmsh_ties_path_for(job.gmsh)});
-  }
-  if (!job.export_dir.empty()) {
-    std::vector<std::string> exported;
-    for (const auto& e : fs::directory_iterator(job.export_dir, ec)) {
-      if (e.is_regular_file() && e.path().filename().string().rfind("tow_", 0) == 0) {
-        exported.push_back(e.path().string());
-      }
-    }
-    std::sort(exported.begin(), exported.end());
-    files.insert(files.end(), exported.begin(), exported.end());
   }
   return files;
 }
@@ -330,9 +339,29 @@ json hash_inputs(const BatchJob& job) {
   return files;
 }
 
-json completion_record(const BatchJob& job, const json& inputs, int exit_code) {
+ExportSnapshot snapshot_exports(const BatchJob& job) {
+  ExportSnapshot s;
+  for (const std::string& f : export_files(job)) s[f] = {file_bytes(f), file_stamp(f)};
+  return s;
+}
+
+json completion_record(const BatchJob& job, const json& inputs, int exit_code, const ExportSnapshot& before,
+                       std::vector<std::string>* stale) {
   json made = json::array();
-  for (const std::string& f : products(job)) made.push_back({{"path", f}, {"bytes", file_bytes(f)}});
+  auto add = [&](const std::string& f) {
+    made.push_back({{"path", f}, {"bytes", file_bytes(f)}, {"stamp", file_stamp(f)}});
+  };
+  for (const std::string& f : fixed_products(job)) add(f);
+  for (const std::string& f : export_files(job)) {
+    // A file the run left as it found it is not its product (a tow of an
+    // earlier run with more tows, or another program's file).
+    const auto was = before.find(f);
+    if (was != before.end() && was->second == std::pair{file_bytes(f), file_stamp(f)}) {
+      if (stale) stale->push_back(f);
+      continue;
+    }
+    add(f);
+  }
   return {{"tool_version", RVE_VERSION}, {"options", options_of(job)}, {"inputs", inputs},
           {"products", made},            {"exit_code", exit_code}};
 }
@@ -348,11 +377,20 @@ bool is_complete(const BatchJob& job, const json& inputs, int* exit_code) {
     if (rec.value("inputs", json()) != inputs) return false;
     const json& made = rec.at("products");
     if (!made.is_array() || made.empty()) return false;
-    std::vector<std::string> expected = products(job);
-    if (made.size() != expected.size()) return false;
+    // The fixed products first, as the record lists them; then the exports
+    // the run wrote (files added to the folder since are none of its).
+    const std::vector<std::string> expected = fixed_products(job);
+    if (made.size() < expected.size()) return false;
     for (size_t i = 0; i < made.size(); ++i) {
       const std::string p = made[i].at("path").get<std::string>();
-      if (p != expected[i] || !fs::is_regular_file(p) || file_bytes(p) != made[i].at("bytes").get<uint64_t>()) {
+      if (i < expected.size() ? p != expected[i]
+                              : job.export_dir.empty() || fs::path(p).parent_path() != fs::path(job.export_dir)) {
+        return false;
+      }
+      // Size and modification stamp: a product rewritten in place (the same
+      // size) is changed too (until 0.4.15 only sizes were compared).
+      if (!fs::is_regular_file(p) || file_bytes(p) != made[i].at("bytes").get<uint64_t>() ||
+          file_stamp(p) != made[i].at("stamp").get<int64_t>()) {
         return false;
       }
     }

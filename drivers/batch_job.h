@@ -34,15 +34,17 @@
 // atomically, where <record> is the output (or the json report when the job
 // has no output). It holds the tool version, the job's options (its command
 // line without threads or verbosity), the SHA-256 and size of every input file
-// and the size of every product (output, its .xmf, the json, exported files).
-// A job is complete when the record exists, its version and options equal the
-// job's, every input hashes to the recorded digest and every product exists
-// with its recorded size. The record is removed before a job runs.
+// and the size and modification stamp of every product (output, its .xmf, the
+// json, the Gmsh files, the files it exported). A job is complete when the
+// record exists, its version and options equal the job's, every input hashes
+// to the recorded digest and every product exists with its recorded size and
+// stamp. The record is removed before a job runs.
 #pragma once
 
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -80,9 +82,19 @@ std::vector<std::string> planned_outputs(const BatchJob& job);
 // Throws rve::Error when an input is missing or unreadable.
 nlohmann::json hash_inputs(const BatchJob& job);
 
+// The tow_* files in the job's export folder before it runs: path -> (size,
+// modification stamp).
+using ExportSnapshot = std::map<std::string, std::pair<uint64_t, int64_t>>;
+ExportSnapshot snapshot_exports(const BatchJob& job);
+
 // The completion record of a finished job, from the input hashes taken
-// before it ran; the products are measured now.
-nlohmann::json completion_record(const BatchJob& job, const nlohmann::json& inputs, int exit_code);
+// before it ran; the products are measured now: the fixed ones (output, its
+// .xmf, json, Gmsh files) and the export folder's tow_* files the run wrote
+// or changed (those as `before` had them are left out, and listed in
+// *stale: until 0.4.15 they were products, and a later change to them made
+// the job run again).
+nlohmann::json completion_record(const BatchJob& job, const nlohmann::json& inputs, int exit_code,
+                                 const ExportSnapshot& before = {}, std::vector<std::string>* stale = nullptr);
 
 // True when the job is complete (see above), given the hash_inputs() of its
 // inputs now. Sets *exit_code to the recorded exit code of the run that made

@@ -167,6 +167,7 @@ struct Running {
   std::chrono::steady_clock::time_point term_sent;
   bool hard_killed = false;  // still running kTimeoutGrace after it: SIGKILL
   int log_slot = -1;  // io::register_temp_file of a temporary log
+  ExportSnapshot exports_before;  // the export folder's tow_* files before the run
 };
 
 // A job's exit_code in the report when --timeout stopped it (as timeout(1)).
@@ -242,6 +243,7 @@ class Batch {
     }
     std::error_code ec;
     fs::remove(done_path(job), ec);
+    r.exports_before = snapshot_exports(job);
 
     r.keep_log = !a_.log_dir.empty();
     r.log = r.keep_log ? log_path(a_.log_dir, job)
@@ -351,7 +353,12 @@ class Batch {
       res["status"] = code == kExitOk ? "ok" : "findings";
       if (!r.inputs.is_null()) {
         try {
-          write_json(done_path(r.job), completion_record(r.job, r.inputs, code));
+          std::vector<std::string> stale;
+          write_json(done_path(r.job), completion_record(r.job, r.inputs, code, r.exports_before, &stale));
+          if (!stale.empty()) {
+            spdlog::warn("{}: {} file{} in {} not written by this run (first {}): not its products", r.job.name,
+                         stale.size(), stale.size() == 1 ? "" : "s", r.job.export_dir, stale.front());
+          }
         } catch (const Error& e) {
           spdlog::warn("{}: cannot write the completion record: {}", r.job.name, e.what());
         }

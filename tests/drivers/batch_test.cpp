@@ -111,17 +111,20 @@ TEST(CliBatch, RunsJobsLikeTheSubcommandsReportsFailuresAndSkipsCompleteOnes) {
   EXPECT_EQ(read_json(dir.file("out/b.json"))["intersecting_pairs"], 16);
 
   // Rerun: a and b are complete and skipped; their files are not rewritten
-  // (their times were set to an old value, which stays).
+  // (their times stay: the products' as they were, the record's as set to
+  // an old value; a product's time is part of the record since 0.4.15).
   const auto old = fs::file_time_type::clock::now() - std::chrono::hours(24);
   const std::vector<std::string> made = {"out/a.h5", "out/a.xmf", "out/b.h5", "out/b.json", "out/a.h5.done"};
-  for (const std::string& f : made) fs::last_write_time(dir.file(f), old);
+  fs::last_write_time(dir.file("out/a.h5.done"), old);
+  std::vector<fs::file_time_type> times;
+  for (const std::string& f : made) times.push_back(fs::last_write_time(dir.file(f)));
   r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r2.json"), "-q"});
   ASSERT_EQ(r.rc, 3) << r.err;
   rep = read_json(dir.file("r2.json"));
   EXPECT_EQ(names(rep["skipped"]), (std::vector<std::string>{"a", "b"}));
   EXPECT_EQ(names(rep["failed"]), std::vector<std::string>{"missing"});
   EXPECT_TRUE(rep["ok"].empty());
-  for (const std::string& f : made) EXPECT_EQ(fs::last_write_time(dir.file(f)), old) << f;
+  for (size_t k = 0; k < made.size(); ++k) EXPECT_EQ(fs::last_write_time(dir.file(made[k])), times[k]) << made[k];
 
   // New bytes in a's input: a runs again (and matches a direct repair of the
   // new input), b is still skipped.
@@ -131,7 +134,7 @@ TEST(CliBatch, RunsJobsLikeTheSubcommandsReportsFailuresAndSkipsCompleteOnes) {
   rep = read_json(dir.file("r3.json"));
   EXPECT_EQ(names(rep["ok"]), std::vector<std::string>{"a"});
   EXPECT_EQ(names(rep["skipped"]), std::vector<std::string>{"b"});
-  EXPECT_NE(fs::last_write_time(dir.file("out/a.h5")), old);
+  EXPECT_NE(fs::last_write_time(dir.file("out/a.h5")), times[0]);
   ASSERT_EQ(run(dir, {"repair", dir.file("a.h5"), "-o", dir.file("direct/a.h5"), "-q"}).rc, 0);
   EXPECT_EQ(test::read_bytes(dir.file("out/a.h5")), test::read_bytes(dir.file("direct/a.h5")));
 
@@ -149,6 +152,55 @@ TEST(CliBatch, RunsJobsLikeTheSubcommandsReportsFailuresAndSkipsCompleteOnes) {
   r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r5.json"), "-q", "--force", "--jobs", "2"});
   EXPECT_EQ(names(read_json(dir.file("r5.json"))["ok"]), (std::vector<std::string>{"a", "b"}));
   EXPECT_EQ(test::read_bytes(dir.file("out/a.h5")), test::read_bytes(dir.file("direct/a.h5")));
+}
+
+// A product rewritten in place with the same size makes its job run again
+// (until 0.4.15 only sizes were compared); files in the export folder that
+// the run did not write are not its products: they are named in a warning,
+// and changing them later leaves the job complete (until 0.4.15 every tow_*
+// file there was a product, so a stale tow of an earlier run was one).
+TEST(CliBatch, ProductsAreKnownBySizeAndTimeAndStaleExportsAreNotProducts) {
+  test::TempDir dir("batch_products");
+  generate(dir, dir.file("a.h5"), "0.1");
+  fs::create_directories(dir.file("out/tows"));
+  write_text(dir.file("out/tows/tow_99.obj"), "# a tow of an earlier run\n");
+  const json jobs = {{{"name", "a"},
+                      {"command", "repair"},
+                      {"inputs", {dir.file("a.h5")}},
+                      {"output", "out/a.h5"},
+                      {"json", "out/a.json"},
+                      {"export_dir", "out/tows"},
+                      {"export_format", "obj"}}};
+  write_text(dir.file("jobs.json"), jobs.dump(1));
+  test::CliResult r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r1.json")});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("a: 1 file in " + dir.file("out/tows") + " not written by this run (first " +
+                       dir.file("out/tows/tow_99.obj") + "): not its products"),
+            std::string::npos)
+      << r.err;
+  const json done = read_json(dir.file("out/a.h5.done"));
+  std::vector<std::string> products;
+  for (const json& p : done["products"]) products.push_back(fs::path(p["path"].get<std::string>()).filename().string());
+  EXPECT_EQ(std::count(products.begin(), products.end(), "tow_99.obj"), 0);
+  EXPECT_EQ(std::count(products.begin(), products.end(), "tow_0.obj"), 1);
+  EXPECT_EQ(std::count(products.begin(), products.end(), "a.json"), 1);
+
+  // The stale file changes: still complete.
+  write_text(dir.file("out/tows/tow_99.obj"), "# another tow of an earlier run\n");
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r2.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(names(read_json(dir.file("r2.json"))["skipped"]), std::vector<std::string>{"a"});
+
+  // The report rewritten with the same bytes (the same size, a new time): run again.
+  const std::string report = test::read_bytes(dir.file("out/a.json"));
+  const auto before = fs::last_write_time(dir.file("out/a.json"));
+  write_text(dir.file("out/a.json"), report);
+  fs::last_write_time(dir.file("out/a.json"), before + std::chrono::seconds(1));
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r3.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(names(read_json(dir.file("r3.json"))["ok"]), std::vector<std::string>{"a"});
+  // (Rewritten by the run: the time moved on from the one set.)
+  EXPECT_NE(fs::last_write_time(dir.file("out/a.json")), before + std::chrono::seconds(1));
 }
 
 TEST(CliBatch, DetectAndCheckJobsMatchTheDirectCommands) {
