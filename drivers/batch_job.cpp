@@ -305,7 +305,53 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
     }
     jobs.push_back(std::move(job));
   }
+  // Jobs reading the products of others run after them (with -j they ran at
+  // once, and the reader met a missing or half-written file).
+  for (BatchJob& job : jobs) {
+    for (const std::string& in : job.inputs) {
+      const std::string key = path_key(in);
+      std::vector<int> from;
+      if (const auto w = written.find(key); w != written.end()) from.push_back(w->second);
+      if (const auto e = exports.find(key); e != exports.end()) from.push_back(e->second);
+      if (const auto e = exports.find(path_key(fs::path(in).parent_path().string())); e != exports.end()) {
+        from.push_back(e->second);  // one exported file
+      }
+      for (const auto& [k, index] : written) {
+        if (path_key(fs::path(k).parent_path().string()) == key) from.push_back(index);  // a folder input
+      }
+      for (int i : from) {
+        if (i == job.index) continue;  // (its own product: refused when the job runs)
+        if (i > job.index) {
+          fail(path, job.index,
+               "input \"" + in + "\" is a product of job " + std::to_string(i) + " (" + jobs[i].name +
+                   "), which comes after it: list that job first");
+        }
+        job.after.push_back(i);
+      }
+    }
+    std::sort(job.after.begin(), job.after.end());
+    job.after.erase(std::unique(job.after.begin(), job.after.end()), job.after.end());
+  }
   return jobs;
+}
+
+std::vector<int> job_ranks(const std::vector<BatchJob>& jobs, int ranks) {
+  // Union-find over `after`, each set led by its smallest index.
+  std::vector<int> lead(jobs.size());
+  for (size_t i = 0; i < jobs.size(); ++i) lead[i] = static_cast<int>(i);
+  auto find = [&](int x) {
+    while (lead[x] != x) x = lead[x] = lead[lead[x]];
+    return x;
+  };
+  for (const BatchJob& j : jobs) {
+    for (int i : j.after) {
+      const int a = find(i), b = find(j.index);
+      if (a != b) lead[std::max(a, b)] = std::min(a, b);
+    }
+  }
+  std::vector<int> rank(jobs.size());
+  for (size_t i = 0; i < jobs.size(); ++i) rank[i] = find(static_cast<int>(i)) % std::max(ranks, 1);
+  return rank;
 }
 
 std::vector<std::string> job_arguments(const BatchJob& job, int threads, const std::vector<std::string>& globals) {

@@ -61,11 +61,22 @@ struct BatchJob {
   std::string gmsh;                  // resolved; repair only (--gmsh)
   std::vector<std::string> options;  // command-line arguments after the inputs
   int threads = 0;                   // 0: the batch decides
+  std::vector<int> after;            // the earlier jobs whose products it reads (sorted)
 };
 
 // Reads and validates the job file. Throws rve::Error naming the file (and the
 // job index) when it cannot be read, is not valid JSON or a job is invalid.
+// A job reading another's product (an input that is its output, .xmf, json
+// or Gmsh file, its export folder, or a folder holding one of them) runs
+// after it (BatchJob::after); that job must come first in the file
+// (otherwise an error naming both).
 std::vector<BatchJob> read_job_file(const std::string& path);
+
+// The rank that runs each job of a batch spread over `ranks` ranks: jobs
+// joined by BatchJob::after (directly or through others) share one, that of
+// the first of them, job index modulo ranks (so a job never waits for a job
+// on another rank); the others, index modulo ranks as before.
+std::vector<int> job_ranks(const std::vector<BatchJob>& jobs, int ranks);
 
 // The arguments of the child process after the executable: global options
 // (threads, verbosity) first, then the command, the inputs and the options.

@@ -10,8 +10,10 @@
 // the batch goes on.
 //
 // Ranks: under mpirun (OMPI_COMM_WORLD_RANK/SIZE, or PMI_RANK/PMI_SIZE, in the
-// environment) rank r of K runs the jobs whose index i has i % K == r; the
-// ranks gather their results to rank 0, which writes the one merged report.
+// environment) rank r of K runs the jobs whose index i has i % K == r (a
+// job reading another's products runs after it, on its rank: job_ranks in
+// drivers/batch_job.h); the ranks gather their results to rank 0, which
+// writes the one merged report.
 // Children get the environment without the MPI launcher's variables, so a
 // child is an ordinary single process.
 //
@@ -196,22 +198,60 @@ class Batch {
   // Runs this rank's jobs; returns their results in job order.
   json run(const std::vector<BatchJob>& jobs) {
     std::vector<const BatchJob*> mine;
+    const std::vector<int> rank_of = job_ranks(jobs, p_.size);
     for (const BatchJob& j : jobs) {
-      if (j.index % p_.size == p_.rank) mine.push_back(&j);
+      if (rank_of[j.index] == p_.rank) mine.push_back(&j);
     }
     total_ = static_cast<int>(jobs.size());
-    size_t next = 0;
-    while (next < mine.size() || !running_.empty()) {
-      while (next < mine.size() && static_cast<int>(running_.size()) < a_.jobs && !(a_.stop_on_error && failed_)) {
-        start(*mine[next++]);
+    // A job starts once the jobs whose products it reads (BatchJob::after,
+    // all on this rank: job_ranks) have ended; when one of them wrote no
+    // products (failed, timed out, not run), it is not run either. Otherwise
+    // in file order, --jobs at a time.
+    std::vector<char> started(mine.size(), 0);
+    auto ended = [&](int i) { return results_.count(i) > 0; };
+    auto usable = [&](int i) {
+      const std::string st = results_.at(i).value("status", "");
+      return st == "ok" || st == "findings" || st == "skipped";
+    };
+    for (;;) {
+      bool waiting = false;
+      for (size_t k = 0; k < mine.size(); ++k) {
+        if (started[k]) continue;
+        if (static_cast<int>(running_.size()) >= a_.jobs || (a_.stop_on_error && failed_)) {
+          waiting = true;
+          break;
+        }
+        const BatchJob& job = *mine[k];
+        if (!std::all_of(job.after.begin(), job.after.end(), ended)) {
+          waiting = true;
+          continue;
+        }
+        started[k] = 1;
+        const auto bad = std::find_if_not(job.after.begin(), job.after.end(), usable);
+        if (bad != job.after.end()) {
+          const BatchJob& dep = jobs[static_cast<size_t>(*bad)];
+          json res = base_result(job);
+          res["status"] = "not_run";
+          const std::string st = results_.at(*bad).value("status", "");
+          res["message"] = "not run: job " + std::to_string(dep.index) + " (" + dep.name + "), whose products it reads, " +
+                           (st == "timeout" ? "timed out" : st == "not_run" ? "was not run" : st);
+          spdlog::warn("[{}/{}] {}: {}", job.index + 1, total_, job.name, res["message"].get<std::string>());
+          results_[job.index] = std::move(res);
+          continue;
+        }
+        start(job);
       }
-      if (running_.empty()) break;  // stopped on error
+      if (running_.empty()) {
+        if (!waiting || (a_.stop_on_error && failed_)) break;
+        continue;  // (a job just marked not run may free the ones after it)
+      }
       reap();
     }
-    for (; next < mine.size(); ++next) {
-      results_[mine[next]->index] = {{"index", mine[next]->index}, {"name", mine[next]->name},
-                                     {"command", mine[next]->command}, {"rank", p_.rank},
-                                     {"status", "not_run"}, {"message", "not run: an earlier job failed"}};
+    for (size_t k = 0; k < mine.size(); ++k) {
+      if (started[k]) continue;
+      results_[mine[k]->index] = {{"index", mine[k]->index}, {"name", mine[k]->name},
+                                  {"command", mine[k]->command}, {"rank", p_.rank},
+                                  {"status", "not_run"}, {"message", "not run: an earlier job failed"}};
     }
     json out = json::array();
     for (auto& [index, r] : results_) out.push_back(std::move(r));

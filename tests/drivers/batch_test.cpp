@@ -424,6 +424,73 @@ TEST(CliBatch, AJobPastTheTimeoutIsStoppedAndReported) {
   EXPECT_TRUE(fs::is_empty(dir.file("out")));
 }
 
+// A job reading another's product (its output, or the folder it exports
+// into) runs after it, even with --jobs 2 (until 0.4.15 both started at once
+// and the reader met a missing file); when the first fails, the reader is
+// not run and says why; a reader listed before the job it reads from is an
+// error of the job file. Under mpirun the two run on one rank.
+TEST(CliBatch, AJobReadingAnothersProductsRunsAfterIt) {
+  test::TempDir dir("batch_after");
+  generate(dir, dir.file("a.h5"), "0.1");
+  fs::create_directories(dir.file("out"));
+  const json repair_a = {{"name", "a"}, {"command", "repair"}, {"inputs", {dir.file("a.h5")}},
+                         {"output", "out/a.h5"}, {"export_dir", "out/tows"}, {"export_format", "ply"}};
+  const json check_a = {{"name", "check_a"}, {"command", "check"}, {"inputs", {"out/a.h5"}}, {"json", "out/ca.json"}};
+  const json detect_tows = {{"name", "tows"}, {"command", "detect"}, {"inputs", {"out/tows"}}, {"json", "out/d.json"}};
+  const json other = {{"name", "other"}, {"command", "detect"}, {"inputs", {dir.file("a.h5")}}, {"json", "out/o.json"}};
+  write_text(dir.file("jobs.json"), json::array({repair_a, check_a, detect_tows, other}).dump(1));
+  test::CliResult r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r.json"), "-q", "--jobs", "3"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  json rep = read_json(dir.file("r.json"));
+  EXPECT_EQ(names(rep["ok"]), (std::vector<std::string>{"a", "check_a", "tows", "other"}));
+  EXPECT_EQ(read_json(dir.file("out/ca.json"))["tows"].size(), 8u);
+  EXPECT_EQ(read_json(dir.file("out/d.json"))["tows"], 8);
+  EXPECT_EQ(read_json(dir.file("out/d.json"))["intersecting_pairs"], 0);  // (repaired and resolved: no crossing)
+
+  // The first fails (its input is gone): the readers are not run, the other job is.
+  fs::remove_all(dir.file("out"));
+  fs::create_directories(dir.file("out"));
+  json broken = repair_a;
+  broken["inputs"] = {dir.file("missing.h5")};
+  write_text(dir.file("jobs.json"), json::array({broken, check_a, detect_tows, other}).dump(1));
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r2.json"), "-q", "--jobs", "3"});
+  EXPECT_EQ(r.rc, 3) << r.err;
+  rep = read_json(dir.file("r2.json"));
+  EXPECT_EQ(names(rep["failed"]), std::vector<std::string>{"a"});
+  EXPECT_EQ(names(rep["ok"]), std::vector<std::string>{"other"});
+  for (const char* name : {"check_a", "tows"}) {
+    const json& j = job_named(rep, name);
+    EXPECT_EQ(j["status"], "not_run") << j;
+    EXPECT_EQ(j["message"], "not run: job 0 (a), whose products it reads, failed") << j;
+  }
+
+  // Listed before the job it reads from: the job file is refused.
+  write_text(dir.file("jobs.json"), json::array({check_a, repair_a}).dump(1));
+  r = run(dir, {"batch", dir.file("jobs.json"), "-q"});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("is a product of job 1 (a), which comes after it: list that job first"), std::string::npos)
+      << r.err;
+
+  // Two ranks: the chain on its first job's rank (a, job 1: rank 1; until
+  // 0.4.15 check_a, job 2, went to rank 0), the other job on rank 0.
+  if (std::system("command -v mpirun >/dev/null 2>&1") != 0) GTEST_SKIP() << "no mpirun";
+  setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 0);
+  setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 0);
+  fs::remove_all(dir.file("out"));
+  fs::create_directories(dir.file("out"));
+  write_text(dir.file("jobs.json"), json::array({other, repair_a, check_a}).dump(1));
+  r = test::run_program("mpirun", dir,
+                        {"--oversubscribe", "-np", "2", RVE_CLI, "batch", dir.file("jobs.json"), "--json",
+                         dir.file("r3.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  rep = read_json(dir.file("r3.json"));
+  EXPECT_EQ(names(rep["ok"]), (std::vector<std::string>{"other", "a", "check_a"}));
+  EXPECT_EQ(job_named(rep, "other")["rank"], 0);
+  EXPECT_EQ(job_named(rep, "a")["rank"], 1);
+  EXPECT_EQ(job_named(rep, "check_a")["rank"], 1);
+  EXPECT_EQ(read_json(dir.file("out/ca.json"))["tows"].size(), 8u);
+}
+
 TEST(CliBatch, RanksShareTheJobsAndRankZeroMergesTheReport) {
   if (std::system("command -v mpirun >/dev/null 2>&1") != 0) GTEST_SKIP() << "no mpirun";
   setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 0);
