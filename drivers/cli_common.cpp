@@ -169,6 +169,12 @@ void install_signal_cleanup() {
     if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
     ::sigaction(sig, &sa, nullptr);
   }
+  // A write past the file size limit (`ulimit -f`, which batch schedulers
+  // set) fails with EFBIG instead of killing the process: the output error
+  // then names the file and the reason, exit code 4, and the temporary file
+  // goes. Until 0.4.15 SIGXFSZ killed the run (exit status 153, a core) and
+  // left its temporary file.
+  ::signal(SIGXFSZ, SIG_IGN);
 }
 
 void register_child(int pid) noexcept {

@@ -111,6 +111,8 @@ std::string fmt_num(double v, int digits = 4);
 // (the batch runner's jobs) get SIGTERM, and the signal then takes its
 // default action, so the exit status still says which signal stopped the
 // program. Until 0.4.14 a stopped run left its ".<name>.tmp<pid>" files.
+// SIGXFSZ is ignored, so a write past the file size limit fails (EFBIG) as
+// on a full disk: an output error, exit code 4.
 void install_signal_cleanup();
 // The child processes the handler above passes SIGTERM on to (a fixed
 // table of 1024; past it a child is not registered).

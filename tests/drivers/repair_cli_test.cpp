@@ -898,16 +898,20 @@ TEST(RepairCli, ANonUtf8FileNameNamesItsTowAndTheOutputsStayReadable) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("run:1.h5")));
 }
 
-// A write that fails for want of space (here the file size limit, with
-// SIGXFSZ ignored: write() then fails as on a full disk) is an output error,
-// exit code 4, naming the file and the system's reason, with no temporary
-// file left. Until 0.4.14 HDF5's shutdown at exit crashed after the failed
-// close (signal 11), in repair and generate alike.
+// A write that fails for want of space (here the file size limit: with
+// SIGXFSZ ignored by the shell as by the program, write() then fails as on a
+// full disk) is an output error, exit code 4, naming the file and the
+// system's reason, with no temporary file left. Until 0.4.14 HDF5's shutdown
+// at exit crashed after the failed close (signal 11), in repair and generate
+// alike; until 0.4.15, with SIGXFSZ at its default (as batch schedulers
+// leave it), the limit killed the program (exit status 153) and left the
+// temporary file.
 TEST(RepairCli, AFullDiskIsAnOutputErrorNotACrash) {
   test::TempDir dir("repair_full");
   const std::string w = dir.file("w");
   std::filesystem::create_directories(w);
-  const std::string script = "trap '' XFSZ; ulimit -f 100; exec \"$0\" \"$@\"";
+  for (const std::string script : {"trap '' XFSZ; ulimit -f 100; exec \"$0\" \"$@\"",
+                                   "trap - XFSZ; ulimit -f 100; exec \"$0\" \"$@\""})
   for (const std::vector<std::string>& cmd :
        {std::vector<std::string>{"repair", test::texgen_files("plain_weave_2x2", 4)[0], "-o", w + "/x.h5"},
         std::vector<std::string>{"generate", "--preset", "default", "-o", w + "/g.h5"}}) {
