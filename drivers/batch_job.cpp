@@ -15,6 +15,8 @@
 #include <set>
 #include <sstream>
 
+#include <sys/stat.h>
+
 namespace rve::cli {
 
 namespace {
@@ -209,6 +211,14 @@ int64_t file_stamp(const std::string& path) {
   return ec ? 0 : static_cast<int64_t>(t.time_since_epoch().count());
 }
 
+// The file's inode number (0 when unreadable): every output is written to a
+// new file renamed into place, so a rewrite changes it even where the file
+// system keeps times to the second and the size stays.
+uint64_t file_inode(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 ? static_cast<uint64_t>(st.st_ino) : 0;
+}
+
 // The tow_* files in the job's export folder, sorted.
 std::vector<std::string> export_files(const BatchJob& job) {
   std::vector<std::string> exported;
@@ -387,7 +397,7 @@ json hash_inputs(const BatchJob& job) {
 
 ExportSnapshot snapshot_exports(const BatchJob& job) {
   ExportSnapshot s;
-  for (const std::string& f : export_files(job)) s[f] = {file_bytes(f), file_stamp(f)};
+  for (const std::string& f : export_files(job)) s[f] = {file_bytes(f), file_stamp(f), file_inode(f)};
   return s;
 }
 
@@ -395,14 +405,14 @@ json completion_record(const BatchJob& job, const json& inputs, int exit_code, c
                        std::vector<std::string>* stale) {
   json made = json::array();
   auto add = [&](const std::string& f) {
-    made.push_back({{"path", f}, {"bytes", file_bytes(f)}, {"stamp", file_stamp(f)}});
+    made.push_back({{"path", f}, {"bytes", file_bytes(f)}, {"stamp", file_stamp(f)}, {"inode", file_inode(f)}});
   };
   for (const std::string& f : fixed_products(job)) add(f);
   for (const std::string& f : export_files(job)) {
     // A file the run left as it found it is not its product (a tow of an
     // earlier run with more tows, or another program's file).
     const auto was = before.find(f);
-    if (was != before.end() && was->second == std::pair{file_bytes(f), file_stamp(f)}) {
+    if (was != before.end() && was->second == ExportState{file_bytes(f), file_stamp(f), file_inode(f)}) {
       if (stale) stale->push_back(f);
       continue;
     }
@@ -429,14 +439,17 @@ bool is_complete(const BatchJob& job, const json& inputs, int* exit_code) {
     if (made.size() < expected.size()) return false;
     for (size_t i = 0; i < made.size(); ++i) {
       const std::string p = made[i].at("path").get<std::string>();
+      // (An export: a file of the export folder, whichever way the job file
+      // spells it, "tows" or "tows/".)
       if (i < expected.size() ? p != expected[i]
-                              : job.export_dir.empty() || fs::path(p).parent_path() != fs::path(job.export_dir)) {
+                              : job.export_dir.empty() ||
+                                    path_key(fs::path(p).parent_path().string()) != path_key(job.export_dir)) {
         return false;
       }
-      // Size and modification stamp: a product rewritten in place (the same
+      // Size, modification stamp and inode: a product rewritten (the same
       // size) is changed too (until 0.4.15 only sizes were compared).
       if (!fs::is_regular_file(p) || file_bytes(p) != made[i].at("bytes").get<uint64_t>() ||
-          file_stamp(p) != made[i].at("stamp").get<int64_t>()) {
+          file_stamp(p) != made[i].at("stamp").get<int64_t>() || file_inode(p) != made[i].at("inode").get<uint64_t>()) {
         return false;
       }
     }

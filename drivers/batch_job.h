@@ -94,8 +94,14 @@ std::vector<std::string> planned_outputs(const BatchJob& job);
 nlohmann::json hash_inputs(const BatchJob& job);
 
 // The tow_* files in the job's export folder before it runs: path -> (size,
-// modification stamp).
-using ExportSnapshot = std::map<std::string, std::pair<uint64_t, int64_t>>;
+// modification stamp, inode).
+struct ExportState {
+  uint64_t bytes = 0;
+  int64_t stamp = 0;
+  uint64_t inode = 0;
+  bool operator==(const ExportState&) const = default;
+};
+using ExportSnapshot = std::map<std::string, ExportState>;
 ExportSnapshot snapshot_exports(const BatchJob& job);
 
 // The completion record of a finished job, from the input hashes taken

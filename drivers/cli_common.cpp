@@ -16,10 +16,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <utility>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace rve::cli {
@@ -259,6 +261,14 @@ void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::str
       }
     }
   }
+  if (!export_dir.empty()) {
+    // (Found only once the run had done its work until 0.4.15: "cannot
+    // create the export folder: File exists", "Not a directory".)
+    const fs::file_status own = fs::symlink_status(export_dir, ec), to = fs::status(export_dir, ec);
+    auto refuse = [&](const std::string& why) { throw OutputError(Error(why + " (--export-dir)", {.file = export_dir})); };
+    if (fs::is_symlink(own) && !fs::exists(to)) refuse("a symbolic link to a folder that does not exist");
+    if (fs::exists(to) && !fs::is_directory(to)) refuse("not a folder");
+  }
   std::vector<std::string> files;  // the input files (a folder's files too)
   for (size_t k = 0; k < outputs.size(); ++k) {
     const auto& [what, path] = outputs[k];
@@ -272,6 +282,7 @@ void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::str
     if (!made && !fs::exists(dir, ec)) refuse("the output folder does not exist: " + dir.string());
     if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) refuse("not a folder: " + dir.string());
     if (fs::is_directory(p, ec)) refuse("is a folder, not a file");
+    if (const std::optional<std::string> why = io::output_place_problem(path)) refuse(*why);
     if (files.empty() && !inputs.empty()) files = io::expand_inputs(inputs);
     for (const std::string& in : files) {
       if (io::same_file(path, in)) refuse("refusing to overwrite an input file");
@@ -292,7 +303,13 @@ namespace {
 
 // The free bytes of the file system holding `path` (a file's folder, or the
 // nearest folder that exists above a folder to be made); nullopt when unknown.
-std::optional<uint64_t> room_for(const std::string& path, bool is_folder) {
+// The file system holding `path` (a file's folder, or the nearest folder that
+// exists above a folder to be made; links followed): its device and free
+// bytes; nullopt when unknown.
+struct Room {
+  uint64_t device = 0, available = 0;
+};
+std::optional<Room> room_for(const std::string& path, bool is_folder) {
   namespace fs = std::filesystem;
   std::error_code ec;
   fs::path p = fs::absolute(fs::path(path), ec);
@@ -302,9 +319,11 @@ std::optional<uint64_t> room_for(const std::string& path, bool is_folder) {
     if (p == p.parent_path()) return std::nullopt;
     p = p.parent_path();
   }
+  struct stat st {};
+  if (::stat(p.c_str(), &st) != 0) return std::nullopt;
   const fs::space_info s = fs::space(p, ec);
   if (ec || s.available == static_cast<std::uintmax_t>(-1)) return std::nullopt;
-  return static_cast<uint64_t>(s.available);
+  return Room{static_cast<uint64_t>(st.st_dev), static_cast<uint64_t>(s.available)};
 }
 
 // "1.41 MB", "24 GB": 3 significant figures in the largest unit below it.
@@ -319,19 +338,61 @@ std::string size_text(uint64_t b) {
 
 namespace {
 
+// One number from a file ("max" or anything unreadable: nullopt).
+std::optional<uint64_t> number_in(const std::string& path) {
+  std::ifstream f(path);
+  uint64_t v = 0;
+  if (!(f >> v)) return std::nullopt;
+  return v;
+}
+
+// What the cgroup of this process may still take, when it is limited (v2:
+// memory.max - memory.current of its own group; v1: the memory controller's
+// limit_in_bytes - usage_in_bytes, where a limit of 2^60 or more is none).
+std::optional<uint64_t> cgroup_room() {
+  std::ifstream f("/proc/self/cgroup");
+  std::string line;
+  while (std::getline(f, line)) {
+    const size_t a = line.find(':'), b = line.find(':', a + 1);
+    if (a == std::string::npos || b == std::string::npos) continue;
+    const std::string controllers = line.substr(a + 1, b - a - 1), group = line.substr(b + 1);
+    std::optional<uint64_t> limit, used;
+    if (controllers.empty()) {  // v2
+      limit = number_in("/sys/fs/cgroup" + group + "/memory.max");
+      used = number_in("/sys/fs/cgroup" + group + "/memory.current");
+    } else if (("," + controllers + ",").find(",memory,") != std::string::npos) {
+      for (const std::string root : {"/sys/fs/cgroup/memory", "/sys/fs/cgroup/memory,cpuset"}) {
+        limit = number_in(root + group + "/memory.limit_in_bytes");
+        used = number_in(root + group + "/memory.usage_in_bytes");
+        if (limit) break;
+      }
+      if (limit && *limit >= (uint64_t{1} << 60)) limit.reset();
+    }
+    if (limit && used) return *limit > *used ? *limit - *used : 0;
+  }
+  return std::nullopt;
+}
+
 std::optional<uint64_t> available_memory() {
+  std::optional<uint64_t> free;
   std::ifstream f("/proc/meminfo");
   std::string key;
   uint64_t kb = 0;
   std::string unit;
   while (f >> key >> kb >> unit) {
-    if (key == "MemAvailable:") return kb * 1024;
+    if (key == "MemAvailable:") {
+      free = kb * 1024;
+      break;
+    }
   }
 #if defined(_SC_AVPHYS_PAGES)
-  const long pages = sysconf(_SC_AVPHYS_PAGES), size = sysconf(_SC_PAGESIZE);
-  if (pages > 0 && size > 0) return static_cast<uint64_t>(pages) * static_cast<uint64_t>(size);
+  if (!free) {
+    const long pages = sysconf(_SC_AVPHYS_PAGES), size = sysconf(_SC_PAGESIZE);
+    if (pages > 0 && size > 0) free = static_cast<uint64_t>(pages) * static_cast<uint64_t>(size);
+  }
 #endif
-  return std::nullopt;
+  if (const std::optional<uint64_t> c = cgroup_room()) free = free ? std::min(*free, *c) : *c;
+  return free;
 }
 
 }  // namespace
@@ -344,23 +405,40 @@ bool warn_if_short_of_memory(uint64_t bytes, const std::string& what) {
   return true;
 }
 
-void refuse_if_no_room(const std::vector<std::pair<std::string, std::string>>& outputs, uint64_t bytes,
-                       const std::string& export_dir, uint64_t export_bytes) {
-  for (const auto& [what, path] : outputs) {
-    if (path.empty()) continue;
-    if (const std::optional<uint64_t> free = room_for(path, false); free && *free < bytes) {
-      throw OutputError(Error("not enough room: " + what + " takes about " + size_text(bytes) + ", and " +
-                                  size_text(*free) + " are free there",
-                              {.file = path}));
+void refuse_if_no_room(const std::vector<RoomNeed>& needs) {
+  namespace fs = std::filesystem;
+  struct Device {
+    uint64_t available = 0, bytes = 0;
+    std::vector<const RoomNeed*> needs;
+  };
+  std::map<uint64_t, Device> devices;  // (in device order: the first refused is the same every run)
+  for (const RoomNeed& n : needs) {
+    if (n.path.empty() || n.bytes == 0) continue;
+    const std::optional<Room> room = room_for(n.path, n.folder);
+    if (!room) continue;
+    uint64_t bytes = n.bytes, back = 0;
+    std::error_code ec;
+    for (const std::string& f : n.replaced) {
+      const auto size = fs::file_size(f, ec);
+      if (!ec && fs::is_regular_file(f, ec)) back += size;
     }
-    break;  // (the first output given: the others are small or checked below)
+    back = back > n.largest ? back - n.largest : 0;
+    bytes = bytes > back ? bytes - back : 0;
+    Device& d = devices[room->device];
+    d.available = room->available;
+    d.bytes += bytes;
+    d.needs.push_back(&n);
   }
-  if (!export_dir.empty() && export_bytes > 0) {
-    if (const std::optional<uint64_t> free = room_for(export_dir, true); free && *free < export_bytes) {
-      throw OutputError(Error("not enough room: the per-tow files take about " + size_text(export_bytes) + ", and " +
-                                  size_text(*free) + " are free there (--export-dir)",
-                              {.file = export_dir}));
+  for (const auto& [dev, d] : devices) {
+    if (d.bytes <= d.available) continue;
+    std::string what;
+    for (size_t k = 0; k < d.needs.size(); ++k) {
+      what += (k == 0 ? "" : k + 1 == d.needs.size() ? " and " : ", ") + d.needs[k]->what;
     }
+    throw OutputError(Error("not enough room: " + what + (d.needs.size() > 1 ? " take" : " takes") + " at least " +
+                                size_text(d.bytes) + (d.needs.size() > 1 ? " together" : "") + ", and " +
+                                size_text(d.available) + " are free there",
+                            {.file = d.needs.front()->path}));
   }
 }
 

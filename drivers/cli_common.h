@@ -149,29 +149,47 @@ void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::str
                                const std::vector<std::string>& inputs, const std::string& export_dir = "",
                                const std::vector<std::string>& made_folders = {}, size_t made_from = 0);
 
-// Warns when `bytes` (an estimate of what `what` needs: 320 bytes per input
-// triangle for repair, 32 for generate, measured peaks 273-301 and 28) is
-// more than the memory the system has available (Linux: MemAvailable),
-// saying the run may be stopped by the system. Returns whether it warned.
+// Warns when `bytes` (an estimate of what `what` needs: 360 bytes per input
+// triangle for repair, measured peaks 273-363; 32 for generate, measured
+// 25.6-28) is more than the memory available to the process: Linux's
+// MemAvailable, or less where a cgroup (Slurm, a container) limits it
+// (memory.max - memory.current; v1 limit_in_bytes - usage_in_bytes), saying
+// the system may stop the run. Returns whether it warned.
 bool warn_if_short_of_memory(uint64_t bytes, const std::string& what);
-inline constexpr uint64_t kRepairBytesPerTriangle = 320, kGenerateBytesPerTriangle = 32;
-// The repaired HDF5 per input triangle (measured 39.3-39.5 on the default
-// and the 5 M-triangle RVEs: the new vertices, parents and constraints).
-inline constexpr uint64_t kRepairedBytesPerTriangle = 40;
+inline constexpr uint64_t kRepairBytesPerTriangle = 360, kGenerateBytesPerTriangle = 32;
+
+// Lower bounds of what outputs take (the disk check refuses only a run
+// that cannot fit): the repaired HDF5 36 bytes per input triangle
+// uncompressed (measured 39.3 on the default and 5 M-triangle RVEs, 44-81 on
+// smaller ones; nothing is assumed with --gzip), a Gmsh .msh 56 (measured 62).
+inline constexpr uint64_t kRepairedBytesPerTriangle = 36, kGmshBytesPerTriangle = 56;
 
 // About how many bytes an RVE of `triangles` triangles in `tows` tows takes
 // as HDF5 (24 per triangle, measured on generated weaves) and as one file
-// per tow in `format` ("ply", "obj", ...: PLY 26, OBJ 42, OFF 41, STL 51 per triangle).
+// per tow in `format` ("ply", "obj", ...: PLY 26, OBJ 42, OFF 41, STL 51 per
+// triangle, within 7 % on generated weaves).
 uint64_t estimated_rve_bytes(int64_t triangles, int64_t tows);
 uint64_t estimated_export_bytes(int64_t triangles, int64_t tows, const std::string& format);
 
-// Refuses (OutputError, exit code kExitOutput) when the file system of the
-// first output given in `outputs` has less room than `bytes`, or that of
-// `export_dir` (its nearest existing folder) less than `export_bytes`: a run
-// that would fill the disk is stopped before it starts, not after its
-// computation. Unknown room (the query fails) refuses nothing.
-void refuse_if_no_room(const std::vector<std::pair<std::string, std::string>>& outputs, uint64_t bytes,
-                       const std::string& export_dir = "", uint64_t export_bytes = 0);
+// What one output needs on its file system: at least `bytes`; `folder`: the
+// path is a folder (the export folder; it may not exist yet), whose files
+// named in `replaced` are rewritten one by one (temporary file, rename), so
+// their sizes are counted back, less the largest one (`largest`: a new file's
+// size), as a rerun into the same folder needs little more room.
+struct RoomNeed {
+  std::string what, path;
+  uint64_t bytes = 0;
+  bool folder = false;
+  std::vector<std::string> replaced;
+  uint64_t largest = 0;
+};
+
+// Refuses (OutputError, exit code kExitOutput) when the needs on one file
+// system (the nearest existing folder of each path, following links) add up
+// to more than its free room: a run that cannot fit is stopped before it
+// starts, not after its computation. Unknown room (the query fails) refuses
+// nothing.
+void refuse_if_no_room(const std::vector<RoomNeed>& needs);
 
 // The comma-separated parts of `s` (none when s is empty; "a,,b" has an
 // empty one): --priority-order and the batch key priority_order.

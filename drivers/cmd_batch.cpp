@@ -172,6 +172,12 @@ struct Running {
   ExportSnapshot exports_before;  // the export folder's tow_* files before the run
 };
 
+// "a: 2 files in DIR not written by this run (first DIR/tow_9.obj): not its products"
+std::string stale_line(const std::string& job, const std::string& dir, const std::vector<std::string>& stale) {
+  return fmt::format("{}: {} file{} in {} not written by this run (first {}): not its products", job, stale.size(),
+                     stale.size() == 1 ? "" : "s", dir, stale.empty() ? std::string() : stale.front());
+}
+
 // A job's exit_code in the report when --timeout stopped it (as timeout(1)).
 constexpr int kJobTimedOut = 124;
 
@@ -396,8 +402,10 @@ class Batch {
           std::vector<std::string> stale;
           write_json(done_path(r.job), completion_record(r.job, r.inputs, code, r.exports_before, &stale));
           if (!stale.empty()) {
-            spdlog::warn("{}: {} file{} in {} not written by this run (first {}): not its products", r.job.name,
-                         stale.size(), stale.size() == 1 ? "" : "s", r.job.export_dir, stale.front());
+            // (In the report too: under mpirun only rank 0 logs, and it
+            // repeats the other ranks' in its summary.)
+            res["stale_exports"] = stale;
+            spdlog::warn("{}", stale_line(r.job.name, r.job.export_dir, stale));
           }
         } catch (const Error& e) {
           spdlog::warn("{}: cannot write the completion record: {}", r.job.name, e.what());
@@ -522,7 +530,15 @@ int run_batch(const BatchArgs& a, const GlobalOptions& g) {
         std::printf("  %s: %s, exit code %d: %s\n", r["name"].get<std::string>().c_str(),
                     r["status"].get<std::string>().c_str(), r.value("exit_code", -1),
                     r.value("message", std::string()).c_str());
+      } else if (r["status"] == "not_run") {
+        std::printf("  %s: %s\n", r["name"].get<std::string>().c_str(), r.value("message", std::string()).c_str());
       }
+    }
+  }
+  for (const json& r : results) {  // (rank 0's own were logged as they ended)
+    if (r.value("rank", 0) != 0 && r.contains("stale_exports")) {
+      const BatchJob& j = jobs[r["index"].get<size_t>()];
+      spdlog::warn("{}", stale_line(j.name, j.export_dir, r["stale_exports"].get<std::vector<std::string>>()));
     }
   }
   return code;

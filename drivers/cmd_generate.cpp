@@ -38,7 +38,7 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
   const std::vector<std::pair<std::string, std::string>> outputs = {
       {"-o", a.output}, {"the .xmf beside -o", io::xdmf_path_for(a.output)}, {"--json", a.json}};
   refuse_clashing_outputs(outputs);
-  refuse_unwritable_outputs(outputs, {}, "", {a.export_dir}, 2);
+  refuse_unwritable_outputs(outputs, {}, a.export_dir, {a.export_dir}, 2);
   ThreadLimit threads(g.threads);
   if (!a.preset.empty() && a.preset != "default") {
     throw CLI::ValidationError("--preset", "unknown preset '" + a.preset + "' (default)");
@@ -60,11 +60,12 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
   for (auto& [opt, apply] : a.overrides) {
     if (opt->count() > 0) apply(p);
   }
-  int64_t expected = 0;
+  int64_t expected = 0, tows = 0;
   try {
     check_params(p);
     if (a.triangles > 0) p = scale_to_triangles(p, a.triangles);
     expected = triangle_count(p);
+    tows = tow_count(p);
   } catch (const Error& e) {
     throw CLI::ValidationError("generate", e.message());
   }
@@ -76,10 +77,27 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
                                    "({} tows, {} points per section)",
                                    a.triangles, expected, tow_count(p), p.points_per_section));
   }
-  warn_if_short_of_memory(kGenerateBytesPerTriangle * static_cast<uint64_t>(expected),
-                          fmt::format("generating {} triangles", expected));
-  refuse_if_no_room(outputs, estimated_rve_bytes(expected, tow_count(p)), a.export_dir,
-                    a.export_dir.empty() ? 0 : estimated_export_bytes(expected, tow_count(p), a.export_format));
+  // With the 8 neighbouring cells' copies, 9 times the tows and triangles
+  // (the counts above are the cell's).
+  const int64_t copies = p.periodic_copies == 1 ? 9 : 1;
+  warn_if_short_of_memory(kGenerateBytesPerTriangle * static_cast<uint64_t>(expected * copies),
+                          fmt::format("generating {} triangles", expected * copies));
+  {
+    // (The estimates are within 7 %: 0.9 of them are lower bounds. A rerun
+    // into the export folder replaces its files one by one.)
+    std::vector<RoomNeed> needs = {{"-o", a.output, estimated_rve_bytes(expected * copies, tows * copies) * 9 / 10}};
+    if (!a.export_dir.empty()) {
+      RoomNeed e{"--export-dir", a.export_dir,
+                 estimated_export_bytes(expected * copies, tows * copies, a.export_format) * 9 / 10, true};
+      std::error_code ec;
+      for (const auto& f : std::filesystem::directory_iterator(a.export_dir, ec)) {
+        if (f.path().extension() == "." + a.export_format) e.replaced.push_back(f.path().string());
+      }
+      e.largest = e.bytes / static_cast<uint64_t>(std::max<int64_t>(tows * copies, 1));
+      needs.push_back(std::move(e));
+    }
+    refuse_if_no_room(needs);
+  }
 
   const auto t0 = std::chrono::steady_clock::now();
   Rve rve = parallel::generate_rve(p);

@@ -119,8 +119,14 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
       {"the .geo beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_geo_path_for(a.gmsh)},
       {"the _ties.inp beside --gmsh", a.gmsh.empty() ? "" : io::gmsh_ties_path_for(a.gmsh)}};
   refuse_clashing_outputs(outputs, a.export_dir, a.export_format);
-  refuse_unwritable_outputs(outputs, a.inputs, a.export_dir, {a.export_dir}, 2);
   const parallel::MpiContext* mpi = parallel::MpiContext::current();
+  // (Rank 0 alone writes, and checks: under mpirun a check that differed
+  // between ranks, a folder one node does not see, left the others waiting
+  // in the detection's collectives. Its error is raised on every rank by
+  // the first checked stage.)
+  parallel::deferred_stage(mpi, [&] {
+    if (!mpi || mpi->is_root()) refuse_unwritable_outputs(outputs, a.inputs, a.export_dir, {a.export_dir}, 2);
+  });
   const bool distributed = mpi && mpi->distributed();
   std::optional<ThreadLimit> threads(std::in_place, mpi ? mpi->threads_for(g.threads) : g.threads);
   RepairStageSeconds io_s;
@@ -140,15 +146,26 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   if (!mpi || !mpi->has_deferred())  // (a failed read is reported by the check)
     spdlog::info("read {} tows, {} triangles in {:.3f} s ({} threads)", rve.tows.size(), rve.num_triangles(),
                  io_s.read, threads->threads());
-  if (!mpi || !mpi->has_deferred()) {
-    const auto n = static_cast<int64_t>(rve.num_triangles()), nt = static_cast<int64_t>(rve.tows.size());
-    warn_if_short_of_memory(kRepairBytesPerTriangle * static_cast<uint64_t>(n),
-                            fmt::format("repairing {} triangles", n));
-    // (A split run's read is checked later, with its first stage: these
-    // two are for single-process runs.)
-    refuse_if_no_room(outputs, kRepairedBytesPerTriangle * static_cast<uint64_t>(n), a.export_dir,
-                      a.export_dir.empty() ? 0 : estimated_export_bytes(n, nt, a.export_format) * 11 / 10);
-  }
+  // Room on the disks and memory, on rank 0 (the writer), checked with the
+  // first stage as the read is.
+  parallel::deferred_stage(mpi, [&] {
+    if (mpi && !mpi->is_root()) return;
+    const auto n = static_cast<uint64_t>(rve.num_triangles()), nt = static_cast<uint64_t>(rve.tows.size());
+    warn_if_short_of_memory(kRepairBytesPerTriangle * n, fmt::format("repairing {} triangles", n));
+    std::vector<RoomNeed> needs = {{"-o", a.output, a.gzip > 0 ? 0 : kRepairedBytesPerTriangle * n},
+                                   {"--gmsh", a.gmsh, a.gmsh.empty() ? 0 : kGmshBytesPerTriangle * n}};
+    if (!a.export_dir.empty()) {
+      // (The estimate is within 7 %: 0.9 of it is a lower bound.)
+      RoomNeed e{"--export-dir", a.export_dir, estimated_export_bytes(static_cast<int64_t>(n), static_cast<int64_t>(nt),
+                                                                      a.export_format) * 9 / 10, true};
+      for (uint64_t t = 0; t < nt; ++t) {
+        e.replaced.push_back((std::filesystem::path(a.export_dir) / ("tow_" + std::to_string(t) + "." + a.export_format)).string());
+      }
+      e.largest = nt ? e.bytes / nt : 0;
+      needs.push_back(std::move(e));
+    }
+    refuse_if_no_room(needs);
+  });
 
   // The input's quality figures, while the input is detected and repaired
   // (they read the input alone, and fill the threads' idle moments); the
@@ -523,12 +540,16 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     const nlohmann::json* resolved = untimed.contains("resolve") ? &untimed["resolve"]["tows"] : nullptr;
     for (const nlohmann::json& x : untimed["tows_repair"]) {
       const auto t = x["tow"].get<size_t>();
-      auto num = [](const nlohmann::json& v) { return v.is_number() ? fmt_num(v.get<double>()) : std::string("-"); };
+      // (null: not finite, as the summary's "inf")
+      auto num = [](const nlohmann::json& v) {
+        return v.is_number() ? fmt_num(v.get<double>()) : std::string(v.is_null() ? "inf" : "-");
+      };
       std::string res = "-";
       if (resolved && t < resolved->size()) {
         const nlohmann::json& r = (*resolved)[t];
         res = r["status"].get<std::string>();
-        if (r.value("volume_given_up", 0.0) > 0) res += ", gave up " + fmt_num(r["volume_given_up"].get<double>());
+        // (the tows the summary counts as having given up volume)
+        if (r.value("changed", false)) res += ", gave up " + fmt_num(r.value("volume_given_up", 0.0));
       }
       per_tow += fmt::format("{:<4} {:<24} {:>9}  {:<10} {:>8}  {:>9}  {:>10}  {}\n", t, x["name"].get<std::string>(),
                              t < rve.tows.size() ? rve.tows[t].triangles.size() : 0, x["status"].get<std::string>(),

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <system_error>
 
 #include <unistd.h>
@@ -52,6 +53,44 @@ bool same_file(const std::string& a, const std::string& b) {
   return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
 }
 
+std::optional<std::string> output_place_problem(const std::string& path, std::string* target) {
+  std::error_code ec;
+  fs::path p(path);
+  // A symbolic link: the file it names is the output (the link stays), as
+  // `cp` would write; a chain of links is followed to its end.
+  auto descriptor = [](const fs::path& x) {
+    const std::string n = x.lexically_normal().string();
+    return n.rfind("/proc/", 0) == 0 || n.rfind("/dev/fd/", 0) == 0;
+  };
+  for (int hops = 0; fs::is_symlink(fs::symlink_status(p, ec)); ++hops) {
+    if (hops == 40) return "a chain of more than 40 symbolic links";
+    // (/dev/stdout -> /proc/self/fd/1 -> whatever stdout is: renaming over
+    // that replaced the file a shell redirected stdout to.)
+    if (descriptor(p)) break;
+    const fs::path to = fs::read_symlink(p, ec);
+    if (ec) return "an unreadable symbolic link: " + ec.message();
+    p = to.is_absolute() ? to : (p.has_parent_path() ? p.parent_path() : fs::path(".")) / to;
+  }
+  if (descriptor(p)) {
+    return "a file descriptor (" + p.string() + "), not a file to write (outputs go to a temporary file that is "
+           "renamed into place)";
+  }
+  const fs::file_status st = fs::status(p, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st)) {
+    // (rename() would replace it: as root, `-o /dev/null` replaced the device
+    // with a file until 0.4.15, `--json /dev/stdout` the link.)
+    return std::string(fs::is_directory(st)       ? "a folder"
+                       : fs::is_character_file(st) || fs::is_block_file(st) ? "a device"
+                       : fs::is_fifo(st)           ? "a FIFO"
+                       : fs::is_socket(st)         ? "a socket"
+                                                   : "not a regular file") +
+           (p.string() != path ? " (" + p.string() + ")" : std::string()) +
+           ", not a file to write (outputs go to a temporary file that is renamed into place)";
+  }
+  if (target) *target = p.string();
+  return std::nullopt;
+}
+
 AtomicFile::AtomicFile(std::string path, const std::vector<std::string>& protected_inputs)
     : path_(std::move(path)) {
   for (const std::string& in : protected_inputs) {
@@ -59,7 +98,8 @@ AtomicFile::AtomicFile(std::string path, const std::vector<std::string>& protect
       throw Error("refusing to overwrite an input file", {.file = path_});
     }
   }
-  fs::path p(path_);
+  if (const std::optional<std::string> why = output_place_problem(path_, &target_)) throw Error(*why, {.file = path_});
+  fs::path p(target_);
   fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
@@ -76,7 +116,7 @@ AtomicFile::~AtomicFile() {
 
 void AtomicFile::commit() {
   std::error_code ec;
-  fs::rename(temp_, path_, ec);
+  fs::rename(temp_, target_, ec);
   if (ec) throw Error("cannot move output into place: " + ec.message(), {.file = path_});
   committed_ = true;
   release_temp_file(slot_);

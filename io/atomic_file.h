@@ -3,15 +3,22 @@
 // a failed run leaves the old file (or nothing) in place.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace rve::io {
 
+// Why `path` cannot be an output, or nullopt: it exists and is not a regular
+// file (a device, FIFO, socket or folder), after following symbolic links,
+// whose end is the file written (*target, when given: the link stays a link).
+std::optional<std::string> output_place_problem(const std::string& path, std::string* target = nullptr);
+
 class AtomicFile {
  public:
   // Throws rve::Error when `path` names one of `protected_inputs` (an input is
-  // never overwritten) or its directory does not exist.
+  // never overwritten), is no file to replace (output_place_problem) or its
+  // directory does not exist.
   explicit AtomicFile(std::string path, const std::vector<std::string>& protected_inputs = {});
   ~AtomicFile();  // removes the temporary file unless commit() succeeded
   AtomicFile(const AtomicFile&) = delete;
@@ -19,10 +26,13 @@ class AtomicFile {
 
   const std::string& path() const { return path_; }
   const std::string& temp_path() const { return temp_; }  // write here
+  // What is replaced: path(), or the file its symbolic link(s) name.
+  const std::string& target() const { return target_; }
   void commit();  // fsync-free rename(temp, path); throws rve::Error on failure
 
  private:
   std::string path_;
+  std::string target_;
   std::string temp_;
   bool committed_ = false;
   int slot_ = -1;  // register_temp_file's

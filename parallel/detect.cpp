@@ -320,6 +320,7 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   out.timings.curves = seconds_since(t0);
   chaining.finish();
 
+  report("depth", 0, static_cast<int64_t>(np));  // (its start: --verbose times each stage from it)
   // 4. Penetration depth of the crossing pairs (parallel/depth.h). Inside
   // tests need closed tows: pairs with an open tow are left at 0. With it,
   // the pairs that overlap with no curve (tows nested in others).

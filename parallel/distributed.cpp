@@ -25,6 +25,7 @@
 #include "core/error.h"
 #include "parallel/depth.h"
 #include "parallel/mpi_context.h"
+#include "parallel/progress.h"
 #include "parallel/serialize.h"
 #include "parallel/tow_bvh.h"
 
@@ -314,22 +315,29 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   const size_t np = cross.size();
   std::vector<std::vector<PairHit>> hits(np);
   t0 = Clock::now();
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t k = r.begin(); k != r.end(); ++k) hits[k] = narrow_phase(tows, *cross[k]);
-  });
+  {
+    StageProgress narrowing(progress, "narrow phase", static_cast<int64_t>(np));
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k, narrowing.add()) hits[k] = narrow_phase(tows, *cross[k]);
+    });
+    narrowing.finish();
+  }
   out.timings.narrow = seconds_since(t0);
-  report("narrow phase", static_cast<int64_t>(np), static_cast<int64_t>(np));
 
   t0 = Clock::now();
   out.pairs.resize(np);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t k = r.begin(); k != r.end(); ++k) {
-      out.pairs[k] = pair_curves(tows, cross[k]->tow_a, cross[k]->tow_b, std::move(hits[k]), opt);
-    }
-  });
+  {
+    StageProgress chaining(progress, "curves", static_cast<int64_t>(np));
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, np, 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k, chaining.add()) {
+        out.pairs[k] = pair_curves(tows, cross[k]->tow_a, cross[k]->tow_b, std::move(hits[k]), opt);
+      }
+    });
+    chaining.finish();
+  }
   out.timings.curves = seconds_since(t0);
-  report("curves", static_cast<int64_t>(np), static_cast<int64_t>(np));
 
+  report("depth", 0, static_cast<int64_t>(np));
   t0 = Clock::now();
   std::vector<char> want(np, 0);
   for (size_t k = 0; k < np; ++k) want[k] = wants_depth(out.pairs[k], opt);
@@ -599,7 +607,8 @@ RepairResult distributed_repair(const MpiContext& mpi, const std::vector<Tow>& t
     ImproveDistribution dist{&mpi, plan.rank};
     ImproveStageOptions q = opt.quality;
     q.contact_tows = tows_in_contact(det, tows.size());
-    checked_stage(&mpi, [&] { out.improvement = improve_repaired(tows, out, q, &dist); });
+    const ProgressFn none;
+    checked_stage(&mpi, [&] { out.improvement = improve_repaired(tows, out, q, &dist, mpi.is_root() ? progress : none); });
     out.timings.improve = seconds_since(ti);
   }
   if (stats) {

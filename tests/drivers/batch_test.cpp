@@ -201,6 +201,28 @@ TEST(CliBatch, ProductsAreKnownBySizeAndTimeAndStaleExportsAreNotProducts) {
   EXPECT_EQ(names(read_json(dir.file("r3.json"))["ok"]), std::vector<std::string>{"a"});
   // (Rewritten by the run: the time moved on from the one set.)
   EXPECT_NE(fs::last_write_time(dir.file("out/a.json")), before + std::chrono::seconds(1));
+
+  // Replaced by another file with the same bytes and the same time (a file
+  // system keeping times to the second, within one): the inode tells.
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r4.json"), "-q"});
+  ASSERT_EQ(names(read_json(dir.file("r4.json"))["skipped"]), std::vector<std::string>{"a"});
+  const auto at = fs::last_write_time(dir.file("out/tows/tow_0.obj"));
+  fs::copy_file(dir.file("out/tows/tow_0.obj"), dir.file("out/tows/copy.tmp"));
+  fs::last_write_time(dir.file("out/tows/copy.tmp"), at);
+  fs::rename(dir.file("out/tows/copy.tmp"), dir.file("out/tows/tow_0.obj"));
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r5.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(names(read_json(dir.file("r5.json"))["ok"]), std::vector<std::string>{"a"});
+
+  // An export_dir spelled with a trailing separator: its reruns are skipped
+  // too (the first record of 0.4.15 compared folders as spelled).
+  json slash = jobs;
+  slash[0]["export_dir"] = "out/tows/";
+  write_text(dir.file("jobs.json"), slash.dump(1));
+  ASSERT_EQ(run(dir, {"batch", dir.file("jobs.json"), "-q"}).rc, 0);
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r6.json"), "-q"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(names(read_json(dir.file("r6.json"))["skipped"]), std::vector<std::string>{"a"});
 }
 
 TEST(CliBatch, DetectAndCheckJobsMatchTheDirectCommands) {

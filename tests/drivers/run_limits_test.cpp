@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <string>
 #include <vector>
@@ -50,24 +51,59 @@ TEST(RunLimits, TheSizeEstimatesAreWithinAFifthOfTheFilesWritten) {
 TEST(RunLimits, AnOutputTheDiskHasNoRoomForIsRefusedNamingIt) {
   test::TempDir dir("limits_room");
   const std::string out = dir.file("r.h5");
-  const uint64_t all = std::numeric_limits<uint64_t>::max() / 2;  // more than any disk
-  EXPECT_NO_THROW(refuse_if_no_room({{"-o", out}}, 1 << 20, dir.file("tows"), 1 << 20));
+  const uint64_t all = std::numeric_limits<uint64_t>::max() / 4;  // more than any disk
+  EXPECT_NO_THROW(refuse_if_no_room({{"-o", out, 1 << 20}, {"--export-dir", dir.file("tows"), 1 << 20, true}}));
   try {
-    refuse_if_no_room({{"--json", ""}, {"-o", out}}, all);
+    refuse_if_no_room({{"--json", "", all}, {"-o", out, all}});
     ADD_FAILURE() << "not refused";
   } catch (const OutputError& e) {
     EXPECT_EQ(e.where().file, out);
-    EXPECT_NE(e.message().find("not enough room: -o takes about"), std::string::npos) << e.message();
+    EXPECT_NE(e.message().find("not enough room: -o takes at least"), std::string::npos) << e.message();
   }
   // The export folder does not exist yet: the folder above it is asked.
   try {
-    refuse_if_no_room({{"-o", out}}, 0, dir.file("tows/deeper"), all);
+    refuse_if_no_room({{"-o", out, 0}, {"--export-dir", dir.file("tows/deeper"), all, true}});
     ADD_FAILURE() << "not refused";
   } catch (const OutputError& e) {
     EXPECT_EQ(e.where().file, dir.file("tows/deeper"));
-    EXPECT_NE(e.message().find("--export-dir"), std::string::npos) << e.message();
+    EXPECT_NE(e.message().find("--export-dir takes"), std::string::npos) << e.message();
   }
   EXPECT_FALSE(std::filesystem::exists(dir.file("tows")));
+}
+
+// Outputs on one file system are counted together (until 0.4.15 each was
+// held against the whole free room alone, and `-o` and `--export-dir` on one
+// disk that could hold either but not both ran, then failed at the end);
+// files an output folder already holds and a rerun replaces one by one are
+// counted back, less one (a rerun into the export folder was refused).
+TEST(RunLimits, OutputsOnOneDiskAddUpAndReplacedFilesCountBack) {
+  test::TempDir dir("limits_sum");
+  const auto free = static_cast<uint64_t>(std::filesystem::space(dir.path()).available);
+  ASSERT_GT(free, uint64_t{1} << 20);
+  const uint64_t most = free / 10 * 6;  // 60 %: one fits, two do not
+  EXPECT_NO_THROW(refuse_if_no_room({{"-o", dir.file("a.h5"), most}}));
+  EXPECT_NO_THROW(refuse_if_no_room({{"--export-dir", dir.file("tows"), most, true}}));
+  try {
+    refuse_if_no_room({{"-o", dir.file("a.h5"), most}, {"--export-dir", dir.file("tows"), most, true}});
+    ADD_FAILURE() << "not refused";
+  } catch (const OutputError& e) {
+    EXPECT_NE(e.message().find("-o and --export-dir take at least"), std::string::npos) << e.message();
+    EXPECT_NE(e.message().find(" together"), std::string::npos) << e.message();
+  }
+  // Two sparse files of 4 free rooms each (apparent size: no room taken)
+  // to be replaced: 8 back, less the largest new file (1): the folder's 6
+  // free rooms' worth of exports fit.
+  std::filesystem::create_directories(dir.file("tows"));
+  std::vector<std::string> old;
+  for (const char* f : {"tow_0.obj", "tow_1.obj"}) {
+    std::ofstream(dir.file(std::string("tows/") + f)).put('x');
+    std::filesystem::resize_file(dir.file(std::string("tows/") + f), 4 * free);
+    old.push_back(dir.file(std::string("tows/") + f));
+  }
+  RoomNeed rerun{"--export-dir", dir.file("tows"), 6 * free, true, old, free};
+  EXPECT_NO_THROW(refuse_if_no_room({rerun}));
+  rerun.replaced.pop_back();  // 4 back, less 1: 3 free rooms short
+  EXPECT_THROW(refuse_if_no_room({rerun}), OutputError);
 }
 
 TEST(RunLimits, MoreMemoryThanAvailableIsWarnedOf) {
