@@ -326,9 +326,9 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
       if (const auto e = exports.find(path_key(fs::path(in).parent_path().string())); e != exports.end()) {
         from.push_back(e->second);  // one exported file
       }
-      for (const auto& [k, index] : written) {
-        if (path_key(fs::path(k).parent_path().string()) == key) from.push_back(index);  // a folder input
-      }
+      // (A folder input reads the mesh files in it, .stl .obj .ply .off: of
+      // the products only the exports, never the .h5, .xmf, json or Gmsh
+      // files a job writes into the folder.)
       for (int i : from) {
         if (i == job.index) continue;  // (its own product: refused when the job runs)
         if (i > job.index) {

@@ -67,9 +67,9 @@ struct BatchJob {
 // Reads and validates the job file. Throws rve::Error naming the file (and the
 // job index) when it cannot be read, is not valid JSON or a job is invalid.
 // A job reading another's product (an input that is its output, .xmf, json
-// or Gmsh file, its export folder, or a folder holding one of them) runs
-// after it (BatchJob::after); that job must come first in the file
-// (otherwise an error naming both).
+// or Gmsh file, its export folder or a file in it) runs after it
+// (BatchJob::after); that job must come first in the file (otherwise an
+// error naming both).
 std::vector<BatchJob> read_job_file(const std::string& path);
 
 // The rank that runs each job of a batch spread over `ranks` ranks: jobs

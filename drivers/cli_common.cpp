@@ -248,19 +248,24 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
   }
 }
 
+void refuse_export_into_input(const std::vector<std::string>& inputs, const std::string& export_dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (export_dir.empty()) return;
+  for (const std::string& in : inputs) {
+    if (fs::is_directory(in, ec) && path_key(in) == path_key(export_dir)) {
+      throw CLI::ValidationError("--export-dir", "'" + export_dir +
+                                                     "' is an input folder: the next run would read the exports as tows");
+    }
+  }
+}
+
 void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                                const std::vector<std::string>& inputs, const std::string& export_dir,
                                const std::vector<std::string>& made_folders, size_t made_from) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (!export_dir.empty()) {
-    for (const std::string& in : inputs) {
-      if (fs::is_directory(in, ec) && path_key(in) == path_key(export_dir)) {
-        throw CLI::ValidationError("--export-dir", "'" + export_dir +
-                                                       "' is an input folder: the next run would read the exports as tows");
-      }
-    }
-  }
+  refuse_export_into_input(inputs, export_dir);
   if (!export_dir.empty()) {
     // (Found only once the run had done its work until 0.4.15: "cannot
     // create the export folder: File exists", "Not a directory".)
@@ -282,7 +287,13 @@ void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::str
     if (!made && !fs::exists(dir, ec)) refuse("the output folder does not exist: " + dir.string());
     if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) refuse("not a folder: " + dir.string());
     if (fs::is_directory(p, ec)) refuse("is a folder, not a file");
-    if (const std::optional<std::string> why = io::output_place_problem(path)) refuse(*why);
+    std::string target;
+    if (const std::optional<std::string> why = io::output_place_problem(path, &target)) refuse(*why);
+    if (fs::is_symlink(fs::symlink_status(path, ec))) {  // the folder of the file it names must be there too
+      const fs::path t(target);
+      const fs::path tdir = t.has_parent_path() ? t.parent_path() : fs::path(".");
+      if (!fs::is_directory(tdir, ec)) refuse("a symbolic link into a folder that does not exist: " + tdir.string());
+    }
     if (files.empty() && !inputs.empty()) files = io::expand_inputs(inputs);
     for (const std::string& in : files) {
       if (io::same_file(path, in)) refuse("refusing to overwrite an input file");
@@ -356,19 +367,28 @@ std::optional<uint64_t> cgroup_room() {
     const size_t a = line.find(':'), b = line.find(':', a + 1);
     if (a == std::string::npos || b == std::string::npos) continue;
     const std::string controllers = line.substr(a + 1, b - a - 1), group = line.substr(b + 1);
-    std::optional<uint64_t> limit, used;
-    if (controllers.empty()) {  // v2
-      limit = number_in("/sys/fs/cgroup" + group + "/memory.max");
-      used = number_in("/sys/fs/cgroup" + group + "/memory.current");
-    } else if (("," + controllers + ",").find(",memory,") != std::string::npos) {
-      for (const std::string root : {"/sys/fs/cgroup/memory", "/sys/fs/cgroup/memory,cpuset"}) {
-        limit = number_in(root + group + "/memory.limit_in_bytes");
-        used = number_in(root + group + "/memory.usage_in_bytes");
-        if (limit) break;
+    const bool v2 = controllers.empty(), v1 = ("," + controllers + ",").find(",memory,") != std::string::npos;
+    if (!v2 && !v1) continue;
+    // The group and every group above it (Slurm puts the limit on the job's
+    // or step's group, above the task's): the least room of any.
+    std::optional<uint64_t> least;
+    for (std::string g = group;; g = g.substr(0, g.rfind('/'))) {
+      std::optional<uint64_t> limit, used;
+      if (v2) {
+        limit = number_in("/sys/fs/cgroup" + g + "/memory.max");
+        used = number_in("/sys/fs/cgroup" + g + "/memory.current");
+      } else {
+        limit = number_in("/sys/fs/cgroup/memory" + g + "/memory.limit_in_bytes");
+        used = number_in("/sys/fs/cgroup/memory" + g + "/memory.usage_in_bytes");
+        if (limit && *limit >= (uint64_t{1} << 60)) limit.reset();
       }
-      if (limit && *limit >= (uint64_t{1} << 60)) limit.reset();
+      if (limit && used) {
+        const uint64_t room = *limit > *used ? *limit - *used : 0;
+        least = least ? std::min(*least, room) : room;
+      }
+      if (g.empty() || g == "/") break;
     }
-    if (limit && used) return *limit > *used ? *limit - *used : 0;
+    if (least) return least;
   }
   return std::nullopt;
 }
@@ -414,7 +434,10 @@ void refuse_if_no_room(const std::vector<RoomNeed>& needs) {
   std::map<uint64_t, Device> devices;  // (in device order: the first refused is the same every run)
   for (const RoomNeed& n : needs) {
     if (n.path.empty() || n.bytes == 0) continue;
-    const std::optional<Room> room = room_for(n.path, n.folder);
+    // (A file output that is a link is written where the link points.)
+    std::string target = n.path;
+    if (!n.folder && io::output_place_problem(n.path, &target)) continue;  // (refused elsewhere)
+    const std::optional<Room> room = room_for(target, n.folder);
     if (!room) continue;
     uint64_t bytes = n.bytes, back = 0;
     std::error_code ec;

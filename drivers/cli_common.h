@@ -145,6 +145,11 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
 // `made_folders`: folders the run creates (--export-dir, --log-dir): the
 // missing folder of outputs[made_from], outputs[made_from + 1], ... (those
 // written after the folders are made) is accepted when it is one of them.
+// The usage part of it alone (CLI::ValidationError, exit code 1): an export
+// folder that is an input folder. Path logic only: under mpirun every rank
+// runs it, so every rank ends with the usage error's code (the file system
+// checks run on rank 0, whose error the others receive as a copy).
+void refuse_export_into_input(const std::vector<std::string>& inputs, const std::string& export_dir);
 void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                                const std::vector<std::string>& inputs, const std::string& export_dir = "",
                                const std::vector<std::string>& made_folders = {}, size_t made_from = 0);
@@ -159,10 +164,11 @@ bool warn_if_short_of_memory(uint64_t bytes, const std::string& what);
 inline constexpr uint64_t kRepairBytesPerTriangle = 360, kGenerateBytesPerTriangle = 32;
 
 // Lower bounds of what outputs take (the disk check refuses only a run
-// that cannot fit): the repaired HDF5 36 bytes per input triangle
-// uncompressed (measured 39.3 on the default and 5 M-triangle RVEs, 44-81 on
-// smaller ones; nothing is assumed with --gzip), a Gmsh .msh 56 (measured 62).
-inline constexpr uint64_t kRepairedBytesPerTriangle = 36, kGmshBytesPerTriangle = 56;
+// that cannot fit): the repaired HDF5 32 bytes per input triangle
+// uncompressed (measured 35.3 on the default RVE with --resolve none, 39.3
+// resolved, 44-81 on smaller RVEs; nothing is assumed with --gzip), a Gmsh
+// .msh 56 (measured 62).
+inline constexpr uint64_t kRepairedBytesPerTriangle = 32, kGmshBytesPerTriangle = 56;
 
 // About how many bytes an RVE of `triangles` triangles in `tows` tows takes
 // as HDF5 (24 per triangle, measured on generated weaves) and as one file

@@ -255,9 +255,20 @@ class Batch {
     }
     for (size_t k = 0; k < mine.size(); ++k) {
       if (started[k]) continue;
+      // (--stop-on-error: named by the first of its own jobs that failed, if one did)
+      std::string why = "not run: an earlier job failed";
+      for (int i : mine[k]->after) {
+        const auto r = results_.find(i);
+        if (r != results_.end() && r->second.value("status", "") != "ok" && r->second.value("status", "") != "findings" &&
+            r->second.value("status", "") != "skipped") {
+          why = "not run: job " + std::to_string(i) + " (" + jobs[static_cast<size_t>(i)].name +
+                "), whose products it reads, " + r->second.value("status", "");
+          break;
+        }
+      }
       results_[mine[k]->index] = {{"index", mine[k]->index}, {"name", mine[k]->name},
                                   {"command", mine[k]->command}, {"rank", p_.rank},
-                                  {"status", "not_run"}, {"message", "not run: an earlier job failed"}};
+                                  {"status", "not_run"}, {"message", why}};
     }
     json out = json::array();
     for (auto& [index, r] : results_) out.push_back(std::move(r));

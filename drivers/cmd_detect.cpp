@@ -41,7 +41,12 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   // (Rank 0 writes and checks; its error is raised on every rank by the
   // first checked stage: a check differing between ranks left them waiting.)
   parallel::deferred_stage(mpi, [&] {
-    if (!mpi || mpi->is_root()) refuse_unwritable_outputs({{"--json", a.json}, {"--curves", a.curves}}, a.inputs);
+    if (!mpi || mpi->is_root()) {
+      refuse_unwritable_outputs({{"--json", a.json},
+                                 {"--curves", a.curves},
+                                 {"the .xmf beside --curves", a.curves.empty() ? "" : io::xdmf_path_for(a.curves)}},
+                                a.inputs);
+    }
   });
   const bool distributed = mpi && mpi->distributed();
   ThreadLimit threads(mpi ? mpi->threads_for(g.threads) : g.threads);

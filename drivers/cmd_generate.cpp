@@ -91,7 +91,11 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
                  estimated_export_bytes(expected * copies, tows * copies, a.export_format) * 9 / 10, true};
       std::error_code ec;
       for (const auto& f : std::filesystem::directory_iterator(a.export_dir, ec)) {
-        if (f.path().extension() == "." + a.export_format) e.replaced.push_back(f.path().string());
+        // (the files named as the generator names its tows: warp_<i>,
+        // weft_<i>, binder_<i>, with @<i>,<j> for the copies)
+        const std::string stem = f.path().stem().string();
+        const bool ours = stem.rfind("warp_", 0) == 0 || stem.rfind("weft_", 0) == 0 || stem.rfind("binder_", 0) == 0;
+        if (ours && f.path().extension() == "." + a.export_format) e.replaced.push_back(f.path().string());
       }
       e.largest = e.bytes / static_cast<uint64_t>(std::max<int64_t>(tows * copies, 1));
       needs.push_back(std::move(e));

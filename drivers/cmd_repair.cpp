@@ -124,6 +124,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // between ranks, a folder one node does not see, left the others waiting
   // in the detection's collectives. Its error is raised on every rank by
   // the first checked stage.)
+  refuse_export_into_input(a.inputs, a.export_dir);  // (a usage error: on every rank)
   parallel::deferred_stage(mpi, [&] {
     if (!mpi || mpi->is_root()) refuse_unwritable_outputs(outputs, a.inputs, a.export_dir, {a.export_dir}, 2);
   });

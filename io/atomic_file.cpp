@@ -55,13 +55,20 @@ bool same_file(const std::string& a, const std::string& b) {
 
 std::optional<std::string> output_place_problem(const std::string& path, std::string* target) {
   std::error_code ec;
-  fs::path p(path);
-  // A symbolic link: the file it names is the output (the link stays), as
-  // `cp` would write; a chain of links is followed to its end.
+  // The path with its folder's links resolved (the last part kept as it is):
+  // "fd/1" from /dev, or a link to /proc/self/fd, is /proc/<pid>/fd/1.
+  auto placed = [&](const fs::path& x) {
+    const fs::path abs = fs::absolute(x, ec);
+    const fs::path dir = fs::weakly_canonical(abs.parent_path(), ec);
+    return (ec ? abs.parent_path() : dir) / abs.filename();
+  };
   auto descriptor = [](const fs::path& x) {
     const std::string n = x.lexically_normal().string();
     return n.rfind("/proc/", 0) == 0 || n.rfind("/dev/fd/", 0) == 0;
   };
+  fs::path p = placed(fs::path(path));
+  // A symbolic link: the file it names is the output (the link stays), as
+  // `cp` would write; a chain of links is followed to its end.
   for (int hops = 0; fs::is_symlink(fs::symlink_status(p, ec)); ++hops) {
     if (hops == 40) return "a chain of more than 40 symbolic links";
     // (/dev/stdout -> /proc/self/fd/1 -> whatever stdout is: renaming over
@@ -69,7 +76,7 @@ std::optional<std::string> output_place_problem(const std::string& path, std::st
     if (descriptor(p)) break;
     const fs::path to = fs::read_symlink(p, ec);
     if (ec) return "an unreadable symbolic link: " + ec.message();
-    p = to.is_absolute() ? to : (p.has_parent_path() ? p.parent_path() : fs::path(".")) / to;
+    p = placed(to.is_absolute() ? to : p.parent_path() / to);
   }
   if (descriptor(p)) {
     return "a file descriptor (" + p.string() + "), not a file to write (outputs go to a temporary file that is "
@@ -84,7 +91,7 @@ std::optional<std::string> output_place_problem(const std::string& path, std::st
                        : fs::is_fifo(st)           ? "a FIFO"
                        : fs::is_socket(st)         ? "a socket"
                                                    : "not a regular file") +
-           (p.string() != path ? " (" + p.string() + ")" : std::string()) +
+           (p != placed(fs::path(path)) ? " (" + p.string() + ")" : std::string()) +
            ", not a file to write (outputs go to a temporary file that is renamed into place)";
   }
   if (target) *target = p.string();

@@ -1,5 +1,6 @@
 #include "io/curves_store.h"
 
+#include "core/error.h"
 #include "io/atomic_file.h"
 #include "io/h5_store.h"
 
@@ -60,8 +61,13 @@ void write_curves_file(const std::string& path, const std::vector<PairCurves>& p
     grids = write_curves_group(f, pairs);
     f.close();
   }
-  write_file_atomic(xmf.temp_path(),
-                    xdmf_document(std::filesystem::path(path).filename().string(), grids));
+  try {
+    write_file_atomic(xmf.temp_path(), xdmf_document(std::filesystem::path(path).filename().string(), grids));
+  } catch (const Error& e) {  // (named by the output, not by its temporary file)
+    ErrorContext w = e.where();
+    w.file = xmf.path();
+    throw Error(e.message(), std::move(w));
+  }
   h5.commit();
   xmf.commit();
 }

@@ -287,7 +287,13 @@ void write_repaired_hdf5(const std::string& path, const RepairedRve& r,
   }
   if (xmf) {
     const std::string name = std::filesystem::path(path).filename().string();
-    write_file_atomic(xmf->temp_path(), xdmf_for_rve(r.rve, name, extra));
+    try {
+      write_file_atomic(xmf->temp_path(), xdmf_for_rve(r.rve, name, extra));
+    } catch (const Error& e) {  // (named by the output, not by its temporary file)
+      ErrorContext w = e.where();
+      w.file = xmf->path();
+      throw Error(e.message(), std::move(w));
+    }
   }
   h5.commit();
   if (xmf) xmf->commit();

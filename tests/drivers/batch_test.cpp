@@ -5,6 +5,7 @@
 // job files are input errors; a job past --timeout is killed and reported;
 // under mpirun the ranks share the jobs and rank 0 writes the merged report.
 #include "cli_run.h"
+#include "texgen_data.h"
 #include "test_common.h"
 
 #include "core/improve.h"
@@ -485,6 +486,20 @@ TEST(CliBatch, AJobReadingAnothersProductsRunsAfterIt) {
     EXPECT_EQ(j["status"], "not_run") << j;
     EXPECT_EQ(j["message"], "not run: job 0 (a), whose products it reads, failed") << j;
   }
+
+  // A folder input and products another job writes into that folder (no
+  // mesh file: nothing it reads): no order between them, in either order
+  // (the first version made the reader wait for, or refused, such a job).
+  fs::create_directories(dir.file("meshes"));
+  for (const std::string& f : test::texgen_files("plain_weave_2x2", 4)) {
+    fs::copy_file(f, dir.file("meshes/" + fs::path(f).filename().string()));
+  }
+  const json detect_meshes = {{"name", "dm"}, {"command", "detect"}, {"inputs", {"meshes"}}, {"json", "meshes/d.json"}};
+  const json repair_meshes = {{"name", "rm"}, {"command", "repair"}, {"inputs", {"meshes"}}, {"output", "meshes/r.h5"}};
+  write_text(dir.file("jobs.json"), json::array({detect_meshes, repair_meshes}).dump(1));
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r_m.json"), "-q", "--jobs", "2"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(names(read_json(dir.file("r_m.json"))["ok"]), (std::vector<std::string>{"dm", "rm"}));
 
   // Listed before the job it reads from: the job file is refused.
   write_text(dir.file("jobs.json"), json::array({check_a, repair_a}).dump(1));

@@ -169,6 +169,20 @@ TEST_F(Mpi, InputErrorEndsEveryRankWithCodeTwoPrintedOnce) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("o.h5")));
 }
 
+// A usage error found with the outputs (--export-dir naming the input
+// folder) is exit code 1 under mpirun too (the first version of the
+// rank-0 checks gave the other ranks a copy of it, exit code 5).
+TEST_F(Mpi, AUsageErrorOfTheOutputsIsCodeOneOnEveryRank) {
+  test::TempDir dir("mpi_usage");
+  const std::string in = test::data_path("texgen/plain_weave_2x2");
+  const std::vector<std::string> args = {"-q", "repair", in, "-o", dir.file("o.h5"), "--export-dir", in};
+  const test::CliResult plain = run_ranks(0, dir, args);
+  ASSERT_EQ(plain.rc, 1) << plain.err;
+  const test::CliResult r = run_ranks(2, dir, args);
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("o.h5")));
+}
+
 TEST_F(Mpi, OutputErrorEndsEveryRankWithCodeFour) {
   test::TempDir dir("mpi_out");
   const std::vector<std::string> files = test::texgen_files("twill_2_2_4x4", 8);

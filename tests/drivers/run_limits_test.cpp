@@ -106,6 +106,23 @@ TEST(RunLimits, OutputsOnOneDiskAddUpAndReplacedFilesCountBack) {
   EXPECT_THROW(refuse_if_no_room({rerun}), OutputError);
 }
 
+// An output that is a link into a folder that does not exist is refused
+// before the run (it failed after the computation in the first version).
+TEST(RunLimits, ALinkIntoAMissingFolderIsRefusedFirst) {
+  test::TempDir dir("limits_link");
+  const std::string link = dir.file("l.h5");
+  std::filesystem::create_symlink("nosuch/out.h5", link);
+  try {
+    refuse_unwritable_outputs({{"-o", link}}, {});
+    ADD_FAILURE() << "not refused";
+  } catch (const OutputError& e) {
+    EXPECT_EQ(e.where().file, link);
+    EXPECT_NE(e.message().find("a symbolic link into a folder that does not exist"), std::string::npos) << e.message();
+  }
+  std::filesystem::create_directories(dir.file("nosuch"));
+  EXPECT_NO_THROW(refuse_unwritable_outputs({{"-o", link}}, {}));
+}
+
 TEST(RunLimits, MoreMemoryThanAvailableIsWarnedOf) {
   EXPECT_TRUE(warn_if_short_of_memory(std::numeric_limits<uint64_t>::max() / 2, "a test"));
   EXPECT_FALSE(warn_if_short_of_memory(1, "a test"));

@@ -50,6 +50,11 @@ TEST(AtomicFile, WhatIsNotARegularFileIsNoOutput) {
       EXPECT_NE(e.message().find("not a file to write"), std::string::npos) << e.message();
     }
   }
+  // A folder linked to /proc/self/fd: the descriptor is found through it
+  // (its spelling alone let it through in the first version of the check).
+  const std::string fds = dir.file("fds");
+  fs::create_directory_symlink("/proc/self/fd", fds);
+  EXPECT_NE(output_place_problem(fds + "/1").value_or("").find("a file descriptor"), std::string::npos);
   EXPECT_TRUE(fs::is_fifo(fifo));
   EXPECT_TRUE(fs::is_symlink(fs::symlink_status(link)));
   EXPECT_TRUE(fs::is_empty(folder));
