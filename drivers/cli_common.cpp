@@ -273,6 +273,14 @@ void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::str
     auto refuse = [&](const std::string& why) { throw OutputError(Error(why + " (--export-dir)", {.file = export_dir})); };
     if (fs::is_symlink(own) && !fs::exists(to)) refuse("a symbolic link to a folder that does not exist");
     if (fs::exists(to) && !fs::is_directory(to)) refuse("not a folder");
+    // A folder to be made below a file ("afile/sub") cannot be made.
+    for (fs::path up = fs::absolute(fs::path(export_dir), ec).parent_path(); !up.empty(); up = up.parent_path()) {
+      if (fs::exists(up, ec)) {
+        if (!fs::is_directory(up, ec)) refuse("below " + up.string() + ", which is not a folder");
+        break;
+      }
+      if (up == up.parent_path()) break;
+    }
   }
   std::vector<std::string> files;  // the input files (a folder's files too)
   for (size_t k = 0; k < outputs.size(); ++k) {

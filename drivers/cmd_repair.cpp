@@ -20,6 +20,7 @@
 #include "drivers/repair_report.h"
 #include "drivers/resolve_verify.h"
 
+#include "io/atomic_file.h"
 #include "io/gmsh.h"
 #include "io/mesh_formats.h"
 #include "io/read_inputs.h"
@@ -156,6 +157,16 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     std::vector<RoomNeed> needs = {{"-o", a.output, a.gzip > 0 ? 0 : kRepairedBytesPerTriangle * n},
                                    {"--gmsh", a.gmsh, a.gmsh.empty() ? 0 : kGmshBytesPerTriangle * n}};
     if (!a.export_dir.empty()) {
+      // An export that would replace an input (a tow_<i> file linked or
+      // hard-linked to one): refused now, not after -o is written.
+      const std::vector<std::string> files = io::expand_inputs(a.inputs);
+      for (uint64_t t = 0; t < nt; ++t) {
+        const std::string f =
+            (std::filesystem::path(a.export_dir) / ("tow_" + std::to_string(t) + "." + a.export_format)).string();
+        for (const std::string& in : files) {
+          if (io::same_file(f, in)) throw OutputError(Error("refusing to overwrite an input file (--export-dir)", {.file = f}));
+        }
+      }
       // (The estimate is within 7 %: 0.9 of it is a lower bound.)
       RoomNeed e{"--export-dir", a.export_dir, estimated_export_bytes(static_cast<int64_t>(n), static_cast<int64_t>(nt),
                                                                       a.export_format) * 9 / 10, true};

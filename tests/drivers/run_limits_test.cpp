@@ -5,6 +5,8 @@
 #include "cli_run.h"
 #include "drivers/cli_common.h"
 #include "io_test_util.h"
+#include "texgen_data.h"
+#include "test_common.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -121,6 +123,35 @@ TEST(RunLimits, ALinkIntoAMissingFolderIsRefusedFirst) {
   }
   std::filesystem::create_directories(dir.file("nosuch"));
   EXPECT_NO_THROW(refuse_unwritable_outputs({{"-o", link}}, {}));
+}
+
+// Export places refused before the run: a folder to be made below a file,
+// and a tow_<i> file linked to an input (found only when written until
+// 0.4.15, after -o; the input stayed intact). Nothing is written.
+TEST(RunLimits, ExportPlacesThatCannotBeWrittenAreRefusedFirst) {
+  test::TempDir dir("limits_export");
+  const std::string in = dir.file("in");
+  std::filesystem::create_directories(in);
+  for (const std::string& f : test::texgen_files("plain_weave_2x2", 4)) {
+    std::filesystem::copy_file(f, in + "/" + std::filesystem::path(f).filename().string());
+  }
+  const std::string first = test::texgen_files("plain_weave_2x2", 4)[0];
+  const std::string ext = std::filesystem::path(first).extension().string().substr(1);
+  std::ofstream(dir.file("afile")) << "x";
+  test::CliResult r = test::run_program(RVE_CLI, dir, {"repair", in, "-o", dir.file("o.h5"), "--export-dir",
+                                                       dir.file("afile/sub"), "-q"});
+  EXPECT_EQ(r.rc, 4) << r.err;
+  EXPECT_NE(r.err.find("which is not a folder (--export-dir)"), std::string::npos) << r.err;
+  std::filesystem::create_directories(dir.file("ex"));
+  const std::string input = in + "/" + std::filesystem::path(first).filename().string();
+  const std::string before = test::read_bytes(input);
+  std::filesystem::create_symlink(input, dir.file("ex/tow_0." + ext));
+  r = test::run_program(RVE_CLI, dir, {"repair", in, "-o", dir.file("o.h5"), "--export-dir", dir.file("ex"),
+                                       "--export-format", ext, "-q"});
+  EXPECT_EQ(r.rc, 4) << r.err;
+  EXPECT_NE(r.err.find("refusing to overwrite an input file (--export-dir)"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("o.h5")));
+  EXPECT_EQ(test::read_bytes(input), before);
 }
 
 TEST(RunLimits, MoreMemoryThanAvailableIsWarnedOf) {
