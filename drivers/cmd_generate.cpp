@@ -12,7 +12,9 @@
 #include <spdlog/spdlog.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -24,7 +26,7 @@ namespace {
 
 struct GenerateArgs {
   std::string preset, weave, output, export_dir, export_format = "ply", json, section;
-  int64_t triangles = 0;
+  double triangles = 0;  // (a double: "5e6" and "1e12" are read as numbers)
   WeaveParams p;  // holds the values of the geometry options; only those given are applied
   std::vector<std::pair<CLI::Option*, std::function<void(WeaveParams&)>>> overrides;
 };
@@ -60,10 +62,12 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
   for (auto& [opt, apply] : a.overrides) {
     if (opt->count() > 0) apply(p);
   }
+  // (Rounded; beyond 4e18 it is beyond reach anyway, and stays in range.)
+  const int64_t target = a.triangles > 0 ? std::llround(std::min(a.triangles, 4e18)) : 0;
   int64_t expected = 0, tows = 0;
   try {
     check_params(p);
-    if (a.triangles > 0) p = scale_to_triangles(p, a.triangles);
+    if (target > 0) p = scale_to_triangles(p, target);
     expected = triangle_count(p);
     tows = tow_count(p);
   } catch (const Error& e) {
@@ -71,11 +75,12 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
   }
   // The scaling stops at 1000 tows and 64 points per section: a target far
   // beyond that used to run for minutes and write a smaller RVE than asked.
-  if (a.triangles > 0 && expected < a.triangles / 2) {
+  if (target > 0 && expected < target / 2) {
     throw CLI::ValidationError(
         "--triangles", fmt::format("{} is beyond what the generator makes of this weave: at most about {} triangles "
                                    "({} tows, {} points per section)",
-                                   a.triangles, expected, tow_count(p), p.points_per_section));
+                                   a.triangles < 1e15 ? std::to_string(target) : fmt::format("{:g}", a.triangles),
+                                   expected, tow_count(p), p.points_per_section));
   }
   // With the 8 neighbouring cells' copies, 9 times the tows and triangles
   // (the counts above are the cell's).

@@ -166,9 +166,13 @@ TEST(RunLimits, ATriangleTargetBeyondTheGeneratorIsAUsageErrorAndWritesNothing) 
   EXPECT_EQ(r.rc, 1) << r.err;
   EXPECT_NE(r.err.find("beyond what the generator makes of this weave: at most about"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.file("r.h5")));
+  // Written as a float ("1e12" was CLI11's "could not convert" until 0.4.15).
+  const test::CliResult f = test::run_program(RVE_CLI, dir, {"generate", "--triangles", "1e12", "-o", dir.file("r.h5")});
+  EXPECT_EQ(f.rc, 1) << f.err;
+  EXPECT_NE(f.err.find("1000000000000 is beyond what the generator makes"), std::string::npos) << f.err;
   // Within reach: the RVE is made, about as large as asked.
   const test::CliResult ok = test::run_program(
-      RVE_CLI, dir, {"generate", "--weave", "plain", "--triangles", "20000", "-o", dir.file("s.h5"), "--json",
+      RVE_CLI, dir, {"generate", "--weave", "plain", "--triangles", "2e4", "-o", dir.file("s.h5"), "--json",
                      dir.file("s.json"), "-q"});
   ASSERT_EQ(ok.rc, 0) << ok.err;
   EXPECT_NEAR(static_cast<double>(test::read_json_file(dir.file("s.json"))["triangles"].get<int64_t>()), 20000.0,
