@@ -193,6 +193,21 @@ void release_child(int pid) noexcept {
   }
 }
 
+namespace {
+
+// `p` or the nearest folder above it that exists (links followed); empty
+// when none does.
+std::filesystem::path nearest_existing(std::filesystem::path p) {
+  std::error_code ec;
+  while (!p.empty() && !std::filesystem::exists(p, ec)) {
+    if (p == p.parent_path()) return {};
+    p = p.parent_path();
+  }
+  return p;
+}
+
+}  // namespace
+
 std::string path_key(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -274,13 +289,8 @@ void refuse_unwritable_outputs(const std::vector<std::pair<std::string, std::str
     if (fs::is_symlink(own) && !fs::exists(to)) refuse("a symbolic link to a folder that does not exist");
     if (fs::exists(to) && !fs::is_directory(to)) refuse("not a folder");
     // A folder to be made below a file ("afile/sub") cannot be made.
-    for (fs::path up = fs::absolute(fs::path(export_dir), ec).parent_path(); !up.empty(); up = up.parent_path()) {
-      if (fs::exists(up, ec)) {
-        if (!fs::is_directory(up, ec)) refuse("below " + up.string() + ", which is not a folder");
-        break;
-      }
-      if (up == up.parent_path()) break;
-    }
+    const fs::path up = nearest_existing(fs::absolute(fs::path(export_dir), ec).parent_path());
+    if (!up.empty() && !fs::is_directory(up, ec)) refuse("below " + up.string() + ", which is not a folder");
   }
   std::vector<std::string> files;  // the input files (a folder's files too)
   for (size_t k = 0; k < outputs.size(); ++k) {
@@ -333,11 +343,8 @@ std::optional<Room> room_for(const std::string& path, bool is_folder) {
   std::error_code ec;
   fs::path p = fs::absolute(fs::path(path), ec);
   if (ec) return std::nullopt;
-  if (!is_folder) p = p.parent_path();
-  while (!p.empty() && !fs::exists(p, ec)) {
-    if (p == p.parent_path()) return std::nullopt;
-    p = p.parent_path();
-  }
+  p = nearest_existing(is_folder ? p : p.parent_path());
+  if (p.empty()) return std::nullopt;
   struct stat st {};
   if (::stat(p.c_str(), &st) != 0) return std::nullopt;
   const fs::space_info s = fs::space(p, ec);

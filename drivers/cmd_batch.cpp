@@ -178,6 +178,20 @@ std::string stale_line(const std::string& job, const std::string& dir, const std
                      stale.size() == 1 ? "" : "s", dir, stale.empty() ? std::string() : stale.front());
 }
 
+// Whether a job's result says it left its products (ran to the end, with or
+// without findings, or was complete already).
+bool wrote_products(const json& result) {
+  const std::string st = result.value("status", "");
+  return st == "ok" || st == "findings" || st == "skipped";
+}
+
+// The reason a job is not run: `dep`, whose products it reads, left none.
+std::string not_run_after(const BatchJob& dep, const json& dep_result) {
+  const std::string st = dep_result.value("status", "");
+  return "not run: job " + std::to_string(dep.index) + " (" + dep.name + "), whose products it reads, " +
+         (st == "timeout" ? "timed out" : st == "not_run" ? "was not run" : st);
+}
+
 // A job's exit_code in the report when --timeout stopped it (as timeout(1)).
 constexpr int kJobTimedOut = 124;
 
@@ -215,10 +229,7 @@ class Batch {
     // in file order, --jobs at a time.
     std::vector<char> started(mine.size(), 0);
     auto ended = [&](int i) { return results_.count(i) > 0; };
-    auto usable = [&](int i) {
-      const std::string st = results_.at(i).value("status", "");
-      return st == "ok" || st == "findings" || st == "skipped";
-    };
+    auto usable = [&](int i) { return wrote_products(results_.at(i)); };
     for (;;) {
       bool waiting = false;
       for (size_t k = 0; k < mine.size(); ++k) {
@@ -235,12 +246,9 @@ class Batch {
         started[k] = 1;
         const auto bad = std::find_if_not(job.after.begin(), job.after.end(), usable);
         if (bad != job.after.end()) {
-          const BatchJob& dep = jobs[static_cast<size_t>(*bad)];
           json res = base_result(job);
           res["status"] = "not_run";
-          const std::string st = results_.at(*bad).value("status", "");
-          res["message"] = "not run: job " + std::to_string(dep.index) + " (" + dep.name + "), whose products it reads, " +
-                           (st == "timeout" ? "timed out" : st == "not_run" ? "was not run" : st);
+          res["message"] = not_run_after(jobs[static_cast<size_t>(*bad)], results_.at(*bad));
           spdlog::warn("[{}/{}] {}: {}", job.index + 1, total_, job.name, res["message"].get<std::string>());
           results_[job.index] = std::move(res);
           continue;
@@ -259,10 +267,8 @@ class Batch {
       std::string why = "not run: an earlier job failed";
       for (int i : mine[k]->after) {
         const auto r = results_.find(i);
-        if (r != results_.end() && r->second.value("status", "") != "ok" && r->second.value("status", "") != "findings" &&
-            r->second.value("status", "") != "skipped") {
-          why = "not run: job " + std::to_string(i) + " (" + jobs[static_cast<size_t>(i)].name +
-                "), whose products it reads, " + r->second.value("status", "");
+        if (r != results_.end() && !wrote_products(r->second)) {
+          why = not_run_after(jobs[static_cast<size_t>(i)], r->second);
           break;
         }
       }

@@ -109,6 +109,11 @@ double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// The file --export-dir gets for tow t: DIR/tow_<t>.<format>.
+std::string export_file(const RepairArgs& a, size_t t) {
+  return (std::filesystem::path(a.export_dir) / ("tow_" + std::to_string(t) + "." + a.export_format)).string();
+}
+
 int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   // (-o and its .xmf, the first two, are written before the export folder
   // is made; the others after it, so they may go into it.)
@@ -159,19 +164,15 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
     if (!a.export_dir.empty()) {
       // An export that would replace an input (a tow_<i> file linked or
       // hard-linked to one): refused now, not after -o is written.
-      const std::vector<std::string> files = io::expand_inputs(a.inputs);
-      for (uint64_t t = 0; t < nt; ++t) {
-        const std::string f =
-            (std::filesystem::path(a.export_dir) / ("tow_" + std::to_string(t) + "." + a.export_format)).string();
-        for (const std::string& in : files) {
-          if (io::same_file(f, in)) throw OutputError(Error("refusing to overwrite an input file (--export-dir)", {.file = f}));
-        }
-      }
       // (The estimate is within 7 %: 0.9 of it is a lower bound.)
       RoomNeed e{"--export-dir", a.export_dir, estimated_export_bytes(static_cast<int64_t>(n), static_cast<int64_t>(nt),
                                                                       a.export_format) * 9 / 10, true};
-      for (uint64_t t = 0; t < nt; ++t) {
-        e.replaced.push_back((std::filesystem::path(a.export_dir) / ("tow_" + std::to_string(t) + "." + a.export_format)).string());
+      for (uint64_t t = 0; t < nt; ++t) e.replaced.push_back(export_file(a, t));
+      const std::vector<std::string> files = io::expand_inputs(a.inputs);
+      for (const std::string& f : e.replaced) {
+        for (const std::string& in : files) {
+          if (io::same_file(f, in)) throw OutputError(Error("refusing to overwrite an input file (--export-dir)", {.file = f}));
+        }
       }
       e.largest = nt ? e.bytes / nt : 0;
       needs.push_back(std::move(e));
@@ -494,9 +495,7 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
           spdlog::warn("tow {} has no triangles: not exported", t);
           continue;
         }
-        const std::string path =
-            (std::filesystem::path(a.export_dir) / ("tow_" + std::to_string(t) + "." + a.export_format)).string();
-        io::write_mesh_file(path, out.rve.tows[t], *format, protect);
+        io::write_mesh_file(export_file(a, t), out.rve.tows[t], *format, protect);
       }
     });
   }
