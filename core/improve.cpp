@@ -693,6 +693,15 @@ ImproveResult MeshImprover::Work::finish() {
   const auto given = static_cast<int32_t>(in_.mesh->vertices.size());
   std::vector<int32_t> map(nv, -1);
   r.mesh.name = in_.mesh->name;
+  // (Sized once: grown by push_back, the five arrays touched about twice
+  // their size in fresh pages, ~90 MB on the 5 M RVE.)
+  const auto kept_v = static_cast<size_t>(std::count(merged_into_.begin(), merged_into_.end(), -1));
+  const auto kept_f = static_cast<size_t>(std::count(alive_.begin(), alive_.end(), char(1)));
+  r.mesh.vertices.reserve(kept_v);
+  r.source_vertex.reserve(kept_v);
+  r.mesh.triangles.reserve(kept_f);
+  r.parent_triangle.reserve(kept_f);
+  r.changed.reserve(kept_f);
   for (int32_t v = 0; v < nv; ++v) {
     if (merged_into_[v] >= 0) continue;
     map[v] = static_cast<int32_t>(r.mesh.vertices.size());

@@ -404,12 +404,11 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     struct Side {
       std::vector<int32_t> zone, key, star;
     };
-    // A side as the accept loop reads it: a Side of this process, or a
-    // record of the shared array (split runs), without a copy.
+    // A side as the accept loop reads it: a record of the flat arrays
+    // below (this process's, or received from another rank), without a copy.
     struct SideView {
       std::span<const int32_t> zone, key, star;
     };
-    auto view_of = [](const Side& x) { return SideView{x.zone, x.key, x.star}; };
     auto side_of = [&](MeshImprover& m, int32_t v, int32_t c) {
       Side s;
       s.zone = m.closed_neighbourhood(v);
@@ -435,53 +434,65 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
              worst_acceptable(std::min(c.ea.old_worst, c.eb.old_worst), std::min(c.ea.new_worst, c.eb.new_worst),
                               c.ea.old_poor + c.eb.old_poor, c.ea.new_poor + c.eb.new_poor);
     };
-    // Split runs: the owners give the sides of every candidate that passes
-    // (what side_of would find: the meshes do not change while accepting).
+    // The sides of every candidate that passes (what side_of finds: the
+    // meshes do not change while accepting), each tow's by one task (split
+    // runs: the owner of the tow's, shared). Computed in the accept loop
+    // before, one candidate after another: 0.20 of the 5 M RVE's 1.3 s of
+    // coarsening on 2 threads, its largest serial part.
     // sides[i][s]: where side s of candidate i starts (its #zone), in this
     // process's `flat` or in the bytes received from another rank (`others`,
     // read in place).
-    std::vector<int32_t> flat;  // (i, side, #zone, zone..., #key, key..., #star, star...)
+    std::vector<int32_t> flat;  // (i, side, #zone, zone..., #key, key..., #star, star...), tows ascending
     std::vector<std::vector<char>> others;
-    std::vector<std::array<const int32_t*, 2>> sides;
-    if (split) {
-      local([&] {
-      for (size_t i = 0; i < cand.size(); ++i) {
-        const Candidate& c = cand[i];
-        if (!passes(c)) continue;
-        for (int s = 0; s < 2; ++s) {
-          const int32_t t = s == 0 ? constraints[c.pair].tow_a : constraints[c.pair].tow_b;
-          if (!mine(t)) continue;
-          const Side x = s == 0 ? side_of(*improvers[t], c.va, c.ca) : side_of(*improvers[t], c.vb, c.cb);
-          flat.push_back(static_cast<int32_t>(i));
-          flat.push_back(s);
-          for (const std::vector<int32_t>* v : {&x.zone, &x.key, &x.star}) {
-            flat.push_back(static_cast<int32_t>(v->size()));
-            flat.insert(flat.end(), v->begin(), v->end());
+    std::vector<std::array<const int32_t*, 2>> sides(cand.size(), {nullptr, nullptr});
+    local([&] {
+      std::vector<std::vector<int32_t>> per_tow(nt);
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t t = r.begin(); t != r.end(); ++t) {
+          if (!mine(static_cast<int32_t>(t))) continue;
+          std::vector<int32_t>& f = per_tow[t];
+          for (size_t i : by_tow[t]) {
+            const Candidate& c = cand[i];
+            if (!passes(c)) continue;
+            const int s = constraints[c.pair].tow_a == static_cast<int32_t>(t) ? 0 : 1;
+            const Side x = s == 0 ? side_of(*improvers[t], c.va, c.ca) : side_of(*improvers[t], c.vb, c.cb);
+            f.push_back(static_cast<int32_t>(i));
+            f.push_back(s);
+            for (const std::vector<int32_t>* v : {&x.zone, &x.key, &x.star}) {
+              f.push_back(static_cast<int32_t>(v->size()));
+              f.insert(f.end(), v->begin(), v->end());
+            }
           }
+        }
+      });
+      size_t n = 0;
+      for (const std::vector<int32_t>& f : per_tow) n += f.size();
+      flat.reserve(n);
+      for (const std::vector<int32_t>& f : per_tow) flat.insert(flat.end(), f.begin(), f.end());
+    });
+    if (split) others = exchange_records(*split, flat);
+    auto index = [&](const int32_t* p, size_t size) {
+      for (size_t at = 0; at < size;) {
+        if (size - at < 2) throw Error("coarsening share: truncated side record");
+        const auto i = static_cast<size_t>(p[at]), s = static_cast<size_t>(p[at + 1]);
+        at += 2;
+        if (i >= cand.size() || s > 1 || sides[i][s]) throw Error("coarsening share: bad side record");
+        sides[i][s] = p + at;
+        for (int part = 0; part < 3; ++part) {
+          if (at >= size) throw Error("coarsening share: truncated side record");
+          const auto n = static_cast<size_t>(p[at++]);
+          if (n > size - at) throw Error("coarsening share: truncated side record");
+          at += n;
         }
       }
-      });
-      others = exchange_records(*split, flat);
-      sides.assign(cand.size(), {nullptr, nullptr});
-      auto index = [&](const int32_t* p, size_t size) {
-        for (size_t at = 0; at < size;) {
-          if (size - at < 2) throw Error("coarsening share: truncated side record");
-          const auto i = static_cast<size_t>(p[at]), s = static_cast<size_t>(p[at + 1]);
-          at += 2;
-          if (i >= cand.size() || s > 1 || sides[i][s]) throw Error("coarsening share: bad side record");
-          sides[i][s] = p + at;
-          for (int part = 0; part < 3; ++part) {
-            if (at >= size) throw Error("coarsening share: truncated side record");
-            const auto n = static_cast<size_t>(p[at++]);
-            if (n > size - at) throw Error("coarsening share: truncated side record");
-            at += n;
-          }
-        }
-      };
+    };
+    if (split) {
       for (int r = 0; r < static_cast<int>(others.size()); ++r) {
         const std::span<const int32_t> x = records_of(*split, r, flat, others);
         index(x.data(), x.size());
       }
+    } else {
+      index(flat.data(), flat.size());
     }
     // Side s of candidate i as shared (checked above).
     auto shared_side = [&](size_t i, int s) {
@@ -496,19 +507,12 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       return SideView{part[0], part[1], part[2]};
     };
     std::vector<char> accepted(cand.size(), 0);
-    Side own_a, own_b;  // this process's sides (one process: computed here)
     for (size_t i = 0; i < cand.size(); ++i) {
       Candidate& c = cand[i];
       if (!passes(c)) continue;
       const int32_t ta = constraints[c.pair].tow_a, tb = constraints[c.pair].tow_b;
       if (std::abs(c.ea.dvolume) > room[ta] || std::abs(c.eb.dvolume) > room[tb]) continue;
-      SideView sa, sb;
-      if (split) {
-        sa = shared_side(i, 0), sb = shared_side(i, 1);
-      } else {
-        own_a = side_of(*improvers[ta], c.va, c.ca), own_b = side_of(*improvers[tb], c.vb, c.cb);
-        sa = view_of(own_a), sb = view_of(own_b);
-      }
+      const SideView sa = shared_side(i, 0), sb = shared_side(i, 1);
       if (clashes(marks[ta], sa) || clashes(marks[tb], sb)) continue;
       take(marks[ta], sa);
       take(marks[tb], sb);
