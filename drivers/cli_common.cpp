@@ -2,6 +2,7 @@
 
 #include "io/atomic_file.h"
 #include "io/read_inputs.h"
+#include "parallel/mpi_context.h"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -13,6 +14,7 @@
 #include <algorithm>
 #include <atomic>
 #include <csignal>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +23,7 @@
 #include <sstream>
 #include <utility>
 
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -108,8 +111,9 @@ void Progress::log_stage_time() const {
   // (--verbose: each stage's wall time as it ends; a stage the caller
   // reports several times, as the quality stage's rounds, once per stretch.)
   if (!staged_ || finished_ || g_.verbosity != Verbosity::kVerbose) return;
-  spdlog::debug("{}: {:.3f} s", label_,
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start_).count());
+  spdlog::debug("{}: {:.3f} s (peak memory {})", label_,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start_).count(),
+                size_text(static_cast<uint64_t>(peak_memory_bytes())));
 }
 
 void write_json(const std::string& path, const nlohmann::json& j,
@@ -352,7 +356,8 @@ std::optional<Room> room_for(const std::string& path, bool is_folder) {
   return Room{static_cast<uint64_t>(st.st_dev), static_cast<uint64_t>(s.available)};
 }
 
-// "1.41 MB", "24 GB": 3 significant figures in the largest unit below it.
+}  // namespace
+
 std::string size_text(uint64_t b) {
   const double x = static_cast<double>(b);
   if (x >= 1e9) return fmt_num(x / 1e9, 3) + " GB";
@@ -360,7 +365,38 @@ std::string size_text(uint64_t b) {
   return fmt_num(x / 1e3, 3) + " kB";
 }
 
-}  // namespace
+int64_t peak_memory_bytes() {
+  struct rusage ru {};
+  if (getrusage(RUSAGE_SELF, &ru) != 0) return 0;
+#if defined(__APPLE__)
+  return static_cast<int64_t>(ru.ru_maxrss);  // bytes there
+#else
+  return static_cast<int64_t>(ru.ru_maxrss) * 1024;  // KiB on Linux
+#endif
+}
+
+std::vector<int64_t> gather_peak_memory(const parallel::MpiContext& mpi) {
+  const int64_t mine = peak_memory_bytes();
+  std::vector<char> bytes(sizeof mine);
+  std::memcpy(bytes.data(), &mine, sizeof mine);
+  std::vector<int64_t> out;
+  for (const std::vector<char>& b : mpi.gather(bytes, 0)) {
+    int64_t v = 0;
+    if (b.size() == sizeof v) std::memcpy(&v, b.data(), sizeof v);
+    out.push_back(v);
+  }
+  return out;
+}
+
+nlohmann::json resources_json(int threads, const std::vector<int64_t>& per_rank) {
+  nlohmann::json j = {{"threads", threads}, {"peak_memory_bytes", peak_memory_bytes()}};
+  if (!per_rank.empty()) {
+    j["ranks"] = per_rank.size();
+    j["peak_memory_bytes_per_rank"] = per_rank;
+    j["peak_memory_bytes"] = *std::max_element(per_rank.begin(), per_rank.end());
+  }
+  return j;
+}
 
 namespace {
 

@@ -13,6 +13,10 @@
 #include <string>
 #include <vector>
 
+namespace rve::parallel {
+class MpiContext;
+}
+
 namespace rve::cli {
 
 // Exit codes (documented in the README and in `rverepair --help`).
@@ -105,6 +109,24 @@ class Findings {
 
 // Round to `digits` significant figures for human tables.
 std::string fmt_num(double v, int digits = 4);
+
+// "1.41 MB", "24 GB": 3 significant figures in the largest unit below it.
+std::string size_text(uint64_t bytes);
+
+// The process's peak resident memory so far (bytes; getrusage), 0 where
+// unknown.
+int64_t peak_memory_bytes();
+
+// The report's "resources": {"threads", "peak_memory_bytes"}; with the
+// ranks' peaks of a distributed run (per_rank, in rank order) also "ranks"
+// and "peak_memory_bytes_per_rank", and peak_memory_bytes their largest.
+// Like timings_s, it depends on the run, not on the input: compare reports
+// without both.
+nlohmann::json resources_json(int threads, const std::vector<int64_t>& per_rank = {});
+
+// Collective: every rank's peak_memory_bytes() so far, in rank order, on
+// rank 0 (the others get an empty list).
+std::vector<int64_t> gather_peak_memory(const parallel::MpiContext& mpi);
 
 // SIGINT, SIGTERM and SIGHUP: the temporary files of the outputs being
 // written are removed (io/atomic_file.h), the registered child processes

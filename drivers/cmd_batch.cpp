@@ -48,6 +48,7 @@
 #include <sched.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -361,12 +362,13 @@ class Batch {
   void reap() {
     for (;;) {
       int status = 0;
-      const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+      struct rusage ru {};
+      const pid_t pid = ::wait4(-1, &status, WNOHANG, &ru);  // (waitpid, with the job's peak memory)
       if (pid > 0 && running_.count(pid)) {
-        finish(pid, status);
+        finish(pid, status, ru);
         return;
       }
-      if (pid < 0 && errno != EINTR) throw Error(std::string("waitpid: ") + std::strerror(errno));
+      if (pid < 0 && errno != EINTR) throw Error(std::string("wait4: ") + std::strerror(errno));
       const auto now = std::chrono::steady_clock::now();
       for (auto& [cpid, r] : running_) {
         // Past --timeout: SIGTERM (the job removes its temporary files and
@@ -384,7 +386,7 @@ class Batch {
     }
   }
 
-  void finish(pid_t pid, int status) {
+  void finish(pid_t pid, int status, const struct rusage& ru) {
     Running r = std::move(running_.at(pid));
     running_.erase(pid);
     release_child(pid);
@@ -396,6 +398,13 @@ class Batch {
 
     json res = base_result(r.job);
     res["seconds"] = seconds;
+    // The job's peak resident memory (its process, as its report's
+    // resources; also for a job the system killed for memory).
+#if defined(__APPLE__)
+    res["peak_memory_bytes"] = static_cast<int64_t>(ru.ru_maxrss);
+#else
+    res["peak_memory_bytes"] = static_cast<int64_t>(ru.ru_maxrss) * 1024;
+#endif
     if (r.keep_log) res["log"] = r.log;
     int code = kExitInternal;
     std::string message;
@@ -435,10 +444,11 @@ class Batch {
       if (message.empty()) message = log_message(log);
       res["message"] = message;
       if (code != kExitFindings) failed_ = true;
-      spdlog::warn("[{}/{}] {}: exit code {} after {:.2f} s: {}", r.job.index + 1, total_, r.job.name, code, seconds,
-                   message);
+      spdlog::warn("[{}/{}] {}: exit code {} after {:.2f} s (peak memory {}): {}", r.job.index + 1, total_, r.job.name,
+                   code, seconds, size_text(res["peak_memory_bytes"].get<uint64_t>()), message);
     } else {
-      spdlog::info("[{}/{}] {}: done in {:.2f} s", r.job.index + 1, total_, r.job.name, seconds);
+      spdlog::info("[{}/{}] {}: done in {:.2f} s (peak memory {})", r.job.index + 1, total_, r.job.name, seconds,
+                   size_text(res["peak_memory_bytes"].get<uint64_t>()));
     }
     results_[r.job.index] = std::move(res);
   }

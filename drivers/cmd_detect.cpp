@@ -84,6 +84,8 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
   parallel::DetectResult r = distributed ? parallel::distributed_detect(*mpi, rve.tows, opt, report, &stats)
                                          : parallel::detect(rve.tows, opt, report);
   progress.finish();
+  std::vector<int64_t> rank_peaks;  // (collective)
+  if (distributed) rank_peaks = gather_peak_memory(*mpi);
   if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
 
   if (!a.json.empty()) {
@@ -101,6 +103,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
                                {"detect_estimate", stats.detect_estimate},
                                {"detect_busy", stats.detect_busy}};
     }
+    j["resources"] = resources_json(threads.threads(), rank_peaks);
     write_json(a.json, j, protect);
   }
   if (!a.curves.empty()) as_output([&] { io::write_curves_file(a.curves, r.pairs, protect); });

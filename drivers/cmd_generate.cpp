@@ -163,6 +163,7 @@ int run_generate(GenerateArgs& a, const GlobalOptions& g) {
                 {"parameters", ordered},
                 {"threads", threads.threads()},
                 {"seconds", {{"generate", gen_s}, {"write_hdf5", h5_s}, {"export", export_s}}},
+                {"resources", resources_json(threads.threads())},
                 {"tow_list", tows}},
                {a.output});
   }

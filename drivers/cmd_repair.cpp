@@ -227,6 +227,10 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   parallel::RepairResult rep = distributed ? parallel::distributed_repair(*mpi, rve.tows, det, ropt, report, &stats)
                                            : parallel::repair(rve.tows, det, ropt, report);
   progress.finish();
+  const int compute_threads = threads->threads();
+  // (Collective: each rank's peak, the others' final, for the report.)
+  std::vector<int64_t> rank_peaks;
+  if (distributed) rank_peaks = gather_peak_memory(*mpi);
   if (distributed && !mpi->is_root()) return kExitOk;  // rank 0 reports and writes
   if (distributed) {
     // The other ranks sleep from here on (parallel/mpi_context.h): rank 0
@@ -533,6 +537,8 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
   if (!a.json.empty()) {
     nlohmann::json j = with_timings(untimed, det, rep, io_s);
     if (distributed) j["timings_s"]["mpi"] = mpi_stats_json(stats);
+    if (!rank_peaks.empty()) rank_peaks[0] = peak_memory_bytes();  // (rank 0 went on: its peak now)
+    j["resources"] = resources_json(compute_threads, rank_peaks);
     write_json(a.json, j, protect);
   }
   {  // the meshes written (resolved, by default): the figures of the report

@@ -18,7 +18,8 @@ Every point is the best of --repeats runs (by the report's timings_s.total; the 
 too). The per-stage times come from the report's timings_s (read, bvh, broad, narrow, curves,
 depth, self, repair_*, write, as stage_<name> columns; nested figures such as timings_s.mpi.* are
 kept as mpi.<name> columns: mpi.ranks > 1 shows the run really was distributed). The
-external wall time (process start, MPI start-up included) is recorded beside them.
+external wall time (process start, MPI start-up included) is recorded beside them, and the
+report's resources.peak_memory_bytes (the largest rank's peak) as peak_memory_mb.
 
 Speed-up: strong S(C) = T(1) / T(C); weak (scaled, Gustafson) S(C) = C * T(1) / T(C); ideal is C.
 Efficiency E = S / C.
@@ -200,16 +201,19 @@ class Study:
             p = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
             wall = time.perf_counter() - t0
             stages = {}
+            peak = None
             if os.path.exists(report):
                 with open(report) as f:
-                    stages = flatten(json.load(f).get("timings_s", {}))
+                    j = json.load(f)
+                stages = flatten(j.get("timings_s", {}))
+                peak = j.get("resources", {}).get("peak_memory_bytes")  # the largest rank's
             total = stages.get("total", wall)
             log("  ranks %d threads %d run %d: exit %d, total %.3f s, wall %.3f s, load %.2f" %
                 (ranks, threads, r + 1, p.returncode, total, wall, load))
             if p.returncode not in (0, 3):
                 log("  " + p.stderr.strip().replace("\n", "\n  "))
             runs.append({"exit_code": p.returncode, "total_s": total, "wall_s": wall, "load_1m": load,
-                         "stages": stages})
+                         "stages": stages, "peak_memory_mb": None if peak is None else peak / 1e6})
         best = min(runs, key=lambda x: x["total_s"])
         best["median_total_s"] = statistics.median(x["total_s"] for x in runs)
         return best
@@ -235,7 +239,8 @@ class Study:
                    "total_s": round(best["total_s"], 6), "median_total_s": round(best["median_total_s"], 6),
                    "wall_s": round(best["wall_s"], 6), "speedup": round(speedup, 4),
                    "ideal_speedup": cores_used, "efficiency": round(speedup / cores_used, 4),
-                   "load_1m": round(best["load_1m"], 2)}
+                   "load_1m": round(best["load_1m"], 2),
+                   "peak_memory_mb": None if best["peak_memory_mb"] is None else round(best["peak_memory_mb"], 1)}
             for k, v in best["stages"].items():  # nested figures (mpi.ranks, ...) keep their dotted name
                 row[k if "." in k else "stage_" + k] = round(v, 6)
             self.rows.append(row)

@@ -110,6 +110,12 @@ TEST(CliBatch, RunsJobsLikeTheSubcommandsReportsFailuresAndSkipsCompleteOnes) {
     EXPECT_TRUE(fs::exists(dir.file("out/" + t + ".h5.done"))) << t;
   }
   EXPECT_EQ(read_json(dir.file("out/b.json"))["intersecting_pairs"], 16);
+  // Each job's peak memory (its process's, wait4), at least what its own
+  // report saw; a job that failed on its input has one too.
+  EXPECT_GE(job_named(rep, "b")["peak_memory_bytes"].get<int64_t>(),
+            read_json(dir.file("out/b.json"))["resources"]["peak_memory_bytes"].get<int64_t>());
+  EXPECT_GT(job_named(rep, "a")["peak_memory_bytes"].get<int64_t>(), 0);
+  EXPECT_GT(missing["peak_memory_bytes"].get<int64_t>(), 0);
 
   // Rerun: a and b are complete and skipped; their files are not rewritten
   // (their times stay: the products' as they were, the record's as set to
@@ -246,8 +252,7 @@ TEST(CliBatch, DetectAndCheckJobsMatchTheDirectCommands) {
   EXPECT_EQ(test::read_bytes(dir.file("curves.h5")), test::read_bytes(dir.file("c.h5")));
   EXPECT_EQ(test::read_bytes(dir.file("fixed.h5")), test::read_bytes(dir.file("f.h5")));
   json a = read_json(dir.file("det.json")), b = read_json(dir.file("d.json"));
-  a.erase("timings_s");
-  b.erase("timings_s");
+  for (json* x : {&a, &b}) x->erase("timings_s"), x->erase("resources");
   EXPECT_EQ(a, b);
   ASSERT_EQ(run(dir, {"check", dir.file("a.h5"), "--json", dir.file("k_only.json"), "-q"}).rc, 0);
   json c = read_json(dir.file("check_only.json")), k = read_json(dir.file("k_only.json"));

@@ -45,7 +45,9 @@ json read_json(const std::string& path) { return test::read_json_file(path); }
 
 json without_timings(json j) {
   EXPECT_TRUE(j.contains("timings_s"));
+  EXPECT_TRUE(j.contains("resources"));
   j.erase("timings_s");
+  j.erase("resources");  // (the run's, as the timings)
   return j;
 }
 
@@ -80,6 +82,10 @@ void expect_matches_library(const json& j, const std::vector<std::string>& files
   for (const char* k : {"read", "bvh", "broad", "narrow", "curves", "total"}) {
     EXPECT_TRUE(j.at("timings_s").at(k).is_number()) << k;
   }
+  // The process holds at least the input's coordinates and indices.
+  EXPECT_GT(j.at("resources").at("peak_memory_bytes").get<int64_t>(),
+            static_cast<int64_t>(rve.num_vertices() * sizeof(Vec3) + rve.num_triangles() * sizeof(Tri)));
+  EXPECT_GE(j.at("resources").at("threads").get<int>(), 1);
   // Every pair that is not disjoint, in order, with the library's figures.
   std::vector<const PairCurves*> listed;
   for (const PairCurves& p : r.pairs) {

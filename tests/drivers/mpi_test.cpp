@@ -56,7 +56,9 @@ json read_json(const std::string& path) {
 
 json without_timings(json j) {
   EXPECT_TRUE(j.contains("timings_s"));
+  EXPECT_TRUE(j.contains("resources"));
   j.erase("timings_s");
+  j.erase("resources");  // (the run's, as the timings)
   return j;
 }
 
@@ -82,6 +84,8 @@ void expect_same_at_rank_counts(const std::string& command, const std::vector<st
       base_out = r.out, base_json = without_timings(j).dump(), base_h5 = test::read_bytes(h5);
       base_xmf = test::read_bytes(xmf);
       EXPECT_FALSE(j["timings_s"].contains("mpi"));
+      EXPECT_GT(j["resources"]["peak_memory_bytes"].get<int64_t>(), 0);
+      EXPECT_FALSE(j["resources"].contains("peak_memory_bytes_per_rank"));
       continue;
     }
     EXPECT_EQ(r.out, base_out) << tag << ": the table at " << k << " ranks";
@@ -92,6 +96,16 @@ void expect_same_at_rank_counts(const std::string& command, const std::vector<st
       ASSERT_TRUE(j["timings_s"].contains("mpi")) << tag;
       EXPECT_EQ(j["timings_s"]["mpi"]["ranks"], k);
       EXPECT_EQ(j["timings_s"]["mpi"]["detect_busy"].size(), static_cast<size_t>(k));
+      // Every rank's peak, and the largest as the run's.
+      const json& res = j["resources"];
+      ASSERT_EQ(res["peak_memory_bytes_per_rank"].size(), static_cast<size_t>(k)) << tag;
+      EXPECT_EQ(res["ranks"], k);
+      int64_t most = 0;
+      for (const json& p : res["peak_memory_bytes_per_rank"]) {
+        EXPECT_GT(p.get<int64_t>(), 0) << tag;
+        most = std::max(most, p.get<int64_t>());
+      }
+      EXPECT_EQ(res["peak_memory_bytes"].get<int64_t>(), most) << tag;
     } else {
       EXPECT_FALSE(j["timings_s"].contains("mpi"));  // one rank: the plain path
     }

@@ -218,8 +218,9 @@ void expect_same_at_1_and_2_threads(const std::string& input, int expected_rc) {
                           "min_angle_deg", "max_aspect_ratio", "intersecting_pairs", "curves"}) {
     EXPECT_TRUE(j1.contains(key)) << key;
   }
-  j1.erase("timings_s");
-  j2.erase("timings_s");
+  EXPECT_EQ(j1["resources"]["threads"], 1);
+  EXPECT_EQ(j2["resources"]["threads"], 2);
+  for (auto* j : {&j1, &j2}) j->erase("timings_s"), j->erase("resources");
   EXPECT_EQ(j1.dump(), j2.dump());
   const std::string h1 = test::read_bytes(dir.file("o1.h5")), h2 = test::read_bytes(dir.file("o2.h5"));
   EXPECT_FALSE(h1.empty());
@@ -263,7 +264,9 @@ TEST(RepairCli, ReportExportsAndReadsBack) {
   ASSERT_EQ(r.rve.tows.size(), tows.size());
   // The stored report is the JSON report without timings.
   nlohmann::json stored = nlohmann::json::parse(r.report_json), full = j;
+  EXPECT_GT(full["resources"]["peak_memory_bytes"].get<int64_t>(), 0);
   full.erase("timings_s");
+  full.erase("resources");
   EXPECT_EQ(stored, full);
   for (size_t t = 0; t < tows.size(); ++t) {
     const std::vector<Tow> back = io::read_mesh_file(dir.file("exp/tow_" + std::to_string(t) + ".ply"));
