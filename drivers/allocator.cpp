@@ -11,8 +11,16 @@
 #include <malloc.h>
 #endif
 #if defined(__linux__)
+#include <sys/mman.h>
 #include <unistd.h>
 #endif
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <vector>
 
 namespace rve::cli {
 
@@ -21,6 +29,8 @@ namespace {
 // Set by the first start for the second: the GLIBC_TUNABLES to put back,
 // "=" followed by the value, or "-" when it was unset.
 constexpr const char* kSaved = "RVEREPAIR_SAVED_GLIBC_TUNABLES";
+// Set by the first start for the second: why it re-executed (the log line).
+constexpr const char* kWhy = "RVEREPAIR_HUGE_PAGES_WHY";
 constexpr const char* kTunable = "glibc.malloc.hugetlb";
 
 std::string& state() {
@@ -83,6 +93,84 @@ std::optional<std::string> huge_page_tunables(const char* tunables, std::string_
   return current.empty() ? std::string(kTunable) + "=1" : current + ":" + kTunable + "=1";
 }
 
+uint64_t run_size_hint(char** argv) {
+  namespace fs = std::filesystem;
+  uint64_t bytes = 0;
+  bool generate = false;
+  std::error_code ec;
+  for (int i = 1; argv[i]; ++i) {
+    const std::string a = argv[i];
+    if (a == "generate") generate = true;
+    if (generate && (a == "--triangles" || a.rfind("--triangles=", 0) == 0)) {
+      const std::string v = a == "--triangles" ? (argv[i + 1] ? argv[i + 1] : "") : a.substr(12);
+      char* end = nullptr;
+      const double n = std::strtod(v.c_str(), &end);
+      if (end != v.c_str() && n > 0 && n < 1e15) bytes += static_cast<uint64_t>(24 * n);
+      continue;
+    }
+    if (a.empty() || a[0] == '-') continue;
+    const fs::file_status st = fs::status(a, ec);
+    if (ec) continue;
+    if (fs::is_regular_file(st)) {
+      bytes += fs::file_size(a, ec);
+    } else if (fs::is_directory(st)) {
+      for (fs::directory_iterator it(a, ec), end; !ec && it != end; it.increment(ec)) {
+        if (it->is_regular_file(ec)) bytes += it->file_size(ec);
+      }
+    }
+    ec.clear();
+  }
+  return bytes;
+}
+
+bool huge_pages_pay(const FaultCosts& c) {
+  return c.huge_granted && c.small_us > 0 && c.huge_us > 0 && 512 * c.small_us >= kHugePagesPay * c.huge_us;
+}
+
+std::optional<FaultCosts> measure_fault_costs() {
+#if defined(__linux__) && defined(MADV_HUGEPAGE) && defined(MADV_NOHUGEPAGE)
+  using Clock = std::chrono::steady_clock;
+  auto us = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::micro>(b - a).count(); };
+  const size_t page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
+  constexpr size_t kHuge = size_t{2} << 20;
+  if (page != 4096) return std::nullopt;
+  FaultCosts c;
+  // First touches of kSmall fresh 4 KiB pages (no huge page asked for).
+  constexpr size_t kSmall = 64;
+  void* a = mmap(nullptr, kSmall * page, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (a == MAP_FAILED) return std::nullopt;
+  madvise(a, kSmall * page, MADV_NOHUGEPAGE);
+  volatile char* p = static_cast<char*>(a);
+  const auto t0 = Clock::now();
+  for (size_t i = 0; i < kSmall; ++i) p[i * page] = 1;
+  c.small_us = us(t0, Clock::now()) / kSmall;
+  munmap(a, kSmall * page);
+  // The first touch of a 2 MiB aligned block that asks for a huge page, the
+  // best of two; granted when one touch made the whole block resident.
+  void* b = mmap(nullptr, 3 * kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (b == MAP_FAILED) return std::nullopt;
+  char* h = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(b) + kHuge - 1) & ~(uintptr_t{kHuge} - 1));
+  madvise(h, 2 * kHuge, MADV_HUGEPAGE);
+  c.huge_us = 1e300;
+  c.huge_granted = true;
+  std::vector<unsigned char> resident(kHuge / page);
+  for (int k = 0; k < 2; ++k) {
+    volatile char* q = h + k * kHuge;
+    const auto t1 = Clock::now();
+    q[0] = 1;
+    c.huge_us = std::min(c.huge_us, us(t1, Clock::now()));
+    if (mincore(h + k * kHuge, kHuge, resident.data()) != 0 ||
+        !std::all_of(resident.begin(), resident.end(), [](unsigned char r) { return (r & 1) != 0; })) {
+      c.huge_granted = false;
+    }
+  }
+  munmap(b, 3 * kHuge);
+  return c;
+#else
+  return std::nullopt;
+#endif
+}
+
 const std::string& huge_pages_state() { return state(); }
 
 void use_huge_pages(char** argv) {
@@ -94,16 +182,21 @@ void use_huge_pages(char** argv) {
       unsetenv("GLIBC_TUNABLES");
     }
     unsetenv(kSaved);
-    state() = "on (re-executed with glibc.malloc.hugetlb=1)";
+    const char* why = std::getenv(kWhy);
+    state() = std::string("on (re-executed with glibc.malloc.hugetlb=1") + (why && *why ? std::string(": ") + why : "") + ")";
+    unsetenv(kWhy);
     return;
   }
-  // Opt-in (RVEREPAIR_HUGE_PAGES=1) since 0.4.11: on the 2-core VM the
-  // kernel's zeroing of fresh huge pages outweighed the fewer faults on the
-  // large runs on two days of three (README, "Memory allocator").
+  // RVEREPAIR_HUGE_PAGES=1: on; 0 (or anything else but "auto"): off;
+  // unset or auto (the default since 0.4.16): on where a 4 KiB page's first
+  // touch costs so much more than a huge page's that huge pages pay
+  // (measure_fault_costs, about 0.1 ms on a host with cheap faults, 0.6 ms
+  // on the 2-core VM). Opt-in from 0.4.11 to 0.4.15, after days on which
+  // they lost (README, "Memory allocator").
   const char* opt = std::getenv("RVEREPAIR_HUGE_PAGES");
-  if (!opt || std::strcmp(opt, "1") != 0) {
-    state() = opt ? std::string("off (RVEREPAIR_HUGE_PAGES=") + opt + "; 1 turns them on)"
-                  : std::string("off (the default; RVEREPAIR_HUGE_PAGES=1 turns them on)");
+  const bool automatic = !opt || std::strcmp(opt, "auto") == 0;
+  if (!automatic && std::strcmp(opt, "1") != 0) {
+    state() = std::string("off (RVEREPAIR_HUGE_PAGES=") + opt + "; 1 turns them on, auto measures)";
     return;
   }
   if (const char* pre = std::getenv("LD_PRELOAD"); pre && *pre) {
@@ -119,8 +212,34 @@ void use_huge_pages(char** argv) {
     state() = "not re-executed: " + why;
     return;
   }
+  std::string reason;
+  if (automatic) {
+    // (A small run would pay the re-execution, ~20 ms of loading the
+    // libraries again, and gain nothing.)
+    if (const uint64_t hint = run_size_hint(argv); hint < kHugePagesMinRun) {
+      state() = "off (the default: a small run, " + std::to_string(hint / 1000000) +
+                " MB of input; RVEREPAIR_HUGE_PAGES=1 turns them on)";
+      return;
+    }
+    const std::optional<FaultCosts> c = measure_fault_costs();
+    if (!c) {
+      state() = "off (the default measures the page faults, and could not here; RVEREPAIR_HUGE_PAGES=1 turns them on)";
+      return;
+    }
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "a 4 KiB page's first touch takes %.2f us here, 512 of them %.3f ms against %.3f ms for one %shuge page",
+                  c->small_us, 512 * c->small_us / 1e3, c->huge_us / 1e3, c->huge_granted ? "" : "(not granted) ");
+    const std::string figures = text;
+    if (!huge_pages_pay(*c)) {
+      state() = "off (the default, measured: " + figures + "; RVEREPAIR_HUGE_PAGES=1 turns them on)";
+      return;
+    }
+    reason = "the default, measured: " + figures;
+  }
   const std::string saved = tunables ? std::string("=") + tunables : std::string("-");
   setenv(kSaved, saved.c_str(), 1);
+  setenv(kWhy, reason.c_str(), 1);
   setenv("GLIBC_TUNABLES", value->c_str(), 1);
   execv("/proc/self/exe", argv);  // the running file itself, even if its path now names another
   const int exec_errno = errno;
@@ -131,6 +250,7 @@ void use_huge_pages(char** argv) {
     unsetenv("GLIBC_TUNABLES");
   }
   unsetenv(kSaved);
+  unsetenv(kWhy);
   state() = std::string("not re-executed: exec failed (") + std::strerror(exec_errno) + ")";
 #else
   (void)argv;
