@@ -1,5 +1,6 @@
 #include "parallel/broad_phase.h"
 
+#include "parallel/progress.h"
 #include "parallel/tow_bvh.h"
 
 #include <tbb/blocked_range.h>
@@ -8,6 +9,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <optional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -105,7 +108,7 @@ std::vector<Box3> checked_tow_boxes(const std::vector<Tow>& tows, const std::vec
 // pairs from the tow boxes (need[i] set for every tow).
 BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* listed,
                      const std::vector<char>& need, const BroadPhaseOptions& opt,
-                     std::vector<detail::SelfHits>* self_hits = nullptr) {
+                     std::vector<detail::SelfHits>* self_hits = nullptr, const ProgressFn& progress = {}) {
   BroadPhaseResult out;
   Clock::time_point t0 = Clock::now();
   const std::vector<Box3> boxes = checked_tow_boxes(tows, need);
@@ -157,19 +160,33 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
   if (self_hits) std::erase_if(pairs, [](const TowPair& p) { return p.tow_a == p.tow_b; });
   out.collide_seconds = seconds_since(t0);
 
+  // Progress (with self_hits): the trees and self-check per tow, then the
+  // pairs, each its stage; ticked from the tasks, reported by this thread.
+  std::optional<StageProgress> per_tow, per_pair;
+  auto tick_tow = [&] { per_tow->add(); };
+  auto tick_pair = [&] { per_pair->add(); };
+  const std::function<void()> no_tick;
+  const bool show = self_hits && progress;
   if (self_hits && opt.pair_engine == PairEngine::kEmbree) {
     t0 = Clock::now();
-    *self_hits = detail::self_check(tows, self_ids);
+    if (show) per_tow.emplace(progress, "broad phase", static_cast<int64_t>(self_ids.size()));
+    *self_hits = detail::self_check(tows, self_ids, nullptr, true, show ? std::function<void()>(tick_tow) : no_tick);
+    if (show) per_tow->finish();
     out.collide_seconds += seconds_since(t0);
   } else if (self_hits) {
     // The self-check's trees serve the pairs of distinct tows too (no Embree
     // scene): one tree per tow, built while its self-check runs.
     t0 = Clock::now();
     std::vector<detail::TowTree> trees;
-    *self_hits = detail::self_check(tows, self_ids, build, trees);
+    if (show) per_tow.emplace(progress, "broad phase", static_cast<int64_t>(detail::self_check_items(tows.size(), self_ids, build)));
+    *self_hits = detail::self_check(tows, self_ids, build, trees, nullptr, true,
+                                    show ? std::function<void()>(tick_tow) : no_tick);
+    if (show) per_tow->finish();
     const double self_s = seconds_since(t0);
     t0 = Clock::now();
-    detail::collide_tow_trees(tows, trees, pairs, out);
+    if (show) per_pair.emplace(progress, "broad phase: tow pairs", static_cast<int64_t>(pairs.size()));
+    detail::collide_tow_trees(tows, trees, pairs, out, show ? std::function<void()>(tick_pair) : no_tick);
+    if (show) per_pair->finish();
     out.collide_seconds += self_s + seconds_since(t0);
     out.depth_trees = std::move(trees);
     return out;
@@ -181,7 +198,9 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
   out.bvh_seconds += seconds_since(t0);
 
   t0 = Clock::now();
-  detail::collide_tow_pairs(tows, scenes, pairs, out);
+  if (show) per_pair.emplace(progress, "broad phase: tow pairs", static_cast<int64_t>(pairs.size()));
+  detail::collide_tow_pairs(tows, scenes, pairs, out, show ? std::function<void()>(tick_pair) : no_tick);
+  if (show) per_pair->finish();
   out.collide_seconds += seconds_since(t0);
   return out;
 }
@@ -269,16 +288,17 @@ BroadPhaseResult broad_phase_for_pairs(const std::vector<Tow>& tows,
 namespace detail {
 
 BroadPhaseResult broad_phase_self_narrow(const std::vector<Tow>& tows, const std::vector<TowPair>* listed,
-                                         const BroadPhaseOptions& opt, std::vector<SelfHits>& self_hits) {
+                                         const BroadPhaseOptions& opt, std::vector<SelfHits>& self_hits,
+                                         const ProgressFn& progress) {
   if (!listed) {
     if (tows.size() > static_cast<size_t>(std::numeric_limits<int32_t>::max())) {
       throw Error("more than 2^31-1 tows");
     }
-    return run(tows, nullptr, std::vector<char>(tows.size(), 1), opt, &self_hits);
+    return run(tows, nullptr, std::vector<char>(tows.size(), 1), opt, &self_hits, progress);
   }
   std::vector<char> need;
   const std::vector<TowPair> pairs = checked_list(tows, *listed, need);
-  return run(tows, &pairs, need, opt, &self_hits);
+  return run(tows, &pairs, need, opt, &self_hits, progress);
 }
 
 }  // namespace detail

@@ -80,7 +80,8 @@ PairDepth pair_depth(const Tow& a, const Tow& b, const PairCurves& curves) {
 }
 
 DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves>& pairs,
-                            const std::vector<char>& compute, std::vector<TriangleTree>* given) {
+                            const std::vector<char>& compute, std::vector<TriangleTree>* given,
+                            const std::function<void()>& tick) {
   const auto t0 = std::chrono::steady_clock::now();
   DepthSummary out;
   out.pairs.resize(pairs.size());
@@ -120,6 +121,7 @@ DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves
                         const int32_t a = pairs[k].tow_a, b = pairs[k].tow_b;
                         out.pairs[k] = depth_with(tows[a], trees[a], tows[b], trees[b], pairs[k], buf);
                         pairs[k].max_depth = out.pairs[k].max_depth;
+                        if (tick) tick();
                       }
                     });
   for (int32_t k : work) {  // fixed order

@@ -28,6 +28,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace rve::parallel {
@@ -64,9 +65,11 @@ struct DepthSummary {
 // `given` (null, or per tow an empty tree or that tow's tree,
 // BroadPhaseResult::depth_trees): used, and consumed, instead of building
 // them; a tow with none (or one of another size) gets its tree built.
+// `tick`, when given, is called (on any thread) as each pair is done.
 DepthSummary compute_depths(const std::vector<Tow>& tows, std::vector<PairCurves>& pairs,
                             const std::vector<char>& compute = {},
-                            std::vector<TriangleTree>* given = nullptr);
+                            std::vector<TriangleTree>* given = nullptr,
+                            const std::function<void()>& tick = {});
 
 // A pair of tows whose surfaces do not cross (no curve: PairStatus other than
 // kIntersecting, or no candidate triangle pair at all) while vertices of one

@@ -241,9 +241,6 @@ double DetectResult::max_depth() const {
 DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
                     const ProgressFn& progress) {
   const auto t_start = std::chrono::steady_clock::now();
-  auto report = [&](const char* stage, int64_t done, int64_t total) {
-    if (progress) progress(stage, done, total);
-  };
   DetectResult out;
 
   // 1. Broad phase (self pairs too when checking for self-intersections; the
@@ -252,9 +249,9 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   bo.self_pairs = opt.check_self;
   const std::vector<char> excluded = detail::refused_flags(tows, opt);
   if (!excluded.empty()) bo.exclude = excluded;
-  report("broad phase", 0, 1);
   std::vector<detail::SelfHits> self_hits;
-  BroadPhaseResult bp = detail::broad_phase_self_narrow(tows, nullptr, bo, self_hits);
+  // (Its stages, "broad phase" per tow and "broad phase: tow pairs" per pair.)
+  BroadPhaseResult bp = detail::broad_phase_self_narrow(tows, nullptr, bo, self_hits, progress);
   out.timings.bvh = bp.bvh_seconds;
   out.timings.broad = bp.collide_seconds;
   out.candidate_tow_pairs = bp.candidate_tow_pairs;
@@ -266,7 +263,6 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
       return std::tie(x.tow_a, x.tow_b) < std::tie(y.tow_a, y.tow_b);
     });
   }
-  report("broad phase", 1, 1);
 
   std::vector<const TowPairCandidates*> cross;
   for (const TowPairCandidates& c : bp.pairs) {
@@ -320,26 +316,27 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   out.timings.curves = seconds_since(t0);
   chaining.finish();
 
-  report("depth", 0, static_cast<int64_t>(np));  // (its start: --verbose times each stage from it)
   // 4. Penetration depth of the crossing pairs (parallel/depth.h). Inside
   // tests need closed tows: pairs with an open tow are left at 0. With it,
   // the pairs that overlap with no curve (tows nested in others).
-  t0 = std::chrono::steady_clock::now();
   std::vector<char> want(np, 0);
   for (size_t k = 0; k < np; ++k) {
     const PairCurves& p = out.pairs[k];
     const bool closed = opt.tow_closed.empty() || (opt.tow_closed[p.tow_a] && opt.tow_closed[p.tow_b]);
     want[k] = p.status == PairStatus::kIntersecting && closed;
   }
+  // (Per pair whose depth is computed; its start is the stage's for --verbose.)
+  StageProgress depths(progress, "depth", std::count(want.begin(), want.end(), char(1)));
+  t0 = std::chrono::steady_clock::now();
   // The overlaps with no curve first (tows nested in others, parallel/depth.h:
   // it reads the trees that the depths then consume).
   NestedOptions no;
   no.shells = opt.tow_shells;
   no.trees = &bp.depth_trees;
   out.nested = find_nested(tows, out.pairs, detail::nested_candidates(tows.size(), opt, refused), no);
-  compute_depths(tows, out.pairs, want, &bp.depth_trees);
+  compute_depths(tows, out.pairs, want, &bp.depth_trees, [&] { depths.add(); });
   out.timings.depth = seconds_since(t0);
-  report("depth", static_cast<int64_t>(np), static_cast<int64_t>(np));
+  depths.finish();
   out.timings.total = seconds_since(t_start);
   return out;
 }

@@ -448,14 +448,22 @@ void check_tow(const Tow& tow, Workspace& ws, bool self, bool parallel, bool pru
 }  // namespace
 
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
-                                 SelfCheckStats* stats, bool prune) {
+                                 SelfCheckStats* stats, bool prune, const std::function<void()>& tick) {
   std::vector<TowTree> none;
-  return self_check(tows, ids, {}, none, stats, prune);
+  return self_check(tows, ids, {}, none, stats, prune, tick);
+}
+
+size_t self_check_items(size_t num_tows, const std::vector<int32_t>& ids, const std::vector<char>& keep) {
+  std::vector<char> in(num_tows, 0);
+  for (int32_t i : ids) in[static_cast<size_t>(i)] = 1;
+  size_t n = 0;
+  for (size_t i = 0; i < num_tows; ++i) n += in[i] || (!keep.empty() && keep[i]);
+  return n;
 }
 
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
                                  const std::vector<char>& keep, std::vector<TowTree>& trees,
-                                 SelfCheckStats* stats, bool prune) {
+                                 SelfCheckStats* stats, bool prune, const std::function<void()>& tick) {
   std::vector<SelfHits> out(ids.size());
   // Work items: every tow to check or keep; slot[i] its entry in `out` or -1.
   std::vector<int64_t> slot(tows.size(), -1);
@@ -487,6 +495,7 @@ std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector
             check_tow(tow, ws, slot[i] >= 0, few && tow.triangles.size() >= kParallelTriangles, prune, tree, hits,
                       per[k]);
           });
+          if (tick) tick();
         }
       },
       tbb::simple_partitioner());

@@ -51,6 +51,7 @@
 #include "core/tri_tri.h"
 
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -92,14 +93,20 @@ bool star_shaped_once(const Vec3* points, std::span<const int32_t> loop, const V
 // `prune` (the default) skips the nodes a projection shows free of meetings
 // (see the file comment); false tests every pair (same result: tests and
 // benchmarks compare the two).
+// `tick`, when given, is called (on any thread) as each tow is done.
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
-                                 SelfCheckStats* stats = nullptr, bool prune = true);
+                                 SelfCheckStats* stats = nullptr, bool prune = true,
+                                 const std::function<void()>& tick = {});
 
 // The same, and in trees[i] (resized to #tows) the tree of every tow with
 // keep[i] set (built for that alone when i is not in ids), so the pairs of
 // distinct tows need no second tree.
 std::vector<SelfHits> self_check(const std::vector<Tow>& tows, const std::vector<int32_t>& ids,
                                  const std::vector<char>& keep, std::vector<TowTree>& trees,
-                                 SelfCheckStats* stats = nullptr, bool prune = true);
+                                 SelfCheckStats* stats = nullptr, bool prune = true,
+                                 const std::function<void()>& tick = {});
+
+// How many tows self_check works on: those of ids and those with keep[i].
+size_t self_check_items(size_t num_tows, const std::vector<int32_t>& ids, const std::vector<char>& keep = {});
 
 }  // namespace rve::parallel::detail

@@ -316,7 +316,8 @@ namespace {
 // Runs each_pair(p) for every pair p, in planned tasks (most triangles first,
 // small pairs batched) on the TBB arena; each pair runs whole in one task.
 template <class F>
-void for_each_pair_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& pairs, F&& each_pair) {
+void for_each_pair_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& pairs, F&& each_pair,
+                           const std::function<void()>& tick = {}) {
   if (pairs.size() > std::numeric_limits<uint32_t>::max()) {
     throw Error("more than 2^32-1 tow pairs to collide");
   }
@@ -326,7 +327,10 @@ void for_each_pair_planned(const std::vector<Tow>& tows, const std::vector<TowPa
       tbb::blocked_range<size_t>(0, tasks.size() - 1, 1),
       [&](const auto& r) {
         for (size_t t = r.begin(); t != r.end(); ++t) {
-          for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) each_pair(order[k]);
+          for (size_t k = tasks[t]; k != tasks[t + 1]; ++k) {
+            each_pair(order[k]);
+            if (tick) tick();
+          }
         }
       },
       tbb::simple_partitioner());
@@ -336,10 +340,10 @@ void for_each_pair_planned(const std::vector<Tow>& tows, const std::vector<TowPa
 // `out` (sorted; independent of the threads).
 template <class F>
 void collide_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& pairs, BroadPhaseResult& out,
-                     F&& each_pair) {
+                     F&& each_pair, const std::function<void()>& tick) {
   Collector collector;
-  for_each_pair_planned(tows, pairs,
-                        [&](uint32_t p) { each_pair(p, pairs[p].tow_a, pairs[p].tow_b, collector); });
+  for_each_pair_planned(
+      tows, pairs, [&](uint32_t p) { each_pair(p, pairs[p].tow_a, pairs[p].tow_b, collector); }, tick);
   collector.error.rethrow_if_any();
   gather(collector, pairs, out);
 }
@@ -347,7 +351,7 @@ void collide_planned(const std::vector<Tow>& tows, const std::vector<TowPair>& p
 }  // namespace
 
 void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>& trees,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out, const std::function<void()>& tick) {
   // One task runs a whole pair, so its candidates are sorted there and stored
   // per pair: no pair ids, no scatter (Embree's callbacks, below, need both).
   std::vector<std::vector<CandidatePair>> per(pairs.size());
@@ -365,7 +369,7 @@ void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>&
     } catch (...) {
       error.record(p, std::current_exception());
     }
-  });
+  }, tick);
   error.rethrow_if_any();
   for (size_t p = 0; p < pairs.size(); ++p) {
     out.embree_pairs += reported[p];
@@ -379,7 +383,7 @@ void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>&
 }
 
 void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out) {
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out, const std::function<void()>& tick) {
   RTCDevice device = embree::shared_device();
   collide_planned(tows, pairs, out, [&](uint32_t p, int32_t a, int32_t b, Collector& collector) {
     const CollideJob job{&collector, tows[a].vertices.data(), tows[a].triangles.data(),
@@ -392,7 +396,7 @@ void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::S
     } catch (...) {
       collector.error.record(p, std::current_exception());
     }
-  });
+  }, tick);
 }
 
 }  // namespace rve::parallel::detail

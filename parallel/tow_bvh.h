@@ -15,6 +15,7 @@
 #include <bit>
 #include <cstdint>
 #include <exception>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <optional>
@@ -137,15 +138,18 @@ std::vector<embree::SceneHandle> build_tow_scenes(const std::vector<Tow>& tows,
 // pair's tow with >= 2 triangles), in parallel over pairs. Fills out.pairs,
 // out.triangle_pairs and out.embree_pairs.
 // Throws rve::Error naming the first tow pair (by index) that failed.
+// `tick`, when given, is called (on any thread) as each pair is done.
 void collide_tow_pairs(const std::vector<Tow>& tows, const std::vector<embree::SceneHandle>& scenes,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out);
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out,
+                       const std::function<void()>& tick = {});
 
 // The same as collide_tow_pairs for pairs of distinct tows, on the trees of
 // self_check (parallel/self_check.h) instead of Embree scenes: every pair's
 // tows have non-empty trees[i]. embree_pairs counts the triangle pairs of
 // overlapping leaves (before the double-box check), as Embree's leaves would.
 void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>& trees,
-                       const std::vector<TowPair>& pairs, BroadPhaseResult& out);
+                       const std::vector<TowPair>& pairs, BroadPhaseResult& out,
+                       const std::function<void()>& tick = {});
 
 // broad_phase() (listed null: all pairs, self pairs when opt.self_pairs) or
 // broad_phase_for_pairs() (listed: those pairs), without Embree: the self
@@ -157,8 +161,12 @@ void collide_tow_trees(const std::vector<Tow>& tows, const std::vector<TowTree>&
 // tree builds and the self-check count in collide_seconds (bvh_seconds: the
 // input checks).
 // Thread-safety and errors: as broad_phase.
+// `progress`, when given, gets the stages "broad phase" (the trees and the
+// self-check, per tow) and "broad phase: tow pairs" (per pair), from the
+// calling thread (parallel/progress.h).
 BroadPhaseResult broad_phase_self_narrow(const std::vector<Tow>& tows, const std::vector<TowPair>* listed,
-                                         const BroadPhaseOptions& opt, std::vector<SelfHits>& self_hits);
+                                         const BroadPhaseOptions& opt, std::vector<SelfHits>& self_hits,
+                                         const ProgressFn& progress = {});
 
 // Self-intersections (tows that cross themselves) from the self pairs' hits,
 // sorted by tow, as detect() reports them; in `contacts` (when given) the
