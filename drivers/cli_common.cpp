@@ -249,17 +249,27 @@ void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::strin
                              const std::string& export_ext) {
   std::vector<std::pair<std::string, const std::pair<std::string, std::string>*>> seen;
   const std::string dir_key = export_dir.empty() ? std::string() : path_key(export_dir);
+  // The file an output replaces: through its symbolic links, also those
+  // that name a file not there yet (AtomicFile writes through them: `--json
+  // l.json`, l.json a link to the -o file still to be made, overwrote it).
+  auto written = [](const std::string& path) {
+    std::string target;
+    return !io::output_place_problem(path, &target) ? target : path;  // (a problem: refused where written)
+  };
   for (const auto& o : outputs) {
     if (o.second.empty()) continue;
-    const std::string key = path_key(o.second);
+    const std::string file = written(o.second);
+    const std::string key = path_key(file);
     for (const auto& [k, earlier] : seen) {
       if (k == key) {
         throw CLI::ValidationError(o.first, "'" + o.second + "' is also " + earlier->first + " ('" + earlier->second +
                                                 "'): one output would overwrite the other");
       }
     }
-    if (!dir_key.empty() && path_key(std::filesystem::path(o.second).parent_path().string()) == dir_key &&
-        export_name(std::filesystem::path(o.second).filename().string(), export_ext)) {
+    auto exported = [&](const std::filesystem::path& at) {
+      return path_key(at.parent_path().string()) == dir_key && export_name(at.filename().string(), export_ext);
+    };
+    if (!dir_key.empty() && (exported(o.second) || exported(file))) {
       throw CLI::ValidationError(o.first, "'" + o.second + "' may be one of the files --export-dir writes (tow_<index>." +
                                               export_ext + " in '" + export_dir + "')");
     }

@@ -797,7 +797,18 @@ TEST(RepairCli, OutputsNamingOneFileAreRefusedBeforeAnythingRuns) {
       {{"detect", in, "--json", at("k.h5"), "--curves", at("k.h5")}, "is also --json"},
       {{"check", in, "--fix", "-o", at("f.h5"), "--json", at("f.xmf")}, "is also --json"},
       {{"generate", "--preset", "default", "-o", at("g.h5"), "--json", at("g.xmf")}, "is also the .xmf beside -o"},
+      // Through symbolic links that name a file not made yet (the write
+      // follows them: until 0.4.16 the JSON replaced the HDF5 output).
+      {{"repair", in, "-o", at("c.h5"), "--json", dir.file("links/j.json")}, "j.json' is also -o"},
+      {{"repair", in, "-o", dir.file("links/o.h5"), "--export-dir", at("e"), "--export-format", "obj"},
+       "may be one of the files --export-dir writes"},
+      {{"detect", in, "--json", dir.file("links/k2.json"), "--curves", dir.file("links/k2.h5")}, "is also --json"},
   };
+  std::filesystem::create_directories(dir.file("links"));
+  std::filesystem::create_symlink(at("c.h5"), dir.file("links/j.json"));
+  std::filesystem::create_symlink(at("e/tow_0.obj"), dir.file("links/o.h5"));
+  std::filesystem::create_symlink("k2.h5.target", dir.file("links/k2.json"));  // (relative, to one another)
+  std::filesystem::create_symlink("k2.h5.target", dir.file("links/k2.h5"));
   for (const auto& [args, expect] : cases) {
     std::vector<std::string> a = {"-q"};
     a.insert(a.end(), args.begin(), args.end());
