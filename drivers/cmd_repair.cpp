@@ -621,7 +621,7 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
                   "`gmsh -3 FILE.geo -format inp` writes)")
       ->check(gmsh_file());
   sub->add_option("--export-format", args->export_format, "Format of --export-dir files")
-      ->check(CLI::IsMember({"obj", "ply", "stl", "off"}));
+      ->check(CLI::IsMember({"obj", "ply", "stl", "off", "vtk"}));
   sub->add_option("--gzip", args->gzip, "Deflate level of the HDF5 datasets (0: uncompressed)")
       ->check(number_in(0, 9));
   sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");

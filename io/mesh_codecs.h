@@ -39,11 +39,13 @@ ParsedMesh parse_stl(std::string_view bytes, const Source& src);
 ParsedMesh parse_obj(std::string_view bytes, const Source& src);
 ParsedMesh parse_ply(std::string_view bytes, const Source& src);
 ParsedMesh parse_off(std::string_view bytes, const Source& src);
+ParsedMesh parse_vtk(std::string_view bytes, const Source& src);
 
 std::string encode_stl(const Tow& tow, bool ascii);
 std::string encode_obj(const Tow& tow);
 std::string encode_ply(const Tow& tow, bool ascii);
 std::string encode_off(const Tow& tow);
+std::string encode_vtk(const Tow& tow);
 
 // `s` as valid UTF-8: each byte of an invalid sequence becomes U+FFFD, and,
 // when `control` is not 0, each C0 control character and DEL becomes

@@ -27,6 +27,7 @@ std::optional<MeshFormat> format_from_extension(std::string_view path) {
   if (ext == "obj") return MeshFormat::kObj;
   if (ext == "ply") return MeshFormat::kPly;
   if (ext == "off") return MeshFormat::kOff;
+  if (ext == "vtk") return MeshFormat::kVtk;
   return std::nullopt;
 }
 
@@ -36,6 +37,7 @@ std::string_view format_name(MeshFormat format) {
     case MeshFormat::kObj: return "OBJ";
     case MeshFormat::kPly: return "PLY";
     case MeshFormat::kOff: return "OFF";
+    case MeshFormat::kVtk: return "VTK";
   }
   return "?";
 }
@@ -101,6 +103,7 @@ ParsedMesh parse(std::string_view bytes, MeshFormat format, const detail::Source
     case MeshFormat::kObj: return detail::parse_obj(bytes, src);
     case MeshFormat::kPly: return detail::parse_ply(bytes, src);
     case MeshFormat::kOff: return detail::parse_off(bytes, src);
+    case MeshFormat::kVtk: return detail::parse_vtk(bytes, src);
   }
   detail::fail(src, "unknown mesh format");
 }
@@ -136,7 +139,7 @@ std::vector<Tow> read_mesh_bytes(std::string_view bytes, MeshFormat format, cons
 std::vector<Tow> read_mesh_file(const std::string& path, const ReadOptions& options) {
   std::optional<MeshFormat> format = options.format ? options.format : format_from_extension(path);
   if (!format) {
-    throw Error("unknown mesh format (expected a .stl, .obj, .ply or .off file)", {.file = path});
+    throw Error("unknown mesh format (expected a .stl, .obj, .ply, .off or .vtk file)", {.file = path});
   }
   const detail::FileBytes bytes = detail::FileBytes::read(path);
   return read_mesh_bytes(bytes.view(), *format, std::filesystem::path(path).stem().string(),
@@ -151,6 +154,7 @@ std::string encode_valid(const Tow& tow, MeshFormat format, const WriteOptions& 
     case MeshFormat::kObj: return detail::encode_obj(tow);
     case MeshFormat::kPly: return detail::encode_ply(tow, options.ascii);
     case MeshFormat::kOff: return detail::encode_off(tow);
+    case MeshFormat::kVtk: return detail::encode_vtk(tow);
   }
   throw Error("unknown mesh format", {.tow = tow.name});
 }

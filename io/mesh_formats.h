@@ -57,13 +57,13 @@
 
 namespace rve::io {
 
-enum class MeshFormat { kStl, kObj, kPly, kOff };
+enum class MeshFormat { kStl, kObj, kPly, kOff, kVtk };
 
 // Format named by the path's extension (case-insensitive: .stl .obj .ply
-// .off); nullopt for any other.
+// .off .vtk, the legacy VTK format); nullopt for any other.
 std::optional<MeshFormat> format_from_extension(std::string_view path);
 
-// "STL", "OBJ", "PLY", "OFF".
+// "STL", "OBJ", "PLY", "OFF", "VTK".
 std::string_view format_name(MeshFormat format);
 
 struct ReadOptions {

@@ -242,6 +242,29 @@ TEST(RepairCli, TexGenSameAtOneAndTwoThreads) {
   expect_same_at_1_and_2_threads(test::data_path("texgen/plain_weave_2x2"), 0);
 }
 
+// --export-format vtk (legacy VTK, binary, double points) reads back bit for
+// bit, and an export folder of .vtk files is an input like any other: the
+// same detection as the HDF5 it came from.
+TEST(RepairCli, VtkExportsReadBackAndAreInputs) {
+  test::TempDir dir("repair_cli_vtk");
+  write_case(dir, three_crossing());
+  const std::string out = dir.file("out.h5");
+  ASSERT_EQ(run_cli("repair " + dir.file("in") + " -o " + out + " --export-dir " + dir.file("exp") +
+                    " --export-format vtk --resolve none"),
+            0);
+  const io::RepairedRve r = io::read_repaired_hdf5(out);
+  for (size_t t = 0; t < r.rve.tows.size(); ++t) {
+    const std::vector<Tow> back = io::read_mesh_file(dir.file("exp/tow_" + std::to_string(t) + ".vtk"));
+    ASSERT_EQ(back.size(), 1u);
+    EXPECT_TRUE(test::same_bits(r.rve.tows[t], back[0])) << "tow " << t;
+  }
+  ASSERT_EQ(run_cli("detect " + out + " --json " + dir.file("h.json")) % 3, 0);
+  ASSERT_EQ(run_cli("detect " + dir.file("exp") + " --json " + dir.file("v.json")) % 3, 0);
+  const nlohmann::json h = read_json(dir.file("h.json")), v = read_json(dir.file("v.json"));
+  for (const char* k : {"tows", "triangles", "intersecting_pairs", "curves", "closed_curves"}) EXPECT_EQ(h[k], v[k]) << k;
+  EXPECT_EQ(h["pairs"].size(), v["pairs"].size());
+}
+
 TEST(RepairCli, ReportExportsAndReadsBack) {
   test::TempDir dir("repair_cli_export");
   const std::vector<Tow> tows = three_crossing();

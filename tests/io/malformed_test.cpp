@@ -93,6 +93,15 @@ const std::vector<Case>& cases() {
       {"off_nan.off", {"non-finite vertex coordinate 'NaN'"}, 4, {}, "vertex", 1},
       {"off_short_face_line.off", {"face lists 3 of its 4 vertices"}, 6, {}, "face", 0},
       {"off_trailing.off", {"unexpected data after the last face"}, 7, {}},
+      // VTK (legacy)
+      {"vtk_tetra.vtk", {"a tetrahedron cell (VTK type 10)", "reads surface meshes"}, 10, {}, "cell", 1},
+      {"vtk_index_out_of_range.vtk", {"point index 7 out of range (3 points)"}, 9, {}, "cell", 0},
+      {"vtk_nan.vtk", {"non-finite coordinate"}, 7, {}, "vertex", 1},
+      {"vtk_structured_points.vtk", {"'STRUCTURED_POINTS' is not a surface mesh"}, 4, {}},
+      {"vtk_huge_count.vtk", {"POINTS count 4000000000 is more than the 6 bytes left"}, 5, {}},
+      {"vtk_lines_only.vtk", {"no triangles (1 vertex or line cells only)"}, 8, {}},
+      {"vtk_not_vtk.vtk", {"not a legacy VTK file"}, 1, {}},
+      {"vtk_binary_truncated.vtk", {"POLYGONS size count 4 is more than the 8 bytes left"}, {}, 118},
       // Empty files
       {"empty.stl", {"empty file"}, {}, {}},
       {"empty.obj", {"empty file"}, {}, {}},

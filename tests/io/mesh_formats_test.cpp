@@ -87,7 +87,8 @@ INSTANTIATE_TEST_SUITE_P(Formats, BitwiseRoundTrip,
                          ::testing::Values(Variant{MeshFormat::kObj, false, "obj"},
                                            Variant{MeshFormat::kPly, false, "ply"},
                                            Variant{MeshFormat::kPly, true, "ply"},
-                                           Variant{MeshFormat::kOff, false, "off"}),
+                                           Variant{MeshFormat::kOff, false, "off"},
+                                           Variant{MeshFormat::kVtk, false, "vtk"}),
                          [](const auto& info) {
                            return std::string(info.param.ext) + (info.param.ascii ? "_ascii" : "");
                          });
