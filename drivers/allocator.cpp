@@ -96,30 +96,41 @@ std::optional<std::string> huge_page_tunables(const char* tunables, std::string_
 uint64_t run_size_hint(char** argv) {
   namespace fs = std::filesystem;
   uint64_t bytes = 0;
-  bool generate = false;
+  bool generate = false, sized = false, weave = false;
   std::error_code ec;
   for (int i = 1; argv[i]; ++i) {
     const std::string a = argv[i];
     if (a == "generate") generate = true;
+    if (generate && (a == "--weave" || a.rfind("--weave=", 0) == 0)) weave = true;
     if (generate && (a == "--triangles" || a.rfind("--triangles=", 0) == 0)) {
       const std::string v = a == "--triangles" ? (argv[i + 1] ? argv[i + 1] : "") : a.substr(12);
       char* end = nullptr;
       const double n = std::strtod(v.c_str(), &end);
       if (end != v.c_str() && n > 0 && n < 1e15) bytes += static_cast<uint64_t>(24 * n);
+      sized = true;
       continue;
     }
     if (a.empty() || a[0] == '-') continue;
     const fs::file_status st = fs::status(a, ec);
     if (ec) continue;
+    // (A size that cannot be read counts 0: file_size's error value is -1.)
+    auto add = [&](uintmax_t size) {
+      if (!ec) bytes += size;
+      ec.clear();
+    };
     if (fs::is_regular_file(st)) {
-      bytes += fs::file_size(a, ec);
+      add(fs::file_size(a, ec));
     } else if (fs::is_directory(st)) {
       for (fs::directory_iterator it(a, ec), end; !ec && it != end; it.increment(ec)) {
-        if (it->is_regular_file(ec)) bytes += it->file_size(ec);
+        if (it->is_regular_file(ec)) add(it->file_size(ec));
+        ec.clear();
       }
     }
     ec.clear();
   }
+  // generate without --triangles or --weave: the default RVE, 1.16 M
+  // triangles (a weave of one's own, unsized, is taken as small).
+  if (generate && !sized && !weave) bytes += uint64_t{24} * 1156560;
   return bytes;
 }
 
@@ -146,15 +157,18 @@ std::optional<FaultCosts> measure_fault_costs() {
   c.small_us = us(t0, Clock::now()) / kSmall;
   munmap(a, kSmall * page);
   // The first touch of a 2 MiB aligned block that asks for a huge page, the
-  // best of two; granted when one touch made the whole block resident.
-  void* b = mmap(nullptr, 3 * kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  // best of kTries (one can stall in the kernel's compaction: 3.4 ms against
+  // the usual 0.1 once in ~64 runs with the best of two); granted when one
+  // touch made the whole block resident.
+  constexpr int kTries = 4;
+  void* b = mmap(nullptr, (kTries + 1) * kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
   if (b == MAP_FAILED) return std::nullopt;
   char* h = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(b) + kHuge - 1) & ~(uintptr_t{kHuge} - 1));
-  madvise(h, 2 * kHuge, MADV_HUGEPAGE);
+  madvise(h, kTries * kHuge, MADV_HUGEPAGE);
   c.huge_us = 1e300;
   c.huge_granted = true;
   std::vector<unsigned char> resident(kHuge / page);
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < kTries; ++k) {
     volatile char* q = h + k * kHuge;
     const auto t1 = Clock::now();
     q[0] = 1;
@@ -164,7 +178,7 @@ std::optional<FaultCosts> measure_fault_costs() {
       c.huge_granted = false;
     }
   }
-  munmap(b, 3 * kHuge);
+  munmap(b, (kTries + 1) * kHuge);
   return c;
 #else
   return std::nullopt;

@@ -30,7 +30,7 @@ void use_huge_pages(char** argv);
 
 // What a first touch of fresh anonymous memory costs here: per 4 KiB page
 // (64 of them, no huge page asked for), and for one 2 MiB block that asks
-// for a huge page (the best of two), and whether the kernel gave it one
+// for a huge page (the best of four), and whether the kernel gave it one
 // (the whole block resident after one touch).
 struct FaultCosts {
   double small_us = 0, huge_us = 0;
@@ -52,7 +52,8 @@ bool huge_pages_pay(const FaultCosts& c);
 // How big the run given by `argv` (null-terminated, argv[0] the program)
 // is likely to be, in bytes: the sizes of the existing files it names (a
 // folder: the files directly in it; an output named that exists from before
-// counts too), and for `generate` 24 per --triangles. The default measures
+// counts too), and for `generate` 24 per --triangles (without it or
+// --weave, the default RVE's 1.16 M). The default measures
 // the faults only for a run of at least kHugePagesMinRun (the default RVE's
 // HDF5 is 28 MB; the TexGen sets are 1-3 MB).
 inline constexpr uint64_t kHugePagesMinRun = uint64_t{16} << 20;

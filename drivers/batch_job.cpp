@@ -299,7 +299,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
     }
     BatchJob job = parse_job(j, static_cast<int>(i), base, path);
     for (const std::string& out : planned_outputs(job)) {
-      const auto [it, fresh] = written.emplace(path_key(out), job.index);
+      const auto [it, fresh] = written.emplace(output_key(out), job.index);  // (through links, as written)
       if (!fresh) {
         fail(path, job.index,
              "\"" + out + "\" is written " +
@@ -319,7 +319,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
   // once, and the reader met a missing or half-written file).
   for (BatchJob& job : jobs) {
     for (const std::string& in : job.inputs) {
-      const std::string key = path_key(in);
+      const std::string key = output_key(in);  // (a link to a product not made yet leads to it)
       std::vector<int> from;
       if (const auto w = written.find(key); w != written.end()) from.push_back(w->second);
       if (const auto e = exports.find(key); e != exports.end()) from.push_back(e->second);

@@ -244,21 +244,21 @@ bool export_name(const std::string& name, const std::string& ext) {
 
 }  // namespace
 
+std::string written_file(const std::string& path) {
+  std::string target;
+  return !io::output_place_problem(path, &target) ? target : path;  // (a problem: refused where written)
+}
+
+std::string output_key(const std::string& path) { return path_key(written_file(path)); }
+
 void refuse_clashing_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                              const std::string& export_dir,
                              const std::string& export_ext) {
   std::vector<std::pair<std::string, const std::pair<std::string, std::string>*>> seen;
   const std::string dir_key = export_dir.empty() ? std::string() : path_key(export_dir);
-  // The file an output replaces: through its symbolic links, also those
-  // that name a file not there yet (AtomicFile writes through them: `--json
-  // l.json`, l.json a link to the -o file still to be made, overwrote it).
-  auto written = [](const std::string& path) {
-    std::string target;
-    return !io::output_place_problem(path, &target) ? target : path;  // (a problem: refused where written)
-  };
   for (const auto& o : outputs) {
     if (o.second.empty()) continue;
-    const std::string file = written(o.second);
+    const std::string file = written_file(o.second);
     const std::string key = path_key(file);
     for (const auto& [k, earlier] : seen) {
       if (k == key) {

@@ -146,6 +146,15 @@ void release_child(int pid) noexcept;
 // file name's folder, "", is the working folder.
 std::string path_key(const std::string& path);
 
+// The file writing `path` replaces: through its symbolic links, also those
+// that name a file not there yet (io::AtomicFile writes through them: `--json
+// l.json`, l.json a link to the -o file still to be made, overwrote it
+// until 0.4.16); `path` itself where it is no place for a file
+// (io::output_place_problem: refused where it is written). output_key: its
+// path_key, what two outputs (or an output and an input) compare by.
+std::string written_file(const std::string& path);
+std::string output_key(const std::string& path);
+
 // Refuses, before anything runs, two outputs of one command that name the
 // same file (one would overwrite the other: `repair -o c_ties.inp --gmsh
 // c.msh` lost the HDF5 output) and an output that may be one of the files

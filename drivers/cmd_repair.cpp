@@ -174,6 +174,22 @@ int run_repair(const RepairArgs& a, const GlobalOptions& g) {
           if (io::same_file(f, in)) throw OutputError(Error("refusing to overwrite an input file (--export-dir)", {.file = f}));
         }
       }
+      // Nor one linked to another output (written through the link: a
+      // tow_0.obj linking to the --json file lost one of the two).
+      std::vector<std::pair<std::string, std::string>> other;  // (key, option)
+      for (const auto& [what, path] : outputs) {
+        if (!path.empty()) other.emplace_back(output_key(path), what);
+      }
+      for (const std::string& f : e.replaced) {
+        const std::string key = output_key(f);
+        for (const auto& [k, what] : other) {
+          if (k == key) {
+            throw OutputError(Error("an export file that is a link to " + what + " ('" + written_file(f) +
+                                        "'): one output would overwrite the other (--export-dir)",
+                                    {.file = f}));
+          }
+        }
+      }
       e.largest = nt ? e.bytes / nt : 0;
       needs.push_back(std::move(e));
     }

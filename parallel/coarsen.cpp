@@ -442,11 +442,12 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     // sides[i][s]: where side s of candidate i starts (its #zone), in this
     // process's `flat` or in the bytes received from another rank (`others`,
     // read in place).
-    std::vector<int32_t> flat;  // (i, side, #zone, zone..., #key, key..., #star, star...), tows ascending
+    // Per tow: (i, side, #zone, zone..., #key, key..., #star, star...).
+    std::vector<std::vector<int32_t>> per_tow(nt);
+    std::vector<int32_t> flat;  // split runs: per_tow's, tows ascending, as sent
     std::vector<std::vector<char>> others;
     std::vector<std::array<const int32_t*, 2>> sides(cand.size(), {nullptr, nullptr});
     local([&] {
-      std::vector<std::vector<int32_t>> per_tow(nt);
       tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t t = r.begin(); t != r.end(); ++t) {
           if (!mine(static_cast<int32_t>(t))) continue;
@@ -465,10 +466,14 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           }
         }
       });
+      if (!split) return;
       size_t n = 0;
       for (const std::vector<int32_t>& f : per_tow) n += f.size();
       flat.reserve(n);
-      for (const std::vector<int32_t>& f : per_tow) flat.insert(flat.end(), f.begin(), f.end());
+      for (std::vector<int32_t>& f : per_tow) {
+        flat.insert(flat.end(), f.begin(), f.end());
+        std::vector<int32_t>().swap(f);
+      }
     });
     if (split) others = exchange_records(*split, flat);
     auto index = [&](const int32_t* p, size_t size) {
@@ -492,7 +497,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         index(x.data(), x.size());
       }
     } else {
-      index(flat.data(), flat.size());
+      for (const std::vector<int32_t>& f : per_tow) index(f.data(), f.size());  // (in place)
     }
     // Side s of candidate i as shared (checked above).
     auto shared_side = [&](size_t i, int s) {

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 namespace rve {
 namespace {
 
@@ -81,6 +83,7 @@ TEST(HugePages, PayWhereSmallFaultsCostFarMoreThanAHugeOne) {
 }
 
 TEST(HugePages, TheProbeMeasuresBothKindsOfFault) {
+  if (sysconf(_SC_PAGESIZE) != 4096) GTEST_SKIP() << "pages of " << sysconf(_SC_PAGESIZE) << " bytes: not measured";
   const std::optional<cli::FaultCosts> c = cli::measure_fault_costs();
   ASSERT_TRUE(c.has_value());  // (Linux, 4 KiB pages)
   EXPECT_GT(c->small_us, 0);
@@ -110,6 +113,8 @@ TEST(HugePages, TheRunSizeHintAddsTheNamedFilesAndGeneratesTriangles) {
   EXPECT_EQ(hint({"generate", "--triangles", "5e6", "-o", dir.file("g.h5")}), 120000000u);
   EXPECT_EQ(hint({"generate", "--triangles=1000"}), 24000u);
   EXPECT_EQ(hint({"generate", "--triangles"}), 0u);  // (CLI11 refuses it after)
+  EXPECT_EQ(hint({"generate", "-o", dir.file("g.h5")}), 24u * 1156560);  // the default RVE
+  EXPECT_EQ(hint({"generate", "--weave", "plain", "--warp", "2"}), 0u);   // one's own, unsized: small
   EXPECT_EQ(hint({"detect", "--triangles", "5e6"}), 0u);  // (only generate's)
 }
 

@@ -347,6 +347,7 @@ TEST(CliBatch, GmshJobsMatchTheDirectCommandAndCountTheGeoAsAProduct) {
 
 TEST(CliBatch, InvalidJobFilesAreInputErrors) {
   test::TempDir dir("batch_invalid");
+  std::filesystem::create_symlink("o.h5", dir.file("l.json"));  // (dangling: o.h5 is a product)
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"{ not json", "not valid JSON"},
       {"[]", "lists no job"},
@@ -372,6 +373,10 @@ TEST(CliBatch, InvalidJobFilesAreInputErrors) {
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "json": "g.geo", "gmsh": "g.msh"}])",
        "written twice by this job"},
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "json": "o.xmf"}])", "written twice by this job"},
+      // Through a link to a product not made yet (l.json -> o.h5): the write
+      // follows it (until 0.4.16 job 1's JSON replaced job 0's HDF5, exit 0).
+      {R"([{"inputs": ["x.h5"], "output": "o.h5"}, {"command": "detect", "inputs": ["y.h5"], "json": "l.json"}])",
+       "/l.json\" is written by job 0 too"},
       // Two jobs exporting into one folder (the same tow_<i> files).
       {R"([{"inputs": ["x.h5"], "output": "o.h5", "export_dir": "e"}, {"inputs": ["y.h5"], "output": "p.h5", "export_dir": "e/"}])",
        "e/\" is job 0's too"},

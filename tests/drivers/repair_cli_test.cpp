@@ -861,6 +861,16 @@ TEST(RepairCli, OutputsNamingOneFileAreRefusedBeforeAnythingRuns) {
     EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
   }
   std::filesystem::remove(at("adir.h5"));
+  // An export file linked to another output (written through the link: a
+  // tow_0.obj linking to the --json file lost one of the two until 0.4.16).
+  std::filesystem::create_directories(dir.file("lx/exp"));
+  std::filesystem::create_symlink("../r.json", dir.file("lx/exp/tow_0.obj"));
+  const test::CliResult linked = test::run_program(
+      RVE_CLI, dir, {"-q", "repair", in, "-o", dir.file("lx/c.h5"), "--json", dir.file("lx/r.json"), "--export-dir",
+                     dir.file("lx/exp"), "--export-format", "obj"});
+  EXPECT_EQ(linked.rc, 4) << linked.err;
+  EXPECT_NE(linked.err.find("an export file that is a link to --json"), std::string::npos) << linked.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("lx/c.h5")));
   const std::vector<std::string> left = files_under(w);
   EXPECT_TRUE(left.empty()) << left.size() << " files written, the first " << left[0];
 }
