@@ -104,6 +104,7 @@ class VtkParser {
       std::string_view rest = line;
       const std::string key = upper(next_token(rest));
       section_line_ = line_;
+      section_offset_ = static_cast<int64_t>(pos_);
       if (key == "POINTS") {
         if (have_points) bad("a second POINTS section");
         points(rest);
@@ -125,7 +126,7 @@ class VtkParser {
         types_expected = static_cast<int64_t>(grid_cells_.offsets.size()) - 1;
         have_cells = true;
       } else if (!polydata_ && key == "CELL_TYPES") {
-        if (types_expected < 0) bad("CELL_TYPES before CELLS");
+        if (types_expected < 0) bad(have_cells ? "a second CELL_TYPES section" : "CELL_TYPES before CELLS");
         cell_types(rest, types_expected);
         types_expected = -1;
       } else if (key == "FIELD") {
@@ -164,7 +165,13 @@ class VtkParser {
     } else {
       w.line = in_data_ ? line_ + 1 : line_;  // a token on the current line, or the last line read
     }
-    if (at_section_ && !(binary_ && data_seen_)) w.line = section_line_;
+    if (at_section_) {  // (the section's keyword line, or in a binary file where its data start)
+      if (binary_ && data_seen_) {
+        w.offset = section_offset_;
+      } else {
+        w.line = section_line_;
+      }
+    }
     if (kind != nullptr) {
       w.element = element;
       w.element_kind = kind;
@@ -188,6 +195,15 @@ class VtkParser {
     while (text_line(out)) {
       out = trim(out);
       if (!out.empty()) return true;
+    }
+    return false;
+  }
+  // The same, past METADATA blocks (VTK 9 writes one after an array that
+  // has information or component names: FIELD arrays, OFFSETS too).
+  bool data_line(std::string_view& out) {
+    while (content_line(out)) {
+      if (upper(out) != "METADATA") return true;
+      metadata();
     }
     return false;
   }
@@ -224,6 +240,7 @@ class VtkParser {
     const std::string_view tok = next_token(rest);
     uint64_t n = 0;
     if (!parse_uint64(tok, n)) bad("bad " + what + " count " + quote(tok));
+    if (n > (uint64_t{1} << 48)) bad(what + " count " + std::to_string(n) + " is beyond what any file holds");
     const double left = static_cast<double>(b_.size() - std::min(b_.size(), pos_));
     if (static_cast<double>(n) * min_bytes > left + 1) {  // (+1: the last value needs no separator)
       bad(what + " count " + std::to_string(n) + " is more than the " + std::to_string(b_.size() - pos_) +
@@ -277,9 +294,10 @@ class VtkParser {
         }
         take(i, v);
       }
-      // The rest of the line holds nothing more.
-      while (pos_ < b_.size() && is_space(b_[pos_])) ++pos_;
-      if (pos_ < b_.size() && b_[pos_] != '\n') {
+      // The rest of the line holds nothing more (none read: pos_ is at the
+      // next line already).
+      while (n > 0 && pos_ < b_.size() && is_space(b_[pos_])) ++pos_;
+      if (n > 0 && pos_ < b_.size() && b_[pos_] != '\n') {
         const size_t nl = b_.find('\n', pos_);
         bad("unexpected data after the " + std::to_string(n) + " values the section gives: " +
             quote(trim(b_.substr(pos_, nl == std::string_view::npos ? b_.size() - pos_ : nl - pos_))));
@@ -315,10 +333,58 @@ class VtkParser {
   }
 
   // An index array's values (cell counts, indices, offsets) as int64.
+  // (Exactly: not through double, which rounds past 2^53; an unsigned value
+  // past int64 is refused.)
   std::vector<int64_t> integers(int64_t n, VtkType t, const char* kind) {
     if (!is_integer(t)) bad("cell data of a floating-point type");
     std::vector<int64_t> v(static_cast<size_t>(n));
-    values(n, t, kind, [&](int64_t i, double x) { v[static_cast<size_t>(i)] = static_cast<int64_t>(x); });
+    if (!binary_) {
+      in_data_ = true;
+      for (int64_t i = 0; i < n; ++i) {
+        const std::string_view tok = ascii_token();
+        if (tok.empty()) bad("unexpected end of file (" + std::to_string(n) + " values expected)", kind, i);
+        if (!parse_int64(tok, v[static_cast<size_t>(i)])) bad("bad integer " + quote(tok), kind, i);
+      }
+      // Nothing more on the line (none read: pos_ is at the next line already).
+      while (n > 0 && pos_ < b_.size() && is_space(b_[pos_])) ++pos_;
+      if (n > 0 && pos_ < b_.size() && b_[pos_] != '\n') {
+        const size_t nl = b_.find('\n', pos_);
+        bad("unexpected data after the " + std::to_string(n) + " values the section gives: " +
+            quote(trim(b_.substr(pos_, nl == std::string_view::npos ? b_.size() - pos_ : nl - pos_))));
+      }
+      in_data_ = false;
+      return v;
+    }
+    in_data_ = true;
+    data_seen_ = true;
+    const size_t sz = type_size(t);
+    if (static_cast<unsigned __int128>(n) * sz > b_.size() - pos_) {
+      bad("the file ends inside binary data (" + std::to_string(n) + " values of " + std::to_string(sz) +
+          " bytes expected)");
+    }
+    for (int64_t i = 0; i < n; ++i, pos_ += sz) {
+      const char* p = b_.data() + pos_;
+      int64_t& x = v[static_cast<size_t>(i)];
+      switch (t) {
+        case VtkType::kInt8: x = load<int8_t>(p, true); break;
+        case VtkType::kUint8: x = load<uint8_t>(p, true); break;
+        case VtkType::kInt16: x = load<int16_t>(p, true); break;
+        case VtkType::kUint16: x = load<uint16_t>(p, true); break;
+        case VtkType::kInt32: x = load<int32_t>(p, true); break;
+        case VtkType::kUint32: x = load<uint32_t>(p, true); break;
+        case VtkType::kInt64: x = load<int64_t>(p, true); break;
+        case VtkType::kUint64: {
+          const uint64_t u = load<uint64_t>(p, true);
+          if (u > static_cast<uint64_t>(INT64_MAX)) bad("value " + std::to_string(u) + " beyond any index", kind, i);
+          x = static_cast<int64_t>(u);
+          break;
+        }
+        default: break;
+      }
+    }
+    if (pos_ < b_.size() && b_[pos_] == '\r') ++pos_;
+    if (pos_ < b_.size() && b_[pos_] == '\n') ++pos_, ++line_;
+    in_data_ = false;
     return v;
   }
 
@@ -326,8 +392,9 @@ class VtkParser {
   // "KEY n_offsets n_connectivity", then OFFSETS and CONNECTIVITY arrays.
   Cells cells(const std::string& key, std::string_view rest) {
     Cells c;
-    const int64_t n = count(rest, key, binary_ ? 4.0 : 2.0);
-    const int64_t size = count(rest, key + " size", binary_ ? 4.0 : 2.0);
+    // (Binary values of 5.1's OFFSETS and CONNECTIVITY may take 1 byte each.)
+    const int64_t n = count(rest, key, binary_ ? 1.0 : 2.0);
+    const int64_t size = count(rest, key + " size", binary_ ? 1.0 : 2.0);
     // Version 5.1: the next line is "OFFSETS type".
     size_t save = pos_;
     const int64_t save_line = line_;
@@ -342,7 +409,7 @@ class VtkParser {
       if (!t) bad("unsupported OFFSETS type " + quote(tname));
       c.offsets = integers(n, *t, "offset");
       std::string_view l;
-      if (!content_line(l) || upper(l).rfind("CONNECTIVITY", 0) != 0) bad("expected CONNECTIVITY after OFFSETS");
+      if (!data_line(l) || upper(l).rfind("CONNECTIVITY", 0) != 0) bad("expected CONNECTIVITY after OFFSETS");
       std::string_view r2 = l;
       next_token(r2);
       const std::string_view tname2 = next_token(r2);
@@ -441,7 +508,11 @@ class VtkParser {
     }
     const std::vector<int64_t> types = integers(n, binary_ ? VtkType::kInt32 : VtkType::kInt64, "cell");
     at_section_ = true;
-    for (int64_t i = 0; i < n; ++i) add_cell(static_cast<int>(types[static_cast<size_t>(i)]), grid_cells_, i, "cell");
+    for (int64_t i = 0; i < n; ++i) {
+      const int64_t type = types[static_cast<size_t>(i)];
+      if (type < 0 || type > 255) bad("cell type " + std::to_string(type) + " (VTK's are 0 to 255)", "cell", i);
+      add_cell(static_cast<int>(type), grid_cells_, i, cell_type_name(type) ? cell_type_name(type) : "cell");
+    }
     at_section_ = false;
   }
 
@@ -451,7 +522,7 @@ class VtkParser {
     const int64_t arrays = count(rest, "FIELD array", 8.0);
     for (int64_t a = 0; a < arrays; ++a) {
       std::string_view l;
-      if (!content_line(l)) bad("unexpected end of file inside FIELD data");
+      if (!data_line(l)) bad("unexpected end of file inside FIELD data");
       std::string_view r = l;
       next_token(r);  // the array's name
       const int64_t comps = count(r, "FIELD components", 0.0);
@@ -460,7 +531,7 @@ class VtkParser {
       const std::optional<VtkType> t = upper(tname) == "STRING" ? std::nullopt : vtk_type(tname);
       if (!t) bad("FIELD array of unsupported type " + quote(tname) + " (not skipped: its size is unknown)");
       const unsigned __int128 n = static_cast<unsigned __int128>(comps) * static_cast<unsigned __int128>(tuples);
-      if (n * (binary_ ? type_size(*t) : 2) > b_.size() - pos_) bad("FIELD array larger than the file");
+      if (n * (binary_ ? type_size(*t) : 2) > b_.size() - pos_ + 1) bad("FIELD array larger than the file");
       values(static_cast<int64_t>(n), *t, "value", [](int64_t, double) {});
     }
   }
@@ -479,7 +550,7 @@ class VtkParser {
   bool binary_ = false, polydata_ = true, in_data_ = false, data_seen_ = false;
   // Errors about a section's cells, once read, name its keyword's line.
   bool at_section_ = false;
-  int64_t section_line_ = 0;
+  int64_t section_line_ = 0, section_offset_ = 0;
   Cells grid_cells_;
   int64_t skipped_ = 0;  // vertex and line cells
   ParsedMesh m_;

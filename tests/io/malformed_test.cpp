@@ -101,7 +101,7 @@ const std::vector<Case>& cases() {
       {"vtk_huge_count.vtk", {"POINTS count 4000000000 is more than the 6 bytes left"}, 5, {}},
       {"vtk_lines_only.vtk", {"no triangles (1 vertex or line cells only)"}, 8, {}},
       {"vtk_not_vtk.vtk", {"not a legacy VTK file"}, 1, {}},
-      {"vtk_binary_truncated.vtk", {"POLYGONS size count 4 is more than the 8 bytes left"}, {}, 118},
+      {"vtk_binary_truncated.vtk", {"the file ends inside binary data (4 values of 4 bytes expected)"}, {}, 118},
       // Empty files
       {"empty.stl", {"empty file"}, {}, {}},
       {"empty.obj", {"empty file"}, {}, {}},

@@ -137,6 +137,29 @@ TEST(Vtk, WrittenFilesReadBackBitForBit) {
   EXPECT_EQ(format_name(MeshFormat::kVtk), "VTK");
 }
 
+// What VTK 9 writes around its arrays, and edge cases of counts (found by
+// fuzzing the reader): read as the file means them.
+TEST(Vtk, MetadataEmptySectionsNarrowTypesAndAFinalFieldAreRead) {
+  const std::string pts = "POINTS 4 float\n0 0 0 1 0 0 0 1 0 0 0 1\n";
+  // METADATA after a FIELD array, and between OFFSETS and CONNECTIVITY.
+  std::string a = "# vtk DataFile Version 5.1\nt\nASCII\nDATASET POLYDATA\nFIELD FieldData 2\nTIME 1 1 double\n0.5\n"
+                  "METADATA\nINFORMATION 0\n\nCYCLE 1 1 int\n3\n" +
+                  pts +
+                  "POLYGONS 2 3\nOFFSETS vtktypeint64\n0 3\nMETADATA\nINFORMATION 0\n\n"
+                  "CONNECTIVITY vtktypeint64\n0 1 2\n";
+  EXPECT_EQ(read(a)[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
+  // Empty sections, and a FIELD array as the file's last bytes (no newline).
+  const std::string b = std::string(kHead) + "ASCII\nDATASET POLYDATA\n" + pts +
+                        "VERTICES 0 0\nPOLYGONS 1 4\n3 0 1 2\nLINES 0 0\nFIELD f 1\na 1 1 int\n5";
+  EXPECT_EQ(read(b)[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
+  // Binary 5.1 with 1-byte offsets and connectivity.
+  std::string c = "# vtk DataFile Version 5.1\nt\nBINARY\nDATASET POLYDATA\nPOINTS 3 double\n";
+  for (double x : {0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0}) c += be(x);
+  c += "\nPOLYGONS 2 3\nOFFSETS vtktypeint8\n" + std::string("\x00\x03", 2) + "\nCONNECTIVITY vtktypeuint8\n" +
+       std::string("\x00\x01\x02", 3) + "\n";
+  EXPECT_EQ(read(c)[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
+}
+
 // What is refused, with the file's position (the malformed corpus,
 // tests/io/malformed_test.cpp, holds more).
 TEST(Vtk, BadCellsAndCountsAreRefusedWithTheirPlace) {
@@ -164,10 +187,19 @@ TEST(Vtk, BadCellsAndCountsAreRefusedWithTheirPlace) {
   EXPECT_NE(message(grid + "CELLS 1 4\n3 0 1 2\n").find("CELLS without CELL_TYPES"), std::string::npos);
   EXPECT_NE(message(grid + "CELLS 1 4\n3 0 1 2\nCELL_TYPES 1\n22\n").find("a quadratic triangle cell (VTK type 22)"),
             std::string::npos);
-  EXPECT_NE(message(grid + "CELLS 1 5\n4 0 1 2 0\nCELL_TYPES 1\n5\n").find("a cell of 4 points"), std::string::npos);
+  EXPECT_NE(message(grid + "CELLS 1 5\n4 0 1 2 0\nCELL_TYPES 1\n5\n").find("a triangle of 4 points"), std::string::npos);
   EXPECT_NE(message(std::string(kHead) + "ASCII\nDATASET POLYDATA\nPOINTS 1 string\n0 0 0\n").find("unsupported POINTS data type"),
             std::string::npos);
   EXPECT_NE(message(std::string(kHead) + "UTF8\nDATASET POLYDATA\n").find("expected ASCII or BINARY"), std::string::npos);
+  // A cell type past int (4294967301 is 5 in 32 bits) and counts whose
+  // product overflows: refused, not read as something else.
+  EXPECT_NE(message(grid + "CELLS 1 4\n3 0 1 2\nCELL_TYPES 1\n4294967301\n").find("cell type 4294967301 (VTK's are 0 to 255)"),
+            std::string::npos);
+  EXPECT_NE(message(pts + "FIELD f 1\na 18446744073709551615 18446744073709551615 int\n5\n")
+                .find("count 18446744073709551615 is beyond what any file holds"),
+            std::string::npos);
+  EXPECT_NE(message(grid + "CELLS 1 4\n3 0 1 2\nCELL_TYPES 1\n5\nCELL_TYPES 1\n5\n").find("a second CELL_TYPES section"),
+            std::string::npos);
 }
 
 }  // namespace
