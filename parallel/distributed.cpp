@@ -253,7 +253,6 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
     if (progress) progress(stage, done, total);
   };
   DetectShare out;
-  report("broad phase", 0, 1);
   std::vector<TowPair> self_items, cross_items;
   for (const TowPair& p : share_of(plan, rank)) (p.tow_a == p.tow_b ? self_items : cross_items).push_back(p);
   // On the per-tow trees (the default engine) a rank builds the trees of the
@@ -266,12 +265,15 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   if (on_trees) {
     self_items.insert(self_items.end(), cross_items.begin(), cross_items.end());
     cross_items.clear();
+  } else {
+    report("broad phase", 0, 1);  // (the trees' path reports per tow and pair, as detect())
   }
 
   // Self pairs on the whole tows (each tow's self pair is on one rank only),
   // narrowed inside the collide as detect() does.
   std::vector<detail::SelfHits> self_hits;
-  BroadPhaseResult bp = detail::broad_phase_self_narrow(tows, &self_items, opt.broad, self_hits);
+  BroadPhaseResult bp =
+      detail::broad_phase_self_narrow(tows, &self_items, opt.broad, self_hits, on_trees ? progress : ProgressFn());
   // Pairs of distinct tows on their overlap pieces: same candidates, a
   // fraction of the BVH work, and no tow built on every rank.
   auto t0 = Clock::now();
@@ -299,7 +301,7 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   }
   out.timings.bvh = bp.bvh_seconds + cp.bvh_seconds + cut_s;
   out.timings.broad = bp.collide_seconds + cp.collide_seconds;
-  report("broad phase", 1, 1);
+  if (!on_trees) report("broad phase", 1, 1);
 
   std::vector<const TowPairCandidates*> cross;
   for (const TowPairCandidates& c : bp.pairs) {
@@ -337,13 +339,13 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   }
   out.timings.curves = seconds_since(t0);
 
-  report("depth", 0, static_cast<int64_t>(np));
-  t0 = Clock::now();
   std::vector<char> want(np, 0);
   for (size_t k = 0; k < np; ++k) want[k] = wants_depth(out.pairs[k], opt);
-  compute_depths(tows, out.pairs, want, &bp.depth_trees);
+  StageProgress depths(progress, "depth", std::count(want.begin(), want.end(), char(1)));  // (this rank's share)
+  t0 = Clock::now();
+  compute_depths(tows, out.pairs, want, &bp.depth_trees, [&] { depths.add(); });
   out.timings.depth = seconds_since(t0);
-  report("depth", static_cast<int64_t>(np), static_cast<int64_t>(np));
+  depths.finish();
   out.timings.total = seconds_since(t_start);
   return out;
 }
