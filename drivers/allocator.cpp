@@ -204,7 +204,7 @@ void use_huge_pages(char** argv) {
   // RVEREPAIR_HUGE_PAGES=1: on; 0 (or anything else but "auto"): off;
   // unset or auto (the default since 0.4.16): on where a 4 KiB page's first
   // touch costs so much more than a huge page's that huge pages pay
-  // (measure_fault_costs, about 0.1 ms on a host with cheap faults, 0.6 ms
+  // (measure_fault_costs, about 0.1 ms on a host with cheap faults, ~1 ms
   // on the 2-core VM). Opt-in from 0.4.11 to 0.4.15, after days on which
   // they lost (README, "Memory allocator").
   const char* opt = std::getenv("RVEREPAIR_HUGE_PAGES");
