@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstddef>
 #include <functional>
+#include <limits>
 #include <span>
 #include <type_traits>
 #include <vector>
@@ -208,13 +209,45 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
   }
   const int rounds = between ? 2 : 1;
   int64_t next_id = 0;  // CurveDrop::id: candidates numbered over every pass of both rounds
+  // One process: the mean free edge length at each curve point of a pair's
+  // tow a (per tow, per vertex; NaN: not known), kept from pass to pass. A
+  // merge v -> c changes the stars, and the curve edges, of v's neighbours
+  // and c only, its side's zone, whose entries it forgets; nothing moves.
+  // The listing computed every point's length in every pass: 9 of the
+  // 5 M RVE's passes took 0.024-0.030 s each with no more than 16,000
+  // candidates.
+  const bool keep_lengths = !split;
+  constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::vector<double>> free_len(nt);
+  std::vector<std::vector<int32_t>> pairs_as_a(nt);
+  for (size_t k = 0; k < np; ++k) {
+    if (active[k]) pairs_as_a[constraints[k].tow_a].push_back(static_cast<int32_t>(k));
+  }
   for (int round = 0; round < rounds; ++round) {
   if (round == 1) {
     if (!out.mismatched.empty()) break;  // the caller starts again (on every rank: shared)
     local(between);
+    for (auto& f : free_len) f.clear();  // (the snap moved vertices: every length anew)
   }
   for (int pass = 0; pass < opt.coarsen_passes; ++pass) {
     if (pass_done && pass > 0) pass_done();
+    if (keep_lengths) {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t t = r.begin(); t != r.end(); ++t) {
+          std::vector<double>& f = free_len[t];
+          for (int32_t k : pairs_as_a[t]) {
+            for (const SharedCurve& sc : curves[k]) {
+              for (size_t i = 0; i < sc.points.size(); ++i) {
+                if (!sc.mergeable[i]) continue;
+                const auto v = static_cast<size_t>(sc.points[i][0]);
+                if (v >= f.size()) f.resize(v + 1, kUnknown);
+                if (std::isnan(f[v])) f[v] = improvers[t]->mean_free_edge(sc.points[i][0]);
+              }
+            }
+          }
+        }
+      });
+    }
     // 0. Split runs: the owner of tow b gives the mean free edge length at
     // every mergeable point of its side (the owner of a lists the pair).
     std::vector<std::vector<double>> len_b(np);
@@ -283,7 +316,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const auto& next = sc.points[in];
           // len = min(la, lb) <= la: a point too far from its neighbours
           // for la alone is so for len, and most are (b's length unasked).
-          const double la = ma.mean_free_edge(p[0]);
+          const double la = keep_lengths ? free_len[constraints[k].tow_a][static_cast<size_t>(p[0])] : ma.mean_free_edge(p[0]);
           if (!(la > 0)) continue;
           const Vec3 x = ma.position(p[0]), xp = ma.position(prev[0]), xn = ma.position(next[0]);
           const double dp = (x - xp).norm(), dn = (x - xn).norm();
@@ -572,6 +605,22 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     });
     if (split) failed = share_all(*split, failed);
     for (const uint32_t i : failed) out.mismatched.push_back(cand[i].pair);
+    if (keep_lengths) {  // the merged points' zones: lengths to compute again
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t t = r.begin(); t != r.end(); ++t) {
+          std::vector<double>& f = free_len[t];
+          for (size_t i : by_tow[t]) {
+            if (!accepted[i]) continue;
+            const int s = constraints[cand[i].pair].tow_a == static_cast<int32_t>(t) ? 0 : 1;
+            const int32_t* z = sides[i][s];
+            const auto nz = static_cast<size_t>(*z++);
+            for (size_t j = 0; j < nz; ++j) {
+              if (static_cast<size_t>(z[j]) < f.size()) f[static_cast<size_t>(z[j])] = kUnknown;
+            }
+          }
+        }
+      });
+    }
     if (std::find(accepted.begin(), accepted.end(), 1) == accepted.end()) break;
     if (!out.mismatched.empty()) {
       std::sort(out.mismatched.begin(), out.mismatched.end());
