@@ -220,6 +220,46 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
   constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::vector<double>> free_len(nt);
   std::vector<std::vector<int32_t>> pairs_as_a(nt);
+  // One process too: each side's evaluation (MeshImprover::
+  // evaluate_curve_collapse of point v into c), kept while neither v nor c
+  // lies in the zone of a merge applied since: it reads the stars of v and c
+  // (their triangles, corners and the curve edges at v) and positions, which
+  // only such a merge changes, and the frozen marks, which do not change here.
+  // The kept lengths and evaluations together, 5 M RVE, --quality all
+  // --resolve none, 2 threads, 3 runs each taken in turns: the process's
+  // user CPU time 7.83-7.87 -> 7.58-7.65 s (the wall time is within this
+  // VM's noise, 4.6-5.2 s either way), the same bytes.
+  struct KeptEval {
+    int32_t c = -1, pass = -1;  // the target, and the pass it was evaluated in (-1: none)
+    CollapseEval e;
+  };
+  // Per tow, per curve point: its vertices sorted (slot_of), and its kept
+  // evaluation by slot (not per vertex: a tow's curve points are a small
+  // part of its vertices, and on this VM every fresh page costs time).
+  std::vector<std::vector<int32_t>> point_vertices(nt);
+  std::vector<std::vector<KeptEval>> kept_eval(nt);
+  if (!split) {
+    tbb::parallel_for(size_t(0), nt, [&](size_t t) {
+      std::vector<int32_t>& pv = point_vertices[t];
+      for (size_t k = 0; k < np; ++k) {
+        if (!active[k] || (constraints[k].tow_a != static_cast<int32_t>(t) && constraints[k].tow_b != static_cast<int32_t>(t))) continue;
+        const int side = constraints[k].tow_a == static_cast<int32_t>(t) ? 0 : 1;
+        for (const SharedCurve& sc : curves[k]) {
+          for (const auto& p : sc.points) pv.push_back(p[side]);
+        }
+      }
+      std::sort(pv.begin(), pv.end());
+      pv.erase(std::unique(pv.begin(), pv.end()), pv.end());
+      kept_eval[t].resize(pv.size());
+    });
+  }
+  auto slot_of = [&](size_t t, int32_t v) -> KeptEval* {
+    const std::vector<int32_t>& pv = point_vertices[t];
+    const auto it = std::lower_bound(pv.begin(), pv.end(), v);
+    return it != pv.end() && *it == v ? &kept_eval[t][static_cast<size_t>(it - pv.begin())] : nullptr;
+  };
+  std::vector<std::vector<int32_t>> zoned(nt);       // per tow, per vertex: the last pass whose merges' zones held it
+  int32_t pass_no = 0;                               // passes over both rounds
   for (size_t k = 0; k < np; ++k) {
     if (active[k]) pairs_as_a[constraints[k].tow_a].push_back(static_cast<int32_t>(k));
   }
@@ -228,6 +268,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     if (!out.mismatched.empty()) break;  // the caller starts again (on every rank: shared)
     local(between);
     for (auto& f : free_len) f.clear();  // (the snap moved vertices: every length anew)
+    for (auto& ke : kept_eval) std::fill(ke.begin(), ke.end(), KeptEval());  // (and every evaluation)
   }
   for (int pass = 0; pass < opt.coarsen_passes; ++pass) {
     if (pass_done && pass > 0) pass_done();
@@ -378,8 +419,22 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
         if (!mine(static_cast<int32_t>(t))) continue;
         for (size_t i : by_tow[t]) {
           Candidate& c = cand[i];
-          if (constraints[c.pair].tow_a == static_cast<int32_t>(t)) c.ea = improvers[t]->evaluate_curve_collapse(c.va, c.ca);
-          else c.eb = improvers[t]->evaluate_curve_collapse(c.vb, c.cb);
+          const bool side_a = constraints[c.pair].tow_a == static_cast<int32_t>(t);
+          const int32_t v = side_a ? c.va : c.vb, to = side_a ? c.ca : c.cb;
+          CollapseEval& e = side_a ? c.ea : c.eb;
+          if (!keep_lengths || v < 0 || to < 0) {
+            e = improvers[t]->evaluate_curve_collapse(v, to);
+            continue;
+          }
+          KeptEval* k = slot_of(t, v);
+          const std::vector<int32_t>& z = zoned[t];
+          auto stale = [&](int32_t x) { return static_cast<size_t>(x) < z.size() && z[static_cast<size_t>(x)] >= k->pass; };
+          if (k && k->pass >= 0 && k->c == to && !stale(v) && !stale(to)) {
+            e = k->e;
+          } else {
+            e = improvers[t]->evaluate_curve_collapse(v, to);
+            if (k) *k = {to, pass_no, e};
+          }
         }
       }
     });
@@ -605,22 +660,27 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     });
     if (split) failed = share_all(*split, failed);
     for (const uint32_t i : failed) out.mismatched.push_back(cand[i].pair);
-    if (keep_lengths) {  // the merged points' zones: lengths to compute again
+    if (keep_lengths) {  // the merged points' zones: lengths and evaluations to compute again
       tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t t = r.begin(); t != r.end(); ++t) {
           std::vector<double>& f = free_len[t];
+          std::vector<int32_t>& zt = zoned[t];
           for (size_t i : by_tow[t]) {
             if (!accepted[i]) continue;
             const int s = constraints[cand[i].pair].tow_a == static_cast<int32_t>(t) ? 0 : 1;
             const int32_t* z = sides[i][s];
             const auto nz = static_cast<size_t>(*z++);
             for (size_t j = 0; j < nz; ++j) {
-              if (static_cast<size_t>(z[j]) < f.size()) f[static_cast<size_t>(z[j])] = kUnknown;
+              const auto x = static_cast<size_t>(z[j]);
+              if (x < f.size()) f[x] = kUnknown;
+              if (x >= zt.size()) zt.resize(x + 1, -1);
+              zt[x] = pass_no;
             }
           }
         }
       });
     }
+    ++pass_no;
     if (std::find(accepted.begin(), accepted.end(), 1) == accepted.end()) break;
     if (!out.mismatched.empty()) {
       std::sort(out.mismatched.begin(), out.mismatched.end());
