@@ -210,15 +210,17 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
   const int rounds = between ? 2 : 1;
   int64_t next_id = 0;  // CurveDrop::id: candidates numbered over every pass of both rounds
   // One process: the mean free edge length at each curve point of a pair's
-  // tow a (per tow, per vertex; NaN: not known), kept from pass to pass. A
-  // merge v -> c changes the stars, and the curve edges, of v's neighbours
-  // and c only, its side's zone, whose entries it forgets; nothing moves.
-  // The listing computed every point's length in every pass: 9 of the
-  // 5 M RVE's passes took 0.024-0.030 s each with no more than 16,000
-  // candidates.
+  // tow a, kept from pass to pass while the point lies in no merged point's
+  // zone: a merge v -> c changes the stars, and the curve edges, of v's
+  // neighbours and c only (its side's zone), and moves nothing. The listing
+  // computed every point's length in every pass: 9 of the 5 M RVE's passes
+  // took 0.024-0.030 s each with no more than 16,000 candidates.
   const bool keep_lengths = !split;
-  constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
-  std::vector<std::vector<double>> free_len(nt);
+  struct KeptLen {
+    double len = 0;
+    int32_t pass = -1;  // the pass it was computed in (-1: none)
+  };
+  std::vector<std::vector<KeptLen>> kept_len(nt);  // per tow, by curve-point slot (below)
   std::vector<std::vector<int32_t>> pairs_as_a(nt);
   // One process too: each side's evaluation (MeshImprover::
   // evaluate_curve_collapse of point v into c), kept while neither v nor c
@@ -233,9 +235,10 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     int32_t c = -1, pass = -1;  // the target, and the pass it was evaluated in (-1: none)
     CollapseEval e;
   };
-  // Per tow, per curve point: its vertices sorted (slot_of), and its kept
-  // evaluation by slot (not per vertex: a tow's curve points are a small
-  // part of its vertices, and on this VM every fresh page costs time).
+  // Per tow: its curve points' vertices sorted (their slots), and by slot
+  // the kept lengths and evaluations (not per vertex: a tow's curve points
+  // are a small part of its vertices, and on this VM every fresh page costs
+  // time).
   std::vector<std::vector<int32_t>> point_vertices(nt);
   std::vector<std::vector<KeptEval>> kept_eval(nt);
   if (!split) {
@@ -251,15 +254,26 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
       std::sort(pv.begin(), pv.end());
       pv.erase(std::unique(pv.begin(), pv.end()), pv.end());
       kept_eval[t].resize(pv.size());
+      kept_len[t].resize(pv.size());
     });
   }
-  auto slot_of = [&](size_t t, int32_t v) -> KeptEval* {
+  // Curve point v's slot on tow t (-1: not a curve point).
+  auto slot = [&](size_t t, int32_t v) -> int64_t {
     const std::vector<int32_t>& pv = point_vertices[t];
     const auto it = std::lower_bound(pv.begin(), pv.end(), v);
-    return it != pv.end() && *it == v ? &kept_eval[t][static_cast<size_t>(it - pv.begin())] : nullptr;
+    return it != pv.end() && *it == v ? it - pv.begin() : -1;
   };
-  std::vector<std::vector<int32_t>> zoned(nt);       // per tow, per vertex: the last pass whose merges' zones held it
-  int32_t pass_no = 0;                               // passes over both rounds
+  auto slot_of = [&](size_t t, int32_t v) -> KeptEval* {
+    const int64_t i = slot(t, v);
+    return i >= 0 ? &kept_eval[t][static_cast<size_t>(i)] : nullptr;
+  };
+  std::vector<std::vector<int32_t>> zoned(nt);  // per tow, per vertex: the last pass whose merges' zones held it
+  int32_t pass_no = 0;                          // passes over both rounds
+  // Whether vertex x of tow t lay in a merged point's zone in pass `since` or later.
+  auto zoned_since = [&](size_t t, int32_t x, int32_t since) {
+    const std::vector<int32_t>& z = zoned[t];
+    return static_cast<size_t>(x) < z.size() && z[static_cast<size_t>(x)] >= since;
+  };
   for (size_t k = 0; k < np; ++k) {
     if (active[k]) pairs_as_a[constraints[k].tow_a].push_back(static_cast<int32_t>(k));
   }
@@ -267,7 +281,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
   if (round == 1) {
     if (!out.mismatched.empty()) break;  // the caller starts again (on every rank: shared)
     local(between);
-    for (auto& f : free_len) f.clear();  // (the snap moved vertices: every length anew)
+    for (auto& kl : kept_len) std::fill(kl.begin(), kl.end(), KeptLen());  // (the snap moved vertices: every length anew)
     for (auto& ke : kept_eval) std::fill(ke.begin(), ke.end(), KeptEval());  // (and every evaluation)
   }
   for (int pass = 0; pass < opt.coarsen_passes; ++pass) {
@@ -275,14 +289,13 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     if (keep_lengths) {
       tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t t = r.begin(); t != r.end(); ++t) {
-          std::vector<double>& f = free_len[t];
           for (int32_t k : pairs_as_a[t]) {
             for (const SharedCurve& sc : curves[k]) {
               for (size_t i = 0; i < sc.points.size(); ++i) {
                 if (!sc.mergeable[i]) continue;
-                const auto v = static_cast<size_t>(sc.points[i][0]);
-                if (v >= f.size()) f.resize(v + 1, kUnknown);
-                if (std::isnan(f[v])) f[v] = improvers[t]->mean_free_edge(sc.points[i][0]);
+                const int32_t v = sc.points[i][0];
+                KeptLen& kl = kept_len[t][static_cast<size_t>(slot(t, v))];  // (a curve point: it has one)
+                if (kl.pass < 0 || zoned_since(t, v, kl.pass)) kl = {improvers[t]->mean_free_edge(v), pass_no};
               }
             }
           }
@@ -357,7 +370,8 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
           const auto& next = sc.points[in];
           // len = min(la, lb) <= la: a point too far from its neighbours
           // for la alone is so for len, and most are (b's length unasked).
-          const double la = keep_lengths ? free_len[constraints[k].tow_a][static_cast<size_t>(p[0])] : ma.mean_free_edge(p[0]);
+          const auto ta = static_cast<size_t>(constraints[k].tow_a);
+          const double la = keep_lengths ? kept_len[ta][static_cast<size_t>(slot(ta, p[0]))].len : ma.mean_free_edge(p[0]);
           if (!(la > 0)) continue;
           const Vec3 x = ma.position(p[0]), xp = ma.position(prev[0]), xn = ma.position(next[0]);
           const double dp = (x - xp).norm(), dn = (x - xn).norm();
@@ -427,9 +441,7 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
             continue;
           }
           KeptEval* k = slot_of(t, v);
-          const std::vector<int32_t>& z = zoned[t];
-          auto stale = [&](int32_t x) { return static_cast<size_t>(x) < z.size() && z[static_cast<size_t>(x)] >= k->pass; };
-          if (k && k->pass >= 0 && k->c == to && !stale(v) && !stale(to)) {
+          if (k && k->pass >= 0 && k->c == to && !zoned_since(t, v, k->pass) && !zoned_since(t, to, k->pass)) {
             e = k->e;
           } else {
             e = improvers[t]->evaluate_curve_collapse(v, to);
@@ -663,7 +675,6 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
     if (keep_lengths) {  // the merged points' zones: lengths and evaluations to compute again
       tbb::parallel_for(tbb::blocked_range<size_t>(0, nt, 1), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t t = r.begin(); t != r.end(); ++t) {
-          std::vector<double>& f = free_len[t];
           std::vector<int32_t>& zt = zoned[t];
           for (size_t i : by_tow[t]) {
             if (!accepted[i]) continue;
@@ -672,7 +683,6 @@ CoarsenOutcome coarsen_curves(const std::vector<PairConstraints>& constraints, c
             const auto nz = static_cast<size_t>(*z++);
             for (size_t j = 0; j < nz; ++j) {
               const auto x = static_cast<size_t>(z[j]);
-              if (x < f.size()) f[x] = kUnknown;
               if (x >= zt.size()) zt.resize(x + 1, -1);
               zt[x] = pass_no;
             }
