@@ -18,6 +18,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <type_traits>
 
 namespace rve::io::detail {
 
@@ -249,34 +250,44 @@ class VtkParser {
     return static_cast<int64_t>(n);
   }
 
+  // Value i of `type` at p (big endian) as V: double (integers exactly up to
+  // 2^53) or int64_t (exactly; an unsigned value past int64 is refused).
+  template <class V>
+  V load_value(const char* p, VtkType type, const char* kind, int64_t i) {
+    switch (type) {
+      case VtkType::kInt8: return static_cast<V>(load<int8_t>(p, true));
+      case VtkType::kUint8: return static_cast<V>(load<uint8_t>(p, true));
+      case VtkType::kInt16: return static_cast<V>(load<int16_t>(p, true));
+      case VtkType::kUint16: return static_cast<V>(load<uint16_t>(p, true));
+      case VtkType::kInt32: return static_cast<V>(load<int32_t>(p, true));
+      case VtkType::kUint32: return static_cast<V>(load<uint32_t>(p, true));
+      case VtkType::kInt64: return static_cast<V>(load<int64_t>(p, true));
+      case VtkType::kUint64: {
+        const uint64_t u = load<uint64_t>(p, true);
+        if (std::is_integral_v<V> && u > static_cast<uint64_t>(INT64_MAX)) {
+          bad("value " + std::to_string(u) + " beyond any index", kind, i);
+        }
+        return static_cast<V>(u);
+      }
+      case VtkType::kFloat32: return static_cast<V>(load<float>(p, true));  // (V = double: integers() refuses floats)
+      case VtkType::kFloat64: return static_cast<V>(load<double>(p, true));
+    }
+    return V{};
+  }
+
   // n values of `type` (ASCII tokens, or big-endian binary), each passed to
-  // `take(i, value)` as double (integers exactly up to 2^53) with
-  // `is_int` telling how it was stored.
-  template <class F>
+  // `take(i, value)` as V (load_value).
+  template <class V, class F>
   void values(int64_t n, VtkType type, const char* kind, F&& take) {
     in_data_ = true;
-    data_seen_ = data_seen_ || binary_;
     if (binary_) {
+      data_seen_ = true;
       const size_t sz = type_size(type);
       if (static_cast<unsigned __int128>(n) * sz > b_.size() - pos_) {
         bad("the file ends inside binary data (" + std::to_string(n) + " values of " + std::to_string(sz) +
             " bytes expected)");
       }
-      for (int64_t i = 0; i < n; ++i, pos_ += sz) {
-        const char* p = b_.data() + pos_;
-        switch (type) {
-          case VtkType::kInt8: take(i, static_cast<double>(load<int8_t>(p, true))); break;
-          case VtkType::kUint8: take(i, static_cast<double>(load<uint8_t>(p, true))); break;
-          case VtkType::kInt16: take(i, static_cast<double>(load<int16_t>(p, true))); break;
-          case VtkType::kUint16: take(i, static_cast<double>(load<uint16_t>(p, true))); break;
-          case VtkType::kInt32: take(i, static_cast<double>(load<int32_t>(p, true))); break;
-          case VtkType::kUint32: take(i, static_cast<double>(load<uint32_t>(p, true))); break;
-          case VtkType::kInt64: take(i, static_cast<double>(load<int64_t>(p, true))); break;
-          case VtkType::kUint64: take(i, static_cast<double>(load<uint64_t>(p, true))); break;
-          case VtkType::kFloat32: take(i, static_cast<double>(load<float>(p, true))); break;
-          case VtkType::kFloat64: take(i, load<double>(p, true)); break;
-        }
-      }
+      for (int64_t i = 0; i < n; ++i, pos_ += sz) take(i, load_value<V>(b_.data() + pos_, type, kind, i));
       // The newline VTK writes after a binary block.
       if (pos_ < b_.size() && b_[pos_] == '\r') ++pos_;
       if (pos_ < b_.size() && b_[pos_] == '\n') ++pos_, ++line_;
@@ -284,15 +295,15 @@ class VtkParser {
       for (int64_t i = 0; i < n; ++i) {
         const std::string_view tok = ascii_token();
         if (tok.empty()) bad("unexpected end of file (" + std::to_string(n) + " values expected)", kind, i);
-        double v = 0;
         if (is_integer(type)) {
           int64_t x = 0;
           if (!parse_int64(tok, x)) bad("bad integer " + quote(tok), kind, i);
-          v = static_cast<double>(x);
-        } else if (!parse_double(tok, v)) {
-          bad("bad number " + quote(tok), kind, i);
+          take(i, static_cast<V>(x));
+        } else {
+          double x = 0;
+          if (!parse_double(tok, x)) bad("bad number " + quote(tok), kind, i);
+          take(i, static_cast<V>(x));
         }
-        take(i, v);
       }
       // The rest of the line holds nothing more (none read: pos_ is at the
       // next line already).
@@ -325,66 +336,18 @@ class VtkParser {
     if (!t) bad("unsupported POINTS data type " + quote(tname));
     m_.vertices.resize(static_cast<size_t>(n));
     double* out = m_.vertices.empty() ? nullptr : m_.vertices[0].data();
-    values(3 * n, *t, "vertex", [&](int64_t i, double v) {
+    values<double>(3 * n, *t, "vertex", [&](int64_t i, double v) {
       if (!std::isfinite(v)) bad("non-finite coordinate", "vertex", i / 3);
       out[(i / 3) * 3 + i % 3] = v;  // (Vec3 is 3 contiguous doubles)
     });
     static_assert(sizeof(Vec3) == 3 * sizeof(double));
   }
 
-  // An index array's values (cell counts, indices, offsets) as int64.
-  // (Exactly: not through double, which rounds past 2^53; an unsigned value
-  // past int64 is refused.)
+  // An index array's values (cell counts, indices, offsets), exactly.
   std::vector<int64_t> integers(int64_t n, VtkType t, const char* kind) {
     if (!is_integer(t)) bad("cell data of a floating-point type");
     std::vector<int64_t> v(static_cast<size_t>(n));
-    if (!binary_) {
-      in_data_ = true;
-      for (int64_t i = 0; i < n; ++i) {
-        const std::string_view tok = ascii_token();
-        if (tok.empty()) bad("unexpected end of file (" + std::to_string(n) + " values expected)", kind, i);
-        if (!parse_int64(tok, v[static_cast<size_t>(i)])) bad("bad integer " + quote(tok), kind, i);
-      }
-      // Nothing more on the line (none read: pos_ is at the next line already).
-      while (n > 0 && pos_ < b_.size() && is_space(b_[pos_])) ++pos_;
-      if (n > 0 && pos_ < b_.size() && b_[pos_] != '\n') {
-        const size_t nl = b_.find('\n', pos_);
-        bad("unexpected data after the " + std::to_string(n) + " values the section gives: " +
-            quote(trim(b_.substr(pos_, nl == std::string_view::npos ? b_.size() - pos_ : nl - pos_))));
-      }
-      in_data_ = false;
-      return v;
-    }
-    in_data_ = true;
-    data_seen_ = true;
-    const size_t sz = type_size(t);
-    if (static_cast<unsigned __int128>(n) * sz > b_.size() - pos_) {
-      bad("the file ends inside binary data (" + std::to_string(n) + " values of " + std::to_string(sz) +
-          " bytes expected)");
-    }
-    for (int64_t i = 0; i < n; ++i, pos_ += sz) {
-      const char* p = b_.data() + pos_;
-      int64_t& x = v[static_cast<size_t>(i)];
-      switch (t) {
-        case VtkType::kInt8: x = load<int8_t>(p, true); break;
-        case VtkType::kUint8: x = load<uint8_t>(p, true); break;
-        case VtkType::kInt16: x = load<int16_t>(p, true); break;
-        case VtkType::kUint16: x = load<uint16_t>(p, true); break;
-        case VtkType::kInt32: x = load<int32_t>(p, true); break;
-        case VtkType::kUint32: x = load<uint32_t>(p, true); break;
-        case VtkType::kInt64: x = load<int64_t>(p, true); break;
-        case VtkType::kUint64: {
-          const uint64_t u = load<uint64_t>(p, true);
-          if (u > static_cast<uint64_t>(INT64_MAX)) bad("value " + std::to_string(u) + " beyond any index", kind, i);
-          x = static_cast<int64_t>(u);
-          break;
-        }
-        default: break;
-      }
-    }
-    if (pos_ < b_.size() && b_[pos_] == '\r') ++pos_;
-    if (pos_ < b_.size() && b_[pos_] == '\n') ++pos_, ++line_;
-    in_data_ = false;
+    values<int64_t>(n, t, kind, [&](int64_t i, int64_t x) { v[static_cast<size_t>(i)] = x; });
     return v;
   }
 
@@ -532,7 +495,7 @@ class VtkParser {
       if (!t) bad("FIELD array of unsupported type " + quote(tname) + " (not skipped: its size is unknown)");
       const unsigned __int128 n = static_cast<unsigned __int128>(comps) * static_cast<unsigned __int128>(tuples);
       if (n * (binary_ ? type_size(*t) : 2) > b_.size() - pos_ + 1) bad("FIELD array larger than the file");
-      values(static_cast<int64_t>(n), *t, "value", [](int64_t, double) {});
+      values<double>(static_cast<int64_t>(n), *t, "value", [](int64_t, double) {});
     }
   }
 

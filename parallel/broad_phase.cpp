@@ -163,14 +163,13 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
   // Progress (with self_hits): the trees and self-check per tow, then the
   // pairs, each its stage; ticked from the tasks, reported by this thread.
   std::optional<StageProgress> per_tow, per_pair;
-  auto tick_tow = [&] { per_tow->add(); };
-  auto tick_pair = [&] { per_pair->add(); };
-  const std::function<void()> no_tick;
   const bool show = self_hits && progress;
+  const std::function<void()> tick_tow = show ? std::function<void()>([&] { per_tow->add(); }) : nullptr;
+  const std::function<void()> tick_pair = show ? std::function<void()>([&] { per_pair->add(); }) : nullptr;
   if (self_hits && opt.pair_engine == PairEngine::kEmbree) {
     t0 = Clock::now();
     if (show) per_tow.emplace(progress, "broad phase", static_cast<int64_t>(self_ids.size()));
-    *self_hits = detail::self_check(tows, self_ids, nullptr, true, show ? std::function<void()>(tick_tow) : no_tick);
+    *self_hits = detail::self_check(tows, self_ids, nullptr, true, tick_tow);
     if (show) per_tow->finish();
     out.collide_seconds += seconds_since(t0);
   } else if (self_hits) {
@@ -179,13 +178,12 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
     t0 = Clock::now();
     std::vector<detail::TowTree> trees;
     if (show) per_tow.emplace(progress, "broad phase", static_cast<int64_t>(detail::self_check_items(tows.size(), self_ids, build)));
-    *self_hits = detail::self_check(tows, self_ids, build, trees, nullptr, true,
-                                    show ? std::function<void()>(tick_tow) : no_tick);
+    *self_hits = detail::self_check(tows, self_ids, build, trees, nullptr, true, tick_tow);
     if (show) per_tow->finish();
     const double self_s = seconds_since(t0);
     t0 = Clock::now();
     if (show) per_pair.emplace(progress, "broad phase: tow pairs", static_cast<int64_t>(pairs.size()));
-    detail::collide_tow_trees(tows, trees, pairs, out, show ? std::function<void()>(tick_pair) : no_tick);
+    detail::collide_tow_trees(tows, trees, pairs, out, tick_pair);
     if (show) per_pair->finish();
     out.collide_seconds += self_s + seconds_since(t0);
     out.depth_trees = std::move(trees);
@@ -199,7 +197,7 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
 
   t0 = Clock::now();
   if (show) per_pair.emplace(progress, "broad phase: tow pairs", static_cast<int64_t>(pairs.size()));
-  detail::collide_tow_pairs(tows, scenes, pairs, out, show ? std::function<void()>(tick_pair) : no_tick);
+  detail::collide_tow_pairs(tows, scenes, pairs, out, tick_pair);
   if (show) per_pair->finish();
   out.collide_seconds += seconds_since(t0);
   return out;
