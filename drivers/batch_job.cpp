@@ -326,7 +326,7 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
       if (const auto e = exports.find(path_key(fs::path(in).parent_path().string())); e != exports.end()) {
         from.push_back(e->second);  // one exported file
       }
-      // (A folder input reads the mesh files in it, .stl .obj .ply .off .vtk: of
+      // (A folder input reads the mesh files in it, .stl .obj .ply .off .vtk .vtp .vtu: of
       // the products only the exports, never the .h5, .xmf, json or Gmsh
       // files a job writes into the folder.)
       for (int i : from) {

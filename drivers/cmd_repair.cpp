@@ -1,4 +1,4 @@
-// rverepair repair INPUT... -o OUT.h5 [--json FILE] [--export-dir DIR --export-format obj|ply|stl|off]
+// rverepair repair INPUT... -o OUT.h5 [--json FILE] [--export-dir DIR --export-format obj|ply|stl|off|vtk|vtp|vtu]
 //
 // Reads the inputs, detects the curves, repairs (parallel/repair.h), writes
 // the repaired RVE in HDF5 format version 2 (io/repair_store.h) with its .xmf,
@@ -637,7 +637,7 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
                   "`gmsh -3 FILE.geo -format inp` writes)")
       ->check(gmsh_file());
   sub->add_option("--export-format", args->export_format, "Format of --export-dir files")
-      ->check(CLI::IsMember({"obj", "ply", "stl", "off", "vtk"}));
+      ->check(CLI::IsMember({"obj", "ply", "stl", "off", "vtk", "vtp", "vtu"}));
   sub->add_option("--gzip", args->gzip, "Deflate level of the HDF5 datasets (0: uncompressed)")
       ->check(number_in(0, 9));
   sub->add_flag("--split-shells", args->split_shells, "Each shell of a mesh file is a tow");

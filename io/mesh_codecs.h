@@ -40,12 +40,15 @@ ParsedMesh parse_obj(std::string_view bytes, const Source& src);
 ParsedMesh parse_ply(std::string_view bytes, const Source& src);
 ParsedMesh parse_off(std::string_view bytes, const Source& src);
 ParsedMesh parse_vtk(std::string_view bytes, const Source& src);
+ParsedMesh parse_vtk_xml(std::string_view bytes, const Source& src);  // .vtp, .vtu
 
 std::string encode_stl(const Tow& tow, bool ascii);
 std::string encode_obj(const Tow& tow);
 std::string encode_ply(const Tow& tow, bool ascii);
 std::string encode_off(const Tow& tow);
 std::string encode_vtk(const Tow& tow);
+std::string encode_vtp(const Tow& tow);
+std::string encode_vtu(const Tow& tow);
 
 // `s` as valid UTF-8: each byte of an invalid sequence becomes U+FFFD, and,
 // when `control` is not 0, each C0 control character and DEL becomes

@@ -28,6 +28,8 @@ std::optional<MeshFormat> format_from_extension(std::string_view path) {
   if (ext == "ply") return MeshFormat::kPly;
   if (ext == "off") return MeshFormat::kOff;
   if (ext == "vtk") return MeshFormat::kVtk;
+  if (ext == "vtp") return MeshFormat::kVtp;
+  if (ext == "vtu") return MeshFormat::kVtu;
   return std::nullopt;
 }
 
@@ -38,6 +40,8 @@ std::string_view format_name(MeshFormat format) {
     case MeshFormat::kPly: return "PLY";
     case MeshFormat::kOff: return "OFF";
     case MeshFormat::kVtk: return "VTK";
+    case MeshFormat::kVtp: return "VTP";
+    case MeshFormat::kVtu: return "VTU";
   }
   return "?";
 }
@@ -104,6 +108,8 @@ ParsedMesh parse(std::string_view bytes, MeshFormat format, const detail::Source
     case MeshFormat::kPly: return detail::parse_ply(bytes, src);
     case MeshFormat::kOff: return detail::parse_off(bytes, src);
     case MeshFormat::kVtk: return detail::parse_vtk(bytes, src);
+    case MeshFormat::kVtp:
+    case MeshFormat::kVtu: return detail::parse_vtk_xml(bytes, src);
   }
   detail::fail(src, "unknown mesh format");
 }
@@ -139,7 +145,7 @@ std::vector<Tow> read_mesh_bytes(std::string_view bytes, MeshFormat format, cons
 std::vector<Tow> read_mesh_file(const std::string& path, const ReadOptions& options) {
   std::optional<MeshFormat> format = options.format ? options.format : format_from_extension(path);
   if (!format) {
-    throw Error("unknown mesh format (expected a .stl, .obj, .ply, .off or .vtk file)", {.file = path});
+    throw Error("unknown mesh format (expected a .stl, .obj, .ply, .off, .vtk, .vtp or .vtu file)", {.file = path});
   }
   const detail::FileBytes bytes = detail::FileBytes::read(path);
   return read_mesh_bytes(bytes.view(), *format, std::filesystem::path(path).stem().string(),
@@ -155,6 +161,8 @@ std::string encode_valid(const Tow& tow, MeshFormat format, const WriteOptions& 
     case MeshFormat::kPly: return detail::encode_ply(tow, options.ascii);
     case MeshFormat::kOff: return detail::encode_off(tow);
     case MeshFormat::kVtk: return detail::encode_vtk(tow);
+    case MeshFormat::kVtp: return detail::encode_vtp(tow);
+    case MeshFormat::kVtu: return detail::encode_vtu(tow);
   }
   throw Error("unknown mesh format", {.tow = tow.name});
 }

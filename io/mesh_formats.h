@@ -57,18 +57,19 @@
 
 namespace rve::io {
 
-enum class MeshFormat { kStl, kObj, kPly, kOff, kVtk };
+enum class MeshFormat { kStl, kObj, kPly, kOff, kVtk, kVtp, kVtu };
 
 // Format named by the path's extension (case-insensitive: .stl .obj .ply
-// .off .vtk, the legacy VTK format); nullopt for any other.
+// .off .vtk, the legacy VTK format, .vtp and .vtu, VTK XML PolyData and
+// UnstructuredGrid); nullopt for any other.
 std::optional<MeshFormat> format_from_extension(std::string_view path);
 
-// "STL", "OBJ", "PLY", "OFF", "VTK".
+// "STL", "OBJ", "PLY", "OFF", "VTK", "VTP", "VTU".
 std::string_view format_name(MeshFormat format);
 
 struct ReadOptions {
   bool split_shells = false;  // one tow per connected shell (see rve::compute_shells)
-  bool split_groups = false;  // one tow per OBJ o/g group or ASCII STL solid
+  bool split_groups = false;  // one tow per OBJ o/g group, ASCII STL solid or VTK XML Piece
   std::optional<MeshFormat> format;  // overrides the extension when set
 };
 

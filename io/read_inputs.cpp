@@ -38,12 +38,12 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
         const std::string p = entry.path().string();
         if (entry.is_regular_file() && format_from_extension(p)) found.push_back(p);
       }
-      if (found.empty()) throw Error("folder holds no mesh file (.stl, .obj, .ply, .off, .vtk)", {.file = in});
+      if (found.empty()) throw Error("folder holds no mesh file (.stl, .obj, .ply, .off, .vtk, .vtp, .vtu)", {.file = in});
       std::sort(found.begin(), found.end());
       files.insert(files.end(), found.begin(), found.end());
     } else if (fs::exists(in, ec)) {
       if (!is_hdf5(in) && !format_from_extension(in)) {
-        throw Error("unknown input format (expected .stl, .obj, .ply, .off, .vtk, .h5)", {.file = in});
+        throw Error("unknown input format (expected .stl, .obj, .ply, .off, .vtk, .vtp, .vtu, .h5)", {.file = in});
       }
       // Before anything reads it: a device (/dev/zero) or a FIFO has no end
       // to read to or hash.

@@ -12,11 +12,13 @@
 // double (exact round trip), POLYGONS of 3 indices, version 3.0 (every VTK
 // and ParaView reads it).
 #include "io/mesh_codecs.h"
+#include "io/vtk_cells.h"
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <optional>
+#include <span>
 #include <string>
 #include <type_traits>
 
@@ -64,32 +66,6 @@ std::string upper(std::string_view s) {
   std::string u(s);
   for (char& c : u) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   return u;
-}
-
-// The VTK cell types this reader knows (vtkCellType.h).
-const char* cell_type_name(int64_t t) {
-  switch (t) {
-    case 1: return "vertex";
-    case 2: return "poly-vertex";
-    case 3: return "line";
-    case 4: return "poly-line";
-    case 5: return "triangle";
-    case 6: return "triangle strip";
-    case 7: return "polygon";
-    case 8: return "pixel";
-    case 9: return "quad";
-    case 10: return "tetrahedron";
-    case 11: return "voxel";
-    case 12: return "hexahedron";
-    case 13: return "wedge";
-    case 14: return "pyramid";
-    case 21: return "quadratic edge";
-    case 22: return "quadratic triangle";
-    case 23: return "quadratic quad";
-    case 24: return "quadratic tetrahedron";
-    case 25: return "quadratic hexahedron";
-    default: return nullptr;
-  }
 }
 
 class VtkParser {
@@ -419,49 +395,13 @@ class VtkParser {
     return c;
   }
 
-  // Cell i of `c` as triangles, by VTK cell type.
+  // Cell i of `c` as triangles, by VTK cell type (io/vtk_cells.h).
   void add_cell(int type, const Cells& c, int64_t i, const char* what) {
-    const int64_t b = c.offsets[static_cast<size_t>(i)], k = c.offsets[static_cast<size_t>(i) + 1] - b;
-    auto id = [&](int64_t j) { return static_cast<int32_t>(c.ids[static_cast<size_t>(b + j)]); };
-    auto need = [&](int64_t lo, bool exact) {
-      if (k < lo || (exact && k != lo)) {
-        bad(std::string("a ") + what + " of " + std::to_string(k) + " points", "cell", i);
-      }
-    };
-    switch (type) {
-      case 1:
-      case 2:
-      case 3:
-      case 4: ++skipped_; return;
-      case 5: need(3, true); m_.triangles.push_back({id(0), id(1), id(2)}); return;
-      case 6:
-        need(3, false);
-        for (int64_t j = 0; j + 2 < k; ++j) {  // every other one turned, so all keep the strip's orientation
-          if (j % 2 == 0) m_.triangles.push_back({id(j), id(j + 1), id(j + 2)});
-          else m_.triangles.push_back({id(j + 1), id(j), id(j + 2)});
-        }
-        return;
-      case 7:
-        need(3, false);
-        for (int64_t j = 1; j + 1 < k; ++j) m_.triangles.push_back({id(0), id(j), id(j + 1)});
-        return;
-      case 8:  // pixel: corners 0 1 3 2 around
-        need(4, true);
-        m_.triangles.push_back({id(0), id(1), id(3)});
-        m_.triangles.push_back({id(0), id(3), id(2)});
-        return;
-      case 9:
-        need(4, true);
-        m_.triangles.push_back({id(0), id(1), id(2)});
-        m_.triangles.push_back({id(0), id(2), id(3)});
-        return;
-      default: {
-        const char* name = cell_type_name(type);
-        bad("a " + (name ? std::string(name) : "VTK type " + std::to_string(type)) + " cell (VTK type " +
-                std::to_string(type) + "): rverepair reads surface meshes (triangles, strips, polygons, quads)",
-            "cell", i);
-      }
-    }
+    const auto b = static_cast<size_t>(c.offsets[static_cast<size_t>(i)]);
+    const auto k = static_cast<size_t>(c.offsets[static_cast<size_t>(i) + 1]) - b;
+    const VtkCell r = vtk_cell_triangles(type, std::span<const int64_t>(c.ids).subspan(b, k), m_.triangles);
+    if (r == VtkCell::kSkipped) ++skipped_;
+    if (r == VtkCell::kBadCount || r == VtkCell::kUnsupported) bad(vtk_cell_message(type, k, r, what), "cell", i);
   }
 
   void cell_types(std::string_view rest, int64_t expected) {
@@ -474,7 +414,7 @@ class VtkParser {
     for (int64_t i = 0; i < n; ++i) {
       const int64_t type = types[static_cast<size_t>(i)];
       if (type < 0 || type > 255) bad("cell type " + std::to_string(type) + " (VTK's are 0 to 255)", "cell", i);
-      add_cell(static_cast<int>(type), grid_cells_, i, cell_type_name(type) ? cell_type_name(type) : "cell");
+      add_cell(static_cast<int>(type), grid_cells_, i, vtk_cell_type_name(type) ? vtk_cell_type_name(type) : "cell");
     }
     at_section_ = false;
   }

@@ -242,19 +242,23 @@ TEST(RepairCli, TexGenSameAtOneAndTwoThreads) {
   expect_same_at_1_and_2_threads(test::data_path("texgen/plain_weave_2x2"), 0);
 }
 
-// --export-format vtk (legacy VTK, binary, double points) reads back bit for
-// bit, and an export folder of .vtk files is an input like any other: the
-// same detection as the HDF5 it came from.
-TEST(RepairCli, VtkExportsReadBackAndAreInputs) {
-  test::TempDir dir("repair_cli_vtk");
+// --export-format vtk (legacy VTK, binary, double points), vtp and vtu (VTK
+// XML, raw appended doubles) read back bit for bit, and an export folder of
+// such files is an input like any other: the same detection as the HDF5 it
+// came from.
+class VtkExports : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(VtkExports, ReadBackAndAreInputs) {
+  const std::string ext = GetParam();
+  test::TempDir dir("repair_cli_" + ext);
   write_case(dir, three_crossing());
   const std::string out = dir.file("out.h5");
   ASSERT_EQ(run_cli("repair " + dir.file("in") + " -o " + out + " --export-dir " + dir.file("exp") +
-                    " --export-format vtk --resolve none"),
+                    " --export-format " + ext + " --resolve none"),
             0);
   const io::RepairedRve r = io::read_repaired_hdf5(out);
   for (size_t t = 0; t < r.rve.tows.size(); ++t) {
-    const std::vector<Tow> back = io::read_mesh_file(dir.file("exp/tow_" + std::to_string(t) + ".vtk"));
+    const std::vector<Tow> back = io::read_mesh_file(dir.file("exp/tow_" + std::to_string(t) + "." + ext));
     ASSERT_EQ(back.size(), 1u);
     EXPECT_TRUE(test::same_bits(r.rve.tows[t], back[0])) << "tow " << t;
   }
@@ -264,6 +268,8 @@ TEST(RepairCli, VtkExportsReadBackAndAreInputs) {
   for (const char* k : {"tows", "triangles", "intersecting_pairs", "curves", "closed_curves"}) EXPECT_EQ(h[k], v[k]) << k;
   EXPECT_EQ(h["pairs"].size(), v["pairs"].size());
 }
+
+INSTANTIATE_TEST_SUITE_P(Formats, VtkExports, ::testing::Values("vtk", "vtp", "vtu"));
 
 TEST(RepairCli, ReportExportsAndReadsBack) {
   test::TempDir dir("repair_cli_export");

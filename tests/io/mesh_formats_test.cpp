@@ -88,7 +88,9 @@ INSTANTIATE_TEST_SUITE_P(Formats, BitwiseRoundTrip,
                                            Variant{MeshFormat::kPly, false, "ply"},
                                            Variant{MeshFormat::kPly, true, "ply"},
                                            Variant{MeshFormat::kOff, false, "off"},
-                                           Variant{MeshFormat::kVtk, false, "vtk"}),
+                                           Variant{MeshFormat::kVtk, false, "vtk"},
+                                           Variant{MeshFormat::kVtp, false, "vtp"},
+                                           Variant{MeshFormat::kVtu, false, "vtu"}),
                          [](const auto& info) {
                            return std::string(info.param.ext) + (info.param.ascii ? "_ascii" : "");
                          });

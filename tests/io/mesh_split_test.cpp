@@ -167,7 +167,8 @@ TEST(SplitGroupsAndShells, ObjGroupsOfCubes) {
 
 TEST(SplitGroups, FileWithoutGroupsIsOneTow) {
   const Tow cube = test::make_cube(Vec3(0, 0, 0), 1);
-  for (MeshFormat f : {MeshFormat::kPly, MeshFormat::kOff, MeshFormat::kObj, MeshFormat::kStl, MeshFormat::kVtk}) {
+  for (MeshFormat f : {MeshFormat::kPly, MeshFormat::kOff, MeshFormat::kObj, MeshFormat::kStl, MeshFormat::kVtk,
+                       MeshFormat::kVtp, MeshFormat::kVtu}) {
     const std::vector<Tow> t = read_mesh_bytes(encode_mesh(cube, f), f, "c", {.split_groups = true});
     ASSERT_EQ(t.size(), 1u) << format_name(f);
     EXPECT_EQ(t[0].triangles.size(), 12u);

@@ -1,0 +1,771 @@
+// VTK XML (".vtp" PolyData and ".vtu" UnstructuredGrid: what ParaView and
+// VTK write by default). Read:
+// - PolyData: Polys (polygons as fans) and Strips; Verts and Lines skipped;
+// - UnstructuredGrid: Cells (connectivity, offsets, types) as the legacy
+//   reader takes them (io/vtk_cells.h): triangles, strips, polygons, pixels
+//   and quads; vertex and line cells skipped; a volume or higher-order cell
+//   refused, naming it;
+// - every Piece (their points numbered one after the other); a file of more
+//   than one piece has a group per piece with triangles, "<stem>.piece<k>"
+//   (ParsedMesh::group: one tow each when groups are split);
+// - DataArrays in each of the three formats: ascii; binary (base64 inline);
+//   appended (the AppendedData block, raw or base64), with header_type UInt32
+//   (the default, file version 0.1) or UInt64, either byte order, and the
+//   zlib compressor (vtkZLibDataCompressor: a block header, then the blocks).
+//   Base64 is decoded group by group, so a header encoded apart from its
+//   data (VTK pads each) and one encoded with it read the same.
+// PointData, CellData and FieldData are skipped. Refused with a message:
+// other dataset types (ImageData, StructuredGrid, ...), parallel files
+// (.pvtp, .pvtu: they name the files of their pieces), the LZ4 and LZMA
+// compressors, polyhedron cells.
+// Written (.vtp, .vtu): version 1.0, little endian, UInt64 headers, one
+// Piece, Float64 points and Int64 connectivity and offsets in raw appended
+// data, uncompressed: the coordinates read back bit for bit.
+//
+// The XML is parsed by expat. Raw appended data are not XML: the parser gets
+// the text up to the AppendedData start tag, closed by hand, and the data
+// are read from the bytes after its '_' marker.
+#include "io/mesh_codecs.h"
+#include "io/vtk_cells.h"
+
+#include <expat.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <optional>
+#include <span>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace rve::io::detail {
+
+namespace {
+
+enum class XType : uint8_t { kInt8, kUInt8, kInt16, kUInt16, kInt32, kUInt32, kInt64, kUInt64, kFloat32, kFloat64 };
+
+std::optional<XType> xml_type(std::string_view s) {
+  if (s == "Int8" || s == "Char") return XType::kInt8;
+  if (s == "UInt8" || s == "UnsignedChar") return XType::kUInt8;
+  if (s == "Int16") return XType::kInt16;
+  if (s == "UInt16") return XType::kUInt16;
+  if (s == "Int32") return XType::kInt32;
+  if (s == "UInt32") return XType::kUInt32;
+  if (s == "Int64") return XType::kInt64;
+  if (s == "UInt64") return XType::kUInt64;
+  if (s == "Float32") return XType::kFloat32;
+  if (s == "Float64") return XType::kFloat64;
+  return std::nullopt;
+}
+
+size_t size_of(XType t) {
+  switch (t) {
+    case XType::kInt8:
+    case XType::kUInt8: return 1;
+    case XType::kInt16:
+    case XType::kUInt16: return 2;
+    case XType::kInt32:
+    case XType::kUInt32:
+    case XType::kFloat32: return 4;
+    case XType::kInt64:
+    case XType::kUInt64:
+    case XType::kFloat64: return 8;
+  }
+  return 1;
+}
+
+bool is_float(XType t) { return t == XType::kFloat32 || t == XType::kFloat64; }
+
+// One DataArray of a section the reader needs.
+struct Array {
+  std::string section;  // Points, Polys, Strips, Cells
+  std::string name;     // its Name (connectivity, offsets, types; any for Points)
+  std::string type;     // its type, as written
+  int64_t components = 1;
+  std::string format;  // ascii, binary, appended
+  int64_t offset = -1;  // appended: where its data start
+  std::string text;     // ascii, binary: its content
+  int64_t line = 0;     // its start tag's line
+};
+
+struct Piece {
+  int64_t points = -1;  // NumberOfPoints (-1: not given)
+  int64_t polys = 0, strips = 0, verts = 0, lines = 0, cells = 0;
+  int64_t line = 0;
+  std::vector<Array> arrays;
+  const Array* find(std::string_view section, std::string_view name) const {
+    for (const Array& a : arrays) {
+      if (a.section == section && (section == "Points" || a.name == name)) return &a;
+    }
+    return nullptr;
+  }
+};
+
+struct Document {
+  std::string type;  // VTKFile's type
+  bool big_endian = false;
+  bool header64 = false;
+  bool zlib = false;
+  bool has_appended = false;
+  bool appended_base64 = false;
+  std::vector<Piece> pieces;
+};
+
+// The expat handlers' state.
+struct Reader {
+  XML_Parser parser = nullptr;
+  Document doc;
+  std::vector<std::string> stack;  // open elements
+  Array* text_to = nullptr;        // the DataArray whose content is being read
+  size_t text_depth = 0;           // the stack's size while that DataArray is the innermost element
+  std::string error;               // the first error (the parse stops)
+  int64_t error_line = 0;
+
+  int64_t line() const { return static_cast<int64_t>(XML_GetCurrentLineNumber(parser)); }
+  void stop(std::string why) {
+    if (error.empty()) {
+      error = std::move(why);
+      error_line = line();
+    }
+    XML_StopParser(parser, XML_FALSE);
+  }
+  bool parse_count(const char* value, const char* attr, int64_t& out) {
+    int64_t v = 0;
+    if (!parse_int64(trim(value), v) || v < 0) {
+      stop(std::string(attr) + " " + quote(value) + " is not a count");
+      return false;
+    }
+    out = v;
+    return true;
+  }
+
+  void start(const char* name, const char** atts) {
+    const std::string el = name;
+    const std::string parent = stack.empty() ? "" : stack.back();
+    const size_t depth = stack.size();
+    stack.push_back(el);
+    auto attr = [&](const char* key) -> const char* {
+      for (const char** a = atts; *a; a += 2) {
+        if (std::strcmp(a[0], key) == 0) return a[1];
+      }
+      return nullptr;
+    };
+    if (depth == 0) {
+      if (el != "VTKFile") return stop("not a VTK XML file (its root element is <" + el + ">, not <VTKFile>)");
+      const char* type = attr("type");
+      doc.type = type ? type : "";
+      if (doc.type.empty()) return stop("<VTKFile> has no type");
+      if (doc.type != "PolyData" && doc.type != "UnstructuredGrid") {
+        if (doc.type == "PPolyData" || doc.type == "PUnstructuredGrid") {
+          return stop("a parallel VTK file (" + doc.type +
+                      "): it names the files of its pieces (<Piece Source=...>); give those files instead");
+        }
+        return stop("the dataset is " + quote(doc.type) +
+                    ", not a surface mesh: rverepair reads PolyData (.vtp) and UnstructuredGrid (.vtu)");
+      }
+      if (const char* bo = attr("byte_order")) {
+        const std::string_view b = bo;
+        if (b != "LittleEndian" && b != "BigEndian") return stop("unknown byte_order " + quote(b));
+        doc.big_endian = b == "BigEndian";
+      }
+      if (const char* ht = attr("header_type")) {
+        const std::string_view h = ht;
+        if (h != "UInt32" && h != "UInt64") return stop("unknown header_type " + quote(h) + " (UInt32 or UInt64)");
+        doc.header64 = h == "UInt64";
+      }
+      if (const char* c = attr("compressor")) {
+        const std::string_view cs = c;
+        if (cs == "vtkZLibDataCompressor") {
+          doc.zlib = true;
+        } else if (!cs.empty()) {
+          return stop("compressor " + quote(cs) +
+                      " is not supported (zlib is: vtkZLibDataCompressor; save the file uncompressed or with zlib)");
+        }
+      }
+      return;
+    }
+    if (depth == 1) {
+      if (el == "AppendedData") {
+        doc.has_appended = true;
+        const char* enc = attr("encoding");
+        const std::string_view e = enc ? enc : "";
+        if (e != "raw" && e != "base64") return stop("AppendedData encoding " + quote(e) + " (raw or base64 expected)");
+        doc.appended_base64 = e == "base64";
+      } else if (el != doc.type) {
+        // (FieldData and other blocks beside the dataset: skipped)
+      }
+      return;
+    }
+    if (depth == 2 && parent == doc.type && el == "Piece") {
+      Piece p;
+      p.line = line();
+      if (attr("Source")) return stop("a Piece that names a file (Source): a parallel file; give the piece files instead");
+      const char* n = attr("NumberOfPoints");
+      if (!n) return stop("a Piece without NumberOfPoints");
+      if (!parse_count(n, "NumberOfPoints", p.points)) return;
+      const bool poly = doc.type == "PolyData";
+      for (const auto& [key, to] : poly ? std::vector<std::pair<const char*, int64_t*>>{{"NumberOfPolys", &p.polys},
+                                                                                      {"NumberOfStrips", &p.strips},
+                                                                                      {"NumberOfVerts", &p.verts},
+                                                                                      {"NumberOfLines", &p.lines}}
+                                        : std::vector<std::pair<const char*, int64_t*>>{{"NumberOfCells", &p.cells}}) {
+        if (const char* v = attr(key)) {
+          if (!parse_count(v, key, *to)) return;
+        }
+      }
+      doc.pieces.push_back(std::move(p));
+      return;
+    }
+    if (depth == 4 && el == "DataArray" && stack[2] == "Piece" && !doc.pieces.empty()) {
+      const bool needed = parent == "Points" || parent == "Polys" || parent == "Strips" || parent == "Cells";
+      if (!needed) return;  // PointData, CellData, Verts, Lines, ...
+      Array a;
+      a.section = parent;
+      a.line = line();
+      const char* nm = attr("Name");
+      a.name = nm ? nm : "";
+      const char* tp = attr("type");
+      if (!tp) return stop("a DataArray without a type");
+      a.type = tp;
+      if (const char* nc = attr("NumberOfComponents")) {
+        if (!parse_count(nc, "NumberOfComponents", a.components)) return;
+      }
+      const char* f = attr("format");
+      a.format = f ? f : "ascii";
+      if (a.format != "ascii" && a.format != "binary" && a.format != "appended") {
+        return stop("DataArray format " + quote(a.format) + " (ascii, binary or appended expected)");
+      }
+      if (a.format == "appended") {
+        const char* off = attr("offset");
+        if (!off) return stop("an appended DataArray without an offset");
+        if (!parse_count(off, "offset", a.offset)) return;
+      }
+      doc.pieces.back().arrays.push_back(std::move(a));
+      if (doc.pieces.back().arrays.back().format != "appended") {
+        text_to = &doc.pieces.back().arrays.back();
+        text_depth = stack.size();
+      }
+    }
+  }
+  void end() {
+    if (text_to && stack.size() == text_depth) text_to = nullptr;
+    if (!stack.empty()) stack.pop_back();
+  }
+  // (Only the DataArray's own text: VTK writes InformationKey elements in it.)
+  void text(const char* s, int len) {
+    if (text_to && stack.size() == text_depth) text_to->text.append(s, static_cast<size_t>(len));
+  }
+};
+
+void XMLCALL on_start(void* r, const XML_Char* name, const XML_Char** atts) { static_cast<Reader*>(r)->start(name, atts); }
+void XMLCALL on_end(void* r, const XML_Char*) { static_cast<Reader*>(r)->end(); }
+void XMLCALL on_text(void* r, const XML_Char* s, int len) { static_cast<Reader*>(r)->text(s, len); }
+
+// Bytes read one after the other from raw data or from base64 text. Base64
+// is decoded in groups of four characters (whitespace skipped); a group with
+// padding ends a stream and the next group starts another (VTK encodes a
+// header apart from its data).
+class ByteSource {
+ public:
+  ByteSource(std::string_view data, bool base64) : data_(data), base64_(base64) {}
+  // Appends n bytes to `out`; false when the data end first. Throws the
+  // reason (a message) on a bad base64 character.
+  bool read(size_t n, std::string& out) {
+    if (!base64_) {
+      if (n > data_.size() - pos_) return false;
+      out.append(data_.data() + pos_, n);
+      pos_ += n;
+      return true;
+    }
+    while (n > 0) {
+      if (have_ == used_ && !group()) return false;
+      const size_t take = std::min(n, have_ - used_);
+      out.append(buf_ + used_, take);
+      used_ += take;
+      n -= take;
+    }
+    return true;
+  }
+  const std::string& problem() const { return problem_; }
+
+ private:
+  static int value(char c) {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+  }
+  // Decodes the next group into buf_; false at the end or on bad data
+  // (problem_ says which).
+  bool group() {
+    int v[4];
+    int n = 0, pad = 0;
+    while (n < 4) {
+      if (pos_ >= data_.size()) {
+        if (n > 0) problem_ = "base64 data end inside a group of four characters";
+        return false;
+      }
+      const char c = data_[pos_++];
+      if (c == ' ' || c == '\n' || c == '\r' || c == '\t') continue;
+      if (c == '=') {
+        if (n < 2) {
+          problem_ = "misplaced '=' in base64 data";
+          return false;
+        }
+        v[n++] = 0, ++pad;
+        continue;
+      }
+      const int x = value(c);
+      if (x < 0 || pad > 0) {
+        problem_ = x < 0 ? "invalid character " + quote(std::string(1, c)) + " in base64 data" : "misplaced '=' in base64 data";
+        return false;
+      }
+      v[n++] = x;
+    }
+    const uint32_t w = (uint32_t(v[0]) << 18) | (uint32_t(v[1]) << 12) | (uint32_t(v[2]) << 6) | uint32_t(v[3]);
+    buf_[0] = static_cast<char>(w >> 16);
+    buf_[1] = static_cast<char>(w >> 8);
+    buf_[2] = static_cast<char>(w);
+    have_ = static_cast<size_t>(3 - pad);
+    used_ = 0;
+    return have_ > 0 || group();
+  }
+  std::string_view data_;
+  bool base64_;
+  size_t pos_ = 0;
+  char buf_[3] = {0, 0, 0};
+  size_t have_ = 0, used_ = 0;
+  std::string problem_;
+};
+
+class XmlParser {
+ public:
+  XmlParser(std::string_view bytes, const Source& src) : bytes_(bytes), src_(src) {}
+
+  ParsedMesh parse() {
+    std::string_view xml = bytes_;
+    std::string closing;
+    // Raw appended data are not XML: the parser reads up to the AppendedData
+    // start tag, closed here; the data start after the '_' that follows it.
+    const size_t at = bytes_.find("<AppendedData");
+    if (at != std::string_view::npos) {
+      const size_t gt = bytes_.find('>', at);
+      if (gt == std::string_view::npos) bad("the file ends inside the AppendedData tag");
+      if (bytes_[gt - 1] == '/') {
+        xml = bytes_.substr(0, gt + 1);  // <AppendedData/>: no data
+        closing = "</VTKFile>";
+      } else {
+        xml = bytes_.substr(0, gt + 1);
+        closing = "</AppendedData></VTKFile>";
+        size_t u = gt + 1;
+        while (u < bytes_.size() && (bytes_[u] == ' ' || bytes_[u] == '\n' || bytes_[u] == '\r' || bytes_[u] == '\t')) ++u;
+        if (u >= bytes_.size() || bytes_[u] != '_') bad("the AppendedData block does not start with '_'");
+        appended_ = bytes_.substr(u + 1);
+        appended_at_ = static_cast<int64_t>(u + 1);
+      }
+    }
+    Reader r;
+    r.parser = XML_ParserCreate(nullptr);
+    if (!r.parser) bad("cannot create an XML parser");
+    struct Free {
+      XML_Parser p;
+      ~Free() { XML_ParserFree(p); }
+    } free_parser{r.parser};
+    XML_SetUserData(r.parser, &r);
+    XML_SetElementHandler(r.parser, on_start, on_end);
+    XML_SetCharacterDataHandler(r.parser, on_text);
+    bool ok = true;
+    // (In pieces: expat takes an int length.)
+    constexpr size_t kChunk = size_t{1} << 30;
+    for (size_t p = 0; ok && p < xml.size(); p += kChunk) {
+      const size_t n = std::min(kChunk, xml.size() - p);
+      ok = XML_Parse(r.parser, xml.data() + p, static_cast<int>(n), XML_FALSE) == XML_STATUS_OK;
+    }
+    if (ok) ok = XML_Parse(r.parser, closing.data(), static_cast<int>(closing.size()), XML_TRUE) == XML_STATUS_OK;
+    if (!r.error.empty()) fail(src_, r.error, {.line = r.error_line});
+    if (!ok) {
+      fail(src_, std::string("not well-formed XML: ") + XML_ErrorString(XML_GetErrorCode(r.parser)),
+           {.line = static_cast<int64_t>(XML_GetCurrentLineNumber(r.parser))});
+    }
+    doc_ = std::move(r.doc);
+    if (doc_.type.empty()) bad("not a VTK XML file (no <VTKFile> element)");
+    if (doc_.pieces.empty()) bad("no Piece in the " + doc_.type + " dataset");
+    for (size_t k = 0; k < doc_.pieces.size(); ++k) {
+      if (doc_.pieces[k].arrays.empty() && doc_.pieces[k].points > 0) {
+        // (checked again below, per section)
+      }
+    }
+    int64_t skipped = 0;
+    int32_t groups = 0;
+    std::vector<int32_t> group;
+    for (size_t k = 0; k < doc_.pieces.size(); ++k) {
+      const size_t before = m_.triangles.size();
+      piece(doc_.pieces[k], skipped);
+      if (m_.triangles.size() > before) {
+        group.resize(m_.triangles.size(), groups++);
+        m_.group_names.push_back(src_.tow + ".piece" + std::to_string(k));
+      }
+    }
+    if (m_.triangles.empty()) {
+      bad(std::string("no triangles (") +
+          (skipped > 0 ? std::to_string(skipped) + " vertex or line cells only" : "no surface cells") + ")");
+    }
+    if (groups > 1) {
+      m_.group = std::move(group);
+    } else {
+      m_.group_names.clear();
+    }
+    return std::move(m_);
+  }
+
+ private:
+  [[noreturn]] void bad(const std::string& why, int64_t line = 0, const char* kind = nullptr, int64_t element = -1) {
+    ErrorContext w;
+    if (line > 0) w.line = line;
+    if (kind) {
+      w.element_kind = kind;
+      w.element = element;
+    }
+    fail(src_, why, std::move(w));
+  }
+  std::string where(const Array& a) const { return a.section + (a.name.empty() ? "" : " " + quote(a.name)); }
+
+  uint64_t word(ByteSource& in, const Array& a, const char* what) {
+    std::string b;
+    const size_t n = doc_.header64 ? 8 : 4;
+    if (!in.read(n, b)) bad(where(a) + ": " + ended(in, what), a.line);
+    uint64_t v = 0;
+    if (doc_.big_endian) {
+      for (size_t i = 0; i < n; ++i) v = (v << 8) | static_cast<unsigned char>(b[i]);
+    } else {
+      for (size_t i = n; i-- > 0;) v = (v << 8) | static_cast<unsigned char>(b[i]);
+    }
+    return v;
+  }
+  static std::string ended(const ByteSource& in, const char* what) {
+    return in.problem().empty() ? std::string("the data end inside ") + what : in.problem();
+  }
+
+  // The data bytes of an array of `expected` bytes (binary or appended),
+  // uncompressed.
+  std::string payload(const Array& a, size_t expected) {
+    std::string_view data;
+    bool base64 = true;
+    if (a.format == "binary") {
+      data = a.text;
+    } else {
+      if (!doc_.has_appended || appended_at_ < 0) bad(where(a) + ": an appended DataArray and no AppendedData block", a.line);
+      if (static_cast<uint64_t>(a.offset) > appended_.size()) {
+        bad(where(a) + ": offset " + std::to_string(a.offset) + " is past the appended data (" +
+                std::to_string(appended_.size()) + " bytes)",
+            a.line);
+      }
+      data = appended_.substr(static_cast<size_t>(a.offset));
+      base64 = doc_.appended_base64;
+    }
+    ByteSource in(data, base64);
+    std::string out;
+    if (!doc_.zlib) {
+      const uint64_t n = word(in, a, "the size header");
+      if (n != expected) {
+        bad(where(a) + ": its header gives " + std::to_string(n) + " bytes, " + std::to_string(expected) + " expected",
+            a.line);
+      }
+      out.reserve(expected);
+      if (!in.read(expected, out)) bad(where(a) + ": " + ended(in, "the values"), a.line);
+      return out;
+    }
+    // zlib: blocks, block size, last block's size, then each block's compressed size.
+    const uint64_t blocks = word(in, a, "the compression header");
+    const uint64_t block = word(in, a, "the compression header");
+    const uint64_t last = word(in, a, "the compression header");
+    uint64_t total = 0;
+    if (blocks > 0) {
+      if (block == 0 || last > block || blocks - 1 > expected / block) {
+        bad(where(a) + ": a compression header of " + std::to_string(blocks) + " blocks of " + std::to_string(block) +
+                " bytes (last " + std::to_string(last) + ") does not hold " + std::to_string(expected) + " bytes",
+            a.line);
+      }
+      total = (blocks - 1) * block + (last == 0 ? block : last);
+    }
+    if (total != expected) {
+      bad(where(a) + ": its compression header gives " + std::to_string(total) + " bytes, " + std::to_string(expected) +
+              " expected",
+          a.line);
+    }
+    std::vector<uint64_t> sizes;
+    for (uint64_t b = 0; b < blocks; ++b) sizes.push_back(word(in, a, "the compression header"));
+    std::string packed;
+    size_t at = 0;
+    for (uint64_t b = 0; b < blocks; ++b) {
+      packed.clear();
+      if (sizes[b] > data.size() || !in.read(static_cast<size_t>(sizes[b]), packed)) {
+        bad(where(a) + ": " + ended(in, "a compressed block"), a.line);
+      }
+      const size_t want = b + 1 < blocks || last == 0 ? static_cast<size_t>(block) : static_cast<size_t>(last);
+      out.resize(at + want);  // (grown block by block: a header that lies fails at its first block)
+      uLongf got = static_cast<uLongf>(want);
+      const int rc = uncompress(reinterpret_cast<Bytef*>(out.data() + at), &got,
+                                reinterpret_cast<const Bytef*>(packed.data()), static_cast<uLong>(packed.size()));
+      if (rc != Z_OK || got != want) {
+        bad(where(a) + ": compressed block " + std::to_string(b) + " does not inflate to " + std::to_string(want) +
+                " bytes (zlib: " + (rc == Z_OK ? "size " + std::to_string(got) : std::string(zError(rc))) + ")",
+            a.line);
+      }
+      at += want;
+    }
+    return out;
+  }
+
+  // `count` values of array `a` as V (double, or int64 for indices: an
+  // integer type only).
+  template <class V>
+  std::vector<V> values(const Array& a, size_t count) {
+    const std::optional<XType> t = xml_type(a.type);
+    if (!t) bad(where(a) + ": unsupported type " + quote(a.type), a.line);
+    if constexpr (std::is_integral_v<V>) {
+      if (is_float(*t)) bad(where(a) + ": indices of type " + a.type + " (an integer type expected)", a.line);
+    }
+    // What the data can hold, before anything is allocated for them: a value
+    // per two characters of ASCII, or its bytes (raw or base64), times
+    // zlib's largest ratio (1032) when compressed.
+    {
+      const size_t w = size_of(*t);
+      const double room = a.format == "ascii"      ? a.text.size() / 2.0 + 1
+                          : a.format == "binary"   ? a.text.size() * 0.75 / w
+                                                   : appended_.size() * (doc_.appended_base64 ? 0.75 : 1.0) / w;
+      if (static_cast<double>(count) > (a.format != "ascii" && doc_.zlib ? 1032.0 : 1.0) * room + 1) {
+        bad(where(a) + ": " + std::to_string(count) + " values expected, more than its data can hold", a.line);
+      }
+    }
+    std::vector<V> out;
+    out.reserve(count);
+    if (a.format == "ascii") {
+      std::string_view s = a.text;
+      size_t i = 0;
+      while (true) {
+        while (i < s.size() && (is_space(s[i]) || s[i] == '\n')) ++i;
+        if (i >= s.size()) break;
+        size_t j = i;
+        while (j < s.size() && !is_space(s[j]) && s[j] != '\n') ++j;
+        const std::string_view tok = s.substr(i, j - i);
+        i = j;
+        if (out.size() == count) bad(where(a) + ": more than the " + std::to_string(count) + " values expected", a.line);
+        if constexpr (std::is_integral_v<V>) {
+          int64_t v = 0;
+          if (!parse_int64(tok, v)) bad(where(a) + ": bad integer " + quote(tok), a.line);
+          out.push_back(v);
+        } else {
+          double v = 0;
+          if (!parse_double(tok, v)) bad(where(a) + ": bad number " + quote(tok), a.line);
+          out.push_back(v);
+        }
+      }
+      if (out.size() != count) {
+        bad(where(a) + ": " + std::to_string(out.size()) + " values, " + std::to_string(count) + " expected", a.line);
+      }
+      return out;
+    }
+    const size_t w = size_of(*t);
+    if (count > std::numeric_limits<size_t>::max() / w) bad(where(a) + ": too many values", a.line);
+    const std::string bytes = payload(a, count * w);
+    const bool swap = doc_.big_endian != (std::endian::native == std::endian::big);
+    for (size_t i = 0; i < count; ++i) {
+      const char* p = bytes.data() + i * w;
+      auto get = [&](auto x) {
+        std::memcpy(&x, p, sizeof(x));
+        return swap ? byte_swap(x) : x;
+      };
+      V v{};
+      switch (*t) {
+        case XType::kInt8: v = static_cast<V>(get(int8_t{})); break;
+        case XType::kUInt8: v = static_cast<V>(get(uint8_t{})); break;
+        case XType::kInt16: v = static_cast<V>(get(int16_t{})); break;
+        case XType::kUInt16: v = static_cast<V>(get(uint16_t{})); break;
+        case XType::kInt32: v = static_cast<V>(get(int32_t{})); break;
+        case XType::kUInt32: v = static_cast<V>(get(uint32_t{})); break;
+        case XType::kInt64: v = static_cast<V>(get(int64_t{})); break;
+        case XType::kUInt64: {
+          const uint64_t u = get(uint64_t{});
+          if constexpr (std::is_integral_v<V>) {
+            if (u > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
+              bad(where(a) + ": index " + std::to_string(u) + " out of range", a.line, "value", static_cast<int64_t>(i));
+            }
+          }
+          v = static_cast<V>(u);
+          break;
+        }
+        case XType::kFloat32: v = static_cast<V>(get(float{})); break;
+        case XType::kFloat64: v = static_cast<V>(get(double{})); break;
+      }
+      out.push_back(v);
+    }
+    return out;
+  }
+
+  const Array& need(const Piece& p, size_t k, const char* section, const char* name) {
+    const Array* a = p.find(section, name);
+    if (!a) {
+      bad(std::string("piece ") + std::to_string(k) + ": no " + section +
+              (std::string_view(section) == "Points" ? "" : std::string(" ") + quote(name)) + " DataArray",
+          p.line);
+    }
+    return *a;
+  }
+
+  // A section's cells: offsets (VTK's ends of the cells, no leading 0) and
+  // connectivity, as starts and ids; the ids checked against the piece.
+  struct Cells {
+    std::vector<int64_t> start;  // #cells + 1
+    std::vector<int64_t> ids;
+  };
+  Cells cells(const Piece& p, size_t k, const char* section, int64_t n) {
+    Cells c;
+    c.start.push_back(0);
+    if (n == 0 && !p.find(section, "offsets")) return c;  // (an empty section may be left out)
+    const Array& off = need(p, k, section, "offsets");
+    const Array& con = need(p, k, section, "connectivity");
+    const std::vector<int64_t> ends = values<int64_t>(off, static_cast<size_t>(n));
+    int64_t prev = 0;
+    for (int64_t i = 0; i < n; ++i) {
+      const int64_t e = ends[static_cast<size_t>(i)];
+      if (e < prev) bad(where(off) + ": offsets decrease", off.line, "cell", i);
+      prev = e;
+      c.start.push_back(e);
+    }
+    // (The connectivity's size is the last offset, checked against its data by values().)
+    c.ids = values<int64_t>(con, static_cast<size_t>(prev));
+    for (size_t j = 0; j < c.ids.size(); ++j) {
+      if (c.ids[j] < 0 || c.ids[j] >= p.points) {
+        const auto cell = std::upper_bound(c.start.begin() + 1, c.start.end(), static_cast<int64_t>(j)) - c.start.begin() - 1;
+        bad(where(con) + ": point index " + std::to_string(c.ids[j]) + " out of range (" + std::to_string(p.points) +
+                " points in piece " + std::to_string(k) + ")",
+            con.line, "cell", cell);
+      }
+    }
+    return c;
+  }
+
+  void add(int64_t type, const Cells& c, int64_t i, int64_t base, const Array& at, const char* what, int64_t& skipped) {
+    const auto b = static_cast<size_t>(c.start[static_cast<size_t>(i)]);
+    const auto n = static_cast<size_t>(c.start[static_cast<size_t>(i) + 1]) - b;
+    scratch_.assign(c.ids.begin() + static_cast<std::ptrdiff_t>(b), c.ids.begin() + static_cast<std::ptrdiff_t>(b + n));
+    for (int64_t& v : scratch_) v += base;
+    const VtkCell r = vtk_cell_triangles(type, scratch_, m_.triangles);
+    if (r == VtkCell::kSkipped) ++skipped;
+    if (r == VtkCell::kBadCount || r == VtkCell::kUnsupported) bad(vtk_cell_message(type, n, r, what), at.line, "cell", i);
+  }
+
+  void piece(const Piece& p, int64_t& skipped) {
+    const size_t k = static_cast<size_t>(&p - doc_.pieces.data());
+    const auto base = static_cast<int64_t>(m_.vertices.size());
+    if (p.points > kMaxVertices - base) bad("more than " + std::to_string(kMaxVertices) + " points", p.line);
+    if (p.points > 0) {
+      const Array& pts = need(p, k, "Points", "");
+      if (pts.components != 3) bad("Points: " + std::to_string(pts.components) + " components (3 expected)", pts.line);
+      const std::vector<double> xyz = values<double>(pts, static_cast<size_t>(p.points) * 3);
+      for (int64_t i = 0; i < p.points; ++i) {
+        const Vec3 v(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+        if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2])) {
+          bad("non-finite coordinate", pts.line, "vertex", base + i);
+        }
+        m_.vertices.push_back(v);
+      }
+    }
+    if (doc_.type == "PolyData") {
+      skipped += p.verts + p.lines;
+      for (const auto& [section, n, type, what] : {std::tuple{"Polys", p.polys, 7, "polygon"},
+                                                   std::tuple{"Strips", p.strips, 6, "triangle strip"}}) {
+        if (n == 0) continue;
+        const Cells c = cells(p, k, section, n);
+        const Array& con = need(p, k, section, "connectivity");
+        for (int64_t i = 0; i < n; ++i) add(type, c, i, base, con, what, skipped);
+      }
+      return;
+    }
+    const Cells c = cells(p, k, "Cells", p.cells);
+    if (p.cells == 0) return;
+    const Array& types = need(p, k, "Cells", "types");
+    const std::vector<int64_t> t = values<int64_t>(types, static_cast<size_t>(p.cells));
+    for (int64_t i = 0; i < p.cells; ++i) {
+      const int64_t ty = t[static_cast<size_t>(i)];
+      add(ty, c, i, base, types, vtk_cell_type_name(ty) ? vtk_cell_type_name(ty) : "cell", skipped);
+    }
+  }
+
+  std::string_view bytes_;
+  const Source& src_;
+  std::string_view appended_;
+  int64_t appended_at_ = -1;
+  Document doc_;
+  ParsedMesh m_;
+  std::vector<int64_t> scratch_;
+};
+
+// Appends a value's bytes, little endian.
+template <class T>
+void put(std::string& out, T v) {
+  if constexpr (std::endian::native == std::endian::big) v = byte_swap(v);
+  char b[sizeof(T)];
+  std::memcpy(b, &v, sizeof(T));
+  out.append(b, sizeof(T));
+}
+
+std::string encode_xml(const Tow& tow, bool grid) {
+  const size_t nv = tow.vertices.size(), nf = tow.triangles.size();
+  // The appended block: per array a UInt64 byte count, then the values.
+  std::string data;
+  std::vector<uint64_t> offsets;
+  offsets.push_back(data.size());
+  put(data, uint64_t{nv * 3 * 8});
+  for (const Vec3& p : tow.vertices) {
+    for (int k = 0; k < 3; ++k) put(data, p[k]);
+  }
+  offsets.push_back(data.size());
+  put(data, uint64_t{nf * 3 * 8});
+  for (const Tri& t : tow.triangles) {
+    for (int k = 0; k < 3; ++k) put(data, int64_t{t[k]});
+  }
+  offsets.push_back(data.size());
+  put(data, uint64_t{nf * 8});
+  for (size_t f = 0; f < nf; ++f) put(data, static_cast<int64_t>(3 * (f + 1)));
+  if (grid) {
+    offsets.push_back(data.size());
+    put(data, uint64_t{nf});
+    data.append(nf, static_cast<char>(5));
+  }
+  auto arr = [&](const char* type, const char* name, int comps, size_t k) {
+    std::string s = "        <DataArray type=\"" + std::string(type) + "\" Name=\"" + name + "\"";
+    if (comps > 1) s += " NumberOfComponents=\"" + std::to_string(comps) + "\"";
+    return s + " format=\"appended\" offset=\"" + std::to_string(offsets[k]) + "\"/>\n";
+  };
+  const char* kind = grid ? "UnstructuredGrid" : "PolyData";
+  std::string x = "<?xml version=\"1.0\"?>\n<VTKFile type=\"" + std::string(kind) +
+                  "\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <" + kind + ">\n";
+  x += "    <Piece NumberOfPoints=\"" + std::to_string(nv) + "\" ";
+  x += grid ? "NumberOfCells=\"" + std::to_string(nf) + "\">\n"
+            : "NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"" + std::to_string(nf) + "\">\n";
+  x += "      <Points>\n" + arr("Float64", "Points", 3, 0) + "      </Points>\n";
+  x += grid ? "      <Cells>\n" : "      <Polys>\n";
+  x += arr("Int64", "connectivity", 1, 1) + arr("Int64", "offsets", 1, 2);
+  if (grid) x += arr("UInt8", "types", 1, 3);
+  x += grid ? "      </Cells>\n" : "      </Polys>\n";
+  x += "    </Piece>\n  </" + std::string(kind) + ">\n  <AppendedData encoding=\"raw\">\n   _";
+  x += data;
+  x += "\n  </AppendedData>\n</VTKFile>\n";
+  return x;
+}
+
+}  // namespace
+
+ParsedMesh parse_vtk_xml(std::string_view bytes, const Source& src) { return XmlParser(bytes, src).parse(); }
+
+std::string encode_vtp(const Tow& tow) { return encode_xml(tow, false); }
+std::string encode_vtu(const Tow& tow) { return encode_xml(tow, true); }
+
+}  // namespace rve::io::detail
