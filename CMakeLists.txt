@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.20)
-project(rverepair VERSION 0.4.16 LANGUAGES C CXX)
+project(rverepair VERSION 0.4.17 LANGUAGES C CXX)
 
 # ---------------------------------------------------------------------------
 # Build settings

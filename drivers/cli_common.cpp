@@ -338,7 +338,15 @@ uint64_t estimated_rve_bytes(int64_t triangles, int64_t tows) {
 }
 
 uint64_t estimated_export_bytes(int64_t triangles, int64_t tows, const std::string& format) {
-  const uint64_t per = format == "ply" ? 26 : format == "stl" ? 51 : format == "obj" ? 42 : 41;
+  // (Binary VTK: 24-byte points, half a point per triangle, and 16 bytes of
+  // cell; VTK XML: 8-byte indices and an offset, and a type byte in .vtu.)
+  const uint64_t per = format == "ply"   ? 26
+                       : format == "stl" ? 51
+                       : format == "obj" ? 42
+                       : format == "vtk" ? 28
+                       : format == "vtp" ? 44
+                       : format == "vtu" ? 45
+                                         : 41;
   return per * static_cast<uint64_t>(std::max<int64_t>(triangles, 0)) + 512 * static_cast<uint64_t>(std::max<int64_t>(tows, 0));
 }
 

@@ -67,6 +67,17 @@ std::optional<MeshFormat> format_from_extension(std::string_view path);
 // "STL", "OBJ", "PLY", "OFF", "VTK", "VTP", "VTU".
 std::string_view format_name(MeshFormat format);
 
+// A VTK multiblock file (.vtm, case-insensitive): an index of data set files,
+// not a mesh.
+bool is_multiblock(std::string_view path);
+
+// The data set files a .vtm names (its DataSet elements' `file`, relative
+// ones taken from the .vtm's folder), in its order; a .vtm named in it is
+// expanded in place. Throws rve::Error naming the .vtm and the line for a
+// file that is missing or not a mesh format (.vti, .vts: no surface), and
+// when it names none.
+std::vector<std::string> multiblock_files(const std::string& path);
+
 struct ReadOptions {
   bool split_shells = false;  // one tow per connected shell (see rve::compute_shells)
   bool split_groups = false;  // one tow per OBJ o/g group, ASCII STL solid or VTK XML Piece

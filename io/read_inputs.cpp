@@ -41,9 +41,15 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
       if (found.empty()) throw Error("folder holds no mesh file (.stl, .obj, .ply, .off, .vtk, .vtp, .vtu)", {.file = in});
       std::sort(found.begin(), found.end());
       files.insert(files.end(), found.begin(), found.end());
+    } else if (fs::exists(in, ec) && is_multiblock(in)) {
+      // A VTK multiblock file: itself (the provenance records it), then the
+      // files it names.
+      if (!fs::is_regular_file(in, ec)) throw Error("not a regular file (a device, FIFO or socket)", {.file = in});
+      files.push_back(in);
+      for (std::string& f : multiblock_files(in)) files.push_back(std::move(f));
     } else if (fs::exists(in, ec)) {
       if (!is_hdf5(in) && !format_from_extension(in)) {
-        throw Error("unknown input format (expected .stl, .obj, .ply, .off, .vtk, .vtp, .vtu, .h5)", {.file = in});
+        throw Error("unknown input format (expected .stl, .obj, .ply, .off, .vtk, .vtp, .vtu, .vtm, .h5)", {.file = in});
       }
       // Before anything reads it: a device (/dev/zero) or a FIFO has no end
       // to read to or hash.
@@ -99,7 +105,9 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
     InputFile record;
     record.path = file;
     record.bytes = fs::file_size(file);
-    if (is_hdf5(file)) {
+    if (is_multiblock(file)) {
+      // (Its data sets follow it in `files`.)
+    } else if (is_hdf5(file)) {
       Rve part = read_rve_any_hdf5(file);  // format 1, or 2 (repaired)
       domain.extend(part.domain);
       rve.periodic = part.periodic;

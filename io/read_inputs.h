@@ -1,9 +1,10 @@
 // The command line's INPUT... forms, read into one RVE.
 //
-// Each input is one of: a mesh file (STL, OBJ, PLY, OFF: one tow, or one tow
-// per shell / group on request), a folder (its mesh files, sorted by name,
-// each as above), or an RVE in HDF5 (.h5/.hdf5: its tows, domain, periodicity
-// and units). Tows are numbered in the order the inputs are given. The
+// Each input is one of: a mesh file (STL, OBJ, PLY, OFF, VTK, VTP, VTU: one
+// tow, or one tow per shell / group on request), a folder (its mesh files,
+// sorted by name, each as above), a VTK multiblock file (.vtm: the files it
+// names, in its order, each as above), or an RVE in HDF5 (.h5/.hdf5: its
+// tows, domain, periodicity and units). Tows are numbered in the order the inputs are given. The
 // provenance records every file read with its SHA-256 and size.
 #pragma once
 
@@ -29,7 +30,8 @@ struct InputOptions {
 // of the HDF5 domains and the tows' bounds.
 Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt = {});
 
-// The files read_inputs would read for `inputs`, in order (folders expanded).
+// The files read_inputs would read for `inputs`, in order (folders expanded;
+// a .vtm, then the files it names).
 std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs);
 
 // Fills the SHA-256 of every input file of `p` (files hashed in parallel, on

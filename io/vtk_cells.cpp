@@ -4,6 +4,7 @@ namespace rve::io::detail {
 
 const char* vtk_cell_type_name(int64_t type) {
   switch (type) {
+    case 0: return "empty";
     case 1: return "vertex";
     case 2: return "poly-vertex";
     case 3: return "line";
@@ -32,6 +33,7 @@ VtkCell vtk_cell_triangles(int64_t type, std::span<const int64_t> ids, std::vect
   const size_t k = ids.size();
   auto id = [&](size_t j) { return static_cast<int32_t>(ids[j]); };
   switch (type) {
+    case 0:  // VTK_EMPTY_CELL
     case 1:
     case 2:
     case 3:
@@ -70,8 +72,9 @@ std::string vtk_cell_message(int64_t type, size_t points, VtkCell outcome, const
   if (outcome == VtkCell::kBadCount) {
     return std::string("a ") + (what ? what : name ? name : "cell") + " of " + std::to_string(points) + " points";
   }
-  return "a " + (name ? std::string(name) : "VTK type " + std::to_string(type)) + " cell (VTK type " +
-         std::to_string(type) + "): rverepair reads surface meshes (triangles, strips, polygons, quads)";
+  return (name ? "a " + std::string(name) + " cell (VTK type " + std::to_string(type) + ")"
+               : "a cell of VTK type " + std::to_string(type)) +
+         ": rverepair reads surface meshes (triangles, strips, polygons, quads)";
 }
 
 }  // namespace rve::io::detail

@@ -33,6 +33,9 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
+#include <filesystem>
+#include <limits>
 #include <cmath>
 #include <cstring>
 #include <optional>
@@ -117,12 +120,19 @@ struct Document {
 // The expat handlers' state.
 struct Reader {
   XML_Parser parser = nullptr;
+  const std::string_view* bytes = nullptr;  // the file (for the AppendedData tag's end)
+  size_t bytes_size = 0;
   Document doc;
   std::vector<std::string> stack;  // open elements
   Array* text_to = nullptr;        // the DataArray whose content is being read
   size_t text_depth = 0;           // the stack's size while that DataArray is the innermost element
   std::string error;               // the first error (the parse stops)
   int64_t error_line = 0;
+  bool piece_open = false;         // inside a Piece of the dataset
+  int datasets = 0;                // dataset elements met
+  int64_t appended_end = -1;       // where the AppendedData start tag ends (the parse stops there)
+  bool appended_empty = false;     // <AppendedData/>
+  int64_t appended_line = 0;
 
   int64_t line() const { return static_cast<int64_t>(XML_GetCurrentLineNumber(parser)); }
   void stop(std::string why) {
@@ -194,12 +204,22 @@ struct Reader {
         const std::string_view e = enc ? enc : "";
         if (e != "raw" && e != "base64") return stop("AppendedData encoding " + quote(e) + " (raw or base64 expected)");
         doc.appended_base64 = e == "base64";
-      } else if (el != doc.type) {
-        // (FieldData and other blocks beside the dataset: skipped)
+        // The data follow: nothing after them is read as XML.
+        const XML_Index at = XML_GetCurrentByteIndex(parser);
+        const int count = XML_GetCurrentByteCount(parser);
+        appended_end = static_cast<int64_t>(at) + count;
+        appended_empty = count >= 2 && appended_end <= static_cast<int64_t>(bytes_size) &&
+                         (*bytes)[static_cast<size_t>(appended_end) - 2] == '/';
+        appended_line = line();
+        XML_StopParser(parser, XML_FALSE);
+      } else if (el == doc.type && ++datasets > 1) {
+        return stop("a second " + doc.type + " element (one dataset per file)");
       }
+      // (FieldData and other blocks beside the dataset: skipped)
       return;
     }
     if (depth == 2 && parent == doc.type && el == "Piece") {
+      piece_open = true;
       Piece p;
       p.line = line();
       if (attr("Source")) return stop("a Piece that names a file (Source): a parallel file; give the piece files instead");
@@ -219,7 +239,7 @@ struct Reader {
       doc.pieces.push_back(std::move(p));
       return;
     }
-    if (depth == 4 && el == "DataArray" && stack[2] == "Piece" && !doc.pieces.empty()) {
+    if (depth == 4 && el == "DataArray" && piece_open && stack[1] == doc.type && stack[2] == "Piece") {
       const bool needed = parent == "Points" || parent == "Polys" || parent == "Strips" || parent == "Cells";
       if (!needed) return;  // PointData, CellData, Verts, Lines, ...
       Array a;
@@ -252,6 +272,7 @@ struct Reader {
   }
   void end() {
     if (text_to && stack.size() == text_depth) text_to = nullptr;
+    if (stack.size() == 3 && stack[2] == "Piece") piece_open = false;
     if (!stack.empty()) stack.pop_back();
   }
   // (Only the DataArray's own text: VTK writes InformationKey elements in it.)
@@ -348,27 +369,10 @@ class XmlParser {
   XmlParser(std::string_view bytes, const Source& src) : bytes_(bytes), src_(src) {}
 
   ParsedMesh parse() {
-    std::string_view xml = bytes_;
-    std::string closing;
-    // Raw appended data are not XML: the parser reads up to the AppendedData
-    // start tag, closed here; the data start after the '_' that follows it.
-    const size_t at = bytes_.find("<AppendedData");
-    if (at != std::string_view::npos) {
-      const size_t gt = bytes_.find('>', at);
-      if (gt == std::string_view::npos) bad("the file ends inside the AppendedData tag");
-      if (bytes_[gt - 1] == '/') {
-        xml = bytes_.substr(0, gt + 1);  // <AppendedData/>: no data
-        closing = "</VTKFile>";
-      } else {
-        xml = bytes_.substr(0, gt + 1);
-        closing = "</AppendedData></VTKFile>";
-        size_t u = gt + 1;
-        while (u < bytes_.size() && (bytes_[u] == ' ' || bytes_[u] == '\n' || bytes_[u] == '\r' || bytes_[u] == '\t')) ++u;
-        if (u >= bytes_.size() || bytes_[u] != '_') bad("the AppendedData block does not start with '_'");
-        appended_ = bytes_.substr(u + 1);
-        appended_at_ = static_cast<int64_t>(u + 1);
-      }
-    }
+    // Raw appended data are not XML: the parse stops at the AppendedData
+    // start tag (Reader::start), whose end expat gives; the data start after
+    // the '_' that follows it.
+    const std::string_view xml = bytes_;
     Reader r;
     r.parser = XML_ParserCreate(nullptr);
     if (!r.parser) bad("cannot create an XML parser");
@@ -376,18 +380,30 @@ class XmlParser {
       XML_Parser p;
       ~Free() { XML_ParserFree(p); }
     } free_parser{r.parser};
+    r.bytes = &bytes_;
+    r.bytes_size = bytes_.size();
     XML_SetUserData(r.parser, &r);
     XML_SetElementHandler(r.parser, on_start, on_end);
     XML_SetCharacterDataHandler(r.parser, on_text);
     bool ok = true;
     // (In pieces: expat takes an int length.)
     constexpr size_t kChunk = size_t{1} << 30;
-    for (size_t p = 0; ok && p < xml.size(); p += kChunk) {
+    for (size_t p = 0; ok && r.appended_end < 0; p += kChunk) {
       const size_t n = std::min(kChunk, xml.size() - p);
-      ok = XML_Parse(r.parser, xml.data() + p, static_cast<int>(n), XML_FALSE) == XML_STATUS_OK;
+      ok = XML_Parse(r.parser, xml.data() + p, static_cast<int>(n), p + n >= xml.size()) == XML_STATUS_OK;
+      if (p + n >= xml.size()) break;
     }
-    if (ok) ok = XML_Parse(r.parser, closing.data(), static_cast<int>(closing.size()), XML_TRUE) == XML_STATUS_OK;
     if (!r.error.empty()) fail(src_, r.error, {.line = r.error_line});
+    if (r.appended_end >= 0) {
+      ok = true;  // (stopped there on purpose)
+      if (!r.appended_empty) {
+        auto u = static_cast<size_t>(r.appended_end);
+        while (u < bytes_.size() && (bytes_[u] == ' ' || bytes_[u] == '\n' || bytes_[u] == '\r' || bytes_[u] == '\t')) ++u;
+        if (u >= bytes_.size() || bytes_[u] != '_') bad("the AppendedData block does not start with '_'", r.appended_line);
+        appended_ = bytes_.substr(u + 1);
+        appended_at_ = static_cast<int64_t>(u + 1);
+      }
+    }
     if (!ok) {
       fail(src_, std::string("not well-formed XML: ") + XML_ErrorString(XML_GetErrorCode(r.parser)),
            {.line = static_cast<int64_t>(XML_GetCurrentLineNumber(r.parser))});
@@ -395,11 +411,6 @@ class XmlParser {
     doc_ = std::move(r.doc);
     if (doc_.type.empty()) bad("not a VTK XML file (no <VTKFile> element)");
     if (doc_.pieces.empty()) bad("no Piece in the " + doc_.type + " dataset");
-    for (size_t k = 0; k < doc_.pieces.size(); ++k) {
-      if (doc_.pieces[k].arrays.empty() && doc_.pieces[k].points > 0) {
-        // (checked again below, per section)
-      }
-    }
     int64_t skipped = 0;
     int32_t groups = 0;
     std::vector<int32_t> group;
@@ -508,6 +519,13 @@ class XmlParser {
         bad(where(a) + ": " + ended(in, "a compressed block"), a.line);
       }
       const size_t want = b + 1 < blocks || last == 0 ? static_cast<size_t>(block) : static_cast<size_t>(last);
+      // zlib inflates a byte to at most 1032: a block that claims more than
+      // that of its compressed size is refused before room is made for it.
+      if (static_cast<double>(want) > 1032.0 * static_cast<double>(sizes[b]) + 64) {
+        bad(where(a) + ": compressed block " + std::to_string(b) + " of " + std::to_string(sizes[b]) +
+                " bytes cannot inflate to " + std::to_string(want),
+            a.line);
+      }
       out.resize(at + want);  // (grown block by block: a header that lies fails at its first block)
       uLongf got = static_cast<uLongf>(want);
       const int rc = uncompress(reinterpret_cast<Bytef*>(out.data() + at), &got,
@@ -536,18 +554,33 @@ class XmlParser {
     // zlib's largest ratio (1032) when compressed.
     {
       const size_t w = size_of(*t);
-      const double room = a.format == "ascii"      ? a.text.size() / 2.0 + 1
-                          : a.format == "binary"   ? a.text.size() * 0.75 / w
-                                                   : appended_.size() * (doc_.appended_base64 ? 0.75 : 1.0) / w;
+      const size_t from = std::min(appended_.size(), static_cast<size_t>(std::max<int64_t>(a.offset, 0)));
+      const size_t have = a.format == "appended" ? appended_.size() - from : a.text.size();  // characters or bytes
+      const double room = a.format == "ascii" ? have / 2.0 + 1
+                                              : have * (a.format == "binary" || doc_.appended_base64 ? 0.75 : 1.0) / w;
       if (static_cast<double>(count) > (a.format != "ascii" && doc_.zlib ? 1032.0 : 1.0) * room + 1) {
-        bad(where(a) + ": " + std::to_string(count) + " values expected, more than its data can hold", a.line);
+        bad(where(a) + ": " + std::to_string(count) + " values expected, more than its data can hold (" +
+                std::to_string(have) + (a.format == "appended" ? " bytes from its offset" : " characters") + ")",
+            a.line);
       }
     }
     std::vector<V> out;
-    out.reserve(count);
     if (a.format == "ascii") {
+      out.reserve(count);  // (at most a value per two characters: checked above)
       std::string_view s = a.text;
       size_t i = 0;
+      // The declared type's range (integers; UInt64 up to int64's).
+      int64_t lo = std::numeric_limits<int64_t>::min(), hi = std::numeric_limits<int64_t>::max();
+      switch (*t) {
+        case XType::kInt8: lo = -128, hi = 127; break;
+        case XType::kUInt8: lo = 0, hi = 255; break;
+        case XType::kInt16: lo = -32768, hi = 32767; break;
+        case XType::kUInt16: lo = 0, hi = 65535; break;
+        case XType::kInt32: lo = std::numeric_limits<int32_t>::min(), hi = std::numeric_limits<int32_t>::max(); break;
+        case XType::kUInt32: lo = 0, hi = std::numeric_limits<uint32_t>::max(); break;
+        case XType::kUInt64: lo = 0; break;
+        default: break;
+      }
       while (true) {
         while (i < s.size() && (is_space(s[i]) || s[i] == '\n')) ++i;
         if (i >= s.size()) break;
@@ -555,11 +588,19 @@ class XmlParser {
         while (j < s.size() && !is_space(s[j]) && s[j] != '\n') ++j;
         const std::string_view tok = s.substr(i, j - i);
         i = j;
-        if (out.size() == count) bad(where(a) + ": more than the " + std::to_string(count) + " values expected", a.line);
+        if (out.size() == count) {
+          bad(where(a) + ": more than the " + std::to_string(count) + " values expected" +
+                  (a.name == "offsets" ? " (VTK XML offsets are the cells' ends: one per cell, no leading 0)" : ""),
+              a.line);
+        }
         if constexpr (std::is_integral_v<V>) {
           int64_t v = 0;
-          if (!parse_int64(tok, v)) bad(where(a) + ": bad integer " + quote(tok), a.line);
+          if (!parse_int64(tok, v) || v < lo || v > hi) bad(where(a) + ": bad " + a.type + " " + quote(tok), a.line);
           out.push_back(v);
+        } else if (*t == XType::kFloat32) {
+          float v = 0;  // (as the same value stored in binary reads)
+          if (!parse_float(tok, v)) bad(where(a) + ": bad Float32 " + quote(tok), a.line);
+          out.push_back(static_cast<double>(v));
         } else {
           double v = 0;
           if (!parse_double(tok, v)) bad(where(a) + ": bad number " + quote(tok), a.line);
@@ -574,6 +615,7 @@ class XmlParser {
     const size_t w = size_of(*t);
     if (count > std::numeric_limits<size_t>::max() / w) bad(where(a) + ": too many values", a.line);
     const std::string bytes = payload(a, count * w);
+    out.reserve(count);  // (the bytes are there)
     const bool swap = doc_.big_endian != (std::endian::native == std::endian::big);
     for (size_t i = 0; i < count; ++i) {
       const char* p = bytes.data() + i * w;
@@ -678,7 +720,12 @@ class XmlParser {
       }
     }
     if (doc_.type == "PolyData") {
-      skipped += p.verts + p.lines;
+      // (Counts from the attributes, saturated: their data are not read.)
+      auto plus = [](int64_t x, int64_t y) {
+        int64_t s = 0;
+        return __builtin_add_overflow(x, y, &s) ? std::numeric_limits<int64_t>::max() : s;
+      };
+      skipped = plus(plus(skipped, p.verts), p.lines);
       for (const auto& [section, n, type, what] : {std::tuple{"Polys", p.polys, 7, "polygon"},
                                                    std::tuple{"Strips", p.strips, 6, "triangle strip"}}) {
         if (n == 0) continue;
@@ -769,3 +816,107 @@ std::string encode_vtp(const Tow& tow) { return encode_xml(tow, false); }
 std::string encode_vtu(const Tow& tow) { return encode_xml(tow, true); }
 
 }  // namespace rve::io::detail
+
+namespace rve::io {
+
+namespace {
+
+using detail::quote;
+
+// The expat handlers of a multiblock file: the DataSet elements' files.
+struct BlockReader {
+  XML_Parser parser = nullptr;
+  int depth = 0;
+  std::string type;
+  std::vector<std::pair<std::string, int64_t>> files;  // file, line
+  std::string error;
+  int64_t error_line = 0;
+  void start(const char* name, const char** atts) {
+    const std::string_view el = name;
+    auto attr = [&](const char* key) -> const char* {
+      for (const char** a = atts; *a; a += 2) {
+        if (std::strcmp(a[0], key) == 0) return a[1];
+      }
+      return nullptr;
+    };
+    const int64_t line = static_cast<int64_t>(XML_GetCurrentLineNumber(parser));
+    if (depth++ == 0) {
+      const char* t = attr("type");
+      type = t ? t : "";
+      if (el != "VTKFile" || (type != "vtkMultiBlockDataSet" && type != "vtkMultiPieceDataSet")) {
+        error = el != "VTKFile" ? "not a VTK XML file (its root element is <" + std::string(el) + ">, not <VTKFile>)"
+                                : "a .vtm file holds a vtkMultiBlockDataSet, not " + quote(type);
+        error_line = line;
+        XML_StopParser(parser, XML_FALSE);
+      }
+      return;
+    }
+    if (el == "DataSet") {
+      if (const char* f = attr("file"); f && *f) files.emplace_back(f, line);  // (no file: an empty block)
+    }
+  }
+};
+
+void XMLCALL block_start(void* r, const XML_Char* name, const XML_Char** atts) {
+  static_cast<BlockReader*>(r)->start(name, atts);
+}
+void XMLCALL block_end(void* r, const XML_Char*) { --static_cast<BlockReader*>(r)->depth; }
+
+void multiblock_into(const std::string& path, int level, std::vector<std::string>& out) {
+  const std::string tow;  // (an index of files: no tow of its own)
+  const detail::Source src{path, tow};
+  if (level > 8) detail::fail(src, "multiblock files nested more than 8 deep (a cycle?)");
+  const detail::FileBytes bytes = detail::FileBytes::read(path);
+  BlockReader r;
+  r.parser = XML_ParserCreate(nullptr);
+  if (!r.parser) detail::fail(src, "cannot create an XML parser");
+  struct Free {
+    XML_Parser p;
+    ~Free() { XML_ParserFree(p); }
+  } free_parser{r.parser};
+  XML_SetUserData(r.parser, &r);
+  XML_SetElementHandler(r.parser, block_start, block_end);
+  const std::string_view b = bytes.view();
+  if (b.size() > static_cast<size_t>(std::numeric_limits<int>::max())) detail::fail(src, "a multiblock file over 2 GB");
+  const bool ok = XML_Parse(r.parser, b.data(), static_cast<int>(b.size()), XML_TRUE) == XML_STATUS_OK;
+  if (!r.error.empty()) detail::fail(src, r.error, {.line = r.error_line});
+  if (!ok) {
+    detail::fail(src, std::string("not well-formed XML: ") + XML_ErrorString(XML_GetErrorCode(r.parser)),
+                 {.line = static_cast<int64_t>(XML_GetCurrentLineNumber(r.parser))});
+  }
+  if (r.type.empty()) detail::fail(src, "not a VTK XML file (no <VTKFile> element)");
+  if (r.files.empty()) detail::fail(src, "the multiblock file names no data set file");
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  for (const auto& [f, line] : r.files) {
+    const std::filesystem::path p = std::filesystem::path(f).is_absolute() ? std::filesystem::path(f) : dir / f;
+    const std::string s = p.string();
+    if (is_multiblock(s)) {
+      multiblock_into(s, level + 1, out);
+      continue;
+    }
+    if (!format_from_extension(s)) {
+      detail::fail(src, "data set " + quote(f) + " is not a surface mesh file (.vtp or .vtu expected)", {.line = line});
+    }
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(p, ec)) detail::fail(src, "data set " + quote(f) + ": no such file", {.line = line});
+    out.push_back(s);
+  }
+}
+
+}  // namespace
+
+bool is_multiblock(std::string_view path) {
+  const size_t dot = path.find_last_of('.');
+  if (dot == std::string_view::npos) return false;
+  std::string ext(path.substr(dot + 1));
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == "vtm" && path.find('/', dot) == std::string_view::npos;
+}
+
+std::vector<std::string> multiblock_files(const std::string& path) {
+  std::vector<std::string> out;
+  multiblock_into(path, 0, out);
+  return out;
+}
+
+}  // namespace rve::io

@@ -208,6 +208,31 @@ TEST(CliDetect, MissingOrMalformedInputIsExitTwoNamingTheFile) {
   }
 }
 
+// A VTK multiblock file is an input: its two cubes (the second moved by
+// (0.5, 0.5, 0.5)) cross along one closed curve of length 3, exactly as
+// the same cubes from their own files; the .vtm and its files are in the
+// report's inputs. A bad .vtm is exit 2 naming it.
+TEST(CliDetect, MultiblockInputIsItsDataSets) {
+  test::TempDir dir("cli_detect_vtm");
+  const std::string vtm = test::data_path("vtk_xml/rve.vtm");
+  RunResult r = run_cli(dir, detect_args({vtm}, dir.file("m.json"), 2));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const json m = read_json(dir.file("m.json"));
+  EXPECT_EQ(m["tows"], 2);
+  EXPECT_EQ(m["intersecting_pairs"], 1);
+  EXPECT_EQ(m["closed_curves"], 1);
+  EXPECT_DOUBLE_EQ(m["curve_length"].get<double>(), 3.0);
+  r = run_cli(dir, detect_args({test::data_path("vtk_xml/rve/a.vtp"), test::data_path("vtk_xml/rve/b.vtu")},
+                               dir.file("f.json"), 1));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const json f = read_json(dir.file("f.json"));
+  EXPECT_EQ(m["pairs"], f["pairs"]);
+  r = run_cli(dir, detect_args({test::data_path("vtk_xml/bad_missing.vtm")}, dir.file("b.json"), 1));
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("bad_missing.vtm:4:"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir.file("b.json")));
+}
+
 // A tow wholly inside another crosses nothing, so no curve describes that
 // overlap: the pair is reported as nested (JSON nested_pairs, nested[...],
 // its depth in max_depth), named in a warning, and it is a finding (exit 3),

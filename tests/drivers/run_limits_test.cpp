@@ -31,7 +31,7 @@ uint64_t bytes_under(const std::filesystem::path& p) {
 
 TEST(RunLimits, TheSizeEstimatesAreWithinAFifthOfTheFilesWritten) {
   for (const char* weave : {"plain", "orthogonal"}) {
-    for (const char* format : {"ply", "obj", "stl", "off"}) {
+    for (const char* format : {"ply", "obj", "stl", "off", "vtk", "vtp", "vtu"}) {
       test::TempDir dir("limits_sizes");
       const std::string out = dir.file("r.h5"), json = dir.file("r.json");
       const test::CliResult r = test::run_program(RVE_CLI, dir,

@@ -112,7 +112,7 @@ const std::vector<Case>& cases() {
       {"xml_parallel.vtp", {"a parallel VTK file (PPolyData)", "give those files instead"}, 2, {}},
       {"xml_lz4.vtp", {"compressor 'vtkLZ4DataCompressor' is not supported"}, 2, {}},
       {"xml_bad_base64.vtp", {"Polys 'connectivity': invalid character '!' in base64 data"}, 8, {}},
-      {"xml_truncated_appended.vtp", {"Polys 'offsets': the data end inside the values"}, 6, {}},
+      {"xml_truncated_appended.vtp", {"Polys 'offsets': 6 values expected, more than its data can hold (16 bytes from its offset)"}, 6, {}},
       {"xml_zlib_corrupt.vtp", {"compressed block 0 does not inflate to 96 bytes (zlib: data error)"}, 4, {}},
       {"xml_size_mismatch.vtp", {"its header gives 92 bytes, 96 expected"}, 4, {}},
       {"xml_offsets_decrease.vtp", {"Polys 'offsets': offsets decrease"}, 9, {}, "cell", 3},

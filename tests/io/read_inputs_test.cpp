@@ -13,6 +13,7 @@
 #include <fstream>
 #include <limits>
 #include <string>
+#include <tuple>
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -132,6 +133,60 @@ TEST_F(ReadInputs, RefusesDevicesAndFifos) {
       EXPECT_EQ(e.message(), "not a regular file (a device, FIFO or socket)");
     }
   }
+}
+
+// A VTK multiblock file (.vtm): itself first (provenance, protection), then
+// the files its DataSets name, nested Blocks in place, an empty DataSet
+// skipped; each a tow named after its file.
+TEST_F(ReadInputs, MultiblockFilesNameTheirDataSets) {
+  const std::string vtm = test::data_path("vtk_xml/rve.vtm");
+  const std::string dir = fs::path(vtm).parent_path().string();
+  const std::vector<std::string> files = expand_inputs({vtm});
+  ASSERT_EQ(files.size(), 3u);
+  EXPECT_EQ(files[0], vtm);
+  EXPECT_TRUE(fs::equivalent(files[1], dir + "/rve/a.vtp"));
+  EXPECT_TRUE(fs::equivalent(files[2], dir + "/rve/b.vtu"));
+  const Rve rve = read_inputs({vtm});
+  ASSERT_EQ(rve.tows.size(), 2u);
+  EXPECT_EQ(rve.tows[0].name, "a");
+  EXPECT_EQ(rve.tows[1].name, "b");
+  EXPECT_EQ(rve.tows[0].triangles.size(), 12u);
+  EXPECT_EQ(rve.tows[1].vertices[6], Vec3(1.5, 1.5, 1.5));
+  ASSERT_EQ(rve.provenance.inputs.size(), 3u);
+  EXPECT_EQ(rve.provenance.inputs[0].path, vtm);
+  EXPECT_EQ(rve.provenance.inputs[0].bytes, fs::file_size(vtm));
+  EXPECT_EQ(rve.provenance.inputs[0].sha256.size(), 64u);
+}
+
+TEST_F(ReadInputs, MultiblockFilesNamingNoSurfaceAreRefusedWithTheLine) {
+  for (const auto& [name, line, needle] :
+       {std::tuple{"bad_missing.vtm", 4, "data set 'rve/none.vtp': no such file"},
+        std::tuple{"bad_image.vtm", 3, "data set 'rve/image.vti' is not a surface mesh file"}}) {
+    const std::string vtm = test::data_path(std::string("vtk_xml/") + name);
+    try {
+      read_inputs({vtm});
+      ADD_FAILURE() << name << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      EXPECT_EQ(e.where().file, vtm);
+      EXPECT_EQ(e.where().line, line) << e.what();
+    }
+  }
+  // Not a multiblock: refused by its root element's type.
+  write_text(path("grid.vtm"), "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\"/>\n");
+  EXPECT_THROW(read_inputs({path("grid.vtm")}), Error);
+  write_text(path("none.vtm"), "<VTKFile type=\"vtkMultiBlockDataSet\"><vtkMultiBlockDataSet/></VTKFile>");
+  try {
+    read_inputs({path("none.vtm")});
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("names no data set file"), std::string::npos) << e.what();
+  }
+  // A multiblock naming itself: refused, not expanded forever.
+  write_text(path("self.vtm"),
+             "<VTKFile type=\"vtkMultiBlockDataSet\"><vtkMultiBlockDataSet><DataSet file=\"self.vtm\"/>"
+             "</vtkMultiBlockDataSet></VTKFile>");
+  EXPECT_THROW(read_inputs({path("self.vtm")}), Error);
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -173,6 +174,118 @@ TEST(VtkXml, CorruptedBytesAreRefusedOrValid) {
   // Both outcomes happen (a change in a number or a skipped block is harmless).
   EXPECT_GT(refused, 0);
   EXPECT_GT(read_ok, 0);
+}
+
+// Cases a review and a fuzzer found (2026-12-25), each inline.
+std::string refusal(const std::string& text) {
+  try {
+    read_mesh_bytes(text, MeshFormat::kVtp, "x");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+const char* kTriangle =
+    "<Piece NumberOfPoints=\"3\" NumberOfPolys=\"1\"><Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" "
+    "format=\"ascii\">0 0 0 1 0 0 0.1 1 0</DataArray></Points><Polys><DataArray type=\"Int32\" Name=\"connectivity\" "
+    "format=\"ascii\">0 1 2</DataArray><DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">3</DataArray>"
+    "</Polys></Piece>";
+
+std::string poly_file(const std::string& inside, const std::string& before = "", const std::string& after = "") {
+  return "<?xml version=\"1.0\"?>\n" + before + "<VTKFile type=\"PolyData\" version=\"1.0\">\n<PolyData>" + inside +
+         "</PolyData>" + after + "</VTKFile>\n";
+}
+
+// The AppendedData tag is found by the XML parser: a comment naming it, or a
+// '>' in one of its attributes, is no appended block.
+TEST(VtkXml, AppendedDataIsFoundByTheParser) {
+  const std::vector<Tow> t =
+      read_mesh_bytes(poly_file(kTriangle, "<!-- written without <AppendedData> -->\n"), MeshFormat::kVtp, "c");
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0].triangles.size(), 1u);
+  // The raw data after a tag with '>' in an attribute value: read from after the tag.
+  const std::string bytes = file_of("zlib_appended_raw.vtp");
+  std::string odd = bytes;
+  const size_t at = odd.find("<AppendedData encoding=\"raw\"");
+  ASSERT_NE(at, std::string::npos);
+  odd.insert(at + 13, " note=\"a>b\"");
+  const std::vector<Tow> u = read_mesh_bytes(odd, MeshFormat::kVtp, "o");
+  ASSERT_EQ(u.size(), 1u);
+  EXPECT_EQ(u[0].triangles, fans());
+}
+
+// Float32 text reads as the float it names (the value the same array stored
+// in binary gives); integer text within its declared type.
+TEST(VtkXml, AsciiValuesTakeTheirDeclaredType) {
+  const std::vector<Tow> t = read_mesh_bytes(poly_file(kTriangle), MeshFormat::kVtp, "f");
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0].vertices[2][0], static_cast<double>(0.1f));
+  std::string big = poly_file(kTriangle);
+  big.replace(big.find("0.1"), 3, "1e39");
+  EXPECT_NE(refusal(big).find("Points: bad Float32 '1e39'"), std::string::npos) << refusal(big);
+  std::string int8 = poly_file(kTriangle);
+  int8.replace(int8.find("type=\"Int32\" Name=\"connectivity\""), 12, "type=\"Int8\"");
+  int8.replace(int8.find(">0 1 2<"), 7, ">0 1 300<");
+  EXPECT_NE(refusal(int8).find("bad Int8 '300'"), std::string::npos) << refusal(int8);
+}
+
+// Arrays count only inside the dataset's own Pieces; one dataset per file.
+TEST(VtkXml, OnlyTheDatasetsPiecesCount) {
+  // Points under another element's Piece do not fill the real piece.
+  std::string stray = kTriangle;
+  const std::string points = stray.substr(stray.find("<Points>"), stray.find("</Points>") + 9 - stray.find("<Points>"));
+  stray.erase(stray.find("<Points>"), points.size());
+  const std::string f = poly_file(stray, "", "<Extra><Piece>" + points + "</Piece></Extra>");
+  EXPECT_NE(refusal(f).find("piece 0: no Points DataArray"), std::string::npos) << refusal(f);
+  const std::string two = "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\">\n<PolyData>" + std::string(kTriangle) +
+                          "</PolyData>\n<PolyData>" + kTriangle + "</PolyData></VTKFile>";
+  EXPECT_NE(refusal(two).find("a second PolyData element"), std::string::npos) << refusal(two);
+}
+
+// Counts that only attributes claim are no allocation and no overflow.
+TEST(VtkXml, ClaimedCountsAreBounded) {
+  const std::string lines = poly_file(
+      "<Piece NumberOfPoints=\"0\" NumberOfVerts=\"9223372036854775807\" NumberOfLines=\"9223372036854775807\"/>");
+  EXPECT_NE(refusal(lines).find("no triangles (9223372036854775807 vertex or line cells only)"), std::string::npos)
+      << refusal(lines);
+  // One zlib block of 10 bytes claiming 600 MB: refused before room is made.
+  std::string head(32, '\0');
+  const uint64_t words[4] = {1, 600000000, 600000000, 10};
+  std::memcpy(head.data(), words, sizeof(words));
+  std::string bytes = poly_file("<Piece NumberOfPoints=\"200000000\" NumberOfPolys=\"0\"><Points><DataArray "
+                                "type=\"Int8\" NumberOfComponents=\"3\" format=\"appended\" offset=\"0\"/>"
+                                "</Points></Piece>",
+                                "", "<AppendedData encoding=\"raw\">_" + head + std::string(600000, 'x') + "</AppendedData>");
+  bytes.replace(bytes.find("version=\"1.0\">"), 14,
+                "version=\"1.0\" header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\">");
+  EXPECT_NE(refusal(bytes).find("compressed block 0 of 10 bytes cannot inflate to 600000000"), std::string::npos)
+      << refusal(bytes);
+}
+
+// An empty cell (VTK type 0) is skipped as vertex and line cells are; an
+// unknown type is named once.
+TEST(VtkXml, EmptyCellsAreSkipped) {
+  const std::string grid =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid><Piece NumberOfPoints=\"3\" "
+      "NumberOfCells=\"2\"><Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 0 1 "
+      "0</DataArray></Points><Cells><DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">0 1 2</DataArray>"
+      "<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">0 3</DataArray><DataArray type=\"UInt8\" "
+      "Name=\"types\" format=\"ascii\">0 5</DataArray></Cells></Piece></UnstructuredGrid></VTKFile>";
+  const std::vector<Tow> t = read_mesh_bytes(grid, MeshFormat::kVtu, "g");
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
+  std::string odd = grid;
+  odd.replace(odd.find(">0 5<"), 5, ">99 5<");
+  const std::string why = [&] {
+    try {
+      read_mesh_bytes(odd, MeshFormat::kVtu, "g");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  }();
+  EXPECT_NE(why.find("cell 0: a cell of VTK type 99: rverepair reads surface meshes"), std::string::npos) << why;
 }
 
 }  // namespace

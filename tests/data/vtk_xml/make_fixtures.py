@@ -27,6 +27,12 @@ ParaView write, so the reader must give the same mesh from each:
   grid_mixed.vtu          UnstructuredGrid, raw appended zlib: two faces as
                           triangles, one as a polygon, one as a pixel, two
                           as quads, and a line and a vertex cell to skip
+  rve.vtm                 a multiblock file as ParaView writes one: a Block
+                          with rve/a.vtp (the cube), an empty DataSet, and a
+                          nested Block with rve/b.vtu (the cube moved by
+                          (0.5, 0.5, 0.5): the two cross)
+  bad_missing.vtm         names rve/none.vtp, which does not exist (line 4)
+  bad_image.vtm           names rve/image.vti, no surface (line 3)
 
 Run it from anywhere; it rewrites the files.
 """
@@ -215,6 +221,32 @@ def good():
     write("grid_mixed.vtu", d.finish(body, "raw"))
 
 
+def multiblock():
+    os.makedirs(os.path.join(HERE, "rve"), exist_ok=True)
+    d = Doc("PolyData", h64=True, compress=True)
+    write("rve/a.vtp", d.finish(piece(polys_arrays(d, "appended", itype="Int64")), "raw"))
+    d = Doc("UnstructuredGrid", h64=False)
+    conn = [i for q in QUADS for i in q]
+    offs = [4 * (k + 1) for k in range(6)]
+    pts = [c + 0.5 for c in flat_points(POINTS)]
+    body = (f'<UnstructuredGrid><Piece NumberOfPoints="8" NumberOfCells="6">\n'
+            f'<Points>{d.array(pts, "Float64", "Points", "binary", 3)}</Points>\n'
+            f'<Cells>{d.array(conn, "Int32", "connectivity", "binary")}{d.array(offs, "Int32", "offsets", "binary")}'
+            f'{d.array([9] * 6, "UInt8", "types", "binary")}</Cells>\n</Piece></UnstructuredGrid>')
+    write("rve/b.vtu", d.finish(body))
+    write("rve.vtm", b'<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
+          b'<vtkMultiBlockDataSet>\n<Block index="0" name="warps">\n'
+          b'<DataSet index="0" name="a" file="rve/a.vtp"/>\n<DataSet index="1" name="empty"/>\n'
+          b'<Block index="1" name="wefts"><DataSet index="0" name="b" file="rve/b.vtu"></DataSet></Block>\n'
+          b'</Block>\n</vtkMultiBlockDataSet>\n</VTKFile>\n')
+    write("bad_missing.vtm", b'<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
+          b'<vtkMultiBlockDataSet><DataSet index="0" file="rve/a.vtp"/>\n<DataSet index="1" file="rve/none.vtp"/>\n'
+          b'</vtkMultiBlockDataSet>\n</VTKFile>\n')
+    write("bad_image.vtm", b'<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
+          b'<vtkMultiBlockDataSet><DataSet index="0" file="rve/image.vti"/>\n'
+          b'</vtkMultiBlockDataSet>\n</VTKFile>\n')
+
+
 def bad():
     conn = [i for q in QUADS for i in q]
     offs = [4 * (k + 1) for k in range(6)]
@@ -323,4 +355,5 @@ def bad():
 
 if __name__ == "__main__":
     good()
+    multiblock()
     bad()
