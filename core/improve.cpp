@@ -42,55 +42,91 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
   }
   if (!in.parent_triangle || in.parent_triangle->size() != nf) throw Error("improve: parent_triangle does not match the triangles", ctx);
   if (!in.input) throw Error("improve: no input tow", ctx);
+  if (nv > static_cast<size_t>(std::numeric_limits<int32_t>::max() / 2)) throw Error("improve: too many vertices", ctx);
+  given_vertices_ = static_cast<int32_t>(nv);
+  given_triangles_ = static_cast<int32_t>(nf);
+  // The ring, on the given mesh: v1 within one edge of a locked vertex,
+  // complete (v2) within two; the copy holds the triangles with a complete
+  // corner and their corners (every triangle and vertex an operation can
+  // reach, inc() being kept for complete vertices only), and every locked
+  // vertex (the coarsening asks for their positions), numbered in the given
+  // order: every pass visits them, and sorts them, as it would the whole
+  // mesh, so the result is the same.
+  std::vector<char> mark(nv, 0);  // 1: v1, 2: complete, 4: in the copy
   for (size_t f = 0; f < nf; ++f) {
-    for (int32_t k : m.triangles[f]) {
+    const Tri& t = m.triangles[f];
+    for (int32_t k : t) {
       if (k < 0 || static_cast<size_t>(k) >= nv) throw Error("improve: vertex index out of range", ErrorContext{.tow = m.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"});
     }
     const int32_t p = (*in.parent_triangle)[f];
     if (p < 0 || static_cast<size_t>(p) >= in.input->triangles.size()) throw Error("improve: parent triangle out of range", ErrorContext{.tow = m.name, .element = static_cast<int64_t>(f), .element_kind = "triangle"});
+    if (in.locked[t[0]] || in.locked[t[1]] || in.locked[t[2]]) mark[t[0]] |= 1, mark[t[1]] |= 1, mark[t[2]] |= 1;
   }
-  v_ = m.vertices;
-  f_ = m.triangles;
-  parent_ = *in.parent_triangle;
-  alive_.assign(nf, 1);
-  changed_.assign(nf, 0);
-  locked_ = in.locked;
-  frozen_ = in.frozen.empty() ? std::vector<char>(nv, 0) : in.frozen;
-  moved_.assign(nv, 0);
-  no_outward_ = in.no_outward.empty() ? std::vector<char>(nv, 0) : in.no_outward;
-  shifted_out_.assign(nv, 0);
-  merged_into_.assign(nv, -1);
+  for (const Tri& t : m.triangles) {
+    if ((mark[t[0]] | mark[t[1]] | mark[t[2]]) & 1) mark[t[0]] |= 2, mark[t[1]] |= 2, mark[t[2]] |= 2;
+  }
+  for (size_t f = 0; f < nf; ++f) {
+    const Tri& t = m.triangles[f];
+    if (!((mark[t[0]] | mark[t[1]] | mark[t[2]]) & 2)) continue;
+    tri_of_.push_back(static_cast<int32_t>(f));
+    mark[t[0]] |= 4, mark[t[1]] |= 4, mark[t[2]] |= 4;
+  }
+  local_.assign(nv, -1);
+  for (size_t v = 0; v < nv; ++v) {
+    if (!(mark[v] & 4) && !in.locked[v]) continue;
+    local_[v] = static_cast<int32_t>(vertex_of_.size());
+    vertex_of_.push_back(static_cast<int32_t>(v));
+  }
+  const size_t lv = vertex_of_.size(), lf = tri_of_.size();
+  v_.resize(lv);
+  locked_.resize(lv);
+  frozen_.assign(lv, 0);
+  no_outward_.assign(lv, 0);
+  v1_.resize(lv);
+  slot_.assign(lv, -1);
+  int32_t n2 = 0;
+  for (size_t l = 0; l < lv; ++l) {
+    const int32_t g = vertex_of_[l];
+    v_[l] = m.vertices[g];
+    locked_[l] = in.locked[g];
+    if (!in.frozen.empty()) frozen_[l] = in.frozen[g];
+    if (!in.no_outward.empty()) no_outward_[l] = in.no_outward[g];
+    v1_[l] = (mark[g] & 1) ? 1 : 0;
+    if (mark[g] & 2) slot_[l] = n2++;
+  }
+  f_.resize(lf);
+  parent_.resize(lf);
+  for (size_t l = 0; l < lf; ++l) {
+    const Tri& t = m.triangles[tri_of_[l]];
+    f_[l] = {local_[t[0]], local_[t[1]], local_[t[2]]};
+    parent_[l] = (*in.parent_triangle)[tri_of_[l]];
+  }
+  alive_.assign(lf, 1);
+  changed_.assign(lf, 0);
+  moved_.assign(lv, 0);
+  shifted_out_.assign(lv, 0);
+  merged_into_.assign(lv, -1);
+  // (A locked edge's or ear's vertices are locked, hence in the copy.)
+  auto here = [&](int32_t g, const char* what) {
+    if (g < 0 || static_cast<size_t>(g) >= nv) throw Error(std::string("improve: ") + what + " out of range", ctx);
+    return local_[g];
+  };
   for (const auto& e : in.locked_edges) {
-    if (e[0] < 0 || e[1] < 0 || static_cast<size_t>(e[0]) >= nv || static_cast<size_t>(e[1]) >= nv) throw Error("improve: locked edge out of range", ctx);
+    const int32_t a = here(e[0], "locked edge"), b = here(e[1], "locked edge");
     // (is_locked_edge looks an edge up only when both ends are locked)
-    if (!locked_[e[0]] || !locked_[e[1]]) throw Error("improve: a locked edge has an end that is not locked", ctx);
-    locked_edges_.insert(edge_key(e[0], e[1]));
+    if (!in.locked[e[0]] || !in.locked[e[1]]) throw Error("improve: a locked edge has an end that is not locked", ctx);
+    locked_edges_.insert(edge_key(a, b));
   }
   for (const auto& e : in.ear_edges) {
-    if (e[0] < 0 || e[1] < 0 || static_cast<size_t>(e[0]) >= nv || static_cast<size_t>(e[1]) >= nv) throw Error("improve: ear edge out of range", ctx);
-    ear_edges_.insert(edge_key(e[0], e[1]));
+    const int32_t a = here(e[0], "ear edge"), b = here(e[1], "ear edge");
+    if (a >= 0 && b >= 0) ear_edges_.insert(edge_key(a, b));  // (else no operation meets it)
   }
   for (const auto& t : in.partner_ears) {
-    for (int32_t k : t) {
-      if (k < 0 || static_cast<size_t>(k) >= nv) throw Error("improve: partner ear out of range", ctx);
-    }
+    const std::array<int32_t, 3> l = {here(t[0], "partner ear"), here(t[1], "partner ear"), here(t[2], "partner ear")};
+    if (l[0] < 0 || l[1] < 0 || l[2] < 0) continue;  // (an ear on vertices no operation reaches)
     const auto id = static_cast<int32_t>(partner_ears_.size());
-    partner_ears_.push_back(t);
-    for (int32_t k : t) ears_at_[k].push_back(id);
-  }
-  // The ring: v1 within one edge of a locked vertex, complete within two.
-  v1_.assign(nv, 0);
-  for (const Tri& t : f_) {
-    if (locked_[t[0]] || locked_[t[1]] || locked_[t[2]]) v1_[t[0]] = v1_[t[1]] = v1_[t[2]] = 1;
-  }
-  std::vector<char> v2(nv, 0);
-  for (const Tri& t : f_) {
-    if (v1_[t[0]] || v1_[t[1]] || v1_[t[2]]) v2[t[0]] = v2[t[1]] = v2[t[2]] = 1;
-  }
-  slot_.assign(nv, -1);
-  int32_t n2 = 0;
-  for (size_t v = 0; v < nv; ++v) {
-    if (v2[v]) slot_[v] = n2++;
+    partner_ears_.push_back(l);
+    for (int32_t k : l) ears_at_[k].push_back(id);
   }
   std::vector<int32_t> counts(n2, 0);
   for (const Tri& t : f_) {
@@ -99,7 +135,7 @@ MeshImprover::Work::Work(const ImproveInput& in, const ImproveOptions& opt)
     }
   }
   inc_.reset(counts);
-  for (size_t f = 0; f < nf; ++f) {
+  for (size_t f = 0; f < lf; ++f) {
     for (int32_t k : f_[f]) {
       if (slot_[k] >= 0) inc_.push(slot_[k], static_cast<int32_t>(f));
     }
@@ -275,7 +311,7 @@ void MeshImprover::Work::apply_collapse(int32_t v, int32_t c, double dvolume) {
   inc_.clear(slot_[v]);
   merged_into_[v] = c;
   vol_used_ += std::abs(dvolume);
-  stats_.max_displacement = std::max(stats_.max_displacement, (in_.mesh->vertices[v] - v_[c]).norm());
+  stats_.max_displacement = std::max(stats_.max_displacement, (given_position(v) - v_[c]).norm());
 }
 
 bool MeshImprover::Work::try_collapse(int32_t v, int32_t c) {
@@ -334,10 +370,10 @@ void MeshImprover::Work::merge_coincident() {
 void MeshImprover::Work::snap_pass() {
   const int32_t pass = snap_passes_++;
   if (in_.snaps) {  // a replay (ImproveInput::snaps)
-    for (const auto& [v, c, p] : *in_.snaps) {
-      const auto nv = static_cast<int32_t>(v_.size());
-      if (p != pass || v < 0 || c < 0 || v >= nv || c >= nv || !editable(v) || !locked_[c]) continue;
-      if (try_collapse(v, c)) snaps_.push_back({v, c, pass});  // (try_collapse checks the rest)
+    for (const auto& [gv, gc, p] : *in_.snaps) {
+      const int32_t v = to_local(gv), c = to_local(gc);
+      if (p != pass || v < 0 || c < 0 || !editable(v) || !locked_[c]) continue;
+      if (try_collapse(v, c)) snaps_.push_back({gv, gc, pass});  // (try_collapse checks the rest)
     }
     return;
   }
@@ -363,7 +399,7 @@ void MeshImprover::Work::snap_pass() {
   });
   for (const Cand& k : cands) {
     if (merged_into_[k.v] >= 0 || merged_into_[k.c] >= 0) continue;
-    if (try_collapse(k.v, k.c)) snaps_.push_back({k.v, k.c, pass});
+    if (try_collapse(k.v, k.c)) snaps_.push_back({to_given(k.v), to_given(k.c), pass});
   }
 }
 
@@ -685,48 +721,81 @@ void MeshImprover::Work::smooth_pass() {
 
 ImproveResult MeshImprover::Work::finish() {
   ImproveResult r;
-  r.snaps = std::move(snaps_);
-  for (int32_t v = 0; v < static_cast<int32_t>(in_.mesh->vertices.size()); ++v) {
-    if (shifted_out_[v]) r.shifted_outward.push_back(v);
+  r.snaps = std::move(snaps_);  // (in the given numbering)
+  const Tow& m = *in_.mesh;
+  const auto given = static_cast<size_t>(given_vertices_);
+  const auto copied = static_cast<int32_t>(vertex_of_.size());
+  const auto nl = static_cast<int32_t>(v_.size());
+  for (int32_t l = 0; l < copied; ++l) {
+    if (shifted_out_[l]) r.shifted_outward.push_back(vertex_of_[l]);  // (ascending: the copy keeps the order)
   }
-  const int32_t nv = static_cast<int32_t>(v_.size());
-  const auto given = static_cast<int32_t>(in_.mesh->vertices.size());
-  std::vector<int32_t> map(nv, -1);
-  r.mesh.name = in_.mesh->name;
-  // (Sized once: grown by push_back, the five arrays touched about twice
-  // their size in fresh pages, ~90 MB on the 5 M RVE.)
-  const auto kept_v = static_cast<size_t>(std::count(merged_into_.begin(), merged_into_.end(), -1));
-  const auto kept_f = static_cast<size_t>(std::count(alive_.begin(), alive_.end(), char(1)));
+  r.mesh.name = m.name;
+  // The given mesh with the copy's changes: its vertices in order but the
+  // merged ones, then the Steiner points; its triangles in order, a copied
+  // one as the copy has it (or gone), then the new ones. (Sized once: grown
+  // by push_back, the five arrays touched about twice their size in fresh
+  // pages, ~90 MB on the 5 M RVE.)
+  const auto merged = static_cast<size_t>(std::count_if(merged_into_.begin(), merged_into_.end(), [](int32_t c) { return c >= 0; }));
+  const auto dead = static_cast<size_t>(std::count(alive_.begin(), alive_.end(), char(0)));
+  const size_t kept_v = given + static_cast<size_t>(nl - copied) - merged;
+  const size_t kept_f = static_cast<size_t>(given_triangles_) + (f_.size() - tri_of_.size()) - dead;
   r.mesh.vertices.reserve(kept_v);
   r.source_vertex.reserve(kept_v);
   r.mesh.triangles.reserve(kept_f);
   r.parent_triangle.reserve(kept_f);
   r.changed.reserve(kept_f);
-  for (int32_t v = 0; v < nv; ++v) {
-    if (merged_into_[v] >= 0) continue;
-    map[v] = static_cast<int32_t>(r.mesh.vertices.size());
-    r.mesh.vertices.push_back(v_[v]);
-    r.source_vertex.push_back(v < given ? v : -1);  // Steiner points come last
-    if (moved_[v]) {
-      ++stats_.smoothed_vertices;
-      stats_.max_displacement = std::max(stats_.max_displacement, (v_[v] - in_.mesh->vertices[v]).norm());
+  std::vector<int32_t> map(given, -1);  // given vertex -> output vertex
+  std::vector<int32_t> out_of(static_cast<size_t>(nl), -1);  // copy vertex -> output vertex
+  for (size_t g = 0; g < given; ++g) {
+    const int32_t l = local_[g];
+    if (l >= 0 && merged_into_[l] >= 0) continue;
+    const auto o = static_cast<int32_t>(r.mesh.vertices.size());
+    map[g] = o;
+    if (l >= 0) {
+      out_of[l] = o;
+      r.mesh.vertices.push_back(v_[l]);
+      if (moved_[l]) {
+        ++stats_.smoothed_vertices;
+        stats_.max_displacement = std::max(stats_.max_displacement, (v_[l] - m.vertices[g]).norm());
+      }
+    } else {
+      r.mesh.vertices.push_back(m.vertices[g]);
     }
+    r.source_vertex.push_back(static_cast<int32_t>(g));
   }
-  for (int32_t v = 0; v < nv; ++v) {
-    if (merged_into_[v] >= 0) {
-      int32_t c = merged_into_[v];
-      while (merged_into_[c] >= 0) c = merged_into_[c];
-      map[v] = map[c];
+  for (int32_t l = copied; l < nl; ++l) {  // Steiner points come last
+    if (merged_into_[l] >= 0) continue;
+    out_of[l] = static_cast<int32_t>(r.mesh.vertices.size());
+    r.mesh.vertices.push_back(v_[l]);
+    r.source_vertex.push_back(-1);
+    if (moved_[l]) ++stats_.smoothed_vertices;  // (none: a Steiner point is never moved)
+  }
+  for (int32_t l = 0; l < nl; ++l) {
+    if (merged_into_[l] < 0) continue;
+    int32_t c = merged_into_[l];
+    while (merged_into_[c] >= 0) c = merged_into_[c];
+    out_of[l] = out_of[c];
+    if (l < copied) map[vertex_of_[l]] = out_of[c];
+  }
+  size_t next = 0;  // the next copied triangle, in tri_of_
+  auto copy_triangle = [&](size_t l) {
+    if (!alive_[l]) return;
+    const Tri& tri = f_[l];
+    r.mesh.triangles.push_back({out_of[tri[0]], out_of[tri[1]], out_of[tri[2]]});
+    r.parent_triangle.push_back(parent_[l]);
+    r.changed.push_back(changed_[l]);
+  };
+  for (size_t t = 0; t < static_cast<size_t>(given_triangles_); ++t) {
+    if (next < tri_of_.size() && static_cast<size_t>(tri_of_[next]) == t) {
+      copy_triangle(next++);
+      continue;
     }
-  }
-  for (size_t t = 0; t < f_.size(); ++t) {
-    if (!alive_[t]) continue;
-    const Tri& tri = f_[t];
+    const Tri& tri = m.triangles[t];
     r.mesh.triangles.push_back({map[tri[0]], map[tri[1]], map[tri[2]]});
-    r.parent_triangle.push_back(parent_[t]);
-    r.changed.push_back(changed_[t]);
+    r.parent_triangle.push_back((*in_.parent_triangle)[t]);
+    r.changed.push_back(0);
   }
-  map.resize(given);
+  for (size_t l = tri_of_.size(); l < f_.size(); ++l) copy_triangle(l);
   r.vertex_map = std::move(map);
   stats_.volume_after = signed_volume(r.mesh);
   r.stats = stats_;
@@ -765,18 +834,41 @@ MeshImprover::~MeshImprover() = default;
 MeshImprover::MeshImprover(MeshImprover&&) noexcept = default;
 MeshImprover& MeshImprover::operator=(MeshImprover&&) noexcept = default;
 
+// (The public members take and give the given mesh's numbering; the copy
+// has its own, core/improve_work.h.)
 CollapseEval MeshImprover::evaluate_curve_collapse(int32_t v, int32_t c) {
   CollapseEval e;
-  if (!in_range(v) || !in_range(c) || !work_->is_locked(v) || !work_->evaluate_collapse(v, c, e)) e = CollapseEval();
+  const int32_t lv = in_range(v) ? work_->to_local(v) : -1, lc = in_range(c) ? work_->to_local(c) : -1;
+  if (lv < 0 || lc < 0 || !work_->is_locked(lv) || !work_->evaluate_collapse(lv, lc, e)) e = CollapseEval();
   return e;
 }
 bool MeshImprover::curve_collapse(int32_t v, int32_t c, bool rounding) {
-  return in_range(v) && in_range(c) && work_->curve_collapse(v, c, rounding);
+  const int32_t lv = in_range(v) ? work_->to_local(v) : -1, lc = in_range(c) ? work_->to_local(c) : -1;
+  return lv >= 0 && lc >= 0 && work_->curve_collapse(lv, lc, rounding);
 }
-std::vector<int32_t> MeshImprover::closed_neighbourhood(int32_t v) { return work_->closed_neighbourhood(v); }
-std::vector<int32_t> MeshImprover::star(int32_t v) { return in_range(v) ? work_->star(v) : std::vector<int32_t>(); }
-double MeshImprover::mean_free_edge(int32_t v) { return in_range(v) ? work_->mean_free_edge(v) : 0; }
-Vec3 MeshImprover::position(int32_t v) const { return work_->position(v); }
+std::vector<int32_t> MeshImprover::closed_neighbourhood(int32_t v) {
+  const int32_t l = in_range(v) ? work_->to_local(v) : -1;
+  if (l < 0) return {};
+  std::vector<int32_t> out = work_->closed_neighbourhood(l);
+  for (int32_t& x : out) x = work_->to_given(x);  // (still sorted: the numbering keeps the order)
+  return out;
+}
+std::vector<int32_t> MeshImprover::star(int32_t v) {
+  const int32_t l = in_range(v) ? work_->to_local(v) : -1;
+  if (l < 0) return {};
+  std::vector<int32_t> out = work_->star(l);
+  for (int32_t& t : out) t = work_->to_given_triangle(t);
+  return out;
+}
+double MeshImprover::mean_free_edge(int32_t v) {
+  const int32_t l = in_range(v) ? work_->to_local(v) : -1;
+  return l >= 0 ? work_->mean_free_edge(l) : 0;  // (a vertex not copied is not complete: 0 as before)
+}
+Vec3 MeshImprover::position(int32_t v) const {
+  const int32_t l = work_->to_local(v);
+  if (l >= 0) return work_->position(l);
+  return in_range(v) ? work_->given_vertex(v) : Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+}
 double MeshImprover::volume_room() const { return work_->volume_room(); }
 double MeshImprover::diagonal() const { return work_->diagonal(); }
 bool MeshImprover::in_range(int32_t v) const { return v >= 0 && v < work_->num_vertices(); }

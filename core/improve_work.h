@@ -216,10 +216,32 @@ class MeshImprover::Work {
   bool curve_collapse(int32_t v, int32_t c, bool ignore_frozen = false);
   double mean_free_edge(int32_t v);
   const Vec3& position(int32_t v) const { return v_[v]; }
+  // The copy's numbering (see the constructor): copy vertex l of a given
+  // vertex g, or of Steiner point k (numbered after the given vertices,
+  // given_vertices_ + k, in ImproveResult and the snaps); -1 for a vertex
+  // not in the copy.
+  int32_t to_local(int32_t g) const {
+    if (g < 0) return -1;
+    if (g < given_vertices_) return local_[g];
+    const int64_t l = int64_t{g} - given_vertices_ + static_cast<int64_t>(vertex_of_.size());
+    return l < static_cast<int64_t>(v_.size()) ? static_cast<int32_t>(l) : -1;
+  }
+  int32_t to_given(int32_t l) const {
+    const auto n = static_cast<int32_t>(vertex_of_.size());
+    return l < n ? vertex_of_[l] : given_vertices_ + (l - n);
+  }
+  int32_t to_given_triangle(int32_t l) const {
+    const auto n = static_cast<int32_t>(tri_of_.size());
+    return l < n ? tri_of_[l] : given_triangles_ + (l - n);
+  }
+  // A given vertex's position in the given mesh (copy vertex l, not a Steiner point).
+  const Vec3& given_position(int32_t l) const { return in_.mesh->vertices[vertex_of_[l]]; }
   bool is_locked(int32_t v) const { return locked_[v] != 0; }
   double volume_room() const { return vol_budget_ - vol_used_; }
   double diagonal() const { return diagonal_; }
-  int32_t num_vertices() const { return static_cast<int32_t>(v_.size()); }
+  // Vertices in the given numbering: the given ones, then the Steiner points.
+  int32_t num_vertices() const { return given_vertices_ + static_cast<int32_t>(v_.size() - vertex_of_.size()); }
+  const Vec3& given_vertex(int32_t g) const { return in_.mesh->vertices[g]; }
   std::vector<int32_t> star(int32_t v) {
     std::vector<int32_t> out;
     if (merged_into_[v] >= 0 || !complete(v)) return out;
@@ -258,6 +280,12 @@ class MeshImprover::Work {
   std::vector<char> alive_, changed_, locked_, frozen_, v1_, moved_;
   std::vector<char> no_outward_, shifted_out_;  // #V: ImproveInput::no_outward; moved with an outward shift
   std::vector<int32_t> merged_into_, slot_;
+  // The copy of the ring (the constructor): given vertex g is copy vertex
+  // local_[g] (-1: not copied), copy vertex l < #vertex_of_ given vertex
+  // vertex_of_[l]; copy triangle l < #tri_of_ given triangle tri_of_[l].
+  // Both ascending; Steiner points and new triangles come after them.
+  std::vector<int32_t> local_, vertex_of_, tri_of_;
+  int32_t given_vertices_ = 0, given_triangles_ = 0;
   improve_detail::IncidenceLists inc_;
   improve_detail::EdgeSet locked_edges_;
   improve_detail::EdgeSet ear_edges_;                // ImproveInput::ear_edges, renamed by curve merges

@@ -378,8 +378,9 @@ std::optional<Room> room_for(const std::string& path, bool is_folder) {
 
 std::string size_text(uint64_t b) {
   const double x = static_cast<double>(b);
-  if (x >= 1e9) return fmt_num(x / 1e9, 3) + " GB";
-  if (x >= 1e6) return fmt_num(x / 1e6, 3) + " MB";
+  // (The unit after rounding to 3 digits: 999.7 MB printed "1e+03 MB".)
+  if (x >= 999.5e6) return fmt_num(x / 1e9, 3) + " GB";
+  if (x >= 999.5e3) return fmt_num(x / 1e6, 3) + " MB";
   return fmt_num(x / 1e3, 3) + " kB";
 }
 

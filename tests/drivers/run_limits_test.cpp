@@ -50,6 +50,17 @@ TEST(RunLimits, TheSizeEstimatesAreWithinAFifthOfTheFilesWritten) {
   }
 }
 
+// Sizes in reports: 3 digits, the unit chosen after rounding (999.7 MB was
+// "1e+03 MB" in the peak memory lines).
+TEST(RunLimits, SizesPrintWithTheirUnit) {
+  EXPECT_EQ(size_text(999'700'000), "1 GB");
+  EXPECT_EQ(size_text(1'234'000'000), "1.23 GB");
+  EXPECT_EQ(size_text(999'400'000), "999 MB");
+  EXPECT_EQ(size_text(999'600), "1 MB");
+  EXPECT_EQ(size_text(12'345'678), "12.3 MB");
+  EXPECT_EQ(size_text(512), "0.512 kB");
+}
+
 TEST(RunLimits, AnOutputTheDiskHasNoRoomForIsRefusedNamingIt) {
   test::TempDir dir("limits_room");
   const std::string out = dir.file("r.h5");
