@@ -78,6 +78,13 @@ bool is_multiblock(std::string_view path);
 // when it names none.
 std::vector<std::string> multiblock_files(const std::string& path);
 
+// The same with each DataSet's `name` (empty when it has none): the block
+// names ParaView writes, which read_inputs gives the tows.
+struct MultiblockEntry {
+  std::string file, name;
+};
+std::vector<MultiblockEntry> multiblock_entries(const std::string& path);
+
 struct ReadOptions {
   bool split_shells = false;  // one tow per connected shell (see rve::compute_shells)
   bool split_groups = false;  // one tow per OBJ o/g group, ASCII STL solid or VTK XML Piece

@@ -101,12 +101,19 @@ Box3 corner_box(const Tow& tow) {
 // Reads `files` in order into `rve` (tows, provenance without the SHA-256)
 // and `domain`.
 void read_files(const std::vector<std::string>& files, const InputOptions& opt, Rve& rve, Box3& domain) {
+  // The data sets of the last .vtm met that are still to come, with their
+  // block names (expand_inputs lists them right after it, in its order).
+  std::vector<MultiblockEntry> block;
+  size_t next_block = 0;
   for (const std::string& file : files) {
     InputFile record;
     record.path = file;
     record.bytes = fs::file_size(file);
+    std::string name;  // its block name, when a .vtm gave one
+    if (next_block < block.size() && block[next_block].file == file) name = block[next_block++].name;
     if (is_multiblock(file)) {
-      // (Its data sets follow it in `files`.)
+      block = multiblock_entries(file);  // (its data sets follow it in `files`)
+      next_block = 0;
     } else if (is_hdf5(file)) {
       Rve part = read_rve_any_hdf5(file);  // format 1, or 2 (repaired)
       domain.extend(part.domain);
@@ -118,7 +125,10 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
         rve.tows.push_back(std::move(t));
       }
     } else {
+      const std::string stem = fs::path(file).stem().string();
       for (Tow& t : read_mesh_file(file, opt.mesh)) {
+        // A block name replaces the file's stem ("stem", "stem.piece1", "stem.0").
+        if (!name.empty() && t.name.compare(0, stem.size(), stem) == 0) t.name = name + t.name.substr(stem.size());
         refuse_beyond_float(t, rve.tows.size(), file);
         t.name = detail::valid_utf8(t.name, '_');
         domain.extend(corner_box(t));

@@ -828,7 +828,11 @@ struct BlockReader {
   XML_Parser parser = nullptr;
   int depth = 0;
   std::string type;
-  std::vector<std::pair<std::string, int64_t>> files;  // file, line
+  struct Entry {
+    std::string file, name;
+    int64_t line;
+  };
+  std::vector<Entry> files;
   std::string error;
   int64_t error_line = 0;
   void start(const char* name, const char** atts) {
@@ -852,7 +856,8 @@ struct BlockReader {
       return;
     }
     if (el == "DataSet") {
-      if (const char* f = attr("file"); f && *f) files.emplace_back(f, line);  // (no file: an empty block)
+      const char* name = attr("name");
+      if (const char* f = attr("file"); f && *f) files.push_back({f, name ? name : "", line});  // (no file: an empty block)
     }
   }
 };
@@ -862,7 +867,7 @@ void XMLCALL block_start(void* r, const XML_Char* name, const XML_Char** atts) {
 }
 void XMLCALL block_end(void* r, const XML_Char*) { --static_cast<BlockReader*>(r)->depth; }
 
-void multiblock_into(const std::string& path, int level, std::vector<std::string>& out) {
+void multiblock_into(const std::string& path, int level, std::vector<MultiblockEntry>& out) {
   const std::string tow;  // (an index of files: no tow of its own)
   const detail::Source src{path, tow};
   if (level > 8) detail::fail(src, "multiblock files nested more than 8 deep (a cycle?)");
@@ -887,7 +892,7 @@ void multiblock_into(const std::string& path, int level, std::vector<std::string
   if (r.type.empty()) detail::fail(src, "not a VTK XML file (no <VTKFile> element)");
   if (r.files.empty()) detail::fail(src, "the multiblock file names no data set file");
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  for (const auto& [f, line] : r.files) {
+  for (const auto& [f, name, line] : r.files) {
     const std::filesystem::path p = std::filesystem::path(f).is_absolute() ? std::filesystem::path(f) : dir / f;
     const std::string s = p.string();
     if (is_multiblock(s)) {
@@ -899,7 +904,7 @@ void multiblock_into(const std::string& path, int level, std::vector<std::string
     }
     std::error_code ec;
     if (!std::filesystem::is_regular_file(p, ec)) detail::fail(src, "data set " + quote(f) + ": no such file", {.line = line});
-    out.push_back(s);
+    out.push_back({s, name});
   }
 }
 
@@ -913,9 +918,15 @@ bool is_multiblock(std::string_view path) {
   return ext == "vtm" && path.find('/', dot) == std::string_view::npos;
 }
 
+std::vector<MultiblockEntry> multiblock_entries(const std::string& path) {
+  std::vector<MultiblockEntry> out;
+  multiblock_into(path, 0, out);
+  return out;
+}
+
 std::vector<std::string> multiblock_files(const std::string& path) {
   std::vector<std::string> out;
-  multiblock_into(path, 0, out);
+  for (MultiblockEntry& e : multiblock_entries(path)) out.push_back(std::move(e.file));
   return out;
 }
 

@@ -210,8 +210,8 @@ TEST(CliDetect, MissingOrMalformedInputIsExitTwoNamingTheFile) {
 
 // A VTK multiblock file is an input: its two cubes (the second moved by
 // (0.5, 0.5, 0.5)) cross along one closed curve of length 3, exactly as
-// the same cubes from their own files; the .vtm and its files are in the
-// report's inputs. A bad .vtm is exit 2 naming it.
+// the same cubes from their own files, and its block names name the tows.
+// A bad .vtm is exit 2 naming it.
 TEST(CliDetect, MultiblockInputIsItsDataSets) {
   test::TempDir dir("cli_detect_vtm");
   const std::string vtm = test::data_path("vtk_xml/rve.vtm");
@@ -225,7 +225,13 @@ TEST(CliDetect, MultiblockInputIsItsDataSets) {
   r = run_cli(dir, detect_args({test::data_path("vtk_xml/rve/a.vtp"), test::data_path("vtk_xml/rve/b.vtu")},
                                dir.file("f.json"), 1));
   ASSERT_EQ(r.rc, 0) << r.err;
-  const json f = read_json(dir.file("f.json"));
+  json f = read_json(dir.file("f.json"));
+  // The same pairs; the tows named by the .vtm's blocks, not the files.
+  ASSERT_EQ(m["pairs"].size(), 1u);
+  EXPECT_EQ(m["pairs"][0]["name_a"], "warp_0");
+  EXPECT_EQ(m["pairs"][0]["name_b"], "weft_0");
+  f["pairs"][0]["name_a"] = "warp_0";
+  f["pairs"][0]["name_b"] = "weft_0";
   EXPECT_EQ(m["pairs"], f["pairs"]);
   r = run_cli(dir, detect_args({test::data_path("vtk_xml/bad_missing.vtm")}, dir.file("b.json"), 1));
   EXPECT_EQ(r.rc, 2) << r.err;

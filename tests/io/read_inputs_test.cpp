@@ -137,7 +137,7 @@ TEST_F(ReadInputs, RefusesDevicesAndFifos) {
 
 // A VTK multiblock file (.vtm): itself first (provenance, protection), then
 // the files its DataSets name, nested Blocks in place, an empty DataSet
-// skipped; each a tow named after its file.
+// skipped; each a tow named by its DataSet's name.
 TEST_F(ReadInputs, MultiblockFilesNameTheirDataSets) {
   const std::string vtm = test::data_path("vtk_xml/rve.vtm");
   const std::string dir = fs::path(vtm).parent_path().string();
@@ -148,8 +148,12 @@ TEST_F(ReadInputs, MultiblockFilesNameTheirDataSets) {
   EXPECT_TRUE(fs::equivalent(files[2], dir + "/rve/b.vtu"));
   const Rve rve = read_inputs({vtm});
   ASSERT_EQ(rve.tows.size(), 2u);
-  EXPECT_EQ(rve.tows[0].name, "a");
-  EXPECT_EQ(rve.tows[1].name, "b");
+  EXPECT_EQ(rve.tows[0].name, "warp_0");
+  EXPECT_EQ(rve.tows[1].name, "weft_0");
+  // The same files given alone keep their stems.
+  const Rve alone = read_inputs({dir + "/rve/a.vtp", dir + "/rve/b.vtu"});
+  EXPECT_EQ(alone.tows[0].name, "a");
+  EXPECT_EQ(alone.tows[1].name, "b");
   EXPECT_EQ(rve.tows[0].triangles.size(), 12u);
   EXPECT_EQ(rve.tows[1].vertices[6], Vec3(1.5, 1.5, 1.5));
   ASSERT_EQ(rve.provenance.inputs.size(), 3u);

@@ -28,9 +28,10 @@ ParaView write, so the reader must give the same mesh from each:
                           triangles, one as a polygon, one as a pixel, two
                           as quads, and a line and a vertex cell to skip
   rve.vtm                 a multiblock file as ParaView writes one: a Block
-                          with rve/a.vtp (the cube), an empty DataSet, and a
-                          nested Block with rve/b.vtu (the cube moved by
-                          (0.5, 0.5, 0.5): the two cross)
+                          with rve/a.vtp (the cube, named warp_0), an empty
+                          DataSet, and a nested Block with rve/b.vtu (the
+                          cube moved by (0.5, 0.5, 0.5), named weft_0: the
+                          two cross)
   bad_missing.vtm         names rve/none.vtp, which does not exist (line 4)
   bad_image.vtm           names rve/image.vti, no surface (line 3)
 
@@ -236,8 +237,8 @@ def multiblock():
     write("rve/b.vtu", d.finish(body))
     write("rve.vtm", b'<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
           b'<vtkMultiBlockDataSet>\n<Block index="0" name="warps">\n'
-          b'<DataSet index="0" name="a" file="rve/a.vtp"/>\n<DataSet index="1" name="empty"/>\n'
-          b'<Block index="1" name="wefts"><DataSet index="0" name="b" file="rve/b.vtu"></DataSet></Block>\n'
+          b'<DataSet index="0" name="warp_0" file="rve/a.vtp"/>\n<DataSet index="1" name="empty"/>\n'
+          b'<Block index="1" name="wefts"><DataSet index="0" name="weft_0" file="rve/b.vtu"></DataSet></Block>\n'
           b'</Block>\n</vtkMultiBlockDataSet>\n</VTKFile>\n')
     write("bad_missing.vtm", b'<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
           b'<vtkMultiBlockDataSet><DataSet index="0" file="rve/a.vtp"/>\n<DataSet index="1" file="rve/none.vtp"/>\n'
