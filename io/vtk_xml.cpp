@@ -5,16 +5,19 @@
 //   reader takes them (io/vtk_cells.h): triangles, strips, polygons, pixels
 //   and quads; vertex and line cells skipped; a volume or higher-order cell
 //   refused, naming it;
-// - every Piece (their points numbered one after the other); a file of more
-//   than one piece has a group per piece with triangles, "<stem>.piece<k>"
-//   (ParsedMesh::group: one tow each when groups are split);
+// - every Piece (their points numbered one after the other, a point of a
+//   later piece at exactly an earlier piece's point joined to it: the seams
+//   of one surface split into pieces); a file of more than one piece has a
+//   group per piece with triangles, "<stem>.piece<k>" (ParsedMesh::group:
+//   one tow each when groups are split); ghost cells (vtkGhostType's
+//   DUPLICATECELL bit, another piece's cells) dropped;
 // - DataArrays in each of the three formats: ascii; binary (base64 inline);
 //   appended (the AppendedData block, raw or base64), with header_type UInt32
 //   (the default, file version 0.1) or UInt64, either byte order, and the
 //   zlib compressor (vtkZLibDataCompressor: a block header, then the blocks).
 //   Base64 is decoded group by group, so a header encoded apart from its
 //   data (VTK pads each) and one encoded with it read the same.
-// PointData, CellData and FieldData are skipped. Refused with a message:
+// PointData, FieldData and CellData but vtkGhostType are skipped. Refused with a message:
 // other dataset types (ImageData, StructuredGrid, ...), parallel files
 // (.pvtp, .pvtu: they name the files of their pieces), the LZ4 and LZMA
 // compressors, polyhedron cells.
@@ -26,6 +29,7 @@
 // the text up to the AppendedData start tag, closed by hand, and the data
 // are read from the bytes after its '_' marker.
 #include "io/mesh_codecs.h"
+#include "io/vertex_weld.h"
 #include "io/vtk_cells.h"
 
 #include <expat.h>
@@ -240,12 +244,13 @@ struct Reader {
       return;
     }
     if (depth == 4 && el == "DataArray" && piece_open && stack[1] == doc.type && stack[2] == "Piece") {
-      const bool needed = parent == "Points" || parent == "Polys" || parent == "Strips" || parent == "Cells";
-      if (!needed) return;  // PointData, CellData, Verts, Lines, ...
+      const char* nm = attr("Name");
+      const bool ghosts = parent == "CellData" && nm && std::string_view(nm) == "vtkGhostType";
+      const bool needed = parent == "Points" || parent == "Polys" || parent == "Strips" || parent == "Cells" || ghosts;
+      if (!needed) return;  // PointData, other CellData, Verts, Lines, ...
       Array a;
       a.section = parent;
       a.line = line();
-      const char* nm = attr("Name");
       a.name = nm ? nm : "";
       const char* tp = attr("type");
       if (!tp) return stop("a DataArray without a type");
@@ -431,6 +436,7 @@ class XmlParser {
     } else {
       m_.group_names.clear();
     }
+    join_pieces();
     return std::move(m_);
   }
 
@@ -693,7 +699,10 @@ class XmlParser {
     return c;
   }
 
-  void add(int64_t type, const Cells& c, int64_t i, int64_t base, const Array& at, const char* what, int64_t& skipped) {
+  void add(int64_t type, const Cells& c, int64_t i, int64_t base, const Array& at, const char* what, int64_t& skipped,
+           const std::vector<int64_t>& ghost = {}, int64_t first = 0) {
+    // A ghost cell (vtkGhostType's DUPLICATECELL bit): another piece's.
+    if (!ghost.empty() && (ghost[static_cast<size_t>(first + i)] & 1)) return;
     const auto b = static_cast<size_t>(c.start[static_cast<size_t>(i)]);
     const auto n = static_cast<size_t>(c.start[static_cast<size_t>(i) + 1]) - b;
     scratch_.assign(c.ids.begin() + static_cast<std::ptrdiff_t>(b), c.ids.begin() + static_cast<std::ptrdiff_t>(b + n));
@@ -706,6 +715,7 @@ class XmlParser {
   void piece(const Piece& p, int64_t& skipped) {
     const size_t k = static_cast<size_t>(&p - doc_.pieces.data());
     const auto base = static_cast<int64_t>(m_.vertices.size());
+    piece_first_.push_back(base);
     if (p.points > kMaxVertices - base) bad("more than " + std::to_string(kMaxVertices) + " points", p.line);
     if (p.points > 0) {
       const Array& pts = need(p, k, "Points", "");
@@ -726,12 +736,18 @@ class XmlParser {
         return __builtin_add_overflow(x, y, &s) ? std::numeric_limits<int64_t>::max() : s;
       };
       skipped = plus(plus(skipped, p.verts), p.lines);
+      // The ghost flags, one per cell: verts, lines, polys, strips (VTK's cell order).
+      const Array* g = p.find("CellData", "vtkGhostType");
+      const int64_t all = plus(plus(p.verts, p.lines), plus(p.polys, p.strips));
+      const std::vector<int64_t> ghost = g ? values<int64_t>(*g, static_cast<size_t>(all)) : std::vector<int64_t>();
+      int64_t first = plus(p.verts, p.lines);
       for (const auto& [section, n, type, what] : {std::tuple{"Polys", p.polys, 7, "polygon"},
                                                    std::tuple{"Strips", p.strips, 6, "triangle strip"}}) {
         if (n == 0) continue;
         const Cells c = cells(p, k, section, n);
         const Array& con = need(p, k, section, "connectivity");
-        for (int64_t i = 0; i < n; ++i) add(type, c, i, base, con, what, skipped);
+        for (int64_t i = 0; i < n; ++i) add(type, c, i, base, con, what, skipped, ghost, first);
+        first += n;
       }
       return;
     }
@@ -739,10 +755,48 @@ class XmlParser {
     if (p.cells == 0) return;
     const Array& types = need(p, k, "Cells", "types");
     const std::vector<int64_t> t = values<int64_t>(types, static_cast<size_t>(p.cells));
+    const Array* g = p.find("CellData", "vtkGhostType");
+    const std::vector<int64_t> ghost = g ? values<int64_t>(*g, static_cast<size_t>(p.cells)) : std::vector<int64_t>();
     for (int64_t i = 0; i < p.cells; ++i) {
       const int64_t ty = t[static_cast<size_t>(i)];
-      add(ty, c, i, base, types, vtk_cell_type_name(ty) ? vtk_cell_type_name(ty) : "cell", skipped);
+      add(ty, c, i, base, types, vtk_cell_type_name(ty) ? vtk_cell_type_name(ty) : "cell", skipped, ghost);
     }
+  }
+
+  // Pieces of one dataset share the points on their seams, each with its own
+  // copy: a point of a later piece at exactly the coordinates of one of an
+  // earlier piece becomes that point (the first one; -0 as 0), so that the
+  // pieces join into one surface. Points repeated within a piece stay apart,
+  // as the file gives them. The vertices keep their order, the merged ones
+  // dropped.
+  void join_pieces() {
+    if (piece_first_.size() < 2) return;
+    const size_t n = m_.vertices.size();
+    VertexWelder<double> weld(n);
+    std::vector<int32_t> first_of;  // welded id -> the vertex it first appeared as
+    std::vector<int32_t> to(n);
+    size_t piece = 0;
+    std::vector<size_t> piece_of_first;  // welded id -> the piece of that vertex
+    for (size_t v = 0; v < n; ++v) {
+      while (piece + 1 < piece_first_.size() && static_cast<int64_t>(v) >= piece_first_[piece + 1]) ++piece;
+      const Vec3& p = m_.vertices[v];
+      const auto id = static_cast<size_t>(
+          weld.insert({std::bit_cast<uint64_t>(p[0]), std::bit_cast<uint64_t>(p[1]), std::bit_cast<uint64_t>(p[2])}));
+      if (id == first_of.size()) first_of.push_back(static_cast<int32_t>(v)), piece_of_first.push_back(piece);
+      to[v] = piece_of_first[id] < piece ? first_of[id] : static_cast<int32_t>(v);
+    }
+    std::vector<int32_t> index(n, -1);
+    std::vector<Vec3> kept;
+    for (size_t v = 0; v < n; ++v) {
+      if (to[v] != static_cast<int32_t>(v)) continue;
+      index[v] = static_cast<int32_t>(kept.size());
+      kept.push_back(m_.vertices[v]);
+    }
+    if (kept.size() == n) return;
+    for (Tri& t : m_.triangles) {
+      for (int32_t& c : t) c = index[to[c]];
+    }
+    m_.vertices = std::move(kept);
   }
 
   std::string_view bytes_;
@@ -752,6 +806,7 @@ class XmlParser {
   Document doc_;
   ParsedMesh m_;
   std::vector<int64_t> scratch_;
+  std::vector<int64_t> piece_first_;  // each piece's first vertex
 };
 
 // Appends a value's bytes, little endian.

@@ -101,6 +101,36 @@ TEST(VtkXml, PiecesAreGroups) {
   for (size_t i = 0; i < kPoints.size(); ++i) EXPECT_EQ(two[1].vertices[i], kPoints[i] + Vec3(3, 0, 0));
 }
 
+std::string poly_file(const std::string& inside, const std::string& before = "", const std::string& after = "");
+
+// A surface a parallel writer split into pieces: each piece has its own
+// copy of the seam points and the second a ghost copy of a face of the
+// first. Read as one tow the seams join and the ghost is dropped: the closed
+// cube, its points in the first piece's order. Split by pieces, two open
+// halves.
+TEST(VtkXml, PiecesJoinAtTheirSeamsAndGhostsAreDropped) {
+  const std::vector<Tow> one = read("seam_pieces.vtp");
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].vertices, kPoints);
+  EXPECT_EQ(one[0].triangles, fans());
+  EXPECT_TRUE(test::is_closed_oriented(one[0]));
+  const std::vector<Tow> two = read("seam_pieces.vtp", {.split_groups = true});
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_EQ(two[0].triangles.size(), 6u);
+  EXPECT_EQ(two[1].triangles.size(), 6u);  // (not 8: the ghost face is gone)
+  EXPECT_FALSE(test::is_closed_oriented(two[0]));
+  // Points repeated within one piece stay apart (as the file gives them),
+  // with one piece or several; pieces with no point in common stay apart.
+  const std::string dup =
+      "<Piece NumberOfPoints=\"4\" NumberOfPolys=\"2\"><Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" "
+      "format=\"ascii\">0 0 0 1 0 0 0 1 0 0 0 0</DataArray></Points><Polys><DataArray type=\"Int32\" "
+      "Name=\"connectivity\" format=\"ascii\">0 1 2 3 2 1</DataArray><DataArray type=\"Int32\" Name=\"offsets\" "
+      "format=\"ascii\">3 6</DataArray></Polys></Piece>";
+  EXPECT_EQ(read_mesh_bytes(poly_file(dup), MeshFormat::kVtp, "d")[0].vertices.size(), 4u);
+  EXPECT_EQ(read_mesh_bytes(poly_file(dup + dup), MeshFormat::kVtp, "d")[0].vertices.size(), 4u);  // (the second's join the first's)
+  EXPECT_EQ(read("two_pieces.vtp")[0].vertices.size(), 16u);
+}
+
 // The content decides, not the extension: a .vtu read as such holds a grid,
 // and the bytes of a .vtp given the .vtu format read the same.
 TEST(VtkXml, TheContentDecidesTheDataset) {
@@ -192,7 +222,7 @@ const char* kTriangle =
     "format=\"ascii\">0 1 2</DataArray><DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">3</DataArray>"
     "</Polys></Piece>";
 
-std::string poly_file(const std::string& inside, const std::string& before = "", const std::string& after = "") {
+std::string poly_file(const std::string& inside, const std::string& before, const std::string& after) {
   return "<?xml version=\"1.0\"?>\n" + before + "<VTKFile type=\"PolyData\" version=\"1.0\">\n<PolyData>" + inside +
          "</PolyData>" + after + "</VTKFile>\n";
 }

@@ -27,6 +27,11 @@ ParaView write, so the reader must give the same mesh from each:
   grid_mixed.vtu          UnstructuredGrid, raw appended zlib: two faces as
                           triangles, one as a polygon, one as a pixel, two
                           as quads, and a line and a vertex cell to skip
+  seam_pieces.vtp         the cube split into two pieces as a parallel writer
+                          leaves it: faces 0-2 in piece 0, faces 3-5 in piece
+                          1, each piece with its own copy of the 8 points,
+                          and piece 1 with a ghost copy of face 0
+                          (vtkGhostType 1 in its CellData)
   rve.vtm                 a multiblock file as ParaView writes one: a Block
                           with rve/a.vtp (the cube, named warp_0), an empty
                           DataSet, and a nested Block with rve/b.vtu (the
@@ -222,6 +227,22 @@ def good():
     write("grid_mixed.vtu", d.finish(body, "raw"))
 
 
+def seams():
+    d = Doc("PolyData", h64=False)
+    def part(quads, ghosts=None):
+        conn = [i for q in quads for i in q]
+        offs = [4 * (k + 1) for k in range(len(quads))]
+        cd = ""
+        if ghosts is not None:
+            cd = f'<CellData>{d.array(ghosts, "UInt8", "vtkGhostType", "binary")}</CellData>\n'
+        return (f'<Piece NumberOfPoints="8" NumberOfPolys="{len(quads)}">\n{cd}'
+                f'<Points>{d.array(flat_points(POINTS), "Float64", "Points", "binary", 3)}</Points>\n'
+                f'<Polys>{d.array(conn, "Int32", "connectivity", "binary")}{d.array(offs, "Int32", "offsets", "binary")}'
+                f'</Polys></Piece>')
+    body = "<PolyData>" + part(QUADS[:3]) + "\n" + part(QUADS[3:] + [QUADS[0]], [0, 0, 0, 1]) + "</PolyData>"
+    write("seam_pieces.vtp", d.finish(body))
+
+
 def multiblock():
     os.makedirs(os.path.join(HERE, "rve"), exist_ok=True)
     d = Doc("PolyData", h64=True, compress=True)
@@ -356,5 +377,6 @@ def bad():
 
 if __name__ == "__main__":
     good()
+    seams()
     multiblock()
     bad()
