@@ -253,7 +253,7 @@ class MeshImprover::Work {
   }
   std::vector<int32_t> closed_neighbourhood(int32_t v) {
     std::vector<int32_t> out;
-    if (v < 0 || v >= num_vertices() || merged_into_[v] >= 0 || !complete(v)) return out;
+    if (v < 0 || v >= static_cast<int32_t>(v_.size()) || merged_into_[v] >= 0 || !complete(v)) return out;
     neighbours(v, out);
     out.push_back(v);
     std::sort(out.begin(), out.end());

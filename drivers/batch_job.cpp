@@ -318,7 +318,19 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
   // Jobs reading the products of others run after them (with -j they ran at
   // once, and the reader met a missing or half-written file).
   for (BatchJob& job : jobs) {
+    // Its inputs and, for a .vtm there already, the files it names (which
+    // may be another job's exports, made or not yet).
+    std::vector<std::string> named = job.inputs;
     for (const std::string& in : job.inputs) {
+      std::error_code ec;
+      if (!io::is_multiblock(in) || !fs::is_regular_file(in, ec)) continue;
+      try {
+        for (std::string& f : io::multiblock_files(in, false)) named.push_back(std::move(f));
+      } catch (const Error&) {
+        // a bad .vtm is the job's error, reported by it
+      }
+    }
+    for (const std::string& in : named) {
       const std::string key = output_key(in);  // (a link to a product not made yet leads to it)
       std::vector<int> from;
       if (const auto w = written.find(key); w != written.end()) from.push_back(w->second);

@@ -379,6 +379,7 @@ std::optional<Room> room_for(const std::string& path, bool is_folder) {
 std::string size_text(uint64_t b) {
   const double x = static_cast<double>(b);
   // (The unit after rounding to 3 digits: 999.7 MB printed "1e+03 MB".)
+  if (x >= 999.5e9) return fmt_num(x / 1e12, 3) + " TB";
   if (x >= 999.5e6) return fmt_num(x / 1e9, 3) + " GB";
   if (x >= 999.5e3) return fmt_num(x / 1e6, 3) + " MB";
   return fmt_num(x / 1e3, 3) + " kB";

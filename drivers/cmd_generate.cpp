@@ -235,7 +235,7 @@ Command register_generate(CLI::App& app, const GlobalOptions& g) {
       ->required()
       ->check(xdmf_named_file());
   sub->add_option("--export-dir", a.export_dir, "Also write one mesh file per tow into DIR");
-  sub->add_option("--export-format", a.export_format, "Format of the per-tow files: obj, ply, stl, off (default ply)")
+  sub->add_option("--export-format", a.export_format, "Format of the per-tow files: obj, ply, stl, off, vtk, vtp, vtu (default ply)")
       ->check(CLI::IsMember({"obj", "ply", "stl", "off", "vtk", "vtp", "vtu"}));
   sub->add_option("--json", a.json, "Write a summary as JSON to FILE");
   return [args, &g] { return run_generate(*args, g); };

@@ -2,6 +2,7 @@
 
 #include "core/validate.h"
 #include "drivers/cli_common.h"
+#include "io/mesh_formats.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -132,6 +133,7 @@ int64_t warn_repeated_inputs(const std::vector<std::string>& files, bool log) {
   std::map<std::string, int> seen;
   int64_t repeats = 0;
   for (const std::string& f : files) {
+    if (io::is_multiblock(f)) continue;  // (an index of files: its files are counted)
     std::error_code ec;
     const std::filesystem::path c = std::filesystem::weakly_canonical(f, ec);
     if (++seen[ec ? f : c.string()] == 2) {

@@ -73,17 +73,20 @@ bool is_multiblock(std::string_view path);
 
 // The data set files a .vtm names (its DataSet elements' `file`, relative
 // ones taken from the .vtm's folder), in its order; a .vtm named in it is
-// expanded in place. Throws rve::Error naming the .vtm and the line for a
-// file that is missing or not a mesh format (.vti, .vts: no surface), and
-// when it names none.
-std::vector<std::string> multiblock_files(const std::string& path);
+// listed, then expanded in place. Throws rve::Error naming the .vtm and the
+// line for a file that is missing, not a regular file or not a mesh format
+// (.vti, .vts: no surface), when it names none, when they nest more than 8
+// deep or name more than a million files.
+// check false: the files are listed as named, whether they exist or not
+// (what a batch job will read once other jobs have made them).
+std::vector<std::string> multiblock_files(const std::string& path, bool check = true);
 
 // The same with each DataSet's `name` (empty when it has none): the block
 // names ParaView writes, which read_inputs gives the tows.
 struct MultiblockEntry {
   std::string file, name;
 };
-std::vector<MultiblockEntry> multiblock_entries(const std::string& path);
+std::vector<MultiblockEntry> multiblock_entries(const std::string& path, bool check = true);
 
 struct ReadOptions {
   bool split_shells = false;  // one tow per connected shell (see rve::compute_shells)

@@ -38,12 +38,17 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
         const std::string p = entry.path().string();
         if (entry.is_regular_file() && format_from_extension(p)) found.push_back(p);
       }
-      if (found.empty()) throw Error("folder holds no mesh file (.stl, .obj, .ply, .off, .vtk, .vtp, .vtu)", {.file = in});
+      // (A .vtm in a folder is not read: its files may lie in the folder
+      // too, and would be read twice. Give the .vtm itself.)
+      if (found.empty()) {
+        throw Error("folder holds no mesh file (.stl, .obj, .ply, .off, .vtk, .vtp, .vtu; a .vtm is read when given itself)",
+                    {.file = in});
+      }
       std::sort(found.begin(), found.end());
       files.insert(files.end(), found.begin(), found.end());
     } else if (fs::exists(in, ec) && is_multiblock(in)) {
       // A VTK multiblock file: itself (the provenance records it), then the
-      // files it names.
+      // files it names (a .vtm among them likewise, then its own).
       if (!fs::is_regular_file(in, ec)) throw Error("not a regular file (a device, FIFO or socket)", {.file = in});
       files.push_back(in);
       for (std::string& f : multiblock_files(in)) files.push_back(std::move(f));
@@ -110,10 +115,13 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
     record.path = file;
     record.bytes = fs::file_size(file);
     std::string name;  // its block name, when a .vtm gave one
-    if (next_block < block.size() && block[next_block].file == file) name = block[next_block++].name;
+    bool inner = false;  // a .vtm named by the .vtm being read
+    if (next_block < block.size() && block[next_block].file == file) name = block[next_block].name, inner = true, ++next_block;
     if (is_multiblock(file)) {
-      block = multiblock_entries(file);  // (its data sets follow it in `files`)
-      next_block = 0;
+      if (!inner) {
+        block = multiblock_entries(file);  // (what it names follows it in `files`, nested ones included)
+        next_block = 0;
+      }
     } else if (is_hdf5(file)) {
       Rve part = read_rve_any_hdf5(file);  // format 1, or 2 (repaired)
       domain.extend(part.domain);

@@ -96,6 +96,7 @@ struct Array {
   int64_t offset = -1;  // appended: where its data start
   std::string text;     // ascii, binary: its content
   int64_t line = 0;     // its start tag's line
+  int32_t piece = 0;    // its Piece
 };
 
 struct Piece {
@@ -251,6 +252,7 @@ struct Reader {
       Array a;
       a.section = parent;
       a.line = line();
+      a.piece = static_cast<int32_t>(doc.pieces.size()) - 1;
       a.name = nm ? nm : "";
       const char* tp = attr("type");
       if (!tp) return stop("a DataArray without a type");
@@ -450,7 +452,11 @@ class XmlParser {
     }
     fail(src_, why, std::move(w));
   }
-  std::string where(const Array& a) const { return a.section + (a.name.empty() ? "" : " " + quote(a.name)); }
+  std::string where(const Array& a) const {
+    return piece_prefix(static_cast<size_t>(a.piece)) + a.section + (a.name.empty() ? "" : " " + quote(a.name));
+  }
+  // "piece k: " when the file has several (indices are then the piece's own).
+  std::string piece_prefix(size_t k) const { return doc_.pieces.size() > 1 ? "piece " + std::to_string(k) + ": " : ""; }
 
   uint64_t word(ByteSource& in, const Array& a, const char* what) {
     std::string b;
@@ -709,7 +715,9 @@ class XmlParser {
     for (int64_t& v : scratch_) v += base;
     const VtkCell r = vtk_cell_triangles(type, scratch_, m_.triangles);
     if (r == VtkCell::kSkipped) ++skipped;
-    if (r == VtkCell::kBadCount || r == VtkCell::kUnsupported) bad(vtk_cell_message(type, n, r, what), at.line, "cell", i);
+    if (r == VtkCell::kBadCount || r == VtkCell::kUnsupported) {
+      bad(piece_prefix(static_cast<size_t>(at.piece)) + vtk_cell_message(type, n, r, what), at.line, "cell", i);
+    }
   }
 
   void piece(const Piece& p, int64_t& skipped) {
@@ -724,7 +732,7 @@ class XmlParser {
       for (int64_t i = 0; i < p.points; ++i) {
         const Vec3 v(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
         if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2])) {
-          bad("non-finite coordinate", pts.line, "vertex", base + i);
+          bad(piece_prefix(k) + "non-finite coordinate", pts.line, "vertex", i);
         }
         m_.vertices.push_back(v);
       }
@@ -777,13 +785,20 @@ class XmlParser {
     std::vector<int32_t> to(n);
     size_t piece = 0;
     std::vector<size_t> piece_of_first;  // welded id -> the piece of that vertex
+    std::vector<size_t> joined_from;     // welded id -> the last piece a point was joined from (+1; 0: none)
     for (size_t v = 0; v < n; ++v) {
       while (piece + 1 < piece_first_.size() && static_cast<int64_t>(v) >= piece_first_[piece + 1]) ++piece;
       const Vec3& p = m_.vertices[v];
       const auto id = static_cast<size_t>(
           weld.insert({std::bit_cast<uint64_t>(p[0]), std::bit_cast<uint64_t>(p[1]), std::bit_cast<uint64_t>(p[2])}));
-      if (id == first_of.size()) first_of.push_back(static_cast<int32_t>(v)), piece_of_first.push_back(piece);
-      to[v] = piece_of_first[id] < piece ? first_of[id] : static_cast<int32_t>(v);
+      if (id == first_of.size()) {
+        first_of.push_back(static_cast<int32_t>(v)), piece_of_first.push_back(piece), joined_from.push_back(0);
+      }
+      // The first copy in a later piece joins; a repeat within that piece
+      // stays apart from it, as the file gives it.
+      const bool join = piece_of_first[id] < piece && joined_from[id] != piece + 1;
+      if (join) joined_from[id] = piece + 1;
+      to[v] = join ? first_of[id] : static_cast<int32_t>(v);
     }
     std::vector<int32_t> index(n, -1);
     std::vector<Vec3> kept;
@@ -922,7 +937,9 @@ void XMLCALL block_start(void* r, const XML_Char* name, const XML_Char** atts) {
 }
 void XMLCALL block_end(void* r, const XML_Char*) { --static_cast<BlockReader*>(r)->depth; }
 
-void multiblock_into(const std::string& path, int level, std::vector<MultiblockEntry>& out) {
+constexpr size_t kMaxMultiblockFiles = 1000000;
+
+void multiblock_into(const std::string& path, int level, std::vector<MultiblockEntry>& out, bool check) {
   const std::string tow;  // (an index of files: no tow of its own)
   const detail::Source src{path, tow};
   if (level > 8) detail::fail(src, "multiblock files nested more than 8 deep (a cycle?)");
@@ -950,15 +967,30 @@ void multiblock_into(const std::string& path, int level, std::vector<MultiblockE
   for (const auto& [f, name, line] : r.files) {
     const std::filesystem::path p = std::filesystem::path(f).is_absolute() ? std::filesystem::path(f) : dir / f;
     const std::string s = p.string();
-    if (is_multiblock(s)) {
-      multiblock_into(s, level + 1, out);
+    std::error_code ec;
+    const bool there = std::filesystem::exists(p, ec);
+    if (!check && !there) {
+      out.push_back({s, name});  // (a file still to be made: listed as named)
       continue;
     }
-    if (!format_from_extension(s)) {
-      detail::fail(src, "data set " + quote(f) + " is not a surface mesh file (.vtp or .vtu expected)", {.line = line});
+    if (!is_multiblock(s) && !format_from_extension(s)) {
+      detail::fail(src, "data set " + quote(f) + " is not a surface mesh file (.vtp, .vtu or another mesh format expected)",
+                   {.line = line});
     }
-    std::error_code ec;
-    if (!std::filesystem::is_regular_file(p, ec)) detail::fail(src, "data set " + quote(f) + ": no such file", {.line = line});
+    if (!there) detail::fail(src, "data set " + quote(f) + ": no such file", {.line = line});
+    // (Before anything reads it: a FIFO has no end.)
+    if (!std::filesystem::is_regular_file(p, ec)) {
+      detail::fail(src, "data set " + quote(f) + ": not a regular file (a folder, device, FIFO or socket)", {.line = line});
+    }
+    // (Files pointing at each other, a few deep, could name millions.)
+    if (out.size() >= kMaxMultiblockFiles) {
+      detail::fail(src, "the multiblock files name more than " + std::to_string(kMaxMultiblockFiles) + " files", {.line = line});
+    }
+    if (is_multiblock(s)) {
+      out.push_back({s, ""});  // itself, then what it names (an input too: recorded and protected)
+      multiblock_into(s, level + 1, out, check);
+      continue;
+    }
     out.push_back({s, name});
   }
 }
@@ -973,15 +1005,15 @@ bool is_multiblock(std::string_view path) {
   return ext == "vtm" && path.find('/', dot) == std::string_view::npos;
 }
 
-std::vector<MultiblockEntry> multiblock_entries(const std::string& path) {
+std::vector<MultiblockEntry> multiblock_entries(const std::string& path, bool check) {
   std::vector<MultiblockEntry> out;
-  multiblock_into(path, 0, out);
+  multiblock_into(path, 0, out, check);
   return out;
 }
 
-std::vector<std::string> multiblock_files(const std::string& path) {
+std::vector<std::string> multiblock_files(const std::string& path, bool check) {
   std::vector<std::string> out;
-  for (MultiblockEntry& e : multiblock_entries(path)) out.push_back(std::move(e.file));
+  for (MultiblockEntry& e : multiblock_entries(path, check)) out.push_back(std::move(e.file));
   return out;
 }
 

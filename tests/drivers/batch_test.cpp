@@ -517,6 +517,24 @@ TEST(CliBatch, AJobReadingAnothersProductsRunsAfterIt) {
   EXPECT_EQ(r.rc, 2) << r.err;
   EXPECT_NE(r.err.find("is a product of job 1 (a), which comes after it: list that job first"), std::string::npos)
       << r.err;
+  // A .vtm naming another job's exports reads them too: the same rule (a
+  // .vtm written by hand beside the jobs, the exports not made yet).
+  json export_vtp = repair_a;
+  export_vtp["export_format"] = "vtp";
+  write_text(dir.file("rve.vtm"),
+             "<VTKFile type=\"vtkMultiBlockDataSet\"><vtkMultiBlockDataSet><DataSet file=\"out/tows/tow_0.vtp\"/>"
+             "<DataSet file=\"out/tows/tow_1.vtp\"/></vtkMultiBlockDataSet></VTKFile>");
+  const json detect_vtm = {{"name", "vtm"}, {"command", "detect"}, {"inputs", {"rve.vtm"}}, {"json", "out/v.json"}};
+  write_text(dir.file("jobs.json"), json::array({detect_vtm, export_vtp}).dump(1));
+  r = run(dir, {"batch", dir.file("jobs.json"), "-q"});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("is a product of job 1 (a), which comes after it"), std::string::npos) << r.err;
+  write_text(dir.file("jobs.json"), json::array({export_vtp, detect_vtm}).dump(1));
+  fs::remove_all(dir.file("out"));
+  fs::create_directories(dir.file("out"));
+  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r_v.json"), "-q", "--jobs", "2"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(read_json(dir.file("out/v.json"))["tows"], 2);
 
   // Two ranks: the chain on its first job's rank (a, job 1: rank 1; until
   // 0.4.15 check_a, job 2, went to rank 0), the other job on rank 0.

@@ -233,6 +233,9 @@ TEST(CliDetect, MultiblockInputIsItsDataSets) {
   f["pairs"][0]["name_a"] = "warp_0";
   f["pairs"][0]["name_b"] = "weft_0";
   EXPECT_EQ(m["pairs"], f["pairs"]);
+  // Given twice: its two data sets are the repeated inputs, not the .vtm.
+  r = run_cli(dir, detect_args({vtm, vtm}, dir.file("t.json"), 1));
+  EXPECT_EQ(read_json(dir.file("t.json"))["repeated_inputs"], 2) << r.err;
   r = run_cli(dir, detect_args({test::data_path("vtk_xml/bad_missing.vtm")}, dir.file("b.json"), 1));
   EXPECT_EQ(r.rc, 2) << r.err;
   EXPECT_NE(r.err.find("bad_missing.vtm:4:"), std::string::npos) << r.err;

@@ -59,6 +59,7 @@ TEST(RunLimits, SizesPrintWithTheirUnit) {
   EXPECT_EQ(size_text(999'600), "1 MB");
   EXPECT_EQ(size_text(12'345'678), "12.3 MB");
   EXPECT_EQ(size_text(512), "0.512 kB");
+  EXPECT_EQ(size_text(1'500'000'000'000), "1.5 TB");
 }
 
 TEST(RunLimits, AnOutputTheDiskHasNoRoomForIsRefusedNamingIt) {

@@ -162,6 +162,35 @@ TEST_F(ReadInputs, MultiblockFilesNameTheirDataSets) {
   EXPECT_EQ(rve.provenance.inputs[0].sha256.size(), 64u);
 }
 
+// A .vtm named by a .vtm: listed (recorded, protected), then its files.
+TEST_F(ReadInputs, NestedMultiblockFilesAreInputsToo) {
+  const std::string dir = fs::path(test::data_path("vtk_xml/rve.vtm")).parent_path().string();
+  write_text(path("inner.vtm"), "<VTKFile type=\"vtkMultiBlockDataSet\"><vtkMultiBlockDataSet><DataSet name=\"w\" file=\"" +
+                                    dir + "/rve/b.vtu\"/></vtkMultiBlockDataSet></VTKFile>");
+  write_text(path("outer.vtm"), "<VTKFile type=\"vtkMultiBlockDataSet\"><vtkMultiBlockDataSet><DataSet name=\"v\" file=\"" +
+                                    dir + "/rve/a.vtp\"/><DataSet file=\"inner.vtm\"/></vtkMultiBlockDataSet></VTKFile>");
+  const std::vector<std::string> files = expand_inputs({path("outer.vtm")});
+  ASSERT_EQ(files.size(), 4u);
+  EXPECT_EQ(files[0], path("outer.vtm"));
+  EXPECT_EQ(files[2], path("inner.vtm"));
+  const Rve rve = read_inputs({path("outer.vtm")});
+  ASSERT_EQ(rve.tows.size(), 2u);
+  EXPECT_EQ(rve.tows[0].name, "v");
+  EXPECT_EQ(rve.tows[1].name, "w");
+  ASSERT_EQ(rve.provenance.inputs.size(), 4u);
+  EXPECT_EQ(rve.provenance.inputs[2].path, path("inner.vtm"));
+  // A data set that is a folder is refused, not read.
+  fs::create_directories(path("sub.vtp"));
+  write_text(path("folder.vtm"), "<VTKFile type=\"vtkMultiBlockDataSet\"><vtkMultiBlockDataSet><DataSet file=\"sub.vtp\"/>"
+                                     "</vtkMultiBlockDataSet></VTKFile>");
+  try {
+    read_inputs({path("folder.vtm")});
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not a regular file"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(ReadInputs, MultiblockFilesNamingNoSurfaceAreRefusedWithTheLine) {
   for (const auto& [name, line, needle] :
        {std::tuple{"bad_missing.vtm", 4, "data set 'rve/none.vtp': no such file"},

@@ -102,6 +102,7 @@ TEST(VtkXml, PiecesAreGroups) {
 }
 
 std::string poly_file(const std::string& inside, const std::string& before = "", const std::string& after = "");
+std::string refusal(const std::string& text);
 
 // A surface a parallel writer split into pieces: each piece has its own
 // copy of the seam points and the second a ghost copy of a face of the
@@ -127,7 +128,14 @@ TEST(VtkXml, PiecesJoinAtTheirSeamsAndGhostsAreDropped) {
       "Name=\"connectivity\" format=\"ascii\">0 1 2 3 2 1</DataArray><DataArray type=\"Int32\" Name=\"offsets\" "
       "format=\"ascii\">3 6</DataArray></Polys></Piece>";
   EXPECT_EQ(read_mesh_bytes(poly_file(dup), MeshFormat::kVtp, "d")[0].vertices.size(), 4u);
-  EXPECT_EQ(read_mesh_bytes(poly_file(dup + dup), MeshFormat::kVtp, "d")[0].vertices.size(), 4u);  // (the second's join the first's)
+  // (Two such pieces: the second's first (0,0,0) joins the first piece's,
+  // its repeat stays apart, as in the piece.)
+  EXPECT_EQ(read_mesh_bytes(poly_file(dup + dup), MeshFormat::kVtp, "d")[0].vertices.size(), 5u);
+  // Messages about a later piece name it and its own indices.
+  std::string nan = dup;
+  nan.replace(nan.find("0 1 0 0 0 0<"), 5, "0 nan 0");
+  const std::string why = refusal(poly_file(dup + nan));
+  EXPECT_NE(why.find("vertex 2: piece 1: non-finite coordinate"), std::string::npos) << why;
   EXPECT_EQ(read("two_pieces.vtp")[0].vertices.size(), 16u);
 }
 
