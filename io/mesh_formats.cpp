@@ -15,14 +15,24 @@ namespace rve::io {
 
 using detail::ParsedMesh;
 
-std::optional<MeshFormat> format_from_extension(std::string_view path) {
+namespace {
+
+// The file name's extension after its last dot, lower case ("" for none).
+std::string lower_extension(std::string_view path) {
   const size_t slash = path.find_last_of('/');
   const size_t dot = path.find_last_of('.');
-  if (dot == std::string_view::npos || (slash != std::string_view::npos && dot < slash)) {
-    return std::nullopt;
-  }
+  if (dot == std::string_view::npos || (slash != std::string_view::npos && dot < slash)) return "";
   std::string ext(path.substr(dot + 1));
   for (char& c : ext) c = (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c;
+  return ext;
+}
+
+}  // namespace
+
+bool is_multiblock(std::string_view path) { return lower_extension(path) == "vtm"; }
+
+std::optional<MeshFormat> format_from_extension(std::string_view path) {
+  const std::string ext = lower_extension(path);
   if (ext == "stl") return MeshFormat::kStl;
   if (ext == "obj") return MeshFormat::kObj;
   if (ext == "ply") return MeshFormat::kPly;

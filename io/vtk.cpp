@@ -341,20 +341,18 @@ class VtkParser {
     const bool modern = content_line(probe) && upper(probe).rfind("OFFSETS", 0) == 0;
     c.first_line = line_;
     if (modern) {
-      std::string_view r = probe;
-      next_token(r);
-      const std::string_view tname = next_token(r);
-      const std::optional<VtkType> t = vtk_type(tname);
-      if (!t) bad("unsupported OFFSETS type " + quote(tname));
-      c.offsets = integers(n, *t, "offset");
+      // The type on an OFFSETS or CONNECTIVITY line ("OFFSETS vtktypeint64").
+      auto type_of = [&](std::string_view line, const char* keyword) {
+        next_token(line);
+        const std::string_view name = next_token(line);
+        const std::optional<VtkType> t = vtk_type(name);
+        if (!t) bad(std::string("unsupported ") + keyword + " type " + quote(name));
+        return *t;
+      };
+      c.offsets = integers(n, type_of(probe, "OFFSETS"), "offset");
       std::string_view l;
       if (!data_line(l) || upper(l).rfind("CONNECTIVITY", 0) != 0) bad("expected CONNECTIVITY after OFFSETS");
-      std::string_view r2 = l;
-      next_token(r2);
-      const std::string_view tname2 = next_token(r2);
-      const std::optional<VtkType> t2 = vtk_type(tname2);
-      if (!t2) bad("unsupported CONNECTIVITY type " + quote(tname2));
-      c.ids = integers(size, *t2, "index");
+      c.ids = integers(size, type_of(l, "CONNECTIVITY"), "index");
       if (c.offsets.empty()) bad(key + ": no offsets (at least one, 0, is written)");
       if (c.offsets.front() != 0 || c.offsets.back() != size) {
         bad(key + ": offsets must run from 0 to the connectivity's size " + std::to_string(size));

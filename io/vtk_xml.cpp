@@ -37,7 +37,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <cctype>
 #include <filesystem>
 #include <limits>
 #include <cmath>
@@ -125,8 +124,7 @@ struct Document {
 // The expat handlers' state.
 struct Reader {
   XML_Parser parser = nullptr;
-  const std::string_view* bytes = nullptr;  // the file (for the AppendedData tag's end)
-  size_t bytes_size = 0;
+  std::string_view bytes;  // the file (for the AppendedData tag's end)
   Document doc;
   std::vector<std::string> stack;  // open elements
   Array* text_to = nullptr;        // the DataArray whose content is being read
@@ -213,8 +211,8 @@ struct Reader {
         const XML_Index at = XML_GetCurrentByteIndex(parser);
         const int count = XML_GetCurrentByteCount(parser);
         appended_end = static_cast<int64_t>(at) + count;
-        appended_empty = count >= 2 && appended_end <= static_cast<int64_t>(bytes_size) &&
-                         (*bytes)[static_cast<size_t>(appended_end) - 2] == '/';
+        appended_empty = count >= 2 && appended_end <= static_cast<int64_t>(bytes.size()) &&
+                         bytes[static_cast<size_t>(appended_end) - 2] == '/';
         appended_line = line();
         XML_StopParser(parser, XML_FALSE);
       } else if (el == doc.type && ++datasets > 1) {
@@ -387,8 +385,7 @@ class XmlParser {
       XML_Parser p;
       ~Free() { XML_ParserFree(p); }
     } free_parser{r.parser};
-    r.bytes = &bytes_;
-    r.bytes_size = bytes_.size();
+    r.bytes = bytes_;
     XML_SetUserData(r.parser, &r);
     XML_SetElementHandler(r.parser, on_start, on_end);
     XML_SetCharacterDataHandler(r.parser, on_text);
@@ -462,13 +459,7 @@ class XmlParser {
     std::string b;
     const size_t n = doc_.header64 ? 8 : 4;
     if (!in.read(n, b)) bad(where(a) + ": " + ended(in, what), a.line);
-    uint64_t v = 0;
-    if (doc_.big_endian) {
-      for (size_t i = 0; i < n; ++i) v = (v << 8) | static_cast<unsigned char>(b[i]);
-    } else {
-      for (size_t i = n; i-- > 0;) v = (v << 8) | static_cast<unsigned char>(b[i]);
-    }
-    return v;
+    return n == 8 ? load<uint64_t>(b.data(), doc_.big_endian) : load<uint32_t>(b.data(), doc_.big_endian);
   }
   static std::string ended(const ByteSource& in, const char* what) {
     return in.problem().empty() ? std::string("the data end inside ") + what : in.problem();
@@ -628,13 +619,9 @@ class XmlParser {
     if (count > std::numeric_limits<size_t>::max() / w) bad(where(a) + ": too many values", a.line);
     const std::string bytes = payload(a, count * w);
     out.reserve(count);  // (the bytes are there)
-    const bool swap = doc_.big_endian != (std::endian::native == std::endian::big);
     for (size_t i = 0; i < count; ++i) {
       const char* p = bytes.data() + i * w;
-      auto get = [&](auto x) {
-        std::memcpy(&x, p, sizeof(x));
-        return swap ? byte_swap(x) : x;
-      };
+      auto get = [&](auto x) { return load<decltype(x)>(p, doc_.big_endian); };
       V v{};
       switch (*t) {
         case XType::kInt8: v = static_cast<V>(get(int8_t{})); break;
@@ -824,36 +811,27 @@ class XmlParser {
   std::vector<int64_t> piece_first_;  // each piece's first vertex
 };
 
-// Appends a value's bytes, little endian.
-template <class T>
-void put(std::string& out, T v) {
-  if constexpr (std::endian::native == std::endian::big) v = byte_swap(v);
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  out.append(b, sizeof(T));
-}
-
 std::string encode_xml(const Tow& tow, bool grid) {
   const size_t nv = tow.vertices.size(), nf = tow.triangles.size();
   // The appended block: per array a UInt64 byte count, then the values.
   std::string data;
   std::vector<uint64_t> offsets;
   offsets.push_back(data.size());
-  put(data, uint64_t{nv * 3 * 8});
+  append_le(data, uint64_t{nv * 3 * 8});
   for (const Vec3& p : tow.vertices) {
-    for (int k = 0; k < 3; ++k) put(data, p[k]);
+    for (int k = 0; k < 3; ++k) append_le(data, p[k]);
   }
   offsets.push_back(data.size());
-  put(data, uint64_t{nf * 3 * 8});
+  append_le(data, uint64_t{nf * 3 * 8});
   for (const Tri& t : tow.triangles) {
-    for (int k = 0; k < 3; ++k) put(data, int64_t{t[k]});
+    for (int k = 0; k < 3; ++k) append_le(data, int64_t{t[k]});
   }
   offsets.push_back(data.size());
-  put(data, uint64_t{nf * 8});
-  for (size_t f = 0; f < nf; ++f) put(data, static_cast<int64_t>(3 * (f + 1)));
+  append_le(data, uint64_t{nf * 8});
+  for (size_t f = 0; f < nf; ++f) append_le(data, static_cast<int64_t>(3 * (f + 1)));
   if (grid) {
     offsets.push_back(data.size());
-    put(data, uint64_t{nf});
+    append_le(data, uint64_t{nf});
     data.append(nf, static_cast<char>(5));
   }
   auto arr = [&](const char* type, const char* name, int comps, size_t k) {
@@ -996,14 +974,6 @@ void multiblock_into(const std::string& path, int level, std::vector<MultiblockE
 }
 
 }  // namespace
-
-bool is_multiblock(std::string_view path) {
-  const size_t dot = path.find_last_of('.');
-  if (dot == std::string_view::npos) return false;
-  std::string ext(path.substr(dot + 1));
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == "vtm" && path.find('/', dot) == std::string_view::npos;
-}
 
 std::vector<MultiblockEntry> multiblock_entries(const std::string& path, bool check) {
   std::vector<MultiblockEntry> out;

@@ -102,7 +102,7 @@ TEST(VtkXml, PiecesAreGroups) {
 }
 
 std::string poly_file(const std::string& inside, const std::string& before = "", const std::string& after = "");
-std::string refusal(const std::string& text);
+std::string refusal(const std::string& text, MeshFormat format = MeshFormat::kVtp);
 
 // A surface a parallel writer split into pieces: each piece has its own
 // copy of the seam points and the second a ghost copy of a face of the
@@ -215,9 +215,9 @@ TEST(VtkXml, CorruptedBytesAreRefusedOrValid) {
 }
 
 // Cases a review and a fuzzer found (2026-12-25), each inline.
-std::string refusal(const std::string& text) {
+std::string refusal(const std::string& text, MeshFormat format) {
   try {
-    read_mesh_bytes(text, MeshFormat::kVtp, "x");
+    read_mesh_bytes(text, format, "x");
   } catch (const Error& e) {
     return e.what();
   }
@@ -315,14 +315,7 @@ TEST(VtkXml, EmptyCellsAreSkipped) {
   EXPECT_EQ(t[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
   std::string odd = grid;
   odd.replace(odd.find(">0 5<"), 5, ">99 5<");
-  const std::string why = [&] {
-    try {
-      read_mesh_bytes(odd, MeshFormat::kVtu, "g");
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("(accepted)");
-  }();
+  const std::string why = refusal(odd, MeshFormat::kVtu);
   EXPECT_NE(why.find("cell 0: a cell of VTK type 99: rverepair reads surface meshes"), std::string::npos) << why;
 }
 
