@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.20)
-project(rverepair VERSION 0.4.17 LANGUAGES C CXX)
+project(rverepair VERSION 0.4.18 LANGUAGES C CXX)
 
 # ---------------------------------------------------------------------------
 # Build settings
@@ -48,6 +48,9 @@ find_package(MPI REQUIRED COMPONENTS CXX)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of the inputs (io/sha256.cpp)
 find_package(EXPAT REQUIRED)  # VTK XML input (io/vtk_xml.cpp)
 find_package(ZLIB REQUIRED)   # its zlib-compressed data
+find_package(LibLZMA REQUIRED)  # ... LZMA-compressed (xz streams)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)  # ... LZ4-compressed (no CMake package on Debian 12)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(fmt CONFIG REQUIRED)
@@ -78,7 +81,7 @@ add_library(rve_io STATIC ${RVE_IO_SOURCES})
 target_compile_options(rve_io PRIVATE ${RVE_WARNINGS})
 target_include_directories(rve_io PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(rve_io PRIVATE ${HDF5_DEFINITIONS})
-target_link_libraries(rve_io PUBLIC rve_core PRIVATE ${HDF5_HL_LIBRARIES} ${HDF5_CXX_LIBRARIES} ${HDF5_C_LIBRARIES} OpenSSL::Crypto EXPAT::EXPAT ZLIB::ZLIB TBB::tbb)
+target_link_libraries(rve_io PUBLIC rve_core PRIVATE ${HDF5_HL_LIBRARIES} ${HDF5_CXX_LIBRARIES} ${HDF5_C_LIBRARIES} OpenSSL::Crypto EXPAT::EXPAT ZLIB::ZLIB LibLZMA::LibLZMA PkgConfig::LZ4 TBB::tbb)
 
 file(GLOB RVE_PARALLEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/parallel/*.cpp)
 add_library(rve_parallel STATIC ${RVE_PARALLEL_SOURCES})

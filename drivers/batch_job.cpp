@@ -318,16 +318,18 @@ std::vector<BatchJob> read_job_file(const std::string& path) {
   // Jobs reading the products of others run after them (with -j they ran at
   // once, and the reader met a missing or half-written file).
   for (BatchJob& job : jobs) {
-    // Its inputs and, for a .vtm there already, the files it names (which
-    // may be another job's exports, made or not yet).
+    // Its inputs and, for a .vtm, .pvtp or .pvtu there already, the files
+    // it names (which may be another job's exports, made or not yet).
     std::vector<std::string> named = job.inputs;
     for (const std::string& in : job.inputs) {
       std::error_code ec;
-      if (!io::is_multiblock(in) || !fs::is_regular_file(in, ec)) continue;
+      if (!(io::is_multiblock(in) || io::is_parallel_vtk(in)) || !fs::is_regular_file(in, ec)) continue;
       try {
-        for (std::string& f : io::multiblock_files(in, false)) named.push_back(std::move(f));
+        for (std::string& f : io::is_multiblock(in) ? io::multiblock_files(in, false) : io::parallel_piece_files(in, false)) {
+          named.push_back(std::move(f));
+        }
       } catch (const Error&) {
-        // a bad .vtm is the job's error, reported by it
+        // a bad index file is the job's error, reported by it
       }
     }
     for (const std::string& in : named) {

@@ -177,7 +177,7 @@ int run_check(const CheckArgs& a, const GlobalOptions& g) {
 Command register_check(CLI::App& app, const GlobalOptions& g) {
   auto args = std::make_shared<CheckArgs>();
   CLI::App* sub = app.add_subcommand("check", "Validate tow meshes (closed, manifold, oriented, ...) and report quality");
-  sub->add_option("inputs", args->inputs, "Mesh files (.stl .obj .ply .off .vtk .vtp .vtu), folders of them, VTK multiblock files (.vtm), or RVEs (.h5)")->required();
+  sub->add_option("inputs", args->inputs, "Mesh files (.stl .obj .ply .off .vtk .vtp .vtu), folders of them, VTK multiblock (.vtm) and parallel (.pvtp .pvtu) files, or RVEs (.h5)")->required();
   sub->add_option("--json", args->json, "Write the report as JSON to FILE");
   sub->add_flag("--self-intersections", args->self, "Also look for self-intersecting tows");
   sub->add_flag("--fix", args->fix, "Fix orientation, duplicate triangles and unreferenced vertices (needs -o)");

@@ -129,7 +129,7 @@ int run_detect(const DetectArgs& a, const GlobalOptions& g) {
 Command register_detect(CLI::App& app, const GlobalOptions& g) {
   auto args = std::make_shared<DetectArgs>();
   CLI::App* sub = app.add_subcommand("detect", "Find the tow pairs whose surfaces cross, as closed curves");
-  sub->add_option("inputs", args->inputs, "Mesh files (.stl .obj .ply .off .vtk .vtp .vtu), folders of them, VTK multiblock files (.vtm), or RVEs (.h5)")->required();
+  sub->add_option("inputs", args->inputs, "Mesh files (.stl .obj .ply .off .vtk .vtp .vtu), folders of them, VTK multiblock (.vtm) and parallel (.pvtp .pvtu) files, or RVEs (.h5)")->required();
   sub->add_option("--json", args->json, "Write the report as JSON to FILE");
   sub->add_option("--curves", args->curves, "Write the curves to FILE (.h5, with a ParaView .xmf beside it)")
       ->check(xdmf_named_file());

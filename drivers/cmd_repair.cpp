@@ -624,7 +624,7 @@ Command register_repair(CLI::App& app, const GlobalOptions& g) {
   auto args = std::make_shared<RepairArgs>();
   CLI::App* sub = app.add_subcommand(
       "repair", "Make the tow meshes conforming along their intersection curves; write HDF5 (format 2)");
-  sub->add_option("inputs", args->inputs, "Mesh files (.stl .obj .ply .off .vtk .vtp .vtu), folders of them, VTK multiblock files (.vtm), or RVEs (.h5)")->required();
+  sub->add_option("inputs", args->inputs, "Mesh files (.stl .obj .ply .off .vtk .vtp .vtu), folders of them, VTK multiblock (.vtm) and parallel (.pvtp .pvtu) files, or RVEs (.h5)")->required();
   sub->add_option("-o,--output", args->output, "The repaired RVE (.h5, with a ParaView .xmf beside it)")
       ->required()
       ->check(xdmf_named_file());

@@ -133,7 +133,10 @@ int64_t warn_repeated_inputs(const std::vector<std::string>& files, bool log) {
   std::map<std::string, int> seen;
   int64_t repeats = 0;
   for (const std::string& f : files) {
-    if (io::is_multiblock(f)) continue;  // (an index of files: its files are counted)
+    // (An index of files: its files are counted. A parallel file is one
+    // mesh, but its piece files follow it: they are counted, so that one
+    // also given alone counts.)
+    if (io::is_multiblock(f) || io::is_parallel_vtk(f)) continue;
     std::error_code ec;
     const std::filesystem::path c = std::filesystem::weakly_canonical(f, ec);
     if (++seen[ec ? f : c.string()] == 2) {

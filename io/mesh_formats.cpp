@@ -31,6 +31,11 @@ std::string lower_extension(std::string_view path) {
 
 bool is_multiblock(std::string_view path) { return lower_extension(path) == "vtm"; }
 
+bool is_parallel_vtk(std::string_view path) {
+  const std::string ext = lower_extension(path);
+  return ext == "pvtp" || ext == "pvtu";
+}
+
 std::optional<MeshFormat> format_from_extension(std::string_view path) {
   const std::string ext = lower_extension(path);
   if (ext == "stl") return MeshFormat::kStl;
@@ -38,8 +43,8 @@ std::optional<MeshFormat> format_from_extension(std::string_view path) {
   if (ext == "ply") return MeshFormat::kPly;
   if (ext == "off") return MeshFormat::kOff;
   if (ext == "vtk") return MeshFormat::kVtk;
-  if (ext == "vtp") return MeshFormat::kVtp;
-  if (ext == "vtu") return MeshFormat::kVtu;
+  if (ext == "vtp" || ext == "pvtp") return MeshFormat::kVtp;  // (a parallel file reads its piece files)
+  if (ext == "vtu" || ext == "pvtu") return MeshFormat::kVtu;
   return std::nullopt;
 }
 
@@ -155,7 +160,7 @@ std::vector<Tow> read_mesh_bytes(std::string_view bytes, MeshFormat format, cons
 std::vector<Tow> read_mesh_file(const std::string& path, const ReadOptions& options) {
   std::optional<MeshFormat> format = options.format ? options.format : format_from_extension(path);
   if (!format) {
-    throw Error("unknown mesh format (expected a .stl, .obj, .ply, .off, .vtk, .vtp or .vtu file)", {.file = path});
+    throw Error("unknown mesh format (expected a .stl, .obj, .ply, .off, .vtk, .vtp, .vtu, .pvtp or .pvtu file)", {.file = path});
   }
   const detail::FileBytes bytes = detail::FileBytes::read(path);
   return read_mesh_bytes(bytes.view(), *format, std::filesystem::path(path).stem().string(),

@@ -61,7 +61,8 @@ enum class MeshFormat { kStl, kObj, kPly, kOff, kVtk, kVtp, kVtu };
 
 // Format named by the path's extension (case-insensitive: .stl .obj .ply
 // .off .vtk, the legacy VTK format, .vtp and .vtu, VTK XML PolyData and
-// UnstructuredGrid); nullopt for any other.
+// UnstructuredGrid, and their parallel files .pvtp and .pvtu, read as those);
+// nullopt for any other.
 std::optional<MeshFormat> format_from_extension(std::string_view path);
 
 // "STL", "OBJ", "PLY", "OFF", "VTK", "VTP", "VTU".
@@ -70,6 +71,21 @@ std::string_view format_name(MeshFormat format);
 // A VTK multiblock file (.vtm, case-insensitive): an index of data set files,
 // not a mesh.
 bool is_multiblock(std::string_view path);
+
+// A parallel VTK XML file (.pvtp, .pvtu, case-insensitive): an index of the
+// piece files of one data set, read as one mesh (the pieces joined at their
+// seams), its piece files recorded as inputs.
+bool is_parallel_vtk(std::string_view path);
+
+// The piece files a .pvtp or .pvtu names (<Piece Source=...>, relative ones
+// taken from its folder), in its order. Throws rve::Error naming the file and
+// the line for a piece file that is missing, not a regular file, an index of
+// files itself (.vtm, .pvtp, .pvtu) or named twice, when it names none or
+// more than a million. check false: the files are listed as named, whether
+// they exist or not, and none when the parallel file does not exist yet
+// (what a batch job will read once other jobs have made them). A file whose
+// content is no parallel data set names none.
+std::vector<std::string> parallel_piece_files(const std::string& path, bool check = true);
 
 // The data set files a .vtm names (its DataSet elements' `file`, relative
 // ones taken from the .vtm's folder), in its order; a .vtm named in it is

@@ -36,12 +36,13 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
       std::vector<std::string> found;
       for (const auto& entry : fs::directory_iterator(in, ec)) {
         const std::string p = entry.path().string();
-        if (entry.is_regular_file() && format_from_extension(p)) found.push_back(p);
+        if (entry.is_regular_file() && format_from_extension(p) && !is_parallel_vtk(p)) found.push_back(p);
       }
-      // (A .vtm in a folder is not read: its files may lie in the folder
-      // too, and would be read twice. Give the .vtm itself.)
+      // (A .vtm, .pvtp or .pvtu in a folder is not read: its files may lie
+      // in the folder too, and would be read twice. Give it itself.)
       if (found.empty()) {
-        throw Error("folder holds no mesh file (.stl, .obj, .ply, .off, .vtk, .vtp, .vtu; a .vtm is read when given itself)",
+        throw Error("folder holds no mesh file (.stl, .obj, .ply, .off, .vtk, .vtp, .vtu; a .vtm, .pvtp or .pvtu is read "
+                    "when given itself)",
                     {.file = in});
       }
       std::sort(found.begin(), found.end());
@@ -54,12 +55,18 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs) {
       for (std::string& f : multiblock_files(in)) files.push_back(std::move(f));
     } else if (fs::exists(in, ec)) {
       if (!is_hdf5(in) && !format_from_extension(in)) {
-        throw Error("unknown input format (expected .stl, .obj, .ply, .off, .vtk, .vtp, .vtu, .vtm, .h5)", {.file = in});
+        throw Error("unknown input format (expected .stl, .obj, .ply, .off, .vtk, .vtp, .vtu, .pvtp, .pvtu, .vtm, .h5)",
+                    {.file = in});
       }
       // Before anything reads it: a device (/dev/zero) or a FIFO has no end
       // to read to or hash.
       if (!fs::is_regular_file(in, ec)) throw Error("not a regular file (a device, FIFO or socket)", {.file = in});
       files.push_back(in);
+      // A parallel VTK file: itself (read as one mesh), then its piece
+      // files (recorded: provenance, protection; read with it).
+      if (is_parallel_vtk(in)) {
+        for (std::string& f : parallel_piece_files(in)) files.push_back(std::move(f));
+      }
     } else {
       throw Error("no such file or folder", {.file = in});
     }
@@ -110,6 +117,10 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
   // block names (expand_inputs lists them right after it, in its order).
   std::vector<MultiblockEntry> block;
   size_t next_block = 0;
+  // The piece files of the last parallel file read still to come (listed
+  // right after it): recorded, not read again.
+  std::vector<std::string> pieces;
+  size_t next_piece = 0;
   for (const std::string& file : files) {
     InputFile record;
     record.path = file;
@@ -117,7 +128,9 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
     std::string name;  // its block name, when a .vtm gave one
     bool inner = false;  // a .vtm named by the .vtm being read
     if (next_block < block.size() && block[next_block].file == file) name = block[next_block].name, inner = true, ++next_block;
-    if (is_multiblock(file)) {
+    if (next_piece < pieces.size() && pieces[next_piece] == file) {
+      ++next_piece;
+    } else if (is_multiblock(file)) {
       if (!inner) {
         block = multiblock_entries(file);  // (what it names follows it in `files`, nested ones included)
         next_block = 0;
@@ -133,6 +146,7 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
         rve.tows.push_back(std::move(t));
       }
     } else {
+      if (is_parallel_vtk(file)) pieces = parallel_piece_files(file), next_piece = 0;
       const std::string stem = fs::path(file).stem().string();
       for (Tow& t : read_mesh_file(file, opt.mesh)) {
         // A block name replaces the file's stem ("stem", "stem.piece1", "stem.0").

@@ -2,6 +2,8 @@
 
 #include <expat.h>
 #include <hdf5.h>
+#include <lz4.h>
+#include <lzma.h>
 #include <zlib.h>
 
 namespace rve::io {
@@ -13,7 +15,7 @@ std::string library_versions() {
                       : "HDF5 " + std::to_string(major) + "." + std::to_string(minor) + "." + std::to_string(release);
   const XML_Expat_Version e = XML_ExpatVersionInfo();
   s += ", expat " + std::to_string(e.major) + "." + std::to_string(e.minor) + "." + std::to_string(e.micro);
-  return s + ", zlib " + zlibVersion();
+  return s + ", zlib " + zlibVersion() + ", LZ4 " + LZ4_versionString() + ", xz " + lzma_version_string();
 }
 
 }  // namespace rve::io

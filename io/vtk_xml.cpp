@@ -14,13 +14,14 @@
 // - DataArrays in each of the three formats: ascii; binary (base64 inline);
 //   appended (the AppendedData block, raw or base64), with header_type UInt32
 //   (the default, file version 0.1) or UInt64, either byte order, and the
-//   zlib compressor (vtkZLibDataCompressor: a block header, then the blocks).
+//   three compressors VTK offers (vtkZLibDataCompressor, vtkLZ4DataCompressor,
+//   vtkLZMADataCompressor: a block header, then the blocks, each compressed
+//   on its own; LZMA's as xz streams).
 //   Base64 is decoded group by group, so a header encoded apart from its
 //   data (VTK pads each) and one encoded with it read the same.
 // PointData, FieldData and CellData but vtkGhostType are skipped. Refused with a message:
 // other dataset types (ImageData, StructuredGrid, ...), parallel files
-// (.pvtp, .pvtu: they name the files of their pieces), the LZ4 and LZMA
-// compressors, polyhedron cells.
+// (.pvtp, .pvtu: they name the files of their pieces), polyhedron cells.
 // Written (.vtp, .vtu): version 1.0, little endian, UInt64 headers, one
 // Piece, Float64 points and Int64 connectivity and offsets in raw appended
 // data, uncompressed: the coordinates read back bit for bit.
@@ -33,6 +34,8 @@
 #include "io/vtk_cells.h"
 
 #include <expat.h>
+#include <lz4.h>
+#include <lzma.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -111,14 +114,47 @@ struct Piece {
   }
 };
 
+// The compressors of VTK's XML writers (vtkDataCompressor's subclasses):
+// each array's data in blocks, every block compressed on its own.
+enum class Compressor : uint8_t { kNone, kZlib, kLz4, kLzma };
+
+// The most bytes one compressed byte can stand for, to bound what a block
+// may claim before room is made for it: zlib 1032 (deflate's limit), LZ4
+// 255 (a match's length grows by 255 per byte). LZMA (xz) has no useful
+// bound (a long run of zeros packs ~7000x): its blocks are decoded into
+// memory grown with the output, not claimed in advance.
+double largest_ratio(Compressor c) {
+  switch (c) {
+    case Compressor::kNone: return 1.0;
+    case Compressor::kZlib: return 1032.0;
+    case Compressor::kLz4: return 255.0;
+    case Compressor::kLzma: return std::numeric_limits<double>::infinity();
+  }
+  return 1.0;
+}
+
+const char* compressor_name(Compressor c) {
+  switch (c) {
+    case Compressor::kNone: return "none";
+    case Compressor::kZlib: return "zlib";
+    case Compressor::kLz4: return "LZ4";
+    case Compressor::kLzma: return "LZMA";
+  }
+  return "?";
+}
+
 struct Document {
   std::string type;  // VTKFile's type
   bool big_endian = false;
   bool header64 = false;
-  bool zlib = false;
+  Compressor compressor = Compressor::kNone;
   bool has_appended = false;
   bool appended_base64 = false;
   std::vector<Piece> pieces;
+  // A parallel file (PPolyData, PUnstructuredGrid): its pieces' files
+  // (<Piece Source=...>, as written) and their lines.
+  bool parallel = false;
+  std::vector<std::pair<std::string, int64_t>> sources;
 };
 
 // The expat handlers' state.
@@ -171,13 +207,10 @@ struct Reader {
       const char* type = attr("type");
       doc.type = type ? type : "";
       if (doc.type.empty()) return stop("<VTKFile> has no type");
-      if (doc.type != "PolyData" && doc.type != "UnstructuredGrid") {
-        if (doc.type == "PPolyData" || doc.type == "PUnstructuredGrid") {
-          return stop("a parallel VTK file (" + doc.type +
-                      "): it names the files of its pieces (<Piece Source=...>); give those files instead");
-        }
+      doc.parallel = doc.type == "PPolyData" || doc.type == "PUnstructuredGrid";
+      if (doc.type != "PolyData" && doc.type != "UnstructuredGrid" && !doc.parallel) {
         return stop("the dataset is " + quote(doc.type) +
-                    ", not a surface mesh: rverepair reads PolyData (.vtp) and UnstructuredGrid (.vtu)");
+                    ", not a surface mesh: rverepair reads PolyData (.vtp, .pvtp) and UnstructuredGrid (.vtu, .pvtu)");
       }
       if (const char* bo = attr("byte_order")) {
         const std::string_view b = bo;
@@ -192,10 +225,14 @@ struct Reader {
       if (const char* c = attr("compressor")) {
         const std::string_view cs = c;
         if (cs == "vtkZLibDataCompressor") {
-          doc.zlib = true;
+          doc.compressor = Compressor::kZlib;
+        } else if (cs == "vtkLZ4DataCompressor") {
+          doc.compressor = Compressor::kLz4;
+        } else if (cs == "vtkLZMADataCompressor") {
+          doc.compressor = Compressor::kLzma;
         } else if (!cs.empty()) {
           return stop("compressor " + quote(cs) +
-                      " is not supported (zlib is: vtkZLibDataCompressor; save the file uncompressed or with zlib)");
+                      " is not supported (vtkZLibDataCompressor, vtkLZ4DataCompressor and vtkLZMADataCompressor are)");
         }
       }
       return;
@@ -221,11 +258,19 @@ struct Reader {
       // (FieldData and other blocks beside the dataset: skipped)
       return;
     }
+    if (depth == 2 && parent == doc.type && el == "Piece" && doc.parallel) {
+      // (A Piece with no Source: an empty piece, as a .vtm's empty DataSet.)
+      if (const char* f = attr("Source"); f && *f) doc.sources.emplace_back(f, line());
+      return;
+    }
     if (depth == 2 && parent == doc.type && el == "Piece") {
       piece_open = true;
       Piece p;
       p.line = line();
-      if (attr("Source")) return stop("a Piece that names a file (Source): a parallel file; give the piece files instead");
+      if (attr("Source")) {
+        return stop("a Piece that names a file (Source) in a " + doc.type + " file: only a parallel file (P" + doc.type +
+                    ") names its pieces' files");
+      }
       const char* n = attr("NumberOfPoints");
       if (!n) return stop("a Piece without NumberOfPoints");
       if (!parse_count(n, "NumberOfPoints", p.points)) return;
@@ -369,11 +414,25 @@ class ByteSource {
   std::string problem_;
 };
 
+// What the pieces of one dataset add up to, from one file or from the piece
+// files of a parallel one.
+struct Gathered {
+  ParsedMesh m;
+  std::vector<int64_t> piece_first;  // each piece's first vertex
+  std::vector<int32_t> group;        // per triangle, its group (a piece with triangles)
+  int32_t groups = 0;
+  size_t pieces = 0;                 // pieces met, in order (a group's name numbers them)
+  int64_t skipped = 0;               // vertex and line cells
+};
+
 class XmlParser {
  public:
-  XmlParser(std::string_view bytes, const Source& src) : bytes_(bytes), src_(src) {}
+  // `tow`: the tow's name (the stem of the file given, a parallel file's
+  // for its pieces), which names the groups.
+  XmlParser(std::string_view bytes, const Source& src, Gathered& out) : bytes_(bytes), src_(src), out_(out) {}
 
-  ParsedMesh parse() {
+  // The XML: the document (and where raw appended data start).
+  void read() {
     // Raw appended data are not XML: the parse stops at the AppendedData
     // start tag (Reader::start), whose end expat gives; the data start after
     // the '_' that follows it.
@@ -414,29 +473,40 @@ class XmlParser {
     }
     doc_ = std::move(r.doc);
     if (doc_.type.empty()) bad("not a VTK XML file (no <VTKFile> element)");
-    if (doc_.pieces.empty()) bad("no Piece in the " + doc_.type + " dataset");
-    int64_t skipped = 0;
-    int32_t groups = 0;
-    std::vector<int32_t> group;
+    if (doc_.parallel) {
+      if (doc_.sources.empty()) bad("the parallel " + doc_.type + " file names no piece file (<Piece Source=...>)");
+    } else if (doc_.pieces.empty()) {
+      bad("no Piece in the " + doc_.type + " dataset");
+    }
+  }
+  const Document& doc() const { return doc_; }
+
+  // The document's pieces, into the Gathered.
+  void add_pieces() {
     for (size_t k = 0; k < doc_.pieces.size(); ++k) {
-      const size_t before = m_.triangles.size();
-      piece(doc_.pieces[k], skipped);
-      if (m_.triangles.size() > before) {
-        group.resize(m_.triangles.size(), groups++);
-        m_.group_names.push_back(src_.tow + ".piece" + std::to_string(k));
+      const size_t before = out_.m.triangles.size();
+      piece(doc_.pieces[k], out_.skipped);
+      if (out_.m.triangles.size() > before) {
+        out_.group.resize(out_.m.triangles.size(), out_.groups++);
+        out_.m.group_names.push_back(src_.tow + ".piece" + std::to_string(out_.pieces));
       }
+      ++out_.pieces;
     }
-    if (m_.triangles.empty()) {
-      bad(std::string("no triangles (") +
-          (skipped > 0 ? std::to_string(skipped) + " vertex or line cells only" : "no surface cells") + ")");
+  }
+
+  // The Gathered pieces as the mesh (src: the file given).
+  static ParsedMesh finish(Gathered& g, const Source& src) {
+    if (g.m.triangles.empty()) {
+      fail(src, std::string("no triangles (") +
+                    (g.skipped > 0 ? std::to_string(g.skipped) + " vertex or line cells only" : "no surface cells") + ")");
     }
-    if (groups > 1) {
-      m_.group = std::move(group);
+    if (g.groups > 1) {
+      g.m.group = std::move(g.group);
     } else {
-      m_.group_names.clear();
+      g.m.group_names.clear();
     }
-    join_pieces();
-    return std::move(m_);
+    join_pieces(g);
+    return std::move(g.m);
   }
 
  private:
@@ -465,6 +535,80 @@ class XmlParser {
     return in.problem().empty() ? std::string("the data end inside ") + what : in.problem();
   }
 
+  // Appends block `packed`, uncompressed, to `out`; "" when it gives exactly
+  // `want` bytes, else what went wrong.
+  std::string inflate(const std::string& packed, size_t want, std::string& out) const {
+    const size_t at = out.size();
+    const auto* src = reinterpret_cast<const uint8_t*>(packed.data());
+    switch (doc_.compressor) {
+      case Compressor::kZlib: {
+        out.resize(at + want);
+        uLongf got = static_cast<uLongf>(want);
+        const int rc = uncompress(reinterpret_cast<Bytef*>(out.data() + at), &got, src, static_cast<uLong>(packed.size()));
+        if (rc != Z_OK) return zError(rc);
+        return got == want ? "" : "size " + std::to_string(got);
+      }
+      case Compressor::kLz4: {
+        // (LZ4's sizes are ints: a larger block is no block LZ4 wrote.)
+        constexpr size_t kMax = static_cast<size_t>(std::numeric_limits<int>::max());
+        if (want > kMax || packed.size() > kMax) return "a block over 2 GB";
+        out.resize(at + want);
+        const int got = LZ4_decompress_safe(packed.data(), out.data() + at, static_cast<int>(packed.size()),
+                                            static_cast<int>(want));
+        if (got < 0) return "corrupt data";
+        return static_cast<size_t>(got) == want ? "" : "size " + std::to_string(got);
+      }
+      case Compressor::kLzma: {
+        // An xz stream (lzma_easy_buffer_encode); the output grows as it is
+        // decoded, so a block's claim costs no memory it does not fill.
+        lzma_stream z = LZMA_STREAM_INIT;
+        if (lzma_stream_decoder(&z, uint64_t{1} << 31, 0) != LZMA_OK) return "cannot start the decoder";
+        struct End {
+          lzma_stream* z;
+          ~End() { lzma_end(z); }
+        } end{&z};
+        z.next_in = src;
+        z.avail_in = packed.size();
+        size_t got = 0;
+        constexpr size_t kStep = size_t{1} << 20;
+        char spare = 0;  // (room for one byte too many, once `want` are there)
+        while (true) {
+          if (got == want) {
+            z.next_out = reinterpret_cast<uint8_t*>(&spare);
+            z.avail_out = 1;
+          } else {
+            if (out.size() == at + got) out.resize(at + got + std::min(want - got, std::max(kStep, got)));
+            z.next_out = reinterpret_cast<uint8_t*>(out.data() + at + got);
+            z.avail_out = out.size() - (at + got);
+          }
+          const size_t room = z.avail_out;
+          const lzma_ret rc = lzma_code(&z, LZMA_FINISH);
+          const size_t made = room - z.avail_out;
+          if (got == want && made > 0) return "more than " + std::to_string(want) + " bytes";
+          got += made;
+          if (rc == LZMA_STREAM_END) break;
+          if (rc == LZMA_BUF_ERROR && z.avail_in == 0) return "the stream ends early";
+          if (rc != LZMA_OK) return lzma_message(rc);
+        }
+        out.resize(at + got);
+        return got == want ? "" : "size " + std::to_string(got);
+      }
+      case Compressor::kNone: break;
+    }
+    return "not compressed";
+  }
+  static std::string lzma_message(lzma_ret rc) {
+    switch (rc) {
+      case LZMA_MEM_ERROR: return "out of memory";
+      case LZMA_MEMLIMIT_ERROR: return "it needs more than 2 GB of memory to decode";
+      case LZMA_FORMAT_ERROR: return "not an xz stream";
+      case LZMA_OPTIONS_ERROR: return "unsupported options";
+      case LZMA_DATA_ERROR: return "corrupt data";
+      case LZMA_BUF_ERROR: return "the stream ends early";
+      default: return "error " + std::to_string(static_cast<int>(rc));
+    }
+  }
+
   // The data bytes of an array of `expected` bytes (binary or appended),
   // uncompressed.
   std::string payload(const Array& a, size_t expected) {
@@ -484,7 +628,7 @@ class XmlParser {
     }
     ByteSource in(data, base64);
     std::string out;
-    if (!doc_.zlib) {
+    if (doc_.compressor == Compressor::kNone) {
       const uint64_t n = word(in, a, "the size header");
       if (n != expected) {
         bad(where(a) + ": its header gives " + std::to_string(n) + " bytes, " + std::to_string(expected) + " expected",
@@ -494,7 +638,7 @@ class XmlParser {
       if (!in.read(expected, out)) bad(where(a) + ": " + ended(in, "the values"), a.line);
       return out;
     }
-    // zlib: blocks, block size, last block's size, then each block's compressed size.
+    // Compressed: blocks, block size, last block's size, then each block's compressed size.
     const uint64_t blocks = word(in, a, "the compression header");
     const uint64_t block = word(in, a, "the compression header");
     const uint64_t last = word(in, a, "the compression header");
@@ -515,30 +659,26 @@ class XmlParser {
     std::vector<uint64_t> sizes;
     for (uint64_t b = 0; b < blocks; ++b) sizes.push_back(word(in, a, "the compression header"));
     std::string packed;
-    size_t at = 0;
     for (uint64_t b = 0; b < blocks; ++b) {
       packed.clear();
       if (sizes[b] > data.size() || !in.read(static_cast<size_t>(sizes[b]), packed)) {
         bad(where(a) + ": " + ended(in, "a compressed block"), a.line);
       }
       const size_t want = b + 1 < blocks || last == 0 ? static_cast<size_t>(block) : static_cast<size_t>(last);
-      // zlib inflates a byte to at most 1032: a block that claims more than
-      // that of its compressed size is refused before room is made for it.
-      if (static_cast<double>(want) > 1032.0 * static_cast<double>(sizes[b]) + 64) {
+      // A block that claims more than its compressor can make of its size
+      // is refused before room is made for it.
+      if (static_cast<double>(want) > largest_ratio(doc_.compressor) * static_cast<double>(sizes[b]) + 64) {
         bad(where(a) + ": compressed block " + std::to_string(b) + " of " + std::to_string(sizes[b]) +
                 " bytes cannot inflate to " + std::to_string(want),
             a.line);
       }
-      out.resize(at + want);  // (grown block by block: a header that lies fails at its first block)
-      uLongf got = static_cast<uLongf>(want);
-      const int rc = uncompress(reinterpret_cast<Bytef*>(out.data() + at), &got,
-                                reinterpret_cast<const Bytef*>(packed.data()), static_cast<uLong>(packed.size()));
-      if (rc != Z_OK || got != want) {
+      // (Grown block by block: a header that lies fails at its first block.)
+      const std::string why = inflate(packed, want, out);
+      if (!why.empty()) {
         bad(where(a) + ": compressed block " + std::to_string(b) + " does not inflate to " + std::to_string(want) +
-                " bytes (zlib: " + (rc == Z_OK ? "size " + std::to_string(got) : std::string(zError(rc))) + ")",
+                " bytes (" + compressor_name(doc_.compressor) + ": " + why + ")",
             a.line);
       }
-      at += want;
     }
     return out;
   }
@@ -554,14 +694,15 @@ class XmlParser {
     }
     // What the data can hold, before anything is allocated for them: a value
     // per two characters of ASCII, or its bytes (raw or base64), times
-    // zlib's largest ratio (1032) when compressed.
+    // the compressor's largest ratio (largest_ratio: none for LZMA, whose
+    // blocks take memory only as they decode).
     {
       const size_t w = size_of(*t);
       const size_t from = std::min(appended_.size(), static_cast<size_t>(std::max<int64_t>(a.offset, 0)));
       const size_t have = a.format == "appended" ? appended_.size() - from : a.text.size();  // characters or bytes
       const double room = a.format == "ascii" ? have / 2.0 + 1
                                               : have * (a.format == "binary" || doc_.appended_base64 ? 0.75 : 1.0) / w;
-      if (static_cast<double>(count) > (a.format != "ascii" && doc_.zlib ? 1032.0 : 1.0) * room + 1) {
+      if (static_cast<double>(count) > (a.format != "ascii" ? largest_ratio(doc_.compressor) : 1.0) * room + 1) {
         bad(where(a) + ": " + std::to_string(count) + " values expected, more than its data can hold (" +
                 std::to_string(have) + (a.format == "appended" ? " bytes from its offset" : " characters") + ")",
             a.line);
@@ -700,7 +841,7 @@ class XmlParser {
     const auto n = static_cast<size_t>(c.start[static_cast<size_t>(i) + 1]) - b;
     scratch_.assign(c.ids.begin() + static_cast<std::ptrdiff_t>(b), c.ids.begin() + static_cast<std::ptrdiff_t>(b + n));
     for (int64_t& v : scratch_) v += base;
-    const VtkCell r = vtk_cell_triangles(type, scratch_, m_.triangles);
+    const VtkCell r = vtk_cell_triangles(type, scratch_, out_.m.triangles);
     if (r == VtkCell::kSkipped) ++skipped;
     if (r == VtkCell::kBadCount || r == VtkCell::kUnsupported) {
       bad(piece_prefix(static_cast<size_t>(at.piece)) + vtk_cell_message(type, n, r, what), at.line, "cell", i);
@@ -709,8 +850,8 @@ class XmlParser {
 
   void piece(const Piece& p, int64_t& skipped) {
     const size_t k = static_cast<size_t>(&p - doc_.pieces.data());
-    const auto base = static_cast<int64_t>(m_.vertices.size());
-    piece_first_.push_back(base);
+    const auto base = static_cast<int64_t>(out_.m.vertices.size());
+    out_.piece_first.push_back(base);
     if (p.points > kMaxVertices - base) bad("more than " + std::to_string(kMaxVertices) + " points", p.line);
     if (p.points > 0) {
       const Array& pts = need(p, k, "Points", "");
@@ -721,7 +862,7 @@ class XmlParser {
         if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2])) {
           bad(piece_prefix(k) + "non-finite coordinate", pts.line, "vertex", i);
         }
-        m_.vertices.push_back(v);
+        out_.m.vertices.push_back(v);
       }
     }
     if (doc_.type == "PolyData") {
@@ -764,9 +905,9 @@ class XmlParser {
   // pieces join into one surface. Points repeated within a piece stay apart,
   // as the file gives them. The vertices keep their order, the merged ones
   // dropped.
-  void join_pieces() {
-    if (piece_first_.size() < 2) return;
-    const size_t n = m_.vertices.size();
+  static void join_pieces(Gathered& g) {
+    if (g.piece_first.size() < 2) return;
+    const size_t n = g.m.vertices.size();
     VertexWelder<double> weld(n);
     std::vector<int32_t> first_of;  // welded id -> the vertex it first appeared as
     std::vector<int32_t> to(n);
@@ -774,8 +915,8 @@ class XmlParser {
     std::vector<size_t> piece_of_first;  // welded id -> the piece of that vertex
     std::vector<size_t> joined_from;     // welded id -> the last piece a point was joined from (+1; 0: none)
     for (size_t v = 0; v < n; ++v) {
-      while (piece + 1 < piece_first_.size() && static_cast<int64_t>(v) >= piece_first_[piece + 1]) ++piece;
-      const Vec3& p = m_.vertices[v];
+      while (piece + 1 < g.piece_first.size() && static_cast<int64_t>(v) >= g.piece_first[piece + 1]) ++piece;
+      const Vec3& p = g.m.vertices[v];
       const auto id = static_cast<size_t>(
           weld.insert({std::bit_cast<uint64_t>(p[0]), std::bit_cast<uint64_t>(p[1]), std::bit_cast<uint64_t>(p[2])}));
       if (id == first_of.size()) {
@@ -792,23 +933,22 @@ class XmlParser {
     for (size_t v = 0; v < n; ++v) {
       if (to[v] != static_cast<int32_t>(v)) continue;
       index[v] = static_cast<int32_t>(kept.size());
-      kept.push_back(m_.vertices[v]);
+      kept.push_back(g.m.vertices[v]);
     }
     if (kept.size() == n) return;
-    for (Tri& t : m_.triangles) {
+    for (Tri& t : g.m.triangles) {
       for (int32_t& c : t) c = index[to[c]];
     }
-    m_.vertices = std::move(kept);
+    g.m.vertices = std::move(kept);
   }
 
   std::string_view bytes_;
   const Source& src_;
   std::string_view appended_;
   int64_t appended_at_ = -1;
+  Gathered& out_;
   Document doc_;
-  ParsedMesh m_;
   std::vector<int64_t> scratch_;
-  std::vector<int64_t> piece_first_;  // each piece's first vertex
 };
 
 std::string encode_xml(const Tow& tow, bool grid) {
@@ -858,7 +998,85 @@ std::string encode_xml(const Tow& tow, bool grid) {
 
 }  // namespace
 
-ParsedMesh parse_vtk_xml(std::string_view bytes, const Source& src) { return XmlParser(bytes, src).parse(); }
+namespace {
+
+// The piece files a parallel document names, relative ones taken from the
+// folder of `src`'s file. With `check`, each must be a regular file, and no
+// index of files (.vtm, .pvtp, .pvtu), named once (the same file twice would
+// lay its surface on itself), at most kMaxNamedFiles of them.
+constexpr size_t kMaxNamedFiles = 1000000;
+
+std::vector<std::string> piece_files(const Document& d, const Source& src, bool check) {
+  const std::filesystem::path dir = std::filesystem::path(src.path).parent_path();
+  std::vector<std::string> out;
+  std::vector<std::pair<std::string, int64_t>> seen;  // canonical path, line
+  for (const auto& [f, line] : d.sources) {
+    const std::filesystem::path p = std::filesystem::path(f).is_absolute() ? std::filesystem::path(f) : dir / f;
+    out.push_back(p.string());
+    if (!check) continue;
+    const ErrorContext at{.line = line};
+    if (out.size() > kMaxNamedFiles) fail(src, "more than " + std::to_string(kMaxNamedFiles) + " piece files", at);
+    std::error_code ec;
+    if (!std::filesystem::exists(p, ec)) fail(src, "piece file " + quote(f) + ": no such file", at);
+    // (Before anything reads it: a FIFO has no end.)
+    if (!std::filesystem::is_regular_file(p, ec)) {
+      fail(src, "piece file " + quote(f) + ": not a regular file (a folder, device, FIFO or socket)", at);
+    }
+    if (is_multiblock(out.back()) || is_parallel_vtk(out.back())) {
+      fail(src, "piece file " + quote(f) + " is itself an index of files (.vtm, .pvtp, .pvtu), not a piece", at);
+    }
+    const std::filesystem::path c = std::filesystem::weakly_canonical(p, ec);
+    seen.emplace_back(ec ? p.string() : c.string(), line);
+  }
+  if (check) {
+    std::vector<size_t> order(seen.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return seen[x].first < seen[y].first; });
+    for (size_t i = 1; i < order.size(); ++i) {
+      if (seen[order[i]].first != seen[order[i - 1]].first) continue;
+      fail(src, "piece file " + quote(d.sources[order[i]].first) + " is named twice (lines " +
+                    std::to_string(seen[order[i - 1]].second) + " and " + std::to_string(seen[order[i]].second) +
+                    "): its surface would lie on itself",
+           {.line = seen[order[i]].second});
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+ParsedMesh parse_vtk_xml(std::string_view bytes, const Source& src) {
+  Gathered g;
+  XmlParser top(bytes, src, g);
+  top.read();
+  const Document& d = top.doc();
+  if (!d.parallel) {
+    top.add_pieces();
+    return XmlParser::finish(g, src);
+  }
+  // A parallel file: the pieces of its piece files, in its order, joined
+  // at their seams as the pieces of one file are. It must be named as one
+  // (.pvtp, .pvtu), so that the inputs list its piece files (recorded,
+  // protected from the outputs).
+  if (src.path.empty()) fail(src, "a parallel VTK file (" + d.type + ") not read from a file: its piece files lie beside it");
+  if (!is_parallel_vtk(src.path)) {
+    fail(src, "a parallel VTK file (" + d.type + ") without the " + (d.type == "PPolyData" ? ".pvtp" : ".pvtu") +
+                  " extension: rename it so (its piece files are then read with it, and recorded as inputs)");
+  }
+  const std::string serial = d.type.substr(1);
+  for (const std::string& f : piece_files(d, src, true)) {
+    const FileBytes b = FileBytes::read(f);
+    const Source ps{f, src.tow};
+    XmlParser p(b.view(), ps, g);
+    p.read();
+    if (p.doc().parallel || p.doc().type != serial) {
+      fail(ps, "a piece of the parallel file " + quote(src.path) + " holds " +
+                   (p.doc().parallel ? "another parallel file" : quote(p.doc().type)) + ", not " + serial);
+    }
+    p.add_pieces();
+  }
+  return XmlParser::finish(g, src);
+}
 
 std::string encode_vtp(const Tow& tow) { return encode_xml(tow, false); }
 std::string encode_vtu(const Tow& tow) { return encode_xml(tow, true); }
@@ -915,7 +1133,7 @@ void XMLCALL block_start(void* r, const XML_Char* name, const XML_Char** atts) {
 }
 void XMLCALL block_end(void* r, const XML_Char*) { --static_cast<BlockReader*>(r)->depth; }
 
-constexpr size_t kMaxMultiblockFiles = 1000000;
+constexpr size_t kMaxMultiblockFiles = detail::kMaxNamedFiles;
 
 void multiblock_into(const std::string& path, int level, std::vector<MultiblockEntry>& out, bool check) {
   const std::string tow;  // (an index of files: no tow of its own)
@@ -970,6 +1188,9 @@ void multiblock_into(const std::string& path, int level, std::vector<MultiblockE
       continue;
     }
     out.push_back({s, name});
+    if (is_parallel_vtk(s)) {
+      for (std::string& piece : parallel_piece_files(s, check)) out.push_back({std::move(piece), ""});  // (recorded only)
+    }
   }
 }
 
@@ -979,6 +1200,18 @@ std::vector<MultiblockEntry> multiblock_entries(const std::string& path, bool ch
   std::vector<MultiblockEntry> out;
   multiblock_into(path, 0, out, check);
   return out;
+}
+
+std::vector<std::string> parallel_piece_files(const std::string& path, bool check) {
+  const std::string tow;
+  const detail::Source src{path, tow};
+  std::error_code ec;
+  if (!check && !std::filesystem::is_regular_file(path, ec)) return {};  // (still to be made)
+  const detail::FileBytes bytes = detail::FileBytes::read(path);
+  detail::Gathered unused;
+  detail::XmlParser x(bytes.view(), src, unused);
+  x.read();
+  return x.doc().parallel ? detail::piece_files(x.doc(), src, check) : std::vector<std::string>();
 }
 
 std::vector<std::string> multiblock_files(const std::string& path, bool check) {

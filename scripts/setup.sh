@@ -8,7 +8,7 @@ packages=(
   build-essential cmake ccache git
   libeigen3-dev libcgal-dev libgmp-dev libmpfr-dev libboost-dev
   libtbb-dev libembree-dev
-  libhdf5-dev hdf5-tools libssl-dev libexpat1-dev zlib1g-dev
+  libhdf5-dev hdf5-tools libssl-dev libexpat1-dev zlib1g-dev liblz4-dev liblzma-dev pkg-config
   libopenmpi-dev openmpi-bin
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev

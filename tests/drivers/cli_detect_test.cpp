@@ -242,6 +242,42 @@ TEST(CliDetect, MultiblockInputIsItsDataSets) {
   EXPECT_FALSE(fs::exists(dir.file("b.json")));
 }
 
+// A parallel VTK file is one tow read from its piece files: the cube of
+// pcube.pvtp crosses rve/b.vtu exactly as rve/a.vtp (the same cube) does.
+// Its piece files are inputs: an output may not replace one, and one also
+// given alone is a repeated input.
+TEST(CliDetect, ParallelInputIsOneTowFromItsPieces) {
+  test::TempDir dir("cli_detect_pvtp");
+  // (A copy: the outputs are written beside the inputs' copies, not into tests/data.)
+  const std::string src = test::data_path("vtk_xml");
+  fs::copy(src + "/pcube.pvtp", dir.file("pcube.pvtp"));
+  fs::create_directories(dir.file("pcube"));
+  for (const char* f : {"pcube_0.vtp", "pcube_1.vtp"}) fs::copy(src + "/pcube/" + f, dir.file(std::string("pcube/") + f));
+  const std::string pvtp = dir.file("pcube.pvtp"), b = src + "/rve/b.vtu";
+  RunResult r = run_cli(dir, detect_args({pvtp, b}, dir.file("p.json"), 2));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  json p = read_json(dir.file("p.json"));
+  r = run_cli(dir, detect_args({src + "/rve/a.vtp", b}, dir.file("a.json"), 1));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  json a = read_json(dir.file("a.json"));
+  EXPECT_EQ(p["tows"], 2);
+  EXPECT_DOUBLE_EQ(p["curve_length"].get<double>(), 3.0);
+  ASSERT_EQ(p["pairs"].size(), 1u);
+  EXPECT_EQ(p["pairs"][0]["name_a"], "pcube");
+  p["pairs"][0]["name_a"] = "a";
+  EXPECT_EQ(p["pairs"], a["pairs"]);
+  // An output onto a piece file is refused, the piece untouched.
+  const std::string piece = dir.file("pcube/pcube_1.vtp");
+  const std::string before = test::read_bytes(piece);
+  r = run_cli(dir, detect_args({pvtp, b}, piece, 1));
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.err.find("refusing to overwrite an input file"), std::string::npos) << r.err;
+  EXPECT_EQ(test::read_bytes(piece), before);
+  // A piece also given alone lies on the tow it is part of: a repeat.
+  r = run_cli(dir, detect_args({pvtp, piece}, dir.file("t.json"), 1));
+  EXPECT_EQ(read_json(dir.file("t.json"))["repeated_inputs"], 1) << r.err;
+}
+
 // A tow wholly inside another crosses nothing, so no curve describes that
 // overlap: the pair is reported as nested (JSON nested_pairs, nested[...],
 // its depth in max_depth), named in a warning, and it is a finding (exit 3),

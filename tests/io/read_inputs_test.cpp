@@ -162,6 +162,53 @@ TEST_F(ReadInputs, MultiblockFilesNameTheirDataSets) {
   EXPECT_EQ(rve.provenance.inputs[0].sha256.size(), 64u);
 }
 
+// A parallel file (.pvtp): itself (read as one tow), then its piece files,
+// recorded (provenance, protection) and not read again; within a .vtm the
+// same, under its block name; a folder's parallel files are not read.
+TEST_F(ReadInputs, ParallelFilesListTheirPieceFilesAsInputs) {
+  const std::string pvtp = test::data_path("vtk_xml/pcube.pvtp");
+  const std::string dir = fs::path(pvtp).parent_path().string();
+  const std::vector<std::string> files = expand_inputs({pvtp});
+  ASSERT_EQ(files.size(), 3u);
+  EXPECT_EQ(files[0], pvtp);
+  EXPECT_EQ(files[1], dir + "/pcube/pcube_0.vtp");
+  EXPECT_EQ(files[2], dir + "/pcube/pcube_1.vtp");
+  const Rve rve = read_inputs({pvtp});
+  ASSERT_EQ(rve.tows.size(), 1u);
+  EXPECT_EQ(rve.tows[0].name, "pcube");
+  EXPECT_EQ(rve.tows[0].triangles.size(), 12u);
+  ASSERT_EQ(rve.provenance.inputs.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(rve.provenance.inputs[i].path, files[i]);
+    EXPECT_EQ(rve.provenance.inputs[i].bytes, fs::file_size(files[i]));
+    EXPECT_EQ(rve.provenance.inputs[i].sha256.size(), 64u);
+  }
+  // Beside another input, and within a .vtm.
+  const Rve two = read_inputs({pvtp, dir + "/rve/b.vtu"});
+  ASSERT_EQ(two.tows.size(), 2u);
+  EXPECT_EQ(two.tows[1].name, "b");
+  ASSERT_EQ(two.provenance.inputs.size(), 4u);
+  write_text(path("p.vtm"), "<VTKFile type=\"vtkMultiBlockDataSet\"><vtkMultiBlockDataSet><DataSet name=\"warp\" file=\"" +
+                                pvtp + "\"/><DataSet name=\"weft\" file=\"" + dir +
+                                "/rve/b.vtu\"/></vtkMultiBlockDataSet></VTKFile>");
+  const std::vector<std::string> listed = expand_inputs({path("p.vtm")});
+  ASSERT_EQ(listed.size(), 5u);  // the .vtm, the .pvtp, its 2 pieces, b.vtu
+  EXPECT_EQ(listed[1], pvtp);
+  EXPECT_EQ(listed[3], dir + "/pcube/pcube_1.vtp");
+  const Rve block = read_inputs({path("p.vtm")});
+  ASSERT_EQ(block.tows.size(), 2u);
+  EXPECT_EQ(block.tows[0].name, "warp");
+  EXPECT_EQ(block.tows[0].triangles.size(), 12u);
+  EXPECT_EQ(block.tows[1].name, "weft");
+  EXPECT_EQ(block.provenance.inputs.size(), 5u);
+  // A folder holding a .pvtp and its pieces reads the pieces only.
+  fs::copy(pvtp, path("pcube.pvtp"));
+  fs::copy_file(dir + "/pcube/pcube_0.vtp", path("pcube_0.vtp"));
+  const std::vector<std::string> in_folder = expand_inputs({path("")});
+  ASSERT_EQ(in_folder.size(), 1u);
+  EXPECT_EQ(fs::path(in_folder[0]).filename(), "pcube_0.vtp");
+}
+
 // A .vtm named by a .vtm: listed (recorded, protected), then its files.
 TEST_F(ReadInputs, NestedMultiblockFilesAreInputsToo) {
   const std::string dir = fs::path(test::data_path("vtk_xml/rve.vtm")).parent_path().string();

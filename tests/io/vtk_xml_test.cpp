@@ -16,8 +16,10 @@
 #include <array>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace rve::io {
@@ -57,8 +59,9 @@ TEST_P(Encodings, GiveTheCubeExactly) {
 
 INSTANTIATE_TEST_SUITE_P(Files, Encodings,
                          ::testing::Values("ascii.vtp", "binary_u32.vtp", "binary_u64_joined.vtp", "zlib_inline.vtp",
-                                           "zlib_appended_raw.vtp", "appended_base64.vtp", "big_endian.vtp",
-                                           "grid_ascii.vtu", "grid_mixed.vtu"),
+                                           "zlib_appended_raw.vtp", "lz4_appended_raw.vtp", "lzma_inline.vtu",
+                                           "appended_base64.vtp", "big_endian.vtp", "grid_ascii.vtu",
+                                           "grid_mixed.vtu", "pcube.pvtp", "pcube.pvtu"),
                          [](const auto& info) {
                            std::string n = info.param;
                            for (char& c : n) c = (c == '.') ? '_' : c;
@@ -139,6 +142,82 @@ TEST(VtkXml, PiecesJoinAtTheirSeamsAndGhostsAreDropped) {
   EXPECT_EQ(read("two_pieces.vtp")[0].vertices.size(), 16u);
 }
 
+// A parallel file (.pvtp, .pvtu) as ParaView writes one: its piece files
+// (in a folder beside it) are read in its order, as the pieces of one file
+// are: their seams join, the ghost copy of a face is dropped, an empty Piece
+// with no Source is skipped. One tow, named by the parallel file, or one per
+// piece with split groups; the piece files' compressors are their own.
+TEST(VtkXml, ParallelFilesReadTheirPieceFilesAsOneSurface) {
+  for (const char* name : {"pcube.pvtp", "pcube.pvtu"}) {
+    const std::vector<Tow> one = read(name);
+    ASSERT_EQ(one.size(), 1u) << name;
+    EXPECT_EQ(one[0].name, "pcube");
+    EXPECT_EQ(one[0].vertices, kPoints) << name;
+    EXPECT_EQ(one[0].triangles, fans()) << name;
+    const std::vector<Tow> two = read(name, {.split_groups = true});
+    ASSERT_EQ(two.size(), 2u) << name;
+    EXPECT_EQ(two[0].name, "pcube.piece0");
+    EXPECT_EQ(two[1].name, "pcube.piece1");
+    EXPECT_EQ(two[0].triangles.size(), 6u);
+    EXPECT_EQ(two[1].triangles.size(), 6u);  // (not 8: the ghost face is gone)
+  }
+  const std::string dir = test::data_path("vtk_xml");
+  EXPECT_EQ(parallel_piece_files(dir + "/pcube.pvtp"),
+            (std::vector<std::string>{dir + "/pcube/pcube_0.vtp", dir + "/pcube/pcube_1.vtp"}));
+  EXPECT_TRUE(parallel_piece_files(dir + "/ascii.vtp").empty());  // (no parallel data set)
+  EXPECT_TRUE(parallel_piece_files(dir + "/not_there.pvtp", false).empty());  // (still to be made)
+  EXPECT_TRUE(is_parallel_vtk("a/b.PVTU") && is_parallel_vtk("x.pvtp") && !is_parallel_vtk("x.vtp"));
+}
+
+// What a parallel file may not do, each refused naming the file, the line
+// and the piece file.
+TEST(VtkXml, ParallelFilesNamingBadPiecesAreRefused) {
+  const std::string dir = test::data_path("vtk_xml");
+  auto why = [](const std::string& path) -> std::string {
+    try {
+      read_mesh_file(path);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "(accepted)";
+  };
+  for (const auto& [name, at, needle] :
+       {std::tuple{"bad_piece_missing.pvtp", "bad_piece_missing.pvtp:6: ", "piece file 'pcube/none.vtp': no such file"},
+        std::tuple{"bad_piece_twice.pvtp", "bad_piece_twice.pvtp:7: ",
+                   "piece file 'pcube/../pcube/pcube_0.vtp' is named twice (lines 5 and 7)"},
+        std::tuple{"bad_piece_type.pvtp", "pcube/pcube_0.vtu: tow 'bad_piece_type': ", "a piece of the parallel file"}}) {
+    const std::string w = why(dir + "/" + name);
+    EXPECT_NE(w.find(at), std::string::npos) << w;
+    EXPECT_NE(w.find(needle), std::string::npos) << w;
+  }
+  EXPECT_NE(why(dir + "/bad_piece_type.pvtp").find("holds 'UnstructuredGrid', not PolyData"), std::string::npos);
+  // Not from a file (its pieces lie beside it), or not named as a parallel file.
+  const std::string bytes = file_of("pcube.pvtp");
+  EXPECT_NE(refusal(bytes).find("a parallel VTK file (PPolyData) not read from a file"), std::string::npos);
+  test::TempDir tmp("pvtp");
+  std::string moved = bytes;
+  for (size_t at = 0; (at = moved.find("Source=\"pcube/", at)) != std::string::npos; at += 8) {
+    moved.insert(at + 8, dir + "/");
+  }
+  const std::string as_vtp = tmp.write("p.vtp", moved);
+  EXPECT_NE(why(as_vtp).find("without the .pvtp extension"), std::string::npos) << why(as_vtp);
+  EXPECT_EQ(read_mesh_file(tmp.write("p.pvtp", moved))[0].triangles, fans());  // (absolute piece paths)
+  // A piece that is an index itself, a parallel file naming none, a serial
+  // file naming a piece file.
+  const std::string nested = tmp.write(
+      "n.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"" + dir + "/pcube.pvtp\"/></PPolyData></VTKFile>");
+  EXPECT_NE(why(nested).find("is itself an index of files"), std::string::npos) << why(nested);
+  const std::string none = tmp.write("z.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece/></PPolyData></VTKFile>");
+  EXPECT_NE(why(none).find("names no piece file"), std::string::npos) << why(none);
+  EXPECT_NE(refusal(poly_file("<Piece Source=\"a.vtp\" NumberOfPoints=\"0\"/>")).find("only a parallel file"),
+            std::string::npos);
+  // A folder given as a piece file is refused before anything reads it.
+  std::filesystem::create_directories(tmp.file("d.vtp"));
+  const std::string dir_piece = tmp.write("f.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"d.vtp\"/>"
+                                                  "</PPolyData></VTKFile>");
+  EXPECT_NE(why(dir_piece).find("not a regular file"), std::string::npos) << why(dir_piece);
+}
+
 // The content decides, not the extension: a .vtu read as such holds a grid,
 // and the bytes of a .vtp given the .vtu format read the same.
 TEST(VtkXml, TheContentDecidesTheDataset) {
@@ -155,7 +234,8 @@ TEST(VtkXml, TheContentDecidesTheDataset) {
 // taken for a smaller mesh.
 TEST(VtkXml, EveryTruncationIsRefusedOrComplete) {
   for (const char* name : {"ascii.vtp", "binary_u32.vtp", "zlib_inline.vtp", "zlib_appended_raw.vtp",
-                           "appended_base64.vtp", "big_endian.vtp", "strips.vtp", "grid_mixed.vtu"}) {
+                           "lz4_appended_raw.vtp", "lzma_inline.vtu", "appended_base64.vtp", "big_endian.vtp",
+                           "strips.vtp", "grid_mixed.vtu"}) {
     const std::string bytes = file_of(name);
     int64_t read_ok = 0;
     for (size_t n = 0; n < bytes.size(); ++n) {
@@ -179,8 +259,9 @@ TEST(VtkXml, CorruptedBytesAreRefusedOrValid) {
   std::mt19937_64 rng(20261225);
   int64_t refused = 0, read_ok = 0;
   for (const char* name : {"ascii.vtp", "binary_u32.vtp", "binary_u64_joined.vtp", "zlib_inline.vtp",
-                           "zlib_appended_raw.vtp", "appended_base64.vtp", "big_endian.vtp", "strips.vtp",
-                           "two_pieces.vtp", "grid_ascii.vtu", "grid_mixed.vtu"}) {
+                           "zlib_appended_raw.vtp", "lz4_appended_raw.vtp", "lzma_inline.vtu",
+                           "appended_base64.vtp", "big_endian.vtp", "strips.vtp", "two_pieces.vtp", "grid_ascii.vtu",
+                           "grid_mixed.vtu", "pcube/pcube_1.vtp", "pcube/pcube_1.vtu"}) {
     const std::string bytes = file_of(name);
     for (int trial = 0; trial < 300; ++trial) {
       std::string b = bytes;

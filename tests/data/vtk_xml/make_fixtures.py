@@ -18,6 +18,10 @@ ParaView write, so the reader must give the same mesh from each:
   zlib_inline.vtp         inline base64, zlib in blocks of 32 bytes (several
                           blocks, a short last one)
   zlib_appended_raw.vtp   raw appended data, zlib, UInt64 (ParaView's default)
+  lz4_appended_raw.vtp    raw appended data, LZ4 (vtkLZ4DataCompressor) in
+                          blocks of 40 bytes
+  lzma_inline.vtu         UnstructuredGrid, inline base64, LZMA
+                          (vtkLZMADataCompressor: an xz stream per block)
   appended_base64.vtp     base64 appended data, uncompressed, UInt32
   big_endian.vtp          raw appended data, BigEndian, Float64, Int64
   strips.vtp              the cube as two triangle strips (Strips) plus a
@@ -32,6 +36,17 @@ ParaView write, so the reader must give the same mesh from each:
                           1, each piece with its own copy of the 8 points,
                           and piece 1 with a ghost copy of face 0
                           (vtkGhostType 1 in its CellData)
+  pcube.pvtp              a parallel PolyData file as ParaView writes one:
+                          its pieces in pcube/pcube_0.vtp (faces 0-2) and
+                          pcube/pcube_1.vtp (faces 3-5, a ghost copy of face
+                          0), each with its own copy of the 8 points, and an
+                          empty Piece with no Source
+  pcube.pvtu              the same as UnstructuredGrid pieces (pcube/*.vtu,
+                          the second LZ4-compressed)
+  bad_piece_missing.pvtp  names pcube/none.vtp (line 6)
+  bad_piece_twice.pvtp    names pcube/pcube_0.vtp on lines 5 and 7 (the second
+                          time as pcube/../pcube/pcube_0.vtp)
+  bad_piece_type.pvtp     names pcube/pcube_0.vtu, an UnstructuredGrid
   rve.vtm                 a multiblock file as ParaView writes one: a Block
                           with rve/a.vtp (the cube, named warp_0), an empty
                           DataSet, and a nested Block with rve/b.vtu (the
@@ -40,12 +55,16 @@ ParaView write, so the reader must give the same mesh from each:
   bad_missing.vtm         names rve/none.vtp, which does not exist (line 4)
   bad_image.vtm           names rve/image.vti, no surface (line 3)
 
-Run it from anywhere; it rewrites the files.
+Run it from anywhere with Debian's python3 (python3-lz4 for LZ4); it
+rewrites the files.
 """
 import base64
+import lzma
 import os
 import struct
 import zlib
+
+import lz4.block
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BAD = os.path.join(HERE, "..", "malformed")
@@ -65,12 +84,23 @@ def header(words, h64, big=False):
     return struct.pack((">" if big else "<") + ("Q" if h64 else "I") * len(words), *words)
 
 
+COMPRESSORS = {
+    "zlib": ("vtkZLibDataCompressor", zlib.compress),
+    # LZ4's block format, no size prefix (LZ4_compress_default)
+    "lz4": ("vtkLZ4DataCompressor", lambda b: lz4.block.compress(b, store_size=False)),
+    # an xz stream with a CRC32 check (lzma_easy_buffer_encode)
+    "lzma": ("vtkLZMADataCompressor", lambda b: lzma.compress(b, format=lzma.FORMAT_XZ, check=lzma.CHECK_CRC32)),
+}
+
+
 def block(data, h64, big=False, compress=False, block_size=32768):
-    """An array's bytes as VTK stores them: (header, payload)."""
+    """An array's bytes as VTK stores them: (header, payload). compress:
+    False, True (zlib) or a COMPRESSORS key."""
     if not compress:
         return header([len(data)], h64, big), data
+    pack = COMPRESSORS["zlib" if compress is True else compress][1]
     blocks = [data[i:i + block_size] for i in range(0, len(data), block_size)] or []
-    packed = [zlib.compress(b) for b in blocks]
+    packed = [pack(b) for b in blocks]
     last = len(blocks[-1]) if blocks else 0
     words = [len(blocks), block_size, last] + [len(p) for p in packed]
     return header(words, h64, big), b"".join(packed)
@@ -92,7 +122,7 @@ class Doc:
         if self.header_attr:
             a += f' header_type="{"UInt64" if self.h64 else "UInt32"}"'
         if self.compress:
-            a += ' compressor="vtkZLibDataCompressor"'
+            a += f' compressor="{COMPRESSORS["zlib" if self.compress is True else self.compress][0]}"'
         return a + ">"
 
     def array(self, values, vtype, name, fmt, comps=1, joined=False, appended_b64=False, extra=""):
@@ -164,6 +194,18 @@ def good():
 
     d = Doc("PolyData", h64=True, compress=True)
     write("zlib_appended_raw.vtp", d.finish(piece(polys_arrays(d, "appended", itype="Int64")), "raw"))
+
+    d = Doc("PolyData", h64=True, compress="lz4", block_size=40)
+    write("lz4_appended_raw.vtp", d.finish(piece(polys_arrays(d, "appended", itype="Int64")), "raw"))
+
+    d = Doc("UnstructuredGrid", h64=False, compress="lzma")
+    conn = [i for q in QUADS for i in q]
+    offs = [4 * (k + 1) for k in range(6)]
+    body = (f'<UnstructuredGrid><Piece NumberOfPoints="8" NumberOfCells="6">\n'
+            f'<Points>{d.array(flat_points(POINTS), "Float64", "Points", "binary", 3)}</Points>\n'
+            f'<Cells>{d.array(conn, "Int32", "connectivity", "binary")}{d.array(offs, "Int32", "offsets", "binary")}'
+            f'{d.array([9] * 6, "UInt8", "types", "binary")}</Cells>\n</Piece></UnstructuredGrid>')
+    write("lzma_inline.vtu", d.finish(body))
 
     d = Doc("PolyData", h64=False)
     write("appended_base64.vtp", d.finish(piece(polys_arrays(d, "appended", appended_b64=True)), "base64"))
@@ -243,6 +285,43 @@ def seams():
     write("seam_pieces.vtp", d.finish(body))
 
 
+def parallel():
+    """pcube.pvtp, pcube.pvtu and their pieces; the bad .pvtp files."""
+    os.makedirs(os.path.join(HERE, "pcube"), exist_ok=True)
+    halves = [(QUADS[:3], None), (QUADS[3:] + [QUADS[0]], [0, 0, 0, 1])]
+    for k, (quads, ghosts) in enumerate(halves):
+        conn = [i for q in quads for i in q]
+        offs = [4 * (j + 1) for j in range(len(quads))]
+        d = Doc("PolyData", h64=True)
+        cd = f'<CellData>{d.array(ghosts, "UInt8", "vtkGhostType", "appended")}</CellData>\n' if ghosts else ""
+        body = (f'<Points>{d.array(flat_points(POINTS), "Float64", "Points", "appended", 3)}</Points>\n'
+                f'<Polys>{d.array(conn, "Int64", "connectivity", "appended")}'
+                f'{d.array(offs, "Int64", "offsets", "appended")}</Polys>')
+        inner = piece(body, polys=len(quads)).replace("<Points>", cd + "<Points>", 1)
+        write(f"pcube/pcube_{k}.vtp", d.finish(inner, "raw"))
+        d = Doc("UnstructuredGrid", h64=True, compress="lz4" if k == 1 else False)
+        cd = f'<CellData>{d.array(ghosts, "UInt8", "vtkGhostType", "appended")}</CellData>\n' if ghosts else ""
+        body = (f'<UnstructuredGrid><Piece NumberOfPoints="8" NumberOfCells="{len(quads)}">\n{cd}'
+                f'<Points>{d.array(flat_points(POINTS), "Float64", "Points", "appended", 3)}</Points>\n'
+                f'<Cells>{d.array(conn, "Int64", "connectivity", "appended")}{d.array(offs, "Int64", "offsets", "appended")}'
+                f'{d.array([9] * len(quads), "UInt8", "types", "appended")}</Cells>\n</Piece></UnstructuredGrid>')
+        write(f"pcube/pcube_{k}.vtu", d.finish(body, "raw"))
+
+    def pfile(kind, sources, ext):
+        lines = [f'<?xml version="1.0"?>', f'<VTKFile type="P{kind}" version="1.0" byte_order="LittleEndian" '
+                 f'header_type="UInt64">', f'<P{kind} GhostLevel="1">',
+                 '<PPoints><PDataArray type="Float64" Name="Points" NumberOfComponents="3"/></PPoints>']
+        lines += [f'<Piece Source="{s}"/>' if s else '<Piece/>' for s in sources]
+        lines += [f'</P{kind}>', '</VTKFile>', '']
+        return "\n".join(lines).encode()
+
+    write("pcube.pvtp", pfile("PolyData", ["pcube/pcube_0.vtp", "pcube/pcube_1.vtp", None], "vtp"))
+    write("pcube.pvtu", pfile("UnstructuredGrid", ["pcube/pcube_0.vtu", "pcube/pcube_1.vtu"], "vtu"))
+    write("bad_piece_missing.pvtp", pfile("PolyData", ["pcube/pcube_0.vtp", "pcube/none.vtp"], "vtp"))
+    write("bad_piece_twice.pvtp", pfile("PolyData", ["pcube/pcube_0.vtp", "pcube/pcube_1.vtp", "pcube/../pcube/pcube_0.vtp"], "vtp"))
+    write("bad_piece_type.pvtp", pfile("PolyData", ["pcube/pcube_0.vtu"], "vtp"))
+
+
 def multiblock():
     os.makedirs(os.path.join(HERE, "rve"), exist_ok=True)
     d = Doc("PolyData", h64=True, compress=True)
@@ -314,10 +393,20 @@ def bad():
           b'<?xml version="1.0"?>\n<VTKFile type="PPolyData" version="1.0">\n<PPolyData GhostLevel="0">\n'
           b'<Piece Source="part_0.vtp"/>\n</PPolyData>\n</VTKFile>\n', True)
 
-    # The LZ4 compressor.
-    write("xml_lz4.vtp",
+    # A compressor VTK does not have.
+    write("xml_unknown_compressor.vtp",
           b'<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" '
-          b'header_type="UInt64" compressor="vtkLZ4DataCompressor">\n<PolyData/>\n</VTKFile>\n', True)
+          b'header_type="UInt64" compressor="vtkZstdDataCompressor">\n<PolyData/>\n</VTKFile>\n', True)
+
+    # An LZ4 block and an xz stream that do not decode (bytes flipped).
+    for name, comp in (("xml_lz4_corrupt.vtp", "lz4"), ("xml_lzma_corrupt.vtp", "lzma")):
+        d = Doc("PolyData", compress=comp)
+        body = polys_arrays(d, "appended")
+        data = bytearray(d.finish(piece(body), "raw"))
+        start = data.index(b'raw">\n   _') + 10 + 8 * 4  # the points' first compressed bytes (past the '_' and header)
+        for i in range(start, start + 8):
+            data[i] ^= 0x5A
+        write(name, bytes(data), True)
 
     # A character outside base64 in the inline connectivity (its tag on line 5).
     d = Doc("PolyData")
@@ -378,5 +467,6 @@ def bad():
 if __name__ == "__main__":
     good()
     seams()
+    parallel()
     multiblock()
     bad()
