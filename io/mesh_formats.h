@@ -79,9 +79,9 @@ bool is_parallel_vtk(std::string_view path);
 
 // The piece files a .pvtp or .pvtu names (<Piece Source=...>, relative ones
 // taken from its folder), in its order. Throws rve::Error naming the file and
-// the line for a piece file that is missing, not a regular file, an index of
-// files itself (.vtm, .pvtp, .pvtu) or named twice, when it names none or
-// more than a million. check false: the files are listed as named, whether
+// the line for a piece file that is missing, not a regular file, not .vtp or
+// .vtu, an index of files itself (.vtm, .pvtp, .pvtu) or named twice (by any
+// path, or a hard link), when it names none or more than a million. check false: the files are listed as named, whether
 // they exist or not, and none when the parallel file does not exist yet
 // (what a batch job will read once other jobs have made them). A file whose
 // content is no parallel data set names none.

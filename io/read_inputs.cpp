@@ -146,7 +146,8 @@ void read_files(const std::vector<std::string>& files, const InputOptions& opt, 
         rve.tows.push_back(std::move(t));
       }
     } else {
-      if (is_parallel_vtk(file)) pieces = parallel_piece_files(file), next_piece = 0;
+      // (Unchecked: the read checks them, and expand_inputs has.)
+      if (is_parallel_vtk(file)) pieces = parallel_piece_files(file, false), next_piece = 0;
       const std::string stem = fs::path(file).stem().string();
       for (Tow& t : read_mesh_file(file, opt.mesh)) {
         // A block name replaces the file's stem ("stem", "stem.piece1", "stem.0").

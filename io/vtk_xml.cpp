@@ -34,6 +34,7 @@
 #include "io/vtk_cells.h"
 
 #include <expat.h>
+#include <sys/stat.h>
 #include <lz4.h>
 #include <lzma.h>
 #include <zlib.h>
@@ -42,6 +43,7 @@
 #include <bit>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <cmath>
 #include <cstring>
 #include <optional>
@@ -120,15 +122,16 @@ enum class Compressor : uint8_t { kNone, kZlib, kLz4, kLzma };
 
 // The most bytes one compressed byte can stand for, to bound what a block
 // may claim before room is made for it: zlib 1032 (deflate's limit), LZ4
-// 255 (a match's length grows by 255 per byte). LZMA (xz) has no useful
-// bound (a long run of zeros packs ~7000x): its blocks are decoded into
-// memory grown with the output, not claimed in advance.
+// 255 (a match's length grows by 255 per byte), LZMA (xz) 8192: LZMA2 codes
+// at most 2 MiB a chunk and its range coder spends at least ~0.02 bit a
+// decision; zeros pack 6787x at presets 0, 6 and 9e alike (measured: a
+// review, 2026-12-25), the most of any data.
 double largest_ratio(Compressor c) {
   switch (c) {
     case Compressor::kNone: return 1.0;
     case Compressor::kZlib: return 1032.0;
     case Compressor::kLz4: return 255.0;
-    case Compressor::kLzma: return std::numeric_limits<double>::infinity();
+    case Compressor::kLzma: return 8192.0;
   }
   return 1.0;
 }
@@ -430,6 +433,11 @@ class XmlParser {
   // `tow`: the tow's name (the stem of the file given, a parallel file's
   // for its pieces), which names the groups.
   XmlParser(std::string_view bytes, const Source& src, Gathered& out) : bytes_(bytes), src_(src), out_(out) {}
+  ~XmlParser() {
+    if (lzma_used_) lzma_end(&lzma_);
+  }
+  XmlParser(const XmlParser&) = delete;
+  XmlParser& operator=(const XmlParser&) = delete;
 
   // The XML: the document (and where raw appended data start).
   void read() {
@@ -537,15 +545,17 @@ class XmlParser {
 
   // Appends block `packed`, uncompressed, to `out`; "" when it gives exactly
   // `want` bytes, else what went wrong.
-  std::string inflate(const std::string& packed, size_t want, std::string& out) const {
+  std::string inflate(const std::string& packed, size_t want, std::string& out) {
     const size_t at = out.size();
     const auto* src = reinterpret_cast<const uint8_t*>(packed.data());
     switch (doc_.compressor) {
       case Compressor::kZlib: {
         out.resize(at + want);
         uLongf got = static_cast<uLongf>(want);
-        const int rc = uncompress(reinterpret_cast<Bytef*>(out.data() + at), &got, src, static_cast<uLong>(packed.size()));
+        uLong used = static_cast<uLong>(packed.size());
+        const int rc = uncompress2(reinterpret_cast<Bytef*>(out.data() + at), &got, src, &used);
         if (rc != Z_OK) return zError(rc);
+        if (used != packed.size()) return std::to_string(packed.size() - used) + " bytes after the zlib stream";
         return got == want ? "" : "size " + std::to_string(got);
       }
       case Compressor::kLz4: {
@@ -559,38 +569,28 @@ class XmlParser {
         return static_cast<size_t>(got) == want ? "" : "size " + std::to_string(got);
       }
       case Compressor::kLzma: {
-        // An xz stream (lzma_easy_buffer_encode); the output grows as it is
-        // decoded, so a block's claim costs no memory it does not fill.
-        lzma_stream z = LZMA_STREAM_INIT;
-        if (lzma_stream_decoder(&z, uint64_t{1} << 31, 0) != LZMA_OK) return "cannot start the decoder";
-        struct End {
-          lzma_stream* z;
-          ~End() { lzma_end(z); }
-        } end{&z};
-        z.next_in = src;
-        z.avail_in = packed.size();
-        size_t got = 0;
-        constexpr size_t kStep = size_t{1} << 20;
-        char spare = 0;  // (room for one byte too many, once `want` are there)
-        while (true) {
-          if (got == want) {
-            z.next_out = reinterpret_cast<uint8_t*>(&spare);
-            z.avail_out = 1;
-          } else {
-            if (out.size() == at + got) out.resize(at + got + std::min(want - got, std::max(kStep, got)));
-            z.next_out = reinterpret_cast<uint8_t*>(out.data() + at + got);
-            z.avail_out = out.size() - (at + got);
-          }
-          const size_t room = z.avail_out;
-          const lzma_ret rc = lzma_code(&z, LZMA_FINISH);
-          const size_t made = room - z.avail_out;
-          if (got == want && made > 0) return "more than " + std::to_string(want) + " bytes";
-          got += made;
-          if (rc == LZMA_STREAM_END) break;
-          if (rc == LZMA_BUF_ERROR && z.avail_in == 0) return "the stream ends early";
-          if (rc != LZMA_OK) return lzma_message(rc);
-        }
-        out.resize(at + got);
+        // An xz stream (lzma_easy_buffer_encode), decoded by one decoder
+        // re-started per block: liblzma keeps its dictionary when the next
+        // block's is the same size (a fresh decoder per block mapped and
+        // unmapped VTK level 9's 64 MiB dictionary for every 32 KiB block:
+        // 9.5 s for a 4 MB file). One byte of room more than `want`, so that
+        // a stream giving more is seen.
+        if (lzma_stream_decoder(&lzma_, kLzmaMemory, 0) != LZMA_OK) return "cannot start the decoder";
+        lzma_used_ = true;
+        out.resize(at + want + 1);
+        lzma_.next_in = src;
+        lzma_.avail_in = packed.size();
+        lzma_.next_out = reinterpret_cast<uint8_t*>(out.data() + at);
+        lzma_.avail_out = want + 1;
+        lzma_ret rc = LZMA_OK;
+        // (Each call makes progress or says why not: BUF_ERROR ends a stall.)
+        while (rc == LZMA_OK && lzma_.avail_out > 0) rc = lzma_code(&lzma_, LZMA_FINISH);
+        const size_t got = want + 1 - lzma_.avail_out;
+        out.resize(at + std::min(got, want));
+        if (got > want) return "more than " + std::to_string(want) + " bytes";
+        if (rc == LZMA_BUF_ERROR || (rc == LZMA_OK && lzma_.avail_in == 0)) return "the stream ends early";
+        if (rc != LZMA_STREAM_END) return lzma_message(rc);
+        if (lzma_.avail_in != 0) return std::to_string(lzma_.avail_in) + " bytes after the xz stream";
         return got == want ? "" : "size " + std::to_string(got);
       }
       case Compressor::kNone: break;
@@ -600,7 +600,7 @@ class XmlParser {
   static std::string lzma_message(lzma_ret rc) {
     switch (rc) {
       case LZMA_MEM_ERROR: return "out of memory";
-      case LZMA_MEMLIMIT_ERROR: return "it needs more than 2 GB of memory to decode";
+      case LZMA_MEMLIMIT_ERROR: return "it needs more than 256 MB to decode (a larger dictionary than VTK writes)";
       case LZMA_FORMAT_ERROR: return "not an xz stream";
       case LZMA_OPTIONS_ERROR: return "unsupported options";
       case LZMA_DATA_ERROR: return "corrupt data";
@@ -694,8 +694,7 @@ class XmlParser {
     }
     // What the data can hold, before anything is allocated for them: a value
     // per two characters of ASCII, or its bytes (raw or base64), times
-    // the compressor's largest ratio (largest_ratio: none for LZMA, whose
-    // blocks take memory only as they decode).
+    // the compressor's largest ratio (largest_ratio).
     {
       const size_t w = size_of(*t);
       const size_t from = std::min(appended_.size(), static_cast<size_t>(std::max<int64_t>(a.offset, 0)));
@@ -949,6 +948,10 @@ class XmlParser {
   Gathered& out_;
   Document doc_;
   std::vector<int64_t> scratch_;
+  // LZMA's decoder, kept from block to block (inflate).
+  static constexpr uint64_t kLzmaMemory = uint64_t{256} << 20;  // (VTK's level 9 needs ~65 MiB)
+  lzma_stream lzma_ = LZMA_STREAM_INIT;
+  bool lzma_used_ = false;
 };
 
 std::string encode_xml(const Tow& tow, bool grid) {
@@ -1001,43 +1004,42 @@ std::string encode_xml(const Tow& tow, bool grid) {
 namespace {
 
 // The piece files a parallel document names, relative ones taken from the
-// folder of `src`'s file. With `check`, each must be a regular file, and no
-// index of files (.vtm, .pvtp, .pvtu), named once (the same file twice would
-// lay its surface on itself), at most kMaxNamedFiles of them.
+// folder of `src`'s file. With `check`, each must be a regular .vtp or .vtu
+// file (the content decides which dataset it holds), no index of files, and
+// named once: the same file twice, by any path or hard link, would lay its
+// surface on itself (the first repeat is refused as it is met); at most
+// kMaxNamedFiles of them.
 constexpr size_t kMaxNamedFiles = 1000000;
 
 std::vector<std::string> piece_files(const Document& d, const Source& src, bool check) {
   const std::filesystem::path dir = std::filesystem::path(src.path).parent_path();
   std::vector<std::string> out;
-  std::vector<std::pair<std::string, int64_t>> seen;  // canonical path, line
+  std::map<std::pair<dev_t, ino_t>, int64_t> seen;  // file -> the line naming it first
   for (const auto& [f, line] : d.sources) {
     const std::filesystem::path p = std::filesystem::path(f).is_absolute() ? std::filesystem::path(f) : dir / f;
     out.push_back(p.string());
     if (!check) continue;
     const ErrorContext at{.line = line};
     if (out.size() > kMaxNamedFiles) fail(src, "more than " + std::to_string(kMaxNamedFiles) + " piece files", at);
-    std::error_code ec;
-    if (!std::filesystem::exists(p, ec)) fail(src, "piece file " + quote(f) + ": no such file", at);
-    // (Before anything reads it: a FIFO has no end.)
-    if (!std::filesystem::is_regular_file(p, ec)) {
-      fail(src, "piece file " + quote(f) + ": not a regular file (a folder, device, FIFO or socket)", at);
-    }
     if (is_multiblock(out.back()) || is_parallel_vtk(out.back())) {
       fail(src, "piece file " + quote(f) + " is itself an index of files (.vtm, .pvtp, .pvtu), not a piece", at);
     }
-    const std::filesystem::path c = std::filesystem::weakly_canonical(p, ec);
-    seen.emplace_back(ec ? p.string() : c.string(), line);
-  }
-  if (check) {
-    std::vector<size_t> order(seen.size());
-    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return seen[x].first < seen[y].first; });
-    for (size_t i = 1; i < order.size(); ++i) {
-      if (seen[order[i]].first != seen[order[i - 1]].first) continue;
-      fail(src, "piece file " + quote(d.sources[order[i]].first) + " is named twice (lines " +
-                    std::to_string(seen[order[i - 1]].second) + " and " + std::to_string(seen[order[i]].second) +
-                    "): its surface would lie on itself",
-           {.line = seen[order[i]].second});
+    const std::optional<MeshFormat> fmt = format_from_extension(out.back());
+    if (fmt != MeshFormat::kVtp && fmt != MeshFormat::kVtu) {
+      fail(src, "piece file " + quote(f) + " is not a .vtp or .vtu file", at);
+    }
+    std::error_code ec;
+    if (!std::filesystem::exists(p, ec)) fail(src, "piece file " + quote(f) + ": no such file", at);
+    // (Before anything reads it: a FIFO has no end.)
+    struct stat st {};
+    if (::stat(out.back().c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+      fail(src, "piece file " + quote(f) + ": not a regular file (a folder, device, FIFO or socket)", at);
+    }
+    const auto [it, fresh] = seen.emplace(std::pair(st.st_dev, st.st_ino), line);
+    if (!fresh) {
+      fail(src, "piece file " + quote(f) + " is named twice (lines " + std::to_string(it->second) + " and " +
+                    std::to_string(line) + ", by this path or another, or a hard link): its surface would lie on itself",
+           at);
     }
   }
   return out;
@@ -1051,6 +1053,13 @@ ParsedMesh parse_vtk_xml(std::string_view bytes, const Source& src) {
   top.read();
   const Document& d = top.doc();
   if (!d.parallel) {
+    // (A .pvtp holding one file's dataset: refused as a .vtp holding a
+    // parallel one is, so that the extension says what the inputs list.)
+    if (is_parallel_vtk(src.path)) {
+      fail(src, "a " + d.type + " file with the " + (d.type == "PolyData" ? ".pvtp" : ".pvtu") +
+                    " extension of a parallel file: it names no piece file; rename it " +
+                    (d.type == "PolyData" ? ".vtp" : ".vtu"));
+    }
     top.add_pieces();
     return XmlParser::finish(g, src);
   }

@@ -184,7 +184,7 @@ TEST(VtkXml, ParallelFilesNamingBadPiecesAreRefused) {
   for (const auto& [name, at, needle] :
        {std::tuple{"bad_piece_missing.pvtp", "bad_piece_missing.pvtp:6: ", "piece file 'pcube/none.vtp': no such file"},
         std::tuple{"bad_piece_twice.pvtp", "bad_piece_twice.pvtp:7: ",
-                   "piece file 'pcube/../pcube/pcube_0.vtp' is named twice (lines 5 and 7)"},
+                   "piece file 'pcube/../pcube/pcube_0.vtp' is named twice (lines 5 and 7,"},
         std::tuple{"bad_piece_type.pvtp", "pcube/pcube_0.vtu: tow 'bad_piece_type': ", "a piece of the parallel file"}}) {
     const std::string w = why(dir + "/" + name);
     EXPECT_NE(w.find(at), std::string::npos) << w;
@@ -211,6 +211,21 @@ TEST(VtkXml, ParallelFilesNamingBadPiecesAreRefused) {
   EXPECT_NE(why(none).find("names no piece file"), std::string::npos) << why(none);
   EXPECT_NE(refusal(poly_file("<Piece Source=\"a.vtp\" NumberOfPoints=\"0\"/>")).find("only a parallel file"),
             std::string::npos);
+  // The same piece by a hard link; a piece file that is not .vtp or .vtu;
+  // a .pvtp holding one file's dataset (it names no piece file).
+  std::filesystem::create_hard_link(dir + "/pcube/pcube_0.vtp", tmp.file("link.vtp"));
+  const std::string linked = tmp.write(
+      "l.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"" + dir +
+                    "/pcube/pcube_0.vtp\"/>\n<Piece Source=\"link.vtp\"/></PPolyData></VTKFile>");
+  EXPECT_NE(why(linked).find("l.pvtp:2: tow 'l': piece file 'link.vtp' is named twice (lines 1 and 2"), std::string::npos)
+      << why(linked);
+  std::filesystem::copy_file(dir + "/pcube/pcube_0.vtp", tmp.file("piece.stl"));
+  const std::string stl = tmp.write("s.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"piece.stl\"/>"
+                                              "</PPolyData></VTKFile>");
+  EXPECT_NE(why(stl).find("piece file 'piece.stl' is not a .vtp or .vtu file"), std::string::npos) << why(stl);
+  const std::string serial = tmp.write("serial.pvtp", file_of("ascii.vtp"));
+  EXPECT_NE(why(serial).find("a PolyData file with the .pvtp extension of a parallel file"), std::string::npos)
+      << why(serial);
   // A folder given as a piece file is refused before anything reads it.
   std::filesystem::create_directories(tmp.file("d.vtp"));
   const std::string dir_piece = tmp.write("f.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"d.vtp\"/>"

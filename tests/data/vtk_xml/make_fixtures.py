@@ -21,7 +21,8 @@ ParaView write, so the reader must give the same mesh from each:
   lz4_appended_raw.vtp    raw appended data, LZ4 (vtkLZ4DataCompressor) in
                           blocks of 40 bytes
   lzma_inline.vtu         UnstructuredGrid, inline base64, LZMA
-                          (vtkLZMADataCompressor: an xz stream per block)
+                          (vtkLZMADataCompressor: an xz stream per block) in
+                          blocks of 40 bytes
   appended_base64.vtp     base64 appended data, uncompressed, UInt32
   big_endian.vtp          raw appended data, BigEndian, Float64, Int64
   strips.vtp              the cube as two triangle strips (Strips) plus a
@@ -198,7 +199,7 @@ def good():
     d = Doc("PolyData", h64=True, compress="lz4", block_size=40)
     write("lz4_appended_raw.vtp", d.finish(piece(polys_arrays(d, "appended", itype="Int64")), "raw"))
 
-    d = Doc("UnstructuredGrid", h64=False, compress="lzma")
+    d = Doc("UnstructuredGrid", h64=False, compress="lzma", block_size=40)
     conn = [i for q in QUADS for i in q]
     offs = [4 * (k + 1) for k in range(6)]
     body = (f'<UnstructuredGrid><Piece NumberOfPoints="8" NumberOfCells="6">\n'
@@ -407,6 +408,25 @@ def bad():
         for i in range(start, start + 8):
             data[i] ^= 0x5A
         write(name, bytes(data), True)
+
+    # Bytes after a block's compressed stream (inside the size its header
+    # gives): zlib and xz streams end on their own, so these are refused.
+    for name, comp in (("xml_zlib_trailing.vtp", "zlib"), ("xml_lzma_trailing.vtp", "lzma")):
+        d = Doc("PolyData", compress=comp)
+        pack = COMPRESSORS[comp][1]
+        pts = raw(flat_points(POINTS), "Float32")
+        packed = pack(pts) + b"\0\0\0"
+        h = header([1, len(pts), len(pts), len(packed)], True)
+        pa = f'<DataArray type="Float32" Name="Points" NumberOfComponents="3" format="binary">{b64(h)}{b64(packed)}</DataArray>'
+        body = (f'<Points>{pa}</Points>\n<Polys>{d.array(conn, "Int32", "connectivity", "binary")}'
+                f'{d.array(offs, "Int32", "offsets", "binary")}</Polys>')
+        write(name, d.finish(piece(body)), True)
+
+    # An LZMA array claiming 30 M values in a few hundred bytes: more than
+    # 8192 times its bytes, refused before memory is set aside for it.
+    d = Doc("PolyData", compress="lzma")
+    data = d.finish(piece(polys_arrays(d, "appended"), n_points=10000000), "raw")
+    write("xml_lzma_huge_count.vtp", data, True)
 
     # A character outside base64 in the inline connectivity (its tag on line 5).
     d = Doc("PolyData")
