@@ -18,10 +18,16 @@
 //   vtkLZMADataCompressor: a block header, then the blocks, each compressed
 //   on its own; LZMA's as xz streams).
 //   Base64 is decoded group by group, so a header encoded apart from its
-//   data (VTK pads each) and one encoded with it read the same.
+//   data (VTK pads each) and one encoded with it read the same;
+// - parallel files (.pvtp PPolyData, .pvtu PUnstructuredGrid): the pieces of
+//   the files their Pieces name (Source), in order, as the pieces of one
+//   file (groups numbered across the files, seams joined); the files are
+//   checked first (piece_files) and read with their own encodings. The
+//   inputs list them after the parallel file (parallel_piece_files).
 // PointData, FieldData and CellData but vtkGhostType are skipped. Refused with a message:
-// other dataset types (ImageData, StructuredGrid, ...), parallel files
-// (.pvtp, .pvtu: they name the files of their pieces), polyhedron cells.
+// other dataset types (ImageData, StructuredGrid, ...), a parallel file
+// without its extension (or that extension on one file's dataset),
+// polyhedron cells.
 // Written (.vtp, .vtu): version 1.0, little endian, UInt64 headers, one
 // Piece, Float64 points and Int64 connectivity and offsets in raw appended
 // data, uncompressed: the coordinates read back bit for bit.
