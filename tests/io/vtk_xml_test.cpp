@@ -213,10 +213,13 @@ TEST(VtkXml, ParallelFilesNamingBadPiecesAreRefused) {
             std::string::npos);
   // The same piece by a hard link; a piece file that is not .vtp or .vtu;
   // a .pvtp holding one file's dataset (it names no piece file).
-  std::filesystem::create_hard_link(dir + "/pcube/pcube_0.vtp", tmp.file("link.vtp"));
+  // (Both in the scratch folder: a hard link cannot cross file systems, and
+  // tests/data may lie on another than the temp folder.)
+  std::filesystem::copy_file(dir + "/pcube/pcube_0.vtp", tmp.file("first.vtp"));
+  std::filesystem::create_hard_link(tmp.file("first.vtp"), tmp.file("link.vtp"));
   const std::string linked = tmp.write(
-      "l.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"" + dir +
-                    "/pcube/pcube_0.vtp\"/>\n<Piece Source=\"link.vtp\"/></PPolyData></VTKFile>");
+      "l.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"first.vtp\"/>\n"
+                "<Piece Source=\"link.vtp\"/></PPolyData></VTKFile>");
   EXPECT_NE(why(linked).find("l.pvtp:2: tow 'l': piece file 'link.vtp' is named twice (lines 1 and 2"), std::string::npos)
       << why(linked);
   std::filesystem::copy_file(dir + "/pcube/pcube_0.vtp", tmp.file("piece.stl"));
