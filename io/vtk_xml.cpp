@@ -560,6 +560,7 @@ class XmlParser {
         uLongf got = static_cast<uLongf>(want);
         uLong used = static_cast<uLong>(packed.size());
         const int rc = uncompress2(reinterpret_cast<Bytef*>(out.data() + at), &got, src, &used);
+        if (rc == Z_BUF_ERROR) return "the stream gives more than " + std::to_string(want) + " bytes, or ends early";
         if (rc != Z_OK) return zError(rc);
         if (used != packed.size()) return std::to_string(packed.size() - used) + " bytes after the zlib stream";
         return got == want ? "" : "size " + std::to_string(got);
@@ -579,22 +580,34 @@ class XmlParser {
         // re-started per block: liblzma keeps its dictionary when the next
         // block's is the same size (a fresh decoder per block mapped and
         // unmapped VTK level 9's 64 MiB dictionary for every 32 KiB block:
-        // 9.5 s for a 4 MB file). One byte of room more than `want`, so that
-        // a stream giving more is seen.
+        // 9.5 s for a 4 MB file). The output grows as it is decoded (a
+        // corrupt block claiming 8192 times its bytes costs only what it
+        // decodes to), to one byte more than `want`, so that a stream giving
+        // more is seen.
         if (lzma_stream_decoder(&lzma_, kLzmaMemory, 0) != LZMA_OK) return "cannot start the decoder";
         lzma_used_ = true;
-        out.resize(at + want + 1);
+        constexpr size_t kStep = size_t{1} << 20;
+        out.resize(at + std::min(want + 1, kStep));
         lzma_.next_in = src;
         lzma_.avail_in = packed.size();
         lzma_.next_out = reinterpret_cast<uint8_t*>(out.data() + at);
-        lzma_.avail_out = want + 1;
+        lzma_.avail_out = out.size() - at;
         lzma_ret rc = LZMA_OK;
+        size_t got = 0;
         // (Each call makes progress or says why not: BUF_ERROR ends a stall.)
-        while (rc == LZMA_OK && lzma_.avail_out > 0) rc = lzma_code(&lzma_, LZMA_FINISH);
-        const size_t got = want + 1 - lzma_.avail_out;
+        while (true) {
+          rc = lzma_code(&lzma_, LZMA_FINISH);
+          got = out.size() - at - lzma_.avail_out;
+          if (rc != LZMA_OK || got > want) break;
+          if (lzma_.avail_out == 0) {
+            out.resize(at + std::min(want + 1, std::max(kStep, 2 * got)));
+            lzma_.next_out = reinterpret_cast<uint8_t*>(out.data() + at + got);
+            lzma_.avail_out = out.size() - at - got;
+          }
+        }
         out.resize(at + std::min(got, want));
         if (got > want) return "more than " + std::to_string(want) + " bytes";
-        if (rc == LZMA_BUF_ERROR || (rc == LZMA_OK && lzma_.avail_in == 0)) return "the stream ends early";
+        if (rc == LZMA_BUF_ERROR) return "the stream ends early";
         if (rc != LZMA_STREAM_END) return lzma_message(rc);
         if (lzma_.avail_in != 0) return std::to_string(lzma_.avail_in) + " bytes after the xz stream";
         return got == want ? "" : "size " + std::to_string(got);
@@ -1062,7 +1075,8 @@ ParsedMesh parse_vtk_xml(std::string_view bytes, const Source& src) {
     // (A .pvtp holding one file's dataset: refused as a .vtp holding a
     // parallel one is, so that the extension says what the inputs list.)
     if (is_parallel_vtk(src.path)) {
-      fail(src, "a " + d.type + " file with the " + (d.type == "PolyData" ? ".pvtp" : ".pvtu") +
+      fail(src, std::string(d.type == "PolyData" ? "a " : "an ") + d.type + " file with the " +
+                    std::filesystem::path(src.path).extension().string() +
                     " extension of a parallel file: it names no piece file; rename it " +
                     (d.type == "PolyData" ? ".vtp" : ".vtu"));
     }

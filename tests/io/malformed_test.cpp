@@ -115,6 +115,7 @@ const std::vector<Case>& cases() {
       {"xml_lzma_corrupt.vtp", {"Points 'Points': compressed block 0 does not inflate to 96 bytes (LZMA: not an xz stream)"}, 4, {}},
       {"xml_zlib_trailing.vtp", {"compressed block 0 does not inflate to 96 bytes (zlib: 3 bytes after the zlib stream)"}, 4, {}},
       {"xml_lzma_trailing.vtp", {"compressed block 0 does not inflate to 96 bytes (LZMA: 3 bytes after the xz stream)"}, 4, {}},
+      {"xml_lzma_ratio.vtp", {"Points: compressed block 0 of 2572 bytes cannot inflate to 21069912"}, 4, {}},
       {"xml_lzma_huge_count.vtp", {"30000000 values expected, more than its data can hold (372 bytes from its offset)"}, 4, {}},
       {"xml_bad_base64.vtp", {"Polys 'connectivity': invalid character '!' in base64 data"}, 8, {}},
       {"xml_truncated_appended.vtp", {"Polys 'offsets': 6 values expected, more than its data can hold (16 bytes from its offset)"}, 6, {}},

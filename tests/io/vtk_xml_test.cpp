@@ -142,6 +142,18 @@ TEST(VtkXml, PiecesJoinAtTheirSeamsAndGhostsAreDropped) {
   EXPECT_EQ(read("two_pieces.vtp")[0].vertices.size(), 16u);
 }
 
+// LZMA packs zeros ~6,700 times (xz's ceiling, under the reader's bound of
+// 8192 a block): 16 MiB of them in a 2.5 kB block read back, the buffer
+// grown as they decode (malformed/xml_lzma_ratio.vtp: the same block
+// claiming more than 8192 times its bytes is refused).
+TEST(VtkXml, LzmaBlocksNearTheirCeilingRead) {
+  const std::vector<Tow> t = read("lzma_zeros.vtp");
+  ASSERT_EQ(t.size(), 1u);
+  ASSERT_EQ(t[0].vertices.size(), 699040u);
+  EXPECT_TRUE(std::all_of(t[0].vertices.begin(), t[0].vertices.end(), [](const Vec3& p) { return p == Vec3(0, 0, 0); }));
+  EXPECT_EQ(t[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
+}
+
 // A parallel file (.pvtp, .pvtu) as ParaView writes one: its piece files
 // (in a folder beside it) are read in its order, as the pieces of one file
 // are: their seams join, the ghost copy of a face is dropped, an empty Piece
@@ -229,6 +241,11 @@ TEST(VtkXml, ParallelFilesNamingBadPiecesAreRefused) {
   const std::string serial = tmp.write("serial.pvtp", file_of("ascii.vtp"));
   EXPECT_NE(why(serial).find("a PolyData file with the .pvtp extension of a parallel file"), std::string::npos)
       << why(serial);
+  const std::string grid = tmp.write("grid.pvtp", file_of("grid_ascii.vtu"));
+  EXPECT_NE(why(grid).find("an UnstructuredGrid file with the .pvtp extension of a parallel file: it names no piece "
+                           "file; rename it .vtu"),
+            std::string::npos)
+      << why(grid);
   // A folder given as a piece file is refused before anything reads it.
   std::filesystem::create_directories(tmp.file("d.vtp"));
   const std::string dir_piece = tmp.write("f.pvtp", "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"d.vtp\"/>"

@@ -37,6 +37,10 @@ ParaView write, so the reader must give the same mesh from each:
                           1, each piece with its own copy of the 8 points,
                           and piece 1 with a ghost copy of face 0
                           (vtkGhostType 1 in its CellData)
+  lzma_zeros.vtp          699,040 points at the origin (16 MiB of Float64
+                          zeros) in one LZMA block of ~2.5 kB (~6,700x: near
+                          xz's ceiling, under the reader's 8192x bound) and
+                          one triangle
   pcube.pvtp              a parallel PolyData file as ParaView writes one:
                           its pieces in pcube/pcube_0.vtp (faces 0-2) and
                           pcube/pcube_1.vtp (faces 3-5, a ghost copy of face
@@ -270,6 +274,26 @@ def good():
     write("grid_mixed.vtu", d.finish(body, "raw"))
 
 
+ZEROS = 699040  # points: 16,776,960 bytes of Float64 zeros
+
+
+def zeros_file(points, claimed=None):
+    """A PolyData of `points` points at the origin in one raw appended LZMA
+    block (claimed: the block's size as its header gives it, default the
+    true one), and one triangle."""
+    data = bytes(24 * points)
+    z = COMPRESSORS["lzma"][1](data)
+    size = claimed if claimed is not None else len(data)
+    appended = header([1, size, size, len(z)], True) + z
+    body = (f'<PolyData><Piece NumberOfPoints="{size // 24}" NumberOfPolys="1">\n'
+            '<Points><DataArray type="Float64" NumberOfComponents="3" format="appended" offset="0"/></Points>\n'
+            '<Polys><DataArray type="Int32" Name="connectivity" format="ascii">0 1 2</DataArray>'
+            '<DataArray type="Int32" Name="offsets" format="ascii">3</DataArray></Polys>\n</Piece></PolyData>')
+    return (b'<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" '
+            b'header_type="UInt64" compressor="vtkLZMADataCompressor">\n' + body.encode() +
+            b'\n<AppendedData encoding="raw">\n   _' + appended + b'\n</AppendedData>\n</VTKFile>\n'), len(z)
+
+
 def seams():
     d = Doc("PolyData", h64=False)
     def part(quads, ghosts=None):
@@ -321,6 +345,14 @@ def parallel():
     write("bad_piece_missing.pvtp", pfile("PolyData", ["pcube/pcube_0.vtp", "pcube/none.vtp"], "vtp"))
     write("bad_piece_twice.pvtp", pfile("PolyData", ["pcube/pcube_0.vtp", "pcube/pcube_1.vtp", "pcube/../pcube/pcube_0.vtp"], "vtp"))
     write("bad_piece_type.pvtp", pfile("PolyData", ["pcube/pcube_0.vtu"], "vtp"))
+
+
+def ratios():
+    data, packed = zeros_file(ZEROS)
+    write("lzma_zeros.vtp", data)
+    # The same block claiming just over 8192 times its bytes (in whole points).
+    claimed = -(-(8192 * packed + 65) // 24) * 24
+    write("xml_lzma_ratio.vtp", zeros_file(ZEROS, claimed)[0], True)
 
 
 def multiblock():
@@ -488,5 +520,6 @@ if __name__ == "__main__":
     good()
     seams()
     parallel()
+    ratios()
     multiblock()
     bad()
