@@ -6,8 +6,8 @@
 // poly-lines skipped; a volume or higher-order cell is refused, naming it),
 // both in the classic cell layout ("n size", then per cell a count and its
 // indices) and in the layout of version 5.1 (OFFSETS and CONNECTIVITY
-// arrays). POINTS of any numeric type. FIELD data and METADATA blocks are
-// skipped; reading ends at POINT_DATA or CELL_DATA (attributes). Binary data
+// arrays). POINTS of any numeric type. FIELD data (numeric and string
+// arrays) and METADATA blocks are skipped; reading ends at POINT_DATA or CELL_DATA (attributes). Binary data
 // are big endian, as the format says. Written: BINARY POLYDATA, POINTS as
 // double (exact round trip), POLYGONS of 3 indices, version 3.0 (every VTK
 // and ParaView reads it).
@@ -429,11 +429,47 @@ class VtkParser {
       const int64_t comps = count(r, "FIELD components", 0.0);
       const int64_t tuples = count(r, "FIELD tuples", 0.0);
       const std::string_view tname = next_token(r);
-      const std::optional<VtkType> t = upper(tname) == "STRING" ? std::nullopt : vtk_type(tname);
+      const std::string tu = upper(tname);
+      if (tu == "STRING" || tu == "UTF8_STRING") {
+        skip_strings(static_cast<unsigned __int128>(comps) * static_cast<unsigned __int128>(tuples));
+        continue;
+      }
+      const std::optional<VtkType> t = vtk_type(tname);
       if (!t) bad("FIELD array of unsupported type " + quote(tname) + " (not skipped: its size is unknown)");
       const unsigned __int128 n = static_cast<unsigned __int128>(comps) * static_cast<unsigned __int128>(tuples);
       if (n * (binary_ ? type_size(*t) : 2) > b_.size() - pos_ + 1) bad("FIELD array larger than the file");
       values<double>(static_cast<int64_t>(n), *t, "value", [](int64_t, double) {});
+    }
+  }
+
+  // The n strings of a string array, skipped as VTK writes them
+  // (vtkDataWriter::WriteArray): in ASCII one a line (encoded, so an empty
+  // line is an empty string); in binary each after its length, big endian,
+  // whose first byte's top two bits give its size (11: that byte's other 6
+  // bits, 10: 2 bytes' 14, 01: 4 bytes' 30, 00: 8 bytes), then a newline
+  // after the last.
+  void skip_strings(unsigned __int128 n) {
+    if (n > b_.size() - std::min(b_.size(), pos_) + 1) bad("FIELD string array larger than the file");  // (a byte each)
+    for (unsigned __int128 i = 0; i < n; ++i) {
+      if (!binary_) {
+        std::string_view l;
+        if (!text_line(l)) bad("unexpected end of file inside a FIELD string array");
+        continue;
+      }
+      if (pos_ >= b_.size()) bad("the file ends inside a FIELD string array");
+      const auto first = static_cast<uint8_t>(b_[pos_]);
+      const int width = first >> 6 == 3 ? 1 : first >> 6 == 2 ? 2 : first >> 6 == 1 ? 4 : 8;
+      if (b_.size() - pos_ < static_cast<size_t>(width)) bad("the file ends inside a FIELD string's length");
+      uint64_t len = 0;
+      for (int k = 0; k < width; ++k) len = len << 8 | static_cast<uint8_t>(b_[pos_ + static_cast<size_t>(k)]);
+      if (width < 8) len &= (uint64_t{1} << (8 * width - 2)) - 1;
+      pos_ += static_cast<size_t>(width);
+      if (len > b_.size() - pos_) bad("a FIELD string of " + std::to_string(len) + " bytes runs past the file's end");
+      pos_ += static_cast<size_t>(len);
+    }
+    if (binary_) {
+      if (pos_ < b_.size() && b_[pos_] == '\r') ++pos_;
+      if (pos_ < b_.size() && b_[pos_] == '\n') ++pos_, ++line_;
     }
   }
 

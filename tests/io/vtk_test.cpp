@@ -160,6 +160,47 @@ TEST(Vtk, MetadataEmptySectionsNarrowTypesAndAFinalFieldAreRead) {
   EXPECT_EQ(read(c)[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
 }
 
+// String FIELD arrays (what vtkDataWriter writes for a vtkStringArray or
+// utf8_string) are skipped: in ASCII a string a line, encoded (an empty
+// line is an empty string), then an empty line; in binary each after a
+// big-endian length whose first byte's top bits give its width. A length
+// past the file's end is refused.
+TEST(Vtk, StringFieldArraysAreSkipped) {
+  const std::string pts = "POINTS 3 float\n0 0 0 1 0 0 0 1 0\n";
+  const std::string a = std::string(kHead) + "ASCII\nDATASET POLYDATA\nFIELD FieldData 2\nnames 1 3 string\n" +
+                        "warp%200\n\nPOINTS\n\nlabel 1 1 utf8_string\nx\n\n" + pts + "POLYGONS 1 4\n3 0 1 2\n";
+  EXPECT_EQ(read(a)[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
+  // Binary: lengths of 1, 2, 4 and 8 bytes (3, 64, 16384 and 5 bytes of
+  // string); a string's bytes may hold a newline or the next keyword.
+  auto be16 = [](uint16_t v) { return std::string{static_cast<char>(v >> 8), static_cast<char>(v & 0xff)}; };
+  std::string strings;
+  strings += static_cast<char>(0xC0 | 3) + std::string("a\nb");
+  strings += be16(static_cast<uint16_t>(0x8000 | 64)) + std::string(64, 'P');
+  strings += be<uint32_t>(0x40000000u | 16384u) + std::string(16384, '\n');
+  strings += be<uint64_t>(5) + std::string("POINT");
+  std::string b = std::string(kHead) + "BINARY\nDATASET POLYDATA\nFIELD FieldData 1\nnames 2 2 string\n" + strings +
+                  "\nPOINTS 3 double\n";
+  for (double x : {0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0}) b += be(x);
+  b += "\nPOLYGONS 1 4\n" + be<int32_t>(3) + be<int32_t>(0) + be<int32_t>(1) + be<int32_t>(2) + "\n";
+  const std::vector<Tow> t = read(b);
+  EXPECT_EQ(t[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
+  EXPECT_EQ(t[0].vertices[1], Vec3(1, 0, 0));
+  // A length past the end, and fewer lines than strings.
+  auto message = [](const std::string& text) {
+    try {
+      read(text);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string cut = std::string(kHead) + "BINARY\nDATASET POLYDATA\nFIELD f 1\nn 1 1 string\n" +
+                          be<uint32_t>(0x40000000u | 1000u) + "abc\n";
+  EXPECT_NE(message(cut).find("a FIELD string of 1000 bytes runs past the file's end"), std::string::npos) << message(cut);
+  const std::string few = std::string(kHead) + "ASCII\nDATASET POLYDATA\nFIELD f 1\nn 1 3 string\na\nb";
+  EXPECT_NE(message(few).find("unexpected end of file inside a FIELD string array"), std::string::npos) << message(few);
+}
+
 // What is refused, with the file's position (the malformed corpus,
 // tests/io/malformed_test.cpp, holds more).
 TEST(Vtk, BadCellsAndCountsAreRefusedWithTheirPlace) {
