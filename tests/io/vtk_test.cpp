@@ -13,6 +13,7 @@
 #include <bit>
 #include <cstdint>
 #include <cstring>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -185,6 +186,21 @@ TEST(Vtk, StringFieldArraysAreSkipped) {
   const std::vector<Tow> t = read(b);
   EXPECT_EQ(t[0].triangles, (std::vector<Tri>{{0, 1, 2}}));
   EXPECT_EQ(t[0].vertices[1], Vec3(1, 0, 0));
+  // Every cut of the binary file and seeded byte changes: refused with
+  // rve::Error or read into valid indices (nothing else thrown, no crash).
+  std::mt19937_64 rng(20261225);
+  for (size_t n = 0; n < b.size(); n += 7) {
+    std::string c = b.substr(0, n);
+    if (!c.empty() && rng() % 2) c[rng() % c.size()] ^= static_cast<char>(1 + rng() % 255);
+    try {
+      for (const Tow& tow : read(c)) {
+        for (const Tri& f : tow.triangles) {
+          for (int32_t v : f) ASSERT_TRUE(v >= 0 && static_cast<size_t>(v) < tow.vertices.size());
+        }
+      }
+    } catch (const Error&) {
+    }
+  }
   // A length past the end, and fewer lines than strings.
   auto message = [](const std::string& text) {
     try {
