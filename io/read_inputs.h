@@ -3,9 +3,11 @@
 // Each input is one of: a mesh file (STL, OBJ, PLY, OFF, VTK, VTP, VTU: one
 // tow, or one tow per shell / group on request), a folder (its mesh files,
 // sorted by name, each as above), a VTK multiblock file (.vtm: the files it
-// names, in its order, each as above), or an RVE in HDF5 (.h5/.hdf5: its
-// tows, domain, periodicity and units). Tows are numbered in the order the inputs are given. The
-// provenance records every file read with its SHA-256 and size.
+// names, in its order, each as above), a parallel VTK file (.pvtp, .pvtu:
+// one mesh made of its piece files), or an RVE in HDF5 (.h5/.hdf5: its tows,
+// domain, periodicity and units). Tows are numbered in the order the inputs
+// are given. The provenance records every file read with its SHA-256 and
+// size, a parallel file's pieces included.
 #pragma once
 
 #include "core/rve.h"
@@ -31,7 +33,7 @@ struct InputOptions {
 Rve read_inputs(const std::vector<std::string>& inputs, const InputOptions& opt = {});
 
 // The files read_inputs would read for `inputs`, in order (folders expanded;
-// a .vtm, then the files it names).
+// a .vtm, then the files it names; a .pvtp or .pvtu, then its piece files).
 std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs);
 
 // Fills the SHA-256 of every input file of `p` (files hashed in parallel, on

@@ -7,8 +7,8 @@
 // both in the classic cell layout ("n size", then per cell a count and its
 // indices) and in the layout of version 5.1 (OFFSETS and CONNECTIVITY
 // arrays). POINTS of any numeric type. FIELD data (numeric and string
-// arrays) and METADATA blocks are skipped; reading ends at POINT_DATA or CELL_DATA (attributes). Binary data
-// are big endian, as the format says. Written: BINARY POLYDATA, POINTS as
+// arrays) and METADATA blocks are skipped; reading ends at POINT_DATA or
+// CELL_DATA (attributes). Binary data are big endian, as the format says. Written: BINARY POLYDATA, POINTS as
 // double (exact round trip), POLYGONS of 3 indices, version 3.0 (every VTK
 // and ParaView reads it).
 #include "io/mesh_codecs.h"
@@ -264,9 +264,7 @@ class VtkParser {
             " bytes expected)");
       }
       for (int64_t i = 0; i < n; ++i, pos_ += sz) take(i, load_value<V>(b_.data() + pos_, type, kind, i));
-      // The newline VTK writes after a binary block.
-      if (pos_ < b_.size() && b_[pos_] == '\r') ++pos_;
-      if (pos_ < b_.size() && b_[pos_] == '\n') ++pos_, ++line_;
+      skip_block_newline();
     } else {
       for (int64_t i = 0; i < n; ++i) {
         const std::string_view tok = ascii_token();
@@ -429,14 +427,14 @@ class VtkParser {
       const int64_t comps = count(r, "FIELD components", 0.0);
       const int64_t tuples = count(r, "FIELD tuples", 0.0);
       const std::string_view tname = next_token(r);
+      const unsigned __int128 n = static_cast<unsigned __int128>(comps) * static_cast<unsigned __int128>(tuples);
       const std::string tu = upper(tname);
       if (tu == "STRING" || tu == "UTF8_STRING") {
-        skip_strings(static_cast<unsigned __int128>(comps) * static_cast<unsigned __int128>(tuples));
+        skip_strings(n);
         continue;
       }
       const std::optional<VtkType> t = vtk_type(tname);
       if (!t) bad("FIELD array of unsupported type " + quote(tname) + " (not skipped: its size is unknown)");
-      const unsigned __int128 n = static_cast<unsigned __int128>(comps) * static_cast<unsigned __int128>(tuples);
       if (n * (binary_ ? type_size(*t) : 2) > b_.size() - pos_ + 1) bad("FIELD array larger than the file");
       values<double>(static_cast<int64_t>(n), *t, "value", [](int64_t, double) {});
     }
@@ -457,20 +455,25 @@ class VtkParser {
         continue;
       }
       if (pos_ >= b_.size()) bad("the file ends inside a FIELD string array");
-      const auto first = static_cast<uint8_t>(b_[pos_]);
-      const int width = first >> 6 == 3 ? 1 : first >> 6 == 2 ? 2 : first >> 6 == 1 ? 4 : 8;
-      if (b_.size() - pos_ < static_cast<size_t>(width)) bad("the file ends inside a FIELD string's length");
-      uint64_t len = 0;
-      for (int k = 0; k < width; ++k) len = len << 8 | static_cast<uint8_t>(b_[pos_ + static_cast<size_t>(k)]);
-      if (width < 8) len &= (uint64_t{1} << (8 * width - 2)) - 1;
-      pos_ += static_cast<size_t>(width);
+      const int tag = static_cast<uint8_t>(b_[pos_]) >> 6;
+      const size_t width = tag == 3 ? 1 : tag == 2 ? 2 : tag == 1 ? 4 : 8;
+      if (b_.size() - pos_ < width) bad("the file ends inside a FIELD string's length");
+      const char* p = b_.data() + pos_;
+      const uint64_t len = width == 1   ? load<uint8_t>(p, true) & 0x3Fu
+                           : width == 2 ? load<uint16_t>(p, true) & 0x3FFFu
+                           : width == 4 ? load<uint32_t>(p, true) & 0x3FFFFFFFu
+                                        : load<uint64_t>(p, true);
+      pos_ += width;
       if (len > b_.size() - pos_) bad("a FIELD string of " + std::to_string(len) + " bytes runs past the file's end");
-      pos_ += static_cast<size_t>(len);
+      pos_ += len;
     }
-    if (binary_) {
-      if (pos_ < b_.size() && b_[pos_] == '\r') ++pos_;
-      if (pos_ < b_.size() && b_[pos_] == '\n') ++pos_, ++line_;
-    }
+    if (binary_) skip_block_newline();
+  }
+
+  // The newline VTK writes after a binary block.
+  void skip_block_newline() {
+    if (pos_ < b_.size() && b_[pos_] == '\r') ++pos_;
+    if (pos_ < b_.size() && b_[pos_] == '\n') ++pos_, ++line_;
   }
 
   // "METADATA", then lines up to an empty one.

@@ -41,6 +41,8 @@
 
 #include <expat.h>
 #include <sys/stat.h>
+
+#include <cerrno>
 #include <lz4.h>
 #include <lzma.h>
 #include <zlib.h>
@@ -1047,11 +1049,13 @@ std::vector<std::string> piece_files(const Document& d, const Source& src, bool 
     if (fmt != MeshFormat::kVtp && fmt != MeshFormat::kVtu) {
       fail(src, "piece file " + quote(f) + " is not a .vtp or .vtu file", at);
     }
-    std::error_code ec;
-    if (!std::filesystem::exists(p, ec)) fail(src, "piece file " + quote(f) + ": no such file", at);
-    // (Before anything reads it: a FIFO has no end.)
+    // (Before anything reads it: a FIFO has no end. The same stat gives
+    // the file's identity for the repeats below.)
     struct stat st {};
-    if (::stat(out.back().c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+    if (::stat(out.back().c_str(), &st) != 0) {
+      fail(src, "piece file " + quote(f) + (errno == ENOENT ? ": no such file" : ": cannot be read (stat failed)"), at);
+    }
+    if (!S_ISREG(st.st_mode)) {
       fail(src, "piece file " + quote(f) + ": not a regular file (a folder, device, FIFO or socket)", at);
     }
     const auto [it, fresh] = seen.emplace(std::pair(st.st_dev, st.st_ino), line);

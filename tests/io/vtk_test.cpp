@@ -24,6 +24,16 @@ const char* kHead = "# vtk DataFile Version 3.0\nsome title\n";
 
 std::vector<Tow> read(const std::string& text) { return read_mesh_bytes(text, MeshFormat::kVtk, "v"); }
 
+// What reading `text` is refused with ("accepted" when it is read).
+std::string message(const std::string& text) {
+  try {
+    read(text);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
 // Big-endian bytes of v.
 template <class T>
 std::string be(T v) {
@@ -202,14 +212,6 @@ TEST(Vtk, StringFieldArraysAreSkipped) {
     }
   }
   // A length past the end, and fewer lines than strings.
-  auto message = [](const std::string& text) {
-    try {
-      read(text);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("accepted");
-  };
   const std::string cut = std::string(kHead) + "BINARY\nDATASET POLYDATA\nFIELD f 1\nn 1 1 string\n" +
                           be<uint32_t>(0x40000000u | 1000u) + "abc\n";
   EXPECT_NE(message(cut).find("a FIELD string of 1000 bytes runs past the file's end"), std::string::npos) << message(cut);
@@ -220,14 +222,6 @@ TEST(Vtk, StringFieldArraysAreSkipped) {
 // What is refused, with the file's position (the malformed corpus,
 // tests/io/malformed_test.cpp, holds more).
 TEST(Vtk, BadCellsAndCountsAreRefusedWithTheirPlace) {
-  auto message = [](const std::string& text) {
-    try {
-      read(text);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("accepted");
-  };
   const std::string pts = std::string(kHead) + "ASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\n";
   EXPECT_NE(message(pts + "POLYGONS 1 3\n2 0 1\n").find("a polygon of 2 points"), std::string::npos);
   EXPECT_NE(message(pts + "POLYGONS 1 5\n3 0 1 2\n").find("POLYGONS size count 5 is more than the 8 bytes left can hold"), std::string::npos);

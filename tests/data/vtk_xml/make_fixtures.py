@@ -162,6 +162,17 @@ def polys_arrays(doc, fmt, ptype="Float32", itype="Int32", **kw):
             f'{doc.array(offs, itype, "offsets", fmt, **kw)}</Polys>')
 
 
+def grid_cube(doc, fmt, itype, pts=None):
+    """The cube as an UnstructuredGrid of six quads (VTK type 9), Float64 points."""
+    conn = [i for q in QUADS for i in q]
+    offs = [4 * (k + 1) for k in range(len(QUADS))]
+    pts = flat_points(POINTS) if pts is None else pts
+    return (f'<UnstructuredGrid><Piece NumberOfPoints="8" NumberOfCells="6">\n'
+            f'<Points>{doc.array(pts, "Float64", "Points", fmt, 3)}</Points>\n'
+            f'<Cells>{doc.array(conn, itype, "connectivity", fmt)}{doc.array(offs, itype, "offsets", fmt)}'
+            f'{doc.array([9] * 6, "UInt8", "types", fmt)}</Cells>\n</Piece></UnstructuredGrid>')
+
+
 def piece(inner, n_points=8, polys=6, strips=0, verts=0, lines=0):
     return (f'<PolyData><Piece NumberOfPoints="{n_points}" NumberOfVerts="{verts}" NumberOfLines="{lines}" '
             f'NumberOfStrips="{strips}" NumberOfPolys="{polys}">\n{inner}\n</Piece></PolyData>')
@@ -204,13 +215,7 @@ def good():
     write("lz4_appended_raw.vtp", d.finish(piece(polys_arrays(d, "appended", itype="Int64")), "raw"))
 
     d = Doc("UnstructuredGrid", h64=False, compress="lzma", block_size=40)
-    conn = [i for q in QUADS for i in q]
-    offs = [4 * (k + 1) for k in range(6)]
-    body = (f'<UnstructuredGrid><Piece NumberOfPoints="8" NumberOfCells="6">\n'
-            f'<Points>{d.array(flat_points(POINTS), "Float64", "Points", "binary", 3)}</Points>\n'
-            f'<Cells>{d.array(conn, "Int32", "connectivity", "binary")}{d.array(offs, "Int32", "offsets", "binary")}'
-            f'{d.array([9] * 6, "UInt8", "types", "binary")}</Cells>\n</Piece></UnstructuredGrid>')
-    write("lzma_inline.vtu", d.finish(body))
+    write("lzma_inline.vtu", d.finish(grid_cube(d, "binary", "Int32")))
 
     d = Doc("PolyData", h64=False)
     write("appended_base64.vtp", d.finish(piece(polys_arrays(d, "appended", appended_b64=True)), "base64"))
@@ -245,13 +250,7 @@ def good():
     write("two_pieces.vtp", d.finish(body))
 
     d = Doc("UnstructuredGrid", h64=True)
-    conn = [i for q in QUADS for i in q]
-    offs = [4 * (k + 1) for k in range(6)]
-    body = (f'<UnstructuredGrid><Piece NumberOfPoints="8" NumberOfCells="6">\n'
-            f'<Points>{d.array(flat_points(POINTS), "Float64", "Points", "ascii", 3)}</Points>\n'
-            f'<Cells>{d.array(conn, "Int64", "connectivity", "ascii")}{d.array(offs, "Int64", "offsets", "ascii")}'
-            f'{d.array([9] * 6, "UInt8", "types", "ascii")}</Cells>\n</Piece></UnstructuredGrid>')
-    write("grid_ascii.vtu", d.finish(body))
+    write("grid_ascii.vtu", d.finish(grid_cube(d, "ascii", "Int64")))
 
     # Mixed cells: face 0 as two triangles, face 1 as a polygon, face 2 as a
     # pixel (corners a b d c), faces 3-5 as quads; a vertex and a line cell.
@@ -360,14 +359,7 @@ def multiblock():
     d = Doc("PolyData", h64=True, compress=True)
     write("rve/a.vtp", d.finish(piece(polys_arrays(d, "appended", itype="Int64")), "raw"))
     d = Doc("UnstructuredGrid", h64=False)
-    conn = [i for q in QUADS for i in q]
-    offs = [4 * (k + 1) for k in range(6)]
-    pts = [c + 0.5 for c in flat_points(POINTS)]
-    body = (f'<UnstructuredGrid><Piece NumberOfPoints="8" NumberOfCells="6">\n'
-            f'<Points>{d.array(pts, "Float64", "Points", "binary", 3)}</Points>\n'
-            f'<Cells>{d.array(conn, "Int32", "connectivity", "binary")}{d.array(offs, "Int32", "offsets", "binary")}'
-            f'{d.array([9] * 6, "UInt8", "types", "binary")}</Cells>\n</Piece></UnstructuredGrid>')
-    write("rve/b.vtu", d.finish(body))
+    write("rve/b.vtu", d.finish(grid_cube(d, "binary", "Int32", [c + 0.5 for c in flat_points(POINTS)])))
     write("rve.vtm", b'<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
           b'<vtkMultiBlockDataSet>\n<Block index="0" name="warps">\n'
           b'<DataSet index="0" name="warp_0" file="rve/a.vtp"/>\n<DataSet index="1" name="empty"/>\n'
