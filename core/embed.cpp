@@ -596,6 +596,7 @@ class Embedder {
   }
 
   void mesh_crossed() {
+    w_.mesher.set_cdt_only(opt_.cdt_only);
     w_.local_of_point.assign(P_, -1);
     w_.chain_begin.assign(S_, -1);
     w_.chain_length.assign(S_, 0);
@@ -607,6 +608,7 @@ class Embedder {
       if (!w_.mesher.triangulate(L, opt_.check_orientation, w_.error)) {
         refuse(EmbedStatus::kFailed, "triangle", ct.face, w_.error);
       }
+      cdt_triangles_ += L.used_cdt;
       for (int32_t v = L.n_points; v < L.size(); ++v) {
         if (static_cast<int64_t>(verts.size()) >= kMaxId) {
           refuse(EmbedStatus::kFailed, "triangle", ct.face, "too many vertices for 32-bit indices");
@@ -698,6 +700,7 @@ class Embedder {
     out_.crossing_vertices = crossings_;
     out_.inserted_vertices = new_points_ + crossings_;
     out_.retriangulated_triangles = static_cast<int64_t>(w_.crossed.size());
+    out_.cdt_triangles = cdt_triangles_;
   }
 
   const Tow& tow_;
@@ -708,6 +711,7 @@ class Embedder {
   int32_t V_ = 0, F_ = 0, P_ = 0, S_ = 0;
   int32_t new_points_ = 0;
   int64_t crossings_ = 0;
+  int64_t cdt_triangles_ = 0;
 };
 
 void clear_result(EmbedResult& out) {
@@ -723,6 +727,7 @@ void clear_result(EmbedResult& out) {
   out.inserted_vertices = 0;
   out.crossing_vertices = 0;
   out.retriangulated_triangles = 0;
+  out.cdt_triangles = 0;
 }
 
 void fail(EmbedResult& out, EmbedStatus status, const std::string& message) {

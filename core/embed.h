@@ -28,7 +28,13 @@
 // triangulation, and the faces inside the boundary are kept. The result is
 // checked (Euler count of the triangulated disk, every constraint an edge,
 // orientation) before it is used, so a rounding-level near-degeneracy gives
-// kFailed, never a wrong mesh.
+// kFailed, never a wrong mesh. Most crossed triangles (99 % on the default
+// RVE: segments that neither cross nor touch, forming chains from boundary
+// point to boundary point) skip CGAL: their chains cut the boundary polygon,
+// the pieces are ear-clipped and flipped to constrained Delaunay with the
+// same exact predicates, which gives CGAL's triangles exactly (the
+// triangulation is unique where no flip test ties; a tie, or anything that
+// needs a crossing vertex, goes to CGAL). 30 % of the embedding's time.
 //
 // Coinciding points are merged before anything else (exact periodic copies
 // of tows make them: curve points symbolically inside an edge or triangle
@@ -95,6 +101,8 @@ struct EmbedInput {
 struct EmbedOptions {
   bool check_orientation = true;  // verify each sub-triangle's 3D normal agrees in sign
                                   // with its parent's (kFailed otherwise)
+  bool cdt_only = false;          // every crossed triangle through CGAL's triangulation, without
+                                  // the fast path for chains (the same result; for tests)
 };
 
 enum class EmbedStatus {
@@ -135,6 +143,9 @@ struct EmbedResult {
   int64_t inserted_vertices = 0;         // vertices appended (points and crossings)
   int64_t crossing_vertices = 0;         // of which created where two segments cross
   int64_t retriangulated_triangles = 0;  // input triangles replaced by sub-meshes
+  int64_t cdt_triangles = 0;  // of which meshed by CGAL's constrained triangulation; the others
+                              // (most) by its fast path for chains (core/embed_cdt.cpp), or
+                              // fanned (zero area): a diagnostic, the triangles are the same
 };
 
 // Scratch buffers (and the CGAL triangulation) reused across calls. A caller

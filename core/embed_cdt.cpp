@@ -37,6 +37,7 @@ void LocalTriangle::clear() {
   triangles.clear();
   chain_offsets.clear();
   chain.clear();
+  used_cdt = false;
 }
 
 int32_t LocalTriangle::add_vertex(const Vec3& p, int32_t input_point) {
@@ -112,6 +113,15 @@ struct TriangleMesher::Impl {
   Vec3 normal;
   int ix = 0, iy = 1;
   bool relative = false;  // 2D places relative to corner 0 (place_points)
+  bool without_cdt = true;  // chains_without_cdt first (set_cdt_only)
+
+  // chains_without_cdt's scratch.
+  std::array<uint32_t, 32> constrained{};  // per local vertex: the constrained edges to others (bits)
+  std::array<int32_t, 32> degree{}, first{}, second{};
+  std::vector<int32_t> path;
+  std::vector<std::vector<int32_t>> polygons;
+  std::vector<int32_t> ring;
+  std::vector<std::array<int32_t, 3>> tris;
 
   bool choose_frame(const LocalTriangle& t);
   bool place_points(LocalTriangle& t, std::string& error);
@@ -119,6 +129,11 @@ struct TriangleMesher::Impl {
   bool insert_vertices(const LocalTriangle& t, std::string& error);
   bool insert_constraints(LocalTriangle& t, std::string& error);
   bool collect_faces(LocalTriangle& t, bool check_orientation, std::string& error);
+  bool agrees_with_parent(const LocalTriangle& t) const;
+  bool chains_without_cdt(LocalTriangle& t, bool check_orientation);
+  bool boundary_is_simple(int32_t nb) const;
+  bool clip_ears(const std::vector<int32_t>& polygon);
+  bool flip_to_delaunay();
   bool fan(LocalTriangle& t, std::string& error);
   void drop_merged(LocalTriangle& t);
   bool attempt(LocalTriangle& t, bool check_orientation, std::string& error);
@@ -129,6 +144,8 @@ TriangleMesher::TriangleMesher() : impl_(std::make_unique<Impl>()) {}
 TriangleMesher::~TriangleMesher() = default;
 TriangleMesher::TriangleMesher(TriangleMesher&&) noexcept = default;
 TriangleMesher& TriangleMesher::operator=(TriangleMesher&&) noexcept = default;
+
+void TriangleMesher::set_cdt_only(bool on) { impl_->without_cdt = !on; }
 
 namespace {
 
@@ -455,28 +472,234 @@ bool TriangleMesher::Impl::collect_faces(LocalTriangle& t, bool check_orientatio
       }
     }
   }
-  if (check_orientation) {
-    // Rounding level: kSliver of the parent's area, or a height within
-    // coordinate_rounding at the corners' magnitude along the parent's
-    // longest edge (the points' own rounding: the TexGen twill moved by 1e6
-    // failed a tow).
-    double largest = 0, longest = 0;
-    for (int k = 0; k < 3; ++k) {
-      const Vec3& p = t.pos[t.corner[k]];
-      largest = std::max(largest, max_abs_coordinate(p));
-      longest = std::max(longest, (t.pos[t.corner[(k + 1) % 3]] - p).norm());
+  if (check_orientation && !agrees_with_parent(t)) {
+    error = "a sub-triangle's normal disagrees with its parent's (a sliver at rounding level)";
+    return false;
+  }
+  return true;
+}
+
+// Each sub-triangle's 3D normal agrees in sign with the parent's, up to
+// rounding level: kSliver of the parent's area, or a height within
+// coordinate_rounding at the corners' magnitude along the parent's longest
+// edge (the points' own rounding: the TexGen twill moved by 1e6 failed a tow).
+// A sliver whose area is at rounding level (two inputs at one place, a point
+// within rounding of a corner) may have any sign; it is combinatorially sound
+// and kept.
+bool TriangleMesher::Impl::agrees_with_parent(const LocalTriangle& t) const {
+  double largest = 0, longest = 0;
+  for (int k = 0; k < 3; ++k) {
+    const Vec3& p = t.pos[t.corner[k]];
+    largest = std::max(largest, max_abs_coordinate(p));
+    longest = std::max(longest, (t.pos[t.corner[(k + 1) % 3]] - p).norm());
+  }
+  const double rounding_area = kSliver * normal.norm() + coordinate_rounding(largest) * longest;
+  for (const auto& tri : t.triangles) {
+    const Vec3 ns = (t.pos[tri[1]] - t.pos[tri[0]]).cross(t.pos[tri[2]] - t.pos[tri[0]]);
+    if (!(ns.dot(normal) > 0) && !(ns.norm() <= rounding_area)) return false;
+  }
+  return true;
+}
+
+// The boundary chain [0, nb) is a simple polygon, counter-clockwise: links
+// that are not neighbours share no point, neighbours only their common vertex
+// (a straight corner, as an edge point on its edge's line, goes on forward),
+// and the turn at the lowest vertex (a convex one) is to the left.
+bool TriangleMesher::Impl::boundary_is_simple(int32_t nb) const {
+  for (int32_t k = 0; k < nb; ++k) {
+    const Point2& a = xy[(k + nb - 1) % nb];
+    const Point2& b = xy[k];
+    const Point2& c = xy[(k + 1) % nb];
+    if (orient(a, b, c) == 0 && !CGAL::collinear_are_strictly_ordered_along_line(a, b, c)) return false;
+    for (int32_t j = k + 2; j < nb; ++j) {
+      if (k == 0 && j == nb - 1) continue;  // neighbours across the chain's start
+      if (CGAL::do_intersect(K::Segment_2(b, c), K::Segment_2(xy[j], xy[(j + 1) % nb]))) return false;
     }
-    const double rounding_area = kSliver * normal.norm() + coordinate_rounding(largest) * longest;
-    for (const auto& tri : t.triangles) {
-      const Vec3 ns = (t.pos[tri[1]] - t.pos[tri[0]]).cross(t.pos[tri[2]] - t.pos[tri[0]]);
-      // A sliver whose area is at rounding level (two inputs at one place, a
-      // point within rounding of a corner) may have any sign; it is
-      // combinatorially sound and kept.
-      if (!(ns.dot(normal) > 0) && !(ns.norm() <= rounding_area)) {
-        error = "a sub-triangle's normal disagrees with its parent's (a sliver at rounding level)";
-        return false;
+  }
+  int32_t low = 0;
+  for (int32_t k = 1; k < nb; ++k) {
+    if (xy[k] < xy[low]) low = k;
+  }
+  return orient(xy[(low + nb - 1) % nb], xy[low], xy[(low + 1) % nb]) > 0;
+}
+
+// Ear clipping of one counter-clockwise polygon of local vertices into tris:
+// an ear turns strictly left and its closed triangle holds no other vertex of
+// the polygon. False when no ear is found (the polygon is not simple, or not
+// in general enough position for this test).
+bool TriangleMesher::Impl::clip_ears(const std::vector<int32_t>& polygon) {
+  ring = polygon;
+  while (ring.size() > 3) {
+    const auto m = static_cast<int32_t>(ring.size());
+    bool clipped = false;
+    for (int32_t i = 0; i < m && !clipped; ++i) {
+      const int32_t a = ring[(i + m - 1) % m], b = ring[i], c = ring[(i + 1) % m];
+      if (orient(xy[a], xy[b], xy[c]) <= 0) continue;
+      bool empty = true;
+      for (int32_t j = 0; j < m && empty; ++j) {
+        const int32_t x = ring[j];
+        if (x == a || x == b || x == c) continue;
+        empty = !(orient(xy[a], xy[b], xy[x]) >= 0 && orient(xy[b], xy[c], xy[x]) >= 0 &&
+                  orient(xy[c], xy[a], xy[x]) >= 0);
+      }
+      if (!empty) continue;
+      tris.push_back({a, b, c});
+      ring.erase(ring.begin() + i);
+      clipped = true;
+    }
+    if (!clipped) return false;
+  }
+  if (orient(xy[ring[0]], xy[ring[1]], xy[ring[2]]) <= 0) return false;
+  tris.push_back({ring[0], ring[1], ring[2]});
+  return true;
+}
+
+// Lawson flips of tris to the constrained Delaunay triangulation: an edge that
+// is not constrained, whose opposite vertex lies strictly inside the other
+// triangle's circle, is flipped (its quadrilateral is then strictly convex).
+// False on a tie (a vertex on the circle: the triangulation is not unique,
+// and CGAL's choice is kept by running CGAL) or anything unexpected.
+bool TriangleMesher::Impl::flip_to_delaunay() {
+  const auto nt = static_cast<int32_t>(tris.size());
+  for (int32_t round = 0; round < 4 * nt * nt + 8; ++round) {
+    bool flipped = false;
+    for (int32_t i = 0; i < nt; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const int32_t a = tris[i][k], b = tris[i][(k + 1) % 3], c = tris[i][(k + 2) % 3];
+        if (constrained[a] >> b & 1) continue;
+        int32_t j = -1, d = -1;
+        for (int32_t u = 0; u < nt && j < 0; ++u) {
+          if (u == i) continue;
+          for (int r = 0; r < 3; ++r) {
+            if (tris[u][r] == b && tris[u][(r + 1) % 3] == a) j = u, d = tris[u][(r + 2) % 3];
+          }
+        }
+        if (j < 0) return false;  // an inner edge with one triangle: not a disk
+        const CGAL::Oriented_side side = CGAL::side_of_oriented_circle(xy[a], xy[b], xy[c], xy[d]);
+        if (side == CGAL::ON_ORIENTED_BOUNDARY) return false;
+        if (side == CGAL::ON_NEGATIVE_SIDE) continue;
+        if (orient(xy[c], xy[a], xy[d]) <= 0 || orient(xy[d], xy[b], xy[c]) <= 0) return false;
+        tris[i] = {c, a, d};
+        tris[j] = {d, b, c};
+        flipped = true;
+        break;
       }
     }
+    if (!flipped) return true;
+  }
+  return false;
+}
+
+// The triangles most crossed triangles need, without CGAL's triangulation
+// (which costs most of the embedding): where no two segments cross and no
+// point lies on a segment (no items), the segments form chains through
+// interior points (each on exactly two segments), from one boundary vertex
+// to another (each the end of at most one chain), and the boundary chain is
+// a simple polygon, the chains cut it into polygons, each is ear-clipped, and
+// Lawson flips (exact incircle signs) make the result constrained Delaunay.
+//
+// The result is CGAL's (collect_faces' triangles as a set, the same chains):
+// every triangle turns strictly left and together they triangulate a disk
+// whose boundary is the simple chain, so by a winding-number argument they
+// cover its inside exactly once; with every unconstrained inner edge strictly
+// Delaunay it is the unique constrained Delaunay triangulation of the chain
+// and the segments, which is what CGAL keeps inside the chain (no vertex lies
+// outside it). Anything else (a tie on a circle, an ear not found, places that
+// coincide, more than 32 vertices) returns false having changed nothing in
+// `t`, and the caller runs CGAL.
+bool TriangleMesher::Impl::chains_without_cdt(LocalTriangle& t, bool check_orientation) {
+  const int32_t n = t.n_points, nb = t.n_boundary;
+  if (!items.empty() || t.size() != n || n > 32 || nb < 3) return false;
+  for (int32_t u = 0; u < n; ++u) {
+    for (int32_t w = u + 1; w < n; ++w) {
+      if (xy[u] == xy[w]) return false;
+    }
+  }
+  if (!boundary_is_simple(nb)) return false;
+  for (int32_t v = 0; v < n; ++v) constrained[v] = 0, degree[v] = 0;
+  for (int32_t k = 0; k < nb; ++k) {
+    const int32_t u = k, w = (k + 1) % nb;
+    constrained[u] |= 1u << w, constrained[w] |= 1u << u;
+  }
+  for (const LocalSegment& s : t.segments) {
+    const int32_t p = s.p, q = s.q;
+    if (p == q) continue;  // a one-vertex chain
+    if (p < 0 || q < 0 || p >= n || q >= n) return false;
+    if (constrained[p] >> q & 1) {
+      if (p < nb && q < nb) return false;  // along the boundary chain
+      continue;                            // a repeated segment
+    }
+    constrained[p] |= 1u << q, constrained[q] |= 1u << p;
+    for (const int32_t v : {p, q}) {
+      const int32_t other = v == p ? q : p;
+      if (degree[v] >= (v < nb ? 1 : 2)) return false;
+      (degree[v] == 0 ? first[v] : second[v]) = other;
+      ++degree[v];
+    }
+  }
+  for (int32_t v = nb; v < n; ++v) {
+    if (degree[v] != 2) return false;  // a chain's end inside the triangle
+  }
+  // Trace each chain from its smaller end and cut the polygon holding both ends.
+  polygons.assign(1, std::vector<int32_t>());
+  for (int32_t v = 0; v < nb; ++v) polygons[0].push_back(v);
+  int32_t traced = 0;
+  for (int32_t u = 0; u < nb; ++u) {
+    if (degree[u] != 1) continue;
+    path.assign(1, u);
+    int32_t prev = u, cur = first[u];
+    while (cur >= nb) {
+      if (static_cast<int32_t>(path.size()) > n) return false;
+      path.push_back(cur);
+      const int32_t next = first[cur] == prev ? second[cur] : first[cur];
+      prev = cur, cur = next;
+    }
+    if (cur < u) continue;  // traced from its other end
+    path.push_back(cur);
+    traced += static_cast<int32_t>(path.size()) - 2;
+    const int32_t w = cur;
+    size_t which = polygons.size();
+    size_t iu = 0, iw = 0;
+    for (size_t g = 0; g < polygons.size() && which == polygons.size(); ++g) {
+      const auto& poly = polygons[g];
+      const auto fu = std::find(poly.begin(), poly.end(), u), fw = std::find(poly.begin(), poly.end(), w);
+      if (fu != poly.end() && fw != poly.end()) which = g, iu = fu - poly.begin(), iw = fw - poly.begin();
+    }
+    if (which == polygons.size()) return false;  // chains whose ends interleave
+    const std::vector<int32_t> poly = std::move(polygons[which]);
+    const size_t m = poly.size();
+    std::vector<int32_t> left, right;
+    for (size_t i = iu;; i = (i + 1) % m) {  // u .. w along the polygon, back along the chain
+      left.push_back(poly[i]);
+      if (i == iw) break;
+    }
+    for (size_t i = path.size() - 2; i >= 1; --i) left.push_back(path[i]);
+    for (size_t i = iw;; i = (i + 1) % m) {  // w .. u along the polygon, on along the chain
+      right.push_back(poly[i]);
+      if (i == iu) break;
+    }
+    for (size_t i = 1; i + 1 < path.size(); ++i) right.push_back(path[i]);
+    polygons[which] = std::move(left);
+    polygons.push_back(std::move(right));
+  }
+  if (traced != n - nb) return false;  // a closed chain of interior points only
+  tris.clear();
+  for (const auto& poly : polygons) {
+    if (!clip_ears(poly)) return false;
+  }
+  if (static_cast<int32_t>(tris.size()) != nb - 2 + 2 * (n - nb) || !flip_to_delaunay()) return false;
+  // The outputs, as insert_constraints and collect_faces give them.
+  t.triangles.assign(tris.begin(), tris.end());
+  if (check_orientation && !agrees_with_parent(t)) {
+    t.triangles.clear();
+    return false;  // (CGAL gives the same triangles, and the message)
+  }
+  t.chain_offsets.assign(1, 0);
+  t.chain.clear();
+  for (const LocalSegment& s : t.segments) {
+    t.chain.push_back(s.p);
+    if (s.q != s.p) t.chain.push_back(s.q);
+    t.chain_offsets.push_back(static_cast<int32_t>(t.chain.size()));
   }
   return true;
 }
@@ -499,8 +722,14 @@ bool TriangleMesher::Impl::fan(LocalTriangle& t, std::string& error) {
 
 bool TriangleMesher::Impl::attempt(LocalTriangle& t, bool check_orientation, std::string& error) {
   try {
-    if (place_points(t, error) && find_crossings(t, error) && insert_vertices(t, error) &&
-        insert_constraints(t, error) && collect_faces(t, check_orientation, error)) {
+    if (!place_points(t, error) || !find_crossings(t, error)) {
+      cdt.clear();
+      return false;
+    }
+    if (without_cdt && chains_without_cdt(t, check_orientation)) return true;
+    t.used_cdt = true;
+    if (insert_vertices(t, error) && insert_constraints(t, error) &&
+        collect_faces(t, check_orientation, error)) {
       drop_merged(t);
       return true;
     }
@@ -521,6 +750,7 @@ bool TriangleMesher::Impl::attempt(LocalTriangle& t, bool check_orientation, std
 // of the edge points round differently, which changed the bytes of half the
 // test sets (and on the jittered interlock 24 new slivers became 34).
 bool TriangleMesher::Impl::run(LocalTriangle& t, bool check_orientation, std::string& error) {
+  t.used_cdt = false;
   if (!choose_frame(t)) return fan(t, error);
   relative = false;
   if (attempt(t, check_orientation, error)) return true;

@@ -50,6 +50,7 @@ struct LocalTriangle {
   std::vector<std::array<int32_t, 3>> triangles;  // local vertices, oriented as the parent
   std::vector<int32_t> chain_offsets;             // #segments + 1
   std::vector<int32_t> chain;                     // local vertices of each segment, p to q
+  bool used_cdt = false;  // meshed by CGAL's triangulation (not the fast path for chains, nor a fan)
 
   void clear();
   int32_t add_vertex(const Vec3& p, int32_t input_point);
@@ -68,6 +69,11 @@ class TriangleMesher {
   // the triangle's name, which the caller adds) when the triangle cannot be
   // meshed; `t`'s outputs are then unspecified. Never throws.
   bool triangulate(LocalTriangle& t, bool check_orientation, std::string& error);
+
+  // On: every triangle through CGAL's constrained triangulation, without the
+  // chains' fast path first (the same triangles; for the tests comparing the
+  // two). Off by default.
+  void set_cdt_only(bool on);
 
  private:
   struct Impl;

@@ -338,3 +338,39 @@ TEST(Repair, ClippedTwillFarFromTheOriginRepairsEveryTow) {
 }  // namespace
 }  // namespace rve::parallel
 
+
+namespace rve::parallel {
+namespace {
+
+// The embedding's fast path for chains (core/embed_cdt.cpp) against CGAL's
+// constrained triangulation for every crossed triangle (EmbedOptions::cdt_only)
+// on real input: the TexGen plain weave raw, clipped (coplanar cut faces,
+// zero-area triangles) and turned far from the origin, and the clipped twill.
+// Every field of the two repairs is the same.
+TEST(Repair, FastPathForChainsGivesCgalsMeshes) {
+  tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+  std::vector<Tow> turned = test::read_texgen_stl("plain_weave_2x2");
+  for (Tow& t : turned) {
+    test::rotate(t, {0.32040385782981945, 0.5404863280404446, -0.7768230146796324, -0.04197500390915061});
+    for (Vec3& p : t.vertices) p += Vec3(1e3, -2e3, 5e2);
+  }
+  const std::pair<std::string, std::vector<Tow>> sets[] = {
+      {"plain", test::read_texgen_stl("plain_weave_2x2")},
+      {"plain clipped", test::read_texgen_stl("plain_weave_2x2/clipped")},
+      {"plain turned", turned},
+      {"twill clipped", test::read_texgen_stl("twill_2_2_4x4/clipped")},
+  };
+  for (const auto& [name, tows] : sets) {
+    const DetectResult det = detect(tows);
+    const RepairResult fast = repair(tows, det);
+    RepairOptions only;
+    only.embed.cdt_only = true;
+    const RepairResult cdt = repair(tows, det, only);
+    EXPECT_GT(fast.retriangulated_triangles(), 500) << name;
+    EXPECT_EQ(fast.failed_tows(), 0) << name;
+    EXPECT_TRUE(test_compare::equal(fast, cdt, name));
+  }
+}
+
+}  // namespace
+}  // namespace rve::parallel
