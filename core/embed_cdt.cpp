@@ -118,7 +118,7 @@ struct TriangleMesher::Impl {
   // chains_without_cdt's scratch.
   std::array<uint32_t, 32> constrained{};  // per local vertex: the constrained edges to others (bits)
   std::array<int32_t, 32> degree{}, first{}, second{};
-  std::vector<int32_t> path;
+  std::vector<int32_t> path, left, right;
   std::vector<std::vector<int32_t>> polygons;
   std::vector<int32_t> ring;
   std::vector<std::array<int32_t, 3>> tris;
@@ -561,7 +561,7 @@ bool TriangleMesher::Impl::clip_ears(const std::vector<int32_t>& polygon) {
 // and CGAL's choice is kept by running CGAL) or anything unexpected.
 bool TriangleMesher::Impl::flip_to_delaunay() {
   const auto nt = static_cast<int32_t>(tris.size());
-  for (int32_t round = 0; round < 4 * nt * nt + 8; ++round) {
+  for (int32_t pass = 0; pass < 4 * nt * nt + 8; ++pass) {  // (Lawson: at most ~n^2 / 2 flips)
     bool flipped = false;
     for (int32_t i = 0; i < nt; ++i) {
       for (int k = 0; k < 3; ++k) {
@@ -598,13 +598,19 @@ bool TriangleMesher::Impl::flip_to_delaunay() {
 // a simple polygon, the chains cut it into polygons, each is ear-clipped, and
 // Lawson flips (exact incircle signs) make the result constrained Delaunay.
 //
-// The result is CGAL's (collect_faces' triangles as a set, the same chains):
-// every triangle turns strictly left and together they triangulate a disk
-// whose boundary is the simple chain, so by a winding-number argument they
-// cover its inside exactly once; with every unconstrained inner edge strictly
-// Delaunay it is the unique constrained Delaunay triangulation of the chain
-// and the segments, which is what CGAL keeps inside the chain (no vertex lies
-// outside it). Anything else (a tie on a circle, an ear not found, places that
+// The result is CGAL's (collect_faces' triangles as a set, the same chains).
+// Validity rests on the strict left turns and the edge sums alone, not on the
+// ears' emptiness: each cut and each ear splits one polygon into two whose
+// edges add up to it, so the triangles' edges add up to the boundary chain;
+// every triangle turns strictly left and the chain is simple and counter-
+// clockwise, so by a winding-number argument they cover its inside exactly
+// once (a cut piece that is not simple, or a chain that leaves the polygon,
+// fails a strict left turn and goes to CGAL). With every unconstrained inner
+// edge strictly Delaunay it is the unique constrained Delaunay triangulation
+// of the chain and the segments, which is what CGAL keeps inside the chain
+// (no vertex lies outside it); CGAL's first attempt would also have
+// succeeded there (no places coincide, nothing crosses or lies on a
+// constraint), so its retry never changes the result. Anything else (a tie on a circle, an ear not found, places that
 // coincide, more than 32 vertices) returns false having changed nothing in
 // `t`, and the caller runs CGAL.
 bool TriangleMesher::Impl::chains_without_cdt(LocalTriangle& t, bool check_orientation) {
@@ -623,6 +629,8 @@ bool TriangleMesher::Impl::chains_without_cdt(LocalTriangle& t, bool check_orien
   }
   for (const LocalSegment& s : t.segments) {
     const int32_t p = s.p, q = s.q;
+    // (embed.cpp sends zero-length segments and those along an edge to its
+    // boundary segments: the first two tests are defensive.)
     if (p == q) continue;  // a one-vertex chain
     if (p < 0 || q < 0 || p >= n || q >= n) return false;
     if (constrained[p] >> q & 1) {
@@ -666,21 +674,21 @@ bool TriangleMesher::Impl::chains_without_cdt(LocalTriangle& t, bool check_orien
       if (fu != poly.end() && fw != poly.end()) which = g, iu = fu - poly.begin(), iw = fw - poly.begin();
     }
     if (which == polygons.size()) return false;  // chains whose ends interleave
-    const std::vector<int32_t> poly = std::move(polygons[which]);
+    const std::vector<int32_t>& poly = polygons[which];
     const size_t m = poly.size();
-    std::vector<int32_t> left, right;
+    left.clear(), right.clear();
     for (size_t i = iu;; i = (i + 1) % m) {  // u .. w along the polygon, back along the chain
       left.push_back(poly[i]);
       if (i == iw) break;
     }
-    for (size_t i = path.size() - 2; i >= 1; --i) left.push_back(path[i]);
+    left.insert(left.end(), path.rbegin() + 1, path.rend() - 1);
     for (size_t i = iw;; i = (i + 1) % m) {  // w .. u along the polygon, on along the chain
       right.push_back(poly[i]);
       if (i == iu) break;
     }
-    for (size_t i = 1; i + 1 < path.size(); ++i) right.push_back(path[i]);
-    polygons[which] = std::move(left);
-    polygons.push_back(std::move(right));
+    right.insert(right.end(), path.begin() + 1, path.end() - 1);
+    polygons[which] = left;
+    polygons.push_back(right);
   }
   if (traced != n - nb) return false;  // a closed chain of interior points only
   tris.clear();

@@ -50,7 +50,8 @@ struct LocalTriangle {
   std::vector<std::array<int32_t, 3>> triangles;  // local vertices, oriented as the parent
   std::vector<int32_t> chain_offsets;             // #segments + 1
   std::vector<int32_t> chain;                     // local vertices of each segment, p to q
-  bool used_cdt = false;  // meshed by CGAL's triangulation (not the fast path for chains, nor a fan)
+  bool used_cdt = false;  // CGAL's triangulation was tried (the fast path for chains did not
+                          // apply, and the triangle has area: no fan)
 
   void clear();
   int32_t add_vertex(const Vec3& p, int32_t input_point);

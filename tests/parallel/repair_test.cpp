@@ -335,13 +335,6 @@ TEST(Repair, ClippedTwillFarFromTheOriginRepairsEveryTow) {
   expect_valid(tows, r);
 }
 
-}  // namespace
-}  // namespace rve::parallel
-
-
-namespace rve::parallel {
-namespace {
-
 // The embedding's fast path for chains (core/embed_cdt.cpp) against CGAL's
 // constrained triangulation for every crossed triangle (EmbedOptions::cdt_only)
 // on real input: the TexGen plain weave raw, clipped (coplanar cut faces,
