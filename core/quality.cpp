@@ -325,6 +325,48 @@ void QualityMetrics::fill(const Tow& tow, bool areas) {
   median_area_ = out[0][0];
 }
 
+std::array<double, 2> quality_extremes(const Tow& tow) {
+  const size_t nf = tow.triangles.size();
+  if (nf > static_cast<size_t>(INT32_MAX)) throw_bad(tow.name, -1, "too many triangles");
+  if (nf == 0) return {0.0, 0.0};
+  // The bounds are used only where no product below can overflow or
+  // underflow (|n|^2 and the squared lengths within 1e-60 .. 1e60), with a
+  // margin far above their rounding.
+  constexpr double kLow = 1e-60, kHigh = 1e60, kMargin = 1 + 1e-10;
+  const auto nv = static_cast<uint64_t>(tow.vertices.size());
+  const Vec3* vs = tow.vertices.data();
+  double cot = -kInf, aspect = -kInf;
+  for (size_t f = 0; f < nf; ++f) {
+    const Tri& t = tow.triangles[f];
+    if (static_cast<uint64_t>(static_cast<uint32_t>(t[0])) >= nv ||
+        static_cast<uint64_t>(static_cast<uint32_t>(t[1])) >= nv ||
+        static_cast<uint64_t>(static_cast<uint32_t>(t[2])) >= nv) {
+      throw_bad(tow.name, static_cast<int64_t>(f), "vertex index out of range");
+    }
+    const Vec3 &p0 = vs[t[0]], &p1 = vs[t[1]], &p2 = vs[t[2]];
+    // (raw_quality's first steps, the same operations.)
+    const Vec3 e0 = p1 - p0, e1 = p2 - p1, e2 = p0 - p2;
+    const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = e2.squaredNorm();
+    const double nn = e0.cross(-e2).squaredNorm();
+    const double lsum = l0 + l1 + l2;
+    if (!std::isfinite(nn) || !std::isfinite(lsum)) {
+      throw_bad(tow.name, static_cast<int64_t>(f), "non-finite coordinate (or overflow) in quality");
+    }
+    if (aspect > 0 && cot > 0 && nn > kLow && lsum < kHigh && std::min({l0, l1, l2}) > kLow) {
+      const bool raises_aspect = 3.0 * l0 * l1 * l2 * lsum * kMargin >= 16.0 * (nn * nn) * (aspect * aspect);
+      double l_short = l0, d_short = -e1.dot(e2);
+      if (l1 < l_short) l_short = l1, d_short = -e0.dot(e2);
+      if (l2 < l_short) d_short = -e0.dot(e1);
+      const bool raises_cot = d_short > 0 && d_short * d_short * kMargin >= (cot * cot) * nn;
+      if (!raises_aspect && !raises_cot) continue;
+    }
+    const Raw r = raw_quality(p0, p1, p2);
+    cot = std::max(cot, r.cot_min);
+    aspect = std::max(aspect, r.aspect);
+  }
+  return {angle_deg(cot), aspect};
+}
+
 std::array<double, 2> QualityMetrics::extremes() const {
   if (aspect_.empty()) return {0.0, 0.0};
   double cot = -kInf, aspect = -kInf;

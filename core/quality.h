@@ -197,4 +197,14 @@ class QualityMetrics {
 // compute(tow) then summarize() on a temporary QualityMetrics.
 QualitySummary tow_quality(const Tow& tow);
 
+// QualityMetrics::extremes() of `tow` without keeping the per-triangle
+// metrics: the smallest angle in degrees (0 for an empty tow) and the
+// largest aspect, the same values bit for bit, and the same errors as
+// compute(). A triangle whose bounds without square roots show that it
+// raises neither (its aspect squared is at most 3 l0 l1 l2 (l0 + l1 + l2) /
+// (4 |n|^2)^2, l the squared edge lengths, |n| twice its area; its smallest
+// angle's cotangent is d / |n|, d the dot product at that corner) is not
+// evaluated further: ~2x faster on a repaired tow (repair()'s figures).
+std::array<double, 2> quality_extremes(const Tow& tow);
+
 }  // namespace rve

@@ -1200,7 +1200,6 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
     if (ma) remap_chains(res[pc.tow_a].vertex_map, pc.chain_offsets_a, pc.chain_a);
     if (mb) remap_chains(res[pc.tow_b].vertex_map, pc.chain_offsets_b, pc.chain_b);
   });
-  tbb::enumerable_thread_specific<QualityMetrics> metrics;
   tbb::parallel_for(size_t(0), subject.size(), [&](size_t k) {
     const int32_t t = subject[k];
     TowRepair& tr = out.tows[t];
@@ -1223,9 +1222,7 @@ ImproveStageReport improve_repaired(const std::vector<Tow>& tows, RepairResult& 
       return;
     }
     if (!opt.measure || tr.mesh.triangles.empty()) return;
-    QualityMetrics& m = metrics.local();
-    m.compute_angles(tr.mesh);
-    const std::array<double, 2> e = m.extremes();
+    const std::array<double, 2> e = quality_extremes(tr.mesh);
     tr.min_angle_deg = e[0];
     tr.max_aspect_ratio = e[1];
   });

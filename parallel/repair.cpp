@@ -343,10 +343,9 @@ void embed_tow(const Tow& tow, const EmbedInput& in, const EmbedOptions& opt, Em
   tr.retriangulated_triangles = res.retriangulated_triangles;
 }
 
-void measure_quality(TowRepair& tr, QualityMetrics& m) {
+void measure_quality(TowRepair& tr) {
   if (tr.mesh.triangles.empty()) return;
-  m.compute_angles(tr.mesh);
-  const std::array<double, 2> e = m.extremes();
+  const std::array<double, 2> e = quality_extremes(tr.mesh);
   tr.min_angle_deg = e[0];
   tr.max_aspect_ratio = e[1];
 }
@@ -554,9 +553,8 @@ RepairResult repair(const std::vector<Tow>& tows, const DetectResult& det,
   if (opt.compute_quality) {
     report("repair: quality", 0, nt);
     t0 = std::chrono::steady_clock::now();
-    tbb::enumerable_thread_specific<QualityMetrics> metrics;
     tbb::parallel_for(tbb::blocked_range<int32_t>(0, nt, 1), [&](const tbb::blocked_range<int32_t>& r) {
-      for (int32_t t = r.begin(); t != r.end(); ++t) measure_quality(out.tows[t], metrics.local());
+      for (int32_t t = r.begin(); t != r.end(); ++t) measure_quality(out.tows[t]);
     });
     out.timings.quality = seconds_since(t0);
     report("repair: quality", nt, nt);
@@ -589,7 +587,6 @@ std::vector<TowEmbedding> repair_tows(const std::vector<Tow>& tows, const Detect
     return cost(x) != cost(y) ? cost(x) > cost(y) : x < y;
   });
   tbb::enumerable_thread_specific<EmbedWorkspace> workspaces;
-  tbb::enumerable_thread_specific<QualityMetrics> metrics;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, order.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) {
       TowEmbedding& e = out[order[i]];
@@ -608,7 +605,7 @@ std::vector<TowEmbedding> repair_tows(const std::vector<Tow>& tows, const Detect
       }
       // (A tow the quality stage will take is measured there, after it.)
       const bool improved_later = opt.improve && e.repair.status == TowRepairStatus::kRepaired;
-      if (opt.compute_quality && !improved_later) measure_quality(e.repair, metrics.local());
+      if (opt.compute_quality && !improved_later) measure_quality(e.repair);
     }
   });
   return out;

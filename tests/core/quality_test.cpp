@@ -74,6 +74,55 @@ TEST(Quality, AnglesOnlyAndPerTriangleGiveComputesBits) {
   EXPECT_FALSE(triangle_cots({0, 0, 0}, {1e300, 0, 0}, {0, 1e300, 0}).finite);  // overflow
 }
 
+// quality_extremes gives compute_angles + extremes bit for bit, skipping by
+// its bounds or not: on the TexGen tows (raw, and clipped with zero-area
+// triangles), on random slivers at scales 1e-40 .. 1e40 (outside the bounds'
+// range too) in either order, and on an empty tow; its errors are compute's.
+TEST(Quality, ExtremesWithoutMetricsAreExtremesBits) {
+  auto same = [](const Tow& t) {
+    QualityMetrics m;
+    m.compute_angles(t);
+    const std::array<double, 2> a = m.extremes(), b = quality_extremes(t);
+    return std::bit_cast<uint64_t>(a[0]) == std::bit_cast<uint64_t>(b[0]) &&
+           std::bit_cast<uint64_t>(a[1]) == std::bit_cast<uint64_t>(b[1]);
+  };
+  int64_t checked = 0;
+  for (const char* set : {"plain_weave_2x2", "plain_weave_2x2/clipped", "twill_2_2_4x4/clipped"}) {
+    for (const Tow& t : test::read_texgen_stl(set)) {
+      EXPECT_TRUE(same(t)) << set << " " << t.name;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 16);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (const double scale : {1e-40, 1e-20, 1.0, 1e20, 1e40}) {
+    Tow t;
+    t.name = "slivers";
+    for (int i = 0; i < 3000; ++i) {
+      const Vec3 a(u(rng), u(rng), u(rng)), b(u(rng), u(rng), u(rng));
+      const double thin = std::ldexp(1.0, -static_cast<int>(rng() % 40));  // needles and caps
+      t.vertices.push_back(scale * a);
+      t.vertices.push_back(scale * b);
+      t.vertices.push_back(scale * (0.5 * (a + b) + thin * Vec3(u(rng), u(rng), u(rng))));
+      t.triangles.push_back({3 * i, 3 * i + 1, 3 * i + 2});
+    }
+    EXPECT_TRUE(same(t)) << scale;
+    std::reverse(t.triangles.begin(), t.triangles.end());
+    EXPECT_TRUE(same(t)) << scale << " reversed";
+    t.triangles.push_back({0, 0, 1});  // zero area: aspect +inf, angle 0
+    EXPECT_TRUE(same(t)) << scale << " with a zero-area triangle";
+  }
+  EXPECT_EQ(quality_extremes(Tow{}), (std::array<double, 2>{0.0, 0.0}));
+  Tow bad;
+  bad.name = "bad";
+  bad.vertices = {{0, 0, 0}, {1, 0, 0}, {0, std::numeric_limits<double>::infinity(), 0}};
+  bad.triangles = {{0, 1, 2}};
+  EXPECT_THROW(quality_extremes(bad), Error);
+  bad.triangles = {{0, 1, 3}};
+  EXPECT_THROW(quality_extremes(bad), Error);
+}
+
 // The angles come from cotangents; the threshold helpers agree with them.
 TEST(Quality, CotangentThresholdsAgreeWithTheAngles) {
   std::mt19937_64 rng(7);
