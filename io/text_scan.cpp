@@ -1,8 +1,12 @@
 #include "io/text_scan.h"
 
 #include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
+#include <string>
+#include <type_traits>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -79,14 +83,37 @@ bool parse_all(std::string_view tok, T& out, Fmt... fmt) {
   return ec == std::errc() && end == tok.data() + tok.size();
 }
 
+// A real number: as parse_all, except that one too small for the type (e.g.
+// 1e-400 for a double, which from_chars calls out of range) is the signed
+// zero it rounds to, as strtod and VTK's readers give it; one too large
+// stays refused. (The program keeps the "C" locale, so strtod reads the
+// decimal point as from_chars does.)
+template <class T>
+bool parse_real(std::string_view tok, T& out) {
+  tok = strip_plus(tok);
+  if (tok.empty()) return false;
+  auto [end, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out, std::chars_format::general);
+  if (end != tok.data() + tok.size()) return false;
+  if (ec == std::errc()) return true;
+  if (ec != std::errc::result_out_of_range) return false;
+  // The whole token is a decimal number out of the type's range: strtod
+  // (strtof) says which way, +-HUGE_VAL for an overflow.
+  const std::string copy(tok);
+  T v;
+  if constexpr (std::is_same_v<T, float>) {
+    v = std::strtof(copy.c_str(), nullptr);
+  } else {
+    v = std::strtod(copy.c_str(), nullptr);
+  }
+  if (!std::isfinite(v)) return false;
+  out = v;
+  return true;
+}
+
 }  // namespace
 
-bool parse_double(std::string_view tok, double& out) {
-  return parse_all(tok, out, std::chars_format::general);
-}
-bool parse_float(std::string_view tok, float& out) {
-  return parse_all(tok, out, std::chars_format::general);
-}
+bool parse_double(std::string_view tok, double& out) { return parse_real(tok, out); }
+bool parse_float(std::string_view tok, float& out) { return parse_real(tok, out); }
 bool parse_int64(std::string_view tok, int64_t& out) { return parse_all(tok, out); }
 bool parse_uint64(std::string_view tok, uint64_t& out) { return parse_all(tok, out); }
 

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <random>
@@ -44,6 +45,23 @@ std::string be(T v) {
   std::string s(sizeof(T), '\0');
   std::memcpy(s.data(), &v, sizeof(T));
   return s;
+}
+
+// A number below the type's smallest subnormal is the signed zero it rounds
+// to, as VTK reads it (it was refused as out of range until 0.4.19); a
+// subnormal keeps its value; one beyond the type's largest stays refused.
+// (Every ASCII reader parses through io/text_scan.h: tests/io/text_scan_test.cpp.)
+TEST(Vtk, AsciiNumbersTooSmallForTheTypeAreZero) {
+  const std::string cells = "POLYGONS 1 4\n3 0 1 2\n";
+  const std::vector<Tow> d = read(std::string(kHead) + "ASCII\nDATASET POLYDATA\nPOINTS 3 double\n" +
+                                  "1e-400 0 0  1 -1e-400 0  0 1 4e-320\n" + cells);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(std::bit_cast<uint64_t>(d[0].vertices[0].x()), 0u);
+  EXPECT_TRUE(d[0].vertices[1].y() == 0 && std::signbit(d[0].vertices[1].y()));
+  EXPECT_EQ(d[0].vertices[2].z(), 4e-320);
+  EXPECT_NE(message(std::string(kHead) + "ASCII\nDATASET POLYDATA\nPOINTS 3 double\n1e400 0 0 1 0 0 0 1 0\n" + cells)
+                .find("bad number '1e400'"),
+            std::string::npos);
 }
 
 TEST(Vtk, AsciiPolydataCellsBecomeTheirTriangles) {
