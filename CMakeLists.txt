@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.20)
-project(rverepair VERSION 0.4.18 LANGUAGES C CXX)
+project(rverepair VERSION 0.4.19 LANGUAGES C CXX)
 
 # ---------------------------------------------------------------------------
 # Build settings
