@@ -353,11 +353,15 @@ std::array<double, 2> quality_extremes(const Tow& tow) {
       throw_bad(tow.name, static_cast<int64_t>(f), "non-finite coordinate (or overflow) in quality");
     }
     if (aspect > 0 && cot > 0 && nn > kLow && lsum < kHigh && std::min({l0, l1, l2}) > kLow) {
-      const bool raises_aspect = 3.0 * l0 * l1 * l2 * lsum * kMargin >= 16.0 * (nn * nn) * (aspect * aspect);
+      // (|n|^2 times the running maximum, not its square: a maximum above
+      // 1e154 squared to inf and skipped a larger one. The product may
+      // overflow to inf only where the true right side is far above the
+      // left, at most ~3e240 here; it cannot underflow.)
+      const bool raises_aspect = 3.0 * l0 * l1 * l2 * lsum * kMargin >= 16.0 * (nn * aspect) * (nn * aspect);
       double l_short = l0, d_short = -e1.dot(e2);
       if (l1 < l_short) l_short = l1, d_short = -e0.dot(e2);
       if (l2 < l_short) d_short = -e0.dot(e1);
-      const bool raises_cot = d_short > 0 && d_short * d_short * kMargin >= (cot * cot) * nn;
+      const bool raises_cot = d_short > 0 && (d_short < kLow || d_short * d_short * kMargin >= cot * (cot * nn));
       if (!raises_aspect && !raises_cot) continue;
     }
     const Raw r = raw_quality(p0, p1, p2);

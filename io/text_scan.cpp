@@ -98,14 +98,17 @@ bool parse_real(std::string_view tok, T& out) {
   if (ec != std::errc::result_out_of_range) return false;
   // The whole token is a decimal number out of the type's range: strtod
   // (strtof) says which way, +-HUGE_VAL for an overflow.
+  // (Refused unless it reads the whole token: under a host program's
+  // locale with another decimal point it would stop early.)
   const std::string copy(tok);
+  char* stop = nullptr;
   T v;
   if constexpr (std::is_same_v<T, float>) {
-    v = std::strtof(copy.c_str(), nullptr);
+    v = std::strtof(copy.c_str(), &stop);
   } else {
-    v = std::strtod(copy.c_str(), nullptr);
+    v = std::strtod(copy.c_str(), &stop);
   }
-  if (!std::isfinite(v)) return false;
+  if (stop != copy.c_str() + copy.size() || !std::isfinite(v)) return false;
   out = v;
   return true;
 }

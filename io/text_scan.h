@@ -47,8 +47,10 @@ inline bool is_space(char c) {
 }
 
 // Parses the whole of `tok` as a number. Returns false on a malformed token
-// or one out of the type's range. A leading '+' is accepted (from_chars
-// refuses it); "nan" and "inf" parse and must be checked by the caller.
+// or one too large for the type (an integer: out of its range); a real too
+// small for it is the signed zero it rounds to, as strtod gives it. A
+// leading '+' is accepted (from_chars refuses it); "nan" and "inf" parse
+// and must be checked by the caller.
 bool parse_double(std::string_view tok, double& out);
 bool parse_float(std::string_view tok, float& out);
 bool parse_int64(std::string_view tok, int64_t& out);

@@ -113,14 +113,36 @@ TEST(Quality, ExtremesWithoutMetricsAreExtremesBits) {
     t.triangles.push_back({0, 0, 1});  // zero area: aspect +inf, angle 0
     EXPECT_TRUE(same(t)) << scale << " with a zero-area triangle";
   }
+  // A running maximum above 1e154 (a needle, aspect 5e155), then a larger
+  // one (a cap, 3.1e176): the bound's right side must not overflow into a
+  // skip (found by a helper's review).
+  Tow huge;
+  huge.name = "huge";
+  huge.vertices = {{0, 0, 0}, {1e-146, 0, 0}, {5e-147, 1e10, 0}, {5e29, 0, 0}, {2.5e29, 1e-59, 0}};
+  huge.triangles = {{0, 1, 2}, {0, 3, 4}};
+  EXPECT_TRUE(same(huge));
+  EXPECT_GT(quality_extremes(huge)[1], 1e176);
   EXPECT_EQ(quality_extremes(Tow{}), (std::array<double, 2>{0.0, 0.0}));
+  // The errors are compute's, word for word (tow and triangle named).
+  auto error_of = [](auto&& f) -> std::string {
+    try {
+      f();
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "none";
+  };
   Tow bad;
   bad.name = "bad";
-  bad.vertices = {{0, 0, 0}, {1, 0, 0}, {0, std::numeric_limits<double>::infinity(), 0}};
-  bad.triangles = {{0, 1, 2}};
-  EXPECT_THROW(quality_extremes(bad), Error);
-  bad.triangles = {{0, 1, 3}};
-  EXPECT_THROW(quality_extremes(bad), Error);
+  bad.vertices = {{0, 0, 0}, {1, 0, 0}, {0, std::numeric_limits<double>::infinity(), 0}, {0, 0, 1}};
+  for (const std::vector<Tri>& tris : {std::vector<Tri>{{0, 1, 3}, {0, 1, 2}}, std::vector<Tri>{{0, 1, 3}, {0, 1, 4}}}) {
+    bad.triangles = tris;
+    QualityMetrics m;
+    const std::string reference = error_of([&] { m.compute_angles(bad); });
+    EXPECT_NE(reference, "none");
+    EXPECT_NE(reference.find("triangle 1"), std::string::npos) << reference;
+    EXPECT_EQ(error_of([&] { quality_extremes(bad); }), reference);
+  }
 }
 
 // The angles come from cotangents; the threshold helpers agree with them.
