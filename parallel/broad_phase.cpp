@@ -171,7 +171,8 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
     if (show) per_tow.emplace(progress, "broad phase", static_cast<int64_t>(self_ids.size()));
     *self_hits = detail::self_check(tows, self_ids, nullptr, true, tick_tow);
     if (show) per_tow->finish();
-    out.collide_seconds += seconds_since(t0);
+    out.self_seconds = seconds_since(t0);
+    out.collide_seconds += out.self_seconds;
   } else if (self_hits) {
     // The self-check's trees serve the pairs of distinct tows too (no Embree
     // scene): one tree per tow, built while its self-check runs.
@@ -186,6 +187,7 @@ BroadPhaseResult run(const std::vector<Tow>& tows, const std::vector<TowPair>* l
     detail::collide_tow_trees(tows, trees, pairs, out, tick_pair);
     if (show) per_pair->finish();
     out.collide_seconds += self_s + seconds_since(t0);
+    out.self_seconds = self_ids.empty() ? 0.0 : self_s;  // (no self pairs: only the pairs' trees)
     out.depth_trees = std::move(trees);
     return out;
   }

@@ -90,6 +90,9 @@ struct BroadPhaseResult {
   std::vector<TowPair> excluded_pairs;   // pairs of distinct tows (boxes overlap) with an excluded tow, sorted
   double bvh_seconds = 0;                // input checks, tow boxes, BVH builds
   double collide_seconds = 0;            // tow pairs from boxes + rtcCollide + sort
+  double self_seconds = 0;               // of collide_seconds: the self-check (with self hits;
+                                         // with the trees engine also the per-tow trees it
+                                         // builds, which the pairs then use)
   // Per tow, the self-check's tree (core/inside.h; PairEngine::kTrees with
   // the self-check, detail::broad_phase_self_narrow; empty otherwise), which
   // served the pairs' collisions and serves the depth stage, so that stage

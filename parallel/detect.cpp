@@ -244,7 +244,8 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   DetectResult out;
 
   // 1. Broad phase (self pairs too when checking for self-intersections; the
-  // self-check runs inside it, so timings.broad includes it).
+  // self-check runs inside it, and its time is reported as timings.self, not
+  // timings.broad).
   BroadPhaseOptions bo = opt.broad;
   bo.self_pairs = opt.check_self;
   const std::vector<char> excluded = detail::refused_flags(tows, opt);
@@ -253,7 +254,7 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   // (Its stages, "broad phase" per tow and "broad phase: tow pairs" per pair.)
   BroadPhaseResult bp = detail::broad_phase_self_narrow(tows, nullptr, bo, self_hits, progress);
   out.timings.bvh = bp.bvh_seconds;
-  out.timings.broad = bp.collide_seconds;
+  out.timings.broad = bp.collide_seconds - bp.self_seconds;
   out.candidate_tow_pairs = bp.candidate_tow_pairs;
   out.refused_tows = detail::refused_tows(opt);
   // The pairs of refused tows join the list, without candidates.
@@ -276,7 +277,7 @@ DetectResult detect(const std::vector<Tow>& tows, const DetectOptions& opt,
   std::vector<bool> refused(tows.size(), false);
   for (const SelfIntersection& s : out.self_intersections) refused[s.tow] = true;
   for (const RefusedTow& r : out.refused_tows) refused[r.tow] = true;
-  out.timings.self = seconds_since(t0);
+  out.timings.self = bp.self_seconds + seconds_since(t0);
 
   // 3. Narrow phase per tow pair, then curves per tow pair: TBB tasks, one
   // slot per pair, so results do not depend on scheduling.

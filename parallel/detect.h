@@ -65,6 +65,11 @@ struct SelfIntersection {
   int64_t contact_pairs = 0;                          // meeting without crossing
 };
 
+// Seconds per stage. bvh: input checks and tow boxes (and Embree's scenes);
+// broad: the tow pairs' candidate triangle pairs; self: the self-check (with
+// the default trees engine also each tow's tree, built there and then used by
+// the pairs and the depth stage), with its hits turned into the report;
+// narrow, curves, depth; total: the whole of detect().
 struct DetectTimings {
   double bvh = 0, broad = 0, self = 0, narrow = 0, curves = 0, depth = 0, total = 0;
 };

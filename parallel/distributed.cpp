@@ -300,7 +300,7 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
     bp.pairs.push_back(std::move(c));
   }
   out.timings.bvh = bp.bvh_seconds + cp.bvh_seconds + cut_s;
-  out.timings.broad = bp.collide_seconds + cp.collide_seconds;
+  out.timings.broad = bp.collide_seconds - bp.self_seconds + cp.collide_seconds - cp.self_seconds;
   if (!on_trees) report("broad phase", 1, 1);
 
   std::vector<const TowPairCandidates*> cross;
@@ -310,7 +310,7 @@ DetectShare detect_share(const std::vector<Tow>& tows, const DetectOptions& opt,
   }
   t0 = Clock::now();
   out.self = detail::self_intersections_from_hits(self_hits, &out.self_contacts);
-  out.timings.self = seconds_since(t0);
+  out.timings.self = bp.self_seconds + cp.self_seconds + seconds_since(t0);
 
   // Speculative: a pair of a tow that another rank finds self-intersecting
   // is rebuilt without hits by merge_detect.

@@ -79,9 +79,17 @@ void expect_matches_library(const json& j, const std::vector<std::string>& files
   EXPECT_EQ(j.at("junctions").get<int64_t>(), static_cast<int64_t>(r.junctions.size()));
   EXPECT_EQ(j.at("max_depth").get<double>(), r.max_depth());
   EXPECT_EQ(j.at("nested_pairs").get<int64_t>(), static_cast<int64_t>(r.nested.size()));
-  for (const char* k : {"read", "bvh", "broad", "narrow", "curves", "total"}) {
+  for (const char* k : {"read", "bvh", "broad", "self", "narrow", "curves", "depth", "total"}) {
     EXPECT_TRUE(j.at("timings_s").at(k).is_number()) << k;
+    EXPECT_GE(j.at("timings_s").at(k).get<double>(), 0.0) << k;
   }
+  // The self-check's time is its own stage (it was inside broad until 0.4.19):
+  // it runs on every tow, so it takes some time, and the stages fit in the total.
+  const json& ts = j.at("timings_s");
+  EXPECT_GT(ts.at("self").get<double>(), 0.0);
+  EXPECT_LE(ts.at("bvh").get<double>() + ts.at("broad").get<double>() + ts.at("self").get<double>() +
+                ts.at("narrow").get<double>() + ts.at("curves").get<double>() + ts.at("depth").get<double>(),
+            ts.at("total").get<double>());
   // The process holds at least the input's coordinates and indices.
   EXPECT_GT(j.at("resources").at("peak_memory_bytes").get<int64_t>(),
             static_cast<int64_t>(rve.num_vertices() * sizeof(Vec3) + rve.num_triangles() * sizeof(Tri)));
