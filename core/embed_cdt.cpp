@@ -610,9 +610,10 @@ bool TriangleMesher::Impl::flip_to_delaunay() {
 // of the chain and the segments, which is what CGAL keeps inside the chain
 // (no vertex lies outside it); CGAL's first attempt would also have
 // succeeded there (no places coincide, nothing crosses or lies on a
-// constraint), so its retry never changes the result. Anything else (a tie on a circle, an ear not found, places that
-// coincide, more than 32 vertices) returns false having changed nothing in
-// `t`, and the caller runs CGAL.
+// constraint), so its retry never changes the result. Anything else (a tie
+// on a circle, an ear not found, places that coincide, more than 32
+// vertices) returns false having changed nothing in `t`, and the caller runs
+// CGAL.
 bool TriangleMesher::Impl::chains_without_cdt(LocalTriangle& t, bool check_orientation) {
   const int32_t n = t.n_points, nb = t.n_boundary;
   if (!items.empty() || t.size() != n || n > 32 || nb < 3) return false;
@@ -675,17 +676,17 @@ bool TriangleMesher::Impl::chains_without_cdt(LocalTriangle& t, bool check_orien
     }
     if (which == polygons.size()) return false;  // chains whose ends interleave
     const std::vector<int32_t>& poly = polygons[which];
-    const size_t m = poly.size();
-    left.clear(), right.clear();
-    for (size_t i = iu;; i = (i + 1) % m) {  // u .. w along the polygon, back along the chain
-      left.push_back(poly[i]);
-      if (i == iw) break;
-    }
+    // The polygon's vertices from slot `from` on to slot `to`, into `out`.
+    auto arc = [&poly](size_t from, size_t to, std::vector<int32_t>& out) {
+      out.clear();
+      for (size_t i = from;; i = (i + 1) % poly.size()) {
+        out.push_back(poly[i]);
+        if (i == to) break;
+      }
+    };
+    arc(iu, iw, left);  // u .. w along the polygon, back along the chain
     left.insert(left.end(), path.rbegin() + 1, path.rend() - 1);
-    for (size_t i = iw;; i = (i + 1) % m) {  // w .. u along the polygon, on along the chain
-      right.push_back(poly[i]);
-      if (i == iu) break;
-    }
+    arc(iw, iu, right);  // w .. u along the polygon, on along the chain
     right.insert(right.end(), path.begin() + 1, path.end() - 1);
     polygons[which] = left;
     polygons.push_back(right);
@@ -695,7 +696,7 @@ bool TriangleMesher::Impl::chains_without_cdt(LocalTriangle& t, bool check_orien
   for (const auto& poly : polygons) {
     if (!clip_ears(poly)) return false;
   }
-  if (static_cast<int32_t>(tris.size()) != nb - 2 + 2 * (n - nb) || !flip_to_delaunay()) return false;
+  if (!flip_to_delaunay()) return false;
   // The outputs, as insert_constraints and collect_faces give them.
   t.triangles.assign(tris.begin(), tris.end());
   if (check_orientation && !agrees_with_parent(t)) {

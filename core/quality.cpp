@@ -20,24 +20,40 @@ struct Raw {
   double nn, lsum;  // |n|^2 and l0 + l1 + l2, to detect non-finite input
 };
 
-inline Raw raw_quality(const Vec3& p0, const Vec3& p1, const Vec3& p2) {
-  const Vec3 e0 = p1 - p0, e1 = p2 - p1, e2 = p0 - p2;
-  const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = e2.squaredNorm();
-  const double nn = e0.cross(-e2).squaredNorm();
-  const double lsum = l0 + l1 + l2;
-  if (nn == 0) return {kInf, kInf, -kInf, 0, nn, lsum};
-  const double d0 = -e0.dot(e2), d1 = -e0.dot(e1), d2 = -e1.dot(e2);
-  // Corner opposite side k: e0 -> p2 (d2), e1 -> p0 (d0), e2 -> p1 (d1).
-  double d_short = d2, d_long = d2, l_short = l0, l_long = l0;
-  if (l1 < l_short) l_short = l1, d_short = d0;
-  if (l2 < l_short) l_short = l2, d_short = d1;
-  if (l1 > l_long) l_long = l1, d_long = d0;
-  if (l2 > l_long) l_long = l2, d_long = d1;
-  const double two_a = std::sqrt(nn);
-  const double a = std::sqrt(l0), b = std::sqrt(l1), c = std::sqrt(l2);
-  const double inv = 1.0 / two_a;
-  return {a * b * c * (a + b + c) / (4.0 * nn), d_short * inv, d_long * inv, 0.5 * two_a, nn, lsum};
+// The sides of a triangle, the first step of its metrics (quality_extremes
+// bounds a triangle from them before deciding to finish).
+struct Sides {
+  Vec3 e0, e1, e2;
+  double l0, l1, l2, nn, lsum;
+};
+inline Sides sides_of(const Vec3& p0, const Vec3& p1, const Vec3& p2) {
+  Sides s{p1 - p0, p2 - p1, p0 - p2, 0, 0, 0, 0, 0};
+  s.l0 = s.e0.squaredNorm(), s.l1 = s.e1.squaredNorm(), s.l2 = s.e2.squaredNorm();
+  s.nn = s.e0.cross(-s.e2).squaredNorm();
+  s.lsum = s.l0 + s.l1 + s.l2;
+  return s;
 }
+// The dot products at the corners opposite the shortest and the longest
+// side (the first of equal sides in the order e0, e1, e2).
+// Corner opposite side k: e0 -> p2 (d2), e1 -> p0 (d0), e2 -> p1 (d1).
+inline std::array<double, 2> short_long_dots(const Sides& s) {
+  const double d0 = -s.e0.dot(s.e2), d1 = -s.e0.dot(s.e1), d2 = -s.e1.dot(s.e2);
+  double d_short = d2, d_long = d2, l_short = s.l0, l_long = s.l0;
+  if (s.l1 < l_short) l_short = s.l1, d_short = d0;
+  if (s.l2 < l_short) l_short = s.l2, d_short = d1;
+  if (s.l1 > l_long) l_long = s.l1, d_long = d0;
+  if (s.l2 > l_long) l_long = s.l2, d_long = d1;
+  return {d_short, d_long};
+}
+inline Raw raw_from(const Sides& s) {
+  if (s.nn == 0) return {kInf, kInf, -kInf, 0, s.nn, s.lsum};
+  const auto [d_short, d_long] = short_long_dots(s);
+  const double two_a = std::sqrt(s.nn);
+  const double a = std::sqrt(s.l0), b = std::sqrt(s.l1), c = std::sqrt(s.l2);
+  const double inv = 1.0 / two_a;
+  return {a * b * c * (a + b + c) / (4.0 * s.nn), d_short * inv, d_long * inv, 0.5 * two_a, s.nn, s.lsum};
+}
+inline Raw raw_quality(const Vec3& p0, const Vec3& p1, const Vec3& p2) { return raw_from(sides_of(p0, p1, p2)); }
 
 // Angle in degrees from its cotangent (+inf -> 0, -inf -> 180).
 inline double angle_deg(double cot) { return std::atan2(1.0, cot) * (180.0 / std::numbers::pi); }
@@ -163,6 +179,26 @@ std::array<double, 10> cot_edges(const std::array<double, 10>& deg) {
   where.element = f;
   where.element_kind = "triangle";
   throw Error(what, where);
+}
+
+// Triangle f's corners, its indices checked against nv (the error names the
+// tow and triangle).
+inline std::array<const Vec3*, 3> corners_of(const Tow& tow, const std::string& name, size_t f) {
+  const Tri& t = tow.triangles[f];
+  const auto nv = static_cast<uint64_t>(tow.vertices.size());
+  if (static_cast<uint64_t>(static_cast<uint32_t>(t[0])) >= nv ||
+      static_cast<uint64_t>(static_cast<uint32_t>(t[1])) >= nv ||
+      static_cast<uint64_t>(static_cast<uint32_t>(t[2])) >= nv) {
+    throw_bad(name, static_cast<int64_t>(f), "vertex index out of range");
+  }
+  const Vec3* vs = tow.vertices.data();
+  return {&vs[t[0]], &vs[t[1]], &vs[t[2]]};
+}
+// Throws for a triangle whose sides are not finite.
+inline void check_finite(const std::string& name, size_t f, double nn, double lsum) {
+  if (!std::isfinite(nn) || !std::isfinite(lsum)) {
+    throw_bad(name, static_cast<int64_t>(f), "non-finite coordinate (or overflow) in quality");
+  }
 }
 
 }  // namespace
@@ -295,19 +331,10 @@ void QualityMetrics::fill(const Tow& tow, bool areas) {
   cot_min_.resize(nf);
   cot_max_.resize(nf);
   area_.resize(areas ? nf : 0);
-  const auto nv = static_cast<uint64_t>(tow.vertices.size());
-  const Vec3* vs = tow.vertices.data();
   for (size_t f = 0; f < nf; ++f) {
-    const Tri& t = tow.triangles[f];
-    if (static_cast<uint64_t>(static_cast<uint32_t>(t[0])) >= nv ||
-        static_cast<uint64_t>(static_cast<uint32_t>(t[1])) >= nv ||
-        static_cast<uint64_t>(static_cast<uint32_t>(t[2])) >= nv) {
-      throw_bad(tow_, static_cast<int64_t>(f), "vertex index out of range");
-    }
-    const Raw r = raw_quality(vs[t[0]], vs[t[1]], vs[t[2]]);
-    if (!std::isfinite(r.nn) || !std::isfinite(r.lsum)) {
-      throw_bad(tow_, static_cast<int64_t>(f), "non-finite coordinate (or overflow) in quality");
-    }
+    const auto [p0, p1, p2] = corners_of(tow, tow_, f);
+    const Raw r = raw_quality(*p0, *p1, *p2);
+    check_finite(tow_, f, r.nn, r.lsum);
     aspect_[f] = r.aspect;
     cot_min_[f] = r.cot_min;
     cot_max_[f] = r.cot_max;
@@ -333,38 +360,24 @@ std::array<double, 2> quality_extremes(const Tow& tow) {
   // underflow (|n|^2 and the squared lengths within 1e-60 .. 1e60), with a
   // margin far above their rounding.
   constexpr double kLow = 1e-60, kHigh = 1e60, kMargin = 1 + 1e-10;
-  const auto nv = static_cast<uint64_t>(tow.vertices.size());
-  const Vec3* vs = tow.vertices.data();
   double cot = -kInf, aspect = -kInf;
   for (size_t f = 0; f < nf; ++f) {
-    const Tri& t = tow.triangles[f];
-    if (static_cast<uint64_t>(static_cast<uint32_t>(t[0])) >= nv ||
-        static_cast<uint64_t>(static_cast<uint32_t>(t[1])) >= nv ||
-        static_cast<uint64_t>(static_cast<uint32_t>(t[2])) >= nv) {
-      throw_bad(tow.name, static_cast<int64_t>(f), "vertex index out of range");
-    }
-    const Vec3 &p0 = vs[t[0]], &p1 = vs[t[1]], &p2 = vs[t[2]];
-    // (raw_quality's first steps, the same operations.)
-    const Vec3 e0 = p1 - p0, e1 = p2 - p1, e2 = p0 - p2;
-    const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = e2.squaredNorm();
-    const double nn = e0.cross(-e2).squaredNorm();
-    const double lsum = l0 + l1 + l2;
-    if (!std::isfinite(nn) || !std::isfinite(lsum)) {
-      throw_bad(tow.name, static_cast<int64_t>(f), "non-finite coordinate (or overflow) in quality");
-    }
-    if (aspect > 0 && cot > 0 && nn > kLow && lsum < kHigh && std::min({l0, l1, l2}) > kLow) {
+    const auto [p0, p1, p2] = corners_of(tow, tow.name, f);
+    const Sides s = sides_of(*p0, *p1, *p2);
+    check_finite(tow.name, f, s.nn, s.lsum);
+    if (aspect > 0 && cot > 0 && s.nn > kLow && s.lsum < kHigh && std::min({s.l0, s.l1, s.l2}) > kLow) {
       // (|n|^2 times the running maximum, not its square: a maximum above
       // 1e154 squared to inf and skipped a larger one. The product may
       // overflow to inf only where the true right side is far above the
       // left, at most ~3e240 here; it cannot underflow.)
-      const bool raises_aspect = 3.0 * l0 * l1 * l2 * lsum * kMargin >= 16.0 * (nn * aspect) * (nn * aspect);
-      double l_short = l0, d_short = -e1.dot(e2);
-      if (l1 < l_short) l_short = l1, d_short = -e0.dot(e2);
-      if (l2 < l_short) d_short = -e0.dot(e1);
-      const bool raises_cot = d_short > 0 && (d_short < kLow || d_short * d_short * kMargin >= cot * (cot * nn));
+      const bool raises_aspect =
+          3.0 * s.l0 * s.l1 * s.l2 * s.lsum * kMargin >= 16.0 * (s.nn * aspect) * (s.nn * aspect);
+      const double d_short = short_long_dots(s)[0];
+      const bool raises_cot =
+          d_short > 0 && (d_short < kLow || d_short * d_short * kMargin >= cot * (cot * s.nn));
       if (!raises_aspect && !raises_cot) continue;
     }
-    const Raw r = raw_quality(p0, p1, p2);
+    const Raw r = raw_from(s);
     cot = std::max(cot, r.cot_min);
     aspect = std::max(aspect, r.aspect);
   }

@@ -37,6 +37,14 @@ Both embed_both(const Tow& tow, const EmbedInput& in) {
   return b;
 }
 
+// embed_both, on an input both ways must mesh: status kOk, a valid mesh.
+Both embed_both_valid(const Tow& tow, const EmbedInput& in) {
+  Both b = embed_both(tow, in);
+  EXPECT_EQ(b.fast.status, EmbedStatus::kOk) << b.fast.message;
+  EXPECT_TRUE(test::embed_output_valid(tow, in, b.fast));
+  return b;
+}
+
 // Face 0 of the tetrahedron is z = 0 with corners 0 (0,0,0), 2 (0,1,0), 1 (1,0,0).
 EmbedInput chord(double q_on_y) {
   EmbedInput in;
@@ -48,9 +56,7 @@ EmbedInput chord(double q_on_y) {
 TEST(EmbedChains, ChordAcrossACornerTakesTheFastPath) {
   const Tow t = tetra();
   const EmbedInput in = chord(0.4);
-  const Both b = embed_both(t, in);
-  ASSERT_EQ(b.fast.status, EmbedStatus::kOk) << b.fast.message;
-  EXPECT_TRUE(test::embed_output_valid(t, in, b.fast));
+  const Both b = embed_both_valid(t, in);
   // Face 0 (a corner cut off, a quadrilateral split) and the faces across
   // edges (0, 1) and (0, 2), one point each on their boundary.
   EXPECT_EQ(b.fast.retriangulated_triangles, 3);
@@ -63,9 +69,7 @@ TEST(EmbedChains, ChordAcrossACornerTakesTheFastPath) {
 TEST(EmbedChains, CocircularQuadrilateralIsLeftToCgal) {
   const Tow t = tetra();
   const EmbedInput in = chord(0.5);
-  const Both b = embed_both(t, in);
-  ASSERT_EQ(b.fast.status, EmbedStatus::kOk) << b.fast.message;
-  EXPECT_TRUE(test::embed_output_valid(t, in, b.fast));
+  const Both b = embed_both_valid(t, in);
   EXPECT_EQ(b.fast.retriangulated_triangles, 3);
   EXPECT_EQ(b.fast.cdt_triangles, 1);
 }
@@ -76,9 +80,7 @@ TEST(EmbedChains, ChainThroughInteriorPointsAndTwoChains) {
   in.points = {edge_point(0, 1, {0.6, 0, 0}), face_point(0, {0.3, 0.17, 0}), face_point(0, {0.21, 0.33, 0}),
                edge_point(1, 2, {0.45, 0.55, 0}), edge_point(0, 2, {0, 0.2, 0}), edge_point(0, 1, {0.15, 0, 0})};
   in.segments = {{0, 1, 0}, {1, 2, 0}, {2, 3, 0}, {4, 5, 0}};
-  const Both b = embed_both(t, in);
-  ASSERT_EQ(b.fast.status, EmbedStatus::kOk) << b.fast.message;
-  EXPECT_TRUE(test::embed_output_valid(t, in, b.fast));
+  const Both b = embed_both_valid(t, in);
   EXPECT_EQ(b.fast.cdt_triangles, 0);
   // Face 0: 7 boundary vertices and 2 interior ones: 7 - 2 + 2 * 2 = 9 sub-triangles.
   const int64_t on_face_0 = std::count(b.fast.parent_triangle.begin(), b.fast.parent_triangle.end(), 0);
@@ -91,9 +93,7 @@ TEST(EmbedChains, CrossingChainsAreLeftToCgal) {
   in.points = {edge_point(0, 1, {0.6, 0, 0}), edge_point(0, 2, {0, 0.6, 0}), edge_point(0, 1, {0.2, 0, 0}),
                edge_point(1, 2, {0.5, 0.5, 0})};
   in.segments = {{0, 1, 0}, {2, 3, 0}};
-  const Both b = embed_both(t, in);
-  ASSERT_EQ(b.fast.status, EmbedStatus::kOk) << b.fast.message;
-  EXPECT_TRUE(test::embed_output_valid(t, in, b.fast));
+  const Both b = embed_both_valid(t, in);
   EXPECT_EQ(b.fast.crossing_vertices, 1);
   EXPECT_EQ(b.fast.cdt_triangles, 1);  // face 0; the faces across its edges take the fast path
 }

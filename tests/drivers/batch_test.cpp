@@ -524,32 +524,27 @@ TEST(CliBatch, AJobReadingAnothersProductsRunsAfterIt) {
   write_text(dir.file("rve.vtm"),
              "<VTKFile type=\"vtkMultiBlockDataSet\"><vtkMultiBlockDataSet><DataSet file=\"out/tows/tow_0.vtp\"/>"
              "<DataSet file=\"out/tows/tow_1.vtp\"/></vtkMultiBlockDataSet></VTKFile>");
-  const json detect_vtm = {{"name", "vtm"}, {"command", "detect"}, {"inputs", {"rve.vtm"}}, {"json", "out/v.json"}};
-  write_text(dir.file("jobs.json"), json::array({detect_vtm, export_vtp}).dump(1));
-  r = run(dir, {"batch", dir.file("jobs.json"), "-q"});
-  EXPECT_EQ(r.rc, 2) << r.err;
-  EXPECT_NE(r.err.find("is a product of job 1 (a), which comes after it"), std::string::npos) << r.err;
-  write_text(dir.file("jobs.json"), json::array({export_vtp, detect_vtm}).dump(1));
-  fs::remove_all(dir.file("out"));
-  fs::create_directories(dir.file("out"));
-  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r_v.json"), "-q", "--jobs", "2"});
-  ASSERT_EQ(r.rc, 0) << r.err;
-  EXPECT_EQ(read_json(dir.file("out/v.json"))["tows"], 2);
+  // `reader` listed before the exporting job is refused; after it, it runs
+  // and reads `tows` tows from the exports.
+  auto expect_ordered = [&](const json& reader, const std::string& report, int tows) {
+    write_text(dir.file("jobs.json"), json::array({reader, export_vtp}).dump(1));
+    r = run(dir, {"batch", dir.file("jobs.json"), "-q"});
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_NE(r.err.find("is a product of job 1 (a), which comes after it"), std::string::npos) << r.err;
+    write_text(dir.file("jobs.json"), json::array({export_vtp, reader}).dump(1));
+    fs::remove_all(dir.file("out"));
+    fs::create_directories(dir.file("out"));
+    r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file(report), "-q", "--jobs", "2"});
+    ASSERT_EQ(r.rc, 0) << r.err;
+    EXPECT_EQ(read_json(dir.file(reader["json"].get<std::string>()))["tows"], tows);
+  };
+  expect_ordered({{"name", "vtm"}, {"command", "detect"}, {"inputs", {"rve.vtm"}}, {"json", "out/v.json"}}, "r_v.json", 2);
   // A .pvtp naming them as its pieces likewise (one tow: the two exports
   // joined where they share points, here nowhere).
   write_text(dir.file("rve.pvtp"),
              "<VTKFile type=\"PPolyData\"><PPolyData><Piece Source=\"out/tows/tow_0.vtp\"/>"
              "<Piece Source=\"out/tows/tow_1.vtp\"/></PPolyData></VTKFile>");
-  const json detect_pvtp = {{"name", "pvtp"}, {"command", "detect"}, {"inputs", {"rve.pvtp"}}, {"json", "out/p.json"}};
-  write_text(dir.file("jobs.json"), json::array({detect_pvtp, export_vtp}).dump(1));
-  r = run(dir, {"batch", dir.file("jobs.json"), "-q"});
-  EXPECT_EQ(r.rc, 2) << r.err;
-  EXPECT_NE(r.err.find("is a product of job 1 (a), which comes after it"), std::string::npos) << r.err;
-  write_text(dir.file("jobs.json"), json::array({export_vtp, detect_pvtp}).dump(1));
-  fs::remove_all(dir.file("out"));
-  fs::create_directories(dir.file("out"));
-  r = run(dir, {"batch", dir.file("jobs.json"), "--json", dir.file("r_p.json"), "-q", "--jobs", "2"});
-  EXPECT_EQ(read_json(dir.file("out/p.json"))["tows"], 1) << r.err;
+  expect_ordered({{"name", "pvtp"}, {"command", "detect"}, {"inputs", {"rve.pvtp"}}, {"json", "out/p.json"}}, "r_p.json", 1);
 
   // Two ranks: the chain on its first job's rank (a, job 1: rank 1; until
   // 0.4.15 check_a, job 2, went to rank 0), the other job on rank 0.
