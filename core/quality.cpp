@@ -26,7 +26,8 @@ struct Sides {
   Vec3 e0, e1, e2;
   double l0, l1, l2, nn, lsum;
 };
-inline Sides sides_of(const Vec3& p0, const Vec3& p1, const Vec3& p2) {
+// (Always inlined: out of line, returning the 112-byte struct made quality_extremes 35 % slower.)
+[[gnu::always_inline]] inline Sides sides_of(const Vec3& p0, const Vec3& p1, const Vec3& p2) {
   Sides s{p1 - p0, p2 - p1, p0 - p2, 0, 0, 0, 0, 0};
   s.l0 = s.e0.squaredNorm(), s.l1 = s.e1.squaredNorm(), s.l2 = s.e2.squaredNorm();
   s.nn = s.e0.cross(-s.e2).squaredNorm();
@@ -34,20 +35,20 @@ inline Sides sides_of(const Vec3& p0, const Vec3& p1, const Vec3& p2) {
   return s;
 }
 // The dot products at the corners opposite the shortest and the longest
-// side (the first of equal sides in the order e0, e1, e2).
-// Corner opposite side k: e0 -> p2 (d2), e1 -> p0 (d0), e2 -> p1 (d1).
-inline std::array<double, 2> short_long_dots(const Sides& s) {
-  const double d0 = -s.e0.dot(s.e2), d1 = -s.e0.dot(s.e1), d2 = -s.e1.dot(s.e2);
-  double d_short = d2, d_long = d2, l_short = s.l0, l_long = s.l0;
-  if (s.l1 < l_short) l_short = s.l1, d_short = d0;
-  if (s.l2 < l_short) l_short = s.l2, d_short = d1;
-  if (s.l1 > l_long) l_long = s.l1, d_long = d0;
-  if (s.l2 > l_long) l_long = s.l2, d_long = d1;
-  return {d_short, d_long};
+// side (the first of equal sides in the order e0, e1, e2); each computes
+// only its own dot product. Corner opposite side k: e0 -> p2 (d2 = -e1.e2),
+// e1 -> p0 (d0 = -e0.e2), e2 -> p1 (d1 = -e0.e1).
+inline double short_dot(const Sides& s) {
+  if (s.l1 < s.l0) return s.l2 < s.l1 ? -s.e0.dot(s.e1) : -s.e0.dot(s.e2);
+  return s.l2 < s.l0 ? -s.e0.dot(s.e1) : -s.e1.dot(s.e2);
+}
+inline double long_dot(const Sides& s) {
+  if (s.l1 > s.l0) return s.l2 > s.l1 ? -s.e0.dot(s.e1) : -s.e0.dot(s.e2);
+  return s.l2 > s.l0 ? -s.e0.dot(s.e1) : -s.e1.dot(s.e2);
 }
 inline Raw raw_from(const Sides& s) {
   if (s.nn == 0) return {kInf, kInf, -kInf, 0, s.nn, s.lsum};
-  const auto [d_short, d_long] = short_long_dots(s);
+  const double d_short = short_dot(s), d_long = long_dot(s);
   const double two_a = std::sqrt(s.nn);
   const double a = std::sqrt(s.l0), b = std::sqrt(s.l1), c = std::sqrt(s.l2);
   const double inv = 1.0 / two_a;
@@ -372,7 +373,7 @@ std::array<double, 2> quality_extremes(const Tow& tow) {
       // left, at most ~3e240 here; it cannot underflow.)
       const bool raises_aspect =
           3.0 * s.l0 * s.l1 * s.l2 * s.lsum * kMargin >= 16.0 * (s.nn * aspect) * (s.nn * aspect);
-      const double d_short = short_long_dots(s)[0];
+      const double d_short = short_dot(s);
       const bool raises_cot =
           d_short > 0 && (d_short < kLow || d_short * d_short * kMargin >= cot * (cot * s.nn));
       if (!raises_aspect && !raises_cot) continue;
